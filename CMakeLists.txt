@@ -1,0 +1,143 @@
+cmake_minimum_required(VERSION 3.25)
+project(ssmkit VERSION 0.1.0 LANGUAGES C CXX)
+
+# ---------------------------------------------------------------------------
+# Global settings. Layout and rules: ../shared/DESIGN.md (copied in README.md).
+# ---------------------------------------------------------------------------
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+option(SSM_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(SSM_BUILD_BENCH "Build the Google Benchmark program ssm-bench" ON)
+
+set(SSM_WARNINGS -Wall -Wextra -Wpedantic -Werror)
+# The kernel rule: no exceptions, no RTTI in src/ and abi/ (DESIGN.md). OpenMesh's own headers
+# need both, so translation units whose file name contains "openmesh" are the one exception.
+set(SSM_KERNEL_FLAGS -fno-exceptions -fno-rtti)
+set(SSM_OPENMESH_FLAGS -fexceptions -frtti)
+
+if(SSM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# ---------------------------------------------------------------------------
+# Dependencies: Debian 12 packages only (scripts/setup installs them).
+# ---------------------------------------------------------------------------
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(embree 3.13 REQUIRED)
+find_package(TBB REQUIRED)
+find_package(OpenMesh REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
+
+# ---------------------------------------------------------------------------
+# ssm_core: the C++ library (all of src/), static and position independent so that it can be
+# linked into libssm.so, the CLI and the tests. One folder per unit; new files are picked up.
+# ---------------------------------------------------------------------------
+file(GLOB SSM_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*/*.cpp)
+add_library(ssm_core STATIC ${SSM_CORE_SOURCES})
+target_include_directories(ssm_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/include)
+target_compile_options(ssm_core PRIVATE ${SSM_WARNINGS})
+foreach(src IN LISTS SSM_CORE_SOURCES)
+  get_filename_component(name ${src} NAME)
+  if(name MATCHES "openmesh")
+    set_source_files_properties(${src} TARGET_DIRECTORY ssm_core PROPERTIES COMPILE_OPTIONS "${SSM_OPENMESH_FLAGS}")
+  else()
+    set_source_files_properties(${src} TARGET_DIRECTORY ssm_core PROPERTIES COMPILE_OPTIONS "${SSM_KERNEL_FLAGS}")
+  endif()
+endforeach()
+target_compile_definitions(ssm_core PUBLIC EIGEN_MPL2_ONLY
+  SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
+target_link_libraries(ssm_core PUBLIC Eigen3::Eigen embree TBB::tbb OpenMeshCore Threads::Threads)
+
+# ---------------------------------------------------------------------------
+# libssm.so: the flat C ABI. Exports only ssm_* (abi/libssm.map); SONAME libssm.so.1.
+# ---------------------------------------------------------------------------
+file(GLOB SSM_ABI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/abi/*.cpp)
+add_library(ssm SHARED ${SSM_ABI_SOURCES})
+target_compile_options(ssm PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS} -fvisibility=hidden)
+target_include_directories(ssm PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(ssm PRIVATE ssm_core)
+set_target_properties(ssm PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 1
+  LINK_DEPENDS ${CMAKE_SOURCE_DIR}/abi/libssm.map)
+target_link_options(ssm PRIVATE -Wl,--version-script=${CMAKE_SOURCE_DIR}/abi/libssm.map
+  -Wl,--no-undefined -Wl,--exclude-libs,ALL)
+
+# ---------------------------------------------------------------------------
+# The ssmkit command-line program (tools/ssmkit).
+# ---------------------------------------------------------------------------
+file(GLOB SSMKIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/ssmkit/*.cpp)
+add_executable(ssmkit ${SSMKIT_SOURCES})
+target_compile_options(ssmkit PRIVATE ${SSM_WARNINGS})
+target_link_libraries(ssmkit PRIVATE ssm_core)
+
+# ---------------------------------------------------------------------------
+# Tests: one GoogleTest program over tests/<unit>/*_test.cpp, a C99 ABI test, Python tests.
+# ---------------------------------------------------------------------------
+enable_testing()
+find_package(GTest REQUIRED)
+
+add_library(ssm_test_support STATIC ${CMAKE_SOURCE_DIR}/tests/support/alloc_counter.cpp)
+target_include_directories(ssm_test_support PUBLIC ${CMAKE_SOURCE_DIR}/tests)
+target_compile_options(ssm_test_support PRIVATE ${SSM_WARNINGS})
+
+file(GLOB SSM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*/*_test.cpp)
+add_executable(ssm-tests ${SSM_TEST_SOURCES})
+target_compile_options(ssm-tests PRIVATE ${SSM_WARNINGS})
+target_compile_definitions(ssm-tests PRIVATE
+  SSM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SSM_BINARY_DIR="${CMAKE_BINARY_DIR}")
+target_link_libraries(ssm-tests PRIVATE ssm_core ssm ssm_test_support GTest::gtest GTest::gtest_main)
+set_target_properties(ssm-tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(ssm-tests ssmkit ssm)
+include(GoogleTest)
+gtest_discover_tests(ssm-tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
+
+# The public header must be clean C99 (DESIGN.md): compile a C program against it, pedantic.
+add_executable(ssm-abi-c-test ${CMAKE_SOURCE_DIR}/tests/abi/abi_c_test.c)
+target_compile_options(ssm-abi-c-test PRIVATE -std=c99 -pedantic -Wall -Wextra -Werror)
+target_link_libraries(ssm-abi-c-test PRIVATE ssm)
+set_target_properties(ssm-abi-c-test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME abi.c99_program COMMAND ssm-abi-c-test)
+
+add_test(NAME abi.exports_only_ssm
+  COMMAND ${CMAKE_SOURCE_DIR}/tests/abi/check_exports.sh $<TARGET_FILE:ssm>)
+add_test(NAME abi.kernel_compile_flags
+  COMMAND ${CMAKE_SOURCE_DIR}/tests/abi/check_compile_flags.py ${CMAKE_BINARY_DIR}/compile_commands.json)
+
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME abi.python
+  COMMAND ${Python3_EXECUTABLE} -m unittest discover -s ${CMAKE_SOURCE_DIR}/tests/abi -p "test_*.py" -v)
+set(SSM_PYTHON_ENV "SSM_LIBRARY=$<TARGET_FILE:ssm>;PYTHONPATH=${CMAKE_SOURCE_DIR}/abi/python")
+if(SSM_SANITIZE)
+  # An uninstrumented interpreter loading a sanitized libssm.so needs the ASan runtime first;
+  # the interpreter's own never-freed objects are not ours, so leak checking is off here only.
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
+                  OUTPUT_VARIABLE SSM_ASAN_RUNTIME OUTPUT_STRIP_TRAILING_WHITESPACE)
+  list(APPEND SSM_PYTHON_ENV "LD_PRELOAD=${SSM_ASAN_RUNTIME}" "ASAN_OPTIONS=detect_leaks=0")
+endif()
+set_tests_properties(abi.python PROPERTIES ENVIRONMENT "${SSM_PYTHON_ENV}")
+
+# ---------------------------------------------------------------------------
+# Benchmarks (Google Benchmark): build/bin/ssm-bench, names <unit>/<what>/<impl>.
+# ---------------------------------------------------------------------------
+if(SSM_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  file(GLOB SSM_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
+  add_executable(ssm-bench ${SSM_BENCH_SOURCES})
+  target_compile_options(ssm-bench PRIVATE ${SSM_WARNINGS})
+  target_link_libraries(ssm-bench PRIVATE ssm_core benchmark::benchmark benchmark::benchmark_main)
+endif()

@@ -1,0 +1,78 @@
+// Shared pieces of the C ABI implementation: the context object, error recording, and the
+// checks every entry point starts with. Nothing here is exported (see libssm.map).
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+
+#include "core/arena.h"
+#include "core/diagnostics.h"
+#include "core/log.h"
+#include "core/status.h"
+#include "ssm/ssm.h"
+
+// The C status enum and the C++ one are the same numbering (append-only on both sides).
+static_assert(static_cast<int>(SSM_STATUS_COUNT) == ssm::kStatusCount);
+static_assert(static_cast<int>(SSM_ERROR_INTERNAL) == static_cast<int>(ssm::Status::kInternal));
+static_assert(static_cast<int>(SSM_ERROR_MALFORMED) == static_cast<int>(ssm::Status::kMalformed));
+static_assert(static_cast<int>(SSM_ERROR_OUT_OF_MEMORY) ==
+              static_cast<int>(ssm::Status::kOutOfMemory));
+static_assert(static_cast<int>(SSM_LOG_OFF) == static_cast<int>(ssm::LogLevel::kOff));
+
+struct ssm_context {
+  static constexpr uint64_t kAliveMagic = 0x73736d2d63747831ull;  // "ssm-ctx1"
+  static constexpr uint64_t kDeadMagic = 0x73736d2d64656164ull;   // "ssm-dead"
+
+  uint64_t magic;
+  void* block;
+  size_t block_bytes;
+  ssm::Arena arena;
+  ssm::Diagnostics error;
+  ssm::LogSink log;          // forwards to log_callback (see forward_log in abi_context.cpp)
+  ssm_log_fn log_callback;
+  void* log_user;
+  uint32_t thread_count;
+};
+
+namespace ssm::abi {
+
+inline ssm_status to_c(Status status) { return static_cast<ssm_status>(status); }
+
+// Diagnostics for failures that have no usable context (per thread).
+Diagnostics& thread_error();
+
+// Where to record an error for `context`: the context itself if it is alive, else the thread.
+inline Diagnostics& error_sink(const ssm_context* context) {
+  if (context != nullptr && context->magic == ssm_context::kAliveMagic) {
+    return const_cast<ssm_context*>(context)->error;
+  }
+  return thread_error();
+}
+
+// Records a failure and returns its C status. Messages start with the function's name.
+ssm_status fail(const ssm_context* context, Status code, const char* format, ...)
+    __attribute__((format(printf, 3, 4)));
+
+// Validates a context handle; on failure records why (on the thread) and returns the status.
+ssm_status check_context(const ssm_context* context, const char* function);
+
+// Copies a versioned options struct given by the caller over `defaults`: struct_size may be any
+// size between the first published layout (`first_size`) and today's sizeof(T).
+template <typename T>
+ssm_status read_options(const ssm_context* context, const T* given, size_t first_size,
+                        const char* function, T* out) {
+  const size_t given_size = given->struct_size;
+  if (given_size < first_size || given_size > sizeof(T)) {
+    return fail(context, Status::kVersionMismatch,
+                "%s: options struct_size is %zu, but this ssmkit accepts %zu to %zu bytes "
+                "(initialise the struct with its _default() function)",
+                function, given_size, first_size, sizeof(T));
+  }
+  std::memcpy(static_cast<void*>(out), static_cast<const void*>(given), given_size);
+  out->struct_size = sizeof(T);
+  return SSM_OK;
+}
+
+}  // namespace ssm::abi

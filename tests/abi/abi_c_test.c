@@ -1,0 +1,80 @@
+/* A C99 program against the public header: it proves the header is clean C99 (compiled with
+ * -std=c99 -pedantic -Werror) and exercises the ABI from C, as device software would. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ssm/ssm.h"
+
+static int failures = 0;
+
+#define CHECK(cond)                                                   \
+  do {                                                                \
+    if (!(cond)) {                                                    \
+      fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond); \
+      ++failures;                                                     \
+    }                                                                 \
+  } while (0)
+
+static int log_calls = 0;
+static void on_log(void* user, ssm_log_level level, const char* message) {
+  (void)level;
+  (void)message;
+  ++*(int*)user;
+}
+
+int main(void) {
+  ssm_context_options options;
+  size_t required = 0;
+  void* block;
+  ssm_context* context = NULL;
+  ssm_memory_usage usage;
+  uint32_t crc = 0;
+  int status;
+
+  CHECK(ssm_version() == SSM_VERSION_NUMBER);
+  CHECK(strlen(ssm_version_string()) >= 5);
+  for (status = 0; status < SSM_STATUS_COUNT; ++status) {
+    CHECK(strncmp(ssm_status_name((ssm_status)status), "SSM_", 4) == 0);
+    CHECK(strlen(ssm_status_str((ssm_status)status)) > 0);
+  }
+  CHECK(strcmp(ssm_status_name(SSM_STATUS_COUNT), "SSM_STATUS_UNKNOWN") == 0);
+
+  CHECK(ssm_context_options_default(&options) == SSM_OK);
+  options.arena_bytes = 1 << 20;
+  options.log_callback = on_log;
+  options.log_user = &log_calls;
+  options.log_level = SSM_LOG_DEBUG;
+  CHECK(ssm_context_memory_required(&options, &required) == SSM_OK);
+  CHECK(required > options.arena_bytes);
+
+  block = malloc(required);
+  CHECK(block != NULL);
+  CHECK(ssm_context_create(block, required - 1, &options, &context) == SSM_ERROR_BUFFER_TOO_SMALL);
+  CHECK(context == NULL);
+  CHECK(strstr(ssm_last_error(NULL), "smaller than") != NULL);
+  CHECK(ssm_context_create(block, required, &options, &context) == SSM_OK);
+  CHECK(context != NULL);
+  CHECK(log_calls >= 1);
+  CHECK(strcmp(ssm_last_error(context), "") == 0);
+
+  usage.struct_size = sizeof usage;
+  CHECK(ssm_context_memory_usage(context, &usage) == SSM_OK);
+  CHECK(usage.arena_capacity == options.arena_bytes);
+  CHECK(usage.block_bytes == required);
+
+  CHECK(ssm_crc32c("123456789", 9, 0, &crc) == SSM_OK);
+  CHECK(crc == 0xE3069283u);
+
+  CHECK(ssm_context_destroy(context) == SSM_OK);
+  CHECK(ssm_context_destroy(context) == SSM_ERROR_INVALID_HANDLE);
+  CHECK(strstr(ssm_last_error(NULL), "destroyed") != NULL);
+  free(block);
+
+  if (failures != 0) {
+    fprintf(stderr, "abi_c_test: %d check(s) failed\n", failures);
+    return 1;
+  }
+  printf("abi_c_test: all checks passed\n");
+  return 0;
+}

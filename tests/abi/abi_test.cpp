@@ -1,0 +1,132 @@
+// The C ABI from C++ through ssm.hpp, and the fixed-memory promise: context calls never touch
+// the heap (they run inside the caller's block).
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "ssm/ssm.h"
+#include "ssm/ssm.hpp"
+#include "support/alloc_counter.h"
+
+namespace {
+
+TEST(AbiContext, WrapperCreatesAndReportsErrors) {
+  ssm_context_options options = ssm::api::context_options();
+  options.arena_bytes = 1 << 20;
+  ssm::api::Context context = ssm::api::Context::create(&options);
+  ASSERT_TRUE(context.ok()) << context.error();
+  EXPECT_EQ(context.status(), SSM_OK);
+  ssm_memory_usage usage{};
+  usage.struct_size = sizeof usage;
+  ASSERT_EQ(ssm_context_memory_usage(context.get(), &usage), SSM_OK);
+  EXPECT_EQ(usage.arena_capacity, size_t{1} << 20);
+
+  ssm::api::Context moved = std::move(context);
+  EXPECT_FALSE(context.ok());
+  EXPECT_TRUE(moved.ok());
+
+  options.struct_size = 1;
+  ssm::api::Context failed = ssm::api::Context::create(&options);
+  EXPECT_FALSE(failed.ok());
+  EXPECT_EQ(failed.status(), SSM_ERROR_VERSION_MISMATCH);
+  EXPECT_NE(std::string(failed.error()).find("struct_size is 1"), std::string::npos);
+}
+
+TEST(AbiContext, CreateQueryDestroyAllocateNothing) {
+  ssm_context_options options;
+  ASSERT_EQ(ssm_context_options_default(&options), SSM_OK);
+  options.arena_bytes = 4096;
+  size_t bytes = 0;
+  ASSERT_EQ(ssm_context_memory_required(&options, &bytes), SSM_OK);
+  std::vector<unsigned char> block(bytes + 3);
+
+  ssm::test::AllocationCounter counter;
+  for (int round = 0; round < 1000; ++round) {
+    ssm_context* context = nullptr;
+    // An odd offset: any block alignment must work.
+    ASSERT_EQ(ssm_context_create(block.data() + 3, bytes, &options, &context), SSM_OK);
+    ssm_memory_usage usage{};
+    usage.struct_size = sizeof usage;
+    ASSERT_EQ(ssm_context_memory_usage(context, &usage), SSM_OK);
+    ASSERT_EQ(ssm_context_memory_usage(context, nullptr), SSM_ERROR_NULL_ARGUMENT);
+    ASSERT_NE(ssm_last_error(context)[0], '\0');
+    ASSERT_EQ(ssm_clear_error(context), SSM_OK);
+    uint32_t crc = 0;
+    ASSERT_EQ(ssm_crc32c(block.data(), 64, 0, &crc), SSM_OK);
+    ASSERT_EQ(ssm_context_destroy(context), SSM_OK);
+    ASSERT_EQ(ssm_context_destroy(context), SSM_ERROR_INVALID_HANDLE);
+  }
+  EXPECT_EQ(counter.allocations(), 0u);
+}
+
+TEST(AbiContext, TooSmallBlocksAreRefusedWithAMessage) {
+  size_t bytes = 0;
+  ASSERT_EQ(ssm_context_memory_required(nullptr, &bytes), SSM_OK);
+  std::vector<unsigned char> block(4096);
+  for (size_t size : {size_t{0}, size_t{1}, size_t{100}, size_t{4096}}) {
+    ssm_context* context = reinterpret_cast<ssm_context*>(&size);  // must be reset to NULL
+    EXPECT_EQ(ssm_context_create(block.data(), size, nullptr, &context),
+              SSM_ERROR_BUFFER_TOO_SMALL);
+    EXPECT_EQ(context, nullptr);
+    const std::string message = ssm_last_error(nullptr);
+    EXPECT_NE(message.find(std::to_string(size) + " bytes"), std::string::npos) << message;
+    EXPECT_NE(message.find(std::to_string(bytes)), std::string::npos) << message;
+  }
+}
+
+TEST(AbiContext, OlderOptionsStructSizesAreAcceptedNewerRefused) {
+  ssm_context_options options;
+  ASSERT_EQ(ssm_context_options_default(&options), SSM_OK);
+  size_t bytes = 0;
+  options.struct_size = sizeof options + 8;
+  EXPECT_EQ(ssm_context_memory_required(&options, &bytes), SSM_ERROR_VERSION_MISMATCH);
+  EXPECT_NE(std::string(ssm_last_error(nullptr)).find("accepts"), std::string::npos);
+  options.arena_bytes = SIZE_MAX;
+  options.struct_size = sizeof options;
+  EXPECT_EQ(ssm_context_memory_required(&options, &bytes), SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(ssm_last_error(nullptr)).find("arena_bytes"), std::string::npos);
+}
+
+TEST(AbiContext, LogCallbackReceivesMessages) {
+  std::vector<std::string> messages;
+  ssm_context_options options = ssm::api::context_options();
+  options.arena_bytes = 0;
+  options.log_level = SSM_LOG_DEBUG;
+  options.log_user = &messages;
+  options.log_callback = [](void* user, ssm_log_level, const char* message) {
+    static_cast<std::vector<std::string>*>(user)->push_back(message);
+  };
+  {
+    ssm::api::Context context = ssm::api::Context::create(&options);
+    ASSERT_TRUE(context.ok());
+    EXPECT_EQ(ssm_context_memory_usage(context.get(), nullptr), SSM_ERROR_NULL_ARGUMENT);
+  }
+  ASSERT_EQ(messages.size(), 3u);
+  EXPECT_NE(messages[0].find("ssm_context_create"), std::string::npos);
+  EXPECT_NE(messages[1].find("out_usage is NULL"), std::string::npos);
+  EXPECT_NE(messages[2].find("ssm_context_destroy"), std::string::npos);
+}
+
+TEST(AbiStatus, TableMatchesHeaderEnumerators) {
+  // Parse the header's enum: each "SSM_X = n," line must be what ssm_status_name(n) returns.
+  std::FILE* header = std::fopen(SSM_SOURCE_DIR "/include/ssm/ssm.h", "r");
+  ASSERT_NE(header, nullptr);
+  char line[512];
+  int matched = 0;
+  while (std::fgets(line, sizeof line, header) != nullptr) {
+    char name[128];
+    int value = -1;
+    if (std::sscanf(line, " %127[A-Z_] = %d,", name, &value) == 2 &&
+        std::strncmp(name, "SSM_", 4) == 0 && std::strcmp(name, "SSM_STATUS_COUNT") != 0 &&
+        std::strncmp(name, "SSM_LOG_", 8) != 0) {
+      EXPECT_STREQ(ssm_status_name(static_cast<ssm_status>(value)), name);
+      ++matched;
+    }
+  }
+  std::fclose(header);
+  EXPECT_EQ(matched, SSM_STATUS_COUNT);
+}
+
+}  // namespace
