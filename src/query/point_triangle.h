@@ -1,0 +1,45 @@
+// Exact closest point on a triangle, in double precision. Shared by the Embree callback and by
+// the brute-force oracle, so both return bit-identical answers for the same triangle.
+#pragma once
+
+#include <cmath>
+
+namespace ssm::query {
+
+struct Vec3d {
+  double x = 0;
+  double y = 0;
+  double z = 0;
+};
+
+inline Vec3d operator-(const Vec3d& a, const Vec3d& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+inline Vec3d operator+(const Vec3d& a, const Vec3d& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+inline Vec3d operator*(double s, const Vec3d& a) { return {s * a.x, s * a.y, s * a.z}; }
+inline double dot(const Vec3d& a, const Vec3d& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline Vec3d cross(const Vec3d& a, const Vec3d& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+inline double squared_norm(const Vec3d& a) { return dot(a, a); }
+
+// Where on the triangle the closest point lies; decides which pseudonormal signs the distance.
+enum class TriangleFeature : unsigned char {
+  kFace = 0,
+  kVertex0, kVertex1, kVertex2,
+  kEdge01, kEdge12, kEdge20,
+};
+
+struct TrianglePoint {
+  Vec3d point;
+  double squared_distance = 0;
+  double u = 0;  // barycentric weight of vertex 1
+  double v = 0;  // barycentric weight of vertex 2 (vertex 0 has 1 - u - v)
+  TriangleFeature feature = TriangleFeature::kFace;
+};
+
+// Closest point of triangle (a, b, c) to p, by Voronoi regions (Ericson, Real-Time Collision
+// Detection, 5.1.5). Degenerate triangles (zero area: collinear or coincident corners) fall back
+// to the closest of the three edges, so they never divide by zero.
+TrianglePoint closest_point_on_triangle(const Vec3d& p, const Vec3d& a, const Vec3d& b,
+                                        const Vec3d& c);
+
+}  // namespace ssm::query

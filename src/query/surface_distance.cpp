@@ -1,0 +1,155 @@
+#include "query/surface_distance.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace ssm::query {
+namespace {
+
+struct WeightedDistance {
+  float distance;
+  float weight;
+};
+
+struct OneSidedJob {
+  const TriangleScene* from;
+  const TriangleScene* to;
+  const uint8_t* roi;
+  WeightedDistance* samples;  // one per vertex of `from`; weight 0 = not sampled
+};
+
+void measure_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
+  auto* job = static_cast<OneSidedJob*>(user);
+  const float* positions = job->from->positions().data();
+  const float* areas = job->from->vertex_areas().data();
+  const float infinity = std::numeric_limits<float>::infinity();
+  for (size_t i = begin; i < end; ++i) {
+    WeightedDistance& sample = job->samples[i];
+    if ((job->roi != nullptr && job->roi[i] == 0) || !(areas[i] > 0)) {
+      sample = {std::numeric_limits<float>::quiet_NaN(), 0};
+      continue;
+    }
+    ClosestPoint closest;
+    sample.distance = job->to->closest_point(positions + 3 * i, infinity, &closest)
+                          ? closest.distance
+                          : std::numeric_limits<float>::quiet_NaN();
+    sample.weight = areas[i];
+  }
+}
+
+// Sums and the weighted median; reorders `samples` (sorted by distance) and drops the unsampled.
+struct Sums {
+  double weighted = 0;
+  double weighted_squares = 0;
+};
+
+DistanceSummary summarise(WeightedDistance* samples, size_t count, Sums* sums) {
+  DistanceSummary summary;
+  size_t kept = 0;
+  for (size_t i = 0; i < count; ++i) {
+    if (samples[i].weight > 0 && std::isfinite(samples[i].distance)) {
+      samples[kept++] = samples[i];
+    }
+  }
+  std::sort(samples, samples + kept, [](const WeightedDistance& x, const WeightedDistance& y) {
+    return x.distance < y.distance;
+  });
+  double above[3] = {0, 0, 0};
+  for (size_t i = 0; i < kept; ++i) {
+    const double d = samples[i].distance;
+    const double w = samples[i].weight;
+    summary.area += w;
+    sums->weighted += w * d;
+    sums->weighted_squares += w * d * d;
+    for (int k = 0; k < 3; ++k) {
+      if (d > kDistanceThresholds[k]) {
+        above[k] += w;
+      }
+    }
+  }
+  summary.vertex_count = static_cast<uint32_t>(kept);
+  if (kept == 0) {
+    return summary;
+  }
+  summary.mean = sums->weighted / summary.area;
+  summary.rms = std::sqrt(sums->weighted_squares / summary.area);
+  summary.max = samples[kept - 1].distance;
+  for (int k = 0; k < 3; ++k) {
+    summary.fraction_above[k] = above[k] / summary.area;
+  }
+  double cumulative = 0;
+  for (size_t i = 0; i < kept; ++i) {
+    cumulative += samples[i].weight;
+    if (cumulative >= 0.5 * summary.area) {
+      summary.median = samples[i].distance;
+      break;
+    }
+  }
+  return summary;
+}
+
+Status measure_side(const TriangleScene& from, const TriangleScene& to, const uint8_t* roi,
+                    float* per_vertex, WeightedDistance* samples, DistanceSummary* summary,
+                    Sums* sums) {
+  OneSidedJob job{&from, &to, roi, samples};
+  from.device().pool().parallel_for(from.vertex_count(), 256, measure_range, &job);
+  if (per_vertex != nullptr) {
+    for (uint32_t i = 0; i < from.vertex_count(); ++i) {
+      per_vertex[i] = samples[i].weight > 0 ? samples[i].distance
+                                            : std::numeric_limits<float>::quiet_NaN();
+    }
+  }
+  *summary = summarise(samples, from.vertex_count(), sums);
+  return Status::kOk;
+}
+
+}  // namespace
+
+size_t surface_distance_scratch_bytes(uint32_t vertex_count_a, uint32_t vertex_count_b) {
+  return sizeof(WeightedDistance) * std::max(vertex_count_a, vertex_count_b) + 64;
+}
+
+Status surface_distance(const TriangleScene& a, const TriangleScene& b,
+                        const SurfaceDistanceOptions& options, Arena& scratch,
+                        SurfaceDistanceReport* report, Diagnostics& diag) {
+  if (report == nullptr) {
+    return diag.fail(Status::kNullArgument, "surface distance: report is NULL");
+  }
+  if (&a.device() != &b.device()) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface distance: the two scenes belong to different contexts");
+  }
+  const Arena::Mark mark = scratch.mark();
+  std::span<WeightedDistance> samples;
+  if (scratch.allocate_array<WeightedDistance>(std::max(a.vertex_count(), b.vertex_count()),
+                                               &samples) != Status::kOk) {
+    return diag.fail(Status::kOutOfMemory,
+                     "surface distance: needs %zu bytes of arena scratch, %zu are free",
+                     surface_distance_scratch_bytes(a.vertex_count(), b.vertex_count()),
+                     scratch.available());
+  }
+  *report = SurfaceDistanceReport{};
+  Sums sums_a;
+  Sums sums_b;
+  (void)measure_side(a, b, options.roi_a, options.per_vertex_a, samples.data(), &report->a_to_b,
+                     &sums_a);
+  (void)measure_side(b, a, options.roi_b, options.per_vertex_b, samples.data(), &report->b_to_a,
+                     &sums_b);
+  scratch.reset(mark);
+
+  if (report->a_to_b.vertex_count == 0 || report->b_to_a.vertex_count == 0) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface distance: no vertex with area to sample on side %s (empty ROI?)",
+                     report->a_to_b.vertex_count == 0 ? "A" : "B");
+  }
+  const double area = report->a_to_b.area + report->b_to_a.area;
+  report->average_symmetric = (sums_a.weighted + sums_b.weighted) / area;
+  report->rms_symmetric = std::sqrt((sums_a.weighted_squares + sums_b.weighted_squares) / area);
+  report->max_symmetric = std::max(report->a_to_b.max, report->b_to_a.max);
+  report->squared_symmetric = sums_a.weighted_squares / report->a_to_b.area +
+                              sums_b.weighted_squares / report->b_to_a.area;
+  return Status::kOk;
+}
+
+}  // namespace ssm::query

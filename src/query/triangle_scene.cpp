@@ -1,0 +1,618 @@
+#include "query/triangle_scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace ssm::query {
+namespace {
+
+constexpr size_t kPositionPadding = 4;  // floats after the last vertex: Embree's 16-byte loads
+// Measured on this machine with Embree 3.13.5 (see ../shared/notes/performance.md): ~67 bytes
+// per triangle steady, build peaks up to 2.5x that. HIGH quality (spatial splits) takes more.
+constexpr size_t kEmbreeSteadyBytesPerTriangle = 80;
+constexpr double kEmbreePeakFactor = 2.5;
+
+struct EdgeRecord {
+  uint32_t low;
+  uint32_t high;
+  uint32_t corner;  // 3 * triangle + local edge index (edge e runs from corner e to e+1)
+  bool operator<(const EdgeRecord& other) const {
+    return low != other.low ? low < other.low : high < other.high;
+  }
+};
+
+Vec3d vertex(const float* positions, uint32_t index) {
+  const float* p = positions + 3 * size_t{index};
+  return {p[0], p[1], p[2]};
+}
+
+void store(float* out, const Vec3d& value) {
+  out[0] = static_cast<float>(value.x);
+  out[1] = static_cast<float>(value.y);
+  out[2] = static_cast<float>(value.z);
+}
+
+Vec3d normalized(const Vec3d& value) {
+  const double length = std::sqrt(squared_norm(value));
+  return length > 0 ? (1 / length) * value : Vec3d{};
+}
+
+double angle_between(const Vec3d& a, const Vec3d& b) {
+  return std::atan2(std::sqrt(squared_norm(cross(a, b))), dot(a, b));
+}
+
+// State of one closest-point query, shared with Embree's callback.
+struct PointQueryState {
+  const float* positions;
+  const uint32_t* triangles;
+  Vec3d point;
+  double best_squared_distance;
+  uint32_t best_triangle;
+  TrianglePoint best;
+};
+
+bool better(double squared_distance, uint32_t triangle, const PointQueryState& state) {
+  return squared_distance < state.best_squared_distance ||
+         (squared_distance == state.best_squared_distance && triangle < state.best_triangle);
+}
+
+// Called for each triangle of each visited leaf (also outside the radius); only ever shrinks it.
+bool point_query_callback(RTCPointQueryFunctionArguments* args) {
+  auto* state = static_cast<PointQueryState*>(args->userPtr);
+  const uint32_t triangle = args->primID;
+  const uint32_t* corners = state->triangles + 3 * size_t{triangle};
+  const TrianglePoint candidate = closest_point_on_triangle(
+      state->point, vertex(state->positions, corners[0]), vertex(state->positions, corners[1]),
+      vertex(state->positions, corners[2]));
+  if (!better(candidate.squared_distance, triangle, *state)) {
+    return false;
+  }
+  state->best = candidate;
+  state->best_triangle = triangle;
+  state->best_squared_distance = candidate.squared_distance;
+  // A little slack keeps nodes at exactly the best distance in the search, so exact ties
+  // (a point on a shared vertex) are all seen and the lowest triangle id wins, as brute force.
+  const double slack_radius = std::sqrt(candidate.squared_distance) * (1 + 1e-6) + 1e-12;
+  const float radius = static_cast<float>(slack_radius);
+  if (radius < args->query->radius) {
+    args->query->radius = radius;
+    return true;
+  }
+  return false;
+}
+
+// Embree's context filter for all-hits: records the hit and rejects it so traversal goes on.
+struct HitCollector {
+  RTCIntersectContext context;  // first member: Embree hands us a pointer to it
+  const float* face_normals;
+  float direction[3];
+  RayHit* hits;
+  size_t capacity;
+  size_t count;
+  bool overflow;
+};
+
+void collect_hit(const RTCFilterFunctionNArguments* args) {
+  auto* collector = reinterpret_cast<HitCollector*>(args->context);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] == 0) {
+      continue;
+    }
+    args->valid[i] = 0;
+    RayHit hit;
+    hit.t = RTCRayN_tfar(args->ray, args->N, i);
+    hit.triangle = RTCHitN_primID(args->hit, args->N, i);
+    hit.u = RTCHitN_u(args->hit, args->N, i);
+    hit.v = RTCHitN_v(args->hit, args->N, i);
+    const float* normal = collector->face_normals + 3 * size_t{hit.triangle};
+    hit.facing = collector->direction[0] * normal[0] + collector->direction[1] * normal[1] +
+                 collector->direction[2] * normal[2];
+    if (collector->count < collector->capacity) {
+      collector->hits[collector->count++] = hit;
+    } else {
+      collector->overflow = true;
+    }
+  }
+}
+
+void init_ray(const Ray& ray, RTCRayHit* ray_hit) {
+  ray_hit->ray.org_x = ray.origin[0];
+  ray_hit->ray.org_y = ray.origin[1];
+  ray_hit->ray.org_z = ray.origin[2];
+  ray_hit->ray.dir_x = ray.direction[0];
+  ray_hit->ray.dir_y = ray.direction[1];
+  ray_hit->ray.dir_z = ray.direction[2];
+  ray_hit->ray.tnear = ray.t_near;
+  ray_hit->ray.tfar = ray.t_far;
+  ray_hit->ray.time = 0;
+  ray_hit->ray.mask = 0xFFFFFFFFu;
+  ray_hit->ray.id = 0;
+  ray_hit->ray.flags = 0;
+  ray_hit->hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  ray_hit->hit.primID = RTC_INVALID_GEOMETRY_ID;
+  ray_hit->hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+}
+
+bool same_crossing(const RayHit& a, const RayHit& b) {
+  if (a.triangle == b.triangle) {
+    return true;  // one triangle referenced twice by the BVH
+  }
+  // A ray through a shared edge or vertex hits every triangle there at (nearly) the same t;
+  // with the same orientation it is one crossing (the double-count the notes describe).
+  const float tolerance = 1e-6f * std::max(1.0f, std::fabs(a.t));
+  return std::fabs(a.t - b.t) <= tolerance && (a.facing < 0) == (b.facing < 0);
+}
+
+}  // namespace
+
+size_t TriangleScene::arena_bytes_required(uint32_t vertex_count, uint32_t triangle_count,
+                                           unsigned thread_count, const SceneOptions& options) {
+  const size_t v = vertex_count;
+  const size_t t = triangle_count;
+  const size_t alignment_slack = 16 * 64;
+  const size_t persistent = sizeof(float) * (3 * v + kPositionPadding) +  // positions
+                            sizeof(uint32_t) * 3 * t +                     // triangles
+                            sizeof(float) * 3 * t +                        // face normals
+                            sizeof(float) * 3 * v +                        // vertex normals
+                            sizeof(float) * 9 * t +                        // edge normals
+                            sizeof(float) * v +                            // vertex areas
+                            sizeof(RayHit) * size_t{thread_count} * options.max_hits_per_ray;
+  const size_t scratch = sizeof(EdgeRecord) * 3 * t;
+  return persistent + scratch + alignment_slack;
+}
+
+void TriangleScene::embree_bytes_estimate(uint32_t triangle_count, const SceneOptions& options,
+                                          size_t* steady, size_t* peak) {
+  const size_t quality_factor = options.quality == RTC_BUILD_QUALITY_HIGH ? 2 : 1;
+  const size_t bytes = size_t{triangle_count} * kEmbreeSteadyBytesPerTriangle * quality_factor;
+  if (steady != nullptr) {
+    *steady = bytes;
+  }
+  if (peak != nullptr) {
+    *peak = static_cast<size_t>(static_cast<double>(bytes) * kEmbreePeakFactor);
+  }
+}
+
+Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_t vertex_count,
+                            const uint32_t* triangles, uint32_t triangle_count,
+                            const SceneOptions& options, Arena& arena, Diagnostics& diag) {
+  release();
+  if (!device.created()) {
+    return diag.fail(Status::kInvalidArgument, "scene: the query device is not created");
+  }
+  if (positions == nullptr || triangles == nullptr) {
+    return diag.fail(Status::kNullArgument, "scene: %s array is NULL",
+                     positions == nullptr ? "vertex" : "triangle");
+  }
+  if (vertex_count < 3 || triangle_count == 0) {
+    return diag.fail(Status::kInvalidArgument,
+                     "scene: a mesh needs at least 3 vertices and 1 triangle (got %u and %u)",
+                     vertex_count, triangle_count);
+  }
+  if (vertex_count > (1u << 30) || triangle_count > (1u << 30)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "scene: %u vertices / %u triangles exceed the limit of 2^30", vertex_count,
+                     triangle_count);
+  }
+  if (options.quality != RTC_BUILD_QUALITY_LOW && options.quality != RTC_BUILD_QUALITY_MEDIUM &&
+      options.quality != RTC_BUILD_QUALITY_HIGH) {
+    return diag.fail(Status::kInvalidArgument, "scene: build quality %d is not LOW, MEDIUM or HIGH",
+                     static_cast<int>(options.quality));
+  }
+  for (size_t i = 0; i < 3 * size_t{vertex_count}; ++i) {
+    if (!std::isfinite(positions[i])) {
+      return diag.fail(Status::kNonFinite, "scene: vertex %zu has a non-finite coordinate (%g)",
+                       i / 3, static_cast<double>(positions[i]));
+    }
+  }
+  for (size_t i = 0; i < 3 * size_t{triangle_count}; ++i) {
+    if (triangles[i] >= vertex_count) {
+      return diag.fail(Status::kInvalidArgument,
+                       "scene: triangle %zu refers to vertex %u, but there are only %u vertices",
+                       i / 3, triangles[i], vertex_count);
+    }
+  }
+
+  const Arena::Mark start = arena.mark();
+  const unsigned threads = device.thread_count();
+  const size_t required = arena_bytes_required(vertex_count, triangle_count, threads, options);
+  if (arena.available() < required) {
+    return diag.fail(Status::kOutOfMemory,
+                     "scene: the context arena has %zu bytes free, a scene of %u vertices and %u "
+                     "triangles needs %zu (raise arena_bytes)",
+                     arena.available(), vertex_count, triangle_count, required);
+  }
+  const size_t v = vertex_count;
+  const size_t t = triangle_count;
+  if (arena.allocate_array<float>(3 * v + kPositionPadding, &positions_) != Status::kOk ||
+      arena.allocate_array<uint32_t>(3 * t, &triangles_) != Status::kOk ||
+      arena.allocate_array<float>(3 * t, &face_normals_) != Status::kOk ||
+      arena.allocate_array<float>(3 * v, &vertex_normals_) != Status::kOk ||
+      arena.allocate_array<float>(9 * t, &edge_normals_) != Status::kOk ||
+      arena.allocate_array<float>(v, &vertex_areas_) != Status::kOk ||
+      arena.allocate_array<RayHit>(size_t{threads} * options.max_hits_per_ray, &hit_buffers_) !=
+          Status::kOk) {
+    arena.reset(start);
+    return diag.fail(Status::kInternal, "scene: arena layout exceeded its own estimate");
+  }
+  std::copy(positions, positions + 3 * v, positions_.begin());
+  std::copy(triangles, triangles + 3 * t, triangles_.begin());
+  vertex_count_ = vertex_count;
+  triangle_count_ = triangle_count;
+  max_hits_per_ray_ = options.max_hits_per_ray;
+  device_ = &device;
+
+  Status status = compute_normals_and_topology(arena, diag);
+  if (status != Status::kOk) {
+    arena.reset(start);
+    return status;
+  }
+
+  // The BVH. Everything Embree allocates from here on counts against the budget.
+  device.clear_embree_error();
+  (void)rtcGetDeviceError(device.embree());
+  const int64_t bytes_before = device.bytes_in_use();
+  device.begin_budget(static_cast<int64_t>(options.memory_budget_bytes));
+  scene_ = rtcNewScene(device.embree());
+  RTCGeometry geometry = nullptr;
+  if (scene_ != nullptr) {
+    rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+    rtcSetSceneBuildQuality(scene_, options.quality);
+    geometry = rtcNewGeometry(device.embree(), RTC_GEOMETRY_TYPE_TRIANGLE);
+  }
+  if (geometry != nullptr) {
+    rtcSetGeometryBuildQuality(geometry, options.quality);
+    rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                               positions_.data(), 0, 3 * sizeof(float), v);
+    rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                               triangles_.data(), 0, 3 * sizeof(uint32_t), t);
+    rtcCommitGeometry(geometry);
+    rtcAttachGeometry(scene_, geometry);
+    rtcReleaseGeometry(geometry);
+    rtcCommitScene(scene_);
+  }
+  bool refused = false;
+  embree_peak_bytes_ = device.end_budget(&refused);
+  const RTCError error = rtcGetDeviceError(device.embree());
+  if (scene_ == nullptr || geometry == nullptr || error != RTC_ERROR_NONE || refused) {
+    if (scene_ != nullptr) {
+      rtcReleaseScene(scene_);
+      scene_ = nullptr;
+    }
+    arena.reset(start);
+    device_ = nullptr;
+    if (refused || error == RTC_ERROR_OUT_OF_MEMORY) {
+      return diag.fail(Status::kOutOfMemory,
+                       "scene: building the BVH for %u triangles needs more than the memory "
+                       "budget of %zu bytes (refused after %lld bytes)",
+                       triangle_count, options.memory_budget_bytes,
+                       static_cast<long long>(embree_peak_bytes_));
+    }
+    return diag.fail(Status::kInternal, "scene: Embree failed to build the BVH (error %d) %s",
+                     static_cast<int>(error), device.last_embree_error());
+  }
+  embree_steady_bytes_ = device.bytes_in_use() - bytes_before;
+  float low[3] = {positions_[0], positions_[1], positions_[2]};
+  float high[3] = {low[0], low[1], low[2]};
+  for (size_t i = 0; i < v; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      low[k] = std::min(low[k], positions_[3 * i + k]);
+      high[k] = std::max(high[k], positions_[3 * i + k]);
+    }
+  }
+  const double diagonal = std::sqrt(squared_norm(Vec3d{high[0] - low[0], high[1] - low[1],
+                                                       high[2] - low[2]}));
+  ray_perturbation_ = static_cast<float>(1e-6 * diagonal);
+  arena_bytes_ = arena.mark() - start;
+  return Status::kOk;
+}
+
+Status TriangleScene::compute_normals_and_topology(Arena& arena, Diagnostics& diag) {
+  const float* p = positions_.data();
+  std::fill(vertex_normals_.begin(), vertex_normals_.end(), 0.0f);
+  std::fill(vertex_areas_.begin(), vertex_areas_.end(), 0.0f);
+  surface_area_ = 0;
+  for (uint32_t f = 0; f < triangle_count_; ++f) {
+    const uint32_t* c = &triangles_[3 * size_t{f}];
+    const Vec3d corners[3] = {vertex(p, c[0]), vertex(p, c[1]), vertex(p, c[2])};
+    const Vec3d scaled_normal = cross(corners[1] - corners[0], corners[2] - corners[0]);
+    const double area = 0.5 * std::sqrt(squared_norm(scaled_normal));
+    const Vec3d normal = normalized(scaled_normal);
+    store(&face_normals_[3 * size_t{f}], normal);
+    surface_area_ += area;
+    for (int k = 0; k < 3; ++k) {
+      vertex_areas_[c[k]] += static_cast<float>(area / 3);
+      const double angle = angle_between(corners[(k + 1) % 3] - corners[k],
+                                         corners[(k + 2) % 3] - corners[k]);
+      float* vn = &vertex_normals_[3 * size_t{c[k]}];
+      vn[0] += static_cast<float>(angle * normal.x);
+      vn[1] += static_cast<float>(angle * normal.y);
+      vn[2] += static_cast<float>(angle * normal.z);
+    }
+  }
+  for (uint32_t i = 0; i < vertex_count_; ++i) {
+    float* vn = &vertex_normals_[3 * size_t{i}];
+    store(vn, normalized({vn[0], vn[1], vn[2]}));
+  }
+
+  // Edges: sort the 3T directed edges by their undirected key; each run is one edge.
+  const Arena::Mark scratch_start = arena.mark();
+  std::span<EdgeRecord> edges;
+  if (arena.allocate_array<EdgeRecord>(3 * size_t{triangle_count_}, &edges) != Status::kOk) {
+    return diag.fail(Status::kOutOfMemory, "scene: no arena space for the edge table");
+  }
+  for (uint32_t f = 0; f < triangle_count_; ++f) {
+    for (uint32_t e = 0; e < 3; ++e) {
+      const uint32_t from = triangles_[3 * size_t{f} + e];
+      const uint32_t to = triangles_[3 * size_t{f} + (e + 1) % 3];
+      edges[3 * size_t{f} + e] = {std::min(from, to), std::max(from, to), 3 * f + e};
+    }
+  }
+  std::sort(edges.begin(), edges.end());
+  closed_ = true;
+  boundary_edges_ = 0;
+  for (size_t first = 0; first < edges.size();) {
+    size_t last = first + 1;
+    while (last < edges.size() && edges[last].low == edges[first].low &&
+           edges[last].high == edges[first].high) {
+      ++last;
+    }
+    Vec3d sum;
+    for (size_t k = first; k < last; ++k) {
+      const float* n = &face_normals_[3 * size_t{edges[k].corner / 3}];
+      sum = sum + Vec3d{n[0], n[1], n[2]};
+    }
+    const Vec3d edge_normal = normalized(sum);
+    for (size_t k = first; k < last; ++k) {
+      store(&edge_normals_[3 * size_t{edges[k].corner}], edge_normal);
+    }
+    const size_t count = last - first;
+    if (count == 1) {
+      ++boundary_edges_;
+      closed_ = false;
+    } else if (count == 2) {
+      // Consistent orientation: the two triangles traverse the edge in opposite directions.
+      const auto direction = [&](const EdgeRecord& r) { return triangles_[r.corner] == r.low; };
+      if (direction(edges[first]) == direction(edges[first + 1])) {
+        closed_ = false;
+      }
+    } else {
+      closed_ = false;  // non-manifold edge
+    }
+    first = last;
+  }
+  arena.reset(scratch_start);
+  return Status::kOk;
+}
+
+void TriangleScene::release() {
+  if (scene_ != nullptr) {
+    rtcReleaseScene(scene_);
+    scene_ = nullptr;
+  }
+  device_ = nullptr;
+}
+
+bool TriangleScene::closest_point(const float point[3], float max_distance,
+                                  ClosestPoint* out) const {
+  RTCPointQuery query;
+  query.x = point[0];
+  query.y = point[1];
+  query.z = point[2];
+  query.time = 0;
+  query.radius = max_distance;
+  RTCPointQueryContext context;
+  rtcInitPointQueryContext(&context);
+  const double max_d = static_cast<double>(max_distance);
+  PointQueryState state{positions_.data(), triangles_.data(), {point[0], point[1], point[2]},
+                        std::isinf(max_d) ? std::numeric_limits<double>::infinity() : max_d * max_d,
+                        kInvalidId, {}};
+  rtcPointQuery(scene_, &query, &context, point_query_callback, &state);
+  if (state.best_triangle == kInvalidId) {
+    return false;
+  }
+  store(out->point, state.best.point);
+  out->triangle = state.best_triangle;
+  out->u = static_cast<float>(state.best.u);
+  out->v = static_cast<float>(state.best.v);
+  out->distance = static_cast<float>(std::sqrt(state.best_squared_distance));
+  out->feature = state.best.feature;
+  return true;
+}
+
+bool TriangleScene::brute_force_closest_point(const float point[3], float max_distance,
+                                              ClosestPoint* out) const {
+  const double max_d = static_cast<double>(max_distance);
+  PointQueryState state{positions_.data(), triangles_.data(), {point[0], point[1], point[2]},
+                        std::isinf(max_d) ? std::numeric_limits<double>::infinity() : max_d * max_d,
+                        kInvalidId, {}};
+  for (uint32_t f = 0; f < triangle_count_; ++f) {
+    const uint32_t* c = &triangles_[3 * size_t{f}];
+    const TrianglePoint candidate = closest_point_on_triangle(
+        state.point, vertex(state.positions, c[0]), vertex(state.positions, c[1]),
+        vertex(state.positions, c[2]));
+    if (better(candidate.squared_distance, f, state)) {
+      state.best = candidate;
+      state.best_triangle = f;
+      state.best_squared_distance = candidate.squared_distance;
+    }
+  }
+  if (state.best_triangle == kInvalidId) {
+    return false;
+  }
+  store(out->point, state.best.point);
+  out->triangle = state.best_triangle;
+  out->u = static_cast<float>(state.best.u);
+  out->v = static_cast<float>(state.best.v);
+  out->distance = static_cast<float>(std::sqrt(state.best_squared_distance));
+  out->feature = state.best.feature;
+  return true;
+}
+
+bool TriangleScene::signed_closest_point(const float point[3], float max_distance,
+                                         ClosestPoint* out) const {
+  if (!closest_point(point, max_distance, out)) {
+    return false;
+  }
+  const uint32_t* c = &triangles_[3 * size_t{out->triangle}];
+  const float* normal = nullptr;
+  switch (out->feature) {
+    case TriangleFeature::kFace: normal = &face_normals_[3 * size_t{out->triangle}]; break;
+    case TriangleFeature::kVertex0: normal = &vertex_normals_[3 * size_t{c[0]}]; break;
+    case TriangleFeature::kVertex1: normal = &vertex_normals_[3 * size_t{c[1]}]; break;
+    case TriangleFeature::kVertex2: normal = &vertex_normals_[3 * size_t{c[2]}]; break;
+    case TriangleFeature::kEdge01: normal = &edge_normals_[9 * size_t{out->triangle} + 0]; break;
+    case TriangleFeature::kEdge12: normal = &edge_normals_[9 * size_t{out->triangle} + 3]; break;
+    case TriangleFeature::kEdge20: normal = &edge_normals_[9 * size_t{out->triangle} + 6]; break;
+  }
+  const double side = (static_cast<double>(point[0]) - out->point[0]) * normal[0] +
+                      (static_cast<double>(point[1]) - out->point[1]) * normal[1] +
+                      (static_cast<double>(point[2]) - out->point[2]) * normal[2];
+  if (side < 0) {
+    out->distance = -out->distance;
+  }
+  return true;
+}
+
+bool TriangleScene::first_hit(const Ray& ray, RayHit* out) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit ray_hit;
+  init_ray(ray, &ray_hit);
+  rtcIntersect1(scene_, &context, &ray_hit);
+  if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
+    return false;
+  }
+  out->t = ray_hit.ray.tfar;
+  out->triangle = ray_hit.hit.primID;
+  out->u = ray_hit.hit.u;
+  out->v = ray_hit.hit.v;
+  const float* n = &face_normals_[3 * size_t{out->triangle}];
+  out->facing = ray.direction[0] * n[0] + ray.direction[1] * n[1] + ray.direction[2] * n[2];
+  return true;
+}
+
+Status TriangleScene::sorted_hits(const Ray& ray, RayHit* buffer, size_t capacity,
+                                  size_t* count) const {
+  HitCollector collector;
+  rtcInitIntersectContext(&collector.context);
+  collector.context.filter = collect_hit;
+  collector.face_normals = face_normals_.data();
+  collector.direction[0] = ray.direction[0];
+  collector.direction[1] = ray.direction[1];
+  collector.direction[2] = ray.direction[2];
+  collector.hits = buffer;
+  collector.capacity = capacity;
+  collector.count = 0;
+  collector.overflow = false;
+  RTCRayHit ray_hit;
+  init_ray(ray, &ray_hit);
+  rtcIntersect1(scene_, &collector.context, &ray_hit);
+
+  // Sort by t; at equal t entries before exits, so a grazing touch counts as zero length.
+  std::sort(buffer, buffer + collector.count, [](const RayHit& a, const RayHit& b) {
+    return a.t != b.t ? a.t < b.t : a.facing < b.facing;
+  });
+  size_t kept = 0;
+  for (size_t i = 0; i < collector.count; ++i) {
+    bool duplicate = false;
+    // Compare with the kept crossings at (nearly) the same t.
+    for (size_t j = kept; j > 0; --j) {
+      const RayHit& previous = buffer[j - 1];
+      if (buffer[i].t - previous.t > 1e-6f * std::max(1.0f, std::fabs(previous.t))) {
+        break;
+      }
+      if (same_crossing(previous, buffer[i])) {
+        duplicate = true;
+        break;
+      }
+    }
+    if (!duplicate) {
+      buffer[kept++] = buffer[i];
+    }
+  }
+  *count = kept;
+  return collector.overflow ? Status::kBufferTooSmall : Status::kOk;
+}
+
+Status TriangleScene::all_hits(const Ray& ray, RayHit* out, size_t capacity,
+                               size_t* count) const {
+  return sorted_hits(ray, out, capacity, count);
+}
+
+bool TriangleScene::origin_inside(const Ray& ray, const RayHit* hits, size_t count) const {
+  // Only when the hits suggest it (an exit first, or an odd count to infinity) is the origin
+  // tested, by the pseudonormal sign of its closest point: cheap for the common outside case.
+  const bool exit_first = count > 0 && hits[0].facing > 0;
+  const bool odd = count % 2 == 1;
+  if (!exit_first && !odd) {
+    return false;
+  }
+  if (!closed_) {
+    return exit_first;
+  }
+  ClosestPoint closest;
+  return signed_closest_point(ray.origin, std::numeric_limits<float>::infinity(), &closest) &&
+         closest.distance < 0;
+}
+
+Status TriangleScene::thickness(const Ray& ray, unsigned worker, ThicknessResult* out) const {
+  RayHit* buffer = hit_buffers_.data() + size_t{worker} * max_hits_per_ray_;
+  out->thickness = std::numeric_limits<float>::quiet_NaN();
+  out->crossings = 0;
+  const bool to_infinity = std::isinf(ray.t_far);
+  // A unit vector perpendicular to the direction, for the sideways retries.
+  const Vec3d direction{ray.direction[0], ray.direction[1], ray.direction[2]};
+  const Vec3d helper = std::fabs(direction.x) < 0.6 ? Vec3d{1, 0, 0} : Vec3d{0, 1, 0};
+  const Vec3d side_a = normalized(cross(direction, helper));
+  const Vec3d side_b = normalized(cross(direction, side_a));
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    Ray cast = ray;
+    if (attempt > 0) {
+      const double angle = 2.39996 * attempt;  // golden angle: a new side each time
+      const double shift = ray_perturbation_ * attempt;
+      for (int k = 0; k < 3; ++k) {
+        const double a = k == 0 ? side_a.x : (k == 1 ? side_a.y : side_a.z);
+        const double b = k == 0 ? side_b.x : (k == 1 ? side_b.y : side_b.z);
+        cast.origin[k] = static_cast<float>(ray.origin[k] +
+                                            shift * (std::cos(angle) * a + std::sin(angle) * b));
+      }
+    }
+    size_t count = 0;
+    const Status status = sorted_hits(cast, buffer, max_hits_per_ray_, &count);
+    if (status != Status::kOk) {
+      return status;
+    }
+    const bool inside = origin_inside(cast, buffer, count);
+    bool consistent = true;
+    bool state = inside;
+    for (size_t i = 0; i < count && consistent; ++i) {
+      const bool entering = buffer[i].facing < 0;
+      consistent = entering != state;
+      state = entering;
+    }
+    if (to_infinity && state) {
+      consistent = false;  // a closed surface is left before infinity
+    }
+    if (!consistent) {
+      continue;
+    }
+    double length = 0;
+    float previous_t = cast.t_near;
+    state = inside;
+    for (size_t i = 0; i < count; ++i) {
+      if (state) {
+        length += static_cast<double>(buffer[i].t - previous_t);
+      }
+      state = !state;
+      previous_t = buffer[i].t;
+    }
+    out->thickness = static_cast<float>(length);
+    out->crossings = static_cast<uint32_t>(count);
+    return Status::kOk;
+  }
+  return Status::kNotConverged;
+}
+
+}  // namespace ssm::query

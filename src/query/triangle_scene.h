@@ -1,0 +1,146 @@
+// A static Embree scene over one triangle mesh, with the data exact queries need: a padded
+// copy of the vertices, the triangles, unit face normals and angle-weighted pseudonormals (for
+// the sign of distances, Baerentzen & Aanaes 2005), per-vertex areas (for surface distances) and
+// per-thread hit buffers (for all-hits and thickness). All of it lives in the caller's arena;
+// only Embree's BVH is on the heap, bounded by the device's memory monitor.
+// After build(), no query allocates.
+#pragma once
+
+#include <embree3/rtcore.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "core/arena.h"
+#include "core/diagnostics.h"
+#include "query/point_triangle.h"
+#include "query/query_device.h"
+
+namespace ssm::query {
+
+inline constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
+
+struct SceneOptions {
+  RTCBuildQuality quality = RTC_BUILD_QUALITY_MEDIUM;
+  size_t memory_budget_bytes = 0;  // Embree bytes this build may take; 0 = unlimited
+  uint32_t max_hits_per_ray = 256; // capacity of each thread's all-hits buffer
+};
+
+struct ClosestPoint {
+  float point[3] = {0, 0, 0};
+  uint32_t triangle = kInvalidId;  // kInvalidId when nothing is within the search radius
+  float u = 0;                     // barycentric weight of the triangle's 2nd vertex
+  float v = 0;                     // ... and 3rd (1st: 1 - u - v)
+  float distance = 0;              // unsigned, or signed (negative inside) from the signed call
+  TriangleFeature feature = TriangleFeature::kFace;
+};
+
+struct RayHit {
+  float t = 0;
+  uint32_t triangle = kInvalidId;
+  float u = 0;
+  float v = 0;
+  float facing = 0;  // dot(direction, face normal): < 0 entering a closed mesh, > 0 leaving
+};
+
+struct Ray {
+  float origin[3];
+  float direction[3];
+  float t_near = 0;
+  float t_far = __builtin_inff();  // infinite: thickness then expects to end outside
+};
+
+struct ThicknessResult {
+  float thickness = 0;      // total length inside the mesh along the ray
+  uint32_t crossings = 0;   // surface crossings after removing edge/vertex duplicates
+};
+
+class TriangleScene {
+ public:
+  // Arena bytes build() takes for this mesh (persistent part + scratch during the build).
+  static size_t arena_bytes_required(uint32_t vertex_count, uint32_t triangle_count,
+                                     unsigned thread_count, const SceneOptions& options);
+  // Embree heap estimate (steady, peak during build), from measured bytes per triangle.
+  static void embree_bytes_estimate(uint32_t triangle_count, const SceneOptions& options,
+                                    size_t* steady, size_t* peak);
+
+  TriangleScene() = default;
+  TriangleScene(const TriangleScene&) = delete;
+  TriangleScene& operator=(const TriangleScene&) = delete;
+  ~TriangleScene() { release(); }
+
+  // Validates the mesh (finite coordinates, indices in range, at least one triangle), copies
+  // it into the arena and builds the BVH. The caller's arrays are not referenced afterwards.
+  [[nodiscard]] Status build(QueryDevice& device, const float* positions, uint32_t vertex_count,
+                             const uint32_t* triangles, uint32_t triangle_count,
+                             const SceneOptions& options, Arena& arena, Diagnostics& diag);
+  void release();
+
+  // Closest surface point within max_distance (infinity: anywhere). Ties go to the lowest
+  // triangle id, so results equal brute_force_closest_point exactly. Returns false if none.
+  bool closest_point(const float point[3], float max_distance, ClosestPoint* out) const;
+  // Same, with distance signed by the angle-weighted pseudonormal (negative inside). Only
+  // meaningful for closed meshes (see closed()).
+  bool signed_closest_point(const float point[3], float max_distance, ClosestPoint* out) const;
+  // The oracle: every triangle, same distance function, same tie rule.
+  bool brute_force_closest_point(const float point[3], float max_distance,
+                                 ClosestPoint* out) const;
+
+  bool first_hit(const Ray& ray, RayHit* out) const;
+  // Every crossing along the ray, sorted by t, duplicates from shared edges/vertices removed.
+  // kBufferTooSmall if more than `capacity` crossings (out then holds the first ones found).
+  [[nodiscard]] Status all_hits(const Ray& ray, RayHit* out, size_t capacity, size_t* count) const;
+  // Length inside the closed mesh along the ray, using worker `worker`'s hit buffer.
+  // Embree can miss a crossing or report half of a tangent touch when a ray passes within a few
+  // ulps of a vertex. The crossing sequence is therefore checked (entries and exits alternate,
+  // starting from the origin's side, ending outside for an infinite ray); if it is not
+  // consistent the ray is shifted sideways by ray_perturbation() and cast again (up to 4
+  // times). kNotConverged (thickness NaN) if no consistent sequence is found.
+  [[nodiscard]] Status thickness(const Ray& ray, unsigned worker, ThicknessResult* out) const;
+  // The sideways shift used by thickness() retries: 1e-6 of the bounding-box diagonal.
+  float ray_perturbation() const { return ray_perturbation_; }
+
+  uint32_t vertex_count() const { return vertex_count_; }
+  uint32_t triangle_count() const { return triangle_count_; }
+  // Every edge has exactly two triangles, traversed in opposite directions.
+  bool closed() const { return closed_; }
+  uint32_t boundary_edge_count() const { return boundary_edges_; }
+  std::span<const float> positions() const { return {positions_.data(), 3 * size_t{vertex_count_}}; }
+  std::span<const uint32_t> triangles() const { return triangles_; }
+  // One third of the area of the triangles around each vertex.
+  std::span<const float> vertex_areas() const { return vertex_areas_; }
+  double surface_area() const { return surface_area_; }
+  QueryDevice& device() const { return *device_; }
+
+  int64_t embree_peak_bytes() const { return embree_peak_bytes_; }
+  int64_t embree_steady_bytes() const { return embree_steady_bytes_; }
+  size_t arena_bytes() const { return arena_bytes_; }
+
+ private:
+  Status compute_normals_and_topology(Arena& arena, Diagnostics& diag);
+  Status sorted_hits(const Ray& ray, RayHit* buffer, size_t capacity, size_t* count) const;
+  bool origin_inside(const Ray& ray, const RayHit* hits, size_t count) const;
+
+  QueryDevice* device_ = nullptr;
+  RTCScene scene_ = nullptr;
+  uint32_t vertex_count_ = 0;
+  uint32_t triangle_count_ = 0;
+  std::span<float> positions_;          // 3 per vertex + 1 float of padding (Embree reads 16 B)
+  std::span<uint32_t> triangles_;       // 3 per triangle
+  std::span<float> face_normals_;       // unit, 3 per triangle
+  std::span<float> vertex_normals_;     // angle-weighted pseudonormals, 3 per vertex
+  std::span<float> edge_normals_;       // 9 per triangle: edges 01, 12, 20
+  std::span<float> vertex_areas_;
+  std::span<RayHit> hit_buffers_;       // thread_count * max_hits_per_ray
+  uint32_t max_hits_per_ray_ = 0;
+  double surface_area_ = 0;
+  bool closed_ = false;
+  uint32_t boundary_edges_ = 0;
+  float ray_perturbation_ = 0;
+  int64_t embree_peak_bytes_ = 0;
+  int64_t embree_steady_bytes_ = 0;
+  size_t arena_bytes_ = 0;
+};
+
+}  // namespace ssm::query
