@@ -134,6 +134,7 @@ SSM_API ssm_status ssm_context_create(void* memory, size_t memory_size,
   context->error.clear();
   install_log(context, resolved.log_callback, resolved.log_user, resolved.log_level);
   context->thread_count = resolved.thread_count;
+  context->scenes = nullptr;
   context->magic = ssm_context::kAliveMagic;
   context->log.log(ssm::LogLevel::kDebug, "ssm_context_create: %zu-byte block, %zu-byte arena",
                    memory_size, resolved.arena_bytes);
@@ -147,10 +148,11 @@ SSM_API ssm_status ssm_context_destroy(ssm_context* context) {
   if (status != SSM_OK) {
     return status;
   }
-  // Later handles (models, scenes) are released here; the arena needs no teardown.
   context->log.log(ssm::LogLevel::kDebug, "ssm_context_destroy: arena high-water %zu bytes",
                    context->arena.high_water());
+  ssm::abi::destroy_all_scenes(context);
   context->magic = ssm_context::kDeadMagic;
+  context->~ssm_context();  // stops the query device's threads; the block stays the caller's
   return SSM_OK;
 }
 

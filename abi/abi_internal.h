@@ -11,6 +11,7 @@
 #include "core/diagnostics.h"
 #include "core/log.h"
 #include "core/status.h"
+#include "query/query_device.h"
 #include "ssm/ssm.h"
 
 // The C status enum and the C++ one are the same numbering (append-only on both sides).
@@ -34,6 +35,9 @@ struct ssm_context {
   ssm_log_fn log_callback;
   void* log_user;
   uint32_t thread_count;
+  // The query engine: created with the first scene, released with the context.
+  ssm::query::QueryDevice query_device;
+  ssm_scene* scenes;  // live scenes, newest first (abi_query.cpp)
 };
 
 namespace ssm::abi {
@@ -54,6 +58,9 @@ inline Diagnostics& error_sink(const ssm_context* context) {
 // Records a failure and returns its C status. Messages start with the function's name.
 ssm_status fail(const ssm_context* context, Status code, const char* format, ...)
     __attribute__((format(printf, 3, 4)));
+
+// Releases every scene of the context (abi_query.cpp); used by ssm_context_destroy.
+void destroy_all_scenes(ssm_context* context);
 
 // Validates a context handle; on failure records why (on the thread) and returns the status.
 ssm_status check_context(const ssm_context* context, const char* function);

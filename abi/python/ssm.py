@@ -212,3 +212,429 @@ class Context:
     def __del__(self):
         if getattr(self, "handle", None) is not None:
             lib.ssm_context_destroy(self.handle)
+
+
+# ---- query engine: scenes, closest points, rays, thickness, surface distance ------------------
+INVALID_ID = 0xFFFFFFFF
+BUILD_QUALITY_LOW, BUILD_QUALITY_MEDIUM, BUILD_QUALITY_HIGH = range(3)
+
+_float_p = ctypes.POINTER(ctypes.c_float)
+_uint32_p = ctypes.POINTER(ctypes.c_uint32)
+_size_p = ctypes.POINTER(ctypes.c_size_t)
+
+
+class SceneOptions(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("build_quality", ctypes.c_int),
+        ("memory_budget_bytes", ctypes.c_size_t),
+        ("max_hits_per_ray", ctypes.c_uint32),
+    ]
+
+
+class SceneMemory(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("arena_bytes", ctypes.c_size_t),
+        ("embree_steady_bytes", ctypes.c_size_t),
+        ("embree_peak_bytes", ctypes.c_size_t),
+    ]
+
+
+class SceneInfo(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("vertex_count", ctypes.c_uint32),
+        ("triangle_count", ctypes.c_uint32),
+        ("closed", ctypes.c_int),
+        ("boundary_edge_count", ctypes.c_uint32),
+        ("surface_area", ctypes.c_double),
+        ("arena_bytes", ctypes.c_size_t),
+        ("embree_bytes", ctypes.c_size_t),
+        ("embree_peak_bytes", ctypes.c_size_t),
+    ]
+
+
+class DistanceSummary(ctypes.Structure):
+    _fields_ = [
+        ("mean", ctypes.c_double),
+        ("median", ctypes.c_double),
+        ("rms", ctypes.c_double),
+        ("max", ctypes.c_double),
+        ("area", ctypes.c_double),
+        ("fraction_above_2mm", ctypes.c_double),
+        ("fraction_above_3mm", ctypes.c_double),
+        ("fraction_above_4mm", ctypes.c_double),
+        ("vertex_count", ctypes.c_uint32),
+    ]
+
+
+class SurfaceDistanceReport(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("a_to_b", DistanceSummary),
+        ("b_to_a", DistanceSummary),
+        ("average_symmetric", ctypes.c_double),
+        ("rms_symmetric", ctypes.c_double),
+        ("max_symmetric", ctypes.c_double),
+        ("squared_symmetric", ctypes.c_double),
+    ]
+
+
+lib.ssm_scene_options_default.restype = ssm_status
+lib.ssm_scene_options_default.argtypes = [ctypes.POINTER(SceneOptions)]
+lib.ssm_scene_memory_required.restype = ssm_status
+lib.ssm_scene_memory_required.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_uint32,
+                                          ctypes.POINTER(SceneOptions),
+                                          ctypes.POINTER(SceneMemory)]
+lib.ssm_scene_create.restype = ssm_status
+lib.ssm_scene_create.argtypes = [ctypes.c_void_p, _float_p, ctypes.c_uint32, _uint32_p,
+                                 ctypes.c_uint32, ctypes.POINTER(SceneOptions),
+                                 ctypes.POINTER(ctypes.c_void_p)]
+lib.ssm_scene_destroy.restype = ssm_status
+lib.ssm_scene_destroy.argtypes = [ctypes.c_void_p]
+lib.ssm_scene_get_info.restype = ssm_status
+lib.ssm_scene_get_info.argtypes = [ctypes.c_void_p, ctypes.POINTER(SceneInfo)]
+lib.ssm_scene_closest_points.restype = ssm_status
+lib.ssm_scene_closest_points.argtypes = [ctypes.c_void_p, _float_p, ctypes.c_size_t,
+                                         ctypes.c_float, ctypes.c_int, _float_p, _uint32_p,
+                                         _float_p, _float_p]
+lib.ssm_scene_first_hits.restype = ssm_status
+lib.ssm_scene_first_hits.argtypes = [ctypes.c_void_p, _float_p, _float_p, ctypes.c_size_t,
+                                     ctypes.c_float, _float_p, _uint32_p, _float_p, _float_p]
+lib.ssm_scene_thickness.restype = ssm_status
+lib.ssm_scene_thickness.argtypes = [ctypes.c_void_p, _float_p, _float_p, ctypes.c_size_t,
+                                    _float_p, _uint32_p, _size_p]
+lib.ssm_scene_all_hits.restype = ssm_status
+lib.ssm_scene_all_hits.argtypes = [ctypes.c_void_p, _float_p, _float_p, _float_p, _uint32_p,
+                                   ctypes.c_size_t, _size_p]
+lib.ssm_surface_distance.restype = ssm_status
+lib.ssm_surface_distance.argtypes = [ctypes.c_void_p, ctypes.c_void_p,
+                                     ctypes.POINTER(ctypes.c_uint8),
+                                     ctypes.POINTER(ctypes.c_uint8), _float_p, _float_p,
+                                     ctypes.POINTER(SurfaceDistanceReport)]
+
+
+def floats(values):
+    """A ctypes float array from a flat sequence (e.g. [x0, y0, z0, x1, ...])."""
+    return (ctypes.c_float * len(values))(*values)
+
+
+def uint32s(values):
+    return (ctypes.c_uint32 * len(values))(*values)
+
+
+def scene_options_default():
+    options = SceneOptions()
+    _check(lib.ssm_scene_options_default(ctypes.byref(options)))
+    return options
+
+
+class Scene:
+    """A query scene over a triangle mesh, owned by a Context (destroyed with it at the latest).
+
+    vertices: flat [x, y, z, ...]; triangles: flat [i, j, k, ...]. Results are Python lists."""
+
+    def __init__(self, context, vertices, triangles, options=None):
+        self.context = context
+        vertex_array = floats(vertices)
+        triangle_array = uint32s(triangles)
+        handle = ctypes.c_void_p()
+        _check(lib.ssm_scene_create(context.handle, vertex_array, len(vertices) // 3,
+                                    triangle_array, len(triangles) // 3,
+                                    ctypes.byref(options) if options else None,
+                                    ctypes.byref(handle)), context)
+        self.handle = handle.value
+        self.vertex_count = len(vertices) // 3
+
+    def info(self):
+        info = SceneInfo(struct_size=ctypes.sizeof(SceneInfo))
+        _check(lib.ssm_scene_get_info(self.handle, ctypes.byref(info)), self.context)
+        return info
+
+    def closest_points(self, points, max_distance=float("inf"), signed=False):
+        """Returns (points, triangles, barycentrics, distances) as flat lists."""
+        n = len(points) // 3
+        out_points, out_triangles = (ctypes.c_float * (3 * n))(), (ctypes.c_uint32 * n)()
+        out_bary, out_distances = (ctypes.c_float * (3 * n))(), (ctypes.c_float * n)()
+        _check(lib.ssm_scene_closest_points(self.handle, floats(points), n, max_distance,
+                                            1 if signed else 0, out_points, out_triangles,
+                                            out_bary, out_distances), self.context)
+        return list(out_points), list(out_triangles), list(out_bary), list(out_distances)
+
+    def first_hits(self, origins, directions, t_far=float("inf")):
+        """Returns (t, triangles, barycentrics, points) as flat lists (t = inf on a miss)."""
+        n = len(origins) // 3
+        out_t, out_triangles = (ctypes.c_float * n)(), (ctypes.c_uint32 * n)()
+        out_bary, out_points = (ctypes.c_float * (3 * n))(), (ctypes.c_float * (3 * n))()
+        _check(lib.ssm_scene_first_hits(self.handle, floats(origins), floats(directions), n,
+                                        t_far, out_t, out_triangles, out_bary, out_points),
+               self.context)
+        return list(out_t), list(out_triangles), list(out_bary), list(out_points)
+
+    def thickness(self, origins, directions):
+        """Returns (thickness, crossings, unresolved_count)."""
+        n = len(origins) // 3
+        out_thickness, out_crossings = (ctypes.c_float * n)(), (ctypes.c_uint32 * n)()
+        unresolved = ctypes.c_size_t(0)
+        _check(lib.ssm_scene_thickness(self.handle, floats(origins), floats(directions), n,
+                                       out_thickness, out_crossings, ctypes.byref(unresolved)),
+               self.context)
+        return list(out_thickness), list(out_crossings), unresolved.value
+
+    def all_hits(self, origin, direction, capacity=256):
+        out_t, out_triangles = (ctypes.c_float * capacity)(), (ctypes.c_uint32 * capacity)()
+        count = ctypes.c_size_t(0)
+        _check(lib.ssm_scene_all_hits(self.handle, floats(origin), floats(direction), out_t,
+                                      out_triangles, capacity, ctypes.byref(count)),
+               self.context)
+        return list(out_t[:count.value]), list(out_triangles[:count.value])
+
+    def close(self):
+        if self.handle is not None:
+            if self.context.handle is not None:
+                _check(lib.ssm_scene_destroy(self.handle))
+            self.handle = None
+
+
+def surface_distance(a, b, roi_a=None, roi_b=None):
+    """Returns (report, per_vertex_a, per_vertex_b)."""
+    report = SurfaceDistanceReport(struct_size=ctypes.sizeof(SurfaceDistanceReport))
+    per_a, per_b = (ctypes.c_float * a.vertex_count)(), (ctypes.c_float * b.vertex_count)()
+    mask = lambda roi: (ctypes.c_uint8 * len(roi))(*roi) if roi is not None else None
+    _check(lib.ssm_surface_distance(a.handle, b.handle, mask(roi_a), mask(roi_b), per_a, per_b,
+                                    ctypes.byref(report)), a.context)
+    return report, list(per_a), list(per_b)
+
+
+# ---- statistical shape models (ssm_model_*; layout of .ssm files: docs/model-format.md) -----
+MODEL_FORMAT_VERSION = 1
+LANDMARK_VERTEX, LANDMARK_SURFACE_POINT = 0, 1
+POSE_NONE, POSE_RIGID, POSE_SIMILARITY = 0, 1, 2
+
+
+class ModelProperties(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("format_version", ctypes.c_uint32),
+        ("point_count", ctypes.c_uint32),
+        ("mode_count", ctypes.c_uint32),
+        ("triangle_count", ctypes.c_uint32),
+        ("landmark_count", ctypes.c_uint32),
+        ("region_count", ctypes.c_uint32),
+        ("metadata_count", ctypes.c_uint32),
+        ("training_shape_count", ctypes.c_uint32),
+        ("total_variance", ctypes.c_double),
+        ("mean", ctypes.POINTER(ctypes.c_float)),
+        ("modes", ctypes.POINTER(ctypes.c_float)),
+        ("variances", ctypes.POINTER(ctypes.c_float)),
+        ("triangles", ctypes.POINTER(ctypes.c_uint32)),
+    ]
+
+
+class Landmark(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("name", ctypes.c_char_p),
+        ("kind", ctypes.c_int),
+        ("element", ctypes.c_uint32),
+        ("barycentric", ctypes.c_float * 3),
+    ]
+
+
+class Similarity(ctypes.Structure):
+    """x -> scale * rotation * x + translation; rotation row-major, proper."""
+    _fields_ = [
+        ("scale", ctypes.c_double),
+        ("rotation", ctypes.c_double * 9),
+        ("translation", ctypes.c_double * 3),
+    ]
+
+    @classmethod
+    def make(cls, scale=1.0, rotation=(1, 0, 0, 0, 1, 0, 0, 0, 1), translation=(0, 0, 0)):
+        return cls(scale, (ctypes.c_double * 9)(*rotation), (ctypes.c_double * 3)(*translation))
+
+
+class ProjectOptions(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("noise_variance", ctypes.c_double),
+        ("pose", ctypes.c_int),
+        ("max_iterations", ctypes.c_uint32),
+        ("tolerance", ctypes.c_double),
+    ]
+
+
+class Projection(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("transform", Similarity),
+        ("rms_residual", ctypes.c_double),
+        ("mahalanobis", ctypes.c_double),
+        ("log_density", ctypes.c_double),
+        ("iterations", ctypes.c_uint32),
+        ("converged", ctypes.c_uint32),
+    ]
+
+
+lib.ssm_model_memory_required.restype = ssm_status
+lib.ssm_model_memory_required.argtypes = [ctypes.c_void_p, ctypes.c_size_t,
+                                          ctypes.POINTER(ctypes.c_size_t)]
+lib.ssm_model_open.restype = ssm_status
+lib.ssm_model_open.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
+                               ctypes.POINTER(ctypes.c_void_p)]
+lib.ssm_model_close.restype = ssm_status
+lib.ssm_model_close.argtypes = [ctypes.c_void_p]
+lib.ssm_model_info.restype = ssm_status
+lib.ssm_model_info.argtypes = [ctypes.c_void_p, ctypes.POINTER(ModelProperties)]
+lib.ssm_model_metadata.restype = ssm_status
+lib.ssm_model_metadata.argtypes = [ctypes.c_void_p, ctypes.c_uint32,
+                                   ctypes.POINTER(ctypes.c_char_p),
+                                   ctypes.POINTER(ctypes.c_char_p)]
+lib.ssm_model_landmark.restype = ssm_status
+lib.ssm_model_landmark.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.POINTER(Landmark)]
+lib.ssm_model_region.restype = ssm_status
+lib.ssm_model_region.argtypes = [ctypes.c_void_p, ctypes.c_uint32,
+                                 ctypes.POINTER(ctypes.c_char_p),
+                                 ctypes.POINTER(ctypes.POINTER(ctypes.c_uint32)),
+                                 ctypes.POINTER(ctypes.c_size_t)]
+lib.ssm_model_instance.restype = ssm_status
+lib.ssm_model_instance.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_float),
+                                   ctypes.c_size_t, ctypes.POINTER(Similarity),
+                                   ctypes.POINTER(ctypes.c_float), ctypes.c_size_t]
+lib.ssm_model_project_options_default.restype = ssm_status
+lib.ssm_model_project_options_default.argtypes = [ctypes.POINTER(ProjectOptions)]
+lib.ssm_model_project.restype = ssm_status
+lib.ssm_model_project.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_float),
+                                  ctypes.POINTER(ctypes.c_uint32), ctypes.c_size_t,
+                                  ctypes.POINTER(ProjectOptions), ctypes.POINTER(ctypes.c_float),
+                                  ctypes.c_size_t, ctypes.POINTER(Projection)]
+
+
+def _float_array(values):
+    values = list(values)
+    return (ctypes.c_float * len(values))(*values)
+
+
+def model_memory_required(data):
+    """Arena bytes ssm_model_open needs for the .ssm bytes `data`."""
+    buffer = bytes(data)
+    size = ctypes.c_size_t(0)
+    _check(lib.ssm_model_memory_required(buffer, len(buffer), ctypes.byref(size)))
+    return size.value
+
+
+def model_project_options_default():
+    options = ProjectOptions()
+    _check(lib.ssm_model_project_options_default(ctypes.byref(options)))
+    return options
+
+
+class Model:
+    """An .ssm model opened in `context` from `data` (bytes). The library reads the arrays in
+    place, so the Model keeps its own copy of the bytes alive until close()."""
+
+    def __init__(self, context, data):
+        self.context = context
+        data = bytes(data)
+        # ctypes buffers come from malloc: aligned well beyond the 4 bytes the reader needs.
+        self._data = (ctypes.c_char * len(data)).from_buffer_copy(data)
+        handle = ctypes.c_void_p()
+        _check(lib.ssm_model_open(context.handle, self._data, len(data), ctypes.byref(handle)),
+               context)
+        self.handle = handle.value
+
+    def info(self):
+        info = ModelProperties(struct_size=ctypes.sizeof(ModelProperties))
+        _check(lib.ssm_model_info(self.handle, ctypes.byref(info)), self.context)
+        return info
+
+    @property
+    def point_count(self):
+        return self.info().point_count
+
+    @property
+    def mode_count(self):
+        return self.info().mode_count
+
+    def mean(self):
+        info = self.info()
+        return list(info.mean[:3 * info.point_count])
+
+    def variances(self):
+        info = self.info()
+        return list(info.variances[:info.mode_count])
+
+    def metadata(self):
+        result = {}
+        key, value = ctypes.c_char_p(), ctypes.c_char_p()
+        for index in range(self.info().metadata_count):
+            _check(lib.ssm_model_metadata(self.handle, index, ctypes.byref(key),
+                                          ctypes.byref(value)), self.context)
+            result[key.value.decode()] = value.value.decode()
+        return result
+
+    def landmarks(self):
+        """[(name, kind, element, (w0, w1, w2))]"""
+        result = []
+        for index in range(self.info().landmark_count):
+            landmark = Landmark(struct_size=ctypes.sizeof(Landmark))
+            _check(lib.ssm_model_landmark(self.handle, index, ctypes.byref(landmark)),
+                   self.context)
+            result.append((landmark.name.decode(), landmark.kind, landmark.element,
+                           tuple(landmark.barycentric)))
+        return result
+
+    def regions(self):
+        """{name: [vertex ids]}"""
+        result = {}
+        name = ctypes.c_char_p()
+        vertices = ctypes.POINTER(ctypes.c_uint32)()
+        count = ctypes.c_size_t(0)
+        for index in range(self.info().region_count):
+            _check(lib.ssm_model_region(self.handle, index, ctypes.byref(name),
+                                        ctypes.byref(vertices), ctypes.byref(count)),
+                   self.context)
+            result[name.value.decode()] = list(vertices[:count.value])
+        return result
+
+    def instance(self, weights=(), transform=None):
+        """T(mean + P b) as a flat list of 3m floats."""
+        out = (ctypes.c_float * (3 * self.point_count))()
+        b = _float_array(weights) if len(weights) else None
+        _check(lib.ssm_model_instance(self.handle, b, len(weights),
+                                      ctypes.byref(transform) if transform else None, out,
+                                      len(out)), self.context)
+        return list(out)
+
+    def project(self, points, ids=None, noise_variance=0.0, pose=POSE_NONE, max_iterations=None,
+                tolerance=None):
+        """Returns (weights, Projection). points: flat x y z list; ids: observed vertex ids, or
+        None for a complete shape."""
+        options = model_project_options_default()
+        options.noise_variance = noise_variance
+        options.pose = pose
+        if max_iterations is not None:
+            options.max_iterations = max_iterations
+        if tolerance is not None:
+            options.tolerance = tolerance
+        count = len(points) // 3
+        id_array = (ctypes.c_uint32 * len(ids))(*ids) if ids is not None else None
+        weights = (ctypes.c_float * self.mode_count)()
+        projection = Projection(struct_size=ctypes.sizeof(Projection))
+        _check(lib.ssm_model_project(self.handle, _float_array(points), id_array, count,
+                                     ctypes.byref(options), weights, len(weights),
+                                     ctypes.byref(projection)), self.context)
+        return list(weights), projection
+
+    def close(self):
+        if self.handle is not None:
+            if self.context.handle is not None:
+                _check(lib.ssm_model_close(self.handle))
+            self.handle = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -186,6 +186,327 @@ SSM_API ssm_status ssm_context_set_log_callback(ssm_context* context, ssm_log_fn
  * Thread-safe. May allocate: no. */
 SSM_API ssm_status ssm_crc32c(const void* data, size_t size, uint32_t crc, uint32_t* out_crc);
 
+/* ---------------------------------------------------------------------------------------------
+ * Query engine: closest points, rays, thickness, surface distances (Embree).
+ *
+ * A scene is a static BVH over one triangle mesh. Its mesh copy, normals and per-thread hit
+ * buffers live in the context's arena; Embree's BVH lives on the heap (Embree has no allocator
+ * hook) and is bounded by the scene's memory budget through Embree's memory monitor. The first
+ * scene of a context starts its worker threads (context option thread_count).
+ * Arena space of a destroyed scene is reused only when it was the most recently created
+ * allocation in the arena (LIFO); otherwise it returns with the context.
+ * After ssm_scene_create(), no query call allocates.
+ * ------------------------------------------------------------------------------------------- */
+
+typedef struct ssm_scene ssm_scene;
+
+#define SSM_INVALID_ID 0xFFFFFFFFu
+
+typedef enum ssm_build_quality {
+  SSM_BUILD_QUALITY_LOW = 0,
+  SSM_BUILD_QUALITY_MEDIUM = 1, /* default */
+  SSM_BUILD_QUALITY_HIGH = 2    /* slower build (spatial splits), faster queries */
+} ssm_build_quality;
+
+typedef struct ssm_scene_options {
+  size_t struct_size;               /* sizeof(ssm_scene_options); set by _default() */
+  ssm_build_quality build_quality;  /* default MEDIUM */
+  size_t memory_budget_bytes;       /* Embree heap this build may take; 0 = unlimited */
+  uint32_t max_hits_per_ray;        /* capacity for all-hits/thickness per ray (default 256) */
+} ssm_scene_options;
+
+/* Fills *options with defaults. Errors: SSM_ERROR_NULL_ARGUMENT. Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_scene_options_default(ssm_scene_options* options);
+
+typedef struct ssm_scene_memory {
+  size_t struct_size;          /* set by the caller to sizeof(ssm_scene_memory) */
+  size_t arena_bytes;          /* context arena the scene takes (exact upper bound) */
+  size_t embree_steady_bytes;  /* estimated Embree heap after the build */
+  size_t embree_peak_bytes;    /* estimated Embree heap peak during the build */
+} ssm_scene_memory;
+
+/* Estimates the memory a scene of this size needs in `context` (its thread count matters).
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, VERSION_MISMATCH. May allocate: no. */
+SSM_API ssm_status ssm_scene_memory_required(const ssm_context* context, uint32_t vertex_count,
+                                             uint32_t triangle_count,
+                                             const ssm_scene_options* options,
+                                             ssm_scene_memory* out_memory);
+
+/* Builds a scene over a mesh in caller arrays: `vertices` holds 3 floats (x, y, z) per vertex,
+ * `triangles` 3 vertex indices per triangle (counter-clockwise seen from outside for signed
+ * distances and thickness). The arrays are copied; the caller keeps ownership and may free them
+ * on return. Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_ARGUMENT (counts, index out of range,
+ * build quality), NON_FINITE (a coordinate), OUT_OF_MEMORY (arena or memory budget), INTERNAL.
+ * Not thread-safe for the same context. May allocate: yes (Embree's BVH, and the context's
+ * worker threads on the first scene). */
+SSM_API ssm_status ssm_scene_create(ssm_context* context, const float* vertices,
+                                    uint32_t vertex_count, const uint32_t* triangles,
+                                    uint32_t triangle_count, const ssm_scene_options* options,
+                                    ssm_scene** out_scene);
+
+/* Releases a scene (also done by ssm_context_destroy for scenes still alive).
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE (already destroyed). May allocate: no. */
+SSM_API ssm_status ssm_scene_destroy(ssm_scene* scene);
+
+typedef struct ssm_scene_info {
+  size_t struct_size;           /* set by the caller to sizeof(ssm_scene_info) */
+  uint32_t vertex_count;
+  uint32_t triangle_count;
+  int closed;                   /* 1: every edge has two consistently oriented triangles */
+  uint32_t boundary_edge_count;
+  double surface_area;
+  size_t arena_bytes;           /* arena the scene holds */
+  size_t embree_bytes;          /* Embree heap the scene holds (memory monitor) */
+  size_t embree_peak_bytes;     /* Embree heap peak during its build (memory monitor) */
+} ssm_scene_info;
+
+/* Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, VERSION_MISMATCH. Thread-safe. No alloc. */
+SSM_API ssm_status ssm_scene_get_info(const ssm_scene* scene, ssm_scene_info* out_info);
+
+/* Closest surface point to each of `count` points (3 floats each) within max_distance (pass
+ * INFINITY for no limit). signed_distances != 0: negative inside, by angle-weighted
+ * pseudonormals (needs a closed scene, else SSM_ERROR_UNSUPPORTED). Outputs may be NULL when
+ * not wanted: out_points 3 floats per query, out_triangles (SSM_INVALID_ID when nothing is
+ * within max_distance), out_barycentrics 3 floats per query (weights of the triangle's corners),
+ * out_distances (+INFINITY when nothing within max_distance). Ties go to the lowest triangle id.
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, NON_FINITE (a query point),
+ * INVALID_ARGUMENT (max_distance NaN or negative), UNSUPPORTED. Runs on the context's worker
+ * threads; not thread-safe for the same context. May allocate: no. */
+SSM_API ssm_status ssm_scene_closest_points(ssm_scene* scene, const float* points, size_t count,
+                                            float max_distance, int signed_distances,
+                                            float* out_points, uint32_t* out_triangles,
+                                            float* out_barycentrics, float* out_distances);
+
+/* First hit of each ray (origins and directions: 3 floats each; directions non-zero, t in
+ * units of |direction|) in (0, t_far]. On a miss: t = +INFINITY, triangle SSM_INVALID_ID,
+ * barycentrics and points NaN. Outputs may be NULL. Errors: as ssm_scene_closest_points, plus
+ * INVALID_ARGUMENT for a zero direction. May allocate: no. */
+SSM_API ssm_status ssm_scene_first_hits(ssm_scene* scene, const float* origins,
+                                        const float* directions, size_t count, float t_far,
+                                        float* out_t, uint32_t* out_triangles,
+                                        float* out_barycentrics, float* out_points);
+
+/* Length inside the (closed) mesh along each ray from its origin to infinity (in mesh units;
+ * directions need not be unit), the sum of entry-exit intervals, with crossings through shared edges and vertices counted once. A ray
+ * whose crossings stay inconsistent after sideways retries of 1e-6 of the scene's diagonal
+ * gets NaN and is counted in *out_unresolved (may be NULL); a ray with more crossings than
+ * max_hits_per_ray gets NaN and makes the call return SSM_ERROR_BUFFER_TOO_SMALL after
+ * finishing all rays. out_crossings may be NULL. Errors: as ssm_scene_first_hits,
+ * UNSUPPORTED (scene not closed), BUFFER_TOO_SMALL. May allocate: no. */
+SSM_API ssm_status ssm_scene_thickness(ssm_scene* scene, const float* origins,
+                                       const float* directions, size_t count,
+                                       float* out_thickness, uint32_t* out_crossings,
+                                       size_t* out_unresolved);
+
+/* Every crossing of one ray with the surface, sorted by t, duplicates at shared edges and
+ * vertices removed: up to `capacity` entries into out_t / out_triangles (out_triangles may be
+ * NULL); *out_count = the number stored. Errors: as ssm_scene_first_hits, BUFFER_TOO_SMALL
+ * (more crossings than capacity or than max_hits_per_ray; the first ones are stored).
+ * Uses the calling thread only. May allocate: no. */
+SSM_API ssm_status ssm_scene_all_hits(ssm_scene* scene, const float origin[3],
+                                      const float direction[3], float* out_t,
+                                      uint32_t* out_triangles, size_t capacity,
+                                      size_t* out_count);
+
+/* One side of a surface distance: vertices of one mesh against the other's surface, each
+ * vertex weighted by one third of the area of its triangles. Lengths in mesh units (mm). */
+typedef struct ssm_distance_summary {
+  double mean;                 /* area-weighted */
+  double median;               /* area-weighted */
+  double rms;                  /* area-weighted */
+  double max;
+  double area;                 /* total weight of the sampled vertices */
+  double fraction_above_2mm;   /* area fraction farther than 2, 3, 4 mm (thesis Table 6.1) */
+  double fraction_above_3mm;
+  double fraction_above_4mm;
+  uint32_t vertex_count;       /* sampled vertices */
+} ssm_distance_summary;
+
+typedef struct ssm_surface_distance_report {
+  size_t struct_size;          /* set by the caller to sizeof(ssm_surface_distance_report) */
+  ssm_distance_summary a_to_b;
+  ssm_distance_summary b_to_a;
+  double average_symmetric;    /* ASD (MICCAI 2007): area-weighted mean over both sides */
+  double rms_symmetric;        /* RMSD */
+  double max_symmetric;        /* MSD: the larger of both maxima (Hausdorff of the samples) */
+  double squared_symmetric;    /* d2(A, B), thesis eq. 6.2 */
+} ssm_surface_distance_report;
+
+/* Surface distance between the meshes of scenes a and b (same context). roi_a / roi_b: optional
+ * masks, one byte per vertex of a / b (nonzero = sampled); the other side's whole surface is
+ * the target. out_per_vertex_a / _b: optional, one float per vertex, NaN outside the ROI.
+ * Scratch of 8 bytes per vertex of the larger mesh comes from the context arena and is returned
+ * before the call ends. Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, INVALID_ARGUMENT
+ * (different contexts, empty ROI), VERSION_MISMATCH, OUT_OF_MEMORY (arena scratch).
+ * Not thread-safe for the same context. May allocate: no. */
+SSM_API ssm_status ssm_surface_distance(const ssm_scene* a, const ssm_scene* b,
+                                        const uint8_t* roi_a, const uint8_t* roi_b,
+                                        float* out_per_vertex_a, float* out_per_vertex_b,
+                                        ssm_surface_distance_report* out_report);
+
+/* ---------------------------------------------------------------------------------------------
+ * Statistical shape models: .ssm files (layout: docs/model-format.md), instances
+ * S(b, T) = T(mean + P b) (thesis eq. 4.10) and projection of shapes onto the model (eq. 4.11).
+ * A model is opened in place from the caller's bytes; only its handle and a fixed projection
+ * workspace come from the context's arena. Points are float triples x0 y0 z0 x1 y1 z1 ...
+ * ------------------------------------------------------------------------------------------- */
+
+/* The .ssm format version this library reads. */
+#define SSM_MODEL_FORMAT_VERSION 1
+
+typedef struct ssm_model ssm_model;
+
+/* The arena bytes ssm_model_open() takes from a context for the model in `data` (its handle
+ * and projection workspace; the model data itself is not copied). Validates `data` exactly as
+ * ssm_model_open does. Errors: as ssm_model_open (recorded for ssm_last_error(NULL)).
+ * Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_model_memory_required(const void* data, size_t size, size_t* out_bytes);
+
+/* Opens the .ssm model held in `data` (`size` bytes, e.g. an mmap of the file), without copying
+ * it: the model's arrays are read in place. Checks the header and payload checksums and every
+ * count, offset and id before accepting the model.
+ * Ownership: `data` stays the caller's; it must be 4-byte aligned (64-byte alignment, as mmap
+ * gives, aligns the arrays for SIMD) and must stay valid and unchanged until ssm_model_close().
+ * *out_model lives in the context's arena and is valid until ssm_model_close() or
+ * ssm_context_destroy().
+ * Errors: SSM_ERROR_NULL_ARGUMENT, SSM_ERROR_INVALID_HANDLE (context), SSM_ERROR_MALFORMED
+ * (not a model, truncated, absurd counts, bad offsets or ids), SSM_ERROR_CHECKSUM (corrupted),
+ * SSM_ERROR_VERSION_MISMATCH, SSM_ERROR_NON_FINITE (NaN in the arrays), SSM_ERROR_INVALID_ARGUMENT
+ * (misaligned data), SSM_ERROR_OUT_OF_MEMORY (arena too small: see ssm_model_memory_required),
+ * SSM_ERROR_UNSUPPORTED (big-endian host). On failure *out_model is NULL.
+ * Not thread-safe for the same context. May allocate: no (takes arena memory). */
+SSM_API ssm_status ssm_model_open(ssm_context* context, const void* data, size_t size,
+                                  ssm_model** out_model);
+
+/* Closes a model; afterwards the caller may release its data. The arena is a bump allocator:
+ * the model's arena memory is reused at once only if nothing was taken from the arena after
+ * it, otherwise when the context is destroyed. Closing twice returns SSM_ERROR_INVALID_HANDLE.
+ * Errors: SSM_ERROR_NULL_ARGUMENT, SSM_ERROR_INVALID_HANDLE. Not thread-safe for the same
+ * model or context. May allocate: no. */
+SSM_API ssm_status ssm_model_close(ssm_model* model);
+
+/* What ssm_model_info() reports. The pointers point into the caller's model data (no copies)
+ * and are valid while it is. */
+typedef struct ssm_model_properties {
+  size_t struct_size;            /* set by the caller to sizeof(ssm_model_properties) */
+  uint32_t format_version;       /* SSM_MODEL_FORMAT_VERSION */
+  uint32_t point_count;          /* m: vertices of the reference mesh */
+  uint32_t mode_count;           /* d: modes of variation */
+  uint32_t triangle_count;       /* triangles of the reference mesh (0 for point models) */
+  uint32_t landmark_count;
+  uint32_t region_count;
+  uint32_t metadata_count;
+  uint32_t training_shape_count; /* shapes the model was built from; 0 = unknown */
+  double total_variance;         /* variance of the training data over all modes, kept or not */
+  const float* mean;             /* 3m floats */
+  const float* modes;            /* d * 3m floats; mode k (unit length) at modes + k * 3m */
+  const float* variances;        /* d floats, descending, > 0 */
+  const uint32_t* triangles;     /* 3 * triangle_count vertex ids */
+} ssm_model_properties;
+
+/* Fills *out_info (whose struct_size the caller sets). Errors: SSM_ERROR_NULL_ARGUMENT,
+ * SSM_ERROR_INVALID_HANDLE, SSM_ERROR_VERSION_MISMATCH (struct_size). Thread-safe.
+ * May allocate: no. */
+SSM_API ssm_status ssm_model_info(const ssm_model* model, ssm_model_properties* out_info);
+
+/* Metadata entry `index` (< metadata_count): provenance such as "builder", "inputs" (one per
+ * line), "date" (ISO 8601 UTC), "tool_version". *out_key and *out_value are NUL-terminated
+ * UTF-8 strings inside the model data. Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE,
+ * SSM_ERROR_NOT_FOUND (index out of range). Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_model_metadata(const ssm_model* model, uint32_t index,
+                                      const char** out_key, const char** out_value);
+
+typedef enum ssm_landmark_kind {
+  SSM_LANDMARK_VERTEX = 0,       /* a vertex of the reference mesh */
+  SSM_LANDMARK_SURFACE_POINT = 1 /* a point on a triangle, by barycentric weights */
+} ssm_landmark_kind;
+
+typedef struct ssm_landmark {
+  size_t struct_size;      /* set by the caller to sizeof(ssm_landmark) */
+  const char* name;        /* NUL-terminated, inside the model data */
+  ssm_landmark_kind kind;
+  uint32_t element;        /* vertex id (VERTEX) or triangle id (SURFACE_POINT) */
+  float barycentric[3];    /* weights of the triangle's vertices; (1, 0, 0) for VERTEX */
+} ssm_landmark;
+
+/* Named landmark `index` (< landmark_count). Its position on an instance is
+ * sum_c barycentric[c] * point[triangle vertex c] (or the vertex itself).
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, VERSION_MISMATCH (struct_size), NOT_FOUND.
+ * Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_model_landmark(const ssm_model* model, uint32_t index,
+                                      ssm_landmark* out_landmark);
+
+/* Named vertex region `index` (< region_count): *out_name (NUL-terminated) and *out_count
+ * vertex ids at *out_vertices, all inside the model data. Errors: SSM_ERROR_NULL_ARGUMENT,
+ * INVALID_HANDLE, NOT_FOUND. Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_model_region(const ssm_model* model, uint32_t index, const char** out_name,
+                                    const uint32_t** out_vertices, size_t* out_count);
+
+/* x -> scale * rotation * x + translation. rotation is row-major, orthonormal with
+ * determinant +1 (checked to 1e-5); scale > 0. */
+typedef struct ssm_similarity {
+  double scale;
+  double rotation[9];
+  double translation[3];
+} ssm_similarity;
+
+/* Writes the instance T(mean + P b) into out_points (3m floats). `weights` holds
+ * weight_count <= d shape weights b (the rest are 0; weights may be NULL when weight_count is
+ * 0: the mean shape). transform NULL = identity. The caller owns all buffers.
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, INVALID_ARGUMENT (weight_count > d, bad
+ * transform), SSM_ERROR_NON_FINITE, SSM_ERROR_BUFFER_TOO_SMALL (out_float_count < 3m).
+ * Thread-safe (for distinct output buffers). May allocate: no. */
+SSM_API ssm_status ssm_model_instance(const ssm_model* model, const float* weights,
+                                      size_t weight_count, const ssm_similarity* transform,
+                                      float* out_points, size_t out_float_count);
+
+typedef enum ssm_pose {
+  SSM_POSE_NONE = 0,       /* the points are in the model's frame */
+  SSM_POSE_RIGID = 1,      /* estimate rotation + translation with the weights */
+  SSM_POSE_SIMILARITY = 2  /* estimate scale, rotation and translation with the weights */
+} ssm_pose;
+
+typedef struct ssm_project_options {
+  size_t struct_size;      /* sizeof(ssm_project_options); set by the _default() function */
+  double noise_variance;   /* sigma^2 (model units^2, e.g. mm^2) of the Mahalanobis prior: minimise
+                              sum |T(S(b))_j - x_j|^2 + sigma^2 sum b_k^2 / lambda_k (in the model
+                              frame). 0 = plain least squares, eq. 4.11 (default) */
+  ssm_pose pose;           /* default SSM_POSE_NONE */
+  uint32_t max_iterations; /* pose/weights alternations when pose != NONE (default 100) */
+  double tolerance;        /* stop when the objective drops by less than this fraction
+                              (default 1e-10) */
+} ssm_project_options;
+
+/* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT.
+ * Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_model_project_options_default(ssm_project_options* options);
+
+/* The result of ssm_model_project() besides the weights. */
+typedef struct ssm_projection {
+  size_t struct_size;        /* set by the caller to sizeof(ssm_projection) */
+  ssm_similarity transform;  /* model frame -> the points' frame (identity for SSM_POSE_NONE) */
+  double rms_residual;       /* RMS distance between T(S(b)) and the points at their ids */
+  double mahalanobis;        /* sqrt(sum_k b_k^2 / lambda_k) */
+  double log_density;        /* log N(b; 0, diag(lambda)) of the d weights */
+  uint32_t iterations;       /* alternations done (1 for SSM_POSE_NONE) */
+  uint32_t converged;        /* 1 when the tolerance was met (always for SSM_POSE_NONE) */
+} ssm_projection;
+
+/* Projects a shape onto the model: the weights b (and, with options->pose, the transform T)
+ * that best explain `point_count` points. point_ids NULL: a complete shape, point_count == m,
+ * in vertex order. Otherwise point_ids[j] (distinct, < m) is the vertex that points[3j..3j+2]
+ * observes: a partial shape; with fewer than d/3 points set noise_variance > 0.
+ * out_weights receives d weights (weight_count >= d). options NULL = defaults;
+ * out_projection may be NULL. The caller owns all buffers.
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, INVALID_ARGUMENT (counts, ids, options, an
+ * underdetermined system), SSM_ERROR_NON_FINITE, SSM_ERROR_BUFFER_TOO_SMALL (weight_count),
+ * SSM_ERROR_VERSION_MISMATCH (struct sizes). Not thread-safe for the same model (it uses the
+ * model's workspace). May allocate: no. */
+SSM_API ssm_status ssm_model_project(ssm_model* model, const float* points,
+                                     const uint32_t* point_ids, size_t point_count,
+                                     const ssm_project_options* options, float* out_weights,
+                                     size_t weight_count, ssm_projection* out_projection);
+
 #ifdef __cplusplus
 } /* extern "C" */
 #endif

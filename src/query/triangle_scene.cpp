@@ -46,6 +46,10 @@ double angle_between(const Vec3d& a, const Vec3d& b) {
 struct PointQueryState {
   const float* positions;
   const uint32_t* triangles;
+  const float* bounds;  // nullptr: no prefilter (the brute-force oracle)
+  float slack;
+  float bound_radius;   // a conservative upper bound of the best distance (inf at first)
+  float query[3];
   Vec3d point;
   double best_squared_distance;
   uint32_t best_triangle;
@@ -61,6 +65,21 @@ bool better(double squared_distance, uint32_t triangle, const PointQueryState& s
 bool point_query_callback(RTCPointQueryFunctionArguments* args) {
   auto* state = static_cast<PointQueryState*>(args->userPtr);
   const uint32_t triangle = args->primID;
+  // Lower bounds in float: skip triangles provably farther than the best so far. The slack
+  // keeps every triangle that could tie, so results stay identical to brute force.
+  const float* b = state->bounds + 8 * size_t{triangle};
+  const float limit = state->bound_radius;
+  const float dx = state->query[0] - b[0];
+  const float dy = state->query[1] - b[1];
+  const float dz = state->query[2] - b[2];
+  const float reach = limit + b[3];
+  if (dx * dx + dy * dy + dz * dz > reach * reach) {
+    return false;
+  }
+  const float plane = state->query[0] * b[4] + state->query[1] * b[5] + state->query[2] * b[6] - b[7];
+  if (std::fabs(plane) > limit) {
+    return false;
+  }
   const uint32_t* corners = state->triangles + 3 * size_t{triangle};
   const TrianglePoint candidate = closest_point_on_triangle(
       state->point, vertex(state->positions, corners[0]), vertex(state->positions, corners[1]),
@@ -71,6 +90,8 @@ bool point_query_callback(RTCPointQueryFunctionArguments* args) {
   state->best = candidate;
   state->best_triangle = triangle;
   state->best_squared_distance = candidate.squared_distance;
+  state->bound_radius =
+      static_cast<float>(std::sqrt(candidate.squared_distance) * (1 + 1e-5)) + state->slack;
   // A little slack keeps nodes at exactly the best distance in the search, so exact ties
   // (a point on a shared vertex) are all seen and the lowest triangle id wins, as brute force.
   const double slack_radius = std::sqrt(candidate.squared_distance) * (1 + 1e-6) + 1e-12;
@@ -157,6 +178,7 @@ size_t TriangleScene::arena_bytes_required(uint32_t vertex_count, uint32_t trian
                             sizeof(float) * 3 * v +                        // vertex normals
                             sizeof(float) * 9 * t +                        // edge normals
                             sizeof(float) * v +                            // vertex areas
+                            sizeof(float) * 8 * t +                        // bounds
                             sizeof(RayHit) * size_t{thread_count} * options.max_hits_per_ray;
   const size_t scratch = sizeof(EdgeRecord) * 3 * t;
   return persistent + scratch + alignment_slack;
@@ -231,6 +253,7 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
       arena.allocate_array<float>(3 * v, &vertex_normals_) != Status::kOk ||
       arena.allocate_array<float>(9 * t, &edge_normals_) != Status::kOk ||
       arena.allocate_array<float>(v, &vertex_areas_) != Status::kOk ||
+      arena.allocate_array<float>(8 * t, &bounds_) != Status::kOk ||
       arena.allocate_array<RayHit>(size_t{threads} * options.max_hits_per_ray, &hit_buffers_) !=
           Status::kOk) {
     arena.reset(start);
@@ -304,6 +327,12 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
   const double diagonal = std::sqrt(squared_norm(Vec3d{high[0] - low[0], high[1] - low[1],
                                                        high[2] - low[2]}));
   ray_perturbation_ = static_cast<float>(1e-6 * diagonal);
+  // Float error of the bounds grows with the coordinates' magnitude, not just the mesh size.
+  double magnitude = diagonal;
+  for (int k = 0; k < 3; ++k) {
+    magnitude = std::max({magnitude, std::fabs(double{low[k]}), std::fabs(double{high[k]})});
+  }
+  prefilter_slack_ = static_cast<float>(1e-5 * magnitude);
   arena_bytes_ = arena.mark() - start;
   return Status::kOk;
 }
@@ -321,6 +350,17 @@ Status TriangleScene::compute_normals_and_topology(Arena& arena, Diagnostics& di
     const Vec3d normal = normalized(scaled_normal);
     store(&face_normals_[3 * size_t{f}], normal);
     surface_area_ += area;
+    const Vec3d centre = (1.0 / 3) * (corners[0] + corners[1] + corners[2]);
+    double radius2 = 0;
+    for (const Vec3d& corner : corners) {
+      radius2 = std::max(radius2, squared_norm(corner - centre));
+    }
+    float* bound = &bounds_[8 * size_t{f}];
+    store(bound, centre);
+    bound[3] = static_cast<float>(std::sqrt(radius2));
+    // A degenerate triangle has no plane: a zero normal makes the plane bound 0 (never skips).
+    store(bound + 4, normal);
+    bound[7] = static_cast<float>(dot(normal, corners[0]));
     for (int k = 0; k < 3; ++k) {
       vertex_areas_[c[k]] += static_cast<float>(area / 3);
       const double angle = angle_between(corners[(k + 1) % 3] - corners[k],
@@ -405,9 +445,20 @@ bool TriangleScene::closest_point(const float point[3], float max_distance,
   RTCPointQueryContext context;
   rtcInitPointQueryContext(&context);
   const double max_d = static_cast<double>(max_distance);
-  PointQueryState state{positions_.data(), triangles_.data(), {point[0], point[1], point[2]},
+  const float infinity = std::numeric_limits<float>::infinity();
+  // Far queries carry larger float error in the bounds: scale the slack with them too.
+  const float magnitude = std::max({std::fabs(point[0]), std::fabs(point[1]), std::fabs(point[2])});
+  const float slack = std::max(prefilter_slack_, 1e-5f * magnitude);
+  PointQueryState state{positions_.data(),
+                        triangles_.data(),
+                        bounds_.data(),
+                        slack,
+                        std::isinf(max_distance) ? infinity : max_distance * (1 + 1e-5f) + slack,
+                        {point[0], point[1], point[2]},
+                        {point[0], point[1], point[2]},
                         std::isinf(max_d) ? std::numeric_limits<double>::infinity() : max_d * max_d,
-                        kInvalidId, {}};
+                        kInvalidId,
+                        {}};
   rtcPointQuery(scene_, &query, &context, point_query_callback, &state);
   if (state.best_triangle == kInvalidId) {
     return false;
@@ -424,9 +475,16 @@ bool TriangleScene::closest_point(const float point[3], float max_distance,
 bool TriangleScene::brute_force_closest_point(const float point[3], float max_distance,
                                               ClosestPoint* out) const {
   const double max_d = static_cast<double>(max_distance);
-  PointQueryState state{positions_.data(), triangles_.data(), {point[0], point[1], point[2]},
+  PointQueryState state{positions_.data(),
+                        triangles_.data(),
+                        nullptr,
+                        0,
+                        0,
+                        {point[0], point[1], point[2]},
+                        {point[0], point[1], point[2]},
                         std::isinf(max_d) ? std::numeric_limits<double>::infinity() : max_d * max_d,
-                        kInvalidId, {}};
+                        kInvalidId,
+                        {}};
   for (uint32_t f = 0; f < triangle_count_; ++f) {
     const uint32_t* c = &triangles_[3 * size_t{f}];
     const TrianglePoint candidate = closest_point_on_triangle(
@@ -539,6 +597,15 @@ Status TriangleScene::sorted_hits(const Ray& ray, RayHit* buffer, size_t capacit
 Status TriangleScene::all_hits(const Ray& ray, RayHit* out, size_t capacity,
                                size_t* count) const {
   return sorted_hits(ray, out, capacity, count);
+}
+
+Status TriangleScene::all_hits(const Ray& ray, unsigned worker,
+                               std::span<const RayHit>* hits) const {
+  RayHit* buffer = hit_buffers_.data() + size_t{worker} * max_hits_per_ray_;
+  size_t count = 0;
+  const Status status = sorted_hits(ray, buffer, max_hits_per_ray_, &count);
+  *hits = std::span<const RayHit>(buffer, count);
+  return status;
 }
 
 bool TriangleScene::origin_inside(const Ray& ray, const RayHit* hits, size_t count) const {

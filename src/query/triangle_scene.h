@@ -91,6 +91,9 @@ class TriangleScene {
   // Every crossing along the ray, sorted by t, duplicates from shared edges/vertices removed.
   // kBufferTooSmall if more than `capacity` crossings (out then holds the first ones found).
   [[nodiscard]] Status all_hits(const Ray& ray, RayHit* out, size_t capacity, size_t* count) const;
+  // The same into worker `worker`'s buffer (capacity max_hits_per_ray()); *hits points into it.
+  [[nodiscard]] Status all_hits(const Ray& ray, unsigned worker, std::span<const RayHit>* hits) const;
+  uint32_t max_hits_per_ray() const { return max_hits_per_ray_; }
   // Length inside the closed mesh along the ray, using worker `worker`'s hit buffer.
   // Embree can miss a crossing or report half of a tangent touch when a ray passes within a few
   // ulps of a vertex. The crossing sequence is therefore checked (entries and exits alternate,
@@ -132,6 +135,10 @@ class TriangleScene {
   std::span<float> vertex_normals_;     // angle-weighted pseudonormals, 3 per vertex
   std::span<float> edge_normals_;       // 9 per triangle: edges 01, 12, 20
   std::span<float> vertex_areas_;
+  // Per triangle: bounding sphere (centre, radius) and plane (unit normal, offset): cheap
+  // lower bounds that let the closest-point callback skip most exact tests.
+  std::span<float> bounds_;             // 8 per triangle
+  float prefilter_slack_ = 0;           // absolute margin covering float error in the bounds
   std::span<RayHit> hit_buffers_;       // thread_count * max_hits_per_ray
   uint32_t max_hits_per_ray_ = 0;
   double surface_area_ = 0;

@@ -115,12 +115,14 @@ TEST(AbiStatus, TableMatchesHeaderEnumerators) {
   ASSERT_NE(header, nullptr);
   char line[512];
   int matched = 0;
+  bool in_status_enum = false;
   while (std::fgets(line, sizeof line, header) != nullptr) {
+    if (std::strstr(line, "typedef enum ssm_status {") != nullptr) in_status_enum = true;
+    if (std::strstr(line, "} ssm_status;") != nullptr) in_status_enum = false;
     char name[128];
     int value = -1;
-    if (std::sscanf(line, " %127[A-Z_] = %d,", name, &value) == 2 &&
-        std::strncmp(name, "SSM_", 4) == 0 && std::strcmp(name, "SSM_STATUS_COUNT") != 0 &&
-        std::strncmp(name, "SSM_LOG_", 8) != 0) {
+    if (in_status_enum && std::sscanf(line, " %127[A-Z_] = %d,", name, &value) == 2 &&
+        std::strcmp(name, "SSM_STATUS_COUNT") != 0) {
       EXPECT_STREQ(ssm_status_name(static_cast<ssm_status>(value)), name);
       ++matched;
     }

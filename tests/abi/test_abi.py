@@ -11,14 +11,16 @@ HEADER = os.path.join(os.path.dirname(__file__), "..", "..", "include", "ssm", "
 
 class VersionAndStatus(unittest.TestCase):
     def test_version_matches_header(self):
-        text = open(HEADER).read()
+        with open(HEADER) as header:
+            text = header.read()
         major, minor, patch = (int(re.search(rf"#define SSM_VERSION_{k} (\d+)", text).group(1))
                                for k in ("MAJOR", "MINOR", "PATCH"))
         self.assertEqual(ssm.version(), major * 10000 + minor * 100 + patch)
         self.assertEqual(ssm.version_string(), f"{major}.{minor}.{patch}")
 
     def test_status_names_match_header_enum(self):
-        text = open(HEADER).read()
+        with open(HEADER) as header:
+            text = header.read()
         body = re.search(r"typedef enum ssm_status \{(.*?)\} ssm_status;", text, re.S).group(1)
         enum = dict((int(v), n) for n, v in re.findall(r"^\s*(SSM_\w+) = (\d+),", body, re.M))
         count = int(re.search(r"SSM_STATUS_COUNT = (\d+)", text).group(1))
@@ -31,12 +33,14 @@ class VersionAndStatus(unittest.TestCase):
         self.assertEqual(ssm.status_name(-1), "SSM_STATUS_UNKNOWN")
 
     def test_every_exported_function_is_bound(self):
-        text = open(HEADER).read()
+        with open(HEADER) as header:
+            text = header.read()
         declared = set(re.findall(r"SSM_API [^;(]*?\b(ssm_\w+)\(", text))
         self.assertGreater(len(declared), 10)
-        source = open(ssm.__file__).read()
-        for name in declared:
-            self.assertIn(f"lib.{name}.argtypes", source, f"{name} has no ctypes binding")
+        with open(ssm.__file__) as module:
+            source = module.read()
+        missing = sorted(n for n in declared if f"lib.{n}.argtypes" not in source)
+        self.assertEqual(missing, [], "exported functions without a ctypes binding")
 
 
 class ContextLifecycle(unittest.TestCase):

@@ -1,0 +1,149 @@
+#include "query/batch_queries.h"
+
+#include <atomic>
+#include <cmath>
+#include <limits>
+
+namespace ssm::query {
+namespace {
+
+constexpr size_t kGrain = 512;  // queries per work item: amortises the atomic, balances load
+
+struct ClosestJob {
+  const TriangleScene* scene;
+  const float* points;
+  float max_distance;
+  bool signed_distances;
+  ClosestPointOutputs out;
+};
+
+void closest_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
+  const auto* job = static_cast<const ClosestJob*>(user);
+  const float infinity = std::numeric_limits<float>::infinity();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (size_t i = begin; i < end; ++i) {
+    ClosestPoint c;
+    const bool found =
+        job->signed_distances
+            ? job->scene->signed_closest_point(job->points + 3 * i, job->max_distance, &c)
+            : job->scene->closest_point(job->points + 3 * i, job->max_distance, &c);
+    if (job->out.points != nullptr) {
+      for (int k = 0; k < 3; ++k) job->out.points[3 * i + k] = found ? c.point[k] : nan;
+    }
+    if (job->out.triangles != nullptr) job->out.triangles[i] = found ? c.triangle : kInvalidId;
+    if (job->out.barycentrics != nullptr) {
+      float* b = job->out.barycentrics + 3 * i;
+      b[0] = found ? 1 - c.u - c.v : nan;
+      b[1] = found ? c.u : nan;
+      b[2] = found ? c.v : nan;
+    }
+    if (job->out.distances != nullptr) job->out.distances[i] = found ? c.distance : infinity;
+  }
+}
+
+struct RayJob {
+  const TriangleScene* scene;
+  const float* origins;
+  const float* directions;
+  float t_far;
+  FirstHitOutputs hits;
+  float* thickness;
+  uint32_t* crossings;
+  std::atomic<size_t> unresolved{0};
+  std::atomic<size_t> overflowed{0};
+};
+
+Ray make_ray(const RayJob& job, size_t i, float t_far) {
+  Ray ray;
+  for (int k = 0; k < 3; ++k) {
+    ray.origin[k] = job.origins[3 * i + k];
+    ray.direction[k] = job.directions[3 * i + k];
+  }
+  ray.t_far = t_far;
+  return ray;
+}
+
+void first_hit_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
+  auto* job = static_cast<RayJob*>(user);
+  const float infinity = std::numeric_limits<float>::infinity();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (size_t i = begin; i < end; ++i) {
+    const Ray ray = make_ray(*job, i, job->t_far);
+    RayHit hit;
+    const bool found = job->scene->first_hit(ray, &hit);
+    if (job->hits.t != nullptr) job->hits.t[i] = found ? hit.t : infinity;
+    if (job->hits.triangles != nullptr) job->hits.triangles[i] = found ? hit.triangle : kInvalidId;
+    if (job->hits.barycentrics != nullptr) {
+      float* b = job->hits.barycentrics + 3 * i;
+      b[0] = found ? 1 - hit.u - hit.v : nan;
+      b[1] = found ? hit.u : nan;
+      b[2] = found ? hit.v : nan;
+    }
+    if (job->hits.points != nullptr) {
+      for (int k = 0; k < 3; ++k) {
+        job->hits.points[3 * i + k] = found ? ray.origin[k] + hit.t * ray.direction[k] : nan;
+      }
+    }
+  }
+}
+
+void thickness_range(void* user, size_t begin, size_t end, unsigned worker) {
+  auto* job = static_cast<RayJob*>(user);
+  size_t unresolved = 0;
+  size_t overflowed = 0;
+  for (size_t i = begin; i < end; ++i) {
+    Ray ray = make_ray(*job, i, std::numeric_limits<float>::infinity());
+    // Thickness is a length: cast along the unit direction (callers need not normalise).
+    const float length = std::sqrt(ray.direction[0] * ray.direction[0] +
+                                   ray.direction[1] * ray.direction[1] +
+                                   ray.direction[2] * ray.direction[2]);
+    for (int k = 0; k < 3; ++k) ray.direction[k] /= length;
+    ThicknessResult result;
+    const Status status = job->scene->thickness(ray, worker, &result);
+    if (status == Status::kNotConverged) ++unresolved;
+    if (status == Status::kBufferTooSmall) ++overflowed;
+    if (status != Status::kOk) result.thickness = std::numeric_limits<float>::quiet_NaN();
+    if (job->thickness != nullptr) job->thickness[i] = result.thickness;
+    if (job->crossings != nullptr) job->crossings[i] = result.crossings;
+  }
+  job->unresolved.fetch_add(unresolved, std::memory_order_relaxed);
+  job->overflowed.fetch_add(overflowed, std::memory_order_relaxed);
+}
+
+}  // namespace
+
+void closest_points(const TriangleScene& scene, const float* points, size_t count,
+                    float max_distance, bool signed_distances, const ClosestPointOutputs& out) {
+  ClosestJob job{&scene, points, max_distance, signed_distances, out};
+  scene.device().pool().parallel_for(count, kGrain, closest_range, &job);
+}
+
+void first_hits(const TriangleScene& scene, const float* origins, const float* directions,
+                size_t count, float t_far, const FirstHitOutputs& out) {
+  RayJob job;
+  job.scene = &scene;
+  job.origins = origins;
+  job.directions = directions;
+  job.t_far = t_far;
+  job.hits = out;
+  job.thickness = nullptr;
+  job.crossings = nullptr;
+  scene.device().pool().parallel_for(count, kGrain, first_hit_range, &job);
+}
+
+void thickness(const TriangleScene& scene, const float* origins, const float* directions,
+               size_t count, float* thickness_out, uint32_t* crossings_out, size_t* unresolved,
+               size_t* overflowed) {
+  RayJob job;
+  job.scene = &scene;
+  job.origins = origins;
+  job.directions = directions;
+  job.t_far = std::numeric_limits<float>::infinity();
+  job.thickness = thickness_out;
+  job.crossings = crossings_out;
+  scene.device().pool().parallel_for(count, kGrain / 4, thickness_range, &job);
+  if (unresolved != nullptr) *unresolved = job.unresolved.load();
+  if (overflowed != nullptr) *overflowed = job.overflowed.load();
+}
+
+}  // namespace ssm::query
