@@ -28,7 +28,9 @@ set(SSM_KERNEL_FLAGS -fno-exceptions -fno-rtti)
 set(SSM_OPENMESH_FLAGS -fexceptions -frtti)
 
 if(SSM_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  # -O1 -g1: about half the compile time of -O2 -g on this Eigen-heavy code, stacks still named.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+                      -O1 -g1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

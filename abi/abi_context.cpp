@@ -2,6 +2,7 @@
 #include <new>
 
 #include "abi/abi_internal.h"
+#include "core/raw_enum.h"
 
 namespace {
 
@@ -30,11 +31,10 @@ ssm_status resolve_options(const ssm_context_options* given, const char* functio
                 "%s: arena_bytes %zu is larger than the maximum %zu", function, out->arena_bytes,
                 kMaxArenaBytes);
   }
-  if (static_cast<int>(out->log_level) < SSM_LOG_DEBUG ||
-      static_cast<int>(out->log_level) > SSM_LOG_OFF) {
+  const long long level = ssm::raw_enum_value(out->log_level);
+  if (level < SSM_LOG_DEBUG || level > SSM_LOG_OFF) {
     return fail(nullptr, Status::kInvalidArgument,
-                "%s: log_level %d is not an ssm_log_level", function,
-                static_cast<int>(out->log_level));
+                "%s: log_level %lld is not an ssm_log_level", function, level);
   }
   return SSM_OK;
 }
@@ -194,10 +194,11 @@ SSM_API ssm_status ssm_context_set_log_callback(ssm_context* context, ssm_log_fn
   if (status != SSM_OK) {
     return status;
   }
-  if (static_cast<int>(level) < SSM_LOG_DEBUG || static_cast<int>(level) > SSM_LOG_OFF) {
+  // The level arrives by value: an int parameter would be cleaner, but the C type is the enum.
+  const long long raw_level = ssm::raw_enum_value(level);
+  if (raw_level < SSM_LOG_DEBUG || raw_level > SSM_LOG_OFF) {
     return fail(context, Status::kInvalidArgument,
-                "ssm_context_set_log_callback: level %d is not an ssm_log_level",
-                static_cast<int>(level));
+                "ssm_context_set_log_callback: level %lld is not an ssm_log_level", raw_level);
   }
   install_log(context, callback, user, level);
   return SSM_OK;

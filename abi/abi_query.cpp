@@ -5,6 +5,7 @@
 #include <new>
 
 #include "abi/abi_internal.h"
+#include "core/raw_enum.h"
 #include "query/batch_queries.h"
 #include "query/surface_distance.h"
 #include "query/triangle_scene.h"
@@ -51,10 +52,10 @@ ssm_status resolve_scene_options(const ssm_context* context, const ssm_scene_opt
   if (status != SSM_OK) {
     return status;
   }
-  if (static_cast<int>(out->build_quality) < SSM_BUILD_QUALITY_LOW ||
-      static_cast<int>(out->build_quality) > SSM_BUILD_QUALITY_HIGH) {
-    return fail(context, Status::kInvalidArgument, "%s: build_quality %d is not LOW, MEDIUM or HIGH",
-                function, static_cast<int>(out->build_quality));
+  const long long quality = ssm::raw_enum_value(out->build_quality);
+  if (quality < SSM_BUILD_QUALITY_LOW || quality > SSM_BUILD_QUALITY_HIGH) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: build_quality %lld is not LOW, MEDIUM or HIGH", function, quality);
   }
   if (out->max_hits_per_ray == 0 || out->max_hits_per_ray > (1u << 20)) {
     return fail(context, Status::kInvalidArgument,

@@ -1,5 +1,7 @@
 #include "query/triangle_scene.h"
 
+#include "core/raw_enum.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -217,10 +219,11 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
                      "scene: %u vertices / %u triangles exceed the limit of 2^30", vertex_count,
                      triangle_count);
   }
-  if (options.quality != RTC_BUILD_QUALITY_LOW && options.quality != RTC_BUILD_QUALITY_MEDIUM &&
-      options.quality != RTC_BUILD_QUALITY_HIGH) {
-    return diag.fail(Status::kInvalidArgument, "scene: build quality %d is not LOW, MEDIUM or HIGH",
-                     static_cast<int>(options.quality));
+  const long long quality = raw_enum_value(options.quality);
+  if (quality != RTC_BUILD_QUALITY_LOW && quality != RTC_BUILD_QUALITY_MEDIUM &&
+      quality != RTC_BUILD_QUALITY_HIGH) {
+    return diag.fail(Status::kInvalidArgument,
+                     "scene: build quality %lld is not LOW, MEDIUM or HIGH", quality);
   }
   for (size_t i = 0; i < 3 * size_t{vertex_count}; ++i) {
     if (!std::isfinite(positions[i])) {
