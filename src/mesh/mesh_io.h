@@ -1,0 +1,86 @@
+// Reading and writing triangle meshes: PLY (ascii, binary little and big endian), OBJ, STL (ascii
+// and binary) and OFF (ascii; binary OFF is refused, OpenMesh misreads it from a stream). The
+// format is chosen by the file extension (case-insensitive).
+//
+// How a read works, and why:
+//  1. The whole file is read into memory and a cheap per-format preflight checks it before any
+//     parser sees it: magic/header, declared counts against the file size (binary STL must be
+//     exactly 84 + 50 n bytes), the PLY header's element/property layout, and for OBJ and ascii
+//     STL a line scan (OpenMesh silently drops lines it cannot parse). This is what turns a
+//     truncated file or a "4000000000 vertices" header into a precise message instead of a hang,
+//     a giant allocation or a silently shorter mesh.
+//  2. OpenMesh's IO (mesh/openmesh_io.cpp) parses the data into a raw polygon list, without
+//     building a halfedge mesh, so bad indices, non-manifold edges and duplicate faces reach our
+//     own checks instead of being "repaired" by OpenMesh.
+//  3. Declared counts are compared with what was read; polygons with more than three vertices are
+//     fan-triangulated (v0 v1 v2, v0 v2 v3, ...), so face numbers in later messages count
+//     triangles; then validate_mesh() (mesh/mesh_validate.h) decides what is an error.
+//  Colours (PLY vertex red/green/blue[/alpha], COFF) and per-vertex scalar properties of PLY
+//  (float or double, stored as float) are kept; normals, texture coordinates and face
+//  properties are dropped. STL has no shared vertices: OpenMesh's STL reader merges equal
+//  points and drops facets that collapse (two equal corners); those are counted in the report.
+//
+// Writes are atomic: the bytes go to a temporary file in the target's directory, are flushed and
+// fsync'ed, then renamed over the target. On any failure the temporary file is removed and an
+// existing target is left untouched.
+//
+// OpenMesh's readers and writers are process-wide singletons with per-file state, so read_mesh
+// and write_mesh serialise their OpenMesh calls with a mutex; they are safe to call from several
+// threads but do not run in parallel. While OpenMesh runs, std::cout, std::cerr and std::clog
+// are redirected into a buffer (OpenMesh prints to them), so output of other threads during
+// that time is swallowed too.
+#pragma once
+
+#include <cstddef>
+
+#include "core/diagnostics.h"
+#include "core/status.h"
+#include "mesh/mesh_validate.h"
+#include "mesh/triangle_mesh.h"
+
+namespace ssm {
+
+enum class MeshFormat { kUnknown, kPly, kObj, kStl, kOff };
+
+// "ply", "obj", "stl", "off" or "unknown".
+const char* mesh_format_name(MeshFormat format);
+// From the extension of `path` (case-insensitive); kUnknown if none matches.
+MeshFormat mesh_format_from_path(const char* path);
+
+struct ReadOptions {
+  ValidationOptions validation;
+};
+
+// What read_mesh found besides the mesh itself.
+struct ReadReport {
+  MeshFormat format = MeshFormat::kUnknown;
+  bool binary = false;
+  size_t file_faces = 0;             // faces (polygons, facets) as stored in the file
+  size_t triangulated_polygons = 0;  // file faces with more than three vertices
+  size_t dropped_stl_facets = 0;     // collapsed STL facets dropped by the reader
+  // Float vertex properties of an ascii PLY that also has 1-byte custom properties: OpenMesh
+  // reads those as characters and shifts every later value, so custom properties are skipped.
+  size_t skipped_scalar_properties = 0;
+  ValidationReport validation;
+};
+
+// Reads `path` into `out` (replacing its contents). On failure `out` is cleared and `diag` holds
+// a message that starts with the path and names the problem.
+Status read_mesh(const char* path, TriangleMesh* out, Diagnostics& diag,
+                 const ReadOptions& options = {}, ReadReport* report = nullptr);
+
+struct WriteOptions {
+  // PLY and STL: ascii instead of binary. OBJ and OFF are always ascii. Ascii output uses nine
+  // significant digits, so every float32 coordinate reads back exactly.
+  bool ascii = false;
+  // Binary PLY only: big instead of little endian.
+  bool big_endian = false;
+};
+
+// Writes `mesh` to `path` in the format of its extension, atomically (see above). Colours and
+// scalar properties are written to PLY only. The mesh must pass validate_mesh with
+// non-manifold edges and duplicate faces allowed (sizes, finiteness, index ranges).
+Status write_mesh(const char* path, const TriangleMesh& mesh, Diagnostics& diag,
+                  const WriteOptions& options = {});
+
+}  // namespace ssm

@@ -1,0 +1,16 @@
+// The ssmkit subcommands. Each takes the arguments after its name and returns the exit status:
+// 0 success, 1 data error (unreadable or invalid input), 2 usage error. Errors go to stderr and
+// name the file and the problem; results go to stdout.
+#pragma once
+
+namespace ssmkit {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitDataError = 1;
+inline constexpr int kExitUsage = 2;
+
+int info_command(int argc, char** argv);
+int distance_command(int argc, char** argv);
+void print_info_usage(bool to_stderr);
+
+}  // namespace ssmkit

@@ -1,0 +1,287 @@
+// ssmkit distance A B [--roi-a FILE] [--roi-b FILE] [--json] [--colour OUT.ply]
+// Surface distance between two meshes (thesis eq. 6.2, Table 6.1; MICCAI 2007 ASD/RMSD/MSD),
+// optionally writing A with the per-vertex distance as a scalar and a colour map.
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "core/arena.h"
+#include "core/diagnostics.h"
+#include "json_text.h"
+#include "mesh/mesh_io.h"
+#include "mesh/triangle_mesh.h"
+#include "query/query_device.h"
+#include "query/surface_distance.h"
+#include "query/triangle_scene.h"
+
+namespace ssmkit {
+namespace {
+
+struct DistanceArguments {
+  const char* a = nullptr;
+  const char* b = nullptr;
+  const char* roi_a = nullptr;
+  const char* roi_b = nullptr;
+  const char* colour = nullptr;
+  bool json = false;
+  unsigned threads = 0;
+};
+
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: ssmkit distance A B [--roi-a FILE] [--roi-b FILE] [--json]\n"
+               "                           [--colour OUT.ply] [--threads N]\n"
+               "\n"
+               "Surface distance between meshes A and B: every vertex of one against the other's\n"
+               "surface, weighted by one third of its triangles' area. Reports both one-sided\n"
+               "distances (mean, median, RMS, max, area beyond 2/3/4 mm) and the symmetric\n"
+               "ASD, RMSD, MSD (Hausdorff) and d2 of eq. 6.2. Lengths in the meshes' units (mm).\n"
+               "\n"
+               "  --roi-a FILE, --roi-b FILE  sample only these vertices of A / B: a text file of\n"
+               "                              0-based vertex ids ('#' starts a comment)\n"
+               "  --colour OUT.ply            write A with scalar 'distance' and a colour map\n"
+               "                              (blue 0 -> red at the largest distance; grey outside\n"
+               "                              the ROI)\n"
+               "  --json                      one JSON object on stdout\n"
+               "  --threads N                 worker threads (default: all cores)\n");
+}
+
+// Reads a vertex-id list; every problem names the file and line.
+bool read_roi(const char* path, size_t vertex_count, std::vector<uint8_t>* mask) {
+  FILE* file = std::fopen(path, "r");
+  if (file == nullptr) {
+    std::fprintf(stderr, "ssmkit distance: cannot open ROI file %s: %s\n", path,
+                 std::strerror(errno));
+    return false;
+  }
+  mask->assign(vertex_count, 0);
+  char line[4096];
+  size_t line_number = 0;
+  size_t selected = 0;
+  bool ok = true;
+  while (ok && std::fgets(line, sizeof line, file) != nullptr) {
+    ++line_number;
+    if (char* comment = std::strchr(line, '#')) *comment = '\0';
+    for (char* token = std::strtok(line, " \t\r\n,"); token != nullptr;
+         token = std::strtok(nullptr, " \t\r\n,")) {
+      char* end = nullptr;
+      errno = 0;
+      const unsigned long long id = std::strtoull(token, &end, 10);
+      if (*end != '\0' || errno != 0 || token[0] == '-') {
+        std::fprintf(stderr, "ssmkit distance: %s:%zu: '%s' is not a vertex id\n", path,
+                     line_number, token);
+        ok = false;
+        break;
+      }
+      if (id >= vertex_count) {
+        std::fprintf(stderr, "ssmkit distance: %s:%zu: vertex id %llu is out of range (the mesh "
+                     "has %zu vertices)\n", path, line_number, id, vertex_count);
+        ok = false;
+        break;
+      }
+      selected += (*mask)[id] == 0;
+      (*mask)[id] = 1;
+    }
+  }
+  std::fclose(file);
+  if (ok && selected == 0) {
+    std::fprintf(stderr, "ssmkit distance: ROI file %s selects no vertex\n", path);
+    ok = false;
+  }
+  return ok;
+}
+
+// Blue (0) -> cyan -> yellow -> red (max): a simple perceptually ordered ramp.
+void colour_map(float t, uint8_t rgb[3]) {
+  static const float stops[4][3] = {{0.19f, 0.31f, 0.85f}, {0.25f, 0.80f, 0.85f},
+                                    {0.98f, 0.85f, 0.25f}, {0.85f, 0.16f, 0.13f}};
+  t = t < 0 ? 0 : (t > 1 ? 1 : t);
+  const float scaled = t * 3;
+  const int i = scaled >= 3 ? 2 : static_cast<int>(scaled);
+  const float f = scaled - static_cast<float>(i);
+  for (int k = 0; k < 3; ++k) {
+    rgb[k] = static_cast<uint8_t>(255.0f * (stops[i][k] + f * (stops[i + 1][k] - stops[i][k])) + 0.5f);
+  }
+}
+
+std::string summary_json(const ssm::query::DistanceSummary& s) {
+  return "{\"mean\": " + json_number(s.mean) + ", \"median\": " + json_number(s.median) +
+         ", \"rms\": " + json_number(s.rms) + ", \"max\": " + json_number(s.max) +
+         ", \"area\": " + json_number(s.area) +
+         ", \"fraction_above_2mm\": " + json_number(s.fraction_above[0]) +
+         ", \"fraction_above_3mm\": " + json_number(s.fraction_above[1]) +
+         ", \"fraction_above_4mm\": " + json_number(s.fraction_above[2]) +
+         ", \"vertex_count\": " + std::to_string(s.vertex_count) + "}";
+}
+
+void print_summary(const char* title, const ssm::query::DistanceSummary& s) {
+  std::printf("%s (%u vertices, area %.6g mm^2)\n", title, s.vertex_count, s.area);
+  std::printf("  mean %.4f  median %.4f  rms %.4f  max %.4f mm\n", s.mean, s.median, s.rms, s.max);
+  std::printf("  area beyond 2 / 3 / 4 mm: %.2f%% / %.2f%% / %.2f%%\n", 100 * s.fraction_above[0],
+              100 * s.fraction_above[1], 100 * s.fraction_above[2]);
+}
+
+bool parse(int argc, char** argv, DistanceArguments* args, int* exit_code) {
+  std::vector<const char*> positional;
+  for (int i = 0; i < argc; ++i) {
+    const char* arg = argv[i];
+    auto value = [&](const char** out) {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "ssmkit distance: %s needs a value\n", arg);
+        return false;
+      }
+      *out = argv[++i];
+      return true;
+    };
+    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+      usage(stdout);
+      *exit_code = kExitOk;
+      return false;
+    } else if (std::strcmp(arg, "--json") == 0) {
+      args->json = true;
+    } else if (std::strcmp(arg, "--roi-a") == 0) {
+      if (!value(&args->roi_a)) break;
+    } else if (std::strcmp(arg, "--roi-b") == 0) {
+      if (!value(&args->roi_b)) break;
+    } else if (std::strcmp(arg, "--colour") == 0 || std::strcmp(arg, "--color") == 0) {
+      if (!value(&args->colour)) break;
+    } else if (std::strcmp(arg, "--threads") == 0) {
+      const char* text = nullptr;
+      if (!value(&text)) break;
+      char* end = nullptr;
+      const long threads = std::strtol(text, &end, 10);
+      if (*end != '\0' || threads < 0 || threads > 64) {
+        std::fprintf(stderr, "ssmkit distance: --threads '%s' is not a number in 0..64\n", text);
+        *exit_code = kExitUsage;
+        return false;
+      }
+      args->threads = static_cast<unsigned>(threads);
+    } else if (arg[0] == '-' && arg[1] != '\0') {
+      std::fprintf(stderr, "ssmkit distance: unknown option '%s'\n", arg);
+      *exit_code = kExitUsage;
+      return false;
+    } else {
+      positional.push_back(arg);
+    }
+  }
+  if (positional.size() != 2) {
+    usage(stderr);
+    *exit_code = kExitUsage;
+    return false;
+  }
+  if (args->colour != nullptr && ssm::mesh_format_from_path(args->colour) != ssm::MeshFormat::kPly) {
+    std::fprintf(stderr, "ssmkit distance: --colour writes PLY (scalars and colours); '%s' does "
+                 "not end in .ply\n", args->colour);
+    *exit_code = kExitUsage;
+    return false;
+  }
+  args->a = positional[0];
+  args->b = positional[1];
+  return true;
+}
+
+}  // namespace
+
+int distance_command(int argc, char** argv) {
+  DistanceArguments args;
+  int exit_code = kExitUsage;
+  if (!parse(argc, argv, &args, &exit_code)) {
+    return exit_code;
+  }
+  ssm::Diagnostics diag;
+  ssm::TriangleMesh mesh_a, mesh_b;
+  if (ssm::read_mesh(args.a, &mesh_a, diag) != ssm::Status::kOk ||
+      ssm::read_mesh(args.b, &mesh_b, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit distance: %s\n", diag.message());
+    return kExitDataError;
+  }
+  std::vector<uint8_t> roi_a, roi_b;
+  if ((args.roi_a != nullptr && !read_roi(args.roi_a, mesh_a.vertex_count(), &roi_a)) ||
+      (args.roi_b != nullptr && !read_roi(args.roi_b, mesh_b.vertex_count(), &roi_b))) {
+    return kExitDataError;
+  }
+
+  ssm::query::QueryDevice device;
+  if (device.create(args.threads, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit distance: %s\n", diag.message());
+    return kExitDataError;
+  }
+  const auto va = static_cast<uint32_t>(mesh_a.vertex_count());
+  const auto vb = static_cast<uint32_t>(mesh_b.vertex_count());
+  const auto ta = static_cast<uint32_t>(mesh_a.face_count());
+  const auto tb = static_cast<uint32_t>(mesh_b.face_count());
+  const ssm::query::SceneOptions options;
+  const size_t arena_bytes =
+      ssm::query::TriangleScene::arena_bytes_required(va, ta, device.thread_count(), options) +
+      ssm::query::TriangleScene::arena_bytes_required(vb, tb, device.thread_count(), options) +
+      ssm::query::surface_distance_scratch_bytes(va, vb);
+  std::unique_ptr<std::byte[]> memory(new std::byte[arena_bytes]);
+  ssm::Arena arena(memory.get(), arena_bytes);
+  ssm::query::TriangleScene scene_a, scene_b;
+  if (scene_a.build(device, mesh_a.positions.data(), va, mesh_a.triangles.data(), ta, options,
+                    arena, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit distance: %s: %s\n", args.a, diag.message());
+    return kExitDataError;
+  }
+  if (scene_b.build(device, mesh_b.positions.data(), vb, mesh_b.triangles.data(), tb, options,
+                    arena, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit distance: %s: %s\n", args.b, diag.message());
+    return kExitDataError;
+  }
+  std::vector<float> per_vertex(va);
+  ssm::query::SurfaceDistanceOptions distance_options;
+  distance_options.roi_a = roi_a.empty() ? nullptr : roi_a.data();
+  distance_options.roi_b = roi_b.empty() ? nullptr : roi_b.data();
+  distance_options.per_vertex_a = per_vertex.data();
+  ssm::query::SurfaceDistanceReport report;
+  if (ssm::query::surface_distance(scene_a, scene_b, distance_options, arena, &report, diag) !=
+      ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit distance: %s\n", diag.message());
+    return kExitDataError;
+  }
+
+  if (args.colour != nullptr) {
+    ssm::TriangleMesh coloured = mesh_a;
+    coloured.scalar("distance").values = per_vertex;
+    coloured.color_channels = 3;
+    coloured.colors.assign(3 * size_t{va}, 128);
+    const float top = report.a_to_b.max > 0 ? static_cast<float>(report.a_to_b.max) : 1.0f;
+    for (uint32_t v = 0; v < va; ++v) {
+      if (!std::isnan(per_vertex[v])) colour_map(per_vertex[v] / top, &coloured.colors[3 * v]);
+    }
+    if (ssm::write_mesh(args.colour, coloured, diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit distance: %s\n", diag.message());
+      return kExitDataError;
+    }
+  }
+
+  if (args.json) {
+    std::printf("{\"version\": %s, \"units\": \"mm\", \"a\": %s, \"b\": %s, \"a_to_b\": %s, "
+                "\"b_to_a\": %s, \"average_symmetric\": %s, \"rms_symmetric\": %s, "
+                "\"max_symmetric\": %s, \"squared_symmetric\": %s, \"colour_output\": %s}\n",
+                json_string(SSM_VERSION_STRING_FROM_BUILD).c_str(), json_string(args.a).c_str(),
+                json_string(args.b).c_str(), summary_json(report.a_to_b).c_str(),
+                summary_json(report.b_to_a).c_str(), json_number(report.average_symmetric).c_str(),
+                json_number(report.rms_symmetric).c_str(),
+                json_number(report.max_symmetric).c_str(),
+                json_number(report.squared_symmetric).c_str(),
+                args.colour != nullptr ? json_string(args.colour).c_str() : "null");
+  } else {
+    std::printf("A = %s\nB = %s\n", args.a, args.b);
+    print_summary("A -> B", report.a_to_b);
+    print_summary("B -> A", report.b_to_a);
+    std::printf("symmetric: ASD %.4f  RMSD %.4f  MSD (Hausdorff) %.4f mm  d2 %.6g mm^2\n",
+                report.average_symmetric, report.rms_symmetric, report.max_symmetric,
+                report.squared_symmetric);
+    if (args.colour != nullptr) std::printf("wrote %s\n", args.colour);
+  }
+  return kExitOk;
+}
+
+}  // namespace ssmkit

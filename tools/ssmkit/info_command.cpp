@@ -1,0 +1,212 @@
+// ssmkit info MESH [--json]: what a mesh file holds and whether it is fit for the kernel.
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "commands.h"
+#include "json_text.h"
+#include "core/diagnostics.h"
+#include "mesh/mesh_io.h"
+#include "mesh/topology.h"
+#include "mesh/triangle_mesh.h"
+
+namespace ssmkit {
+namespace {
+
+struct InfoArguments {
+  const char* mesh = nullptr;
+  bool json = false;
+  ssm::ReadOptions read;
+};
+
+const char* colour_name(const ssm::TriangleMesh& mesh) {
+  return mesh.color_channels == 4 ? "rgba" : mesh.color_channels == 3 ? "rgb" : "none";
+}
+
+void print_text(const InfoArguments& args, const ssm::TriangleMesh& mesh,
+                const ssm::ReadReport& read, const ssm::TopologyReport& topo,
+                const ssm::BoundingBox& box, double area) {
+  std::printf("file                  %s\n", args.mesh);
+  std::printf("format                %s (%s)\n", ssm::mesh_format_name(read.format),
+              read.binary ? "binary" : "ascii");
+  std::printf("vertices              %zu\n", mesh.vertex_count());
+  std::printf("faces                 %zu", mesh.face_count());
+  if (read.triangulated_polygons > 0) {
+    std::printf(" (from %zu file faces, %zu polygons fan-triangulated)", read.file_faces,
+                read.triangulated_polygons);
+  }
+  std::printf("\nedges                 %zu\n", topo.edges);
+  std::printf("bounding box min      %.9g %.9g %.9g\n", box.min[0], box.min[1], box.min[2]);
+  std::printf("bounding box max      %.9g %.9g %.9g\n", box.max[0], box.max[1], box.max[2]);
+  std::printf("bounding box size     %.9g %.9g %.9g\n", box.size(0), box.size(1), box.size(2));
+  std::printf("surface area          %.10g\n", area);
+  std::printf("boundary loops        %zu", topo.boundary_loops.size());
+  if (!topo.boundary_loops.empty()) {
+    std::printf(" (lengths");
+    for (const auto& loop : topo.boundary_loops) {
+      std::printf(" %zu", loop.size());
+    }
+    std::printf(")");
+  }
+  std::printf("\nconnected components  %zu\n", topo.components.size());
+  std::printf("euler characteristic  %lld\n", static_cast<long long>(topo.euler_characteristic));
+  if (topo.genus_defined) {
+    std::printf("genus                 %lld\n", static_cast<long long>(topo.genus));
+  } else {
+    std::printf("genus                 undefined (non-manifold or non-orientable component)\n");
+  }
+  std::printf("closed                %s\n", topo.closed() ? "yes" : "no");
+  std::printf("colours               %s\n", colour_name(mesh));
+  std::printf("scalar properties    ");
+  if (mesh.scalars.empty()) {
+    std::printf(" none");
+  }
+  for (const auto& scalar : mesh.scalars) {
+    std::printf(" %s", scalar.name.c_str());
+  }
+  std::printf("\n");
+
+  const ssm::ValidationReport& v = read.validation;
+  std::printf("warnings             ");
+  if (!v.has_warnings() && read.dropped_stl_facets == 0 && read.skipped_scalar_properties == 0) {
+    std::printf(" none");
+  }
+  if (v.degenerate_faces > 0) {
+    std::printf(" %zu zero-area face(s) (first: face %zu);", v.degenerate_faces,
+                v.first_degenerate_face);
+  }
+  if (v.unreferenced_vertices > 0) {
+    std::printf(" %zu unreferenced vertex(es) (first: vertex %zu);", v.unreferenced_vertices,
+                v.first_unreferenced_vertex);
+  }
+  if (v.duplicate_faces > 0) {
+    std::printf(" %zu duplicate face(s) (allowed);", v.duplicate_faces);
+  }
+  if (v.non_manifold_edges > 0) {
+    std::printf(" %zu non-manifold edge(s) (allowed);", v.non_manifold_edges);
+  }
+  if (read.dropped_stl_facets > 0) {
+    std::printf(" %zu collapsed STL facet(s) dropped;", read.dropped_stl_facets);
+  }
+  if (read.skipped_scalar_properties > 0) {
+    std::printf(" %zu PLY scalar propert(ies) skipped (ascii with 1-byte custom properties);",
+                read.skipped_scalar_properties);
+  }
+  std::printf("\n");
+}
+
+void print_json(const InfoArguments& args, const ssm::TriangleMesh& mesh,
+                const ssm::ReadReport& read, const ssm::TopologyReport& topo,
+                const ssm::BoundingBox& box, double area) {
+  std::printf("{\"version\":%s,\"command\":\"info\",\"file\":%s,\"format\":\"%s\",\"binary\":%s,",
+              json_string(SSM_VERSION_STRING_FROM_BUILD).c_str(), json_string(args.mesh).c_str(),
+              ssm::mesh_format_name(read.format), read.binary ? "true" : "false");
+  std::printf(
+      "\"vertices\":%zu,\"faces\":%zu,\"edges\":%zu,\"file_faces\":%zu,"
+      "\"triangulated_polygons\":%zu,",
+      mesh.vertex_count(), mesh.face_count(), topo.edges, read.file_faces,
+      read.triangulated_polygons);
+  std::printf(
+      "\"bounding_box\":{\"min\":[%.9g,%.9g,%.9g],\"max\":[%.9g,%.9g,%.9g],"
+      "\"size\":[%.9g,%.9g,%.9g]},",
+      box.min[0], box.min[1], box.min[2], box.max[0], box.max[1], box.max[2], box.size(0),
+      box.size(1), box.size(2));
+  std::printf("\"surface_area\":%.10g,\"boundary_loops\":%zu,\"boundary_loop_lengths\":[", area,
+              topo.boundary_loops.size());
+  for (size_t i = 0; i < topo.boundary_loops.size(); ++i) {
+    std::printf("%s%zu", i > 0 ? "," : "", topo.boundary_loops[i].size());
+  }
+  std::printf("],\"connected_components\":%zu,\"euler_characteristic\":%lld,",
+              topo.components.size(), static_cast<long long>(topo.euler_characteristic));
+  if (topo.genus_defined) {
+    std::printf("\"genus\":%lld,", static_cast<long long>(topo.genus));
+  } else {
+    std::printf("\"genus\":null,");
+  }
+  std::printf("\"closed\":%s,\"color_channels\":%d,\"scalar_properties\":[",
+              topo.closed() ? "true" : "false", mesh.color_channels);
+  for (size_t i = 0; i < mesh.scalars.size(); ++i) {
+    std::printf("%s%s", i > 0 ? "," : "", json_string(mesh.scalars[i].name.c_str()).c_str());
+  }
+  const ssm::ValidationReport& v = read.validation;
+  std::printf(
+      "],\"warnings\":{\"degenerate_faces\":%zu,\"unreferenced_vertices\":%zu,"
+      "\"duplicate_faces\":%zu,\"non_manifold_edges\":%zu,\"dropped_stl_facets\":%zu,"
+      "\"skipped_scalar_properties\":%zu}}\n",
+      v.degenerate_faces, v.unreferenced_vertices, v.duplicate_faces, v.non_manifold_edges,
+      read.dropped_stl_facets, read.skipped_scalar_properties);
+}
+
+}  // namespace
+
+void print_info_usage(bool to_stderr) {
+  std::fprintf(to_stderr ? stderr : stdout,
+               "usage: ssmkit info MESH [--json] [--allow-non-manifold] [--allow-duplicates]\n"
+               "\n"
+               "Reads MESH (.ply .obj .stl .off), validates it and prints vertex, face and edge\n"
+               "counts, the bounding box (min, max, size), the surface area (file units),\n"
+               "boundary loops, connected components (faces sharing a vertex), the Euler\n"
+               "characteristic, the genus and validation warnings.\n"
+               "\n"
+               "  --json                one JSON object with snake_case keys on stdout\n"
+               "  --allow-non-manifold  report edges with more than two faces instead of failing\n"
+               "  --allow-duplicates    report duplicate faces instead of failing\n"
+               "\n"
+               "Exit status: 0 ok, 1 the mesh is unreadable or invalid, 2 usage error.\n");
+}
+
+int info_command(int argc, char** argv) {
+  InfoArguments args;
+  for (int i = 0; i < argc; ++i) {
+    const char* arg = argv[i];
+    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+      print_info_usage(false);
+      return kExitOk;
+    }
+    if (std::strcmp(arg, "--json") == 0) {
+      args.json = true;
+    } else if (std::strcmp(arg, "--allow-non-manifold") == 0) {
+      args.read.validation.allow_non_manifold_edges = true;
+    } else if (std::strcmp(arg, "--allow-duplicates") == 0) {
+      args.read.validation.allow_duplicate_faces = true;
+    } else if (arg[0] == '-' && arg[1] != '\0') {
+      std::fprintf(stderr, "ssmkit info: unknown option '%s'\n", arg);
+      print_info_usage(true);
+      return kExitUsage;
+    } else if (args.mesh == nullptr) {
+      args.mesh = arg;
+    } else {
+      std::fprintf(stderr, "ssmkit info: one MESH only (got '%s' and '%s')\n", args.mesh, arg);
+      return kExitUsage;
+    }
+  }
+  if (args.mesh == nullptr) {
+    std::fprintf(stderr, "ssmkit info: missing MESH\n");
+    print_info_usage(true);
+    return kExitUsage;
+  }
+
+  ssm::Diagnostics diag;
+  ssm::TriangleMesh mesh;
+  ssm::ReadReport read;
+  if (ssm::read_mesh(args.mesh, &mesh, diag, args.read, &read) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit info: %s [%s]\n", diag.message(), ssm::status_name(diag.code()));
+    return kExitDataError;
+  }
+  ssm::TopologyReport topo;
+  if (ssm::compute_topology(mesh.view(), &topo, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit info: %s: %s [%s]\n", args.mesh, diag.message(),
+                 ssm::status_name(diag.code()));
+    return kExitDataError;
+  }
+  const ssm::BoundingBox box = ssm::bounding_box(mesh.view());
+  const double area = ssm::surface_area(mesh.view());
+  if (args.json) {
+    print_json(args, mesh, read, topo, box, area);
+  } else {
+    print_text(args, mesh, read, topo, box, area);
+  }
+  return kExitOk;
+}
+
+}  // namespace ssmkit

@@ -1,0 +1,66 @@
+// ssmkit: the command-line program of the statistical-shape-model kernel. Subcommand dispatch;
+// the commands live in their own files (commands.h).
+#include <cstdio>
+#include <cstring>
+
+#include "commands.h"
+
+namespace {
+
+#ifndef SSM_VERSION_STRING_FROM_BUILD
+#error "the build defines SSM_VERSION_STRING_FROM_BUILD (CMakeLists.txt)"
+#endif
+
+// Commands that are planned but not built: listed so nobody mistakes them for missing docs,
+// refused so nobody gets fake output.
+const char* const kPlannedCommands[] = {"build", "fit", "template"};
+
+void print_usage(FILE* out) {
+  std::fprintf(out,
+               "usage: ssmkit <command> [options]\n"
+               "       ssmkit --help | --version\n"
+               "\n"
+               "commands:\n"
+               "  info MESH [--json]   counts, bounding box, area, topology and validation of a\n"
+               "                       mesh (.ply .obj .stl .off)\n"
+               "  distance A B [--json] [--roi-a F] [--roi-b F] [--colour OUT.ply]\n"
+               "                       surface distance between two meshes (mean, median,\n"
+               "                       RMS, Hausdorff, area beyond 2/3/4 mm; ASD/RMSD/MSD)\n"
+               "\n"
+               "planned, not built yet: build, fit, template\n"
+               "\n"
+               "Run 'ssmkit <command> --help' for a command's options.\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    print_usage(stderr);
+    return ssmkit::kExitUsage;
+  }
+  const char* command = argv[1];
+  if (std::strcmp(command, "--help") == 0 || std::strcmp(command, "-h") == 0 ||
+      std::strcmp(command, "help") == 0) {
+    print_usage(stdout);
+    return ssmkit::kExitOk;
+  }
+  if (std::strcmp(command, "--version") == 0) {
+    std::printf("ssmkit %s\n", SSM_VERSION_STRING_FROM_BUILD);
+    return ssmkit::kExitOk;
+  }
+  if (std::strcmp(command, "info") == 0) {
+    return ssmkit::info_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "distance") == 0) {
+    return ssmkit::distance_command(argc - 2, argv + 2);
+  }
+  for (const char* planned : kPlannedCommands) {
+    if (std::strcmp(command, planned) == 0) {
+      std::fprintf(stderr, "ssmkit: '%s' is planned but not built yet\n", command);
+      return ssmkit::kExitUsage;
+    }
+  }
+  std::fprintf(stderr, "ssmkit: unknown command '%s' (see 'ssmkit --help')\n", command);
+  return ssmkit::kExitUsage;
+}
