@@ -133,6 +133,9 @@ if(SSM_SANITIZE)
 endif()
 set_tests_properties(abi.python PROPERTIES ENVIRONMENT "${SSM_PYTHON_ENV}")
 
+# The .ssm loader fuzzer (clang + libFuzzer; run briefly by scripts/test).
+add_subdirectory(tests/fuzz)
+
 # ---------------------------------------------------------------------------
 # Benchmarks (Google Benchmark): build/bin/ssm-bench, names <unit>/<what>/<impl>.
 # ---------------------------------------------------------------------------

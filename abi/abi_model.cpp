@@ -1,0 +1,420 @@
+// ssm_model: an .ssm model opened in place from caller memory, with its projection workspace in
+// the context's arena. Nothing here touches the heap.
+#include <cstdio>
+#include <cstring>
+#include <new>
+
+#include "abi/abi_internal.h"
+#include "model/model_file.h"
+#include "model/shape_model.h"
+
+struct ssm_model {
+  static constexpr uint64_t kAliveMagic = 0x73736d2d6d646c31ull;  // "ssm-mdl1"
+  static constexpr uint64_t kDeadMagic = 0x73736d2d6d646c78ull;   // "ssm-mdlx"
+
+  uint64_t magic;
+  ssm_context* context;
+  size_t arena_begin;  // arena marks around this model's memory (see ssm_model_close)
+  size_t arena_end;
+  ssm::model::Projector projector;  // holds the view of the caller's bytes
+};
+
+namespace {
+
+using ssm::Status;
+using ssm::abi::fail;
+using ssm::model::ModelView;
+
+// Validates a model handle and its context; records failures on the thread (no usable context).
+ssm_status check_model(const ssm_model* model, const char* function) {
+  if (model == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "%s: model is NULL", function);
+  }
+  if (model->magic == ssm_model::kDeadMagic) {
+    return fail(nullptr, Status::kInvalidHandle, "%s: model was closed (use after ssm_model_close)",
+                function);
+  }
+  if (model->magic != ssm_model::kAliveMagic) {
+    return fail(nullptr, Status::kInvalidHandle,
+                "%s: pointer is not an ssm_model opened by ssm_model_open", function);
+  }
+  return ssm::abi::check_context(model->context, function);
+}
+
+// Opens the view for ssm_model_open / ssm_model_memory_required.
+ssm_status open_view(const ssm_context* context, const void* data, size_t size,
+                     const char* function, ModelView* view) {
+  if (data == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: data is NULL", function);
+  }
+  ssm::Diagnostics diag;
+  const Status status = ssm::model::open_model_view(
+      std::span<const std::byte>(static_cast<const std::byte*>(data), size), view, diag);
+  if (status != Status::kOk) {
+    return fail(context, status, "%s: %s", function, diag.message());
+  }
+  return SSM_OK;
+}
+
+size_t arena_bytes_for(const ModelView& view) {
+  return sizeof(ssm_model) + alignof(ssm_model) + ssm::model::Projector::workspace_bytes(view);
+}
+
+ssm_status to_similarity(const ssm_context* context, const ssm_similarity* given,
+                         const char* function, ssm::model::Similarity* out) {
+  if (given == nullptr) {
+    *out = ssm::model::Similarity{};
+    return SSM_OK;
+  }
+  out->scale = given->scale;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      out->rotation(r, c) = given->rotation[3 * r + c];
+    }
+    out->translation(r) = given->translation[r];
+  }
+  ssm::Diagnostics diag;
+  char what[96];
+  std::snprintf(what, sizeof what, "%s: transform", function);
+  const Status status = ssm::model::check_similarity(*out, what, diag);
+  if (status != Status::kOk) {
+    return fail(context, status, "%s", diag.message());
+  }
+  return SSM_OK;
+}
+
+void from_similarity(const ssm::model::Similarity& given, ssm_similarity* out) {
+  out->scale = given.scale;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      out->rotation[3 * r + c] = given.rotation(r, c);
+    }
+    out->translation[r] = given.translation(r);
+  }
+}
+
+}  // namespace
+
+extern "C" {
+
+SSM_API ssm_status ssm_model_memory_required(const void* data, size_t size, size_t* out_bytes) {
+  constexpr const char* kFunction = "ssm_model_memory_required";
+  if (out_bytes == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "%s: out_bytes is NULL", kFunction);
+  }
+  *out_bytes = 0;
+  ModelView view;
+  const ssm_status status = open_view(nullptr, data, size, kFunction, &view);
+  if (status != SSM_OK) {
+    return status;
+  }
+  *out_bytes = arena_bytes_for(view);
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_model_open(ssm_context* context, const void* data, size_t size,
+                                  ssm_model** out_model) {
+  constexpr const char* kFunction = "ssm_model_open";
+  const ssm_status context_status = ssm::abi::check_context(context, kFunction);
+  if (context_status != SSM_OK) {
+    return context_status;
+  }
+  if (out_model == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: out_model is NULL", kFunction);
+  }
+  *out_model = nullptr;
+  ModelView view;
+  const ssm_status status = open_view(context, data, size, kFunction, &view);
+  if (status != SSM_OK) {
+    return status;
+  }
+  ssm::Arena& arena = context->arena;
+  const size_t begin = arena.mark();
+  const size_t available = arena.available();
+  void* memory = arena.allocate(sizeof(ssm_model), alignof(ssm_model));
+  if (memory == nullptr) {
+    return fail(context, Status::kOutOfMemory,
+                "%s: the context arena has %zu bytes free; this model needs %zu (see "
+                "ssm_model_memory_required)",
+                kFunction, available, arena_bytes_for(view));
+  }
+  auto* model = new (memory) ssm_model{};
+  ssm::Diagnostics diag;
+  const Status init = model->projector.init(view, arena, diag);
+  if (init != Status::kOk) {
+    arena.reset(begin);
+    if (init == Status::kOutOfMemory) {
+      return fail(context, init,
+                  "%s: the context arena has %zu bytes free; this model needs %zu (see "
+                  "ssm_model_memory_required)",
+                  kFunction, available, arena_bytes_for(view));
+    }
+    return fail(context, init, "%s: %s", kFunction, diag.message());
+  }
+  model->context = context;
+  model->arena_begin = begin;
+  model->arena_end = arena.mark();
+  model->magic = ssm_model::kAliveMagic;
+  context->log.log(ssm::LogLevel::kDebug,
+                   "%s: %u points, %u modes, %zu triangles; %zu arena bytes", kFunction,
+                   view.point_count, view.mode_count, view.triangle_count(),
+                   model->arena_end - begin);
+  *out_model = model;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_model_close(ssm_model* model) {
+  const ssm_status status = check_model(model, "ssm_model_close");
+  if (status != SSM_OK) {
+    return status;
+  }
+  ssm::Arena& arena = model->context->arena;
+  model->magic = ssm_model::kDeadMagic;
+  // A bump allocator can only give back its top.
+  if (arena.mark() == model->arena_end) {
+    arena.reset(model->arena_begin);
+  }
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_model_info(const ssm_model* model, ssm_model_properties* out_info) {
+  constexpr const char* kFunction = "ssm_model_info";
+  const ssm_status status = check_model(model, kFunction);
+  if (status != SSM_OK) {
+    return status;
+  }
+  if (out_info == nullptr) {
+    return fail(model->context, Status::kNullArgument, "%s: out_info is NULL", kFunction);
+  }
+  if (out_info->struct_size < sizeof(ssm_model_properties)) {
+    return fail(model->context, Status::kVersionMismatch,
+                "%s: out_info->struct_size is %zu, expected at least %zu", kFunction,
+                out_info->struct_size, sizeof(ssm_model_properties));
+  }
+  const ModelView& view = model->projector.view();
+  out_info->struct_size = sizeof(ssm_model_properties);
+  out_info->format_version = view.format_version;
+  out_info->point_count = view.point_count;
+  out_info->mode_count = view.mode_count;
+  out_info->triangle_count = static_cast<uint32_t>(view.triangle_count());
+  out_info->landmark_count = static_cast<uint32_t>(view.landmarks.size());
+  out_info->region_count = static_cast<uint32_t>(view.regions.size());
+  out_info->metadata_count = static_cast<uint32_t>(view.metadata.size());
+  out_info->training_shape_count = view.training_shape_count;
+  out_info->total_variance = view.total_variance;
+  out_info->mean = view.mean.data();
+  out_info->modes = view.modes.data();
+  out_info->variances = view.variances.data();
+  out_info->triangles = view.triangles.data();
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_model_metadata(const ssm_model* model, uint32_t index,
+                                      const char** out_key, const char** out_value) {
+  constexpr const char* kFunction = "ssm_model_metadata";
+  const ssm_status status = check_model(model, kFunction);
+  if (status != SSM_OK) {
+    return status;
+  }
+  if (out_key == nullptr || out_value == nullptr) {
+    return fail(model->context, Status::kNullArgument, "%s: %s is NULL", kFunction,
+                out_key == nullptr ? "out_key" : "out_value");
+  }
+  const ModelView& view = model->projector.view();
+  if (index >= view.metadata.size()) {
+    return fail(model->context, Status::kNotFound, "%s: index %u, but the model has %zu entries",
+                kFunction, index, view.metadata.size());
+  }
+  *out_key = view.c_string(view.metadata[index].key_offset);
+  *out_value = view.c_string(view.metadata[index].value_offset);
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_model_landmark(const ssm_model* model, uint32_t index,
+                                      ssm_landmark* out_landmark) {
+  constexpr const char* kFunction = "ssm_model_landmark";
+  const ssm_status status = check_model(model, kFunction);
+  if (status != SSM_OK) {
+    return status;
+  }
+  if (out_landmark == nullptr) {
+    return fail(model->context, Status::kNullArgument, "%s: out_landmark is NULL", kFunction);
+  }
+  if (out_landmark->struct_size < sizeof(ssm_landmark)) {
+    return fail(model->context, Status::kVersionMismatch,
+                "%s: out_landmark->struct_size is %zu, expected at least %zu", kFunction,
+                out_landmark->struct_size, sizeof(ssm_landmark));
+  }
+  const ModelView& view = model->projector.view();
+  if (index >= view.landmarks.size()) {
+    return fail(model->context, Status::kNotFound,
+                "%s: index %u, but the model has %zu landmarks", kFunction, index,
+                view.landmarks.size());
+  }
+  const ssm::model::LandmarkRecord& record = view.landmarks[index];
+  out_landmark->struct_size = sizeof(ssm_landmark);
+  out_landmark->name = view.c_string(record.name_offset);
+  out_landmark->kind = static_cast<ssm_landmark_kind>(record.kind);
+  out_landmark->element = record.element;
+  for (int c = 0; c < 3; ++c) {
+    out_landmark->barycentric[c] = record.barycentric[c];
+  }
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_model_region(const ssm_model* model, uint32_t index, const char** out_name,
+                                    const uint32_t** out_vertices, size_t* out_count) {
+  constexpr const char* kFunction = "ssm_model_region";
+  const ssm_status status = check_model(model, kFunction);
+  if (status != SSM_OK) {
+    return status;
+  }
+  if (out_name == nullptr || out_vertices == nullptr || out_count == nullptr) {
+    return fail(model->context, Status::kNullArgument, "%s: %s is NULL", kFunction,
+                out_name == nullptr ? "out_name" : out_vertices == nullptr ? "out_vertices"
+                                                                           : "out_count");
+  }
+  const ModelView& view = model->projector.view();
+  if (index >= view.regions.size()) {
+    return fail(model->context, Status::kNotFound, "%s: index %u, but the model has %zu regions",
+                kFunction, index, view.regions.size());
+  }
+  const auto vertices = view.region(index);
+  *out_name = view.c_string(view.regions[index].name_offset);
+  *out_vertices = vertices.data();
+  *out_count = vertices.size();
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_model_instance(const ssm_model* model, const float* weights,
+                                      size_t weight_count, const ssm_similarity* transform,
+                                      float* out_points, size_t out_float_count) {
+  constexpr const char* kFunction = "ssm_model_instance";
+  const ssm_status status = check_model(model, kFunction);
+  if (status != SSM_OK) {
+    return status;
+  }
+  const ModelView& view = model->projector.view();
+  if (weights == nullptr && weight_count > 0) {
+    return fail(model->context, Status::kNullArgument, "%s: weights is NULL but weight_count is %zu",
+                kFunction, weight_count);
+  }
+  if (out_points == nullptr) {
+    return fail(model->context, Status::kNullArgument, "%s: out_points is NULL", kFunction);
+  }
+  ssm::model::Similarity similarity;
+  const ssm_status transform_status = to_similarity(model->context, transform, kFunction, &similarity);
+  if (transform_status != SSM_OK) {
+    return transform_status;
+  }
+  ssm::Diagnostics diag;
+  const Status result = ssm::model::model_instance(
+      view, std::span<const float>(weights, weight_count), similarity,
+      std::span<float>(out_points, out_float_count), diag);
+  if (result != Status::kOk) {
+    return fail(model->context, result, "%s: %s", kFunction, diag.message());
+  }
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_model_project_options_default(ssm_project_options* options) {
+  if (options == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "ssm_model_project_options_default: options is NULL");
+  }
+  const ssm::model::ProjectOptions defaults;
+  options->struct_size = sizeof(ssm_project_options);
+  options->noise_variance = defaults.noise_variance;
+  options->pose = static_cast<ssm_pose>(defaults.pose);
+  options->max_iterations = defaults.max_iterations;
+  options->tolerance = defaults.tolerance;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_model_project(ssm_model* model, const float* points,
+                                     const uint32_t* point_ids, size_t point_count,
+                                     const ssm_project_options* options, float* out_weights,
+                                     size_t weight_count, ssm_projection* out_projection) {
+  constexpr const char* kFunction = "ssm_model_project";
+  const ssm_status status = check_model(model, kFunction);
+  if (status != SSM_OK) {
+    return status;
+  }
+  const ssm_context* context = model->context;
+  if (points == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: points is NULL", kFunction);
+  }
+  if (out_weights == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: out_weights is NULL", kFunction);
+  }
+  if (point_count == 0) {
+    return fail(context, Status::kInvalidArgument, "%s: point_count is 0", kFunction);
+  }
+  const ModelView& view = model->projector.view();
+  if (point_ids == nullptr && point_count != view.point_count) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: point_ids is NULL (a complete shape) but point_count is %zu, not the "
+                "model's %u points",
+                kFunction, point_count, view.point_count);
+  }
+  if (point_count > view.point_count) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: point_count %zu is more than the model's %u points", kFunction, point_count,
+                view.point_count);
+  }
+  if (weight_count < view.mode_count) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: weight_count %zu is smaller than the model's %u modes", kFunction,
+                weight_count, view.mode_count);
+  }
+  ssm_project_options resolved;
+  (void)ssm_model_project_options_default(&resolved);
+  if (options != nullptr) {
+    const ssm_status read = ssm::abi::read_options(context, options, sizeof(ssm_project_options),
+                                                   kFunction, &resolved);
+    if (read != SSM_OK) {
+      return read;
+    }
+  }
+  if (out_projection != nullptr && out_projection->struct_size < sizeof(ssm_projection)) {
+    return fail(context, Status::kVersionMismatch,
+                "%s: out_projection->struct_size is %zu, expected at least %zu", kFunction,
+                out_projection->struct_size, sizeof(ssm_projection));
+  }
+  // A C enum holds any int the caller stored; reading it as ssm_pose would be undefined
+  // behaviour for values outside the enumerators, so read the integer.
+  int pose = 0;
+  static_assert(sizeof pose == sizeof resolved.pose);
+  std::memcpy(&pose, &resolved.pose, sizeof pose);
+  if (pose < SSM_POSE_NONE || pose > SSM_POSE_SIMILARITY) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: options->pose %d is not an ssm_pose (0 = NONE, 1 = RIGID, 2 = SIMILARITY)",
+                kFunction, pose);
+  }
+  ssm::model::ProjectOptions project_options;
+  project_options.noise_variance = resolved.noise_variance;
+  project_options.pose = static_cast<ssm::model::Pose>(pose);
+  project_options.max_iterations = resolved.max_iterations;
+  project_options.tolerance = resolved.tolerance;
+
+  ssm::model::Projection projection;
+  ssm::Diagnostics diag;
+  const Status result = model->projector.project(
+      std::span<const float>(points, 3 * point_count),
+      point_ids == nullptr ? std::span<const uint32_t>() : std::span<const uint32_t>(point_ids, point_count),
+      project_options, std::span<float>(out_weights, weight_count), &projection, diag);
+  if (result != Status::kOk) {
+    return fail(context, result, "%s: %s", kFunction, diag.message());
+  }
+  if (out_projection != nullptr) {
+    out_projection->struct_size = sizeof(ssm_projection);
+    from_similarity(projection.transform, &out_projection->transform);
+    out_projection->rms_residual = projection.rms_residual;
+    out_projection->mahalanobis = projection.mahalanobis;
+    out_projection->log_density = projection.log_density;
+    out_projection->iterations = projection.iterations;
+    out_projection->converged = projection.converged ? 1u : 0u;
+  }
+  return SSM_OK;
+}
+
+}  // extern "C"
