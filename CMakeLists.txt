@@ -127,9 +127,14 @@ set(SSM_PYTHON_ENV "SSM_LIBRARY=$<TARGET_FILE:ssm>;PYTHONPATH=${CMAKE_SOURCE_DIR
 if(SSM_SANITIZE)
   # An uninstrumented interpreter loading a sanitized libssm.so needs the ASan runtime first;
   # the interpreter's own never-freed objects are not ours, so leak checking is off here only.
+  # libstdc++ is preloaded too: ASan resolves the real __cxa_throw when it starts, and Embree
+  # throws (and catches) internally, e.g. when the memory budget refuses an allocation.
   execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
                   OUTPUT_VARIABLE SSM_ASAN_RUNTIME OUTPUT_STRIP_TRAILING_WHITESPACE)
-  list(APPEND SSM_PYTHON_ENV "LD_PRELOAD=${SSM_ASAN_RUNTIME}" "ASAN_OPTIONS=detect_leaks=0")
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so.6
+                  OUTPUT_VARIABLE SSM_LIBSTDCXX OUTPUT_STRIP_TRAILING_WHITESPACE)
+  list(APPEND SSM_PYTHON_ENV "LD_PRELOAD=${SSM_ASAN_RUNTIME}:${SSM_LIBSTDCXX}"
+       "ASAN_OPTIONS=detect_leaks=0")
 endif()
 set_tests_properties(abi.python PROPERTIES ENVIRONMENT "${SSM_PYTHON_ENV}")
 
