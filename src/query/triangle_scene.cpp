@@ -63,6 +63,38 @@ bool better(double squared_distance, uint32_t triangle, const PointQueryState& s
          (squared_distance == state.best_squared_distance && triangle < state.best_triangle);
 }
 
+// A query state that has seen nothing yet; bounds == nullptr disables the prefilter.
+PointQueryState start_query(const float* positions, const uint32_t* triangles, const float* bounds,
+                            float slack, const float point[3], float max_distance) {
+  const double max_d = static_cast<double>(max_distance);
+  const float bound_radius = std::isinf(max_distance)
+                                 ? std::numeric_limits<float>::infinity()
+                                 : max_distance * (1 + 1e-5f) + slack;
+  return PointQueryState{positions,
+                         triangles,
+                         bounds,
+                         slack,
+                         bound_radius,
+                         {point[0], point[1], point[2]},
+                         {point[0], point[1], point[2]},
+                         std::isinf(max_d) ? std::numeric_limits<double>::infinity() : max_d * max_d,
+                         kInvalidId,
+                         {}};
+}
+
+bool take_result(const PointQueryState& state, ClosestPoint* out) {
+  if (state.best_triangle == kInvalidId) {
+    return false;
+  }
+  store(out->point, state.best.point);
+  out->triangle = state.best_triangle;
+  out->u = static_cast<float>(state.best.u);
+  out->v = static_cast<float>(state.best.v);
+  out->distance = static_cast<float>(std::sqrt(state.best_squared_distance));
+  out->feature = state.best.feature;
+  return true;
+}
+
 // Called for each triangle of each visited leaf (also outside the radius); only ever shrinks it.
 bool point_query_callback(RTCPointQueryFunctionArguments* args) {
   auto* state = static_cast<PointQueryState*>(args->userPtr);
@@ -447,47 +479,19 @@ bool TriangleScene::closest_point(const float point[3], float max_distance,
   query.radius = max_distance;
   RTCPointQueryContext context;
   rtcInitPointQueryContext(&context);
-  const double max_d = static_cast<double>(max_distance);
-  const float infinity = std::numeric_limits<float>::infinity();
   // Far queries carry larger float error in the bounds: scale the slack with them too.
   const float magnitude = std::max({std::fabs(point[0]), std::fabs(point[1]), std::fabs(point[2])});
   const float slack = std::max(prefilter_slack_, 1e-5f * magnitude);
-  PointQueryState state{positions_.data(),
-                        triangles_.data(),
-                        bounds_.data(),
-                        slack,
-                        std::isinf(max_distance) ? infinity : max_distance * (1 + 1e-5f) + slack,
-                        {point[0], point[1], point[2]},
-                        {point[0], point[1], point[2]},
-                        std::isinf(max_d) ? std::numeric_limits<double>::infinity() : max_d * max_d,
-                        kInvalidId,
-                        {}};
+  PointQueryState state = start_query(positions_.data(), triangles_.data(), bounds_.data(), slack,
+                                      point, max_distance);
   rtcPointQuery(scene_, &query, &context, point_query_callback, &state);
-  if (state.best_triangle == kInvalidId) {
-    return false;
-  }
-  store(out->point, state.best.point);
-  out->triangle = state.best_triangle;
-  out->u = static_cast<float>(state.best.u);
-  out->v = static_cast<float>(state.best.v);
-  out->distance = static_cast<float>(std::sqrt(state.best_squared_distance));
-  out->feature = state.best.feature;
-  return true;
+  return take_result(state, out);
 }
 
 bool TriangleScene::brute_force_closest_point(const float point[3], float max_distance,
                                               ClosestPoint* out) const {
-  const double max_d = static_cast<double>(max_distance);
-  PointQueryState state{positions_.data(),
-                        triangles_.data(),
-                        nullptr,
-                        0,
-                        0,
-                        {point[0], point[1], point[2]},
-                        {point[0], point[1], point[2]},
-                        std::isinf(max_d) ? std::numeric_limits<double>::infinity() : max_d * max_d,
-                        kInvalidId,
-                        {}};
+  PointQueryState state =
+      start_query(positions_.data(), triangles_.data(), nullptr, 0, point, max_distance);
   for (uint32_t f = 0; f < triangle_count_; ++f) {
     const uint32_t* c = &triangles_[3 * size_t{f}];
     const TrianglePoint candidate = closest_point_on_triangle(
@@ -499,16 +503,7 @@ bool TriangleScene::brute_force_closest_point(const float point[3], float max_di
       state.best_squared_distance = candidate.squared_distance;
     }
   }
-  if (state.best_triangle == kInvalidId) {
-    return false;
-  }
-  store(out->point, state.best.point);
-  out->triangle = state.best_triangle;
-  out->u = static_cast<float>(state.best.u);
-  out->v = static_cast<float>(state.best.v);
-  out->distance = static_cast<float>(std::sqrt(state.best_squared_distance));
-  out->feature = state.best.feature;
-  return true;
+  return take_result(state, out);
 }
 
 bool TriangleScene::signed_closest_point(const float point[3], float max_distance,
