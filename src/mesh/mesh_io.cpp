@@ -6,7 +6,7 @@
 #include <string>
 
 #include "core/result.h"
-#include "mesh/file_io.h"
+#include "core/file_io.h"
 #include "mesh/mesh_preflight.h"
 #include "mesh/openmesh_io.h"
 

@@ -11,6 +11,7 @@
 #include <set>
 
 #include "core/crc32c.h"
+#include "core/file_io.h"
 #include "core/result.h"
 
 namespace ssm::model {
@@ -515,23 +516,6 @@ Status check_unique(const Names& names, const char* owner, Diagnostics& diag) {
   return Status::kOk;
 }
 
-Status write_all(int fd, const std::byte* data, size_t size, const std::string& path,
-                 Diagnostics& diag) {
-  while (size > 0) {
-    const ssize_t written = ::write(fd, data, size);
-    if (written < 0) {
-      if (errno == EINTR) {
-        continue;
-      }
-      return diag.fail(Status::kIo, "write_model_file: writing %s: %s", path.c_str(),
-                       std::strerror(errno));
-    }
-    data += written;
-    size -= static_cast<size_t>(written);
-  }
-  return Status::kOk;
-}
-
 }  // namespace
 
 Status serialize_model(const ModelContents& contents, std::vector<std::byte>* bytes,
@@ -715,45 +699,9 @@ Status write_model_file(const std::string& path, const ModelContents& contents,
                         Diagnostics& diag) {
   std::vector<std::byte> bytes;
   SSM_TRY(serialize_model(contents, &bytes, diag));
-  std::string temporary = path + ".tmp-XXXXXX";
-  const int fd = ::mkstemp(temporary.data());
-  if (fd < 0) {
-    return diag.fail(Status::kIo, "write_model_file: cannot create a temporary file next to %s: %s",
-                     path.c_str(), std::strerror(errno));
-  }
-  auto abandon = [&](Status status) {
-    ::close(fd);
-    ::unlink(temporary.c_str());
-    return status;
-  };
-  if (write_all(fd, bytes.data(), bytes.size(), temporary, diag) != Status::kOk) {
-    return abandon(Status::kIo);
-  }
-  if (::fchmod(fd, 0644) != 0 || ::fsync(fd) != 0) {
-    const int error = errno;
-    return abandon(diag.fail(Status::kIo, "write_model_file: flushing %s: %s", temporary.c_str(),
-                             std::strerror(error)));
-  }
-  if (::close(fd) != 0) {
-    ::unlink(temporary.c_str());
-    return diag.fail(Status::kIo, "write_model_file: closing %s: %s", temporary.c_str(),
-                     std::strerror(errno));
-  }
-  if (::rename(temporary.c_str(), path.c_str()) != 0) {
-    const int error = errno;
-    ::unlink(temporary.c_str());
-    return diag.fail(Status::kIo, "write_model_file: renaming %s to %s: %s", temporary.c_str(),
-                     path.c_str(), std::strerror(error));
-  }
-  // The rename is durable only once the directory entry is on disk.
-  const size_t slash = path.find_last_of('/');
-  const std::string directory = slash == std::string::npos ? "." : path.substr(0, slash + 1);
-  const int directory_fd = ::open(directory.c_str(), O_RDONLY | O_DIRECTORY);
-  if (directory_fd >= 0) {
-    (void)::fsync(directory_fd);
-    ::close(directory_fd);
-  }
-  return Status::kOk;
+  return write_file_atomically(
+      path.c_str(), std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
+      diag);
 }
 
 Status read_file_bytes(const std::string& path, std::vector<std::byte>* bytes, Diagnostics& diag) {

@@ -1,5 +1,5 @@
 // Whole-file read and atomic whole-file write, with messages that name the path and the OS
-// error. Internal to src/mesh (mesh_io); POSIX.
+// error. Used by the mesh and model writers; POSIX.
 #pragma once
 
 #include <string>
