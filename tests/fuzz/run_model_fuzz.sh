@@ -36,6 +36,7 @@ sources=(
   "$root/src/core/arena.cpp"
   "$root/src/core/crc32c.cpp"
   "$root/src/core/diagnostics.cpp"
+  "$root/src/core/file_io.cpp"
   "$root/src/core/status.cpp"
 )
 eigen_flags=$(pkg-config --cflags eigen3 2>/dev/null || echo "-isystem /usr/include/eigen3")
