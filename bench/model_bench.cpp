@@ -19,6 +19,7 @@
 #include "model/model_builder.h"
 #include "model/model_file.h"
 #include "model/shape_model.h"
+#include "model/model_test_support.h"
 
 namespace {
 
@@ -26,15 +27,7 @@ constexpr Eigen::Index kPoints = 20000;
 constexpr size_t kShapes = 100;
 constexpr uint32_t kModes = 50;
 
-Eigen::MatrixXd orthonormal(Eigen::Index rows, Eigen::Index cols, std::mt19937_64& rng) {
-  std::normal_distribution<double> normal;
-  Eigen::MatrixXd gaussian(rows, cols);
-  for (Eigen::Index i = 0; i < gaussian.size(); ++i) {
-    gaussian.data()[i] = normal(rng);
-  }
-  Eigen::HouseholderQR<Eigen::MatrixXd> qr(gaussian);
-  return qr.householderQ() * Eigen::MatrixXd::Identity(rows, cols);
-}
+using ssm::model::testing::random_orthonormal;
 
 // 100 shapes around a 80 mm sphere of points, 30 modes of variation, each shape under its own
 // random similarity transform: what `ssmkit build` gets from corresponded scans.
@@ -46,7 +39,7 @@ const std::vector<Eigen::Matrix3Xd>& population() {
     for (Eigen::Index j = 0; j < kPoints; ++j) {
       mean.col(j) = 80 * Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
     }
-    const Eigen::MatrixXd modes = orthonormal(3 * kPoints, 30, rng);
+    const Eigen::MatrixXd modes = random_orthonormal(3 * kPoints, 30, rng);
     std::vector<Eigen::Matrix3Xd> result;
     for (size_t i = 0; i < kShapes; ++i) {
       Eigen::VectorXd shape = Eigen::Map<const Eigen::VectorXd>(mean.data(), 3 * kPoints);
@@ -107,7 +100,7 @@ struct KernelModel {
     for (Eigen::Index i = 0; i < 3 * kPoints; ++i) {
       contents.mean.push_back(static_cast<float>(80 * normal(rng)));
     }
-    const Eigen::MatrixXd modes = orthonormal(3 * kPoints, kModes, rng);
+    const Eigen::MatrixXd modes = random_orthonormal(3 * kPoints, kModes, rng);
     for (Eigen::Index i = 0; i < modes.size(); ++i) {
       contents.modes.push_back(static_cast<float>(modes.data()[i]));
     }

@@ -9,6 +9,16 @@ namespace {
 
 constexpr size_t kGrain = 512;  // queries per work item: amortises the atomic, balances load
 
+// Corner weights (1 - u - v, u, v) of query i, or NaN when nothing was found.
+void write_barycentrics(float* out, size_t i, bool found, float u, float v) {
+  if (out == nullptr) return;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  float* b = out + 3 * i;
+  b[0] = found ? 1 - u - v : nan;
+  b[1] = found ? u : nan;
+  b[2] = found ? v : nan;
+}
+
 struct ClosestJob {
   const TriangleScene* scene;
   const float* points;
@@ -31,12 +41,7 @@ void closest_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
       for (int k = 0; k < 3; ++k) job->out.points[3 * i + k] = found ? c.point[k] : nan;
     }
     if (job->out.triangles != nullptr) job->out.triangles[i] = found ? c.triangle : kInvalidId;
-    if (job->out.barycentrics != nullptr) {
-      float* b = job->out.barycentrics + 3 * i;
-      b[0] = found ? 1 - c.u - c.v : nan;
-      b[1] = found ? c.u : nan;
-      b[2] = found ? c.v : nan;
-    }
+    write_barycentrics(job->out.barycentrics, i, found, c.u, c.v);
     if (job->out.distances != nullptr) job->out.distances[i] = found ? c.distance : infinity;
   }
 }
@@ -73,12 +78,7 @@ void first_hit_range(void* user, size_t begin, size_t end, unsigned /*worker*/) 
     const bool found = job->scene->first_hit(ray, &hit);
     if (job->hits.t != nullptr) job->hits.t[i] = found ? hit.t : infinity;
     if (job->hits.triangles != nullptr) job->hits.triangles[i] = found ? hit.triangle : kInvalidId;
-    if (job->hits.barycentrics != nullptr) {
-      float* b = job->hits.barycentrics + 3 * i;
-      b[0] = found ? 1 - hit.u - hit.v : nan;
-      b[1] = found ? hit.u : nan;
-      b[2] = found ? hit.v : nan;
-    }
+    write_barycentrics(job->hits.barycentrics, i, found, hit.u, hit.v);
     if (job->hits.points != nullptr) {
       for (int k = 0; k < 3; ++k) {
         job->hits.points[3 * i + k] = found ? ray.origin[k] + hit.t * ray.direction[k] : nan;
