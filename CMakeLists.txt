@@ -85,7 +85,10 @@ target_link_options(ssm PRIVATE -Wl,--version-script=${CMAKE_SOURCE_DIR}/abi/lib
 file(GLOB SSMKIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/ssmkit/*.cpp)
 add_executable(ssmkit ${SSMKIT_SOURCES})
 target_compile_options(ssmkit PRIVATE ${SSM_WARNINGS})
-target_link_libraries(ssmkit PRIVATE ssm_core)
+# cairo draws the PNG plots and pictures of the reports (a tools-only dependency; the kernel
+# and libssm.so never link it).
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+target_link_libraries(ssmkit PRIVATE ssm_core PkgConfig::CAIRO)
 
 # ---------------------------------------------------------------------------
 # Tests: one GoogleTest program over tests/<unit>/*_test.cpp, a C99 ABI test, Python tests.

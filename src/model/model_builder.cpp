@@ -128,7 +128,7 @@ Status build_model(std::span<const Eigen::Matrix3Xd> shapes, std::span<const uin
   model->metadata = {
       {"builder", options.builder},
       {"inputs", inputs},
-      {"date", utc_now_iso8601()},
+      {"date", options.date.empty() ? utc_now_iso8601() : options.date},
       {"tool_version", SSM_VERSION_STRING_FROM_BUILD},
       {"alignment", options.align ? transform_kind_name(options.alignment.kind) : "none"},
       {"pca_route", pca_route_name(pca.route)},

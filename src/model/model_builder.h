@@ -31,6 +31,9 @@ struct BuildOptions {
   PcaOptions pca;                  // route, max_modes, variance_fraction
   std::string builder = "ssmkit";  // provenance: the program or person that built the model
   std::vector<std::string> inputs; // provenance: the shapes' sources, in order (e.g. file names)
+  // provenance: the build date (ISO 8601). Empty = now; fix it (e.g. from SOURCE_DATE_EPOCH) for
+  // a model file that is reproducible bit for bit.
+  std::string date;
 };
 
 struct BuildReport {

@@ -13,7 +13,7 @@ namespace {
 
 // Commands that are planned but not built: listed so nobody mistakes them for missing docs,
 // refused so nobody gets fake output.
-const char* const kPlannedCommands[] = {"build", "fit", "template"};
+const char* const kPlannedCommands[] = {"fit", "template"};
 
 void print_usage(FILE* out) {
   std::fprintf(out,
@@ -26,8 +26,12 @@ void print_usage(FILE* out) {
                "  distance A B [--json] [--roi-a F] [--roi-b F] [--colour OUT.ply]\n"
                "                       surface distance between two meshes (mean, median,\n"
                "                       RMS, Hausdorff, area beyond 2/3/4 mm; ASD/RMSD/MSD)\n"
+               "  build --shapes LIST --out MODEL.ssm [--align KIND] [--modes K | --variance F]\n"
+               "                       a shape model from corresponded meshes (GPA + PCA)\n"
+               "  quality MODEL.ssm --shapes LIST [--json] [--plot OUT.png]\n"
+               "                       compactness, generalization, specificity of a model\n"
                "\n"
-               "planned, not built yet: build, fit, template\n"
+               "planned, not built yet: fit, template\n"
                "\n"
                "Run 'ssmkit <command> --help' for a command's options.\n");
 }
@@ -54,6 +58,12 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "distance") == 0) {
     return ssmkit::distance_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "build") == 0) {
+    return ssmkit::build_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "quality") == 0) {
+    return ssmkit::quality_command(argc - 2, argv + 2);
   }
   for (const char* planned : kPlannedCommands) {
     if (std::strcmp(command, planned) == 0) {

@@ -1,0 +1,197 @@
+// ssmkit build --shapes LIST --out MODEL.ssm [--align KIND] [--modes K | --variance F] ...
+// Builds a statistical shape model from corresponded meshes: generalized Procrustes alignment
+// (Alg. 4.1), PCA (Alg. 4.2), written as an .ssm file (docs/model-format.md).
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <string>
+
+#include "commands.h"
+#include "core/diagnostics.h"
+#include "json_text.h"
+#include "model/model_builder.h"
+#include "model/model_file.h"
+#include "shape_list.h"
+
+namespace ssmkit {
+namespace {
+
+struct BuildArguments {
+  const char* shapes = nullptr;
+  const char* out = nullptr;
+  const char* align = "similarity";
+  const char* date = nullptr;
+  long modes = 0;
+  double variance = 1.0;
+  bool variance_given = false;
+  bool json = false;
+};
+
+void usage(FILE* out) {
+  std::fprintf(out,
+      "usage: ssmkit build --shapes LIST --out MODEL.ssm [--align KIND]\n"
+      "                    [--modes K | --variance F] [--date ISO8601] [--json]\n"
+      "\n"
+      "Builds a statistical shape model from corresponded meshes (same vertex count and\n"
+      "triangles): generalized Procrustes alignment, then PCA. The model keeps the first\n"
+      "mesh's triangles. The file is written atomically.\n"
+      "\n"
+      "  --shapes LIST     a text file naming one mesh per line (.ply .obj .stl .off);\n"
+      "                    '#' starts a comment; relative paths are relative to LIST\n"
+      "  --out MODEL.ssm   the model file to write\n"
+      "  --align KIND      similarity (default), rigid, affine, or none (already aligned)\n"
+      "  --modes K         keep at most K modes\n"
+      "  --variance F      keep the fewest modes holding at least fraction F (0 < F <= 1)\n"
+      "                    of the total variance (default 1: every mode)\n"
+      "  --date ISO8601    the build date stored in the file (default: SOURCE_DATE_EPOCH if\n"
+      "                    set, else now); fix it for a reproducible file\n"
+      "  --json            print the build report as JSON\n");
+}
+
+bool parse(int argc, char** argv, BuildArguments* args, int* exit_code) {
+  *exit_code = kExitUsage;
+  for (int i = 0; i < argc; ++i) {
+    const char* arg = argv[i];
+    const char* value = nullptr;
+    auto take = [&]() {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "ssmkit build: %s needs a value\n", arg);
+        return false;
+      }
+      value = argv[++i];
+      return true;
+    };
+    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+      usage(stdout);
+      *exit_code = kExitOk;
+      return false;
+    } else if (std::strcmp(arg, "--json") == 0) {
+      args->json = true;
+    } else if (std::strcmp(arg, "--shapes") == 0) {
+      if (!take()) return false;
+      args->shapes = value;
+    } else if (std::strcmp(arg, "--out") == 0) {
+      if (!take()) return false;
+      args->out = value;
+    } else if (std::strcmp(arg, "--align") == 0) {
+      if (!take()) return false;
+      args->align = value;
+    } else if (std::strcmp(arg, "--date") == 0) {
+      if (!take()) return false;
+      args->date = value;
+    } else if (std::strcmp(arg, "--modes") == 0) {
+      if (!take()) return false;
+      char* end = nullptr;
+      args->modes = std::strtol(value, &end, 10);
+      if (*end != '\0' || args->modes <= 0 || args->modes > 100000) {
+        std::fprintf(stderr, "ssmkit build: --modes '%s' is not a positive count\n", value);
+        return false;
+      }
+    } else if (std::strcmp(arg, "--variance") == 0) {
+      if (!take()) return false;
+      char* end = nullptr;
+      args->variance = std::strtod(value, &end);
+      args->variance_given = true;
+      if (*end != '\0' || !(args->variance > 0.0 && args->variance <= 1.0)) {
+        std::fprintf(stderr, "ssmkit build: --variance '%s' is not a fraction in (0, 1]\n",
+                     value);
+        return false;
+      }
+    } else {
+      std::fprintf(stderr, "ssmkit build: unknown argument '%s'\n", arg);
+      return false;
+    }
+  }
+  if (args->shapes == nullptr || args->out == nullptr) {
+    usage(stderr);
+    return false;
+  }
+  if (args->modes > 0 && args->variance_given) {
+    std::fprintf(stderr, "ssmkit build: give --modes or --variance, not both\n");
+    return false;
+  }
+  return true;
+}
+
+// SOURCE_DATE_EPOCH (reproducible-builds.org) as ISO 8601, or "" when unset.
+std::string source_date() {
+  const char* epoch = std::getenv("SOURCE_DATE_EPOCH");
+  if (epoch == nullptr || *epoch == '\0') return {};
+  char* end = nullptr;
+  const long long seconds = std::strtoll(epoch, &end, 10);
+  if (*end != '\0' || seconds < 0) return {};
+  const std::time_t time = static_cast<std::time_t>(seconds);
+  std::tm utc{};
+  gmtime_r(&time, &utc);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  return text;
+}
+
+}  // namespace
+
+int build_command(int argc, char** argv) {
+  BuildArguments args;
+  int exit_code = kExitUsage;
+  if (!parse(argc, argv, &args, &exit_code)) return exit_code;
+
+  ssm::model::BuildOptions options;
+  if (std::strcmp(args.align, "none") == 0) {
+    options.align = false;
+  } else if (std::strcmp(args.align, "similarity") == 0) {
+    options.alignment.kind = ssm::model::TransformKind::kSimilarity;
+  } else if (std::strcmp(args.align, "rigid") == 0) {
+    options.alignment.kind = ssm::model::TransformKind::kRigid;
+  } else if (std::strcmp(args.align, "affine") == 0) {
+    options.alignment.kind = ssm::model::TransformKind::kAffine;
+  } else {
+    std::fprintf(stderr, "ssmkit build: --align '%s': expected similarity, rigid, affine or "
+                 "none\n", args.align);
+    return kExitUsage;
+  }
+  options.pca.max_modes = static_cast<size_t>(args.modes);
+  options.pca.variance_fraction = args.variance;
+  options.builder = "ssmkit build";
+  options.date = args.date != nullptr ? std::string(args.date) : source_date();
+
+  ShapeSet set;
+  if (!load_shape_list("build", args.shapes, &set)) return kExitDataError;
+  options.inputs = set.paths;
+
+  ssm::Diagnostics diag;
+  ssm::model::ModelContents model;
+  ssm::model::BuildReport report;
+  if (ssm::model::build_model(set.shapes, set.triangles, options, &model, &report, diag) !=
+          ssm::Status::kOk ||
+      ssm::model::write_model_file(args.out, model, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit build: %s\n", diag.message());
+    return kExitDataError;
+  }
+
+  if (args.json) {
+    std::printf("{\"version\": %s, \"model\": %s, \"shapes\": %zu, \"points\": %u, "
+                "\"triangles\": %zu, \"alignment\": %s, \"alignment_iterations\": %d, "
+                "\"pca_route\": %s, \"rank\": %zu, \"modes\": %zu, \"variance_kept\": %s, "
+                "\"seconds_alignment\": %s, \"seconds_pca\": %s}\n",
+                json_string(SSM_VERSION_STRING_FROM_BUILD).c_str(), json_string(args.out).c_str(),
+                set.shapes.size(), model.point_count, model.triangles.size() / 3,
+                json_string(args.align).c_str(), report.alignment_iterations,
+                json_string(ssm::model::pca_route_name(report.pca_route)).c_str(), report.rank,
+                report.modes, json_number(report.variance_kept).c_str(),
+                json_number(report.seconds_alignment).c_str(),
+                json_number(report.seconds_pca).c_str());
+  } else {
+    std::printf("model          %s\n", args.out);
+    std::printf("shapes         %zu of %u points, %zu triangles\n", set.shapes.size(),
+                model.point_count, model.triangles.size() / 3);
+    std::printf("alignment      %s (%d iterations, %.3f s)\n", args.align,
+                report.alignment_iterations, report.seconds_alignment);
+    std::printf("pca            %s route, rank %zu, %zu modes kept holding %.2f%% of the "
+                "variance (%.3f s)\n", ssm::model::pca_route_name(report.pca_route), report.rank,
+                report.modes, 100 * report.variance_kept, report.seconds_pca);
+  }
+  return kExitOk;
+}
+
+}  // namespace ssmkit
