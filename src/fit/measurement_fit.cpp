@@ -1,0 +1,631 @@
+#include "fit/measurement_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <string_view>
+
+namespace ssm::fit {
+namespace {
+
+constexpr size_t kAlignment = 64;
+// A flat scale prior is approximated by a log-scale SD of 10 (a factor e^10): it keeps the
+// normal equations' diagonal positive for the Woodbury solve and pulls on nothing.
+constexpr double kFlatLogScalePrecision = 1.0 / (10.0 * 10.0);
+// A fixed scale: a precision so large that no step moves log s.
+constexpr double kFixedLogScalePrecision = 1e16;
+// The vertex is sought among the mean's vertices at least this fraction of its height high.
+constexpr double kVertexCandidateFraction = 0.8;
+
+size_t padded(size_t bytes) { return (bytes + kAlignment - 1) / kAlignment * kAlignment + kAlignment; }
+
+template <typename T>
+T* take(Arena& arena, size_t count) {
+  return static_cast<T*>(arena.allocate(std::max<size_t>(count, 1) * sizeof(T), kAlignment));
+}
+
+void sub(const double a[3], const double b[3], double out[3]) {
+  for (int c = 0; c < 3; ++c) out[c] = a[c] - b[c];
+}
+double dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+void cross(const double a[3], const double b[3], double out[3]) {
+  out[0] = a[1] * b[2] - a[2] * b[1];
+  out[1] = a[2] * b[0] - a[0] * b[2];
+  out[2] = a[0] * b[1] - a[1] * b[0];
+}
+double norm(const double a[3]) { return std::sqrt(dot(a, a)); }
+
+// Inverse of a symmetric positive definite 3x3 matrix (row-major); false if singular.
+bool invert3(const double m[9], double out[9]) {
+  const double c00 = m[4] * m[8] - m[5] * m[7];
+  const double c01 = m[5] * m[6] - m[3] * m[8];
+  const double c02 = m[3] * m[7] - m[4] * m[6];
+  const double det = m[0] * c00 + m[1] * c01 + m[2] * c02;
+  if (!(std::fabs(det) > 1e-300)) return false;
+  const double inv = 1.0 / det;
+  out[0] = c00 * inv;
+  out[1] = (m[2] * m[7] - m[1] * m[8]) * inv;
+  out[2] = (m[1] * m[5] - m[2] * m[4]) * inv;
+  out[3] = c01 * inv;
+  out[4] = (m[0] * m[8] - m[2] * m[6]) * inv;
+  out[5] = (m[2] * m[3] - m[0] * m[5]) * inv;
+  out[6] = c02 * inv;
+  out[7] = (m[1] * m[6] - m[0] * m[7]) * inv;
+  out[8] = (m[0] * m[4] - m[1] * m[3]) * inv;
+  return true;
+}
+
+}  // namespace
+
+const char* measurement_name(int measurement) {
+  switch (measurement) {
+    case kPorionWidth: return "porion_width";
+    case kNasionOcciput: return "nasion_occiput";
+    case kVertexHeight: return "vertex_height";
+    default: return "unknown";
+  }
+}
+
+const char* contact_name(int contact) {
+  switch (contact) {
+    case kPorionLeft: return "porion_left";
+    case kPorionRight: return "porion_right";
+    case kNasion: return "nasion";
+    case kOcciput: return "occiput";
+    case kVertex: return "vertex";
+    default: return "unknown";
+  }
+}
+
+bool MeasurementFitter::find_landmarks(const model::ModelView& view, LandmarkTerm terms[4],
+                                       const char** missing) {
+  const char* names[4] = {kLandmarkPorionLeft, kLandmarkPorionRight, kLandmarkNasion,
+                          kLandmarkOcciput};
+  for (int l = 0; l < 4; ++l) {
+    const model::LandmarkRecord* found = nullptr;
+    for (const auto& record : view.landmarks) {
+      if (view.string(record.name_offset, record.name_length) == std::string_view(names[l])) {
+        found = &record;
+      }
+    }
+    if (found == nullptr) {
+      *missing = names[l];
+      return false;
+    }
+    if (found->kind == static_cast<uint32_t>(model::LandmarkKind::kVertex)) {
+      terms[l] = LandmarkTerm{{found->element, 0, 0}, {1, 0, 0}};
+    } else {
+      const uint32_t* t = &view.triangles[3 * size_t{found->element}];
+      terms[l] = LandmarkTerm{{t[0], t[1], t[2]},
+                              {found->barycentric[0], found->barycentric[1],
+                               found->barycentric[2]}};
+    }
+  }
+  return true;
+}
+
+namespace {
+
+void mean_landmark(const model::ModelView& view, const double weight[3], const uint32_t vertex[3],
+                   double out[3]) {
+  for (int c = 0; c < 3; ++c) {
+    out[c] = 0;
+    for (int j = 0; j < 3; ++j) out[c] += weight[j] * view.mean[3 * size_t{vertex[j]} + c];
+  }
+}
+
+}  // namespace
+
+// On the mean: up oriented so that the skull cap lies on its positive side, and the vertices
+// at least kVertexCandidateFraction of the top height high. Returns their count (0: degenerate
+// frame); writes their ids to `out` when it is not null.
+size_t MeasurementFitter::count_candidates(const model::ModelView& view,
+                                           const LandmarkTerm terms[4], double* up_sign,
+                                           uint32_t* out) {
+  double p[4][3];
+  for (int l = 0; l < 4; ++l) mean_landmark(view, terms[l].weight, terms[l].vertex, p[l]);
+  double e[3], f[3], origin[3], normal[3], nl[3];
+  sub(p[0], p[1], e);
+  for (int c = 0; c < 3; ++c) origin[c] = 0.5 * (p[0][c] + p[1][c]);
+  sub(p[2], origin, f);
+  cross(e, f, normal);
+  sub(p[2], p[3], nl);
+  const double normal_length = norm(normal);
+  if (!(norm(e) > 0) || !(norm(nl) > 0) || !(normal_length > 1e-9 * norm(e) * norm(f))) {
+    return 0;
+  }
+  const uint32_t m = view.point_count;
+  double highest = -INFINITY, lowest = INFINITY;
+  for (uint32_t v = 0; v < m; ++v) {
+    double q[3];
+    for (int c = 0; c < 3; ++c) q[c] = view.mean[3 * size_t{v} + c] - origin[c];
+    const double h = dot(q, normal) / normal_length;
+    highest = std::max(highest, h);
+    lowest = std::min(lowest, h);
+  }
+  *up_sign = highest >= -lowest ? 1.0 : -1.0;
+  const double top = *up_sign > 0 ? highest : -lowest;
+  size_t count = 0;
+  for (uint32_t v = 0; v < m; ++v) {
+    double q[3];
+    for (int c = 0; c < 3; ++c) q[c] = view.mean[3 * size_t{v} + c] - origin[c];
+    if (*up_sign * dot(q, normal) / normal_length >= kVertexCandidateFraction * top) {
+      if (out != nullptr) out[count] = v;
+      ++count;
+    }
+  }
+  return count;
+}
+
+size_t MeasurementFitter::workspace_bytes(const model::ModelView& view) {
+  const size_t d = view.mode_count;
+  const size_t m = view.point_count;
+  LandmarkTerm terms[4];
+  const char* missing = nullptr;
+  double up_sign = 1;
+  const size_t candidates = find_landmarks(view, terms, &missing)
+                                ? count_candidates(view, terms, &up_sign, nullptr)
+                                : 0;
+  return 4 * padded((d + 1) * sizeof(double)) + 2 * padded(3 * (d + 1) * sizeof(double)) +
+         padded(12 * d * sizeof(double)) + padded(candidates * sizeof(uint32_t)) +
+         padded(3 * candidates * sizeof(float)) + padded(3 * candidates * d * sizeof(float)) +
+         padded(m * sizeof(float)) + padded(12 * m * sizeof(float));
+}
+
+void MeasurementFitter::evaluate(const double* b, double g[3], double* jacobian,
+                                 uint32_t* vertex_id) const {
+  const uint32_t d = mode_count_;
+  double p[4][3];
+  for (int l = 0; l < 4; ++l) {
+    for (int c = 0; c < 3; ++c) {
+      const double* row = landmark_jacobian_ + (3 * l + c) * size_t{d};
+      double value = landmark_mean_[3 * l + c];
+      for (uint32_t k = 0; k < d; ++k) value += row[k] * b[k];
+      p[l][c] = value;
+    }
+  }
+  const double* left = p[0];
+  const double* right = p[1];
+  const double* nasion = p[2];
+  const double* occiput = p[3];
+
+  double e[3], f[3], origin[3], width_dir[3], length_dir[3], nl[3], normal[3], up[3];
+  sub(left, right, e);
+  for (int c = 0; c < 3; ++c) origin[c] = 0.5 * (left[c] + right[c]);
+  sub(nasion, origin, f);
+  g[kPorionWidth] = norm(e);
+  for (int c = 0; c < 3; ++c) width_dir[c] = e[c] / g[kPorionWidth];
+  sub(nasion, occiput, nl);
+  g[kNasionOcciput] = norm(nl);
+  for (int c = 0; c < 3; ++c) length_dir[c] = nl[c] / g[kNasionOcciput];
+  cross(e, f, normal);
+  const double normal_length = norm(normal);
+  for (int c = 0; c < 3; ++c) up[c] = up_sign_ * normal[c] / normal_length;
+
+  // The vertex: the candidate highest along up.
+  double best = -INFINITY;
+  size_t best_index = 0;
+  double best_q[3] = {0, 0, 0};
+  for (size_t i = 0; i < candidates_.size(); ++i) {
+    const float* rows = candidate_modes_ + 3 * d * i;
+    double q[3];
+    for (int c = 0; c < 3; ++c) {
+      const float* row = rows + c * size_t{d};
+      double value = candidate_mean_[3 * i + c];
+      for (uint32_t k = 0; k < d; ++k) value += row[k] * b[k];
+      q[c] = value - origin[c];
+    }
+    const double h = dot(q, up);
+    if (h > best) {
+      best = h;
+      best_index = i;
+      std::memcpy(best_q, q, sizeof best_q);
+    }
+  }
+  g[kVertexHeight] = best;
+  if (vertex_id != nullptr) *vertex_id = candidates_[best_index];
+  if (jacobian == nullptr) return;
+
+  const double* jl = landmark_jacobian_;  // 3 x d each, row-major
+  const double* jr = landmark_jacobian_ + 3 * size_t{d};
+  const double* jn = landmark_jacobian_ + 6 * size_t{d};
+  const double* jo = landmark_jacobian_ + 9 * size_t{d};
+  const float* jv = candidate_modes_ + 3 * d * best_index;
+  // Height: d/db [(x_v - o) . up] = up . (dx_v - do) + w . (de x f + e x df), where
+  // w = sign (q - (q.n)n) / |e x f| and n = unit(e x f); the triple products are rearranged
+  // as de . (f x w) + df . (w x e).
+  double unit_normal[3], w[3], fw[3], we[3];
+  for (int c = 0; c < 3; ++c) unit_normal[c] = normal[c] / normal_length;
+  const double along = dot(best_q, unit_normal);
+  for (int c = 0; c < 3; ++c) w[c] = up_sign_ * (best_q[c] - along * unit_normal[c]) / normal_length;
+  cross(f, w, fw);
+  cross(w, e, we);
+  for (uint32_t k = 0; k < d; ++k) {
+    double de[3], dorigin[3], df[3], dv[3], dlen[3];
+    for (int c = 0; c < 3; ++c) {
+      de[c] = jl[c * d + k] - jr[c * d + k];
+      dorigin[c] = 0.5 * (jl[c * d + k] + jr[c * d + k]);
+      df[c] = jn[c * d + k] - dorigin[c];
+      dv[c] = jv[c * d + k] - dorigin[c];
+      dlen[c] = jn[c * d + k] - jo[c * d + k];
+    }
+    jacobian[0 * d + k] = dot(width_dir, de);
+    jacobian[1 * d + k] = dot(length_dir, dlen);
+    jacobian[2 * d + k] = dot(up, dv) + dot(de, fw) + dot(df, we);
+  }
+}
+
+Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagnostics& diag) {
+  mode_count_ = 0;
+  solved_ = false;
+  view_ = view;
+  const uint32_t d = view.mode_count;
+  const uint32_t m = view.point_count;
+  if (d == 0 || m == 0) {
+    return diag.fail(Status::kInvalidArgument, "measurement fit: the model has no modes");
+  }
+  LandmarkTerm terms[4];
+  const char* missing = nullptr;
+  if (!find_landmarks(view, terms, &missing)) {
+    return diag.fail(Status::kNotFound,
+                     "measurement fit: the model has no landmark '%s' (needed: porion_left, "
+                     "porion_right, nasion, occiput)", missing);
+  }
+  const size_t count = count_candidates(view, terms, &up_sign_, nullptr);
+  if (count == 0) {
+    return diag.fail(Status::kInvalidArgument,
+                     "measurement fit: the model's porions coincide or lie in line with the "
+                     "nasion, or nasion and occiput coincide: no head frame");
+  }
+
+  b_ = take<double>(arena, d + 1);
+  trial_ = take<double>(arena, d + 1);
+  gradient_ = take<double>(arena, d + 1);
+  diagonal_ = take<double>(arena, d + 1);
+  jacobian_ = take<double>(arena, 3 * (d + 1));
+  gain_ = take<double>(arena, 3 * (d + 1));
+  landmark_jacobian_ = take<double>(arena, 12 * size_t{d});
+  uint32_t* candidates = take<uint32_t>(arena, count);
+  float* candidate_mean = take<float>(arena, 3 * count);
+  float* candidate_modes = take<float>(arena, 3 * count * d);
+  float* prior_variance = take<float>(arena, m);
+  posterior_scratch_ = take<float>(arena, 12 * size_t{m});
+  if (b_ == nullptr || trial_ == nullptr || gradient_ == nullptr || diagonal_ == nullptr ||
+      jacobian_ == nullptr || gain_ == nullptr || landmark_jacobian_ == nullptr ||
+      candidates == nullptr || candidate_mean == nullptr || candidate_modes == nullptr ||
+      prior_variance == nullptr || posterior_scratch_ == nullptr) {
+    return diag.fail(Status::kOutOfMemory, "measurement fit: the arena cannot hold the %zu-byte "
+                     "workspace", workspace_bytes(view));
+  }
+  count_candidates(view, terms, &up_sign_, candidates);
+
+  const size_t m3 = 3 * size_t{m};
+  for (int l = 0; l < 4; ++l) {
+    mean_landmark(view, terms[l].weight, terms[l].vertex, landmark_mean_ + 3 * l);
+    for (int c = 0; c < 3; ++c) {
+      double* row = landmark_jacobian_ + (3 * l + c) * size_t{d};
+      for (uint32_t k = 0; k < d; ++k) {
+        double value = 0;
+        for (int j = 0; j < 3; ++j) {
+          value += terms[l].weight[j] * view.modes[k * m3 + 3 * size_t{terms[l].vertex[j]} + c];
+        }
+        row[k] = value;
+      }
+    }
+  }
+  for (size_t i = 0; i < count; ++i) {
+    const size_t base = 3 * size_t{candidates[i]};
+    for (int c = 0; c < 3; ++c) {
+      candidate_mean[3 * i + c] = view.mean[base + c];
+      for (uint32_t k = 0; k < d; ++k) {
+        candidate_modes[(3 * i + c) * d + k] = view.modes[k * m3 + base + c];
+      }
+    }
+  }
+  for (uint32_t v = 0; v < m; ++v) prior_variance[v] = 0;
+  for (uint32_t k = 0; k < d; ++k) {
+    const float lambda = view.variances[k];
+    const float* mode = view.modes.data() + k * m3;
+    for (uint32_t v = 0; v < m; ++v) {
+      const float* x = mode + 3 * size_t{v};
+      prior_variance[v] += lambda * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+    }
+  }
+  candidates_ = std::span<const uint32_t>(candidates, count);
+  candidate_mean_ = candidate_mean;
+  candidate_modes_ = candidate_modes;
+  prior_variance_ = prior_variance;
+  mode_count_ = d;
+  return Status::kOk;
+}
+
+Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
+                                const MeasurementOptions& options, std::span<float> weights,
+                                MeasurementFitReport* report, Diagnostics& diag) {
+  solved_ = false;
+  if (!ready()) {
+    return diag.fail(Status::kInvalidArgument, "measurement fit: not initialised");
+  }
+  const uint32_t d = mode_count_;
+  if (skin_mm == nullptr) {
+    return diag.fail(Status::kNullArgument, "measurement fit: measurements are NULL");
+  }
+  if (weights.size() < d) {
+    return diag.fail(Status::kBufferTooSmall, "measurement fit: room for %zu weights, the model "
+                     "has %u modes", weights.size(), d);
+  }
+  if (!(std::isfinite(options.measurement_sd_mm) && options.measurement_sd_mm > 0) ||
+      !(std::isfinite(options.log_scale_sd) && options.log_scale_sd >= 0) ||
+      !(options.max_residual_mm > 0) || !(options.max_mahalanobis > 0) ||
+      options.max_iterations == 0) {
+    return diag.fail(Status::kInvalidArgument,
+                     "measurement fit: options need measurement_sd_mm > 0, log_scale_sd >= 0, "
+                     "max_residual_mm > 0, max_mahalanobis > 0 and max_iterations > 0");
+  }
+  MeasurementFitReport out;
+  const int contacts[3][2] = {{kPorionLeft, kPorionRight}, {kNasion, kOcciput}, {kVertex, -1}};
+  for (int i = 0; i < kMeasurementCount; ++i) {
+    const double value = skin_mm[i];
+    if (!std::isfinite(value)) {
+      return diag.fail(Status::kNonFinite, "measurement fit: %s is not a finite number",
+                       measurement_name(i));
+    }
+    if (!(value >= options.min_mm[i] && value <= options.max_mm[i])) {
+      return diag.fail(Status::kImplausible,
+                       "measurement fit: %s = %g mm is outside the accepted range %g..%g mm",
+                       measurement_name(i), value, options.min_mm[i], options.max_mm[i]);
+    }
+    double tissue = 0;
+    for (int end : contacts[i]) {
+      if (end < 0) continue;
+      const double t = options.soft_tissue_mm[end];
+      if (!(std::isfinite(t) && t >= 0 && t < 30)) {
+        return diag.fail(Status::kInvalidArgument,
+                         "measurement fit: soft tissue at %s = %g mm is outside 0..30 mm",
+                         contact_name(end), t);
+      }
+      tissue += t;
+    }
+    out.skin_mm[i] = value;
+    out.bone_mm[i] = value - tissue;
+    if (!(out.bone_mm[i] > 0.25 * value)) {
+      return diag.fail(Status::kImplausible,
+                       "measurement fit: %s = %g mm leaves %g mm of bone after %g mm of soft "
+                       "tissue", measurement_name(i), value, out.bone_mm[i], tissue);
+    }
+  }
+
+  const double sigma = options.measurement_sd_mm;
+  const double scale_precision =
+      !options.estimate_scale ? kFixedLogScalePrecision
+      : options.log_scale_sd > 0 ? 1.0 / (options.log_scale_sd * options.log_scale_sd)
+                                 : kFlatLogScalePrecision;
+  const double* target = out.bone_mm;
+
+  // Objective at (b, t): measurement misfit + Mahalanobis prior + scale prior.
+  auto objective = [&](const double* x) {
+    double g[3];
+    evaluate(x, g, nullptr, nullptr);
+    const double s = std::exp(x[d]);
+    double value = 0;
+    for (int i = 0; i < 3; ++i) value += (s * g[i] - target[i]) * (s * g[i] - target[i]);
+    value /= sigma * sigma;
+    for (uint32_t k = 0; k < d; ++k) value += x[k] * x[k] / view_.variances[k];
+    return value + scale_precision * x[d] * x[d];
+  };
+
+  // Start at the mean shape with the least-squares scale.
+  std::fill(b_, b_ + d + 1, 0.0);
+  if (options.estimate_scale) {
+    double g[3];
+    evaluate(b_, g, nullptr, nullptr);
+    b_[d] = std::log(dot(g, target) / dot(g, g));
+  }
+  double current = objective(b_);
+  double damping = 1e-3;
+  double inner_inverse[9] = {};
+  uint32_t iteration = 0;
+  bool converged = false;
+  for (; iteration < options.max_iterations && !converged; ++iteration) {
+    double g[3];
+    evaluate(b_, g, jacobian_, nullptr);  // jacobian_: dg/db, 3 x d (the first 3d doubles)
+    const double s = std::exp(b_[d]);
+    // Residual rows A (3 x (d+1)) over (b, log s), written after the dg/db block is read.
+    double residual[3];
+    for (int i = 0; i < 3; ++i) residual[i] = (s * g[i] - target[i]) / sigma;
+    for (int i = 2; i >= 0; --i) {
+      for (uint32_t k = d; k-- > 0;) jacobian_[i * (d + 1) + k] = s * jacobian_[i * d + k] / sigma;
+    }
+    for (int i = 0; i < 3; ++i) jacobian_[i * (d + 1) + d] = s * g[i] / sigma;
+    // Gradient (half of it) and the damped diagonal D.
+    for (uint32_t k = 0; k <= d; ++k) {
+      double value = k < d ? b_[k] / view_.variances[k] : scale_precision * b_[d];
+      for (int i = 0; i < 3; ++i) value += jacobian_[i * (d + 1) + k] * residual[i];
+      gradient_[k] = value;
+      const double prior = k < d ? 1.0 / view_.variances[k] : scale_precision;
+      diagonal_[k] = prior * (1 + damping);
+    }
+    // Woodbury: (D + A^T A)^-1 = D^-1 - D^-1 A^T (I + A D^-1 A^T)^-1 A D^-1.
+    double inner[9];
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        double value = i == j ? 1.0 : 0.0;
+        for (uint32_t k = 0; k <= d; ++k) {
+          value += jacobian_[i * (d + 1) + k] * jacobian_[j * (d + 1) + k] / diagonal_[k];
+        }
+        inner[3 * i + j] = value;
+      }
+    }
+    if (!invert3(inner, inner_inverse)) {
+      return diag.fail(Status::kNotConverged, "measurement fit: singular normal equations");
+    }
+    double projected[3];  // A D^-1 gradient
+    for (int i = 0; i < 3; ++i) {
+      double value = 0;
+      for (uint32_t k = 0; k <= d; ++k) value += jacobian_[i * (d + 1) + k] * gradient_[k] / diagonal_[k];
+      projected[i] = value;
+    }
+    double corrected[3];
+    for (int i = 0; i < 3; ++i) {
+      corrected[i] = inner_inverse[3 * i] * projected[0] + inner_inverse[3 * i + 1] * projected[1] +
+                     inner_inverse[3 * i + 2] * projected[2];
+    }
+    for (uint32_t k = 0; k <= d; ++k) {
+      double value = gradient_[k];
+      for (int i = 0; i < 3; ++i) value -= jacobian_[i * (d + 1) + k] * corrected[i];
+      trial_[k] = b_[k] - value / diagonal_[k];
+    }
+    const double candidate = objective(trial_);
+    if (candidate < current) {
+      const double decrease = current - candidate;
+      std::memcpy(b_, trial_, (d + 1) * sizeof(double));
+      converged = decrease <= options.tolerance * current;
+      current = candidate;
+      damping = std::max(damping * 0.1, 1e-9);
+    } else {
+      // No decrease: at the minimum to round-off, or the step was too long.
+      converged = current - candidate <= options.tolerance * current && damping <= 1e-6;
+      damping *= 10;
+    }
+  }
+
+  // Report, and the undamped posterior pieces for posterior_sd().
+  double g[3];
+  evaluate(b_, g, jacobian_, &out.vertex_id);
+  const double s = std::exp(b_[d]);
+  for (int i = 2; i >= 0; --i) {
+    for (uint32_t k = d; k-- > 0;) jacobian_[i * (d + 1) + k] = s * jacobian_[i * d + k] / sigma;
+  }
+  for (int i = 0; i < 3; ++i) jacobian_[i * (d + 1) + d] = s * g[i] / sigma;
+  for (uint32_t k = 0; k <= d; ++k) diagonal_[k] = k < d ? 1.0 / view_.variances[k] : scale_precision;
+  double inner[9];
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      double value = i == j ? 1.0 : 0.0;
+      for (uint32_t k = 0; k <= d; ++k) {
+        value += jacobian_[i * (d + 1) + k] * jacobian_[j * (d + 1) + k] / diagonal_[k];
+      }
+      inner[3 * i + j] = value;
+    }
+  }
+  if (!invert3(inner, posterior_inner_)) {
+    return diag.fail(Status::kNotConverged, "measurement fit: singular posterior");
+  }
+  for (uint32_t k = 0; k <= d; ++k) {
+    for (int i = 0; i < 3; ++i) gain_[k * 3 + i] = jacobian_[i * (d + 1) + k] / diagonal_[k];
+  }
+  last_scale_ = s;
+  out.scale = s;
+  double mahalanobis = 0;
+  for (uint32_t k = 0; k < d; ++k) {
+    weights[k] = static_cast<float>(b_[k]);
+    mahalanobis += b_[k] * b_[k] / view_.variances[k];
+  }
+  out.mahalanobis = std::sqrt(mahalanobis);
+  out.iterations = iteration;
+  out.converged = converged;
+  double worst = 0;
+  int worst_index = 0;
+  for (int i = 0; i < 3; ++i) {
+    out.fitted_mm[i] = s * g[i];
+    out.residual_mm[i] = out.fitted_mm[i] - target[i];
+    if (std::fabs(out.residual_mm[i]) > worst) {
+      worst = std::fabs(out.residual_mm[i]);
+      worst_index = i;
+    }
+  }
+  if (report != nullptr) *report = out;
+  if (!std::isfinite(current) || !std::isfinite(s)) {
+    return diag.fail(Status::kNotConverged, "measurement fit: the solve diverged");
+  }
+  if (worst > options.max_residual_mm) {
+    return diag.fail(Status::kImplausible,
+                     "measurement fit: no plausible shape has these measurements together: "
+                     "%s comes out %.2f mm from its bone-level value %.2f mm (width %.1f, "
+                     "length %.1f, height %.1f mm at the skin)",
+                     measurement_name(worst_index), worst, target[worst_index], skin_mm[0],
+                     skin_mm[1], skin_mm[2]);
+  }
+  if (out.mahalanobis > options.max_mahalanobis) {
+    return diag.fail(Status::kImplausible,
+                     "measurement fit: no plausible shape has these measurements together: the "
+                     "closest is %.1f SD from the mean shape (limit %.1f; width %.1f, length "
+                     "%.1f, height %.1f mm at the skin)",
+                     out.mahalanobis, options.max_mahalanobis, skin_mm[0], skin_mm[1],
+                     skin_mm[2]);
+  }
+  if (!converged) {
+    return diag.fail(Status::kNotConverged,
+                     "measurement fit: not converged after %u iterations", iteration);
+  }
+  solved_ = true;
+  return Status::kOk;
+}
+
+Status MeasurementFitter::vertices(std::span<float> out, Diagnostics& diag) const {
+  const size_t m3 = 3 * size_t{view_.point_count};
+  if (!solved_) return diag.fail(Status::kInvalidArgument, "measurement fit: no solution yet");
+  if (out.size() < m3) {
+    return diag.fail(Status::kBufferTooSmall, "measurement fit: room for %zu floats, the "
+                     "template needs %zu", out.size(), m3);
+  }
+  for (size_t r = 0; r < m3; ++r) out[r] = view_.mean[r];
+  for (uint32_t k = 0; k < mode_count_; ++k) {
+    const float weight = static_cast<float>(b_[k]);
+    const float* mode = view_.modes.data() + k * m3;
+    for (size_t r = 0; r < m3; ++r) out[r] += weight * mode[r];
+  }
+  const float s = static_cast<float>(last_scale_);
+  for (size_t r = 0; r < m3; ++r) out[r] *= s;
+  return Status::kOk;
+}
+
+Status MeasurementFitter::posterior_sd(std::span<float> out, Diagnostics& diag) {
+  const uint32_t m = view_.point_count;
+  const uint32_t d = mode_count_;
+  const size_t m3 = 3 * size_t{m};
+  if (!solved_) return diag.fail(Status::kInvalidArgument, "measurement fit: no solution yet");
+  if (out.size() < m) {
+    return diag.fail(Status::kBufferTooSmall, "measurement fit: room for %zu floats, one per "
+                     "vertex needs %u", out.size(), m);
+  }
+  // Cov(x_v) = J_v D^-1 J_v^T - B_v S^-1 B_v^T with J_v = [s P_v, x_v], B = J D^-1 A^T =
+  // s P G_b + x G_s^T (G = D^-1 A^T). The products stream over the mode-major modes.
+  float* x = posterior_scratch_;            // 3m: the template
+  float* pg = posterior_scratch_ + m3;      // 3 x 3m: columns of P G_b
+  if (vertices(std::span<float>(x, m3), diag) != Status::kOk) return diag.code();
+  std::fill(pg, pg + 3 * m3, 0.0f);
+  for (uint32_t k = 0; k < d; ++k) {
+    const float* mode = view_.modes.data() + k * m3;
+    for (int i = 0; i < 3; ++i) {
+      const float gain = static_cast<float>(gain_[k * 3 + i]);
+      float* column = pg + i * m3;
+      for (size_t r = 0; r < m3; ++r) column[r] += gain * mode[r];
+    }
+  }
+  const double s = last_scale_;
+  const double scale_variance = 1.0 / diagonal_[d];
+  for (uint32_t v = 0; v < m; ++v) {
+    const float* xv = x + 3 * size_t{v};
+    double bv[9];  // row c, column i
+    for (int c = 0; c < 3; ++c) {
+      for (int i = 0; i < 3; ++i) {
+        bv[3 * c + i] = s * pg[i * m3 + 3 * size_t{v} + c] + xv[c] * gain_[d * 3 + i];
+      }
+    }
+    const double xx = double{xv[0]} * xv[0] + double{xv[1]} * xv[1] + double{xv[2]} * xv[2];
+    double variance = s * s * prior_variance_[v] + xx * scale_variance;
+    for (int c = 0; c < 3; ++c) {
+      const double* row = bv + 3 * c;
+      for (int i = 0; i < 3; ++i) {
+        double si = 0;
+        for (int j = 0; j < 3; ++j) si += posterior_inner_[3 * i + j] * row[j];
+        variance -= row[i] * si;
+      }
+    }
+    out[v] = static_cast<float>(std::sqrt(std::max(variance, 0.0)));
+  }
+  return Status::kOk;
+}
+
+}  // namespace ssm::fit

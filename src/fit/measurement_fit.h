@@ -1,0 +1,152 @@
+// Measurements -> the most plausible shape (thesis Sec. 6.4): the three non-invasive caliper
+// measurements of an infant head, brought from the skin to the bone by a soft-tissue thickness
+// per contact point, and the shape weights b (and scale s) of a neurocranium model that
+// reproduce them while staying most probable under the model:
+//
+//   minimise  sum_i (s g_i(b) - m_i)^2 / sigma^2  +  sum_k b_k^2 / lambda_k  (+ scale prior)
+//
+// g_1 = |porion_left - porion_right|                 width between the auditory canals
+// g_2 = |nasion - occiput|                           nasion to occiput
+// g_3 = max_v (x_v - o) . up                          vertex height above the porion midpoint o
+// with up the unit normal of the plane through both porions and the nasion, oriented towards the
+// skull cap (the definitions of src/cranio/measurements.h and docs/cranio-population.md), the
+// vertex found among the model vertices that can be highest. Solved by Levenberg-Marquardt on
+// (b, log s); each step is a rank-3 update of the diagonal prior, solved through the Woodbury
+// identity in O(d). The posterior covariance of (b, log s) at the solution gives a per-vertex
+// standard deviation of the template's position: where the surgeon can trust it.
+//
+// Kernel code: init() takes its workspace from an Arena (workspace_bytes()); solve() and
+// posterior_sd() allocate nothing.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "core/arena.h"
+#include "core/diagnostics.h"
+#include "core/status.h"
+#include "model/model_file.h"
+
+namespace ssm::fit {
+
+inline constexpr int kMeasurementCount = 3;
+enum Measurement : int { kPorionWidth = 0, kNasionOcciput = 1, kVertexHeight = 2 };
+// The caliper's contact points, each with its own soft-tissue thickness.
+inline constexpr int kContactCount = 5;
+enum Contact : int { kPorionLeft = 0, kPorionRight = 1, kNasion = 2, kOcciput = 3, kVertex = 4 };
+
+const char* measurement_name(int measurement);  // "porion_width", ...
+const char* contact_name(int contact);          // "porion_left", ...
+
+// The model landmarks the measurements need (vertex ids or surface points).
+inline constexpr const char* kLandmarkPorionLeft = "porion_left";
+inline constexpr const char* kLandmarkPorionRight = "porion_right";
+inline constexpr const char* kLandmarkNasion = "nasion";
+inline constexpr const char* kLandmarkOcciput = "occiput";
+
+// Default soft tissue between skin and bone at every contact point (mm). An ASSUMPTION: none of
+// the norms this project has measures infant scalp thickness (shared/notes/data-sources.md).
+inline constexpr double kDefaultSoftTissueMm = 3.0;
+
+struct MeasurementOptions {
+  double soft_tissue_mm[kContactCount] = {kDefaultSoftTissueMm, kDefaultSoftTissueMm,
+                                          kDefaultSoftTissueMm, kDefaultSoftTissueMm,
+                                          kDefaultSoftTissueMm};
+  // Standard deviation of a caliper reading (mm): how much a measurement may be traded for
+  // plausibility. Small values reproduce the measurements closely.
+  double measurement_sd_mm = 0.25;
+  // Accepted skin-level range per measurement (mm); outside it: kImplausible. Defaults: the
+  // published infant norms (0-2 years, n = 65) +- 5 SD of the closest norm.
+  double min_mm[kMeasurementCount] = {57.8, 64.3, 57.0};
+  double max_mm[kMeasurementCount] = {193.8, 238.3, 168.0};
+  // Scale: the model's mean has the training population's average size (similarity GPA), so
+  // the head's size is a free parameter. log_scale_sd = 0 means a flat prior.
+  bool estimate_scale = true;
+  double log_scale_sd = 0;
+  uint32_t max_iterations = 50;
+  double tolerance = 1e-9;  // relative decrease of the objective at which to stop
+  // After the fit, a measurement further than this from its target (mm) means the combination
+  // cannot be reached by a plausible shape: kImplausible.
+  double max_residual_mm = 2.0;
+  // ... and a fit whose shape weights lie further than this from the mean (Mahalanobis
+  // distance, in SDs) is no plausible healthy head: kImplausible. The three measurements
+  // constrain about three directions, so a typical head needs well under 3.
+  double max_mahalanobis = 5.0;
+};
+
+struct MeasurementFitReport {
+  double skin_mm[kMeasurementCount] = {};
+  double bone_mm[kMeasurementCount] = {};    // skin minus the soft tissue at both ends
+  double fitted_mm[kMeasurementCount] = {};  // the template's own measurements
+  double residual_mm[kMeasurementCount] = {};
+  double scale = 1;
+  double mahalanobis = 0;  // of the shape weights
+  uint32_t vertex_id = 0;  // the template vertex that realises the vertex height
+  uint32_t iterations = 0;
+  bool converged = false;
+};
+
+class MeasurementFitter {
+ public:
+  static size_t workspace_bytes(const model::ModelView& view);
+
+  // Finds the landmarks (kNotFound names a missing one), orients `up` on the mean, selects the
+  // vertices that can be the vertex, and precomputes the prior per-vertex variance.
+  [[nodiscard]] Status init(const model::ModelView& view, Arena& arena, Diagnostics& diag);
+  bool ready() const { return mode_count_ != 0; }
+
+  // skin_mm: the three caliper readings. weights: at least d floats (written). Errors:
+  // kNonFinite / kInvalidArgument (bad inputs or options), kImplausible (outside the accepted
+  // range, nothing left after the soft tissue, or not reproducible by the model - the message
+  // names the measurement and the range), kNotConverged. Allocates nothing.
+  [[nodiscard]] Status solve(const double skin_mm[kMeasurementCount],
+                             const MeasurementOptions& options, std::span<float> weights,
+                             MeasurementFitReport* report, Diagnostics& diag);
+
+  // After a successful solve: the template's vertices s (mean + P b) (3m floats, model frame).
+  [[nodiscard]] Status vertices(std::span<float> out, Diagnostics& diag) const;
+  // After a successful solve: per vertex, the posterior standard deviation of its position
+  // (sqrt of the trace of its 3x3 covariance, mm) under the linearised model. m floats.
+  [[nodiscard]] Status posterior_sd(std::span<float> out, Diagnostics& diag);
+
+ private:
+  struct LandmarkTerm {
+    uint32_t vertex[3];
+    double weight[3];
+  };
+  // The landmarks and the vertex candidates of `view` on its mean; false if a landmark is
+  // missing (`missing` names it) or the head frame is degenerate.
+  static bool find_landmarks(const model::ModelView& view, LandmarkTerm terms[4],
+                             const char** missing);
+  static size_t count_candidates(const model::ModelView& view, const LandmarkTerm terms[4],
+                                 double* up_sign, uint32_t* out);
+  // Evaluates g (and, when jacobian != nullptr, dg/db as 3 x d row-major) at b.
+  void evaluate(const double* b, double g[3], double* jacobian, uint32_t* vertex_id) const;
+
+  model::ModelView view_;
+  uint32_t mode_count_ = 0;
+  double up_sign_ = 1;
+  // Landmarks are linear in b: mean positions (4 x 3) and Jacobians (12 x d, row-major).
+  double landmark_mean_[12] = {};
+  double* landmark_jacobian_ = nullptr;
+  // Vertex candidates, copied vertex-major so that evaluating them streams: ids, mean (3 per
+  // candidate) and mode rows (3 x d per candidate).
+  std::span<const uint32_t> candidates_;
+  const float* candidate_mean_ = nullptr;
+  const float* candidate_modes_ = nullptr;
+  const float* prior_variance_ = nullptr;  // per vertex: sum_k lambda_k |P_vk|^2
+  // Workspace.
+  double* b_ = nullptr;          // d + 1: the weights and log s
+  double* trial_ = nullptr;      // d + 1
+  double* gradient_ = nullptr;   // d + 1
+  double* diagonal_ = nullptr;   // d + 1
+  double* jacobian_ = nullptr;   // 3 x (d + 1): residual rows over (b, log s)
+  double* gain_ = nullptr;       // (d + 1) x 3: D^-1 A^T at the solution
+  float* posterior_scratch_ = nullptr;  // 12m: the template and P G (posterior_sd)
+  double posterior_inner_[9] = {};      // (I + A D^-1 A^T)^-1 at the solution
+  double last_scale_ = 1;
+  bool solved_ = false;
+};
+
+}  // namespace ssm::fit
