@@ -5,6 +5,7 @@
 #include <new>
 
 #include "abi/abi_internal.h"
+#include "fit/measurement_fit.h"
 #include "model/model_file.h"
 #include "model/shape_model.h"
 
@@ -17,6 +18,10 @@ struct ssm_model {
   size_t arena_begin;  // arena marks around this model's memory (see ssm_model_close)
   size_t arena_end;
   ssm::model::Projector projector;  // holds the view of the caller's bytes
+  // Measurements -> template; ready only for models with the cranial landmarks. When not,
+  // fitter_error says why (reported by ssm_template_from_measurements).
+  ssm::fit::MeasurementFitter fitter;
+  ssm::Diagnostics fitter_error;
 };
 
 namespace {
@@ -57,7 +62,8 @@ ssm_status open_view(const ssm_context* context, const void* data, size_t size,
 }
 
 size_t arena_bytes_for(const ModelView& view) {
-  return sizeof(ssm_model) + alignof(ssm_model) + ssm::model::Projector::workspace_bytes(view);
+  return sizeof(ssm_model) + alignof(ssm_model) + ssm::model::Projector::workspace_bytes(view) +
+         ssm::fit::MeasurementFitter::workspace_bytes(view);
 }
 
 ssm_status to_similarity(const ssm_context* context, const ssm_similarity* given,
@@ -150,6 +156,15 @@ SSM_API ssm_status ssm_model_open(ssm_context* context, const void* data, size_t
                   kFunction, available, arena_bytes_for(view));
     }
     return fail(context, init, "%s: %s", kFunction, diag.message());
+  }
+  // Models without the cranial landmarks are fine; only the template call needs them.
+  const Status fitter = model->fitter.init(view, arena, model->fitter_error);
+  if (fitter == Status::kOutOfMemory) {
+    arena.reset(begin);
+    return fail(context, fitter,
+                "%s: the context arena has %zu bytes free; this model needs %zu (see "
+                "ssm_model_memory_required)",
+                kFunction, available, arena_bytes_for(view));
   }
   model->context = context;
   model->arena_begin = begin;
@@ -413,6 +428,126 @@ SSM_API ssm_status ssm_model_project(ssm_model* model, const float* points,
     out_projection->log_density = projection.log_density;
     out_projection->iterations = projection.iterations;
     out_projection->converged = projection.converged ? 1u : 0u;
+  }
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_template_options_default(ssm_template_options* options) {
+  if (options == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "ssm_template_options_default: options is NULL");
+  }
+  const ssm::fit::MeasurementOptions defaults;
+  options->struct_size = sizeof(ssm_template_options);
+  for (int c = 0; c < SSM_CONTACT_COUNT; ++c) options->soft_tissue_mm[c] = defaults.soft_tissue_mm[c];
+  options->measurement_sd_mm = defaults.measurement_sd_mm;
+  for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) {
+    options->min_mm[i] = defaults.min_mm[i];
+    options->max_mm[i] = defaults.max_mm[i];
+  }
+  options->estimate_scale = defaults.estimate_scale ? 1u : 0u;
+  options->log_scale_sd = defaults.log_scale_sd;
+  options->max_iterations = defaults.max_iterations;
+  options->tolerance = defaults.tolerance;
+  options->max_residual_mm = defaults.max_residual_mm;
+  options->max_mahalanobis = defaults.max_mahalanobis;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_template_from_measurements(ssm_model* model,
+                                                  const double measurements_mm[SSM_MEASUREMENT_COUNT],
+                                                  const ssm_template_options* options,
+                                                  float* out_weights, size_t weight_count,
+                                                  float* out_vertices, size_t vertex_float_count,
+                                                  float* out_sd, size_t sd_count,
+                                                  ssm_template_result* out_result) {
+  static_assert(SSM_MEASUREMENT_COUNT == ssm::fit::kMeasurementCount);
+  static_assert(SSM_CONTACT_COUNT == ssm::fit::kContactCount);
+  constexpr const char* kFunction = "ssm_template_from_measurements";
+  const ssm_status status = check_model(model, kFunction);
+  if (status != SSM_OK) {
+    return status;
+  }
+  const ssm_context* context = model->context;
+  if (measurements_mm == nullptr || out_weights == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: %s is NULL", kFunction,
+                measurements_mm == nullptr ? "measurements_mm" : "out_weights");
+  }
+  if (!model->fitter.ready()) {
+    return fail(context, model->fitter_error.code(), "%s: %s", kFunction,
+                model->fitter_error.message());
+  }
+  const ModelView& view = model->projector.view();
+  if (weight_count < view.mode_count) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: weight_count %zu is smaller than the model's %u modes", kFunction,
+                weight_count, view.mode_count);
+  }
+  if (out_vertices != nullptr && vertex_float_count < 3 * size_t{view.point_count}) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: vertex_float_count %zu is smaller than 3 x %u points", kFunction,
+                vertex_float_count, view.point_count);
+  }
+  if (out_sd != nullptr && sd_count < view.point_count) {
+    return fail(context, Status::kBufferTooSmall, "%s: sd_count %zu is smaller than %u points",
+                kFunction, sd_count, view.point_count);
+  }
+  if (out_result != nullptr && out_result->struct_size < sizeof(ssm_template_result)) {
+    return fail(context, Status::kVersionMismatch,
+                "%s: out_result->struct_size is %zu, expected at least %zu", kFunction,
+                out_result->struct_size, sizeof(ssm_template_result));
+  }
+  ssm_template_options resolved;
+  (void)ssm_template_options_default(&resolved);
+  if (options != nullptr) {
+    const ssm_status read = ssm::abi::read_options(context, options, sizeof(ssm_template_options),
+                                                   kFunction, &resolved);
+    if (read != SSM_OK) {
+      return read;
+    }
+  }
+  ssm::fit::MeasurementOptions fit_options;
+  for (int c = 0; c < SSM_CONTACT_COUNT; ++c) fit_options.soft_tissue_mm[c] = resolved.soft_tissue_mm[c];
+  fit_options.measurement_sd_mm = resolved.measurement_sd_mm;
+  for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) {
+    fit_options.min_mm[i] = resolved.min_mm[i];
+    fit_options.max_mm[i] = resolved.max_mm[i];
+  }
+  fit_options.estimate_scale = resolved.estimate_scale != 0;
+  fit_options.log_scale_sd = resolved.log_scale_sd;
+  fit_options.max_iterations = resolved.max_iterations;
+  fit_options.tolerance = resolved.tolerance;
+  fit_options.max_residual_mm = resolved.max_residual_mm;
+  fit_options.max_mahalanobis = resolved.max_mahalanobis;
+
+  ssm::Diagnostics diag;
+  ssm::fit::MeasurementFitReport report;
+  const Status result = model->fitter.solve(
+      measurements_mm, fit_options, std::span<float>(out_weights, weight_count), &report, diag);
+  if (out_result != nullptr) {
+    out_result->struct_size = sizeof(ssm_template_result);
+    for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) {
+      out_result->skin_mm[i] = report.skin_mm[i];
+      out_result->bone_mm[i] = report.bone_mm[i];
+      out_result->fitted_mm[i] = report.fitted_mm[i];
+      out_result->residual_mm[i] = report.residual_mm[i];
+    }
+    out_result->scale = report.scale;
+    out_result->mahalanobis = report.mahalanobis;
+    out_result->vertex_id = report.vertex_id;
+    out_result->iterations = report.iterations;
+    out_result->converged = report.converged ? 1u : 0u;
+  }
+  if (result != Status::kOk) {
+    return fail(context, result, "%s: %s", kFunction, diag.message());
+  }
+  if (out_vertices != nullptr &&
+      model->fitter.vertices(std::span<float>(out_vertices, vertex_float_count), diag) !=
+          Status::kOk) {
+    return fail(context, diag.code(), "%s: %s", kFunction, diag.message());
+  }
+  if (out_sd != nullptr &&
+      model->fitter.posterior_sd(std::span<float>(out_sd, sd_count), diag) != Status::kOk) {
+    return fail(context, diag.code(), "%s: %s", kFunction, diag.message());
   }
   return SSM_OK;
 }

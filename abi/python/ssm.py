@@ -510,6 +510,56 @@ lib.ssm_model_project.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_float
                                   ctypes.POINTER(ProjectOptions), ctypes.POINTER(ctypes.c_float),
                                   ctypes.c_size_t, ctypes.POINTER(Projection)]
 
+MEASUREMENT_COUNT = 3  # porion width, nasion-occiput, vertex height
+CONTACT_COUNT = 5      # porion_left, porion_right, nasion, occiput, vertex
+
+
+class TemplateOptions(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("soft_tissue_mm", ctypes.c_double * CONTACT_COUNT),
+        ("measurement_sd_mm", ctypes.c_double),
+        ("min_mm", ctypes.c_double * MEASUREMENT_COUNT),
+        ("max_mm", ctypes.c_double * MEASUREMENT_COUNT),
+        ("estimate_scale", ctypes.c_uint32),
+        ("log_scale_sd", ctypes.c_double),
+        ("max_iterations", ctypes.c_uint32),
+        ("tolerance", ctypes.c_double),
+        ("max_residual_mm", ctypes.c_double),
+        ("max_mahalanobis", ctypes.c_double),
+    ]
+
+
+class TemplateResult(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("skin_mm", ctypes.c_double * MEASUREMENT_COUNT),
+        ("bone_mm", ctypes.c_double * MEASUREMENT_COUNT),
+        ("fitted_mm", ctypes.c_double * MEASUREMENT_COUNT),
+        ("residual_mm", ctypes.c_double * MEASUREMENT_COUNT),
+        ("scale", ctypes.c_double),
+        ("mahalanobis", ctypes.c_double),
+        ("vertex_id", ctypes.c_uint32),
+        ("iterations", ctypes.c_uint32),
+        ("converged", ctypes.c_uint32),
+    ]
+
+
+lib.ssm_template_options_default.restype = ssm_status
+lib.ssm_template_options_default.argtypes = [ctypes.POINTER(TemplateOptions)]
+lib.ssm_template_from_measurements.restype = ssm_status
+lib.ssm_template_from_measurements.argtypes = [
+    ctypes.c_void_p, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(TemplateOptions),
+    ctypes.POINTER(ctypes.c_float), ctypes.c_size_t, ctypes.POINTER(ctypes.c_float),
+    ctypes.c_size_t, ctypes.POINTER(ctypes.c_float), ctypes.c_size_t,
+    ctypes.POINTER(TemplateResult)]
+
+
+def template_options_default():
+    options = TemplateOptions()
+    _check(lib.ssm_template_options_default(ctypes.byref(options)))
+    return options
+
 
 def _float_array(values):
     values = list(values)
@@ -626,6 +676,22 @@ class Model:
                                      ctypes.byref(options), weights, len(weights),
                                      ctypes.byref(projection)), self.context)
         return list(weights), projection
+
+    def template_from_measurements(self, width_mm, length_mm, height_mm, options=None):
+        """The cranial template for three caliper readings at the skin (mm): porion width,
+        nasion-occiput, vertex height. Returns (weights, vertices, sd, TemplateResult):
+        vertices a flat x y z list (model frame, mm), sd one posterior SD per vertex (mm).
+        options: a TemplateOptions (template_options_default()) or None."""
+        measurements = (ctypes.c_double * MEASUREMENT_COUNT)(width_mm, length_mm, height_mm)
+        weights = (ctypes.c_float * self.mode_count)()
+        vertices = (ctypes.c_float * (3 * self.point_count))()
+        sd = (ctypes.c_float * self.point_count)()
+        result = TemplateResult(struct_size=ctypes.sizeof(TemplateResult))
+        _check(lib.ssm_template_from_measurements(
+            self.handle, measurements, ctypes.byref(options) if options is not None else None,
+            weights, len(weights), vertices, len(vertices), sd, len(sd),
+            ctypes.byref(result)), self.context)
+        return list(weights), list(vertices), list(sd), result
 
     def close(self):
         if self.handle is not None:

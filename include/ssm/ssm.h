@@ -507,6 +507,70 @@ SSM_API ssm_status ssm_model_project(ssm_model* model, const float* points,
                                      const ssm_project_options* options, float* out_weights,
                                      size_t weight_count, ssm_projection* out_projection);
 
+/* ---- The cranial template: measurements -> the most plausible healthy shape --------------- */
+
+/* The three caliper measurements (thesis Sec. 6.4), in this order, at the skin in mm:
+ * width between the entries of both auditory canals (porion to porion), nasion to occiput,
+ * and the height of the vertex above the midpoint of the line between the auditory canals. */
+#define SSM_MEASUREMENT_COUNT 3
+/* The caliper's contact points: porion_left, porion_right, nasion, occiput, vertex. */
+#define SSM_CONTACT_COUNT 5
+
+typedef struct ssm_template_options {
+  size_t struct_size;           /* sizeof(ssm_template_options); set by the _default() function */
+  double soft_tissue_mm[SSM_CONTACT_COUNT]; /* skin to bone per contact point (default 3 mm at
+                                   each: an assumption, no norm here measures it) */
+  double measurement_sd_mm;     /* SD of one reading: how much a measurement may be traded for
+                                   plausibility (default 0.25) */
+  double min_mm[SSM_MEASUREMENT_COUNT]; /* accepted skin-level range; outside it:
+                                   SSM_ERROR_IMPLAUSIBLE (default: infant norms +- 5 SD) */
+  double max_mm[SSM_MEASUREMENT_COUNT];
+  uint32_t estimate_scale;      /* 1: the head's size is free (similarity models; default) */
+  double log_scale_sd;          /* prior SD of log(scale); 0 = flat (default) */
+  uint32_t max_iterations;      /* Levenberg-Marquardt iterations (default 50) */
+  double tolerance;             /* relative objective decrease to stop at (default 1e-9) */
+  double max_residual_mm;       /* a measurement missed by more: IMPLAUSIBLE (default 2) */
+  double max_mahalanobis;       /* shape weights further from the mean: IMPLAUSIBLE (default 5) */
+} ssm_template_options;
+
+/* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT.
+ * Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_template_options_default(ssm_template_options* options);
+
+typedef struct ssm_template_result {
+  size_t struct_size;                         /* set by the caller to sizeof(ssm_template_result) */
+  double skin_mm[SSM_MEASUREMENT_COUNT];      /* the inputs */
+  double bone_mm[SSM_MEASUREMENT_COUNT];      /* after the soft tissue at both ends */
+  double fitted_mm[SSM_MEASUREMENT_COUNT];    /* the template's own measurements */
+  double residual_mm[SSM_MEASUREMENT_COUNT];  /* fitted - bone */
+  double scale;                               /* of the template relative to the model mean */
+  double mahalanobis;                         /* of the shape weights */
+  uint32_t vertex_id;                         /* the template vertex that is the vertex */
+  uint32_t iterations;
+  uint32_t converged;
+} ssm_template_result;
+
+/* The most plausible shape under the model with the given measurements: the weights b and
+ * scale s minimising sum_i (s g_i(b) - m_i)^2 / sd^2 + sum_k b_k^2 / lambda_k (bone-level m_i).
+ * The model needs landmarks porion_left, porion_right, nasion and occiput (SSM_ERROR_NOT_FOUND
+ * names a missing one). out_weights: d floats (weight_count >= d). out_vertices (3m floats,
+ * the template s (mean + P b) in the model frame, mm) and out_sd (m floats: per vertex the
+ * posterior standard deviation of its position, mm) may be NULL. options NULL = defaults;
+ * out_result may be NULL. The caller owns all buffers.
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, NON_FINITE, IMPLAUSIBLE (a measurement
+ * outside its range, no bone left after the soft tissue, or a combination no plausible shape
+ * has - the message names the measurement and the range), INVALID_ARGUMENT (options),
+ * BUFFER_TOO_SMALL, NOT_CONVERGED, VERSION_MISMATCH (struct sizes). On error no output buffer
+ * is written except out_result. Not thread-safe for the same model (it uses the model's
+ * workspace). May allocate: no. */
+SSM_API ssm_status ssm_template_from_measurements(ssm_model* model,
+                                                  const double measurements_mm[SSM_MEASUREMENT_COUNT],
+                                                  const ssm_template_options* options,
+                                                  float* out_weights, size_t weight_count,
+                                                  float* out_vertices, size_t vertex_float_count,
+                                                  float* out_sd, size_t sd_count,
+                                                  ssm_template_result* out_result);
+
 #ifdef __cplusplus
 } /* extern "C" */
 #endif

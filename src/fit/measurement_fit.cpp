@@ -517,10 +517,7 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
   last_scale_ = s;
   out.scale = s;
   double mahalanobis = 0;
-  for (uint32_t k = 0; k < d; ++k) {
-    weights[k] = static_cast<float>(b_[k]);
-    mahalanobis += b_[k] * b_[k] / view_.variances[k];
-  }
+  for (uint32_t k = 0; k < d; ++k) mahalanobis += b_[k] * b_[k] / view_.variances[k];
   out.mahalanobis = std::sqrt(mahalanobis);
   out.iterations = iteration;
   out.converged = converged;
@@ -558,6 +555,7 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
     return diag.fail(Status::kNotConverged,
                      "measurement fit: not converged after %u iterations", iteration);
   }
+  for (uint32_t k = 0; k < d; ++k) weights[k] = static_cast<float>(b_[k]);
   solved_ = true;
   return Status::kOk;
 }

@@ -96,7 +96,8 @@ class MeasurementFitter {
   [[nodiscard]] Status init(const model::ModelView& view, Arena& arena, Diagnostics& diag);
   bool ready() const { return mode_count_ != 0; }
 
-  // skin_mm: the three caliper readings. weights: at least d floats (written). Errors:
+  // skin_mm: the three caliper readings. weights: at least d floats (written on success;
+  // `report` is filled whenever the fit ran, also when it is then refused). Errors:
   // kNonFinite / kInvalidArgument (bad inputs or options), kImplausible (outside the accepted
   // range, nothing left after the soft tissue, or not reproducible by the model - the message
   // names the measurement and the range), kNotConverged. Allocates nothing.
