@@ -1,5 +1,6 @@
 #include "fit/measurement_fit.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -15,7 +16,7 @@ constexpr double kFlatLogScalePrecision = 1.0 / (10.0 * 10.0);
 // A fixed scale: a precision so large that no step moves log s.
 constexpr double kFixedLogScalePrecision = 1e16;
 // The vertex is sought among the mean's vertices at least this fraction of its height high.
-constexpr double kVertexCandidateFraction = 0.8;
+constexpr double kVertexCandidateFraction = 0.85;
 
 size_t padded(size_t bytes) { return (bytes + kAlignment - 1) / kAlignment * kAlignment + kAlignment; }
 
@@ -169,11 +170,12 @@ size_t MeasurementFitter::workspace_bytes(const model::ModelView& view) {
   return 4 * padded((d + 1) * sizeof(double)) + 2 * padded(3 * (d + 1) * sizeof(double)) +
          padded(12 * d * sizeof(double)) + padded(candidates * sizeof(uint32_t)) +
          padded(3 * candidates * sizeof(float)) + padded(3 * candidates * d * sizeof(float)) +
-         padded(m * sizeof(float)) + padded(12 * m * sizeof(float));
+         padded(m * sizeof(float)) + padded(12 * m * sizeof(float)) +
+         2 * padded(d * sizeof(float));
 }
 
-void MeasurementFitter::evaluate(const double* b, double g[3], double* jacobian,
-                                 uint32_t* vertex_id) const {
+void MeasurementFitter::evaluate(const double* b, size_t active, double g[3], double* jacobian,
+                                 size_t* highest) const {
   const uint32_t d = mode_count_;
   double p[4][3];
   for (int l = 0; l < 4; ++l) {
@@ -206,7 +208,9 @@ void MeasurementFitter::evaluate(const double* b, double g[3], double* jacobian,
   double best = -INFINITY;
   size_t best_index = 0;
   double best_q[3] = {0, 0, 0};
-  for (size_t i = 0; i < candidates_.size(); ++i) {
+  const size_t first = active == kAllCandidates ? 0 : active;
+  const size_t last = active == kAllCandidates ? candidates_.size() : active + 1;
+  for (size_t i = first; i < last; ++i) {
     const float* rows = candidate_modes_ + 3 * d * i;
     double q[3];
     for (int c = 0; c < 3; ++c) {
@@ -223,7 +227,7 @@ void MeasurementFitter::evaluate(const double* b, double g[3], double* jacobian,
     }
   }
   g[kVertexHeight] = best;
-  if (vertex_id != nullptr) *vertex_id = candidates_[best_index];
+  if (highest != nullptr) *highest = best_index;
   if (jacobian == nullptr) return;
 
   const double* jl = landmark_jacobian_;  // 3 x d each, row-major
@@ -290,10 +294,13 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
   float* candidate_modes = take<float>(arena, 3 * count * d);
   float* prior_variance = take<float>(arena, m);
   posterior_scratch_ = take<float>(arena, 12 * size_t{m});
+  float_vector_[0] = take<float>(arena, d);
+  float_vector_[1] = take<float>(arena, d);
   if (b_ == nullptr || trial_ == nullptr || gradient_ == nullptr || diagonal_ == nullptr ||
       jacobian_ == nullptr || gain_ == nullptr || landmark_jacobian_ == nullptr ||
       candidates == nullptr || candidate_mean == nullptr || candidate_modes == nullptr ||
-      prior_variance == nullptr || posterior_scratch_ == nullptr) {
+      prior_variance == nullptr || posterior_scratch_ == nullptr || float_vector_[0] == nullptr ||
+      float_vector_[1] == nullptr) {
     return diag.fail(Status::kOutOfMemory, "measurement fit: the arena cannot hold the %zu-byte "
                      "workspace", workspace_bytes(view));
   }
@@ -402,10 +409,11 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
                                  : kFlatLogScalePrecision;
   const double* target = out.bone_mm;
 
-  // Objective at (b, t): measurement misfit + Mahalanobis prior + scale prior.
-  auto objective = [&](const double* x) {
+  // Objective at (b, t) with the vertex height of candidate `active`: measurement misfit +
+  // Mahalanobis prior + scale prior.
+  auto objective = [&](const double* x, size_t active) {
     double g[3];
-    evaluate(x, g, nullptr, nullptr);
+    evaluate(x, active, g, nullptr, nullptr);
     const double s = std::exp(x[d]);
     double value = 0;
     for (int i = 0; i < 3; ++i) value += (s * g[i] - target[i]) * (s * g[i] - target[i]);
@@ -416,82 +424,101 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
 
   // Start at the mean shape with the least-squares scale.
   std::fill(b_, b_ + d + 1, 0.0);
-  if (options.estimate_scale) {
+  size_t active = 0;
+  {
     double g[3];
-    evaluate(b_, g, nullptr, nullptr);
-    b_[d] = std::log(dot(g, target) / dot(g, g));
+    evaluate(b_, kAllCandidates, g, nullptr, &active);
+    if (options.estimate_scale) b_[d] = std::log(dot(g, target) / dot(g, g));
   }
-  double current = objective(b_);
-  double damping = 1e-3;
-  double inner_inverse[9] = {};
+  // Active set: the vertex height is a maximum over vertices, a kinked function that stalls
+  // Gauss-Newton. So solve with the highest vertex held fixed (smooth), then look for the
+  // highest vertex again; repeat until it stays, or its lead over the held one is negligible.
+  constexpr int kMaxActiveChanges = 20;
+  constexpr double kHeightLeadMm = 1e-4;
   uint32_t iteration = 0;
   bool converged = false;
-  for (; iteration < options.max_iterations && !converged; ++iteration) {
-    double g[3];
-    evaluate(b_, g, jacobian_, nullptr);  // jacobian_: dg/db, 3 x d (the first 3d doubles)
-    const double s = std::exp(b_[d]);
-    // Residual rows A (3 x (d+1)) over (b, log s), written after the dg/db block is read.
-    double residual[3];
-    for (int i = 0; i < 3; ++i) residual[i] = (s * g[i] - target[i]) / sigma;
-    for (int i = 2; i >= 0; --i) {
-      for (uint32_t k = d; k-- > 0;) jacobian_[i * (d + 1) + k] = s * jacobian_[i * d + k] / sigma;
-    }
-    for (int i = 0; i < 3; ++i) jacobian_[i * (d + 1) + d] = s * g[i] / sigma;
-    // Gradient (half of it) and the damped diagonal D.
-    for (uint32_t k = 0; k <= d; ++k) {
-      double value = k < d ? b_[k] / view_.variances[k] : scale_precision * b_[d];
-      for (int i = 0; i < 3; ++i) value += jacobian_[i * (d + 1) + k] * residual[i];
-      gradient_[k] = value;
-      const double prior = k < d ? 1.0 / view_.variances[k] : scale_precision;
-      diagonal_[k] = prior * (1 + damping);
-    }
-    // Woodbury: (D + A^T A)^-1 = D^-1 - D^-1 A^T (I + A D^-1 A^T)^-1 A D^-1.
-    double inner[9];
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        double value = i == j ? 1.0 : 0.0;
-        for (uint32_t k = 0; k <= d; ++k) {
-          value += jacobian_[i * (d + 1) + k] * jacobian_[j * (d + 1) + k] / diagonal_[k];
+  for (int change = 0; change <= kMaxActiveChanges; ++change) {
+    double current = objective(b_, active);
+    double damping = 1e-3;
+    bool settled = false;
+    for (; iteration < options.max_iterations && !settled; ++iteration) {
+      double g[3];
+      evaluate(b_, active, g, jacobian_, nullptr);  // dg/db, 3 x d (the first 3d doubles)
+      const double s = std::exp(b_[d]);
+      // Residual rows A (3 x (d+1)) over (b, log s), spread in place from the back.
+      double residual[3];
+      for (int i = 0; i < 3; ++i) residual[i] = (s * g[i] - target[i]) / sigma;
+      for (int i = 2; i >= 0; --i) {
+        for (uint32_t k = d; k-- > 0;) jacobian_[i * (d + 1) + k] = s * jacobian_[i * d + k] / sigma;
+      }
+      for (int i = 0; i < 3; ++i) jacobian_[i * (d + 1) + d] = s * g[i] / sigma;
+      // Gradient (half of it) and the damped diagonal D.
+      for (uint32_t k = 0; k <= d; ++k) {
+        double value = k < d ? b_[k] / view_.variances[k] : scale_precision * b_[d];
+        for (int i = 0; i < 3; ++i) value += jacobian_[i * (d + 1) + k] * residual[i];
+        gradient_[k] = value;
+        const double prior = k < d ? 1.0 / view_.variances[k] : scale_precision;
+        diagonal_[k] = prior * (1 + damping);
+      }
+      // Woodbury: (D + A^T A)^-1 = D^-1 - D^-1 A^T (I + A D^-1 A^T)^-1 A D^-1.
+      double inner[9], inner_inverse[9];
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+          double value = i == j ? 1.0 : 0.0;
+          for (uint32_t k = 0; k <= d; ++k) {
+            value += jacobian_[i * (d + 1) + k] * jacobian_[j * (d + 1) + k] / diagonal_[k];
+          }
+          inner[3 * i + j] = value;
         }
-        inner[3 * i + j] = value;
+      }
+      if (!invert3(inner, inner_inverse)) {
+        return diag.fail(Status::kNotConverged, "measurement fit: singular normal equations");
+      }
+      double projected[3];  // A D^-1 gradient
+      for (int i = 0; i < 3; ++i) {
+        double value = 0;
+        for (uint32_t k = 0; k <= d; ++k) value += jacobian_[i * (d + 1) + k] * gradient_[k] / diagonal_[k];
+        projected[i] = value;
+      }
+      double corrected[3];
+      for (int i = 0; i < 3; ++i) {
+        corrected[i] = inner_inverse[3 * i] * projected[0] + inner_inverse[3 * i + 1] * projected[1] +
+                       inner_inverse[3 * i + 2] * projected[2];
+      }
+      for (uint32_t k = 0; k <= d; ++k) {
+        double value = gradient_[k];
+        for (int i = 0; i < 3; ++i) value -= jacobian_[i * (d + 1) + k] * corrected[i];
+        trial_[k] = b_[k] - value / diagonal_[k];
+      }
+      const double candidate = objective(trial_, active);
+      if (candidate < current) {
+        const double decrease = current - candidate;
+        std::memcpy(b_, trial_, (d + 1) * sizeof(double));
+        settled = decrease <= options.tolerance * current;
+        current = candidate;
+        damping = std::max(damping * 0.1, 1e-9);
+      } else {
+        // No decrease: at the minimum to round-off, or the step was too long.
+        settled = current - candidate <= options.tolerance * current && damping <= 1e-6;
+        damping *= 10;
       }
     }
-    if (!invert3(inner, inner_inverse)) {
-      return diag.fail(Status::kNotConverged, "measurement fit: singular normal equations");
+    if (!settled) break;  // out of iterations
+    double g_held[3], g_all[3];
+    size_t highest = active;
+    evaluate(b_, active, g_held, nullptr, nullptr);
+    evaluate(b_, kAllCandidates, g_all, nullptr, &highest);
+    if (highest == active || g_all[kVertexHeight] - g_held[kVertexHeight] <= kHeightLeadMm) {
+      converged = true;
+      break;
     }
-    double projected[3];  // A D^-1 gradient
-    for (int i = 0; i < 3; ++i) {
-      double value = 0;
-      for (uint32_t k = 0; k <= d; ++k) value += jacobian_[i * (d + 1) + k] * gradient_[k] / diagonal_[k];
-      projected[i] = value;
-    }
-    double corrected[3];
-    for (int i = 0; i < 3; ++i) {
-      corrected[i] = inner_inverse[3 * i] * projected[0] + inner_inverse[3 * i + 1] * projected[1] +
-                     inner_inverse[3 * i + 2] * projected[2];
-    }
-    for (uint32_t k = 0; k <= d; ++k) {
-      double value = gradient_[k];
-      for (int i = 0; i < 3; ++i) value -= jacobian_[i * (d + 1) + k] * corrected[i];
-      trial_[k] = b_[k] - value / diagonal_[k];
-    }
-    const double candidate = objective(trial_);
-    if (candidate < current) {
-      const double decrease = current - candidate;
-      std::memcpy(b_, trial_, (d + 1) * sizeof(double));
-      converged = decrease <= options.tolerance * current;
-      current = candidate;
-      damping = std::max(damping * 0.1, 1e-9);
-    } else {
-      // No decrease: at the minimum to round-off, or the step was too long.
-      converged = current - candidate <= options.tolerance * current && damping <= 1e-6;
-      damping *= 10;
-    }
+    active = highest;
   }
 
   // Report, and the undamped posterior pieces for posterior_sd().
   double g[3];
-  evaluate(b_, g, jacobian_, &out.vertex_id);
+  evaluate(b_, active, g, jacobian_, nullptr);
+  out.vertex_id = candidates_[active];
   const double s = std::exp(b_[d]);
   for (int i = 2; i >= 0; --i) {
     for (uint32_t k = d; k-- > 0;) jacobian_[i * (d + 1) + k] = s * jacobian_[i * d + k] / sigma;
@@ -532,7 +559,7 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
     }
   }
   if (report != nullptr) *report = out;
-  if (!std::isfinite(current) || !std::isfinite(s)) {
+  if (!std::isfinite(s) || !std::isfinite(g[0] + g[1] + g[2])) {
     return diag.fail(Status::kNotConverged, "measurement fit: the solve diverged");
   }
   if (worst > options.max_residual_mm) {
@@ -567,14 +594,16 @@ Status MeasurementFitter::vertices(std::span<float> out, Diagnostics& diag) cons
     return diag.fail(Status::kBufferTooSmall, "measurement fit: room for %zu floats, the "
                      "template needs %zu", out.size(), m3);
   }
-  for (size_t r = 0; r < m3; ++r) out[r] = view_.mean[r];
-  for (uint32_t k = 0; k < mode_count_; ++k) {
-    const float weight = static_cast<float>(b_[k]);
-    const float* mode = view_.modes.data() + k * m3;
-    for (size_t r = 0; r < m3; ++r) out[r] += weight * mode[r];
-  }
-  const float s = static_cast<float>(last_scale_);
-  for (size_t r = 0; r < m3; ++r) out[r] *= s;
+  // x = s (mean + P b): one matrix-vector product over the mode-major modes (Eigen, into
+  // caller memory: no temporaries).
+  const auto d = static_cast<Eigen::Index>(mode_count_);
+  Eigen::Map<Eigen::VectorXf> weights(float_vector_[0], d);
+  for (Eigen::Index k = 0; k < d; ++k) weights(k) = static_cast<float>(b_[k]);
+  Eigen::Map<Eigen::VectorXf> x(out.data(), static_cast<Eigen::Index>(m3));
+  const Eigen::Map<const Eigen::MatrixXf> modes(view_.modes.data(), static_cast<Eigen::Index>(m3), d);
+  x = Eigen::Map<const Eigen::VectorXf>(view_.mean.data(), static_cast<Eigen::Index>(m3));
+  x.noalias() += modes * weights;
+  x *= static_cast<float>(last_scale_);
   return Status::kOk;
 }
 
@@ -592,14 +621,12 @@ Status MeasurementFitter::posterior_sd(std::span<float> out, Diagnostics& diag) 
   float* x = posterior_scratch_;            // 3m: the template
   float* pg = posterior_scratch_ + m3;      // 3 x 3m: columns of P G_b
   if (vertices(std::span<float>(x, m3), diag) != Status::kOk) return diag.code();
-  std::fill(pg, pg + 3 * m3, 0.0f);
-  for (uint32_t k = 0; k < d; ++k) {
-    const float* mode = view_.modes.data() + k * m3;
-    for (int i = 0; i < 3; ++i) {
-      const float gain = static_cast<float>(gain_[k * 3 + i]);
-      float* column = pg + i * m3;
-      for (size_t r = 0; r < m3; ++r) column[r] += gain * mode[r];
-    }
+  const Eigen::Map<const Eigen::MatrixXf> modes(view_.modes.data(), static_cast<Eigen::Index>(m3),
+                                                static_cast<Eigen::Index>(d));
+  Eigen::Map<Eigen::VectorXf> gain(float_vector_[1], static_cast<Eigen::Index>(d));
+  for (int i = 0; i < 3; ++i) {
+    for (uint32_t k = 0; k < d; ++k) gain(k) = static_cast<float>(gain_[k * 3 + i]);
+    Eigen::Map<Eigen::VectorXf>(pg + i * m3, static_cast<Eigen::Index>(m3)).noalias() = modes * gain;
   }
   const double s = last_scale_;
   const double scale_variance = 1.0 / diagonal_[d];

@@ -122,8 +122,12 @@ class MeasurementFitter {
                              const char** missing);
   static size_t count_candidates(const model::ModelView& view, const LandmarkTerm terms[4],
                                  double* up_sign, uint32_t* out);
-  // Evaluates g (and, when jacobian != nullptr, dg/db as 3 x d row-major) at b.
-  void evaluate(const double* b, double g[3], double* jacobian, uint32_t* vertex_id) const;
+  // Evaluates g (and, when jacobian != nullptr, dg/db as 3 x d row-major) at b. The vertex
+  // height is the highest of all candidates (active = kAllCandidates; its index is returned in
+  // *highest) or of candidate `active` alone.
+  static constexpr size_t kAllCandidates = SIZE_MAX;
+  void evaluate(const double* b, size_t active, double g[3], double* jacobian,
+                size_t* highest) const;
 
   model::ModelView view_;
   uint32_t mode_count_ = 0;
@@ -145,6 +149,7 @@ class MeasurementFitter {
   double* jacobian_ = nullptr;   // 3 x (d + 1): residual rows over (b, log s)
   double* gain_ = nullptr;       // (d + 1) x 3: D^-1 A^T at the solution
   float* posterior_scratch_ = nullptr;  // 12m: the template and P G (posterior_sd)
+  float* float_vector_[2] = {nullptr, nullptr};  // d each: b and a gain column as floats
   double posterior_inner_[9] = {};      // (I + A D^-1 A^T)^-1 at the solution
   double last_scale_ = 1;
   bool solved_ = false;

@@ -4,6 +4,8 @@
 #include <Eigen/Core>
 #include <Eigen/QR>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 #include "model/model_file.h"
@@ -57,7 +59,7 @@ inline HeadModel head_model(bool with_landmarks = true, int level = 4, int extra
   }
   c.total_variance = total;
   c.triangles = sphere.triangles;
-  c.training_shape_count = 30;
+  c.training_shape_count = static_cast<uint32_t>(modes_count + 25);
   auto nearest = [&](Eigen::Vector3d target) {
     Eigen::Index best = 0;
     (mean.colwise() - target).colwise().squaredNorm().minCoeff(&best);
@@ -71,8 +73,12 @@ inline HeadModel head_model(bool with_landmarks = true, int level = 4, int extra
   }
   c.metadata = {{"builder", "measurement fit test"}};
   Diagnostics diag;
-  EXPECT_EQ(model::serialize_model(c, &out.bytes, diag), Status::kOk) << diag.message();
-  EXPECT_EQ(model::open_model_view(out.bytes, &out.view, diag), Status::kOk) << diag.message();
+  // Built from valid parts by construction; a failure here is a bug in this helper.
+  if (model::serialize_model(c, &out.bytes, diag) != Status::kOk ||
+      model::open_model_view(out.bytes, &out.view, diag) != Status::kOk) {
+    std::fprintf(stderr, "head_model: %s\n", diag.message());
+    std::abort();
+  }
   return out;
 }
 
