@@ -89,6 +89,9 @@ target_compile_options(ssmkit PRIVATE ${SSM_WARNINGS})
 # and libssm.so never link it).
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 target_link_libraries(ssmkit PRIVATE ssm_core PkgConfig::CAIRO)
+# The model `ssmkit template` uses when no --model is given.
+target_compile_definitions(ssmkit PRIVATE
+  SSM_DEFAULT_MODEL_PATH="${CMAKE_SOURCE_DIR}/data/models/infant-neurocranium.ssm")
 
 # ---------------------------------------------------------------------------
 # Tests: one GoogleTest program over tests/<unit>/*_test.cpp, a C99 ABI test, Python tests.

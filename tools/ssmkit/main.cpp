@@ -13,7 +13,7 @@ namespace {
 
 // Commands that are planned but not built: listed so nobody mistakes them for missing docs,
 // refused so nobody gets fake output.
-const char* const kPlannedCommands[] = {"fit", "template"};
+const char* const kPlannedCommands[] = {"fit"};
 
 void print_usage(FILE* out) {
   std::fprintf(out,
@@ -30,8 +30,10 @@ void print_usage(FILE* out) {
                "                       a shape model from corresponded meshes (GPA + PCA)\n"
                "  quality MODEL.ssm --shapes LIST [--json] [--plot OUT.png]\n"
                "                       compactness, generalization, specificity of a model\n"
+               "  template --width MM --length MM --height MM --out TEMPLATE.stl [--model F]\n"
+               "                       the cranial template from three caliper measurements\n"
                "\n"
-               "planned, not built yet: fit, template\n"
+               "planned, not built yet: fit\n"
                "\n"
                "Run 'ssmkit <command> --help' for a command's options.\n");
 }
@@ -58,6 +60,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "distance") == 0) {
     return ssmkit::distance_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "template") == 0) {
+    return ssmkit::template_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "build") == 0) {
     return ssmkit::build_command(argc - 2, argv + 2);

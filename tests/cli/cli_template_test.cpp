@@ -1,0 +1,124 @@
+// ssmkit template, run as a user would, on a synthetic head model (tests/fit/head_model.h):
+// the STL, report, uncertainty PLY and picture, and refusals that write nothing.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "fit/head_model.h"
+#include "mesh/mesh_io.h"
+#include "mesh/mesh_test_support.h"
+#include "model/model_file.h"
+
+namespace ssm {
+namespace {
+
+struct CliResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+std::string scratch() {
+  return test::scratch_dir(std::string("CliTemplate.") +
+                           testing::UnitTest::GetInstance()->current_test_info()->name());
+}
+
+CliResult ssmkit(const std::string& dir, const std::string& arguments) {
+  const std::string command = std::string(SSM_BINARY_DIR) + "/bin/ssmkit " + arguments + " > '" +
+                              dir + "/out' 2> '" + dir + "/err'";
+  const int status = std::system(command.c_str());
+  CliResult run;
+  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  run.out = test::read_bytes(dir + "/out");
+  run.err = test::read_bytes(dir + "/err");
+  return run;
+}
+
+bool exists(const std::string& path) {
+  struct stat info;
+  return stat(path.c_str(), &info) == 0;
+}
+
+double json_value(const std::string& json, const std::string& key, size_t from = 0) {
+  const size_t at = json.find("\"" + key + "\": ", from);
+  EXPECT_NE(at, std::string::npos) << key << " in " << json;
+  return at == std::string::npos ? 0 : std::atof(json.c_str() + at + key.size() + 4);
+}
+
+std::string write_model(const std::string& dir) {
+  const fit::testing::HeadModel head = fit::testing::head_model();
+  const std::string path = dir + "/head.ssm";
+  Diagnostics diag;
+  EXPECT_EQ(model::write_model_file(path, head.contents, diag), Status::kOk) << diag.message();
+  return path;
+}
+
+TEST(CliTemplate, WritesTheTemplateReportUncertaintyAndPicture) {
+  const std::string dir = scratch();
+  const std::string model = write_model(dir);
+  const CliResult run = ssmkit(dir, "template --width 127 --length 152 --height 84 --model '" +
+                                        model + "' --out '" + dir + "/t.stl' --report '" + dir +
+                                        "/t.json' --uncertainty '" + dir + "/u.ply' --picture '" +
+                                        dir + "/t.png'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("porion_width"), std::string::npos) << run.out;
+  TriangleMesh stl, ply;
+  Diagnostics diag;
+  ASSERT_EQ(read_mesh((dir + "/t.stl").c_str(), &stl, diag), Status::kOk) << diag.message();
+  EXPECT_EQ(stl.vertex_count(), 2562u);
+  ASSERT_EQ(read_mesh((dir + "/u.ply").c_str(), &ply, diag), Status::kOk) << diag.message();
+  const VertexScalarProperty* sd = ply.find_scalar("posterior_sd");
+  ASSERT_NE(sd, nullptr);
+  for (float s : sd->values) ASSERT_GE(s, 0.0f);
+  const std::string report = test::read_bytes(dir + "/t.json");
+  EXPECT_NE(report.find("\"version\": "), std::string::npos);
+  EXPECT_NE(report.find("\"crc32c\": "), std::string::npos);
+  EXPECT_NE(report.find("\"soft_tissue_is_assumption\": true"), std::string::npos);
+  for (const char* name : {"porion_width", "nasion_occiput", "vertex_height"}) {
+    const size_t at = report.find(std::string("\"") + name + "\": {\"bone_mm\"");
+    ASSERT_NE(at, std::string::npos) << name;
+    EXPECT_LT(std::fabs(json_value(report, "residual_mm", at)), 0.05) << name;
+  }
+  EXPECT_DOUBLE_EQ(json_value(report, "bone_mm", report.find("\"porion_width\": {")), 121.0);
+  const std::string png = test::read_bytes(dir + "/t.png");
+  EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_GT(png.size(), 5000u);
+}
+
+TEST(CliTemplate, RefusedInputNamesTheMeasurementAndWritesNothing) {
+  const std::string dir = scratch();
+  const std::string model = write_model(dir);
+  const std::string outputs = " --out '" + dir + "/t.stl' --report '" + dir + "/t.json'";
+  CliResult run = ssmkit(dir, "template --width -5 --length 152 --height 84 --model '" + model +
+                                  "'" + outputs);
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("porion_width"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("57.8..193.8"), std::string::npos) << run.err;
+  run = ssmkit(dir, "template --width 190 --length 70 --height 160 --model '" + model + "'" +
+                        outputs);
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("together"), std::string::npos) << run.err;
+  run = ssmkit(dir, "template --width abc --length 152 --height 84 --model '" + model + "'" +
+                        outputs);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--width 'abc'"), std::string::npos) << run.err;
+  run = ssmkit(dir, "template --width 127 --length 152 --model '" + model + "'" + outputs);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--height"), std::string::npos) << run.err;
+  run = ssmkit(dir, "template --width 127 --length 152 --height 84 --model '" + dir +
+                        "/none.ssm'" + outputs);
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("none.ssm"), std::string::npos) << run.err;
+  run = ssmkit(dir, "template --width 127 --length 152 --height 84 --model '" + model +
+                        "' --out '" + dir + "/t.ply'");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_FALSE(exists(dir + "/t.stl"));
+  EXPECT_FALSE(exists(dir + "/t.json"));
+  EXPECT_FALSE(exists(dir + "/t.ply"));
+}
+
+}  // namespace
+}  // namespace ssm

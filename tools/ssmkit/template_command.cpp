@@ -1,0 +1,224 @@
+// ssmkit template --width MM --length MM --height MM [--model FILE] --out template.stl ...
+// The main job: three caliper measurements of an infant head -> the most plausible healthy
+// cranial template under the model (thesis Sec. 6.4), as an STL in millimetres for printing,
+// with a JSON report, an uncertainty PLY and a picture.
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "core/arena.h"
+#include "core/crc32c.h"
+#include "core/diagnostics.h"
+#include "core/file_io.h"
+#include "fit/measurement_fit.h"
+#include "json_text.h"
+#include "mesh/mesh_io.h"
+#include "mesh/triangle_mesh.h"
+#include "model/model_file.h"
+#include "template_outputs.h"
+
+namespace ssmkit {
+namespace {
+
+struct TemplateArguments {
+  double measurement[3] = {NAN, NAN, NAN};
+  const char* model = nullptr;
+  const char* out = nullptr;
+  const char* report = nullptr;
+  const char* uncertainty = nullptr;
+  const char* picture = nullptr;
+  int age_months = -1;
+  char sex = 0;
+  ssm::fit::MeasurementOptions options;
+};
+
+void usage(FILE* out) {
+  std::fprintf(out,
+      "usage: ssmkit template --width MM --length MM --height MM --out TEMPLATE.stl\n"
+      "                       [--model FILE] [--soft-tissue MM] [--age-months N --sex F|M]\n"
+      "                       [--report REPORT.json] [--uncertainty U.ply] [--picture P.png]\n"
+      "\n"
+      "The most plausible healthy cranial shape under the model with three caliper\n"
+      "measurements taken at the skin (thesis Sec. 6.4):\n"
+      "  --width MM       between the entries of both auditory canals (porion to porion)\n"
+      "  --length MM      nasion to occiput\n"
+      "  --height MM      vertex above the midpoint of the line between the auditory canals\n"
+      "  --soft-tissue MM skin-to-bone thickness at every contact point (default %.1f mm: an\n"
+      "                   assumption; no norm here measures infant scalp thickness)\n"
+      "  --model FILE     an .ssm model with landmarks porion_left, porion_right, nasion,\n"
+      "                   occiput (default: %s)\n"
+      "  --age-months N, --sex F|M  compare the predicted head circumference with the WHO\n"
+      "                   2006 centiles (warning outside the 3rd-97th)\n"
+      "  --out FILE       the template, binary STL in millimetres (for printing)\n"
+      "  --report FILE    JSON: inputs, model and checksum, results, uncertainty\n"
+      "  --uncertainty FILE  PLY with the posterior SD per vertex (scalar and colour)\n"
+      "  --picture FILE   PNG: front, side and top views coloured by uncertainty\n"
+      "All files are written atomically, and none when the input is refused.\n",
+      ssm::fit::kDefaultSoftTissueMm, kDefaultModelPath);
+}
+
+bool parse_number(const char* option, const char* text, double* out) {
+  char* end = nullptr;
+  errno = 0;
+  *out = std::strtod(text, &end);
+  if (end == text || *end != '\0' || errno != 0) {
+    std::fprintf(stderr, "ssmkit template: %s '%s' is not a number\n", option, text);
+    return false;
+  }
+  return true;
+}
+
+bool parse(int argc, char** argv, TemplateArguments* args, int* exit_code) {
+  *exit_code = kExitUsage;
+  for (int i = 0; i < argc; ++i) {
+    const char* arg = argv[i];
+    const char* value = nullptr;
+    auto take = [&]() {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "ssmkit template: %s needs a value\n", arg);
+        return false;
+      }
+      value = argv[++i];
+      return true;
+    };
+    double number = 0;
+    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+      usage(stdout);
+      *exit_code = kExitOk;
+      return false;
+    } else if (std::strcmp(arg, "--width") == 0) {
+      if (!take() || !parse_number(arg, value, &args->measurement[0])) return false;
+    } else if (std::strcmp(arg, "--length") == 0) {
+      if (!take() || !parse_number(arg, value, &args->measurement[1])) return false;
+    } else if (std::strcmp(arg, "--height") == 0) {
+      if (!take() || !parse_number(arg, value, &args->measurement[2])) return false;
+    } else if (std::strcmp(arg, "--soft-tissue") == 0) {
+      if (!take() || !parse_number(arg, value, &number)) return false;
+      if (!(number >= 0 && number < 30)) {
+        std::fprintf(stderr, "ssmkit template: --soft-tissue %s is outside 0..30 mm\n", value);
+        return false;
+      }
+      for (double& t : args->options.soft_tissue_mm) t = number;
+    } else if (std::strcmp(arg, "--age-months") == 0) {
+      if (!take() || !parse_number(arg, value, &number)) return false;
+      if (!(number >= 0 && number <= 24 && number == std::floor(number))) {
+        std::fprintf(stderr, "ssmkit template: --age-months %s: the WHO table covers whole "
+                     "months 0..24\n", value);
+        return false;
+      }
+      args->age_months = static_cast<int>(number);
+    } else if (std::strcmp(arg, "--sex") == 0) {
+      if (!take()) return false;
+      if (std::strcmp(value, "F") != 0 && std::strcmp(value, "M") != 0) {
+        std::fprintf(stderr, "ssmkit template: --sex '%s': expected F or M\n", value);
+        return false;
+      }
+      args->sex = value[0];
+    } else if (std::strcmp(arg, "--model") == 0) {
+      if (!take()) return false;
+      args->model = value;
+    } else if (std::strcmp(arg, "--out") == 0) {
+      if (!take()) return false;
+      args->out = value;
+    } else if (std::strcmp(arg, "--report") == 0) {
+      if (!take()) return false;
+      args->report = value;
+    } else if (std::strcmp(arg, "--uncertainty") == 0) {
+      if (!take()) return false;
+      args->uncertainty = value;
+    } else if (std::strcmp(arg, "--picture") == 0) {
+      if (!take()) return false;
+      args->picture = value;
+    } else {
+      std::fprintf(stderr, "ssmkit template: unknown argument '%s'\n", arg);
+      return false;
+    }
+  }
+  const char* names[3] = {"--width", "--length", "--height"};
+  for (int i = 0; i < 3; ++i) {
+    if (std::isnan(args->measurement[i])) {
+      std::fprintf(stderr, "ssmkit template: %s is required (mm)\n", names[i]);
+      return false;
+    }
+  }
+  if (args->out == nullptr) {
+    std::fprintf(stderr, "ssmkit template: --out is required\n");
+    return false;
+  }
+  if (ssm::mesh_format_from_path(args->out) != ssm::MeshFormat::kStl) {
+    std::fprintf(stderr, "ssmkit template: --out %s: the template is written as STL (.stl)\n",
+                 args->out);
+    return false;
+  }
+  if (args->uncertainty != nullptr &&
+      ssm::mesh_format_from_path(args->uncertainty) != ssm::MeshFormat::kPly) {
+    std::fprintf(stderr, "ssmkit template: --uncertainty %s: expected a .ply file\n",
+                 args->uncertainty);
+    return false;
+  }
+  if ((args->age_months >= 0) != (args->sex != 0)) {
+    std::fprintf(stderr, "ssmkit template: --age-months and --sex go together\n");
+    return false;
+  }
+  if (args->model == nullptr) args->model = kDefaultModelPath;
+  return true;
+}
+
+}  // namespace
+
+int template_command(int argc, char** argv) {
+  TemplateArguments args;
+  int exit_code = kExitUsage;
+  if (!parse(argc, argv, &args, &exit_code)) return exit_code;
+
+  ssm::Diagnostics diag;
+  std::vector<std::byte> bytes;
+  ssm::model::ModelView view;
+  if (ssm::model::read_file_bytes(args.model, &bytes, diag) != ssm::Status::kOk ||
+      ssm::model::open_model_view(bytes, &view, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit template: model %s: %s\n", args.model, diag.message());
+    return kExitDataError;
+  }
+  std::vector<std::byte> workspace(ssm::fit::MeasurementFitter::workspace_bytes(view));
+  ssm::Arena arena(workspace.data(), workspace.size());
+  ssm::fit::MeasurementFitter fitter;
+  if (fitter.init(view, arena, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit template: model %s: %s\n", args.model, diag.message());
+    return kExitDataError;
+  }
+  TemplateResult result;
+  result.weights.resize(view.mode_count);
+  if (fitter.solve(args.measurement, args.options, result.weights, &result.fit, diag) !=
+      ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
+    return kExitDataError;
+  }
+  result.mesh.positions.resize(3 * size_t{view.point_count});
+  result.sd.resize(view.point_count);
+  if (fitter.vertices(result.mesh.positions, diag) != ssm::Status::kOk ||
+      fitter.posterior_sd(result.sd, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
+    return kExitDataError;
+  }
+  result.mesh.triangles.assign(view.triangles.begin(), view.triangles.end());
+  result.model_path = args.model;
+  result.model_crc32c = ssm::crc32c(bytes.data(), bytes.size());
+  result.model_name = std::string(view.metadata_value("name"));
+  result.options = args.options;
+  result.age_months = args.age_months;
+  result.sex = args.sex;
+  if (!describe_template(view, &result)) return kExitDataError;
+
+  if (!write_template_outputs(args.out, args.report, args.uncertainty, args.picture, result)) {
+    return kExitDataError;
+  }
+  print_template_summary(result, args.out);
+  return kExitOk;
+}
+
+}  // namespace ssmkit

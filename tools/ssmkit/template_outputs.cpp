@@ -1,0 +1,302 @@
+#include "template_outputs.h"
+
+#include <cairo.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include "colour_map.h"
+#include "core/arena.h"
+#include "core/diagnostics.h"
+#include "core/file_io.h"
+#include "json_text.h"
+#include "mesh/mesh_io.h"
+#include "query/query_device.h"
+#include "query/triangle_scene.h"
+
+namespace ssmkit {
+namespace {
+
+using Vec = std::array<double, 3>;
+
+Vec point(const ssm::TriangleMesh& mesh, uint32_t v) {
+  return {mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]};
+}
+Vec sub(const Vec& a, const Vec& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+Vec cross(const Vec& a, const Vec& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+double dot(const Vec& a, const Vec& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+Vec unit(const Vec& a) {
+  const double n = std::sqrt(dot(a, a));
+  return {a[0] / n, a[1] / n, a[2] / n};
+}
+
+// Orthographic views along -forward (front), -lateral (left side) and -up (top), shaded by
+// the angle to the viewer and coloured by the posterior SD, rendered with Embree rays.
+bool render_picture(const char* path, const TemplateResult& result) {
+  ssm::Diagnostics diag;
+  ssm::query::QueryDevice device;
+  if (device.create(0, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit template: picture: %s\n", diag.message());
+    return false;
+  }
+  const auto& mesh = result.mesh;
+  const auto vertex_count = static_cast<uint32_t>(mesh.vertex_count());
+  const auto triangle_count = static_cast<uint32_t>(mesh.face_count());
+  const ssm::query::SceneOptions options;
+  const size_t bytes = ssm::query::TriangleScene::arena_bytes_required(
+      vertex_count, triangle_count, device.thread_count(), options);
+  std::unique_ptr<std::byte[]> memory(new std::byte[bytes]);
+  ssm::Arena arena(memory.get(), bytes);
+  ssm::query::TriangleScene scene;
+  if (scene.build(device, mesh.positions.data(), vertex_count, mesh.triangles.data(),
+                  triangle_count, options, arena, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit template: picture: %s\n", diag.message());
+    return false;
+  }
+  const Vec origin = {result.head_frame[0][0], result.head_frame[0][1], result.head_frame[0][2]};
+  const Vec lateral = {result.head_frame[1][0], result.head_frame[1][1], result.head_frame[1][2]};
+  const Vec forward = {result.head_frame[2][0], result.head_frame[2][1], result.head_frame[2][2]};
+  const Vec up = {result.head_frame[3][0], result.head_frame[3][1], result.head_frame[3][2]};
+  struct View {
+    const char* title;
+    Vec direction, right, image_up;
+  };
+  const View views[3] = {
+      {"front", {-forward[0], -forward[1], -forward[2]}, {-lateral[0], -lateral[1], -lateral[2]}, up},
+      {"left side", {-lateral[0], -lateral[1], -lateral[2]}, forward, up},
+      {"top", {-up[0], -up[1], -up[2]}, {-lateral[0], -lateral[1], -lateral[2]}, forward},
+  };
+  double radius = 0;
+  for (uint32_t v = 0; v < vertex_count; ++v) {
+    const Vec d = sub(point(mesh, v), origin);
+    radius = std::max(radius, std::sqrt(dot(d, d)));
+  }
+  constexpr int kSize = 360, kTitle = 28, kLegend = 40;
+  const int width = 3 * kSize, height = kSize + kTitle + kLegend;
+  cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height);
+  unsigned char* pixels = cairo_image_surface_get_data(surface);
+  const int stride = cairo_image_surface_get_stride(surface);
+  std::fill(pixels, pixels + static_cast<size_t>(stride) * height, 255);
+  const float top_sd = result.sd_max > 0 ? static_cast<float>(result.sd_max) : 1.0f;
+  const double half = 1.1 * radius;
+  for (int view = 0; view < 3; ++view) {
+    const View& w = views[view];
+    for (int y = 0; y < kSize; ++y) {
+      for (int x = 0; x < kSize; ++x) {
+        const double u = (2.0 * (x + 0.5) / kSize - 1) * half;
+        const double v = (1 - 2.0 * (y + 0.5) / kSize) * half;
+        ssm::query::Ray ray;
+        for (int c = 0; c < 3; ++c) {
+          ray.origin[c] = static_cast<float>(origin[c] + u * w.right[c] + v * w.image_up[c] -
+                                             3 * radius * w.direction[c]);
+          ray.direction[c] = static_cast<float>(w.direction[c]);
+        }
+        ssm::query::RayHit hit;
+        if (!scene.first_hit(ray, &hit)) continue;
+        const uint32_t* t = &mesh.triangles[3 * size_t{hit.triangle}];
+        const Vec a = point(mesh, t[0]), b = point(mesh, t[1]), c = point(mesh, t[2]);
+        const Vec normal = unit(cross(sub(b, a), sub(c, a)));
+        const double shade = 0.35 + 0.65 * std::fabs(dot(normal, w.direction));
+        const float sd = (1 - hit.u - hit.v) * result.sd[t[0]] + hit.u * result.sd[t[1]] +
+                         hit.v * result.sd[t[2]];
+        uint8_t rgb[3];
+        colour_map(sd / top_sd, rgb);
+        unsigned char* p = pixels + static_cast<size_t>(y + kTitle) * stride +
+                           4 * static_cast<size_t>(x + view * kSize);
+        p[0] = static_cast<unsigned char>(rgb[2] * shade);  // cairo RGB24: B G R x
+        p[1] = static_cast<unsigned char>(rgb[1] * shade);
+        p[2] = static_cast<unsigned char>(rgb[0] * shade);
+      }
+    }
+  }
+  cairo_surface_mark_dirty(surface);
+  cairo_t* cr = cairo_create(surface);
+  cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_source_rgb(cr, 0.15, 0.15, 0.15);
+  cairo_set_font_size(cr, 15);
+  for (int view = 0; view < 3; ++view) {
+    cairo_move_to(cr, view * kSize + 12, 20);
+    cairo_show_text(cr, views[view].title);
+  }
+  // Colour legend: posterior SD from 0 to the maximum.
+  const int bar_x = 20, bar_y = kTitle + kSize + 8, bar_w = 300, bar_h = 12;
+  for (int i = 0; i < bar_w; ++i) {
+    uint8_t rgb[3];
+    colour_map(static_cast<float>(i) / (bar_w - 1), rgb);
+    cairo_set_source_rgb(cr, rgb[0] / 255.0, rgb[1] / 255.0, rgb[2] / 255.0);
+    cairo_rectangle(cr, bar_x + i, bar_y, 1, bar_h);
+    cairo_fill(cr);
+  }
+  cairo_set_source_rgb(cr, 0.15, 0.15, 0.15);
+  cairo_set_font_size(cr, 12);
+  char text[160];
+  std::snprintf(text, sizeof text,
+                "posterior SD of the position: 0 .. %.2f mm (mean %.2f mm); %s", result.sd_max,
+                result.sd_mean,
+                result.model_name.empty()
+                    ? result.model_path.substr(result.model_path.rfind('/') + 1).c_str()
+                    : result.model_name.c_str());
+  cairo_move_to(cr, bar_x + bar_w + 12, bar_y + bar_h - 1);
+  cairo_show_text(cr, text);
+  std::string png;
+  auto append = [](void* closure, const unsigned char* data, unsigned int length) {
+    static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
+    return CAIRO_STATUS_SUCCESS;
+  };
+  const cairo_status_t status = cairo_status(cr) != CAIRO_STATUS_SUCCESS
+                                    ? cairo_status(cr)
+                                    : cairo_surface_write_to_png_stream(surface, append, &png);
+  cairo_destroy(cr);
+  cairo_surface_destroy(surface);
+  if (status != CAIRO_STATUS_SUCCESS) {
+    std::fprintf(stderr, "ssmkit template: picture %s: %s\n", path, cairo_status_to_string(status));
+    return false;
+  }
+  if (ssm::write_file_atomically(path, png, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool describe_template(const ssm::model::ModelView& view, TemplateResult* result) {
+  double sum = 0;
+  result->sd_max = 0;
+  for (float s : result->sd) {
+    sum += s;
+    result->sd_max = std::max(result->sd_max, double{s});
+  }
+  result->sd_mean = result->sd.empty() ? 0 : sum / static_cast<double>(result->sd.size());
+  result->mahalanobis = result->fit.mahalanobis;
+  // The head frame of the template from its landmarks (the definitions of
+  // src/fit/measurement_fit.h): origin between the porions, lateral to the left, up towards
+  // the vertex, forward = up x lateral.
+  uint32_t ids[4] = {0, 0, 0, 0};
+  const char* names[4] = {"porion_left", "porion_right", "nasion", "occiput"};
+  for (int l = 0; l < 4; ++l) {
+    bool found = false;
+    for (const auto& record : view.landmarks) {
+      if (view.string(record.name_offset, record.name_length) == names[l]) {
+        // The frame only orients the picture: the landmark's first vertex is close enough.
+        ids[l] = record.kind == 0 ? record.element : view.triangles[3 * size_t{record.element}];
+        found = true;
+      }
+    }
+    if (!found) {
+      std::fprintf(stderr, "ssmkit template: the model has no landmark %s\n", names[l]);
+      return false;
+    }
+  }
+  const Vec left = point(result->mesh, ids[0]), right = point(result->mesh, ids[1]);
+  const Vec nasion = point(result->mesh, ids[2]);
+  const Vec origin = {(left[0] + right[0]) / 2, (left[1] + right[1]) / 2, (left[2] + right[2]) / 2};
+  const Vec lateral = unit(sub(left, right));
+  Vec up = unit(cross(sub(left, right), sub(nasion, origin)));
+  const Vec top = point(result->mesh, result->fit.vertex_id);
+  if (dot(sub(top, origin), up) < 0) up = {-up[0], -up[1], -up[2]};
+  const Vec forward = cross(up, lateral);
+  const Vec* frame[4] = {&origin, &lateral, &forward, &up};
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 3; ++c) result->head_frame[r][c] = (*frame[r])[c];
+  }
+  return true;
+}
+
+std::string template_report_json(const TemplateResult& r) {
+  std::string weights = "[";
+  for (size_t k = 0; k < r.weights.size(); ++k) {
+    weights += (k ? ", " : "") + json_number(r.weights[k]);
+  }
+  weights += "]";
+  const auto& f = r.fit;
+  std::string out = "{\"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD);
+  out += ", \"model\": {\"path\": " + json_string(r.model_path.c_str()) +
+         ", \"name\": " + json_string(r.model_name.c_str()) + ", \"crc32c\": " +
+         json_string([&] {
+           char hex[16];
+           std::snprintf(hex, sizeof hex, "%08x", r.model_crc32c);
+           return std::string(hex);
+         }().c_str()) + "}";
+  out += ", \"inputs\": {\"skin_mm\": {\"porion_width\": " + json_number(f.skin_mm[0]) +
+         ", \"nasion_occiput\": " + json_number(f.skin_mm[1]) +
+         ", \"vertex_height\": " + json_number(f.skin_mm[2]) + "}, \"soft_tissue_mm\": {";
+  for (int c = 0; c < ssm::fit::kContactCount; ++c) {
+    out += (c ? ", " : "") + json_string(ssm::fit::contact_name(c)) + ": " +
+           json_number(r.options.soft_tissue_mm[c]);
+  }
+  out += "}, \"soft_tissue_is_assumption\": true, \"measurement_sd_mm\": " +
+         json_number(r.options.measurement_sd_mm);
+  if (r.age_months >= 0) {
+    out += ", \"age_months\": " + std::to_string(r.age_months) + ", \"sex\": \"" +
+           std::string(1, r.sex) + "\"";
+  }
+  out += "}, \"measurements\": {";
+  for (int i = 0; i < ssm::fit::kMeasurementCount; ++i) {
+    out += (i ? ", " : "") + json_string(ssm::fit::measurement_name(i)) +
+           ": {\"bone_mm\": " + json_number(f.bone_mm[i]) + ", \"template_mm\": " +
+           json_number(f.fitted_mm[i]) + ", \"residual_mm\": " + json_number(f.residual_mm[i]) +
+           "}";
+  }
+  out += "}, \"scale\": " + json_number(f.scale) + ", \"mahalanobis\": " +
+         json_number(f.mahalanobis) + ", \"vertex_id\": " + std::to_string(f.vertex_id) +
+         ", \"iterations\": " + std::to_string(f.iterations) + ", \"weights\": " + weights +
+         ", \"uncertainty\": {\"posterior_sd_mean_mm\": " + json_number(r.sd_mean) +
+         ", \"posterior_sd_max_mm\": " + json_number(r.sd_max) + "}";
+  out += ", \"template\": {\"vertices\": " + std::to_string(r.mesh.vertex_count()) +
+         ", \"triangles\": " + std::to_string(r.mesh.face_count()) + ", \"units\": \"mm\"}";
+  out += "}\n";
+  return out;
+}
+
+bool write_template_outputs(const char* stl, const char* report, const char* uncertainty,
+                            const char* picture, const TemplateResult& result) {
+  ssm::Diagnostics diag;
+  if (ssm::write_mesh(stl, result.mesh, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
+    return false;
+  }
+  if (uncertainty != nullptr) {
+    ssm::TriangleMesh coloured = result.mesh;
+    coloured.scalar("posterior_sd").values = result.sd;
+    coloured.color_channels = 3;
+    coloured.colors.assign(3 * coloured.vertex_count(), 0);
+    const float top = result.sd_max > 0 ? static_cast<float>(result.sd_max) : 1.0f;
+    for (size_t v = 0; v < coloured.vertex_count(); ++v) {
+      colour_map(result.sd[v] / top, &coloured.colors[3 * v]);
+    }
+    if (ssm::write_mesh(uncertainty, coloured, diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
+      return false;
+    }
+  }
+  if (report != nullptr &&
+      ssm::write_file_atomically(report, template_report_json(result), diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
+    return false;
+  }
+  return picture == nullptr || render_picture(picture, result);
+}
+
+void print_template_summary(const TemplateResult& r, const char* stl) {
+  const auto& f = r.fit;
+  std::printf("template       %s (%zu vertices, %zu triangles, mm)\n", stl, r.mesh.vertex_count(),
+              r.mesh.face_count());
+  std::printf("model          %s (crc32c %08x)\n", r.model_path.c_str(), r.model_crc32c);
+  std::printf("                      skin     bone  template  residual (mm)\n");
+  for (int i = 0; i < ssm::fit::kMeasurementCount; ++i) {
+    std::printf("%-16s %8.2f %8.2f %9.2f %+9.3f\n", ssm::fit::measurement_name(i), f.skin_mm[i],
+                f.bone_mm[i], f.fitted_mm[i], f.residual_mm[i]);
+  }
+  std::printf("shape          %.2f SD from the mean shape (Mahalanobis), scale %.4f\n",
+              f.mahalanobis, f.scale);
+  std::printf("uncertainty    posterior SD mean %.2f mm, max %.2f mm\n", r.sd_mean, r.sd_max);
+}
+
+}  // namespace ssmkit

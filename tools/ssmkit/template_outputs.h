@@ -1,0 +1,49 @@
+// The outputs of `ssmkit template` (and later `ssmkit fit`): the STL for printing, the JSON
+// report, the uncertainty PLY and the picture - all written atomically.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "fit/measurement_fit.h"
+#include "mesh/triangle_mesh.h"
+#include "model/model_file.h"
+
+namespace ssmkit {
+
+#ifndef SSM_DEFAULT_MODEL_PATH
+#error "the build defines SSM_DEFAULT_MODEL_PATH (CMakeLists.txt)"
+#endif
+inline constexpr const char* kDefaultModelPath = SSM_DEFAULT_MODEL_PATH;
+
+struct TemplateResult {
+  ssm::TriangleMesh mesh;           // the template, model frame, mm
+  std::vector<float> sd;            // posterior SD per vertex, mm
+  std::vector<float> weights;
+  ssm::fit::MeasurementFitReport fit;
+  ssm::fit::MeasurementOptions options;
+  std::string model_path, model_name;
+  uint32_t model_crc32c = 0;
+  int age_months = -1;
+  char sex = 0;
+  // Filled by describe_template.
+  double sd_mean = 0, sd_max = 0;
+  double mahalanobis = 0;
+  double head_frame[4][3] = {};     // origin, lateral, forward, up (from the landmarks)
+};
+
+// Derived values: uncertainty statistics and the head frame. Prints an error and returns false
+// when the template has no usable head frame.
+bool describe_template(const ssm::model::ModelView& view, TemplateResult* result);
+
+// Writes the STL (always) and the optional files (null = not wanted). Prints the error.
+bool write_template_outputs(const char* stl, const char* report, const char* uncertainty,
+                            const char* picture, const TemplateResult& result);
+
+void print_template_summary(const TemplateResult& result, const char* stl);
+
+// The report as one JSON object.
+std::string template_report_json(const TemplateResult& result);
+
+}  // namespace ssmkit
