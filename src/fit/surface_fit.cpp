@@ -208,7 +208,10 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
     double prior = 0;
     for (uint32_t k = 0; k < d; ++k) prior += b[k] * b[k] / model.variances[k];
     energy = data_energy + alpha * prior;
-    if (std::isfinite(previous) && std::fabs(previous - energy) <= options.tolerance * previous) {
+    // Relative change, with a floor of 1e-9 mm^2 for exact fits (the energy then reaches
+    // round-off and its relative change is noise).
+    if (std::isfinite(previous) &&
+        std::fabs(previous - energy) <= options.tolerance * previous + 1e-9) {
       converged = true;
       break;
     }

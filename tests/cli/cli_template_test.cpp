@@ -120,5 +120,32 @@ TEST(CliTemplate, RefusedInputNamesTheMeasurementAndWritesNothing) {
   EXPECT_FALSE(exists(dir + "/t.ply"));
 }
 
+TEST(CliFit, FitsTheModelToASurfaceWithTable61Statistics) {
+  const std::string dir = scratch();
+  const std::string model = write_model(dir);
+  // The target: an instance of the model moved by 12 mm (synthetic; the truth is the mean).
+  const fit::testing::HeadModel head = fit::testing::head_model();
+  TriangleMesh target;
+  target.positions.assign(head.view.mean.begin(), head.view.mean.end());
+  for (size_t i = 0; i < target.positions.size(); i += 3) target.positions[i] += 12.0f;
+  target.triangles.assign(head.view.triangles.begin(), head.view.triangles.end());
+  Diagnostics diag;
+  ASSERT_EQ(write_mesh((dir + "/scan.ply").c_str(), target, diag), Status::kOk);
+  CliResult run = ssmkit(dir, "fit --model '" + model + "' --target '" + dir + "/scan.ply' --out '" +
+                                  dir + "/fitted.stl' --report '" + dir + "/fit.json'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string report = test::read_bytes(dir + "/fit.json");
+  EXPECT_LT(json_value(report, "average_symmetric_mm"), 0.05) << report;
+  EXPECT_NE(report.find("fraction_above_2mm"), std::string::npos);
+  TriangleMesh fitted;
+  ASSERT_EQ(read_mesh((dir + "/fitted.stl").c_str(), &fitted, diag), Status::kOk);
+  EXPECT_EQ(fitted.vertex_count(), head.view.point_count);
+  run = ssmkit(dir, "fit --model '" + model + "' --target '" + dir + "/scan.ply' --out '" + dir +
+                        "/x.stl' --roi forehead");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("no region 'forehead'"), std::string::npos) << run.err;
+  EXPECT_FALSE(exists(dir + "/x.stl"));
+}
+
 }  // namespace
 }  // namespace ssm

@@ -46,7 +46,9 @@ TEST(MeshCli, VersionAndHelp) {
   run = ssmkit("--help");
   EXPECT_EQ(run.exit_code, 0);
   EXPECT_TRUE(contains(run.out, "info MESH [--json]")) << run.out;
-  EXPECT_TRUE(contains(run.out, "not built yet")) << run.out;
+  for (const char* command : {"build --shapes", "quality MODEL", "template --width", "fit --target"}) {
+    EXPECT_TRUE(contains(run.out, command)) << command << " in " << run.out;
+  }
   run = ssmkit("info --help");
   EXPECT_EQ(run.exit_code, 0);
   EXPECT_TRUE(contains(run.out, "--allow-non-manifold")) << run.out;
@@ -62,7 +64,7 @@ TEST(MeshCli, UsageErrorsExitWithTwo) {
     EXPECT_EQ(run.out, "");
     EXPECT_FALSE(run.err.empty());
   }
-  EXPECT_TRUE(contains(ssmkit("template x").err, "not built yet"));
+  EXPECT_TRUE(contains(ssmkit("template x").err, "unknown argument 'x'"));
 }
 
 TEST(MeshCli, InfoOnARealMesh) {

@@ -14,6 +14,7 @@ int distance_command(int argc, char** argv);
 int build_command(int argc, char** argv);
 int quality_command(int argc, char** argv);
 int template_command(int argc, char** argv);
+int fit_command(int argc, char** argv);
 void print_info_usage(bool to_stderr);
 
 }  // namespace ssmkit

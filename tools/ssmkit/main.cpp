@@ -11,9 +11,6 @@ namespace {
 #error "the build defines SSM_VERSION_STRING_FROM_BUILD (CMakeLists.txt)"
 #endif
 
-// Commands that are planned but not built: listed so nobody mistakes them for missing docs,
-// refused so nobody gets fake output.
-const char* const kPlannedCommands[] = {"fit"};
 
 void print_usage(FILE* out) {
   std::fprintf(out,
@@ -32,8 +29,8 @@ void print_usage(FILE* out) {
                "                       compactness, generalization, specificity of a model\n"
                "  template --width MM --length MM --height MM --out TEMPLATE.stl [--model F]\n"
                "                       the cranial template from three caliper measurements\n"
-               "\n"
-               "planned, not built yet: fit\n"
+               "  fit --target SCAN --out FITTED.stl [--model F] [--roi REGIONS] [--report R]\n"
+               "                       the model fitted to a surface (eq. 6.2), Table 6.1 stats\n"
                "\n"
                "Run 'ssmkit <command> --help' for a command's options.\n");
 }
@@ -61,6 +58,9 @@ int main(int argc, char** argv) {
   if (std::strcmp(command, "distance") == 0) {
     return ssmkit::distance_command(argc - 2, argv + 2);
   }
+  if (std::strcmp(command, "fit") == 0) {
+    return ssmkit::fit_command(argc - 2, argv + 2);
+  }
   if (std::strcmp(command, "template") == 0) {
     return ssmkit::template_command(argc - 2, argv + 2);
   }
@@ -69,12 +69,6 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "quality") == 0) {
     return ssmkit::quality_command(argc - 2, argv + 2);
-  }
-  for (const char* planned : kPlannedCommands) {
-    if (std::strcmp(command, planned) == 0) {
-      std::fprintf(stderr, "ssmkit: '%s' is planned but not built yet\n", command);
-      return ssmkit::kExitUsage;
-    }
   }
   std::fprintf(stderr, "ssmkit: unknown command '%s' (see 'ssmkit --help')\n", command);
   return ssmkit::kExitUsage;

@@ -1,0 +1,185 @@
+// ssmkit fit --target SCAN --out FITTED.stl [--model FILE] [--roi REGIONS] [--report R.json]
+// Scan -> template (thesis Alg. 6.1): the model instance closest to a surface (a head scan or a
+// pathological skull) in the squared symmetric surface distance of eq. 6.2, optionally only
+// over named model regions (the unaffected ones), with the Table 6.1 statistics.
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "core/diagnostics.h"
+#include "core/file_io.h"
+#include "fit/surface_fit.h"
+#include "json_text.h"
+#include "mesh/mesh_io.h"
+#include "model/model_file.h"
+#include "template_outputs.h"
+
+namespace ssmkit {
+namespace {
+
+void usage(FILE* out) {
+  std::fprintf(out,
+      "usage: ssmkit fit --target SCAN --out FITTED.stl [--model FILE] [--roi R1,R2,...]\n"
+      "                  [--noise MM] [--report R.json]\n"
+      "\n"
+      "Fits the model to a surface (a 3D scan, or a pathological skull surface): pose and\n"
+      "shape minimising the squared symmetric surface distance (thesis eq. 6.2) plus a\n"
+      "Mahalanobis prior. The target (.ply .obj .stl .off) must be a triangle mesh in mm,\n"
+      "roughly facing like the model.\n"
+      "  --roi R1,R2   fit only to these model regions (e.g. the unaffected ones)\n"
+      "  --noise MM    residual noise of the prior's weighting (default 1 mm)\n"
+      "  --report F    JSON: Table 6.1 statistics (mean, median, max, area beyond 2/3/4 mm),\n"
+      "                transform, weights\n"
+      "Default model: %s\n", kDefaultModelPath);
+}
+
+std::string summary_json(const ssm::query::DistanceSummary& s) {
+  return "{\"mean_mm\": " + json_number(s.mean) + ", \"median_mm\": " + json_number(s.median) +
+         ", \"rms_mm\": " + json_number(s.rms) + ", \"max_mm\": " + json_number(s.max) +
+         ", \"fraction_above_2mm\": " + json_number(s.fraction_above[0]) +
+         ", \"fraction_above_3mm\": " + json_number(s.fraction_above[1]) +
+         ", \"fraction_above_4mm\": " + json_number(s.fraction_above[2]) + "}";
+}
+
+}  // namespace
+
+int fit_command(int argc, char** argv) {
+  const char* target_path = nullptr;
+  const char* out = nullptr;
+  const char* model_path = kDefaultModelPath;
+  const char* roi_text = nullptr;
+  const char* report_path = nullptr;
+  ssm::fit::SurfaceFitOptions options;
+  for (int i = 0; i < argc; ++i) {
+    const char* arg = argv[i];
+    auto value = [&](const char** dest) {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "ssmkit fit: %s needs a value\n", arg);
+        return false;
+      }
+      *dest = argv[++i];
+      return true;
+    };
+    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+      usage(stdout);
+      return kExitOk;
+    } else if (std::strcmp(arg, "--target") == 0) {
+      if (!value(&target_path)) return kExitUsage;
+    } else if (std::strcmp(arg, "--out") == 0) {
+      if (!value(&out)) return kExitUsage;
+    } else if (std::strcmp(arg, "--model") == 0) {
+      if (!value(&model_path)) return kExitUsage;
+    } else if (std::strcmp(arg, "--roi") == 0) {
+      if (!value(&roi_text)) return kExitUsage;
+    } else if (std::strcmp(arg, "--report") == 0) {
+      if (!value(&report_path)) return kExitUsage;
+    } else if (std::strcmp(arg, "--noise") == 0) {
+      const char* text = nullptr;
+      if (!value(&text)) return kExitUsage;
+      char* end = nullptr;
+      options.noise_sd_mm = std::strtod(text, &end);
+      if (*end != '\0' || !(options.noise_sd_mm > 0 && options.noise_sd_mm < 100)) {
+        std::fprintf(stderr, "ssmkit fit: --noise '%s' is not a length in (0, 100) mm\n", text);
+        return kExitUsage;
+      }
+    } else {
+      std::fprintf(stderr, "ssmkit fit: unknown argument '%s'\n", arg);
+      return kExitUsage;
+    }
+  }
+  if (target_path == nullptr || out == nullptr) {
+    usage(stderr);
+    return kExitUsage;
+  }
+  if (ssm::mesh_format_from_path(out) != ssm::MeshFormat::kStl) {
+    std::fprintf(stderr, "ssmkit fit: --out %s: the fitted shape is written as STL (.stl)\n", out);
+    return kExitUsage;
+  }
+  ssm::Diagnostics diag;
+  std::vector<std::byte> bytes;
+  ssm::model::ModelView view;
+  if (ssm::model::read_file_bytes(model_path, &bytes, diag) != ssm::Status::kOk ||
+      ssm::model::open_model_view(bytes, &view, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit fit: model %s: %s\n", model_path, diag.message());
+    return kExitDataError;
+  }
+  std::string roi_names;
+  if (roi_text != nullptr) {
+    options.roi.assign(view.point_count, 0);
+    std::string list = roi_text;
+    size_t start = 0;
+    while (start <= list.size()) {
+      const size_t comma = list.find(',', start);
+      const std::string name = list.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      bool found = false;
+      for (size_t r = 0; r < view.regions.size(); ++r) {
+        if (view.string(view.regions[r].name_offset, view.regions[r].name_length) == name) {
+          for (uint32_t v : view.region(r)) options.roi[v] = 1;
+          found = true;
+        }
+      }
+      if (!found) {
+        std::string known;
+        for (const auto& region : view.regions) {
+          known += (known.empty() ? "" : ", ") + std::string(view.string(region.name_offset, region.name_length));
+        }
+        std::fprintf(stderr, "ssmkit fit: --roi: the model has no region '%s' (it has: %s)\n",
+                     name.c_str(), known.empty() ? "none" : known.c_str());
+        return kExitUsage;
+      }
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+    roi_names = roi_text;
+  }
+  ssm::TriangleMesh target;
+  if (ssm::read_mesh(target_path, &target, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit fit: %s\n", diag.message());
+    return kExitDataError;
+  }
+  std::vector<float> weights, fitted;
+  ssm::fit::SurfaceFitReport report;
+  if (ssm::fit::fit_surface(view, target.view(), options, &weights, &fitted, &report, diag) !=
+      ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit fit: %s\n", diag.message());
+    return kExitDataError;
+  }
+  ssm::TriangleMesh mesh;
+  mesh.positions = fitted;
+  mesh.triangles.assign(view.triangles.begin(), view.triangles.end());
+  const auto& dist = report.distance;
+  std::string json = "{\"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
+                     ", \"model\": " + json_string(model_path) + ", \"target\": " +
+                     json_string(target_path) + ", \"roi\": " + json_string(roi_names.c_str()) +
+                     ", \"iterations\": " + std::to_string(report.iterations) +
+                     ", \"energy_mm2\": " + json_number(report.energy) +
+                     ", \"mahalanobis\": " + json_number(report.mahalanobis) +
+                     ", \"scale\": " + json_number(report.transform.scale) +
+                     ", \"fitted_to_target\": " + summary_json(dist.a_to_b) +
+                     ", \"target_to_fitted\": " + summary_json(dist.b_to_a) +
+                     ", \"average_symmetric_mm\": " + json_number(dist.average_symmetric) +
+                     ", \"rms_symmetric_mm\": " + json_number(dist.rms_symmetric) +
+                     ", \"max_symmetric_mm\": " + json_number(dist.max_symmetric) +
+                     ", \"weights\": [";
+  for (size_t k = 0; k < weights.size(); ++k) json += (k ? ", " : "") + json_number(weights[k]);
+  json += "]}\n";
+  if (ssm::write_mesh(out, mesh, diag) != ssm::Status::kOk ||
+      (report_path != nullptr && ssm::write_file_atomically(report_path, json, diag) != ssm::Status::kOk)) {
+    std::fprintf(stderr, "ssmkit fit: %s\n", diag.message());
+    return kExitDataError;
+  }
+  std::printf("fitted         %s (%u vertices) in %u iterations, %.2f SD from the mean shape\n",
+              out, view.point_count, report.iterations, report.mahalanobis);
+  std::printf("fitted->target mean %.3f  median %.3f  max %.3f mm; beyond 2/3/4 mm: %.1f%% / "
+              "%.1f%% / %.1f%%\n", dist.a_to_b.mean, dist.a_to_b.median, dist.a_to_b.max,
+              100 * dist.a_to_b.fraction_above[0], 100 * dist.a_to_b.fraction_above[1],
+              100 * dist.a_to_b.fraction_above[2]);
+  std::printf("symmetric      ASD %.3f  RMSD %.3f  MSD %.3f mm\n", dist.average_symmetric,
+              dist.rms_symmetric, dist.max_symmetric);
+  return kExitOk;
+}
+
+}  // namespace ssmkit
