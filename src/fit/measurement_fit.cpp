@@ -164,9 +164,11 @@ size_t MeasurementFitter::workspace_bytes(const model::ModelView& view) {
   LandmarkTerm terms[4];
   const char* missing = nullptr;
   double up_sign = 1;
-  const size_t candidates = find_landmarks(view, terms, &missing)
-                                ? count_candidates(view, terms, &up_sign, nullptr)
-                                : 0;
+  // A model without the landmarks (or without a head frame) gets no workspace: init() refuses
+  // it before taking any.
+  if (d == 0 || !find_landmarks(view, terms, &missing)) return 0;
+  const size_t candidates = count_candidates(view, terms, &up_sign, nullptr);
+  if (candidates == 0) return 0;
   return 4 * padded((d + 1) * sizeof(double)) + 2 * padded(3 * (d + 1) * sizeof(double)) +
          padded(12 * d * sizeof(double)) + padded(candidates * sizeof(uint32_t)) +
          padded(3 * candidates * sizeof(float)) + padded(3 * candidates * d * sizeof(float)) +

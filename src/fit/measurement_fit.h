@@ -89,6 +89,7 @@ struct MeasurementFitReport {
 
 class MeasurementFitter {
  public:
+  // 0 for a model init() refuses (no landmarks, no head frame).
   static size_t workspace_bytes(const model::ModelView& view);
 
   // Finds the landmarks (kNotFound names a missing one), orients `up` on the mean, selects the
