@@ -237,15 +237,15 @@ PathologyModel pathology_model(Pathology pathology, int side, double severity) {
     case Pathology::kAnteriorPlagiocephaly:
       // One coronal suture: ipsilateral forehead flattened, contralateral frontal bossing,
       // ipsilateral temporal bulge.
-      model.bumps.push_back(make_bump(l * 30, 25, 22, -0.09 * s));
-      model.bumps.push_back(make_bump(-l * 30, 25, 22, 0.04 * s));
+      model.bumps.push_back(make_bump(l * 30, 25, 22, -0.16 * s));
+      model.bumps.push_back(make_bump(-l * 30, 25, 22, 0.05 * s));
       model.bumps.push_back(make_bump(l * 90, -5, 20, 0.04 * s));
       break;
     case Pathology::kPosteriorPlagiocephaly:
       // One lambdoid suture: ipsilateral occipito-parietal flattening, contralateral parietal
       // bossing, ipsilateral mastoid bulge.
-      model.bumps.push_back(make_bump(l * 145, 15, 25, -0.10 * s));
-      model.bumps.push_back(make_bump(-l * 120, 25, 25, 0.04 * s));
+      model.bumps.push_back(make_bump(l * 145, 15, 25, -0.20 * s));
+      model.bumps.push_back(make_bump(-l * 120, 25, 25, 0.05 * s));
       model.bumps.push_back(make_bump(l * 130, -30, 15, 0.05 * s));
       break;
   }
@@ -421,6 +421,42 @@ void random_rotation(Random& random, double r[9]) {
   for (int i = 0; i < 9; ++i) r[i] = m[i];
 }
 
+// ---- Fold checks in the parameter domain ----
+
+bool positively_oriented(const Vec3& a, const Vec3& b, const Vec3& c) {
+  return dot(cross(sub(b, a), sub(c, a)), add(add(a, b), c)) > 0;
+}
+
+// Faces around each vertex (CSR).
+struct VertexFaces {
+  std::vector<uint32_t> offset, faces;
+};
+VertexFaces vertex_faces(const std::vector<uint32_t>& triangles, size_t vertex_count) {
+  VertexFaces out;
+  out.offset.assign(vertex_count + 1, 0);
+  for (uint32_t v : triangles) ++out.offset[v + 1];
+  for (size_t v = 0; v < vertex_count; ++v) out.offset[v + 1] += out.offset[v];
+  out.faces.resize(triangles.size());
+  std::vector<uint32_t> fill(out.offset.begin(), out.offset.end() - 1);
+  for (size_t i = 0; i < triangles.size(); ++i) {
+    out.faces[fill[triangles[i]]++] = static_cast<uint32_t>(i / 3);
+  }
+  return out;
+}
+
+// Whether moving vertex v to direction u keeps all its faces unfolded.
+bool move_keeps_orientation(const std::vector<Vec3>& directions,
+                            const std::vector<uint32_t>& triangles, const VertexFaces& incidence,
+                            uint32_t v, const Vec3& u) {
+  for (uint32_t k = incidence.offset[v]; k < incidence.offset[v + 1]; ++k) {
+    const uint32_t* t = &triangles[3 * incidence.faces[k]];
+    Vec3 corner[3];
+    for (int j = 0; j < 3; ++j) corner[j] = t[j] == v ? u : directions[t[j]];
+    if (!positively_oriented(corner[0], corner[1], corner[2])) return false;
+  }
+  return true;
+}
+
 // ---- Cutting by a signed function of position ----
 
 using SignedFunction = std::function<double(const Vec3&)>;
@@ -458,6 +494,7 @@ void split_mesh(WorkMesh& mesh, const SurfaceMap& map, const SignedFunction& g,
   }
   constexpr double kSnap = 0.2;
   std::vector<uint8_t> moved(nv, 0);
+  const VertexFaces incidence = vertex_faces(mesh.triangles, nv);
   for (size_t f = 0; f < mesh.triangles.size(); f += 3) {
     for (int e = 0; e < 3; ++e) {
       const uint32_t a = mesh.triangles[f + e], b = mesh.triangles[f + (e + 1) % 3];
@@ -466,7 +503,9 @@ void split_mesh(WorkMesh& mesh, const SurfaceMap& map, const SignedFunction& g,
       const uint32_t target = t < kSnap ? a : (t > 1 - kSnap ? b : UINT32_MAX);
       if (target == UINT32_MAX || mesh.locked[target] || moved[target]) continue;
       const uint32_t other = target == a ? b : a;
-      mesh.u[target] = find_zero(map, g, mesh.u[target], mesh.u[other], s[target]);
+      const Vec3 u = find_zero(map, g, mesh.u[target], mesh.u[other], s[target]);
+      if (!move_keeps_orientation(mesh.u, mesh.triangles, incidence, target, u)) continue;
+      mesh.u[target] = u;
       mesh.p[target] = map.evaluate(mesh.u[target]);
       s[target] = 0;
       moved[target] = 1;
@@ -606,7 +645,32 @@ Cap build_cap(const SurfaceMap& map, WorkMesh mesh) {
         best = v;
       }
     }
-    mesh.u[best] = u;
+    // Move the nearest vertex onto the landmark when that folds nothing; otherwise split the
+    // face that contains the landmark direction into three.
+    const VertexFaces incidence = vertex_faces(mesh.triangles, mesh.u.size());
+    if (!mesh.locked[best] && move_keeps_orientation(mesh.u, mesh.triangles, incidence, best, u)) {
+      mesh.u[best] = u;
+    } else {
+      size_t containing = SIZE_MAX;
+      for (size_t f = 0; f < mesh.triangles.size() && containing == SIZE_MAX; f += 3) {
+        const Vec3& a = mesh.u[mesh.triangles[f]];
+        const Vec3& b = mesh.u[mesh.triangles[f + 1]];
+        const Vec3& c = mesh.u[mesh.triangles[f + 2]];
+        if (dot(cross(a, b), u) >= 0 && dot(cross(b, c), u) >= 0 && dot(cross(c, a), u) >= 0 &&
+            dot(u, add(add(a, b), c)) > 0) {
+          containing = f;
+        }
+      }
+      best = static_cast<uint32_t>(mesh.u.size());
+      mesh.u.push_back(u);
+      mesh.locked.push_back(0);
+      if (containing != SIZE_MAX) {
+        const uint32_t a = mesh.triangles[containing], b = mesh.triangles[containing + 1],
+                       c = mesh.triangles[containing + 2];
+        mesh.triangles[containing + 2] = best;  // (a, b, new)
+        mesh.triangles.insert(mesh.triangles.end(), {b, c, best, c, a, best});
+      }
+    }
     mesh.locked[best] = 1;
     snapped[i] = best;
   }
@@ -817,8 +881,12 @@ Status sample_instance_parameters(const PopulationOptions& options, uint32_t ind
   const double z_hc = random.clamped_normal(3.0);
   constexpr double kAgeLink = 0.8, kCiLength = -0.43, kHeightLength = 0.6;
   if (options.size_model == SizeModel::kPublishedNorms) {
-    double mean = 0, sd = 1;
-    who_median_moments(&mean, &sd);
+    static const std::array<double, 2> age_moments = [] {
+      std::array<double, 2> m{};
+      who_median_moments(&m[0], &m[1]);
+      return m;
+    }();
+    const double mean = age_moments[0], sd = age_moments[1];
     const double z_age = (who_head_circumference_mm(p.sex, p.age_months, 0) - mean) / sd;
     const double z_length = kAgeLink * z_age + std::sqrt(1 - kAgeLink * kAgeLink) * z_length_free;
     const double z_ci = kCiLength * z_length + std::sqrt(1 - kCiLength * kCiLength) * z_ci_free;
@@ -838,17 +906,36 @@ Status sample_instance_parameters(const PopulationOptions& options, uint32_t ind
     p.target_head_circumference = who_head_circumference_mm(p.sex, p.age_months, z_hc);
   }
   // Individual anatomy: feature amplitudes +-25 %, centres +-3 deg, widths +-10 %.
+  // Left/right twins (entries i, i+1 with mirrored azimuths) share 80 % of their variance, so
+  // healthy asymmetry stays small.
+  double shared[4] = {};
   for (int i = 0; i < 16; ++i) {
     const FeatureSpec& f = kFeatures[i];
-    p.feature_amplitude[i] = f.amplitude * (1 + 0.25 * random.clamped_normal(3));
-    p.feature_azimuth[i] = f.azimuth + 3 * random.clamped_normal(3);
-    p.feature_elevation[i] = f.elevation + 3 * random.clamped_normal(3);
-    p.feature_width[i] = f.width_deg * (1 + 0.10 * random.clamped_normal(3));
+    const bool right_twin = i > 0 && kFeatures[i - 1].azimuth == -f.azimuth && f.azimuth < 0;
+    const bool left_twin = i + 1 < 16 && kFeatures[i + 1].azimuth == -f.azimuth && f.azimuth > 0;
+    double z[4];
+    for (double& value : z) value = random.clamped_normal(3);
+    if (left_twin) {
+      for (int k = 0; k < 4; ++k) shared[k] = z[k];
+    }
+    if (left_twin || right_twin) {
+      for (int k = 0; k < 4; ++k) z[k] = 0.894 * shared[k] + 0.447 * z[k];
+    }
+    const double mirror = right_twin ? -1.0 : 1.0;  // a shared azimuth shift mirrors
+    p.feature_amplitude[i] = f.amplitude * (1 + 0.25 * z[0]);
+    p.feature_azimuth[i] = f.azimuth + mirror * 3 * z[1];
+    p.feature_elevation[i] = f.elevation + 3 * z[2];
+    p.feature_width[i] = f.width_deg * (1 + 0.10 * z[3]);
   }
   // Smooth individual variation: spherical harmonics of degree 2..4, SD 0.03 / (l - 1).
+  // Terms odd under left-right mirroring (cos m phi with odd m, sin m phi with even m; phi from
+  // the lateral axis) get a third of that: healthy heads are nearly symmetric (CVAI ~1-2 %).
   for (int l = 2; l <= 4; ++l) {
     for (int m = -l; m <= l; ++m) {
-      p.harmonics[l * l + l + m] = 0.03 / (l - 1) * random.clamped_normal(3);
+      const int am = m < 0 ? -m : m;
+      const bool mirror_odd = m > 0 ? (am % 2 == 1) : (m < 0 && am % 2 == 0);
+      p.harmonics[l * l + l + m] =
+          (mirror_odd ? 0.01 : 0.03) / (l - 1) * random.clamped_normal(3);
     }
   }
   p.frequency = options.min_frequency +
@@ -874,7 +961,7 @@ Status pathological_parameters(const PopulationOptions& options, const InstanceP
   Random random(p.stream_seed);
   p.pathology = pathology;
   p.side = random.uniform() < 0.5 ? 1 : -1;
-  p.severity = 0.7 + 0.6 * random.uniform();
+  p.severity = 0.8 + 0.5 * random.uniform();
   p.frequency = options.min_frequency +
                 static_cast<int>(random.bits() %
                                  static_cast<uint64_t>(options.max_frequency - options.min_frequency + 1));
@@ -946,7 +1033,7 @@ Status generate_instance(const PopulationOptions& options, const InstanceParamet
     const Vec3& a = mesh.u[mesh.triangles[f]];
     const Vec3& b = mesh.u[mesh.triangles[f + 1]];
     const Vec3& c = mesh.u[mesh.triangles[f + 2]];
-    if (dot(cross(sub(b, a), sub(c, a)), add(add(a, b), c)) <= 0) {
+    if (!positively_oriented(a, b, c)) {
       return diag.fail(Status::kInternal, "population: instance %u face %zu is folded in the "
                        "parameter domain", parameters.index, f / 3);
     }

@@ -13,6 +13,7 @@ int info_command(int argc, char** argv);
 int distance_command(int argc, char** argv);
 int build_command(int argc, char** argv);
 int quality_command(int argc, char** argv);
+int population_command(int argc, char** argv);
 void print_info_usage(bool to_stderr);
 
 }  // namespace ssmkit

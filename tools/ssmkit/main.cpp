@@ -30,6 +30,9 @@ void print_usage(FILE* out) {
                "                       a shape model from corresponded meshes (GPA + PCA)\n"
                "  quality MODEL.ssm --shapes LIST [--json] [--plot OUT.png]\n"
                "                       compactness, generalization, specificity of a model\n"
+               "  population --count N --seed S --out DIR [--pathologies]\n"
+               "                       a synthetic infant neurocranium population with\n"
+               "                       landmarks, regions and ground-truth correspondence\n"
                "\n"
                "planned, not built yet: fit, template\n"
                "\n"
@@ -64,6 +67,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "quality") == 0) {
     return ssmkit::quality_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "population") == 0) {
+    return ssmkit::population_command(argc - 2, argv + 2);
   }
   for (const char* planned : kPlannedCommands) {
     if (std::strcmp(command, planned) == 0) {
