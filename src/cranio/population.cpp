@@ -104,7 +104,7 @@ constexpr Vec3 kSellaRaw = {0, 5, -25};
 
 struct SutureSpec {
   const char* name;
-  double nodes[5][2];  // (azimuth, elevation) polyline, unused nodes are NaN-free: count below
+  double nodes[5][2];  // (azimuth, elevation) polyline; the first `count` nodes are used
   int count;
 };
 constexpr SutureSpec kSutures[] = {
