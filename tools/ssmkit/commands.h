@@ -15,6 +15,7 @@ int build_command(int argc, char** argv);
 int quality_command(int argc, char** argv);
 int template_command(int argc, char** argv);
 int fit_command(int argc, char** argv);
+int population_command(int argc, char** argv);
 void print_info_usage(bool to_stderr);
 
 }  // namespace ssmkit

@@ -31,6 +31,9 @@ void print_usage(FILE* out) {
                "                       the cranial template from three caliper measurements\n"
                "  fit --target SCAN --out FITTED.stl [--model F] [--roi REGIONS] [--report R]\n"
                "                       the model fitted to a surface (eq. 6.2), Table 6.1 stats\n"
+               "  population --count N --seed S --out DIR [--pathologies]\n"
+               "                       a synthetic infant neurocranium population with\n"
+               "                       landmarks, regions and ground-truth correspondence\n"
                "\n"
                "Run 'ssmkit <command> --help' for a command's options.\n");
 }
@@ -69,6 +72,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "quality") == 0) {
     return ssmkit::quality_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "population") == 0) {
+    return ssmkit::population_command(argc - 2, argv + 2);
   }
   std::fprintf(stderr, "ssmkit: unknown command '%s' (see 'ssmkit --help')\n", command);
   return ssmkit::kExitUsage;
