@@ -111,6 +111,10 @@ target_compile_definitions(ssm-tests PRIVATE
 target_link_libraries(ssm-tests PRIVATE ssm_core ssm ssm_test_support GTest::gtest GTest::gtest_main)
 set_target_properties(ssm-tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 add_dependencies(ssm-tests ssmkit ssm)
+# CGAL's exact Surface_mesh_shortest_path is the oracle of the geodesic tests (header-only +
+# gmp/mpfr from libcgal-dev; test and bench only, never linked into the library).
+find_package(CGAL REQUIRED)
+target_link_libraries(ssm-tests PRIVATE CGAL::CGAL)
 include(GoogleTest)
 gtest_discover_tests(ssm-tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
 
