@@ -102,6 +102,7 @@ Status GeodesicMesh::build(MeshView mesh, Diagnostics& diag) {
     euclidean_length_[e] = (positions_[origin(h)] - positions_[target(h)]).norm();
   }
   edge_length_ = euclidean_length_;
+  weighted_ = false;
 
   // Vertex -> faces and vertex -> neighbours (CSR).
   vertex_face_begin_.assign(vertex_count + 1, 0);
@@ -195,6 +196,7 @@ Status GeodesicMesh::set_edge_weights(std::span<const double> weights, Diagnosti
     }
   }
   for (size_t e = 0; e < weights.size(); ++e) edge_length_[e] = euclidean_length_[e] * weights[e];
+  weighted_ = true;
   compute_angles();
   return Status::kOk;
 }
@@ -216,12 +218,14 @@ Status GeodesicMesh::set_vertex_weights(std::span<const double> weights, Diagnos
     const uint32_t h = edge_halfedge_[e];
     edge_length_[e] = euclidean_length_[e] * 0.5 * (weights[origin(h)] + weights[target(h)]);
   }
+  weighted_ = true;
   compute_angles();
   return Status::kOk;
 }
 
 void GeodesicMesh::clear_weights() {
   edge_length_ = euclidean_length_;
+  weighted_ = false;
   compute_angles();
 }
 

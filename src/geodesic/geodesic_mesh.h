@@ -38,6 +38,9 @@ class GeodesicMesh {
   // Back to the Euclidean lengths of the positions.
   void clear_weights();
 
+  // True while edge lengths differ from the Euclidean ones (weights set).
+  bool weighted() const { return weighted_; }
+
   size_t vertex_count() const { return positions_.size(); }
   size_t face_count() const { return triangles_.size() / 3; }
   size_t halfedge_count() const { return triangles_.size(); }
@@ -90,6 +93,7 @@ class GeodesicMesh {
  private:
   void compute_angles();
 
+  bool weighted_ = false;
   std::vector<Eigen::Vector3d> positions_;
   std::vector<uint32_t> triangles_;
   std::vector<uint32_t> twin_;

@@ -23,8 +23,13 @@ double angle_between(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
 
 }  // namespace
 
-Status ShortestPath::create(const GeodesicMesh& mesh, Diagnostics& diag) {
+const int ShortestPath::kDefaultSteinerPoints = 6;
+
+Status ShortestPath::create(const GeodesicMesh& mesh, Diagnostics& diag, int steiner_points) {
+  if (steiner_points < 0) steiner_points = kDefaultSteinerPoints;
   SSM_TRY(dual_.create(mesh, diag));
+  have_steiner_ = steiner_points > 0;
+  if (have_steiner_) SSM_TRY(steiner_.create(mesh, steiner_points, diag));
   mesh_ = &mesh;
   // A strip can revisit faces after redirections; four passes over the mesh is far beyond any
   // path seen in practice and keeps the memory linear.
@@ -284,6 +289,68 @@ Status ShortestPath::redirect(size_t* redirected, const ShortestPathOptions& opt
   return Status::kOk;
 }
 
+// Turns the Steiner-graph face sequence into portals: across the shared edge, or round the shared
+// vertex by the shorter way that does not hit a wall.
+Status ShortestPath::steiner_strip(const SurfacePoint& source, const SurfacePoint& target, Diagnostics& diag) {
+  SSM_TRY(steiner_.run(source, target, diag));
+  const auto faces = steiner_.path_faces();
+  const auto vertices = steiner_.junction_vertices();
+  const auto halfedges = steiner_.junction_halfedges();
+  strip_.clear();
+  first_face_ = faces[0];
+  for (size_t i = 0; i + 1 < faces.size(); ++i) {
+    const uint32_t a = faces[i], b = faces[i + 1];
+    const uint32_t h = halfedges[i];
+    if (h != kNone && mesh_->twin(h) != kNone && GeodesicMesh::face_of(mesh_->twin(h)) == b) {
+      if (!push_portal(&strip_, h)) {
+        return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces", capacity_);
+      }
+      continue;
+    }
+    // Through a vertex (or an edge point seen from a non-manifold side): walk the fan.
+    uint32_t v = vertices[i];
+    if (v == kNone) {
+      v = mesh_->origin(h);
+    }
+    const size_t valence = mesh_->vertex_faces(v).size();
+    size_t best_steps = kNone;
+    int best_way = -1;
+    for (int way = 0; way < 2; ++way) {
+      uint32_t o = 3 * a + static_cast<uint32_t>(mesh_->corner_of(a, v));
+      size_t steps = 0;
+      bool reached = true;
+      while (GeodesicMesh::face_of(o) != b) {
+        const uint32_t crossing = way == 0 ? o : GeodesicMesh::prev(o);
+        const uint32_t t = mesh_->twin(crossing);
+        if (t == kNone || ++steps > valence) {
+          reached = false;
+          break;
+        }
+        o = way == 0 ? GeodesicMesh::next(t) : t;
+      }
+      if (reached && steps < best_steps) {
+        best_steps = steps;
+        best_way = way;
+      }
+    }
+    if (best_way < 0) {
+      return diag.fail(Status::kNotFound,
+                       "shortest path: the graph path passes vertex %u between faces %u and %u that "
+                       "no fan joins (non-manifold vertex)", v, a, b);
+    }
+    uint32_t o = 3 * a + static_cast<uint32_t>(mesh_->corner_of(a, v));
+    while (GeodesicMesh::face_of(o) != b) {
+      const uint32_t crossing = best_way == 0 ? o : GeodesicMesh::prev(o);
+      const uint32_t t = mesh_->twin(crossing);
+      if (!push_portal(&strip_, crossing)) {
+        return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces", capacity_);
+      }
+      o = best_way == 0 ? GeodesicMesh::next(t) : t;
+    }
+  }
+  return Status::kOk;
+}
+
 void ShortestPath::emit_curve(const SurfacePoint& source, const SurfacePoint& target,
                               SurfaceCurve* curve) const {
   curve->clear();
@@ -348,20 +415,25 @@ Status ShortestPath::run(const SurfacePoint& source_in, const SurfacePoint& targ
   ShortestPathReport& out = report != nullptr ? *report : local;
   out = ShortestPathReport{};
 
-  SSM_TRY(dual_.run(source, &target, diag));
-  if (dual_.target_face() == kNone) {
-    return diag.fail(Status::kNotFound,
-                     "shortest path: the target cannot be reached from the source (another "
-                     "component, or cut off by boundary / non-manifold edges)");
+  if (options.initial_strip == InitialStrip::kSteinerGraph && have_steiner_) {
+    SSM_TRY(steiner_strip(source, target, diag));
+  } else {
+    SSM_TRY(dual_.run(source, &target, diag));
+    if (dual_.target_face() == kNone) {
+      return diag.fail(Status::kNotFound,
+                       "shortest path: the target cannot be reached from the source (another "
+                       "component, or cut off by boundary / non-manifold edges)");
+    }
+    strip_.resize(capacity_);
+    uint32_t seed = kNone;
+    const long count =
+        dual_.face_path(dual_.target_face(), &seed, std::span<uint32_t>(strip_.data(), capacity_));
+    if (count < 0) {
+      return diag.fail(Status::kOutOfMemory, "shortest path: the Dijkstra strip exceeds %zu faces", capacity_);
+    }
+    strip_.resize(static_cast<size_t>(count));
+    first_face_ = seed;
   }
-  strip_.resize(capacity_);
-  uint32_t seed = kNone;
-  const long count = dual_.face_path(dual_.target_face(), &seed, std::span<uint32_t>(strip_.data(), capacity_));
-  if (count < 0) {
-    return diag.fail(Status::kOutOfMemory, "shortest path: the Dijkstra strip exceeds %zu faces", capacity_);
-  }
-  strip_.resize(static_cast<size_t>(count));
-  first_face_ = seed;
   trim(source, target);
 
   Status status = Status::kNotConverged;

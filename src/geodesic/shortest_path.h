@@ -1,6 +1,7 @@
 // Shortest geodesics between two surface points by iterative strip unfolding (thesis Sec. 3.7,
 // Alg. 3.3):
-//  1. a strip of faces from Dijkstra on the dual graph (source faces to target faces);
+//  1. a strip of faces from a graph path: by default Dijkstra on the Steiner-refined dual graph
+//     (geodesic/steiner_graph.h), or on the plain dual graph of the thesis;
 //  2. unfold the strip into the plane (from intrinsic edge lengths, so the strip may overlap
 //     itself in the plane without harm: only consecutive portals are compared);
 //  3. the shortest path inside the strip with the funnel algorithm; it bends only at strip
@@ -30,11 +31,18 @@
 #include "core/status.h"
 #include "geodesic/dijkstra.h"
 #include "geodesic/geodesic_mesh.h"
+#include "geodesic/steiner_graph.h"
 #include "geodesic/surface_point.h"
 
 namespace ssm::geodesic {
 
+enum class InitialStrip : uint8_t {
+  kSteinerGraph = 0,  // refined dual graph: starts in the right homotopy class far more often
+  kDualGraph = 1,     // faces joined through edge midpoints (thesis Alg. 3.3)
+};
+
 struct ShortestPathOptions {
+  InitialStrip initial_strip = InitialStrip::kSteinerGraph;
   // Rounds of unfold / funnel / redirect before giving up with kNotConverged.
   int max_iterations = 20000;
   // A bend is redirected when its other-side angle is below pi - angle_tolerance (radians).
@@ -55,7 +63,10 @@ struct ShortestPathReport {
 
 class ShortestPath {
  public:
-  Status create(const GeodesicMesh& mesh, Diagnostics& diag);
+  // steiner_points: points per edge of the refined graph (0..16; 0 disables it, then only the
+  // dual-graph strip is available; negative: the default, kDefaultSteinerPoints).
+  static const int kDefaultSteinerPoints;
+  Status create(const GeodesicMesh& mesh, Diagnostics& diag, int steiner_points = -1);
 
   // Reserves the curve so that run() never has to grow it.
   void reserve_curve(SurfaceCurve* curve) const;
@@ -88,6 +99,9 @@ class ShortestPath {
 
   const GeodesicMesh* mesh_ = nullptr;
   DualGraphDijkstra dual_;
+  SteinerGraphDijkstra steiner_;
+  bool have_steiner_ = false;
+  Status steiner_strip(const SurfacePoint& source, const SurfacePoint& target, Diagnostics& diag);
   size_t capacity_ = 0;
   uint32_t first_face_ = kNone;
   std::vector<uint32_t> strip_;  // portal half-edges, each in the face before it

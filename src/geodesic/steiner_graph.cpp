@@ -1,0 +1,301 @@
+#include "geodesic/steiner_graph.h"
+
+#include <algorithm>
+#include <limits>
+
+namespace ssm::geodesic {
+
+namespace {
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+constexpr uint32_t kSource = kNone - 1;
+}  // namespace
+
+Status SteinerGraphDijkstra::create(const GeodesicMesh& mesh, int points_per_edge, Diagnostics& diag) {
+  if (points_per_edge < 0 || points_per_edge > 16) {
+    return diag.fail(Status::kInvalidArgument, "Steiner graph: %d points per edge is outside 0..16",
+                     points_per_edge);
+  }
+  if (mesh.face_count() == 0) {
+    return diag.fail(Status::kInvalidArgument, "Steiner graph: the mesh is empty (not built?)");
+  }
+  const uint64_t nodes = mesh.vertex_count() + static_cast<uint64_t>(points_per_edge) * mesh.edge_count();
+  if (nodes >= kSource) {
+    return diag.fail(Status::kInvalidArgument, "Steiner graph: %llu nodes are too many",
+                     static_cast<unsigned long long>(nodes));
+  }
+  mesh_ = &mesh;
+  k_ = points_per_edge;
+  vertex_count_ = static_cast<uint32_t>(mesh.vertex_count());
+  layout_.resize(3 * mesh.face_count());
+  for (uint32_t f = 0; f < mesh.face_count(); ++f) mesh.layout_face(f, &layout_[3 * f]);
+  distance_.assign(nodes, kInfinity);
+  key_.assign(nodes, kInfinity);
+  parent_.assign(nodes, kNone);
+  parent_face_.assign(nodes, kNone);
+  settled_.assign(nodes, 0);
+  heap_pos_.assign(nodes, kNone);
+  touched_.clear();
+  touched_.reserve(nodes);
+  heap_.clear();
+  heap_.reserve(nodes);
+  path_faces_.reserve(nodes + 4);
+  junction_vertex_.reserve(nodes + 4);
+  junction_halfedge_.reserve(nodes + 4);
+  scratch_nodes_.reserve(nodes + 4);
+  scratch_faces_.reserve(nodes + 4);
+  return Status::kOk;
+}
+
+Eigen::Vector2d SteinerGraphDijkstra::node_in_face(uint32_t n, uint32_t f) const {
+  const Eigen::Vector2d* corner = &layout_[3 * f];
+  if (is_vertex_node(n)) return corner[mesh_->corner_of(f, n)];
+  const uint32_t e = (n - vertex_count_) / static_cast<uint32_t>(k_);
+  const uint32_t j = (n - vertex_count_) % static_cast<uint32_t>(k_);
+  uint32_t local = 0;
+  while (local < 2 && mesh_->edge_of(3 * f + local) != e) ++local;
+  const double s = static_cast<double>(j + 1) / static_cast<double>(k_ + 1);
+  const double t = 3 * f + local == mesh_->edge_halfedge(e) ? s : 1.0 - s;
+  return (1.0 - t) * corner[local] + t * corner[(local + 1) % 3];
+}
+
+Eigen::Vector3d SteinerGraphDijkstra::node_position(uint32_t n) const {
+  if (is_vertex_node(n)) return mesh_->position(n);
+  const uint32_t e = (n - vertex_count_) / static_cast<uint32_t>(k_);
+  const uint32_t j = (n - vertex_count_) % static_cast<uint32_t>(k_);
+  const uint32_t h = mesh_->edge_halfedge(e);
+  const double s = static_cast<double>(j + 1) / static_cast<double>(k_ + 1);
+  return (1.0 - s) * mesh_->position(mesh_->origin(h)) + s * mesh_->position(mesh_->target(h));
+}
+
+template <typename Fn>
+void SteinerGraphDijkstra::for_face_nodes(uint32_t f, Fn&& fn) const {
+  for (int c = 0; c < 3; ++c) fn(mesh_->corner_vertex(f, c));
+  for (uint32_t local = 0; local < 3; ++local) {
+    const uint32_t base = vertex_count_ + mesh_->edge_of(3 * f + local) * static_cast<uint32_t>(k_);
+    for (int j = 0; j < k_; ++j) fn(base + static_cast<uint32_t>(j));
+  }
+}
+
+void SteinerGraphDijkstra::heap_push_or_decrease(uint32_t node) {
+  size_t i = heap_pos_[node];
+  if (i == kNone) {
+    i = heap_.size();
+    heap_.push_back(node);
+  }
+  while (i > 0) {
+    const size_t parent = (i - 1) / 2;
+    if (key_[heap_[parent]] <= key_[node]) break;
+    heap_[i] = heap_[parent];
+    heap_pos_[heap_[i]] = static_cast<uint32_t>(i);
+    i = parent;
+  }
+  heap_[i] = node;
+  heap_pos_[node] = static_cast<uint32_t>(i);
+}
+
+uint32_t SteinerGraphDijkstra::heap_pop() {
+  const uint32_t top = heap_.front();
+  heap_pos_[top] = kNone;
+  const uint32_t last = heap_.back();
+  heap_.pop_back();
+  if (!heap_.empty()) {
+    size_t i = 0;
+    const size_t n = heap_.size();
+    for (;;) {
+      const size_t l = 2 * i + 1, r = l + 1;
+      size_t best = i;
+      double best_d = key_[last];
+      if (l < n && key_[heap_[l]] < best_d) {
+        best = l;
+        best_d = key_[heap_[l]];
+      }
+      if (r < n && key_[heap_[r]] < best_d) best = r;
+      if (best == i) break;
+      heap_[i] = heap_[best];
+      heap_pos_[heap_[i]] = static_cast<uint32_t>(i);
+      i = best;
+    }
+    heap_[i] = last;
+    heap_pos_[last] = static_cast<uint32_t>(i);
+  }
+  return top;
+}
+
+void SteinerGraphDijkstra::relax(uint32_t node, double d, uint32_t parent, uint32_t face) {
+  if (settled_[node] || !(d < distance_[node])) return;
+  double heuristic = 0.0;
+  if (distance_[node] == kInfinity) {
+    touched_.push_back(node);
+  } else {
+    heuristic = key_[node] - distance_[node];
+  }
+  if (guided_ && distance_[node] == kInfinity) heuristic = (node_position(node) - goal_).norm();
+  distance_[node] = d;
+  key_[node] = d + heuristic;
+  parent_[node] = parent;
+  parent_face_[node] = face;
+  heap_push_or_decrease(node);
+}
+
+void SteinerGraphDijkstra::reset() {
+  for (uint32_t n : touched_) {
+    distance_[n] = kInfinity;
+    key_[n] = kInfinity;
+    parent_[n] = kNone;
+    parent_face_[n] = kNone;
+    settled_[n] = 0;
+    heap_pos_[n] = kNone;
+  }
+  touched_.clear();
+  heap_.clear();
+  path_faces_.clear();
+  junction_vertex_.clear();
+  junction_halfedge_.clear();
+}
+
+Status SteinerGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint& target, Diagnostics& diag) {
+  if (mesh_ == nullptr) return diag.fail(Status::kInvalidArgument, "Steiner graph: run() before create()");
+  SSM_TRY(validate_point(*mesh_, source, diag));
+  SSM_TRY(validate_point(*mesh_, target, diag));
+  reset();
+  target_distance_ = kInfinity;
+
+  uint32_t source_faces[2], target_faces[2];
+  size_t source_face_count = 0, target_face_count = 0;
+  Eigen::Vector2d source_at[2], target_at[2];
+  auto locate = [&](const SurfacePoint& p, uint32_t faces[2], Eigen::Vector2d at[2]) -> size_t {
+    if (p.kind == PointKind::kVertex) return 0;
+    const size_t n = std::min<size_t>(faces_of(*mesh_, p, std::span<uint32_t>(faces, 2)), 2);
+    for (size_t i = 0; i < n; ++i) {
+      double b[3];
+      barycentric_in_face(*mesh_, p, faces[i], b);
+      const Eigen::Vector2d* c = &layout_[3 * faces[i]];
+      at[i] = b[0] * c[0] + b[1] * c[1] + b[2] * c[2];
+    }
+    return n;
+  };
+  guided_ = !mesh_->weighted();
+  goal_ = point_position(*mesh_, target);
+  source_face_count = locate(source, source_faces, source_at);
+  target_face_count = locate(target, target_faces, target_at);
+
+  if (source.kind == PointKind::kVertex) {
+    relax(source.index, 0.0, kSource, kNone);
+  } else {
+    for (size_t i = 0; i < source_face_count; ++i) {
+      const uint32_t f = source_faces[i];
+      for_face_nodes(f, [&](uint32_t n) { relax(n, (node_in_face(n, f) - source_at[i]).norm(), kSource, f); });
+    }
+  }
+  // Best way into the target so far: through node best_node and face best_face (kNone: the
+  // target vertex itself), or straight from the source (best_node == kSource).
+  uint32_t best_node = kNone, best_face = kNone;
+  for (size_t i = 0; i < source_face_count; ++i) {
+    for (size_t j = 0; j < target_face_count; ++j) {
+      if (source_faces[i] == target_faces[j]) {
+        const double d = (target_at[j] - source_at[i]).norm();
+        if (d < target_distance_) {
+          target_distance_ = d;
+          best_node = kSource;
+          best_face = source_faces[i];
+        }
+      }
+    }
+  }
+  while (!heap_.empty()) {
+    const uint32_t u = heap_pop();
+    const double du = distance_[u];
+    if (key_[u] >= target_distance_) break;
+    settled_[u] = 1;
+    if (target.kind == PointKind::kVertex) {
+      if (u == target.index) {
+        target_distance_ = du;
+        best_node = u;
+        best_face = kNone;
+        break;
+      }
+    } else {
+      for (size_t j = 0; j < target_face_count; ++j) {
+        const uint32_t f = target_faces[j];
+        bool on_face;
+        if (is_vertex_node(u)) {
+          on_face = mesh_->corner_of(f, u) >= 0;
+        } else {
+          const uint32_t e = (u - vertex_count_) / static_cast<uint32_t>(k_);
+          on_face = mesh_->edge_of(3 * f) == e || mesh_->edge_of(3 * f + 1) == e ||
+                    mesh_->edge_of(3 * f + 2) == e;
+        }
+        if (on_face) {
+          const double d = du + (node_in_face(u, f) - target_at[j]).norm();
+          if (d < target_distance_) {
+            target_distance_ = d;
+            best_node = u;
+            best_face = f;
+          }
+        }
+      }
+    }
+    auto relax_face = [&](uint32_t f) {
+      const Eigen::Vector2d pu = node_in_face(u, f);
+      for_face_nodes(f, [&](uint32_t n) {
+        if (n != u && !settled_[n]) relax(n, du + (node_in_face(n, f) - pu).norm(), u, f);
+      });
+    };
+    if (is_vertex_node(u)) {
+      for (uint32_t f : mesh_->vertex_faces(u)) relax_face(f);
+    } else {
+      const uint32_t e = (u - vertex_count_) / static_cast<uint32_t>(k_);
+      const uint32_t h = mesh_->edge_halfedge(e);
+      relax_face(GeodesicMesh::face_of(h));
+      if (mesh_->twin(h) != kNone) relax_face(GeodesicMesh::face_of(mesh_->twin(h)));
+    }
+  }
+  if (best_node == kNone) {
+    return diag.fail(Status::kNotFound, "Steiner graph: the target cannot be reached from the source");
+  }
+  // Walk back: segment faces with the node each segment ends at.
+  scratch_faces_.clear();
+  scratch_nodes_.clear();
+  if (best_face != kNone) {
+    scratch_faces_.push_back(best_face);
+    scratch_nodes_.push_back(kNone);  // ends at the target
+  }
+  for (uint32_t n = best_node; n != kSource && n != kNone; n = parent_[n]) {
+    if (parent_face_[n] == kNone) break;  // the source vertex
+    scratch_faces_.push_back(parent_face_[n]);
+    scratch_nodes_.push_back(n);
+  }
+  // Reverse into faces and junctions, merging repeats.
+  for (size_t i = scratch_faces_.size(); i-- > 0;) {
+    const uint32_t f = scratch_faces_[i];
+    if (!path_faces_.empty() && path_faces_.back() == f) {
+      junction_vertex_.pop_back();
+      junction_halfedge_.pop_back();
+    }
+    if (path_faces_.empty() || path_faces_.back() != f) path_faces_.push_back(f);
+    const uint32_t end = scratch_nodes_[i];
+    if (end == kNone) break;
+    if (is_vertex_node(end)) {
+      junction_vertex_.push_back(end);
+      junction_halfedge_.push_back(kNone);
+    } else {
+      const uint32_t e = (end - vertex_count_) / static_cast<uint32_t>(k_);
+      uint32_t local = 0;
+      while (local < 2 && mesh_->edge_of(3 * f + local) != e) ++local;
+      junction_vertex_.push_back(kNone);
+      junction_halfedge_.push_back(3 * f + local);
+    }
+  }
+  // A trailing junction (the path ended at a vertex target) has no face after it.
+  if (junction_vertex_.size() == path_faces_.size()) {
+    junction_vertex_.pop_back();
+    junction_halfedge_.pop_back();
+  }
+  if (path_faces_.empty()) {
+    // Vertex to vertex with nothing between (source == target).
+    path_faces_.push_back(mesh_->vertex_faces(target.kind == PointKind::kVertex ? target.index : source.index)[0]);
+  }
+  return Status::kOk;
+}
+
+}  // namespace ssm::geodesic
