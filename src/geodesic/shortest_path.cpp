@@ -379,7 +379,9 @@ void ShortestPath::emit_curve(const SurfacePoint& source, const SurfacePoint& ta
       const Eigen::Vector2d& l = left_[portal];
       const double denominator = cross(l - r, b - a);
       double u = denominator != 0.0 ? cross(a - r, b - a) / denominator : 0.5;
-      u = std::clamp(u, 0.0, 1.0);
+      // Crossings within round-off of a portal end are that vertex (paths through vertices).
+      constexpr double kSnap = 1e-12;
+      u = u < kSnap ? 0.0 : (u > 1.0 - kSnap ? 1.0 : u);
       const uint32_t h = strip_[portal - 1];
       SurfacePoint p = u <= 0.0   ? SurfacePoint::vertex(mesh_->origin(h))
                        : u >= 1.0 ? SurfacePoint::vertex(mesh_->target(h))
