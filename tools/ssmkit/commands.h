@@ -16,6 +16,7 @@ int quality_command(int argc, char** argv);
 int template_command(int argc, char** argv);
 int fit_command(int argc, char** argv);
 int population_command(int argc, char** argv);
+int geodesic_command(int argc, char** argv);
 void print_info_usage(bool to_stderr);
 
 }  // namespace ssmkit

@@ -34,6 +34,8 @@ void print_usage(FILE* out) {
                "  population --count N --seed S --out DIR [--pathologies]\n"
                "                       a synthetic infant neurocranium population with\n"
                "                       landmarks, regions and ground-truth correspondence\n"
+               "  geodesic MESH --from P --to Q [--json] [--out PATH.ply|.obj]\n"
+               "                       shortest geodesic between two surface points\n"
                "\n"
                "Run 'ssmkit <command> --help' for a command's options.\n");
 }
@@ -75,6 +77,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "population") == 0) {
     return ssmkit::population_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "geodesic") == 0) {
+    return ssmkit::geodesic_command(argc - 2, argv + 2);
   }
   std::fprintf(stderr, "ssmkit: unknown command '%s' (see 'ssmkit --help')\n", command);
   return ssmkit::kExitUsage;
