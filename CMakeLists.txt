@@ -147,6 +147,9 @@ set_tests_properties(abi.python PROPERTIES ENVIRONMENT "${SSM_PYTHON_ENV}")
 # The .ssm loader fuzzer (clang + libFuzzer; run briefly by scripts/test).
 add_subdirectory(tests/fuzz)
 
+# Device software over the C ABI only: ssm_host_lib, build/bin/ssm-host, build/tests/ssm-host-tests.
+add_subdirectory(firmware-host)
+
 # ---------------------------------------------------------------------------
 # Benchmarks (Google Benchmark): build/bin/ssm-bench, names <unit>/<what>/<impl>.
 # ---------------------------------------------------------------------------

@@ -1,0 +1,37 @@
+# firmware-host: the device shim. It links ONLY against libssm (the C ABI, include/ssm/ssm.h) and
+# hidapi / libusb - never against ssm_core - to prove the ABI is enough for device software.
+# Exception-free and RTTI-free like the kernel: this is device software.
+
+file(GLOB SSM_HOST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(ssm_host_lib STATIC ${SSM_HOST_SOURCES})
+target_include_directories(ssm_host_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_compile_options(ssm_host_lib PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})
+target_link_libraries(ssm_host_lib PUBLIC ssm PkgConfig::HIDAPI PkgConfig::LIBUSB)
+
+
+# Tests: pure decoders / protocol / session logic run directly; the tests named Umockdev* drive
+# the real libhidapi-hidraw and libusb-1.0 against emulated devices and must run under umockdev's
+# preload library (umockdev-wrapper; under ASan the wrapper refuses, so preload by hand).
+pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
+file(GLOB SSM_HOST_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
+add_executable(ssm-host-tests ${SSM_HOST_TEST_SOURCES})
+target_compile_options(ssm-host-tests PRIVATE ${SSM_WARNINGS})
+target_compile_definitions(ssm-host-tests PRIVATE
+  SSM_HOST_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")
+target_link_libraries(ssm-host-tests PRIVATE ssm_host_lib PkgConfig::UMOCKDEV GTest::gtest
+                      GTest::gtest_main)
+set_target_properties(ssm-host-tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+
+add_test(NAME host.unit COMMAND ssm-host-tests --gtest_filter=-Umockdev*)
+find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)
+if(SSM_SANITIZE)
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
+                  OUTPUT_VARIABLE SSM_HOST_ASAN OUTPUT_STRIP_TRAILING_WHITESPACE)
+  add_test(NAME host.umockdev COMMAND ssm-host-tests --gtest_filter=Umockdev*)
+  set_tests_properties(host.umockdev PROPERTIES ENVIRONMENT
+    "LD_PRELOAD=${SSM_HOST_ASAN}:libumockdev-preload.so.0;ASAN_OPTIONS=detect_leaks=0")
+else()
+  add_test(NAME host.umockdev COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:ssm-host-tests>
+           --gtest_filter=Umockdev*)
+endif()
+set_tests_properties(host.unit host.umockdev PROPERTIES TIMEOUT 120)
