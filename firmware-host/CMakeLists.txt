@@ -14,7 +14,7 @@ target_link_libraries(ssm_host_lib PUBLIC ssm PkgConfig::HIDAPI PkgConfig::LIBUS
 # preload library (umockdev-wrapper; under ASan the wrapper refuses, so preload by hand).
 pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
 file(GLOB SSM_HOST_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
-add_executable(ssm-host-tests ${SSM_HOST_TEST_SOURCES})
+add_executable(ssm-host-tests ${SSM_HOST_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/tests/umockdev_support.cpp)
 target_compile_options(ssm-host-tests PRIVATE ${SSM_WARNINGS})
 target_compile_definitions(ssm-host-tests PRIVATE
   SSM_HOST_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")

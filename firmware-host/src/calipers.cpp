@@ -1,0 +1,217 @@
+#include "calipers.h"
+
+#include <poll.h>
+
+#include <cstring>
+
+namespace ssmhost {
+namespace {
+
+int remaining_ms(int64_t deadline_ns) {
+  const int64_t left = (deadline_ns - now_ns()) / 1000000;
+  return left <= 0 ? 0 : static_cast<int>(left);
+}
+
+std::string hex_report(const uint8_t* data, size_t size) {
+  std::string out;
+  char b[4];
+  for (size_t i = 0; i < size; ++i) {
+    std::snprintf(b, sizeof b, "%s%02X", i ? " " : "", data[i]);
+    out += b;
+  }
+  return out;
+}
+
+// Shared by the device-backed drivers: keeps the port open, re-finds it after a disconnect.
+class DeviceSource : public ReadingSource {
+ public:
+  DeviceSource(const AllowEntry& entry, DeviceLogFn log, void* user) : port_(entry, log, user) {}
+
+  ssm_status next(int timeout_ms, Reading* out, Error* error) override {
+    *out = Reading{};
+    out->timestamp_ns = now_ns();
+    if (!port_.is_open()) {
+      const ssm_status s = port_.acquire(error);
+      if (s != SSM_OK) {
+        out->device = device_label();
+        return s;
+      }
+      const ssm_status setup = on_open(error);
+      if (setup != SSM_OK) {
+        out->device = device_label();
+        port_.close();
+        return setup;
+      }
+    }
+    out->device = port_.info().id();
+    out->serial = port_.info().serial;
+    const ssm_status s = read_one(now_ns() + static_cast<int64_t>(timeout_ms) * 1000000, out, error);
+    out->timestamp_ns = now_ns();
+    return s;
+  }
+
+ protected:
+  virtual ssm_status on_open(Error*) { return SSM_OK; }
+  virtual ssm_status read_one(int64_t deadline_ns, Reading* out, Error* error) = 0;
+  std::string device_label() const {
+    DeviceInfo d;
+    d.transport = port_.entry().transport;
+    d.vid = port_.entry().vid;
+    d.pid = port_.entry().pid;
+    return d.id();
+  }
+  Port port_;
+};
+
+class WedgeSource final : public DeviceSource {
+ public:
+  using DeviceSource::DeviceSource;
+  const char* name() const override { return "wedge"; }
+
+ protected:
+  ssm_status on_open(Error*) override {
+    decoder_.reset();
+    return SSM_OK;
+  }
+  ssm_status read_one(int64_t deadline, Reading* out, Error* error) override {
+    for (;;) {
+      uint8_t report[kBootReportSize];
+      size_t n = 0;
+      // Exactly one report's length: hidraw delivers reports whole, and a stream-backed node
+      // (as under umockdev) must not glue two together.
+      const ssm_status s = port_.read(0, report, sizeof report, &n, remaining_ms(deadline), error);
+      if (s != SSM_OK) {
+        out->raw = escape_bytes(decoder_.line());
+        if (s != SSM_ERROR_TIMEOUT) decoder_.reset();
+        return s;
+      }
+      const WedgeDecoder::Event e = decoder_.feed(report, n);
+      if (e == WedgeDecoder::Event::kNone) {
+        if (remaining_ms(deadline) == 0) return fail(error, SSM_ERROR_TIMEOUT, "no Enter before the timeout");
+        continue;
+      }
+      out->raw = escape_bytes(decoder_.line() + "\r");
+      if (e == WedgeDecoder::Event::kRejected) {
+        if (n != kBootReportSize) out->raw = "short report: " + hex_report(report, n);
+        return fail(error, decoder_.error().status, "%s", decoder_.error().message.c_str());
+      }
+      out->value_mm = decoder_.value_mm();
+      return SSM_OK;
+    }
+  }
+
+ private:
+  WedgeDecoder decoder_;
+};
+
+class DigimaticSource final : public DeviceSource {
+ public:
+  using DeviceSource::DeviceSource;
+  const char* name() const override { return "digimatic"; }
+
+ protected:
+  ssm_status read_one(int64_t deadline, Reading* out, Error* error) override {
+    uint8_t report[kDigimaticReportSize];
+    size_t n = 0;
+    const ssm_status s = port_.read(0, report, sizeof report, &n, remaining_ms(deadline), error);
+    if (s != SSM_OK) return s;
+    out->raw = hex_report(report, n);
+    DigimaticNibbles nibbles{};
+    const ssm_status r = decode_digimatic_report(report, n, &nibbles, error);
+    if (r != SSM_OK) return r;
+    return decode_digimatic(nibbles, &out->value_mm, error);
+  }
+};
+
+class ItnSource final : public DeviceSource {
+ public:
+  using DeviceSource::DeviceSource;
+  const char* name() const override { return "itn"; }
+
+ protected:
+  // Switches the cable into vendor mode and checks it answers.
+  ssm_status on_open(Error* error) override {
+    ssm_status s = port_.control(itn::kOut, itn::kRequestMode, itn::kVendorModeValue, 0, nullptr, 0,
+                                 nullptr, 1000, error);
+    if (s != SSM_OK) return s;
+    uint8_t status = 0;
+    size_t got = 0;
+    s = port_.control(itn::kIn, itn::kRequestStatus, 0, 0, &status, 1, &got, 1000, error);
+    if (s != SSM_OK) return s;
+    if (got != 1 || status != 0x01) {
+      return fail(error, SSM_ERROR_DEVICE, "USB-ITN did not enter vendor mode (status %u, %zu bytes)",
+                  status, got);
+    }
+    lines_.reset();
+    return SSM_OK;
+  }
+
+  ssm_status read_one(int64_t deadline, Reading* out, Error* error) override {
+    uint8_t command[2] = {'1', '\r'};
+    ssm_status s = port_.control(itn::kOut, itn::kRequestCommand, 0, 0, command, 2, nullptr,
+                                 remaining_ms(deadline) + 1, error);
+    if (s != SSM_OK) return s;
+    lines_.reset();
+    std::string received;
+    for (;;) {
+      uint8_t report[itn::kReportSize];
+      size_t n = 0;
+      s = port_.read(itn::kInterruptIn, report, sizeof report, &n, remaining_ms(deadline), error);
+      if (s != SSM_OK) {
+        out->raw = escape_bytes(received);
+        return s;
+      }
+      received.append(reinterpret_cast<const char*>(report), n);
+      size_t used = 0;
+      const LineAssembler::Event e = lines_.feed(report, n, &used);
+      if (e == LineAssembler::Event::kOverflow) {
+        out->raw = escape_bytes(received);
+        return fail(error, SSM_ERROR_MALFORMED, "USB-ITN reply longer than a frame without CR");
+      }
+      if (e == LineAssembler::Event::kLine) {
+        out->raw = escape_bytes(lines_.line() + "\r");
+        return decode_itn_line(lines_.line(), LengthUnit::kMillimetre, &out->value_mm, error);
+      }
+      if (remaining_ms(deadline) == 0) {
+        out->raw = escape_bytes(received);
+        return fail(error, SSM_ERROR_TIMEOUT, "USB-ITN reply without CR before the timeout");
+      }
+    }
+  }
+
+ private:
+  LineAssembler lines_{64};
+};
+
+}  // namespace
+
+ssm_status TypedSource::next(int timeout_ms, Reading* out, Error* error) {
+  *out = Reading{};
+  out->device = "typed";
+  out->timestamp_ns = now_ns();
+  // A terminal user may take long; a pipe or file answers at once. Honour the timeout for
+  // anything poll() understands.
+  pollfd p{fileno(in_), POLLIN, 0};
+  if (timeout_ms >= 0 && poll(&p, 1, timeout_ms) == 0) {
+    return fail(error, SSM_ERROR_TIMEOUT, "nothing typed within %d ms", timeout_ms);
+  }
+  char line[256];
+  if (std::fgets(line, sizeof line, in_) == nullptr) return fail(error, SSM_ERROR_IO, "input ended");
+  size_t len = std::strlen(line);
+  while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r')) line[--len] = 0;
+  out->raw = escape_bytes(reinterpret_cast<const uint8_t*>(line), len);
+  out->timestamp_ns = now_ns();
+  return parse_length_text(line, LengthUnit::kMillimetre, &out->value_mm, error);
+}
+
+std::unique_ptr<ReadingSource> make_caliper(const AllowEntry& entry, DeviceLogFn log, void* user) {
+  switch (entry.driver) {
+    case DriverKind::kWedge: return std::make_unique<WedgeSource>(entry, log, user);
+    case DriverKind::kDigimatic: return std::make_unique<DigimaticSource>(entry, log, user);
+    case DriverKind::kItn: return std::make_unique<ItnSource>(entry, log, user);
+    case DriverKind::kScanner: return nullptr;
+  }
+  return nullptr;
+}
+
+}  // namespace ssmhost

@@ -1,0 +1,59 @@
+// Caliper drivers: the device glue between a Port and a pure decoder, plus typed input. Each
+// produces Readings stamped with device id, serial and time; failures keep what was received
+// (raw) so the audit log can show it.
+#pragma once
+
+#include "decoders.h"
+#include "device.h"
+
+#include <cstdio>
+#include <memory>
+
+namespace ssmhost {
+
+struct Reading {
+  double value_mm = 0.0;
+  std::string device;  // DeviceInfo::id(), or "typed"
+  std::string serial;
+  int64_t timestamp_ns = 0;
+  std::string raw;     // what came over the wire, escaped (escape_bytes)
+};
+
+class ReadingSource {
+ public:
+  virtual ~ReadingSource() = default;
+  // Waits up to timeout_ms for one reading. On failure *out still has device, time and raw.
+  // TIMEOUT: nothing (complete) arrived; DISCONNECTED: the device went away (call again later
+  // to re-find it); NOT_FOUND: no allowed device is plugged in; MALFORMED / DEVICE / ...: a
+  // reading arrived but was rejected.
+  virtual ssm_status next(int timeout_ms, Reading* out, Error* error) = 0;
+  virtual const char* name() const = 0;
+};
+
+// Lines typed on a stream (stdin or a script), "152.3" or "6 in"; unit default mm.
+class TypedSource final : public ReadingSource {
+ public:
+  explicit TypedSource(FILE* in) : in_(in) {}
+  ssm_status next(int timeout_ms, Reading* out, Error* error) override;
+  const char* name() const override { return "typed"; }
+
+ private:
+  FILE* in_;
+};
+
+// A caliper behind an allowlisted device. Builds the driver named by the entry.
+std::unique_ptr<ReadingSource> make_caliper(const AllowEntry& entry, DeviceLogFn log, void* user);
+
+// USB-ITN vendor-mode requests (docs/devices.md).
+namespace itn {
+inline constexpr uint8_t kOut = 0x40;
+inline constexpr uint8_t kIn = 0xC0;
+inline constexpr uint8_t kRequestMode = 0x01;
+inline constexpr uint16_t kVendorModeValue = 0xA5A5;
+inline constexpr uint8_t kRequestStatus = 0x02;
+inline constexpr uint8_t kRequestCommand = 0x03;
+inline constexpr uint8_t kInterruptIn = 0x81;
+inline constexpr size_t kReportSize = 8;
+}  // namespace itn
+
+}  // namespace ssmhost

@@ -1,0 +1,125 @@
+// The device layer: one small table of operations per transport (hidapi's hidraw backend and
+// libusb), an allowlist of VID:PID (+ optional serial) read from a config file, and a Port that
+// finds, opens and - after a disconnect - re-finds an allowed device.
+#pragma once
+
+#include "host_error.h"
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace ssmhost {
+
+enum class Transport { kHid, kUsb };
+const char* transport_name(Transport t);
+
+struct DeviceInfo {
+  Transport transport = Transport::kHid;
+  uint16_t vid = 0;
+  uint16_t pid = 0;
+  std::string serial;        // from enumeration (hidapi: HID_UNIQ; libusb: iSerialNumber)
+  std::string manufacturer;
+  std::string product;
+  std::string path;          // hidapi: /dev/hidrawN; libusb: "usb:<bus>:<address>"
+  int interface_number = -1;
+  uint8_t bus = 0;
+  uint8_t address = 0;
+  // "hid:0fe7:4001" - what the audit log calls the device.
+  std::string id() const;
+};
+
+struct DeviceHandle;  // one per transport, opaque
+
+// The operations every transport provides. `endpoint` is ignored by hidraw (one input stream,
+// output reports for writes). Reads return SSM_ERROR_TIMEOUT when nothing came in time,
+// SSM_ERROR_DISCONNECTED when the device went away, SSM_ERROR_DEVICE on a stall or I/O error.
+struct TransportOps {
+  Transport transport;
+  ssm_status (*enumerate)(std::vector<DeviceInfo>* out, Error* error);
+  ssm_status (*open)(const DeviceInfo& info, DeviceHandle** out, Error* error);
+  ssm_status (*read)(DeviceHandle* handle, uint8_t endpoint, uint8_t* buffer, size_t capacity,
+                     size_t* received, int timeout_ms, Error* error);
+  ssm_status (*write)(DeviceHandle* handle, uint8_t endpoint, const uint8_t* data, size_t size,
+                      int timeout_ms, Error* error);
+  // Control transfer (libusb only; hidraw answers SSM_ERROR_UNSUPPORTED). For IN requests
+  // (request_type bit 7) `data` receives up to `length` bytes.
+  ssm_status (*control)(DeviceHandle* handle, uint8_t request_type, uint8_t request,
+                        uint16_t value, uint16_t index, uint8_t* data, uint16_t length,
+                        size_t* transferred, int timeout_ms, Error* error);
+  void (*close)(DeviceHandle* handle);
+};
+
+const TransportOps& hid_transport();
+const TransportOps& usb_transport();
+const TransportOps& transport_ops(Transport t);
+
+// ---------------------------------------------------------------------------------------------
+// Allowlist. One device per line:   <driver> <hid|usb> <vid>:<pid> [serial]
+// driver: wedge | digimatic | itn | scanner. '#' starts a comment. Hex ids, 1-4 digits.
+// ---------------------------------------------------------------------------------------------
+
+enum class DriverKind { kWedge, kDigimatic, kItn, kScanner };
+const char* driver_name(DriverKind k);
+
+struct AllowEntry {
+  DriverKind driver = DriverKind::kWedge;
+  Transport transport = Transport::kHid;
+  uint16_t vid = 0;
+  uint16_t pid = 0;
+  std::string serial;  // empty: any
+};
+
+ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, Error* error);
+ssm_status read_allowlist_file(const char* path, std::vector<AllowEntry>* out, Error* error);
+bool allow_matches(const AllowEntry& entry, const DeviceInfo& info);
+
+// Called for devices that enumeration found but the allowlist does not name, and for state
+// changes (opened, disconnected). `event` is "ignored", "opened", "disconnected".
+using DeviceLogFn = void (*)(void* user, const char* event, const DeviceInfo& info,
+                             const char* detail);
+
+// ---------------------------------------------------------------------------------------------
+// Port: the device an allowlist entry names, opened on demand and dropped on disconnect.
+// ---------------------------------------------------------------------------------------------
+
+class Port {
+ public:
+  Port(AllowEntry entry, DeviceLogFn log = nullptr, void* log_user = nullptr)
+      : entry_(std::move(entry)), ops_(&transport_ops(entry_.transport)), log_(log), log_user_(log_user) {}
+  ~Port() { close(); }
+  Port(const Port&) = delete;
+  Port& operator=(const Port&) = delete;
+
+  // Enumerates, logs devices that are not allowed, opens the first allowed one.
+  // SSM_ERROR_NOT_FOUND when none is plugged in.
+  ssm_status acquire(Error* error);
+  bool is_open() const { return handle_ != nullptr; }
+  void close();
+
+  // As TransportOps, but on SSM_ERROR_DISCONNECTED the handle is closed (so acquire() can
+  // find the device again when it comes back).
+  ssm_status read(uint8_t endpoint, uint8_t* buffer, size_t capacity, size_t* received,
+                  int timeout_ms, Error* error);
+  ssm_status write(uint8_t endpoint, const uint8_t* data, size_t size, int timeout_ms, Error* error);
+  ssm_status control(uint8_t request_type, uint8_t request, uint16_t value, uint16_t index,
+                     uint8_t* data, uint16_t length, size_t* transferred, int timeout_ms,
+                     Error* error);
+
+  const DeviceInfo& info() const { return info_; }
+  const AllowEntry& entry() const { return entry_; }
+
+ private:
+  ssm_status after(ssm_status s, const Error* error);
+
+  AllowEntry entry_;
+  const TransportOps* ops_;
+  DeviceLogFn log_;
+  void* log_user_;
+  DeviceHandle* handle_ = nullptr;
+  DeviceInfo info_;
+};
+
+}  // namespace ssmhost
