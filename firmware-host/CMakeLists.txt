@@ -8,6 +8,10 @@ target_include_directories(ssm_host_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(ssm_host_lib PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})
 target_link_libraries(ssm_host_lib PUBLIC ssm PkgConfig::HIDAPI PkgConfig::LIBUSB)
 
+add_executable(ssm-host ${CMAKE_CURRENT_SOURCE_DIR}/app/ssm_host_main.cpp)
+target_compile_options(ssm-host PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})
+target_link_libraries(ssm-host PRIVATE ssm_host_lib)
+
 
 # Tests: pure decoders / protocol / session logic run directly; the tests named Umockdev* drive
 # the real libhidapi-hidraw and libusb-1.0 against emulated devices and must run under umockdev's
@@ -17,10 +21,11 @@ file(GLOB SSM_HOST_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/te
 add_executable(ssm-host-tests ${SSM_HOST_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/tests/umockdev_support.cpp)
 target_compile_options(ssm-host-tests PRIVATE ${SSM_WARNINGS})
 target_compile_definitions(ssm-host-tests PRIVATE
-  SSM_HOST_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")
+  SSM_HOST_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data" SSM_HOST_BIN="$<TARGET_FILE:ssm-host>")
 target_link_libraries(ssm-host-tests PRIVATE ssm_host_lib PkgConfig::UMOCKDEV GTest::gtest
                       GTest::gtest_main)
 set_target_properties(ssm-host-tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(ssm-host-tests ssm-host)
 
 add_test(NAME host.unit COMMAND ssm-host-tests --gtest_filter=-Umockdev*)
 find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)

@@ -1,6 +1,9 @@
 #include "calipers.h"
 
 #include <poll.h>
+#include <unistd.h>
+
+#include <cerrno>
 
 #include <cstring>
 
@@ -189,17 +192,49 @@ ssm_status TypedSource::next(int timeout_ms, Reading* out, Error* error) {
   *out = Reading{};
   out->device = "typed";
   out->timestamp_ns = now_ns();
-  // A terminal user may take long; a pipe or file answers at once. Honour the timeout for
-  // anything poll() understands.
-  pollfd p{fileno(in_), POLLIN, 0};
-  if (timeout_ms >= 0 && poll(&p, 1, timeout_ms) == 0) {
-    return fail(error, SSM_ERROR_TIMEOUT, "nothing typed within %d ms", timeout_ms);
+  std::string line;
+  const int fd = fileno(in_);
+  if (fd < 0) {
+    // A stream without a descriptor (in memory): no waiting possible, read it as it is.
+    char buf[256];
+    if (std::fgets(buf, sizeof buf, in_) == nullptr) return fail(error, SSM_ERROR_IO, "input ended");
+    line = buf;
+  } else {
+    // Our own buffer over read(2), so that poll() sees exactly what is still unread and the
+    // timeout holds for terminals and pipes alike.
+    const int64_t deadline = now_ns() + static_cast<int64_t>(timeout_ms) * 1000000;
+    for (;;) {
+      const size_t eol = pending_.find('\n');
+      if (eol != std::string::npos) {
+        line = pending_.substr(0, eol + 1);
+        pending_.erase(0, eol + 1);
+        break;
+      }
+      if (eof_) {
+        if (pending_.empty()) return fail(error, SSM_ERROR_IO, "input ended");
+        line.swap(pending_);
+        break;
+      }
+      pollfd p{fd, POLLIN, 0};
+      const int r = poll(&p, 1, remaining_ms(deadline));
+      if (r == 0) return fail(error, SSM_ERROR_TIMEOUT, "nothing typed within %d ms", timeout_ms);
+      if (r < 0) {
+        if (errno == EINTR) continue;
+        return fail(error, SSM_ERROR_IO, "input: %s", std::strerror(errno));
+      }
+      char buf[256];
+      const ssize_t n = ::read(fd, buf, sizeof buf);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        eof_ = true;
+      } else {
+        pending_.append(buf, static_cast<size_t>(n));
+        if (pending_.size() > 4096) return fail(error, SSM_ERROR_MALFORMED, "typed line longer than 4 KiB");
+      }
+    }
   }
-  char line[256];
-  if (std::fgets(line, sizeof line, in_) == nullptr) return fail(error, SSM_ERROR_IO, "input ended");
-  size_t len = std::strlen(line);
-  while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r')) line[--len] = 0;
-  out->raw = escape_bytes(reinterpret_cast<const uint8_t*>(line), len);
+  while (!line.empty() && (line.back() == '\n' || line.back() == '\r')) line.pop_back();
+  out->raw = escape_bytes(line);
   out->timestamp_ns = now_ns();
   return parse_length_text(line, LengthUnit::kMillimetre, &out->value_mm, error);
 }

@@ -38,7 +38,9 @@ class TypedSource final : public ReadingSource {
   const char* name() const override { return "typed"; }
 
  private:
-  FILE* in_;
+  FILE* in_;  // read through its descriptor when it has one (do not mix with stdio reads)
+  std::string pending_;
+  bool eof_ = false;
 };
 
 // A caliper behind an allowlisted device. Builds the driver named by the entry.

@@ -1,0 +1,157 @@
+// ssm-host: the operating-room session program. Takes the three cranial measurements from an
+// allowlisted caliper (or typed input), two agreeing readings each, logs everything to an
+// append-only audit log and writes the accepted values atomically.
+#include "session.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailed = 1;
+constexpr int kExitUsage = 2;
+constexpr int kExitDeclined = 3;
+
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: ssm-host [options]\n"
+               "  --allowlist FILE   devices to use (lines '<driver> <hid|usb> <vid>:<pid> [serial]',\n"
+               "                     driver wedge|digimatic|itn); the first caliper entry is used.\n"
+               "                     Without it, readings are typed in.\n"
+               "  --script FILE|-    non-interactive: typed readings come from FILE (or stdin), no\n"
+               "                     confirmation question; for automation and tests\n"
+               "  --out FILE         accepted measurements, JSON (default measurements.json)\n"
+               "  --audit FILE       append-only JSON-lines audit log (default ssm-host-audit.jsonl)\n"
+               "  --tolerance MM     agreement tolerance (default 1)\n"
+               "  --readings N       agreeing readings per measurement (default 2, at least 2)\n"
+               "  --timeout-ms N     wait per reading (default 60000; 10000 with --script)\n"
+               "  --range KEY=MIN:MAX  plausibility bounds in mm for width_auditory_canals,\n"
+               "                     nasion_occiput or vertex_height\n"
+               "Exit: 0 written, 1 session failed, 2 usage, 3 operator declined.\n"
+               "Note: libssm has no ssm_template_from_measurements yet (issue 7); the session ends\n"
+               "by writing the accepted measurements, not a template.\n");
+}
+
+bool parse_double(const char* s, double* out) {
+  char* end = nullptr;
+  *out = std::strtod(s, &end);
+  return end != s && *end == 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace ssmhost;
+  SessionOptions options;
+  std::string allowlist, script, audit_path = "ssm-host-audit.jsonl";
+  bool script_mode = false;
+  bool timeout_set = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool has_value = i + 1 < argc;
+    if (a == "--help" || a == "-h") {
+      usage(stdout);
+      return kExitOk;
+    } else if (a == "--allowlist" && has_value) {
+      allowlist = argv[++i];
+    } else if (a == "--script" && has_value) {
+      script = argv[++i];
+      script_mode = true;
+    } else if (a == "--out" && has_value) {
+      options.output_path = argv[++i];
+    } else if (a == "--audit" && has_value) {
+      audit_path = argv[++i];
+    } else if (a == "--tolerance" && has_value) {
+      if (!parse_double(argv[++i], &options.tolerance_mm) || !(options.tolerance_mm > 0)) {
+        std::fprintf(stderr, "ssm-host: --tolerance needs a positive number of mm\n");
+        return kExitUsage;
+      }
+    } else if (a == "--readings" && has_value) {
+      options.readings_required = std::atoi(argv[++i]);
+      if (options.readings_required < 2 || options.readings_required > 10) {
+        std::fprintf(stderr, "ssm-host: --readings must be 2..10\n");
+        return kExitUsage;
+      }
+    } else if (a == "--timeout-ms" && has_value) {
+      options.read_timeout_ms = std::atoi(argv[++i]);
+      timeout_set = true;
+      if (options.read_timeout_ms <= 0) {
+        std::fprintf(stderr, "ssm-host: --timeout-ms must be positive\n");
+        return kExitUsage;
+      }
+    } else if (a == "--range" && has_value) {
+      const std::string spec = argv[++i];
+      const size_t eq = spec.find('='), colon = spec.find(':');
+      bool ok = eq != std::string::npos && colon != std::string::npos && colon > eq;
+      size_t m = 0;
+      while (ok && m < kMeasurements.size() && spec.substr(0, eq) != kMeasurements[m].key) ++m;
+      double lo = 0, hi = 0;
+      ok = ok && m < kMeasurements.size() && parse_double(spec.substr(eq + 1, colon - eq - 1).c_str(), &lo) &&
+           parse_double(spec.substr(colon + 1).c_str(), &hi) && lo < hi;
+      if (!ok) {
+        std::fprintf(stderr, "ssm-host: --range wants KEY=MIN:MAX with a known key, MIN < MAX\n");
+        return kExitUsage;
+      }
+      options.min_mm[m] = lo;
+      options.max_mm[m] = hi;
+    } else {
+      std::fprintf(stderr, "ssm-host: unknown or incomplete option '%s'\n", a.c_str());
+      usage(stderr);
+      return kExitUsage;
+    }
+  }
+  if (script_mode) {
+    options.confirm = false;
+    if (!timeout_set) options.read_timeout_ms = 10000;
+    options.reconnect_wait_ms = 200;
+  }
+
+  Error error;
+  AuditLog audit;
+  if (audit.open(audit_path, &error) != SSM_OK) {
+    std::fprintf(stderr, "ssm-host: %s\n", error.message.c_str());
+    return kExitFailed;
+  }
+
+  std::unique_ptr<ReadingSource> source;
+  FILE* script_file = nullptr;
+  if (!allowlist.empty()) {
+    std::vector<AllowEntry> entries;
+    if (read_allowlist_file(allowlist.c_str(), &entries, &error) != SSM_OK) {
+      std::fprintf(stderr, "ssm-host: %s\n", error.message.c_str());
+      return kExitUsage;
+    }
+    for (const AllowEntry& e : entries) {
+      if (!source && e.driver != DriverKind::kScanner) source = make_caliper(e, &audit_device_event, &audit);
+    }
+    if (!source) {
+      std::fprintf(stderr, "ssm-host: %s names no caliper\n", allowlist.c_str());
+      return kExitUsage;
+    }
+  } else {
+    if (script_mode && script != "-") {
+      script_file = std::fopen(script.c_str(), "r");
+      if (script_file == nullptr) {
+        std::fprintf(stderr, "ssm-host: cannot open script %s\n", script.c_str());
+        return kExitUsage;
+      }
+    }
+    source = std::make_unique<TypedSource>(script_file ? script_file : stdin);
+  }
+
+  SessionResult result;
+  const ssm_status s = run_session(options, source.get(), &audit, stderr, stdin, &result, &error);
+  if (script_file != nullptr) std::fclose(script_file);
+  if (s != SSM_OK) {
+    std::fprintf(stderr, "ssm-host: %s: %s\n", ssm_status_name(s), error.message.c_str());
+    return s == SSM_ERROR_INVALID_ARGUMENT ? kExitDeclined : kExitFailed;
+  }
+  std::printf("wrote %s (template not computed: ssm_template_from_measurements is missing from libssm)\n",
+              options.output_path.c_str());
+  return kExitOk;
+}

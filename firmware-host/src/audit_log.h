@@ -1,0 +1,49 @@
+// The session's append-only audit log: one JSON object per line, written with O_APPEND and
+// flushed to disk line by line, so a crash loses at most the line being written.
+#pragma once
+
+#include "host_error.h"
+
+#include <string>
+#include <string_view>
+
+namespace ssmhost {
+
+std::string json_string(std::string_view text);  // quoted and escaped
+std::string json_number(double value);           // shortest text that reads back exactly
+
+class JsonLine {
+ public:
+  JsonLine& field(const char* key, std::string_view value);
+  JsonLine& field(const char* key, double value);
+  JsonLine& field(const char* key, long long value);
+  JsonLine& raw_field(const char* key, const std::string& json);
+  std::string str() const { return body_ + "}"; }
+
+ private:
+  std::string body_ = "{";
+};
+
+class AuditLog {
+ public:
+  AuditLog() = default;
+  ~AuditLog();
+  AuditLog(const AuditLog&) = delete;
+  AuditLog& operator=(const AuditLog&) = delete;
+
+  ssm_status open(const std::string& path, Error* error);
+  // Adds "time" first, then the line's fields.
+  ssm_status append(const JsonLine& line, Error* error);
+  bool is_open() const { return fd_ >= 0; }
+  const std::string& path() const { return path_; }
+
+ private:
+  int fd_ = -1;
+  std::string path_;
+};
+
+// Writes `contents` to `path` atomically: a temp file beside it, fsync, rename, fsync the
+// directory. Readers see the old file or the new one, never half of one.
+ssm_status write_file_atomic(const std::string& path, const std::string& contents, Error* error);
+
+}  // namespace ssmhost

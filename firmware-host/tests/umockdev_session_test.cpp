@@ -1,0 +1,116 @@
+// A complete session against an emulated keyboard-wedge caliper (real libhidapi-hidraw under
+// umockdev): three measurements, a stray-key reading, the cable pulled and re-plugged between
+// measurements, then the output file and an audit log with every reading.
+#include "session.h"
+#include "umockdev_support.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+namespace ssmhost {
+namespace {
+
+std::string read_all(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+size_t count(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+  return n;
+}
+
+// Waits until the audit log holds `n` copies of `what` (the session thread writes it).
+bool wait_for(const std::string& log, const std::string& what, size_t n) {
+  for (int i = 0; i < 500; ++i) {
+    if (count(read_all(log), what) >= n) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+void type_on(testing::HidrawDevice* dev, const std::string& text) {
+  for (char c : text) {
+    uint8_t usage = 0;
+    if (c >= '1' && c <= '9') usage = static_cast<uint8_t>(0x1E + c - '1');
+    if (c == '0') usage = 0x27;
+    if (c == '.') usage = 0x37;
+    if (c == '\r') usage = 0x28;
+    if (c == 'x') usage = 0x1B;
+    dev->push({0, 0, usage, 0, 0, 0, 0, 0});
+    dev->push(std::vector<uint8_t>(8, 0));
+  }
+}
+
+TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
+  if (!testing::in_mock_environment()) GTEST_SKIP() << "needs umockdev-wrapper";
+  char tmpl[] = "/tmp/ssm-host-session-XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  const std::string log = dir + "/audit.jsonl";
+
+  testing::HidrawDevice dev("wedge");
+  AuditLog audit;
+  ASSERT_EQ(audit.open(log, nullptr), SSM_OK);
+  std::vector<AllowEntry> entries;
+  ASSERT_EQ(parse_allowlist("wedge hid 1209:c0de WDG0042\n", &entries, nullptr), SSM_OK);
+  auto caliper = make_caliper(entries[0], &audit_device_event, &audit);
+
+  SessionOptions options;
+  options.output_path = dir + "/measurements.json";
+  options.confirm = false;
+  options.read_timeout_ms = 3000;
+  options.reconnect_wait_ms = 50;
+  SessionResult result;
+  Error error;
+  ssm_status status = SSM_ERROR_INTERNAL;
+  FILE* prompts = std::fopen("/dev/null", "w");
+  std::thread session([&] { status = run_session(options, caliper.get(), &audit, prompts, nullptr, &result, &error); });
+
+  type_on(&dev, "131.5\r13x\r131.2\r");
+  ASSERT_TRUE(wait_for(log, "\"event\":\"measurement_accepted\"", 1));
+  dev.unplug();
+  ASSERT_TRUE(wait_for(log, "\"event\":\"device_disconnected\"", 1));
+  ASSERT_TRUE(wait_for(log, "\"status\":\"SSM_ERROR_NOT_FOUND\"", 1));  // the session keeps looking
+  dev.replug();
+  ASSERT_TRUE(wait_for(log, "\"event\":\"device_opened\"", 2));
+  type_on(&dev, "160\r160.4\r");
+  ASSERT_TRUE(wait_for(log, "\"event\":\"measurement_accepted\"", 2));
+  type_on(&dev, "110\r111\r");
+  session.join();
+  std::fclose(prompts);
+  ASSERT_EQ(status, SSM_OK) << error.message;
+
+  EXPECT_DOUBLE_EQ(result.measurements[0].value_mm, (131.5 + 131.2) / 2);
+  EXPECT_DOUBLE_EQ(result.measurements[1].value_mm, 160.2);
+  EXPECT_DOUBLE_EQ(result.measurements[2].value_mm, 110.5);
+  const std::string out = read_all(options.output_path);
+  EXPECT_NE(out.find("\"width_auditory_canals\": 131.35"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"nasion_occiput\": 160.2"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"vertex_height\": 110.5"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"serial\": \"WDG0042\""), std::string::npos);
+
+  const std::string text = read_all(log);
+  EXPECT_EQ(count(text, "\"event\":\"reading\""), 7u) << text;  // every reading, kept or not
+  std::stringstream lines(text);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.find("\"event\":\"reading\"") == std::string::npos) continue;
+    EXPECT_NE(line.find("\"device\":\"hid:1209:c0de\",\"serial\":\"WDG0042\",\"raw\":"), std::string::npos) << line;
+  }
+  EXPECT_NE(text.find("\"raw\":\"131.5\\\\r\",\"value_mm\":131.5,\"status\":\"SSM_OK\",\"decision\":\"recorded\""),
+            std::string::npos) << text;
+  EXPECT_NE(text.find("\"raw\":\"13<0x1B>\\\\r\",\"value_mm\":null,\"status\":\"SSM_ERROR_MALFORMED\",\"decision\":\"rejected\""),
+            std::string::npos) << text;
+  EXPECT_EQ(count(text, "\"decision\":\"agrees\""), 3u);
+  EXPECT_EQ(count(text, "\"event\":\"session_result\",\"status\":\"SSM_OK\""), 1u);
+  (void)std::system(("rm -rf " + dir).c_str());
+}
+
+}  // namespace
+}  // namespace ssmhost
