@@ -40,3 +40,7 @@ else()
            --gtest_filter=Umockdev*)
 endif()
 set_tests_properties(host.unit host.umockdev PROPERTIES TIMEOUT 120)
+
+add_test(NAME host.links_only_c_abi
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_links_only_abi.sh $<TARGET_FILE:ssm-host>
+          $<TARGET_FILE:ssm-host-tests>)
