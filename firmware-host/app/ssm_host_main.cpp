@@ -109,6 +109,7 @@ int main(int argc, char** argv) {
     options.confirm = false;
     if (!timeout_set) options.read_timeout_ms = 10000;
     options.reconnect_wait_ms = 200;
+    options.reconnect_timeout_ms = 10000;
   }
 
   Error error;

@@ -84,13 +84,19 @@ class WedgeSource final : public DeviceSource {
       // (as under umockdev) must not glue two together.
       const ssm_status s = port_.read(0, report, sizeof report, &n, remaining_ms(deadline), error);
       if (s != SSM_OK) {
-        out->raw = escape_bytes(decoder_.line());
-        if (s != SSM_ERROR_TIMEOUT) decoder_.reset();
+        out->raw = escape_bytes(decoder_.pending());
+        // Whatever was typed without Enter is dropped: digits left over from a timed-out
+        // reading must never become the start of the next one.
+        decoder_.reset();
         return s;
       }
       const WedgeDecoder::Event e = decoder_.feed(report, n);
       if (e == WedgeDecoder::Event::kNone) {
-        if (remaining_ms(deadline) == 0) return fail(error, SSM_ERROR_TIMEOUT, "no Enter before the timeout");
+        if (remaining_ms(deadline) == 0) {
+          out->raw = escape_bytes(decoder_.pending());
+          decoder_.reset();
+          return fail(error, SSM_ERROR_TIMEOUT, "no Enter before the timeout");
+        }
         continue;
       }
       out->raw = escape_bytes(decoder_.line() + "\r");
@@ -150,6 +156,15 @@ class ItnSource final : public DeviceSource {
   }
 
   ssm_status read_one(int64_t deadline, Reading* out, Error* error) override {
+    // Drop reports still queued from an earlier request (a reply that came after its timeout),
+    // so that this request's reply is the one decoded.
+    for (int i = 0; i < 16; ++i) {
+      uint8_t stale[itn::kReportSize];
+      size_t n = 0;
+      Error ignored;
+      if (port_.read(itn::kInterruptIn, stale, sizeof stale, &n, 1, &ignored) != SSM_OK) break;
+    }
+    if (!port_.is_open()) return fail(error, SSM_ERROR_DISCONNECTED, "USB-ITN disconnected");
     uint8_t command[2] = {'1', '\r'};
     ssm_status s = port_.control(itn::kOut, itn::kRequestCommand, 0, 0, command, 2, nullptr,
                                  remaining_ms(deadline) + 1, error);

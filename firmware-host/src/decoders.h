@@ -55,6 +55,8 @@ class WedgeDecoder {
   // The characters typed since the last Enter (stray keys appear as <0xNN>).
   const std::string& line() const { return last_line_; }
   const Error& error() const { return error_; }
+  // Characters typed since the last Enter.
+  const std::string& pending() const { return pending_; }
 
  private:
   Event finish_line();

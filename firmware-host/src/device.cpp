@@ -459,7 +459,7 @@ ssm_status Port::after(ssm_status s, const Error* error) {
 ssm_status Port::read(uint8_t endpoint, uint8_t* buffer, size_t capacity, size_t* received,
                       int timeout_ms, Error* error) {
   *received = 0;
-  if (handle_ == nullptr) return fail(error, SSM_ERROR_DISCONNECTED, "%s is not connected", entry_.vid ? info_.id().c_str() : "device");
+  if (handle_ == nullptr) return fail(error, SSM_ERROR_DISCONNECTED, "device is not connected");
   return after(ops_->read(handle_, endpoint, buffer, capacity, received, timeout_ms, error), error);
 }
 

@@ -1,6 +1,8 @@
 #include "session.h"
 
+#include <termios.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -68,7 +70,9 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* source, Aud
     const MeasurementSpec& spec = kMeasurements[m];
     std::vector<Reading> plausible;  // in order of arrival
     int readings = 0;
-    int faults = 0;
+    int timeouts = 0;
+    int64_t away_since_ns = 0;
+    ssm_status last_fault = SSM_OK;
     bool done = false;
     std::fprintf(prompts, "\n[%zu/3] Measure the %s (mm). %d agreeing readings needed (within %s mm).\n",
                  m + 1, spec.prompt, options.readings_required, json_number(options.tolerance_mm).c_str());
@@ -84,25 +88,37 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* source, Aud
       Reading r;
       Error read_error;
       const ssm_status rs = source->next(options.read_timeout_ms, &r, &read_error);
-      if (rs == SSM_ERROR_TIMEOUT || rs == SSM_ERROR_DISCONNECTED || rs == SSM_ERROR_NOT_FOUND ||
-          rs == SSM_ERROR_IO) {
+      const bool gone = rs == SSM_ERROR_DISCONNECTED || rs == SSM_ERROR_NOT_FOUND;
+      if (rs == SSM_ERROR_TIMEOUT || gone || rs == SSM_ERROR_IO) {
         // No complete reading: a device or input fault, not a measurement. A partial frame
-        // (digits without Enter, a reply without CR) is logged and never used.
-        if ((s = log_line(audit, JsonLine().field("event", "device_fault").field("measurement", spec.key)
-                            .field("device", r.device).field("serial", r.serial).field("raw", r.raw)
-                            .field("status", ssm_status_name(rs)).field("decision", "no reading")
-                            .field("detail", read_error.message), error)) != SSM_OK) return s;
-        std::fprintf(prompts, "\n  %s: %s\n", ssm_status_name(rs), read_error.message.c_str());
-        if (rs == SSM_ERROR_IO || ++faults >= options.max_device_faults) {
-          return fail(error, rs, "%s: %s", spec.key, read_error.message.c_str());
+        // (digits without Enter, a reply without CR) is logged and never used. While a device
+        // stays away only the first "not found" of the wait is logged.
+        const bool repeat = rs == SSM_ERROR_NOT_FOUND && last_fault == SSM_ERROR_NOT_FOUND;
+        if (!repeat) {
+          if ((s = log_line(audit, JsonLine().field("event", "device_fault").field("measurement", spec.key)
+                              .field("device", r.device).field("serial", r.serial).field("raw", r.raw)
+                              .field("status", ssm_status_name(rs)).field("decision", "no reading")
+                              .field("detail", read_error.message), error)) != SSM_OK) return s;
+          std::fprintf(prompts, "\n  %s: %s\n", ssm_status_name(rs), read_error.message.c_str());
         }
-        if (rs == SSM_ERROR_DISCONNECTED || rs == SSM_ERROR_NOT_FOUND) {
-          std::fprintf(prompts, "  Reconnect the caliper; waiting.\n");
+        last_fault = rs;
+        if (rs == SSM_ERROR_IO) return fail(error, rs, "%s: %s", spec.key, read_error.message.c_str());
+        if (gone) {
+          if (away_since_ns == 0) away_since_ns = now_ns();
+          if (now_ns() - away_since_ns > static_cast<int64_t>(options.reconnect_timeout_ms) * 1000000) {
+            return fail(error, rs, "%s: device did not come back within %d ms: %s", spec.key,
+                        options.reconnect_timeout_ms, read_error.message.c_str());
+          }
+          if (!repeat) std::fprintf(prompts, "  Reconnect the caliper; waiting.\n");
           sleep_ms(options.reconnect_wait_ms);
+        } else if (++timeouts >= options.max_timeouts) {
+          return fail(error, rs, "%s: %d timeouts in a row: %s", spec.key, timeouts, read_error.message.c_str());
         }
         continue;
       }
-      faults = 0;
+      timeouts = 0;
+      away_since_ns = 0;
+      last_fault = SSM_OK;
       ++readings;
       if (rs != SSM_OK) {
         if ((s = log_line(audit, reading_line(spec.key, r, rs, "rejected", read_error.message), error)) != SSM_OK) return s;
@@ -169,6 +185,9 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* source, Aud
   if (options.confirm) {
     std::fprintf(prompts, "Use these values? [y/N] ");
     std::fflush(prompts);
+    // A keyboard-wedge caliper also types into the terminal; drop whatever it typed so that
+    // only the answer typed now counts.
+    if (confirm_in != nullptr && isatty(fileno(confirm_in))) tcflush(fileno(confirm_in), TCIFLUSH);
     char answer[16] = {};
     const bool yes = confirm_in != nullptr && std::fgets(answer, sizeof answer, confirm_in) != nullptr &&
                      (answer[0] == 'y' || answer[0] == 'Y');

@@ -30,9 +30,10 @@ struct SessionOptions {
   double tolerance_mm = 1.0;      // readings that form a measurement differ by at most this
   int readings_required = 2;      // agreeing readings per measurement
   int max_readings = 12;          // readings (accepted or not) per measurement before giving up
-  int max_device_faults = 20;     // timeouts / disconnects in a row before giving up
+  int max_timeouts = 5;           // reading timeouts in a row before giving up
   int read_timeout_ms = 60000;
   int reconnect_wait_ms = 500;    // pause before looking for an unplugged caliper again
+  int reconnect_timeout_ms = 120000;  // how long an unplugged caliper may stay away
   bool confirm = true;            // ask before using the values (off in --script mode)
   std::string output_path = "measurements.json";
   std::array<double, 3> min_mm = {kMeasurements[0].min_mm, kMeasurements[1].min_mm, kMeasurements[2].min_mm};

@@ -138,6 +138,10 @@ TEST(UmockdevHid, WedgeGarbageShortReportsAndTimeout) {
   // Digits without Enter: also a timeout, and the partial line is not a reading.
   type_on(&dev, "12");
   EXPECT_EQ(caliper->next(300, &r, &e), SSM_ERROR_TIMEOUT);
+  EXPECT_EQ(r.raw, "12");
+  type_on(&dev, "7\r");
+  ASSERT_EQ(caliper->next(2000, &r, &e), SSM_OK) << e.message;
+  EXPECT_DOUBLE_EQ(r.value_mm, 7.0);  // not 127
 }
 
 TEST(UmockdevHid, WedgeUnplugMidReadThenReplug) {
@@ -225,6 +229,7 @@ struct ItnCable {
   UsbDevice dev{tb, "itn", "/dev/bus/usb/001/004", "ITN0815", "USB-ITN"};
   std::deque<std::vector<std::vector<uint8_t>>> replies;
   bool stall_command = false;
+  bool stall_reply = false;
   std::mutex m;
 
   ItnCable() {
@@ -241,7 +246,10 @@ struct ItnCable {
           r.stall = true;
           return r;
         }
-        if (!replies.empty()) {
+        if (stall_reply) {
+          r.then_stall.push_back(0x81);
+          stall_reply = false;
+        } else if (!replies.empty()) {
           for (auto& rep : replies.front()) r.then_send.push_back({0x81, rep});
           replies.pop_front();
         }
@@ -305,6 +313,11 @@ TEST(UmockdevUsb, ItnErrorsStallsTimeoutsAndGarbage) {
   auto t0 = Clock::now();
   EXPECT_EQ(caliper->next(400, &r, &e), SSM_ERROR_TIMEOUT) << e.message;
   EXPECT_LT(ms_since(t0), 2000);
+  // The late rest of that reply, then a new request: the new reply is the one decoded.
+  cable.dev.push_in(0x81, padded("2.000\r"));
+  cable.reply({padded("01A+0003"), padded("3.000\r")});
+  ASSERT_EQ(caliper->next(2000, &r, &e), SSM_OK) << e.message;
+  EXPECT_DOUBLE_EQ(r.value_mm, 33.0);
   // Silence: no reply at all.
   t0 = Clock::now();
   EXPECT_EQ(caliper->next(300, &r, &e), SSM_ERROR_TIMEOUT) << e.message;
@@ -321,9 +334,11 @@ TEST(UmockdevUsb, ItnErrorsStallsTimeoutsAndGarbage) {
     std::lock_guard<std::mutex> lock(cable.m);
     cable.stall_command = false;
   }
-  // A stalled interrupt endpoint.
-  cable.dev.stall_next_in(0x81);
-  cable.reply({});
+  // The interrupt endpoint stalls instead of answering.
+  {
+    std::lock_guard<std::mutex> lock(cable.m);
+    cable.stall_reply = true;
+  }
   EXPECT_EQ(caliper->next(1000, &r, &e), SSM_ERROR_DEVICE) << e.message;
   // And afterwards a good reading on the same handle.
   cable.reply({padded("01A-0000"), padded(".500\r")});

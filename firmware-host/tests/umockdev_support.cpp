@@ -261,6 +261,7 @@ gboolean UsbDevice::handle_ioctl(UMockdevIoctlClient* client) {
         } else if (on_control) {
           u.reply = on_control(s, out);
           for (auto& [ep, bytes] : u.reply.then_send) queues_[ep].push_back(Item{bytes, false});
+          for (uint8_t ep : u.reply.then_stall) queues_[ep].push_back(Item{{}, true});
         } else {
           u.reply.stall = true;
         }

@@ -39,6 +39,7 @@ struct ControlReply {
   std::vector<uint8_t> data;  // IN data (truncated to wLength)
   // Transfers the device queues on IN endpoints as a consequence (e.g. frames after START).
   std::vector<std::pair<uint8_t, std::vector<uint8_t>>> then_send;
+  std::vector<uint8_t> then_stall;  // endpoints whose next IN transfer stalls, after then_send
 };
 
 struct Setup {
