@@ -1,6 +1,7 @@
 // ssm-host: the operating-room session program. Takes the three cranial measurements from an
 // allowlisted caliper (or typed input), two agreeing readings each, logs everything to an
 // append-only audit log and writes the accepted values atomically.
+#include "scan_session.h"
 #include "session.h"
 
 #include <unistd.h>
@@ -32,6 +33,13 @@ void usage(FILE* out) {
                "  --timeout-ms N     wait per reading (default 60000; 10000 with --script)\n"
                "  --range KEY=MIN:MAX  plausibility bounds in mm for width_auditory_canals,\n"
                "                     nasion_occiput or vertex_height\n"
+               "Scan mode (instead of the measurement session):\n"
+               "  --scan             capture one scan from the allowlist's scanner entry\n"
+               "  --scan-out FILE    point cloud, ASCII PLY (default scan.ply)\n"
+               "  --allow-gaps       keep a scan with missing frames (flagged in file and log)\n"
+               "  --normals          ask the scanner for normals\n"
+               "  --scan-id N        scan id sent with START (default 1)\n"
+               "  --frame-timeout-ms N  silence that ends a capture (default 2000)\n"
                "Exit: 0 written, 1 session failed, 2 usage, 3 operator declined.\n"
                "Note: libssm has no ssm_template_from_measurements yet (issue 7); the session ends\n"
                "by writing the accepted measurements, not a template.\n");
@@ -51,12 +59,30 @@ int main(int argc, char** argv) {
   std::string allowlist, script, audit_path = "ssm-host-audit.jsonl";
   bool script_mode = false;
   bool timeout_set = false;
+  bool scan_mode = false;
+  ScanSessionOptions scan_options;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has_value = i + 1 < argc;
     if (a == "--help" || a == "-h") {
       usage(stdout);
       return kExitOk;
+    } else if (a == "--scan") {
+      scan_mode = true;
+    } else if (a == "--scan-out" && has_value) {
+      scan_options.output_path = argv[++i];
+    } else if (a == "--allow-gaps") {
+      scan_options.capture.assembly.allow_gaps = true;
+    } else if (a == "--normals") {
+      scan_options.capture.normals = true;
+    } else if (a == "--scan-id" && has_value) {
+      scan_options.capture.scan_id = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
+    } else if (a == "--frame-timeout-ms" && has_value) {
+      scan_options.capture.frame_timeout_ms = std::atoi(argv[++i]);
+      if (scan_options.capture.frame_timeout_ms <= 0) {
+        std::fprintf(stderr, "ssm-host: --frame-timeout-ms must be positive\n");
+        return kExitUsage;
+      }
     } else if (a == "--allowlist" && has_value) {
       allowlist = argv[++i];
     } else if (a == "--script" && has_value) {
@@ -117,6 +143,26 @@ int main(int argc, char** argv) {
   if (audit.open(audit_path, &error) != SSM_OK) {
     std::fprintf(stderr, "ssm-host: %s\n", error.message.c_str());
     return kExitFailed;
+  }
+
+  if (scan_mode) {
+    std::vector<AllowEntry> entries;
+    if (allowlist.empty() || read_allowlist_file(allowlist.c_str(), &entries, &error) != SSM_OK) {
+      std::fprintf(stderr, "ssm-host: --scan needs --allowlist with a scanner entry%s%s\n",
+                   error.message.empty() ? "" : ": ", error.message.c_str());
+      return kExitUsage;
+    }
+    for (const AllowEntry& e : entries) {
+      if (e.driver != DriverKind::kScanner) continue;
+      const ssm_status s = run_scan_session(scan_options, e, &audit, stderr, &error);
+      if (s != SSM_OK) {
+        std::fprintf(stderr, "ssm-host: %s: %s\n", ssm_status_name(s), error.message.c_str());
+        return kExitFailed;
+      }
+      return kExitOk;
+    }
+    std::fprintf(stderr, "ssm-host: %s names no scanner\n", allowlist.c_str());
+    return kExitUsage;
   }
 
   std::unique_ptr<ReadingSource> source;

@@ -1,6 +1,7 @@
 // The device layer against emulated hardware: the REAL libhidapi-hidraw and libusb-1.0 talk to
 // umockdev's emulated /dev/hidraw0 and usbdevfs nodes. Run under umockdev-wrapper (ctest does).
 #include "calipers.h"
+#include "scan_session.h"
 #include "scanner_device.h"
 #include "umockdev_support.h"
 
@@ -8,6 +9,8 @@
 
 #include <chrono>
 #include <cstring>
+#include <fstream>
+#include <sstream>
 #include <random>
 #include <thread>
 
@@ -521,6 +524,56 @@ TEST(UmockdevScanner, StallTimeoutAndUnplugMidStream) {
   puller.join();
   EXPECT_LT(ms_since(t0), 1900);
   EXPECT_FALSE(port.is_open());
+}
+
+}  // namespace
+}  // namespace ssmhost
+
+namespace ssmhost {
+namespace {
+
+// The scan mode of ssm-host: a flagged incomplete scan and a refused one, file and log.
+TEST(UmockdevScanner, ScanSessionWritesPlyAndLogsGaps) {
+  if (!testing::in_mock_environment()) GTEST_SKIP() << "needs umockdev-wrapper";
+  char tmpl[] = "/tmp/ssm-host-scan-XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  Scanner sc;
+  const auto xyz = cloud(300, 4);
+  sc.stream = frames(xyz, 3, 100);
+  sc.stream.erase(sc.stream.begin() + 1);
+  AuditLog audit;
+  ASSERT_EQ(audit.open(dir + "/audit.jsonl", nullptr), SSM_OK);
+  ScanSessionOptions o;
+  o.capture.scan_id = 3;
+  o.capture.frame_timeout_ms = 1000;
+  o.output_path = dir + "/scan.ply";
+  FILE* prompts = std::fopen("/dev/null", "w");
+  Error e;
+  EXPECT_EQ(run_scan_session(o, entry("scanner usb 1234:5678"), &audit, prompts, &e), SSM_ERROR_MALFORMED);
+  FILE* f = std::fopen(o.output_path.c_str(), "r");
+  EXPECT_EQ(f, nullptr);  // refused: no file
+  if (f) std::fclose(f);
+  o.capture.assembly.allow_gaps = true;
+  ASSERT_EQ(run_scan_session(o, entry("scanner usb 1234:5678"), &audit, prompts, &e), SSM_OK) << e.message;
+  std::fclose(prompts);
+  std::ifstream ply(o.output_path);
+  std::stringstream text;
+  text << ply.rdbuf();
+  EXPECT_NE(text.str().find("comment INCOMPLETE SCAN: missing frames 1\n"), std::string::npos);
+  EXPECT_NE(text.str().find("element vertex 200\n"), std::string::npos);
+  // The first vertex reads back as the float that was sent.
+  const std::string body = text.str().substr(text.str().find("end_header\n") + 11);
+  float x = 0, y = 0, z = 0;
+  ASSERT_EQ(std::sscanf(body.c_str(), "%g %g %g", &x, &y, &z), 3);
+  EXPECT_EQ(x, xyz[0]);
+  EXPECT_EQ(z, xyz[2]);
+  std::ifstream logf(dir + "/audit.jsonl");
+  std::stringstream log;
+  log << logf.rdbuf();
+  EXPECT_NE(log.str().find("\"decision\":\"refused\""), std::string::npos) << log.str();
+  EXPECT_NE(log.str().find("\"missing_frames\":\"1\",\"decision\":\"incomplete, flagged\""), std::string::npos)
+      << log.str();
+  (void)std::system(("rm -rf " + dir).c_str());
 }
 
 }  // namespace

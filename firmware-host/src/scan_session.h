@@ -1,0 +1,24 @@
+// One scan from the scanner bridge into a point-cloud file (ASCII PLY), with every outcome in
+// the audit log. A scan with missing frames is refused unless gaps are allowed, and then the
+// file says so in its header and the log lists the missing frames.
+#pragma once
+
+#include "audit_log.h"
+#include "scanner_device.h"
+
+#include <cstdio>
+
+namespace ssmhost {
+
+struct ScanSessionOptions {
+  CaptureOptions capture;
+  std::string output_path = "scan.ply";
+};
+
+ssm_status run_scan_session(const ScanSessionOptions& options, const AllowEntry& scanner,
+                            AuditLog* audit, FILE* prompts, Error* error);
+
+// The PLY text for a scan (vertices, normals when present); `comments` go into the header.
+std::string scan_to_ply(const scanstream::Scan& scan, const std::vector<std::string>& comments);
+
+}  // namespace ssmhost
