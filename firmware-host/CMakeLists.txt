@@ -19,7 +19,9 @@ target_link_libraries(ssm-host PRIVATE ssm_host_lib)
 pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
 file(GLOB SSM_HOST_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
 add_executable(ssm-host-tests ${SSM_HOST_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/tests/umockdev_support.cpp)
-target_compile_options(ssm-host-tests PRIVATE ${SSM_WARNINGS})
+# No RTTI here either: the library's polymorphic classes carry no typeinfo, and UBSan's vptr
+# check in a test compiled with RTTI would ask for it.
+target_compile_options(ssm-host-tests PRIVATE ${SSM_WARNINGS} -fno-rtti)
 target_compile_definitions(ssm-host-tests PRIVATE
   SSM_HOST_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data" SSM_HOST_BIN="$<TARGET_FILE:ssm-host>")
 target_link_libraries(ssm-host-tests PRIVATE ssm_host_lib PkgConfig::UMOCKDEV GTest::gtest

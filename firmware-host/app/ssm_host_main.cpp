@@ -40,6 +40,7 @@ void usage(FILE* out) {
                "  --normals          ask the scanner for normals\n"
                "  --scan-id N        scan id sent with START (default 1)\n"
                "  --frame-timeout-ms N  silence that ends a capture (default 2000)\n"
+               "  --scan-import FILE take the scan from a vendor export (PLY, STL, OBJ) instead\n"
                "Exit: 0 written, 1 session failed, 2 usage, 3 operator declined.\n"
                "Note: libssm has no ssm_template_from_measurements yet (issue 7); the session ends\n"
                "by writing the accepted measurements, not a template.\n");
@@ -61,6 +62,7 @@ int main(int argc, char** argv) {
   bool timeout_set = false;
   bool scan_mode = false;
   ScanSessionOptions scan_options;
+  std::string scan_import;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has_value = i + 1 < argc;
@@ -71,6 +73,8 @@ int main(int argc, char** argv) {
       scan_mode = true;
     } else if (a == "--scan-out" && has_value) {
       scan_options.output_path = argv[++i];
+    } else if (a == "--scan-import" && has_value) {
+      scan_import = argv[++i];
     } else if (a == "--allow-gaps") {
       scan_options.capture.assembly.allow_gaps = true;
     } else if (a == "--normals") {
@@ -145,6 +149,13 @@ int main(int argc, char** argv) {
     return kExitFailed;
   }
 
+  if (!scan_import.empty()) {
+    if (run_import_session(scan_import.c_str(), scan_options, &audit, stderr, &error) != SSM_OK) {
+      std::fprintf(stderr, "ssm-host: %s: %s\n", ssm_status_name(error.status), error.message.c_str());
+      return kExitFailed;
+    }
+    return kExitOk;
+  }
   if (scan_mode) {
     std::vector<AllowEntry> entries;
     if (allowlist.empty() || read_allowlist_file(allowlist.c_str(), &entries, &error) != SSM_OK) {

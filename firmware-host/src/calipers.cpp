@@ -162,7 +162,7 @@ class ItnSource final : public DeviceSource {
       uint8_t stale[itn::kReportSize];
       size_t n = 0;
       Error ignored;
-      if (port_.read(itn::kInterruptIn, stale, sizeof stale, &n, 1, &ignored) != SSM_OK) break;
+      if (port_.read(itn::kInterruptIn, stale, sizeof stale, &n, 20, &ignored) != SSM_OK) break;
     }
     if (!port_.is_open()) return fail(error, SSM_ERROR_DISCONNECTED, "USB-ITN disconnected");
     uint8_t command[2] = {'1', '\r'};

@@ -1,5 +1,6 @@
 #include "scan_session.h"
 
+#include "cloud_import.h"
 #include "session.h"
 
 #include <cstring>
@@ -78,6 +79,39 @@ ssm_status run_scan_session(const ScanSessionOptions& options, const AllowEntry&
   s = write_file_atomic(options.output_path, scan_to_ply(scan, comments), error);
   if (s != SSM_OK) return s;
   std::fprintf(prompts, "wrote %zu points to %s\n", scan.xyz.size() / 3, options.output_path.c_str());
+  return SSM_OK;
+}
+
+ssm_status run_import_session(const char* input_path, const ScanSessionOptions& options,
+                              AuditLog* audit, FILE* prompts, Error* error) {
+  PointCloud cloud;
+  Error import_error;
+  const ssm_status is = import_point_cloud(input_path, &cloud, &import_error);
+  JsonLine line;
+  line.field("event", "scan_import").field("file", input_path).field("status", ssm_status_name(is));
+  if (is == SSM_OK) {
+    line.field("format", cloud.format)
+        .field("points", static_cast<long long>(cloud.xyz.size() / 3))
+        .field("normals", cloud.normals.empty() ? "no" : "yes")
+        .field("decision", "imported");
+  } else {
+    line.field("decision", "refused").field("detail", import_error.message);
+  }
+  ssm_status s = audit->append(line, error);
+  if (s != SSM_OK) return s;
+  if (is != SSM_OK) {
+    if (error != nullptr) *error = import_error;
+    return is;
+  }
+  scanstream::Scan scan;
+  scan.xyz = std::move(cloud.xyz);
+  scan.normals = std::move(cloud.normals);
+  scan.complete = true;
+  s = write_file_atomic(options.output_path,
+                        scan_to_ply(scan, {std::string("imported from ") + cloud.format + " file " + input_path}), error);
+  if (s != SSM_OK) return s;
+  std::fprintf(prompts, "imported %zu points from %s to %s\n", scan.xyz.size() / 3, input_path,
+               options.output_path.c_str());
   return SSM_OK;
 }
 

@@ -18,6 +18,11 @@ struct ScanSessionOptions {
 ssm_status run_scan_session(const ScanSessionOptions& options, const AllowEntry& scanner,
                             AuditLog* audit, FILE* prompts, Error* error);
 
+// The same path for a file a vendor tool exported (PLY / STL / OBJ, see cloud_import.h): the
+// points are read, logged and written out as the scan would be.
+ssm_status run_import_session(const char* input_path, const ScanSessionOptions& options,
+                              AuditLog* audit, FILE* prompts, Error* error);
+
 // The PLY text for a scan (vertices, normals when present); `comments` go into the header.
 std::string scan_to_ply(const scanstream::Scan& scan, const std::vector<std::string>& comments);
 

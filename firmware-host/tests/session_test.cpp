@@ -174,5 +174,28 @@ TEST(SsmHostProgram, ScriptModeWritesMeasurementsAndLog) {
   EXPECT_EQ(WEXITSTATUS(std::system(fails.c_str())), 1);
 }
 
+TEST(SsmHostProgram, ScanImportOfAVendorFile) {
+  TempDir dir;
+  {
+    std::ofstream s(dir.path + "/export.obj");
+    s << "v 1 2 3\nv 4 5 6\nv 7 8 9.5\nf 1 2 3\n";
+  }
+  const std::string cmd = std::string(SSM_HOST_BIN) + " --scan-import " + dir.path + "/export.obj --scan-out " +
+                          dir.path + "/scan.ply --audit " + dir.path + "/a.jsonl 2>/dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const std::string ply = read_all(dir.path + "/scan.ply");
+  EXPECT_NE(ply.find("element vertex 3\n"), std::string::npos) << ply;
+  EXPECT_NE(ply.find("end_header\n1 2 3\n4 5 6\n7 8 9.5\n"), std::string::npos) << ply;
+  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"format\":\"obj\",\"points\":3"), std::string::npos);
+  {
+    std::ofstream s(dir.path + "/broken.stl");
+    s << "solid x\n facet normal 0 0 1\n  outer loop\n   vertex 0 0\n";
+  }
+  const std::string bad = std::string(SSM_HOST_BIN) + " --scan-import " + dir.path + "/broken.stl --scan-out " +
+                          dir.path + "/b.ply --audit " + dir.path + "/a.jsonl 2>/dev/null";
+  EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 1);
+  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"decision\":\"refused\""), std::string::npos);
+}
+
 }  // namespace
 }  // namespace ssmhost
