@@ -23,7 +23,9 @@ add_executable(ssm-host-tests ${SSM_HOST_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DI
 # check in a test compiled with RTTI would ask for it.
 target_compile_options(ssm-host-tests PRIVATE ${SSM_WARNINGS} -fno-rtti)
 target_compile_definitions(ssm-host-tests PRIVATE
-  SSM_HOST_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data" SSM_HOST_BIN="$<TARGET_FILE:ssm-host>")
+  SSM_HOST_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data" SSM_HOST_BIN="$<TARGET_FILE:ssm-host>"
+  SSM_HOST_TESTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests" SSM_HOST_LIBSSM="$<TARGET_FILE:ssm>"
+  SSM_HOST_PYTHON="${Python3_EXECUTABLE}")
 target_link_libraries(ssm-host-tests PRIVATE ssm_host_lib PkgConfig::UMOCKDEV GTest::gtest
                       GTest::gtest_main)
 set_target_properties(ssm-host-tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

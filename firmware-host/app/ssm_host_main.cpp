@@ -26,7 +26,11 @@ void usage(FILE* out) {
                "                     Without it, readings are typed in.\n"
                "  --script FILE|-    non-interactive: typed readings come from FILE (or stdin), no\n"
                "                     confirmation question; for automation and tests\n"
-               "  --out FILE         accepted measurements, JSON (default measurements.json)\n"
+               "  --out FILE         accepted measurements and template result, JSON\n"
+               "                     (default measurements.json)\n"
+               "  --model FILE.ssm   compute the cranial template with this model (C ABI\n"
+               "                     ssm_template_from_measurements); without it, no template\n"
+               "  --template-out FILE  the template mesh, binary STL (default template.stl)\n"
                "  --audit FILE       append-only JSON-lines audit log (default ssm-host-audit.jsonl)\n"
                "  --tolerance MM     agreement tolerance (default 1)\n"
                "  --readings N       agreeing readings per measurement (default 2, at least 2)\n"
@@ -42,8 +46,7 @@ void usage(FILE* out) {
                "  --frame-timeout-ms N  silence that ends a capture (default 2000)\n"
                "  --scan-import FILE take the scan from a vendor export (PLY, STL, OBJ) instead\n"
                "Exit: 0 written, 1 session failed, 2 usage, 3 operator declined.\n"
-               "Note: libssm has no ssm_template_from_measurements yet (issue 7); the session ends\n"
-               "by writing the accepted measurements, not a template.\n");
+               );
 }
 
 bool parse_double(const char* s, double* out) {
@@ -92,6 +95,10 @@ int main(int argc, char** argv) {
     } else if (a == "--script" && has_value) {
       script = argv[++i];
       script_mode = true;
+    } else if (a == "--model" && has_value) {
+      options.model_path = argv[++i];
+    } else if (a == "--template-out" && has_value) {
+      options.template_path = argv[++i];
     } else if (a == "--out" && has_value) {
       options.output_path = argv[++i];
     } else if (a == "--audit" && has_value) {
@@ -209,7 +216,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "ssm-host: %s: %s\n", ssm_status_name(s), error.message.c_str());
     return s == SSM_ERROR_INVALID_ARGUMENT ? kExitDeclined : kExitFailed;
   }
-  std::printf("wrote %s (template not computed: ssm_template_from_measurements is missing from libssm)\n",
-              options.output_path.c_str());
+  if (options.model_path.empty()) {
+    std::printf("wrote %s (no template: no --model given)\n", options.output_path.c_str());
+  } else {
+    std::printf("wrote %s and %s\n", options.template_path.c_str(), options.output_path.c_str());
+  }
   return kExitOk;
 }

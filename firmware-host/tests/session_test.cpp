@@ -1,5 +1,6 @@
 // The session logic with typed input (the real TypedSource over an in-memory stream) and the
 // ssm-host program in --script mode: agreement, plausibility, rejections, audit log, output.
+#include "head_model_support.h"
 #include "session.h"
 
 #include <gtest/gtest.h>
@@ -172,6 +173,39 @@ TEST(SsmHostProgram, ScriptModeWritesMeasurementsAndLog) {
   const std::string fails = std::string(SSM_HOST_BIN) + " --script " + dir.path + "/short.txt --out " + dir.path +
                             "/n.json --audit " + dir.path + "/b.jsonl 2>/dev/null >/dev/null";
   EXPECT_EQ(WEXITSTATUS(std::system(fails.c_str())), 1);
+}
+
+TEST(SsmHostProgram, TemplateThroughTheCAbi) {
+  TempDir dir;
+  const std::string model = dir.path + "/head.ssm";
+  ASSERT_TRUE(make_head_model(model));
+  {
+    std::ofstream s(dir.path + "/script.txt");
+    s << "126\n126.3\n150\n150.4\n75\n75.2\n";
+  }
+  const std::string run = std::string(SSM_HOST_BIN) + " --script " + dir.path + "/script.txt --model " + model +
+                          " --template-out " + dir.path + "/t.stl --out " + dir.path + "/m.json --audit " + dir.path +
+                          "/a.jsonl 2>/dev/null >/dev/null";
+  ASSERT_EQ(std::system(run.c_str()), 0);
+  EXPECT_EQ(check_template_stl(model, dir.path + "/t.stl", 126.15, 150.2, 75.1), 0);
+  const std::string out = read_all(dir.path + "/m.json");
+  EXPECT_NE(out.find("\"triangles\": 2208"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"converged\": 1"), std::string::npos) << out;
+  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"event\":\"template\""), std::string::npos);
+
+  // A combination the kernel finds implausible: the session fails, no template is written.
+  {
+    std::ofstream s(dir.path + "/odd.txt");
+    s << "126\n126.3\n150\n150.4\n500\n500.2\n";
+  }
+  const std::string odd = std::string(SSM_HOST_BIN) + " --script " + dir.path + "/odd.txt --range vertex_height=50:600 --model " +
+                          model + " --template-out " + dir.path + "/odd.stl --out " + dir.path + "/odd.json --audit " +
+                          dir.path + "/a.jsonl 2>/dev/null >/dev/null";
+  EXPECT_EQ(WEXITSTATUS(std::system(odd.c_str())), 1);
+  struct stat st;
+  EXPECT_NE(stat((dir.path + "/odd.stl").c_str(), &st), 0);
+  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"status\":\"SSM_ERROR_IMPLAUSIBLE\",\"decision\":\"refused\""),
+            std::string::npos);
 }
 
 TEST(SsmHostProgram, ScanImportOfAVendorFile) {

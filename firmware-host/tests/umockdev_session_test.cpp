@@ -1,6 +1,7 @@
 // A complete session against an emulated keyboard-wedge caliper (real libhidapi-hidraw under
 // umockdev): three measurements, a stray-key reading, the cable pulled and re-plugged between
 // measurements, then the output file and an audit log with every reading.
+#include "head_model_support.h"
 #include "session.h"
 #include "umockdev_support.h"
 
@@ -62,8 +63,12 @@ TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
   ASSERT_EQ(parse_allowlist("wedge hid 1209:c0de WDG0042\n", &entries, nullptr), SSM_OK);
   auto caliper = make_caliper(entries[0], &audit_device_event, &audit);
 
+  const std::string model = dir + "/head.ssm";
+  ASSERT_TRUE(make_head_model(model));
   SessionOptions options;
   options.output_path = dir + "/measurements.json";
+  options.model_path = model;
+  options.template_path = dir + "/template.stl";
   options.confirm = false;
   options.read_timeout_ms = 3000;
   options.reconnect_wait_ms = 50;
@@ -95,6 +100,8 @@ TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
   EXPECT_NE(out.find("\"nasion_occiput\": 160.2"), std::string::npos) << out;
   EXPECT_NE(out.find("\"vertex_height\": 110.5"), std::string::npos) << out;
   EXPECT_NE(out.find("\"serial\": \"WDG0042\""), std::string::npos);
+  // The template from these caliper readings is the kernel's template for the same values.
+  EXPECT_EQ(check_template_stl(model, options.template_path, (131.5 + 131.2) / 2, 160.2, 110.5), 0);
 
   const std::string text = read_all(log);
   EXPECT_EQ(count(text, "\"event\":\"reading\""), 7u) << text;  // every reading, kept or not
