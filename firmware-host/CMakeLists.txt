@@ -17,6 +17,12 @@ target_link_libraries(ssm-host PRIVATE ssm_host_lib)
 # the real libhidapi-hidraw and libusb-1.0 against emulated devices and must run under umockdev's
 # preload library (umockdev-wrapper; under ASan the wrapper refuses, so preload by hand).
 pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
+# Python loads libssm.so in the template checks; a sanitized libssm needs the ASan runtime first
+# in an uninstrumented interpreter (as for abi.python).
+set(SSM_HOST_PYTHON_ENV "")
+if(SSM_SANITIZE)
+  set(SSM_HOST_PYTHON_ENV "LD_PRELOAD=${SSM_ASAN_RUNTIME}:${SSM_LIBSTDCXX} ASAN_OPTIONS=detect_leaks=0 ")
+endif()
 file(GLOB SSM_HOST_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
 add_executable(ssm-host-tests ${SSM_HOST_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/tests/umockdev_support.cpp)
 # No RTTI here either: the library's polymorphic classes carry no typeinfo, and UBSan's vptr
@@ -25,7 +31,7 @@ target_compile_options(ssm-host-tests PRIVATE ${SSM_WARNINGS} -fno-rtti)
 target_compile_definitions(ssm-host-tests PRIVATE
   SSM_HOST_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data" SSM_HOST_BIN="$<TARGET_FILE:ssm-host>"
   SSM_HOST_TESTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests" SSM_HOST_LIBSSM="$<TARGET_FILE:ssm>"
-  SSM_HOST_PYTHON="${Python3_EXECUTABLE}")
+  SSM_HOST_PYTHON="${SSM_HOST_PYTHON_ENV}${Python3_EXECUTABLE}")
 target_link_libraries(ssm-host-tests PRIVATE ssm_host_lib PkgConfig::UMOCKDEV GTest::gtest
                       GTest::gtest_main)
 set_target_properties(ssm-host-tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

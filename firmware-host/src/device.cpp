@@ -425,7 +425,14 @@ ssm_status Port::acquire(Error* error) {
     if (chosen == nullptr && allow_matches(entry_, d)) {
       chosen = &d;
     } else if (log_ != nullptr) {
-      log_(log_user_, "ignored", d, allow_matches(entry_, d) ? "second allowed device" : "not in allowlist");
+      // Once per device: a session waiting for a re-plug enumerates again and again.
+      const std::string key = d.path + "|" + d.id() + "|" + d.serial;
+      bool seen = false;
+      for (const std::string& k : ignored_) seen = seen || k == key;
+      if (!seen) {
+        ignored_.push_back(key);
+        log_(log_user_, "ignored", d, allow_matches(entry_, d) ? "second allowed device" : "not in allowlist");
+      }
     }
   }
   if (chosen == nullptr) {

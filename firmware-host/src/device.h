@@ -120,6 +120,7 @@ class Port {
   void* log_user_;
   DeviceHandle* handle_ = nullptr;
   DeviceInfo info_;
+  std::vector<std::string> ignored_;  // devices already logged as ignored (logged once each)
 };
 
 }  // namespace ssmhost

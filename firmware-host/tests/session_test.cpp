@@ -92,7 +92,8 @@ TEST(Session, AgreementPlausibilityAndRejections) {
   const std::string out = read_all(dir.path + "/m.json");
   EXPECT_NE(out.find("\"width_auditory_canals\": 131.35"), std::string::npos) << out;
   EXPECT_NE(out.find("\"vertex_height\": 110.5"), std::string::npos) << out;
-  EXPECT_NE(out.find("ssm_template_from_measurements"), std::string::npos);
+  EXPECT_NE(out.find("\"template\": null"), std::string::npos);
+  EXPECT_NE(out.find("no model given"), std::string::npos);
 }
 
 TEST(Session, AuditLogIsAppendedNeverTruncated) {
