@@ -31,11 +31,12 @@ target_compile_options(ssm-host-tests PRIVATE ${SSM_WARNINGS} -fno-rtti)
 target_compile_definitions(ssm-host-tests PRIVATE
   SSM_HOST_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data" SSM_HOST_BIN="$<TARGET_FILE:ssm-host>"
   SSM_HOST_TESTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests" SSM_HOST_LIBSSM="$<TARGET_FILE:ssm>"
-  SSM_HOST_PYTHON="${SSM_HOST_PYTHON_ENV}${Python3_EXECUTABLE}")
+  SSM_HOST_PYTHON="${SSM_HOST_PYTHON_ENV}${Python3_EXECUTABLE}" SSM_HOST_SSMKIT="$<TARGET_FILE:ssmkit>")
 target_link_libraries(ssm-host-tests PRIVATE ssm_host_lib PkgConfig::UMOCKDEV GTest::gtest
                       GTest::gtest_main)
 set_target_properties(ssm-host-tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-add_dependencies(ssm-host-tests ssm-host)
+# ssmkit is only run by the tests, as the reference for byte-identical template files.
+add_dependencies(ssm-host-tests ssm-host ssmkit)
 
 add_test(NAME host.unit COMMAND ssm-host-tests --gtest_filter=-Umockdev*)
 find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)

@@ -34,14 +34,18 @@ void put_f32(std::string* s, float f) {
 
 // Binary STL: facet normals from the vertex order (right hand), zero for a degenerate facet.
 std::string binary_stl(const std::vector<float>& v, const uint32_t* triangles, uint32_t count) {
-  std::string s(80, '\0');
-  std::memcpy(&s[0], "ssm-host cranial template", 25);
+  // The 80-byte header as the mesh writer behind `ssmkit template` writes it.
+  std::string s(79, ' ');
+  std::memcpy(&s[0], "binary stl file", 15);
+  s.push_back('\0');
   put_u32(&s, count);
   for (uint32_t t = 0; t < count; ++t) {
     const float* p[3];
     for (int k = 0; k < 3; ++k) p[k] = &v[3 * static_cast<size_t>(triangles[3 * t + k])];
-    const float e1[3] = {p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]};
-    const float e2[3] = {p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]};
+    // (c - b) x (a - b): the same float operations, in the same order, as the mesh writer
+    // behind `ssmkit template`, so that both write byte-identical files.
+    const float e1[3] = {p[2][0] - p[1][0], p[2][1] - p[1][1], p[2][2] - p[1][2]};
+    const float e2[3] = {p[0][0] - p[1][0], p[0][1] - p[1][1], p[0][2] - p[1][2]};
     float n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
     const float len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
     for (float& c : n) c = len > 0 ? c / len : 0.0f;

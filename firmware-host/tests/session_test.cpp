@@ -188,7 +188,8 @@ TEST(SsmHostProgram, TemplateThroughTheCAbi) {
                           " --template-out " + dir.path + "/t.stl --out " + dir.path + "/m.json --audit " + dir.path +
                           "/a.jsonl 2>/dev/null >/dev/null";
   ASSERT_EQ(std::system(run.c_str()), 0);
-  EXPECT_EQ(check_template_stl(model, dir.path + "/t.stl", 126.15, 150.2, 75.1), 0);
+  EXPECT_EQ(check_template_stl(model, dir.path + "/t.stl", (126 + 126.3) / 2, (150 + 150.4) / 2, (75 + 75.2) / 2), 0);
+  EXPECT_TRUE(same_as_ssmkit_template(model, dir.path + "/t.stl", (126 + 126.3) / 2, (150 + 150.4) / 2, (75 + 75.2) / 2));
   const std::string out = read_all(dir.path + "/m.json");
   EXPECT_NE(out.find("\"triangles\": 2208"), std::string::npos) << out;
   EXPECT_NE(out.find("\"converged\": 1"), std::string::npos) << out;

@@ -101,7 +101,10 @@ TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
   EXPECT_NE(out.find("\"vertex_height\": 110.5"), std::string::npos) << out;
   EXPECT_NE(out.find("\"serial\": \"WDG0042\""), std::string::npos);
   // The template from these caliper readings is the kernel's template for the same values.
-  EXPECT_EQ(check_template_stl(model, options.template_path, (131.5 + 131.2) / 2, 160.2, 110.5), 0);
+  EXPECT_EQ(check_template_stl(model, options.template_path, (131.5 + 131.2) / 2, (160 + 160.4) / 2, (110 + 111) / 2.0), 0);
+  // ... and byte for byte what `ssmkit template` writes for the same values.
+  EXPECT_TRUE(same_as_ssmkit_template(model, options.template_path, (131.5 + 131.2) / 2, (160 + 160.4) / 2,
+                                      (110 + 111) / 2.0));
 
   const std::string text = read_all(log);
   EXPECT_EQ(count(text, "\"event\":\"reading\""), 7u) << text;  // every reading, kept or not
