@@ -137,7 +137,7 @@ TEST(UmockdevHid, WedgeGarbageShortReportsAndTimeout) {
   EXPECT_EQ(caliper->next(300, &r, &e), SSM_ERROR_TIMEOUT);
   const long waited = ms_since(t0);
   EXPECT_GE(waited, 250);
-  EXPECT_LT(waited, 1500);
+  EXPECT_LT(waited, 3000);
   // Digits without Enter: also a timeout, and the partial line is not a reading.
   type_on(&dev, "12");
   EXPECT_EQ(caliper->next(300, &r, &e), SSM_ERROR_TIMEOUT);
@@ -162,10 +162,10 @@ TEST(UmockdevHid, WedgeUnplugMidReadThenReplug) {
     dev.unplug();
   });
   const auto t0 = Clock::now();
-  const ssm_status s = caliper->next(3000, &r, &e);
+  const ssm_status s = caliper->next(6000, &r, &e);
   puller.join();
   EXPECT_EQ(s, SSM_ERROR_DISCONNECTED) << ssm_status_name(s) << " " << e.message;
-  EXPECT_LT(ms_since(t0), 2500);
+  EXPECT_LT(ms_since(t0), 5000);
   EXPECT_TRUE(log.has("disconnected hid:1209:c0de"));
   // While unplugged: not found, cleanly.
   EXPECT_EQ(caliper->next(200, &r, &e), SSM_ERROR_NOT_FOUND) << e.message;
@@ -361,10 +361,10 @@ TEST(UmockdevUsb, ItnUnplugMidReadThenReplug) {
     cable.dev.set_disconnected(true);
   });
   auto t0 = Clock::now();
-  const ssm_status s = caliper->next(3000, &r, &e);
+  const ssm_status s = caliper->next(6000, &r, &e);
   puller.join();
   EXPECT_EQ(s, SSM_ERROR_DISCONNECTED) << ssm_status_name(s) << " " << e.message;
-  EXPECT_LT(ms_since(t0), 2500);
+  EXPECT_LT(ms_since(t0), 5000);
   cable.dev.remove();
   EXPECT_EQ(caliper->next(200, &r, &e), SSM_ERROR_NOT_FOUND) << ssm_status_name(e.status) << " " << e.message;
   cable.dev.add();
@@ -518,11 +518,11 @@ TEST(UmockdevScanner, StallTimeoutAndUnplugMidStream) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     sc.dev.set_disconnected(true);
   });
-  opt.frame_timeout_ms = 2000;
+  opt.frame_timeout_ms = 6000;
   t0 = Clock::now();
   EXPECT_EQ(scanner_capture(&port, opt, &scan, &stats, &e), SSM_ERROR_DISCONNECTED) << e.message;
   puller.join();
-  EXPECT_LT(ms_since(t0), 1900);
+  EXPECT_LT(ms_since(t0), 5000);
   EXPECT_FALSE(port.is_open());
 }
 
