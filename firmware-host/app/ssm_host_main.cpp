@@ -1,0 +1,225 @@
+// ssm-host: the operating-room session program. Takes the three cranial measurements from an
+// allowlisted caliper (or typed input), two agreeing readings each, logs everything to an
+// append-only audit log and writes the accepted values atomically.
+#include "scan_session.h"
+#include "session.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailed = 1;
+constexpr int kExitUsage = 2;
+constexpr int kExitDeclined = 3;
+
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: ssm-host [options]\n"
+               "  --allowlist FILE   devices to use (lines '<driver> <hid|usb> <vid>:<pid> [serial]',\n"
+               "                     driver wedge|digimatic|itn); the first caliper entry is used.\n"
+               "                     Without it, readings are typed in.\n"
+               "  --script FILE|-    non-interactive: typed readings come from FILE (or stdin), no\n"
+               "                     confirmation question; for automation and tests\n"
+               "  --out FILE         accepted measurements and template result, JSON\n"
+               "                     (default measurements.json)\n"
+               "  --model FILE.ssm   compute the cranial template with this model (C ABI\n"
+               "                     ssm_template_from_measurements); without it, no template\n"
+               "  --template-out FILE  the template mesh, binary STL (default template.stl)\n"
+               "  --audit FILE       append-only JSON-lines audit log (default ssm-host-audit.jsonl)\n"
+               "  --tolerance MM     agreement tolerance (default 1)\n"
+               "  --readings N       agreeing readings per measurement (default 2, at least 2)\n"
+               "  --timeout-ms N     wait per reading (default 60000; 10000 with --script)\n"
+               "  --range KEY=MIN:MAX  plausibility bounds in mm for width_auditory_canals,\n"
+               "                     nasion_occiput or vertex_height\n"
+               "Scan mode (instead of the measurement session):\n"
+               "  --scan             capture one scan from the allowlist's scanner entry\n"
+               "  --scan-out FILE    point cloud, ASCII PLY (default scan.ply)\n"
+               "  --allow-gaps       keep a scan with missing frames (flagged in file and log)\n"
+               "  --normals          ask the scanner for normals\n"
+               "  --scan-id N        scan id sent with START (default 1)\n"
+               "  --frame-timeout-ms N  silence that ends a capture (default 2000)\n"
+               "  --scan-import FILE take the scan from a vendor export (PLY, STL, OBJ) instead\n"
+               "Exit: 0 written, 1 session failed, 2 usage, 3 operator declined.\n"
+               );
+}
+
+bool parse_double(const char* s, double* out) {
+  char* end = nullptr;
+  *out = std::strtod(s, &end);
+  return end != s && *end == 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace ssmhost;
+  SessionOptions options;
+  std::string allowlist, script, audit_path = "ssm-host-audit.jsonl";
+  bool script_mode = false;
+  bool timeout_set = false;
+  bool scan_mode = false;
+  ScanSessionOptions scan_options;
+  std::string scan_import;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool has_value = i + 1 < argc;
+    if (a == "--help" || a == "-h") {
+      usage(stdout);
+      return kExitOk;
+    } else if (a == "--scan") {
+      scan_mode = true;
+    } else if (a == "--scan-out" && has_value) {
+      scan_options.output_path = argv[++i];
+    } else if (a == "--scan-import" && has_value) {
+      scan_import = argv[++i];
+    } else if (a == "--allow-gaps") {
+      scan_options.capture.assembly.allow_gaps = true;
+    } else if (a == "--normals") {
+      scan_options.capture.normals = true;
+    } else if (a == "--scan-id" && has_value) {
+      scan_options.capture.scan_id = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
+    } else if (a == "--frame-timeout-ms" && has_value) {
+      scan_options.capture.frame_timeout_ms = std::atoi(argv[++i]);
+      if (scan_options.capture.frame_timeout_ms <= 0) {
+        std::fprintf(stderr, "ssm-host: --frame-timeout-ms must be positive\n");
+        return kExitUsage;
+      }
+    } else if (a == "--allowlist" && has_value) {
+      allowlist = argv[++i];
+    } else if (a == "--script" && has_value) {
+      script = argv[++i];
+      script_mode = true;
+    } else if (a == "--model" && has_value) {
+      options.model_path = argv[++i];
+    } else if (a == "--template-out" && has_value) {
+      options.template_path = argv[++i];
+    } else if (a == "--out" && has_value) {
+      options.output_path = argv[++i];
+    } else if (a == "--audit" && has_value) {
+      audit_path = argv[++i];
+    } else if (a == "--tolerance" && has_value) {
+      if (!parse_double(argv[++i], &options.tolerance_mm) || !(options.tolerance_mm > 0)) {
+        std::fprintf(stderr, "ssm-host: --tolerance needs a positive number of mm\n");
+        return kExitUsage;
+      }
+    } else if (a == "--readings" && has_value) {
+      options.readings_required = std::atoi(argv[++i]);
+      if (options.readings_required < 2 || options.readings_required > 10) {
+        std::fprintf(stderr, "ssm-host: --readings must be 2..10\n");
+        return kExitUsage;
+      }
+    } else if (a == "--timeout-ms" && has_value) {
+      options.read_timeout_ms = std::atoi(argv[++i]);
+      timeout_set = true;
+      if (options.read_timeout_ms <= 0) {
+        std::fprintf(stderr, "ssm-host: --timeout-ms must be positive\n");
+        return kExitUsage;
+      }
+    } else if (a == "--range" && has_value) {
+      const std::string spec = argv[++i];
+      const size_t eq = spec.find('='), colon = spec.find(':');
+      bool ok = eq != std::string::npos && colon != std::string::npos && colon > eq;
+      size_t m = 0;
+      while (ok && m < kMeasurements.size() && spec.substr(0, eq) != kMeasurements[m].key) ++m;
+      double lo = 0, hi = 0;
+      ok = ok && m < kMeasurements.size() && parse_double(spec.substr(eq + 1, colon - eq - 1).c_str(), &lo) &&
+           parse_double(spec.substr(colon + 1).c_str(), &hi) && lo < hi;
+      if (!ok) {
+        std::fprintf(stderr, "ssm-host: --range wants KEY=MIN:MAX with a known key, MIN < MAX\n");
+        return kExitUsage;
+      }
+      options.min_mm[m] = lo;
+      options.max_mm[m] = hi;
+    } else {
+      std::fprintf(stderr, "ssm-host: unknown or incomplete option '%s'\n", a.c_str());
+      usage(stderr);
+      return kExitUsage;
+    }
+  }
+  if (script_mode) {
+    options.confirm = false;
+    if (!timeout_set) options.read_timeout_ms = 10000;
+    options.reconnect_wait_ms = 200;
+    options.reconnect_timeout_ms = 10000;
+  }
+
+  Error error;
+  AuditLog audit;
+  if (audit.open(audit_path, &error) != SSM_OK) {
+    std::fprintf(stderr, "ssm-host: %s\n", error.message.c_str());
+    return kExitFailed;
+  }
+
+  if (!scan_import.empty()) {
+    if (run_import_session(scan_import.c_str(), scan_options, &audit, stderr, &error) != SSM_OK) {
+      std::fprintf(stderr, "ssm-host: %s: %s\n", ssm_status_name(error.status), error.message.c_str());
+      return kExitFailed;
+    }
+    return kExitOk;
+  }
+  if (scan_mode) {
+    std::vector<AllowEntry> entries;
+    if (allowlist.empty() || read_allowlist_file(allowlist.c_str(), &entries, &error) != SSM_OK) {
+      std::fprintf(stderr, "ssm-host: --scan needs --allowlist with a scanner entry%s%s\n",
+                   error.message.empty() ? "" : ": ", error.message.c_str());
+      return kExitUsage;
+    }
+    for (const AllowEntry& e : entries) {
+      if (e.driver != DriverKind::kScanner) continue;
+      const ssm_status s = run_scan_session(scan_options, e, &audit, stderr, &error);
+      if (s != SSM_OK) {
+        std::fprintf(stderr, "ssm-host: %s: %s\n", ssm_status_name(s), error.message.c_str());
+        return kExitFailed;
+      }
+      return kExitOk;
+    }
+    std::fprintf(stderr, "ssm-host: %s names no scanner\n", allowlist.c_str());
+    return kExitUsage;
+  }
+
+  std::unique_ptr<ReadingSource> source;
+  FILE* script_file = nullptr;
+  if (!allowlist.empty()) {
+    std::vector<AllowEntry> entries;
+    if (read_allowlist_file(allowlist.c_str(), &entries, &error) != SSM_OK) {
+      std::fprintf(stderr, "ssm-host: %s\n", error.message.c_str());
+      return kExitUsage;
+    }
+    for (const AllowEntry& e : entries) {
+      if (!source && e.driver != DriverKind::kScanner) source = make_caliper(e, &audit_device_event, &audit);
+    }
+    if (!source) {
+      std::fprintf(stderr, "ssm-host: %s names no caliper\n", allowlist.c_str());
+      return kExitUsage;
+    }
+  } else {
+    if (script_mode && script != "-") {
+      script_file = std::fopen(script.c_str(), "r");
+      if (script_file == nullptr) {
+        std::fprintf(stderr, "ssm-host: cannot open script %s\n", script.c_str());
+        return kExitUsage;
+      }
+    }
+    source = std::make_unique<TypedSource>(script_file ? script_file : stdin);
+  }
+
+  SessionResult result;
+  const ssm_status s = run_session(options, source.get(), &audit, stderr, stdin, &result, &error);
+  if (script_file != nullptr) std::fclose(script_file);
+  if (s != SSM_OK) {
+    std::fprintf(stderr, "ssm-host: %s: %s\n", ssm_status_name(s), error.message.c_str());
+    return s == SSM_ERROR_INVALID_ARGUMENT ? kExitDeclined : kExitFailed;
+  }
+  if (options.model_path.empty()) {
+    std::printf("wrote %s (no template: no --model given)\n", options.output_path.c_str());
+  } else {
+    std::printf("wrote %s and %s\n", options.template_path.c_str(), options.output_path.c_str());
+  }
+  return kExitOk;
+}
