@@ -56,6 +56,23 @@ bool invert3(const double m[9], double out[9]) {
   return true;
 }
 
+// (I + A D^-1 A^T)^-1 for the 3 x (d+1) rows A and the diagonal D: the small matrix of the
+// Woodbury identity. False if singular.
+bool woodbury_inner_inverse(const double* rows, const double* diagonal, uint32_t d,
+                            double out[9]) {
+  double inner[9];
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      double value = i == j ? 1.0 : 0.0;
+      for (uint32_t k = 0; k <= d; ++k) {
+        value += rows[i * (d + 1) + k] * rows[j * (d + 1) + k] / diagonal[k];
+      }
+      inner[3 * i + j] = value;
+    }
+  }
+  return invert3(inner, out);
+}
+
 }  // namespace
 
 const char* measurement_name(int measurement) {
@@ -463,17 +480,8 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
         diagonal_[k] = prior * (1 + damping);
       }
       // Woodbury: (D + A^T A)^-1 = D^-1 - D^-1 A^T (I + A D^-1 A^T)^-1 A D^-1.
-      double inner[9], inner_inverse[9];
-      for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) {
-          double value = i == j ? 1.0 : 0.0;
-          for (uint32_t k = 0; k <= d; ++k) {
-            value += jacobian_[i * (d + 1) + k] * jacobian_[j * (d + 1) + k] / diagonal_[k];
-          }
-          inner[3 * i + j] = value;
-        }
-      }
-      if (!invert3(inner, inner_inverse)) {
+      double inner_inverse[9];
+      if (!woodbury_inner_inverse(jacobian_, diagonal_, d, inner_inverse)) {
         return diag.fail(Status::kNotConverged, "measurement fit: singular normal equations");
       }
       double projected[3];  // A D^-1 gradient
@@ -527,17 +535,7 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
   }
   for (int i = 0; i < 3; ++i) jacobian_[i * (d + 1) + d] = s * g[i] / sigma;
   for (uint32_t k = 0; k <= d; ++k) diagonal_[k] = k < d ? 1.0 / view_.variances[k] : scale_precision;
-  double inner[9];
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) {
-      double value = i == j ? 1.0 : 0.0;
-      for (uint32_t k = 0; k <= d; ++k) {
-        value += jacobian_[i * (d + 1) + k] * jacobian_[j * (d + 1) + k] / diagonal_[k];
-      }
-      inner[3 * i + j] = value;
-    }
-  }
-  if (!invert3(inner, posterior_inner_)) {
+  if (!woodbury_inner_inverse(jacobian_, diagonal_, d, posterior_inner_)) {
     return diag.fail(Status::kNotConverged, "measurement fit: singular posterior");
   }
   for (uint32_t k = 0; k <= d; ++k) {

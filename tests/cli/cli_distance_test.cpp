@@ -9,33 +9,19 @@
 #include <string>
 
 #include "mesh/mesh_io.h"
+#include "cli_test_support.h"
 #include "mesh/mesh_test_support.h"
 #include "support/analytic_meshes.h"
 
 namespace ssm {
 namespace {
 
-struct CliResult {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
+using test::CliResult;
+using test::exists;
+using test::json_value;
+using test::ssmkit;
 
-std::string scratch() {
-  return test::scratch_dir(std::string("CliDistance.") +
-                           testing::UnitTest::GetInstance()->current_test_info()->name());
-}
-
-CliResult ssmkit(const std::string& dir, const std::string& arguments) {
-  const std::string command = std::string(SSM_BINARY_DIR) + "/bin/ssmkit " + arguments + " > '" +
-                              dir + "/out' 2> '" + dir + "/err'";
-  const int status = std::system(command.c_str());
-  CliResult run;
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  run.out = test::read_bytes(dir + "/out");
-  run.err = test::read_bytes(dir + "/err");
-  return run;
-}
+std::string scratch() { return test::cli_scratch("CliDistance"); }
 
 std::string write_sphere(const std::string& dir, const std::string& name, int level,
                          double radius) {
@@ -47,12 +33,6 @@ std::string write_sphere(const std::string& dir, const std::string& name, int le
   Diagnostics diag;
   EXPECT_EQ(write_mesh(path.c_str(), mesh, diag), Status::kOk) << diag.message();
   return path;
-}
-
-double json_value(const std::string& json, const std::string& key) {
-  const size_t at = json.find("\"" + key + "\": ");
-  EXPECT_NE(at, std::string::npos) << key << " in " << json;
-  return at == std::string::npos ? 0 : std::atof(json.c_str() + at + key.size() + 4);
 }
 
 TEST(CliDistance, ConcentricSpheresJsonAndColour) {

@@ -7,33 +7,16 @@
 #include <string>
 
 #include "mesh/mesh_io.h"
+#include "cli_test_support.h"
 #include "mesh/mesh_test_support.h"
 
 namespace ssm {
 namespace {
 
-struct CliResult {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-CliResult ssmkit(const std::string& dir, const std::string& arguments) {
-  const std::string command = std::string(SSM_BINARY_DIR) + "/bin/ssmkit " + arguments + " > '" +
-                              dir + "/out' 2> '" + dir + "/err'";
-  const int status = std::system(command.c_str());
-  CliResult run;
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  run.out = test::read_bytes(dir + "/out");
-  run.err = test::read_bytes(dir + "/err");
-  return run;
-}
-
-double json_value(const std::string& json, const std::string& key) {
-  const size_t at = json.find("\"" + key + "\": ");
-  EXPECT_NE(at, std::string::npos) << key << " in " << json;
-  return at == std::string::npos ? 0 : std::atof(json.c_str() + at + key.size() + 4);
-}
+using test::CliResult;
+using test::exists;
+using test::json_value;
+using test::ssmkit;
 
 TEST(CliGeodesic, FlatGridJsonAndPolylines) {
   const std::string dir = test::scratch_dir("CliGeodesic.FlatGridJsonAndPolylines");

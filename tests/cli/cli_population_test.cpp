@@ -11,27 +11,16 @@
 
 #include "cranio/population_files.h"
 #include "mesh/mesh_io.h"
+#include "cli_test_support.h"
 #include "mesh/mesh_test_support.h"
 
 namespace ssm {
 namespace {
 
-struct CliResult {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-CliResult ssmkit(const std::string& dir, const std::string& arguments) {
-  const std::string command = std::string(SSM_BINARY_DIR) + "/bin/ssmkit " + arguments + " > '" +
-                              dir + "/out' 2> '" + dir + "/err'";
-  const int status = std::system(command.c_str());
-  CliResult run;
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  run.out = test::read_bytes(dir + "/out");
-  run.err = test::read_bytes(dir + "/err");
-  return run;
-}
+using test::CliResult;
+using test::exists;
+using test::json_value;
+using test::ssmkit;
 
 size_t count_of(const std::string& text, const std::string& what) {
   size_t n = 0;

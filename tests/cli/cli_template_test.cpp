@@ -10,43 +10,19 @@
 
 #include "fit/head_model.h"
 #include "mesh/mesh_io.h"
+#include "cli_test_support.h"
 #include "mesh/mesh_test_support.h"
 #include "model/model_file.h"
 
 namespace ssm {
 namespace {
 
-struct CliResult {
-  int exit_code = -1;
-  std::string out, err;
-};
+using test::CliResult;
+using test::exists;
+using test::json_value;
+using test::ssmkit;
 
-std::string scratch() {
-  return test::scratch_dir(std::string("CliTemplate.") +
-                           testing::UnitTest::GetInstance()->current_test_info()->name());
-}
-
-CliResult ssmkit(const std::string& dir, const std::string& arguments) {
-  const std::string command = std::string(SSM_BINARY_DIR) + "/bin/ssmkit " + arguments + " > '" +
-                              dir + "/out' 2> '" + dir + "/err'";
-  const int status = std::system(command.c_str());
-  CliResult run;
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  run.out = test::read_bytes(dir + "/out");
-  run.err = test::read_bytes(dir + "/err");
-  return run;
-}
-
-bool exists(const std::string& path) {
-  struct stat info;
-  return stat(path.c_str(), &info) == 0;
-}
-
-double json_value(const std::string& json, const std::string& key, size_t from = 0) {
-  const size_t at = json.find("\"" + key + "\": ", from);
-  EXPECT_NE(at, std::string::npos) << key << " in " << json;
-  return at == std::string::npos ? 0 : std::atof(json.c_str() + at + key.size() + 4);
-}
+std::string scratch() { return test::cli_scratch("CliTemplate"); }
 
 std::string write_model(const std::string& dir) {
   const fit::testing::HeadModel head = fit::testing::head_model();
