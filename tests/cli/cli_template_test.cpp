@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -38,7 +39,7 @@ TEST(CliTemplate, WritesTheTemplateReportUncertaintyAndPicture) {
   const CliResult run = ssmkit(dir, "template --width 127 --length 152 --height 84 --model '" +
                                         model + "' --out '" + dir + "/t.stl' --report '" + dir +
                                         "/t.json' --uncertainty '" + dir + "/u.ply' --picture '" +
-                                        dir + "/t.png'");
+                                        dir + "/t.png' --age-months 6 --sex F");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("porion_width"), std::string::npos) << run.out;
   TriangleMesh stl, ply;
@@ -59,6 +60,12 @@ TEST(CliTemplate, WritesTheTemplateReportUncertaintyAndPicture) {
     EXPECT_LT(std::fabs(json_value(report, "residual_mm", at)), 0.05) << name;
   }
   EXPECT_DOUBLE_EQ(json_value(report, "bone_mm", report.find("\"porion_width\": {")), 121.0);
+  // Head indices of the template, and the WHO comparison at the skin (bone + 2 pi x 3 mm).
+  const double bone_hc = json_value(report, "head_circumference_bone_mm");
+  EXPECT_GT(bone_hc, 300);
+  EXPECT_NEAR(json_value(report, "head_circumference_skin_mm"), bone_hc + 6 * M_PI, 1e-3);
+  EXPECT_NEAR(json_value(report, "p50_cm"), 42.2, 1e-9);  // WHO 2006, girls, 6 months
+  EXPECT_NE(report.find("\"band\": "), std::string::npos);
   const std::string png = test::read_bytes(dir + "/t.png");
   EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
   EXPECT_GT(png.size(), 5000u);
@@ -81,6 +88,10 @@ TEST(CliTemplate, RefusedInputNamesTheMeasurementAndWritesNothing) {
                         outputs);
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--width 'abc'"), std::string::npos) << run.err;
+  run = ssmkit(dir, "template --width 127 --length 152 --height 84 --age-months 0 --sex F "
+                    "--model '" + model + "'" + outputs);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("1..24"), std::string::npos) << run.err;
   run = ssmkit(dir, "template --width 127 --length 152 --model '" + model + "'" + outputs);
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--height"), std::string::npos) << run.err;

@@ -106,9 +106,9 @@ bool parse(int argc, char** argv, TemplateArguments* args, int* exit_code) {
       for (double& t : args->options.soft_tissue_mm) t = number;
     } else if (std::strcmp(arg, "--age-months") == 0) {
       if (!take() || !parse_number(arg, value, &number)) return false;
-      if (!(number >= 0 && number <= 24 && number == std::floor(number))) {
+      if (!(number >= 1 && number <= 24 && number == std::floor(number))) {
         std::fprintf(stderr, "ssmkit template: --age-months %s: the WHO table covers whole "
-                     "months 0..24\n", value);
+                     "months 1..24\n", value);
         return false;
       }
       args->age_months = static_cast<int>(number);

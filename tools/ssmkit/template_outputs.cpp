@@ -12,6 +12,8 @@
 #include "core/arena.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
+#include "cranio/measurements.h"
+#include "cranio/who_head_circumference.h"
 #include "json_text.h"
 #include "mesh/mesh_io.h"
 #include "query/query_device.h"
@@ -206,6 +208,46 @@ bool describe_template(const ssm::model::ModelView& view, TemplateResult* result
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 3; ++c) result->head_frame[r][c] = (*frame[r])[c];
   }
+
+  // Head circumference, cephalic index and CVAI of the template, by the definitions of
+  // src/cranio/measurements.h. They describe the bone; the circumference at the skin adds the
+  // soft tissue all round (2 pi t, t the mean contact thickness) to compare with the WHO tape
+  // measure.
+  ssm::cranio::BaseLandmarks base;
+  auto vec3 = [&](uint32_t v) {
+    const Vec p = point(result->mesh, v);
+    return ssm::cranio::Vec3{p[0], p[1], p[2]};
+  };
+  base.porion_left = vec3(ids[0]);
+  base.porion_right = vec3(ids[1]);
+  base.nasion = vec3(ids[2]);
+  base.occiput = vec3(ids[3]);
+  ssm::cranio::Measurements head;
+  ssm::Diagnostics diag;
+  if (ssm::cranio::measure_head(result->mesh.view(), base, &head, diag) == ssm::Status::kOk) {
+    double tissue = 0;
+    for (double t : result->options.soft_tissue_mm) tissue += t / ssm::fit::kContactCount;
+    result->measured = true;
+    result->head_circumference_bone_mm = head.head_circumference;
+    result->head_circumference_skin_mm = head.head_circumference + 2 * M_PI * tissue;
+    result->cephalic_index = head.cephalic_index;
+    result->cvai = head.cvai;
+    result->max_width_mm = head.max_width;
+    result->max_length_mm = head.max_length;
+  } else {
+    result->indices_error = diag.message();
+  }
+  if (result->measured && result->age_months >= 1) {
+    const double* row =
+        ssm::cranio::kWhoHeadCircumferenceCm[result->sex == 'M' ? 1 : 0][result->age_months - 1];
+    result->who_p3_cm = row[0];
+    result->who_p50_cm = row[2];
+    result->who_p97_cm = row[4];
+    const double cm = result->head_circumference_skin_mm / 10;
+    result->who_band = cm < row[0]   ? "below the 3rd centile"
+                       : cm > row[4] ? "above the 97th centile"
+                                     : "3rd-97th centile";
+  }
   return true;
 }
 
@@ -249,6 +291,23 @@ std::string template_report_json(const TemplateResult& r) {
          ", \"iterations\": " + std::to_string(f.iterations) + ", \"weights\": " + weights +
          ", \"uncertainty\": {\"posterior_sd_mean_mm\": " + json_number(r.sd_mean) +
          ", \"posterior_sd_max_mm\": " + json_number(r.sd_max) + "}";
+  if (r.measured) {
+    out += ", \"head\": {\"head_circumference_bone_mm\": " + json_number(r.head_circumference_bone_mm) +
+           ", \"head_circumference_skin_mm\": " + json_number(r.head_circumference_skin_mm) +
+           ", \"cephalic_index\": " + json_number(r.cephalic_index) +
+           ", \"cvai_percent\": " + json_number(r.cvai) +
+           ", \"cvai_definition\": \"100 |d1 - d2| / max(d1, d2), diagonals at +-30 deg\"" +
+           ", \"max_width_mm\": " + json_number(r.max_width_mm) +
+           ", \"max_length_mm\": " + json_number(r.max_length_mm);
+    if (!r.who_band.empty()) {
+      out += ", \"who_2006\": {\"p3_cm\": " + json_number(r.who_p3_cm) + ", \"p50_cm\": " +
+             json_number(r.who_p50_cm) + ", \"p97_cm\": " + json_number(r.who_p97_cm) +
+             ", \"band\": " + json_string(r.who_band.c_str()) + "}";
+    }
+    out += "}";
+  } else {
+    out += ", \"head\": null, \"head_error\": " + json_string(r.indices_error.c_str());
+  }
   out += ", \"template\": {\"vertices\": " + std::to_string(r.mesh.vertex_count()) +
          ", \"triangles\": " + std::to_string(r.mesh.face_count()) + ", \"units\": \"mm\"}";
   out += "}\n";
@@ -297,6 +356,23 @@ void print_template_summary(const TemplateResult& r, const char* stl) {
   std::printf("shape          %.2f SD from the mean shape (Mahalanobis), scale %.4f\n",
               f.mahalanobis, f.scale);
   std::printf("uncertainty    posterior SD mean %.2f mm, max %.2f mm\n", r.sd_mean, r.sd_max);
+  if (r.measured) {
+    std::printf("head           circumference %.1f mm at the bone, %.1f mm at the skin; cephalic "
+                "index %.1f; CVAI %.1f %%\n", r.head_circumference_bone_mm,
+                r.head_circumference_skin_mm, r.cephalic_index, r.cvai);
+  } else {
+    std::printf("head           indices not measurable: %s\n", r.indices_error.c_str());
+  }
+  if (!r.who_band.empty()) {
+    std::printf("WHO 2006       %d months, %s: 3rd %.1f / 50th %.1f / 97th %.1f cm -> %s\n",
+                r.age_months, r.sex == 'M' ? "boys" : "girls", r.who_p3_cm, r.who_p50_cm,
+                r.who_p97_cm, r.who_band.c_str());
+    if (r.who_band != "3rd-97th centile") {
+      std::fprintf(stderr, "ssmkit template: warning: the predicted head circumference (%.1f cm "
+                   "at the skin) is %s for %d months (WHO 2006)\n",
+                   r.head_circumference_skin_mm / 10, r.who_band.c_str(), r.age_months);
+    }
+  }
 }
 
 }  // namespace ssmkit

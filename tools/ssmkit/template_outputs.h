@@ -31,6 +31,15 @@ struct TemplateResult {
   double sd_mean = 0, sd_max = 0;
   double mahalanobis = 0;
   double head_frame[4][3] = {};     // origin, lateral, forward, up (from the landmarks)
+  // Head indices of the template (src/cranio/measurements.h); `indices_error` says why they
+  // are missing when measured is false.
+  bool measured = false;
+  std::string indices_error;
+  double head_circumference_bone_mm = 0, head_circumference_skin_mm = 0;
+  double cephalic_index = 0, cvai = 0, max_width_mm = 0, max_length_mm = 0;
+  // WHO 2006 head circumference centiles for the given age and sex (skin level).
+  double who_p3_cm = 0, who_p50_cm = 0, who_p97_cm = 0;
+  std::string who_band;  // "below the 3rd centile", "3rd-97th centile", "above the 97th centile"
 };
 
 // Derived values: uncertainty statistics and the head frame. Prints an error and returns false
