@@ -286,7 +286,8 @@ TEST(ModelQuality, BadInputIsRefusedWithAReason) {
   EXPECT_NE(std::string(diag.message()).find("at least 3"), std::string::npos);
 
   std::vector<Eigen::Matrix3Xd> shapes = population.shapes;
-  shapes[2] = shapes[2].leftCols(10);
+  const Eigen::Matrix3Xd shorter = shapes[2].leftCols(10);  // (a block of itself would alias)
+  shapes[2] = shorter;
   EXPECT_EQ(evaluate_model_quality(model.view, shapes, options, &report, diag),
             Status::kInvalidArgument);
   EXPECT_NE(std::string(diag.message()).find("shape 2"), std::string::npos);
