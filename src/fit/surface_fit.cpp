@@ -6,10 +6,9 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <memory>
-#include <optional>
 
 #include "core/arena.h"
+#include "query/heap_scene.h"
 #include "query/query_device.h"
 #include "query/triangle_scene.h"
 
@@ -29,25 +28,6 @@ std::vector<double> vertex_areas(std::span<const float> positions, std::span<con
     for (int k = 0; k < 3; ++k) areas[triangles[t + k]] += third;
   }
   return areas;
-}
-
-struct OwnedScene {
-  std::unique_ptr<std::byte[]> memory;
-  std::optional<Arena> arena;
-  query::TriangleScene scene;
-};
-
-Status build_scene(query::QueryDevice& device, const float* positions, uint32_t vertex_count,
-                   std::span<const uint32_t> triangles, OwnedScene* out, Diagnostics& diag) {
-  const query::SceneOptions options;
-  const auto triangle_count = static_cast<uint32_t>(triangles.size() / 3);
-  const size_t bytes = query::TriangleScene::arena_bytes_required(
-      vertex_count, triangle_count, device.thread_count(), options);
-  out->scene.release();
-  if (out->memory == nullptr) out->memory.reset(new std::byte[bytes]);
-  out->arena.emplace(out->memory.get(), bytes);
-  return out->scene.build(device, positions, vertex_count, triangles.data(), triangle_count,
-                          options, *out->arena, diag);
 }
 
 }  // namespace
@@ -81,8 +61,8 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
 
   query::QueryDevice device;
   if (device.create(options.threads, diag) != Status::kOk) return diag.add_context("fit_surface: ");
-  OwnedScene target_scene, model_scene;
-  if (build_scene(device, target.positions.data(), n, target.triangles, &target_scene, diag) !=
+  query::HeapScene target_scene, model_scene;
+  if (target_scene.build(device, target.positions.data(), n, target.triangles, diag) !=
       Status::kOk) {
     return diag.add_context("fit_surface: target: ");
   }
@@ -167,7 +147,7 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
       const Eigen::Vector3d x = transform.apply(shape.segment<3>(3 * v));
       for (int c = 0; c < 3; ++c) placed[3 * size_t{v} + c] = static_cast<float>(x[c]);
     }
-    if (build_scene(device, placed.data(), m, model.triangles, &model_scene, diag) != Status::kOk) {
+    if (model_scene.build(device, placed.data(), m, model.triangles, diag) != Status::kOk) {
       return diag.add_context("fit_surface: model instance: ");
     }
     face_normals(placed, model.triangles, &model_normals);
@@ -180,7 +160,7 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
     for (uint32_t v = 0; v < m; ++v) {
       if (!in_roi(v) || model_area[v] <= 0) continue;
       query::ClosestPoint hit;
-      if (!target_scene.scene.closest_point(&placed[3 * size_t{v}], INFINITY, &hit)) continue;
+      if (!target_scene.scene().closest_point(&placed[3 * size_t{v}], INFINITY, &hit)) continue;
       const double w = model_area[v] / model_total;
       pairs.push_back({v, Eigen::Vector3d(hit.point[0], hit.point[1], hit.point[2]),
                        target_normals[hit.triangle], w});
@@ -190,7 +170,7 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
     const size_t first_reverse = pairs.size();
     for (uint32_t j = 0; j < n; ++j) {
       query::ClosestPoint hit;
-      if (!model_scene.scene.closest_point(&target.positions[3 * size_t{j}], INFINITY, &hit)) continue;
+      if (!model_scene.scene().closest_point(&target.positions[3 * size_t{j}], INFINITY, &hit)) continue;
       const uint32_t* t = &model.triangles[3 * size_t{hit.triangle}];
       const float bary[3] = {1 - hit.u - hit.v, hit.u, hit.v};
       const int corner = bary[0] >= bary[1] ? (bary[0] >= bary[2] ? 0 : 2) : (bary[1] >= bary[2] ? 1 : 2);
@@ -265,7 +245,7 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
     const Eigen::Vector3d x = transform.apply(shape.segment<3>(3 * v));
     for (int c = 0; c < 3; ++c) placed[3 * size_t{v} + c] = static_cast<float>(x[c]);
   }
-  if (build_scene(device, placed.data(), m, model.triangles, &model_scene, diag) != Status::kOk) {
+  if (model_scene.build(device, placed.data(), m, model.triangles, diag) != Status::kOk) {
     return diag.add_context("fit_surface: model instance: ");
   }
   SurfaceFitReport out;
@@ -273,7 +253,7 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
   Arena scratch_arena(scratch.data(), scratch.size());
   query::SurfaceDistanceOptions distance_options;
   distance_options.roi_a = options.roi.empty() ? nullptr : options.roi.data();
-  if (query::surface_distance(model_scene.scene, target_scene.scene, distance_options,
+  if (query::surface_distance(model_scene.scene(), target_scene.scene(), distance_options,
                               scratch_arena, &out.distance, diag) != Status::kOk) {
     return diag.add_context("fit_surface: ");
   }

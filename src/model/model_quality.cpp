@@ -15,20 +15,13 @@
 #include "model/model_builder.h"
 #include "model/pca.h"
 #include "model/shape_model.h"
+#include "query/heap_scene.h"
 #include "query/query_device.h"
 #include "query/surface_distance.h"
 #include "query/triangle_scene.h"
 
 namespace ssm::model {
 namespace {
-
-// A scene with its own memory block: quality evaluation keeps the training shapes' scenes for
-// the whole run and builds one more per fitted or sampled shape.
-struct OwnedScene {
-  std::unique_ptr<std::byte[]> memory;
-  std::optional<Arena> arena;
-  query::TriangleScene scene;
-};
 
 // Symmetric mean surface distance (ASD) between shapes that share the model's triangles.
 class SurfaceMeasure {
@@ -40,36 +33,27 @@ class SurfaceMeasure {
     if (device_.create(threads, diag) != Status::kOk) {
       return diag.add_context("model quality: ");
     }
-    scene_bytes_ = query::TriangleScene::arena_bytes_required(
-        point_count, static_cast<uint32_t>(triangles.size() / 3), device_.thread_count(),
-        options_);
     const size_t scratch_bytes = query::surface_distance_scratch_bytes(point_count, point_count);
     scratch_memory_.reset(new std::byte[scratch_bytes]);
     scratch_.emplace(scratch_memory_.get(), scratch_bytes);
     return Status::kOk;
   }
 
-  Status build(const Eigen::Matrix3Xd& shape, OwnedScene* out, Diagnostics& diag) {
+  // The scene of `shape` (3 x m, the model's triangles) into `out`.
+  Status build(const Eigen::Matrix3Xd& shape, query::HeapScene* out, Diagnostics& diag) {
     positions_.resize(3 * static_cast<size_t>(shape.cols()));
     Eigen::Map<Eigen::Matrix3Xf>(positions_.data(), 3, shape.cols()) = shape.cast<float>();
-    out->scene.release();
-    if (out->memory == nullptr) {
-      out->memory.reset(new std::byte[scene_bytes_]);
-    }
-    out->arena.emplace(out->memory.get(), scene_bytes_);
-    if (out->scene.build(device_, positions_.data(), point_count_, triangles_.data(),
-                         static_cast<uint32_t>(triangles_.size() / 3), options_, *out->arena,
-                         diag) != Status::kOk) {
+    if (out->build(device_, positions_.data(), point_count_, triangles_, diag) != Status::kOk) {
       return diag.add_context("model quality: surface of a shape: ");
     }
     return Status::kOk;
   }
 
-  Status average_symmetric(const OwnedScene& a, const OwnedScene& b, double* out,
+  Status average_symmetric(const query::HeapScene& a, const query::HeapScene& b, double* out,
                            Diagnostics& diag) {
     query::SurfaceDistanceReport report;
     scratch_->reset();
-    if (query::surface_distance(a.scene, b.scene, query::SurfaceDistanceOptions{}, *scratch_,
+    if (query::surface_distance(a.scene(), b.scene(), query::SurfaceDistanceOptions{}, *scratch_,
                                 &report, diag) != Status::kOk) {
       return diag.add_context("model quality: ");
     }
@@ -79,10 +63,8 @@ class SurfaceMeasure {
 
  private:
   query::QueryDevice device_;
-  query::SceneOptions options_;
   std::span<const uint32_t> triangles_;
   uint32_t point_count_ = 0;
-  size_t scene_bytes_ = 0;
   std::vector<float> positions_;
   std::unique_ptr<std::byte[]> scratch_memory_;
   std::optional<Arena> scratch_;
@@ -240,7 +222,7 @@ Status evaluate_model_quality(const ModelView& model, std::span<const Eigen::Mat
           Status::kOk) {
     return diag.code();
   }
-  OwnedScene fitted_scene;
+  query::HeapScene fitted_scene;
 
   // ---- Generalization: leave one out, rebuild, fit the left-out shape.
   const std::vector<size_t> loo_counts = mode_counts_up_to(options.mode_counts, n - 2);
@@ -271,7 +253,7 @@ Status evaluate_model_quality(const ModelView& model, std::span<const Eigen::Mat
     if (principal_components(columns, PcaOptions{}, &pca, diag) != Status::kOk) {
       return diag.add_context("model quality: leave-one-out PCA: ");
     }
-    OwnedScene truth_scene;
+    query::HeapScene truth_scene;
     if (surfaces && measure.build(shapes[left_out], &truth_scene, diag) != Status::kOk) {
       return diag.code();
     }
@@ -309,7 +291,7 @@ Status evaluate_model_quality(const ModelView& model, std::span<const Eigen::Mat
       model.modes.data(), static_cast<Eigen::Index>(3 * m), static_cast<Eigen::Index>(d))
       .cast<double>();
   std::vector<Eigen::Matrix3Xd> training(n);
-  std::vector<OwnedScene> training_scenes(surfaces ? n : 0);
+  std::vector<query::HeapScene> training_scenes(surfaces ? n : 0);
   for (size_t i = 0; i < n; ++i) {
     if (options.align) {
       AffineTransform transform;
