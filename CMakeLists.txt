@@ -91,7 +91,8 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 target_link_libraries(ssmkit PRIVATE ssm_core PkgConfig::CAIRO)
 # The model `ssmkit template` uses when no --model is given.
 target_compile_definitions(ssmkit PRIVATE
-  SSM_DEFAULT_MODEL_PATH="${CMAKE_SOURCE_DIR}/data/models/infant-neurocranium.ssm")
+  SSM_DEFAULT_MODEL_PATH="${CMAKE_SOURCE_DIR}/data/models/infant-neurocranium.ssm"
+  SSM_DEFAULT_COMPLEX_PATH="${CMAKE_SOURCE_DIR}/data/complexes/infant-neurocranium.json")
 
 # ---------------------------------------------------------------------------
 # Tests: one GoogleTest program over tests/<unit>/*_test.cpp, a C99 ABI test, Python tests.

@@ -17,6 +17,9 @@ int template_command(int argc, char** argv);
 int fit_command(int argc, char** argv);
 int population_command(int argc, char** argv);
 int geodesic_command(int argc, char** argv);
+int correspond_command(int argc, char** argv);
+int build_default_model_command(int argc, char** argv);
+int evaluate_command(int argc, char** argv);
 void print_info_usage(bool to_stderr);
 
 }  // namespace ssmkit

@@ -36,6 +36,12 @@ void print_usage(FILE* out) {
                "                       landmarks, regions and ground-truth correspondence\n"
                "  geodesic MESH --from P --to Q [--json] [--out PATH.ply|.obj]\n"
                "                       shortest geodesic between two surface points\n"
+               "  correspond --complex K.json --reference R.ply --target T.ply --out C.ply\n"
+               "                       correspondence by consistent decomposition and\n"
+               "                       mean-value parameterization (or --targets LIST)\n"
+               "  build-default-model  rebuild the shipped infant neurocranium model\n"
+               "  evaluate-model       template and scan-fit experiments on held-out and\n"
+               "                       pathological generated skulls\n"
                "\n"
                "Run 'ssmkit <command> --help' for a command's options.\n");
 }
@@ -77,6 +83,15 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "population") == 0) {
     return ssmkit::population_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "correspond") == 0) {
+    return ssmkit::correspond_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "evaluate-model") == 0) {
+    return ssmkit::evaluate_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "build-default-model") == 0) {
+    return ssmkit::build_default_model_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "geodesic") == 0) {
     return ssmkit::geodesic_command(argc - 2, argv + 2);

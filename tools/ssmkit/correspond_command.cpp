@@ -1,0 +1,359 @@
+// ssmkit correspond: correspondence by consistent decomposition and mean-value parameterization
+// (thesis Sec. 2.6). One target (--target/--out) or a batch (--targets LIST --out-dir DIR, run in
+// parallel); every target is resampled with the reference's cut topology, ready for
+// `ssmkit build`. With --truth, each mesh's <stem>.truth.ply (the ground-truth correspondence,
+// e.g. from `ssmkit population`) scores the result per cell.
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <sys/stat.h>
+#include <vector>
+
+#include "commands.h"
+#include "core/diagnostics.h"
+#include "core/file_io.h"
+#include "correspond/correspond_population.h"
+#include "correspond/correspondence_truth.h"
+#include "correspond_inputs.h"
+#include "cranio/population_files.h"
+#include "json_text.h"
+#include "mesh/mesh_io.h"
+
+namespace ssmkit {
+namespace {
+
+void usage(FILE* out) {
+  std::fprintf(out,
+      "usage: ssmkit correspond --complex K.json --reference R.ply [--reference-landmarks R.json]\n"
+      "         (--target T.ply [--target-landmarks T.json] --out T_corresponded.ply\n"
+      "          | --targets LIST --out-dir DIR)\n"
+      "         [--reference-out R_cut.ply] [--report r.json] [--truth] [--threads N]\n"
+      "\n"
+      "Cuts every mesh along shortest geodesics between its landmarks into the cells of the\n"
+      "complex K (docs/cell-complex.md), maps each cell onto a common convex base domain with\n"
+      "mean-value coordinates, and resamples each target with the reference's topology (the\n"
+      "reference as cut). Landmark files default to <mesh stem>.landmarks.json.\n"
+      "  --targets LIST     one target mesh per line ('#' comments; relative to the list);\n"
+      "                     DIR/<stem>.ply per target, plus DIR/reference.ply and a list\n"
+      "                     DIR/shapes.txt for `ssmkit build`\n"
+      "  --reference-out F  the reference's cut mesh (the topology of every output)\n"
+      "  --report F         JSON: cells, timings, distortion per cell, and with --truth the\n"
+      "                     correspondence error per cell (mm and fraction of the size)\n"
+      "  --truth            score against <stem>.truth.ply of every mesh\n");
+}
+
+struct Input {
+  std::string mesh_path, landmarks_path;
+  ssm::TriangleMesh mesh;
+  ssm::TriangleMesh truth;
+  std::vector<ssm::geodesic::SurfacePoint> points;
+};
+
+bool load_input(const ssm::correspond::CellComplex& complex, bool with_truth, Input* in) {
+  ssm::Diagnostics diag;
+  if (ssm::read_mesh(in->mesh_path.c_str(), &in->mesh, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit correspond: %s: %s\n", in->mesh_path.c_str(), diag.message());
+    return false;
+  }
+  std::vector<ssm::cranio::Landmark> landmarks;
+  if (ssm::cranio::read_landmarks_json(in->landmarks_path.c_str(), &landmarks, diag) !=
+      ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit correspond: %s: %s\n", in->landmarks_path.c_str(), diag.message());
+    return false;
+  }
+  std::string error;
+  if (!complex_landmark_points(complex, landmarks, in->mesh, &in->points, &error)) {
+    std::fprintf(stderr, "ssmkit correspond: %s: %s\n", in->landmarks_path.c_str(), error.c_str());
+    return false;
+  }
+  if (with_truth) {
+    const std::string truth_path = sibling_path(in->mesh_path, ".truth.ply");
+    if (ssm::read_mesh(truth_path.c_str(), &in->truth, diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit correspond: --truth: %s: %s\n", truth_path.c_str(), diag.message());
+      return false;
+    }
+  }
+  return true;
+}
+
+bool read_target_list(const char* list_path, std::vector<std::string>* out) {
+  std::ifstream file(list_path);
+  if (!file) {
+    std::fprintf(stderr, "ssmkit correspond: cannot read --targets %s\n", list_path);
+    return false;
+  }
+  std::string base = list_path;
+  const size_t slash = base.find_last_of('/');
+  base = slash == std::string::npos ? std::string() : base.substr(0, slash + 1);
+  std::string line;
+  while (std::getline(file, line)) {
+    const size_t hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    const size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos) continue;
+    const size_t last = line.find_last_not_of(" \t\r");
+    std::string path = line.substr(first, last - first + 1);
+    if (path[0] != '/') path = base + path;
+    out->push_back(path);
+  }
+  if (out->empty()) {
+    std::fprintf(stderr, "ssmkit correspond: --targets %s names no mesh\n", list_path);
+    return false;
+  }
+  return true;
+}
+
+std::string stem_of(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
+  const size_t dot = name.find_last_of('.');
+  return dot == std::string::npos ? name : name.substr(0, dot);
+}
+
+std::string number_list(const std::vector<double>& values) {
+  std::string out = "[";
+  for (size_t i = 0; i < values.size(); ++i) out += (i ? ", " : "") + json_number(values[i]);
+  return out + "]";
+}
+
+}  // namespace
+
+int correspond_command(int argc, char** argv) {
+  const char* complex_path = nullptr;
+  std::string reference_path, reference_landmarks, target_path, target_landmarks;
+  const char* out_path = nullptr;
+  const char* targets_list = nullptr;
+  const char* out_dir = nullptr;
+  const char* reference_out = nullptr;
+  const char* report_path = nullptr;
+  bool with_truth = false;
+  unsigned threads = 0;
+  for (int i = 0; i < argc; ++i) {
+    const char* arg = argv[i];
+    auto value = [&](const char** dest) {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "ssmkit correspond: %s needs a value\n", arg);
+        return false;
+      }
+      *dest = argv[++i];
+      return true;
+    };
+    const char* text = nullptr;
+    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+      usage(stdout);
+      return kExitOk;
+    } else if (std::strcmp(arg, "--complex") == 0) {
+      if (!value(&complex_path)) return kExitUsage;
+    } else if (std::strcmp(arg, "--reference") == 0) {
+      if (!value(&text)) return kExitUsage;
+      reference_path = text;
+    } else if (std::strcmp(arg, "--reference-landmarks") == 0) {
+      if (!value(&text)) return kExitUsage;
+      reference_landmarks = text;
+    } else if (std::strcmp(arg, "--target") == 0) {
+      if (!value(&text)) return kExitUsage;
+      target_path = text;
+    } else if (std::strcmp(arg, "--target-landmarks") == 0) {
+      if (!value(&text)) return kExitUsage;
+      target_landmarks = text;
+    } else if (std::strcmp(arg, "--out") == 0) {
+      if (!value(&out_path)) return kExitUsage;
+    } else if (std::strcmp(arg, "--targets") == 0) {
+      if (!value(&targets_list)) return kExitUsage;
+    } else if (std::strcmp(arg, "--out-dir") == 0) {
+      if (!value(&out_dir)) return kExitUsage;
+    } else if (std::strcmp(arg, "--reference-out") == 0) {
+      if (!value(&reference_out)) return kExitUsage;
+    } else if (std::strcmp(arg, "--report") == 0) {
+      if (!value(&report_path)) return kExitUsage;
+    } else if (std::strcmp(arg, "--truth") == 0) {
+      with_truth = true;
+    } else if (std::strcmp(arg, "--threads") == 0) {
+      if (!value(&text)) return kExitUsage;
+      char* end = nullptr;
+      const long n = std::strtol(text, &end, 10);
+      if (*end != '\0' || n < 1 || n > 64) {
+        std::fprintf(stderr, "ssmkit correspond: --threads '%s' is not 1..64\n", text);
+        return kExitUsage;
+      }
+      threads = static_cast<unsigned>(n);
+    } else {
+      std::fprintf(stderr, "ssmkit correspond: unknown argument '%s'\n", arg);
+      return kExitUsage;
+    }
+  }
+  const bool single = !target_path.empty();
+  const bool batch = targets_list != nullptr;
+  if (complex_path == nullptr || reference_path.empty() || single == batch ||
+      (single && out_path == nullptr) || (batch && out_dir == nullptr)) {
+    usage(stderr);
+    return kExitUsage;
+  }
+  ssm::Diagnostics diag;
+  ssm::correspond::CellComplex complex;
+  if (ssm::correspond::read_complex_json(complex_path, &complex, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit correspond: %s: %s\n", complex_path, diag.message());
+    return kExitDataError;
+  }
+
+  std::vector<Input> inputs(1);
+  inputs[0].mesh_path = reference_path;
+  inputs[0].landmarks_path =
+      reference_landmarks.empty() ? sibling_path(reference_path, ".landmarks.json") : reference_landmarks;
+  if (single) {
+    inputs.emplace_back();
+    inputs[1].mesh_path = target_path;
+    inputs[1].landmarks_path =
+        target_landmarks.empty() ? sibling_path(target_path, ".landmarks.json") : target_landmarks;
+  } else {
+    std::vector<std::string> targets;
+    if (!read_target_list(targets_list, &targets)) return kExitDataError;
+    for (const std::string& path : targets) {
+      inputs.emplace_back();
+      inputs.back().mesh_path = path;
+      inputs.back().landmarks_path = sibling_path(path, ".landmarks.json");
+    }
+  }
+  for (Input& in : inputs) {
+    if (!load_input(complex, with_truth, &in)) return kExitDataError;
+  }
+  std::vector<const ssm::TriangleMesh*> meshes;
+  std::vector<std::vector<ssm::geodesic::SurfacePoint>> points;
+  for (const Input& in : inputs) {
+    meshes.push_back(&in.mesh);
+    points.push_back(in.points);
+  }
+  ssm::correspond::PopulationCorrespondenceOptions options;
+  options.threads = threads;
+  ssm::correspond::PopulationCorrespondence result;
+  size_t failed = 0;
+  if (ssm::correspond::correspond_population(meshes, points, complex, options, &result, diag,
+                                             &failed) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit correspond: %s: %s\n", inputs[failed].mesh_path.c_str(),
+                 diag.message());
+    return kExitDataError;
+  }
+
+  // Outputs: each target with the reference's cut topology.
+  const ssm::TriangleMesh& reference_cut = result.reference_mesh();
+  auto write_resampled = [&](size_t i, const std::string& path) {
+    ssm::TriangleMesh out;
+    out.positions = result.resampled[i];
+    out.triangles = reference_cut.triangles;
+    if (ssm::write_mesh(path.c_str(), out, diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit correspond: writing %s: %s\n", path.c_str(), diag.message());
+      return false;
+    }
+    return true;
+  };
+  std::vector<std::string> written;
+  if (single) {
+    if (!write_resampled(1, out_path)) return kExitDataError;
+    written.push_back(out_path);
+  } else {
+    if (::mkdir(out_dir, 0777) != 0 && errno != EEXIST) {
+      std::fprintf(stderr, "ssmkit correspond: cannot create --out-dir %s\n", out_dir);
+      return kExitDataError;
+    }
+    std::string list;
+    const std::string dir = std::string(out_dir) + "/";
+    if (!write_resampled(0, dir + "reference.ply")) return kExitDataError;
+    list += "reference.ply\n";
+    for (size_t i = 1; i < inputs.size(); ++i) {
+      const std::string name = stem_of(inputs[i].mesh_path) + ".ply";
+      if (!write_resampled(i, dir + name)) return kExitDataError;
+      written.push_back(dir + name);
+      list += name + "\n";
+    }
+    const std::string list_path = dir + "shapes.txt";
+    if (ssm::write_file_atomically(list_path.c_str(), list, diag) !=
+        ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit correspond: %s: %s\n", list_path.c_str(), diag.message());
+      return kExitDataError;
+    }
+  }
+  if (reference_out != nullptr) {
+    if (ssm::write_mesh(reference_out, reference_cut, diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit correspond: writing %s: %s\n", reference_out, diag.message());
+      return kExitDataError;
+    }
+  }
+
+  // Report: cells, distortion, timings and (with --truth) the error against the ground truth.
+  const size_t cells = complex.cells.size();
+  std::string json = "{\n  \"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
+                     ",\n  \"complex\": " + json_string(complex_path) +
+                     ",\n  \"reference\": " + json_string(reference_path.c_str()) +
+                     ",\n  \"reference_cut_vertices\": " + std::to_string(reference_cut.vertex_count()) +
+                     ",\n  \"cells\": [";
+  for (size_t c = 0; c < cells; ++c) {
+    json += std::string(c ? ", " : "") + json_string(complex.cells[c].name.c_str());
+  }
+  json += "],\n  \"base_domains\": [";
+  for (size_t c = 0; c < cells; ++c) {
+    json += std::string(c ? ", " : "") + number_list(result.domains.corner_fraction[c]);
+  }
+  json += "],\n  \"seconds\": {\"decompose\": " + json_number(result.seconds_decompose) +
+          ", \"parameterize\": " + json_number(result.seconds_parameterize) +
+          ", \"map\": " + json_number(result.seconds_map) + "},\n  \"meshes\": [";
+  double error_sum = 0;
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    const ssm::correspond::ParameterizedMesh& pm = result.parameterized[i];
+    json += std::string(i ? ",\n" : "\n") + "    {\"mesh\": " + json_string(inputs[i].mesh_path.c_str()) +
+            ", \"role\": " + json_string(i == 0 ? "reference" : "target") +
+            ", \"cut_vertices\": " + std::to_string(result.decompositions[i].mesh.vertex_count()) +
+            ", \"area_distortion_mean\": [";
+    for (size_t c = 0; c < cells; ++c) {
+      json += std::string(c ? ", " : "") + json_number(pm.patches[c].distortion.area_log_mean_abs);
+    }
+    json += "], \"angle_distortion_mean\": [";
+    for (size_t c = 0; c < cells; ++c) {
+      json += std::string(c ? ", " : "") + json_number(pm.patches[c].distortion.conformal_mean);
+    }
+    json += "]";
+    if (with_truth && i > 0) {
+      ssm::correspond::CorrespondenceError error;
+      const ssm::correspond::TruthMesh reference{&inputs[0].mesh, &inputs[0].truth};
+      const ssm::correspond::TruthMesh target{&inputs[i].mesh, &inputs[i].truth};
+      if (ssm::correspond::correspondence_error(reference, target, reference_cut.positions,
+                                                result.resampled[i],
+                                                result.parameterized[0].vertex_patch, cells,
+                                                &error, diag) != ssm::Status::kOk) {
+        std::fprintf(stderr, "ssmkit correspond: --truth: %s: %s\n", inputs[i].mesh_path.c_str(),
+                     diag.message());
+        return kExitDataError;
+      }
+      error_sum += error.mean;
+      json += ", \"error_mm\": {\"mean\": " + json_number(error.mean) +
+              ", \"median\": " + json_number(error.median) + ", \"rms\": " + json_number(error.rms) +
+              ", \"max\": " + json_number(error.max) +
+              ", \"mean_fraction_of_size\": " + json_number(error.mean / error.size) +
+              ", \"cell_mean\": " + number_list(error.cell_mean) +
+              ", \"cell_max\": " + number_list(error.cell_max) + "}";
+      std::printf("%s: correspondence error mean %.3f mm (%.4f of the size), max %.3f mm\n",
+                  inputs[i].mesh_path.c_str(), error.mean, error.mean / error.size, error.max);
+    }
+    json += "}";
+  }
+  json += "\n  ]";
+  if (with_truth && inputs.size() > 1) {
+    json += ",\n  \"mean_error_mm\": " + json_number(error_sum / static_cast<double>(inputs.size() - 1));
+  }
+  json += "\n}\n";
+  if (report_path != nullptr &&
+      ssm::write_file_atomically(report_path, json, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit correspond: %s: %s\n", report_path, diag.message());
+    return kExitDataError;
+  }
+  std::printf("corresponded %zu target(s) to %s (%zu vertices, %zu cells): decompose %.2f s, "
+              "parameterize %.2f s, map %.2f s\n",
+              inputs.size() - 1, reference_path.c_str(), reference_cut.vertex_count(), cells,
+              result.seconds_decompose, result.seconds_parameterize, result.seconds_map);
+  return kExitOk;
+}
+
+}  // namespace ssmkit

@@ -1,0 +1,458 @@
+// ssmkit evaluate-model: the "Must show" experiments of the cranial template (issue 7) on a model
+// built from a generated population (the default model unless --model):
+//  1. held-out healthy skulls (instances of the model's own population seed beyond the ones it
+//     was built from): the template from their three bone-level measurements, its measurement
+//     residuals, and its mean symmetric surface distance to the true skull next to the plain
+//     mean shape's (both rigidly aligned to the skull: the measurements fix the size, so no
+//     scaling is allowed);
+//  2. each pathology: the pathological skull, the template from its measurements and the model
+//     fitted to its unaffected regions (the scan path), each compared with the healthy
+//     counterpart.
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+
+#include "commands.h"
+#include "core/arena.h"
+#include "core/diagnostics.h"
+#include "core/file_io.h"
+#include "cranio/measurements.h"
+#include "cranio/population.h"
+#include "fit/measurement_fit.h"
+#include "fit/surface_fit.h"
+#include "json_text.h"
+#include "model/model_file.h"
+#include "query/heap_scene.h"
+#include "query/query_device.h"
+#include "query/surface_distance.h"
+#include "template_outputs.h"
+
+namespace ssmkit {
+namespace {
+
+void usage(FILE* out) {
+  std::fprintf(out,
+      "usage: ssmkit evaluate-model [--model FILE] [--held-out N] [--per-pathology K]\n"
+      "                             [--report R.json]\n"
+      "\n"
+      "Runs the cranial-template experiments on skulls the model was not built from: N\n"
+      "held-out healthy instances of the model's population (default 20; template from the\n"
+      "three measurements vs the mean shape, mean symmetric surface distance to the truth)\n"
+      "and K variants of each pathology (default 2; template and ROI scan fit vs the\n"
+      "pathological input, distance to the healthy counterpart). Synthetic data\n"
+      "(docs/cranio-population.md).\n"
+      "Default model: %s\n", kDefaultModelPath);
+}
+
+using Matrix3X = Eigen::Matrix<double, 3, Eigen::Dynamic>;
+
+Matrix3X as_matrix(const std::vector<float>& positions) {
+  return Eigen::Map<const Eigen::Matrix3Xf>(positions.data(), 3,
+                                            static_cast<Eigen::Index>(positions.size() / 3))
+      .cast<double>();
+}
+
+struct Evaluator {
+  ssm::query::QueryDevice device;
+  ssm::Diagnostics diag;
+
+  // Rigid ICP of `moving` (vertices, triangles) onto `fixed`, starting from the landmark
+  // alignment `start`; returns the moved positions.
+  std::vector<float> align_rigid(const std::vector<float>& moving, const ssm::TriangleMesh& fixed,
+                                 const Eigen::Isometry3d& start) {
+    ssm::query::HeapScene scene;
+    std::vector<float> out(moving.size());
+    if (scene.build(device, fixed.positions.data(), static_cast<uint32_t>(fixed.vertex_count()),
+                    fixed.triangles, diag) != ssm::Status::kOk) {
+      return {};
+    }
+    Matrix3X x = start * as_matrix(moving);
+    Matrix3X partner(3, x.cols());
+    for (int iteration = 0; iteration < 30; ++iteration) {
+      for (Eigen::Index i = 0; i < x.cols(); ++i) {
+        const float p[3] = {static_cast<float>(x(0, i)), static_cast<float>(x(1, i)),
+                            static_cast<float>(x(2, i))};
+        ssm::query::ClosestPoint hit;
+        if (scene.scene().closest_point(p, INFINITY, &hit)) {
+          partner.col(i) = Eigen::Vector3d(hit.point[0], hit.point[1], hit.point[2]);
+        } else {
+          partner.col(i) = x.col(i);
+        }
+      }
+      const Eigen::Matrix4d step = Eigen::umeyama(x, partner, false);
+      x = (step.topLeftCorner<3, 3>() * x).colwise() + step.topRightCorner<3, 1>();
+      if ((step - Eigen::Matrix4d::Identity()).norm() < 1e-7) break;
+    }
+    for (Eigen::Index i = 0; i < x.cols(); ++i) {
+      for (int c = 0; c < 3; ++c) out[3 * i + c] = static_cast<float>(x(c, i));
+    }
+    return out;
+  }
+
+  // ASD between two triangle meshes.
+  double asd(const std::vector<float>& a, const std::vector<uint32_t>& a_triangles,
+             const ssm::TriangleMesh& b) {
+    ssm::query::HeapScene sa, sb;
+    if (sa.build(device, a.data(), static_cast<uint32_t>(a.size() / 3), a_triangles, diag) !=
+            ssm::Status::kOk ||
+        sb.build(device, b.positions.data(), static_cast<uint32_t>(b.vertex_count()), b.triangles,
+                 diag) != ssm::Status::kOk) {
+      return NAN;
+    }
+    std::vector<std::byte> scratch(ssm::query::surface_distance_scratch_bytes(
+        static_cast<uint32_t>(a.size() / 3), static_cast<uint32_t>(b.vertex_count())));
+    ssm::Arena arena(scratch.data(), scratch.size());
+    ssm::query::SurfaceDistanceReport report;
+    if (ssm::query::surface_distance(sa.scene(), sb.scene(), {}, arena, &report, diag) !=
+        ssm::Status::kOk) {
+      return NAN;
+    }
+    return report.average_symmetric;
+  }
+};
+
+// The four base landmarks of a model instance (positions `x`, 3 floats per vertex).
+bool model_base_landmarks(const ssm::model::ModelView& view, const std::vector<float>& x,
+                          Eigen::Matrix<double, 3, 4>* out) {
+  const char* names[4] = {"porion_left", "porion_right", "nasion", "occiput"};
+  for (int k = 0; k < 4; ++k) {
+    bool found = false;
+    for (const auto& record : view.landmarks) {
+      if (view.string(record.name_offset, record.name_length) != names[k]) continue;
+      Eigen::Vector3d p = Eigen::Vector3d::Zero();
+      if (record.kind == static_cast<uint32_t>(ssm::model::LandmarkKind::kVertex)) {
+        p = Eigen::Vector3d(x[3 * record.element], x[3 * record.element + 1], x[3 * record.element + 2]);
+      } else {
+        const uint32_t* t = &view.triangles[3 * size_t{record.element}];
+        for (int c = 0; c < 3; ++c) {
+          p += record.barycentric[c] *
+               Eigen::Vector3d(x[3 * t[c]], x[3 * t[c] + 1], x[3 * t[c] + 2]);
+        }
+      }
+      out->col(k) = p;
+      found = true;
+      break;
+    }
+    if (!found) return false;
+  }
+  return true;
+}
+
+Eigen::Matrix<double, 3, 4> instance_base_landmarks(const ssm::cranio::Instance& instance) {
+  Eigen::Matrix<double, 3, 4> out;
+  const char* names[4] = {"porion_left", "porion_right", "nasion", "occiput"};
+  for (int k = 0; k < 4; ++k) {
+    for (const auto& l : instance.landmarks) {
+      if (l.name == names[k]) out.col(k) = Eigen::Vector3d(l.position.x, l.position.y, l.position.z);
+    }
+  }
+  return out;
+}
+
+ssm::cranio::BaseLandmarks base_of(const Eigen::Matrix<double, 3, 4>& p) {
+  auto v = [&](int k) { return ssm::cranio::Vec3{p(0, k), p(1, k), p(2, k)}; };
+  return {v(0), v(1), v(2), v(3)};
+}
+
+struct Stats {
+  std::vector<double> values;
+  double mean() const {
+    double s = 0;
+    for (double v : values) s += v;
+    return values.empty() ? NAN : s / static_cast<double>(values.size());
+  }
+  double sd() const {
+    if (values.size() < 2) return 0;
+    const double m = mean();
+    double s = 0;
+    for (double v : values) s += (v - m) * (v - m);
+    return std::sqrt(s / static_cast<double>(values.size() - 1));
+  }
+  double max() const {
+    double m = 0;
+    for (double v : values) m = std::max(m, v);
+    return m;
+  }
+};
+
+// Regions a pathology leaves unaffected (docs/cranio-population.md: where its bumps and its
+// linear map act); the scan fit uses only these. Empty: none is unaffected.
+std::vector<std::string> unaffected_regions(ssm::cranio::Pathology p, int side) {
+  using P = ssm::cranio::Pathology;
+  switch (p) {
+    case P::kTrigonocephaly: return {"left_upper", "right_upper"};
+    case P::kAnteriorPlagiocephaly:
+      // The ipsilateral frontal region is flattened, the contralateral one bossed.
+      return {side > 0 ? "right_upper" : "left_upper"};
+    case P::kPosteriorPlagiocephaly: return {"left_orbital", "right_orbital"};
+    default: return {};
+  }
+}
+
+}  // namespace
+
+int evaluate_command(int argc, char** argv) {
+  const char* model_path = kDefaultModelPath;
+  const char* report_path = nullptr;
+  uint32_t held_out = 20;
+  uint32_t per_pathology = 2;
+  for (int i = 0; i < argc; ++i) {
+    const char* arg = argv[i];
+    auto value = [&](const char** dest) {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "ssmkit evaluate-model: %s needs a value\n", arg);
+        return false;
+      }
+      *dest = argv[++i];
+      return true;
+    };
+    auto count = [&](uint32_t* dest, uint32_t high) {
+      const char* text = nullptr;
+      if (!value(&text)) return false;
+      char* end = nullptr;
+      const long v = std::strtol(text, &end, 10);
+      if (*end != '\0' || v < 0 || v > high) {
+        std::fprintf(stderr, "ssmkit evaluate-model: %s '%s' is not 0..%u\n", arg, text, high);
+        return false;
+      }
+      *dest = static_cast<uint32_t>(v);
+      return true;
+    };
+    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+      usage(stdout);
+      return kExitOk;
+    } else if (std::strcmp(arg, "--model") == 0) {
+      if (!value(&model_path)) return kExitUsage;
+    } else if (std::strcmp(arg, "--report") == 0) {
+      if (!value(&report_path)) return kExitUsage;
+    } else if (std::strcmp(arg, "--held-out") == 0) {
+      if (!count(&held_out, 1000)) return kExitUsage;
+    } else if (std::strcmp(arg, "--per-pathology") == 0) {
+      if (!count(&per_pathology, 100)) return kExitUsage;
+    } else {
+      std::fprintf(stderr, "ssmkit evaluate-model: unknown argument '%s'\n", arg);
+      return kExitUsage;
+    }
+  }
+  Evaluator ev;
+  std::vector<std::byte> bytes;
+  ssm::model::ModelView view;
+  if (ssm::model::read_file_bytes(model_path, &bytes, ev.diag) != ssm::Status::kOk ||
+      ssm::model::open_model_view(bytes, &view, ev.diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit evaluate-model: model %s: %s\n", model_path, ev.diag.message());
+    return kExitDataError;
+  }
+  // The population the model was built from (its metadata): held-out skulls come after it.
+  const std::string_view seed_text = view.metadata_value("population_seed");
+  const std::string_view count_text = view.metadata_value("population_count");
+  if (seed_text.empty() || count_text.empty()) {
+    std::fprintf(stderr, "ssmkit evaluate-model: model %s has no population_seed / "
+                 "population_count metadata (not built by build-default-model)\n", model_path);
+    return kExitDataError;
+  }
+  ssm::cranio::PopulationOptions population;
+  population.seed = std::strtoull(std::string(seed_text).c_str(), nullptr, 10);
+  const auto trained = static_cast<uint32_t>(std::strtoul(std::string(count_text).c_str(), nullptr, 10));
+  if (ev.device.create(0, ev.diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit evaluate-model: %s\n", ev.diag.message());
+    return kExitDataError;
+  }
+  std::vector<std::byte> workspace(ssm::fit::MeasurementFitter::workspace_bytes(view));
+  ssm::Arena arena(workspace.data(), workspace.size());
+  ssm::fit::MeasurementFitter fitter;
+  if (fitter.init(view, arena, ev.diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit evaluate-model: model %s: %s\n", model_path, ev.diag.message());
+    return kExitDataError;
+  }
+  const std::vector<uint32_t> triangles(view.triangles.begin(), view.triangles.end());
+  const std::vector<float> mean(view.mean.begin(), view.mean.end());
+  Eigen::Matrix<double, 3, 4> mean_landmarks;
+  if (!model_base_landmarks(view, mean, &mean_landmarks)) {
+    std::fprintf(stderr, "ssmkit evaluate-model: the model lacks porion/nasion/occiput landmarks\n");
+    return kExitDataError;
+  }
+  ssm::fit::MeasurementOptions measurement_options;
+  // The experiments give bone-level values: no soft tissue.
+  for (double& t : measurement_options.soft_tissue_mm) t = 0;
+
+  // The template from an instance's three bone measurements, rigidly aligned to `onto`.
+  struct TemplateOutcome {
+    bool ok = false;
+    std::string error;
+    double residual[3] = {};
+    std::vector<float> aligned;
+  };
+  auto template_of = [&](const ssm::cranio::Instance& measured, const ssm::TriangleMesh& onto,
+                         const Eigen::Matrix<double, 3, 4>& onto_landmarks) {
+    TemplateOutcome out;
+    const double bone[3] = {measured.measurements.porion_width, measured.measurements.nasion_occiput,
+                            measured.measurements.vertex_height};
+    std::vector<float> weights(view.mode_count);
+    ssm::fit::MeasurementFitReport report;
+    std::vector<float> vertices(3 * size_t{view.point_count});
+    if (fitter.solve(bone, measurement_options, weights, &report, ev.diag) != ssm::Status::kOk ||
+        fitter.vertices(vertices, ev.diag) != ssm::Status::kOk) {
+      out.error = ev.diag.message();
+      return out;
+    }
+    // The residuals re-measured on the template itself (an independent check of the fit).
+    Eigen::Matrix<double, 3, 4> landmarks;
+    model_base_landmarks(view, vertices, &landmarks);
+    ssm::cranio::Measurements m;
+    ssm::MeshView mesh_view{vertices, triangles};
+    if (ssm::cranio::measure_head(mesh_view, base_of(landmarks), &m, ev.diag) != ssm::Status::kOk) {
+      out.error = ev.diag.message();
+      return out;
+    }
+    out.residual[0] = m.porion_width - bone[0];
+    out.residual[1] = m.nasion_occiput - bone[1];
+    out.residual[2] = m.vertex_height - bone[2];
+    const Eigen::Isometry3d start(
+        Eigen::umeyama(landmarks, onto_landmarks, false));
+    out.aligned = ev.align_rigid(vertices, onto, start);
+    out.ok = !out.aligned.empty();
+    return out;
+  };
+  auto mean_aligned = [&](const ssm::TriangleMesh& onto, const Eigen::Matrix<double, 3, 4>& onto_landmarks) {
+    const Eigen::Isometry3d start(Eigen::umeyama(mean_landmarks, onto_landmarks, false));
+    return ev.align_rigid(mean, onto, start);
+  };
+
+  // 1. Held-out healthy skulls.
+  Stats template_asd, mean_asd, worst_residual;
+  std::string held_json;
+  for (uint32_t k = 0; k < held_out; ++k) {
+    const uint32_t index = trained + k;
+    ssm::cranio::InstanceParameters parameters;
+    ssm::cranio::Instance skull;
+    if (ssm::cranio::sample_instance_parameters(population, index, &parameters, ev.diag) != ssm::Status::kOk ||
+        ssm::cranio::generate_instance(population, parameters, &skull, ev.diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit evaluate-model: held-out instance %u: %s\n", index, ev.diag.message());
+      return kExitDataError;
+    }
+    const Eigen::Matrix<double, 3, 4> truth_landmarks = instance_base_landmarks(skull);
+    const TemplateOutcome t = template_of(skull, skull.mesh, truth_landmarks);
+    if (!t.ok) {
+      std::fprintf(stderr, "ssmkit evaluate-model: held-out instance %u: template: %s\n", index,
+                   t.error.c_str());
+      return kExitDataError;
+    }
+    const double d_template = ev.asd(t.aligned, triangles, skull.mesh);
+    const double d_mean = ev.asd(mean_aligned(skull.mesh, truth_landmarks), triangles, skull.mesh);
+    template_asd.values.push_back(d_template);
+    mean_asd.values.push_back(d_mean);
+    const double worst = std::max({std::fabs(t.residual[0]), std::fabs(t.residual[1]), std::fabs(t.residual[2])});
+    worst_residual.values.push_back(worst);
+    std::printf("held-out %u: width %.1f length %.1f height %.1f mm; residuals %+.3f %+.3f %+.3f mm; "
+                "ASD template %.2f mm, mean shape %.2f mm\n",
+                index, skull.measurements.porion_width, skull.measurements.nasion_occiput,
+                skull.measurements.vertex_height, t.residual[0], t.residual[1], t.residual[2],
+                d_template, d_mean);
+    held_json += std::string(k ? ",\n    " : "\n    ") + "{\"instance\": " + std::to_string(index) +
+                 ", \"residual_mm\": [" + json_number(t.residual[0]) + ", " + json_number(t.residual[1]) +
+                 ", " + json_number(t.residual[2]) + "], \"asd_template_mm\": " + json_number(d_template) +
+                 ", \"asd_mean_shape_mm\": " + json_number(d_mean) + "}";
+  }
+  if (held_out > 0) {
+    std::printf("held-out summary (%u skulls): ASD template %.2f +- %.2f mm, mean shape %.2f +- %.2f mm; "
+                "largest measurement residual %.3f mm\n",
+                held_out, template_asd.mean(), template_asd.sd(), mean_asd.mean(), mean_asd.sd(),
+                worst_residual.max());
+  }
+
+  // 2. Pathologies: healthy counterparts are held-out instances too.
+  std::string pathology_json;
+  bool first = true;
+  for (int p = 1; p < ssm::cranio::kPathologyCount; ++p) {
+    const auto pathology = static_cast<ssm::cranio::Pathology>(p);
+    Stats input_d, template_d, scan_d;
+    for (uint32_t k = 0; k < per_pathology; ++k) {
+      const uint32_t index = trained + k;
+      ssm::cranio::InstanceParameters healthy_parameters, sick_parameters;
+      ssm::cranio::Instance healthy, sick;
+      if (ssm::cranio::sample_instance_parameters(population, index, &healthy_parameters, ev.diag) != ssm::Status::kOk ||
+          ssm::cranio::generate_instance(population, healthy_parameters, &healthy, ev.diag) != ssm::Status::kOk ||
+          ssm::cranio::pathological_parameters(population, healthy_parameters, pathology, k, &sick_parameters, ev.diag) != ssm::Status::kOk ||
+          ssm::cranio::generate_instance(population, sick_parameters, &sick, ev.diag) != ssm::Status::kOk) {
+        std::fprintf(stderr, "ssmkit evaluate-model: %s %u: %s\n", ssm::cranio::pathology_name(pathology), k,
+                     ev.diag.message());
+        return kExitDataError;
+      }
+      const Eigen::Matrix<double, 3, 4> healthy_landmarks = instance_base_landmarks(healthy);
+      // The pathological input itself, rigidly aligned to its healthy counterpart.
+      const Eigen::Isometry3d start(Eigen::umeyama(instance_base_landmarks(sick), healthy_landmarks, false));
+      const double d_input = ev.asd(ev.align_rigid(sick.mesh.positions, healthy.mesh, start),
+                                    sick.mesh.triangles, healthy.mesh);
+      const TemplateOutcome t = template_of(sick, healthy.mesh, healthy_landmarks);
+      const double d_template = t.ok ? ev.asd(t.aligned, triangles, healthy.mesh) : NAN;
+      // The scan path: the model fitted to the unaffected regions of the pathological skull.
+      double d_scan = NAN;
+      const std::vector<std::string> regions = unaffected_regions(pathology, sick.parameters.side);
+      if (!regions.empty()) {
+        ssm::fit::SurfaceFitOptions fit_options;
+        fit_options.roi.assign(view.point_count, 0);
+        for (size_t r = 0; r < view.regions.size(); ++r) {
+          const std::string_view name = view.string(view.regions[r].name_offset, view.regions[r].name_length);
+          for (const std::string& wanted : regions) {
+            if (name == wanted) {
+              for (uint32_t v : view.region(r)) fit_options.roi[v] = 1;
+            }
+          }
+        }
+        std::vector<float> weights, fitted;
+        ssm::fit::SurfaceFitReport fit_report;
+        const ssm::Status status =
+            ssm::fit::fit_surface(view, sick.mesh.view(), fit_options, &weights, &fitted, &fit_report, ev.diag);
+        if (status == ssm::Status::kOk || status == ssm::Status::kNotConverged) {
+          Eigen::Matrix<double, 3, 4> fitted_landmarks;
+          model_base_landmarks(view, fitted, &fitted_landmarks);
+          const Eigen::Isometry3d fit_start(Eigen::umeyama(fitted_landmarks, healthy_landmarks, false));
+          d_scan = ev.asd(ev.align_rigid(fitted, healthy.mesh, fit_start), triangles, healthy.mesh);
+        }
+      }
+      input_d.values.push_back(d_input);
+      template_d.values.push_back(d_template);
+      if (std::isfinite(d_scan)) scan_d.values.push_back(d_scan);
+      std::printf("%s %u (side %+d, severity %.2f): ASD to the healthy skull: input %.2f mm, "
+                  "template from measurements %.2f mm, ROI scan fit %s mm\n",
+                  ssm::cranio::pathology_name(pathology), k, sick.parameters.side,
+                  sick.parameters.severity, d_input, d_template,
+                  std::isfinite(d_scan) ? json_number(d_scan).c_str() : "n/a");
+    }
+    pathology_json += std::string(first ? "\n    " : ",\n    ") + "{\"pathology\": " +
+                      json_string(ssm::cranio::pathology_name(pathology)) +
+                      ", \"variants\": " + std::to_string(per_pathology) +
+                      ", \"asd_input_mm\": " + json_number(input_d.mean()) +
+                      ", \"asd_template_mm\": " + json_number(template_d.mean()) +
+                      ", \"asd_scan_fit_mm\": " + json_number(scan_d.values.empty() ? NAN : scan_d.mean()) + "}";
+    first = false;
+  }
+
+  if (report_path != nullptr) {
+    std::string json = "{\n  \"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
+                       ",\n  \"model\": " + json_string(model_path) +
+                       ",\n  \"held_out\": {\"count\": " + std::to_string(held_out) +
+                       ", \"asd_template_mean_mm\": " + json_number(template_asd.mean()) +
+                       ", \"asd_template_sd_mm\": " + json_number(template_asd.sd()) +
+                       ", \"asd_mean_shape_mean_mm\": " + json_number(mean_asd.mean()) +
+                       ", \"asd_mean_shape_sd_mm\": " + json_number(mean_asd.sd()) +
+                       ", \"max_residual_mm\": " + json_number(worst_residual.max()) +
+                       ", \"skulls\": [" + held_json + "]},\n  \"pathologies\": [" + pathology_json +
+                       "]\n}\n";
+    if (ssm::write_file_atomically(report_path, json, ev.diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit evaluate-model: %s: %s\n", report_path, ev.diag.message());
+      return kExitDataError;
+    }
+  }
+  return kExitOk;
+}
+
+}  // namespace ssmkit
