@@ -1,0 +1,230 @@
+// The correspondence pipeline on a real anatomical surface: a face scan from Scalismo's test data
+// (../shared/data/scalismo-faces, an open disc) against a deformed, retessellated copy of
+// itself, whose true map is known by construction:
+//  - retessellation: every edge gets a new vertex at a random fraction of its length and every
+//    face splits in four, so the copy lies exactly on the original surface with other vertices
+//    and connectivity;
+//  - deformation: a similarity (the map must come back up to discretisation), then a smooth
+//    non-linear bend (mean-value maps are not invariant under it; the error is reported).
+// Landmarks are placed by geometry: the nose tip (farthest from the boundary's plane) and four
+// boundary points extreme along the face's principal axes; the complex has four cells (spokes
+// from the nose tip to the boundary points, boundary edges between them).
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "correspond/correspond_population.h"
+#include "correspond/correspondence_truth.h"
+#include "mesh/mesh_io.h"
+
+namespace ssm::correspond {
+namespace {
+
+std::string face_path() {
+  const std::string path = std::string(SSM_SOURCE_DIR) + "/../shared/data/scalismo-faces/01.stl";
+  if (FILE* f = std::fopen(path.c_str(), "rb")) {
+    std::fclose(f);
+    return path;
+  }
+  return "";
+}
+
+Eigen::Vector3d position(const TriangleMesh& mesh, uint32_t v) {
+  return Eigen::Vector3d(mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]);
+}
+
+// The boundary loop, oriented with the surface on its left (along the faces' own edges).
+std::vector<uint32_t> boundary_loop(const TriangleMesh& mesh) {
+  std::map<std::pair<uint32_t, uint32_t>, int> directed;
+  for (size_t f = 0; f < mesh.face_count(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      directed[{mesh.triangles[3 * f + k], mesh.triangles[3 * f + (k + 1) % 3]}] = 1;
+    }
+  }
+  std::map<uint32_t, uint32_t> next;
+  for (const auto& [edge, unused] : directed) {
+    if (!directed.count({edge.second, edge.first})) next[edge.first] = edge.second;
+  }
+  std::vector<uint32_t> loop;
+  if (next.empty()) return loop;
+  const uint32_t start = next.begin()->first;
+  uint32_t v = start;
+  do {
+    loop.push_back(v);
+    v = next[v];
+  } while (v != start && loop.size() <= next.size());
+  return loop;
+}
+
+struct Placed {
+  CellComplex complex;
+  std::vector<uint32_t> landmark_vertex;  // per complex vertex
+};
+
+Placed place_landmarks(const TriangleMesh& mesh) {
+  const size_t n = mesh.vertex_count();
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (uint32_t v = 0; v < n; ++v) centre += position(mesh, v);
+  centre /= static_cast<double>(n);
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (uint32_t v = 0; v < n; ++v) {
+    const Eigen::Vector3d d = position(mesh, v) - centre;
+    covariance += d * d.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
+  const Eigen::Vector3d axis1 = eigen.eigenvectors().col(2), axis2 = eigen.eigenvectors().col(1);
+  const std::vector<uint32_t> loop = boundary_loop(mesh);
+  Eigen::Vector3d rim = Eigen::Vector3d::Zero();
+  for (uint32_t v : loop) rim += position(mesh, v);
+  rim /= static_cast<double>(loop.size());
+  // The face bulges away from its rim: the normal of the rim's plane points to the nose.
+  Eigen::Vector3d out = eigen.eigenvectors().col(0);
+  if ((centre - rim).dot(out) < 0) out = -out;
+  uint32_t tip = 0;
+  for (uint32_t v = 0; v < n; ++v) {
+    if ((position(mesh, v) - rim).dot(out) > (position(mesh, tip) - rim).dot(out)) tip = v;
+  }
+  // Four rim points extreme along +-axis1, +-axis2, then sorted in loop order.
+  std::vector<size_t> picks;
+  for (const Eigen::Vector3d& direction : {axis1, Eigen::Vector3d(-axis1), axis2, Eigen::Vector3d(-axis2)}) {
+    size_t best = 0;
+    for (size_t i = 0; i < loop.size(); ++i) {
+      if (position(mesh, loop[i]).dot(direction) > position(mesh, loop[best]).dot(direction)) best = i;
+    }
+    picks.push_back(best);
+  }
+  std::sort(picks.begin(), picks.end());
+  Placed placed;
+  placed.complex.vertices = {"nose_tip", "rim_0", "rim_1", "rim_2", "rim_3"};
+  placed.landmark_vertex = {tip};
+  for (size_t i : picks) placed.landmark_vertex.push_back(loop[i]);
+  for (uint32_t i = 0; i < 4; ++i) {
+    ComplexEdge spoke;
+    spoke.a = 0;
+    spoke.b = 1 + i;
+    spoke.name = "spoke_" + std::to_string(i);
+    placed.complex.edges.push_back(spoke);
+  }
+  for (uint32_t i = 0; i < 4; ++i) {
+    ComplexEdge rim_edge;
+    rim_edge.a = 1 + i;
+    rim_edge.b = 1 + (i + 1) % 4;
+    rim_edge.boundary = true;
+    rim_edge.name = "rim_" + std::to_string(i);
+    placed.complex.edges.push_back(rim_edge);
+  }
+  for (int32_t i = 0; i < 4; ++i) {
+    // Along the rim (surface on the left), back to the tip, out along the previous spoke.
+    placed.complex.cells.push_back(
+        {"cell_" + std::to_string(i), {5 + i, -(1 + (i + 1) % 4), 1 + i}});
+  }
+  return placed;
+}
+
+// Every edge split at a random fraction, every face into four; original vertices keep their ids.
+TriangleMesh retessellate(const TriangleMesh& mesh, uint64_t seed) {
+  TriangleMesh out = mesh;
+  out.triangles.clear();
+  std::mt19937_64 random(seed);
+  std::uniform_real_distribution<double> fraction(0.3, 0.7);
+  std::map<std::pair<uint32_t, uint32_t>, uint32_t> midpoint;
+  auto split = [&](uint32_t a, uint32_t b) {
+    const auto key = std::minmax(a, b);
+    auto it = midpoint.find(key);
+    if (it != midpoint.end()) return it->second;
+    const double t = fraction(random);
+    const auto id = static_cast<uint32_t>(out.positions.size() / 3);
+    for (int c = 0; c < 3; ++c) {
+      const double p = (1 - t) * mesh.positions[3 * key.first + c] + t * mesh.positions[3 * key.second + c];
+      out.positions.push_back(static_cast<float>(p));
+    }
+    midpoint[key] = id;
+    return id;
+  };
+  for (size_t f = 0; f < mesh.face_count(); ++f) {
+    const uint32_t a = mesh.triangles[3 * f], b = mesh.triangles[3 * f + 1], c = mesh.triangles[3 * f + 2];
+    const uint32_t ab = split(a, b), bc = split(b, c), ca = split(c, a);
+    for (uint32_t t : {a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca}) out.triangles.push_back(t);
+  }
+  return out;
+}
+
+struct Outcome {
+  CorrespondenceError error;
+  size_t reference_vertices = 0;
+};
+
+Outcome correspond_deformed(const TriangleMesh& face, const TriangleMesh& retessellated,
+                            const TriangleMesh& deformed, const Placed& placed) {
+  Outcome outcome;
+  std::vector<geodesic::SurfacePoint> points;
+  for (uint32_t v : placed.landmark_vertex) points.push_back(geodesic::SurfacePoint::vertex(v));
+  const TriangleMesh* meshes[2] = {&face, &deformed};
+  const std::vector<geodesic::SurfacePoint> landmarks[2] = {points, points};
+  PopulationCorrespondence result;
+  Diagnostics diag;
+  EXPECT_EQ(correspond_population(meshes, landmarks, placed.complex, {}, &result, diag), Status::kOk)
+      << diag.message();
+  if (diag.has_error()) return outcome;
+  outcome.reference_vertices = result.reference_mesh().vertex_count();
+  EXPECT_EQ(correspondence_error({&face, &face}, {&deformed, &retessellated},
+                                 result.reference_mesh().positions, result.resampled[1],
+                                 result.parameterized[0].vertex_patch, placed.complex.cells.size(),
+                                 &outcome.error, diag),
+            Status::kOk)
+      << diag.message();
+  return outcome;
+}
+
+TEST(CorrespondenceRealMesh, FaceScanAgainstADeformedRetessellatedCopy) {
+  const std::string path = face_path();
+  if (path.empty()) GTEST_SKIP() << "no ../shared/data/scalismo-faces/01.stl";
+  Diagnostics diag;
+  TriangleMesh face;
+  ASSERT_EQ(read_mesh(path.c_str(), &face, diag), Status::kOk) << diag.message();
+  const Placed placed = place_landmarks(face);
+  const TriangleMesh copy = retessellate(face, 7);
+  ASSERT_GT(copy.vertex_count(), 3 * face.vertex_count());
+
+  // 1. A similarity: rotation, scale 1.1, shift. The map must come back.
+  TriangleMesh similar = copy;
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  for (size_t v = 0; v < copy.vertex_count(); ++v) {
+    const Eigen::Vector3d p = 1.1 * (turn * position(copy, static_cast<uint32_t>(v))) + Eigen::Vector3d(5, -3, 12);
+    for (int c = 0; c < 3; ++c) similar.positions[3 * v + c] = static_cast<float>(p[c]);
+  }
+  const Outcome a = correspond_deformed(face, copy, similar, placed);
+  std::printf("face scan vs similar retessellated copy: %zu reference vertices, error mean %.3f mm "
+              "(%.5f of the size), max %.3f mm; per cell", a.reference_vertices, a.error.mean,
+              a.error.mean / a.error.size, a.error.max);
+  for (double e : a.error.cell_mean) std::printf(" %.3f", e);
+  std::printf("\n");
+  EXPECT_LT(a.error.mean / a.error.size, 0.004);
+
+  // 2. A smooth non-linear bend (up to ~8 % of the size).
+  TriangleMesh bent = copy;
+  for (size_t v = 0; v < copy.vertex_count(); ++v) {
+    const Eigen::Vector3d p = position(copy, static_cast<uint32_t>(v));
+    const Eigen::Vector3d q(1.05 * p.x() + 6.0 * std::sin(p.y() / 70.0),
+                            0.97 * p.y() + 4.0 * std::sin(p.z() / 60.0),
+                            p.z() + 0.0015 * p.x() * p.x());
+    for (int c = 0; c < 3; ++c) bent.positions[3 * v + c] = static_cast<float>(q[c]);
+  }
+  const Outcome b = correspond_deformed(face, copy, bent, placed);
+  std::printf("face scan vs bent retessellated copy: error mean %.3f mm (%.5f of the size), max "
+              "%.3f mm; per cell", b.error.mean, b.error.mean / b.error.size, b.error.max);
+  for (double e : b.error.cell_mean) std::printf(" %.3f", e);
+  std::printf("\n");
+  EXPECT_LT(b.error.mean / b.error.size, 0.02);
+}
+
+}  // namespace
+}  // namespace ssm::correspond
