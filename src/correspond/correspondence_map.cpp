@@ -79,6 +79,7 @@ Status parameterize_mesh(const Decomposition& decomposition, const BaseDomains& 
   out->vertex_patch.assign(vertices, UINT32_MAX);
   out->vertex_patch_vertex.assign(vertices, UINT32_MAX);
   std::vector<double> positions, boundary_uv;
+  std::vector<uint32_t> loop, corners;
   for (size_t c = 0; c < cells; ++c) {
     const Patch& patch = decomposition.patches[c];
     PatchParameterization& result = out->patches[c];
@@ -89,12 +90,20 @@ Status parameterize_mesh(const Decomposition& decomposition, const BaseDomains& 
                        "parameterize: cell %zu has %zu corners, its base domain %zu", c,
                        patch.corners.size(), domains.corner_fraction[c].size());
     }
-    if (param::place_boundary(disc, patch.loop, patch.corners, domains.corner_fraction[c],
-                              domains.kind[c], &boundary_uv, diag) != Status::kOk) {
+    // The loop rotated to start at corner 0, so the corners' loop indices increase.
+    const size_t shift = patch.corners.empty() ? 0 : patch.corners[0];
+    loop.resize(patch.loop.size());
+    for (size_t i = 0; i < loop.size(); ++i) loop[i] = patch.loop[(i + shift) % loop.size()];
+    corners.resize(patch.corners.size());
+    for (size_t k = 0; k < corners.size(); ++k) {
+      corners[k] = static_cast<uint32_t>((patch.corners[k] + loop.size() - shift) % loop.size());
+    }
+    if (param::place_boundary(disc, loop, corners, domains.corner_fraction[c], domains.kind[c],
+                              &boundary_uv, diag) != Status::kOk) {
       return diag.add_context("parameterize: cell %zu: ", c);
     }
     param::ParameterizeReport report{};
-    if (param::parameterize_mean_value(disc, patch.loop, boundary_uv, &result.uv, &report, diag) !=
+    if (param::parameterize_mean_value(disc, loop, boundary_uv, &result.uv, &report, diag) !=
         Status::kOk) {
       return diag.add_context("parameterize: cell %zu: ", c);
     }

@@ -302,8 +302,11 @@ int build_default_model_command(int argc, char** argv) {
   build.pca.variance_fraction = recipe.variance;
   char seed_text[32];
   std::snprintf(seed_text, sizeof seed_text, "%" PRIu64, recipe.seed);
-  build.inputs.push_back(std::string("ssmkit population seed ") + seed_text + ", " +
-                         std::to_string(recipe.count) + " healthy instances (synthetic)");
+  for (size_t i = 0; i < recipe.count; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "healthy_%04zu", i);
+    build.inputs.push_back(std::string(name) + " (synthetic, seed " + seed_text + ")");
+  }
   ssm::model::ModelContents contents;
   ssm::model::BuildReport build_report;
   if (ssm::model::build_model(shapes, reference.triangles, build, &contents, &build_report, diag) !=

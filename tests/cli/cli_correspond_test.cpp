@@ -1,0 +1,104 @@
+// ssmkit correspond, build-default-model and evaluate-model as a user runs them.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "cli_test_support.h"
+#include "core/crc32c.h"
+
+namespace ssm::test {
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
+const std::string kComplex = std::string(SSM_SOURCE_DIR) + "/data/complexes/infant-neurocranium.json";
+const std::string kDefaultModel = std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm";
+
+TEST(CliCorrespond, BatchOfGeneratedSkullsWithTruthThenBuild) {
+  const std::string dir = cli_scratch("CliCorrespond");
+  ASSERT_EQ(ssmkit(dir, "population --count 4 --seed 3 --min-frequency 14 --max-frequency 18 --out '" +
+                            dir + "/pop'").exit_code, 0);
+  const std::string list = dir + "/targets.txt";
+  std::FILE* f = std::fopen(list.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  std::fputs("# targets\npop/healthy_0001.ply\npop/healthy_0002.ply\npop/healthy_0003.ply\n", f);
+  std::fclose(f);
+  const CliResult run = ssmkit(dir, "correspond --complex '" + kComplex + "' --reference '" + dir +
+                                        "/pop/healthy_0000.ply' --targets '" + list + "' --out-dir '" +
+                                        dir + "/corr' --truth --report '" + dir + "/r.json'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string report = read_bytes(dir + "/r.json");
+  EXPECT_LT(json_value(report, "mean_error_mm"), 5.0) << report;
+  EXPECT_GT(json_value(report, "mean_error_mm"), 0.0) << report;
+  EXPECT_TRUE(exists(dir + "/corr/reference.ply"));
+  EXPECT_TRUE(exists(dir + "/corr/healthy_0003.ply"));
+  // The outputs are in correspondence: `ssmkit build` takes them as they are.
+  const CliResult build = ssmkit(dir, "build --shapes '" + dir + "/corr/shapes.txt' --out '" + dir +
+                                          "/m.ssm' --date 2026-01-01");
+  EXPECT_EQ(build.exit_code, 0) << build.err;
+}
+
+TEST(CliCorrespond, SingleTargetAndBadInput) {
+  const std::string dir = cli_scratch("CliCorrespond");
+  ASSERT_EQ(ssmkit(dir, "population --count 2 --seed 4 --min-frequency 12 --max-frequency 14 --out '" +
+                            dir + "/pop'").exit_code, 0);
+  const std::string ref = dir + "/pop/healthy_0000.ply", target = dir + "/pop/healthy_0001.ply";
+  const CliResult ok = ssmkit(dir, "correspond --complex '" + kComplex + "' --reference '" + ref +
+                                       "' --target '" + target + "' --out '" + dir + "/t.ply'");
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_TRUE(exists(dir + "/t.ply"));
+  // Missing landmarks file: named, nothing written.
+  const CliResult missing = ssmkit(dir, "correspond --complex '" + kComplex + "' --reference '" + ref +
+                                            "' --target '" + target + "' --target-landmarks '" + dir +
+                                            "/none.json' --out '" + dir + "/u.ply'");
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("none.json"), std::string::npos) << missing.err;
+  EXPECT_FALSE(exists(dir + "/u.ply"));
+  // A complex naming a landmark the files do not have.
+  const std::string bad = dir + "/bad.json";
+  std::string text = read_bytes(kComplex);
+  const size_t at = text.find("\"coronal_apex\"");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 14, "\"no_such_mark\"");
+  std::FILE* f = std::fopen(bad.c_str(), "w");
+  std::fputs(text.c_str(), f);
+  std::fclose(f);
+  const CliResult unknown = ssmkit(dir, "correspond --complex '" + bad + "' --reference '" + ref +
+                                            "' --target '" + target + "' --out '" + dir + "/v.ply'");
+  EXPECT_EQ(unknown.exit_code, 1);
+  EXPECT_NE(unknown.err.find("no_such_mark"), std::string::npos) << unknown.err;
+  EXPECT_FALSE(exists(dir + "/v.ply"));
+  // Usage errors.
+  EXPECT_EQ(ssmkit(dir, "correspond --complex '" + kComplex + "'").exit_code, 2);
+}
+
+TEST(CliDefaultModel, RebuildsTheShippedModelBitForBit) {
+  if (kSanitized) GTEST_SKIP() << "a full population build; the normal run checks it";
+  const std::string dir = cli_scratch("CliDefaultModel");
+  const CliResult run = ssmkit(dir, "build-default-model --out '" + dir + "/model.ssm' --threads 2");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string rebuilt = read_bytes(dir + "/model.ssm");
+  const std::string shipped = read_bytes(kDefaultModel);
+  ASSERT_FALSE(shipped.empty());
+  EXPECT_EQ(rebuilt.size(), shipped.size());
+  EXPECT_EQ(crc32c(rebuilt.data(), rebuilt.size()), crc32c(shipped.data(), shipped.size()))
+      << "data/models/infant-neurocranium.ssm is not what `ssmkit build-default-model` builds";
+}
+
+TEST(CliDefaultModel, TemplateRunsOnTheDefaultModel) {
+  const std::string dir = cli_scratch("CliDefaultModel");
+  // No --model: the shipped default.
+  const CliResult run = ssmkit(dir, "template --width 118 --length 150 --height 105 --out '" + dir +
+                                        "/t.stl' --report '" + dir + "/t.json'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string report = read_bytes(dir + "/t.json");
+  EXPECT_NE(report.find("infant-neurocranium"), std::string::npos) << report;
+  EXPECT_TRUE(exists(dir + "/t.stl"));
+}
+
+}  // namespace
+}  // namespace ssm::test
