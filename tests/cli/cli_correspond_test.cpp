@@ -92,7 +92,7 @@ TEST(CliDefaultModel, RebuildsTheShippedModelBitForBit) {
 TEST(CliDefaultModel, TemplateRunsOnTheDefaultModel) {
   const std::string dir = cli_scratch("CliDefaultModel");
   // No --model: the shipped default.
-  const CliResult run = ssmkit(dir, "template --width 118 --length 150 --height 105 --out '" + dir +
+  const CliResult run = ssmkit(dir, "template --width 95 --length 114 --height 111 --out '" + dir +
                                         "/t.stl' --report '" + dir + "/t.json'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const std::string report = read_bytes(dir + "/t.json");
