@@ -1,5 +1,6 @@
 #include "correspond/correspondence_map.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -109,10 +110,36 @@ Status parameterize_mesh(const Decomposition& decomposition, const BaseDomains& 
     }
     result.orientation = param::check_orientation(disc, result.uv);
     if (result.orientation.flipped != 0) {
-      return diag.fail(Status::kInvalidArgument,
-                       "parameterize: cell %zu: %zu parameter triangles are not positively "
-                       "oriented (min signed area %.3g): the map is not bijective",
-                       c, result.orientation.flipped, result.orientation.min_signed_area);
+      // A face whose three corners all lie on one straight side of the polygon (an "ear" of
+      // the cut: two cut edges and a chord) has zero parameter area by construction. It is
+      // harmless - it maps onto a stretch of the side - and is allowed; anything else that is
+      // not positively oriented means the map is not bijective.
+      std::vector<uint8_t> on_boundary(patch.mesh.vertex_count(), 0);
+      for (uint32_t v : loop) on_boundary[v] = 1;
+      size_t bad = 0;
+      double worst = 0;
+      for (size_t f = 0; f < patch.mesh.face_count(); ++f) {
+        const uint32_t* t = &patch.mesh.triangles[3 * f];
+        const double* a = &result.uv[2 * size_t{t[0]}];
+        const double* b = &result.uv[2 * size_t{t[1]}];
+        const double* q = &result.uv[2 * size_t{t[2]}];
+        const double area = 0.5 * ((b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]));
+        if (area > 0) continue;
+        const bool ear = on_boundary[t[0]] && on_boundary[t[1]] && on_boundary[t[2]] &&
+                         std::fabs(area) < 1e-12;
+        if (ear) {
+          ++result.boundary_ears;
+        } else {
+          ++bad;
+          worst = std::min(worst, area);
+        }
+      }
+      if (bad != 0) {
+        return diag.fail(Status::kInvalidArgument,
+                         "parameterize: cell %zu: %zu parameter triangles are not positively "
+                         "oriented (min signed area %.3g): the map is not bijective",
+                         c, bad, worst);
+      }
     }
     result.distortion = param::measure_distortion(disc, result.uv);
     if (result.locator.build(result.uv, patch.mesh.triangles, diag) != Status::kOk) {

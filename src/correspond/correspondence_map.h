@@ -38,6 +38,8 @@ struct PatchParameterization {
   param::UvLocator locator;
   param::Distortion distortion;
   param::OrientationCheck orientation;
+  // Faces with all corners on one straight side of the polygon (zero parameter area, allowed).
+  size_t boundary_ears = 0;
   double seconds = 0;
 };
 

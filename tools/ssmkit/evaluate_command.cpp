@@ -185,13 +185,13 @@ struct Stats {
 
 // Regions a pathology leaves unaffected (docs/cranio-population.md: where its bumps and its
 // linear map act); the scan fit uses only these. Empty: none is unaffected.
-std::vector<std::string> unaffected_regions(ssm::cranio::Pathology p, int side) {
+std::vector<std::string> unaffected_regions(ssm::cranio::Pathology p) {
   using P = ssm::cranio::Pathology;
   switch (p) {
     case P::kTrigonocephaly: return {"left_upper", "right_upper"};
     case P::kAnteriorPlagiocephaly:
-      // The ipsilateral frontal region is flattened, the contralateral one bossed.
-      return {side > 0 ? "right_upper" : "left_upper"};
+      // Both frontal regions change (ipsilateral flattening, contralateral bossing).
+      return {"left_upper", "right_upper"};
     case P::kPosteriorPlagiocephaly: return {"left_orbital", "right_orbital"};
     default: return {};
   }
@@ -395,7 +395,7 @@ int evaluate_command(int argc, char** argv) {
       const double d_template = t.ok ? ev.asd(t.aligned, triangles, healthy.mesh) : NAN;
       // The scan path: the model fitted to the unaffected regions of the pathological skull.
       double d_scan = NAN;
-      const std::vector<std::string> regions = unaffected_regions(pathology, sick.parameters.side);
+      const std::vector<std::string> regions = unaffected_regions(pathology);
       if (!regions.empty()) {
         ssm::fit::SurfaceFitOptions fit_options;
         fit_options.roi.assign(view.point_count, 0);
