@@ -470,6 +470,15 @@ double mesh_min_angle(const WorkMesh& m) {
   return best;
 }
 
+size_t small_angle_faces(const WorkMesh& m, double limit_deg) {
+  size_t n = 0;
+  for (size_t f = 0; f < m.faces(); ++f) {
+    if (m.tri[3 * f] == kNo) continue;
+    if (min_angle(m.corner(f, 0), m.corner(f, 1), m.corner(f, 2)) < limit_deg * kPi / 180.0) ++n;
+  }
+  return n;
+}
+
 // ---- Remeshing near the cuts ----
 
 struct Remesher {
@@ -484,7 +493,7 @@ struct Remesher {
 
   double face_min_angle(uint32_t f) const { return min_angle(m.corner(f, 0), m.corner(f, 1), m.corner(f, 2)); }
 
-  size_t flips() {
+  size_t flips(double edge_scale) {
     auto he = halfedge_faces(m);
     size_t count = 0;
     for (uint32_t f1 = 0; f1 < m.faces(); ++f1) {
@@ -503,7 +512,11 @@ struct Remesher {
         const Vec3 n1 = face_normal(m.pos[u], m.pos[w], m.pos[x]);
         const Vec3 n2 = face_normal(m.pos[w], m.pos[u], m.pos[y]);
         if (n1.norm() == 0.0 || n2.norm() == 0.0) continue;
-        if (n1.normalized().dot(n2.normalized()) < 1.0 - opt.flip_planarity) continue;
+        // Distance between the lines of the old diagonal u-w and the new one x-y.
+        const Vec3 common = (m.pos[w] - m.pos[u]).cross(m.pos[y] - m.pos[x]);
+        if (common.norm() == 0.0) continue;
+        const double gap = std::fabs((m.pos[x] - m.pos[u]).dot(common)) / common.norm();
+        if (gap > opt.flip_deviation * edge_scale) continue;
         const Vec3 a1 = face_normal(m.pos[x], m.pos[u], m.pos[y]);
         const Vec3 a2 = face_normal(m.pos[y], m.pos[w], m.pos[x]);
         if (a1.dot(n1) <= 0.0 || a2.dot(n1) <= 0.0) continue;  // not convex
@@ -1014,6 +1027,7 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
   DecomposeReport& report = out->report;
   const WorkMesh m0 = from_triangle_mesh(mesh);
   report.min_angle_input_deg = mesh_min_angle(m0) * 180.0 / kPi;
+  report.small_angle_faces_input = small_angle_faces(m0, 10.0);
   std::vector<std::string> names(complex.edges.size());
   for (size_t e = 0; e < names.size(); ++e) names[e] = edge_title(complex, e);
 
@@ -1234,6 +1248,7 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
     }
   }
   report.min_angle_before_deg = mesh_min_angle(m2) * 180.0 / kPi;
+  report.small_angle_faces_before = small_angle_faces(m2, 10.0);
 
   // 4. Remeshing.
   std::vector<uint32_t> remap(m2.pos.size());
@@ -1245,10 +1260,11 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
       const auto vf = g0.vertex_faces(v);
       if (!vf.empty()) rm.home[v] = vf[0];
     }
-    const double limit = options.collapse_fraction * rm.mean_edge();
+    const double mean_edge = rm.mean_edge();
+    const double limit = options.collapse_fraction * mean_edge;
     for (int round = 0; round < options.remesh_rounds; ++round) {
       const size_t c = rm.collapses(limit);
-      const size_t f = rm.flips();
+      const size_t f = rm.flips(mean_edge);
       const size_t s = rm.smooth();
       report.collapses += c;
       report.flips += f;
@@ -1268,6 +1284,7 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
     cut_edges.swap(remapped);
   }
   report.min_angle_after_deg = mesh_min_angle(m2) * 180.0 / kPi;
+  report.small_angle_faces_after = small_angle_faces(m2, 10.0);
 
   out->landmark_vertex.resize(lm.size());
   for (size_t i = 0; i < lm.size(); ++i) out->landmark_vertex[i] = remap[lm[i]];

@@ -21,7 +21,7 @@
 //     a point twice, or two curves crossing inside a face: kInvalidArgument naming both edges.
 //  4. Remeshing (options.remesh) near the cuts, never moving a cut vertex nor changing a cut
 //     edge: edge flips that raise the smaller minimum angle of the two faces, allowed only when
-//     the two faces are coplanar within flip_planarity (so the surface does not change); collapse
+//     the two diagonals pass within flip_deviation of each other (the surface hardly changes); collapse
 //     of a non-cut vertex into a cut neighbour closer than collapse_fraction of the mean edge
 //     length; tangential Laplacian smoothing of non-cut vertices near the cut, projected back onto
 //     the original mesh, a move kept only if no face folds or loses min angle.
@@ -56,7 +56,9 @@ struct DecomposeOptions {
   double snap_distance = 1e-4;
   // Remeshing controls (see the header comment).
   int remesh_rounds = 4;
-  double flip_planarity = 1e-6;      // max |1 - cos(dihedral)| for a flip
+  // A flip is allowed when the old and new diagonals lie within flip_deviation (times the mean
+  // edge length) of each other (0 for coplanar faces), so it changes the surface only by that.
+  double flip_deviation = 1e-3;
   double collapse_fraction = 0.15;   // of the mean edge length
   double smoothing_step = 0.5;       // fraction of the Laplacian move
   int smoothing_ring = 2;            // smooth non-cut vertices within this many rings of a cut
@@ -82,6 +84,8 @@ struct DecomposeReport {
   double min_angle_before_deg = 0.0;  // smallest face angle of the cut mesh before remeshing
   double min_angle_after_deg = 0.0;   // after remeshing (== before when remesh is off)
   double min_angle_input_deg = 0.0;   // of the input mesh
+  // Faces with an angle below 10 degrees: input, cut mesh before and after remeshing.
+  size_t small_angle_faces_input = 0, small_angle_faces_before = 0, small_angle_faces_after = 0;
   size_t landmarks_inserted = 0;      // landmarks that were not vertices
   size_t points_snapped = 0;          // curve / landmark points snapped to a vertex
   size_t faces_split = 0;             // faces of the (landmark-refined) mesh retriangulated by cuts

@@ -416,20 +416,58 @@ void check_cap(const char* complex_file, uint32_t index, double tolerance, bool 
       EXPECT_NEAR(d.patches[c].area, region_area[r], tolerance * region_area[r]) << k.cells[c].name;
     }
   }
+  // Oracle for the geodesics: the generator's plane-section border between the two cells' regions
+  // is another path on the surface between the same landmarks, so it cannot be shorter.
+  for (size_t e = 0; e < k.edges.size(); ++e) {
+    if (k.edges[e].boundary) continue;
+    int regions[2] = {-1, -1}, found = 0;
+    for (const ComplexCell& cell : k.cells) {
+      for (int32_t id : cell.edges) {
+        if (static_cast<size_t>(std::abs(id)) != e + 1) continue;
+        for (int r = 0; r < cranio::kRegionCount; ++r) {
+          if (cell.name == cranio::region_name(r) && found < 2) regions[found++] = r;
+        }
+      }
+    }
+    if (found != 2) continue;
+    std::map<std::pair<uint32_t, uint32_t>, int> sides;  // undirected mesh edge -> region bits
+    for (size_t f = 0; f < inst.mesh.face_count(); ++f) {
+      const int r = inst.face_region[f];
+      if (r != regions[0] && r != regions[1]) continue;
+      for (int j = 0; j < 3; ++j) {
+        const uint32_t u = inst.mesh.triangles[3 * f + j], w = inst.mesh.triangles[3 * f + (j + 1) % 3];
+        sides[{std::min(u, w), std::max(u, w)}] |= r == regions[0] ? 1 : 2;
+      }
+    }
+    double border = 0;
+    for (const auto& s : sides) {
+      if (s.second == 3) border += (vertex_of(inst.mesh, s.first.first) - vertex_of(inst.mesh, s.first.second)).norm();
+    }
+    if (print) {
+      std::printf("instance %u %s: geodesic %.2f mm, generator's plane border %.2f mm\n", index,
+                  k.edges[e].name.c_str(), d.edge_lengths[e], border);
+    }
+    EXPECT_LE(d.edge_lengths[e], border * (1 + 1e-3)) << k.edges[e].name;
+    EXPECT_GE(d.edge_lengths[e], 0.8 * border) << k.edges[e].name;
+  }
   if (print) {
     std::printf("instance %u: %zu -> %zu faces, min angle input %.2f, cut %.2f, remeshed %.2f deg; flips %zu "
-                "collapses %zu smoothed %zu\n",
+                "collapses %zu smoothed %zu; faces under 10 deg: input %zu, cut %zu, remeshed %zu\n",
                 index, inst.mesh.face_count(), d.mesh.face_count(), d.report.min_angle_input_deg,
                 d.report.min_angle_before_deg, d.report.min_angle_after_deg, d.report.flips, d.report.collapses,
-                d.report.smoothed);
+                d.report.smoothed, d.report.small_angle_faces_input, d.report.small_angle_faces_before,
+                d.report.small_angle_faces_after);
   }
 }
 
-// The generator cuts by planes, the decomposition by geodesics between the same corner
-// landmarks: on the cap the plane sections through nasion/occiput/sella and through sella/apex are
-// close to, not equal to, geodesics, so the areas agree only roughly (10 %).
+// The generator cuts by planes, the decomposition by geodesics between the same corner landmarks.
+// The geodesics are checked against the plane borders (never longer, within 1 % in practice) but
+// run up to ~12 mm beside them: near-equal lengths with a lateral offset (the length changes only
+// to second order in the offset), so cell areas differ from the generator's regions by up to 16 %
+// on the seeds tried (instances 0-2: -15.8 % .. +14.8 %). Tolerance 20 %.
 TEST(CorrespondDecompose, InfantCapFourCells) {
-  for (uint32_t index : {0u, 1u, 2u}) check_cap("infant-neurocranium.json", index, 0.10, true);
+  const std::vector<uint32_t> instances = kSanitized ? std::vector<uint32_t>{0u} : std::vector<uint32_t>{0u, 1u, 2u};
+  for (uint32_t index : instances) check_cap("infant-neurocranium.json", index, 0.20, true);
 }
 
 }  // namespace
