@@ -1012,10 +1012,13 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
     return diag.fail(Status::kInvalidArgument, "decompose: %zu landmark points for %zu complex vertices",
                      landmarks.size(), complex.vertices.size());
   }
-  if (!(options.snap_distance >= 0.0 && options.snap_distance < 0.1) || !std::isfinite(options.curvature_weight) ||
+  const double curve_snap = std::max(options.snap_distance, options.curve_snap);
+  if (!(options.snap_distance >= 0.0 && options.snap_distance < 0.1) ||
+      !(options.curve_snap >= 0.0 && options.curve_snap <= 0.25) || !std::isfinite(options.curvature_weight) ||
       options.curvature_weight < 0.0) {
-    return diag.fail(Status::kInvalidArgument, "decompose: snap_distance must be in [0, 0.1) and curvature_weight "
-                     ">= 0 (got %g, %g)", options.snap_distance, options.curvature_weight);
+    return diag.fail(Status::kInvalidArgument, "decompose: snap_distance must be in [0, 0.1), curve_snap in "
+                     "[0, 0.25] and curvature_weight >= 0 (got %g, %g, %g)", options.snap_distance,
+                     options.curve_snap, options.curvature_weight);
   }
   GeodesicMesh g0;
   SSM_TRY(g0.build(mesh.view(), diag));
@@ -1153,7 +1156,7 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
       for (size_t i = 0; i < curve.points.size(); ++i) {
         if (s > 0 && i == 0) continue;  // the join point is already there
         bool snapped = false;
-        curve_points[e].push_back(from_surface_point(g1, m1, curve.points[i], options.snap_distance, &snapped));
+        curve_points[e].push_back(from_surface_point(g1, m1, curve.points[i], curve_snap, &snapped));
         report.points_snapped += snapped ? 1 : 0;
         if (i > 0) curve_faces[e].push_back(curve.segment_faces[i - 1]);
       }

@@ -14,8 +14,8 @@
 //     (in order) and no other complex vertex; when both arcs qualify it takes the one that runs
 //     from a to b in the boundary's own direction (the surface on the left of travel, i.e. along
 //     the faces' boundary half-edges); when none does, kInvalidArgument names the edge.
-//  3. Cut. Curve points on edges become vertices (points within snap_distance of a vertex snap
-//     to it); every face crossed is retriangulated so each curve segment is a mesh edge; faces
+//  3. Cut. Curve points on edges become vertices (points within snap_distance, or curve_snap
+//     if larger, of a vertex snap to it); every face crossed is retriangulated so each curve segment is a mesh edge; faces
 //     keep their orientation. Two curves sharing a point other than a common end landmark, a
 //     curve passing through a complex vertex that is not its end or via point, a curve visiting
 //     a point twice, or two curves crossing inside a face: kInvalidArgument naming both edges.
@@ -54,6 +54,13 @@ struct DecomposeOptions {
   // Curve / landmark points closer to a vertex than snap_distance times the edge length snap to
   // it (no zero-area slivers).
   double snap_distance = 1e-4;
+  // Geodesic curve points closer to a vertex than curve_snap times the edge length snap to it: the
+  // curve then runs through that vertex instead of leaving a sliver next to it. Off by default:
+  // it lengthens the curves (no longer geodesics; on the infant cap 0.05 made a midline 0.2 %
+  // longer than the generator's plane border) and makes curves leaving one landmark touch at a
+  // vertex next to it (seen on the icosphere octahedron). On the cap it raised the remeshed
+  // minimum angle from ~0.2-0.4 to 1.2-2.3 degrees (instances 0-2).
+  double curve_snap = 0.0;
   // Remeshing controls (see the header comment).
   int remesh_rounds = 4;
   // A flip is allowed when the old and new diagonals lie within flip_deviation (times the mean
