@@ -470,5 +470,11 @@ TEST(CorrespondDecompose, InfantCapFourCells) {
   for (uint32_t index : instances) check_cap("infant-neurocranium.json", index, 0.20, true);
 }
 
+// The richer suture complex must decompose every instance tried without crossings.
+TEST(CorrespondDecompose, InfantCapSutureCells) {
+  const uint32_t count = kSanitized ? 1u : 5u;
+  for (uint32_t index = 0; index < count; ++index) check_cap("infant-neurocranium-sutures.json", index, 0.0, index == 0);
+}
+
 }  // namespace
 }  // namespace ssm::correspond
