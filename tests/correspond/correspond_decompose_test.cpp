@@ -168,6 +168,39 @@ TEST(CorrespondDecompose, OctahedralComplexOnIcosphere) {
   }
 }
 
+// Curvature weighting: on a sphere the angle defect is nearly uniform, so the weighted metric is
+// nearly a scaled Euclidean one and the cuts stay on the great circles.
+TEST(CorrespondDecompose, CurvatureWeightedCutsOnSphere) {
+  const double r = 50.0;
+  const TriangleMesh sphere = test::to_mesh(test::icosphere(3, r));
+  const CellComplex k = octahedral_complex();
+  DecomposeOptions options;
+  options.curvature_weight = 2.0;
+  // Landmarks at the mesh vertices nearest the axis ends (a landmark inserted inside a face is a
+  // flat vertex, i.e. cheap in this metric, and draws the curves leaving it together).
+  std::vector<geodesic::SurfacePoint> lm;
+  for (const auto& p : axis_landmarks(sphere)) {
+    int jb = 0;
+    for (int j = 1; j < 3; ++j) {
+      if (p.bary[j] > p.bary[jb]) jb = j;
+    }
+    lm.push_back(geodesic::SurfacePoint::vertex(sphere.triangles[3 * p.index + static_cast<uint32_t>(jb)]));
+  }
+  Decomposition d;
+  Diagnostics diag;
+  ASSERT_EQ(decompose(sphere, lm, k, options, &d, diag), Status::kOk) << diag.message();
+  expect_consistent(sphere, k, d, 2e-3);
+  for (size_t e = 0; e < k.edges.size(); ++e) {
+    const Eigen::Vector3d a = vertex_of(d.mesh, d.edge_vertices[e].front()).normalized();
+    const Eigen::Vector3d b = vertex_of(d.mesh, d.edge_vertices[e].back()).normalized();
+    const Eigen::Vector3d n = a.cross(b).normalized();
+    for (uint32_t v : d.edge_vertices[e]) EXPECT_LT(std::fabs(n.dot(vertex_of(d.mesh, v))), 0.03 * r) << e;
+  }
+  options.curvature_weight = -1.0;
+  EXPECT_EQ(decompose(sphere, lm, k, options, &d, diag), Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("curvature_weight"), std::string::npos) << diag.message();
+}
+
 // A tube cut open along one seam: one cell that uses the seam twice (once each way).
 TEST(CorrespondDecompose, SelfTouchingCellOnTube) {
   const uint32_t nu = 24, nv = 10;
