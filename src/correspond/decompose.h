@@ -14,14 +14,14 @@
 //     (in order) and no other complex vertex; when both arcs qualify it takes the one that runs
 //     from a to b in the boundary's own direction (the surface on the left of travel, i.e. along
 //     the faces' boundary half-edges); when none does, kInvalidArgument names the edge.
-//  3. Cut. Curve points on edges become vertices (points within snap_distance of a vertex snap
-//     to it); every face crossed is retriangulated so each curve segment is a mesh edge; faces
+//  3. Cut. Curve points on edges become vertices (points within snap_distance, or curve_snap
+//     if larger, of a vertex snap to it); every face crossed is retriangulated so each curve segment is a mesh edge; faces
 //     keep their orientation. Two curves sharing a point other than a common end landmark, a
 //     curve passing through a complex vertex that is not its end or via point, a curve visiting
 //     a point twice, or two curves crossing inside a face: kInvalidArgument naming both edges.
 //  4. Remeshing (options.remesh) near the cuts, never moving a cut vertex nor changing a cut
 //     edge: edge flips that raise the smaller minimum angle of the two faces, allowed only when
-//     the two faces are coplanar within flip_planarity (so the surface does not change); collapse
+//     the two diagonals pass within flip_deviation of each other (the surface hardly changes); collapse
 //     of a non-cut vertex into a cut neighbour closer than collapse_fraction of the mean edge
 //     length; tangential Laplacian smoothing of non-cut vertices near the cut, projected back onto
 //     the original mesh, a move kept only if no face folds or loses min angle.
@@ -54,9 +54,18 @@ struct DecomposeOptions {
   // Curve / landmark points closer to a vertex than snap_distance times the edge length snap to
   // it (no zero-area slivers).
   double snap_distance = 1e-4;
+  // Geodesic curve points closer to a vertex than curve_snap times the edge length snap to it: the
+  // curve then runs through that vertex instead of leaving a sliver next to it. Off by default:
+  // it lengthens the curves (no longer geodesics; on the infant cap 0.05 made a midline 0.2 %
+  // longer than the generator's plane border) and makes curves leaving one landmark touch at a
+  // vertex next to it (seen on the icosphere octahedron). On the cap it raised the remeshed
+  // minimum angle from ~0.2-0.4 to 1.2-2.3 degrees (instances 0-2).
+  double curve_snap = 0.0;
   // Remeshing controls (see the header comment).
   int remesh_rounds = 4;
-  double flip_planarity = 1e-6;      // max |1 - cos(dihedral)| for a flip
+  // A flip is allowed when the old and new diagonals lie within flip_deviation (times the mean
+  // edge length) of each other (0 for coplanar faces), so it changes the surface only by that.
+  double flip_deviation = 1e-3;
   double collapse_fraction = 0.15;   // of the mean edge length
   double smoothing_step = 0.5;       // fraction of the Laplacian move
   int smoothing_ring = 2;            // smooth non-cut vertices within this many rings of a cut
@@ -82,6 +91,8 @@ struct DecomposeReport {
   double min_angle_before_deg = 0.0;  // smallest face angle of the cut mesh before remeshing
   double min_angle_after_deg = 0.0;   // after remeshing (== before when remesh is off)
   double min_angle_input_deg = 0.0;   // of the input mesh
+  // Faces with an angle below 10 degrees: input, cut mesh before and after remeshing.
+  size_t small_angle_faces_input = 0, small_angle_faces_before = 0, small_angle_faces_after = 0;
   size_t landmarks_inserted = 0;      // landmarks that were not vertices
   size_t points_snapped = 0;          // curve / landmark points snapped to a vertex
   size_t faces_split = 0;             // faces of the (landmark-refined) mesh retriangulated by cuts
