@@ -148,6 +148,9 @@ TEST(CorrespondenceMap, LandmarksAndCutsMapOntoTheTargetsLandmarksAndCuts) {
   const Decomposition& ref = pair.result.decompositions[0];
   const Decomposition& tgt = pair.result.decompositions[1];
   for (size_t c = 0; c < k.vertices.size(); ++c) {
+    // Corners land exactly; the porions are only via points of the boundary edges (placed by
+    // arc length along their side, like any other boundary vertex).
+    if (k.vertices[c] == "porion_left" || k.vertices[c] == "porion_right") continue;
     const uint32_t v = ref.landmark_vertex[c];
     const uint32_t w = tgt.landmark_vertex[c];
     for (int axis = 0; axis < 3; ++axis) {

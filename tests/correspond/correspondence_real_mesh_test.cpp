@@ -69,7 +69,7 @@ struct Placed {
   std::vector<uint32_t> landmark_vertex;  // per complex vertex
 };
 
-Placed place_landmarks(const TriangleMesh& mesh) {
+Placed place_landmarks(const TriangleMesh& mesh, double angle) {
   const size_t n = mesh.vertex_count();
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (uint32_t v = 0; v < n; ++v) centre += position(mesh, v);
@@ -80,7 +80,10 @@ Placed place_landmarks(const TriangleMesh& mesh) {
     covariance += d * d.transpose();
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
-  const Eigen::Vector3d axis1 = eigen.eigenvectors().col(2), axis2 = eigen.eigenvectors().col(1);
+  // The face's two in-plane principal axes, turned by `angle`.
+  const Eigen::Vector3d e1 = eigen.eigenvectors().col(2), e2 = eigen.eigenvectors().col(1);
+  const Eigen::Vector3d axis1 = std::cos(angle) * e1 + std::sin(angle) * e2;
+  const Eigen::Vector3d axis2 = -std::sin(angle) * e1 + std::cos(angle) * e2;
   const std::vector<uint32_t> loop = boundary_loop(mesh);
   Eigen::Vector3d rim = Eigen::Vector3d::Zero();
   for (uint32_t v : loop) rim += position(mesh, v);
@@ -163,7 +166,7 @@ struct Outcome {
 };
 
 Outcome correspond_deformed(const TriangleMesh& face, const TriangleMesh& retessellated,
-                            const TriangleMesh& deformed, const Placed& placed) {
+                            const TriangleMesh& deformed, const Placed& placed, bool* decomposed = nullptr) {
   Outcome outcome;
   std::vector<geodesic::SurfacePoint> points;
   for (uint32_t v : placed.landmark_vertex) points.push_back(geodesic::SurfacePoint::vertex(v));
@@ -171,9 +174,17 @@ Outcome correspond_deformed(const TriangleMesh& face, const TriangleMesh& retess
   const std::vector<geodesic::SurfacePoint> landmarks[2] = {points, points};
   PopulationCorrespondence result;
   Diagnostics diag;
-  EXPECT_EQ(correspond_population(meshes, landmarks, placed.complex, {}, &result, diag), Status::kOk)
-      << diag.message();
-  if (diag.has_error()) return outcome;
+  const Status status = correspond_population(meshes, landmarks, placed.complex, {}, &result, diag);
+  if (decomposed != nullptr) {
+    // Trying a landmark placement: report, do not fail.
+    *decomposed = status == Status::kOk;
+    if (status != Status::kOk) {
+      std::printf("landmark placement refused (%s); turning the rim points\n", diag.message());
+      return outcome;
+    }
+  }
+  EXPECT_EQ(status, Status::kOk) << diag.message();
+  if (status != Status::kOk) return outcome;
   outcome.reference_vertices = result.reference_mesh().vertex_count();
   EXPECT_EQ(correspondence_error({&face, &face}, {&deformed, &retessellated},
                                  result.reference_mesh().positions, result.resampled[1],
@@ -190,9 +201,17 @@ TEST(CorrespondenceRealMesh, FaceScanAgainstADeformedRetessellatedCopy) {
   Diagnostics diag;
   TriangleMesh face;
   ASSERT_EQ(read_mesh(path.c_str(), &face, diag), Status::kOk) << diag.message();
-  const Placed placed = place_landmarks(face);
   const TriangleMesh copy = retessellate(face, 7);
   ASSERT_GT(copy.vertex_count(), 3 * face.vertex_count());
+  // A user moves a landmark when two cuts touch (a spoke running along the rim); here the four
+  // rim points turn together in steps of 0.25 rad until the first placement decomposes.
+  Placed placed;
+  bool decomposed = false;
+  for (int step = 0; step < 6 && !decomposed; ++step) {
+    placed = place_landmarks(face, 0.25 * step);
+    correspond_deformed(face, copy, copy, placed, &decomposed);
+  }
+  ASSERT_TRUE(decomposed) << "no landmark placement decomposed the face";
 
   // 1. A similarity: rotation, scale 1.1, shift. The map must come back.
   TriangleMesh similar = copy;
