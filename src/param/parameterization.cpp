@@ -117,13 +117,10 @@ uint32_t find_root(std::vector<uint32_t>& parent, uint32_t x) {
   return x;
 }
 
-}  // namespace
-
-Status boundary_loop(const DiscPatch& patch, std::vector<uint32_t>* loop, Diagnostics& diag) {
-  if (loop == nullptr) return diag.fail(Status::kNullArgument, "boundary_loop: loop is null");
+// Everything boundary_loop checks; also hands back the half-edges for the assembly.
+Status analyze_disc(const DiscPatch& patch, HalfEdges& he, std::vector<uint32_t>* loop, Diagnostics& diag) {
   loop->clear();
   SSM_TRY(check_sizes(patch, diag));
-  HalfEdges he;
   SSM_TRY(build_halfedges(patch, &he, diag));
   const size_t vertices = patch.positions.size() / 3;
   const auto halfedges = static_cast<uint32_t>(patch.triangles.size());
@@ -207,6 +204,14 @@ Status boundary_loop(const DiscPatch& patch, std::vector<uint32_t>* loop, Diagno
                      vertices, static_cast<long long>(edges), halfedges / 3, static_cast<long long>(euler));
   }
   return Status::kOk;
+}
+
+}  // namespace
+
+Status boundary_loop(const DiscPatch& patch, std::vector<uint32_t>* loop, Diagnostics& diag) {
+  if (loop == nullptr) return diag.fail(Status::kNullArgument, "boundary_loop: loop is null");
+  HalfEdges he;
+  return analyze_disc(patch, he, loop, diag);
 }
 
 Status place_boundary(const DiscPatch& patch, std::span<const uint32_t> loop, std::span<const uint32_t> corners,
@@ -326,7 +331,8 @@ Status assemble_mean_value_system(const DiscPatch& patch, std::span<const uint32
   // The loop must be the patch's boundary (a rotation of boundary_loop's answer), which also
   // checks that the patch is a disc.
   std::vector<uint32_t> actual;
-  SSM_TRY(boundary_loop(patch, &actual, diag));
+  HalfEdges he;
+  SSM_TRY(analyze_disc(patch, he, &actual, diag));
   if (actual.size() != n) {
     return diag.fail(Status::kInvalidArgument, "mean-value map: the loop has %zu vertices, the patch boundary %zu", n,
                      actual.size());
@@ -352,82 +358,101 @@ Status assemble_mean_value_system(const DiscPatch& patch, std::span<const uint32
   }
   const size_t interior = system->interior_vertex.size();
 
-  double mean_edge = 0;
-  const size_t faces = patch.triangles.size() / 3;
+  const size_t halfedges = patch.triangles.size();
   auto length = [&](uint32_t a, uint32_t b) {
     const double* p = &patch.positions[3 * size_t{a}];
     const double* q = &patch.positions[3 * size_t{b}];
     return std::sqrt((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) + (q[2] - p[2]) * (q[2] - p[2]));
   };
-  for (size_t h = 0; h < patch.triangles.size(); ++h) {
-    mean_edge += length(patch.triangles[h], patch.triangles[next_halfedge(static_cast<uint32_t>(h))]);
+  // Edge length per half-edge, and tan(a/2) of the corner at each half-edge's source.
+  std::vector<double> edge_length(halfedges), tan_half(halfedges);
+  double mean_edge = 0;
+  for (uint32_t h = 0; h < halfedges; ++h) {
+    edge_length[h] = length(patch.triangles[h], patch.triangles[next_halfedge(h)]);
+    mean_edge += edge_length[h];
   }
-  mean_edge /= static_cast<double>(patch.triangles.size());
+  mean_edge /= static_cast<double>(halfedges);
   const double length_floor = 1e-9 * (mean_edge > 0 ? mean_edge : 1.0);
-
-  // Per face corner i (edges to j and k): tan(a/2) = |e1 x e2| / (|e1||e2| + e1.e2), which needs no
-  // trigonometry and is exact for angles up to pi; clamped so that needles and slivers keep
-  // finite positive weights (Floater's bijectivity needs w_ij > 0).
   system->clamped_angles = system->clamped_edges = 0;
-  std::vector<Eigen::Triplet<double>> entries;
-  entries.reserve(6 * faces);
-  std::vector<double> diagonal(interior, 0.0);
-  system->rhs.setZero(static_cast<Eigen::Index>(interior), 2);
-  for (size_t f = 0; f < faces; ++f) {
-    for (int c = 0; c < 3; ++c) {
-      const uint32_t i = patch.triangles[3 * f + c];
-      if (slot[i] < 0) continue;
-      const uint32_t j = patch.triangles[3 * f + (c + 1) % 3], k = patch.triangles[3 * f + (c + 2) % 3];
-      const double* pi = &patch.positions[3 * size_t{i}];
-      const double* pj = &patch.positions[3 * size_t{j}];
-      const double* pk = &patch.positions[3 * size_t{k}];
-      const double e1[3] = {pj[0] - pi[0], pj[1] - pi[1], pj[2] - pi[2]};
-      const double e2[3] = {pk[0] - pi[0], pk[1] - pi[1], pk[2] - pi[2]};
-      double l1 = std::sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
-      double l2 = std::sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]);
-      double tan_half;
-      if (l1 < length_floor || l2 < length_floor) {
-        tan_half = 1.0;  // no angle at a collapsed edge: any positive weight keeps the combination convex
-        ++system->clamped_edges;
-        l1 = std::max(l1, length_floor);
-        l2 = std::max(l2, length_floor);
-      } else {
-        const double cx = e1[1] * e2[2] - e1[2] * e2[1], cy = e1[2] * e2[0] - e1[0] * e2[2],
-                     cz = e1[0] * e2[1] - e1[1] * e2[0];
-        const double sine = std::sqrt(cx * cx + cy * cy + cz * cz);
-        const double denominator = l1 * l2 + (e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2]);
-        tan_half = denominator > 0 ? sine / denominator : 1e8;
-        if (!(tan_half >= 1e-8 && tan_half <= 1e8)) {
-          tan_half = tan_half > 1 ? 1e8 : 1e-8;
-          ++system->clamped_angles;
-        }
-      }
-      const auto row = static_cast<Eigen::Index>(slot[i]);
-      const uint32_t neighbours[2] = {j, k};
-      const double weights[2] = {tan_half / l1, tan_half / l2};
-      for (int s = 0; s < 2; ++s) {
-        diagonal[static_cast<size_t>(row)] += weights[s];
-        const int64_t other = slot[neighbours[s]];
-        if (other >= 0) {
-          entries.emplace_back(row, static_cast<Eigen::Index>(other), -weights[s]);
-        } else {
-          const size_t b = static_cast<size_t>(-other - 1);
-          system->rhs(row, 0) += weights[s] * boundary_uv[2 * b];
-          system->rhs(row, 1) += weights[s] * boundary_uv[2 * b + 1];
-        }
-      }
+  for (uint32_t h = 0; h < halfedges; ++h) {
+    // The corner at i = source(h) between e1 = i->j (h) and e2 = i->k (the reverse of prev(h)):
+    // tan(a/2) = |e1 x e2| / (|e1||e2| + e1.e2), no trigonometry, exact up to a = pi; clamped so
+    // that needles, slivers and collapsed edges keep finite positive weights (Floater's
+    // bijectivity needs w_ij > 0).
+    const uint32_t i = patch.triangles[h], j = patch.triangles[next_halfedge(h)], k = patch.triangles[prev_halfedge(h)];
+    const double l1 = edge_length[h], l2 = edge_length[prev_halfedge(h)];
+    if (l1 < length_floor || l2 < length_floor) {
+      tan_half[h] = 1.0;  // no angle at a collapsed edge: any positive weight keeps the combination convex
+      ++system->clamped_edges;
+      continue;
+    }
+    const double* pi = &patch.positions[3 * size_t{i}];
+    const double* pj = &patch.positions[3 * size_t{j}];
+    const double* pk = &patch.positions[3 * size_t{k}];
+    const double e1[3] = {pj[0] - pi[0], pj[1] - pi[1], pj[2] - pi[2]};
+    const double e2[3] = {pk[0] - pi[0], pk[1] - pi[1], pk[2] - pi[2]};
+    const double cx = e1[1] * e2[2] - e1[2] * e2[1], cy = e1[2] * e2[0] - e1[0] * e2[2],
+                 cz = e1[0] * e2[1] - e1[1] * e2[0];
+    const double sine = std::sqrt(cx * cx + cy * cy + cz * cz);
+    const double denominator = l1 * l2 + (e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2]);
+    double t = denominator > 0 ? sine / denominator : 2e8;  // an angle of pi: clamped below
+    if (!(t >= 1e-8 && t <= 1e8)) {
+      t = t > 1 ? 1e8 : 1e-8;
+      ++system->clamped_angles;
+    }
+    tan_half[h] = t;
+  }
+
+  // Row i (an interior vertex, a closed fan): for each outgoing h = i->j, the corners at i on both
+  // sides of edge ij are h itself and next(twin(h)); w_ij = (t_h + t_next(twin h)) / |ij|. The
+  // out-edges are sorted by j and rows are numbered in vertex order, so the rows come out sorted.
+  Eigen::SparseMatrix<double, Eigen::RowMajor> rows(static_cast<Eigen::Index>(interior),
+                                                    static_cast<Eigen::Index>(interior));
+  size_t nonzeros = interior;
+  for (uint32_t v : system->interior_vertex) {
+    for (uint32_t e = he.out_start[v]; e < he.out_start[v + 1]; ++e) {
+      nonzeros += slot[destination(patch, he.out_edges[e])] >= 0 ? 1 : 0;
     }
   }
-  // Normalise each row to lambda_ij = w_ij / sum_j w_ij (eq. 2.10): unit diagonal.
-  for (auto& entry : entries) {
-    entry = Eigen::Triplet<double>(entry.row(), entry.col(), entry.value() / diagonal[static_cast<size_t>(entry.row())]);
-  }
+  rows.reserve(static_cast<Eigen::Index>(nonzeros));
+  system->rhs.setZero(static_cast<Eigen::Index>(interior), 2);
+  std::vector<std::pair<Eigen::Index, double>> row_entries;
   for (size_t r = 0; r < interior; ++r) {
-    entries.emplace_back(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r), 1.0);
-    system->rhs.row(static_cast<Eigen::Index>(r)) /= diagonal[r];
+    const uint32_t v = system->interior_vertex[r];
+    const auto row = static_cast<Eigen::Index>(r);
+    double sum = 0;
+    row_entries.clear();
+    double bu = 0, bv = 0;
+    for (uint32_t e = he.out_start[v]; e < he.out_start[v + 1]; ++e) {
+      const uint32_t h = he.out_edges[e];
+      const uint32_t opposite = he.twin[h];  // never kNone: v is interior
+      const double w = (tan_half[h] + tan_half[next_halfedge(opposite)]) / std::max(edge_length[h], length_floor);
+      sum += w;
+      const int64_t other = slot[destination(patch, h)];
+      if (other >= 0) {
+        row_entries.emplace_back(static_cast<Eigen::Index>(other), w);
+      } else {
+        const size_t b = static_cast<size_t>(-other - 1);
+        bu += w * boundary_uv[2 * b];
+        bv += w * boundary_uv[2 * b + 1];
+      }
+    }
+    // Normalised to lambda_ij = w_ij / sum_j w_ij (eq. 2.10): unit diagonal, inserted in order.
+    rows.startVec(row);
+    bool diagonal_done = false;
+    for (const auto& [column, w] : row_entries) {
+      if (!diagonal_done && column > row) {
+        rows.insertBack(row, row) = 1.0;
+        diagonal_done = true;
+      }
+      rows.insertBack(row, column) = -w / sum;
+    }
+    if (!diagonal_done) rows.insertBack(row, row) = 1.0;
+    system->rhs(row, 0) = bu / sum;
+    system->rhs(row, 1) = bv / sum;
   }
-  system->matrix.resize(static_cast<Eigen::Index>(interior), static_cast<Eigen::Index>(interior));
-  system->matrix.setFromTriplets(entries.begin(), entries.end());
+  rows.finalize();
+  system->matrix = rows;  // column-major for the solvers
   system->matrix.makeCompressed();
   return Status::kOk;
 }
@@ -455,7 +480,10 @@ Status parameterize_mean_value(const DiscPatch& patch, std::span<const uint32_t>
   if (out.interior == 0) return Status::kOk;
 
   start = std::chrono::steady_clock::now();
-  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> solver;
+  // AMD on the pattern of A + A^T suits this structurally symmetric matrix better than COLAMD's
+  // A^T A ordering: 1.8x less factor time on a 98k-vertex cap (bench/param_bench.cpp,
+  // param/solver/*). UMFPACK was slower here (Debian's reference BLAS) and is GPL-2+.
+  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::AMDOrdering<int>> solver;
   solver.compute(system.matrix);
   out.factor_seconds = seconds_since(start);
   if (solver.info() != Eigen::Success) {

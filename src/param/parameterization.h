@@ -60,7 +60,7 @@ Status place_boundary(const DiscPatch& patch, std::span<const uint32_t> loop,
 // Timings and numbers of one parameterization.
 struct ParameterizeReport {
   double assemble_seconds = 0;  // weights + sparse matrix
-  double factor_seconds = 0;    // sparse LU (UMFPACK) of the interior block
+  double factor_seconds = 0;    // sparse LU (Eigen SparseLU, AMD ordering) of the interior block
   double solve_seconds = 0;     // both coordinates
   double residual = 0;          // max |A u - b| / max |b| over both coordinates
   size_t interior = 0;          // unknowns
