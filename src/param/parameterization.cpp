@@ -481,9 +481,9 @@ Status parameterize_mean_value(const DiscPatch& patch, std::span<const uint32_t>
 
   start = std::chrono::steady_clock::now();
   // AMD on the pattern of A + A^T suits this structurally symmetric matrix better than COLAMD's
-  // A^T A ordering: 1.8x less factor time on a 98k-vertex cap (bench/param_bench.cpp,
-  // param/solver/*). UMFPACK was slower here (Debian's reference BLAS) and is GPL-2+.
-  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::AMDOrdering<int>> solver;
+  // A^T A ordering (bench/param_bench.cpp, param/solver/*). UMFPACK was slower here (Debian's
+  // reference BLAS) and is GPL-2+.
+  Eigen::SparseLU<Eigen::SparseMatrix<double>, SymmetricAmdOrdering> solver;
   solver.compute(system.matrix);
   out.factor_seconds = seconds_since(start);
   if (solver.info() != Eigen::Success) {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/OrderingMethods>
 #include <Eigen/SparseCore>
 
 #include "core/diagnostics.h"
@@ -97,6 +98,18 @@ struct MeanValueSystem {
 Status assemble_mean_value_system(const DiscPatch& patch, std::span<const uint32_t> loop,
                                   std::span<const double> boundary_uv, MeanValueSystem* system,
                                   Diagnostics& diag);
+
+// Fill-reducing ordering for Eigen::SparseLU on a structurally symmetric matrix: Eigen's AMD on
+// the pattern of A + A^T, handed over in the convention SparseLU expects for its column
+// permutation (Eigen's AMDOrdering returns the inverse, made for the Cholesky solvers; given to
+// SparseLU as it is, it orders no better than random and the factor takes minutes at 100k).
+struct SymmetricAmdOrdering {
+  template <typename MatrixType>
+  void operator()(const MatrixType& matrix, Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int>& perm) {
+    Eigen::AMDOrdering<int>()(matrix, perm);
+    perm = perm.inverse().eval();
+  }
+};
 
 // Signed areas of all parameter triangles (ccw positive): count of non-positive ones and the
 // minimum signed area (a test helper and a report). The patch's indices are assumed valid
