@@ -50,6 +50,9 @@ enum class BaseDomain { kPolygon, kCircle };
 //  kPolygon: the loop between two consecutive corners lies on the straight chord between them,
 //           spaced by this mesh's own 3D arc length along that stretch (needs >= 3 corners);
 //  kCircle:  the same, on the circle arc between the corners (any number of corners).
+//  Floater's theorem needs a convex domain; with kPolygon a face whose three vertices lie on one
+//  side of the polygon is flat in uv (check_orientation reports it), so cut patches should not
+//  have such faces at their corners.
 //  No corners: the whole loop on the unit circle by arc length, loop[0] at angle 0 (kCircle only
 //           in effect; kPolygon with no corners is treated as the circle).
 // A stretch of zero 3D length (coincident vertices) is spaced uniformly instead.
@@ -65,8 +68,8 @@ struct ParameterizeReport {
   double solve_seconds = 0;     // both coordinates
   double residual = 0;          // max |A u - b| / max |b| over both coordinates
   size_t interior = 0;          // unknowns
-  size_t clamped_angles = 0;    // corner angles whose tan(a/2) was clamped (angle ~0 or ~pi)
-  size_t clamped_edges = 0;     // edge lengths raised to the floor (coincident vertices)
+  size_t clamped_angles = 0;    // face corners whose tan(a/2) was clamped (angle ~0 or ~pi)
+  size_t clamped_edges = 0;     // face corners at an edge shorter than the floor (coincident vertices)
 };
 
 // Convex-combination map with Floater's mean-value weights
