@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/OrderingMethods>
 #include <Eigen/SparseCore>
 
 #include "core/diagnostics.h"
@@ -49,6 +50,9 @@ enum class BaseDomain { kPolygon, kCircle };
 //  kPolygon: the loop between two consecutive corners lies on the straight chord between them,
 //           spaced by this mesh's own 3D arc length along that stretch (needs >= 3 corners);
 //  kCircle:  the same, on the circle arc between the corners (any number of corners).
+//  Floater's theorem needs a convex domain; with kPolygon a face whose three vertices lie on one
+//  side of the polygon is flat in uv (check_orientation reports it), so cut patches should not
+//  have such faces at their corners.
 //  No corners: the whole loop on the unit circle by arc length, loop[0] at angle 0 (kCircle only
 //           in effect; kPolygon with no corners is treated as the circle).
 // A stretch of zero 3D length (coincident vertices) is spaced uniformly instead.
@@ -60,12 +64,12 @@ Status place_boundary(const DiscPatch& patch, std::span<const uint32_t> loop,
 // Timings and numbers of one parameterization.
 struct ParameterizeReport {
   double assemble_seconds = 0;  // weights + sparse matrix
-  double factor_seconds = 0;    // sparse LU (UMFPACK) of the interior block
+  double factor_seconds = 0;    // sparse LU (Eigen SparseLU, AMD ordering) of the interior block
   double solve_seconds = 0;     // both coordinates
   double residual = 0;          // max |A u - b| / max |b| over both coordinates
   size_t interior = 0;          // unknowns
-  size_t clamped_angles = 0;    // corner angles whose tan(a/2) was clamped (angle ~0 or ~pi)
-  size_t clamped_edges = 0;     // edge lengths raised to the floor (coincident vertices)
+  size_t clamped_angles = 0;    // face corners whose tan(a/2) was clamped (angle ~0 or ~pi)
+  size_t clamped_edges = 0;     // face corners at an edge shorter than the floor (coincident vertices)
 };
 
 // Convex-combination map with Floater's mean-value weights
@@ -97,6 +101,18 @@ struct MeanValueSystem {
 Status assemble_mean_value_system(const DiscPatch& patch, std::span<const uint32_t> loop,
                                   std::span<const double> boundary_uv, MeanValueSystem* system,
                                   Diagnostics& diag);
+
+// Fill-reducing ordering for Eigen::SparseLU on a structurally symmetric matrix: Eigen's AMD on
+// the pattern of A + A^T, handed over in the convention SparseLU expects for its column
+// permutation (Eigen's AMDOrdering returns the inverse, made for the Cholesky solvers; given to
+// SparseLU as it is, it orders no better than random and the factor takes minutes at 100k).
+struct SymmetricAmdOrdering {
+  template <typename MatrixType>
+  void operator()(const MatrixType& matrix, Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int>& perm) {
+    Eigen::AMDOrdering<int>()(matrix, perm);
+    perm = perm.inverse().eval();
+  }
+};
 
 // Signed areas of all parameter triangles (ccw positive): count of non-positive ones and the
 // minimum signed area (a test helper and a report). The patch's indices are assumed valid
