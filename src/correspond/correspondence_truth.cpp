@@ -93,6 +93,7 @@ Status correspondence_error(const TruthMesh& reference, const TruthMesh& target,
     errors[v] = e;
     sum += e;
     squares += e2;
+    if (e > out->max) out->worst_vertex = v;
     out->max = std::max(out->max, e);
     const uint32_t cell = vertex_cell[v];
     if (cell < cell_count) {
@@ -105,6 +106,7 @@ Status correspondence_error(const TruthMesh& reference, const TruthMesh& target,
     if (cell_points[c] > 0) out->cell_mean[c] /= static_cast<double>(cell_points[c]);
   }
   out->points = n;
+  out->per_vertex = errors;
   if (n > 0) {
     out->mean = sum / static_cast<double>(n);
     out->rms = std::sqrt(squares / static_cast<double>(n));

@@ -28,6 +28,8 @@ struct CorrespondenceError {
   double size = 0;                                 // target bounding-box diagonal
   size_t points = 0;
   std::vector<double> cell_mean, cell_max;         // per cell of the reference vertex
+  std::vector<double> per_vertex;                  // the error of each reference vertex
+  size_t worst_vertex = 0;
 };
 
 // reference_cut_positions: the reference's cut mesh (3 floats per vertex; its vertices lie on

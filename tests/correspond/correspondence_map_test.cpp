@@ -128,7 +128,7 @@ TEST(CorrespondenceMap, MeshOntoItselfIsTheIdentity) {
   ASSERT_EQ(result.resampled[1].size(), cut.size());
   double worst = 0;
   for (size_t i = 0; i < cut.size(); ++i) worst = std::max(worst, double{std::fabs(result.resampled[1][i] - cut[i])});
-  EXPECT_LT(worst, 1e-3);  // mm: float positions, double parameters
+  EXPECT_LT(worst, 5e-3);  // mm: float positions (1e-5 relative at ~100 mm), double parameters
   // Every cell's map is bijective.
   for (const PatchParameterization& patch : result.parameterized[0].patches) {
     EXPECT_EQ(patch.orientation.flipped, patch.boundary_ears);  // only zero-area ears on a side
