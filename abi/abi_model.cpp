@@ -6,6 +6,7 @@
 
 #include "abi/abi_internal.h"
 #include "fit/measurement_fit.h"
+#include "fit/surface_fitter.h"
 #include "model/model_file.h"
 #include "model/shape_model.h"
 
@@ -22,6 +23,10 @@ struct ssm_model {
   // fitter_error says why (reported by ssm_template_from_measurements).
   ssm::fit::MeasurementFitter fitter;
   ssm::Diagnostics fitter_error;
+  // Scan -> template; ready for models with triangles opened with a fit capacity. When not,
+  // surface_fitter_error says why (reported by ssm_fit_surface).
+  ssm::fit::SurfaceFitter surface_fitter;
+  ssm::Diagnostics surface_fitter_error;
 };
 
 namespace {
@@ -61,9 +66,20 @@ ssm_status open_view(const ssm_context* context, const void* data, size_t size,
   return SSM_OK;
 }
 
-size_t arena_bytes_for(const ModelView& view) {
+size_t arena_bytes_for(const ModelView& view, const ssm_model_open_options& options) {
   return sizeof(ssm_model) + alignof(ssm_model) + ssm::model::Projector::workspace_bytes(view) +
-         ssm::fit::MeasurementFitter::workspace_bytes(view);
+         ssm::fit::MeasurementFitter::workspace_bytes(view) +
+         ssm::fit::SurfaceFitter::workspace_bytes(view, options.max_fit_points,
+                                                  options.max_fit_triangles);
+}
+
+ssm_status resolve_open_options(const ssm_context* context, const ssm_model_open_options* given,
+                                const char* function, ssm_model_open_options* out) {
+  (void)ssm_model_open_options_default(out);
+  if (given == nullptr) {
+    return SSM_OK;
+  }
+  return ssm::abi::read_options(context, given, sizeof(ssm_model_open_options), function, out);
 }
 
 ssm_status to_similarity(const ssm_context* context, const ssm_similarity* given,
@@ -103,23 +119,50 @@ void from_similarity(const ssm::model::Similarity& given, ssm_similarity* out) {
 
 extern "C" {
 
-SSM_API ssm_status ssm_model_memory_required(const void* data, size_t size, size_t* out_bytes) {
+SSM_API ssm_status ssm_model_open_options_default(ssm_model_open_options* options) {
+  if (options == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "ssm_model_open_options_default: options is NULL");
+  }
+  options->struct_size = sizeof(ssm_model_open_options);
+  options->max_fit_points = SSM_FIT_DEFAULT_MAX_POINTS;
+  options->max_fit_triangles = SSM_FIT_DEFAULT_MAX_TRIANGLES;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_model_memory_required_with_options(const void* data, size_t size,
+                                                          const ssm_model_open_options* options,
+                                                          size_t* out_bytes) {
   constexpr const char* kFunction = "ssm_model_memory_required";
   if (out_bytes == nullptr) {
     return fail(nullptr, Status::kNullArgument, "%s: out_bytes is NULL", kFunction);
   }
   *out_bytes = 0;
+  ssm_model_open_options resolved;
+  const ssm_status read = resolve_open_options(nullptr, options, kFunction, &resolved);
+  if (read != SSM_OK) {
+    return read;
+  }
   ModelView view;
   const ssm_status status = open_view(nullptr, data, size, kFunction, &view);
   if (status != SSM_OK) {
     return status;
   }
-  *out_bytes = arena_bytes_for(view);
+  *out_bytes = arena_bytes_for(view, resolved);
   return SSM_OK;
+}
+
+SSM_API ssm_status ssm_model_memory_required(const void* data, size_t size, size_t* out_bytes) {
+  return ssm_model_memory_required_with_options(data, size, nullptr, out_bytes);
 }
 
 SSM_API ssm_status ssm_model_open(ssm_context* context, const void* data, size_t size,
                                   ssm_model** out_model) {
+  return ssm_model_open_with_options(context, data, size, nullptr, out_model);
+}
+
+SSM_API ssm_status ssm_model_open_with_options(ssm_context* context, const void* data, size_t size,
+                                               const ssm_model_open_options* options,
+                                               ssm_model** out_model) {
   constexpr const char* kFunction = "ssm_model_open";
   const ssm_status context_status = ssm::abi::check_context(context, kFunction);
   if (context_status != SSM_OK) {
@@ -129,6 +172,11 @@ SSM_API ssm_status ssm_model_open(ssm_context* context, const void* data, size_t
     return fail(context, Status::kNullArgument, "%s: out_model is NULL", kFunction);
   }
   *out_model = nullptr;
+  ssm_model_open_options resolved;
+  const ssm_status read = resolve_open_options(context, options, kFunction, &resolved);
+  if (read != SSM_OK) {
+    return read;
+  }
   ModelView view;
   const ssm_status status = open_view(context, data, size, kFunction, &view);
   if (status != SSM_OK) {
@@ -142,7 +190,7 @@ SSM_API ssm_status ssm_model_open(ssm_context* context, const void* data, size_t
     return fail(context, Status::kOutOfMemory,
                 "%s: the context arena has %zu bytes free; this model needs %zu (see "
                 "ssm_model_memory_required)",
-                kFunction, available, arena_bytes_for(view));
+                kFunction, available, arena_bytes_for(view, resolved));
   }
   auto* model = new (memory) ssm_model{};
   ssm::Diagnostics diag;
@@ -153,7 +201,7 @@ SSM_API ssm_status ssm_model_open(ssm_context* context, const void* data, size_t
       return fail(context, init,
                   "%s: the context arena has %zu bytes free; this model needs %zu (see "
                   "ssm_model_memory_required)",
-                  kFunction, available, arena_bytes_for(view));
+                  kFunction, available, arena_bytes_for(view, resolved));
     }
     return fail(context, init, "%s: %s", kFunction, diag.message());
   }
@@ -164,7 +212,25 @@ SSM_API ssm_status ssm_model_open(ssm_context* context, const void* data, size_t
     return fail(context, fitter,
                 "%s: the context arena has %zu bytes free; this model needs %zu (see "
                 "ssm_model_memory_required)",
-                kFunction, available, arena_bytes_for(view));
+                kFunction, available, arena_bytes_for(view, resolved));
+  }
+  // Likewise models without triangles, or opened without fit capacity: only ssm_fit_surface
+  // needs the surface fitter.
+  if (resolved.max_fit_points == 0) {
+    (void)model->surface_fitter_error.fail(
+        Status::kUnsupported, "the model was opened without surface-fit capacity "
+        "(ssm_model_open_options.max_fit_points = 0)");
+  } else {
+    const Status surface = model->surface_fitter.init(view, resolved.max_fit_points,
+                                                      resolved.max_fit_triangles, arena,
+                                                      model->surface_fitter_error);
+    if (surface == Status::kOutOfMemory) {
+      arena.reset(begin);
+      return fail(context, surface,
+                  "%s: the context arena has %zu bytes free; this model needs %zu (see "
+                  "ssm_model_memory_required)",
+                  kFunction, available, arena_bytes_for(view, resolved));
+    }
   }
   model->context = context;
   model->arena_begin = begin;
@@ -548,6 +614,145 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* model,
   if (out_sd != nullptr &&
       model->fitter.posterior_sd(std::span<float>(out_sd, sd_count), diag) != Status::kOk) {
     return fail(context, diag.code(), "%s: %s", kFunction, diag.message());
+  }
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_fit_options_default(ssm_fit_options* options) {
+  if (options == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "ssm_fit_options_default: options is NULL");
+  }
+  const ssm::fit::SurfaceFitterOptions defaults;
+  options->struct_size = sizeof(ssm_fit_options);
+  options->noise_sd_mm = defaults.noise_sd_mm;
+  options->estimate_scale = defaults.estimate_scale ? 1u : 0u;
+  options->max_iterations = defaults.max_iterations;
+  options->tolerance = defaults.tolerance;
+  options->coarse_points = defaults.coarse_points;
+  return SSM_OK;
+}
+
+namespace {
+
+void from_distances(const ssm::fit::FitDistanceSummary& given, ssm_fit_distances* out) {
+  out->mean = given.mean;
+  out->median = given.median;
+  out->rms = given.rms;
+  out->max = given.max;
+  out->weight = given.weight;
+  for (int k = 0; k < 3; ++k) out->fraction_above[k] = given.fraction_above[k];
+  out->sample_count = given.sample_count;
+}
+
+}  // namespace
+
+SSM_API ssm_status ssm_fit_surface(ssm_model* model, const float* target_positions,
+                                   size_t point_count, const uint32_t* target_triangles,
+                                   size_t triangle_count, const uint8_t* roi, size_t roi_count,
+                                   const ssm_fit_options* options, float* out_weights,
+                                   size_t weight_count, float* out_vertices,
+                                   size_t vertex_float_count, ssm_fit_result* out_result) {
+  constexpr const char* kFunction = "ssm_fit_surface";
+  const ssm_status status = check_model(model, kFunction);
+  if (status != SSM_OK) {
+    return status;
+  }
+  const ssm_context* context = model->context;
+  if (target_positions == nullptr || out_weights == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: %s is NULL", kFunction,
+                target_positions == nullptr ? "target_positions" : "out_weights");
+  }
+  if (target_triangles == nullptr && triangle_count != 0) {
+    return fail(context, Status::kNullArgument,
+                "%s: target_triangles is NULL but triangle_count is %zu", kFunction,
+                triangle_count);
+  }
+  if (roi == nullptr && roi_count != 0) {
+    return fail(context, Status::kNullArgument, "%s: roi is NULL but roi_count is %zu", kFunction,
+                roi_count);
+  }
+  if (!model->surface_fitter.ready()) {
+    return fail(context, Status::kUnsupported, "%s: %s", kFunction,
+                model->surface_fitter_error.message());
+  }
+  const ModelView& view = model->projector.view();
+  if (point_count == 0) {
+    return fail(context, Status::kInvalidArgument, "%s: the target is empty (point_count 0)",
+                kFunction);
+  }
+  if (point_count > model->surface_fitter.max_points()) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: the target has %zu points, the model was opened for at most %u (see "
+                "ssm_model_open_options.max_fit_points)",
+                kFunction, point_count, model->surface_fitter.max_points());
+  }
+  if (triangle_count > model->surface_fitter.max_triangles()) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: the target has %zu triangles, the model was opened for at most %u (see "
+                "ssm_model_open_options.max_fit_triangles)",
+                kFunction, triangle_count, model->surface_fitter.max_triangles());
+  }
+  if (roi != nullptr && roi_count != view.point_count) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: roi_count is %zu, the model has %u vertices", kFunction, roi_count,
+                view.point_count);
+  }
+  if (weight_count < view.mode_count) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: weight_count %zu is smaller than the model's %u modes", kFunction,
+                weight_count, view.mode_count);
+  }
+  if (out_vertices != nullptr && vertex_float_count < 3 * size_t{view.point_count}) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: vertex_float_count %zu is smaller than 3 x %u points", kFunction,
+                vertex_float_count, view.point_count);
+  }
+  if (out_result != nullptr && out_result->struct_size < sizeof(ssm_fit_result)) {
+    return fail(context, Status::kVersionMismatch,
+                "%s: out_result->struct_size is %zu, expected at least %zu", kFunction,
+                out_result->struct_size, sizeof(ssm_fit_result));
+  }
+  ssm_fit_options resolved;
+  (void)ssm_fit_options_default(&resolved);
+  if (options != nullptr) {
+    const ssm_status read =
+        ssm::abi::read_options(context, options, sizeof(ssm_fit_options), kFunction, &resolved);
+    if (read != SSM_OK) {
+      return read;
+    }
+  }
+  ssm::fit::SurfaceFitterOptions fit_options;
+  fit_options.noise_sd_mm = resolved.noise_sd_mm;
+  fit_options.estimate_scale = resolved.estimate_scale != 0;
+  fit_options.max_iterations = resolved.max_iterations;
+  fit_options.tolerance = resolved.tolerance;
+  fit_options.coarse_points = resolved.coarse_points;
+
+  ssm::Diagnostics diag;
+  ssm::fit::SurfaceFitResult result;
+  const Status fitted = model->surface_fitter.fit(
+      std::span<const float>(target_positions, 3 * point_count),
+      std::span<const uint32_t>(target_triangles, 3 * triangle_count),
+      std::span<const uint8_t>(roi, roi_count), fit_options,
+      std::span<float>(out_weights, weight_count),
+      out_vertices != nullptr ? std::span<float>(out_vertices, vertex_float_count)
+                              : std::span<float>(),
+      &result, diag);
+  if (out_result != nullptr && (fitted == Status::kOk || fitted == Status::kNotConverged)) {
+    out_result->struct_size = sizeof(ssm_fit_result);
+    from_similarity(result.transform, &out_result->transform);
+    out_result->energy = result.energy;
+    out_result->mahalanobis = result.mahalanobis;
+    out_result->iterations = result.iterations;
+    out_result->converged = result.converged ? 1u : 0u;
+    from_distances(result.model_to_target, &out_result->model_to_target);
+    from_distances(result.target_to_model, &out_result->target_to_model);
+    out_result->average_symmetric = result.average_symmetric;
+    out_result->rms_symmetric = result.rms_symmetric;
+    out_result->max_symmetric = result.max_symmetric;
+  }
+  if (fitted != Status::kOk) {
+    return fail(context, fitted, "%s: %s", kFunction, diag.message());
   }
   return SSM_OK;
 }

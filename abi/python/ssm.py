@@ -566,11 +566,102 @@ def _float_array(values):
     return (ctypes.c_float * len(values))(*values)
 
 
-def model_memory_required(data):
-    """Arena bytes ssm_model_open needs for the .ssm bytes `data`."""
+class ModelOpenOptions(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("max_fit_points", ctypes.c_uint32),
+        ("max_fit_triangles", ctypes.c_uint32),
+    ]
+
+
+FIT_DEFAULT_MAX_POINTS = 200000
+FIT_DEFAULT_MAX_TRIANGLES = 400000
+
+
+class FitOptions(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("noise_sd_mm", ctypes.c_double),
+        ("estimate_scale", ctypes.c_uint32),
+        ("max_iterations", ctypes.c_uint32),
+        ("tolerance", ctypes.c_double),
+        ("coarse_points", ctypes.c_uint32),
+    ]
+
+
+class FitDistances(ctypes.Structure):
+    _fields_ = [
+        ("mean", ctypes.c_double),
+        ("median", ctypes.c_double),
+        ("rms", ctypes.c_double),
+        ("max", ctypes.c_double),
+        ("weight", ctypes.c_double),
+        ("fraction_above", ctypes.c_double * 3),
+        ("sample_count", ctypes.c_uint32),
+    ]
+
+
+class FitResult(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("transform", Similarity),
+        ("energy", ctypes.c_double),
+        ("mahalanobis", ctypes.c_double),
+        ("iterations", ctypes.c_uint32),
+        ("converged", ctypes.c_uint32),
+        ("model_to_target", FitDistances),
+        ("target_to_model", FitDistances),
+        ("average_symmetric", ctypes.c_double),
+        ("rms_symmetric", ctypes.c_double),
+        ("max_symmetric", ctypes.c_double),
+    ]
+
+
+lib.ssm_model_open_options_default.restype = ssm_status
+lib.ssm_model_open_options_default.argtypes = [ctypes.POINTER(ModelOpenOptions)]
+lib.ssm_model_memory_required_with_options.restype = ssm_status
+lib.ssm_model_memory_required_with_options.argtypes = [
+    ctypes.c_void_p, ctypes.c_size_t, ctypes.POINTER(ModelOpenOptions),
+    ctypes.POINTER(ctypes.c_size_t)]
+lib.ssm_model_open_with_options.restype = ssm_status
+lib.ssm_model_open_with_options.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
+                                            ctypes.POINTER(ModelOpenOptions),
+                                            ctypes.POINTER(ctypes.c_void_p)]
+lib.ssm_fit_options_default.restype = ssm_status
+lib.ssm_fit_options_default.argtypes = [ctypes.POINTER(FitOptions)]
+lib.ssm_fit_surface.restype = ssm_status
+lib.ssm_fit_surface.argtypes = [
+    ctypes.c_void_p, ctypes.POINTER(ctypes.c_float), ctypes.c_size_t,
+    ctypes.POINTER(ctypes.c_uint32), ctypes.c_size_t, ctypes.POINTER(ctypes.c_uint8),
+    ctypes.c_size_t, ctypes.POINTER(FitOptions), ctypes.POINTER(ctypes.c_float), ctypes.c_size_t,
+    ctypes.POINTER(ctypes.c_float), ctypes.c_size_t, ctypes.POINTER(FitResult)]
+
+
+def model_open_options(max_fit_points=None, max_fit_triangles=None):
+    """ModelOpenOptions with the defaults, overridden where given."""
+    options = ModelOpenOptions()
+    _check(lib.ssm_model_open_options_default(ctypes.byref(options)))
+    if max_fit_points is not None:
+        options.max_fit_points = max_fit_points
+    if max_fit_triangles is not None:
+        options.max_fit_triangles = max_fit_triangles
+    return options
+
+
+def fit_options_default():
+    options = FitOptions()
+    _check(lib.ssm_fit_options_default(ctypes.byref(options)))
+    return options
+
+
+def model_memory_required(data, max_fit_points=None, max_fit_triangles=None):
+    """Arena bytes ssm_model_open needs for the .ssm bytes `data` (with the surface-fit
+    capacity given, else the defaults)."""
     buffer = bytes(data)
     size = ctypes.c_size_t(0)
-    _check(lib.ssm_model_memory_required(buffer, len(buffer), ctypes.byref(size)))
+    options = model_open_options(max_fit_points, max_fit_triangles)
+    _check(lib.ssm_model_memory_required_with_options(buffer, len(buffer), ctypes.byref(options),
+                                                      ctypes.byref(size)))
     return size.value
 
 
@@ -584,13 +675,17 @@ class Model:
     """An .ssm model opened in `context` from `data` (bytes). The library reads the arrays in
     place, so the Model keeps its own copy of the bytes alive until close()."""
 
-    def __init__(self, context, data):
+    def __init__(self, context, data, max_fit_points=None, max_fit_triangles=None):
+        """max_fit_points / max_fit_triangles: the largest fit_surface target (the memory for
+        it is taken at open); None = the library's defaults, 0 points = no surface fitting."""
         self.context = context
         data = bytes(data)
         # ctypes buffers come from malloc: aligned well beyond the 4 bytes the reader needs.
         self._data = (ctypes.c_char * len(data)).from_buffer_copy(data)
         handle = ctypes.c_void_p()
-        _check(lib.ssm_model_open(context.handle, self._data, len(data), ctypes.byref(handle)),
+        options = model_open_options(max_fit_points, max_fit_triangles)
+        _check(lib.ssm_model_open_with_options(context.handle, self._data, len(data),
+                                               ctypes.byref(options), ctypes.byref(handle)),
                context)
         self.handle = handle.value
 
@@ -692,6 +787,24 @@ class Model:
             weights, len(weights), vertices, len(vertices), sd, len(sd),
             ctypes.byref(result)), self.context)
         return list(weights), list(vertices), list(sd), result
+
+    def fit_surface(self, points, triangles=None, roi=None, options=None):
+        """Fits the model to a scan: points a flat x y z list (mm), triangles a flat list of
+        vertex ids or None for a point cloud, roi one flag per model vertex or None for all.
+        Returns (weights, vertices, FitResult): vertices the fitted instance in the target's
+        frame as a flat x y z list. options: a FitOptions (fit_options_default()) or None."""
+        count = len(points) // 3
+        triangle_array = (ctypes.c_uint32 * len(triangles))(*triangles) if triangles else None
+        roi_array = (ctypes.c_uint8 * len(roi))(*[1 if r else 0 for r in roi]) if roi else None
+        weights = (ctypes.c_float * self.mode_count)()
+        vertices = (ctypes.c_float * (3 * self.point_count))()
+        result = FitResult(struct_size=ctypes.sizeof(FitResult))
+        _check(lib.ssm_fit_surface(
+            self.handle, _float_array(points), count, triangle_array,
+            len(triangles) // 3 if triangles else 0, roi_array, len(roi) if roi else 0,
+            ctypes.byref(options) if options is not None else None, weights, len(weights),
+            vertices, len(vertices), ctypes.byref(result)), self.context)
+        return list(weights), list(vertices), result
 
     def close(self):
         if self.handle is not None:

@@ -356,11 +356,34 @@ SSM_API ssm_status ssm_surface_distance(const ssm_scene* a, const ssm_scene* b,
 
 typedef struct ssm_model ssm_model;
 
-/* The arena bytes ssm_model_open() takes from a context for the model in `data` (its handle
- * and projection workspace; the model data itself is not copied). Validates `data` exactly as
- * ssm_model_open does. Errors: as ssm_model_open (recorded for ssm_last_error(NULL)).
+/* Target capacity of ssm_fit_surface() fixed when a model is opened (its memory is sized for
+ * the largest target then): ssm_model_open() uses these defaults (about 25 MB of arena for the
+ * target side); ssm_model_open_with_options() takes others, 0 points = no surface fitting. */
+#define SSM_FIT_DEFAULT_MAX_POINTS 200000u
+#define SSM_FIT_DEFAULT_MAX_TRIANGLES 400000u
+
+typedef struct ssm_model_open_options {
+  size_t struct_size;          /* sizeof(ssm_model_open_options); set by the _default() function */
+  uint32_t max_fit_points;     /* largest ssm_fit_surface target (points or mesh vertices);
+                                  default SSM_FIT_DEFAULT_MAX_POINTS; 0: no surface fitting */
+  uint32_t max_fit_triangles;  /* largest mesh target; default SSM_FIT_DEFAULT_MAX_TRIANGLES */
+} ssm_model_open_options;
+
+/* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT.
  * Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_model_open_options_default(ssm_model_open_options* options);
+
+/* The arena bytes ssm_model_open() takes from a context for the model in `data` (its handle,
+ * projection, template and surface-fit workspaces for the default fit capacity; the model data
+ * itself is not copied). Validates `data` exactly as ssm_model_open does. Errors: as
+ * ssm_model_open (recorded for ssm_last_error(NULL)). Thread-safe. May allocate: no. */
 SSM_API ssm_status ssm_model_memory_required(const void* data, size_t size, size_t* out_bytes);
+
+/* As ssm_model_memory_required() for ssm_model_open_with_options() with `options` (NULL =
+ * defaults). Extra errors: SSM_ERROR_VERSION_MISMATCH (struct_size). */
+SSM_API ssm_status ssm_model_memory_required_with_options(const void* data, size_t size,
+                                                          const ssm_model_open_options* options,
+                                                          size_t* out_bytes);
 
 /* Opens the .ssm model held in `data` (`size` bytes, e.g. an mmap of the file), without copying
  * it: the model's arrays are read in place. Checks the header and payload checksums and every
@@ -377,6 +400,12 @@ SSM_API ssm_status ssm_model_memory_required(const void* data, size_t size, size
  * Not thread-safe for the same context. May allocate: no (takes arena memory). */
 SSM_API ssm_status ssm_model_open(ssm_context* context, const void* data, size_t size,
                                   ssm_model** out_model);
+
+/* As ssm_model_open() with the surface-fit capacity of `options` (NULL = defaults). Extra
+ * errors: SSM_ERROR_VERSION_MISMATCH (struct_size). */
+SSM_API ssm_status ssm_model_open_with_options(ssm_context* context, const void* data, size_t size,
+                                               const ssm_model_open_options* options,
+                                               ssm_model** out_model);
 
 /* Closes a model; afterwards the caller may release its data. The arena is a bump allocator:
  * the model's arena memory is reused at once only if nothing was taken from the arena after
@@ -570,6 +599,72 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* model,
                                                   float* out_vertices, size_t vertex_float_count,
                                                   float* out_sd, size_t sd_count,
                                                   ssm_template_result* out_result);
+
+/* ---- Scan -> template: the model fitted to a surface or a point cloud (Alg. 6.1) ---------- */
+
+typedef struct ssm_fit_options {
+  size_t struct_size;       /* sizeof(ssm_fit_options); set by the _default() function */
+  double noise_sd_mm;       /* residual noise of the scan: the Mahalanobis prior's weight is
+                               noise_sd^2 / m (default 1) */
+  uint32_t estimate_scale;  /* 1: fit a similarity (default); 0: rigid pose */
+  uint32_t max_iterations;  /* Gauss-Newton steps (default 60) */
+  double tolerance;         /* relative change of the energy to stop at (default 1e-4) */
+  uint32_t coarse_points;   /* targets with more points start on an even subsample of this
+                               size, then all points (default 8000; 0 = always all) */
+} ssm_fit_options;
+
+/* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT.
+ * Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_fit_options_default(ssm_fit_options* options);
+
+/* Distances of one direction of a fit (thesis Table 6.1), weighted by vertex area (mesh
+ * samples) or equally (point-cloud samples). */
+typedef struct ssm_fit_distances {
+  double mean;
+  double median;
+  double rms;
+  double max;
+  double weight;             /* total weight of the samples */
+  double fraction_above[3];  /* weight fraction farther than 2, 3 and 4 mm */
+  uint32_t sample_count;
+} ssm_fit_distances;
+
+typedef struct ssm_fit_result {
+  size_t struct_size;                 /* set by the caller to sizeof(ssm_fit_result) */
+  ssm_similarity transform;           /* model frame -> the target's frame */
+  double energy;                      /* eq. 6.2 + prior at the last evaluated iterate, mm^2 */
+  double mahalanobis;                 /* of the shape weights */
+  uint32_t iterations;
+  uint32_t converged;
+  ssm_fit_distances model_to_target;  /* ROI vertices of the fitted instance -> target */
+  ssm_fit_distances target_to_model;  /* every target point -> the fitted surface */
+  double average_symmetric;           /* weighted mean over both sides */
+  double rms_symmetric;
+  double max_symmetric;
+} ssm_fit_result;
+
+/* Fits the model to a scan: the shape weights b and similarity T minimising the symmetric
+ * squared surface distance of eq. 6.2 between T(mean + P b) and the target, plus the
+ * Mahalanobis prior, by Gauss-Newton steps on pose and shape with point-to-plane pairs
+ * (src/fit/surface_fitter.h has the details). target_positions: 3 x point_count floats (mm);
+ * target_triangles: 3 x triangle_count vertex ids, or NULL with triangle_count 0 for a point
+ * cloud. roi: roi_count == m bytes, nonzero = model vertex in the region of interest (e.g. the
+ * unaffected regions), or NULL with roi_count 0 for all. out_weights: d floats (weight_count
+ * >= d). out_vertices: 3m floats, the fitted instance in the target's frame, or NULL.
+ * options NULL = defaults; out_result may be NULL. The caller owns all buffers.
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, INVALID_ARGUMENT (empty target, ids out of
+ * range, roi_count != m, an empty ROI, a target without area, options), NON_FINITE (a
+ * coordinate), BUFFER_TOO_SMALL (outputs, or a target larger than the capacity the model was
+ * opened with: "target has N points, the model was opened for at most M"), UNSUPPORTED (a
+ * model without triangles or opened without fit capacity), NOT_CONVERGED (the outputs hold the
+ * last iterate), VERSION_MISMATCH (struct sizes). On other errors no output is written.
+ * Not thread-safe for the same model (it uses the model's workspace). May allocate: no. */
+SSM_API ssm_status ssm_fit_surface(ssm_model* model, const float* target_positions,
+                                   size_t point_count, const uint32_t* target_triangles,
+                                   size_t triangle_count, const uint8_t* roi, size_t roi_count,
+                                   const ssm_fit_options* options, float* out_weights,
+                                   size_t weight_count, float* out_vertices,
+                                   size_t vertex_float_count, ssm_fit_result* out_result);
 
 #ifdef __cplusplus
 } /* extern "C" */

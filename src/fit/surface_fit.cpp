@@ -1,33 +1,23 @@
 #include "fit/surface_fit.h"
 
-#include <Eigen/Cholesky>
-#include <Eigen/Core>
-#include <Eigen/Geometry>
-#include <Eigen/LU>
-#include <algorithm>
 #include <cmath>
 
 #include "core/arena.h"
-#include "query/heap_scene.h"
-#include "query/query_device.h"
-#include "query/triangle_scene.h"
+#include "fit/surface_fitter.h"
 
 namespace ssm::fit {
 namespace {
 
-// One third of the adjacent triangles' area per vertex (the A_i of eq. 6.2).
-std::vector<double> vertex_areas(std::span<const float> positions, std::span<const uint32_t> triangles) {
-  std::vector<double> areas(positions.size() / 3, 0.0);
-  for (size_t t = 0; t + 2 < triangles.size(); t += 3) {
-    const float* a = &positions[3 * size_t{triangles[t]}];
-    const float* b = &positions[3 * size_t{triangles[t + 1]}];
-    const float* c = &positions[3 * size_t{triangles[t + 2]}];
-    const Eigen::Vector3d u(b[0] - a[0], b[1] - a[1], b[2] - a[2]);
-    const Eigen::Vector3d v(c[0] - a[0], c[1] - a[1], c[2] - a[2]);
-    const double third = u.cross(v).norm() / 6.0;
-    for (int k = 0; k < 3; ++k) areas[triangles[t + k]] += third;
-  }
-  return areas;
+query::DistanceSummary to_summary(const FitDistanceSummary& given) {
+  query::DistanceSummary out;
+  out.mean = given.mean;
+  out.median = given.median;
+  out.rms = given.rms;
+  out.max = given.max;
+  out.area = given.weight;
+  for (int k = 0; k < 3; ++k) out.fraction_above[k] = given.fraction_above[k];
+  out.vertex_count = given.sample_count;
+  return out;
 }
 
 }  // namespace
@@ -35,245 +25,59 @@ std::vector<double> vertex_areas(std::span<const float> positions, std::span<con
 Status fit_surface(const model::ModelView& model, MeshView target, const SurfaceFitOptions& options,
                    std::vector<float>* weights, std::vector<float>* fitted,
                    SurfaceFitReport* report, Diagnostics& diag) {
-  const uint32_t m = model.point_count;
-  const uint32_t d = model.mode_count;
-  const auto n = static_cast<uint32_t>(target.vertex_count());
+  if (weights == nullptr || fitted == nullptr) {
+    return diag.fail(Status::kNullArgument, "fit_surface: weights and fitted are required");
+  }
   if (model.triangles.empty()) {
     return diag.fail(Status::kInvalidArgument, "fit_surface: the model has no triangles");
   }
-  if (target.face_count() == 0) {
-    return diag.fail(Status::kInvalidArgument,
-                     "fit_surface: the target has no triangles (a point cloud needs a surface "
-                     "for the model-to-target distance; mesh it first)");
+  if (target.vertex_count() == 0) {
+    return diag.fail(Status::kInvalidArgument, "fit_surface: the target is empty");
   }
-  if (!options.roi.empty() && options.roi.size() != m) {
-    return diag.fail(Status::kInvalidArgument, "fit_surface: ROI has %zu entries, the model %u "
-                     "vertices", options.roi.size(), m);
+  if (target.vertex_count() > UINT32_MAX || target.face_count() > UINT32_MAX) {
+    return diag.fail(Status::kInvalidArgument, "fit_surface: the target has more than 2^32 "
+                     "points or triangles");
   }
-  if (!(options.noise_sd_mm > 0) || options.max_iterations == 0) {
-    return diag.fail(Status::kInvalidArgument,
-                     "fit_surface: needs noise_sd_mm > 0 and max_iterations > 0");
-  }
-  for (float c : target.positions) {
-    if (!std::isfinite(c)) return diag.fail(Status::kNonFinite, "fit_surface: the target has a NaN or infinite coordinate");
-  }
-  auto in_roi = [&](uint32_t v) { return options.roi.empty() || options.roi[v] != 0; };
-
-  query::QueryDevice device;
-  if (device.create(options.threads, diag) != Status::kOk) return diag.add_context("fit_surface: ");
-  query::HeapScene target_scene, model_scene;
-  if (target_scene.build(device, target.positions.data(), n, target.triangles, diag) !=
-      Status::kOk) {
-    return diag.add_context("fit_surface: target: ");
-  }
-
-  const Eigen::Map<const Eigen::MatrixXf> modes_f(model.modes.data(), 3 * Eigen::Index{m}, d);
-  const Eigen::MatrixXd modes = modes_f.cast<double>();
-  const Eigen::VectorXd mean =
-      Eigen::Map<const Eigen::VectorXf>(model.mean.data(), 3 * Eigen::Index{m}).cast<double>();
-  const std::vector<double> model_area = vertex_areas(model.mean, model.triangles);
-  const std::vector<double> target_area = vertex_areas(target.positions, target.triangles);
-  double model_total = 0, target_total = 0;
-  for (uint32_t v = 0; v < m; ++v) model_total += in_roi(v) ? model_area[v] : 0.0;
-  for (double a : target_area) target_total += a;
-  if (!(model_total > 0) || !(target_total > 0)) {
-    return diag.fail(Status::kInvalidArgument, "fit_surface: the model ROI or the target has "
-                     "no area");
-  }
-  const double alpha = options.noise_sd_mm * options.noise_sd_mm / m;
-
-  // Start: centroids matched, sizes matched by RMS radius, no rotation (the target should face
-  // roughly like the model; rotations of a few tens of degrees are recovered by ICP).
-  Eigen::Vector3d model_centre = Eigen::Vector3d::Zero(), target_centre = Eigen::Vector3d::Zero();
-  double model_weight = 0;
-  for (uint32_t v = 0; v < m; ++v) {
-    if (!in_roi(v)) continue;
-    model_centre += model_area[v] * mean.segment<3>(3 * v);
-    model_weight += model_area[v];
-  }
-  model_centre /= model_weight;
-  for (uint32_t j = 0; j < n; ++j) {
-    target_centre += target_area[j] *
-                     Eigen::Vector3d(target.positions[3 * j], target.positions[3 * j + 1], target.positions[3 * j + 2]);
-  }
-  target_centre /= target_total;
-  double model_radius = 0, target_radius = 0;
-  for (uint32_t v = 0; v < m; ++v) {
-    if (in_roi(v)) model_radius += model_area[v] * (mean.segment<3>(3 * v) - model_centre).squaredNorm();
-  }
-  for (uint32_t j = 0; j < n; ++j) {
-    const Eigen::Vector3d q(target.positions[3 * j], target.positions[3 * j + 1], target.positions[3 * j + 2]);
-    target_radius += target_area[j] * (q - target_centre).squaredNorm();
-  }
-  model::Similarity transform;
-  transform.scale = options.estimate_scale
-                        ? std::sqrt((target_radius / target_total) / (model_radius / model_weight))
-                        : 1.0;
-  transform.translation = target_centre - transform.scale * model_centre;
-
-  // Unit face normals of a mesh (for the point-to-plane residuals).
-  auto face_normals = [](std::span<const float> positions, std::span<const uint32_t> triangles,
-                         std::vector<Eigen::Vector3d>* out) {
-    out->resize(triangles.size() / 3);
-    for (size_t t = 0; t < out->size(); ++t) {
-      const float* a = &positions[3 * size_t{triangles[3 * t]}];
-      const float* b = &positions[3 * size_t{triangles[3 * t + 1]}];
-      const float* c = &positions[3 * size_t{triangles[3 * t + 2]}];
-      const Eigen::Vector3d n = Eigen::Vector3d(b[0] - a[0], b[1] - a[1], b[2] - a[2])
-                                    .cross(Eigen::Vector3d(c[0] - a[0], c[1] - a[1], c[2] - a[2]));
-      const double length = n.norm();
-      (*out)[t] = length > 0 ? Eigen::Vector3d(n / length) : Eigen::Vector3d::Zero();
-    }
-  };
-  std::vector<Eigen::Vector3d> target_normals, model_normals;
-  face_normals(target.positions, target.triangles, &target_normals);
-
-  struct Pair {
-    uint32_t vertex;           // model vertex
-    Eigen::Vector3d point;     // its partner on / of the target
-    Eigen::Vector3d normal;    // the surface normal the residual is measured along
-    double weight;
-  };
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(d);
-  std::vector<float> placed(3 * size_t{m});
-  std::vector<Pair> pairs;
-  double previous = INFINITY, energy = INFINITY;
-  uint32_t iteration = 0;
-  bool converged = false;
-  const Eigen::Index unknowns = 7 + Eigen::Index{d};
-  for (; iteration < options.max_iterations; ++iteration) {
-    const Eigen::VectorXd shape = mean + modes * b;
-    for (uint32_t v = 0; v < m; ++v) {
-      const Eigen::Vector3d x = transform.apply(shape.segment<3>(3 * v));
-      for (int c = 0; c < 3; ++c) placed[3 * size_t{v} + c] = static_cast<float>(x[c]);
-    }
-    if (model_scene.build(device, placed.data(), m, model.triangles, diag) != Status::kOk) {
-      return diag.add_context("fit_surface: model instance: ");
-    }
-    face_normals(placed, model.triangles, &model_normals);
-    auto placed_at = [&](uint32_t v) {
-      return Eigen::Vector3d(placed[3 * size_t{v}], placed[3 * size_t{v} + 1], placed[3 * size_t{v} + 2]);
-    };
-    // Closest-point pairs, both directions (eq. 6.2); the energy is the point-to-point one.
-    pairs.clear();
-    double data_energy = 0;
-    for (uint32_t v = 0; v < m; ++v) {
-      if (!in_roi(v) || model_area[v] <= 0) continue;
-      query::ClosestPoint hit;
-      if (!target_scene.scene().closest_point(&placed[3 * size_t{v}], INFINITY, &hit)) continue;
-      const double w = model_area[v] / model_total;
-      pairs.push_back({v, Eigen::Vector3d(hit.point[0], hit.point[1], hit.point[2]),
-                       target_normals[hit.triangle], w});
-      data_energy += w * double{hit.distance} * hit.distance;
-    }
-    double used_area = 0;
-    const size_t first_reverse = pairs.size();
-    for (uint32_t j = 0; j < n; ++j) {
-      query::ClosestPoint hit;
-      if (!model_scene.scene().closest_point(&target.positions[3 * size_t{j}], INFINITY, &hit)) continue;
-      const uint32_t* t = &model.triangles[3 * size_t{hit.triangle}];
-      const float bary[3] = {1 - hit.u - hit.v, hit.u, hit.v};
-      const int corner = bary[0] >= bary[1] ? (bary[0] >= bary[2] ? 0 : 2) : (bary[1] >= bary[2] ? 1 : 2);
-      const uint32_t l = t[corner];
-      if (!in_roi(l)) continue;
-      pairs.push_back({l, Eigen::Vector3d(target.positions[3 * j], target.positions[3 * j + 1],
-                                          target.positions[3 * j + 2]),
-                       model_normals[hit.triangle], target_area[j]});
-      used_area += target_area[j];
-    }
-    for (size_t p = first_reverse; p < pairs.size(); ++p) {
-      pairs[p].weight /= used_area;
-      data_energy += pairs[p].weight * (pairs[p].point - placed_at(pairs[p].vertex)).squaredNorm();
-    }
-    double prior = 0;
-    for (uint32_t k = 0; k < d; ++k) prior += b[k] * b[k] / model.variances[k];
-    energy = data_energy + alpha * prior;
-    // Relative change, with a floor of 1e-9 mm^2 for exact fits (the energy then reaches
-    // round-off and its relative change is noise).
-    if (std::isfinite(previous) &&
-        std::fabs(previous - energy) <= options.tolerance * previous + 1e-9) {
-      converged = true;
-      break;
-    }
-    previous = energy;
-
-    // One Gauss-Newton step on pose and shape together with point-to-plane residuals
-    // r = n . (T(y_v) - c): the squared distance to the partner's tangent plane, which lets the
-    // surfaces slide along each other (point-to-point ICP crawls there). Unknowns: log-scale,
-    // rotation vector, translation (all applied on the left of T) and the change of b.
-    Eigen::MatrixXd rows(static_cast<Eigen::Index>(pairs.size()), unknowns);
-    Eigen::VectorXd residual(static_cast<Eigen::Index>(pairs.size()));
-    const Eigen::Matrix3d rotation_scale = transform.scale * transform.rotation;
-    for (size_t p = 0; p < pairs.size(); ++p) {
-      const Pair& pair = pairs[p];
-      const double root = std::sqrt(pair.weight);
-      const Eigen::Vector3d x = placed_at(pair.vertex);
-      const auto row = static_cast<Eigen::Index>(p);
-      rows(row, 0) = options.estimate_scale ? root * pair.normal.dot(x) : 0.0;
-      rows.block<1, 3>(row, 1) = root * x.cross(pair.normal).transpose();
-      rows.block<1, 3>(row, 4) = root * pair.normal.transpose();
-      rows.block(row, 7, 1, d) =
-          root * (rotation_scale.transpose() * pair.normal).transpose() * modes.middleRows<3>(3 * pair.vertex);
-      residual(row) = root * pair.normal.dot(x - pair.point);
-    }
-    Eigen::MatrixXd normal = rows.transpose() * rows;
-    Eigen::VectorXd gradient = rows.transpose() * residual;
-    for (uint32_t k = 0; k < d; ++k) {
-      normal(7 + k, 7 + k) += alpha / model.variances[k];
-      gradient(7 + k) += alpha * b[k] / model.variances[k];
-    }
-    // A whisper of damping keeps the pose block regular (e.g. without scale estimation).
-    const double damping = 1e-9 * normal.diagonal().cwiseAbs().maxCoeff();
-    normal.diagonal().array() += damping;
-    if (!options.estimate_scale) normal(0, 0) += 1e12;
-    const Eigen::VectorXd step = -normal.ldlt().solve(gradient);
-    if (!step.allFinite()) return diag.fail(Status::kNonFinite, "fit_surface: the step diverged");
-    const double grow = std::exp(step(0));
-    const Eigen::Vector3d omega = step.segment<3>(1);
-    const Eigen::Matrix3d turn =
-        omega.norm() > 0 ? Eigen::AngleAxisd(omega.norm(), omega.normalized()).toRotationMatrix()
-                         : Eigen::Matrix3d::Identity();
-    transform.scale *= grow;
-    transform.rotation = turn * transform.rotation;
-    transform.translation = grow * (turn * transform.translation) + step.segment<3>(4);
-    b += step.tail(d);
-  }
-
-  // The fitted instance and its distance to the target over the ROI (Table 6.1).
-  const Eigen::VectorXd shape = mean + modes * b;
-  for (uint32_t v = 0; v < m; ++v) {
-    const Eigen::Vector3d x = transform.apply(shape.segment<3>(3 * v));
-    for (int c = 0; c < 3; ++c) placed[3 * size_t{v} + c] = static_cast<float>(x[c]);
-  }
-  if (model_scene.build(device, placed.data(), m, model.triangles, diag) != Status::kOk) {
-    return diag.add_context("fit_surface: model instance: ");
-  }
-  SurfaceFitReport out;
-  std::vector<std::byte> scratch(query::surface_distance_scratch_bytes(m, n));
-  Arena scratch_arena(scratch.data(), scratch.size());
-  query::SurfaceDistanceOptions distance_options;
-  distance_options.roi_a = options.roi.empty() ? nullptr : options.roi.data();
-  if (query::surface_distance(model_scene.scene(), target_scene.scene(), distance_options,
-                              scratch_arena, &out.distance, diag) != Status::kOk) {
+  // The kernel in memory sized for exactly this target.
+  const auto n = static_cast<uint32_t>(target.vertex_count());
+  const auto t = static_cast<uint32_t>(target.face_count());
+  std::vector<std::byte> memory(SurfaceFitter::workspace_bytes(model, n, t));
+  Arena arena(memory.data(), memory.size());
+  SurfaceFitter fitter;
+  if (fitter.init(model, n, t, arena, diag) != Status::kOk) return diag.add_context("fit_surface: ");
+  SurfaceFitterOptions kernel_options;
+  kernel_options.noise_sd_mm = options.noise_sd_mm;
+  kernel_options.estimate_scale = options.estimate_scale;
+  kernel_options.max_iterations = options.max_iterations;
+  kernel_options.tolerance = options.tolerance;
+  kernel_options.coarse_points = options.coarse_points;
+  weights->assign(model.mode_count, 0.0f);
+  fitted->assign(3 * size_t{model.point_count}, 0.0f);
+  SurfaceFitResult result;
+  const Status status = fitter.fit(target.positions, target.triangles, options.roi,
+                                   kernel_options, *weights, *fitted, &result, diag);
+  if (status != Status::kOk && status != Status::kNotConverged) {
+    weights->clear();
+    fitted->clear();
     return diag.add_context("fit_surface: ");
   }
-  out.transform = transform;
-  out.energy = energy;
-  double prior = 0;
-  for (uint32_t k = 0; k < d; ++k) prior += b[k] * b[k] / model.variances[k];
-  out.mahalanobis = std::sqrt(prior);
-  out.iterations = iteration;
-  out.converged = converged;
-  weights->assign(d, 0.0f);
-  for (uint32_t k = 0; k < d; ++k) (*weights)[k] = static_cast<float>(b[k]);
-  *fitted = placed;
-  if (report != nullptr) *report = out;
-  if (!converged) {
-    return diag.fail(Status::kNotConverged,
-                     "fit_surface: not converged after %u alternations (energy %.6g mm^2)",
-                     iteration, energy);
+  if (report != nullptr) {
+    SurfaceFitReport out;
+    out.transform = result.transform;
+    out.energy = result.energy;
+    out.mahalanobis = result.mahalanobis;
+    out.iterations = result.iterations;
+    out.converged = result.converged;
+    out.distance.a_to_b = to_summary(result.model_to_target);
+    out.distance.b_to_a = to_summary(result.target_to_model);
+    out.distance.average_symmetric = result.average_symmetric;
+    out.distance.rms_symmetric = result.rms_symmetric;
+    out.distance.max_symmetric = result.max_symmetric;
+    out.distance.squared_symmetric = result.model_to_target.rms * result.model_to_target.rms +
+                                     result.target_to_model.rms * result.target_to_model.rms;
+    *report = out;
   }
-  return Status::kOk;
+  return status == Status::kOk ? Status::kOk : diag.add_context("fit_surface: ");
 }
 
 }  // namespace ssm::fit

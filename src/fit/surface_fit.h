@@ -1,20 +1,11 @@
 // Fitting a shape model to a surface (thesis Sec. 6.2, Alg. 6.1): a 3D scan of a head or a
 // pathological skull R, and the instance S(b, T) = T(mean + P b) minimising the squared
-// symmetric surface distance of eq. 6.2 plus a Mahalanobis regulariser:
+// symmetric surface distance of eq. 6.2 plus a Mahalanobis regulariser, restricted to a region
+// of interest of the model (the unaffected regions) when asked.
 //
-//   E(b, T) = 1/|S| sum_i A_i d(p_i, R)^2 + 1/|R| sum_j A_j d(q_j, S)^2 + alpha sum_k b_k^2/lambda_k
-//
-// The thesis alternates ICP for T and quasi-Newton for b; here each step is one Gauss-Newton
-// step on T and b together with point-to-plane residuals on closest-point pairs refreshed at
-// every step (point-to-point pairs crawl where the surfaces must slide along each other), the
-// R -> S pairs taken to the nearest vertex of S's closest triangle as in the thesis's gradient.
-// The energy reported and tested for convergence is the point-to-point one above. Restricted
-// to a region of interest of the model (the unaffected regions) when asked: only ROI vertices
-// of S, and only points of R whose closest point on S lies in the ROI, count.
-// alpha = noise_sd^2 / m: the prior of m vertex residuals with that noise.
-//
-// Modelling code (heap and an Embree device); `ssmkit fit` runs it. The fixed-memory kernel
-// version behind ssm_fit_surface is not built yet.
+// The modelling entry point (`ssmkit fit`): a heap-sized wrapper over the fixed-memory kernel
+// fit::SurfaceFitter (fit/surface_fitter.h has the maths), which ssm_fit_surface runs in memory
+// fixed at ssm_model_open. Targets may be meshes or point clouds (no triangles).
 #pragma once
 
 #include <cstdint>
@@ -36,7 +27,7 @@ struct SurfaceFitOptions {
   bool estimate_scale = true;
   uint32_t max_iterations = 60;   // alternations of T and b
   double tolerance = 1e-4;        // relative change of E to stop at
-  unsigned threads = 0;
+  uint32_t coarse_points = 8000;  // see SurfaceFitterOptions
 };
 
 struct SurfaceFitReport {
@@ -45,13 +36,15 @@ struct SurfaceFitReport {
   double mahalanobis = 0;
   uint32_t iterations = 0;
   bool converged = false;
-  query::SurfaceDistanceReport distance;  // fitted S vs R over the ROI (Table 6.1 statistics)
+  // Fitted S (ROI vertices) -> R and every point of R -> S (Table 6.1 statistics), from the
+  // kernel's exact closest points; area = the samples' total weight.
+  query::SurfaceDistanceReport distance;
 };
 
-// target: a triangle mesh (a scan or a surface). weights: d floats out; fitted: the fitted
-// instance T(mean + P b), 3m floats out. Errors: kInvalidArgument (sizes, options, a target
-// without triangles), kNonFinite, kNotConverged (out of iterations: results are the last
-// iterate and the report says so).
+// target: a triangle mesh (a scan or a surface) or a point cloud (no triangles). weights: d
+// floats out; fitted: the fitted instance T(mean + P b), 3m floats out. Errors:
+// kInvalidArgument (sizes, options, an empty target or ROI), kNonFinite, kNotConverged (out of
+// iterations: results are the last iterate and the report says so).
 [[nodiscard]] Status fit_surface(const model::ModelView& model, MeshView target,
                                  const SurfaceFitOptions& options, std::vector<float>* weights,
                                  std::vector<float>* fitted, SurfaceFitReport* report,

@@ -147,6 +147,23 @@ TEST(SurfaceFit, RegionOfInterestIgnoresThePathology) {
   EXPECT_LT(roi_error, all_error);
 }
 
+// The same posed instance as a bare point cloud (its vertices, no triangles).
+TEST(SurfaceFit, FitsAPointCloud) {
+  const testing::HeadModel head = testing::head_model();
+  const Truth truth = posed_instance(head, 5);
+  TriangleMesh cloud = truth.mesh;
+  cloud.triangles.clear();
+  std::vector<float> weights, fitted;
+  SurfaceFitReport report;
+  Diagnostics diag;
+  ASSERT_EQ(fit_surface(head.view, cloud.view(), SurfaceFitOptions{}, &weights, &fitted, &report, diag),
+            Status::kOk)
+      << diag.message();
+  EXPECT_LT(mean_vertex_error(fitted, truth.vertices), 0.5);
+  EXPECT_LT(asd(fitted, head.view.triangles, truth.mesh), 0.1);
+  EXPECT_EQ(report.distance.b_to_a.vertex_count, cloud.vertex_count());
+}
+
 TEST(SurfaceFit, BadInputIsRefused) {
   const testing::HeadModel head = testing::head_model();
   const Truth truth = posed_instance(head, 1);
@@ -157,11 +174,10 @@ TEST(SurfaceFit, BadInputIsRefused) {
   EXPECT_EQ(fit_surface(head.view, truth.mesh.view(), options, &weights, &fitted, nullptr, diag),
             Status::kInvalidArgument);
   EXPECT_NE(std::string(diag.message()).find("ROI"), std::string::npos);
-  TriangleMesh cloud = truth.mesh;
-  cloud.triangles.clear();
-  EXPECT_EQ(fit_surface(head.view, cloud.view(), SurfaceFitOptions{}, &weights, &fitted, nullptr, diag),
+  TriangleMesh empty;
+  EXPECT_EQ(fit_surface(head.view, empty.view(), SurfaceFitOptions{}, &weights, &fitted, nullptr, diag),
             Status::kInvalidArgument);
-  EXPECT_NE(std::string(diag.message()).find("no triangles"), std::string::npos);
+  EXPECT_NE(std::string(diag.message()).find("empty"), std::string::npos);
   TriangleMesh broken = truth.mesh;
   broken.positions[4] = NAN;
   EXPECT_EQ(fit_surface(head.view, broken.view(), SurfaceFitOptions{}, &weights, &fitted, nullptr, diag),

@@ -1,0 +1,610 @@
+#include "fit/surface_fitter.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+
+namespace ssm::fit {
+namespace {
+
+// Jacobian rows per blocked rank update: large enough for Eigen's kernels, small enough that
+// their packing buffers stay on the stack (EIGEN_STACK_ALLOCATION_LIMIT) - no heap.
+constexpr Eigen::Index kChunk = 64;
+constexpr uint32_t kNone = UINT32_MAX;
+
+using Eigen::Map;
+using Eigen::MatrixXd;
+using Eigen::Vector3d;
+using Eigen::VectorXd;
+
+template <typename T>
+size_t array_bytes(size_t count) {
+  return count * sizeof(T) + alignof(T);
+}
+
+template <typename T>
+bool take(Arena& arena, size_t count, T** out) {
+  std::span<T> span;
+  if (arena.allocate_array(count, &span) != Status::kOk) return false;
+  *out = span.data();
+  return true;
+}
+
+// M = F^T F for a symmetric positive semi-definite 3x3 M (xx yy zz xy xz yz): the columns of
+// its Cholesky factor, with pivots below `floor` treated as zero (rank-deficient M: a vertex
+// paired along one or two normals only).
+int factor_rows(const double* a, double rows[3][3]) {
+  const double floor = 1e-14 * (a[0] + a[1] + a[2]);
+  int count = 0;
+  const double l00 = a[0] > floor ? std::sqrt(a[0]) : 0.0;
+  const double l10 = l00 > 0 ? a[3] / l00 : 0.0;
+  const double l20 = l00 > 0 ? a[4] / l00 : 0.0;
+  const double d11 = a[1] - l10 * l10;
+  const double l11 = d11 > floor ? std::sqrt(d11) : 0.0;
+  const double l21 = l11 > 0 ? (a[5] - l20 * l10) / l11 : 0.0;
+  const double d22 = a[2] - l20 * l20 - l21 * l21;
+  const double l22 = d22 > floor ? std::sqrt(d22) : 0.0;
+  if (l00 > 0) {
+    rows[count][0] = l00, rows[count][1] = l10, rows[count][2] = l20;
+    ++count;
+  }
+  if (l11 > 0) {
+    rows[count][0] = 0, rows[count][1] = l11, rows[count][2] = l21;
+    ++count;
+  }
+  if (l22 > 0) {
+    rows[count][0] = 0, rows[count][1] = 0, rows[count][2] = l22;
+    ++count;
+  }
+  return count;
+}
+
+// Adds w n n^T and w n r to a 9-slot aggregate.
+void add_plane(double* slot, const Vector3d& n, double r, double w) {
+  slot[0] += w * n.x() * n.x();
+  slot[1] += w * n.y() * n.y();
+  slot[2] += w * n.z() * n.z();
+  slot[3] += w * n.x() * n.y();
+  slot[4] += w * n.x() * n.z();
+  slot[5] += w * n.y() * n.z();
+  slot[6] += w * n.x() * r;
+  slot[7] += w * n.y() * r;
+  slot[8] += w * n.z() * r;
+}
+
+Vector3d triangle_normal(const Vector3d& a, const Vector3d& b, const Vector3d& c) {
+  const Vector3d n = (b - a).cross(c - a);
+  const double length = n.norm();
+  return length > 0 ? Vector3d(n / length) : Vector3d::Zero();
+}
+
+Vector3d float_point(const float* p) { return Vector3d(p[0], p[1], p[2]); }
+
+struct Sums {
+  double weighted = 0;
+  double weighted_squares = 0;
+};
+
+// Weighted mean, RMS, max, median and fractions beyond 2/3/4 mm; sorts the samples (by
+// distance, through the index-free pair arrays: distances and weights swapped together).
+FitDistanceSummary summarise(double* distance, double* weight, size_t count, Sums* sums) {
+  FitDistanceSummary out;
+  // Sort (distance, weight) pairs by distance with an in-place heap sort on two arrays: no
+  // scratch, O(count log count).
+  auto swap_at = [&](size_t i, size_t j) {
+    std::swap(distance[i], distance[j]);
+    std::swap(weight[i], weight[j]);
+  };
+  auto sift = [&](size_t root, size_t end) {
+    while (2 * root + 1 < end) {
+      size_t child = 2 * root + 1;
+      if (child + 1 < end && distance[child] < distance[child + 1]) ++child;
+      if (!(distance[root] < distance[child])) return;
+      swap_at(root, child);
+      root = child;
+    }
+  };
+  for (size_t i = count / 2; i-- > 0;) sift(i, count);
+  for (size_t end = count; end > 1; --end) {
+    swap_at(0, end - 1);
+    sift(0, end - 1);
+  }
+  double above[3] = {0, 0, 0};
+  for (size_t i = 0; i < count; ++i) {
+    const double d = distance[i], w = weight[i];
+    out.weight += w;
+    sums->weighted += w * d;
+    sums->weighted_squares += w * d * d;
+    for (int k = 0; k < 3; ++k) above[k] += d > kFitDistanceThresholds[k] ? w : 0.0;
+  }
+  out.sample_count = static_cast<uint32_t>(count);
+  if (count == 0 || !(out.weight > 0)) return out;
+  out.mean = sums->weighted / out.weight;
+  out.rms = std::sqrt(sums->weighted_squares / out.weight);
+  out.max = distance[count - 1];
+  for (int k = 0; k < 3; ++k) out.fraction_above[k] = above[k] / out.weight;
+  double cumulative = 0;
+  for (size_t i = 0; i < count; ++i) {
+    cumulative += weight[i];
+    if (cumulative >= 0.5 * out.weight) {
+      out.median = distance[i];
+      break;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+size_t SurfaceFitter::workspace_bytes(const model::ModelView& view, uint32_t max_points,
+                                      uint32_t max_triangles) {
+  if (view.triangles.empty() || view.point_count == 0 || max_points == 0) return 0;
+  const size_t m = view.point_count, d = view.mode_count, u = 7 + d;
+  const auto triangles = static_cast<uint32_t>(view.triangle_count());
+  const size_t samples = std::max<size_t>(m, max_points);
+  return array_bytes<double>(3 * m * d) + 4 * array_bytes<double>(3 * m) +
+         array_bytes<double>(m) + array_bytes<double>(3 * size_t{triangles}) +
+         2 * array_bytes<double>(9 * m) + array_bytes<double>(u * kChunk) +
+         2 * array_bytes<double>(u * u) + array_bytes<double>(u) + array_bytes<double>(d) +
+         array_bytes<uint32_t>(m) + array_bytes<uint32_t>(max_points) +
+         array_bytes<double>(max_points) + 2 * array_bytes<double>(samples) +
+         bvh::ClosestPointTree<double>::bytes_required(triangles) +
+         bvh::ClosestPointTree<float>::bytes_required(std::max(max_points, max_triangles));
+}
+
+Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
+                           uint32_t max_triangles, Arena& arena, Diagnostics& diag) {
+  point_count_ = 0;
+  if (view.triangles.empty() || view.point_count == 0) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fitter: the model has no triangles (a surface fit needs the "
+                     "model's surface)");
+  }
+  if (max_points == 0) {
+    return diag.fail(Status::kInvalidArgument, "surface fitter: max_points is 0");
+  }
+  const size_t m = view.point_count, d = view.mode_count, u = 7 + d;
+  const auto triangles = static_cast<uint32_t>(view.triangle_count());
+  const size_t samples = std::max<size_t>(m, max_points);
+  const bool taken =
+      take(arena, 3 * m * d, &modes_) && take(arena, 3 * m, &mean_) &&
+      take(arena, 3 * m, &shape_) && take(arena, 3 * m, &placed_) && take(arena, 3 * m, &y_) &&
+      take(arena, m, &model_area_) && take(arena, 3 * size_t{triangles}, &model_normals_) &&
+      take(arena, 9 * m, &aggregate_) && take(arena, 9 * m, &reverse_) &&
+      take(arena, u * kChunk, &rows_) && take(arena, u * u, &normal_) &&
+      take(arena, u * u, &factor_) && take(arena, u, &gradient_) && take(arena, d, &b_) &&
+      take(arena, m, &model_partner_) && take(arena, max_points, &target_partner_) &&
+      take(arena, max_points, &target_weight_) && take(arena, samples, &sample_distance_) &&
+      take(arena, samples, &sample_weight_) &&
+      model_tree_.init(triangles, arena) == Status::kOk &&
+      target_tree_.init(std::max(max_points, max_triangles), arena) == Status::kOk;
+  if (!taken) {
+    return diag.fail(Status::kOutOfMemory, "surface fitter: needs %zu arena bytes, %zu are free",
+                     workspace_bytes(view, max_points, max_triangles), arena.available());
+  }
+  view_ = view;
+  mode_count_ = view.mode_count;
+  max_points_ = max_points;
+  max_triangles_ = max_triangles;
+  // P vertex-major: the rows of one vertex are contiguous for the per-vertex Jacobian blocks.
+  for (size_t k = 0; k < d; ++k) {
+    for (size_t i = 0; i < 3 * m; ++i) modes_[i * d + k] = view.modes[k * 3 * m + i];
+  }
+  for (size_t i = 0; i < 3 * m; ++i) mean_[i] = placed_[i] = view.mean[i];
+  for (size_t v = 0; v < m; ++v) model_area_[v] = 0;
+  for (size_t t = 0; t < triangles; ++t) {
+    const uint32_t* c = &view.triangles[3 * t];
+    const Vector3d a = Map<const Vector3d>(mean_ + 3 * size_t{c[0]});
+    const Vector3d b = Map<const Vector3d>(mean_ + 3 * size_t{c[1]});
+    const Vector3d e = Map<const Vector3d>(mean_ + 3 * size_t{c[2]});
+    const double third = (b - a).cross(e - a).norm() / 6.0;
+    for (int k = 0; k < 3; ++k) model_area_[c[k]] += third;
+  }
+  // Built once on the mean; every fit refits it to the moving instance.
+  if (model_tree_.build_triangles(placed_, view.triangles.data(), triangles) != Status::kOk) {
+    return diag.fail(Status::kInternal, "surface fitter: the model tree could not be built");
+  }
+  point_count_ = view.point_count;
+  return Status::kOk;
+}
+
+void SurfaceFitter::place(const model::Similarity& transform) {
+  const Eigen::Index m3 = 3 * Eigen::Index{point_count_};
+  Map<VectorXd> shape(shape_, m3);
+  shape.noalias() = Map<const MatrixXd>(modes_, mode_count_, m3).transpose() *
+                    Map<const VectorXd>(b_, mode_count_);
+  shape += Map<const VectorXd>(mean_, m3);
+  const Eigen::Matrix3d sr = transform.scale * transform.rotation;
+  for (uint32_t v = 0; v < point_count_; ++v) {
+    Map<Vector3d>(placed_ + 3 * size_t{v}) =
+        sr * Map<const Vector3d>(shape_ + 3 * size_t{v}) + transform.translation;
+  }
+}
+
+void SurfaceFitter::update_model_normals() {
+  const size_t triangles = view_.triangle_count();
+  for (size_t t = 0; t < triangles; ++t) {
+    const uint32_t* c = &view_.triangles[3 * t];
+    Map<Vector3d>(model_normals_ + 3 * t) =
+        triangle_normal(Map<const Vector3d>(placed_ + 3 * size_t{c[0]}),
+                        Map<const Vector3d>(placed_ + 3 * size_t{c[1]}),
+                        Map<const Vector3d>(placed_ + 3 * size_t{c[2]}));
+  }
+}
+
+double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32_t> triangles,
+                           std::span<const uint8_t> roi, uint32_t stride, bool aggregate) {
+  const uint32_t m = point_count_;
+  const auto n = static_cast<uint32_t>(target.size() / 3);
+  std::fill(aggregate_, aggregate_ + 9 * size_t{m}, 0.0);
+  std::fill(reverse_, reverse_ + 9 * size_t{m}, 0.0);
+  auto in_roi = [&](uint32_t v) { return roi.empty() || roi[v] != 0; };
+  bvh::ClosestHit hit, guess;
+  // Model -> target: every ROI vertex with area.
+  double forward = 0;
+  for (uint32_t v = 0; v < m; ++v) {
+    if (!in_roi(v) || !(model_area_[v] > 0)) continue;
+    const double* x = placed_ + 3 * size_t{v};
+    double radius = INFINITY;
+    if (model_partner_[v] != kNone) {
+      radius = std::sqrt(target_tree_.squared_distance_to(x, model_partner_[v], &guess));
+    }
+    if (!target_tree_.closest(x, radius, &hit) && !target_tree_.closest(x, INFINITY, &hit)) continue;
+    model_partner_[v] = hit.element;
+    const double w = model_area_[v] / model_total_;
+    forward += w * hit.squared_distance;
+    if (!aggregate) continue;
+    const Vector3d r = Map<const Vector3d>(x) - Map<const Vector3d>(hit.point);
+    double* slot = aggregate_ + 9 * size_t{v};
+    if (target_is_mesh_) {
+      const uint32_t* c = &triangles[3 * size_t{hit.element}];
+      const Vector3d normal = triangle_normal(float_point(&target[3 * size_t{c[0]}]),
+                                              float_point(&target[3 * size_t{c[1]}]),
+                                              float_point(&target[3 * size_t{c[2]}]));
+      add_plane(slot, normal, normal.dot(r), w);
+    } else {
+      slot[0] += w, slot[1] += w, slot[2] += w;
+      for (int k = 0; k < 3; ++k) slot[6 + k] += w * r[k];
+    }
+  }
+  // Target -> model: each (subsampled) point to its closest model triangle, assigned to that
+  // triangle's dominant corner.
+  double used = 0, backward = 0;
+  const uint32_t model_triangles = model_tree_.element_count();
+  for (uint32_t j = 0; j < n; j += stride) {
+    const double w = target_weight_[j];
+    if (!(w > 0)) continue;
+    const double q[3] = {target[3 * size_t{j}], target[3 * size_t{j} + 1], target[3 * size_t{j} + 2]};
+    double radius = INFINITY;
+    if (target_partner_[j] < model_triangles) {
+      radius = std::sqrt(model_tree_.squared_distance_to(q, target_partner_[j], &guess));
+    }
+    if (!model_tree_.closest(q, radius, &hit) && !model_tree_.closest(q, INFINITY, &hit)) continue;
+    target_partner_[j] = hit.element;
+    const uint32_t* c = &view_.triangles[3 * size_t{hit.element}];
+    const double bary[3] = {1 - hit.u - hit.v, hit.u, hit.v};
+    const int corner = bary[0] >= bary[1] ? (bary[0] >= bary[2] ? 0 : 2) : (bary[1] >= bary[2] ? 1 : 2);
+    const uint32_t l = c[corner];
+    if (!in_roi(l)) continue;
+    used += w;
+    backward += w * hit.squared_distance;
+    if (!aggregate) continue;
+    const Vector3d normal = Map<const Vector3d>(model_normals_ + 3 * size_t{hit.element});
+    const Vector3d r = Map<const Vector3d>(placed_ + 3 * size_t{l}) - Map<const Vector3d>(q);
+    add_plane(reverse_ + 9 * size_t{l}, normal, normal.dot(r), w);
+  }
+  reverse_scale_ = used > 0 ? 1.0 / used : 0.0;
+  return forward + backward * reverse_scale_;
+}
+
+bool SurfaceFitter::step(model::Similarity* transform, bool estimate_scale, double alpha) {
+  const Eigen::Index d = mode_count_, u = 7 + d, m3 = 3 * Eigen::Index{point_count_};
+  Map<MatrixXd> normal(normal_, u, u);
+  Map<VectorXd> gradient(gradient_, u);
+  Map<MatrixXd> rows(rows_, u, kChunk);
+  normal.setZero();
+  gradient.setZero();
+  Map<VectorXd> y(y_, m3);
+  y.setZero();
+  const Eigen::Matrix3d sr = transform->scale * transform->rotation;
+  const Eigen::Matrix3d srt = sr.transpose();
+  const Map<const MatrixXd> modes(modes_, d, m3);  // column 3v + c: d/db of coordinate c of v
+  Eigen::Index filled = 0;
+  for (uint32_t v = 0; v < point_count_; ++v) {
+    double a[9];
+    const double* f = aggregate_ + 9 * size_t{v};
+    const double* r = reverse_ + 9 * size_t{v};
+    bool any = false;
+    for (int k = 0; k < 9; ++k) {
+      a[k] = f[k] + reverse_scale_ * r[k];
+      any = any || a[k] != 0;
+    }
+    if (!any) continue;
+    const Vector3d x = Map<const Vector3d>(placed_ + 3 * size_t{v});
+    const Vector3d g(a[6], a[7], a[8]);
+    // J_v = [x, -[x]_x, I, sR P_v]: the left-applied log-scale, rotation, translation and b.
+    gradient(0) += g.dot(x);
+    gradient.segment<3>(1) += x.cross(g);
+    gradient.segment<3>(4) += g;
+    y.segment<3>(3 * v) = srt * g;
+    double factor[3][3];
+    const int count = factor_rows(a, factor);
+    for (int i = 0; i < count; ++i) {
+      const Vector3d l(factor[i][0], factor[i][1], factor[i][2]);
+      auto column = rows.col(filled);
+      column(0) = l.dot(x);
+      column.segment<3>(1) = x.cross(l);
+      column.segment<3>(4) = l;
+      const Vector3d h = srt * l;
+      column.tail(d).noalias() = modes.middleCols<3>(3 * Eigen::Index{v}) * h;
+      if (++filled == kChunk) {
+        normal.selfadjointView<Eigen::Lower>().rankUpdate(rows);
+        filled = 0;
+      }
+    }
+  }
+  if (filled > 0) normal.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled));
+  gradient.tail(d).noalias() += modes * y;
+  for (Eigen::Index k = 0; k < d; ++k) {
+    normal(7 + k, 7 + k) += alpha / view_.variances[k];
+    gradient(7 + k) += alpha * b_[k] / view_.variances[k];
+  }
+  if (!estimate_scale) {
+    normal.row(0).setZero();
+    normal.col(0).setZero();
+    normal(0, 0) = 1;
+    gradient(0) = 0;
+  }
+  // A whisper of damping keeps the pose block regular; more if the factorisation fails.
+  double damping = 1e-9 * normal.diagonal().cwiseAbs().maxCoeff() + 1e-300;
+  Map<MatrixXd> factor(factor_, u, u);
+  for (int attempt = 0; attempt < 6; ++attempt, damping *= 1e3) {
+    factor.triangularView<Eigen::Lower>() = normal.triangularView<Eigen::Lower>();
+    factor.diagonal().array() += damping;
+    Eigen::LLT<Eigen::Ref<MatrixXd>> llt(factor);
+    if (llt.info() != Eigen::Success) continue;
+    gradient = -gradient;
+    llt.solveInPlace(gradient);
+    if (!gradient.allFinite()) return false;
+    const double grow = std::exp(gradient(0));
+    const Vector3d omega = gradient.segment<3>(1);
+    const Eigen::Matrix3d turn =
+        omega.norm() > 0 ? Eigen::AngleAxisd(omega.norm(), omega.normalized()).toRotationMatrix()
+                         : Eigen::Matrix3d::Identity();
+    transform->scale *= grow;
+    transform->rotation = turn * transform->rotation;
+    transform->translation = grow * (turn * transform->translation) + gradient.segment<3>(4);
+    Map<VectorXd>(b_, d) += gradient.tail(d);
+    return true;
+  }
+  return false;
+}
+
+void SurfaceFitter::measure(std::span<const float> target, std::span<const uint8_t> roi,
+                            SurfaceFitResult* result) {
+  const auto n = static_cast<uint32_t>(target.size() / 3);
+  bvh::ClosestHit hit, guess;
+  size_t count = 0;
+  for (uint32_t v = 0; v < point_count_; ++v) {
+    if ((!roi.empty() && roi[v] == 0) || !(model_area_[v] > 0)) continue;
+    const double* x = placed_ + 3 * size_t{v};
+    double radius = INFINITY;
+    if (model_partner_[v] != kNone) {
+      radius = std::sqrt(target_tree_.squared_distance_to(x, model_partner_[v], &guess));
+    }
+    if (!target_tree_.closest(x, radius, &hit) && !target_tree_.closest(x, INFINITY, &hit)) continue;
+    sample_distance_[count] = std::sqrt(hit.squared_distance);
+    sample_weight_[count++] = model_area_[v];
+  }
+  Sums forward, backward;
+  result->model_to_target = summarise(sample_distance_, sample_weight_, count, &forward);
+  count = 0;
+  const uint32_t model_triangles = model_tree_.element_count();
+  for (uint32_t j = 0; j < n; ++j) {
+    if (!(target_weight_[j] > 0)) continue;
+    const double q[3] = {target[3 * size_t{j}], target[3 * size_t{j} + 1], target[3 * size_t{j} + 2]};
+    double radius = INFINITY;
+    if (target_partner_[j] < model_triangles) {
+      radius = std::sqrt(model_tree_.squared_distance_to(q, target_partner_[j], &guess));
+    }
+    if (!model_tree_.closest(q, radius, &hit) && !model_tree_.closest(q, INFINITY, &hit)) continue;
+    sample_distance_[count] = std::sqrt(hit.squared_distance);
+    sample_weight_[count++] = target_weight_[j];
+  }
+  result->target_to_model = summarise(sample_distance_, sample_weight_, count, &backward);
+  const double weight = result->model_to_target.weight + result->target_to_model.weight;
+  result->average_symmetric = weight > 0 ? (forward.weighted + backward.weighted) / weight : 0.0;
+  result->rms_symmetric =
+      weight > 0 ? std::sqrt((forward.weighted_squares + backward.weighted_squares) / weight) : 0.0;
+  result->max_symmetric = std::max(result->model_to_target.max, result->target_to_model.max);
+}
+
+Status SurfaceFitter::fit(std::span<const float> target_positions,
+                          std::span<const uint32_t> target_triangles, std::span<const uint8_t> roi,
+                          const SurfaceFitterOptions& options, std::span<float> weights,
+                          std::span<float> fitted, SurfaceFitResult* result, Diagnostics& diag) {
+  if (!ready()) {
+    return diag.fail(Status::kInvalidArgument, "surface fit: the fitter is not initialised");
+  }
+  const uint32_t m = point_count_, d = mode_count_;
+  if (target_positions.empty() || target_positions.size() % 3 != 0) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: the target has %zu coordinates (needs 3 per point, at least one "
+                     "point)", target_positions.size());
+  }
+  if (target_triangles.size() % 3 != 0) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: the target has %zu triangle indices (needs 3 per triangle)",
+                     target_triangles.size());
+  }
+  const size_t n_size = target_positions.size() / 3, t_size = target_triangles.size() / 3;
+  if (n_size > max_points_) {
+    return diag.fail(Status::kBufferTooSmall,
+                     "surface fit: the target has %zu points, the fitter was set up for at most %u",
+                     n_size, max_points_);
+  }
+  if (t_size > max_triangles_) {
+    return diag.fail(Status::kBufferTooSmall,
+                     "surface fit: the target has %zu triangles, the fitter was set up for at "
+                     "most %u", t_size, max_triangles_);
+  }
+  const auto n = static_cast<uint32_t>(n_size);
+  for (size_t i = 0; i < target_triangles.size(); ++i) {
+    if (target_triangles[i] >= n) {
+      return diag.fail(Status::kInvalidArgument,
+                       "surface fit: target triangle %zu has vertex id %u, the target has %u "
+                       "points", i / 3, target_triangles[i], n);
+    }
+  }
+  if (!roi.empty() && roi.size() != m) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: ROI has %zu entries, the model %u vertices", roi.size(), m);
+  }
+  if (weights.size() < d) {
+    return diag.fail(Status::kBufferTooSmall, "surface fit: room for %zu weights, the model has %u modes",
+                     weights.size(), d);
+  }
+  if (!fitted.empty() && fitted.size() < 3 * size_t{m}) {
+    return diag.fail(Status::kBufferTooSmall,
+                     "surface fit: room for %zu fitted coordinates, the model needs 3 x %u",
+                     fitted.size(), m);
+  }
+  if (!(options.noise_sd_mm > 0) || !std::isfinite(options.noise_sd_mm) ||
+      options.max_iterations == 0 || !(options.tolerance >= 0) || !std::isfinite(options.tolerance)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: options need noise_sd_mm > 0 (finite), max_iterations > 0 and a "
+                     "finite tolerance >= 0 (got %g, %u, %g)",
+                     options.noise_sd_mm, options.max_iterations, options.tolerance);
+  }
+  for (size_t i = 0; i < target_positions.size(); ++i) {
+    if (!std::isfinite(target_positions[i])) {
+      return diag.fail(Status::kNonFinite, "surface fit: target point %zu has a NaN or infinite "
+                       "coordinate", i / 3);
+    }
+  }
+  auto in_roi = [&](uint32_t v) { return roi.empty() || roi[v] != 0; };
+  model_total_ = 0;
+  for (uint32_t v = 0; v < m; ++v) model_total_ += in_roi(v) ? model_area_[v] : 0.0;
+  if (!(model_total_ > 0)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: the ROI holds no model vertex with area (empty ROI?)");
+  }
+  // Target weights: vertex areas on a mesh, equal on a cloud.
+  target_is_mesh_ = !target_triangles.empty();
+  double target_total = 0;
+  if (target_is_mesh_) {
+    std::fill(target_weight_, target_weight_ + n, 0.0);
+    for (size_t t = 0; t < t_size; ++t) {
+      const uint32_t* c = &target_triangles[3 * t];
+      const Vector3d a = float_point(&target_positions[3 * size_t{c[0]}]);
+      const Vector3d b = float_point(&target_positions[3 * size_t{c[1]}]);
+      const Vector3d e = float_point(&target_positions[3 * size_t{c[2]}]);
+      const double third = (b - a).cross(e - a).norm() / 6.0;
+      for (int k = 0; k < 3; ++k) target_weight_[c[k]] += third;
+      target_total += 3 * third;
+    }
+  } else {
+    std::fill(target_weight_, target_weight_ + n, 1.0);
+    target_total = n;
+  }
+  if (!(target_total > 0)) {
+    return diag.fail(Status::kInvalidArgument, "surface fit: the target mesh has no area");
+  }
+  const Status built = target_is_mesh_
+                           ? target_tree_.build_triangles(target_positions.data(),
+                                                          target_triangles.data(),
+                                                          static_cast<uint32_t>(t_size))
+                           : target_tree_.build_points(target_positions.data(), n);
+  if (built != Status::kOk) {
+    return diag.fail(Status::kInternal, "surface fit: the target tree could not be built");
+  }
+  std::fill(model_partner_, model_partner_ + m, kNone);
+  std::fill(target_partner_, target_partner_ + n, kNone);
+
+  // Start: centroids matched, sizes matched by RMS radius, no rotation (the target should face
+  // roughly like the model; rotations of a few tens of degrees are recovered).
+  Vector3d model_centre = Vector3d::Zero(), target_centre = Vector3d::Zero();
+  for (uint32_t v = 0; v < m; ++v) {
+    if (in_roi(v)) model_centre += model_area_[v] * Map<const Vector3d>(mean_ + 3 * size_t{v});
+  }
+  model_centre /= model_total_;
+  for (uint32_t j = 0; j < n; ++j) target_centre += target_weight_[j] * float_point(&target_positions[3 * size_t{j}]);
+  target_centre /= target_total;
+  double model_radius = 0, target_radius = 0;
+  for (uint32_t v = 0; v < m; ++v) {
+    if (in_roi(v)) {
+      model_radius += model_area_[v] * (Map<const Vector3d>(mean_ + 3 * size_t{v}) - model_centre).squaredNorm();
+    }
+  }
+  for (uint32_t j = 0; j < n; ++j) {
+    target_radius += target_weight_[j] * (float_point(&target_positions[3 * size_t{j}]) - target_centre).squaredNorm();
+  }
+  model::Similarity transform;
+  transform.scale = options.estimate_scale && model_radius > 0
+                        ? std::sqrt((target_radius / target_total) / (model_radius / model_total_))
+                        : 1.0;
+  transform.translation = target_centre - transform.scale * model_centre;
+  std::fill(b_, b_ + d, 0.0);
+
+  const double alpha = options.noise_sd_mm * options.noise_sd_mm / m;
+  auto prior = [&] {
+    double sum = 0;
+    for (uint32_t k = 0; k < d; ++k) sum += b_[k] * b_[k] / view_.variances[k];
+    return sum;
+  };
+  uint32_t stride = options.coarse_points > 0 && n > options.coarse_points
+                        ? (n + options.coarse_points - 1) / options.coarse_points
+                        : 1;
+  double previous = INFINITY, energy = INFINITY;
+  uint32_t iteration = 0;
+  bool converged = false;
+  for (; iteration < options.max_iterations; ++iteration) {
+    place(transform);
+    model_tree_.refit();
+    update_model_normals();
+    energy = pair(target_positions, target_triangles, roi, stride, true) + alpha * prior();
+    // Relative change, with a floor of 1e-9 mm^2 for exact fits (E then reaches round-off).
+    if (std::isfinite(previous) &&
+        std::fabs(previous - energy) <= options.tolerance * previous + 1e-9) {
+      if (stride == 1) {
+        converged = true;
+        break;
+      }
+      // The subsample has converged: on to every point.
+      stride = 1;
+      energy = pair(target_positions, target_triangles, roi, stride, true) + alpha * prior();
+    }
+    previous = energy;
+    if (!step(&transform, options.estimate_scale, alpha)) {
+      return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
+    }
+  }
+  if (!converged) {
+    place(transform);
+    model_tree_.refit();
+    update_model_normals();
+    energy = pair(target_positions, target_triangles, roi, 1, false) + alpha * prior();
+  }
+  SurfaceFitResult out;
+  measure(target_positions, roi, &out);
+  out.transform = transform;
+  out.energy = energy;
+  out.mahalanobis = std::sqrt(prior());
+  out.iterations = iteration;
+  out.converged = converged;
+  for (uint32_t k = 0; k < d; ++k) weights[k] = static_cast<float>(b_[k]);
+  if (!fitted.empty()) {
+    for (size_t i = 0; i < 3 * size_t{m}; ++i) fitted[i] = static_cast<float>(placed_[i]);
+  }
+  if (result != nullptr) *result = out;
+  if (!converged) {
+    return diag.fail(Status::kNotConverged,
+                     "surface fit: not converged after %u iterations (energy %.6g mm^2)", iteration,
+                     energy);
+  }
+  return Status::kOk;
+}
+
+}  // namespace ssm::fit

@@ -1,0 +1,188 @@
+// ssm_fit_surface through the C ABI: a model opened in caller memory with a fit capacity, a
+// scan fit with zero heap allocations per call, and the errors the ABI names (capacity, NaN,
+// sizes, handles, structs).
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "fit/head_model.h"
+#include "model/shape_model.h"
+#include "ssm/ssm.h"
+#include "support/alloc_counter.h"
+
+namespace {
+
+struct Opened {
+  std::vector<std::byte> context_memory;
+  ssm_context* context = nullptr;
+  ssm_model* model = nullptr;
+  ssm::fit::testing::HeadModel head;
+
+  explicit Opened(uint32_t max_points, uint32_t max_triangles)
+      : head(ssm::fit::testing::head_model(false, 4, 5)) {
+    ssm_model_open_options open_options;
+    EXPECT_EQ(ssm_model_open_options_default(&open_options), SSM_OK);
+    open_options.max_fit_points = max_points;
+    open_options.max_fit_triangles = max_triangles;
+    ssm_context_options options;
+    ssm_context_options_default(&options);
+    size_t model_bytes = 0;
+    EXPECT_EQ(ssm_model_memory_required_with_options(head.bytes.data(), head.bytes.size(),
+                                                     &open_options, &model_bytes),
+              SSM_OK);
+    options.arena_bytes = model_bytes;
+    size_t bytes = 0;
+    EXPECT_EQ(ssm_context_memory_required(&options, &bytes), SSM_OK);
+    context_memory.resize(bytes);
+    EXPECT_EQ(ssm_context_create(context_memory.data(), bytes, &options, &context), SSM_OK);
+    EXPECT_EQ(ssm_model_open_with_options(context, head.bytes.data(), head.bytes.size(),
+                                          &open_options, &model),
+              SSM_OK)
+        << ssm_last_error(context);
+  }
+  ~Opened() {
+    ssm_model_close(model);
+    ssm_context_destroy(context);
+  }
+};
+
+// T(mean + P b) of the head model with known b and T.
+struct Target {
+  std::vector<float> weights;
+  ssm::model::Similarity transform;
+  std::vector<float> points;
+};
+
+Target target(const ssm::model::ModelView& view) {
+  Target out;
+  for (uint32_t k = 0; k < view.mode_count; ++k) {
+    out.weights.push_back(static_cast<float>((k % 2 ? -0.7 : 0.9) * std::sqrt(view.variances[k])));
+  }
+  out.transform.scale = 0.95;
+  out.transform.rotation = Eigen::AngleAxisd(-0.2, Eigen::Vector3d(1, 0.5, 0).normalized()).toRotationMatrix();
+  out.transform.translation = Eigen::Vector3d(-4, 10, 30);
+  out.points.resize(3 * size_t{view.point_count});
+  ssm::Diagnostics diag;
+  EXPECT_EQ(ssm::model::model_instance(view, out.weights, out.transform, out.points, diag), ssm::Status::kOk);
+  return out;
+}
+
+TEST(SurfaceFitAbi, ScanFitInFixedMemoryWithoutAllocation) {
+  Opened opened(5000, 10000);
+  const ssm::model::ModelView& view = opened.head.view;
+  const uint32_t m = view.point_count, d = view.mode_count;
+  const Target truth = target(view);
+  std::vector<float> weights(d), vertices(3 * size_t{m});
+  ssm_fit_options options;
+  ASSERT_EQ(ssm_fit_options_default(&options), SSM_OK);
+  options.noise_sd_mm = 1e-3;
+  options.tolerance = 1e-12;
+  ssm_fit_result result;
+  result.struct_size = sizeof result;
+  {
+    ssm::test::AllocationCounter counter;
+    for (int round = 0; round < 2; ++round) {
+      // A mesh target, then the same instance as a bare point cloud.
+      const size_t triangles = round == 0 ? view.triangle_count() : 0;
+      ASSERT_EQ(ssm_fit_surface(opened.model, truth.points.data(), m,
+                                round == 0 ? view.triangles.data() : nullptr, triangles, nullptr,
+                                0, &options, weights.data(), d, vertices.data(), vertices.size(),
+                                &result),
+                SSM_OK)
+          << ssm_last_error(opened.context);
+      for (uint32_t k = 0; k < d; ++k) {
+        ASSERT_NEAR(weights[k], truth.weights[k], 1e-3 * std::sqrt(view.variances[k])) << round;
+      }
+    }
+    EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();
+  }
+  EXPECT_EQ(result.converged, 1u);
+  EXPECT_NEAR(result.transform.scale, truth.transform.scale, 1e-4);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(result.transform.translation[c], truth.transform.translation[c], 1e-2);
+  EXPECT_LT(result.max_symmetric, 1e-3);
+  double worst = 0;
+  for (size_t i = 0; i < vertices.size(); ++i) worst = std::max(worst, double{std::fabs(vertices[i] - truth.points[i])});
+  EXPECT_LT(worst, 1e-3);
+  // Optional outputs left out, default options.
+  ASSERT_EQ(ssm_fit_surface(opened.model, truth.points.data(), m, nullptr, 0, nullptr, 0, nullptr,
+                            weights.data(), d, nullptr, 0, nullptr),
+            SSM_OK)
+      << ssm_last_error(opened.context);
+}
+
+TEST(SurfaceFitAbi, ErrorsNameTheProblem) {
+  Opened opened(1000, 3000);
+  const ssm::model::ModelView& view = opened.head.view;
+  const uint32_t m = view.point_count, d = view.mode_count;
+  const Target truth = target(view);
+  std::vector<float> weights(d, -7.0f);
+  auto error = [&] { return std::string(ssm_last_error(opened.context)); };
+  // The capacity fixed at open.
+  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), m, nullptr, 0, nullptr, 0, nullptr,
+                            weights.data(), d, nullptr, 0, nullptr),
+            SSM_ERROR_BUFFER_TOO_SMALL);
+  EXPECT_NE(error().find("the target has 2562 points, the model was opened for at most 1000"),
+            std::string::npos) << error();
+  for (float w : weights) ASSERT_EQ(w, -7.0f);
+  const uint32_t n = 900;
+  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), 0, nullptr, 0, nullptr, 0, nullptr,
+                            weights.data(), d, nullptr, 0, nullptr),
+            SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(error().find("empty"), std::string::npos) << error();
+  std::vector<float> broken(truth.points.begin(), truth.points.begin() + 3 * n);
+  broken[3 * 17 + 1] = NAN;
+  EXPECT_EQ(ssm_fit_surface(opened.model, broken.data(), n, nullptr, 0, nullptr, 0, nullptr,
+                            weights.data(), d, nullptr, 0, nullptr),
+            SSM_ERROR_NON_FINITE);
+  EXPECT_NE(error().find("point 17"), std::string::npos) << error();
+  std::vector<uint8_t> roi(m - 1, 1);
+  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), n, nullptr, 0, roi.data(), roi.size(),
+                            nullptr, weights.data(), d, nullptr, 0, nullptr),
+            SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(error().find("roi_count"), std::string::npos) << error();
+  const uint32_t out_of_range[3] = {0, 1, n};
+  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), n, out_of_range, 1, nullptr, 0,
+                            nullptr, weights.data(), d, nullptr, 0, nullptr),
+            SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(ssm_fit_surface(opened.model, nullptr, n, nullptr, 0, nullptr, 0, nullptr,
+                            weights.data(), d, nullptr, 0, nullptr),
+            SSM_ERROR_NULL_ARGUMENT);
+  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), n, nullptr, 3, nullptr, 0, nullptr,
+                            weights.data(), d, nullptr, 0, nullptr),
+            SSM_ERROR_NULL_ARGUMENT);
+  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), n, nullptr, 0, nullptr, 0, nullptr,
+                            weights.data(), d - 1, nullptr, 0, nullptr),
+            SSM_ERROR_BUFFER_TOO_SMALL);
+  ssm_fit_options options;
+  ssm_fit_options_default(&options);
+  options.struct_size = 4;
+  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), n, nullptr, 0, nullptr, 0, &options,
+                            weights.data(), d, nullptr, 0, nullptr),
+            SSM_ERROR_VERSION_MISMATCH);
+  ssm_fit_options_default(&options);
+  options.noise_sd_mm = NAN;
+  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), n, nullptr, 0, nullptr, 0, &options,
+                            weights.data(), d, nullptr, 0, nullptr),
+            SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(error().find("noise_sd_mm"), std::string::npos) << error();
+  ssm_fit_result result;
+  result.struct_size = 8;
+  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), n, nullptr, 0, nullptr, 0, nullptr,
+                            weights.data(), d, nullptr, 0, &result),
+            SSM_ERROR_VERSION_MISMATCH);
+  EXPECT_EQ(ssm_fit_surface(nullptr, truth.points.data(), n, nullptr, 0, nullptr, 0, nullptr,
+                            weights.data(), d, nullptr, 0, nullptr),
+            SSM_ERROR_NULL_ARGUMENT);
+  for (float w : weights) ASSERT_EQ(w, -7.0f);
+
+  Opened without(0, 0);
+  EXPECT_EQ(ssm_fit_surface(without.model, truth.points.data(), n, nullptr, 0, nullptr, 0, nullptr,
+                            weights.data(), d, nullptr, 0, nullptr),
+            SSM_ERROR_UNSUPPORTED);
+  EXPECT_NE(std::string(ssm_last_error(without.context)).find("max_fit_points"), std::string::npos);
+}
+
+}  // namespace
