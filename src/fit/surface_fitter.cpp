@@ -144,7 +144,7 @@ size_t SurfaceFitter::workspace_bytes(const model::ModelView& view, uint32_t max
   const size_t m = view.point_count, d = view.mode_count, u = 7 + d;
   const auto triangles = static_cast<uint32_t>(view.triangle_count());
   const size_t samples = std::max<size_t>(m, max_points);
-  return array_bytes<double>(3 * m * d) + 4 * array_bytes<double>(3 * m) +
+  return array_bytes<double>(3 * m * d) + 5 * array_bytes<double>(3 * m) +
          array_bytes<double>(m) + array_bytes<double>(3 * size_t{triangles}) +
          2 * array_bytes<double>(9 * m) + array_bytes<double>(u * kChunk) +
          2 * array_bytes<double>(u * u) + array_bytes<double>(u) + array_bytes<double>(d) +
@@ -171,6 +171,7 @@ Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
   const bool taken =
       take(arena, 3 * m * d, &modes_) && take(arena, 3 * m, &mean_) &&
       take(arena, 3 * m, &shape_) && take(arena, 3 * m, &placed_) && take(arena, 3 * m, &y_) &&
+      take(arena, 3 * m, &vertex_normals_) &&
       take(arena, m, &model_area_) && take(arena, 3 * size_t{triangles}, &model_normals_) &&
       take(arena, 9 * m, &aggregate_) && take(arena, 9 * m, &reverse_) &&
       take(arena, u * kChunk, &rows_) && take(arena, u * u, &normal_) &&
@@ -225,12 +226,22 @@ void SurfaceFitter::place(const model::Similarity& transform) {
 
 void SurfaceFitter::update_model_normals() {
   const size_t triangles = view_.triangle_count();
+  std::fill(vertex_normals_, vertex_normals_ + 3 * size_t{point_count_}, 0.0);
   for (size_t t = 0; t < triangles; ++t) {
     const uint32_t* c = &view_.triangles[3 * t];
+    const Vector3d a = Map<const Vector3d>(placed_ + 3 * size_t{c[0]});
+    const Vector3d area_normal = (Map<const Vector3d>(placed_ + 3 * size_t{c[1]}) - a)
+                                     .cross(Map<const Vector3d>(placed_ + 3 * size_t{c[2]}) - a);
+    const double length = area_normal.norm();
     Map<Vector3d>(model_normals_ + 3 * t) =
-        triangle_normal(Map<const Vector3d>(placed_ + 3 * size_t{c[0]}),
-                        Map<const Vector3d>(placed_ + 3 * size_t{c[1]}),
-                        Map<const Vector3d>(placed_ + 3 * size_t{c[2]}));
+        length > 0 ? Vector3d(area_normal / length) : Vector3d::Zero();
+    // Area-weighted vertex normals, for the model -> point-cloud residuals.
+    for (int k = 0; k < 3; ++k) Map<Vector3d>(vertex_normals_ + 3 * size_t{c[k]}) += area_normal;
+  }
+  for (uint32_t v = 0; v < point_count_; ++v) {
+    Map<Vector3d> normal(vertex_normals_ + 3 * size_t{v});
+    const double length = normal.norm();
+    if (length > 0) normal /= length;
   }
 }
 
@@ -265,8 +276,9 @@ double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32
                                               float_point(&target[3 * size_t{c[2]}]));
       add_plane(slot, normal, normal.dot(r), w);
     } else {
-      slot[0] += w, slot[1] += w, slot[2] += w;
-      for (int k = 0; k < 3; ++k) slot[6 + k] += w * r[k];
+      // A cloud has no normals: the plane is the model's own tangent plane at x_v.
+      const Vector3d normal = Map<const Vector3d>(vertex_normals_ + 3 * size_t{v});
+      add_plane(slot, normal, normal.dot(r), w);
     }
   }
   // Target -> model: each (subsampled) point to its closest model triangle, assigned to that
@@ -565,9 +577,13 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     model_tree_.refit();
     update_model_normals();
     energy = pair(target_positions, target_triangles, roi, stride, true) + alpha * prior();
-    // Relative change, with a floor of 1e-9 mm^2 for exact fits (E then reaches round-off).
+    // Relative change, with a floor of tolerance x noise_sd^2 - changes the scan's noise cannot
+    // resolve (a model whose modes can trade against the scale drifts along that direction
+    // only as fast as the weak prior asks) - plus 1e-9 mm^2: float coordinates of ~100 mm
+    // leave an exact fit's E at round-off there.
+    const double floor = options.tolerance * options.noise_sd_mm * options.noise_sd_mm + 1e-9;
     if (std::isfinite(previous) &&
-        std::fabs(previous - energy) <= options.tolerance * previous + 1e-9) {
+        std::fabs(previous - energy) <= options.tolerance * previous + floor) {
       if (stride == 1) {
         converged = true;
         break;

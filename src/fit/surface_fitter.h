@@ -15,8 +15,9 @@
 // and its normal equations are only (7+d)^2. The residuals are point-to-plane (the surfaces
 // slide along each other; point-to-point pairs crawl there):
 //   model -> mesh target:  n_t . (x_v - c_v), c_v the closest point, n_t its triangle's normal;
-//   model -> point cloud:  x_v - c_v (point-to-point: a cloud has no normals; c_v its nearest
-//                          point);
+//   model -> point cloud:  n_v . (x_v - c_v), c_v the nearest point, n_v the instance's own
+//                          vertex normal (a cloud has no normals; point-to-point pairs would
+//                          pin the model to the discrete points);
 //   target -> model:       n_f . (x_l - q_j), f the model triangle closest to q_j and l its
 //                          corner with the largest barycentric weight (the thesis's gradient
 //                          assigns q_j to the nearest vertex); q_j lies in the plane of f when
@@ -55,7 +56,8 @@ struct SurfaceFitterOptions {
   double noise_sd_mm = 1.0;
   bool estimate_scale = true;
   uint32_t max_iterations = 60;  // Gauss-Newton steps
-  double tolerance = 1e-4;       // relative change of E to stop at (plus a 1e-9 mm^2 floor)
+  double tolerance = 1e-4;       // relative change of E to stop at, plus a floor of
+                                 // tolerance x noise_sd^2 + 1e-9 (mm^2)
   uint32_t coarse_points = 8000; // subsample target size for the first iterations; 0: never
 };
 
@@ -140,6 +142,7 @@ class SurfaceFitter {
   double* aggregate_ = nullptr;      // 9 per vertex (M_v as xx yy zz xy xz yz, g_v) forward
   double* reverse_ = nullptr;        // 9 per vertex, target -> model (normalised after)
   double* y_ = nullptr;              // 3m: (sR)^T g_v, for the shape gradient P^T y
+  double* vertex_normals_ = nullptr; // 3m: unit, of the instance
   double* rows_ = nullptr;           // (7+d) x kChunk: a block of Jacobian rows (columns here)
   double* normal_ = nullptr;         // (7+d)^2
   double* factor_ = nullptr;         // (7+d)^2

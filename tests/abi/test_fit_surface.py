@@ -82,11 +82,11 @@ class FitSurfaceTest(unittest.TestCase):
         self.model.close()
         self.context.close()
 
-    def posed_truth(self):
+    def posed_truth(self, scale=1.0):
         b = [70.0, -50.0, 30.0, 25.0]
         shape = [self.mean[r] + sum(b[k] * self.modes[k][r] for k in range(4))
                  for r in range(3 * self.m)]
-        r, t, s = rotation((0.2, 1.0, 0.3), 0.3), (15.0, -20.0, 5.0), 1.05
+        r, t, s = rotation((0.2, 1.0, 0.3), 0.3), (15.0, -20.0, 5.0), scale
         posed = []
         for v in range(self.m):
             p = shape[3 * v:3 * v + 3]
@@ -113,6 +113,8 @@ class FitSurfaceTest(unittest.TestCase):
         options = ssm.fit_options_default()
         options.noise_sd_mm = 1e-3
         options.tolerance = 1e-12
+        # Rigid: the three stretch modes span a uniform scaling, so a scale would not be unique.
+        options.estimate_scale = 0
         # The instance as a mesh, and as a cloud of its vertices.
         for triangles in (self.triangles, None):
             weights, vertices, result = self.model.fit_surface(posed, triangles, options=options)
@@ -125,7 +127,7 @@ class FitSurfaceTest(unittest.TestCase):
             self.assertLess(max(abs(a - c) for a, c in zip(vertices, posed)), 1e-3)
 
     def test_a_noisy_scan_cloud_is_fitted_within_the_noise(self):
-        b, _, posed = self.posed_truth()
+        b, _, posed = self.posed_truth(scale=1.05)
         cloud = self.scan(posed, 6000, 0.3, seed=5)
         weights, vertices, result = self.model.fit_surface(cloud)
         self.assertEqual(result.converged, 1)

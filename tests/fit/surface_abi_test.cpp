@@ -61,7 +61,7 @@ Target target(const ssm::model::ModelView& view) {
   for (uint32_t k = 0; k < view.mode_count; ++k) {
     out.weights.push_back(static_cast<float>((k % 2 ? -0.7 : 0.9) * std::sqrt(view.variances[k])));
   }
-  out.transform.scale = 0.95;
+  out.transform.scale = 1.0;  // rigid: the head model's stretch modes can trade against scale
   out.transform.rotation = Eigen::AngleAxisd(-0.2, Eigen::Vector3d(1, 0.5, 0).normalized()).toRotationMatrix();
   out.transform.translation = Eigen::Vector3d(-4, 10, 30);
   out.points.resize(3 * size_t{view.point_count});
@@ -80,6 +80,7 @@ TEST(SurfaceFitAbi, ScanFitInFixedMemoryWithoutAllocation) {
   ASSERT_EQ(ssm_fit_options_default(&options), SSM_OK);
   options.noise_sd_mm = 1e-3;
   options.tolerance = 1e-12;
+  options.estimate_scale = 0;
   ssm_fit_result result;
   result.struct_size = sizeof result;
   {

@@ -21,14 +21,17 @@ struct Posed {
   std::vector<float> points;         // T(mean + P b) on the model's vertices
 };
 
-Posed posed(const model::ModelView& view, uint64_t seed) {
+// scale 1 for the exactness tests: the synthetic head model's three stretch modes span a
+// uniform scaling, so with the scale estimated s and b are not unique (the prior alone picks
+// one); a rigid pose and b are.
+Posed posed(const model::ModelView& view, uint64_t seed, double scale = 1.0) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> normal;
   Posed out;
   for (uint32_t k = 0; k < view.mode_count; ++k) {
     out.weights.push_back(static_cast<float>(0.8 * std::sqrt(view.variances[k]) * normal(rng)));
   }
-  out.transform.scale = 1.1;
+  out.transform.scale = scale;
   out.transform.rotation =
       Eigen::AngleAxisd(0.25, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
   out.transform.translation = Eigen::Vector3d(20, -35, 8);
@@ -74,6 +77,7 @@ TEST(SurfaceFitter, RecoversAnExactMeshTarget) {
   SurfaceFitterOptions options;
   options.noise_sd_mm = 1e-3;  // the prior's pull on b is then far below the tolerance
   options.tolerance = 1e-12;
+  options.estimate_scale = false;
   std::vector<float> weights(view.mode_count), fitted(3 * size_t{view.point_count});
   SurfaceFitResult result;
   Diagnostics diag;
@@ -100,6 +104,7 @@ TEST(SurfaceFitter, RecoversAnExactPointCloud) {
   SurfaceFitterOptions options;
   options.noise_sd_mm = 1e-3;
   options.tolerance = 1e-12;
+  options.estimate_scale = false;
   std::vector<float> weights(view.mode_count), fitted(3 * size_t{view.point_count});
   SurfaceFitResult result;
   Diagnostics diag;
@@ -122,7 +127,7 @@ TEST(SurfaceFitter, RecoversAnExactPointCloud) {
 TEST(SurfaceFitter, FitsANoisyScanCloud) {
   const testing::HeadModel head = testing::head_model(false, 4, 5);
   const model::ModelView& view = head.view;
-  const Posed truth = posed(view, 13);
+  const Posed truth = posed(view, 13, 1.1);
   std::mt19937_64 rng(14);
   std::uniform_real_distribution<double> uniform(0, 1);
   std::normal_distribution<double> noise(0, 0.3);
