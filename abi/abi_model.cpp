@@ -151,13 +151,16 @@ SSM_API ssm_status ssm_model_memory_required_with_options(const void* data, size
   return SSM_OK;
 }
 
+// The plain entry points keep the memory they always took: no surface-fit capacity.
+constexpr ssm_model_open_options kWithoutFitCapacity = {sizeof(ssm_model_open_options), 0, 0};
+
 SSM_API ssm_status ssm_model_memory_required(const void* data, size_t size, size_t* out_bytes) {
-  return ssm_model_memory_required_with_options(data, size, nullptr, out_bytes);
+  return ssm_model_memory_required_with_options(data, size, &kWithoutFitCapacity, out_bytes);
 }
 
 SSM_API ssm_status ssm_model_open(ssm_context* context, const void* data, size_t size,
                                   ssm_model** out_model) {
-  return ssm_model_open_with_options(context, data, size, nullptr, out_model);
+  return ssm_model_open_with_options(context, data, size, &kWithoutFitCapacity, out_model);
 }
 
 SSM_API ssm_status ssm_model_open_with_options(ssm_context* context, const void* data, size_t size,
@@ -218,8 +221,8 @@ SSM_API ssm_status ssm_model_open_with_options(ssm_context* context, const void*
   // needs the surface fitter.
   if (resolved.max_fit_points == 0) {
     (void)model->surface_fitter_error.fail(
-        Status::kUnsupported, "the model was opened without surface-fit capacity "
-        "(ssm_model_open_options.max_fit_points = 0)");
+        Status::kUnsupported, "the model was opened without surface-fit capacity (open it "
+        "with ssm_model_open_with_options; ssm_model_open_options.max_fit_points = 0)");
   } else {
     const Status surface = model->surface_fitter.init(view, resolved.max_fit_points,
                                                       resolved.max_fit_triangles, arena,

@@ -123,6 +123,7 @@ void kernel_fit(benchmark::State& state) {
     benchmark::DoNotOptimize(weights.data());
   }
   state.counters["iterations"] = result.iterations;
+  state.counters["coarse_iterations"] = result.coarse_iterations;
   state.counters["mean_vertex_error_mm"] = mean_vertex_error(fitted);
   state.counters["target_points"] = double(points.size() / 3);
   state.SetItemsProcessed(state.iterations());

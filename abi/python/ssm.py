@@ -655,10 +655,14 @@ def fit_options_default():
 
 
 def model_memory_required(data, max_fit_points=None, max_fit_triangles=None):
-    """Arena bytes ssm_model_open needs for the .ssm bytes `data` (with the surface-fit
-    capacity given, else the defaults)."""
+    """Arena bytes ssm_model_open needs for the .ssm bytes `data`: without surface-fit
+    capacity unless max_fit_points / max_fit_triangles are given (then the library's defaults
+    fill in the one not given)."""
     buffer = bytes(data)
     size = ctypes.c_size_t(0)
+    if max_fit_points is None and max_fit_triangles is None:
+        _check(lib.ssm_model_memory_required(buffer, len(buffer), ctypes.byref(size)))
+        return size.value
     options = model_open_options(max_fit_points, max_fit_triangles)
     _check(lib.ssm_model_memory_required_with_options(buffer, len(buffer), ctypes.byref(options),
                                                       ctypes.byref(size)))
@@ -677,16 +681,21 @@ class Model:
 
     def __init__(self, context, data, max_fit_points=None, max_fit_triangles=None):
         """max_fit_points / max_fit_triangles: the largest fit_surface target (the memory for
-        it is taken at open); None = the library's defaults, 0 points = no surface fitting."""
+        it is taken at open). Both None: no surface-fit capacity (ssm_model_open); one given:
+        the library's default (FIT_DEFAULT_MAX_*) for the other."""
         self.context = context
         data = bytes(data)
         # ctypes buffers come from malloc: aligned well beyond the 4 bytes the reader needs.
         self._data = (ctypes.c_char * len(data)).from_buffer_copy(data)
         handle = ctypes.c_void_p()
-        options = model_open_options(max_fit_points, max_fit_triangles)
-        _check(lib.ssm_model_open_with_options(context.handle, self._data, len(data),
-                                               ctypes.byref(options), ctypes.byref(handle)),
-               context)
+        if max_fit_points is None and max_fit_triangles is None:
+            _check(lib.ssm_model_open(context.handle, self._data, len(data), ctypes.byref(handle)),
+                   context)
+        else:
+            options = model_open_options(max_fit_points, max_fit_triangles)
+            _check(lib.ssm_model_open_with_options(context.handle, self._data, len(data),
+                                                   ctypes.byref(options), ctypes.byref(handle)),
+                   context)
         self.handle = handle.value
 
     def info(self):

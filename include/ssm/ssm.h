@@ -356,9 +356,13 @@ SSM_API ssm_status ssm_surface_distance(const ssm_scene* a, const ssm_scene* b,
 
 typedef struct ssm_model ssm_model;
 
-/* Target capacity of ssm_fit_surface() fixed when a model is opened (its memory is sized for
- * the largest target then): ssm_model_open() uses these defaults (about 25 MB of arena for the
- * target side); ssm_model_open_with_options() takes others, 0 points = no surface fitting. */
+/* Target capacity of ssm_fit_surface(), fixed when a model is opened (the memory for the
+ * largest target is taken then): ssm_model_open_with_options() with NULL or default options
+ * reserves these (about 25 MB of arena for the target side, on top of the model's part:
+ * ssm_model_memory_required_with_options() says how much). The plain ssm_model_open() and
+ * ssm_model_memory_required() reserve no fit capacity (max_fit_points 0), so arenas sized
+ * before surface fitting existed still fit; ssm_fit_surface() on such a model returns
+ * SSM_ERROR_UNSUPPORTED. */
 #define SSM_FIT_DEFAULT_MAX_POINTS 200000u
 #define SSM_FIT_DEFAULT_MAX_TRIANGLES 400000u
 
@@ -374,8 +378,8 @@ typedef struct ssm_model_open_options {
 SSM_API ssm_status ssm_model_open_options_default(ssm_model_open_options* options);
 
 /* The arena bytes ssm_model_open() takes from a context for the model in `data` (its handle,
- * projection, template and surface-fit workspaces for the default fit capacity; the model data
- * itself is not copied). Validates `data` exactly as ssm_model_open does. Errors: as
+ * projection and template workspaces; no surface-fit capacity; the model data itself is not
+ * copied). Validates `data` exactly as ssm_model_open does. Errors: as
  * ssm_model_open (recorded for ssm_last_error(NULL)). Thread-safe. May allocate: no. */
 SSM_API ssm_status ssm_model_memory_required(const void* data, size_t size, size_t* out_bytes);
 

@@ -570,7 +570,7 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
                         ? (n + options.coarse_points - 1) / options.coarse_points
                         : 1;
   double previous = INFINITY, energy = INFINITY;
-  uint32_t iteration = 0;
+  uint32_t iteration = 0, coarse_iterations = 0;
   bool converged = false;
   for (; iteration < options.max_iterations; ++iteration) {
     place(transform);
@@ -593,6 +593,7 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
       energy = pair(target_positions, target_triangles, roi, stride, true) + alpha * prior();
     }
     previous = energy;
+    coarse_iterations += stride > 1 ? 1 : 0;
     if (!step(&transform, options.estimate_scale, alpha)) {
       return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
     }
@@ -609,6 +610,7 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   out.energy = energy;
   out.mahalanobis = std::sqrt(prior());
   out.iterations = iteration;
+  out.coarse_iterations = coarse_iterations;
   out.converged = converged;
   for (uint32_t k = 0; k < d; ++k) weights[k] = static_cast<float>(b_[k]);
   if (!fitted.empty()) {

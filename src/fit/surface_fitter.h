@@ -78,6 +78,7 @@ struct SurfaceFitResult {
   double energy = 0;            // E at the last evaluated iterate (mm^2)
   double mahalanobis = 0;       // of the final weights
   uint32_t iterations = 0;      // Gauss-Newton steps taken
+  uint32_t coarse_iterations = 0;  // ... of them on the target subsample
   bool converged = false;
   // The fitted instance against the target: model vertices (ROI only) -> target, and every
   // target point -> the model surface.

@@ -179,6 +179,26 @@ TEST(SurfaceFitAbi, ErrorsNameTheProblem) {
             SSM_ERROR_NULL_ARGUMENT);
   for (float w : weights) ASSERT_EQ(w, -7.0f);
 
+  // The plain ssm_model_open reserves no fit capacity: the arena it needs is the same as with
+  // max_fit_points 0.
+  size_t plain = 0, none = 0;
+  ssm_model_open_options zero;
+  ssm_model_open_options_default(&zero);
+  zero.max_fit_points = 0;
+  zero.max_fit_triangles = 0;
+  ASSERT_EQ(ssm_model_memory_required(opened.head.bytes.data(), opened.head.bytes.size(), &plain), SSM_OK);
+  ASSERT_EQ(ssm_model_memory_required_with_options(opened.head.bytes.data(), opened.head.bytes.size(),
+                                                   &zero, &none),
+            SSM_OK);
+  EXPECT_EQ(plain, none);
+  ssm_model_open_options defaults;
+  ssm_model_open_options_default(&defaults);
+  EXPECT_EQ(defaults.max_fit_points, SSM_FIT_DEFAULT_MAX_POINTS);
+  size_t with_default = 0;
+  ASSERT_EQ(ssm_model_memory_required_with_options(opened.head.bytes.data(), opened.head.bytes.size(),
+                                                   nullptr, &with_default),
+            SSM_OK);
+  EXPECT_GT(with_default, plain + size_t{SSM_FIT_DEFAULT_MAX_POINTS} * 16);
   Opened without(0, 0);
   EXPECT_EQ(ssm_fit_surface(without.model, truth.points.data(), n, nullptr, 0, nullptr, 0, nullptr,
                             weights.data(), d, nullptr, 0, nullptr),
