@@ -24,6 +24,25 @@ struct EdgeRecord {
   }
 };
 
+struct MortonKey {
+  uint64_t code;
+  uint32_t triangle;
+  bool operator<(const MortonKey& other) const {
+    return code != other.code ? code < other.code : triangle < other.triangle;
+  }
+};
+
+// Interleaves the low 21 bits of x with two zero bits after each.
+uint64_t spread_bits(uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffull;
+  x = (x | x << 16) & 0x1f0000ff0000ffull;
+  x = (x | x << 8) & 0x100f00f00f00f00full;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ull;
+  x = (x | x << 2) & 0x1249249249249249ull;
+  return x;
+}
+
 Vec3d vertex(const float* positions, uint32_t index) {
   const float* p = positions + 3 * size_t{index};
   return {p[0], p[1], p[2]};
@@ -46,9 +65,7 @@ double angle_between(const Vec3d& a, const Vec3d& b) {
 
 // State of one closest-point query, shared with Embree's callback.
 struct PointQueryState {
-  const float* positions;
-  const uint32_t* triangles;
-  const float* bounds;  // nullptr: no prefilter (the brute-force oracle)
+  const TriangleRecord* records;
   float slack;
   float bound_radius;   // a conservative upper bound of the best distance (inf at first)
   float query[3];
@@ -63,16 +80,14 @@ bool better(double squared_distance, uint32_t triangle, const PointQueryState& s
          (squared_distance == state.best_squared_distance && triangle < state.best_triangle);
 }
 
-// A query state that has seen nothing yet; bounds == nullptr disables the prefilter.
-PointQueryState start_query(const float* positions, const uint32_t* triangles, const float* bounds,
-                            float slack, const float point[3], float max_distance) {
+// A query state that has seen nothing yet.
+PointQueryState start_query(const TriangleRecord* records, float slack, const float point[3],
+                            float max_distance) {
   const double max_d = static_cast<double>(max_distance);
   const float bound_radius = std::isinf(max_distance)
                                  ? std::numeric_limits<float>::infinity()
                                  : max_distance * (1 + 1e-5f) + slack;
-  return PointQueryState{positions,
-                         triangles,
-                         bounds,
+  return PointQueryState{records,
                          slack,
                          bound_radius,
                          {point[0], point[1], point[2]},
@@ -98,26 +113,27 @@ bool take_result(const PointQueryState& state, ClosestPoint* out) {
 // Called for each triangle of each visited leaf (also outside the radius); only ever shrinks it.
 bool point_query_callback(RTCPointQueryFunctionArguments* args) {
   auto* state = static_cast<PointQueryState*>(args->userPtr);
-  const uint32_t triangle = args->primID;
+  const TriangleRecord& r = state->records[args->primID];
   // Lower bounds in float: skip triangles provably farther than the best so far. The slack
   // keeps every triangle that could tie, so results stay identical to brute force.
-  const float* b = state->bounds + 8 * size_t{triangle};
   const float limit = state->bound_radius;
-  const float dx = state->query[0] - b[0];
-  const float dy = state->query[1] - b[1];
-  const float dz = state->query[2] - b[2];
-  const float reach = limit + b[3];
-  if (dx * dx + dy * dy + dz * dz > reach * reach) {
-    return false;
-  }
-  const float plane = state->query[0] * b[4] + state->query[1] * b[5] + state->query[2] * b[6] - b[7];
+  const float* q = state->query;
+  const float plane = q[0] * r.normal[0] + q[1] * r.normal[1] + q[2] * r.normal[2] - r.offset;
   if (std::fabs(plane) > limit) {
     return false;
   }
-  const uint32_t* corners = state->triangles + 3 * size_t{triangle};
-  const TrianglePoint candidate = closest_point_on_triangle(
-      state->point, vertex(state->positions, corners[0]), vertex(state->positions, corners[1]),
-      vertex(state->positions, corners[2]));
+  const float* c = r.corners;
+  const float third = 1.0f / 3;
+  const float dx = q[0] - (c[0] + c[3] + c[6]) * third;
+  const float dy = q[1] - (c[1] + c[4] + c[7]) * third;
+  const float dz = q[2] - (c[2] + c[5] + c[8]) * third;
+  const float reach = limit + r.radius;
+  if (dx * dx + dy * dy + dz * dz > reach * reach) {
+    return false;
+  }
+  const uint32_t triangle = r.id;
+  const TrianglePoint candidate =
+      closest_point_on_triangle(state->point, vertex(c, 0), vertex(c, 1), vertex(c, 2));
   if (!better(candidate.squared_distance, triangle, *state)) {
     return false;
   }
@@ -140,7 +156,7 @@ bool point_query_callback(RTCPointQueryFunctionArguments* args) {
 // Embree's context filter for all-hits: records the hit and rejects it so traversal goes on.
 struct HitCollector {
   RTCIntersectContext context;  // first member: Embree hands us a pointer to it
-  const float* face_normals;
+  const TriangleRecord* records;
   float direction[3];
   RayHit* hits;
   size_t capacity;
@@ -157,10 +173,11 @@ void collect_hit(const RTCFilterFunctionNArguments* args) {
     args->valid[i] = 0;
     RayHit hit;
     hit.t = RTCRayN_tfar(args->ray, args->N, i);
-    hit.triangle = RTCHitN_primID(args->hit, args->N, i);
+    const TriangleRecord& record = collector->records[RTCHitN_primID(args->hit, args->N, i)];
+    hit.triangle = record.id;
     hit.u = RTCHitN_u(args->hit, args->N, i);
     hit.v = RTCHitN_v(args->hit, args->N, i);
-    const float* normal = collector->face_normals + 3 * size_t{hit.triangle};
+    const float* normal = record.normal;
     hit.facing = collector->direction[0] * normal[0] + collector->direction[1] * normal[1] +
                  collector->direction[2] * normal[2];
     if (collector->count < collector->capacity) {
@@ -212,9 +229,10 @@ size_t TriangleScene::arena_bytes_required(uint32_t vertex_count, uint32_t trian
                             sizeof(float) * 3 * v +                        // vertex normals
                             sizeof(float) * 9 * t +                        // edge normals
                             sizeof(float) * v +                            // vertex areas
-                            sizeof(float) * 8 * t +                        // bounds
+                            sizeof(TriangleRecord) * t + 64 +              // records
+                            sizeof(uint32_t) * 3 * t +                     // Embree's index buffer
                             sizeof(RayHit) * size_t{thread_count} * options.max_hits_per_ray;
-  const size_t scratch = sizeof(EdgeRecord) * 3 * t;
+  const size_t scratch = std::max(sizeof(EdgeRecord) * 3 * t, sizeof(MortonKey) * t);
   return persistent + scratch + alignment_slack;
 }
 
@@ -288,7 +306,8 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
       arena.allocate_array<float>(3 * v, &vertex_normals_) != Status::kOk ||
       arena.allocate_array<float>(9 * t, &edge_normals_) != Status::kOk ||
       arena.allocate_array<float>(v, &vertex_areas_) != Status::kOk ||
-      arena.allocate_array<float>(8 * t, &bounds_) != Status::kOk ||
+      arena.allocate_array<TriangleRecord>(t, &records_) != Status::kOk ||
+      arena.allocate_array<uint32_t>(3 * t, &embree_triangles_) != Status::kOk ||
       arena.allocate_array<RayHit>(size_t{threads} * options.max_hits_per_ray, &hit_buffers_) !=
           Status::kOk) {
     arena.reset(start);
@@ -300,8 +319,32 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
   triangle_count_ = triangle_count;
   max_hits_per_ray_ = options.max_hits_per_ray;
   device_ = &device;
+  // Bounding box: Morton keys, the prefilter's float slack and the ray perturbation scale.
+  float* low = low_;
+  float* high = high_;
+  for (int k = 0; k < 3; ++k) {
+    low[k] = high[k] = positions_[k];
+  }
+  for (size_t i = 0; i < v; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      low[k] = std::min(low[k], positions_[3 * i + k]);
+      high[k] = std::max(high[k], positions_[3 * i + k]);
+    }
+  }
+  const double diagonal = std::sqrt(squared_norm(Vec3d{high[0] - low[0], high[1] - low[1],
+                                                       high[2] - low[2]}));
+  ray_perturbation_ = static_cast<float>(1e-6 * diagonal);
+  // Float error of the bounds grows with the coordinates' magnitude, not just the mesh size.
+  double magnitude = diagonal;
+  for (int k = 0; k < 3; ++k) {
+    magnitude = std::max({magnitude, std::fabs(double{low[k]}), std::fabs(double{high[k]})});
+  }
+  prefilter_slack_ = static_cast<float>(1e-5 * magnitude);
 
   Status status = compute_normals_and_topology(arena, diag);
+  if (status == Status::kOk) {
+    status = build_records(arena, diag);
+  }
   if (status != Status::kOk) {
     arena.reset(start);
     return status;
@@ -324,7 +367,7 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
     rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                                positions_.data(), 0, 3 * sizeof(float), v);
     rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                               triangles_.data(), 0, 3 * sizeof(uint32_t), t);
+                               embree_triangles_.data(), 0, 3 * sizeof(uint32_t), t);
     rtcCommitGeometry(geometry);
     rtcAttachGeometry(scene_, geometry);
     rtcReleaseGeometry(geometry);
@@ -351,23 +394,6 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
                      static_cast<int>(error), device.last_embree_error());
   }
   embree_steady_bytes_ = device.bytes_in_use() - bytes_before;
-  float low[3] = {positions_[0], positions_[1], positions_[2]};
-  float high[3] = {low[0], low[1], low[2]};
-  for (size_t i = 0; i < v; ++i) {
-    for (int k = 0; k < 3; ++k) {
-      low[k] = std::min(low[k], positions_[3 * i + k]);
-      high[k] = std::max(high[k], positions_[3 * i + k]);
-    }
-  }
-  const double diagonal = std::sqrt(squared_norm(Vec3d{high[0] - low[0], high[1] - low[1],
-                                                       high[2] - low[2]}));
-  ray_perturbation_ = static_cast<float>(1e-6 * diagonal);
-  // Float error of the bounds grows with the coordinates' magnitude, not just the mesh size.
-  double magnitude = diagonal;
-  for (int k = 0; k < 3; ++k) {
-    magnitude = std::max({magnitude, std::fabs(double{low[k]}), std::fabs(double{high[k]})});
-  }
-  prefilter_slack_ = static_cast<float>(1e-5 * magnitude);
   arena_bytes_ = arena.mark() - start;
   return Status::kOk;
 }
@@ -385,17 +411,6 @@ Status TriangleScene::compute_normals_and_topology(Arena& arena, Diagnostics& di
     const Vec3d normal = normalized(scaled_normal);
     store(&face_normals_[3 * size_t{f}], normal);
     surface_area_ += area;
-    const Vec3d centre = (1.0 / 3) * (corners[0] + corners[1] + corners[2]);
-    double radius2 = 0;
-    for (const Vec3d& corner : corners) {
-      radius2 = std::max(radius2, squared_norm(corner - centre));
-    }
-    float* bound = &bounds_[8 * size_t{f}];
-    store(bound, centre);
-    bound[3] = static_cast<float>(std::sqrt(radius2));
-    // A degenerate triangle has no plane: a zero normal makes the plane bound 0 (never skips).
-    store(bound + 4, normal);
-    bound[7] = static_cast<float>(dot(normal, corners[0]));
     for (int k = 0; k < 3; ++k) {
       vertex_areas_[c[k]] += static_cast<float>(area / 3);
       const double angle = angle_between(corners[(k + 1) % 3] - corners[k],
@@ -461,6 +476,60 @@ Status TriangleScene::compute_normals_and_topology(Arena& arena, Diagnostics& di
   return Status::kOk;
 }
 
+Status TriangleScene::build_records(Arena& arena, Diagnostics& diag) {
+  const Arena::Mark scratch_start = arena.mark();
+  std::span<MortonKey> keys;
+  if (arena.allocate_array<MortonKey>(triangle_count_, &keys) != Status::kOk) {
+    return diag.fail(Status::kOutOfMemory, "scene: no arena space for the triangle order");
+  }
+  // 21 bits per axis over the bounding box; a flat box (a planar mesh) keeps that axis at 0.
+  const float* p = positions_.data();
+  double scale[3];
+  for (int k = 0; k < 3; ++k) {
+    const double extent = double{high_[k]} - low_[k];
+    scale[k] = extent > 0 ? 2097151.0 / extent : 0.0;
+  }
+  for (uint32_t f = 0; f < triangle_count_; ++f) {
+    const uint32_t* c = &triangles_[3 * size_t{f}];
+    uint64_t code = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double centre = (double{p[3 * size_t{c[0]} + k]} + p[3 * size_t{c[1]} + k] +
+                             p[3 * size_t{c[2]} + k]) / 3;
+      const double cell = std::clamp((centre - low_[k]) * scale[k], 0.0, 2097151.0);
+      code |= spread_bits(static_cast<uint64_t>(cell)) << k;
+    }
+    keys[f] = {code, f};
+  }
+  std::sort(keys.begin(), keys.end());
+  for (uint32_t i = 0; i < triangle_count_; ++i) {
+    const uint32_t f = keys[i].triangle;
+    const uint32_t* c = &triangles_[3 * size_t{f}];
+    TriangleRecord& r = records_[i];
+    for (int j = 0; j < 3; ++j) {
+      embree_triangles_[3 * size_t{i} + j] = c[j];
+      for (int k = 0; k < 3; ++k) r.corners[3 * j + k] = p[3 * size_t{c[j]} + k];
+    }
+    // The same float centroid the callback computes; the radius is rounded up.
+    const float third = 1.0f / 3;
+    const Vec3d centre{(r.corners[0] + r.corners[3] + r.corners[6]) * third,
+                       (r.corners[1] + r.corners[4] + r.corners[7]) * third,
+                       (r.corners[2] + r.corners[5] + r.corners[8]) * third};
+    double radius2 = 0;
+    for (int j = 0; j < 3; ++j) {
+      radius2 = std::max(radius2, squared_norm(vertex(r.corners, j) - centre));
+    }
+    r.radius = static_cast<float>(std::sqrt(radius2) * (1 + 1e-6));
+    // A degenerate triangle has a zero normal: its plane bound is 0 and never rejects.
+    for (int k = 0; k < 3; ++k) r.normal[k] = face_normals_[3 * size_t{f} + k];
+    const Vec3d normal{r.normal[0], r.normal[1], r.normal[2]};
+    r.offset = static_cast<float>(dot(normal, vertex(r.corners, 0)));
+    r.id = f;
+    r.unused = 0;
+  }
+  arena.reset(scratch_start);
+  return Status::kOk;
+}
+
 void TriangleScene::release() {
   if (scene_ != nullptr) {
     rtcReleaseScene(scene_);
@@ -482,21 +551,19 @@ bool TriangleScene::closest_point(const float point[3], float max_distance,
   // Far queries carry larger float error in the bounds: scale the slack with them too.
   const float magnitude = std::max({std::fabs(point[0]), std::fabs(point[1]), std::fabs(point[2])});
   const float slack = std::max(prefilter_slack_, 1e-5f * magnitude);
-  PointQueryState state = start_query(positions_.data(), triangles_.data(), bounds_.data(), slack,
-                                      point, max_distance);
+  PointQueryState state = start_query(records_.data(), slack, point, max_distance);
   rtcPointQuery(scene_, &query, &context, point_query_callback, &state);
   return take_result(state, out);
 }
 
 bool TriangleScene::brute_force_closest_point(const float point[3], float max_distance,
                                               ClosestPoint* out) const {
-  PointQueryState state =
-      start_query(positions_.data(), triangles_.data(), nullptr, 0, point, max_distance);
+  PointQueryState state = start_query(nullptr, 0, point, max_distance);
+  const float* p = positions_.data();
   for (uint32_t f = 0; f < triangle_count_; ++f) {
     const uint32_t* c = &triangles_[3 * size_t{f}];
-    const TrianglePoint candidate = closest_point_on_triangle(
-        state.point, vertex(state.positions, c[0]), vertex(state.positions, c[1]),
-        vertex(state.positions, c[2]));
+    const TrianglePoint candidate =
+        closest_point_on_triangle(state.point, vertex(p, c[0]), vertex(p, c[1]), vertex(p, c[2]));
     if (better(candidate.squared_distance, f, state)) {
       state.best = candidate;
       state.best_triangle = f;
@@ -540,11 +607,12 @@ bool TriangleScene::first_hit(const Ray& ray, RayHit* out) const {
   if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
     return false;
   }
+  const TriangleRecord& record = records_[ray_hit.hit.primID];
   out->t = ray_hit.ray.tfar;
-  out->triangle = ray_hit.hit.primID;
+  out->triangle = record.id;
   out->u = ray_hit.hit.u;
   out->v = ray_hit.hit.v;
-  const float* n = &face_normals_[3 * size_t{out->triangle}];
+  const float* n = record.normal;
   out->facing = ray.direction[0] * n[0] + ray.direction[1] * n[1] + ray.direction[2] * n[2];
   return true;
 }
@@ -554,7 +622,7 @@ Status TriangleScene::sorted_hits(const Ray& ray, RayHit* buffer, size_t capacit
   HitCollector collector;
   rtcInitIntersectContext(&collector.context);
   collector.context.filter = collect_hit;
-  collector.face_normals = face_normals_.data();
+  collector.records = records_.data();
   collector.direction[0] = ray.direction[0];
   collector.direction[1] = ray.direction[1];
   collector.direction[2] = ray.direction[2];

@@ -51,6 +51,21 @@ struct Ray {
   float t_far = __builtin_inff();  // infinite: thickness then expects to end outside
 };
 
+// What the closest-point callback reads per triangle, in one cache line: the corners (the same
+// floats as the mesh, so the exact test matches brute force bit for bit), a plane and a
+// bounding-sphere radius for cheap rejection, and the caller's triangle id. Records are stored
+// in Morton order of the centroids and Embree's primitive ids are record indices, so the
+// triangles of a BVH leaf and of neighbouring leaves share cache lines and pages.
+struct alignas(64) TriangleRecord {
+  float corners[9];
+  float normal[3];   // unit; zero for a degenerate triangle (the plane bound then never rejects)
+  float offset;      // dot(normal, corner 0)
+  float radius;      // bounding sphere about the float centroid (c0 + c1 + c2) * (1/3)
+  uint32_t id;       // triangle index in the caller's mesh
+  float unused;
+};
+static_assert(sizeof(TriangleRecord) == 64);
+
 struct ThicknessResult {
   float thickness = 0;      // total length inside the mesh along the ray
   uint32_t crossings = 0;   // surface crossings after removing edge/vertex duplicates
@@ -122,6 +137,7 @@ class TriangleScene {
 
  private:
   Status compute_normals_and_topology(Arena& arena, Diagnostics& diag);
+  Status build_records(Arena& arena, Diagnostics& diag);
   Status sorted_hits(const Ray& ray, RayHit* buffer, size_t capacity, size_t* count) const;
   bool origin_inside(const Ray& ray, const RayHit* hits, size_t count) const;
 
@@ -135,9 +151,10 @@ class TriangleScene {
   std::span<float> vertex_normals_;     // angle-weighted pseudonormals, 3 per vertex
   std::span<float> edge_normals_;       // 9 per triangle: edges 01, 12, 20
   std::span<float> vertex_areas_;
-  // Per triangle: bounding sphere (centre, radius) and plane (unit normal, offset): cheap
-  // lower bounds that let the closest-point callback skip most exact tests.
-  std::span<float> bounds_;             // 8 per triangle
+  std::span<TriangleRecord> records_;   // Morton order; index = Embree primID
+  std::span<uint32_t> embree_triangles_;  // the index buffer Embree sees, in record order
+  float low_[3] = {0, 0, 0};            // bounding box of the vertices
+  float high_[3] = {0, 0, 0};
   float prefilter_slack_ = 0;           // absolute margin covering float error in the bounds
   std::span<RayHit> hit_buffers_;       // thread_count * max_hits_per_ray
   uint32_t max_hits_per_ray_ = 0;
