@@ -10,6 +10,7 @@
 #include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Simple_cartesian.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <memory>
 #include <random>
@@ -147,6 +148,23 @@ void closest_ssm_batch(benchmark::State& state, std::string mesh_name) {
   state.counters["threads"] = s.device.thread_count();
 }
 
+// One batch call over the 64k queries on 1 thread: the call sorts them into Morton order
+// itself (sort included in the time).
+void closest_ssm_batch1(benchmark::State& state, std::string mesh_name, bool near) {
+  const SimpleMesh& mesh = mesh_by_name(mesh_name);
+  SsmScene s(mesh, 1);
+  const auto queries = make_queries(mesh, near, 1 << 16);
+  std::vector<float> points(3 << 16), distances(1 << 16);
+  std::vector<uint32_t> triangles(1 << 16);
+  for (auto _ : state) {
+    ssm::query::closest_points(s.scene, queries.data(), 1 << 16,
+                               std::numeric_limits<float>::infinity(), false,
+                               {points.data(), triangles.data(), nullptr, distances.data()});
+    benchmark::DoNotOptimize(distances.data());
+  }
+  state.SetItemsProcessed(state.iterations() * (1 << 16));
+}
+
 // Rays from a sphere of radius 3 x the mesh size toward random points inside the box.
 std::vector<ssm::query::Ray> make_rays(const SimpleMesh& mesh, size_t count) {
   std::mt19937 rng(7);
@@ -238,6 +256,33 @@ void closest_cgal(benchmark::State& state, std::string mesh_name, bool near) {
   state.SetItemsProcessed(state.iterations());
 }
 
+// CGAL on the same queries pre-sorted into the Morton order our batch call uses (sorting not
+// timed): the like-for-like peer of closest_ssm_batch1, since CGAL has no batch call.
+void closest_cgal_sorted(benchmark::State& state, std::string mesh_name, bool near) {
+  const SimpleMesh& mesh = mesh_by_name(mesh_name);
+  CgalTree cgal(mesh);
+  const auto queries = make_queries(mesh, near, 1 << 16);
+  std::vector<float> sorted(queries.size());
+  {
+    SsmScene s(mesh, 1);
+    std::vector<uint64_t> order(1 << 16);
+    for (size_t i = 0; i < order.size(); ++i) {
+      order[i] = uint64_t{s.scene.morton_code(&queries[3 * i])} << 32 | i;
+    }
+    std::sort(order.begin(), order.end());
+    for (size_t i = 0; i < order.size(); ++i) {
+      for (int k = 0; k < 3; ++k) sorted[3 * i + k] = queries[3 * (order[i] & 0xFFFFFFFFu) + k];
+    }
+  }
+  size_t q = 0;
+  for (auto _ : state) {
+    const Kernel::Point_3 p(sorted[3 * q], sorted[3 * q + 1], sorted[3 * q + 2]);
+    benchmark::DoNotOptimize(cgal.tree.closest_point_and_primitive(p));
+    q = (q + 1) & ((1 << 16) - 1);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+
 void first_hit_cgal(benchmark::State& state, std::string mesh_name) {
   const SimpleMesh& mesh = mesh_by_name(mesh_name);
   CgalTree cgal(mesh);
@@ -284,6 +329,14 @@ SSM_QUERY_BENCH(closest_cgal, "query/closest_point_near_femur/cgal", "femur", tr
 SSM_QUERY_BENCH(closest_brute, "query/closest_point_near_femur/brute", "femur", true);
 SSM_QUERY_BENCH(closest_ssm, "query/closest_point_box_femur/ssm", "femur", false);
 SSM_QUERY_BENCH(closest_cgal, "query/closest_point_box_femur/cgal", "femur", false);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_sphere82k_batch1/ssm", "sphere", true);
+SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_near_sphere82k_batch1/cgal_sorted", "sphere", true);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_box_sphere82k_batch1/ssm", "sphere", false);
+SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_box_sphere82k_batch1/cgal_sorted", "sphere", false);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_femur_batch1/ssm", "femur", true);
+SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_near_femur_batch1/cgal_sorted", "femur", true);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_box_femur_batch1/ssm", "femur", false);
+SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_box_femur_batch1/cgal_sorted", "femur", false);
 SSM_QUERY_BENCH(closest_ssm_batch, "query/closest_point_near_sphere82k_batch/ssm", "sphere");
 SSM_QUERY_BENCH(first_hit_ssm, "query/first_hit_sphere82k/ssm", "sphere");
 SSM_QUERY_BENCH(first_hit_cgal, "query/first_hit_sphere82k/cgal", "sphere");

@@ -1,5 +1,6 @@
 #include "query/batch_queries.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -25,13 +26,14 @@ struct ClosestJob {
   float max_distance;
   bool signed_distances;
   ClosestPointOutputs out;
+  const uint64_t* order;  // nullptr: input order; else (code << 32 | offset) from `first`
+  size_t first;
 };
 
-void closest_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
-  const auto* job = static_cast<const ClosestJob*>(user);
+void closest_one(const ClosestJob* job, size_t i) {
   const float infinity = std::numeric_limits<float>::infinity();
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  for (size_t i = begin; i < end; ++i) {
+  {
     ClosestPoint c;
     const bool found =
         job->signed_distances
@@ -43,6 +45,17 @@ void closest_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
     if (job->out.triangles != nullptr) job->out.triangles[i] = found ? c.triangle : kInvalidId;
     write_barycentrics(job->out.barycentrics, i, found, c.u, c.v);
     if (job->out.distances != nullptr) job->out.distances[i] = found ? c.distance : infinity;
+  }
+}
+
+void closest_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
+  const auto* job = static_cast<const ClosestJob*>(user);
+  if (job->order == nullptr) {
+    for (size_t i = begin; i < end; ++i) closest_one(job, i);
+    return;
+  }
+  for (size_t k = begin; k < end; ++k) {
+    closest_one(job, job->first + static_cast<uint32_t>(job->order[k]));
   }
 }
 
@@ -114,8 +127,24 @@ void thickness_range(void* user, size_t begin, size_t end, unsigned worker) {
 
 void closest_points(const TriangleScene& scene, const float* points, size_t count,
                     float max_distance, bool signed_distances, const ClosestPointOutputs& out) {
-  ClosestJob job{&scene, points, max_distance, signed_distances, out};
-  scene.device().pool().parallel_for(count, kGrain, closest_range, &job);
+  ClosestJob job{&scene, points, max_distance, signed_distances, out, nullptr, 0};
+  const std::span<uint64_t> order = scene.batch_order_scratch();
+  if (order.empty() || count < 2 * kGrain) {
+    scene.device().pool().parallel_for(count, kGrain, closest_range, &job);
+    return;
+  }
+  // Morton order: consecutive queries then reuse the BVH nodes and triangle records already in
+  // cache. Results still go to each query's own slot.
+  for (size_t first = 0; first < count; first += order.size()) {
+    const size_t n = std::min(order.size(), count - first);
+    for (size_t i = 0; i < n; ++i) {
+      order[i] = uint64_t{scene.morton_code(points + 3 * (first + i))} << 32 | i;
+    }
+    std::sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(n));
+    job.order = order.data();
+    job.first = first;
+    scene.device().pool().parallel_for(n, kGrain, closest_range, &job);
+  }
 }
 
 void first_hits(const TriangleScene& scene, const float* origins, const float* directions,

@@ -18,6 +18,8 @@ struct ClosestPointOutputs {
 };
 
 // points: 3 floats per query. signed_distances: sign by pseudonormal (negative inside).
+// Batches of at least 1024 queries are visited in Morton order (blocks of the scene's
+// sort_block) for cache locality; each result is the same as the single call's.
 void closest_points(const TriangleScene& scene, const float* points, size_t count,
                     float max_distance, bool signed_distances, const ClosestPointOutputs& out);
 

@@ -231,7 +231,8 @@ size_t TriangleScene::arena_bytes_required(uint32_t vertex_count, uint32_t trian
                             sizeof(float) * v +                            // vertex areas
                             sizeof(TriangleRecord) * t + 64 +              // records
                             sizeof(uint32_t) * 3 * t +                     // Embree's index buffer
-                            sizeof(RayHit) * size_t{thread_count} * options.max_hits_per_ray;
+                            sizeof(RayHit) * size_t{thread_count} * options.max_hits_per_ray +
+                            sizeof(uint64_t) * options.sort_block;
   const size_t scratch = std::max(sizeof(EdgeRecord) * 3 * t, sizeof(MortonKey) * t);
   return persistent + scratch + alignment_slack;
 }
@@ -309,7 +310,8 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
       arena.allocate_array<TriangleRecord>(t, &records_) != Status::kOk ||
       arena.allocate_array<uint32_t>(3 * t, &embree_triangles_) != Status::kOk ||
       arena.allocate_array<RayHit>(size_t{threads} * options.max_hits_per_ray, &hit_buffers_) !=
-          Status::kOk) {
+          Status::kOk ||
+      arena.allocate_array<uint64_t>(options.sort_block, &batch_order_) != Status::kOk) {
     arena.reset(start);
     return diag.fail(Status::kInternal, "scene: arena layout exceeded its own estimate");
   }
@@ -340,6 +342,10 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
     magnitude = std::max({magnitude, std::fabs(double{low[k]}), std::fabs(double{high[k]})});
   }
   prefilter_slack_ = static_cast<float>(1e-5 * magnitude);
+  for (int k = 0; k < 3; ++k) {
+    const float extent = high[k] - low[k];
+    morton_scale_[k] = extent > 0 ? 1023.0f / extent : 0.0f;
+  }
 
   Status status = compute_normals_and_topology(arena, diag);
   if (status == Status::kOk) {
@@ -528,6 +534,17 @@ Status TriangleScene::build_records(Arena& arena, Diagnostics& diag) {
   }
   arena.reset(scratch_start);
   return Status::kOk;
+}
+
+uint32_t TriangleScene::morton_code(const float point[3]) const {
+  uint64_t code = 0;
+  for (int k = 0; k < 3; ++k) {
+    // NaN compares false both ways and lands in cell 0: only the order suffers.
+    float cell = (point[k] - low_[k]) * morton_scale_[k];
+    cell = cell > 0 ? (cell < 1023 ? cell : 1023) : 0;
+    code |= spread_bits(static_cast<uint64_t>(cell)) << k;
+  }
+  return static_cast<uint32_t>(code);
 }
 
 void TriangleScene::release() {

@@ -25,6 +25,10 @@ struct SceneOptions {
   RTCBuildQuality quality = RTC_BUILD_QUALITY_MEDIUM;
   size_t memory_budget_bytes = 0;  // Embree bytes this build may take; 0 = unlimited
   uint32_t max_hits_per_ray = 256; // capacity of each thread's all-hits buffer
+  // Batch closest-point calls visit their queries in Morton order, sorted in blocks of this
+  // many queries (8 bytes of arena each; 0 = input order). Whole-batch order pays most: on
+  // the 82k sphere, blocks of 64k ran ~1.5x faster than blocks of 4k.
+  uint32_t sort_block = 1u << 16;
 };
 
 struct ClosestPoint {
@@ -109,6 +113,11 @@ class TriangleScene {
   // The same into worker `worker`'s buffer (capacity max_hits_per_ray()); *hits points into it.
   [[nodiscard]] Status all_hits(const Ray& ray, unsigned worker, std::span<const RayHit>* hits) const;
   uint32_t max_hits_per_ray() const { return max_hits_per_ray_; }
+  // A 30-bit Morton code of the point in the scene's bounding box (clamped outside it).
+  uint32_t morton_code(const float point[3]) const;
+  // Scratch for the batch call's sort: sort_block entries. Like the worker hit buffers, one
+  // batch call at a time per scene (the device's pool runs one parallel_for at a time).
+  std::span<uint64_t> batch_order_scratch() const { return batch_order_; }
   // Length inside the closed mesh along the ray, using worker `worker`'s hit buffer.
   // Embree can miss a crossing or report half of a tangent touch when a ray passes within a few
   // ulps of a vertex. The crossing sequence is therefore checked (entries and exits alternate,
@@ -155,8 +164,10 @@ class TriangleScene {
   std::span<uint32_t> embree_triangles_;  // the index buffer Embree sees, in record order
   float low_[3] = {0, 0, 0};            // bounding box of the vertices
   float high_[3] = {0, 0, 0};
+  float morton_scale_[3] = {0, 0, 0};   // 1023 / extent per axis (0 for a flat axis)
   float prefilter_slack_ = 0;           // absolute margin covering float error in the bounds
   std::span<RayHit> hit_buffers_;       // thread_count * max_hits_per_ray
+  std::span<uint64_t> batch_order_;     // sort_block entries: (Morton code << 32) | index
   uint32_t max_hits_per_ray_ = 0;
   double surface_area_ = 0;
   bool closed_ = false;

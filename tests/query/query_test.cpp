@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/arena.h"
+#include "query/batch_queries.h"
 #include "query/query_device.h"
 #include "query/surface_distance.h"
 #include "query/triangle_scene.h"
@@ -129,6 +130,39 @@ TEST(QueryClosestPoint, EqualsBruteForceWithDegenerateTrianglesAndRadius) {
   const float on_line[3] = {0.5f, 3.5f, 0};
   ASSERT_TRUE(scene.closest_point(on_line, kInfinity, &hit));
   EXPECT_FLOAT_EQ(hit.distance, 0.5f);
+}
+
+// The batch call visits queries in Morton order, in blocks (here 1000 queries, so several
+// blocks and a partial one); every slot must still hold brute force's answer for its query.
+TEST(QueryClosestPoint, MortonOrderedBatchEqualsBruteForce) {
+  for (const unsigned threads : {1u, 2u}) {
+    Fixture f(threads);
+    const SimpleMesh mesh = test::icosphere(3);
+    TriangleScene scene;
+    SceneOptions options;
+    options.sort_block = 1000;
+    ASSERT_EQ(f.build(scene, mesh, options), Status::kOk) << f.diag.message();
+    std::mt19937 rng(21);
+    std::uniform_real_distribution<float> box(-1.5f, 1.5f);
+    const size_t count = 3500;
+    std::vector<float> points(3 * count);
+    for (float& x : points) x = box(rng);
+    for (size_t k = 0; k < 3; ++k) points[3 * 17 + k] = mesh.positions[3 * 5 + k];  // on a vertex
+    std::vector<float> closest(3 * count), distances(count), barycentrics(3 * count);
+    std::vector<uint32_t> triangles(count);
+    closest_points(scene, points.data(), count, kInfinity, false,
+                   {closest.data(), triangles.data(), barycentrics.data(), distances.data()});
+    for (size_t q = 0; q < count; ++q) {
+      ClosestPoint brute;
+      ASSERT_TRUE(scene.brute_force_closest_point(&points[3 * q], kInfinity, &brute));
+      ASSERT_EQ(triangles[q], brute.triangle) << "query " << q << ", " << threads << " threads";
+      ASSERT_EQ(distances[q], brute.distance) << "query " << q;
+      for (int k = 0; k < 3; ++k) ASSERT_EQ(closest[3 * q + k], brute.point[k]) << "query " << q;
+      ASSERT_EQ(barycentrics[3 * q + 1], brute.u) << "query " << q;
+      ASSERT_EQ(barycentrics[3 * q + 2], brute.v) << "query " << q;
+    }
+    EXPECT_EQ(distances[17], 0.0f);
+  }
 }
 
 TEST(QueryClosestPoint, SignedDistanceOnClosedSphere) {
@@ -537,6 +571,17 @@ TEST(QueryNoAllocation, HundredThousandQueriesAllocateNothing) {
   }
   for (int round = 0; round < 10; ++round) {
     ASSERT_EQ(surface_distance(scene, other, {}, f.arena, &report, f.diag), Status::kOk);
+  }
+  // Batch closest points (the Morton-ordered path, 2 threads) and batch first hits.
+  std::vector<float> distances(points.size() / 3);
+  std::vector<float> hit_t(points.size() / 3);
+  std::vector<float> directions(points.size());
+  for (size_t i = 0; i < points.size(); ++i) directions[i] = -points[i];
+  for (int round = 0; round < 3; ++round) {
+    closest_points(scene, points.data(), distances.size(), kInfinity, round == 1,
+                   {nullptr, nullptr, nullptr, distances.data()});
+    first_hits(scene, points.data(), directions.data(), hit_t.size(), kInfinity,
+               {hit_t.data(), nullptr, nullptr, nullptr});
   }
   EXPECT_EQ(counter.allocations(), 0u) << test::allocation_counter_mechanism();
   EXPECT_EQ(found, 3 * points.size() / 3);
