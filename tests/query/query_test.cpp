@@ -552,9 +552,18 @@ TEST(QueryNoAllocation, HundredThousandQueriesAllocateNothing) {
   std::vector<float> points(3 * 100000);
   for (size_t i = 0; i < points.size() / 3; ++i) random_unit(rng, &points[3 * i]);
   SurfaceDistanceReport report;
-  // Warm up once (first calls may touch lazily initialised state in the runtime).
+  std::vector<float> distances(points.size() / 3);
+  std::vector<float> hit_t(points.size() / 3);
+  std::vector<float> directions(points.size());
+  for (size_t i = 0; i < points.size(); ++i) directions[i] = -points[i];
+  // Warm up once (first calls may touch lazily initialised state in the runtime, also on the
+  // pool's worker threads).
   ClosestPoint c;
   ASSERT_TRUE(scene.closest_point(points.data(), kInfinity, &c));
+  closest_points(scene, points.data(), distances.size(), kInfinity, false,
+                 {nullptr, nullptr, nullptr, distances.data()});
+  first_hits(scene, points.data(), directions.data(), hit_t.size(), kInfinity,
+             {hit_t.data(), nullptr, nullptr, nullptr});
   test::AllocationCounter counter;
   size_t found = 0;
   for (size_t i = 0; i < points.size() / 3; ++i) {
@@ -573,10 +582,6 @@ TEST(QueryNoAllocation, HundredThousandQueriesAllocateNothing) {
     ASSERT_EQ(surface_distance(scene, other, {}, f.arena, &report, f.diag), Status::kOk);
   }
   // Batch closest points (the Morton-ordered path, 2 threads) and batch first hits.
-  std::vector<float> distances(points.size() / 3);
-  std::vector<float> hit_t(points.size() / 3);
-  std::vector<float> directions(points.size());
-  for (size_t i = 0; i < points.size(); ++i) directions[i] = -points[i];
   for (int round = 0; round < 3; ++round) {
     closest_points(scene, points.data(), distances.size(), kInfinity, round == 1,
                    {nullptr, nullptr, nullptr, distances.data()});
