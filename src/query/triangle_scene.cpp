@@ -156,7 +156,7 @@ bool point_query_callback(RTCPointQueryFunctionArguments* args) {
 // Embree's context filter for all-hits: records the hit and rejects it so traversal goes on.
 struct HitCollector {
   RTCIntersectContext context;  // first member: Embree hands us a pointer to it
-  const TriangleRecord* records;
+  const RayRecord* records;
   float direction[3];
   RayHit* hits;
   size_t capacity;
@@ -173,7 +173,7 @@ void collect_hit(const RTCFilterFunctionNArguments* args) {
     args->valid[i] = 0;
     RayHit hit;
     hit.t = RTCRayN_tfar(args->ray, args->N, i);
-    const TriangleRecord& record = collector->records[RTCHitN_primID(args->hit, args->N, i)];
+    const RayRecord& record = collector->records[RTCHitN_primID(args->hit, args->N, i)];
     hit.triangle = record.id;
     hit.u = RTCHitN_u(args->hit, args->N, i);
     hit.v = RTCHitN_v(args->hit, args->N, i);
@@ -230,6 +230,7 @@ size_t TriangleScene::arena_bytes_required(uint32_t vertex_count, uint32_t trian
                             sizeof(float) * 9 * t +                        // edge normals
                             sizeof(float) * v +                            // vertex areas
                             sizeof(TriangleRecord) * t + 64 +              // records
+                            sizeof(RayRecord) * t +                        // ray records
                             sizeof(uint32_t) * 3 * t +                     // Embree's index buffer
                             sizeof(RayHit) * size_t{thread_count} * options.max_hits_per_ray +
                             sizeof(uint64_t) * options.sort_block;
@@ -308,6 +309,7 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
       arena.allocate_array<float>(9 * t, &edge_normals_) != Status::kOk ||
       arena.allocate_array<float>(v, &vertex_areas_) != Status::kOk ||
       arena.allocate_array<TriangleRecord>(t, &records_) != Status::kOk ||
+      arena.allocate_array<RayRecord>(t, &ray_records_) != Status::kOk ||
       arena.allocate_array<uint32_t>(3 * t, &embree_triangles_) != Status::kOk ||
       arena.allocate_array<RayHit>(size_t{threads} * options.max_hits_per_ray, &hit_buffers_) !=
           Status::kOk ||
@@ -531,6 +533,7 @@ Status TriangleScene::build_records(Arena& arena, Diagnostics& diag) {
     r.offset = static_cast<float>(dot(normal, vertex(r.corners, 0)));
     r.id = f;
     r.unused = 0;
+    ray_records_[i] = {{r.normal[0], r.normal[1], r.normal[2]}, f};
   }
   arena.reset(scratch_start);
   return Status::kOk;
@@ -624,7 +627,7 @@ bool TriangleScene::first_hit(const Ray& ray, RayHit* out) const {
   if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
     return false;
   }
-  const TriangleRecord& record = records_[ray_hit.hit.primID];
+  const RayRecord& record = ray_records_[ray_hit.hit.primID];
   out->t = ray_hit.ray.tfar;
   out->triangle = record.id;
   out->u = ray_hit.hit.u;
@@ -639,7 +642,7 @@ Status TriangleScene::sorted_hits(const Ray& ray, RayHit* buffer, size_t capacit
   HitCollector collector;
   rtcInitIntersectContext(&collector.context);
   collector.context.filter = collect_hit;
-  collector.records = records_.data();
+  collector.records = ray_records_.data();
   collector.direction[0] = ray.direction[0];
   collector.direction[1] = ray.direction[1];
   collector.direction[2] = ray.direction[2];

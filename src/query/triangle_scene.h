@@ -70,6 +70,13 @@ struct alignas(64) TriangleRecord {
 };
 static_assert(sizeof(TriangleRecord) == 64);
 
+// What a ray hit needs per triangle (the face normal for the facing sign, the caller's id), in
+// the same order: a quarter of a TriangleRecord, so first-hit calls touch less memory.
+struct alignas(16) RayRecord {
+  float normal[3];
+  uint32_t id;
+};
+
 struct ThicknessResult {
   float thickness = 0;      // total length inside the mesh along the ray
   uint32_t crossings = 0;   // surface crossings after removing edge/vertex duplicates
@@ -161,6 +168,7 @@ class TriangleScene {
   std::span<float> edge_normals_;       // 9 per triangle: edges 01, 12, 20
   std::span<float> vertex_areas_;
   std::span<TriangleRecord> records_;   // Morton order; index = Embree primID
+  std::span<RayRecord> ray_records_;    // record order
   std::span<uint32_t> embree_triangles_;  // the index buffer Embree sees, in record order
   float low_[3] = {0, 0, 0};            // bounding box of the vertices
   float high_[3] = {0, 0, 0};
