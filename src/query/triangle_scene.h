@@ -25,6 +25,10 @@ struct SceneOptions {
   RTCBuildQuality quality = RTC_BUILD_QUALITY_MEDIUM;
   size_t memory_budget_bytes = 0;  // Embree bytes this build may take; 0 = unlimited
   uint32_t max_hits_per_ray = 256; // capacity of each thread's all-hits buffer
+  // Batch closest-point calls visit their queries in Morton order, sorted in blocks of this
+  // many queries (8 bytes of arena each; 0 = input order). Whole-batch order pays most: on
+  // the 82k sphere, blocks of 64k ran ~1.5x faster than blocks of 4k.
+  uint32_t sort_block = 1u << 16;
 };
 
 struct ClosestPoint {
@@ -49,6 +53,28 @@ struct Ray {
   float direction[3];
   float t_near = 0;
   float t_far = __builtin_inff();  // infinite: thickness then expects to end outside
+};
+
+// What the closest-point callback reads per triangle, in one cache line: the corners (the same
+// floats as the mesh, so the exact test matches brute force bit for bit), a plane and a
+// bounding-sphere radius for cheap rejection, and the caller's triangle id. Records are stored
+// in Morton order of the centroids and Embree's primitive ids are record indices, so the
+// triangles of a BVH leaf and of neighbouring leaves share cache lines and pages.
+struct alignas(64) TriangleRecord {
+  float corners[9];
+  float normal[3];   // unit; zero for a degenerate triangle (the plane bound then never rejects)
+  float offset;      // dot(normal, corner 0)
+  float radius;      // bounding sphere about the float centroid (c0 + c1 + c2) * (1/3)
+  uint32_t id;       // triangle index in the caller's mesh
+  float unused;
+};
+static_assert(sizeof(TriangleRecord) == 64);
+
+// What a ray hit needs per triangle (the face normal for the facing sign, the caller's id), in
+// the same order: a quarter of a TriangleRecord, so first-hit calls touch less memory.
+struct alignas(16) RayRecord {
+  float normal[3];
+  uint32_t id;
 };
 
 struct ThicknessResult {
@@ -94,6 +120,11 @@ class TriangleScene {
   // The same into worker `worker`'s buffer (capacity max_hits_per_ray()); *hits points into it.
   [[nodiscard]] Status all_hits(const Ray& ray, unsigned worker, std::span<const RayHit>* hits) const;
   uint32_t max_hits_per_ray() const { return max_hits_per_ray_; }
+  // A 30-bit Morton code of the point in the scene's bounding box (clamped outside it).
+  uint32_t morton_code(const float point[3]) const;
+  // Scratch for the batch call's sort: sort_block entries. Like the worker hit buffers, one
+  // batch call at a time per scene (the device's pool runs one parallel_for at a time).
+  std::span<uint64_t> batch_order_scratch() const { return batch_order_; }
   // Length inside the closed mesh along the ray, using worker `worker`'s hit buffer.
   // Embree can miss a crossing or report half of a tangent touch when a ray passes within a few
   // ulps of a vertex. The crossing sequence is therefore checked (entries and exits alternate,
@@ -122,6 +153,7 @@ class TriangleScene {
 
  private:
   Status compute_normals_and_topology(Arena& arena, Diagnostics& diag);
+  Status build_records(Arena& arena, Diagnostics& diag);
   Status sorted_hits(const Ray& ray, RayHit* buffer, size_t capacity, size_t* count) const;
   bool origin_inside(const Ray& ray, const RayHit* hits, size_t count) const;
 
@@ -135,11 +167,15 @@ class TriangleScene {
   std::span<float> vertex_normals_;     // angle-weighted pseudonormals, 3 per vertex
   std::span<float> edge_normals_;       // 9 per triangle: edges 01, 12, 20
   std::span<float> vertex_areas_;
-  // Per triangle: bounding sphere (centre, radius) and plane (unit normal, offset): cheap
-  // lower bounds that let the closest-point callback skip most exact tests.
-  std::span<float> bounds_;             // 8 per triangle
+  std::span<TriangleRecord> records_;   // Morton order; index = Embree primID
+  std::span<RayRecord> ray_records_;    // record order
+  std::span<uint32_t> embree_triangles_;  // the index buffer Embree sees, in record order
+  float low_[3] = {0, 0, 0};            // bounding box of the vertices
+  float high_[3] = {0, 0, 0};
+  float morton_scale_[3] = {0, 0, 0};   // 1023 / extent per axis (0 for a flat axis)
   float prefilter_slack_ = 0;           // absolute margin covering float error in the bounds
   std::span<RayHit> hit_buffers_;       // thread_count * max_hits_per_ray
+  std::span<uint64_t> batch_order_;     // sort_block entries: (Morton code << 32) | index
   uint32_t max_hits_per_ray_ = 0;
   double surface_area_ = 0;
   bool closed_ = false;
