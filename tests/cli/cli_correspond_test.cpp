@@ -61,9 +61,12 @@ TEST(CliCorrespond, SingleTargetAndBadInput) {
   // A complex naming a landmark the files do not have.
   const std::string bad = dir + "/bad.json";
   std::string text = read_bytes(kComplex);
-  const size_t at = text.find("\"coronal_apex\"");
-  ASSERT_NE(at, std::string::npos);
-  text.replace(at, 14, "\"no_such_mark\"");
+  // Every mention renamed, so the complex is valid but names a landmark no file has.
+  ASSERT_NE(text.find("\"coronal_apex\""), std::string::npos);
+  for (size_t at = text.find("\"coronal_apex\""); at != std::string::npos;
+       at = text.find("\"coronal_apex\"", at)) {
+    text.replace(at, 14, "\"no_such_mark\"");
+  }
   std::FILE* f = std::fopen(bad.c_str(), "w");
   std::fputs(text.c_str(), f);
   std::fclose(f);
