@@ -121,13 +121,27 @@ Placed place_landmarks(const TriangleMesh& mesh, double angle, int side) {
   }
   std::sort(picks.begin(), picks.end());
   Placed placed;
-  placed.complex.vertices = {"centre", "rim_0", "rim_1", "rim_2", "rim_3"};
+  placed.complex.vertices = {"centre", "rim_0", "rim_1", "rim_2", "rim_3",
+                             "inner_0", "inner_1", "inner_2", "inner_3"};
   placed.landmark_vertex = {tip};
   for (size_t i : picks) placed.landmark_vertex.push_back(loop[i]);
+  // Each spoke passes a via point a fifth of the way in from its rim point, so that it meets
+  // the rim across it: a geodesic may otherwise run along a concave stretch of the rim, and
+  // where it does on one mesh but not the other a sliver changes cells.
+  for (size_t k = 0; k < 4; ++k) {
+    const Eigen::Vector3d rim_point = position(mesh, placed.landmark_vertex[1 + k]);
+    const Eigen::Vector3d goal = rim_point + 0.2 * (position(mesh, tip) - rim_point);
+    uint32_t inner = 0;
+    for (uint32_t v = 0; v < n; ++v) {
+      if ((position(mesh, v) - goal).squaredNorm() < (position(mesh, inner) - goal).squaredNorm()) inner = v;
+    }
+    placed.landmark_vertex.push_back(inner);
+  }
   for (uint32_t i = 0; i < 4; ++i) {
     ComplexEdge spoke;
     spoke.a = 0;
     spoke.b = 1 + i;
+    spoke.via = {5 + i};
     spoke.name = "spoke_" + std::to_string(i);
     placed.complex.edges.push_back(spoke);
   }
