@@ -164,7 +164,8 @@ if(SSM_BUILD_BENCH)
   add_executable(ssm-bench ${SSM_BENCH_SOURCES})
   target_compile_options(ssm-bench PRIVATE ${SSM_WARNINGS})
   target_include_directories(ssm-bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
-  target_compile_definitions(ssm-bench PRIVATE SSM_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  target_compile_definitions(ssm-bench PRIVATE SSM_BINARY_DIR="${CMAKE_BINARY_DIR}"
+                             SSM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   # CGAL is the side-by-side peer of the query benchmarks only (header-only, libcgal-dev).
   find_package(CGAL REQUIRED)
   target_link_libraries(ssm-bench PRIVATE ssm_core CGAL::CGAL benchmark::benchmark

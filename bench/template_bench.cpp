@@ -1,5 +1,6 @@
 // template/<what>/<impl>: measurements -> cranial template on a synthetic head model (icosphere
-// level 5: 10,242 vertices, 50 modes). "ssm" is the kernel (Woodbury LM steps over vertex
+// level 5: 10,242 vertices, 50 modes) and on the shipped default model
+// (data/models/infant-neurocranium.ssm, "default_model"). "ssm" is the kernel (Woodbury LM steps over vertex
 // candidates, fixed memory); "naive_dense" is what code without the kernel's structure would do
 // in the same run: Gauss-Newton with a finite-difference Jacobian, every evaluation forming the
 // whole instance and searching every vertex for the vertex, and a dense LDLT per step.
@@ -13,6 +14,7 @@
 #include "core/arena.h"
 #include "fit/head_model.h"
 #include "fit/measurement_fit.h"
+#include "model/model_file.h"
 
 namespace {
 
@@ -23,38 +25,75 @@ const ssm::fit::testing::HeadModel& head() {
 
 constexpr double kSkin[3] = {127, 152, 84};
 
+// The shipped default model, read once (nullptr if the file is missing or invalid).
+const ssm::model::ModelView* default_model() {
+  static std::vector<std::byte> bytes;
+  static ssm::model::ModelView view;
+  static const bool ok = [] {
+    ssm::Diagnostics diag;
+    return ssm::model::read_file_bytes(SSM_SOURCE_DIR "/data/models/infant-neurocranium.ssm", &bytes,
+                                       diag) == ssm::Status::kOk &&
+           ssm::model::open_model_view(bytes, &view, diag) == ssm::Status::kOk;
+  }();
+  return ok ? &view : nullptr;
+}
+
 struct Kernel {
   std::vector<std::byte> memory;
   ssm::Arena arena;
   ssm::fit::MeasurementFitter fitter;
-  Kernel()
-      : memory(ssm::fit::MeasurementFitter::workspace_bytes(head().view)),
+  explicit Kernel(const ssm::model::ModelView& view)
+      : memory(ssm::fit::MeasurementFitter::workspace_bytes(view)),
         arena(memory.data(), memory.size()) {
     ssm::Diagnostics diag;
-    if (fitter.init(head().view, arena, diag) != ssm::Status::kOk) std::abort();
+    if (fitter.init(view, arena, diag) != ssm::Status::kOk) std::abort();
   }
 };
 
-template <int kOutputs>  // 0: weights, 1: + vertices, 2: + posterior SD
-void from_measurements(benchmark::State& state) {
-  Kernel kernel;
-  const auto& view = head().view;
+// kOutputs 0: weights, 1: + vertices, 2: + posterior SD.
+void run_template(benchmark::State& state, const ssm::model::ModelView& view, const double skin[3],
+                  int outputs) {
+  Kernel kernel(view);
   std::vector<float> weights(view.mode_count), vertices(3 * view.point_count), sd(view.point_count);
   ssm::fit::MeasurementOptions options;
   ssm::fit::MeasurementFitReport report;
   ssm::Diagnostics diag;
   for (auto _ : state) {
-    if (kernel.fitter.solve(kSkin, options, weights, &report, diag) != ssm::Status::kOk) {
+    if (kernel.fitter.solve(skin, options, weights, &report, diag) != ssm::Status::kOk) {
       state.SkipWithError(diag.message());
       break;
     }
-    if (kOutputs >= 1 && kernel.fitter.vertices(vertices, diag) != ssm::Status::kOk) std::abort();
-    if (kOutputs >= 2 && kernel.fitter.posterior_sd(sd, diag) != ssm::Status::kOk) std::abort();
+    if (outputs >= 1 && kernel.fitter.vertices(vertices, diag) != ssm::Status::kOk) std::abort();
+    if (outputs >= 2 && kernel.fitter.posterior_sd(sd, diag) != ssm::Status::kOk) std::abort();
     benchmark::DoNotOptimize(weights.data());
   }
   state.counters["iterations"] = report.iterations;
   state.SetItemsProcessed(state.iterations());
 }
+
+template <int kOutputs>
+void from_measurements(benchmark::State& state) {
+  run_template(state, head().view, kSkin, kOutputs);
+}
+
+// Typical skin readings of a 6-month-old in the generated population (the demo's values).
+constexpr double kDefaultSkin[3] = {95, 114, 111};
+
+template <int kOutputs>
+void default_model_from_measurements(benchmark::State& state) {
+  const ssm::model::ModelView* view = default_model();
+  if (view == nullptr) {
+    state.SkipWithError("data/models/infant-neurocranium.ssm is missing or invalid");
+    for (auto _ : state) {
+    }
+    return;
+  }
+  run_template(state, *view, kDefaultSkin, kOutputs);
+}
+BENCHMARK(default_model_from_measurements<0>)->Name("template/from_measurements_default_model/ssm")->Unit(benchmark::kMicrosecond);
+BENCHMARK(default_model_from_measurements<1>)->Name("template/from_measurements_vertices_default_model/ssm")->Unit(benchmark::kMicrosecond);
+BENCHMARK(default_model_from_measurements<2>)->Name("template/from_measurements_vertices_sd_default_model/ssm")->Unit(benchmark::kMicrosecond);
+
 BENCHMARK(from_measurements<0>)->Name("template/from_measurements_10k_50modes/ssm")->Unit(benchmark::kMicrosecond);
 BENCHMARK(from_measurements<1>)->Name("template/from_measurements_vertices_10k_50modes/ssm")->Unit(benchmark::kMicrosecond);
 BENCHMARK(from_measurements<2>)->Name("template/from_measurements_vertices_sd_10k_50modes/ssm")->Unit(benchmark::kMicrosecond);

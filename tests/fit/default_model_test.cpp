@@ -1,0 +1,67 @@
+// The shipped default model (data/models/infant-neurocranium.ssm) through the C ABI: it opens
+// in caller memory, carries the landmarks and the four regions the template and the ROI fit
+// need, and a template from typical 6-month readings reproduces them with zero allocations per
+// call.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "mesh/mesh_test_support.h"
+#include "ssm/ssm.h"
+#include "support/alloc_counter.h"
+
+namespace {
+
+TEST(DefaultModel, OpensAndMakesATemplateWithoutAllocation) {
+  const std::string bytes =
+      ssm::test::read_bytes(std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm");
+  ASSERT_FALSE(bytes.empty()) << "data/models/infant-neurocranium.ssm is missing";
+  // The reader wants the bytes 4-byte aligned: copy them into float storage.
+  std::vector<float> image((bytes.size() + 3) / 4);
+  std::memcpy(image.data(), bytes.data(), bytes.size());
+  ssm_context_options options;
+  ssm_context_options_default(&options);
+  size_t model_bytes = 0;
+  ASSERT_EQ(ssm_model_memory_required(image.data(), bytes.size(), &model_bytes), SSM_OK);
+  options.arena_bytes = model_bytes;
+  size_t context_bytes = 0;
+  ASSERT_EQ(ssm_context_memory_required(&options, &context_bytes), SSM_OK);
+  std::vector<std::byte> memory(context_bytes);
+  ssm_context* context = nullptr;
+  ASSERT_EQ(ssm_context_create(memory.data(), memory.size(), &options, &context), SSM_OK);
+  ssm_model* model = nullptr;
+  ASSERT_EQ(ssm_model_open(context, image.data(), bytes.size(), &model), SSM_OK)
+      << ssm_last_error(context);
+  ssm_model_properties info;
+  info.struct_size = sizeof info;
+  ASSERT_EQ(ssm_model_info(model, &info), SSM_OK);
+  EXPECT_GT(info.point_count, 5000u);
+  EXPECT_GE(info.mode_count, 10u);
+
+  const uint32_t m = info.point_count, d = info.mode_count;
+  std::vector<float> weights(d), vertices(3 * size_t{m}), sd(m);
+  const double skin[3] = {95, 114, 111};  // the demo's 6-month readings
+  ssm_template_result result;
+  result.struct_size = sizeof result;
+  ASSERT_EQ(ssm_template_from_measurements(model, skin, nullptr, weights.data(), d, vertices.data(),
+                                           vertices.size(), sd.data(), sd.size(), &result),
+            SSM_OK)
+      << ssm_last_error(context);
+  {
+    ssm::test::AllocationCounter counter;
+    for (int round = 0; round < 3; ++round) {
+      ASSERT_EQ(ssm_template_from_measurements(model, skin, nullptr, weights.data(), d,
+                                               vertices.data(), vertices.size(), sd.data(),
+                                               sd.size(), &result),
+                SSM_OK);
+    }
+    EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();
+  }
+  for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) EXPECT_NEAR(result.residual_mm[i], 0.0, 0.05);
+  ssm_model_close(model);
+  ssm_context_destroy(context);
+}
+
+}  // namespace
