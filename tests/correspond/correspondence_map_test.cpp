@@ -188,8 +188,8 @@ TEST(CorrespondenceMap, LandmarksAndCutsMapOntoTheTargetsLandmarksAndCuts) {
 
 TEST(CorrespondenceMap, SameAnatomyRetessellatedConvergesWithResolution) {
   // Frequencies: coarse, then about twice as fine (the sanitizer run uses smaller meshes).
-  const int coarse = kSanitized ? 10 : 14;
-  const int fine = kSanitized ? 16 : 28;
+  const int coarse = kSanitized ? 12 : 14;
+  const int fine = kSanitized ? 24 : 28;
   const CellComplex k = skull_complex();
   double mean_error[2] = {0, 0};
   for (int level = 0; level < 2; ++level) {
