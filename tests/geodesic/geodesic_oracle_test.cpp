@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <numbers>
@@ -52,13 +53,31 @@ struct OracleStats {
 };
 
 // Sources are shared by several targets each, since CGAL builds one tree per source.
+// With `metric`, a mesh of the same connectivity as `triangle_mesh`, our paths run on
+// `triangle_mesh` with edge weights that give every edge the length it has in `metric`: that
+// weighted metric is exactly the metric of `metric`'s embedding, so CGAL's exact distances on
+// `metric` are the oracle of the weighted paths.
 OracleStats compare_with_cgal(const char* name, const TriangleMesh& triangle_mesh, size_t pairs,
-                              uint32_t seed, bool vertices_on_sphere = false) {
+                              uint32_t seed, const TriangleMesh* metric = nullptr) {
   OracleStats stats;
   GeodesicMesh mesh;
   Diagnostics diag;
   EXPECT_EQ(mesh.build(triangle_mesh.view(), diag), Status::kOk) << diag.message();
-  test::CgalGeodesicOracle oracle(triangle_mesh);
+  if (metric != nullptr) {
+    std::vector<double> weights(mesh.edge_count());
+    for (size_t e = 0; e < weights.size(); ++e) {
+      const uint32_t h = mesh.edge_halfedge(static_cast<uint32_t>(e));
+      const auto at = [&](const TriangleMesh& m, uint32_t v) {
+        return Eigen::Vector3d(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
+      };
+      const uint32_t u = mesh.origin(h), v = mesh.target(h);
+      weights[e] = (at(*metric, u) - at(*metric, v)).norm() / (at(triangle_mesh, u) - at(triangle_mesh, v)).norm();
+    }
+    const auto [lowest, highest] = std::minmax_element(weights.begin(), weights.end());
+    std::printf("%s: edge weights %.3f .. %.3f\n", name, *lowest, *highest);
+    EXPECT_EQ(mesh.set_edge_weights(weights, diag), Status::kOk) << diag.message();
+  }
+  test::CgalGeodesicOracle oracle(metric != nullptr ? *metric : triangle_mesh);
   EXPECT_TRUE(oracle.ok()) << name << ": CGAL refused a face";
   ShortestPath path;
   EXPECT_EQ(path.create(mesh, diag), Status::kOk) << diag.message();
@@ -94,7 +113,6 @@ OracleStats compare_with_cgal(const char* name, const TriangleMesh& triangle_mes
                     exact, 100 * relative, report.iterations, report.redirections,
                     report.strip_faces, report.bend_vertices, report.min_bend_angle);
       }
-      (void)vertices_on_sphere;
     }
   }
   std::printf("%s: %zu pairs, %zu within 0.5%% (%.2f %%), %zu shorter than exact, %zu errors, "
@@ -166,6 +184,22 @@ TEST(GeodesicOracle, TorusMatchesCgal) {
 TEST(GeodesicOracle, NoisySphereMatchesCgal) {
   const TriangleMesh sphere = test::noisy_sphere(4, 0.03, 7);
   expect_acceptance(compare_with_cgal("noisy icosphere(4)", sphere, pair_count(100), 13));
+}
+
+TEST(GeodesicOracle, WeightedMetricMatchesCgalOnTheEmbeddingItDescribes) {
+  // The unit icosphere, weighted so that every edge has its length on a bumpy ellipsoid of the
+  // same connectivity (weights 0.5-1.6, saddles where the bumps meet): the weighted shortest
+  // paths must match CGAL's exact paths on the ellipsoid itself.
+  const TriangleMesh sphere = test::to_triangle_mesh(test::icosphere(4));
+  TriangleMesh bumpy = sphere;
+  for (size_t v = 0; v < bumpy.vertex_count(); ++v) {
+    const double x = sphere.positions[3 * v], y = sphere.positions[3 * v + 1], z = sphere.positions[3 * v + 2];
+    const double bump = 1.0 + 0.12 * std::sin(4.0 * x) * std::cos(3.0 * y);
+    bumpy.positions[3 * v] = static_cast<float>(1.5 * x * bump);
+    bumpy.positions[3 * v + 1] = static_cast<float>(0.6 * y * bump);
+    bumpy.positions[3 * v + 2] = static_cast<float>(1.0 * z * bump);
+  }
+  expect_acceptance(compare_with_cgal("weighted icosphere(4)", sphere, pair_count(100), 15, &bumpy));
 }
 
 TEST(GeodesicOracle, RealMeshesMatchCgal) {

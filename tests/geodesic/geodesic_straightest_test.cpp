@@ -96,15 +96,26 @@ std::vector<double> sphere_return_misses(int level, double r, int walks) {
 }
 
 TEST(GeodesicStraightest, SphereWalkReturnsAfterOneGreatCircle) {
-  // Measured (level 6 / level 7, 10 walks): worst 5.6e-3 r / 2.1e-3 r, median 9.4e-4 r / 3.2e-4 r.
-  // Straightest geodesics on the polyhedron drift sideways by a discretisation error that
-  // shrinks with refinement; the 1e-3 r goal holds for the median at level 6 and 7, not for every
-  // walk (see the issue note).
-  const std::vector<double> coarse = sphere_return_misses(6, 2.0, 10);
-  const std::vector<double> fine = sphere_return_misses(7, 2.0, 10);
+  // Straightest geodesics on the inscribed polyhedron drift sideways from the great circle by a
+  // discretisation error that shrinks with refinement. Measured (20 walks each): level 7 (328k
+  // faces) worst 2.1e-3 r, median 2.3e-4 r; level 8 (1.3M faces) worst 5.2e-4 r, median 6.9e-5 r.
+  // The 1e-3 r goal of the issue is asserted for every walk at level 8. The sanitizer build runs
+  // levels 6 and 7 (the level-8 mesh takes too long there) and checks the median and the trend.
+#if defined(__SANITIZE_ADDRESS__)
+  const int coarse_level = 6;
+  const int fine_level = 7;
+#else
+  const int coarse_level = 7;
+  const int fine_level = 8;
+#endif
+  const std::vector<double> coarse = sphere_return_misses(coarse_level, 2.0, 20);
+  const std::vector<double> fine = sphere_return_misses(fine_level, 2.0, 20);
   EXPECT_LT(coarse[coarse.size() / 2], 1e-3);
   EXPECT_LT(fine[fine.size() / 2], 1e-3);
   EXPECT_LT(fine.back(), 0.6 * coarse.back());
+#if !defined(__SANITIZE_ADDRESS__)
+  EXPECT_LT(fine.back(), 1e-3);
+#endif
 }
 
 TEST(GeodesicStraightest, ConeVertexSplitsTheAngleEvenly) {
