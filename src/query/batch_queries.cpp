@@ -30,15 +30,17 @@ struct ClosestJob {
   size_t first;
 };
 
-void closest_one(const ClosestJob* job, size_t i) {
+// hint: the record of the previous query of this range (queries in Morton order are close, so
+// its triangle is a tight first bound).
+void closest_one(const ClosestJob* job, size_t i, uint32_t* hint) {
   const float infinity = std::numeric_limits<float>::infinity();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   {
     ClosestPoint c;
     const bool found =
         job->signed_distances
-            ? job->scene->signed_closest_point(job->points + 3 * i, job->max_distance, &c)
-            : job->scene->closest_point(job->points + 3 * i, job->max_distance, &c);
+            ? job->scene->signed_closest_point(job->points + 3 * i, job->max_distance, &c, hint)
+            : job->scene->closest_point(job->points + 3 * i, job->max_distance, &c, hint);
     if (job->out.points != nullptr) {
       for (int k = 0; k < 3; ++k) job->out.points[3 * i + k] = found ? c.point[k] : nan;
     }
@@ -51,11 +53,12 @@ void closest_one(const ClosestJob* job, size_t i) {
 void closest_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
   const auto* job = static_cast<const ClosestJob*>(user);
   if (job->order == nullptr) {
-    for (size_t i = begin; i < end; ++i) closest_one(job, i);
+    for (size_t i = begin; i < end; ++i) closest_one(job, i, nullptr);
     return;
   }
+  uint32_t hint = kInvalidId;
   for (size_t k = begin; k < end; ++k) {
-    closest_one(job, job->first + static_cast<uint32_t>(job->order[k]));
+    closest_one(job, job->first + static_cast<uint32_t>(job->order[k]), &hint);
   }
 }
 

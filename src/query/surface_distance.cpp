@@ -24,6 +24,8 @@ void measure_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
   const float* positions = job->from->positions().data();
   const float* areas = job->from->vertex_areas().data();
   const float infinity = std::numeric_limits<float>::infinity();
+  // Consecutive vertices of a mesh are usually close: the previous answer seeds the next search.
+  uint32_t hint = kInvalidId;
   for (size_t i = begin; i < end; ++i) {
     WeightedDistance& sample = job->samples[i];
     if ((job->roi != nullptr && job->roi[i] == 0) || !(areas[i] > 0)) {
@@ -31,7 +33,7 @@ void measure_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
       continue;
     }
     ClosestPoint closest;
-    sample.distance = job->to->closest_point(positions + 3 * i, infinity, &closest)
+    sample.distance = job->to->closest_point(positions + 3 * i, infinity, &closest, &hint)
                           ? closest.distance
                           : std::numeric_limits<float>::quiet_NaN();
     sample.weight = areas[i];

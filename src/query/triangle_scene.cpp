@@ -72,6 +72,7 @@ struct PointQueryState {
   Vec3d point;
   double best_squared_distance;
   uint32_t best_triangle;
+  uint32_t best_record;
   TrianglePoint best;
 };
 
@@ -94,6 +95,7 @@ PointQueryState start_query(const TriangleRecord* records, float slack, const fl
                          {point[0], point[1], point[2]},
                          std::isinf(max_d) ? std::numeric_limits<double>::infinity() : max_d * max_d,
                          kInvalidId,
+                         kInvalidId,
                          {}};
 }
 
@@ -108,6 +110,27 @@ bool take_result(const PointQueryState& state, ClosestPoint* out) {
   out->distance = static_cast<float>(std::sqrt(state.best_squared_distance));
   out->feature = state.best.feature;
   return true;
+}
+
+// Makes `candidate` (record `record`, caller's triangle id `triangle`) the best so far and
+// shrinks the search radius to it. Returns true when the radius shrank.
+bool accept(const TrianglePoint& candidate, uint32_t triangle, uint32_t record,
+            PointQueryState* state, float* query_radius) {
+  state->best = candidate;
+  state->best_triangle = triangle;
+  state->best_record = record;
+  state->best_squared_distance = candidate.squared_distance;
+  state->bound_radius =
+      static_cast<float>(std::sqrt(candidate.squared_distance) * (1 + 1e-5)) + state->slack;
+  // A little slack keeps nodes at exactly the best distance in the search, so exact ties
+  // (a point on a shared vertex) are all seen and the lowest triangle id wins, as brute force.
+  const double slack_radius = std::sqrt(candidate.squared_distance) * (1 + 1e-6) + 1e-12;
+  const float radius = static_cast<float>(slack_radius);
+  if (radius < *query_radius) {
+    *query_radius = radius;
+    return true;
+  }
+  return false;
 }
 
 // Called for each triangle of each visited leaf (also outside the radius); only ever shrinks it.
@@ -127,8 +150,13 @@ bool point_query_callback(RTCPointQueryFunctionArguments* args) {
   const float dx = q[0] - (c[0] + c[3] + c[6]) * third;
   const float dy = q[1] - (c[1] + c[4] + c[7]) * third;
   const float dz = q[2] - (c[2] + c[5] + c[8]) * third;
-  const float reach = limit + r.radius;
-  if (dx * dx + dy * dy + dz * dz > reach * reach) {
+  // Every point of the triangle lies in its plane within r.radius of the centroid, so the
+  // distance is at least sqrt(plane^2 + (in-plane distance to the centroid - radius)^2). Much
+  // tighter than the bounding sphere alone for queries above the surface, where many
+  // neighbouring triangles lie almost as far along the normal as the closest one.
+  const float in_plane2 = std::max(0.0f, dx * dx + dy * dy + dz * dz - plane * plane);
+  const float lateral = std::max(0.0f, std::sqrt(in_plane2) - r.radius);
+  if (plane * plane + lateral * lateral > limit * limit) {
     return false;
   }
   const uint32_t triangle = r.id;
@@ -137,20 +165,7 @@ bool point_query_callback(RTCPointQueryFunctionArguments* args) {
   if (!better(candidate.squared_distance, triangle, *state)) {
     return false;
   }
-  state->best = candidate;
-  state->best_triangle = triangle;
-  state->best_squared_distance = candidate.squared_distance;
-  state->bound_radius =
-      static_cast<float>(std::sqrt(candidate.squared_distance) * (1 + 1e-5)) + state->slack;
-  // A little slack keeps nodes at exactly the best distance in the search, so exact ties
-  // (a point on a shared vertex) are all seen and the lowest triangle id wins, as brute force.
-  const double slack_radius = std::sqrt(candidate.squared_distance) * (1 + 1e-6) + 1e-12;
-  const float radius = static_cast<float>(slack_radius);
-  if (radius < args->query->radius) {
-    args->query->radius = radius;
-    return true;
-  }
-  return false;
+  return accept(candidate, triangle, args->primID, state, &args->query->radius);
 }
 
 // Embree's context filter for all-hits: records the hit and rejects it so traversal goes on.
@@ -558,8 +573,8 @@ void TriangleScene::release() {
   device_ = nullptr;
 }
 
-bool TriangleScene::closest_point(const float point[3], float max_distance,
-                                  ClosestPoint* out) const {
+bool TriangleScene::closest_point(const float point[3], float max_distance, ClosestPoint* out,
+                                  uint32_t* hint) const {
   RTCPointQuery query;
   query.x = point[0];
   query.y = point[1];
@@ -572,7 +587,19 @@ bool TriangleScene::closest_point(const float point[3], float max_distance,
   const float magnitude = std::max({std::fabs(point[0]), std::fabs(point[1]), std::fabs(point[2])});
   const float slack = std::max(prefilter_slack_, 1e-5f * magnitude);
   PointQueryState state = start_query(records_.data(), slack, point, max_distance);
+  if (hint != nullptr && *hint < records_.size()) {
+    // Seed with the hinted triangle, under the same rule as the callback: the traversal then
+    // only looks where something strictly better (or an equal lower id) can be.
+    const TriangleRecord& r = records_[*hint];
+    const float* c = r.corners;
+    const TrianglePoint candidate =
+        closest_point_on_triangle(state.point, vertex(c, 0), vertex(c, 1), vertex(c, 2));
+    if (better(candidate.squared_distance, r.id, state)) {
+      accept(candidate, r.id, *hint, &state, &query.radius);
+    }
+  }
   rtcPointQuery(scene_, &query, &context, point_query_callback, &state);
+  if (hint != nullptr && state.best_record != kInvalidId) *hint = state.best_record;
   return take_result(state, out);
 }
 
@@ -594,8 +621,8 @@ bool TriangleScene::brute_force_closest_point(const float point[3], float max_di
 }
 
 bool TriangleScene::signed_closest_point(const float point[3], float max_distance,
-                                         ClosestPoint* out) const {
-  if (!closest_point(point, max_distance, out)) {
+                                         ClosestPoint* out, uint32_t* hint) const {
+  if (!closest_point(point, max_distance, out, hint)) {
     return false;
   }
   const uint32_t* c = &triangles_[3 * size_t{out->triangle}];

@@ -105,10 +105,16 @@ class TriangleScene {
 
   // Closest surface point within max_distance (infinity: anywhere). Ties go to the lowest
   // triangle id, so results equal brute_force_closest_point exactly. Returns false if none.
-  bool closest_point(const float point[3], float max_distance, ClosestPoint* out) const;
+  // `hint` (optional, in/out): a record index from an earlier call, e.g. the previous point of
+  // a spatially sorted batch. Its triangle seeds the search, so the traversal starts with a
+  // small radius instead of infinity; the result is the same with or without it. On return it
+  // holds the record of the result (unchanged when nothing was found).
+  bool closest_point(const float point[3], float max_distance, ClosestPoint* out,
+                     uint32_t* hint = nullptr) const;
   // Same, with distance signed by the angle-weighted pseudonormal (negative inside). Only
   // meaningful for closed meshes (see closed()).
-  bool signed_closest_point(const float point[3], float max_distance, ClosestPoint* out) const;
+  bool signed_closest_point(const float point[3], float max_distance, ClosestPoint* out,
+                            uint32_t* hint = nullptr) const;
   // The oracle: every triangle, same distance function, same tie rule.
   bool brute_force_closest_point(const float point[3], float max_distance,
                                  ClosestPoint* out) const;

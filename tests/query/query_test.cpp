@@ -132,6 +132,48 @@ TEST(QueryClosestPoint, EqualsBruteForceWithDegenerateTrianglesAndRadius) {
   EXPECT_FLOAT_EQ(hit.distance, 0.5f);
 }
 
+// A hint only seeds the search: with the previous query's record, a random record, or an
+// out-of-range value, the answer is still brute force's, bit for bit (ties included: queries on
+// vertices and edges, degenerate triangles, a finite radius with nothing inside).
+TEST(QueryClosestPoint, HintedQueriesEqualBruteForce) {
+  Fixture f;
+  SimpleMesh mesh = test::icosphere(3);
+  const auto base = mesh.vertex_count();
+  mesh.positions.insert(mesh.positions.end(), {2, 0, 0, 2, 0, 0, 2, 0, 0, 0, 2, 0, 0, 3, 0, 0, 4, 0});
+  mesh.triangles.insert(mesh.triangles.end(), {base, base + 1, base + 2, base + 3, base + 4, base + 5});
+  TriangleScene scene;
+  ASSERT_EQ(f.build(scene, mesh), Status::kOk) << f.diag.message();
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> box(-2.5f, 2.5f);
+  std::uniform_int_distribution<uint32_t> any_record(0, mesh.triangle_count() - 1);
+  uint32_t chained = kInvalidId;
+  for (int q = 0; q < 6000; ++q) {
+    float p[3] = {box(rng), box(rng), box(rng)};
+    if (q % 5 == 0) {  // on a vertex or an edge midpoint
+      const uint32_t t = any_record(rng);
+      const float* a = &mesh.positions[3 * mesh.triangles[3 * t]];
+      const float* b = &mesh.positions[3 * mesh.triangles[3 * t + 1]];
+      for (int k = 0; k < 3; ++k) p[k] = q % 10 == 0 ? a[k] : 0.5f * (a[k] + b[k]);
+    }
+    const float radius = q % 3 == 0 ? 0.3f : kInfinity;
+    ClosestPoint brute;
+    const bool expected = scene.brute_force_closest_point(p, radius, &brute);
+    uint32_t random_hint = any_record(rng);
+    uint32_t bad_hint = mesh.triangle_count() + 7;
+    for (uint32_t* hint : {&chained, &random_hint, &bad_hint}) {
+      const uint32_t before = *hint;
+      ClosestPoint fast;
+      ASSERT_EQ(scene.closest_point(p, radius, &fast, hint), expected) << q;
+      if (expected) {
+        expect_same(fast, brute, q);
+        ASSERT_LT(*hint, mesh.triangle_count()) << q;
+      } else {
+        ASSERT_EQ(*hint, before) << q;
+      }
+    }
+  }
+}
+
 // The batch call visits queries in Morton order, in blocks (here 1000 queries, so several
 // blocks and a partial one); every slot must still hold brute force's answer for its query.
 TEST(QueryClosestPoint, MortonOrderedBatchEqualsBruteForce) {
