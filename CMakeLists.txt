@@ -118,6 +118,14 @@ find_package(CGAL REQUIRED)
 target_link_libraries(ssm-tests PRIVATE CGAL::CGAL)
 include(GoogleTest)
 gtest_discover_tests(ssm-tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
+if(NOT SSM_SANITIZE)
+  # Issue 5's acceptance run: 1,000 random pairs per mesh against CGAL's exact paths (the
+  # discovered tests above use 100; ~1.5 min here, too slow to repeat under the sanitizers).
+  add_test(NAME geodesic.cgal_oracle_1000_pairs
+    COMMAND ssm-tests --gtest_filter=GeodesicOracle.*
+    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(geodesic.cgal_oracle_1000_pairs PROPERTIES ENVIRONMENT SSM_GEODESIC_PAIRS=1000)
+endif()
 
 # The public header must be clean C99 (DESIGN.md): compile a C program against it, pedantic.
 add_executable(ssm-abi-c-test ${CMAKE_SOURCE_DIR}/tests/abi/abi_c_test.c)
