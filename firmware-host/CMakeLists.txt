@@ -7,6 +7,9 @@ add_library(ssm_host_lib STATIC ${SSM_HOST_SOURCES})
 target_include_directories(ssm_host_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(ssm_host_lib PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})
 target_link_libraries(ssm_host_lib PUBLIC ssm PkgConfig::HIDAPI PkgConfig::LIBUSB)
+# The model used when no --model is given: the same shipped file as `ssmkit template` / `fit`.
+target_compile_definitions(ssm_host_lib PUBLIC
+  SSM_DEFAULT_MODEL_PATH="${CMAKE_SOURCE_DIR}/data/models/infant-neurocranium.ssm")
 
 add_executable(ssm-host ${CMAKE_CURRENT_SOURCE_DIR}/app/ssm_host_main.cpp)
 target_compile_options(ssm-host PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})

@@ -1,6 +1,7 @@
 // ssm-host: the operating-room session program. Takes the three cranial measurements from an
 // allowlisted caliper (or typed input), two agreeing readings each, logs everything to an
-// append-only audit log and writes the accepted values atomically.
+// append-only audit log and writes the accepted values and the cranial template atomically; or
+// takes one scan (scanner or vendor file) and fits the model to it.
 #include "scan_session.h"
 #include "session.h"
 
@@ -20,33 +21,40 @@ constexpr int kExitDeclined = 3;
 
 void usage(FILE* out) {
   std::fprintf(out,
-               "usage: ssm-host [options]\n"
+               "usage: ssm-host [options]                 the measurement session\n"
+               "       ssm-host --scan --allowlist FILE [scan options]\n"
+               "       ssm-host --scan-import FILE [scan options]\n"
                "  --allowlist FILE   devices to use (lines '<driver> <hid|usb> <vid>:<pid> [serial]',\n"
-               "                     driver wedge|digimatic|itn); the first caliper entry is used.\n"
-               "                     Without it, readings are typed in.\n"
+               "                     driver wedge|digimatic|itn|scanner); the first caliper entry is\n"
+               "                     used. Without it, readings are typed in.\n"
                "  --script FILE|-    non-interactive: typed readings come from FILE (or stdin), no\n"
                "                     confirmation question; for automation and tests\n"
-               "  --out FILE         accepted measurements and template result, JSON\n"
-               "                     (default measurements.json)\n"
-               "  --model FILE.ssm   compute the cranial template with this model (C ABI\n"
-               "                     ssm_template_from_measurements); without it, no template\n"
-               "  --template-out FILE  the template mesh, binary STL (default template.stl)\n"
+               "  --out FILE         report JSON (default measurements.json; scan-fit.json in scan mode)\n"
+               "  --model FILE.ssm   the shape model (default: the shipped %s)\n"
+               "  --no-template      measurements only (or the scan's cloud only): no model, no template\n"
+               "  --template-out FILE  the template mesh, binary STL (default template.stl;\n"
+               "                     scan-template.stl in scan mode)\n"
                "  --audit FILE       append-only JSON-lines audit log (default ssm-host-audit.jsonl)\n"
                "  --tolerance MM     agreement tolerance (default 1)\n"
                "  --readings N       agreeing readings per measurement (default 2, at least 2)\n"
                "  --timeout-ms N     wait per reading (default 60000; 10000 with --script)\n"
                "  --range KEY=MIN:MAX  plausibility bounds in mm for width_auditory_canals,\n"
                "                     nasion_occiput or vertex_height\n"
-               "Scan mode (instead of the measurement session):\n"
+               "Scan mode (instead of the measurement session): the cloud is written, then the model is\n"
+               "fitted to it (C ABI ssm_fit_surface). The scan must be in the model's frame, roughly:\n"
+               "head facing as the model's (no registration is done here).\n"
                "  --scan             capture one scan from the allowlist's scanner entry\n"
+               "  --scan-import FILE take the scan from a vendor export (PLY, STL, OBJ) instead\n"
                "  --scan-out FILE    point cloud, ASCII PLY (default scan.ply)\n"
-               "  --allow-gaps       keep a scan with missing frames (flagged in file and log)\n"
+               "  --allow-gaps       keep a scan with missing frames (flagged in files and log)\n"
                "  --normals          ask the scanner for normals\n"
                "  --scan-id N        scan id sent with START (default 1)\n"
                "  --frame-timeout-ms N  silence that ends a capture (default 2000)\n"
-               "  --scan-import FILE take the scan from a vendor export (PLY, STL, OBJ) instead\n"
-               "Exit: 0 written, 1 session failed, 2 usage, 3 operator declined.\n"
-               );
+               "  --roi R1,R2,...    fit only these model regions (union; e.g. the unaffected ones)\n"
+               "  --max-scan-points N  larger scans are refused (default %u)\n"
+               "  --fit-max-iterations N  Gauss-Newton steps of the fit (default: the kernel's, 60)\n"
+               "Exit: 0 written, 1 session failed, 2 usage, 3 operator declined.\n",
+               ssmhost::kDefaultModelPath, ssmhost::kDefaultMaxScanPoints);
 }
 
 bool parse_double(const char* s, double* out) {
@@ -66,6 +74,7 @@ int main(int argc, char** argv) {
   bool scan_mode = false;
   ScanSessionOptions scan_options;
   std::string scan_import;
+  bool out_set = false, template_out_set = false, no_template = false, model_set = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has_value = i + 1 < argc;
@@ -97,10 +106,42 @@ int main(int argc, char** argv) {
       script_mode = true;
     } else if (a == "--model" && has_value) {
       options.model_path = argv[++i];
+      model_set = true;
+    } else if (a == "--no-template") {
+      no_template = true;
     } else if (a == "--template-out" && has_value) {
       options.template_path = argv[++i];
+      template_out_set = true;
     } else if (a == "--out" && has_value) {
       options.output_path = argv[++i];
+      out_set = true;
+    } else if (a == "--roi" && has_value) {
+      const std::string list = argv[++i];
+      size_t start = 0;
+      for (;;) {
+        const size_t comma = list.find(',', start);
+        scan_options.fit.roi.push_back(list.substr(start, comma == std::string::npos ? comma : comma - start));
+        if (scan_options.fit.roi.back().empty()) {
+          std::fprintf(stderr, "ssm-host: --roi wants region names separated by commas\n");
+          return kExitUsage;
+        }
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+      }
+    } else if (a == "--max-scan-points" && has_value) {
+      const long n = std::atol(argv[++i]);
+      if (n <= 0 || n > 100000000) {
+        std::fprintf(stderr, "ssm-host: --max-scan-points must be 1..100000000\n");
+        return kExitUsage;
+      }
+      scan_options.fit.max_points = static_cast<uint32_t>(n);
+    } else if (a == "--fit-max-iterations" && has_value) {
+      const int n = std::atoi(argv[++i]);
+      if (n <= 0 || n > 10000) {
+        std::fprintf(stderr, "ssm-host: --fit-max-iterations must be 1..10000\n");
+        return kExitUsage;
+      }
+      scan_options.fit.max_iterations = static_cast<uint32_t>(n);
     } else if (a == "--audit" && has_value) {
       audit_path = argv[++i];
     } else if (a == "--tolerance" && has_value) {
@@ -148,6 +189,21 @@ int main(int argc, char** argv) {
     options.reconnect_wait_ms = 200;
     options.reconnect_timeout_ms = 10000;
   }
+
+  if (no_template && model_set) {
+    std::fprintf(stderr, "ssm-host: --no-template and --model exclude each other\n");
+    return kExitUsage;
+  }
+  const bool scanning = scan_mode || !scan_import.empty();
+  if (!scanning && !scan_options.fit.roi.empty()) {
+    std::fprintf(stderr, "ssm-host: --roi is for scan mode (--scan, --scan-import)\n");
+    return kExitUsage;
+  }
+  if (no_template) options.model_path.clear();
+  scan_options.fit.enabled = !no_template;
+  scan_options.fit.model_path = options.model_path;
+  if (template_out_set) scan_options.fit.template_path = options.template_path;
+  if (out_set) scan_options.fit.report_path = options.output_path;
 
   Error error;
   AuditLog audit;
@@ -217,7 +273,7 @@ int main(int argc, char** argv) {
     return s == SSM_ERROR_INVALID_ARGUMENT ? kExitDeclined : kExitFailed;
   }
   if (options.model_path.empty()) {
-    std::printf("wrote %s (no template: no --model given)\n", options.output_path.c_str());
+    std::printf("wrote %s (no template: --no-template)\n", options.output_path.c_str());
   } else {
     std::printf("wrote %s and %s\n", options.template_path.c_str(), options.output_path.c_str());
   }

@@ -5,6 +5,7 @@
 
 #include "audit_log.h"
 #include "calipers.h"
+#include "kernel_model.h"
 
 #include <array>
 #include <cstdio>
@@ -36,7 +37,9 @@ struct SessionOptions {
   int reconnect_timeout_ms = 120000;  // how long an unplugged caliper may stay away
   bool confirm = true;            // ask before using the values (off in --script mode)
   std::string output_path = "measurements.json";
-  std::string model_path;                      // .ssm with the cranial landmarks; empty: no template
+  // .ssm with the cranial landmarks (porion_left/right, nasion, occiput); empty: measurements
+  // only, no template (--no-template)
+  std::string model_path = kDefaultModelPath;
   std::string template_path = "template.stl";
   std::array<double, 3> min_mm = {kMeasurements[0].min_mm, kMeasurements[1].min_mm, kMeasurements[2].min_mm};
   std::array<double, 3> max_mm = {kMeasurements[0].max_mm, kMeasurements[1].max_mm, kMeasurements[2].max_mm};
@@ -60,8 +63,8 @@ struct SessionResult {
 ssm_status run_session(const SessionOptions& options, ReadingSource* source, AuditLog* audit,
                        FILE* prompts, FILE* confirm_in, SessionResult* result, Error* error);
 
-// The single last step (session_finish.cpp): accepted measurements -> with a model, the
-// template (ssm_template_from_measurements) as binary STL; always the report JSON.
+// The single last step (session_finish.cpp): accepted measurements -> unless model_path is
+// empty, the template (ssm_template_from_measurements) as binary STL; always the report JSON.
 ssm_status finish_session(const SessionOptions& options, const SessionResult& result,
                           AuditLog* audit, Error* error);
 

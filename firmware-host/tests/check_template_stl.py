@@ -24,7 +24,7 @@ def main(model_path, stl_path, *skin):
         model = ssm.Model(context, data)
         info = model.info()
         triangles = list(info.triangles[:3 * info.triangle_count])
-        ids = {name: element for name, _, element, _ in model.landmarks()}
+        landmarks = model.landmarks()
         _, vertices, _, result = model.template_from_measurements(*skin)
         model.close()
     stl = open(stl_path, "rb").read()
@@ -37,7 +37,17 @@ def main(model_path, stl_path, *skin):
             v = triangles[3 * t + k]
             want = struct.unpack("<3f", struct.pack("<3f", *vertices[3 * v:3 * v + 3]))
             assert coords[3 * k:3 * k + 3] == want, (t, k, coords[3 * k:3 * k + 3], want)
-    fitted = measure(vertices, ids)
+    # Landmarks on a triangle (the shipped model's porions) become extra points at their
+    # barycentric position; they lie on the surface, so the vertex height is not changed.
+    points, ids = list(vertices), {}
+    for name, kind, element, weights in landmarks:
+        if kind == ssm.LANDMARK_VERTEX:
+            ids[name] = element
+            continue
+        corners = triangles[3 * element:3 * element + 3]
+        ids[name] = len(points) // 3
+        points += [sum(w * vertices[3 * c + i] for w, c in zip(weights, corners)) for i in range(3)]
+    fitted = measure(points, ids)
     for i in range(3):
         assert abs(fitted[i] - result.bone_mm[i]) < 0.1, (i, fitted[i], result.bone_mm[i])
     print("template STL matches the kernel: %d triangles, measured %s mm" %

@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -54,6 +55,7 @@ struct SessionRun {
 SessionRun run_typed(const std::string& input, SessionOptions options, const TempDir& dir) {
   SessionRun run;
   options.output_path = dir.path + "/m.json";
+  options.template_path = dir.path + "/t.stl";
   options.confirm = false;
   options.read_timeout_ms = 1000;
   FILE* in = fmemopen(const_cast<char*>(input.data()), input.size(), "r");
@@ -70,13 +72,13 @@ SessionRun run_typed(const std::string& input, SessionOptions options, const Tem
 
 TEST(Session, AgreementPlausibilityAndRejections) {
   TempDir dir;
-  // width: 130.0 then 131.5 disagree, 131.2 agrees with 131.5 -> 131.35
-  // nasion-occiput: 15.2 (implausible: cm typed as mm?), "1x" malformed, 160, 160.4 -> 160.2
+  // width: 94.0 then 95.5 disagree, 95.2 agrees with 95.5 -> 95.35
+  // nasion-occiput: 11.4 (implausible: cm typed as mm?), "1x" malformed, 114, 114.4 -> 114.2
   // vertex: 110, 111 (exactly 1 mm) -> 110.5
-  const SessionRun run = run_typed("130.0\n131.5\n131.2\n15.2\n1x\n160\n160.4\n110\n111\n", {}, dir);
+  const SessionRun run = run_typed("94.0\n95.5\n95.2\n11.4\n1x\n114\n114.4\n110\n111\n", {}, dir);
   ASSERT_EQ(run.status, SSM_OK) << run.error.message;
-  EXPECT_DOUBLE_EQ(run.result.measurements[0].value_mm, (131.5 + 131.2) / 2);
-  EXPECT_DOUBLE_EQ(run.result.measurements[1].value_mm, 160.2);
+  EXPECT_DOUBLE_EQ(run.result.measurements[0].value_mm, (95.5 + 95.2) / 2);
+  EXPECT_DOUBLE_EQ(run.result.measurements[1].value_mm, 114.2);
   EXPECT_DOUBLE_EQ(run.result.measurements[2].value_mm, 110.5);
   // Every reading is in the log with its decision; the log is one JSON object per line.
   EXPECT_EQ(count(run.audit, "\"event\":\"reading\""), 9u);
@@ -84,21 +86,41 @@ TEST(Session, AgreementPlausibilityAndRejections) {
   EXPECT_EQ(count(run.audit, "\"status\":\"SSM_ERROR_IMPLAUSIBLE\""), 1u);
   EXPECT_EQ(count(run.audit, "\"status\":\"SSM_ERROR_MALFORMED\""), 1u);
   EXPECT_EQ(count(run.audit, "\"event\":\"measurement_accepted\""), 3u);
-  EXPECT_NE(run.audit.find("\"raw\":\"15.2\""), std::string::npos);
+  EXPECT_NE(run.audit.find("\"raw\":\"11.4\""), std::string::npos);
   for (const std::string& line : lines_of(run.audit)) {
     EXPECT_EQ(line.rfind("{\"time\":\"20", 0), 0u) << line;
     EXPECT_EQ(line.back(), '}') << line;
   }
   const std::string out = read_all(dir.path + "/m.json");
-  EXPECT_NE(out.find("\"width_auditory_canals\": 131.35"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"width_auditory_canals\": 95.35"), std::string::npos) << out;
   EXPECT_NE(out.find("\"vertex_height\": 110.5"), std::string::npos) << out;
-  EXPECT_NE(out.find("\"template\": null"), std::string::npos);
-  EXPECT_NE(out.find("no model given"), std::string::npos);
+  // No model named: the shipped default model gives the template.
+  EXPECT_NE(out.find("\"template\": {\"file\": " + json_string(dir.path + "/t.stl") + ", \"model\": " +
+                     json_string(kDefaultModelPath) + ", \"triangles\": 16197"),
+            std::string::npos) << out;
+  EXPECT_NE(run.audit.find("\"event\":\"template\",\"model\":" + json_string(kDefaultModelPath)), std::string::npos);
+  struct stat st;
+  ASSERT_EQ(stat((dir.path + "/t.stl").c_str(), &st), 0);
+  EXPECT_EQ(st.st_size, 84 + 50 * 16197);
+}
+
+TEST(Session, MeasurementsOnlyWithoutAModel) {
+  TempDir dir;
+  SessionOptions o;
+  o.model_path.clear();  // what --no-template does
+  const SessionRun run = run_typed("95\n95.4\n114\n114.3\n111\n111.2\n", o, dir);
+  ASSERT_EQ(run.status, SSM_OK) << run.error.message;
+  const std::string out = read_all(dir.path + "/m.json");
+  EXPECT_NE(out.find("\"template\": null"), std::string::npos) << out;
+  EXPECT_NE(out.find("measurements only (--no-template)"), std::string::npos) << out;
+  EXPECT_EQ(run.audit.find("\"event\":\"template\""), std::string::npos);
+  struct stat st;
+  EXPECT_NE(stat((dir.path + "/t.stl").c_str(), &st), 0);
 }
 
 TEST(Session, AuditLogIsAppendedNeverTruncated) {
   TempDir dir;
-  const std::string input = "120\n120.5\n150\n150.5\n100\n100.5\n";
+  const std::string input = "95\n95.5\n114\n114.5\n111\n111.5\n";
   const SessionRun first = run_typed(input, {}, dir);
   ASSERT_EQ(first.status, SSM_OK);
   const SessionRun second = run_typed(input, {}, dir);
@@ -126,9 +148,9 @@ TEST(Session, ToleranceAndReadingCountAreConfigurable) {
   SessionOptions o;
   o.tolerance_mm = 0.2;
   o.readings_required = 3;
-  const SessionRun run = run_typed("120\n120.1\n120.5\n120.4\n120.45\n150\n150.1\n150.2\n100\n100.2\n100.1\n", o, dir);
+  const SessionRun run = run_typed("95\n95.1\n95.5\n95.4\n95.45\n114\n114.1\n114.2\n111\n111.2\n111.1\n", o, dir);
   ASSERT_EQ(run.status, SSM_OK) << run.error.message;
-  EXPECT_DOUBLE_EQ(run.result.measurements[0].value_mm, (120.5 + 120.4 + 120.45) / 3);
+  EXPECT_DOUBLE_EQ(run.result.measurements[0].value_mm, (95.5 + 95.4 + 95.45) / 3);
   EXPECT_EQ(run.result.measurements[0].readings.size(), 3u);
 }
 
@@ -156,7 +178,7 @@ TEST(SsmHostProgram, ScriptModeWritesMeasurementsAndLog) {
     s << "121.0\n121.4\n148\n148.2 mm\n5.8 in\n5.81 in\n";
   }
   const std::string cmd = std::string(SSM_HOST_BIN) + " --script " + dir.path + "/script.txt --out " + dir.path +
-                          "/m.json --audit " + dir.path + "/a.jsonl 2>/dev/null >/dev/null";
+                          "/m.json --template-out " + dir.path + "/t.stl --audit " + dir.path + "/a.jsonl 2>/dev/null >/dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   const std::string out = read_all(dir.path + "/m.json");
   EXPECT_NE(out.find("\"width_auditory_canals\": 121.2"), std::string::npos) << out;
@@ -164,6 +186,17 @@ TEST(SsmHostProgram, ScriptModeWritesMeasurementsAndLog) {
   const double vertex = (5.8 * 25.4 + 5.81 * 25.4) / 2;
   EXPECT_NE(out.find("\"vertex_height\": " + json_number(vertex)), std::string::npos) << out;
   EXPECT_EQ(count(read_all(dir.path + "/a.jsonl"), "\"event\":\"reading\""), 6u);
+  EXPECT_NE(out.find("\"template\": {\"file\": "), std::string::npos) << out;  // the default model
+
+  // --no-template: the same session, measurements only.
+  const std::string only = std::string(SSM_HOST_BIN) + " --script " + dir.path + "/script.txt --no-template --out " +
+                           dir.path + "/o.json --template-out " + dir.path + "/o.stl --audit " + dir.path +
+                           "/a.jsonl 2>/dev/null >/dev/null";
+  ASSERT_EQ(std::system(only.c_str()), 0);
+  EXPECT_NE(read_all(dir.path + "/o.json").find("\"template\": null"), std::string::npos);
+  struct stat st;
+  EXPECT_NE(stat((dir.path + "/o.stl").c_str(), &st), 0);
+  EXPECT_EQ(WEXITSTATUS(std::system((std::string(SSM_HOST_BIN) + " --no-template --model x.ssm 2>/dev/null").c_str())), 2);
 
   // Bad usage and a failing session give their exit codes.
   EXPECT_EQ(WEXITSTATUS(std::system((std::string(SSM_HOST_BIN) + " --tolerance -1 2>/dev/null").c_str())), 2);
@@ -210,19 +243,54 @@ TEST(SsmHostProgram, TemplateThroughTheCAbi) {
             std::string::npos);
 }
 
+// No --model: the shipped default model, byte for byte what `ssmkit template` writes without
+// --model for the same values, and the kernel's template called from Python.
+TEST(SsmHostProgram, TemplateWithTheDefaultModel) {
+  TempDir dir;
+  {
+    std::ofstream s(dir.path + "/script.txt");
+    s << "95\n95.4\n114\n114.3\n111\n111.2\n";
+  }
+  const std::string run = std::string(SSM_HOST_BIN) + " --script " + dir.path + "/script.txt --template-out " +
+                          dir.path + "/t.stl --out " + dir.path + "/m.json --audit " + dir.path + "/a.jsonl 2>/dev/null >/dev/null";
+  ASSERT_EQ(std::system(run.c_str()), 0);
+  const double w = (95 + 95.4) / 2, n = (114 + 114.3) / 2, v = (111 + 111.2) / 2;
+  EXPECT_TRUE(same_as_ssmkit_template("", dir.path + "/t.stl", w, n, v));
+  EXPECT_EQ(check_template_stl(kDefaultModelPath, dir.path + "/t.stl", w, n, v), 0);
+  const std::string out = read_all(dir.path + "/m.json");
+  EXPECT_NE(out.find("\"model\": " + json_string(kDefaultModelPath) + ", \"triangles\": 16197"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"bone_mm\": [89.2, 108.15, 108.1]"), std::string::npos) << out;  // 3 mm soft tissue per end
+  EXPECT_NE(out.find("\"converged\": 1"), std::string::npos) << out;
+  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"event\":\"template\",\"model\":" + json_string(kDefaultModelPath) +
+                                                ",\"status\":\"SSM_OK\""),
+            std::string::npos);
+}
+
 TEST(SsmHostProgram, ScanImportOfAVendorFile) {
   TempDir dir;
   {
     std::ofstream s(dir.path + "/export.obj");
     s << "v 1 2 3\nv 4 5 6\nv 7 8 9.5\nf 1 2 3\n";
   }
-  const std::string cmd = std::string(SSM_HOST_BIN) + " --scan-import " + dir.path + "/export.obj --scan-out " +
+  // The cloud only (--no-template): the import path itself.
+  const std::string cmd = std::string(SSM_HOST_BIN) + " --scan-import " + dir.path + "/export.obj --no-template --scan-out " +
                           dir.path + "/scan.ply --audit " + dir.path + "/a.jsonl 2>/dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   const std::string ply = read_all(dir.path + "/scan.ply");
   EXPECT_NE(ply.find("element vertex 3\n"), std::string::npos) << ply;
   EXPECT_NE(ply.find("end_header\n1 2 3\n4 5 6\n7 8 9.5\n"), std::string::npos) << ply;
   EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"format\":\"obj\",\"points\":3"), std::string::npos);
+  EXPECT_EQ(read_all(dir.path + "/a.jsonl").find("scan_fit"), std::string::npos);
+  // With the fit: three points are no head; the kernel's refusal ends the session with exit 1,
+  // logged, and no template.
+  const std::string fit = std::string(SSM_HOST_BIN) + " --scan-import " + dir.path + "/export.obj --scan-out " + dir.path +
+                          "/scan.ply --template-out " + dir.path + "/f.stl --out " + dir.path + "/f.json --audit " +
+                          dir.path + "/a.jsonl 2>/dev/null >/dev/null";
+  EXPECT_EQ(WEXITSTATUS(std::system(fit.c_str())), 1);
+  struct stat st;
+  EXPECT_NE(stat((dir.path + "/f.stl").c_str(), &st), 0);
+  EXPECT_NE(stat((dir.path + "/f.json").c_str(), &st), 0);
+  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"event\":\"scan_fit\""), std::string::npos);
   {
     std::ofstream s(dir.path + "/broken.stl");
     s << "solid x\n facet normal 0 0 1\n  outer loop\n   vertex 0 0\n";
@@ -231,6 +299,87 @@ TEST(SsmHostProgram, ScanImportOfAVendorFile) {
                           dir.path + "/b.ply --audit " + dir.path + "/a.jsonl 2>/dev/null";
   EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 1);
   EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"decision\":\"refused\""), std::string::npos);
+}
+
+// The number after "key": in `text`, searched from `from` (NaN when absent).
+double json_value(const std::string& text, const std::string& key, size_t from = 0) {
+  const size_t at = text.find("\"" + key + "\": ", from);
+  if (at == std::string::npos) return std::nan("");
+  return std::strtod(text.c_str() + at + key.size() + 4, nullptr);
+}
+
+// A vendor export of a known instance of the default model (3,000 points, 0.2 mm noise, a
+// small pose): the host fits it back, its STL is the kernel's own fit of the same cloud called
+// from Python, float for float, and the fitted surface lies on the sampled instance.
+TEST(SsmHostProgram, ScanImportFitsTheModel) {
+  TempDir dir;
+  const std::string cloud = dir.path + "/export.ply";
+  ASSERT_TRUE(make_scan_cloud(kDefaultModelPath, cloud, 3000, 2, 0.2));
+  const std::string base = std::string(SSM_HOST_BIN) + " --scan-import " + cloud + " --scan-out " + dir.path +
+                           "/scan.ply --audit " + dir.path + "/a.jsonl";
+  ASSERT_EQ(std::system((base + " --template-out " + dir.path + "/fit.stl --out " + dir.path +
+                         "/fit.json 2>/dev/null >/dev/null").c_str()), 0);
+  // Measured (seeds 2, 4, 6 with 2,000-3,000 points at 0.2 mm noise): scan -> template mean
+  // 0.161-0.164 mm, the noise's own mean |N(0, 0.2)| = 0.160; fitted vs sampled surface ASD
+  // 0.030-0.046 mm. The bounds leave about 3x room.
+  EXPECT_EQ(check_scan_fit(kDefaultModelPath, dir.path + "/scan.ply", dir.path + "/fit.stl",
+                           "--truth " + cloud + ".truth --max-surface-distance 0.15"), 0);
+  const std::string report = read_all(dir.path + "/fit.json");
+  EXPECT_NE(report.find("\"format\": \"ssm-host scan fit v1\""), std::string::npos);
+  EXPECT_NE(report.find("\"points\": 3000, \"complete\": true, \"missing_frames\": []"), std::string::npos) << report;
+  EXPECT_NE(report.find("\"model\": " + json_string(kDefaultModelPath)), std::string::npos);
+  EXPECT_NE(report.find("\"converged\": 1"), std::string::npos);
+  const size_t t2m = report.find("\"target_to_model\": {");
+  ASSERT_NE(t2m, std::string::npos) << report;
+  EXPECT_LT(json_value(report, "mean_mm", t2m), 0.25);
+  EXPECT_EQ(json_value(report, "samples", t2m), 3000);
+  EXPECT_EQ(json_value(report, "samples", report.find("\"model_to_target\": {")), 8208);
+  // The pose make_scan_cloud.py put the instance in: scale 1.02, translation (1.5, -2, 1) mm.
+  EXPECT_NEAR(json_value(report, "scale"), 1.02, 0.005);
+  const size_t tr = report.find("\"translation_mm\": [");
+  ASSERT_NE(tr, std::string::npos);
+  double t[3];
+  ASSERT_EQ(std::sscanf(report.c_str() + tr + 18, "[%lf, %lf, %lf]", &t[0], &t[1], &t[2]), 3);
+  EXPECT_NEAR(t[0], 1.5, 0.3);
+  EXPECT_NEAR(t[1], -2.0, 0.3);
+  EXPECT_NEAR(t[2], 1.0, 0.3);
+  const std::string log = read_all(dir.path + "/a.jsonl");
+  EXPECT_NE(log.find("\"event\":\"scan_fit\",\"model\":" + json_string(kDefaultModelPath)), std::string::npos) << log;
+  EXPECT_NE(log.find("\"decision\":\"fitted\""), std::string::npos) << log;
+
+  // A region of interest (the model's named regions): the kernel's ROI fit, the same in Python.
+  ASSERT_EQ(std::system((base + " --roi left_upper,right_upper --template-out " + dir.path + "/roi.stl --out " +
+                         dir.path + "/roi.json 2>/dev/null >/dev/null").c_str()), 0);
+  EXPECT_EQ(check_scan_fit(kDefaultModelPath, dir.path + "/scan.ply", dir.path + "/roi.stl", "--roi left_upper,right_upper"), 0);
+  const std::string roi = read_all(dir.path + "/roi.json");
+  EXPECT_NE(roi.find("\"roi\": [\"left_upper\", \"right_upper\"]"), std::string::npos) << roi;
+  // Model -> target samples are the ROI's vertices: the union of the two regions (they overlap).
+  KernelModel km;
+  ASSERT_EQ(km.open(kDefaultModelPath, 0, nullptr), SSM_OK);
+  std::vector<uint8_t> mask;
+  ASSERT_EQ(km.region_mask({"left_upper", "right_upper"}, &mask, nullptr), SSM_OK);
+  size_t in_roi = 0;
+  for (uint8_t m : mask) in_roi += m;
+  EXPECT_GT(in_roi, 2485u);
+  EXPECT_LT(in_roi, 2380u + 2485u);
+  EXPECT_EQ(json_value(roi, "samples", roi.find("\"model_to_target\": {")), static_cast<double>(in_roi));
+
+  // Refusals, each logged, exit 1, no STL: the kernel out of iterations, a scan over the
+  // host's limit, an unknown region.
+  struct stat st;
+  const std::pair<const char*, const char*> refusals[] = {
+      {" --fit-max-iterations 1", "\"status\":\"SSM_ERROR_NOT_CONVERGED\",\"decision\":\"refused\""},
+      {" --max-scan-points 2999", "\"status\":\"SSM_ERROR_INVALID_ARGUMENT\",\"decision\":\"refused\",\"detail\":\"the scan has 3000 points, the host fits at most 2999"},
+      {" --roi left_upper,nowhere", "\"status\":\"SSM_ERROR_NOT_FOUND\",\"decision\":\"refused\",\"detail\":\"the model has no region 'nowhere'"},
+  };
+  for (const auto& [option, logged] : refusals) {
+    const std::string stl = dir.path + "/refused.stl";
+    EXPECT_EQ(WEXITSTATUS(std::system((base + option + " --template-out " + stl + " --out " + dir.path +
+                                       "/refused.json 2>/dev/null >/dev/null").c_str())), 1) << option;
+    EXPECT_NE(stat(stl.c_str(), &st), 0) << option;
+    EXPECT_NE(stat((dir.path + "/refused.json").c_str(), &st), 0) << option;
+    EXPECT_NE(read_all(dir.path + "/a.jsonl").find(logged), std::string::npos) << option;
+  }
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // A complete session against an emulated keyboard-wedge caliper (real libhidapi-hidraw under
 // umockdev): three measurements, a stray-key reading, the cable pulled and re-plugged between
-// measurements, then the output file and an audit log with every reading.
+// measurements, then the output file, the template from the shipped default model (no model is
+// named, as in the operating room) and an audit log with every reading.
 #include "head_model_support.h"
 #include "session.h"
 #include "umockdev_support.h"
@@ -63,11 +64,8 @@ TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
   ASSERT_EQ(parse_allowlist("wedge hid 1209:c0de WDG0042\n", &entries, nullptr), SSM_OK);
   auto caliper = make_caliper(entries[0], &audit_device_event, &audit);
 
-  const std::string model = dir + "/head.ssm";
-  ASSERT_TRUE(make_head_model(model));
-  SessionOptions options;
+  SessionOptions options;  // model_path: the default model
   options.output_path = dir + "/measurements.json";
-  options.model_path = model;
   options.template_path = dir + "/template.stl";
   options.confirm = false;
   options.read_timeout_ms = 3000;
@@ -78,32 +76,34 @@ TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
   FILE* prompts = std::fopen("/dev/null", "w");
   std::thread session([&] { status = run_session(options, caliper.get(), &audit, prompts, nullptr, &result, &error); });
 
-  type_on(&dev, "131.5\r13x\r131.2\r");
+  type_on(&dev, "95.5\r13x\r95.2\r");
   ASSERT_TRUE(wait_for(log, "\"event\":\"measurement_accepted\"", 1));
   dev.unplug();
   ASSERT_TRUE(wait_for(log, "\"event\":\"device_disconnected\"", 1));
   ASSERT_TRUE(wait_for(log, "\"status\":\"SSM_ERROR_NOT_FOUND\"", 1));  // the session keeps looking
   dev.replug();
   ASSERT_TRUE(wait_for(log, "\"event\":\"device_opened\"", 2));
-  type_on(&dev, "160\r160.4\r");
+  type_on(&dev, "114\r114.4\r");
   ASSERT_TRUE(wait_for(log, "\"event\":\"measurement_accepted\"", 2));
   type_on(&dev, "110\r111\r");
   session.join();
   std::fclose(prompts);
   ASSERT_EQ(status, SSM_OK) << error.message;
 
-  EXPECT_DOUBLE_EQ(result.measurements[0].value_mm, (131.5 + 131.2) / 2);
-  EXPECT_DOUBLE_EQ(result.measurements[1].value_mm, 160.2);
+  EXPECT_DOUBLE_EQ(result.measurements[0].value_mm, (95.5 + 95.2) / 2);
+  EXPECT_DOUBLE_EQ(result.measurements[1].value_mm, 114.2);
   EXPECT_DOUBLE_EQ(result.measurements[2].value_mm, 110.5);
   const std::string out = read_all(options.output_path);
-  EXPECT_NE(out.find("\"width_auditory_canals\": 131.35"), std::string::npos) << out;
-  EXPECT_NE(out.find("\"nasion_occiput\": 160.2"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"width_auditory_canals\": 95.35"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"nasion_occiput\": 114.2"), std::string::npos) << out;
   EXPECT_NE(out.find("\"vertex_height\": 110.5"), std::string::npos) << out;
   EXPECT_NE(out.find("\"serial\": \"WDG0042\""), std::string::npos);
   // The template from these caliper readings is the kernel's template for the same values.
-  EXPECT_EQ(check_template_stl(model, options.template_path, (131.5 + 131.2) / 2, (160 + 160.4) / 2, (110 + 111) / 2.0), 0);
-  // ... and byte for byte what `ssmkit template` writes for the same values.
-  EXPECT_TRUE(same_as_ssmkit_template(model, options.template_path, (131.5 + 131.2) / 2, (160 + 160.4) / 2,
+  EXPECT_NE(out.find("\"model\": " + json_string(kDefaultModelPath)), std::string::npos) << out;
+  EXPECT_EQ(check_template_stl(kDefaultModelPath, options.template_path, (95.5 + 95.2) / 2, (114 + 114.4) / 2,
+                               (110 + 111) / 2.0), 0);
+  // ... and byte for byte what `ssmkit template` (no --model: its default) writes for them.
+  EXPECT_TRUE(same_as_ssmkit_template("", options.template_path, (95.5 + 95.2) / 2, (114 + 114.4) / 2,
                                       (110 + 111) / 2.0));
 
   const std::string text = read_all(log);
@@ -113,7 +113,7 @@ TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
     if (line.find("\"event\":\"reading\"") == std::string::npos) continue;
     EXPECT_NE(line.find("\"device\":\"hid:1209:c0de\",\"serial\":\"WDG0042\",\"raw\":"), std::string::npos) << line;
   }
-  EXPECT_NE(text.find("\"raw\":\"131.5\\\\r\",\"value_mm\":131.5,\"status\":\"SSM_OK\",\"decision\":\"recorded\""),
+  EXPECT_NE(text.find("\"raw\":\"95.5\\\\r\",\"value_mm\":95.5,\"status\":\"SSM_OK\",\"decision\":\"recorded\""),
             std::string::npos) << text;
   EXPECT_NE(text.find("\"raw\":\"13<0x1B>\\\\r\",\"value_mm\":null,\"status\":\"SSM_ERROR_MALFORMED\",\"decision\":\"rejected\""),
             std::string::npos) << text;
