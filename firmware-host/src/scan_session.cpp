@@ -79,7 +79,14 @@ ssm_status run_scan_session(const ScanSessionOptions& options, const AllowEntry&
   s = write_file_atomic(options.output_path, scan_to_ply(scan, comments), error);
   if (s != SSM_OK) return s;
   std::fprintf(prompts, "wrote %zu points to %s\n", scan.xyz.size() / 3, options.output_path.c_str());
-  return SSM_OK;
+  if (!options.fit.enabled) return SSM_OK;
+  ScanOrigin origin;
+  origin.source = "scanner";
+  origin.detail = port.info().id() + " serial " + port.info().serial;
+  origin.cloud_path = options.output_path;
+  origin.complete = scan.complete;
+  origin.missing_frames = scan.missing_frames;
+  return fit_scan(options.fit, scan.xyz, origin, audit, prompts, error);
 }
 
 ssm_status run_import_session(const char* input_path, const ScanSessionOptions& options,
@@ -112,7 +119,12 @@ ssm_status run_import_session(const char* input_path, const ScanSessionOptions& 
   if (s != SSM_OK) return s;
   std::fprintf(prompts, "imported %zu points from %s to %s\n", scan.xyz.size() / 3, input_path,
                options.output_path.c_str());
-  return SSM_OK;
+  if (!options.fit.enabled) return SSM_OK;
+  ScanOrigin origin;
+  origin.source = "import";
+  origin.detail = std::string(cloud.format) + " file " + input_path;
+  origin.cloud_path = options.output_path;
+  return fit_scan(options.fit, scan.xyz, origin, audit, prompts, error);
 }
 
 }  // namespace ssmhost

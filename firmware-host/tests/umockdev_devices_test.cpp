@@ -1,6 +1,8 @@
 // The device layer against emulated hardware: the REAL libhidapi-hidraw and libusb-1.0 talk to
 // umockdev's emulated /dev/hidraw0 and usbdevfs nodes. Run under umockdev-wrapper (ctest does).
 #include "calipers.h"
+#include "cloud_import.h"
+#include "head_model_support.h"
 #include "scan_session.h"
 #include "scanner_device.h"
 #include "umockdev_support.h"
@@ -532,14 +534,21 @@ TEST(UmockdevScanner, StallTimeoutAndUnplugMidStream) {
 namespace ssmhost {
 namespace {
 
-// The scan mode of ssm-host: a flagged incomplete scan and a refused one, file and log.
-TEST(UmockdevScanner, ScanSessionWritesPlyAndLogsGaps) {
+// The scan mode of ssm-host: a refused scan, then a flagged incomplete one: its PLY, the model
+// fitted to it (the default model; the stream carries a synthetic scan of a known instance of
+// it) checked against the kernel called from Python, and the report and log saying it is
+// incomplete.
+TEST(UmockdevScanner, ScanSessionWritesPlyAndFitsIncompleteScan) {
   if (!testing::in_mock_environment()) GTEST_SKIP() << "needs umockdev-wrapper";
   char tmpl[] = "/tmp/ssm-host-scan-XXXXXX";
   const std::string dir = mkdtemp(tmpl);
+  ASSERT_TRUE(make_scan_cloud(kDefaultModelPath, dir + "/head.ply", 2000, 11, 0.2));
+  PointCloud head;
+  Error e;
+  ASSERT_EQ(import_point_cloud((dir + "/head.ply").c_str(), &head, &e), SSM_OK) << e.message;
+  const std::vector<float>& xyz = head.xyz;
   Scanner sc;
-  const auto xyz = cloud(300, 4);
-  sc.stream = frames(xyz, 3, 100);
+  sc.stream = frames(xyz, 3, 200);  // 10 point frames + end
   sc.stream.erase(sc.stream.begin() + 1);
   AuditLog audit;
   ASSERT_EQ(audit.open(dir + "/audit.jsonl", nullptr), SSM_OK);
@@ -547,12 +556,15 @@ TEST(UmockdevScanner, ScanSessionWritesPlyAndLogsGaps) {
   o.capture.scan_id = 3;
   o.capture.frame_timeout_ms = 1000;
   o.output_path = dir + "/scan.ply";
+  o.fit.template_path = dir + "/scan-template.stl";
+  o.fit.report_path = dir + "/scan-fit.json";
   FILE* prompts = std::fopen("/dev/null", "w");
-  Error e;
   EXPECT_EQ(run_scan_session(o, entry("scanner usb 1234:5678"), &audit, prompts, &e), SSM_ERROR_MALFORMED);
-  FILE* f = std::fopen(o.output_path.c_str(), "r");
-  EXPECT_EQ(f, nullptr);  // refused: no file
-  if (f) std::fclose(f);
+  for (const std::string& path : {o.output_path, o.fit.template_path, o.fit.report_path}) {
+    FILE* f = std::fopen(path.c_str(), "r");
+    EXPECT_EQ(f, nullptr) << path;  // refused: no file
+    if (f) std::fclose(f);
+  }
   o.capture.assembly.allow_gaps = true;
   ASSERT_EQ(run_scan_session(o, entry("scanner usb 1234:5678"), &audit, prompts, &e), SSM_OK) << e.message;
   std::fclose(prompts);
@@ -560,19 +572,34 @@ TEST(UmockdevScanner, ScanSessionWritesPlyAndLogsGaps) {
   std::stringstream text;
   text << ply.rdbuf();
   EXPECT_NE(text.str().find("comment INCOMPLETE SCAN: missing frames 1\n"), std::string::npos);
-  EXPECT_NE(text.str().find("element vertex 200\n"), std::string::npos);
+  EXPECT_NE(text.str().find("element vertex 1800\n"), std::string::npos);
   // The first vertex reads back as the float that was sent.
   const std::string body = text.str().substr(text.str().find("end_header\n") + 11);
   float x = 0, y = 0, z = 0;
   ASSERT_EQ(std::sscanf(body.c_str(), "%g %g %g", &x, &y, &z), 3);
   EXPECT_EQ(x, xyz[0]);
   EXPECT_EQ(z, xyz[2]);
+  // The fitted template: the kernel's own fit of the same 1,800 points, float for float; a
+  // tenth of the scan missing still leaves the surface on the sampled instance.
+  EXPECT_EQ(check_scan_fit(kDefaultModelPath, o.output_path, o.fit.template_path,
+                           "--truth " + dir + "/head.ply.truth --max-surface-distance 0.15"), 0);
+  std::ifstream reportf(o.fit.report_path);
+  std::stringstream report;
+  report << reportf.rdbuf();
+  EXPECT_NE(report.str().find("\"source\": \"scanner\", \"from\": \"usb:1234:5678 serial SCN0001\""),
+            std::string::npos) << report.str();
+  EXPECT_NE(report.str().find("\"points\": 1800, \"complete\": false, \"missing_frames\": [1], \"warning\": "
+                              "\"INCOMPLETE SCAN: missing frames 1;"),
+            std::string::npos) << report.str();
   std::ifstream logf(dir + "/audit.jsonl");
   std::stringstream log;
   log << logf.rdbuf();
   EXPECT_NE(log.str().find("\"decision\":\"refused\""), std::string::npos) << log.str();
   EXPECT_NE(log.str().find("\"missing_frames\":\"1\",\"decision\":\"incomplete, flagged\""), std::string::npos)
       << log.str();
+  EXPECT_NE(log.str().find("\"event\":\"scan_fit\""), std::string::npos) << log.str();
+  EXPECT_NE(log.str().find("\"complete\":\"no, missing frames 1\""), std::string::npos) << log.str();
+  EXPECT_NE(log.str().find("\"decision\":\"fitted, scan incomplete\""), std::string::npos) << log.str();
   (void)std::system(("rm -rf " + dir).c_str());
 }
 
