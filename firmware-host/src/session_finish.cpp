@@ -39,7 +39,8 @@ ssm_status compute_template(const SessionOptions& options, const double measurem
   out->result.struct_size = sizeof out->result;
   s = ssm_template_from_measurements(km.model(), measurements, &to, weights.data(), weights.size(),
                                      vertices.data(), vertices.size(), nullptr, 0, &out->result);
-  if (s != SSM_OK) return fail(error, s, "ssm_template_from_measurements: %s", ssm_last_error(km.context()));
+  // The kernel's message names the function already.
+  if (s != SSM_OK) return fail(error, s, "%s", ssm_last_error(km.context()));
   out->computed = true;
   out->triangles = info.triangle_count;
   out->stl = binary_stl(vertices.data(), info.triangles, info.triangle_count);
