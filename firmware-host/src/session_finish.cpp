@@ -55,28 +55,35 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
                                   result.measurements[2].value_mm};
   TemplateOutcome outcome;
   ssm_status s = SSM_OK;
+  // A refused template still leaves the accepted measurements in the report (nothing the
+  // surgeon measured is lost); the session then ends with the kernel's status.
+  ssm_status template_status = SSM_OK;
+  Error template_error;
+  std::string template_note = "not computed: measurements only (--no-template)";
   if (!options.model_path.empty()) {
-    s = compute_template(options, measurements, &outcome, error);
+    template_status = compute_template(options, measurements, &outcome, &template_error);
     JsonLine line;
-    line.field("event", "template").field("model", options.model_path).field("status", ssm_status_name(s));
-    if (s == SSM_OK) {
+    line.field("event", "template").field("model", options.model_path).field("status", ssm_status_name(template_status));
+    if (template_status == SSM_OK) {
       line.raw_field("fitted_mm", json_array(outcome.result.fitted_mm, 3))
           .raw_field("residual_mm", json_array(outcome.result.residual_mm, 3))
           .field("scale", outcome.result.scale)
           .field("mahalanobis", outcome.result.mahalanobis)
           .field("decision", "computed");
     } else {
-      line.field("decision", "refused").field("detail", error ? error->message : "");
+      line.field("decision", "refused").field("detail", template_error.message);
+      template_note = std::string("refused: ") + ssm_status_name(template_status) + ": " + template_error.message;
     }
     Error log_error;
     const ssm_status logged = audit->append(line, &log_error);
-    if (s != SSM_OK) return s;
     if (logged != SSM_OK) {
       if (error != nullptr) *error = log_error;
       return logged;
     }
-    s = write_file_atomic(options.template_path, outcome.stl, error);
-    if (s != SSM_OK) return s;
+    if (template_status == SSM_OK) {
+      s = write_file_atomic(options.template_path, outcome.stl, error);
+      if (s != SSM_OK) return s;
+    }
   }
 
   std::string json = "{\n  \"format\": \"ssm-host measurements v1\",\n  \"measurements_mm\": {";
@@ -106,19 +113,25 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
             ", \"mahalanobis\": " + json_number(r.mahalanobis) + ", \"iterations\": " + std::to_string(r.iterations) +
             ", \"converged\": " + std::to_string(r.converged) + "}\n}\n";
   } else {
-    json += "null,\n  \"template_status\": " + json_string("not computed: measurements only (--no-template)") + "\n}\n";
+    json += "null,\n  \"template_status\": " + json_string(template_note) + "\n}\n";
   }
   s = write_file_atomic(options.output_path, json, error);
   JsonLine line;
   line.field("event", "session_result").field("status", ssm_status_name(s)).field("output", options.output_path);
   for (size_t m = 0; m < kMeasurements.size(); ++m) line.field(kMeasurements[m].key, result.measurements[m].value_mm);
-  line.field("template", outcome.computed ? options.template_path : std::string("none (--no-template)"));
+  line.field("template", outcome.computed ? options.template_path
+                                           : template_status != SSM_OK ? std::string("none (refused)")
+                                                                       : std::string("none (--no-template)"));
   Error log_error;
   const ssm_status logged = audit->append(line, &log_error);
   if (s != SSM_OK) return s;
   if (logged != SSM_OK) {
     if (error != nullptr) *error = log_error;
     return logged;
+  }
+  if (template_status != SSM_OK) {
+    if (error != nullptr) *error = template_error;
+    return template_status;
   }
   return SSM_OK;
 }

@@ -241,6 +241,11 @@ TEST(SsmHostProgram, TemplateThroughTheCAbi) {
   EXPECT_NE(stat((dir.path + "/odd.stl").c_str(), &st), 0);
   EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"status\":\"SSM_ERROR_IMPLAUSIBLE\",\"decision\":\"refused\""),
             std::string::npos);
+  // The measurements are not lost: the report holds them and says why there is no template.
+  const std::string odd_report = read_all(dir.path + "/odd.json");
+  EXPECT_NE(odd_report.find("\"vertex_height\": 500.1"), std::string::npos) << odd_report;
+  EXPECT_NE(odd_report.find("\"template\": null"), std::string::npos) << odd_report;
+  EXPECT_NE(odd_report.find("\"template_status\": \"refused: SSM_ERROR_IMPLAUSIBLE: "), std::string::npos) << odd_report;
 }
 
 // No --model: the shipped default model, byte for byte what `ssmkit template` writes without
