@@ -96,12 +96,12 @@ TEST(Session, AgreementPlausibilityAndRejections) {
   EXPECT_NE(out.find("\"vertex_height\": 110.5"), std::string::npos) << out;
   // No model named: the shipped default model gives the template.
   EXPECT_NE(out.find("\"template\": {\"file\": " + json_string(dir.path + "/t.stl") + ", \"model\": " +
-                     json_string(kDefaultModelPath) + ", \"triangles\": 16197"),
+                     json_string(kDefaultModelPath) + ", \"triangles\": 16199"),
             std::string::npos) << out;
   EXPECT_NE(run.audit.find("\"event\":\"template\",\"model\":" + json_string(kDefaultModelPath)), std::string::npos);
   struct stat st;
   ASSERT_EQ(stat((dir.path + "/t.stl").c_str(), &st), 0);
-  EXPECT_EQ(st.st_size, 84 + 50 * 16197);
+  EXPECT_EQ(st.st_size, 84 + 50 * 16199);
 }
 
 TEST(Session, MeasurementsOnlyWithoutAModel) {
@@ -263,7 +263,7 @@ TEST(SsmHostProgram, TemplateWithTheDefaultModel) {
   EXPECT_TRUE(same_as_ssmkit_template("", dir.path + "/t.stl", w, n, v));
   EXPECT_EQ(check_template_stl(kDefaultModelPath, dir.path + "/t.stl", w, n, v), 0);
   const std::string out = read_all(dir.path + "/m.json");
-  EXPECT_NE(out.find("\"model\": " + json_string(kDefaultModelPath) + ", \"triangles\": 16197"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"model\": " + json_string(kDefaultModelPath) + ", \"triangles\": 16199"), std::string::npos) << out;
   EXPECT_NE(out.find("\"bone_mm\": [89.2, 108.15, 108.1]"), std::string::npos) << out;  // 3 mm soft tissue per end
   EXPECT_NE(out.find("\"converged\": 1"), std::string::npos) << out;
   EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"event\":\"template\",\"model\":" + json_string(kDefaultModelPath) +
@@ -338,7 +338,7 @@ TEST(SsmHostProgram, ScanImportFitsTheModel) {
   ASSERT_NE(t2m, std::string::npos) << report;
   EXPECT_LT(json_value(report, "mean_mm", t2m), 0.25);
   EXPECT_EQ(json_value(report, "samples", t2m), 3000);
-  EXPECT_EQ(json_value(report, "samples", report.find("\"model_to_target\": {")), 8208);
+  EXPECT_EQ(json_value(report, "samples", report.find("\"model_to_target\": {")), 8209);
   // The pose make_scan_cloud.py put the instance in: scale 1.02, translation (1.5, -2, 1) mm.
   EXPECT_NEAR(json_value(report, "scale"), 1.02, 0.005);
   const size_t tr = report.find("\"translation_mm\": [");

@@ -753,6 +753,62 @@ std::vector<uint32_t> compact(WorkMesh* m, const std::vector<uint8_t>& droppable
   return remap;
 }
 
+// Splits every interior, non-cut edge whose two ends lie on one common curve of `lines`;
+// returns how many. New vertices are appended, so existing vertex ids stay valid.
+size_t split_dividing_edges(WorkMesh* m, const std::vector<std::vector<uint32_t>>& lines,
+                            const std::unordered_set<uint64_t>& cut_edges) {
+  std::unordered_map<uint32_t, std::vector<uint32_t>> curves_of;  // vertex -> curves through it
+  for (size_t e = 0; e < lines.size(); ++e) {
+    for (uint32_t v : lines[e]) {
+      auto& list = curves_of[v];
+      if (list.empty() || list.back() != e) list.push_back(static_cast<uint32_t>(e));
+    }
+  }
+  const auto share_a_curve = [&](uint32_t a, uint32_t b) {
+    const auto ia = curves_of.find(a), ib = curves_of.find(b);
+    if (ia == curves_of.end() || ib == curves_of.end()) return false;
+    for (uint32_t x : ia->second) {
+      if (std::find(ib->second.begin(), ib->second.end(), x) != ib->second.end()) return true;
+    }
+    return false;
+  };
+  const auto he = halfedge_faces(*m);
+  std::vector<std::pair<uint32_t, uint32_t>> dividing;
+  for (const auto& h : he) {
+    const uint32_t a = static_cast<uint32_t>(h.first >> 32), b = static_cast<uint32_t>(h.first & 0xffffffffu);
+    if (a > b || !he.count(pair_key(b, a)) || cut_edges.count(edge_key(a, b))) continue;
+    if (share_a_curve(a, b)) dividing.push_back({a, b});
+  }
+  std::sort(dividing.begin(), dividing.end());  // deterministic order
+  // The face holding half-edge a -> b, rotated so that it reads (a, b, c); found by a scan
+  // because earlier splits change faces (there are only a few such edges).
+  const auto rotate_to = [&](uint32_t a, uint32_t b) -> size_t {
+    for (size_t f = 0; f < m->faces(); ++f) {
+      uint32_t* t = &m->tri[3 * f];
+      for (int k = 0; k < 3; ++k) {
+        if (t[k] == a && t[(k + 1) % 3] == b) {
+          std::rotate(t, t + k, t + 3);
+          return f;
+        }
+      }
+    }
+    return SIZE_MAX;
+  };
+  size_t split = 0;
+  for (const auto& [a, b] : dividing) {
+    const size_t f1 = rotate_to(a, b), f2 = rotate_to(b, a);
+    if (f1 == SIZE_MAX || f2 == SIZE_MAX) continue;  // already split through another edge
+    const uint32_t c = m->tri[3 * f1 + 2], d = m->tri[3 * f2 + 2];
+    const uint32_t n = static_cast<uint32_t>(m->pos.size());
+    m->pos.push_back(0.5 * (m->pos[a] + m->pos[b]));
+    m->tri[3 * f1 + 1] = n;  // (a, n, c)
+    m->tri[3 * f2 + 1] = n;  // (b, n, d)
+    m->tri.insert(m->tri.end(), {n, b, c, n, a, d});
+    ++split;
+  }
+  return split;
+}
+
 std::string edge_title(const CellComplex& k, size_t e) {
   const ComplexEdge& edge = k.edges[e];
   std::string s = "edge " + std::to_string(e + 1);
@@ -1288,6 +1344,13 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
   }
   report.min_angle_after_deg = mesh_min_angle(m2) * 180.0 / kPi;
   report.small_angle_faces_after = small_angle_faces(m2, 10.0);
+
+  // 4b. Dividing edges: an interior edge whose two ends lie on the same curve joins two points of
+  // one straight side of the base polygon, so its mean-value image is a chord along that side and
+  // the map is not one-to-one there (Floater's condition; e.g. an interior vertex whose
+  // neighbours all lie on one side lands on the side). Splitting such an edge at its midpoint
+  // gives the vertices behind it an interior neighbour.
+  report.dividing_edges_split = split_dividing_edges(&m2, edge_lines, cut_edges);
 
   out->landmark_vertex.resize(lm.size());
   for (size_t i = 0; i < lm.size(); ++i) out->landmark_vertex[i] = remap[lm[i]];

@@ -98,6 +98,7 @@ struct DecomposeReport {
   size_t faces_split = 0;             // faces of the (landmark-refined) mesh retriangulated by cuts
   size_t vertices_added = 0;          // cut vertices added
   size_t flips = 0, collapses = 0, smoothed = 0;
+  size_t dividing_edges_split = 0;    // interior edges joining two points of one curve, split
 };
 
 struct Decomposition {
