@@ -1,6 +1,7 @@
 #include "mesh/mesh_io.h"
 
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -143,6 +144,15 @@ Status read_into(const char* path, TriangleMesh* out, Diagnostics& diag, const R
   }
   out->scalars = std::move(soup.scalars);
 
+  if (options.allow_point_cloud && out->face_count() == 0 && out->vertex_count() > 0) {
+    for (size_t i = 0; i < out->positions.size(); ++i) {
+      if (!std::isfinite(out->positions[i])) {
+        return diag.fail(Status::kNonFinite, "%s: point %zu has a non-finite coordinate (%g)", path, i / 3,
+                         static_cast<double>(out->positions[i]));
+      }
+    }
+    return Status::kOk;
+  }
   const Status status = validate_mesh(*out, options.validation, &report.validation, diag);
   if (status != Status::kOk) {
     return diag.add_context("%s: ", path);

@@ -49,6 +49,9 @@ MeshFormat mesh_format_from_path(const char* path);
 
 struct ReadOptions {
   ValidationOptions validation;
+  // A file with vertices and no faces (a scanner's point cloud) is read with empty triangles
+  // instead of refused as an empty mesh; its coordinates must still be finite.
+  bool allow_point_cloud = false;
 };
 
 // What read_mesh found besides the mesh itself.

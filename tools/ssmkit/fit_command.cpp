@@ -27,8 +27,8 @@ void usage(FILE* out) {
       "\n"
       "Fits the model to a surface (a 3D scan, or a pathological skull surface): pose and\n"
       "shape minimising the squared symmetric surface distance (thesis eq. 6.2) plus a\n"
-      "Mahalanobis prior. The target (.ply .obj .stl .off) must be a triangle mesh in mm,\n"
-      "roughly facing like the model.\n"
+      "Mahalanobis prior. The target (.ply .obj .stl .off) is a triangle mesh or a point\n"
+      "cloud (vertices only) in mm, roughly facing like the model.\n"
       "  --roi R1,R2   fit only to these model regions (e.g. the unaffected ones)\n"
       "  --noise MM    residual noise of the prior's weighting (default 1 mm)\n"
       "  --report F    JSON: Table 6.1 statistics (mean, median, max, area beyond 2/3/4 mm),\n"
@@ -136,7 +136,9 @@ int fit_command(int argc, char** argv) {
     roi_names = roi_text;
   }
   ssm::TriangleMesh target;
-  if (ssm::read_mesh(target_path, &target, diag) != ssm::Status::kOk) {
+  ssm::ReadOptions read_options;
+  read_options.allow_point_cloud = true;  // scanner exports are often bare point clouds
+  if (ssm::read_mesh(target_path, &target, diag, read_options) != ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit fit: %s\n", diag.message());
     return kExitDataError;
   }
