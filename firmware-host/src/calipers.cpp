@@ -28,7 +28,8 @@ std::string hex_report(const uint8_t* data, size_t size) {
 // Shared by the device-backed drivers: keeps the port open, re-finds it after a disconnect.
 class DeviceSource : public ReadingSource {
  public:
-  DeviceSource(const AllowEntry& entry, DeviceLogFn log, void* user) : port_(entry, log, user) {}
+  DeviceSource(const AllowEntry& entry, DeviceLogFn log, void* user)
+      : port_(entry, log, user), log_(log), log_user_(user) {}
 
   ssm_status next(int timeout_ms, Reading* out, Error* error) override {
     *out = Reading{};
@@ -61,9 +62,12 @@ class DeviceSource : public ReadingSource {
     d.transport = port_.entry().transport;
     d.vid = port_.entry().vid;
     d.pid = port_.entry().pid;
+    d.path = port_.entry().path;
     return d.id();
   }
   Port port_;
+  DeviceLogFn log_;
+  void* log_user_;
 };
 
 class WedgeSource final : public DeviceSource {
@@ -201,6 +205,133 @@ class ItnSource final : public DeviceSource {
   LineAssembler lines_{64};
 };
 
+// Sylvac / TESA "Opto" over a serial port: a request line, one CR-terminated reply.
+class OptoSource final : public DeviceSource {
+ public:
+  using DeviceSource::DeviceSource;
+  const char* name() const override { return "opto"; }
+
+ protected:
+  // Asks for the identification; an instrument that does not answer (or does not know the
+  // command) is still used, and the log says it was not identified.
+  ssm_status on_open(Error* error) override {
+    identification_.clear();
+    const std::string& command = port_.entry().ident;
+    if (command.empty()) return SSM_OK;
+    std::string line, raw;
+    Error why;
+    ssm_status s = request(command, now_ns() + kIdentTimeoutMs * 1000000, &line, &raw, &why);
+    if (s == SSM_ERROR_DISCONNECTED) {
+      if (error != nullptr) *error = why;
+      return s;
+    }
+    OptoReply reply;
+    if (s == SSM_OK) s = decode_opto_line(line, LengthUnit::kMillimetre, &reply, &why);
+    if (s == SSM_OK && reply.kind != OptoReply::Kind::kIdentification) {
+      s = fail(&why, SSM_ERROR_MALFORMED, "a value where the identification was expected");
+    }
+    DeviceInfo info = port_.info();
+    if (s == SSM_OK) {
+      identification_ = reply.identification;
+      info.serial = identification_;
+      info.product = identification_;
+      if (log_ != nullptr) log_(log_user_, "identified", info, ("reply " + raw).c_str());
+    } else if (log_ != nullptr) {
+      const std::string detail = "not identified (" + command + "): " + why.message + "; raw " + raw;
+      log_(log_user_, "identified", info, detail.c_str());
+    }
+    return SSM_OK;
+  }
+
+  ssm_status read_one(int64_t deadline, Reading* out, Error* error) override {
+    out->serial = identification_;
+    std::string line;
+    const ssm_status s = request(port_.entry().request, deadline, &line, &out->raw, error);
+    if (s != SSM_OK) return s;
+    OptoReply reply;
+    const ssm_status d =
+        decode_opto_line(line, port_.entry().inch ? LengthUnit::kInch : LengthUnit::kMillimetre, &reply, error);
+    if (d != SSM_OK) return d;
+    if (reply.kind != OptoReply::Kind::kValue) {
+      return fail(error, SSM_ERROR_MALFORMED, "identification '%s' where a value was expected", line.c_str());
+    }
+    // The Opto value format always has a fraction: "+12" is a truncated reply, not 12 mm.
+    const size_t point = line.find('.');
+    if (point == std::string::npos || point + 1 >= line.size() || line[point + 1] < '0' || line[point + 1] > '9') {
+      return fail(error, SSM_ERROR_MALFORMED, "Opto reply '%s' has no decimal fraction", out->raw.c_str());
+    }
+    out->value_mm = reply.value_mm;
+    return SSM_OK;
+  }
+
+ private:
+  static constexpr int64_t kIdentTimeoutMs = 500;
+
+  // Sends `command` + CR and reads one CR-terminated line before the deadline.
+  ssm_status request(const std::string& command, int64_t deadline, std::string* line, std::string* raw,
+                     Error* error) {
+    // Replies that came after an earlier request's timeout are dropped, so that the line read
+    // below answers this request.
+    for (int i = 0; i < 16; ++i) {
+      uint8_t stale[64];
+      size_t n = 0;
+      Error ignored;
+      if (port_.read(0, stale, sizeof stale, &n, 0, &ignored) != SSM_OK) break;
+    }
+    if (!port_.is_open()) return fail(error, SSM_ERROR_DISCONNECTED, "Opto port disconnected");
+    const std::string out = command + "\r";
+    ssm_status s = port_.write(0, reinterpret_cast<const uint8_t*>(out.data()), out.size(),
+                               remaining_ms(deadline) + 1, error);
+    if (s != SSM_OK) return s;
+    lines_.reset();
+    std::string received;
+    bool echo_seen = false;
+    for (;;) {
+      uint8_t chunk[64];
+      size_t n = 0;
+      s = port_.read(0, chunk, sizeof chunk, &n, remaining_ms(deadline), error);
+      if (s != SSM_OK) {
+        *raw = escape_bytes(received);
+        if (s == SSM_ERROR_TIMEOUT) return fail(error, s, "Opto: no complete reply (CR) to '%s' before the timeout", command.c_str());
+        return s;
+      }
+      for (size_t off = 0; off < n;) {
+        size_t used = 0;
+        const LineAssembler::Event e = lines_.feed(chunk + off, n - off, &used);
+        received.append(reinterpret_cast<const char*>(chunk + off), used);
+        off += used;
+        // With PARMRK (device.cpp) a parity or framing error arrives as 0xFF 0x00 <byte>; 0xFF
+        // is no 7-bit character, so it marks a damaged reply.
+        if (received.find('\xFF') != std::string::npos) {
+          *raw = escape_bytes(received);
+          return fail(error, SSM_ERROR_CHECKSUM, "Opto reply with a parity or framing error");
+        }
+        if (e == LineAssembler::Event::kOverflow) {
+          *raw = escape_bytes(received);
+          return fail(error, SSM_ERROR_MALFORMED, "Opto reply longer than %zu bytes without CR", kMaxLine);
+        }
+        if (e != LineAssembler::Event::kLine) continue;
+        // Instruments behind a duplex cable may echo the command line first; the answer follows.
+        if (lines_.line() == command && !echo_seen) {
+          echo_seen = true;
+          continue;
+        }
+        *raw = escape_bytes(received);
+        *line = lines_.line();
+        return SSM_OK;  // bytes after the CR (an LF) are dropped before the next request
+      }
+      if (remaining_ms(deadline) == 0) {
+        *raw = escape_bytes(received);
+        return fail(error, SSM_ERROR_TIMEOUT, "Opto: no complete reply (CR) to '%s' before the timeout", command.c_str());
+      }
+    }
+  }
+
+  static constexpr size_t kMaxLine = 32;
+  LineAssembler lines_{kMaxLine};
+  std::string identification_;
+};
+
 }  // namespace
 
 ssm_status TypedSource::next(int timeout_ms, Reading* out, Error* error) {
@@ -259,6 +390,7 @@ std::unique_ptr<ReadingSource> make_caliper(const AllowEntry& entry, DeviceLogFn
     case DriverKind::kWedge: return std::make_unique<WedgeSource>(entry, log, user);
     case DriverKind::kDigimatic: return std::make_unique<DigimaticSource>(entry, log, user);
     case DriverKind::kItn: return std::make_unique<ItnSource>(entry, log, user);
+    case DriverKind::kOpto: return std::make_unique<OptoSource>(entry, log, user);
     case DriverKind::kScanner: return nullptr;
   }
   return nullptr;

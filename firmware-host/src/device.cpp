@@ -3,6 +3,13 @@
 #include <hidapi/hidapi.h>
 #include <libusb-1.0/libusb.h>
 
+#include <dirent.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/stat.h>
+#include <termios.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -10,9 +17,17 @@
 
 namespace ssmhost {
 
-const char* transport_name(Transport t) { return t == Transport::kHid ? "hid" : "usb"; }
+const char* transport_name(Transport t) {
+  switch (t) {
+    case Transport::kHid: return "hid";
+    case Transport::kUsb: return "usb";
+    case Transport::kSerial: return "serial";
+  }
+  return "?";
+}
 
 std::string DeviceInfo::id() const {
+  if (transport == Transport::kSerial) return "serial:" + path;
   char buf[32];
   std::snprintf(buf, sizeof buf, "%s:%04x:%04x", transport_name(transport), vid, pid);
   return buf;
@@ -24,6 +39,7 @@ const char* driver_name(DriverKind k) {
     case DriverKind::kDigimatic: return "digimatic";
     case DriverKind::kItn: return "itn";
     case DriverKind::kScanner: return "scanner";
+    case DriverKind::kOpto: return "opto";
   }
   return "?";
 }
@@ -321,10 +337,201 @@ ssm_status usb_control_op(DeviceHandle* handle, uint8_t request_type, uint8_t re
   return SSM_OK;
 }
 
+// ---------------------------------------------------------------------------------------------
+// POSIX serial port (termios)
+// ---------------------------------------------------------------------------------------------
+
+struct SerialHandle {
+  int fd = -1;
+  std::string path;
+};
+
+// What a USB-serial adapter that was pulled out (or a pty whose other end closed) answers.
+bool serial_gone(int err) { return err == EIO || err == ENODEV || err == ENXIO || err == EBADF; }
+
+bool baud_constant(int baud, speed_t* out) {
+  struct Rate {
+    int baud;
+    speed_t code;
+  };
+  static const Rate rates[] = {{1200, B1200},     {2400, B2400},     {4800, B4800},    {9600, B9600},
+                               {19200, B19200},   {38400, B38400},   {57600, B57600},  {115200, B115200},
+                               {230400, B230400}};
+  for (const Rate& r : rates) {
+    if (r.baud == baud) {
+      *out = r.code;
+      return true;
+    }
+  }
+  return false;
+}
+
+ssm_status serial_enumerate_op(std::vector<DeviceInfo>* out, Error*) {
+  out->clear();
+  DIR* dev = opendir("/dev");
+  if (dev == nullptr) return SSM_OK;  // no /dev: nothing plugged in
+  while (dirent* e = readdir(dev)) {
+    const std::string name = e->d_name;
+    if (name.rfind("ttyUSB", 0) != 0 && name.rfind("ttyACM", 0) != 0) continue;
+    DeviceInfo info;
+    info.transport = Transport::kSerial;
+    info.path = "/dev/" + name;
+    out->push_back(info);
+  }
+  closedir(dev);
+  return SSM_OK;
+}
+
+ssm_status serial_open_op(const DeviceInfo& info, DeviceHandle** out, Error* error) {
+  speed_t speed;
+  if (!baud_constant(info.baud, &speed)) {
+    return fail(error, SSM_ERROR_INVALID_ARGUMENT, "%s: unsupported baud rate %d", info.path.c_str(), info.baud);
+  }
+  // O_NOCTTY: an instrument must never become our controlling terminal. O_NONBLOCK: open does
+  // not wait for carrier, and reads are bounded by poll() below.
+  const int fd = ::open(info.path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    // A node that is missing or whose adapter is going away is "not plugged in".
+    const ssm_status st = (err == ENOENT || serial_gone(err)) ? SSM_ERROR_NOT_FOUND : SSM_ERROR_IO;
+    return fail(error, st, "cannot open %s: %s", info.path.c_str(), std::strerror(err));
+  }
+  termios tio{};
+  if (!isatty(fd) || tcgetattr(fd, &tio) != 0) {
+    const int err = errno;
+    ::close(fd);
+    return fail(error, SSM_ERROR_DEVICE, "%s is not a serial port: %s", info.path.c_str(), std::strerror(err));
+  }
+  if (!serial_settings(&tio, info.baud) || tcsetattr(fd, TCSANOW, &tio) != 0) {
+    const int err = errno;
+    ::close(fd);
+    return fail(error, serial_gone(err) ? SSM_ERROR_NOT_FOUND : SSM_ERROR_DEVICE, "cannot configure %s: %s",
+                info.path.c_str(), std::strerror(err));
+  }
+  (void)tcflush(fd, TCIOFLUSH);  // nothing from before we opened it belongs to us
+  *out = reinterpret_cast<DeviceHandle*>(new SerialHandle{fd, info.path});
+  return SSM_OK;
+}
+
+}  // namespace
+
+bool serial_settings(void* tio_ptr, int baud) {
+  auto* tio = static_cast<termios*>(tio_ptr);
+  speed_t speed = B4800;
+  if (!baud_constant(baud, &speed)) return false;
+  // cfmakeraw by hand (it would set 8 data bits): no line editing, echo, signals or CR/NL
+  // translation, no flow control, no output processing.
+  tio->c_iflag &= ~static_cast<tcflag_t>(IGNBRK | BRKINT | IGNPAR | ISTRIP | INLCR | IGNCR | ICRNL | IXON | IXOFF | IXANY);
+  // Check parity and mark a bad byte (or a break) as 0xFF 0x00 <byte>: with 7 data bits 0xFF
+  // never arrives otherwise, so a driver can refuse a damaged line instead of seeing a digit
+  // silently vanish (without PARMRK the kernel would deliver a bare NUL).
+  tio->c_iflag |= INPCK | PARMRK;
+  tio->c_oflag &= ~static_cast<tcflag_t>(OPOST);
+  tio->c_lflag &= ~static_cast<tcflag_t>(ECHO | ECHONL | ICANON | ISIG | IEXTEN);
+  tio->c_cflag &= ~static_cast<tcflag_t>(CSIZE | PARODD | CRTSCTS);
+  tio->c_cflag |= CS7 | PARENB | CSTOPB | CREAD | CLOCAL;
+  // VMIN 1 with O_NONBLOCK: "no data" is EAGAIN, so a read of 0 bytes can only mean hang-up.
+  tio->c_cc[VMIN] = 1;
+  tio->c_cc[VTIME] = 0;
+  return cfsetispeed(tio, speed) == 0 && cfsetospeed(tio, speed) == 0;
+}
+
+namespace {
+
+int64_t monotonic_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000 + ts.tv_nsec / 1000000;
+}
+
+// Waits for `events` until the deadline: 1 ready, 0 timed out, -1 gone (error filled in).
+int serial_wait(SerialHandle* h, short events, int64_t deadline_ms, const char* what, Error* error) {
+  for (;;) {
+    const int64_t left = deadline_ms - monotonic_ms();
+    pollfd p{h->fd, events, 0};
+    const int r = poll(&p, 1, left <= 0 ? 0 : static_cast<int>(left));
+    if (r < 0) {
+      if (errno == EINTR) continue;
+      fail(error, SSM_ERROR_DISCONNECTED, "%s %s: poll: %s", what, h->path.c_str(), std::strerror(errno));
+      return -1;
+    }
+    if (r == 0) return 0;
+    if (p.revents & events) return 1;  // data first: bytes that came before a hang-up still count
+    if (p.revents & (POLLHUP | POLLERR | POLLNVAL)) {
+      fail(error, SSM_ERROR_DISCONNECTED, "%s %s: the port hung up (device disconnected)", what, h->path.c_str());
+      return -1;
+    }
+  }
+}
+
+ssm_status serial_read_op(DeviceHandle* handle, uint8_t, uint8_t* buffer, size_t capacity,
+                          size_t* received, int timeout_ms, Error* error) {
+  auto* h = reinterpret_cast<SerialHandle*>(handle);
+  *received = 0;
+  const int64_t deadline = monotonic_ms() + (timeout_ms < 0 ? 0 : timeout_ms);
+  for (;;) {
+    const int w = serial_wait(h, POLLIN, deadline, "read", error);
+    if (w < 0) return SSM_ERROR_DISCONNECTED;
+    if (w == 0) return fail(error, SSM_ERROR_TIMEOUT, "nothing from %s within %d ms", h->path.c_str(), timeout_ms);
+    const ssize_t n = ::read(h->fd, buffer, capacity);
+    if (n > 0) {
+      *received = static_cast<size_t>(n);
+      return SSM_OK;
+    }
+    if (n == 0) return fail(error, SSM_ERROR_DISCONNECTED, "read %s: end of file (device disconnected)", h->path.c_str());
+    if (errno == EINTR || errno == EAGAIN) continue;
+    if (serial_gone(errno)) {
+      return fail(error, SSM_ERROR_DISCONNECTED, "read %s: %s (device disconnected)", h->path.c_str(), std::strerror(errno));
+    }
+    return fail(error, SSM_ERROR_DEVICE, "read %s: %s", h->path.c_str(), std::strerror(errno));
+  }
+}
+
+ssm_status serial_write_op(DeviceHandle* handle, uint8_t, const uint8_t* data, size_t size,
+                           int timeout_ms, Error* error) {
+  auto* h = reinterpret_cast<SerialHandle*>(handle);
+  const int64_t deadline = monotonic_ms() + (timeout_ms < 0 ? 0 : timeout_ms);
+  size_t done = 0;
+  while (done < size) {
+    const int w = serial_wait(h, POLLOUT, deadline, "write", error);
+    if (w < 0) return SSM_ERROR_DISCONNECTED;
+    if (w == 0) {
+      return fail(error, SSM_ERROR_TIMEOUT, "write %s: %zu of %zu bytes sent within %d ms", h->path.c_str(), done,
+                  size, timeout_ms);
+    }
+    const ssize_t n = ::write(h->fd, data + done, size - done);
+    if (n > 0) {
+      done += static_cast<size_t>(n);
+      continue;
+    }
+    if (n < 0 && (errno == EINTR || errno == EAGAIN)) continue;
+    const int err = n < 0 ? errno : EIO;
+    if (serial_gone(err)) {
+      return fail(error, SSM_ERROR_DISCONNECTED, "write %s: %s (device disconnected)", h->path.c_str(), std::strerror(err));
+    }
+    return fail(error, SSM_ERROR_DEVICE, "write %s: %s", h->path.c_str(), std::strerror(err));
+  }
+  return SSM_OK;
+}
+
+ssm_status serial_control_op(DeviceHandle*, uint8_t, uint8_t, uint16_t, uint16_t, uint8_t*, uint16_t,
+                             size_t*, int, Error* error) {
+  return fail(error, SSM_ERROR_UNSUPPORTED, "a serial port has no control requests");
+}
+
+void serial_close_op(DeviceHandle* handle) {
+  auto* h = reinterpret_cast<SerialHandle*>(handle);
+  if (h == nullptr) return;
+  ::close(h->fd);
+  delete h;
+}
+
 const TransportOps kHidOps = {Transport::kHid, hid_enumerate_op, hid_open_op, hid_read_op,
                               hid_write_op, hid_control_op, hid_close_op};
 const TransportOps kUsbOps = {Transport::kUsb, usb_enumerate_op, usb_open_op, usb_read_op,
                               usb_write_op, usb_control_op, usb_close_op};
+const TransportOps kSerialOps = {Transport::kSerial, serial_enumerate_op, serial_open_op, serial_read_op,
+                                 serial_write_op, serial_control_op, serial_close_op};
 
 bool parse_hex16(std::string_view s, uint16_t* out) {
   if (s.empty() || s.size() > 4) return false;
@@ -345,7 +552,67 @@ bool parse_hex16(std::string_view s, uint16_t* out) {
 
 const TransportOps& hid_transport() { return kHidOps; }
 const TransportOps& usb_transport() { return kUsbOps; }
-const TransportOps& transport_ops(Transport t) { return t == Transport::kHid ? kHidOps : kUsbOps; }
+const TransportOps& serial_transport() { return kSerialOps; }
+const TransportOps& transport_ops(Transport t) {
+  switch (t) {
+    case Transport::kHid: return kHidOps;
+    case Transport::kUsb: return kUsbOps;
+    case Transport::kSerial: return kSerialOps;
+  }
+  return kHidOps;
+}
+
+namespace {
+
+// `opto serial <path> [key=value ...]` (words[0..1] already checked).
+ssm_status parse_serial_entry(const std::vector<std::string_view>& words, int line_number, AllowEntry* e,
+                              Error* error) {
+  if (words[2].empty() || words[2][0] != '/') {
+    return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: serial port '%.*s' must be an absolute path",
+                line_number, static_cast<int>(words[2].size()), words[2].data());
+  }
+  e->path = std::string(words[2]);
+  for (size_t i = 3; i < words.size(); ++i) {
+    const std::string_view w = words[i];
+    const size_t eq = w.find('=');
+    const std::string_view key = w.substr(0, eq);
+    const std::string_view value = eq == std::string_view::npos ? std::string_view() : w.substr(eq + 1);
+    bool ok = eq != std::string_view::npos && !value.empty();
+    if (ok && key == "baud") {
+      int baud = 0;
+      for (char c : value) ok = ok && c >= '0' && c <= '9' && (baud = baud * 10 + (c - '0')) < 10000000;
+      speed_t ignored;
+      ok = ok && baud_constant(baud, &ignored);
+      e->baud = baud;
+      if (!ok) {
+        return fail(error, SSM_ERROR_MALFORMED,
+                    "allowlist line %d: baud must be one of 1200 2400 4800 9600 19200 38400 57600 115200 230400",
+                    line_number);
+      }
+    } else if (ok && key == "request") {
+      if (value != "?" && value != "PRI") {
+        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: request must be ? or PRI", line_number);
+      }
+      e->request = std::string(value);
+    } else if (ok && key == "unit") {
+      if (value != "mm" && value != "in") {
+        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: unit must be mm or in", line_number);
+      }
+      e->inch = value == "in";
+    } else if (ok && key == "ident") {
+      for (char c : value) ok = ok && c > 0x20 && c < 0x7F;
+      if (!ok) return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: ident must be printable", line_number);
+      e->ident = value == "none" ? "" : std::string(value);
+    } else {
+      return fail(error, SSM_ERROR_MALFORMED,
+                  "allowlist line %d: '%.*s' is not baud=N, request=?|PRI, unit=mm|in or ident=CMD|none",
+                  line_number, static_cast<int>(w.size()), w.data());
+    }
+  }
+  return SSM_OK;
+}
+
+}  // namespace
 
 ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, Error* error) {
   out->clear();
@@ -366,6 +633,23 @@ ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, 
       if (i > start) words.push_back(line.substr(start, i - start));
     }
     if (words.empty()) continue;
+    if (words.size() >= 2 && (words[0] == "opto" || words[1] == "serial")) {
+      if (words[0] != "opto" || words[1] != "serial") {
+        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: driver opto needs transport serial and only it",
+                    line_number);
+      }
+      if (words.size() < 3) {
+        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: expected 'opto serial <tty path> [key=value ...]'",
+                    line_number);
+      }
+      AllowEntry e;
+      e.driver = DriverKind::kOpto;
+      e.transport = Transport::kSerial;
+      const ssm_status s = parse_serial_entry(words, line_number, &e, error);
+      if (s != SSM_OK) return s;
+      out->push_back(e);
+      continue;
+    }
     if (words.size() < 3 || words.size() > 4) {
       return fail(error, SSM_ERROR_MALFORMED,
                   "allowlist line %d: expected '<driver> <hid|usb> <vid>:<pid> [serial]'", line_number);
@@ -379,7 +663,7 @@ ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, 
                      static_cast<int>(words[0].size()), words[0].data());
     if (words[1] == "hid") e.transport = Transport::kHid;
     else if (words[1] == "usb") e.transport = Transport::kUsb;
-    else return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: transport must be hid or usb", line_number);
+    else return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: transport must be hid or usb (serial for opto)", line_number);
     const size_t colon = words[2].find(':');
     if (colon == std::string_view::npos || !parse_hex16(words[2].substr(0, colon), &e.vid) ||
         !parse_hex16(words[2].substr(colon + 1), &e.pid)) {
@@ -411,12 +695,34 @@ ssm_status read_allowlist_file(const char* path, std::vector<AllowEntry>* out, E
 }
 
 bool allow_matches(const AllowEntry& e, const DeviceInfo& info) {
+  if (e.transport == Transport::kSerial) return info.transport == Transport::kSerial && info.path == e.path;
   return e.transport == info.transport && e.vid == info.vid && e.pid == info.pid &&
          (e.serial.empty() || e.serial == info.serial);
 }
 
 ssm_status Port::acquire(Error* error) {
   if (handle_ != nullptr) return SSM_OK;
+  if (entry_.transport == Transport::kSerial) {
+    // The allowlist names the port itself: there is nothing to choose between, and the other
+    // ttys of the machine (consoles, modems) are none of our business, so none are logged.
+    DeviceInfo info;
+    info.transport = Transport::kSerial;
+    info.path = entry_.path;
+    info.baud = entry_.baud;
+    struct stat st{};
+    if (::stat(info.path.c_str(), &st) != 0) {
+      return fail(error, SSM_ERROR_NOT_FOUND, "no opto serial port %s is connected: %s", info.path.c_str(),
+                  std::strerror(errno));
+    }
+    const ssm_status o = ops_->open(info, &handle_, error);
+    if (o != SSM_OK) {
+      handle_ = nullptr;
+      return o;
+    }
+    info_ = info;
+    if (log_ != nullptr) log_(log_user_, "opened", info_, info_.path.c_str());
+    return SSM_OK;
+  }
   std::vector<DeviceInfo> devices;
   const ssm_status s = ops_->enumerate(&devices, error);
   if (s != SSM_OK) return s;

@@ -1,6 +1,7 @@
-// The device layer: one small table of operations per transport (hidapi's hidraw backend and
-// libusb), an allowlist of VID:PID (+ optional serial) read from a config file, and a Port that
-// finds, opens and - after a disconnect - re-finds an allowed device.
+// The device layer: one small table of operations per transport (hidapi's hidraw backend,
+// libusb, and a POSIX serial port), an allowlist of VID:PID (+ optional serial) or of serial port
+// paths read from a config file, and a Port that finds, opens and - after a disconnect -
+// re-finds an allowed device.
 #pragma once
 
 #include "host_error.h"
@@ -13,7 +14,7 @@
 
 namespace ssmhost {
 
-enum class Transport { kHid, kUsb };
+enum class Transport { kHid, kUsb, kSerial };
 const char* transport_name(Transport t);
 
 struct DeviceInfo {
@@ -23,11 +24,12 @@ struct DeviceInfo {
   std::string serial;        // from enumeration (hidapi: HID_UNIQ; libusb: iSerialNumber)
   std::string manufacturer;
   std::string product;
-  std::string path;          // hidapi: /dev/hidrawN; libusb: "usb:<bus>:<address>"
+  std::string path;          // hidapi: /dev/hidrawN; libusb: "usb:<bus>:<address>"; serial: the tty
+  int baud = 0;              // serial only
   int interface_number = -1;
   uint8_t bus = 0;
   uint8_t address = 0;
-  // "hid:0fe7:4001" - what the audit log calls the device.
+  // "hid:0fe7:4001" or "serial:/dev/ttyUSB0" - what the audit log calls the device.
   std::string id() const;
 };
 
@@ -54,14 +56,26 @@ struct TransportOps {
 
 const TransportOps& hid_transport();
 const TransportOps& usb_transport();
+// POSIX termios: raw, 7 data bits, even parity, 2 stop bits (the Opto serial format) at
+// DeviceInfo::baud. Enumeration lists /dev/ttyUSB* and /dev/ttyACM*; a Port opens the path its
+// allowlist entry names. A vanished adapter (EIO, ENODEV, ENXIO, hang-up, end of file) is
+// SSM_ERROR_DISCONNECTED.
+const TransportOps& serial_transport();
+// The settings serial_transport() opens a port with, applied to *tio (a struct termios from
+// tcgetattr): raw, 7 data bits, even parity, 2 stop bits, receiver on, modem lines ignored.
+// False for a baud rate it does not know (1200 .. 230400).
+bool serial_settings(void* tio, int baud);
 const TransportOps& transport_ops(Transport t);
 
 // ---------------------------------------------------------------------------------------------
 // Allowlist. One device per line:   <driver> <hid|usb> <vid>:<pid> [serial]
 // driver: wedge | digimatic | itn | scanner. '#' starts a comment. Hex ids, 1-4 digits.
+// A serial-port instrument:          opto serial <absolute tty path> [key=value ...]
+// keys: baud=N (default 4800), request=?|PRI (default ?), unit=mm|in (replies without a unit
+// suffix; default mm), ident=<command>|none (identification command, default ID?).
 // ---------------------------------------------------------------------------------------------
 
-enum class DriverKind { kWedge, kDigimatic, kItn, kScanner };
+enum class DriverKind { kWedge, kDigimatic, kItn, kScanner, kOpto };
 const char* driver_name(DriverKind k);
 
 struct AllowEntry {
@@ -70,6 +84,12 @@ struct AllowEntry {
   uint16_t vid = 0;
   uint16_t pid = 0;
   std::string serial;  // empty: any
+  // serial transport only
+  std::string path;             // the tty (a /dev/serial/by-id link names one adapter for good)
+  int baud = 4800;
+  std::string request = "?";    // value request, sent with a CR
+  bool inch = false;            // the instrument shows inches (replies without a suffix)
+  std::string ident = "ID?";    // identification request; empty: do not ask
 };
 
 ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, Error* error);

@@ -46,7 +46,11 @@ TEST(Allowlist, ErrorsNameTheLine) {
 }
 
 TEST(Allowlist, MatchesVidPidAndSerial) {
-  AllowEntry any{DriverKind::kWedge, Transport::kHid, 0x1209, 0xC0DE, ""};
+  AllowEntry any;
+  any.driver = DriverKind::kWedge;
+  any.transport = Transport::kHid;
+  any.vid = 0x1209;
+  any.pid = 0xC0DE;
   AllowEntry one = any;
   one.serial = "A1";
   DeviceInfo d;
@@ -64,6 +68,72 @@ TEST(Allowlist, MatchesVidPidAndSerial) {
   d.transport = Transport::kHid;
   d.pid = 0xC0DF;
   EXPECT_FALSE(allow_matches(any, d));
+}
+
+TEST(Allowlist, SerialPortEntriesNextToUsbOnes) {
+  std::vector<AllowEntry> out;
+  Error e;
+  ASSERT_EQ(parse_allowlist("wedge hid 1209:c0de\n"
+                            "opto serial /dev/serial/by-id/usb-FTDI_TTL232R-if00-port0  # Opto cable\n"
+                            "opto\tserial /dev/ttyACM0 baud=9600 request=PRI unit=in ident=none\r\n"
+                            "itn usb 0fe7:4001 SN1\n",
+                            &out, &e),
+            SSM_OK)
+      << e.message;
+  ASSERT_EQ(out.size(), 4u);
+  EXPECT_EQ(out[0].driver, DriverKind::kWedge);
+  EXPECT_EQ(out[1].driver, DriverKind::kOpto);
+  EXPECT_EQ(out[1].transport, Transport::kSerial);
+  EXPECT_EQ(out[1].path, "/dev/serial/by-id/usb-FTDI_TTL232R-if00-port0");
+  EXPECT_EQ(out[1].baud, 4800);
+  EXPECT_EQ(out[1].request, "?");
+  EXPECT_FALSE(out[1].inch);
+  EXPECT_EQ(out[1].ident, "ID?");
+  EXPECT_EQ(out[2].path, "/dev/ttyACM0");
+  EXPECT_EQ(out[2].baud, 9600);
+  EXPECT_EQ(out[2].request, "PRI");
+  EXPECT_TRUE(out[2].inch);
+  EXPECT_EQ(out[2].ident, "");
+  EXPECT_EQ(out[3].driver, DriverKind::kItn);
+  EXPECT_EQ(out[3].serial, "SN1");
+  EXPECT_STREQ(driver_name(DriverKind::kOpto), "opto");
+  EXPECT_STREQ(transport_name(Transport::kSerial), "serial");
+  EXPECT_EQ(&transport_ops(Transport::kSerial), &serial_transport());
+
+  struct Case {
+    const char* text;
+    const char* says;
+  } cases[] = {{"opto serial\n", "expected 'opto serial <tty path>"},
+               {"opto usb 0fe7:4001\n", "needs transport serial"},
+               {"wedge serial /dev/ttyUSB0\n", "needs transport serial and only it"},
+               {"\n\nopto serial ttyUSB0\n", "line 3: serial port 'ttyUSB0' must be an absolute path"},
+               {"opto serial /dev/ttyUSB0 baud=4801\n", "baud must be one of"},
+               {"opto serial /dev/ttyUSB0 baud=\n", "is not baud=N"},
+               {"opto serial /dev/ttyUSB0 request=GET\n", "request must be ? or PRI"},
+               {"opto serial /dev/ttyUSB0 unit=cm\n", "unit must be mm or in"},
+               {"opto serial /dev/ttyUSB0 parity=odd\n", "'parity=odd' is not"},
+               {"opto serial /dev/ttyUSB0 9600\n", "'9600' is not"}};
+  for (const Case& c : cases) {
+    EXPECT_EQ(parse_allowlist(c.text, &out, &e), SSM_ERROR_MALFORMED) << c.text;
+    EXPECT_NE(e.message.find(c.says), std::string::npos) << e.message;
+  }
+}
+
+TEST(Allowlist, SerialMatchesByPath) {
+  AllowEntry opto;
+  opto.driver = DriverKind::kOpto;
+  opto.transport = Transport::kSerial;
+  opto.path = "/dev/ttyUSB0";
+  DeviceInfo d;
+  d.transport = Transport::kSerial;
+  d.path = "/dev/ttyUSB0";
+  EXPECT_TRUE(allow_matches(opto, d));
+  EXPECT_EQ(d.id(), "serial:/dev/ttyUSB0");
+  d.path = "/dev/ttyUSB1";
+  EXPECT_FALSE(allow_matches(opto, d));
+  d.path = "/dev/ttyUSB0";
+  d.transport = Transport::kUsb;
+  EXPECT_FALSE(allow_matches(opto, d));
 }
 
 }  // namespace
