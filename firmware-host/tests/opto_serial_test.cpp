@@ -16,6 +16,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
+#include <cstring>
 #include <deque>
 #include <fstream>
 #include <mutex>
@@ -413,6 +414,46 @@ TEST(OptoSerial, HangUpMidReadThenReplug) {
   EXPECT_EQ(r.serial, "SY289.1");
   EXPECT_EQ(events.count_of("opened"), 2u);
   EXPECT_EQ(events.count_of("identified"), 2u);
+}
+
+// The transport on its own: a write that cannot finish times out, and a write after hang-up
+// fails with EIO (what the kernel answers on a hung-up tty) -> disconnected.
+TEST(OptoSerial, TransportWriteTimeoutAndEio) {
+  const int master = posix_openpt(O_RDWR | O_NOCTTY);
+  ASSERT_GE(master, 0);
+  ASSERT_EQ(grantpt(master), 0);
+  ASSERT_EQ(unlockpt(master), 0);
+  DeviceInfo info;
+  info.transport = Transport::kSerial;
+  info.path = ptsname(master);
+  info.baud = 4800;
+  const TransportOps& ops = serial_transport();
+  DeviceHandle* h = nullptr;
+  Error e;
+  ASSERT_EQ(ops.open(info, &h, &e), SSM_OK) << e.message;
+  // Nobody reads the master: the pty's buffers fill and the write stops at the deadline.
+  const std::vector<uint8_t> big(1 << 20, '?');
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(ops.write(h, 0, big.data(), big.size(), 150, &e), SSM_ERROR_TIMEOUT);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_NE(e.message.find("of 1048576 bytes sent within 150 ms"), std::string::npos) << e.message;
+  EXPECT_GE(ms, 145);
+  EXPECT_LT(ms, 1000);
+  uint8_t buf[8];
+  size_t n = 99;
+  EXPECT_EQ(ops.read(h, 0, buf, sizeof buf, &n, 50, &e), SSM_ERROR_TIMEOUT);
+  EXPECT_EQ(n, 0u);
+  close(master);  // hang-up
+  const uint8_t q[2] = {'?', '\r'};
+  EXPECT_EQ(ops.write(h, 0, q, 2, 100, &e), SSM_ERROR_DISCONNECTED);
+  EXPECT_NE(e.message.find(std::strerror(EIO)), std::string::npos) << e.message;
+  EXPECT_EQ(ops.read(h, 0, buf, sizeof buf, &n, 100, &e), SSM_ERROR_DISCONNECTED);
+  EXPECT_EQ(ops.control(h, 0, 0, 0, 0, nullptr, 0, nullptr, 10, &e), SSM_ERROR_UNSUPPORTED);
+  ops.close(h);
+  // The node went with its master: opening it again is "not found".
+  EXPECT_EQ(ops.open(info, &h, &e), SSM_ERROR_NOT_FOUND) << e.message;
+  info.baud = 1234;
+  EXPECT_EQ(ops.open(info, &h, &e), SSM_ERROR_INVALID_ARGUMENT);
 }
 
 TEST(OptoSerial, NotATtyOrMissing) {
