@@ -8,20 +8,34 @@
 //                        here verbatim as the peer): Embree scenes with the model instance
 //                        rebuilt every iteration, one dense Jacobian row per pair.
 // Both run single-threaded. items_per_second = fits per second.
+//
+// fit/surface_cloud50k/<impl>: the shipped default model (data/models/infant-neurocranium.ssm,
+// 8,208 vertices, 15 modes) fitted to 50,000 points sampled area-uniformly (seed 7) on a
+// held-out generated skull (the model's population seed, the first index after the skulls it
+// was built from), moved by a small pose offset (4 degrees, 3 mm). Issue 7 asks for < 0.5 s.
+//   ssm        the kernel with its default options;
+//   baseline   the kernel with the schedule it had before (SurfaceFitterOptions::baseline()).
+// Counters: iterations, coarse_iterations, energy_mm2, the final mean symmetric and
+// target->model distances.
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "core/arena.h"
+#include "cranio/population.h"
 #include "fit/head_model.h"
 #include "fit/surface_fitter.h"
 #include "mesh/triangle_mesh.h"
+#include "model/model_file.h"
 #include "model/shape_model.h"
 #include "query/heap_scene.h"
 #include "query/query_device.h"
@@ -130,6 +144,103 @@ void kernel_fit(benchmark::State& state) {
 }
 BENCHMARK(kernel_fit<false>)->Name("fit/surface/50k_points/ssm")->Unit(benchmark::kMillisecond);
 BENCHMARK(kernel_fit<true>)->Name("fit/surface/41k_mesh/ssm")->Unit(benchmark::kMillisecond);
+
+// ---- The default model on a 50k-point cloud of a held-out skull -------------------------
+
+struct DefaultModelCase {
+  std::vector<std::byte> bytes;
+  model::ModelView view;
+  std::vector<float> cloud;
+  bool ok = false;
+};
+
+const DefaultModelCase& default_case() {
+  static const DefaultModelCase out = [] {
+    DefaultModelCase c;
+    Diagnostics diag;
+    if (model::read_file_bytes(SSM_SOURCE_DIR "/data/models/infant-neurocranium.ssm", &c.bytes, diag) != Status::kOk ||
+        model::open_model_view(c.bytes, &c.view, diag) != Status::kOk) {
+      return c;
+    }
+    cranio::PopulationOptions population;
+    population.seed = std::strtoull(std::string(c.view.metadata_value("population_seed")).c_str(), nullptr, 10);
+    const auto trained = static_cast<uint32_t>(
+        std::strtoul(std::string(c.view.metadata_value("population_count")).c_str(), nullptr, 10));
+    cranio::InstanceParameters parameters;
+    cranio::Instance skull;
+    if (cranio::sample_instance_parameters(population, trained, &parameters, diag) != Status::kOk ||
+        cranio::generate_instance(population, parameters, &skull, diag) != Status::kOk) {
+      return c;
+    }
+    const std::vector<float>& x = skull.mesh.positions;
+    const std::vector<uint32_t>& f = skull.mesh.triangles;
+    // Area-uniform: triangles by cumulative area, then a uniform point inside.
+    std::vector<double> cumulative;
+    double total = 0;
+    for (size_t t = 0; t < f.size(); t += 3) {
+      const Eigen::Vector3d a(x[3 * f[t]], x[3 * f[t] + 1], x[3 * f[t] + 2]);
+      const Eigen::Vector3d b(x[3 * f[t + 1]], x[3 * f[t + 1] + 1], x[3 * f[t + 1] + 2]);
+      const Eigen::Vector3d e(x[3 * f[t + 2]], x[3 * f[t + 2] + 1], x[3 * f[t + 2] + 2]);
+      total += 0.5 * (b - a).cross(e - a).norm();
+      cumulative.push_back(total);
+    }
+    const Eigen::Matrix3d turn = Eigen::AngleAxisd(4.0 * M_PI / 180, Eigen::Vector3d(0.2, 1, 0.4).normalized()).toRotationMatrix();
+    const Eigen::Vector3d shift(3, -2, 1.5);
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> uniform(0, 1);
+    for (int i = 0; i < 50000; ++i) {
+      const size_t t = 3 * size_t(std::lower_bound(cumulative.begin(), cumulative.end(), uniform(rng) * total) - cumulative.begin());
+      double r1 = uniform(rng), r2 = uniform(rng);
+      if (r1 + r2 > 1) r1 = 1 - r1, r2 = 1 - r2;
+      Eigen::Vector3d p = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) {
+        p[k] = (1 - r1 - r2) * x[3 * f[t] + k] + r1 * x[3 * f[t + 1] + k] + r2 * x[3 * f[t + 2] + k];
+      }
+      p = turn * p + shift;
+      for (int k = 0; k < 3; ++k) c.cloud.push_back(static_cast<float>(p[k]));
+    }
+    c.ok = true;
+    return c;
+  }();
+  return out;
+}
+
+void cloud50k_fit(benchmark::State& state, const fit::SurfaceFitterOptions& options) {
+  const DefaultModelCase& c = default_case();
+  if (!c.ok) {
+    state.SkipWithError("the default model or the held-out skull is unavailable");
+    return;
+  }
+  const auto n = static_cast<uint32_t>(c.cloud.size() / 3);
+  std::vector<std::byte> memory(fit::SurfaceFitter::workspace_bytes(c.view, n, 0));
+  Arena arena(memory.data(), memory.size());
+  fit::SurfaceFitter fitter;
+  Diagnostics diag;
+  if (fitter.init(c.view, n, 0, arena, diag) != Status::kOk) {
+    state.SkipWithError(diag.message());
+    return;
+  }
+  std::vector<float> weights(c.view.mode_count), fitted(3 * size_t{c.view.point_count});
+  fit::SurfaceFitResult result;
+  for (auto _ : state) {
+    const Status status = fitter.fit(c.cloud, {}, {}, options, weights, fitted, &result, diag);
+    if (status != Status::kOk) {
+      state.SkipWithError(diag.message());
+      break;
+    }
+    benchmark::DoNotOptimize(weights.data());
+  }
+  state.counters["iterations"] = result.iterations;
+  state.counters["coarse_iterations"] = result.coarse_iterations;
+  state.counters["energy_mm2"] = result.energy;
+  state.counters["asd_mm"] = result.average_symmetric;
+  state.counters["target_to_model_mm"] = result.target_to_model.mean;
+  state.counters["model_to_target_mm"] = result.model_to_target.mean;
+  state.SetItemsProcessed(state.iterations());
+}
+
+void cloud50k_ssm(benchmark::State& state) { cloud50k_fit(state, fit::SurfaceFitterOptions{}); }
+BENCHMARK(cloud50k_ssm)->Name("fit/surface_cloud50k/ssm")->Unit(benchmark::kMillisecond);
 
 // ---- The previous modelling implementation, verbatim but for its distance report -----------
 
