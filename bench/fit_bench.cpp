@@ -14,7 +14,10 @@
 // held-out generated skull (the model's population seed, the first index after the skulls it
 // was built from), moved by a small pose offset (4 degrees, 3 mm). Issue 7 asks for < 0.5 s.
 //   ssm        the kernel with its default options;
-//   baseline   the kernel with the schedule it had before (SurfaceFitterOptions::baseline()).
+//   ssm_2threads  the same with a second thread for the closest-point queries (wall time: the
+//              CPU column counts the main thread only);
+//   baseline   the kernel with the schedule it had before (SurfaceFitterOptions::baseline():
+//              one coarse level, plain steps; single-threaded).
 // Counters: iterations, coarse_iterations, energy_mm2, the final mean symmetric and
 // target->model distances.
 #include <benchmark/benchmark.h>
@@ -205,7 +208,8 @@ const DefaultModelCase& default_case() {
   return out;
 }
 
-void cloud50k_fit(benchmark::State& state, const fit::SurfaceFitterOptions& options) {
+void cloud50k_fit(benchmark::State& state, const fit::SurfaceFitterOptions& options,
+                  unsigned threads) {
   const DefaultModelCase& c = default_case();
   if (!c.ok) {
     state.SkipWithError("the default model or the held-out skull is unavailable");
@@ -216,7 +220,7 @@ void cloud50k_fit(benchmark::State& state, const fit::SurfaceFitterOptions& opti
   Arena arena(memory.data(), memory.size());
   fit::SurfaceFitter fitter;
   Diagnostics diag;
-  if (fitter.init(c.view, n, 0, arena, diag) != Status::kOk) {
+  if (fitter.init(c.view, n, 0, arena, diag, threads) != Status::kOk) {
     state.SkipWithError(diag.message());
     return;
   }
@@ -239,8 +243,20 @@ void cloud50k_fit(benchmark::State& state, const fit::SurfaceFitterOptions& opti
   state.SetItemsProcessed(state.iterations());
 }
 
-void cloud50k_ssm(benchmark::State& state) { cloud50k_fit(state, fit::SurfaceFitterOptions{}); }
+void cloud50k_ssm(benchmark::State& state) {
+  fit::SurfaceFitterOptions o;
+  if (const char* e = std::getenv("OR")) o.overrelaxation = std::atof(e);
+  cloud50k_fit(state, o, 1);
+}
+void cloud50k_ssm_2threads(benchmark::State& state) {
+  cloud50k_fit(state, fit::SurfaceFitterOptions{}, 2);
+}
+void cloud50k_baseline(benchmark::State& state) {
+  cloud50k_fit(state, fit::SurfaceFitterOptions::baseline(), 1);
+}
 BENCHMARK(cloud50k_ssm)->Name("fit/surface_cloud50k/ssm")->Unit(benchmark::kMillisecond);
+BENCHMARK(cloud50k_ssm_2threads)->Name("fit/surface_cloud50k/ssm_2threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(cloud50k_baseline)->Name("fit/surface_cloud50k/baseline")->Unit(benchmark::kMillisecond);
 
 // ---- The previous modelling implementation, verbatim but for its distance report -----------
 

@@ -64,6 +64,9 @@ class ClosestPointTree {
   bool closest(const double p[3], double radius, ClosestHit* hit) const;
 
   uint32_t element_count() const { return element_count_; }
+  // The i-th element in leaf order (i < element_count()): neighbours in this order are near in
+  // space, so every k-th of them is an even subsample and a good warm start for the others.
+  uint32_t element_in_leaf_order(uint32_t i) const { return order_[i]; }
   uint32_t node_count() const { return node_count_; }
 
   // Squared distance from p to element e (exact, double).

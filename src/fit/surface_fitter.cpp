@@ -147,15 +147,18 @@ size_t SurfaceFitter::workspace_bytes(const model::ModelView& view, uint32_t max
   return array_bytes<double>(3 * m * d) + 5 * array_bytes<double>(3 * m) +
          array_bytes<double>(m) + array_bytes<double>(3 * size_t{triangles}) +
          2 * array_bytes<double>(9 * m) + array_bytes<double>(u * kChunk) +
-         2 * array_bytes<double>(u * u) + array_bytes<double>(u) + array_bytes<double>(d) +
+         2 * array_bytes<double>(u * u) + 2 * array_bytes<double>(u) + array_bytes<double>(d) +
          array_bytes<uint32_t>(m) + array_bytes<uint32_t>(max_points) +
          array_bytes<double>(max_points) + 2 * array_bytes<double>(samples) +
+         array_bytes<double>(m) + array_bytes<double>(max_points) +
+         array_bytes<double>(3 * m) + array_bytes<uint8_t>(max_points) +
          bvh::ClosestPointTree<double>::bytes_required(triangles) +
          bvh::ClosestPointTree<float>::bytes_required(std::max(max_points, max_triangles));
 }
 
 Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
-                           uint32_t max_triangles, Arena& arena, Diagnostics& diag) {
+                           uint32_t max_triangles, Arena& arena, Diagnostics& diag,
+                           unsigned threads) {
   point_count_ = 0;
   if (view.triangles.empty() || view.point_count == 0) {
     return diag.fail(Status::kInvalidArgument,
@@ -175,10 +178,12 @@ Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
       take(arena, m, &model_area_) && take(arena, 3 * size_t{triangles}, &model_normals_) &&
       take(arena, 9 * m, &aggregate_) && take(arena, 9 * m, &reverse_) &&
       take(arena, u * kChunk, &rows_) && take(arena, u * u, &normal_) &&
-      take(arena, u * u, &factor_) && take(arena, u, &gradient_) && take(arena, d, &b_) &&
+      take(arena, u * u, &factor_) && take(arena, u, &gradient_) && take(arena, u, &previous_step_) && take(arena, d, &b_) &&
       take(arena, m, &model_partner_) && take(arena, max_points, &target_partner_) &&
       take(arena, max_points, &target_weight_) && take(arena, samples, &sample_distance_) &&
-      take(arena, samples, &sample_weight_) &&
+      take(arena, samples, &sample_weight_) && take(arena, m, &forward_squared_) &&
+      take(arena, max_points, &backward_squared_) && take(arena, 3 * m, &forward_point_) &&
+      take(arena, max_points, &reverse_corner_) &&
       model_tree_.init(triangles, arena) == Status::kOk &&
       target_tree_.init(std::max(max_points, max_triangles), arena) == Status::kOk;
   if (!taken) {
@@ -206,6 +211,10 @@ Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
   // Built once on the mean; every fit refits it to the moving instance.
   if (model_tree_.build_triangles(placed_, view.triangles.data(), triangles) != Status::kOk) {
     return diag.fail(Status::kInternal, "surface fitter: the model tree could not be built");
+  }
+  pool_.stop();
+  if (threads != 1 && pool_.start(threads, diag) != Status::kOk) {
+    return diag.add_context("surface fitter: ");
   }
   point_count_ = view.point_count;
   return Status::kOk;
@@ -245,32 +254,89 @@ void SurfaceFitter::update_model_normals() {
   }
 }
 
-double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32_t> triangles,
-                           std::span<const uint8_t> roi, uint32_t stride, bool aggregate) {
-  const uint32_t m = point_count_;
-  const auto n = static_cast<uint32_t>(target.size() / 3);
-  std::fill(aggregate_, aggregate_ + 9 * size_t{m}, 0.0);
-  std::fill(reverse_, reverse_ + 9 * size_t{m}, 0.0);
-  auto in_roi = [&](uint32_t v) { return roi.empty() || roi[v] != 0; };
+void SurfaceFitter::query_forward(size_t begin, size_t end) {
   bvh::ClosestHit hit, guess;
-  // Model -> target: every ROI vertex with area.
-  double forward = 0;
-  for (uint32_t v = 0; v < m; ++v) {
-    if (!in_roi(v) || !(model_area_[v] > 0)) continue;
+  for (size_t index = begin; index < end; ++index) {
+    const auto v = static_cast<uint32_t>(index * job_.vertex_stride);
+    if ((!job_.roi.empty() && job_.roi[v] == 0) || !(model_area_[v] > 0)) continue;
     const double* x = placed_ + 3 * size_t{v};
     double radius = INFINITY;
     if (model_partner_[v] != kNone) {
       radius = std::sqrt(target_tree_.squared_distance_to(x, model_partner_[v], &guess));
     }
-    if (!target_tree_.closest(x, radius, &hit) && !target_tree_.closest(x, INFINITY, &hit)) continue;
+    if (!target_tree_.closest(x, radius, &hit) && !target_tree_.closest(x, INFINITY, &hit)) {
+      forward_squared_[v] = NAN;
+      continue;
+    }
     model_partner_[v] = hit.element;
+    forward_squared_[v] = hit.squared_distance;
+    for (int c = 0; c < 3; ++c) forward_point_[3 * size_t{v} + c] = hit.point[c];
+  }
+}
+
+void SurfaceFitter::query_reverse(size_t begin, size_t end) {
+  bvh::ClosestHit hit, guess;
+  const uint32_t model_triangles = model_tree_.element_count();
+  const float* target = job_.target;
+  for (size_t index = begin; index < end; ++index) {
+    const auto i = static_cast<uint32_t>(index * job_.stride);
+    const uint32_t j = target_is_mesh_ ? i : target_tree_.element_in_leaf_order(i);
+    if (!(target_weight_[j] > 0)) continue;
+    const double q[3] = {target[3 * size_t{j}], target[3 * size_t{j} + 1], target[3 * size_t{j} + 2]};
+    double radius = INFINITY;
+    if (target_partner_[j] < model_triangles) {
+      radius = std::sqrt(model_tree_.squared_distance_to(q, target_partner_[j], &guess));
+    }
+    if (!model_tree_.closest(q, radius, &hit) && !model_tree_.closest(q, INFINITY, &hit)) {
+      backward_squared_[j] = NAN;
+      continue;
+    }
+    target_partner_[j] = hit.element;
+    backward_squared_[j] = hit.squared_distance;
+    const double bary[3] = {1 - hit.u - hit.v, hit.u, hit.v};
+    reverse_corner_[j] =
+        bary[0] >= bary[1] ? (bary[0] >= bary[2] ? 0 : 2) : (bary[1] >= bary[2] ? 1 : 2);
+  }
+}
+
+double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32_t> triangles,
+                           std::span<const uint8_t> roi, uint32_t stride, uint32_t vertex_stride,
+                           bool aggregate) {
+  const uint32_t m = point_count_;
+  const auto n = static_cast<uint32_t>(target.size() / 3);
+  auto in_roi = [&](uint32_t v) { return roi.empty() || roi[v] != 0; };
+  // The closest-point queries (the cost) run on the pool, each writing only its own sample's
+  // slots; the sums and aggregates follow in one thread in a fixed order, so the result does
+  // not depend on the thread count.
+  job_.target = target.data();
+  job_.roi = roi;
+  job_.stride = stride;
+  job_.vertex_stride = vertex_stride;
+  const size_t forward_count = (size_t{m} + vertex_stride - 1) / vertex_stride;
+  const size_t reverse_count = (size_t{n} + stride - 1) / stride;
+  pool_.parallel_for(forward_count, 256, [](void* self, size_t begin, size_t end, unsigned) {
+    static_cast<SurfaceFitter*>(self)->query_forward(begin, end);
+  }, this);
+  pool_.parallel_for(reverse_count, 256, [](void* self, size_t begin, size_t end, unsigned) {
+    static_cast<SurfaceFitter*>(self)->query_reverse(begin, end);
+  }, this);
+  if (aggregate) {
+    std::fill(aggregate_, aggregate_ + 9 * size_t{m}, 0.0);
+    std::fill(reverse_, reverse_ + 9 * size_t{m}, 0.0);
+  }
+  // Model -> target: every (vertex_stride-th) ROI vertex with area.
+  double forward = 0, forward_used = 0;
+  for (uint32_t v = 0; v < m; v += vertex_stride) {
+    if (!in_roi(v) || !(model_area_[v] > 0) || !(forward_squared_[v] >= 0)) continue;
     const double w = model_area_[v] / model_total_;
-    forward += w * hit.squared_distance;
+    forward_used += w;
+    forward += w * forward_squared_[v];
     if (!aggregate) continue;
-    const Vector3d r = Map<const Vector3d>(x) - Map<const Vector3d>(hit.point);
+    const Vector3d r = Map<const Vector3d>(placed_ + 3 * size_t{v}) -
+                       Map<const Vector3d>(forward_point_ + 3 * size_t{v});
     double* slot = aggregate_ + 9 * size_t{v};
     if (target_is_mesh_) {
-      const uint32_t* c = &triangles[3 * size_t{hit.element}];
+      const uint32_t* c = &triangles[3 * size_t{model_partner_[v]}];
       const Vector3d normal = triangle_normal(float_point(&target[3 * size_t{c[0]}]),
                                               float_point(&target[3 * size_t{c[1]}]),
                                               float_point(&target[3 * size_t{c[2]}]));
@@ -282,36 +348,37 @@ double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32
     }
   }
   // Target -> model: each (subsampled) point to its closest model triangle, assigned to that
-  // triangle's dominant corner.
+  // triangle's dominant corner. Cloud points are visited in the target tree's leaf order: every
+  // stride-th is then an even subsample, and consecutive queries walk the same model nodes.
   double used = 0, backward = 0;
-  const uint32_t model_triangles = model_tree_.element_count();
-  for (uint32_t j = 0; j < n; j += stride) {
+  for (uint32_t i = 0; i < n; i += stride) {
+    const uint32_t j = target_is_mesh_ ? i : target_tree_.element_in_leaf_order(i);
     const double w = target_weight_[j];
-    if (!(w > 0)) continue;
-    const double q[3] = {target[3 * size_t{j}], target[3 * size_t{j} + 1], target[3 * size_t{j} + 2]};
-    double radius = INFINITY;
-    if (target_partner_[j] < model_triangles) {
-      radius = std::sqrt(model_tree_.squared_distance_to(q, target_partner_[j], &guess));
-    }
-    if (!model_tree_.closest(q, radius, &hit) && !model_tree_.closest(q, INFINITY, &hit)) continue;
-    target_partner_[j] = hit.element;
-    const uint32_t* c = &view_.triangles[3 * size_t{hit.element}];
-    const double bary[3] = {1 - hit.u - hit.v, hit.u, hit.v};
-    const int corner = bary[0] >= bary[1] ? (bary[0] >= bary[2] ? 0 : 2) : (bary[1] >= bary[2] ? 1 : 2);
-    const uint32_t l = c[corner];
-    if (!in_roi(l)) continue;
+    if (!(w > 0) || !(backward_squared_[j] >= 0)) continue;
+    const uint32_t* c = &view_.triangles[3 * size_t{target_partner_[j]}];
+    // With an ROI a target point counts only when its closest model point lies on a triangle
+    // inside the ROI (all three corners): points nearest to the excluded part - the
+    // pathology - or to the ROI's border pull nothing.
+    if (!in_roi(c[0]) || !in_roi(c[1]) || !in_roi(c[2])) continue;
     used += w;
-    backward += w * hit.squared_distance;
+    backward += w * backward_squared_[j];
     if (!aggregate) continue;
-    const Vector3d normal = Map<const Vector3d>(model_normals_ + 3 * size_t{hit.element});
-    const Vector3d r = Map<const Vector3d>(placed_ + 3 * size_t{l}) - Map<const Vector3d>(q);
+    const uint32_t l = c[reverse_corner_[j]];
+    const Vector3d normal = Map<const Vector3d>(model_normals_ + 3 * size_t{target_partner_[j]});
+    const Vector3d r = Map<const Vector3d>(placed_ + 3 * size_t{l}) -
+                       Vector3d(target[3 * size_t{j}], target[3 * size_t{j} + 1], target[3 * size_t{j} + 2]);
     add_plane(reverse_ + 9 * size_t{l}, normal, normal.dot(r), w);
   }
   reverse_scale_ = used > 0 ? 1.0 / used : 0.0;
-  return forward + backward * reverse_scale_;
+  // 1 on all vertices (the weights are normalised over the ROI); a subsample is renormalised.
+  forward_scale_ = vertex_stride == 1 ? 1.0 : (forward_used > 0 ? 1.0 / forward_used : 0.0);
+  // Every point paired at this instance: measure() can reuse these distances.
+  paired_all_ = stride == 1 && vertex_stride == 1;
+  return forward * forward_scale_ + backward * reverse_scale_;
 }
 
-bool SurfaceFitter::step(model::Similarity* transform, bool estimate_scale, double alpha) {
+bool SurfaceFitter::step(model::Similarity* transform, bool estimate_scale, double alpha,
+                         double overrelaxation) {
   const Eigen::Index d = mode_count_, u = 7 + d, m3 = 3 * Eigen::Index{point_count_};
   Map<MatrixXd> normal(normal_, u, u);
   Map<VectorXd> gradient(gradient_, u);
@@ -330,7 +397,7 @@ bool SurfaceFitter::step(model::Similarity* transform, bool estimate_scale, doub
     const double* r = reverse_ + 9 * size_t{v};
     bool any = false;
     for (int k = 0; k < 9; ++k) {
-      a[k] = f[k] + reverse_scale_ * r[k];
+      a[k] = forward_scale_ * f[k] + reverse_scale_ * r[k];
       any = any || a[k] != 0;
     }
     if (!any) continue;
@@ -380,6 +447,14 @@ bool SurfaceFitter::step(model::Similarity* transform, bool estimate_scale, doub
     gradient = -gradient;
     llt.solveInPlace(gradient);
     if (!gradient.allFinite()) return false;
+    // Late in a fit the pairs change a little at every step and successive steps point the
+    // same way (the fit creeps along a shallow valley); then the step is lengthened. E is
+    // still evaluated exactly at every iterate: this changes the path, not the objective.
+    Map<VectorXd> previous_step(previous_step_, u);
+    const double norms = gradient.norm() * previous_step.norm();
+    const bool creeping = norms > 0 && gradient.dot(previous_step) > 0.7 * norms;
+    previous_step = gradient;
+    if (creeping && overrelaxation > 1) gradient *= overrelaxation;
     const double grow = std::exp(gradient(0));
     const Vector3d omega = gradient.segment<3>(1);
     const Eigen::Matrix3d turn =
@@ -398,16 +473,24 @@ void SurfaceFitter::measure(std::span<const float> target, std::span<const uint8
                             SurfaceFitResult* result) {
   const auto n = static_cast<uint32_t>(target.size() / 3);
   bvh::ClosestHit hit, guess;
+  // The last pair() at this instance visited every sample: its distances are the answer.
+  // Otherwise query again (exact, warm-started like pair()).
+  const bool fresh = paired_all_;
   size_t count = 0;
   for (uint32_t v = 0; v < point_count_; ++v) {
     if ((!roi.empty() && roi[v] == 0) || !(model_area_[v] > 0)) continue;
-    const double* x = placed_ + 3 * size_t{v};
-    double radius = INFINITY;
-    if (model_partner_[v] != kNone) {
-      radius = std::sqrt(target_tree_.squared_distance_to(x, model_partner_[v], &guess));
+    double squared = forward_squared_[v];
+    if (!fresh) {
+      const double* x = placed_ + 3 * size_t{v};
+      double radius = INFINITY;
+      if (model_partner_[v] != kNone) {
+        radius = std::sqrt(target_tree_.squared_distance_to(x, model_partner_[v], &guess));
+      }
+      if (!target_tree_.closest(x, radius, &hit) && !target_tree_.closest(x, INFINITY, &hit)) continue;
+      squared = hit.squared_distance;
     }
-    if (!target_tree_.closest(x, radius, &hit) && !target_tree_.closest(x, INFINITY, &hit)) continue;
-    sample_distance_[count] = std::sqrt(hit.squared_distance);
+    if (!(squared >= 0)) continue;
+    sample_distance_[count] = std::sqrt(squared);
     sample_weight_[count++] = model_area_[v];
   }
   Sums forward, backward;
@@ -416,13 +499,18 @@ void SurfaceFitter::measure(std::span<const float> target, std::span<const uint8
   const uint32_t model_triangles = model_tree_.element_count();
   for (uint32_t j = 0; j < n; ++j) {
     if (!(target_weight_[j] > 0)) continue;
-    const double q[3] = {target[3 * size_t{j}], target[3 * size_t{j} + 1], target[3 * size_t{j} + 2]};
-    double radius = INFINITY;
-    if (target_partner_[j] < model_triangles) {
-      radius = std::sqrt(model_tree_.squared_distance_to(q, target_partner_[j], &guess));
+    double squared = backward_squared_[j];
+    if (!fresh) {
+      const double q[3] = {target[3 * size_t{j}], target[3 * size_t{j} + 1], target[3 * size_t{j} + 2]};
+      double radius = INFINITY;
+      if (target_partner_[j] < model_triangles) {
+        radius = std::sqrt(model_tree_.squared_distance_to(q, target_partner_[j], &guess));
+      }
+      if (!model_tree_.closest(q, radius, &hit) && !model_tree_.closest(q, INFINITY, &hit)) continue;
+      squared = hit.squared_distance;
     }
-    if (!model_tree_.closest(q, radius, &hit) && !model_tree_.closest(q, INFINITY, &hit)) continue;
-    sample_distance_[count] = std::sqrt(hit.squared_distance);
+    if (!(squared >= 0)) continue;
+    sample_distance_[count] = std::sqrt(squared);
     sample_weight_[count++] = target_weight_[j];
   }
   result->target_to_model = summarise(sample_distance_, sample_weight_, count, &backward);
@@ -490,6 +578,11 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
                      "finite tolerance >= 0 (got %g, %u, %g)",
                      options.noise_sd_mm, options.max_iterations, options.tolerance);
   }
+  if (!(options.overrelaxation >= 1) || !std::isfinite(options.overrelaxation)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: overrelaxation must be finite and >= 1 (got %g)",
+                     options.overrelaxation);
+  }
   for (size_t i = 0; i < target_positions.size(); ++i) {
     if (!std::isfinite(target_positions[i])) {
       return diag.fail(Status::kNonFinite, "surface fit: target point %zu has a NaN or infinite "
@@ -533,32 +626,37 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     return diag.fail(Status::kInternal, "surface fit: the target tree could not be built");
   }
   std::fill(model_partner_, model_partner_ + m, kNone);
+  paired_all_ = false;
   std::fill(target_partner_, target_partner_ + n, kNone);
 
   // Start: centroids matched, sizes matched by RMS radius, no rotation (the target should face
-  // roughly like the model; rotations of a few tens of degrees are recovered).
+  // roughly like the model; rotations of a few tens of degrees are recovered). The whole mean
+  // is matched to the whole target even with an ROI: the target is a scan of the whole head
+  // (the ROI says which part of it to trust, not which part is there); matching the ROI's
+  // centroid to the whole target's would start the fit tens of millimetres off.
+  double mean_total = 0;
+  for (uint32_t v = 0; v < m; ++v) mean_total += model_area_[v];
   Vector3d model_centre = Vector3d::Zero(), target_centre = Vector3d::Zero();
   for (uint32_t v = 0; v < m; ++v) {
-    if (in_roi(v)) model_centre += model_area_[v] * Map<const Vector3d>(mean_ + 3 * size_t{v});
+    model_centre += model_area_[v] * Map<const Vector3d>(mean_ + 3 * size_t{v});
   }
-  model_centre /= model_total_;
+  model_centre /= mean_total;
   for (uint32_t j = 0; j < n; ++j) target_centre += target_weight_[j] * float_point(&target_positions[3 * size_t{j}]);
   target_centre /= target_total;
   double model_radius = 0, target_radius = 0;
   for (uint32_t v = 0; v < m; ++v) {
-    if (in_roi(v)) {
-      model_radius += model_area_[v] * (Map<const Vector3d>(mean_ + 3 * size_t{v}) - model_centre).squaredNorm();
-    }
+    model_radius += model_area_[v] * (Map<const Vector3d>(mean_ + 3 * size_t{v}) - model_centre).squaredNorm();
   }
   for (uint32_t j = 0; j < n; ++j) {
     target_radius += target_weight_[j] * (float_point(&target_positions[3 * size_t{j}]) - target_centre).squaredNorm();
   }
   model::Similarity transform;
   transform.scale = options.estimate_scale && model_radius > 0
-                        ? std::sqrt((target_radius / target_total) / (model_radius / model_total_))
+                        ? std::sqrt((target_radius / target_total) / (model_radius / mean_total))
                         : 1.0;
   transform.translation = target_centre - transform.scale * model_centre;
   std::fill(b_, b_ + d, 0.0);
+  std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
 
   const double alpha = options.noise_sd_mm * options.noise_sd_mm / m;
   auto prior = [&] {
@@ -566,43 +664,104 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     for (uint32_t k = 0; k < d; ++k) sum += b_[k] * b_[k] / view_.variances[k];
     return sum;
   };
-  uint32_t stride = options.coarse_points > 0 && n > options.coarse_points
-                        ? (n + options.coarse_points - 1) / options.coarse_points
-                        : 1;
-  double previous = INFINITY, energy = INFINITY;
-  uint32_t iteration = 0, coarse_iterations = 0;
-  bool converged = false;
-  for (; iteration < options.max_iterations; ++iteration) {
-    place(transform);
-    model_tree_.refit();
-    update_model_normals();
-    energy = pair(target_positions, target_triangles, roi, stride, true) + alpha * prior();
-    // Relative change, with a floor of tolerance x noise_sd^2 - changes the scan's noise cannot
-    // resolve (a model whose modes can trade against the scale drifts along that direction
-    // only as fast as the weak prior asks) - plus 1e-9 mm^2: float coordinates of ~100 mm
-    // leave an exact fit's E at round-off there.
-    const double floor = options.tolerance * options.noise_sd_mm * options.noise_sd_mm + 1e-9;
-    if (std::isfinite(previous) &&
-        std::fabs(previous - energy) <= options.tolerance * previous + floor) {
-      if (stride == 1) {
-        converged = true;
-        break;
-      }
-      // The subsample has converged: on to every point.
-      stride = 1;
-      energy = pair(target_positions, target_triangles, roi, stride, true) + alpha * prior();
+  // Coarse to fine: level 0 is every target point and model vertex; a target with more than
+  // coarse_points points starts on about coarse_points of them (level 1) and, with
+  // coarse_levels 2, before that on an eighth of those against every 8th model vertex
+  // (level 2), where the many small late steps of a fit are cheap.
+  uint32_t strides[3] = {1, 1, 1}, vertex_strides[3] = {1, 1, 1};
+  int coarsest_level = 0;
+  if (options.coarse_points > 0 && n > options.coarse_points) {
+    strides[1] = (n + options.coarse_points - 1) / options.coarse_points;
+    coarsest_level = 1;
+    const uint32_t coarsest = std::max<uint32_t>(options.coarse_points / 8, 1);
+    if (options.coarse_levels >= 2 && n > coarsest && m >= 8 * 256) {
+      strides[2] = (n + coarsest - 1) / coarsest;
+      vertex_strides[2] = 8;
+      coarsest_level = 2;
     }
-    previous = energy;
-    coarse_iterations += stride > 1 ? 1 : 0;
-    if (!step(&transform, options.estimate_scale, alpha)) {
+  }
+  double energy = INFINITY;
+  uint32_t iteration = 0, coarse_iterations = 0;
+  // One stage: Gauss-Newton steps from the current pose and weights until E settles on every
+  // point, or `budget` steps. stage_roi: the ROI of this stage (empty: all vertices).
+  auto run_stage = [&](std::span<const uint8_t> stage_roi, bool estimate_scale, uint32_t budget,
+                       bool* stage_converged) {
+    *stage_converged = false;
+    model_total_ = 0;
+    for (uint32_t v = 0; v < m; ++v) {
+      model_total_ += stage_roi.empty() || stage_roi[v] != 0 ? model_area_[v] : 0.0;
+    }
+    std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
+    int level = coarsest_level;
+    double previous = INFINITY;
+    uint32_t fine_steps = 0;  // steps taken on every point in this stage
+    for (uint32_t taken = 0; taken < budget; ++taken, ++iteration) {
+      place(transform);
+      model_tree_.refit();
+      update_model_normals();
+      energy = pair(target_positions, target_triangles, stage_roi, strides[level],
+                    vertex_strides[level], true) + alpha * prior();
+      // Relative change, with a floor of tolerance x noise_sd^2 - changes the scan's noise
+      // cannot resolve (a model whose modes can trade against the scale drifts along that
+      // direction only as fast as the weak prior asks) - plus 1e-9 mm^2: float coordinates of
+      // ~100 mm leave an exact fit's E at round-off there.
+      const double floor = options.tolerance * options.noise_sd_mm * options.noise_sd_mm + 1e-9;
+      // On every point after a coarser level had converged, the pairs of all 50k-odd points
+      // still shuffle a little at each step and E wanders at that level: a step that does not
+      // lower E ends the fit there (the iterate is kept; E rose by less than the shuffle).
+      const bool settled_fine = level == 0 && coarsest_level > 0 && fine_steps > 0 &&
+                                options.stop_when_fine_rises && energy >= previous;
+      if (settled_fine) {
+        *stage_converged = true;
+        return true;
+      }
+      if (std::isfinite(previous) &&
+          std::fabs(previous - energy) <= options.tolerance * previous + floor) {
+        if (level == 0) {
+          *stage_converged = true;
+          return true;
+        }
+        // This level has converged: on to the next finer one. Points left out start from the
+        // partner of the subsampled point before them (a neighbour in space: see pair()).
+        const uint32_t stride = strides[level];
+        for (uint32_t i = 0; i < n; ++i) {
+          const uint32_t j = target_is_mesh_ ? i : target_tree_.element_in_leaf_order(i);
+          if (i % stride == 0 || target_partner_[j] != kNone) continue;
+          const uint32_t from = i - i % stride;
+          target_partner_[j] =
+              target_partner_[target_is_mesh_ ? from : target_tree_.element_in_leaf_order(from)];
+        }
+        --level;
+        energy = pair(target_positions, target_triangles, stage_roi, strides[level],
+                      vertex_strides[level], true) + alpha * prior();
+      }
+      previous = energy;
+      coarse_iterations += level > 0 ? 1 : 0;
+      fine_steps += level == 0 ? 1 : 0;
+      if (!step(&transform, estimate_scale, alpha, options.overrelaxation)) return false;
+    }
+    return true;
+  };
+  bool converged = false;
+  // With an ROI, the whole model is first fitted to the whole target: that fixes the pose and
+  // the size from all of the scan; the ROI stage then refines pose and shape with the scale
+  // held (a part of a skull alone lets the scale trade against the shape modes).
+  if (!roi.empty() && options.roi_whole_first) {
+    bool whole_converged = false;
+    if (!run_stage({}, options.estimate_scale, options.max_iterations, &whole_converged)) {
       return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
     }
+    if (!run_stage(roi, false, options.max_iterations, &converged)) {
+      return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
+    }
+  } else if (!run_stage(roi, options.estimate_scale, options.max_iterations, &converged)) {
+    return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
   }
   if (!converged) {
     place(transform);
     model_tree_.refit();
     update_model_normals();
-    energy = pair(target_positions, target_triangles, roi, 1, false) + alpha * prior();
+    energy = pair(target_positions, target_triangles, roi, 1, 1, false) + alpha * prior();
   }
   SurfaceFitResult out;
   measure(target_positions, roi, &out);

@@ -5,8 +5,18 @@
 //
 // x_v = T(mean + P b)_v the model instance S, q_j the target R's points; w_v: one third of the
 // adjacent triangle areas of the mean (ROI vertices only), normalised to 1; w_j: the same on a
-// mesh target, 1/n on a point cloud, normalised over the points whose partner is in the ROI.
-// alpha = noise_sd^2 / m: the prior of m vertex residuals with that noise.
+// mesh target, 1/n on a point cloud, normalised over the points that count. alpha =
+// noise_sd^2 / m: the prior of m vertex residuals with that noise.
+//
+// The ROI applies to both directions: the first sum runs over ROI vertices only, and a target
+// point counts only when its closest point on the instance lies on a triangle whose three
+// corners are all in the ROI (so the scan's pathological part, which lies nearest the excluded
+// part of the model, and points nearest the ROI's border pull nothing). With an ROI (and
+// roi_whole_first) the fit runs in two stages: the whole model on the whole target first
+// (pose, scale, shape from all of the scan), then the ROI alone from there with the scale held
+// - half a skull alone lets the scale trade against the shape modes. The start pose always
+// matches the whole mean to the whole target (centroids, RMS radii): the target is a scan of
+// the whole head, the ROI says which part of it to trust.
 //
 // Each iteration is one Gauss-Newton step on the similarity pose (log-scale, rotation vector,
 // translation, applied on the left) and the shape weights together - not the thesis's ICP
@@ -28,15 +38,25 @@
 // instead of (m + n) rows. The energy reported and tested for convergence is the
 // point-to-surface one above (exact closest-point distances).
 //
-// Coarse to fine: while a point target has more than `coarse_points` points, the first
-// iterations use an even subsample of them; once that converges, all points.
+// Coarse to fine: a target with more than `coarse_points` points is first fitted on an even
+// subsample of about coarse_points of them (every k-th in the target tree's leaf order, so the
+// subsample is spread in space) and, before that (coarse_levels 2), on an eighth of those
+// against every 8th model vertex; each level runs until E settles, then the next finer one
+// starts, the points left out warm-started from a spatial neighbour's partner. On every point
+// after a coarse level the pairs keep shuffling and E wanders by ~1e-4 relative: there a step
+// that does not lower E ends the fit (stop_when_fine_rises). A fit that creeps - successive
+// steps pointing the same way (cosine > 0.7) - has its step lengthened by `overrelaxation`.
+// None of this changes E; SurfaceFitterOptions::baseline() is the plain schedule.
 //
 // Closest points come from bvh::ClosestPointTree: the model's tree is built once on the mean
 // and refitted every iteration; the target's is built per call into init-time capacity; every
 // query starts from the distance to its partner of the previous iteration.
 //
-// Kernel code: init() takes everything from an Arena (workspace_bytes()); fit() allocates
-// nothing. Not thread-safe (the workspace is shared by calls).
+// Kernel code: init() takes everything from an Arena (workspace_bytes()) and starts the query
+// threads, if any; fit() allocates nothing. The closest-point queries of a pairing run on the
+// pool (each writes its own sample's slots); sums and aggregates are formed afterwards in one
+// thread in a fixed order, so results are bit-identical for any thread count. Not thread-safe
+// (the workspace is shared by calls).
 #pragma once
 
 #include <cstddef>
@@ -47,6 +67,7 @@
 #include "core/arena.h"
 #include "core/diagnostics.h"
 #include "core/status.h"
+#include "core/thread_pool.h"
 #include "model/model_file.h"
 #include "model/shape_model.h"
 
@@ -59,6 +80,22 @@ struct SurfaceFitterOptions {
   double tolerance = 1e-4;       // relative change of E to stop at, plus a floor of
                                  // tolerance x noise_sd^2 + 1e-9 (mm^2)
   uint32_t coarse_points = 8000; // subsample target size for the first iterations; 0: never
+  uint32_t coarse_levels = 2;    // 1: that subsample only; 2: first an eighth of it against
+                                 // every 8th model vertex (see fit())
+  bool roi_whole_first = true;   // with an ROI: first fit everything, then the ROI at that
+                                 // scale (see fit())
+  bool stop_when_fine_rises = true;  // after coarse levels: stop on every point once a step
+                                     // does not lower E (see fit())
+  double overrelaxation = 2.0;   // step factor when successive steps agree (cosine > 0.7); 1: off
+
+  // The schedule before the 50k-point work (issue 7): one coarse level, plain steps.
+  static SurfaceFitterOptions baseline() {
+    SurfaceFitterOptions out;
+    out.coarse_levels = 1;
+    out.overrelaxation = 1.0;
+    out.stop_when_fine_rises = false;
+    return out;
+  }
 };
 
 // Table 6.1 statistics of one direction (vertex or point samples; weights as in E).
@@ -97,8 +134,11 @@ class SurfaceFitter {
                                 uint32_t max_triangles);
 
   // kInvalidArgument: the model has no triangles or max_points == 0; kOutOfMemory.
+  // threads: threads for the closest-point queries of fit(), the caller's included (1: none
+  // started; 0: one per online CPU). The workers start here, so fit() still allocates nothing.
   [[nodiscard]] Status init(const model::ModelView& view, uint32_t max_points,
-                            uint32_t max_triangles, Arena& arena, Diagnostics& diag);
+                            uint32_t max_triangles, Arena& arena, Diagnostics& diag,
+                            unsigned threads = 1);
   bool ready() const { return point_count_ != 0; }
   uint32_t max_points() const { return max_points_; }
   uint32_t max_triangles() const { return max_triangles_; }
@@ -122,9 +162,15 @@ class SurfaceFitter {
   // Pairs both directions at the current instance, fills the per-vertex aggregates (when
   // `aggregate`) and returns the data term; stride > 1 subsamples the target points.
   double pair(std::span<const float> target, std::span<const uint32_t> triangles,
-              std::span<const uint8_t> roi, uint32_t stride, bool aggregate);
-  // One Gauss-Newton step from the aggregates; false when the step is not finite.
-  bool step(model::Similarity* transform, bool estimate_scale, double alpha);
+              std::span<const uint8_t> roi, uint32_t stride, uint32_t vertex_stride,
+              bool aggregate);
+  // The closest-point queries of pair() over [begin, end) of its samples (pool workers).
+  void query_forward(size_t begin, size_t end);
+  void query_reverse(size_t begin, size_t end);
+  // One Gauss-Newton step from the aggregates (times `overrelaxation` when it points like the
+  // previous one); false when the step is not finite.
+  bool step(model::Similarity* transform, bool estimate_scale, double alpha,
+            double overrelaxation);
   // Final distances of the current instance, both directions (Table 6.1 statistics).
   void measure(std::span<const float> target, std::span<const uint8_t> roi,
                SurfaceFitResult* result);
@@ -148,17 +194,33 @@ class SurfaceFitter {
   double* normal_ = nullptr;         // (7+d)^2
   double* factor_ = nullptr;         // (7+d)^2
   double* gradient_ = nullptr;       // 7+d
+  double* previous_step_ = nullptr;  // 7+d
   double* b_ = nullptr;              // d
   uint32_t* model_partner_ = nullptr;   // m: last target element per vertex
   uint32_t* target_partner_ = nullptr;  // max_points: last model triangle per target point
   double* target_weight_ = nullptr;     // max_points
   double* sample_distance_ = nullptr;   // max(m, max_points)
   double* sample_weight_ = nullptr;     // max(m, max_points)
+  double* forward_squared_ = nullptr;   // m: squared distance of the last pairing per vertex
+  double* backward_squared_ = nullptr;  // max_points: ... per target point
+  double* forward_point_ = nullptr;     // 3m: the partner point of the last pairing per vertex
+  uint8_t* reverse_corner_ = nullptr;   // max_points: dominant corner (0-2) of the partner
+  // The pairing in progress, for the pool's workers.
+  struct PairJob {
+    const float* target = nullptr;
+    std::span<const uint8_t> roi;
+    uint32_t stride = 1;
+    uint32_t vertex_stride = 1;
+  };
+  PairJob job_;
+  ThreadPool pool_;
   bvh::ClosestPointTree<double> model_tree_;
   bvh::ClosestPointTree<float> target_tree_;
   bool target_is_mesh_ = false;
   double model_total_ = 0;
-  double reverse_scale_ = 0;  // 1 / the weight of the target points paired into the ROI
+  bool paired_all_ = false;  // the last pair() visited every sample at the current instance
+  double reverse_scale_ = 0;
+  double forward_scale_ = 1;  // 1 / the weight of the model vertices paired (subsamples)  // 1 / the weight of the target points paired into the ROI
 };
 
 }  // namespace ssm::fit

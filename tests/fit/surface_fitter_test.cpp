@@ -164,6 +164,77 @@ TEST(SurfaceFitter, FitsANoisyScanCloud) {
   EXPECT_NEAR(result.target_to_model.mean, 0.8 * 0.3, 0.08);
 }
 
+// Points uniform on the instance's triangles plus normal noise.
+std::vector<float> scan_cloud(const model::ModelView& view, const Posed& truth, int count,
+                              double noise_sd, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uniform(0, 1);
+  std::normal_distribution<double> noise(0, noise_sd);
+  std::uniform_int_distribution<size_t> pick(0, view.triangle_count() - 1);
+  std::vector<float> cloud;
+  for (int i = 0; i < count; ++i) {
+    const uint32_t* c = &view.triangles[3 * pick(rng)];
+    double r1 = uniform(rng), r2 = uniform(rng);
+    if (r1 + r2 > 1) r1 = 1 - r1, r2 = 1 - r2;
+    for (int k = 0; k < 3; ++k) {
+      const double p = (1 - r1 - r2) * truth.points[3 * c[0] + k] + r1 * truth.points[3 * c[1] + k] +
+                       r2 * truth.points[3 * c[2] + k];
+      cloud.push_back(static_cast<float>(p + noise(rng)));
+    }
+  }
+  return cloud;
+}
+
+// The query threads change nothing but the time: a 2-thread fit is bit-identical to the
+// 1-thread one and allocates nothing; and the fast schedule (coarse levels, over-relaxed
+// creeping steps, stop when E stops falling on every point) reaches an energy no worse than
+// the plain schedule's (SurfaceFitterOptions::baseline()) by more than 1 %.
+TEST(SurfaceFitter, ThreadsAndScheduleKeepTheFit) {
+  const testing::HeadModel head = testing::head_model(false, 4, 5);
+  const model::ModelView& view = head.view;
+  const Posed truth = posed(view, 16, 1.05);
+  const std::vector<float> cloud = scan_cloud(view, truth, 30000, 0.3, 17);
+  Kernel one(view, 30000, 0);
+  std::vector<std::byte> memory(SurfaceFitter::workspace_bytes(view, 30000, 0));
+  Arena arena(memory.data(), memory.size());
+  SurfaceFitter two;
+  Diagnostics diag;
+  ASSERT_EQ(two.init(view, 30000, 0, arena, diag, 2), Status::kOk) << diag.message();
+  std::vector<float> weights_one(view.mode_count), weights_two(view.mode_count);
+  std::vector<float> fitted_one(3 * size_t{view.point_count}), fitted_two(fitted_one.size());
+  SurfaceFitResult result_one, result_two, result_baseline;
+  ASSERT_EQ(one.fitter.fit(cloud, {}, {}, SurfaceFitterOptions{}, weights_one, fitted_one,
+                           &result_one, diag), Status::kOk) << diag.message();
+  size_t allocations = 0;
+  {
+    test::AllocationCounter counter;
+    ASSERT_EQ(two.fit(cloud, {}, {}, SurfaceFitterOptions{}, weights_two, fitted_two, &result_two,
+                      diag), Status::kOk) << diag.message();
+    allocations = counter.allocations();
+  }
+  EXPECT_EQ(allocations, 0u) << test::allocation_counter_mechanism();
+  EXPECT_EQ(weights_one, weights_two);
+  EXPECT_EQ(fitted_one, fitted_two);
+  EXPECT_EQ(result_one.energy, result_two.energy);
+  EXPECT_EQ(result_one.iterations, result_two.iterations);
+  std::vector<float> weights(view.mode_count), fitted(fitted_one.size());
+  ASSERT_EQ(one.fitter.fit(cloud, {}, {}, SurfaceFitterOptions::baseline(), weights, fitted,
+                           &result_baseline, diag), Status::kOk) << diag.message();
+  std::printf("30k-point cloud: %u iterations (%u coarse), E %.6f mm^2; baseline schedule %u "
+              "iterations (%u coarse), E %.6f mm^2\n",
+              result_one.iterations, result_one.coarse_iterations, result_one.energy,
+              result_baseline.iterations, result_baseline.coarse_iterations, result_baseline.energy);
+  EXPECT_GT(result_one.coarse_iterations, 0u);
+  EXPECT_LE(result_one.energy, 1.01 * result_baseline.energy);
+  double error = 0;
+  for (uint32_t v = 0; v < view.point_count; ++v) {
+    error += std::sqrt(std::pow(fitted_one[3 * v] - truth.points[3 * v], 2) +
+                       std::pow(fitted_one[3 * v + 1] - truth.points[3 * v + 1], 2) +
+                       std::pow(fitted_one[3 * v + 2] - truth.points[3 * v + 2], 2));
+  }
+  EXPECT_LT(error / view.point_count, 0.3);
+}
+
 TEST(SurfaceFitter, BadInputIsNamed) {
   const testing::HeadModel head = testing::head_model(false, 3, 0);
   const model::ModelView& view = head.view;
@@ -206,6 +277,11 @@ TEST(SurfaceFitter, BadInputIsNamed) {
   no_noise.noise_sd_mm = 0;
   EXPECT_EQ(kernel.fitter.fit(truth.points, {}, {}, no_noise, weights, fitted, nullptr, diag),
             Status::kInvalidArgument);
+  SurfaceFitterOptions shrinking;
+  shrinking.overrelaxation = 0.5;
+  EXPECT_EQ(kernel.fitter.fit(truth.points, {}, {}, shrinking, weights, fitted, nullptr, diag),
+            Status::kInvalidArgument);
+  EXPECT_NE(message().find("overrelaxation"), std::string::npos) << message();
 }
 
 }  // namespace

@@ -41,14 +41,16 @@ namespace {
 void usage(FILE* out) {
   std::fprintf(out,
       "usage: ssmkit evaluate-model [--model FILE] [--held-out N] [--per-pathology K]\n"
-      "                             [--report R.json]\n"
+      "                             [--roi-noise-sd MM] [--report R.json]\n"
       "\n"
       "Runs the cranial-template experiments on skulls the model was not built from: N\n"
       "held-out healthy instances of the model's population (default 20; template from the\n"
       "three measurements vs the mean shape, mean symmetric surface distance to the truth)\n"
       "and K variants of each pathology (default 2; template and ROI scan fit vs the\n"
-      "pathological input, distance to the healthy counterpart). Synthetic data\n"
-      "(docs/cranio-population.md).\n"
+      "pathological input, distance to the healthy counterpart). --held-out 0 runs the\n"
+      "pathologies only. --roi-noise-sd: the scan fit's noise_sd_mm (its prior weight;\n"
+      "default 8 mm: the unaffected regions of a synostosis are not healthy to 1 mm).\n"
+      "Synthetic data (docs/cranio-population.md).\n"
       "Default model: %s\n", kDefaultModelPath);
 }
 
@@ -183,15 +185,29 @@ struct Stats {
   }
 };
 
-// Regions a pathology leaves unaffected (docs/cranio-population.md: where its bumps and its
-// linear map act); the scan fit uses only these. Empty: none is unaffected.
+// Regions a pathology leaves unaffected; the scan fit uses only these. Empty: none is. What
+// the generator deforms (src/cranio/population.cpp, pathology_model(); azimuth 0 = forward,
+// l = the affected side; the model's regions split front (orbital) from back (upper) by the
+// coronal cut through the sella, left from right by the mid-sagittal plane):
+//   scaphocephaly (sagittal)   a linear map of the whole skull (narrower, longer) plus frontal,
+//                              occipital and biparietal bumps: nothing is unaffected;
+//   brachycephaly (bicoronal)  a linear map of the whole skull (wider, shorter, taller) plus
+//                              forehead, occiput and vertex bumps: nothing is unaffected;
+//   trigonocephaly (metopic)   frontotemporal pinch (+-45 deg), metopic keel: the orbital
+//                              (front) regions; a mild parietal compensation (+-110 deg, +3 %)
+//                              reaches into the upper regions -> ROI: both upper regions;
+//   anterior plagiocephaly     ipsilateral frontal flattening and contralateral frontal bossing
+//   (unicoronal)               (+-30 deg): both orbital regions; an ipsilateral temporal bulge
+//                              (90 l deg, low) on the front edge of the upper region -> ROI:
+//                              both upper regions;
+//   posterior plagiocephaly    ipsilateral occipito-parietal flattening (145 l deg), mastoid
+//   (unilambdoid)              bulge, contralateral parietal bossing (-120 l deg): both upper
+//                              regions -> ROI: both orbital regions.
 std::vector<std::string> unaffected_regions(ssm::cranio::Pathology p) {
   using P = ssm::cranio::Pathology;
   switch (p) {
     case P::kTrigonocephaly: return {"left_upper", "right_upper"};
-    case P::kAnteriorPlagiocephaly:
-      // Both frontal regions change (ipsilateral flattening, contralateral bossing).
-      return {"left_upper", "right_upper"};
+    case P::kAnteriorPlagiocephaly: return {"left_upper", "right_upper"};
     case P::kPosteriorPlagiocephaly: return {"left_orbital", "right_orbital"};
     default: return {};
   }
@@ -204,6 +220,7 @@ int evaluate_command(int argc, char** argv) {
   const char* report_path = nullptr;
   uint32_t held_out = 20;
   uint32_t per_pathology = 2;
+  double roi_noise_sd = 8.0;
   for (int i = 0; i < argc; ++i) {
     const char* arg = argv[i];
     auto value = [&](const char** dest) {
@@ -237,6 +254,16 @@ int evaluate_command(int argc, char** argv) {
       if (!count(&held_out, 1000)) return kExitUsage;
     } else if (std::strcmp(arg, "--per-pathology") == 0) {
       if (!count(&per_pathology, 100)) return kExitUsage;
+    } else if (std::strcmp(arg, "--roi-noise-sd") == 0) {
+      const char* text = nullptr;
+      if (!value(&text)) return kExitUsage;
+      char* end = nullptr;
+      roi_noise_sd = std::strtod(text, &end);
+      if (*end != '\0' || !(roi_noise_sd > 0) || !std::isfinite(roi_noise_sd)) {
+        std::fprintf(stderr, "ssmkit evaluate-model: --roi-noise-sd '%s' is not a positive number "
+                     "of millimetres\n", text);
+        return kExitUsage;
+      }
     } else {
       std::fprintf(stderr, "ssmkit evaluate-model: unknown argument '%s'\n", arg);
       return kExitUsage;
@@ -395,9 +422,11 @@ int evaluate_command(int argc, char** argv) {
       const double d_template = t.ok ? ev.asd(t.aligned, triangles, healthy.mesh) : NAN;
       // The scan path: the model fitted to the unaffected regions of the pathological skull.
       double d_scan = NAN;
+      std::string scan_detail;
       const std::vector<std::string> regions = unaffected_regions(pathology);
       if (!regions.empty()) {
         ssm::fit::SurfaceFitOptions fit_options;
+        fit_options.noise_sd_mm = roi_noise_sd;
         fit_options.roi.assign(view.point_count, 0);
         for (size_t r = 0; r < view.regions.size(); ++r) {
           const std::string_view name = view.string(view.regions[r].name_offset, view.regions[r].name_length);
@@ -411,6 +440,11 @@ int evaluate_command(int argc, char** argv) {
         ssm::fit::SurfaceFitReport fit_report;
         const ssm::Status status =
             ssm::fit::fit_surface(view, sick.mesh.view(), fit_options, &weights, &fitted, &fit_report, ev.diag);
+        scan_detail = "; scan fit: " + std::to_string(fit_report.iterations) + " iterations" +
+                      (fit_report.converged ? "" : " (not converged)") + ", scale " +
+                      json_number(fit_report.transform.scale) + ", Mahalanobis " +
+                      json_number(fit_report.mahalanobis) + ", ROI to scan " +
+                      json_number(fit_report.distance.a_to_b.mean) + " mm";
         if (status == ssm::Status::kOk || status == ssm::Status::kNotConverged) {
           Eigen::Matrix<double, 3, 4> fitted_landmarks;
           model_base_landmarks(view, fitted, &fitted_landmarks);
@@ -422,10 +456,11 @@ int evaluate_command(int argc, char** argv) {
       template_d.values.push_back(d_template);
       if (std::isfinite(d_scan)) scan_d.values.push_back(d_scan);
       std::printf("%s %u (side %+d, severity %.2f): ASD to the healthy skull: input %.2f mm, "
-                  "template from measurements %.2f mm, ROI scan fit %s mm\n",
+                  "template from measurements %.2f mm, ROI scan fit %s%s\n",
                   ssm::cranio::pathology_name(pathology), k, sick.parameters.side,
                   sick.parameters.severity, d_input, d_template,
-                  std::isfinite(d_scan) ? json_number(d_scan).c_str() : "n/a");
+                  std::isfinite(d_scan) ? (json_number(d_scan) + " mm").c_str() : "n/a",
+                  scan_detail.c_str());
     }
     pathology_json += std::string(first ? "\n    " : ",\n    ") + "{\"pathology\": " +
                       json_string(ssm::cranio::pathology_name(pathology)) +
