@@ -243,11 +243,7 @@ void cloud50k_fit(benchmark::State& state, const fit::SurfaceFitterOptions& opti
   state.SetItemsProcessed(state.iterations());
 }
 
-void cloud50k_ssm(benchmark::State& state) {
-  fit::SurfaceFitterOptions o;
-  if (const char* e = std::getenv("OR")) o.overrelaxation = std::atof(e);
-  cloud50k_fit(state, o, 1);
-}
+void cloud50k_ssm(benchmark::State& state) { cloud50k_fit(state, fit::SurfaceFitterOptions{}, 1); }
 void cloud50k_ssm_2threads(benchmark::State& state) {
   cloud50k_fit(state, fit::SurfaceFitterOptions{}, 2);
 }
