@@ -31,6 +31,12 @@ std::string json_string(std::string_view text) {
   return out + "\"";
 }
 
+std::string json_array(const double* values, int count) {
+  std::string s = "[";
+  for (int i = 0; i < count; ++i) s += (i ? ", " : "") + json_number(values[i]);
+  return s + "]";
+}
+
 std::string json_number(double value) {
   if (!std::isfinite(value)) return "null";
   char b[40];

@@ -11,6 +11,7 @@ namespace ssmhost {
 
 std::string json_string(std::string_view text);  // quoted and escaped
 std::string json_number(double value);           // shortest text that reads back exactly
+std::string json_array(const double* values, int count);  // [a, b, ...] of json_number
 
 class JsonLine {
  public:

@@ -5,12 +5,6 @@
 namespace ssmhost {
 namespace {
 
-std::string json_array(const double* v, int n) {
-  std::string s = "[";
-  for (int i = 0; i < n; ++i) s += (i ? ", " : "") + json_number(v[i]);
-  return s + "]";
-}
-
 std::string join(const std::vector<std::string>& names) {
   std::string s;
   for (const std::string& n : names) s += (s.empty() ? "" : ",") + n;

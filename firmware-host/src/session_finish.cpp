@@ -9,12 +9,6 @@
 namespace ssmhost {
 namespace {
 
-std::string json_array(const double* v, int n) {
-  std::string s = "[";
-  for (int i = 0; i < n; ++i) s += (i ? ", " : "") + json_number(v[i]);
-  return s + "]";
-}
-
 struct TemplateOutcome {
   bool computed = false;
   ssm_template_result result{};
