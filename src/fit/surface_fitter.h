@@ -219,8 +219,8 @@ class SurfaceFitter {
   bool target_is_mesh_ = false;
   double model_total_ = 0;
   bool paired_all_ = false;  // the last pair() visited every sample at the current instance
-  double reverse_scale_ = 0;
-  double forward_scale_ = 1;  // 1 / the weight of the model vertices paired (subsamples)  // 1 / the weight of the target points paired into the ROI
+  double reverse_scale_ = 0;  // 1 / the weight of the target points paired into the ROI
+  double forward_scale_ = 1;  // 1 / the weight of the model vertices paired (subsamples)
 };
 
 }  // namespace ssm::fit
