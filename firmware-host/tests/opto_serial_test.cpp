@@ -23,21 +23,13 @@
 #include <sstream>
 #include <thread>
 
+#include "text_support.h"
+
 namespace ssmhost {
 namespace {
 
-std::string read_all(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-size_t count(const std::string& text, const std::string& what) {
-  size_t n = 0;
-  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
-  return n;
-}
+using testing::read_all;
+using testing::count;
 
 // Sent as a reply: write what comes before it, then hang up (close the master).
 constexpr char kHangUp = '\x04';

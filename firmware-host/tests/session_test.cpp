@@ -12,16 +12,12 @@
 #include <fstream>
 #include <sstream>
 
+#include "text_support.h"
+
 namespace ssmhost {
 namespace {
 
-std::string read_all(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
+using testing::read_all;
 std::vector<std::string> lines_of(const std::string& text) {
   std::vector<std::string> out;
   std::stringstream ss(text);
@@ -30,11 +26,7 @@ std::vector<std::string> lines_of(const std::string& text) {
   return out;
 }
 
-size_t count(const std::string& text, const std::string& what) {
-  size_t n = 0;
-  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
-  return n;
-}
+using testing::count;
 
 struct TempDir {
   std::string path;

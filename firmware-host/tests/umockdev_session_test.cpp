@@ -13,21 +13,13 @@
 #include <sstream>
 #include <thread>
 
+#include "text_support.h"
+
 namespace ssmhost {
 namespace {
 
-std::string read_all(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-size_t count(const std::string& text, const std::string& what) {
-  size_t n = 0;
-  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
-  return n;
-}
+using testing::read_all;
+using testing::count;
 
 // Waits until the audit log holds `n` copies of `what` (the session thread writes it).
 bool wait_for(const std::string& log, const std::string& what, size_t n) {
