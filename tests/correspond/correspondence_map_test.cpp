@@ -219,6 +219,33 @@ TEST(CorrespondenceMap, SameAnatomyRetessellatedConvergesWithResolution) {
   EXPECT_LT(mean_error[1], 0.75 * mean_error[0]);
 }
 
+// At frequency 10 the cuts leave edges joining two points of one curve (a vertex wedged
+// against a cut has all its neighbours on one side of the polygon); before decompose split
+// them the map had zero-area parameter triangles and was refused. Now it maps, with no ears.
+TEST(CorrespondenceMap, CoarseMeshesWithDividingEdgesStillMapOneToOne) {
+  const CellComplex k = skull_complex();
+  cranio::PopulationOptions options;
+  options.seed = 21;
+  options.min_frequency = options.max_frequency = 10;
+  cranio::InstanceParameters p = parameters(options, 3);
+  cranio::InstanceParameters q = p;
+  q.frequency = 13;
+  q.tessellation_seed = p.tessellation_seed ^ 0x5151;
+  Pair pair;
+  pair.reference = make(options, p);
+  pair.target = make(options, q);
+  correspond_pair(k, &pair);
+  ASSERT_FALSE(HasFatalFailure());
+  size_t split = 0, ears = 0;
+  for (const Decomposition& d : pair.result.decompositions) split += d.report.dividing_edges_split;
+  for (const ParameterizedMesh& m : pair.result.parameterized) {
+    for (const auto& patch : m.patches) ears += patch.boundary_ears;
+  }
+  EXPECT_GT(split, 0u);
+  EXPECT_EQ(ears, 0u);
+  EXPECT_LT(pair.error.mean / pair.error.size, 0.01);
+}
+
 TEST(CorrespondenceMap, DifferentSkullsHaveABoundedErrorPerCell) {
   if (kSanitized) GTEST_SKIP() << "covered by the smaller cases under the sanitizers";
   cranio::PopulationOptions options;
