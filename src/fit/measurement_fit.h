@@ -64,7 +64,9 @@ struct MeasurementOptions {
   // the head's size is a free parameter. log_scale_sd = 0 means a flat prior.
   bool estimate_scale = true;
   double log_scale_sd = 0;
-  uint32_t max_iterations = 50;
+  // Over all passes of the highest-vertex active set; healthy values take 15-50, a severe
+  // scaphocephaly 52 (ssmkit evaluate-model --per-pathology 5).
+  uint32_t max_iterations = 200;
   double tolerance = 1e-9;  // relative decrease of the objective at which to stop
   // After the fit, a measurement further than this from its target (mm) means the combination
   // cannot be reached by a plausible shape: kImplausible.

@@ -99,9 +99,11 @@ struct Evaluator {
     return out;
   }
 
-  // ASD between two triangle meshes.
+  // ASD between two triangle meshes; optional vertex masks restrict which vertices of each side
+  // are measured (against the other side's whole surface).
   double asd(const std::vector<float>& a, const std::vector<uint32_t>& a_triangles,
-             const ssm::TriangleMesh& b) {
+             const ssm::TriangleMesh& b, const std::vector<uint8_t>* roi_a = nullptr,
+             const std::vector<uint8_t>* roi_b = nullptr) {
     ssm::query::HeapScene sa, sb;
     if (sa.build(device, a.data(), static_cast<uint32_t>(a.size() / 3), a_triangles, diag) !=
             ssm::Status::kOk ||
@@ -113,7 +115,10 @@ struct Evaluator {
         static_cast<uint32_t>(a.size() / 3), static_cast<uint32_t>(b.vertex_count())));
     ssm::Arena arena(scratch.data(), scratch.size());
     ssm::query::SurfaceDistanceReport report;
-    if (ssm::query::surface_distance(sa.scene(), sb.scene(), {}, arena, &report, diag) !=
+    ssm::query::SurfaceDistanceOptions options;
+    if (roi_a != nullptr) options.roi_a = roi_a->data();
+    if (roi_b != nullptr) options.roi_b = roi_b->data();
+    if (ssm::query::surface_distance(sa.scene(), sb.scene(), options, arena, &report, diag) !=
         ssm::Status::kOk) {
       return NAN;
     }
@@ -211,6 +216,49 @@ std::vector<std::string> unaffected_regions(ssm::cranio::Pathology p) {
     case P::kPosteriorPlagiocephaly: return {"left_orbital", "right_orbital"};
     default: return {};
   }
+}
+
+// The regions the pathology deforms: the complement of the unaffected ones (all four when none
+// is unaffected). For trigonocephaly and anterior plagiocephaly these are the orbital regions,
+// the frontal bone that fronto-orbital remodelling reshapes (thesis Fig. 6.9).
+std::vector<std::string> affected_regions(ssm::cranio::Pathology p) {
+  const std::vector<std::string> unaffected = unaffected_regions(p);
+  std::vector<std::string> out;
+  for (int r = 0; r < ssm::cranio::kRegionCount; ++r) {
+    const std::string name = ssm::cranio::region_name(r);
+    bool listed = false;
+    for (const std::string& u : unaffected) listed = listed || u == name;
+    if (!listed) out.push_back(name);
+  }
+  return out;
+}
+
+bool listed_in(const std::vector<std::string>& names, std::string_view name) {
+  for (const std::string& n : names) {
+    if (n == name) return true;
+  }
+  return false;
+}
+
+// Vertex masks of the named regions, on the model's topology and on a generated instance.
+std::vector<uint8_t> model_region_mask(const ssm::model::ModelView& view,
+                                       const std::vector<std::string>& names) {
+  std::vector<uint8_t> mask(view.point_count, 0);
+  for (size_t r = 0; r < view.regions.size(); ++r) {
+    if (!listed_in(names, view.string(view.regions[r].name_offset, view.regions[r].name_length))) continue;
+    for (uint32_t v : view.region(r)) mask[v] = 1;
+  }
+  return mask;
+}
+
+std::vector<uint8_t> instance_region_mask(const ssm::cranio::Instance& instance,
+                                          const std::vector<std::string>& names) {
+  std::vector<uint8_t> mask(instance.mesh.vertex_count(), 0);
+  for (const auto& region : instance.regions) {
+    if (!listed_in(names, region.name)) continue;
+    for (uint32_t v : region.vertices) mask[v] = 1;
+  }
+  return mask;
 }
 
 }  // namespace
@@ -400,7 +448,11 @@ int evaluate_command(int argc, char** argv) {
   bool first = true;
   for (int p = 1; p < ssm::cranio::kPathologyCount; ++p) {
     const auto pathology = static_cast<ssm::cranio::Pathology>(p);
-    Stats input_d, template_d, scan_d;
+    Stats input_d, template_d, scan_d, input_a, template_a, scan_a;
+    const std::vector<std::string> affected = affected_regions(pathology);
+    const std::vector<uint8_t> model_affected_mask = model_region_mask(view, affected);
+    std::string affected_list;
+    for (const std::string& name : affected) affected_list += (affected_list.empty() ? "" : ",") + name;
     for (uint32_t k = 0; k < per_pathology; ++k) {
       const uint32_t index = trained + k;
       ssm::cranio::InstanceParameters healthy_parameters, sick_parameters;
@@ -416,10 +468,17 @@ int evaluate_command(int argc, char** argv) {
       const Eigen::Matrix<double, 3, 4> healthy_landmarks = instance_base_landmarks(healthy);
       // The pathological input itself, rigidly aligned to its healthy counterpart.
       const Eigen::Isometry3d start(Eigen::umeyama(instance_base_landmarks(sick), healthy_landmarks, false));
-      const double d_input = ev.asd(ev.align_rigid(sick.mesh.positions, healthy.mesh, start),
-                                    sick.mesh.triangles, healthy.mesh);
+      const std::vector<float> sick_aligned = ev.align_rigid(sick.mesh.positions, healthy.mesh, start);
+      const double d_input = ev.asd(sick_aligned, sick.mesh.triangles, healthy.mesh);
+      // The same distances restricted to the deformed regions, where the surgeon reshapes.
+      const std::vector<uint8_t> sick_mask = instance_region_mask(sick, affected);
+      const std::vector<uint8_t> healthy_mask = instance_region_mask(healthy, affected);
+      const double a_input = ev.asd(sick_aligned, sick.mesh.triangles, healthy.mesh, &sick_mask, &healthy_mask);
       const TemplateOutcome t = template_of(sick, healthy.mesh, healthy_landmarks);
       const double d_template = t.ok ? ev.asd(t.aligned, triangles, healthy.mesh) : NAN;
+      const double a_template =
+          t.ok ? ev.asd(t.aligned, triangles, healthy.mesh, &model_affected_mask, &healthy_mask) : NAN;
+      double a_scan = NAN;
       // The scan path: the model fitted to the unaffected regions of the pathological skull.
       double d_scan = NAN;
       std::string scan_detail;
@@ -449,25 +508,48 @@ int evaluate_command(int argc, char** argv) {
           Eigen::Matrix<double, 3, 4> fitted_landmarks;
           model_base_landmarks(view, fitted, &fitted_landmarks);
           const Eigen::Isometry3d fit_start(Eigen::umeyama(fitted_landmarks, healthy_landmarks, false));
-          d_scan = ev.asd(ev.align_rigid(fitted, healthy.mesh, fit_start), triangles, healthy.mesh);
+          const std::vector<float> fitted_aligned = ev.align_rigid(fitted, healthy.mesh, fit_start);
+          d_scan = ev.asd(fitted_aligned, triangles, healthy.mesh);
+          a_scan = ev.asd(fitted_aligned, triangles, healthy.mesh, &model_affected_mask, &healthy_mask);
         }
       }
       input_d.values.push_back(d_input);
       template_d.values.push_back(d_template);
       if (std::isfinite(d_scan)) scan_d.values.push_back(d_scan);
+      input_a.values.push_back(a_input);
+      template_a.values.push_back(a_template);
+      if (std::isfinite(a_scan)) scan_a.values.push_back(a_scan);
       std::printf("%s %u (side %+d, severity %.2f): ASD to the healthy skull: input %.2f mm, "
                   "template from measurements %.2f mm, ROI scan fit %s%s\n",
                   ssm::cranio::pathology_name(pathology), k, sick.parameters.side,
                   sick.parameters.severity, d_input, d_template,
                   std::isfinite(d_scan) ? (json_number(d_scan) + " mm").c_str() : "n/a",
                   scan_detail.c_str());
+      if (!t.ok) {
+        std::printf("%s %u: the template from measurements was refused: %s\n",
+                    ssm::cranio::pathology_name(pathology), k, t.error.c_str());
+      }
+      std::printf("%s %u: in the deformed regions (%s): input %.2f mm, template from measurements "
+                  "%.2f mm, ROI scan fit %s\n",
+                  ssm::cranio::pathology_name(pathology), k, affected_list.c_str(), a_input, a_template,
+                  std::isfinite(a_scan) ? (json_number(a_scan) + " mm").c_str() : "n/a");
     }
+    std::printf("%s summary (%u variants): ASD input %.2f, template %.2f, ROI scan fit %s mm; "
+                "deformed regions (%s): input %.2f, template %.2f, ROI scan fit %s mm\n",
+                ssm::cranio::pathology_name(pathology), per_pathology, input_d.mean(), template_d.mean(),
+                scan_d.values.empty() ? "n/a" : json_number(scan_d.mean()).c_str(), affected_list.c_str(),
+                input_a.mean(), template_a.mean(),
+                scan_a.values.empty() ? "n/a" : json_number(scan_a.mean()).c_str());
     pathology_json += std::string(first ? "\n    " : ",\n    ") + "{\"pathology\": " +
                       json_string(ssm::cranio::pathology_name(pathology)) +
                       ", \"variants\": " + std::to_string(per_pathology) +
                       ", \"asd_input_mm\": " + json_number(input_d.mean()) +
                       ", \"asd_template_mm\": " + json_number(template_d.mean()) +
-                      ", \"asd_scan_fit_mm\": " + json_number(scan_d.values.empty() ? NAN : scan_d.mean()) + "}";
+                      ", \"asd_scan_fit_mm\": " + json_number(scan_d.values.empty() ? NAN : scan_d.mean()) +
+                      ", \"deformed_regions\": " + json_string(affected_list.c_str()) +
+                      ", \"deformed_asd_input_mm\": " + json_number(input_a.mean()) +
+                      ", \"deformed_asd_template_mm\": " + json_number(template_a.mean()) +
+                      ", \"deformed_asd_scan_fit_mm\": " + json_number(scan_a.values.empty() ? NAN : scan_a.mean()) + "}";
     first = false;
   }
 
