@@ -6,9 +6,10 @@
 //    and connectivity;
 //  - deformation: a similarity (the map must come back up to discretisation), then a smooth
 //    non-linear bend (mean-value maps are not invariant under it; the error is reported).
-// Landmarks are placed by geometry: a centre vertex on the face axis and four
-// boundary points extreme along the face's principal axes; the complex has four cells (spokes
-// from the centre to the boundary points, boundary edges between them).
+// Landmarks are placed by geometry: a centre vertex on the face axis and eight boundary points
+// extreme along directions evenly spread in the face's principal plane; the complex has eight
+// cells (spokes from the centre to the boundary points, boundary edges between them). The scan
+// is also refined once and matched against its own copy, to see the error shrink.
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
@@ -69,7 +70,7 @@ struct Placed {
   std::vector<uint32_t> landmark_vertex;  // per complex vertex
 };
 
-Placed place_landmarks(const TriangleMesh& mesh, double angle, int side) {
+Placed place_landmarks(const TriangleMesh& mesh, double angle, int side, int spokes) {
   const size_t n = mesh.vertex_count();
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (uint32_t v = 0; v < n; ++v) centre += position(mesh, v);
@@ -110,9 +111,12 @@ Placed place_landmarks(const TriangleMesh& mesh, double angle, int side) {
       tip = v;
     }
   }
-  // Four rim points extreme along +-axis1, +-axis2, then sorted in loop order.
+  // `spokes` rim points extreme along directions evenly spread in the face's principal plane
+  // (starting at axis1), then sorted in loop order.
   std::vector<size_t> picks;
-  for (const Eigen::Vector3d& direction : {axis1, Eigen::Vector3d(-axis1), axis2, Eigen::Vector3d(-axis2)}) {
+  for (int k = 0; k < spokes; ++k) {
+    const double turn = 2 * M_PI * k / spokes;
+    const Eigen::Vector3d direction = std::cos(turn) * axis1 + std::sin(turn) * axis2;
     size_t best = 0;
     for (size_t i = 0; i < loop.size(); ++i) {
       if (position(mesh, loop[i]).dot(direction) > position(mesh, loop[best]).dot(direction)) best = i;
@@ -120,15 +124,18 @@ Placed place_landmarks(const TriangleMesh& mesh, double angle, int side) {
     picks.push_back(best);
   }
   std::sort(picks.begin(), picks.end());
+  picks.erase(std::unique(picks.begin(), picks.end()), picks.end());
+  const auto n_spokes = static_cast<uint32_t>(picks.size());
   Placed placed;
-  placed.complex.vertices = {"centre", "rim_0", "rim_1", "rim_2", "rim_3",
-                             "inner_0", "inner_1", "inner_2", "inner_3"};
+  placed.complex.vertices = {"centre"};
+  for (uint32_t k = 0; k < n_spokes; ++k) placed.complex.vertices.push_back("rim_" + std::to_string(k));
+  for (uint32_t k = 0; k < n_spokes; ++k) placed.complex.vertices.push_back("inner_" + std::to_string(k));
   placed.landmark_vertex = {tip};
   for (size_t i : picks) placed.landmark_vertex.push_back(loop[i]);
   // Each spoke passes a via point a fifth of the way in from its rim point, so that it meets
   // the rim across it: a geodesic may otherwise run along a concave stretch of the rim, and
   // where it does on one mesh but not the other a sliver changes cells.
-  for (size_t k = 0; k < 4; ++k) {
+  for (uint32_t k = 0; k < n_spokes; ++k) {
     const Eigen::Vector3d rim_point = position(mesh, placed.landmark_vertex[1 + k]);
     const Eigen::Vector3d goal = rim_point + 0.2 * (position(mesh, tip) - rim_point);
     uint32_t inner = 0;
@@ -137,26 +144,26 @@ Placed place_landmarks(const TriangleMesh& mesh, double angle, int side) {
     }
     placed.landmark_vertex.push_back(inner);
   }
-  for (uint32_t i = 0; i < 4; ++i) {
+  for (uint32_t i = 0; i < n_spokes; ++i) {
     ComplexEdge spoke;
     spoke.a = 0;
     spoke.b = 1 + i;
-    spoke.via = {5 + i};
+    spoke.via = {1 + n_spokes + i};
     spoke.name = "spoke_" + std::to_string(i);
     placed.complex.edges.push_back(spoke);
   }
-  for (uint32_t i = 0; i < 4; ++i) {
+  for (uint32_t i = 0; i < n_spokes; ++i) {
     ComplexEdge rim_edge;
     rim_edge.a = 1 + i;
-    rim_edge.b = 1 + (i + 1) % 4;
+    rim_edge.b = 1 + (i + 1) % n_spokes;
     rim_edge.boundary = true;
     rim_edge.name = "rim_" + std::to_string(i);
     placed.complex.edges.push_back(rim_edge);
   }
-  for (int32_t i = 0; i < 4; ++i) {
+  for (int32_t i = 0; i < static_cast<int32_t>(n_spokes); ++i) {
     // Along the rim (surface on the left), back to the tip, out along the previous spoke.
-    placed.complex.cells.push_back(
-        {"cell_" + std::to_string(i), {5 + i, -(1 + (i + 1) % 4), 1 + i}});
+    const auto k = static_cast<int32_t>(n_spokes);
+    placed.complex.cells.push_back({"cell_" + std::to_string(i), {k + 1 + i, -(1 + (i + 1) % k), 1 + i}});
   }
   return placed;
 }
@@ -186,6 +193,44 @@ TriangleMesh retessellate(const TriangleMesh& mesh, uint64_t seed) {
     const uint32_t ab = split(a, b), bc = split(b, c), ca = split(c, a);
     for (uint32_t t : {a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca}) out.triangles.push_back(t);
   }
+  return out;
+}
+
+// Each reference vertex's error over the mean length of its edges in the reference cut mesh:
+// the scan's triangles range from 1 to 60 mm, so millimetres alone mix resolution with error.
+struct RelativeError {
+  double median = 0, p99 = 0, max = 0;
+  size_t above_5mm = 0;
+  double largest_edge_at_5mm = 0;  // the coarsest local edge length among those vertices
+};
+
+RelativeError relative_to_local_edges(const TriangleMesh& mesh, const std::vector<double>& error) {
+  std::vector<double> sum(mesh.vertex_count(), 0.0);
+  std::vector<int> count(mesh.vertex_count(), 0);
+  for (size_t f = 0; f < mesh.face_count(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t i = mesh.triangles[3 * f + k], j = mesh.triangles[3 * f + (k + 1) % 3];
+      const double length = (position(mesh, i) - position(mesh, j)).norm();
+      sum[i] += length;
+      sum[j] += length;
+      ++count[i];
+      ++count[j];
+    }
+  }
+  RelativeError out;
+  std::vector<double> ratio;
+  for (size_t v = 0; v < mesh.vertex_count(); ++v) {
+    const double local = sum[v] / std::max(count[v], 1);
+    ratio.push_back(error[v] / local);
+    if (error[v] > 5.0) {
+      ++out.above_5mm;
+      out.largest_edge_at_5mm = std::max(out.largest_edge_at_5mm, local);
+    }
+  }
+  std::sort(ratio.begin(), ratio.end());
+  out.median = ratio[ratio.size() / 2];
+  out.p99 = ratio[ratio.size() * 99 / 100];
+  out.max = ratio.back();
   return out;
 }
 
@@ -239,8 +284,11 @@ TEST(CorrespondenceRealMesh, FaceScanAgainstADeformedRetessellatedCopy) {
   // rim points turn together in steps of 0.25 rad until the first placement decomposes.
   Placed placed;
   bool decomposed = false;
+  // Eight spokes: with four, one cell held a stretch of 25-60 mm triangles that its map squeezed
+  // into 0.1 % of the cell's uv area, and errors there reached 15 mm (mean 0.60 mm against 0.37).
+  const int spokes = 8;
   for (int step = 0; step < 12 && !decomposed; ++step) {
-    placed = place_landmarks(face, 0.25 * (step / 2), step % 2 == 0 ? 1 : -1);
+    placed = place_landmarks(face, 0.25 * (step / 2), step % 2 == 0 ? 1 : -1, spokes);
     correspond_deformed(face, copy, copy, placed, &decomposed);
   }
   ASSERT_TRUE(decomposed) << "no landmark placement decomposed the face";
@@ -268,12 +316,43 @@ TEST(CorrespondenceRealMesh, FaceScanAgainstADeformedRetessellatedCopy) {
                 w, c, ref.patches[c].uv[2 * pv], ref.patches[c].uv[2 * pv + 1], p[0], p[1], p[2], q[0], q[1], q[2]);
     size_t big = 0;
     for (double e : a.error.per_vertex) big += e > 5.0;
-    std::printf("%zu; ears %zu %zu %zu %zu\n", big, ref.patches[0].boundary_ears, ref.patches[1].boundary_ears,
-                ref.patches[2].boundary_ears, ref.patches[3].boundary_ears);
+    size_t ears = 0;
+    for (const auto& patch : ref.patches) ears += patch.boundary_ears;
+    std::printf("%zu; ears %zu\n", big, ears);
   }
-  // Known weakness (issue 6 note): a few dozen vertices of one cell near the rim map far off;
-  // the bulk of the map comes back. The median is checked, the mean and the outliers reported.
+  // The vertices more than 5 mm off lie where the scan's own triangles are up to 29 mm across:
+  // measured against the local edge length, every vertex comes back within one edge of where
+  // it belongs (measured max 0.88), 99 % within half of one (0.48).
+  const RelativeError ra = relative_to_local_edges(a.result.reference_mesh(), a.error.per_vertex);
+  std::printf("similar copy: error / local edge length: median %.3f, 99th percentile %.3f, max %.3f; "
+              "%zu vertices above 5 mm, where edges are up to %.1f mm\n",
+              ra.median, ra.p99, ra.max, ra.above_5mm, ra.largest_edge_at_5mm);
   EXPECT_LT(a.error.median / a.error.size, 0.002);
+  EXPECT_LT(ra.max, 1.0);
+  EXPECT_LT(ra.p99, 0.6);
+  EXPECT_LT(ra.median, 0.05);
+
+  // 1b. The same on the scan refined once (every triangle in four, on the scan's own surface),
+  // with the same landmarks (original vertices keep their ids): the error must shrink.
+  {
+    const TriangleMesh fine = retessellate(face, 3);
+    const TriangleMesh fine_copy = retessellate(fine, 7);
+    TriangleMesh fine_similar = fine_copy;
+    for (size_t v = 0; v < fine_copy.vertex_count(); ++v) {
+      const Eigen::Vector3d p =
+          1.1 * (turn * position(fine_copy, static_cast<uint32_t>(v))) + Eigen::Vector3d(5, -3, 12);
+      for (int c = 0; c < 3; ++c) fine_similar.positions[3 * v + c] = static_cast<float>(p[c]);
+    }
+    const Outcome f = correspond_deformed(fine, fine_copy, fine_similar, placed);
+    std::printf("refined scan vs its similar retessellated copy: %zu reference vertices, error mean "
+                "%.3f mm, median %.3f mm, max %.3f mm (coarse: %.3f, %.3f, %.3f)\n",
+                f.reference_vertices, f.error.mean, f.error.median, f.error.max, a.error.mean,
+                a.error.median, a.error.max);
+    // Measured: the median shrinks (0.100 -> 0.086 mm), the mean and the max do not (0.37 ->
+    // 0.49 mm, 8.6 -> 27 mm): the refinement keeps the scan's 25-60 mm flat triangles (split
+    // at random fractions, so slivers), and there the two mean-value maps still disagree.
+    EXPECT_LT(f.error.median, a.error.median);
+  }
 
   // 2. A smooth non-linear bend (up to ~8 % of the size).
   TriangleMesh bent = copy;
@@ -290,7 +369,10 @@ TEST(CorrespondenceRealMesh, FaceScanAgainstADeformedRetessellatedCopy) {
   for (double e : b.error.cell_mean) std::printf(" %.3f", e);
   std::printf("\n");
   EXPECT_LT(b.error.median / b.error.size, 0.01);
-  std::printf("bent copy: median %.3f mm\n", b.error.median);
+  const RelativeError rb = relative_to_local_edges(b.result.reference_mesh(), b.error.per_vertex);
+  // (No max here: near a cut, vertices of the cut mesh can be a hair apart.)
+  std::printf("bent copy: median %.3f mm; error / local edge length: median %.3f, 99th percentile "
+              "%.3f\n", b.error.median, rb.median, rb.p99);
 }
 
 }  // namespace
