@@ -45,6 +45,11 @@ find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
+# MUMPS, sequential build (libmumps-seq-5.5 + libmumps-headers-dev; not libmumps-seq-dev, which
+# pulls in the MPI build and Open MPI): the direct solver of large mean-value systems
+# (src/param/multifrontal_lu.h). Only the modelling code calls it; libssm.so links as needed.
+find_path(MUMPS_INCLUDE_DIR dmumps_c.h REQUIRED)
+find_library(MUMPS_DMUMPS_LIBRARY NAMES dmumps_seq-5.5 dmumps_seq REQUIRED)
 
 # ---------------------------------------------------------------------------
 # ssm_core: the C++ library (all of src/), static and position independent so that it can be
@@ -64,7 +69,9 @@ foreach(src IN LISTS SSM_CORE_SOURCES)
 endforeach()
 target_compile_definitions(ssm_core PUBLIC EIGEN_MPL2_ONLY
   SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
-target_link_libraries(ssm_core PUBLIC Eigen3::Eigen embree TBB::tbb OpenMeshCore Threads::Threads)
+target_include_directories(ssm_core SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
+target_link_libraries(ssm_core PUBLIC Eigen3::Eigen embree TBB::tbb OpenMeshCore Threads::Threads
+                      PRIVATE ${MUMPS_DMUMPS_LIBRARY})
 
 # ---------------------------------------------------------------------------
 # libssm.so: the flat C ABI. Exports only ssm_* (abi/libssm.map); SONAME libssm.so.1.
@@ -77,7 +84,7 @@ target_link_libraries(ssm PRIVATE ssm_core)
 set_target_properties(ssm PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 1
   LINK_DEPENDS ${CMAKE_SOURCE_DIR}/abi/libssm.map)
 target_link_options(ssm PRIVATE -Wl,--version-script=${CMAKE_SOURCE_DIR}/abi/libssm.map
-  -Wl,--no-undefined -Wl,--exclude-libs,ALL)
+  -Wl,--no-undefined -Wl,--exclude-libs,ALL -Wl,--as-needed)
 
 # ---------------------------------------------------------------------------
 # The ssmkit command-line program (tools/ssmkit).

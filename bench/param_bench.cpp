@@ -1,13 +1,15 @@
 // param/mean_value/<impl>: the mean-value parameterization of a ~100k-vertex disc (a bumpy cap of
 // an icosphere of level 7, z > -0.2), ours (ssm: parameterize_mean_value = disc and loop checks +
-// assembly of the interior system + sparse LU + residual) side by side with CGAL 5.5's Mean_value_coordinates_parameterizer_3 (cgal: its
+// assembly of the interior system + sparse LU, here MUMPS's as the system is large, + residual)
+// side by side with CGAL 5.5's Mean_value_coordinates_parameterizer_3 (cgal: its
 // default BiCGSTAB + ILUT solver over all vertices), both with the same fixed boundary uv (the loop
 // on the unit circle by arc length, handed to CGAL through a border parameterizer that copies it).
 // The first run of each compares the two parameter coordinates (max abs difference, printed once
 // and reported as the counter max_abs_diff; the benchmark fails above 1e-6).
 // param/solver/<impl>: factor + solve of the same interior system with the direct solvers
 // considered (Eigen SparseLU with COLAMD, the A^T A ordering, and with AMD on A + A^T, which the
-// library uses), to back the choice.
+// library uses for small systems; MUMPS's multifrontal LU with AMF, used for large ones), to
+// back the choice.
 #include <benchmark/benchmark.h>
 
 // CGAL's parameterizers pick their default solver only with CGAL_EIGEN3_ENABLED; it is spelled
@@ -28,6 +30,7 @@
 #include <vector>
 
 #include "param/param_test_support.h"
+#include "param/multifrontal_lu.h"
 #include "param/parameterization.h"
 
 namespace {
@@ -190,6 +193,28 @@ void BM_Solver(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 
+void BM_SolverMumps(benchmark::State& state) {
+  Disc& d = disc();
+  ssm::param::MeanValueSystem system;
+  ssm::Diagnostics diag;
+  if (ssm::param::assemble_mean_value_system(d.patch.view(), d.loop, d.boundary_uv, &system, diag) !=
+      ssm::Status::kOk) {
+    state.SkipWithError(diag.message());
+    return;
+  }
+  double residual = 0;
+  for (auto _ : state) {
+    Eigen::Matrix<double, Eigen::Dynamic, 2> x;
+    if (ssm::param::solve_multifrontal(system.matrix, system.rhs, &x, nullptr, diag) != ssm::Status::kOk) {
+      state.SkipWithError(diag.message());
+      return;
+    }
+    residual = (system.matrix * x - system.rhs).cwiseAbs().maxCoeff();
+  }
+  state.counters["residual"] = residual;
+  state.SetItemsProcessed(state.iterations());
+}
+
 using SparseLuColamd = Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>>;
 using SparseLuAmd = Eigen::SparseLU<Eigen::SparseMatrix<double>, ssm::param::SymmetricAmdOrdering>;
 
@@ -199,3 +224,4 @@ BENCHMARK(BM_MeanValueSsm)->Name("param/mean_value/ssm")->Unit(benchmark::kMilli
 BENCHMARK(BM_MeanValueCgal)->Name("param/mean_value/cgal")->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Solver<SparseLuColamd>)->Name("param/solver/sparselu_colamd")->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Solver<SparseLuAmd>)->Name("param/solver/sparselu_amd")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SolverMumps)->Name("param/solver/mumps_amf")->Unit(benchmark::kMillisecond);

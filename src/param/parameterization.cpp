@@ -8,6 +8,8 @@
 
 #include <Eigen/SparseLU>
 
+#include "param/multifrontal_lu.h"
+
 #include "core/result.h"
 
 namespace ssm::param {
@@ -479,26 +481,35 @@ Status parameterize_mean_value(const DiscPatch& patch, std::span<const uint32_t>
   }
   if (out.interior == 0) return Status::kOk;
 
-  start = std::chrono::steady_clock::now();
-  // AMD on the pattern of A + A^T suits this structurally symmetric matrix better than COLAMD's
-  // A^T A ordering (bench/param_bench.cpp, param/solver/*). UMFPACK was slower here (Debian's
-  // reference BLAS) and is GPL-2+.
-  Eigen::SparseLU<Eigen::SparseMatrix<double>, SymmetricAmdOrdering> solver;
-  solver.compute(system.matrix);
-  out.factor_seconds = seconds_since(start);
-  if (solver.info() != Eigen::Success) {
-    return diag.fail(Status::kNotConverged, "mean-value map: sparse LU of the %zu x %zu system failed", out.interior,
-                     out.interior);
+  Eigen::Matrix<double, Eigen::Dynamic, 2> x;
+  if (out.interior >= kMultifrontalMinUnknowns) {
+    MultifrontalTimes times;
+    SSM_TRY(solve_multifrontal(system.matrix, system.rhs, &x, &times, diag));
+    out.solver = "multifrontal LU (MUMPS, AMF ordering)";
+    out.factor_seconds = times.factor_seconds;
+    out.solve_seconds = times.solve_seconds;
+  } else {
+    start = std::chrono::steady_clock::now();
+    // AMD on the pattern of A + A^T suits this structurally symmetric matrix better than
+    // COLAMD's A^T A ordering (bench/param_bench.cpp, param/solver/*).
+    Eigen::SparseLU<Eigen::SparseMatrix<double>, SymmetricAmdOrdering> solver;
+    solver.compute(system.matrix);
+    out.factor_seconds = seconds_since(start);
+    if (solver.info() != Eigen::Success) {
+      return diag.fail(Status::kNotConverged, "mean-value map: sparse LU of the %zu x %zu system failed",
+                       out.interior, out.interior);
+    }
+    start = std::chrono::steady_clock::now();
+    x = solver.solve(system.rhs);
+    out.solve_seconds = seconds_since(start);
+    out.solver = "sparse LU (Eigen SparseLU, AMD ordering)";
   }
-  start = std::chrono::steady_clock::now();
-  const Eigen::Matrix<double, Eigen::Dynamic, 2> x = solver.solve(system.rhs);
-  out.solve_seconds = seconds_since(start);
   const Eigen::Matrix<double, Eigen::Dynamic, 2> r = system.matrix * x - system.rhs;
   const double scale = std::max(system.rhs.cwiseAbs().maxCoeff(), 1e-300);
   out.residual = r.cwiseAbs().maxCoeff() / scale;
   if (!std::isfinite(out.residual) || out.residual > 1e-8) {
-    return diag.fail(Status::kNotConverged, "mean-value map: relative residual %g after the sparse LU (%zu unknowns)",
-                     out.residual, out.interior);
+    return diag.fail(Status::kNotConverged, "mean-value map: relative residual %g after the %s (%zu unknowns)",
+                     out.residual, out.solver, out.interior);
   }
   for (size_t row = 0; row < out.interior; ++row) {
     const uint32_t v = system.interior_vertex[row];

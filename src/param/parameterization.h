@@ -62,9 +62,14 @@ Status place_boundary(const DiscPatch& patch, std::span<const uint32_t> loop,
                       BaseDomain domain, std::vector<double>* boundary_uv, Diagnostics& diag);
 
 // Timings and numbers of one parameterization.
+// Interior systems of at least this many unknowns are solved with MUMPS, smaller ones with
+// Eigen's SparseLU (param/multifrontal_lu.h says why). Every patch of the default model is below.
+inline constexpr size_t kMultifrontalMinUnknowns = 20000;
+
 struct ParameterizeReport {
   double assemble_seconds = 0;  // weights + sparse matrix
-  double factor_seconds = 0;    // sparse LU (Eigen SparseLU, AMD ordering) of the interior block
+  const char* solver = "";      // which sparse LU solved the interior block (static text)
+  double factor_seconds = 0;    // its ordering, analysis and factorization
   double solve_seconds = 0;     // both coordinates
   double residual = 0;          // max |A u - b| / max |b| over both coordinates
   size_t interior = 0;          // unknowns

@@ -17,4 +17,9 @@ header="$(dirname "$0")/../../include/ssm/ssm.h"
 for s in $symbols; do
   grep -q "\b$s(" "$header" || { echo "exported $s is not declared in ssm.h"; exit 1; }
 done
-echo "libssm.so: $count symbols, all ssm_*, SONAME $soname"
+
+# The embedded library stays free of the modelling code's solver stack (MUMPS, Fortran, BLAS).
+if objdump -p "$lib" | awk '/NEEDED/ {print $2}' | grep -E 'mumps|gfortran|blas|lapack|scotch'; then
+  echo "libssm.so depends on the modelling solver stack above"; exit 1
+fi
+echo "libssm.so: $count symbols, all ssm_*, SONAME $soname, no solver stack"

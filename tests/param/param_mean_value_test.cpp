@@ -2,12 +2,15 @@
 // topology checks and named errors.
 #include <gtest/gtest.h>
 
+#include <Eigen/SparseLU>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
 
 #include "param/param_test_support.h"
+#include "param/multifrontal_lu.h"
 #include "param/parameterization.h"
 
 namespace ssm::param {
@@ -429,6 +432,101 @@ TEST(ParamTopology, RejectsBadSizesIndicesAndNaNNamingThem) {
   EXPECT_EQ(parameterize_mean_value(cap.view(), std::vector<uint32_t>{}, std::vector<double>{}, &uv, nullptr, diag),
             Status::kInvalidArgument);
   EXPECT_NE(std::string(diag.message()).find("the loop has 0 vertices"), std::string::npos) << diag.message();
+}
+
+}  // namespace
+}  // namespace ssm::param
+
+namespace ssm::param {
+namespace {
+
+// Large systems go to MUMPS (kMultifrontalMinUnknowns): on a ~24k-unknown bumpy cap it must
+// give Eigen's SparseLU solution (an independent direct solver) to round-off, stay bijective,
+// and keep the planar case's linear precision.
+TEST(ParamMeanValue, LargeSystemsUseTheMultifrontalSolverAndMatchSparseLu) {
+  test::Patch cap = test::sphere_cap(6, -0.2);
+  for (size_t v = 0; v < cap.vertex_count(); ++v) {
+    double* p = &cap.positions[3 * v];
+    const double scale = 1.0 + 0.08 * std::sin(6 * p[0]) * std::sin(5 * p[1]) * std::cos(4 * p[2]);
+    for (int k = 0; k < 3; ++k) p[k] *= scale;
+  }
+  const Parameterized result = parameterize(cap, {}, BaseDomain::kCircle);
+  ASSERT_GE(result.report.interior, kMultifrontalMinUnknowns);
+  EXPECT_NE(std::string(result.report.solver).find("MUMPS"), std::string::npos) << result.report.solver;
+  expect_bijective(cap, result);
+
+  MeanValueSystem system;
+  Diagnostics diag;
+  ASSERT_EQ(assemble_mean_value_system(cap.view(), result.loop, result.boundary_uv, &system, diag), Status::kOk)
+      << diag.message();
+  Eigen::SparseLU<Eigen::SparseMatrix<double>, SymmetricAmdOrdering> lu;
+  lu.compute(system.matrix);
+  ASSERT_EQ(lu.info(), Eigen::Success);
+  const Eigen::Matrix<double, Eigen::Dynamic, 2> expected = lu.solve(system.rhs);
+  double worst = 0;
+  for (size_t row = 0; row < system.interior_vertex.size(); ++row) {
+    const uint32_t v = system.interior_vertex[row];
+    worst = std::max(worst, std::abs(result.uv[2 * v] - expected(static_cast<Eigen::Index>(row), 0)));
+    worst = std::max(worst, std::abs(result.uv[2 * v + 1] - expected(static_cast<Eigen::Index>(row), 1)));
+  }
+  EXPECT_LT(worst, 1e-12);
+
+  // Planar: uv == xy (linear precision) through the same solver.
+  test::Patch flat = test::sphere_cap(6, -0.2);
+  for (size_t v = 0; v < flat.vertex_count(); ++v) {
+    const double x = flat.positions[3 * v], y = flat.positions[3 * v + 1], z = flat.positions[3 * v + 2];
+    flat.positions[3 * v] = x * (2 - z);  // a planar embedding of the cap: radial stretch
+    flat.positions[3 * v + 1] = y * (2 - z);
+    flat.positions[3 * v + 2] = 0.0;
+  }
+  std::vector<uint32_t> loop;
+  ASSERT_EQ(boundary_loop(flat.view(), &loop, diag), Status::kOk) << diag.message();
+  std::vector<double> boundary_uv;
+  for (uint32_t v : loop) boundary_uv.insert(boundary_uv.end(), {flat.positions[3 * v], flat.positions[3 * v + 1]});
+  std::vector<double> uv;
+  ParameterizeReport report;
+  ASSERT_EQ(parameterize_mean_value(flat.view(), loop, boundary_uv, &uv, &report, diag), Status::kOk)
+      << diag.message();
+  ASSERT_GE(report.interior, kMultifrontalMinUnknowns);
+  double planar_worst = 0;
+  for (size_t v = 0; v < flat.vertex_count(); ++v) {
+    planar_worst = std::max(planar_worst, std::abs(uv[2 * v] - flat.positions[3 * v]));
+    planar_worst = std::max(planar_worst, std::abs(uv[2 * v + 1] - flat.positions[3 * v + 1]));
+  }
+  EXPECT_LT(planar_worst, 1e-9);
+}
+
+TEST(ParamMultifrontal, SingularAndMismatchedSystemsAreNamed) {
+  Diagnostics diag;
+  Eigen::Matrix<double, Eigen::Dynamic, 2> x;
+  // Two equal rows: structurally fine, numerically singular.
+  Eigen::SparseMatrix<double> singular(3, 3);
+  singular.insert(0, 0) = 1;
+  singular.insert(0, 1) = 2;
+  singular.insert(1, 0) = 1;
+  singular.insert(1, 1) = 2;
+  singular.insert(2, 2) = 1;
+  singular.makeCompressed();
+  Eigen::Matrix<double, Eigen::Dynamic, 2> rhs = Eigen::Matrix<double, Eigen::Dynamic, 2>::Ones(3, 2);
+  EXPECT_EQ(solve_multifrontal(singular, rhs, &x, nullptr, diag), Status::kNotConverged);
+  EXPECT_NE(std::string(diag.message()).find("INFOG(1) = -10"), std::string::npos) << diag.message();
+
+  Eigen::Matrix<double, Eigen::Dynamic, 2> short_rhs = Eigen::Matrix<double, Eigen::Dynamic, 2>::Ones(2, 2);
+  EXPECT_EQ(solve_multifrontal(singular, short_rhs, &x, nullptr, diag), Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("2 rows"), std::string::npos) << diag.message();
+
+  // A small regular system solves exactly.
+  Eigen::SparseMatrix<double> regular(3, 3);
+  regular.insert(0, 0) = 4;
+  regular.insert(0, 1) = -1;
+  regular.insert(1, 0) = -2;
+  regular.insert(1, 1) = 4;
+  regular.insert(2, 1) = -1;
+  regular.insert(2, 2) = 3;
+  regular.makeCompressed();
+  MultifrontalTimes times;
+  ASSERT_EQ(solve_multifrontal(regular, rhs, &x, &times, diag), Status::kOk) << diag.message();
+  EXPECT_LT((regular * x - rhs).cwiseAbs().maxCoeff(), 1e-14);
 }
 
 }  // namespace
