@@ -27,6 +27,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "param/param_test_support.h"
@@ -172,16 +173,29 @@ void BM_MeanValueCgal(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 
+// The disc's interior system, assembled once for the solver rows (nullptr after an error).
+const ssm::param::MeanValueSystem* interior_system(benchmark::State& state) {
+  static ssm::param::MeanValueSystem system;
+  static std::string error = [] {
+    Disc& d = disc();
+    ssm::Diagnostics diag;
+    return ssm::param::assemble_mean_value_system(d.patch.view(), d.loop, d.boundary_uv, &system, diag) ==
+                   ssm::Status::kOk
+               ? std::string()
+               : std::string(diag.message());
+  }();
+  if (!error.empty()) {
+    state.SkipWithError(error.c_str());
+    return nullptr;
+  }
+  return &system;
+}
+
 template <typename Solver>
 void BM_Solver(benchmark::State& state) {
-  Disc& d = disc();
-  ssm::param::MeanValueSystem system;
-  ssm::Diagnostics diag;
-  if (ssm::param::assemble_mean_value_system(d.patch.view(), d.loop, d.boundary_uv, &system, diag) !=
-      ssm::Status::kOk) {
-    state.SkipWithError(diag.message());
-    return;
-  }
+  const ssm::param::MeanValueSystem* assembled = interior_system(state);
+  if (assembled == nullptr) return;
+  const ssm::param::MeanValueSystem& system = *assembled;
   double residual = 0;
   for (auto _ : state) {
     Solver solver;
@@ -194,17 +208,13 @@ void BM_Solver(benchmark::State& state) {
 }
 
 void BM_SolverMumps(benchmark::State& state) {
-  Disc& d = disc();
-  ssm::param::MeanValueSystem system;
-  ssm::Diagnostics diag;
-  if (ssm::param::assemble_mean_value_system(d.patch.view(), d.loop, d.boundary_uv, &system, diag) !=
-      ssm::Status::kOk) {
-    state.SkipWithError(diag.message());
-    return;
-  }
+  const ssm::param::MeanValueSystem* assembled = interior_system(state);
+  if (assembled == nullptr) return;
+  const ssm::param::MeanValueSystem& system = *assembled;
   double residual = 0;
   for (auto _ : state) {
     Eigen::Matrix<double, Eigen::Dynamic, 2> x;
+    ssm::Diagnostics diag;
     if (ssm::param::solve_multifrontal(system.matrix, system.rhs, &x, nullptr, diag) != ssm::Status::kOk) {
       state.SkipWithError(diag.message());
       return;

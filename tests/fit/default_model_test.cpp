@@ -15,29 +15,45 @@
 
 namespace {
 
-TEST(DefaultModel, OpensAndMakesATemplateWithoutAllocation) {
-  const std::string bytes =
-      ssm::test::read_bytes(std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm");
-  ASSERT_FALSE(bytes.empty()) << "data/models/infant-neurocranium.ssm is missing";
-  // The reader wants the bytes 4-byte aligned: copy them into float storage.
-  std::vector<float> image((bytes.size() + 3) / 4);
-  std::memcpy(image.data(), bytes.data(), bytes.size());
-  ssm_context_options options;
-  ssm_context_options_default(&options);
-  size_t model_bytes = 0;
-  ASSERT_EQ(ssm_model_memory_required(image.data(), bytes.size(), &model_bytes), SSM_OK);
-  options.arena_bytes = model_bytes;
-  size_t context_bytes = 0;
-  ASSERT_EQ(ssm_context_memory_required(&options, &context_bytes), SSM_OK);
-  std::vector<std::byte> memory(context_bytes);
+// The shipped model opened through the C ABI in caller memory (closed on destruction).
+class DefaultModel : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string bytes =
+        ssm::test::read_bytes(std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm");
+    ASSERT_FALSE(bytes.empty()) << "data/models/infant-neurocranium.ssm is missing";
+    // The reader wants the bytes 4-byte aligned: copy them into float storage.
+    image_.resize((bytes.size() + 3) / 4);
+    std::memcpy(image_.data(), bytes.data(), bytes.size());
+    ssm_context_options options;
+    ssm_context_options_default(&options);
+    size_t model_bytes = 0;
+    ASSERT_EQ(ssm_model_memory_required(image_.data(), bytes.size(), &model_bytes), SSM_OK);
+    options.arena_bytes = model_bytes;
+    size_t context_bytes = 0;
+    ASSERT_EQ(ssm_context_memory_required(&options, &context_bytes), SSM_OK);
+    memory_.resize(context_bytes);
+    ASSERT_EQ(ssm_context_create(memory_.data(), memory_.size(), &options, &context), SSM_OK);
+    ASSERT_EQ(ssm_model_open(context, image_.data(), bytes.size(), &model), SSM_OK)
+        << ssm_last_error(context);
+    info.struct_size = sizeof info;
+    ASSERT_EQ(ssm_model_info(model, &info), SSM_OK);
+  }
+  void TearDown() override {
+    if (model != nullptr) ssm_model_close(model);
+    if (context != nullptr) ssm_context_destroy(context);
+  }
+
   ssm_context* context = nullptr;
-  ASSERT_EQ(ssm_context_create(memory.data(), memory.size(), &options, &context), SSM_OK);
   ssm_model* model = nullptr;
-  ASSERT_EQ(ssm_model_open(context, image.data(), bytes.size(), &model), SSM_OK)
-      << ssm_last_error(context);
-  ssm_model_properties info;
-  info.struct_size = sizeof info;
-  ASSERT_EQ(ssm_model_info(model, &info), SSM_OK);
+  ssm_model_properties info{};
+
+ private:
+  std::vector<float> image_;
+  std::vector<std::byte> memory_;
+};
+
+TEST_F(DefaultModel, OpensAndMakesATemplateWithoutAllocation) {
   EXPECT_GT(info.point_count, 5000u);
   EXPECT_GE(info.mode_count, 10u);
 
@@ -61,36 +77,13 @@ TEST(DefaultModel, OpensAndMakesATemplateWithoutAllocation) {
     EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();
   }
   for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) EXPECT_NEAR(result.residual_mm[i], 0.0, 0.05);
-  ssm_model_close(model);
-  ssm_context_destroy(context);
 }
 
 // A severe scaphocephaly (evaluate-model's scaphocephaly variant 4, severity 1.20: narrow and
 // long) walks the highest-vertex active set through several passes. It took 52 iterations in
 // all, so the old default of 50 refused it as not converged; the template must still come out,
 // the most plausible healthy shape near these values.
-TEST(DefaultModel, TemplateOfASevereScaphocephalyConverges) {
-  const std::string bytes =
-      ssm::test::read_bytes(std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm");
-  ASSERT_FALSE(bytes.empty()) << "data/models/infant-neurocranium.ssm is missing";
-  std::vector<float> image((bytes.size() + 3) / 4);
-  std::memcpy(image.data(), bytes.data(), bytes.size());
-  ssm_context_options options;
-  ssm_context_options_default(&options);
-  size_t model_bytes = 0;
-  ASSERT_EQ(ssm_model_memory_required(image.data(), bytes.size(), &model_bytes), SSM_OK);
-  options.arena_bytes = model_bytes;
-  size_t context_bytes = 0;
-  ASSERT_EQ(ssm_context_memory_required(&options, &context_bytes), SSM_OK);
-  std::vector<std::byte> memory(context_bytes);
-  ssm_context* context = nullptr;
-  ASSERT_EQ(ssm_context_create(memory.data(), memory.size(), &options, &context), SSM_OK);
-  ssm_model* model = nullptr;
-  ASSERT_EQ(ssm_model_open(context, image.data(), bytes.size(), &model), SSM_OK)
-      << ssm_last_error(context);
-  ssm_model_properties info;
-  info.struct_size = sizeof info;
-  ASSERT_EQ(ssm_model_info(model, &info), SSM_OK);
+TEST_F(DefaultModel, TemplateOfASevereScaphocephalyConverges) {
   std::vector<float> weights(info.mode_count);
   ssm_template_options template_options;
   ASSERT_EQ(ssm_template_options_default(&template_options), SSM_OK);
@@ -106,8 +99,6 @@ TEST(DefaultModel, TemplateOfASevereScaphocephalyConverges) {
   EXPECT_GT(result.iterations, 50u);
   EXPECT_LE(result.iterations, template_options.max_iterations);
   for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) EXPECT_LT(std::abs(result.residual_mm[i]), 2.0);
-  ssm_model_close(model);
-  ssm_context_destroy(context);
 }
 
 }  // namespace

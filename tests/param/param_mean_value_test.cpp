@@ -54,6 +54,26 @@ void expect_bijective(const Patch& patch, const Parameterized& result) {
   EXPECT_LT(result.report.residual, 1e-10);
 }
 
+// A planar patch mapped with its boundary at its own xy: the largest |uv - xy| (mean-value
+// weights have linear precision, so round-off), and the report.
+double linear_precision_error(const Patch& flat, ParameterizeReport* report) {
+  Diagnostics diag;
+  std::vector<uint32_t> loop;
+  EXPECT_EQ(boundary_loop(flat.view(), &loop, diag), Status::kOk) << diag.message();
+  std::vector<double> boundary_uv;
+  for (uint32_t v : loop) boundary_uv.insert(boundary_uv.end(), {flat.positions[3 * v], flat.positions[3 * v + 1]});
+  std::vector<double> uv;
+  EXPECT_EQ(parameterize_mean_value(flat.view(), loop, boundary_uv, &uv, report, diag), Status::kOk)
+      << diag.message();
+  if (uv.size() != 2 * flat.vertex_count()) return INFINITY;
+  double worst = 0;
+  for (size_t v = 0; v < flat.vertex_count(); ++v) {
+    worst = std::max(worst, std::abs(uv[2 * v] - flat.positions[3 * v]));
+    worst = std::max(worst, std::abs(uv[2 * v + 1] - flat.positions[3 * v + 1]));
+  }
+  return worst;
+}
+
 TEST(ParamMeanValue, PlanarDiscReproducesLinearFunctions) {
   // Mean-value weights have linear precision: with the boundary at its own xy, uv == xy.
   Patch flat = test::sphere_cap(4, 0.1);
@@ -64,21 +84,9 @@ TEST(ParamMeanValue, PlanarDiscReproducesLinearFunctions) {
     flat.positions[3 * v + 1] = 0.5 * y + 0.3 * x * x;
     flat.positions[3 * v + 2] = 0.0;
   }
-  Diagnostics diag;
-  std::vector<uint32_t> loop;
-  ASSERT_EQ(boundary_loop(flat.view(), &loop, diag), Status::kOk) << diag.message();
-  std::vector<double> boundary_uv;
-  for (uint32_t v : loop) boundary_uv.insert(boundary_uv.end(), {flat.positions[3 * v], flat.positions[3 * v + 1]});
-  std::vector<double> uv;
   ParameterizeReport report;
-  ASSERT_EQ(parameterize_mean_value(flat.view(), loop, boundary_uv, &uv, &report, diag), Status::kOk)
-      << diag.message();
+  const double worst = linear_precision_error(flat, &report);
   EXPECT_GT(report.interior, 1000u);
-  double worst = 0;
-  for (size_t v = 0; v < flat.vertex_count(); ++v) {
-    worst = std::max(worst, std::abs(uv[2 * v] - flat.positions[3 * v]));
-    worst = std::max(worst, std::abs(uv[2 * v + 1] - flat.positions[3 * v + 1]));
-  }
   EXPECT_LT(worst, 1e-9);
 }
 
@@ -479,20 +487,9 @@ TEST(ParamMeanValue, LargeSystemsUseTheMultifrontalSolverAndMatchSparseLu) {
     flat.positions[3 * v + 1] = y * (2 - z);
     flat.positions[3 * v + 2] = 0.0;
   }
-  std::vector<uint32_t> loop;
-  ASSERT_EQ(boundary_loop(flat.view(), &loop, diag), Status::kOk) << diag.message();
-  std::vector<double> boundary_uv;
-  for (uint32_t v : loop) boundary_uv.insert(boundary_uv.end(), {flat.positions[3 * v], flat.positions[3 * v + 1]});
-  std::vector<double> uv;
   ParameterizeReport report;
-  ASSERT_EQ(parameterize_mean_value(flat.view(), loop, boundary_uv, &uv, &report, diag), Status::kOk)
-      << diag.message();
+  const double planar_worst = linear_precision_error(flat, &report);
   ASSERT_GE(report.interior, kMultifrontalMinUnknowns);
-  double planar_worst = 0;
-  for (size_t v = 0; v < flat.vertex_count(); ++v) {
-    planar_worst = std::max(planar_worst, std::abs(uv[2 * v] - flat.positions[3 * v]));
-    planar_worst = std::max(planar_worst, std::abs(uv[2 * v + 1] - flat.positions[3 * v + 1]));
-  }
   EXPECT_LT(planar_worst, 1e-9);
 }
 
