@@ -81,10 +81,12 @@ Status solve_multifrontal(const Eigen::SparseMatrix<double>& matrix,
                      static_cast<ptrdiff_t>(n), static_cast<ptrdiff_t>(matrix.cols()),
                      static_cast<ptrdiff_t>(rhs.rows()));
   }
-  if (n >= std::numeric_limits<MUMPS_INT>::max() || !matrix.isCompressed()) {
-    return diag.fail(Status::kInvalidArgument,
-                     "multifrontal LU: %td unknowns (compressed: %d) do not fit MUMPS's 32-bit indices",
-                     static_cast<ptrdiff_t>(n), matrix.isCompressed() ? 1 : 0);
+  if (!matrix.isCompressed()) {
+    return diag.fail(Status::kInvalidArgument, "multifrontal LU: the matrix is not in compressed form");
+  }
+  if (n >= std::numeric_limits<MUMPS_INT>::max()) {
+    return diag.fail(Status::kInvalidArgument, "multifrontal LU: %td unknowns do not fit MUMPS's 32-bit indices",
+                     static_cast<ptrdiff_t>(n));
   }
   MultifrontalTimes local;
   MultifrontalTimes& out = times != nullptr ? *times : local;

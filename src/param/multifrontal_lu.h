@@ -7,7 +7,8 @@
 // Eigen's supernodal LU factors in 1.0-1.6 s on this machine and MUMPS in about 0.6 s
 // (param/solver/*). Eigen stays the solver of small systems: there it is as fast, and its
 // results are the same bits on every x86-64 machine, where OpenBLAS picks its kernels by CPU at
-// run time (the default model's rebuild is checked bit for bit).
+// run time (the default model's rebuild is checked bit for bit). UMFPACK, also tried, factored
+// in 1.0-1.3 s on OpenBLAS and is GPL-2+; MUMPS is CeCILL-C (LGPL-compatible).
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
@@ -22,9 +23,10 @@ struct MultifrontalTimes {
 };
 
 // Solves matrix * x = rhs (square, column-major, compressed). Calls are serialised by a lock
-// (one MUMPS instance at a time). Errors: kInvalidArgument (not square, sizes differ, more
-// nonzeros than MUMPS's 32-bit indices hold), kNotConverged (MUMPS reports an error: the
-// message carries its INFOG(1) and INFOG(2), e.g. -10 = numerically singular).
+// (one MUMPS instance at a time). Errors: kNullArgument, kInvalidArgument (not square, sizes
+// differ, not compressed, more unknowns than MUMPS's 32-bit indices hold), kNotConverged (MUMPS
+// reports an error: the message carries its INFOG(1) and INFOG(2), e.g. -10 = numerically
+// singular).
 [[nodiscard]] Status solve_multifrontal(const Eigen::SparseMatrix<double>& matrix,
                                         const Eigen::Matrix<double, Eigen::Dynamic, 2>& rhs,
                                         Eigen::Matrix<double, Eigen::Dynamic, 2>* x,

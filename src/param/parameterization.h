@@ -61,11 +61,11 @@ Status place_boundary(const DiscPatch& patch, std::span<const uint32_t> loop,
                       std::span<const uint32_t> corners, std::span<const double> corner_fraction,
                       BaseDomain domain, std::vector<double>* boundary_uv, Diagnostics& diag);
 
-// Timings and numbers of one parameterization.
 // Interior systems of at least this many unknowns are solved with MUMPS, smaller ones with
 // Eigen's SparseLU (param/multifrontal_lu.h says why). Every patch of the default model is below.
 inline constexpr size_t kMultifrontalMinUnknowns = 20000;
 
+// Timings and numbers of one parameterization.
 struct ParameterizeReport {
   double assemble_seconds = 0;  // weights + sparse matrix
   const char* solver = "";      // which sparse LU solved the interior block (static text)

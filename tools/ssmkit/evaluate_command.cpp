@@ -7,7 +7,7 @@
 //     scaling is allowed);
 //  2. each pathology: the pathological skull, the template from its measurements and the model
 //     fitted to its unaffected regions (the scan path), each compared with the healthy
-//     counterpart.
+//     counterpart, over the whole skull and over the regions the pathology deforms.
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -47,7 +47,8 @@ void usage(FILE* out) {
       "held-out healthy instances of the model's population (default 20; template from the\n"
       "three measurements vs the mean shape, mean symmetric surface distance to the truth)\n"
       "and K variants of each pathology (default 2; template and ROI scan fit vs the\n"
-      "pathological input, distance to the healthy counterpart). --held-out 0 runs the\n"
+      "pathological input, distance to the healthy counterpart, over the whole skull and\n"
+      "over the regions the pathology deforms). --held-out 0 runs the\n"
       "pathologies only. --roi-noise-sd: the scan fit's noise_sd_mm (its prior weight;\n"
       "default 8 mm: the unaffected regions of a synostosis are not healthy to 1 mm).\n"
       "Synthetic data (docs/cranio-population.md).\n"
