@@ -266,6 +266,40 @@ TEST(CorrespondenceMap, DifferentSkullsHaveABoundedErrorPerCell) {
   EXPECT_LT(pair.error.mean / pair.error.size, 0.03);
 }
 
+// Two different skulls at three resolutions. The geodesic cuts and the mean-value map inside
+// the cells are a different correspondence from the generator's canonical one (same direction
+// on its sphere), so the error against it tends to a limit, not to zero. Measured: 5.97, 5.95,
+// 6.12 mm (2.5 % of the size) at frequencies 12, 24, 48 - already converged at 12. The test
+// checks it stays bounded and settles.
+TEST(CorrespondenceMap, DifferentSkullsErrorSettlesWithResolution) {
+  if (kSanitized) GTEST_SKIP() << "covered by the smaller cases under the sanitizers";
+  const CellComplex k = skull_complex();
+  const int frequencies[3] = {12, 24, 48};
+  double mean_error[3] = {0, 0, 0};
+  for (int level = 0; level < 3; ++level) {
+    cranio::PopulationOptions options;
+    options.seed = 34;
+    options.min_frequency = options.max_frequency = frequencies[level];
+    cranio::InstanceParameters p = parameters(options, 0);
+    cranio::InstanceParameters q = parameters(options, 1);
+    q.frequency = frequencies[level] + 3;
+    Pair pair;
+    pair.reference = make(options, p);
+    pair.target = make(options, q);
+    correspond_pair(k, &pair);
+    ASSERT_FALSE(HasFatalFailure());
+    mean_error[level] = pair.error.mean;
+    EXPECT_LT(pair.error.mean / pair.error.size, 0.03);
+    std::printf("different skulls, frequency %d: %zu reference vertices, error mean %.3f mm (%.4f of "
+                "the size), median %.3f mm; per cell", frequencies[level],
+                pair.result.reference_mesh().vertex_count(), pair.error.mean,
+                pair.error.mean / pair.error.size, pair.error.median);
+    for (double e : pair.error.cell_mean) std::printf(" %.3f", e);
+    std::printf("\n");
+  }
+  EXPECT_LT(std::abs(mean_error[2] - mean_error[1]), 0.05 * mean_error[1]);
+}
+
 TEST(CorrespondenceMap, RefusesMismatchedInputs) {
   Diagnostics diag;
   PopulationCorrespondence result;
