@@ -44,7 +44,9 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
   std::vector<std::byte> memory(SurfaceFitter::workspace_bytes(model, n, t));
   Arena arena(memory.data(), memory.size());
   SurfaceFitter fitter;
-  if (fitter.init(model, n, t, arena, diag) != Status::kOk) return diag.add_context("fit_surface: ");
+  if (fitter.init(model, n, t, arena, diag, options.threads) != Status::kOk) {
+    return diag.add_context("fit_surface: ");
+  }
   SurfaceFitterOptions kernel_options;
   kernel_options.noise_sd_mm = options.noise_sd_mm;
   kernel_options.estimate_scale = options.estimate_scale;

@@ -28,6 +28,9 @@ struct SurfaceFitOptions {
   uint32_t max_iterations = 60;   // alternations of T and b
   double tolerance = 1e-4;        // relative change of E to stop at
   uint32_t coarse_points = 8000;  // see SurfaceFitterOptions
+  // Threads for the closest-point queries, the caller's included (1: none; 0: one per online
+  // CPU). The results are the same bits for any count (SurfaceFitter).
+  unsigned threads = 1;
 };
 
 struct SurfaceFitReport {

@@ -83,6 +83,34 @@ TEST(CliFit, FitsASurfaceAndABarePointCloudBack) {
   }
 }
 
+// Query threads change the speed only: the STL is the same bytes for 1 and 2 threads. A bad
+// count is refused before anything is read.
+TEST(CliFit, ThreadsGiveTheSameFitToTheBit) {
+  const std::string dir = scratch();
+  const TriangleMesh scan = make_scan(dir);
+  Diagnostics diag;
+  ASSERT_EQ(write_mesh((dir + "/scan.ply").c_str(), scan, diag), Status::kOk) << diag.message();
+  std::string stl[2];
+  for (int threads = 1; threads <= 2; ++threads) {
+    const std::string out = dir + "/fitted-" + std::to_string(threads) + ".stl";
+    const CliResult run = ssmkit(dir, "fit --target '" + dir + "/scan.ply' --out '" + out +
+                                          "' --threads " + std::to_string(threads));
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    stl[threads - 1] = test::read_bytes(out);
+  }
+  ASSERT_FALSE(stl[0].empty());
+  EXPECT_TRUE(stl[0] == stl[1]) << "the 2-thread fit differs from the 1-thread fit";
+  for (const char* bad : {"-1", "65", "two", ""}) {
+    SCOPED_TRACE(bad);
+    const std::string out = dir + "/never.stl";
+    const CliResult run = ssmkit(dir, "fit --target '" + dir + "/scan.ply' --out '" + out +
+                                          "' --threads '" + bad + "'");
+    EXPECT_NE(run.exit_code, 0);
+    EXPECT_NE(run.err.find("--threads"), std::string::npos) << run.err;
+    EXPECT_FALSE(exists(out));
+  }
+}
+
 TEST(CliFit, RefusesBadTargetsAndWritesNothing) {
   const std::string dir = scratch();
   const TriangleMesh scan = make_scan(dir);

@@ -23,7 +23,7 @@ namespace {
 void usage(FILE* out) {
   std::fprintf(out,
       "usage: ssmkit fit --target SCAN --out FITTED.stl [--model FILE] [--roi R1,R2,...]\n"
-      "                  [--noise MM] [--report R.json]\n"
+      "                  [--noise MM] [--threads N] [--report R.json]\n"
       "\n"
       "Fits the model to a surface (a 3D scan, or a pathological skull surface): pose and\n"
       "shape minimising the squared symmetric surface distance (thesis eq. 6.2) plus a\n"
@@ -31,6 +31,8 @@ void usage(FILE* out) {
       "cloud (vertices only) in mm, roughly facing like the model.\n"
       "  --roi R1,R2   fit only to these model regions (e.g. the unaffected ones)\n"
       "  --noise MM    residual noise of the prior's weighting (default 1 mm)\n"
+      "  --threads N   threads for the closest-point queries, 1-64 (default 1; 0: one per\n"
+      "                CPU); the fit is the same to the bit for any N\n"
       "  --report F    JSON: Table 6.1 statistics (mean, median, max, area beyond 2/3/4 mm),\n"
       "                transform, weights\n"
       "Default model: %s\n", kDefaultModelPath);
@@ -85,6 +87,16 @@ int fit_command(int argc, char** argv) {
         std::fprintf(stderr, "ssmkit fit: --noise '%s' is not a length in (0, 100) mm\n", text);
         return kExitUsage;
       }
+    } else if (std::strcmp(arg, "--threads") == 0) {
+      const char* text = nullptr;
+      if (!value(&text)) return kExitUsage;
+      char* end = nullptr;
+      const long threads = std::strtol(text, &end, 10);
+      if (*end != '\0' || end == text || threads < 0 || threads > 64) {
+        std::fprintf(stderr, "ssmkit fit: --threads '%s' is not a thread count in 0..64\n", text);
+        return kExitUsage;
+      }
+      options.threads = static_cast<unsigned>(threads);
     } else {
       std::fprintf(stderr, "ssmkit fit: unknown argument '%s'\n", arg);
       return kExitUsage;
