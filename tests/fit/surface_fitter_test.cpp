@@ -122,18 +122,15 @@ TEST(SurfaceFitter, RecoversAnExactPointCloud) {
   expect_recovered(view, truth, weights, fitted, result);
 }
 
-// A scan-like cloud: points sampled uniformly on the posed instance's triangles (not at its
-// vertices) with 0.3 mm noise, more points than the coarse subsample.
-TEST(SurfaceFitter, FitsANoisyScanCloud) {
-  const testing::HeadModel head = testing::head_model(false, 4, 5);
-  const model::ModelView& view = head.view;
-  const Posed truth = posed(view, 13, 1.1);
-  std::mt19937_64 rng(14);
+// Points uniform on the instance's triangles plus normal noise.
+std::vector<float> scan_cloud(const model::ModelView& view, const Posed& truth, int count,
+                              double noise_sd, uint64_t seed) {
+  std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uniform(0, 1);
-  std::normal_distribution<double> noise(0, 0.3);
+  std::normal_distribution<double> noise(0, noise_sd);
   std::uniform_int_distribution<size_t> pick(0, view.triangle_count() - 1);
   std::vector<float> cloud;
-  for (int i = 0; i < 20000; ++i) {
+  for (int i = 0; i < count; ++i) {
     const uint32_t* c = &view.triangles[3 * pick(rng)];
     double r1 = uniform(rng), r2 = uniform(rng);
     if (r1 + r2 > 1) r1 = 1 - r1, r2 = 1 - r2;
@@ -143,6 +140,16 @@ TEST(SurfaceFitter, FitsANoisyScanCloud) {
       cloud.push_back(static_cast<float>(p + noise(rng)));
     }
   }
+  return cloud;
+}
+
+// A scan-like cloud: points sampled uniformly on the posed instance's triangles (not at its
+// vertices) with 0.3 mm noise, more points than the coarse subsample.
+TEST(SurfaceFitter, FitsANoisyScanCloud) {
+  const testing::HeadModel head = testing::head_model(false, 4, 5);
+  const model::ModelView& view = head.view;
+  const Posed truth = posed(view, 13, 1.1);
+  const std::vector<float> cloud = scan_cloud(view, truth, 20000, 0.3, 14);
   Kernel kernel(view, 20000, 0);
   std::vector<float> weights(view.mode_count), fitted(3 * size_t{view.point_count});
   SurfaceFitResult result;
@@ -164,26 +171,6 @@ TEST(SurfaceFitter, FitsANoisyScanCloud) {
   EXPECT_NEAR(result.target_to_model.mean, 0.8 * 0.3, 0.08);
 }
 
-// Points uniform on the instance's triangles plus normal noise.
-std::vector<float> scan_cloud(const model::ModelView& view, const Posed& truth, int count,
-                              double noise_sd, uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> uniform(0, 1);
-  std::normal_distribution<double> noise(0, noise_sd);
-  std::uniform_int_distribution<size_t> pick(0, view.triangle_count() - 1);
-  std::vector<float> cloud;
-  for (int i = 0; i < count; ++i) {
-    const uint32_t* c = &view.triangles[3 * pick(rng)];
-    double r1 = uniform(rng), r2 = uniform(rng);
-    if (r1 + r2 > 1) r1 = 1 - r1, r2 = 1 - r2;
-    for (int k = 0; k < 3; ++k) {
-      const double p = (1 - r1 - r2) * truth.points[3 * c[0] + k] + r1 * truth.points[3 * c[1] + k] +
-                       r2 * truth.points[3 * c[2] + k];
-      cloud.push_back(static_cast<float>(p + noise(rng)));
-    }
-  }
-  return cloud;
-}
 
 // The query threads change nothing but the time: a 2-thread fit is bit-identical to the
 // 1-thread one and allocates nothing; and the fast schedule (coarse levels, over-relaxed
