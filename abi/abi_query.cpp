@@ -1,6 +1,7 @@
 // The query engine behind the C ABI: scenes live in the context's arena; queries validate their
 // inputs (NULL, NaN, sizes) and then run without allocating.
 #include <cmath>
+#include <cstddef>
 #include <limits>
 #include <new>
 
@@ -48,7 +49,8 @@ ssm_status resolve_scene_options(const ssm_context* context, const ssm_scene_opt
     return SSM_OK;
   }
   const ssm_status status =
-      ssm::abi::read_options(context, given, sizeof(ssm_scene_options), function, out);
+      ssm::abi::read_options(context, given, offsetof(ssm_scene_options, ring_certificates),
+                             function, out);
   if (status != SSM_OK) {
     return status;
   }
@@ -61,6 +63,10 @@ ssm_status resolve_scene_options(const ssm_context* context, const ssm_scene_opt
     return fail(context, Status::kInvalidArgument,
                 "%s: max_hits_per_ray %u is outside [1, 2^20]", function, out->max_hits_per_ray);
   }
+  if (out->ring_certificates > 1) {
+    return fail(context, Status::kInvalidArgument, "%s: ring_certificates %u is not 0 or 1",
+                function, out->ring_certificates);
+  }
   return SSM_OK;
 }
 
@@ -69,6 +75,7 @@ ssm::query::SceneOptions to_scene_options(const ssm_scene_options& options) {
   result.quality = static_cast<RTCBuildQuality>(options.build_quality);
   result.memory_budget_bytes = options.memory_budget_bytes;
   result.max_hits_per_ray = options.max_hits_per_ray;
+  result.ring_certificates = options.ring_certificates == 1;
   return result;
 }
 
@@ -133,6 +140,8 @@ SSM_API ssm_status ssm_scene_options_default(ssm_scene_options* options) {
   options->build_quality = SSM_BUILD_QUALITY_MEDIUM;
   options->memory_budget_bytes = 0;
   options->max_hits_per_ray = 256;
+  options->reserved = 0;
+  options->ring_certificates = 0;
   return SSM_OK;
 }
 

@@ -89,12 +89,14 @@ std::vector<float> make_queries(const SimpleMesh& mesh, bool near, size_t count)
 // ---- ssm -------------------------------------------------------------------------------------
 
 struct SsmScene {
-  explicit SsmScene(const SimpleMesh& mesh, unsigned threads = 1)
+  explicit SsmScene(const SimpleMesh& mesh, unsigned threads = 1, bool rings = false)
       : memory(new std::byte[size_t{64} << 20]), arena(memory.get(), size_t{64} << 20) {
+    ssm::query::SceneOptions options;
+    options.ring_certificates = rings;
     ssm::Diagnostics diag;
     if (device.create(threads, diag) != ssm::Status::kOk ||
         scene.build(device, mesh.positions.data(), mesh.vertex_count(), mesh.triangles.data(),
-                    mesh.triangle_count(), {}, arena, diag) != ssm::Status::kOk) {
+                    mesh.triangle_count(), options, arena, diag) != ssm::Status::kOk) {
       std::fprintf(stderr, "scene: %s\n", diag.message());
       std::exit(1);
     }
@@ -149,10 +151,11 @@ void closest_ssm_batch(benchmark::State& state, std::string mesh_name) {
 }
 
 // One batch call over the 64k queries on 1 thread: the call sorts them into Morton order
-// itself (sort included in the time).
-void closest_ssm_batch1(benchmark::State& state, std::string mesh_name, bool near) {
+// itself (sort included in the time). rings: the scene has ring certificates (SceneOptions).
+void closest_ssm_batch1(benchmark::State& state, std::string mesh_name, bool near,
+                        bool rings = false) {
   const SimpleMesh& mesh = mesh_by_name(mesh_name);
-  SsmScene s(mesh, 1);
+  SsmScene s(mesh, 1, rings);
   const auto queries = make_queries(mesh, near, 1 << 16);
   std::vector<float> points(3 << 16), distances(1 << 16);
   std::vector<uint32_t> triangles(1 << 16);
@@ -298,10 +301,10 @@ void first_hit_cgal(benchmark::State& state, std::string mesh_name) {
   state.SetItemsProcessed(state.iterations());
 }
 
-void build_ssm(benchmark::State& state, std::string mesh_name) {
+void build_ssm(benchmark::State& state, std::string mesh_name, bool rings = false) {
   const SimpleMesh& mesh = mesh_by_name(mesh_name);
   for (auto _ : state) {
-    SsmScene s(mesh);
+    SsmScene s(mesh, 1, rings);
     benchmark::DoNotOptimize(s.scene.triangle_count());
   }
   state.SetItemsProcessed(state.iterations());
@@ -330,10 +333,13 @@ SSM_QUERY_BENCH(closest_brute, "query/closest_point_near_femur/brute", "femur", 
 SSM_QUERY_BENCH(closest_ssm, "query/closest_point_box_femur/ssm", "femur", false);
 SSM_QUERY_BENCH(closest_cgal, "query/closest_point_box_femur/cgal", "femur", false);
 SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_sphere82k_batch1/ssm", "sphere", true);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_sphere82k_batch1/ssm_rings", "sphere", true, true);
 SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_near_sphere82k_batch1/cgal_sorted", "sphere", true);
 SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_box_sphere82k_batch1/ssm", "sphere", false);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_box_sphere82k_batch1/ssm_rings", "sphere", false, true);
 SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_box_sphere82k_batch1/cgal_sorted", "sphere", false);
 SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_femur_batch1/ssm", "femur", true);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_femur_batch1/ssm_rings", "femur", true, true);
 SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_near_femur_batch1/cgal_sorted", "femur", true);
 SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_box_femur_batch1/ssm", "femur", false);
 SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_box_femur_batch1/cgal_sorted", "femur", false);
@@ -344,6 +350,7 @@ SSM_QUERY_BENCH(first_hit_ssm, "query/first_hit_femur/ssm", "femur");
 SSM_QUERY_BENCH(first_hit_cgal, "query/first_hit_femur/cgal", "femur");
 SSM_QUERY_BENCH(thickness_ssm, "query/thickness_sphere82k/ssm", "sphere");
 SSM_QUERY_BENCH(build_ssm, "query/build_sphere82k/ssm", "sphere");
+SSM_QUERY_BENCH(build_ssm, "query/build_sphere82k/ssm_rings", "sphere", true);
 SSM_QUERY_BENCH(build_cgal, "query/build_sphere82k/cgal", "sphere");
 
 }  // namespace

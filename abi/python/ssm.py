@@ -231,6 +231,8 @@ class SceneOptions(ctypes.Structure):
         ("build_quality", ctypes.c_int),
         ("memory_budget_bytes", ctypes.c_size_t),
         ("max_hits_per_ray", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+        ("ring_certificates", ctypes.c_uint32),
     ]
 
 

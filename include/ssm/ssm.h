@@ -214,6 +214,12 @@ typedef struct ssm_scene_options {
   ssm_build_quality build_quality;  /* default MEDIUM */
   size_t memory_budget_bytes;       /* Embree heap this build may take; 0 = unlimited */
   uint32_t max_hits_per_ray;        /* capacity for all-hits/thickness per ray (default 256) */
+  uint32_t reserved;                /* the first layout's padding: ignored */
+  /* Added after the first layout (struct_size 32, which means 0 here). 1: precompute ring
+   * certificates, so that batch closest-point queries near the surface are mostly answered
+   * from one triangle's neighbourhood without a BVH traversal (same results, bit for bit).
+   * Costs 128 bytes of arena per triangle and a slower build. Default 0. */
+  uint32_t ring_certificates;
 } ssm_scene_options;
 
 /* Fills *options with defaults. Errors: SSM_ERROR_NULL_ARGUMENT. Thread-safe. May allocate: no. */

@@ -133,39 +133,167 @@ bool accept(const TrianglePoint& candidate, uint32_t triangle, uint32_t record,
   return false;
 }
 
-// Called for each triangle of each visited leaf (also outside the radius); only ever shrinks it.
-bool point_query_callback(RTCPointQueryFunctionArguments* args) {
-  auto* state = static_cast<PointQueryState*>(args->userPtr);
-  const TriangleRecord& r = state->records[args->primID];
-  // Lower bounds in float: skip triangles provably farther than the best so far. The slack
-  // keeps every triangle that could tie, so results stay identical to brute force.
-  const float limit = state->bound_radius;
-  const float* q = state->query;
-  const float plane = q[0] * r.normal[0] + q[1] * r.normal[1] + q[2] * r.normal[2] - r.offset;
-  if (std::fabs(plane) > limit) {
-    return false;
-  }
+// Signed distance of q from the record's plane, in float.
+float plane_distance(const TriangleRecord& r, const float q[3]) {
+  return q[0] * r.normal[0] + q[1] * r.normal[1] + q[2] * r.normal[2] - r.offset;
+}
+
+// Every point of the triangle lies in its plane within r.radius of the centroid, so the
+// distance is at least sqrt(plane^2 + lateral^2) with lateral = (in-plane distance to the
+// centroid - radius)+. Much tighter than the bounding sphere alone for queries above the
+// surface, where many neighbouring triangles lie almost as far along the normal as the closest
+// one. In float: true distances are at least this minus the scene's slack.
+float lateral_bound(const TriangleRecord& r, const float q[3], float plane) {
   const float* c = r.corners;
   const float third = 1.0f / 3;
   const float dx = q[0] - (c[0] + c[3] + c[6]) * third;
   const float dy = q[1] - (c[1] + c[4] + c[7]) * third;
   const float dz = q[2] - (c[2] + c[5] + c[8]) * third;
-  // Every point of the triangle lies in its plane within r.radius of the centroid, so the
-  // distance is at least sqrt(plane^2 + (in-plane distance to the centroid - radius)^2). Much
-  // tighter than the bounding sphere alone for queries above the surface, where many
-  // neighbouring triangles lie almost as far along the normal as the closest one.
   const float in_plane2 = std::max(0.0f, dx * dx + dy * dy + dz * dz - plane * plane);
-  const float lateral = std::max(0.0f, std::sqrt(in_plane2) - r.radius);
+  return std::max(0.0f, std::sqrt(in_plane2) - r.radius);
+}
+
+// Tests record `record` against the query: cheap float bounds first, then the exact distance.
+// Returns true when it became the best and shrank *query_radius.
+bool consider(uint32_t record, PointQueryState* state, float* query_radius) {
+  const TriangleRecord& r = state->records[record];
+  // Lower bounds in float: skip triangles provably farther than the best so far. The slack
+  // keeps every triangle that could tie, so results stay identical to brute force.
+  const float limit = state->bound_radius;
+  const float* q = state->query;
+  const float plane = plane_distance(r, q);
+  if (std::fabs(plane) > limit) {
+    return false;
+  }
+  const float lateral = lateral_bound(r, q, plane);
   if (plane * plane + lateral * lateral > limit * limit) {
     return false;
   }
+  const float* c = r.corners;
   const uint32_t triangle = r.id;
   const TrianglePoint candidate =
       closest_point_on_triangle(state->point, vertex(c, 0), vertex(c, 1), vertex(c, 2));
   if (!better(candidate.squared_distance, triangle, *state)) {
     return false;
   }
-  return accept(candidate, triangle, args->primID, state, &args->query->radius);
+  return accept(candidate, triangle, record, state, query_radius);
+}
+
+// Called for each triangle of each visited leaf (also outside the radius); only ever shrinks it.
+bool point_query_callback(RTCPointQueryFunctionArguments* args) {
+  return consider(args->primID, static_cast<PointQueryState*>(args->userPtr),
+                  &args->query->radius);
+}
+
+// The ring-clearance search: a lower bound of the distance to the nearest triangle sharing no
+// vertex with `own`, from the cheap float bounds alone (no exact tests: the clearance only has
+// to be a lower bound, and the bounds are nearly tight where it matters, beside the ring).
+struct ClearanceState {
+  const TriangleRecord* records;
+  const uint32_t* indices;  // the scene's index buffer, record order
+  uint32_t own[3];          // vertices of the triangle whose 1-ring is excluded
+  float point[3];
+  float slack;
+  float clearance;          // the least bound so far (the search radius at first)
+};
+
+bool clearance_callback(RTCPointQueryFunctionArguments* args) {
+  auto* state = static_cast<ClearanceState*>(args->userPtr);
+  const uint32_t* c = state->indices + 3 * size_t{args->primID};
+  for (int j = 0; j < 3; ++j) {
+    if (c[j] == state->own[0] || c[j] == state->own[1] || c[j] == state->own[2]) return false;
+  }
+  const TriangleRecord& r = state->records[args->primID];
+  const float plane = plane_distance(r, state->point);
+  const float lateral = lateral_bound(r, state->point, plane);
+  const float bound = std::sqrt(plane * plane + lateral * lateral) - state->slack;
+  if (!(bound < state->clearance)) {
+    return false;
+  }
+  state->clearance = std::max(0.0f, bound);
+  args->query->radius = state->clearance;
+  return true;
+}
+
+struct ClearanceJob {
+  RTCScene embree;
+  const TriangleRecord* records;
+  const WalkNode* nodes;
+  const uint32_t* indices;
+  float slack;
+  RingRecord* rings;
+};
+
+// The centre of a ring's ball above (side +1) or below (side -1) the triangle; the same float
+// arithmetic at build and query time.
+// The lift of the ring balls, in units of the ring's reach (the farthest ring corner from the
+// centroid). Higher lifts make balls that reach farther from a smooth surface; on the 82k
+// sphere's benchmark queries 1, 2 and 4 gave 1.37M, 1.67M and 1.95M q/s, 6 no more than 4.
+constexpr float kRingLift = 4.0f;
+
+void lifted_centre(const float centroid[3], const float normal[3], float lift, float side,
+                   float out[3]) {
+  for (int k = 0; k < 3; ++k) out[k] = centroid[k] + side * lift * normal[k];
+}
+
+// Radius of the empty ball about `centre`: the distance to the nearest triangle outside ring
+// `own`, searched within `radius` (that radius itself if none is closer; both are lower
+// bounds), rounded down so the certificate in closest_point stays conservative.
+float clearance(const ClearanceJob& job, const float centre[3], const uint32_t own[3],
+                float radius) {
+  ClearanceState state{job.records,
+                       job.indices,
+                       {own[0], own[1], own[2]},
+                       {centre[0], centre[1], centre[2]},
+                       job.slack,
+                       radius};
+  RTCPointQuery query;
+  query.x = centre[0];
+  query.y = centre[1];
+  query.z = centre[2];
+  query.time = 0;
+  query.radius = radius;
+  RTCPointQueryContext context;
+  rtcInitPointQueryContext(&context);
+  rtcPointQuery(job.embree, &query, &context, clearance_callback, &state);
+  return state.clearance;
+}
+
+// The empty balls of each ring. The searches are bounded by the ring's reach (the farthest
+// ring corner from the centroid), so they stay local.
+void clearance_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
+  const auto* job = static_cast<const ClearanceJob*>(user);
+  for (size_t i = begin; i < end; ++i) {
+    RingRecord& ring = job->rings[i];
+    ring.lift = ring.clearance[0] = ring.clearance[1] = 0;
+    if (ring.count == 0) {
+      continue;
+    }
+    const float* centre = job->nodes[i].centroid;
+    const Vec3d g{centre[0], centre[1], centre[2]};
+    double reach2 = 0;
+    for (uint32_t m = 0; m < ring.count; ++m) {
+      for (int j = 0; j < 3; ++j) {
+        reach2 = std::max(reach2, squared_norm(vertex(job->records[ring.members[m]].corners, j) - g));
+      }
+    }
+    const float reach = static_cast<float>(std::sqrt(reach2));
+    const uint32_t* own = job->indices + 3 * i;
+    const float* normal = job->records[i].normal;
+    if (normal[0] == 0 && normal[1] == 0 && normal[2] == 0) {
+      continue;  // degenerate: no plane to lift along
+    }
+    // Searched only as far as the flat case needs: over a plane, the nearest point outside the
+    // ring is about `reach` from the centroid, so sqrt(lift^2 + reach^2) from the ball's
+    // centre. An emptier ball is cut to that radius, which is still a lower bound.
+    ring.lift = kRingLift * reach;
+    const float search = std::sqrt(ring.lift * ring.lift + reach * reach);
+    for (int side = 0; side < 2; ++side) {
+      float ball[3];
+      lifted_centre(centre, normal, ring.lift, side == 0 ? 1.0f : -1.0f, ball);
+      ring.clearance[side] = clearance(*job, ball, own, search);
+    }
+  }
 }
 
 // Embree's context filter for all-hits: records the hit and rejects it so traversal goes on.
@@ -246,11 +374,18 @@ size_t TriangleScene::arena_bytes_required(uint32_t vertex_count, uint32_t trian
                             sizeof(float) * v +                            // vertex areas
                             sizeof(TriangleRecord) * t + 64 +              // records
                             sizeof(RayRecord) * t +                        // ray records
+                            sizeof(WalkNode) * t +                         // walk nodes
                             sizeof(uint32_t) * 3 * t +                     // Embree's index buffer
                             sizeof(RayHit) * size_t{thread_count} * options.max_hits_per_ray +
                             sizeof(uint64_t) * options.sort_block;
-  const size_t scratch = std::max(sizeof(EdgeRecord) * 3 * t, sizeof(MortonKey) * t);
-  return persistent + scratch + alignment_slack;
+  // build_records: the Morton keys, the inverse order, the walk graph by triangle and the
+  // vertex fans (CSR) that the rings are gathered from.
+  const size_t records_scratch =
+      (sizeof(MortonKey) + sizeof(uint32_t) + sizeof(WalkNode) + 3 * sizeof(uint32_t)) * t +
+      sizeof(uint32_t) * (2 * v + 1) + 5 * 64;
+  const size_t scratch = std::max(sizeof(EdgeRecord) * 3 * t, records_scratch);
+  const size_t rings = options.ring_certificates ? sizeof(RingRecord) * t + 64 : 0;
+  return persistent + rings + scratch + alignment_slack;
 }
 
 void TriangleScene::embree_bytes_estimate(uint32_t triangle_count, const SceneOptions& options,
@@ -307,6 +442,7 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
   }
 
   const Arena::Mark start = arena.mark();
+  rings_ = {};
   const unsigned threads = device.thread_count();
   const size_t required = arena_bytes_required(vertex_count, triangle_count, threads, options);
   if (arena.available() < required) {
@@ -325,6 +461,8 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
       arena.allocate_array<float>(v, &vertex_areas_) != Status::kOk ||
       arena.allocate_array<TriangleRecord>(t, &records_) != Status::kOk ||
       arena.allocate_array<RayRecord>(t, &ray_records_) != Status::kOk ||
+      arena.allocate_array<WalkNode>(t, &walk_nodes_) != Status::kOk ||
+      (options.ring_certificates && arena.allocate_array<RingRecord>(t, &rings_) != Status::kOk) ||
       arena.allocate_array<uint32_t>(3 * t, &embree_triangles_) != Status::kOk ||
       arena.allocate_array<RayHit>(size_t{threads} * options.max_hits_per_ray, &hit_buffers_) !=
           Status::kOk ||
@@ -418,9 +556,17 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
   }
   embree_steady_bytes_ = device.bytes_in_use() - bytes_before;
   arena_bytes_ = arena.mark() - start;
+  if (!rings_.empty()) {
+    compute_ring_clearance();
+  }
   return Status::kOk;
 }
 
+void TriangleScene::compute_ring_clearance() {
+  ClearanceJob job{scene_, records_.data(), walk_nodes_.data(), embree_triangles_.data(),
+                   prefilter_slack_, rings_.data()};
+  device_->pool().parallel_for(triangle_count_, 256, clearance_range, &job);
+}
 Status TriangleScene::compute_normals_and_topology(Arena& arena, Diagnostics& diag) {
   const float* p = positions_.data();
   std::fill(vertex_normals_.begin(), vertex_normals_.end(), 0.0f);
@@ -463,6 +609,9 @@ Status TriangleScene::compute_normals_and_topology(Arena& arena, Diagnostics& di
     }
   }
   std::sort(edges.begin(), edges.end());
+  for (WalkNode& node : walk_nodes_) {
+    node.neighbours[0] = node.neighbours[1] = node.neighbours[2] = kInvalidId;
+  }
   closed_ = true;
   boundary_edges_ = 0;
   for (size_t first = 0; first < edges.size();) {
@@ -481,6 +630,13 @@ Status TriangleScene::compute_normals_and_topology(Arena& arena, Diagnostics& di
       store(&edge_normals_[3 * size_t{edges[k].corner}], edge_normal);
     }
     const size_t count = last - first;
+    if (count == 2) {
+      // Walk neighbours, by caller's triangle index here; build_records maps them to records.
+      const uint32_t a = edges[first].corner;
+      const uint32_t b = edges[first + 1].corner;
+      walk_nodes_[a / 3].neighbours[a % 3] = b / 3;
+      walk_nodes_[b / 3].neighbours[b % 3] = a / 3;
+    }
     if (count == 1) {
       ++boundary_edges_;
       closed_ = false;
@@ -524,6 +680,29 @@ Status TriangleScene::build_records(Arena& arena, Diagnostics& diag) {
     keys[f] = {code, f};
   }
   std::sort(keys.begin(), keys.end());
+  // Walk nodes into record order: neighbours through the inverse of the sort.
+  std::span<uint32_t> record_of;
+  std::span<WalkNode> by_triangle;
+  std::span<uint32_t> fan_offsets;
+  std::span<uint32_t> fan_cursor;
+  std::span<uint32_t> fans;
+  if (arena.allocate_array<uint32_t>(triangle_count_, &record_of) != Status::kOk ||
+      arena.allocate_array<WalkNode>(triangle_count_, &by_triangle) != Status::kOk ||
+      arena.allocate_array<uint32_t>(vertex_count_ + 1, &fan_offsets) != Status::kOk ||
+      arena.allocate_array<uint32_t>(vertex_count_, &fan_cursor) != Status::kOk ||
+      arena.allocate_array<uint32_t>(3 * size_t{triangle_count_}, &fans) != Status::kOk) {
+    arena.reset(scratch_start);
+    return diag.fail(Status::kOutOfMemory, "scene: no arena space for the walk graph");
+  }
+  std::copy(walk_nodes_.begin(), walk_nodes_.end(), by_triangle.begin());
+  for (uint32_t i = 0; i < triangle_count_; ++i) record_of[keys[i].triangle] = i;
+  for (uint32_t i = 0; i < triangle_count_; ++i) {
+    const WalkNode& from = by_triangle[keys[i].triangle];
+    for (int e = 0; e < 3; ++e) {
+      const uint32_t n = from.neighbours[e];
+      walk_nodes_[i].neighbours[e] = n == kInvalidId ? kInvalidId : record_of[n];
+    }
+  }
   for (uint32_t i = 0; i < triangle_count_; ++i) {
     const uint32_t f = keys[i].triangle;
     const uint32_t* c = &triangles_[3 * size_t{f}];
@@ -548,7 +727,37 @@ Status TriangleScene::build_records(Arena& arena, Diagnostics& diag) {
     r.offset = static_cast<float>(dot(normal, vertex(r.corners, 0)));
     r.id = f;
     r.unused = 0;
+    for (int k = 0; k < 3; ++k) {
+      walk_nodes_[i].centroid[k] = (r.corners[k] + r.corners[3 + k] + r.corners[6 + k]) * third;
+    }
     ray_records_[i] = {{r.normal[0], r.normal[1], r.normal[2]}, f};
+  }
+  // Vertex fans (CSR) over record indices, then each triangle's ring: itself first, then the
+  // other triangles of its corners' fans, each once.
+  std::fill(fan_offsets.begin(), fan_offsets.end(), 0u);
+  for (const uint32_t corner : embree_triangles_) ++fan_offsets[corner + 1];
+  for (uint32_t i = 0; i < vertex_count_; ++i) fan_offsets[i + 1] += fan_offsets[i];
+  std::copy(fan_offsets.begin(), fan_offsets.end() - 1, fan_cursor.begin());
+  for (uint32_t i = 0; i < triangle_count_; ++i) {
+    for (int j = 0; j < 3; ++j) fans[fan_cursor[embree_triangles_[3 * size_t{i} + j]]++] = i;
+  }
+  for (uint32_t i = 0; i < rings_.size(); ++i) {
+    RingRecord& ring = rings_[i];
+    ring.members[0] = i;
+    uint32_t count = 1;
+    for (int j = 0; j < 3 && count != 0; ++j) {
+      const uint32_t corner = embree_triangles_[3 * size_t{i} + j];
+      for (uint32_t k = fan_offsets[corner]; k < fan_offsets[corner + 1]; ++k) {
+        const uint32_t member = fans[k];
+        if (std::find(ring.members, ring.members + count, member) != ring.members + count) continue;
+        if (count == RingRecord::kCapacity) {
+          count = 0;  // too many to scan quickly: this triangle certifies nothing
+          break;
+        }
+        ring.members[count++] = member;
+      }
+    }
+    ring.count = count;
   }
   arena.reset(scratch_start);
   return Status::kOk;
@@ -588,19 +797,75 @@ bool TriangleScene::closest_point(const float point[3], float max_distance, Clos
   const float slack = std::max(prefilter_slack_, 1e-5f * magnitude);
   PointQueryState state = start_query(records_.data(), slack, point, max_distance);
   if (hint != nullptr && *hint < records_.size()) {
-    // Seed with the hinted triangle, under the same rule as the callback: the traversal then
-    // only looks where something strictly better (or an equal lower id) can be.
-    const TriangleRecord& r = records_[*hint];
-    const float* c = r.corners;
-    const TrianglePoint candidate =
-        closest_point_on_triangle(state.point, vertex(c, 0), vertex(c, 1), vertex(c, 2));
-    if (better(candidate.squared_distance, r.id, state)) {
-      accept(candidate, r.id, *hint, &state, &query.radius);
+    // Walk from the hint to the triangle whose centroid is nearest: it seeds the search, or
+    // with ring certificates, its 1-ring may settle the query.
+    const uint32_t centre = walk_towards(point, *hint);
+    consider(centre, &state, &query.radius);
+    // Certificate: every triangle outside the ring is farther than the room from the point.
+    // If the walk's triangle alone (with the slack that keeps ties) is nearer, the answer is
+    // in the ring: the best over it. Otherwise the traversal goes on from the walk's triangle.
+    if (!rings_.empty() && state.best_triangle != kInvalidId &&
+        state.bound_radius < ring_room(point, centre)) {
+      const RingRecord& ring = rings_[centre];
+      for (uint32_t m = 1; m < ring.count; ++m) consider(ring.members[m], &state, &query.radius);
+      *hint = state.best_record;
+      out->from_ring = true;
+      return take_result(state, out);
     }
   }
+  out->from_ring = false;
   rtcPointQuery(scene_, &query, &context, point_query_callback, &state);
   if (hint != nullptr && state.best_record != kInvalidId) *hint = state.best_record;
   return take_result(state, out);
+}
+
+// The room the roomier ring ball of `centre` leaves around the point: clearance - |point - ball
+// centre|. Every triangle outside the ring is at least this far from the point (triangle
+// inequality); 0 or less: no room.
+double TriangleScene::ring_room(const float point[3], uint32_t centre) const {
+  const RingRecord& ring = rings_[centre];
+  if (ring.count == 0) return 0;
+  const float* g = walk_nodes_[centre].centroid;
+  const float* n = records_[centre].normal;
+  double room = 0;
+  for (int side = 0; side < 2; ++side) {
+    float ball[3];
+    lifted_centre(g, n, ring.lift, side == 0 ? 1.0f : -1.0f, ball);
+    const double offset = std::sqrt(squared_norm(
+        Vec3d{double{point[0]} - ball[0], double{point[1]} - ball[1], double{point[2]} - ball[2]}));
+    room = std::max(room, ring.clearance[side] - offset);
+  }
+  return room;
+}
+
+// Greedy descent over edge neighbours by centroid distance: a few float distances per step,
+// far cheaper than exact tests, and it lands on or next to the closest triangle when the hint
+// is a few triangles away (a sorted batch's previous query). Only the start of the exact
+// search depends on it, never the result.
+uint32_t TriangleScene::walk_towards(const float point[3], uint32_t record) const {
+  const auto distance2 = [point](const WalkNode& node) {
+    const float dx = point[0] - node.centroid[0];
+    const float dy = point[1] - node.centroid[1];
+    const float dz = point[2] - node.centroid[2];
+    return dx * dx + dy * dy + dz * dz;
+  };
+  float best = distance2(walk_nodes_[record]);
+  constexpr int kMaxSteps = 16;
+  for (int step = 0; step < kMaxSteps; ++step) {
+    const WalkNode& node = walk_nodes_[record];
+    uint32_t next = kInvalidId;
+    for (const uint32_t n : node.neighbours) {
+      if (n == kInvalidId) continue;
+      const float d = distance2(walk_nodes_[n]);
+      if (d < best) {
+        best = d;
+        next = n;
+      }
+    }
+    if (next == kInvalidId) break;
+    record = next;
+  }
+  return record;
 }
 
 bool TriangleScene::brute_force_closest_point(const float point[3], float max_distance,

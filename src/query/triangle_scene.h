@@ -29,6 +29,12 @@ struct SceneOptions {
   // many queries (8 bytes of arena each; 0 = input order). Whole-batch order pays most: on
   // the 82k sphere, blocks of 64k ran ~1.5x faster than blocks of 4k.
   uint32_t sort_block = 1u << 16;
+  // Ring certificates (RingRecord): hinted queries near the surface, as in a sorted batch, are
+  // then mostly answered from one triangle's 1-ring with no BVH traversal, the result still
+  // exactly brute force's. Costs 128 arena bytes per triangle and a longer build (two bounded
+  // searches per triangle, on the device's threads); ~1.7x faster batches on a fine sphere,
+  // no gain on the coarser femur (see bench/README.md).
+  bool ring_certificates = false;
 };
 
 struct ClosestPoint {
@@ -38,6 +44,7 @@ struct ClosestPoint {
   float v = 0;                     // ... and 3rd (1st: 1 - u - v)
   float distance = 0;              // unsigned, or signed (negative inside) from the signed call
   TriangleFeature feature = TriangleFeature::kFace;
+  bool from_ring = false;  // answered by a ring certificate, without a traversal
 };
 
 struct RayHit {
@@ -76,6 +83,29 @@ struct alignas(16) RayRecord {
   float normal[3];
   uint32_t id;
 };
+
+// A triangle's centroid and its edge neighbours (record indices; kInvalidId across a boundary
+// or non-manifold edge), in record order: what a hinted closest-point call walks over to get
+// from the hint to the triangle nearest the query.
+struct WalkNode {
+  float centroid[3];
+  uint32_t neighbours[3];
+};
+
+// A triangle's 1-ring (every triangle sharing a vertex with it, itself first, record indices)
+// and two empty balls, about the points `lift` above and below its centroid along its normal:
+// no triangle outside the ring reaches into them (each radius is a lower bound of the distance
+// from the ball's centre to the nearest non-ring triangle). A query whose search ball (its best
+// distance over the ring) lies inside one of them has its answer in the ring, and no traversal
+// is needed. count 0: the ring did not fit; the triangle then certifies nothing.
+struct alignas(64) RingRecord {
+  static constexpr uint32_t kCapacity = 28;
+  float lift;
+  float clearance[2];  // above, below
+  uint32_t count;
+  uint32_t members[kCapacity];
+};
+static_assert(sizeof(RingRecord) == 128);
 
 struct ThicknessResult {
   float thickness = 0;      // total length inside the mesh along the ray
@@ -146,6 +176,7 @@ class TriangleScene {
   // Every edge has exactly two triangles, traversed in opposite directions.
   bool closed() const { return closed_; }
   uint32_t boundary_edge_count() const { return boundary_edges_; }
+  bool ring_certificates() const { return !rings_.empty(); }
   std::span<const float> positions() const { return {positions_.data(), 3 * size_t{vertex_count_}}; }
   std::span<const uint32_t> triangles() const { return triangles_; }
   // One third of the area of the triangles around each vertex.
@@ -160,6 +191,9 @@ class TriangleScene {
  private:
   Status compute_normals_and_topology(Arena& arena, Diagnostics& diag);
   Status build_records(Arena& arena, Diagnostics& diag);
+  void compute_ring_clearance();
+  uint32_t walk_towards(const float point[3], uint32_t record) const;
+  double ring_room(const float point[3], uint32_t centre) const;
   Status sorted_hits(const Ray& ray, RayHit* buffer, size_t capacity, size_t* count) const;
   bool origin_inside(const Ray& ray, const RayHit* hits, size_t count) const;
 
@@ -175,6 +209,8 @@ class TriangleScene {
   std::span<float> vertex_areas_;
   std::span<TriangleRecord> records_;   // Morton order; index = Embree primID
   std::span<RayRecord> ray_records_;    // record order
+  std::span<WalkNode> walk_nodes_;      // record order
+  std::span<RingRecord> rings_;         // record order
   std::span<uint32_t> embree_triangles_;  // the index buffer Embree sees, in record order
   float low_[3] = {0, 0, 0};            // bounding box of the vertices
   float high_[3] = {0, 0, 0};

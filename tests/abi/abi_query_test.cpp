@@ -153,4 +153,75 @@ TEST(AbiQuery, ArenaTooSmallForSceneIsReported) {
       << context.error();
 }
 
+// ring_certificates: the same answers to the bit (batch, 2 threads), more arena, a named error
+// for a bad value; and a caller built against the first options layout (struct_size 32, with
+// whatever happens to lie past it) still gets the default 0.
+TEST(AbiQuery, RingCertificatesOptionKeepsResultsAndOldLayoutsWork) {
+  const auto mesh = ssm::test::icosphere(4);
+  SceneFixture f(mesh);
+  ssm_scene_options options;
+  ASSERT_EQ(ssm_scene_options_default(&options), SSM_OK);
+  EXPECT_EQ(options.ring_certificates, 0u);
+  options.ring_certificates = 1;
+  ssm_scene_memory plain{}, certified{};
+  plain.struct_size = certified.struct_size = sizeof(ssm_scene_memory);
+  ASSERT_EQ(ssm_scene_memory_required(f.context.get(), mesh.vertex_count(), mesh.triangle_count(),
+                                      nullptr, &plain), SSM_OK);
+  ASSERT_EQ(ssm_scene_memory_required(f.context.get(), mesh.vertex_count(), mesh.triangle_count(),
+                                      &options, &certified), SSM_OK);
+  EXPECT_GE(certified.arena_bytes, plain.arena_bytes + 128 * size_t{mesh.triangle_count()});
+  ssm_scene* scene = nullptr;
+  ASSERT_EQ(ssm_scene_create(f.context.get(), mesh.positions.data(), mesh.vertex_count(),
+                             mesh.triangles.data(), mesh.triangle_count(), &options, &scene),
+            SSM_OK) << f.context.error();
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<float> shell(0.97f, 1.03f);
+  std::normal_distribution<float> normal;
+  const size_t n = 20000;
+  std::vector<float> points(3 * n);
+  for (size_t i = 0; i < n; ++i) {
+    float d[3] = {normal(rng), normal(rng), normal(rng)};
+    const float r = shell(rng) / std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    for (int k = 0; k < 3; ++k) points[3 * i + k] = r * d[k];
+  }
+  std::vector<float> closest_a(3 * n), closest_b(3 * n), distances_a(n), distances_b(n);
+  std::vector<uint32_t> triangles_a(n), triangles_b(n);
+  ASSERT_EQ(ssm_scene_closest_points(f.scene, points.data(), n, INFINITY, 0, closest_a.data(),
+                                     triangles_a.data(), nullptr, distances_a.data()), SSM_OK);
+  ASSERT_EQ(ssm_scene_closest_points(scene, points.data(), n, INFINITY, 0, closest_b.data(),
+                                     triangles_b.data(), nullptr, distances_b.data()), SSM_OK);
+  EXPECT_EQ(triangles_a, triangles_b);
+  EXPECT_EQ(distances_a, distances_b);
+  EXPECT_EQ(closest_a, closest_b);
+
+  options.ring_certificates = 2;
+  ssm_scene* refused = nullptr;
+  EXPECT_EQ(ssm_scene_create(f.context.get(), mesh.positions.data(), mesh.vertex_count(),
+                             mesh.triangles.data(), mesh.triangle_count(), &options, &refused),
+            SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(f.context.error()).find("ring_certificates 2"), std::string::npos)
+      << f.context.error();
+
+  // The first layout: 32 bytes; the padding and the new field hold garbage.
+  ASSERT_EQ(ssm_scene_options_default(&options), SSM_OK);
+  options.struct_size = 32;
+  options.reserved = 0xDEADBEEFu;
+  options.ring_certificates = 0xDEADBEEFu;
+  ssm_scene* old_layout = nullptr;
+  ASSERT_EQ(ssm_scene_create(f.context.get(), mesh.positions.data(), mesh.vertex_count(),
+                             mesh.triangles.data(), mesh.triangle_count(), &options, &old_layout),
+            SSM_OK) << f.context.error();
+  // The arena of the scene built with the defaults (no rings), up to alignment; the ring
+  // scene holds 128 bytes more per triangle.
+  ssm_scene_info info{}, default_info{};
+  info.struct_size = default_info.struct_size = sizeof info;
+  ASSERT_EQ(ssm_scene_get_info(old_layout, &info), SSM_OK);
+  ASSERT_EQ(ssm_scene_get_info(f.scene, &default_info), SSM_OK);
+  EXPECT_LE(info.arena_bytes, default_info.arena_bytes + 64);
+  ASSERT_EQ(ssm_scene_get_info(scene, &info), SSM_OK);
+  EXPECT_GE(info.arena_bytes + 64, default_info.arena_bytes + 128 * size_t{mesh.triangle_count()});
+  EXPECT_EQ(ssm_scene_destroy(old_layout), SSM_OK);
+  EXPECT_EQ(ssm_scene_destroy(scene), SSM_OK);
+}
+
 }  // namespace

@@ -153,6 +153,23 @@ class SceneBasics(unittest.TestCase):
         self.assertGreater(memory.arena_bytes, 0)
         self.assertGreater(memory.embree_peak_bytes, memory.embree_steady_bytes)
 
+    def test_ring_certificates_give_the_same_answers(self):
+        options = ssm.scene_options_default()
+        self.assertEqual(options.ring_certificates, 0)
+        options.ring_certificates = 1
+        vertices, triangles = cube()
+        certified = ssm.Scene(self.context, vertices, triangles, options)
+        plain = ssm.Scene(self.context, vertices, triangles)
+        points = [0.5, 0.5, 1.01, 0.2, 0.7, -0.02, 1.03, 0.4, 0.6, 0.5, 0.5, 0.5, 0, 0, 0]
+        self.assertEqual(certified.closest_points(points), plain.closest_points(points))
+        options.ring_certificates = 7
+        with self.assertRaises(ssm.SsmError) as caught:
+            ssm.Scene(self.context, vertices, triangles, options)
+        self.assertEqual(caught.exception.status, ssm.ERROR_INVALID_ARGUMENT)
+        self.assertIn("ring_certificates 7", caught.exception.message)
+        certified.close()
+        plain.close()
+
     def test_destroy_twice_and_context_destroy_releases_scenes(self):
         extra = ssm.Scene(self.context, *cube())
         handle = extra.handle

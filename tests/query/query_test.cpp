@@ -5,7 +5,9 @@
 
 #include <unsupported/Eigen/Polynomials>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <random>
 #include <vector>
@@ -148,8 +150,13 @@ TEST(QueryClosestPoint, HintedQueriesEqualBruteForce) {
                         {1.5f, 0, 0, 1.5f, 1, 0, 2, 0, 1, 1, 0, 1, 1.5f, 0, -1});
   mesh.triangles.insert(mesh.triangles.end(),
                         {fan, fan + 1, fan + 2, fan + 1, fan, fan + 3, fan, fan + 1, fan + 4});
+  for (const bool rings : {false, true}) {
+  SCOPED_TRACE(rings ? "ring certificates" : "no ring certificates");
   TriangleScene scene;
-  ASSERT_EQ(f.build(scene, mesh), Status::kOk) << f.diag.message();
+  SceneOptions options;
+  options.ring_certificates = rings;
+  ASSERT_EQ(f.build(scene, mesh, options), Status::kOk) << f.diag.message();
+  ASSERT_EQ(scene.ring_certificates(), rings);
   std::mt19937 rng(17);
   std::uniform_real_distribution<float> box(-2.5f, 2.5f);
   std::uniform_int_distribution<uint32_t> any_record(0, mesh.triangle_count() - 1);
@@ -179,6 +186,7 @@ TEST(QueryClosestPoint, HintedQueriesEqualBruteForce) {
       }
     }
   }
+  }
 }
 
 // The batch call visits queries in Morton order, in blocks (here 1000 queries, so several
@@ -190,6 +198,7 @@ TEST(QueryClosestPoint, MortonOrderedBatchEqualsBruteForce) {
     TriangleScene scene;
     SceneOptions options;
     options.sort_block = 1000;
+    options.ring_certificates = threads == 2;  // the certified path, also from the pool
     ASSERT_EQ(f.build(scene, mesh, options), Status::kOk) << f.diag.message();
     std::mt19937 rng(21);
     std::uniform_real_distribution<float> box(-1.5f, 1.5f);
@@ -591,11 +600,118 @@ TEST(QuerySurfaceDistance, ConcentricSpheresAndIdentity) {
   EXPECT_NE(std::string(f.diag.message()).find("empty ROI"), std::string::npos);
 }
 
+// Two sheets 0.02 apart (less than their triangles' size), a few per mille out of plane: the
+// ring balls of one sheet reach the other, so their clearances must see it.
+SimpleMesh two_close_sheets(uint32_t n, float gap, std::mt19937& rng) {
+  std::uniform_real_distribution<float> jitter(-0.002f, 0.002f);
+  SimpleMesh mesh;
+  for (int sheet = 0; sheet < 2; ++sheet) {
+    const uint32_t base = mesh.vertex_count();
+    for (uint32_t i = 0; i <= n; ++i) {
+      for (uint32_t j = 0; j <= n; ++j) {
+        const float z = (sheet == 0 ? 0.5f : -0.5f) * gap + jitter(rng);
+        mesh.positions.insert(mesh.positions.end(), {float(i) / n, float(j) / n, z});
+      }
+    }
+    for (uint32_t i = 0; i < n; ++i) {
+      for (uint32_t j = 0; j < n; ++j) {
+        const uint32_t a = base + i * (n + 1) + j, b = a + n + 1;
+        if (sheet == 0) {
+          mesh.triangles.insert(mesh.triangles.end(), {a, b, b + 1, a, b + 1, a + 1});
+        } else {
+          mesh.triangles.insert(mesh.triangles.end(), {a, b + 1, b, a, a + 1, b + 1});
+        }
+      }
+    }
+  }
+  return mesh;
+}
+
+// Ring certificates answer most near-surface queries of a sorted batch without a traversal;
+// the answers stay brute force's, bit for bit, also where another sheet passes close by, near
+// a vertex whose ring is too large to certify (a fan of 40 triangles), on vertices and edges.
+TEST(QueryClosestPoint, RingCertificatesEqualBruteForceAndSkipTheTraversal) {
+  Fixture f(1);
+  std::mt19937 rng(29);
+  struct Case {
+    const char* name;
+    SimpleMesh mesh;
+    float offset;  // queries: random vertices moved up to this far in a random direction
+    double min_from_ring;
+    double max_from_ring;
+  };
+  SimpleMesh sheets = two_close_sheets(24, 0.02f, rng);
+  SimpleMesh fan;
+  fan.positions = {0, 0, 0.3f};
+  for (uint32_t k = 0; k < 40; ++k) {
+    const double angle = 2 * M_PI * k / 40;
+    fan.positions.insert(fan.positions.end(),
+                         {float(std::cos(angle)), float(std::sin(angle)), 0.0f});
+  }
+  for (uint32_t k = 0; k < 40; ++k) fan.triangles.insert(fan.triangles.end(), {0, 1 + k, 1 + (k + 1) % 40});
+  // Every triangle of the fan shares the apex, so every ring holds all 40 (over capacity) and
+  // none certifies: all go through the BVH.
+  Case cases[] = {{"sphere", test::icosphere(4), 0.03f, 0.8, 1.0},
+                  {"two close sheets", std::move(sheets), 0.03f, 0.05, 0.5},
+                  {"fan", std::move(fan), 0.2f, 0.0, 0.0}};
+  for (Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    TriangleScene scene;
+    SceneOptions options;
+    options.ring_certificates = true;
+    ASSERT_EQ(f.build(scene, c.mesh, options), Status::kOk) << f.diag.message();
+    std::vector<float> points;
+    std::uniform_int_distribution<uint32_t> any_vertex(0, c.mesh.vertex_count() - 1);
+    std::uniform_real_distribution<float> length(0.0f, c.offset);
+    for (int q = 0; q < 3000; ++q) {
+      const float* v = &c.mesh.positions[3 * any_vertex(rng)];
+      float d[3];
+      random_unit(rng, d);
+      const float s = q % 7 == 0 ? 0.0f : length(rng);  // every 7th exactly on a vertex
+      points.insert(points.end(), {v[0] + s * d[0], v[1] + s * d[1], v[2] + s * d[2]});
+    }
+    // Sequential hinted calls in Morton order, as the batch makes them.
+    std::vector<uint64_t> order(points.size() / 3);
+    for (size_t i = 0; i < order.size(); ++i) {
+      order[i] = uint64_t{scene.morton_code(&points[3 * i])} << 32 | i;
+    }
+    std::sort(order.begin(), order.end());
+    uint32_t hint = kInvalidId;
+    size_t from_ring = 0;
+    for (const uint64_t entry : order) {
+      const float* p = &points[3 * (entry & 0xFFFFFFFFu)];
+      ClosestPoint fast, brute;
+      ASSERT_TRUE(scene.closest_point(p, kInfinity, &fast, &hint));
+      ASSERT_TRUE(scene.brute_force_closest_point(p, kInfinity, &brute));
+      expect_same(fast, brute, entry & 0xFFFFFFFFu);
+      from_ring += fast.from_ring;
+    }
+    const double fraction = double(from_ring) / order.size();
+    std::printf("%s: %.3f of the sorted queries answered from a ring\n", c.name, fraction);
+    EXPECT_GE(fraction, c.min_from_ring);
+    EXPECT_LE(fraction, c.max_from_ring);
+    // The batch call (sorts itself) agrees.
+    std::vector<float> distances(order.size());
+    std::vector<uint32_t> triangles(order.size());
+    closest_points(scene, points.data(), order.size(), kInfinity, false,
+                   {nullptr, triangles.data(), nullptr, distances.data()});
+    for (size_t q = 0; q < order.size(); ++q) {
+      ClosestPoint brute;
+      ASSERT_TRUE(scene.brute_force_closest_point(&points[3 * q], kInfinity, &brute));
+      ASSERT_EQ(triangles[q], brute.triangle) << q;
+      ASSERT_EQ(distances[q], brute.distance) << q;
+    }
+  }
+}
+
 TEST(QueryNoAllocation, HundredThousandQueriesAllocateNothing) {
   Fixture f;
   const SimpleMesh mesh = test::icosphere(4);
-  TriangleScene scene, other;
+  TriangleScene scene, other, certified;
   ASSERT_EQ(f.build(scene, mesh), Status::kOk);
+  SceneOptions rings;
+  rings.ring_certificates = true;
+  ASSERT_EQ(f.build(certified, mesh, rings), Status::kOk);
   ASSERT_EQ(f.build(other, test::icosphere(3, 1.1)), Status::kOk);
   std::mt19937 rng(1);
   std::vector<float> points(3 * 100000);
@@ -610,6 +726,8 @@ TEST(QueryNoAllocation, HundredThousandQueriesAllocateNothing) {
   ClosestPoint c;
   ASSERT_TRUE(scene.closest_point(points.data(), kInfinity, &c));
   closest_points(scene, points.data(), distances.size(), kInfinity, false,
+                 {nullptr, nullptr, nullptr, distances.data()});
+  closest_points(certified, points.data(), distances.size(), kInfinity, false,
                  {nullptr, nullptr, nullptr, distances.data()});
   first_hits(scene, points.data(), directions.data(), hit_t.size(), kInfinity,
              {hit_t.data(), nullptr, nullptr, nullptr});
@@ -633,6 +751,8 @@ TEST(QueryNoAllocation, HundredThousandQueriesAllocateNothing) {
   // Batch closest points (the Morton-ordered path, 2 threads) and batch first hits.
   for (int round = 0; round < 3; ++round) {
     closest_points(scene, points.data(), distances.size(), kInfinity, round == 1,
+                   {nullptr, nullptr, nullptr, distances.data()});
+    closest_points(certified, points.data(), distances.size(), kInfinity, round == 1,
                    {nullptr, nullptr, nullptr, distances.data()});
     first_hits(scene, points.data(), directions.data(), hit_t.size(), kInfinity,
                {hit_t.data(), nullptr, nullptr, nullptr});
