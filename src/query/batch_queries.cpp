@@ -137,12 +137,38 @@ void thickness_range(void* user, size_t begin, size_t end, unsigned worker) {
   job->overflowed.fetch_add(overflowed, std::memory_order_relaxed);
 }
 
+// Sorts (code << 32 | index) entries by their 30-bit code, ties in index order: the order
+// std::sort gives, since indices increase in input order. Three stable 10-bit counting passes
+// (LSD) through `buffer`, then one copy back: a few times faster than std::sort on 64k entries.
+void radix_sort_by_code(std::span<uint64_t> entries, std::span<uint64_t> buffer) {
+  constexpr int kBits = 10;
+  constexpr size_t kBuckets = size_t{1} << kBits;
+  std::span<uint64_t> from = entries;
+  std::span<uint64_t> to = buffer;
+  for (int pass = 0; pass < 3; ++pass) {
+    const int shift = 32 + kBits * pass;
+    size_t counts[kBuckets] = {};
+    for (const uint64_t e : from) ++counts[(e >> shift) & (kBuckets - 1)];
+    size_t offset = 0;
+    for (size_t& c : counts) {
+      const size_t n = c;
+      c = offset;
+      offset += n;
+    }
+    for (const uint64_t e : from) to[counts[(e >> shift) & (kBuckets - 1)]++] = e;
+    std::swap(from, to);
+  }
+  std::copy(from.begin(), from.end(), entries.begin());  // three passes end in `buffer`
+}
+
 }  // namespace
 
 void closest_points(const TriangleScene& scene, const float* points, size_t count,
                     float max_distance, bool signed_distances, const ClosestPointOutputs& out) {
   ClosestJob job{&scene, points, max_distance, signed_distances, out, nullptr, 0};
-  const std::span<uint64_t> order = scene.batch_order_scratch();
+  const std::span<uint64_t> scratch = scene.batch_order_scratch();
+  const std::span<uint64_t> order = scratch.first(scratch.size() / 2);
+  const std::span<uint64_t> buffer = scratch.last(scratch.size() / 2);
   if (order.empty() || count < 2 * kGrain) {
     scene.device().pool().parallel_for(count, kGrain, closest_range, &job);
     return;
@@ -154,7 +180,7 @@ void closest_points(const TriangleScene& scene, const float* points, size_t coun
     for (size_t i = 0; i < n; ++i) {
       order[i] = uint64_t{scene.morton_code(points + 3 * (first + i))} << 32 | i;
     }
-    std::sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(n));
+    radix_sort_by_code(order.first(n), buffer.first(n));
     job.order = order.data();
     job.first = first;
     scene.device().pool().parallel_for(n, kGrain, closest_range, &job);

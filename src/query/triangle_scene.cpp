@@ -134,7 +134,7 @@ bool accept(const TrianglePoint& candidate, uint32_t triangle, uint32_t record,
 }
 
 // Signed distance of q from the record's plane, in float.
-float plane_distance(const TriangleRecord& r, const float q[3]) {
+inline float plane_distance(const TriangleRecord& r, const float q[3]) {
   return q[0] * r.normal[0] + q[1] * r.normal[1] + q[2] * r.normal[2] - r.offset;
 }
 
@@ -143,7 +143,7 @@ float plane_distance(const TriangleRecord& r, const float q[3]) {
 // centroid - radius)+. Much tighter than the bounding sphere alone for queries above the
 // surface, where many neighbouring triangles lie almost as far along the normal as the closest
 // one. In float: true distances are at least this minus the scene's slack.
-float lateral_bound(const TriangleRecord& r, const float q[3], float plane) {
+inline float lateral_bound(const TriangleRecord& r, const float q[3], float plane) {
   const float* c = r.corners;
   const float third = 1.0f / 3;
   const float dx = q[0] - (c[0] + c[3] + c[6]) * third;
@@ -377,7 +377,7 @@ size_t TriangleScene::arena_bytes_required(uint32_t vertex_count, uint32_t trian
                             sizeof(WalkNode) * t +                         // walk nodes
                             sizeof(uint32_t) * 3 * t +                     // Embree's index buffer
                             sizeof(RayHit) * size_t{thread_count} * options.max_hits_per_ray +
-                            sizeof(uint64_t) * options.sort_block;
+                            sizeof(uint64_t) * 2 * options.sort_block;  // order + radix buffer
   // build_records: the Morton keys, the inverse order, the walk graph by triangle and the
   // vertex fans (CSR) that the rings are gathered from.
   const size_t records_scratch =
@@ -466,7 +466,7 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
       arena.allocate_array<uint32_t>(3 * t, &embree_triangles_) != Status::kOk ||
       arena.allocate_array<RayHit>(size_t{threads} * options.max_hits_per_ray, &hit_buffers_) !=
           Status::kOk ||
-      arena.allocate_array<uint64_t>(options.sort_block, &batch_order_) != Status::kOk) {
+      arena.allocate_array<uint64_t>(2 * size_t{options.sort_block}, &batch_order_) != Status::kOk) {
     arena.reset(start);
     return diag.fail(Status::kInternal, "scene: arena layout exceeded its own estimate");
   }
@@ -797,6 +797,11 @@ bool TriangleScene::closest_point(const float point[3], float max_distance, Clos
   const float slack = std::max(prefilter_slack_, 1e-5f * magnitude);
   PointQueryState state = start_query(records_.data(), slack, point, max_distance);
   if (hint != nullptr && *hint < records_.size()) {
+    // The walk mostly ends on or next to the hint: start fetching its ring now.
+    if (!rings_.empty()) {
+      __builtin_prefetch(&rings_[*hint]);
+      __builtin_prefetch(reinterpret_cast<const char*>(&rings_[*hint]) + 64);
+    }
     // Walk from the hint to the triangle whose centroid is nearest: it seeds the search, or
     // with ring certificates, its 1-ring may settle the query.
     const uint32_t centre = walk_towards(point, *hint);

@@ -158,8 +158,9 @@ class TriangleScene {
   uint32_t max_hits_per_ray() const { return max_hits_per_ray_; }
   // A 30-bit Morton code of the point in the scene's bounding box (clamped outside it).
   uint32_t morton_code(const float point[3]) const;
-  // Scratch for the batch call's sort: sort_block entries. Like the worker hit buffers, one
-  // batch call at a time per scene (the device's pool runs one parallel_for at a time).
+  // Scratch for the batch call's sort: 2 x sort_block entries (the order and a radix buffer).
+  // Like the worker hit buffers, one batch call at a time per scene (the device's pool runs one
+  // parallel_for at a time).
   std::span<uint64_t> batch_order_scratch() const { return batch_order_; }
   // Length inside the closed mesh along the ray, using worker `worker`'s hit buffer.
   // Embree can miss a crossing or report half of a tangent touch when a ray passes within a few
@@ -217,7 +218,7 @@ class TriangleScene {
   float morton_scale_[3] = {0, 0, 0};   // 1023 / extent per axis (0 for a flat axis)
   float prefilter_slack_ = 0;           // absolute margin covering float error in the bounds
   std::span<RayHit> hit_buffers_;       // thread_count * max_hits_per_ray
-  std::span<uint64_t> batch_order_;     // sort_block entries: (Morton code << 32) | index
+  std::span<uint64_t> batch_order_;     // 2 x sort_block entries: (Morton code << 32) | index
   uint32_t max_hits_per_ray_ = 0;
   double surface_area_ = 0;
   bool closed_ = false;
