@@ -166,6 +166,24 @@ void closest_ssm_batch1(benchmark::State& state, std::string mesh_name, bool nea
     benchmark::DoNotOptimize(distances.data());
   }
   state.SetItemsProcessed(state.iterations() * (1 << 16));
+  if (rings) {
+    // Untimed: the share of queries a ring certificate settled, from the same hinted calls in
+    // the same Morton order as the batch makes them.
+    std::vector<uint64_t> order(1 << 16);
+    for (size_t i = 0; i < order.size(); ++i) {
+      order[i] = uint64_t{s.scene.morton_code(&queries[3 * i])} << 32 | i;
+    }
+    std::sort(order.begin(), order.end());
+    uint32_t hint = ssm::query::kInvalidId;
+    size_t from_ring = 0;
+    for (const uint64_t entry : order) {
+      ssm::query::ClosestPoint c;
+      s.scene.closest_point(&queries[3 * (entry & 0xFFFFFFFFu)],
+                            std::numeric_limits<float>::infinity(), &c, &hint);
+      from_ring += c.from_ring;
+    }
+    state.counters["from_ring"] = double(from_ring) / order.size();
+  }
 }
 
 // Rays from a sphere of radius 3 x the mesh size toward random points inside the box.

@@ -32,8 +32,8 @@ struct SceneOptions {
   // Ring certificates (RingRecord): hinted queries near the surface, as in a sorted batch, are
   // then mostly answered from one triangle's 1-ring with no BVH traversal, the result still
   // exactly brute force's. Costs 128 arena bytes per triangle and a longer build (two bounded
-  // searches per triangle, on the device's threads); ~1.7x faster batches on a fine sphere,
-  // no gain on the coarser femur (see bench/README.md).
+  // searches per triangle, on the device's threads). Measured (README, "The query engine"):
+  // 1.7x faster batches on the 82k sphere, no gain on the femur.
   bool ring_certificates = false;
 };
 
