@@ -374,6 +374,7 @@ size_t TriangleScene::arena_bytes_required(uint32_t vertex_count, uint32_t trian
                             sizeof(float) * v +                            // vertex areas
                             sizeof(TriangleRecord) * t + 64 +              // records
                             sizeof(RayRecord) * t +                        // ray records
+                            sizeof(uint32_t) * t +                         // caller ids
                             sizeof(WalkNode) * t +                         // walk nodes
                             sizeof(uint32_t) * 3 * t +                     // Embree's index buffer
                             sizeof(RayHit) * size_t{thread_count} * options.max_hits_per_ray +
@@ -461,6 +462,7 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
       arena.allocate_array<float>(v, &vertex_areas_) != Status::kOk ||
       arena.allocate_array<TriangleRecord>(t, &records_) != Status::kOk ||
       arena.allocate_array<RayRecord>(t, &ray_records_) != Status::kOk ||
+      arena.allocate_array<uint32_t>(t, &caller_ids_) != Status::kOk ||
       arena.allocate_array<WalkNode>(t, &walk_nodes_) != Status::kOk ||
       (options.ring_certificates && arena.allocate_array<RingRecord>(t, &rings_) != Status::kOk) ||
       arena.allocate_array<uint32_t>(3 * t, &embree_triangles_) != Status::kOk ||
@@ -731,6 +733,7 @@ Status TriangleScene::build_records(Arena& arena, Diagnostics& diag) {
       walk_nodes_[i].centroid[k] = (r.corners[k] + r.corners[3 + k] + r.corners[6 + k]) * third;
     }
     ray_records_[i] = {{r.normal[0], r.normal[1], r.normal[2]}, f};
+    caller_ids_[i] = f;
   }
   // Vertex fans (CSR) over record indices, then each triangle's ring: itself first, then the
   // other triangles of its corners' fans, each once.
@@ -924,13 +927,18 @@ bool TriangleScene::first_hit(const Ray& ray, RayHit* out) const {
   if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
     return false;
   }
-  const RayRecord& record = ray_records_[ray_hit.hit.primID];
+  // The caller's id from a 4-byte table (it stays in cache where the 16-byte ray records of
+  // random hits do not), the facing from Embree's geometry normal: cross(p1 - p0, p2 - p0), the
+  // same orientation as the face normal.
   out->t = ray_hit.ray.tfar;
-  out->triangle = record.id;
+  out->triangle = caller_ids_[ray_hit.hit.primID];
   out->u = ray_hit.hit.u;
   out->v = ray_hit.hit.v;
-  const float* n = record.normal;
-  out->facing = ray.direction[0] * n[0] + ray.direction[1] * n[1] + ray.direction[2] * n[2];
+  const float nx = ray_hit.hit.Ng_x, ny = ray_hit.hit.Ng_y, nz = ray_hit.hit.Ng_z;
+  const float length = std::sqrt(nx * nx + ny * ny + nz * nz);
+  out->facing = length > 0
+                    ? (ray.direction[0] * nx + ray.direction[1] * ny + ray.direction[2] * nz) / length
+                    : 0.0f;
   return true;
 }
 

@@ -209,7 +209,8 @@ class TriangleScene {
   std::span<float> edge_normals_;       // 9 per triangle: edges 01, 12, 20
   std::span<float> vertex_areas_;
   std::span<TriangleRecord> records_;   // Morton order; index = Embree primID
-  std::span<RayRecord> ray_records_;    // record order
+  std::span<RayRecord> ray_records_;    // record order (all-hits)
+  std::span<uint32_t> caller_ids_;      // record order: the caller's triangle id (first hits)
   std::span<WalkNode> walk_nodes_;      // record order
   std::span<RingRecord> rings_;         // record order
   std::span<uint32_t> embree_triangles_;  // the index buffer Embree sees, in record order
