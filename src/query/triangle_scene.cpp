@@ -224,14 +224,15 @@ struct ClearanceJob {
   RingRecord* rings;
 };
 
-// The centre of a ring's ball above (side +1) or below (side -1) the triangle; the same float
-// arithmetic at build and query time.
 // The lift of the ring balls, in units of the ring's reach (the farthest ring corner from the
-// centroid). Higher lifts make balls that reach farther from a smooth surface; on the 82k
-// sphere's benchmark queries 1, 2 and 4 gave 1.37M, 1.67M and 1.95M q/s, 6 no more than 4.
+// centroid). Higher lifts make balls that reach farther from a smooth surface. On the 82k
+// sphere's benchmark batch (single runs of an earlier variant of the gate) lifts 1, 2, 4 and 6
+// gave 1.37M, 1.67M, 2.00M and 2.00M queries/s; higher lifts also make longer builds.
 constexpr float kRingLift = 4.0f;
 
-void lifted_centre(const float centroid[3], const float normal[3], float lift, float side,
+// The centre of a ring's ball above (side +1) or below (side -1) the triangle. Not inlined, so
+// build and query time run the very same float arithmetic and get the very same centre.
+[[gnu::noinline]] void lifted_centre(const float centroid[3], const float normal[3], float lift, float side,
                    float out[3]) {
   for (int k = 0; k < 3; ++k) out[k] = centroid[k] + side * lift * normal[k];
 }
