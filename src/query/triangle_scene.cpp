@@ -133,6 +133,18 @@ bool accept(const TrianglePoint& candidate, uint32_t triangle, uint32_t record,
   return false;
 }
 
+// Embree's query for the ball about p (the 3.13.5 header orders the fields x, y, z, time,
+// radius: set by name).
+RTCPointQuery point_query(const float p[3], float radius) {
+  RTCPointQuery query;
+  query.x = p[0];
+  query.y = p[1];
+  query.z = p[2];
+  query.time = 0;
+  query.radius = radius;
+  return query;
+}
+
 // Signed distance of q from the record's plane, in float.
 inline float plane_distance(const TriangleRecord& r, const float q[3]) {
   return q[0] * r.normal[0] + q[1] * r.normal[1] + q[2] * r.normal[2] - r.offset;
@@ -248,12 +260,7 @@ float clearance(const ClearanceJob& job, const float centre[3], const uint32_t o
                        {centre[0], centre[1], centre[2]},
                        job.slack,
                        radius};
-  RTCPointQuery query;
-  query.x = centre[0];
-  query.y = centre[1];
-  query.z = centre[2];
-  query.time = 0;
-  query.radius = radius;
+  RTCPointQuery query = point_query(centre, radius);
   RTCPointQueryContext context;
   rtcInitPointQueryContext(&context);
   rtcPointQuery(job.embree, &query, &context, clearance_callback, &state);
@@ -788,12 +795,7 @@ void TriangleScene::release() {
 
 bool TriangleScene::closest_point(const float point[3], float max_distance, ClosestPoint* out,
                                   uint32_t* hint) const {
-  RTCPointQuery query;
-  query.x = point[0];
-  query.y = point[1];
-  query.z = point[2];
-  query.time = 0;
-  query.radius = max_distance;
+  RTCPointQuery query = point_query(point, max_distance);
   RTCPointQueryContext context;
   rtcInitPointQueryContext(&context);
   // Far queries carry larger float error in the bounds: scale the slack with them too.
