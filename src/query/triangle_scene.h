@@ -77,8 +77,9 @@ struct alignas(64) TriangleRecord {
 };
 static_assert(sizeof(TriangleRecord) == 64);
 
-// What a ray hit needs per triangle (the face normal for the facing sign, the caller's id), in
-// the same order: a quarter of a TriangleRecord, so first-hit calls touch less memory.
+// What an all-hits filter reads per hit (the face normal for the facing sign, the caller's id),
+// in record order: a quarter of a TriangleRecord. First hits need less: the caller's id from a
+// 4-byte table and the facing from Embree's geometry normal.
 struct alignas(16) RayRecord {
   float normal[3];
   uint32_t id;
