@@ -86,6 +86,19 @@ std::vector<float> make_queries(const SimpleMesh& mesh, bool near, size_t count)
   return queries;
 }
 
+// Query indices in the Morton order of the scene's batch calls (ties by index, as theirs).
+std::vector<uint32_t> morton_order(const ssm::query::TriangleScene& scene,
+                                   const std::vector<float>& queries) {
+  std::vector<uint64_t> keys(queries.size() / 3);
+  for (size_t i = 0; i < keys.size(); ++i) {
+    keys[i] = uint64_t{scene.morton_code(&queries[3 * i])} << 32 | i;
+  }
+  std::sort(keys.begin(), keys.end());
+  std::vector<uint32_t> order(keys.size());
+  for (size_t i = 0; i < keys.size(); ++i) order[i] = static_cast<uint32_t>(keys[i]);
+  return order;
+}
+
 // ---- ssm -------------------------------------------------------------------------------------
 
 struct SsmScene {
@@ -169,17 +182,12 @@ void closest_ssm_batch1(benchmark::State& state, std::string mesh_name, bool nea
   if (rings) {
     // Untimed: the share of queries a ring certificate settled, from the same hinted calls in
     // the same Morton order as the batch makes them.
-    std::vector<uint64_t> order(1 << 16);
-    for (size_t i = 0; i < order.size(); ++i) {
-      order[i] = uint64_t{s.scene.morton_code(&queries[3 * i])} << 32 | i;
-    }
-    std::sort(order.begin(), order.end());
+    const std::vector<uint32_t> order = morton_order(s.scene, queries);
     uint32_t hint = ssm::query::kInvalidId;
     size_t from_ring = 0;
-    for (const uint64_t entry : order) {
+    for (const uint32_t q : order) {
       ssm::query::ClosestPoint c;
-      s.scene.closest_point(&queries[3 * (entry & 0xFFFFFFFFu)],
-                            std::numeric_limits<float>::infinity(), &c, &hint);
+      s.scene.closest_point(&queries[3 * q], std::numeric_limits<float>::infinity(), &c, &hint);
       from_ring += c.from_ring;
     }
     state.counters["from_ring"] = double(from_ring) / order.size();
@@ -286,13 +294,9 @@ void closest_cgal_sorted(benchmark::State& state, std::string mesh_name, bool ne
   std::vector<float> sorted(queries.size());
   {
     SsmScene s(mesh, 1);
-    std::vector<uint64_t> order(1 << 16);
+    const std::vector<uint32_t> order = morton_order(s.scene, queries);
     for (size_t i = 0; i < order.size(); ++i) {
-      order[i] = uint64_t{s.scene.morton_code(&queries[3 * i])} << 32 | i;
-    }
-    std::sort(order.begin(), order.end());
-    for (size_t i = 0; i < order.size(); ++i) {
-      for (int k = 0; k < 3; ++k) sorted[3 * i + k] = queries[3 * (order[i] & 0xFFFFFFFFu) + k];
+      for (int k = 0; k < 3; ++k) sorted[3 * i + k] = queries[3 * order[i] + k];
     }
   }
   size_t q = 0;

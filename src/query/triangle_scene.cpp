@@ -743,6 +743,10 @@ Status TriangleScene::build_records(Arena& arena, Diagnostics& diag) {
     ray_records_[i] = {{r.normal[0], r.normal[1], r.normal[2]}, f};
     caller_ids_[i] = f;
   }
+  if (rings_.empty()) {
+    arena.reset(scratch_start);
+    return Status::kOk;
+  }
   // Vertex fans (CSR) over record indices, then each triangle's ring: itself first, then the
   // other triangles of its corners' fans, each once.
   std::fill(fan_offsets.begin(), fan_offsets.end(), 0u);

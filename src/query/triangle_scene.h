@@ -96,9 +96,9 @@ struct WalkNode {
 // A triangle's 1-ring (every triangle sharing a vertex with it, itself first, record indices)
 // and two empty balls, about the points `lift` above and below its centroid along its normal:
 // no triangle outside the ring reaches into them (each radius is a lower bound of the distance
-// from the ball's centre to the nearest non-ring triangle). A query whose search ball (its best
-// distance over the ring) lies inside one of them has its answer in the ring, and no traversal
-// is needed. count 0: the ring did not fit; the triangle then certifies nothing.
+// from the ball's centre to the nearest non-ring triangle). When the ball about the query point
+// with its distance to this triangle lies inside one of them, the answer is in the ring, and no
+// traversal is needed. count 0: the ring did not fit; the triangle then certifies nothing.
 struct alignas(64) RingRecord {
   static constexpr uint32_t kCapacity = 28;
   float lift;

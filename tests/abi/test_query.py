@@ -1,6 +1,7 @@
 """Python tests of the query engine through the C ABI (ssm.Scene)."""
 import ctypes
 import math
+import random
 import unittest
 
 import ssm
@@ -160,7 +161,14 @@ class SceneBasics(unittest.TestCase):
         vertices, triangles = cube()
         certified = ssm.Scene(self.context, vertices, triangles, options)
         plain = ssm.Scene(self.context, vertices, triangles)
-        points = [0.5, 0.5, 1.01, 0.2, 0.7, -0.02, 1.03, 0.4, 0.6, 0.5, 0.5, 0.5, 0, 0, 0]
+        # 2,000 points near the cube's faces, edges and corners: enough for the sorted, hinted
+        # batch path, where the certificates apply.
+        rng = random.Random(4)
+        points = []
+        for _ in range(2000):
+            p = [rng.choice([rng.uniform(0, 1), rng.uniform(-0.05, 0.05), rng.uniform(0.95, 1.05)])
+                 for _ in range(3)]
+            points += p
         self.assertEqual(certified.closest_points(points), plain.closest_points(points))
         options.ring_certificates = 7
         with self.assertRaises(ssm.SsmError) as caught:
