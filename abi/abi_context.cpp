@@ -1,6 +1,7 @@
 // ssm_context: lives at the start of the caller's block; the rest of the block is its arena.
 #include <new>
 
+#include "abi/abi_handles.h"
 #include "abi/abi_internal.h"
 #include "core/raw_enum.h"
 
@@ -8,6 +9,9 @@ namespace {
 
 using ssm::Status;
 using ssm::abi::fail;
+using ssm::abi::Kind;
+using ssm::abi::Lease;
+using ssm::abi::Use;
 
 constexpr size_t kDefaultArenaBytes = size_t{64} << 20;
 // The largest arena accepted: keeps every size computation far from overflow.
@@ -123,9 +127,16 @@ SSM_API ssm_status ssm_context_create(void* memory, size_t memory_size,
   void* header = block.allocate(sizeof(ssm_context), alignof(ssm_context));
   void* arena_start = block.allocate(resolved.arena_bytes, alignof(std::max_align_t));
   if (header == nullptr || arena_start == nullptr) {
-    return fail(nullptr, Status::kInternal,
-                "ssm_context_create: block layout failed although %zu >= %zu bytes", memory_size,
-                required);
+    return fail(nullptr, Status::kOutOfMemory,
+                "ssm_context_create: the memory block of %zu bytes cannot hold the context "
+                "header and its %zu-byte arena",
+                memory_size, resolved.arena_bytes);
+  }
+  if (ssm::abi::is_live_object(header)) {
+    // Its handles would otherwise act on the new context.
+    return fail(nullptr, Status::kInvalidArgument,
+                "ssm_context_create: the memory block holds a live context (destroy it with "
+                "ssm_context_destroy first)");
   }
   auto* context = new (header) ssm_context;
   context->block = memory;
@@ -135,42 +146,61 @@ SSM_API ssm_status ssm_context_create(void* memory, size_t memory_size,
   install_log(context, resolved.log_callback, resolved.log_user, resolved.log_level);
   context->thread_count = resolved.thread_count;
   context->scenes = nullptr;
+  void* handle = ssm::abi::register_handle(Kind::kContext, context, nullptr);
+  if (handle == nullptr) {
+    context->~ssm_context();
+    return fail(nullptr, Status::kOutOfMemory,
+                "ssm_context_create: the handle table is full (%zu contexts, models and scenes "
+                "are open; destroy some)",
+                ssm::abi::kHandleSlots);
+  }
+  context->handle = handle;
   context->magic = ssm_context::kAliveMagic;
   context->log.log(ssm::LogLevel::kDebug, "ssm_context_create: %zu-byte block, %zu-byte arena",
                    memory_size, resolved.arena_bytes);
   ssm::abi::thread_error().clear();
-  *out_context = context;
+  *out_context = static_cast<ssm_context*>(handle);
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_context_destroy(ssm_context* context) {
-  const ssm_status status = ssm::abi::check_context(context, "ssm_context_destroy");
+SSM_API ssm_status ssm_context_destroy(ssm_context* handle) {
+  Lease lease;  // exclusive: refused (BUSY) while any call on the context or its objects runs
+  const ssm_status status = lease.take(handle, Kind::kContext, Use::kExclusive, Use::kNone,
+                                       ssm::abi::kNoPool, "ssm_context_destroy", "context");
   if (status != SSM_OK) {
     return status;
   }
+  ssm_context* context = lease.context();
   context->log.log(ssm::LogLevel::kDebug, "ssm_context_destroy: arena high-water %zu bytes",
                    context->arena.high_water());
   ssm::abi::destroy_all_scenes(context);
+  lease.retire();  // and every model and scene handle of the context
   context->magic = ssm_context::kDeadMagic;
   context->~ssm_context();  // stops the query device's threads; the block stays the caller's
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_clear_error(ssm_context* context) {
-  const ssm_status status = ssm::abi::check_context(context, "ssm_clear_error");
+SSM_API ssm_status ssm_clear_error(ssm_context* handle) {
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kContext, Use::kExclusive, Use::kNone,
+                                       ssm::abi::kNoPool, "ssm_clear_error", "context");
   if (status != SSM_OK) {
     return status;
   }
+  ssm_context* context = lease.context();
   context->error.clear();
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_context_memory_usage(const ssm_context* context,
+SSM_API ssm_status ssm_context_memory_usage(const ssm_context* handle,
                                             ssm_memory_usage* out_usage) {
-  const ssm_status status = ssm::abi::check_context(context, "ssm_context_memory_usage");
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kContext, Use::kShared, Use::kNone,
+                                       ssm::abi::kNoPool, "ssm_context_memory_usage", "context");
   if (status != SSM_OK) {
     return status;
   }
+  const ssm_context* context = lease.context();
   if (out_usage == nullptr) {
     return fail(context, Status::kNullArgument,
                 "ssm_context_memory_usage: out_usage is NULL");
@@ -188,12 +218,15 @@ SSM_API ssm_status ssm_context_memory_usage(const ssm_context* context,
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_context_set_log_callback(ssm_context* context, ssm_log_fn callback,
+SSM_API ssm_status ssm_context_set_log_callback(ssm_context* handle, ssm_log_fn callback,
                                                 void* user, ssm_log_level level) {
-  const ssm_status status = ssm::abi::check_context(context, "ssm_context_set_log_callback");
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kContext, Use::kExclusive, Use::kNone,
+                                       ssm::abi::kNoPool, "ssm_context_set_log_callback", "context");
   if (status != SSM_OK) {
     return status;
   }
+  ssm_context* context = lease.context();
   // The level arrives by value: an int parameter would be cleaner, but the C type is the enum.
   const long long raw_level = ssm::raw_enum_value(level);
   if (raw_level < SSM_LOG_DEBUG || raw_level > SSM_LOG_OFF) {

@@ -27,6 +27,7 @@ struct ssm_context {
   static constexpr uint64_t kDeadMagic = 0x73736d2d64656164ull;   // "ssm-dead"
 
   uint64_t magic;
+  void* handle;  // what the caller holds (abi_handles.h); this struct is never handed out
   void* block;
   size_t block_bytes;
   ssm::Arena arena;
@@ -65,9 +66,6 @@ ssm_status fail(const ssm_context* context, Status code, const char* format, ...
 
 // Releases every scene of the context (abi_query.cpp); used by ssm_context_destroy.
 void destroy_all_scenes(ssm_context* context);
-
-// Validates a context handle; on failure records why (on the thread) and returns the status.
-ssm_status check_context(const ssm_context* context, const char* function);
 
 // Copies a versioned options struct given by the caller over `defaults`: struct_size may be any
 // size between the first published layout (`first_size`) and today's sizeof(T).

@@ -1,9 +1,12 @@
 // ssm_model: an .ssm model opened in place from caller memory, with its projection workspace in
 // the context's arena. Nothing here touches the heap.
+#include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <new>
 
+#include "abi/abi_handles.h"
 #include "abi/abi_internal.h"
 #include "fit/measurement_fit.h"
 #include "fit/surface_fitter.h"
@@ -33,23 +36,10 @@ namespace {
 
 using ssm::Status;
 using ssm::abi::fail;
+using ssm::abi::Kind;
+using ssm::abi::Lease;
+using ssm::abi::Use;
 using ssm::model::ModelView;
-
-// Validates a model handle and its context; records failures on the thread (no usable context).
-ssm_status check_model(const ssm_model* model, const char* function) {
-  if (model == nullptr) {
-    return fail(nullptr, Status::kNullArgument, "%s: model is NULL", function);
-  }
-  if (model->magic == ssm_model::kDeadMagic) {
-    return fail(nullptr, Status::kInvalidHandle, "%s: model was closed (use after ssm_model_close)",
-                function);
-  }
-  if (model->magic != ssm_model::kAliveMagic) {
-    return fail(nullptr, Status::kInvalidHandle,
-                "%s: pointer is not an ssm_model opened by ssm_model_open", function);
-  }
-  return ssm::abi::check_context(model->context, function);
-}
 
 // Opens the view for ssm_model_open / ssm_model_memory_required.
 ssm_status open_view(const ssm_context* context, const void* data, size_t size,
@@ -101,6 +91,16 @@ ssm_status to_similarity(const ssm_context* context, const ssm_similarity* given
   const Status status = ssm::model::check_similarity(*out, what, diag);
   if (status != Status::kOk) {
     return fail(context, status, "%s", diag.message());
+  }
+  return SSM_OK;
+}
+
+// An option that is a flag: 0 or 1 (any other value is a caller's bug, not "yes").
+ssm_status check_flag_option(const ssm_context* context, const char* function, const char* field,
+                             uint32_t value) {
+  if (value > 1) {
+    return fail(context, Status::kInvalidArgument, "%s: option %s is %u (must be 0 or 1)",
+                function, field, value);
   }
   return SSM_OK;
 }
@@ -163,14 +163,18 @@ SSM_API ssm_status ssm_model_open(ssm_context* context, const void* data, size_t
   return ssm_model_open_with_options(context, data, size, &kWithoutFitCapacity, out_model);
 }
 
-SSM_API ssm_status ssm_model_open_with_options(ssm_context* context, const void* data, size_t size,
-                                               const ssm_model_open_options* options,
+SSM_API ssm_status ssm_model_open_with_options(ssm_context* context_handle, const void* data,
+                                               size_t size, const ssm_model_open_options* options,
                                                ssm_model** out_model) {
   constexpr const char* kFunction = "ssm_model_open";
-  const ssm_status context_status = ssm::abi::check_context(context, kFunction);
+  Lease lease;  // the arena grows: no other call on this context meanwhile
+  const ssm_status context_status = lease.take(context_handle, Kind::kContext, Use::kExclusive,
+                                               Use::kNone, ssm::abi::kNoPool, kFunction,
+                                               "context");
   if (context_status != SSM_OK) {
     return context_status;
   }
+  ssm_context* context = lease.context();
   if (out_model == nullptr) {
     return fail(context, Status::kNullArgument, "%s: out_model is NULL", kFunction);
   }
@@ -250,35 +254,50 @@ SSM_API ssm_status ssm_model_open_with_options(ssm_context* context, const void*
   model->context = context;
   model->arena_begin = begin;
   model->arena_end = arena.mark();
+  void* handle = ssm::abi::register_handle(Kind::kModel, model, context_handle);
+  if (handle == nullptr) {
+    arena.reset(begin);
+    return fail(context, Status::kOutOfMemory,
+                "%s: the handle table is full (%zu contexts, models and scenes are open; close "
+                "some)",
+                kFunction, ssm::abi::kHandleSlots);
+  }
   model->magic = ssm_model::kAliveMagic;
   context->log.log(ssm::LogLevel::kDebug,
                    "%s: %u points, %u modes, %zu triangles; %zu arena bytes", kFunction,
                    view.point_count, view.mode_count, view.triangle_count(),
                    model->arena_end - begin);
-  *out_model = model;
+  *out_model = static_cast<ssm_model*>(handle);
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_model_close(ssm_model* model) {
-  const ssm_status status = check_model(model, "ssm_model_close");
+SSM_API ssm_status ssm_model_close(ssm_model* handle) {
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kExclusive, ssm::abi::kNoPool,
+                                       "ssm_model_close", "model");
   if (status != SSM_OK) {
     return status;
   }
+  ssm_model* model = lease.object<ssm_model>();
   ssm::Arena& arena = model->context->arena;
   model->magic = ssm_model::kDeadMagic;
   // A bump allocator can only give back its top.
   if (arena.mark() == model->arena_end) {
     arena.reset(model->arena_begin);
   }
+  lease.retire();
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_model_info(const ssm_model* model, ssm_model_properties* out_info) {
+SSM_API ssm_status ssm_model_info(const ssm_model* handle, ssm_model_properties* out_info) {
   constexpr const char* kFunction = "ssm_model_info";
-  const ssm_status status = check_model(model, kFunction);
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared, ssm::abi::kNoPool,
+                                       kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
+  const ssm_model* model = lease.object<ssm_model>();
   if (out_info == nullptr) {
     return fail(model->context, Status::kNullArgument, "%s: out_info is NULL", kFunction);
   }
@@ -305,13 +324,16 @@ SSM_API ssm_status ssm_model_info(const ssm_model* model, ssm_model_properties* 
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_model_metadata(const ssm_model* model, uint32_t index,
+SSM_API ssm_status ssm_model_metadata(const ssm_model* handle, uint32_t index,
                                       const char** out_key, const char** out_value) {
   constexpr const char* kFunction = "ssm_model_metadata";
-  const ssm_status status = check_model(model, kFunction);
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared, ssm::abi::kNoPool,
+                                       kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
+  const ssm_model* model = lease.object<ssm_model>();
   if (out_key == nullptr || out_value == nullptr) {
     return fail(model->context, Status::kNullArgument, "%s: %s is NULL", kFunction,
                 out_key == nullptr ? "out_key" : "out_value");
@@ -326,13 +348,16 @@ SSM_API ssm_status ssm_model_metadata(const ssm_model* model, uint32_t index,
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_model_landmark(const ssm_model* model, uint32_t index,
+SSM_API ssm_status ssm_model_landmark(const ssm_model* handle, uint32_t index,
                                       ssm_landmark* out_landmark) {
   constexpr const char* kFunction = "ssm_model_landmark";
-  const ssm_status status = check_model(model, kFunction);
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared, ssm::abi::kNoPool,
+                                       kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
+  const ssm_model* model = lease.object<ssm_model>();
   if (out_landmark == nullptr) {
     return fail(model->context, Status::kNullArgument, "%s: out_landmark is NULL", kFunction);
   }
@@ -358,13 +383,16 @@ SSM_API ssm_status ssm_model_landmark(const ssm_model* model, uint32_t index,
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_model_region(const ssm_model* model, uint32_t index, const char** out_name,
+SSM_API ssm_status ssm_model_region(const ssm_model* handle, uint32_t index, const char** out_name,
                                     const uint32_t** out_vertices, size_t* out_count) {
   constexpr const char* kFunction = "ssm_model_region";
-  const ssm_status status = check_model(model, kFunction);
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared, ssm::abi::kNoPool,
+                                       kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
+  const ssm_model* model = lease.object<ssm_model>();
   if (out_name == nullptr || out_vertices == nullptr || out_count == nullptr) {
     return fail(model->context, Status::kNullArgument, "%s: %s is NULL", kFunction,
                 out_name == nullptr ? "out_name" : out_vertices == nullptr ? "out_vertices"
@@ -382,14 +410,17 @@ SSM_API ssm_status ssm_model_region(const ssm_model* model, uint32_t index, cons
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_model_instance(const ssm_model* model, const float* weights,
+SSM_API ssm_status ssm_model_instance(const ssm_model* handle, const float* weights,
                                       size_t weight_count, const ssm_similarity* transform,
                                       float* out_points, size_t out_float_count) {
   constexpr const char* kFunction = "ssm_model_instance";
-  const ssm_status status = check_model(model, kFunction);
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared, ssm::abi::kNoPool,
+                                       kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
+  const ssm_model* model = lease.object<ssm_model>();
   const ModelView& view = model->projector.view();
   if (weights == nullptr && weight_count > 0) {
     return fail(model->context, Status::kNullArgument, "%s: weights is NULL but weight_count is %zu",
@@ -426,15 +457,18 @@ SSM_API ssm_status ssm_model_project_options_default(ssm_project_options* option
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_model_project(ssm_model* model, const float* points,
+SSM_API ssm_status ssm_model_project(ssm_model* handle, const float* points,
                                      const uint32_t* point_ids, size_t point_count,
                                      const ssm_project_options* options, float* out_weights,
                                      size_t weight_count, ssm_projection* out_projection) {
   constexpr const char* kFunction = "ssm_model_project";
-  const ssm_status status = check_model(model, kFunction);
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kShared, ssm::abi::kNoPool,
+                                       kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
+  ssm_model* model = lease.object<ssm_model>();
   const ssm_context* context = model->context;
   if (points == nullptr) {
     return fail(context, Status::kNullArgument, "%s: points is NULL", kFunction);
@@ -534,7 +568,7 @@ SSM_API ssm_status ssm_template_options_default(ssm_template_options* options) {
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_template_from_measurements(ssm_model* model,
+SSM_API ssm_status ssm_template_from_measurements(ssm_model* handle,
                                                   const double measurements_mm[SSM_MEASUREMENT_COUNT],
                                                   const ssm_template_options* options,
                                                   float* out_weights, size_t weight_count,
@@ -544,10 +578,13 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* model,
   static_assert(SSM_MEASUREMENT_COUNT == ssm::fit::kMeasurementCount);
   static_assert(SSM_CONTACT_COUNT == ssm::fit::kContactCount);
   constexpr const char* kFunction = "ssm_template_from_measurements";
-  const ssm_status status = check_model(model, kFunction);
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kShared, ssm::abi::kNoPool,
+                                       kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
+  ssm_model* model = lease.object<ssm_model>();
   const ssm_context* context = model->context;
   if (measurements_mm == nullptr || out_weights == nullptr) {
     return fail(context, Status::kNullArgument, "%s: %s is NULL", kFunction,
@@ -585,6 +622,12 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* model,
     if (read != SSM_OK) {
       return read;
     }
+  }
+  const ssm_status flag = check_flag_option(context, kFunction,
+                                            "ssm_template_options.estimate_scale",
+                                            resolved.estimate_scale);
+  if (flag != SSM_OK) {
+    return flag;
   }
   ssm::fit::MeasurementOptions fit_options;
   for (int c = 0; c < SSM_CONTACT_COUNT; ++c) fit_options.soft_tissue_mm[c] = resolved.soft_tissue_mm[c];
@@ -661,17 +704,20 @@ void from_distances(const ssm::fit::FitDistanceSummary& given, ssm_fit_distances
 
 }  // namespace
 
-SSM_API ssm_status ssm_fit_surface(ssm_model* model, const float* target_positions,
+SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positions,
                                    size_t point_count, const uint32_t* target_triangles,
                                    size_t triangle_count, const uint8_t* roi, size_t roi_count,
                                    const ssm_fit_options* options, float* out_weights,
                                    size_t weight_count, float* out_vertices,
                                    size_t vertex_float_count, ssm_fit_result* out_result) {
   constexpr const char* kFunction = "ssm_fit_surface";
-  const ssm_status status = check_model(model, kFunction);
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kShared, ssm::abi::kFitPool,
+                                       kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
+  ssm_model* model = lease.object<ssm_model>();
   const ssm_context* context = model->context;
   if (target_positions == nullptr || out_weights == nullptr) {
     return fail(context, Status::kNullArgument, "%s: %s is NULL", kFunction,
@@ -735,6 +781,11 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* model, const float* target_positio
     if (read != SSM_OK) {
       return read;
     }
+  }
+  const ssm_status flag = check_flag_option(context, kFunction, "ssm_fit_options.estimate_scale",
+                                            resolved.estimate_scale);
+  if (flag != SSM_OK) {
+    return flag;
   }
   ssm::fit::SurfaceFitterOptions fit_options;
   fit_options.noise_sd_mm = resolved.noise_sd_mm;

@@ -5,6 +5,7 @@
 #include <limits>
 #include <new>
 
+#include "abi/abi_handles.h"
 #include "abi/abi_internal.h"
 #include "core/raw_enum.h"
 #include "query/batch_queries.h"
@@ -23,24 +24,15 @@ struct ssm_scene {
   ssm::query::TriangleScene scene;
 };
 
+static_assert(SSM_MAX_RAY_COORDINATE == ssm::query::kMaxRayCoordinate);
+
 namespace {
 
 using ssm::Status;
 using ssm::abi::fail;
-
-ssm_status check_scene(const ssm_scene* scene, const char* function) {
-  if (scene == nullptr) {
-    return fail(nullptr, Status::kNullArgument, "%s: scene is NULL", function);
-  }
-  if (scene->magic == ssm_scene::kDeadMagic) {
-    return fail(nullptr, Status::kInvalidHandle, "%s: scene was destroyed", function);
-  }
-  if (scene->magic != ssm_scene::kAliveMagic ||
-      ssm::abi::check_context(scene->context, function) != SSM_OK) {
-    return fail(nullptr, Status::kInvalidHandle, "%s: pointer is not a live ssm_scene", function);
-  }
-  return SSM_OK;
-}
+using ssm::abi::Kind;
+using ssm::abi::Lease;
+using ssm::abi::Use;
 
 ssm_status resolve_scene_options(const ssm_context* context, const ssm_scene_options* given,
                                  const char* function, ssm_scene_options* out) {
@@ -91,24 +83,16 @@ ssm_status check_finite(const ssm_context* context, const float* values, size_t 
   return SSM_OK;
 }
 
-ssm_status check_rays(const ssm_context* context, const float* origins, const float* directions,
+ssm_status check_rays(ssm_context* context, const float* origins, const float* directions,
                       size_t count, const char* function) {
   if (count > 0 && (origins == nullptr || directions == nullptr)) {
     return fail(context, Status::kNullArgument, "%s: %s is NULL", function,
                 origins == nullptr ? "origins" : "directions");
   }
-  ssm_status status = check_finite(context, origins, count, "ray origin", function);
-  if (status == SSM_OK) {
-    status = check_finite(context, directions, count, "ray direction", function);
-  }
-  if (status != SSM_OK) {
-    return status;
-  }
-  for (size_t i = 0; i < count; ++i) {
-    const float* d = directions + 3 * i;
-    if (d[0] == 0 && d[1] == 0 && d[2] == 0) {
-      return fail(context, Status::kInvalidArgument, "%s: ray direction %zu is zero", function, i);
-    }
+  const Status status = ssm::query::check_rays(origins, directions, count, context->error);
+  if (status != Status::kOk) {
+    (void)context->error.add_context("%s: ", function);
+    return ssm::abi::to_c(status);
   }
   return SSM_OK;
 }
@@ -145,13 +129,16 @@ SSM_API ssm_status ssm_scene_options_default(ssm_scene_options* options) {
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_scene_memory_required(const ssm_context* context, uint32_t vertex_count,
+SSM_API ssm_status ssm_scene_memory_required(const ssm_context* handle, uint32_t vertex_count,
                                              uint32_t triangle_count,
                                              const ssm_scene_options* options,
                                              ssm_scene_memory* out_memory) {
   const char* function = "ssm_scene_memory_required";
-  ssm_status status = ssm::abi::check_context(context, function);
+  Lease lease;
+  ssm_status status = lease.take(handle, Kind::kContext, Use::kShared, Use::kNone,
+                                 ssm::abi::kNoPool, function, "context");
   if (status != SSM_OK) return status;
+  const ssm_context* context = lease.context();
   if (out_memory == nullptr) {
     return fail(context, Status::kNullArgument, "%s: out_memory is NULL", function);
   }
@@ -179,13 +166,16 @@ SSM_API ssm_status ssm_scene_memory_required(const ssm_context* context, uint32_
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_scene_create(ssm_context* context, const float* vertices,
+SSM_API ssm_status ssm_scene_create(ssm_context* handle, const float* vertices,
                                     uint32_t vertex_count, const uint32_t* triangles,
                                     uint32_t triangle_count, const ssm_scene_options* options,
                                     ssm_scene** out_scene) {
   const char* function = "ssm_scene_create";
-  ssm_status status = ssm::abi::check_context(context, function);
+  Lease lease;  // the arena grows and the device may start: no other call on the context
+  ssm_status status = lease.take(handle, Kind::kContext, Use::kExclusive, Use::kNone,
+                                 ssm::abi::kNoPool, function, "context");
   if (status != SSM_OK) return status;
+  ssm_context* context = lease.context();
   if (out_scene == nullptr) {
     return fail(context, Status::kNullArgument, "%s: out_scene is NULL", function);
   }
@@ -217,6 +207,15 @@ SSM_API ssm_status ssm_scene_create(ssm_context* context, const float* vertices,
     (void)context->error.add_context("%s: ", function);
     return ssm::abi::to_c(build_status);
   }
+  void* scene_handle = ssm::abi::register_handle(Kind::kScene, scene, handle);
+  if (scene_handle == nullptr) {
+    scene->~ssm_scene();
+    context->arena.reset(start);
+    return fail(context, Status::kOutOfMemory,
+                "%s: the handle table is full (%zu contexts, models and scenes are open; "
+                "destroy some)",
+                function, ssm::abi::kHandleSlots);
+  }
   scene->magic = ssm_scene::kAliveMagic;
   scene->context = context;
   scene->arena_start = start;
@@ -228,13 +227,16 @@ SSM_API ssm_status ssm_scene_create(ssm_context* context, const float* vertices,
                    function, vertex_count, triangle_count, scene->arena_end - start,
                    static_cast<long long>(scene->scene.embree_steady_bytes()),
                    static_cast<long long>(scene->scene.embree_peak_bytes()));
-  *out_scene = scene;
+  *out_scene = static_cast<ssm_scene*>(scene_handle);
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_scene_destroy(ssm_scene* scene) {
-  const ssm_status status = check_scene(scene, "ssm_scene_destroy");
+SSM_API ssm_status ssm_scene_destroy(ssm_scene* handle) {
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kExclusive, ssm::abi::kNoPool, "ssm_scene_destroy",
+                                 "scene");
   if (status != SSM_OK) return status;
+  ssm_scene* scene = lease.object<ssm_scene>();
   ssm_context* context = scene->context;
   for (ssm_scene** link = &context->scenes; *link != nullptr; link = &(*link)->next) {
     if (*link == scene) {
@@ -249,13 +251,17 @@ SSM_API ssm_status ssm_scene_destroy(ssm_scene* scene) {
   if (newest) {
     context->arena.reset(start);  // LIFO: the space is free again
   }
+  lease.retire();
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_scene_get_info(const ssm_scene* scene, ssm_scene_info* out_info) {
+SSM_API ssm_status ssm_scene_get_info(const ssm_scene* handle, ssm_scene_info* out_info) {
   const char* function = "ssm_scene_get_info";
-  const ssm_status status = check_scene(scene, function);
+  Lease lease;
+  ssm_status status = lease.take(handle, Kind::kScene, Use::kShared, Use::kShared, ssm::abi::kNoPool, function,
+                                 "scene");
   if (status != SSM_OK) return status;
+  const ssm_scene* scene = lease.object<ssm_scene>();
   if (out_info == nullptr) {
     return fail(scene->context, Status::kNullArgument, "%s: out_info is NULL", function);
   }
@@ -277,13 +283,16 @@ SSM_API ssm_status ssm_scene_get_info(const ssm_scene* scene, ssm_scene_info* ou
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_scene_closest_points(ssm_scene* scene, const float* points, size_t count,
+SSM_API ssm_status ssm_scene_closest_points(ssm_scene* handle, const float* points, size_t count,
                                             float max_distance, int signed_distances,
                                             float* out_points, uint32_t* out_triangles,
                                             float* out_barycentrics, float* out_distances) {
   const char* function = "ssm_scene_closest_points";
-  ssm_status status = check_scene(scene, function);
+  Lease lease;
+  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared, ssm::abi::kQueryPool, function,
+                                 "scene");
   if (status != SSM_OK) return status;
+  ssm_scene* scene = lease.object<ssm_scene>();
   const ssm_context* context = scene->context;
   if (count > 0 && points == nullptr) {
     return fail(context, Status::kNullArgument, "%s: points is NULL", function);
@@ -306,14 +315,17 @@ SSM_API ssm_status ssm_scene_closest_points(ssm_scene* scene, const float* point
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_scene_first_hits(ssm_scene* scene, const float* origins,
+SSM_API ssm_status ssm_scene_first_hits(ssm_scene* handle, const float* origins,
                                         const float* directions, size_t count, float t_far,
                                         float* out_t, uint32_t* out_triangles,
                                         float* out_barycentrics, float* out_points) {
   const char* function = "ssm_scene_first_hits";
-  ssm_status status = check_scene(scene, function);
+  Lease lease;
+  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared, ssm::abi::kQueryPool, function,
+                                 "scene");
   if (status != SSM_OK) return status;
-  const ssm_context* context = scene->context;
+  ssm_scene* scene = lease.object<ssm_scene>();
+  ssm_context* context = scene->context;
   if (std::isnan(t_far) || t_far <= 0) {
     return fail(context, Status::kInvalidArgument,
                 "%s: t_far %g must be > 0 (INFINITY for no limit)", function,
@@ -326,14 +338,17 @@ SSM_API ssm_status ssm_scene_first_hits(ssm_scene* scene, const float* origins,
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_scene_thickness(ssm_scene* scene, const float* origins,
+SSM_API ssm_status ssm_scene_thickness(ssm_scene* handle, const float* origins,
                                        const float* directions, size_t count,
                                        float* out_thickness, uint32_t* out_crossings,
                                        size_t* out_unresolved) {
   const char* function = "ssm_scene_thickness";
-  ssm_status status = check_scene(scene, function);
+  Lease lease;
+  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared, ssm::abi::kQueryPool, function,
+                                 "scene");
   if (status != SSM_OK) return status;
-  const ssm_context* context = scene->context;
+  ssm_scene* scene = lease.object<ssm_scene>();
+  ssm_context* context = scene->context;
   if (!scene->scene.closed()) {
     return fail(context, Status::kUnsupported,
                 "%s: thickness needs a closed mesh; this one has %u boundary edges or is "
@@ -359,14 +374,17 @@ SSM_API ssm_status ssm_scene_thickness(ssm_scene* scene, const float* origins,
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_scene_all_hits(ssm_scene* scene, const float origin[3],
+SSM_API ssm_status ssm_scene_all_hits(ssm_scene* handle, const float origin[3],
                                       const float direction[3], float* out_t,
                                       uint32_t* out_triangles, size_t capacity,
                                       size_t* out_count) {
   const char* function = "ssm_scene_all_hits";
-  ssm_status status = check_scene(scene, function);
+  Lease lease;
+  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared, ssm::abi::kNoPool, function,
+                                 "scene");
   if (status != SSM_OK) return status;
-  const ssm_context* context = scene->context;
+  ssm_scene* scene = lease.object<ssm_scene>();
+  ssm_context* context = scene->context;
   if (out_count == nullptr || (capacity > 0 && out_t == nullptr)) {
     return fail(context, Status::kNullArgument, "%s: %s is NULL", function,
                 out_count == nullptr ? "out_count" : "out_t");
@@ -401,19 +419,20 @@ SSM_API ssm_status ssm_scene_all_hits(ssm_scene* scene, const float origin[3],
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_surface_distance(const ssm_scene* a, const ssm_scene* b,
+SSM_API ssm_status ssm_surface_distance(const ssm_scene* a_handle, const ssm_scene* b_handle,
                                         const uint8_t* roi_a, const uint8_t* roi_b,
                                         float* out_per_vertex_a, float* out_per_vertex_b,
                                         ssm_surface_distance_report* out_report) {
   const char* function = "ssm_surface_distance";
-  ssm_status status = check_scene(a, function);
-  if (status == SSM_OK) status = check_scene(b, function);
+  // Exclusive on the context: the measurement's scratch comes from the context's arena.
+  Lease lease;
+  ssm_status status = lease.take(a_handle, Kind::kScene, Use::kExclusive, Use::kExclusive,
+                                 ssm::abi::kQueryPool, function, "a");
+  if (status == SSM_OK) status = lease.take_second(b_handle, Use::kExclusive, function, "b");
   if (status != SSM_OK) return status;
+  const ssm_scene* a = lease.object<ssm_scene>();
+  const ssm_scene* b = lease.second<ssm_scene>();
   ssm_context* context = a->context;
-  if (b->context != context) {
-    return fail(context, Status::kInvalidArgument, "%s: the scenes belong to different contexts",
-                function);
-  }
   if (out_report == nullptr) {
     return fail(context, Status::kNullArgument, "%s: out_report is NULL", function);
   }

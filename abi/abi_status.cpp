@@ -2,6 +2,7 @@
 #include <cstdarg>
 #include <cstdio>
 
+#include "abi/abi_handles.h"
 #include "abi/abi_internal.h"
 #include "core/crc32c.h"
 
@@ -30,21 +31,6 @@ ssm_status fail(const ssm_context* context, Status code, const char* format, ...
   return to_c(code);
 }
 
-ssm_status check_context(const ssm_context* context, const char* function) {
-  if (context == nullptr) {
-    return fail(nullptr, Status::kNullArgument, "%s: context is NULL", function);
-  }
-  if (context->magic == ssm_context::kDeadMagic) {
-    return fail(nullptr, Status::kInvalidHandle,
-                "%s: context was destroyed (use after ssm_context_destroy)", function);
-  }
-  if (context->magic != ssm_context::kAliveMagic) {
-    return fail(nullptr, Status::kInvalidHandle,
-                "%s: pointer is not an ssm_context created by ssm_context_create", function);
-  }
-  return SSM_OK;
-}
-
 }  // namespace ssm::abi
 
 extern "C" {
@@ -64,8 +50,8 @@ SSM_API const char* ssm_status_str(ssm_status status) {
   return ssm::status_description(static_cast<ssm::Status>(status));
 }
 
-SSM_API const char* ssm_last_error(const ssm_context* context) {
-  return ssm::abi::error_sink(context).message();
+SSM_API const char* ssm_last_error(const ssm_context* handle) {
+  return ssm::abi::error_sink(ssm::abi::peek_context(handle)).message();
 }
 
 SSM_API ssm_status ssm_crc32c(const void* data, size_t size, uint32_t crc, uint32_t* out_crc) {

@@ -45,7 +45,7 @@ lib.ssm_last_error.restype = ctypes.c_char_p
 lib.ssm_last_error.argtypes = [ctypes.c_void_p]
 
 OK = 0
-STATUS_COUNT = 19  # SSM_STATUS_COUNT; tests check it against the header and the library
+STATUS_COUNT = 20  # SSM_STATUS_COUNT; tests check it against the header and the library
 for _code in range(STATUS_COUNT):
     _name = lib.ssm_status_name(_code).decode()
     STATUS_NAMES[_code] = _name
@@ -85,7 +85,10 @@ def last_error(context=None):
 
 def _check(status, context=None):
     if status != OK:
-        raise SsmError(status, last_error(context))
+        # Refusals of a handle (stale, made up, in use by another thread) are recorded on the
+        # calling thread, not on the context.
+        on_thread = status in (ERROR_INVALID_HANDLE, ERROR_BUSY)
+        raise SsmError(status, last_error(None if on_thread else context))
 
 
 # ---- logging -------------------------------------------------------------------------------

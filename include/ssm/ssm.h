@@ -7,14 +7,29 @@
  *  - Every function returns ssm_status (0 = SSM_OK), except the few pure lookups that return a
  *    version number or a static string and cannot fail.
  *  - Handles are opaque and created/destroyed in pairs. All handles belong to an ssm_context.
+ *    A handle is an encoded (slot, generation) value from a process-wide table, not a pointer
+ *    (never dereference it): the library looks it up without reading the memory it seems to
+ *    point to, so a handle that was closed or destroyed, whose context was destroyed (also when
+ *    a new context is created in the same block), whose slot has been re-used, that is of
+ *    another kind or that was made up is always refused with SSM_ERROR_INVALID_HANDLE and never
+ *    acts on another object. At most 4096 contexts, models and scenes are live at once in a
+ *    process; one more is refused with SSM_ERROR_OUT_OF_MEMORY ("the handle table is full").
  *  - Memory: the caller owns all memory. A context lives inside a block the caller provides; its
  *    size comes from ssm_context_memory_required(). The library never calls malloc after a
  *    create/open call returns; "May allocate: no" in a comment means no heap use at all.
  *  - Errors: on failure the context keeps a message naming what was wrong; ssm_last_error()
- *    returns it. Calls that fail before a context exists (NULL context, create failures) keep
+ *    returns it. Calls that fail before a context exists (NULL context, create failures), and
+ *    calls refused for their handle (NULL_ARGUMENT for the handle, INVALID_HANDLE, BUSY), keep
  *    their message in thread-local storage, returned by ssm_last_error(NULL).
  *  - Thread-safety: functions that take a const context and pure lookups are thread-safe; a
  *    context must not be used by two threads at once unless a function says otherwise.
+ *    Overlapping calls are detected and refused, never answered wrongly: a call that would use
+ *    an object (or its context's arena or worker pool) while another thread's call does
+ *    returns SSM_ERROR_BUSY and changes nothing. Calls that only read ("Thread-safe" below)
+ *    may overlap; calls that use a model's or scene's workspace (projection, template, surface
+ *    fit, scene queries) take the object alone; create/open/close/destroy and
+ *    ssm_surface_distance take the whole context alone; ssm_fit_surface and the batch scene
+ *    queries also take the context's worker pool. Retry or serialise on BUSY.
  *  - Options structs start with `size_t struct_size`; initialise them with their
  *    ssm_*_options_default() function, then change fields. Older callers that pass a smaller
  *    (older) struct_size keep working; new fields then take their defaults.
@@ -78,7 +93,8 @@ typedef enum ssm_status {
   SSM_ERROR_TIMEOUT = 16,           /* a device or operation did not answer in time */
   SSM_ERROR_NOT_FOUND = 17,         /* a named item does not exist */
   SSM_ERROR_INTERNAL = 18,          /* a broken invariant inside ssmkit: a bug, please report */
-  SSM_STATUS_COUNT = 19             /* number of codes above; not a status */
+  SSM_ERROR_BUSY = 19,              /* the handle (or its context) is in use by another call */
+  SSM_STATUS_COUNT = 20             /* number of codes above; not a status */
 } ssm_status;
 
 /* The enumerator's name, e.g. "SSM_ERROR_MALFORMED"; "SSM_STATUS_UNKNOWN" for values outside
@@ -92,6 +108,10 @@ SSM_API const char* ssm_status_str(ssm_status status);
 /* ---------------------------------------------------------------------------------------------
  * Logging
  * ------------------------------------------------------------------------------------------- */
+
+/* The largest |component| of a ray origin or direction, and of a scene vertex (see
+ * ssm_scene_first_hits). */
+#define SSM_MAX_RAY_COORDINATE 1e18f
 
 typedef enum ssm_log_level {
   SSM_LOG_DEBUG = 0,
@@ -135,9 +155,12 @@ SSM_API ssm_status ssm_context_memory_required(const ssm_context_options* option
 
 /* Creates a context inside the caller's block `memory` of `memory_size` bytes.
  * Ownership: the block stays the caller's; it must stay valid and unmoved until
- * ssm_context_destroy() returns, and is not freed by the library. *out_context points into it.
+ * ssm_context_destroy() returns, and is not freed by the library. *out_context is a handle
+ * (see Conventions), not a pointer into the block.
  * Errors: SSM_ERROR_NULL_ARGUMENT, SSM_ERROR_BUFFER_TOO_SMALL (memory_size below
- * ssm_context_memory_required), SSM_ERROR_INVALID_ARGUMENT / VERSION_MISMATCH (options).
+ * ssm_context_memory_required), SSM_ERROR_INVALID_ARGUMENT / VERSION_MISMATCH (options;
+ * INVALID_ARGUMENT also for a block that holds a live context), SSM_ERROR_OUT_OF_MEMORY (the
+ * handle table is full).
  * On failure *out_context is set to NULL and ssm_last_error(NULL) says why.
  * Thread-safe (for distinct blocks). May allocate: no. */
 SSM_API ssm_status ssm_context_create(void* memory, size_t memory_size,
@@ -145,9 +168,10 @@ SSM_API ssm_status ssm_context_create(void* memory, size_t memory_size,
                                       ssm_context** out_context);
 
 /* Destroys a context and every handle created in it; afterwards the caller may reuse or free
- * the block. Destroying twice returns SSM_ERROR_INVALID_HANDLE (the block is marked dead).
- * Errors: SSM_ERROR_NULL_ARGUMENT, SSM_ERROR_INVALID_HANDLE. Not thread-safe for the same
- * context. May allocate: no. */
+ * the block. Destroying twice returns SSM_ERROR_INVALID_HANDLE, and so does every later use of
+ * the context's handles, also after a new context was created in the same block.
+ * Errors: SSM_ERROR_NULL_ARGUMENT, SSM_ERROR_INVALID_HANDLE, SSM_ERROR_BUSY (a call on the
+ * context or one of its objects is running). May allocate: no. */
 SSM_API ssm_status ssm_context_destroy(ssm_context* context);
 
 /* The message of the last failed call on `context`, or, for context == NULL, of the last call
@@ -286,8 +310,13 @@ SSM_API ssm_status ssm_scene_closest_points(ssm_scene* scene, const float* point
 
 /* First hit of each ray (origins and directions: 3 floats each; directions non-zero, t in
  * units of |direction|) in (0, t_far]. On a miss: t = +INFINITY, triangle SSM_INVALID_ID,
- * barycentrics and points NaN. Outputs may be NULL. Errors: as ssm_scene_closest_points, plus
- * INVALID_ARGUMENT for a zero direction. May allocate: no. */
+ * barycentrics and points NaN. Outputs may be NULL.
+ * Ray range (also for ssm_scene_thickness and ssm_scene_all_hits): every origin and direction
+ * component must be finite (else NON_FINITE) and within +-1e18 (SSM_MAX_RAY_COORDINATE; Embree
+ * cannot trace beyond its 1.844e18), else INVALID_ARGUMENT; the message names the ray's index
+ * and component ("ray 3 origin z is 2e+18, outside +-1e+18"). Scene vertices have the same
+ * bound (ssm_scene_create). Errors: as ssm_scene_closest_points, plus INVALID_ARGUMENT for a
+ * zero or out-of-range direction or an out-of-range origin. May allocate: no. */
 SSM_API ssm_status ssm_scene_first_hits(ssm_scene* scene, const float* origins,
                                         const float* directions, size_t count, float t_far,
                                         float* out_t, uint32_t* out_triangles,
@@ -344,8 +373,9 @@ typedef struct ssm_surface_distance_report {
  * the target. out_per_vertex_a / _b: optional, one float per vertex, NaN outside the ROI.
  * Scratch of 8 bytes per vertex of the larger mesh comes from the context arena and is returned
  * before the call ends. Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, INVALID_ARGUMENT
- * (different contexts, empty ROI), VERSION_MISMATCH, OUT_OF_MEMORY (arena scratch).
- * Not thread-safe for the same context. May allocate: no. */
+ * (different contexts, empty ROI), NON_FINITE (coordinates so large that vertex areas or
+ * distances overflow; the message names mesh A or B), VERSION_MISMATCH, OUT_OF_MEMORY (arena
+ * scratch). Not thread-safe for the same context. May allocate: no. */
 SSM_API ssm_status ssm_surface_distance(const ssm_scene* a, const ssm_scene* b,
                                         const uint8_t* roi_a, const uint8_t* roi_b,
                                         float* out_per_vertex_a, float* out_per_vertex_b,
@@ -398,7 +428,10 @@ SSM_API ssm_status ssm_model_memory_required_with_options(const void* data, size
 
 /* Opens the .ssm model held in `data` (`size` bytes, e.g. an mmap of the file), without copying
  * it: the model's arrays are read in place. Checks the header and payload checksums and every
- * count, offset and id before accepting the model.
+ * count, offset and id before accepting the model, and its contents as every ssmkit command
+ * does (one validation, docs/model-format.md): orthonormal modes, total_variance at least the
+ * sum of the variances, a training-shape count <= 2^24, distinct triangle corners, vertex
+ * landmarks with weights (1, 0, 0), unique landmark, region and metadata names.
  * Ownership: `data` stays the caller's; it must be 4-byte aligned (64-byte alignment, as mmap
  * gives, aligns the arrays for SIMD) and must stay valid and unchanged until ssm_model_close().
  * *out_model lives in the context's arena and is valid until ssm_model_close() or
@@ -497,7 +530,10 @@ typedef struct ssm_similarity {
  * weight_count <= d shape weights b (the rest are 0; weights may be NULL when weight_count is
  * 0: the mean shape). transform NULL = identity. The caller owns all buffers.
  * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, INVALID_ARGUMENT (weight_count > d, bad
- * transform), SSM_ERROR_NON_FINITE, SSM_ERROR_BUFFER_TOO_SMALL (out_float_count < 3m).
+ * transform, or a transform / weights that put a point outside the float range, e.g. scale
+ * 1e300: the message names the point and the transform, and out_points is all NaN),
+ * SSM_ERROR_NON_FINITE (NaN or infinite weights), SSM_ERROR_BUFFER_TOO_SMALL
+ * (out_float_count < 3m).
  * Thread-safe (for distinct output buffers). May allocate: no. */
 SSM_API ssm_status ssm_model_instance(const ssm_model* model, const float* weights,
                                       size_t weight_count, const ssm_similarity* transform,
@@ -603,7 +639,10 @@ typedef struct ssm_template_result {
  * out_result may be NULL. The caller owns all buffers.
  * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, NON_FINITE, IMPLAUSIBLE (a measurement
  * outside its range, no bone left after the soft tissue, or a combination no plausible shape
- * has - the message names the measurement and the range), INVALID_ARGUMENT (options),
+ * has - the message names the measurement and the range), INVALID_ARGUMENT (an option not
+ * finite or out of range, named: soft_tissue_mm in [0, 30), measurement_sd_mm in (0, 100],
+ * log_scale_sd in [0, 10], tolerance in [0, 0.5], max_residual_mm and max_mahalanobis in
+ * (0, 1000], 0 <= min_mm < max_mm <= 1e4, max_iterations >= 1, estimate_scale 0 or 1),
  * BUFFER_TOO_SMALL, NOT_CONVERGED, VERSION_MISMATCH (struct sizes). On error no output buffer
  * is written except out_result. Not thread-safe for the same model (it uses the model's
  * workspace). May allocate: no. */
@@ -668,11 +707,15 @@ typedef struct ssm_fit_result {
  * >= d). out_vertices: 3m floats, the fitted instance in the target's frame, or NULL.
  * options NULL = defaults; out_result may be NULL. The caller owns all buffers.
  * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, INVALID_ARGUMENT (empty target, ids out of
- * range, roi_count != m, an empty ROI, a target without area, options), NON_FINITE (a
- * coordinate), BUFFER_TOO_SMALL (outputs, or a target larger than the capacity the model was
- * opened with: "target has N points, the model was opened for at most M"), UNSUPPORTED (a
- * model without triangles or opened without fit capacity), NOT_CONVERGED (the outputs hold the
- * last iterate), VERSION_MISMATCH (struct sizes). On other errors no output is written.
+ * range, roi_count != m, an empty ROI, a target without area, an option out of range - named,
+ * estimate_scale other than 0 or 1 -, a coordinate beyond +-1e9 mm, fewer than 3 distinct
+ * target points, points on a line), IMPLAUSIBLE (points on a plane: 100 times flatter than the
+ * model's mean; a fitted similarity scale outside [0.5, 2]: another object or other units),
+ * NON_FINITE (a coordinate, or a result that is not finite), BUFFER_TOO_SMALL (outputs, or a
+ * target larger than the capacity the model was opened with: "target has N points, the model
+ * was opened for at most M"), UNSUPPORTED (a model without triangles or opened without fit
+ * capacity), NOT_CONVERGED (the outputs hold the last iterate), VERSION_MISMATCH (struct
+ * sizes). On other errors no output is written (src/fit/surface_fitter.h has the bounds).
  * The closest-point pairings run on the context's worker threads (ssm_context_options
  * thread_count); the results are the same bits for any thread count.
  * Not thread-safe for the same context (it uses the model's workspace and the context's

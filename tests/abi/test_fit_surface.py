@@ -155,6 +155,35 @@ class FitSurfaceTest(unittest.TestCase):
         self.assertIn("opened for at most 100", caught.exception.message)
         small.close()
 
+    def test_degenerate_scans_and_implausible_fits_are_refused(self):
+        # 3,000 copies of one point used to be "fitted" at scale 0.
+        with self.assertRaises(ssm.SsmError) as caught:
+            self.model.fit_surface([1.0, 2.0, 3.0] * 3000)
+        self.assertEqual(caught.exception.name, "SSM_ERROR_INVALID_ARGUMENT")
+        self.assertIn("3000 points, 1 distinct", caught.exception.message)
+        with self.assertRaises(ssm.SsmError) as caught:
+            self.model.fit_surface([1.0, 2.0, 3.0])
+        self.assertIn("1 point, 1 distinct", caught.exception.message)
+        line = [c for i in range(200) for c in (0.5 * i, 0.25 * i, 7.0)]
+        with self.assertRaises(ssm.SsmError) as caught:
+            self.model.fit_surface(line)
+        self.assertIn("lie on a line", caught.exception.message)
+        _, _, posed = self.posed_truth()
+        with self.assertRaises(ssm.SsmError) as caught:
+            self.model.fit_surface([x * 1e12 for x in posed])
+        self.assertEqual(caught.exception.name, "SSM_ERROR_INVALID_ARGUMENT")
+        self.assertIn("outside the range the fit computes in", caught.exception.message)
+        with self.assertRaises(ssm.SsmError) as caught:
+            self.model.fit_surface([x * 0.01 for x in posed])
+        self.assertEqual(caught.exception.name, "SSM_ERROR_IMPLAUSIBLE")
+        self.assertIn("plausible band [0.5, 2]", caught.exception.message)
+        options = ssm.fit_options_default()
+        options.estimate_scale = 7
+        with self.assertRaises(ssm.SsmError) as caught:
+            self.model.fit_surface(posed, options=options)
+        self.assertEqual(caught.exception.name, "SSM_ERROR_INVALID_ARGUMENT")
+        self.assertIn("estimate_scale is 7 (must be 0 or 1)", caught.exception.message)
+
 
 if __name__ == "__main__":
     unittest.main()

@@ -110,6 +110,18 @@ class TemplateTest(unittest.TestCase):
         self.assertIn("vertex_height", caught.exception.message)
         self.assertIn("57..168", caught.exception.message)
 
+    def test_bad_options_are_refused_by_name(self):
+        # A NaN tolerance used to run out of iterations (NOT_CONVERGED); estimate_scale 7 was
+        # taken as "yes".
+        for field, value in (("tolerance", float("nan")), ("estimate_scale", 7),
+                             ("measurement_sd_mm", float("inf")), ("max_mahalanobis", float("nan"))):
+            options = ssm.template_options_default()
+            setattr(options, field, value)
+            with self.assertRaises(ssm.SsmError) as caught:
+                self.model.template_from_measurements(120, 145, 70, options)
+            self.assertEqual(caught.exception.name, "SSM_ERROR_INVALID_ARGUMENT", field)
+            self.assertIn(field, caught.exception.message)
+
 
 class TemplateWithoutLandmarksTest(unittest.TestCase):
     def test_a_model_without_the_landmarks_says_which_is_missing(self):
