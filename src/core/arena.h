@@ -13,6 +13,22 @@
 
 namespace ssm {
 
+// Allocation-failure injection, for the tests that fail the k-th allocation of every
+// create/open/build (tests/abi/alloc_failure_test.cpp). Arena::allocate, the query device's
+// Embree memory monitor and the C ABI's handle table each ask fail_now() once per allocation.
+// Disarmed (always, outside those tests) it costs one relaxed atomic load per allocation, and
+// allocations happen only in create/open/build. libssm.so keeps its own copy of the counter,
+// which nothing can arm: the sweep links the C ABI statically.
+namespace fault {
+// Arms the counter: the fail_at-th counted allocation from now fails (0 = count only, fail
+// none).
+void arm(uint64_t fail_at);
+// Disarms it and returns the number of allocations counted since arm().
+uint64_t disarm();
+// Counts one allocation; true when it is the one to fail.
+bool fail_now();
+}  // namespace fault
+
 class Arena {
  public:
   Arena() = default;

@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <cstring>
 
+#include "core/result.h"
+
 namespace ssm {
 namespace {
 
@@ -42,11 +44,20 @@ class TempFile {
   bool released_ = false;
 };
 
+const char* file_type_name(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "a special file";
+}
+
 }  // namespace
 
-Status read_whole_file(const char* path, std::string* bytes, Diagnostics& diag) {
-  bytes->clear();
-  const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
+Status open_regular_file(const char* path, int* fd_out, Diagnostics& diag) {
+  *fd_out = -1;
+  const int fd = ::open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
   if (fd < 0) {
     return diag.fail(Status::kIo, "%s: cannot open: %s", path, std::strerror(errno));
   }
@@ -58,8 +69,40 @@ Status read_whole_file(const char* path, std::string* bytes, Diagnostics& diag) 
   }
   if (!S_ISREG(info.st_mode)) {
     ::close(fd);
-    return diag.fail(Status::kIo, "%s: not a regular file%s", path,
-                     S_ISDIR(info.st_mode) ? " (it is a directory)" : "");
+    return diag.fail(Status::kIo, "%s is %s, not a regular file", path,
+                     file_type_name(info.st_mode));
+  }
+  const int flags = ::fcntl(fd, F_GETFL);
+  if (flags < 0 || ::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK) != 0) {
+    const int error = errno;
+    ::close(fd);
+    return diag.fail(Status::kIo, "%s: cannot open: %s", path, std::strerror(error));
+  }
+  *fd_out = fd;
+  return Status::kOk;
+}
+
+Status check_regular_file(const char* path, Diagnostics& diag) {
+  struct stat info;
+  if (::stat(path, &info) != 0) {
+    return diag.fail(Status::kIo, "%s: cannot open: %s", path, std::strerror(errno));
+  }
+  if (!S_ISREG(info.st_mode)) {
+    return diag.fail(Status::kIo, "%s is %s, not a regular file", path,
+                     file_type_name(info.st_mode));
+  }
+  return Status::kOk;
+}
+
+Status read_whole_file(const char* path, std::string* bytes, Diagnostics& diag) {
+  bytes->clear();
+  int fd = -1;
+  SSM_TRY(open_regular_file(path, &fd, diag));
+  struct stat info;
+  if (::fstat(fd, &info) != 0) {
+    const int error = errno;
+    ::close(fd);
+    return diag.fail(Status::kIo, "%s: cannot stat: %s", path, std::strerror(error));
   }
   bytes->resize(static_cast<size_t>(info.st_size));
   size_t done = 0;

@@ -29,6 +29,7 @@ constexpr StatusText kStatusTexts[kStatusCount] = {
     {"SSM_ERROR_TIMEOUT", "the operation timed out"},
     {"SSM_ERROR_NOT_FOUND", "the named item does not exist"},
     {"SSM_ERROR_INTERNAL", "internal error in ssmkit (a bug; please report it)"},
+    {"SSM_ERROR_BUSY", "the object is in use by another call on another thread"},
 };
 
 bool in_range(Status status) {

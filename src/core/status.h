@@ -26,9 +26,10 @@ enum class [[nodiscard]] Status : int32_t {
   kTimeout = 16,          // a device or operation did not answer in time
   kNotFound = 17,         // a named item does not exist
   kInternal = 18,         // a broken invariant inside ssmkit (a bug: please report)
+  kBusy = 19,             // the object is in use by another call (concurrent use refused)
 };
 
-inline constexpr int32_t kStatusCount = 19;
+inline constexpr int32_t kStatusCount = 20;
 
 // Short stable identifier, e.g. "SSM_ERROR_MALFORMED"; "SSM_STATUS_UNKNOWN" outside the range.
 const char* status_name(Status status);

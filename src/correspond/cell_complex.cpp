@@ -21,22 +21,33 @@ int32_t CellComplex::vertex_index(std::string_view name) const {
 namespace {
 
 // A minimal JSON tree: enough for the complex format (no \u escapes).
+struct Member;
+
 struct Node {
   enum Type { kNull, kBool, kNumber, kString, kArray, kObject } type = kNull;
   bool flag = false;
   double number = 0;
   std::string text;
-  std::vector<std::pair<std::string, Node>> members;  // object
+  std::vector<Member> members;                        // object
   std::vector<Node> elements;                         // array
   size_t offset = 0;                                  // byte offset of the value in the text
 
-  const Node* get(const char* key) const {
-    for (const auto& m : members) {
-      if (m.first == key) return &m.second;
-    }
-    return nullptr;
-  }
+  const Node* get(const char* key) const;
 };
+
+// An object member. Not a std::pair: clang with libstdc++ 12 refuses a pair of an incomplete
+// Node (it checks the pair's traits while Node is being defined).
+struct Member {
+  std::string first;
+  Node second;
+};
+
+const Node* Node::get(const char* key) const {
+  for (const auto& m : members) {
+    if (m.first == key) return &m.second;
+  }
+  return nullptr;
+}
 
 class Reader {
  public:
@@ -82,7 +93,7 @@ class Reader {
         std::string key;
         SSM_TRY(quoted(&key));
         if (!take(':')) return bad("expected ':' after a key");
-        n->members.emplace_back(std::move(key), Node{});
+        n->members.push_back(Member{std::move(key), Node{}});
         SSM_TRY(parse(&n->members.back().second, depth + 1));
       } while (take(','));
       if (!take('}')) return bad("expected ',' or '}' in an object");

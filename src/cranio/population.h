@@ -1,4 +1,4 @@
-// A synthetic infant neurocranium population with ground truth (issue 7 part 1; thesis Sec. 6.4).
+// A synthetic infant neurocranium population with ground truth (thesis Sec. 6.4).
 // No infant skull data is reachable here, so the skulls are generated from a parametric surface
 // whose proportions are sampled from published infant norms and whose size follows the WHO head
 // circumference curves (docs/cranio-population.md has the model, the sources and the limits).

@@ -291,7 +291,10 @@ Status read_landmarks_json(const char* path, std::vector<Landmark>* out, Diagnos
     lm.position = {position->items[0].number, position->items[1].number, position->items[2].number};
     if (const JsonValue* vertex = item.find("vertex")) {
       if (vertex->kind == JsonValue::kNumber) {
-        if (vertex->number != std::floor(vertex->number) || vertex->number < -1) {
+        // Mesh vertex ids are 32-bit; checked before the conversion, which is undefined for
+        // values an int64 cannot hold.
+        if (vertex->number != std::floor(vertex->number) || vertex->number < -1 ||
+            vertex->number > 4294967295.0) {
           return diag.fail(Status::kMalformed, "%s: landmark '%s' has vertex %g, not an id or -1",
                            path, lm.name.c_str(), vertex->number);
         }

@@ -1,8 +1,8 @@
 // WHO Child Growth Standards 2006, head circumference-for-age, 1-24 months: the 3rd, 15th, 50th,
-// 85th and 97th centiles in cm at whole months, as in ../shared/data/who2006_head_circumference_
-// centiles.csv (from the WHO curves distributed in the RCPCH growth chart reference data). Facts
-// (published norms), kept in the library so the generator needs no data file at run time; a test
-// compares this table with the csv.
+// 85th and 97th centiles in cm at whole months, as WHO published them (from the WHO curves
+// distributed in the RCPCH growth chart reference data). Facts (published norms), kept in the
+// library so the generator needs no data file at run time; a test compares this table with the
+// published centile table when it is present.
 #include "cranio/who_head_circumference.h"
 
 namespace ssm::cranio {

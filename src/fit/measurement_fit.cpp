@@ -6,6 +6,8 @@
 #include <cstring>
 #include <string_view>
 
+#include "core/result.h"
+
 namespace ssm::fit {
 namespace {
 
@@ -365,6 +367,59 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
   return Status::kOk;
 }
 
+namespace {
+
+// Every option by name: finite and in its range (a NaN tolerance is a caller's bug, not an
+// endless fit; the ranges are MeasurementOptions' comments).
+Status check_measurement_options(const MeasurementOptions& o, Diagnostics& diag) {
+  for (int c = 0; c < kContactCount; ++c) {
+    const double t = o.soft_tissue_mm[c];
+    if (!(t >= 0 && t < kMaxSoftTissueMm)) {
+      return diag.fail(Status::kInvalidArgument,
+                       "measurement fit: option soft_tissue_mm[%d] (%s) is %g mm (must be finite "
+                       "and in [0, %g) mm)",
+                       c, contact_name(c), t, kMaxSoftTissueMm);
+    }
+  }
+  struct Field {
+    const char* name;
+    double value;
+    double low;   // value > low, or >= low when inclusive
+    bool inclusive;
+    double high;  // value <= high
+  };
+  const Field fields[] = {
+      {"measurement_sd_mm", o.measurement_sd_mm, 0, false, 100},
+      {"log_scale_sd", o.log_scale_sd, 0, true, 10},
+      {"tolerance", o.tolerance, 0, true, 0.5},
+      {"max_residual_mm", o.max_residual_mm, 0, false, 1e3},
+      {"max_mahalanobis", o.max_mahalanobis, 0, false, 1e3},
+  };
+  for (const Field& f : fields) {
+    const bool above = f.inclusive ? f.value >= f.low : f.value > f.low;
+    if (!(above && f.value <= f.high)) {
+      return diag.fail(Status::kInvalidArgument,
+                       "measurement fit: option %s is %g (must be finite and in %c%g, %g])",
+                       f.name, f.value, f.inclusive ? '[' : '(', f.low, f.high);
+    }
+  }
+  for (int i = 0; i < kMeasurementCount; ++i) {
+    if (!(o.min_mm[i] >= 0 && o.min_mm[i] < o.max_mm[i] && o.max_mm[i] <= 1e4)) {
+      return diag.fail(Status::kInvalidArgument,
+                       "measurement fit: options min_mm[%d] and max_mm[%d] (%s) are %g and %g mm "
+                       "(must be finite with 0 <= min < max <= 1e4)",
+                       i, i, measurement_name(i), o.min_mm[i], o.max_mm[i]);
+    }
+  }
+  if (o.max_iterations == 0) {
+    return diag.fail(Status::kInvalidArgument,
+                     "measurement fit: option max_iterations is 0 (must be >= 1)");
+  }
+  return Status::kOk;
+}
+
+}  // namespace
+
 Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
                                 const MeasurementOptions& options, std::span<float> weights,
                                 MeasurementFitReport* report, Diagnostics& diag) {
@@ -380,14 +435,7 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
     return diag.fail(Status::kBufferTooSmall, "measurement fit: room for %zu weights, the model "
                      "has %u modes", weights.size(), d);
   }
-  if (!(std::isfinite(options.measurement_sd_mm) && options.measurement_sd_mm > 0) ||
-      !(std::isfinite(options.log_scale_sd) && options.log_scale_sd >= 0) ||
-      !(options.max_residual_mm > 0) || !(options.max_mahalanobis > 0) ||
-      options.max_iterations == 0) {
-    return diag.fail(Status::kInvalidArgument,
-                     "measurement fit: options need measurement_sd_mm > 0, log_scale_sd >= 0, "
-                     "max_residual_mm > 0, max_mahalanobis > 0 and max_iterations > 0");
-  }
+  SSM_TRY(check_measurement_options(options, diag));
   MeasurementFitReport out;
   const int contacts[3][2] = {{kPorionLeft, kPorionRight}, {kNasion, kOcciput}, {kVertex, -1}};
   for (int i = 0; i < kMeasurementCount; ++i) {
@@ -404,13 +452,7 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
     double tissue = 0;
     for (int end : contacts[i]) {
       if (end < 0) continue;
-      const double t = options.soft_tissue_mm[end];
-      if (!(std::isfinite(t) && t >= 0 && t < 30)) {
-        return diag.fail(Status::kInvalidArgument,
-                         "measurement fit: soft tissue at %s = %g mm is outside 0..30 mm",
-                         contact_name(end), t);
-      }
-      tissue += t;
+      tissue += options.soft_tissue_mm[end];  // checked by check_measurement_options
     }
     out.skin_mm[i] = value;
     out.bone_mm[i] = value - tissue;

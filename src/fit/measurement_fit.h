@@ -48,6 +48,8 @@ inline constexpr const char* kLandmarkOcciput = "occiput";
 // Default soft tissue between skin and bone at every contact point (mm). An ASSUMPTION: none of
 // the norms this project has measures infant scalp thickness (shared/notes/data-sources.md).
 inline constexpr double kDefaultSoftTissueMm = 3.0;
+// Soft tissue per contact is accepted in [0, kMaxSoftTissueMm) mm.
+inline constexpr double kMaxSoftTissueMm = 30.0;
 
 struct MeasurementOptions {
   double soft_tissue_mm[kContactCount] = {kDefaultSoftTissueMm, kDefaultSoftTissueMm,

@@ -2,9 +2,12 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+
+#include "core/result.h"
 
 namespace ssm::fit {
 namespace {
@@ -134,6 +137,83 @@ FitDistanceSummary summarise(double* distance, double* weight, size_t count, Sum
     }
   }
   return out;
+}
+
+
+// The options, each by name: finite and in range.
+Status check_options(const SurfaceFitterOptions& o, Diagnostics& diag) {
+  if (!(o.noise_sd_mm > 0 && o.noise_sd_mm <= 1e4)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: option noise_sd_mm is %g (must be finite, > 0 and <= 1e4 mm)",
+                     o.noise_sd_mm);
+  }
+  if (o.max_iterations == 0) {
+    return diag.fail(Status::kInvalidArgument, "surface fit: option max_iterations is 0 (must be "
+                     ">= 1)");
+  }
+  if (!(o.tolerance >= 0 && o.tolerance < 1)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: option tolerance is %g (must be finite and in [0, 1))",
+                     o.tolerance);
+  }
+  if (o.coarse_levels > 2) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: option coarse_levels is %u (must be 0, 1 or 2)", o.coarse_levels);
+  }
+  if (!(o.overrelaxation >= 1 && o.overrelaxation <= 16)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: option overrelaxation is %g (must be finite and in [1, 16])",
+                     o.overrelaxation);
+  }
+  return Status::kOk;
+}
+
+// Principal standard deviations (descending) of weighted points about `centre`.
+template <typename Point>
+Vector3d principal_spreads(uint32_t count, Point point, const double* weight, double total,
+                           const Vector3d& centre) {
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (uint32_t j = 0; j < count; ++j) {
+    const Vector3d r = point(j) - centre;
+    covariance += weight[j] * (r * r.transpose());
+  }
+  covariance /= total;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance, Eigen::EigenvaluesOnly);
+  const Vector3d ascending = eigen.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  return Vector3d(ascending(2), ascending(1), ascending(0));
+}
+
+// Every output finite, and the scale within [kMinPlausibleScale, kMaxPlausibleScale].
+Status check_result(const SurfaceFitResult& r, const double* b, uint32_t d, const double* placed,
+                    uint32_t m, Diagnostics& diag) {
+  bool finite = std::isfinite(r.transform.scale) && r.transform.rotation.allFinite() &&
+                r.transform.translation.allFinite() && std::isfinite(r.energy) &&
+                std::isfinite(r.mahalanobis) && std::isfinite(r.average_symmetric) &&
+                std::isfinite(r.rms_symmetric) && std::isfinite(r.max_symmetric);
+  for (const FitDistanceSummary* s : {&r.model_to_target, &r.target_to_model}) {
+    finite = finite && std::isfinite(s->mean) && std::isfinite(s->median) &&
+             std::isfinite(s->rms) && std::isfinite(s->max) && std::isfinite(s->weight);
+  }
+  for (uint32_t k = 0; k < d && finite; ++k) {
+    finite = std::isfinite(static_cast<float>(b[k]));
+  }
+  for (size_t i = 0; i < 3 * size_t{m} && finite; ++i) {
+    finite = std::isfinite(static_cast<float>(placed[i]));
+  }
+  if (!finite) {
+    return diag.fail(Status::kNonFinite,
+                     "surface fit: the result is not finite (scale %g, energy %g mm^2, "
+                     "Mahalanobis %g): nothing was written",
+                     r.transform.scale, r.energy, r.mahalanobis);
+  }
+  if (!(r.transform.scale >= kMinPlausibleScale && r.transform.scale <= kMaxPlausibleScale)) {
+    return diag.fail(Status::kImplausible,
+                     "surface fit: the fitted scale %g is outside the plausible band [%g, %g] "
+                     "(the model's modes carry its population's size in its own units, mm): the "
+                     "target is another object or in other units; nothing was written",
+                     r.transform.scale, kMinPlausibleScale, kMaxPlausibleScale);
+  }
+  return Status::kOk;
 }
 
 }  // namespace
@@ -522,6 +602,60 @@ void SurfaceFitter::measure(std::span<const float> target, std::span<const uint8
   result->max_symmetric = std::max(result->model_to_target.max, result->target_to_model.max);
 }
 
+Status SurfaceFitter::check_target_extent(std::span<const float> target,
+                                          const Vector3d& target_centre, double target_total,
+                                          Diagnostics& diag) const {
+  const auto n = static_cast<uint32_t>(target.size() / 3);
+  // Distinct points, up to three (enough to tell a point and a segment from the rest).
+  Vector3d distinct[3] = {Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero()};
+  uint32_t distinct_count = 0;
+  for (uint32_t j = 0; j < n && distinct_count < 3; ++j) {
+    const Vector3d p = float_point(&target[3 * size_t{j}]);
+    bool seen = false;
+    for (uint32_t k = 0; k < distinct_count; ++k) seen = seen || p == distinct[k];
+    if (!seen) distinct[distinct_count++] = p;
+  }
+  if (distinct_count < 3) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: the target has %u point%s, %u distinct (the first at %g, %g, "
+                     "%g): a similarity needs at least 3 points not on a line",
+                     n, n == 1 ? "" : "s", distinct_count, distinct[0].x(), distinct[0].y(),
+                     distinct[0].z());
+  }
+  const Vector3d spread = principal_spreads(
+      n, [&](uint32_t j) { return float_point(&target[3 * size_t{j}]); }, target_weight_,
+      target_total, target_centre);
+  double mean_total = 0;
+  Vector3d model_centre = Vector3d::Zero();
+  for (uint32_t v = 0; v < point_count_; ++v) {
+    mean_total += model_area_[v];
+    model_centre += model_area_[v] * Map<const Vector3d>(mean_ + 3 * size_t{v});
+  }
+  model_centre /= mean_total;
+  const Vector3d model_spread = principal_spreads(
+      point_count_, [&](uint32_t v) { return Vector3d(Map<const Vector3d>(mean_ + 3 * size_t{v})); },
+      model_area_, mean_total, model_centre);
+  const double s1 = spread(0), m1 = model_spread(0);
+  if (!(spread(1) >= kDegenerateExtentRatio * (model_spread(1) / m1) * s1) || !(s1 > 0)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: the target's %u points lie on a line (principal spreads %g, "
+                     "%g, %g mm; the model's %g, %g, %g mm): a similarity needs points not on a "
+                     "line",
+                     n, spread(0), spread(1), spread(2), model_spread(0), model_spread(1),
+                     model_spread(2));
+  }
+  if (!(spread(2) >= kDegenerateExtentRatio * (model_spread(2) / m1) * s1)) {
+    return diag.fail(Status::kImplausible,
+                     "surface fit: the target's %u points lie in a plane (principal spreads %g, "
+                     "%g, %g mm; the model's %g, %g, %g mm): thinnest / widest spread %g is "
+                     "below %g of the model's own %g",
+                     n, spread(0), spread(1), spread(2), model_spread(0), model_spread(1),
+                     model_spread(2), spread(2) / s1, kDegenerateExtentRatio,
+                     model_spread(2) / m1);
+  }
+  return Status::kOk;
+}
+
 Status SurfaceFitter::fit(std::span<const float> target_positions,
                           std::span<const uint32_t> target_triangles, std::span<const uint8_t> roi,
                           const SurfaceFitterOptions& options, std::span<float> weights,
@@ -572,22 +706,20 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
                      "surface fit: room for %zu fitted coordinates, the model needs 3 x %u",
                      fitted.size(), m);
   }
-  if (!(options.noise_sd_mm > 0) || !std::isfinite(options.noise_sd_mm) ||
-      options.max_iterations == 0 || !(options.tolerance >= 0) || !std::isfinite(options.tolerance)) {
-    return diag.fail(Status::kInvalidArgument,
-                     "surface fit: options need noise_sd_mm > 0 (finite), max_iterations > 0 and a "
-                     "finite tolerance >= 0 (got %g, %u, %g)",
-                     options.noise_sd_mm, options.max_iterations, options.tolerance);
-  }
-  if (!(options.overrelaxation >= 1) || !std::isfinite(options.overrelaxation)) {
-    return diag.fail(Status::kInvalidArgument,
-                     "surface fit: overrelaxation must be finite and >= 1 (got %g)",
-                     options.overrelaxation);
-  }
+  SSM_TRY(check_options(options, diag));
   for (size_t i = 0; i < target_positions.size(); ++i) {
     if (!std::isfinite(target_positions[i])) {
       return diag.fail(Status::kNonFinite, "surface fit: target point %zu has a NaN or infinite "
                        "coordinate", i / 3);
+    }
+  }
+  for (size_t i = 0; i < target_positions.size(); ++i) {
+    if (!(std::fabs(target_positions[i]) <= kMaxTargetCoordinate)) {
+      return diag.fail(Status::kInvalidArgument,
+                       "surface fit: target point %zu has coordinate %c = %g, outside the range "
+                       "the fit computes in (|x| <= %g model units, mm)",
+                       i / 3, "xyz"[i % 3], static_cast<double>(target_positions[i]),
+                       kMaxTargetCoordinate);
     }
   }
   auto in_roi = [&](uint32_t v) { return roi.empty() || roi[v] != 0; };
@@ -617,6 +749,11 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   }
   if (!(target_total > 0)) {
     return diag.fail(Status::kInvalidArgument, "surface fit: the target mesh has no area");
+  }
+  {
+    Vector3d centre = Vector3d::Zero();
+    for (uint32_t j = 0; j < n; ++j) centre += target_weight_[j] * float_point(&target_positions[3 * size_t{j}]);
+    SSM_TRY(check_target_extent(target_positions, centre / target_total, target_total, diag));
   }
   const Status built = target_is_mesh_
                            ? target_tree_.build_triangles(target_positions.data(),
@@ -772,6 +909,7 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   out.iterations = iteration;
   out.coarse_iterations = coarse_iterations;
   out.converged = converged;
+  SSM_TRY(check_result(out, b_, d, placed_, m, diag));
   for (uint32_t k = 0; k < d; ++k) weights[k] = static_cast<float>(b_[k]);
   if (!fitted.empty()) {
     for (size_t i = 0; i < 3 * size_t{m}; ++i) fitted[i] = static_cast<float>(placed_[i]);

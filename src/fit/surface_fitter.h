@@ -59,6 +59,7 @@
 // (the workspace is shared by calls).
 #pragma once
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -72,6 +73,32 @@
 #include "model/shape_model.h"
 
 namespace ssm::fit {
+
+// What SurfaceFitter::fit accepts and returns (documented in ssm.h for ssm_fit_surface too):
+//
+// Target coordinates: |x| <= kMaxTargetCoordinate (model units, mm), refused up front
+// (kInvalidArgument) beyond: squared differences of such coordinates summed over any point
+// count the fitter takes stay far inside float range (the target tree is float), so nothing
+// overflows; no scan is a thousand kilometres across.
+inline constexpr double kMaxTargetCoordinate = 1e9;
+//
+// Target extent, refused up front: fewer than 3 distinct points (kInvalidArgument: a point or
+// a segment cannot fix a similarity), points on a line (kInvalidArgument), or points on a plane
+// (kImplausible). With s1 >= s2 >= s3 the principal standard deviations of the target's points
+// (weighted as in E) and m1 >= m2 >= m3 those of the model's mean shape, the target is
+// collinear when s2 / s1 < kDegenerateExtentRatio * m2 / m1 and coplanar when
+// s3 / s1 < kDegenerateExtentRatio * m3 / m1: a hundred times flatter than the model itself.
+inline constexpr double kDegenerateExtentRatio = 0.01;
+//
+// The result: every output finite (kNonFinite otherwise) and the similarity scale in
+// [kMinPlausibleScale, kMaxPlausibleScale] (kImplausible otherwise). The model's modes carry
+// its population's variation of shape and size in the training units, so a scan of what the
+// model describes, in those units, is fitted at a scale near 1 (the shipped cranial model's
+// test scans at 0.95-1.1); a factor of 2 either way means another object or other units
+// (metres give 0.001, inches 25.4, the CGAL femur on the cranial model 0.0027). On these
+// refusals the outputs are untouched.
+inline constexpr double kMinPlausibleScale = 0.5;
+inline constexpr double kMaxPlausibleScale = 2.0;
 
 struct SurfaceFitterOptions {
   double noise_sd_mm = 1.0;
@@ -88,7 +115,7 @@ struct SurfaceFitterOptions {
                                      // does not lower E (see fit())
   double overrelaxation = 2.0;   // step factor when successive steps agree (cosine > 0.7); 1: off
 
-  // The schedule before the 50k-point work (issue 7): one coarse level, plain steps.
+  // The schedule before the 50k-point work: one coarse level, plain steps.
   static SurfaceFitterOptions baseline() {
     SurfaceFitterOptions out;
     out.coarse_levels = 1;
@@ -150,10 +177,13 @@ class SurfaceFitter {
   // target_positions: 3n floats; target_triangles: 3t ids (< n), empty for a point cloud.
   // roi: m bytes (nonzero = in the region of interest) or empty for all. weights: d floats out;
   // fitted: 3m floats out (the instance in the target's frame) or empty. result may be null.
-  // Errors (outputs untouched unless said): kInvalidArgument (sizes, ids, options, an empty
-  // ROI, a target without area), kNonFinite (a coordinate), kBufferTooSmall (n or t beyond the
-  // capacity of init: the message names both), kNotConverged (out of iterations: the outputs
-  // hold the last iterate). Allocates nothing.
+  // Errors (outputs untouched unless said): kInvalidArgument (sizes, ids, options - the
+  // message names the field -, an empty ROI, a target without area, coordinates beyond
+  // kMaxTargetCoordinate, fewer than 3 distinct or collinear points), kImplausible (a coplanar
+  // target, a fitted scale outside [kMinPlausibleScale, kMaxPlausibleScale]), kNonFinite (a
+  // coordinate, or a result that is not finite), kBufferTooSmall (n or t beyond the capacity of
+  // init: the message names both), kNotConverged (out of iterations: the outputs hold the last
+  // iterate). Allocates nothing.
   [[nodiscard]] Status fit(std::span<const float> target_positions,
                            std::span<const uint32_t> target_triangles,
                            std::span<const uint8_t> roi, const SurfaceFitterOptions& options,
@@ -175,6 +205,10 @@ class SurfaceFitter {
   // previous one); false when the step is not finite.
   bool step(model::Similarity* transform, bool estimate_scale, double alpha,
             double overrelaxation);
+  // kInvalidArgument / kImplausible for a target too degenerate to fit (see
+  // kDegenerateExtentRatio); target_centre and target_total as fit() computed them.
+  Status check_target_extent(std::span<const float> target, const Eigen::Vector3d& target_centre,
+                             double target_total, Diagnostics& diag) const;
   // Final distances of the current instance, both directions (Table 6.1 statistics).
   void measure(std::span<const float> target, std::span<const uint8_t> roi,
                SurfaceFitResult* result);

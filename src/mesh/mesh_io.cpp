@@ -216,6 +216,17 @@ Status write_mesh(const char* path, const TriangleMesh& mesh, Diagnostics& diag,
   if (path == nullptr) {
     return diag.fail(Status::kNullArgument, "write_mesh: path is null");
   }
+  std::string bytes;
+  SSM_TRY(encode_mesh(path, mesh, &bytes, diag, options));
+  return write_file_atomically(path, bytes, diag);
+}
+
+Status encode_mesh(const char* path, const TriangleMesh& mesh, std::string* bytes,
+                   Diagnostics& diag, const WriteOptions& options) {
+  if (path == nullptr || bytes == nullptr) {
+    return diag.fail(Status::kNullArgument, "encode_mesh: path or bytes is null");
+  }
+  bytes->clear();
   const MeshFormat format = mesh_format_from_path(path);
   if (format == MeshFormat::kUnknown) {
     return diag.fail(Status::kUnsupported,
@@ -234,9 +245,7 @@ Status write_mesh(const char* path, const TriangleMesh& mesh, Diagnostics& diag,
   request.big_endian = options.big_endian;
   request.colors = format == MeshFormat::kPly && mesh.has_colors();
   request.scalars = format == MeshFormat::kPly && !mesh.scalars.empty();
-  std::string bytes;
-  SSM_TRY(openmesh_write(path, mesh, request, &bytes, diag));
-  return write_file_atomically(path, bytes, diag);
+  return openmesh_write(path, mesh, request, bytes, diag);
 }
 
 }  // namespace ssm

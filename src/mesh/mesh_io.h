@@ -32,6 +32,7 @@
 #pragma once
 
 #include <cstddef>
+#include <string>
 
 #include "core/diagnostics.h"
 #include "core/status.h"
@@ -85,5 +86,10 @@ struct WriteOptions {
 // non-manifold edges and duplicate faces allowed (sizes, finiteness, index ranges).
 Status write_mesh(const char* path, const TriangleMesh& mesh, Diagnostics& diag,
                   const WriteOptions& options = {});
+
+// The bytes write_mesh would write to `path` (format from its extension), without writing: for
+// callers that write several files as one set.
+Status encode_mesh(const char* path, const TriangleMesh& mesh, std::string* bytes,
+                   Diagnostics& diag, const WriteOptions& options = {});
 
 }  // namespace ssm

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
@@ -500,6 +501,52 @@ Status preflight_off(const char* path, std::string_view bytes, PreflightResult* 
                      static_cast<u64>(needed), available);
   }
   result->data_offset = lines.offset;
+  // OpenMesh's OFF reader takes what a stream extracts from each token and drops the rest of the
+  // line ("7abc" reads as 7, "0x14" as 0), so every token of the data lines is checked here:
+  // vertex lines hold numbers, face lines an integer count and integer indices (then optional
+  // colour numbers). Missing lines are left to the reader (it reports truncation).
+  uint64_t element = 0;
+  const uint64_t elements = counts[0] + counts[1];
+  while (element < elements && lines.next(&line)) {
+    std::string_view rest_of_line = line;
+    std::string_view token;
+    if (split(rest_of_line, &token, 1) == 0) {
+      continue;  // blank
+    }
+    const bool vertex = element < counts[0];
+    char where[64];
+    std::snprintf(where, sizeof where, "%s %llu", vertex ? "vertex" : "face",
+                  static_cast<u64>(vertex ? element : element - counts[0]));
+    uint64_t corners = 0;
+    size_t index = 0;
+    while (split(rest_of_line, &token, 1) == 1) {
+      rest_of_line = rest_of_line.substr(
+          static_cast<size_t>(token.data() + token.size() - rest_of_line.data()));
+      bool ok = false;
+      if (vertex || index > corners) {
+        const NumberKind kind = classify_number(token);
+        if (kind == NumberKind::kNonFinite) {
+          return diag.fail(Status::kNonFinite, "%s: line %zu (%s): non-finite number '%s'", path,
+                           lines.number, where, printable(token).c_str());
+        }
+        ok = kind == NumberKind::kFinite;
+      } else {
+        uint64_t value = 0;
+        const bool negative = index > 0 && token.front() == '-';
+        ok = parse_u64(negative ? token.substr(1) : token, &value);
+        if (index == 0) {
+          corners = value;
+        }
+      }
+      if (!ok) {
+        return diag.fail(Status::kMalformed, "%s: line %zu (%s): cannot parse '%s'%s", path,
+                         lines.number, where, printable(token).c_str(),
+                         vertex || index > corners ? "" : " (expected a whole number)");
+      }
+      ++index;
+    }
+    ++element;
+  }
   result->vertices = counts[0];
   result->faces = counts[1];
   result->max_reserve_vertices = static_cast<size_t>(counts[0]);

@@ -46,6 +46,8 @@
 #include <sstream>
 #include <string>
 
+#include "core/file_io.h"
+
 namespace ssm {
 namespace {
 
@@ -488,6 +490,12 @@ Status openmesh_read(const char* path, std::string_view bytes, const OpenMeshRea
     }
     if (request.binary) {
       options += OMIO::Options::Binary;
+    }
+    // can_u_read opens `path` itself (a plain blocking open): refuse a FIFO or device there
+    // before it can block, should the path have been replaced since read_whole_file.
+    if (request.format == MeshFormat::kOff) {
+      const Status regular = check_regular_file(path, diag);
+      if (regular != Status::kOk) return regular;
     }
     if (request.format == MeshFormat::kOff && !OMIO::OFFReader().can_u_read(path)) {
       return diag.fail(Status::kMalformed, "%s: OpenMesh does not accept the OFF header (%s)", path,

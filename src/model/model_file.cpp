@@ -144,6 +144,81 @@ uint64_t align_up(uint64_t value) {
   return (value + kModelSectionAlignment - 1) / kModelSectionAlignment * kModelSectionAlignment;
 }
 
+// The modes are orthonormal: max |P^T P - I| <= kModeOrthonormalityTolerance, in double
+// precision, without allocating (ssm_model_open's projector relies on it; so does every fit).
+Status check_modes_orthonormal(const ModelView& view, Diagnostics& diag) {
+  const size_t dim = 3 * size_t{view.point_count};
+  const float* modes = view.modes.data();
+  double worst = 0;
+  uint32_t worst_k = 0;
+  uint32_t worst_l = 0;
+  for (uint32_t k = 0; k < view.mode_count; ++k) {
+    const float* a = modes + k * dim;
+    for (uint32_t l = 0; l <= k; ++l) {
+      const float* b = modes + l * dim;
+      double dot = 0;
+      for (size_t i = 0; i < dim; ++i) {
+        dot += double{a[i]} * double{b[i]};
+      }
+      const double error = std::fabs(dot - (k == l ? 1.0 : 0.0));
+      if (!(error <= worst)) {
+        worst = error;
+        worst_k = k;
+        worst_l = l;
+      }
+    }
+  }
+  if (!(worst <= kModeOrthonormalityTolerance)) {
+    return diag.fail(Status::kMalformed,
+                     "%s: the MODES are not orthonormal (max |P^T P - I| = %g > %g, at modes %u "
+                     "and %u)",
+                     kWhat, worst, kModeOrthonormalityTolerance, worst_k, worst_l);
+  }
+  return Status::kOk;
+}
+
+// total_variance is the trace of the training covariance, of which the kept modes' variances are
+// a part: it cannot be smaller than their sum.
+Status check_total_variance(const ModelView& view, Diagnostics& diag) {
+  double sum = 0;
+  for (const float variance : view.variances) {
+    sum += variance;
+  }
+  if (!(view.total_variance >= sum * (1 - kTotalVarianceSlack))) {
+    return diag.fail(Status::kMalformed,
+                     "%s: total_variance is %g, less than the sum of the VARIANCES (%g): it is "
+                     "the trace of the training covariance, which includes every mode",
+                     kWhat, view.total_variance, sum);
+  }
+  return Status::kOk;
+}
+
+uint32_t name_offset_of(const LandmarkRecord& record) { return record.name_offset; }
+uint32_t name_length_of(const LandmarkRecord& record) { return record.name_length; }
+uint32_t name_offset_of(const RegionRecord& record) { return record.name_offset; }
+uint32_t name_length_of(const RegionRecord& record) { return record.name_length; }
+uint32_t name_offset_of(const MetadataRecord& record) { return record.key_offset; }
+uint32_t name_length_of(const MetadataRecord& record) { return record.key_length; }
+
+// Names (landmarks, regions, metadata keys) are unique, as the writer keeps them: a lookup by
+// name must not depend on which duplicate it finds. Pairwise, allocation-free; the counts are
+// limited to 4096, so at most ~8.4 million comparisons, most ending at the length.
+template <typename Record>
+Status check_unique_names(const ModelView& view, std::span<const Record> records,
+                          const char* owner, Diagnostics& diag) {
+  for (size_t i = 1; i < records.size(); ++i) {
+    const std::string_view name = view.string(name_offset_of(records[i]), name_length_of(records[i]));
+    for (size_t j = 0; j < i; ++j) {
+      if (name_length_of(records[j]) == name.size() &&
+          view.string(name_offset_of(records[j]), name_length_of(records[j])) == name) {
+        return diag.fail(Status::kMalformed, "%s: %ss %zu and %zu are both named \"%s\"", kWhat,
+                         owner, j, i, view.c_string(name_offset_of(records[i])));
+      }
+    }
+  }
+  return Status::kOk;
+}
+
 }  // namespace
 
 std::string_view ModelView::metadata_value(std::string_view key) const {
@@ -241,6 +316,8 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
     return diag.fail(Status::kMalformed, "%s: section_count is %u, expected %zu", kWhat,
                      section_count, kModelSectionCount);
   }
+  SSM_TRY(check_count(training_shape_count, 0, kMaxModelTrainingShapes, "training_shape_count",
+                      diag));
   if (training_shape_count != 0 && mode_count > training_shape_count - 1) {
     return diag.fail(Status::kMalformed,
                      "%s: %u modes from %u training shapes (at most n - 1 = %u are possible)",
@@ -382,10 +459,21 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
                        static_cast<double>(result.variances[k - 1]));
     }
   }
+  SSM_TRY(check_modes_orthonormal(result, diag));
+  SSM_TRY(check_total_variance(result, diag));
   for (size_t i = 0; i < result.triangles.size(); ++i) {
     if (result.triangles[i] >= point_count) {
       return diag.fail(Status::kMalformed, "%s: triangle %zu uses vertex %u of %u", kWhat, i / 3,
                        result.triangles[i], point_count);
+    }
+  }
+  for (size_t f = 0; f < result.triangles.size() / 3; ++f) {
+    const uint32_t* v = result.triangles.data() + 3 * f;
+    if (v[0] == v[1] || v[1] == v[2] || v[0] == v[2]) {
+      return diag.fail(Status::kMalformed,
+                       "%s: triangle %zu is degenerate (vertices %u, %u, %u: a triangle needs "
+                       "three distinct vertices)",
+                       kWhat, f, v[0], v[1], v[2]);
     }
   }
   for (size_t i = 0; i < result.landmarks.size(); ++i) {
@@ -401,6 +489,14 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
       if (landmark.element >= point_count) {
         return diag.fail(Status::kMalformed, "%s: landmark %zu (%s) is vertex %u of %u", kWhat, i,
                          result.c_string(landmark.name_offset), landmark.element, point_count);
+      }
+      if (!(w[0] == 1 && w[1] == 0 && w[2] == 0)) {
+        return diag.fail(Status::kMalformed,
+                         "%s: landmark %zu (%s) is a vertex landmark with barycentric weights "
+                         "(%g, %g, %g); they must be (1, 0, 0)",
+                         kWhat, i, result.c_string(landmark.name_offset),
+                         static_cast<double>(w[0]), static_cast<double>(w[1]),
+                         static_cast<double>(w[2]));
       }
     } else if (landmark.kind == static_cast<uint32_t>(LandmarkKind::kSurfacePoint)) {
       if (landmark.element >= triangle_count) {
@@ -464,6 +560,9 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
     SSM_TRY(check_string(result.strings, record.value_offset, record.value_length, true,
                          "metadata", i, "value", diag));
   }
+  SSM_TRY(check_unique_names(result, result.landmarks, "landmark", diag));
+  SSM_TRY(check_unique_names(result, result.regions, "region", diag));
+  SSM_TRY(check_unique_names(result, result.metadata, "metadata key", diag));
   *view = result;
   return Status::kOk;
 }
@@ -709,14 +808,13 @@ Status read_file_bytes(const std::string& path, std::vector<std::byte>* bytes, D
     return diag.fail(Status::kNullArgument, "read_file_bytes: bytes is NULL");
   }
   bytes->clear();
-  const int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd < 0) {
-    return diag.fail(Status::kIo, "cannot open %s: %s", path.c_str(), std::strerror(errno));
-  }
+  int fd = -1;
+  SSM_TRY(open_regular_file(path.c_str(), &fd, diag));
   struct stat info {};
-  if (::fstat(fd, &info) != 0 || !S_ISREG(info.st_mode)) {
+  if (::fstat(fd, &info) != 0) {
+    const int error = errno;
     ::close(fd);
-    return diag.fail(Status::kIo, "%s is not a regular file", path.c_str());
+    return diag.fail(Status::kIo, "%s: cannot stat: %s", path.c_str(), std::strerror(error));
   }
   bytes->resize(static_cast<size_t>(info.st_size));
   size_t done = 0;

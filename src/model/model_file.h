@@ -21,7 +21,8 @@
 //    44    4 metadata_count
 //    48    4 section_count       9 (one entry per section kind below)
 //    52    4 training_shape_count n, shapes the model was built from (0 = unknown); d <= n - 1
-//    56    8 total_variance      f64, trace of the training covariance (all modes, kept or not)
+//    56    8 total_variance      f64, trace of the training covariance (all modes, kept or not):
+//                                at least the sum of VARIANCES (to a relative 1e-5)
 //    64    8 payload_offset      128
 //    72    8 payload_size        file_size - 128
 //    80    4 payload_crc32c      CRC-32C (Castagnoli, ssm::crc32c) of bytes [128, file_size)
@@ -39,9 +40,11 @@
 //
 //   kind section          element                 count
 //      1 MEAN             f32                     3m: x0 y0 z0 x1 y1 z1 ...
-//      2 MODES            f32                     3m * d: mode k (unit length) at [k * 3m, (k+1) * 3m)
+//      2 MODES            f32                     3m * d: mode k at [k * 3m, (k+1) * 3m); the modes
+//                                                 are orthonormal (max |P^T P - I| <= 1e-3)
 //      3 VARIANCES        f32                     d: variance of mode k, > 0, non-increasing
-//      4 TRIANGLES        u32                     3t: vertex ids < m, counter-clockwise outside
+//      4 TRIANGLES        u32                     3t: vertex ids < m, three distinct per triangle,
+//                                                 counter-clockwise outside
 //      5 LANDMARKS        32-byte LandmarkRecord  landmark_count
 //      6 REGIONS          16-byte RegionRecord    region_count
 //      7 REGION_VERTICES  u32                     sum of the regions' counts; vertex ids < m
@@ -51,18 +54,25 @@
 // LandmarkRecord: u32 name_offset, u32 name_length (into STRINGS, without the NUL),
 //   u32 kind (0 = vertex: element is a vertex id < m; 1 = surface point: element is a triangle
 //   id < t and barycentric holds the weights of its three vertices, each in [0, 1], sum 1),
-//   u32 element, f32 barycentric[3] ((1, 0, 0) for vertex landmarks), u32 reserved (zero).
+//   u32 element, f32 barycentric[3] (exactly (1, 0, 0) for vertex landmarks), u32 reserved
+//   (zero). Landmark names are unique.
 // RegionRecord: u32 name_offset, u32 name_length, u32 first, u32 count - the region's vertex ids
-//   are REGION_VERTICES[first, first + count); regions tile REGION_VERTICES in order.
-// MetadataRecord: u32 key_offset, u32 key_length, u32 value_offset, u32 value_length. Keys
+//   are REGION_VERTICES[first, first + count); regions tile REGION_VERTICES in order. Region
+//   names are unique.
+// MetadataRecord: u32 key_offset, u32 key_length, u32 value_offset, u32 value_length. Keys are
+//   unique. Keys
 //   written by build_model: builder, inputs (one per line), date (ISO 8601 UTC), tool_version,
 //   alignment, pca_route, variance_fraction.
 // Strings: name_length bytes at name_offset followed by a NUL; no NUL inside; names non-empty.
 //
 // Limits (larger counts are "absurd" and refused with kMalformed): m <= 2^26, d <= 4096,
-// t <= 2^28, landmarks and regions <= 2^20, metadata <= 2^16, file_size <= 2^40.
+// t <= 2^28, landmarks, regions and metadata <= 4096 each (names are checked for duplicates
+// pairwise), n <= 2^24, file_size <= 2^40.
 // Readers check, in order: magic, size >= 128, version, header CRC, header fields and counts,
-// payload CRC, directory, then every section's contents (finite floats, ids in range, strings).
+// payload CRC, directory, then every section's contents (finite floats, orthonormal modes,
+// variances against total_variance, ids in range, distinct triangle corners, landmark weights,
+// unique names, strings). open_model_view is the one validation: ssm_model_open and every ssmkit
+// command open models through it.
 // ================================================================================================
 #pragma once
 
@@ -88,9 +98,15 @@ inline constexpr unsigned char kModelMagic[8] = {0x89, 'S', 'S', 'M', 0x0D, 0x0A
 inline constexpr uint32_t kMaxModelPoints = uint32_t{1} << 26;
 inline constexpr uint32_t kMaxModelModes = 4096;
 inline constexpr uint32_t kMaxModelTriangles = uint32_t{1} << 28;
-inline constexpr uint32_t kMaxModelLandmarks = uint32_t{1} << 20;
-inline constexpr uint32_t kMaxModelRegions = uint32_t{1} << 20;
-inline constexpr uint32_t kMaxModelMetadata = uint32_t{1} << 16;
+inline constexpr uint32_t kMaxModelLandmarks = 4096;
+inline constexpr uint32_t kMaxModelRegions = 4096;
+inline constexpr uint32_t kMaxModelMetadata = 4096;
+inline constexpr uint32_t kMaxModelTrainingShapes = uint32_t{1} << 24;
+// max |P^T P - I| of a model's modes: float32 storage of unit vectors is good to ~1e-6;
+// anything far beyond is a broken model.
+inline constexpr double kModeOrthonormalityTolerance = 1e-3;
+// total_variance may fall short of the sum of the (float32) VARIANCES by this relative amount.
+inline constexpr double kTotalVarianceSlack = 1e-5;
 inline constexpr uint64_t kMaxModelFileSize = uint64_t{1} << 40;
 
 enum class LandmarkKind : uint32_t { kVertex = 0, kSurfacePoint = 1 };

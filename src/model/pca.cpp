@@ -12,12 +12,13 @@ namespace {
 // A dense covariance beyond this many rows (8 * 16384^2 = 2 GiB) is refused: use the other route.
 constexpr Eigen::Index kMaxDenseEigenproblem = 16384;
 
-// Eigen returns ascending eigenvalues; we want the `rank` largest, descending.
-Eigen::Index numerical_rank(const Eigen::VectorXd& ascending) {
+// Eigen returns ascending eigenvalues; we want the `rank` largest, descending, each above
+// `variance_floor` (the round-off level of the data) too.
+Eigen::Index numerical_rank(const Eigen::VectorXd& ascending, double variance_floor) {
   const double largest = ascending(ascending.size() - 1);
   Eigen::Index rank = 0;
   for (Eigen::Index k = ascending.size() - 1; k >= 0; --k) {
-    if (!(ascending(k) > kPcaRelativeRankTolerance * largest)) {
+    if (!(ascending(k) > kPcaRelativeRankTolerance * largest) || !(ascending(k) > variance_floor)) {
       break;
     }
     ++rank;
@@ -113,6 +114,20 @@ Status principal_components(const Eigen::MatrixXd& shapes, const PcaOptions& opt
     return diag.fail(Status::kInvalidArgument, "%s: all %td shapes are identical (no variance)",
                      kWhat, n);
   }
+  // The mean shape's squared size about its centroid (its squared norm for a single point).
+  const Eigen::Map<const Eigen::Matrix3Xd> mean_points(result->mean.data(), 3, dim / 3);
+  double shape_size = (mean_points.colwise() - mean_points.rowwise().mean()).squaredNorm();
+  if (!(shape_size > 0)) {
+    shape_size = result->mean.squaredNorm();
+  }
+  const double variance_floor = kPcaRelativeVarianceFloor * shape_size;
+  if (!(result->total_variance > variance_floor)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "%s: all %td shapes are identical up to round-off (total variance %g is %g "
+                     "of the mean shape's squared size %g; variation needs more than %g)",
+                     kWhat, n, result->total_variance, result->total_variance / shape_size,
+                     shape_size, kPcaRelativeVarianceFloor);
+  }
 
   // Only the lower triangle is formed (rankUpdate) and read (the solver uses the lower part).
   Eigen::MatrixXd matrix = Eigen::MatrixXd::Zero(size, size);
@@ -127,7 +142,15 @@ Status principal_components(const Eigen::MatrixXd& shapes, const PcaOptions& opt
                      kWhat, size, size);
   }
   const Eigen::VectorXd& ascending = eigen.eigenvalues();
-  const Eigen::Index rank = numerical_rank(ascending);
+  const Eigen::Index rank = numerical_rank(ascending, variance_floor);
+  if (rank == 0) {
+    return diag.fail(Status::kInvalidArgument,
+                     "%s: no mode of the %td shapes has a variance above round-off (the largest, "
+                     "%g, is %g of the mean shape's squared size %g; a mode needs more than %g)",
+                     kWhat, n, ascending(ascending.size() - 1),
+                     ascending(ascending.size() - 1) / shape_size, shape_size,
+                     kPcaRelativeVarianceFloor);
+  }
   result->rank = static_cast<size_t>(rank);
   Eigen::VectorXd all_variances(rank);
   for (Eigen::Index k = 0; k < rank; ++k) {

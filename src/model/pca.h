@@ -45,6 +45,15 @@ struct PcaResult {
 // at most n - 1); their modes are never kept.
 inline constexpr double kPcaRelativeRankTolerance = 1e-10;
 
+// Variances below this fraction of the mean shape's squared size (the sum over its points of
+// |x_j - centroid|^2, the same quantity the variances sum over) are round-off, not variation:
+// a mode of variance lambda moves the shape by a relative RMS sqrt(lambda / size), and below
+// sqrt(1e-14) = 1e-7 (float32's epsilon, 1.2e-7) the displacement cannot even be stored in the
+// model's float32 MEAN and MODES. Such modes are never kept, and a training set whose total
+// variance is below the floor (e.g. copies of one shape, which alignment leaves differing by
+// ~1e-30) is refused. The shipped model's smallest kept variance is 9.7e-6 of its size.
+inline constexpr double kPcaRelativeVarianceFloor = 1e-14;
+
 // The number of modes to keep: the smallest k with variances[0] + ... + variances[k-1] >=
 // fraction * total (so at an exact threshold k itself is chosen, not k + 1), capped by
 // max_modes (0 = no cap) and by variances.size(). A relative slack of 1e-12 absorbs rounding in
@@ -54,7 +63,8 @@ size_t choose_mode_count(std::span<const double> variances, double total_varianc
 
 // PCA of the columns of `shapes` (3m x n, n >= 2). Fails with kInvalidArgument on bad sizes
 // or options, kNonFinite on NaN/inf input, kNotConverged if the eigensolver fails, and
-// kInvalidArgument when all shapes are identical (no variance at all).
+// kInvalidArgument when all shapes are identical up to round-off (no variance above
+// kPcaRelativeVarianceFloor of the mean shape's size).
 [[nodiscard]] Status principal_components(const Eigen::MatrixXd& shapes, const PcaOptions& options,
                                           PcaResult* result, Diagnostics& diag);
 

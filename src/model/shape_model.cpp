@@ -2,8 +2,10 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <numbers>
 
 #include "core/result.h"
@@ -139,6 +141,20 @@ Status model_instance(const ModelView& view, std::span<const float> weights,
       xyz.col(j) = linear * xyz.col(j) + translation;
     }
   }
+  // Finite weights and transform can still leave the float range (a scale of 1e300): refuse,
+  // and leave NaN behind, not numbers a caller that ignores the status could take for a shape.
+  for (size_t i = 0; i < dim; ++i) {
+    if (!std::isfinite(points[i])) {
+      std::fill(points.begin(), points.begin() + static_cast<std::ptrdiff_t>(dim),
+                std::numeric_limits<float>::quiet_NaN());
+      return diag.fail(Status::kInvalidArgument,
+                       "point %zu coordinate %c overflows float32: the transform (scale %g, "
+                       "translation %g %g %g) or the weights put the instance outside the float "
+                       "range",
+                       i / 3, "xyz"[i % 3], transform.scale, transform.translation.x(),
+                       transform.translation.y(), transform.translation.z());
+    }
+  }
   return Status::kOk;
 }
 
@@ -245,11 +261,12 @@ Status Projector::init(const ModelView& view, Arena& arena, Diagnostics& diag) {
       worst = std::fmax(worst, std::fabs(dot - (k == l ? 1.0 : 0.0)));
     }
   }
-  // float32 storage of unit vectors is good to ~1e-6; anything far beyond is a broken model.
-  if (worst > 1e-3) {
+  // open_model_view has refused such models already; this guards views made by other means.
+  if (!(worst <= kModeOrthonormalityTolerance)) {
     arena.reset(mark);
     return diag.fail(Status::kMalformed,
-                     "model: the modes are not orthonormal (max |P^T P - I| = %g > 1e-3)", worst);
+                     "model: the modes are not orthonormal (max |P^T P - I| = %g > %g)", worst,
+                     kModeOrthonormalityTolerance);
   }
   return Status::kOk;
 }

@@ -38,7 +38,8 @@ struct Similarity {
 
 // points (3m floats) = T(mean + P b). `weights` may hold fewer than d values (the rest are 0).
 // Allocates nothing. Errors: kInvalidArgument (too many weights, bad transform),
-// kBufferTooSmall (points), kNonFinite (weights).
+// kBufferTooSmall (points), kNonFinite (weights, or an instance that overflows float: points
+// is then zeroed).
 [[nodiscard]] Status model_instance(const ModelView& view, std::span<const float> weights,
                                     const Similarity& transform, std::span<float> points,
                                     Diagnostics& diag);

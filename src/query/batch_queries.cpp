@@ -121,10 +121,13 @@ void thickness_range(void* user, size_t begin, size_t end, unsigned worker) {
   for (size_t i = begin; i < end; ++i) {
     Ray ray = make_ray(*job, i, std::numeric_limits<float>::infinity());
     // Thickness is a length: cast along the unit direction (callers need not normalise).
-    const float length = std::sqrt(ray.direction[0] * ray.direction[0] +
-                                   ray.direction[1] * ray.direction[1] +
-                                   ray.direction[2] * ray.direction[2]);
-    for (int k = 0; k < 3; ++k) ray.direction[k] /= length;
+    // In double: the squares of a tiny (1e-30) or huge (1e18) float direction stay in range.
+    const double length = std::sqrt(static_cast<double>(ray.direction[0]) * ray.direction[0] +
+                                    static_cast<double>(ray.direction[1]) * ray.direction[1] +
+                                    static_cast<double>(ray.direction[2]) * ray.direction[2]);
+    for (int k = 0; k < 3; ++k) {
+      ray.direction[k] = static_cast<float>(ray.direction[k] / length);
+    }
     ThicknessResult result;
     const Status status = job->scene->thickness(ray, worker, &result);
     if (status == Status::kNotConverged) ++unresolved;
@@ -185,6 +188,33 @@ void closest_points(const TriangleScene& scene, const float* points, size_t coun
     job.first = first;
     scene.device().pool().parallel_for(n, kGrain, closest_range, &job);
   }
+}
+
+Status check_rays(const float* origins, const float* directions, size_t count,
+                  Diagnostics& diag) {
+  for (size_t i = 0; i < count; ++i) {
+    for (int part = 0; part < 2; ++part) {
+      const float* v = (part == 0 ? origins : directions) + 3 * i;
+      const char* what = part == 0 ? "origin" : "direction";
+      for (int k = 0; k < 3; ++k) {
+        if (!std::isfinite(v[k])) {
+          return diag.fail(Status::kNonFinite, "ray %zu %s %c is not finite (%g)", i, what,
+                           "xyz"[k], static_cast<double>(v[k]));
+        }
+        if (std::fabs(v[k]) > kMaxRayCoordinate) {
+          return diag.fail(Status::kInvalidArgument,
+                           "ray %zu %s %c is %g, outside +-%g (the largest Embree traces)", i,
+                           what, "xyz"[k], static_cast<double>(v[k]),
+                           static_cast<double>(kMaxRayCoordinate));
+        }
+      }
+    }
+    const float* d = directions + 3 * i;
+    if (d[0] == 0 && d[1] == 0 && d[2] == 0) {
+      return diag.fail(Status::kInvalidArgument, "ray direction %zu is zero", i);
+    }
+  }
+  return Status::kOk;
 }
 
 void first_hits(const TriangleScene& scene, const float* origins, const float* directions,

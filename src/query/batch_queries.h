@@ -23,6 +23,13 @@ struct ClosestPointOutputs {
 void closest_points(const TriangleScene& scene, const float* points, size_t count,
                     float max_distance, bool signed_distances, const ClosestPointOutputs& out);
 
+// Validates rays for first_hits / thickness / TriangleScene::all_hits: every origin and
+// direction component finite (else kNonFinite) and within +-kMaxRayCoordinate, and no zero
+// direction (else kInvalidArgument). The message names the ray's index and component, e.g.
+// "ray 3 origin z is 2e+18, outside +-1e+18 (the largest Embree traces)".
+[[nodiscard]] Status check_rays(const float* origins, const float* directions, size_t count,
+                                Diagnostics& diag);
+
 struct FirstHitOutputs {
   float* t = nullptr;             // +inf on a miss
   uint32_t* triangles = nullptr;  // kInvalidId on a miss

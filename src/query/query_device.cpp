@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include "core/arena.h"
+
 namespace ssm::query {
 
 Status QueryDevice::create(unsigned thread_count, Diagnostics& diag) {
@@ -54,6 +56,10 @@ bool QueryDevice::monitor(void* user, ssize_t bytes, bool post) {
   auto* self = static_cast<QueryDevice*>(user);
   const int64_t now = self->bytes_in_use_.fetch_add(bytes) + bytes;
   if (bytes > 0 && !post) {
+    if (fault::fail_now()) {
+      self->bytes_in_use_.fetch_sub(bytes);  // the allocation-failure sweep (core/arena.h)
+      return false;
+    }
     const int64_t limit = self->budget_limit_.load();
     if (limit > 0 && now > limit) {
       self->bytes_in_use_.fetch_sub(bytes);  // the allocation will not happen

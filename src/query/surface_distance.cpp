@@ -91,11 +91,38 @@ DistanceSummary summarise(WeightedDistance* samples, size_t count, Sums* sums) {
   return summary;
 }
 
+// Sampled vertices whose weight (area) or distance came out non-finite: float overflow from
+// coordinates too large, which summarise() would otherwise drop without a word.
+struct Overflow {
+  size_t sampled = 0;
+  size_t areas = 0;
+  size_t distances = 0;
+};
+
+// The largest coordinate magnitude of a scene (to say which mesh is too large).
+double largest_coordinate(const TriangleScene& scene) {
+  double largest = 0;
+  for (const float c : scene.positions()) {
+    largest = std::max(largest, static_cast<double>(std::fabs(c)));
+  }
+  return largest;
+}
+
 Status measure_side(const TriangleScene& from, const TriangleScene& to, const uint8_t* roi,
                     float* per_vertex, WeightedDistance* samples, DistanceSummary* summary,
-                    Sums* sums) {
+                    Sums* sums, Overflow* overflow) {
   OneSidedJob job{&from, &to, roi, samples};
   from.device().pool().parallel_for(from.vertex_count(), 256, measure_range, &job);
+  for (uint32_t i = 0; i < from.vertex_count(); ++i) {
+    if (samples[i].weight > 0) {
+      ++overflow->sampled;
+      if (!std::isfinite(samples[i].weight)) {
+        ++overflow->areas;
+      } else if (!std::isfinite(samples[i].distance)) {
+        ++overflow->distances;
+      }
+    }
+  }
   if (per_vertex != nullptr) {
     for (uint32_t i = 0; i < from.vertex_count(); ++i) {
       per_vertex[i] = samples[i].weight > 0 ? samples[i].distance
@@ -134,12 +161,41 @@ Status surface_distance(const TriangleScene& a, const TriangleScene& b,
   *report = SurfaceDistanceReport{};
   Sums sums_a;
   Sums sums_b;
+  Overflow overflow_a;
+  Overflow overflow_b;
   (void)measure_side(a, b, options.roi_a, options.per_vertex_a, samples.data(), &report->a_to_b,
-                     &sums_a);
+                     &sums_a, &overflow_a);
   (void)measure_side(b, a, options.roi_b, options.per_vertex_b, samples.data(), &report->b_to_a,
-                     &sums_b);
+                     &sums_b, &overflow_b);
   scratch.reset(mark);
 
+  // Overflow first, naming the mesh that causes it: a vertex area overflows from its own mesh's
+  // coordinates; a distance from either mesh's, so the larger one is named.
+  const double largest_a = largest_coordinate(a);
+  const double largest_b = largest_coordinate(b);
+  for (int side = 0; side < 2; ++side) {
+    const Overflow& o = side == 0 ? overflow_a : overflow_b;
+    const char* self = side == 0 ? "A" : "B";
+    const char* other = side == 0 ? "B" : "A";
+    const double largest_self = side == 0 ? largest_a : largest_b;
+    const double largest_other = side == 0 ? largest_b : largest_a;
+    if (o.areas > 0) {
+      *report = SurfaceDistanceReport{};
+      return diag.fail(Status::kNonFinite,
+                       "surface distance: mesh %s is too large: the areas of %zu of its vertices "
+                       "overflow (coordinates up to %g)",
+                       self, o.areas, largest_self);
+    }
+    if (o.distances > 0) {
+      const bool self_larger = largest_self >= largest_other;
+      *report = SurfaceDistanceReport{};
+      return diag.fail(Status::kNonFinite,
+                       "surface distance: mesh %s is too large: %zu distances from mesh %s to "
+                       "mesh %s overflow (coordinates up to %g in mesh %s and %g in mesh %s)",
+                       self_larger ? self : other, o.distances, self, other, largest_self, self,
+                       largest_other, other);
+    }
+  }
   if (report->a_to_b.vertex_count == 0 || report->b_to_a.vertex_count == 0) {
     return diag.fail(Status::kInvalidArgument,
                      "surface distance: no vertex with area to sample on side %s (empty ROI?)",

@@ -10,7 +10,7 @@ namespace ssm::query {
 namespace {
 
 constexpr size_t kPositionPadding = 4;  // floats after the last vertex: Embree's 16-byte loads
-// Measured on this machine with Embree 3.13.5 (see ../shared/notes/performance.md): ~67 bytes
+// Measured with Embree 3.13.5 on a 2-core Debian 12 machine: ~67 bytes
 // per triangle steady, build peaks up to 2.5x that. HIGH quality (spatial splits) takes more.
 constexpr size_t kEmbreeSteadyBytesPerTriangle = 80;
 constexpr double kEmbreePeakFactor = 2.5;
@@ -441,6 +441,14 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
       return diag.fail(Status::kNonFinite, "scene: vertex %zu has a non-finite coordinate (%g)",
                        i / 3, static_cast<double>(positions[i]));
     }
+    if (std::fabs(positions[i]) > kMaxRayCoordinate) {
+      // Embree would silently drop the triangles of such a vertex from the scene.
+      return diag.fail(Status::kInvalidArgument,
+                       "scene: vertex %zu coordinate %c is %g, outside +-%g (the largest Embree "
+                       "traces)",
+                       i / 3, "xyz"[i % 3], static_cast<double>(positions[i]),
+                       static_cast<double>(kMaxRayCoordinate));
+    }
   }
   for (size_t i = 0; i < 3 * size_t{triangle_count}; ++i) {
     if (triangles[i] >= vertex_count) {
@@ -478,7 +486,12 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
           Status::kOk ||
       arena.allocate_array<uint64_t>(2 * size_t{options.sort_block}, &batch_order_) != Status::kOk) {
     arena.reset(start);
-    return diag.fail(Status::kInternal, "scene: arena layout exceeded its own estimate");
+    // The estimate above said it fits; an allocation failing anyway is still a lack of memory
+    // (the caller's to handle as such), reported with the figures.
+    return diag.fail(Status::kOutOfMemory,
+                     "scene: an arena allocation failed although the estimate of %zu bytes "
+                     "fitted in the %zu free",
+                     required, arena.available());
   }
   std::copy(positions, positions + 3 * v, positions_.begin());
   std::copy(triangles, triangles + 3 * t, triangles_.begin());
@@ -926,6 +939,9 @@ bool TriangleScene::signed_closest_point(const float point[3], float max_distanc
 }
 
 bool TriangleScene::first_hit(const Ray& ray, RayHit* out) const {
+  if (!ray_in_range(ray)) {
+    return false;  // never reaches Embree (kMaxRayCoordinate); check_rays() names it first
+  }
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit ray_hit;
@@ -951,6 +967,10 @@ bool TriangleScene::first_hit(const Ray& ray, RayHit* out) const {
 
 Status TriangleScene::sorted_hits(const Ray& ray, RayHit* buffer, size_t capacity,
                                   size_t* count) const {
+  if (!ray_in_range(ray)) {
+    *count = 0;
+    return Status::kInvalidArgument;  // never reaches Embree (kMaxRayCoordinate)
+  }
   HitCollector collector;
   rtcInitIntersectContext(&collector.context);
   collector.context.filter = collect_hit;

@@ -62,6 +62,28 @@ struct Ray {
   float t_far = __builtin_inff();  // infinite: thickness then expects to end outside
 };
 
+// The largest |component| of a ray origin or direction (and of a scene vertex) that is accepted.
+// Embree's traversal requires every origin and direction component within +-1.844e18 (its
+// FLT_LARGE; RayK::valid() asserts it, and Debian builds Embree with assertions, so a larger one
+// aborts the process); the bound here is that limit rounded down. Callers validate with
+// check_rays() (batch_queries.h); the scene's own ray entry points also refuse (first_hit()
+// reports no hit, all_hits() and thickness() kInvalidArgument) so no C++ path can reach Embree
+// with such a ray.
+inline constexpr float kMaxRayCoordinate = 1e18f;
+
+// True when every component of the ray's origin and direction is finite and within
+// +-kMaxRayCoordinate.
+inline bool ray_in_range(const Ray& ray) {
+  for (int k = 0; k < 3; ++k) {
+    // Written so that NaN fails too.
+    if (!(ray.origin[k] >= -kMaxRayCoordinate && ray.origin[k] <= kMaxRayCoordinate) ||
+        !(ray.direction[k] >= -kMaxRayCoordinate && ray.direction[k] <= kMaxRayCoordinate)) {
+      return false;
+    }
+  }
+  return true;
+}
+
 // What the closest-point callback reads per triangle, in one cache line: the corners (the same
 // floats as the mesh, so the exact test matches brute force bit for bit), a plane and a
 // bounding-sphere radius for cheap rejection, and the caller's triangle id. Records are stored

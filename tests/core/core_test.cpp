@@ -34,6 +34,8 @@ TEST(CoreStatus, NamesAreDistinctAndPrefixed) {
   EXPECT_STREQ(status_name(static_cast<Status>(-3)), "SSM_STATUS_UNKNOWN");
   EXPECT_STREQ(status_name(Status::kOk), "SSM_OK");
   EXPECT_STREQ(status_name(Status::kInternal), "SSM_ERROR_INTERNAL");
+  EXPECT_STREQ(status_name(Status::kBusy), "SSM_ERROR_BUSY");
+  EXPECT_EQ(static_cast<int32_t>(Status::kBusy), 19);
 }
 
 Status fails_with_io(Diagnostics& diag) {

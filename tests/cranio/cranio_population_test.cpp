@@ -484,5 +484,26 @@ TEST(CranioPopulation, FilesRoundTrip) {
   EXPECT_EQ(read_landmarks_json(bad.c_str(), &landmarks, diag), Status::kMalformed);
 }
 
+// Seen with the landmarks fuzz target: a vertex id too large for int64 was converted anyway
+// (undefined; on x86 it became INT64_MIN and the file was accepted).
+TEST(CranioPopulation, LandmarkVertexIdsBeyondInt64AreRefused) {
+  const std::string dir = test::scratch_dir("CranioPopulation.LandmarkVertexIdsBeyondInt64AreRefused");
+  const std::string path = dir + "/huge.landmarks.json";
+  Diagnostics diag;
+  std::vector<Landmark> landmarks;
+  for (const char* vertex : {"1e30", "9223372036854775808", "1e300"}) {
+    std::ofstream(path) << "{\"format\": \"ssmkit-landmarks\", \"landmarks\": [{\"name\": "
+                           "\"nasion\", \"position\": [1, 2, 3], \"vertex\": " << vertex << "}]}";
+    EXPECT_EQ(read_landmarks_json(path.c_str(), &landmarks, diag), Status::kMalformed) << vertex;
+    EXPECT_NE(std::string(diag.message()).find("'nasion' has vertex"), std::string::npos)
+        << diag.message();
+  }
+  // The largest ids a mesh can have still read.
+  std::ofstream(path) << "{\"format\": \"ssmkit-landmarks\", \"landmarks\": [{\"name\": "
+                         "\"nasion\", \"position\": [1, 2, 3], \"vertex\": 4294967295}]}";
+  ASSERT_EQ(read_landmarks_json(path.c_str(), &landmarks, diag), Status::kOk) << diag.message();
+  EXPECT_EQ(landmarks[0].vertex, 4294967295);
+}
+
 }  // namespace
 }  // namespace ssm::cranio

@@ -53,6 +53,11 @@ const Expectation kCorpus[] = {
     {"unreferenced_vertex.off", Status::kOk, ""},
     {"unreferenced_vertex.off", Status::kMalformed, "vertex 4 is used by no face", kStrict},
     {"bad_token.off", Status::kMalformed, "line 4 (vertex 1): cannot parse 'abc'"},
+    // junk glued to the last number of a data line (a stream reads "7abc" as 7, "0x14" as 0)
+    {"junk_after_vertex.off", Status::kMalformed, "line 5 (vertex 2): cannot parse '7abc'"},
+    {"hex_vertex.off", Status::kMalformed, "line 6 (vertex 3): cannot parse '0x14'"},
+    {"junk_after_face.off", Status::kMalformed, "line 8 (face 1): cannot parse '3abc'"},
+    {"hex_face_index.off", Status::kMalformed, "line 10 (face 3): cannot parse '0x3'"},
     // empty
     {"empty.ply", Status::kMalformed, "empty"},
     {"empty.off", Status::kMalformed, "empty"},

@@ -273,4 +273,26 @@ TEST(ModelAbi, BadInputsGiveStatusesAndMessages) {
   c.context = nullptr;
 }
 
+// A finite but huge scale used to give OK with every coordinate infinite.
+TEST(ModelAbi, AnInstanceThatOverflowsFloatIsRefused) {
+  const auto bytes = model_bytes(12, 4, 3);
+  size_t required = 0;
+  ASSERT_EQ(ssm_model_memory_required(bytes.data(), bytes.size(), &required), SSM_OK);
+  Context c(required);
+  ssm_model* model = nullptr;
+  ASSERT_EQ(ssm_model_open(c.context, bytes.data(), bytes.size(), &model), SSM_OK);
+  ssm_similarity transform{};
+  transform.scale = 1e300;
+  transform.rotation[0] = transform.rotation[4] = transform.rotation[8] = 1;
+  std::vector<float> points(36, 7.0f);
+  EXPECT_EQ(ssm_model_instance(model, nullptr, 0, &transform, points.data(), points.size()),
+            SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_TRUE(contains(ssm_last_error(c.context), "overflows float32: the transform (scale 1e+300"))
+      << ssm_last_error(c.context);
+  for (float x : points) EXPECT_TRUE(std::isnan(x));
+  transform.scale = 2;
+  EXPECT_EQ(ssm_model_instance(model, nullptr, 0, &transform, points.data(), points.size()), SSM_OK);
+  EXPECT_EQ(ssm_model_close(model), SSM_OK);
+}
+
 }  // namespace

@@ -331,11 +331,15 @@ TEST(ModelKernel, InitRefusesSmallArenasAndNonOrthonormalModes) {
   EXPECT_TRUE(contains(diag.message(), "bytes needed")) << diag.message();
   EXPECT_EQ(small.used(), 0u);  // nothing kept on failure
 
-  for (float& x : contents.modes) {
+  std::vector<float> scaled(contents.modes);
+  for (float& x : scaled) {
     x *= 1.1f;  // still finite, no longer unit length
   }
-  ASSERT_EQ(ssm::model::serialize_model(contents, &bytes, diag), Status::kOk);
-  ASSERT_EQ(ssm::model::open_model_view(bytes, &view, diag), Status::kOk);
+  contents.modes = scaled;
+  std::vector<std::byte> refused;
+  EXPECT_EQ(ssm::model::serialize_model(contents, &refused, diag), Status::kInvalidArgument);
+  EXPECT_TRUE(contains(diag.message(), "MODES are not orthonormal")) << diag.message();
+  view.modes = scaled;  // a view made by other means than open_model_view
   std::vector<std::byte> enough(ssm::model::Projector::workspace_bytes(view));
   ssm::Arena arena(enough.data(), enough.size());
   EXPECT_EQ(projector.init(view, arena, diag), Status::kMalformed);

@@ -207,4 +207,56 @@ TEST(ModelPca, RejectsInvalidInputWithMessages) {
   EXPECT_TRUE(contains(diag.message(), "use the Gram route")) << diag.message();
 }
 
+// Copies of one shape in different poses: alignment leaves them differing by ~1e-15 relative,
+// which used to build a "model" with one mode of variance ~1e-30. Variation at round-off level
+// relative to the data (kPcaRelativeVarianceFloor) is no variation: the set is refused by name.
+TEST(ModelPca, CopiesOfOneShapeAreRefusedAsIdenticalUpToRoundOff) {
+  std::mt19937_64 rng(5);
+  const Eigen::Matrix3Xd shape = ssm::model::testing::random_points(40, rng, 50.0);
+  std::vector<Eigen::Matrix3Xd> copies;
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Matrix3d rotation = ssm::model::testing::random_rotation(rng);
+    copies.push_back((rotation * shape).colwise() + Eigen::Vector3d(3.0 * i, -2.0, 7.5 * i));
+  }
+  ssm::model::BuildOptions options;
+  ssm::model::ModelContents model;
+  Diagnostics diag;
+  EXPECT_EQ(ssm::model::build_model(copies, {}, options, &model, nullptr, diag),
+            Status::kInvalidArgument)
+      << (model.variances.empty() ? 0.0 : static_cast<double>(model.variances[0]));
+  EXPECT_TRUE(contains(diag.message(), "all 3 shapes are identical up to round-off"))
+      << diag.message();
+  EXPECT_TRUE(model.variances.empty());
+
+  // Real variation, however small against the size, still makes a model: one point moved by
+  // 0.16 mm (variance ~1e-8 of the squared size, far above the 1e-14 floor).
+  std::vector<Eigen::Matrix3Xd> nearly = copies;
+  nearly[1].col(0) += Eigen::Vector3d(0, 0, 5e-4 * std::sqrt(40.0) * 50.0);
+  ASSERT_EQ(ssm::model::build_model(nearly, {}, options, &model, nullptr, diag), Status::kOk)
+      << diag.message();
+  EXPECT_GE(model.variances.size(), 1u);
+}
+
+// A round-off mode next to a real one is not kept, even when the real one is small.
+TEST(ModelPca, ModesAtRoundOffLevelAreNotKept) {
+  std::mt19937_64 rng(9);
+  const Eigen::Matrix3Xd base = ssm::model::testing::random_points(30, rng, 50.0);
+  const Eigen::VectorXd flat = Eigen::Map<const Eigen::VectorXd>(base.data(), 90);
+  Eigen::MatrixXd shapes = flat.replicate(1, 4);
+  // Exactly representable offsets along coordinate 0: one real mode, variance ~ 1e-6 of size.
+  const double step[4] = {-1.5, -0.5, 0.5, 1.5};
+  for (int i = 0; i < 4; ++i) shapes(0, i) += 40.0 * step[i];
+  PcaResult result;
+  Diagnostics diag;
+  ASSERT_EQ(ssm::model::principal_components(shapes, {}, &result, diag), Status::kOk)
+      << diag.message();
+  EXPECT_EQ(result.rank, 1u);
+  EXPECT_EQ(result.variances.size(), 1);
+  // Only round-off: a second component of 1e-12 mm (ratio ~1e-30 of the size) is refused alone.
+  Eigen::MatrixXd tiny = flat.replicate(1, 4);
+  for (int i = 0; i < 4; ++i) tiny(5, i) += 1e-12 * step[i];
+  EXPECT_EQ(ssm::model::principal_components(tiny, {}, &result, diag), Status::kInvalidArgument);
+  EXPECT_TRUE(contains(diag.message(), "identical up to round-off")) << diag.message();
+}
+
 }  // namespace

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <memory>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "core/arena.h"
@@ -496,6 +497,47 @@ TEST(QueryRays, FirstHitAndAllHitsOnSphere) {
   ASSERT_EQ(scene.thickness(inside, 0, &result), Status::kOk);
   EXPECT_NEAR(result.thickness, 1.0f, 1e-3f);
   EXPECT_EQ(result.crossings, 1u);
+}
+
+// Embree asserts (and Debian's build aborts) on a ray component beyond +-1.844e18: no C++ entry
+// point hands it one, and check_rays() names the ray and component.
+TEST(QueryRays, OutOfRangeRaysNeverReachEmbree) {
+  Fixture f(1);
+  const SimpleMesh mesh = test::icosphere(2);
+  TriangleScene scene;
+  ASSERT_EQ(f.build(scene, mesh), Status::kOk);
+  Ray ray;
+  for (int k = 0; k < 3; ++k) ray.origin[k] = ray.direction[k] = 0;
+  ray.origin[2] = 3;
+  ray.direction[2] = -2e18f;
+  RayHit hit;
+  EXPECT_FALSE(scene.first_hit(ray, &hit));
+  RayHit hits[8];
+  size_t count = 5;
+  EXPECT_EQ(scene.all_hits(ray, hits, 8, &count), Status::kInvalidArgument);
+  EXPECT_EQ(count, 0u);
+  ThicknessResult thickness;
+  ray.direction[2] = -1;
+  ray.origin[0] = -1e30f;
+  EXPECT_EQ(scene.thickness(ray, 0, &thickness), Status::kInvalidArgument);
+  EXPECT_TRUE(std::isnan(thickness.thickness));
+  float t = 0;
+  first_hits(scene, ray.origin, ray.direction, 1, kInfinity, {&t, nullptr, nullptr, nullptr});
+  EXPECT_TRUE(std::isinf(t));
+
+  Diagnostics diag;
+  const float origins[6] = {0, 0, 3, 0, 0, 3};
+  const float directions[6] = {0, 0, -1, 0, 1.9e18f, -1};
+  EXPECT_EQ(check_rays(origins, directions, 2, diag), Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("ray 1 direction y is 1.9e+18, outside +-1e+18"),
+            std::string::npos)
+      << diag.message();
+  EXPECT_EQ(check_rays(origins, directions, 1, diag), Status::kOk);
+  // At the bound: traced.
+  ray.origin[0] = 0;
+  ray.origin[2] = kMaxRayCoordinate;
+  ray.direction[2] = -kMaxRayCoordinate;
+  EXPECT_TRUE(scene.first_hit(ray, &hit));
 }
 
 TEST(QueryScene, RejectsBadMeshesWithMessages) {

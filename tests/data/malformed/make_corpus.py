@@ -21,7 +21,8 @@ def off(vertices, faces, counts=None):
     nv, nf = counts if counts else (len(vertices), len(faces))
     lines = ["OFF", f"{nv} {nf} 0"]
     lines += [v if isinstance(v, str) else " ".join(str(c) for c in v) for v in vertices]
-    lines += [" ".join(str(i) for i in (len(f),) + tuple(f)) for f in faces]
+    lines += [f if isinstance(f, str) else " ".join(str(i) for i in (len(f),) + tuple(f))
+              for f in faces]
     return "\n".join(lines) + "\n"
 
 
@@ -102,6 +103,12 @@ write("two_vertex_face.off", off([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0
                                  TETRA_F[:3] + [(1, 2)]))
 write("unreferenced_vertex.off", off(TETRA_V + [(5, 5, 5)], TETRA_F))
 write("bad_token.off", off(TETRA_V[:1] + ["1 abc 0"] + TETRA_V[2:], TETRA_F))
+# Junk glued to a data line's last number: a stream reads "7abc" as 7 and "0x14" as 0 and drops
+# the rest of the line, so these must be refused by the line check.
+write("junk_after_vertex.off", off(TETRA_V[:2] + ["0 1 7abc"] + TETRA_V[3:], TETRA_F))
+write("hex_vertex.off", off(TETRA_V[:3] + ["0 0 0x14"], TETRA_F))
+write("junk_after_face.off", off(TETRA_V, TETRA_F[:1] + ["3 0 1 3abc"] + TETRA_F[2:]))
+write("hex_face_index.off", off(TETRA_V, TETRA_F[:3] + ["3 1 2 0x3"]))
 
 # Empty files and empty meshes.
 for ext in ("ply", "off", "obj", "stl"):
