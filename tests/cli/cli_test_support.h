@@ -30,6 +30,22 @@ inline CliResult ssmkit(const std::string& dir, const std::string& arguments) {
   return run;
 }
 
+// The same with a deadline: a run still going after `seconds` is killed (exit_code -1, since
+// `timeout -s KILL` ends with status 137), so a command that blocks fails its test instead of
+// hanging the suite.
+inline CliResult ssmkit_with_deadline(const std::string& dir, const std::string& arguments,
+                                      int seconds = 20) {
+  const std::string command = "timeout -s KILL " + std::to_string(seconds) + " " +
+                              std::string(SSM_BINARY_DIR) + "/bin/ssmkit " + arguments + " > '" +
+                              dir + "/out' 2> '" + dir + "/err'";
+  const int status = std::system(command.c_str());
+  CliResult result;
+  result.exit_code = WIFEXITED(status) && WEXITSTATUS(status) != 137 ? WEXITSTATUS(status) : -1;
+  result.out = read_bytes(dir + "/out");
+  result.err = read_bytes(dir + "/err");
+  return result;
+}
+
 // An empty folder for the running test: SUITE.TestName (ctest runs tests in parallel).
 inline std::string cli_scratch(const std::string& suite) {
   return scratch_dir(suite + "." + ::testing::UnitTest::GetInstance()->current_test_info()->name());

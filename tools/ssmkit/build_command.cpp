@@ -1,13 +1,17 @@
 // ssmkit build --shapes LIST --out MODEL.ssm [--align KIND] [--modes K | --variance F] ...
 // Builds a statistical shape model from corresponded meshes: generalized Procrustes alignment
 // (Alg. 4.1), PCA (Alg. 4.2), written as an .ssm file (docs/model-format.md).
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <string>
+#include <string_view>
 
+#include "../common/output_paths.h"
 #include "commands.h"
+#include "common/number_parse.h"
 #include "core/diagnostics.h"
 #include "json_text.h"
 #include "model/model_builder.h"
@@ -22,6 +26,7 @@ struct BuildArguments {
   const char* out = nullptr;
   const char* align = "similarity";
   const char* date = nullptr;
+  std::string date_text;  // --date as stored
   long modes = 0;
   double variance = 1.0;
   bool variance_given = false;
@@ -31,7 +36,7 @@ struct BuildArguments {
 void usage(FILE* out) {
   std::fprintf(out,
       "usage: ssmkit build --shapes LIST --out MODEL.ssm [--align KIND]\n"
-      "                    [--modes K | --variance F] [--date ISO8601] [--json]\n"
+      "                    [--modes K | --variance F] [--date DATE] [--json]\n"
       "\n"
       "Builds a statistical shape model from corresponded meshes (same vertex count and\n"
       "triangles): generalized Procrustes alignment, then PCA. The model keeps the first\n"
@@ -44,9 +49,68 @@ void usage(FILE* out) {
       "  --modes K         keep at most K modes\n"
       "  --variance F      keep the fewest modes holding at least fraction F (0 < F <= 1)\n"
       "                    of the total variance (default 1: every mode)\n"
-      "  --date ISO8601    the build date stored in the file (default: SOURCE_DATE_EPOCH if\n"
-      "                    set, else now); fix it for a reproducible file\n"
+      "  --date DATE       the build date stored in the file: YYYY-MM-DD or\n"
+      "                    YYYY-MM-DDTHH:MM:SSZ (UTC), or @SECONDS since 1970 (stored as the\n"
+      "                    latter); default SOURCE_DATE_EPOCH if set, else now; fix it for a\n"
+      "                    reproducible file\n"
       "  --json            print the build report as JSON\n");
+}
+
+constexpr uint64_t kLastEpochSecond = 253402300799;  // 9999-12-31T23:59:59Z
+
+std::string iso_from_epoch(uint64_t seconds) {
+  const std::time_t time = static_cast<std::time_t>(seconds);
+  std::tm utc{};
+  gmtime_r(&time, &utc);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  return text;
+}
+
+// --date: a calendar date YYYY-MM-DD, a UTC time YYYY-MM-DDTHH:MM:SSZ (years 1970..9999, real
+// days of the month, leap years), or @SECONDS (decimal, converted to the second form). Anything
+// else ("yesterday", "2024-02-30", "2024-1-5") is refused.
+bool parse_date(const char* text, std::string* out, std::string* error) {
+  const std::string_view s(text);
+  if (!s.empty() && s[0] == '@') {
+    uint64_t seconds = 0;
+    if (!ssmtools::parse_decimal_uint(s.substr(1), 0, kLastEpochSecond, "--date @SECONDS", &seconds,
+                                      error)) {
+      return false;
+    }
+    *out = iso_from_epoch(seconds);
+    return true;
+  }
+  const auto field = [&](size_t at, size_t width, int* value) {
+    if (at + width > s.size()) return false;
+    int v = 0;
+    for (size_t i = at; i < at + width; ++i) {
+      if (s[i] < '0' || s[i] > '9') return false;
+      v = v * 10 + (s[i] - '0');
+    }
+    *value = v;
+    return true;
+  };
+  int year = 0, month = 0, day = 0, hour = 0, minute = 0, second = 0;
+  const bool date = s.size() >= 10 && field(0, 4, &year) && s[4] == '-' && field(5, 2, &month) &&
+                    s[7] == '-' && field(8, 2, &day);
+  const bool time = s.size() == 20 && s[10] == 'T' && field(11, 2, &hour) && s[13] == ':' &&
+                    field(14, 2, &minute) && s[16] == ':' && field(17, 2, &second) && s[19] == 'Z';
+  if (!date || (s.size() != 10 && !time)) {
+    *error = std::string("--date '") + text +
+             "' is not a date (YYYY-MM-DD, YYYY-MM-DDTHH:MM:SSZ or @SECONDS)";
+    return false;
+  }
+  static const int kDays[12] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+  const bool leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
+  const int days = month >= 1 && month <= 12 ? kDays[month - 1] + (month == 2 && leap) : 0;
+  if (year < 1970 || days == 0 || day < 1 || day > days || hour > 23 || minute > 59 ||
+      second > 59) {
+    *error = std::string("--date '") + text + "' is not a real date and time in 1970..9999";
+    return false;
+  }
+  *out = s;
+  return true;
 }
 
 bool parse(int argc, char** argv, BuildArguments* args, int* exit_code) {
@@ -79,23 +143,25 @@ bool parse(int argc, char** argv, BuildArguments* args, int* exit_code) {
       args->align = value;
     } else if (std::strcmp(arg, "--date") == 0) {
       if (!take()) return false;
-      args->date = value;
+      std::string error;
+      if (!parse_date(value, &args->date_text, &error)) {
+        std::fprintf(stderr, "ssmkit build: %s\n", error.c_str());
+        return false;
+      }
     } else if (std::strcmp(arg, "--modes") == 0) {
       if (!take()) return false;
-      char* end = nullptr;
-      args->modes = std::strtol(value, &end, 10);
-      if (*end != '\0' || args->modes <= 0 || args->modes > 100000) {
-        std::fprintf(stderr, "ssmkit build: --modes '%s' is not a positive count\n", value);
+      std::string error;
+      if (!ssmtools::parse_decimal_uint_as(value, 1, 100000, "--modes", &args->modes, &error)) {
+        std::fprintf(stderr, "ssmkit build: %s\n", error.c_str());
         return false;
       }
     } else if (std::strcmp(arg, "--variance") == 0) {
       if (!take()) return false;
-      char* end = nullptr;
-      args->variance = std::strtod(value, &end);
+      std::string error;
       args->variance_given = true;
-      if (*end != '\0' || !(args->variance > 0.0 && args->variance <= 1.0)) {
-        std::fprintf(stderr, "ssmkit build: --variance '%s' is not a fraction in (0, 1]\n",
-                     value);
+      if (!ssmtools::parse_decimal_double(value, 0, 1, "--variance (a fraction)", &args->variance,
+                                          &error, ssmtools::Interval::kOpenBelow)) {
+        std::fprintf(stderr, "ssmkit build: %s\n", error.c_str());
         return false;
       }
     } else {
@@ -103,6 +169,7 @@ bool parse(int argc, char** argv, BuildArguments* args, int* exit_code) {
       return false;
     }
   }
+  if (!args->date_text.empty()) args->date = args->date_text.c_str();
   if (args->shapes == nullptr || args->out == nullptr) {
     usage(stderr);
     return false;
@@ -118,15 +185,12 @@ bool parse(int argc, char** argv, BuildArguments* args, int* exit_code) {
 std::string source_date() {
   const char* epoch = std::getenv("SOURCE_DATE_EPOCH");
   if (epoch == nullptr || *epoch == '\0') return {};
-  char* end = nullptr;
-  const long long seconds = std::strtoll(epoch, &end, 10);
-  if (*end != '\0' || seconds < 0) return {};
-  const std::time_t time = static_cast<std::time_t>(seconds);
-  std::tm utc{};
-  gmtime_r(&time, &utc);
-  char text[32];
-  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return text;
+  uint64_t seconds = 0;
+  if (!ssmtools::parse_decimal_uint(epoch, 0, kLastEpochSecond, "SOURCE_DATE_EPOCH", &seconds,
+                                    nullptr)) {
+    return {};
+  }
+  return iso_from_epoch(seconds);
 }
 
 }  // namespace
@@ -155,9 +219,22 @@ int build_command(int argc, char** argv) {
   options.builder = "ssmkit build";
   options.date = args.date != nullptr ? std::string(args.date) : source_date();
 
+  {
+    ssm_tools::PathUses paths;
+    paths.input("--shapes", args.shapes);
+    paths.output("--out", args.out);
+    if (!ssm_tools::paths_are_distinct("ssmkit build", paths)) return kExitUsage;
+  }
   ShapeSet set;
   if (!load_shape_list("build", args.shapes, &set)) return kExitDataError;
   options.inputs = set.paths;
+  {
+    // The model must not replace one of the shapes it is built from.
+    ssm_tools::PathUses paths;
+    for (const std::string& shape : set.paths) paths.input("a shape of --shapes:", shape);
+    paths.output("--out", args.out);
+    if (!ssm_tools::paths_are_distinct("ssmkit build", paths)) return kExitUsage;
+  }
 
   ssm::Diagnostics diag;
   ssm::model::ModelContents model;

@@ -18,7 +18,9 @@
 
 #include <Eigen/Core>
 
+#include "../common/output_paths.h"
 #include "commands.h"
+#include "common/number_parse.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "core/thread_pool.h"
@@ -95,12 +97,7 @@ void generate_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
 }
 
 bool parse_unsigned(const char* text, uint64_t low, uint64_t high, uint64_t* out) {
-  char* end = nullptr;
-  errno = 0;
-  const unsigned long long v = std::strtoull(text, &end, 10);
-  if (errno != 0 || *end != '\0' || text[0] == '-' || v < low || v > high) return false;
-  *out = v;
-  return true;
+  return ssmtools::parse_decimal_uint(text, low, high, "", out, nullptr);
 }
 
 // The reference instance's named landmarks on its cut mesh: complex vertices exactly, the
@@ -213,10 +210,10 @@ int build_default_model_command(int argc, char** argv) {
       recipe.seed = number;
     } else if (std::strcmp(arg, "--variance") == 0) {
       if (!value(&text)) return kExitUsage;
-      char* end = nullptr;
-      recipe.variance = std::strtod(text, &end);
-      if (*end != '\0' || !(recipe.variance > 0 && recipe.variance <= 1)) {
-        std::fprintf(stderr, "ssmkit build-default-model: --variance '%s' is not in (0, 1]\n", text);
+      std::string error;
+      if (!ssmtools::parse_decimal_double(text, 0, 1, "--variance", &recipe.variance, &error,
+                                          ssmtools::Interval::kOpenBelow)) {
+        std::fprintf(stderr, "ssmkit build-default-model: %s\n", error.c_str());
         return kExitUsage;
       }
     } else if (std::strcmp(arg, "--threads") == 0) {
@@ -238,6 +235,21 @@ int build_default_model_command(int argc, char** argv) {
     }
   }
 
+  {
+    ssm_tools::PathUses paths;
+    paths.input("--complex", complex_path);
+    paths.output("--out", out_path);
+    paths.output("--report", report_path);
+    if (shapes_dir != nullptr) {
+      paths.output("--shapes-dir (shapes.txt)", std::string(shapes_dir) + "/shapes.txt");
+      for (size_t i = 0; i < recipe.count; ++i) {
+        char name[32];
+        std::snprintf(name, sizeof name, "/healthy_%04zu.ply", i);
+        paths.output("--shapes-dir (a shape)", std::string(shapes_dir) + name);
+      }
+    }
+    if (!ssm_tools::paths_are_distinct("ssmkit build-default-model", paths)) return kExitUsage;
+  }
   ssm::Diagnostics diag;
   ssm::correspond::CellComplex complex;
   if (ssm::correspond::read_complex_json(complex_path.c_str(), &complex, diag) != ssm::Status::kOk) {

@@ -13,7 +13,10 @@
 #include <sys/stat.h>
 #include <vector>
 
+#include "../common/output_paths.h"
+#include "../common/output_set.h"
 #include "commands.h"
+#include "common/number_parse.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "correspond/correspond_population.h"
@@ -81,11 +84,13 @@ bool load_input(const ssm::correspond::CellComplex& complex, bool with_truth, In
 }
 
 bool read_target_list(const char* list_path, std::vector<std::string>* out) {
-  std::ifstream file(list_path);
-  if (!file) {
-    std::fprintf(stderr, "ssmkit correspond: cannot read --targets %s\n", list_path);
+  std::string text;
+  ssm::Diagnostics diag;
+  if (ssm::read_whole_file(list_path, &text, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit correspond: --targets %s\n", diag.message());
     return false;
   }
+  std::istringstream file(text);
   std::string base = list_path;
   const size_t slash = base.find_last_of('/');
   base = slash == std::string::npos ? std::string() : base.substr(0, slash + 1);
@@ -174,13 +179,11 @@ int correspond_command(int argc, char** argv) {
       with_truth = true;
     } else if (std::strcmp(arg, "--threads") == 0) {
       if (!value(&text)) return kExitUsage;
-      char* end = nullptr;
-      const long n = std::strtol(text, &end, 10);
-      if (*end != '\0' || n < 1 || n > 64) {
-        std::fprintf(stderr, "ssmkit correspond: --threads '%s' is not 1..64\n", text);
+      std::string error;
+      if (!ssmtools::parse_decimal_uint_as(text, 1, 64, "--threads", &threads, &error)) {
+        std::fprintf(stderr, "ssmkit correspond: %s\n", error.c_str());
         return kExitUsage;
       }
-      threads = static_cast<unsigned>(n);
     } else {
       std::fprintf(stderr, "ssmkit correspond: unknown argument '%s'\n", arg);
       return kExitUsage;
@@ -218,6 +221,29 @@ int correspond_command(int argc, char** argv) {
       inputs.back().landmarks_path = sibling_path(path, ".landmarks.json");
     }
   }
+  {
+    ssm_tools::PathUses paths;
+    paths.input("--complex", complex_path);
+    paths.input("--targets", targets_list);
+    for (size_t i = 0; i < inputs.size(); ++i) {
+      const char* mesh = i == 0 ? "--reference" : single ? "--target" : "a target of --targets:";
+      const char* landmarks = i == 0 ? "the reference's landmarks" : "a target's landmarks";
+      paths.input(mesh, inputs[i].mesh_path);
+      paths.input(landmarks, inputs[i].landmarks_path);
+    }
+    paths.output("--out", out_path);
+    if (batch) {
+      const std::string dir = std::string(out_dir) + "/";
+      paths.output("--out-dir (reference.ply)", dir + "reference.ply");
+      paths.output("--out-dir (shapes.txt)", dir + "shapes.txt");
+      for (size_t i = 1; i < inputs.size(); ++i) {
+        paths.output("--out-dir (a corresponded target)", dir + stem_of(inputs[i].mesh_path) + ".ply");
+      }
+    }
+    paths.output("--reference-out", reference_out);
+    paths.output("--report", report_path);
+    if (!ssm_tools::paths_are_distinct("ssmkit correspond", paths)) return kExitUsage;
+  }
   for (Input& in : inputs) {
     if (!load_input(complex, with_truth, &in)) return kExitDataError;
   }
@@ -240,14 +266,19 @@ int correspond_command(int argc, char** argv) {
 
   // Outputs: each target with the reference's cut topology.
   const ssm::TriangleMesh& reference_cut = result.reference_mesh();
+  // All outputs are written as one set at the end (tools/common/output_set.h): the report last,
+  // with the others' sizes and CRC-32C; nothing is replaced when any of them fails.
+  ssm_tools::OutputSet set;
   auto write_resampled = [&](size_t i, const std::string& path) {
     ssm::TriangleMesh out;
     out.positions = result.resampled[i];
     out.triangles = reference_cut.triangles;
-    if (ssm::write_mesh(path.c_str(), out, diag) != ssm::Status::kOk) {
+    std::string bytes;
+    if (ssm::encode_mesh(path.c_str(), out, &bytes, diag) != ssm::Status::kOk) {
       std::fprintf(stderr, "ssmkit correspond: writing %s: %s\n", path.c_str(), diag.message());
       return false;
     }
+    set.add(single ? "--out" : "--out-dir", path, std::move(bytes));
     return true;
   };
   std::vector<std::string> written;
@@ -269,18 +300,15 @@ int correspond_command(int argc, char** argv) {
       written.push_back(dir + name);
       list += name + "\n";
     }
-    const std::string list_path = dir + "shapes.txt";
-    if (ssm::write_file_atomically(list_path.c_str(), list, diag) !=
-        ssm::Status::kOk) {
-      std::fprintf(stderr, "ssmkit correspond: %s: %s\n", list_path.c_str(), diag.message());
-      return kExitDataError;
-    }
+    set.add("--out-dir", dir + "shapes.txt", list);
   }
   if (reference_out != nullptr) {
-    if (ssm::write_mesh(reference_out, reference_cut, diag) != ssm::Status::kOk) {
+    std::string bytes;
+    if (ssm::encode_mesh(reference_out, reference_cut, &bytes, diag) != ssm::Status::kOk) {
       std::fprintf(stderr, "ssmkit correspond: writing %s: %s\n", reference_out, diag.message());
       return kExitDataError;
     }
+    set.add("--reference-out", reference_out, std::move(bytes));
   }
 
   // Report: cells, distortion, timings and (with --truth) the error against the ground truth.
@@ -343,10 +371,11 @@ int correspond_command(int argc, char** argv) {
   if (with_truth && inputs.size() > 1) {
     json += ",\n  \"mean_error_mm\": " + json_number(error_sum / static_cast<double>(inputs.size() - 1));
   }
-  json += "\n}\n";
-  if (report_path != nullptr &&
-      ssm::write_file_atomically(report_path, json, diag) != ssm::Status::kOk) {
-    std::fprintf(stderr, "ssmkit correspond: %s: %s\n", report_path, diag.message());
+  json += ",\n  \"outputs\": " + set.outputs_json() + "\n}\n";
+  if (report_path != nullptr) set.report("--report", report_path, std::move(json));
+  std::string set_error;
+  if (!set.write(&set_error)) {
+    std::fprintf(stderr, "ssmkit correspond: %s\n", set_error.c_str());
     return kExitDataError;
   }
   std::printf("corresponded %zu target(s) to %s (%zu vertices, %zu cells): decompose %.2f s, "

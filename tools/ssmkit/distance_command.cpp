@@ -10,8 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "../common/output_paths.h"
 #include "colour_map.h"
 #include "commands.h"
+#include "common/number_parse.h"
+#include "common/regular_file.h"
 #include "core/arena.h"
 #include "core/diagnostics.h"
 #include "json_text.h"
@@ -55,10 +58,10 @@ void usage(FILE* out) {
 
 // Reads a vertex-id list; every problem names the file and line.
 bool read_roi(const char* path, size_t vertex_count, std::vector<uint8_t>* mask) {
-  FILE* file = std::fopen(path, "r");
+  std::string why;
+  FILE* file = ssmtools::fopen_regular_file(path, "r", &why);
   if (file == nullptr) {
-    std::fprintf(stderr, "ssmkit distance: cannot open ROI file %s: %s\n", path,
-                 std::strerror(errno));
+    std::fprintf(stderr, "ssmkit distance: ROI file %s\n", why.c_str());
     return false;
   }
   mask->assign(vertex_count, 0);
@@ -71,18 +74,17 @@ bool read_roi(const char* path, size_t vertex_count, std::vector<uint8_t>* mask)
     if (char* comment = std::strchr(line, '#')) *comment = '\0';
     for (char* token = std::strtok(line, " \t\r\n,"); token != nullptr;
          token = std::strtok(nullptr, " \t\r\n,")) {
-      char* end = nullptr;
-      errno = 0;
-      const unsigned long long id = std::strtoull(token, &end, 10);
-      if (*end != '\0' || errno != 0 || token[0] == '-') {
-        std::fprintf(stderr, "ssmkit distance: %s:%zu: '%s' is not a vertex id\n", path,
-                     line_number, token);
+      uint64_t id = 0;
+      std::string error;
+      if (!ssmtools::parse_decimal_uint(token, 0, UINT64_MAX, "vertex id", &id, &error)) {
+        std::fprintf(stderr, "ssmkit distance: %s:%zu: '%s' is not a vertex id (%s)\n", path,
+                     line_number, token, error.c_str());
         ok = false;
         break;
       }
       if (id >= vertex_count) {
         std::fprintf(stderr, "ssmkit distance: %s:%zu: vertex id %llu is out of range (the mesh "
-                     "has %zu vertices)\n", path, line_number, id, vertex_count);
+                     "has %zu vertices)\n", path, line_number, static_cast<unsigned long long>(id), vertex_count);
         ok = false;
         break;
       }
@@ -142,14 +144,12 @@ bool parse(int argc, char** argv, DistanceArguments* args, int* exit_code) {
     } else if (std::strcmp(arg, "--threads") == 0) {
       const char* text = nullptr;
       if (!value(&text)) break;
-      char* end = nullptr;
-      const long threads = std::strtol(text, &end, 10);
-      if (*end != '\0' || threads < 0 || threads > 64) {
-        std::fprintf(stderr, "ssmkit distance: --threads '%s' is not a number in 0..64\n", text);
+      std::string error;
+      if (!ssmtools::parse_decimal_uint_as(text, 0, 64, "--threads", &args->threads, &error)) {
+        std::fprintf(stderr, "ssmkit distance: %s\n", error.c_str());
         *exit_code = kExitUsage;
         return false;
       }
-      args->threads = static_cast<unsigned>(threads);
     } else if (arg[0] == '-' && arg[1] != '\0') {
       std::fprintf(stderr, "ssmkit distance: unknown option '%s'\n", arg);
       *exit_code = kExitUsage;
@@ -171,6 +171,18 @@ bool parse(int argc, char** argv, DistanceArguments* args, int* exit_code) {
   }
   args->a = positional[0];
   args->b = positional[1];
+  ssm_tools::PathUses paths;
+  paths.input("mesh A", args->a);
+  paths.input("mesh B", args->b);
+  paths.input("--roi-a", args->roi_a);
+  paths.input("--roi-b", args->roi_b);
+  paths.output("--colour", args->colour);
+  std::string collision;
+  if (!paths.check(&collision)) {
+    std::fprintf(stderr, "ssmkit distance: %s\n", collision.c_str());
+    *exit_code = kExitUsage;
+    return false;
+  }
   return true;
 }
 
@@ -230,7 +242,8 @@ int distance_command(int argc, char** argv) {
   ssm::query::SurfaceDistanceReport report;
   if (ssm::query::surface_distance(scene_a, scene_b, distance_options, arena, &report, diag) !=
       ssm::Status::kOk) {
-    std::fprintf(stderr, "ssmkit distance: %s\n", diag.message());
+    std::fprintf(stderr, "ssmkit distance: %s (mesh A = %s, mesh B = %s)\n", diag.message(), args.a,
+                 args.b);
     return kExitDataError;
   }
 

@@ -20,7 +20,9 @@
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 
+#include "../common/output_paths.h"
 #include "commands.h"
+#include "common/number_parse.h"
 #include "core/arena.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
@@ -283,13 +285,11 @@ int evaluate_command(int argc, char** argv) {
     auto count = [&](uint32_t* dest, uint32_t high) {
       const char* text = nullptr;
       if (!value(&text)) return false;
-      char* end = nullptr;
-      const long v = std::strtol(text, &end, 10);
-      if (*end != '\0' || v < 0 || v > high) {
-        std::fprintf(stderr, "ssmkit evaluate-model: %s '%s' is not 0..%u\n", arg, text, high);
+      std::string error;
+      if (!ssmtools::parse_decimal_uint_as(text, 0, high, arg, dest, &error)) {
+        std::fprintf(stderr, "ssmkit evaluate-model: %s\n", error.c_str());
         return false;
       }
-      *dest = static_cast<uint32_t>(v);
       return true;
     };
     if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
@@ -306,17 +306,22 @@ int evaluate_command(int argc, char** argv) {
     } else if (std::strcmp(arg, "--roi-noise-sd") == 0) {
       const char* text = nullptr;
       if (!value(&text)) return kExitUsage;
-      char* end = nullptr;
-      roi_noise_sd = std::strtod(text, &end);
-      if (*end != '\0' || !(roi_noise_sd > 0) || !std::isfinite(roi_noise_sd)) {
-        std::fprintf(stderr, "ssmkit evaluate-model: --roi-noise-sd '%s' is not a positive number "
-                     "of millimetres\n", text);
+      std::string error;
+      if (!ssmtools::parse_decimal_double(text, 0, ssmtools::kNoBound, "--roi-noise-sd (mm)",
+                                          &roi_noise_sd, &error, ssmtools::Interval::kOpenBelow)) {
+        std::fprintf(stderr, "ssmkit evaluate-model: %s\n", error.c_str());
         return kExitUsage;
       }
     } else {
       std::fprintf(stderr, "ssmkit evaluate-model: unknown argument '%s'\n", arg);
       return kExitUsage;
     }
+  }
+  {
+    ssm_tools::PathUses paths;
+    paths.input("--model", model_path);
+    paths.output("--report", report_path);
+    if (!ssm_tools::paths_are_distinct("ssmkit evaluate-model", paths)) return kExitUsage;
   }
   Evaluator ev;
   std::vector<std::byte> bytes;
@@ -335,8 +340,16 @@ int evaluate_command(int argc, char** argv) {
     return kExitDataError;
   }
   ssm::cranio::PopulationOptions population;
-  population.seed = std::strtoull(std::string(seed_text).c_str(), nullptr, 10);
-  const auto trained = static_cast<uint32_t>(std::strtoul(std::string(count_text).c_str(), nullptr, 10));
+  uint32_t trained = 0;
+  std::string metadata_error;
+  if (!ssmtools::parse_decimal_uint(seed_text, 0, UINT64_MAX, "population_seed", &population.seed,
+                                    &metadata_error) ||
+      !ssmtools::parse_decimal_uint_as(count_text, 1, UINT32_MAX, "population_count", &trained,
+                                       &metadata_error)) {
+    std::fprintf(stderr, "ssmkit evaluate-model: model %s: metadata %s\n", model_path,
+                 metadata_error.c_str());
+    return kExitDataError;
+  }
   if (ev.device.create(0, ev.diag) != ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit evaluate-model: %s\n", ev.diag.message());
     return kExitDataError;

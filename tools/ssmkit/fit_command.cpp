@@ -8,7 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "../common/output_paths.h"
+#include "../common/output_set.h"
 #include "commands.h"
+#include "common/number_parse.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "fit/surface_fit.h"
@@ -81,22 +84,20 @@ int fit_command(int argc, char** argv) {
     } else if (std::strcmp(arg, "--noise") == 0) {
       const char* text = nullptr;
       if (!value(&text)) return kExitUsage;
-      char* end = nullptr;
-      options.noise_sd_mm = std::strtod(text, &end);
-      if (*end != '\0' || !(options.noise_sd_mm > 0 && options.noise_sd_mm < 100)) {
-        std::fprintf(stderr, "ssmkit fit: --noise '%s' is not a length in (0, 100) mm\n", text);
+      std::string error;
+      if (!ssmtools::parse_decimal_double(text, 0, 100, "--noise (mm)", &options.noise_sd_mm,
+                                          &error, ssmtools::Interval::kOpen)) {
+        std::fprintf(stderr, "ssmkit fit: %s\n", error.c_str());
         return kExitUsage;
       }
     } else if (std::strcmp(arg, "--threads") == 0) {
       const char* text = nullptr;
       if (!value(&text)) return kExitUsage;
-      char* end = nullptr;
-      const long threads = std::strtol(text, &end, 10);
-      if (*end != '\0' || end == text || threads < 0 || threads > 64) {
-        std::fprintf(stderr, "ssmkit fit: --threads '%s' is not a thread count in 0..64\n", text);
+      std::string error;
+      if (!ssmtools::parse_decimal_uint_as(text, 0, 64, "--threads", &options.threads, &error)) {
+        std::fprintf(stderr, "ssmkit fit: %s\n", error.c_str());
         return kExitUsage;
       }
-      options.threads = static_cast<unsigned>(threads);
     } else {
       std::fprintf(stderr, "ssmkit fit: unknown argument '%s'\n", arg);
       return kExitUsage;
@@ -109,6 +110,18 @@ int fit_command(int argc, char** argv) {
   if (ssm::mesh_format_from_path(out) != ssm::MeshFormat::kStl) {
     std::fprintf(stderr, "ssmkit fit: --out %s: the fitted shape is written as STL (.stl)\n", out);
     return kExitUsage;
+  }
+  {
+    ssm_tools::PathUses paths;
+    paths.input("--target", target_path);
+    paths.input("--model", model_path);
+    paths.output("--out", out);
+    paths.output("--report", report_path);
+    std::string collision;
+    if (!paths.check(&collision)) {
+      std::fprintf(stderr, "ssmkit fit: %s\n", collision.c_str());
+      return kExitUsage;
+    }
   }
   ssm::Diagnostics diag;
   std::vector<std::byte> bytes;
@@ -179,10 +192,20 @@ int fit_command(int argc, char** argv) {
                      ", \"max_symmetric_mm\": " + json_number(dist.max_symmetric) +
                      ", \"weights\": [";
   for (size_t k = 0; k < weights.size(); ++k) json += (k ? ", " : "") + json_number(weights[k]);
-  json += "]}\n";
-  if (ssm::write_mesh(out, mesh, diag) != ssm::Status::kOk ||
-      (report_path != nullptr && ssm::write_file_atomically(report_path, json, diag) != ssm::Status::kOk)) {
+  // The STL and the report as one set (tools/common/output_set.h): the report last, with the
+  // STL's size and CRC-32C in "outputs"; a failure before the renames touches neither.
+  ssm_tools::OutputSet set;
+  std::string stl;
+  if (ssm::encode_mesh(out, mesh, &stl, diag) != ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit fit: %s\n", diag.message());
+    return kExitDataError;
+  }
+  set.add("--out", out, std::move(stl));
+  json += "], \"outputs\": " + set.outputs_json() + "}\n";
+  if (report_path != nullptr) set.report("--report", report_path, std::move(json));
+  std::string error;
+  if (!set.write(&error)) {
+    std::fprintf(stderr, "ssmkit fit: %s\n", error.c_str());
     return kExitDataError;
   }
   std::printf("fitted         %s (%u vertices) in %u iterations, %.2f SD from the mean shape\n",

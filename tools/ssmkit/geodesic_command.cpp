@@ -1,14 +1,19 @@
 // ssmkit geodesic MESH --from P --to Q [--json] [--out PATH.ply|.obj] [--dual-strip]
 // The shortest geodesic between two surface points (thesis Alg. 3.3, geodesic/shortest_path.h),
 // optionally written as a polyline.
+#include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "../common/output_paths.h"
 #include "commands.h"
+#include "common/number_parse.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "geodesic/geodesic_mesh.h"
@@ -37,52 +42,65 @@ void usage(FILE* out) {
                "  --dual-strip    start from the plain dual-graph strip instead of the Steiner graph\n");
 }
 
-bool parse_numbers(const char* text, double* out, int count) {
-  const char* p = text;
+// `count` finite decimals separated by commas (common/number_parse.h rules).
+bool parse_numbers(std::string_view text, const char* name, double* out, int count,
+                   std::string* error) {
   for (int i = 0; i < count; ++i) {
-    char* end = nullptr;
-    out[i] = std::strtod(p, &end);
-    if (end == p) return false;
-    p = end;
-    if (i + 1 < count) {
-      if (*p != ',') return false;
-      ++p;
+    const size_t comma = i + 1 < count ? text.find(',') : std::string_view::npos;
+    if (i + 1 < count && comma == std::string_view::npos) {
+      *error = std::string(name) + " needs " + std::to_string(count) + " numbers";
+      return false;
     }
+    if (!ssmtools::parse_decimal_double(text.substr(0, comma), -ssmtools::kNoBound,
+                                        ssmtools::kNoBound, name, &out[i], error)) {
+      return false;
+    }
+    text = comma == std::string_view::npos ? std::string_view() : text.substr(comma + 1);
   }
-  return *p == '\0';
+  return true;
 }
 
-bool parse_point(const char* text, const ssm::geodesic::GeodesicMesh& mesh, ssm::geodesic::SurfacePoint* out) {
+// An element index before ':' (or the end): a decimal in 0..2^32-1, never wrapped.
+bool parse_index(std::string_view text, const char* name, uint32_t* out, std::string* error) {
+  return ssmtools::parse_decimal_uint_as(text, 0, UINT32_MAX, name, out, error);
+}
+
+bool parse_point(const char* text, const ssm::geodesic::GeodesicMesh& mesh,
+                 ssm::geodesic::SurfacePoint* out, std::string* error) {
   using ssm::geodesic::SurfacePoint;
   if (std::strlen(text) < 3 || text[1] != ':') return false;
-  const char* rest = text + 2;
-  char* end = nullptr;
+  const std::string_view rest(text + 2);
+  const size_t colon = std::min(rest.find(':'), rest.size());
+  const std::string_view index_text = rest.substr(0, colon);
+  const std::string_view after = colon < rest.size() ? rest.substr(colon + 1) : std::string_view();
+  uint32_t index = 0;
   switch (text[0]) {
     case 'v': {
-      const unsigned long v = std::strtoul(rest, &end, 10);
-      if (end == rest || *end != '\0') return false;
-      *out = SurfacePoint::vertex(static_cast<uint32_t>(v));
+      if (!parse_index(rest, "vertex index", &index, error)) return false;
+      *out = SurfacePoint::vertex(index);
       return true;
     }
     case 'e': {
-      const unsigned long h = std::strtoul(rest, &end, 10);
-      if (end == rest || *end != ':') return false;
+      if (colon == rest.size() || !parse_index(index_text, "half-edge index", &index, error)) {
+        return false;
+      }
       double t = 0.0;
-      if (!parse_numbers(end + 1, &t, 1)) return false;
-      *out = SurfacePoint::on_edge(static_cast<uint32_t>(h), t);
+      if (!parse_numbers(after, "edge parameter T", &t, 1, error)) return false;
+      *out = SurfacePoint::on_edge(index, t);
       return true;
     }
     case 'f': {
-      const unsigned long f = std::strtoul(rest, &end, 10);
-      if (end == rest || *end != ':') return false;
+      if (colon == rest.size() || !parse_index(index_text, "face index", &index, error)) {
+        return false;
+      }
       double b[3];
-      if (!parse_numbers(end + 1, b, 3)) return false;
-      *out = SurfacePoint::in_face(static_cast<uint32_t>(f), b[0], b[1], b[2]);
+      if (!parse_numbers(after, "barycentric weight", b, 3, error)) return false;
+      *out = SurfacePoint::in_face(index, b[0], b[1], b[2]);
       return true;
     }
     case 'p': {
       double x[3];
-      if (!parse_numbers(rest, x, 3)) return false;
+      if (!parse_numbers(rest, "point coordinate", x, 3, error)) return false;
       const Eigen::Vector3d q(x[0], x[1], x[2]);
       uint32_t best = 0;
       double best_d = -1.0;
@@ -192,6 +210,12 @@ int geodesic_command(int argc, char** argv) {
       return kExitUsage;
     }
   }
+  {
+    ssm_tools::PathUses paths;
+    paths.input("MESH", mesh_path);
+    paths.output("--out", out_path);
+    if (!ssm_tools::paths_are_distinct("ssmkit geodesic", paths)) return kExitUsage;
+  }
   ssm::Diagnostics diag;
   ssm::TriangleMesh triangle_mesh;
   if (ssm::read_mesh(mesh_path, &triangle_mesh, diag) != ssm::Status::kOk) {
@@ -204,12 +228,16 @@ int geodesic_command(int argc, char** argv) {
     return kExitDataError;
   }
   ssm::geodesic::SurfacePoint source, target;
-  if (!parse_point(from, mesh, &source)) {
-    std::fprintf(stderr, "ssmkit geodesic: --from '%s' is not a point (v:I, e:H:T, f:F:B0,B1,B2, p:X,Y,Z)\n", from);
+  std::string point_error;
+  if (!parse_point(from, mesh, &source, &point_error)) {
+    std::fprintf(stderr, "ssmkit geodesic: --from '%s' is not a point (v:I, e:H:T, f:F:B0,B1,B2, p:X,Y,Z)%s%s\n",
+                 from, point_error.empty() ? "" : ": ", point_error.c_str());
     return kExitUsage;
   }
-  if (!parse_point(to, mesh, &target)) {
-    std::fprintf(stderr, "ssmkit geodesic: --to '%s' is not a point (v:I, e:H:T, f:F:B0,B1,B2, p:X,Y,Z)\n", to);
+  point_error.clear();
+  if (!parse_point(to, mesh, &target, &point_error)) {
+    std::fprintf(stderr, "ssmkit geodesic: --to '%s' is not a point (v:I, e:H:T, f:F:B0,B1,B2, p:X,Y,Z)%s%s\n",
+                 to, point_error.empty() ? "" : ": ", point_error.c_str());
     return kExitUsage;
   }
   const auto setup_start = std::chrono::steady_clock::now();

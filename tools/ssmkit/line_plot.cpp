@@ -149,6 +149,19 @@ cairo_status_t append_bytes(void* closure, const unsigned char* data, unsigned i
 
 bool write_line_plot_png(const char* command, const char* path,
                          const std::vector<PlotPanel>& panels, const std::string& caption) {
+  std::string png;
+  if (!render_line_plot_png(command, path, panels, caption, &png)) return false;
+  ssm::Diagnostics diag;
+  if (ssm::write_file_atomically(path, png, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit %s: %s\n", command, diag.message());
+    return false;
+  }
+  return true;
+}
+
+bool render_line_plot_png(const char* command, const char* path,
+                          const std::vector<PlotPanel>& panels, const std::string& caption,
+                          std::string* png_out) {
   const int width = kPanelWidth * static_cast<int>(std::max<size_t>(panels.size(), 1));
   const int height = kPanelHeight + kCaptionHeight;
   cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height);
@@ -172,11 +185,7 @@ bool write_line_plot_png(const char* command, const char* path,
                  cairo_status_to_string(status));
     return false;
   }
-  ssm::Diagnostics diag;
-  if (ssm::write_file_atomically(path, png, diag) != ssm::Status::kOk) {
-    std::fprintf(stderr, "ssmkit %s: %s\n", command, diag.message());
-    return false;
-  }
+  *png_out = std::move(png);
   return true;
 }
 

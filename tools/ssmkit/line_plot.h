@@ -26,4 +26,10 @@ struct PlotPanel {
 bool write_line_plot_png(const char* command, const char* path,
                          const std::vector<PlotPanel>& panels, const std::string& caption);
 
+// The same PNG in memory (`path` only names it in messages), for a caller that writes it as
+// part of a set of outputs.
+bool render_line_plot_png(const char* command, const char* path,
+                          const std::vector<PlotPanel>& panels, const std::string& caption,
+                          std::string* png);
+
 }  // namespace ssmkit

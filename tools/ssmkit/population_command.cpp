@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "common/number_parse.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "core/thread_pool.h"
@@ -49,16 +50,6 @@ void usage(FILE* out) {
                "  --min-frequency n    geodesic sphere frequency range (default 40..52: ~12k-21k\n"
                "  --max-frequency n    vertices per instance), 8..120\n"
                "  --threads T          worker threads (default: all cores)\n");
-}
-
-bool parse_u64(const char* text, uint64_t* out) {
-  if (text[0] == '-' || text[0] == '\0') return false;
-  char* end = nullptr;
-  errno = 0;
-  const unsigned long long value = std::strtoull(text, &end, 10);
-  if (*end != '\0' || errno != 0) return false;
-  *out = value;
-  return true;
 }
 
 struct Job {
@@ -185,9 +176,9 @@ int population_command(int argc, char** argv) {
     auto number = [&](uint64_t low, uint64_t high, uint64_t* out) {
       const char* text = value();
       if (text == nullptr) return false;
-      if (!parse_u64(text, out) || *out < low || *out > high) {
-        std::fprintf(stderr, "ssmkit population: %s '%s' is not a whole number in %" PRIu64
-                     "..%" PRIu64 "\n", arg, text, low, high);
+      std::string error;
+      if (!ssmtools::parse_decimal_uint(text, low, high, arg, out, &error)) {
+        std::fprintf(stderr, "ssmkit population: %s\n", error.c_str());
         return false;
       }
       return true;

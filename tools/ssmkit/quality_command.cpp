@@ -6,7 +6,10 @@
 #include <cstring>
 #include <string>
 
+#include "../common/output_paths.h"
+#include "../common/output_set.h"
 #include "commands.h"
+#include "common/number_parse.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "json_text.h"
@@ -54,11 +57,9 @@ void usage(FILE* out) {
 
 bool parse_unsigned(const char* option, const char* text, unsigned long long max,
                     unsigned long long* out) {
-  char* end = nullptr;
-  *out = std::strtoull(text, &end, 10);
-  if (*end != '\0' || text[0] == '-' || text[0] == '\0' || *out > max) {
-    std::fprintf(stderr, "ssmkit quality: %s '%s' is not a number in 0..%llu\n", option, text,
-                 max);
+  std::string error;
+  if (!ssmtools::parse_decimal_uint_as(text, 0, max, option, out, &error)) {
+    std::fprintf(stderr, "ssmkit quality: %s\n", error.c_str());
     return false;
   }
   return true;
@@ -125,7 +126,12 @@ bool parse(int argc, char** argv, QualityArguments* args, int* exit_code) {
     usage(stderr);
     return false;
   }
-  return true;
+  ssm_tools::PathUses paths;
+  paths.input("MODEL", args->model);
+  paths.input("--shapes", args->shapes);
+  paths.output("--report", args->report);
+  paths.output("--plot", args->plot);
+  return ssm_tools::paths_are_distinct("ssmkit quality", paths);
 }
 
 std::string curve_json(const std::vector<ssm::model::QualityPoint>& curve, bool surface) {
@@ -236,6 +242,13 @@ int quality_command(int argc, char** argv) {
 
   ShapeSet set;
   if (!load_shape_list("quality", args.shapes, &set)) return kExitDataError;
+  {
+    ssm_tools::PathUses paths;
+    for (const std::string& shape : set.paths) paths.input("a shape of --shapes:", shape);
+    paths.output("--report", args.report);
+    paths.output("--plot", args.plot);
+    if (!ssm_tools::paths_are_distinct("ssmkit quality", paths)) return kExitUsage;
+  }
   if (set.shapes[0].cols() != static_cast<Eigen::Index>(model.point_count)) {
     std::fprintf(stderr, "ssmkit quality: the shapes have %td points, the model %u\n",
                  set.shapes[0].cols(), model.point_count);
@@ -249,11 +262,9 @@ int quality_command(int argc, char** argv) {
   }
 
   const std::string json = report_json(args, report, alignment_name);
-  if (args.report != nullptr && ssm::write_file_atomically(args.report, json, diag) !=
-                                    ssm::Status::kOk) {
-    std::fprintf(stderr, "ssmkit quality: %s\n", diag.message());
-    return kExitDataError;
-  }
+  // The plot and the report as one set (tools/common/output_set.h), the report last with the
+  // plot's size and CRC-32C in "outputs".
+  ssm_tools::OutputSet outputs;
   if (args.plot != nullptr) {
     std::vector<PlotPanel> panels(3);
     panels[0].title = "Compactness";
@@ -287,7 +298,19 @@ int quality_command(int argc, char** argv) {
                                 std::to_string(args.options.specificity_samples) +
                                 " samples per mode count (seed " +
                                 std::to_string(args.options.seed) + ")";
-    if (!write_line_plot_png("quality", args.plot, panels, caption)) return kExitDataError;
+    std::string png;
+    if (!render_line_plot_png("quality", args.plot, panels, caption, &png)) return kExitDataError;
+    outputs.add("--plot", args.plot, std::move(png));
+  }
+  if (args.report != nullptr) {
+    std::string file = json;
+    file.insert(file.rfind('}'), ", \"outputs\": " + outputs.outputs_json());
+    outputs.report("--report", args.report, std::move(file));
+  }
+  std::string set_error;
+  if (!outputs.write(&set_error)) {
+    std::fprintf(stderr, "ssmkit quality: %s\n", set_error.c_str());
+    return kExitDataError;
   }
   if (args.json) {
     std::fputs(json.c_str(), stdout);

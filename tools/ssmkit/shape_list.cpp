@@ -6,8 +6,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <string>
+#include <string_view>
 #include <thread>
 
+#include "common/number_parse.h"
+#include "common/regular_file.h"
 #include "core/diagnostics.h"
 #include "mesh/mesh_io.h"
 #include "mesh/triangle_mesh.h"
@@ -30,10 +34,10 @@ std::string trim(const std::string& text) {
 }  // namespace
 
 bool load_shape_list(const char* command, const char* list_path, ShapeSet* out) {
-  FILE* file = std::fopen(list_path, "r");
+  std::string why;
+  FILE* file = ssmtools::fopen_regular_file(list_path, "r", &why);
   if (file == nullptr) {
-    std::fprintf(stderr, "ssmkit %s: cannot open shape list %s: %s\n", command, list_path,
-                 std::strerror(errno));
+    std::fprintf(stderr, "ssmkit %s: shape list %s\n", command, why.c_str());
     return false;
   }
   std::vector<std::pair<std::string, size_t>> entries;  // path, line
@@ -115,25 +119,31 @@ bool load_shape_list(const char* command, const char* list_path, ShapeSet* out) 
 bool parse_count_list(const char* command, const char* option, const char* text,
                       std::vector<size_t>* out) {
   out->clear();
-  const char* p = text;
-  while (*p != '\0') {
-    char* end = nullptr;
-    errno = 0;
-    const long first = std::strtol(p, &end, 10);
-    long last = first;
-    bool ok = end != p && errno == 0 && first > 0;
-    if (ok && *end == '-') {
-      const char* q = end + 1;
-      last = std::strtol(q, &end, 10);
-      ok = end != q && errno == 0 && last >= first;
+  const std::string_view list(text);
+  size_t start = 0;
+  while (start < list.size()) {
+    const size_t comma = std::min(list.find(',', start), list.size());
+    const std::string_view item = list.substr(start, comma - start);
+    const size_t dash = std::min(item.find('-'), item.size());
+    uint64_t first = 0;
+    uint64_t last = 0;
+    std::string error;
+    bool ok = ssmtools::parse_decimal_uint(item.substr(0, dash), 1, 100000, option, &first, &error);
+    last = first;
+    if (ok && dash < item.size()) {
+      ok = ssmtools::parse_decimal_uint(item.substr(dash + 1), first, 100000, option, &last, &error);
     }
-    if (!ok || (*end != ',' && *end != '\0') || last > 100000) {
-      std::fprintf(stderr, "ssmkit %s: %s '%s': expected positive counts like 1,2,5 or 1-10\n",
-                   command, option, text);
+    if (!ok) {
+      std::fprintf(stderr, "ssmkit %s: %s '%s': expected positive counts like 1,2,5 or 1-10 "
+                   "(%s)\n", command, option, text, error.c_str());
       return false;
     }
-    for (long k = first; k <= last; ++k) out->push_back(static_cast<size_t>(k));
-    p = *end == ',' ? end + 1 : end;
+    for (uint64_t k = first; k <= last; ++k) out->push_back(static_cast<size_t>(k));
+    start = comma + 1;
+    if (comma + 1 == list.size()) {
+      std::fprintf(stderr, "ssmkit %s: %s '%s' ends with a comma\n", command, option, text);
+      return false;
+    }
   }
   std::sort(out->begin(), out->end());
   out->erase(std::unique(out->begin(), out->end()), out->end());

@@ -10,7 +10,9 @@
 #include <string>
 #include <vector>
 
+#include "../common/output_paths.h"
 #include "commands.h"
+#include "common/number_parse.h"
 #include "core/arena.h"
 #include "core/crc32c.h"
 #include "core/diagnostics.h"
@@ -48,8 +50,9 @@ void usage(FILE* out) {
       "  --width MM       between the entries of both auditory canals (porion to porion)\n"
       "  --length MM      nasion to occiput\n"
       "  --height MM      vertex above the midpoint of the line between the auditory canals\n"
-      "  --soft-tissue MM skin-to-bone thickness at every contact point (default %.1f mm: an\n"
-      "                   assumption; no norm here measures infant scalp thickness)\n"
+      "  --soft-tissue MM skin-to-bone thickness at every contact point, in [0, 30) mm\n"
+      "                   (default %.1f mm: an assumption; no norm here measures infant scalp\n"
+      "                   thickness)\n"
       "  --model FILE     an .ssm model with landmarks porion_left, porion_right, nasion,\n"
       "                   occiput (default: %s)\n"
       "  --age-months N, --sex F|M  compare the predicted head circumference with the WHO\n"
@@ -62,12 +65,12 @@ void usage(FILE* out) {
       ssm::fit::kDefaultSoftTissueMm, kDefaultModelPath);
 }
 
-bool parse_number(const char* option, const char* text, double* out) {
-  char* end = nullptr;
-  errno = 0;
-  *out = std::strtod(text, &end);
-  if (end == text || *end != '\0' || errno != 0) {
-    std::fprintf(stderr, "ssmkit template: %s '%s' is not a number\n", option, text);
+bool parse_number(const char* option, const char* text, double* out,
+                  double min = -ssmtools::kNoBound, double max = ssmtools::kNoBound,
+                  ssmtools::Interval interval = ssmtools::Interval::kClosed) {
+  std::string error;
+  if (!ssmtools::parse_decimal_double(text, min, max, option, out, &error, interval)) {
+    std::fprintf(stderr, "ssmkit template: %s\n", error.c_str());
     return false;
   }
   return true;
@@ -98,9 +101,8 @@ bool parse(int argc, char** argv, TemplateArguments* args, int* exit_code) {
     } else if (std::strcmp(arg, "--height") == 0) {
       if (!take() || !parse_number(arg, value, &args->measurement[2])) return false;
     } else if (std::strcmp(arg, "--soft-tissue") == 0) {
-      if (!take() || !parse_number(arg, value, &number)) return false;
-      if (!(number >= 0 && number < 30)) {
-        std::fprintf(stderr, "ssmkit template: --soft-tissue %s is outside 0..30 mm\n", value);
+      // The kernel's bound: a soft tissue of 30 mm or more is refused.
+      if (!take() || !parse_number(arg, value, &number, 0, 30, ssmtools::Interval::kOpenAbove)) {
         return false;
       }
       for (double& t : args->options.soft_tissue_mm) t = number;
@@ -166,6 +168,17 @@ bool parse(int argc, char** argv, TemplateArguments* args, int* exit_code) {
     return false;
   }
   if (args->model == nullptr) args->model = kDefaultModelPath;
+  ssm_tools::PathUses paths;
+  paths.input("--model", args->model);
+  paths.output("--out", args->out);
+  paths.output("--report", args->report);
+  paths.output("--uncertainty", args->uncertainty);
+  paths.output("--picture", args->picture);
+  std::string collision;
+  if (!paths.check(&collision)) {
+    std::fprintf(stderr, "ssmkit template: %s\n", collision.c_str());
+    return false;
+  }
   return true;
 }
 

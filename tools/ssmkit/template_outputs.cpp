@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "../common/output_set.h"
 #include "colour_map.h"
 #include "core/arena.h"
 #include "core/diagnostics.h"
@@ -39,7 +40,7 @@ Vec unit(const Vec& a) {
 
 // Orthographic views along -forward (front), -lateral (left side) and -up (top), shaded by
 // the angle to the viewer and coloured by the posterior SD, rendered with Embree rays.
-bool render_picture(const char* path, const TemplateResult& result) {
+bool render_picture(const char* path, const TemplateResult& result, std::string* png_out) {
   ssm::Diagnostics diag;
   ssm::query::QueryDevice device;
   if (device.create(0, diag) != ssm::Status::kOk) {
@@ -159,10 +160,7 @@ bool render_picture(const char* path, const TemplateResult& result) {
     std::fprintf(stderr, "ssmkit template: picture %s: %s\n", path, cairo_status_to_string(status));
     return false;
   }
-  if (ssm::write_file_atomically(path, png, diag) != ssm::Status::kOk) {
-    std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
-    return false;
-  }
+  *png_out = std::move(png);
   return true;
 }
 
@@ -316,11 +314,17 @@ std::string template_report_json(const TemplateResult& r) {
 
 bool write_template_outputs(const char* stl, const char* report, const char* uncertainty,
                             const char* picture, const TemplateResult& result) {
+  // Everything is encoded first, then written as one set (tools/common/output_set.h): the
+  // report last, carrying the sizes and checksums of the others; a failure before the renames
+  // leaves every target as it was.
   ssm::Diagnostics diag;
-  if (ssm::write_mesh(stl, result.mesh, diag) != ssm::Status::kOk) {
+  ssm_tools::OutputSet set;
+  std::string bytes;
+  if (ssm::encode_mesh(stl, result.mesh, &bytes, diag) != ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
     return false;
   }
+  set.add("--out", stl, std::move(bytes));
   if (uncertainty != nullptr) {
     ssm::TriangleMesh coloured = result.mesh;
     coloured.scalar("posterior_sd").values = result.sd;
@@ -330,17 +334,29 @@ bool write_template_outputs(const char* stl, const char* report, const char* unc
     for (size_t v = 0; v < coloured.vertex_count(); ++v) {
       colour_map(result.sd[v] / top, &coloured.colors[3 * v]);
     }
-    if (ssm::write_mesh(uncertainty, coloured, diag) != ssm::Status::kOk) {
+    std::string ply;
+    if (ssm::encode_mesh(uncertainty, coloured, &ply, diag) != ssm::Status::kOk) {
       std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
       return false;
     }
+    set.add("--uncertainty", uncertainty, std::move(ply));
   }
-  if (report != nullptr &&
-      ssm::write_file_atomically(report, template_report_json(result), diag) != ssm::Status::kOk) {
-    std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
+  if (picture != nullptr) {
+    std::string png;
+    if (!render_picture(picture, result, &png)) return false;
+    set.add("--picture", picture, std::move(png));
+  }
+  if (report != nullptr) {
+    std::string json = template_report_json(result);
+    json.insert(json.rfind('}'), ", \"outputs\": " + set.outputs_json());
+    set.report("--report", report, std::move(json));
+  }
+  std::string error;
+  if (!set.write(&error)) {
+    std::fprintf(stderr, "ssmkit template: %s\n", error.c_str());
     return false;
   }
-  return picture == nullptr || render_picture(picture, result);
+  return true;
 }
 
 void print_template_summary(const TemplateResult& r, const char* stl) {

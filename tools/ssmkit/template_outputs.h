@@ -1,5 +1,6 @@
 // The outputs of `ssmkit template` (and later `ssmkit fit`): the STL for printing, the JSON
-// report, the uncertainty PLY and the picture - all written atomically.
+// report, the uncertainty PLY and the picture - written as one set (tools/common/output_set.h):
+// all new or all as before, the report last with the others' sizes and CRC-32C in "outputs".
 #pragma once
 
 #include <cstdint>
@@ -46,7 +47,8 @@ struct TemplateResult {
 // when the template has no usable head frame.
 bool describe_template(const ssm::model::ModelView& view, TemplateResult* result);
 
-// Writes the STL (always) and the optional files (null = not wanted). Prints the error.
+// Writes the STL (always) and the optional files (null = not wanted) as one set. Prints the
+// error; on failure no target was touched (unless a rename itself failed, which it names).
 bool write_template_outputs(const char* stl, const char* report, const char* uncertainty,
                             const char* picture, const TemplateResult& result);
 
