@@ -4,7 +4,8 @@
 
 file(GLOB SSM_HOST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(ssm_host_lib STATIC ${SSM_HOST_SOURCES})
-target_include_directories(ssm_host_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+# tools/common: the header-only number parser and input-file opener shared with ssmkit.
+target_include_directories(ssm_host_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/tools)
 target_compile_options(ssm_host_lib PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})
 target_link_libraries(ssm_host_lib PUBLIC ssm PkgConfig::HIDAPI PkgConfig::LIBUSB)
 # The model used when no --model is given: the same shipped file as `ssmkit template` / `fit`.

@@ -2,15 +2,21 @@
 // allowlisted caliper (or typed input), two agreeing readings each, logs everything to an
 // append-only audit log and writes the accepted values and the cranial template atomically; or
 // takes one scan (scanner or vendor file) and fits the model to it.
+#include "../../tools/common/output_paths.h"
 #include "scan_session.h"
 #include "session.h"
 
 #include <unistd.h>
 
+#include <climits>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
+
+#include "common/number_parse.h"
+#include "common/regular_file.h"
 
 namespace {
 
@@ -59,10 +65,27 @@ void usage(FILE* out) {
                ssmhost::kDefaultModelPath, ssmhost::kDefaultMaxScanPoints);
 }
 
-bool parse_double(const char* s, double* out) {
-  char* end = nullptr;
-  *out = std::strtod(s, &end);
-  return end != s && *end == 0;
+// Option values go through the one number parser of the tools (common/number_parse.h):
+// decimal, finite, range-checked; the message names the option and the range.
+template <typename Integer>
+bool parse_count(const char* option, const std::string& text, uint64_t min, uint64_t max,
+                 Integer* out) {
+  std::string error;
+  if (!ssmtools::parse_decimal_uint_as(text, min, max, option, out, &error)) {
+    std::fprintf(stderr, "ssm-host: %s\n", error.c_str());
+    return false;
+  }
+  return true;
+}
+
+bool parse_mm(const char* option, const std::string& text, double min, double max,
+              ssmtools::Interval interval, double* out) {
+  std::string error;
+  if (!ssmtools::parse_decimal_double(text, min, max, option, out, &error, interval)) {
+    std::fprintf(stderr, "ssm-host: %s\n", error.c_str());
+    return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -94,11 +117,12 @@ int main(int argc, char** argv) {
     } else if (a == "--normals") {
       scan_options.capture.normals = true;
     } else if (a == "--scan-id" && has_value) {
-      scan_options.capture.scan_id = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
+      if (!parse_count("--scan-id", argv[++i], 0, UINT32_MAX, &scan_options.capture.scan_id)) {
+        return kExitUsage;
+      }
     } else if (a == "--frame-timeout-ms" && has_value) {
-      scan_options.capture.frame_timeout_ms = std::atoi(argv[++i]);
-      if (scan_options.capture.frame_timeout_ms <= 0) {
-        std::fprintf(stderr, "ssm-host: --frame-timeout-ms must be positive\n");
+      if (!parse_count("--frame-timeout-ms", argv[++i], 1, INT_MAX,
+                       &scan_options.capture.frame_timeout_ms)) {
         return kExitUsage;
       }
     } else if (a == "--allowlist" && has_value) {
@@ -131,39 +155,28 @@ int main(int argc, char** argv) {
         start = comma + 1;
       }
     } else if (a == "--max-scan-points" && has_value) {
-      const long n = std::atol(argv[++i]);
-      if (n <= 0 || n > 100000000) {
-        std::fprintf(stderr, "ssm-host: --max-scan-points must be 1..100000000\n");
+      if (!parse_count("--max-scan-points", argv[++i], 1, 100000000, &scan_options.fit.max_points)) {
         return kExitUsage;
       }
-      scan_options.fit.max_points = static_cast<uint32_t>(n);
     } else if (a == "--fit-max-iterations" && has_value) {
-      const int n = std::atoi(argv[++i]);
-      if (n <= 0 || n > 10000) {
-        std::fprintf(stderr, "ssm-host: --fit-max-iterations must be 1..10000\n");
+      if (!parse_count("--fit-max-iterations", argv[++i], 1, 10000,
+                       &scan_options.fit.max_iterations)) {
         return kExitUsage;
       }
-      scan_options.fit.max_iterations = static_cast<uint32_t>(n);
     } else if (a == "--audit" && has_value) {
       audit_path = argv[++i];
     } else if (a == "--tolerance" && has_value) {
-      if (!parse_double(argv[++i], &options.tolerance_mm) || !(options.tolerance_mm > 0)) {
-        std::fprintf(stderr, "ssm-host: --tolerance needs a positive number of mm\n");
+      if (!parse_mm("--tolerance", argv[++i], 0, ssmtools::kNoBound, ssmtools::Interval::kOpenBelow,
+                    &options.tolerance_mm)) {
         return kExitUsage;
       }
     } else if (a == "--readings" && has_value) {
-      options.readings_required = std::atoi(argv[++i]);
-      if (options.readings_required < 2 || options.readings_required > 10) {
-        std::fprintf(stderr, "ssm-host: --readings must be 2..10\n");
-        return kExitUsage;
-      }
+      if (!parse_count("--readings", argv[++i], 2, 10, &options.readings_required)) return kExitUsage;
     } else if (a == "--timeout-ms" && has_value) {
-      options.read_timeout_ms = std::atoi(argv[++i]);
-      timeout_set = true;
-      if (options.read_timeout_ms <= 0) {
-        std::fprintf(stderr, "ssm-host: --timeout-ms must be positive\n");
+      if (!parse_count("--timeout-ms", argv[++i], 1, INT_MAX, &options.read_timeout_ms)) {
         return kExitUsage;
       }
+      timeout_set = true;
     } else if (a == "--range" && has_value) {
       const std::string spec = argv[++i];
       const size_t eq = spec.find('='), colon = spec.find(':');
@@ -171,8 +184,16 @@ int main(int argc, char** argv) {
       size_t m = 0;
       while (ok && m < kMeasurements.size() && spec.substr(0, eq) != kMeasurements[m].key) ++m;
       double lo = 0, hi = 0;
-      ok = ok && m < kMeasurements.size() && parse_double(spec.substr(eq + 1, colon - eq - 1).c_str(), &lo) &&
-           parse_double(spec.substr(colon + 1).c_str(), &hi) && lo < hi;
+      if (ok && m < kMeasurements.size()) {
+        const std::string name = "--range " + spec.substr(0, eq);
+        if (!parse_mm((name + " MIN").c_str(), spec.substr(eq + 1, colon - eq - 1), -ssmtools::kNoBound,
+                      ssmtools::kNoBound, ssmtools::Interval::kClosed, &lo) ||
+            !parse_mm((name + " MAX").c_str(), spec.substr(colon + 1), -ssmtools::kNoBound,
+                      ssmtools::kNoBound, ssmtools::Interval::kClosed, &hi)) {
+          return kExitUsage;
+        }
+      }
+      ok = ok && m < kMeasurements.size() && lo < hi;
       if (!ok) {
         std::fprintf(stderr, "ssm-host: --range wants KEY=MIN:MAX with a known key, MIN < MAX\n");
         return kExitUsage;
@@ -207,12 +228,33 @@ int main(int argc, char** argv) {
   if (template_out_set) scan_options.fit.template_path = options.template_path;
   if (out_set) scan_options.fit.report_path = options.output_path;
 
+  {
+    // No output may be another output or an input (by identity: ./F, links), checked before
+    // the audit log is opened: nothing is written when they collide.
+    ssm_tools::PathUses paths;
+    paths.input("--allowlist", allowlist);
+    if (script_mode && script != "-") paths.input("--script", script);
+    if (!options.model_path.empty()) paths.input("--model", options.model_path);
+    paths.input("--scan-import", scan_import);
+    paths.output("--audit", audit_path);
+    if (scanning) {
+      paths.output("--scan-out", scan_options.output_path);
+      if (scan_options.fit.enabled) paths.output("--template-out", scan_options.fit.template_path);
+      if (scan_options.fit.enabled) paths.output("--out", scan_options.fit.report_path);
+    } else {
+      if (!options.model_path.empty()) paths.output("--template-out", options.template_path);
+      paths.output("--out", options.output_path);
+    }
+    if (!ssm_tools::paths_are_distinct("ssm-host", paths)) return kExitUsage;
+  }
+
   Error error;
   AuditLog audit;
   if (audit.open(audit_path, &error) != SSM_OK) {
     std::fprintf(stderr, "ssm-host: %s\n", error.message.c_str());
     return kExitFailed;
   }
+  if (!audit.repair_note().empty()) std::fprintf(stderr, "ssm-host: warning: %s\n", audit.repair_note().c_str());
 
   if (!scan_import.empty()) {
     if (run_import_session(scan_import.c_str(), scan_options, &audit, stderr, &error) != SSM_OK) {
@@ -258,9 +300,10 @@ int main(int argc, char** argv) {
     }
   } else {
     if (script_mode && script != "-") {
-      script_file = std::fopen(script.c_str(), "r");
+      std::string why;
+      script_file = ssmtools::fopen_regular_file(script.c_str(), "r", &why);
       if (script_file == nullptr) {
-        std::fprintf(stderr, "ssm-host: cannot open script %s\n", script.c_str());
+        std::fprintf(stderr, "ssm-host: script %s\n", why.c_str());
         return kExitUsage;
       }
     }

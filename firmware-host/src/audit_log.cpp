@@ -1,6 +1,7 @@
 #include "audit_log.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -61,9 +62,59 @@ AuditLog::~AuditLog() {
 }
 
 ssm_status AuditLog::open(const std::string& path, Error* error) {
-  fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
+  // Read access too, to look at the last byte (a write-only file is appended to unchecked).
+  // O_NONBLOCK until the type is known: a FIFO would otherwise take the records and block once
+  // its pipe is full (or, write-only, block in open() until a reader comes).
+  fd_ = ::open(path.c_str(), O_RDWR | O_APPEND | O_CREAT | O_CLOEXEC | O_NONBLOCK | O_NOCTTY, 0644);
+  const bool readable = fd_ >= 0;
+  if (fd_ < 0 && errno == EACCES) {
+    fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
+  }
   if (fd_ < 0) return fail(error, SSM_ERROR_IO, "cannot open audit log %s: %s", path.c_str(), std::strerror(errno));
+  {
+    // Whole lines, fsync and truncation need a file; a character device (/dev/null) is fine too.
+    struct stat type;
+    if (::fstat(fd_, &type) != 0 || !(S_ISREG(type.st_mode) || S_ISCHR(type.st_mode))) {
+      const bool fifo = S_ISFIFO(type.st_mode);
+      ::close(fd_);
+      fd_ = -1;
+      return fail(error, SSM_ERROR_IO, "audit log %s is %s, not a regular file", path.c_str(),
+                  fifo ? "a FIFO" : "not a file (a directory, socket or block device)");
+    }
+    const int flags = ::fcntl(fd_, F_GETFL);
+    if (flags < 0 || ::fcntl(fd_, F_SETFL, flags & ~O_NONBLOCK) != 0) {
+      const int e = errno;
+      ::close(fd_);
+      fd_ = -1;
+      return fail(error, SSM_ERROR_IO, "cannot open audit log %s: %s", path.c_str(), std::strerror(e));
+    }
+  }
   path_ = path;
+  repair_note_.clear();
+  struct stat info;
+  char last = '\n';
+  if (readable && ::fstat(fd_, &info) == 0 && S_ISREG(info.st_mode) && info.st_size > 0 &&
+      ::pread(fd_, &last, 1, info.st_size - 1) == 1 && last != '\n') {
+    // A crash or a full disk under an older writer left a line without its end: end it, so the
+    // broken tail stays a line of its own and the next record is not glued onto it.
+    const off_t size = info.st_size;
+    ssize_t n;
+    do n = ::write(fd_, "\n", 1); while (n < 0 && errno == EINTR);
+    if (n != 1) {
+      const int e = n < 0 ? errno : 0;
+      ::close(fd_);
+      fd_ = -1;
+      return fail(error, SSM_ERROR_IO, "audit log %s does not end in a newline and one cannot be added: %s",
+                  path.c_str(), e ? std::strerror(e) : "no bytes written");
+    }
+    repair_note_ = "the audit log " + path + " ended in an incomplete line (" + std::to_string(size) +
+                   " bytes, no final newline); a newline was added, so that line stays on its own";
+    JsonLine note;
+    note.field("event", "audit_log_repaired").field("detail", repair_note_)
+        .field("incomplete_line_ends_at_byte", static_cast<long long>(size));
+    const ssm_status s = append(note, error);
+    if (s != SSM_OK) return s;
+  }
   return SSM_OK;
 }
 
@@ -74,12 +125,43 @@ ssm_status AuditLog::append(const JsonLine& line, Error* error) {
   if (body.size() > 2) text += "," + body.substr(1);
   else text += "}";
   text += "\n";
-  // One write per line: with O_APPEND the line lands whole at the end.
-  const ssize_t n = ::write(fd_, text.data(), text.size());
-  if (n != static_cast<ssize_t>(text.size())) {
-    return fail(error, SSM_ERROR_IO, "audit log %s: write failed: %s", path_.c_str(), std::strerror(errno));
+  // Where the record starts: O_APPEND writes at the end, and this process is the only writer.
+  struct stat info;
+  const bool regular = ::fstat(fd_, &info) == 0 && S_ISREG(info.st_mode);
+  const off_t start = regular ? info.st_size : 0;
+  // One write of the whole line. A short write (full disk, file size limit) is continued, to
+  // learn the error; if the rest does not go, the part written is cut off again so that no
+  // half line stays in the log.
+  size_t done = 0;
+  int e = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd_, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      e = n < 0 ? errno : 0;
+      break;
+    }
+    done += static_cast<size_t>(n);
   }
-  if (::fdatasync(fd_) != 0) {
+  if (done < text.size()) {
+    const char* reason = e ? std::strerror(e) : "no bytes written";
+    if (done == 0) {
+      return fail(error, SSM_ERROR_IO, "audit log %s: write failed, record not written: %s", path_.c_str(), reason);
+    }
+    if (regular && ::ftruncate(fd_, start) == 0) {
+      return fail(error, SSM_ERROR_IO,
+                  "audit log %s: write failed after %zu of %zu bytes: %s; the partial record was removed",
+                  path_.c_str(), done, text.size(), reason);
+    }
+    const int te = errno;
+    return fail(error, SSM_ERROR_IO,
+                "audit log %s: write failed after %zu of %zu bytes: %s; the partial record could not be "
+                "removed (%s): the next session marks it",
+                path_.c_str(), done, text.size(), reason, regular ? std::strerror(te) : "not a regular file");
+  }
+  // Durable before the caller goes on (each record is synced: the log is small and sessions
+  // are slow, and a record of a decision must not be lost after the decision was acted on).
+  if (::fdatasync(fd_) != 0 && regular) {
     return fail(error, SSM_ERROR_IO, "audit log %s: sync failed: %s", path_.c_str(), std::strerror(errno));
   }
   return SSM_OK;

@@ -5,9 +5,14 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
+#include <string>
 #include <map>
 #include <string_view>
 #include <tuple>
+
+#include "common/number_parse.h"
+#include "common/regular_file.h"
 
 namespace ssmhost {
 namespace {
@@ -26,28 +31,33 @@ std::vector<std::string_view> words_of(std::string_view line) {
   return w;
 }
 
+// A coordinate: the tools' decimal grammar (common/number_parse.h; no hex, no '+'). "nan" and
+// "inf" are taken as NaN so that check_finite names them as non-finite rather than malformed.
 bool to_float(std::string_view s, float* out) {
-  if (s.empty() || s.size() > 63) return false;
-  char buf[64];
-  std::memcpy(buf, s.data(), s.size());
-  buf[s.size()] = 0;
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(buf, &end);
-  if (end != buf + s.size()) return false;
+  double v = 0;
+  if (ssmtools::names_non_finite(s)) {
+    *out = std::numeric_limits<float>::quiet_NaN();
+    return true;
+  }
+  if (!ssmtools::parse_decimal_double(s, -ssmtools::kNoBound, ssmtools::kNoBound, "", &v, nullptr)) {
+    return false;
+  }
   *out = static_cast<float>(v);
   return true;
 }
 
-bool to_count(std::string_view s, size_t* out) {
-  if (s.empty() || s.size() > 12) return false;
-  size_t v = 0;
-  for (char c : s) {
-    if (c < '0' || c > '9') return false;
-    v = v * 10 + static_cast<size_t>(c - '0');
+// Text formats (ascii PLY/STL, OBJ) hold no control bytes other than tab, CR and LF.
+bool looks_like_text(const uint8_t* data, size_t size) {
+  for (size_t i = 0; i < size; ++i) {
+    if ((data[i] < 0x20 && data[i] != '\t' && data[i] != '\r' && data[i] != '\n') || data[i] == 0x7f) {
+      return false;
+    }
   }
-  *out = v;
   return true;
+}
+
+bool to_count(std::string_view s, size_t* out) {
+  return ssmtools::parse_decimal_uint_as(s, 0, 999999999999, "", out, nullptr);
 }
 
 ssm_status check_finite(const PointCloud& c, Error* error) {
@@ -167,6 +177,12 @@ ssm_status parse_ply(const uint8_t* data, size_t size, PointCloud* out, Error* e
       PlyElement e;
       e.name = std::string(w[1]);
       if (!to_count(w[2], &e.count)) return fail(error, SSM_ERROR_MALFORMED, "PLY line %d: bad element count", lines.number);
+      // Every row takes at least a byte (an element without properties would otherwise be
+      // "read" for as many rows as it says, zero bytes each).
+      if (e.count > size) {
+        return fail(error, SSM_ERROR_MALFORMED, "PLY line %d: %zu %s, more than the file can hold",
+                    lines.number, e.count, e.name.c_str());
+      }
       elements.push_back(e);
     } else if (w[0] == "property" && !elements.empty()) {
       PlyProperty p;
@@ -375,8 +391,21 @@ ssm_status parse_point_cloud(const uint8_t* data, size_t size, PointCloud* out, 
     s = parse_binary_stl(data, size, out, error);
   } else if (head.rfind("solid", 0) == 0) {
     s = parse_ascii_stl(data, size, out, error);
-  } else {
+  } else if (looks_like_text(data, size)) {
     s = parse_obj(data, size, out, error);
+  } else {
+    // Binary bytes that are none of the formats: say what was checked, not "OBJ".
+    uint32_t n = 0;
+    if (size >= 84) std::memcpy(&n, data + 80, 4);
+    if (size >= 84) {
+      return fail(error, SSM_ERROR_MALFORMED,
+                  "not a PLY, STL or OBJ point cloud: binary data without a 'ply' header, and as a "
+                  "binary STL it would declare %u triangles (%llu bytes) but has %zu bytes",
+                  n, static_cast<unsigned long long>(84 + static_cast<uint64_t>(n) * 50), size);
+    }
+    return fail(error, SSM_ERROR_MALFORMED,
+                "not a PLY, STL or OBJ point cloud: %zu bytes of binary data without a 'ply' "
+                "header, shorter than a binary STL header (84 bytes)", size);
   }
   if (s != SSM_OK) return s;
   if (out->xyz.empty()) return fail(error, SSM_ERROR_MALFORMED, "no points in the file");
@@ -384,8 +413,9 @@ ssm_status parse_point_cloud(const uint8_t* data, size_t size, PointCloud* out, 
 }
 
 ssm_status import_point_cloud(const char* path, PointCloud* out, Error* error) {
-  FILE* f = std::fopen(path, "rb");
-  if (f == nullptr) return fail(error, SSM_ERROR_IO, "cannot open %s: %s", path, std::strerror(errno));
+  std::string why;
+  FILE* f = ssmtools::fopen_regular_file(path, "rb", &why);
+  if (f == nullptr) return fail(error, SSM_ERROR_IO, "%s", why.c_str());
   std::vector<uint8_t> data;
   uint8_t buf[1 << 16];
   size_t n;

@@ -146,9 +146,12 @@ WedgeDecoder::Event WedgeDecoder::feed(const uint8_t* report, size_t size) {
     if (c == '\r') {
       event = finish_line();
     } else if (c == 0) {
-      char tag[12];
-      std::snprintf(tag, sizeof tag, "<0x%02X>", usage);
-      pending_ += tag;
+      // Shown as <0xNN> while the line has room (it goes to the log); the line is refused anyway.
+      if (pending_.size() < 64) {
+        char tag[12];
+        std::snprintf(tag, sizeof tag, "<0x%02X>", usage);
+        pending_ += tag;
+      }
       stray_ = true;
     } else if (pending_.size() < 64) {
       pending_ += c;

@@ -52,7 +52,8 @@ class WedgeDecoder {
 
   void reset();
   double value_mm() const { return value_mm_; }
-  // The characters typed since the last Enter (stray keys appear as <0xNN>).
+  // The characters typed since the last Enter (stray keys appear as <0xNN>; at most 64
+  // characters are kept, plus one such tag).
   const std::string& line() const { return last_line_; }
   const Error& error() const { return error_; }
   // Characters typed since the last Enter.

@@ -15,6 +15,9 @@
 #include <cstring>
 #include <cwchar>
 
+#include "common/number_parse.h"
+#include "common/regular_file.h"
+
 namespace ssmhost {
 
 const char* transport_name(Transport t) {
@@ -580,7 +583,7 @@ ssm_status parse_serial_entry(const std::vector<std::string_view>& words, int li
     bool ok = eq != std::string_view::npos && !value.empty();
     if (ok && key == "baud") {
       int baud = 0;
-      for (char c : value) ok = ok && c >= '0' && c <= '9' && (baud = baud * 10 + (c - '0')) < 10000000;
+      ok = ssmtools::parse_decimal_uint_as(value, 0, 9999999, "baud", &baud, nullptr);
       speed_t ignored;
       ok = ok && baud_constant(baud, &ignored);
       e->baud = baud;
@@ -682,8 +685,9 @@ ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, 
 }
 
 ssm_status read_allowlist_file(const char* path, std::vector<AllowEntry>* out, Error* error) {
-  FILE* f = std::fopen(path, "rb");
-  if (f == nullptr) return fail(error, SSM_ERROR_IO, "cannot open allowlist %s: %s", path, std::strerror(errno));
+  std::string why;
+  FILE* f = ssmtools::fopen_regular_file(path, "rb", &why);
+  if (f == nullptr) return fail(error, SSM_ERROR_IO, "allowlist %s", why.c_str());
   std::string text;
   char buf[4096];
   size_t n;

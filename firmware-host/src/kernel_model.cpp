@@ -4,13 +4,17 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <string>
+
+#include "common/regular_file.h"
 
 namespace ssmhost {
 namespace {
 
 ssm_status read_file(const std::string& path, std::vector<uint8_t>* out, Error* error) {
-  FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) return fail(error, SSM_ERROR_IO, "cannot open model %s: %s", path.c_str(), std::strerror(errno));
+  std::string why;
+  FILE* f = ssmtools::fopen_regular_file(path.c_str(), "rb", &why);
+  if (f == nullptr) return fail(error, SSM_ERROR_IO, "model %s", why.c_str());
   uint8_t buf[1 << 16];
   size_t n;
   while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) out->insert(out->end(), buf, buf + n);

@@ -1,5 +1,6 @@
 #include "scan_fit.h"
 
+#include "../../tools/common/output_set.h"
 #include "stl_file.h"
 
 namespace ssmhost {
@@ -107,8 +108,10 @@ ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz
     return logged;
   }
 
-  ssm_status s = write_file_atomic(options.template_path, outcome.stl, error);
-  if (s != SSM_OK) return s;
+  // The template and the report as one set (tools/common/output_set.h), the report last with
+  // the template's size and CRC-32C in "outputs".
+  ssm_tools::OutputSet set;
+  set.add("--template-out", options.template_path, outcome.stl);
   std::string json = "{\n  \"format\": \"ssm-host scan fit v1\",\n  \"scan\": {\"source\": " +
                      json_string(origin.source) + ", \"from\": " + json_string(origin.detail) +
                      ", \"cloud\": " + json_string(origin.cloud_path) +
@@ -143,9 +146,10 @@ ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz
           ", \"rms_symmetric_mm\": " + json_number(r.rms_symmetric) +
           ", \"max_symmetric_mm\": " + json_number(r.max_symmetric) + ",\n    \"weights\": [";
   for (size_t k = 0; k < outcome.weights.size(); ++k) json += (k ? ", " : "") + json_number(outcome.weights[k]);
-  json += "]}\n}\n";
-  s = write_file_atomic(options.report_path, json, error);
-  if (s != SSM_OK) return s;
+  json += "]},\n  \"outputs\": " + set.outputs_json() + "\n}\n";
+  set.report("--out", options.report_path, std::move(json));
+  std::string set_error;
+  if (!set.write(&set_error)) return fail(error, SSM_ERROR_IO, "%s", set_error.c_str());
   std::fprintf(prompts, "fitted the model in %u iterations: scan -> template mean %.3f mm, template -> scan mean %.3f mm; wrote %s and %s\n",
                r.iterations, r.target_to_model.mean, r.model_to_target.mean, options.template_path.c_str(),
                options.report_path.c_str());

@@ -1,7 +1,8 @@
 // The one last step of a session: the accepted measurements -> the cranial template through the
-// C ABI (ssm_template_from_measurements), written as a binary STL, and the report, each file
-// atomically. The model is --model or the shipped default; with --no-template (model_path
+// C ABI (ssm_template_from_measurements), written as a binary STL, and the report, as one set
+// (old or new together). The model is --model or the shipped default; with --no-template (model_path
 // empty) only the measurements are written.
+#include "../../tools/common/output_set.h"
 #include "kernel_model.h"
 #include "session.h"
 #include "stl_file.h"
@@ -74,11 +75,12 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
       if (error != nullptr) *error = log_error;
       return logged;
     }
-    if (template_status == SSM_OK) {
-      s = write_file_atomic(options.template_path, outcome.stl, error);
-      if (s != SSM_OK) return s;
-    }
   }
+  // The template and the report are written as one set (tools/common/output_set.h): both to
+  // temporaries first, then renamed, the report last with the template's size and CRC-32C in
+  // "outputs"; a failure before the renames leaves both files as they were.
+  ssm_tools::OutputSet set;
+  if (outcome.computed) set.add("--template-out", options.template_path, outcome.stl);
 
   std::string json = "{\n  \"format\": \"ssm-host measurements v1\",\n  \"measurements_mm\": {";
   for (size_t m = 0; m < kMeasurements.size(); ++m) {
@@ -105,11 +107,14 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
             ", \"bone_mm\": " + json_array(r.bone_mm, 3) + ", \"fitted_mm\": " + json_array(r.fitted_mm, 3) +
             ", \"residual_mm\": " + json_array(r.residual_mm, 3) + ", \"scale\": " + json_number(r.scale) +
             ", \"mahalanobis\": " + json_number(r.mahalanobis) + ", \"iterations\": " + std::to_string(r.iterations) +
-            ", \"converged\": " + std::to_string(r.converged) + "}\n}\n";
+            ", \"converged\": " + std::to_string(r.converged) + "},\n";
   } else {
-    json += "null,\n  \"template_status\": " + json_string(template_note) + "\n}\n";
+    json += "null,\n  \"template_status\": " + json_string(template_note) + ",\n";
   }
-  s = write_file_atomic(options.output_path, json, error);
+  json += "  \"outputs\": " + set.outputs_json() + "\n}\n";
+  set.report("--out", options.output_path, std::move(json));
+  std::string set_error;
+  s = set.write(&set_error) ? SSM_OK : fail(error, SSM_ERROR_IO, "%s", set_error.c_str());
   JsonLine line;
   line.field("event", "session_result").field("status", ssm_status_name(s)).field("output", options.output_path);
   for (size_t m = 0; m < kMeasurements.size(); ++m) line.field(kMeasurements[m].key, result.measurements[m].value_mm);

@@ -114,6 +114,20 @@ TEST(CloudImport, ObjWithNormalsAndErrors) {
   EXPECT_EQ(import_point_cloud("/nonexistent/scan.ply", &bad, &e), SSM_ERROR_IO);
 }
 
+// Seen with the cloud fuzz target: an element without properties before the vertices was "read" row
+// by row, zero bytes each, for as many rows as its count said (up to 10^12: a hang), and then
+// the file was accepted.
+TEST(CloudImport, AnElementCountTheFileCannotHoldIsRefused) {
+  const std::string ply = "ply\nformat binary_little_endian 1.0\nelement junk 3000000000\n"
+                          "element vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+                          "end_header\n" + std::string(12, '\0');
+  PointCloud c;
+  Error e;
+  ASSERT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(ply.data()), ply.size(), &c, &e),
+            SSM_ERROR_MALFORMED);
+  EXPECT_NE(e.message.find("3000000000 junk"), std::string::npos) << e.message;
+}
+
 TEST(CloudImport, HugeCountsAndRandomDamageGiveStatuses) {
   const std::string lie = "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
                           "property float y\nproperty float z\nend_header\n";

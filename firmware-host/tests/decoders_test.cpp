@@ -132,6 +132,25 @@ TEST(WedgeDecoder, StrayKeysRejectTheLine) {
   EXPECT_DOUBLE_EQ(d.value_mm(), 4.0);
 }
 
+// Found by the wedge fuzzer: stray keys were appended as "<0xNN>" without limit, so a device
+// typing junk without Enter grew the pending line (and the audit log's raw text) unboundedly.
+TEST(WedgeDecoder, StrayKeysWithoutEnterKeepTheLineBounded) {
+  WedgeDecoder d;
+  std::vector<Report> r;
+  for (int i = 0; i < 10000; ++i) {
+    r.push_back(key(0x04));  // 'a'
+    r.push_back(kUp);
+  }
+  ASSERT_EQ(feed_all(&d, r).events, 0);
+  EXPECT_LE(d.pending().size(), 64u + 6u);
+  ASSERT_EQ(feed_all(&d, {key(0x28), kUp}).last, WedgeDecoder::Event::kRejected);
+  EXPECT_NE(d.error().message.find("not part of a reading"), std::string::npos) << d.error().message;
+  EXPECT_EQ(d.line().rfind("<0x04><0x04>", 0), 0u) << d.line();
+  EXPECT_LE(d.line().size(), 64u + 6u);
+  ASSERT_EQ(feed_all(&d, type_text("4\r")).last, WedgeDecoder::Event::kReading);
+  EXPECT_DOUBLE_EQ(d.value_mm(), 4.0);
+}
+
 TEST(WedgeDecoder, ShiftedDigitsAreStray) {
   WedgeDecoder d;
   std::vector<Report> r = {key(0x1E, 0x02), kUp, key(0x28), kUp};  // '!'
