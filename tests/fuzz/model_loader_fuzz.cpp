@@ -1,5 +1,5 @@
 // libFuzzer target for the .ssm loader (src/model/model_file.cpp) and the kernel calls that run
-// on whatever it accepts. Built with clang by tests/fuzz/run_model_fuzz.sh
+// on whatever it accepts. Built with clang by tests/fuzz/run_fuzz.sh
 // (-fsanitize=fuzzer,address,undefined); seeds in tests/fuzz/corpus/model.
 //
 // Each input is tried twice: as given (random bytes almost always fail a checksum first), and
