@@ -92,10 +92,12 @@ target_link_options(ssm PRIVATE -Wl,--version-script=${CMAKE_SOURCE_DIR}/abi/lib
 file(GLOB SSMKIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/ssmkit/*.cpp)
 add_executable(ssmkit ${SSMKIT_SOURCES})
 target_compile_options(ssmkit PRIVATE ${SSM_WARNINGS})
+# tools/common: header-only number parser and input-file opener, shared with firmware-host.
+target_include_directories(ssmkit PRIVATE ${CMAKE_SOURCE_DIR}/tools)
 # cairo draws the PNG plots and pictures of the reports (a tools-only dependency; the kernel
 # and libssm.so never link it).
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
-target_link_libraries(ssmkit PRIVATE ssm_core PkgConfig::CAIRO)
+target_link_libraries(ssmkit PRIVATE ssm_core ssm PkgConfig::CAIRO)
 # The model `ssmkit template` uses when no --model is given.
 target_compile_definitions(ssmkit PRIVATE
   SSM_DEFAULT_MODEL_PATH="${CMAKE_SOURCE_DIR}/data/models/infant-neurocranium.ssm"
@@ -114,6 +116,7 @@ target_compile_options(ssm_test_support PRIVATE ${SSM_WARNINGS})
 file(GLOB SSM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*/*_test.cpp)
 add_executable(ssm-tests ${SSM_TEST_SOURCES})
 target_compile_options(ssm-tests PRIVATE ${SSM_WARNINGS})
+target_include_directories(ssm-tests PRIVATE ${CMAKE_SOURCE_DIR}/tools)
 target_compile_definitions(ssm-tests PRIVATE
   SSM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SSM_BINARY_DIR="${CMAKE_BINARY_DIR}")
 target_link_libraries(ssm-tests PRIVATE ssm_core ssm ssm_test_support GTest::gtest GTest::gtest_main)
@@ -140,6 +143,24 @@ target_compile_options(ssm-abi-c-test PRIVATE -std=c99 -pedantic -Wall -Wextra -
 target_link_libraries(ssm-abi-c-test PRIVATE ssm)
 set_target_properties(ssm-abi-c-test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 add_test(NAME abi.c99_program COMMAND ssm-abi-c-test)
+
+# The allocation-failure sweep (tests/abi/alloc_failure_sweep.cpp) links the C ABI statically:
+# the injection counter it arms (core/arena.h) is then the one the ABI's allocations ask.
+add_library(ssm_abi_static STATIC ${SSM_ABI_SOURCES})
+target_compile_options(ssm_abi_static PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})
+target_include_directories(ssm_abi_static PUBLIC ${CMAKE_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(ssm_abi_static PUBLIC ssm_core)
+add_executable(ssm-alloc-failure-tests ${CMAKE_SOURCE_DIR}/tests/abi/alloc_failure_sweep.cpp)
+target_compile_options(ssm-alloc-failure-tests PRIVATE ${SSM_WARNINGS})
+# Not ssm_test_support: its malloc interposer would hide the allocations from a leak checker.
+target_include_directories(ssm-alloc-failure-tests PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+target_link_libraries(ssm-alloc-failure-tests PRIVATE ssm_abi_static ssm_core
+  GTest::gtest GTest::gtest_main)
+set_target_properties(ssm-alloc-failure-tests PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+gtest_discover_tests(ssm-alloc-failure-tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+  DISCOVERY_TIMEOUT 60)
 
 add_test(NAME abi.exports_only_ssm
   COMMAND ${CMAKE_SOURCE_DIR}/tests/abi/check_exports.sh $<TARGET_FILE:ssm>)

@@ -106,6 +106,7 @@ struct KernelModel {
     }
     for (uint32_t k = 0; k < kModes; ++k) {
       contents.variances.push_back(10000.0f / static_cast<float>(k + 1));
+      contents.total_variance += contents.variances.back();
     }
     ssm::Diagnostics diag;
     if (ssm::model::serialize_model(contents, &bytes, diag) != ssm::Status::kOk ||
