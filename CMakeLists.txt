@@ -167,7 +167,25 @@ add_test(NAME abi.exports_only_ssm
 add_test(NAME abi.kernel_compile_flags
   COMMAND ${CMAKE_SOURCE_DIR}/tests/abi/check_compile_flags.py ${CMAKE_BINARY_DIR}/compile_commands.json)
 
+# The Python binding (abi/python/ssm.py) takes and returns numpy arrays. Debian's interpreter has
+# numpy from python3-numpy (scripts/setup); a pyenv or venv python3 earlier on PATH usually has
+# not, so /usr/bin/python3 is used unless -DPython3_EXECUTABLE=... names another. The numpy
+# check fails here, at configure time, rather than in every Python test. (FindPython's NumPy
+# component would also demand the C headers of Development.Module, which nothing here needs.)
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
+execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy; print(numpy.__version__)"
+                RESULT_VARIABLE SSM_NUMPY_STATUS OUTPUT_VARIABLE SSM_NUMPY_VERSION
+                ERROR_VARIABLE SSM_NUMPY_ERROR OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_STRIP_TRAILING_WHITESPACE)
+if(NOT SSM_NUMPY_STATUS EQUAL 0)
+  message(FATAL_ERROR "The Python tests need numpy, and ${Python3_EXECUTABLE} cannot import it "
+    "(${SSM_NUMPY_ERROR}). Install Debian's python3-numpy (scripts/setup) or pass "
+    "-DPython3_EXECUTABLE=<an interpreter with numpy>.")
+endif()
+message(STATUS "Python tests: ${Python3_EXECUTABLE} with numpy ${SSM_NUMPY_VERSION}")
 add_test(NAME abi.python
   COMMAND ${Python3_EXECUTABLE} -m unittest discover -s ${CMAKE_SOURCE_DIR}/tests/abi -p "test_*.py" -v)
 set(SSM_PYTHON_ENV "SSM_LIBRARY=$<TARGET_FILE:ssm>;PYTHONPATH=${CMAKE_SOURCE_DIR}/abi/python")

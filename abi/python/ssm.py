@@ -1,13 +1,33 @@
 """ctypes bindings for libssm.so, the flat C API of ssmkit (include/ssm/ssm.h).
 
+Arrays are numpy arrays, passed without a copy where the C API allows it:
+- Inputs take any array-like of the documented shape: points, vertices, origins and directions
+  (N, 3); triangles (T, 3) vertex ids; weights, ids and region-of-interest masks 1-D. An input
+  that already is a C-contiguous numpy array of the C type (float32 coordinates and weights,
+  uint32 ids, uint8 or bool masks) is handed to C as it is: its own buffer, no copy (a flat
+  float32 buffer of x y z triples becomes one through .reshape(-1, 3), a view). Anything else
+  (lists, float64, strided views) is converted once with numpy.ascontiguousarray. A wrong shape
+  is a ValueError naming the argument ("points: expected shape (N, 3), got (5, 2)"); ids must
+  be integers in the uint32 range (floats are refused, never truncated).
+- Outputs are numpy arrays the binding allocates and C fills in place: Model.instance() is an
+  (m, 3) float32 array, Scene.closest_points() gives (N, 3) points, (N,) triangle ids (uint32)
+  and (N,) distances, and so on. Results of several arrays are named tuples.
+- Model.mean(), modes(), variances(), triangles() and regions() are read-only views into the
+  model's bytes (the library's own arrays, ssm_model_info), not copies; they stay valid after
+  close(). Structs (options, reports, results) are the ctypes structs of the header.
+- c_pointer(array) gives the ctypes pointer of such an array for calls through `lib` directly.
+
 Every C function has a binding here with the same name (without the ssm_ prefix for the
 Pythonic wrappers). Failures raise SsmError carrying the status and the library's message.
 
 The library is found through $SSM_LIBRARY, else build/lib/libssm.so next to this source tree,
 else the system loader's search path (libssm.so.1).
 """
+import collections
 import ctypes
 import os
+
+import numpy as np
 
 _here = os.path.dirname(os.path.abspath(__file__))
 
@@ -155,9 +175,12 @@ def context_memory_required(options=None):
 
 
 def crc32c(data, crc=0):
-    buffer = bytes(data)
+    """CRC-32C of the bytes of `data`: bytes, bytearray, memoryview or a numpy array (its
+    buffer, read in place), or a sequence of byte values."""
+    buffer = _byte_array(data)
     out = ctypes.c_uint32(0)
-    _check(lib.ssm_crc32c(buffer, len(buffer), crc, ctypes.byref(out)))
+    _check(lib.ssm_crc32c(buffer.ctypes.data_as(ctypes.c_void_p), buffer.size, crc,
+                          ctypes.byref(out)))
     return out.value
 
 
@@ -217,6 +240,107 @@ class Context:
     def __del__(self):
         if getattr(self, "handle", None) is not None:
             lib.ssm_context_destroy(self.handle)
+
+
+# ---- arrays: numpy in, numpy out (see the module docstring) ---------------------------------
+_C_TYPES = {np.dtype(np.float32): ctypes.c_float, np.dtype(np.float64): ctypes.c_double,
+            np.dtype(np.uint32): ctypes.c_uint32, np.dtype(np.uint8): ctypes.c_uint8}
+_UINT32_MAX = 0xFFFFFFFF
+
+
+def c_pointer(array):
+    """The ctypes pointer to the buffer of a C-contiguous numpy array of float32, float64, uint32
+    or uint8 (POINTER(c_float), ...), for calls through `lib`; it keeps the array alive."""
+    if not isinstance(array, np.ndarray) or array.dtype not in _C_TYPES:
+        raise TypeError("c_pointer: expected a numpy array of float32, float64, uint32 or uint8, "
+                        f"got {getattr(array, 'dtype', type(array).__name__)}")
+    if not array.flags.c_contiguous:
+        raise ValueError("c_pointer: the array is not C-contiguous")
+    return array.ctypes.data_as(ctypes.POINTER(_C_TYPES[array.dtype]))
+
+
+def _optional_pointer(array):
+    return None if array is None else c_pointer(array)
+
+
+def _shape_text(shape):
+    parts = [str(size) for size in shape]
+    return "(" + ", ".join(parts) + ("," if len(parts) == 1 else "") + ")"
+
+
+def _check_shape(name, array, shape):
+    """shape: sizes, a str for a size that is free ("N")."""
+    if array.ndim != len(shape) or any(not isinstance(want, str) and got != want
+                                       for got, want in zip(array.shape, shape)):
+        raise ValueError(f"{name}: expected shape {_shape_text(shape)}, "
+                         f"got {_shape_text(array.shape)}")
+
+
+def _numbers(name, value):
+    array = value if isinstance(value, np.ndarray) else np.asarray(value)
+    if array.dtype.kind not in "biuf":
+        raise ValueError(f"{name}: expected numbers, got an array of {array.dtype}")
+    return array
+
+
+def _floats(name, value, shape):
+    """value as a C-contiguous float32 array of `shape`: value itself when it already is one."""
+    array = _numbers(name, value)
+    _check_shape(name, array, shape)
+    if array.dtype == np.float32 and array.flags.c_contiguous:
+        return array
+    return np.ascontiguousarray(array, dtype=np.float32)
+
+
+def _ids(name, value, shape):
+    """value as a C-contiguous uint32 array of `shape`: value itself when it already is one.
+    Integers only, in the uint32 range: a float id is refused, never truncated."""
+    array = _numbers(name, value)
+    _check_shape(name, array, shape)
+    if array.dtype == np.uint32 and array.flags.c_contiguous:
+        return array
+    if array.dtype.kind == "f":
+        raise ValueError(f"{name}: expected integer ids, got {array.dtype} "
+                         "(convert with .astype(numpy.uint32) if the values are whole)")
+    if array.size and (array.min() < 0 or array.max() > _UINT32_MAX):
+        raise ValueError(f"{name}: ids must be in [0, {_UINT32_MAX}], got values in "
+                         f"[{array.min()}, {array.max()}]")
+    return np.ascontiguousarray(array, dtype=np.uint32)
+
+
+def _mask(name, value, shape):
+    """value as a C-contiguous uint8 array of `shape`, nonzero = selected: value itself (or, for
+    bool, a uint8 view of it) when it is C-contiguous uint8 or bool."""
+    array = _numbers(name, value)
+    _check_shape(name, array, shape)
+    if array.flags.c_contiguous and array.dtype in (np.uint8, np.bool_):
+        return array.view(np.uint8)
+    # != 0, not a cast: 256 or 0.5 must stay "selected".
+    return np.ascontiguousarray(array != 0).view(np.uint8)
+
+
+def _byte_array(data):
+    """The bytes of a buffer (bytes, bytearray, memoryview, numpy array) as a 1-D uint8 array over
+    the same memory when it is contiguous; other data (e.g. a list of byte values) via bytes()."""
+    try:
+        view = memoryview(data)
+    except TypeError:
+        view = memoryview(bytes(data))
+    if not view.c_contiguous:
+        view = memoryview(view.tobytes())
+    return np.frombuffer(view.cast("B") if view.ndim != 1 or view.format != "B" else view,
+                         dtype=np.uint8)
+
+
+def _aligned_copy(data, alignment=64):
+    """A read-only copy of the bytes of `data` whose first byte is `alignment`-aligned."""
+    source = _byte_array(data)
+    raw = np.empty(source.size + alignment, dtype=np.uint8)
+    start = -raw.ctypes.data % alignment
+    block = raw[start:start + source.size]
+    block[:] = source
+    block.flags.writeable = False
+    return block
 
 
 # ---- query engine: scenes, closest points, rays, thickness, surface distance ------------------
@@ -322,37 +446,56 @@ lib.ssm_surface_distance.argtypes = [ctypes.c_void_p, ctypes.c_void_p,
                                      ctypes.POINTER(SurfaceDistanceReport)]
 
 
-def floats(values):
-    """A ctypes float array from a flat sequence (e.g. [x0, y0, z0, x1, ...])."""
-    return (ctypes.c_float * len(values))(*values)
-
-
-def uint32s(values):
-    return (ctypes.c_uint32 * len(values))(*values)
-
-
 def scene_options_default():
     options = SceneOptions()
     _check(lib.ssm_scene_options_default(ctypes.byref(options)))
     return options
 
 
+ClosestPoints = collections.namedtuple("ClosestPoints",
+                                       "points triangles barycentrics distances")
+ClosestPoints.__doc__ = """Scene.closest_points(): (N, 3) float32 points, (N,) uint32 triangle ids
+(INVALID_ID beyond max_distance), (N, 3) float32 barycentrics, (N,) float32 distances."""
+FirstHits = collections.namedtuple("FirstHits", "t triangles barycentrics points")
+FirstHits.__doc__ = """Scene.first_hits(): (N,) float32 t (inf on a miss), (N,) uint32
+triangle ids, (N, 3) float32 barycentrics and (N, 3) float32 points (NaN on a miss)."""
+Thickness = collections.namedtuple("Thickness", "thickness crossings unresolved")
+Thickness.__doc__ = """Scene.thickness(): (N,) float32 lengths inside, (N,) uint32 crossings,
+and the number of unresolved rays (int)."""
+AllHits = collections.namedtuple("AllHits", "t triangles")
+AllHits.__doc__ = """Scene.all_hits(): (K,) float32 t and (K,) uint32 triangle ids, by t."""
+SurfaceDistance = collections.namedtuple("SurfaceDistance", "report per_vertex_a per_vertex_b")
+SurfaceDistance.__doc__ = """surface_distance(): the SurfaceDistanceReport and one float32
+distance per vertex of a and of b (NaN outside the ROI)."""
+
+
+def _rays(origins, directions):
+    origins = _floats("origins", origins, ("N", 3))
+    directions = _floats("directions", directions, (len(origins), 3))
+    return origins, directions
+
+
 class Scene:
     """A query scene over a triangle mesh, owned by a Context (destroyed with it at the latest).
 
-    vertices: flat [x, y, z, ...]; triangles: flat [i, j, k, ...]. Results are Python lists."""
+    vertices: (V, 3) coordinates, triangles: (T, 3) vertex ids (counter-clockwise seen from
+    outside). The library copies both; float32 / uint32 C-contiguous arrays are read in place,
+    without a copy on this side either. Results are numpy arrays (see the module docstring)."""
 
     def __init__(self, context, vertices, triangles, options=None):
         self.context = context
-        vertex_array = floats(vertices)
-        triangle_array = uint32s(triangles)
+        vertex_array = _floats("vertices", vertices, ("V", 3))
+        triangle_array = _ids("triangles", triangles, ("T", 3))
+        for name, array in (("vertices", vertex_array), ("triangles", triangle_array)):
+            if len(array) > _UINT32_MAX:
+                raise ValueError(f"{name}: {len(array)} rows, the C API counts in uint32")
         handle = ctypes.c_void_p()
-        _check(lib.ssm_scene_create(context.handle, vertex_array, len(vertices) // 3,
-                                    triangle_array, len(triangles) // 3,
+        _check(lib.ssm_scene_create(context.handle, c_pointer(vertex_array), len(vertex_array),
+                                    c_pointer(triangle_array), len(triangle_array),
                                     ctypes.byref(options) if options else None,
                                     ctypes.byref(handle)), context)
         self.handle = handle.value
-        self.vertex_count = len(vertices) // 3
+        self.vertex_count = len(vertex_array)
 
     def info(self):
         info = SceneInfo(struct_size=ctypes.sizeof(SceneInfo))
@@ -360,42 +503,48 @@ class Scene:
         return info
 
     def closest_points(self, points, max_distance=float("inf"), signed=False):
-        """Returns (points, triangles, barycentrics, distances) as flat lists."""
-        n = len(points) // 3
-        out_points, out_triangles = (ctypes.c_float * (3 * n))(), (ctypes.c_uint32 * n)()
-        out_bary, out_distances = (ctypes.c_float * (3 * n))(), (ctypes.c_float * n)()
-        _check(lib.ssm_scene_closest_points(self.handle, floats(points), n, max_distance,
-                                            1 if signed else 0, out_points, out_triangles,
-                                            out_bary, out_distances), self.context)
-        return list(out_points), list(out_triangles), list(out_bary), list(out_distances)
+        """The closest surface point to each of the (N, 3) `points` -> ClosestPoints."""
+        points = _floats("points", points, ("N", 3))
+        n = len(points)
+        out = ClosestPoints(np.empty((n, 3), np.float32), np.empty(n, np.uint32),
+                            np.empty((n, 3), np.float32), np.empty(n, np.float32))
+        _check(lib.ssm_scene_closest_points(self.handle, c_pointer(points), n, max_distance,
+                                            1 if signed else 0, *map(c_pointer, out)),
+               self.context)
+        return out
 
     def first_hits(self, origins, directions, t_far=float("inf")):
-        """Returns (t, triangles, barycentrics, points) as flat lists (t = inf on a miss)."""
-        n = len(origins) // 3
-        out_t, out_triangles = (ctypes.c_float * n)(), (ctypes.c_uint32 * n)()
-        out_bary, out_points = (ctypes.c_float * (3 * n))(), (ctypes.c_float * (3 * n))()
-        _check(lib.ssm_scene_first_hits(self.handle, floats(origins), floats(directions), n,
-                                        t_far, out_t, out_triangles, out_bary, out_points),
-               self.context)
-        return list(out_t), list(out_triangles), list(out_bary), list(out_points)
+        """The first hit of each ray, (N, 3) origins and directions -> FirstHits."""
+        origins, directions = _rays(origins, directions)
+        n = len(origins)
+        out = FirstHits(np.empty(n, np.float32), np.empty(n, np.uint32),
+                        np.empty((n, 3), np.float32), np.empty((n, 3), np.float32))
+        _check(lib.ssm_scene_first_hits(self.handle, c_pointer(origins), c_pointer(directions),
+                                        n, t_far, *map(c_pointer, out)), self.context)
+        return out
 
     def thickness(self, origins, directions):
-        """Returns (thickness, crossings, unresolved_count)."""
-        n = len(origins) // 3
-        out_thickness, out_crossings = (ctypes.c_float * n)(), (ctypes.c_uint32 * n)()
+        """The length inside the closed mesh along each ray -> Thickness."""
+        origins, directions = _rays(origins, directions)
+        n = len(origins)
+        thickness, crossings = np.empty(n, np.float32), np.empty(n, np.uint32)
         unresolved = ctypes.c_size_t(0)
-        _check(lib.ssm_scene_thickness(self.handle, floats(origins), floats(directions), n,
-                                       out_thickness, out_crossings, ctypes.byref(unresolved)),
-               self.context)
-        return list(out_thickness), list(out_crossings), unresolved.value
+        _check(lib.ssm_scene_thickness(self.handle, c_pointer(origins), c_pointer(directions), n,
+                                       c_pointer(thickness), c_pointer(crossings),
+                                       ctypes.byref(unresolved)), self.context)
+        return Thickness(thickness, crossings, unresolved.value)
 
     def all_hits(self, origin, direction, capacity=256):
-        out_t, out_triangles = (ctypes.c_float * capacity)(), (ctypes.c_uint32 * capacity)()
+        """Every crossing of one ray, origin and direction of shape (3,) -> AllHits (views of the
+        first hits of `capacity`-long arrays)."""
+        origin = _floats("origin", origin, (3,))
+        direction = _floats("direction", direction, (3,))
+        t, triangles = np.empty(capacity, np.float32), np.empty(capacity, np.uint32)
         count = ctypes.c_size_t(0)
-        _check(lib.ssm_scene_all_hits(self.handle, floats(origin), floats(direction), out_t,
-                                      out_triangles, capacity, ctypes.byref(count)),
-               self.context)
-        return list(out_t[:count.value]), list(out_triangles[:count.value])
+        _check(lib.ssm_scene_all_hits(self.handle, c_pointer(origin), c_pointer(direction),
+                                      c_pointer(t), c_pointer(triangles), capacity,
+                                      ctypes.byref(count)), self.context)
+        return AllHits(t[:count.value], triangles[:count.value])
 
     def close(self):
         if self.handle is not None:
@@ -405,13 +554,17 @@ class Scene:
 
 
 def surface_distance(a, b, roi_a=None, roi_b=None):
-    """Returns (report, per_vertex_a, per_vertex_b)."""
+    """The surface distance between scenes a and b -> SurfaceDistance. roi_a / roi_b: one flag
+    per vertex of a / b (nonzero = sampled; uint8 or bool arrays are read in place), or None."""
     report = SurfaceDistanceReport(struct_size=ctypes.sizeof(SurfaceDistanceReport))
-    per_a, per_b = (ctypes.c_float * a.vertex_count)(), (ctypes.c_float * b.vertex_count)()
-    mask = lambda roi: (ctypes.c_uint8 * len(roi))(*roi) if roi is not None else None
-    _check(lib.ssm_surface_distance(a.handle, b.handle, mask(roi_a), mask(roi_b), per_a, per_b,
+    # The C call reads one byte per vertex without a count: the lengths are checked here.
+    mask_a = None if roi_a is None else _mask("roi_a", roi_a, (a.vertex_count,))
+    mask_b = None if roi_b is None else _mask("roi_b", roi_b, (b.vertex_count,))
+    per_a, per_b = np.empty(a.vertex_count, np.float32), np.empty(b.vertex_count, np.float32)
+    _check(lib.ssm_surface_distance(a.handle, b.handle, _optional_pointer(mask_a),
+                                    _optional_pointer(mask_b), c_pointer(per_a), c_pointer(per_b),
                                     ctypes.byref(report)), a.context)
-    return report, list(per_a), list(per_b)
+    return SurfaceDistance(report, per_a, per_b)
 
 
 # ---- statistical shape models (ssm_model_*; layout of .ssm files: docs/model-format.md) -----
@@ -458,8 +611,16 @@ class Similarity(ctypes.Structure):
     ]
 
     @classmethod
-    def make(cls, scale=1.0, rotation=(1, 0, 0, 0, 1, 0, 0, 0, 1), translation=(0, 0, 0)):
-        return cls(scale, (ctypes.c_double * 9)(*rotation), (ctypes.c_double * 3)(*translation))
+    def make(cls, scale=1.0, rotation=np.eye(3), translation=(0, 0, 0)):
+        """rotation: a (3, 3) matrix or its 9 entries row by row; translation: 3 numbers."""
+        rotation = _numbers("rotation", rotation).astype(np.float64)
+        if rotation.shape not in ((3, 3), (9,)):
+            raise ValueError(f"rotation: expected shape (3, 3) or (9,), "
+                             f"got {_shape_text(rotation.shape)}")
+        translation = _numbers("translation", translation).astype(np.float64)
+        _check_shape("translation", translation, (3,))
+        return cls(scale, (ctypes.c_double * 9)(*rotation.ravel()),
+                   (ctypes.c_double * 3)(*translation))
 
 
 class ProjectOptions(ctypes.Structure):
@@ -566,11 +727,6 @@ def template_options_default():
     options = TemplateOptions()
     _check(lib.ssm_template_options_default(ctypes.byref(options)))
     return options
-
-
-def _float_array(values):
-    values = list(values)
-    return (ctypes.c_float * len(values))(*values)
 
 
 class ModelOpenOptions(ctypes.Structure):
@@ -682,25 +838,37 @@ def model_project_options_default():
     return options
 
 
+Template = collections.namedtuple("Template", "weights vertices sd result")
+Template.__doc__ = """Model.template_from_measurements(): (d,) float32 weights, (m, 3) float32
+vertices (model frame, mm), (m,) float32 posterior SD per vertex (mm), the TemplateResult."""
+SurfaceFit = collections.namedtuple("SurfaceFit", "weights vertices result")
+SurfaceFit.__doc__ = """Model.fit_surface(): (d,) float32 weights, (m, 3) float32 vertices of the
+fitted instance in the target's frame, the FitResult."""
+Projected = collections.namedtuple("Projected", "weights projection")
+Projected.__doc__ = """Model.project(): (d,) float32 weights and the Projection."""
+
+
 class Model:
-    """An .ssm model opened in `context` from `data` (bytes). The library reads the arrays in
-    place, so the Model keeps its own copy of the bytes alive until close()."""
+    """An .ssm model opened in `context` from `data` (bytes, or any buffer such as a numpy uint8
+    array). The library reads the model's arrays in place until close(), and they must not
+    change: the Model keeps its own copy, made once and 64-byte aligned (as mmap would be),
+    which mean(), modes(), variances(), triangles() and regions() view without copying."""
 
     def __init__(self, context, data, max_fit_points=None, max_fit_triangles=None):
         """max_fit_points / max_fit_triangles: the largest fit_surface target (the memory for
         it is taken at open). Both None: no surface-fit capacity (ssm_model_open); one given:
         the library's default (FIT_DEFAULT_MAX_*) for the other."""
         self.context = context
-        data = bytes(data)
-        # ctypes buffers come from malloc: aligned well beyond the 4 bytes the reader needs.
-        self._data = (ctypes.c_char * len(data)).from_buffer_copy(data)
+        self.handle = None
+        self._data = _aligned_copy(data)
+        pointer = self._data.ctypes.data_as(ctypes.c_void_p)
         handle = ctypes.c_void_p()
         if max_fit_points is None and max_fit_triangles is None:
-            _check(lib.ssm_model_open(context.handle, self._data, len(data), ctypes.byref(handle)),
-                   context)
+            _check(lib.ssm_model_open(context.handle, pointer, self._data.size,
+                                      ctypes.byref(handle)), context)
         else:
             options = model_open_options(max_fit_points, max_fit_triangles)
-            _check(lib.ssm_model_open_with_options(context.handle, self._data, len(data),
+            _check(lib.ssm_model_open_with_options(context.handle, pointer, self._data.size,
                                                    ctypes.byref(options), ctypes.byref(handle)),
                    context)
         self.handle = handle.value
@@ -718,13 +886,39 @@ class Model:
     def mode_count(self):
         return self.info().mode_count
 
+    def _view(self, pointer, dtype, shape):
+        """A read-only view of the model's bytes at `pointer` (one of the library's pointers
+        into them) as an array of `shape`."""
+        dtype = np.dtype(dtype)
+        size = int(np.prod(shape)) * dtype.itemsize
+        address = ctypes.cast(pointer, ctypes.c_void_p).value
+        if size == 0:
+            return np.empty(shape, dtype)
+        offset = address - self._data.ctypes.data if address is not None else -1
+        if offset < 0 or offset + size > self._data.size:
+            raise SsmError(ERROR_INTERNAL, "a model array lies outside the model's bytes")
+        return self._data[offset:offset + size].view(dtype).reshape(shape)
+
     def mean(self):
+        """(m, 3) float32, a read-only view of the model's mean shape."""
         info = self.info()
-        return list(info.mean[:3 * info.point_count])
+        return self._view(info.mean, np.float32, (info.point_count, 3))
+
+    def modes(self):
+        """(d, m, 3) float32, a read-only view of the unit-length modes of variation."""
+        info = self.info()
+        return self._view(info.modes, np.float32, (info.mode_count, info.point_count, 3))
 
     def variances(self):
+        """(d,) float32, a read-only view of the modes' variances (descending)."""
         info = self.info()
-        return list(info.variances[:info.mode_count])
+        return self._view(info.variances, np.float32, (info.mode_count,))
+
+    def triangles(self):
+        """(T, 3) uint32, a read-only view of the reference mesh's triangles (T = 0 for a point
+        model)."""
+        info = self.info()
+        return self._view(info.triangles, np.uint32, (info.triangle_count, 3))
 
     def metadata(self):
         result = {}
@@ -747,7 +941,7 @@ class Model:
         return result
 
     def regions(self):
-        """{name: [vertex ids]}"""
+        """{name: (k,) uint32 vertex ids}, read-only views into the model's bytes."""
         result = {}
         name = ctypes.c_char_p()
         vertices = ctypes.POINTER(ctypes.c_uint32)()
@@ -756,22 +950,24 @@ class Model:
             _check(lib.ssm_model_region(self.handle, index, ctypes.byref(name),
                                         ctypes.byref(vertices), ctypes.byref(count)),
                    self.context)
-            result[name.value.decode()] = list(vertices[:count.value])
+            result[name.value.decode()] = self._view(vertices, np.uint32, (count.value,))
         return result
 
     def instance(self, weights=(), transform=None):
-        """T(mean + P b) as a flat list of 3m floats."""
-        out = (ctypes.c_float * (3 * self.point_count))()
-        b = _float_array(weights) if len(weights) else None
-        _check(lib.ssm_model_instance(self.handle, b, len(weights),
-                                      ctypes.byref(transform) if transform else None, out,
-                                      len(out)), self.context)
-        return list(out)
+        """T(mean + P b) as an (m, 3) float32 array. weights: k <= d shape weights b (1-D; the
+        rest are 0), transform: a Similarity or None for the identity."""
+        weights = _floats("weights", weights, ("k",))
+        out = np.empty((self.point_count, 3), np.float32)
+        _check(lib.ssm_model_instance(self.handle, c_pointer(weights) if weights.size else None,
+                                      weights.size,
+                                      ctypes.byref(transform) if transform else None,
+                                      c_pointer(out), out.size), self.context)
+        return out
 
     def project(self, points, ids=None, noise_variance=0.0, pose=POSE_NONE, max_iterations=None,
                 tolerance=None):
-        """Returns (weights, Projection). points: flat x y z list; ids: observed vertex ids, or
-        None for a complete shape."""
+        """-> Projected(weights, projection). points: (K, 3); ids: the K observed vertex ids,
+        or None for a complete shape (K = m, in vertex order)."""
         options = model_project_options_default()
         options.noise_variance = noise_variance
         options.pose = pose
@@ -779,48 +975,59 @@ class Model:
             options.max_iterations = max_iterations
         if tolerance is not None:
             options.tolerance = tolerance
-        count = len(points) // 3
-        id_array = (ctypes.c_uint32 * len(ids))(*ids) if ids is not None else None
-        weights = (ctypes.c_float * self.mode_count)()
+        points = _floats("points", points, ("K", 3))
+        # The C call reads point_count ids without their own count: the length is checked here.
+        id_array = None if ids is None else _ids("ids", ids, (len(points),))
+        weights = np.empty(self.mode_count, np.float32)
         projection = Projection(struct_size=ctypes.sizeof(Projection))
-        _check(lib.ssm_model_project(self.handle, _float_array(points), id_array, count,
-                                     ctypes.byref(options), weights, len(weights),
-                                     ctypes.byref(projection)), self.context)
-        return list(weights), projection
+        _check(lib.ssm_model_project(self.handle, c_pointer(points), _optional_pointer(id_array),
+                                     len(points), ctypes.byref(options), c_pointer(weights),
+                                     weights.size, ctypes.byref(projection)), self.context)
+        return Projected(weights, projection)
 
     def template_from_measurements(self, width_mm, length_mm, height_mm, options=None):
         """The cranial template for three caliper readings at the skin (mm): porion width,
-        nasion-occiput, vertex height. Returns (weights, vertices, sd, TemplateResult):
-        vertices a flat x y z list (model frame, mm), sd one posterior SD per vertex (mm).
+        nasion-occiput, vertex height -> Template(weights, vertices, sd, result): vertices
+        (m, 3) in the model frame (mm), sd one posterior SD per vertex (mm).
         options: a TemplateOptions (template_options_default()) or None."""
         measurements = (ctypes.c_double * MEASUREMENT_COUNT)(width_mm, length_mm, height_mm)
-        weights = (ctypes.c_float * self.mode_count)()
-        vertices = (ctypes.c_float * (3 * self.point_count))()
-        sd = (ctypes.c_float * self.point_count)()
+        info = self.info()
+        weights = np.empty(info.mode_count, np.float32)
+        vertices = np.empty((info.point_count, 3), np.float32)
+        sd = np.empty(info.point_count, np.float32)
         result = TemplateResult(struct_size=ctypes.sizeof(TemplateResult))
         _check(lib.ssm_template_from_measurements(
             self.handle, measurements, ctypes.byref(options) if options is not None else None,
-            weights, len(weights), vertices, len(vertices), sd, len(sd),
-            ctypes.byref(result)), self.context)
-        return list(weights), list(vertices), list(sd), result
+            c_pointer(weights), weights.size, c_pointer(vertices), vertices.size, c_pointer(sd),
+            sd.size, ctypes.byref(result)), self.context)
+        return Template(weights, vertices, sd, result)
 
     def fit_surface(self, points, triangles=None, roi=None, options=None):
-        """Fits the model to a scan: points a flat x y z list (mm), triangles a flat list of
-        vertex ids or None for a point cloud, roi one flag per model vertex or None for all.
-        Returns (weights, vertices, FitResult): vertices the fitted instance in the target's
-        frame as a flat x y z list. options: a FitOptions (fit_options_default()) or None."""
-        count = len(points) // 3
-        triangle_array = (ctypes.c_uint32 * len(triangles))(*triangles) if triangles else None
-        roi_array = (ctypes.c_uint8 * len(roi))(*[1 if r else 0 for r in roi]) if roi else None
-        weights = (ctypes.c_float * self.mode_count)()
-        vertices = (ctypes.c_float * (3 * self.point_count))()
+        """Fits the model to a scan -> SurfaceFit(weights, vertices, result): vertices the
+        fitted instance in the target's frame, (m, 3). points: (N, 3) mm; triangles: (T, 3)
+        vertex ids, or None for a point cloud; roi: one flag per model vertex (nonzero = in the
+        region of interest), or None for all. options: a FitOptions (fit_options_default())
+        or None."""
+        points = _floats("points", points, ("N", 3))
+        triangle_array = None
+        if triangles is not None:
+            triangle_array = _ids("triangles", triangles, ("T", 3))
+            if triangle_array.size == 0:
+                triangle_array = None
+        # roi_count goes to C, which checks it against m.
+        roi_array = None if roi is None else _mask("roi", roi, ("m",))
+        info = self.info()
+        weights = np.empty(info.mode_count, np.float32)
+        vertices = np.empty((info.point_count, 3), np.float32)
         result = FitResult(struct_size=ctypes.sizeof(FitResult))
         _check(lib.ssm_fit_surface(
-            self.handle, _float_array(points), count, triangle_array,
-            len(triangles) // 3 if triangles else 0, roi_array, len(roi) if roi else 0,
-            ctypes.byref(options) if options is not None else None, weights, len(weights),
-            vertices, len(vertices), ctypes.byref(result)), self.context)
-        return list(weights), list(vertices), result
+            self.handle, c_pointer(points), len(points), _optional_pointer(triangle_array),
+            0 if triangle_array is None else len(triangle_array), _optional_pointer(roi_array),
+            0 if roi_array is None else roi_array.size,
+            ctypes.byref(options) if options is not None else None, c_pointer(weights),
+            weights.size, c_pointer(vertices), vertices.size, ctypes.byref(result)),
+            self.context)
+        return SurfaceFit(weights, vertices, result)
 
     def close(self):
         if self.handle is not None:

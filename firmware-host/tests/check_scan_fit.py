@@ -11,10 +11,11 @@ correspondence, only the surface).
 usage: check_scan_fit.py MODEL.ssm CLOUD.ply FITTED.stl [--roi R1,R2] [--max-iterations N]
                          [--truth FILE --max-surface-distance MM]"""
 import argparse
-import math
 import os
 import struct
 import sys
+
+import numpy as np
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
 sys.path.insert(0, os.path.join(ROOT, "abi", "python"))
@@ -22,16 +23,14 @@ import ssm  # noqa: E402
 
 
 def read_ascii_ply(path):
-    """x y z of the vertices of an ASCII PLY (the scan files ssm-host writes)."""
+    """x y z of the vertices of an ASCII PLY (the scan files ssm-host writes), (n, 3) float32."""
     lines = open(path).read().split("\n")
     assert lines[0] == "ply" and lines[1] == "format ascii 1.0", lines[:2]
     end = lines.index("end_header")
     count = next(int(l.split()[2]) for l in lines[:end] if l.startswith("element vertex"))
-    points = []
-    for line in lines[end + 1:end + 1 + count]:
-        points += [float(v) for v in line.split()[:3]]
+    points = [[float(v) for v in line.split()[:3]] for line in lines[end + 1:end + 1 + count]]
     # As float32, the type ssm-host reads and fits.
-    return list(struct.unpack("<%df" % len(points), struct.pack("<%df" % len(points), *points)))
+    return np.array(points, dtype=np.float32).reshape(-1, 3)
 
 
 def main():
@@ -51,15 +50,13 @@ def main():
     arena = ssm.model_memory_required(data, ssm.FIT_DEFAULT_MAX_POINTS) + (1 << 20)
     with ssm.Context(arena_bytes=arena, thread_count=1) as context:
         model = ssm.Model(context, data, max_fit_points=ssm.FIT_DEFAULT_MAX_POINTS)
-        info = model.info()
-        triangles = list(info.triangles[:3 * info.triangle_count])
+        triangles = model.triangles()
         roi = None
         if args.roi:
             regions = model.regions()
-            roi = [0] * info.point_count
+            roi = np.zeros(model.point_count, np.uint8)
             for name in args.roi.split(","):
-                for v in regions[name]:
-                    roi[v] = 1
+                roi[regions[name]] = 1
         options = ssm.fit_options_default()
         if args.max_iterations:
             options.max_iterations = args.max_iterations
@@ -67,23 +64,23 @@ def main():
         model.close()
     stl = open(args.stl, "rb").read()
     count = struct.unpack_from("<I", stl, 80)[0]
-    assert count == len(triangles) // 3, (count, len(triangles) // 3)
+    assert count == len(triangles), (count, len(triangles))
     assert len(stl) == 84 + 50 * count, len(stl)
-    exact = struct.unpack("<%df" % len(vertices), struct.pack("<%df" % len(vertices), *vertices))
-    for t in range(count):
-        coords = struct.unpack_from("<9f", stl, 84 + 50 * t + 12)
-        for k in range(3):
-            v = triangles[3 * t + k]
-            assert coords[3 * k:3 * k + 3] == exact[3 * v:3 * v + 3], (t, k, coords[3 * k:3 * k + 3])
+    # The STL's triangles: normal, three corners, attribute (little-endian float32 / uint16).
+    record = np.dtype([("normal", "<f4", 3), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
+    corners = np.frombuffer(stl, dtype=record, count=count, offset=84)["corners"]
+    exact = vertices  # float32, as the STL stores them
+    mismatch = np.argwhere(corners != exact[triangles])
+    assert len(mismatch) == 0, ("triangle, corner, axis", mismatch[0], corners[tuple(mismatch[0])])
     line = ("fitted STL matches the kernel: %d triangles, %d points, %d iterations, target->model mean "
-            "%.4f mm, model->target mean %.4f mm" % (count, len(points) // 3, result.iterations,
+            "%.4f mm, model->target mean %.4f mm" % (count, len(points), result.iterations,
                                                      result.target_to_model.mean,
                                                      result.model_to_target.mean))
     if args.truth:
         raw = open(args.truth, "rb").read()
-        truth = struct.unpack("<%df" % (len(raw) // 4), raw)
-        assert len(truth) == len(exact), (len(truth), len(exact))
-        errors = [math.dist(exact[3 * v:3 * v + 3], truth[3 * v:3 * v + 3]) for v in range(len(truth) // 3)]
+        truth = np.frombuffer(raw, dtype="<f4").reshape(-1, 3)
+        assert truth.shape == exact.shape, (truth.shape, exact.shape)
+        errors = np.linalg.norm(exact.astype(np.float64) - truth, axis=1)  # in double precision
         with ssm.Context(arena_bytes=1 << 25, thread_count=1) as context:
             fitted_scene = ssm.Scene(context, exact, triangles)
             truth_scene = ssm.Scene(context, truth, triangles)

@@ -9,8 +9,9 @@ import bisect
 import math
 import os
 import random
-import struct
 import sys
+
+import numpy as np
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
 sys.path.insert(0, os.path.join(ROOT, "abi", "python"))
@@ -36,37 +37,33 @@ def main(model_path, out, count, seed, noise):
     data = open(model_path, "rb").read()
     with ssm.Context(arena_bytes=ssm.model_memory_required(data) + (1 << 20)) as context:
         model = ssm.Model(context, data)
-        info = model.info()
-        triangles = list(info.triangles[:3 * info.triangle_count])
-        sd = [math.sqrt(v) for v in model.variances()]
-        weights = [w * s for w, s in zip(SHAPE_SD, sd)]
+        triangles = model.triangles()
+        # In double precision, as the weights' arithmetic was before they go to C as float32.
+        sd = np.sqrt(model.variances().astype(np.float64))
+        weights = np.multiply(SHAPE_SD, sd[:len(SHAPE_SD)])
         transform = ssm.Similarity.make(SCALE, rotation(AXIS, math.radians(ANGLE_DEG)), TRANSLATION_MM)
         truth = model.instance(weights, transform)
         model.close()
-    p = lambda v: truth[3 * v:3 * v + 3]
-    cumulative, total = [], 0.0
-    for t in range(len(triangles) // 3):
-        a, b, c = (p(v) for v in triangles[3 * t:3 * t + 3])
-        e, f = [y - x for x, y in zip(a, b)], [y - x for x, y in zip(a, c)]
-        n = (e[1] * f[2] - e[2] * f[1], e[2] * f[0] - e[0] * f[2], e[0] * f[1] - e[1] * f[0])
-        total += 0.5 * math.sqrt(sum(x * x for x in n))
-        cumulative.append(total)
+    corners = truth.astype(np.float64)[triangles]  # (T, 3 corners, xyz), in double precision
+    n = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    cumulative = np.cumsum(0.5 * np.sqrt(n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1] + n[:, 2] * n[:, 2]))
+    total = cumulative[-1]
     rng = random.Random(seed)
-    points = []
-    for _ in range(count):
+    points = np.empty((count, 3))
+    for k in range(count):
         t = min(bisect.bisect_left(cumulative, rng.random() * total), len(cumulative) - 1)
-        a, b, c = (p(v) for v in triangles[3 * t:3 * t + 3])
+        a, b, c = corners[t]
         u, w = rng.random(), rng.random()
         if u + w > 1:
             u, w = 1 - u, 1 - w
-        points += [(1 - u - w) * a[i] + u * b[i] + w * c[i] + rng.gauss(0, noise) for i in range(3)]
+        points[k] = [(1 - u - w) * a[i] + u * b[i] + w * c[i] + rng.gauss(0, noise) for i in range(3)]
     header = ("ply\nformat binary_little_endian 1.0\ncomment synthetic scan of a known model instance\n"
               "element vertex %d\nproperty float x\nproperty float y\nproperty float z\nend_header\n" % count)
     with open(out, "wb") as f:
         f.write(header.encode())
-        f.write(struct.pack("<%df" % len(points), *points))
+        f.write(points.astype("<f4").tobytes())
     with open(out + ".truth", "wb") as f:
-        f.write(struct.pack("<%df" % len(truth), *truth))
+        f.write(truth.astype("<f4").tobytes())
 
 
 if __name__ == "__main__":

@@ -6,6 +6,8 @@ import math
 import random
 import unittest
 
+import numpy as np
+
 import ssm
 from test_model import write_ssm
 
@@ -90,11 +92,11 @@ class FitSurfaceTest(unittest.TestCase):
         posed = []
         for v in range(self.m):
             p = shape[3 * v:3 * v + 3]
-            posed += [s * sum(r[3 * i + j] * p[j] for j in range(3)) + t[i] for i in range(3)]
-        return b, (s, r, t), posed
+            posed.append([s * sum(r[3 * i + j] * p[j] for j in range(3)) + t[i] for i in range(3)])
+        return b, (s, r, t), np.array(posed)
 
     def scan(self, posed, count, noise, seed):
-        """Points uniformly on the posed instance's triangles, plus Gaussian noise."""
+        """(count, 3) points uniformly on the posed instance's triangles, plus Gaussian noise."""
         rng = random.Random(seed)
         points = []
         triangle_count = len(self.triangles) // 3
@@ -103,10 +105,9 @@ class FitSurfaceTest(unittest.TestCase):
             u, w = rng.random(), rng.random()
             if u + w > 1:
                 u, w = 1 - u, 1 - w
-            for i in range(3):
-                points.append((1 - u - w) * posed[3 * a + i] + u * posed[3 * b + i] +
-                              w * posed[3 * c + i] + rng.gauss(0, noise))
-        return points
+            points.append([(1 - u - w) * posed[a, i] + u * posed[b, i] + w * posed[c, i] +
+                           rng.gauss(0, noise) for i in range(3)])
+        return np.array(points)
 
     def test_an_exact_scan_gives_back_the_shape_and_pose(self):
         b, (s, r, t), posed = self.posed_truth()
@@ -116,7 +117,7 @@ class FitSurfaceTest(unittest.TestCase):
         # Rigid: the three stretch modes span a uniform scaling, so a scale would not be unique.
         options.estimate_scale = 0
         # The instance as a mesh, and as a cloud of its vertices.
-        for triangles in (self.triangles, None):
+        for triangles in (np.reshape(self.triangles, (-1, 3)), None):
             weights, vertices, result = self.model.fit_surface(posed, triangles, options=options)
             self.assertEqual(result.converged, 1)
             for k in range(4):
@@ -124,22 +125,23 @@ class FitSurfaceTest(unittest.TestCase):
             self.assertAlmostEqual(result.transform.scale, s, delta=1e-4)
             for i in range(3):
                 self.assertAlmostEqual(result.transform.translation[i], t[i], delta=1e-2)
-            self.assertLess(max(abs(a - c) for a, c in zip(vertices, posed)), 1e-3)
+            self.assertEqual(vertices.shape, (self.m, 3))
+            self.assertLess(np.max(np.abs(vertices - posed)), 1e-3)
 
     def test_a_noisy_scan_cloud_is_fitted_within_the_noise(self):
         b, _, posed = self.posed_truth(scale=1.05)
         cloud = self.scan(posed, 6000, 0.3, seed=5)
         weights, vertices, result = self.model.fit_surface(cloud)
         self.assertEqual(result.converged, 1)
-        errors = [math.dist(vertices[3 * v:3 * v + 3], posed[3 * v:3 * v + 3]) for v in range(self.m)]
+        errors = np.linalg.norm(vertices - posed, axis=1)
         self.assertLess(sum(errors) / self.m, 0.3)
         self.assertEqual(result.target_to_model.sample_count, 6000)
         self.assertLess(result.target_to_model.mean, 0.35)
 
     def test_bad_scans_are_refused_by_name(self):
         _, _, posed = self.posed_truth()
-        broken = list(posed)
-        broken[7] = float("nan")
+        broken = posed.copy()
+        broken[2, 1] = float("nan")
         with self.assertRaises(ssm.SsmError) as caught:
             self.model.fit_surface(broken)
         self.assertEqual(caught.exception.name, "SSM_ERROR_NON_FINITE")
@@ -158,23 +160,23 @@ class FitSurfaceTest(unittest.TestCase):
     def test_degenerate_scans_and_implausible_fits_are_refused(self):
         # 3,000 copies of one point used to be "fitted" at scale 0.
         with self.assertRaises(ssm.SsmError) as caught:
-            self.model.fit_surface([1.0, 2.0, 3.0] * 3000)
+            self.model.fit_surface([[1.0, 2.0, 3.0]] * 3000)
         self.assertEqual(caught.exception.name, "SSM_ERROR_INVALID_ARGUMENT")
         self.assertIn("3000 points, 1 distinct", caught.exception.message)
         with self.assertRaises(ssm.SsmError) as caught:
-            self.model.fit_surface([1.0, 2.0, 3.0])
+            self.model.fit_surface([[1.0, 2.0, 3.0]])
         self.assertIn("1 point, 1 distinct", caught.exception.message)
-        line = [c for i in range(200) for c in (0.5 * i, 0.25 * i, 7.0)]
+        line = [(0.5 * i, 0.25 * i, 7.0) for i in range(200)]
         with self.assertRaises(ssm.SsmError) as caught:
             self.model.fit_surface(line)
         self.assertIn("lie on a line", caught.exception.message)
         _, _, posed = self.posed_truth()
         with self.assertRaises(ssm.SsmError) as caught:
-            self.model.fit_surface([x * 1e12 for x in posed])
+            self.model.fit_surface(posed * 1e12)
         self.assertEqual(caught.exception.name, "SSM_ERROR_INVALID_ARGUMENT")
         self.assertIn("outside the range the fit computes in", caught.exception.message)
         with self.assertRaises(ssm.SsmError) as caught:
-            self.model.fit_surface([x * 0.01 for x in posed])
+            self.model.fit_surface(posed * 0.01)
         self.assertEqual(caught.exception.name, "SSM_ERROR_IMPLAUSIBLE")
         self.assertIn("plausible band [0.5, 2]", caught.exception.message)
         options = ssm.fit_options_default()

@@ -2,10 +2,14 @@
 import ctypes
 import unittest
 
+import numpy as np
+
 import ssm
 
-OCTAHEDRON_V = [1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1]
-OCTAHEDRON_T = [0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5]
+OCTAHEDRON_V = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
+                        np.float32)
+OCTAHEDRON_T = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5],
+                         [3, 1, 5], [0, 3, 5]], np.uint32)
 
 
 class HugeRays(unittest.TestCase):
@@ -20,17 +24,17 @@ class HugeRays(unittest.TestCase):
     def test_huge_direction_is_refused_not_aborted(self):
         # This aborted the interpreter in Embree's ray.valid() assertion.
         with self.assertRaises(ssm.SsmError) as caught:
-            self.scene.first_hits([0, 0, 3], [0, 0, -2e18])
+            self.scene.first_hits([[0, 0, 3]], [[0, 0, -2e18]])
         self.assertEqual(caught.exception.status, ssm.ERROR_INVALID_ARGUMENT)
         self.assertIn("ray 0 direction z is -2e+18", caught.exception.message)
         with self.assertRaises(ssm.SsmError):
             self.scene.all_hits([0, 0, 3], [0, 0, -2e18])
         with self.assertRaises(ssm.SsmError) as caught:
-            self.scene.thickness([0, 0, 2e18], [0, 0, -1])
+            self.scene.thickness([[0, 0, 2e18]], [[0, 0, -1]])
         self.assertIn("ray 0 origin z", caught.exception.message)
         # The scene still answers.
-        t = self.scene.first_hits([0, 0, 3], [0, 0, -1])
-        self.assertAlmostEqual(t[0][0] if isinstance(t, tuple) else t[0], 2.0, places=5)
+        hits = self.scene.first_hits([[0, 0, 3]], [[0, 0, -1]])
+        self.assertAlmostEqual(hits.t[0], 2.0, places=5)
 
 
 class StaleHandles(unittest.TestCase):

@@ -8,6 +8,8 @@ import os
 import struct
 import unittest
 
+import numpy as np
+
 import ssm
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -116,16 +118,29 @@ class ModelFile(unittest.TestCase):
                              (2, 2, 3))
             self.assertEqual(info.training_shape_count, 3)
             self.assertEqual(info.total_variance, 6.5)
-            self.assertEqual(model.mean(), [float(x) for x in MEAN])
-            self.assertEqual(model.variances(), VARIANCES)
+            self.assertEqual((model.mean().shape, model.mean().dtype), ((4, 3), np.float32))
+            np.testing.assert_array_equal(model.mean(), np.reshape(MEAN, (4, 3)))
+            self.assertEqual(model.variances().shape, (2,))
+            np.testing.assert_array_equal(model.variances(), VARIANCES)
+            self.assertEqual(model.modes().shape, (2, 4, 3))
+            np.testing.assert_array_equal(model.modes()[0], np.reshape(MODE_X0, (4, 3)))
+            np.testing.assert_array_equal(model.modes()[1], np.reshape(MODE_Y1, (4, 3)))
             self.assertEqual(list(info.triangles[:12]), [0, 1, 2, 0, 2, 3, 0, 3, 1, 1, 3, 2])
+            self.assertEqual((model.triangles().shape, model.triangles().dtype),
+                             ((4, 3), np.uint32))
+            np.testing.assert_array_equal(model.triangles(),
+                                          [[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]])
             self.assertEqual(model.metadata(),
                              {"builder": "test_model.py", "inputs": "a\nb\nc\n", "empty": ""})
             landmarks = model.landmarks()
             self.assertEqual(landmarks[0], ("tip", ssm.LANDMARK_VERTEX, 3, (1.0, 0.0, 0.0)))
             self.assertEqual(landmarks[1][:3], ("centre", ssm.LANDMARK_SURFACE_POINT, 3))
             self.assertAlmostEqual(landmarks[1][3][2], 0.5)
-            self.assertEqual(model.regions(), {"base": [0, 1, 2], "apex": [3]})
+            regions = model.regions()
+            self.assertEqual(sorted(regions), ["apex", "base"])
+            self.assertEqual(regions["base"].dtype, np.uint32)
+            np.testing.assert_array_equal(regions["base"], [0, 1, 2])
+            np.testing.assert_array_equal(regions["apex"], [3])
         self.assertEqual(self.context.memory_usage().arena_used, 0)
 
     def test_files_written_by_the_cpp_writer_open(self):
@@ -139,17 +154,20 @@ class ModelFile(unittest.TestCase):
 
     def test_instance(self):
         with ssm.Model(self.context, small_model()) as model:
-            self.assertEqual(model.instance(), [float(x) for x in MEAN])
+            mean = model.instance()
+            self.assertEqual((mean.shape, mean.dtype), ((4, 3), np.float32))
+            np.testing.assert_array_equal(mean, np.reshape(MEAN, (4, 3)))
             shape = model.instance([2.0, -1.0])
-            self.assertEqual(shape[0], 2.0)     # x of point 0
-            self.assertEqual(shape[4], -1.0)    # y of point 1
-            self.assertEqual(shape[3], 10.0)
+            self.assertEqual(shape[0, 0], 2.0)     # x of point 0
+            self.assertEqual(shape[1, 1], -1.0)    # y of point 1
+            self.assertEqual(shape[1, 0], 10.0)
             # Rotation by 90 degrees about z, scale 2, shift: point 1 (10, -1, 0) ->
             # 2 * (1, 10, 0) + (1, 2, 3).
             turn = ssm.Similarity.make(2.0, (0, -1, 0, 1, 0, 0, 0, 0, 1), (1, 2, 3))
             moved = model.instance([2.0, -1.0], turn)
-            self.assertEqual(moved[3:6], [3.0, 22.0, 3.0])
-            self.assertEqual(model.instance([5.0]), [5.0] + [float(x) for x in MEAN[1:]])
+            np.testing.assert_array_equal(moved[1], [3.0, 22.0, 3.0])
+            np.testing.assert_array_equal(model.instance([5.0]),
+                                          np.reshape([5.0] + MEAN[1:], (4, 3)))
 
     def test_projection(self):
         with ssm.Model(self.context, small_model()) as model:
@@ -165,12 +183,12 @@ class ModelFile(unittest.TestCase):
             self.assertAlmostEqual(projection.log_density, expected_log, places=6)
             # Only point 0 observed, at x = 3: mode 0 is determined, mode 1 only by the prior.
             # With sigma^2 = 4: b0 = 3 / (1 + 4 / 4) = 1.5, b1 = 0.
-            weights, projection = model.project([3.0, 0.0, 0.0], ids=[0], noise_variance=4.0)
+            weights, projection = model.project([[3.0, 0.0, 0.0]], ids=[0], noise_variance=4.0)
             self.assertAlmostEqual(weights[0], 1.5, places=6)
             self.assertAlmostEqual(weights[1], 0.0, places=6)
             # The same without the prior is underdetermined.
             with self.assertRaises(ssm.SsmError) as caught:
-                model.project([3.0, 0.0, 0.0], ids=[0])
+                model.project([[3.0, 0.0, 0.0]], ids=[0])
             self.assertEqual(caught.exception.status, ssm.ERROR_INVALID_ARGUMENT)
             self.assertIn("do not determine the 2 modes", caught.exception.message)
 
@@ -249,10 +267,10 @@ class ModelFile(unittest.TestCase):
         self.assertEqual(L.ssm_model_instance(model.handle, None, 0, None, out, 11),
                          ssm.ERROR_BUFFER_TOO_SMALL)
         self.assertIn("the output holds 11 floats", self.context.last_error())
-        nan = ssm._float_array([float("nan")])
+        nan = ssm.c_pointer(np.array([float("nan")], np.float32))
         self.assertEqual(L.ssm_model_instance(model.handle, nan, 1, None, out, 12),
                          ssm.ERROR_NON_FINITE)
-        too_many = ssm._float_array([0, 0, 0])
+        too_many = ssm.c_pointer(np.zeros(3, np.float32))
         self.assertEqual(L.ssm_model_instance(model.handle, too_many, 3, None, out, 12),
                          ssm.ERROR_INVALID_ARGUMENT)
         mirror = ssm.Similarity.make(1.0, (-1, 0, 0, 0, 1, 0, 0, 0, 1))

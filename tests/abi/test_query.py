@@ -4,6 +4,8 @@ import math
 import random
 import unittest
 
+import numpy as np
+
 import ssm
 
 
@@ -13,10 +15,10 @@ def cube(size=1.0, offset=0.0):
     for z in (0, 1):
         for y in (0, 1):
             for x in (0, 1):
-                v += [offset + size * x, offset + size * y, offset + size * z]
-    t = [0, 2, 1, 1, 2, 3,  4, 5, 6, 5, 7, 6,  0, 1, 4, 1, 5, 4,
-         2, 6, 3, 3, 6, 7,  0, 4, 2, 2, 4, 6,  1, 3, 5, 3, 7, 5]
-    return v, t
+                v.append([offset + size * x, offset + size * y, offset + size * z])
+    t = [[0, 2, 1], [1, 2, 3],  [4, 5, 6], [5, 7, 6],  [0, 1, 4], [1, 5, 4],
+         [2, 6, 3], [3, 6, 7],  [0, 4, 2], [2, 4, 6],  [1, 3, 5], [3, 7, 5]]
+    return np.array(v, np.float32), np.array(t, np.uint32)
 
 
 class SceneBasics(unittest.TestCase):
@@ -37,35 +39,38 @@ class SceneBasics(unittest.TestCase):
         self.assertGreaterEqual(info.embree_peak_bytes, info.embree_bytes)
 
     def test_closest_points_analytic(self):
-        points = [0.5, 0.5, 2.0,   -1.0, -1.0, -1.0,   0.5, 0.5, 0.4,   1.0, 1.0, 1.0]
+        points = [[0.5, 0.5, 2.0], [-1.0, -1.0, -1.0], [0.5, 0.5, 0.4], [1.0, 1.0, 1.0]]
         closest, triangles, bary, distances = self.scene.closest_points(points)
+        self.assertEqual((closest.shape, closest.dtype), ((4, 3), np.float32))
+        self.assertEqual((triangles.shape, triangles.dtype), ((4,), np.uint32))
+        self.assertEqual((bary.shape, distances.shape, distances.dtype), ((4, 3), (4,), np.float32))
         self.assertAlmostEqual(distances[0], 1.0, places=6)
-        self.assertEqual(closest[0:3], [0.5, 0.5, 1.0])
+        np.testing.assert_array_equal(closest[0], [0.5, 0.5, 1.0])
         self.assertAlmostEqual(distances[1], math.sqrt(3), places=6)
-        self.assertEqual(closest[3:6], [0.0, 0.0, 0.0])
+        np.testing.assert_array_equal(closest[1], [0.0, 0.0, 0.0])
         self.assertAlmostEqual(distances[2], 0.4, places=6)
         self.assertEqual(distances[3], 0.0)
         for i in range(4):
-            self.assertAlmostEqual(sum(bary[3 * i:3 * i + 3]), 1.0, places=6)
+            self.assertAlmostEqual(sum(bary[i]), 1.0, places=6)
             self.assertLess(triangles[i], 12)
         _, _, _, signed = self.scene.closest_points(points, signed=True)
         self.assertAlmostEqual(signed[2], -0.4, places=6)
         self.assertAlmostEqual(signed[0], 1.0, places=6)
-        _, missed, _, far = self.scene.closest_points([5, 5, 5], max_distance=1.0)
+        _, missed, _, far = self.scene.closest_points([[5, 5, 5]], max_distance=1.0)
         self.assertEqual(missed[0], ssm.INVALID_ID)
         self.assertEqual(far[0], float("inf"))
 
     def test_rays(self):
-        t, triangles, _, hit_points = self.scene.first_hits([0.5, 0.5, 3.0, 5, 5, 5],
-                                                            [0, 0, -1, 0, 0, 1])
+        t, triangles, _, hit_points = self.scene.first_hits([[0.5, 0.5, 3.0], [5, 5, 5]],
+                                                            [[0, 0, -1], [0, 0, 1]])
         self.assertAlmostEqual(t[0], 2.0, places=6)
-        self.assertAlmostEqual(hit_points[2], 1.0, places=6)
+        self.assertAlmostEqual(hit_points[0, 2], 1.0, places=6)
         self.assertEqual(t[1], float("inf"))
         self.assertEqual(triangles[1], ssm.INVALID_ID)
         # Through the cube's diagonal: it enters and leaves exactly at corner vertices.
         thickness, crossings, unresolved = self.scene.thickness(
-            [0.25, 0.5, -1.0, -1.0, -1.0, -1.0, 0.5, 0.5, 0.5],
-            [0, 0, 1, 1, 1, 1, 1, 0, 0])
+            [[0.25, 0.5, -1.0], [-1.0, -1.0, -1.0], [0.5, 0.5, 0.5]],
+            [[0, 0, 1], [1, 1, 1], [1, 0, 0]])
         self.assertAlmostEqual(thickness[0], 1.0, places=5)
         self.assertEqual(crossings[0], 2)
         self.assertAlmostEqual(thickness[1], math.sqrt(3), places=5)
@@ -83,6 +88,7 @@ class SceneBasics(unittest.TestCase):
         bigger = ssm.Scene(self.context, *cube(size=3.0, offset=-1.0))
         report, per_a, per_b = ssm.surface_distance(self.scene, bigger)
         self.assertEqual(report.a_to_b.vertex_count, 8)
+        self.assertEqual((per_a.shape, per_b.shape), ((8,), (8,)))
         for d in per_a:  # small cube's corners to the nearest face of the big cube
             self.assertAlmostEqual(d, 1.0, places=5)
         for d in per_b:  # big cube's corners to the small cube's corners
@@ -97,25 +103,27 @@ class SceneBasics(unittest.TestCase):
     def test_bad_inputs_name_the_problem(self):
         L = ssm.lib
         out = (ctypes.c_float * 3)()
-        status = L.ssm_scene_closest_points(self.scene.handle, ssm.floats([0, float("nan"), 0]),
+        floats = lambda values: ssm.c_pointer(np.array(values, np.float32))
+        status = L.ssm_scene_closest_points(self.scene.handle, floats([0, float("nan"), 0]),
                                             1, float("inf"), 0, None, None, None, out)
         self.assertEqual(status, ssm.ERROR_NON_FINITE)
         self.assertIn("point 0", self.context.last_error())
         status = L.ssm_scene_closest_points(self.scene.handle, None, 4, float("inf"), 0,
                                             None, None, None, None)
         self.assertEqual(status, ssm.ERROR_NULL_ARGUMENT)
-        status = L.ssm_scene_closest_points(self.scene.handle, ssm.floats([0, 0, 0]), 1, -1.0, 0,
+        status = L.ssm_scene_closest_points(self.scene.handle, floats([0, 0, 0]), 1, -1.0, 0,
                                             None, None, None, None)
         self.assertEqual(status, ssm.ERROR_INVALID_ARGUMENT)
         self.assertIn("max_distance", self.context.last_error())
-        status = L.ssm_scene_first_hits(self.scene.handle, ssm.floats([0, 0, 0]),
-                                        ssm.floats([0, 0, 0]), 1, float("inf"), out, None, None,
+        status = L.ssm_scene_first_hits(self.scene.handle, floats([0, 0, 0]),
+                                        floats([0, 0, 0]), 1, float("inf"), out, None, None,
                                         None)
         self.assertEqual(status, ssm.ERROR_INVALID_ARGUMENT)
         self.assertIn("direction 0 is zero", self.context.last_error())
         handle = ctypes.c_void_p()
-        status = L.ssm_scene_create(self.context.handle, ssm.floats([0, 0, 0, 1, 0, 0, 0, 1, 0]),
-                                    3, ssm.uint32s([0, 1, 7]), 1, None, ctypes.byref(handle))
+        status = L.ssm_scene_create(self.context.handle, floats([0, 0, 0, 1, 0, 0, 0, 1, 0]),
+                                    3, ssm.c_pointer(np.array([0, 1, 7], np.uint32)), 1, None,
+                                    ctypes.byref(handle))
         self.assertEqual(status, ssm.ERROR_INVALID_ARGUMENT)
         self.assertIn("refers to vertex 7", self.context.last_error())
         for name, args in [("ssm_scene_destroy", [None]), ("ssm_scene_get_info", [None, None]),
@@ -132,10 +140,10 @@ class SceneBasics(unittest.TestCase):
 
     def test_open_mesh_refuses_signed_and_thickness(self):
         vertices, triangles = cube()
-        open_scene = ssm.Scene(self.context, vertices, triangles[:-6])
+        open_scene = ssm.Scene(self.context, vertices, triangles[:-2])
         self.assertEqual(open_scene.info().closed, 0)
         with self.assertRaises(ssm.SsmError) as caught:
-            open_scene.thickness([0.5, 0.5, -1], [0, 0, 1])
+            open_scene.thickness([[0.5, 0.5, -1]], [[0, 0, 1]])
         self.assertEqual(caught.exception.status, ssm.ERROR_UNSUPPORTED)
         self.assertIn("closed mesh", caught.exception.message)
         open_scene.close()
@@ -168,8 +176,10 @@ class SceneBasics(unittest.TestCase):
         for _ in range(2000):
             p = [rng.choice([rng.uniform(0, 1), rng.uniform(-0.05, 0.05), rng.uniform(0.95, 1.05)])
                  for _ in range(3)]
-            points += p
-        self.assertEqual(certified.closest_points(points), plain.closest_points(points))
+            points.append(p)
+        for with_certificates, without in zip(certified.closest_points(points),
+                                              plain.closest_points(points)):
+            np.testing.assert_array_equal(with_certificates, without)
         options.ring_certificates = 7
         with self.assertRaises(ssm.SsmError) as caught:
             ssm.Scene(self.context, vertices, triangles, options)

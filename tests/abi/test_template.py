@@ -5,6 +5,8 @@ for measurements of a known shape must reproduce them, measured here in Python."
 import math
 import unittest
 
+import numpy as np
+
 import ssm
 from test_model import write_ssm
 
@@ -27,20 +29,19 @@ def nearest(points, target):
     return min(range(len(points)), key=lambda i: sum((a - b) ** 2 for a, b in zip(points[i], target)))
 
 
-def measure(flat, ids):
-    """Porion width, nasion-occiput and vertex height by their definitions over every vertex."""
-    p = lambda i: flat[3 * i:3 * i + 3]
-    left, right, nasion, occiput = (p(ids[name]) for name in
+def measure(points, ids):
+    """Porion width, nasion-occiput and vertex height by their definitions over every vertex
+    of the (n, 3) `points` (in double precision)."""
+    points = np.asarray(points, dtype=np.float64)
+    left, right, nasion, occiput = (points[ids[name]] for name in
                                     ("porion_left", "porion_right", "nasion", "occiput"))
-    sub = lambda a, b: [x - y for x, y in zip(a, b)]
-    norm = lambda a: math.sqrt(sum(x * x for x in a))
-    origin = [(a + b) / 2 for a, b in zip(left, right)]
-    e, f = sub(left, right), sub(nasion, origin)
-    n = [e[1] * f[2] - e[2] * f[1], e[2] * f[0] - e[0] * f[2], e[0] * f[1] - e[1] * f[0]]
-    up = [x / norm(n) for x in n]
-    heights = [sum(u * q for u, q in zip(up, sub(p(i), origin))) for i in range(len(flat) // 3)]
-    height = max(heights) if max(heights) >= -min(heights) else -min(heights)
-    return norm(e), norm(sub(nasion, occiput)), height
+    origin = (left + right) / 2
+    e, f = left - right, nasion - origin
+    n = np.cross(e, f)
+    up = n / np.linalg.norm(n)
+    heights = (points - origin) @ up
+    height = heights.max() if heights.max() >= -heights.min() else -heights.min()
+    return np.linalg.norm(e), np.linalg.norm(nasion - occiput), height
 
 
 class TemplateTest(unittest.TestCase):
@@ -78,18 +79,19 @@ class TemplateTest(unittest.TestCase):
         b = (80.0, -60.0, 40.0)
         truth = [self.mean[r] + sum(b[k] * self.modes[k * 3 * self.m + r] for k in range(3))
                  for r in range(3 * self.m)]
-        bone = measure(truth, self.ids)
+        bone = measure(np.reshape(truth, (-1, 3)), self.ids)
         skin = (bone[0] + 6, bone[1] + 6, bone[2] + 3)  # default 3 mm at each contact point
         weights, vertices, sd, result = self.model.template_from_measurements(*skin)
-        self.assertEqual(len(weights), 3)
-        self.assertEqual(len(vertices), 3 * self.m)
+        self.assertEqual((weights.shape, weights.dtype), ((3,), np.float32))
+        self.assertEqual((vertices.shape, vertices.dtype), ((self.m, 3), np.float32))
+        self.assertEqual((sd.shape, sd.dtype), ((self.m,), np.float32))
         self.assertEqual(result.converged, 1)
         fitted = measure(vertices, self.ids)
         for i in range(3):
             self.assertAlmostEqual(result.bone_mm[i], bone[i], places=9)
             self.assertAlmostEqual(fitted[i], bone[i], delta=0.05)
             self.assertAlmostEqual(result.fitted_mm[i], fitted[i], delta=1e-3)
-        self.assertTrue(all(math.isfinite(s) and s >= 0 for s in sd))
+        self.assertTrue(np.all(np.isfinite(sd) & (sd >= 0)))
         self.assertLess(result.mahalanobis, 3)
 
     def test_options_change_the_soft_tissue(self):
