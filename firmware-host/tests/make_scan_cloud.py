@@ -56,7 +56,8 @@ def main(model_path, out, count, seed, noise):
         u, w = rng.random(), rng.random()
         if u + w > 1:
             u, w = 1 - u, 1 - w
-        points[k] = [(1 - u - w) * a[i] + u * b[i] + w * c[i] + rng.gauss(0, noise) for i in range(3)]
+        points[k] = [(1 - u - w) * a[i] + u * b[i] + w * c[i] + rng.gauss(0, noise)
+                     for i in range(3)]
     header = ("ply\nformat binary_little_endian 1.0\ncomment synthetic scan of a known model instance\n"
               "element vertex %d\nproperty float x\nproperty float y\nproperty float z\nend_header\n" % count)
     with open(out, "wb") as f:

@@ -258,7 +258,8 @@ class FitArrays(unittest.TestCase):
     """The surface fit on test_fit_surface.py's synthetic head model and exact scan."""
 
     def setUp(self):
-        self.fixture = test_fit_surface.FitSurfaceTest("test_an_exact_scan_gives_back_the_shape_and_pose")
+        self.fixture = test_fit_surface.FitSurfaceTest(
+            "test_an_exact_scan_gives_back_the_shape_and_pose")
         self.fixture.setUp()
         _, _, posed = self.fixture.posed_truth()
         self.posed = posed.astype(np.float32)
