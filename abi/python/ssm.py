@@ -8,7 +8,8 @@ Arrays are numpy arrays, passed without a copy where the C API allows it:
   float32 buffer of x y z triples becomes one through .reshape(-1, 3), a view). Anything else
   (lists, float64, strided views) is converted once with numpy.ascontiguousarray. A wrong shape
   is a ValueError naming the argument ("points: expected shape (N, 3), got (5, 2)"); ids must
-  be integers in the uint32 range (floats are refused, never truncated).
+  be integers in the uint32 range (floats are refused, never truncated). ctypes releases the
+  GIL during a call: another thread must not change an input that is read in place meanwhile.
 - Outputs are numpy arrays the binding allocates and C fills in place: Model.instance() is an
   (m, 3) float32 array, Scene.closest_points() gives (N, 3) points, (N,) triangle ids (uint32)
   and (N,) distances, and so on. Results of several arrays are named tuples.
@@ -277,7 +278,10 @@ def _check_shape(name, array, shape):
 
 
 def _numbers(name, value):
-    array = value if isinstance(value, np.ndarray) else np.asarray(value)
+    try:
+        array = value if isinstance(value, np.ndarray) else np.asarray(value)
+    except ValueError as error:  # e.g. rows of different lengths
+        raise ValueError(f"{name}: {error}") from None
     if array.dtype.kind not in "biuf":
         raise ValueError(f"{name}: expected numbers, got an array of {array.dtype}")
     return array

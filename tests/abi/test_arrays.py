@@ -168,6 +168,9 @@ class SceneArrays(unittest.TestCase):
             with self.assertRaises(ValueError, msg=message) as caught:
                 call()
             self.assertEqual(str(caught.exception), message)
+        with self.assertRaises(ValueError) as caught:  # rows of different lengths
+            self.scene.closest_points([[1, 2, 3], [4, 5]])
+        self.assertTrue(str(caught.exception).startswith("points: "), str(caught.exception))
 
 
 class ModelArrays(unittest.TestCase):
