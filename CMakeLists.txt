@@ -181,6 +181,7 @@ execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy; print(numpy.__ve
                 ERROR_VARIABLE SSM_NUMPY_ERROR OUTPUT_STRIP_TRAILING_WHITESPACE
                 ERROR_STRIP_TRAILING_WHITESPACE)
 if(NOT SSM_NUMPY_STATUS EQUAL 0)
+  string(REGEX MATCH "[^\n]*$" SSM_NUMPY_ERROR "${SSM_NUMPY_ERROR}")  # the traceback's last line
   message(FATAL_ERROR "The Python tests need numpy, and ${Python3_EXECUTABLE} cannot import it "
     "(${SSM_NUMPY_ERROR}). Install Debian's python3-numpy (scripts/setup) or pass "
     "-DPython3_EXECUTABLE=<an interpreter with numpy>.")

@@ -51,7 +51,7 @@ class SceneBasics(unittest.TestCase):
         self.assertAlmostEqual(distances[2], 0.4, places=6)
         self.assertEqual(distances[3], 0.0)
         for i in range(4):
-            self.assertAlmostEqual(sum(bary[i]), 1.0, places=6)
+            self.assertAlmostEqual(sum(bary[i].astype(np.float64)), 1.0, places=6)
             self.assertLess(triangles[i], 12)
         _, _, _, signed = self.scene.closest_points(points, signed=True)
         self.assertAlmostEqual(signed[2], -0.4, places=6)
