@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.25)
 project(ssmkit VERSION 0.1.0 LANGUAGES C CXX)
 
 # ---------------------------------------------------------------------------
-# Global settings. Layout and rules: ../shared/DESIGN.md (copied in README.md).
+# Global settings. Layout and rules: README.md ("Layout") and docs/.
 # ---------------------------------------------------------------------------
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -43,6 +43,7 @@ find_package(TBB REQUIRED)
 find_package(OpenMesh REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
+include(GNUInstallDirs)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
 # MUMPS, sequential build (libmumps-seq-5.5 + libmumps-headers-dev; not libmumps-seq-dev, which
@@ -79,7 +80,9 @@ target_link_libraries(ssm_core PUBLIC Eigen3::Eigen embree TBB::tbb OpenMeshCore
 file(GLOB SSM_ABI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/abi/*.cpp)
 add_library(ssm SHARED ${SSM_ABI_SOURCES})
 target_compile_options(ssm PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS} -fvisibility=hidden)
-target_include_directories(ssm PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CMAKE_SOURCE_DIR})
+target_include_directories(ssm PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+                                      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+                               PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(ssm PRIVATE ssm_core)
 set_target_properties(ssm PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 1
   LINK_DEPENDS ${CMAKE_SOURCE_DIR}/abi/libssm.map)
@@ -98,10 +101,20 @@ target_include_directories(ssmkit PRIVATE ${CMAKE_SOURCE_DIR}/tools)
 # and libssm.so never link it).
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 target_link_libraries(ssmkit PRIVATE ssm_core ssm PkgConfig::CAIRO)
-# The model `ssmkit template` uses when no --model is given.
-target_compile_definitions(ssmkit PRIVATE
-  SSM_DEFAULT_MODEL_PATH="${CMAKE_SOURCE_DIR}/data/models/infant-neurocranium.ssm"
-  SSM_DEFAULT_COMPLEX_PATH="${CMAKE_SOURCE_DIR}/data/complexes/infant-neurocranium.json")
+# Installed programs find libssm.so.1 relative to themselves, so a prefix can be moved.
+set_target_properties(ssmkit PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+
+# The shipped data (default model, cell complexes) in the build tree's share/ssmkit/, the layout
+# of an installed prefix: the programs find it relative to themselves (tools/common/
+# data_search.h), never through a compiled-in path. Copied at configure time; a changed source
+# file re-runs the copy on the next build.
+foreach(kind models complexes)
+  file(GLOB SSM_SHIPPED_${kind} ${CMAKE_SOURCE_DIR}/data/${kind}/*)
+  foreach(file IN LISTS SSM_SHIPPED_${kind})
+    get_filename_component(name ${file} NAME)
+    configure_file(${file} ${CMAKE_BINARY_DIR}/share/ssmkit/${kind}/${name} COPYONLY)
+  endforeach()
+endforeach()
 
 # ---------------------------------------------------------------------------
 # Tests: one GoogleTest program over tests/<unit>/*_test.cpp, a C99 ABI test, Python tests.
@@ -207,4 +220,17 @@ if(SSM_BUILD_BENCH)
   # ssm: the C ABI rows (fit/surface_cloud50k/abi_*) call the shared library as users do.
   target_link_libraries(ssm-bench PRIVATE ssm_core ssm CGAL::CGAL benchmark::benchmark
                         benchmark::benchmark_main)
+endif()
+
+# ---------------------------------------------------------------------------
+# Install rules, pkg-config, CMake package, Debian package (cmake/install.cmake), and the test
+# that installs into a temporary prefix and uses it with the source tree hidden (not under the
+# sanitizers: the consumers it builds are not instrumented).
+# ---------------------------------------------------------------------------
+include(${CMAKE_SOURCE_DIR}/cmake/install.cmake)
+if(NOT SSM_SANITIZE)
+  add_test(NAME install.prefix_consumers_and_deb
+    COMMAND ${CMAKE_SOURCE_DIR}/tests/install/install_test.sh ${CMAKE_BINARY_DIR})
+  # dpkg and the hidden-tree mounts are machine-wide: nothing else runs meanwhile.
+  set_tests_properties(install.prefix_consumers_and_deb PROPERTIES RUN_SERIAL TRUE)
 endif()

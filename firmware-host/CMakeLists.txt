@@ -8,13 +8,13 @@ add_library(ssm_host_lib STATIC ${SSM_HOST_SOURCES})
 target_include_directories(ssm_host_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/tools)
 target_compile_options(ssm_host_lib PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})
 target_link_libraries(ssm_host_lib PUBLIC ssm PkgConfig::HIDAPI PkgConfig::LIBUSB)
-# The model used when no --model is given: the same shipped file as `ssmkit template` / `fit`.
-target_compile_definitions(ssm_host_lib PUBLIC
-  SSM_DEFAULT_MODEL_PATH="${CMAKE_SOURCE_DIR}/data/models/infant-neurocranium.ssm")
+# The model used when no --model is given is found at run time, as for ssmkit
+# (tools/common/data_search.h): share/ssmkit/models next to the program's directory.
 
 add_executable(ssm-host ${CMAKE_CURRENT_SOURCE_DIR}/app/ssm_host_main.cpp)
 target_compile_options(ssm-host PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})
 target_link_libraries(ssm-host PRIVATE ssm_host_lib)
+set_target_properties(ssm-host PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 
 # Tests: pure decoders / protocol / session logic run directly; the tests named Umockdev* drive

@@ -3,19 +3,24 @@
 Every C function has a binding here with the same name (without the ssm_ prefix for the
 Pythonic wrappers). Failures raise SsmError carrying the status and the library's message.
 
-The library is found through $SSM_LIBRARY, else build/lib/libssm.so next to this source tree,
-else the system loader's search path (libssm.so.1).
+The library is found through $SSM_LIBRARY, else the path `cmake --install` wrote below (an
+installed copy of this module), else build/lib/libssm.so next to this source tree, else the
+system loader's search path (libssm.so.1).
 """
 import ctypes
 import os
 
 _here = os.path.dirname(os.path.abspath(__file__))
+# Replaced by the installed library's absolute path when `cmake --install` copies this module.
+_INSTALLED_LIBRARY = None
 
 
 def _load():
     candidates = []
     if os.environ.get("SSM_LIBRARY"):
         candidates.append(os.environ["SSM_LIBRARY"])
+    if _INSTALLED_LIBRARY:
+        candidates.append(_INSTALLED_LIBRARY)
     candidates.append(os.path.join(_here, "..", "..", "build", "lib", "libssm.so"))
     candidates.append("libssm.so.1")
     errors = []

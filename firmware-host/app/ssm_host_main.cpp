@@ -37,7 +37,8 @@ void usage(FILE* out) {
                "  --script FILE|-    non-interactive: typed readings come from FILE (or stdin), no\n"
                "                     confirmation question; for automation and tests\n"
                "  --out FILE         report JSON (default measurements.json; scan-fit.json in scan mode)\n"
-               "  --model FILE.ssm   the shape model; default, the shipped infant neurocranium:\n"
+               "  --model FILE.ssm   the shape model; default, the shipped infant neurocranium,\n"
+               "                     found in $SSM_MODEL_PATH, then <program>/../share/ssmkit/models:\n"
                "                     %s\n"
                "  --no-template      measurements only (or the scan's cloud only): no model, no template\n"
                "  --template-out FILE  the template mesh, binary STL (default template.stl;\n"
@@ -62,7 +63,7 @@ void usage(FILE* out) {
                "  --max-scan-points N  larger scans are refused (default %u)\n"
                "  --fit-max-iterations N  Gauss-Newton steps of the fit (default: the kernel's, 60)\n"
                "Exit: 0 written, 1 session failed, 2 usage, 3 operator declined.\n",
-               ssmhost::kDefaultModelPath, ssmhost::kDefaultMaxScanPoints);
+               ssmhost::default_model_path().c_str(), ssmhost::kDefaultMaxScanPoints);
 }
 
 // Option values go through the one number parser of the tools (common/number_parse.h):
@@ -216,6 +217,15 @@ int main(int argc, char** argv) {
   if (no_template && model_set) {
     std::fprintf(stderr, "ssm-host: --no-template and --model exclude each other\n");
     return kExitUsage;
+  }
+  if (!no_template && !model_set) {
+    std::string error;
+    const std::string found = ssmtools::default_model_path(&error);
+    if (found.empty()) {
+      std::fprintf(stderr, "ssm-host: %s\n", error.c_str());
+      return kExitFailed;
+    }
+    options.model_path = found;
   }
   const bool scanning = scan_mode || !scan_import.empty();
   if (!scanning && !scan_options.fit.roi.empty()) {

@@ -3,6 +3,7 @@
 // all released together. The one way the host reaches a model (templates and scan fits).
 #pragma once
 
+#include "common/data_search.h"
 #include "host_error.h"
 
 #include <string>
@@ -10,12 +11,13 @@
 
 namespace ssmhost {
 
-// The model used when no --model is given: the shipped infant neurocranium, as for ssmkit
-// (the build sets the path, CMakeLists.txt).
-#ifndef SSM_DEFAULT_MODEL_PATH
-#error "the build defines SSM_DEFAULT_MODEL_PATH (firmware-host/CMakeLists.txt)"
-#endif
-inline constexpr const char* kDefaultModelPath = SSM_DEFAULT_MODEL_PATH;
+// The model used when no --model is given: the shipped infant neurocranium, found on the same
+// data search path as ssmkit's (common/data_search.h). When none is found, the bare file name,
+// so that opening it fails naming the file (ssm-host checks first and lists the places searched).
+inline std::string default_model_path() {
+  const std::string found = ssmtools::default_model_path();
+  return found.empty() ? std::string(ssmtools::kDefaultModelFile) : found;
+}
 
 class KernelModel {
  public:

@@ -19,7 +19,7 @@ inline constexpr uint32_t kDefaultMaxScanPoints = SSM_FIT_DEFAULT_MAX_POINTS;
 
 struct ScanFitOptions {
   bool enabled = true;                          // false: --no-template, the cloud only
-  std::string model_path = kDefaultModelPath;
+  std::string model_path = default_model_path();
   std::string template_path = "scan-template.stl";
   std::string report_path = "scan-fit.json";
   std::vector<std::string> roi;                 // model region names; empty: the whole model

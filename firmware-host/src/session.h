@@ -39,7 +39,7 @@ struct SessionOptions {
   std::string output_path = "measurements.json";
   // .ssm with the cranial landmarks (porion_left/right, nasion, occiput); empty: measurements
   // only, no template (--no-template)
-  std::string model_path = kDefaultModelPath;
+  std::string model_path = default_model_path();
   std::string template_path = "template.stl";
   std::array<double, 3> min_mm = {kMeasurements[0].min_mm, kMeasurements[1].min_mm, kMeasurements[2].min_mm};
   std::array<double, 3> max_mm = {kMeasurements[0].max_mm, kMeasurements[1].max_mm, kMeasurements[2].max_mm};

@@ -487,12 +487,12 @@ TEST(SsmHostProgram, OptoCaliperSessionToTemplate) {
   ASSERT_EQ(std::system(run.c_str()), 0) << read_all(dir.path + "/err.txt");
   const double w = (95.5 + 95.2) / 2, n = (114 + 114.4) / 2, v = (110 + 111) / 2.0;
   EXPECT_TRUE(same_as_ssmkit_template("", dir.path + "/t.stl", w, n, v));
-  EXPECT_EQ(check_template_stl(kDefaultModelPath, dir.path + "/t.stl", w, n, v), 0);
+  EXPECT_EQ(check_template_stl(default_model_path(), dir.path + "/t.stl", w, n, v), 0);
   const std::string out = read_all(dir.path + "/m.json");
   EXPECT_NE(out.find("\"width_auditory_canals\": 95.35"), std::string::npos) << out;
   EXPECT_NE(out.find("\"nasion_occiput\": 114.2"), std::string::npos) << out;
   EXPECT_NE(out.find("\"vertex_height\": 110.5"), std::string::npos) << out;
-  EXPECT_NE(out.find("\"model\": " + json_string(kDefaultModelPath)), std::string::npos) << out;
+  EXPECT_NE(out.find("\"model\": " + json_string(default_model_path())), std::string::npos) << out;
   const std::string log = read_all(dir.path + "/a.jsonl");
   EXPECT_EQ(count(log, "\"event\":\"reading\""), 7u) << log;
   EXPECT_EQ(count(log, "\"device\":\"serial:" + opto.link() + "\",\"serial\":\"SY289.1\""), 7u + 1u) << log;

@@ -88,9 +88,9 @@ TEST(Session, AgreementPlausibilityAndRejections) {
   EXPECT_NE(out.find("\"vertex_height\": 110.5"), std::string::npos) << out;
   // No model named: the shipped default model gives the template.
   EXPECT_NE(out.find("\"template\": {\"file\": " + json_string(dir.path + "/t.stl") + ", \"model\": " +
-                     json_string(kDefaultModelPath) + ", \"triangles\": 16199"),
+                     json_string(default_model_path()) + ", \"triangles\": 16199"),
             std::string::npos) << out;
-  EXPECT_NE(run.audit.find("\"event\":\"template\",\"model\":" + json_string(kDefaultModelPath)), std::string::npos);
+  EXPECT_NE(run.audit.find("\"event\":\"template\",\"model\":" + json_string(default_model_path())), std::string::npos);
   struct stat st;
   ASSERT_EQ(stat((dir.path + "/t.stl").c_str(), &st), 0);
   EXPECT_EQ(st.st_size, 84 + 50 * 16199);
@@ -253,12 +253,12 @@ TEST(SsmHostProgram, TemplateWithTheDefaultModel) {
   ASSERT_EQ(std::system(run.c_str()), 0);
   const double w = (95 + 95.4) / 2, n = (114 + 114.3) / 2, v = (111 + 111.2) / 2;
   EXPECT_TRUE(same_as_ssmkit_template("", dir.path + "/t.stl", w, n, v));
-  EXPECT_EQ(check_template_stl(kDefaultModelPath, dir.path + "/t.stl", w, n, v), 0);
+  EXPECT_EQ(check_template_stl(default_model_path(), dir.path + "/t.stl", w, n, v), 0);
   const std::string out = read_all(dir.path + "/m.json");
-  EXPECT_NE(out.find("\"model\": " + json_string(kDefaultModelPath) + ", \"triangles\": 16199"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"model\": " + json_string(default_model_path()) + ", \"triangles\": 16199"), std::string::npos) << out;
   EXPECT_NE(out.find("\"bone_mm\": [89.2, 108.15, 108.1]"), std::string::npos) << out;  // 3 mm soft tissue per end
   EXPECT_NE(out.find("\"converged\": 1"), std::string::npos) << out;
-  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"event\":\"template\",\"model\":" + json_string(kDefaultModelPath) +
+  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"event\":\"template\",\"model\":" + json_string(default_model_path()) +
                                                 ",\"status\":\"SSM_OK\""),
             std::string::npos);
 }
@@ -311,7 +311,7 @@ double json_value(const std::string& text, const std::string& key, size_t from =
 TEST(SsmHostProgram, ScanImportFitsTheModel) {
   TempDir dir;
   const std::string cloud = dir.path + "/export.ply";
-  ASSERT_TRUE(make_scan_cloud(kDefaultModelPath, cloud, 3000, 2, 0.2));
+  ASSERT_TRUE(make_scan_cloud(default_model_path(), cloud, 3000, 2, 0.2));
   const std::string base = std::string(SSM_HOST_BIN) + " --scan-import " + cloud + " --scan-out " + dir.path +
                            "/scan.ply --audit " + dir.path + "/a.jsonl";
   ASSERT_EQ(std::system((base + " --template-out " + dir.path + "/fit.stl --out " + dir.path +
@@ -319,12 +319,12 @@ TEST(SsmHostProgram, ScanImportFitsTheModel) {
   // Measured (seeds 2, 4, 6 with 2,000-3,000 points at 0.2 mm noise): scan -> template mean
   // 0.161-0.164 mm, the noise's own mean |N(0, 0.2)| = 0.160; fitted vs sampled surface ASD
   // 0.030-0.046 mm. The bounds leave about 3x room.
-  EXPECT_EQ(check_scan_fit(kDefaultModelPath, dir.path + "/scan.ply", dir.path + "/fit.stl",
+  EXPECT_EQ(check_scan_fit(default_model_path(), dir.path + "/scan.ply", dir.path + "/fit.stl",
                            "--truth " + cloud + ".truth --max-surface-distance 0.15"), 0);
   const std::string report = read_all(dir.path + "/fit.json");
   EXPECT_NE(report.find("\"format\": \"ssm-host scan fit v1\""), std::string::npos);
   EXPECT_NE(report.find("\"points\": 3000, \"complete\": true, \"missing_frames\": []"), std::string::npos) << report;
-  EXPECT_NE(report.find("\"model\": " + json_string(kDefaultModelPath)), std::string::npos);
+  EXPECT_NE(report.find("\"model\": " + json_string(default_model_path())), std::string::npos);
   EXPECT_NE(report.find("\"converged\": 1"), std::string::npos);
   const size_t t2m = report.find("\"target_to_model\": {");
   ASSERT_NE(t2m, std::string::npos) << report;
@@ -341,18 +341,18 @@ TEST(SsmHostProgram, ScanImportFitsTheModel) {
   EXPECT_NEAR(t[1], -2.0, 0.3);
   EXPECT_NEAR(t[2], 1.0, 0.3);
   const std::string log = read_all(dir.path + "/a.jsonl");
-  EXPECT_NE(log.find("\"event\":\"scan_fit\",\"model\":" + json_string(kDefaultModelPath)), std::string::npos) << log;
+  EXPECT_NE(log.find("\"event\":\"scan_fit\",\"model\":" + json_string(default_model_path())), std::string::npos) << log;
   EXPECT_NE(log.find("\"decision\":\"fitted\""), std::string::npos) << log;
 
   // A region of interest (the model's named regions): the kernel's ROI fit, the same in Python.
   ASSERT_EQ(std::system((base + " --roi left_upper,right_upper --template-out " + dir.path + "/roi.stl --out " +
                          dir.path + "/roi.json 2>/dev/null >/dev/null").c_str()), 0);
-  EXPECT_EQ(check_scan_fit(kDefaultModelPath, dir.path + "/scan.ply", dir.path + "/roi.stl", "--roi left_upper,right_upper"), 0);
+  EXPECT_EQ(check_scan_fit(default_model_path(), dir.path + "/scan.ply", dir.path + "/roi.stl", "--roi left_upper,right_upper"), 0);
   const std::string roi = read_all(dir.path + "/roi.json");
   EXPECT_NE(roi.find("\"roi\": [\"left_upper\", \"right_upper\"]"), std::string::npos) << roi;
   // Model -> target samples are the ROI's vertices: the union of the two regions (they overlap).
   KernelModel km;
-  ASSERT_EQ(km.open(kDefaultModelPath, 0, nullptr), SSM_OK);
+  ASSERT_EQ(km.open(default_model_path(), 0, nullptr), SSM_OK);
   std::vector<uint8_t> mask;
   ASSERT_EQ(km.region_mask({"left_upper", "right_upper"}, &mask, nullptr), SSM_OK);
   size_t in_roi = 0;

@@ -542,7 +542,7 @@ TEST(UmockdevScanner, ScanSessionWritesPlyAndFitsIncompleteScan) {
   if (!testing::in_mock_environment()) GTEST_SKIP() << "needs umockdev-wrapper";
   char tmpl[] = "/tmp/ssm-host-scan-XXXXXX";
   const std::string dir = mkdtemp(tmpl);
-  ASSERT_TRUE(make_scan_cloud(kDefaultModelPath, dir + "/head.ply", 2000, 11, 0.2));
+  ASSERT_TRUE(make_scan_cloud(default_model_path(), dir + "/head.ply", 2000, 11, 0.2));
   PointCloud head;
   Error e;
   ASSERT_EQ(import_point_cloud((dir + "/head.ply").c_str(), &head, &e), SSM_OK) << e.message;
@@ -581,7 +581,7 @@ TEST(UmockdevScanner, ScanSessionWritesPlyAndFitsIncompleteScan) {
   EXPECT_EQ(z, xyz[2]);
   // The fitted template: the kernel's own fit of the same 1,800 points, float for float; a
   // tenth of the scan missing still leaves the surface on the sampled instance.
-  EXPECT_EQ(check_scan_fit(kDefaultModelPath, o.output_path, o.fit.template_path,
+  EXPECT_EQ(check_scan_fit(default_model_path(), o.output_path, o.fit.template_path,
                            "--truth " + dir + "/head.ply.truth --max-surface-distance 0.15"), 0);
   std::ifstream reportf(o.fit.report_path);
   std::stringstream report;

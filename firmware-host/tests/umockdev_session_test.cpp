@@ -91,8 +91,8 @@ TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
   EXPECT_NE(out.find("\"vertex_height\": 110.5"), std::string::npos) << out;
   EXPECT_NE(out.find("\"serial\": \"WDG0042\""), std::string::npos);
   // The template from these caliper readings is the kernel's template for the same values.
-  EXPECT_NE(out.find("\"model\": " + json_string(kDefaultModelPath)), std::string::npos) << out;
-  EXPECT_EQ(check_template_stl(kDefaultModelPath, options.template_path, (95.5 + 95.2) / 2, (114 + 114.4) / 2,
+  EXPECT_NE(out.find("\"model\": " + json_string(default_model_path())), std::string::npos) << out;
+  EXPECT_EQ(check_template_stl(default_model_path(), options.template_path, (95.5 + 95.2) / 2, (114 + 114.4) / 2,
                                (110 + 111) / 2.0), 0);
   // ... and byte for byte what `ssmkit template` (no --model: its default) writes for them.
   EXPECT_TRUE(same_as_ssmkit_template("", options.template_path, (95.5 + 95.2) / 2, (114 + 114.4) / 2,

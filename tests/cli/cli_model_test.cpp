@@ -166,13 +166,11 @@ TEST(CliModel, BadInputNamesTheProblemAndWritesNothing) {
   EXPECT_NE(run.err.find("broken.ssm"), std::string::npos) << run.err;
 }
 
-// Real data: Scalismo's 11 corresponded, unaligned faces (../shared/data, see
-// shared/notes/data-sources.md). Only the shared folder of this workplace has them.
+// Real data: Scalismo's 11 corresponded, unaligned faces (tests/data/scalismo-faces, see
+// SOURCE.md there).
 TEST(CliModel, RealFacePopulation) {
-  const std::string faces = std::string(SSM_SOURCE_DIR) + "/../shared/data/scalismo-faces";
-  if (!exists(faces + "/01.stl")) {
-    GTEST_SKIP() << "Scalismo faces not present at " << faces;
-  }
+  const std::string faces = std::string(SSM_SOURCE_DIR) + "/tests/data/scalismo-faces";
+  ASSERT_TRUE(exists(faces + "/01.stl")) << "Scalismo faces missing at " << faces;
   const std::string dir = scratch();
   std::string list;
   for (const char* name : {"01", "02", "06", "14", "17", "21", "22", "293", "323", "52"}) {

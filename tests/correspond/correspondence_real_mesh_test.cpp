@@ -1,5 +1,5 @@
 // The correspondence pipeline on a real anatomical surface: a face scan from Scalismo's test data
-// (../shared/data/scalismo-faces, an open disc) against a deformed, retessellated copy of
+// (tests/data/scalismo-faces, an open disc) against a deformed, retessellated copy of
 // itself, whose true map is known by construction:
 //  - retessellation: every edge gets a new vertex at a random fraction of its length and every
 //    face splits in four, so the copy lies exactly on the original surface with other vertices
@@ -30,12 +30,7 @@ namespace ssm::correspond {
 namespace {
 
 std::string face_path() {
-  const std::string path = std::string(SSM_SOURCE_DIR) + "/../shared/data/scalismo-faces/01.stl";
-  if (FILE* f = std::fopen(path.c_str(), "rb")) {
-    std::fclose(f);
-    return path;
-  }
-  return "";
+  return std::string(SSM_SOURCE_DIR) + "/tests/data/scalismo-faces/01.stl";
 }
 
 Eigen::Vector3d position(const TriangleMesh& mesh, uint32_t v) {
@@ -274,7 +269,6 @@ Outcome correspond_deformed(const TriangleMesh& face, const TriangleMesh& retess
 
 TEST(CorrespondenceRealMesh, FaceScanAgainstADeformedRetessellatedCopy) {
   const std::string path = face_path();
-  if (path.empty()) GTEST_SKIP() << "no ../shared/data/scalismo-faces/01.stl";
   Diagnostics diag;
   TriangleMesh face;
   ASSERT_EQ(read_mesh(path.c_str(), &face, diag), Status::kOk) << diag.message();

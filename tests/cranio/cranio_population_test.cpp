@@ -395,11 +395,11 @@ TEST(CranioPopulation, PathologiesMoveTheIndices) {
   EXPECT_GT(plagio_cvai, healthy_cvai + 3.5);
 }
 
-TEST(CranioPopulation, WhoTableMatchesTheSharedCsvAndInterpolates) {
+TEST(CranioPopulation, WhoTableMatchesTheCsvAndInterpolates) {
   const std::string csv = std::string(SSM_SOURCE_DIR) +
-                          "/../shared/data/who2006_head_circumference_centiles.csv";
+                          "/tests/data/who2006/who2006_head_circumference_centiles.csv";
   std::ifstream in(csv);
-  if (!in) GTEST_SKIP() << "no " << csv << " on this machine";
+  ASSERT_TRUE(in) << "cannot open " << csv;
   std::string line;
   int rows = 0;
   while (std::getline(in, line)) {

@@ -350,7 +350,7 @@ TEST(FitPlausibility, SsmkitFitRefusesAndWritesNothing) {
 // 0.0027.
 TEST(FitPlausibility, SsmkitFitRefusesTheFemurOnTheCranialModel) {
   const std::string femur = test::cgal_mesh("femur.off");
-  if (femur.empty()) GTEST_SKIP() << "no femur.off";
+  ASSERT_FALSE(femur.empty()) << "no femur.off: scripts/setup installs libcgal-demo";
   const std::string dir = test::cli_scratch("FitPlausibility");
   const std::string out = dir + "/femur.stl";
   const test::CliResult run =

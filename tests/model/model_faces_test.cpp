@@ -1,6 +1,5 @@
 // Alignment and PCA on a real population no one here made: the 11 Scalismo test faces
-// (../shared/data/scalismo-faces, binary STL; corresponded, not aligned; see
-// ../shared/notes/data-sources.md). Read with the mesh unit's reader, which merges the STL's
+// (tests/data/scalismo-faces, binary STL; corresponded, not aligned; see SOURCE.md there). Read with the mesh unit's reader, which merges the STL's
 // repeated corner positions into shared vertices.
 #include <gtest/gtest.h>
 
@@ -31,13 +30,10 @@ struct Faces {
   std::vector<std::string> names;
 };
 
-// Empty when the shared data is not on this machine.
+// The data is part of the repository: a missing face fails the read's expectations.
 Faces read_faces() {
   Faces faces;
-  const std::string directory = std::string(SSM_SOURCE_DIR) + "/../shared/data/scalismo-faces";
-  if (!std::filesystem::is_directory(directory)) {
-    return faces;
-  }
+  const std::string directory = std::string(SSM_SOURCE_DIR) + "/tests/data/scalismo-faces";
   for (const char* name : kFaces) {
     const std::string path = directory + "/" + name + ".stl";
     ssm::TriangleMesh mesh;
@@ -60,9 +56,6 @@ Faces read_faces() {
 
 TEST(ModelFaces, AlignmentOfTheScalismoFacesIsPoseInvariant) {
   const Faces faces = read_faces();
-  if (faces.shapes.empty()) {
-    GTEST_SKIP() << "../shared/data/scalismo-faces is not on this machine";
-  }
   ASSERT_EQ(faces.shapes.size(), 11u);
   ssm::model::ProcrustesOptions options;
   ssm::model::ProcrustesResult first;
@@ -101,9 +94,7 @@ TEST(ModelFaces, AlignmentOfTheScalismoFacesIsPoseInvariant) {
 
 TEST(ModelFaces, ModelOfTheScalismoFacesReproducesEveryFace) {
   const Faces faces = read_faces();
-  if (faces.shapes.empty()) {
-    GTEST_SKIP() << "../shared/data/scalismo-faces is not on this machine";
-  }
+  ASSERT_EQ(faces.shapes.size(), 11u);
   ssm::model::BuildOptions options;
   options.inputs = faces.names;
   options.builder = "ModelFaces test";

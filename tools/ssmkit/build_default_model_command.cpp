@@ -36,10 +36,6 @@
 #include "query/query_device.h"
 #include "template_outputs.h"
 
-#ifndef SSM_DEFAULT_COMPLEX_PATH
-#error "the build defines SSM_DEFAULT_COMPLEX_PATH (CMakeLists.txt)"
-#endif
-
 namespace ssmkit {
 namespace {
 
@@ -56,23 +52,24 @@ struct Recipe {
 void usage(FILE* out) {
   const Recipe r;
   std::fprintf(out,
-      "usage: ssmkit build-default-model [--out FILE] [--complex K.json] [--count N] [--seed S]\n"
+      "usage: ssmkit build-default-model --out FILE [--complex K.json] [--count N] [--seed S]\n"
       "                                  [--variance F] [--threads T] [--shapes-dir DIR]\n"
       "                                  [--quality] [--report R.json]\n"
       "\n"
       "Builds the default infant neurocranium model from a generated healthy population\n"
       "(synthetic, see docs/cranio-population.md) by the real pipeline: landmarks, consistent\n"
       "decomposition along geodesic cuts, mean-value correspondence, similarity GPA, PCA.\n"
-      "With the defaults it reproduces %s bit for bit.\n"
-      "  --out FILE        default: the shipped model path above\n"
-      "  --complex K       the cell complex (default %s)\n"
+      "With the defaults it reproduces the shipped data/models/%s bit for bit.\n"
+      "  --out FILE        the model to write\n"
+      "  --complex K       the cell complex (default: the shipped %s, found on the data\n"
+      "                    search path: $SSM_MODEL_PATH, then <program>/../share/ssmkit)\n"
       "  --count N         healthy instances (default %u, at least 10)\n"
       "  --seed S          population seed (default %" PRIu64 ")\n"
       "  --variance F      keep the modes explaining this fraction (default %.2f)\n"
       "  --shapes-dir DIR  also write the corresponded shapes and DIR/shapes.txt\n"
       "  --quality         compactness and leave-one-out generalization (slow: n rebuilds)\n"
       "  --report F        JSON report\n",
-      kDefaultModelPath, SSM_DEFAULT_COMPLEX_PATH, r.count, r.seed, r.variance);
+      ssmtools::kDefaultModelFile, ssmtools::kDefaultComplexFile, r.count, r.seed, r.variance);
 }
 
 struct Generation {
@@ -167,8 +164,8 @@ std::string quality_json(const ssm::model::QualityReport& q) {
 
 int build_default_model_command(int argc, char** argv) {
   Recipe recipe;
-  std::string out_path = kDefaultModelPath;
-  std::string complex_path = SSM_DEFAULT_COMPLEX_PATH;
+  std::string out_path;
+  std::string complex_path;
   const char* shapes_dir = nullptr;
   const char* report_path = nullptr;
   bool quality = false;
@@ -232,6 +229,18 @@ int build_default_model_command(int argc, char** argv) {
     } else {
       std::fprintf(stderr, "ssmkit build-default-model: unknown argument '%s'\n", arg);
       return kExitUsage;
+    }
+  }
+  if (out_path.empty()) {
+    std::fprintf(stderr, "ssmkit build-default-model: --out FILE is required\n");
+    return kExitUsage;
+  }
+  if (complex_path.empty()) {
+    std::string error;
+    complex_path = ssmtools::default_complex_path(&error);
+    if (complex_path.empty()) {
+      std::fprintf(stderr, "ssmkit build-default-model: %s\n", error.c_str());
+      return kExitDataError;
     }
   }
 

@@ -54,7 +54,7 @@ void usage(FILE* out) {
       "pathologies only. --roi-noise-sd: the scan fit's noise_sd_mm (its prior weight;\n"
       "default 8 mm: the unaffected regions of a synostosis are not healthy to 1 mm).\n"
       "Synthetic data (docs/cranio-population.md).\n"
-      "Default model: %s\n", kDefaultModelPath);
+      "Default model: %s\n", default_model_for_help().c_str());
 }
 
 using Matrix3X = Eigen::Matrix<double, 3, Eigen::Dynamic>;
@@ -267,7 +267,7 @@ std::vector<uint8_t> instance_region_mask(const ssm::cranio::Instance& instance,
 }  // namespace
 
 int evaluate_command(int argc, char** argv) {
-  const char* model_path = kDefaultModelPath;
+  const char* model_path = nullptr;
   const char* report_path = nullptr;
   uint32_t held_out = 20;
   uint32_t per_pathology = 2;
@@ -316,6 +316,11 @@ int evaluate_command(int argc, char** argv) {
       std::fprintf(stderr, "ssmkit evaluate-model: unknown argument '%s'\n", arg);
       return kExitUsage;
     }
+  }
+  std::string default_model;
+  if (model_path == nullptr) {
+    if (!resolve_default_model("ssmkit evaluate-model", &default_model)) return kExitDataError;
+    model_path = default_model.c_str();
   }
   {
     ssm_tools::PathUses paths;

@@ -38,7 +38,7 @@ void usage(FILE* out) {
       "                CPU); the fit is the same to the bit for any N\n"
       "  --report F    JSON: Table 6.1 statistics (mean, median, max, area beyond 2/3/4 mm),\n"
       "                transform, weights\n"
-      "Default model: %s\n", kDefaultModelPath);
+      "Default model: %s\n", default_model_for_help().c_str());
 }
 
 std::string summary_json(const ssm::query::DistanceSummary& s) {
@@ -54,7 +54,7 @@ std::string summary_json(const ssm::query::DistanceSummary& s) {
 int fit_command(int argc, char** argv) {
   const char* target_path = nullptr;
   const char* out = nullptr;
-  const char* model_path = kDefaultModelPath;
+  const char* model_path = nullptr;
   const char* roi_text = nullptr;
   const char* report_path = nullptr;
   ssm::fit::SurfaceFitOptions options;
@@ -110,6 +110,11 @@ int fit_command(int argc, char** argv) {
   if (ssm::mesh_format_from_path(out) != ssm::MeshFormat::kStl) {
     std::fprintf(stderr, "ssmkit fit: --out %s: the fitted shape is written as STL (.stl)\n", out);
     return kExitUsage;
+  }
+  std::string default_model;
+  if (model_path == nullptr) {
+    if (!resolve_default_model("ssmkit fit", &default_model)) return kExitDataError;
+    model_path = default_model.c_str();
   }
   {
     ssm_tools::PathUses paths;

@@ -30,6 +30,7 @@ namespace {
 struct TemplateArguments {
   double measurement[3] = {NAN, NAN, NAN};
   const char* model = nullptr;
+  std::string default_model;  // holds the found default model's path while `model` points at it
   const char* out = nullptr;
   const char* report = nullptr;
   const char* uncertainty = nullptr;
@@ -62,7 +63,7 @@ void usage(FILE* out) {
       "  --uncertainty FILE  PLY with the posterior SD per vertex (scalar and colour)\n"
       "  --picture FILE   PNG: front, side and top views coloured by uncertainty\n"
       "All files are written atomically, and none when the input is refused.\n",
-      ssm::fit::kDefaultSoftTissueMm, kDefaultModelPath);
+      ssm::fit::kDefaultSoftTissueMm, default_model_for_help().c_str());
 }
 
 bool parse_number(const char* option, const char* text, double* out,
@@ -167,7 +168,13 @@ bool parse(int argc, char** argv, TemplateArguments* args, int* exit_code) {
     std::fprintf(stderr, "ssmkit template: --age-months and --sex go together\n");
     return false;
   }
-  if (args->model == nullptr) args->model = kDefaultModelPath;
+  if (args->model == nullptr) {
+    if (!resolve_default_model("ssmkit template", &args->default_model)) {
+      *exit_code = kExitDataError;
+      return false;
+    }
+    args->model = args->default_model.c_str();
+  }
   ssm_tools::PathUses paths;
   paths.input("--model", args->model);
   paths.output("--out", args->out);

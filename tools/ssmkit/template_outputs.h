@@ -4,19 +4,33 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
 #include <string>
 #include <vector>
 
+#include "common/data_search.h"
 #include "fit/measurement_fit.h"
 #include "mesh/triangle_mesh.h"
 #include "model/model_file.h"
 
 namespace ssmkit {
 
-#ifndef SSM_DEFAULT_MODEL_PATH
-#error "the build defines SSM_DEFAULT_MODEL_PATH (CMakeLists.txt)"
-#endif
-inline constexpr const char* kDefaultModelPath = SSM_DEFAULT_MODEL_PATH;
+// The shipped default model, found on the data search path (common/data_search.h) when no
+// --model is given. For help texts: its path, or why there is none.
+inline std::string default_model_for_help() {
+  std::string error;
+  const std::string path = ssmtools::default_model_path(&error);
+  return path.empty() ? "none found: " + error : path;
+}
+
+// For commands: the default model's path into *path, or false after printing why there is none
+// (prefixed with the command's name).
+inline bool resolve_default_model(const char* command, std::string* path) {
+  std::string error;
+  *path = ssmtools::default_model_path(&error);
+  if (path->empty()) std::fprintf(stderr, "%s: %s\n", command, error.c_str());
+  return !path->empty();
+}
 
 struct TemplateResult {
   ssm::TriangleMesh mesh;           // the template, model frame, mm
