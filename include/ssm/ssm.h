@@ -606,8 +606,8 @@ typedef struct ssm_template_options {
   double max_mm[SSM_MEASUREMENT_COUNT];
   uint32_t estimate_scale;      /* 1: the head's size is free (similarity models; default) */
   double log_scale_sd;          /* prior SD of log(scale); 0 = flat (default) */
-  uint32_t max_iterations;      /* Levenberg-Marquardt iterations, all active-set passes
-                                   together (default 200) */
+  uint32_t max_iterations;      /* Levenberg-Marquardt iterations, all smooth-maximum
+                                   temperatures together (default 200) */
   double tolerance;             /* relative objective decrease to stop at (default 1e-9) */
   double max_residual_mm;       /* a measurement missed by more: IMPLAUSIBLE (default 2) */
   double max_mahalanobis;       /* shape weights further from the mean: IMPLAUSIBLE (default 5) */

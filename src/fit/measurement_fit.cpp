@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <string_view>
+#include <iterator>
 
 #include "core/result.h"
 
@@ -19,6 +20,15 @@ constexpr double kFlatLogScalePrecision = 1.0 / (10.0 * 10.0);
 constexpr double kFixedLogScalePrecision = 1e16;
 // The vertex is sought among the mean's vertices at least this fraction of its height high.
 constexpr double kVertexCandidateFraction = 0.85;
+// Candidates more than this many temperatures below the top weigh < e^-30 relative: left out of
+// the smooth maximum's sums (a fixed rule, so the result stays bit-reproducible).
+constexpr double kSoftmaxCutoff = 30;
+// The solve's working set reaches this far (mm) below the softmax cutoff under the top.
+constexpr double kWorkingWindowMm = 0.5;
+// Relative changes of the objective below this are round-off.
+constexpr double kRoundOff = 1e-14;
+// The smooth maximum's temperatures (mm), solved in turn from the previous solution.
+constexpr double kTemperaturesMm[] = {0.1, 0.01, 0.001};
 
 size_t padded(size_t bytes) { return (bytes + kAlignment - 1) / kAlignment * kAlignment + kAlignment; }
 
@@ -73,6 +83,34 @@ bool woodbury_inner_inverse(const double* rows, const double* diagonal, uint32_t
     }
   }
   return invert3(inner, out);
+}
+
+// Solves a x = rhs for the symmetric positive definite n x n matrix a (row-major, overwritten by
+// its Cholesky factor). False if a is not positive definite to round-off.
+bool cholesky_solve(double* a, uint32_t n, const double* rhs, double* x) {
+  for (uint32_t j = 0; j < n; ++j) {
+    double pivot = a[j * n + j];
+    for (uint32_t k = 0; k < j; ++k) pivot -= a[j * n + k] * a[j * n + k];
+    if (!(pivot > 0)) return false;
+    const double root = std::sqrt(pivot);
+    a[j * n + j] = root;
+    for (uint32_t i = j + 1; i < n; ++i) {
+      double value = a[i * n + j];
+      for (uint32_t k = 0; k < j; ++k) value -= a[i * n + k] * a[j * n + k];
+      a[i * n + j] = value / root;
+    }
+  }
+  for (uint32_t i = 0; i < n; ++i) {  // L y = rhs
+    double value = rhs[i];
+    for (uint32_t k = 0; k < i; ++k) value -= a[i * n + k] * x[k];
+    x[i] = value / a[i * n + i];
+  }
+  for (uint32_t i = n; i-- > 0;) {  // L^T x = y
+    double value = x[i];
+    for (uint32_t k = i + 1; k < n; ++k) value -= a[k * n + i] * x[k];
+    x[i] = value / a[i * n + i];
+  }
+  return true;
 }
 
 }  // namespace
@@ -192,11 +230,15 @@ size_t MeasurementFitter::workspace_bytes(const model::ModelView& view) {
          padded(12 * d * sizeof(double)) + padded(candidates * sizeof(uint32_t)) +
          padded(3 * candidates * sizeof(float)) + padded(3 * candidates * d * sizeof(float)) +
          padded(m * sizeof(float)) + padded(12 * m * sizeof(float)) +
-         2 * padded(d * sizeof(float));
+         2 * padded(d * sizeof(float)) + padded(3 * candidates * sizeof(double)) +
+         padded(candidates * sizeof(double)) + padded(3 * d * sizeof(double)) +
+         padded(d * sizeof(double)) + padded((d + 1) * (d + 1) * sizeof(double)) +
+         padded((d + 1) * sizeof(double)) + padded(d * d * sizeof(double)) +
+         padded(6 * d * sizeof(double)) + padded(candidates * sizeof(uint32_t));
 }
 
-void MeasurementFitter::evaluate(const double* b, size_t active, double g[3], double* jacobian,
-                                 size_t* highest) const {
+void MeasurementFitter::evaluate(const double* b, double temperature, double g[3],
+                                 double* jacobian, size_t* highest, double* curvature) const {
   const uint32_t d = mode_count_;
   double p[4][3];
   for (int l = 0; l < 4; ++l) {
@@ -225,15 +267,15 @@ void MeasurementFitter::evaluate(const double* b, size_t active, double g[3], do
   const double normal_length = norm(normal);
   for (int c = 0; c < 3; ++c) up[c] = up_sign_ * normal[c] / normal_length;
 
-  // The vertex: the candidate highest along up.
+  // Every candidate's position relative to o and its height along up; the highest one.
+  // The candidates scanned: all, or the working set the solve keeps (see solve()).
+  const size_t count = scan_all_ ? candidates_.size() : working_count_;
   double best = -INFINITY;
   size_t best_index = 0;
-  double best_q[3] = {0, 0, 0};
-  const size_t first = active == kAllCandidates ? 0 : active;
-  const size_t last = active == kAllCandidates ? candidates_.size() : active + 1;
-  for (size_t i = first; i < last; ++i) {
+  for (size_t j = 0; j < count; ++j) {
+    const size_t i = scan_all_ ? j : working_[j];
     const float* rows = candidate_modes_ + 3 * d * i;
-    double q[3];
+    double* q = candidate_offset_ + 3 * i;
     for (int c = 0; c < 3; ++c) {
       const float* row = rows + c * size_t{d};
       double value = candidate_mean_[3 * i + c];
@@ -241,28 +283,61 @@ void MeasurementFitter::evaluate(const double* b, size_t active, double g[3], do
       q[c] = value - origin[c];
     }
     const double h = dot(q, up);
+    candidate_height_[i] = h;
     if (h > best) {
       best = h;
       best_index = i;
-      std::memcpy(best_q, q, sizeof best_q);
     }
   }
-  g[kVertexHeight] = best;
   if (highest != nullptr) *highest = best_index;
-  if (jacobian == nullptr) return;
+  // The vertex point whose height is g_3 and whose motion gives its Jacobian: the highest
+  // candidate (exact maximum), or the softmax-weighted mean of the candidates for the smooth
+  // maximum tau log sum_v exp(h_v / tau), whose gradient is sum_v softmax_v grad h_v (and
+  // grad h_v is linear in the candidate's position and mode rows, so the weighted mean of
+  // positions and rows gives it exactly).
+  double vertex_q[3];
+  double* vertex_rows = weighted_rows_;  // 3 x d
+  double sum = 0;  // of the softmax's exponentials
+  if (!(temperature > 0)) {
+    g[kVertexHeight] = best;
+    std::memcpy(vertex_q, candidate_offset_ + 3 * best_index, sizeof vertex_q);
+    if (jacobian == nullptr) return;
+    const float* rows = candidate_modes_ + 3 * d * best_index;
+    for (size_t k = 0; k < 3 * size_t{d}; ++k) vertex_rows[k] = rows[k];
+  } else {
+    for (size_t j = 0; j < count; ++j) {
+      const size_t i = scan_all_ ? j : working_[j];
+      const double z = (candidate_height_[i] - best) / temperature;
+      if (z > -kSoftmaxCutoff) sum += std::exp(z);
+    }
+    g[kVertexHeight] = best + temperature * std::log(sum);
+    if (jacobian == nullptr) return;
+    for (int c = 0; c < 3; ++c) vertex_q[c] = 0;
+    for (size_t k = 0; k < 3 * size_t{d}; ++k) vertex_rows[k] = 0;
+    for (size_t j = 0; j < count; ++j) {
+      const size_t i = scan_all_ ? j : working_[j];
+      const double z = (candidate_height_[i] - best) / temperature;
+      if (!(z > -kSoftmaxCutoff)) continue;
+      const double weight = std::exp(z) / sum;
+      const double* q = candidate_offset_ + 3 * i;
+      for (int c = 0; c < 3; ++c) vertex_q[c] += weight * q[c];
+      const float* rows = candidate_modes_ + 3 * d * i;
+      for (size_t k = 0; k < 3 * size_t{d}; ++k) vertex_rows[k] += weight * rows[k];
+    }
+  }
 
   const double* jl = landmark_jacobian_;  // 3 x d each, row-major
   const double* jr = landmark_jacobian_ + 3 * size_t{d};
   const double* jn = landmark_jacobian_ + 6 * size_t{d};
   const double* jo = landmark_jacobian_ + 9 * size_t{d};
-  const float* jv = candidate_modes_ + 3 * d * best_index;
+  const double* jv = vertex_rows;
   // Height: d/db [(x_v - o) . up] = up . (dx_v - do) + w . (de x f + e x df), where
   // w = sign (q - (q.n)n) / |e x f| and n = unit(e x f); the triple products are rearranged
   // as de . (f x w) + df . (w x e).
   double unit_normal[3], w[3], fw[3], we[3];
   for (int c = 0; c < 3; ++c) unit_normal[c] = normal[c] / normal_length;
-  const double along = dot(best_q, unit_normal);
-  for (int c = 0; c < 3; ++c) w[c] = up_sign_ * (best_q[c] - along * unit_normal[c]) / normal_length;
+  const double along = dot(vertex_q, unit_normal);
+  for (int c = 0; c < 3; ++c) w[c] = up_sign_ * (vertex_q[c] - along * unit_normal[c]) / normal_length;
   cross(f, w, fw);
   cross(w, e, we);
   for (uint32_t k = 0; k < d; ++k) {
@@ -277,6 +352,54 @@ void MeasurementFitter::evaluate(const double* b, size_t active, double g[3], do
     jacobian[0 * d + k] = dot(width_dir, de);
     jacobian[1 * d + k] = dot(length_dir, dlen);
     jacobian[2 * d + k] = dot(up, dv) + dot(de, fw) + dot(df, we);
+  }
+
+  // The smooth maximum's own curvature, (1/tau) sum_v softmax_v (grad h_v - grad g_3)
+  // (grad h_v - grad g_3)^T, into `curvature` (d x d, row-major). It is what makes the small
+  // temperatures solvable: without it, Gauss-Newton sees g_3 as linear and overshoots the
+  // crease between two candidates.
+  if (curvature == nullptr) return;
+  std::fill(curvature, curvature + size_t{d} * d, 0.0);
+  if (!(temperature > 0)) return;
+  // Weights below this add nothing a Newton step notices.
+  constexpr double kNegligibleWeight = 1e-9;
+  // grad h_v - grad g_3 = up . (P_v - P_mean) + de . (f x dw) + df . (dw x e), dw = w_v - w_mean:
+  // the common rows de, df per mode first (6 x d).
+  double* common = frame_rows_;
+  for (uint32_t k = 0; k < d; ++k) {
+    for (int c = 0; c < 3; ++c) {
+      const double dorigin = 0.5 * (jl[c * d + k] + jr[c * d + k]);
+      common[6 * k + c] = jl[c * d + k] - jr[c * d + k];
+      common[6 * k + 3 + c] = jn[c * d + k] - dorigin;
+    }
+  }
+  double* u = height_row_;  // d
+  for (size_t j = 0; j < count; ++j) {
+    const size_t i = scan_all_ ? j : working_[j];
+    const double z = (candidate_height_[i] - best) / temperature;
+    if (!(z > -kSoftmaxCutoff)) continue;
+    const double weight = std::exp(z) / sum;
+    if (!(weight > kNegligibleWeight)) continue;
+    const double* q = candidate_offset_ + 3 * i;
+    const double along_i = dot(q, unit_normal);
+    double dw[3], fdw[3], dwe[3];
+    for (int c = 0; c < 3; ++c) {
+      dw[c] = up_sign_ * (q[c] - along_i * unit_normal[c]) / normal_length - w[c];
+    }
+    cross(f, dw, fdw);
+    cross(dw, e, dwe);
+    const float* rows = candidate_modes_ + 3 * d * i;
+    for (uint32_t k = 0; k < d; ++k) {
+      double value = dot(common + 6 * k, fdw) + dot(common + 6 * k + 3, dwe);
+      for (int c = 0; c < 3; ++c) value += up[c] * (rows[c * d + k] - jv[c * d + k]);
+      u[k] = value;
+    }
+    const double coefficient = weight / temperature;
+    for (uint32_t k = 0; k < d; ++k) {
+      double* row = curvature + k * size_t{d};
+      const double uk = coefficient * u[k];
+      for (uint32_t l = 0; l < d; ++l) row[l] += uk * u[l];
+    }
   }
 }
 
@@ -317,7 +440,18 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
   posterior_scratch_ = take<float>(arena, 12 * size_t{m});
   float_vector_[0] = take<float>(arena, d);
   float_vector_[1] = take<float>(arena, d);
-  if (b_ == nullptr || trial_ == nullptr || gradient_ == nullptr || diagonal_ == nullptr ||
+  candidate_offset_ = take<double>(arena, 3 * count);
+  candidate_height_ = take<double>(arena, count);
+  weighted_rows_ = take<double>(arena, 3 * size_t{d});
+  height_row_ = take<double>(arena, d);
+  hessian_ = take<double>(arena, size_t{d + 1} * (d + 1));
+  step_ = take<double>(arena, d + 1);
+  curvature_ = take<double>(arena, size_t{d} * d);
+  frame_rows_ = take<double>(arena, 6 * size_t{d});
+  working_ = take<uint32_t>(arena, count);
+  if (working_ == nullptr || curvature_ == nullptr || frame_rows_ == nullptr || height_row_ == nullptr || hessian_ == nullptr || step_ == nullptr ||
+      candidate_offset_ == nullptr || candidate_height_ == nullptr || weighted_rows_ == nullptr ||
+      b_ == nullptr || trial_ == nullptr || gradient_ == nullptr || diagonal_ == nullptr ||
       jacobian_ == nullptr || gain_ == nullptr || landmark_jacobian_ == nullptr ||
       candidates == nullptr || candidate_mean == nullptr || candidate_modes == nullptr ||
       prior_variance == nullptr || posterior_scratch_ == nullptr || float_vector_[0] == nullptr ||
@@ -470,11 +604,11 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
                                  : kFlatLogScalePrecision;
   const double* target = out.bone_mm;
 
-  // Objective at (b, t) with the vertex height of candidate `active`: measurement misfit +
-  // Mahalanobis prior + scale prior.
-  auto objective = [&](const double* x, size_t active) {
+  // Objective at (b, t) with the vertex height at `temperature` (0: the exact maximum):
+  // measurement misfit + Mahalanobis prior + scale prior.
+  auto objective = [&](const double* x, double temperature) {
     double g[3];
-    evaluate(x, active, g, nullptr, nullptr);
+    evaluate(x, temperature, g, nullptr, nullptr);
     const double s = std::exp(x[d]);
     double value = 0;
     for (int i = 0; i < 3; ++i) value += (s * g[i] - target[i]) * (s * g[i] - target[i]);
@@ -485,26 +619,49 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
 
   // Start at the mean shape with the least-squares scale.
   std::fill(b_, b_ + d + 1, 0.0);
-  size_t active = 0;
+  scan_all_ = true;
   {
     double g[3];
-    evaluate(b_, kAllCandidates, g, nullptr, &active);
+    evaluate(b_, 0, g, nullptr, nullptr);
     if (options.estimate_scale) b_[d] = std::log(dot(g, target) / dot(g, g));
   }
-  // Active set: the vertex height is a maximum over vertices, a kinked function that stalls
-  // Gauss-Newton. So solve with the highest vertex held fixed (smooth), then look for the
-  // highest vertex again; repeat until it stays, or its lead over the held one is negligible.
-  constexpr int kMaxActiveChanges = 20;
-  constexpr double kHeightLeadMm = 1e-4;
+  // The vertex height is a maximum over vertices: piecewise smooth, with a crease wherever two
+  // candidates are equally high. Where the template comes out too tall (r_3 > 0) the optimum
+  // sits on such a crease, neighbouring vertices tied. The old solve held one vertex fixed,
+  // converged, and switched to the highest: on a crease it cycled between the two neighbours
+  // (instrumented on 104.1 / 117.3 / 102.1 mm: vertices 7824 and 7825 alternated 16 times,
+  // each pass leaving the other 0.25-1 um higher, until the 200 iterations ran out). So the
+  // height is the smooth maximum tau log sum_v exp(h_v / tau), solved at falling temperatures
+  // (each from the previous solution) down to 1 um, with its own curvature in the normal
+  // matrix; the report measures the exact maximum.
   uint32_t iteration = 0;
   bool converged = false;
-  for (int change = 0; change <= kMaxActiveChanges; ++change) {
-    double current = objective(b_, active);
+  for (double temperature : kTemperaturesMm) {
+    // The iterations scan a working set: the candidates within kWorkingWindowMm + the softmax
+    // cutoff of the top at a full scan. After the level has settled, a full scan checks that
+    // no other candidate has come within the cutoff (it would carry weight); if one has, the
+    // set is rebuilt there and the level goes on.
+    const double relevant = kSoftmaxCutoff * temperature;
+    auto rebuild_working_set = [&] {
+      scan_all_ = true;
+      double g[3];
+      size_t top = 0;
+      evaluate(b_, 0, g, nullptr, &top);
+      const double floor = candidate_height_[top] - relevant - kWorkingWindowMm;
+      working_count_ = 0;
+      for (size_t i = 0; i < candidates_.size(); ++i) {
+        if (candidate_height_[i] >= floor) working_[working_count_++] = static_cast<uint32_t>(i);
+      }
+      scan_all_ = false;
+    };
+    rebuild_working_set();
+    double current = objective(b_, temperature);
     double damping = 1e-3;
     bool settled = false;
     for (; iteration < options.max_iterations && !settled; ++iteration) {
       double g[3];
-      evaluate(b_, active, g, jacobian_, nullptr);  // dg/db, 3 x d (the first 3d doubles)
+      // dg/db, 3 x d (the first 3d doubles), and the smooth maximum's curvature.
+      evaluate(b_, temperature, g, jacobian_, nullptr, curvature_);
       const double s = std::exp(b_[d]);
       // Residual rows A (3 x (d+1)) over (b, log s), spread in place from the back.
       double residual[3];
@@ -513,64 +670,81 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
         for (uint32_t k = d; k-- > 0;) jacobian_[i * (d + 1) + k] = s * jacobian_[i * d + k] / sigma;
       }
       for (int i = 0; i < 3; ++i) jacobian_[i * (d + 1) + d] = s * g[i] / sigma;
-      // Gradient (half of it) and the damped diagonal D.
+      // Gradient (half of it) and the damped normal matrix D (1 + damping) + A^T A, plus the
+      // smooth maximum's curvature where the vertex height is too large (r_3 > 0: there the
+      // objective is convex in g_3, and the term keeps the matrix positive definite).
+      const uint32_t n = d + 1;
       for (uint32_t k = 0; k <= d; ++k) {
         double value = k < d ? b_[k] / view_.variances[k] : scale_precision * b_[d];
         for (int i = 0; i < 3; ++i) value += jacobian_[i * (d + 1) + k] * residual[i];
         gradient_[k] = value;
         const double prior = k < d ? 1.0 / view_.variances[k] : scale_precision;
-        diagonal_[k] = prior * (1 + damping);
+        for (uint32_t l = 0; l <= d; ++l) {
+          double entry = l == k ? prior * (1 + damping) : 0.0;
+          for (int i = 0; i < 3; ++i) entry += jacobian_[i * n + k] * jacobian_[i * n + l];
+          hessian_[k * n + l] = entry;
+        }
       }
-      // Woodbury: (D + A^T A)^-1 = D^-1 - D^-1 A^T (I + A D^-1 A^T)^-1 A D^-1.
-      double inner_inverse[9];
-      if (!woodbury_inner_inverse(jacobian_, diagonal_, d, inner_inverse)) {
+      if (residual[kVertexHeight] > 0) {
+        const double factor = residual[kVertexHeight] * s / sigma;
+        for (uint32_t k = 0; k < d; ++k) {
+          for (uint32_t l = 0; l < d; ++l) hessian_[k * n + l] += factor * curvature_[k * d + l];
+        }
+      }
+      if (!cholesky_solve(hessian_, n, gradient_, step_)) {
         return diag.fail(Status::kNotConverged, "measurement fit: singular normal equations");
       }
-      double projected[3];  // A D^-1 gradient
-      for (int i = 0; i < 3; ++i) {
-        double value = 0;
-        for (uint32_t k = 0; k <= d; ++k) value += jacobian_[i * (d + 1) + k] * gradient_[k] / diagonal_[k];
-        projected[i] = value;
-      }
-      double corrected[3];
-      for (int i = 0; i < 3; ++i) {
-        corrected[i] = inner_inverse[3 * i] * projected[0] + inner_inverse[3 * i + 1] * projected[1] +
-                       inner_inverse[3 * i + 2] * projected[2];
-      }
-      for (uint32_t k = 0; k <= d; ++k) {
-        double value = gradient_[k];
-        for (int i = 0; i < 3; ++i) value -= jacobian_[i * (d + 1) + k] * corrected[i];
-        trial_[k] = b_[k] - value / diagonal_[k];
-      }
-      const double candidate = objective(trial_, active);
+      for (uint32_t k = 0; k <= d; ++k) trial_[k] = b_[k] - step_[k];
+      const double candidate = objective(trial_, temperature);
+      // Stationary to the tolerance when the step's predicted decrease g . delta (a lower
+      // bound of the Gauss-Newton model's, in objective units) is negligible. This, not the
+      // damping, decides a rejected step: the old rule also asked for damping <= 1e-6, and a
+      // fit that reached its minimum with the damping at 1e-6 + round-off (1e-3 x 0.1^3) had
+      // every later step rejected at an ever larger damping until the iterations ran out.
+      double predicted = 0;
+      for (uint32_t k = 0; k <= d; ++k) predicted += gradient_[k] * step_[k];
+      const double negligible = options.tolerance * current + kRoundOff * (1 + current);
       if (candidate < current) {
         const double decrease = current - candidate;
         std::memcpy(b_, trial_, (d + 1) * sizeof(double));
-        settled = decrease <= options.tolerance * current;
+        settled = decrease <= negligible || predicted <= negligible;
         current = candidate;
         damping = std::max(damping * 0.1, 1e-9);
       } else {
         // No decrease: at the minimum to round-off, or the step was too long.
-        settled = current - candidate <= options.tolerance * current && damping <= 1e-6;
+        settled = predicted <= negligible;
         damping *= 10;
       }
+      if (settled) {
+        scan_all_ = true;
+        double g[3];
+        size_t top = 0;
+        evaluate(b_, 0, g, nullptr, &top);
+        const double floor = candidate_height_[top] - relevant;
+        size_t inside = 0, outside = 0;
+        for (size_t i = 0; i < candidates_.size(); ++i) outside += candidate_height_[i] > floor;
+        for (size_t j = 0; j < working_count_; ++j) inside += candidate_height_[working_[j]] > floor;
+        scan_all_ = false;
+        if (inside != outside) {
+          rebuild_working_set();
+          current = objective(b_, temperature);
+          damping = 1e-3;
+          settled = false;
+        }
+      }
     }
+    converged = settled;
     if (!settled) break;  // out of iterations
-    double g_held[3], g_all[3];
-    size_t highest = active;
-    evaluate(b_, active, g_held, nullptr, nullptr);
-    evaluate(b_, kAllCandidates, g_all, nullptr, &highest);
-    if (highest == active || g_all[kVertexHeight] - g_held[kVertexHeight] <= kHeightLeadMm) {
-      converged = true;
-      break;
-    }
-    active = highest;
   }
+  scan_all_ = true;
 
   // Report, and the undamped posterior pieces for posterior_sd().
   double g[3];
-  evaluate(b_, active, g, jacobian_, nullptr);
-  out.vertex_id = candidates_[active];
+  size_t highest = 0;
+  evaluate(b_, kTemperaturesMm[std::size(kTemperaturesMm) - 1], g, jacobian_, nullptr);
+  double g_exact[3];
+  evaluate(b_, 0, g_exact, nullptr, &highest);
+  out.vertex_id = candidates_[highest];
   const double s = std::exp(b_[d]);
   for (int i = 2; i >= 0; --i) {
     for (uint32_t k = d; k-- > 0;) jacobian_[i * (d + 1) + k] = s * jacobian_[i * d + k] / sigma;
@@ -593,7 +767,7 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
   double worst = 0;
   int worst_index = 0;
   for (int i = 0; i < 3; ++i) {
-    out.fitted_mm[i] = s * g[i];
+    out.fitted_mm[i] = s * g_exact[i];
     out.residual_mm[i] = out.fitted_mm[i] - target[i];
     if (std::fabs(out.residual_mm[i]) > worst) {
       worst = std::fabs(out.residual_mm[i]);

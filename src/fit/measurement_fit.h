@@ -10,9 +10,19 @@
 // g_3 = max_v (x_v - o) . up                          vertex height above the porion midpoint o
 // with up the unit normal of the plane through both porions and the nasion, oriented towards the
 // skull cap (the definitions of src/cranio/measurements.h and docs/cranio-population.md), the
-// vertex found among the model vertices that can be highest. Solved by Levenberg-Marquardt on
-// (b, log s); each step is a rank-3 update of the diagonal prior, solved through the Woodbury
-// identity in O(d). The posterior covariance of (b, log s) at the solution gives a per-vertex
+// vertex found among the model vertices that can be highest.
+//
+// The maximum has creases where two vertices are equally high, and the optimum often lies on
+// one (the template a little too tall, pushing its two highest vertices down together); a solve
+// that holds one vertex fixed cycles there between the two. So g_3 is replaced by the smooth
+// maximum tau log sum_v exp(h_v / tau) (>= the maximum, by at most tau log(count)), solved by
+// Levenberg-Marquardt on (b, log s) at tau = 0.1, 0.01 and 0.001 mm in turn, each from the
+// previous solution. The normal matrix is the diagonal prior plus the three measurement rows
+// (A^T A) plus, where the height comes out too large, the smooth maximum's own curvature
+// (1/tau) Cov_softmax(grad h_v), which keeps the steps Newton-like as tau shrinks: a dense
+// (d+1) x (d+1) Cholesky solve. A step is kept only if it lowers the (smoothed) objective; the
+// solve has converged when a step's predicted decrease is below the tolerance. The report gives
+// the exact maximum. The posterior covariance of (b, log s) at the solution gives a per-vertex
 // standard deviation of the template's position: where the surgeon can trust it.
 //
 // Kernel code: init() takes its workspace from an Arena (workspace_bytes()); solve() and
@@ -66,8 +76,8 @@ struct MeasurementOptions {
   // the head's size is a free parameter. log_scale_sd = 0 means a flat prior.
   bool estimate_scale = true;
   double log_scale_sd = 0;
-  // Over all passes of the highest-vertex active set; healthy values take 15-50, a severe
-  // scaphocephaly 52 (ssmkit evaluate-model --per-pathology 5).
+  // Over all temperatures. A sweep of 10,000+ triples (tests/fit/measurement_sweep_test.cpp)
+  // needs 8-13 on healthy skulls and at most a few dozen anywhere (docs/cranial-template.md).
   uint32_t max_iterations = 200;
   double tolerance = 1e-9;  // relative decrease of the objective at which to stop
   // After the fit, a measurement further than this from its target (mm) means the combination
@@ -128,11 +138,12 @@ class MeasurementFitter {
   static size_t count_candidates(const model::ModelView& view, const LandmarkTerm terms[4],
                                  double* up_sign, uint32_t* out);
   // Evaluates g (and, when jacobian != nullptr, dg/db as 3 x d row-major) at b. The vertex
-  // height is the highest of all candidates (active = kAllCandidates; its index is returned in
-  // *highest) or of candidate `active` alone.
-  static constexpr size_t kAllCandidates = SIZE_MAX;
-  void evaluate(const double* b, size_t active, double g[3], double* jacobian,
-                size_t* highest) const;
+  // height is the exact maximum over the candidates when temperature is 0, else their smooth
+  // maximum tau log sum_v exp(h_v / tau) (tau = temperature, mm). *highest: the index of the
+  // highest candidate. curvature (d x d, needs jacobian): the smooth maximum's Hessian part
+  // (1/tau) sum_v softmax_v (grad h_v - grad g_3)(grad h_v - grad g_3)^T (0 when exact).
+  void evaluate(const double* b, double temperature, double g[3], double* jacobian,
+                size_t* highest, double* curvature = nullptr) const;
 
   model::ModelView view_;
   uint32_t mode_count_ = 0;
@@ -153,6 +164,17 @@ class MeasurementFitter {
   double* diagonal_ = nullptr;   // d + 1
   double* jacobian_ = nullptr;   // 3 x (d + 1): residual rows over (b, log s)
   double* gain_ = nullptr;       // (d + 1) x 3: D^-1 A^T at the solution
+  double* candidate_offset_ = nullptr;  // 3 per candidate: x_v - o at the last evaluation
+  double* candidate_height_ = nullptr;  // per candidate: its height at the last evaluation
+  double* weighted_rows_ = nullptr;     // 3 x d: the vertex point's mode rows
+  double* height_row_ = nullptr;        // d: one candidate's height gradient
+  double* curvature_ = nullptr;         // d x d: the smooth maximum's curvature
+  double* frame_rows_ = nullptr;        // 6 x d: d(porion difference), d(nasion - o) per mode
+  uint32_t* working_ = nullptr;         // the candidates the iterations scan (ascending)
+  size_t working_count_ = 0;
+  bool scan_all_ = true;                // evaluate() scans every candidate
+  double* hessian_ = nullptr;           // (d + 1) x (d + 1): the damped normal matrix
+  double* step_ = nullptr;              // d + 1
   float* posterior_scratch_ = nullptr;  // 12m: the template and P G (posterior_sd)
   float* float_vector_[2] = {nullptr, nullptr};  // d each: b and a gain column as floats
   double posterior_inner_[9] = {};      // (I + A D^-1 A^T)^-1 at the solution

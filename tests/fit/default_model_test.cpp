@@ -80,9 +80,9 @@ TEST_F(DefaultModel, OpensAndMakesATemplateWithoutAllocation) {
 }
 
 // A severe scaphocephaly (evaluate-model's scaphocephaly variant 4, severity 1.20: narrow and
-// long) walks the highest-vertex active set through several passes. It took 52 iterations in
-// all, so the old default of 50 refused it as not converged; the template must still come out,
-// the most plausible healthy shape near these values.
+// long) walked the old highest-vertex active set through several passes: 52 iterations in all,
+// so the old default of 50 refused it as not converged. The template must come out, the most
+// plausible healthy shape near these values; the smooth-maximum solve needs far fewer.
 TEST_F(DefaultModel, TemplateOfASevereScaphocephalyConverges) {
   std::vector<float> weights(info.mode_count);
   ssm_template_options template_options;
@@ -96,7 +96,7 @@ TEST_F(DefaultModel, TemplateOfASevereScaphocephalyConverges) {
             SSM_OK)
       << ssm_last_error(context);
   EXPECT_TRUE(result.converged);
-  EXPECT_GT(result.iterations, 50u);
+  EXPECT_LT(result.iterations, 50u);
   EXPECT_LE(result.iterations, template_options.max_iterations);
   for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) EXPECT_LT(std::abs(result.residual_mm[i]), 2.0);
 }
