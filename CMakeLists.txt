@@ -42,6 +42,9 @@ find_package(embree 3.13 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(OpenMesh REQUIRED)
 find_package(Threads REQUIRED)
+# zlib (zlib1g-dev): inflate for zlib-compressed VTK XML arrays and MetaImage data
+# (src/core/zlib_inflate.h).
+find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
@@ -71,6 +74,7 @@ target_compile_definitions(ssm_core PUBLIC EIGEN_MPL2_ONLY
   SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
 target_include_directories(ssm_core SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
 target_link_libraries(ssm_core PUBLIC Eigen3::Eigen embree TBB::tbb OpenMeshCore Threads::Threads
+                      ZLIB::ZLIB
                       PRIVATE ${MUMPS_DMUMPS_LIBRARY})
 
 # ---------------------------------------------------------------------------

@@ -1,6 +1,7 @@
 #include "mesh/mesh_io.h"
 
 #include <cctype>
+#include <cinttypes>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -10,6 +11,7 @@
 #include "core/file_io.h"
 #include "mesh/mesh_preflight.h"
 #include "mesh/openmesh_io.h"
+#include "mesh/vtk_polydata.h"
 
 namespace ssm {
 namespace {
@@ -99,16 +101,126 @@ Status triangulate(const char* path, MeshFormat format, const PolygonSoup& soup,
   return Status::kOk;
 }
 
+Status finish_read(const char* path, TriangleMesh* out, const ReadOptions& options,
+                   ReadReport& report, Diagnostics& diag);
+
+constexpr const char* kExtensions = "expected .ply, .obj, .stl, .off, .vtk or .vtp";
+
+// Every id of every cell in range; names the cell kind and its number in the file.
+Status check_cell_ids(const char* path, const char* kind, const VtkCells& cells, size_t points,
+                      Diagnostics& diag) {
+  for (size_t c = 0; c < cells.cell_count(); ++c) {
+    for (uint64_t k = cells.offsets[c]; k < cells.offsets[c + 1]; ++k) {
+      const int64_t id = cells.connectivity[k];
+      if (id < 0 || static_cast<uint64_t>(id) >= points) {
+        return diag.fail(Status::kMalformed,
+                         "%s: %s cell %zu refers to point %" PRId64 ", out of range (the file has "
+                         "%zu points)",
+                         path, kind, c, id, points);
+      }
+    }
+  }
+  return Status::kOk;
+}
+
+// VTK cells to triangles: polygons fan-triangulated like the other formats, triangle strips
+// unrolled with alternating orientation (VTK's convention); lines and vertices are not surfaces
+// and keep only their points.
+Status read_vtk_family(const char* path, std::string_view bytes, MeshFormat format,
+                       TriangleMesh* out, const ReadOptions& options, ReadReport& report,
+                       Diagnostics& diag) {
+  if (bytes.empty()) {
+    return diag.fail(Status::kMalformed, "%s: the file is empty", path);
+  }
+  VtkPolyData data;
+  SSM_TRY(format == MeshFormat::kVtk ? read_vtk_legacy(path, bytes, &data, diag)
+                                     : read_vtp(path, bytes, &data, diag));
+  report.binary = data.binary;
+  report.compressed = data.compressed;
+  report.vtk_skipped_arrays = data.skipped_arrays;
+  report.vtk_line_cells = data.lines.cell_count();
+  report.vtk_vertex_cells = data.verts.cell_count();
+  report.vtk_strip_cells = data.strips.cell_count();
+  report.file_faces = data.polys.cell_count() + data.strips.cell_count();
+  const size_t points = data.positions.size() / 3;
+  if (points > UINT32_MAX) {
+    return diag.fail(Status::kUnsupported, "%s: %zu points; at most 2^32 - 1 are read", path,
+                     points);
+  }
+  SSM_TRY(check_cell_ids(path, "VERTICES", data.verts, points, diag));
+  SSM_TRY(check_cell_ids(path, "LINES", data.lines, points, diag));
+  SSM_TRY(check_cell_ids(path, "TRIANGLE_STRIPS", data.strips, points, diag));
+  SSM_TRY(check_cell_ids(path, "POLYGONS", data.polys, points, diag));
+  size_t triangles = 0;
+  for (size_t c = 0; c < data.polys.cell_count(); ++c) {
+    const size_t corners = data.polys.offsets[c + 1] - data.polys.offsets[c];
+    if (corners < 3) {
+      return diag.fail(Status::kMalformed, "%s: polygon %zu has %zu point(s); a polygon needs 3",
+                       path, c, corners);
+    }
+    triangles += corners - 2;
+  }
+  for (size_t c = 0; c < data.strips.cell_count(); ++c) {
+    const size_t corners = data.strips.offsets[c + 1] - data.strips.offsets[c];
+    if (corners < 3) {
+      return diag.fail(Status::kMalformed,
+                       "%s: triangle strip %zu has %zu point(s); a strip needs 3", path, c,
+                       corners);
+    }
+    triangles += corners - 2;
+  }
+  out->triangles.reserve(3 * triangles);
+  const auto id = [](const VtkCells& cells, uint64_t k) {
+    return static_cast<uint32_t>(cells.connectivity[k]);
+  };
+  for (size_t c = 0; c < data.polys.cell_count(); ++c) {
+    const uint64_t begin = data.polys.offsets[c];
+    const uint64_t corners = data.polys.offsets[c + 1] - begin;
+    if (corners > 3) ++report.triangulated_polygons;
+    for (uint64_t k = 1; k + 1 < corners; ++k) {
+      out->triangles.push_back(id(data.polys, begin));
+      out->triangles.push_back(id(data.polys, begin + k));
+      out->triangles.push_back(id(data.polys, begin + k + 1));
+    }
+  }
+  for (size_t c = 0; c < data.strips.cell_count(); ++c) {
+    const uint64_t begin = data.strips.offsets[c];
+    const uint64_t corners = data.strips.offsets[c + 1] - begin;
+    for (uint64_t k = 0; k + 2 < corners; ++k) {
+      const bool odd = (k & 1) != 0;
+      out->triangles.push_back(id(data.strips, begin + k + (odd ? 1 : 0)));
+      out->triangles.push_back(id(data.strips, begin + k + (odd ? 0 : 1)));
+      out->triangles.push_back(id(data.strips, begin + k + 2));
+    }
+  }
+  out->positions = std::move(data.positions);
+  out->scalars = std::move(data.scalars);
+  out->colors = std::move(data.colors);
+  out->color_channels = data.color_channels;
+  if (out->face_count() == 0 && !options.allow_point_cloud &&
+      report.vtk_line_cells + report.vtk_vertex_cells > 0) {
+    return diag.fail(Status::kMalformed,
+                     "%s: no polygons, only %zu LINES and %zu VERTICES cells over %zu points: a "
+                     "curve or point set, not a surface (read it as a point set)",
+                     path, report.vtk_line_cells, report.vtk_vertex_cells, points);
+  }
+  return Status::kOk;
+}
+
 Status read_into(const char* path, TriangleMesh* out, Diagnostics& diag, const ReadOptions& options,
                  ReadReport& report) {
   const MeshFormat format = mesh_format_from_path(path);
   if (format == MeshFormat::kUnknown) {
-    return diag.fail(Status::kUnsupported,
-                     "%s: unknown mesh file extension (expected .ply, .obj, .stl or .off)", path);
+    return diag.fail(Status::kUnsupported, "%s: unknown mesh file extension (%s)", path,
+                     kExtensions);
   }
   report.format = format;
   std::string bytes;
   SSM_TRY(read_whole_file(path, &bytes, diag));
+  if (format == MeshFormat::kVtk || format == MeshFormat::kVtp) {
+    SSM_TRY(read_vtk_family(path, bytes, format, out, options, report, diag));
+    return finish_read(path, out, options, report, diag);
+  }
 
   PreflightResult plan;
   SSM_TRY(preflight_mesh_file(path, bytes, format, &plan, diag));
@@ -143,7 +255,12 @@ Status read_into(const char* path, TriangleMesh* out, Diagnostics& diag, const R
     }
   }
   out->scalars = std::move(soup.scalars);
+  return finish_read(path, out, options, report, diag);
+}
 
+// Point clouds need only finite coordinates; meshes go through validate_mesh.
+Status finish_read(const char* path, TriangleMesh* out, const ReadOptions& options,
+                   ReadReport& report, Diagnostics& diag) {
   if (options.allow_point_cloud && out->face_count() == 0 && out->vertex_count() > 0) {
     for (size_t i = 0; i < out->positions.size(); ++i) {
       if (!std::isfinite(out->positions[i])) {
@@ -172,6 +289,10 @@ const char* mesh_format_name(MeshFormat format) {
       return "stl";
     case MeshFormat::kOff:
       return "off";
+    case MeshFormat::kVtk:
+      return "vtk";
+    case MeshFormat::kVtp:
+      return "vtp";
     case MeshFormat::kUnknown:
       break;
   }
@@ -183,7 +304,8 @@ MeshFormat mesh_format_from_path(const char* path) {
     return MeshFormat::kUnknown;
   }
   for (MeshFormat format :
-       {MeshFormat::kPly, MeshFormat::kObj, MeshFormat::kStl, MeshFormat::kOff}) {
+       {MeshFormat::kPly, MeshFormat::kObj, MeshFormat::kStl, MeshFormat::kOff, MeshFormat::kVtk,
+        MeshFormat::kVtp}) {
     const std::string suffix = std::string(".") + mesh_format_name(format);
     if (ends_with_ignoring_case(path, suffix.c_str())) {
       return format;
@@ -229,8 +351,8 @@ Status encode_mesh(const char* path, const TriangleMesh& mesh, std::string* byte
   bytes->clear();
   const MeshFormat format = mesh_format_from_path(path);
   if (format == MeshFormat::kUnknown) {
-    return diag.fail(Status::kUnsupported,
-                     "%s: unknown mesh file extension (expected .ply, .obj, .stl or .off)", path);
+    return diag.fail(Status::kUnsupported, "%s: unknown mesh file extension (%s)", path,
+                     kExtensions);
   }
   // Refuse what could not be read back: wrong sizes, NaN/inf, bad indices, an empty mesh.
   ValidationOptions lenient;
@@ -238,6 +360,14 @@ Status encode_mesh(const char* path, const TriangleMesh& mesh, std::string* byte
   lenient.allow_non_manifold_edges = true;
   if (validate_mesh(mesh, lenient, nullptr, diag) != Status::kOk) {
     return diag.add_context("%s: refusing to write: ", path);
+  }
+  if (format == MeshFormat::kVtk) {
+    encode_vtk_legacy(mesh, options.ascii, bytes);
+    return Status::kOk;
+  }
+  if (format == MeshFormat::kVtp) {
+    encode_vtp(mesh, options.ascii, bytes);
+    return Status::kOk;
   }
   OpenMeshWriteRequest request;
   request.format = format;

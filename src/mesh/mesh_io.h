@@ -41,9 +41,9 @@
 
 namespace ssm {
 
-enum class MeshFormat { kUnknown, kPly, kObj, kStl, kOff };
+enum class MeshFormat { kUnknown, kPly, kObj, kStl, kOff, kVtk, kVtp };
 
-// "ply", "obj", "stl", "off" or "unknown".
+// "ply", "obj", "stl", "off", "vtk", "vtp" or "unknown".
 const char* mesh_format_name(MeshFormat format);
 // From the extension of `path` (case-insensitive); kUnknown if none matches.
 MeshFormat mesh_format_from_path(const char* path);
@@ -65,6 +65,13 @@ struct ReadReport {
   // Float vertex properties of an ascii PLY that also has 1-byte custom properties: OpenMesh
   // reads those as characters and shifts every later value, so custom properties are skipped.
   size_t skipped_scalar_properties = 0;
+  // VTK (.vtk, .vtp): cells that are not surfaces (kept only as their points), and arrays read
+  // over but not kept (cell data, vectors, normals, integer point data, ...).
+  size_t vtk_line_cells = 0;
+  size_t vtk_vertex_cells = 0;
+  size_t vtk_strip_cells = 0;  // triangle strips (triangulated, counted in file_faces too)
+  size_t vtk_skipped_arrays = 0;
+  bool compressed = false;     // .vtp with zlib-compressed arrays
   ValidationReport validation;
 };
 

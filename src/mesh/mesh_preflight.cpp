@@ -756,6 +756,8 @@ Status preflight_mesh_file(const char* path, std::string_view bytes, MeshFormat 
       return preflight_obj(path, bytes, result, diag);
     case MeshFormat::kStl:
       return preflight_stl(path, bytes, result, diag);
+    case MeshFormat::kVtk:  // VTK files are checked by their own readers (mesh/vtk_polydata.h)
+    case MeshFormat::kVtp:
     case MeshFormat::kUnknown:
       break;
   }
