@@ -364,7 +364,9 @@ class VtpReader {
   Status count_attribute(const Element& e, const char* key, uint64_t* value, bool required);
   std::string array_label(const Element& e) const {
     const std::string* name = e.find("Name");
-    return "DataArray '" + (name != nullptr ? *name : std::string("(no name)")) + "'";
+    if (name != nullptr) return "DataArray '" + *name + "'";
+    const std::string_view parent = e.parent >= 0 ? at(e.parent).name : std::string_view("file");
+    return "the DataArray of <" + std::string(parent) + ">";
   }
   Status array_type(const Element& e, ValueType* type, uint64_t* components);
   Status payload(const Element& e, std::string_view stored, uint64_t expected_bytes,
@@ -912,10 +914,9 @@ void encode_vtp(const TriangleMesh& mesh, bool ascii, std::string* bytes) {
   // One DataArray: ascii inline, or a UInt64 byte count and the little-endian values appended.
   const auto array = [&](const char* type, const std::string& name, int components,
                          size_t count, size_t value_size, auto&& value_at, bool is_float) {
-    std::snprintf(text, sizeof text, "        <DataArray type=\"%s\" Name=\"%s\" "
-                  "NumberOfComponents=\"%d\" format=\"%s\"", type, xml_escape(name).c_str(),
-                  components, ascii ? "ascii" : "appended");
-    out += text;
+    out += std::string("        <DataArray type=\"") + type + "\" Name=\"" + xml_escape(name) +
+           "\" NumberOfComponents=\"" + std::to_string(components) + "\" format=\"" +
+           (ascii ? "ascii" : "appended") + "\"";
     if (!ascii) {
       std::snprintf(text, sizeof text, " offset=\"%zu\"/>\n", appended.size());
       out += text;

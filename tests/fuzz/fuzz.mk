@@ -9,7 +9,7 @@ OUT ?= $(ROOT)/build/fuzz
 CXX ?= clang++
 EIGEN_FLAGS ?= -isystem /usr/include/eigen3
 
-ALL_TARGETS := model mesh_ply mesh_obj mesh_stl mesh_off cell_complex landmarks shape_list \
+ALL_TARGETS := model mesh_ply mesh_obj mesh_stl mesh_off mesh_vtk mesh_vtp cell_complex landmarks shape_list \
                scanner_frame scanner_stream wedge itn digimatic opto script cloud allowlist
 TARGETS ?= $(ALL_TARGETS)
 
@@ -19,12 +19,13 @@ CXXFLAGS := -std=c++20 -O1 -g -fno-omit-frame-pointer $(SANITIZE) -fsanitize=fuz
             -I$(ROOT)/src -I$(ROOT)/include -I$(ROOT)/firmware-host/src -I$(ROOT)/tools/ssmkit -I$(ROOT)/tools \
             -I$(ROOT)/tests/fuzz $(EIGEN_FLAGS)
 LDFLAGS := $(SANITIZE) -fsanitize=fuzzer
-LIBS := -lOpenMeshCore -lhidapi-hidraw -lusb-1.0 -lpthread
+LIBS := -lOpenMeshCore -lhidapi-hidraw -lusb-1.0 -lz -lpthread
 
 CORE := src/core/arena.cpp src/core/crc32c.cpp src/core/diagnostics.cpp src/core/file_io.cpp \
-        src/core/status.cpp
+        src/core/status.cpp src/core/zlib_inflate.cpp
 MESH := src/mesh/mesh_io.cpp src/mesh/mesh_preflight.cpp src/mesh/mesh_validate.cpp \
-        src/mesh/openmesh_io.cpp src/mesh/triangle_mesh.cpp src/mesh/edge_list.cpp $(CORE)
+        src/mesh/openmesh_io.cpp src/mesh/triangle_mesh.cpp src/mesh/edge_list.cpp \
+        src/mesh/vtk_legacy.cpp src/mesh/vtk_xml.cpp $(CORE)
 # firmware-host links only the C ABI; of it, the parsers need ssm_crc32c (host_abi_shim.cpp).
 HOST := firmware-host/src/host_error.cpp tests/fuzz/host_abi_shim.cpp $(CORE)
 
@@ -34,6 +35,8 @@ mesh_ply_SRCS := tests/fuzz/mesh_ply_fuzz.cpp $(MESH)
 mesh_obj_SRCS := tests/fuzz/mesh_obj_fuzz.cpp $(MESH)
 mesh_stl_SRCS := tests/fuzz/mesh_stl_fuzz.cpp $(MESH)
 mesh_off_SRCS := tests/fuzz/mesh_off_fuzz.cpp $(MESH)
+mesh_vtk_SRCS := tests/fuzz/mesh_vtk_fuzz.cpp $(MESH)
+mesh_vtp_SRCS := tests/fuzz/mesh_vtp_fuzz.cpp $(MESH)
 cell_complex_SRCS := tests/fuzz/cell_complex_fuzz.cpp src/correspond/cell_complex.cpp $(CORE)
 landmarks_SRCS := tests/fuzz/landmarks_fuzz.cpp src/cranio/population_files.cpp \
                   src/cranio/population.cpp src/cranio/measurements.cpp \

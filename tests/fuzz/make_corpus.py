@@ -106,8 +106,9 @@ def stl_ascii(tris):
 
 def meshes():
     data_dirs = [os.path.join(ROOT, "tests", "data", "meshes"),
+                 os.path.join(ROOT, "tests", "data", "vtk"),
                  os.path.join(ROOT, "tests", "data", "malformed")]
-    for ext in ("ply", "obj", "stl", "off"):
+    for ext in ("ply", "obj", "stl", "off", "vtk", "vtp"):
         for directory in data_dirs:
             for name in sorted(os.listdir(directory)):
                 if name.endswith("." + ext):

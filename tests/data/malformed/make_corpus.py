@@ -5,6 +5,7 @@ tests/mesh/mesh_malformed_test.cpp holds the expected status and message keyword
 import os
 import random
 import struct
+import zlib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -133,3 +134,109 @@ write("double_coords_binary.ply",
       b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\n"
       b"property double y\nproperty double z\nelement face 1\n"
       b"property list uchar int vertex_indices\nend_header\n" + b"\0" * 72 + struct.pack("<B3i", 3, 0, 1, 2))
+
+
+# ---- VTK legacy (.vtk) and XML (.vtp) ----
+def vtk_legacy(points, polys, binary=False, counts=None, point_type="float"):
+    nv, nf = counts if counts else (len(points), len(polys))
+    size = sum(len(p) + 1 for p in polys)
+    head = (f"# vtk DataFile Version 3.0\ncorpus\n{'BINARY' if binary else 'ASCII'}\n"
+            f"DATASET POLYDATA\nPOINTS {nv} {point_type}\n").encode()
+    if binary:
+        body = b"".join(struct.pack(">3f", *p) for p in points) + b"\n"
+        body += f"POLYGONS {nf} {size}\n".encode()
+        body += b"".join(struct.pack(">%di" % (len(p) + 1), len(p), *p) for p in polys) + b"\n"
+    else:
+        body = "".join((p if isinstance(p, str) else " ".join(str(c) for c in p)) + "\n"
+                       for p in points).encode()
+        body += f"POLYGONS {nf} {size}\n".encode()
+        body += "".join(" ".join(str(i) for i in (len(p),) + tuple(p)) + "\n" for p in polys).encode()
+    return head + body
+
+
+def vtp(points, conn, offsets, fmt="ascii", extra_root="", npoints=None, point_text=None,
+        conn_text=None):
+    n = len(points) if npoints is None else npoints
+    pts = point_text if point_text is not None else " ".join(str(c) for p in points for c in p)
+    con = conn_text if conn_text is not None else " ".join(str(i) for i in conn)
+    return (f'<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" '
+            f'byte_order="LittleEndian"{extra_root}>\n<PolyData>\n'
+            f'<Piece NumberOfPoints="{n}" NumberOfPolys="{len(offsets)}">\n'
+            f'<Points><DataArray type="Float32" NumberOfComponents="3" format="{fmt}">{pts}'
+            f'</DataArray></Points>\n<Polys>\n'
+            f'<DataArray type="Int32" Name="connectivity" format="{fmt}">{con}</DataArray>\n'
+            f'<DataArray type="Int32" Name="offsets" format="ascii">'
+            f'{" ".join(str(o) for o in offsets)}</DataArray>\n'
+            f'</Polys>\n</Piece>\n</PolyData>\n</VTKFile>\n')
+
+
+TETRA_CONN = [i for f in TETRA_F for i in f]
+TETRA_OFFSETS = [3, 6, 9, 12]
+write("truncated_binary.vtk", vtk_legacy(TETRA_V, TETRA_F, binary=True)[:-30])
+write("truncated_points.vtk", vtk_legacy(TETRA_V, TETRA_F, binary=True)[:len(
+    b"# vtk DataFile Version 3.0\ncorpus\nBINARY\nDATASET POLYDATA\nPOINTS 4 float\n") + 20])
+write("huge_count.vtk", vtk_legacy(TETRA_V, TETRA_F, counts=(4000000000, 4)))
+write("huge_cells.vtk", vtk_legacy(TETRA_V, TETRA_F, binary=True).replace(
+    b"POLYGONS 4 16", b"POLYGONS 1000000 4000000"))
+write("cell_list_mismatch.vtk", vtk_legacy(TETRA_V, TETRA_F).replace(b"POLYGONS 4 16",
+                                                                     b"POLYGONS 4 17") + b"0\n")
+write("out_of_range.vtk", vtk_legacy(TETRA_V, TETRA_F[:3] + [(1, 2, 7)]))
+write("out_of_range_binary.vtk", vtk_legacy(TETRA_V, TETRA_F[:3] + [(1, 2, -1)], binary=True))
+write("nan.vtk", vtk_legacy(TETRA_V[:2] + ["nan 1 0"] + TETRA_V[3:], TETRA_F))
+write("bad_token.vtk", vtk_legacy(TETRA_V[:1] + ["1 1.5abc 0"] + TETRA_V[2:], TETRA_F))
+write("unstructured_grid.vtk", b"# vtk DataFile Version 3.0\ncorpus\nASCII\n"
+      b"DATASET UNSTRUCTURED_GRID\nPOINTS 0 float\n")
+write("not_vtk.vtk", b"solid not a vtk file\n")
+write("bad_offsets_v51.vtk", b"# vtk DataFile Version 5.1\ncorpus\nASCII\nDATASET POLYDATA\n"
+      b"POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 2 3\nOFFSETS vtktypeint64\n0 9000000\n"
+      b"CONNECTIVITY vtktypeint64\n0 1 2\n")
+write("lines_only.vtk", b"# vtk DataFile Version 3.0\ncorpus\nASCII\nDATASET POLYDATA\n"
+      b"POINTS 3 float\n0 0 0 1 0 0 0 1 0\nLINES 2 6\n2 0 1\n2 1 2\n")
+write("binary_long.vtk", b"# vtk DataFile Version 3.0\ncorpus\nBINARY\nDATASET POLYDATA\n"
+      b"POINTS 1 long\n" + b"\0" * 24 + b"\n")
+write("point_data_count.vtk", vtk_legacy(TETRA_V, TETRA_F) + b"POINT_DATA 5\n")
+
+write("out_of_range.vtp", vtp(TETRA_V, TETRA_CONN[:-1] + [9], TETRA_OFFSETS))
+write("nan.vtp", vtp(TETRA_V[:2] + [(float("nan"), 1, 0)] + TETRA_V[3:], TETRA_CONN,
+                     TETRA_OFFSETS))
+write("huge_count.vtp", vtp(TETRA_V, TETRA_CONN, TETRA_OFFSETS, npoints=4000000000))
+write("too_few_values.vtp", vtp(TETRA_V, TETRA_CONN, TETRA_OFFSETS, npoints=5))
+tetra_points = b"".join(struct.pack("<3f", *p) for p in TETRA_V)
+b64 = __import__("base64").b64encode
+write("bad_base64.vtp", vtp(TETRA_V, TETRA_CONN, TETRA_OFFSETS, fmt="binary",
+                            point_text=(b64(struct.pack("<I", 48) + tetra_points)[:-8].decode()
+                                        + "!@#$%^&*"),
+                            conn_text=b64(struct.pack("<I12i", 48, *TETRA_CONN)).decode()))
+write("wrong_byte_count.vtp", vtp(TETRA_V, TETRA_CONN, TETRA_OFFSETS, fmt="binary",
+                                  point_text=b64(struct.pack("<I", 4800) + tetra_points).decode(),
+                                  conn_text=b64(struct.pack("<I12i", 48, *TETRA_CONN)).decode()))
+zheader = struct.pack("<4I", 1, 32768, 48, 20)
+write("bad_zlib.vtp", vtp(TETRA_V, TETRA_CONN, TETRA_OFFSETS, fmt="binary",
+                          extra_root=' compressor="vtkZLibDataCompressor"',
+                          point_text=b64(zheader + b"\x78\x9c" + b"\xa5" * 18).decode(),
+                          conn_text=""))
+short = zlib.compress(tetra_points[:40])
+write("short_zlib.vtp", vtp(TETRA_V, TETRA_CONN, TETRA_OFFSETS, fmt="binary",
+                            extra_root=' compressor="vtkZLibDataCompressor"',
+                            point_text=b64(struct.pack("<4I", 1, 32768, 48, len(short))
+                                           + short).decode(), conn_text=""))
+write("zlib_bomb_header.vtp", vtp(TETRA_V, TETRA_CONN, TETRA_OFFSETS, fmt="binary",
+                                  extra_root=' compressor="vtkZLibDataCompressor"',
+                                  npoints=8192,
+                                  point_text=b64(struct.pack("<6I", 3, 32768, 0, 1, 1, 1)
+                                                 + b"xxx").decode(), conn_text=""))
+write("lz4.vtp", vtp(TETRA_V, TETRA_CONN, TETRA_OFFSETS,
+                     extra_root=' compressor="vtkLZ4DataCompressor"'))
+write("unstructured.vtp", b'<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid">'
+      b'<UnstructuredGrid/></VTKFile>\n')
+write("truncated.vtp", vtp(TETRA_V, TETRA_CONN, TETRA_OFFSETS)[:200])
+appended = (struct.pack("<Q", 48) + tetra_points + struct.pack("<Q", 48)
+            + struct.pack("<12i", *TETRA_CONN))
+write("truncated_appended.vtp",
+      b'<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" '
+      b'header_type="UInt64">\n<PolyData>\n<Piece NumberOfPoints="4" NumberOfPolys="4">\n'
+      b'<Points><DataArray type="Float32" NumberOfComponents="3" format="appended" offset="0"/>'
+      b'</Points>\n<Polys>\n<DataArray type="Int32" Name="connectivity" format="appended" '
+      b'offset="56"/>\n<DataArray type="Int32" Name="offsets" format="ascii">3 6 9 12'
+      b'</DataArray>\n</Polys>\n</Piece>\n</PolyData>\n<AppendedData encoding="raw">\n_'
+      + appended[:80] + b"\n</AppendedData>\n</VTKFile>\n")
