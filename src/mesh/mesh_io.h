@@ -1,5 +1,7 @@
 // Reading and writing triangle meshes: PLY (ascii, binary little and big endian), OBJ, STL (ascii
-// and binary) and OFF (ascii; binary OFF is refused, OpenMesh misreads it from a stream). The
+// and binary), OFF (ascii; binary OFF is refused, OpenMesh misreads it from a stream), and VTK
+// PolyData: legacy .vtk (ascii and big-endian binary, classic and VTK 5.1 OFFSETS/CONNECTIVITY
+// cells) and XML .vtp (ascii, base64 binary, appended raw or base64, zlib-compressed). The
 // format is chosen by the file extension (case-insensitive).
 //
 // How a read works, and why:
@@ -15,9 +17,16 @@
 //  3. Declared counts are compared with what was read; polygons with more than three vertices are
 //     fan-triangulated (v0 v1 v2, v0 v2 v3, ...), so face numbers in later messages count
 //     triangles; then validate_mesh() (mesh/mesh_validate.h) decides what is an error.
-//  Colours (PLY vertex red/green/blue[/alpha], COFF) and per-vertex scalar properties of PLY
-//  (float or double, stored as float) are kept; normals, texture coordinates and face
-//  properties are dropped. STL has no shared vertices: OpenMesh's STL reader merges equal
+//  VTK files do not go through OpenMesh: their own readers (mesh/vtk_polydata.h) check every
+//  declared count against the bytes that can hold it, then the cells become triangles here
+//  (polygons fanned like above, triangle strips unrolled) and go through validate_mesh().
+//  LINES and VERTICES cells are not surfaces and TriangleMesh has no place for them: a file
+//  with no polygons but lines or vertices (Statismo's hand outlines) is refused as a surface
+//  and read as a point set with allow_point_cloud; the cell counts are in the report.
+//  Colours (PLY vertex red/green/blue[/alpha], COFF, VTK 3- or 4-component COLOR_SCALARS or
+//  UInt8 point arrays) and per-vertex scalar properties of PLY and VTK (float or double, one
+//  component, stored as float; VTK FIELD arrays too) are kept; normals, texture coordinates
+//  and face/cell properties are dropped. STL has no shared vertices: OpenMesh's STL reader merges equal
 //  points and drops facets that collapse (two equal corners); those are counted in the report.
 //
 // Writes are atomic: the bytes go to a temporary file in the target's directory, are flushed and
@@ -81,15 +90,16 @@ Status read_mesh(const char* path, TriangleMesh* out, Diagnostics& diag,
                  const ReadOptions& options = {}, ReadReport* report = nullptr);
 
 struct WriteOptions {
-  // PLY and STL: ascii instead of binary. OBJ and OFF are always ascii. Ascii output uses nine
-  // significant digits, so every float32 coordinate reads back exactly.
+  // PLY, STL, VTK: ascii instead of binary (VTK: big-endian BINARY legacy; .vtp: one raw
+  // <AppendedData> block instead of ascii DataArrays). OBJ and OFF are always ascii. Ascii
+  // output uses nine significant digits, so every float32 coordinate reads back exactly.
   bool ascii = false;
   // Binary PLY only: big instead of little endian.
   bool big_endian = false;
 };
 
 // Writes `mesh` to `path` in the format of its extension, atomically (see above). Colours and
-// scalar properties are written to PLY only. The mesh must pass validate_mesh with
+// scalar properties are written to PLY, VTK and VTP only. The mesh must pass validate_mesh with
 // non-manifold edges and duplicate faces allowed (sizes, finiteness, index ranges).
 Status write_mesh(const char* path, const TriangleMesh& mesh, Diagnostics& diag,
                   const WriteOptions& options = {});

@@ -199,14 +199,16 @@ TEST(MeshIo, ExtensionChoosesTheFormatCaseInsensitively) {
   EXPECT_EQ(mesh_format_from_path("x.Obj"), MeshFormat::kObj);
   EXPECT_EQ(mesh_format_from_path("x.stl"), MeshFormat::kStl);
   EXPECT_EQ(mesh_format_from_path("x.off"), MeshFormat::kOff);
-  EXPECT_EQ(mesh_format_from_path("x.vtk"), MeshFormat::kUnknown);
+  EXPECT_EQ(mesh_format_from_path("x.Vtk"), MeshFormat::kVtk);
+  EXPECT_EQ(mesh_format_from_path("x.vtp"), MeshFormat::kVtp);
+  EXPECT_EQ(mesh_format_from_path("x.vtu"), MeshFormat::kUnknown);
   EXPECT_EQ(mesh_format_from_path("ply"), MeshFormat::kUnknown);
 
   const std::string dir = scratch_dir("MeshIo.Extension");
   Diagnostics diag;
-  EXPECT_EQ(write_mesh((dir + "/mesh.vtk").c_str(), make_tetrahedron(), diag),
+  EXPECT_EQ(write_mesh((dir + "/mesh.vtu").c_str(), make_tetrahedron(), diag),
             Status::kUnsupported);
-  EXPECT_NE(std::string(diag.message()).find("mesh.vtk"), std::string::npos);
+  EXPECT_NE(std::string(diag.message()).find("mesh.vtu"), std::string::npos);
   ASSERT_EQ(write_mesh((dir + "/UPPER.OFF").c_str(), make_tetrahedron(), diag), Status::kOk);
   TriangleMesh back;
   EXPECT_EQ(read_mesh((dir + "/UPPER.OFF").c_str(), &back, diag), Status::kOk) << diag.message();

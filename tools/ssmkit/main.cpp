@@ -19,7 +19,7 @@ void print_usage(FILE* out) {
                "\n"
                "commands:\n"
                "  info MESH [--json]   counts, bounding box, area, topology and validation of a\n"
-               "                       mesh (.ply .obj .stl .off)\n"
+               "                       mesh (.ply .obj .stl .off .vtk .vtp)\n"
                "  distance A B [--json] [--roi-a F] [--roi-b F] [--colour OUT.ply]\n"
                "                       surface distance between two meshes (mean, median,\n"
                "                       RMS, Hausdorff, area beyond 2/3/4 mm; ASD/RMSD/MSD)\n"
