@@ -10,8 +10,10 @@ namespace ssm {
 Status inflate_exactly(std::string_view compressed, uint8_t* out, size_t size, const char* what,
                        Diagnostics& diag) {
   if (compressed.size() > UINT_MAX || size > UINT_MAX) {
-    return diag.fail(Status::kUnsupported, "%s: compressed block of %zu bytes (%zu inflated) is "
-                     "larger than 4 GiB", what, compressed.size(), size);
+    return diag.fail(Status::kUnsupported,
+                     "%s: compressed block of %zu bytes (%zu inflated) is "
+                     "larger than 4 GiB",
+                     what, compressed.size(), size);
   }
   z_stream stream{};
   if (inflateInit(&stream) != Z_OK) {
@@ -32,8 +34,10 @@ Status inflate_exactly(std::string_view compressed, uint8_t* out, size_t size, c
     result = inflate(&stream, Z_FINISH);
     if (stream.avail_out == 0) {
       inflateEnd(&stream);
-      return diag.fail(Status::kMalformed, "%s: zlib data inflates to more than the %zu bytes "
-                       "declared", what, size);
+      return diag.fail(Status::kMalformed,
+                       "%s: zlib data inflates to more than the %zu bytes "
+                       "declared",
+                       what, size);
     }
   }
   const size_t unused = stream.avail_in;
@@ -43,8 +47,10 @@ Status inflate_exactly(std::string_view compressed, uint8_t* out, size_t size, c
   inflateEnd(&stream);
   if (result == Z_STREAM_END) {
     if (produced != size) {
-      return diag.fail(Status::kMalformed, "%s: zlib data inflates to %zu bytes, not the %zu "
-                       "declared", what, produced, size);
+      return diag.fail(Status::kMalformed,
+                       "%s: zlib data inflates to %zu bytes, not the %zu "
+                       "declared",
+                       what, produced, size);
     }
     if (unused != 0) {
       return diag.fail(Status::kMalformed, "%s: %zu bytes after the end of the zlib data", what,
@@ -53,8 +59,10 @@ Status inflate_exactly(std::string_view compressed, uint8_t* out, size_t size, c
     return Status::kOk;
   }
   if (result == Z_BUF_ERROR || result == Z_OK) {
-    return diag.fail(Status::kMalformed, "%s: zlib data ends early (truncated?) after %zu of %zu "
-                     "bytes", what, produced, size);
+    return diag.fail(Status::kMalformed,
+                     "%s: zlib data ends early (truncated?) after %zu of %zu "
+                     "bytes",
+                     what, produced, size);
   }
   return diag.fail(Status::kMalformed, "%s: corrupt zlib data (%s)", what,
                    reason[0] != '\0' ? reason : "inflate failed");

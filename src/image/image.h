@@ -40,8 +40,8 @@ enum class PixelType { kInt8, kUInt8, kInt16, kUInt16, kInt32, kUInt32, kFloat32
 const char* metaimage_type_name(PixelType type);
 
 struct Image {
-  int dimension = 0;                 // 2 or 3
-  size_t size[3] = {0, 0, 0};        // pixels per axis; size[2] == 1 for 2-D images
+  int dimension = 0;           // 2 or 3
+  size_t size[3] = {0, 0, 0};  // pixels per axis; size[2] == 1 for 2-D images
   double spacing[3] = {1, 1, 1};
   double origin[3] = {0, 0, 0};
   double axis[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};  // axis[a] = direction of image axis a

@@ -1,8 +1,8 @@
 #include <algorithm>
 #include <cctype>
 #include <charconv>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
 #include <string_view>
@@ -95,7 +95,8 @@ Status MetaImageReader::numbers(std::string_view key, std::string_view value, si
     if (error != std::errc() || end != value.data() + j) {
       return fail_key(key, value, "not a number");
     }
-    if (!std::isfinite(out[i])) return fail_key(key, value, "not a finite number", Status::kNonFinite);
+    if (!std::isfinite(out[i]))
+      return fail_key(key, value, "not a finite number", Status::kNonFinite);
     ++i;
     k = j;
   }
@@ -159,7 +160,8 @@ Status MetaImageReader::header_line(std::string_view key, std::string_view value
       }
     }
     if (!have_type_) {
-      return fail_key(key, value, "element type not read (MET_CHAR, MET_UCHAR, MET_SHORT, "
+      return fail_key(key, value,
+                      "element type not read (MET_CHAR, MET_UCHAR, MET_SHORT, "
                       "MET_USHORT, MET_INT, MET_UINT, MET_FLOAT, MET_DOUBLE)",
                       Status::kUnsupported);
     }
@@ -255,12 +257,10 @@ Status MetaImageReader::convert(std::string_view pixels) {
         const size_t x = pixel % out_->size[0];
         const size_t y = pixel / out_->size[0] % out_->size[1];
         const size_t z = pixel / out_->size[0] / out_->size[1];
-        return diag_.fail(Status::kNonFinite,
-                          "%s: pixel (%zu, %zu, %zu) channel %zu is %g (non-finite; %s)", path_,
-                          x, y, z, i % static_cast<size_t>(out_->channels),
-                          static_cast<double>(v[i]),
-                          out_->stored_type == PixelType::kFloat64 ? "or beyond float range"
-                                                                   : "not allowed");
+        return diag_.fail(
+            Status::kNonFinite, "%s: pixel (%zu, %zu, %zu) channel %zu is %g (non-finite; %s)",
+            path_, x, y, z, i % static_cast<size_t>(out_->channels), static_cast<double>(v[i]),
+            out_->stored_type == PixelType::kFloat64 ? "or beyond float range" : "not allowed");
       }
     }
   }
@@ -287,9 +287,11 @@ Status MetaImageReader::read() {
     if (line.empty()) continue;
     const size_t equals = line.find('=');
     if (equals == std::string_view::npos) {
-      return diag_.fail(Status::kMalformed, "%s: line %zu '%.*s': expected 'Key = Value' (not a "
-                        "MetaImage header?)", path_, line_,
-                        static_cast<int>(std::min<size_t>(line.size(), 60)), line.data());
+      return diag_.fail(Status::kMalformed,
+                        "%s: line %zu '%.*s': expected 'Key = Value' (not a "
+                        "MetaImage header?)",
+                        path_, line_, static_cast<int>(std::min<size_t>(line.size(), 60)),
+                        line.data());
     }
     const std::string_view key = trim(line.substr(0, equals));
     const std::string_view value = trim(line.substr(equals + 1));

@@ -26,8 +26,9 @@
 //  Colours (PLY vertex red/green/blue[/alpha], COFF, VTK 3- or 4-component COLOR_SCALARS or
 //  UInt8 point arrays) and per-vertex scalar properties of PLY and VTK (float or double, one
 //  component, stored as float; VTK FIELD arrays too) are kept; normals, texture coordinates
-//  and face/cell properties are dropped. STL has no shared vertices: OpenMesh's STL reader merges equal
-//  points and drops facets that collapse (two equal corners); those are counted in the report.
+//  and face/cell properties are dropped. STL has no shared vertices: OpenMesh's STL reader
+//  merges equal points and drops facets that collapse (two equal corners); those are counted in
+//  the report.
 //
 // Writes are atomic: the bytes go to a temporary file in the target's directory, are flushed and
 // fsync'ed, then renamed over the target. On any failure the temporary file is removed and an

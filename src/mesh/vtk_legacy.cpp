@@ -91,24 +91,36 @@ struct LegacyType {
 };
 
 LegacyType legacy_type(std::string_view name, bool binary) {
+  static const struct {
+    const char* name;
+    ValueType type;
+  } kTypes[] = {
+      {"unsigned_char", ValueType::kUInt8},   {"char", ValueType::kInt8},
+      {"signed_char", ValueType::kInt8},      {"short", ValueType::kInt16},
+      {"unsigned_short", ValueType::kUInt16}, {"int", ValueType::kInt32},
+      {"vtktypeint32", ValueType::kInt32},    {"unsigned_int", ValueType::kUInt32},
+      {"vtktypeuint32", ValueType::kUInt32},  {"vtktypeint64", ValueType::kInt64},
+      {"vtktypeuint64", ValueType::kUInt64},  {"float", ValueType::kFloat32},
+      {"double", ValueType::kFloat64},
+  };
   const std::string t = lower(name);
   LegacyType r;
-  r.ok = true;
-  if (t == "unsigned_char") r.type = ValueType::kUInt8;
-  else if (t == "char" || t == "signed_char") r.type = ValueType::kInt8;
-  else if (t == "short") r.type = ValueType::kInt16;
-  else if (t == "unsigned_short") r.type = ValueType::kUInt16;
-  else if (t == "int" || t == "vtktypeint32") r.type = ValueType::kInt32;
-  else if (t == "unsigned_int" || t == "vtktypeuint32") r.type = ValueType::kUInt32;
-  else if (t == "vtktypeint64") r.type = ValueType::kInt64;
-  else if (t == "vtktypeuint64") r.type = ValueType::kUInt64;
+  for (const auto& entry : kTypes) {
+    if (t == entry.name) {
+      r.type = entry.type;
+      r.ok = true;
+      return r;
+    }
+  }
   // VTK reads binary vtkIdType as 32-bit ints (that is how it writes them); `long` has the
   // size of the writer's C long, which the file does not say, so binary long is refused.
-  else if (t == "vtkidtype") r.type = binary ? ValueType::kInt32 : ValueType::kInt64;
-  else if ((t == "long" || t == "unsigned_long") && !binary) r.type = ValueType::kInt64;
-  else if (t == "float") r.type = ValueType::kFloat32;
-  else if (t == "double") r.type = ValueType::kFloat64;
-  else r.ok = false;
+  if (t == "vtkidtype") {
+    r.type = binary ? ValueType::kInt32 : ValueType::kInt64;
+    r.ok = true;
+  } else if ((t == "long" || t == "unsigned_long") && !binary) {
+    r.type = ValueType::kInt64;
+    r.ok = true;
+  }
   return r;
 }
 
@@ -129,7 +141,8 @@ class LegacyReader {
     const size_t end = bytes_.find('\n', pos_);
     const size_t stop = end == std::string_view::npos ? bytes_.size() : end;
     *line = bytes_.substr(pos_, stop - pos_);
-    while (!line->empty() && (line->back() == '\r' || line->back() == ' ' || line->back() == '\t')) {
+    while (!line->empty() &&
+           (line->back() == '\r' || line->back() == ' ' || line->back() == '\t')) {
       line->remove_suffix(1);
     }
     pos_ = end == std::string_view::npos ? bytes_.size() : end + 1;
@@ -206,8 +219,8 @@ class LegacyReader {
       }
     } else if (count > room / 2 + 1) {
       return diag_.fail(Status::kMalformed,
-                        "%s: %s declares %llu values but only %llu bytes follow (truncated?)", path_,
-                        section, static_cast<u64>(count), static_cast<u64>(room));
+                        "%s: %s declares %llu values but only %llu bytes follow (truncated?)",
+                        path_, section, static_cast<u64>(count), static_cast<u64>(room));
     }
     return Status::kOk;
   }
@@ -221,7 +234,8 @@ class LegacyReader {
     if (binary_) {
       const uint8_t* p = reinterpret_cast<const uint8_t*>(bytes_.data()) + pos_;
       if (keep != nullptr) {
-        for (size_t i = 0; i < count; ++i) (*keep)[i] = vtk::load_as_double(p + i * size, type, true);
+        for (size_t i = 0; i < count; ++i)
+          (*keep)[i] = vtk::load_as_double(p + i * size, type, true);
       }
       pos_ += static_cast<size_t>(count) * size;
       return Status::kOk;
@@ -242,7 +256,8 @@ class LegacyReader {
                           path_, line_number_ + 1, section, static_cast<u64>(i),
                           static_cast<int>(std::min<size_t>(token.size(), 40)), token.data());
       }
-      if (keep != nullptr) (*keep)[i] = vtk::is_floating(type) ? value : static_cast<double>(integer);
+      if (keep != nullptr)
+        (*keep)[i] = vtk::is_floating(type) ? value : static_cast<double>(integer);
     }
     return Status::kOk;
   }
@@ -284,8 +299,8 @@ class LegacyReader {
     *type = legacy_type(line.tokens[index], binary_);
     if (!type->ok) {
       const std::string t = lower(line.tokens[index]);
-      return diag_.fail(Status::kUnsupported,
-                        "%s: line %zu: data type '%.*s' is not read%s", path_, line.number,
+      return diag_.fail(Status::kUnsupported, "%s: line %zu: data type '%.*s' is not read%s", path_,
+                        line.number,
                         static_cast<int>(std::min<size_t>(line.tokens[index].size(), 40)),
                         line.tokens[index].data(),
                         t == "long" || t == "unsigned_long"
@@ -369,17 +384,17 @@ Status LegacyReader::read_cells(const Line& line, VtkCells* cells) {
     for (size_t c = 1; c < offsets.size(); ++c) {
       if (offsets[c] < offsets[c - 1] || static_cast<uint64_t>(offsets[c]) > second) {
         return diag_.fail(Status::kMalformed,
-                          "%s: %s OFFSETS value %zu (%" PRId64 ") is not between the previous "
+                          "%s: %s OFFSETS value %zu (%" PRId64
+                          ") is not between the previous "
                           "offset and the connectivity size %llu",
                           path_, keyword.c_str(), c, offsets[c], static_cast<u64>(second));
       }
       cells->offsets[c] = static_cast<uint64_t>(offsets[c]);
     }
     if (cells->offsets.back() != second) {
-      return diag_.fail(Status::kMalformed,
-                        "%s: %s OFFSETS end at %llu but CONNECTIVITY has %llu values", path_,
-                        keyword.c_str(), static_cast<u64>(cells->offsets.back()),
-                        static_cast<u64>(second));
+      return diag_.fail(
+          Status::kMalformed, "%s: %s OFFSETS end at %llu but CONNECTIVITY has %llu values", path_,
+          keyword.c_str(), static_cast<u64>(cells->offsets.back()), static_cast<u64>(second));
     }
     return Status::kOk;
   }
@@ -401,15 +416,15 @@ Status LegacyReader::read_cells(const Line& line, VtkCells* cells) {
   size_t at = 0;
   for (uint64_t c = 0; c < first; ++c) {
     if (at >= list.size()) {
-      return diag_.fail(Status::kMalformed,
-                        "%s: %s: the list of %llu values ends at cell %llu of %llu", path_,
-                        keyword.c_str(), static_cast<u64>(second), static_cast<u64>(c),
-                        static_cast<u64>(first));
+      return diag_.fail(
+          Status::kMalformed, "%s: %s: the list of %llu values ends at cell %llu of %llu", path_,
+          keyword.c_str(), static_cast<u64>(second), static_cast<u64>(c), static_cast<u64>(first));
     }
     const int64_t k = list[at++];
     if (k < 0 || static_cast<uint64_t>(k) > list.size() - at) {
       return diag_.fail(Status::kMalformed,
-                        "%s: %s cell %llu declares %" PRId64 " points but only %zu values of the "
+                        "%s: %s cell %llu declares %" PRId64
+                        " points but only %zu values of the "
                         "list remain",
                         path_, keyword.c_str(), static_cast<u64>(c), k, list.size() - at);
     }
@@ -450,10 +465,11 @@ Status LegacyReader::read_field(const Line& line, uint64_t tuples, bool point_da
     SSM_TRY(count_token(head, 2, "the tuple count", &count));
     LegacyType type;
     SSM_TRY(type_of(head, 3, &type));
-    if (components == 0 || components > 1024) return fail_line(head, "component count out of range");
+    if (components == 0 || components > 1024)
+      return fail_line(head, "component count out of range");
     if (count > UINT64_MAX / components) return fail_line(head, "tuple count too large");
-    const bool keep = point_data && components == 1 && count == tuples &&
-                      vtk::is_floating(type.type);
+    const bool keep =
+        point_data && components == 1 && count == tuples && vtk::is_floating(type.type);
     std::vector<double> values;
     const std::string section = "FIELD array '" + std::string(head.tokens[0]) + "'";
     SSM_TRY(read_values(section.c_str(), components * count, type.type, keep ? &values : nullptr));
@@ -615,10 +631,9 @@ Status LegacyReader::read() {
     return diag_.fail(Status::kMalformed, "%s: no DATASET line after the file format", path_);
   }
   if (dataset.count != 2 || !equals_ignoring_case(dataset.tokens[1], "POLYDATA")) {
-    return diag_.fail(Status::kUnsupported,
-                      "%s: '%.*s': only DATASET POLYDATA is read (a surface or point set)", path_,
-                      static_cast<int>(std::min<size_t>(dataset.text.size(), 60)),
-                      dataset.text.data());
+    return diag_.fail(
+        Status::kUnsupported, "%s: '%.*s': only DATASET POLYDATA is read (a surface or point set)",
+        path_, static_cast<int>(std::min<size_t>(dataset.text.size(), 60)), dataset.text.data());
   }
 
   enum class Mode { kGeometry, kPointData, kCellData } mode = Mode::kGeometry;
@@ -632,7 +647,7 @@ Status LegacyReader::read() {
       SSM_TRY(read_points(line));
     } else if (keyword == "vertices" || keyword == "lines" || keyword == "polygons" ||
                keyword == "triangle_strips") {
-      VtkCells* cells = keyword == "vertices"  ? &out_->verts
+      VtkCells* cells = keyword == "vertices"   ? &out_->verts
                         : keyword == "lines"    ? &out_->lines
                         : keyword == "polygons" ? &out_->polys
                                                 : &out_->strips;
@@ -642,18 +657,20 @@ Status LegacyReader::read() {
       if (keyword == "point_data") {
         const uint64_t points = out_->positions.size() / 3;
         if (tuples != points) {
-          return diag_.fail(Status::kMalformed, "%s: line %zu: POINT_DATA %llu but the file has "
-                            "%llu points", path_, line.number, static_cast<u64>(tuples),
-                            static_cast<u64>(points));
+          return diag_.fail(Status::kMalformed,
+                            "%s: line %zu: POINT_DATA %llu but the file has "
+                            "%llu points",
+                            path_, line.number, static_cast<u64>(tuples), static_cast<u64>(points));
         }
         mode = Mode::kPointData;
       } else {
         const uint64_t cells = out_->verts.cell_count() + out_->lines.cell_count() +
                                out_->polys.cell_count() + out_->strips.cell_count();
         if (tuples != cells) {
-          return diag_.fail(Status::kMalformed, "%s: line %zu: CELL_DATA %llu but the file has "
-                            "%llu cells", path_, line.number, static_cast<u64>(tuples),
-                            static_cast<u64>(cells));
+          return diag_.fail(Status::kMalformed,
+                            "%s: line %zu: CELL_DATA %llu but the file has "
+                            "%llu cells",
+                            path_, line.number, static_cast<u64>(tuples), static_cast<u64>(cells));
         }
         mode = Mode::kCellData;
       }
@@ -683,7 +700,8 @@ Status LegacyReader::read() {
 // ---- writer ----
 
 void put_be32(std::string* out, uint32_t v) {
-  for (int shift = 24; shift >= 0; shift -= 8) out->push_back(static_cast<char>((v >> shift) & 0xff));
+  for (int shift = 24; shift >= 0; shift -= 8)
+    out->push_back(static_cast<char>((v >> shift) & 0xff));
 }
 
 void put_be_float(std::string* out, float f) {
@@ -726,7 +744,8 @@ void encode_vtk_legacy(const TriangleMesh& mesh, bool ascii, std::string* bytes)
   out += line;
   if (ascii) {
     for (size_t v = 0; v < n; ++v) {
-      for (int a = 0; a < 3; ++a) put_ascii_float(&out, mesh.positions[3 * v + a], a == 2 ? '\n' : ' ');
+      for (int a = 0; a < 3; ++a)
+        put_ascii_float(&out, mesh.positions[3 * v + a], a == 2 ? '\n' : ' ');
     }
   } else {
     out.reserve(out.size() + 12 * n + 16 * f + 64);

@@ -34,7 +34,7 @@ struct VtkPolyData {
   std::vector<VertexScalarProperty> scalars;  // 1-component float/double point arrays
   std::vector<uint8_t> colors;                // unsigned char RGB(A) point colours, or empty
   int color_channels = 0;
-  bool binary = false;   // legacy BINARY; XML: any array not ascii
+  bool binary = false;  // legacy BINARY; XML: any array not ascii
   bool compressed = false;
   size_t skipped_arrays = 0;  // point/cell/field arrays that were read over but not kept
 

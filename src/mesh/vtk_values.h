@@ -11,8 +11,18 @@
 
 namespace ssm::vtk {
 
-enum class ValueType { kInt8, kUInt8, kInt16, kUInt16, kInt32, kUInt32, kInt64, kUInt64, kFloat32,
-                       kFloat64 };
+enum class ValueType {
+  kInt8,
+  kUInt8,
+  kInt16,
+  kUInt16,
+  kInt32,
+  kUInt32,
+  kInt64,
+  kUInt64,
+  kFloat32,
+  kFloat64
+};
 
 inline size_t value_size(ValueType type) {
   switch (type) {
@@ -134,7 +144,8 @@ inline bool parse_uint64(std::string_view token, uint64_t* out) {
   return error == std::errc() && end == token.data() + token.size();
 }
 
-inline bool is_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r' ||
-                                      c == '\f' || c == '\v'; }
+inline bool is_space(char c) {
+  return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v';
+}
 
 }  // namespace ssm::vtk

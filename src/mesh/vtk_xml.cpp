@@ -72,10 +72,9 @@ class XmlScanner {
 
   Status scan(std::vector<Element>* elements, size_t* appended_begin, size_t* appended_end);
   size_t line_of(size_t offset) const {
-    return 1 + static_cast<size_t>(std::count(bytes_.begin(),
-                                              bytes_.begin() + static_cast<ptrdiff_t>(
-                                                  std::min(offset, bytes_.size())),
-                                              '\n'));
+    return 1 + static_cast<size_t>(std::count(
+                   bytes_.begin(),
+                   bytes_.begin() + static_cast<ptrdiff_t>(std::min(offset, bytes_.size())), '\n'));
   }
 
  private:
@@ -106,7 +105,8 @@ Status XmlScanner::decode_entities(std::string_view raw, size_t at, std::string*
     static const struct {
       const char* entity;
       char c;
-    } kEntities[] = {{"&lt;", '<'}, {"&gt;", '>'}, {"&amp;", '&'}, {"&quot;", '"'}, {"&apos;", '\''}};
+    } kEntities[] = {
+        {"&lt;", '<'}, {"&gt;", '>'}, {"&amp;", '&'}, {"&quot;", '"'}, {"&apos;", '\''}};
     bool found = false;
     for (const auto& e : kEntities) {
       const size_t n = std::strlen(e.entity);
@@ -155,7 +155,8 @@ Status XmlScanner::start_tag(std::vector<Element>* elements, int* current, size_
     if (pos_ == key_begin) return fail(pos_, "expected an attribute name");
     const std::string_view key = bytes_.substr(key_begin, pos_ - key_begin);
     skip_space();
-    if (pos_ >= bytes_.size() || bytes_[pos_] != '=') return fail(pos_, "expected '=' after an attribute name");
+    if (pos_ >= bytes_.size() || bytes_[pos_] != '=')
+      return fail(pos_, "expected '=' after an attribute name");
     ++pos_;
     skip_space();
     if (pos_ >= bytes_.size() || (bytes_[pos_] != '"' && bytes_[pos_] != '\'')) {
@@ -251,7 +252,8 @@ Status XmlScanner::scan(std::vector<Element>* elements, size_t* appended_begin,
                       static_cast<int>((*elements)[static_cast<size_t>(current)].name.size()),
                       (*elements)[static_cast<size_t>(current)].name.data());
   }
-  if (elements->empty()) return diag_.fail(Status::kMalformed, "%s: no XML element (empty?)", path_);
+  if (elements->empty())
+    return diag_.fail(Status::kMalformed, "%s: no XML element (empty?)", path_);
   return Status::kOk;
 }
 
@@ -412,9 +414,10 @@ Status VtpReader::array_type(const Element& e, ValueType* type, uint64_t* compon
   const std::string* name = e.find("type");
   if (name == nullptr) return fail_at(e, "%s has no type", array_label(e).c_str());
   if (!xml_type(*name, type)) {
-    return diag_.fail(Status::kUnsupported, "%s: XML line %zu: %s has type '%.40s'; only numeric "
-                      "types (Int8 .. UInt64, Float32, Float64) are read", path_,
-                      scanner_.line_of(e.offset), array_label(e).c_str(), name->c_str());
+    return diag_.fail(Status::kUnsupported,
+                      "%s: XML line %zu: %s has type '%.40s'; only numeric "
+                      "types (Int8 .. UInt64, Float32, Float64) are read",
+                      path_, scanner_.line_of(e.offset), array_label(e).c_str(), name->c_str());
   }
   *components = 1;
   SSM_TRY(count_attribute(e, "NumberOfComponents", components, false));
@@ -429,8 +432,9 @@ Status VtpReader::payload(const Element& e, std::string_view stored, uint64_t ex
                           std::string* out) {
   const std::string label = array_label(e);
   const uint8_t* p = reinterpret_cast<const uint8_t*>(stored.data());
-  const auto word = [&](size_t i) { return vtk::load_unsigned(p + i * header_size_, header_size_,
-                                                               big_endian_); };
+  const auto word = [&](size_t i) {
+    return vtk::load_unsigned(p + i * header_size_, header_size_, big_endian_);
+  };
   if (!compressed_) {
     if (stored.size() < header_size_) {
       return fail_at(e, "%s: no room for its size header (truncated?)", label.c_str());
@@ -459,9 +463,10 @@ Status VtpReader::payload(const Element& e, std::string_view stored, uint64_t ex
   const uint64_t last_size = word(2);
   if (blocks > stored.size() / header_size_ - 3) {
     char what[200];
-    std::snprintf(what, sizeof what, "%s: compression header declares %llu blocks but only %zu "
-                  "bytes follow (truncated?)", label.c_str(), static_cast<u64>(blocks),
-                  stored.size());
+    std::snprintf(what, sizeof what,
+                  "%s: compression header declares %llu blocks but only %zu "
+                  "bytes follow (truncated?)",
+                  label.c_str(), static_cast<u64>(blocks), stored.size());
     return fail_at(e, "%s", what);
   }
   if (blocks > 0 && (block_size == 0 || last_size > block_size)) {
@@ -479,14 +484,16 @@ Status VtpReader::payload(const Element& e, std::string_view stored, uint64_t ex
   }
   if (compressed_total > stored.size() - header_bytes) {
     char what[200];
-    std::snprintf(what, sizeof what, "%s: %llu bytes of compressed blocks declared but only %zu "
-                  "follow (truncated?)", label.c_str(), static_cast<u64>(compressed_total),
-                  stored.size() - header_bytes);
+    std::snprintf(what, sizeof what,
+                  "%s: %llu bytes of compressed blocks declared but only %zu "
+                  "follow (truncated?)",
+                  label.c_str(), static_cast<u64>(compressed_total), stored.size() - header_bytes);
     return fail_at(e, "%s", what);
   }
   uint64_t total = 0;
   if (blocks > 0) {
-    if (blocks - 1 > UINT64_MAX / block_size) return fail_at(e, "%s: sizes overflow", label.c_str());
+    if (blocks - 1 > UINT64_MAX / block_size)
+      return fail_at(e, "%s: sizes overflow", label.c_str());
     total = (blocks - 1) * block_size + (last_size == 0 ? block_size : last_size);
   }
   if (total != expected_bytes) {
@@ -506,8 +513,8 @@ Status VtpReader::payload(const Element& e, std::string_view stored, uint64_t ex
   size_t done = 0;
   for (uint64_t b = 0; b < blocks; ++b) {
     const size_t csize = static_cast<size_t>(word(static_cast<size_t>(3 + b)));
-    const size_t usize = static_cast<size_t>(
-        b + 1 < blocks || last_size == 0 ? block_size : last_size);
+    const size_t usize =
+        static_cast<size_t>(b + 1 < blocks || last_size == 0 ? block_size : last_size);
     char what[256];
     std::snprintf(what, sizeof what, "%s: %s block %llu", path_, label.c_str(),
                   static_cast<u64>(b));
@@ -535,11 +542,13 @@ Status VtpReader::array_bytes(const Element& e, uint64_t expected_bytes, std::st
     return payload(e, decoded, expected_bytes, out);
   }
   if (*format != "appended") {
-    return diag_.fail(Status::kUnsupported, "%s: XML line %zu: %s has format '%.40s' (ascii, "
-                      "binary or appended)", path_, scanner_.line_of(e.offset), label.c_str(),
-                      format->c_str());
+    return diag_.fail(Status::kUnsupported,
+                      "%s: XML line %zu: %s has format '%.40s' (ascii, "
+                      "binary or appended)",
+                      path_, scanner_.line_of(e.offset), label.c_str(), format->c_str());
   }
-  if (!has_appended_) return fail_at(e, "%s is appended but there is no <AppendedData>", label.c_str());
+  if (!has_appended_)
+    return fail_at(e, "%s is appended but there is no <AppendedData>", label.c_str());
   uint64_t offset = 0;
   SSM_TRY(count_attribute(e, "offset", &offset, true));
   const size_t length = appended_end_ - appended_begin_;
@@ -550,8 +559,8 @@ Status VtpReader::array_bytes(const Element& e, uint64_t expected_bytes, std::st
     return fail_at(e, "%s", what);
   }
   const std::string_view appended = bytes_.substr(appended_begin_, length);
-  if (!appended_base64_) return payload(e, appended.substr(static_cast<size_t>(offset)),
-                                        expected_bytes, out);
+  if (!appended_base64_)
+    return payload(e, appended.substr(static_cast<size_t>(offset)), expected_bytes, out);
   // Base64: the array's text runs to the next array's offset.
   const auto next = std::upper_bound(appended_offsets_.begin(), appended_offsets_.end(), offset);
   const size_t end = next == appended_offsets_.end() ? length : static_cast<size_t>(*next);
@@ -601,10 +610,10 @@ Status VtpReader::read_doubles(int element, uint64_t tuples, uint64_t components
                                                  : vtk::parse_int64(token, &integer);
       if (!parsed || i >= count) {
         char what[200];
-        std::snprintf(what, sizeof what, parsed ? "%s holds more than its %llu values"
-                                                : "%s value %llu: cannot parse '%.30s'",
-                      label.c_str(), static_cast<u64>(parsed ? count : i),
-                      std::string(token).c_str());
+        std::snprintf(
+            what, sizeof what,
+            parsed ? "%s holds more than its %llu values" : "%s value %llu: cannot parse '%.30s'",
+            label.c_str(), static_cast<u64>(parsed ? count : i), std::string(token).c_str());
         return diag_.fail(Status::kMalformed, "%s: XML line %zu: %s", path_,
                           scanner_.line_of(e.content_begin + k), what);
       }
@@ -625,7 +634,8 @@ Status VtpReader::read_doubles(int element, uint64_t tuples, uint64_t components
   SSM_TRY(array_bytes(e, count * size, &data));
   out->resize(static_cast<size_t>(count));
   const uint8_t* p = reinterpret_cast<const uint8_t*>(data.data());
-  for (size_t i = 0; i < count; ++i) (*out)[i] = vtk::load_as_double(p + i * size, type, big_endian_);
+  for (size_t i = 0; i < count; ++i)
+    (*out)[i] = vtk::load_as_double(p + i * size, type, big_endian_);
   return Status::kOk;
 }
 
@@ -661,10 +671,10 @@ Status VtpReader::read_ints(int element, uint64_t count, std::vector<int64_t>* o
       const bool parsed = vtk::parse_int64(token, &value);
       if (!parsed || i >= count) {
         char what[200];
-        std::snprintf(what, sizeof what, parsed ? "%s holds more than its %llu values"
-                                                : "%s value %llu: cannot parse '%.30s'",
-                      label.c_str(), static_cast<u64>(parsed ? count : i),
-                      std::string(token).c_str());
+        std::snprintf(
+            what, sizeof what,
+            parsed ? "%s holds more than its %llu values" : "%s value %llu: cannot parse '%.30s'",
+            label.c_str(), static_cast<u64>(parsed ? count : i), std::string(token).c_str());
         return diag_.fail(Status::kMalformed, "%s: XML line %zu: %s", path_,
                           scanner_.line_of(e.content_begin + k), what);
       }
@@ -736,8 +746,11 @@ Status VtpReader::read_cells(int piece, const char* section, const char* count_k
   for (size_t c = 0; c < ends.size(); ++c) {
     if (ends[c] < previous) {
       char what[160];
-      std::snprintf(what, sizeof what, "offsets value %zu (%" PRId64 ") is smaller than the one "
-                    "before (%" PRId64 ")", c, ends[c], previous);
+      std::snprintf(what, sizeof what,
+                    "offsets value %zu (%" PRId64
+                    ") is smaller than the one "
+                    "before (%" PRId64 ")",
+                    c, ends[c], previous);
       return fail_at(at(element), "%s", what);
     }
     previous = ends[c];
@@ -755,10 +768,10 @@ Status VtpReader::read_point_data(int point_data, uint64_t points) {
     SSM_TRY(array_type(e, &type, &components));
     const std::string* name = e.find("Name");
     const std::string label = name != nullptr ? *name : std::string("scalars");
-    const bool scalar = vtk::is_floating(type) && components == 1 &&
-                        out_->find_scalar_index(label) < 0;
-    const bool colour = type == ValueType::kUInt8 && (components == 3 || components == 4) &&
-                        out_->colors.empty();
+    const bool scalar =
+        vtk::is_floating(type) && components == 1 && out_->find_scalar_index(label) < 0;
+    const bool colour =
+        type == ValueType::kUInt8 && (components == 3 || components == 4) && out_->colors.empty();
     if (!scalar && !colour) {
       ++out_->skipped_arrays;
       continue;
@@ -811,8 +824,10 @@ Status VtpReader::read() {
   const std::string* compressor = root.find("compressor");
   if (compressor != nullptr && !compressor->empty()) {
     if (*compressor != "vtkZLibDataCompressor") {
-      return diag_.fail(Status::kUnsupported, "%s: compressor '%.40s' is not read (only "
-                        "vtkZLibDataCompressor)", path_, compressor->c_str());
+      return diag_.fail(Status::kUnsupported,
+                        "%s: compressor '%.40s' is not read (only "
+                        "vtkZLibDataCompressor)",
+                        path_, compressor->c_str());
     }
     compressed_ = true;
   }
@@ -886,12 +901,23 @@ std::string xml_escape(std::string_view text) {
   std::string out;
   for (char c : text) {
     switch (c) {
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '&': out += "&amp;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out.push_back(c);
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
+      default:
+        out.push_back(c);
     }
   }
   return out;
@@ -912,8 +938,8 @@ void encode_vtp(const TriangleMesh& mesh, bool ascii, std::string* bytes) {
   std::string appended;
   char text[256];
   // One DataArray: ascii inline, or a UInt64 byte count and the little-endian values appended.
-  const auto array = [&](const char* type, const std::string& name, int components,
-                         size_t count, size_t value_size, auto&& value_at, bool is_float) {
+  const auto array = [&](const char* type, const std::string& name, int components, size_t count,
+                         size_t value_size, auto&& value_at, bool is_float) {
     out += std::string("        <DataArray type=\"") + type + "\" Name=\"" + xml_escape(name) +
            "\" NumberOfComponents=\"" + std::to_string(components) + "\" format=\"" +
            (ascii ? "ascii" : "appended") + "\"";
@@ -947,30 +973,38 @@ void encode_vtp(const TriangleMesh& mesh, bool ascii, std::string* bytes) {
     return uint64_t{bits};
   };
   out += "<?xml version=\"1.0\"?>\n";
-  out += "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
-         "header_type=\"UInt64\">\n  <PolyData>\n";
-  std::snprintf(text, sizeof text, "    <Piece NumberOfPoints=\"%zu\" NumberOfVerts=\"0\" "
-                "NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"%zu\">\n", n, f);
+  out +=
+      "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
+      "header_type=\"UInt64\">\n  <PolyData>\n";
+  std::snprintf(text, sizeof text,
+                "    <Piece NumberOfPoints=\"%zu\" NumberOfVerts=\"0\" "
+                "NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"%zu\">\n",
+                n, f);
   out += text;
   if (!mesh.scalars.empty() || mesh.has_colors()) {
     out += "      <PointData>\n";
     for (const VertexScalarProperty& property : mesh.scalars) {
-      array("Float32", property.name, 1, n, 4,
-            [&](size_t i) { return float_bits(property.values[i]); }, true);
+      array(
+          "Float32", property.name, 1, n, 4,
+          [&](size_t i) { return float_bits(property.values[i]); }, true);
     }
     if (mesh.has_colors()) {
-      array("UInt8", "colors", mesh.color_channels, mesh.colors.size(), 1,
-            [&](size_t i) { return uint64_t{mesh.colors[i]}; }, false);
+      array(
+          "UInt8", "colors", mesh.color_channels, mesh.colors.size(), 1,
+          [&](size_t i) { return uint64_t{mesh.colors[i]}; }, false);
     }
     out += "      </PointData>\n";
   }
   out += "      <Points>\n";
-  array("Float32", "Points", 3, 3 * n, 4, [&](size_t i) { return float_bits(mesh.positions[i]); },
-        true);
+  array(
+      "Float32", "Points", 3, 3 * n, 4, [&](size_t i) { return float_bits(mesh.positions[i]); },
+      true);
   out += "      </Points>\n      <Polys>\n";
-  array("Int64", "connectivity", 1, 3 * f, 8, [&](size_t i) { return uint64_t{mesh.triangles[i]}; },
-        false);
-  array("Int64", "offsets", 1, f, 8, [&](size_t i) { return uint64_t{3 * (i + 1)}; }, false);
+  array(
+      "Int64", "connectivity", 1, 3 * f, 8, [&](size_t i) { return uint64_t{mesh.triangles[i]}; },
+      false);
+  array(
+      "Int64", "offsets", 1, f, 8, [&](size_t i) { return uint64_t{3 * (i + 1)}; }, false);
   out += "      </Polys>\n    </Piece>\n  </PolyData>\n";
   if (!ascii) {
     out += "  <AppendedData encoding=\"raw\">\n   _";

@@ -15,7 +15,9 @@
 namespace ssm {
 namespace {
 
-std::string data(const std::string& relative) { return test::source_path("tests/data/" + relative); }
+std::string data(const std::string& relative) {
+  return test::source_path("tests/data/" + relative);
+}
 
 float pattern(size_t x, size_t y, size_t z, int c, float offset) {
   return static_cast<float>(x + 10 * y + 100 * z) + offset + 1000.0f * static_cast<float>(c);
@@ -115,8 +117,8 @@ TEST(MetaImage, NewbornVaultMapsMatchAnIndependentDecode) {
       << diag.message();
   ASSERT_EQ(read_metaimage(data(dir + "SphericalMaskImage.mha").c_str(), &mask, diag), Status::kOk)
       << diag.message();
-  ASSERT_EQ(read_metaimage(data(dir + "averageBoneSegmentationSphericalImage.mha").c_str(),
-                           &labels, diag),
+  ASSERT_EQ(read_metaimage(data(dir + "averageBoneSegmentationSphericalImage.mha").c_str(), &labels,
+                           diag),
             Status::kOk)
       << diag.message();
   for (const Image* image : {&shape, &mask, &labels}) {
@@ -168,7 +170,8 @@ TEST(MetaImage, MalformedFilesAreRefusedByName) {
       {"truncated.mha", Status::kMalformed, "need 24 bytes of pixel data but 19 follow"},
       {"trailing_bytes.mha", Status::kMalformed, "3 bytes after the 24 bytes of pixel data"},
       {"huge_dims.mha", Status::kMalformed, "too many pixels"},
-      {"huge_dims_zlib.mha", Status::kMalformed, "need 10000000000 bytes, more than 12 compressed bytes"},
+      {"huge_dims_zlib.mha", Status::kMalformed,
+       "need 10000000000 bytes, more than 12 compressed bytes"},
       {"bad_zlib.mha", Status::kMalformed, "pixel data: corrupt zlib data"},
       {"short_zlib.mha", Status::kMalformed, "zlib data inflates to 20 bytes, not the 24"},
       {"nan.mha", Status::kNonFinite, "pixel (0, 1, 0) channel 0 is nan"},

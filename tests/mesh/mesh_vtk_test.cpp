@@ -17,7 +17,9 @@
 namespace ssm {
 namespace {
 
-std::string data(const std::string& relative) { return test::source_path("tests/data/" + relative); }
+std::string data(const std::string& relative) {
+  return test::source_path("tests/data/" + relative);
+}
 
 // The pyramid of make_fixtures.py: a quad base (fan-triangulated) and four triangles.
 const float kPyramidPoints[] = {0, 0, 0, 2, 0, 0, 2, 2, 0, 0, 2, 0, 1, 1, 1.5f};
@@ -145,8 +147,7 @@ TEST(MeshVtk, StatismoFemurHasItsCountsAndCoordinates) {
 TEST(MeshVtk, FemurWrittenAsVtkAndVtpReadsBackBitExactly) {
   TriangleMesh femur;
   Diagnostics diag;
-  ASSERT_EQ(read_mesh(data("statismo-femurs/VSD001_femur.vtk").c_str(), &femur, diag),
-            Status::kOk);
+  ASSERT_EQ(read_mesh(data("statismo-femurs/VSD001_femur.vtk").c_str(), &femur, diag), Status::kOk);
   // Add a scalar and colours so that every part of the writers is exercised.
   VertexScalarProperty& distance = femur.scalar("distance to origin");
   femur.colors.resize(3 * femur.vertex_count());
@@ -166,8 +167,7 @@ TEST(MeshVtk, FemurWrittenAsVtkAndVtpReadsBackBitExactly) {
       ASSERT_EQ(write_mesh(path.c_str(), femur, diag, options), Status::kOk) << diag.message();
       TriangleMesh again;
       ReadReport report;
-      ASSERT_EQ(read_mesh(path.c_str(), &again, diag, {}, &report), Status::kOk)
-          << diag.message();
+      ASSERT_EQ(read_mesh(path.c_str(), &again, diag, {}, &report), Status::kOk) << diag.message();
       EXPECT_EQ(report.binary, !ascii);
       ASSERT_EQ(again.positions.size(), femur.positions.size());
       EXPECT_EQ(std::memcmp(again.positions.data(), femur.positions.data(),
@@ -217,8 +217,7 @@ TEST(MeshVtk, StatismoHandsLoadAsPointSetsAndBuildAPointDistributionModel) {
     Diagnostics diag;
     ReadReport report;
     ASSERT_EQ(read_mesh(path.c_str(), &hand, diag), Status::kMalformed);
-    EXPECT_NE(std::string(diag.message()).find("1590 LINES"), std::string::npos)
-        << diag.message();
+    EXPECT_NE(std::string(diag.message()).find("1590 LINES"), std::string::npos) << diag.message();
     ReadOptions options;
     options.allow_point_cloud = true;
     ASSERT_EQ(read_mesh(path.c_str(), &hand, diag, options, &report), Status::kOk)
@@ -229,7 +228,8 @@ TEST(MeshVtk, StatismoHandsLoadAsPointSetsAndBuildAPointDistributionModel) {
     EXPECT_EQ(report.vtk_skipped_arrays, 1u);  // COLOR_SCALARS with one component
     Eigen::Matrix3Xd shape(3, 1590);
     for (size_t v = 0; v < 1590; ++v) {
-      for (int a = 0; a < 3; ++a) shape(a, static_cast<Eigen::Index>(v)) = hand.positions[3 * v + a];
+      for (int a = 0; a < 3; ++a)
+        shape(a, static_cast<Eigen::Index>(v)) = hand.positions[3 * v + a];
     }
     EXPECT_EQ(shape.row(2).cwiseAbs().maxCoeff(), 0.0);  // 2-D outlines
     shapes.push_back(shape);
@@ -246,9 +246,9 @@ TEST(MeshVtk, StatismoHandsLoadAsPointSetsAndBuildAPointDistributionModel) {
   ReadOptions options;
   options.allow_point_cloud = true;
   ReadReport report;
-  ASSERT_EQ(read_mesh(data("statismo-hands/hand-0-part.vtk").c_str(), &part, diag, options,
-                      &report),
-            Status::kOk)
+  ASSERT_EQ(
+      read_mesh(data("statismo-hands/hand-0-part.vtk").c_str(), &part, diag, options, &report),
+      Status::kOk)
       << diag.message();
   EXPECT_EQ(part.vertex_count(), 1384u);
   EXPECT_EQ(report.vtk_line_cells, 1383u);
@@ -276,10 +276,9 @@ TEST(MeshVtk, NewbornVaultLandmarksMatchAnIndependentDecode) {
             Status::kOk)
       << diag.message();
   EXPECT_TRUE(report.compressed);
-  const float expected[12] = {-0x1.39094cp-1f, 0x1.5d5d9p+5f,  -0x1.505a6cp+4f,
-                              0x1.753582p+1f,  0x1.8958c2p+0f, -0x1.ed5866p+4f,
-                              -0x1.78d3fap+1f, 0x1.221bdcp+0f, -0x1.ed76bcp+4f,
-                              0x1.7f0852p-1f,  -0x1.e8d62cp+4f, -0x1.9507aep+5f};
+  const float expected[12] = {-0x1.39094cp-1f, 0x1.5d5d9p+5f,   -0x1.505a6cp+4f, 0x1.753582p+1f,
+                              0x1.8958c2p+0f,  -0x1.ed5866p+4f, -0x1.78d3fap+1f, 0x1.221bdcp+0f,
+                              -0x1.ed76bcp+4f, 0x1.7f0852p-1f,  -0x1.e8d62cp+4f, -0x1.9507aep+5f};
   ASSERT_EQ(landmarks.positions.size(), 12u);
   for (size_t i = 0; i < 12; ++i) EXPECT_EQ(landmarks.positions[i], expected[i]) << i;
   // Without allow_point_cloud a file of points and no cells is an empty mesh.
