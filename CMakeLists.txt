@@ -146,7 +146,7 @@ target_link_libraries(ssm-tests PRIVATE CGAL::CGAL)
 include(GoogleTest)
 gtest_discover_tests(ssm-tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
 if(NOT SSM_SANITIZE)
-  # Issue 5's acceptance run: 1,000 random pairs per mesh against CGAL's exact paths (the
+  # The geodesic acceptance run: 1,000 random pairs per mesh against CGAL's exact paths (the
   # discovered tests above use 100; ~1.5 min here, too slow to repeat under the sanitizers).
   add_test(NAME geodesic.cgal_oracle_1000_pairs
     COMMAND ssm-tests --gtest_filter=GeodesicOracle.*

@@ -12,7 +12,7 @@
 // fit/surface_cloud50k/<impl>: the shipped default model (data/models/infant-neurocranium.ssm,
 // 8,208 vertices, 15 modes) fitted to 50,000 points sampled area-uniformly (seed 7) on a
 // held-out generated skull (the model's population seed, the first index after the skulls it
-// was built from), moved by a small pose offset (4 degrees, 3 mm). Issue 7 asks for < 0.5 s.
+// was built from), moved by a small pose offset (4 degrees, 3 mm). The target is < 0.5 s.
 //   ssm        the kernel with its default options;
 //   ssm_2threads  the same with a second thread for the closest-point queries (wall time: the
 //              CPU column counts the main thread only);

@@ -56,7 +56,7 @@ inline constexpr const char* kLandmarkNasion = "nasion";
 inline constexpr const char* kLandmarkOcciput = "occiput";
 
 // Default soft tissue between skin and bone at every contact point (mm). An ASSUMPTION: none of
-// the norms this project has measures infant scalp thickness (shared/notes/data-sources.md).
+// the norms this project has measures infant scalp thickness (docs/cranial-template.md).
 inline constexpr double kDefaultSoftTissueMm = 3.0;
 // Soft tissue per contact is accepted in [0, kMaxSoftTissueMm) mm.
 inline constexpr double kMaxSoftTissueMm = 30.0;

@@ -131,7 +131,7 @@ bool some_path_is_closer(const std::string& report, size_t at, const std::string
   return from_measurements < input_where_template || scan_fit < input;
 }
 
-// Issue 7's "Must show" on the default model, as evaluate-model reports it (6 variants each,
+// The cranial template's acceptance criteria on the default model, as evaluate-model reports it (6 variants each,
 // means). In the regions each pathology deforms - the part the surgeon reshapes, and where the
 // thesis measures its reconstructions (Table 6.1, "within a region of interest") - the template
 // from the measurements or the ROI scan fit is closer to the healthy counterpart than the

@@ -1,5 +1,5 @@
 // Shortest geodesics against CGAL's exact Surface_mesh_shortest_path and, on the sphere, against
-// the great circle. The acceptance rule (issue 5): within 0.5 % of the exact length for >= 99 %
+// the great circle. The acceptance rule: within 0.5 % of the exact length for >= 99 %
 // of pairs and never shorter than exact minus 1e-6 relative.
 //
 // The pair count per mesh is small by default so the suite stays fast; set SSM_GEODESIC_PAIRS

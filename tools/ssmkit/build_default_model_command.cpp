@@ -1,5 +1,5 @@
 // ssmkit build-default-model: the shipped infant neurocranium model, by the real pipeline
-// (issue 7 item 2; thesis Sec. 6.4): a generated healthy population (synthetic: no public infant
+// (thesis Sec. 6.4): a generated healthy population (synthetic: no public infant
 // skull data is reachable, docs/cranio-population.md) -> landmarks -> consistent decomposition
 // along geodesic cuts and mean-value correspondence (never the generator's own correspondence)
 // -> similarity GPA -> PCA. Every input is fixed by the options, so the same options give the

@@ -1,4 +1,4 @@
-// ssmkit evaluate-model: the "Must show" experiments of the cranial template (issue 7) on a model
+// ssmkit evaluate-model: the acceptance experiments of the cranial template on a model
 // built from a generated population (the default model unless --model):
 //  1. held-out healthy skulls (instances of the model's own population seed beyond the ones it
 //     was built from): the template from their three bone-level measurements, its measurement
