@@ -83,7 +83,7 @@ Disc& disc() {
         out->border = h;
       }
     }
-    std::printf("param bench disc: %zu vertices, %zu faces, %zu on the boundary\n", out->patch.vertex_count(),
+    std::fprintf(stderr, "param bench disc: %zu vertices, %zu faces, %zu on the boundary\n", out->patch.vertex_count(),
                 out->patch.triangles.size() / 3, out->loop.size());
     return out;
   }();
@@ -158,7 +158,7 @@ void BM_MeanValueCgal(benchmark::State& state) {
         max_diff = std::max(max_diff, std::abs(uvmap[v].x() - d.ssm_uv[2 * v.idx()]));
         max_diff = std::max(max_diff, std::abs(uvmap[v].y() - d.ssm_uv[2 * v.idx() + 1]));
       }
-      std::printf("param/mean_value: max |uv_ssm - uv_cgal| = %.3g over %zu vertices\n", max_diff,
+      std::fprintf(stderr, "param/mean_value: max |uv_ssm - uv_cgal| = %.3g over %zu vertices\n", max_diff,
                   d.patch.vertex_count());
       state.ResumeTiming();
     }
