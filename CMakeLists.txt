@@ -53,26 +53,68 @@ find_path(MUMPS_INCLUDE_DIR dmumps_c.h REQUIRED)
 find_library(MUMPS_DMUMPS_LIBRARY NAMES dmumps_seq-5.5 dmumps_seq REQUIRED)
 
 # ---------------------------------------------------------------------------
-# ssm_core: the C++ library (all of src/), static and position independent so that it can be
-# linked into libssm.so, the CLI and the tests. One folder per unit; new files are picked up.
+# The C++ library: one static, position-independent library per unit of src/ (ssm_<unit>), so
+# that the link lines carry the layering: a unit links exactly the units its code includes
+# (DEPS), and the shared library links only the kernel's. All headers sit under the one src/
+# root, so an #include of an unlisted unit would still compile: the test architecture.layers
+# (tests/architecture/check_layers.py) compares every #include with these DEPS and both with the
+# unit table of docs/architecture.md, and fails when a unit reaches a unit at its layer or above.
 # ---------------------------------------------------------------------------
-file(GLOB SSM_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*/*.cpp)
-add_library(ssm_core STATIC ${SSM_CORE_SOURCES})
-target_include_directories(ssm_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/include)
-target_compile_options(ssm_core PRIVATE ${SSM_WARNINGS})
-foreach(src IN LISTS SSM_CORE_SOURCES)
-  get_filename_component(name ${src} NAME)
-  if(name MATCHES "openmesh")
-    set_source_files_properties(${src} TARGET_DIRECTORY ssm_core PROPERTIES COMPILE_OPTIONS "${SSM_OPENMESH_FLAGS}")
-  else()
-    set_source_files_properties(${src} TARGET_DIRECTORY ssm_core PROPERTIES COMPILE_OPTIONS "${SSM_KERNEL_FLAGS}")
-  endif()
-endforeach()
-target_compile_definitions(ssm_core PUBLIC EIGEN_MPL2_ONLY
-  SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
-target_include_directories(ssm_core SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
-target_link_libraries(ssm_core PUBLIC Eigen3::Eigen embree TBB::tbb OpenMeshCore Threads::Threads
-                      PRIVATE ${MUMPS_DMUMPS_LIBRARY})
+set(SSM_UNIT_TABLE ${CMAKE_BINARY_DIR}/architecture/units.txt)
+file(WRITE ${SSM_UNIT_TABLE} "# unit: deps, written by CMakeLists.txt (ssm_unit)\n")
+function(ssm_unit name)
+  cmake_parse_arguments(UNIT "" "" "DEPS;LIBS;PRIVATE_LIBS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${name}/*.cpp)
+  add_library(ssm_${name} STATIC ${sources})
+  target_include_directories(ssm_${name} PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/include)
+  target_compile_options(ssm_${name} PRIVATE ${SSM_WARNINGS})
+  # The kernel rule: no exceptions, no RTTI; OpenMesh's own headers need both, so translation
+  # units whose file name contains "openmesh" are the one exception.
+  foreach(src IN LISTS sources)
+    get_filename_component(file ${src} NAME)
+    if(file MATCHES "openmesh")
+      set_source_files_properties(${src} TARGET_DIRECTORY ssm_${name} PROPERTIES
+                                  COMPILE_OPTIONS "${SSM_OPENMESH_FLAGS}")
+    else()
+      set_source_files_properties(${src} TARGET_DIRECTORY ssm_${name} PROPERTIES
+                                  COMPILE_OPTIONS "${SSM_KERNEL_FLAGS}")
+    endif()
+  endforeach()
+  target_compile_definitions(ssm_${name} PUBLIC EIGEN_MPL2_ONLY)
+  foreach(dep IN LISTS UNIT_DEPS)
+    target_link_libraries(ssm_${name} PUBLIC ssm_${dep})
+  endforeach()
+  target_link_libraries(ssm_${name} PUBLIC ${UNIT_LIBS} PRIVATE ${UNIT_PRIVATE_LIBS})
+  string(REPLACE ";" " " deps "${UNIT_DEPS}")
+  file(APPEND ${SSM_UNIT_TABLE} "${name}: ${deps}\n")
+  set_property(GLOBAL APPEND PROPERTY SSM_UNITS ssm_${name})
+endfunction()
+
+# Layer 0: no other unit.
+ssm_unit(core LIBS Threads::Threads)
+ssm_unit(geometry)
+# Layer 1.
+ssm_unit(mesh DEPS core LIBS OpenMeshCore)
+ssm_unit(query DEPS core geometry LIBS embree TBB::tbb)
+ssm_unit(param DEPS core LIBS Eigen3::Eigen PRIVATE_LIBS ${MUMPS_DMUMPS_LIBRARY})
+target_include_directories(ssm_param SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
+# Layer 2.
+ssm_unit(bvh DEPS core geometry)
+ssm_unit(model DEPS core query LIBS Eigen3::Eigen)
+ssm_unit(geodesic DEPS core mesh LIBS Eigen3::Eigen)
+ssm_unit(cranio DEPS core mesh)
+# Layer 3.
+ssm_unit(fit DEPS bvh core mesh model query LIBS Eigen3::Eigen)
+ssm_unit(correspond DEPS core geodesic geometry mesh param query LIBS Eigen3::Eigen)
+# The synthetic population generator: modelling only, linked by tools, tests and bench, never
+# by libssm.so.
+ssm_unit(population DEPS core cranio mesh)
+target_compile_definitions(ssm_core PUBLIC SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
+
+# Every unit together, for the tools, tests and benchmarks.
+get_property(SSM_ALL_UNITS GLOBAL PROPERTY SSM_UNITS)
+add_library(ssm_all INTERFACE)
+target_link_libraries(ssm_all INTERFACE ${SSM_ALL_UNITS})
 
 # ---------------------------------------------------------------------------
 # libssm.so: the flat C ABI. Exports only ssm_* (abi/libssm.map); SONAME libssm.so.1.
@@ -83,7 +125,8 @@ target_compile_options(ssm PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS} -fvisibil
 target_include_directories(ssm PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
                                       $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(ssm PRIVATE ssm_core)
+# The kernel units only (and what they need): no modelling-only unit reaches the shared library.
+target_link_libraries(ssm PRIVATE ssm_fit ssm_model ssm_query ssm_core)
 set_target_properties(ssm PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 1
   LINK_DEPENDS ${CMAKE_SOURCE_DIR}/abi/libssm.map)
 target_link_options(ssm PRIVATE -Wl,--version-script=${CMAKE_SOURCE_DIR}/abi/libssm.map
@@ -100,7 +143,7 @@ target_include_directories(ssmkit PRIVATE ${CMAKE_SOURCE_DIR}/tools)
 # cairo draws the PNG plots and pictures of the reports (a tools-only dependency; the kernel
 # and libssm.so never link it).
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
-target_link_libraries(ssmkit PRIVATE ssm_core ssm PkgConfig::CAIRO)
+target_link_libraries(ssmkit PRIVATE ssm_all ssm PkgConfig::CAIRO)
 # Installed programs find libssm.so.1 relative to themselves, so a prefix can be moved.
 set_target_properties(ssmkit PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
@@ -132,7 +175,7 @@ target_compile_options(ssm-tests PRIVATE ${SSM_WARNINGS})
 target_include_directories(ssm-tests PRIVATE ${CMAKE_SOURCE_DIR}/tools)
 target_compile_definitions(ssm-tests PRIVATE
   SSM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SSM_BINARY_DIR="${CMAKE_BINARY_DIR}")
-target_link_libraries(ssm-tests PRIVATE ssm_core ssm ssm_test_support GTest::gtest GTest::gtest_main)
+target_link_libraries(ssm-tests PRIVATE ssm_all ssm ssm_test_support GTest::gtest GTest::gtest_main)
 set_target_properties(ssm-tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 add_dependencies(ssm-tests ssmkit ssm)
 # CGAL's exact Surface_mesh_shortest_path is the oracle of the geodesic tests (header-only +
@@ -163,7 +206,7 @@ add_library(ssm_abi_static STATIC ${SSM_ABI_SOURCES})
 target_compile_options(ssm_abi_static PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})
 target_include_directories(ssm_abi_static PUBLIC ${CMAKE_SOURCE_DIR}/include
   PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(ssm_abi_static PUBLIC ssm_core)
+target_link_libraries(ssm_abi_static PUBLIC ssm_fit ssm_model ssm_query ssm_core)
 add_executable(ssm-alloc-failure-tests ${CMAKE_SOURCE_DIR}/tests/abi/alloc_failure_sweep.cpp)
 target_compile_options(ssm-alloc-failure-tests PRIVATE ${SSM_WARNINGS})
 # Not ssm_test_support: its malloc interposer would hide the allocations from a leak checker.
@@ -217,6 +260,11 @@ if(SSM_SANITIZE)
 endif()
 set_tests_properties(abi.python PROPERTIES ENVIRONMENT "${SSM_PYTHON_ENV}")
 
+# The layering: every #include of src/ against the units' CMake DEPS and docs/architecture.md.
+add_test(NAME architecture.layers
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/architecture/check_layers.py
+          ${CMAKE_SOURCE_DIR} ${SSM_UNIT_TABLE})
+
 # The .ssm loader fuzzer (clang + libFuzzer; run briefly by scripts/test).
 add_subdirectory(tests/fuzz)
 
@@ -237,7 +285,7 @@ if(SSM_BUILD_BENCH)
   # CGAL is the side-by-side peer of the query benchmarks only (header-only, libcgal-dev).
   find_package(CGAL REQUIRED)
   # ssm: the C ABI rows (fit/surface_cloud50k/abi_*) call the shared library as users do.
-  target_link_libraries(ssm-bench PRIVATE ssm_core ssm CGAL::CGAL benchmark::benchmark
+  target_link_libraries(ssm-bench PRIVATE ssm_all ssm CGAL::CGAL benchmark::benchmark
                         benchmark::benchmark_main)
 endif()
 

@@ -37,7 +37,7 @@
 #include <vector>
 
 #include "core/arena.h"
-#include "cranio/population.h"
+#include "population/population.h"
 #include "fit/head_model.h"
 #include "fit/surface_fitter.h"
 #include "mesh/triangle_mesh.h"

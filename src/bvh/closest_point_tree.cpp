@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "query/point_triangle.h"
+#include "geometry/point_triangle.h"
 
 namespace ssm::bvh {
 namespace {
@@ -218,10 +218,10 @@ double ClosestPointTree<Real>::squared_distance_to(const double p[3], uint32_t e
   const uint32_t* t = &triangles_[3 * size_t{element}];
   auto corner = [&](int k) {
     const Real* q = &positions_[3 * size_t{t[k]}];
-    return query::Vec3d{double{q[0]}, double{q[1]}, double{q[2]}};
+    return geometry::Vec3d{double{q[0]}, double{q[1]}, double{q[2]}};
   };
-  const query::TrianglePoint closest =
-      query::closest_point_on_triangle({p[0], p[1], p[2]}, corner(0), corner(1), corner(2));
+  const geometry::TrianglePoint closest =
+      geometry::closest_point_on_triangle({p[0], p[1], p[2]}, corner(0), corner(1), corner(2));
   hit->element = element;
   hit->squared_distance = closest.squared_distance;
   hit->point[0] = closest.point.x;

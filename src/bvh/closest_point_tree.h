@@ -9,7 +9,7 @@
 // topology it is built once and then *refitted* in O(n) after the vertices move. Queries take
 // an optional start radius (an upper bound on the answer, e.g. the distance to the previous
 // iteration's partner), which prunes most of the tree. Distances are exact in double precision
-// (query/point_triangle.h, the same routine the Embree callback uses).
+// (geometry/point_triangle.h, the same routine the Embree callback uses).
 //
 // Binary tree, median split of the centroids along the longest axis, built iteratively with an
 // explicit stack; leaves hold up to kLeafSize elements. Children are stored after their

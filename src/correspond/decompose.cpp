@@ -16,7 +16,7 @@
 #include "geodesic/gauss_curvature.h"
 #include "geodesic/geodesic_mesh.h"
 #include "geodesic/shortest_path.h"
-#include "query/point_triangle.h"
+#include "geometry/point_triangle.h"
 
 namespace ssm::correspond {
 
@@ -649,7 +649,7 @@ struct Remesher {
     for (int k = 0; k < 3; ++k) {
       for (uint32_t f : original_g.vertex_faces(original.tri[3 * f0 + static_cast<uint32_t>(k)])) {
         const Vec3 a = original.corner(f, 0), b = original.corner(f, 1), c = original.corner(f, 2);
-        const auto cp = query::closest_point_on_triangle({x[0], x[1], x[2]}, {a[0], a[1], a[2]}, {b[0], b[1], b[2]},
+        const auto cp = geometry::closest_point_on_triangle({x[0], x[1], x[2]}, {a[0], a[1], a[2]}, {b[0], b[1], b[2]},
                                                          {c[0], c[1], c[2]});
         if (cp.squared_distance < best) {
           best = cp.squared_distance;

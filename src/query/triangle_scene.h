@@ -14,10 +14,16 @@
 
 #include "core/arena.h"
 #include "core/diagnostics.h"
-#include "query/point_triangle.h"
+#include "geometry/point_triangle.h"
 #include "query/query_device.h"
 
 namespace ssm::query {
+
+// The exact point-triangle routine and its vector type live in src/geometry, shared with src/bvh.
+using geometry::closest_point_on_triangle;
+using geometry::TriangleFeature;
+using geometry::TrianglePoint;
+using geometry::Vec3d;
 
 inline constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
 

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "bvh/closest_point_tree.h"
-#include "query/point_triangle.h"
+#include "geometry/point_triangle.h"
 #include "support/alloc_counter.h"
 #include "support/analytic_meshes.h"
 
@@ -43,10 +43,10 @@ ClosestHit brute_triangles(const Soup& s, const double p[3]) {
   for (uint32_t t = 0; t < s.triangles.size() / 3; ++t) {
     auto corner = [&](int k) {
       const double* q = &s.positions[3 * size_t{s.triangles[3 * t + k]}];
-      return query::Vec3d{q[0], q[1], q[2]};
+      return geometry::Vec3d{q[0], q[1], q[2]};
     };
-    const query::TrianglePoint c =
-        query::closest_point_on_triangle({p[0], p[1], p[2]}, corner(0), corner(1), corner(2));
+    const geometry::TrianglePoint c =
+        geometry::closest_point_on_triangle({p[0], p[1], p[2]}, corner(0), corner(1), corner(2));
     if (c.squared_distance < best.squared_distance) {
       best.squared_distance = c.squared_distance;
       best.element = t;

@@ -9,7 +9,7 @@
 #include <fstream>
 #include <string>
 
-#include "cranio/population_files.h"
+#include "population/population_files.h"
 #include "mesh/mesh_io.h"
 #include "cli_test_support.h"
 #include "mesh/mesh_test_support.h"

@@ -11,7 +11,7 @@
 #include "correspond/cell_complex.h"
 #include "correspond/decompose.h"
 #include "correspond_test_support.h"
-#include "cranio/population.h"
+#include "population/population.h"
 #include "mesh/topology.h"
 
 namespace ssm::correspond {

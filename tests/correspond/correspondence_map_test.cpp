@@ -1,5 +1,5 @@
 // The correspondence map (eq. 2.8) on generated infant skulls, whose true correspondence is
-// known (each vertex's canonical direction, cranio/population.h):
+// known (each vertex's canonical direction, population/population.h):
 //  - a mesh mapped onto itself is the identity;
 //  - complex vertices land exactly on the target's landmarks, cut vertices on the target's cuts;
 //  - the same anatomy tessellated twice: the error is small and shrinks as the meshes get finer;
@@ -15,8 +15,8 @@
 
 #include "correspond/correspond_population.h"
 #include "correspond/correspondence_truth.h"
-#include "cranio/population.h"
-#include "cranio/population_files.h"
+#include "population/population.h"
+#include "population/population_files.h"
 
 namespace ssm::correspond {
 namespace {

@@ -35,8 +35,8 @@ mesh_obj_SRCS := tests/fuzz/mesh_obj_fuzz.cpp $(MESH)
 mesh_stl_SRCS := tests/fuzz/mesh_stl_fuzz.cpp $(MESH)
 mesh_off_SRCS := tests/fuzz/mesh_off_fuzz.cpp $(MESH)
 cell_complex_SRCS := tests/fuzz/cell_complex_fuzz.cpp src/correspond/cell_complex.cpp $(CORE)
-landmarks_SRCS := tests/fuzz/landmarks_fuzz.cpp src/cranio/population_files.cpp \
-                  src/cranio/population.cpp src/cranio/measurements.cpp \
+landmarks_SRCS := tests/fuzz/landmarks_fuzz.cpp src/population/population_files.cpp \
+                  src/population/population.cpp src/cranio/measurements.cpp \
                   src/cranio/who_head_circumference.cpp $(MESH)
 shape_list_SRCS := tests/fuzz/shape_list_fuzz.cpp tools/ssmkit/shape_list.cpp $(MESH)
 scanner_frame_SRCS := tests/fuzz/scanner_frame_fuzz.cpp firmware-host/src/scanner_protocol.cpp $(HOST)

@@ -5,8 +5,8 @@
 #include <string>
 
 #include "core/diagnostics.h"
-#include "cranio/population.h"
-#include "cranio/population_files.h"
+#include "population/population.h"
+#include "population/population_files.h"
 #include "fuzz_support.h"
 
 namespace c = ssm::cranio;

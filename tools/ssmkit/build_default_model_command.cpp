@@ -26,7 +26,7 @@
 #include "core/thread_pool.h"
 #include "correspond/correspond_population.h"
 #include "correspond_inputs.h"
-#include "cranio/population.h"
+#include "population/population.h"
 #include "json_text.h"
 #include "mesh/mesh_io.h"
 #include "model/model_builder.h"

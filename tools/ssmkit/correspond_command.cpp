@@ -22,7 +22,7 @@
 #include "correspond/correspond_population.h"
 #include "correspond/correspondence_truth.h"
 #include "correspond_inputs.h"
-#include "cranio/population_files.h"
+#include "population/population_files.h"
 #include "json_text.h"
 #include "mesh/mesh_io.h"
 

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "correspond/decompose.h"
-#include "cranio/population.h"
+#include "population/population.h"
 #include "geodesic/surface_point.h"
 #include "mesh/triangle_mesh.h"
 

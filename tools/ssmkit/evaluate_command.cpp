@@ -27,7 +27,7 @@
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "cranio/measurements.h"
-#include "cranio/population.h"
+#include "population/population.h"
 #include "fit/measurement_fit.h"
 #include "fit/surface_fit.h"
 #include "json_text.h"
@@ -194,7 +194,7 @@ struct Stats {
 };
 
 // Regions a pathology leaves unaffected; the scan fit uses only these. Empty: none is. What
-// the generator deforms (src/cranio/population.cpp, pathology_model(); azimuth 0 = forward,
+// the generator deforms (src/population/population.cpp, pathology_model(); azimuth 0 = forward,
 // l = the affected side; the model's regions split front (orbital) from back (upper) by the
 // coronal cut through the sella, left from right by the mid-sagittal plane):
 //   scaphocephaly (sagittal)   a linear map of the whole skull (narrower, longer) plus frontal,

@@ -1,6 +1,6 @@
 // ssmkit population --count N --seed S --out DIR [--pathologies] [--per-pathology K]
 //                   [--size-model norms|who] [--min-frequency n] [--max-frequency n] [--threads T]
-// Writes a synthetic infant neurocranium population (src/cranio/population.h): per instance a
+// Writes a synthetic infant neurocranium population (src/population/population.h): per instance a
 // PLY mesh, landmarks JSON, regions JSON and a ground-truth correspondence PLY, and a manifest.
 #include <sys/stat.h>
 
@@ -17,8 +17,8 @@
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "core/thread_pool.h"
-#include "cranio/population.h"
-#include "cranio/population_files.h"
+#include "population/population.h"
+#include "population/population_files.h"
 #include "json_text.h"
 
 namespace ssmkit {

@@ -1,10 +1,12 @@
-// Exact closest point on a triangle, in double precision. Shared by the Embree callback and by
-// the brute-force oracle, so both return bit-identical answers for the same triangle.
+// Exact closest point on a triangle, in double precision. Shared by both closest-point searches
+// (the Embree callback in src/query and the fixed-memory tree in src/bvh) and by the brute-force
+// oracle, so all return bit-identical answers for the same triangle. A unit of its own so that
+// neither search depends on the other.
 #pragma once
 
 #include <cmath>
 
-namespace ssm::query {
+namespace ssm::geometry {
 
 struct Vec3d {
   double x = 0;
@@ -42,4 +44,4 @@ struct TrianglePoint {
 TrianglePoint closest_point_on_triangle(const Vec3d& p, const Vec3d& a, const Vec3d& b,
                                         const Vec3d& c);
 
-}  // namespace ssm::query
+}  // namespace ssm::geometry

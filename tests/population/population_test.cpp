@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "cranio/population.h"
-#include "cranio/population_files.h"
+#include "population/population.h"
+#include "population/population_files.h"
 #include "cranio/who_head_circumference.h"
 #include "mesh/mesh_io.h"
 #include "mesh/mesh_test_support.h"

@@ -1,6 +1,6 @@
-#include "query/point_triangle.h"
+#include "geometry/point_triangle.h"
 
-namespace ssm::query {
+namespace ssm::geometry {
 namespace {
 
 // Closest point on segment [a, b]; t in [0, 1] is the weight of b.
@@ -110,4 +110,4 @@ TrianglePoint closest_point_on_triangle(const Vec3d& p, const Vec3d& a, const Ve
   return result;
 }
 
-}  // namespace ssm::query
+}  // namespace ssm::geometry

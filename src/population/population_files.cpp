@@ -1,4 +1,4 @@
-#include "cranio/population_files.h"
+#include "population/population_files.h"
 
 #include <cmath>
 #include <cstdio>

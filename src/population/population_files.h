@@ -11,7 +11,7 @@
 
 #include "core/diagnostics.h"
 #include "core/status.h"
-#include "cranio/population.h"
+#include "population/population.h"
 
 namespace ssm::cranio {
 

@@ -1,4 +1,4 @@
-#include "cranio/population.h"
+#include "population/population.h"
 
 #include <algorithm>
 #include <array>
