@@ -50,6 +50,8 @@ pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
 # (src/param/multifrontal_lu.h). Only the modelling code calls it; libssm.so links as needed.
 find_path(MUMPS_INCLUDE_DIR dmumps_c.h REQUIRED)
 find_library(MUMPS_DMUMPS_LIBRARY NAMES dmumps_seq-5.5 dmumps_seq REQUIRED)
+# HDF5's C library (libhdf5-dev, serial build): Statismo / Scalismo .h5 models (src/statismo).
+pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)
 
 # ---------------------------------------------------------------------------
 # ssm_core: the C++ library (all of src/), static and position independent so that it can be
@@ -71,7 +73,7 @@ target_compile_definitions(ssm_core PUBLIC EIGEN_MPL2_ONLY
   SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
 target_include_directories(ssm_core SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
 target_link_libraries(ssm_core PUBLIC Eigen3::Eigen embree TBB::tbb OpenMeshCore Threads::Threads
-                      PRIVATE ${MUMPS_DMUMPS_LIBRARY})
+                      PkgConfig::HDF5 PRIVATE ${MUMPS_DMUMPS_LIBRARY})
 
 # ---------------------------------------------------------------------------
 # libssm.so: the flat C ABI. Exports only ssm_* (abi/libssm.map); SONAME libssm.so.1.
