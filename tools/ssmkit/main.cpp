@@ -39,6 +39,8 @@ void print_usage(FILE* out) {
                "  correspond --complex K.json --reference R.ply --target T.ply --out C.ply\n"
                "                       correspondence by consistent decomposition and\n"
                "                       mean-value parameterization (or --targets LIST)\n"
+               "  convert IN OUT       a shape model between .ssm and Statismo / Scalismo .h5\n"
+               "                       (format by extension; validated, written atomically)\n"
                "  build-default-model  rebuild the shipped infant neurocranium model\n"
                "  evaluate-model       template and scan-fit experiments on held-out and\n"
                "                       pathological generated skulls\n"
@@ -92,6 +94,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "build-default-model") == 0) {
     return ssmkit::build_default_model_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "convert") == 0) {
+    return ssmkit::convert_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "geodesic") == 0) {
     return ssmkit::geodesic_command(argc - 2, argv + 2);
