@@ -649,7 +649,10 @@ Status read_ssmkit_group(Reader& r, ModelContents* contents) {
 // variances L describes shapes mean + B b, b ~ N(0, L), i.e. covariance B L B^T; the same
 // distribution in orthonormal form: C = B L^1/2, C^T C = V S^2 V^T, modes U = C V S^-1 and
 // variances S^2 (descending). An orthonormal basis is kept as stored, bit for bit.
-Status orthonormalize_if_needed(Reader& r, ModelContents* contents, bool* changed) {
+// `written_by_ssmkit` (the /ssmkit group is present): ssmkit writes orthonormal modes, so a basis
+// that is not is damage and refused rather than re-expressed.
+Status orthonormalize_if_needed(Reader& r, ModelContents* contents, bool written_by_ssmkit,
+                                bool* changed) {
   *changed = false;
   const Eigen::Index dimension = static_cast<Eigen::Index>(contents->mean.size());
   const Eigen::Index k = static_cast<Eigen::Index>(contents->variances.size());
@@ -659,6 +662,12 @@ Status orthonormalize_if_needed(Reader& r, ModelContents* contents, bool* change
   const double deviation = (gram - Eigen::MatrixXd::Identity(k, k)).cwiseAbs().maxCoeff();
   if (deviation <= model::kModeOrthonormalityTolerance) {
     return Status::kOk;
+  }
+  if (written_by_ssmkit) {
+    return r.diag.fail(Status::kMalformed,
+                       "%s: /model/pcaBasis is not orthonormal (max |B^T B - I| = %g) although "
+                       "the file has an /ssmkit group (ssmkit writes orthonormal modes): damaged",
+                       r.name, deviation);
   }
   Eigen::VectorXd scale(k);
   for (Eigen::Index j = 0; j < k; ++j) {
@@ -814,8 +823,9 @@ Status read_model(Reader& r, ModelContents* contents) {
     }
   }
 
+  const bool written_by_ssmkit = is_group(r.file, "/ssmkit");
   bool orthonormalized = false;
-  SSM_TRY(orthonormalize_if_needed(r, contents, &orthonormalized));
+  SSM_TRY(orthonormalize_if_needed(r, contents, written_by_ssmkit, &orthonormalized));
 
   if (polygon_mesh) {
     std::vector<int64_t> cells;
@@ -845,7 +855,7 @@ Status read_model(Reader& r, ModelContents* contents) {
     }
   }
 
-  if (is_group(r.file, "/ssmkit")) {
+  if (written_by_ssmkit) {
     return read_ssmkit_group(r, contents);
   }
 

@@ -20,7 +20,8 @@
 //                                orthonormal (max |B^T B - I| <= 1e-3); otherwise (Scalismo's
 //                                low-rank Gaussian-process models store sampled eigenfunctions)
 //                                re-expressed as orthonormal modes with the same covariance
-//                                B L B^T, noted in the metadata key statismo_basis
+//                                B L B^T, noted in the metadata key statismo_basis (refused
+//                                instead when /ssmkit is present: ssmkit wrote it orthonormal)
 //   /model/pcaVariance           float32 {k}
 //   /model/noiseVariance         float32 {1} (a scalar is read too); 0 written
 //   /modelinfo/build-time, /modelinfo/modelBuilder-0/{buildTime, builderName}  fixed-length

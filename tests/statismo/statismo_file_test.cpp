@@ -487,6 +487,7 @@ struct BrokenCase {
   std::function<void(hid_t)> mutate;
   Status status;
   std::vector<std::string> words;
+  bool with_ssmkit = true;  // false: as a file from Scalismo, without the /ssmkit group
 };
 
 // Reads `path` with stderr captured: HDF5 must print nothing.
@@ -637,7 +638,14 @@ TEST(Statismo, MalformedCorpusIsRefusedByNameWithNothingOnStderr) {
          for (size_t i = 0; i < 18; ++i) basis[i * 3 + 2] = basis[i * 3 + 1];
          replace_floats(f, "/model/pcaBasis", {18, 3}, basis);
        },
-       Status::kMalformed, {"/model/pcaBasis is not orthonormal", "linearly dependent"}},
+       Status::kMalformed, {"/model/pcaBasis is not orthonormal", "linearly dependent"}, false},
+      {"ssmkit_file_with_a_basis_that_is_not_orthonormal",
+       [](hid_t f) {
+         std::vector<float> basis = floats_of(f, "/model/pcaBasis");
+         for (float& value : basis) value *= 2;
+         replace_floats(f, "/model/pcaBasis", {18, 3}, basis);
+       },
+       Status::kMalformed, {"/model/pcaBasis is not orthonormal", "/ssmkit group"}},
       {"ssmkit_format_2",
        [](hid_t f) {
          const hid_t g = H5Gopen2(f, "/ssmkit", H5P_DEFAULT);
@@ -673,7 +681,8 @@ TEST(Statismo, MalformedCorpusIsRefusedByNameWithNothingOnStderr) {
 
   for (const BrokenCase& broken : cases) {
     SCOPED_TRACE(broken.name);
-    const std::string path = base_file(dir, (std::string(broken.name) + ".h5").c_str());
+    const std::string path =
+        base_file(dir, (std::string(broken.name) + ".h5").c_str(), broken.with_ssmkit);
     {
       H5File file(path, H5F_ACC_RDWR);
       ASSERT_GE(file.id, 0);
@@ -735,6 +744,29 @@ TEST(Statismo, TruncatedEmptyAndNonHdf5FilesAreRefusedByName) {
   ModelContents contents;
   EXPECT_EQ(ssm::statismo::read_statismo_file(dir + "/missing.h5", &contents, diag), Status::kIo);
   EXPECT_NE(std::string(diag.message()).find("missing.h5"), std::string::npos);
+}
+
+// HDF5 has no checksums over old-style objects or data, so a flipped byte in the numbers can
+// pass; what matters is that every flip is read or refused cleanly: no crash, no hang, nothing
+// printed (the test runs under the sanitizers in scripts/test).
+TEST(Statismo, EveryByteFlipIsReadOrRefusedSilently) {
+  const std::string dir = scratch();
+  const std::string good = ssm::test::read_bytes(base_file(dir, "good.h5"));
+  const std::string path = dir + "/flip.h5";
+  size_t refused = 0;
+  for (size_t at = 0; at < good.size(); at += 5) {
+    std::string bytes = good;
+    bytes[at] = static_cast<char>(bytes[at] ^ 0x5a);
+    ssm::test::write_bytes(path, bytes);
+    Diagnostics diag;
+    std::string err;
+    if (read_silently(path, dir, diag, &err) != Status::kOk) {
+      ++refused;
+      EXPECT_NE(std::string(diag.message()).find(path), std::string::npos) << at;
+    }
+    ASSERT_EQ(err, "") << at;
+  }
+  EXPECT_GT(refused, 100u);  // the structure's flips are caught
 }
 
 TEST(Statismo, Version08BasisIsDividedBySqrtVariance) {
