@@ -1,5 +1,6 @@
 // ssmkit convert: .h5 <-> .ssm through the real program, as a user runs it.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -83,6 +84,12 @@ TEST(CliConvert, BadInputsAreNamedAndNothingIsWritten) {
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find(dir + "/bad.ssm"), std::string::npos) << run.err;
   EXPECT_FALSE(ssm::test::exists(dir + "/y.h5"));
+
+  // A FIFO is refused by name, never waited on (HDF5 never opens the path itself).
+  ASSERT_EQ(mkfifo((dir + "/pipe.h5").c_str(), 0600), 0);
+  run = ssm::test::ssmkit_with_deadline(dir, "convert '" + dir + "/pipe.h5' '" + dir + "/p.ssm'");
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("pipe.h5 is a FIFO"), std::string::npos) << run.err;
 
   run = ssm::test::ssmkit(dir, "convert '" + dir + "/missing.h5' '" + dir + "/z.ssm'");
   EXPECT_EQ(run.exit_code, 1);
