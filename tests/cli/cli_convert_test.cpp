@@ -96,6 +96,27 @@ TEST(CliConvert, BadInputsAreNamedAndNothingIsWritten) {
   EXPECT_NE(run.err.find("missing.h5"), std::string::npos) << run.err;
 }
 
+TEST(CliConvert, InfoModelReadsBothFormats) {
+  const std::string dir = scratch();
+  CliResult run = ssm::test::ssmkit(dir, "info --model '" + kAsmModel + "'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("points                1400\n"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("modes                 50\n"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("triangles             2800\n"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("statismo_representer itkStandardMeshRepresenter"), std::string::npos)
+      << run.out;
+  run = ssm::test::ssmkit(dir, "info --model '" + kDefaultModel + "' --json");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_EQ(ssm::test::json_value(run.out, "points"), 8209);
+  EXPECT_EQ(ssm::test::json_value(run.out, "modes"), 15);
+  run = ssm::test::ssmkit(dir, "info --model '" + std::string(SSM_SOURCE_DIR) +
+                                   "/tests/data/scalismo-models/TetraMeshModel1.h5'");
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("TetraMeshModel1.h5"), std::string::npos) << run.err;
+  run = ssm::test::ssmkit(dir, "info mesh.ply --model '" + kDefaultModel + "'");
+  EXPECT_EQ(run.exit_code, 2);
+}
+
 TEST(CliConvert, UsageErrors) {
   const std::string dir = scratch();
   CliResult run = ssm::test::ssmkit(dir, "convert");

@@ -1,7 +1,10 @@
 // ssmkit info MESH [--json]: what a mesh file holds and whether it is fit for the kernel.
+// ssmkit info --model MODEL [--json]: the counts, variances and metadata of a shape model
+// (.ssm, or Statismo / Scalismo .h5 read through src/statismo), validated as the kernel would.
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include "commands.h"
 #include "json_text.h"
@@ -9,12 +12,15 @@
 #include "mesh/mesh_io.h"
 #include "mesh/topology.h"
 #include "mesh/triangle_mesh.h"
+#include "model/model_file.h"
+#include "statismo/statismo_file.h"
 
 namespace ssmkit {
 namespace {
 
 struct InfoArguments {
   const char* mesh = nullptr;
+  const char* model = nullptr;
   bool json = false;
   ssm::ReadOptions read;
 };
@@ -137,11 +143,75 @@ void print_json(const InfoArguments& args, const ssm::TriangleMesh& mesh,
       read.dropped_stl_facets, read.skipped_scalar_properties);
 }
 
+int model_info(const InfoArguments& args) {
+  ssm::Diagnostics diag;
+  ssm::model::ModelContents contents;
+  if (ssm::statismo::has_statismo_extension(args.model)) {
+    if (ssm::statismo::read_statismo_file(args.model, &contents, diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit info: %s [%s]\n", diag.message(),
+                   ssm::status_name(diag.code()));
+      return kExitDataError;
+    }
+  } else {
+    std::vector<std::byte> bytes;
+    ssm::model::ModelView view;
+    if (ssm::model::read_file_bytes(args.model, &bytes, diag) != ssm::Status::kOk ||
+        ssm::model::open_model_view(bytes, &view, diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit info: %s: %s [%s]\n", args.model, diag.message(),
+                   ssm::status_name(diag.code()));
+      return kExitDataError;
+    }
+    contents = ssm::model::contents_from_view(view);
+  }
+  double kept = 0;
+  for (float variance : contents.variances) kept += variance;
+  if (args.json) {
+    std::printf("{\"version\": 1, \"file\": %s, \"points\": %u, \"modes\": %u, "
+                "\"triangles\": %zu, \"landmarks\": %zu, \"regions\": %zu, "
+                "\"training_shapes\": %u, \"total_variance\": %s, \"kept_variance\": %s, "
+                "\"variances\": [",
+                json_string(args.model).c_str(), contents.point_count, contents.mode_count(),
+                contents.triangles.size() / 3, contents.landmarks.size(),
+                contents.regions.size(), contents.training_shape_count,
+                json_number(contents.total_variance).c_str(), json_number(kept).c_str());
+    for (size_t k = 0; k < contents.variances.size(); ++k) {
+      std::printf("%s%s", k > 0 ? ", " : "", json_number(contents.variances[k]).c_str());
+    }
+    std::printf("], \"metadata\": {");
+    for (size_t i = 0; i < contents.metadata.size(); ++i) {
+      const auto& [key, value] = contents.metadata[i];
+      std::printf("%s%s: %s", i > 0 ? ", " : "", json_string(key.c_str()).c_str(),
+                  json_string(value.c_str()).c_str());
+    }
+    std::printf("}}\n");
+    return kExitOk;
+  }
+  std::printf("file                  %s\n", args.model);
+  std::printf("points                %u\n", contents.point_count);
+  std::printf("modes                 %u\n", contents.mode_count());
+  std::printf("triangles             %zu\n", contents.triangles.size() / 3);
+  std::printf("landmarks             %zu\n", contents.landmarks.size());
+  std::printf("regions               %zu\n", contents.regions.size());
+  std::printf("training shapes       %u (0 = unknown)\n", contents.training_shape_count);
+  std::printf("total variance        %.9g\n", contents.total_variance);
+  std::printf("kept variance         %.9g\n", kept);
+  std::printf("variances             ");
+  for (size_t k = 0; k < contents.variances.size(); ++k) {
+    std::printf("%s%.6g", k > 0 ? " " : "", static_cast<double>(contents.variances[k]));
+  }
+  std::printf("\n");
+  for (const auto& [key, value] : contents.metadata) {
+    std::printf("metadata %-12s %s\n", key.c_str(), value.c_str());
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 void print_info_usage(bool to_stderr) {
   std::fprintf(to_stderr ? stderr : stdout,
                "usage: ssmkit info MESH [--json] [--allow-non-manifold] [--allow-duplicates]\n"
+               "       ssmkit info --model MODEL [--json]\n"
                "\n"
                "Reads MESH (.ply .obj .stl .off), validates it and prints vertex, face and edge\n"
                "counts, the bounding box (min, max, size), the surface area (file units),\n"
@@ -151,6 +221,10 @@ void print_info_usage(bool to_stderr) {
                "  --json                one JSON object with snake_case keys on stdout\n"
                "  --allow-non-manifold  report edges with more than two faces instead of failing\n"
                "  --allow-duplicates    report duplicate faces instead of failing\n"
+               "\n"
+               "  --model MODEL         a shape model instead (.ssm, or Statismo / Scalismo .h5):\n"
+               "                        points, modes, triangles, landmarks, regions, variances\n"
+               "                        and metadata, after the kernel's validation\n"
                "\n"
                "Exit status: 0 ok, 1 the mesh is unreadable or invalid, 2 usage error.\n");
 }
@@ -165,6 +239,12 @@ int info_command(int argc, char** argv) {
     }
     if (std::strcmp(arg, "--json") == 0) {
       args.json = true;
+    } else if (std::strcmp(arg, "--model") == 0) {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "ssmkit info: --model needs a MODEL file\n");
+        return kExitUsage;
+      }
+      args.model = argv[++i];
     } else if (std::strcmp(arg, "--allow-non-manifold") == 0) {
       args.read.validation.allow_non_manifold_edges = true;
     } else if (std::strcmp(arg, "--allow-duplicates") == 0) {
@@ -179,6 +259,13 @@ int info_command(int argc, char** argv) {
       std::fprintf(stderr, "ssmkit info: one MESH only (got '%s' and '%s')\n", args.mesh, arg);
       return kExitUsage;
     }
+  }
+  if (args.model != nullptr) {
+    if (args.mesh != nullptr) {
+      std::fprintf(stderr, "ssmkit info: MESH or --model MODEL, not both\n");
+      return kExitUsage;
+    }
+    return model_info(args);
   }
   if (args.mesh == nullptr) {
     std::fprintf(stderr, "ssmkit info: missing MESH\n");
