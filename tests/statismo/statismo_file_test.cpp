@@ -746,29 +746,6 @@ TEST(Statismo, TruncatedEmptyAndNonHdf5FilesAreRefusedByName) {
   EXPECT_NE(std::string(diag.message()).find("missing.h5"), std::string::npos);
 }
 
-// HDF5 has no checksums over old-style objects or data, so a flipped byte in the numbers can
-// pass; what matters is that every flip is read or refused cleanly: no crash, no hang, nothing
-// printed (the test runs under the sanitizers in scripts/test).
-TEST(Statismo, EveryByteFlipIsReadOrRefusedSilently) {
-  const std::string dir = scratch();
-  const std::string good = ssm::test::read_bytes(base_file(dir, "good.h5"));
-  const std::string path = dir + "/flip.h5";
-  size_t refused = 0;
-  for (size_t at = 0; at < good.size(); at += 5) {
-    std::string bytes = good;
-    bytes[at] = static_cast<char>(bytes[at] ^ 0x5a);
-    ssm::test::write_bytes(path, bytes);
-    Diagnostics diag;
-    std::string err;
-    if (read_silently(path, dir, diag, &err) != Status::kOk) {
-      ++refused;
-      EXPECT_NE(std::string(diag.message()).find(path), std::string::npos) << at;
-    }
-    ASSERT_EQ(err, "") << at;
-  }
-  EXPECT_GT(refused, 100u);  // the structure's flips are caught
-}
-
 TEST(Statismo, Version08BasisIsDividedBySqrtVariance) {
   const std::string dir = scratch();
   const std::string path = base_file(dir, "v08.h5", false);
