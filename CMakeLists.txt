@@ -54,6 +54,8 @@ pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
 # (src/param/multifrontal_lu.h). Only the modelling code calls it; libssm.so links as needed.
 find_path(MUMPS_INCLUDE_DIR dmumps_c.h REQUIRED)
 find_library(MUMPS_DMUMPS_LIBRARY NAMES dmumps_seq-5.5 dmumps_seq REQUIRED)
+# HDF5's C library (libhdf5-dev, serial build): Statismo / Scalismo .h5 models (src/statismo).
+pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)
 
 # ---------------------------------------------------------------------------
 # The C++ library: one static, position-independent library per unit of src/ (ssm_<unit>), so
@@ -113,6 +115,8 @@ ssm_unit(correspond DEPS core geodesic geometry mesh param query LIBS Eigen3::Ei
 # The synthetic population generator: modelling only, linked by tools, tests and bench, never
 # by libssm.so.
 ssm_unit(population DEPS core cranio mesh)
+# Statismo / Scalismo .h5 models through HDF5's C API: modelling only (ssmkit convert, info).
+ssm_unit(statismo DEPS core model PRIVATE_LIBS PkgConfig::HDF5)
 target_compile_definitions(ssm_core PUBLIC SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
 
 # Every unit together, for the tools, tests and benchmarks.
