@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "cranio/population.h"
+#include "population/population.h"
 #include "fit/measurement_fit.h"
 #include "model/model_file.h"
 
