@@ -184,6 +184,8 @@ target_include_directories(ssm-tests PRIVATE ${CMAKE_SOURCE_DIR}/tools)
 target_compile_definitions(ssm-tests PRIVATE
   SSM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SSM_BINARY_DIR="${CMAKE_BINARY_DIR}")
 target_link_libraries(ssm-tests PRIVATE ssm_all ssm ssm_test_support GTest::gtest GTest::gtest_main)
+# The Statismo tests read the .h5 files with HDF5 directly, as an oracle beside src/statismo.
+target_link_libraries(ssm-tests PRIVATE PkgConfig::HDF5)
 set_target_properties(ssm-tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 add_dependencies(ssm-tests ssmkit ssm)
 # CGAL's exact Surface_mesh_shortest_path is the oracle of the geodesic tests (header-only +
