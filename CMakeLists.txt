@@ -193,7 +193,17 @@ add_dependencies(ssm-tests ssmkit ssm)
 find_package(CGAL REQUIRED)
 target_link_libraries(ssm-tests PRIVATE CGAL::CGAL)
 include(GoogleTest)
-gtest_discover_tests(ssm-tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
+# Under the sanitizers (5-10x slower) the four full-size cases are not registered - their
+# smaller siblings run there, the normal build runs them - so that no test is reported skipped.
+set(SSM_TEST_FILTER "*")
+if(SSM_SANITIZE)
+  set(SSM_TEST_FILTER "-CliDefaultModel.RebuildsTheShippedModelBitForBit:\
+CliEvaluateModel.EveryPathologyTemplateIsCloserToHealthyThanTheInput:\
+CorrespondenceMap.DifferentSkullsHaveABoundedErrorPerCell:\
+CorrespondenceMap.DifferentSkullsErrorSettlesWithResolution")
+endif()
+gtest_discover_tests(ssm-tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60
+                     TEST_FILTER "${SSM_TEST_FILTER}")
 if(NOT SSM_SANITIZE)
   # The geodesic acceptance run: 1,000 random pairs per mesh against CGAL's exact paths (the
   # discovered tests above use 100; ~1.5 min here, too slow to repeat under the sanitizers).
