@@ -162,7 +162,8 @@ std::vector<Tally> sweep(const char* model_name, const model::ModelView& view,
       tally.iterations.push_back(report.iterations);
       EXPECT_TRUE(report.converged);
       for (int i = 0; i < 3; ++i) EXPECT_LE(std::fabs(report.residual_mm[i]), options.max_residual_mm);
-      if (tally.ok % 97 == 1) {
+      // Every 97th template (every 37th in the sanitizers' smaller sweep) is checked in full.
+      if (tally.ok % (kSanitized ? 37 : 97) == 1) {
         // Oracle: the template re-measured over every vertex; and the same call again gives
         // the same weights to the bit.
         EXPECT_EQ(fitter.vertices(vertices, diag), Status::kOk) << diag.message();
