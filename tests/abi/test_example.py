@@ -48,6 +48,8 @@ class ReadmeExample(unittest.TestCase):
             self.assertIn(f"{out}: ", run.stdout)
             with open(out, "rb") as f:
                 stl = f.read()
+            # Written by rename: nothing but the STL is left in the directory.
+            self.assertEqual(os.listdir(scratch), ["template.stl"])
         # The kernel, called here with the example's readings.
         with open(MODEL, "rb") as f:
             data = f.read()

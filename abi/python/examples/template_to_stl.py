@@ -1,6 +1,7 @@
 """The cranial template for three caliper readings on the shipped default model, as a binary STL.
 Run from the repository root:
     PYTHONPATH=abi/python /usr/bin/python3 abi/python/examples/template_to_stl.py template.stl"""
+import os
 import sys
 
 import numpy as np
@@ -23,9 +24,13 @@ normals = np.divide(normals, lengths, out=np.zeros_like(normals), where=lengths 
 record = np.dtype([("normal", "<f4", 3), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
 stl = np.zeros(len(triangles), record)
 stl["normal"], stl["corners"] = normals, corners
-with open(out_path, "wb") as f:
+# Written whole or not at all: a temporary file next to the target, then renamed over it.
+with open(out_path + ".tmp", "wb") as f:
     f.write(b"ssmkit cranial template".ljust(80, b" "))
     f.write(np.uint32(len(stl)).tobytes())
     f.write(stl.tobytes())
+    f.flush()
+    os.fsync(f.fileno())
+os.replace(out_path + ".tmp", out_path)
 print(f"{out_path}: {len(stl)} triangles, scale {template.result.scale:.3f}, "
       f"Mahalanobis distance {template.result.mahalanobis:.2f}")
