@@ -7,15 +7,10 @@
 
 #include "cli_test_support.h"
 #include "core/crc32c.h"
+#include "support/sanitized.h"
 
 namespace ssm::test {
 namespace {
-
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
 
 const std::string kComplex = std::string(SSM_SOURCE_DIR) + "/data/complexes/infant-neurocranium.json";
 const std::string kDefaultModel = std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm";

@@ -13,6 +13,7 @@
 #include "correspond_test_support.h"
 #include "population/population.h"
 #include "mesh/topology.h"
+#include "support/sanitized.h"
 
 namespace ssm::correspond {
 namespace {
@@ -21,11 +22,7 @@ using test::add_edge;
 using test::vertex_of;
 constexpr double kPi = 3.14159265358979323846;
 
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
+using ssm::test::kSanitized;
 
 // Checks shared by every successful decomposition: each face in exactly one cell, patches
 // partition the faces, areas add up, every patch a disc whose loop starts each cell edge at its

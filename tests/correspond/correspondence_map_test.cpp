@@ -17,15 +17,12 @@
 #include "correspond/correspondence_truth.h"
 #include "population/population.h"
 #include "population/population_files.h"
+#include "support/sanitized.h"
 
 namespace ssm::correspond {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
+using ssm::test::kSanitized;
 
 // The thesis's four skull patches (Fig. 6.7 d): left/right orbital and upper regions, cut along
 // the midline and the coronal lines, bounded below by the open boundary.

@@ -23,15 +23,12 @@
 #include "population/population.h"
 #include "fit/measurement_fit.h"
 #include "model/model_file.h"
+#include "support/sanitized.h"
 
 namespace ssm::fit {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
+using ssm::test::kSanitized;
 
 using Triple = std::array<double, 3>;
 

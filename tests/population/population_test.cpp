@@ -18,15 +18,12 @@
 #include "mesh/mesh_io.h"
 #include "mesh/mesh_test_support.h"
 #include "mesh/topology.h"
+#include "support/sanitized.h"
 
 namespace ssm::cranio {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
+using ssm::test::kSanitized;
 
 PopulationOptions small_options(uint64_t seed) {
   PopulationOptions options;

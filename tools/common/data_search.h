@@ -77,28 +77,28 @@ inline std::string find_data_file(const char* kind, const char* file,
   return "";
 }
 
-// The default model's path, or "" with *error naming every place searched.
-inline std::string default_model_path(std::string* error = nullptr) {
+// The path of a shipped default `file` of `kind`, or "" with *error naming what was missing,
+// every place searched and the option that names one directly.
+inline std::string default_data_path(const char* what, const char* kind, const char* file,
+                                     const char* option, std::string* error) {
   std::string searched;
-  std::string path = find_data_file(kModelsKind, kDefaultModelFile, &searched);
+  std::string path = find_data_file(kind, file, &searched);
   if (path.empty() && error != nullptr) {
-    *error = std::string("the default model ") + kDefaultModelFile +
-             " was not found (searched " + searched +
-             "); pass --model FILE or set SSM_MODEL_PATH to its directory";
+    *error = std::string("the default ") + what + " " + file + " was not found (searched " +
+             searched + "); pass " + option + " FILE or set SSM_MODEL_PATH to its directory";
   }
   return path;
 }
 
+// The default model's path, or "" with *error naming every place searched.
+inline std::string default_model_path(std::string* error = nullptr) {
+  return default_data_path("model", kModelsKind, kDefaultModelFile, "--model", error);
+}
+
 // The default cell complex's path, or "" with *error naming every place searched.
 inline std::string default_complex_path(std::string* error = nullptr) {
-  std::string searched;
-  std::string path = find_data_file(kComplexesKind, kDefaultComplexFile, &searched);
-  if (path.empty() && error != nullptr) {
-    *error = std::string("the default cell complex ") + kDefaultComplexFile +
-             " was not found (searched " + searched +
-             "); pass --complex FILE or set SSM_MODEL_PATH to its directory";
-  }
-  return path;
+  return default_data_path("cell complex", kComplexesKind, kDefaultComplexFile, "--complex",
+                           error);
 }
 
 }  // namespace ssmtools
