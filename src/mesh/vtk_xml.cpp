@@ -374,6 +374,11 @@ class VtpReader {
   Status payload(const Element& e, std::string_view stored, uint64_t expected_bytes,
                  std::string* out);
   Status array_bytes(const Element& e, uint64_t expected_bytes, std::string* out);
+  // The `count` whitespace-separated values of an ascii DataArray, each token read by `parse`
+  // (std::string_view, T*) -> bool; too many, too few or an unparsable token is an error.
+  template <typename T, typename Parse>
+  Status read_ascii(const Element& e, const std::string& label, uint64_t count, Parse parse,
+                    std::vector<T>* out);
   Status read_doubles(int element, uint64_t tuples, uint64_t components, std::vector<double>* out);
   Status read_ints(int element, uint64_t count, std::vector<int64_t>* out);
   Status read_cells(int piece, const char* section, const char* count_key, VtkCells* cells);
@@ -572,6 +577,48 @@ Status VtpReader::array_bytes(const Element& e, uint64_t expected_bytes, std::st
   return payload(e, decoded, expected_bytes, out);
 }
 
+template <typename T, typename Parse>
+Status VtpReader::read_ascii(const Element& e, const std::string& label, uint64_t count,
+                             Parse parse, std::vector<T>* out) {
+  const std::string_view text = bytes_.substr(e.content_begin, e.content_end - e.content_begin);
+  if (count > text.size() / 2 + 1) {
+    char what[200];
+    std::snprintf(what, sizeof what, "%s needs %llu values but holds only %zu characters",
+                  label.c_str(), static_cast<u64>(count), text.size());
+    return fail_at(e, "%s", what);
+  }
+  out->resize(static_cast<size_t>(count));
+  size_t i = 0;
+  size_t k = 0;
+  while (k < text.size()) {
+    while (k < text.size() && vtk::is_space(text[k])) ++k;
+    if (k >= text.size()) break;
+    size_t j = k;
+    while (j < text.size() && !vtk::is_space(text[j])) ++j;
+    const std::string_view token = text.substr(k, j - k);
+    T value{};
+    const bool parsed = parse(token, &value);
+    if (!parsed || i >= count) {
+      char what[200];
+      std::snprintf(
+          what, sizeof what,
+          parsed ? "%s holds more than its %llu values" : "%s value %llu: cannot parse '%.30s'",
+          label.c_str(), static_cast<u64>(parsed ? count : i), std::string(token).c_str());
+      return diag_.fail(Status::kMalformed, "%s: XML line %zu: %s", path_,
+                        scanner_.line_of(e.content_begin + k), what);
+    }
+    (*out)[i++] = value;
+    k = j;
+  }
+  if (i != count) {
+    char what[200];
+    std::snprintf(what, sizeof what, "%s holds %zu values, expected %llu (truncated?)",
+                  label.c_str(), i, static_cast<u64>(count));
+    return fail_at(e, "%s", what);
+  }
+  return Status::kOk;
+}
+
 Status VtpReader::read_doubles(int element, uint64_t tuples, uint64_t components,
                                std::vector<double>* out) {
   const Element& e = at(element);
@@ -588,45 +635,13 @@ Status VtpReader::read_doubles(int element, uint64_t tuples, uint64_t components
   const uint64_t count = tuples * components;
   const std::string* format = e.find("format");
   if (format != nullptr && *format == "ascii") {
-    const std::string_view text = bytes_.substr(e.content_begin, e.content_end - e.content_begin);
-    if (count > text.size() / 2 + 1) {
-      char what[200];
-      std::snprintf(what, sizeof what, "%s needs %llu values but holds only %zu characters",
-                    label.c_str(), static_cast<u64>(count), text.size());
-      return fail_at(e, "%s", what);
-    }
-    out->resize(static_cast<size_t>(count));
-    size_t i = 0;
-    size_t k = 0;
-    while (k < text.size()) {
-      while (k < text.size() && vtk::is_space(text[k])) ++k;
-      if (k >= text.size()) break;
-      size_t j = k;
-      while (j < text.size() && !vtk::is_space(text[j])) ++j;
-      const std::string_view token = text.substr(k, j - k);
-      double value = 0;
+    return read_ascii(e, label, count, [type](std::string_view token, double* value) {
       int64_t integer = 0;
-      const bool parsed = vtk::is_floating(type) ? vtk::parse_double(token, &value)
-                                                 : vtk::parse_int64(token, &integer);
-      if (!parsed || i >= count) {
-        char what[200];
-        std::snprintf(
-            what, sizeof what,
-            parsed ? "%s holds more than its %llu values" : "%s value %llu: cannot parse '%.30s'",
-            label.c_str(), static_cast<u64>(parsed ? count : i), std::string(token).c_str());
-        return diag_.fail(Status::kMalformed, "%s: XML line %zu: %s", path_,
-                          scanner_.line_of(e.content_begin + k), what);
-      }
-      (*out)[i++] = vtk::is_floating(type) ? value : static_cast<double>(integer);
-      k = j;
-    }
-    if (i != count) {
-      char what[200];
-      std::snprintf(what, sizeof what, "%s holds %zu values, expected %llu (truncated?)",
-                    label.c_str(), i, static_cast<u64>(count));
-      return fail_at(e, "%s", what);
-    }
-    return Status::kOk;
+      if (vtk::is_floating(type)) return vtk::parse_double(token, value);
+      if (!vtk::parse_int64(token, &integer)) return false;
+      *value = static_cast<double>(integer);
+      return true;
+    }, out);
   }
   out_->binary = true;
   const size_t size = vtk::value_size(type);
@@ -650,44 +665,8 @@ Status VtpReader::read_ints(int element, uint64_t count, std::vector<int64_t>* o
   }
   const std::string* format = e.find("format");
   if (format != nullptr && *format == "ascii") {
-    // Parsed here, not through read_doubles: ids are exact in int64, not only up to 2^53.
-    const std::string_view text = bytes_.substr(e.content_begin, e.content_end - e.content_begin);
-    if (count > text.size() / 2 + 1) {
-      char what[200];
-      std::snprintf(what, sizeof what, "%s needs %llu values but holds only %zu characters",
-                    label.c_str(), static_cast<u64>(count), text.size());
-      return fail_at(e, "%s", what);
-    }
-    out->resize(static_cast<size_t>(count));
-    size_t i = 0;
-    size_t k = 0;
-    while (k < text.size()) {
-      while (k < text.size() && vtk::is_space(text[k])) ++k;
-      if (k >= text.size()) break;
-      size_t j = k;
-      while (j < text.size() && !vtk::is_space(text[j])) ++j;
-      const std::string_view token = text.substr(k, j - k);
-      int64_t value = 0;
-      const bool parsed = vtk::parse_int64(token, &value);
-      if (!parsed || i >= count) {
-        char what[200];
-        std::snprintf(
-            what, sizeof what,
-            parsed ? "%s holds more than its %llu values" : "%s value %llu: cannot parse '%.30s'",
-            label.c_str(), static_cast<u64>(parsed ? count : i), std::string(token).c_str());
-        return diag_.fail(Status::kMalformed, "%s: XML line %zu: %s", path_,
-                          scanner_.line_of(e.content_begin + k), what);
-      }
-      (*out)[i++] = value;
-      k = j;
-    }
-    if (i != count) {
-      char what[200];
-      std::snprintf(what, sizeof what, "%s holds %zu values, expected %llu (truncated?)",
-                    label.c_str(), i, static_cast<u64>(count));
-      return fail_at(e, "%s", what);
-    }
-    return Status::kOk;
+    // Parsed as int64, not through read_doubles: ids are exact in int64, not only up to 2^53.
+    return read_ascii(e, label, count, vtk::parse_int64, out);
   }
   out_->binary = true;
   const size_t size = vtk::value_size(type);
