@@ -205,16 +205,17 @@ SSM_API ssm_status ssm_context_memory_usage(const ssm_context* handle,
     return fail(context, Status::kNullArgument,
                 "ssm_context_memory_usage: out_usage is NULL");
   }
-  if (out_usage->struct_size < sizeof(ssm_memory_usage)) {
-    return fail(context, Status::kVersionMismatch,
-                "ssm_context_memory_usage: out_usage->struct_size is %zu, expected at least %zu",
-                out_usage->struct_size, sizeof(ssm_memory_usage));
+  const ssm_status size =
+      ssm::abi::check_output_size(context, out_usage, "ssm_context_memory_usage", "out_usage");
+  if (size != SSM_OK) {
+    return size;
   }
-  out_usage->struct_size = sizeof(ssm_memory_usage);
-  out_usage->block_bytes = context->block_bytes;
-  out_usage->arena_capacity = context->arena.capacity();
-  out_usage->arena_used = context->arena.used();
-  out_usage->arena_high_water = context->arena.high_water();
+  ssm_memory_usage usage{};
+  usage.block_bytes = context->block_bytes;
+  usage.arena_capacity = context->arena.capacity();
+  usage.arena_used = context->arena.used();
+  usage.arena_high_water = context->arena.high_water();
+  ssm::abi::write_output(out_usage, usage);
   return SSM_OK;
 }
 

@@ -84,4 +84,36 @@ ssm_status read_options(const ssm_context* context, const T* given, size_t first
   return SSM_OK;
 }
 
+// Output structs grow like options: a caller sets struct_size to the size of the struct it was
+// compiled with, any size from the first published layout (kFirstOutputSize) up. The library
+// fills its own whole struct, writes the prefix both know (the smaller of the two sizes) and
+// sets struct_size to the bytes written, so an older caller keeps working when fields are
+// appended, and a newer caller against an older library sees which fields were filled. Below
+// the first layout a field would be cut in half: refused before anything is written.
+//
+// kFirstOutputSize<T> is that first layout's size. Every output struct still has its first
+// layout; when a field is appended to one, specialise it here as offsetof(T, that field).
+template <typename T>
+inline constexpr size_t kFirstOutputSize = sizeof(T);
+
+template <typename T>
+ssm_status check_output_size(const ssm_context* context, const T* out, const char* function,
+                             const char* name) {
+  const size_t first_size = kFirstOutputSize<T>;
+  if (out->struct_size < first_size) {
+    return fail(context, Status::kVersionMismatch,
+                "%s: %s->struct_size is %zu, but the first layout of this struct has %zu bytes "
+                "(set it to sizeof the struct)",
+                function, name, out->struct_size, first_size);
+  }
+  return SSM_OK;
+}
+
+template <typename T>
+void write_output(T* out, T value) {
+  const size_t written = out->struct_size < sizeof(T) ? out->struct_size : sizeof(T);
+  value.struct_size = written;
+  std::memcpy(static_cast<void*>(out), static_cast<const void*>(&value), written);
+}
+
 }  // namespace ssm::abi

@@ -301,26 +301,27 @@ SSM_API ssm_status ssm_model_info(const ssm_model* handle, ssm_model_properties*
   if (out_info == nullptr) {
     return fail(model->context, Status::kNullArgument, "%s: out_info is NULL", kFunction);
   }
-  if (out_info->struct_size < sizeof(ssm_model_properties)) {
-    return fail(model->context, Status::kVersionMismatch,
-                "%s: out_info->struct_size is %zu, expected at least %zu", kFunction,
-                out_info->struct_size, sizeof(ssm_model_properties));
+  const ssm_status size =
+      ssm::abi::check_output_size(model->context, out_info, kFunction, "out_info");
+  if (size != SSM_OK) {
+    return size;
   }
   const ModelView& view = model->projector.view();
-  out_info->struct_size = sizeof(ssm_model_properties);
-  out_info->format_version = view.format_version;
-  out_info->point_count = view.point_count;
-  out_info->mode_count = view.mode_count;
-  out_info->triangle_count = static_cast<uint32_t>(view.triangle_count());
-  out_info->landmark_count = static_cast<uint32_t>(view.landmarks.size());
-  out_info->region_count = static_cast<uint32_t>(view.regions.size());
-  out_info->metadata_count = static_cast<uint32_t>(view.metadata.size());
-  out_info->training_shape_count = view.training_shape_count;
-  out_info->total_variance = view.total_variance;
-  out_info->mean = view.mean.data();
-  out_info->modes = view.modes.data();
-  out_info->variances = view.variances.data();
-  out_info->triangles = view.triangles.data();
+  ssm_model_properties filled{};
+  filled.format_version = view.format_version;
+  filled.point_count = view.point_count;
+  filled.mode_count = view.mode_count;
+  filled.triangle_count = static_cast<uint32_t>(view.triangle_count());
+  filled.landmark_count = static_cast<uint32_t>(view.landmarks.size());
+  filled.region_count = static_cast<uint32_t>(view.regions.size());
+  filled.metadata_count = static_cast<uint32_t>(view.metadata.size());
+  filled.training_shape_count = view.training_shape_count;
+  filled.total_variance = view.total_variance;
+  filled.mean = view.mean.data();
+  filled.modes = view.modes.data();
+  filled.variances = view.variances.data();
+  filled.triangles = view.triangles.data();
+  ssm::abi::write_output(out_info, filled);
   return SSM_OK;
 }
 
@@ -361,10 +362,10 @@ SSM_API ssm_status ssm_model_landmark(const ssm_model* handle, uint32_t index,
   if (out_landmark == nullptr) {
     return fail(model->context, Status::kNullArgument, "%s: out_landmark is NULL", kFunction);
   }
-  if (out_landmark->struct_size < sizeof(ssm_landmark)) {
-    return fail(model->context, Status::kVersionMismatch,
-                "%s: out_landmark->struct_size is %zu, expected at least %zu", kFunction,
-                out_landmark->struct_size, sizeof(ssm_landmark));
+  const ssm_status size =
+      ssm::abi::check_output_size(model->context, out_landmark, kFunction, "out_landmark");
+  if (size != SSM_OK) {
+    return size;
   }
   const ModelView& view = model->projector.view();
   if (index >= view.landmarks.size()) {
@@ -373,13 +374,14 @@ SSM_API ssm_status ssm_model_landmark(const ssm_model* handle, uint32_t index,
                 view.landmarks.size());
   }
   const ssm::model::LandmarkRecord& record = view.landmarks[index];
-  out_landmark->struct_size = sizeof(ssm_landmark);
-  out_landmark->name = view.c_string(record.name_offset);
-  out_landmark->kind = static_cast<ssm_landmark_kind>(record.kind);
-  out_landmark->element = record.element;
+  ssm_landmark filled{};
+  filled.name = view.c_string(record.name_offset);
+  filled.kind = static_cast<ssm_landmark_kind>(record.kind);
+  filled.element = record.element;
   for (int c = 0; c < 3; ++c) {
-    out_landmark->barycentric[c] = record.barycentric[c];
+    filled.barycentric[c] = record.barycentric[c];
   }
+  ssm::abi::write_output(out_landmark, filled);
   return SSM_OK;
 }
 
@@ -407,6 +409,88 @@ SSM_API ssm_status ssm_model_region(const ssm_model* handle, uint32_t index, con
   *out_name = view.c_string(view.regions[index].name_offset);
   *out_vertices = vertices.data();
   *out_count = vertices.size();
+  return SSM_OK;
+}
+
+namespace {
+
+// ssm_model_find_landmark / _region: `find` is the view's look-up, `what` names the kind.
+ssm_status find_by_name(const ssm_model* handle, const char* name, uint32_t* out_index,
+                        const char* function, const char* what,
+                        uint32_t (ModelView::*find)(std::string_view) const) {
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared,
+                                       ssm::abi::kNoPool, function, "model");
+  if (status != SSM_OK) {
+    return status;
+  }
+  const ssm_model* model = lease.object<ssm_model>();
+  if (name == nullptr || out_index == nullptr) {
+    return fail(model->context, Status::kNullArgument, "%s: %s is NULL", function,
+                name == nullptr ? "name" : "out_index");
+  }
+  const uint32_t index = (model->projector.view().*find)(name);
+  if (index == ModelView::kNotFound) {
+    // A caller's string of any length: the message shows its start.
+    return fail(model->context, Status::kNotFound, "%s: the model has no %s named \"%.64s\"",
+                function, what, name);
+  }
+  *out_index = index;
+  return SSM_OK;
+}
+
+}  // namespace
+
+SSM_API ssm_status ssm_model_find_landmark(const ssm_model* model, const char* name,
+                                           uint32_t* out_index) {
+  return find_by_name(model, name, out_index, "ssm_model_find_landmark", "landmark",
+                      &ModelView::find_landmark);
+}
+
+SSM_API ssm_status ssm_model_find_region(const ssm_model* model, const char* name,
+                                         uint32_t* out_index) {
+  return find_by_name(model, name, out_index, "ssm_model_find_region", "region",
+                      &ModelView::find_region);
+}
+
+SSM_API ssm_status ssm_model_landmark_position(const ssm_model* handle, uint32_t index,
+                                               const float* vertices, size_t vertex_float_count,
+                                               double out_position[3]) {
+  constexpr const char* kFunction = "ssm_model_landmark_position";
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared,
+                                       ssm::abi::kNoPool, kFunction, "model");
+  if (status != SSM_OK) {
+    return status;
+  }
+  const ssm_model* model = lease.object<ssm_model>();
+  if (vertices == nullptr || out_position == nullptr) {
+    return fail(model->context, Status::kNullArgument, "%s: %s is NULL", kFunction,
+                vertices == nullptr ? "vertices" : "out_position");
+  }
+  const ModelView& view = model->projector.view();
+  if (index >= view.landmarks.size()) {
+    return fail(model->context, Status::kNotFound,
+                "%s: index %u, but the model has %zu landmarks", kFunction, index,
+                view.landmarks.size());
+  }
+  if (vertex_float_count < 3 * size_t{view.point_count}) {
+    return fail(model->context, Status::kBufferTooSmall,
+                "%s: vertex_float_count %zu is smaller than 3 x %u points", kFunction,
+                vertex_float_count, view.point_count);
+  }
+  const ModelView::LandmarkWeights weights = view.landmark_weights(index);
+  for (int c = 0; c < 3; ++c) {
+    for (int axis = 0; axis < 3; ++axis) {
+      if (!std::isfinite(vertices[3 * size_t{weights.vertex[c]} + axis])) {
+        return fail(model->context, Status::kNonFinite,
+                    "%s: vertex %u of landmark %u is not finite", kFunction, weights.vertex[c],
+                    index);
+      }
+    }
+  }
+  view.landmark_position(index, std::span<const float>(vertices, 3 * size_t{view.point_count}),
+                         out_position);
   return SSM_OK;
 }
 
@@ -505,10 +589,12 @@ SSM_API ssm_status ssm_model_project(ssm_model* handle, const float* points,
       return read;
     }
   }
-  if (out_projection != nullptr && out_projection->struct_size < sizeof(ssm_projection)) {
-    return fail(context, Status::kVersionMismatch,
-                "%s: out_projection->struct_size is %zu, expected at least %zu", kFunction,
-                out_projection->struct_size, sizeof(ssm_projection));
+  if (out_projection != nullptr) {
+    const ssm_status size =
+        ssm::abi::check_output_size(context, out_projection, kFunction, "out_projection");
+    if (size != SSM_OK) {
+      return size;
+    }
   }
   // A C enum holds any int the caller stored; reading it as ssm_pose would be undefined
   // behaviour for values outside the enumerators, so read the integer.
@@ -536,13 +622,14 @@ SSM_API ssm_status ssm_model_project(ssm_model* handle, const float* points,
     return fail(context, result, "%s: %s", kFunction, diag.message());
   }
   if (out_projection != nullptr) {
-    out_projection->struct_size = sizeof(ssm_projection);
-    from_similarity(projection.transform, &out_projection->transform);
-    out_projection->rms_residual = projection.rms_residual;
-    out_projection->mahalanobis = projection.mahalanobis;
-    out_projection->log_density = projection.log_density;
-    out_projection->iterations = projection.iterations;
-    out_projection->converged = projection.converged ? 1u : 0u;
+    ssm_projection filled{};
+    from_similarity(projection.transform, &filled.transform);
+    filled.rms_residual = projection.rms_residual;
+    filled.mahalanobis = projection.mahalanobis;
+    filled.log_density = projection.log_density;
+    filled.iterations = projection.iterations;
+    filled.converged = projection.converged ? 1u : 0u;
+    ssm::abi::write_output(out_projection, filled);
   }
   return SSM_OK;
 }
@@ -609,10 +696,12 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* handle,
     return fail(context, Status::kBufferTooSmall, "%s: sd_count %zu is smaller than %u points",
                 kFunction, sd_count, view.point_count);
   }
-  if (out_result != nullptr && out_result->struct_size < sizeof(ssm_template_result)) {
-    return fail(context, Status::kVersionMismatch,
-                "%s: out_result->struct_size is %zu, expected at least %zu", kFunction,
-                out_result->struct_size, sizeof(ssm_template_result));
+  if (out_result != nullptr) {
+    const ssm_status size =
+        ssm::abi::check_output_size(context, out_result, kFunction, "out_result");
+    if (size != SSM_OK) {
+      return size;
+    }
   }
   ssm_template_options resolved;
   (void)ssm_template_options_default(&resolved);
@@ -648,18 +737,19 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* handle,
   const Status result = model->fitter.solve(
       measurements_mm, fit_options, std::span<float>(out_weights, weight_count), &report, diag);
   if (out_result != nullptr) {
-    out_result->struct_size = sizeof(ssm_template_result);
+    ssm_template_result filled{};
     for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) {
-      out_result->skin_mm[i] = report.skin_mm[i];
-      out_result->bone_mm[i] = report.bone_mm[i];
-      out_result->fitted_mm[i] = report.fitted_mm[i];
-      out_result->residual_mm[i] = report.residual_mm[i];
+      filled.skin_mm[i] = report.skin_mm[i];
+      filled.bone_mm[i] = report.bone_mm[i];
+      filled.fitted_mm[i] = report.fitted_mm[i];
+      filled.residual_mm[i] = report.residual_mm[i];
     }
-    out_result->scale = report.scale;
-    out_result->mahalanobis = report.mahalanobis;
-    out_result->vertex_id = report.vertex_id;
-    out_result->iterations = report.iterations;
-    out_result->converged = report.converged ? 1u : 0u;
+    filled.scale = report.scale;
+    filled.mahalanobis = report.mahalanobis;
+    filled.vertex_id = report.vertex_id;
+    filled.iterations = report.iterations;
+    filled.converged = report.converged ? 1u : 0u;
+    ssm::abi::write_output(out_result, filled);
   }
   if (result != Status::kOk) {
     return fail(context, result, "%s: %s", kFunction, diag.message());
@@ -768,10 +858,12 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
                 "%s: vertex_float_count %zu is smaller than 3 x %u points", kFunction,
                 vertex_float_count, view.point_count);
   }
-  if (out_result != nullptr && out_result->struct_size < sizeof(ssm_fit_result)) {
-    return fail(context, Status::kVersionMismatch,
-                "%s: out_result->struct_size is %zu, expected at least %zu", kFunction,
-                out_result->struct_size, sizeof(ssm_fit_result));
+  if (out_result != nullptr) {
+    const ssm_status size =
+        ssm::abi::check_output_size(context, out_result, kFunction, "out_result");
+    if (size != SSM_OK) {
+      return size;
+    }
   }
   ssm_fit_options resolved;
   (void)ssm_fit_options_default(&resolved);
@@ -805,17 +897,18 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
                               : std::span<float>(),
       &result, diag);
   if (out_result != nullptr && (fitted == Status::kOk || fitted == Status::kNotConverged)) {
-    out_result->struct_size = sizeof(ssm_fit_result);
-    from_similarity(result.transform, &out_result->transform);
-    out_result->energy = result.energy;
-    out_result->mahalanobis = result.mahalanobis;
-    out_result->iterations = result.iterations;
-    out_result->converged = result.converged ? 1u : 0u;
-    from_distances(result.model_to_target, &out_result->model_to_target);
-    from_distances(result.target_to_model, &out_result->target_to_model);
-    out_result->average_symmetric = result.average_symmetric;
-    out_result->rms_symmetric = result.rms_symmetric;
-    out_result->max_symmetric = result.max_symmetric;
+    ssm_fit_result filled{};
+    from_similarity(result.transform, &filled.transform);
+    filled.energy = result.energy;
+    filled.mahalanobis = result.mahalanobis;
+    filled.iterations = result.iterations;
+    filled.converged = result.converged ? 1u : 0u;
+    from_distances(result.model_to_target, &filled.model_to_target);
+    from_distances(result.target_to_model, &filled.target_to_model);
+    filled.average_symmetric = result.average_symmetric;
+    filled.rms_symmetric = result.rms_symmetric;
+    filled.max_symmetric = result.max_symmetric;
+    ssm::abi::write_output(out_result, filled);
   }
   if (fitted != Status::kOk) {
     return fail(context, fitted, "%s: %s", kFunction, diag.message());

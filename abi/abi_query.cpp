@@ -142,11 +142,9 @@ SSM_API ssm_status ssm_scene_memory_required(const ssm_context* handle, uint32_t
   if (out_memory == nullptr) {
     return fail(context, Status::kNullArgument, "%s: out_memory is NULL", function);
   }
-  if (out_memory->struct_size < sizeof(ssm_scene_memory)) {
-    return fail(context, Status::kVersionMismatch,
-                "%s: out_memory->struct_size is %zu, expected at least %zu", function,
-                out_memory->struct_size, sizeof(ssm_scene_memory));
-  }
+  const ssm_status size =
+      ssm::abi::check_output_size(context, out_memory, function, "out_memory");
+  if (size != SSM_OK) return size;
   ssm_scene_options resolved;
   status = resolve_scene_options(context, options, function, &resolved);
   if (status != SSM_OK) return status;
@@ -157,12 +155,14 @@ SSM_API ssm_status ssm_scene_memory_required(const ssm_context* handle, uint32_t
     threads = ssm::ThreadPool::kMaxThreads;  // not started yet: assume the most
   }
   const ssm::query::SceneOptions scene_options = to_scene_options(resolved);
-  out_memory->arena_bytes = sizeof(ssm_scene) + alignof(ssm_scene) +
-                            ssm::query::TriangleScene::arena_bytes_required(
-                                vertex_count, triangle_count, threads, scene_options);
+  ssm_scene_memory filled{};
+  filled.arena_bytes = sizeof(ssm_scene) + alignof(ssm_scene) +
+                       ssm::query::TriangleScene::arena_bytes_required(
+                           vertex_count, triangle_count, threads, scene_options);
   ssm::query::TriangleScene::embree_bytes_estimate(triangle_count, scene_options,
-                                                   &out_memory->embree_steady_bytes,
-                                                   &out_memory->embree_peak_bytes);
+                                                   &filled.embree_steady_bytes,
+                                                   &filled.embree_peak_bytes);
+  ssm::abi::write_output(out_memory, filled);
   return SSM_OK;
 }
 
@@ -265,21 +265,22 @@ SSM_API ssm_status ssm_scene_get_info(const ssm_scene* handle, ssm_scene_info* o
   if (out_info == nullptr) {
     return fail(scene->context, Status::kNullArgument, "%s: out_info is NULL", function);
   }
-  if (out_info->struct_size < sizeof(ssm_scene_info)) {
-    return fail(scene->context, Status::kVersionMismatch,
-                "%s: out_info->struct_size is %zu, expected at least %zu", function,
-                out_info->struct_size, sizeof(ssm_scene_info));
+  const ssm_status size =
+      ssm::abi::check_output_size(scene->context, out_info, function, "out_info");
+  if (size != SSM_OK) {
+    return size;
   }
   const ssm::query::TriangleScene& s = scene->scene;
-  out_info->struct_size = sizeof(ssm_scene_info);
-  out_info->vertex_count = s.vertex_count();
-  out_info->triangle_count = s.triangle_count();
-  out_info->closed = s.closed() ? 1 : 0;
-  out_info->boundary_edge_count = s.boundary_edge_count();
-  out_info->surface_area = s.surface_area();
-  out_info->arena_bytes = scene->arena_end - scene->arena_start;
-  out_info->embree_bytes = static_cast<size_t>(s.embree_steady_bytes());
-  out_info->embree_peak_bytes = static_cast<size_t>(s.embree_peak_bytes());
+  ssm_scene_info filled{};
+  filled.vertex_count = s.vertex_count();
+  filled.triangle_count = s.triangle_count();
+  filled.closed = s.closed() ? 1 : 0;
+  filled.boundary_edge_count = s.boundary_edge_count();
+  filled.surface_area = s.surface_area();
+  filled.arena_bytes = scene->arena_end - scene->arena_start;
+  filled.embree_bytes = static_cast<size_t>(s.embree_steady_bytes());
+  filled.embree_peak_bytes = static_cast<size_t>(s.embree_peak_bytes());
+  ssm::abi::write_output(out_info, filled);
   return SSM_OK;
 }
 
@@ -436,11 +437,9 @@ SSM_API ssm_status ssm_surface_distance(const ssm_scene* a_handle, const ssm_sce
   if (out_report == nullptr) {
     return fail(context, Status::kNullArgument, "%s: out_report is NULL", function);
   }
-  if (out_report->struct_size < sizeof(ssm_surface_distance_report)) {
-    return fail(context, Status::kVersionMismatch,
-                "%s: out_report->struct_size is %zu, expected at least %zu", function,
-                out_report->struct_size, sizeof(ssm_surface_distance_report));
-  }
+  const ssm_status size =
+      ssm::abi::check_output_size(context, out_report, function, "out_report");
+  if (size != SSM_OK) return size;
   ssm::query::SurfaceDistanceOptions options;
   options.roi_a = roi_a;
   options.roi_b = roi_b;
@@ -465,13 +464,14 @@ SSM_API ssm_status ssm_surface_distance(const ssm_scene* a_handle, const ssm_sce
     to->fraction_above_4mm = from.fraction_above[2];
     to->vertex_count = from.vertex_count;
   };
-  out_report->struct_size = sizeof(ssm_surface_distance_report);
-  copy(report.a_to_b, &out_report->a_to_b);
-  copy(report.b_to_a, &out_report->b_to_a);
-  out_report->average_symmetric = report.average_symmetric;
-  out_report->rms_symmetric = report.rms_symmetric;
-  out_report->max_symmetric = report.max_symmetric;
-  out_report->squared_symmetric = report.squared_symmetric;
+  ssm_surface_distance_report filled{};
+  copy(report.a_to_b, &filled.a_to_b);
+  copy(report.b_to_a, &filled.b_to_a);
+  filled.average_symmetric = report.average_symmetric;
+  filled.rms_symmetric = report.rms_symmetric;
+  filled.max_symmetric = report.max_symmetric;
+  filled.squared_symmetric = report.squared_symmetric;
+  ssm::abi::write_output(out_report, filled);
   return SSM_OK;
 }
 

@@ -675,6 +675,16 @@ lib.ssm_model_region.argtypes = [ctypes.c_void_p, ctypes.c_uint32,
                                  ctypes.POINTER(ctypes.c_char_p),
                                  ctypes.POINTER(ctypes.POINTER(ctypes.c_uint32)),
                                  ctypes.POINTER(ctypes.c_size_t)]
+lib.ssm_model_find_landmark.restype = ssm_status
+lib.ssm_model_find_landmark.argtypes = [ctypes.c_void_p, ctypes.c_char_p,
+                                        ctypes.POINTER(ctypes.c_uint32)]
+lib.ssm_model_find_region.restype = ssm_status
+lib.ssm_model_find_region.argtypes = [ctypes.c_void_p, ctypes.c_char_p,
+                                      ctypes.POINTER(ctypes.c_uint32)]
+lib.ssm_model_landmark_position.restype = ssm_status
+lib.ssm_model_landmark_position.argtypes = [ctypes.c_void_p, ctypes.c_uint32,
+                                            ctypes.POINTER(ctypes.c_float), ctypes.c_size_t,
+                                            ctypes.POINTER(ctypes.c_double * 3)]
 lib.ssm_model_instance.restype = ssm_status
 lib.ssm_model_instance.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_float),
                                    ctypes.c_size_t, ctypes.POINTER(Similarity),
@@ -961,6 +971,30 @@ class Model:
                    self.context)
             result[name.value.decode()] = self._view(vertices, np.uint32, (count.value,))
         return result
+
+    def find_landmark(self, name):
+        """The index of the landmark called `name` (SsmError NOT_FOUND when there is none)."""
+        index = ctypes.c_uint32(0)
+        _check(lib.ssm_model_find_landmark(self.handle, name.encode(), ctypes.byref(index)),
+               self.context)
+        return index.value
+
+    def find_region(self, name):
+        """The index of the region called `name` (SsmError NOT_FOUND when there is none)."""
+        index = ctypes.c_uint32(0)
+        _check(lib.ssm_model_find_region(self.handle, name.encode(), ctypes.byref(index)),
+               self.context)
+        return index.value
+
+    def landmark_position(self, landmark, vertices):
+        """The exact point landmark `landmark` (an index or a name) defines on an instance
+        (vertices: (m, 3), e.g. from instance(), template() or fit()), as 3 floats (double)."""
+        index = self.find_landmark(landmark) if isinstance(landmark, str) else landmark
+        vertices = _floats("vertices", vertices, ("m", 3))
+        out = (ctypes.c_double * 3)()
+        _check(lib.ssm_model_landmark_position(self.handle, index, c_pointer(vertices),
+                                               vertices.size, ctypes.byref(out)), self.context)
+        return np.array(out[:], dtype=np.float64)
 
     def instance(self, weights=(), transform=None):
         """T(mean + P b) as an (m, 3) float32 array. weights: k <= d shape weights b (1-D; the

@@ -32,7 +32,16 @@
  *    queries also take the context's worker pool. Retry or serialise on BUSY.
  *  - Options structs start with `size_t struct_size`; initialise them with their
  *    ssm_*_options_default() function, then change fields. Older callers that pass a smaller
- *    (older) struct_size keep working; new fields then take their defaults.
+ *    (older) struct_size keep working; new fields then take their defaults. A struct_size
+ *    larger than this library's struct is refused (fields it does not know would be ignored).
+ *  - Output structs (filled by the library) start with `size_t struct_size` too: set it to
+ *    sizeof the struct. Any size from the struct's first published layout up is accepted: the
+ *    library writes the fields both sides know, sets struct_size to the bytes it wrote, and
+ *    leaves the rest of the caller's struct alone. A caller built against an older header keeps
+ *    working when fields are appended; one built against a newer header sees from struct_size
+ *    which fields this library filled. A size below the first layout is refused
+ *    (SSM_ERROR_VERSION_MISMATCH) before anything is written. CHANGELOG.md lists every
+ *    appended field with the version that added it.
  */
 #ifndef SSM_SSM_H
 #define SSM_SSM_H
@@ -517,6 +526,25 @@ SSM_API ssm_status ssm_model_landmark(const ssm_model* model, uint32_t index,
  * INVALID_HANDLE, NOT_FOUND. Thread-safe. May allocate: no. */
 SSM_API ssm_status ssm_model_region(const ssm_model* model, uint32_t index, const char** out_name,
                                     const uint32_t** out_vertices, size_t* out_count);
+
+/* The index of the landmark or region called `name` (NUL-terminated; names are unique in a
+ * model). Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, SSM_ERROR_NOT_FOUND (the message
+ * names the name). Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_model_find_landmark(const ssm_model* model, const char* name,
+                                           uint32_t* out_index);
+SSM_API ssm_status ssm_model_find_region(const ssm_model* model, const char* name,
+                                         uint32_t* out_index);
+
+/* The position of landmark `index` on an instance of the model (`vertices`: 3 floats per
+ * point, vertex_float_count >= 3 * point_count, e.g. the output of ssm_model_instance(),
+ * ssm_template_from_measurements() or ssm_fit_surface()): the exact point the landmark
+ * defines, sum_c barycentric[c] * vertex[c], in the instance's frame, in double precision.
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, NOT_FOUND (index), BUFFER_TOO_SMALL,
+ * SSM_ERROR_NON_FINITE (a vertex the landmark uses is not finite). Thread-safe. May allocate:
+ * no. */
+SSM_API ssm_status ssm_model_landmark_position(const ssm_model* model, uint32_t index,
+                                               const float* vertices, size_t vertex_float_count,
+                                               double out_position[3]);
 
 /* x -> scale * rotation * x + translation. rotation is row-major, orthonormal with
  * determinant +1 (checked to 1e-5); scale > 0. */

@@ -230,6 +230,42 @@ std::string_view ModelView::metadata_value(std::string_view key) const {
   return {};
 }
 
+uint32_t ModelView::find_landmark(std::string_view name) const {
+  for (size_t i = 0; i < landmarks.size(); ++i) {
+    if (landmark_name(static_cast<uint32_t>(i)) == name) return static_cast<uint32_t>(i);
+  }
+  return kNotFound;
+}
+
+uint32_t ModelView::find_region(std::string_view name) const {
+  for (size_t i = 0; i < regions.size(); ++i) {
+    if (region_name(static_cast<uint32_t>(i)) == name) return static_cast<uint32_t>(i);
+  }
+  return kNotFound;
+}
+
+ModelView::LandmarkWeights ModelView::landmark_weights(uint32_t index) const {
+  const LandmarkRecord& record = landmarks[index];
+  if (record.kind == static_cast<uint32_t>(LandmarkKind::kVertex)) {
+    return {{record.element, record.element, record.element}, {1, 0, 0}};
+  }
+  const uint32_t* corner = &triangles[3 * size_t{record.element}];
+  return {{corner[0], corner[1], corner[2]},
+          {record.barycentric[0], record.barycentric[1], record.barycentric[2]}};
+}
+
+void ModelView::landmark_position(uint32_t index, std::span<const float> positions,
+                                  double out[3]) const {
+  const LandmarkWeights w = landmark_weights(index);
+  for (int axis = 0; axis < 3; ++axis) {
+    double sum = 0;
+    for (int c = 0; c < 3; ++c) {
+      sum += double{w.weight[c]} * positions[3 * size_t{w.vertex[c]} + axis];
+    }
+    out[axis] = sum;
+  }
+}
+
 Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagnostics& diag) {
   if (view == nullptr) {
     return diag.fail(Status::kNullArgument, "%s: view is NULL", kWhat);

@@ -166,6 +166,28 @@ struct ModelView {
   }
   // The value of a metadata key; empty when absent.
   std::string_view metadata_value(std::string_view key) const;
+
+  // Look-up by name (names are unique, validated at open): the index, or kNotFound.
+  static constexpr uint32_t kNotFound = 0xFFFFFFFFu;
+  uint32_t find_landmark(std::string_view name) const;
+  uint32_t find_region(std::string_view name) const;
+  std::string_view landmark_name(uint32_t index) const {
+    return string(landmarks[index].name_offset, landmarks[index].name_length);
+  }
+  std::string_view region_name(uint32_t index) const {
+    return string(regions[index].name_offset, regions[index].name_length);
+  }
+  // Landmark `index` (< landmarks.size()) as weights over the instance's vertices: a vertex
+  // landmark is that vertex with weight 1 (the other two weights 0), a surface point its
+  // triangle's corners with the barycentric weights. Its position on any instance (the mean,
+  // a template, a fit) is sum_c weight[c] * x[vertex[c]].
+  struct LandmarkWeights {
+    uint32_t vertex[3];
+    float weight[3];
+  };
+  LandmarkWeights landmark_weights(uint32_t index) const;
+  // That position on an instance of 3 floats per vertex (3 * point_count of them).
+  void landmark_position(uint32_t index, std::span<const float> positions, double out[3]) const;
 };
 
 // Validates `bytes` as an .ssm file (every check listed above) and fills `view` with spans into

@@ -674,6 +674,59 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   cases.push_back({"ssm_model_region", "index UINT32_MAX",
                    [&] { return ssm_model_region(model, UINT32_MAX, &key, &region, &count); },
                    SSM_ERROR_NOT_FOUND, "index 4294967295"});
+  uint32_t found = 0;
+  double position[3] = {0, 0, 0};
+  add_handle_cases<ssm_model>(cases, "ssm_model_find_landmark", "model", bad_models,
+                              [&](ssm_model* h) {
+                                return ssm_model_find_landmark(h, "nasion", &found);
+                              });
+  cases.push_back({"ssm_model_find_landmark", "name NULL",
+                   [&] { return ssm_model_find_landmark(model, nullptr, &found); },
+                   SSM_ERROR_NULL_ARGUMENT, "name is NULL"});
+  cases.push_back({"ssm_model_find_landmark", "out_index NULL",
+                   [&] { return ssm_model_find_landmark(model, "nasion", nullptr); },
+                   SSM_ERROR_NULL_ARGUMENT, "out_index is NULL"});
+  cases.push_back({"ssm_model_find_landmark", "unknown name",
+                   [&] { return ssm_model_find_landmark(model, "glabella?", &found); },
+                   SSM_ERROR_NOT_FOUND, "no landmark named \"glabella?\""});
+  add_handle_cases<ssm_model>(cases, "ssm_model_find_region", "model", bad_models,
+                              [&](ssm_model* h) {
+                                return ssm_model_find_region(h, "frontal", &found);
+                              });
+  cases.push_back({"ssm_model_find_region", "name NULL",
+                   [&] { return ssm_model_find_region(model, nullptr, &found); },
+                   SSM_ERROR_NULL_ARGUMENT, "name is NULL"});
+  cases.push_back({"ssm_model_find_region", "out_index NULL",
+                   [&] { return ssm_model_find_region(model, "frontal", nullptr); },
+                   SSM_ERROR_NULL_ARGUMENT, "out_index is NULL"});
+  cases.push_back({"ssm_model_find_region", "unknown name",
+                   [&] { return ssm_model_find_region(model, "", &found); },
+                   SSM_ERROR_NOT_FOUND, "no region named \"\""});
+  add_handle_cases<ssm_model>(cases, "ssm_model_landmark_position", "model", bad_models,
+                              [&](ssm_model* h) {
+                                return ssm_model_landmark_position(h, 0, points.data(),
+                                                                   points.size(), position);
+                              });
+  cases.push_back({"ssm_model_landmark_position", "vertices NULL", [&] {
+                     return ssm_model_landmark_position(model, 0, nullptr, points.size(),
+                                                        position);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "vertices is NULL"});
+  cases.push_back({"ssm_model_landmark_position", "out_position NULL", [&] {
+                     return ssm_model_landmark_position(model, 0, points.data(), points.size(),
+                                                        nullptr);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "out_position is NULL"});
+  cases.push_back({"ssm_model_landmark_position", "index UINT32_MAX", [&] {
+                     return ssm_model_landmark_position(model, UINT32_MAX, points.data(),
+                                                        points.size(), position);
+                   },
+                   SSM_ERROR_NOT_FOUND, "index 4294967295"});
+  cases.push_back({"ssm_model_landmark_position", "vertex_float_count short", [&] {
+                     return ssm_model_landmark_position(model, 0, points.data(),
+                                                        points.size() - 1, position);
+                   },
+                   SSM_ERROR_BUFFER_TOO_SMALL, "vertex_float_count"});
   add_handle_cases<ssm_model>(cases, "ssm_model_instance", "model", bad_models,
                               [&](ssm_model* h) {
                                 return ssm_model_instance(h, nullptr, 0, nullptr, points.data(),

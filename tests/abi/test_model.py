@@ -143,6 +143,35 @@ class ModelFile(unittest.TestCase):
             np.testing.assert_array_equal(regions["apex"], [3])
         self.assertEqual(self.context.memory_usage().arena_used, 0)
 
+    def test_landmark_and_region_by_name(self):
+        with ssm.Model(self.context, small_model()) as model:
+            self.assertEqual(model.find_landmark("tip"), 0)
+            self.assertEqual(model.find_landmark("centre"), 1)
+            self.assertEqual(model.find_region("base"), 0)
+            self.assertEqual(model.find_region("apex"), 1)
+            with self.assertRaisesRegex(ssm.SsmError, 'no landmark named "nasion"'):
+                model.find_landmark("nasion")
+            with self.assertRaisesRegex(ssm.SsmError, 'no region named "tip"'):
+                model.find_region("tip")
+            # On an instance moved by the modes: the vertex landmark is point 3, the surface
+            # point 0.2 p0 + 0.3 p2 + 0.5 p3 of triangle 3 = (1, 3, 2).
+            points = model.instance([1.5, -2.0])
+            np.testing.assert_array_equal(model.landmark_position("tip", points), points[3])
+            w = np.float32([0.2, 0.3, 0.5]).astype(np.float64)  # the file stores float32
+            p = points.astype(np.float64)
+            expected = w[0] * p[1] + w[1] * p[3] + w[2] * p[2]
+            np.testing.assert_allclose(model.landmark_position(1, points), expected, rtol=0,
+                                       atol=1e-12)
+            with self.assertRaisesRegex(ssm.SsmError, "vertex_float_count 9 is smaller than "
+                                                      "3 x 4 points"):
+                model.landmark_position(0, points[:3])
+            broken = points.copy()
+            broken[3, 1] = np.nan
+            with self.assertRaisesRegex(ssm.SsmError, "vertex 3 of landmark 0 is not finite"):
+                model.landmark_position(0, broken)
+            with self.assertRaisesRegex(ssm.SsmError, "index 7, but the model has 2 landmarks"):
+                model.landmark_position(7, points)
+
     def test_files_written_by_the_cpp_writer_open(self):
         names = sorted(n for n in os.listdir(CORPUS) if n.startswith("valid-"))
         self.assertTrue(names, "no seed files in " + CORPUS)

@@ -134,24 +134,11 @@ bool model_base_landmarks(const ssm::model::ModelView& view, const std::vector<f
                           Eigen::Matrix<double, 3, 4>* out) {
   const char* names[4] = {"porion_left", "porion_right", "nasion", "occiput"};
   for (int k = 0; k < 4; ++k) {
-    bool found = false;
-    for (const auto& record : view.landmarks) {
-      if (view.string(record.name_offset, record.name_length) != names[k]) continue;
-      Eigen::Vector3d p = Eigen::Vector3d::Zero();
-      if (record.kind == static_cast<uint32_t>(ssm::model::LandmarkKind::kVertex)) {
-        p = Eigen::Vector3d(x[3 * record.element], x[3 * record.element + 1], x[3 * record.element + 2]);
-      } else {
-        const uint32_t* t = &view.triangles[3 * size_t{record.element}];
-        for (int c = 0; c < 3; ++c) {
-          p += record.barycentric[c] *
-               Eigen::Vector3d(x[3 * t[c]], x[3 * t[c] + 1], x[3 * t[c] + 2]);
-        }
-      }
-      out->col(k) = p;
-      found = true;
-      break;
-    }
-    if (!found) return false;
+    const uint32_t index = view.find_landmark(names[k]);
+    if (index == ssm::model::ModelView::kNotFound) return false;
+    double p[3];
+    view.landmark_position(index, x, p);
+    out->col(k) = Eigen::Vector3d(p[0], p[1], p[2]);
   }
   return true;
 }
@@ -247,8 +234,8 @@ bool listed_in(const std::vector<std::string>& names, std::string_view name) {
 std::vector<uint8_t> model_region_mask(const ssm::model::ModelView& view,
                                        const std::vector<std::string>& names) {
   std::vector<uint8_t> mask(view.point_count, 0);
-  for (size_t r = 0; r < view.regions.size(); ++r) {
-    if (!listed_in(names, view.string(view.regions[r].name_offset, view.regions[r].name_length))) continue;
+  for (uint32_t r = 0; r < view.regions.size(); ++r) {
+    if (!listed_in(names, view.region_name(r))) continue;
     for (uint32_t v : view.region(r)) mask[v] = 1;
   }
   return mask;
@@ -507,15 +494,7 @@ int evaluate_command(int argc, char** argv) {
       if (!regions.empty()) {
         ssm::fit::SurfaceFitOptions fit_options;
         fit_options.noise_sd_mm = roi_noise_sd;
-        fit_options.roi.assign(view.point_count, 0);
-        for (size_t r = 0; r < view.regions.size(); ++r) {
-          const std::string_view name = view.string(view.regions[r].name_offset, view.regions[r].name_length);
-          for (const std::string& wanted : regions) {
-            if (name == wanted) {
-              for (uint32_t v : view.region(r)) fit_options.roi[v] = 1;
-            }
-          }
-        }
+        fit_options.roi = model_region_mask(view, regions);
         std::vector<float> weights, fitted;
         ssm::fit::SurfaceFitReport fit_report;
         const ssm::Status status =

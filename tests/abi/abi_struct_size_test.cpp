@@ -1,0 +1,160 @@
+// Output structs grow like options (ssm.h, "Output structs"): every function that fills a
+// caller's struct accepts any struct_size from the struct's first layout up, writes only the
+// prefix both sides know, sets struct_size to the bytes written and leaves the caller's bytes
+// beyond alone; below the first layout it refuses with VERSION_MISMATCH and writes nothing.
+// Checked for every output struct of the ABI, with a caller compiled against a newer, larger
+// header (struct_size = sizeof + 64) and one that gives a size cutting the first layout.
+#include <gtest/gtest.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "fit/head_model.h"
+#include "ssm/ssm.h"
+#include "support/analytic_meshes.h"
+
+namespace {
+
+constexpr unsigned char kFill = 0xAB;
+constexpr size_t kNewerTail = 64;  // what a newer header appended, as far as this library knows
+
+// A caller's struct in a byte buffer, so the bytes beyond sizeof(T) can be watched.
+template <typename T>
+struct CallerStruct {
+  std::vector<unsigned char> bytes;
+  explicit CallerStruct(size_t struct_size) : bytes(sizeof(T) + kNewerTail, kFill) {
+    std::memcpy(bytes.data(), &struct_size, sizeof struct_size);
+  }
+  T* get() { return reinterpret_cast<T*>(bytes.data()); }
+  size_t struct_size() const {
+    size_t size = 0;
+    std::memcpy(&size, bytes.data(), sizeof size);
+    return size;
+  }
+};
+
+// Calls `fill` with a newer caller's struct and with one whose size cuts the first layout, and
+// compares the newer caller's bytes with those of a caller of today's header.
+template <typename T>
+void expect_output_struct_grows(const std::string& name, const std::function<ssm_status(T*)>& fill,
+                                const ssm_context* context) {
+  SCOPED_TRACE(name);
+  CallerStruct<T> today(sizeof(T));
+  ASSERT_EQ(fill(today.get()), SSM_OK) << ssm_last_error(context);
+  EXPECT_EQ(today.struct_size(), sizeof(T));
+
+  CallerStruct<T> newer(sizeof(T) + kNewerTail);
+  ASSERT_EQ(fill(newer.get()), SSM_OK) << ssm_last_error(context);
+  EXPECT_EQ(newer.struct_size(), sizeof(T)) << "struct_size must say how many bytes were written";
+  EXPECT_EQ(std::memcmp(newer.bytes.data(), today.bytes.data(), sizeof(T)), 0)
+      << "a newer caller gets the same fields";
+  for (size_t i = sizeof(T); i < newer.bytes.size(); ++i) {
+    ASSERT_EQ(newer.bytes[i], kFill) << "byte " << i << " beyond the library's struct was written";
+  }
+
+  // Every output struct still has its first layout, so one byte less cuts its last field.
+  for (const size_t cut : {size_t{0}, sizeof(size_t), sizeof(T) - 1}) {
+    CallerStruct<T> older(cut);
+    const std::vector<unsigned char> before = older.bytes;
+    EXPECT_EQ(fill(older.get()), SSM_ERROR_VERSION_MISMATCH) << "struct_size " << cut;
+    EXPECT_NE(std::strstr(ssm_last_error(context), "struct_size"), nullptr)
+        << ssm_last_error(context);
+    EXPECT_EQ(older.bytes, before) << "a refused call wrote into the struct";
+  }
+}
+
+TEST(AbiStructSize, EveryOutputStructTakesANewerCallersSizeAndRefusesACutOne) {
+  const ssm::fit::testing::HeadModel head = ssm::fit::testing::head_model(true);
+  const ssm::test::SimpleMesh sphere = ssm::test::icosphere(2, 80.0);
+
+  ssm_model_open_options open_options;
+  ASSERT_EQ(ssm_model_open_options_default(&open_options), SSM_OK);
+  open_options.max_fit_points = 4096;
+  open_options.max_fit_triangles = 8192;
+  ssm_context_options options;
+  ASSERT_EQ(ssm_context_options_default(&options), SSM_OK);
+  options.thread_count = 1;
+  size_t model_bytes = 0;
+  ASSERT_EQ(ssm_model_memory_required_with_options(head.bytes.data(), head.bytes.size(),
+                                                   &open_options, &model_bytes),
+            SSM_OK);
+  options.arena_bytes = model_bytes + (size_t{8} << 20);
+  size_t bytes = 0;
+  ASSERT_EQ(ssm_context_memory_required(&options, &bytes), SSM_OK);
+  std::vector<unsigned char> block(bytes);
+  ssm_context* context = nullptr;
+  ASSERT_EQ(ssm_context_create(block.data(), bytes, &options, &context), SSM_OK);
+  ssm_model* model = nullptr;
+  ASSERT_EQ(ssm_model_open_with_options(context, head.bytes.data(), head.bytes.size(),
+                                        &open_options, &model),
+            SSM_OK)
+      << ssm_last_error(context);
+  ssm_scene* scene = nullptr;
+  ASSERT_EQ(ssm_scene_create(context, sphere.positions.data(), sphere.vertex_count(),
+                             sphere.triangles.data(), sphere.triangle_count(), nullptr, &scene),
+            SSM_OK)
+      << ssm_last_error(context);
+
+  const uint32_t m = head.view.point_count;
+  const uint32_t d = head.view.mode_count;
+  std::vector<float> weights(d);
+  const std::vector<float> mean(head.contents.mean.begin(), head.contents.mean.end());
+
+  expect_output_struct_grows<ssm_memory_usage>(
+      "ssm_context_memory_usage",
+      [&](ssm_memory_usage* out) { return ssm_context_memory_usage(context, out); }, context);
+  expect_output_struct_grows<ssm_scene_memory>(
+      "ssm_scene_memory_required",
+      [&](ssm_scene_memory* out) {
+        return ssm_scene_memory_required(context, sphere.vertex_count(), sphere.triangle_count(),
+                                         nullptr, out);
+      },
+      context);
+  expect_output_struct_grows<ssm_scene_info>(
+      "ssm_scene_get_info", [&](ssm_scene_info* out) { return ssm_scene_get_info(scene, out); },
+      context);
+  expect_output_struct_grows<ssm_surface_distance_report>(
+      "ssm_surface_distance",
+      [&](ssm_surface_distance_report* out) {
+        return ssm_surface_distance(scene, scene, nullptr, nullptr, nullptr, nullptr, out);
+      },
+      context);
+  expect_output_struct_grows<ssm_model_properties>(
+      "ssm_model_info", [&](ssm_model_properties* out) { return ssm_model_info(model, out); },
+      context);
+  expect_output_struct_grows<ssm_landmark>(
+      "ssm_model_landmark", [&](ssm_landmark* out) { return ssm_model_landmark(model, 0, out); },
+      context);
+  expect_output_struct_grows<ssm_projection>(
+      "ssm_model_project",
+      [&](ssm_projection* out) {
+        return ssm_model_project(model, mean.data(), nullptr, m, nullptr, weights.data(), d, out);
+      },
+      context);
+  const double skin[3] = {127, 152, 84};
+  expect_output_struct_grows<ssm_template_result>(
+      "ssm_template_from_measurements",
+      [&](ssm_template_result* out) {
+        return ssm_template_from_measurements(model, skin, nullptr, weights.data(), d, nullptr, 0,
+                                              nullptr, 0, out);
+      },
+      context);
+  expect_output_struct_grows<ssm_fit_result>(
+      "ssm_fit_surface",
+      [&](ssm_fit_result* out) {
+        return ssm_fit_surface(model, mean.data(), m, head.contents.triangles.data(),
+                               head.contents.triangles.size() / 3, nullptr, 0, nullptr,
+                               weights.data(), d, nullptr, 0, out);
+      },
+      context);
+
+  EXPECT_EQ(ssm_scene_destroy(scene), SSM_OK);
+  EXPECT_EQ(ssm_model_close(model), SSM_OK);
+  EXPECT_EQ(ssm_context_destroy(context), SSM_OK);
+}
+
+}  // namespace
