@@ -1,13 +1,8 @@
-// ssmkit build-default-model: the shipped infant neurocranium model, by the real pipeline
-// (thesis Sec. 6.4): a generated healthy population (synthetic: no public infant
-// skull data is reachable, docs/cranio-population.md) -> landmarks -> consistent decomposition
-// along geodesic cuts and mean-value correspondence (never the generator's own correspondence)
-// -> similarity GPA -> PCA. Every input is fixed by the options, so the same options give the
-// same file bit for bit.
-#include <algorithm>
+// ssmkit build-default-model: the shipped infant neurocranium model, built by
+// cranio_model::build_default_model (the pipeline and its recipe live there); this command
+// reads the options, writes the model, the corresponded shapes and the report.
 #include <cerrno>
 #include <cinttypes>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -23,34 +18,18 @@
 #include "common/number_parse.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
-#include "core/thread_pool.h"
-#include "correspond/correspond_population.h"
-#include "correspond_inputs.h"
-#include "population/population.h"
+#include "cranio_model/default_model.h"
 #include "json_text.h"
 #include "mesh/mesh_io.h"
-#include "model/model_builder.h"
 #include "model/model_file.h"
 #include "model/model_quality.h"
-#include "query/heap_scene.h"
-#include "query/query_device.h"
 #include "template_outputs.h"
 
 namespace ssmkit {
 namespace {
 
-// The recipe of data/models/infant-neurocranium.ssm. Changing any of these changes the file.
-struct Recipe {
-  uint32_t count = 60;
-  uint64_t seed = 20261214;
-  int min_frequency = 30;
-  int max_frequency = 38;
-  double variance = 0.98;
-  std::string date = "2026-12-14T00:00:00Z";
-};
-
 void usage(FILE* out) {
-  const Recipe r;
+  const ssm::cranio_model::DefaultModelRecipe r;
   std::fprintf(out,
       "usage: ssmkit build-default-model --out FILE [--complex K.json] [--count N] [--seed S]\n"
       "                                  [--variance F] [--threads T] [--shapes-dir DIR]\n"
@@ -72,75 +51,8 @@ void usage(FILE* out) {
       ssmtools::kDefaultModelFile, ssmtools::kDefaultComplexFile, r.count, r.seed, r.variance);
 }
 
-struct Generation {
-  ssm::cranio::PopulationOptions options;
-  std::vector<ssm::cranio::Instance>* instances;
-  std::vector<ssm::Status> status;
-  std::vector<std::string> error;
-};
-
-void generate_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
-  auto* g = static_cast<Generation*>(user);
-  for (size_t i = begin; i < end; ++i) {
-    ssm::Diagnostics diag;
-    ssm::cranio::InstanceParameters parameters;
-    g->status[i] = ssm::cranio::sample_instance_parameters(g->options, static_cast<uint32_t>(i),
-                                                           &parameters, diag);
-    if (g->status[i] == ssm::Status::kOk) {
-      g->status[i] = ssm::cranio::generate_instance(g->options, parameters, &(*g->instances)[i], diag);
-    }
-    if (g->status[i] != ssm::Status::kOk) g->error[i] = diag.message();
-  }
-}
-
 bool parse_unsigned(const char* text, uint64_t low, uint64_t high, uint64_t* out) {
   return ssmtools::parse_decimal_uint(text, low, high, "", out, nullptr);
-}
-
-// The reference instance's named landmarks on its cut mesh: complex vertices exactly, the
-// other on-surface landmarks as the closest surface point (triangle + barycentric weights).
-bool model_landmarks(const ssm::correspond::CellComplex& complex,
-                     const ssm::correspond::Decomposition& reference,
-                     const ssm::cranio::Instance& instance,
-                     std::vector<ssm::model::Landmark>* out, std::string* error) {
-  ssm::Diagnostics diag;
-  ssm::query::QueryDevice device;
-  ssm::query::HeapScene scene;
-  const ssm::TriangleMesh& cut = reference.mesh;
-  if (device.create(1, diag) != ssm::Status::kOk ||
-      scene.build(device, cut.positions.data(), static_cast<uint32_t>(cut.vertex_count()),
-                  cut.triangles, diag) != ssm::Status::kOk) {
-    *error = diag.message();
-    return false;
-  }
-  for (size_t k = 0; k < complex.vertices.size(); ++k) {
-    ssm::model::Landmark landmark;
-    landmark.name = complex.vertices[k];
-    landmark.kind = ssm::model::LandmarkKind::kVertex;
-    landmark.element = reference.landmark_vertex[k];
-    out->push_back(landmark);
-  }
-  for (const ssm::cranio::Landmark& source : instance.landmarks) {
-    bool in_complex = false;
-    for (const std::string& name : complex.vertices) in_complex = in_complex || name == source.name;
-    if (in_complex || !source.on_surface) continue;  // sella is inside the skull
-    const float p[3] = {static_cast<float>(source.position.x), static_cast<float>(source.position.y),
-                        static_cast<float>(source.position.z)};
-    ssm::query::ClosestPoint hit;
-    if (!scene.scene().closest_point(p, INFINITY, &hit)) {
-      *error = "no surface point for landmark " + source.name;
-      return false;
-    }
-    ssm::model::Landmark landmark;
-    landmark.name = source.name;
-    landmark.kind = ssm::model::LandmarkKind::kSurfacePoint;
-    landmark.element = hit.triangle;
-    landmark.barycentric[0] = 1.0f - hit.u - hit.v;
-    landmark.barycentric[1] = hit.u;
-    landmark.barycentric[2] = hit.v;
-    out->push_back(landmark);
-  }
-  return true;
 }
 
 std::string quality_json(const ssm::model::QualityReport& q) {
@@ -163,7 +75,7 @@ std::string quality_json(const ssm::model::QualityReport& q) {
 }  // namespace
 
 int build_default_model_command(int argc, char** argv) {
-  Recipe recipe;
+  ssm::cranio_model::DefaultModelRecipe recipe;
   std::string out_path;
   std::string complex_path;
   const char* shapes_dir = nullptr;
@@ -266,96 +178,16 @@ int build_default_model_command(int argc, char** argv) {
     return kExitDataError;
   }
 
-  // 1. The healthy population (each instance from its own random stream: thread count and
-  //    order do not matter).
-  std::vector<ssm::cranio::Instance> instances(recipe.count);
-  Generation generation{{}, &instances, std::vector<ssm::Status>(recipe.count, ssm::Status::kOk),
-                        std::vector<std::string>(recipe.count)};
-  generation.options.seed = recipe.seed;
-  generation.options.min_frequency = recipe.min_frequency;
-  generation.options.max_frequency = recipe.max_frequency;
-  ssm::ThreadPool pool;
-  if (pool.start(threads, diag) != ssm::Status::kOk) {
-    std::fprintf(stderr, "ssmkit build-default-model: %s\n", diag.message());
-    return kExitDataError;
-  }
-  pool.parallel_for(recipe.count, 1, generate_range, &generation);
-  pool.stop();
-  for (size_t i = 0; i < recipe.count; ++i) {
-    if (generation.status[i] != ssm::Status::kOk) {
-      std::fprintf(stderr, "ssmkit build-default-model: instance %zu: %s\n", i,
-                   generation.error[i].c_str());
-      return kExitDataError;
-    }
-  }
-
-  // 2. Correspondence from the landmarks only (the generator's ground truth is not used).
-  std::vector<const ssm::TriangleMesh*> meshes(recipe.count);
-  std::vector<std::vector<ssm::geodesic::SurfacePoint>> points(recipe.count);
-  for (size_t i = 0; i < recipe.count; ++i) {
-    meshes[i] = &instances[i].mesh;
-    std::string error;
-    if (!complex_landmark_points(complex, instances[i].landmarks, instances[i].mesh, &points[i], &error)) {
-      std::fprintf(stderr, "ssmkit build-default-model: instance %zu: %s\n", i, error.c_str());
-      return kExitDataError;
-    }
-  }
-  ssm::correspond::PopulationCorrespondenceOptions correspond_options;
-  correspond_options.threads = threads;
-  ssm::correspond::PopulationCorrespondence corresponded;
-  size_t failed = 0;
-  if (ssm::correspond::correspond_population(meshes, points, complex, correspond_options,
-                                             &corresponded, diag, &failed) != ssm::Status::kOk) {
-    std::fprintf(stderr, "ssmkit build-default-model: instance %zu: %s\n", failed, diag.message());
-    return kExitDataError;
-  }
-  const ssm::TriangleMesh& reference = corresponded.reference_mesh();
-  const auto m = static_cast<Eigen::Index>(reference.vertex_count());
-
-  // 3. GPA + PCA.
-  std::vector<Eigen::Matrix3Xd> shapes(recipe.count);
-  for (size_t i = 0; i < recipe.count; ++i) {
-    shapes[i] = Eigen::Map<const Eigen::Matrix3Xf>(corresponded.resampled[i].data(), 3, m).cast<double>();
-  }
-  ssm::model::BuildOptions build;
-  build.builder = "ssmkit build-default-model";
-  build.date = recipe.date;
-  build.pca.variance_fraction = recipe.variance;
-  char seed_text[32];
-  std::snprintf(seed_text, sizeof seed_text, "%" PRIu64, recipe.seed);
-  for (size_t i = 0; i < recipe.count; ++i) {
-    char name[32];
-    std::snprintf(name, sizeof name, "healthy_%04zu", i);
-    build.inputs.push_back(std::string(name) + " (synthetic, seed " + seed_text + ")");
-  }
-  ssm::model::ModelContents contents;
-  ssm::model::BuildReport build_report;
-  if (ssm::model::build_model(shapes, reference.triangles, build, &contents, &build_report, diag) !=
+  recipe.complex_name = complex_path.substr(complex_path.find_last_of('/') + 1);
+  ssm::cranio_model::DefaultModel built;
+  if (ssm::cranio_model::build_default_model(complex, recipe, threads, &built, diag) !=
       ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit build-default-model: %s\n", diag.message());
     return kExitDataError;
   }
-  std::string error;
-  if (!model_landmarks(complex, corresponded.decompositions[0], instances[0], &contents.landmarks, &error)) {
-    std::fprintf(stderr, "ssmkit build-default-model: landmarks: %s\n", error.c_str());
-    return kExitDataError;
-  }
-  for (size_t c = 0; c < complex.cells.size(); ++c) {
-    ssm::model::Region region;
-    region.name = complex.cells[c].name;
-    region.vertices = corresponded.decompositions[0].patches[c].to_cut_vertex;
-    std::sort(region.vertices.begin(), region.vertices.end());
-    region.vertices.erase(std::unique(region.vertices.begin(), region.vertices.end()), region.vertices.end());
-    contents.regions.push_back(std::move(region));
-  }
-  contents.metadata.emplace_back("name", "infant-neurocranium");
-  contents.metadata.emplace_back("data", "synthetic: ssmkit population (docs/cranio-population.md)");
-  contents.metadata.emplace_back("population_seed", seed_text);
-  contents.metadata.emplace_back("population_count", std::to_string(recipe.count));
-  contents.metadata.emplace_back("correspondence",
-                                 "consistent decomposition along geodesic cuts + mean-value "
-                                 "parameterization (thesis Sec. 2.6)");
-  contents.metadata.emplace_back("complex", complex_path.substr(complex_path.find_last_of('/') + 1));
+  const ssm::model::ModelContents& contents = built.contents;
+  const std::vector<Eigen::Matrix3Xd>& shapes = built.shapes;
+  const auto m = static_cast<Eigen::Index>(contents.point_count);
   if (ssm::model::write_model_file(out_path, contents, diag) != ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit build-default-model: %s: %s\n", out_path.c_str(), diag.message());
     return kExitDataError;
@@ -371,8 +203,10 @@ int build_default_model_command(int argc, char** argv) {
       char name[32];
       std::snprintf(name, sizeof name, "healthy_%04zu.ply", i);
       ssm::TriangleMesh shape;
-      shape.positions = corresponded.resampled[i];
-      shape.triangles = reference.triangles;
+      for (Eigen::Index j = 0; j < shapes[i].size(); ++j) {
+        shape.positions.push_back(static_cast<float>(shapes[i].data()[j]));
+      }
+      shape.triangles = built.triangles;
       const std::string path = std::string(shapes_dir) + "/" + name;
       if (ssm::write_mesh(path.c_str(), shape, diag) != ssm::Status::kOk) {
         std::fprintf(stderr, "ssmkit build-default-model: %s: %s\n", path.c_str(), diag.message());
@@ -415,15 +249,16 @@ int build_default_model_command(int argc, char** argv) {
   std::printf("wrote %s: %u healthy instances, %td vertices, %u modes (%.1f %% of the variance); "
               "correspondence: decompose %.1f s, parameterize %.1f s, map %.1f s\n",
               out_path.c_str(), recipe.count, m, contents.mode_count(),
-              100.0 * build_report.variance_kept, corresponded.seconds_decompose,
-              corresponded.seconds_parameterize, corresponded.seconds_map);
+              100.0 * built.build.variance_kept, built.seconds_decompose,
+              built.seconds_parameterize, built.seconds_map);
   if (report_path != nullptr) {
     std::string json = "{\"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
                        ", \"model\": " + json_string(out_path.c_str()) +
-                       ", \"seed\": " + seed_text + ", \"count\": " + std::to_string(recipe.count) +
+                       ", \"seed\": " + std::to_string(recipe.seed) +
+                       ", \"count\": " + std::to_string(recipe.count) +
                        ", \"vertices\": " + std::to_string(m) +
                        ", \"modes\": " + std::to_string(contents.mode_count()) +
-                       ", \"variance_kept\": " + json_number(build_report.variance_kept);
+                       ", \"variance_kept\": " + json_number(built.build.variance_kept);
     if (!quality_text.empty()) json += ", \"quality\": " + quality_text;
     json += "}\n";
     if (ssm::write_file_atomically(report_path, json, diag) != ssm::Status::kOk) {

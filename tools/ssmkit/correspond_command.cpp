@@ -22,6 +22,7 @@
 #include "correspond/correspond_population.h"
 #include "correspond/correspondence_truth.h"
 #include "correspond_inputs.h"
+#include "cranio_model/default_model.h"
 #include "population/population_files.h"
 #include "json_text.h"
 #include "mesh/mesh_io.h"
@@ -68,9 +69,10 @@ bool load_input(const ssm::correspond::CellComplex& complex, bool with_truth, In
     std::fprintf(stderr, "ssmkit correspond: %s: %s\n", in->landmarks_path.c_str(), diag.message());
     return false;
   }
-  std::string error;
-  if (!complex_landmark_points(complex, landmarks, in->mesh, &in->points, &error)) {
-    std::fprintf(stderr, "ssmkit correspond: %s: %s\n", in->landmarks_path.c_str(), error.c_str());
+  if (ssm::cranio_model::complex_landmark_points(complex, landmarks, in->mesh, &in->points,
+                                                 diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit correspond: %s: %s\n", in->landmarks_path.c_str(),
+                 diag.message());
     return false;
   }
   if (with_truth) {
