@@ -118,7 +118,7 @@ ssm_unit(population DEPS core cranio mesh)
 # Statismo / Scalismo .h5 models through HDF5's C API: modelling only (ssmkit convert, info).
 ssm_unit(statismo DEPS core model PRIVATE_LIBS PkgConfig::HDF5)
 # Layer 4. The default cranial model's recipe: generator + correspondence + model building.
-ssm_unit(cranio_model DEPS core correspond geodesic mesh model population query
+ssm_unit(cranio_model DEPS core correspond cranio fit geodesic mesh model population query
          LIBS Eigen3::Eigen)
 target_compile_definitions(ssm_core PUBLIC SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
 
