@@ -12,42 +12,6 @@
 
 namespace ssmhost {
 
-std::string json_string(std::string_view text) {
-  std::string out = "\"";
-  for (char ch : text) {
-    const unsigned char c = static_cast<unsigned char>(ch);
-    if (c == '"') out += "\\\"";
-    else if (c == '\\') out += "\\\\";
-    else if (c == '\n') out += "\\n";
-    else if (c == '\r') out += "\\r";
-    else if (c == '\t') out += "\\t";
-    else if (c < 0x20 || c >= 0x7F) {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\u%04x", c);
-      out += b;
-    } else {
-      out += static_cast<char>(c);
-    }
-  }
-  return out + "\"";
-}
-
-std::string json_array(const double* values, int count) {
-  std::string s = "[";
-  for (int i = 0; i < count; ++i) s += (i ? ", " : "") + json_number(values[i]);
-  return s + "]";
-}
-
-std::string json_number(double value) {
-  if (!std::isfinite(value)) return "null";
-  char b[40];
-  for (int precision = 6; precision <= 17; ++precision) {
-    std::snprintf(b, sizeof b, "%.*g", precision, value);
-    if (std::strtod(b, nullptr) == value) break;
-  }
-  return b;
-}
-
 JsonLine& JsonLine::raw_field(const char* key, const std::string& json) {
   if (body_.size() > 1) body_ += ",";
   body_ += json_string(key) + ":" + json;

@@ -10,6 +10,7 @@
 // record says so (repair_note() has the text for stderr).
 #pragma once
 
+#include "common/json_text.h"
 #include "host_error.h"
 
 #include <string>
@@ -17,9 +18,11 @@
 
 namespace ssmhost {
 
-std::string json_string(std::string_view text);  // quoted and escaped
-std::string json_number(double value);           // shortest text that reads back exactly
-std::string json_array(const double* values, int count);  // [a, b, ...] of json_number
+// The JSON text both programs write (common/json_text.h): escaped strings, numbers in the
+// shortest text that reads back exactly, arrays of them.
+using ssmtools::json_array;
+using ssmtools::json_number;
+using ssmtools::json_string;
 
 class JsonLine {
  public:
