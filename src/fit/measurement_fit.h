@@ -36,6 +36,8 @@
 #include "core/arena.h"
 #include "core/diagnostics.h"
 #include "core/status.h"
+#include "fit/fit_prior.h"
+#include "fit/soft_tissue.h"
 #include "model/model_file.h"
 
 namespace ssm::fit {
@@ -55,11 +57,10 @@ inline constexpr const char* kLandmarkPorionRight = "porion_right";
 inline constexpr const char* kLandmarkNasion = "nasion";
 inline constexpr const char* kLandmarkOcciput = "occiput";
 
-// Default soft tissue between skin and bone at every contact point (mm). An ASSUMPTION: none of
-// the norms this project has measures infant scalp thickness (docs/cranial-template.md).
-inline constexpr double kDefaultSoftTissueMm = 3.0;
-// Soft tissue per contact is accepted in [0, kMaxSoftTissueMm) mm.
-inline constexpr double kMaxSoftTissueMm = 30.0;
+// Default soft tissue between skin and bone at every contact point (mm): kDefaultSoftTissueMm of
+// fit/soft_tissue.h, the table the skin-scan fit shares. An ASSUMPTION: none of the norms this
+// project has measures infant scalp thickness (docs/cranial-template.md). Soft tissue per
+// contact is accepted in [0, kMaxSoftTissueMm) mm.
 
 struct MeasurementOptions {
   double soft_tissue_mm[kContactCount] = {kDefaultSoftTissueMm, kDefaultSoftTissueMm,
@@ -86,7 +87,7 @@ struct MeasurementOptions {
   // ... and a fit whose shape weights lie further than this from the mean (Mahalanobis
   // distance, in SDs) is no plausible healthy head: kImplausible. The three measurements
   // constrain about three directions, so a typical head needs well under 3.
-  double max_mahalanobis = 5.0;
+  double max_mahalanobis = kDefaultMaxMahalanobis;  // fit/fit_prior.h, shared with the scan fit
 };
 
 struct MeasurementFitReport {

@@ -53,15 +53,22 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
   kernel_options.max_iterations = options.max_iterations;
   kernel_options.tolerance = options.tolerance;
   kernel_options.coarse_points = options.coarse_points;
+  kernel_options.max_mahalanobis = options.max_mahalanobis;
+  kernel_options.mahalanobis_policy = options.mahalanobis_policy;
+  kernel_options.skin = options.skin;
+  kernel_options.soft_tissue_mm = options.soft_tissue_mm;
   weights->assign(model.mode_count, 0.0f);
   fitted->assign(3 * size_t{model.point_count}, 0.0f);
   SurfaceFitResult result;
   const Status status = fitter.fit(target.positions, target.triangles, options.roi,
                                    kernel_options, *weights, *fitted, &result, diag);
+  // A shape refused by the plausibility bound still has its report (the verdict, the distance).
+  const bool refused_shape = status == Status::kImplausible &&
+                             result.verdict == FitVerdict::kImplausible;
   if (status != Status::kOk && status != Status::kNotConverged) {
     weights->clear();
     fitted->clear();
-    return diag.add_context("fit_surface: ");
+    if (!refused_shape) return diag.add_context("fit_surface: ");
   }
   if (report != nullptr) {
     SurfaceFitReport out;
@@ -70,6 +77,10 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
     out.mahalanobis = result.mahalanobis;
     out.iterations = result.iterations;
     out.converged = result.converged;
+    out.noise_sd_mm = result.noise_sd_mm;
+    out.max_mahalanobis = result.max_mahalanobis;
+    out.verdict = result.verdict;
+    out.constrain_steps = result.constrain_steps;
     out.distance.a_to_b = to_summary(result.model_to_target);
     out.distance.b_to_a = to_summary(result.target_to_model);
     out.distance.average_symmetric = result.average_symmetric;

@@ -14,6 +14,7 @@
 
 #include "core/diagnostics.h"
 #include "core/status.h"
+#include "fit/fit_prior.h"
 #include "mesh/triangle_mesh.h"
 #include "model/model_file.h"
 #include "model/shape_model.h"
@@ -23,7 +24,11 @@ namespace ssm::fit {
 
 struct SurfaceFitOptions {
   std::vector<uint8_t> roi;  // per model vertex, nonzero = in the region of interest; empty: all
-  double noise_sd_mm = 1.0;
+  double noise_sd_mm = 0;  // 0: the model's own (fit/fit_prior.h)
+  double max_mahalanobis = 0;  // 0: the model's default (fit/fit_prior.h)
+  MahalanobisPolicy mahalanobis_policy = MahalanobisPolicy::kRefuse;
+  bool skin = false;                  // the target is skin (SurfaceFitterOptions::skin)
+  std::vector<float> soft_tissue_mm;  // per model vertex with skin; empty: fit/soft_tissue.h
   bool estimate_scale = true;
   uint32_t max_iterations = 60;   // alternations of T and b
   double tolerance = 1e-4;        // relative change of E to stop at
@@ -39,6 +44,10 @@ struct SurfaceFitReport {
   double mahalanobis = 0;
   uint32_t iterations = 0;
   bool converged = false;
+  double noise_sd_mm = 0;  // the prior's noise finally used
+  double max_mahalanobis = 0;
+  FitVerdict verdict = FitVerdict::kPlausible;
+  uint32_t constrain_steps = 0;
   // Fitted S (ROI vertices) -> R and every point of R -> S (Table 6.1 statistics), from the
   // kernel's exact closest points; area = the samples' total weight.
   query::SurfaceDistanceReport distance;
@@ -47,7 +56,8 @@ struct SurfaceFitReport {
 // target: a triangle mesh (a scan or a surface) or a point cloud (no triangles). weights: d
 // floats out; fitted: the fitted instance T(mean + P b), 3m floats out. Errors:
 // kInvalidArgument (sizes, options, an empty target or ROI), kNonFinite, kNotConverged (out of
-// iterations: results are the last iterate and the report says so).
+// iterations: results are the last iterate and the report says so), kImplausible (also a shape
+// beyond max_mahalanobis: the report is filled, verdict kImplausible, weights and fitted empty).
 [[nodiscard]] Status fit_surface(const model::ModelView& model, MeshView target,
                                  const SurfaceFitOptions& options, std::vector<float>* weights,
                                  std::vector<float>* fitted, SurfaceFitReport* report,

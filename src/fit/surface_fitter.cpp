@@ -142,10 +142,22 @@ FitDistanceSummary summarise(double* distance, double* weight, size_t count, Sum
 
 // The options, each by name: finite and in range.
 Status check_options(const SurfaceFitterOptions& o, Diagnostics& diag) {
-  if (!(o.noise_sd_mm > 0 && o.noise_sd_mm <= 1e4)) {
+  if (!(o.noise_sd_mm >= 0 && o.noise_sd_mm <= 1e4)) {
     return diag.fail(Status::kInvalidArgument,
-                     "surface fit: option noise_sd_mm is %g (must be finite, > 0 and <= 1e4 mm)",
-                     o.noise_sd_mm);
+                     "surface fit: option noise_sd_mm is %g (must be finite, in [0, 1e4] mm; 0: "
+                     "the model's own)", o.noise_sd_mm);
+  }
+  if (!(o.max_mahalanobis >= 0 && o.max_mahalanobis <= 1000)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: option max_mahalanobis is %g (must be finite, in [0, 1000]; 0: "
+                     "the model's default)",
+                     o.max_mahalanobis);
+  }
+  if (o.mahalanobis_policy != MahalanobisPolicy::kRefuse &&
+      o.mahalanobis_policy != MahalanobisPolicy::kConstrain) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: option mahalanobis_policy is %u (must be 0 refuse or 1 "
+                     "constrain)", static_cast<unsigned>(o.mahalanobis_policy));
   }
   if (o.max_iterations == 0) {
     return diag.fail(Status::kInvalidArgument, "surface fit: option max_iterations is 0 (must be "
@@ -225,7 +237,7 @@ size_t SurfaceFitter::workspace_bytes(const model::ModelView& view, uint32_t max
   const auto triangles = static_cast<uint32_t>(view.triangle_count());
   const size_t samples = std::max<size_t>(m, max_points);
   return array_bytes<double>(3 * m * d) + 5 * array_bytes<double>(3 * m) +
-         array_bytes<double>(m) + array_bytes<double>(3 * size_t{triangles}) +
+         2 * array_bytes<double>(m) + array_bytes<double>(3 * size_t{triangles}) +
          2 * array_bytes<double>(9 * m) + array_bytes<double>(u * kChunk) +
          2 * array_bytes<double>(u * u) + 2 * array_bytes<double>(u) + array_bytes<double>(d) +
          array_bytes<uint32_t>(m) + array_bytes<uint32_t>(max_points) +
@@ -255,7 +267,7 @@ Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
       take(arena, 3 * m * d, &modes_) && take(arena, 3 * m, &mean_) &&
       take(arena, 3 * m, &shape_) && take(arena, 3 * m, &placed_) && take(arena, 3 * m, &y_) &&
       take(arena, 3 * m, &vertex_normals_) &&
-      take(arena, m, &model_area_) && take(arena, 3 * size_t{triangles}, &model_normals_) &&
+      take(arena, m, &model_area_) && take(arena, m, &thickness_) && take(arena, 3 * size_t{triangles}, &model_normals_) &&
       take(arena, 9 * m, &aggregate_) && take(arena, 9 * m, &reverse_) &&
       take(arena, u * kChunk, &rows_) && take(arena, u * u, &normal_) &&
       take(arena, u * u, &factor_) && take(arena, u, &gradient_) && take(arena, u, &previous_step_) && take(arena, d, &b_) &&
@@ -707,6 +719,7 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
                      fitted.size(), m);
   }
   SSM_TRY(check_options(options, diag));
+  if (options.skin) SSM_TRY(load_thickness(options, diag));
   for (size_t i = 0; i < target_positions.size(); ++i) {
     if (!std::isfinite(target_positions[i])) {
       return diag.fail(Status::kNonFinite, "surface fit: target point %zu has a NaN or infinite "
@@ -796,7 +809,12 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   std::fill(b_, b_ + d, 0.0);
   std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
 
-  const double alpha = options.noise_sd_mm * options.noise_sd_mm / m;
+  // The prior's noise: the caller's, or the model's own (fit/fit_prior.h); raised under the
+  // kConstrain policy below.
+  double noise = options.noise_sd_mm > 0 ? options.noise_sd_mm : model_noise_sd_mm(view_);
+  double alpha = noise * noise / m;
+  const double bound =
+      options.max_mahalanobis > 0 ? options.max_mahalanobis : default_max_mahalanobis(d);
   auto prior = [&] {
     double sum = 0;
     for (uint32_t k = 0; k < d; ++k) sum += b_[k] * b_[k] / view_.variances[k];
@@ -834,16 +852,14 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     double previous = INFINITY;
     uint32_t fine_steps = 0;  // steps taken on every point in this stage
     for (uint32_t taken = 0; taken < budget; ++taken, ++iteration) {
-      place(transform);
-      model_tree_.refit();
-      update_model_normals();
+      place_compared(transform, options.skin);
       energy = pair(target_positions, target_triangles, stage_roi, strides[level],
                     vertex_strides[level], true) + alpha * prior();
       // Relative change, with a floor of tolerance x noise_sd^2 - changes the scan's noise
       // cannot resolve (a model whose modes can trade against the scale drifts along that
       // direction only as fast as the weak prior asks) - plus 1e-9 mm^2: float coordinates of
       // ~100 mm leave an exact fit's E at round-off there.
-      const double floor = options.tolerance * options.noise_sd_mm * options.noise_sd_mm + 1e-9;
+      const double floor = options.tolerance * noise * noise + 1e-9;
       // On every point after a coarser level had converged, the pairs of all 50k-odd points
       // still shuffle a little at each step and E wanders at that level: a step that does not
       // lower E ends the fit there (the iterate is kept; E rose by less than the shuffle).
@@ -853,8 +869,12 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
         *stage_converged = true;
         return true;
       }
-      if (std::isfinite(previous) &&
-          std::fabs(previous - energy) <= options.tolerance * previous + floor) {
+      // On a coarse level the subsample's pairs switch in and out of the ROI and E can cycle
+      // between two iterates: a step that does not lower E ends that level too.
+      const bool settled_coarse = level > 0 && taken > 0 && options.stop_when_fine_rises &&
+                                  std::isfinite(previous) && energy >= previous;
+      if (settled_coarse || (std::isfinite(previous) &&
+          std::fabs(previous - energy) <= options.tolerance * previous + floor)) {
         if (level == 0) {
           *stage_converged = true;
           return true;
@@ -881,10 +901,11 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     return true;
   };
   bool converged = false;
+  const bool roi_stages = !roi.empty() && options.roi_whole_first;
   // With an ROI, the whole model is first fitted to the whole target: that fixes the pose and
   // the size from all of the scan; the ROI stage then refines pose and shape with the scale
   // held (a part of a skull alone lets the scale trade against the shape modes).
-  if (!roi.empty() && options.roi_whole_first) {
+  if (roi_stages) {
     bool whole_converged = false;
     if (!run_stage({}, options.estimate_scale, options.max_iterations, &whole_converged)) {
       return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
@@ -895,10 +916,24 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   } else if (!run_stage(roi, options.estimate_scale, options.max_iterations, &converged)) {
     return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
   }
+  // The plausibility bound (fit/fit_prior.h). Under kConstrain the prior weight is the bound's
+  // Lagrange multiplier: the last stage runs again, warm-started, with the noise raised by
+  // sqrt(2) each time until the shape lies within the bound.
+  uint32_t constrain_steps = 0;
+  if (converged && options.mahalanobis_policy == MahalanobisPolicy::kConstrain) {
+    while (std::sqrt(prior()) > bound && constrain_steps < kMaxConstrainSteps) {
+      ++constrain_steps;
+      noise *= std::sqrt(2.0);
+      alpha = noise * noise / m;
+      const bool estimate = roi_stages ? false : options.estimate_scale;
+      if (!run_stage(roi, estimate, options.max_iterations, &converged)) {
+        return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
+      }
+      if (!converged) break;
+    }
+  }
   if (!converged) {
-    place(transform);
-    model_tree_.refit();
-    update_model_normals();
+    place_compared(transform, options.skin);
     energy = pair(target_positions, target_triangles, roi, 1, 1, false) + alpha * prior();
   }
   SurfaceFitResult out;
@@ -909,7 +944,25 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   out.iterations = iteration;
   out.coarse_iterations = coarse_iterations;
   out.converged = converged;
+  out.noise_sd_mm = noise;
+  out.max_mahalanobis = bound;
+  out.constrain_steps = constrain_steps;
+  out.verdict = out.mahalanobis > bound ? FitVerdict::kImplausible
+                : constrain_steps > 0                     ? FitVerdict::kConstrained
+                                                          : FitVerdict::kPlausible;
+  // The outputs are the bone: a skin fit's compared surface lies thickness_ outside it.
+  if (options.skin) place(transform);
   SSM_TRY(check_result(out, b_, d, placed_, m, diag));
+  if (converged && out.verdict == FitVerdict::kImplausible) {
+    if (result != nullptr) *result = out;
+    return diag.fail(Status::kImplausible,
+                     "surface fit: the fitted shape is %.2f SD from the model's mean "
+                     "(Mahalanobis distance), beyond max_mahalanobis %g%s: the target is no "
+                     "plausible member of the model's population at noise_sd_mm %g; the weights "
+                     "and vertices were not written",
+                     out.mahalanobis, bound,
+                     constrain_steps > 0 ? " even at the strongest prior tried" : "", noise);
+  }
   for (uint32_t k = 0; k < d; ++k) weights[k] = static_cast<float>(b_[k]);
   if (!fitted.empty()) {
     for (size_t i = 0; i < 3 * size_t{m}; ++i) fitted[i] = static_cast<float>(placed_[i]);

@@ -69,6 +69,8 @@
 #include "core/diagnostics.h"
 #include "core/status.h"
 #include "core/thread_pool.h"
+#include "fit/fit_prior.h"
+#include "fit/soft_tissue.h"
 #include "model/model_file.h"
 #include "model/shape_model.h"
 
@@ -101,7 +103,21 @@ inline constexpr double kMinPlausibleScale = 0.5;
 inline constexpr double kMaxPlausibleScale = 2.0;
 
 struct SurfaceFitterOptions {
-  double noise_sd_mm = 1.0;
+  // Residual noise of the prior's weighting, alpha = noise_sd^2 / m (mm); 0: the model's own
+  // (model_noise_sd_mm, fit/fit_prior.h: 7.2 mm for the shipped cranial model).
+  double noise_sd_mm = 0;
+  // The plausibility bound on the fitted shape (fit/fit_prior.h): Mahalanobis distance at most
+  // this, else refused (kRefuse) or fitted again with a stronger prior (kConstrain); 0: the
+  // model's default (default_max_mahalanobis: 6.14 SD for the shipped cranial model).
+  double max_mahalanobis = 0;
+  MahalanobisPolicy mahalanobis_policy = MahalanobisPolicy::kRefuse;
+  // A skin scan: the target is the skin; the fitted surface compared with it is the bone
+  // instance moved outwards along its vertex normals by a soft-tissue thickness per vertex
+  // (soft_tissue_mm, m values in [0, kMaxSoftTissueMm), or empty for the table of
+  // fit/soft_tissue.h). The outputs (weights, fitted vertices) are the bone; the distances of
+  // the result are those of the skin surface to the target.
+  bool skin = false;
+  std::span<const float> soft_tissue_mm;
   bool estimate_scale = true;
   uint32_t max_iterations = 60;  // Gauss-Newton steps
   double tolerance = 1e-4;       // relative change of E to stop at, plus a floor of
@@ -151,6 +167,12 @@ struct SurfaceFitResult {
   double average_symmetric = 0;  // weighted mean over both sides' samples
   double rms_symmetric = 0;
   double max_symmetric = 0;
+  // The plausibility of the shape (fit/fit_prior.h): the noise the prior finally used (the
+  // requested or the model's, raised under kConstrain), the bound, and the verdict.
+  double noise_sd_mm = 0;
+  double max_mahalanobis = 0;
+  FitVerdict verdict = FitVerdict::kPlausible;
+  uint32_t constrain_steps = 0;  // times the noise was raised by sqrt(2) (kConstrain)
 };
 
 class SurfaceFitter {
@@ -183,7 +205,9 @@ class SurfaceFitter {
   // target, a fitted scale outside [kMinPlausibleScale, kMaxPlausibleScale]), kNonFinite (a
   // coordinate, or a result that is not finite), kBufferTooSmall (n or t beyond the capacity of
   // init: the message names both), kNotConverged (out of iterations: the outputs hold the last
-  // iterate). Allocates nothing.
+  // iterate), kImplausible also for a shape beyond options.max_mahalanobis (policy kRefuse, or
+  // kConstrain out of steps): then `result` is filled (verdict kImplausible) but weights and
+  // fitted are untouched. Allocates nothing.
   [[nodiscard]] Status fit(std::span<const float> target_positions,
                            std::span<const uint32_t> target_triangles,
                            std::span<const uint8_t> roi, const SurfaceFitterOptions& options,
@@ -192,6 +216,11 @@ class SurfaceFitter {
 
  private:
   void place(const model::Similarity& transform);
+  // place(), then (skin fits) the instance moved out to the skin by thickness_, the tree and
+  // normals refreshed: the surface the target is paired with (surface_fitter_skin.cpp).
+  void place_compared(const model::Similarity& transform, bool skin);
+  // thickness_ from options (per vertex, or the table); kInvalidArgument names a bad value.
+  Status load_thickness(const SurfaceFitterOptions& options, Diagnostics& diag);
   void update_model_normals();
   // Pairs both directions at the current instance, fills the per-vertex aggregates (when
   // `aggregate`) and returns the data term; stride > 1 subsamples the target points.
@@ -234,6 +263,8 @@ class SurfaceFitter {
   double* gradient_ = nullptr;       // 7+d
   double* previous_step_ = nullptr;  // 7+d
   double* b_ = nullptr;              // d
+  double* thickness_ = nullptr;      // m: soft tissue per vertex of a skin fit (mm), signed so
+                                     // that + thickness_ x the area normal points outwards
   uint32_t* model_partner_ = nullptr;   // m: last target element per vertex
   uint32_t* target_partner_ = nullptr;  // max_points: last model triangle per target point
   double* target_weight_ = nullptr;     // max_points

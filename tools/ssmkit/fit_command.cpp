@@ -26,19 +26,29 @@ namespace {
 void usage(FILE* out) {
   std::fprintf(out,
       "usage: ssmkit fit --target SCAN --out FITTED.stl [--model FILE] [--roi R1,R2,...]\n"
-      "                  [--noise MM] [--threads N] [--report R.json]\n"
+      "                  [--noise MM] [--max-mahalanobis SD] [--mahalanobis refuse|constrain]\n"
+      "                  [--skin] [--threads N] [--report R.json]\n"
       "\n"
       "Fits the model to a surface (a 3D scan, or a pathological skull surface): pose and\n"
       "shape minimising the squared symmetric surface distance (thesis eq. 6.2) plus a\n"
       "Mahalanobis prior. The target (.ply .obj .stl .off .vtk .vtp) is a triangle mesh or\n"
       "a point cloud (vertices only) in mm, roughly facing like the model.\n"
       "  --roi R1,R2   fit only to these model regions (e.g. the unaffected ones)\n"
-      "  --noise MM    residual noise of the prior's weighting (default 1 mm)\n"
+      "  --noise MM    residual noise of the prior's weighting (default: the model's own,\n"
+      "                the mean variance its PCA discarded - 7.2 mm for the cranial model)\n"
+      "  --max-mahalanobis SD  plausibility bound on the fitted shape (default: the larger\n"
+      "                of 5 and the model population's 99.9 %% distance - 6.14 for the\n"
+      "                cranial model)\n"
+      "  --mahalanobis P  beyond the bound: refuse (default, exit 1) or constrain (fit again\n"
+      "                with a stronger prior until within it; the report says \"constrained\")\n"
+      "  --skin        the target is skin (a 3D head scan): the bone is fitted a soft-tissue\n"
+      "                thickness (%.0f mm per region, an assumption) inside it along the\n"
+      "                normals; the output is the bone\n"
       "  --threads N   threads for the closest-point queries, 1-64 (default 1; 0: one per\n"
       "                CPU); the fit is the same to the bit for any N\n"
       "  --report F    JSON: Table 6.1 statistics (mean, median, max, area beyond 2/3/4 mm),\n"
       "                transform, weights\n"
-      "Default model: %s\n", default_model_for_help().c_str());
+      "Default model: %s\n", ssm::fit::kDefaultSoftTissueMm, default_model_for_help().c_str());
 }
 
 std::string summary_json(const ssm::query::DistanceSummary& s) {
@@ -90,6 +100,30 @@ int fit_command(int argc, char** argv) {
         std::fprintf(stderr, "ssmkit fit: %s\n", error.c_str());
         return kExitUsage;
       }
+    } else if (std::strcmp(arg, "--max-mahalanobis") == 0) {
+      const char* text = nullptr;
+      if (!value(&text)) return kExitUsage;
+      std::string error;
+      if (!ssmtools::parse_decimal_double(text, 0, 1000, "--max-mahalanobis (SD)",
+                                          &options.max_mahalanobis, &error,
+                                          ssmtools::Interval::kOpenBelow)) {
+        std::fprintf(stderr, "ssmkit fit: %s\n", error.c_str());
+        return kExitUsage;
+      }
+    } else if (std::strcmp(arg, "--mahalanobis") == 0) {
+      const char* text = nullptr;
+      if (!value(&text)) return kExitUsage;
+      if (std::strcmp(text, "refuse") == 0) {
+        options.mahalanobis_policy = ssm::fit::MahalanobisPolicy::kRefuse;
+      } else if (std::strcmp(text, "constrain") == 0) {
+        options.mahalanobis_policy = ssm::fit::MahalanobisPolicy::kConstrain;
+      } else {
+        std::fprintf(stderr, "ssmkit fit: --mahalanobis is '%s' (must be refuse or constrain)\n",
+                     text);
+        return kExitUsage;
+      }
+    } else if (std::strcmp(arg, "--skin") == 0) {
+      options.skin = true;
     } else if (std::strcmp(arg, "--threads") == 0) {
       const char* text = nullptr;
       if (!value(&text)) return kExitUsage;
@@ -177,6 +211,11 @@ int fit_command(int argc, char** argv) {
   if (ssm::fit::fit_surface(view, target.view(), options, &weights, &fitted, &report, diag) !=
       ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit fit: %s\n", diag.message());
+    if (report.verdict == ssm::fit::FitVerdict::kImplausible) {
+      std::fprintf(stderr, "ssmkit fit: verdict implausible (%.2f SD, bound %.2f SD; "
+                   "--mahalanobis constrain fits within the bound instead)\n",
+                   report.mahalanobis, report.max_mahalanobis);
+    }
     return kExitDataError;
   }
   ssm::TriangleMesh mesh;
@@ -189,6 +228,11 @@ int fit_command(int argc, char** argv) {
                      ", \"iterations\": " + std::to_string(report.iterations) +
                      ", \"energy_mm2\": " + json_number(report.energy) +
                      ", \"mahalanobis\": " + json_number(report.mahalanobis) +
+                     ", \"max_mahalanobis\": " + json_number(report.max_mahalanobis) +
+                     ", \"verdict\": " + json_string(ssm::fit::fit_verdict_name(report.verdict)) +
+                     ", \"constrain_steps\": " + std::to_string(report.constrain_steps) +
+                     ", \"noise_sd_mm\": " + json_number(report.noise_sd_mm) +
+                     ", \"skin\": " + (options.skin ? "true" : "false") +
                      ", \"scale\": " + json_number(report.transform.scale) +
                      ", \"fitted_to_target\": " + summary_json(dist.a_to_b) +
                      ", \"target_to_fitted\": " + summary_json(dist.b_to_a) +
@@ -213,8 +257,16 @@ int fit_command(int argc, char** argv) {
     std::fprintf(stderr, "ssmkit fit: %s\n", error.c_str());
     return kExitDataError;
   }
-  std::printf("fitted         %s (%u vertices) in %u iterations, %.2f SD from the mean shape\n",
-              out, view.point_count, report.iterations, report.mahalanobis);
+  std::printf("fitted         %s (%u vertices%s) in %u iterations, %.2f SD from the mean shape "
+              "(bound %.2f, noise %.2f mm): %s\n", out, view.point_count,
+              options.skin ? ", the bone under the skin" : "", report.iterations,
+              report.mahalanobis, report.max_mahalanobis, report.noise_sd_mm,
+              ssm::fit::fit_verdict_name(report.verdict));
+  if (report.verdict == ssm::fit::FitVerdict::kConstrained) {
+    std::printf("WARNING        the shape was held to the plausibility bound: the prior's noise was "
+                "raised %u times to %.2f mm; the fit follows the target less closely\n",
+                report.constrain_steps, report.noise_sd_mm);
+  }
   std::printf("fitted->target mean %.3f  median %.3f  max %.3f mm; beyond 2/3/4 mm: %.1f%% / "
               "%.1f%% / %.1f%%\n", dist.a_to_b.mean, dist.a_to_b.median, dist.a_to_b.max,
               100 * dist.a_to_b.fraction_above[0], 100 * dist.a_to_b.fraction_above[1],
