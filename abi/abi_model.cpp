@@ -2,6 +2,7 @@
 // the context's arena. Nothing here touches the heap.
 #include <cmath>
 #include <cstdio>
+#include <cstddef>
 #include <cstring>
 #include <limits>
 #include <new>
@@ -687,6 +688,11 @@ SSM_API ssm_status ssm_fit_options_default(ssm_fit_options* options) {
   options->max_iterations = defaults.max_iterations;
   options->tolerance = defaults.tolerance;
   options->coarse_points = defaults.coarse_points;
+  options->max_mahalanobis = defaults.max_mahalanobis;
+  options->mahalanobis_policy = static_cast<uint32_t>(defaults.mahalanobis_policy);
+  options->skin = defaults.skin ? 1u : 0u;
+  options->soft_tissue_mm = nullptr;
+  options->soft_tissue_count = 0;
   return SSM_OK;
 }
 
@@ -768,16 +774,19 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
                 "%s: vertex_float_count %zu is smaller than 3 x %u points", kFunction,
                 vertex_float_count, view.point_count);
   }
-  if (out_result != nullptr && out_result->struct_size < sizeof(ssm_fit_result)) {
+  // Callers built before the plausibility fields were appended pass the older size.
+  constexpr size_t kFirstResultSize = offsetof(ssm_fit_result, noise_sd_mm);
+  if (out_result != nullptr && out_result->struct_size < kFirstResultSize) {
     return fail(context, Status::kVersionMismatch,
                 "%s: out_result->struct_size is %zu, expected at least %zu", kFunction,
-                out_result->struct_size, sizeof(ssm_fit_result));
+                out_result->struct_size, kFirstResultSize);
   }
   ssm_fit_options resolved;
   (void)ssm_fit_options_default(&resolved);
   if (options != nullptr) {
     const ssm_status read =
-        ssm::abi::read_options(context, options, sizeof(ssm_fit_options), kFunction, &resolved);
+        ssm::abi::read_options(context, options, offsetof(ssm_fit_options, max_mahalanobis),
+                               kFunction, &resolved);
     if (read != SSM_OK) {
       return read;
     }
@@ -787,12 +796,35 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
   if (flag != SSM_OK) {
     return flag;
   }
+  const ssm_status skin_flag =
+      check_flag_option(context, kFunction, "ssm_fit_options.skin", resolved.skin);
+  if (skin_flag != SSM_OK) {
+    return skin_flag;
+  }
+  if (resolved.mahalanobis_policy != SSM_FIT_REFUSE &&
+      resolved.mahalanobis_policy != SSM_FIT_CONSTRAIN) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: ssm_fit_options.mahalanobis_policy is %u (must be SSM_FIT_REFUSE 0 or "
+                "SSM_FIT_CONSTRAIN 1)", kFunction, resolved.mahalanobis_policy);
+  }
+  if ((resolved.soft_tissue_mm == nullptr) != (resolved.soft_tissue_count == 0)) {
+    return fail(context, Status::kNullArgument,
+                "%s: ssm_fit_options.soft_tissue_mm is %s but soft_tissue_count is %zu",
+                kFunction, resolved.soft_tissue_mm == nullptr ? "NULL" : "set",
+                resolved.soft_tissue_count);
+  }
   ssm::fit::SurfaceFitterOptions fit_options;
   fit_options.noise_sd_mm = resolved.noise_sd_mm;
   fit_options.estimate_scale = resolved.estimate_scale != 0;
   fit_options.max_iterations = resolved.max_iterations;
   fit_options.tolerance = resolved.tolerance;
   fit_options.coarse_points = resolved.coarse_points;
+  fit_options.max_mahalanobis = resolved.max_mahalanobis;
+  fit_options.mahalanobis_policy =
+      static_cast<ssm::fit::MahalanobisPolicy>(resolved.mahalanobis_policy);
+  fit_options.skin = resolved.skin != 0;
+  fit_options.soft_tissue_mm =
+      std::span<const float>(resolved.soft_tissue_mm, resolved.soft_tissue_count);
 
   ssm::Diagnostics diag;
   ssm::fit::SurfaceFitResult result;
@@ -804,8 +836,10 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
       out_vertices != nullptr ? std::span<float>(out_vertices, vertex_float_count)
                               : std::span<float>(),
       &result, diag);
-  if (out_result != nullptr && (fitted == Status::kOk || fitted == Status::kNotConverged)) {
-    out_result->struct_size = sizeof(ssm_fit_result);
+  const bool refused_shape = fitted == Status::kImplausible &&
+                             result.verdict == ssm::fit::FitVerdict::kImplausible;
+  if (out_result != nullptr &&
+      (fitted == Status::kOk || fitted == Status::kNotConverged || refused_shape)) {
     from_similarity(result.transform, &out_result->transform);
     out_result->energy = result.energy;
     out_result->mahalanobis = result.mahalanobis;
@@ -816,6 +850,15 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
     out_result->average_symmetric = result.average_symmetric;
     out_result->rms_symmetric = result.rms_symmetric;
     out_result->max_symmetric = result.max_symmetric;
+    if (out_result->struct_size >= sizeof(ssm_fit_result)) {
+      out_result->struct_size = sizeof(ssm_fit_result);
+      out_result->noise_sd_mm = result.noise_sd_mm;
+      out_result->max_mahalanobis = result.max_mahalanobis;
+      out_result->verdict = static_cast<uint32_t>(result.verdict);
+      out_result->constrain_steps = result.constrain_steps;
+    } else {
+      out_result->struct_size = kFirstResultSize;
+    }
   }
   if (fitted != Status::kOk) {
     return fail(context, fitted, "%s: %s", kFunction, diag.message());

@@ -758,6 +758,11 @@ class FitOptions(ctypes.Structure):
         ("max_iterations", ctypes.c_uint32),
         ("tolerance", ctypes.c_double),
         ("coarse_points", ctypes.c_uint32),
+        ("max_mahalanobis", ctypes.c_double),
+        ("mahalanobis_policy", ctypes.c_uint32),
+        ("skin", ctypes.c_uint32),
+        ("soft_tissue_mm", ctypes.POINTER(ctypes.c_float)),
+        ("soft_tissue_count", ctypes.c_size_t),
     ]
 
 
@@ -786,7 +791,19 @@ class FitResult(ctypes.Structure):
         ("average_symmetric", ctypes.c_double),
         ("rms_symmetric", ctypes.c_double),
         ("max_symmetric", ctypes.c_double),
+        ("noise_sd_mm", ctypes.c_double),
+        ("max_mahalanobis", ctypes.c_double),
+        ("verdict", ctypes.c_uint32),
+        ("constrain_steps", ctypes.c_uint32),
     ]
+
+
+# ssm_fit_options.mahalanobis_policy and ssm_fit_result.verdict
+FIT_REFUSE = 0
+FIT_CONSTRAIN = 1
+FIT_PLAUSIBLE = 0
+FIT_CONSTRAINED = 1
+FIT_IMPLAUSIBLE = 2
 
 
 lib.ssm_model_open_options_default.restype = ssm_status

@@ -61,6 +61,16 @@ ssm_status compute_fit(const ScanFitOptions& options, const std::vector<float>& 
   return SSM_OK;
 }
 
+// ssm_fit_result.verdict as the audit log and the report spell it.
+const char* verdict_name(uint32_t verdict) {
+  switch (verdict) {
+    case SSM_FIT_PLAUSIBLE: return "plausible";
+    case SSM_FIT_CONSTRAINED: return "constrained";
+    case SSM_FIT_IMPLAUSIBLE: return "implausible";
+    default: return "unknown";
+  }
+}
+
 }  // namespace
 
 ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz, const ScanOrigin& origin,
@@ -88,6 +98,9 @@ ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz
         .field("scale", r.transform.scale)
         .raw_field("translation_mm", json_array(r.transform.translation, 3))
         .field("mahalanobis", r.mahalanobis)
+        .field("max_mahalanobis", r.max_mahalanobis)
+        .field("verdict", verdict_name(r.verdict))
+        .field("noise_sd_mm", r.noise_sd_mm)
         .field("model_to_target_mean_mm", r.model_to_target.mean)
         .field("target_to_model_mean_mm", r.target_to_model.mean)
         .field("average_symmetric_mm", r.average_symmetric)
@@ -95,6 +108,12 @@ ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz
         .field("template", options.template_path)
         .field("decision", origin.complete ? "fitted" : "fitted, scan incomplete");
   } else {
+    // A shape refused by the plausibility bound: its distance and the bound are on record.
+    if (fs == SSM_ERROR_IMPLAUSIBLE && r.verdict == SSM_FIT_IMPLAUSIBLE) {
+      line.field("mahalanobis", r.mahalanobis)
+          .field("max_mahalanobis", r.max_mahalanobis)
+          .field("verdict", verdict_name(r.verdict));
+    }
     line.field("decision", "refused").field("detail", fit_error.message);
   }
   Error log_error;
@@ -140,6 +159,9 @@ ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz
           ", \"translation_mm\": " + json_array(r.transform.translation, 3) + "}" +
           ",\n    \"iterations\": " + std::to_string(r.iterations) + ", \"converged\": " + std::to_string(r.converged) +
           ", \"energy_mm2\": " + json_number(r.energy) + ", \"mahalanobis\": " + json_number(r.mahalanobis) +
+          ", \"max_mahalanobis\": " + json_number(r.max_mahalanobis) +
+          ", \"verdict\": " + json_string(verdict_name(r.verdict)) +
+          ", \"noise_sd_mm\": " + json_number(r.noise_sd_mm) +
           ",\n    \"model_to_target\": " + distances_json(r.model_to_target) +
           ",\n    \"target_to_model\": " + distances_json(r.target_to_model) +
           ",\n    \"average_symmetric_mm\": " + json_number(r.average_symmetric) +

@@ -343,6 +343,10 @@ TEST(SsmHostProgram, ScanImportFitsTheModel) {
   const std::string log = read_all(dir.path + "/a.jsonl");
   EXPECT_NE(log.find("\"event\":\"scan_fit\",\"model\":" + json_string(default_model_path())), std::string::npos) << log;
   EXPECT_NE(log.find("\"decision\":\"fitted\""), std::string::npos) << log;
+  // The plausibility of the shape is on record with the verdict (the default model's bound).
+  EXPECT_NE(log.find("\"verdict\":\"plausible\""), std::string::npos) << log;
+  EXPECT_NE(log.find("\"max_mahalanobis\":6.15"), std::string::npos) << log;
+  EXPECT_NE(report.find("\"verdict\": \"plausible\""), std::string::npos) << report;
 
   // A region of interest (the model's named regions): the kernel's ROI fit, the same in Python.
   ASSERT_EQ(std::system((base + " --roi left_upper,right_upper --template-out " + dir.path + "/roi.stl --out " +

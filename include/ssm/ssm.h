@@ -656,15 +656,39 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* model,
 
 /* ---- Scan -> template: the model fitted to a surface or a point cloud (Alg. 6.1) ---------- */
 
+/* ssm_fit_options.mahalanobis_policy: what a fitted shape beyond max_mahalanobis gets. */
+#define SSM_FIT_REFUSE 0u    /* SSM_ERROR_IMPLAUSIBLE, out_result filled (verdict IMPLAUSIBLE) */
+#define SSM_FIT_CONSTRAIN 1u /* fitted again with the noise raised by sqrt(2) at a time (at most
+                                16 times) until within the bound: verdict CONSTRAINED */
+/* ssm_fit_result.verdict */
+#define SSM_FIT_PLAUSIBLE 0u
+#define SSM_FIT_CONSTRAINED 1u  /* within the bound only at a stronger prior: a warning */
+#define SSM_FIT_IMPLAUSIBLE 2u  /* beyond the bound: refused */
+
 typedef struct ssm_fit_options {
   size_t struct_size;       /* sizeof(ssm_fit_options); set by the _default() function */
   double noise_sd_mm;       /* residual noise of the scan: the Mahalanobis prior's weight is
-                               noise_sd^2 / m (default 1) */
+                               noise_sd^2 / m. Default 0: the model's own, probabilistic PCA's
+                               (total_variance - sum of the kept variances) / (n - 1 - d), n
+                               training shapes, d modes (7.2 mm for the shipped cranial model;
+                               1 mm for a model that kept every direction) */
   uint32_t estimate_scale;  /* 1: fit a similarity (default); 0: rigid pose */
   uint32_t max_iterations;  /* Gauss-Newton steps (default 60) */
   double tolerance;         /* relative change of the energy to stop at (default 1e-4) */
   uint32_t coarse_points;   /* targets with more points start on an even subsample of this
                                size, then all points (default 8000; 0 = always all) */
+  /* Appended in 1.x (an older, smaller struct_size gets the defaults below). */
+  double max_mahalanobis;   /* plausibility bound on the fitted shape, SD; default 0: the larger
+                               of 5 (the template's bound) and the 99.9 % chi quantile for the
+                               model's d modes (6.14 for d = 15); at most 1000 */
+  uint32_t mahalanobis_policy;  /* SSM_FIT_REFUSE (default) or SSM_FIT_CONSTRAIN */
+  uint32_t skin;            /* 1: the target is skin (a 3D head scan); the bone instance is
+                               fitted with its surface moved out along the vertex normals by
+                               the soft tissue; the outputs are the bone (default 0) */
+  const float* soft_tissue_mm;  /* with skin: m thicknesses (mm, in [0, 30)) per model vertex,
+                                   or NULL for the built-in per-region table (3 mm in every
+                                   region of the cranial model: an assumption) */
+  size_t soft_tissue_count;     /* m, or 0 with NULL */
 } ssm_fit_options;
 
 /* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT.
@@ -695,6 +719,11 @@ typedef struct ssm_fit_result {
   double average_symmetric;           /* weighted mean over both sides */
   double rms_symmetric;
   double max_symmetric;
+  /* Appended in 1.x (written only when struct_size has room for them). */
+  double noise_sd_mm;                 /* the prior's noise finally used (mm) */
+  double max_mahalanobis;             /* the bound applied (SD) */
+  uint32_t verdict;                   /* SSM_FIT_PLAUSIBLE, _CONSTRAINED or _IMPLAUSIBLE */
+  uint32_t constrain_steps;           /* times the noise was raised (SSM_FIT_CONSTRAIN) */
 } ssm_fit_result;
 
 /* Fits the model to a scan: the shape weights b and similarity T minimising the symmetric
@@ -715,7 +744,9 @@ typedef struct ssm_fit_result {
  * target larger than the capacity the model was opened with: "target has N points, the model
  * was opened for at most M"), UNSUPPORTED (a model without triangles or opened without fit
  * capacity), NOT_CONVERGED (the outputs hold the last iterate), VERSION_MISMATCH (struct
- * sizes). On other errors no output is written (src/fit/surface_fitter.h has the bounds).
+ * sizes), IMPLAUSIBLE also for a fitted shape beyond max_mahalanobis (SSM_FIT_REFUSE, or
+ * SSM_FIT_CONSTRAIN out of steps): out_result is filled (verdict SSM_FIT_IMPLAUSIBLE, the
+ * distance and the bound), the weights and vertices are not written. On other errors no output is written (src/fit/surface_fitter.h has the bounds).
  * The closest-point pairings run on the context's worker threads (ssm_context_options
  * thread_count); the results are the same bits for any thread count.
  * Not thread-safe for the same context (it uses the model's workspace and the context's

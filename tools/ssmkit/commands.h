@@ -20,6 +20,7 @@ int geodesic_command(int argc, char** argv);
 int correspond_command(int argc, char** argv);
 int build_default_model_command(int argc, char** argv);
 int evaluate_command(int argc, char** argv);
+int defect_study_command(int argc, char** argv);
 int convert_command(int argc, char** argv);
 void print_info_usage(bool to_stderr);
 

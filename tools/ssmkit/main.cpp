@@ -44,6 +44,8 @@ void print_usage(FILE* out) {
                "  build-default-model  rebuild the shipped infant neurocranium model\n"
                "  evaluate-model       template and scan-fit experiments on held-out and\n"
                "                       pathological generated skulls\n"
+               "  defect-study         the reconstruction protocol (Sec. 6.3, Table 6.1):\n"
+               "                       leave one out, remove a region, fit the rest\n"
                "\n"
                "Run 'ssmkit <command> --help' for a command's options.\n");
 }
@@ -88,6 +90,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "correspond") == 0) {
     return ssmkit::correspond_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "defect-study") == 0) {
+    return ssmkit::defect_study_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "evaluate-model") == 0) {
     return ssmkit::evaluate_command(argc - 2, argv + 2);
