@@ -869,10 +869,11 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
         *stage_converged = true;
         return true;
       }
-      // On a coarse level the subsample's pairs switch in and out of the ROI and E can cycle
-      // between two iterates: a step that does not lower E ends that level too.
-      const bool settled_coarse = level > 0 && taken > 0 && options.stop_when_fine_rises &&
-                                  std::isfinite(previous) && energy >= previous;
+      // On a coarse level of an ROI stage the subsample's pairs switch in and out of the ROI
+      // and E can cycle between two iterates: a step that does not lower E ends that level too.
+      const bool settled_coarse = level > 0 && taken > 0 && !stage_roi.empty() &&
+                                  options.stop_when_fine_rises && std::isfinite(previous) &&
+                                  energy >= previous;
       if (settled_coarse || (std::isfinite(previous) &&
           std::fabs(previous - energy) <= options.tolerance * previous + floor)) {
         if (level == 0) {

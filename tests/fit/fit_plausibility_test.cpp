@@ -150,7 +150,11 @@ TEST(FitPlausibility, EveryOptionIsCheckedByName) {
   };
   const Case cases[] = {
       {"noise_sd_mm", [](SurfaceFitterOptions& o) { o.noise_sd_mm = NAN; }},
-      {"noise_sd_mm", [](SurfaceFitterOptions& o) { o.noise_sd_mm = 0; }},
+      {"noise_sd_mm", [](SurfaceFitterOptions& o) { o.noise_sd_mm = -1; }},  // 0: the model's
+      {"max_mahalanobis", [](SurfaceFitterOptions& o) { o.max_mahalanobis = -1; }},
+      {"max_mahalanobis", [](SurfaceFitterOptions& o) { o.max_mahalanobis = NAN; }},
+      {"mahalanobis_policy",
+       [](SurfaceFitterOptions& o) { o.mahalanobis_policy = static_cast<MahalanobisPolicy>(7); }},
       {"noise_sd_mm", [](SurfaceFitterOptions& o) { o.noise_sd_mm = INFINITY; }},
       {"noise_sd_mm", [](SurfaceFitterOptions& o) { o.noise_sd_mm = 1e200; }},
       {"max_iterations", [](SurfaceFitterOptions& o) { o.max_iterations = 0; }},

@@ -261,7 +261,7 @@ TEST(SurfaceFitter, BadInputIsNamed) {
                               fitted, nullptr, diag),
             Status::kBufferTooSmall);
   SurfaceFitterOptions no_noise;
-  no_noise.noise_sd_mm = 0;
+  no_noise.noise_sd_mm = -1;  // 0 is the model's own noise
   EXPECT_EQ(kernel.fitter.fit(truth.points, {}, {}, no_noise, weights, fitted, nullptr, diag),
             Status::kInvalidArgument);
   SurfaceFitterOptions shrinking;
