@@ -138,6 +138,23 @@ class FitSurfaceTest(unittest.TestCase):
         self.assertEqual(result.target_to_model.sample_count, 6000)
         self.assertLess(result.target_to_model.mean, 0.35)
 
+    def test_the_plausibility_fields_come_back(self):
+        options = ssm.fit_options_default()
+        self.assertEqual(options.noise_sd_mm, 0.0)  # the model's own noise
+        self.assertEqual(options.max_mahalanobis, 0.0)  # the model's default bound
+        self.assertEqual(options.mahalanobis_policy, ssm.FIT_REFUSE)
+        self.assertEqual(options.skin, 0)
+        _, _, posed = self.posed_truth()
+        _, _, result = self.model.fit_surface(posed, options=options)
+        self.assertEqual(result.verdict, ssm.FIT_PLAUSIBLE)
+        self.assertGreater(result.noise_sd_mm, 0.0)
+        self.assertGreaterEqual(result.max_mahalanobis, 5.0)
+        self.assertLessEqual(result.mahalanobis, result.max_mahalanobis)
+        options.mahalanobis_policy = 5
+        with self.assertRaises(ssm.SsmError) as caught:
+            self.model.fit_surface(posed, options=options)
+        self.assertIn("mahalanobis_policy", caught.exception.message)
+
     def test_bad_scans_are_refused_by_name(self):
         _, _, posed = self.posed_truth()
         broken = posed.copy()
