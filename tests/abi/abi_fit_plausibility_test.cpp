@@ -128,6 +128,32 @@ TEST_F(FitPlausibilityAbi, DefaultsRefuseAndConstrainAreReported) {
   EXPECT_LE(result.mahalanobis, bound);
   EXPECT_GT(result.constrain_steps, 0u);
   EXPECT_GT(result.noise_sd_mm, ssm::fit::model_noise_sd_mm(view_));
+
+  // A skin fit (the built-in table, then the caller's thickness per vertex) in the same fixed
+  // memory: the bone under a 3 mm skin lies inside the fit to the same surface as bone.
+  std::vector<float> bone = vertices_;
+  options.skin = 1;
+  std::vector<float> thickness(view_.point_count, 3.0f);
+  for (int per_vertex = 0; per_vertex < 2; ++per_vertex) {
+    options.soft_tissue_mm = per_vertex ? thickness.data() : nullptr;
+    options.soft_tissue_count = per_vertex ? thickness.size() : 0;
+    ssm::test::AllocationCounter counter;
+    ASSERT_EQ(fit(&options, &result), SSM_OK) << ssm_last_error(context_);
+    EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();
+    double centre[3] = {0, 0, 0}, inside = 0;
+    for (size_t i = 0; i < vertices_.size(); ++i) centre[i % 3] += bone[i] / view_.point_count;
+    for (size_t v = 0; v < view_.point_count; ++v) {
+      double r_bone = 0, r_skin = 0;
+      for (int c = 0; c < 3; ++c) {
+        r_bone += std::pow(bone[3 * v + c] - centre[c], 2);
+        r_skin += std::pow(vertices_[3 * v + c] - centre[c], 2);
+      }
+      inside += std::sqrt(r_bone) - std::sqrt(r_skin);
+    }
+    inside /= view_.point_count;
+    EXPECT_GT(inside, 2.0) << "the skin fit's bone lies " << inside << " mm inside";
+    EXPECT_LT(inside, 4.0) << "the skin fit's bone lies " << inside << " mm inside";
+  }
 }
 
 // A caller built before the fields were appended: the older option size gets the defaults, the
