@@ -325,7 +325,7 @@ TEST(FitSkin, TheBoneTemplateLiesUnderASkinScan) {
 }
 
 // The same with a face and ears: the extra surfaces pull the model (every target point counts
-// in the target -> model term; 20.6 SD, refused). EXPECTED TO FAIL until the target -> model
+// in the target -> model term: not converged, 2.7 mm from the true bone). EXPECTED TO FAIL until the target -> model
 // correspondences are trimmed (points whose closest model point is far or on the model's border
 // pulling nothing); the criterion is kept as it is.
 TEST(FitSkin, TheBoneTemplateLiesUnderASkinScanWithFaceAndEars) {
