@@ -8,6 +8,7 @@
 #include <string>
 
 #include "cli_test_support.h"
+#include "support/sanitized.h"
 
 namespace ssm {
 namespace {
@@ -18,8 +19,12 @@ using test::ssmkit;
 
 TEST(CliDefectStudy, ReconstructionBeatsTheMeanShapeInEveryRegion) {
   const std::string dir = test::cli_scratch("CliDefectStudy");
+  // Under the sanitizers only the first three faces are left out (each still against the model
+  // of the other ten).
+  const int left_out = test::kSanitized ? 3 : 11;
   const CliResult run =
-      ssmkit(dir, std::string("defect-study --dir '") + SSM_SOURCE_DIR +
+      ssmkit(dir, "defect-study --left-out " + std::to_string(left_out) + " --dir '" +
+                      SSM_SOURCE_DIR +
                       "/tests/data/scalismo-faces' --report '" + dir + "/r.json' --table '" + dir +
                       "/t.md'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
@@ -46,7 +51,7 @@ TEST(CliDefectStudy, ReconstructionBeatsTheMeanShapeInEveryRegion) {
       ++faces;
       at = base_at + 1;
     }
-    EXPECT_EQ(faces, 11);
+    EXPECT_EQ(faces, left_out);
     EXPECT_LT(fit / faces, base / faces) << "reconstruction " << fit / faces
                                           << " mm, mean shape " << base / faces << " mm";
   }

@@ -30,6 +30,7 @@
 #include "../common/output_paths.h"
 #include "../common/output_set.h"
 #include "commands.h"
+#include "common/number_parse.h"
 #include "core/diagnostics.h"
 #include "fit/fit_prior.h"
 #include "fit/surface_fit.h"
@@ -54,7 +55,7 @@ constexpr double kBaselineNoiseMm = 1e4;  // prior weight 1e8 / m: the shape sta
 
 void usage(FILE* out) {
   std::fprintf(out,
-      "usage: ssmkit defect-study --dir DIR [--report R.json] [--table T.md]\n"
+      "usage: ssmkit defect-study --dir DIR [--left-out N] [--report R.json] [--table T.md]\n"
       "\n"
       "The reconstruction protocol of the thesis (Sec. 6.3, Table 6.1) on the corresponded\n"
       "meshes in DIR (*.stl, *.ply, *.obj, *.off; same vertex count and triangles; at least\n"
@@ -62,6 +63,7 @@ void usage(FILE* out) {
       "the others fitted to the rest (default prior, --mahalanobis constrain), and the\n"
       "fitted defect region compared with the true shape: mean, median, max, area beyond\n"
       "2/3/4 mm, beside the others' mean shape fitted by pose alone (the baseline).\n"
+      "  --left-out N leave out only the first N shapes (name order; default all)\n"
       "  --report F   JSON: every shape and region\n"
       "  --table F    Markdown: one table per region\n");
 }
@@ -207,6 +209,7 @@ int defect_study_command(int argc, char** argv) {
   const char* dir = nullptr;
   const char* report_path = nullptr;
   const char* table_path = nullptr;
+  uint32_t left_out = 0;  // 0: all
   for (int i = 0; i < argc; ++i) {
     const char* arg = argv[i];
     auto value = [&](const char** dest) {
@@ -224,6 +227,14 @@ int defect_study_command(int argc, char** argv) {
       if (!value(&dir)) return kExitUsage;
     } else if (std::strcmp(arg, "--report") == 0) {
       if (!value(&report_path)) return kExitUsage;
+    } else if (std::strcmp(arg, "--left-out") == 0) {
+      const char* text = nullptr;
+      if (!value(&text)) return kExitUsage;
+      std::string error;
+      if (!ssmtools::parse_decimal_uint_as(text, 1, 100000, "--left-out", &left_out, &error)) {
+        std::fprintf(stderr, "ssmkit defect-study: %s\n", error.c_str());
+        return kExitUsage;
+      }
     } else if (std::strcmp(arg, "--table") == 0) {
       if (!value(&table_path)) return kExitUsage;
     } else {
@@ -308,13 +319,13 @@ int defect_study_command(int argc, char** argv) {
     std::fprintf(stderr, "ssmkit defect-study: %s\n", diag.message());
     return kExitDataError;
   }
-  const size_t n = shapes.size();
+  const size_t n = left_out == 0 ? shapes.size() : std::min<size_t>(left_out, shapes.size());
   // results[r][s]: reconstruction and baseline.
   std::vector<std::vector<Stats>> fit(kRegionCount, std::vector<Stats>(n));
   std::vector<std::vector<Stats>> base(kRegionCount, std::vector<Stats>(n));
   for (size_t s = 0; s < n; ++s) {
     std::vector<Eigen::Matrix3Xd> others;
-    for (size_t o = 0; o < n; ++o) {
+    for (size_t o = 0; o < shapes.size(); ++o) {
       if (o != s) others.push_back(shapes[o]);
     }
     ssm::model::BuildOptions build;
@@ -389,7 +400,8 @@ int defect_study_command(int argc, char** argv) {
   }
   // Output: per region a table, per shape a row; the last row the mean over shapes.
   std::string json = "{\"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
-                     ", \"dir\": " + json_string(dir) + ", \"shapes\": " + std::to_string(n) +
+                     ", \"dir\": " + json_string(dir) + ", \"shapes\": " +
+                     std::to_string(shapes.size()) + ", \"left_out\": " + std::to_string(n) +
                      ", \"regions\": {";
   std::string table =
       "<!-- written by: ssmkit defect-study --dir " + std::string(dir) + " --table FILE -->\n";
