@@ -746,7 +746,8 @@ typedef struct ssm_fit_result {
  * capacity), NOT_CONVERGED (the outputs hold the last iterate), VERSION_MISMATCH (struct
  * sizes), IMPLAUSIBLE also for a fitted shape beyond max_mahalanobis (SSM_FIT_REFUSE, or
  * SSM_FIT_CONSTRAIN out of steps): out_result is filled (verdict SSM_FIT_IMPLAUSIBLE, the
- * distance and the bound), the weights and vertices are not written. On other errors no output is written (src/fit/surface_fitter.h has the bounds).
+ * distance and the bound), the weights and vertices are not written. On other errors no output
+ * is written (src/fit/surface_fitter.h has the bounds).
  * The closest-point pairings run on the context's worker threads (ssm_context_options
  * thread_count); the results are the same bits for any thread count.
  * Not thread-safe for the same context (it uses the model's workspace and the context's

@@ -267,7 +267,8 @@ Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
       take(arena, 3 * m * d, &modes_) && take(arena, 3 * m, &mean_) &&
       take(arena, 3 * m, &shape_) && take(arena, 3 * m, &placed_) && take(arena, 3 * m, &y_) &&
       take(arena, 3 * m, &vertex_normals_) &&
-      take(arena, m, &model_area_) && take(arena, m, &thickness_) && take(arena, 3 * size_t{triangles}, &model_normals_) &&
+      take(arena, m, &model_area_) && take(arena, m, &thickness_) &&
+      take(arena, 3 * size_t{triangles}, &model_normals_) &&
       take(arena, 9 * m, &aggregate_) && take(arena, 9 * m, &reverse_) &&
       take(arena, u * kChunk, &rows_) && take(arena, u * u, &normal_) &&
       take(arena, u * u, &factor_) && take(arena, u, &gradient_) && take(arena, u, &previous_step_) && take(arena, d, &b_) &&

@@ -439,8 +439,8 @@ int defect_study_command(int argc, char** argv) {
     const double k = static_cast<double>(n);
     char row[400];
     std::snprintf(row, sizeof row,
-                  "| **mean** | **%.2f** | %.2f | %.2f | %.1f %% | %.1f %% | %.1f %% | | | **%.2f** "
-                  "| %.2f |\n", sum[0] / k, sum[1] / k, sum[2] / k, 100 * sum[3] / k,
+                  "| **mean** | **%.2f** | %.2f | %.2f | %.1f %% | %.1f %% | %.1f %% | | | "
+                  "**%.2f** | %.2f |\n", sum[0] / k, sum[1] / k, sum[2] / k, 100 * sum[3] / k,
                   100 * sum[4] / k, 100 * sum[5] / k, base_mean / k, base_max / k);
     table += row;
     std::printf("  mean     fit %.2f mm, mean shape %.2f mm\n", sum[0] / k, base_mean / k);

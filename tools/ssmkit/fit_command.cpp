@@ -263,8 +263,8 @@ int fit_command(int argc, char** argv) {
               report.mahalanobis, report.max_mahalanobis, report.noise_sd_mm,
               ssm::fit::fit_verdict_name(report.verdict));
   if (report.verdict == ssm::fit::FitVerdict::kConstrained) {
-    std::printf("WARNING        the shape was held to the plausibility bound: the prior's noise was "
-                "raised %u times to %.2f mm; the fit follows the target less closely\n",
+    std::printf("WARNING        the shape was held to the plausibility bound: the prior's noise "
+                "was raised %u times to %.2f mm; the fit follows the target less closely\n",
                 report.constrain_steps, report.noise_sd_mm);
   }
   std::printf("fitted->target mean %.3f  median %.3f  max %.3f mm; beyond 2/3/4 mm: %.1f%% / "
