@@ -91,10 +91,13 @@ ssm_status read_options(const ssm_context* context, const T* given, size_t first
 // appended, and a newer caller against an older library sees which fields were filled. Below
 // the first layout a field would be cut in half: refused before anything is written.
 //
-// kFirstOutputSize<T> is that first layout's size. Every output struct still has its first
-// layout; when a field is appended to one, specialise it here as offsetof(T, that field).
+// kFirstOutputSize<T> is that first layout's size: sizeof(T) until a field is appended, then
+// offsetof(T, the first appended field), specialised here.
 template <typename T>
 inline constexpr size_t kFirstOutputSize = sizeof(T);
+// The plausibility fields (noise_sd_mm on) were appended to the first layout.
+template <>
+inline constexpr size_t kFirstOutputSize<ssm_fit_result> = offsetof(ssm_fit_result, noise_sd_mm);
 
 template <typename T>
 ssm_status check_output_size(const ssm_context* context, const T* out, const char* function,

@@ -3,7 +3,8 @@
 // prefix both sides know, sets struct_size to the bytes written and leaves the caller's bytes
 // beyond alone; below the first layout it refuses with VERSION_MISMATCH and writes nothing.
 // Checked for every output struct of the ABI, with a caller compiled against a newer, larger
-// header (struct_size = sizeof + 64) and one that gives a size cutting the first layout.
+// header (struct_size = sizeof + 64), one compiled against the first layout (for the structs
+// that have grown since: ssm_fit_result) and one that gives a size cutting the first layout.
 #include <gtest/gtest.h>
 
 #include <cstddef>
@@ -39,9 +40,10 @@ struct CallerStruct {
 
 // Calls `fill` with a newer caller's struct and with one whose size cuts the first layout, and
 // compares the newer caller's bytes with those of a caller of today's header.
+// first_size: the struct's first published layout (sizeof until fields were appended).
 template <typename T>
 void expect_output_struct_grows(const std::string& name, const std::function<ssm_status(T*)>& fill,
-                                const ssm_context* context) {
+                                const ssm_context* context, size_t first_size = sizeof(T)) {
   SCOPED_TRACE(name);
   CallerStruct<T> today(sizeof(T));
   ASSERT_EQ(fill(today.get()), SSM_OK) << ssm_last_error(context);
@@ -56,8 +58,22 @@ void expect_output_struct_grows(const std::string& name, const std::function<ssm
     ASSERT_EQ(newer.bytes[i], kFill) << "byte " << i << " beyond the library's struct was written";
   }
 
-  // Every output struct still has its first layout, so one byte less cuts its last field.
-  for (const size_t cut : {size_t{0}, sizeof(size_t), sizeof(T) - 1}) {
+  // A caller of the first layout gets its fields, the same values, and nothing beyond.
+  if (first_size < sizeof(T)) {
+    CallerStruct<T> older(first_size);
+    ASSERT_EQ(fill(older.get()), SSM_OK) << ssm_last_error(context);
+    EXPECT_EQ(older.struct_size(), first_size);
+    EXPECT_EQ(std::memcmp(older.bytes.data() + sizeof(size_t), today.bytes.data() + sizeof(size_t),
+                          first_size - sizeof(size_t)),
+              0)
+        << "the first layout's fields differ from a newer caller's";
+    for (size_t i = first_size; i < older.bytes.size(); ++i) {
+      ASSERT_EQ(older.bytes[i], kFill) << "byte " << i << " beyond the caller's struct was written";
+    }
+  }
+
+  // One byte less than the first layout cuts its last field.
+  for (const size_t cut : {size_t{0}, sizeof(size_t), first_size - 1}) {
     CallerStruct<T> older(cut);
     const std::vector<unsigned char> before = older.bytes;
     EXPECT_EQ(fill(older.get()), SSM_ERROR_VERSION_MISMATCH) << "struct_size " << cut;
@@ -150,7 +166,7 @@ TEST(AbiStructSize, EveryOutputStructTakesANewerCallersSizeAndRefusesACutOne) {
                                head.contents.triangles.size() / 3, nullptr, 0, nullptr,
                                weights.data(), d, nullptr, 0, out);
       },
-      context);
+      context, offsetof(ssm_fit_result, noise_sd_mm));
 
   EXPECT_EQ(ssm_scene_destroy(scene), SSM_OK);
   EXPECT_EQ(ssm_model_close(model), SSM_OK);
