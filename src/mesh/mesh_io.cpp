@@ -11,6 +11,7 @@
 #include "core/file_io.h"
 #include "mesh/mesh_preflight.h"
 #include "mesh/openmesh_io.h"
+#include "mesh/stl_reader.h"
 #include "mesh/vtk_polydata.h"
 
 namespace ssm {
@@ -236,7 +237,11 @@ Status read_into(const char* path, TriangleMesh* out, Diagnostics& diag, const R
   request.data_offset = plan.binary ? 0 : plan.data_offset;
   request.declared_vertices = plan.vertices;
   PolygonSoup soup;
-  SSM_TRY(openmesh_read(path, bytes, request, &soup, diag));
+  if (format == MeshFormat::kStl) {
+    SSM_TRY(read_stl_soup(path, bytes, plan.binary, &soup, diag));
+  } else {
+    SSM_TRY(openmesh_read(path, bytes, request, &soup, diag));
+  }
   bytes = std::string();  // the raw file is no longer needed; keep peak memory down
   SSM_TRY(check_counts(path, plan, soup, report, diag));
 

@@ -24,7 +24,8 @@ LIBS := -lOpenMeshCore -lhidapi-hidraw -lusb-1.0 -lz -lpthread
 CORE := src/core/arena.cpp src/core/crc32c.cpp src/core/diagnostics.cpp src/core/file_io.cpp \
         src/core/status.cpp src/core/zlib_inflate.cpp
 MESH := src/mesh/mesh_io.cpp src/mesh/mesh_preflight.cpp src/mesh/mesh_validate.cpp \
-        src/mesh/openmesh_io.cpp src/mesh/triangle_mesh.cpp src/mesh/edge_list.cpp \
+        src/mesh/openmesh_io.cpp src/mesh/stl_reader.cpp src/mesh/triangle_mesh.cpp \
+        src/mesh/edge_list.cpp \
         src/mesh/vtk_legacy.cpp src/mesh/vtk_xml.cpp $(CORE)
 # firmware-host links only the C ABI; of it, the parsers need ssm_crc32c (host_abi_shim.cpp).
 HOST := firmware-host/src/host_error.cpp tests/fuzz/host_abi_shim.cpp $(CORE)
