@@ -27,6 +27,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <string_view>
 #include <vector>
 
 #include "core/diagnostics.h"
@@ -72,5 +73,21 @@ struct ImageReadReport {
 // message that starts with the path and names the key or the problem.
 Status read_metaimage(const char* path, Image* out, Diagnostics& diag,
                       const ImageReadOptions& options = {}, ImageReadReport* report = nullptr);
+
+// Inrimage (.inr, as CGAL's image demos and the INRIA tools write it): a text header of 256-byte
+// blocks from "#INRIMAGE-4#{" to "##}", "KEY=value" lines: XDIM, YDIM, ZDIM (required), VDIM
+// (channels, default 1), TYPE ("float", "unsigned fixed", "signed fixed"), PIXSIZE ("N bits":
+// 8/16/32 for fixed, 32/64 for float), CPU (decm, alpha, pc: little-endian; sun, sgi:
+// big-endian; default decm), VX/VY/VZ (spacing, default 1), XO/YO/ZO (origin, default 0);
+// SCALE and lines starting with '#' are ignored. The pixel data must follow with exactly
+// XDIM*YDIM*ZDIM*VDIM values. ZDIM 1 is a 2-D image. Refused by name: a missing or unclosed
+// header, a header not a multiple of 256 bytes, a key without '=', unknown TYPE / PIXSIZE /
+// CPU, dimensions outside [1, 2^31) or non-numeric, pixel data of the wrong size, non-finite
+// values (unless allowed).
+Status read_inrimage(const char* path, Image* out, Diagnostics& diag,
+                     const ImageReadOptions& options = {});
+// The same on bytes in memory; `name` starts the messages (the fuzz target's entry).
+Status parse_inrimage(std::string_view bytes, const char* name, Image* out, Diagnostics& diag,
+                      const ImageReadOptions& options = {});
 
 }  // namespace ssm

@@ -1,0 +1,104 @@
+// ssmkit isosurface --image VOLUME --level L --out MESH: the surface {value = L} of a CT or
+// other 3-D image (Inrimage .inr, MetaImage .mha/.mhd) as a closed, outward-oriented triangle
+// mesh in the image's physical coordinates (marching tetrahedra, src/image/isosurface.h) - e.g.
+// the bone surface a scan fit takes.
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "commands.h"
+#include "common/number_parse.h"
+#include "image/image.h"
+#include "image/isosurface.h"
+#include "mesh/mesh_io.h"
+
+namespace ssmkit {
+namespace {
+
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: ssmkit isosurface --image VOLUME --level L --out MESH\n"
+               "\n"
+               "The isosurface {value = L} of a 3-D image (.inr, .mha, .mhd), e.g. a bone\n"
+               "surface from CT, as a triangle mesh (.ply .obj .stl .off .vtk .vtp) in the\n"
+               "image's physical coordinates; normals point towards lower values.\n");
+}
+
+bool ends_with(const std::string& text, const char* suffix) {
+  const size_t n = std::strlen(suffix);
+  return text.size() >= n && text.compare(text.size() - n, n, suffix) == 0;
+}
+
+}  // namespace
+
+int isosurface_command(int argc, char** argv) {
+  const char* image_path = nullptr;
+  const char* out = nullptr;
+  const char* level_text = nullptr;
+  for (int i = 0; i < argc; ++i) {
+    const char* arg = argv[i];
+    auto value = [&](const char** dest) {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "ssmkit isosurface: %s needs a value\n", arg);
+        return false;
+      }
+      *dest = argv[++i];
+      return true;
+    };
+    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+      usage(stdout);
+      return kExitOk;
+    } else if (std::strcmp(arg, "--image") == 0) {
+      if (!value(&image_path)) return kExitUsage;
+    } else if (std::strcmp(arg, "--out") == 0) {
+      if (!value(&out)) return kExitUsage;
+    } else if (std::strcmp(arg, "--level") == 0) {
+      if (!value(&level_text)) return kExitUsage;
+    } else {
+      std::fprintf(stderr, "ssmkit isosurface: unknown argument '%s'\n", arg);
+      return kExitUsage;
+    }
+  }
+  if (image_path == nullptr || out == nullptr || level_text == nullptr) {
+    usage(stderr);
+    return kExitUsage;
+  }
+  double level = 0;
+  std::string error;
+  if (!ssmtools::parse_decimal_double(level_text, -1e30, 1e30, "--level", &level, &error)) {
+    std::fprintf(stderr, "ssmkit isosurface: %s\n", error.c_str());
+    return kExitUsage;
+  }
+  ssm::Diagnostics diag;
+  ssm::Image image;
+  const std::string path = image_path;
+  const ssm::Status read = ends_with(path, ".inr") ? ssm::read_inrimage(image_path, &image, diag)
+                                                   : ssm::read_metaimage(image_path, &image, diag);
+  if (read != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit isosurface: %s\n", diag.message());
+    return kExitDataError;
+  }
+  ssm::Isosurface surface;
+  if (ssm::extract_isosurface(image, level, 0, &surface, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit isosurface: %s: %s\n", image_path, diag.message());
+    return kExitDataError;
+  }
+  if (surface.triangles.empty()) {
+    std::fprintf(stderr, "ssmkit isosurface: %s: no voxel pair straddles the level %g\n",
+                 image_path, level);
+    return kExitDataError;
+  }
+  ssm::TriangleMesh mesh;
+  mesh.positions = std::move(surface.positions);
+  mesh.triangles = std::move(surface.triangles);
+  if (ssm::write_mesh(out, mesh, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit isosurface: %s\n", diag.message());
+    return kExitDataError;
+  }
+  std::printf("isosurface     %s: %zu vertices, %zu triangles at level %g of %s (%zu x %zu x %zu)\n",
+              out, mesh.positions.size() / 3, mesh.triangles.size() / 3, level, image_path,
+              image.size[0], image.size[1], image.size[2]);
+  return kExitOk;
+}
+
+}  // namespace ssmkit
