@@ -110,7 +110,7 @@ ssm_unit(model DEPS core query LIBS Eigen3::Eigen)
 ssm_unit(geodesic DEPS core mesh LIBS Eigen3::Eigen)
 ssm_unit(cranio DEPS core mesh)
 # Layer 3.
-ssm_unit(fit DEPS bvh core mesh model query LIBS Eigen3::Eigen)
+ssm_unit(fit DEPS bvh core cranio mesh model query LIBS Eigen3::Eigen)
 ssm_unit(correspond DEPS core geodesic geometry mesh param query LIBS Eigen3::Eigen)
 # The synthetic population generator: modelling only, linked by tools, tests and bench, never
 # by libssm.so.

@@ -5,9 +5,11 @@
 #include <cstring>
 #include <limits>
 #include <new>
+#include <utility>
 
 #include "abi/abi_handles.h"
 #include "abi/abi_internal.h"
+#include "cranio/measurement_registry.h"
 #include "fit/measurement_fit.h"
 #include "fit/surface_fitter.h"
 #include "model/model_file.h"
@@ -672,6 +674,215 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* handle,
   if (out_sd != nullptr &&
       model->fitter.posterior_sd(std::span<float>(out_sd, sd_count), diag) != Status::kOk) {
     return fail(context, diag.code(), "%s: %s", kFunction, diag.message());
+  }
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_measurement_count(size_t* out_count) {
+  if (out_count == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "ssm_measurement_count: out_count is NULL");
+  }
+  *out_count = ssm::cranio::kRegistryMeasurementCount;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_measurement_describe(int32_t id, ssm_measurement_info* out_info) {
+  static_assert(SSM_MEASUREMENT_SET_MAX >= ssm::cranio::kRegistryMeasurementCount);
+  static_assert(SSM_MEASUREMENT_HEAD_CIRCUMFERENCE == ssm::cranio::kHeadCircumference);
+  constexpr const char* kFunction = "ssm_measurement_describe";
+  if (out_info == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "%s: out_info is NULL", kFunction);
+  }
+  if (out_info->struct_size < sizeof(ssm_measurement_info)) {
+    return fail(nullptr, Status::kVersionMismatch,
+                "%s: out_info->struct_size is %zu, expected at least %zu", kFunction,
+                out_info->struct_size, sizeof(ssm_measurement_info));
+  }
+  const ssm::cranio::MeasurementDefinition* def = ssm::cranio::measurement_definition(id);
+  if (def == nullptr) {
+    return fail(nullptr, Status::kNotFound, "%s: no measurement has id %d (ids 0..%d)",
+                kFunction, id, ssm::cranio::kRegistryMeasurementCount - 1);
+  }
+  out_info->struct_size = sizeof(ssm_measurement_info);
+  out_info->id = def->id;
+  out_info->name = def->name;
+  out_info->abbreviation = def->abbreviation;
+  out_info->anatomical = def->anatomical;
+  out_info->on_model = def->on_model;
+  out_info->instrument = static_cast<ssm_instrument>(def->instrument);
+  out_info->instrument_name = ssm::cranio::instrument_name(def->instrument);
+  out_info->skin_contacts = static_cast<uint32_t>(def->skin_contacts);
+  out_info->soft_tissue_factor = def->soft_tissue_factor;
+  out_info->reading_sd_mm = def->reading_sd_mm;
+  out_info->min_mm = def->min_mm;
+  out_info->max_mm = def->max_mm;
+  out_info->version = def->version;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_measurement_find(const char* name, int32_t* out_id) {
+  if (name == nullptr || out_id == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "ssm_measurement_find: %s is NULL",
+                name == nullptr ? "name" : "out_id");
+  }
+  const int id = ssm::cranio::find_measurement(name);
+  if (id < 0) {
+    return fail(nullptr, Status::kNotFound, "ssm_measurement_find: no measurement is called "
+                "'%.64s'", name);
+  }
+  *out_id = id;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_template_set_options_default(ssm_template_set_options* options) {
+  if (options == nullptr) {
+    return fail(nullptr, Status::kNullArgument,
+                "ssm_template_set_options_default: options is NULL");
+  }
+  const ssm::fit::MeasurementSetOptions defaults;
+  options->struct_size = sizeof(ssm_template_set_options);
+  options->soft_tissue_mm = defaults.soft_tissue_mm;
+  options->estimate_scale = defaults.estimate_scale ? 1u : 0u;
+  options->log_scale_sd = defaults.log_scale_sd;
+  options->max_iterations = defaults.max_iterations;
+  options->tolerance = defaults.tolerance;
+  options->max_residual_mm = defaults.max_residual_mm;
+  options->max_mahalanobis = defaults.max_mahalanobis;
+  options->head_frame = 0;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_template_from_measurement_set(ssm_model* handle,
+                                                     const ssm_measurement_value* values,
+                                                     size_t value_count,
+                                                     const ssm_template_set_options* options,
+                                                     float* out_weights, size_t weight_count,
+                                                     float* out_vertices,
+                                                     size_t vertex_float_count, float* out_sd,
+                                                     size_t sd_count,
+                                                     ssm_template_set_result* out_result) {
+  constexpr const char* kFunction = "ssm_template_from_measurement_set";
+  Lease lease;
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kShared,
+                                       ssm::abi::kNoPool, kFunction, "model");
+  if (status != SSM_OK) {
+    return status;
+  }
+  ssm_model* model = lease.object<ssm_model>();
+  const ssm_context* context = model->context;
+  if (values == nullptr || out_weights == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: %s is NULL", kFunction,
+                values == nullptr ? "values" : "out_weights");
+  }
+  if (!model->fitter.ready()) {
+    return fail(context, model->fitter_error.code(), "%s: %s", kFunction,
+                model->fitter_error.message());
+  }
+  const ModelView& view = model->projector.view();
+  if (weight_count < view.mode_count) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: weight_count %zu is smaller than the model's %u modes", kFunction,
+                weight_count, view.mode_count);
+  }
+  if (out_vertices != nullptr && vertex_float_count < 3 * size_t{view.point_count}) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: vertex_float_count %zu is smaller than 3 x %u points", kFunction,
+                vertex_float_count, view.point_count);
+  }
+  if (out_sd != nullptr && sd_count < view.point_count) {
+    return fail(context, Status::kBufferTooSmall, "%s: sd_count %zu is smaller than %u points",
+                kFunction, sd_count, view.point_count);
+  }
+  if (out_result != nullptr && out_result->struct_size < sizeof(ssm_template_set_result)) {
+    return fail(context, Status::kVersionMismatch,
+                "%s: out_result->struct_size is %zu, expected at least %zu", kFunction,
+                out_result->struct_size, sizeof(ssm_template_set_result));
+  }
+  if (value_count < 2 || value_count > size_t{ssm::fit::kMaxSetMeasurements}) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: value_count is %zu (a template needs 2 to %d distinct measurements)",
+                kFunction, value_count, ssm::fit::kMaxSetMeasurements);
+  }
+  ssm_template_set_options resolved;
+  (void)ssm_template_set_options_default(&resolved);
+  if (options != nullptr) {
+    const ssm_status read = ssm::abi::read_options(
+        context, options, sizeof(ssm_template_set_options), kFunction, &resolved);
+    if (read != SSM_OK) {
+      return read;
+    }
+  }
+  for (const auto& [field, value] :
+       {std::pair{"ssm_template_set_options.estimate_scale", resolved.estimate_scale},
+        std::pair{"ssm_template_set_options.head_frame", resolved.head_frame}}) {
+    const ssm_status flag = check_flag_option(context, kFunction, field, value);
+    if (flag != SSM_OK) {
+      return flag;
+    }
+  }
+  ssm::fit::MeasurementSetOptions fit_options;
+  fit_options.soft_tissue_mm = resolved.soft_tissue_mm;
+  fit_options.estimate_scale = resolved.estimate_scale != 0;
+  fit_options.log_scale_sd = resolved.log_scale_sd;
+  fit_options.max_iterations = resolved.max_iterations;
+  fit_options.tolerance = resolved.tolerance;
+  fit_options.max_residual_mm = resolved.max_residual_mm;
+  fit_options.max_mahalanobis = resolved.max_mahalanobis;
+  ssm::fit::MeasurementInput inputs[ssm::fit::kMaxSetMeasurements];
+  for (size_t i = 0; i < value_count; ++i) {
+    inputs[i].id = values[i].id;
+    inputs[i].skin_mm = values[i].value_mm;
+    inputs[i].sd_mm = values[i].sd_mm;
+  }
+
+  ssm::Diagnostics diag;
+  ssm::fit::MeasurementSetReport report;
+  const Status result = model->fitter.solve_set(
+      std::span<const ssm::fit::MeasurementInput>(inputs, value_count), fit_options,
+      std::span<float>(out_weights, weight_count), &report, diag);
+  if (out_result != nullptr) {
+    std::memset(reinterpret_cast<char*>(out_result) + sizeof(size_t), 0,
+                sizeof(ssm_template_set_result) - sizeof(size_t));
+    out_result->struct_size = sizeof(ssm_template_set_result);
+    out_result->count = static_cast<uint32_t>(report.count);
+    for (int i = 0; i < report.count; ++i) {
+      out_result->id[i] = report.id[i];
+      out_result->skin_mm[i] = report.skin_mm[i];
+      out_result->bone_mm[i] = report.bone_mm[i];
+      out_result->sd_mm[i] = report.sd_mm[i];
+      out_result->fitted_mm[i] = report.fitted_mm[i];
+      out_result->residual_mm[i] = report.residual_mm[i];
+    }
+    for (int i = 0; i < ssm::cranio::kRegistryMeasurementCount; ++i) {
+      out_result->template_mm[i] = report.template_mm[i];
+    }
+    for (int i = 0; i < 12; ++i) {
+      out_result->landmarks_mm[i] = report.landmarks_mm[i];
+      out_result->head_frame[i] = report.head_frame[i];
+    }
+    const double length = report.template_mm[ssm::cranio::kHeadLength];
+    out_result->cephalic_index =
+        length > 0 ? 100.0 * report.template_mm[ssm::cranio::kHeadBreadth] / length : 0.0;
+    out_result->scale = report.scale;
+    out_result->mahalanobis = report.mahalanobis;
+    out_result->iterations = report.iterations;
+    out_result->converged = report.converged ? 1u : 0u;
+  }
+  if (result != Status::kOk) {
+    return fail(context, result, "%s: %s", kFunction, diag.message());
+  }
+  if (out_vertices != nullptr &&
+      model->fitter.vertices(std::span<float>(out_vertices, vertex_float_count), diag) !=
+          Status::kOk) {
+    return fail(context, diag.code(), "%s: %s", kFunction, diag.message());
+  }
+  if (out_sd != nullptr &&
+      model->fitter.posterior_sd(std::span<float>(out_sd, sd_count), diag) != Status::kOk) {
+    return fail(context, diag.code(), "%s: %s", kFunction, diag.message());
+  }
+  if (out_vertices != nullptr && resolved.head_frame != 0) {
+    ssm::cranio::to_head_frame(report.head_frame,
+                               std::span<float>(out_vertices, 3 * size_t{view.point_count}));
   }
   return SSM_OK;
 }

@@ -738,6 +738,119 @@ def template_options_default():
     return options
 
 
+# The measurement registry (include/ssm/ssm.h): every caliper and tape measurement a template
+# can be made from, by stable id.
+MEASUREMENT_SET_MAX = 16
+INSTRUMENT_SPREADING_CALIPER = 0
+INSTRUMENT_SLIDING_CALIPER = 1
+INSTRUMENT_TAPE = 2
+
+
+class MeasurementInfo(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("id", ctypes.c_int32),
+        ("name", ctypes.c_char_p),
+        ("abbreviation", ctypes.c_char_p),
+        ("anatomical", ctypes.c_char_p),
+        ("on_model", ctypes.c_char_p),
+        ("instrument", ctypes.c_int),
+        ("instrument_name", ctypes.c_char_p),
+        ("skin_contacts", ctypes.c_uint32),
+        ("soft_tissue_factor", ctypes.c_double),
+        ("reading_sd_mm", ctypes.c_double),
+        ("min_mm", ctypes.c_double),
+        ("max_mm", ctypes.c_double),
+        ("version", ctypes.c_uint32),
+    ]
+
+
+class MeasurementValue(ctypes.Structure):
+    _fields_ = [
+        ("id", ctypes.c_int32),
+        ("value_mm", ctypes.c_double),
+        ("sd_mm", ctypes.c_double),
+    ]
+
+
+class TemplateSetOptions(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("soft_tissue_mm", ctypes.c_double),
+        ("estimate_scale", ctypes.c_uint32),
+        ("log_scale_sd", ctypes.c_double),
+        ("max_iterations", ctypes.c_uint32),
+        ("tolerance", ctypes.c_double),
+        ("max_residual_mm", ctypes.c_double),
+        ("max_mahalanobis", ctypes.c_double),
+        ("head_frame", ctypes.c_uint32),
+    ]
+
+
+class TemplateSetResult(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("count", ctypes.c_uint32),
+        ("id", ctypes.c_int32 * MEASUREMENT_SET_MAX),
+        ("skin_mm", ctypes.c_double * MEASUREMENT_SET_MAX),
+        ("bone_mm", ctypes.c_double * MEASUREMENT_SET_MAX),
+        ("sd_mm", ctypes.c_double * MEASUREMENT_SET_MAX),
+        ("fitted_mm", ctypes.c_double * MEASUREMENT_SET_MAX),
+        ("residual_mm", ctypes.c_double * MEASUREMENT_SET_MAX),
+        ("template_mm", ctypes.c_double * MEASUREMENT_SET_MAX),
+        ("landmarks_mm", ctypes.c_double * 12),
+        ("head_frame", ctypes.c_double * 12),
+        ("cephalic_index", ctypes.c_double),
+        ("scale", ctypes.c_double),
+        ("mahalanobis", ctypes.c_double),
+        ("iterations", ctypes.c_uint32),
+        ("converged", ctypes.c_uint32),
+    ]
+
+
+lib.ssm_measurement_count.restype = ssm_status
+lib.ssm_measurement_count.argtypes = [ctypes.POINTER(ctypes.c_size_t)]
+lib.ssm_measurement_describe.restype = ssm_status
+lib.ssm_measurement_describe.argtypes = [ctypes.c_int32, ctypes.POINTER(MeasurementInfo)]
+lib.ssm_measurement_find.restype = ssm_status
+lib.ssm_measurement_find.argtypes = [ctypes.c_char_p, ctypes.POINTER(ctypes.c_int32)]
+lib.ssm_template_set_options_default.restype = ssm_status
+lib.ssm_template_set_options_default.argtypes = [ctypes.POINTER(TemplateSetOptions)]
+lib.ssm_template_from_measurement_set.restype = ssm_status
+lib.ssm_template_from_measurement_set.argtypes = [
+    ctypes.c_void_p, ctypes.POINTER(MeasurementValue), ctypes.c_size_t,
+    ctypes.POINTER(TemplateSetOptions), ctypes.POINTER(ctypes.c_float), ctypes.c_size_t,
+    ctypes.POINTER(ctypes.c_float), ctypes.c_size_t, ctypes.POINTER(ctypes.c_float),
+    ctypes.c_size_t, ctypes.POINTER(TemplateSetResult)]
+
+
+def measurement_describe(id_):
+    """The registry entry of measurement `id_` (a MeasurementInfo)."""
+    info = MeasurementInfo(struct_size=ctypes.sizeof(MeasurementInfo))
+    _check(lib.ssm_measurement_describe(id_, ctypes.byref(info)))
+    return info
+
+
+def measurements():
+    """Every registry measurement, in id order (MeasurementInfo each)."""
+    count = ctypes.c_size_t()
+    _check(lib.ssm_measurement_count(ctypes.byref(count)))
+    return [measurement_describe(i) for i in range(count.value)]
+
+
+def measurement_find(name):
+    """The id of the registry measurement called `name`."""
+    out = ctypes.c_int32()
+    _check(lib.ssm_measurement_find(name.encode(), ctypes.byref(out)))
+    return out.value
+
+
+def template_set_options_default():
+    options = TemplateSetOptions()
+    _check(lib.ssm_template_set_options_default(ctypes.byref(options)))
+    return options
+
+
 class ModelOpenOptions(ctypes.Structure):
     _fields_ = [
         ("struct_size", ctypes.c_size_t),
@@ -1009,6 +1122,30 @@ class Model:
             self.handle, measurements, ctypes.byref(options) if options is not None else None,
             c_pointer(weights), weights.size, c_pointer(vertices), vertices.size, c_pointer(sd),
             sd.size, ctypes.byref(result)), self.context)
+        return Template(weights, vertices, sd, result)
+
+    def template_from_measurement_set(self, readings, options=None):
+        """The cranial template for two or more registry measurements at the skin.
+        readings: {name or id: value_mm} or {name or id: (value_mm, sd_mm)} (sd 0 = the
+        registry's reading SD) -> Template(weights, vertices, sd, result) with result a
+        TemplateSetResult (landmarks, head frame, every registry measurement of the template).
+        options: a TemplateSetOptions (template_set_options_default()) or None."""
+        items = list(readings.items())
+        values = (MeasurementValue * max(len(items), 1))()
+        for i, (key, value) in enumerate(items):
+            id_ = measurement_find(key) if isinstance(key, str) else int(key)
+            value_mm, sd_mm = value if isinstance(value, (tuple, list)) else (value, 0.0)
+            values[i] = MeasurementValue(id_, float(value_mm), float(sd_mm))
+        info = self.info()
+        weights = np.empty(info.mode_count, np.float32)
+        vertices = np.empty((info.point_count, 3), np.float32)
+        sd = np.empty(info.point_count, np.float32)
+        result = TemplateSetResult(struct_size=ctypes.sizeof(TemplateSetResult))
+        _check(lib.ssm_template_from_measurement_set(
+            self.handle, values, len(items),
+            ctypes.byref(options) if options is not None else None, c_pointer(weights),
+            weights.size, c_pointer(vertices), vertices.size, c_pointer(sd), sd.size,
+            ctypes.byref(result)), self.context)
         return Template(weights, vertices, sd, result)
 
     def fit_surface(self, points, triangles=None, roi=None, options=None):

@@ -654,6 +654,129 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* model,
                                                   float* out_sd, size_t sd_count,
                                                   ssm_template_result* out_result);
 
+/* ---- The measurement registry: every caliper and tape measurement a template can use ------ */
+
+/* Ids (stable, append-only) of the registry's measurements. Definitions on a model instance in
+ * the head frame of its landmarks (origin o the porion midpoint, lateral towards porion_left,
+ * up the normal of the porion-nasion plane towards the vertex, forward = up x lateral):
+ *   0 porion_width        po-po             |porion_left - porion_right|
+ *   1 nasion_occiput      n-occiput         |nasion - occiput|
+ *   2 vertex_height       po-v              max_v (x_v - o) . up
+ *   3 head_breadth        eu-eu             extent of the vertices along lateral
+ *   4 head_length         g-op              extent of the vertices along forward
+ *   5 head_circumference  OFC (tape)        perimeter of the convex hull of the vertices
+ *                                           projected onto the lateral-forward plane
+ * ssm_measurement_describe() gives the anatomical definition, instrument, skin contacts and
+ * reading SD of each. */
+#define SSM_MEASUREMENT_PORION_WIDTH 0
+#define SSM_MEASUREMENT_NASION_OCCIPUT 1
+#define SSM_MEASUREMENT_VERTEX_HEIGHT 2
+#define SSM_MEASUREMENT_HEAD_BREADTH 3
+#define SSM_MEASUREMENT_HEAD_LENGTH 4
+#define SSM_MEASUREMENT_HEAD_CIRCUMFERENCE 5
+/* Room for the measurements of one set in ssm_template_set_result (>= the registry's count). */
+#define SSM_MEASUREMENT_SET_MAX 16
+
+typedef enum ssm_instrument {
+  SSM_INSTRUMENT_SPREADING_CALIPER = 0,
+  SSM_INSTRUMENT_SLIDING_CALIPER = 1,
+  SSM_INSTRUMENT_TAPE = 2
+} ssm_instrument;
+
+typedef struct ssm_measurement_info {
+  size_t struct_size;        /* set by the caller to sizeof(ssm_measurement_info) */
+  int32_t id;
+  const char* name;          /* "head_circumference": NUL-terminated, static */
+  const char* abbreviation;  /* anthropometric landmarks (Farkas / Martin): "g-op", ... */
+  const char* anatomical;    /* the definition in anthropometric terms */
+  const char* on_model;      /* the definition on a model instance */
+  ssm_instrument instrument;
+  const char* instrument_name; /* "spreading_caliper", "sliding_caliper", "tape" */
+  uint32_t skin_contacts;    /* caliper contacts on the skin; 0 for the tape */
+  double soft_tissue_factor; /* bone = skin - factor * soft tissue: contacts, or 2 pi (tape) */
+  double reading_sd_mm;      /* SD of one reading (an assumption: 0.5 caliper, 1.0 tape) */
+  double min_mm, max_mm;     /* accepted skin-level range (infant norms +- 5 SD) */
+  uint32_t version;          /* of the definition on the model */
+} ssm_measurement_info;
+
+/* *out_count: the number of registry measurements; their ids are 0 .. count - 1.
+ * Errors: SSM_ERROR_NULL_ARGUMENT. Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_measurement_count(size_t* out_count);
+/* Fills *out_info (whose struct_size the caller sets) for measurement `id`. Errors:
+ * SSM_ERROR_NULL_ARGUMENT, SSM_ERROR_NOT_FOUND (unknown id), SSM_ERROR_VERSION_MISMATCH.
+ * Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_measurement_describe(int32_t id, ssm_measurement_info* out_info);
+/* *out_id: the id of the measurement called `name`. Errors: SSM_ERROR_NULL_ARGUMENT,
+ * SSM_ERROR_NOT_FOUND. Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_measurement_find(const char* name, int32_t* out_id);
+
+/* One reading: a registry id, its value at the skin (mm) and its SD (mm; 0 = the registry's
+ * reading SD). */
+typedef struct ssm_measurement_value {
+  int32_t id;
+  double value_mm;
+  double sd_mm;
+} ssm_measurement_value;
+
+typedef struct ssm_template_set_options {
+  size_t struct_size;       /* sizeof(ssm_template_set_options); set by the _default() function */
+  double soft_tissue_mm;    /* skin to bone at every contact (default 3 mm: an assumption) */
+  uint32_t estimate_scale;  /* 1: the head's size is free (default) */
+  double log_scale_sd;      /* prior SD of log(scale); 0 = flat (default) */
+  uint32_t max_iterations;  /* default 200 */
+  double tolerance;         /* default 1e-9 */
+  double max_residual_mm;   /* a measurement missed by more: IMPLAUSIBLE (default 2) */
+  double max_mahalanobis;   /* default 5 */
+  uint32_t head_frame;      /* 1: out_vertices in the template's head frame (x, y, z along
+                               lateral, forward, up from the porion midpoint); 0: the model
+                               frame (default) */
+} ssm_template_set_options;
+
+/* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT.
+ * Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_template_set_options_default(ssm_template_set_options* options);
+
+typedef struct ssm_template_set_result {
+  size_t struct_size;       /* set by the caller to sizeof(ssm_template_set_result) */
+  uint32_t count;           /* of the readings, in their order: */
+  int32_t id[SSM_MEASUREMENT_SET_MAX];
+  double skin_mm[SSM_MEASUREMENT_SET_MAX];
+  double bone_mm[SSM_MEASUREMENT_SET_MAX];
+  double sd_mm[SSM_MEASUREMENT_SET_MAX];      /* the SD used */
+  double fitted_mm[SSM_MEASUREMENT_SET_MAX];  /* the template's own measurement */
+  double residual_mm[SSM_MEASUREMENT_SET_MAX];
+  /* Every registry measurement of the template (bone level), by id (unused entries 0). */
+  double template_mm[SSM_MEASUREMENT_SET_MAX];
+  /* The template's landmarks porion_left, porion_right, nasion, occiput (exact surface points,
+   * 3 each) and its head frame: origin (the porion midpoint), lateral (unit, towards
+   * porion_left), forward (unit, up x lateral), up (unit normal of the porion-nasion plane,
+   * towards the vertex); all in the model frame, mm. */
+  double landmarks_mm[12];
+  double head_frame[12];
+  double cephalic_index;    /* 100 head_breadth / head_length of the template (registry's) */
+  double scale;
+  double mahalanobis;
+  uint32_t iterations;
+  uint32_t converged;
+} ssm_template_set_result;
+
+/* The most plausible shape with any two or more distinct registry measurements: as
+ * ssm_template_from_measurements, with sum_i (s g_i(b) - m_i)^2 / sd_i^2 over the given
+ * readings (each weighted by its SD; the posterior SD out_sd reflects which were given).
+ * values: value_count (2 .. registry count) readings. Errors: as
+ * ssm_template_from_measurements, plus INVALID_ARGUMENT for fewer than two readings, an
+ * unknown or repeated id, or an SD outside [0, 100]; IMPLAUSIBLE names the measurement
+ * outside its registry range. Not thread-safe for the same model. May allocate: no. */
+SSM_API ssm_status ssm_template_from_measurement_set(ssm_model* model,
+                                                     const ssm_measurement_value* values,
+                                                     size_t value_count,
+                                                     const ssm_template_set_options* options,
+                                                     float* out_weights, size_t weight_count,
+                                                     float* out_vertices,
+                                                     size_t vertex_float_count, float* out_sd,
+                                                     size_t sd_count,
+                                                     ssm_template_set_result* out_result);
+
 /* ---- Scan -> template: the model fitted to a surface or a point cloud (Alg. 6.1) ---------- */
 
 typedef struct ssm_fit_options {

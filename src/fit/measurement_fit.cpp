@@ -48,43 +48,6 @@ void cross(const double a[3], const double b[3], double out[3]) {
 }
 double norm(const double a[3]) { return std::sqrt(dot(a, a)); }
 
-// Inverse of a symmetric positive definite 3x3 matrix (row-major); false if singular.
-bool invert3(const double m[9], double out[9]) {
-  const double c00 = m[4] * m[8] - m[5] * m[7];
-  const double c01 = m[5] * m[6] - m[3] * m[8];
-  const double c02 = m[3] * m[7] - m[4] * m[6];
-  const double det = m[0] * c00 + m[1] * c01 + m[2] * c02;
-  if (!(std::fabs(det) > 1e-300)) return false;
-  const double inv = 1.0 / det;
-  out[0] = c00 * inv;
-  out[1] = (m[2] * m[7] - m[1] * m[8]) * inv;
-  out[2] = (m[1] * m[5] - m[2] * m[4]) * inv;
-  out[3] = c01 * inv;
-  out[4] = (m[0] * m[8] - m[2] * m[6]) * inv;
-  out[5] = (m[2] * m[3] - m[0] * m[5]) * inv;
-  out[6] = c02 * inv;
-  out[7] = (m[1] * m[6] - m[0] * m[7]) * inv;
-  out[8] = (m[0] * m[4] - m[1] * m[3]) * inv;
-  return true;
-}
-
-// (I + A D^-1 A^T)^-1 for the 3 x (d+1) rows A and the diagonal D: the small matrix of the
-// Woodbury identity. False if singular.
-bool woodbury_inner_inverse(const double* rows, const double* diagonal, uint32_t d,
-                            double out[9]) {
-  double inner[9];
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) {
-      double value = i == j ? 1.0 : 0.0;
-      for (uint32_t k = 0; k <= d; ++k) {
-        value += rows[i * (d + 1) + k] * rows[j * (d + 1) + k] / diagonal[k];
-      }
-      inner[3 * i + j] = value;
-    }
-  }
-  return invert3(inner, out);
-}
-
 // Solves a x = rhs for the symmetric positive definite n x n matrix a (row-major, overwritten by
 // its Cholesky factor). False if a is not positive definite to round-off.
 bool cholesky_solve(double* a, uint32_t n, const double* rhs, double* x) {
@@ -174,12 +137,63 @@ void mean_landmark(const model::ModelView& view, const double weight[3], const u
 
 }  // namespace
 
-// On the mean: up oriented so that the skull cap lies on its positive side, and the vertices
-// at least kVertexCandidateFraction of the top height high. Returns their count (0: degenerate
-// frame); writes their ids to `out` when it is not null.
-size_t MeasurementFitter::count_candidates(const model::ModelView& view,
-                                           const LandmarkTerm terms[4], double* up_sign,
-                                           uint32_t* out) {
+namespace {
+
+// (I + A D^-1 A^T)^-1 for the n x (d+1) rows A and the diagonal D: the small matrix of the
+// Woodbury identity (n <= kMaxSetMeasurements), column by column. False if singular.
+bool woodbury_inner_inverse(const double* rows, int n, const double* diagonal, uint32_t d,
+                            double* out) {
+  double inner[kMaxSetMeasurements * kMaxSetMeasurements];
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      double value = i == j ? 1.0 : 0.0;
+      for (uint32_t k = 0; k <= d; ++k) {
+        value += rows[i * (d + 1) + k] * rows[j * (d + 1) + k] / diagonal[k];
+      }
+      inner[n * i + j] = value;
+    }
+  }
+  for (int j = 0; j < n; ++j) {
+    double factor[kMaxSetMeasurements * kMaxSetMeasurements], unit[kMaxSetMeasurements] = {};
+    double column[kMaxSetMeasurements];
+    std::memcpy(factor, inner, sizeof(double) * size_t(n) * size_t(n));
+    unit[j] = 1;
+    if (!cholesky_solve(factor, static_cast<uint32_t>(n), unit, column)) return false;
+    for (int i = 0; i < n; ++i) out[n * i + j] = column[i];
+  }
+  return true;
+}
+
+// Per mode k of the frame rows: d origin, d up, d lateral, d forward (3 each).
+constexpr int kFrameRow = 12;
+
+}  // namespace
+
+void MeasurementFitter::extremes_of(int id, int* first, int* count, double* coefficient) {
+  *first = 0;
+  *count = 0;
+  *coefficient = 1;
+  switch (id) {
+    case cranio::kVertexHeight: *first = 0; *count = 1; break;
+    case cranio::kHeadBreadth: *first = 1; *count = 2; break;
+    case cranio::kHeadLength: *first = 3; *count = 2; break;
+    case cranio::kHeadCircumference:
+      *first = 5;
+      *count = cranio::kCircumferenceDirections;
+      *coefficient = 2 * M_PI / cranio::kCircumferenceDirections;
+      break;
+    default: break;
+  }
+}
+
+// On the mean: up oriented so that the skull cap lies on its positive side; every extreme's
+// members are the vertices at least kVertexCandidateFraction of its reach from o; the pool is
+// their union. Writes ids and members when the pointers are set.
+bool MeasurementFitter::select_candidates(const model::ModelView& view,
+                                          const LandmarkTerm terms[4], double* up_sign,
+                                          Extreme extremes[kExtremeCount], size_t* pool_count,
+                                          size_t* member_count, uint32_t* pool_ids,
+                                          uint32_t* members) {
   double p[4][3];
   for (int l = 0; l < 4; ++l) mean_landmark(view, terms[l].weight, terms[l].vertex, p[l]);
   double e[3], f[3], origin[3], normal[3], nl[3];
@@ -190,29 +204,85 @@ size_t MeasurementFitter::count_candidates(const model::ModelView& view,
   sub(p[2], p[3], nl);
   const double normal_length = norm(normal);
   if (!(norm(e) > 0) || !(norm(nl) > 0) || !(normal_length > 1e-9 * norm(e) * norm(f))) {
-    return 0;
+    return false;
   }
   const uint32_t m = view.point_count;
+  double lateral[3], up[3], forward[3];
+  for (int c = 0; c < 3; ++c) {
+    lateral[c] = e[c] / norm(e);
+    up[c] = normal[c] / normal_length;
+  }
   double highest = -INFINITY, lowest = INFINITY;
   for (uint32_t v = 0; v < m; ++v) {
     double q[3];
     for (int c = 0; c < 3; ++c) q[c] = view.mean[3 * size_t{v} + c] - origin[c];
-    const double h = dot(q, normal) / normal_length;
-    highest = std::max(highest, h);
-    lowest = std::min(lowest, h);
+    highest = std::max(highest, dot(q, up));
+    lowest = std::min(lowest, dot(q, up));
   }
   *up_sign = highest >= -lowest ? 1.0 : -1.0;
-  const double top = *up_sign > 0 ? highest : -lowest;
-  size_t count = 0;
-  for (uint32_t v = 0; v < m; ++v) {
-    double q[3];
-    for (int c = 0; c < 3; ++c) q[c] = view.mean[3 * size_t{v} + c] - origin[c];
-    if (*up_sign * dot(q, normal) / normal_length >= kVertexCandidateFraction * top) {
-      if (out != nullptr) out[count] = v;
-      ++count;
+  for (double& c : up) c *= *up_sign;
+  cross(up, lateral, forward);
+  const double fixed_axes[5][3] = {{1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (int x = 0; x < kExtremeCount; ++x) {
+    Extreme& ex = extremes[x];
+    if (x < 5) {
+      std::memcpy(ex.axis, fixed_axes[x], sizeof ex.axis);
+    } else {
+      const double theta = 2 * M_PI * (x - 5) / cranio::kCircumferenceDirections;
+      ex.axis[0] = 0;
+      ex.axis[1] = std::sin(theta);
+      ex.axis[2] = std::cos(theta);
     }
   }
-  return count;
+  auto height = [&](uint32_t v, const double axis[3]) {
+    double q[3];
+    for (int c = 0; c < 3; ++c) q[c] = view.mean[3 * size_t{v} + c] - origin[c];
+    return axis[0] * dot(q, up) + axis[1] * dot(q, lateral) + axis[2] * dot(q, forward);
+  };
+  double top[kExtremeCount];
+  for (int x = 0; x < kExtremeCount; ++x) top[x] = -INFINITY;
+  for (uint32_t v = 0; v < m; ++v) {
+    for (int x = 0; x < kExtremeCount; ++x) top[x] = std::max(top[x], height(v, extremes[x].axis));
+  }
+  for (int x = 0; x < kExtremeCount; ++x) {
+    if (!(top[x] > 0)) return false;  // o outside the head: no frame to measure in
+  }
+  uint32_t counts[kExtremeCount] = {};
+  size_t pool = 0;
+  for (uint32_t v = 0; v < m; ++v) {
+    bool in_pool = false;
+    for (int x = 0; x < kExtremeCount; ++x) {
+      if (height(v, extremes[x].axis) >= kVertexCandidateFraction * top[x]) {
+        ++counts[x];
+        in_pool = true;
+      }
+    }
+    pool += in_pool;
+  }
+  size_t total = 0;
+  for (int x = 0; x < kExtremeCount; ++x) {
+    extremes[x].begin = static_cast<uint32_t>(total);
+    extremes[x].count = counts[x];
+    extremes[x].working_count = counts[x];
+    total += counts[x];
+  }
+  *pool_count = pool;
+  *member_count = total;
+  if (pool_ids == nullptr || members == nullptr) return true;
+  uint32_t cursor[kExtremeCount];
+  for (int x = 0; x < kExtremeCount; ++x) cursor[x] = extremes[x].begin;
+  uint32_t next = 0;
+  for (uint32_t v = 0; v < m; ++v) {
+    bool in_pool = false;
+    for (int x = 0; x < kExtremeCount; ++x) {
+      if (height(v, extremes[x].axis) >= kVertexCandidateFraction * top[x]) {
+        members[cursor[x]++] = next;
+        in_pool = true;
+      }
+    }
+    if (in_pool) pool_ids[next++] = v;
+  }
+  return true;
 }
 
 size_t MeasurementFitter::workspace_bytes(const model::ModelView& view) {
@@ -224,22 +294,112 @@ size_t MeasurementFitter::workspace_bytes(const model::ModelView& view) {
   // A model without the landmarks (or without a head frame) gets no workspace: init() refuses
   // it before taking any.
   if (d == 0 || !find_landmarks(view, terms, &missing)) return 0;
-  const size_t candidates = count_candidates(view, terms, &up_sign, nullptr);
-  if (candidates == 0) return 0;
-  return 4 * padded((d + 1) * sizeof(double)) + 2 * padded(3 * (d + 1) * sizeof(double)) +
-         padded(12 * d * sizeof(double)) + padded(candidates * sizeof(uint32_t)) +
-         padded(3 * candidates * sizeof(float)) + padded(3 * candidates * d * sizeof(float)) +
-         padded(m * sizeof(float)) + padded(12 * m * sizeof(float)) +
-         2 * padded(d * sizeof(float)) + padded(3 * candidates * sizeof(double)) +
-         padded(candidates * sizeof(double)) + padded(3 * d * sizeof(double)) +
-         padded(d * sizeof(double)) + padded((d + 1) * (d + 1) * sizeof(double)) +
-         padded((d + 1) * sizeof(double)) + padded(d * d * sizeof(double)) +
-         padded(6 * d * sizeof(double)) + padded(candidates * sizeof(uint32_t));
+  Extreme extremes[kExtremeCount];
+  size_t pool = 0, members = 0;
+  if (!select_candidates(view, terms, &up_sign, extremes, &pool, &members, nullptr, nullptr)) {
+    return 0;
+  }
+  const size_t n = kMaxSetMeasurements;
+  return 4 * padded((d + 1) * sizeof(double)) + 2 * padded(n * (d + 1) * sizeof(double)) +
+         padded(12 * d * sizeof(double)) + padded(pool * sizeof(uint32_t)) +
+         padded(3 * pool * sizeof(float)) + padded(3 * pool * d * sizeof(float)) +
+         padded(3 * pool * sizeof(double)) + padded(pool * sizeof(uint32_t)) +
+         2 * padded(members * sizeof(uint32_t)) + padded(members * sizeof(double)) +
+         padded(m * sizeof(float)) + padded((3 + 3 * n) * m * sizeof(float)) +
+         2 * padded(d * sizeof(float)) + padded(3 * d * sizeof(double)) +
+         padded(kExtremeCount * d * sizeof(double)) + padded(d * sizeof(double)) +
+         padded((d + 1) * (d + 1) * sizeof(double)) + padded((d + 1) * sizeof(double)) +
+         padded(kFrameRow * d * sizeof(double));
 }
 
-void MeasurementFitter::evaluate(const double* b, double temperature, double g[3],
-                                 double* jacobian, size_t* highest, double* curvature) const {
+void MeasurementFitter::extreme_value(int e, double temperature, double* gradient) {
   const uint32_t d = mode_count_;
+  Extreme& x = extremes_[e];
+  double a[3];
+  for (int c = 0; c < 3; ++c) {
+    a[c] = x.axis[0] * up_[c] + x.axis[1] * lateral_[c] + x.axis[2] * forward_[c];
+  }
+  const uint32_t count = scan_all_ ? x.count : x.working_count;
+  double best = -INFINITY;
+  uint32_t best_member = x.begin;
+  for (uint32_t j = 0; j < count; ++j) {
+    const uint32_t mi = scan_all_ ? x.begin + j : working_[x.begin + j];
+    const uint32_t p = members_[mi];
+    double* q = pool_offset_ + 3 * size_t{p};
+    if (pool_stamp_[p] != stamp_) {
+      const float* rows = pool_modes_ + 3 * size_t{d} * p;
+      for (int c = 0; c < 3; ++c) {
+        const float* row = rows + c * size_t{d};
+        double value = pool_mean_[3 * size_t{p} + c];
+        for (uint32_t k = 0; k < d; ++k) value += row[k] * b_eval_[k];
+        q[c] = value - origin_[c];
+      }
+      pool_stamp_[p] = stamp_;
+    }
+    const double h = dot(q, a);
+    member_height_[mi] = h;
+    if (h > best) {
+      best = h;
+      best_member = mi;
+    }
+  }
+  x.best = best_member;
+  // The point whose height is the value and whose motion gives its gradient: the highest
+  // member (exact maximum), or the softmax-weighted mean of the members for the smooth maximum
+  // tau log sum_v exp(h_v / tau), whose gradient is sum_v softmax_v grad h_v (and grad h_v is
+  // linear in the member's offset and mode rows, so their weighted means give it exactly).
+  double* rows_mean = weighted_rows_;  // 3 x d
+  if (!(temperature > 0)) {
+    x.value = best;
+    x.sum = 1;
+    std::memcpy(x.offset, pool_offset_ + 3 * size_t{members_[best_member]}, sizeof x.offset);
+    if (gradient == nullptr) return;
+    const float* rows = pool_modes_ + 3 * size_t{d} * members_[best_member];
+    for (size_t k = 0; k < 3 * size_t{d}; ++k) rows_mean[k] = rows[k];
+  } else {
+    double sum = 0;
+    for (uint32_t j = 0; j < count; ++j) {
+      const uint32_t mi = scan_all_ ? x.begin + j : working_[x.begin + j];
+      const double z = (member_height_[mi] - best) / temperature;
+      if (z > -kSoftmaxCutoff) sum += std::exp(z);
+    }
+    x.value = best + temperature * std::log(sum);
+    x.sum = sum;
+    if (gradient == nullptr) return;
+    for (double& c : x.offset) c = 0;
+    for (size_t k = 0; k < 3 * size_t{d}; ++k) rows_mean[k] = 0;
+    for (uint32_t j = 0; j < count; ++j) {
+      const uint32_t mi = scan_all_ ? x.begin + j : working_[x.begin + j];
+      const double z = (member_height_[mi] - best) / temperature;
+      if (!(z > -kSoftmaxCutoff)) continue;
+      const double weight = std::exp(z) / sum;
+      const uint32_t p = members_[mi];
+      const double* q = pool_offset_ + 3 * size_t{p};
+      for (int c = 0; c < 3; ++c) x.offset[c] += weight * q[c];
+      const float* rows = pool_modes_ + 3 * size_t{d} * p;
+      for (size_t k = 0; k < 3 * size_t{d}; ++k) rows_mean[k] += weight * rows[k];
+    }
+  }
+  // d/db [(x_v - o) . a] = a . (dx_v - do) + (x_v - o) . da.
+  for (uint32_t k = 0; k < d; ++k) {
+    const double* fr = frame_rows_ + kFrameRow * size_t{k};
+    double value = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double da = x.axis[0] * fr[3 + c] + x.axis[1] * fr[6 + c] + x.axis[2] * fr[9 + c];
+      value += a[c] * (rows_mean[c * size_t{d} + k] - fr[c]) + x.offset[c] * da;
+    }
+    gradient[k] = value;
+  }
+}
+
+void MeasurementFitter::evaluate(const Problem& problem, const double* b, double temperature,
+                                 double* g, double* rows) {
+  const uint32_t d = mode_count_;
+  b_eval_ = b;
+  if (++stamp_ == 0) {  // after 2^32 evaluations: start the stamps afresh
+    std::fill(pool_stamp_, pool_stamp_ + pool_.size(), 0u);
+    stamp_ = 1;
+  }
   double p[4][3];
   for (int l = 0; l < 4; ++l) {
     for (int c = 0; c < 3; ++c) {
@@ -249,155 +409,134 @@ void MeasurementFitter::evaluate(const double* b, double temperature, double g[3
       p[l][c] = value;
     }
   }
-  const double* left = p[0];
-  const double* right = p[1];
-  const double* nasion = p[2];
-  const double* occiput = p[3];
-
-  double e[3], f[3], origin[3], width_dir[3], length_dir[3], nl[3], normal[3], up[3];
-  sub(left, right, e);
-  for (int c = 0; c < 3; ++c) origin[c] = 0.5 * (left[c] + right[c]);
-  sub(nasion, origin, f);
-  g[kPorionWidth] = norm(e);
-  for (int c = 0; c < 3; ++c) width_dir[c] = e[c] / g[kPorionWidth];
-  sub(nasion, occiput, nl);
-  g[kNasionOcciput] = norm(nl);
-  for (int c = 0; c < 3; ++c) length_dir[c] = nl[c] / g[kNasionOcciput];
+  double e[3], f[3], nl[3], normal[3], unit_normal[3];
+  sub(p[0], p[1], e);
+  for (int c = 0; c < 3; ++c) origin_[c] = 0.5 * (p[0][c] + p[1][c]);
+  sub(p[2], origin_, f);
+  sub(p[2], p[3], nl);
   cross(e, f, normal);
-  const double normal_length = norm(normal);
-  for (int c = 0; c < 3; ++c) up[c] = up_sign_ * normal[c] / normal_length;
-
-  // Every candidate's position relative to o and its height along up; the highest one.
-  // The candidates scanned: all, or the working set the solve keeps (see solve()).
-  const size_t count = scan_all_ ? candidates_.size() : working_count_;
-  double best = -INFINITY;
-  size_t best_index = 0;
-  for (size_t j = 0; j < count; ++j) {
-    const size_t i = scan_all_ ? j : working_[j];
-    const float* rows = candidate_modes_ + 3 * d * i;
-    double* q = candidate_offset_ + 3 * i;
-    for (int c = 0; c < 3; ++c) {
-      const float* row = rows + c * size_t{d};
-      double value = candidate_mean_[3 * i + c];
-      for (uint32_t k = 0; k < d; ++k) value += row[k] * b[k];
-      q[c] = value - origin[c];
-    }
-    const double h = dot(q, up);
-    candidate_height_[i] = h;
-    if (h > best) {
-      best = h;
-      best_index = i;
-    }
+  const double width = norm(e), length = norm(nl), normal_length = norm(normal);
+  for (int c = 0; c < 3; ++c) {
+    lateral_[c] = e[c] / width;
+    unit_normal[c] = normal[c] / normal_length;
+    up_[c] = up_sign_ * unit_normal[c];
   }
-  if (highest != nullptr) *highest = best_index;
-  // The vertex point whose height is g_3 and whose motion gives its Jacobian: the highest
-  // candidate (exact maximum), or the softmax-weighted mean of the candidates for the smooth
-  // maximum tau log sum_v exp(h_v / tau), whose gradient is sum_v softmax_v grad h_v (and
-  // grad h_v is linear in the candidate's position and mode rows, so the weighted mean of
-  // positions and rows gives it exactly).
-  double vertex_q[3];
-  double* vertex_rows = weighted_rows_;  // 3 x d
-  double sum = 0;  // of the softmax's exponentials
-  if (!(temperature > 0)) {
-    g[kVertexHeight] = best;
-    std::memcpy(vertex_q, candidate_offset_ + 3 * best_index, sizeof vertex_q);
-    if (jacobian == nullptr) return;
-    const float* rows = candidate_modes_ + 3 * d * best_index;
-    for (size_t k = 0; k < 3 * size_t{d}; ++k) vertex_rows[k] = rows[k];
-  } else {
-    for (size_t j = 0; j < count; ++j) {
-      const size_t i = scan_all_ ? j : working_[j];
-      const double z = (candidate_height_[i] - best) / temperature;
-      if (z > -kSoftmaxCutoff) sum += std::exp(z);
-    }
-    g[kVertexHeight] = best + temperature * std::log(sum);
-    if (jacobian == nullptr) return;
-    for (int c = 0; c < 3; ++c) vertex_q[c] = 0;
-    for (size_t k = 0; k < 3 * size_t{d}; ++k) vertex_rows[k] = 0;
-    for (size_t j = 0; j < count; ++j) {
-      const size_t i = scan_all_ ? j : working_[j];
-      const double z = (candidate_height_[i] - best) / temperature;
-      if (!(z > -kSoftmaxCutoff)) continue;
-      const double weight = std::exp(z) / sum;
-      const double* q = candidate_offset_ + 3 * i;
-      for (int c = 0; c < 3; ++c) vertex_q[c] += weight * q[c];
-      const float* rows = candidate_modes_ + 3 * d * i;
-      for (size_t k = 0; k < 3 * size_t{d}; ++k) vertex_rows[k] += weight * rows[k];
-    }
-  }
-
+  cross(up_, lateral_, forward_);
   const double* jl = landmark_jacobian_;  // 3 x d each, row-major
   const double* jr = landmark_jacobian_ + 3 * size_t{d};
   const double* jn = landmark_jacobian_ + 6 * size_t{d};
   const double* jo = landmark_jacobian_ + 9 * size_t{d};
-  const double* jv = vertex_rows;
-  // Height: d/db [(x_v - o) . up] = up . (dx_v - do) + w . (de x f + e x df), where
-  // w = sign (q - (q.n)n) / |e x f| and n = unit(e x f); the triple products are rearranged
-  // as de . (f x w) + df . (w x e).
-  double unit_normal[3], w[3], fw[3], we[3];
-  for (int c = 0; c < 3; ++c) unit_normal[c] = normal[c] / normal_length;
-  const double along = dot(vertex_q, unit_normal);
-  for (int c = 0; c < 3; ++c) w[c] = up_sign_ * (vertex_q[c] - along * unit_normal[c]) / normal_length;
-  cross(f, w, fw);
-  cross(w, e, we);
-  for (uint32_t k = 0; k < d; ++k) {
-    double de[3], dorigin[3], df[3], dv[3], dlen[3];
-    for (int c = 0; c < 3; ++c) {
-      de[c] = jl[c * d + k] - jr[c * d + k];
-      dorigin[c] = 0.5 * (jl[c * d + k] + jr[c * d + k]);
-      df[c] = jn[c * d + k] - dorigin[c];
-      dv[c] = jv[c * d + k] - dorigin[c];
-      dlen[c] = jn[c * d + k] - jo[c * d + k];
+  if (rows != nullptr) {
+    // d up = sign (I - n n^T) (de x f + e x df) / |e x f|, d lateral = (I - l l^T) de / |e|,
+    // d forward = d up x lateral + up x d lateral.
+    for (uint32_t k = 0; k < d; ++k) {
+      double de[3], dorigin[3], df[3], dn1[3], dn2[3], dnormal[3], dup[3], dlat[3], t1[3], t2[3];
+      for (int c = 0; c < 3; ++c) {
+        de[c] = jl[c * d + k] - jr[c * d + k];
+        dorigin[c] = 0.5 * (jl[c * d + k] + jr[c * d + k]);
+        df[c] = jn[c * d + k] - dorigin[c];
+      }
+      cross(de, f, dn1);
+      cross(e, df, dn2);
+      for (int c = 0; c < 3; ++c) dnormal[c] = dn1[c] + dn2[c];
+      const double along = dot(unit_normal, dnormal), lateral_along = dot(lateral_, de);
+      for (int c = 0; c < 3; ++c) {
+        dup[c] = up_sign_ * (dnormal[c] - along * unit_normal[c]) / normal_length;
+        dlat[c] = (de[c] - lateral_along * lateral_[c]) / width;
+      }
+      cross(dup, lateral_, t1);
+      cross(up_, dlat, t2);
+      double* fr = frame_rows_ + kFrameRow * size_t{k};
+      for (int c = 0; c < 3; ++c) {
+        fr[c] = dorigin[c];
+        fr[3 + c] = dup[c];
+        fr[6 + c] = dlat[c];
+        fr[9 + c] = t1[c] + t2[c];
+      }
     }
-    jacobian[0 * d + k] = dot(width_dir, de);
-    jacobian[1 * d + k] = dot(length_dir, dlen);
-    jacobian[2 * d + k] = dot(up, dv) + dot(de, fw) + dot(df, we);
   }
+  for (int i = 0; i < problem.count; ++i) {
+    double* row = rows != nullptr ? rows + i * size_t{d} : nullptr;
+    const int id = problem.id[i];
+    if (id == cranio::kPorionWidth) {
+      g[i] = width;
+      if (row != nullptr) {
+        for (uint32_t k = 0; k < d; ++k) {
+          double value = 0;
+          for (int c = 0; c < 3; ++c) value += lateral_[c] * (jl[c * d + k] - jr[c * d + k]);
+          row[k] = value;
+        }
+      }
+      continue;
+    }
+    if (id == cranio::kNasionOcciput) {
+      g[i] = length;
+      if (row != nullptr) {
+        for (uint32_t k = 0; k < d; ++k) {
+          double value = 0;
+          for (int c = 0; c < 3; ++c) value += nl[c] / length * (jn[c * d + k] - jo[c * d + k]);
+          row[k] = value;
+        }
+      }
+      continue;
+    }
+    int first = 0, count = 0;
+    double coefficient = 1;
+    extremes_of(id, &first, &count, &coefficient);
+    double value = 0;
+    if (row != nullptr) std::fill(row, row + d, 0.0);
+    for (int x = first; x < first + count; ++x) {
+      double* gradient = row != nullptr ? extreme_gradient_ + x * size_t{d} : nullptr;
+      extreme_value(x, temperature, gradient);
+      value += extremes_[x].value;
+      if (row != nullptr) {
+        for (uint32_t k = 0; k < d; ++k) row[k] += coefficient * gradient[k];
+      }
+    }
+    g[i] = coefficient * value;
+  }
+}
 
-  // The smooth maximum's own curvature, (1/tau) sum_v softmax_v (grad h_v - grad g_3)
-  // (grad h_v - grad g_3)^T, into `curvature` (d x d, row-major). It is what makes the small
-  // temperatures solvable: without it, Gauss-Newton sees g_3 as linear and overshoots the
-  // crease between two candidates.
-  if (curvature == nullptr) return;
-  std::fill(curvature, curvature + size_t{d} * d, 0.0);
+void MeasurementFitter::add_curvature(int e, double temperature, double coefficient,
+                                      double* hessian, uint32_t stride) {
+  // (1/tau) sum_v softmax_v (grad h_v - grad g)(grad h_v - grad g)^T: what makes the small
+  // temperatures solvable - without it, Gauss-Newton sees the maximum as linear and overshoots
+  // the crease between two members.
   if (!(temperature > 0)) return;
   // Weights below this add nothing a Newton step notices.
   constexpr double kNegligibleWeight = 1e-9;
-  // grad h_v - grad g_3 = up . (P_v - P_mean) + de . (f x dw) + df . (dw x e), dw = w_v - w_mean:
-  // the common rows de, df per mode first (6 x d).
-  double* common = frame_rows_;
-  for (uint32_t k = 0; k < d; ++k) {
-    for (int c = 0; c < 3; ++c) {
-      const double dorigin = 0.5 * (jl[c * d + k] + jr[c * d + k]);
-      common[6 * k + c] = jl[c * d + k] - jr[c * d + k];
-      common[6 * k + 3 + c] = jn[c * d + k] - dorigin;
-    }
+  const uint32_t d = mode_count_;
+  const Extreme& x = extremes_[e];
+  double a[3];
+  for (int c = 0; c < 3; ++c) {
+    a[c] = x.axis[0] * up_[c] + x.axis[1] * lateral_[c] + x.axis[2] * forward_[c];
   }
-  double* u = height_row_;  // d
-  for (size_t j = 0; j < count; ++j) {
-    const size_t i = scan_all_ ? j : working_[j];
-    const double z = (candidate_height_[i] - best) / temperature;
+  const double best = member_height_[x.best];
+  const double* mean_gradient = extreme_gradient_ + e * size_t{d};
+  const uint32_t count = scan_all_ ? x.count : x.working_count;
+  double* u = height_row_;
+  for (uint32_t j = 0; j < count; ++j) {
+    const uint32_t mi = scan_all_ ? x.begin + j : working_[x.begin + j];
+    const double z = (member_height_[mi] - best) / temperature;
     if (!(z > -kSoftmaxCutoff)) continue;
-    const double weight = std::exp(z) / sum;
+    const double weight = std::exp(z) / x.sum;
     if (!(weight > kNegligibleWeight)) continue;
-    const double* q = candidate_offset_ + 3 * i;
-    const double along_i = dot(q, unit_normal);
-    double dw[3], fdw[3], dwe[3];
-    for (int c = 0; c < 3; ++c) {
-      dw[c] = up_sign_ * (q[c] - along_i * unit_normal[c]) / normal_length - w[c];
-    }
-    cross(f, dw, fdw);
-    cross(dw, e, dwe);
-    const float* rows = candidate_modes_ + 3 * d * i;
+    const uint32_t p = members_[mi];
+    const double* q = pool_offset_ + 3 * size_t{p};
+    const float* rows = pool_modes_ + 3 * size_t{d} * p;
     for (uint32_t k = 0; k < d; ++k) {
-      double value = dot(common + 6 * k, fdw) + dot(common + 6 * k + 3, dwe);
-      for (int c = 0; c < 3; ++c) value += up[c] * (rows[c * d + k] - jv[c * d + k]);
+      const double* fr = frame_rows_ + kFrameRow * size_t{k};
+      double value = -mean_gradient[k];
+      for (int c = 0; c < 3; ++c) {
+        const double da = x.axis[0] * fr[3 + c] + x.axis[1] * fr[6 + c] + x.axis[2] * fr[9 + c];
+        value += a[c] * (rows[c * size_t{d} + k] - fr[c]) + q[c] * da;
+      }
       u[k] = value;
     }
-    const double coefficient = weight / temperature;
+    const double factor = coefficient * weight / temperature;
     for (uint32_t k = 0; k < d; ++k) {
-      double* row = curvature + k * size_t{d};
-      const double uk = coefficient * u[k];
+      double* row = hessian + k * size_t{stride};
+      const double uk = factor * u[k];
       for (uint32_t l = 0; l < d; ++l) row[l] += uk * u[l];
     }
   }
@@ -419,47 +558,52 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
                      "measurement fit: the model has no landmark '%s' (needed: porion_left, "
                      "porion_right, nasion, occiput)", missing);
   }
-  const size_t count = count_candidates(view, terms, &up_sign_, nullptr);
-  if (count == 0) {
+  size_t pool = 0, member_count = 0;
+  if (!select_candidates(view, terms, &up_sign_, extremes_, &pool, &member_count, nullptr,
+                         nullptr)) {
     return diag.fail(Status::kInvalidArgument,
                      "measurement fit: the model's porions coincide or lie in line with the "
-                     "nasion, or nasion and occiput coincide: no head frame");
+                     "nasion, nasion and occiput coincide, or the porion midpoint lies outside "
+                     "the mean head: no head frame");
   }
-
+  const size_t n = kMaxSetMeasurements;
   b_ = take<double>(arena, d + 1);
   trial_ = take<double>(arena, d + 1);
   gradient_ = take<double>(arena, d + 1);
   diagonal_ = take<double>(arena, d + 1);
-  jacobian_ = take<double>(arena, 3 * (d + 1));
-  gain_ = take<double>(arena, 3 * (d + 1));
+  jacobian_ = take<double>(arena, n * (d + 1));
+  gain_ = take<double>(arena, n * (d + 1));
   landmark_jacobian_ = take<double>(arena, 12 * size_t{d});
-  uint32_t* candidates = take<uint32_t>(arena, count);
-  float* candidate_mean = take<float>(arena, 3 * count);
-  float* candidate_modes = take<float>(arena, 3 * count * d);
+  uint32_t* pool_ids = take<uint32_t>(arena, pool);
+  float* pool_mean = take<float>(arena, 3 * pool);
+  float* pool_modes = take<float>(arena, 3 * pool * d);
+  pool_offset_ = take<double>(arena, 3 * pool);
+  pool_stamp_ = take<uint32_t>(arena, pool);
+  uint32_t* members = take<uint32_t>(arena, member_count);
+  working_ = take<uint32_t>(arena, member_count);
+  member_height_ = take<double>(arena, member_count);
   float* prior_variance = take<float>(arena, m);
-  posterior_scratch_ = take<float>(arena, 12 * size_t{m});
+  posterior_scratch_ = take<float>(arena, (3 + 3 * n) * size_t{m});
   float_vector_[0] = take<float>(arena, d);
   float_vector_[1] = take<float>(arena, d);
-  candidate_offset_ = take<double>(arena, 3 * count);
-  candidate_height_ = take<double>(arena, count);
   weighted_rows_ = take<double>(arena, 3 * size_t{d});
+  extreme_gradient_ = take<double>(arena, kExtremeCount * size_t{d});
   height_row_ = take<double>(arena, d);
   hessian_ = take<double>(arena, size_t{d + 1} * (d + 1));
   step_ = take<double>(arena, d + 1);
-  curvature_ = take<double>(arena, size_t{d} * d);
-  frame_rows_ = take<double>(arena, 6 * size_t{d});
-  working_ = take<uint32_t>(arena, count);
-  if (working_ == nullptr || curvature_ == nullptr || frame_rows_ == nullptr || height_row_ == nullptr || hessian_ == nullptr || step_ == nullptr ||
-      candidate_offset_ == nullptr || candidate_height_ == nullptr || weighted_rows_ == nullptr ||
-      b_ == nullptr || trial_ == nullptr || gradient_ == nullptr || diagonal_ == nullptr ||
-      jacobian_ == nullptr || gain_ == nullptr || landmark_jacobian_ == nullptr ||
-      candidates == nullptr || candidate_mean == nullptr || candidate_modes == nullptr ||
-      prior_variance == nullptr || posterior_scratch_ == nullptr || float_vector_[0] == nullptr ||
-      float_vector_[1] == nullptr) {
-    return diag.fail(Status::kOutOfMemory, "measurement fit: the arena cannot hold the %zu-byte "
-                     "workspace", workspace_bytes(view));
+  frame_rows_ = take<double>(arena, kFrameRow * size_t{d});
+  const void* taken[] = {b_, trial_, gradient_, diagonal_, jacobian_, gain_, landmark_jacobian_,
+                         pool_ids, pool_mean, pool_modes, pool_offset_, pool_stamp_, members,
+                         working_, member_height_, prior_variance, posterior_scratch_,
+                         float_vector_[0], float_vector_[1], weighted_rows_, extreme_gradient_,
+                         height_row_, hessian_, step_, frame_rows_};
+  for (const void* block : taken) {
+    if (block == nullptr) {
+      return diag.fail(Status::kOutOfMemory, "measurement fit: the arena cannot hold the "
+                       "%zu-byte workspace", workspace_bytes(view));
+    }
   }
-  count_candidates(view, terms, &up_sign_, candidates);
+  select_candidates(view, terms, &up_sign_, extremes_, &pool, &member_count, pool_ids, members);
 
   const size_t m3 = 3 * size_t{m};
   for (int l = 0; l < 4; ++l) {
@@ -475,15 +619,17 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
       }
     }
   }
-  for (size_t i = 0; i < count; ++i) {
-    const size_t base = 3 * size_t{candidates[i]};
+  for (size_t i = 0; i < pool; ++i) {
+    const size_t base = 3 * size_t{pool_ids[i]};
     for (int c = 0; c < 3; ++c) {
-      candidate_mean[3 * i + c] = view.mean[base + c];
+      pool_mean[3 * i + c] = view.mean[base + c];
       for (uint32_t k = 0; k < d; ++k) {
-        candidate_modes[(3 * i + c) * d + k] = view.modes[k * m3 + base + c];
+        pool_modes[(3 * i + c) * d + k] = view.modes[k * m3 + base + c];
       }
     }
   }
+  std::fill(pool_stamp_, pool_stamp_ + pool, 0u);
+  stamp_ = 0;
   for (uint32_t v = 0; v < m; ++v) prior_variance[v] = 0;
   for (uint32_t k = 0; k < d; ++k) {
     const float lambda = view.variances[k];
@@ -493,15 +639,36 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
       prior_variance[v] += lambda * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
     }
   }
-  candidates_ = std::span<const uint32_t>(candidates, count);
-  candidate_mean_ = candidate_mean;
-  candidate_modes_ = candidate_modes;
+  pool_ = std::span<const uint32_t>(pool_ids, pool);
+  pool_mean_ = pool_mean;
+  pool_modes_ = pool_modes;
+  members_ = members;
   prior_variance_ = prior_variance;
   mode_count_ = d;
   return Status::kOk;
 }
 
 namespace {
+
+struct Field {
+  const char* name;
+  double value;
+  double low;  // value > low, or >= low when inclusive
+  bool inclusive;
+  double high;  // value <= high
+};
+
+Status check_fields(std::span<const Field> fields, Diagnostics& diag) {
+  for (const Field& f : fields) {
+    const bool above = f.inclusive ? f.value >= f.low : f.value > f.low;
+    if (!(above && f.value <= f.high)) {
+      return diag.fail(Status::kInvalidArgument,
+                       "measurement fit: option %s is %g (must be finite and in %c%g, %g])",
+                       f.name, f.value, f.inclusive ? '[' : '(', f.low, f.high);
+    }
+  }
+  return Status::kOk;
+}
 
 // Every option by name: finite and in its range (a NaN tolerance is a caller's bug, not an
 // endless fit; the ranges are MeasurementOptions' comments).
@@ -515,13 +682,6 @@ Status check_measurement_options(const MeasurementOptions& o, Diagnostics& diag)
                        c, contact_name(c), t, kMaxSoftTissueMm);
     }
   }
-  struct Field {
-    const char* name;
-    double value;
-    double low;   // value > low, or >= low when inclusive
-    bool inclusive;
-    double high;  // value <= high
-  };
   const Field fields[] = {
       {"measurement_sd_mm", o.measurement_sd_mm, 0, false, 100},
       {"log_scale_sd", o.log_scale_sd, 0, true, 10},
@@ -529,14 +689,7 @@ Status check_measurement_options(const MeasurementOptions& o, Diagnostics& diag)
       {"max_residual_mm", o.max_residual_mm, 0, false, 1e3},
       {"max_mahalanobis", o.max_mahalanobis, 0, false, 1e3},
   };
-  for (const Field& f : fields) {
-    const bool above = f.inclusive ? f.value >= f.low : f.value > f.low;
-    if (!(above && f.value <= f.high)) {
-      return diag.fail(Status::kInvalidArgument,
-                       "measurement fit: option %s is %g (must be finite and in %c%g, %g])",
-                       f.name, f.value, f.inclusive ? '[' : '(', f.low, f.high);
-    }
-  }
+  SSM_TRY(check_fields(fields, diag));
   for (int i = 0; i < kMeasurementCount; ++i) {
     if (!(o.min_mm[i] >= 0 && o.min_mm[i] < o.max_mm[i] && o.max_mm[i] <= 1e4)) {
       return diag.fail(Status::kInvalidArgument,
@@ -552,7 +705,240 @@ Status check_measurement_options(const MeasurementOptions& o, Diagnostics& diag)
   return Status::kOk;
 }
 
+Status check_set_options(const MeasurementSetOptions& o, Diagnostics& diag) {
+  if (!(o.soft_tissue_mm >= 0 && o.soft_tissue_mm < kMaxSoftTissueMm)) {
+    return diag.fail(Status::kInvalidArgument, "measurement fit: option soft_tissue_mm is %g mm "
+                     "(must be finite and in [0, %g) mm)", o.soft_tissue_mm, kMaxSoftTissueMm);
+  }
+  const Field fields[] = {
+      {"log_scale_sd", o.log_scale_sd, 0, true, 10},
+      {"tolerance", o.tolerance, 0, true, 0.5},
+      {"max_residual_mm", o.max_residual_mm, 0, false, 1e3},
+      {"max_mahalanobis", o.max_mahalanobis, 0, false, 1e3},
+  };
+  SSM_TRY(check_fields(fields, diag));
+  if (o.max_iterations == 0) {
+    return diag.fail(Status::kInvalidArgument,
+                     "measurement fit: option max_iterations is 0 (must be >= 1)");
+  }
+  return Status::kOk;
+}
+
 }  // namespace
+
+double MeasurementFitter::objective(const Problem& problem, const double* x, double temperature,
+                                    double scale_precision) {
+  const uint32_t d = mode_count_;
+  double g[kMaxSetMeasurements];
+  evaluate(problem, x, temperature, g, nullptr);
+  const double s = std::exp(x[d]);
+  double value = 0;
+  for (int i = 0; i < problem.count; ++i) {
+    const double r = (s * g[i] - problem.target[i]) / problem.sigma[i];
+    value += r * r;
+  }
+  for (uint32_t k = 0; k < d; ++k) value += x[k] * x[k] / view_.variances[k];
+  return value + scale_precision * x[d] * x[d];
+}
+
+// The iterations scan a working set per maximum: the members within kWorkingWindowMm + the
+// softmax cutoff of the top at a full scan.
+void MeasurementFitter::rebuild_working_set(const Problem& problem, double temperature) {
+  scan_all_ = true;
+  double g[kMaxSetMeasurements];
+  evaluate(problem, b_, 0, g, nullptr);
+  const double relevant = kSoftmaxCutoff * temperature;
+  for (int i = 0; i < problem.count; ++i) {
+    int first = 0, count = 0;
+    double coefficient = 1;
+    extremes_of(problem.id[i], &first, &count, &coefficient);
+    for (int e = first; e < first + count; ++e) {
+      Extreme& x = extremes_[e];
+      const double floor = member_height_[x.best] - relevant - kWorkingWindowMm;
+      x.working_count = 0;
+      for (uint32_t j = 0; j < x.count; ++j) {
+        if (member_height_[x.begin + j] >= floor) working_[x.begin + x.working_count++] = x.begin + j;
+      }
+    }
+  }
+  scan_all_ = false;
+}
+
+// After a level has settled: a full scan checks that no other member has come within the cutoff
+// of its maximum's top (it would carry weight).
+bool MeasurementFitter::working_sets_hold(const Problem& problem, double temperature) {
+  scan_all_ = true;
+  double g[kMaxSetMeasurements];
+  evaluate(problem, b_, 0, g, nullptr);
+  scan_all_ = false;
+  const double relevant = kSoftmaxCutoff * temperature;
+  for (int i = 0; i < problem.count; ++i) {
+    int first = 0, count = 0;
+    double coefficient = 1;
+    extremes_of(problem.id[i], &first, &count, &coefficient);
+    for (int e = first; e < first + count; ++e) {
+      const Extreme& x = extremes_[e];
+      const double floor = member_height_[x.best] - relevant;
+      size_t inside = 0, outside = 0;
+      for (uint32_t j = 0; j < x.count; ++j) outside += member_height_[x.begin + j] > floor;
+      for (uint32_t j = 0; j < x.working_count; ++j) {
+        inside += member_height_[working_[x.begin + j]] > floor;
+      }
+      if (inside != outside) return false;
+    }
+  }
+  return true;
+}
+
+Status MeasurementFitter::run(const Problem& problem, const Control& control,
+                              uint32_t* iterations, bool* converged, Diagnostics& diag) {
+  const uint32_t d = mode_count_;
+  const uint32_t n = d + 1;
+  const int rows = problem.count;
+  const double scale_precision =
+      !control.estimate_scale ? kFixedLogScalePrecision
+      : control.log_scale_sd > 0 ? 1.0 / (control.log_scale_sd * control.log_scale_sd)
+                                 : kFlatLogScalePrecision;
+  // Start at the mean shape with the (weighted) least-squares scale.
+  std::fill(b_, b_ + d + 1, 0.0);
+  scan_all_ = true;
+  {
+    double g[kMaxSetMeasurements];
+    evaluate(problem, b_, 0, g, nullptr);
+    double gt = 0, gg = 0;
+    for (int i = 0; i < rows; ++i) {
+      const double w = 1.0 / (problem.sigma[i] * problem.sigma[i]);
+      gt += w * g[i] * problem.target[i];
+      gg += w * g[i] * g[i];
+    }
+    if (control.estimate_scale) b_[d] = std::log(gt / gg);
+  }
+  // A maximum over vertices is piecewise smooth, with a crease wherever two members are equally
+  // extreme. Where the template comes out too large (r > 0) the optimum sits on such a crease,
+  // neighbouring vertices tied. A solve that held one vertex fixed converged, switched to the
+  // highest, and on a crease cycled between the two neighbours (instrumented on 104.1 / 117.3 /
+  // 102.1 mm: vertices 7824 and 7825 alternated 16 times, each pass leaving the other 0.25-1 um
+  // higher, until the 200 iterations ran out). So each maximum is the smooth maximum
+  // tau log sum_v exp(h_v / tau), solved at falling temperatures (each from the previous
+  // solution) down to 1 um, with its own curvature in the normal matrix; the report measures
+  // the exact maxima.
+  uint32_t iteration = 0;
+  bool settled = false;
+  for (double temperature : kTemperaturesMm) {
+    rebuild_working_set(problem, temperature);
+    double current = objective(problem, b_, temperature, scale_precision);
+    double damping = 1e-3;
+    settled = false;
+    for (; iteration < control.max_iterations && !settled; ++iteration) {
+      double g[kMaxSetMeasurements];
+      // dg/db, rows x d (the first rows * d doubles).
+      evaluate(problem, b_, temperature, g, jacobian_);
+      const double s = std::exp(b_[d]);
+      // Residual rows A (rows x (d+1)) over (b, log s), spread in place from the back.
+      double residual[kMaxSetMeasurements];
+      for (int i = 0; i < rows; ++i) residual[i] = (s * g[i] - problem.target[i]) / problem.sigma[i];
+      for (int i = rows - 1; i >= 0; --i) {
+        for (uint32_t k = d; k-- > 0;) {
+          jacobian_[i * n + k] = s * jacobian_[i * size_t{d} + k] / problem.sigma[i];
+        }
+      }
+      for (int i = 0; i < rows; ++i) jacobian_[i * n + d] = s * g[i] / problem.sigma[i];
+      // Gradient (half of it) and the damped normal matrix D (1 + damping) + A^T A, plus the
+      // smooth maxima's curvature where a maximum is too large (r > 0: there the objective is
+      // convex in it, and the term keeps the matrix positive definite).
+      for (uint32_t k = 0; k <= d; ++k) {
+        double value = k < d ? b_[k] / view_.variances[k] : scale_precision * b_[d];
+        for (int i = 0; i < rows; ++i) value += jacobian_[i * n + k] * residual[i];
+        gradient_[k] = value;
+        const double prior = k < d ? 1.0 / view_.variances[k] : scale_precision;
+        for (uint32_t l = 0; l <= d; ++l) {
+          double entry = l == k ? prior * (1 + damping) : 0.0;
+          for (int i = 0; i < rows; ++i) entry += jacobian_[i * n + k] * jacobian_[i * n + l];
+          hessian_[k * n + l] = entry;
+        }
+      }
+      for (int i = 0; i < rows; ++i) {
+        if (!(residual[i] > 0)) continue;
+        int first = 0, count = 0;
+        double coefficient = 1;
+        extremes_of(problem.id[i], &first, &count, &coefficient);
+        const double factor = residual[i] * s / problem.sigma[i] * coefficient;
+        for (int e = first; e < first + count; ++e) {
+          add_curvature(e, temperature, factor, hessian_, n);
+        }
+      }
+      if (!cholesky_solve(hessian_, n, gradient_, step_)) {
+        return diag.fail(Status::kNotConverged, "measurement fit: singular normal equations");
+      }
+      for (uint32_t k = 0; k <= d; ++k) trial_[k] = b_[k] - step_[k];
+      const double candidate = objective(problem, trial_, temperature, scale_precision);
+      // Stationary to the tolerance when the step's predicted decrease g . delta (a lower
+      // bound of the Gauss-Newton model's, in objective units) is negligible. This, not the
+      // damping, decides a rejected step: the old rule also asked for damping <= 1e-6, and a
+      // fit that reached its minimum with the damping at 1e-6 + round-off (1e-3 x 0.1^3) had
+      // every later step rejected at an ever larger damping until the iterations ran out.
+      double predicted = 0;
+      for (uint32_t k = 0; k <= d; ++k) predicted += gradient_[k] * step_[k];
+      const double negligible = control.tolerance * current + kRoundOff * (1 + current);
+      if (candidate < current) {
+        const double decrease = current - candidate;
+        std::memcpy(b_, trial_, (d + 1) * sizeof(double));
+        settled = decrease <= negligible || predicted <= negligible;
+        current = candidate;
+        damping = std::max(damping * 0.1, 1e-9);
+      } else {
+        // No decrease: at the minimum to round-off, or the step was too long.
+        settled = predicted <= negligible;
+        damping *= 10;
+      }
+      if (settled && !working_sets_hold(problem, temperature)) {
+        rebuild_working_set(problem, temperature);
+        current = objective(problem, b_, temperature, scale_precision);
+        damping = 1e-3;
+        settled = false;
+      }
+    }
+    if (!settled) break;  // out of iterations
+  }
+  scan_all_ = true;
+  *iterations = iteration;
+  *converged = settled;
+  return Status::kOk;
+}
+
+Status MeasurementFitter::finish(const Problem& problem, double* fitted, Diagnostics& diag) {
+  const uint32_t d = mode_count_;
+  const uint32_t n = d + 1;
+  const int rows = problem.count;
+  scan_all_ = true;
+  double g[kMaxSetMeasurements];
+  evaluate(problem, b_, kTemperaturesMm[std::size(kTemperaturesMm) - 1], g, jacobian_);
+  double g_exact[kMaxSetMeasurements];
+  evaluate(problem, b_, 0, g_exact, nullptr);
+  const double s = std::exp(b_[d]);
+  for (int i = 0; i < rows; ++i) fitted[i] = s * g_exact[i];
+  double sum = 0;
+  for (int i = 0; i < rows; ++i) sum += g[i];
+  if (!std::isfinite(s) || !std::isfinite(sum)) {
+    return diag.fail(Status::kNotConverged, "measurement fit: the solve diverged");
+  }
+  for (int i = rows - 1; i >= 0; --i) {
+    for (uint32_t k = d; k-- > 0;) {
+      jacobian_[i * n + k] = s * jacobian_[i * size_t{d} + k] / problem.sigma[i];
+    }
+  }
+  for (int i = 0; i < rows; ++i) jacobian_[i * n + d] = s * g[i] / problem.sigma[i];
+  // The scale's precision as in run() (diagonal_ holds the prior's).
+  if (!woodbury_inner_inverse(jacobian_, rows, diagonal_, d, posterior_inner_)) {
+    return diag.fail(Status::kNotConverged, "measurement fit: singular posterior");
+  }
+  for (uint32_t k = 0; k <= d; ++k) {
+    for (int i = 0; i < rows; ++i) gain_[k * rows + i] = jacobian_[i * n + k] / diagonal_[k];
+  }
+  posterior_rows_ = rows;
+  last_scale_ = s;
+  return Status::kOk;
+}
 
 Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
                                 const MeasurementOptions& options, std::span<float> weights,
@@ -572,6 +958,8 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
   SSM_TRY(check_measurement_options(options, diag));
   MeasurementFitReport out;
   const int contacts[3][2] = {{kPorionLeft, kPorionRight}, {kNasion, kOcciput}, {kVertex, -1}};
+  Problem problem;
+  problem.count = kMeasurementCount;
   for (int i = 0; i < kMeasurementCount; ++i) {
     const double value = skin_mm[i];
     if (!std::isfinite(value)) {
@@ -595,195 +983,50 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
                        "measurement fit: %s = %g mm leaves %g mm of bone after %g mm of soft "
                        "tissue", measurement_name(i), value, out.bone_mm[i], tissue);
     }
+    problem.id[i] = i;  // the thesis's three are the registry's ids 0..2
+    problem.target[i] = out.bone_mm[i];
+    problem.sigma[i] = options.measurement_sd_mm;
   }
-
-  const double sigma = options.measurement_sd_mm;
+  static_assert(int{kPorionWidth} == int{cranio::kPorionWidth} &&
+                int{kNasionOcciput} == int{cranio::kNasionOcciput} &&
+                int{kVertexHeight} == int{cranio::kVertexHeight});
+  Control control{options.estimate_scale, options.log_scale_sd, options.max_iterations,
+                  options.tolerance};
+  uint32_t iterations = 0;
+  bool converged = false;
+  SSM_TRY(run(problem, control, &iterations, &converged, diag));
   const double scale_precision =
       !options.estimate_scale ? kFixedLogScalePrecision
       : options.log_scale_sd > 0 ? 1.0 / (options.log_scale_sd * options.log_scale_sd)
                                  : kFlatLogScalePrecision;
-  const double* target = out.bone_mm;
-
-  // Objective at (b, t) with the vertex height at `temperature` (0: the exact maximum):
-  // measurement misfit + Mahalanobis prior + scale prior.
-  auto objective = [&](const double* x, double temperature) {
-    double g[3];
-    evaluate(x, temperature, g, nullptr, nullptr);
-    const double s = std::exp(x[d]);
-    double value = 0;
-    for (int i = 0; i < 3; ++i) value += (s * g[i] - target[i]) * (s * g[i] - target[i]);
-    value /= sigma * sigma;
-    for (uint32_t k = 0; k < d; ++k) value += x[k] * x[k] / view_.variances[k];
-    return value + scale_precision * x[d] * x[d];
-  };
-
-  // Start at the mean shape with the least-squares scale.
-  std::fill(b_, b_ + d + 1, 0.0);
-  scan_all_ = true;
-  {
-    double g[3];
-    evaluate(b_, 0, g, nullptr, nullptr);
-    if (options.estimate_scale) b_[d] = std::log(dot(g, target) / dot(g, g));
-  }
-  // The vertex height is a maximum over vertices: piecewise smooth, with a crease wherever two
-  // candidates are equally high. Where the template comes out too tall (r_3 > 0) the optimum
-  // sits on such a crease, neighbouring vertices tied. The old solve held one vertex fixed,
-  // converged, and switched to the highest: on a crease it cycled between the two neighbours
-  // (instrumented on 104.1 / 117.3 / 102.1 mm: vertices 7824 and 7825 alternated 16 times,
-  // each pass leaving the other 0.25-1 um higher, until the 200 iterations ran out). So the
-  // height is the smooth maximum tau log sum_v exp(h_v / tau), solved at falling temperatures
-  // (each from the previous solution) down to 1 um, with its own curvature in the normal
-  // matrix; the report measures the exact maximum.
-  uint32_t iteration = 0;
-  bool converged = false;
-  for (double temperature : kTemperaturesMm) {
-    // The iterations scan a working set: the candidates within kWorkingWindowMm + the softmax
-    // cutoff of the top at a full scan. After the level has settled, a full scan checks that
-    // no other candidate has come within the cutoff (it would carry weight); if one has, the
-    // set is rebuilt there and the level goes on.
-    const double relevant = kSoftmaxCutoff * temperature;
-    auto rebuild_working_set = [&] {
-      scan_all_ = true;
-      double g[3];
-      size_t top = 0;
-      evaluate(b_, 0, g, nullptr, &top);
-      const double floor = candidate_height_[top] - relevant - kWorkingWindowMm;
-      working_count_ = 0;
-      for (size_t i = 0; i < candidates_.size(); ++i) {
-        if (candidate_height_[i] >= floor) working_[working_count_++] = static_cast<uint32_t>(i);
-      }
-      scan_all_ = false;
-    };
-    rebuild_working_set();
-    double current = objective(b_, temperature);
-    double damping = 1e-3;
-    bool settled = false;
-    for (; iteration < options.max_iterations && !settled; ++iteration) {
-      double g[3];
-      // dg/db, 3 x d (the first 3d doubles), and the smooth maximum's curvature.
-      evaluate(b_, temperature, g, jacobian_, nullptr, curvature_);
-      const double s = std::exp(b_[d]);
-      // Residual rows A (3 x (d+1)) over (b, log s), spread in place from the back.
-      double residual[3];
-      for (int i = 0; i < 3; ++i) residual[i] = (s * g[i] - target[i]) / sigma;
-      for (int i = 2; i >= 0; --i) {
-        for (uint32_t k = d; k-- > 0;) jacobian_[i * (d + 1) + k] = s * jacobian_[i * d + k] / sigma;
-      }
-      for (int i = 0; i < 3; ++i) jacobian_[i * (d + 1) + d] = s * g[i] / sigma;
-      // Gradient (half of it) and the damped normal matrix D (1 + damping) + A^T A, plus the
-      // smooth maximum's curvature where the vertex height is too large (r_3 > 0: there the
-      // objective is convex in g_3, and the term keeps the matrix positive definite).
-      const uint32_t n = d + 1;
-      for (uint32_t k = 0; k <= d; ++k) {
-        double value = k < d ? b_[k] / view_.variances[k] : scale_precision * b_[d];
-        for (int i = 0; i < 3; ++i) value += jacobian_[i * (d + 1) + k] * residual[i];
-        gradient_[k] = value;
-        const double prior = k < d ? 1.0 / view_.variances[k] : scale_precision;
-        for (uint32_t l = 0; l <= d; ++l) {
-          double entry = l == k ? prior * (1 + damping) : 0.0;
-          for (int i = 0; i < 3; ++i) entry += jacobian_[i * n + k] * jacobian_[i * n + l];
-          hessian_[k * n + l] = entry;
-        }
-      }
-      if (residual[kVertexHeight] > 0) {
-        const double factor = residual[kVertexHeight] * s / sigma;
-        for (uint32_t k = 0; k < d; ++k) {
-          for (uint32_t l = 0; l < d; ++l) hessian_[k * n + l] += factor * curvature_[k * d + l];
-        }
-      }
-      if (!cholesky_solve(hessian_, n, gradient_, step_)) {
-        return diag.fail(Status::kNotConverged, "measurement fit: singular normal equations");
-      }
-      for (uint32_t k = 0; k <= d; ++k) trial_[k] = b_[k] - step_[k];
-      const double candidate = objective(trial_, temperature);
-      // Stationary to the tolerance when the step's predicted decrease g . delta (a lower
-      // bound of the Gauss-Newton model's, in objective units) is negligible. This, not the
-      // damping, decides a rejected step: the old rule also asked for damping <= 1e-6, and a
-      // fit that reached its minimum with the damping at 1e-6 + round-off (1e-3 x 0.1^3) had
-      // every later step rejected at an ever larger damping until the iterations ran out.
-      double predicted = 0;
-      for (uint32_t k = 0; k <= d; ++k) predicted += gradient_[k] * step_[k];
-      const double negligible = options.tolerance * current + kRoundOff * (1 + current);
-      if (candidate < current) {
-        const double decrease = current - candidate;
-        std::memcpy(b_, trial_, (d + 1) * sizeof(double));
-        settled = decrease <= negligible || predicted <= negligible;
-        current = candidate;
-        damping = std::max(damping * 0.1, 1e-9);
-      } else {
-        // No decrease: at the minimum to round-off, or the step was too long.
-        settled = predicted <= negligible;
-        damping *= 10;
-      }
-      if (settled) {
-        scan_all_ = true;
-        double g[3];
-        size_t top = 0;
-        evaluate(b_, 0, g, nullptr, &top);
-        const double floor = candidate_height_[top] - relevant;
-        size_t inside = 0, outside = 0;
-        for (size_t i = 0; i < candidates_.size(); ++i) outside += candidate_height_[i] > floor;
-        for (size_t j = 0; j < working_count_; ++j) inside += candidate_height_[working_[j]] > floor;
-        scan_all_ = false;
-        if (inside != outside) {
-          rebuild_working_set();
-          current = objective(b_, temperature);
-          damping = 1e-3;
-          settled = false;
-        }
-      }
-    }
-    converged = settled;
-    if (!settled) break;  // out of iterations
-  }
-  scan_all_ = true;
-
-  // Report, and the undamped posterior pieces for posterior_sd().
-  double g[3];
-  size_t highest = 0;
-  evaluate(b_, kTemperaturesMm[std::size(kTemperaturesMm) - 1], g, jacobian_, nullptr);
-  double g_exact[3];
-  evaluate(b_, 0, g_exact, nullptr, &highest);
-  out.vertex_id = candidates_[highest];
-  const double s = std::exp(b_[d]);
-  for (int i = 2; i >= 0; --i) {
-    for (uint32_t k = d; k-- > 0;) jacobian_[i * (d + 1) + k] = s * jacobian_[i * d + k] / sigma;
-  }
-  for (int i = 0; i < 3; ++i) jacobian_[i * (d + 1) + d] = s * g[i] / sigma;
-  for (uint32_t k = 0; k <= d; ++k) diagonal_[k] = k < d ? 1.0 / view_.variances[k] : scale_precision;
-  if (!woodbury_inner_inverse(jacobian_, diagonal_, d, posterior_inner_)) {
-    return diag.fail(Status::kNotConverged, "measurement fit: singular posterior");
-  }
   for (uint32_t k = 0; k <= d; ++k) {
-    for (int i = 0; i < 3; ++i) gain_[k * 3 + i] = jacobian_[i * (d + 1) + k] / diagonal_[k];
+    diagonal_[k] = k < d ? 1.0 / view_.variances[k] : scale_precision;
   }
-  last_scale_ = s;
-  out.scale = s;
+  const Status finished = finish(problem, out.fitted_mm, diag);
+  out.vertex_id = pool_[members_[extremes_[0].best]];
+  out.scale = last_scale_;
   double mahalanobis = 0;
   for (uint32_t k = 0; k < d; ++k) mahalanobis += b_[k] * b_[k] / view_.variances[k];
   out.mahalanobis = std::sqrt(mahalanobis);
-  out.iterations = iteration;
+  out.iterations = iterations;
   out.converged = converged;
   double worst = 0;
   int worst_index = 0;
   for (int i = 0; i < 3; ++i) {
-    out.fitted_mm[i] = s * g_exact[i];
-    out.residual_mm[i] = out.fitted_mm[i] - target[i];
+    out.residual_mm[i] = out.fitted_mm[i] - out.bone_mm[i];
     if (std::fabs(out.residual_mm[i]) > worst) {
       worst = std::fabs(out.residual_mm[i]);
       worst_index = i;
     }
   }
   if (report != nullptr) *report = out;
-  if (!std::isfinite(s) || !std::isfinite(g[0] + g[1] + g[2])) {
-    return diag.fail(Status::kNotConverged, "measurement fit: the solve diverged");
-  }
+  if (finished != Status::kOk) return finished;
   if (worst > options.max_residual_mm) {
     return diag.fail(Status::kImplausible,
                      "measurement fit: no plausible shape has these measurements together: "
                      "%s comes out %.2f mm from its bone-level value %.2f mm (width %.1f, "
                      "length %.1f, height %.1f mm at the skin)",
-                     measurement_name(worst_index), worst, target[worst_index], skin_mm[0],
+                     measurement_name(worst_index), worst, out.bone_mm[worst_index], skin_mm[0],
                      skin_mm[1], skin_mm[2]);
   }
   if (out.mahalanobis > options.max_mahalanobis) {
@@ -796,7 +1039,152 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
   }
   if (!converged) {
     return diag.fail(Status::kNotConverged,
-                     "measurement fit: not converged after %u iterations", iteration);
+                     "measurement fit: not converged after %u iterations", iterations);
+  }
+  for (uint32_t k = 0; k < d; ++k) weights[k] = static_cast<float>(b_[k]);
+  solved_ = true;
+  return Status::kOk;
+}
+
+Status MeasurementFitter::solve_set(std::span<const MeasurementInput> inputs,
+                                    const MeasurementSetOptions& options,
+                                    std::span<float> weights, MeasurementSetReport* report,
+                                    Diagnostics& diag) {
+  solved_ = false;
+  if (!ready()) {
+    return diag.fail(Status::kInvalidArgument, "measurement fit: not initialised");
+  }
+  const uint32_t d = mode_count_;
+  if (weights.size() < d) {
+    return diag.fail(Status::kBufferTooSmall, "measurement fit: room for %zu weights, the model "
+                     "has %u modes", weights.size(), d);
+  }
+  if (inputs.size() < 2 || inputs.size() > size_t{kMaxSetMeasurements}) {
+    return diag.fail(Status::kInvalidArgument, "measurement fit: %zu measurements given (a "
+                     "template needs 2 to %d distinct ones)", inputs.size(), kMaxSetMeasurements);
+  }
+  SSM_TRY(check_set_options(options, diag));
+  MeasurementSetReport out;
+  Problem problem;
+  problem.count = static_cast<int>(inputs.size());
+  out.count = problem.count;
+  bool seen[cranio::kRegistryMeasurementCount] = {};
+  for (int i = 0; i < problem.count; ++i) {
+    const MeasurementInput& input = inputs[size_t(i)];
+    const cranio::MeasurementDefinition* def = cranio::measurement_definition(input.id);
+    if (def == nullptr) {
+      return diag.fail(Status::kInvalidArgument, "measurement fit: measurement %d has the "
+                       "unknown id %d (the registry has ids 0..%d)", i, input.id,
+                       cranio::kRegistryMeasurementCount - 1);
+    }
+    if (seen[input.id]) {
+      return diag.fail(Status::kInvalidArgument, "measurement fit: %s is given twice",
+                       def->name);
+    }
+    seen[input.id] = true;
+    if (!std::isfinite(input.skin_mm) || !std::isfinite(input.sd_mm)) {
+      return diag.fail(Status::kNonFinite, "measurement fit: %s (value %g, sd %g) is not a "
+                       "finite number", def->name, input.skin_mm, input.sd_mm);
+    }
+    if (!(input.sd_mm >= 0 && input.sd_mm <= 100)) {
+      return diag.fail(Status::kInvalidArgument, "measurement fit: the SD of %s is %g mm (must "
+                       "be in [0, 100] mm; 0 = the registry's %g mm)", def->name, input.sd_mm,
+                       def->reading_sd_mm);
+    }
+    if (!(input.skin_mm >= def->min_mm && input.skin_mm <= def->max_mm)) {
+      return diag.fail(Status::kImplausible,
+                       "measurement fit: %s = %g mm is outside the accepted range %g..%g mm",
+                       def->name, input.skin_mm, def->min_mm, def->max_mm);
+    }
+    const double tissue = def->soft_tissue_factor * options.soft_tissue_mm;
+    out.id[i] = input.id;
+    out.skin_mm[i] = input.skin_mm;
+    out.bone_mm[i] = input.skin_mm - tissue;
+    out.sd_mm[i] = input.sd_mm > 0 ? input.sd_mm : def->reading_sd_mm;
+    if (!(out.bone_mm[i] > 0.25 * input.skin_mm)) {
+      return diag.fail(Status::kImplausible,
+                       "measurement fit: %s = %g mm leaves %g mm of bone after %g mm of soft "
+                       "tissue", def->name, input.skin_mm, out.bone_mm[i], tissue);
+    }
+    problem.id[i] = input.id;
+    problem.target[i] = out.bone_mm[i];
+    problem.sigma[i] = out.sd_mm[i];
+  }
+  Control control{options.estimate_scale, options.log_scale_sd, options.max_iterations,
+                  options.tolerance};
+  uint32_t iterations = 0;
+  bool converged = false;
+  SSM_TRY(run(problem, control, &iterations, &converged, diag));
+  const double scale_precision =
+      !options.estimate_scale ? kFixedLogScalePrecision
+      : options.log_scale_sd > 0 ? 1.0 / (options.log_scale_sd * options.log_scale_sd)
+                                 : kFlatLogScalePrecision;
+  for (uint32_t k = 0; k <= d; ++k) {
+    diagonal_[k] = k < d ? 1.0 / view_.variances[k] : scale_precision;
+  }
+  const Status finished = finish(problem, out.fitted_mm, diag);
+  {
+    // Every registry measurement of the template, exact (the posterior pieces stay the
+    // problem's: this evaluation writes no rows).
+    Problem all;
+    all.count = cranio::kRegistryMeasurementCount;
+    for (int i = 0; i < all.count; ++i) all.id[i] = i;
+    double g[cranio::kRegistryMeasurementCount];
+    scan_all_ = true;
+    evaluate(all, b_, 0, g, nullptr);
+    for (int i = 0; i < all.count; ++i) out.template_mm[i] = last_scale_ * g[i];
+    // That evaluation left the frame at the solution; the template is s (mean + P b).
+    for (int l = 0; l < 4; ++l) {
+      for (int c = 0; c < 3; ++c) {
+        const double* row = landmark_jacobian_ + (3 * l + c) * size_t{d};
+        double value = landmark_mean_[3 * l + c];
+        for (uint32_t k = 0; k < d; ++k) value += row[k] * b_[k];
+        out.landmarks_mm[3 * l + c] = last_scale_ * value;
+      }
+    }
+    // The frame written out is right-handed with forward towards the nasion: where up had to
+    // be flipped towards the vertex, lateral and forward turn with it (as in
+    // cranio::measure_definitions()).
+    for (int c = 0; c < 3; ++c) {
+      out.head_frame[c] = last_scale_ * origin_[c];
+      out.head_frame[3 + c] = up_sign_ * lateral_[c];
+      out.head_frame[6 + c] = up_sign_ * forward_[c];
+      out.head_frame[9 + c] = up_[c];
+    }
+  }
+  out.scale = last_scale_;
+  double mahalanobis = 0;
+  for (uint32_t k = 0; k < d; ++k) mahalanobis += b_[k] * b_[k] / view_.variances[k];
+  out.mahalanobis = std::sqrt(mahalanobis);
+  out.iterations = iterations;
+  out.converged = converged;
+  double worst = 0;
+  int worst_index = 0;
+  for (int i = 0; i < problem.count; ++i) {
+    out.residual_mm[i] = out.fitted_mm[i] - out.bone_mm[i];
+    if (std::fabs(out.residual_mm[i]) > worst) {
+      worst = std::fabs(out.residual_mm[i]);
+      worst_index = i;
+    }
+  }
+  if (report != nullptr) *report = out;
+  if (finished != Status::kOk) return finished;
+  const char* worst_name = cranio::measurement_definition(out.id[worst_index])->name;
+  if (worst > options.max_residual_mm) {
+    return diag.fail(Status::kImplausible,
+                     "measurement fit: no plausible shape has these measurements together: "
+                     "%s comes out %.2f mm from its bone-level value %.2f mm",
+                     worst_name, worst, out.bone_mm[worst_index]);
+  }
+  if (out.mahalanobis > options.max_mahalanobis) {
+    return diag.fail(Status::kImplausible,
+                     "measurement fit: no plausible shape has these measurements together: the "
+                     "closest is %.1f SD from the mean shape (limit %.1f)",
+                     out.mahalanobis, options.max_mahalanobis);
+  }
+  if (!converged) {
+    return diag.fail(Status::kNotConverged,
+                     "measurement fit: not converged after %u iterations", iterations);
   }
   for (uint32_t k = 0; k < d; ++k) weights[k] = static_cast<float>(b_[k]);
   solved_ = true;
@@ -835,32 +1223,33 @@ Status MeasurementFitter::posterior_sd(std::span<float> out, Diagnostics& diag) 
   // Cov(x_v) = J_v D^-1 J_v^T - B_v S^-1 B_v^T with J_v = [s P_v, x_v], B = J D^-1 A^T =
   // s P G_b + x G_s^T (G = D^-1 A^T). The products stream over the mode-major modes.
   float* x = posterior_scratch_;            // 3m: the template
-  float* pg = posterior_scratch_ + m3;      // 3 x 3m: columns of P G_b
+  float* pg = posterior_scratch_ + m3;      // N x 3m: columns of P G_b
+  const int rows = posterior_rows_;
   if (vertices(std::span<float>(x, m3), diag) != Status::kOk) return diag.code();
   const Eigen::Map<const Eigen::MatrixXf> modes(view_.modes.data(), static_cast<Eigen::Index>(m3),
                                                 static_cast<Eigen::Index>(d));
   Eigen::Map<Eigen::VectorXf> gain(float_vector_[1], static_cast<Eigen::Index>(d));
-  for (int i = 0; i < 3; ++i) {
-    for (uint32_t k = 0; k < d; ++k) gain(k) = static_cast<float>(gain_[k * 3 + i]);
+  for (int i = 0; i < rows; ++i) {
+    for (uint32_t k = 0; k < d; ++k) gain(k) = static_cast<float>(gain_[k * rows + i]);
     Eigen::Map<Eigen::VectorXf>(pg + i * m3, static_cast<Eigen::Index>(m3)).noalias() = modes * gain;
   }
   const double s = last_scale_;
   const double scale_variance = 1.0 / diagonal_[d];
   for (uint32_t v = 0; v < m; ++v) {
     const float* xv = x + 3 * size_t{v};
-    double bv[9];  // row c, column i
+    double bv[3 * kMaxSetMeasurements];  // row c, column i
     for (int c = 0; c < 3; ++c) {
-      for (int i = 0; i < 3; ++i) {
-        bv[3 * c + i] = s * pg[i * m3 + 3 * size_t{v} + c] + xv[c] * gain_[d * 3 + i];
+      for (int i = 0; i < rows; ++i) {
+        bv[rows * c + i] = s * pg[i * m3 + 3 * size_t{v} + c] + xv[c] * gain_[d * rows + i];
       }
     }
     const double xx = double{xv[0]} * xv[0] + double{xv[1]} * xv[1] + double{xv[2]} * xv[2];
     double variance = s * s * prior_variance_[v] + xx * scale_variance;
     for (int c = 0; c < 3; ++c) {
-      const double* row = bv + 3 * c;
-      for (int i = 0; i < 3; ++i) {
+      const double* row = bv + rows * c;
+      for (int i = 0; i < rows; ++i) {
         double si = 0;
-        for (int j = 0; j < 3; ++j) si += posterior_inner_[3 * i + j] * row[j];
+        for (int j = 0; j < rows; ++j) si += posterior_inner_[rows * i + j] * row[j];
         variance -= row[i] * si;
       }
     }

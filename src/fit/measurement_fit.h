@@ -1,32 +1,40 @@
-// Measurements -> the most plausible shape (thesis Sec. 6.4): the three non-invasive caliper
-// measurements of an infant head, brought from the skin to the bone by a soft-tissue thickness
-// per contact point, and the shape weights b (and scale s) of a neurocranium model that
-// reproduce them while staying most probable under the model:
+// Measurements -> the most plausible shape (thesis Sec. 6.4): caliper and tape measurements of
+// an infant head, brought from the skin to the bone by a soft-tissue thickness per skin contact,
+// and the shape weights b (and scale s) of a neurocranium model that reproduce them while
+// staying most probable under the model:
 //
-//   minimise  sum_i (s g_i(b) - m_i)^2 / sigma^2  +  sum_k b_k^2 / lambda_k  (+ scale prior)
+//   minimise  sum_i (s g_i(b) - m_i)^2 / sigma_i^2  +  sum_k b_k^2 / lambda_k  (+ scale prior)
+//
+// over any subset of two or more measurements of the registry (src/cranio/measurement_registry.h,
+// each with its reading SD sigma_i), or the thesis's three with one SD (solve()):
 //
 // g_1 = |porion_left - porion_right|                 width between the auditory canals
 // g_2 = |nasion - occiput|                           nasion to occiput
 // g_3 = max_v (x_v - o) . up                          vertex height above the porion midpoint o
+// g_4 = max_v (x_v - o) . lateral + max_v -(...)      head breadth eu-eu
+// g_5 = max_v (x_v - o) . forward + max_v -(...)      head length g-op
+// g_6 = (2 pi / K) sum_k max_v (x_v - o) . u_k        head circumference (support function)
 // with up the unit normal of the plane through both porions and the nasion, oriented towards the
-// skull cap (the definitions of src/cranio/measurements.h and docs/cranio-population.md), the
-// vertex found among the model vertices that can be highest.
+// skull cap, lateral = unit(porion_left - porion_right), forward = up x lateral (the head frame
+// of src/cranio/measurements.h), each maximum sought among the model vertices that can realise
+// it (on the mean at least 85 % of the extreme's reach from o).
 //
-// The maximum has creases where two vertices are equally high, and the optimum often lies on
+// A maximum has creases where two vertices are equally extreme, and the optimum often lies on
 // one (the template a little too tall, pushing its two highest vertices down together); a solve
-// that holds one vertex fixed cycles there between the two. So g_3 is replaced by the smooth
-// maximum tau log sum_v exp(h_v / tau) (>= the maximum, by at most tau log(count)), solved by
-// Levenberg-Marquardt on (b, log s) at tau = 0.1, 0.01 and 0.001 mm in turn, each from the
-// previous solution. The normal matrix is the diagonal prior plus the three measurement rows
-// (A^T A) plus, where the height comes out too large, the smooth maximum's own curvature
+// that holds one vertex fixed cycles there between the two. So every maximum is replaced by the
+// smooth maximum tau log sum_v exp(h_v / tau) (>= the maximum, by at most tau log(count)), solved
+// by Levenberg-Marquardt on (b, log s) at tau = 0.1, 0.01 and 0.001 mm in turn, each from the
+// previous solution. The normal matrix is the diagonal prior plus the measurement rows (A^T A)
+// plus, where a maximum comes out too large, the smooth maximum's own curvature
 // (1/tau) Cov_softmax(grad h_v), which keeps the steps Newton-like as tau shrinks: a dense
 // (d+1) x (d+1) Cholesky solve. A step is kept only if it lowers the (smoothed) objective; the
 // solve has converged when a step's predicted decrease is below the tolerance. The report gives
-// the exact maximum. The posterior covariance of (b, log s) at the solution gives a per-vertex
-// standard deviation of the template's position: where the surgeon can trust it.
+// the exact maxima. The posterior covariance of (b, log s) at the solution gives a per-vertex
+// standard deviation of the template's position: where the surgeon can trust it; it shrinks
+// with every measurement given and with a smaller reading SD.
 //
-// Kernel code: init() takes its workspace from an Arena (workspace_bytes()); solve() and
-// posterior_sd() allocate nothing.
+// Kernel code: init() takes its workspace from an Arena (workspace_bytes()); solve(),
+// solve_set() and posterior_sd() allocate nothing.
 #pragma once
 
 #include <cstddef>
@@ -36,6 +44,7 @@
 #include "core/arena.h"
 #include "core/diagnostics.h"
 #include "core/status.h"
+#include "cranio/measurement_registry.h"
 #include "model/model_file.h"
 
 namespace ssm::fit {
@@ -101,13 +110,54 @@ struct MeasurementFitReport {
   bool converged = false;
 };
 
+// One reading of a registry measurement (cranio::MeasurementId) at the skin; sd_mm 0 means the
+// registry's reading SD.
+struct MeasurementInput {
+  int id = 0;
+  double skin_mm = 0;
+  double sd_mm = 0;
+};
+inline constexpr int kMaxSetMeasurements = cranio::kRegistryMeasurementCount;
+
+struct MeasurementSetOptions {
+  // Soft tissue between skin and bone at every skin contact (mm, [0, kMaxSoftTissueMm)); the
+  // tape's bone-level circumference is the skin's minus 2 pi times it.
+  double soft_tissue_mm = kDefaultSoftTissueMm;
+  bool estimate_scale = true;
+  double log_scale_sd = 0;
+  uint32_t max_iterations = 200;
+  double tolerance = 1e-9;
+  double max_residual_mm = 2.0;
+  double max_mahalanobis = 5.0;
+};
+
+struct MeasurementSetReport {
+  int count = 0;  // of the inputs, in their order
+  int id[kMaxSetMeasurements] = {};
+  double skin_mm[kMaxSetMeasurements] = {};
+  double bone_mm[kMaxSetMeasurements] = {};
+  double sd_mm[kMaxSetMeasurements] = {};  // the SD used (given or the registry's)
+  double fitted_mm[kMaxSetMeasurements] = {};
+  double residual_mm[kMaxSetMeasurements] = {};
+  // Every registry measurement of the template (bone level, exact maxima), by id.
+  double template_mm[cranio::kRegistryMeasurementCount] = {};
+  // The template's landmarks (exact surface points; porion_left, porion_right, nasion,
+  // occiput, 3 each) and its head frame (origin, lateral, forward, up), in the model frame (mm).
+  double landmarks_mm[12] = {};
+  double head_frame[12] = {};
+  double scale = 1;
+  double mahalanobis = 0;
+  uint32_t iterations = 0;
+  bool converged = false;
+};
+
 class MeasurementFitter {
  public:
   // 0 for a model init() refuses (no landmarks, no head frame).
   static size_t workspace_bytes(const model::ModelView& view);
 
   // Finds the landmarks (kNotFound names a missing one), orients `up` on the mean, selects the
-  // vertices that can be the vertex, and precomputes the prior per-vertex variance.
+  // vertices that can realise each maximum, and precomputes the prior per-vertex variance.
   [[nodiscard]] Status init(const model::ModelView& view, Arena& arena, Diagnostics& diag);
   bool ready() const { return mode_count_ != 0; }
 
@@ -122,6 +172,13 @@ class MeasurementFitter {
                              const MeasurementOptions& options, std::span<float> weights,
                              MeasurementFitReport* report, Diagnostics& diag);
 
+  // Any two or more distinct registry measurements, each weighted by its SD; the accepted
+  // ranges are the registry's. Errors as solve(), plus kInvalidArgument for fewer than two
+  // inputs, an unknown or repeated id, or an SD outside [0, 100] mm. Allocates nothing.
+  [[nodiscard]] Status solve_set(std::span<const MeasurementInput> inputs,
+                                 const MeasurementSetOptions& options, std::span<float> weights,
+                                 MeasurementSetReport* report, Diagnostics& diag);
+
   // After a successful solve: the template's vertices s (mean + P b) (3m floats, model frame).
   [[nodiscard]] Status vertices(std::span<float> out, Diagnostics& diag) const;
   // After a successful solve: per vertex, the posterior standard deviation of its position
@@ -133,19 +190,61 @@ class MeasurementFitter {
     uint32_t vertex[3];
     double weight[3];
   };
-  // The landmarks and the vertex candidates of `view` on its mean; false if a landmark is
-  // missing (`missing` names it) or the head frame is degenerate.
+  // A maximum over vertices of (x_v - o) . a, a = axis[0] up + axis[1] lateral + axis[2]
+  // forward; its candidates are members_[begin, begin + count) (indices into the pool).
+  struct Extreme {
+    double axis[3] = {};
+    uint32_t begin = 0, count = 0;
+    uint32_t working_count = 0;
+    // At the last evaluation: the value, the highest member (index into members_), the
+    // softmax-weighted offset q (3) and the sum of the exponentials.
+    double value = 0, offset[3] = {}, sum = 0;
+    uint32_t best = 0;
+  };
+  static constexpr int kExtremeCount = 5 + cranio::kCircumferenceDirections;
+  // The fit's problem: which measurements, their bone-level targets and SDs.
+  struct Problem {
+    int count = 0;
+    int id[kMaxSetMeasurements] = {};
+    double target[kMaxSetMeasurements] = {};
+    double sigma[kMaxSetMeasurements] = {};
+  };
+  struct Control {
+    bool estimate_scale = true;
+    double log_scale_sd = 0;
+    uint32_t max_iterations = 200;
+    double tolerance = 1e-9;
+  };
+
+  // The landmarks of `view` on its mean; false if one is missing (`missing` names it).
   static bool find_landmarks(const model::ModelView& view, LandmarkTerm terms[4],
                              const char** missing);
-  static size_t count_candidates(const model::ModelView& view, const LandmarkTerm terms[4],
-                                 double* up_sign, uint32_t* out);
-  // Evaluates g (and, when jacobian != nullptr, dg/db as 3 x d row-major) at b. The vertex
-  // height is the exact maximum over the candidates when temperature is 0, else their smooth
-  // maximum tau log sum_v exp(h_v / tau) (tau = temperature, mm). *highest: the index of the
-  // highest candidate. curvature (d x d, needs jacobian): the smooth maximum's Hessian part
-  // (1/tau) sum_v softmax_v (grad h_v - grad g_3)(grad h_v - grad g_3)^T (0 when exact).
-  void evaluate(const double* b, double temperature, double g[3], double* jacobian,
-                size_t* highest, double* curvature = nullptr) const;
+  // On the mean: the extremes' axes and reach, up's orientation; false for no head frame.
+  // Counts (and, when the out pointers are set, writes) the pool and the extremes' members.
+  static bool select_candidates(const model::ModelView& view, const LandmarkTerm terms[4],
+                                double* up_sign, Extreme extremes[kExtremeCount],
+                                size_t* pool_count, size_t* member_count, uint32_t* pool_ids,
+                                uint32_t* members);
+  // The extremes measurement `id` sums, and their coefficient.
+  static void extremes_of(int id, int* first, int* count, double* coefficient);
+  // Evaluates the problem's measurements g (and, with rows != nullptr, dg/db as count x d) at b;
+  // temperature 0: exact maxima. Leaves the frame rows and each used extreme's state for
+  // add_curvature().
+  void evaluate(const Problem& problem, const double* b, double temperature, double* g,
+                double* rows);
+  // Adds coefficient * the smooth maximum's Hessian of extreme e (d x d) into `hessian` with
+  // row stride `stride` (after an evaluate() with rows at temperature > 0).
+  void add_curvature(int e, double temperature, double coefficient, double* hessian,
+                     uint32_t stride);
+  void extreme_value(int e, double temperature, double* gradient);
+  void rebuild_working_set(const Problem& problem, double temperature);
+  bool working_sets_hold(const Problem& problem, double temperature);
+  [[nodiscard]] Status run(const Problem& problem, const Control& control,
+                           uint32_t* iterations, bool* converged, Diagnostics& diag);
+  // The exact measurements of the solution and the posterior pieces for posterior_sd().
+  [[nodiscard]] Status finish(const Problem& problem, double* fitted, Diagnostics& diag);
+  double objective(const Problem& problem, const double* x, double temperature,
+                   double scale_precision);
 
   model::ModelView view_;
   uint32_t mode_count_ = 0;
@@ -153,33 +252,41 @@ class MeasurementFitter {
   // Landmarks are linear in b: mean positions (4 x 3) and Jacobians (12 x d, row-major).
   double landmark_mean_[12] = {};
   double* landmark_jacobian_ = nullptr;
-  // Vertex candidates, copied vertex-major so that evaluating them streams: ids, mean (3 per
-  // candidate) and mode rows (3 x d per candidate).
-  std::span<const uint32_t> candidates_;
-  const float* candidate_mean_ = nullptr;
-  const float* candidate_modes_ = nullptr;
+  // The pool: every vertex that is a candidate of some extreme, copied vertex-major so that
+  // evaluating them streams: ids, mean (3 per vertex) and mode rows (3 x d per vertex).
+  std::span<const uint32_t> pool_;
+  const float* pool_mean_ = nullptr;
+  const float* pool_modes_ = nullptr;
+  double* pool_offset_ = nullptr;  // 3 per pool vertex: x_v - o at the last evaluation
+  uint32_t* pool_stamp_ = nullptr; // the evaluation that computed pool_offset_
+  uint32_t stamp_ = 0;
+  const double* b_eval_ = nullptr;  // the weights of the evaluation in progress
+  Extreme extremes_[kExtremeCount];
+  const uint32_t* members_ = nullptr;  // pool indices, per extreme (ascending)
+  uint32_t* working_ = nullptr;        // per extreme: the members the iterations scan
+  double* member_height_ = nullptr;    // per member: its height at the last evaluation
+  bool scan_all_ = true;               // evaluate() scans every member
   const float* prior_variance_ = nullptr;  // per vertex: sum_k lambda_k |P_vk|^2
+  // The frame at the last evaluation: origin, up, lateral, forward; and per mode their
+  // derivatives (12 per mode: d origin, d up, d lateral, d forward).
+  double origin_[3] = {}, up_[3] = {}, lateral_[3] = {}, forward_[3] = {};
+  double* frame_rows_ = nullptr;
   // Workspace.
   double* b_ = nullptr;          // d + 1: the weights and log s
   double* trial_ = nullptr;      // d + 1
   double* gradient_ = nullptr;   // d + 1
   double* diagonal_ = nullptr;   // d + 1
-  double* jacobian_ = nullptr;   // 3 x (d + 1): residual rows over (b, log s)
-  double* gain_ = nullptr;       // (d + 1) x 3: D^-1 A^T at the solution
-  double* candidate_offset_ = nullptr;  // 3 per candidate: x_v - o at the last evaluation
-  double* candidate_height_ = nullptr;  // per candidate: its height at the last evaluation
-  double* weighted_rows_ = nullptr;     // 3 x d: the vertex point's mode rows
+  double* jacobian_ = nullptr;   // N x (d + 1): residual rows over (b, log s)
+  double* gain_ = nullptr;       // (d + 1) x N: D^-1 A^T at the solution
+  double* weighted_rows_ = nullptr;     // 3 x d: an extreme's softmax-weighted mode rows
+  double* extreme_gradient_ = nullptr;  // kExtremeCount x d
   double* height_row_ = nullptr;        // d: one candidate's height gradient
-  double* curvature_ = nullptr;         // d x d: the smooth maximum's curvature
-  double* frame_rows_ = nullptr;        // 6 x d: d(porion difference), d(nasion - o) per mode
-  uint32_t* working_ = nullptr;         // the candidates the iterations scan (ascending)
-  size_t working_count_ = 0;
-  bool scan_all_ = true;                // evaluate() scans every candidate
   double* hessian_ = nullptr;           // (d + 1) x (d + 1): the damped normal matrix
   double* step_ = nullptr;              // d + 1
-  float* posterior_scratch_ = nullptr;  // 12m: the template and P G (posterior_sd)
+  float* posterior_scratch_ = nullptr;  // (3 + 3 N) m: the template and P G (posterior_sd)
   float* float_vector_[2] = {nullptr, nullptr};  // d each: b and a gain column as floats
-  double posterior_inner_[9] = {};      // (I + A D^-1 A^T)^-1 at the solution
+  double posterior_inner_[kMaxSetMeasurements * kMaxSetMeasurements] = {};
+  int posterior_rows_ = 0;
   double last_scale_ = 1;
   bool solved_ = false;
 };

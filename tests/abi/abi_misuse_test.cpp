@@ -865,6 +865,146 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                      std::isfinite(bad) ? SSM_ERROR_IMPLAUSIBLE : SSM_ERROR_NON_FINITE,
                      "ssm_template_from_measurements"});
   }
+  cases.push_back({"ssm_measurement_count", "out_count NULL",
+                   [] { return ssm_measurement_count(nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   "out_count is NULL"});
+  cases.push_back({"ssm_measurement_describe", "out_info NULL",
+                   [] { return ssm_measurement_describe(0, nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   "out_info is NULL"});
+  for (const int32_t id : {-1, 6, INT32_MAX, INT32_MIN}) {
+    cases.push_back({"ssm_measurement_describe", "id " + std::to_string(id), [id] {
+                       ssm_measurement_info info;
+                       info.struct_size = sizeof info;
+                       return ssm_measurement_describe(id, &info);
+                     },
+                     SSM_ERROR_NOT_FOUND, "id"});
+  }
+  for (const size_t size : {size_t{0}, size_t{1}}) {
+    cases.push_back({"ssm_measurement_describe", "struct_size " + std::to_string(size), [size] {
+                       ssm_measurement_info info;
+                       info.struct_size = size;
+                       return ssm_measurement_describe(0, &info);
+                     },
+                     SSM_ERROR_VERSION_MISMATCH, "struct_size"});
+  }
+  cases.push_back({"ssm_measurement_find", "name NULL", [] {
+                     int32_t id = 0;
+                     return ssm_measurement_find(nullptr, &id);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "name is NULL"});
+  cases.push_back({"ssm_measurement_find", "out_id NULL",
+                   [] { return ssm_measurement_find("head_length", nullptr); },
+                   SSM_ERROR_NULL_ARGUMENT, "out_id is NULL"});
+  cases.push_back({"ssm_measurement_find", "unknown name", [] {
+                     int32_t id = 0;
+                     return ssm_measurement_find("head_girth", &id);
+                   },
+                   SSM_ERROR_NOT_FOUND, "head_girth"});
+  cases.push_back({"ssm_template_set_options_default", "options NULL",
+                   [] { return ssm_template_set_options_default(nullptr); },
+                   SSM_ERROR_NULL_ARGUMENT, "options is NULL"});
+  ssm_template_set_options set_options;
+  ssm_template_set_options_default(&set_options);
+  const ssm_measurement_value readings[2] = {{SSM_MEASUREMENT_PORION_WIDTH, 127, 0},
+                                             {SSM_MEASUREMENT_NASION_OCCIPUT, 152, 0}};
+  add_handle_cases<ssm_model>(cases, "ssm_template_from_measurement_set", "model", bad_models,
+                              [&](ssm_model* h) {
+                                return ssm_template_from_measurement_set(
+                                    h, readings, 2, nullptr, weights.data(), d, nullptr, 0,
+                                    nullptr, 0, nullptr);
+                              });
+  cases.push_back({"ssm_template_from_measurement_set", "values NULL", [&] {
+                     return ssm_template_from_measurement_set(model, nullptr, 2, nullptr,
+                                                              weights.data(), d, nullptr, 0,
+                                                              nullptr, 0, nullptr);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "values is NULL"});
+  cases.push_back({"ssm_template_from_measurement_set", "out_weights NULL", [&] {
+                     return ssm_template_from_measurement_set(model, readings, 2, nullptr,
+                                                              nullptr, d, nullptr, 0, nullptr, 0,
+                                                              nullptr);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "out_weights is NULL"});
+  for (const size_t count : {size_t{0}, size_t{1}, size_t{7}, SIZE_MAX}) {
+    cases.push_back({"ssm_template_from_measurement_set", "value_count " + std::to_string(count),
+                     [&, count] {
+                       return ssm_template_from_measurement_set(model, readings, count, nullptr,
+                                                                weights.data(), d, nullptr, 0,
+                                                                nullptr, 0, nullptr);
+                     },
+                     SSM_ERROR_INVALID_ARGUMENT, "value_count"});
+  }
+  cases.push_back({"ssm_template_from_measurement_set", "weight_count 0", [&] {
+                     return ssm_template_from_measurement_set(model, readings, 2, nullptr,
+                                                              weights.data(), 0, nullptr, 0,
+                                                              nullptr, 0, nullptr);
+                   },
+                   SSM_ERROR_BUFFER_TOO_SMALL, "weight_count"});
+  cases.push_back({"ssm_template_from_measurement_set", "vertex_float_count too small", [&] {
+                     return ssm_template_from_measurement_set(model, readings, 2, nullptr,
+                                                              weights.data(), d, vertices.data(),
+                                                              3, nullptr, 0, nullptr);
+                   },
+                   SSM_ERROR_BUFFER_TOO_SMALL, "vertex_float_count"});
+  cases.push_back({"ssm_template_from_measurement_set", "sd_count too small", [&] {
+                     return ssm_template_from_measurement_set(model, readings, 2, nullptr,
+                                                              weights.data(), d, nullptr, 0,
+                                                              sd.data(), 1, nullptr);
+                   },
+                   SSM_ERROR_BUFFER_TOO_SMALL, "sd_count"});
+  cases.push_back({"ssm_template_from_measurement_set", "out_result struct_size 1", [&] {
+                     ssm_template_set_result result;
+                     result.struct_size = 1;
+                     return ssm_template_from_measurement_set(model, readings, 2, nullptr,
+                                                              weights.data(), d, nullptr, 0,
+                                                              nullptr, 0, &result);
+                   },
+                   SSM_ERROR_VERSION_MISMATCH, "struct_size"});
+  for (const size_t size : bad_sizes) {
+    const ssm_template_set_options o = sized(set_options, size);
+    cases.push_back({"ssm_template_from_measurement_set", "options struct_size " +
+                                                              std::to_string(size),
+                     [&, o] {
+                       return ssm_template_from_measurement_set(model, readings, 2, &o,
+                                                                weights.data(), d, nullptr, 0,
+                                                                nullptr, 0, nullptr);
+                     },
+                     SSM_ERROR_VERSION_MISMATCH, "struct_size"});
+  }
+  {
+    ssm_template_set_options o = set_options;
+    o.head_frame = 2;
+    cases.push_back({"ssm_template_from_measurement_set", "head_frame 2", [&, o] {
+                       return ssm_template_from_measurement_set(model, readings, 2, &o,
+                                                                weights.data(), d, nullptr, 0,
+                                                                nullptr, 0, nullptr);
+                     },
+                     SSM_ERROR_INVALID_ARGUMENT, "head_frame"});
+  }
+  for (const double bad : {std::nan(""), HUGE_VAL, 1e300, -5.0}) {
+    cases.push_back({"ssm_template_from_measurement_set", "value " + std::to_string(bad),
+                     [&, bad] {
+                       const ssm_measurement_value values[2] = {
+                           {SSM_MEASUREMENT_PORION_WIDTH, 127, 0},
+                           {SSM_MEASUREMENT_HEAD_LENGTH, bad, 0}};
+                       return ssm_template_from_measurement_set(model, values, 2, nullptr,
+                                                                weights.data(), d, nullptr, 0,
+                                                                nullptr, 0, nullptr);
+                     },
+                     std::isfinite(bad) ? SSM_ERROR_IMPLAUSIBLE : SSM_ERROR_NON_FINITE,
+                     "head_length"});
+  }
+  for (const int32_t id : {-1, 6, INT32_MAX}) {
+    cases.push_back({"ssm_template_from_measurement_set", "id " + std::to_string(id),
+                     [&, id] {
+                       const ssm_measurement_value values[2] = {
+                           {SSM_MEASUREMENT_PORION_WIDTH, 127, 0}, {id, 150, 0}};
+                       return ssm_template_from_measurement_set(model, values, 2, nullptr,
+                                                                weights.data(), d, nullptr, 0,
+                                                                nullptr, 0, nullptr);
+                     },
+                     SSM_ERROR_INVALID_ARGUMENT, "unknown id"});
+  }
   cases.push_back({"ssm_fit_options_default", "options NULL",
                    [] { return ssm_fit_options_default(nullptr); }, SSM_ERROR_NULL_ARGUMENT,
                    "options is NULL"});

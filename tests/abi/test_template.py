@@ -125,6 +125,123 @@ class TemplateTest(unittest.TestCase):
             self.assertIn(field, caught.exception.message)
 
 
+def registry(points, ids):
+    """Every registry measurement by its definition on a model instance (include/ssm/ssm.h),
+    over every vertex of the (n, 3) `points`, and the convex hull perimeter of the outline (an
+    independent oracle of the tape's support-function integral)."""
+    points = np.asarray(points, dtype=np.float64)
+    left, right, nasion, occiput = (points[ids[name]] for name in
+                                    ("porion_left", "porion_right", "nasion", "occiput"))
+    origin = (left + right) / 2
+    lateral = (left - right) / np.linalg.norm(left - right)
+    up = np.cross(left - right, nasion - origin)
+    up /= np.linalg.norm(up)
+    q = points - origin
+    sign = -1.0 if (q @ up).max() < -(q @ up).min() else 1.0
+    up, forward = sign * up, np.cross(up, lateral)  # forward towards the nasion
+    lateral = np.cross(forward, up)                 # right-handed
+    x, y, z = q @ lateral, q @ forward, q @ up
+    theta = 2 * np.pi * np.arange(64) / 64
+    support = (np.outer(np.cos(theta), y) + np.outer(np.sin(theta), x)).max(axis=1)
+    values = {
+        "porion_width": np.linalg.norm(left - right),
+        "nasion_occiput": np.linalg.norm(nasion - occiput),
+        "vertex_height": z.max(),
+        "head_breadth": x.max() - x.min(),
+        "head_length": y.max() - y.min(),
+        "head_circumference": support.sum() * 2 * np.pi / 64,
+    }
+    return values, hull_perimeter(np.column_stack([x, y])), (origin, lateral, forward, up)
+
+
+def hull_perimeter(points):
+    """Perimeter of the convex hull of 2-D points (Andrew's monotone chain)."""
+    pts = sorted(set(map(tuple, np.round(points, 9))))
+
+    def half(sequence):
+        chain = []
+        for p in sequence:
+            while len(chain) >= 2 and ((chain[-1][0] - chain[-2][0]) * (p[1] - chain[-2][1]) -
+                                       (chain[-1][1] - chain[-2][1]) * (p[0] - chain[-2][0])) <= 0:
+                chain.pop()
+            chain.append(p)
+        return chain
+
+    hull = half(pts)[:-1] + half(reversed(pts))[:-1]
+    return sum(math.dist(hull[i], hull[(i + 1) % len(hull)]) for i in range(len(hull)))
+
+
+class TemplateSetTest(unittest.TestCase):
+    setUp = TemplateTest.setUp
+    tearDown = TemplateTest.tearDown
+
+    def test_registry_lists_every_measurement(self):
+        infos = ssm.measurements()
+        self.assertEqual([i.name.decode() for i in infos],
+                         ["porion_width", "nasion_occiput", "vertex_height", "head_breadth",
+                          "head_length", "head_circumference"])
+        for info in infos:
+            self.assertEqual(ssm.measurement_find(info.name.decode()), info.id)
+            self.assertGreater(info.reading_sd_mm, 0)
+        tape = ssm.measurement_describe(ssm.measurement_find("head_circumference"))
+        self.assertEqual(tape.instrument, ssm.INSTRUMENT_TAPE)
+        self.assertEqual(tape.instrument_name, b"tape")
+        with self.assertRaises(ssm.SsmError) as caught:
+            ssm.measurement_find("head_girth")
+        self.assertEqual(caught.exception.name, "SSM_ERROR_NOT_FOUND")
+
+    def test_template_from_circumference_length_and_breadth(self):
+        b = (80.0, -60.0, 40.0)
+        truth = [self.mean[r] + sum(b[k] * self.modes[k * 3 * self.m + r] for k in range(3))
+                 for r in range(3 * self.m)]
+        bone, _, _ = registry(np.reshape(truth, (-1, 3)), self.ids)
+        readings = {"head_circumference": bone["head_circumference"] + 2 * math.pi * 3,
+                    "head_length": bone["head_length"] + 6,
+                    "head_breadth": (bone["head_breadth"] + 6, 0.3)}
+        weights, vertices, sd, result = self.model.template_from_measurement_set(readings)
+        self.assertEqual(result.converged, 1)
+        self.assertEqual(result.count, 3)
+        fitted, hull, frame = registry(vertices, self.ids)
+        for i, name in enumerate(readings):
+            self.assertAlmostEqual(result.bone_mm[i], bone[name], places=9)
+            self.assertAlmostEqual(fitted[name], bone[name], delta=0.05, msg=name)
+            self.assertAlmostEqual(result.fitted_mm[i], fitted[name], delta=1e-3, msg=name)
+        self.assertAlmostEqual(result.sd_mm[2], 0.3)
+        self.assertAlmostEqual(result.sd_mm[0], 1.0)
+        for name, value in fitted.items():
+            self.assertAlmostEqual(result.template_mm[ssm.measurement_find(name)], value,
+                                   delta=1e-3, msg=name)
+        self.assertAlmostEqual(result.cephalic_index,
+                               100 * fitted["head_breadth"] / fitted["head_length"], delta=1e-3)
+        # The support-function integral against the exact hull perimeter of the outline.
+        self.assertAlmostEqual(fitted["head_circumference"], hull, delta=0.5)
+        # The head frame and landmarks, and the template written in it.
+        origin, lateral, forward, up = frame
+        returned = np.reshape(list(result.head_frame), (4, 3))
+        for got, want in zip(returned, frame):
+            np.testing.assert_allclose(got, want, atol=1e-4)
+        options = ssm.template_set_options_default()
+        options.head_frame = 1
+        _, in_head, _, _ = self.model.template_from_measurement_set(readings, options)
+        left = in_head[self.ids["porion_left"]]
+        np.testing.assert_allclose(np.abs(left), [fitted["porion_width"] / 2, 0, 0], atol=1e-3)
+        nasion = in_head[self.ids["nasion"]]
+        self.assertAlmostEqual(float(nasion[0]), 0, delta=1e-3)
+        self.assertAlmostEqual(float(nasion[2]), 0, delta=1e-3)
+        self.assertGreater(float(nasion[1]), 0)
+
+    def test_bad_readings_are_refused_by_name(self):
+        with self.assertRaises(ssm.SsmError) as caught:
+            self.model.template_from_measurement_set({"head_length": 150})
+        self.assertEqual(caught.exception.name, "SSM_ERROR_INVALID_ARGUMENT")
+        self.assertIn("value_count", caught.exception.message)
+        with self.assertRaises(ssm.SsmError) as caught:
+            self.model.template_from_measurement_set({"head_length": 150,
+                                                      "head_circumference": 900})
+        self.assertEqual(caught.exception.name, "SSM_ERROR_IMPLAUSIBLE")
+        self.assertIn("head_circumference", caught.exception.message)
+
+
 class TemplateWithoutLandmarksTest(unittest.TestCase):
     def test_a_model_without_the_landmarks_says_which_is_missing(self):
         data = write_ssm([0, 0, 0, 10, 0, 0, 0, 10, 0, 0, 0, 10],

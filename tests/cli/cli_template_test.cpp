@@ -107,6 +107,73 @@ TEST(CliTemplate, RefusedInputNamesTheMeasurementAndWritesNothing) {
   EXPECT_FALSE(exists(dir + "/t.ply"));
 }
 
+TEST(CliTemplate, MeasureTakesAnyRegistrySetAndWritesTheHeadFrame) {
+  const std::string dir = scratch();
+  const std::string model = write_model(dir);
+  // The thesis template's own head circumference, length and breadth (bone level) as readings
+  // at the skin: the set's template must reproduce them.
+  CliResult run = ssmkit(dir, "template --width 127 --length 152 --height 84 --model '" + model +
+                                  "' --out '" + dir + "/a.stl' --report '" + dir + "/a.json'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string thesis = test::read_bytes(dir + "/a.json");
+  const size_t at = thesis.find("\"template_measurements_bone_mm\"");
+  ASSERT_NE(at, std::string::npos) << thesis;
+  const double hc = json_value(thesis, "head_circumference", at);
+  const double length = json_value(thesis, "head_length", at);
+  const double breadth = json_value(thesis, "head_breadth", at);
+  char readings[256];
+  std::snprintf(readings, sizeof readings,
+                "--measure head_circumference=%.4f --measure head_length=%.4f "
+                "--measure head_breadth=%.4f:0.3",
+                hc + 6 * M_PI, length + 6, breadth + 6);
+  run = ssmkit(dir, std::string("template ") + readings + " --model '" + model + "' --out '" +
+                        dir + "/b.stl' --report '" + dir + "/b.json'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("head_circumference"), std::string::npos) << run.out;
+  const std::string report = test::read_bytes(dir + "/b.json");
+  EXPECT_NE(report.find("\"set\": \"registry\""), std::string::npos) << report;
+  EXPECT_NE(report.find("\"reading_sd_is_assumption\": true"), std::string::npos);
+  for (const char* name : {"head_circumference", "head_length", "head_breadth"}) {
+    const size_t m = report.find(std::string("\"") + name + "\": {\"bone_mm\"");
+    ASSERT_NE(m, std::string::npos) << name;
+    EXPECT_LT(std::fabs(json_value(report, "residual_mm", m)), 0.5) << name;
+  }
+  EXPECT_NEAR(json_value(report, "bone_mm", report.find("\"head_length\": {")), length, 1e-3);
+  EXPECT_NEAR(json_value(report, "sd_mm", report.find("\"head_breadth\": {")), 0.3, 1e-12);
+  // The STL is in the head frame: the porion midpoint at the origin, both porions on the x axis.
+  const size_t landmarks = report.find("\"landmarks_mm\"");
+  ASSERT_NE(landmarks, std::string::npos);
+  const size_t left = report.find("\"porion_left\": [", landmarks);
+  ASSERT_NE(left, std::string::npos);
+  double x = 0, y = 1, z = 1;
+  ASSERT_EQ(std::sscanf(report.c_str() + report.find('[', left), "[%lf, %lf, %lf]", &x, &y, &z), 3);
+  EXPECT_GT(std::fabs(x), 30);
+  EXPECT_NEAR(y, 0, 1e-3);
+  EXPECT_NEAR(z, 0, 1e-3);
+  EXPECT_NE(report.find("\"frame\": {\"name\": \"head\""), std::string::npos);
+
+  const std::string outputs = " --model '" + model + "' --out '" + dir + "/c.stl'";
+  run = ssmkit(dir, "template --measure head_length=148" + outputs);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("two or more"), std::string::npos) << run.err;
+  run = ssmkit(dir, "template --measure head_girth=148 --measure head_length=148" + outputs);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("unknown measurement 'head_girth'"), std::string::npos) << run.err;
+  run = ssmkit(dir, "template --measure head_length=148 --measure head_length=150" + outputs);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("given twice"), std::string::npos) << run.err;
+  run = ssmkit(dir, "template --measure head_length=148 --width 127" + outputs);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("do not go together"), std::string::npos) << run.err;
+  run = ssmkit(dir, "template --measure head_length=148 --measure head_circumference=900" +
+                        outputs);
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("head_circumference = 900"), std::string::npos) << run.err;
+  run = ssmkit(dir, "template --measure head_length=148:-1 --measure head_breadth=120" + outputs);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_FALSE(exists(dir + "/c.stl"));
+}
+
 TEST(CliFit, FitsTheModelToASurfaceWithTable61Statistics) {
   const std::string dir = scratch();
   const std::string model = write_model(dir);

@@ -1,12 +1,16 @@
 // ssmkit template --width MM --length MM --height MM [--model FILE] --out template.stl ...
-// The main job: three caliper measurements of an infant head -> the most plausible healthy
+// ssmkit template --measure NAME=MM[:SD] --measure ... --out template.stl ...
+// The main job: caliper and tape measurements of an infant head -> the most plausible healthy
 // cranial template under the model (thesis Sec. 6.4), as an STL in millimetres for printing,
-// with a JSON report, an uncertainty PLY and a picture.
+// with a JSON report, an uncertainty PLY and a picture. --width/--length/--height are the
+// thesis's three; --measure takes any two or more of the registry
+// (src/cranio/measurement_registry.h).
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -17,6 +21,7 @@
 #include "core/crc32c.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
+#include "cranio/measurement_registry.h"
 #include "fit/measurement_fit.h"
 #include "json_text.h"
 #include "mesh/mesh_io.h"
@@ -38,11 +43,60 @@ struct TemplateArguments {
   int age_months = -1;
   char sex = 0;
   ssm::fit::MeasurementOptions options;
+  // --measure: the registry readings (count 0: the thesis set).
+  ssm::fit::MeasurementInput readings[ssm::fit::kMaxSetMeasurements];
+  int reading_count = 0;
+  ssm::fit::MeasurementSetOptions set_options;
 };
+
+// "name=value" or "name=value:sd" -> a reading; prints why not.
+bool parse_reading(const char* text, ssm::fit::MeasurementInput* out) {
+  const char* equals = std::strchr(text, '=');
+  if (equals == nullptr) {
+    std::fprintf(stderr, "ssmkit template: --measure '%s': expected NAME=MM or NAME=MM:SD\n",
+                 text);
+    return false;
+  }
+  const std::string name(text, equals);
+  const int id = ssm::cranio::find_measurement(name);
+  if (id < 0) {
+    std::string known;
+    for (int i = 0; i < ssm::cranio::kRegistryMeasurementCount; ++i) {
+      known += std::string(i ? ", " : "") + ssm::cranio::measurement_definition(i)->name;
+    }
+    std::fprintf(stderr, "ssmkit template: --measure '%s': unknown measurement '%s' (known: "
+                 "%s)\n", text, name.c_str(), known.c_str());
+    return false;
+  }
+  std::string value(equals + 1), sd;
+  const size_t colon = value.find(':');
+  if (colon != std::string::npos) {
+    sd = value.substr(colon + 1);
+    value.resize(colon);
+  }
+  out->id = id;
+  out->sd_mm = 0;
+  std::string error;
+  const std::string what = "--measure " + name;
+  if (!ssmtools::parse_decimal_double(value.c_str(), -ssmtools::kNoBound, ssmtools::kNoBound,
+                                      what.c_str(), &out->skin_mm, &error)) {
+    std::fprintf(stderr, "ssmkit template: %s\n", error.c_str());
+    return false;
+  }
+  const std::string sd_what = what + " SD";
+  if (!sd.empty() && !ssmtools::parse_decimal_double(sd.c_str(), 0, 100, sd_what.c_str(),
+                                                     &out->sd_mm, &error,
+                                                     ssmtools::Interval::kOpenBelow)) {
+    std::fprintf(stderr, "ssmkit template: %s\n", error.c_str());
+    return false;
+  }
+  return true;
+}
 
 void usage(FILE* out) {
   std::fprintf(out,
       "usage: ssmkit template --width MM --length MM --height MM --out TEMPLATE.stl\n"
+      "       ssmkit template --measure NAME=MM[:SD] --measure ... --out TEMPLATE.stl\n"
       "                       [--model FILE] [--soft-tissue MM] [--age-months N --sex F|M]\n"
       "                       [--report REPORT.json] [--uncertainty U.ply] [--picture P.png]\n"
       "\n"
@@ -51,6 +105,9 @@ void usage(FILE* out) {
       "  --width MM       between the entries of both auditory canals (porion to porion)\n"
       "  --length MM      nasion to occiput\n"
       "  --height MM      vertex above the midpoint of the line between the auditory canals\n"
+      "  --measure NAME=MM[:SD]  instead of the three: any two or more of the registry's\n"
+      "                   measurements at the skin, each weighted by its reading SD (default\n"
+      "                   the registry's): %s\n"
       "  --soft-tissue MM skin-to-bone thickness at every contact point, in [0, 30) mm\n"
       "                   (default %.1f mm: an assumption; no norm here measures infant scalp\n"
       "                   thickness)\n"
@@ -63,6 +120,14 @@ void usage(FILE* out) {
       "  --uncertainty FILE  PLY with the posterior SD per vertex (scalar and colour)\n"
       "  --picture FILE   PNG: front, side and top views coloured by uncertainty\n"
       "All files are written atomically, and none when the input is refused.\n",
+      [] {
+        static std::string names;
+        for (int i = 0; i < ssm::cranio::kRegistryMeasurementCount; ++i) {
+          const auto* d = ssm::cranio::measurement_definition(i);
+          names += std::string(i ? ", " : "") + d->name + " (" + d->abbreviation + ")";
+        }
+        return names.c_str();
+      }(),
       ssm::fit::kDefaultSoftTissueMm, default_model_for_help().c_str());
 }
 
@@ -107,6 +172,23 @@ bool parse(int argc, char** argv, TemplateArguments* args, int* exit_code) {
         return false;
       }
       for (double& t : args->options.soft_tissue_mm) t = number;
+      args->set_options.soft_tissue_mm = number;
+    } else if (std::strcmp(arg, "--measure") == 0) {
+      if (!take()) return false;
+      if (args->reading_count == ssm::fit::kMaxSetMeasurements) {
+        std::fprintf(stderr, "ssmkit template: more than %d --measure\n",
+                     ssm::fit::kMaxSetMeasurements);
+        return false;
+      }
+      if (!parse_reading(value, &args->readings[args->reading_count])) return false;
+      for (int r = 0; r < args->reading_count; ++r) {
+        if (args->readings[r].id == args->readings[args->reading_count].id) {
+          std::fprintf(stderr, "ssmkit template: --measure %s is given twice\n",
+                       ssm::cranio::measurement_definition(args->readings[r].id)->name);
+          return false;
+        }
+      }
+      ++args->reading_count;
     } else if (std::strcmp(arg, "--age-months") == 0) {
       if (!take() || !parse_number(arg, value, &number)) return false;
       if (!(number >= 1 && number <= 24 && number == std::floor(number))) {
@@ -143,9 +225,22 @@ bool parse(int argc, char** argv, TemplateArguments* args, int* exit_code) {
     }
   }
   const char* names[3] = {"--width", "--length", "--height"};
-  for (int i = 0; i < 3; ++i) {
+  int thesis_given = 0;
+  for (int i = 0; i < 3; ++i) thesis_given += !std::isnan(args->measurement[i]);
+  if (args->reading_count > 0 && thesis_given > 0) {
+    std::fprintf(stderr, "ssmkit template: --measure and --width/--length/--height do not go "
+                 "together (use --measure porion_width=, nasion_occiput=, vertex_height=)\n");
+    return false;
+  }
+  if (args->reading_count == 1) {
+    std::fprintf(stderr, "ssmkit template: one --measure is not enough: a template needs two "
+                 "or more measurements\n");
+    return false;
+  }
+  for (int i = 0; i < 3 && args->reading_count == 0; ++i) {
     if (std::isnan(args->measurement[i])) {
-      std::fprintf(stderr, "ssmkit template: %s is required (mm)\n", names[i]);
+      std::fprintf(stderr, "ssmkit template: %s is required (mm), or two or more --measure\n",
+                   names[i]);
       return false;
     }
   }
@@ -213,8 +308,14 @@ int template_command(int argc, char** argv) {
   }
   TemplateResult result;
   result.weights.resize(view.mode_count);
-  if (fitter.solve(args.measurement, args.options, result.weights, &result.fit, diag) !=
-      ssm::Status::kOk) {
+  result.from_set = args.reading_count > 0;
+  const ssm::Status solved =
+      result.from_set
+          ? fitter.solve_set(std::span<const ssm::fit::MeasurementInput>(
+                                 args.readings, static_cast<size_t>(args.reading_count)),
+                             args.set_options, result.weights, &result.set_fit, diag)
+          : fitter.solve(args.measurement, args.options, result.weights, &result.fit, diag);
+  if (solved != ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
     return kExitDataError;
   }
@@ -230,6 +331,7 @@ int template_command(int argc, char** argv) {
   result.model_crc32c = ssm::crc32c(bytes.data(), bytes.size());
   result.model_name = std::string(view.metadata_value("name"));
   result.options = args.options;
+  result.set_options = args.set_options;
   result.age_months = args.age_months;
   result.sex = args.sex;
   if (!describe_template(view, &result)) return kExitDataError;

@@ -61,10 +61,11 @@ bool render_picture(const char* path, const TemplateResult& result, std::string*
     std::fprintf(stderr, "ssmkit template: picture: %s\n", diag.message());
     return false;
   }
-  const Vec origin = {result.head_frame[0][0], result.head_frame[0][1], result.head_frame[0][2]};
-  const Vec lateral = {result.head_frame[1][0], result.head_frame[1][1], result.head_frame[1][2]};
-  const Vec forward = {result.head_frame[2][0], result.head_frame[2][1], result.head_frame[2][2]};
-  const Vec up = {result.head_frame[3][0], result.head_frame[3][1], result.head_frame[3][2]};
+  // The mesh is in the head frame (describe_template): x lateral, y forward, z up.
+  const Vec origin = {0, 0, 0};
+  const Vec lateral = {1, 0, 0};
+  const Vec forward = {0, 1, 0};
+  const Vec up = {0, 0, 1};
   struct View {
     const char* title;
     Vec direction, right, image_up;
@@ -174,57 +175,79 @@ bool describe_template(const ssm::model::ModelView& view, TemplateResult* result
     result->sd_max = std::max(result->sd_max, double{s});
   }
   result->sd_mean = result->sd.empty() ? 0 : sum / static_cast<double>(result->sd.size());
-  result->mahalanobis = result->fit.mahalanobis;
-  // The head frame of the template from its landmarks (the definitions of
-  // src/fit/measurement_fit.h): origin between the porions, lateral to the left, up towards
-  // the vertex, forward = up x lateral.
-  uint32_t ids[4] = {0, 0, 0, 0};
+  result->mahalanobis = result->from_set ? result->set_fit.mahalanobis : result->fit.mahalanobis;
+  // The landmarks as exact surface points (barycentric on their triangle) and the head frame
+  // of src/cranio/measurement_registry.h: origin between the porions, lateral to the left, up
+  // towards the vertex, forward = up x lateral.
   const char* names[4] = {"porion_left", "porion_right", "nasion", "occiput"};
+  double model_landmarks[4][3] = {};
   for (int l = 0; l < 4; ++l) {
     bool found = false;
     for (const auto& record : view.landmarks) {
-      if (view.string(record.name_offset, record.name_length) == names[l]) {
-        // The frame only orients the picture: the landmark's first vertex is close enough.
-        ids[l] = record.kind == 0 ? record.element : view.triangles[3 * size_t{record.element}];
-        found = true;
+      if (view.string(record.name_offset, record.name_length) != names[l]) continue;
+      uint32_t vertices[3] = {record.element, record.element, record.element};
+      double weights[3] = {1, 0, 0};
+      if (record.kind != static_cast<uint32_t>(ssm::model::LandmarkKind::kVertex)) {
+        for (int j = 0; j < 3; ++j) {
+          vertices[j] = view.triangles[3 * size_t{record.element} + j];
+          weights[j] = record.barycentric[j];
+        }
       }
+      for (int c = 0; c < 3; ++c) {
+        model_landmarks[l][c] = 0;
+        for (int j = 0; j < 3; ++j) {
+          model_landmarks[l][c] += weights[j] * result->mesh.positions[3 * size_t{vertices[j]} + c];
+        }
+      }
+      found = true;
     }
     if (!found) {
       std::fprintf(stderr, "ssmkit template: the model has no landmark %s\n", names[l]);
       return false;
     }
   }
-  const Vec left = point(result->mesh, ids[0]), right = point(result->mesh, ids[1]);
-  const Vec nasion = point(result->mesh, ids[2]);
-  const Vec origin = {(left[0] + right[0]) / 2, (left[1] + right[1]) / 2, (left[2] + right[2]) / 2};
-  const Vec lateral = unit(sub(left, right));
-  Vec up = unit(cross(sub(left, right), sub(nasion, origin)));
-  const Vec top = point(result->mesh, result->fit.vertex_id);
-  if (dot(sub(top, origin), up) < 0) up = {-up[0], -up[1], -up[2]};
-  const Vec forward = cross(up, lateral);
-  const Vec* frame[4] = {&origin, &lateral, &forward, &up};
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 3; ++c) result->head_frame[r][c] = (*frame[r])[c];
+  ssm::cranio::RegistryLandmarks registry_landmarks;
+  for (int c = 0; c < 3; ++c) {
+    registry_landmarks.porion_left[c] = model_landmarks[0][c];
+    registry_landmarks.porion_right[c] = model_landmarks[1][c];
+    registry_landmarks.nasion[c] = model_landmarks[2][c];
+    registry_landmarks.occiput[c] = model_landmarks[3][c];
   }
+  double frame[12];
+  ssm::Diagnostics frame_diag;
+  if (ssm::cranio::measure_definitions(result->mesh.positions, registry_landmarks,
+                                       result->registry_mm, frame, frame_diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit template: %s\n", frame_diag.message());
+    return false;
+  }
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 3; ++c) result->head_frame[r][c] = frame[3 * r + c];
+  }
+  for (int l = 0; l < 4; ++l) {
+    float p[3] = {static_cast<float>(model_landmarks[l][0]), static_cast<float>(model_landmarks[l][1]),
+                  static_cast<float>(model_landmarks[l][2])};
+    ssm::cranio::to_head_frame(frame, p);
+    for (int c = 0; c < 3; ++c) result->landmarks[l][c] = p[c];
+  }
+  auto point_of = [&](int l) {
+    return ssm::cranio::Vec3{model_landmarks[l][0], model_landmarks[l][1], model_landmarks[l][2]};
+  };
 
   // Head circumference, cephalic index and CVAI of the template, by the definitions of
   // src/cranio/measurements.h. They describe the bone; the circumference at the skin adds the
   // soft tissue all round (2 pi t, t the mean contact thickness) to compare with the WHO tape
   // measure.
   ssm::cranio::BaseLandmarks base;
-  auto vec3 = [&](uint32_t v) {
-    const Vec p = point(result->mesh, v);
-    return ssm::cranio::Vec3{p[0], p[1], p[2]};
-  };
-  base.porion_left = vec3(ids[0]);
-  base.porion_right = vec3(ids[1]);
-  base.nasion = vec3(ids[2]);
-  base.occiput = vec3(ids[3]);
+  base.porion_left = point_of(0);
+  base.porion_right = point_of(1);
+  base.nasion = point_of(2);
+  base.occiput = point_of(3);
   ssm::cranio::Measurements head;
   ssm::Diagnostics diag;
   if (ssm::cranio::measure_head(result->mesh.view(), base, &head, diag) == ssm::Status::kOk) {
     double tissue = 0;
     for (double t : result->options.soft_tissue_mm) tissue += t / ssm::fit::kContactCount;
+    if (result->from_set) tissue = result->set_options.soft_tissue_mm;
     result->measured = true;
     result->head_circumference_bone_mm = head.head_circumference;
     result->head_circumference_skin_mm = head.head_circumference + 2 * M_PI * tissue;
@@ -246,6 +269,8 @@ bool describe_template(const ssm::model::ModelView& view, TemplateResult* result
                        : cm > row[4] ? "above the 97th centile"
                                      : "3rd-97th centile";
   }
+  // The files are written in the head frame.
+  ssm::cranio::to_head_frame(frame, result->mesh.positions);
   return true;
 }
 
@@ -264,29 +289,78 @@ std::string template_report_json(const TemplateResult& r) {
            std::snprintf(hex, sizeof hex, "%08x", r.model_crc32c);
            return std::string(hex);
          }().c_str()) + "}";
-  out += ", \"inputs\": {\"skin_mm\": {\"porion_width\": " + json_number(f.skin_mm[0]) +
-         ", \"nasion_occiput\": " + json_number(f.skin_mm[1]) +
-         ", \"vertex_height\": " + json_number(f.skin_mm[2]) + "}, \"soft_tissue_mm\": {";
-  for (int c = 0; c < ssm::fit::kContactCount; ++c) {
-    out += (c ? ", " : "") + json_string(ssm::fit::contact_name(c)) + ": " +
-           json_number(r.options.soft_tissue_mm[c]);
+  auto vec = [](const double* v) {
+    return "[" + json_number(v[0]) + ", " + json_number(v[1]) + ", " + json_number(v[2]) + "]";
+  };
+  uint32_t iterations = f.iterations;
+  double scale = f.scale;
+  if (!r.from_set) {
+    out += ", \"inputs\": {\"set\": \"thesis\", \"skin_mm\": {\"porion_width\": " +
+           json_number(f.skin_mm[0]) + ", \"nasion_occiput\": " + json_number(f.skin_mm[1]) +
+           ", \"vertex_height\": " + json_number(f.skin_mm[2]) + "}, \"soft_tissue_mm\": {";
+    for (int c = 0; c < ssm::fit::kContactCount; ++c) {
+      out += (c ? ", " : "") + json_string(ssm::fit::contact_name(c)) + ": " +
+             json_number(r.options.soft_tissue_mm[c]);
+    }
+    out += "}, \"soft_tissue_is_assumption\": true, \"measurement_sd_mm\": " +
+           json_number(r.options.measurement_sd_mm);
+  } else {
+    const auto& sf = r.set_fit;
+    iterations = sf.iterations;
+    scale = sf.scale;
+    out += ", \"inputs\": {\"set\": \"registry\", \"readings\": [";
+    for (int i = 0; i < sf.count; ++i) {
+      const auto* def = ssm::cranio::measurement_definition(sf.id[i]);
+      out += std::string(i ? ", " : "") + "{\"name\": " + json_string(def->name) +
+             ", \"definition_version\": " + std::to_string(def->version) +
+             ", \"instrument\": " + json_string(ssm::cranio::instrument_name(def->instrument)) +
+             ", \"skin_mm\": " + json_number(sf.skin_mm[i]) + ", \"sd_mm\": " +
+             json_number(sf.sd_mm[i]) + "}";
+    }
+    out += "], \"soft_tissue_mm\": " + json_number(r.set_options.soft_tissue_mm) +
+           ", \"soft_tissue_is_assumption\": true, \"reading_sd_is_assumption\": true";
   }
-  out += "}, \"soft_tissue_is_assumption\": true, \"measurement_sd_mm\": " +
-         json_number(r.options.measurement_sd_mm);
   if (r.age_months >= 0) {
     out += ", \"age_months\": " + std::to_string(r.age_months) + ", \"sex\": \"" +
            std::string(1, r.sex) + "\"";
   }
   out += "}, \"measurements\": {";
-  for (int i = 0; i < ssm::fit::kMeasurementCount; ++i) {
-    out += (i ? ", " : "") + json_string(ssm::fit::measurement_name(i)) +
-           ": {\"bone_mm\": " + json_number(f.bone_mm[i]) + ", \"template_mm\": " +
-           json_number(f.fitted_mm[i]) + ", \"residual_mm\": " + json_number(f.residual_mm[i]) +
-           "}";
+  if (!r.from_set) {
+    for (int i = 0; i < ssm::fit::kMeasurementCount; ++i) {
+      out += (i ? ", " : "") + json_string(ssm::fit::measurement_name(i)) +
+             ": {\"bone_mm\": " + json_number(f.bone_mm[i]) + ", \"template_mm\": " +
+             json_number(f.fitted_mm[i]) + ", \"residual_mm\": " +
+             json_number(f.residual_mm[i]) + "}";
+    }
+  } else {
+    const auto& sf = r.set_fit;
+    for (int i = 0; i < sf.count; ++i) {
+      out += (i ? ", " : "") + json_string(ssm::cranio::measurement_definition(sf.id[i])->name) +
+             ": {\"bone_mm\": " + json_number(sf.bone_mm[i]) + ", \"template_mm\": " +
+             json_number(sf.fitted_mm[i]) + ", \"residual_mm\": " +
+             json_number(sf.residual_mm[i]) + ", \"sd_mm\": " + json_number(sf.sd_mm[i]) + "}";
+    }
   }
-  out += "}, \"scale\": " + json_number(f.scale) + ", \"mahalanobis\": " +
-         json_number(f.mahalanobis) + ", \"vertex_id\": " + std::to_string(f.vertex_id) +
-         ", \"iterations\": " + std::to_string(f.iterations) + ", \"weights\": " + weights +
+  // Every registry measurement of the template (bone level, src/cranio/measurement_registry.h).
+  out += "}, \"template_measurements_bone_mm\": {";
+  for (int i = 0; i < ssm::cranio::kRegistryMeasurementCount; ++i) {
+    out += (i ? ", " : "") + json_string(ssm::cranio::measurement_definition(i)->name) + ": " +
+           json_number(r.registry_mm[i]);
+  }
+  out += "}, \"frame\": {\"name\": \"head\", \"definition\": \"origin the porion midpoint; x "
+         "lateral (towards porion_left), y forward (up x lateral), z up (normal of the "
+         "porion-nasion plane, towards the vertex); every output is in this frame\", "
+         "\"model_frame\": {\"origin_mm\": " + vec(r.head_frame[0]) + ", \"lateral\": " +
+         vec(r.head_frame[1]) + ", \"forward\": " + vec(r.head_frame[2]) + ", \"up\": " +
+         vec(r.head_frame[3]) + "}}, \"landmarks_mm\": {";
+  const char* landmark_names[4] = {"porion_left", "porion_right", "nasion", "occiput"};
+  for (int l = 0; l < 4; ++l) {
+    out += (l ? ", " : "") + json_string(landmark_names[l]) + ": " + vec(r.landmarks[l]);
+  }
+  out += "}, \"scale\": " + json_number(scale) + ", \"mahalanobis\": " +
+         json_number(r.mahalanobis);
+  if (!r.from_set) out += ", \"vertex_id\": " + std::to_string(f.vertex_id);
+  out += ", \"iterations\": " + std::to_string(iterations) + ", \"weights\": " + weights +
          ", \"uncertainty\": {\"posterior_sd_mean_mm\": " + json_number(r.sd_mean) +
          ", \"posterior_sd_max_mm\": " + json_number(r.sd_max) + "}";
   if (r.measured) {
@@ -364,13 +438,23 @@ void print_template_summary(const TemplateResult& r, const char* stl) {
   std::printf("template       %s (%zu vertices, %zu triangles, mm)\n", stl, r.mesh.vertex_count(),
               r.mesh.face_count());
   std::printf("model          %s (crc32c %08x)\n", r.model_path.c_str(), r.model_crc32c);
-  std::printf("                      skin     bone  template  residual (mm)\n");
-  for (int i = 0; i < ssm::fit::kMeasurementCount; ++i) {
-    std::printf("%-16s %8.2f %8.2f %9.2f %+9.3f\n", ssm::fit::measurement_name(i), f.skin_mm[i],
-                f.bone_mm[i], f.fitted_mm[i], f.residual_mm[i]);
+  std::printf("                        skin     bone  template  residual (mm)\n");
+  if (!r.from_set) {
+    for (int i = 0; i < ssm::fit::kMeasurementCount; ++i) {
+      std::printf("%-18s %8.2f %8.2f %9.2f %+9.3f\n", ssm::fit::measurement_name(i),
+                  f.skin_mm[i], f.bone_mm[i], f.fitted_mm[i], f.residual_mm[i]);
+    }
+  } else {
+    const auto& sf = r.set_fit;
+    for (int i = 0; i < sf.count; ++i) {
+      std::printf("%-18s %8.2f %8.2f %9.2f %+9.3f  (SD %.2f)\n",
+                  ssm::cranio::measurement_definition(sf.id[i])->name, sf.skin_mm[i],
+                  sf.bone_mm[i], sf.fitted_mm[i], sf.residual_mm[i], sf.sd_mm[i]);
+    }
   }
   std::printf("shape          %.2f SD from the mean shape (Mahalanobis), scale %.4f\n",
-              f.mahalanobis, f.scale);
+              r.mahalanobis, r.from_set ? r.set_fit.scale : f.scale);
+  std::printf("frame          head frame: origin the porion midpoint, x lateral, y forward, z up\n");
   std::printf("uncertainty    posterior SD mean %.2f mm, max %.2f mm\n", r.sd_mean, r.sd_max);
   if (r.measured) {
     std::printf("head           circumference %.1f mm at the bone, %.1f mm at the skin; cephalic "

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "common/data_search.h"
+#include "cranio/measurement_registry.h"
 #include "fit/measurement_fit.h"
 #include "mesh/triangle_mesh.h"
 #include "model/model_file.h"
@@ -36,8 +37,11 @@ struct TemplateResult {
   ssm::TriangleMesh mesh;           // the template, model frame, mm
   std::vector<float> sd;            // posterior SD per vertex, mm
   std::vector<float> weights;
-  ssm::fit::MeasurementFitReport fit;
+  ssm::fit::MeasurementFitReport fit;        // the thesis's three (--width/--length/--height)
   ssm::fit::MeasurementOptions options;
+  bool from_set = false;                     // --measure: set_fit and set_options instead
+  ssm::fit::MeasurementSetReport set_fit;
+  ssm::fit::MeasurementSetOptions set_options;
   std::string model_path, model_name;
   uint32_t model_crc32c = 0;
   int age_months = -1;
@@ -45,7 +49,12 @@ struct TemplateResult {
   // Filled by describe_template.
   double sd_mean = 0, sd_max = 0;
   double mahalanobis = 0;
-  double head_frame[4][3] = {};     // origin, lateral, forward, up (from the landmarks)
+  // The head frame of the template's landmarks in the model frame: origin, lateral, forward,
+  // up (src/cranio/measurement_registry.h). describe_template() then rewrites the mesh into
+  // it, so the files are in the head frame; landmarks[] are in the head frame too.
+  double head_frame[4][3] = {};
+  double landmarks[4][3] = {};      // porion_left, porion_right, nasion, occiput (head frame)
+  double registry_mm[ssm::cranio::kRegistryMeasurementCount] = {};  // of the template, bone
   // Head indices of the template (src/cranio/measurements.h); `indices_error` says why they
   // are missing when measured is false.
   bool measured = false;
@@ -57,8 +66,9 @@ struct TemplateResult {
   std::string who_band;  // "below the 3rd centile", "3rd-97th centile", "above the 97th centile"
 };
 
-// Derived values: uncertainty statistics and the head frame. Prints an error and returns false
-// when the template has no usable head frame.
+// Derived values: uncertainty statistics, the landmarks and the head frame (exact surface
+// points), every registry measurement; then the mesh is rewritten into the head frame. Prints
+// an error and returns false when the template has no usable head frame.
 bool describe_template(const ssm::model::ModelView& view, TemplateResult* result);
 
 // Writes the STL (always) and the optional files (null = not wanted) as one set. Prints the
