@@ -304,7 +304,8 @@ size_t MeasurementFitter::workspace_bytes(const model::ModelView& view) {
          padded(12 * d * sizeof(double)) + padded(pool * sizeof(uint32_t)) +
          padded(3 * pool * sizeof(float)) + padded(3 * pool * d * sizeof(float)) +
          padded(3 * pool * sizeof(double)) + padded(pool * sizeof(uint32_t)) +
-         2 * padded(members * sizeof(uint32_t)) + padded(members * sizeof(double)) +
+         2 * padded(members * sizeof(uint32_t)) + 2 * padded(members * sizeof(double)) +
+         padded(4 * d * sizeof(double)) +
          padded(m * sizeof(float)) + padded((3 + 3 * n) * m * sizeof(float)) +
          2 * padded(d * sizeof(float)) + padded(3 * d * sizeof(double)) +
          padded(kExtremeCount * d * sizeof(double)) + padded(d * sizeof(double)) +
@@ -327,13 +328,21 @@ void MeasurementFitter::extreme_value(int e, double temperature, double* gradien
     const uint32_t p = members_[mi];
     double* q = pool_offset_ + 3 * size_t{p};
     if (pool_stamp_[p] != stamp_) {
-      const float* rows = pool_modes_ + 3 * size_t{d} * p;
-      for (int c = 0; c < 3; ++c) {
-        const float* row = rows + c * size_t{d};
-        double value = pool_mean_[3 * size_t{p} + c];
-        for (uint32_t k = 0; k < d; ++k) value += row[k] * b_eval_[k];
-        q[c] = value - origin_[c];
+      // The three coordinates in one pass: three independent sums instead of one long chain.
+      const float* r0 = pool_modes_ + 3 * size_t{d} * p;
+      const float* r1 = r0 + d;
+      const float* r2 = r1 + d;
+      double v0 = pool_mean_[3 * size_t{p}], v1 = pool_mean_[3 * size_t{p} + 1];
+      double v2 = pool_mean_[3 * size_t{p} + 2];
+      for (uint32_t k = 0; k < d; ++k) {
+        const double bk = b_eval_[k];
+        v0 += r0[k] * bk;
+        v1 += r1[k] * bk;
+        v2 += r2[k] * bk;
       }
+      q[0] = v0 - origin_[0];
+      q[1] = v1 - origin_[1];
+      q[2] = v2 - origin_[2];
       pool_stamp_[p] = stamp_;
     }
     const double h = dot(q, a);
@@ -361,7 +370,9 @@ void MeasurementFitter::extreme_value(int e, double temperature, double* gradien
     for (uint32_t j = 0; j < count; ++j) {
       const uint32_t mi = scan_all_ ? x.begin + j : working_[x.begin + j];
       const double z = (member_height_[mi] - best) / temperature;
-      if (z > -kSoftmaxCutoff) sum += std::exp(z);
+      const double e = z > -kSoftmaxCutoff ? std::exp(z) : 0.0;
+      member_weight_[mi] = e;  // for the gradient below and add_curvature()
+      sum += e;
     }
     x.value = best + temperature * std::log(sum);
     x.sum = sum;
@@ -370,9 +381,8 @@ void MeasurementFitter::extreme_value(int e, double temperature, double* gradien
     for (size_t k = 0; k < 3 * size_t{d}; ++k) rows_mean[k] = 0;
     for (uint32_t j = 0; j < count; ++j) {
       const uint32_t mi = scan_all_ ? x.begin + j : working_[x.begin + j];
-      const double z = (member_height_[mi] - best) / temperature;
-      if (!(z > -kSoftmaxCutoff)) continue;
-      const double weight = std::exp(z) / sum;
+      if (!(member_weight_[mi] > 0)) continue;
+      const double weight = member_weight_[mi] / sum;
       const uint32_t p = members_[mi];
       const double* q = pool_offset_ + 3 * size_t{p};
       for (int c = 0; c < 3; ++c) x.offset[c] += weight * q[c];
@@ -511,27 +521,32 @@ void MeasurementFitter::add_curvature(int e, double temperature, double coeffici
   for (int c = 0; c < 3; ++c) {
     a[c] = x.axis[0] * up_[c] + x.axis[1] * lateral_[c] + x.axis[2] * forward_[c];
   }
-  const double best = member_height_[x.best];
+  // grad h_v - grad g = a . P_v + q_v . da - (a . d origin + grad g): per mode, da (3) and the
+  // member-independent constant, once per extreme.
   const double* mean_gradient = extreme_gradient_ + e * size_t{d};
+  double* rows = extreme_rows_;  // 4 per mode: da, constant
+  for (uint32_t k = 0; k < d; ++k) {
+    const double* fr = frame_rows_ + kFrameRow * size_t{k};
+    double* r = rows + 4 * size_t{k};
+    r[3] = -mean_gradient[k];
+    for (int c = 0; c < 3; ++c) {
+      r[c] = x.axis[0] * fr[3 + c] + x.axis[1] * fr[6 + c] + x.axis[2] * fr[9 + c];
+      r[3] -= a[c] * fr[c];
+    }
+  }
   const uint32_t count = scan_all_ ? x.count : x.working_count;
   double* u = height_row_;
   for (uint32_t j = 0; j < count; ++j) {
     const uint32_t mi = scan_all_ ? x.begin + j : working_[x.begin + j];
-    const double z = (member_height_[mi] - best) / temperature;
-    if (!(z > -kSoftmaxCutoff)) continue;
-    const double weight = std::exp(z) / x.sum;
+    const double weight = member_weight_[mi] / x.sum;
     if (!(weight > kNegligibleWeight)) continue;
     const uint32_t p = members_[mi];
     const double* q = pool_offset_ + 3 * size_t{p};
-    const float* rows = pool_modes_ + 3 * size_t{d} * p;
+    const float* modes = pool_modes_ + 3 * size_t{d} * p;
     for (uint32_t k = 0; k < d; ++k) {
-      const double* fr = frame_rows_ + kFrameRow * size_t{k};
-      double value = -mean_gradient[k];
-      for (int c = 0; c < 3; ++c) {
-        const double da = x.axis[0] * fr[3 + c] + x.axis[1] * fr[6 + c] + x.axis[2] * fr[9 + c];
-        value += a[c] * (rows[c * size_t{d} + k] - fr[c]) + q[c] * da;
-      }
-      u[k] = value;
+      const double* r = rows + 4 * size_t{k};
+      u[k] = a[0] * modes[k] + a[1] * modes[d + k] + a[2] * modes[2 * size_t{d} + k] +
+             q[0] * r[0] + q[1] * r[1] + q[2] * r[2] + r[3];
     }
     const double factor = coefficient * weight / temperature;
     for (uint32_t k = 0; k < d; ++k) {
@@ -582,6 +597,8 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
   uint32_t* members = take<uint32_t>(arena, member_count);
   working_ = take<uint32_t>(arena, member_count);
   member_height_ = take<double>(arena, member_count);
+  member_weight_ = take<double>(arena, member_count);
+  extreme_rows_ = take<double>(arena, 4 * size_t{d});
   float* prior_variance = take<float>(arena, m);
   posterior_scratch_ = take<float>(arena, (3 + 3 * n) * size_t{m});
   float_vector_[0] = take<float>(arena, d);
@@ -594,7 +611,8 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
   frame_rows_ = take<double>(arena, kFrameRow * size_t{d});
   const void* taken[] = {b_, trial_, gradient_, diagonal_, jacobian_, gain_, landmark_jacobian_,
                          pool_ids, pool_mean, pool_modes, pool_offset_, pool_stamp_, members,
-                         working_, member_height_, prior_variance, posterior_scratch_,
+                         working_, member_height_, member_weight_, extreme_rows_,
+                         prior_variance, posterior_scratch_,
                          float_vector_[0], float_vector_[1], weighted_rows_, extreme_gradient_,
                          height_row_, hessian_, step_, frame_rows_};
   for (const void* block : taken) {

@@ -265,6 +265,8 @@ class MeasurementFitter {
   const uint32_t* members_ = nullptr;  // pool indices, per extreme (ascending)
   uint32_t* working_ = nullptr;        // per extreme: the members the iterations scan
   double* member_height_ = nullptr;    // per member: its height at the last evaluation
+  double* member_weight_ = nullptr;    // per member: exp((h - top) / tau) then (0: cut off)
+  double* extreme_rows_ = nullptr;     // 4 x d: an extreme's d axis (3) and constant per mode
   bool scan_all_ = true;               // evaluate() scans every member
   const float* prior_variance_ = nullptr;  // per vertex: sum_k lambda_k |P_vk|^2
   // The frame at the last evaluation: origin, up, lateral, forward; and per mode their

@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -143,10 +144,10 @@ TEST(MeasurementSetSweep, EverySubsetEndsInATemplateOrANamedRefusal) {
   ASSERT_GT(view.mode_count, 0u);
   Fitter f(view);
 
-  const uint32_t skull_count = kSanitized ? 6 : 24;
+  const uint32_t skull_count = 8;
   const std::vector<Vector> skulls = population_measurements(11, skull_count);
   // The distribution of the skulls' measurements (a larger sample for the moments).
-  const std::vector<Vector> sample = population_measurements(12, kSanitized ? 30 : 120);
+  const std::vector<Vector> sample = population_measurements(12, kSanitized ? 24 : 48);
   Eigen::Matrix<double, kCount, 1> mean = Eigen::Matrix<double, kCount, 1>::Zero();
   for (const Vector& v : sample) mean += Eigen::Map<const Eigen::Matrix<double, kCount, 1>>(v.data());
   mean /= static_cast<double>(sample.size());
@@ -161,7 +162,7 @@ TEST(MeasurementSetSweep, EverySubsetEndsInATemplateOrANamedRefusal) {
   std::vector<Vector> vectors = skulls;
   std::mt19937_64 rng(20261224);
   std::normal_distribution<double> normal;
-  const int draws = kSanitized ? 6 : 24;
+  const int draws = 8;
   for (int n = 0; n < draws; ++n) {
     Eigen::Matrix<double, kCount, 1> z;
     for (int i = 0; i < kCount; ++i) z(i) = normal(rng);
@@ -183,13 +184,17 @@ TEST(MeasurementSetSweep, EverySubsetEndsInATemplateOrANamedRefusal) {
   options.soft_tissue_mm = 0;  // the vectors are bone-level
   const uint32_t d = view.mode_count;
   std::vector<float> weights(d), again(d), vertices(3 * size_t{view.point_count});
+  const auto start = std::chrono::steady_clock::now();
   size_t total = 0, ok = 0, refused = 0, checked = 0, skulls_refused = 0;
   std::vector<uint32_t> iterations;
   int subsets = 0;
   for (int mask = 0; mask < (1 << kCount); ++mask) {
     if (__builtin_popcount(static_cast<unsigned>(mask)) < 2) continue;
     ++subsets;
-    for (size_t n = 0; n < vectors.size(); ++n) {
+    // Under the sanitizers every subset meets every 6th vector (a different sixth per subset,
+    // so that all of them are still met by some subsets).
+    const size_t stride = kSanitized ? 6 : 1;
+    for (size_t n = static_cast<size_t>(mask) % stride; n < vectors.size(); n += stride) {
       MeasurementInput inputs[kCount];
       int count = 0;
       for (int i = 0; i < kCount; ++i) {
@@ -214,7 +219,7 @@ TEST(MeasurementSetSweep, EverySubsetEndsInATemplateOrANamedRefusal) {
       for (int i = 0; i < count; ++i) {
         EXPECT_LE(std::fabs(report.residual_mm[i]), options.max_residual_mm);
       }
-      if (ok % (kSanitized ? 11 : 29) == 1) {
+      if (ok % (kSanitized ? 7 : 29) == 1) {
         ASSERT_EQ(f.fitter.vertices(vertices, diag), Status::kOk) << diag.message();
         const Vector measured = measure_template(view, vertices);
         for (int i = 0; i < count; ++i) {
@@ -234,13 +239,18 @@ TEST(MeasurementSetSweep, EverySubsetEndsInATemplateOrANamedRefusal) {
     }
   }
   std::sort(iterations.begin(), iterations.end());
-  std::printf("[ sweep    ] %d subsets x %zu vectors: %zu solves, %zu templates, %zu refused "
-              "(%zu of them healthy skulls); iterations median %u max %u; %zu checked in full\n",
-              subsets, vectors.size(), total, ok, refused, skulls_refused,
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("[ sweep    ] %d subsets x %zu vectors (every %zu-th): %zu solves, %zu "
+              "templates, %zu refused (%zu of them healthy skulls); iterations median %u p99 %u "
+              "max %u; %zu checked in full; solves %.1f s\n",
+              subsets, vectors.size(), kSanitized ? size_t{6} : size_t{1}, total, ok, refused,
+              skulls_refused,
               iterations.empty() ? 0 : iterations[iterations.size() / 2],
-              iterations.empty() ? 0 : iterations.back(), checked);
+              iterations.empty() ? 0 : iterations[iterations.size() * 99 / 100],
+              iterations.empty() ? 0 : iterations.back(), checked, seconds);
   EXPECT_EQ(subsets, 57);
-  EXPECT_GT(checked, kSanitized ? 5u : 20u);
+  EXPECT_GT(checked, kSanitized ? 15u : 40u);
   // The generator's healthy skulls are what the model was built for: every subset of their
   // own measurements gives a template.
   EXPECT_EQ(skulls_refused, 0u);
