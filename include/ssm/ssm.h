@@ -685,8 +685,10 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* model,
 /* ---- The measurement registry: every caliper and tape measurement a template can use ------ */
 
 /* Ids (stable, append-only) of the registry's measurements. Definitions on a model instance in
- * the head frame of its landmarks (origin o the porion midpoint, lateral towards porion_left,
- * up the normal of the porion-nasion plane towards the vertex, forward = up x lateral):
+ * the head frame of its landmarks (origin o the porion midpoint; up the unit normal of the
+ * porion-nasion plane towards the vertex; forward in that plane, perpendicular to the porion
+ * line, towards the nasion; lateral = forward x up along the porion line, towards porion_left on
+ * the shipped model - a right-handed frame):
  *   0 porion_width        po-po             |porion_left - porion_right|
  *   1 nasion_occiput      n-occiput         |nasion - occiput|
  *   2 vertex_height       po-v              max_v (x_v - o) . up
@@ -757,7 +759,8 @@ typedef struct ssm_template_set_options {
   double max_mahalanobis;   /* default 5 */
   uint32_t head_frame;      /* 1: out_vertices in the template's head frame (x, y, z along
                                lateral, forward, up from the porion midpoint); 0: the model
-                               frame (default) */
+                               frame (default). out_sd is the model frame's either way
+                               (the frame's own uncertainty is not in it). */
 } ssm_template_set_options;
 
 /* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT.
@@ -776,9 +779,8 @@ typedef struct ssm_template_set_result {
   /* Every registry measurement of the template (bone level), by id (unused entries 0). */
   double template_mm[SSM_MEASUREMENT_SET_MAX];
   /* The template's landmarks porion_left, porion_right, nasion, occiput (exact surface points,
-   * 3 each) and its head frame: origin (the porion midpoint), lateral (unit, towards
-   * porion_left), forward (unit, up x lateral), up (unit normal of the porion-nasion plane,
-   * towards the vertex); all in the model frame, mm. */
+   * 3 each) and its head frame: origin (the porion midpoint), lateral, forward, up (unit
+   * vectors, the right-handed frame above); all in the model frame, mm. */
   double landmarks_mm[12];
   double head_frame[12];
   double cephalic_index;    /* 100 head_breadth / head_length of the template (registry's) */

@@ -347,9 +347,11 @@ std::string template_report_json(const TemplateResult& r) {
     out += (i ? ", " : "") + json_string(ssm::cranio::measurement_definition(i)->name) + ": " +
            json_number(r.registry_mm[i]);
   }
-  out += "}, \"frame\": {\"name\": \"head\", \"definition\": \"origin the porion midpoint; x "
-         "lateral (towards porion_left), y forward (up x lateral), z up (normal of the "
-         "porion-nasion plane, towards the vertex); every output is in this frame\", "
+  out += "}, \"frame\": {\"name\": \"head\", \"definition\": \"origin the porion midpoint; z up "
+         "(normal of the porion-nasion plane, towards the vertex), y forward (in that plane, "
+         "perpendicular to the porion line, towards the nasion), x lateral = y x z (along the "
+         "porion line, towards porion_left on the shipped model); every output is in this "
+         "frame\", "
          "\"model_frame\": {\"origin_mm\": " + vec(r.head_frame[0]) + ", \"lateral\": " +
          vec(r.head_frame[1]) + ", \"forward\": " + vec(r.head_frame[2]) + ", \"up\": " +
          vec(r.head_frame[3]) + "}}, \"landmarks_mm\": {";
