@@ -42,7 +42,9 @@ constexpr MeasurementDefinition kDefinitions[kRegistryMeasurementCount] = {
 void sub3(const double a[3], const double b[3], double out[3]) {
   for (int c = 0; c < 3; ++c) out[c] = a[c] - b[c];
 }
-double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+double dot3(const double a[3], const double b[3]) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 void cross3(const double a[3], const double b[3], double out[3]) {
   out[0] = a[1] * b[2] - a[2] * b[1];
   out[1] = a[2] * b[0] - a[0] * b[2];

@@ -775,7 +775,9 @@ void MeasurementFitter::rebuild_working_set(const Problem& problem, double tempe
       const double floor = member_height_[x.best] - relevant - kWorkingWindowMm;
       x.working_count = 0;
       for (uint32_t j = 0; j < x.count; ++j) {
-        if (member_height_[x.begin + j] >= floor) working_[x.begin + x.working_count++] = x.begin + j;
+        if (member_height_[x.begin + j] >= floor) {
+          working_[x.begin + x.working_count++] = x.begin + j;
+        }
       }
     }
   }
@@ -854,7 +856,9 @@ Status MeasurementFitter::run(const Problem& problem, const Control& control,
       const double s = std::exp(b_[d]);
       // Residual rows A (rows x (d+1)) over (b, log s), spread in place from the back.
       double residual[kMaxSetMeasurements];
-      for (int i = 0; i < rows; ++i) residual[i] = (s * g[i] - problem.target[i]) / problem.sigma[i];
+      for (int i = 0; i < rows; ++i) {
+        residual[i] = (s * g[i] - problem.target[i]) / problem.sigma[i];
+      }
       for (int i = rows - 1; i >= 0; --i) {
         for (uint32_t k = d; k-- > 0;) {
           jacobian_[i * n + k] = s * jacobian_[i * size_t{d} + k] / problem.sigma[i];

@@ -116,7 +116,9 @@ bool names_the_reason(const std::string& message) {
 
 struct Fitter {
   explicit Fitter(const model::ModelView& v)
-      : view(v), memory(MeasurementFitter::workspace_bytes(v)), arena(memory.data(), memory.size()) {
+      : view(v),
+        memory(MeasurementFitter::workspace_bytes(v)),
+        arena(memory.data(), memory.size()) {
     Diagnostics diag;
     EXPECT_EQ(fitter.init(view, arena, diag), Status::kOk) << diag.message();
   }
@@ -149,7 +151,9 @@ TEST(MeasurementSetSweep, EverySubsetEndsInATemplateOrANamedRefusal) {
   // The distribution of the skulls' measurements (a larger sample for the moments).
   const std::vector<Vector> sample = population_measurements(12, kSanitized ? 24 : 48);
   Eigen::Matrix<double, kCount, 1> mean = Eigen::Matrix<double, kCount, 1>::Zero();
-  for (const Vector& v : sample) mean += Eigen::Map<const Eigen::Matrix<double, kCount, 1>>(v.data());
+  for (const Vector& v : sample) {
+    mean += Eigen::Map<const Eigen::Matrix<double, kCount, 1>>(v.data());
+  }
   mean /= static_cast<double>(sample.size());
   Eigen::Matrix<double, kCount, kCount> cov = Eigen::Matrix<double, kCount, kCount>::Zero();
   for (const Vector& v : sample) {

@@ -191,7 +191,9 @@ TEST(TemplateAbi, MeasurementSetInFixedMemoryWithTheHeadFrame) {
   // The head frame: orthonormal and right-handed, its origin the porion midpoint; the template
   // written in it puts the landmarks on its axes.
   const double* f = result.head_frame;
-  auto dot = [](const double* a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
+  auto dot = [](const double* a, const double* b) {
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  };
   for (int r = 1; r <= 3; ++r) {
     EXPECT_NEAR(dot(f + 3 * r, f + 3 * r), 1.0, 1e-12);
     for (int s2 = r + 1; s2 <= 3; ++s2) EXPECT_NEAR(dot(f + 3 * r, f + 3 * s2), 0.0, 1e-12);

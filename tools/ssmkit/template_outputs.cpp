@@ -216,7 +216,8 @@ bool describe_template(const ssm::model::ModelView& view, TemplateResult* result
   double frame[12];
   ssm::Diagnostics frame_diag;
   if (ssm::cranio::measure_definitions(result->mesh.positions, registry_landmarks,
-                                       result->registry_mm, frame, frame_diag) != ssm::Status::kOk) {
+                                       result->registry_mm, frame,
+                                       frame_diag) != ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit template: %s\n", frame_diag.message());
     return false;
   }
@@ -224,7 +225,8 @@ bool describe_template(const ssm::model::ModelView& view, TemplateResult* result
     for (int c = 0; c < 3; ++c) result->head_frame[r][c] = frame[3 * r + c];
   }
   for (int l = 0; l < 4; ++l) {
-    float p[3] = {static_cast<float>(model_landmarks[l][0]), static_cast<float>(model_landmarks[l][1]),
+    float p[3] = {static_cast<float>(model_landmarks[l][0]),
+                  static_cast<float>(model_landmarks[l][1]),
                   static_cast<float>(model_landmarks[l][2])};
     ssm::cranio::to_head_frame(frame, p);
     for (int c = 0; c < 3; ++c) result->landmarks[l][c] = p[c];
@@ -456,7 +458,8 @@ void print_template_summary(const TemplateResult& r, const char* stl) {
   }
   std::printf("shape          %.2f SD from the mean shape (Mahalanobis), scale %.4f\n",
               r.mahalanobis, r.from_set ? r.set_fit.scale : f.scale);
-  std::printf("frame          head frame: origin the porion midpoint, x lateral, y forward, z up\n");
+  std::printf("frame          head frame: origin the porion midpoint, x lateral, y forward, "
+              "z up\n");
   std::printf("uncertainty    posterior SD mean %.2f mm, max %.2f mm\n", r.sd_mean, r.sd_max);
   if (r.measured) {
     std::printf("head           circumference %.1f mm at the bone, %.1f mm at the skin; cephalic "
