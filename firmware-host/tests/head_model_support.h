@@ -23,7 +23,9 @@ inline int check_template_stl(const std::string& model, const std::string& stl, 
 // `stl` are the same bytes. An empty `model`: ssmkit is run without --model (its default).
 inline bool same_as_ssmkit_template(const std::string& model, const std::string& stl, double w, double n, double v) {
   char args[160];
-  std::snprintf(args, sizeof args, " template --width %.17g --length %.17g --height %.17g", w, n, v);
+  // ssm-host writes the kernel's template in the model frame: ssmkit's in the same frame.
+  std::snprintf(args, sizeof args, " template --frame model --width %.17g --length %.17g --height %.17g", w,
+                n, v);
   const std::string reference = stl + ".ssmkit.stl";
   const std::string model_arg = model.empty() ? "" : " --model " + model;
   if (std::system((std::string(SSM_HOST_SSMKIT) + args + model_arg + " --out " + reference + " >/dev/null").c_str()) != 0) {

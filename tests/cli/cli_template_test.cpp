@@ -151,6 +151,33 @@ TEST(CliTemplate, MeasureTakesAnyRegistrySetAndWritesTheHeadFrame) {
   EXPECT_NEAR(y, 0, 1e-3);
   EXPECT_NEAR(z, 0, 1e-3);
   EXPECT_NE(report.find("\"frame\": {\"name\": \"head\""), std::string::npos);
+  // --frame model keeps the model's frame: the same template, its porion off the axes.
+  run = ssmkit(dir, std::string("template --frame model ") + readings + " --model '" + model +
+                        "' --out '" + dir + "/m.stl' --report '" + dir + "/m.json'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string in_model = test::read_bytes(dir + "/m.json");
+  EXPECT_NE(in_model.find("\"frame\": {\"name\": \"model\""), std::string::npos);
+  TriangleMesh head_stl, model_stl;
+  Diagnostics diag;
+  ASSERT_EQ(read_mesh((dir + "/b.stl").c_str(), &head_stl, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(read_mesh((dir + "/m.stl").c_str(), &model_stl, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(head_stl.vertex_count(), model_stl.vertex_count());
+  // A rigid motion: the distances between vertices are the same in both files.
+  auto distance = [](const TriangleMesh& mesh, size_t a, size_t b) {
+    double sum = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double d = mesh.positions[3 * a + c] - mesh.positions[3 * b + c];
+      sum += d * d;
+    }
+    return std::sqrt(sum);
+  };
+  for (size_t v = 1; v < head_stl.vertex_count(); v += 97) {
+    EXPECT_NEAR(distance(head_stl, 0, v), distance(model_stl, 0, v), 1e-3);
+  }
+  run = ssmkit(dir, "template --frame skull --width 127 --length 152 --height 84 --model '" +
+                        model + "' --out '" + dir + "/x.stl'");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("expected head or model"), std::string::npos) << run.err;
 
   const std::string outputs = " --model '" + model + "' --out '" + dir + "/c.stl'";
   run = ssmkit(dir, "template --measure head_length=148" + outputs);

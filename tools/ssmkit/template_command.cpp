@@ -47,6 +47,7 @@ struct TemplateArguments {
   ssm::fit::MeasurementInput readings[ssm::fit::kMaxSetMeasurements];
   int reading_count = 0;
   ssm::fit::MeasurementSetOptions set_options;
+  bool head_frame = true;  // --frame head (default) or model
 };
 
 // "name=value" or "name=value:sd" -> a reading; prints why not.
@@ -116,6 +117,9 @@ void usage(FILE* out) {
       "  --age-months N, --sex F|M  compare the predicted head circumference with the WHO\n"
       "                   2006 centiles (warning outside the 3rd-97th)\n"
       "  --out FILE       the template, binary STL in millimetres (for printing)\n"
+      "  --frame head|model  the frame of every output: the head frame of the template's\n"
+      "                   landmarks (default; origin the porion midpoint, x lateral, y forward,\n"
+      "                   z up) or the model's\n"
       "  --report FILE    JSON: inputs, model and checksum, results, uncertainty\n"
       "  --uncertainty FILE  PLY with the posterior SD per vertex (scalar and colour)\n"
       "  --picture FILE   PNG: front, side and top views coloured by uncertainty\n"
@@ -204,6 +208,13 @@ bool parse(int argc, char** argv, TemplateArguments* args, int* exit_code) {
         return false;
       }
       args->sex = value[0];
+    } else if (std::strcmp(arg, "--frame") == 0) {
+      if (!take()) return false;
+      if (std::strcmp(value, "head") != 0 && std::strcmp(value, "model") != 0) {
+        std::fprintf(stderr, "ssmkit template: --frame '%s': expected head or model\n", value);
+        return false;
+      }
+      args->head_frame = std::strcmp(value, "head") == 0;
     } else if (std::strcmp(arg, "--model") == 0) {
       if (!take()) return false;
       args->model = value;
@@ -332,6 +343,7 @@ int template_command(int argc, char** argv) {
   result.model_name = std::string(view.metadata_value("name"));
   result.options = args.options;
   result.set_options = args.set_options;
+  result.head_frame_output = args.head_frame;
   result.age_months = args.age_months;
   result.sex = args.sex;
   if (!describe_template(view, &result)) return kExitDataError;

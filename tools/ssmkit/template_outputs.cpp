@@ -61,11 +61,14 @@ bool render_picture(const char* path, const TemplateResult& result, std::string*
     std::fprintf(stderr, "ssmkit template: picture: %s\n", diag.message());
     return false;
   }
-  // The mesh is in the head frame (describe_template): x lateral, y forward, z up.
-  const Vec origin = {0, 0, 0};
-  const Vec lateral = {1, 0, 0};
-  const Vec forward = {0, 1, 0};
-  const Vec up = {0, 0, 1};
+  // The mesh is in the head frame (describe_template: x lateral, y forward, z up), or, with
+  // --frame model, in the model frame with the head frame's axes in result.head_frame.
+  const bool head = result.head_frame_output;
+  const auto& f = result.head_frame;
+  const Vec origin = head ? Vec{0, 0, 0} : Vec{f[0][0], f[0][1], f[0][2]};
+  const Vec lateral = head ? Vec{1, 0, 0} : Vec{f[1][0], f[1][1], f[1][2]};
+  const Vec forward = head ? Vec{0, 1, 0} : Vec{f[2][0], f[2][1], f[2][2]};
+  const Vec up = head ? Vec{0, 0, 1} : Vec{f[3][0], f[3][1], f[3][2]};
   struct View {
     const char* title;
     Vec direction, right, image_up;
@@ -228,8 +231,10 @@ bool describe_template(const ssm::model::ModelView& view, TemplateResult* result
     float p[3] = {static_cast<float>(model_landmarks[l][0]),
                   static_cast<float>(model_landmarks[l][1]),
                   static_cast<float>(model_landmarks[l][2])};
-    ssm::cranio::to_head_frame(frame, p);
-    for (int c = 0; c < 3; ++c) result->landmarks[l][c] = p[c];
+    if (result->head_frame_output) ssm::cranio::to_head_frame(frame, p);
+    for (int c = 0; c < 3; ++c) {
+      result->landmarks[l][c] = result->head_frame_output ? p[c] : model_landmarks[l][c];
+    }
   }
   auto point_of = [&](int l) {
     return ssm::cranio::Vec3{model_landmarks[l][0], model_landmarks[l][1], model_landmarks[l][2]};
@@ -271,8 +276,8 @@ bool describe_template(const ssm::model::ModelView& view, TemplateResult* result
                        : cm > row[4] ? "above the 97th centile"
                                      : "3rd-97th centile";
   }
-  // The files are written in the head frame.
-  ssm::cranio::to_head_frame(frame, result->mesh.positions);
+  // The files are written in the head frame (unless --frame model).
+  if (result->head_frame_output) ssm::cranio::to_head_frame(frame, result->mesh.positions);
   return true;
 }
 
@@ -349,11 +354,13 @@ std::string template_report_json(const TemplateResult& r) {
     out += (i ? ", " : "") + json_string(ssm::cranio::measurement_definition(i)->name) + ": " +
            json_number(r.registry_mm[i]);
   }
-  out += "}, \"frame\": {\"name\": \"head\", \"definition\": \"origin the porion midpoint; z up "
+  out += std::string("}, \"frame\": {\"name\": ") +
+         (r.head_frame_output ? "\"head\"" : "\"model\"") + ", \"head_frame_definition\": "
+         "\"origin the porion midpoint; z up "
          "(normal of the porion-nasion plane, towards the vertex), y forward (in that plane, "
          "perpendicular to the porion line, towards the nasion), x lateral = y x z (along the "
-         "porion line, towards porion_left on the shipped model); every output is in this "
-         "frame\", "
+         "porion line, towards porion_left on the shipped model); the outputs are in the "
+         "frame named here\", "
          "\"model_frame\": {\"origin_mm\": " + vec(r.head_frame[0]) + ", \"lateral\": " +
          vec(r.head_frame[1]) + ", \"forward\": " + vec(r.head_frame[2]) + ", \"up\": " +
          vec(r.head_frame[3]) + "}}, \"landmarks_mm\": {";
@@ -458,8 +465,10 @@ void print_template_summary(const TemplateResult& r, const char* stl) {
   }
   std::printf("shape          %.2f SD from the mean shape (Mahalanobis), scale %.4f\n",
               r.mahalanobis, r.from_set ? r.set_fit.scale : f.scale);
-  std::printf("frame          head frame: origin the porion midpoint, x lateral, y forward, "
-              "z up\n");
+  std::printf("frame          %s\n", r.head_frame_output
+                                       ? "head frame: origin the porion midpoint, x lateral, "
+                                         "y forward, z up"
+                                       : "the model's (--frame model)");
   std::printf("uncertainty    posterior SD mean %.2f mm, max %.2f mm\n", r.sd_mean, r.sd_max);
   if (r.measured) {
     std::printf("head           circumference %.1f mm at the bone, %.1f mm at the skin; cephalic "

@@ -53,7 +53,8 @@ struct TemplateResult {
   // up (src/cranio/measurement_registry.h). describe_template() then rewrites the mesh into
   // it, so the files are in the head frame; landmarks[] are in the head frame too.
   double head_frame[4][3] = {};
-  double landmarks[4][3] = {};      // porion_left, porion_right, nasion, occiput (head frame)
+  double landmarks[4][3] = {};      // porion_left, porion_right, nasion, occiput (output frame)
+  bool head_frame_output = true;    // false (--frame model): the files stay in the model frame
   double registry_mm[ssm::cranio::kRegistryMeasurementCount] = {};  // of the template, bone
   // Head indices of the template (src/cranio/measurements.h); `indices_error` says why they
   // are missing when measured is false.
