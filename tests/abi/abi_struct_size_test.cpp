@@ -159,6 +159,21 @@ TEST(AbiStructSize, EveryOutputStructTakesANewerCallersSizeAndRefusesACutOne) {
                                               nullptr, 0, out);
       },
       context);
+  const ssm_measurement_value readings[2] = {{SSM_MEASUREMENT_HEAD_LENGTH, 150, 0},
+                                             {SSM_MEASUREMENT_HEAD_BREADTH, 125, 0}};
+  expect_output_struct_grows<ssm_template_set_result>(
+      "ssm_template_from_measurement_set",
+      [&](ssm_template_set_result* out) {
+        return ssm_template_from_measurement_set(model, readings, 2, nullptr, weights.data(), d,
+                                                 nullptr, 0, nullptr, 0, out);
+      },
+      context);
+  expect_output_struct_grows<ssm_measurement_info>(
+      "ssm_measurement_describe",
+      [&](ssm_measurement_info* out) {
+        return ssm_measurement_describe(SSM_MEASUREMENT_HEAD_CIRCUMFERENCE, out);
+      },
+      nullptr);
   expect_output_struct_grows<ssm_fit_result>(
       "ssm_fit_surface",
       [&](ssm_fit_result* out) {
