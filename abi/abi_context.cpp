@@ -210,7 +210,8 @@ SSM_API ssm_status ssm_context_memory_usage(const ssm_context* handle,
   if (size != SSM_OK) {
     return size;
   }
-  ssm_memory_usage usage{};
+  ssm_memory_usage usage;
+  ssm::abi::clear_output(&usage);  // padding too: no stack bytes reach the caller
   usage.block_bytes = context->block_bytes;
   usage.arena_capacity = context->arena.capacity();
   usage.arena_used = context->arena.used();

@@ -112,11 +112,18 @@ ssm_status check_output_size(const ssm_context* context, const T* out, const cha
   return SSM_OK;
 }
 
+// Output structs are built in a local cleared with this first, so that the bytes the caller
+// receives - padding included - never hold stack contents.
 template <typename T>
-void write_output(T* out, T value) {
+void clear_output(T* value) {
+  std::memset(static_cast<void*>(value), 0, sizeof(T));
+}
+
+template <typename T>
+void write_output(T* out, const T& value) {
   const size_t written = out->struct_size < sizeof(T) ? out->struct_size : sizeof(T);
-  value.struct_size = written;
   std::memcpy(static_cast<void*>(out), static_cast<const void*>(&value), written);
+  out->struct_size = written;
 }
 
 }  // namespace ssm::abi

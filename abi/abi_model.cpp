@@ -310,7 +310,8 @@ SSM_API ssm_status ssm_model_info(const ssm_model* handle, ssm_model_properties*
     return size;
   }
   const ModelView& view = model->projector.view();
-  ssm_model_properties filled{};
+  ssm_model_properties filled;
+  ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
   filled.format_version = view.format_version;
   filled.point_count = view.point_count;
   filled.mode_count = view.mode_count;
@@ -377,7 +378,8 @@ SSM_API ssm_status ssm_model_landmark(const ssm_model* handle, uint32_t index,
                 view.landmarks.size());
   }
   const ssm::model::LandmarkRecord& record = view.landmarks[index];
-  ssm_landmark filled{};
+  ssm_landmark filled;
+  ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
   filled.name = view.c_string(record.name_offset);
   filled.kind = static_cast<ssm_landmark_kind>(record.kind);
   filled.element = record.element;
@@ -625,7 +627,8 @@ SSM_API ssm_status ssm_model_project(ssm_model* handle, const float* points,
     return fail(context, result, "%s: %s", kFunction, diag.message());
   }
   if (out_projection != nullptr) {
-    ssm_projection filled{};
+    ssm_projection filled;
+    ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
     from_similarity(projection.transform, &filled.transform);
     filled.rms_residual = projection.rms_residual;
     filled.mahalanobis = projection.mahalanobis;
@@ -740,7 +743,8 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* handle,
   const Status result = model->fitter.solve(
       measurements_mm, fit_options, std::span<float>(out_weights, weight_count), &report, diag);
   if (out_result != nullptr) {
-    ssm_template_result filled{};
+    ssm_template_result filled;
+    ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
     for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) {
       filled.skin_mm[i] = report.skin_mm[i];
       filled.bone_mm[i] = report.bone_mm[i];
@@ -793,7 +797,8 @@ SSM_API ssm_status ssm_measurement_describe(int32_t id, ssm_measurement_info* ou
     return fail(nullptr, Status::kNotFound, "%s: no measurement has id %d (ids 0..%d)",
                 kFunction, id, ssm::cranio::kRegistryMeasurementCount - 1);
   }
-  ssm_measurement_info filled{};
+  ssm_measurement_info filled;
+  ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
   filled.id = def->id;
   filled.name = def->name;
   filled.abbreviation = def->abbreviation;
@@ -934,7 +939,8 @@ SSM_API ssm_status ssm_template_from_measurement_set(ssm_model* handle,
       std::span<const ssm::fit::MeasurementInput>(inputs, value_count), fit_options,
       std::span<float>(out_weights, weight_count), &report, diag);
   if (out_result != nullptr) {
-    ssm_template_set_result filled{};
+    ssm_template_set_result filled;
+    ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
     filled.count = static_cast<uint32_t>(report.count);
     for (int i = 0; i < report.count; ++i) {
       filled.id[i] = report.id[i];
@@ -1142,7 +1148,8 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
                              result.verdict == ssm::fit::FitVerdict::kImplausible;
   if (out_result != nullptr &&
       (fitted == Status::kOk || fitted == Status::kNotConverged || refused_shape)) {
-    ssm_fit_result filled{};
+    ssm_fit_result filled;
+    ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
     from_similarity(result.transform, &filled.transform);
     filled.energy = result.energy;
     filled.mahalanobis = result.mahalanobis;

@@ -155,7 +155,8 @@ SSM_API ssm_status ssm_scene_memory_required(const ssm_context* handle, uint32_t
     threads = ssm::ThreadPool::kMaxThreads;  // not started yet: assume the most
   }
   const ssm::query::SceneOptions scene_options = to_scene_options(resolved);
-  ssm_scene_memory filled{};
+  ssm_scene_memory filled;
+  ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
   filled.arena_bytes = sizeof(ssm_scene) + alignof(ssm_scene) +
                        ssm::query::TriangleScene::arena_bytes_required(
                            vertex_count, triangle_count, threads, scene_options);
@@ -271,7 +272,8 @@ SSM_API ssm_status ssm_scene_get_info(const ssm_scene* handle, ssm_scene_info* o
     return size;
   }
   const ssm::query::TriangleScene& s = scene->scene;
-  ssm_scene_info filled{};
+  ssm_scene_info filled;
+  ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
   filled.vertex_count = s.vertex_count();
   filled.triangle_count = s.triangle_count();
   filled.closed = s.closed() ? 1 : 0;
@@ -464,7 +466,8 @@ SSM_API ssm_status ssm_surface_distance(const ssm_scene* a_handle, const ssm_sce
     to->fraction_above_4mm = from.fraction_above[2];
     to->vertex_count = from.vertex_count;
   };
-  ssm_surface_distance_report filled{};
+  ssm_surface_distance_report filled;
+  ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
   copy(report.a_to_b, &filled.a_to_b);
   copy(report.b_to_a, &filled.b_to_a);
   filled.average_symmetric = report.average_symmetric;
