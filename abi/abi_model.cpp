@@ -661,6 +661,49 @@ SSM_API ssm_status ssm_template_options_default(ssm_template_options* options) {
   return SSM_OK;
 }
 
+namespace {
+
+// The caller's arrays of both template calls against the model's sizes.
+ssm_status check_template_buffers(const ssm_context* context, const char* function,
+                                  const ModelView& view, size_t weight_count,
+                                  const float* out_vertices, size_t vertex_float_count,
+                                  const float* out_sd, size_t sd_count) {
+  if (weight_count < view.mode_count) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: weight_count %zu is smaller than the model's %u modes", function,
+                weight_count, view.mode_count);
+  }
+  if (out_vertices != nullptr && vertex_float_count < 3 * size_t{view.point_count}) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: vertex_float_count %zu is smaller than 3 x %u points", function,
+                vertex_float_count, view.point_count);
+  }
+  if (out_sd != nullptr && sd_count < view.point_count) {
+    return fail(context, Status::kBufferTooSmall, "%s: sd_count %zu is smaller than %u points",
+                function, sd_count, view.point_count);
+  }
+  return SSM_OK;
+}
+
+// The solved template's vertices and posterior SD into the caller's optional arrays.
+ssm_status write_template_shape(ssm_model* model, const ssm_context* context,
+                                const char* function, float* out_vertices,
+                                size_t vertex_float_count, float* out_sd, size_t sd_count) {
+  ssm::Diagnostics diag;
+  if (out_vertices != nullptr &&
+      model->fitter.vertices(std::span<float>(out_vertices, vertex_float_count), diag) !=
+          Status::kOk) {
+    return fail(context, diag.code(), "%s: %s", function, diag.message());
+  }
+  if (out_sd != nullptr &&
+      model->fitter.posterior_sd(std::span<float>(out_sd, sd_count), diag) != Status::kOk) {
+    return fail(context, diag.code(), "%s: %s", function, diag.message());
+  }
+  return SSM_OK;
+}
+
+}  // namespace
+
 SSM_API ssm_status ssm_template_from_measurements(ssm_model* handle,
                                                   const double measurements_mm[SSM_MEASUREMENT_COUNT],
                                                   const ssm_template_options* options,
@@ -688,19 +731,11 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* handle,
                 model->fitter_error.message());
   }
   const ModelView& view = model->projector.view();
-  if (weight_count < view.mode_count) {
-    return fail(context, Status::kBufferTooSmall,
-                "%s: weight_count %zu is smaller than the model's %u modes", kFunction,
-                weight_count, view.mode_count);
-  }
-  if (out_vertices != nullptr && vertex_float_count < 3 * size_t{view.point_count}) {
-    return fail(context, Status::kBufferTooSmall,
-                "%s: vertex_float_count %zu is smaller than 3 x %u points", kFunction,
-                vertex_float_count, view.point_count);
-  }
-  if (out_sd != nullptr && sd_count < view.point_count) {
-    return fail(context, Status::kBufferTooSmall, "%s: sd_count %zu is smaller than %u points",
-                kFunction, sd_count, view.point_count);
+  const ssm_status buffers = check_template_buffers(context, kFunction, view, weight_count,
+                                                    out_vertices, vertex_float_count, out_sd,
+                                                    sd_count);
+  if (buffers != SSM_OK) {
+    return buffers;
   }
   if (out_result != nullptr) {
     const ssm_status size =
@@ -761,14 +796,10 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* handle,
   if (result != Status::kOk) {
     return fail(context, result, "%s: %s", kFunction, diag.message());
   }
-  if (out_vertices != nullptr &&
-      model->fitter.vertices(std::span<float>(out_vertices, vertex_float_count), diag) !=
-          Status::kOk) {
-    return fail(context, diag.code(), "%s: %s", kFunction, diag.message());
-  }
-  if (out_sd != nullptr &&
-      model->fitter.posterior_sd(std::span<float>(out_sd, sd_count), diag) != Status::kOk) {
-    return fail(context, diag.code(), "%s: %s", kFunction, diag.message());
+  const ssm_status shape = write_template_shape(model, context, kFunction, out_vertices,
+                                                vertex_float_count, out_sd, sd_count);
+  if (shape != SSM_OK) {
+    return shape;
   }
   return SSM_OK;
 }
@@ -875,19 +906,11 @@ SSM_API ssm_status ssm_template_from_measurement_set(ssm_model* handle,
                 model->fitter_error.message());
   }
   const ModelView& view = model->projector.view();
-  if (weight_count < view.mode_count) {
-    return fail(context, Status::kBufferTooSmall,
-                "%s: weight_count %zu is smaller than the model's %u modes", kFunction,
-                weight_count, view.mode_count);
-  }
-  if (out_vertices != nullptr && vertex_float_count < 3 * size_t{view.point_count}) {
-    return fail(context, Status::kBufferTooSmall,
-                "%s: vertex_float_count %zu is smaller than 3 x %u points", kFunction,
-                vertex_float_count, view.point_count);
-  }
-  if (out_sd != nullptr && sd_count < view.point_count) {
-    return fail(context, Status::kBufferTooSmall, "%s: sd_count %zu is smaller than %u points",
-                kFunction, sd_count, view.point_count);
+  const ssm_status buffers = check_template_buffers(context, kFunction, view, weight_count,
+                                                    out_vertices, vertex_float_count, out_sd,
+                                                    sd_count);
+  if (buffers != SSM_OK) {
+    return buffers;
   }
   if (out_result != nullptr) {
     const ssm_status size =
@@ -969,14 +992,10 @@ SSM_API ssm_status ssm_template_from_measurement_set(ssm_model* handle,
   if (result != Status::kOk) {
     return fail(context, result, "%s: %s", kFunction, diag.message());
   }
-  if (out_vertices != nullptr &&
-      model->fitter.vertices(std::span<float>(out_vertices, vertex_float_count), diag) !=
-          Status::kOk) {
-    return fail(context, diag.code(), "%s: %s", kFunction, diag.message());
-  }
-  if (out_sd != nullptr &&
-      model->fitter.posterior_sd(std::span<float>(out_sd, sd_count), diag) != Status::kOk) {
-    return fail(context, diag.code(), "%s: %s", kFunction, diag.message());
+  const ssm_status shape = write_template_shape(model, context, kFunction, out_vertices,
+                                                vertex_float_count, out_sd, sd_count);
+  if (shape != SSM_OK) {
+    return shape;
   }
   if (out_vertices != nullptr && resolved.head_frame != 0) {
     ssm::cranio::to_head_frame(report.head_frame,

@@ -810,15 +810,30 @@ bool MeasurementFitter::working_sets_hold(const Problem& problem, double tempera
   return true;
 }
 
+double MeasurementFitter::log_scale_precision(const Control& control) {
+  if (!control.estimate_scale) return kFixedLogScalePrecision;
+  return control.log_scale_sd > 0 ? 1.0 / (control.log_scale_sd * control.log_scale_sd)
+                                  : kFlatLogScalePrecision;
+}
+
+void MeasurementFitter::set_prior_diagonal(const Control& control) {
+  const uint32_t d = mode_count_;
+  for (uint32_t k = 0; k < d; ++k) diagonal_[k] = 1.0 / view_.variances[k];
+  diagonal_[d] = log_scale_precision(control);
+}
+
+double MeasurementFitter::weights_mahalanobis() const {
+  double sum = 0;
+  for (uint32_t k = 0; k < mode_count_; ++k) sum += b_[k] * b_[k] / view_.variances[k];
+  return std::sqrt(sum);
+}
+
 Status MeasurementFitter::run(const Problem& problem, const Control& control,
                               uint32_t* iterations, bool* converged, Diagnostics& diag) {
   const uint32_t d = mode_count_;
   const uint32_t n = d + 1;
   const int rows = problem.count;
-  const double scale_precision =
-      !control.estimate_scale ? kFixedLogScalePrecision
-      : control.log_scale_sd > 0 ? 1.0 / (control.log_scale_sd * control.log_scale_sd)
-                                 : kFlatLogScalePrecision;
+  const double scale_precision = log_scale_precision(control);
   // Start at the mean shape with the (weighted) least-squares scale.
   std::fill(b_, b_ + d + 1, 0.0);
   scan_all_ = true;
@@ -1012,24 +1027,16 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
   static_assert(int{kPorionWidth} == int{cranio::kPorionWidth} &&
                 int{kNasionOcciput} == int{cranio::kNasionOcciput} &&
                 int{kVertexHeight} == int{cranio::kVertexHeight});
-  Control control{options.estimate_scale, options.log_scale_sd, options.max_iterations,
-                  options.tolerance};
+  const Control control{options.estimate_scale, options.log_scale_sd, options.max_iterations,
+                        options.tolerance};
   uint32_t iterations = 0;
   bool converged = false;
   SSM_TRY(run(problem, control, &iterations, &converged, diag));
-  const double scale_precision =
-      !options.estimate_scale ? kFixedLogScalePrecision
-      : options.log_scale_sd > 0 ? 1.0 / (options.log_scale_sd * options.log_scale_sd)
-                                 : kFlatLogScalePrecision;
-  for (uint32_t k = 0; k <= d; ++k) {
-    diagonal_[k] = k < d ? 1.0 / view_.variances[k] : scale_precision;
-  }
+  set_prior_diagonal(control);
   const Status finished = finish(problem, out.fitted_mm, diag);
   out.vertex_id = pool_[members_[extremes_[0].best]];
   out.scale = last_scale_;
-  double mahalanobis = 0;
-  for (uint32_t k = 0; k < d; ++k) mahalanobis += b_[k] * b_[k] / view_.variances[k];
-  out.mahalanobis = std::sqrt(mahalanobis);
+  out.mahalanobis = weights_mahalanobis();
   out.iterations = iterations;
   out.converged = converged;
   double worst = 0;
@@ -1132,18 +1139,12 @@ Status MeasurementFitter::solve_set(std::span<const MeasurementInput> inputs,
     problem.target[i] = out.bone_mm[i];
     problem.sigma[i] = out.sd_mm[i];
   }
-  Control control{options.estimate_scale, options.log_scale_sd, options.max_iterations,
-                  options.tolerance};
+  const Control control{options.estimate_scale, options.log_scale_sd, options.max_iterations,
+                        options.tolerance};
   uint32_t iterations = 0;
   bool converged = false;
   SSM_TRY(run(problem, control, &iterations, &converged, diag));
-  const double scale_precision =
-      !options.estimate_scale ? kFixedLogScalePrecision
-      : options.log_scale_sd > 0 ? 1.0 / (options.log_scale_sd * options.log_scale_sd)
-                                 : kFlatLogScalePrecision;
-  for (uint32_t k = 0; k <= d; ++k) {
-    diagonal_[k] = k < d ? 1.0 / view_.variances[k] : scale_precision;
-  }
+  set_prior_diagonal(control);
   const Status finished = finish(problem, out.fitted_mm, diag);
   {
     // Every registry measurement of the template, exact (the posterior pieces stay the
@@ -1175,9 +1176,7 @@ Status MeasurementFitter::solve_set(std::span<const MeasurementInput> inputs,
     }
   }
   out.scale = last_scale_;
-  double mahalanobis = 0;
-  for (uint32_t k = 0; k < d; ++k) mahalanobis += b_[k] * b_[k] / view_.variances[k];
-  out.mahalanobis = std::sqrt(mahalanobis);
+  out.mahalanobis = weights_mahalanobis();
   out.iterations = iterations;
   out.converged = converged;
   double worst = 0;

@@ -240,6 +240,12 @@ class MeasurementFitter {
   void extreme_value(int e, double temperature, double* gradient);
   void rebuild_working_set(const Problem& problem, double temperature);
   bool working_sets_hold(const Problem& problem, double temperature);
+  // The prior's precision of the log-scale: fixed, from its SD, or nearly flat.
+  static double log_scale_precision(const Control& control);
+  // diagonal_ = the prior's precisions (1 / lambda_k, then the log-scale's) for the posterior.
+  void set_prior_diagonal(const Control& control);
+  // sqrt(sum_k b_k^2 / lambda_k) of the current weights.
+  double weights_mahalanobis() const;
   [[nodiscard]] Status run(const Problem& problem, const Control& control,
                            uint32_t* iterations, bool* converged, Diagnostics& diag);
   // The exact measurements of the solution and the posterior pieces for posterior_sd().
