@@ -1,7 +1,9 @@
-// ssm-host: the operating-room session program. Takes the three cranial measurements from an
-// allowlisted caliper (or typed input), two agreeing readings each, logs everything to an
-// append-only audit log and writes the accepted values and the cranial template atomically; or
-// takes one scan (scanner or vendor file) and fits the model to it.
+// ssm-host: the operating-room session program. Takes the configured cranial measurements (the
+// thesis's three, or any registry set with --measure) from an allowlisted caliper whose
+// instrument is allowed for each, or typed (the tape; any value in a session without a caliper),
+// two agreeing readings each, logs everything to an append-only audit log and writes the
+// accepted values and the cranial template (head frame by default) atomically; or takes one scan
+// (scanner or vendor file) and fits the model to it.
 #include "../../tools/common/output_paths.h"
 #include "scan_session.h"
 #include "session.h"
@@ -14,6 +16,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include "common/number_parse.h"
 #include "common/regular_file.h"
@@ -25,6 +28,20 @@ constexpr int kExitFailed = 1;
 constexpr int kExitUsage = 2;
 constexpr int kExitDeclined = 3;
 
+// The registry's measurement names (the C ABI's), for the help text.
+std::string registry_names() {
+  size_t count = 0;
+  (void)ssm_measurement_count(&count);
+  std::string names;
+  for (size_t i = 0; i < count; ++i) {
+    ssm_measurement_info info{};
+    info.struct_size = sizeof info;
+    if (ssm_measurement_describe(static_cast<int32_t>(i), &info) != SSM_OK) continue;
+    names += std::string(names.empty() ? "" : ", ") + info.name;
+  }
+  return names;
+}
+
 void usage(FILE* out) {
   std::fprintf(out,
                "usage: ssm-host [options]                 the measurement session\n"
@@ -32,8 +49,19 @@ void usage(FILE* out) {
                "       ssm-host --scan-import FILE [scan options]\n"
                "  --allowlist FILE   devices to use (lines '<driver> <hid|usb> <vid>:<pid> [serial]',\n"
                "                     driver wedge|digimatic|itn|scanner, or 'opto serial <tty path>\n"
-               "                     [baud=N] [request=?|PRI] [unit=mm|in] [ident=CMD|none]'); the first\n"
-               "                     caliper entry is used. Without it, readings are typed in.\n"
+               "                     [baud=N] [request=?|PRI] [unit=mm|in] [ident=CMD|none]'; any caliper\n"
+               "                     line may end in instrument=spreading_caliper[,sliding_caliper],\n"
+               "                     default both); the first caliper entry is used. Without it,\n"
+               "                     readings are typed in.\n"
+               "  --measure NAME[:SD][,NAME[:SD]...]  what the session measures, in order: two or\n"
+               "                     more registry measurements (%s),\n"
+               "                     SD the reading SD in mm given to the template (default the\n"
+               "                     registry's); default the thesis's three (porion_width,\n"
+               "                     nasion_occiput, vertex_height). Tape measurements are typed;\n"
+               "                     caliper ones come from the caliper (typed without one).\n"
+               "  --frame head|model the template STL in the head frame of its landmarks (default;\n"
+               "                     origin the porion midpoint, x lateral, y forward, z up) or the\n"
+               "                     model frame\n"
                "  --script FILE|-    non-interactive: typed readings come from FILE (or stdin), no\n"
                "                     confirmation question; for automation and tests\n"
                "  --out FILE         report JSON (default measurements.json; scan-fit.json in scan mode)\n"
@@ -47,8 +75,8 @@ void usage(FILE* out) {
                "  --tolerance MM     agreement tolerance (default 1)\n"
                "  --readings N       agreeing readings per measurement (default 2, at least 2)\n"
                "  --timeout-ms N     wait per reading (default 60000; 10000 with --script)\n"
-               "  --range KEY=MIN:MAX  plausibility bounds in mm for width_auditory_canals,\n"
-               "                     nasion_occiput or vertex_height\n"
+               "  --range KEY=MIN:MAX  plausibility bounds in mm for a measurement of the session\n"
+               "                     (its registry name; width_auditory_canals for porion_width)\n"
                "Scan mode (instead of the measurement session): the cloud is written, then the model is\n"
                "fitted to it (C ABI ssm_fit_surface). The scan must be in the model's frame, roughly:\n"
                "head facing as the model's (no registration is done here).\n"
@@ -63,7 +91,8 @@ void usage(FILE* out) {
                "  --max-scan-points N  larger scans are refused (default %u)\n"
                "  --fit-max-iterations N  Gauss-Newton steps of the fit (default: the kernel's, 60)\n"
                "Exit: 0 written, 1 session failed, 2 usage, 3 operator declined.\n",
-               ssmhost::default_model_path().c_str(), ssmhost::kDefaultMaxScanPoints);
+               registry_names().c_str(), ssmhost::default_model_path().c_str(),
+               ssmhost::kDefaultMaxScanPoints);
 }
 
 // Option values go through the one number parser of the tools (common/number_parse.h):
@@ -101,6 +130,8 @@ int main(int argc, char** argv) {
   ScanSessionOptions scan_options;
   std::string scan_import;
   bool out_set = false, template_out_set = false, no_template = false, model_set = false;
+  std::vector<std::string> measure_items;  // --measure, in order
+  std::vector<std::string> ranges;         // --range, applied to the set once it is known
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has_value = i + 1 < argc;
@@ -134,6 +165,26 @@ int main(int argc, char** argv) {
     } else if (a == "--model" && has_value) {
       options.model_path = argv[++i];
       model_set = true;
+    } else if (a == "--measure" && has_value) {
+      const std::string list = argv[++i];
+      size_t start = 0;
+      for (;;) {
+        const size_t comma = list.find(',', start);
+        measure_items.push_back(list.substr(start, comma == std::string::npos ? comma : comma - start));
+        if (measure_items.back().empty()) {
+          std::fprintf(stderr, "ssm-host: --measure wants registry names separated by commas\n");
+          return kExitUsage;
+        }
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+      }
+    } else if (a == "--frame" && has_value) {
+      const std::string frame = argv[++i];
+      if (frame != "head" && frame != "model") {
+        std::fprintf(stderr, "ssm-host: --frame '%s': expected head or model\n", frame.c_str());
+        return kExitUsage;
+      }
+      options.head_frame = frame == "head";
     } else if (a == "--no-template") {
       no_template = true;
     } else if (a == "--template-out" && has_value) {
@@ -179,33 +230,41 @@ int main(int argc, char** argv) {
       }
       timeout_set = true;
     } else if (a == "--range" && has_value) {
-      const std::string spec = argv[++i];
-      const size_t eq = spec.find('='), colon = spec.find(':');
-      bool ok = eq != std::string::npos && colon != std::string::npos && colon > eq;
-      size_t m = 0;
-      while (ok && m < kMeasurements.size() && spec.substr(0, eq) != kMeasurements[m].key) ++m;
-      double lo = 0, hi = 0;
-      if (ok && m < kMeasurements.size()) {
-        const std::string name = "--range " + spec.substr(0, eq);
-        if (!parse_mm((name + " MIN").c_str(), spec.substr(eq + 1, colon - eq - 1), -ssmtools::kNoBound,
-                      ssmtools::kNoBound, ssmtools::Interval::kClosed, &lo) ||
-            !parse_mm((name + " MAX").c_str(), spec.substr(colon + 1), -ssmtools::kNoBound,
-                      ssmtools::kNoBound, ssmtools::Interval::kClosed, &hi)) {
-          return kExitUsage;
-        }
-      }
-      ok = ok && m < kMeasurements.size() && lo < hi;
-      if (!ok) {
-        std::fprintf(stderr, "ssm-host: --range wants KEY=MIN:MAX with a known key, MIN < MAX\n");
-        return kExitUsage;
-      }
-      options.min_mm[m] = lo;
-      options.max_mm[m] = hi;
+      ranges.push_back(argv[++i]);
     } else {
       std::fprintf(stderr, "ssm-host: unknown or incomplete option '%s'\n", a.c_str());
       usage(stderr);
       return kExitUsage;
     }
+  }
+  if (!measure_items.empty()) {
+    Error set_error;
+    if (measurement_set_from_names(measure_items, &options.measurements, &set_error) != SSM_OK) {
+      std::fprintf(stderr, "ssm-host: %s\n", set_error.message.c_str());
+      return kExitUsage;
+    }
+  }
+  for (const std::string& spec : ranges) {
+    const size_t eq = spec.find('='), colon = spec.find(':');
+    bool ok = eq != std::string::npos && colon != std::string::npos && colon > eq;
+    const int m = ok ? find_session_measurement(options.measurements, spec.substr(0, eq)) : -1;
+    double lo = 0, hi = 0;
+    if (m >= 0) {
+      const std::string name = "--range " + spec.substr(0, eq);
+      if (!parse_mm((name + " MIN").c_str(), spec.substr(eq + 1, colon - eq - 1), -ssmtools::kNoBound,
+                    ssmtools::kNoBound, ssmtools::Interval::kClosed, &lo) ||
+          !parse_mm((name + " MAX").c_str(), spec.substr(colon + 1), -ssmtools::kNoBound,
+                    ssmtools::kNoBound, ssmtools::Interval::kClosed, &hi)) {
+        return kExitUsage;
+      }
+    }
+    ok = ok && m >= 0 && lo < hi;
+    if (!ok) {
+      std::fprintf(stderr, "ssm-host: --range wants KEY=MIN:MAX with a measurement of the session, MIN < MAX\n");
+      return kExitUsage;
+    }
+    options.measurements[static_cast<size_t>(m)].min_mm = lo;
+    options.measurements[static_cast<size_t>(m)].max_mm = hi;
   }
   if (script_mode) {
     options.confirm = false;
@@ -293,7 +352,7 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
 
-  std::unique_ptr<ReadingSource> source;
+  std::unique_ptr<ReadingSource> caliper;
   FILE* script_file = nullptr;
   if (!allowlist.empty()) {
     std::vector<AllowEntry> entries;
@@ -302,26 +361,26 @@ int main(int argc, char** argv) {
       return kExitUsage;
     }
     for (const AllowEntry& e : entries) {
-      if (!source && e.driver != DriverKind::kScanner) source = make_caliper(e, &audit_device_event, &audit);
+      if (!caliper && e.driver != DriverKind::kScanner) caliper = make_caliper(e, &audit_device_event, &audit);
     }
-    if (!source) {
+    if (!caliper) {
       std::fprintf(stderr, "ssm-host: %s names no caliper\n", allowlist.c_str());
       return kExitUsage;
     }
-  } else {
-    if (script_mode && script != "-") {
-      std::string why;
-      script_file = ssmtools::fopen_regular_file(script.c_str(), "r", &why);
-      if (script_file == nullptr) {
-        std::fprintf(stderr, "ssm-host: script %s\n", why.c_str());
-        return kExitUsage;
-      }
-    }
-    source = std::make_unique<TypedSource>(script_file ? script_file : stdin);
   }
+  // Typed input: every reading in typed mode; with a caliper, the tape's values.
+  if (script_mode && script != "-") {
+    std::string why;
+    script_file = ssmtools::fopen_regular_file(script.c_str(), "r", &why);
+    if (script_file == nullptr) {
+      std::fprintf(stderr, "ssm-host: script %s\n", why.c_str());
+      return kExitUsage;
+    }
+  }
+  TypedSource keyboard(script_file ? script_file : stdin);
 
   SessionResult result;
-  const ssm_status s = run_session(options, source.get(), &audit, stderr, stdin, &result, &error);
+  const ssm_status s = run_session(options, caliper.get(), &keyboard, &audit, stderr, stdin, &result, &error);
   if (script_file != nullptr) std::fclose(script_file);
   if (s != SSM_OK) {
     std::fprintf(stderr, "ssm-host: %s: %s\n", ssm_status_name(s), error.message.c_str());

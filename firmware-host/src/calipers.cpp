@@ -1,6 +1,7 @@
 #include "calipers.h"
 
 #include <poll.h>
+#include <termios.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -57,6 +58,8 @@ class DeviceSource : public ReadingSource {
  protected:
   virtual ssm_status on_open(Error*) { return SSM_OK; }
   virtual ssm_status read_one(int64_t deadline_ns, Reading* out, Error* error) = 0;
+  uint32_t instruments() const override { return port_.entry().instruments; }
+  std::string device() const override { return device_label(); }
   std::string device_label() const {
     DeviceInfo d;
     d.transport = port_.entry().transport;
@@ -333,6 +336,13 @@ class OptoSource final : public DeviceSource {
 };
 
 }  // namespace
+
+void TypedSource::flush_terminal() {
+  const int fd = fileno(in_);
+  if (fd < 0 || !isatty(fd)) return;
+  tcflush(fd, TCIFLUSH);
+  pending_.clear();
+}
 
 ssm_status TypedSource::next(int timeout_ms, Reading* out, Error* error) {
   *out = Reading{};

@@ -28,6 +28,15 @@ class ReadingSource {
   // reading arrived but was rejected.
   virtual ssm_status next(int timeout_ms, Reading* out, Error* error) = 0;
   virtual const char* name() const = 0;
+  // Typed entry at a keyboard (or a script) rather than an instrument's own output.
+  virtual bool keyboard() const { return false; }
+  // The instruments (instrument_bit) this source's device is allowed to be: an allowlisted
+  // caliper's entry; 0 for the keyboard (what it may enter is the session's rule).
+  virtual uint32_t instruments() const { return 0; }
+  // The device as the audit log names it ("serial:/dev/...", "hid:1209:c0de", "typed").
+  virtual std::string device() const = 0;
+  // Drops input typed before a prompt (see TypedSource); nothing for a device.
+  virtual void flush_terminal() {}
 };
 
 // Lines typed on a stream (stdin or a script), "152.3" or "6 in"; unit default mm.
@@ -36,6 +45,11 @@ class TypedSource final : public ReadingSource {
   explicit TypedSource(FILE* in) : in_(in) {}
   ssm_status next(int timeout_ms, Reading* out, Error* error) override;
   const char* name() const override { return "typed"; }
+  bool keyboard() const override { return true; }
+  std::string device() const override { return "typed"; }
+  // Drops whatever a terminal holds unread (a keyboard-wedge caliper types there too), so that
+  // only what is typed after the prompt counts. Nothing for a file or a pipe.
+  void flush_terminal() override;
 
  private:
   FILE* in_;  // read through its descriptor when it has one (do not mix with stdio reads)

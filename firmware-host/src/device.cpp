@@ -565,7 +565,44 @@ const TransportOps& transport_ops(Transport t) {
   return kHidOps;
 }
 
+std::string instrument_list(uint32_t instruments) {
+  std::string out;
+  for (ssm_instrument i : {SSM_INSTRUMENT_SPREADING_CALIPER, SSM_INSTRUMENT_SLIDING_CALIPER, SSM_INSTRUMENT_TAPE}) {
+    if ((instruments & instrument_bit(i)) == 0) continue;
+    out += std::string(out.empty() ? "" : ",") +
+           (i == SSM_INSTRUMENT_SPREADING_CALIPER ? "spreading_caliper"
+            : i == SSM_INSTRUMENT_SLIDING_CALIPER ? "sliding_caliper"
+                                                  : "tape");
+  }
+  return out.empty() ? "none" : out;
+}
+
 namespace {
+
+// `instrument=KIND[,KIND]`: the registry's caliper kinds. The tape is refused: every driver here
+// reads a caliper, and a tape value is typed.
+ssm_status parse_instruments(std::string_view list, int line_number, uint32_t* out, Error* error) {
+  *out = 0;
+  while (true) {
+    const size_t comma = list.find(',');
+    const std::string_view kind = list.substr(0, comma);
+    if (kind == "spreading_caliper") {
+      *out |= instrument_bit(SSM_INSTRUMENT_SPREADING_CALIPER);
+    } else if (kind == "sliding_caliper") {
+      *out |= instrument_bit(SSM_INSTRUMENT_SLIDING_CALIPER);
+    } else if (kind == "tape") {
+      return fail(error, SSM_ERROR_MALFORMED,
+                  "allowlist line %d: instrument tape: the drivers read calipers; a tape measure is typed",
+                  line_number);
+    } else {
+      return fail(error, SSM_ERROR_MALFORMED,
+                  "allowlist line %d: instrument '%.*s' is not spreading_caliper or sliding_caliper",
+                  line_number, static_cast<int>(kind.size()), kind.data());
+    }
+    if (comma == std::string_view::npos) return SSM_OK;
+    list = list.substr(comma + 1);
+  }
+}
 
 // `opto serial <path> [key=value ...]` (words[0..1] already checked).
 ssm_status parse_serial_entry(const std::vector<std::string_view>& words, int line_number, AllowEntry* e,
@@ -636,6 +673,23 @@ ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, 
       if (i > start) words.push_back(line.substr(start, i - start));
     }
     if (words.empty()) continue;
+    uint32_t instruments = kCaliperInstruments;
+    bool instruments_named = false;
+    for (size_t w = 0; w < words.size(); ++w) {
+      if (words[w].substr(0, 11) != "instrument=") continue;
+      if (instruments_named) {
+        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: instrument= is given twice", line_number);
+      }
+      instruments_named = true;
+      const ssm_status s = parse_instruments(words[w].substr(11), line_number, &instruments, error);
+      if (s != SSM_OK) return s;
+      words.erase(words.begin() + static_cast<long>(w));
+      --w;
+    }
+    if (instruments_named && words[0] == "scanner") {
+      return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: instrument= is for calipers, not the scanner",
+                  line_number);
+    }
     if (words.size() >= 2 && (words[0] == "opto" || words[1] == "serial")) {
       if (words[0] != "opto" || words[1] != "serial") {
         return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: driver opto needs transport serial and only it",
@@ -648,6 +702,7 @@ ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, 
       AllowEntry e;
       e.driver = DriverKind::kOpto;
       e.transport = Transport::kSerial;
+      e.instruments = instruments;
       const ssm_status s = parse_serial_entry(words, line_number, &e, error);
       if (s != SSM_OK) return s;
       out->push_back(e);
@@ -679,6 +734,7 @@ ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, 
                   line_number, driver_name(e.driver), hid_driver ? "hid" : "usb");
     }
     if (words.size() == 4) e.serial = std::string(words[3]);
+    e.instruments = instruments;
     out->push_back(e);
   }
   return SSM_OK;

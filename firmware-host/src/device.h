@@ -78,6 +78,15 @@ const TransportOps& transport_ops(Transport t);
 enum class DriverKind { kWedge, kDigimatic, kItn, kScanner, kOpto };
 const char* driver_name(DriverKind k);
 
+// Registry instruments (ssm_instrument) as bits: the measurements a caliper entry may take.
+inline constexpr uint32_t instrument_bit(ssm_instrument i) { return 1u << static_cast<unsigned>(i); }
+// An entry without `instrument=`: either caliper kind (as every caliper took the thesis's three
+// before entries named one). Never the tape: these drivers read calipers; a tape value is typed.
+inline constexpr uint32_t kCaliperInstruments =
+    instrument_bit(SSM_INSTRUMENT_SPREADING_CALIPER) | instrument_bit(SSM_INSTRUMENT_SLIDING_CALIPER);
+// "spreading_caliper,sliding_caliper" for a mask (the registry's instrument names).
+std::string instrument_list(uint32_t instruments);
+
 struct AllowEntry {
   DriverKind driver = DriverKind::kWedge;
   Transport transport = Transport::kHid;
@@ -90,6 +99,8 @@ struct AllowEntry {
   std::string request = "?";    // value request, sent with a CR
   bool inch = false;            // the instrument shows inches (replies without a suffix)
   std::string ident = "ID?";    // identification request; empty: do not ask
+  // `instrument=spreading_caliper,sliding_caliper` (any entry): what the instrument is
+  uint32_t instruments = kCaliperInstruments;
 };
 
 ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, Error* error);

@@ -60,6 +60,7 @@ TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
   options.output_path = dir + "/measurements.json";
   options.template_path = dir + "/template.stl";
   options.confirm = false;
+  options.head_frame = false;  // the model frame, as the kernel from Python writes it
   options.read_timeout_ms = 3000;
   options.reconnect_wait_ms = 50;
   SessionResult result;
