@@ -45,6 +45,40 @@ TEST(Allowlist, ErrorsNameTheLine) {
   EXPECT_EQ(read_allowlist_file("/nonexistent/allow.conf", &out, &e), SSM_ERROR_IO);
 }
 
+// instrument= names what a caliper is, for the measurements it may take: the registry's caliper
+// kinds, on any caliper line; a tape is typed, never an allowlisted device.
+TEST(Allowlist, InstrumentsPerCaliper) {
+  std::vector<AllowEntry> out;
+  Error e;
+  ASSERT_EQ(parse_allowlist("wedge hid 1209:c0de WDG0042 instrument=sliding_caliper\n"
+                            "digimatic hid 1209:d161 instrument=spreading_caliper,sliding_caliper\n"
+                            "opto serial /dev/ttyUSB0 instrument=spreading_caliper baud=9600\n"
+                            "itn usb 0fe7:4001\n",
+                            &out, &e),
+            SSM_OK)
+      << e.message;
+  ASSERT_EQ(out.size(), 4u);
+  EXPECT_EQ(out[0].serial, "WDG0042");
+  EXPECT_EQ(out[0].instruments, instrument_bit(SSM_INSTRUMENT_SLIDING_CALIPER));
+  EXPECT_EQ(out[1].instruments, kCaliperInstruments);
+  EXPECT_EQ(out[2].instruments, instrument_bit(SSM_INSTRUMENT_SPREADING_CALIPER));
+  EXPECT_EQ(out[2].baud, 9600);
+  EXPECT_EQ(out[3].instruments, kCaliperInstruments);  // unnamed: either caliper kind
+  EXPECT_EQ(instrument_list(kCaliperInstruments), "spreading_caliper,sliding_caliper");
+  EXPECT_EQ((kCaliperInstruments & instrument_bit(SSM_INSTRUMENT_TAPE)), 0u);
+  const std::pair<const char*, const char*> bad[] = {
+      {"wedge hid 1:2 instrument=tape\n", "line 1: instrument tape: the drivers read calipers; a tape measure is typed"},
+      {"opto serial /dev/ttyS0 instrument=ruler\n", "instrument 'ruler' is not spreading_caliper or sliding_caliper"},
+      {"wedge hid 1:2 instrument=\n", "instrument '' is not"},
+      {"wedge hid 1:2 instrument=sliding_caliper instrument=spreading_caliper\n", "instrument= is given twice"},
+      {"scanner usb 1:2 instrument=sliding_caliper\n", "instrument= is for calipers"},
+  };
+  for (const auto& [text, says] : bad) {
+    EXPECT_EQ(parse_allowlist(text, &out, &e), SSM_ERROR_MALFORMED) << text;
+    EXPECT_NE(e.message.find(says), std::string::npos) << text << ": " << e.message;
+  }
+}
+
 TEST(Allowlist, MatchesVidPidAndSerial) {
   AllowEntry any;
   any.driver = DriverKind::kWedge;
