@@ -49,9 +49,10 @@ void usage(FILE* out) {
                "       ssm-host --scan-import FILE [scan options]\n"
                "  --allowlist FILE   devices to use (lines '<driver> <hid|usb> <vid>:<pid> [serial]',\n"
                "                     driver wedge|digimatic|itn|scanner, or 'opto serial <tty path>\n"
-               "                     [baud=N] [request=?|PRI] [unit=mm|in] [ident=CMD|none]'; any caliper\n"
-               "                     line may end in instrument=spreading_caliper[,sliding_caliper],\n"
-               "                     default both); the first caliper entry is used. Without it,\n"
+               "                     [baud=N] [request=?|PRI] [unit=mm|in] [ident=CMD|none]';\n"
+               "                     a caliper line may end in\n"
+               "                     instrument=spreading_caliper[,sliding_caliper], default\n"
+               "                     both); the first caliper entry is used. Without it,\n"
                "                     readings are typed in.\n"
                "  --measure NAME[:SD][,NAME[:SD]...]  what the session measures, in order: two or\n"
                "                     more registry measurements (%s),\n"
@@ -59,9 +60,9 @@ void usage(FILE* out) {
                "                     registry's); default the thesis's three (porion_width,\n"
                "                     nasion_occiput, vertex_height). Tape measurements are typed;\n"
                "                     caliper ones come from the caliper (typed without one).\n"
-               "  --frame head|model the template STL in the head frame of its landmarks (default;\n"
-               "                     origin the porion midpoint, x lateral, y forward, z up) or the\n"
-               "                     model frame\n"
+               "  --frame head|model the template STL in the head frame of its landmarks\n"
+               "                     (default; origin the porion midpoint, x lateral, y forward,\n"
+               "                     z up) or the model frame\n"
                "  --script FILE|-    non-interactive: typed readings come from FILE (or stdin), no\n"
                "                     confirmation question; for automation and tests\n"
                "  --out FILE         report JSON (default measurements.json; scan-fit.json in scan mode)\n"
@@ -170,7 +171,8 @@ int main(int argc, char** argv) {
       size_t start = 0;
       for (;;) {
         const size_t comma = list.find(',', start);
-        measure_items.push_back(list.substr(start, comma == std::string::npos ? comma : comma - start));
+        const size_t length = comma == std::string::npos ? comma : comma - start;
+        measure_items.push_back(list.substr(start, length));
         if (measure_items.back().empty()) {
           std::fprintf(stderr, "ssm-host: --measure wants registry names separated by commas\n");
           return kExitUsage;
@@ -251,8 +253,8 @@ int main(int argc, char** argv) {
     double lo = 0, hi = 0;
     if (m >= 0) {
       const std::string name = "--range " + spec.substr(0, eq);
-      if (!parse_mm((name + " MIN").c_str(), spec.substr(eq + 1, colon - eq - 1), -ssmtools::kNoBound,
-                    ssmtools::kNoBound, ssmtools::Interval::kClosed, &lo) ||
+      if (!parse_mm((name + " MIN").c_str(), spec.substr(eq + 1, colon - eq - 1),
+                    -ssmtools::kNoBound, ssmtools::kNoBound, ssmtools::Interval::kClosed, &lo) ||
           !parse_mm((name + " MAX").c_str(), spec.substr(colon + 1), -ssmtools::kNoBound,
                     ssmtools::kNoBound, ssmtools::Interval::kClosed, &hi)) {
         return kExitUsage;
@@ -260,7 +262,8 @@ int main(int argc, char** argv) {
     }
     ok = ok && m >= 0 && lo < hi;
     if (!ok) {
-      std::fprintf(stderr, "ssm-host: --range wants KEY=MIN:MAX with a measurement of the session, MIN < MAX\n");
+      std::fprintf(stderr, "ssm-host: --range wants KEY=MIN:MAX with a measurement of the "
+                           "session, MIN < MAX\n");
       return kExitUsage;
     }
     options.measurements[static_cast<size_t>(m)].min_mm = lo;
@@ -361,7 +364,9 @@ int main(int argc, char** argv) {
       return kExitUsage;
     }
     for (const AllowEntry& e : entries) {
-      if (!caliper && e.driver != DriverKind::kScanner) caliper = make_caliper(e, &audit_device_event, &audit);
+      if (!caliper && e.driver != DriverKind::kScanner) {
+        caliper = make_caliper(e, &audit_device_event, &audit);
+      }
     }
     if (!caliper) {
       std::fprintf(stderr, "ssm-host: %s names no caliper\n", allowlist.c_str());
@@ -380,7 +385,8 @@ int main(int argc, char** argv) {
   TypedSource keyboard(script_file ? script_file : stdin);
 
   SessionResult result;
-  const ssm_status s = run_session(options, caliper.get(), &keyboard, &audit, stderr, stdin, &result, &error);
+  const ssm_status s =
+      run_session(options, caliper.get(), &keyboard, &audit, stderr, stdin, &result, &error);
   if (script_file != nullptr) std::fclose(script_file);
   if (s != SSM_OK) {
     std::fprintf(stderr, "ssm-host: %s: %s\n", ssm_status_name(s), error.message.c_str());

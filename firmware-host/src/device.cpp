@@ -567,7 +567,8 @@ const TransportOps& transport_ops(Transport t) {
 
 std::string instrument_list(uint32_t instruments) {
   std::string out;
-  for (ssm_instrument i : {SSM_INSTRUMENT_SPREADING_CALIPER, SSM_INSTRUMENT_SLIDING_CALIPER, SSM_INSTRUMENT_TAPE}) {
+  for (ssm_instrument i :
+       {SSM_INSTRUMENT_SPREADING_CALIPER, SSM_INSTRUMENT_SLIDING_CALIPER, SSM_INSTRUMENT_TAPE}) {
     if ((instruments & instrument_bit(i)) == 0) continue;
     out += std::string(out.empty() ? "" : ",") +
            (i == SSM_INSTRUMENT_SPREADING_CALIPER ? "spreading_caliper"
@@ -591,13 +592,15 @@ ssm_status parse_instruments(std::string_view list, int line_number, uint32_t* o
     } else if (kind == "sliding_caliper") {
       *out |= instrument_bit(SSM_INSTRUMENT_SLIDING_CALIPER);
     } else if (kind == "tape") {
-      return fail(error, SSM_ERROR_MALFORMED,
-                  "allowlist line %d: instrument tape: the drivers read calipers; a tape measure is typed",
-                  line_number);
+      return fail(
+          error, SSM_ERROR_MALFORMED,
+          "allowlist line %d: instrument tape: the drivers read calipers; a tape measure is typed",
+          line_number);
     } else {
-      return fail(error, SSM_ERROR_MALFORMED,
-                  "allowlist line %d: instrument '%.*s' is not spreading_caliper or sliding_caliper",
-                  line_number, static_cast<int>(kind.size()), kind.data());
+      return fail(
+          error, SSM_ERROR_MALFORMED,
+          "allowlist line %d: instrument '%.*s' is not spreading_caliper or sliding_caliper",
+          line_number, static_cast<int>(kind.size()), kind.data());
     }
     if (comma == std::string_view::npos) return SSM_OK;
     list = list.substr(comma + 1);
@@ -678,7 +681,8 @@ ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, 
     for (size_t w = 0; w < words.size(); ++w) {
       if (words[w].substr(0, 11) != "instrument=") continue;
       if (instruments_named) {
-        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: instrument= is given twice", line_number);
+        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: instrument= is given twice",
+                    line_number);
       }
       instruments_named = true;
       const ssm_status s = parse_instruments(words[w].substr(11), line_number, &instruments, error);
@@ -687,8 +691,8 @@ ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, 
       --w;
     }
     if (instruments_named && words[0] == "scanner") {
-      return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: instrument= is for calipers, not the scanner",
-                  line_number);
+      return fail(error, SSM_ERROR_MALFORMED,
+                  "allowlist line %d: instrument= is for calipers, not the scanner", line_number);
     }
     if (words.size() >= 2 && (words[0] == "opto" || words[1] == "serial")) {
       if (words[0] != "opto" || words[1] != "serial") {

@@ -79,11 +79,13 @@ enum class DriverKind { kWedge, kDigimatic, kItn, kScanner, kOpto };
 const char* driver_name(DriverKind k);
 
 // Registry instruments (ssm_instrument) as bits: the measurements a caliper entry may take.
-inline constexpr uint32_t instrument_bit(ssm_instrument i) { return 1u << static_cast<unsigned>(i); }
+inline constexpr uint32_t instrument_bit(ssm_instrument i) {
+  return 1u << static_cast<unsigned>(i);
+}
 // An entry without `instrument=`: either caliper kind (as every caliper took the thesis's three
 // before entries named one). Never the tape: these drivers read calipers; a tape value is typed.
-inline constexpr uint32_t kCaliperInstruments =
-    instrument_bit(SSM_INSTRUMENT_SPREADING_CALIPER) | instrument_bit(SSM_INSTRUMENT_SLIDING_CALIPER);
+inline constexpr uint32_t kCaliperInstruments = instrument_bit(SSM_INSTRUMENT_SPREADING_CALIPER) |
+                                                instrument_bit(SSM_INSTRUMENT_SLIDING_CALIPER);
 // "spreading_caliper,sliding_caliper" for a mask (the registry's instrument names).
 std::string instrument_list(uint32_t instruments);
 

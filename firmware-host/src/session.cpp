@@ -52,7 +52,8 @@ ssm_status describe(int32_t id, SessionMeasurement* out, Error* error) {
   ssm_measurement_info info{};
   info.struct_size = sizeof info;
   const ssm_status s = ssm_measurement_describe(id, &info);
-  if (s != SSM_OK) return fail(error, s, "registry measurement %d: %s", id, ssm_last_error(nullptr));
+  if (s != SSM_OK)
+    return fail(error, s, "registry measurement %d: %s", id, ssm_last_error(nullptr));
   out->id = id;
   out->name = info.name;
   out->key = out->name;
@@ -95,16 +96,19 @@ ssm_status describe(int32_t id, SessionMeasurement* out, Error* error) {
 
 // Who may give a reading for `m`: the caliper when its allowlisted instruments include m's, the
 // keyboard for the tape or when there is no caliper. Null, with *why, when nobody may.
-ReadingSource* source_for(const SessionMeasurement& m, ReadingSource* caliper, ReadingSource* keyboard,
-                          std::string* why) {
-  if (caliper != nullptr && (caliper->instruments() & instrument_bit(m.instrument)) != 0) return caliper;
+ReadingSource* source_for(const SessionMeasurement& m, ReadingSource* caliper,
+                          ReadingSource* keyboard, std::string* why) {
+  if (caliper != nullptr && (caliper->instruments() & instrument_bit(m.instrument)) != 0)
+    return caliper;
   const bool typed_ok = m.instrument == SSM_INSTRUMENT_TAPE || caliper == nullptr;
   if (keyboard != nullptr && typed_ok) return keyboard;
   if (caliper != nullptr) {
-    *why = m.name + " is a " + m.instrument_name + " measurement and the caliper " + caliper->device() +
-           " (" + caliper->name() + ") is allowed for " + instrument_list(caliper->instruments()) + " only" +
-           (m.instrument == SSM_INSTRUMENT_TAPE ? "; a tape value is typed, and there is no keyboard input"
-                                                : "; typed entry is for the tape");
+    *why = m.name + " is a " + m.instrument_name + " measurement and the caliper " +
+           caliper->device() + " (" + caliper->name() + ") is allowed for " +
+           instrument_list(caliper->instruments()) + " only" +
+           (m.instrument == SSM_INSTRUMENT_TAPE
+                ? "; a tape value is typed, and there is no keyboard input"
+                : "; typed entry is for the tape");
   } else {
     *why = m.name + " (" + m.instrument_name + ") has no input: neither a caliper nor typed entry";
   }
@@ -142,8 +146,9 @@ ssm_status measurement_set_from_names(const std::vector<std::string>& items,
           known += std::string(known.empty() ? "" : ", ") + info.name;
         }
       }
-      return fail(error, SSM_ERROR_NOT_FOUND, "--measure: unknown measurement '%s' (the registry has %s)",
-                  name.c_str(), known.c_str());
+      return fail(error, SSM_ERROR_NOT_FOUND,
+                  "--measure: unknown measurement '%s' (the registry has %s)", name.c_str(),
+                  known.c_str());
     }
     SessionMeasurement m;
     ssm_status s = describe(id, &m, error);
@@ -151,13 +156,15 @@ ssm_status measurement_set_from_names(const std::vector<std::string>& items,
     if (colon != std::string::npos) {
       std::string why;
       const std::string what = "--measure " + name + " SD";
-      if (!ssmtools::parse_decimal_double(item.substr(colon + 1), 0, 100, what.c_str(), &m.sd_mm, &why,
-                                          ssmtools::Interval::kOpenBelow)) {
+      if (!ssmtools::parse_decimal_double(item.substr(colon + 1), 0, 100, what.c_str(), &m.sd_mm,
+                                          &why, ssmtools::Interval::kOpenBelow)) {
         return fail(error, SSM_ERROR_INVALID_ARGUMENT, "%s", why.c_str());
       }
     }
     for (const SessionMeasurement& other : *out) {
-      if (other.id == id) return fail(error, SSM_ERROR_INVALID_ARGUMENT, "--measure: %s is given twice", name.c_str());
+      if (other.id == id)
+        return fail(error, SSM_ERROR_INVALID_ARGUMENT, "--measure: %s is given twice",
+                    name.c_str());
     }
     out->push_back(m);
   }
@@ -190,28 +197,32 @@ void audit_device_event(void* user, const char* event, const DeviceInfo& info, c
 ssm_status run_session(const SessionOptions& options, ReadingSource* source, AuditLog* audit,
                        FILE* prompts, FILE* confirm_in, SessionResult* result, Error* error) {
   const bool typed = source != nullptr && source->keyboard();
-  return run_session(options, typed ? nullptr : source, typed ? source : nullptr, audit, prompts, confirm_in,
-                     result, error);
+  return run_session(options, typed ? nullptr : source, typed ? source : nullptr, audit, prompts,
+                     confirm_in, result, error);
 }
 
-ssm_status run_session(const SessionOptions& options, ReadingSource* caliper, ReadingSource* keyboard,
-                       AuditLog* audit, FILE* prompts, FILE* confirm_in, SessionResult* result,
-                       Error* error) {
+ssm_status run_session(const SessionOptions& options, ReadingSource* caliper,
+                       ReadingSource* keyboard, AuditLog* audit, FILE* prompts, FILE* confirm_in,
+                       SessionResult* result, Error* error) {
   if (options.readings_required < 2 || !(options.tolerance_mm > 0.0) || !std::isfinite(options.tolerance_mm)) {
     return fail(error, SSM_ERROR_INVALID_ARGUMENT, "need >= 2 readings and a positive tolerance");
   }
   const std::vector<SessionMeasurement>& set = options.measurements;
-  if (set.size() < 2) return fail(error, SSM_ERROR_INVALID_ARGUMENT, "a session needs two or more measurements");
+  if (set.size() < 2)
+    return fail(error, SSM_ERROR_INVALID_ARGUMENT, "a session needs two or more measurements");
   std::string names;
   for (const SessionMeasurement& m : set) names += (names.empty() ? "" : ",") + m.name;
   JsonLine start;
   start.field("event", "session_start")
-      .field("source", caliper != nullptr ? caliper->name() : keyboard != nullptr ? keyboard->name() : "none")
+      .field("source", caliper != nullptr    ? caliper->name()
+                       : keyboard != nullptr ? keyboard->name()
+                                             : "none")
       .field("measurements", names)
       .field("tolerance_mm", options.tolerance_mm)
       .field("readings_required", static_cast<long long>(options.readings_required));
   if (caliper != nullptr) {
-    start.field("caliper", caliper->device()).field("caliper_instruments", instrument_list(caliper->instruments()));
+    start.field("caliper", caliper->device())
+        .field("caliper_instruments", instrument_list(caliper->instruments()));
   }
   ssm_status s = log_line(audit, start, error);
   if (s != SSM_OK) return s;
@@ -229,7 +240,8 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper, Re
         .field("definition_version", static_cast<long long>(set[m].version))
         .field("instrument", set[m].instrument_name)
         .field("device", caliper != nullptr ? caliper->device() : std::string("none"))
-        .field("device_instruments", caliper != nullptr ? instrument_list(caliper->instruments()) : std::string("none"))
+        .field("device_instruments",
+               caliper != nullptr ? instrument_list(caliper->instruments()) : std::string("none"))
         .field("decision", "refused")
         .field("detail", why);
     if ((s = log_line(audit, refused, error)) != SSM_OK) return s;
@@ -247,19 +259,27 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper, Re
     int64_t away_since_ns = 0;
     ssm_status last_fault = SSM_OK;
     bool done = false;
-    std::fprintf(prompts, "\n[%zu/%zu] Measure the %s (mm, %s%s). %d agreeing readings needed (within %s mm).\n",
-                 m + 1, set.size(), spec.prompt.c_str(), spec.instrument_name.c_str(),
-                 typed && caliper != nullptr ? ", type the value" : "", options.readings_required,
-                 json_number(options.tolerance_mm).c_str());
+    std::fprintf(
+        prompts,
+        "\n[%zu/%zu] Measure the %s (mm, %s%s). %d agreeing readings needed (within %s mm).\n",
+        m + 1, set.size(), spec.prompt.c_str(), spec.instrument_name.c_str(),
+        typed && caliper != nullptr ? ", type the value" : "", options.readings_required,
+        json_number(options.tolerance_mm).c_str());
     // A keyboard-wedge caliper types into the same terminal: what it typed before this prompt
     // is not the tape's value.
     if (typed && caliper != nullptr) source->flush_terminal();
     while (!done) {
       if (readings >= options.max_readings) {
-        if ((s = log_line(audit, JsonLine().field("event", "measurement_failed").field("measurement", spec.name)
-                            .field("detail", "readings did not agree"), error)) != SSM_OK) return s;
-        return fail(error, SSM_ERROR_NOT_CONVERGED, "%s: %d readings without %d agreeing within %s mm",
-                    spec.name.c_str(), readings, options.readings_required, json_number(options.tolerance_mm).c_str());
+        if ((s = log_line(audit,
+                          JsonLine()
+                              .field("event", "measurement_failed")
+                              .field("measurement", spec.name)
+                              .field("detail", "readings did not agree"),
+                          error)) != SSM_OK)
+          return s;
+        return fail(error, SSM_ERROR_NOT_CONVERGED,
+                    "%s: %d readings without %d agreeing within %s mm", spec.name.c_str(), readings,
+                    options.readings_required, json_number(options.tolerance_mm).c_str());
       }
       std::fprintf(prompts, "  reading %zu> ", plausible.size() + 1);
       std::fflush(prompts);
@@ -273,19 +293,29 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper, Re
         // stays away only the first "not found" of the wait is logged.
         const bool repeat = rs == SSM_ERROR_NOT_FOUND && last_fault == SSM_ERROR_NOT_FOUND;
         if (!repeat) {
-          if ((s = log_line(audit, JsonLine().field("event", "device_fault").field("measurement", spec.name)
-                              .field("device", r.device).field("serial", r.serial).field("raw", r.raw)
-                              .field("status", ssm_status_name(rs)).field("decision", "no reading")
-                              .field("detail", read_error.message), error)) != SSM_OK) return s;
+          if ((s = log_line(audit,
+                            JsonLine()
+                                .field("event", "device_fault")
+                                .field("measurement", spec.name)
+                                .field("device", r.device)
+                                .field("serial", r.serial)
+                                .field("raw", r.raw)
+                                .field("status", ssm_status_name(rs))
+                                .field("decision", "no reading")
+                                .field("detail", read_error.message),
+                            error)) != SSM_OK)
+            return s;
           std::fprintf(prompts, "\n  %s: %s\n", ssm_status_name(rs), read_error.message.c_str());
         }
         last_fault = rs;
-        if (rs == SSM_ERROR_IO) return fail(error, rs, "%s: %s", spec.name.c_str(), read_error.message.c_str());
+        if (rs == SSM_ERROR_IO)
+          return fail(error, rs, "%s: %s", spec.name.c_str(), read_error.message.c_str());
         if (gone) {
           if (away_since_ns == 0) away_since_ns = now_ns();
           if (now_ns() - away_since_ns > static_cast<int64_t>(options.reconnect_timeout_ms) * 1000000) {
-            return fail(error, rs, "%s: device did not come back within %d ms: %s", spec.name.c_str(),
-                        options.reconnect_timeout_ms, read_error.message.c_str());
+            return fail(error, rs, "%s: device did not come back within %d ms: %s",
+                        spec.name.c_str(), options.reconnect_timeout_ms,
+                        read_error.message.c_str());
           }
           if (!repeat) std::fprintf(prompts, "  Reconnect the caliper; waiting.\n");
           sleep_ms(options.reconnect_wait_ms);
@@ -300,7 +330,8 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper, Re
       last_fault = SSM_OK;
       ++readings;
       if (rs != SSM_OK) {
-        if ((s = log_line(audit, reading_line(spec, r, typed, rs, "rejected", read_error.message), error)) != SSM_OK) {
+        if ((s = log_line(audit, reading_line(spec, r, typed, rs, "rejected", read_error.message),
+                          error)) != SSM_OK) {
           return s;
         }
         std::fprintf(prompts, "\n  rejected (%s): %s - measure again.\n", ssm_status_name(rs),
@@ -313,7 +344,8 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper, Re
         char why[128];
         std::snprintf(why, sizeof why, "%s mm is outside the plausible %s..%s mm", json_number(r.value_mm).c_str(),
                       json_number(lo).c_str(), json_number(hi).c_str());
-        s = log_line(audit, reading_line(spec, r, typed, SSM_ERROR_IMPLAUSIBLE, "rejected", why), error);
+        s = log_line(audit, reading_line(spec, r, typed, SSM_ERROR_IMPLAUSIBLE, "rejected", why),
+                     error);
         if (s != SSM_OK) return s;
         std::fprintf(prompts, "\n  rejected: %s - measure again.\n", why);
         continue;
@@ -351,24 +383,30 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper, Re
       a.source = typed ? std::string("typed") : r.device;
       s = log_line(audit, reading_line(spec, r, typed, SSM_OK, "agrees", ""), error);
       if (s != SSM_OK) return s;
-      s = log_line(audit, JsonLine().field("event", "measurement_accepted").field("measurement", spec.name)
-                              .field("definition_version", static_cast<long long>(spec.version))
-                              .field("instrument", spec.instrument_name)
-                              .field("entry", typed ? "typed" : "device")
-                              .field("device", a.source)
-                              .field("value_mm", a.value_mm).field("sd_mm", spec.sd_mm)
-                              .field("spread_mm", hi_v - lo_v)
-                              .field("readings", static_cast<long long>(need)), error);
+      s = log_line(audit,
+                   JsonLine()
+                       .field("event", "measurement_accepted")
+                       .field("measurement", spec.name)
+                       .field("definition_version", static_cast<long long>(spec.version))
+                       .field("instrument", spec.instrument_name)
+                       .field("entry", typed ? "typed" : "device")
+                       .field("device", a.source)
+                       .field("value_mm", a.value_mm)
+                       .field("sd_mm", spec.sd_mm)
+                       .field("spread_mm", hi_v - lo_v)
+                       .field("readings", static_cast<long long>(need)),
+                   error);
       if (s != SSM_OK) return s;
-      std::fprintf(prompts, "%s mm - accepted %s = %s mm\n", json_number(r.value_mm).c_str(), spec.name.c_str(),
-                   json_number(a.value_mm).c_str());
+      std::fprintf(prompts, "%s mm - accepted %s = %s mm\n", json_number(r.value_mm).c_str(),
+                   spec.name.c_str(), json_number(a.value_mm).c_str());
       done = true;
     }
   }
 
   std::fprintf(prompts, "\nValues to use:\n");
   for (size_t m = 0; m < set.size(); ++m) {
-    std::fprintf(prompts, "  %-24s %s mm\n", set[m].name.c_str(), json_number(result->measurements[m].value_mm).c_str());
+    std::fprintf(prompts, "  %-24s %s mm\n", set[m].name.c_str(),
+                 json_number(result->measurements[m].value_mm).c_str());
   }
   if (options.confirm) {
     std::fprintf(prompts, "Use these values? [y/N] ");

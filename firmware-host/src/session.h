@@ -16,17 +16,17 @@ namespace ssmhost {
 // One measurement the session asks for: a registry entry (ssm_measurement_describe) with the
 // host's plausibility bounds and the reading SD the template is given.
 struct SessionMeasurement {
-  int32_t id = 0;              // registry id
-  std::string name;            // registry name: the audit log's "measurement"
-  std::string key;             // the report's key (the registry name; porion_width keeps the
-                               // report's v1 name width_auditory_canals)
-  std::string prompt;          // what the operator is asked for
+  int32_t id = 0;      // registry id
+  std::string name;    // registry name: the audit log's "measurement"
+  std::string key;     // the report's key (the registry name; porion_width keeps the
+                       // report's v1 name width_auditory_canals)
+  std::string prompt;  // what the operator is asked for
   ssm_instrument instrument = SSM_INSTRUMENT_SPREADING_CALIPER;
-  std::string instrument_name; // "spreading_caliper", "sliding_caliper", "tape"
-  uint32_t version = 0;        // of the registry's definition on the model
-  double min_mm = 0.0;         // plausibility bounds: catch slips, unit mix-ups, a caliper left
-  double max_mm = 0.0;         // closed; they are not clinical norms
-  double sd_mm = 0.0;          // the reading SD given to the template
+  std::string instrument_name;  // "spreading_caliper", "sliding_caliper", "tape"
+  uint32_t version = 0;         // of the registry's definition on the model
+  double min_mm = 0.0;          // plausibility bounds: catch slips, unit mix-ups, a caliper left
+  double max_mm = 0.0;          // closed; they are not clinical norms
+  double sd_mm = 0.0;           // the reading SD given to the template
 };
 
 // The default set: the three distances of the cranial template (thesis, sec. 6: width between
@@ -89,9 +89,9 @@ struct SessionResult {
 // Exit conditions: SSM_OK (output written), SSM_ERROR_TIMEOUT / DISCONNECTED / NOT_FOUND / IO
 // (no usable readings), SSM_ERROR_NOT_CONVERGED (readings never agreed), SSM_ERROR_INVALID_ARGUMENT
 // (operator declined), SSM_ERROR_UNSUPPORTED (no allowed instrument for a measurement).
-ssm_status run_session(const SessionOptions& options, ReadingSource* caliper, ReadingSource* keyboard,
-                       AuditLog* audit, FILE* prompts, FILE* confirm_in, SessionResult* result,
-                       Error* error);
+ssm_status run_session(const SessionOptions& options, ReadingSource* caliper,
+                       ReadingSource* keyboard, AuditLog* audit, FILE* prompts, FILE* confirm_in,
+                       SessionResult* result, Error* error);
 // One source: a keyboard (TypedSource) is typed mode, anything else the caliper.
 ssm_status run_session(const SessionOptions& options, ReadingSource* source, AuditLog* audit,
                        FILE* prompts, FILE* confirm_in, SessionResult* result, Error* error);

@@ -39,9 +39,9 @@ ssm_status compute_template(const SessionOptions& options, const SessionResult& 
   (void)ssm_template_set_options_default(&to);
   to.head_frame = options.head_frame ? 1u : 0u;
   out->result.struct_size = sizeof out->result;
-  s = ssm_template_from_measurement_set(km.model(), values.data(), values.size(), &to, weights.data(),
-                                        weights.size(), vertices.data(), vertices.size(), nullptr, 0,
-                                        &out->result);
+  s = ssm_template_from_measurement_set(km.model(), values.data(), values.size(), &to,
+                                        weights.data(), weights.size(), vertices.data(),
+                                        vertices.size(), nullptr, 0, &out->result);
   // The kernel's message names the function already.
   if (s != SSM_OK) return fail(error, s, "%s", ssm_last_error(km.context()));
   out->computed = true;
@@ -60,7 +60,8 @@ void output_landmarks(const ssm_template_set_result& r, bool head_frame, double 
         continue;
       }
       double v = 0.0;
-      for (int k = 0; k < 3; ++k) v += (r.landmarks_mm[3 * l + k] - r.head_frame[k]) * r.head_frame[3 * (c + 1) + k];
+      for (int k = 0; k < 3; ++k)
+        v += (r.landmarks_mm[3 * l + k] - r.head_frame[k]) * r.head_frame[3 * (c + 1) + k];
       out[3 * l + c] = v;
     }
   }
@@ -76,8 +77,8 @@ std::string landmarks_json(const double p[12]) {
 }
 
 std::string frame_json(const double f[12]) {
-  return "{\"origin\": " + json_array(f, 3) + ", \"lateral\": " + json_array(f + 3, 3) + ", \"forward\": " +
-         json_array(f + 6, 3) + ", \"up\": " + json_array(f + 9, 3) + "}";
+  return "{\"origin\": " + json_array(f, 3) + ", \"lateral\": " + json_array(f + 3, 3) +
+         ", \"forward\": " + json_array(f + 6, 3) + ", \"up\": " + json_array(f + 9, 3) + "}";
 }
 
 }  // namespace
@@ -141,13 +142,15 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
   json += "\n  },\n  \"measurements\": [";
   for (size_t m = 0; m < set.size(); ++m) {
     const SessionMeasurement& spec = set[m];
-    json += std::string(m ? ",\n" : "\n") + "    {\"key\": " + json_string(spec.key) + ", \"registry_name\": " +
-            json_string(spec.name) + ", \"registry_id\": " + std::to_string(spec.id) +
-            ", \"definition_version\": " + std::to_string(spec.version) + ", \"instrument\": " +
-            json_string(spec.instrument_name) + ", \"entry\": " +
-            json_string(result.measurements[m].source == "typed" ? "typed" : "device") + ", \"device\": " +
-            json_string(result.measurements[m].source) + ", \"value_mm\": " +
-            json_number(result.measurements[m].value_mm) + ", \"sd_mm\": " + json_number(spec.sd_mm) + "}";
+    json += std::string(m ? ",\n" : "\n") + "    {\"key\": " + json_string(spec.key) +
+            ", \"registry_name\": " + json_string(spec.name) +
+            ", \"registry_id\": " + std::to_string(spec.id) +
+            ", \"definition_version\": " + std::to_string(spec.version) +
+            ", \"instrument\": " + json_string(spec.instrument_name) + ", \"entry\": " +
+            json_string(result.measurements[m].source == "typed" ? "typed" : "device") +
+            ", \"device\": " + json_string(result.measurements[m].source) +
+            ", \"value_mm\": " + json_number(result.measurements[m].value_mm) +
+            ", \"sd_mm\": " + json_number(spec.sd_mm) + "}";
   }
   json += "\n  ],\n  \"readings\": {";
   for (size_t m = 0; m < set.size(); ++m) {
@@ -165,13 +168,17 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
   if (outcome.computed) {
     const ssm_template_set_result& r = outcome.result;
     const size_t n = r.count;
-    json += "{\"file\": " + json_string(options.template_path) + ", \"model\": " + json_string(options.model_path) +
+    json += "{\"file\": " + json_string(options.template_path) +
+            ", \"model\": " + json_string(options.model_path) +
             ", \"triangles\": " + std::to_string(outcome.triangles) +
-            ", \"bone_mm\": " + json_array(r.bone_mm, n) + ", \"fitted_mm\": " + json_array(r.fitted_mm, n) +
-            ", \"residual_mm\": " + json_array(r.residual_mm, n) + ", \"sd_mm\": " + json_array(r.sd_mm, n) +
-            ", \"scale\": " + json_number(r.scale) +
-            ", \"mahalanobis\": " + json_number(r.mahalanobis) + ", \"iterations\": " + std::to_string(r.iterations) +
-            ", \"converged\": " + std::to_string(r.converged) + ",\n    \"frame\": " + json_string(frame) +
+            ", \"bone_mm\": " + json_array(r.bone_mm, n) +
+            ", \"fitted_mm\": " + json_array(r.fitted_mm, n) +
+            ", \"residual_mm\": " + json_array(r.residual_mm, n) +
+            ", \"sd_mm\": " + json_array(r.sd_mm, n) + ", \"scale\": " + json_number(r.scale) +
+            ", \"mahalanobis\": " + json_number(r.mahalanobis) +
+            ", \"iterations\": " + std::to_string(r.iterations) +
+            ", \"converged\": " + std::to_string(r.converged) +
+            ",\n    \"frame\": " + json_string(frame) +
             ", \"landmarks_mm\": " + landmarks_json(landmarks) +
             ",\n    \"head_frame_in_model_frame\": " + frame_json(r.head_frame) + "},\n";
   } else {
@@ -183,7 +190,8 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
   s = files.write(&set_error) ? SSM_OK : fail(error, SSM_ERROR_IO, "%s", set_error.c_str());
   JsonLine line;
   line.field("event", "session_result").field("status", ssm_status_name(s)).field("output", options.output_path);
-  for (size_t m = 0; m < set.size(); ++m) line.field(set[m].key.c_str(), result.measurements[m].value_mm);
+  for (size_t m = 0; m < set.size(); ++m)
+    line.field(set[m].key.c_str(), result.measurements[m].value_mm);
   line.field("template", outcome.computed ? options.template_path
                                            : template_status != SSM_OK ? std::string("none (refused)")
                                                                        : std::string("none (--no-template)"));

@@ -67,10 +67,13 @@ TEST(Allowlist, InstrumentsPerCaliper) {
   EXPECT_EQ(instrument_list(kCaliperInstruments), "spreading_caliper,sliding_caliper");
   EXPECT_EQ((kCaliperInstruments & instrument_bit(SSM_INSTRUMENT_TAPE)), 0u);
   const std::pair<const char*, const char*> bad[] = {
-      {"wedge hid 1:2 instrument=tape\n", "line 1: instrument tape: the drivers read calipers; a tape measure is typed"},
-      {"opto serial /dev/ttyS0 instrument=ruler\n", "instrument 'ruler' is not spreading_caliper or sliding_caliper"},
+      {"wedge hid 1:2 instrument=tape\n",
+       "line 1: instrument tape: the drivers read calipers; a tape measure is typed"},
+      {"opto serial /dev/ttyS0 instrument=ruler\n",
+       "instrument 'ruler' is not spreading_caliper or sliding_caliper"},
       {"wedge hid 1:2 instrument=\n", "instrument '' is not"},
-      {"wedge hid 1:2 instrument=sliding_caliper instrument=spreading_caliper\n", "instrument= is given twice"},
+      {"wedge hid 1:2 instrument=sliding_caliper instrument=spreading_caliper\n",
+       "instrument= is given twice"},
       {"scanner usb 1:2 instrument=sliding_caliper\n", "instrument= is for calipers"},
   };
   for (const auto& [text, says] : bad) {

@@ -116,7 +116,8 @@ class FakeOpto {
         const bool hang = !answer.empty() && answer.back() == kHangUp;
         if (hang) answer.pop_back();
         if (!answer.empty()) {
-          EXPECT_EQ(write(master_, answer.data(), answer.size()), static_cast<ssize_t>(answer.size()));
+          EXPECT_EQ(write(master_, answer.data(), answer.size()),
+                    static_cast<ssize_t>(answer.size()));
         }
         if (hang) {
           std::this_thread::sleep_for(std::chrono::milliseconds(30));  // let the host read the part

@@ -92,7 +92,8 @@ struct SetRun {
 
 // A measurements-only session (no model) with `caliper` (may be null) and typed `typed` input
 // (null: no keyboard).
-SetRun run_with(const std::vector<std::string>& names, ReadingSource* caliper, const char* typed, const TempDir& dir) {
+SetRun run_with(const std::vector<std::string>& names, ReadingSource* caliper, const char* typed,
+                const TempDir& dir) {
   SessionOptions o;
   o.measurements = set_of(names);
   o.model_path.clear();
@@ -107,8 +108,8 @@ SetRun run_with(const std::vector<std::string>& names, ReadingSource* caliper, c
   AuditLog audit;
   EXPECT_EQ(audit.open(dir.path + "/audit.jsonl", nullptr), SSM_OK);
   SetRun run;
-  run.status = run_session(o, caliper, typed ? &keyboard : nullptr, &audit, prompts, nullptr, &run.result,
-                           &run.error);
+  run.status = run_session(o, caliper, typed ? &keyboard : nullptr, &audit, prompts, nullptr,
+                           &run.result, &run.error);
   std::fclose(prompts);
   if (in) std::fclose(in);
   run.audit = read_all(dir.path + "/audit.jsonl");
@@ -130,7 +131,9 @@ size_t lines_with(const std::string& log, const std::vector<std::string>& parts)
 TEST(MeasurementSet, NamesAreLookedUpInTheRegistry) {
   std::vector<SessionMeasurement> set;
   Error e;
-  ASSERT_EQ(measurement_set_from_names({"head_circumference", "head_length:0.8", "head_breadth"}, &set, &e), SSM_OK)
+  ASSERT_EQ(measurement_set_from_names({"head_circumference", "head_length:0.8", "head_breadth"},
+                                       &set, &e),
+            SSM_OK)
       << e.message;
   ASSERT_EQ(set.size(), 3u);
   const int32_t ids[3] = {SSM_MEASUREMENT_HEAD_CIRCUMFERENCE, SSM_MEASUREMENT_HEAD_LENGTH,
@@ -144,8 +147,9 @@ TEST(MeasurementSet, NamesAreLookedUpInTheRegistry) {
     EXPECT_EQ(set[i].instrument_name, info.instrument_name);
   }
   EXPECT_EQ(set[0].instrument, SSM_INSTRUMENT_TAPE);
-  EXPECT_EQ(set[0].sd_mm, describe_id(SSM_MEASUREMENT_HEAD_CIRCUMFERENCE).reading_sd_mm);  // the registry's
-  EXPECT_EQ(set[1].sd_mm, 0.8);                                                             // given
+  EXPECT_EQ(set[0].sd_mm,
+            describe_id(SSM_MEASUREMENT_HEAD_CIRCUMFERENCE).reading_sd_mm);  // the registry's
+  EXPECT_EQ(set[1].sd_mm, 0.8);                                              // given
   // Every registry measurement can be asked for by its name.
   size_t n = 0;
   ASSERT_EQ(ssm_measurement_count(&n), SSM_OK);
@@ -155,7 +159,8 @@ TEST(MeasurementSet, NamesAreLookedUpInTheRegistry) {
   EXPECT_EQ(set.size(), n);
 
   // Refusals name what was wrong.
-  EXPECT_EQ(measurement_set_from_names({"head_circumference", "head_lenght"}, &set, &e), SSM_ERROR_NOT_FOUND);
+  EXPECT_EQ(measurement_set_from_names({"head_circumference", "head_lenght"}, &set, &e),
+            SSM_ERROR_NOT_FOUND);
   EXPECT_NE(e.message.find("unknown measurement 'head_lenght'"), std::string::npos) << e.message;
   EXPECT_NE(e.message.find("head_length"), std::string::npos) << e.message;  // the known names
   EXPECT_EQ(measurement_set_from_names({"head_length"}, &set, &e), SSM_ERROR_INVALID_ARGUMENT);
@@ -164,8 +169,11 @@ TEST(MeasurementSet, NamesAreLookedUpInTheRegistry) {
             SSM_ERROR_INVALID_ARGUMENT);
   EXPECT_NE(e.message.find("head_length is given twice"), std::string::npos) << e.message;
   for (const char* bad : {"head_length:0", "head_length:x", "head_length:101", "head_length:"}) {
-    EXPECT_EQ(measurement_set_from_names({bad, "head_breadth"}, &set, &e), SSM_ERROR_INVALID_ARGUMENT) << bad;
-    EXPECT_NE(e.message.find("--measure head_length SD"), std::string::npos) << bad << ": " << e.message;
+    EXPECT_EQ(measurement_set_from_names({bad, "head_breadth"}, &set, &e),
+              SSM_ERROR_INVALID_ARGUMENT)
+        << bad;
+    EXPECT_NE(e.message.find("--measure head_length SD"), std::string::npos)
+        << bad << ": " << e.message;
   }
   // The default set is the thesis's three with the thesis solver's reading SD.
   ssm_template_options thesis;
@@ -183,52 +191,86 @@ TEST(MeasurementSet, NamesAreLookedUpInTheRegistry) {
 // circumference is typed - never taken from the caliper, which still has values queued.
 TEST(MeasurementSet, EachMeasurementFromAnAllowedInstrument) {
   TempDir dir;
-  QueuedCaliper caliper(instrument_bit(SSM_INSTRUMENT_SLIDING_CALIPER), {110.0, 110.5, 431.0, 431.2});
-  const SetRun run = run_with({"vertex_height", "head_circumference"}, &caliper, "43.1\n431\n431.4\n", dir);
+  QueuedCaliper caliper(instrument_bit(SSM_INSTRUMENT_SLIDING_CALIPER),
+                        {110.0, 110.5, 431.0, 431.2});
+  const SetRun run =
+      run_with({"vertex_height", "head_circumference"}, &caliper, "43.1\n431\n431.4\n", dir);
   ASSERT_EQ(run.status, SSM_OK) << run.error.message;
   EXPECT_EQ(caliper.taken(), 2);
   EXPECT_DOUBLE_EQ(run.result.measurements[0].value_mm, 110.25);
   EXPECT_DOUBLE_EQ(run.result.measurements[1].value_mm, 431.2);
   EXPECT_EQ(run.result.measurements[1].source, "typed");
-  const std::string hc_version = std::to_string(describe_id(SSM_MEASUREMENT_HEAD_CIRCUMFERENCE).version);
+  const std::string hc_version =
+      std::to_string(describe_id(SSM_MEASUREMENT_HEAD_CIRCUMFERENCE).version);
   const std::string vh_version = std::to_string(describe_id(SSM_MEASUREMENT_VERTEX_HEIGHT).version);
   // Every reading: registry name, definition version, instrument, entry, SD, device.
-  EXPECT_EQ(lines_with(run.audit, {"\"event\":\"reading\",\"measurement\":\"vertex_height\",\"definition_version\":" +
-                                       vh_version + ",\"instrument\":\"sliding_caliper\",\"entry\":\"device\","
-                                       "\"sd_mm\":0.5,\"device\":\"fake:caliper\""}), 2u) << run.audit;
+  EXPECT_EQ(lines_with(
+                run.audit,
+                {"\"event\":\"reading\",\"measurement\":\"vertex_height\",\"definition_version\":" +
+                 vh_version +
+                 ",\"instrument\":\"sliding_caliper\",\"entry\":\"device\","
+                 "\"sd_mm\":0.5,\"device\":\"fake:caliper\""}),
+            2u)
+      << run.audit;
   // The cm typed as mm is rejected, and logged as typed like the two that count.
-  EXPECT_EQ(lines_with(run.audit, {"\"event\":\"reading\",\"measurement\":\"head_circumference\",\"definition_version\":" +
-                                       hc_version + ",\"instrument\":\"tape\",\"entry\":\"typed\",\"sd_mm\":1,"
-                                       "\"device\":\"typed\""}), 3u) << run.audit;
+  EXPECT_EQ(
+      lines_with(
+          run.audit,
+          {"\"event\":\"reading\",\"measurement\":\"head_circumference\",\"definition_version\":" +
+           hc_version +
+           ",\"instrument\":\"tape\",\"entry\":\"typed\",\"sd_mm\":1,"
+           "\"device\":\"typed\""}),
+      3u)
+      << run.audit;
   EXPECT_EQ(lines_with(run.audit, {"\"measurement\":\"head_circumference\"", "\"raw\":\"43.1\"",
-                                   "\"decision\":\"rejected\""}), 1u) << run.audit;
-  EXPECT_EQ(lines_with(run.audit, {"\"event\":\"measurement_accepted\",\"measurement\":\"head_circumference\"",
-                                   "\"entry\":\"typed\"", "\"value_mm\":431.2", "\"sd_mm\":1"}), 1u) << run.audit;
-  EXPECT_EQ(lines_with(run.audit, {"\"event\":\"session_start\"", "\"measurements\":\"vertex_height,head_circumference\"",
-                                   "\"caliper\":\"fake:caliper\",\"caliper_instruments\":\"sliding_caliper\""}), 1u)
+                                   "\"decision\":\"rejected\""}),
+            1u)
+      << run.audit;
+  EXPECT_EQ(lines_with(run.audit,
+                       {"\"event\":\"measurement_accepted\",\"measurement\":\"head_circumference\"",
+                        "\"entry\":\"typed\"", "\"value_mm\":431.2", "\"sd_mm\":1"}),
+            1u)
+      << run.audit;
+  EXPECT_EQ(
+      lines_with(
+          run.audit,
+          {"\"event\":\"session_start\"", "\"measurements\":\"vertex_height,head_circumference\"",
+           "\"caliper\":\"fake:caliper\",\"caliper_instruments\":\"sliding_caliper\""}),
+      1u)
       << run.audit;
   const std::string report = read_all(dir.path + "/m.json");
-  EXPECT_NE(report.find("{\"key\": \"head_circumference\", \"registry_name\": \"head_circumference\", \"registry_id\": 5, "
-                        "\"definition_version\": " + hc_version + ", \"instrument\": \"tape\", \"entry\": \"typed\", "
+  EXPECT_NE(report.find("{\"key\": \"head_circumference\", \"registry_name\": "
+                        "\"head_circumference\", \"registry_id\": 5, "
+                        "\"definition_version\": " +
+                        hc_version +
+                        ", \"instrument\": \"tape\", \"entry\": \"typed\", "
                         "\"device\": \"typed\", \"value_mm\": 431.2, \"sd_mm\": 1}"),
-            std::string::npos) << report;
+            std::string::npos)
+      << report;
 }
 
 // A measurement whose instrument the caliper is not allowed to be: refused before any reading,
 // naming the measurement and the device; nothing is read or written.
 TEST(MeasurementSet, DisallowedInstrumentIsRefused) {
   TempDir dir;
-  QueuedCaliper sliding(instrument_bit(SSM_INSTRUMENT_SLIDING_CALIPER), {148.0, 148.2, 124.0, 124.2});
-  const SetRun run = run_with({"head_length", "head_breadth"}, &sliding, "148\n148.2\n124\n124.2\n", dir);
+  QueuedCaliper sliding(instrument_bit(SSM_INSTRUMENT_SLIDING_CALIPER),
+                        {148.0, 148.2, 124.0, 124.2});
+  const SetRun run =
+      run_with({"head_length", "head_breadth"}, &sliding, "148\n148.2\n124\n124.2\n", dir);
   EXPECT_EQ(run.status, SSM_ERROR_UNSUPPORTED);
-  EXPECT_NE(run.error.message.find("head_length is a spreading_caliper measurement and the caliper fake:caliper"),
-            std::string::npos) << run.error.message;
-  EXPECT_NE(run.error.message.find("allowed for sliding_caliper only"), std::string::npos) << run.error.message;
+  EXPECT_NE(run.error.message.find(
+                "head_length is a spreading_caliper measurement and the caliper fake:caliper"),
+            std::string::npos)
+      << run.error.message;
+  EXPECT_NE(run.error.message.find("allowed for sliding_caliper only"), std::string::npos)
+      << run.error.message;
   EXPECT_EQ(sliding.taken(), 0);
   EXPECT_EQ(count(run.audit, "\"event\":\"reading\""), 0u);
-  EXPECT_EQ(lines_with(run.audit, {"\"event\":\"measurement_refused\",\"measurement\":\"head_length\"",
-                                   "\"instrument\":\"spreading_caliper\",\"device\":\"fake:caliper\","
-                                   "\"device_instruments\":\"sliding_caliper\",\"decision\":\"refused\""}), 1u)
+  EXPECT_EQ(lines_with(run.audit,
+                       {"\"event\":\"measurement_refused\",\"measurement\":\"head_length\"",
+                        "\"instrument\":\"spreading_caliper\",\"device\":\"fake:caliper\","
+                        "\"device_instruments\":\"sliding_caliper\",\"decision\":\"refused\""}),
+            1u)
       << run.audit;
   EXPECT_FALSE(exists(dir.path + "/m.json"));
   // The tape with a caliper but no keyboard: no input may give it.
@@ -256,7 +298,8 @@ bool read_stl(const std::string& path, const KernelModel& km, StlTemplate* out) 
     std::memcpy(&out->corners[9 * size_t{t}], bytes.data() + 84 + 50 * size_t{t} + 12, 36);
     for (int c = 0; c < 3; ++c) {
       const uint32_t v = info.triangles[3 * size_t{t} + c];
-      for (int k = 0; k < 3; ++k) out->vertices[3 * size_t{v} + k] = out->corners[9 * size_t{t} + 3 * c + k];
+      for (int k = 0; k < 3; ++k)
+        out->vertices[3 * size_t{v} + k] = out->corners[9 * size_t{t} + 3 * c + k];
     }
   }
   return true;
@@ -265,7 +308,9 @@ std::array<double, 3> landmark(const KernelModel& km, const StlTemplate& t, cons
   uint32_t index = 0;
   std::array<double, 3> p{NAN, NAN, NAN};
   EXPECT_EQ(ssm_model_find_landmark(km.model(), name, &index), SSM_OK) << name;
-  EXPECT_EQ(ssm_model_landmark_position(km.model(), index, t.vertices.data(), t.vertices.size(), p.data()), SSM_OK);
+  EXPECT_EQ(ssm_model_landmark_position(km.model(), index, t.vertices.data(), t.vertices.size(),
+                                        p.data()),
+            SSM_OK);
   return p;
 }
 
@@ -284,8 +329,11 @@ void expect_head_frame(const KernelModel& km, const StlTemplate& t) {
 }
 
 // `ssmkit template` with `args` (its default model); its STL's corners, or empty.
-std::vector<float> ssmkit_corners(const std::string& args, const std::string& stl, const KernelModel& km) {
-  if (std::system((std::string(SSM_HOST_SSMKIT) + " template " + args + " --out " + stl + " >/dev/null").c_str()) != 0) {
+std::vector<float> ssmkit_corners(const std::string& args, const std::string& stl,
+                                  const KernelModel& km) {
+  if (std::system(
+          (std::string(SSM_HOST_SSMKIT) + " template " + args + " --out " + stl + " >/dev/null")
+              .c_str()) != 0) {
     return {};
   }
   StlTemplate t;
@@ -294,7 +342,8 @@ std::vector<float> ssmkit_corners(const std::string& args, const std::string& st
 double max_difference(const std::vector<float>& a, const std::vector<float>& b) {
   if (a.size() != b.size() || a.empty()) return INFINITY;
   double worst = 0;
-  for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::fabs(double{a[i]} - double{b[i]}));
+  for (size_t i = 0; i < a.size(); ++i)
+    worst = std::max(worst, std::fabs(double{a[i]} - double{b[i]}));
   return worst;
 }
 
@@ -313,11 +362,14 @@ TEST(SsmHostProgram, TapeTypedCalipersFromTheOptoHeadFrame) {
     std::ofstream s(dir.path + "/tape.txt");
     s << "43.0\n430\n430.6\n";  // cm typed as mm first: rejected
   }
-  const std::string base = std::string(SSM_HOST_BIN) + " --measure head_circumference,head_length,head_breadth" +
-                           " --allowlist " + dir.path + "/allow.conf --timeout-ms 3000 --audit " + dir.path +
-                           "/a.jsonl";
-  ASSERT_EQ(std::system((base + " --script " + dir.path + "/tape.txt --template-out " + dir.path + "/t.stl --out " +
-                         dir.path + "/m.json 2>" + dir.path + "/err.txt >/dev/null").c_str()), 0)
+  const std::string base =
+      std::string(SSM_HOST_BIN) + " --measure head_circumference,head_length,head_breadth" +
+      " --allowlist " + dir.path + "/allow.conf --timeout-ms 3000 --audit " + dir.path + "/a.jsonl";
+  ASSERT_EQ(
+      std::system((base + " --script " + dir.path + "/tape.txt --template-out " + dir.path +
+                   "/t.stl --out " + dir.path + "/m.json 2>" + dir.path + "/err.txt >/dev/null")
+                      .c_str()),
+      0)
       << read_all(dir.path + "/err.txt");
   // The caliper was asked for the two caliper measurements' four readings only.
   EXPECT_EQ(opto.requests(), (std::vector<std::string>{"ID?", "PRI", "PRI", "PRI", "PRI"}));
@@ -325,22 +377,43 @@ TEST(SsmHostProgram, TapeTypedCalipersFromTheOptoHeadFrame) {
   const std::string device = "\"device\":\"serial:" + opto.link() + "\",\"serial\":\"SY289.1\"";
   for (int32_t id : {SSM_MEASUREMENT_HEAD_LENGTH, SSM_MEASUREMENT_HEAD_BREADTH}) {
     const ssm_measurement_info info = describe_id(id);
-    EXPECT_EQ(lines_with(log, {"\"event\":\"reading\",\"measurement\":\"" + std::string(info.name) +
-                                   "\",\"definition_version\":" + std::to_string(info.version) +
-                                   ",\"instrument\":\"spreading_caliper\",\"entry\":\"device\",\"sd_mm\":0.5," +
-                                   device}), 2u) << info.name << "\n" << log;
+    EXPECT_EQ(
+        lines_with(
+            log,
+            {"\"event\":\"reading\",\"measurement\":\"" + std::string(info.name) +
+             "\",\"definition_version\":" + std::to_string(info.version) +
+             ",\"instrument\":\"spreading_caliper\",\"entry\":\"device\",\"sd_mm\":0.5," + device}),
+        2u)
+        << info.name << "\n"
+        << log;
   }
   const ssm_measurement_info hc = describe_id(SSM_MEASUREMENT_HEAD_CIRCUMFERENCE);
-  EXPECT_EQ(lines_with(log, {"\"event\":\"reading\",\"measurement\":\"head_circumference\",\"definition_version\":" +
-                                 std::to_string(hc.version) + ",\"instrument\":\"tape\",\"entry\":\"typed\",\"sd_mm\":1,"
-                                 "\"device\":\"typed\""}), 3u) << log;
-  EXPECT_EQ(lines_with(log, {"\"event\":\"template\"", "\"frame\":\"head\"", "\"sd_mm\":[1, 0.5, 0.5]",
-                             "\"decision\":\"computed\""}), 1u) << log;
-  EXPECT_EQ(lines_with(log, {"\"event\":\"session_result\",\"status\":\"SSM_OK\"", "\"frame\":\"head\""}), 1u) << log;
+  EXPECT_EQ(
+      lines_with(
+          log,
+          {"\"event\":\"reading\",\"measurement\":\"head_circumference\",\"definition_version\":" +
+           std::to_string(hc.version) +
+           ",\"instrument\":\"tape\",\"entry\":\"typed\",\"sd_mm\":1,"
+           "\"device\":\"typed\""}),
+      3u)
+      << log;
+  EXPECT_EQ(lines_with(log, {"\"event\":\"template\"", "\"frame\":\"head\"",
+                             "\"sd_mm\":[1, 0.5, 0.5]", "\"decision\":\"computed\""}),
+            1u)
+      << log;
+  EXPECT_EQ(
+      lines_with(log, {"\"event\":\"session_result\",\"status\":\"SSM_OK\"", "\"frame\":\"head\""}),
+      1u)
+      << log;
   const std::string report = read_all(dir.path + "/m.json");
-  EXPECT_NE(report.find("\"measurements_mm\": {\n    \"head_circumference\": 430.3,\n    \"head_length\": 148.2,\n"
-                        "    \"head_breadth\": 124.7\n  }"), std::string::npos) << report;
-  EXPECT_NE(report.find("\"frame\": \"head\", \"landmarks_mm\": {\"porion_left\": ["), std::string::npos) << report;
+  EXPECT_NE(report.find("\"measurements_mm\": {\n    \"head_circumference\": 430.3,\n    "
+                        "\"head_length\": 148.2,\n"
+                        "    \"head_breadth\": 124.7\n  }"),
+            std::string::npos)
+      << report;
+  EXPECT_NE(report.find("\"frame\": \"head\", \"landmarks_mm\": {\"porion_left\": ["),
+            std::string::npos)
+      << report;
 
   KernelModel km;
   ASSERT_EQ(km.open(default_model_path(), 0, nullptr), SSM_OK);
@@ -349,10 +422,15 @@ TEST(SsmHostProgram, TapeTypedCalipersFromTheOptoHeadFrame) {
   expect_head_frame(km, t);
   // The oracle: ssmkit's template for the same values. ssmkit takes the head frame from the
   // float32 mesh, the kernel from its double landmarks: the same frame to rounding.
-  const std::string values = " --measure head_circumference=430.3 --measure head_length=148.2 --measure head_breadth=124.7";
-  const double head_difference = max_difference(t.corners, ssmkit_corners(values, dir.path + "/k.stl", km));
+  const std::string values =
+      " --measure head_circumference=430.3 --measure head_length=148.2 --measure "
+      "head_breadth=124.7";
+  const double head_difference =
+      max_difference(t.corners, ssmkit_corners(values, dir.path + "/k.stl", km));
   EXPECT_LT(head_difference, 1e-3) << "mm";
-  std::printf("[ measured ] head frame: ssm-host vs ssmkit template max vertex difference %.3g mm\n", head_difference);
+  std::printf(
+      "[ measured ] head frame: ssm-host vs ssmkit template max vertex difference %.3g mm\n",
+      head_difference);
 
   // --frame model: the same session in the model frame is ssmkit's --frame model, bit for bit.
   // (A second instrument on a fresh pty: a pty the first run configured and closed refuses the
@@ -364,24 +442,34 @@ TEST(SsmHostProgram, TapeTypedCalipersFromTheOptoHeadFrame) {
     a << "opto serial " << second.link() << " request=PRI instrument=spreading_caliper\n";
   }
   for (const char* v : {"+148.00\r", "+148.40\r", "+124.50\r", "+124.90\r"}) second.reply(v);
-  const std::string second_base = std::string(SSM_HOST_BIN) +
-                                  " --measure head_circumference,head_length,head_breadth --allowlist " + dir.path +
-                                  "/allow2.conf --timeout-ms 3000 --audit " + dir.path + "/a.jsonl";
-  ASSERT_EQ(std::system((second_base + " --frame model --script " + dir.path + "/tape.txt --template-out " + dir.path +
-                         "/model.stl --out " + dir.path + "/model.json 2>" + dir.path + "/err.txt >/dev/null").c_str()), 0)
+  const std::string second_base =
+      std::string(SSM_HOST_BIN) +
+      " --measure head_circumference,head_length,head_breadth --allowlist " + dir.path +
+      "/allow2.conf --timeout-ms 3000 --audit " + dir.path + "/a.jsonl";
+  ASSERT_EQ(std::system((second_base + " --frame model --script " + dir.path +
+                         "/tape.txt --template-out " + dir.path + "/model.stl --out " + dir.path +
+                         "/model.json 2>" + dir.path + "/err.txt >/dev/null")
+                            .c_str()),
+            0)
       << read_all(dir.path + "/err.txt");
   StlTemplate in_model;
   ASSERT_TRUE(read_stl(dir.path + "/model.stl", km, &in_model));
-  EXPECT_EQ(max_difference(in_model.corners, ssmkit_corners("--frame model" + values, dir.path + "/km.stl", km)), 0.0);
+  EXPECT_EQ(max_difference(in_model.corners,
+                           ssmkit_corners("--frame model" + values, dir.path + "/km.stl", km)),
+            0.0);
   EXPECT_NE(read_all(dir.path + "/model.json").find("\"frame\": \"model\""), std::string::npos);
   // The model-frame template moved into the head frame the report gives is the head-frame one.
   const std::string model_report = read_all(dir.path + "/model.json");
   const size_t at = model_report.find("\"head_frame_in_model_frame\": {\"origin\": [");
   ASSERT_NE(at, std::string::npos) << model_report;
   double f[12];
-  ASSERT_EQ(std::sscanf(model_report.c_str() + at, "\"head_frame_in_model_frame\": {\"origin\": [%lf, %lf, %lf], "
-                        "\"lateral\": [%lf, %lf, %lf], \"forward\": [%lf, %lf, %lf], \"up\": [%lf, %lf, %lf]}",
-                        &f[0], &f[1], &f[2], &f[3], &f[4], &f[5], &f[6], &f[7], &f[8], &f[9], &f[10], &f[11]), 12);
+  ASSERT_EQ(
+      std::sscanf(
+          model_report.c_str() + at,
+          "\"head_frame_in_model_frame\": {\"origin\": [%lf, %lf, %lf], "
+          "\"lateral\": [%lf, %lf, %lf], \"forward\": [%lf, %lf, %lf], \"up\": [%lf, %lf, %lf]}",
+          &f[0], &f[1], &f[2], &f[3], &f[4], &f[5], &f[6], &f[7], &f[8], &f[9], &f[10], &f[11]),
+      12);
   double worst = 0;
   for (size_t i = 0; i < t.corners.size(); i += 3) {
     for (int axis = 0; axis < 3; ++axis) {
@@ -402,26 +490,32 @@ TEST(SsmHostProgram, DefaultSessionWritesTheHeadFrame) {
     std::ofstream s(dir.path + "/script.txt");
     s << "95\n95.4\n114\n114.3\n111\n111.2\n";
   }
-  ASSERT_EQ(std::system((std::string(SSM_HOST_BIN) + " --script " + dir.path + "/script.txt --template-out " +
-                         dir.path + "/t.stl --out " + dir.path + "/m.json --audit " + dir.path +
-                         "/a.jsonl 2>/dev/null >/dev/null").c_str()), 0);
+  ASSERT_EQ(std::system((std::string(SSM_HOST_BIN) + " --script " + dir.path +
+                         "/script.txt --template-out " + dir.path + "/t.stl --out " + dir.path +
+                         "/m.json --audit " + dir.path + "/a.jsonl 2>/dev/null >/dev/null")
+                            .c_str()),
+            0);
   KernelModel km;
   ASSERT_EQ(km.open(default_model_path(), 0, nullptr), SSM_OK);
   StlTemplate t;
   ASSERT_TRUE(read_stl(dir.path + "/t.stl", km, &t));
   expect_head_frame(km, t);
   char values[128];
-  std::snprintf(values, sizeof values, "--width %.17g --length %.17g --height %.17g", (95 + 95.4) / 2,
-                (114 + 114.3) / 2, (111 + 111.2) / 2);
+  std::snprintf(values, sizeof values, "--width %.17g --length %.17g --height %.17g",
+                (95 + 95.4) / 2, (114 + 114.3) / 2, (111 + 111.2) / 2);
   EXPECT_LT(max_difference(t.corners, ssmkit_corners(values, dir.path + "/k.stl", km)), 1e-3);
   const std::string log = read_all(dir.path + "/a.jsonl");
   for (const char* name : {"porion_width", "nasion_occiput", "vertex_height"}) {
     EXPECT_EQ(lines_with(log, {"\"event\":\"reading\",\"measurement\":\"" + std::string(name) +
-                                   "\",\"definition_version\":1,", "\"entry\":\"typed\",\"sd_mm\":0.25,"}), 2u)
-        << name << "\n" << log;
+                                   "\",\"definition_version\":1,",
+                               "\"entry\":\"typed\",\"sd_mm\":0.25,"}),
+              2u)
+        << name << "\n"
+        << log;
   }
   const std::string report = read_all(dir.path + "/m.json");
-  EXPECT_NE(report.find("\"width_auditory_canals\": 95.2"), std::string::npos) << report;  // the v1 key stays
+  EXPECT_NE(report.find("\"width_auditory_canals\": 95.2"), std::string::npos)
+      << report;  // the v1 key stays
   EXPECT_NE(report.find("\"frame\": \"head\""), std::string::npos) << report;
 }
 
@@ -434,15 +528,17 @@ TEST(SsmHostProgram, MeasurementSetUsageErrors) {
       {"--measure head_circumference,brain_volume", "unknown measurement 'brain_volume'"},
       {"--measure head_length", "two or more measurements, 1 given"},
       {"--measure head_length,,head_breadth", "--measure wants registry names separated by commas"},
-      {"--measure head_length,head_breadth --range porion_width=1:2", "--range wants KEY=MIN:MAX with a measurement"},
+      {"--measure head_length,head_breadth --range porion_width=1:2",
+       "--range wants KEY=MIN:MAX with a measurement"},
       {"--frame skull", "--frame 'skull': expected head or model"},
   };
   for (const auto& [args, message] : cases) {
-    const std::string cmd = std::string(SSM_HOST_BIN) + " " + args + " --script " + empty + " --audit " + dir.path +
-                            "/a.jsonl --out " + dir.path + "/m.json 2>" + dir.path + "/err.txt >/dev/null";
+    const std::string cmd = std::string(SSM_HOST_BIN) + " " + args + " --script " + empty +
+                            " --audit " + dir.path + "/a.jsonl --out " + dir.path + "/m.json 2>" +
+                            dir.path + "/err.txt >/dev/null";
     EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 2) << args;
-    EXPECT_NE(read_all(dir.path + "/err.txt").find(message), std::string::npos) << args << ": "
-                                                                                << read_all(dir.path + "/err.txt");
+    EXPECT_NE(read_all(dir.path + "/err.txt").find(message), std::string::npos)
+        << args << ": " << read_all(dir.path + "/err.txt");
     EXPECT_FALSE(exists(dir.path + "/a.jsonl")) << args;
   }
   // The program refuses a caliper that may not take a measurement of the set: exit 1, logged.
@@ -451,14 +547,18 @@ TEST(SsmHostProgram, MeasurementSetUsageErrors) {
     std::ofstream a(dir.path + "/allow.conf");
     a << "opto serial " << opto.link() << " instrument=sliding_caliper\n";
   }
-  const std::string refused = std::string(SSM_HOST_BIN) + " --measure vertex_height,head_breadth --allowlist " +
-                              dir.path + "/allow.conf --script " + empty + " --audit " + dir.path + "/a.jsonl --out " +
-                              dir.path + "/m.json 2>" + dir.path + "/err.txt >/dev/null";
+  const std::string refused =
+      std::string(SSM_HOST_BIN) + " --measure vertex_height,head_breadth --allowlist " + dir.path +
+      "/allow.conf --script " + empty + " --audit " + dir.path + "/a.jsonl --out " + dir.path +
+      "/m.json 2>" + dir.path + "/err.txt >/dev/null";
   EXPECT_EQ(WEXITSTATUS(std::system(refused.c_str())), 1);
   const std::string err = read_all(dir.path + "/err.txt");
-  EXPECT_NE(err.find("head_breadth is a spreading_caliper measurement and the caliper serial:" + opto.link()),
-            std::string::npos) << err;
-  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"event\":\"measurement_refused\",\"measurement\":\"head_breadth\""),
+  EXPECT_NE(err.find("head_breadth is a spreading_caliper measurement and the caliper serial:" +
+                     opto.link()),
+            std::string::npos)
+      << err;
+  EXPECT_NE(read_all(dir.path + "/a.jsonl")
+                .find("\"event\":\"measurement_refused\",\"measurement\":\"head_breadth\""),
             std::string::npos);
   EXPECT_FALSE(exists(dir.path + "/m.json"));
   EXPECT_TRUE(opto.requests().empty());  // the caliper was never asked for a value

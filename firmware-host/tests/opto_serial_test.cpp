@@ -366,8 +366,8 @@ TEST(SsmHostProgram, OptoCaliperSessionToTemplate) {
   for (const char* v : {"+95.50\r", "ERR3\r", "+95.20\r", "+114.00\r", "+114.40\r", "+110.00\r", "+111.00\r"}) {
     opto.reply(v);
   }
-  const std::string run = std::string(SSM_HOST_BIN) + " --frame model --script - --allowlist " + dir.path +
-                          "/allow.conf --timeout-ms 3000 --template-out " + dir.path + "/t.stl --out " + dir.path +
+  const std::string run = std::string(SSM_HOST_BIN) + " --frame model --script - --allowlist " +
+                          dir.path + "/allow.conf --timeout-ms 3000 --template-out " + dir.path + "/t.stl --out " + dir.path +
                           "/m.json --audit " + dir.path + "/a.jsonl </dev/null 2>" + dir.path + "/err.txt >/dev/null";
   ASSERT_EQ(std::system(run.c_str()), 0) << read_all(dir.path + "/err.txt");
   const double w = (95.5 + 95.2) / 2, n = (114 + 114.4) / 2, v = (110 + 111) / 2.0;

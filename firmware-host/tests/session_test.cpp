@@ -210,8 +210,9 @@ TEST(SsmHostProgram, TemplateThroughTheCAbi) {
     s << "126\n126.3\n150\n150.4\n75\n75.2\n";
   }
   // The model frame, as the kernel from Python and `ssmkit template --frame model` write it.
-  const std::string run = std::string(SSM_HOST_BIN) + " --frame model --script " + dir.path + "/script.txt --model " +
-                          model + " --template-out " + dir.path + "/t.stl --out " + dir.path + "/m.json --audit " + dir.path +
+  const std::string run = std::string(SSM_HOST_BIN) + " --frame model --script " + dir.path +
+                          "/script.txt --model " + model + " --template-out " + dir.path +
+                          "/t.stl --out " + dir.path + "/m.json --audit " + dir.path +
                           "/a.jsonl 2>/dev/null >/dev/null";
   ASSERT_EQ(std::system(run.c_str()), 0);
   EXPECT_EQ(check_template_stl(model, dir.path + "/t.stl", (126 + 126.3) / 2, (150 + 150.4) / 2, (75 + 75.2) / 2), 0);
@@ -249,8 +250,9 @@ TEST(SsmHostProgram, TemplateWithTheDefaultModel) {
     std::ofstream s(dir.path + "/script.txt");
     s << "95\n95.4\n114\n114.3\n111\n111.2\n";
   }
-  const std::string run = std::string(SSM_HOST_BIN) + " --frame model --script " + dir.path + "/script.txt --template-out " +
-                          dir.path + "/t.stl --out " + dir.path + "/m.json --audit " + dir.path + "/a.jsonl 2>/dev/null >/dev/null";
+  const std::string run = std::string(SSM_HOST_BIN) + " --frame model --script " + dir.path +
+                          "/script.txt --template-out " + dir.path + "/t.stl --out " + dir.path +
+                          "/m.json --audit " + dir.path + "/a.jsonl 2>/dev/null >/dev/null";
   ASSERT_EQ(std::system(run.c_str()), 0);
   const double w = (95 + 95.4) / 2, n = (114 + 114.3) / 2, v = (111 + 111.2) / 2;
   EXPECT_TRUE(same_as_ssmkit_template("", dir.path + "/t.stl", w, n, v));
