@@ -28,7 +28,7 @@ constexpr int kExitFailed = 1;
 constexpr int kExitUsage = 2;
 constexpr int kExitDeclined = 3;
 
-// The registry's measurement names (the C ABI's), for the help text.
+// The registry's measurements (the C ABI's), one a line, for the help text.
 std::string registry_names() {
   size_t count = 0;
   (void)ssm_measurement_count(&count);
@@ -37,7 +37,8 @@ std::string registry_names() {
     ssm_measurement_info info{};
     info.struct_size = sizeof info;
     if (ssm_measurement_describe(static_cast<int32_t>(i), &info) != SSM_OK) continue;
-    names += std::string(names.empty() ? "" : ", ") + info.name;
+    names += std::string("                       ") + info.name + " (" + info.abbreviation + ", " +
+             info.instrument_name + ")\n";
   }
   return names;
 }
@@ -55,7 +56,8 @@ void usage(FILE* out) {
                "                     both); the first caliper entry is used. Without it,\n"
                "                     readings are typed in.\n"
                "  --measure NAME[:SD][,NAME[:SD]...]  what the session measures, in order: two or\n"
-               "                     more registry measurements (%s),\n"
+               "                     more registry measurements:\n"
+               "%s"
                "                     SD the reading SD in mm given to the template (default the\n"
                "                     registry's); default the thesis's three (porion_width,\n"
                "                     nasion_occiput, vertex_height). Tape measurements are typed;\n"
