@@ -19,6 +19,15 @@ inline int check_template_stl(const std::string& model, const std::string& stl, 
   return std::system((python_env() + SSM_HOST_TESTS_DIR + "/check_template_stl.py " + model + " " + stl + args).c_str());
 }
 
+// tests/check_template_set_stl.py: a measurement-set template STL against
+// ssm_template_from_measurement_set called from Python with `readings` ("NAME=MM:SD ...") in
+// `frame` ("head" or "model"), float32 bit for bit.
+inline int check_template_set_stl(const std::string& model, const std::string& stl,
+                                  const std::string& frame, const std::string& readings) {
+  return std::system((python_env() + SSM_HOST_TESTS_DIR + "/check_template_set_stl.py " + model + " " +
+                      stl + " " + frame + " " + readings).c_str());
+}
+
 // `ssmkit template` (the CLI over ssm_core) for the same model and values; true when its STL and
 // `stl` are the same bytes. An empty `model`: ssmkit is run without --model (its default).
 inline bool same_as_ssmkit_template(const std::string& model, const std::string& stl, double w, double n, double v) {

@@ -415,6 +415,10 @@ TEST(SsmHostProgram, TapeTypedCalipersFromTheOptoHeadFrame) {
             std::string::npos)
       << report;
 
+  // The kernel from Python for the same readings and SDs, in the head frame: the same floats.
+  const std::string readings =
+      "head_circumference=430.3:1 head_length=148.2:0.5 head_breadth=124.7:0.5";
+  EXPECT_EQ(check_template_set_stl(default_model_path(), dir.path + "/t.stl", "head", readings), 0);
   KernelModel km;
   ASSERT_EQ(km.open(default_model_path(), 0, nullptr), SSM_OK);
   StlTemplate t;
@@ -458,6 +462,7 @@ TEST(SsmHostProgram, TapeTypedCalipersFromTheOptoHeadFrame) {
                            ssmkit_corners("--frame model" + values, dir.path + "/km.stl", km)),
             0.0);
   EXPECT_NE(read_all(dir.path + "/model.json").find("\"frame\": \"model\""), std::string::npos);
+  EXPECT_EQ(check_template_set_stl(default_model_path(), dir.path + "/model.stl", "model", readings), 0);
   // The model-frame template moved into the head frame the report gives is the head-frame one.
   const std::string model_report = read_all(dir.path + "/model.json");
   const size_t at = model_report.find("\"head_frame_in_model_frame\": {\"origin\": [");
