@@ -77,6 +77,7 @@ class WedgeSource final : public DeviceSource {
  public:
   using DeviceSource::DeviceSource;
   const char* name() const override { return "wedge"; }
+  bool types_into_terminal() const override { return true; }
 
  protected:
   ssm_status on_open(Error*) override {

@@ -37,6 +37,9 @@ class ReadingSource {
   virtual std::string device() const = 0;
   // Drops input typed before a prompt (see TypedSource); nothing for a device.
   virtual void flush_terminal() {}
+  // A keyboard-wedge caliper: besides its own reports it types each value into the terminal, so
+  // a line typed there may be the caliper's.
+  virtual bool types_into_terminal() const { return false; }
 };
 
 // Lines typed on a stream (stdin or a script), "152.3" or "6 in"; unit default mm.

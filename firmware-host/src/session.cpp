@@ -329,6 +329,30 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper,
       away_since_ns = 0;
       last_fault = SSM_OK;
       ++readings;
+      if (typed && caliper != nullptr && caliper->types_into_terminal()) {
+        // A keyboard-wedge caliper types its values into the terminal too: a line typed while
+        // it sends one is the caliper's, not the tape's (hidraw keeps the report queued, so it
+        // is found after the line as well). Both are logged and neither is used.
+        Reading echo;
+        Error echo_error;
+        const ssm_status es = caliper->next(options.wedge_echo_ms, &echo, &echo_error);
+        const bool sent = es != SSM_ERROR_TIMEOUT && es != SSM_ERROR_DISCONNECTED &&
+                          es != SSM_ERROR_NOT_FOUND && es != SSM_ERROR_IO;
+        if (sent) {
+          const std::string why = spec.name + " is typed (" + spec.instrument_name +
+                                  "); the line came with a reading of the caliper " + echo.device +
+                                  " (" + caliper->name() + "), which types into the terminal: " +
+                                  "refused as the caliper's - type the tape's value by hand";
+          s = log_line(audit, reading_line(spec, r, true, SSM_ERROR_UNSUPPORTED, "rejected", why), error);
+          if (s != SSM_OK) return s;
+          s = log_line(audit, reading_line(spec, echo, false, es == SSM_OK ? SSM_ERROR_UNSUPPORTED : es,
+                                           "rejected", "a caliper reading during a typed measurement"),
+                       error);
+          if (s != SSM_OK) return s;
+          std::fprintf(prompts, "\n  rejected: %s.\n", why.c_str());
+          continue;
+        }
+      }
       if (rs != SSM_OK) {
         if ((s = log_line(audit, reading_line(spec, r, typed, rs, "rejected", read_error.message),
                           error)) != SSM_OK) {

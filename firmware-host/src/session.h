@@ -62,6 +62,9 @@ struct SessionOptions {
   std::string template_path = "template.stl";
   // What is measured, in this order (--measure; default the thesis's three).
   std::vector<SessionMeasurement> measurements = thesis_measurement_set();
+  // With a keyboard-wedge caliper, how long after each typed line the caliper is listened to:
+  // a line it typed comes with its own report, and is then refused as typed.
+  int wedge_echo_ms = 300;
   // The template STL in the head frame of its landmarks (origin the porion midpoint, x lateral,
   // y forward, z up; default) or in the model frame (--frame model).
   bool head_frame = true;
@@ -83,7 +86,9 @@ struct SessionResult {
 // caliper's instruments (allowlist `instrument=`) include the measurement's registry
 // instrument; from the keyboard when it is a tape measurement, or when there is no caliper (a
 // site that types what it reads). Anything else is refused before the first reading, naming
-// the measurement and the device (SSM_ERROR_UNSUPPORTED, logged as `measurement_refused`).
+// the measurement and the device (SSM_ERROR_UNSUPPORTED, logged as `measurement_refused`). A
+// typed line that arrives with a reading of a keyboard-wedge caliper (which types into the same
+// terminal) is refused as the caliper's, naming the measurement and the device.
 // `prompts` gets the operator's prompts (stderr / terminal); `confirm_in` answers the final
 // "use these values?" (ignored when options.confirm is false).
 // Exit conditions: SSM_OK (output written), SSM_ERROR_TIMEOUT / DISCONNECTED / NOT_FOUND / IO

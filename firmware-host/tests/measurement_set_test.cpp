@@ -51,8 +51,8 @@ ssm_measurement_info describe_id(int32_t id) {
 // A caliper that hands out queued values, allowed for `instruments`.
 class QueuedCaliper final : public ReadingSource {
  public:
-  QueuedCaliper(uint32_t instruments, std::deque<double> values)
-      : instruments_(instruments), values_(std::move(values)) {}
+  QueuedCaliper(uint32_t instruments, std::deque<double> values, bool wedge = false)
+      : instruments_(instruments), values_(std::move(values)), wedge_(wedge) {}
   ssm_status next(int, Reading* out, Error* error) override {
     *out = Reading{};
     out->device = device();
@@ -68,11 +68,13 @@ class QueuedCaliper final : public ReadingSource {
   const char* name() const override { return "queued"; }
   uint32_t instruments() const override { return instruments_; }
   std::string device() const override { return "fake:caliper"; }
+  bool types_into_terminal() const override { return wedge_; }
   int taken() const { return taken_; }
 
  private:
   uint32_t instruments_;
   std::deque<double> values_;
+  bool wedge_;
   int taken_ = 0;
 };
 
@@ -281,6 +283,28 @@ TEST(MeasurementSet, DisallowedInstrumentIsRefused) {
   EXPECT_NE(tape.error.message.find("head_circumference is a tape measurement"), std::string::npos)
       << tape.error.message;
   EXPECT_EQ(both.taken(), 0);
+}
+
+// A keyboard-wedge caliper types into the terminal: a typed tape line that comes with one of
+// its readings is refused as the caliper's (both logged), and the tape value is typed again.
+TEST(MeasurementSet, WedgeCaliperValueTypedDuringTheTapeIsRefused) {
+  TempDir dir;
+  // 148.0 and 148.2: the head length; 431.0: the caliper pressed while the tape is typed.
+  QueuedCaliper wedge(kCaliperInstruments, {148.0, 148.2, 431.0}, true);
+  const SetRun run = run_with({"head_length", "head_circumference"}, &wedge, "431\n431\n431.4\n", dir);
+  ASSERT_EQ(run.status, SSM_OK) << run.error.message;
+  EXPECT_EQ(wedge.taken(), 3);
+  EXPECT_DOUBLE_EQ(run.result.measurements[0].value_mm, 148.1);
+  EXPECT_DOUBLE_EQ(run.result.measurements[1].value_mm, 431.2);  // the two typed after it
+  EXPECT_EQ(lines_with(run.audit, {"\"measurement\":\"head_circumference\"", "\"entry\":\"typed\"",
+                                   "\"status\":\"SSM_ERROR_UNSUPPORTED\",\"decision\":\"rejected\"",
+                                   "the line came with a reading of the caliper fake:caliper (queued)"}),
+            1u) << run.audit;
+  EXPECT_EQ(lines_with(run.audit, {"\"measurement\":\"head_circumference\"", "\"entry\":\"device\"",
+                                   "\"device\":\"fake:caliper\"", "\"raw\":\"431\"",
+                                   "\"decision\":\"rejected\""}), 1u) << run.audit;
+  EXPECT_EQ(lines_with(run.audit, {"\"event\":\"measurement_accepted\",\"measurement\":\"head_circumference\"",
+                                   "\"entry\":\"typed\"", "\"value_mm\":431.2"}), 1u) << run.audit;
 }
 
 // The STL's vertices (the model's triangle order) and the template's landmarks on them.
