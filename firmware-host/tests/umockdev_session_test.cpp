@@ -1,5 +1,5 @@
-// A complete session against an emulated keyboard-wedge caliper (real libhidapi-hidraw under
-// umockdev): three measurements, a stray-key reading, the cable pulled and re-plugged between
+// Sessions against an emulated keyboard-wedge caliper (real libhidapi-hidraw under umockdev):
+// a complete one with three measurements, a stray-key reading, the cable pulled and re-plugged between
 // measurements, then the output file, the template from the shipped default model (no model is
 // named, as in the operating room) and an audit log with every reading.
 #include "head_model_support.h"
@@ -7,6 +7,8 @@
 #include "umockdev_support.h"
 
 #include <gtest/gtest.h>
+
+#include <unistd.h>
 
 #include <chrono>
 #include <fstream>
@@ -112,6 +114,68 @@ TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
             std::string::npos) << text;
   EXPECT_EQ(count(text, "\"decision\":\"agrees\""), 3u);
   EXPECT_EQ(count(text, "\"event\":\"session_result\",\"status\":\"SSM_OK\""), 1u);
+  (void)std::system(("rm -rf " + dir).c_str());
+}
+
+// The emulated wedge beside typed input: the vertex height from the wedge, the head
+// circumference typed (a pipe plays the terminal). A line that arrives while the wedge sends a
+// value - what a wedge typing into the terminal looks like - is refused as the caliper's; the
+// two lines typed by hand after it make the measurement.
+TEST(UmockdevSession, WedgeValueDuringTheTypedTapeIsRefused) {
+  if (!testing::in_mock_environment()) GTEST_SKIP() << "needs umockdev-wrapper";
+  char tmpl[] = "/tmp/ssm-host-session-XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  const std::string log = dir + "/audit.jsonl";
+  testing::HidrawDevice dev("wedge");
+  AuditLog audit;
+  ASSERT_EQ(audit.open(log, nullptr), SSM_OK);
+  std::vector<AllowEntry> entries;
+  ASSERT_EQ(parse_allowlist("wedge hid 1209:c0de WDG0042 instrument=sliding_caliper\n", &entries, nullptr),
+            SSM_OK);
+  auto caliper = make_caliper(entries[0], &audit_device_event, &audit);
+  int pipe_fds[2];
+  ASSERT_EQ(pipe(pipe_fds), 0);
+  FILE* typed_in = fdopen(pipe_fds[0], "r");
+  TypedSource keyboard(typed_in);
+  SessionOptions options;
+  Error set_error;
+  ASSERT_EQ(measurement_set_from_names({"vertex_height", "head_circumference"}, &options.measurements,
+                                       &set_error), SSM_OK) << set_error.message;
+  options.model_path.clear();
+  options.output_path = dir + "/measurements.json";
+  options.confirm = false;
+  options.read_timeout_ms = 3000;
+  SessionResult result;
+  Error error;
+  ssm_status status = SSM_ERROR_INTERNAL;
+  FILE* prompts = std::fopen("/dev/null", "w");
+  std::thread session([&] {
+    status = run_session(options, caliper.get(), &keyboard, &audit, prompts, nullptr, &result, &error);
+  });
+  auto type = [&](const std::string& text) {
+    ASSERT_EQ(write(pipe_fds[1], text.data(), text.size()), static_cast<ssize_t>(text.size()));
+  };
+  type_on(&dev, "110\r110.5\r");
+  ASSERT_TRUE(wait_for(log, "\"event\":\"measurement_accepted\"", 1));
+  type_on(&dev, "431\r");  // the wedge pressed: its report, and its keys in the "terminal"
+  type("431\n");
+  ASSERT_TRUE(wait_for(log, "\"status\":\"SSM_ERROR_UNSUPPORTED\"", 1));
+  type("431\n431.4\n");
+  session.join();
+  std::fclose(prompts);
+  std::fclose(typed_in);
+  close(pipe_fds[1]);
+  ASSERT_EQ(status, SSM_OK) << error.message;
+  EXPECT_DOUBLE_EQ(result.measurements[0].value_mm, 110.25);
+  EXPECT_EQ(result.measurements[0].source, "hid:1209:c0de");
+  EXPECT_DOUBLE_EQ(result.measurements[1].value_mm, 431.2);
+  EXPECT_EQ(result.measurements[1].source, "typed");
+  const std::string text = read_all(log);
+  EXPECT_EQ(count(text, "the line came with a reading of the caliper hid:1209:c0de (wedge)"), 1u) << text;
+  EXPECT_EQ(count(text, "\"measurement\":\"head_circumference\",\"definition_version\":1,\"instrument\":\"tape\","
+                        "\"entry\":\"device\",\"sd_mm\":1,\"device\":\"hid:1209:c0de\",\"serial\":\"WDG0042\","
+                        "\"raw\":\"431\\\\r\""), 1u) << text;
+  EXPECT_EQ(count(text, "\"event\":\"measurement_accepted\",\"measurement\":\"head_circumference\""), 1u);
   (void)std::system(("rm -rf " + dir).c_str());
 }
 
