@@ -1,7 +1,8 @@
 // Sessions against an emulated keyboard-wedge caliper (real libhidapi-hidraw under umockdev):
-// a complete one with three measurements, a stray-key reading, the cable pulled and re-plugged between
-// measurements, then the output file, the template from the shipped default model (no model is
-// named, as in the operating room) and an audit log with every reading.
+// a complete one with three measurements, a stray-key reading, the cable pulled and re-plugged
+// between measurements, then the output file, the template from the shipped default model (no
+// model is named, as in the operating room) and an audit log with every reading; and one with a
+// tape value typed beside the wedge.
 #include "head_model_support.h"
 #include "session.h"
 #include "umockdev_support.h"
