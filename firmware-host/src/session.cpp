@@ -343,10 +343,12 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper,
                                   "); the line came with a reading of the caliper " + echo.device +
                                   " (" + caliper->name() + "), which types into the terminal: " +
                                   "refused as the caliper's - type the tape's value by hand";
-          s = log_line(audit, reading_line(spec, r, true, SSM_ERROR_UNSUPPORTED, "rejected", why), error);
+          s = log_line(audit, reading_line(spec, r, true, SSM_ERROR_UNSUPPORTED, "rejected", why),
+                       error);
           if (s != SSM_OK) return s;
-          s = log_line(audit, reading_line(spec, echo, false, es == SSM_OK ? SSM_ERROR_UNSUPPORTED : es,
-                                           "rejected", "a caliper reading during a typed measurement"),
+          s = log_line(audit,
+                       reading_line(spec, echo, false, es == SSM_OK ? SSM_ERROR_UNSUPPORTED : es,
+                                    "rejected", "a caliper reading during a typed measurement"),
                        error);
           if (s != SSM_OK) return s;
           std::fprintf(prompts, "\n  rejected: %s.\n", why.c_str());

@@ -24,8 +24,9 @@ inline int check_template_stl(const std::string& model, const std::string& stl, 
 // `frame` ("head" or "model"), float32 bit for bit.
 inline int check_template_set_stl(const std::string& model, const std::string& stl,
                                   const std::string& frame, const std::string& readings) {
-  return std::system((python_env() + SSM_HOST_TESTS_DIR + "/check_template_set_stl.py " + model + " " +
-                      stl + " " + frame + " " + readings).c_str());
+  return std::system((python_env() + SSM_HOST_TESTS_DIR + "/check_template_set_stl.py " + model +
+                      " " + stl + " " + frame + " " + readings)
+                         .c_str());
 }
 
 // `ssmkit template` (the CLI over ssm_core) for the same model and values; true when its STL and

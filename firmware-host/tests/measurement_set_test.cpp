@@ -291,20 +291,28 @@ TEST(MeasurementSet, WedgeCaliperValueTypedDuringTheTapeIsRefused) {
   TempDir dir;
   // 148.0 and 148.2: the head length; 431.0: the caliper pressed while the tape is typed.
   QueuedCaliper wedge(kCaliperInstruments, {148.0, 148.2, 431.0}, true);
-  const SetRun run = run_with({"head_length", "head_circumference"}, &wedge, "431\n431\n431.4\n", dir);
+  const SetRun run =
+      run_with({"head_length", "head_circumference"}, &wedge, "431\n431\n431.4\n", dir);
   ASSERT_EQ(run.status, SSM_OK) << run.error.message;
   EXPECT_EQ(wedge.taken(), 3);
   EXPECT_DOUBLE_EQ(run.result.measurements[0].value_mm, 148.1);
   EXPECT_DOUBLE_EQ(run.result.measurements[1].value_mm, 431.2);  // the two typed after it
-  EXPECT_EQ(lines_with(run.audit, {"\"measurement\":\"head_circumference\"", "\"entry\":\"typed\"",
-                                   "\"status\":\"SSM_ERROR_UNSUPPORTED\",\"decision\":\"rejected\"",
-                                   "the line came with a reading of the caliper fake:caliper (queued)"}),
-            1u) << run.audit;
+  EXPECT_EQ(
+      lines_with(run.audit, {"\"measurement\":\"head_circumference\"", "\"entry\":\"typed\"",
+                             "\"status\":\"SSM_ERROR_UNSUPPORTED\",\"decision\":\"rejected\"",
+                             "the line came with a reading of the caliper fake:caliper (queued)"}),
+      1u)
+      << run.audit;
   EXPECT_EQ(lines_with(run.audit, {"\"measurement\":\"head_circumference\"", "\"entry\":\"device\"",
                                    "\"device\":\"fake:caliper\"", "\"raw\":\"431\"",
-                                   "\"decision\":\"rejected\""}), 1u) << run.audit;
-  EXPECT_EQ(lines_with(run.audit, {"\"event\":\"measurement_accepted\",\"measurement\":\"head_circumference\"",
-                                   "\"entry\":\"typed\"", "\"value_mm\":431.2"}), 1u) << run.audit;
+                                   "\"decision\":\"rejected\""}),
+            1u)
+      << run.audit;
+  EXPECT_EQ(lines_with(run.audit,
+                       {"\"event\":\"measurement_accepted\",\"measurement\":\"head_circumference\"",
+                        "\"entry\":\"typed\"", "\"value_mm\":431.2"}),
+            1u)
+      << run.audit;
 }
 
 // The STL's vertices (the model's triangle order) and the template's landmarks on them.
@@ -486,7 +494,8 @@ TEST(SsmHostProgram, TapeTypedCalipersFromTheOptoHeadFrame) {
                            ssmkit_corners("--frame model" + values, dir.path + "/km.stl", km)),
             0.0);
   EXPECT_NE(read_all(dir.path + "/model.json").find("\"frame\": \"model\""), std::string::npos);
-  EXPECT_EQ(check_template_set_stl(default_model_path(), dir.path + "/model.stl", "model", readings), 0);
+  EXPECT_EQ(
+      check_template_set_stl(default_model_path(), dir.path + "/model.stl", "model", readings), 0);
   // The model-frame template moved into the head frame the report gives is the head-frame one.
   const std::string model_report = read_all(dir.path + "/model.json");
   const size_t at = model_report.find("\"head_frame_in_model_frame\": {\"origin\": [");

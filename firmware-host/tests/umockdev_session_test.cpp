@@ -131,7 +131,8 @@ TEST(UmockdevSession, WedgeValueDuringTheTypedTapeIsRefused) {
   AuditLog audit;
   ASSERT_EQ(audit.open(log, nullptr), SSM_OK);
   std::vector<AllowEntry> entries;
-  ASSERT_EQ(parse_allowlist("wedge hid 1209:c0de WDG0042 instrument=sliding_caliper\n", &entries, nullptr),
+  ASSERT_EQ(parse_allowlist("wedge hid 1209:c0de WDG0042 instrument=sliding_caliper\n", &entries,
+                            nullptr),
             SSM_OK);
   auto caliper = make_caliper(entries[0], &audit_device_event, &audit);
   int pipe_fds[2];
@@ -140,8 +141,10 @@ TEST(UmockdevSession, WedgeValueDuringTheTypedTapeIsRefused) {
   TypedSource keyboard(typed_in);
   SessionOptions options;
   Error set_error;
-  ASSERT_EQ(measurement_set_from_names({"vertex_height", "head_circumference"}, &options.measurements,
-                                       &set_error), SSM_OK) << set_error.message;
+  ASSERT_EQ(measurement_set_from_names({"vertex_height", "head_circumference"},
+                                       &options.measurements, &set_error),
+            SSM_OK)
+      << set_error.message;
   options.model_path.clear();
   options.output_path = dir + "/measurements.json";
   options.confirm = false;
@@ -151,7 +154,8 @@ TEST(UmockdevSession, WedgeValueDuringTheTypedTapeIsRefused) {
   ssm_status status = SSM_ERROR_INTERNAL;
   FILE* prompts = std::fopen("/dev/null", "w");
   std::thread session([&] {
-    status = run_session(options, caliper.get(), &keyboard, &audit, prompts, nullptr, &result, &error);
+    status =
+        run_session(options, caliper.get(), &keyboard, &audit, prompts, nullptr, &result, &error);
   });
   auto type = [&](const std::string& text) {
     ASSERT_EQ(write(pipe_fds[1], text.data(), text.size()), static_cast<ssize_t>(text.size()));
@@ -172,11 +176,18 @@ TEST(UmockdevSession, WedgeValueDuringTheTypedTapeIsRefused) {
   EXPECT_DOUBLE_EQ(result.measurements[1].value_mm, 431.2);
   EXPECT_EQ(result.measurements[1].source, "typed");
   const std::string text = read_all(log);
-  EXPECT_EQ(count(text, "the line came with a reading of the caliper hid:1209:c0de (wedge)"), 1u) << text;
-  EXPECT_EQ(count(text, "\"measurement\":\"head_circumference\",\"definition_version\":1,\"instrument\":\"tape\","
-                        "\"entry\":\"device\",\"sd_mm\":1,\"device\":\"hid:1209:c0de\",\"serial\":\"WDG0042\","
-                        "\"raw\":\"431\\\\r\""), 1u) << text;
-  EXPECT_EQ(count(text, "\"event\":\"measurement_accepted\",\"measurement\":\"head_circumference\""), 1u);
+  EXPECT_EQ(count(text, "the line came with a reading of the caliper hid:1209:c0de (wedge)"), 1u)
+      << text;
+  EXPECT_EQ(
+      count(
+          text,
+          "\"measurement\":\"head_circumference\",\"definition_version\":1,\"instrument\":\"tape\","
+          "\"entry\":\"device\",\"sd_mm\":1,\"device\":\"hid:1209:c0de\",\"serial\":\"WDG0042\","
+          "\"raw\":\"431\\\\r\""),
+      1u)
+      << text;
+  EXPECT_EQ(
+      count(text, "\"event\":\"measurement_accepted\",\"measurement\":\"head_circumference\""), 1u);
   (void)std::system(("rm -rf " + dir).c_str());
 }
 
