@@ -287,6 +287,9 @@ def host():
     put("allowlist", "gen-serial", "opto serial /dev/serial/by-id/usb-FTDI_TTL232R-if00-port0\n"
         "opto\tserial /dev/ttyACM0 baud=9600 request=PRI unit=in ident=none\r\n")
     put("allowlist", "bad", "wedge hid 12345:1\nopto serial ttyUSB0 baud=4801\n")
+    put("allowlist", "gen-instruments", "wedge hid 1209:c0de WDG0042 instrument=sliding_caliper\n"
+        "opto serial /dev/ttyUSB0 instrument=spreading_caliper,sliding_caliper baud=9600\n"
+        "digimatic hid 1209:d161 instrument=tape\n")
 
 
 def main():
