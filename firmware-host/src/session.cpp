@@ -52,8 +52,7 @@ ssm_status describe(int32_t id, SessionMeasurement* out, Error* error) {
   ssm_measurement_info info{};
   info.struct_size = sizeof info;
   const ssm_status s = ssm_measurement_describe(id, &info);
-  if (s != SSM_OK)
-    return fail(error, s, "registry measurement %d: %s", id, ssm_last_error(nullptr));
+  if (s != SSM_OK) return fail(error, s, "registry measurement %d: %s", id, ssm_status_name(s));
   out->id = id;
   out->name = info.name;
   out->key = out->name;
