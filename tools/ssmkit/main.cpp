@@ -46,6 +46,8 @@ void print_usage(FILE* out) {
                "  build-default-model  rebuild the shipped infant neurocranium model\n"
                "  evaluate-model       template and scan-fit experiments on held-out and\n"
                "                       pathological generated skulls\n"
+               "  newborn-check        the model against the real newborn mean vault, scaled\n"
+               "                       to each age by the normative growth curves\n"
                "  defect-study         the reconstruction protocol (Sec. 6.3, Table 6.1):\n"
                "                       leave one out, remove a region, fit the rest\n"
                "\n"
@@ -98,6 +100,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "defect-study") == 0) {
     return ssmkit::defect_study_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "newborn-check") == 0) {
+    return ssmkit::newborn_check_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "evaluate-model") == 0) {
     return ssmkit::evaluate_command(argc - 2, argv + 2);
