@@ -130,4 +130,69 @@ TEST(NewbornVault, DefaultModelFitsTheRealVaultAtEveryAgeWithin3SdAnd1Mm) {
   }
 }
 
+// The check on a vault that is the model's own mean shape (with the mean's nasion), turned and
+// moved: at every
+// age the fit stays at the mean, on the vault, with the nasions together and the proportions of
+// the vault and the fit equal - the oracle that the check measures what it says.
+TEST(NewbornVault, TheModelsOwnMeanShapePassesTheCheckAtEveryAge) {
+  std::vector<std::byte> bytes;
+  ssm::model::ModelView view;
+  ssm::Diagnostics diag;
+  ASSERT_EQ(ssm::model::read_file_bytes(
+                std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm", &bytes, diag),
+            Status::kOk);
+  ASSERT_EQ(ssm::model::open_model_view(bytes, &view, diag), Status::kOk);
+  NewbornVault vault;
+  vault.mesh.positions.assign(view.mean.begin(), view.mean.end());
+  vault.mesh.triangles.assign(view.triangles.begin(), view.triangles.end());
+  // Turned by 8 degrees about the lateral axis and moved away, so the check's own start
+  // (nasion on nasion, no rotation) leaves the fit work to do.
+  const double angle = 8 * M_PI / 180;
+  for (size_t i = 0; i < vault.mesh.positions.size(); i += 3) {
+    const double y = vault.mesh.positions[i + 1], z = vault.mesh.positions[i + 2];
+    vault.mesh.positions[i + 1] = static_cast<float>(std::cos(angle) * y - std::sin(angle) * z - 40);
+    vault.mesh.positions[i + 2] = static_cast<float>(std::sin(angle) * y + std::cos(angle) * z - 25);
+  }
+  const uint32_t nasion = view.find_landmark("nasion");
+  ASSERT_NE(nasion, ssm::model::ModelView::kNotFound);
+  view.landmark_position(nasion, vault.mesh.positions, vault.nasion);
+  GrowthCurve icv, ci;
+  ASSERT_EQ(ssm::cranio_model::read_growth_curve(data("infant-normative-growth/ICV.csv"), &icv,
+                                                 diag),
+            Status::kOk);
+  ASSERT_EQ(
+      ssm::cranio_model::read_growth_curve(data("infant-normative-growth/CI.csv"), &ci, diag),
+      Status::kOk);
+  ssm::cranio_model::VaultCheckOptions options;
+  options.ages_months = {0, 12};
+  std::vector<ssm::cranio_model::VaultAgeCheck> rows;
+  ASSERT_EQ(
+      ssm::cranio_model::check_against_newborn_vault(view, vault, icv, ci, options, &rows, diag),
+      Status::kOk)
+      << diag.message();
+  ASSERT_EQ(rows.size(), 4u);
+  for (const auto& row : rows) {
+    SCOPED_TRACE(testing::Message() << row.age_months << " months");
+    EXPECT_TRUE(row.fit_ok) << row.fit_error;
+    EXPECT_LT(row.mahalanobis, 0.05);
+    EXPECT_NEAR(row.fit_scale, row.scale_to_age, 1e-3);
+    EXPECT_LT(row.vault_to_model_mm, 0.01);
+    EXPECT_LT(row.model_to_vault_mm, 0.01);
+    // The fit stops at a relative energy change of 1e-4: the turn is undone to a few
+    // hundredths of a millimetre at the nasion.
+    EXPECT_LT(row.model_nasion_to_vault_nasion_mm, 0.1);
+    EXPECT_LT(row.mean_vault_to_model_mm, 0.01);
+    EXPECT_LT(row.mean_nasion_to_vault_nasion_mm, 0.01);
+    EXPECT_NEAR(row.vault.nasion_occiput_over_length, row.fitted.nasion_occiput_over_length,
+                1e-3);
+    EXPECT_NEAR(row.vault.cephalic_index, row.fitted.cephalic_index, 0.01);
+  }
+  // The scale follows the volume curve: 12-month boys against birth.
+  EXPECT_NEAR(rows[3].scale_to_age,
+              std::cbrt(icv.at(1.0, ssm::cranio::Sex::kMale) /
+                        (0.5 * (icv.at(0, ssm::cranio::Sex::kMale) +
+                                icv.at(0, ssm::cranio::Sex::kFemale)))),
+              1e-12);
+}
+
 }  // namespace
