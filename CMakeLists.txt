@@ -108,7 +108,7 @@ target_include_directories(ssm_param SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
 ssm_unit(bvh DEPS core geometry)
 ssm_unit(model DEPS core query LIBS Eigen3::Eigen)
 ssm_unit(geodesic DEPS core mesh LIBS Eigen3::Eigen)
-ssm_unit(cranio DEPS core mesh)
+ssm_unit(cranio DEPS core mesh LIBS Eigen3::Eigen)
 # Layer 3.
 ssm_unit(fit DEPS bvh core cranio mesh model query LIBS Eigen3::Eigen)
 ssm_unit(correspond DEPS core geodesic geometry mesh param query LIBS Eigen3::Eigen)

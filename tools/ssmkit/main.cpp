@@ -33,6 +33,8 @@ void print_usage(FILE* out) {
                "                       the model fitted to a surface (eq. 6.2), Table 6.1 stats\n"
                "  isosurface --image VOLUME --level L --out MESH\n"
                "                       the surface {value = L} of a CT volume (.inr .mha .mhd)\n"
+               "  cut --mesh IN --landmarks L.json --out OUT\n"
+               "                       a skull or head surface cut to the modelled neurocranium\n"
                "  population --count N --seed S --out DIR [--pathologies]\n"
                "                       a synthetic infant neurocranium population with\n"
                "                       landmarks, regions and ground-truth correspondence\n"
@@ -79,6 +81,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "isosurface") == 0) {
     return ssmkit::isosurface_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "cut") == 0) {
+    return ssmkit::cut_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "fit") == 0) {
     return ssmkit::fit_command(argc - 2, argv + 2);
