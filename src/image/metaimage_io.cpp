@@ -177,7 +177,10 @@ Status MetaImageReader::header_line(std::string_view key, std::string_view value
   } else if (key == "CompressedDataSize") {
     double d = 0;
     SSM_TRY(numbers(key, value, 1, &d));
-    if (d < 0 || d != std::floor(d)) return fail_key(key, value, "not a byte count");
+    // Beyond 2^53 a double holds no exact byte count (and the cast would overflow).
+    if (d < 0 || d != std::floor(d) || d > 9007199254740992.0) {
+      return fail_key(key, value, "not a byte count");
+    }
     compressed_size_ = static_cast<uint64_t>(d);
     have_compressed_size_ = true;
   } else if (key == "HeaderSize") {

@@ -10,7 +10,7 @@ CXX ?= clang++
 EIGEN_FLAGS ?= -isystem /usr/include/eigen3
 
 ALL_TARGETS := model mesh_ply mesh_obj mesh_stl mesh_off mesh_vtk mesh_vtp cell_complex landmarks shape_list \
-               scanner_frame scanner_stream wedge itn digimatic opto script cloud allowlist
+               scanner_frame scanner_stream wedge itn digimatic opto script cloud allowlist image
 TARGETS ?= $(ALL_TARGETS)
 
 SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=undefined
@@ -55,6 +55,7 @@ DEVICES := firmware-host/src/calipers.cpp firmware-host/src/device.cpp \
 script_SRCS := tests/fuzz/script_fuzz.cpp $(DEVICES)
 cloud_SRCS := tests/fuzz/cloud_fuzz.cpp firmware-host/src/cloud_import.cpp $(HOST)
 allowlist_SRCS := tests/fuzz/allowlist_fuzz.cpp $(DEVICES)
+image_SRCS := tests/fuzz/image_fuzz.cpp src/image/inrimage_io.cpp src/image/metaimage_io.cpp $(CORE)
 
 obj = $(patsubst %.cpp,$(OUT)/obj/%.o,$(sort $(1)))
 

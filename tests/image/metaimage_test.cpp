@@ -185,6 +185,7 @@ TEST(MetaImage, MalformedFilesAreRefusedByName) {
       {"dims_mismatch.mha", Status::kMalformed, "too many numbers for NDims"},
       {"object_mesh.mha", Status::kUnsupported, "only ObjectType = Image is read"},
       {"empty.mha", Status::kMalformed, "empty"},
+      {"huge_compressed_size.mha", Status::kMalformed, "not a byte count"},
   };
   for (const auto& e : kCorpus) {
     SCOPED_TRACE(e.file);

@@ -89,3 +89,8 @@ write(M + "dims_mismatch.mha", header(2, (3, 2, 4), "MET_FLOAT") + good)
 write(M + "object_mesh.mha", header(2, (3, 2), "MET_FLOAT").replace(b"ObjectType = Image",
                                                                    b"ObjectType = Mesh") + good)
 write(M + "empty.mha", b"")
+# A byte count no double holds exactly (a fuzzer found the cast overflowing).
+write(M + "huge_compressed_size.mha",
+      header(2, (3, 2), "MET_FLOAT", compressed=True).replace(
+          b"CompressedData = True", b"CompressedData = True\nCompressedDataSize = 1e300")
+      + zlib.compress(good))
