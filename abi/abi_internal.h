@@ -11,6 +11,7 @@
 #include "core/diagnostics.h"
 #include "core/log.h"
 #include "core/status.h"
+#include "query/distance_summary.h"
 #include "query/query_device.h"
 #include "ssm/ssm.h"
 
@@ -124,6 +125,36 @@ void write_output(T* out, const T& value) {
   const size_t written = out->struct_size < sizeof(T) ? out->struct_size : sizeof(T);
   std::memcpy(static_cast<void*>(out), static_cast<const void*>(&value), written);
   out->struct_size = written;
+}
+
+// The one distance summary (thesis Table 6.1) in its two C layouts: the query's and the scan
+// fit's. Both name the thresholds 2, 3 and 4 mm, so the table must say the same.
+static_assert(query::kDistanceThresholdCount == 3 && query::kDistanceThresholds[0] == 2.0 &&
+                  query::kDistanceThresholds[1] == 3.0 && query::kDistanceThresholds[2] == 4.0,
+              "ssm.h names the distance thresholds 2, 3 and 4 mm");
+
+inline void to_c(const query::DistanceSummary& from, ssm_distance_summary* to) {
+  to->mean = from.mean;
+  to->median = from.median;
+  to->rms = from.rms;
+  to->max = from.max;
+  to->area = from.weight;
+  to->fraction_above_2mm = from.fraction_above[0];
+  to->fraction_above_3mm = from.fraction_above[1];
+  to->fraction_above_4mm = from.fraction_above[2];
+  to->vertex_count = from.sample_count;
+}
+
+inline void to_c(const query::DistanceSummary& from, ssm_fit_distances* to) {
+  to->mean = from.mean;
+  to->median = from.median;
+  to->rms = from.rms;
+  to->max = from.max;
+  to->weight = from.weight;
+  for (int k = 0; k < query::kDistanceThresholdCount; ++k) {
+    to->fraction_above[k] = from.fraction_above[k];
+  }
+  to->sample_count = from.sample_count;
 }
 
 }  // namespace ssm::abi

@@ -1023,20 +1023,6 @@ SSM_API ssm_status ssm_fit_options_default(ssm_fit_options* options) {
   return SSM_OK;
 }
 
-namespace {
-
-void from_distances(const ssm::fit::FitDistanceSummary& given, ssm_fit_distances* out) {
-  out->mean = given.mean;
-  out->median = given.median;
-  out->rms = given.rms;
-  out->max = given.max;
-  out->weight = given.weight;
-  for (int k = 0; k < 3; ++k) out->fraction_above[k] = given.fraction_above[k];
-  out->sample_count = given.sample_count;
-}
-
-}  // namespace
-
 SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positions,
                                    size_t point_count, const uint32_t* target_triangles,
                                    size_t triangle_count, const uint8_t* roi, size_t roi_count,
@@ -1174,8 +1160,8 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
     filled.mahalanobis = result.mahalanobis;
     filled.iterations = result.iterations;
     filled.converged = result.converged ? 1u : 0u;
-    from_distances(result.model_to_target, &filled.model_to_target);
-    from_distances(result.target_to_model, &filled.target_to_model);
+    ssm::abi::to_c(result.model_to_target, &filled.model_to_target);
+    ssm::abi::to_c(result.target_to_model, &filled.target_to_model);
     filled.average_symmetric = result.average_symmetric;
     filled.rms_symmetric = result.rms_symmetric;
     filled.max_symmetric = result.max_symmetric;

@@ -455,21 +455,11 @@ SSM_API ssm_status ssm_surface_distance(const ssm_scene* a_handle, const ssm_sce
     (void)context->error.add_context("%s: ", function);
     return ssm::abi::to_c(distance_status);
   }
-  const auto copy = [](const ssm::query::DistanceSummary& from, ssm_distance_summary* to) {
-    to->mean = from.mean;
-    to->median = from.median;
-    to->rms = from.rms;
-    to->max = from.max;
-    to->area = from.area;
-    to->fraction_above_2mm = from.fraction_above[0];
-    to->fraction_above_3mm = from.fraction_above[1];
-    to->fraction_above_4mm = from.fraction_above[2];
-    to->vertex_count = from.vertex_count;
-  };
+
   ssm_surface_distance_report filled;
   ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
-  copy(report.a_to_b, &filled.a_to_b);
-  copy(report.b_to_a, &filled.b_to_a);
+  ssm::abi::to_c(report.a_to_b, &filled.a_to_b);
+  ssm::abi::to_c(report.b_to_a, &filled.b_to_a);
   filled.average_symmetric = report.average_symmetric;
   filled.rms_symmetric = report.rms_symmetric;
   filled.max_symmetric = report.max_symmetric;

@@ -6,22 +6,6 @@
 #include "fit/surface_fitter.h"
 
 namespace ssm::fit {
-namespace {
-
-query::DistanceSummary to_summary(const FitDistanceSummary& given) {
-  query::DistanceSummary out;
-  out.mean = given.mean;
-  out.median = given.median;
-  out.rms = given.rms;
-  out.max = given.max;
-  out.area = given.weight;
-  for (int k = 0; k < 3; ++k) out.fraction_above[k] = given.fraction_above[k];
-  out.vertex_count = given.sample_count;
-  return out;
-}
-
-}  // namespace
-
 Status fit_surface(const model::ModelView& model, MeshView target, const SurfaceFitOptions& options,
                    std::vector<float>* weights, std::vector<float>* fitted,
                    SurfaceFitReport* report, Diagnostics& diag) {
@@ -81,8 +65,8 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
     out.max_mahalanobis = result.max_mahalanobis;
     out.verdict = result.verdict;
     out.constrain_steps = result.constrain_steps;
-    out.distance.a_to_b = to_summary(result.model_to_target);
-    out.distance.b_to_a = to_summary(result.target_to_model);
+    out.distance.a_to_b = result.model_to_target;
+    out.distance.b_to_a = result.target_to_model;
     out.distance.average_symmetric = result.average_symmetric;
     out.distance.rms_symmetric = result.rms_symmetric;
     out.distance.max_symmetric = result.max_symmetric;

@@ -85,15 +85,10 @@ Vector3d triangle_normal(const Vector3d& a, const Vector3d& b, const Vector3d& c
 
 Vector3d float_point(const float* p) { return Vector3d(p[0], p[1], p[2]); }
 
-struct Sums {
-  double weighted = 0;
-  double weighted_squares = 0;
-};
-
-// Weighted mean, RMS, max, median and fractions beyond 2/3/4 mm; sorts the samples (by
+// The Table 6.1 summary (query/distance_summary.h); sorts the samples (by
 // distance, through the index-free pair arrays: distances and weights swapped together).
-FitDistanceSummary summarise(double* distance, double* weight, size_t count, Sums* sums) {
-  FitDistanceSummary out;
+query::DistanceSummary summarise(double* distance, double* weight, size_t count,
+                                 query::DistanceSums* sums) {
   // Sort (distance, weight) pairs by distance with an in-place heap sort on two arrays: no
   // scratch, O(count log count).
   auto swap_at = [&](size_t i, size_t j) {
@@ -114,29 +109,9 @@ FitDistanceSummary summarise(double* distance, double* weight, size_t count, Sum
     swap_at(0, end - 1);
     sift(0, end - 1);
   }
-  double above[3] = {0, 0, 0};
-  for (size_t i = 0; i < count; ++i) {
-    const double d = distance[i], w = weight[i];
-    out.weight += w;
-    sums->weighted += w * d;
-    sums->weighted_squares += w * d * d;
-    for (int k = 0; k < 3; ++k) above[k] += d > kFitDistanceThresholds[k] ? w : 0.0;
-  }
-  out.sample_count = static_cast<uint32_t>(count);
-  if (count == 0 || !(out.weight > 0)) return out;
-  out.mean = sums->weighted / out.weight;
-  out.rms = std::sqrt(sums->weighted_squares / out.weight);
-  out.max = distance[count - 1];
-  for (int k = 0; k < 3; ++k) out.fraction_above[k] = above[k] / out.weight;
-  double cumulative = 0;
-  for (size_t i = 0; i < count; ++i) {
-    cumulative += weight[i];
-    if (cumulative >= 0.5 * out.weight) {
-      out.median = distance[i];
-      break;
-    }
-  }
-  return out;
+  return query::summarise_sorted(
+      count, [distance](size_t i) { return distance[i]; }, [weight](size_t i) { return weight[i]; },
+      sums);
 }
 
 
@@ -202,7 +177,7 @@ Status check_result(const SurfaceFitResult& r, const double* b, uint32_t d, cons
                 r.transform.translation.allFinite() && std::isfinite(r.energy) &&
                 std::isfinite(r.mahalanobis) && std::isfinite(r.average_symmetric) &&
                 std::isfinite(r.rms_symmetric) && std::isfinite(r.max_symmetric);
-  for (const FitDistanceSummary* s : {&r.model_to_target, &r.target_to_model}) {
+  for (const query::DistanceSummary* s : {&r.model_to_target, &r.target_to_model}) {
     finite = finite && std::isfinite(s->mean) && std::isfinite(s->median) &&
              std::isfinite(s->rms) && std::isfinite(s->max) && std::isfinite(s->weight);
   }
@@ -587,7 +562,7 @@ void SurfaceFitter::measure(std::span<const float> target, std::span<const uint8
     sample_distance_[count] = std::sqrt(squared);
     sample_weight_[count++] = model_area_[v];
   }
-  Sums forward, backward;
+  query::DistanceSums forward, backward;
   result->model_to_target = summarise(sample_distance_, sample_weight_, count, &forward);
   count = 0;
   const uint32_t model_triangles = model_tree_.element_count();
@@ -608,11 +583,11 @@ void SurfaceFitter::measure(std::span<const float> target, std::span<const uint8
     sample_weight_[count++] = target_weight_[j];
   }
   result->target_to_model = summarise(sample_distance_, sample_weight_, count, &backward);
-  const double weight = result->model_to_target.weight + result->target_to_model.weight;
-  result->average_symmetric = weight > 0 ? (forward.weighted + backward.weighted) / weight : 0.0;
-  result->rms_symmetric =
-      weight > 0 ? std::sqrt((forward.weighted_squares + backward.weighted_squares) / weight) : 0.0;
-  result->max_symmetric = std::max(result->model_to_target.max, result->target_to_model.max);
+  const query::SymmetricDistances symmetric = query::symmetric_distances(
+      result->model_to_target, forward, result->target_to_model, backward);
+  result->average_symmetric = symmetric.average;
+  result->rms_symmetric = symmetric.rms;
+  result->max_symmetric = symmetric.max;
 }
 
 Status SurfaceFitter::check_target_extent(std::span<const float> target,

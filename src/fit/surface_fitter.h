@@ -73,6 +73,7 @@
 #include "fit/soft_tissue.h"
 #include "model/model_file.h"
 #include "model/shape_model.h"
+#include "query/distance_summary.h"
 
 namespace ssm::fit {
 
@@ -141,18 +142,6 @@ struct SurfaceFitterOptions {
   }
 };
 
-// Table 6.1 statistics of one direction (vertex or point samples; weights as in E).
-struct FitDistanceSummary {
-  double mean = 0;
-  double median = 0;  // weighted: the distance below which half the weight lies
-  double rms = 0;
-  double max = 0;
-  double weight = 0;  // total weight of the samples (mm^2 of area, or points for a cloud)
-  double fraction_above[3] = {0, 0, 0};  // weight fraction farther than 2, 3 and 4 mm
-  uint32_t sample_count = 0;
-};
-inline constexpr double kFitDistanceThresholds[3] = {2.0, 3.0, 4.0};
-
 struct SurfaceFitResult {
   model::Similarity transform;  // model frame -> the target's frame
   double energy = 0;            // E at the last evaluated iterate (mm^2)
@@ -162,8 +151,9 @@ struct SurfaceFitResult {
   bool converged = false;
   // The fitted instance against the target: model vertices (ROI only) -> target, and every
   // target point -> the model surface.
-  FitDistanceSummary model_to_target;
-  FitDistanceSummary target_to_model;
+  // Table 6.1 statistics of each direction (weights as in E).
+  query::DistanceSummary model_to_target;
+  query::DistanceSummary target_to_model;
   double average_symmetric = 0;  // weighted mean over both sides' samples
   double rms_symmetric = 0;
   double max_symmetric = 0;

@@ -40,14 +40,8 @@ void measure_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
   }
 }
 
-// Sums and the weighted median; reorders `samples` (sorted by distance) and drops the unsampled.
-struct Sums {
-  double weighted = 0;
-  double weighted_squares = 0;
-};
-
-DistanceSummary summarise(WeightedDistance* samples, size_t count, Sums* sums) {
-  DistanceSummary summary;
+// The summary of one side; reorders `samples` (sorted by distance) and drops the unsampled.
+DistanceSummary summarise(WeightedDistance* samples, size_t count, DistanceSums* sums) {
   size_t kept = 0;
   for (size_t i = 0; i < count; ++i) {
     if (samples[i].weight > 0 && std::isfinite(samples[i].distance)) {
@@ -57,38 +51,9 @@ DistanceSummary summarise(WeightedDistance* samples, size_t count, Sums* sums) {
   std::sort(samples, samples + kept, [](const WeightedDistance& x, const WeightedDistance& y) {
     return x.distance < y.distance;
   });
-  double above[3] = {0, 0, 0};
-  for (size_t i = 0; i < kept; ++i) {
-    const double d = samples[i].distance;
-    const double w = samples[i].weight;
-    summary.area += w;
-    sums->weighted += w * d;
-    sums->weighted_squares += w * d * d;
-    for (int k = 0; k < 3; ++k) {
-      if (d > kDistanceThresholds[k]) {
-        above[k] += w;
-      }
-    }
-  }
-  summary.vertex_count = static_cast<uint32_t>(kept);
-  if (kept == 0) {
-    return summary;
-  }
-  summary.mean = sums->weighted / summary.area;
-  summary.rms = std::sqrt(sums->weighted_squares / summary.area);
-  summary.max = samples[kept - 1].distance;
-  for (int k = 0; k < 3; ++k) {
-    summary.fraction_above[k] = above[k] / summary.area;
-  }
-  double cumulative = 0;
-  for (size_t i = 0; i < kept; ++i) {
-    cumulative += samples[i].weight;
-    if (cumulative >= 0.5 * summary.area) {
-      summary.median = samples[i].distance;
-      break;
-    }
-  }
-  return summary;
+  return summarise_sorted(
+      kept, [samples](size_t i) { return static_cast<double>(samples[i].distance); },
+      [samples](size_t i) { return static_cast<double>(samples[i].weight); }, sums);
 }
 
 // Sampled vertices whose weight (area) or distance came out non-finite: float overflow from
@@ -110,7 +75,7 @@ double largest_coordinate(const TriangleScene& scene) {
 
 Status measure_side(const TriangleScene& from, const TriangleScene& to, const uint8_t* roi,
                     float* per_vertex, WeightedDistance* samples, DistanceSummary* summary,
-                    Sums* sums, Overflow* overflow) {
+                    DistanceSums* sums, Overflow* overflow) {
   OneSidedJob job{&from, &to, roi, samples};
   from.device().pool().parallel_for(from.vertex_count(), 256, measure_range, &job);
   for (uint32_t i = 0; i < from.vertex_count(); ++i) {
@@ -159,8 +124,8 @@ Status surface_distance(const TriangleScene& a, const TriangleScene& b,
                      scratch.available());
   }
   *report = SurfaceDistanceReport{};
-  Sums sums_a;
-  Sums sums_b;
+  DistanceSums sums_a;
+  DistanceSums sums_b;
   Overflow overflow_a;
   Overflow overflow_b;
   (void)measure_side(a, b, options.roi_a, options.per_vertex_a, samples.data(), &report->a_to_b,
@@ -196,17 +161,18 @@ Status surface_distance(const TriangleScene& a, const TriangleScene& b,
                        largest_other, other);
     }
   }
-  if (report->a_to_b.vertex_count == 0 || report->b_to_a.vertex_count == 0) {
+  if (report->a_to_b.sample_count == 0 || report->b_to_a.sample_count == 0) {
     return diag.fail(Status::kInvalidArgument,
                      "surface distance: no vertex with area to sample on side %s (empty ROI?)",
-                     report->a_to_b.vertex_count == 0 ? "A" : "B");
+                     report->a_to_b.sample_count == 0 ? "A" : "B");
   }
-  const double area = report->a_to_b.area + report->b_to_a.area;
-  report->average_symmetric = (sums_a.weighted + sums_b.weighted) / area;
-  report->rms_symmetric = std::sqrt((sums_a.weighted_squares + sums_b.weighted_squares) / area);
-  report->max_symmetric = std::max(report->a_to_b.max, report->b_to_a.max);
-  report->squared_symmetric = sums_a.weighted_squares / report->a_to_b.area +
-                              sums_b.weighted_squares / report->b_to_a.area;
+  const SymmetricDistances symmetric =
+      symmetric_distances(report->a_to_b, sums_a, report->b_to_a, sums_b);
+  report->average_symmetric = symmetric.average;
+  report->rms_symmetric = symmetric.rms;
+  report->max_symmetric = symmetric.max;
+  report->squared_symmetric = sums_a.weighted_squares / report->a_to_b.weight +
+                              sums_b.weighted_squares / report->b_to_a.weight;
   return Status::kOk;
 }
 

@@ -7,21 +7,10 @@
 
 #include "core/arena.h"
 #include "core/diagnostics.h"
+#include "query/distance_summary.h"
 #include "query/triangle_scene.h"
 
 namespace ssm::query {
-
-struct DistanceSummary {
-  double mean = 0;    // area-weighted
-  double median = 0;  // area-weighted (the distance below which half the area lies)
-  double rms = 0;     // area-weighted
-  double max = 0;
-  double area = 0;    // total weight of the sampled vertices
-  double fraction_above[3] = {0, 0, 0};  // area fraction farther than 2, 3 and 4 mm
-  uint32_t vertex_count = 0;             // sampled vertices (in the ROI, with area > 0)
-};
-
-inline constexpr double kDistanceThresholds[3] = {2.0, 3.0, 4.0};
 
 struct SurfaceDistanceReport {
   DistanceSummary a_to_b;

@@ -161,7 +161,7 @@ TEST(SurfaceFit, FitsAPointCloud) {
       << diag.message();
   EXPECT_LT(mean_vertex_error(fitted, truth.vertices), 0.5);
   EXPECT_LT(asd(fitted, head.view.triangles, truth.mesh), 0.1);
-  EXPECT_EQ(report.distance.b_to_a.vertex_count, cloud.vertex_count());
+  EXPECT_EQ(report.distance.b_to_a.sample_count, cloud.vertex_count());
 }
 
 TEST(SurfaceFit, BadInputIsRefused) {

@@ -618,7 +618,7 @@ TEST(QuerySurfaceDistance, ConcentricSpheresAndIdentity) {
   EXPECT_NEAR(report.a_to_b.median, report.a_to_b.mean, 0.15);
   EXPECT_LE(report.a_to_b.mean, report.a_to_b.rms + 1e-9);
   EXPECT_LE(report.a_to_b.rms, report.a_to_b.max + 1e-9);
-  EXPECT_NEAR(report.a_to_b.area, 4 * M_PI * 100, 4 * M_PI * 100 * 0.01);
+  EXPECT_NEAR(report.a_to_b.weight, 4 * M_PI * 100, 4 * M_PI * 100 * 0.01);
   EXPECT_EQ(report.b_to_a.fraction_above[0], 1.0);  // all beyond 2 mm
   EXPECT_EQ(report.b_to_a.fraction_above[2], 0.0);  // none beyond 4 mm
   EXPECT_NEAR(report.average_symmetric, 3.0, 0.1);
@@ -635,7 +635,7 @@ TEST(QuerySurfaceDistance, ConcentricSpheresAndIdentity) {
   for (uint32_t v = 0; v < unit.vertex_count(); ++v) roi[v] = unit.positions[3 * v + 2] > 0;
   options.roi_a = roi.data();
   ASSERT_EQ(surface_distance(a, b, options, f.arena, &report, f.diag), Status::kOk);
-  EXPECT_NEAR(report.a_to_b.area, 2 * M_PI * 100, 2 * M_PI * 100 * 0.05);
+  EXPECT_NEAR(report.a_to_b.weight, 2 * M_PI * 100, 2 * M_PI * 100 * 0.05);
   for (uint32_t v = 0; v < unit.vertex_count(); ++v) ASSERT_EQ(std::isnan(per_vertex[v]), roi[v] == 0);
   std::fill(roi.begin(), roi.end(), 0);
   EXPECT_EQ(surface_distance(a, b, options, f.arena, &report, f.diag), Status::kInvalidArgument);

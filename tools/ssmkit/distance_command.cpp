@@ -103,15 +103,15 @@ bool read_roi(const char* path, size_t vertex_count, std::vector<uint8_t>* mask)
 std::string summary_json(const ssm::query::DistanceSummary& s) {
   return "{\"mean\": " + json_number(s.mean) + ", \"median\": " + json_number(s.median) +
          ", \"rms\": " + json_number(s.rms) + ", \"max\": " + json_number(s.max) +
-         ", \"area\": " + json_number(s.area) +
+         ", \"area\": " + json_number(s.weight) +
          ", \"fraction_above_2mm\": " + json_number(s.fraction_above[0]) +
          ", \"fraction_above_3mm\": " + json_number(s.fraction_above[1]) +
          ", \"fraction_above_4mm\": " + json_number(s.fraction_above[2]) +
-         ", \"vertex_count\": " + std::to_string(s.vertex_count) + "}";
+         ", \"vertex_count\": " + std::to_string(s.sample_count) + "}";
 }
 
 void print_summary(const char* title, const ssm::query::DistanceSummary& s) {
-  std::printf("%s (%u vertices, area %.6g mm^2)\n", title, s.vertex_count, s.area);
+  std::printf("%s (%u vertices, area %.6g mm^2)\n", title, s.sample_count, s.weight);
   std::printf("  mean %.4f  median %.4f  rms %.4f  max %.4f mm\n", s.mean, s.median, s.rms, s.max);
   std::printf("  area beyond 2 / 3 / 4 mm: %.2f%% / %.2f%% / %.2f%%\n", 100 * s.fraction_above[0],
               100 * s.fraction_above[1], 100 * s.fraction_above[2]);
