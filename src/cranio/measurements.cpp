@@ -11,16 +11,6 @@
 namespace ssm::cranio {
 namespace {
 
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-Vec3 add(const Vec3& a, const Vec3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-Vec3 mul(const Vec3& a, double s) { return {a.x * s, a.y * s, a.z * s}; }
-double dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
-}
-double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
-bool finite(const Vec3& a) { return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z); }
-
 Vec3 vertex_at(MeshView mesh, size_t v) {
   return {mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]};
 }
@@ -29,7 +19,7 @@ int64_t nearest_vertex(MeshView mesh, const Vec3& p) {
   int64_t best = -1;
   double best_d = std::numeric_limits<double>::infinity();
   for (size_t v = 0; v < mesh.vertex_count(); ++v) {
-    const Vec3 d = sub(vertex_at(mesh, v), p);
+    const Vec3 d = vertex_at(mesh, v) - p;
     const double d2 = dot(d, d);
     if (d2 < best_d) {
       best_d = d2;
@@ -42,7 +32,7 @@ int64_t nearest_vertex(MeshView mesh, const Vec3& p) {
 // Rotates v about the unit axis n by angle (Rodrigues).
 Vec3 rotate(const Vec3& v, const Vec3& n, double angle) {
   const double c = std::cos(angle), s = std::sin(angle);
-  return add(add(mul(v, c), mul(cross(n, v), s)), mul(n, dot(n, v) * (1 - c)));
+  return v * c + cross(n, v) * s + n * (dot(n, v) * (1 - c));
 }
 
 // Farthest crossings of the line centre + t * direction with a planar polyline, on both sides.
@@ -55,8 +45,8 @@ bool line_crossings(const SectionPolyline& contour, const Vec3& centre, const Ve
   *t_max = -std::numeric_limits<double>::infinity();
   bool positive = false, negative = false;
   for (size_t i = 0; i < segments; ++i) {
-    const Vec3 p = sub(contour.points[i], centre);
-    const Vec3 q = sub(contour.points[(i + 1) % n], centre);
+    const Vec3 p = contour.points[i] - centre;
+    const Vec3 q = contour.points[(i + 1) % n] - centre;
     const double bp = dot(p, across), bq = dot(q, across);
     if ((bp >= 0) == (bq >= 0)) continue;
     const double s = bp / (bp - bq);
@@ -79,14 +69,14 @@ Status head_frame(const BaseLandmarks& lm, HeadFrame* frame, Diagnostics& diag) 
       !finite(lm.occiput)) {
     return diag.fail(Status::kNonFinite, "head frame: a landmark coordinate is NaN or infinite");
   }
-  const Vec3 origin = mul(add(lm.porion_left, lm.porion_right), 0.5);
-  const Vec3 axis = sub(lm.porion_left, lm.porion_right);
+  const Vec3 origin = (lm.porion_left + lm.porion_right) * 0.5;
+  const Vec3 axis = lm.porion_left - lm.porion_right;
   const double width = norm(axis);
   if (!(width > 1e-6)) {
     return diag.fail(Status::kInvalidArgument, "head frame: porion_left and porion_right coincide");
   }
-  const Vec3 lateral = mul(axis, 1.0 / width);
-  const Vec3 up_raw = cross(lateral, sub(lm.nasion, origin));
+  const Vec3 lateral = axis * (1.0 / width);
+  const Vec3 up_raw = cross(lateral, lm.nasion - origin);
   const double up_norm = norm(up_raw);
   if (!(up_norm > 1e-6 * width)) {
     return diag.fail(Status::kInvalidArgument,
@@ -94,7 +84,7 @@ Status head_frame(const BaseLandmarks& lm, HeadFrame* frame, Diagnostics& diag) 
   }
   frame->origin = origin;
   frame->lateral = lateral;
-  frame->up = mul(up_raw, 1.0 / up_norm);
+  frame->up = up_raw * (1.0 / up_norm);
   frame->forward = cross(frame->up, lateral);
   return Status::kOk;
 }
@@ -104,7 +94,7 @@ Status plane_section(MeshView mesh, const Vec3& point, const Vec3& normal,
   out->clear();
   const size_t nv = mesh.vertex_count();
   std::vector<double> side(nv);
-  for (size_t v = 0; v < nv; ++v) side[v] = dot(sub(vertex_at(mesh, v), point), normal);
+  for (size_t v = 0; v < nv; ++v) side[v] = dot(vertex_at(mesh, v) - point, normal);
   // Crossing points keyed by edge; each crossing has at most two segments on a manifold mesh.
   std::unordered_map<uint64_t, uint32_t> crossing_of_edge;
   std::vector<Vec3> crossings;
@@ -116,7 +106,7 @@ Status plane_section(MeshView mesh, const Vec3& point, const Vec3& normal,
     if (found != crossing_of_edge.end()) return found->second;
     const double t = side[a] / (side[a] - side[b]);
     const Vec3 pa = vertex_at(mesh, a), pb = vertex_at(mesh, b);
-    crossings.push_back(add(pa, mul(sub(pb, pa), t)));
+    crossings.push_back(pa + (pb - pa) * t);
     link[0].push_back(-1);
     link[1].push_back(-1);
     const uint32_t id = static_cast<uint32_t>(crossings.size() - 1);
@@ -190,7 +180,7 @@ Status contour_chord(const SectionPolyline& contour, const Vec3& centre, const V
   Vec3 normal;
   const size_t n = contour.points.size();
   for (size_t i = 0; i < n; ++i) {
-    normal = add(normal, cross(contour.points[i], contour.points[(i + 1) % n]));
+    normal = normal + cross(contour.points[i], contour.points[(i + 1) % n]);
   }
   const double nn = norm(normal);
   const double dn = norm(direction);
@@ -199,7 +189,7 @@ Status contour_chord(const SectionPolyline& contour, const Vec3& centre, const V
                      "with at least 3 points and a non-zero direction");
   }
   double t_min = 0, t_max = 0;
-  if (!line_crossings(contour, centre, mul(direction, 1 / dn), mul(normal, 1 / nn), &t_min,
+  if (!line_crossings(contour, centre, direction * (1 / dn), normal * (1 / nn), &t_min,
                       &t_max)) {
     return diag.fail(Status::kNotFound, "contour chord: the line through the centre does not "
                      "meet the contour on both sides");
@@ -216,11 +206,11 @@ Status contour_diagonals(const SectionPolyline& contour, const Vec3& centre, con
     return diag.fail(Status::kInvalidArgument, "contour diagonals: needs a closed contour, a "
                      "non-zero axis and normal");
   }
-  const Vec3 n = mul(normal, 1 / nn);
+  const Vec3 n = normal * (1 / nn);
   const double angle = angle_degrees * M_PI / 180.0;
   double chords[2];
   for (int k = 0; k < 2; ++k) {
-    const Vec3 d = rotate(mul(axis, 1 / an), n, k == 0 ? angle : -angle);
+    const Vec3 d = rotate(axis * (1 / an), n, k == 0 ? angle : -angle);
     double t_min = 0, t_max = 0;
     if (!line_crossings(contour, centre, d, n, &t_min, &t_max)) {
       return diag.fail(Status::kNotFound, "contour diagonals: the %+g deg diagonal does not meet "
@@ -248,14 +238,14 @@ Status measure_head(MeshView mesh, const BaseLandmarks& landmarks, Measurements*
   Measurements m;
   SSM_TRY(head_frame(landmarks, &m.frame, diag));
   const HeadFrame& f = m.frame;
-  m.porion_width = norm(sub(landmarks.porion_left, landmarks.porion_right));
-  m.nasion_occiput = norm(sub(landmarks.nasion, landmarks.occiput));
+  m.porion_width = norm(landmarks.porion_left - landmarks.porion_right);
+  m.nasion_occiput = norm(landmarks.nasion - landmarks.occiput);
 
   // Extremes by max projection over the vertices.
   double best_up = -std::numeric_limits<double>::infinity();
   double best_left = best_up, best_right = best_up;
   for (size_t v = 0; v < nv; ++v) {
-    const Vec3 d = sub(vertex_at(mesh, v), f.origin);
+    const Vec3 d = vertex_at(mesh, v) - f.origin;
     const double up = dot(d, f.up), lateral = dot(d, f.lateral);
     if (up > best_up) {
       best_up = up;
@@ -274,7 +264,7 @@ Status measure_head(MeshView mesh, const BaseLandmarks& landmarks, Measurements*
   m.euryon_left.position = vertex_at(mesh, static_cast<size_t>(m.euryon_left.nearest_vertex));
   m.euryon_right.position = vertex_at(mesh, static_cast<size_t>(m.euryon_right.nearest_vertex));
   m.vertex_height = best_up;
-  m.max_width = norm(sub(m.euryon_left.position, m.euryon_right.position));
+  m.max_width = norm(m.euryon_left.position - m.euryon_right.position);
 
   // Mid-sagittal section: glabella (most anterior) and opisthocranion (farthest from it).
   std::vector<SectionPolyline> sagittal;
@@ -282,7 +272,7 @@ Status measure_head(MeshView mesh, const BaseLandmarks& landmarks, Measurements*
   double best_forward = -std::numeric_limits<double>::infinity();
   for (const SectionPolyline& line : sagittal) {
     for (const Vec3& p : line.points) {
-      const double forward = dot(sub(p, f.origin), f.forward);
+      const double forward = dot(p - f.origin, f.forward);
       if (forward > best_forward) {
         best_forward = forward;
         m.glabella.position = p;
@@ -296,7 +286,7 @@ Status measure_head(MeshView mesh, const BaseLandmarks& landmarks, Measurements*
   double best_distance = -1;
   for (const SectionPolyline& line : sagittal) {
     for (const Vec3& p : line.points) {
-      const double d = norm(sub(p, m.glabella.position));
+      const double d = norm(p - m.glabella.position);
       if (d > best_distance) {
         best_distance = d;
         m.opisthocranion.position = p;
@@ -312,9 +302,9 @@ Status measure_head(MeshView mesh, const BaseLandmarks& landmarks, Measurements*
   m.opisthocranion.nearest_vertex = nearest_vertex(mesh, m.opisthocranion.position);
 
   // Circumference plane: through glabella and opisthocranion, containing the lateral direction.
-  const Vec3 g_to_op = sub(m.opisthocranion.position, m.glabella.position);
+  const Vec3 g_to_op = m.opisthocranion.position - m.glabella.position;
   Vec3 hc_normal = cross(g_to_op, f.lateral);
-  hc_normal = mul(hc_normal, 1.0 / norm(hc_normal));
+  hc_normal = hc_normal * (1.0 / norm(hc_normal));
   std::vector<SectionPolyline> loops;
   SSM_TRY(plane_section(mesh, m.glabella.position, hc_normal, &loops, diag));
   // The loop through the glabella: the one with the point nearest to it.
@@ -322,7 +312,7 @@ Status measure_head(MeshView mesh, const BaseLandmarks& landmarks, Measurements*
   double nearest = std::numeric_limits<double>::infinity();
   for (const SectionPolyline& line : loops) {
     for (const Vec3& p : line.points) {
-      const double d = norm(sub(p, m.glabella.position));
+      const double d = norm(p - m.glabella.position);
       if (d < nearest) {
         nearest = d;
         contour = &line;
@@ -336,11 +326,11 @@ Status measure_head(MeshView mesh, const BaseLandmarks& landmarks, Measurements*
   double perimeter = 0;
   const size_t n = contour->points.size();
   for (size_t i = 0; i < n; ++i) {
-    perimeter += norm(sub(contour->points[(i + 1) % n], contour->points[i]));
+    perimeter += norm(contour->points[(i + 1) % n] - contour->points[i]);
   }
   m.head_circumference = perimeter;
-  const Vec3 centre = add(m.glabella.position, mul(g_to_op, 0.5));
-  const Vec3 forward_axis = mul(g_to_op, -1.0 / m.max_length);
+  const Vec3 centre = m.glabella.position + g_to_op * 0.5;
+  const Vec3 forward_axis = g_to_op * (-1.0 / m.max_length);
   // hc_normal = (op - g) x lateral points up, so +30 deg about it turns forward away from
   // lateral (towards the patient's right): d_plus runs from right-front to left-back.
   ContourDiagonals diagonals;
@@ -348,7 +338,7 @@ Status measure_head(MeshView mesh, const BaseLandmarks& landmarks, Measurements*
   m.diagonal_right_front = diagonals.d_plus;
   m.diagonal_left_front = diagonals.d_minus;
   m.cvai = diagonals.cvai;
-  const Vec3 frontal_centre = add(m.glabella.position, mul(g_to_op, 0.25));
+  const Vec3 frontal_centre = m.glabella.position + g_to_op * 0.25;
   const Vec3 in_plane_lateral = cross(hc_normal, forward_axis);
   SSM_TRY(contour_chord(*contour, frontal_centre, in_plane_lateral, &m.frontal_width, diag));
   *out = m;
@@ -367,8 +357,8 @@ Status interfrontal_angle(const Measurements& measured, const Vec3& notch_left,
   }
   const Vec3& up = measured.frame.up;
   auto axial = [&](const Vec3& notch) {
-    const Vec3 d = sub(notch, measured.glabella.position);
-    return sub(d, mul(up, dot(d, up)));
+    const Vec3 d = notch - measured.glabella.position;
+    return d - up * dot(d, up);
   };
   const Vec3 left = axial(notch_left), right = axial(notch_right);
   const double scale = norm(left) * norm(right);

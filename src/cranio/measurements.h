@@ -34,13 +34,13 @@
 
 #include "core/diagnostics.h"
 #include "core/status.h"
+#include "geometry/vec3.h"
 #include "mesh/triangle_mesh.h"
 
 namespace ssm::cranio {
 
-struct Vec3 {
-  double x = 0, y = 0, z = 0;
-};
+// The library's 3-vector (geometry/vec3.h: +, -, scalar *, dot, cross, norm, unit).
+using Vec3 = geometry::Vec3d;
 
 struct BaseLandmarks {
   Vec3 porion_left, porion_right, nasion, occiput;

@@ -4,24 +4,9 @@
 // neither search depends on the other.
 #pragma once
 
-#include <cmath>
+#include "geometry/vec3.h"
 
 namespace ssm::geometry {
-
-struct Vec3d {
-  double x = 0;
-  double y = 0;
-  double z = 0;
-};
-
-inline Vec3d operator-(const Vec3d& a, const Vec3d& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-inline Vec3d operator+(const Vec3d& a, const Vec3d& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-inline Vec3d operator*(double s, const Vec3d& a) { return {s * a.x, s * a.y, s * a.z}; }
-inline double dot(const Vec3d& a, const Vec3d& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-inline Vec3d cross(const Vec3d& a, const Vec3d& b) {
-  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
-}
-inline double squared_norm(const Vec3d& a) { return dot(a, a); }
 
 // Where on the triangle the closest point lies; decides which pseudonormal signs the distance.
 enum class TriangleFeature : unsigned char {

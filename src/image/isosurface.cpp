@@ -4,19 +4,10 @@
 #include <cmath>
 #include <unordered_map>
 
+#include "geometry/vec3.h"
+
 namespace ssm {
-namespace {
-
-struct Vec {
-  double x, y, z;
-};
-Vec operator-(const Vec& a, const Vec& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-Vec cross(const Vec& a, const Vec& b) {
-  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
-}
-double dot(const Vec& a, const Vec& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-
-}  // namespace
+using Vec = geometry::Vec3d;
 
 Status extract_isosurface(const Image& image, double level, int channel, Isosurface* out,
                           Diagnostics& diag) {

@@ -15,16 +15,6 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-Vec3 add(const Vec3& a, const Vec3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-Vec3 mul(const Vec3& a, double s) { return {a.x * s, a.y * s, a.z * s}; }
-double dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
-}
-double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
-Vec3 unit(const Vec3& a) { return mul(a, 1.0 / norm(a)); }
-
 // Azimuth 0 = forward (+y), positive towards the patient's left (+x); elevation up (+z).
 Vec3 direction(double azimuth_deg, double elevation_deg) {
   const double az = azimuth_deg * kDeg, el = elevation_deg * kDeg;
@@ -172,9 +162,9 @@ bool near_arc(const Vec3& u, const Vec3& a, const Vec3& b, const Vec3& normal, d
   if (dot(u, a) >= cos_band || dot(u, b) >= cos_band) return true;
   const double off_plane = dot(u, normal);
   if (std::fabs(off_plane) > sin_band) return false;
-  const Vec3 projected = sub(u, mul(normal, off_plane));
+  const Vec3 projected = u - normal * off_plane;
   return dot(cross(a, projected), normal) >= 0 && dot(cross(projected, b), normal) >= 0 &&
-         dot(projected, add(a, b)) > 0;
+         dot(projected, a + b) > 0;
 }
 
 struct Bump {
@@ -301,20 +291,20 @@ class SurfaceMap {
     double y[25];
     spherical_harmonics(u, y);
     for (int i = 4; i < 25; ++i) log_r += harmonics_[i] * y[i];
-    return mul(u, std::exp(log_r) / std::sqrt(q));
+    return u * (std::exp(log_r) / std::sqrt(q));
   }
 
   Vec3 to_head(const Vec3& raw) const {
-    const Vec3 d = sub(raw, frame_.origin);
+    const Vec3 d = raw - frame_.origin;
     return {scale_[0] * dot(d, frame_.lateral), scale_[1] * dot(d, frame_.forward),
             scale_[2] * dot(d, frame_.up)};
   }
 
   Vec3 pathological(const Vec3& healthy, double log_m) const {
     const Vec3 c = to_head({0, 0, 0});
-    const Vec3 d = mul(sub(healthy, c), std::exp(log_m));
-    return add(c, {pathology_.axis_scale[0] * d.x, pathology_.axis_scale[1] * d.y,
-                   pathology_.axis_scale[2] * d.z});
+    const Vec3 d = (healthy - c) * std::exp(log_m);
+    return c + Vec3{pathology_.axis_scale[0] * d.x, pathology_.axis_scale[1] * d.y,
+                    pathology_.axis_scale[2] * d.z};
   }
 
   Vec3 evaluate(const Vec3& u) const {
@@ -363,7 +353,7 @@ void geodesic_sphere(int n, std::vector<Vec3>* vertices, std::vector<uint32_t>* 
   triangles->clear();
   Vec3 corner[12];
   for (int i = 0; i < 12; ++i) {
-    corner[i] = unit({ico[i][0], ico[i][1], ico[i][2]});
+    corner[i] = unit(Vec3{ico[i][0], ico[i][1], ico[i][2]});
     vertices->push_back(corner[i]);
   }
   std::unordered_map<uint32_t, uint32_t> edge_base;  // key lo*12+hi -> first interior vertex
@@ -377,7 +367,7 @@ void geodesic_sphere(int n, std::vector<Vec3>* vertices, std::vector<uint32_t>* 
     if (found == edge_base.end()) {
       const uint32_t base = static_cast<uint32_t>(vertices->size());
       for (int j = 1; j < n; ++j) {
-        vertices->push_back(unit(add(mul(corner[lo], n - j), mul(corner[hi], j))));
+        vertices->push_back(unit(corner[lo] * (n - j) + corner[hi] * j));
       }
       found = edge_base.emplace(key, base).first;
     }
@@ -398,7 +388,7 @@ void geodesic_sphere(int n, std::vector<Vec3>* vertices, std::vector<uint32_t>* 
           at(i, j) = edge_vertex(f[1], f[2], j);
         } else {
           at(i, j) = static_cast<uint32_t>(vertices->size());
-          vertices->push_back(unit(add(add(mul(A, n - i - j), mul(B, i)), mul(C, j))));
+          vertices->push_back(unit(A * (n - i - j) + B * i + C * j));
         }
       }
     }
@@ -433,7 +423,7 @@ void random_rotation(Random& random, double r[9]) {
 // ---- Fold checks in the parameter domain ----
 
 bool positively_oriented(const Vec3& a, const Vec3& b, const Vec3& c) {
-  return dot(cross(sub(b, a), sub(c, a)), add(add(a, b), c)) > 0;
+  return dot(cross(b - a, c - a), a + b + c) > 0;
 }
 
 // Faces around each vertex (CSR).
@@ -470,7 +460,7 @@ bool move_keeps_orientation(const std::vector<Vec3>& directions,
 
 using SignedFunction = std::function<double(const Vec3&)>;
 
-Vec3 arc_point(const Vec3& a, const Vec3& b, double t) { return unit(add(mul(a, 1 - t), mul(b, t))); }
+Vec3 arc_point(const Vec3& a, const Vec3& b, double t) { return unit(a * (1 - t) + b * t); }
 
 // The canonical direction between ua and ub where g(F(u)) = 0 (ga > 0 > gb or the reverse).
 Vec3 find_zero(const SurfaceMap& map, const SignedFunction& g, const Vec3& ua, const Vec3& ub,
@@ -549,8 +539,8 @@ void split_mesh(WorkMesh& mesh, const SurfaceMap& map, const SignedFunction& g,
       return;
     }
     // A quad: split along the shorter diagonal.
-    const double d02 = norm(sub(mesh.p[polygon[0]], mesh.p[polygon[2]]));
-    const double d13 = norm(sub(mesh.p[polygon[1]], mesh.p[polygon[3]]));
+    const double d02 = norm(mesh.p[polygon[0]] - mesh.p[polygon[2]]);
+    const double d13 = norm(mesh.p[polygon[1]] - mesh.p[polygon[3]]);
     const int k = d02 <= d13 ? 0 : 1;
     triangles.insert(triangles.end(), {polygon[k], polygon[k + 1], polygon[(k + 2) % 4]});
     triangles.insert(triangles.end(), {polygon[k], polygon[(k + 2) % 4], polygon[(k + 3) % 4]});
@@ -608,17 +598,17 @@ void compact(WorkMesh& mesh) {
 // the angle to the nearer half-plane around the hinge, times the distance from the hinge.
 SignedFunction base_cut(const Vec3& porion_left, const Vec3& porion_right, const Vec3& nasion,
                         const Vec3& occiput) {
-  const Vec3 origin = mul(add(porion_left, porion_right), 0.5);
-  const Vec3 axis = unit(sub(porion_left, porion_right));
-  Vec3 e1 = sub(nasion, origin);
-  e1 = unit(sub(e1, mul(axis, dot(e1, axis))));
+  const Vec3 origin = (porion_left + porion_right) * 0.5;
+  const Vec3 axis = unit(porion_left - porion_right);
+  Vec3 e1 = nasion - origin;
+  e1 = unit(e1 - axis * dot(e1, axis));
   const Vec3 e2 = cross(axis, e1);  // up, towards the vault
-  const Vec3 o = sub(occiput, origin);
+  const Vec3 o = occiput - origin;
   double span = std::atan2(dot(o, e2), dot(o, e1));
   if (span < 0) span += 2 * M_PI;
   const double cut_middle = span + (2 * M_PI - span) / 2;
   return [=](const Vec3& p) {
-    const Vec3 d = sub(p, origin);
+    const Vec3 d = p - origin;
     const double a = dot(d, e1), b = dot(d, e2);
     double psi = std::atan2(b, a);
     if (psi < 0) psi += 2 * M_PI;
@@ -628,7 +618,7 @@ SignedFunction base_cut(const Vec3& porion_left, const Vec3& porion_right, const
 }
 
 SignedFunction plane_function(const Vec3& point, const Vec3& normal) {
-  return [=](const Vec3& p) { return dot(sub(p, point), normal); };
+  return [=](const Vec3& p) { return dot(p - point, normal); };
 }
 
 struct Cap {
@@ -666,7 +656,7 @@ Cap build_cap(const SurfaceMap& map, WorkMesh mesh) {
         const Vec3& b = mesh.u[mesh.triangles[f + 1]];
         const Vec3& c = mesh.u[mesh.triangles[f + 2]];
         if (dot(cross(a, b), u) >= 0 && dot(cross(b, c), u) >= 0 && dot(cross(c, a), u) >= 0 &&
-            dot(u, add(add(a, b), c)) > 0) {
+            dot(u, a + b + c) > 0) {
           containing = f;
         }
       }
@@ -1006,7 +996,7 @@ Status generate_instance(const PopulationOptions& options, const InstanceParamet
     const Vec3 t1 = unit(cross(u, helper)), t2 = cross(u, t1);
     const double radius = options.jitter * edge * std::sqrt(random.uniform());
     const double angle = 2 * M_PI * random.uniform();
-    u = unit(add(u, add(mul(t1, radius * std::cos(angle)), mul(t2, radius * std::sin(angle)))));
+    u = unit(u + (t1 * (radius * std::cos(angle)) + t2 * (radius * std::sin(angle))));
   }
   Cap cap = build_cap(map, std::move(sphere));
   WorkMesh& mesh = cap.mesh;
@@ -1020,13 +1010,13 @@ Status generate_instance(const PopulationOptions& options, const InstanceParamet
   const Vec3 nasion = landmark(kNasion), occiput = landmark(kOcciput);
   // Region cuts: the mid-sagittal plane through nasion, sella and occiput, then the coronal plane
   // through the sella perpendicular to it and to the nasion-occiput line.
-  Vec3 sagittal_normal = cross(sub(cap.sella, nasion), sub(occiput, nasion));
-  if (dot(sagittal_normal, sub(landmark(kPorionLeft), landmark(kPorionRight))) < 0) {
-    sagittal_normal = mul(sagittal_normal, -1);
+  Vec3 sagittal_normal = cross(cap.sella - nasion, occiput - nasion);
+  if (dot(sagittal_normal, landmark(kPorionLeft) - landmark(kPorionRight)) < 0) {
+    sagittal_normal = sagittal_normal * -1;
   }
   sagittal_normal = unit(sagittal_normal);
-  Vec3 coronal_normal = sub(nasion, occiput);
-  coronal_normal = unit(sub(coronal_normal, mul(sagittal_normal, dot(coronal_normal, sagittal_normal))));
+  Vec3 coronal_normal = nasion - occiput;
+  coronal_normal = unit(coronal_normal - sagittal_normal * dot(coronal_normal, sagittal_normal));
   const SignedFunction sagittal = plane_function(nasion, sagittal_normal);
   const SignedFunction coronal = plane_function(cap.sella, coronal_normal);
   std::vector<int8_t> side;
@@ -1162,7 +1152,7 @@ Status generate_instance(const PopulationOptions& options, const InstanceParamet
     sella.exact_vertex = false;
     double best = 1e300;
     for (uint32_t v = 0; v < nv; ++v) {
-      const double d = norm(sub(mesh.p[v], cap.sella));
+      const double d = norm(mesh.p[v] - cap.sella);
       if (d < best) {
         best = d;
         sella.vertex = v;
@@ -1197,7 +1187,7 @@ Status generate_instance(const PopulationOptions& options, const InstanceParamet
         apex_score = std::fabs(gs);
         apex = v;
       }
-      const double up = dot(sub(mesh.p[v], m.frame.origin), m.frame.up);
+      const double up = dot(mesh.p[v] - m.frame.origin, m.frame.up);
       if (boundary[v] && gs > 0 && up < left_score) {
         left_score = up;
         base_left = v;

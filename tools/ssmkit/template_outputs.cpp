@@ -15,6 +15,7 @@
 #include "core/file_io.h"
 #include "cranio/measurements.h"
 #include "cranio/who_head_circumference.h"
+#include "geometry/vec3.h"
 #include "json_text.h"
 #include "mesh/mesh_io.h"
 #include "query/query_device.h"
@@ -23,19 +24,10 @@
 namespace ssmkit {
 namespace {
 
-using Vec = std::array<double, 3>;
+using Vec = ssm::geometry::Vec3d;
 
 Vec point(const ssm::TriangleMesh& mesh, uint32_t v) {
   return {mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]};
-}
-Vec sub(const Vec& a, const Vec& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec cross(const Vec& a, const Vec& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double dot(const Vec& a, const Vec& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-Vec unit(const Vec& a) {
-  const double n = std::sqrt(dot(a, a));
-  return {a[0] / n, a[1] / n, a[2] / n};
 }
 
 // Orthographic views along -forward (front), -lateral (left side) and -up (top), shaded by
@@ -65,23 +57,25 @@ bool render_picture(const char* path, const TemplateResult& result, std::string*
   // --frame model, in the model frame with the head frame's axes in result.head_frame.
   const bool head = result.head_frame_output;
   const auto& f = result.head_frame;
-  const Vec origin = head ? Vec{0, 0, 0} : Vec{f[0][0], f[0][1], f[0][2]};
-  const Vec lateral = head ? Vec{1, 0, 0} : Vec{f[1][0], f[1][1], f[1][2]};
-  const Vec forward = head ? Vec{0, 1, 0} : Vec{f[2][0], f[2][1], f[2][2]};
-  const Vec up = head ? Vec{0, 0, 1} : Vec{f[3][0], f[3][1], f[3][2]};
+  const auto axis = [&](int k, const Vec& in_head) {
+    return head ? in_head : Vec{f[k][0], f[k][1], f[k][2]};
+  };
+  const Vec origin = axis(0, {0, 0, 0});
+  const Vec lateral = axis(1, {1, 0, 0});
+  const Vec forward = axis(2, {0, 1, 0});
+  const Vec up = axis(3, {0, 0, 1});
   struct View {
     const char* title;
     Vec direction, right, image_up;
   };
   const View views[3] = {
-      {"front", {-forward[0], -forward[1], -forward[2]}, {-lateral[0], -lateral[1], -lateral[2]}, up},
-      {"left side", {-lateral[0], -lateral[1], -lateral[2]}, forward, up},
-      {"top", {-up[0], -up[1], -up[2]}, {-lateral[0], -lateral[1], -lateral[2]}, forward},
+      {"front", -1.0 * forward, -1.0 * lateral, up},
+      {"left side", -1.0 * lateral, forward, up},
+      {"top", -1.0 * up, -1.0 * lateral, forward},
   };
   double radius = 0;
   for (uint32_t v = 0; v < vertex_count; ++v) {
-    const Vec d = sub(point(mesh, v), origin);
-    radius = std::max(radius, std::sqrt(dot(d, d)));
+    radius = std::max(radius, ssm::geometry::norm(point(mesh, v) - origin));
   }
   constexpr int kSize = 360, kTitle = 28, kLegend = 40;
   const int width = 3 * kSize, height = kSize + kTitle + kLegend;
@@ -98,16 +92,23 @@ bool render_picture(const char* path, const TemplateResult& result, std::string*
         const double u = (2.0 * (x + 0.5) / kSize - 1) * half;
         const double v = (1 - 2.0 * (y + 0.5) / kSize) * half;
         ssm::query::Ray ray;
+        const Vec from = origin + u * w.right + v * w.image_up - (3 * radius) * w.direction;
+        const float origin_xyz[3] = {static_cast<float>(from.x), static_cast<float>(from.y),
+                                     static_cast<float>(from.z)};
+        const float direction_xyz[3] = {static_cast<float>(w.direction.x),
+                                        static_cast<float>(w.direction.y),
+                                        static_cast<float>(w.direction.z)};
         for (int c = 0; c < 3; ++c) {
-          ray.origin[c] = static_cast<float>(origin[c] + u * w.right[c] + v * w.image_up[c] -
-                                             3 * radius * w.direction[c]);
-          ray.direction[c] = static_cast<float>(w.direction[c]);
+          ray.origin[c] = origin_xyz[c];
+          ray.direction[c] = direction_xyz[c];
         }
         ssm::query::RayHit hit;
         if (!scene.first_hit(ray, &hit)) continue;
         const uint32_t* t = &mesh.triangles[3 * size_t{hit.triangle}];
         const Vec a = point(mesh, t[0]), b = point(mesh, t[1]), c = point(mesh, t[2]);
-        const Vec normal = unit(cross(sub(b, a), sub(c, a)));
+        const Vec n = cross(b - a, c - a);
+        const double length = ssm::geometry::norm(n);
+        const Vec normal{n.x / length, n.y / length, n.z / length};
         const double shade = 0.35 + 0.65 * std::fabs(dot(normal, w.direction));
         const float sd = (1 - hit.u - hit.v) * result.sd[t[0]] + hit.u * result.sd[t[1]] +
                          hit.v * result.sd[t[2]];
