@@ -16,7 +16,7 @@
 #include "../common/output_paths.h"
 #include "../common/output_set.h"
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "correspond/correspond_population.h"
@@ -139,57 +139,29 @@ int correspond_command(int argc, char** argv) {
   const char* report_path = nullptr;
   bool with_truth = false;
   unsigned threads = 0;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    auto value = [&](const char** dest) {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit correspond: %s needs a value\n", arg);
-        return false;
-      }
-      *dest = argv[++i];
-      return true;
-    };
-    const char* text = nullptr;
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+  ssmtools::ArgumentParser parser;
+  parser.value("--complex", &complex_path);
+  parser.value("--reference", &reference_path);
+  parser.value("--reference-landmarks", &reference_landmarks);
+  parser.value("--target", &target_path);
+  parser.value("--target-landmarks", &target_landmarks);
+  parser.value("--out", &out_path);
+  parser.value("--targets", &targets_list);
+  parser.value("--out-dir", &out_dir);
+  parser.value("--reference-out", &reference_out);
+  parser.value("--report", &report_path);
+  parser.flag("--truth", &with_truth);
+  parser.whole("--threads", 1, 64, &threads);
+  std::string parse_error;
+  switch (parser.parse(argc, argv, &parse_error)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       return kExitOk;
-    } else if (std::strcmp(arg, "--complex") == 0) {
-      if (!value(&complex_path)) return kExitUsage;
-    } else if (std::strcmp(arg, "--reference") == 0) {
-      if (!value(&text)) return kExitUsage;
-      reference_path = text;
-    } else if (std::strcmp(arg, "--reference-landmarks") == 0) {
-      if (!value(&text)) return kExitUsage;
-      reference_landmarks = text;
-    } else if (std::strcmp(arg, "--target") == 0) {
-      if (!value(&text)) return kExitUsage;
-      target_path = text;
-    } else if (std::strcmp(arg, "--target-landmarks") == 0) {
-      if (!value(&text)) return kExitUsage;
-      target_landmarks = text;
-    } else if (std::strcmp(arg, "--out") == 0) {
-      if (!value(&out_path)) return kExitUsage;
-    } else if (std::strcmp(arg, "--targets") == 0) {
-      if (!value(&targets_list)) return kExitUsage;
-    } else if (std::strcmp(arg, "--out-dir") == 0) {
-      if (!value(&out_dir)) return kExitUsage;
-    } else if (std::strcmp(arg, "--reference-out") == 0) {
-      if (!value(&reference_out)) return kExitUsage;
-    } else if (std::strcmp(arg, "--report") == 0) {
-      if (!value(&report_path)) return kExitUsage;
-    } else if (std::strcmp(arg, "--truth") == 0) {
-      with_truth = true;
-    } else if (std::strcmp(arg, "--threads") == 0) {
-      if (!value(&text)) return kExitUsage;
-      std::string error;
-      if (!ssmtools::parse_decimal_uint_as(text, 1, 64, "--threads", &threads, &error)) {
-        std::fprintf(stderr, "ssmkit correspond: %s\n", error.c_str());
-        return kExitUsage;
-      }
-    } else {
-      std::fprintf(stderr, "ssmkit correspond: unknown argument '%s'\n", arg);
+    case ssmtools::ArgumentParser::Outcome::kError:
+      std::fprintf(stderr, "ssmkit correspond: %s\n", parse_error.c_str());
       return kExitUsage;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   const bool single = !target_path.empty();
   const bool batch = targets_list != nullptr;

@@ -30,7 +30,7 @@
 #include "../common/output_paths.h"
 #include "../common/output_set.h"
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "core/diagnostics.h"
 #include "fit/fit_prior.h"
 #include "fit/surface_fit.h"
@@ -210,37 +210,21 @@ int defect_study_command(int argc, char** argv) {
   const char* report_path = nullptr;
   const char* table_path = nullptr;
   uint32_t left_out = 0;  // 0: all
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    auto value = [&](const char** dest) {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit defect-study: %s needs a value\n", arg);
-        return false;
-      }
-      *dest = argv[++i];
-      return true;
-    };
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+  ssmtools::ArgumentParser parser;
+  parser.value("--dir", &dir);
+  parser.value("--report", &report_path);
+  parser.whole("--left-out", 1, 100000, &left_out);
+  parser.value("--table", &table_path);
+  std::string parse_error;
+  switch (parser.parse(argc, argv, &parse_error)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       return kExitOk;
-    } else if (std::strcmp(arg, "--dir") == 0) {
-      if (!value(&dir)) return kExitUsage;
-    } else if (std::strcmp(arg, "--report") == 0) {
-      if (!value(&report_path)) return kExitUsage;
-    } else if (std::strcmp(arg, "--left-out") == 0) {
-      const char* text = nullptr;
-      if (!value(&text)) return kExitUsage;
-      std::string error;
-      if (!ssmtools::parse_decimal_uint_as(text, 1, 100000, "--left-out", &left_out, &error)) {
-        std::fprintf(stderr, "ssmkit defect-study: %s\n", error.c_str());
-        return kExitUsage;
-      }
-    } else if (std::strcmp(arg, "--table") == 0) {
-      if (!value(&table_path)) return kExitUsage;
-    } else {
-      std::fprintf(stderr, "ssmkit defect-study: unknown argument '%s'\n", arg);
+    case ssmtools::ArgumentParser::Outcome::kError:
+      std::fprintf(stderr, "ssmkit defect-study: %s\n", parse_error.c_str());
       return kExitUsage;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   if (dir == nullptr) {
     usage(stderr);
