@@ -120,6 +120,8 @@ ssm_unit(statismo DEPS core model PRIVATE_LIBS PkgConfig::HDF5)
 # Layer 4. The default cranial model's recipe: generator + correspondence + model building.
 ssm_unit(cranio_model DEPS core correspond cranio fit geodesic mesh model population query
          LIBS Eigen3::Eigen)
+# Layer 4. The reconstruction of removed regions, leave one out (Sec. 6.3): model building + fit.
+ssm_unit(reconstruction DEPS core fit mesh model query LIBS Eigen3::Eigen)
 target_compile_definitions(ssm_core PUBLIC SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
 
 # Every unit together, for the tools, tests and benchmarks.
