@@ -15,7 +15,7 @@
 #include <cstring>
 #include <string>
 
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "common/regular_file.h"
 
 namespace {
@@ -66,29 +66,6 @@ void usage(FILE* out) {
                ssmhost::default_model_path().c_str(), ssmhost::kDefaultMaxScanPoints);
 }
 
-// Option values go through the one number parser of the tools (common/number_parse.h):
-// decimal, finite, range-checked; the message names the option and the range.
-template <typename Integer>
-bool parse_count(const char* option, const std::string& text, uint64_t min, uint64_t max,
-                 Integer* out) {
-  std::string error;
-  if (!ssmtools::parse_decimal_uint_as(text, min, max, option, out, &error)) {
-    std::fprintf(stderr, "ssm-host: %s\n", error.c_str());
-    return false;
-  }
-  return true;
-}
-
-bool parse_mm(const char* option, const std::string& text, double min, double max,
-              ssmtools::Interval interval, double* out) {
-  std::string error;
-  if (!ssmtools::parse_decimal_double(text, min, max, option, out, &error, interval)) {
-    std::fprintf(stderr, "ssm-host: %s\n", error.c_str());
-    return false;
-  }
-  return true;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -101,111 +78,99 @@ int main(int argc, char** argv) {
   ScanSessionOptions scan_options;
   std::string scan_import;
   bool out_set = false, template_out_set = false, no_template = false, model_set = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const bool has_value = i + 1 < argc;
-    if (a == "--help" || a == "-h") {
+  ssmtools::ArgumentParser parser;
+  parser.flag("--scan", &scan_mode);
+  parser.value("--scan-out", &scan_options.output_path);
+  parser.value("--scan-import", &scan_import);
+  parser.flag("--allow-gaps", &scan_options.capture.assembly.allow_gaps);
+  parser.flag("--normals", &scan_options.capture.normals);
+  parser.whole("--scan-id", 0, UINT32_MAX, &scan_options.capture.scan_id);
+  parser.whole("--frame-timeout-ms", 1, INT_MAX, &scan_options.capture.frame_timeout_ms);
+  parser.value("--allowlist", &allowlist);
+  parser.custom("--script", [&](const char* text, std::string*) {
+    script = text;
+    script_mode = true;
+    return true;
+  });
+  parser.custom("--model", [&](const char* text, std::string*) {
+    options.model_path = text;
+    model_set = true;
+    return true;
+  });
+  parser.flag("--no-template", &no_template);
+  parser.custom("--template-out", [&](const char* text, std::string*) {
+    options.template_path = text;
+    template_out_set = true;
+    return true;
+  });
+  parser.custom("--out", [&](const char* text, std::string*) {
+    options.output_path = text;
+    out_set = true;
+    return true;
+  });
+  parser.custom("--roi", [&](const char* text, std::string* error) {
+    const std::string list = text;
+    size_t start = 0;
+    for (;;) {
+      const size_t comma = list.find(',', start);
+      scan_options.fit.roi.push_back(
+          list.substr(start, comma == std::string::npos ? comma : comma - start));
+      if (scan_options.fit.roi.back().empty()) {
+        *error = "--roi wants region names separated by commas";
+        return false;
+      }
+      if (comma == std::string::npos) return true;
+      start = comma + 1;
+    }
+  });
+  parser.whole("--max-scan-points", 1, 100000000, &scan_options.fit.max_points);
+  parser.whole("--fit-max-iterations", 1, 10000, &scan_options.fit.max_iterations);
+  parser.value("--audit", &audit_path);
+  parser.number("--tolerance", 0, ssmtools::kNoBound, &options.tolerance_mm,
+                ssmtools::Interval::kOpenBelow);
+  parser.whole("--readings", 2, 10, &options.readings_required);
+  parser.custom("--timeout-ms", [&](const char* text, std::string* error) {
+    timeout_set = true;
+    return ssmtools::parse_decimal_uint_as(text, 1, INT_MAX, "--timeout-ms",
+                                           &options.read_timeout_ms, error);
+  });
+  parser.custom("--range", [&](const char* text, std::string* error) {
+    const std::string spec = text;
+    const size_t eq = spec.find('='), colon = spec.find(':');
+    bool ok = eq != std::string::npos && colon != std::string::npos && colon > eq;
+    size_t m = 0;
+    while (ok && m < kMeasurements.size() && spec.substr(0, eq) != kMeasurements[m].key) ++m;
+    double lo = 0, hi = 0;
+    if (ok && m < kMeasurements.size()) {
+      const std::string name = "--range " + spec.substr(0, eq);
+      if (!ssmtools::parse_decimal_double(spec.substr(eq + 1, colon - eq - 1),
+                                          -ssmtools::kNoBound, ssmtools::kNoBound,
+                                          (name + " MIN").c_str(), &lo, error) ||
+          !ssmtools::parse_decimal_double(spec.substr(colon + 1), -ssmtools::kNoBound,
+                                          ssmtools::kNoBound, (name + " MAX").c_str(), &hi,
+                                          error)) {
+        return false;
+      }
+    }
+    if (!(ok && m < kMeasurements.size() && lo < hi)) {
+      *error = "--range wants KEY=MIN:MAX with a known key, MIN < MAX";
+      return false;
+    }
+    options.min_mm[m] = lo;
+    options.max_mm[m] = hi;
+    return true;
+  });
+  parser.unknown_word("or incomplete option");
+  parser.missing_value_is_unknown();
+  switch (parser.parse_or_report("ssm-host", argc - 1, argv + 1)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       return kExitOk;
-    } else if (a == "--scan") {
-      scan_mode = true;
-    } else if (a == "--scan-out" && has_value) {
-      scan_options.output_path = argv[++i];
-    } else if (a == "--scan-import" && has_value) {
-      scan_import = argv[++i];
-    } else if (a == "--allow-gaps") {
-      scan_options.capture.assembly.allow_gaps = true;
-    } else if (a == "--normals") {
-      scan_options.capture.normals = true;
-    } else if (a == "--scan-id" && has_value) {
-      if (!parse_count("--scan-id", argv[++i], 0, UINT32_MAX, &scan_options.capture.scan_id)) {
-        return kExitUsage;
-      }
-    } else if (a == "--frame-timeout-ms" && has_value) {
-      if (!parse_count("--frame-timeout-ms", argv[++i], 1, INT_MAX,
-                       &scan_options.capture.frame_timeout_ms)) {
-        return kExitUsage;
-      }
-    } else if (a == "--allowlist" && has_value) {
-      allowlist = argv[++i];
-    } else if (a == "--script" && has_value) {
-      script = argv[++i];
-      script_mode = true;
-    } else if (a == "--model" && has_value) {
-      options.model_path = argv[++i];
-      model_set = true;
-    } else if (a == "--no-template") {
-      no_template = true;
-    } else if (a == "--template-out" && has_value) {
-      options.template_path = argv[++i];
-      template_out_set = true;
-    } else if (a == "--out" && has_value) {
-      options.output_path = argv[++i];
-      out_set = true;
-    } else if (a == "--roi" && has_value) {
-      const std::string list = argv[++i];
-      size_t start = 0;
-      for (;;) {
-        const size_t comma = list.find(',', start);
-        scan_options.fit.roi.push_back(list.substr(start, comma == std::string::npos ? comma : comma - start));
-        if (scan_options.fit.roi.back().empty()) {
-          std::fprintf(stderr, "ssm-host: --roi wants region names separated by commas\n");
-          return kExitUsage;
-        }
-        if (comma == std::string::npos) break;
-        start = comma + 1;
-      }
-    } else if (a == "--max-scan-points" && has_value) {
-      if (!parse_count("--max-scan-points", argv[++i], 1, 100000000, &scan_options.fit.max_points)) {
-        return kExitUsage;
-      }
-    } else if (a == "--fit-max-iterations" && has_value) {
-      if (!parse_count("--fit-max-iterations", argv[++i], 1, 10000,
-                       &scan_options.fit.max_iterations)) {
-        return kExitUsage;
-      }
-    } else if (a == "--audit" && has_value) {
-      audit_path = argv[++i];
-    } else if (a == "--tolerance" && has_value) {
-      if (!parse_mm("--tolerance", argv[++i], 0, ssmtools::kNoBound, ssmtools::Interval::kOpenBelow,
-                    &options.tolerance_mm)) {
-        return kExitUsage;
-      }
-    } else if (a == "--readings" && has_value) {
-      if (!parse_count("--readings", argv[++i], 2, 10, &options.readings_required)) return kExitUsage;
-    } else if (a == "--timeout-ms" && has_value) {
-      if (!parse_count("--timeout-ms", argv[++i], 1, INT_MAX, &options.read_timeout_ms)) {
-        return kExitUsage;
-      }
-      timeout_set = true;
-    } else if (a == "--range" && has_value) {
-      const std::string spec = argv[++i];
-      const size_t eq = spec.find('='), colon = spec.find(':');
-      bool ok = eq != std::string::npos && colon != std::string::npos && colon > eq;
-      size_t m = 0;
-      while (ok && m < kMeasurements.size() && spec.substr(0, eq) != kMeasurements[m].key) ++m;
-      double lo = 0, hi = 0;
-      if (ok && m < kMeasurements.size()) {
-        const std::string name = "--range " + spec.substr(0, eq);
-        if (!parse_mm((name + " MIN").c_str(), spec.substr(eq + 1, colon - eq - 1), -ssmtools::kNoBound,
-                      ssmtools::kNoBound, ssmtools::Interval::kClosed, &lo) ||
-            !parse_mm((name + " MAX").c_str(), spec.substr(colon + 1), -ssmtools::kNoBound,
-                      ssmtools::kNoBound, ssmtools::Interval::kClosed, &hi)) {
-          return kExitUsage;
-        }
-      }
-      ok = ok && m < kMeasurements.size() && lo < hi;
-      if (!ok) {
-        std::fprintf(stderr, "ssm-host: --range wants KEY=MIN:MAX with a known key, MIN < MAX\n");
-        return kExitUsage;
-      }
-      options.min_mm[m] = lo;
-      options.max_mm[m] = hi;
-    } else {
-      std::fprintf(stderr, "ssm-host: unknown or incomplete option '%s'\n", a.c_str());
-      usage(stderr);
+    case ssmtools::ArgumentParser::Outcome::kError:
+      if (parser.stopped_at_unknown()) usage(stderr);
       return kExitUsage;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   if (script_mode) {
     options.confirm = false;

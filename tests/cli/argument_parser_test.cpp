@@ -144,5 +144,54 @@ TEST(ArgumentParser, CustomHandlersCheckTheirValue) {
   EXPECT_EQ(mode, "exact");
 }
 
+TEST(ArgumentParser, LabelsUnknownWordAndPositionalHandlers) {
+  ArgumentParser parser;
+  double noise = 0;
+  unsigned modes = 0;
+  const char* model = nullptr;
+  parser.number("--noise", 0, 100, &noise, Interval::kClosed, "--noise (mm)");
+  parser.whole("--modes", 1, 10, &modes, "--modes (count)");
+  parser.unknown_word("option");
+  parser.positional([&model](const char* text, std::string* error) {
+    if (model != nullptr) {
+      *error = std::string("unexpected argument '") + text + "'";
+      return false;
+    }
+    model = text;
+    return true;
+  });
+  std::string error;
+  Args noisy({"--noise", "200"});
+  EXPECT_EQ(parser.parse(noisy.argc(), noisy.argv(), &error), Outcome::kError);
+  EXPECT_EQ(error, "--noise (mm) 200 is outside [0, 100]");
+  Args many({"--modes", "11"});
+  EXPECT_EQ(parser.parse(many.argc(), many.argv(), &error), Outcome::kError);
+  EXPECT_EQ(error, "--modes (count) 11 is outside [1, 10]");
+  Args unknown({"--bogus"});
+  EXPECT_EQ(parser.parse(unknown.argc(), unknown.argv(), &error), Outcome::kError);
+  EXPECT_EQ(error, "unknown option '--bogus'");
+  EXPECT_TRUE(parser.stopped_at_unknown());
+  EXPECT_EQ(parser.parse(many.argc(), many.argv(), &error), Outcome::kError);
+  EXPECT_FALSE(parser.stopped_at_unknown());
+  Args two({"m.ssm", "--noise", "1.5", "other"});
+  EXPECT_EQ(parser.parse(two.argc(), two.argv(), &error), Outcome::kError);
+  EXPECT_EQ(error, "unexpected argument 'other'");
+  EXPECT_STREQ(model, "m.ssm");
+  EXPECT_EQ(noise, 1.5);
+}
+
+TEST(ArgumentParser, AMissingValueCanCountAsUnknown) {
+  ArgumentParser parser;
+  const char* out = nullptr;
+  parser.value("--out", &out);
+  parser.unknown_word("or incomplete option");
+  parser.missing_value_is_unknown();
+  std::string error;
+  Args missing({"--out"});
+  EXPECT_EQ(parser.parse(missing.argc(), missing.argv(), &error), Outcome::kError);
+  EXPECT_EQ(error, "unknown or incomplete option '--out'");
+  EXPECT_TRUE(parser.stopped_at_unknown());
+}
+
 }  // namespace
 }  // namespace ssmtools

@@ -6,12 +6,13 @@
 // names the flag and quotes the bad value (the caller prefixes its program name):
 //   --out needs a value
 //   --threads 0 is outside [1, 64]            (number_parse.h's wording)
-//   unknown argument 'x'
+//   unknown argument 'x'                      (the word is set by unknown_word())
 // "--help" and "-h" stop the parse at once with Outcome::kHelp (what came before is checked,
 // what comes after is not). A flag given twice keeps the last value, unless it is repeated().
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <functional>
 #include <string>
@@ -60,18 +61,22 @@ class ArgumentParser {
     };
     rules_.push_back(std::move(rule));
   }
-  // --flag X: a finite decimal double within the range (number_parse.h).
+  // --flag X: a finite decimal double within the range (number_parse.h); messages name
+  // `label` (e.g. "--noise (mm)") when given, else the flag.
   void number(const char* flag, double min, double max, double* out,
-              Interval interval = Interval::kClosed) {
-    custom(flag, [flag, min, max, out, interval](const char* text, std::string* error) {
-      return parse_decimal_double(text, min, max, flag, out, error, interval);
+              Interval interval = Interval::kClosed, const char* label = nullptr) {
+    const char* name = label != nullptr ? label : flag;
+    custom(flag, [name, min, max, out, interval](const char* text, std::string* error) {
+      return parse_decimal_double(text, min, max, name, out, error, interval);
     });
   }
   // --flag N: a decimal whole number within [min, max] (number_parse.h).
   template <typename Unsigned>
-  void whole(const char* flag, uint64_t min, uint64_t max, Unsigned* out) {
-    custom(flag, [flag, min, max, out](const char* text, std::string* error) {
-      return parse_decimal_uint_as(text, min, max, flag, out, error);
+  void whole(const char* flag, uint64_t min, uint64_t max, Unsigned* out,
+             const char* label = nullptr) {
+    const char* name = label != nullptr ? label : flag;
+    custom(flag, [name, min, max, out](const char* text, std::string* error) {
+      return parse_decimal_uint_as(text, min, max, name, out, error);
     });
   }
   // --flag VALUE checked and stored by `take`.
@@ -82,27 +87,45 @@ class ArgumentParser {
     rule.take = std::move(take);
     rules_.push_back(std::move(rule));
   }
-  // Arguments that are not flags (not starting with "-", or exactly "-") go to *out; without
-  // this they are unknown arguments.
-  void positional(std::vector<std::string>* out) { positional_ = out; }
+  // Arguments that are not flags (not starting with "-", or exactly "-") go to *out, or to
+  // `take` (which may refuse one); without either they are unknown arguments.
+  void positional(std::vector<std::string>* out) {
+    positional_ = [out](const char* text, std::string*) {
+      out->emplace_back(text);
+      return true;
+    };
+  }
+  void positional(Handler take) { positional_ = std::move(take); }
+  // The word of the unknown-flag message: "unknown argument 'x'" (default) or e.g. "option".
+  void unknown_word(const char* word) { unknown_word_ = word; }
+  // A flag without its value is refused like an unknown one ("unknown WORD '--out'"), for
+  // programs that say "unknown or incomplete option".
+  void missing_value_is_unknown() { missing_value_is_unknown_ = true; }
 
   Outcome parse(int argc, char** argv, std::string* error) {
+    unknown_ = false;
     for (int i = 0; i < argc; ++i) {
       const char* arg = argv[i];
       if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) return Outcome::kHelp;
       const Rule* rule = find(arg);
       if (rule == nullptr) {
-        if (positional_ != nullptr && (arg[0] != '-' || arg[1] == '\0')) {
-          positional_->emplace_back(arg);
+        if (positional_ && (arg[0] != '-' || arg[1] == '\0')) {
+          if (!positional_(arg, error)) return Outcome::kError;
           continue;
         }
-        *error = std::string("unknown argument '") + arg + "'";
+        *error = std::string("unknown ") + unknown_word_ + " '" + arg + "'";
+        unknown_ = true;
         return Outcome::kError;
       }
       const char* text = nullptr;
       if (rule->takes_value) {
         if (i + 1 >= argc) {
-          *error = std::string(arg) + " needs a value";
+          if (missing_value_is_unknown_) {
+            *error = std::string("unknown ") + unknown_word_ + " '" + arg + "'";
+            unknown_ = true;
+          } else {
+            *error = std::string(arg) + " needs a value";
+          }
           return Outcome::kError;
         }
         text = argv[++i];
@@ -110,6 +133,21 @@ class ArgumentParser {
       if (!rule->take(text, error)) return Outcome::kError;
     }
     return Outcome::kOk;
+  }
+
+  // Whether the last parse() stopped at an unknown flag or argument (some commands print their
+  // usage then).
+  bool stopped_at_unknown() const { return unknown_; }
+
+  // parse(), printing an error as "PROGRAM: MESSAGE" on stderr (nothing when a handler refused
+  // with an empty message: it printed its own).
+  Outcome parse_or_report(const char* program, int argc, char** argv) {
+    std::string error;
+    const Outcome outcome = parse(argc, argv, &error);
+    if (outcome == Outcome::kError && !error.empty()) {
+      std::fprintf(stderr, "%s: %s\n", program, error.c_str());
+    }
+    return outcome;
   }
 
  private:
@@ -127,7 +165,10 @@ class ArgumentParser {
   }
 
   std::vector<Rule> rules_;
-  std::vector<std::string>* positional_ = nullptr;
+  Handler positional_;
+  const char* unknown_word_ = "argument";
+  bool missing_value_is_unknown_ = false;
+  bool unknown_ = false;
 };
 
 }  // namespace ssmtools

@@ -11,7 +11,7 @@
 
 #include "../common/output_paths.h"
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "core/diagnostics.h"
 #include "json_text.h"
 #include "model/model_builder.h"
@@ -115,59 +115,29 @@ bool parse_date(const char* text, std::string* out, std::string* error) {
 
 bool parse(int argc, char** argv, BuildArguments* args, int* exit_code) {
   *exit_code = kExitUsage;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    const char* value = nullptr;
-    auto take = [&]() {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit build: %s needs a value\n", arg);
-        return false;
-      }
-      value = argv[++i];
-      return true;
-    };
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+  ssmtools::ArgumentParser parser;
+  parser.flag("--json", &args->json);
+  parser.value("--shapes", &args->shapes);
+  parser.value("--out", &args->out);
+  parser.value("--align", &args->align);
+  parser.custom("--date", [args](const char* text, std::string* error) {
+    return parse_date(text, &args->date_text, error);
+  });
+  parser.whole("--modes", 1, 100000, &args->modes);
+  parser.custom("--variance", [args](const char* text, std::string* error) {
+    args->variance_given = true;
+    return ssmtools::parse_decimal_double(text, 0, 1, "--variance (a fraction)", &args->variance,
+                                          error, ssmtools::Interval::kOpenBelow);
+  });
+  switch (parser.parse_or_report("ssmkit build", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       *exit_code = kExitOk;
       return false;
-    } else if (std::strcmp(arg, "--json") == 0) {
-      args->json = true;
-    } else if (std::strcmp(arg, "--shapes") == 0) {
-      if (!take()) return false;
-      args->shapes = value;
-    } else if (std::strcmp(arg, "--out") == 0) {
-      if (!take()) return false;
-      args->out = value;
-    } else if (std::strcmp(arg, "--align") == 0) {
-      if (!take()) return false;
-      args->align = value;
-    } else if (std::strcmp(arg, "--date") == 0) {
-      if (!take()) return false;
-      std::string error;
-      if (!parse_date(value, &args->date_text, &error)) {
-        std::fprintf(stderr, "ssmkit build: %s\n", error.c_str());
-        return false;
-      }
-    } else if (std::strcmp(arg, "--modes") == 0) {
-      if (!take()) return false;
-      std::string error;
-      if (!ssmtools::parse_decimal_uint_as(value, 1, 100000, "--modes", &args->modes, &error)) {
-        std::fprintf(stderr, "ssmkit build: %s\n", error.c_str());
-        return false;
-      }
-    } else if (std::strcmp(arg, "--variance") == 0) {
-      if (!take()) return false;
-      std::string error;
-      args->variance_given = true;
-      if (!ssmtools::parse_decimal_double(value, 0, 1, "--variance (a fraction)", &args->variance,
-                                          &error, ssmtools::Interval::kOpenBelow)) {
-        std::fprintf(stderr, "ssmkit build: %s\n", error.c_str());
-        return false;
-      }
-    } else {
-      std::fprintf(stderr, "ssmkit build: unknown argument '%s'\n", arg);
+    case ssmtools::ArgumentParser::Outcome::kError:
       return false;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   if (!args->date_text.empty()) args->date = args->date_text.c_str();
   if (args->shapes == nullptr || args->out == nullptr) {

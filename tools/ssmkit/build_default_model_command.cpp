@@ -15,7 +15,7 @@
 
 #include "../common/output_paths.h"
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "cranio_model/default_model.h"
@@ -82,66 +82,43 @@ int build_default_model_command(int argc, char** argv) {
   const char* report_path = nullptr;
   bool quality = false;
   unsigned threads = 0;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    auto value = [&](const char** dest) {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit build-default-model: %s needs a value\n", arg);
-        return false;
-      }
-      *dest = argv[++i];
-      return true;
-    };
-    const char* text = nullptr;
+  ssmtools::ArgumentParser parser;
+  parser.value("--out", &out_path);
+  parser.value("--complex", &complex_path);
+  // Their own messages: the numbers and the range.
+  const auto whole = [](const char* text, uint64_t low, uint64_t high, const char* name,
+                        const char* range, uint64_t* out, std::string* error) {
+    if (parse_unsigned(text, low, high, out)) return true;
+    *error = std::string(name) + " '" + text + "' is not " + range;
+    return false;
+  };
+  parser.custom("--count", [&](const char* text, std::string* error) {
     uint64_t number = 0;
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+    if (!whole(text, 10, 2000, "--count", "10..2000", &number, error)) return false;
+    recipe.count = static_cast<uint32_t>(number);
+    return true;
+  });
+  parser.custom("--seed", [&](const char* text, std::string* error) {
+    return whole(text, 0, UINT64_MAX, "--seed", "an unsigned integer", &recipe.seed, error);
+  });
+  parser.number("--variance", 0, 1, &recipe.variance, ssmtools::Interval::kOpenBelow);
+  parser.custom("--threads", [&](const char* text, std::string* error) {
+    uint64_t number = 0;
+    if (!whole(text, 1, 64, "--threads", "1..64", &number, error)) return false;
+    threads = static_cast<unsigned>(number);
+    return true;
+  });
+  parser.value("--shapes-dir", &shapes_dir);
+  parser.value("--report", &report_path);
+  parser.flag("--quality", &quality);
+  switch (parser.parse_or_report("ssmkit build-default-model", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       return kExitOk;
-    } else if (std::strcmp(arg, "--out") == 0) {
-      if (!value(&text)) return kExitUsage;
-      out_path = text;
-    } else if (std::strcmp(arg, "--complex") == 0) {
-      if (!value(&text)) return kExitUsage;
-      complex_path = text;
-    } else if (std::strcmp(arg, "--count") == 0) {
-      if (!value(&text)) return kExitUsage;
-      if (!parse_unsigned(text, 10, 2000, &number)) {
-        std::fprintf(stderr, "ssmkit build-default-model: --count '%s' is not 10..2000\n", text);
-        return kExitUsage;
-      }
-      recipe.count = static_cast<uint32_t>(number);
-    } else if (std::strcmp(arg, "--seed") == 0) {
-      if (!value(&text)) return kExitUsage;
-      if (!parse_unsigned(text, 0, UINT64_MAX, &number)) {
-        std::fprintf(stderr, "ssmkit build-default-model: --seed '%s' is not an unsigned integer\n", text);
-        return kExitUsage;
-      }
-      recipe.seed = number;
-    } else if (std::strcmp(arg, "--variance") == 0) {
-      if (!value(&text)) return kExitUsage;
-      std::string error;
-      if (!ssmtools::parse_decimal_double(text, 0, 1, "--variance", &recipe.variance, &error,
-                                          ssmtools::Interval::kOpenBelow)) {
-        std::fprintf(stderr, "ssmkit build-default-model: %s\n", error.c_str());
-        return kExitUsage;
-      }
-    } else if (std::strcmp(arg, "--threads") == 0) {
-      if (!value(&text)) return kExitUsage;
-      if (!parse_unsigned(text, 1, 64, &number)) {
-        std::fprintf(stderr, "ssmkit build-default-model: --threads '%s' is not 1..64\n", text);
-        return kExitUsage;
-      }
-      threads = static_cast<unsigned>(number);
-    } else if (std::strcmp(arg, "--shapes-dir") == 0) {
-      if (!value(&shapes_dir)) return kExitUsage;
-    } else if (std::strcmp(arg, "--report") == 0) {
-      if (!value(&report_path)) return kExitUsage;
-    } else if (std::strcmp(arg, "--quality") == 0) {
-      quality = true;
-    } else {
-      std::fprintf(stderr, "ssmkit build-default-model: unknown argument '%s'\n", arg);
+    case ssmtools::ArgumentParser::Outcome::kError:
       return kExitUsage;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   if (out_path.empty()) {
     std::fprintf(stderr, "ssmkit build-default-model: --out FILE is required\n");

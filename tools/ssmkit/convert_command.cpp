@@ -7,6 +7,7 @@
 
 #include "../common/output_paths.h"
 #include "commands.h"
+#include "common/argument_parser.h"
 #include "core/diagnostics.h"
 #include "model/model_file.h"
 #include "statismo/statismo_file.h"
@@ -38,17 +39,21 @@ bool is_ssm(const char* path) {
 
 int convert_command(int argc, char** argv) {
   std::vector<const char*> positional;
-  for (int i = 0; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
+  ssmtools::ArgumentParser parser;
+  parser.unknown_word("option");
+  parser.positional([&positional](const char* text, std::string*) {
+    positional.push_back(text);
+    return true;
+  });
+  switch (parser.parse_or_report("ssmkit convert", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       return kExitOk;
-    }
-    if (argv[i][0] == '-' && argv[i][1] != '\0') {
-      std::fprintf(stderr, "ssmkit convert: unknown option '%s'\n", argv[i]);
+    case ssmtools::ArgumentParser::Outcome::kError:
       usage(stderr);
       return kExitUsage;
-    }
-    positional.push_back(argv[i]);
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   if (positional.size() != 2) {
     std::fprintf(stderr, "ssmkit convert: expected IN and OUT, got %zu argument(s)\n",

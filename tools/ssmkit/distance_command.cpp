@@ -13,7 +13,7 @@
 #include "../common/output_paths.h"
 #include "colour_map.h"
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "common/regular_file.h"
 #include "core/arena.h"
 #include "core/diagnostics.h"
@@ -118,45 +118,29 @@ void print_summary(const char* title, const ssm::query::DistanceSummary& s) {
 }
 
 bool parse(int argc, char** argv, DistanceArguments* args, int* exit_code) {
-  std::vector<const char*> positional;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    auto value = [&](const char** out) {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit distance: %s needs a value\n", arg);
-        return false;
-      }
-      *out = argv[++i];
-      return true;
-    };
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+  std::vector<const char*> positional;  // into argv
+  ssmtools::ArgumentParser parser;
+  parser.flag("--json", &args->json);
+  parser.value("--roi-a", &args->roi_a);
+  parser.value("--roi-b", &args->roi_b);
+  parser.value("--colour", &args->colour);
+  parser.value("--color", &args->colour);
+  parser.whole("--threads", 0, 64, &args->threads);
+  parser.unknown_word("option");
+  parser.positional([&positional](const char* text, std::string*) {
+    positional.push_back(text);
+    return true;
+  });
+  switch (parser.parse_or_report("ssmkit distance", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       *exit_code = kExitOk;
       return false;
-    } else if (std::strcmp(arg, "--json") == 0) {
-      args->json = true;
-    } else if (std::strcmp(arg, "--roi-a") == 0) {
-      if (!value(&args->roi_a)) break;
-    } else if (std::strcmp(arg, "--roi-b") == 0) {
-      if (!value(&args->roi_b)) break;
-    } else if (std::strcmp(arg, "--colour") == 0 || std::strcmp(arg, "--color") == 0) {
-      if (!value(&args->colour)) break;
-    } else if (std::strcmp(arg, "--threads") == 0) {
-      const char* text = nullptr;
-      if (!value(&text)) break;
-      std::string error;
-      if (!ssmtools::parse_decimal_uint_as(text, 0, 64, "--threads", &args->threads, &error)) {
-        std::fprintf(stderr, "ssmkit distance: %s\n", error.c_str());
-        *exit_code = kExitUsage;
-        return false;
-      }
-    } else if (arg[0] == '-' && arg[1] != '\0') {
-      std::fprintf(stderr, "ssmkit distance: unknown option '%s'\n", arg);
+    case ssmtools::ArgumentParser::Outcome::kError:
       *exit_code = kExitUsage;
       return false;
-    } else {
-      positional.push_back(arg);
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   if (positional.size() != 2) {
     usage(stderr);

@@ -11,7 +11,7 @@
 
 #include "../common/output_paths.h"
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "cranio_model/evaluation.h"
@@ -67,50 +67,21 @@ int evaluate_command(int argc, char** argv) {
   const char* model_path = nullptr;
   const char* report_path = nullptr;
   ssm::cranio_model::EvaluationOptions options;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    auto value = [&](const char** dest) {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit evaluate-model: %s needs a value\n", arg);
-        return false;
-      }
-      *dest = argv[++i];
-      return true;
-    };
-    auto count = [&](uint32_t* dest, uint32_t high) {
-      const char* text = nullptr;
-      if (!value(&text)) return false;
-      std::string error;
-      if (!ssmtools::parse_decimal_uint_as(text, 0, high, arg, dest, &error)) {
-        std::fprintf(stderr, "ssmkit evaluate-model: %s\n", error.c_str());
-        return false;
-      }
-      return true;
-    };
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+  ssmtools::ArgumentParser parser;
+  parser.value("--model", &model_path);
+  parser.value("--report", &report_path);
+  parser.whole("--held-out", 0, 1000, &options.held_out);
+  parser.whole("--per-pathology", 0, 100, &options.per_pathology);
+  parser.number("--roi-noise-sd", 0, ssmtools::kNoBound, &options.roi_noise_sd_mm,
+                ssmtools::Interval::kOpenBelow, "--roi-noise-sd (mm)");
+  switch (parser.parse_or_report("ssmkit evaluate-model", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       return kExitOk;
-    } else if (std::strcmp(arg, "--model") == 0) {
-      if (!value(&model_path)) return kExitUsage;
-    } else if (std::strcmp(arg, "--report") == 0) {
-      if (!value(&report_path)) return kExitUsage;
-    } else if (std::strcmp(arg, "--held-out") == 0) {
-      if (!count(&options.held_out, 1000)) return kExitUsage;
-    } else if (std::strcmp(arg, "--per-pathology") == 0) {
-      if (!count(&options.per_pathology, 100)) return kExitUsage;
-    } else if (std::strcmp(arg, "--roi-noise-sd") == 0) {
-      const char* text = nullptr;
-      if (!value(&text)) return kExitUsage;
-      std::string error;
-      if (!ssmtools::parse_decimal_double(text, 0, ssmtools::kNoBound, "--roi-noise-sd (mm)",
-                                          &options.roi_noise_sd_mm, &error, ssmtools::Interval::kOpenBelow)) {
-        std::fprintf(stderr, "ssmkit evaluate-model: %s\n", error.c_str());
-        return kExitUsage;
-      }
-    } else {
-      std::fprintf(stderr, "ssmkit evaluate-model: unknown argument '%s'\n", arg);
+    case ssmtools::ArgumentParser::Outcome::kError:
       return kExitUsage;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   std::string default_model;
   if (model_path == nullptr) {

@@ -11,7 +11,7 @@
 #include "../common/output_paths.h"
 #include "../common/output_set.h"
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "fit/surface_fit.h"
@@ -68,74 +68,37 @@ int fit_command(int argc, char** argv) {
   const char* roi_text = nullptr;
   const char* report_path = nullptr;
   ssm::fit::SurfaceFitOptions options;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    auto value = [&](const char** dest) {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit fit: %s needs a value\n", arg);
-        return false;
-      }
-      *dest = argv[++i];
-      return true;
-    };
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+  ssmtools::ArgumentParser parser;
+  parser.value("--target", &target_path);
+  parser.value("--out", &out);
+  parser.value("--model", &model_path);
+  parser.value("--roi", &roi_text);
+  parser.value("--report", &report_path);
+  parser.number("--noise", 0, 100, &options.noise_sd_mm, ssmtools::Interval::kOpen,
+                "--noise (mm)");
+  parser.number("--max-mahalanobis", 0, 1000, &options.max_mahalanobis,
+                ssmtools::Interval::kOpenBelow, "--max-mahalanobis (SD)");
+  parser.custom("--mahalanobis", [&options](const char* text, std::string* error) {
+    if (std::strcmp(text, "refuse") == 0) {
+      options.mahalanobis_policy = ssm::fit::MahalanobisPolicy::kRefuse;
+    } else if (std::strcmp(text, "constrain") == 0) {
+      options.mahalanobis_policy = ssm::fit::MahalanobisPolicy::kConstrain;
+    } else {
+      *error = std::string("--mahalanobis is '") + text + "' (must be refuse or constrain)";
+      return false;
+    }
+    return true;
+  });
+  parser.flag("--skin", &options.skin);
+  parser.whole("--threads", 0, 64, &options.threads);
+  switch (parser.parse_or_report("ssmkit fit", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       return kExitOk;
-    } else if (std::strcmp(arg, "--target") == 0) {
-      if (!value(&target_path)) return kExitUsage;
-    } else if (std::strcmp(arg, "--out") == 0) {
-      if (!value(&out)) return kExitUsage;
-    } else if (std::strcmp(arg, "--model") == 0) {
-      if (!value(&model_path)) return kExitUsage;
-    } else if (std::strcmp(arg, "--roi") == 0) {
-      if (!value(&roi_text)) return kExitUsage;
-    } else if (std::strcmp(arg, "--report") == 0) {
-      if (!value(&report_path)) return kExitUsage;
-    } else if (std::strcmp(arg, "--noise") == 0) {
-      const char* text = nullptr;
-      if (!value(&text)) return kExitUsage;
-      std::string error;
-      if (!ssmtools::parse_decimal_double(text, 0, 100, "--noise (mm)", &options.noise_sd_mm,
-                                          &error, ssmtools::Interval::kOpen)) {
-        std::fprintf(stderr, "ssmkit fit: %s\n", error.c_str());
-        return kExitUsage;
-      }
-    } else if (std::strcmp(arg, "--max-mahalanobis") == 0) {
-      const char* text = nullptr;
-      if (!value(&text)) return kExitUsage;
-      std::string error;
-      if (!ssmtools::parse_decimal_double(text, 0, 1000, "--max-mahalanobis (SD)",
-                                          &options.max_mahalanobis, &error,
-                                          ssmtools::Interval::kOpenBelow)) {
-        std::fprintf(stderr, "ssmkit fit: %s\n", error.c_str());
-        return kExitUsage;
-      }
-    } else if (std::strcmp(arg, "--mahalanobis") == 0) {
-      const char* text = nullptr;
-      if (!value(&text)) return kExitUsage;
-      if (std::strcmp(text, "refuse") == 0) {
-        options.mahalanobis_policy = ssm::fit::MahalanobisPolicy::kRefuse;
-      } else if (std::strcmp(text, "constrain") == 0) {
-        options.mahalanobis_policy = ssm::fit::MahalanobisPolicy::kConstrain;
-      } else {
-        std::fprintf(stderr, "ssmkit fit: --mahalanobis is '%s' (must be refuse or constrain)\n",
-                     text);
-        return kExitUsage;
-      }
-    } else if (std::strcmp(arg, "--skin") == 0) {
-      options.skin = true;
-    } else if (std::strcmp(arg, "--threads") == 0) {
-      const char* text = nullptr;
-      if (!value(&text)) return kExitUsage;
-      std::string error;
-      if (!ssmtools::parse_decimal_uint_as(text, 0, 64, "--threads", &options.threads, &error)) {
-        std::fprintf(stderr, "ssmkit fit: %s\n", error.c_str());
-        return kExitUsage;
-      }
-    } else {
-      std::fprintf(stderr, "ssmkit fit: unknown argument '%s'\n", arg);
+    case ssmtools::ArgumentParser::Outcome::kError:
       return kExitUsage;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   if (target_path == nullptr || out == nullptr) {
     usage(stderr);

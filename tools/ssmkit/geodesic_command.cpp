@@ -13,7 +13,7 @@
 
 #include "../common/output_paths.h"
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "geodesic/geodesic_mesh.h"
@@ -163,38 +163,29 @@ int geodesic_command(int argc, char** argv) {
   const char* to = nullptr;
   const char* out_path = nullptr;
   bool json = false, dual = false;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    auto value = [&](const char** slot) {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit geodesic: %s needs a value\n", arg);
-        return false;
-      }
-      *slot = argv[++i];
-      return true;
-    };
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+  ssmtools::ArgumentParser parser;
+  parser.flag("--json", &json);
+  parser.flag("--dual-strip", &dual);
+  parser.value("--from", &from);
+  parser.value("--to", &to);
+  parser.value("--out", &out_path);
+  parser.unknown_word("option");
+  parser.positional([&mesh_path](const char* text, std::string* error) {
+    if (mesh_path != nullptr) {
+      *error = std::string("unexpected argument '") + text + "'";
+      return false;
+    }
+    mesh_path = text;
+    return true;
+  });
+  switch (parser.parse_or_report("ssmkit geodesic", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       return kExitOk;
-    } else if (std::strcmp(arg, "--json") == 0) {
-      json = true;
-    } else if (std::strcmp(arg, "--dual-strip") == 0) {
-      dual = true;
-    } else if (std::strcmp(arg, "--from") == 0) {
-      if (!value(&from)) return kExitUsage;
-    } else if (std::strcmp(arg, "--to") == 0) {
-      if (!value(&to)) return kExitUsage;
-    } else if (std::strcmp(arg, "--out") == 0) {
-      if (!value(&out_path)) return kExitUsage;
-    } else if (arg[0] == '-' && arg[1] != '\0') {
-      std::fprintf(stderr, "ssmkit geodesic: unknown option '%s'\n", arg);
+    case ssmtools::ArgumentParser::Outcome::kError:
       return kExitUsage;
-    } else if (mesh_path == nullptr) {
-      mesh_path = arg;
-    } else {
-      std::fprintf(stderr, "ssmkit geodesic: unexpected argument '%s'\n", arg);
-      return kExitUsage;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   if (mesh_path == nullptr || from == nullptr || to == nullptr) {
     usage(stderr);

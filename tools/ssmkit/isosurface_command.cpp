@@ -7,7 +7,7 @@
 #include <string>
 
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "image/image.h"
 #include "image/isosurface.h"
 #include "mesh/mesh_io.h"
@@ -35,29 +35,18 @@ int isosurface_command(int argc, char** argv) {
   const char* image_path = nullptr;
   const char* out = nullptr;
   const char* level_text = nullptr;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    auto value = [&](const char** dest) {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit isosurface: %s needs a value\n", arg);
-        return false;
-      }
-      *dest = argv[++i];
-      return true;
-    };
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+  ssmtools::ArgumentParser parser;
+  parser.value("--image", &image_path);
+  parser.value("--out", &out);
+  parser.value("--level", &level_text);
+  switch (parser.parse_or_report("ssmkit isosurface", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       return kExitOk;
-    } else if (std::strcmp(arg, "--image") == 0) {
-      if (!value(&image_path)) return kExitUsage;
-    } else if (std::strcmp(arg, "--out") == 0) {
-      if (!value(&out)) return kExitUsage;
-    } else if (std::strcmp(arg, "--level") == 0) {
-      if (!value(&level_text)) return kExitUsage;
-    } else {
-      std::fprintf(stderr, "ssmkit isosurface: unknown argument '%s'\n", arg);
+    case ssmtools::ArgumentParser::Outcome::kError:
       return kExitUsage;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   if (image_path == nullptr || out == nullptr || level_text == nullptr) {
     usage(stderr);

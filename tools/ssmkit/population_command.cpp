@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "core/thread_pool.h"
@@ -164,63 +164,41 @@ int population_command(int argc, char** argv) {
   bool have_count = false, have_seed = false, pathologies = false;
   const char* out_dir = nullptr;
   ssm::cranio::PopulationOptions options;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit population: %s needs a value\n", arg);
-        return nullptr;
-      }
-      return argv[++i];
-    };
-    auto number = [&](uint64_t low, uint64_t high, uint64_t* out) {
-      const char* text = value();
-      if (text == nullptr) return false;
-      std::string error;
-      if (!ssmtools::parse_decimal_uint(text, low, high, arg, out, &error)) {
-        std::fprintf(stderr, "ssmkit population: %s\n", error.c_str());
-        return false;
-      }
-      return true;
-    };
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+  ssmtools::ArgumentParser parser;
+  parser.custom("--count", [&](const char* text, std::string* error) {
+    have_count = true;
+    return ssmtools::parse_decimal_uint(text, 1, 10000, "--count", &count, error);
+  });
+  parser.custom("--seed", [&](const char* text, std::string* error) {
+    have_seed = true;
+    return ssmtools::parse_decimal_uint(text, 0, UINT64_MAX, "--seed", &seed, error);
+  });
+  parser.value("--out", &out_dir);
+  parser.flag("--pathologies", &pathologies);
+  parser.whole("--per-pathology", 1, 1000, &per_pathology);
+  parser.whole("--threads", 0, 64, &threads);
+  parser.whole("--min-frequency", 8, 120, &options.min_frequency);
+  parser.whole("--max-frequency", 8, 120, &options.max_frequency);
+  parser.custom("--size-model", [&options](const char* text, std::string* error) {
+    if (std::strcmp(text, "norms") == 0) {
+      options.size_model = ssm::cranio::SizeModel::kPublishedNorms;
+    } else if (std::strcmp(text, "who") == 0) {
+      options.size_model = ssm::cranio::SizeModel::kWhoHeadCircumference;
+    } else {
+      *error = std::string("--size-model '") + text + "' is not 'norms' or 'who'";
+      return false;
+    }
+    return true;
+  });
+  switch (parser.parse_or_report("ssmkit population", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       return kExitOk;
-    } else if (std::strcmp(arg, "--count") == 0) {
-      if (!number(1, 10000, &count)) return kExitUsage;
-      have_count = true;
-    } else if (std::strcmp(arg, "--seed") == 0) {
-      if (!number(0, UINT64_MAX, &seed)) return kExitUsage;
-      have_seed = true;
-    } else if (std::strcmp(arg, "--out") == 0) {
-      if ((out_dir = value()) == nullptr) return kExitUsage;
-    } else if (std::strcmp(arg, "--pathologies") == 0) {
-      pathologies = true;
-    } else if (std::strcmp(arg, "--per-pathology") == 0) {
-      if (!number(1, 1000, &per_pathology)) return kExitUsage;
-    } else if (std::strcmp(arg, "--threads") == 0) {
-      if (!number(0, 64, &threads)) return kExitUsage;
-    } else if (std::strcmp(arg, "--min-frequency") == 0 || std::strcmp(arg, "--max-frequency") == 0) {
-      uint64_t f = 0;
-      if (!number(8, 120, &f)) return kExitUsage;
-      (arg[2] == 'm' && arg[3] == 'i' ? options.min_frequency : options.max_frequency) =
-          static_cast<int>(f);
-    } else if (std::strcmp(arg, "--size-model") == 0) {
-      const char* text = value();
-      if (text == nullptr) return kExitUsage;
-      if (std::strcmp(text, "norms") == 0) {
-        options.size_model = ssm::cranio::SizeModel::kPublishedNorms;
-      } else if (std::strcmp(text, "who") == 0) {
-        options.size_model = ssm::cranio::SizeModel::kWhoHeadCircumference;
-      } else {
-        std::fprintf(stderr, "ssmkit population: --size-model '%s' is not 'norms' or 'who'\n", text);
-        return kExitUsage;
-      }
-    } else {
-      std::fprintf(stderr, "ssmkit population: unknown argument '%s'\n", arg);
-      usage(stderr);
+    case ssmtools::ArgumentParser::Outcome::kError:
+      if (parser.stopped_at_unknown()) usage(stderr);
       return kExitUsage;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   if (!have_count || !have_seed || out_dir == nullptr) {
     std::fprintf(stderr, "ssmkit population: --count, --seed and --out are required\n");

@@ -9,7 +9,7 @@
 #include "../common/output_paths.h"
 #include "../common/output_set.h"
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "json_text.h"
@@ -55,73 +55,42 @@ void usage(FILE* out) {
       "  --threads N      worker threads for the surface distances (default: all cores)\n");
 }
 
-bool parse_unsigned(const char* option, const char* text, unsigned long long max,
-                    unsigned long long* out) {
-  std::string error;
-  if (!ssmtools::parse_decimal_uint_as(text, 0, max, option, out, &error)) {
-    std::fprintf(stderr, "ssmkit quality: %s\n", error.c_str());
-    return false;
-  }
-  return true;
-}
-
 bool parse(int argc, char** argv, QualityArguments* args, int* exit_code) {
   *exit_code = kExitUsage;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    const char* value = nullptr;
-    auto take = [&]() {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit quality: %s needs a value\n", arg);
-        return false;
-      }
-      value = argv[++i];
-      return true;
-    };
-    unsigned long long number = 0;
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+  ssmtools::ArgumentParser parser;
+  parser.flag("--json", &args->json);
+  bool no_surface = false;
+  parser.flag("--no-surface", &no_surface);
+  parser.value("--shapes", &args->shapes);
+  parser.value("--plot", &args->plot);
+  parser.value("--report", &args->report);
+  parser.custom("--modes", [args](const char* text, std::string*) {
+    return parse_count_list("quality", "--modes", text, &args->options.mode_counts);
+  });
+  parser.whole("--samples", 0, 1000000, &args->options.specificity_samples);
+  parser.whole("--candidates", 0, 1000000, &args->options.specificity_candidates);
+  parser.whole("--seed", 0, UINT64_MAX, &args->options.seed);
+  parser.whole("--threads", 0, 64, &args->options.threads);
+  parser.unknown_word("option");
+  parser.positional([args](const char* text, std::string* error) {
+    if (args->model != nullptr) {
+      *error = std::string("unexpected argument '") + text + "'";
+      return false;
+    }
+    args->model = text;
+    return true;
+  });
+  switch (parser.parse_or_report("ssmkit quality", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       *exit_code = kExitOk;
       return false;
-    } else if (std::strcmp(arg, "--json") == 0) {
-      args->json = true;
-    } else if (std::strcmp(arg, "--no-surface") == 0) {
-      args->options.surface_distances = false;
-    } else if (std::strcmp(arg, "--shapes") == 0) {
-      if (!take()) return false;
-      args->shapes = value;
-    } else if (std::strcmp(arg, "--plot") == 0) {
-      if (!take()) return false;
-      args->plot = value;
-    } else if (std::strcmp(arg, "--report") == 0) {
-      if (!take()) return false;
-      args->report = value;
-    } else if (std::strcmp(arg, "--modes") == 0) {
-      if (!take() || !parse_count_list("quality", "--modes", value, &args->options.mode_counts)) {
-        return false;
-      }
-    } else if (std::strcmp(arg, "--samples") == 0) {
-      if (!take() || !parse_unsigned("--samples", value, 1000000, &number)) return false;
-      args->options.specificity_samples = number;
-    } else if (std::strcmp(arg, "--candidates") == 0) {
-      if (!take() || !parse_unsigned("--candidates", value, 1000000, &number)) return false;
-      args->options.specificity_candidates = number;
-    } else if (std::strcmp(arg, "--seed") == 0) {
-      if (!take() || !parse_unsigned("--seed", value, UINT64_MAX, &number)) return false;
-      args->options.seed = number;
-    } else if (std::strcmp(arg, "--threads") == 0) {
-      if (!take() || !parse_unsigned("--threads", value, 64, &number)) return false;
-      args->options.threads = static_cast<unsigned>(number);
-    } else if (arg[0] == '-' && arg[1] != '\0') {
-      std::fprintf(stderr, "ssmkit quality: unknown option '%s'\n", arg);
+    case ssmtools::ArgumentParser::Outcome::kError:
       return false;
-    } else if (args->model == nullptr) {
-      args->model = arg;
-    } else {
-      std::fprintf(stderr, "ssmkit quality: unexpected argument '%s'\n", arg);
-      return false;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
+  if (no_surface) args->options.surface_distances = false;
   if (args->model == nullptr || args->shapes == nullptr) {
     usage(stderr);
     return false;
