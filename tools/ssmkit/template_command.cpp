@@ -16,7 +16,7 @@
 
 #include "../common/output_paths.h"
 #include "commands.h"
-#include "common/number_parse.h"
+#include "common/argument_parser.h"
 #include "core/arena.h"
 #include "core/crc32c.h"
 #include "core/diagnostics.h"
@@ -148,92 +148,83 @@ bool parse_number(const char* option, const char* text, double* out,
 
 bool parse(int argc, char** argv, TemplateArguments* args, int* exit_code) {
   *exit_code = kExitUsage;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    const char* value = nullptr;
-    auto take = [&]() {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit template: %s needs a value\n", arg);
+  // Each handler prints its own message (parse_number, parse_reading), so *error stays empty.
+  ssmtools::ArgumentParser parser;
+  const char* const axes[3] = {"--width", "--length", "--height"};
+  for (int k = 0; k < 3; ++k) {
+    const char* flag = axes[k];
+    parser.custom(flag, [args, k, flag](const char* text, std::string*) {
+      return parse_number(flag, text, &args->measurement[k]);
+    });
+  }
+  parser.custom("--soft-tissue", [args](const char* text, std::string*) {
+    // The kernel's bound: a soft tissue of 30 mm or more is refused.
+    double number = 0;
+    if (!parse_number("--soft-tissue", text, &number, 0, 30, ssmtools::Interval::kOpenAbove)) {
+      return false;
+    }
+    for (double& t : args->options.soft_tissue_mm) t = number;
+    args->set_options.soft_tissue_mm = number;
+    return true;
+  });
+  parser.custom("--measure", [args](const char* text, std::string*) {
+    if (args->reading_count == ssm::fit::kMaxSetMeasurements) {
+      std::fprintf(stderr, "ssmkit template: more than %d --measure\n",
+                   ssm::fit::kMaxSetMeasurements);
+      return false;
+    }
+    if (!parse_reading(text, &args->readings[args->reading_count])) return false;
+    for (int r = 0; r < args->reading_count; ++r) {
+      if (args->readings[r].id == args->readings[args->reading_count].id) {
+        std::fprintf(stderr, "ssmkit template: --measure %s is given twice\n",
+                     ssm::cranio::measurement_definition(args->readings[r].id)->name);
         return false;
       }
-      value = argv[++i];
-      return true;
-    };
+    }
+    ++args->reading_count;
+    return true;
+  });
+  parser.custom("--age-months", [args](const char* text, std::string*) {
     double number = 0;
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+    if (!parse_number("--age-months", text, &number)) return false;
+    if (!(number >= 1 && number <= 24 && number == std::floor(number))) {
+      std::fprintf(stderr, "ssmkit template: --age-months %s: the WHO table covers whole "
+                   "months 1..24\n", text);
+      return false;
+    }
+    args->age_months = static_cast<int>(number);
+    return true;
+  });
+  parser.custom("--sex", [args](const char* text, std::string*) {
+    if (std::strcmp(text, "F") != 0 && std::strcmp(text, "M") != 0) {
+      std::fprintf(stderr, "ssmkit template: --sex '%s': expected F or M\n", text);
+      return false;
+    }
+    args->sex = text[0];
+    return true;
+  });
+  parser.custom("--frame", [args](const char* text, std::string*) {
+    if (std::strcmp(text, "head") != 0 && std::strcmp(text, "model") != 0) {
+      std::fprintf(stderr, "ssmkit template: --frame '%s': expected head or model\n", text);
+      return false;
+    }
+    args->head_frame = std::strcmp(text, "head") == 0;
+    return true;
+  });
+  parser.value("--model", &args->model);
+  parser.value("--out", &args->out);
+  parser.value("--report", &args->report);
+  parser.value("--uncertainty", &args->uncertainty);
+  parser.value("--picture", &args->picture);
+  switch (parser.parse_or_report("ssmkit template", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       usage(stdout);
       *exit_code = kExitOk;
       return false;
-    } else if (std::strcmp(arg, "--width") == 0) {
-      if (!take() || !parse_number(arg, value, &args->measurement[0])) return false;
-    } else if (std::strcmp(arg, "--length") == 0) {
-      if (!take() || !parse_number(arg, value, &args->measurement[1])) return false;
-    } else if (std::strcmp(arg, "--height") == 0) {
-      if (!take() || !parse_number(arg, value, &args->measurement[2])) return false;
-    } else if (std::strcmp(arg, "--soft-tissue") == 0) {
-      // The kernel's bound: a soft tissue of 30 mm or more is refused.
-      if (!take() || !parse_number(arg, value, &number, 0, 30, ssmtools::Interval::kOpenAbove)) {
-        return false;
-      }
-      for (double& t : args->options.soft_tissue_mm) t = number;
-      args->set_options.soft_tissue_mm = number;
-    } else if (std::strcmp(arg, "--measure") == 0) {
-      if (!take()) return false;
-      if (args->reading_count == ssm::fit::kMaxSetMeasurements) {
-        std::fprintf(stderr, "ssmkit template: more than %d --measure\n",
-                     ssm::fit::kMaxSetMeasurements);
-        return false;
-      }
-      if (!parse_reading(value, &args->readings[args->reading_count])) return false;
-      for (int r = 0; r < args->reading_count; ++r) {
-        if (args->readings[r].id == args->readings[args->reading_count].id) {
-          std::fprintf(stderr, "ssmkit template: --measure %s is given twice\n",
-                       ssm::cranio::measurement_definition(args->readings[r].id)->name);
-          return false;
-        }
-      }
-      ++args->reading_count;
-    } else if (std::strcmp(arg, "--age-months") == 0) {
-      if (!take() || !parse_number(arg, value, &number)) return false;
-      if (!(number >= 1 && number <= 24 && number == std::floor(number))) {
-        std::fprintf(stderr, "ssmkit template: --age-months %s: the WHO table covers whole "
-                     "months 1..24\n", value);
-        return false;
-      }
-      args->age_months = static_cast<int>(number);
-    } else if (std::strcmp(arg, "--sex") == 0) {
-      if (!take()) return false;
-      if (std::strcmp(value, "F") != 0 && std::strcmp(value, "M") != 0) {
-        std::fprintf(stderr, "ssmkit template: --sex '%s': expected F or M\n", value);
-        return false;
-      }
-      args->sex = value[0];
-    } else if (std::strcmp(arg, "--frame") == 0) {
-      if (!take()) return false;
-      if (std::strcmp(value, "head") != 0 && std::strcmp(value, "model") != 0) {
-        std::fprintf(stderr, "ssmkit template: --frame '%s': expected head or model\n", value);
-        return false;
-      }
-      args->head_frame = std::strcmp(value, "head") == 0;
-    } else if (std::strcmp(arg, "--model") == 0) {
-      if (!take()) return false;
-      args->model = value;
-    } else if (std::strcmp(arg, "--out") == 0) {
-      if (!take()) return false;
-      args->out = value;
-    } else if (std::strcmp(arg, "--report") == 0) {
-      if (!take()) return false;
-      args->report = value;
-    } else if (std::strcmp(arg, "--uncertainty") == 0) {
-      if (!take()) return false;
-      args->uncertainty = value;
-    } else if (std::strcmp(arg, "--picture") == 0) {
-      if (!take()) return false;
-      args->picture = value;
-    } else {
-      std::fprintf(stderr, "ssmkit template: unknown argument '%s'\n", arg);
+    case ssmtools::ArgumentParser::Outcome::kError:
       return false;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   const char* names[3] = {"--width", "--length", "--height"};
   int thesis_given = 0;
