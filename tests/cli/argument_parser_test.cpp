@@ -193,5 +193,17 @@ TEST(ArgumentParser, AMissingValueCanCountAsUnknown) {
   EXPECT_TRUE(parser.stopped_at_unknown());
 }
 
+TEST(ArgumentParser, AFlagCanSayWhatItNeeds) {
+  ArgumentParser parser;
+  const char* model = nullptr;
+  parser.value("--model", &model);
+  parser.needs("--model", "a MODEL file");
+  std::string error;
+  Args missing({"--model"});
+  EXPECT_EQ(parser.parse(missing.argc(), missing.argv(), &error), Outcome::kError);
+  EXPECT_EQ(error, "--model needs a MODEL file");
+  EXPECT_FALSE(parser.stopped_at_unknown());
+}
+
 }  // namespace
 }  // namespace ssmtools

@@ -79,6 +79,12 @@ class ArgumentParser {
       return parse_decimal_uint_as(text, min, max, name, out, error);
     });
   }
+  // The missing-value message of an added flag: "FLAG needs WHAT" (default "a value").
+  void needs(const char* flag, const char* what) {
+    for (Rule& rule : rules_) {
+      if (std::strcmp(rule.name, flag) == 0) rule.needs = what;
+    }
+  }
   // --flag VALUE checked and stored by `take`.
   void custom(const char* flag, Handler take) {
     Rule rule;
@@ -124,7 +130,7 @@ class ArgumentParser {
             *error = std::string("unknown ") + unknown_word_ + " '" + arg + "'";
             unknown_ = true;
           } else {
-            *error = std::string(arg) + " needs a value";
+            *error = std::string(arg) + " needs " + rule->needs;
           }
           return Outcome::kError;
         }
@@ -154,6 +160,7 @@ class ArgumentParser {
   struct Rule {
     const char* name = "";
     bool takes_value = true;
+    const char* needs = "a value";
     Handler take;
   };
 

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "common/argument_parser.h"
 #include "json_text.h"
 #include "core/diagnostics.h"
 #include "mesh/mesh_io.h"
@@ -231,34 +232,30 @@ void print_info_usage(bool to_stderr) {
 
 int info_command(int argc, char** argv) {
   InfoArguments args;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
+  ssmtools::ArgumentParser parser;
+  parser.flag("--json", &args.json);
+  parser.value("--model", &args.model);
+  parser.needs("--model", "a MODEL file");
+  parser.flag("--allow-non-manifold", &args.read.validation.allow_non_manifold_edges);
+  parser.flag("--allow-duplicates", &args.read.validation.allow_duplicate_faces);
+  parser.unknown_word("option");
+  parser.positional([&args](const char* text, std::string* error) {
+    if (args.mesh != nullptr) {
+      *error = std::string("one MESH only (got '") + args.mesh + "' and '" + text + "')";
+      return false;
+    }
+    args.mesh = text;
+    return true;
+  });
+  switch (parser.parse_or_report("ssmkit info", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp:
       print_info_usage(false);
       return kExitOk;
-    }
-    if (std::strcmp(arg, "--json") == 0) {
-      args.json = true;
-    } else if (std::strcmp(arg, "--model") == 0) {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "ssmkit info: --model needs a MODEL file\n");
-        return kExitUsage;
-      }
-      args.model = argv[++i];
-    } else if (std::strcmp(arg, "--allow-non-manifold") == 0) {
-      args.read.validation.allow_non_manifold_edges = true;
-    } else if (std::strcmp(arg, "--allow-duplicates") == 0) {
-      args.read.validation.allow_duplicate_faces = true;
-    } else if (arg[0] == '-' && arg[1] != '\0') {
-      std::fprintf(stderr, "ssmkit info: unknown option '%s'\n", arg);
-      print_info_usage(true);
+    case ssmtools::ArgumentParser::Outcome::kError:
+      if (parser.stopped_at_unknown()) print_info_usage(true);
       return kExitUsage;
-    } else if (args.mesh == nullptr) {
-      args.mesh = arg;
-    } else {
-      std::fprintf(stderr, "ssmkit info: one MESH only (got '%s' and '%s')\n", args.mesh, arg);
-      return kExitUsage;
-    }
+    case ssmtools::ArgumentParser::Outcome::kOk:
+      break;
   }
   if (args.model != nullptr) {
     if (args.mesh != nullptr) {
