@@ -63,4 +63,16 @@ const double kWhoHeadCircumferenceCm[2][24][5] = {
     },
 };
 
+WhoComparison compare_with_who(double head_circumference_cm, int age_months, bool male) {
+  const double* row = kWhoHeadCircumferenceCm[male ? 1 : 0][age_months - 1];
+  WhoComparison out;
+  out.p3_cm = row[0];
+  out.p50_cm = row[2];
+  out.p97_cm = row[4];
+  out.band = head_circumference_cm < row[0]   ? "below the 3rd centile"
+             : head_circumference_cm > row[4] ? "above the 97th centile"
+                                              : "3rd-97th centile";
+  return out;
+}
+
 }  // namespace ssm::cranio

@@ -15,6 +15,7 @@
 #include "core/file_io.h"
 #include "cranio/measurements.h"
 #include "cranio/who_head_circumference.h"
+#include "fit/template_readouts.h"
 #include "geometry/vec3.h"
 #include "json_text.h"
 #include "mesh/mesh_io.h"
@@ -180,102 +181,49 @@ bool describe_template(const ssm::model::ModelView& view, TemplateResult* result
   }
   result->sd_mean = result->sd.empty() ? 0 : sum / static_cast<double>(result->sd.size());
   result->mahalanobis = result->from_set ? result->set_fit.mahalanobis : result->fit.mahalanobis;
-  // The landmarks as exact surface points (barycentric on their triangle) and the head frame
-  // of src/cranio/measurement_registry.h: origin between the porions, lateral to the left, up
-  // towards the vertex, forward = up x lateral.
-  const char* names[4] = {"porion_left", "porion_right", "nasion", "occiput"};
-  double model_landmarks[4][3] = {};
-  for (int l = 0; l < 4; ++l) {
-    bool found = false;
-    for (const auto& record : view.landmarks) {
-      if (view.string(record.name_offset, record.name_length) != names[l]) continue;
-      uint32_t vertices[3] = {record.element, record.element, record.element};
-      double weights[3] = {1, 0, 0};
-      if (record.kind != static_cast<uint32_t>(ssm::model::LandmarkKind::kVertex)) {
-        for (int j = 0; j < 3; ++j) {
-          vertices[j] = view.triangles[3 * size_t{record.element} + j];
-          weights[j] = record.barycentric[j];
-        }
-      }
-      for (int c = 0; c < 3; ++c) {
-        model_landmarks[l][c] = 0;
-        for (int j = 0; j < 3; ++j) {
-          model_landmarks[l][c] += weights[j] * result->mesh.positions[3 * size_t{vertices[j]} + c];
-        }
-      }
-      found = true;
-    }
-    if (!found) {
-      std::fprintf(stderr, "ssmkit template: the model has no landmark %s\n", names[l]);
-      return false;
-    }
-  }
-  ssm::cranio::RegistryLandmarks registry_landmarks;
-  for (int c = 0; c < 3; ++c) {
-    registry_landmarks.porion_left[c] = model_landmarks[0][c];
-    registry_landmarks.porion_right[c] = model_landmarks[1][c];
-    registry_landmarks.nasion[c] = model_landmarks[2][c];
-    registry_landmarks.occiput[c] = model_landmarks[3][c];
-  }
-  double frame[12];
-  ssm::Diagnostics frame_diag;
-  if (ssm::cranio::measure_definitions(result->mesh.positions, registry_landmarks,
-                                       result->registry_mm, frame,
-                                       frame_diag) != ssm::Status::kOk) {
-    std::fprintf(stderr, "ssmkit template: %s\n", frame_diag.message());
+  // The read-outs on the exact landmark surface points (fit/template_readouts.h); the head
+  // indices describe the bone, the circumference at the skin adds the mean contact tissue.
+  double tissue = 0;
+  for (double t : result->options.soft_tissue_mm) tissue += t / ssm::fit::kContactCount;
+  if (result->from_set) tissue = result->set_options.soft_tissue_mm;
+  ssm::fit::TemplateReadouts readouts;
+  ssm::Diagnostics diag;
+  if (ssm::fit::template_readouts(view, result->mesh, tissue, &readouts, diag) !=
+      ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
     return false;
   }
+  const double* frame = readouts.head_frame;
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 3; ++c) result->head_frame[r][c] = frame[3 * r + c];
   }
+  for (int k = 0; k < ssm::cranio::kRegistryMeasurementCount; ++k) {
+    result->registry_mm[k] = readouts.registry_mm[k];
+  }
   for (int l = 0; l < 4; ++l) {
-    float p[3] = {static_cast<float>(model_landmarks[l][0]),
-                  static_cast<float>(model_landmarks[l][1]),
-                  static_cast<float>(model_landmarks[l][2])};
+    const double* model_landmark = readouts.landmarks[l];
+    float p[3] = {static_cast<float>(model_landmark[0]), static_cast<float>(model_landmark[1]),
+                  static_cast<float>(model_landmark[2])};
     if (result->head_frame_output) ssm::cranio::to_head_frame(frame, p);
     for (int c = 0; c < 3; ++c) {
-      result->landmarks[l][c] = result->head_frame_output ? p[c] : model_landmarks[l][c];
+      result->landmarks[l][c] = result->head_frame_output ? p[c] : model_landmark[c];
     }
   }
-  auto point_of = [&](int l) {
-    return ssm::cranio::Vec3{model_landmarks[l][0], model_landmarks[l][1], model_landmarks[l][2]};
-  };
-
-  // Head circumference, cephalic index and CVAI of the template, by the definitions of
-  // src/cranio/measurements.h. They describe the bone; the circumference at the skin adds the
-  // soft tissue all round (2 pi t, t the mean contact thickness) to compare with the WHO tape
-  // measure.
-  ssm::cranio::BaseLandmarks base;
-  base.porion_left = point_of(0);
-  base.porion_right = point_of(1);
-  base.nasion = point_of(2);
-  base.occiput = point_of(3);
-  ssm::cranio::Measurements head;
-  ssm::Diagnostics diag;
-  if (ssm::cranio::measure_head(result->mesh.view(), base, &head, diag) == ssm::Status::kOk) {
-    double tissue = 0;
-    for (double t : result->options.soft_tissue_mm) tissue += t / ssm::fit::kContactCount;
-    if (result->from_set) tissue = result->set_options.soft_tissue_mm;
-    result->measured = true;
-    result->head_circumference_bone_mm = head.head_circumference;
-    result->head_circumference_skin_mm = head.head_circumference + 2 * M_PI * tissue;
-    result->cephalic_index = head.cephalic_index;
-    result->cvai = head.cvai;
-    result->max_width_mm = head.max_width;
-    result->max_length_mm = head.max_length;
-  } else {
-    result->indices_error = diag.message();
-  }
+  result->measured = readouts.measured;
+  result->indices_error = readouts.indices_error;
+  result->head_circumference_bone_mm = readouts.head_circumference_bone_mm;
+  result->head_circumference_skin_mm = readouts.head_circumference_skin_mm;
+  result->cephalic_index = readouts.cephalic_index;
+  result->cvai = readouts.cvai;
+  result->max_width_mm = readouts.max_width_mm;
+  result->max_length_mm = readouts.max_length_mm;
   if (result->measured && result->age_months >= 1) {
-    const double* row =
-        ssm::cranio::kWhoHeadCircumferenceCm[result->sex == 'M' ? 1 : 0][result->age_months - 1];
-    result->who_p3_cm = row[0];
-    result->who_p50_cm = row[2];
-    result->who_p97_cm = row[4];
-    const double cm = result->head_circumference_skin_mm / 10;
-    result->who_band = cm < row[0]   ? "below the 3rd centile"
-                       : cm > row[4] ? "above the 97th centile"
-                                     : "3rd-97th centile";
+    const ssm::cranio::WhoComparison who = ssm::cranio::compare_with_who(
+        result->head_circumference_skin_mm / 10, result->age_months, result->sex == 'M');
+    result->who_p3_cm = who.p3_cm;
+    result->who_p50_cm = who.p50_cm;
+    result->who_p97_cm = who.p97_cm;
+    result->who_band = who.band;
   }
   // The files are written in the head frame (unless --frame model).
   if (result->head_frame_output) ssm::cranio::to_head_frame(frame, result->mesh.positions);
