@@ -102,13 +102,13 @@ ssm_unit(geometry)
 ssm_unit(mesh DEPS core LIBS OpenMeshCore)
 ssm_unit(query DEPS core geometry LIBS embree TBB::tbb)
 ssm_unit(param DEPS core LIBS Eigen3::Eigen PRIVATE_LIBS ${MUMPS_DMUMPS_LIBRARY})
-ssm_unit(image DEPS core)
+ssm_unit(image DEPS core geometry)
 target_include_directories(ssm_param SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
 # Layer 2.
 ssm_unit(bvh DEPS core geometry)
 ssm_unit(model DEPS core query LIBS Eigen3::Eigen)
 ssm_unit(geodesic DEPS core mesh LIBS Eigen3::Eigen)
-ssm_unit(cranio DEPS core mesh LIBS Eigen3::Eigen)
+ssm_unit(cranio DEPS core geometry mesh LIBS Eigen3::Eigen)
 # Layer 3.
 ssm_unit(fit DEPS bvh core cranio mesh model query LIBS Eigen3::Eigen)
 ssm_unit(correspond DEPS core geodesic geometry mesh param query LIBS Eigen3::Eigen)
@@ -120,6 +120,8 @@ ssm_unit(statismo DEPS core model PRIVATE_LIBS PkgConfig::HDF5)
 # Layer 4. The default cranial model's recipe: generator + correspondence + model building.
 ssm_unit(cranio_model DEPS core correspond cranio fit geodesic image mesh model population query
          LIBS Eigen3::Eigen)
+# Layer 4. The reconstruction of removed regions, leave one out (Sec. 6.3): model building + fit.
+ssm_unit(reconstruction DEPS core fit mesh model query LIBS Eigen3::Eigen)
 target_compile_definitions(ssm_core PUBLIC SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
 
 # Every unit together, for the tools, tests and benchmarks.
