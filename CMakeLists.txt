@@ -301,6 +301,8 @@ if(SSM_SANITIZE)
 endif()
 set_tests_properties(abi.python PROPERTIES ENVIRONMENT "${SSM_PYTHON_ENV}")
 
+# The C/C++ layout (.clang-format): every source conforms (scripts/check-format --fix applies it).
+add_test(NAME style.clang_format COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-format)
 # The layering: every #include of src/ against the units' CMake DEPS and docs/architecture.md.
 add_test(NAME architecture.layers
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/architecture/check_layers.py

@@ -25,8 +25,8 @@ ssm_status resolve_options(const ssm_context_options* given, const char* functio
   if (given == nullptr) {
     return SSM_OK;
   }
-  const ssm_status status = ssm::abi::read_options(
-      nullptr, given, sizeof(ssm_context_options), function, out);
+  const ssm_status status =
+      ssm::abi::read_options(nullptr, given, sizeof(ssm_context_options), function, out);
   if (status != SSM_OK) {
     return status;
   }
@@ -37,8 +37,8 @@ ssm_status resolve_options(const ssm_context_options* given, const char* functio
   }
   const long long level = ssm::raw_enum_value(out->log_level);
   if (level < SSM_LOG_DEBUG || level > SSM_LOG_OFF) {
-    return fail(nullptr, Status::kInvalidArgument,
-                "%s: log_level %lld is not an ssm_log_level", function, level);
+    return fail(nullptr, Status::kInvalidArgument, "%s: log_level %lld is not an ssm_log_level",
+                function, level);
   }
   return SSM_OK;
 }
@@ -68,8 +68,7 @@ extern "C" {
 
 SSM_API ssm_status ssm_context_options_default(ssm_context_options* options) {
   if (options == nullptr) {
-    return fail(nullptr, Status::kNullArgument,
-                "ssm_context_options_default: options is NULL");
+    return fail(nullptr, Status::kNullArgument, "ssm_context_options_default: options is NULL");
   }
   options->struct_size = sizeof(ssm_context_options);
   options->arena_bytes = kDefaultArenaBytes;
@@ -83,8 +82,7 @@ SSM_API ssm_status ssm_context_options_default(ssm_context_options* options) {
 SSM_API ssm_status ssm_context_memory_required(const ssm_context_options* options,
                                                size_t* out_bytes) {
   if (out_bytes == nullptr) {
-    return fail(nullptr, Status::kNullArgument,
-                "ssm_context_memory_required: out_bytes is NULL");
+    return fail(nullptr, Status::kNullArgument, "ssm_context_memory_required: out_bytes is NULL");
   }
   *out_bytes = 0;
   ssm_context_options resolved;
@@ -100,8 +98,7 @@ SSM_API ssm_status ssm_context_create(void* memory, size_t memory_size,
                                       const ssm_context_options* options,
                                       ssm_context** out_context) {
   if (out_context == nullptr) {
-    return fail(nullptr, Status::kNullArgument,
-                "ssm_context_create: out_context is NULL");
+    return fail(nullptr, Status::kNullArgument, "ssm_context_create: out_context is NULL");
   }
   *out_context = nullptr;
   if (memory == nullptr) {
@@ -202,8 +199,7 @@ SSM_API ssm_status ssm_context_memory_usage(const ssm_context* handle,
   }
   const ssm_context* context = lease.context();
   if (out_usage == nullptr) {
-    return fail(context, Status::kNullArgument,
-                "ssm_context_memory_usage: out_usage is NULL");
+    return fail(context, Status::kNullArgument, "ssm_context_memory_usage: out_usage is NULL");
   }
   const ssm_status size =
       ssm::abi::check_output_size(context, out_usage, "ssm_context_memory_usage", "out_usage");
@@ -223,8 +219,9 @@ SSM_API ssm_status ssm_context_memory_usage(const ssm_context* handle,
 SSM_API ssm_status ssm_context_set_log_callback(ssm_context* handle, ssm_log_fn callback,
                                                 void* user, ssm_log_level level) {
   Lease lease;
-  const ssm_status status = lease.take(handle, Kind::kContext, Use::kExclusive, Use::kNone,
-                                       ssm::abi::kNoPool, "ssm_context_set_log_callback", "context");
+  const ssm_status status =
+      lease.take(handle, Kind::kContext, Use::kExclusive, Use::kNone, ssm::abi::kNoPool,
+                 "ssm_context_set_log_callback", "context");
   if (status != SSM_OK) {
     return status;
   }

@@ -93,8 +93,7 @@ ssm_status find(const void* handle, Kind kind, const char* function, const char*
   if (s.retired_generation == generation) {
     if (s.retired_how == Retired::kContextDestroyed) {
       return fail(nullptr, Status::kInvalidHandle,
-                  "%s: %s's context was destroyed (use after ssm_context_destroy)", function,
-                  name);
+                  "%s: %s's context was destroyed (use after ssm_context_destroy)", function, name);
     }
     return fail(nullptr, Status::kInvalidHandle, "%s: %s was %s (use after %s)", function, name,
                 kind == Kind::kModel ? "closed" : "destroyed", closer(kind));
@@ -216,8 +215,9 @@ ssm_status Lease::take(const void* handle, Kind kind, Use use, Use context_use, 
     return busy(function, "the context of ", name);
   }
   if ((c.pools & pools) != 0) {
-    return busy(function, pools == kFitPool ? "the surface-fit worker pool of the context of "
-                                            : "the query worker pool of the context of ",
+    return busy(function,
+                pools == kFitPool ? "the surface-fit worker pool of the context of "
+                                  : "the query worker pool of the context of ",
                 name);
   }
   add_use(s, use);
@@ -237,8 +237,7 @@ ssm_status Lease::take(const void* handle, Kind kind, Use use, Use context_use, 
   return SSM_OK;
 }
 
-ssm_status Lease::take_second(const void* handle, Use use, const char* function,
-                              const char* name) {
+ssm_status Lease::take_second(const void* handle, Use use, const char* function, const char* name) {
   std::lock_guard<std::mutex> lock(g_mutex);
   const Kind kind = g_slots[slot_].kind;
   uint32_t slot = kNoSlot;

@@ -65,9 +65,13 @@ class Lease {
   ssm_status take_second(const void* handle, Use use, const char* function, const char* name);
 
   template <typename T>
-  T* object() const { return static_cast<T*>(object_); }
+  T* object() const {
+    return static_cast<T*>(object_);
+  }
   template <typename T>
-  T* second() const { return static_cast<T*>(second_object_); }
+  T* second() const {
+    return static_cast<T*>(second_object_);
+  }
   ssm_context* context() const { return context_; }
 
   // Retires the first handle (close / destroy): it is invalid from now on, and later calls

@@ -33,7 +33,7 @@ struct ssm_context {
   size_t block_bytes;
   ssm::Arena arena;
   ssm::Diagnostics error;
-  ssm::LogSink log;          // forwards to log_callback (see forward_log in abi_context.cpp)
+  ssm::LogSink log;  // forwards to log_callback (see forward_log in abi_context.cpp)
   ssm_log_fn log_callback;
   void* log_user;
   uint32_t thread_count;

@@ -102,8 +102,8 @@ ssm_status to_similarity(const ssm_context* context, const ssm_similarity* given
 ssm_status check_flag_option(const ssm_context* context, const char* function, const char* field,
                              uint32_t value) {
   if (value > 1) {
-    return fail(context, Status::kInvalidArgument, "%s: option %s is %u (must be 0 or 1)",
-                function, field, value);
+    return fail(context, Status::kInvalidArgument, "%s: option %s is %u (must be 0 or 1)", function,
+                field, value);
   }
   return SSM_OK;
 }
@@ -172,8 +172,7 @@ SSM_API ssm_status ssm_model_open_with_options(ssm_context* context_handle, cons
   constexpr const char* kFunction = "ssm_model_open";
   Lease lease;  // the arena grows: no other call on this context meanwhile
   const ssm_status context_status = lease.take(context_handle, Kind::kContext, Use::kExclusive,
-                                               Use::kNone, ssm::abi::kNoPool, kFunction,
-                                               "context");
+                                               Use::kNone, ssm::abi::kNoPool, kFunction, "context");
   if (context_status != SSM_OK) {
     return context_status;
   }
@@ -228,12 +227,13 @@ SSM_API ssm_status ssm_model_open_with_options(ssm_context* context_handle, cons
   // needs the surface fitter.
   if (resolved.max_fit_points == 0) {
     (void)model->surface_fitter_error.fail(
-        Status::kUnsupported, "the model was opened without surface-fit capacity (open it "
+        Status::kUnsupported,
+        "the model was opened without surface-fit capacity (open it "
         "with ssm_model_open_with_options; ssm_model_open_options.max_fit_points = 0)");
   } else {
-    const Status surface = model->surface_fitter.init(view, resolved.max_fit_points,
-                                                      resolved.max_fit_triangles, arena,
-                                                      model->surface_fitter_error);
+    const Status surface =
+        model->surface_fitter.init(view, resolved.max_fit_points, resolved.max_fit_triangles, arena,
+                                   model->surface_fitter_error);
     if (surface == Status::kOutOfMemory) {
       arena.reset(begin);
       return fail(context, surface,
@@ -246,9 +246,10 @@ SSM_API ssm_status ssm_model_open_with_options(ssm_context* context_handle, cons
         ssm::Diagnostics pool_error;
         if (context->fit_pool.start(context->thread_count, pool_error) != Status::kOk) {
           arena.reset(begin);
-          return fail(context, Status::kInternal, "%s: starting the surface fit's worker "
-                      "threads (context thread_count %u): %s", kFunction,
-                      context->thread_count, pool_error.message());
+          return fail(context, Status::kInternal,
+                      "%s: starting the surface fit's worker "
+                      "threads (context thread_count %u): %s",
+                      kFunction, context->thread_count, pool_error.message());
         }
       }
       model->surface_fitter.use_pool(&context->fit_pool);
@@ -266,9 +267,8 @@ SSM_API ssm_status ssm_model_open_with_options(ssm_context* context_handle, cons
                 kFunction, ssm::abi::kHandleSlots);
   }
   model->magic = ssm_model::kAliveMagic;
-  context->log.log(ssm::LogLevel::kDebug,
-                   "%s: %u points, %u modes, %zu triangles; %zu arena bytes", kFunction,
-                   view.point_count, view.mode_count, view.triangle_count(),
+  context->log.log(ssm::LogLevel::kDebug, "%s: %u points, %u modes, %zu triangles; %zu arena bytes",
+                   kFunction, view.point_count, view.mode_count, view.triangle_count(),
                    model->arena_end - begin);
   *out_model = static_cast<ssm_model*>(handle);
   return SSM_OK;
@@ -276,8 +276,8 @@ SSM_API ssm_status ssm_model_open_with_options(ssm_context* context_handle, cons
 
 SSM_API ssm_status ssm_model_close(ssm_model* handle) {
   Lease lease;
-  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kExclusive, ssm::abi::kNoPool,
-                                       "ssm_model_close", "model");
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kExclusive,
+                                       ssm::abi::kNoPool, "ssm_model_close", "model");
   if (status != SSM_OK) {
     return status;
   }
@@ -295,8 +295,8 @@ SSM_API ssm_status ssm_model_close(ssm_model* handle) {
 SSM_API ssm_status ssm_model_info(const ssm_model* handle, ssm_model_properties* out_info) {
   constexpr const char* kFunction = "ssm_model_info";
   Lease lease;
-  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared, ssm::abi::kNoPool,
-                                       kFunction, "model");
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared,
+                                       ssm::abi::kNoPool, kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
@@ -329,12 +329,12 @@ SSM_API ssm_status ssm_model_info(const ssm_model* handle, ssm_model_properties*
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_model_metadata(const ssm_model* handle, uint32_t index,
-                                      const char** out_key, const char** out_value) {
+SSM_API ssm_status ssm_model_metadata(const ssm_model* handle, uint32_t index, const char** out_key,
+                                      const char** out_value) {
   constexpr const char* kFunction = "ssm_model_metadata";
   Lease lease;
-  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared, ssm::abi::kNoPool,
-                                       kFunction, "model");
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared,
+                                       ssm::abi::kNoPool, kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
@@ -357,8 +357,8 @@ SSM_API ssm_status ssm_model_landmark(const ssm_model* handle, uint32_t index,
                                       ssm_landmark* out_landmark) {
   constexpr const char* kFunction = "ssm_model_landmark";
   Lease lease;
-  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared, ssm::abi::kNoPool,
-                                       kFunction, "model");
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared,
+                                       ssm::abi::kNoPool, kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
@@ -373,9 +373,8 @@ SSM_API ssm_status ssm_model_landmark(const ssm_model* handle, uint32_t index,
   }
   const ModelView& view = model->projector.view();
   if (index >= view.landmarks.size()) {
-    return fail(model->context, Status::kNotFound,
-                "%s: index %u, but the model has %zu landmarks", kFunction, index,
-                view.landmarks.size());
+    return fail(model->context, Status::kNotFound, "%s: index %u, but the model has %zu landmarks",
+                kFunction, index, view.landmarks.size());
   }
   const ssm::model::LandmarkRecord& record = view.landmarks[index];
   ssm_landmark filled;
@@ -394,16 +393,17 @@ SSM_API ssm_status ssm_model_region(const ssm_model* handle, uint32_t index, con
                                     const uint32_t** out_vertices, size_t* out_count) {
   constexpr const char* kFunction = "ssm_model_region";
   Lease lease;
-  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared, ssm::abi::kNoPool,
-                                       kFunction, "model");
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared,
+                                       ssm::abi::kNoPool, kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
   const ssm_model* model = lease.object<ssm_model>();
   if (out_name == nullptr || out_vertices == nullptr || out_count == nullptr) {
     return fail(model->context, Status::kNullArgument, "%s: %s is NULL", kFunction,
-                out_name == nullptr ? "out_name" : out_vertices == nullptr ? "out_vertices"
-                                                                           : "out_count");
+                out_name == nullptr       ? "out_name"
+                : out_vertices == nullptr ? "out_vertices"
+                                          : "out_count");
   }
   const ModelView& view = model->projector.view();
   if (index >= view.regions.size()) {
@@ -475,9 +475,8 @@ SSM_API ssm_status ssm_model_landmark_position(const ssm_model* handle, uint32_t
   }
   const ModelView& view = model->projector.view();
   if (index >= view.landmarks.size()) {
-    return fail(model->context, Status::kNotFound,
-                "%s: index %u, but the model has %zu landmarks", kFunction, index,
-                view.landmarks.size());
+    return fail(model->context, Status::kNotFound, "%s: index %u, but the model has %zu landmarks",
+                kFunction, index, view.landmarks.size());
   }
   if (vertex_float_count < 3 * size_t{view.point_count}) {
     return fail(model->context, Status::kBufferTooSmall,
@@ -504,29 +503,30 @@ SSM_API ssm_status ssm_model_instance(const ssm_model* handle, const float* weig
                                       float* out_points, size_t out_float_count) {
   constexpr const char* kFunction = "ssm_model_instance";
   Lease lease;
-  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared, ssm::abi::kNoPool,
-                                       kFunction, "model");
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kShared, Use::kShared,
+                                       ssm::abi::kNoPool, kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
   const ssm_model* model = lease.object<ssm_model>();
   const ModelView& view = model->projector.view();
   if (weights == nullptr && weight_count > 0) {
-    return fail(model->context, Status::kNullArgument, "%s: weights is NULL but weight_count is %zu",
-                kFunction, weight_count);
+    return fail(model->context, Status::kNullArgument,
+                "%s: weights is NULL but weight_count is %zu", kFunction, weight_count);
   }
   if (out_points == nullptr) {
     return fail(model->context, Status::kNullArgument, "%s: out_points is NULL", kFunction);
   }
   ssm::model::Similarity similarity;
-  const ssm_status transform_status = to_similarity(model->context, transform, kFunction, &similarity);
+  const ssm_status transform_status =
+      to_similarity(model->context, transform, kFunction, &similarity);
   if (transform_status != SSM_OK) {
     return transform_status;
   }
   ssm::Diagnostics diag;
-  const Status result = ssm::model::model_instance(
-      view, std::span<const float>(weights, weight_count), similarity,
-      std::span<float>(out_points, out_float_count), diag);
+  const Status result =
+      ssm::model::model_instance(view, std::span<const float>(weights, weight_count), similarity,
+                                 std::span<float>(out_points, out_float_count), diag);
   if (result != Status::kOk) {
     return fail(model->context, result, "%s: %s", kFunction, diag.message());
   }
@@ -535,7 +535,8 @@ SSM_API ssm_status ssm_model_instance(const ssm_model* handle, const float* weig
 
 SSM_API ssm_status ssm_model_project_options_default(ssm_project_options* options) {
   if (options == nullptr) {
-    return fail(nullptr, Status::kNullArgument, "ssm_model_project_options_default: options is NULL");
+    return fail(nullptr, Status::kNullArgument,
+                "ssm_model_project_options_default: options is NULL");
   }
   const ssm::model::ProjectOptions defaults;
   options->struct_size = sizeof(ssm_project_options);
@@ -552,8 +553,8 @@ SSM_API ssm_status ssm_model_project(ssm_model* handle, const float* points,
                                      size_t weight_count, ssm_projection* out_projection) {
   constexpr const char* kFunction = "ssm_model_project";
   Lease lease;
-  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kShared, ssm::abi::kNoPool,
-                                       kFunction, "model");
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kShared,
+                                       ssm::abi::kNoPool, kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
@@ -588,8 +589,8 @@ SSM_API ssm_status ssm_model_project(ssm_model* handle, const float* points,
   ssm_project_options resolved;
   (void)ssm_model_project_options_default(&resolved);
   if (options != nullptr) {
-    const ssm_status read = ssm::abi::read_options(context, options, sizeof(ssm_project_options),
-                                                   kFunction, &resolved);
+    const ssm_status read =
+        ssm::abi::read_options(context, options, sizeof(ssm_project_options), kFunction, &resolved);
     if (read != SSM_OK) {
       return read;
     }
@@ -621,7 +622,8 @@ SSM_API ssm_status ssm_model_project(ssm_model* handle, const float* points,
   ssm::Diagnostics diag;
   const Status result = model->projector.project(
       std::span<const float>(points, 3 * point_count),
-      point_ids == nullptr ? std::span<const uint32_t>() : std::span<const uint32_t>(point_ids, point_count),
+      point_ids == nullptr ? std::span<const uint32_t>()
+                           : std::span<const uint32_t>(point_ids, point_count),
       project_options, std::span<float>(out_weights, weight_count), &projection, diag);
   if (result != Status::kOk) {
     return fail(context, result, "%s: %s", kFunction, diag.message());
@@ -646,7 +648,8 @@ SSM_API ssm_status ssm_template_options_default(ssm_template_options* options) {
   }
   const ssm::fit::MeasurementOptions defaults;
   options->struct_size = sizeof(ssm_template_options);
-  for (int c = 0; c < SSM_CONTACT_COUNT; ++c) options->soft_tissue_mm[c] = defaults.soft_tissue_mm[c];
+  for (int c = 0; c < SSM_CONTACT_COUNT; ++c)
+    options->soft_tissue_mm[c] = defaults.soft_tissue_mm[c];
   options->measurement_sd_mm = defaults.measurement_sd_mm;
   for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) {
     options->min_mm[i] = defaults.min_mm[i];
@@ -670,8 +673,8 @@ ssm_status check_template_buffers(const ssm_context* context, const char* functi
                                   const float* out_sd, size_t sd_count) {
   if (weight_count < view.mode_count) {
     return fail(context, Status::kBufferTooSmall,
-                "%s: weight_count %zu is smaller than the model's %u modes", function,
-                weight_count, view.mode_count);
+                "%s: weight_count %zu is smaller than the model's %u modes", function, weight_count,
+                view.mode_count);
   }
   if (out_vertices != nullptr && vertex_float_count < 3 * size_t{view.point_count}) {
     return fail(context, Status::kBufferTooSmall,
@@ -686,9 +689,9 @@ ssm_status check_template_buffers(const ssm_context* context, const char* functi
 }
 
 // The solved template's vertices and posterior SD into the caller's optional arrays.
-ssm_status write_template_shape(ssm_model* model, const ssm_context* context,
-                                const char* function, float* out_vertices,
-                                size_t vertex_float_count, float* out_sd, size_t sd_count) {
+ssm_status write_template_shape(ssm_model* model, const ssm_context* context, const char* function,
+                                float* out_vertices, size_t vertex_float_count, float* out_sd,
+                                size_t sd_count) {
   ssm::Diagnostics diag;
   if (out_vertices != nullptr &&
       model->fitter.vertices(std::span<float>(out_vertices, vertex_float_count), diag) !=
@@ -704,19 +707,17 @@ ssm_status write_template_shape(ssm_model* model, const ssm_context* context,
 
 }  // namespace
 
-SSM_API ssm_status ssm_template_from_measurements(ssm_model* handle,
-                                                  const double measurements_mm[SSM_MEASUREMENT_COUNT],
-                                                  const ssm_template_options* options,
-                                                  float* out_weights, size_t weight_count,
-                                                  float* out_vertices, size_t vertex_float_count,
-                                                  float* out_sd, size_t sd_count,
-                                                  ssm_template_result* out_result) {
+SSM_API ssm_status ssm_template_from_measurements(
+    ssm_model* handle, const double measurements_mm[SSM_MEASUREMENT_COUNT],
+    const ssm_template_options* options, float* out_weights, size_t weight_count,
+    float* out_vertices, size_t vertex_float_count, float* out_sd, size_t sd_count,
+    ssm_template_result* out_result) {
   static_assert(SSM_MEASUREMENT_COUNT == ssm::fit::kMeasurementCount);
   static_assert(SSM_CONTACT_COUNT == ssm::fit::kContactCount);
   constexpr const char* kFunction = "ssm_template_from_measurements";
   Lease lease;
-  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kShared, ssm::abi::kNoPool,
-                                       kFunction, "model");
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kShared,
+                                       ssm::abi::kNoPool, kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
@@ -731,9 +732,8 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* handle,
                 model->fitter_error.message());
   }
   const ModelView& view = model->projector.view();
-  const ssm_status buffers = check_template_buffers(context, kFunction, view, weight_count,
-                                                    out_vertices, vertex_float_count, out_sd,
-                                                    sd_count);
+  const ssm_status buffers = check_template_buffers(
+      context, kFunction, view, weight_count, out_vertices, vertex_float_count, out_sd, sd_count);
   if (buffers != SSM_OK) {
     return buffers;
   }
@@ -753,14 +753,14 @@ SSM_API ssm_status ssm_template_from_measurements(ssm_model* handle,
       return read;
     }
   }
-  const ssm_status flag = check_flag_option(context, kFunction,
-                                            "ssm_template_options.estimate_scale",
-                                            resolved.estimate_scale);
+  const ssm_status flag = check_flag_option(
+      context, kFunction, "ssm_template_options.estimate_scale", resolved.estimate_scale);
   if (flag != SSM_OK) {
     return flag;
   }
   ssm::fit::MeasurementOptions fit_options;
-  for (int c = 0; c < SSM_CONTACT_COUNT; ++c) fit_options.soft_tissue_mm[c] = resolved.soft_tissue_mm[c];
+  for (int c = 0; c < SSM_CONTACT_COUNT; ++c)
+    fit_options.soft_tissue_mm[c] = resolved.soft_tissue_mm[c];
   fit_options.measurement_sd_mm = resolved.measurement_sd_mm;
   for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) {
     fit_options.min_mm[i] = resolved.min_mm[i];
@@ -825,8 +825,8 @@ SSM_API ssm_status ssm_measurement_describe(int32_t id, ssm_measurement_info* ou
   }
   const ssm::cranio::MeasurementDefinition* def = ssm::cranio::measurement_definition(id);
   if (def == nullptr) {
-    return fail(nullptr, Status::kNotFound, "%s: no measurement has id %d (ids 0..%d)",
-                kFunction, id, ssm::cranio::kRegistryMeasurementCount - 1);
+    return fail(nullptr, Status::kNotFound, "%s: no measurement has id %d (ids 0..%d)", kFunction,
+                id, ssm::cranio::kRegistryMeasurementCount - 1);
   }
   ssm_measurement_info filled;
   ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
@@ -854,8 +854,10 @@ SSM_API ssm_status ssm_measurement_find(const char* name, int32_t* out_id) {
   }
   const int id = ssm::cranio::find_measurement(name);
   if (id < 0) {
-    return fail(nullptr, Status::kNotFound, "ssm_measurement_find: no measurement is called "
-                "'%.64s'", name);
+    return fail(nullptr, Status::kNotFound,
+                "ssm_measurement_find: no measurement is called "
+                "'%.64s'",
+                name);
   }
   *out_id = id;
   return SSM_OK;
@@ -879,15 +881,11 @@ SSM_API ssm_status ssm_template_set_options_default(ssm_template_set_options* op
   return SSM_OK;
 }
 
-SSM_API ssm_status ssm_template_from_measurement_set(ssm_model* handle,
-                                                     const ssm_measurement_value* values,
-                                                     size_t value_count,
-                                                     const ssm_template_set_options* options,
-                                                     float* out_weights, size_t weight_count,
-                                                     float* out_vertices,
-                                                     size_t vertex_float_count, float* out_sd,
-                                                     size_t sd_count,
-                                                     ssm_template_set_result* out_result) {
+SSM_API ssm_status ssm_template_from_measurement_set(
+    ssm_model* handle, const ssm_measurement_value* values, size_t value_count,
+    const ssm_template_set_options* options, float* out_weights, size_t weight_count,
+    float* out_vertices, size_t vertex_float_count, float* out_sd, size_t sd_count,
+    ssm_template_set_result* out_result) {
   constexpr const char* kFunction = "ssm_template_from_measurement_set";
   Lease lease;
   const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kShared,
@@ -906,9 +904,8 @@ SSM_API ssm_status ssm_template_from_measurement_set(ssm_model* handle,
                 model->fitter_error.message());
   }
   const ModelView& view = model->projector.view();
-  const ssm_status buffers = check_template_buffers(context, kFunction, view, weight_count,
-                                                    out_vertices, vertex_float_count, out_sd,
-                                                    sd_count);
+  const ssm_status buffers = check_template_buffers(
+      context, kFunction, view, weight_count, out_vertices, vertex_float_count, out_sd, sd_count);
   if (buffers != SSM_OK) {
     return buffers;
   }
@@ -1031,8 +1028,8 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
                                    size_t vertex_float_count, ssm_fit_result* out_result) {
   constexpr const char* kFunction = "ssm_fit_surface";
   Lease lease;
-  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kShared, ssm::abi::kFitPool,
-                                       kFunction, "model");
+  const ssm_status status = lease.take(handle, Kind::kModel, Use::kExclusive, Use::kShared,
+                                       ssm::abi::kFitPool, kFunction, "model");
   if (status != SSM_OK) {
     return status;
   }
@@ -1097,9 +1094,8 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
   ssm_fit_options resolved;
   (void)ssm_fit_options_default(&resolved);
   if (options != nullptr) {
-    const ssm_status read =
-        ssm::abi::read_options(context, options, offsetof(ssm_fit_options, max_mahalanobis),
-                               kFunction, &resolved);
+    const ssm_status read = ssm::abi::read_options(
+        context, options, offsetof(ssm_fit_options, max_mahalanobis), kFunction, &resolved);
     if (read != SSM_OK) {
       return read;
     }
@@ -1118,13 +1114,13 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
       resolved.mahalanobis_policy != SSM_FIT_CONSTRAIN) {
     return fail(context, Status::kInvalidArgument,
                 "%s: ssm_fit_options.mahalanobis_policy is %u (must be SSM_FIT_REFUSE 0 or "
-                "SSM_FIT_CONSTRAIN 1)", kFunction, resolved.mahalanobis_policy);
+                "SSM_FIT_CONSTRAIN 1)",
+                kFunction, resolved.mahalanobis_policy);
   }
   if ((resolved.soft_tissue_mm == nullptr) != (resolved.soft_tissue_count == 0)) {
     return fail(context, Status::kNullArgument,
-                "%s: ssm_fit_options.soft_tissue_mm is %s but soft_tissue_count is %zu",
-                kFunction, resolved.soft_tissue_mm == nullptr ? "NULL" : "set",
-                resolved.soft_tissue_count);
+                "%s: ssm_fit_options.soft_tissue_mm is %s but soft_tissue_count is %zu", kFunction,
+                resolved.soft_tissue_mm == nullptr ? "NULL" : "set", resolved.soft_tissue_count);
   }
   ssm::fit::SurfaceFitterOptions fit_options;
   fit_options.noise_sd_mm = resolved.noise_sd_mm;
@@ -1149,8 +1145,8 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
       out_vertices != nullptr ? std::span<float>(out_vertices, vertex_float_count)
                               : std::span<float>(),
       &result, diag);
-  const bool refused_shape = fitted == Status::kImplausible &&
-                             result.verdict == ssm::fit::FitVerdict::kImplausible;
+  const bool refused_shape =
+      fitted == Status::kImplausible && result.verdict == ssm::fit::FitVerdict::kImplausible;
   if (out_result != nullptr &&
       (fitted == Status::kOk || fitted == Status::kNotConverged || refused_shape)) {
     ssm_fit_result filled;

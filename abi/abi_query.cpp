@@ -40,9 +40,8 @@ ssm_status resolve_scene_options(const ssm_context* context, const ssm_scene_opt
   if (given == nullptr) {
     return SSM_OK;
   }
-  const ssm_status status =
-      ssm::abi::read_options(context, given, offsetof(ssm_scene_options, ring_certificates),
-                             function, out);
+  const ssm_status status = ssm::abi::read_options(
+      context, given, offsetof(ssm_scene_options, ring_certificates), function, out);
   if (status != SSM_OK) {
     return status;
   }
@@ -52,8 +51,8 @@ ssm_status resolve_scene_options(const ssm_context* context, const ssm_scene_opt
                 "%s: build_quality %lld is not LOW, MEDIUM or HIGH", function, quality);
   }
   if (out->max_hits_per_ray == 0 || out->max_hits_per_ray > (1u << 20)) {
-    return fail(context, Status::kInvalidArgument,
-                "%s: max_hits_per_ray %u is outside [1, 2^20]", function, out->max_hits_per_ray);
+    return fail(context, Status::kInvalidArgument, "%s: max_hits_per_ray %u is outside [1, 2^20]",
+                function, out->max_hits_per_ray);
   }
   if (out->ring_certificates > 1) {
     return fail(context, Status::kInvalidArgument, "%s: ring_certificates %u is not 0 or 1",
@@ -142,8 +141,7 @@ SSM_API ssm_status ssm_scene_memory_required(const ssm_context* handle, uint32_t
   if (out_memory == nullptr) {
     return fail(context, Status::kNullArgument, "%s: out_memory is NULL", function);
   }
-  const ssm_status size =
-      ssm::abi::check_output_size(context, out_memory, function, "out_memory");
+  const ssm_status size = ssm::abi::check_output_size(context, out_memory, function, "out_memory");
   if (size != SSM_OK) return size;
   ssm_scene_options resolved;
   status = resolve_scene_options(context, options, function, &resolved);
@@ -158,11 +156,10 @@ SSM_API ssm_status ssm_scene_memory_required(const ssm_context* handle, uint32_t
   ssm_scene_memory filled;
   ssm::abi::clear_output(&filled);  // padding too: no stack bytes reach the caller
   filled.arena_bytes = sizeof(ssm_scene) + alignof(ssm_scene) +
-                       ssm::query::TriangleScene::arena_bytes_required(
-                           vertex_count, triangle_count, threads, scene_options);
-  ssm::query::TriangleScene::embree_bytes_estimate(triangle_count, scene_options,
-                                                   &filled.embree_steady_bytes,
-                                                   &filled.embree_peak_bytes);
+                       ssm::query::TriangleScene::arena_bytes_required(vertex_count, triangle_count,
+                                                                       threads, scene_options);
+  ssm::query::TriangleScene::embree_bytes_estimate(
+      triangle_count, scene_options, &filled.embree_steady_bytes, &filled.embree_peak_bytes);
   ssm::abi::write_output(out_memory, filled);
   return SSM_OK;
 }
@@ -185,7 +182,8 @@ SSM_API ssm_status ssm_scene_create(ssm_context* handle, const float* vertices,
   status = resolve_scene_options(context, options, function, &resolved);
   if (status != SSM_OK) return status;
   if (!context->query_device.created()) {
-    const Status device_status = context->query_device.create(context->thread_count, context->error);
+    const Status device_status =
+        context->query_device.create(context->thread_count, context->error);
     if (device_status != Status::kOk) {
       (void)context->error.add_context("%s: ", function);
       return ssm::abi::to_c(device_status);
@@ -195,8 +193,8 @@ SSM_API ssm_status ssm_scene_create(ssm_context* handle, const float* vertices,
   void* memory = context->arena.allocate(sizeof(ssm_scene), alignof(ssm_scene));
   if (memory == nullptr) {
     return fail(context, Status::kOutOfMemory,
-                "%s: the context arena has %zu bytes free, not enough for a scene handle",
-                function, context->arena.available());
+                "%s: the context arena has %zu bytes free, not enough for a scene handle", function,
+                context->arena.available());
   }
   auto* scene = new (memory) ssm_scene;
   const Status build_status =
@@ -234,8 +232,8 @@ SSM_API ssm_status ssm_scene_create(ssm_context* handle, const float* vertices,
 
 SSM_API ssm_status ssm_scene_destroy(ssm_scene* handle) {
   Lease lease;
-  const ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kExclusive, ssm::abi::kNoPool, "ssm_scene_destroy",
-                                 "scene");
+  const ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kExclusive,
+                                       ssm::abi::kNoPool, "ssm_scene_destroy", "scene");
   if (status != SSM_OK) return status;
   ssm_scene* scene = lease.object<ssm_scene>();
   ssm_context* context = scene->context;
@@ -259,8 +257,8 @@ SSM_API ssm_status ssm_scene_destroy(ssm_scene* handle) {
 SSM_API ssm_status ssm_scene_get_info(const ssm_scene* handle, ssm_scene_info* out_info) {
   const char* function = "ssm_scene_get_info";
   Lease lease;
-  ssm_status status = lease.take(handle, Kind::kScene, Use::kShared, Use::kShared, ssm::abi::kNoPool, function,
-                                 "scene");
+  ssm_status status = lease.take(handle, Kind::kScene, Use::kShared, Use::kShared,
+                                 ssm::abi::kNoPool, function, "scene");
   if (status != SSM_OK) return status;
   const ssm_scene* scene = lease.object<ssm_scene>();
   if (out_info == nullptr) {
@@ -292,8 +290,8 @@ SSM_API ssm_status ssm_scene_closest_points(ssm_scene* handle, const float* poin
                                             float* out_barycentrics, float* out_distances) {
   const char* function = "ssm_scene_closest_points";
   Lease lease;
-  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared, ssm::abi::kQueryPool, function,
-                                 "scene");
+  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared,
+                                 ssm::abi::kQueryPool, function, "scene");
   if (status != SSM_OK) return status;
   ssm_scene* scene = lease.object<ssm_scene>();
   const ssm_context* context = scene->context;
@@ -324,8 +322,8 @@ SSM_API ssm_status ssm_scene_first_hits(ssm_scene* handle, const float* origins,
                                         float* out_barycentrics, float* out_points) {
   const char* function = "ssm_scene_first_hits";
   Lease lease;
-  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared, ssm::abi::kQueryPool, function,
-                                 "scene");
+  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared,
+                                 ssm::abi::kQueryPool, function, "scene");
   if (status != SSM_OK) return status;
   ssm_scene* scene = lease.object<ssm_scene>();
   ssm_context* context = scene->context;
@@ -342,13 +340,12 @@ SSM_API ssm_status ssm_scene_first_hits(ssm_scene* handle, const float* origins,
 }
 
 SSM_API ssm_status ssm_scene_thickness(ssm_scene* handle, const float* origins,
-                                       const float* directions, size_t count,
-                                       float* out_thickness, uint32_t* out_crossings,
-                                       size_t* out_unresolved) {
+                                       const float* directions, size_t count, float* out_thickness,
+                                       uint32_t* out_crossings, size_t* out_unresolved) {
   const char* function = "ssm_scene_thickness";
   Lease lease;
-  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared, ssm::abi::kQueryPool, function,
-                                 "scene");
+  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared,
+                                 ssm::abi::kQueryPool, function, "scene");
   if (status != SSM_OK) return status;
   ssm_scene* scene = lease.object<ssm_scene>();
   ssm_context* context = scene->context;
@@ -379,12 +376,11 @@ SSM_API ssm_status ssm_scene_thickness(ssm_scene* handle, const float* origins,
 
 SSM_API ssm_status ssm_scene_all_hits(ssm_scene* handle, const float origin[3],
                                       const float direction[3], float* out_t,
-                                      uint32_t* out_triangles, size_t capacity,
-                                      size_t* out_count) {
+                                      uint32_t* out_triangles, size_t capacity, size_t* out_count) {
   const char* function = "ssm_scene_all_hits";
   Lease lease;
-  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared, ssm::abi::kNoPool, function,
-                                 "scene");
+  ssm_status status = lease.take(handle, Kind::kScene, Use::kExclusive, Use::kShared,
+                                 ssm::abi::kNoPool, function, "scene");
   if (status != SSM_OK) return status;
   ssm_scene* scene = lease.object<ssm_scene>();
   ssm_context* context = scene->context;
@@ -411,8 +407,8 @@ SSM_API ssm_status ssm_scene_all_hits(ssm_scene* handle, const float origin[3],
   *out_count = stored;
   if (hit_status != Status::kOk) {
     return fail(context, Status::kBufferTooSmall,
-                "%s: the ray crosses the surface more than max_hits_per_ray = %u times",
-                function, scene->scene.max_hits_per_ray());
+                "%s: the ray crosses the surface more than max_hits_per_ray = %u times", function,
+                scene->scene.max_hits_per_ray());
   }
   if (hits.size() > capacity) {
     return fail(context, Status::kBufferTooSmall,
@@ -439,8 +435,7 @@ SSM_API ssm_status ssm_surface_distance(const ssm_scene* a_handle, const ssm_sce
   if (out_report == nullptr) {
     return fail(context, Status::kNullArgument, "%s: out_report is NULL", function);
   }
-  const ssm_status size =
-      ssm::abi::check_output_size(context, out_report, function, "out_report");
+  const ssm_status size = ssm::abi::check_output_size(context, out_report, function, "out_report");
   if (size != SSM_OK) return size;
   ssm::query::SurfaceDistanceOptions options;
   options.roi_a = roi_a;
@@ -448,9 +443,8 @@ SSM_API ssm_status ssm_surface_distance(const ssm_scene* a_handle, const ssm_sce
   options.per_vertex_a = out_per_vertex_a;
   options.per_vertex_b = out_per_vertex_b;
   ssm::query::SurfaceDistanceReport report;
-  const Status distance_status =
-      ssm::query::surface_distance(a->scene, b->scene, options, context->arena, &report,
-                                   context->error);
+  const Status distance_status = ssm::query::surface_distance(
+      a->scene, b->scene, options, context->arena, &report, context->error);
   if (distance_status != Status::kOk) {
     (void)context->error.add_context("%s: ", function);
     return ssm::abi::to_c(distance_status);

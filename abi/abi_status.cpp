@@ -56,8 +56,7 @@ SSM_API const char* ssm_last_error(const ssm_context* handle) {
 
 SSM_API ssm_status ssm_crc32c(const void* data, size_t size, uint32_t crc, uint32_t* out_crc) {
   if (out_crc == nullptr) {
-    return ssm::abi::fail(nullptr, ssm::Status::kNullArgument,
-                          "ssm_crc32c: out_crc is NULL");
+    return ssm::abi::fail(nullptr, ssm::Status::kNullArgument, "ssm_crc32c: out_crc is NULL");
   }
   if (data == nullptr && size != 0) {
     return ssm::abi::fail(nullptr, ssm::Status::kNullArgument,

@@ -69,10 +69,12 @@ const Targets& targets() {
     std::mt19937_64 rng(2026);
     std::normal_distribution<double> normal;
     std::vector<float> b;
-    for (uint32_t k = 0; k < view.mode_count; ++k) b.push_back(static_cast<float>(0.8 * std::sqrt(view.variances[k]) * normal(rng)));
+    for (uint32_t k = 0; k < view.mode_count; ++k)
+      b.push_back(static_cast<float>(0.8 * std::sqrt(view.variances[k]) * normal(rng)));
     model::Similarity pose;
     pose.scale = 1.05;
-    pose.rotation = Eigen::AngleAxisd(0.2, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
+    pose.rotation =
+        Eigen::AngleAxisd(0.2, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
     pose.translation = Eigen::Vector3d(20, -35, 8);
     t.instance.resize(3 * size_t{view.point_count});
     Diagnostics diag;
@@ -95,14 +97,16 @@ const Targets& targets() {
       const auto key = std::minmax(a, c);
       auto [it, inserted] = midpoint.try_emplace(key, static_cast<uint32_t>(t.mesh.vertex_count()));
       if (inserted) {
-        for (int k = 0; k < 3; ++k) t.mesh.positions.push_back(0.5f * (t.instance[3 * a + k] + t.instance[3 * c + k]));
+        for (int k = 0; k < 3; ++k)
+          t.mesh.positions.push_back(0.5f * (t.instance[3 * a + k] + t.instance[3 * c + k]));
       }
       return it->second;
     };
     for (size_t i = 0; i < view.triangles.size(); i += 3) {
       const uint32_t a = view.triangles[i], c1 = view.triangles[i + 1], c2 = view.triangles[i + 2];
       const uint32_t ab = middle(a, c1), bc = middle(c1, c2), ca = middle(c2, a);
-      t.mesh.triangles.insert(t.mesh.triangles.end(), {a, ab, ca, ab, c1, bc, ca, bc, c2, ab, bc, ca});
+      t.mesh.triangles.insert(t.mesh.triangles.end(),
+                              {a, ab, ca, ab, c1, bc, ca, bc, c2, ab, bc, ca});
     }
     return t;
   }();
@@ -113,7 +117,8 @@ double mean_vertex_error(const std::vector<float>& fitted) {
   const std::vector<float>& truth = targets().instance;
   double sum = 0;
   for (size_t v = 0; v < truth.size() / 3; ++v) {
-    sum += std::sqrt(std::pow(fitted[3 * v] - truth[3 * v], 2) + std::pow(fitted[3 * v + 1] - truth[3 * v + 1], 2) +
+    sum += std::sqrt(std::pow(fitted[3 * v] - truth[3 * v], 2) +
+                     std::pow(fitted[3 * v + 1] - truth[3 * v + 1], 2) +
                      std::pow(fitted[3 * v + 2] - truth[3 * v + 2], 2));
   }
   return sum / double(truth.size() / 3);
@@ -123,8 +128,10 @@ template <bool kMesh>
 void kernel_fit(benchmark::State& state) {
   const model::ModelView& view = head().view;
   const Targets& t = targets();
-  const std::span<const float> points = kMesh ? std::span<const float>(t.mesh.positions) : std::span<const float>(t.cloud);
-  const std::span<const uint32_t> triangles = kMesh ? std::span<const uint32_t>(t.mesh.triangles) : std::span<const uint32_t>();
+  const std::span<const float> points =
+      kMesh ? std::span<const float>(t.mesh.positions) : std::span<const float>(t.cloud);
+  const std::span<const uint32_t> triangles =
+      kMesh ? std::span<const uint32_t>(t.mesh.triangles) : std::span<const uint32_t>();
   std::vector<std::byte> memory(fit::SurfaceFitter::workspace_bytes(view, 200000, 400000));
   Arena arena(memory.data(), memory.size());
   fit::SurfaceFitter fitter;
@@ -136,7 +143,8 @@ void kernel_fit(benchmark::State& state) {
   std::vector<float> weights(view.mode_count), fitted(3 * size_t{view.point_count});
   fit::SurfaceFitResult result;
   for (auto _ : state) {
-    const Status status = fitter.fit(points, triangles, {}, fit::SurfaceFitterOptions{}, weights, fitted, &result, diag);
+    const Status status = fitter.fit(points, triangles, {}, fit::SurfaceFitterOptions{}, weights,
+                                     fitted, &result, diag);
     if (status != Status::kOk) {
       state.SkipWithError(diag.message());
       break;
@@ -165,12 +173,14 @@ const DefaultModelCase& default_case() {
   static const DefaultModelCase out = [] {
     DefaultModelCase c;
     Diagnostics diag;
-    if (model::read_file_bytes(SSM_SOURCE_DIR "/data/models/infant-neurocranium.ssm", &c.bytes, diag) != Status::kOk ||
+    if (model::read_file_bytes(SSM_SOURCE_DIR "/data/models/infant-neurocranium.ssm", &c.bytes,
+                               diag) != Status::kOk ||
         model::open_model_view(c.bytes, &c.view, diag) != Status::kOk) {
       return c;
     }
     cranio::PopulationOptions population;
-    population.seed = std::strtoull(std::string(c.view.metadata_value("population_seed")).c_str(), nullptr, 10);
+    population.seed =
+        std::strtoull(std::string(c.view.metadata_value("population_seed")).c_str(), nullptr, 10);
     const auto trained = static_cast<uint32_t>(
         std::strtoul(std::string(c.view.metadata_value("population_count")).c_str(), nullptr, 10));
     cranio::InstanceParameters parameters;
@@ -191,17 +201,22 @@ const DefaultModelCase& default_case() {
       total += 0.5 * (b - a).cross(e - a).norm();
       cumulative.push_back(total);
     }
-    const Eigen::Matrix3d turn = Eigen::AngleAxisd(4.0 * M_PI / 180, Eigen::Vector3d(0.2, 1, 0.4).normalized()).toRotationMatrix();
+    const Eigen::Matrix3d turn =
+        Eigen::AngleAxisd(4.0 * M_PI / 180, Eigen::Vector3d(0.2, 1, 0.4).normalized())
+            .toRotationMatrix();
     const Eigen::Vector3d shift(3, -2, 1.5);
     std::mt19937_64 rng(7);
     std::uniform_real_distribution<double> uniform(0, 1);
     for (int i = 0; i < 50000; ++i) {
-      const size_t t = 3 * size_t(std::lower_bound(cumulative.begin(), cumulative.end(), uniform(rng) * total) - cumulative.begin());
+      const size_t t =
+          3 * size_t(std::lower_bound(cumulative.begin(), cumulative.end(), uniform(rng) * total) -
+                     cumulative.begin());
       double r1 = uniform(rng), r2 = uniform(rng);
       if (r1 + r2 > 1) r1 = 1 - r1, r2 = 1 - r2;
       Eigen::Vector3d p = Eigen::Vector3d::Zero();
       for (int k = 0; k < 3; ++k) {
-        p[k] = (1 - r1 - r2) * x[3 * f[t] + k] + r1 * x[3 * f[t + 1] + k] + r2 * x[3 * f[t + 2] + k];
+        p[k] =
+            (1 - r1 - r2) * x[3 * f[t] + k] + r1 * x[3 * f[t + 1] + k] + r2 * x[3 * f[t + 2] + k];
       }
       p = turn * p + shift;
       for (int k = 0; k < 3; ++k) c.cloud.push_back(static_cast<float>(p[k]));
@@ -282,8 +297,8 @@ void cloud50k_abi(benchmark::State& state, uint32_t threads) {
   ssm_context* context = nullptr;
   ssm_model* model = nullptr;
   if (ssm_context_create(block.data(), block.size(), &context_options, &context) != SSM_OK ||
-      ssm_model_open_with_options(context, c.bytes.data(), c.bytes.size(), &open_options,
-                                  &model) != SSM_OK) {
+      ssm_model_open_with_options(context, c.bytes.data(), c.bytes.size(), &open_options, &model) !=
+          SSM_OK) {
     state.SkipWithError(ssm_last_error(context));
     if (context != nullptr) ssm_context_destroy(context);
     return;
@@ -309,9 +324,18 @@ void cloud50k_abi_1thread(benchmark::State& state) { cloud50k_abi(state, 1); }
 void cloud50k_abi_2threads(benchmark::State& state) { cloud50k_abi(state, 2); }
 
 BENCHMARK(cloud50k_ssm)->Name("fit/surface_cloud50k/ssm")->Unit(benchmark::kMillisecond);
-BENCHMARK(cloud50k_abi_1thread)->Name("fit/surface_cloud50k/abi_1thread")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(cloud50k_abi_2threads)->Name("fit/surface_cloud50k/abi_2threads")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(cloud50k_ssm_2threads)->Name("fit/surface_cloud50k/ssm_2threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(cloud50k_abi_1thread)
+    ->Name("fit/surface_cloud50k/abi_1thread")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(cloud50k_abi_2threads)
+    ->Name("fit/surface_cloud50k/abi_2threads")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(cloud50k_ssm_2threads)
+    ->Name("fit/surface_cloud50k/ssm_2threads")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(cloud50k_baseline)->Name("fit/surface_cloud50k/baseline")->Unit(benchmark::kMillisecond);
 
 // ---- The previous modelling implementation, verbatim but for its distance report -----------
@@ -325,7 +349,8 @@ struct PreviousOptions {
 };
 
 // One third of the adjacent triangles' area per vertex (the A_i of eq. 6.2).
-std::vector<double> vertex_areas(std::span<const float> positions, std::span<const uint32_t> triangles) {
+std::vector<double> vertex_areas(std::span<const float> positions,
+                                 std::span<const uint32_t> triangles) {
   std::vector<double> areas(positions.size() / 3, 0.0);
   for (size_t t = 0; t + 2 < triangles.size(); t += 3) {
     const float* a = &positions[3 * size_t{triangles[t]}];
@@ -339,9 +364,9 @@ std::vector<double> vertex_areas(std::span<const float> positions, std::span<con
   return areas;
 }
 
-
-Status previous_fit_surface(const model::ModelView& model, MeshView target, const PreviousOptions& options,
-                            std::vector<float>* weights, uint32_t* iterations, Diagnostics& diag) {
+Status previous_fit_surface(const model::ModelView& model, MeshView target,
+                            const PreviousOptions& options, std::vector<float>* weights,
+                            uint32_t* iterations, Diagnostics& diag) {
   const uint32_t m = model.point_count;
   const uint32_t d = model.mode_count;
   const auto n = static_cast<uint32_t>(target.vertex_count());
@@ -354,15 +379,19 @@ Status previous_fit_surface(const model::ModelView& model, MeshView target, cons
                      "for the model-to-target distance; mesh it first)");
   }
   if (!options.roi.empty() && options.roi.size() != m) {
-    return diag.fail(Status::kInvalidArgument, "fit_surface: ROI has %zu entries, the model %u "
-                     "vertices", options.roi.size(), m);
+    return diag.fail(Status::kInvalidArgument,
+                     "fit_surface: ROI has %zu entries, the model %u "
+                     "vertices",
+                     options.roi.size(), m);
   }
   if (!(options.noise_sd_mm > 0) || options.max_iterations == 0) {
     return diag.fail(Status::kInvalidArgument,
                      "fit_surface: needs noise_sd_mm > 0 and max_iterations > 0");
   }
   for (float c : target.positions) {
-    if (!std::isfinite(c)) return diag.fail(Status::kNonFinite, "fit_surface: the target has a NaN or infinite coordinate");
+    if (!std::isfinite(c))
+      return diag.fail(Status::kNonFinite,
+                       "fit_surface: the target has a NaN or infinite coordinate");
   }
   auto in_roi = [&](uint32_t v) { return options.roi.empty() || options.roi[v] != 0; };
 
@@ -384,7 +413,8 @@ Status previous_fit_surface(const model::ModelView& model, MeshView target, cons
   for (uint32_t v = 0; v < m; ++v) model_total += in_roi(v) ? model_area[v] : 0.0;
   for (double a : target_area) target_total += a;
   if (!(model_total > 0) || !(target_total > 0)) {
-    return diag.fail(Status::kInvalidArgument, "fit_surface: the model ROI or the target has "
+    return diag.fail(Status::kInvalidArgument,
+                     "fit_surface: the model ROI or the target has "
                      "no area");
   }
   const double alpha = options.noise_sd_mm * options.noise_sd_mm / m;
@@ -400,16 +430,19 @@ Status previous_fit_surface(const model::ModelView& model, MeshView target, cons
   }
   model_centre /= model_weight;
   for (uint32_t j = 0; j < n; ++j) {
-    target_centre += target_area[j] *
-                     Eigen::Vector3d(target.positions[3 * j], target.positions[3 * j + 1], target.positions[3 * j + 2]);
+    target_centre +=
+        target_area[j] * Eigen::Vector3d(target.positions[3 * j], target.positions[3 * j + 1],
+                                         target.positions[3 * j + 2]);
   }
   target_centre /= target_total;
   double model_radius = 0, target_radius = 0;
   for (uint32_t v = 0; v < m; ++v) {
-    if (in_roi(v)) model_radius += model_area[v] * (mean.segment<3>(3 * v) - model_centre).squaredNorm();
+    if (in_roi(v))
+      model_radius += model_area[v] * (mean.segment<3>(3 * v) - model_centre).squaredNorm();
   }
   for (uint32_t j = 0; j < n; ++j) {
-    const Eigen::Vector3d q(target.positions[3 * j], target.positions[3 * j + 1], target.positions[3 * j + 2]);
+    const Eigen::Vector3d q(target.positions[3 * j], target.positions[3 * j + 1],
+                            target.positions[3 * j + 2]);
     target_radius += target_area[j] * (q - target_centre).squaredNorm();
   }
   model::Similarity transform;
@@ -436,9 +469,9 @@ Status previous_fit_surface(const model::ModelView& model, MeshView target, cons
   face_normals(target.positions, target.triangles, &target_normals);
 
   struct Pair {
-    uint32_t vertex;           // model vertex
-    Eigen::Vector3d point;     // its partner on / of the target
-    Eigen::Vector3d normal;    // the surface normal the residual is measured along
+    uint32_t vertex;         // model vertex
+    Eigen::Vector3d point;   // its partner on / of the target
+    Eigen::Vector3d normal;  // the surface normal the residual is measured along
     double weight;
   };
   Eigen::VectorXd b = Eigen::VectorXd::Zero(d);
@@ -459,7 +492,8 @@ Status previous_fit_surface(const model::ModelView& model, MeshView target, cons
     }
     face_normals(placed, model.triangles, &model_normals);
     auto placed_at = [&](uint32_t v) {
-      return Eigen::Vector3d(placed[3 * size_t{v}], placed[3 * size_t{v} + 1], placed[3 * size_t{v} + 2]);
+      return Eigen::Vector3d(placed[3 * size_t{v}], placed[3 * size_t{v} + 1],
+                             placed[3 * size_t{v} + 2]);
     };
     // Closest-point pairs, both directions (eq. 6.2); the energy is the point-to-point one.
     pairs.clear();
@@ -477,14 +511,17 @@ Status previous_fit_surface(const model::ModelView& model, MeshView target, cons
     const size_t first_reverse = pairs.size();
     for (uint32_t j = 0; j < n; ++j) {
       query::ClosestPoint hit;
-      if (!model_scene.scene().closest_point(&target.positions[3 * size_t{j}], INFINITY, &hit)) continue;
+      if (!model_scene.scene().closest_point(&target.positions[3 * size_t{j}], INFINITY, &hit))
+        continue;
       const uint32_t* t = &model.triangles[3 * size_t{hit.triangle}];
       const float bary[3] = {1 - hit.u - hit.v, hit.u, hit.v};
-      const int corner = bary[0] >= bary[1] ? (bary[0] >= bary[2] ? 0 : 2) : (bary[1] >= bary[2] ? 1 : 2);
+      const int corner =
+          bary[0] >= bary[1] ? (bary[0] >= bary[2] ? 0 : 2) : (bary[1] >= bary[2] ? 1 : 2);
       const uint32_t l = t[corner];
       if (!in_roi(l)) continue;
-      pairs.push_back({l, Eigen::Vector3d(target.positions[3 * j], target.positions[3 * j + 1],
-                                          target.positions[3 * j + 2]),
+      pairs.push_back({l,
+                       Eigen::Vector3d(target.positions[3 * j], target.positions[3 * j + 1],
+                                       target.positions[3 * j + 2]),
                        model_normals[hit.triangle], target_area[j]});
       used_area += target_area[j];
     }
@@ -519,8 +556,8 @@ Status previous_fit_surface(const model::ModelView& model, MeshView target, cons
       rows(row, 0) = options.estimate_scale ? root * pair.normal.dot(x) : 0.0;
       rows.block<1, 3>(row, 1) = root * x.cross(pair.normal).transpose();
       rows.block<1, 3>(row, 4) = root * pair.normal.transpose();
-      rows.block(row, 7, 1, d) =
-          root * (rotation_scale.transpose() * pair.normal).transpose() * modes.middleRows<3>(3 * pair.vertex);
+      rows.block(row, 7, 1, d) = root * (rotation_scale.transpose() * pair.normal).transpose() *
+                                 modes.middleRows<3>(3 * pair.vertex);
       residual(row) = root * pair.normal.dot(x - pair.point);
     }
     Eigen::MatrixXd normal = rows.transpose() * rows;
@@ -560,7 +597,8 @@ void previous_fit(benchmark::State& state) {
   uint32_t iterations = 0;
   Diagnostics diag;
   for (auto _ : state) {
-    if (previous_fit_surface(view, t.mesh.view(), PreviousOptions{}, &weights, &iterations, diag) != Status::kOk) {
+    if (previous_fit_surface(view, t.mesh.view(), PreviousOptions{}, &weights, &iterations, diag) !=
+        Status::kOk) {
       state.SkipWithError(diag.message());
       break;
     }
@@ -569,6 +607,9 @@ void previous_fit(benchmark::State& state) {
   state.counters["iterations"] = iterations;
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(previous_fit)->Name("fit/surface/41k_mesh/embree_rebuild")->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(previous_fit)
+    ->Name("fit/surface/41k_mesh/embree_rebuild")
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 }  // namespace

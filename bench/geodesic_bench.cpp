@@ -68,8 +68,12 @@ void run_ssm(benchmark::State& state, ssm::geodesic::InitialStrip strip) {
   state.counters["faces"] = static_cast<double>(f.mesh.face_count());
 }
 
-void BM_ShortestPathSsm(benchmark::State& state) { run_ssm(state, ssm::geodesic::InitialStrip::kSteinerGraph); }
-void BM_ShortestPathDualSsm(benchmark::State& state) { run_ssm(state, ssm::geodesic::InitialStrip::kDualGraph); }
+void BM_ShortestPathSsm(benchmark::State& state) {
+  run_ssm(state, ssm::geodesic::InitialStrip::kSteinerGraph);
+}
+void BM_ShortestPathDualSsm(benchmark::State& state) {
+  run_ssm(state, ssm::geodesic::InitialStrip::kDualGraph);
+}
 
 void BM_ShortestPathCgal(benchmark::State& state) {
   GeodesicFixture& f = fixture();
@@ -95,8 +99,8 @@ void BM_StraightestSsm(benchmark::State& state) {
     const Eigen::Vector3d a = ssm::geodesic::point_position(f.mesh, pair.first);
     const Eigen::Vector3d b = ssm::geodesic::point_position(f.mesh, pair.second);
     ssm::geodesic::StraightestResult result;
-    if (ssm::geodesic::straightest_geodesic(f.mesh, pair.first, b - a, 2.0, Eigen::Vector3d::Zero(), &result,
-                                            nullptr, diag) != ssm::Status::kOk) {
+    if (ssm::geodesic::straightest_geodesic(f.mesh, pair.first, b - a, 2.0, Eigen::Vector3d::Zero(),
+                                            &result, nullptr, diag) != ssm::Status::kOk) {
       state.SkipWithError(diag.message());
       break;
     }
@@ -106,8 +110,13 @@ void BM_StraightestSsm(benchmark::State& state) {
 }
 
 BENCHMARK(BM_ShortestPathSsm)->Name("geodesic/shortest_path/ssm")->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_ShortestPathCgal)->Name("geodesic/shortest_path/cgal")->Unit(benchmark::kMillisecond)->Iterations(2);
-BENCHMARK(BM_ShortestPathDualSsm)->Name("geodesic/shortest_path_dual/ssm")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ShortestPathCgal)
+    ->Name("geodesic/shortest_path/cgal")
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2);
+BENCHMARK(BM_ShortestPathDualSsm)
+    ->Name("geodesic/shortest_path_dual/ssm")
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StraightestSsm)->Name("geodesic/straightest/ssm")->Unit(benchmark::kMicrosecond);
 
 }  // namespace

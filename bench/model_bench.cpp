@@ -88,8 +88,8 @@ struct KernelModel {
   ssm::Arena arena;
   ssm::model::Projector projector;
   std::vector<float> weights;
-  std::vector<float> shape;            // an instance in the model frame
-  std::vector<float> posed_shape;      // the same under a similarity
+  std::vector<float> shape;        // an instance in the model frame
+  std::vector<float> posed_shape;  // the same under a similarity
   ssm::model::Similarity pose;
 
   KernelModel() {
@@ -125,7 +125,8 @@ struct KernelModel {
     shape.resize(3 * kPoints);
     posed_shape.resize(3 * kPoints);
     pose.scale = 1.1;
-    pose.rotation = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    pose.rotation =
+        Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
     pose.translation = Eigen::Vector3d(5, -7, 11);
     (void)ssm::model::model_instance(view, weights, {}, shape, diag);
     (void)ssm::model::model_instance(view, weights, pose, posed_shape, diag);
@@ -193,7 +194,9 @@ void project_dense(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(project_dense)->Name("model/project_20k_50modes/eigen_dense")->Unit(benchmark::kMicrosecond);
+BENCHMARK(project_dense)
+    ->Name("model/project_20k_50modes/eigen_dense")
+    ->Unit(benchmark::kMicrosecond);
 
 void project_pose(benchmark::State& state) {
   KernelModel& m = kernel_model();
@@ -238,6 +241,8 @@ void project_landmarks(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(project_landmarks)->Name("model/project_12_landmarks_50modes/ssm")->Unit(benchmark::kMicrosecond);
+BENCHMARK(project_landmarks)
+    ->Name("model/project_12_landmarks_50modes/ssm")
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -58,13 +58,15 @@ Disc& disc() {
     out->patch = ssm::test::sphere_cap(7, -0.2);
     for (size_t v = 0; v < out->patch.vertex_count(); ++v) {
       double* p = &out->patch.positions[3 * v];
-      const double scale = 1.0 + 0.08 * std::sin(6 * p[0]) * std::sin(5 * p[1]) * std::cos(4 * p[2]);
+      const double scale =
+          1.0 + 0.08 * std::sin(6 * p[0]) * std::sin(5 * p[1]) * std::cos(4 * p[2]);
       for (int k = 0; k < 3; ++k) p[k] *= scale;
     }
     ssm::Diagnostics diag;
     if (ssm::param::boundary_loop(out->patch.view(), &out->loop, diag) != ssm::Status::kOk ||
-        ssm::param::place_boundary(out->patch.view(), out->loop, {}, {}, ssm::param::BaseDomain::kCircle,
-                                   &out->boundary_uv, diag) != ssm::Status::kOk) {
+        ssm::param::place_boundary(out->patch.view(), out->loop, {}, {},
+                                   ssm::param::BaseDomain::kCircle, &out->boundary_uv,
+                                   diag) != ssm::Status::kOk) {
       std::fprintf(stderr, "param bench: %s\n", diag.message());
       std::exit(1);
     }
@@ -83,8 +85,8 @@ Disc& disc() {
         out->border = h;
       }
     }
-    std::fprintf(stderr, "param bench disc: %zu vertices, %zu faces, %zu on the boundary\n", out->patch.vertex_count(),
-                out->patch.triangles.size() / 3, out->loop.size());
+    std::fprintf(stderr, "param bench disc: %zu vertices, %zu faces, %zu on the boundary\n",
+                 out->patch.vertex_count(), out->patch.triangles.size() / 3, out->loop.size());
     return out;
   }();
   return *d;
@@ -95,8 +97,8 @@ class GivenBorder {
  public:
   explicit GivenBorder(const Disc* disc = nullptr) : disc_(disc) {}
   template <typename VertexUVmap, typename VertexIndexMap, typename VertexParameterizedMap>
-  SMP::Error_code parameterize(const CgalMesh& mesh, CgalHalfedge bhd, VertexUVmap uvmap, VertexIndexMap,
-                               VertexParameterizedMap vpmap) {
+  SMP::Error_code parameterize(const CgalMesh& mesh, CgalHalfedge bhd, VertexUVmap uvmap,
+                               VertexIndexMap, VertexParameterizedMap vpmap) {
     std::vector<double> by_vertex(2 * mesh.number_of_vertices(), 0.0);
     for (size_t i = 0; i < disc_->loop.size(); ++i) {
       by_vertex[2 * size_t{disc_->loop[i]}] = disc_->boundary_uv[2 * i];
@@ -122,8 +124,8 @@ void BM_MeanValueSsm(benchmark::State& state) {
     ssm::Diagnostics diag;
     std::vector<double> uv;
     // parameterize_mean_value checks the patch is a disc and the loop its boundary itself.
-    if (ssm::param::parameterize_mean_value(d.patch.view(), d.loop, d.boundary_uv, &uv, &report, diag) !=
-            ssm::Status::kOk) {
+    if (ssm::param::parameterize_mean_value(d.patch.view(), d.loop, d.boundary_uv, &uv, &report,
+                                            diag) != ssm::Status::kOk) {
       state.SkipWithError(diag.message());
       return;
     }
@@ -142,11 +144,13 @@ void BM_MeanValueCgal(benchmark::State& state) {
   Disc& d = disc();
   using DefaultSolver = CGAL::Eigen_solver_traits<
       Eigen::BiCGSTAB<CGAL::Eigen_sparse_matrix<double>::EigenType, Eigen::IncompleteLUT<double>>>;
-  using Parameterizer = SMP::Mean_value_coordinates_parameterizer_3<CgalMesh, GivenBorder, DefaultSolver>;
+  using Parameterizer =
+      SMP::Mean_value_coordinates_parameterizer_3<CgalMesh, GivenBorder, DefaultSolver>;
   double max_diff = -1;
   for (auto _ : state) {
     auto uvmap = d.cgal.add_property_map<CgalVertex, Kernel::Point_2>("v:uv_bench").first;
-    const SMP::Error_code error = SMP::parameterize(d.cgal, Parameterizer(GivenBorder(&d)), d.border, uvmap);
+    const SMP::Error_code error =
+        SMP::parameterize(d.cgal, Parameterizer(GivenBorder(&d)), d.border, uvmap);
     if (error != SMP::OK) {
       state.SkipWithError(SMP::get_error_message(error));
       return;
@@ -158,8 +162,8 @@ void BM_MeanValueCgal(benchmark::State& state) {
         max_diff = std::max(max_diff, std::abs(uvmap[v].x() - d.ssm_uv[2 * v.idx()]));
         max_diff = std::max(max_diff, std::abs(uvmap[v].y() - d.ssm_uv[2 * v.idx() + 1]));
       }
-      std::fprintf(stderr, "param/mean_value: max |uv_ssm - uv_cgal| = %.3g over %zu vertices\n", max_diff,
-                  d.patch.vertex_count());
+      std::fprintf(stderr, "param/mean_value: max |uv_ssm - uv_cgal| = %.3g over %zu vertices\n",
+                   max_diff, d.patch.vertex_count());
       state.ResumeTiming();
     }
     d.cgal.remove_property_map(uvmap);
@@ -169,7 +173,8 @@ void BM_MeanValueCgal(benchmark::State& state) {
     return;
   }
   state.counters["max_abs_diff"] = max_diff;
-  if (max_diff > 1e-6) state.SkipWithError("CGAL and ssm parameter coordinates differ by more than 1e-6");
+  if (max_diff > 1e-6)
+    state.SkipWithError("CGAL and ssm parameter coordinates differ by more than 1e-6");
   state.SetItemsProcessed(state.iterations());
 }
 
@@ -179,8 +184,8 @@ const ssm::param::MeanValueSystem* interior_system(benchmark::State& state) {
   static std::string error = [] {
     Disc& d = disc();
     ssm::Diagnostics diag;
-    return ssm::param::assemble_mean_value_system(d.patch.view(), d.loop, d.boundary_uv, &system, diag) ==
-                   ssm::Status::kOk
+    return ssm::param::assemble_mean_value_system(d.patch.view(), d.loop, d.boundary_uv, &system,
+                                                  diag) == ssm::Status::kOk
                ? std::string()
                : std::string(diag.message());
   }();
@@ -215,7 +220,8 @@ void BM_SolverMumps(benchmark::State& state) {
   for (auto _ : state) {
     Eigen::Matrix<double, Eigen::Dynamic, 2> x;
     ssm::Diagnostics diag;
-    if (ssm::param::solve_multifrontal(system.matrix, system.rhs, &x, nullptr, diag) != ssm::Status::kOk) {
+    if (ssm::param::solve_multifrontal(system.matrix, system.rhs, &x, nullptr, diag) !=
+        ssm::Status::kOk) {
       state.SkipWithError(diag.message());
       return;
     }
@@ -230,8 +236,16 @@ using SparseLuAmd = Eigen::SparseLU<Eigen::SparseMatrix<double>, ssm::param::Sym
 
 }  // namespace
 
-BENCHMARK(BM_MeanValueSsm)->Name("param/mean_value/ssm")->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK(BM_MeanValueCgal)->Name("param/mean_value/cgal")->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK(BM_Solver<SparseLuColamd>)->Name("param/solver/sparselu_colamd")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MeanValueSsm)
+    ->Name("param/mean_value/ssm")
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
+BENCHMARK(BM_MeanValueCgal)
+    ->Name("param/mean_value/cgal")
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
+BENCHMARK(BM_Solver<SparseLuColamd>)
+    ->Name("param/solver/sparselu_colamd")
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Solver<SparseLuAmd>)->Name("param/solver/sparselu_amd")->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SolverMumps)->Name("param/solver/mumps_amf")->Unit(benchmark::kMillisecond);

@@ -33,7 +33,8 @@ SimpleMesh femur() {
   const std::string path = dir + "/data/meshes/femur.off";
   if (std::system(("test -f " + path + " || (mkdir -p " + dir +
                    " && tar -xzf /usr/share/doc/libcgal-demo/data.tar.gz -C " + dir +
-                   " data/meshes/femur.off)").c_str()) != 0) {
+                   " data/meshes/femur.off)")
+                      .c_str()) != 0) {
     std::fprintf(stderr, "cannot extract femur.off from libcgal-demo (run scripts/setup)\n");
     std::exit(1);
   }
@@ -66,9 +67,9 @@ std::vector<float> make_queries(const SimpleMesh& mesh, bool near, size_t count)
   std::mt19937 rng(42);
   float low[3], high[3];
   bounds(mesh, low, high);
-  const float diagonal = std::sqrt((high[0] - low[0]) * (high[0] - low[0]) +
-                                   (high[1] - low[1]) * (high[1] - low[1]) +
-                                   (high[2] - low[2]) * (high[2] - low[2]));
+  const float diagonal =
+      std::sqrt((high[0] - low[0]) * (high[0] - low[0]) + (high[1] - low[1]) * (high[1] - low[1]) +
+                (high[2] - low[2]) * (high[2] - low[2]));
   std::uniform_real_distribution<float> unit(0.0f, 1.0f);
   std::normal_distribution<float> normal;
   std::vector<float> queries(3 * count);
@@ -315,8 +316,9 @@ void first_hit_cgal(benchmark::State& state, std::string mesh_name) {
   size_t r = 0;
   for (auto _ : state) {
     const auto& ray = rays[r];
-    const Kernel::Ray_3 cgal_ray(Kernel::Point_3(ray.origin[0], ray.origin[1], ray.origin[2]),
-                                 Kernel::Vector_3(ray.direction[0], ray.direction[1], ray.direction[2]));
+    const Kernel::Ray_3 cgal_ray(
+        Kernel::Point_3(ray.origin[0], ray.origin[1], ray.origin[2]),
+        Kernel::Vector_3(ray.direction[0], ray.direction[1], ray.direction[2]));
     benchmark::DoNotOptimize(cgal.tree.first_intersection(cgal_ray));
     r = (r + 1) & ((1 << 16) - 1);
   }
@@ -354,17 +356,26 @@ SSM_QUERY_BENCH(closest_cgal, "query/closest_point_near_femur/cgal", "femur", tr
 SSM_QUERY_BENCH(closest_brute, "query/closest_point_near_femur/brute", "femur", true);
 SSM_QUERY_BENCH(closest_ssm, "query/closest_point_box_femur/ssm", "femur", false);
 SSM_QUERY_BENCH(closest_cgal, "query/closest_point_box_femur/cgal", "femur", false);
-SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_sphere82k_batch1/ssm", "sphere", true);
-SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_sphere82k_batch1/ssm_rings", "sphere", true, true);
-SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_near_sphere82k_batch1/cgal_sorted", "sphere", true);
-SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_box_sphere82k_batch1/ssm", "sphere", false);
-SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_box_sphere82k_batch1/ssm_rings", "sphere", false, true);
-SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_box_sphere82k_batch1/cgal_sorted", "sphere", false);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_sphere82k_batch1/ssm", "sphere",
+                true);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_sphere82k_batch1/ssm_rings", "sphere",
+                true, true);
+SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_near_sphere82k_batch1/cgal_sorted",
+                "sphere", true);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_box_sphere82k_batch1/ssm", "sphere",
+                false);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_box_sphere82k_batch1/ssm_rings", "sphere",
+                false, true);
+SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_box_sphere82k_batch1/cgal_sorted",
+                "sphere", false);
 SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_femur_batch1/ssm", "femur", true);
-SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_femur_batch1/ssm_rings", "femur", true, true);
-SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_near_femur_batch1/cgal_sorted", "femur", true);
+SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_near_femur_batch1/ssm_rings", "femur",
+                true, true);
+SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_near_femur_batch1/cgal_sorted", "femur",
+                true);
 SSM_QUERY_BENCH(closest_ssm_batch1, "query/closest_point_box_femur_batch1/ssm", "femur", false);
-SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_box_femur_batch1/cgal_sorted", "femur", false);
+SSM_QUERY_BENCH(closest_cgal_sorted, "query/closest_point_box_femur_batch1/cgal_sorted", "femur",
+                false);
 SSM_QUERY_BENCH(closest_ssm_batch, "query/closest_point_near_sphere82k_batch/ssm", "sphere");
 SSM_QUERY_BENCH(first_hit_ssm, "query/first_hit_sphere82k/ssm", "sphere");
 SSM_QUERY_BENCH(first_hit_cgal, "query/first_hit_sphere82k/cgal", "sphere");

@@ -1,9 +1,9 @@
 // template/<what>/<impl>: measurements -> cranial template on a synthetic head model (icosphere
 // level 5: 10,242 vertices, 50 modes) and on the shipped default model
-// (data/models/infant-neurocranium.ssm, "default_model"). "ssm" is the kernel (Woodbury LM steps over vertex
-// candidates, fixed memory); "naive_dense" is what code without the kernel's structure would do
-// in the same run: Gauss-Newton with a finite-difference Jacobian, every evaluation forming the
-// whole instance and searching every vertex for the vertex, and a dense LDLT per step.
+// (data/models/infant-neurocranium.ssm, "default_model"). "ssm" is the kernel (Woodbury LM steps
+// over vertex candidates, fixed memory); "naive_dense" is what code without the kernel's structure
+// would do in the same run: Gauss-Newton with a finite-difference Jacobian, every evaluation
+// forming the whole instance and searching every vertex for the vertex, and a dense LDLT per step.
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Cholesky>
@@ -31,8 +31,8 @@ const ssm::model::ModelView* default_model() {
   static ssm::model::ModelView view;
   static const bool ok = [] {
     ssm::Diagnostics diag;
-    return ssm::model::read_file_bytes(SSM_SOURCE_DIR "/data/models/infant-neurocranium.ssm", &bytes,
-                                       diag) == ssm::Status::kOk &&
+    return ssm::model::read_file_bytes(SSM_SOURCE_DIR "/data/models/infant-neurocranium.ssm",
+                                       &bytes, diag) == ssm::Status::kOk &&
            ssm::model::open_model_view(bytes, &view, diag) == ssm::Status::kOk;
   }();
   return ok ? &view : nullptr;
@@ -90,13 +90,25 @@ void default_model_from_measurements(benchmark::State& state) {
   }
   run_template(state, *view, kDefaultSkin, kOutputs);
 }
-BENCHMARK(default_model_from_measurements<0>)->Name("template/from_measurements_default_model/ssm")->Unit(benchmark::kMicrosecond);
-BENCHMARK(default_model_from_measurements<1>)->Name("template/from_measurements_vertices_default_model/ssm")->Unit(benchmark::kMicrosecond);
-BENCHMARK(default_model_from_measurements<2>)->Name("template/from_measurements_vertices_sd_default_model/ssm")->Unit(benchmark::kMicrosecond);
+BENCHMARK(default_model_from_measurements<0>)
+    ->Name("template/from_measurements_default_model/ssm")
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(default_model_from_measurements<1>)
+    ->Name("template/from_measurements_vertices_default_model/ssm")
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(default_model_from_measurements<2>)
+    ->Name("template/from_measurements_vertices_sd_default_model/ssm")
+    ->Unit(benchmark::kMicrosecond);
 
-BENCHMARK(from_measurements<0>)->Name("template/from_measurements_10k_50modes/ssm")->Unit(benchmark::kMicrosecond);
-BENCHMARK(from_measurements<1>)->Name("template/from_measurements_vertices_10k_50modes/ssm")->Unit(benchmark::kMicrosecond);
-BENCHMARK(from_measurements<2>)->Name("template/from_measurements_vertices_sd_10k_50modes/ssm")->Unit(benchmark::kMicrosecond);
+BENCHMARK(from_measurements<0>)
+    ->Name("template/from_measurements_10k_50modes/ssm")
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(from_measurements<1>)
+    ->Name("template/from_measurements_vertices_10k_50modes/ssm")
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(from_measurements<2>)
+    ->Name("template/from_measurements_vertices_sd_10k_50modes/ssm")
+    ->Unit(benchmark::kMicrosecond);
 
 // The naive baseline: same objective, same measurement definitions, no structure exploited.
 Eigen::Vector3d measure_all(const Eigen::MatrixXd& modes, const Eigen::VectorXd& mean,
@@ -115,8 +127,10 @@ Eigen::Vector3d measure_all(const Eigen::MatrixXd& modes, const Eigen::VectorXd&
 void naive_dense(benchmark::State& state) {
   const auto& view = head().view;
   const Eigen::Index d = view.mode_count, m3 = 3 * Eigen::Index{view.point_count};
-  const Eigen::MatrixXd modes = Eigen::Map<const Eigen::MatrixXf>(view.modes.data(), m3, d).cast<double>();
-  const Eigen::VectorXd mean = Eigen::Map<const Eigen::VectorXf>(view.mean.data(), m3).cast<double>();
+  const Eigen::MatrixXd modes =
+      Eigen::Map<const Eigen::MatrixXf>(view.modes.data(), m3, d).cast<double>();
+  const Eigen::VectorXd mean =
+      Eigen::Map<const Eigen::VectorXf>(view.mean.data(), m3).cast<double>();
   uint32_t ids[4];
   for (int l = 0; l < 4; ++l) ids[l] = view.landmarks[l].element;
   const Eigen::Vector3d bone(kSkin[0] - 6, kSkin[1] - 6, kSkin[2] - 3);
@@ -134,15 +148,18 @@ void naive_dense(benchmark::State& state) {
         step(k) += 1e-4;
         jacobian.col(k) = (measure_all(modes, mean, step, ids) - g) / 1e-4 / sigma;
       }
-      const Eigen::MatrixXd normal = jacobian.transpose() * jacobian + Eigen::MatrixXd(prior.asDiagonal());
-      const Eigen::VectorXd gradient = jacobian.transpose() * ((g - bone) / sigma) +
-                                       prior.cwiseProduct(theta);
+      const Eigen::MatrixXd normal =
+          jacobian.transpose() * jacobian + Eigen::MatrixXd(prior.asDiagonal());
+      const Eigen::VectorXd gradient =
+          jacobian.transpose() * ((g - bone) / sigma) + prior.cwiseProduct(theta);
       theta -= normal.ldlt().solve(gradient);
     }
     benchmark::DoNotOptimize(theta.data());
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(naive_dense)->Name("template/from_measurements_10k_50modes/naive_dense")->Unit(benchmark::kMillisecond);
+BENCHMARK(naive_dense)
+    ->Name("template/from_measurements_10k_50modes/naive_dense")
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -44,58 +44,59 @@ std::string registry_names() {
 }
 
 void usage(FILE* out) {
-  std::fprintf(out,
-               "usage: ssm-host [options]                 the measurement session\n"
-               "       ssm-host --scan --allowlist FILE [scan options]\n"
-               "       ssm-host --scan-import FILE [scan options]\n"
-               "  --allowlist FILE   devices to use (lines '<driver> <hid|usb> <vid>:<pid> [serial]',\n"
-               "                     driver wedge|digimatic|itn|scanner, or 'opto serial <tty path>\n"
-               "                     [baud=N] [request=?|PRI] [unit=mm|in] [ident=CMD|none]';\n"
-               "                     a caliper line may end in\n"
-               "                     instrument=spreading_caliper[,sliding_caliper], default\n"
-               "                     both); the first caliper entry is used. Without it,\n"
-               "                     readings are typed in.\n"
-               "  --measure NAME[:SD][,NAME[:SD]...]  what the session measures, in order: two or\n"
-               "                     more registry measurements:\n"
-               "%s"
-               "                     SD the reading SD in mm given to the template (default the\n"
-               "                     registry's); default the thesis's three (porion_width,\n"
-               "                     nasion_occiput, vertex_height). Tape measurements are typed;\n"
-               "                     caliper ones come from the caliper (typed without one).\n"
-               "  --frame head|model the template STL in the head frame of its landmarks\n"
-               "                     (default; origin the porion midpoint, x lateral, y forward,\n"
-               "                     z up) or the model frame\n"
-               "  --script FILE|-    non-interactive: typed readings come from FILE (or stdin), no\n"
-               "                     confirmation question; for automation and tests\n"
-               "  --out FILE         report JSON (default measurements.json; scan-fit.json in scan mode)\n"
-               "  --model FILE.ssm   the shape model; default, the shipped infant neurocranium,\n"
-               "                     found in $SSM_MODEL_PATH, then <program>/../share/ssmkit/models:\n"
-               "                     %s\n"
-               "  --no-template      measurements only (or the scan's cloud only): no model, no template\n"
-               "  --template-out FILE  the template mesh, binary STL (default template.stl;\n"
-               "                     scan-template.stl in scan mode)\n"
-               "  --audit FILE       append-only JSON-lines audit log (default ssm-host-audit.jsonl)\n"
-               "  --tolerance MM     agreement tolerance (default 1)\n"
-               "  --readings N       agreeing readings per measurement (default 2, at least 2)\n"
-               "  --timeout-ms N     wait per reading (default 60000; 10000 with --script)\n"
-               "  --range KEY=MIN:MAX  plausibility bounds in mm for a measurement of the session\n"
-               "                     (its registry name; width_auditory_canals for porion_width)\n"
-               "Scan mode (instead of the measurement session): the cloud is written, then the model is\n"
-               "fitted to it (C ABI ssm_fit_surface). The scan must be in the model's frame, roughly:\n"
-               "head facing as the model's (no registration is done here).\n"
-               "  --scan             capture one scan from the allowlist's scanner entry\n"
-               "  --scan-import FILE take the scan from a vendor export (PLY, STL, OBJ) instead\n"
-               "  --scan-out FILE    point cloud, ASCII PLY (default scan.ply)\n"
-               "  --allow-gaps       keep a scan with missing frames (flagged in files and log)\n"
-               "  --normals          ask the scanner for normals\n"
-               "  --scan-id N        scan id sent with START (default 1)\n"
-               "  --frame-timeout-ms N  silence that ends a capture (default 2000)\n"
-               "  --roi R1,R2,...    fit only these model regions (union; e.g. the unaffected ones)\n"
-               "  --max-scan-points N  larger scans are refused (default %u)\n"
-               "  --fit-max-iterations N  Gauss-Newton steps of the fit (default: the kernel's, 60)\n"
-               "Exit: 0 written, 1 session failed, 2 usage, 3 operator declined.\n",
-               registry_names().c_str(), ssmhost::default_model_path().c_str(),
-               ssmhost::kDefaultMaxScanPoints);
+  std::fprintf(
+      out,
+      "usage: ssm-host [options]                 the measurement session\n"
+      "       ssm-host --scan --allowlist FILE [scan options]\n"
+      "       ssm-host --scan-import FILE [scan options]\n"
+      "  --allowlist FILE   devices to use (lines '<driver> <hid|usb> <vid>:<pid> [serial]',\n"
+      "                     driver wedge|digimatic|itn|scanner, or 'opto serial <tty path>\n"
+      "                     [baud=N] [request=?|PRI] [unit=mm|in] [ident=CMD|none]';\n"
+      "                     a caliper line may end in\n"
+      "                     instrument=spreading_caliper[,sliding_caliper], default\n"
+      "                     both); the first caliper entry is used. Without it,\n"
+      "                     readings are typed in.\n"
+      "  --measure NAME[:SD][,NAME[:SD]...]  what the session measures, in order: two or\n"
+      "                     more registry measurements:\n"
+      "%s"
+      "                     SD the reading SD in mm given to the template (default the\n"
+      "                     registry's); default the thesis's three (porion_width,\n"
+      "                     nasion_occiput, vertex_height). Tape measurements are typed;\n"
+      "                     caliper ones come from the caliper (typed without one).\n"
+      "  --frame head|model the template STL in the head frame of its landmarks\n"
+      "                     (default; origin the porion midpoint, x lateral, y forward,\n"
+      "                     z up) or the model frame\n"
+      "  --script FILE|-    non-interactive: typed readings come from FILE (or stdin), no\n"
+      "                     confirmation question; for automation and tests\n"
+      "  --out FILE         report JSON (default measurements.json; scan-fit.json in scan mode)\n"
+      "  --model FILE.ssm   the shape model; default, the shipped infant neurocranium,\n"
+      "                     found in $SSM_MODEL_PATH, then <program>/../share/ssmkit/models:\n"
+      "                     %s\n"
+      "  --no-template      measurements only (or the scan's cloud only): no model, no template\n"
+      "  --template-out FILE  the template mesh, binary STL (default template.stl;\n"
+      "                     scan-template.stl in scan mode)\n"
+      "  --audit FILE       append-only JSON-lines audit log (default ssm-host-audit.jsonl)\n"
+      "  --tolerance MM     agreement tolerance (default 1)\n"
+      "  --readings N       agreeing readings per measurement (default 2, at least 2)\n"
+      "  --timeout-ms N     wait per reading (default 60000; 10000 with --script)\n"
+      "  --range KEY=MIN:MAX  plausibility bounds in mm for a measurement of the session\n"
+      "                     (its registry name; width_auditory_canals for porion_width)\n"
+      "Scan mode (instead of the measurement session): the cloud is written, then the model is\n"
+      "fitted to it (C ABI ssm_fit_surface). The scan must be in the model's frame, roughly:\n"
+      "head facing as the model's (no registration is done here).\n"
+      "  --scan             capture one scan from the allowlist's scanner entry\n"
+      "  --scan-import FILE take the scan from a vendor export (PLY, STL, OBJ) instead\n"
+      "  --scan-out FILE    point cloud, ASCII PLY (default scan.ply)\n"
+      "  --allow-gaps       keep a scan with missing frames (flagged in files and log)\n"
+      "  --normals          ask the scanner for normals\n"
+      "  --scan-id N        scan id sent with START (default 1)\n"
+      "  --frame-timeout-ms N  silence that ends a capture (default 2000)\n"
+      "  --roi R1,R2,...    fit only these model regions (union; e.g. the unaffected ones)\n"
+      "  --max-scan-points N  larger scans are refused (default %u)\n"
+      "  --fit-max-iterations N  Gauss-Newton steps of the fit (default: the kernel's, 60)\n"
+      "Exit: 0 written, 1 session failed, 2 usage, 3 operator declined.\n",
+      registry_names().c_str(), ssmhost::default_model_path().c_str(),
+      ssmhost::kDefaultMaxScanPoints);
 }
 
 // A --range bound; the error names the option and the text.
@@ -210,14 +211,11 @@ int main(int argc, char** argv) {
   parser.unknown_word("or incomplete option");
   parser.missing_value_is_unknown();
   switch (parser.parse_or_report("ssm-host", argc - 1, argv + 1)) {
-    case ssmtools::ArgumentParser::Outcome::kHelp:
-      usage(stdout);
-      return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
     case ssmtools::ArgumentParser::Outcome::kError:
       if (parser.stopped_at_unknown()) usage(stderr);
       return kExitUsage;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (!measure_items.empty()) {
     Error set_error;
@@ -242,8 +240,9 @@ int main(int argc, char** argv) {
     }
     ok = ok && m >= 0 && lo < hi;
     if (!ok) {
-      std::fprintf(stderr, "ssm-host: --range wants KEY=MIN:MAX with a measurement of the "
-                           "session, MIN < MAX\n");
+      std::fprintf(stderr,
+                   "ssm-host: --range wants KEY=MIN:MAX with a measurement of the "
+                   "session, MIN < MAX\n");
       return kExitUsage;
     }
     options.measurements[static_cast<size_t>(m)].min_mm = lo;
@@ -306,11 +305,13 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "ssm-host: %s\n", error.message.c_str());
     return kExitFailed;
   }
-  if (!audit.repair_note().empty()) std::fprintf(stderr, "ssm-host: warning: %s\n", audit.repair_note().c_str());
+  if (!audit.repair_note().empty())
+    std::fprintf(stderr, "ssm-host: warning: %s\n", audit.repair_note().c_str());
 
   if (!scan_import.empty()) {
     if (run_import_session(scan_import.c_str(), scan_options, &audit, stderr, &error) != SSM_OK) {
-      std::fprintf(stderr, "ssm-host: %s: %s\n", ssm_status_name(error.status), error.message.c_str());
+      std::fprintf(stderr, "ssm-host: %s: %s\n", ssm_status_name(error.status),
+                   error.message.c_str());
       return kExitFailed;
     }
     return kExitOk;

@@ -17,9 +17,15 @@ JsonLine& JsonLine::raw_field(const char* key, const std::string& json) {
   body_ += json_string(key) + ":" + json;
   return *this;
 }
-JsonLine& JsonLine::field(const char* key, std::string_view value) { return raw_field(key, json_string(value)); }
-JsonLine& JsonLine::field(const char* key, double value) { return raw_field(key, json_number(value)); }
-JsonLine& JsonLine::field(const char* key, long long value) { return raw_field(key, std::to_string(value)); }
+JsonLine& JsonLine::field(const char* key, std::string_view value) {
+  return raw_field(key, json_string(value));
+}
+JsonLine& JsonLine::field(const char* key, double value) {
+  return raw_field(key, json_number(value));
+}
+JsonLine& JsonLine::field(const char* key, long long value) {
+  return raw_field(key, std::to_string(value));
+}
 
 AuditLog::~AuditLog() {
   if (fd_ >= 0) ::close(fd_);
@@ -34,7 +40,9 @@ ssm_status AuditLog::open(const std::string& path, Error* error) {
   if (fd_ < 0 && errno == EACCES) {
     fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
   }
-  if (fd_ < 0) return fail(error, SSM_ERROR_IO, "cannot open audit log %s: %s", path.c_str(), std::strerror(errno));
+  if (fd_ < 0)
+    return fail(error, SSM_ERROR_IO, "cannot open audit log %s: %s", path.c_str(),
+                std::strerror(errno));
   {
     // Whole lines, fsync and truncation need a file; a character device (/dev/null) is fine too.
     struct stat type;
@@ -50,7 +58,8 @@ ssm_status AuditLog::open(const std::string& path, Error* error) {
       const int e = errno;
       ::close(fd_);
       fd_ = -1;
-      return fail(error, SSM_ERROR_IO, "cannot open audit log %s: %s", path.c_str(), std::strerror(e));
+      return fail(error, SSM_ERROR_IO, "cannot open audit log %s: %s", path.c_str(),
+                  std::strerror(e));
     }
   }
   path_ = path;
@@ -63,18 +72,22 @@ ssm_status AuditLog::open(const std::string& path, Error* error) {
     // broken tail stays a line of its own and the next record is not glued onto it.
     const off_t size = info.st_size;
     ssize_t n;
-    do n = ::write(fd_, "\n", 1); while (n < 0 && errno == EINTR);
+    do n = ::write(fd_, "\n", 1);
+    while (n < 0 && errno == EINTR);
     if (n != 1) {
       const int e = n < 0 ? errno : 0;
       ::close(fd_);
       fd_ = -1;
-      return fail(error, SSM_ERROR_IO, "audit log %s does not end in a newline and one cannot be added: %s",
+      return fail(error, SSM_ERROR_IO,
+                  "audit log %s does not end in a newline and one cannot be added: %s",
                   path.c_str(), e ? std::strerror(e) : "no bytes written");
     }
-    repair_note_ = "the audit log " + path + " ended in an incomplete line (" + std::to_string(size) +
+    repair_note_ = "the audit log " + path + " ended in an incomplete line (" +
+                   std::to_string(size) +
                    " bytes, no final newline); a newline was added, so that line stays on its own";
     JsonLine note;
-    note.field("event", "audit_log_repaired").field("detail", repair_note_)
+    note.field("event", "audit_log_repaired")
+        .field("detail", repair_note_)
         .field("incomplete_line_ends_at_byte", static_cast<long long>(size));
     const ssm_status s = append(note, error);
     if (s != SSM_OK) return s;
@@ -86,8 +99,10 @@ ssm_status AuditLog::append(const JsonLine& line, Error* error) {
   if (fd_ < 0) return fail(error, SSM_ERROR_IO, "audit log is not open");
   const std::string body = line.str();
   std::string text = "{\"time\":" + json_string(iso8601_utc(now_ns()));
-  if (body.size() > 2) text += "," + body.substr(1);
-  else text += "}";
+  if (body.size() > 2)
+    text += "," + body.substr(1);
+  else
+    text += "}";
   text += "\n";
   // Where the record starts: O_APPEND writes at the end, and this process is the only writer.
   struct stat info;
@@ -110,23 +125,28 @@ ssm_status AuditLog::append(const JsonLine& line, Error* error) {
   if (done < text.size()) {
     const char* reason = e ? std::strerror(e) : "no bytes written";
     if (done == 0) {
-      return fail(error, SSM_ERROR_IO, "audit log %s: write failed, record not written: %s", path_.c_str(), reason);
+      return fail(error, SSM_ERROR_IO, "audit log %s: write failed, record not written: %s",
+                  path_.c_str(), reason);
     }
     if (regular && ::ftruncate(fd_, start) == 0) {
-      return fail(error, SSM_ERROR_IO,
-                  "audit log %s: write failed after %zu of %zu bytes: %s; the partial record was removed",
-                  path_.c_str(), done, text.size(), reason);
+      return fail(
+          error, SSM_ERROR_IO,
+          "audit log %s: write failed after %zu of %zu bytes: %s; the partial record was removed",
+          path_.c_str(), done, text.size(), reason);
     }
     const int te = errno;
-    return fail(error, SSM_ERROR_IO,
-                "audit log %s: write failed after %zu of %zu bytes: %s; the partial record could not be "
-                "removed (%s): the next session marks it",
-                path_.c_str(), done, text.size(), reason, regular ? std::strerror(te) : "not a regular file");
+    return fail(
+        error, SSM_ERROR_IO,
+        "audit log %s: write failed after %zu of %zu bytes: %s; the partial record could not be "
+        "removed (%s): the next session marks it",
+        path_.c_str(), done, text.size(), reason,
+        regular ? std::strerror(te) : "not a regular file");
   }
   // Durable before the caller goes on (each record is synced: the log is small and sessions
   // are slow, and a record of a decision must not be lost after the decision was acted on).
   if (::fdatasync(fd_) != 0 && regular) {
-    return fail(error, SSM_ERROR_IO, "audit log %s: sync failed: %s", path_.c_str(), std::strerror(errno));
+    return fail(error, SSM_ERROR_IO, "audit log %s: sync failed: %s", path_.c_str(),
+                std::strerror(errno));
   }
   return SSM_OK;
 }
@@ -134,7 +154,8 @@ ssm_status AuditLog::append(const JsonLine& line, Error* error) {
 ssm_status write_file_atomic(const std::string& path, const std::string& contents, Error* error) {
   const std::string temp = path + ".tmp." + std::to_string(::getpid());
   const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return fail(error, SSM_ERROR_IO, "cannot create %s: %s", temp.c_str(), std::strerror(errno));
+  if (fd < 0)
+    return fail(error, SSM_ERROR_IO, "cannot create %s: %s", temp.c_str(), std::strerror(errno));
   size_t done = 0;
   while (done < contents.size()) {
     const ssize_t n = ::write(fd, contents.data() + done, contents.size() - done);
@@ -153,10 +174,12 @@ ssm_status write_file_atomic(const std::string& path, const std::string& content
   if (::rename(temp.c_str(), path.c_str()) != 0) {
     const int err = errno;
     ::unlink(temp.c_str());
-    return fail(error, SSM_ERROR_IO, "cannot rename %s to %s: %s", temp.c_str(), path.c_str(), std::strerror(err));
+    return fail(error, SSM_ERROR_IO, "cannot rename %s to %s: %s", temp.c_str(), path.c_str(),
+                std::strerror(err));
   }
   const size_t slash = path.rfind('/');
-  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  const std::string dir =
+      slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd >= 0) {
     ::fsync(dfd);  // best effort: the rename is done either way

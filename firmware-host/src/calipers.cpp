@@ -50,7 +50,8 @@ class DeviceSource : public ReadingSource {
     }
     out->device = port_.info().id();
     out->serial = port_.info().serial;
-    const ssm_status s = read_one(now_ns() + static_cast<int64_t>(timeout_ms) * 1000000, out, error);
+    const ssm_status s =
+        read_one(now_ns() + static_cast<int64_t>(timeout_ms) * 1000000, out, error);
     out->timestamp_ns = now_ns();
     return s;
   }
@@ -156,8 +157,8 @@ class ItnSource final : public DeviceSource {
     s = port_.control(itn::kIn, itn::kRequestStatus, 0, 0, &status, 1, &got, 1000, error);
     if (s != SSM_OK) return s;
     if (got != 1 || status != 0x01) {
-      return fail(error, SSM_ERROR_DEVICE, "USB-ITN did not enter vendor mode (status %u, %zu bytes)",
-                  status, got);
+      return fail(error, SSM_ERROR_DEVICE,
+                  "USB-ITN did not enter vendor mode (status %u, %zu bytes)", status, got);
     }
     lines_.reset();
     return SSM_OK;
@@ -241,7 +242,8 @@ class OptoSource final : public DeviceSource {
       info.product = identification_;
       if (log_ != nullptr) log_(log_user_, "identified", info, ("reply " + raw).c_str());
     } else if (log_ != nullptr) {
-      const std::string detail = "not identified (" + command + "): " + why.message + "; raw " + raw;
+      const std::string detail =
+          "not identified (" + command + "): " + why.message + "; raw " + raw;
       log_(log_user_, "identified", info, detail.c_str());
     }
     return SSM_OK;
@@ -253,16 +255,19 @@ class OptoSource final : public DeviceSource {
     const ssm_status s = request(port_.entry().request, deadline, &line, &out->raw, error);
     if (s != SSM_OK) return s;
     OptoReply reply;
-    const ssm_status d =
-        decode_opto_line(line, port_.entry().inch ? LengthUnit::kInch : LengthUnit::kMillimetre, &reply, error);
+    const ssm_status d = decode_opto_line(
+        line, port_.entry().inch ? LengthUnit::kInch : LengthUnit::kMillimetre, &reply, error);
     if (d != SSM_OK) return d;
     if (reply.kind != OptoReply::Kind::kValue) {
-      return fail(error, SSM_ERROR_MALFORMED, "identification '%s' where a value was expected", line.c_str());
+      return fail(error, SSM_ERROR_MALFORMED, "identification '%s' where a value was expected",
+                  line.c_str());
     }
     // The Opto value format always has a fraction: "+12" is a truncated reply, not 12 mm.
     const size_t point = line.find('.');
-    if (point == std::string::npos || point + 1 >= line.size() || line[point + 1] < '0' || line[point + 1] > '9') {
-      return fail(error, SSM_ERROR_MALFORMED, "Opto reply '%s' has no decimal fraction", out->raw.c_str());
+    if (point == std::string::npos || point + 1 >= line.size() || line[point + 1] < '0' ||
+        line[point + 1] > '9') {
+      return fail(error, SSM_ERROR_MALFORMED, "Opto reply '%s' has no decimal fraction",
+                  out->raw.c_str());
     }
     out->value_mm = reply.value_mm;
     return SSM_OK;
@@ -272,8 +277,8 @@ class OptoSource final : public DeviceSource {
   static constexpr int64_t kIdentTimeoutMs = 500;
 
   // Sends `command` + CR and reads one CR-terminated line before the deadline.
-  ssm_status request(const std::string& command, int64_t deadline, std::string* line, std::string* raw,
-                     Error* error) {
+  ssm_status request(const std::string& command, int64_t deadline, std::string* line,
+                     std::string* raw, Error* error) {
     // Replies that came after an earlier request's timeout are dropped, so that the line read
     // below answers this request.
     for (int i = 0; i < 16; ++i) {
@@ -296,7 +301,9 @@ class OptoSource final : public DeviceSource {
       s = port_.read(0, chunk, sizeof chunk, &n, remaining_ms(deadline), error);
       if (s != SSM_OK) {
         *raw = escape_bytes(received);
-        if (s == SSM_ERROR_TIMEOUT) return fail(error, s, "Opto: no complete reply (CR) to '%s' before the timeout", command.c_str());
+        if (s == SSM_ERROR_TIMEOUT)
+          return fail(error, s, "Opto: no complete reply (CR) to '%s' before the timeout",
+                      command.c_str());
         return s;
       }
       for (size_t off = 0; off < n;) {
@@ -312,7 +319,8 @@ class OptoSource final : public DeviceSource {
         }
         if (e == LineAssembler::Event::kOverflow) {
           *raw = escape_bytes(received);
-          return fail(error, SSM_ERROR_MALFORMED, "Opto reply longer than %zu bytes without CR", kMaxLine);
+          return fail(error, SSM_ERROR_MALFORMED, "Opto reply longer than %zu bytes without CR",
+                      kMaxLine);
         }
         if (e != LineAssembler::Event::kLine) continue;
         // Instruments behind a duplex cable may echo the command line first; the answer follows.
@@ -326,7 +334,8 @@ class OptoSource final : public DeviceSource {
       }
       if (remaining_ms(deadline) == 0) {
         *raw = escape_bytes(received);
-        return fail(error, SSM_ERROR_TIMEOUT, "Opto: no complete reply (CR) to '%s' before the timeout", command.c_str());
+        return fail(error, SSM_ERROR_TIMEOUT,
+                    "Opto: no complete reply (CR) to '%s' before the timeout", command.c_str());
       }
     }
   }
@@ -354,7 +363,8 @@ ssm_status TypedSource::next(int timeout_ms, Reading* out, Error* error) {
   if (fd < 0) {
     // A stream without a descriptor (in memory): no waiting possible, read it as it is.
     char buf[256];
-    if (std::fgets(buf, sizeof buf, in_) == nullptr) return fail(error, SSM_ERROR_IO, "input ended");
+    if (std::fgets(buf, sizeof buf, in_) == nullptr)
+      return fail(error, SSM_ERROR_IO, "input ended");
     line = buf;
   } else {
     // Our own buffer over read(2), so that poll() sees exactly what is still unread and the
@@ -386,7 +396,8 @@ ssm_status TypedSource::next(int timeout_ms, Reading* out, Error* error) {
         eof_ = true;
       } else {
         pending_.append(buf, static_cast<size_t>(n));
-        if (pending_.size() > 4096) return fail(error, SSM_ERROR_MALFORMED, "typed line longer than 4 KiB");
+        if (pending_.size() > 4096)
+          return fail(error, SSM_ERROR_MALFORMED, "typed line longer than 4 KiB");
       }
     }
   }

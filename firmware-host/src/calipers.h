@@ -16,7 +16,7 @@ struct Reading {
   std::string device;  // DeviceInfo::id(), or "typed"
   std::string serial;
   int64_t timestamp_ns = 0;
-  std::string raw;     // what came over the wire, escaped (escape_bytes)
+  std::string raw;  // what came over the wire, escaped (escape_bytes)
 };
 
 class ReadingSource {

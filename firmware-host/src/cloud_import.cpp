@@ -39,7 +39,8 @@ bool to_float(std::string_view s, float* out) {
     *out = std::numeric_limits<float>::quiet_NaN();
     return true;
   }
-  if (!ssmtools::parse_decimal_double(s, -ssmtools::kNoBound, ssmtools::kNoBound, "", &v, nullptr)) {
+  if (!ssmtools::parse_decimal_double(s, -ssmtools::kNoBound, ssmtools::kNoBound, "", &v,
+                                      nullptr)) {
     return false;
   }
   *out = static_cast<float>(v);
@@ -49,7 +50,8 @@ bool to_float(std::string_view s, float* out) {
 // Text formats (ascii PLY/STL, OBJ) hold no control bytes other than tab, CR and LF.
 bool looks_like_text(const uint8_t* data, size_t size) {
   for (size_t i = 0; i < size; ++i) {
-    if ((data[i] < 0x20 && data[i] != '\t' && data[i] != '\r' && data[i] != '\n') || data[i] == 0x7f) {
+    if ((data[i] < 0x20 && data[i] != '\t' && data[i] != '\r' && data[i] != '\n') ||
+        data[i] == 0x7f) {
       return false;
     }
   }
@@ -62,10 +64,12 @@ bool to_count(std::string_view s, size_t* out) {
 
 ssm_status check_finite(const PointCloud& c, Error* error) {
   for (size_t i = 0; i < c.xyz.size(); ++i) {
-    if (!std::isfinite(c.xyz[i])) return fail(error, SSM_ERROR_NON_FINITE, "point %zu is not finite", i / 3);
+    if (!std::isfinite(c.xyz[i]))
+      return fail(error, SSM_ERROR_NON_FINITE, "point %zu is not finite", i / 3);
   }
   for (size_t i = 0; i < c.normals.size(); ++i) {
-    if (!std::isfinite(c.normals[i])) return fail(error, SSM_ERROR_NON_FINITE, "normal %zu is not finite", i / 3);
+    if (!std::isfinite(c.normals[i]))
+      return fail(error, SSM_ERROR_NON_FINITE, "normal %zu is not finite", i / 3);
   }
   return SSM_OK;
 }
@@ -112,10 +116,10 @@ bool ply_type(std::string_view t, int* size, bool* is_float, bool* is_signed) {
     const char* b;
     int size;
     bool f, s;
-  } types[] = {{"char", "int8", 1, false, true},     {"uchar", "uint8", 1, false, false},
-               {"short", "int16", 2, false, true},   {"ushort", "uint16", 2, false, false},
-               {"int", "int32", 4, false, true},     {"uint", "uint32", 4, false, false},
-               {"float", "float32", 4, true, true},  {"double", "float64", 8, true, true}};
+  } types[] = {{"char", "int8", 1, false, true},    {"uchar", "uint8", 1, false, false},
+               {"short", "int16", 2, false, true},  {"ushort", "uint16", 2, false, false},
+               {"int", "int32", 4, false, true},    {"uint", "uint32", 4, false, false},
+               {"float", "float32", 4, true, true}, {"double", "float64", 8, true, true}};
   for (const T& x : types) {
     if (t == x.a || t == x.b) {
       *size = x.size;
@@ -142,7 +146,8 @@ double read_binary(const uint8_t* p, const PlyProperty& prop, int size, bool big
   }
   uint64_t u = 0;
   for (int i = size - 1; i >= 0; --i) u = (u << 8) | b[i];
-  if (prop.is_signed && size < 8 && (u >> (8 * size - 1)) != 0) return static_cast<double>(static_cast<int64_t>(u | (~0ull << (8 * size))));
+  if (prop.is_signed && size < 8 && (u >> (8 * size - 1)) != 0)
+    return static_cast<double>(static_cast<int64_t>(u | (~0ull << (8 * size))));
   return static_cast<double>(u);
 }
 
@@ -169,14 +174,19 @@ ssm_status parse_ply(const uint8_t* data, size_t size, PointCloud* out, Error* e
     }
     if (w[0] == "format" && w.size() >= 2) {
       have_format = true;
-      if (w[1] == "ascii") format = PlyFormat::kAscii;
-      else if (w[1] == "binary_little_endian") format = PlyFormat::kLittle;
-      else if (w[1] == "binary_big_endian") format = PlyFormat::kBig;
-      else return fail(error, SSM_ERROR_MALFORMED, "PLY line %d: unknown format", lines.number);
+      if (w[1] == "ascii")
+        format = PlyFormat::kAscii;
+      else if (w[1] == "binary_little_endian")
+        format = PlyFormat::kLittle;
+      else if (w[1] == "binary_big_endian")
+        format = PlyFormat::kBig;
+      else
+        return fail(error, SSM_ERROR_MALFORMED, "PLY line %d: unknown format", lines.number);
     } else if (w[0] == "element" && w.size() == 3) {
       PlyElement e;
       e.name = std::string(w[1]);
-      if (!to_count(w[2], &e.count)) return fail(error, SSM_ERROR_MALFORMED, "PLY line %d: bad element count", lines.number);
+      if (!to_count(w[2], &e.count))
+        return fail(error, SSM_ERROR_MALFORMED, "PLY line %d: bad element count", lines.number);
       // Every row takes at least a byte (an element without properties would otherwise be
       // "read" for as many rows as it says, zero bytes each).
       if (e.count > size) {
@@ -189,13 +199,15 @@ ssm_status parse_ply(const uint8_t* data, size_t size, PointCloud* out, Error* e
       if (w.size() == 5 && w[1] == "list") {
         bool f, s;
         p.list = true;
-        if (!ply_type(w[2], &p.count_size, &f, &s) || f || !ply_type(w[3], &p.type_size, &p.is_float, &p.is_signed)) {
+        if (!ply_type(w[2], &p.count_size, &f, &s) || f ||
+            !ply_type(w[3], &p.type_size, &p.is_float, &p.is_signed)) {
           return fail(error, SSM_ERROR_MALFORMED, "PLY line %d: bad list property", lines.number);
         }
         p.name = std::string(w[4]);
       } else if (w.size() == 3) {
         if (!ply_type(w[1], &p.type_size, &p.is_float, &p.is_signed)) {
-          return fail(error, SSM_ERROR_MALFORMED, "PLY line %d: unknown property type", lines.number);
+          return fail(error, SSM_ERROR_MALFORMED, "PLY line %d: unknown property type",
+                      lines.number);
         }
         p.name = std::string(w[2]);
       } else {
@@ -206,7 +218,8 @@ ssm_status parse_ply(const uint8_t* data, size_t size, PointCloud* out, Error* e
       return fail(error, SSM_ERROR_MALFORMED, "PLY line %d: unexpected header line", lines.number);
     }
   }
-  if (!header_done || !have_format) return fail(error, SSM_ERROR_MALFORMED, "PLY header without format or end_header");
+  if (!header_done || !have_format)
+    return fail(error, SSM_ERROR_MALFORMED, "PLY header without format or end_header");
   const uint8_t* body = reinterpret_cast<const uint8_t*>(lines.p);
   const uint8_t* end = data + size;
   bool found_vertex = false;
@@ -221,11 +234,13 @@ ssm_status parse_ply(const uint8_t* data, size_t size, PointCloud* out, Error* e
           if (e.props[k].name == names[n] && !e.props[k].list) ix[n] = static_cast<int>(k);
         }
       }
-      if (ix[0] < 0 || ix[1] < 0 || ix[2] < 0) return fail(error, SSM_ERROR_MALFORMED, "PLY vertex element without x, y, z");
+      if (ix[0] < 0 || ix[1] < 0 || ix[2] < 0)
+        return fail(error, SSM_ERROR_MALFORMED, "PLY vertex element without x, y, z");
       // Every vertex needs at least one byte (binary) or two characters (ascii): a count the
       // file cannot hold is refused before anything is allocated.
       if (e.count > kMaxPoints || e.count > size) {
-        return fail(error, SSM_ERROR_MALFORMED, "PLY says %zu vertices, more than the file can hold", e.count);
+        return fail(error, SSM_ERROR_MALFORMED,
+                    "PLY says %zu vertices, more than the file can hold", e.count);
       }
       out->xyz.reserve(3 * e.count);
     }
@@ -236,7 +251,8 @@ ssm_status parse_ply(const uint8_t* data, size_t size, PointCloud* out, Error* e
         LineReader rest{reinterpret_cast<const char*>(body), reinterpret_cast<const char*>(end), 0};
         std::string_view row;
         do {
-          if (!rest.next(&row)) return fail(error, SSM_ERROR_MALFORMED, "PLY ends inside element %s", e.name.c_str());
+          if (!rest.next(&row))
+            return fail(error, SSM_ERROR_MALFORMED, "PLY ends inside element %s", e.name.c_str());
         } while (words_of(row).empty());
         body = reinterpret_cast<const uint8_t*>(rest.p);
         const auto w = words_of(row);
@@ -244,13 +260,18 @@ ssm_status parse_ply(const uint8_t* data, size_t size, PointCloud* out, Error* e
         for (size_t k = 0; k < e.props.size(); ++k) {
           size_t items = 1;
           if (e.props[k].list) {
-            if (at >= w.size() || !to_count(w[at], &items)) return fail(error, SSM_ERROR_MALFORMED, "PLY %s %zu: bad list", e.name.c_str(), r);
+            if (at >= w.size() || !to_count(w[at], &items))
+              return fail(error, SSM_ERROR_MALFORMED, "PLY %s %zu: bad list", e.name.c_str(), r);
             ++at;
           }
-          if (at + items > w.size()) return fail(error, SSM_ERROR_MALFORMED, "PLY %s %zu: too few values", e.name.c_str(), r);
+          if (at + items > w.size())
+            return fail(error, SSM_ERROR_MALFORMED, "PLY %s %zu: too few values", e.name.c_str(),
+                        r);
           if (is_vertex && !e.props[k].list) {
             float f;
-            if (!to_float(w[at], &f)) return fail(error, SSM_ERROR_MALFORMED, "PLY %s %zu: '%.*s' is not a number", e.name.c_str(), r, static_cast<int>(w[at].size()), w[at].data());
+            if (!to_float(w[at], &f))
+              return fail(error, SSM_ERROR_MALFORMED, "PLY %s %zu: '%.*s' is not a number",
+                          e.name.c_str(), r, static_cast<int>(w[at].size()), w[at].data());
             for (int n = 0; n < 6; ++n) {
               if (ix[n] == static_cast<int>(k)) v[n] = f;
             }
@@ -263,12 +284,14 @@ ssm_status parse_ply(const uint8_t* data, size_t size, PointCloud* out, Error* e
           const PlyProperty& p = e.props[k];
           uint64_t items = 1;
           if (p.list) {
-            if (static_cast<size_t>(end - body) < static_cast<size_t>(p.count_size)) return fail(error, SSM_ERROR_MALFORMED, "PLY ends inside element %s", e.name.c_str());
+            if (static_cast<size_t>(end - body) < static_cast<size_t>(p.count_size))
+              return fail(error, SSM_ERROR_MALFORMED, "PLY ends inside element %s", e.name.c_str());
             items = read_count(body, p.count_size, big);
             body += p.count_size;
           }
           const uint64_t bytes = items * static_cast<uint64_t>(p.type_size);
-          if (static_cast<uint64_t>(end - body) < bytes) return fail(error, SSM_ERROR_MALFORMED, "PLY ends inside element %s", e.name.c_str());
+          if (static_cast<uint64_t>(end - body) < bytes)
+            return fail(error, SSM_ERROR_MALFORMED, "PLY ends inside element %s", e.name.c_str());
           if (is_vertex && !p.list) {
             const double value = read_binary(body, p, p.type_size, big);
             for (int n = 0; n < 6; ++n) {
@@ -296,7 +319,8 @@ ssm_status parse_ply(const uint8_t* data, size_t size, PointCloud* out, Error* e
 // STL and OBJ
 // ---------------------------------------------------------------------------------------------
 
-void add_unique(std::map<std::tuple<uint32_t, uint32_t, uint32_t>, size_t>* seen, PointCloud* out, const float v[3]) {
+void add_unique(std::map<std::tuple<uint32_t, uint32_t, uint32_t>, size_t>* seen, PointCloud* out,
+                const float v[3]) {
   uint32_t b[3];
   std::memcpy(b, v, sizeof b);
   if (seen->emplace(std::make_tuple(b[0], b[1], b[2]), seen->size()).second) {
@@ -308,7 +332,8 @@ ssm_status parse_binary_stl(const uint8_t* data, size_t size, PointCloud* out, E
   uint32_t n = 0;
   std::memcpy(&n, data + 80, 4);  // little-endian on every platform this runs on
   if (84 + static_cast<uint64_t>(n) * 50 != size) {
-    return fail(error, SSM_ERROR_MALFORMED, "binary STL says %u triangles but has %zu bytes", n, size);
+    return fail(error, SSM_ERROR_MALFORMED, "binary STL says %u triangles but has %zu bytes", n,
+                size);
   }
   std::map<std::tuple<uint32_t, uint32_t, uint32_t>, size_t> seen;
   for (uint32_t t = 0; t < n; ++t) {
@@ -333,13 +358,15 @@ ssm_status parse_ascii_stl(const uint8_t* data, size_t size, PointCloud* out, Er
     if (w.empty()) continue;
     if (w[0] == "vertex") {
       float v[3];
-      if (w.size() != 4 || !to_float(w[1], &v[0]) || !to_float(w[2], &v[1]) || !to_float(w[3], &v[2])) {
+      if (w.size() != 4 || !to_float(w[1], &v[0]) || !to_float(w[2], &v[1]) ||
+          !to_float(w[3], &v[2])) {
         return fail(error, SSM_ERROR_MALFORMED, "STL line %d: bad vertex", lines.number);
       }
       add_unique(&seen, out, v);
     } else if (w[0] == "endsolid") {
       ended = true;
-    } else if (w[0] != "solid" && w[0] != "facet" && w[0] != "outer" && w[0] != "endloop" && w[0] != "endfacet") {
+    } else if (w[0] != "solid" && w[0] != "facet" && w[0] != "outer" && w[0] != "endloop" &&
+               w[0] != "endfacet") {
       return fail(error, SSM_ERROR_MALFORMED, "STL line %d: unexpected '%.*s'", lines.number,
                   static_cast<int>(w[0].size()), w[0].data());
     }
@@ -359,8 +386,10 @@ ssm_status parse_obj(const uint8_t* data, size_t size, PointCloud* out, Error* e
     if (w[0] == "v" || w[0] == "vn") {
       float v[3];
       // "v x y z [w]" or with per-vertex colour "v x y z r g b": the first three count.
-      if (w.size() < 4 || !to_float(w[1], &v[0]) || !to_float(w[2], &v[1]) || !to_float(w[3], &v[2])) {
-        return fail(error, SSM_ERROR_MALFORMED, "OBJ line %d: bad %.*s", lines.number, static_cast<int>(w[0].size()), w[0].data());
+      if (w.size() < 4 || !to_float(w[1], &v[0]) || !to_float(w[2], &v[1]) ||
+          !to_float(w[3], &v[2])) {
+        return fail(error, SSM_ERROR_MALFORMED, "OBJ line %d: bad %.*s", lines.number,
+                    static_cast<int>(w[0].size()), w[0].data());
       }
       auto& target = w[0] == "v" ? out->xyz : normals;
       target.insert(target.end(), v, v + 3);
@@ -405,7 +434,8 @@ ssm_status parse_point_cloud(const uint8_t* data, size_t size, PointCloud* out, 
     }
     return fail(error, SSM_ERROR_MALFORMED,
                 "not a PLY, STL or OBJ point cloud: %zu bytes of binary data without a 'ply' "
-                "header, shorter than a binary STL header (84 bytes)", size);
+                "header, shorter than a binary STL header (84 bytes)",
+                size);
   }
   if (s != SSM_OK) return s;
   if (out->xyz.empty()) return fail(error, SSM_ERROR_MALFORMED, "no points in the file");

@@ -18,9 +18,7 @@ double to_mm(double value, LengthUnit unit) {
   return unit == LengthUnit::kInch ? value * kMillimetresPerInch : value;
 }
 
-std::string printable(std::string_view text) {
-  return escape_bytes(std::string(text));
-}
+std::string printable(std::string_view text) { return escape_bytes(std::string(text)); }
 
 }  // namespace
 
@@ -48,7 +46,8 @@ ssm_status parse_decimal(std::string_view text, double* out, Error* error) {
       return fail(error, SSM_ERROR_MALFORMED, "'%s': unexpected character at position %zu",
                   shown.c_str(), i);
     }
-    if (++digits > 15) return fail(error, SSM_ERROR_MALFORMED, "'%s': too many digits", shown.c_str());
+    if (++digits > 15)
+      return fail(error, SSM_ERROR_MALFORMED, "'%s': too many digits", shown.c_str());
     mantissa = mantissa * 10 + (c - '0');
     (point ? after_point : before_point) += 1;
   }
@@ -102,10 +101,11 @@ char usage_char(uint8_t usage, bool shift) {
     case 0x37: return shift ? 0 : '.';
     case 0x63: return '.';  // keypad '.'
     case 0x2D: return shift ? 0 : '-';
-    case 0x56: return '-';  // keypad '-'
-    case 0x57: return '+';  // keypad '+'
+    case 0x56: return '-';              // keypad '-'
+    case 0x57: return '+';              // keypad '+'
     case 0x2E: return shift ? '+' : 0;  // '=' unshifted is not part of a reading
-    case 0x28: case 0x58: return '\r';
+    case 0x28:
+    case 0x58: return '\r';
     case 0x2C: return ' ';
     case 0x10: return shift ? 'M' : 'm';
     case 0x0C: return shift ? 'I' : 'i';
@@ -170,8 +170,8 @@ WedgeDecoder::Event WedgeDecoder::finish_line() {
   stray_ = false;
   const std::string shown = escape_bytes(last_line_);
   if (stray) {
-    fail(&error_, SSM_ERROR_MALFORMED, "typed line '%s' contains keys that are not part of a reading",
-         shown.c_str());
+    fail(&error_, SSM_ERROR_MALFORMED,
+         "typed line '%s' contains keys that are not part of a reading", shown.c_str());
     return Event::kRejected;
   }
   if (trim(last_line_).empty()) {
@@ -206,7 +206,8 @@ ssm_status decode_itn_line(std::string_view line, LengthUnit unit, double* out_m
   double value = 0.0;
   const ssm_status s = parse_decimal(line.substr(3), &value, error);
   if (s != SSM_OK) {
-    return fail(error, s, "USB-ITN frame '%s': %s", shown.c_str(), error ? error->message.c_str() : "");
+    return fail(error, s, "USB-ITN frame '%s': %s", shown.c_str(),
+                error ? error->message.c_str() : "");
   }
   *out_mm = to_mm(value, unit);
   return SSM_OK;
@@ -242,11 +243,13 @@ LineAssembler::Event LineAssembler::feed(const uint8_t* data, size_t size, size_
 ssm_status decode_digimatic(const DigimaticNibbles& d, double* out_mm, Error* error) {
   for (int i = 0; i < 4; ++i) {
     if (d[i] != 0xF) {
-      return fail(error, SSM_ERROR_MALFORMED, "Digimatic nibble d%d is %X, expected F", i + 1, d[i]);
+      return fail(error, SSM_ERROR_MALFORMED, "Digimatic nibble d%d is %X, expected F", i + 1,
+                  d[i]);
     }
   }
   if (d[4] != 0 && d[4] != 8) {
-    return fail(error, SSM_ERROR_MALFORMED, "Digimatic sign nibble d5 is %X (0 or 8 expected)", d[4]);
+    return fail(error, SSM_ERROR_MALFORMED, "Digimatic sign nibble d5 is %X (0 or 8 expected)",
+                d[4]);
   }
   int64_t digits = 0;
   for (int i = 5; i < 11; ++i) {
@@ -259,9 +262,10 @@ ssm_status decode_digimatic(const DigimaticNibbles& d, double* out_mm, Error* er
     return fail(error, SSM_ERROR_MALFORMED, "Digimatic decimal position d12 is %X (0..5)", d[11]);
   }
   if (d[12] > 1) {
-    return fail(error, SSM_ERROR_MALFORMED,
-                "Digimatic unit nibble d13 is %X: a go/no-go code or invalid, not mm (0) or inch (1)",
-                d[12]);
+    return fail(
+        error, SSM_ERROR_MALFORMED,
+        "Digimatic unit nibble d13 is %X: a go/no-go code or invalid, not mm (0) or inch (1)",
+        d[12]);
   }
   double scale = 1.0;
   for (int k = 0; k < d[11]; ++k) scale *= 10.0;
@@ -280,7 +284,8 @@ ssm_status digimatic_from_bits(const uint8_t* bits, size_t count, DigimaticNibbl
     uint8_t v = 0;
     for (size_t b = 0; b < 4; ++b) {
       const uint8_t bit = bits[n * 4 + b];
-      if (bit > 1) return fail(error, SSM_ERROR_MALFORMED, "Digimatic bit %zu is %u", n * 4 + b, bit);
+      if (bit > 1)
+        return fail(error, SSM_ERROR_MALFORMED, "Digimatic bit %zu is %u", n * 4 + b, bit);
       v = static_cast<uint8_t>(v | (bit << b));
     }
     (*out)[n] = v;
@@ -291,15 +296,19 @@ ssm_status digimatic_from_bits(const uint8_t* bits, size_t count, DigimaticNibbl
 ssm_status decode_digimatic_report(const uint8_t* report, size_t size, DigimaticNibbles* out,
                                    Error* error) {
   if (report == nullptr || size != kDigimaticReportSize) {
-    return fail(error, SSM_ERROR_MALFORMED, "Digimatic bridge report of %zu bytes (8 expected)", size);
+    return fail(error, SSM_ERROR_MALFORMED, "Digimatic bridge report of %zu bytes (8 expected)",
+                size);
   }
   if (report[0] == kDigimaticErrorTag) {
-    if (report[1] == 1) return fail(error, SSM_ERROR_TIMEOUT, "Digimatic bridge: caliper did not answer");
-    if (report[1] == 2) return fail(error, SSM_ERROR_MALFORMED, "Digimatic bridge: framing error on the line");
+    if (report[1] == 1)
+      return fail(error, SSM_ERROR_TIMEOUT, "Digimatic bridge: caliper did not answer");
+    if (report[1] == 2)
+      return fail(error, SSM_ERROR_MALFORMED, "Digimatic bridge: framing error on the line");
     return fail(error, SSM_ERROR_DEVICE, "Digimatic bridge error code %u", report[1]);
   }
   if (report[0] != kDigimaticFrameTag) {
-    return fail(error, SSM_ERROR_MALFORMED, "Digimatic bridge report tag 0x%02X is unknown", report[0]);
+    return fail(error, SSM_ERROR_MALFORMED, "Digimatic bridge report tag 0x%02X is unknown",
+                report[0]);
   }
   if ((report[7] & 0xF0) != 0) {
     return fail(error, SSM_ERROR_MALFORMED, "Digimatic bridge report: reserved nibble is not 0");
@@ -328,7 +337,8 @@ ssm_status decode_opto_line(std::string_view line, LengthUnit unit, OptoReply* o
   if (line.size() >= 2 && line.substr(0, 2) == "SY") {
     for (char c : line) {
       if (c < 0x20 || c > 0x7E) {
-        return fail(error, SSM_ERROR_MALFORMED, "Opto identification '%s' is not printable", shown.c_str());
+        return fail(error, SSM_ERROR_MALFORMED, "Opto identification '%s' is not printable",
+                    shown.c_str());
       }
     }
     out->kind = OptoReply::Kind::kIdentification;
@@ -339,7 +349,8 @@ ssm_status decode_opto_line(std::string_view line, LengthUnit unit, OptoReply* o
   std::string text(line);
   if (text[0] == ' ') text[0] = '+';  // a space stands for a positive sign
   if (text[0] != '+' && text[0] != '-') {
-    return fail(error, SSM_ERROR_MALFORMED, "Opto reply '%s' does not start with a sign", shown.c_str());
+    return fail(error, SSM_ERROR_MALFORMED, "Opto reply '%s' does not start with a sign",
+                shown.c_str());
   }
   double mm = 0.0;
   const ssm_status s = parse_length_text(text, unit, &mm, error);

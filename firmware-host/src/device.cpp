@@ -159,9 +159,11 @@ struct UsbHandle {
 ssm_status usb_status(int rc, const char* what, Error* error) {
   switch (rc) {
     case LIBUSB_ERROR_TIMEOUT: return fail(error, SSM_ERROR_TIMEOUT, "%s: timed out", what);
-    case LIBUSB_ERROR_NO_DEVICE: return fail(error, SSM_ERROR_DISCONNECTED, "%s: device disconnected", what);
+    case LIBUSB_ERROR_NO_DEVICE:
+      return fail(error, SSM_ERROR_DISCONNECTED, "%s: device disconnected", what);
     case LIBUSB_ERROR_PIPE: return fail(error, SSM_ERROR_DEVICE, "%s: endpoint stalled", what);
-    case LIBUSB_ERROR_OVERFLOW: return fail(error, SSM_ERROR_MALFORMED, "%s: device sent more than asked", what);
+    case LIBUSB_ERROR_OVERFLOW:
+      return fail(error, SSM_ERROR_MALFORMED, "%s: device sent more than asked", what);
     case LIBUSB_ERROR_NOT_FOUND: return fail(error, SSM_ERROR_NOT_FOUND, "%s: not found", what);
     case LIBUSB_ERROR_ACCESS: return fail(error, SSM_ERROR_IO, "%s: permission denied", what);
     default: return fail(error, SSM_ERROR_DEVICE, "%s: %s", what, libusb_error_name(rc));
@@ -238,13 +240,15 @@ ssm_status usb_open_op(const DeviceInfo& info, DeviceHandle** out, Error* error)
   const ssize_t count = libusb_get_device_list(h->context, &list);
   libusb_device* found = nullptr;
   for (ssize_t i = 0; i < count; ++i) {
-    if (libusb_get_bus_number(list[i]) == info.bus && libusb_get_device_address(list[i]) == info.address) {
+    if (libusb_get_bus_number(list[i]) == info.bus &&
+        libusb_get_device_address(list[i]) == info.address) {
       found = list[i];
     }
   }
   ssm_status status = SSM_OK;
   if (found == nullptr) {
-    status = fail(error, SSM_ERROR_NOT_FOUND, "%s at %s is gone", info.id().c_str(), info.path.c_str());
+    status =
+        fail(error, SSM_ERROR_NOT_FOUND, "%s at %s is gone", info.id().c_str(), info.path.c_str());
   } else if ((rc = libusb_open(found, &h->device)) != 0) {
     status = usb_status(rc, "libusb_open", error);
   } else {
@@ -267,7 +271,8 @@ ssm_status usb_open_op(const DeviceInfo& info, DeviceHandle** out, Error* error)
     // kernel driver concept here (or none bound), which is fine.
     if (libusb_kernel_driver_active(h->device, h->interface_number) == 1) {
       rc = libusb_detach_kernel_driver(h->device, h->interface_number);
-      if (rc != 0 && rc != LIBUSB_ERROR_NOT_FOUND) status = usb_status(rc, "detach kernel driver", error);
+      if (rc != 0 && rc != LIBUSB_ERROR_NOT_FOUND)
+        status = usb_status(rc, "detach kernel driver", error);
     }
     if (status == SSM_OK) {
       rc = libusb_claim_interface(h->device, h->interface_number);
@@ -287,7 +292,8 @@ ssm_status usb_open_op(const DeviceInfo& info, DeviceHandle** out, Error* error)
   return SSM_OK;
 }
 
-int usb_transfer(UsbHandle* h, uint8_t endpoint, uint8_t* data, int length, int* done, int timeout_ms) {
+int usb_transfer(UsbHandle* h, uint8_t endpoint, uint8_t* data, int length, int* done,
+                 int timeout_ms) {
   const uint8_t type = h->endpoint_type[(endpoint & 0x0F) | ((endpoint & 0x80) ? 16 : 0)];
   const unsigned timeout = timeout_ms <= 0 ? 1u : static_cast<unsigned>(timeout_ms);
   if (type == LIBUSB_TRANSFER_TYPE_INTERRUPT) {
@@ -321,7 +327,8 @@ ssm_status usb_write_op(DeviceHandle* handle, uint8_t endpoint, const uint8_t* d
   const int rc = usb_transfer(h, static_cast<uint8_t>(endpoint & 0x7F), copy.data(),
                               static_cast<int>(size), &done, timeout_ms);
   if (rc != 0) return usb_status(rc, "write", error);
-  if (static_cast<size_t>(done) != size) return fail(error, SSM_ERROR_DEVICE, "short write: %d of %zu", done, size);
+  if (static_cast<size_t>(done) != size)
+    return fail(error, SSM_ERROR_DEVICE, "short write: %d of %zu", done, size);
   return SSM_OK;
 }
 
@@ -329,8 +336,9 @@ ssm_status usb_control_op(DeviceHandle* handle, uint8_t request_type, uint8_t re
                           uint16_t value, uint16_t index, uint8_t* data, uint16_t length,
                           size_t* transferred, int timeout_ms, Error* error) {
   auto* h = reinterpret_cast<UsbHandle*>(handle);
-  const int rc = libusb_control_transfer(h->device, request_type, request, value, index, data,
-                                         length, timeout_ms <= 0 ? 1u : static_cast<unsigned>(timeout_ms));
+  const int rc =
+      libusb_control_transfer(h->device, request_type, request, value, index, data, length,
+                              timeout_ms <= 0 ? 1u : static_cast<unsigned>(timeout_ms));
   if (rc < 0) {
     char what[64];
     std::snprintf(what, sizeof what, "control request 0x%02X/0x%02X", request_type, request);
@@ -357,9 +365,9 @@ bool baud_constant(int baud, speed_t* out) {
     int baud;
     speed_t code;
   };
-  static const Rate rates[] = {{1200, B1200},     {2400, B2400},     {4800, B4800},    {9600, B9600},
-                               {19200, B19200},   {38400, B38400},   {57600, B57600},  {115200, B115200},
-                               {230400, B230400}};
+  static const Rate rates[] = {{1200, B1200},   {2400, B2400},     {4800, B4800},
+                               {9600, B9600},   {19200, B19200},   {38400, B38400},
+                               {57600, B57600}, {115200, B115200}, {230400, B230400}};
   for (const Rate& r : rates) {
     if (r.baud == baud) {
       *out = r.code;
@@ -388,7 +396,8 @@ ssm_status serial_enumerate_op(std::vector<DeviceInfo>* out, Error*) {
 ssm_status serial_open_op(const DeviceInfo& info, DeviceHandle** out, Error* error) {
   speed_t speed;
   if (!baud_constant(info.baud, &speed)) {
-    return fail(error, SSM_ERROR_INVALID_ARGUMENT, "%s: unsupported baud rate %d", info.path.c_str(), info.baud);
+    return fail(error, SSM_ERROR_INVALID_ARGUMENT, "%s: unsupported baud rate %d",
+                info.path.c_str(), info.baud);
   }
   // O_NOCTTY: an instrument must never become our controlling terminal. O_NONBLOCK: open does
   // not wait for carrier, and reads are bounded by poll() below.
@@ -403,13 +412,14 @@ ssm_status serial_open_op(const DeviceInfo& info, DeviceHandle** out, Error* err
   if (!isatty(fd) || tcgetattr(fd, &tio) != 0) {
     const int err = errno;
     ::close(fd);
-    return fail(error, SSM_ERROR_DEVICE, "%s is not a serial port: %s", info.path.c_str(), std::strerror(err));
+    return fail(error, SSM_ERROR_DEVICE, "%s is not a serial port: %s", info.path.c_str(),
+                std::strerror(err));
   }
   if (!serial_settings(&tio, info.baud) || tcsetattr(fd, TCSANOW, &tio) != 0) {
     const int err = errno;
     ::close(fd);
-    return fail(error, serial_gone(err) ? SSM_ERROR_NOT_FOUND : SSM_ERROR_DEVICE, "cannot configure %s: %s",
-                info.path.c_str(), std::strerror(err));
+    return fail(error, serial_gone(err) ? SSM_ERROR_NOT_FOUND : SSM_ERROR_DEVICE,
+                "cannot configure %s: %s", info.path.c_str(), std::strerror(err));
   }
   (void)tcflush(fd, TCIOFLUSH);  // nothing from before we opened it belongs to us
   *out = reinterpret_cast<DeviceHandle*>(new SerialHandle{fd, info.path});
@@ -424,7 +434,8 @@ bool serial_settings(void* tio_ptr, int baud) {
   if (!baud_constant(baud, &speed)) return false;
   // cfmakeraw by hand (it would set 8 data bits): no line editing, echo, signals or CR/NL
   // translation, no flow control, no output processing.
-  tio->c_iflag &= ~static_cast<tcflag_t>(IGNBRK | BRKINT | IGNPAR | ISTRIP | INLCR | IGNCR | ICRNL | IXON | IXOFF | IXANY);
+  tio->c_iflag &= ~static_cast<tcflag_t>(IGNBRK | BRKINT | IGNPAR | ISTRIP | INLCR | IGNCR | ICRNL |
+                                         IXON | IXOFF | IXANY);
   // Check parity and mark a bad byte (or a break) as 0xFF 0x00 <byte>: with 7 data bits 0xFF
   // never arrives otherwise, so a driver can refuse a damaged line instead of seeing a digit
   // silently vanish (without PARMRK the kernel would deliver a bare NUL).
@@ -448,20 +459,23 @@ int64_t monotonic_ms() {
 }
 
 // Waits for `events` until the deadline: 1 ready, 0 timed out, -1 gone (error filled in).
-int serial_wait(SerialHandle* h, short events, int64_t deadline_ms, const char* what, Error* error) {
+int serial_wait(SerialHandle* h, short events, int64_t deadline_ms, const char* what,
+                Error* error) {
   for (;;) {
     const int64_t left = deadline_ms - monotonic_ms();
     pollfd p{h->fd, events, 0};
     const int r = poll(&p, 1, left <= 0 ? 0 : static_cast<int>(left));
     if (r < 0) {
       if (errno == EINTR) continue;
-      fail(error, SSM_ERROR_DISCONNECTED, "%s %s: poll: %s", what, h->path.c_str(), std::strerror(errno));
+      fail(error, SSM_ERROR_DISCONNECTED, "%s %s: poll: %s", what, h->path.c_str(),
+           std::strerror(errno));
       return -1;
     }
     if (r == 0) return 0;
     if (p.revents & events) return 1;  // data first: bytes that came before a hang-up still count
     if (p.revents & (POLLHUP | POLLERR | POLLNVAL)) {
-      fail(error, SSM_ERROR_DISCONNECTED, "%s %s: the port hung up (device disconnected)", what, h->path.c_str());
+      fail(error, SSM_ERROR_DISCONNECTED, "%s %s: the port hung up (device disconnected)", what,
+           h->path.c_str());
       return -1;
     }
   }
@@ -475,16 +489,21 @@ ssm_status serial_read_op(DeviceHandle* handle, uint8_t, uint8_t* buffer, size_t
   for (;;) {
     const int w = serial_wait(h, POLLIN, deadline, "read", error);
     if (w < 0) return SSM_ERROR_DISCONNECTED;
-    if (w == 0) return fail(error, SSM_ERROR_TIMEOUT, "nothing from %s within %d ms", h->path.c_str(), timeout_ms);
+    if (w == 0)
+      return fail(error, SSM_ERROR_TIMEOUT, "nothing from %s within %d ms", h->path.c_str(),
+                  timeout_ms);
     const ssize_t n = ::read(h->fd, buffer, capacity);
     if (n > 0) {
       *received = static_cast<size_t>(n);
       return SSM_OK;
     }
-    if (n == 0) return fail(error, SSM_ERROR_DISCONNECTED, "read %s: end of file (device disconnected)", h->path.c_str());
+    if (n == 0)
+      return fail(error, SSM_ERROR_DISCONNECTED, "read %s: end of file (device disconnected)",
+                  h->path.c_str());
     if (errno == EINTR || errno == EAGAIN) continue;
     if (serial_gone(errno)) {
-      return fail(error, SSM_ERROR_DISCONNECTED, "read %s: %s (device disconnected)", h->path.c_str(), std::strerror(errno));
+      return fail(error, SSM_ERROR_DISCONNECTED, "read %s: %s (device disconnected)",
+                  h->path.c_str(), std::strerror(errno));
     }
     return fail(error, SSM_ERROR_DEVICE, "read %s: %s", h->path.c_str(), std::strerror(errno));
   }
@@ -499,8 +518,8 @@ ssm_status serial_write_op(DeviceHandle* handle, uint8_t, const uint8_t* data, s
     const int w = serial_wait(h, POLLOUT, deadline, "write", error);
     if (w < 0) return SSM_ERROR_DISCONNECTED;
     if (w == 0) {
-      return fail(error, SSM_ERROR_TIMEOUT, "write %s: %zu of %zu bytes sent within %d ms", h->path.c_str(), done,
-                  size, timeout_ms);
+      return fail(error, SSM_ERROR_TIMEOUT, "write %s: %zu of %zu bytes sent within %d ms",
+                  h->path.c_str(), done, size, timeout_ms);
     }
     const ssize_t n = ::write(h->fd, data + done, size - done);
     if (n > 0) {
@@ -510,15 +529,16 @@ ssm_status serial_write_op(DeviceHandle* handle, uint8_t, const uint8_t* data, s
     if (n < 0 && (errno == EINTR || errno == EAGAIN)) continue;
     const int err = n < 0 ? errno : EIO;
     if (serial_gone(err)) {
-      return fail(error, SSM_ERROR_DISCONNECTED, "write %s: %s (device disconnected)", h->path.c_str(), std::strerror(err));
+      return fail(error, SSM_ERROR_DISCONNECTED, "write %s: %s (device disconnected)",
+                  h->path.c_str(), std::strerror(err));
     }
     return fail(error, SSM_ERROR_DEVICE, "write %s: %s", h->path.c_str(), std::strerror(err));
   }
   return SSM_OK;
 }
 
-ssm_status serial_control_op(DeviceHandle*, uint8_t, uint8_t, uint16_t, uint16_t, uint8_t*, uint16_t,
-                             size_t*, int, Error* error) {
+ssm_status serial_control_op(DeviceHandle*, uint8_t, uint8_t, uint16_t, uint16_t, uint8_t*,
+                             uint16_t, size_t*, int, Error* error) {
   return fail(error, SSM_ERROR_UNSUPPORTED, "a serial port has no control requests");
 }
 
@@ -530,21 +550,26 @@ void serial_close_op(DeviceHandle* handle) {
 }
 
 const TransportOps kHidOps = {Transport::kHid, hid_enumerate_op, hid_open_op, hid_read_op,
-                              hid_write_op, hid_control_op, hid_close_op};
+                              hid_write_op,    hid_control_op,   hid_close_op};
 const TransportOps kUsbOps = {Transport::kUsb, usb_enumerate_op, usb_open_op, usb_read_op,
-                              usb_write_op, usb_control_op, usb_close_op};
-const TransportOps kSerialOps = {Transport::kSerial, serial_enumerate_op, serial_open_op, serial_read_op,
-                                 serial_write_op, serial_control_op, serial_close_op};
+                              usb_write_op,    usb_control_op,   usb_close_op};
+const TransportOps kSerialOps = {Transport::kSerial, serial_enumerate_op, serial_open_op,
+                                 serial_read_op,     serial_write_op,     serial_control_op,
+                                 serial_close_op};
 
 bool parse_hex16(std::string_view s, uint16_t* out) {
   if (s.empty() || s.size() > 4) return false;
   unsigned v = 0;
   for (char c : s) {
     int d;
-    if (c >= '0' && c <= '9') d = c - '0';
-    else if (c >= 'a' && c <= 'f') d = c - 'a' + 10;
-    else if (c >= 'A' && c <= 'F') d = c - 'A' + 10;
-    else return false;
+    if (c >= '0' && c <= '9')
+      d = c - '0';
+    else if (c >= 'a' && c <= 'f')
+      d = c - 'a' + 10;
+    else if (c >= 'A' && c <= 'F')
+      d = c - 'A' + 10;
+    else
+      return false;
     v = v * 16 + static_cast<unsigned>(d);
   }
   *out = static_cast<uint16_t>(v);
@@ -608,18 +633,20 @@ ssm_status parse_instruments(std::string_view list, int line_number, uint32_t* o
 }
 
 // `opto serial <path> [key=value ...]` (words[0..1] already checked).
-ssm_status parse_serial_entry(const std::vector<std::string_view>& words, int line_number, AllowEntry* e,
-                              Error* error) {
+ssm_status parse_serial_entry(const std::vector<std::string_view>& words, int line_number,
+                              AllowEntry* e, Error* error) {
   if (words[2].empty() || words[2][0] != '/') {
-    return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: serial port '%.*s' must be an absolute path",
-                line_number, static_cast<int>(words[2].size()), words[2].data());
+    return fail(error, SSM_ERROR_MALFORMED,
+                "allowlist line %d: serial port '%.*s' must be an absolute path", line_number,
+                static_cast<int>(words[2].size()), words[2].data());
   }
   e->path = std::string(words[2]);
   for (size_t i = 3; i < words.size(); ++i) {
     const std::string_view w = words[i];
     const size_t eq = w.find('=');
     const std::string_view key = w.substr(0, eq);
-    const std::string_view value = eq == std::string_view::npos ? std::string_view() : w.substr(eq + 1);
+    const std::string_view value =
+        eq == std::string_view::npos ? std::string_view() : w.substr(eq + 1);
     bool ok = eq != std::string_view::npos && !value.empty();
     if (ok && key == "baud") {
       int baud = 0;
@@ -629,27 +656,33 @@ ssm_status parse_serial_entry(const std::vector<std::string_view>& words, int li
       e->baud = baud;
       if (!ok) {
         return fail(error, SSM_ERROR_MALFORMED,
-                    "allowlist line %d: baud must be one of 1200 2400 4800 9600 19200 38400 57600 115200 230400",
+                    "allowlist line %d: baud must be one of 1200 2400 4800 9600 19200 38400 57600 "
+                    "115200 230400",
                     line_number);
       }
     } else if (ok && key == "request") {
       if (value != "?" && value != "PRI") {
-        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: request must be ? or PRI", line_number);
+        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: request must be ? or PRI",
+                    line_number);
       }
       e->request = std::string(value);
     } else if (ok && key == "unit") {
       if (value != "mm" && value != "in") {
-        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: unit must be mm or in", line_number);
+        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: unit must be mm or in",
+                    line_number);
       }
       e->inch = value == "in";
     } else if (ok && key == "ident") {
       for (char c : value) ok = ok && c > 0x20 && c < 0x7F;
-      if (!ok) return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: ident must be printable", line_number);
+      if (!ok)
+        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: ident must be printable",
+                    line_number);
       e->ident = value == "none" ? "" : std::string(value);
     } else {
-      return fail(error, SSM_ERROR_MALFORMED,
-                  "allowlist line %d: '%.*s' is not baud=N, request=?|PRI, unit=mm|in or ident=CMD|none",
-                  line_number, static_cast<int>(w.size()), w.data());
+      return fail(
+          error, SSM_ERROR_MALFORMED,
+          "allowlist line %d: '%.*s' is not baud=N, request=?|PRI, unit=mm|in or ident=CMD|none",
+          line_number, static_cast<int>(w.size()), w.data());
     }
   }
   return SSM_OK;
@@ -696,11 +729,13 @@ ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, 
     }
     if (words.size() >= 2 && (words[0] == "opto" || words[1] == "serial")) {
       if (words[0] != "opto" || words[1] != "serial") {
-        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: driver opto needs transport serial and only it",
+        return fail(error, SSM_ERROR_MALFORMED,
+                    "allowlist line %d: driver opto needs transport serial and only it",
                     line_number);
       }
       if (words.size() < 3) {
-        return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: expected 'opto serial <tty path> [key=value ...]'",
+        return fail(error, SSM_ERROR_MALFORMED,
+                    "allowlist line %d: expected 'opto serial <tty path> [key=value ...]'",
                     line_number);
       }
       AllowEntry e;
@@ -714,18 +749,28 @@ ssm_status parse_allowlist(std::string_view text, std::vector<AllowEntry>* out, 
     }
     if (words.size() < 3 || words.size() > 4) {
       return fail(error, SSM_ERROR_MALFORMED,
-                  "allowlist line %d: expected '<driver> <hid|usb> <vid>:<pid> [serial]'", line_number);
+                  "allowlist line %d: expected '<driver> <hid|usb> <vid>:<pid> [serial]'",
+                  line_number);
     }
     AllowEntry e;
-    if (words[0] == "wedge") e.driver = DriverKind::kWedge;
-    else if (words[0] == "digimatic") e.driver = DriverKind::kDigimatic;
-    else if (words[0] == "itn") e.driver = DriverKind::kItn;
-    else if (words[0] == "scanner") e.driver = DriverKind::kScanner;
-    else return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: unknown driver '%.*s'", line_number,
-                     static_cast<int>(words[0].size()), words[0].data());
-    if (words[1] == "hid") e.transport = Transport::kHid;
-    else if (words[1] == "usb") e.transport = Transport::kUsb;
-    else return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: transport must be hid or usb (serial for opto)", line_number);
+    if (words[0] == "wedge")
+      e.driver = DriverKind::kWedge;
+    else if (words[0] == "digimatic")
+      e.driver = DriverKind::kDigimatic;
+    else if (words[0] == "itn")
+      e.driver = DriverKind::kItn;
+    else if (words[0] == "scanner")
+      e.driver = DriverKind::kScanner;
+    else
+      return fail(error, SSM_ERROR_MALFORMED, "allowlist line %d: unknown driver '%.*s'",
+                  line_number, static_cast<int>(words[0].size()), words[0].data());
+    if (words[1] == "hid")
+      e.transport = Transport::kHid;
+    else if (words[1] == "usb")
+      e.transport = Transport::kUsb;
+    else
+      return fail(error, SSM_ERROR_MALFORMED,
+                  "allowlist line %d: transport must be hid or usb (serial for opto)", line_number);
     const size_t colon = words[2].find(':');
     if (colon == std::string_view::npos || !parse_hex16(words[2].substr(0, colon), &e.vid) ||
         !parse_hex16(words[2].substr(colon + 1), &e.pid)) {
@@ -751,7 +796,8 @@ ssm_status read_allowlist_file(const char* path, std::vector<AllowEntry>* out, E
   std::string text;
   char buf[4096];
   size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0 && text.size() < (1u << 20)) text.append(buf, n);
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0 && text.size() < (1u << 20))
+    text.append(buf, n);
   std::fclose(f);
   const ssm_status s = parse_allowlist(text, out, error);
   if (s != SSM_OK && error != nullptr) error->message = std::string(path) + ": " + error->message;
@@ -759,7 +805,8 @@ ssm_status read_allowlist_file(const char* path, std::vector<AllowEntry>* out, E
 }
 
 bool allow_matches(const AllowEntry& e, const DeviceInfo& info) {
-  if (e.transport == Transport::kSerial) return info.transport == Transport::kSerial && info.path == e.path;
+  if (e.transport == Transport::kSerial)
+    return info.transport == Transport::kSerial && info.path == e.path;
   return e.transport == info.transport && e.vid == info.vid && e.pid == info.pid &&
          (e.serial.empty() || e.serial == info.serial);
 }
@@ -773,10 +820,10 @@ ssm_status Port::acquire(Error* error) {
     info.transport = Transport::kSerial;
     info.path = entry_.path;
     info.baud = entry_.baud;
-    struct stat st{};
+    struct stat st {};
     if (::stat(info.path.c_str(), &st) != 0) {
-      return fail(error, SSM_ERROR_NOT_FOUND, "no opto serial port %s is connected: %s", info.path.c_str(),
-                  std::strerror(errno));
+      return fail(error, SSM_ERROR_NOT_FOUND, "no opto serial port %s is connected: %s",
+                  info.path.c_str(), std::strerror(errno));
     }
     const ssm_status o = ops_->open(info, &handle_, error);
     if (o != SSM_OK) {
@@ -801,14 +848,15 @@ ssm_status Port::acquire(Error* error) {
       for (const std::string& k : ignored_) seen = seen || k == key;
       if (!seen) {
         ignored_.push_back(key);
-        log_(log_user_, "ignored", d, allow_matches(entry_, d) ? "second allowed device" : "not in allowlist");
+        log_(log_user_, "ignored", d,
+             allow_matches(entry_, d) ? "second allowed device" : "not in allowlist");
       }
     }
   }
   if (chosen == nullptr) {
     return fail(error, SSM_ERROR_NOT_FOUND, "no %s %s device %04x:%04x%s%s is connected",
-                driver_name(entry_.driver), transport_name(entry_.transport), entry_.vid, entry_.pid,
-                entry_.serial.empty() ? "" : " serial ", entry_.serial.c_str());
+                driver_name(entry_.driver), transport_name(entry_.transport), entry_.vid,
+                entry_.pid, entry_.serial.empty() ? "" : " serial ", entry_.serial.c_str());
   }
   const ssm_status o = ops_->open(*chosen, &handle_, error);
   if (o != SSM_OK) {
@@ -827,7 +875,8 @@ void Port::close() {
 
 ssm_status Port::after(ssm_status s, const Error* error) {
   if (s == SSM_ERROR_DISCONNECTED) {
-    if (log_ != nullptr) log_(log_user_, "disconnected", info_, error ? error->message.c_str() : "");
+    if (log_ != nullptr)
+      log_(log_user_, "disconnected", info_, error ? error->message.c_str() : "");
     close();
   }
   return s;
@@ -840,7 +889,8 @@ ssm_status Port::read(uint8_t endpoint, uint8_t* buffer, size_t capacity, size_t
   return after(ops_->read(handle_, endpoint, buffer, capacity, received, timeout_ms, error), error);
 }
 
-ssm_status Port::write(uint8_t endpoint, const uint8_t* data, size_t size, int timeout_ms, Error* error) {
+ssm_status Port::write(uint8_t endpoint, const uint8_t* data, size_t size, int timeout_ms,
+                       Error* error) {
   if (handle_ == nullptr) return fail(error, SSM_ERROR_DISCONNECTED, "device is not connected");
   return after(ops_->write(handle_, endpoint, data, size, timeout_ms, error), error);
 }

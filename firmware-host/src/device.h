@@ -21,11 +21,11 @@ struct DeviceInfo {
   Transport transport = Transport::kHid;
   uint16_t vid = 0;
   uint16_t pid = 0;
-  std::string serial;        // from enumeration (hidapi: HID_UNIQ; libusb: iSerialNumber)
+  std::string serial;  // from enumeration (hidapi: HID_UNIQ; libusb: iSerialNumber)
   std::string manufacturer;
   std::string product;
-  std::string path;          // hidapi: /dev/hidrawN; libusb: "usb:<bus>:<address>"; serial: the tty
-  int baud = 0;              // serial only
+  std::string path;  // hidapi: /dev/hidrawN; libusb: "usb:<bus>:<address>"; serial: the tty
+  int baud = 0;      // serial only
   int interface_number = -1;
   uint8_t bus = 0;
   uint8_t address = 0;
@@ -48,9 +48,9 @@ struct TransportOps {
                       int timeout_ms, Error* error);
   // Control transfer (libusb only; hidraw answers SSM_ERROR_UNSUPPORTED). For IN requests
   // (request_type bit 7) `data` receives up to `length` bytes.
-  ssm_status (*control)(DeviceHandle* handle, uint8_t request_type, uint8_t request,
-                        uint16_t value, uint16_t index, uint8_t* data, uint16_t length,
-                        size_t* transferred, int timeout_ms, Error* error);
+  ssm_status (*control)(DeviceHandle* handle, uint8_t request_type, uint8_t request, uint16_t value,
+                        uint16_t index, uint8_t* data, uint16_t length, size_t* transferred,
+                        int timeout_ms, Error* error);
   void (*close)(DeviceHandle* handle);
 };
 
@@ -96,11 +96,11 @@ struct AllowEntry {
   uint16_t pid = 0;
   std::string serial;  // empty: any
   // serial transport only
-  std::string path;             // the tty (a /dev/serial/by-id link names one adapter for good)
+  std::string path;  // the tty (a /dev/serial/by-id link names one adapter for good)
   int baud = 4800;
-  std::string request = "?";    // value request, sent with a CR
-  bool inch = false;            // the instrument shows inches (replies without a suffix)
-  std::string ident = "ID?";    // identification request; empty: do not ask
+  std::string request = "?";  // value request, sent with a CR
+  bool inch = false;          // the instrument shows inches (replies without a suffix)
+  std::string ident = "ID?";  // identification request; empty: do not ask
   // `instrument=spreading_caliper,sliding_caliper` (any entry): what the instrument is
   uint32_t instruments = kCaliperInstruments;
 };
@@ -121,7 +121,10 @@ using DeviceLogFn = void (*)(void* user, const char* event, const DeviceInfo& in
 class Port {
  public:
   Port(AllowEntry entry, DeviceLogFn log = nullptr, void* log_user = nullptr)
-      : entry_(std::move(entry)), ops_(&transport_ops(entry_.transport)), log_(log), log_user_(log_user) {}
+      : entry_(std::move(entry)),
+        ops_(&transport_ops(entry_.transport)),
+        log_(log),
+        log_user_(log_user) {}
   ~Port() { close(); }
   Port(const Port&) = delete;
   Port& operator=(const Port&) = delete;
@@ -136,7 +139,8 @@ class Port {
   // find the device again when it comes back).
   ssm_status read(uint8_t endpoint, uint8_t* buffer, size_t capacity, size_t* received,
                   int timeout_ms, Error* error);
-  ssm_status write(uint8_t endpoint, const uint8_t* data, size_t size, int timeout_ms, Error* error);
+  ssm_status write(uint8_t endpoint, const uint8_t* data, size_t size, int timeout_ms,
+                   Error* error);
   ssm_status control(uint8_t request_type, uint8_t request, uint16_t value, uint16_t index,
                      uint8_t* data, uint16_t length, size_t* transferred, int timeout_ms,
                      Error* error);

@@ -32,8 +32,8 @@ ssm_status KernelModel::open(const std::string& path, uint32_t max_fit_points, E
   options.max_fit_points = max_fit_points;
   options.max_fit_triangles = 0;
   // One thread: the host's calls are single-threaded kernels.
-  model_ = ssm::api::Model::open(file.data(), file.size(),
-                                 max_fit_points == 0 ? nullptr : &options, 1);
+  model_ =
+      ssm::api::Model::open(file.data(), file.size(), max_fit_points == 0 ? nullptr : &options, 1);
   if (!model_.ok()) {
     return fail(error, model_.status(), "model %s: %s", path.c_str(), model_.error());
   }

@@ -16,9 +16,11 @@ std::string join(const std::vector<std::string>& names) {
 std::string distances_json(const ssm_fit_distances& d) {
   return "{\"mean_mm\": " + json_number(d.mean) + ", \"median_mm\": " + json_number(d.median) +
          ", \"rms_mm\": " + json_number(d.rms) + ", \"max_mm\": " + json_number(d.max) +
-         ", \"above_2mm\": " + json_number(d.fraction_above[0]) + ", \"above_3mm\": " +
-         json_number(d.fraction_above[1]) + ", \"above_4mm\": " + json_number(d.fraction_above[2]) +
-         ", \"weight\": " + json_number(d.weight) + ", \"samples\": " + std::to_string(d.sample_count) + "}";
+         ", \"above_2mm\": " + json_number(d.fraction_above[0]) +
+         ", \"above_3mm\": " + json_number(d.fraction_above[1]) +
+         ", \"above_4mm\": " + json_number(d.fraction_above[2]) +
+         ", \"weight\": " + json_number(d.weight) +
+         ", \"samples\": " + std::to_string(d.sample_count) + "}";
 }
 
 struct FitOutcome {
@@ -28,13 +30,14 @@ struct FitOutcome {
   uint32_t triangles = 0;
 };
 
-ssm_status compute_fit(const ScanFitOptions& options, const std::vector<float>& xyz, FitOutcome* out,
-                       Error* error) {
+ssm_status compute_fit(const ScanFitOptions& options, const std::vector<float>& xyz,
+                       FitOutcome* out, Error* error) {
   const size_t n = xyz.size() / 3;
   if (n > options.max_points) {
-    return fail(error, SSM_ERROR_INVALID_ARGUMENT,
-                "the scan has %zu points, the host fits at most %u (--max-scan-points; thin the scan)", n,
-                options.max_points);
+    return fail(
+        error, SSM_ERROR_INVALID_ARGUMENT,
+        "the scan has %zu points, the host fits at most %u (--max-scan-points; thin the scan)", n,
+        options.max_points);
   }
   KernelModel km;
   // Capacity for exactly this scan: the arena the fit takes grows with it.
@@ -53,8 +56,9 @@ ssm_status compute_fit(const ScanFitOptions& options, const std::vector<float>& 
   std::vector<float> vertices(3 * static_cast<size_t>(info.point_count));
   out->result.struct_size = sizeof out->result;
   // A point cloud: no target triangles.
-  s = ssm_fit_surface(km.model(), xyz.data(), n, nullptr, 0, roi.empty() ? nullptr : roi.data(), roi.size(), &fo,
-                      out->weights.data(), out->weights.size(), vertices.data(), vertices.size(), &out->result);
+  s = ssm_fit_surface(km.model(), xyz.data(), n, nullptr, 0, roi.empty() ? nullptr : roi.data(),
+                      roi.size(), &fo, out->weights.data(), out->weights.size(), vertices.data(),
+                      vertices.size(), &out->result);
   if (s != SSM_OK) return fail(error, s, "%s", ssm_last_error(km.context()));
   out->triangles = info.triangle_count;
   out->stl = binary_stl(vertices.data(), info.triangles, info.triangle_count);
@@ -73,8 +77,8 @@ const char* verdict_name(uint32_t verdict) {
 
 }  // namespace
 
-ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz, const ScanOrigin& origin,
-                    AuditLog* audit, FILE* prompts, Error* error) {
+ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz,
+                    const ScanOrigin& origin, AuditLog* audit, FILE* prompts, Error* error) {
   std::string missing;
   for (size_t i = 0; i < origin.missing_frames.size(); ++i) {
     missing += (i ? "," : "") + std::to_string(origin.missing_frames[i]);
@@ -135,7 +139,8 @@ ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz
                      json_string(origin.source) + ", \"from\": " + json_string(origin.detail) +
                      ", \"cloud\": " + json_string(origin.cloud_path) +
                      ", \"points\": " + std::to_string(xyz.size() / 3) +
-                     ", \"complete\": " + (origin.complete ? "true" : "false") + ", \"missing_frames\": [";
+                     ", \"complete\": " + (origin.complete ? "true" : "false") +
+                     ", \"missing_frames\": [";
   for (size_t i = 0; i < origin.missing_frames.size(); ++i) {
     json += (i ? ", " : "") + std::to_string(origin.missing_frames[i]);
   }
@@ -149,7 +154,8 @@ ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz
     json += "\"all\"";
   } else {
     json += "[";
-    for (size_t i = 0; i < options.roi.size(); ++i) json += (i ? ", " : "") + json_string(options.roi[i]);
+    for (size_t i = 0; i < options.roi.size(); ++i)
+      json += (i ? ", " : "") + json_string(options.roi[i]);
     json += "]";
   }
   json += ",\n  \"fit\": {\"file\": " + json_string(options.template_path) +
@@ -157,8 +163,10 @@ ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz
           ",\n    \"transform\": {\"scale\": " + json_number(r.transform.scale) +
           ", \"rotation\": " + json_array(r.transform.rotation, 9) +
           ", \"translation_mm\": " + json_array(r.transform.translation, 3) + "}" +
-          ",\n    \"iterations\": " + std::to_string(r.iterations) + ", \"converged\": " + std::to_string(r.converged) +
-          ", \"energy_mm2\": " + json_number(r.energy) + ", \"mahalanobis\": " + json_number(r.mahalanobis) +
+          ",\n    \"iterations\": " + std::to_string(r.iterations) +
+          ", \"converged\": " + std::to_string(r.converged) +
+          ", \"energy_mm2\": " + json_number(r.energy) +
+          ", \"mahalanobis\": " + json_number(r.mahalanobis) +
           ", \"max_mahalanobis\": " + json_number(r.max_mahalanobis) +
           ", \"verdict\": " + json_string(verdict_name(r.verdict)) +
           ", \"noise_sd_mm\": " + json_number(r.noise_sd_mm) +
@@ -167,16 +175,20 @@ ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz
           ",\n    \"average_symmetric_mm\": " + json_number(r.average_symmetric) +
           ", \"rms_symmetric_mm\": " + json_number(r.rms_symmetric) +
           ", \"max_symmetric_mm\": " + json_number(r.max_symmetric) + ",\n    \"weights\": [";
-  for (size_t k = 0; k < outcome.weights.size(); ++k) json += (k ? ", " : "") + json_number(outcome.weights[k]);
+  for (size_t k = 0; k < outcome.weights.size(); ++k)
+    json += (k ? ", " : "") + json_number(outcome.weights[k]);
   json += "]},\n  \"outputs\": " + set.outputs_json() + "\n}\n";
   set.report("--out", options.report_path, std::move(json));
   std::string set_error;
   if (!set.write(&set_error)) return fail(error, SSM_ERROR_IO, "%s", set_error.c_str());
-  std::fprintf(prompts, "fitted the model in %u iterations: scan -> template mean %.3f mm, template -> scan mean %.3f mm; wrote %s and %s\n",
-               r.iterations, r.target_to_model.mean, r.model_to_target.mean, options.template_path.c_str(),
-               options.report_path.c_str());
+  std::fprintf(prompts,
+               "fitted the model in %u iterations: scan -> template mean %.3f mm, template -> scan "
+               "mean %.3f mm; wrote %s and %s\n",
+               r.iterations, r.target_to_model.mean, r.model_to_target.mean,
+               options.template_path.c_str(), options.report_path.c_str());
   if (!origin.complete) {
-    std::fprintf(prompts, "WARNING: the template was fitted to an INCOMPLETE scan (missing frames %s)\n",
+    std::fprintf(prompts,
+                 "WARNING: the template was fitted to an INCOMPLETE scan (missing frames %s)\n",
                  missing.c_str());
   }
   return SSM_OK;

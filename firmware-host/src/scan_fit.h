@@ -18,7 +18,7 @@ namespace ssmhost {
 inline constexpr uint32_t kDefaultMaxScanPoints = SSM_FIT_DEFAULT_MAX_POINTS;
 
 struct ScanFitOptions {
-  bool enabled = true;                          // false: --no-template, the cloud only
+  bool enabled = true;  // false: --no-template, the cloud only
   std::string model_path = default_model_path();
   std::string template_path = "scan-template.stl";
   std::string report_path = "scan-fit.json";
@@ -29,17 +29,17 @@ struct ScanFitOptions {
 
 // Where the cloud came from, for the report and the log.
 struct ScanOrigin {
-  std::string source;       // "scanner" or "import"
-  std::string detail;       // device id and serial, or the imported file
-  std::string cloud_path;   // the PLY written for the scan
-  bool complete = true;     // false: a scan with missing frames kept by --allow-gaps
+  std::string source;      // "scanner" or "import"
+  std::string detail;      // device id and serial, or the imported file
+  std::string cloud_path;  // the PLY written for the scan
+  bool complete = true;    // false: a scan with missing frames kept by --allow-gaps
   std::vector<uint32_t> missing_frames;
 };
 
 // Fits and writes. Errors (each logged as a refused `scan_fit`, no STL and no report written):
 // INVALID_ARGUMENT (more points than options.max_points), NOT_FOUND (an --roi region), IO (the
 // model file), and the kernel's (NOT_CONVERGED, BUFFER_TOO_SMALL, NON_FINITE, ...).
-ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz, const ScanOrigin& origin,
-                    AuditLog* audit, FILE* prompts, Error* error);
+ssm_status fit_scan(const ScanFitOptions& options, const std::vector<float>& xyz,
+                    const ScanOrigin& origin, AuditLog* audit, FILE* prompts, Error* error);
 
 }  // namespace ssmhost

@@ -12,17 +12,19 @@ std::string scan_to_ply(const scanstream::Scan& scan, const std::vector<std::str
   const bool normals = !scan.normals.empty();
   std::string out = "ply\nformat ascii 1.0\n";
   for (const std::string& c : comments) out += "comment " + c + "\n";
-  out += "element vertex " + std::to_string(n) + "\nproperty float x\nproperty float y\nproperty float z\n";
+  out += "element vertex " + std::to_string(n) +
+         "\nproperty float x\nproperty float y\nproperty float z\n";
   if (normals) out += "property float nx\nproperty float ny\nproperty float nz\n";
   out += "end_header\n";
   char buf[160];
   for (size_t i = 0; i < n; ++i) {
     // %.9g: a float32 reads back bit-exactly.
-    int len = std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g", scan.xyz[3 * i], scan.xyz[3 * i + 1], scan.xyz[3 * i + 2]);
+    int len = std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g", scan.xyz[3 * i], scan.xyz[3 * i + 1],
+                            scan.xyz[3 * i + 2]);
     out.append(buf, static_cast<size_t>(len));
     if (normals) {
-      len = std::snprintf(buf, sizeof buf, " %.9g %.9g %.9g", scan.normals[3 * i], scan.normals[3 * i + 1],
-                          scan.normals[3 * i + 2]);
+      len = std::snprintf(buf, sizeof buf, " %.9g %.9g %.9g", scan.normals[3 * i],
+                          scan.normals[3 * i + 1], scan.normals[3 * i + 2]);
       out.append(buf, static_cast<size_t>(len));
     }
     out += "\n";
@@ -33,11 +35,12 @@ std::string scan_to_ply(const scanstream::Scan& scan, const std::vector<std::str
 ssm_status run_scan_session(const ScanSessionOptions& options, const AllowEntry& scanner,
                             AuditLog* audit, FILE* prompts, Error* error) {
   Port port(scanner, &audit_device_event, audit);
-  ssm_status s = audit->append(JsonLine()
-                                   .field("event", "scan_start")
-                                   .field("scan_id", static_cast<long long>(options.capture.scan_id))
-                                   .field("allow_gaps", options.capture.assembly.allow_gaps ? "yes" : "no"),
-                               error);
+  ssm_status s =
+      audit->append(JsonLine()
+                        .field("event", "scan_start")
+                        .field("scan_id", static_cast<long long>(options.capture.scan_id))
+                        .field("allow_gaps", options.capture.assembly.allow_gaps ? "yes" : "no"),
+                    error);
   if (s != SSM_OK) return s;
   std::fprintf(prompts, "Scanning (scan id %u)...\n", options.capture.scan_id);
   scanstream::Scan scan;
@@ -61,7 +64,8 @@ ssm_status run_scan_session(const ScanSessionOptions& options, const AllowEntry&
       .field("conflicts", static_cast<long long>(stats.conflicts))
       .field("points", static_cast<long long>(scan.xyz.size() / 3))
       .field("missing_frames", missing)
-      .field("decision", cs != SSM_OK ? "refused" : (scan.complete ? "complete" : "incomplete, flagged"));
+      .field("decision",
+             cs != SSM_OK ? "refused" : (scan.complete ? "complete" : "incomplete, flagged"));
   if (cs != SSM_OK) result.field("detail", capture_error.message);
   s = audit->append(result, error);
   if (s != SSM_OK) return s;
@@ -69,16 +73,18 @@ ssm_status run_scan_session(const ScanSessionOptions& options, const AllowEntry&
     if (error != nullptr) *error = capture_error;
     return cs;
   }
-  std::vector<std::string> comments = {"ssm scanner stream v1, scanner " + port.info().id() + " serial " +
-                                       port.info().serial};
+  std::vector<std::string> comments = {"ssm scanner stream v1, scanner " + port.info().id() +
+                                       " serial " + port.info().serial};
   if (!scan.complete) {
     comments.push_back("INCOMPLETE SCAN: missing frames " + missing);
-    std::fprintf(prompts, "WARNING: scan incomplete, missing frames %s (kept because gaps are allowed)\n",
+    std::fprintf(prompts,
+                 "WARNING: scan incomplete, missing frames %s (kept because gaps are allowed)\n",
                  missing.c_str());
   }
   s = write_file_atomic(options.output_path, scan_to_ply(scan, comments), error);
   if (s != SSM_OK) return s;
-  std::fprintf(prompts, "wrote %zu points to %s\n", scan.xyz.size() / 3, options.output_path.c_str());
+  std::fprintf(prompts, "wrote %zu points to %s\n", scan.xyz.size() / 3,
+               options.output_path.c_str());
   if (!options.fit.enabled) return SSM_OK;
   ScanOrigin origin;
   origin.source = "scanner";
@@ -114,8 +120,10 @@ ssm_status run_import_session(const char* input_path, const ScanSessionOptions& 
   scan.xyz = std::move(cloud.xyz);
   scan.normals = std::move(cloud.normals);
   scan.complete = true;
-  s = write_file_atomic(options.output_path,
-                        scan_to_ply(scan, {std::string("imported from ") + cloud.format + " file " + input_path}), error);
+  s = write_file_atomic(
+      options.output_path,
+      scan_to_ply(scan, {std::string("imported from ") + cloud.format + " file " + input_path}),
+      error);
   if (s != SSM_OK) return s;
   std::fprintf(prompts, "imported %zu points from %s to %s\n", scan.xyz.size() / 3, input_path,
                options.output_path.c_str());

@@ -37,8 +37,8 @@ ssm_status scanner_capture(Port* port, const CaptureOptions& options, Scan* out,
   while (!assembler.end_seen()) {
     size_t n = 0;
     Error read_error;
-    transport = port->read(kBulkInEndpoint, buffer.data(), buffer.size(), &n, options.frame_timeout_ms,
-                           &read_error);
+    transport = port->read(kBulkInEndpoint, buffer.data(), buffer.size(), &n,
+                           options.frame_timeout_ms, &read_error);
     if (transport != SSM_OK) {
       if (error != nullptr) *error = read_error;
       break;
@@ -54,7 +54,8 @@ ssm_status scanner_capture(Port* port, const CaptureOptions& options, Scan* out,
   if (transport != SSM_OK) {
     if (error != nullptr) {
       const AssemblyStats& st = assembler.stats();
-      error->message += " (after " + std::to_string(st.frames_accepted) + " frames; scan discarded)";
+      error->message +=
+          " (after " + std::to_string(st.frames_accepted) + " frames; scan discarded)";
     }
     return transport;
   }

@@ -88,12 +88,14 @@ ssm_status parse_identity(const uint8_t* data, size_t size, Identity* out, Error
   id.capabilities = get32(data + 8);
   for (size_t i = 0; i < 24; ++i) {
     const uint8_t c = data[12 + i];
-    if (c != 0 && (c < 0x20 || c > 0x7E)) return fail(error, SSM_ERROR_MALFORMED, "identify: serial not printable");
+    if (c != 0 && (c < 0x20 || c > 0x7E))
+      return fail(error, SSM_ERROR_MALFORMED, "identify: serial not printable");
     id.serial[i] = static_cast<char>(c);
   }
   for (size_t i = 0; i < 28; ++i) {
     const uint8_t c = data[36 + i];
-    if (c != 0 && (c < 0x20 || c > 0x7E)) return fail(error, SSM_ERROR_MALFORMED, "identify: model not printable");
+    if (c != 0 && (c < 0x20 || c > 0x7E))
+      return fail(error, SSM_ERROR_MALFORMED, "identify: model not printable");
     id.model[i] = static_cast<char>(c);
   }
   *out = id;
@@ -104,26 +106,32 @@ ssm_status parse_frame(const uint8_t* data, size_t size, Frame* out, Error* erro
   if (data == nullptr || size < kHeaderBytes + kCrcBytes) {
     return fail(error, SSM_ERROR_MALFORMED, "frame of %zu bytes is shorter than a header", size);
   }
-  if (size > kMaxFrameBytes) return fail(error, SSM_ERROR_MALFORMED, "frame of %zu bytes is too long", size);
-  if (get32(data) != kMagic) return fail(error, SSM_ERROR_MALFORMED, "frame magic 0x%08X is wrong", get32(data));
+  if (size > kMaxFrameBytes)
+    return fail(error, SSM_ERROR_MALFORMED, "frame of %zu bytes is too long", size);
+  if (get32(data) != kMagic)
+    return fail(error, SSM_ERROR_MALFORMED, "frame magic 0x%08X is wrong", get32(data));
   if (data[4] != kVersion) {
-    return fail(error, SSM_ERROR_VERSION_MISMATCH, "frame version %u (host speaks %u)", data[4], kVersion);
+    return fail(error, SSM_ERROR_VERSION_MISMATCH, "frame version %u (host speaks %u)", data[4],
+                kVersion);
   }
   Frame f;
   const uint8_t type = data[5];
-  if (type != static_cast<uint8_t>(FrameType::kPoints) && type != static_cast<uint8_t>(FrameType::kEnd)) {
+  if (type != static_cast<uint8_t>(FrameType::kPoints) &&
+      type != static_cast<uint8_t>(FrameType::kEnd)) {
     return fail(error, SSM_ERROR_MALFORMED, "frame type %u is unknown", type);
   }
   f.type = static_cast<FrameType>(type);
   f.flags = get16(data + 6);
-  if ((f.flags & ~kFlagNormals) != 0) return fail(error, SSM_ERROR_MALFORMED, "frame flags 0x%04X unknown", f.flags);
+  if ((f.flags & ~kFlagNormals) != 0)
+    return fail(error, SSM_ERROR_MALFORMED, "frame flags 0x%04X unknown", f.flags);
   f.scan_id = get32(data + 8);
   f.sequence = get32(data + 12);
   f.point_count = get32(data + 16);
   f.payload_bytes = get32(data + 20);
   if (kHeaderBytes + f.payload_bytes + kCrcBytes != size) {
-    return fail(error, SSM_ERROR_MALFORMED, "frame %u: header says %zu payload bytes, transfer has %zu",
-                f.sequence, f.payload_bytes, size - kHeaderBytes - kCrcBytes);
+    return fail(error, SSM_ERROR_MALFORMED,
+                "frame %u: header says %zu payload bytes, transfer has %zu", f.sequence,
+                f.payload_bytes, size - kHeaderBytes - kCrcBytes);
   }
   f.crc = get32(data + size - kCrcBytes);
   const uint32_t crc = crc32c(data, size - kCrcBytes);
@@ -142,8 +150,8 @@ ssm_status parse_frame(const uint8_t* data, size_t size, Frame* out, Error* erro
   } else {
     const size_t stride = normals ? 24 : 12;
     if (static_cast<uint64_t>(f.point_count) * stride != f.payload_bytes) {
-      return fail(error, SSM_ERROR_MALFORMED, "frame %u: %u points do not fill %zu bytes", f.sequence,
-                  f.point_count, f.payload_bytes);
+      return fail(error, SSM_ERROR_MALFORMED, "frame %u: %u points do not fill %zu bytes",
+                  f.sequence, f.point_count, f.payload_bytes);
     }
     for (size_t i = 0; i < f.payload_bytes; i += 4) {
       if (!std::isfinite(get_float(f.payload + i))) {
@@ -215,7 +223,8 @@ Assembler::Result Assembler::feed(const uint8_t* data, size_t size, Error* error
     }
     if (f.total_frames > options_.max_frames || f.sequence != f.total_frames) {
       ++stats_.corrupt;
-      fail(error, SSM_ERROR_MALFORMED, "end frame: sequence %u, %u frames", f.sequence, f.total_frames);
+      fail(error, SSM_ERROR_MALFORMED, "end frame: sequence %u, %u frames", f.sequence,
+           f.total_frames);
       return Result::kCorrupt;
     }
     stats_.end_seen = true;
@@ -261,10 +270,11 @@ Assembler::Result Assembler::feed(const uint8_t* data, size_t size, Error* error
 }
 
 ssm_status Assembler::finish(Scan* out, Error* error) const {
-  if (!stats_.end_seen) return fail(error, SSM_ERROR_MALFORMED, "scan stopped without an end frame");
+  if (!stats_.end_seen)
+    return fail(error, SSM_ERROR_MALFORMED, "scan stopped without an end frame");
   if (stats_.conflicts > 0) {
-    return fail(error, SSM_ERROR_MALFORMED, "scan refused: %u frames arrived twice with different content",
-                stats_.conflicts);
+    return fail(error, SSM_ERROR_MALFORMED,
+                "scan refused: %u frames arrived twice with different content", stats_.conflicts);
   }
   Scan scan;
   scan.stats = stats_;
@@ -281,8 +291,10 @@ ssm_status Assembler::finish(Scan* out, Error* error) const {
                 scan.missing_frames.size(), end_total_frames_, scan.missing_frames.front());
   }
   if (scan.missing_frames.empty() && points != end_total_points_) {
-    return fail(error, SSM_ERROR_MALFORMED, "scan refused: end frame says %llu points, frames hold %llu",
-                static_cast<unsigned long long>(end_total_points_), static_cast<unsigned long long>(points));
+    return fail(error, SSM_ERROR_MALFORMED,
+                "scan refused: end frame says %llu points, frames hold %llu",
+                static_cast<unsigned long long>(end_total_points_),
+                static_cast<unsigned long long>(points));
   }
   scan.xyz.reserve(points * 3);
   for (uint32_t s = 0; s < end_total_frames_ && s < slots_.size(); ++s) {

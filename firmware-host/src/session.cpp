@@ -203,7 +203,8 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* source, Aud
 ssm_status run_session(const SessionOptions& options, ReadingSource* caliper,
                        ReadingSource* keyboard, AuditLog* audit, FILE* prompts, FILE* confirm_in,
                        SessionResult* result, Error* error) {
-  if (options.readings_required < 2 || !(options.tolerance_mm > 0.0) || !std::isfinite(options.tolerance_mm)) {
+  if (options.readings_required < 2 || !(options.tolerance_mm > 0.0) ||
+      !std::isfinite(options.tolerance_mm)) {
     return fail(error, SSM_ERROR_INVALID_ARGUMENT, "need >= 2 readings and a positive tolerance");
   }
   const std::vector<SessionMeasurement>& set = options.measurements;
@@ -311,7 +312,8 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper,
           return fail(error, rs, "%s: %s", spec.name.c_str(), read_error.message.c_str());
         if (gone) {
           if (away_since_ns == 0) away_since_ns = now_ns();
-          if (now_ns() - away_since_ns > static_cast<int64_t>(options.reconnect_timeout_ms) * 1000000) {
+          if (now_ns() - away_since_ns >
+              static_cast<int64_t>(options.reconnect_timeout_ms) * 1000000) {
             return fail(error, rs, "%s: device did not come back within %d ms: %s",
                         spec.name.c_str(), options.reconnect_timeout_ms,
                         read_error.message.c_str());
@@ -367,8 +369,9 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper,
       const double hi = spec.max_mm;
       if (!(r.value_mm >= lo && r.value_mm <= hi)) {
         char why[128];
-        std::snprintf(why, sizeof why, "%s mm is outside the plausible %s..%s mm", json_number(r.value_mm).c_str(),
-                      json_number(lo).c_str(), json_number(hi).c_str());
+        std::snprintf(why, sizeof why, "%s mm is outside the plausible %s..%s mm",
+                      json_number(r.value_mm).c_str(), json_number(lo).c_str(),
+                      json_number(hi).c_str());
         s = log_line(audit, reading_line(spec, r, typed, SSM_ERROR_IMPLAUSIBLE, "rejected", why),
                      error);
         if (s != SSM_OK) return s;
@@ -395,8 +398,8 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper,
       // as the 1 mm they are.
       if (hi_v - lo_v > options.tolerance_mm * (1.0 + 1e-9)) {
         char why[160];
-        std::snprintf(why, sizeof why, "last %zu readings span %.3f mm > tolerance %s mm", need, hi_v - lo_v,
-                      json_number(options.tolerance_mm).c_str());
+        std::snprintf(why, sizeof why, "last %zu readings span %.3f mm > tolerance %s mm", need,
+                      hi_v - lo_v, json_number(options.tolerance_mm).c_str());
         s = log_line(audit, reading_line(spec, r, typed, SSM_OK, "disagrees", why), error);
         if (s != SSM_OK) return s;
         std::fprintf(prompts, "%s mm - %s; measure again.\n", json_number(r.value_mm).c_str(), why);
@@ -440,10 +443,17 @@ ssm_status run_session(const SessionOptions& options, ReadingSource* caliper,
     // only the answer typed now counts.
     if (confirm_in != nullptr && isatty(fileno(confirm_in))) tcflush(fileno(confirm_in), TCIFLUSH);
     char answer[16] = {};
-    const bool yes = confirm_in != nullptr && std::fgets(answer, sizeof answer, confirm_in) != nullptr &&
+    const bool yes = confirm_in != nullptr &&
+                     std::fgets(answer, sizeof answer, confirm_in) != nullptr &&
                      (answer[0] == 'y' || answer[0] == 'Y');
-    if ((s = log_line(audit, JsonLine().field("event", "confirmation").field("decision", yes ? "confirmed" : "declined"), error)) != SSM_OK) return s;
-    if (!yes) return fail(error, SSM_ERROR_INVALID_ARGUMENT, "the operator did not confirm the values");
+    if ((s = log_line(audit,
+                      JsonLine()
+                          .field("event", "confirmation")
+                          .field("decision", yes ? "confirmed" : "declined"),
+                      error)) != SSM_OK)
+      return s;
+    if (!yes)
+      return fail(error, SSM_ERROR_INVALID_ARGUMENT, "the operator did not confirm the values");
   }
   result->confirmed = true;
   return finish_session(options, *result, audit, error);

@@ -47,14 +47,14 @@ ssm_status measurement_set_from_names(const std::vector<std::string>& items,
 int find_session_measurement(const std::vector<SessionMeasurement>& set, const std::string& key);
 
 struct SessionOptions {
-  double tolerance_mm = 1.0;      // readings that form a measurement differ by at most this
-  int readings_required = 2;      // agreeing readings per measurement
-  int max_readings = 12;          // readings (accepted or not) per measurement before giving up
-  int max_timeouts = 5;           // reading timeouts in a row before giving up
+  double tolerance_mm = 1.0;  // readings that form a measurement differ by at most this
+  int readings_required = 2;  // agreeing readings per measurement
+  int max_readings = 12;      // readings (accepted or not) per measurement before giving up
+  int max_timeouts = 5;       // reading timeouts in a row before giving up
   int read_timeout_ms = 60000;
-  int reconnect_wait_ms = 500;    // pause before looking for an unplugged caliper again
+  int reconnect_wait_ms = 500;        // pause before looking for an unplugged caliper again
   int reconnect_timeout_ms = 120000;  // how long an unplugged caliper may stay away
-  bool confirm = true;            // ask before using the values (off in --script mode)
+  bool confirm = true;                // ask before using the values (off in --script mode)
   std::string output_path = "measurements.json";
   // .ssm with the cranial landmarks (porion_left/right, nasion, occiput); empty: measurements
   // only, no template (--no-template)
@@ -71,9 +71,9 @@ struct SessionOptions {
 };
 
 struct AcceptedMeasurement {
-  double value_mm = 0.0;           // mean of the agreeing readings
-  std::vector<Reading> readings;   // the agreeing readings
-  std::string source;              // the device id the readings came from, or "typed"
+  double value_mm = 0.0;          // mean of the agreeing readings
+  std::vector<Reading> readings;  // the agreeing readings
+  std::string source;             // the device id the readings came from, or "typed"
 };
 
 struct SessionResult {

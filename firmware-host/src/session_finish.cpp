@@ -26,8 +26,8 @@ ssm_status compute_template(const SessionOptions& options, const SessionResult& 
   if (s != SSM_OK) return s;
   const ssm_model_properties& info = km.info();
   if (info.triangle_count == 0) {
-    return fail(error, SSM_ERROR_UNSUPPORTED, "model %s has no triangles: no template mesh to write",
-                options.model_path.c_str());
+    return fail(error, SSM_ERROR_UNSUPPORTED,
+                "model %s has no triangles: no template mesh to write", options.model_path.c_str());
   }
   std::vector<ssm_measurement_value> values;
   for (size_t m = 0; m < options.measurements.size(); ++m) {
@@ -103,7 +103,9 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
     template_status = compute_template(options, result, &outcome, &template_error);
     const size_t n = outcome.result.count;
     JsonLine line;
-    line.field("event", "template").field("model", options.model_path).field("status", ssm_status_name(template_status));
+    line.field("event", "template")
+        .field("model", options.model_path)
+        .field("status", ssm_status_name(template_status));
     if (template_status == SSM_OK) {
       output_landmarks(outcome.result, options.head_frame, landmarks);
       const double* o = outcome.result.head_frame;
@@ -117,7 +119,8 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
           .field("decision", "computed");
     } else {
       line.field("decision", "refused").field("detail", template_error.message);
-      template_note = std::string("refused: ") + ssm_status_name(template_status) + ": " + template_error.message;
+      template_note = std::string("refused: ") + ssm_status_name(template_status) + ": " +
+                      template_error.message;
     }
     Error log_error;
     const ssm_status logged = audit->append(line, &log_error);
@@ -164,7 +167,8 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
     }
     json += "]";
   }
-  json += "\n  },\n  \"tolerance_mm\": " + json_number(options.tolerance_mm) + ",\n  \"template\": ";
+  json +=
+      "\n  },\n  \"tolerance_mm\": " + json_number(options.tolerance_mm) + ",\n  \"template\": ";
   if (outcome.computed) {
     const ssm_template_set_result& r = outcome.result;
     const size_t n = r.count;
@@ -189,12 +193,14 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
   std::string set_error;
   s = files.write(&set_error) ? SSM_OK : fail(error, SSM_ERROR_IO, "%s", set_error.c_str());
   JsonLine line;
-  line.field("event", "session_result").field("status", ssm_status_name(s)).field("output", options.output_path);
+  line.field("event", "session_result")
+      .field("status", ssm_status_name(s))
+      .field("output", options.output_path);
   for (size_t m = 0; m < set.size(); ++m)
     line.field(set[m].key.c_str(), result.measurements[m].value_mm);
-  line.field("template", outcome.computed ? options.template_path
-                                           : template_status != SSM_OK ? std::string("none (refused)")
-                                                                       : std::string("none (--no-template)"));
+  line.field("template", outcome.computed            ? options.template_path
+                         : template_status != SSM_OK ? std::string("none (refused)")
+                                                     : std::string("none (--no-template)"));
   if (outcome.computed) line.field("frame", frame);
   Error log_error;
   const ssm_status logged = audit->append(line, &log_error);

@@ -9,10 +9,11 @@ namespace {
 TEST(Allowlist, ParsesEntriesAndComments) {
   std::vector<AllowEntry> out;
   Error e;
-  ASSERT_EQ(parse_allowlist("# calipers\nwedge hid 1209:C0DE WDG0042\n\n  itn usb 0fe7:4001  # cable\r\n"
-                            "digimatic hid 1209:d161\nscanner usb 1234:5678\n",
-                            &out, &e),
-            SSM_OK)
+  ASSERT_EQ(
+      parse_allowlist("# calipers\nwedge hid 1209:C0DE WDG0042\n\n  itn usb 0fe7:4001  # cable\r\n"
+                      "digimatic hid 1209:d161\nscanner usb 1234:5678\n",
+                      &out, &e),
+      SSM_OK)
       << e.message;
   ASSERT_EQ(out.size(), 4u);
   EXPECT_EQ(out[0].driver, DriverKind::kWedge);
@@ -110,12 +111,13 @@ TEST(Allowlist, MatchesVidPidAndSerial) {
 TEST(Allowlist, SerialPortEntriesNextToUsbOnes) {
   std::vector<AllowEntry> out;
   Error e;
-  ASSERT_EQ(parse_allowlist("wedge hid 1209:c0de\n"
-                            "opto serial /dev/serial/by-id/usb-FTDI_TTL232R-if00-port0  # Opto cable\n"
-                            "opto\tserial /dev/ttyACM0 baud=9600 request=PRI unit=in ident=none\r\n"
-                            "itn usb 0fe7:4001 SN1\n",
-                            &out, &e),
-            SSM_OK)
+  ASSERT_EQ(
+      parse_allowlist("wedge hid 1209:c0de\n"
+                      "opto serial /dev/serial/by-id/usb-FTDI_TTL232R-if00-port0  # Opto cable\n"
+                      "opto\tserial /dev/ttyACM0 baud=9600 request=PRI unit=in ident=none\r\n"
+                      "itn usb 0fe7:4001 SN1\n",
+                      &out, &e),
+      SSM_OK)
       << e.message;
   ASSERT_EQ(out.size(), 4u);
   EXPECT_EQ(out[0].driver, DriverKind::kWedge);
@@ -140,16 +142,17 @@ TEST(Allowlist, SerialPortEntriesNextToUsbOnes) {
   struct Case {
     const char* text;
     const char* says;
-  } cases[] = {{"opto serial\n", "expected 'opto serial <tty path>"},
-               {"opto usb 0fe7:4001\n", "needs transport serial"},
-               {"wedge serial /dev/ttyUSB0\n", "needs transport serial and only it"},
-               {"\n\nopto serial ttyUSB0\n", "line 3: serial port 'ttyUSB0' must be an absolute path"},
-               {"opto serial /dev/ttyUSB0 baud=4801\n", "baud must be one of"},
-               {"opto serial /dev/ttyUSB0 baud=\n", "is not baud=N"},
-               {"opto serial /dev/ttyUSB0 request=GET\n", "request must be ? or PRI"},
-               {"opto serial /dev/ttyUSB0 unit=cm\n", "unit must be mm or in"},
-               {"opto serial /dev/ttyUSB0 parity=odd\n", "'parity=odd' is not"},
-               {"opto serial /dev/ttyUSB0 9600\n", "'9600' is not"}};
+  } cases[] = {
+      {"opto serial\n", "expected 'opto serial <tty path>"},
+      {"opto usb 0fe7:4001\n", "needs transport serial"},
+      {"wedge serial /dev/ttyUSB0\n", "needs transport serial and only it"},
+      {"\n\nopto serial ttyUSB0\n", "line 3: serial port 'ttyUSB0' must be an absolute path"},
+      {"opto serial /dev/ttyUSB0 baud=4801\n", "baud must be one of"},
+      {"opto serial /dev/ttyUSB0 baud=\n", "is not baud=N"},
+      {"opto serial /dev/ttyUSB0 request=GET\n", "request must be ? or PRI"},
+      {"opto serial /dev/ttyUSB0 unit=cm\n", "unit must be mm or in"},
+      {"opto serial /dev/ttyUSB0 parity=odd\n", "'parity=odd' is not"},
+      {"opto serial /dev/ttyUSB0 9600\n", "'9600' is not"}};
   for (const Case& c : cases) {
     EXPECT_EQ(parse_allowlist(c.text, &out, &e), SSM_ERROR_MALFORMED) << c.text;
     EXPECT_NE(e.message.find(c.says), std::string::npos) << e.message;

@@ -63,13 +63,15 @@ int lines_that_are_not_json_objects(const std::string& path) {
              "    except ValueError:\n"
              "        bad += 1\n"
              "sys.exit(bad)\n");
-  const int status = std::system((std::string(SSM_HOST_PYTHON) + " " + script + " " + path).c_str());
+  const int status =
+      std::system((std::string(SSM_HOST_PYTHON) + " " + script + " " + path).c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 JsonLine record(int i) {
   JsonLine line;
-  line.field("event", "reading").field("index", static_cast<long long>(i))
+  line.field("event", "reading")
+      .field("index", static_cast<long long>(i))
       .field("detail", "a reading of the width between the auditory canals, typed in");
   return line;
 }
@@ -94,7 +96,8 @@ TEST(AuditLog, AFullDiskLeavesWholeLinesAndNamesTheError) {
   if (child == 0) {
     close(pipe_fds[0]);
     signal(SIGXFSZ, SIG_IGN);
-    const rlimit limit{static_cast<rlim_t>(info.st_size + 250), static_cast<rlim_t>(info.st_size + 250)};
+    const rlimit limit{static_cast<rlim_t>(info.st_size + 250),
+                       static_cast<rlim_t>(info.st_size + 250)};
     if (setrlimit(RLIMIT_FSIZE, &limit) != 0) _exit(4);
     AuditLog audit;
     Error error;
@@ -110,7 +113,8 @@ TEST(AuditLog, AFullDiskLeavesWholeLinesAndNamesTheError) {
   close(pipe_fds[1]);
   std::string message;
   char buffer[512];
-  for (ssize_t n; (n = read(pipe_fds[0], buffer, sizeof buffer)) > 0;) message.append(buffer, static_cast<size_t>(n));
+  for (ssize_t n; (n = read(pipe_fds[0], buffer, sizeof buffer)) > 0;)
+    message.append(buffer, static_cast<size_t>(n));
   close(pipe_fds[0]);
   int status = 0;
   ASSERT_EQ(waitpid(child, &status, 0), child);
@@ -173,8 +177,8 @@ struct HostRun {
   std::string err;
 };
 HostRun ssm_host(const Dir& dir, const std::string& arguments) {
-  const std::string command = std::string(SSM_HOST_BIN) + " " + arguments + " >" + dir.path + "/stdout 2>" +
-                              dir.path + "/stderr";
+  const std::string command = std::string(SSM_HOST_BIN) + " " + arguments + " >" + dir.path +
+                              "/stdout 2>" + dir.path + "/stderr";
   const int status = std::system(command.c_str());
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, read_all(dir.path + "/stderr")};
 }
@@ -196,20 +200,22 @@ TEST(SsmHostOutputs, CollidingPathsAreRefusedBeforeAnythingIsWritten) {
   write_text(d + "/script.txt", "121.0\n121.4\n148\n148.2\n147\n147.1\n");
   write_text(d + "/a.jsonl", "{\"event\":\"an earlier session\"}\n");
   const std::string script = " --script " + d + "/script.txt --no-template";
-  expect_refused(dir, script + " --audit " + d + "/a.jsonl --out " + d + "/./a.jsonl", "--audit", "--out",
-                 d + "/a.jsonl");
-  expect_refused(dir, script + " --audit " + d + "/a.jsonl --out " + d + "/script.txt", "--script", "--out",
-                 d + "/script.txt");
+  expect_refused(dir, script + " --audit " + d + "/a.jsonl --out " + d + "/./a.jsonl", "--audit",
+                 "--out", d + "/a.jsonl");
+  expect_refused(dir, script + " --audit " + d + "/a.jsonl --out " + d + "/script.txt", "--script",
+                 "--out", d + "/script.txt");
   const std::string model = d + "/head.ssm";
   ASSERT_TRUE(make_head_model(model));
   ASSERT_EQ(symlink(model.c_str(), (d + "/model-link.stl").c_str()), 0);
-  expect_refused(dir, " --script " + d + "/script.txt --model " + model + " --audit " + d + "/a.jsonl --out " + d +
-                          "/m.json --template-out " + d + "/model-link.stl",
+  expect_refused(dir,
+                 " --script " + d + "/script.txt --model " + model + " --audit " + d +
+                     "/a.jsonl --out " + d + "/m.json --template-out " + d + "/model-link.stl",
                  "--model", "--template-out", model);
   write_text(d + "/export.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n");
   ASSERT_EQ(link((d + "/export.obj").c_str(), (d + "/export-link.ply").c_str()), 0);
-  expect_refused(dir, " --scan-import " + d + "/export.obj --no-template --audit " + d + "/a.jsonl --scan-out " + d +
-                          "/export-link.ply",
+  expect_refused(dir,
+                 " --scan-import " + d + "/export.obj --no-template --audit " + d +
+                     "/a.jsonl --scan-out " + d + "/export-link.ply",
                  "--scan-import", "--scan-out", d + "/export.obj");
   // Nothing was logged by any of them.
   EXPECT_EQ(read_all(d + "/a.jsonl"), "{\"event\":\"an earlier session\"}\n");
@@ -225,8 +231,9 @@ TEST(SsmHostOutputs, TheTemplateAndTheReportAreOneSet) {
   write_text(d + "/script.txt", "126\n126.3\n150\n150.4\n75\n75.2\n");
   write_text(d + "/m.json", "the report of yesterday");
   // The template's directory does not exist: the report is not replaced either.
-  HostRun run = ssm_host(dir, "--script " + d + "/script.txt --model " + model + " --template-out " + d +
-                                  "/missing/t.stl --out " + d + "/m.json --audit " + d + "/a.jsonl");
+  HostRun run =
+      ssm_host(dir, "--script " + d + "/script.txt --model " + model + " --template-out " + d +
+                        "/missing/t.stl --out " + d + "/m.json --audit " + d + "/a.jsonl");
   EXPECT_EQ(run.exit_code, 1) << run.err;
   EXPECT_NE(run.err.find("--template-out"), std::string::npos) << run.err;
   EXPECT_NE(run.err.find("No such file or directory"), std::string::npos) << run.err;
@@ -234,17 +241,20 @@ TEST(SsmHostOutputs, TheTemplateAndTheReportAreOneSet) {
   EXPECT_EQ(std::system(("ls -A " + d + " | grep -q '\\.tmp\\.'").c_str()) == 0, false);
 
   // A whole set: the report lists the template's size and CRC-32C.
-  run = ssm_host(dir, "--script " + d + "/script.txt --model " + model + " --template-out " + d + "/t.stl --out " +
-                          d + "/m.json --audit " + d + "/a.jsonl");
+  run = ssm_host(dir, "--script " + d + "/script.txt --model " + model + " --template-out " + d +
+                          "/t.stl --out " + d + "/m.json --audit " + d + "/a.jsonl");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const std::string stl = read_all(d + "/t.stl");
   char crc[16];
   std::snprintf(crc, sizeof crc, "%08x", ssm_tools::crc32c_of(stl.data(), stl.size()));
   const std::string report = read_all(d + "/m.json");
-  EXPECT_NE(report.find("\"outputs\": {\"checksum\": \"crc32c\", \"files\": [{\"option\": \"--template-out\", "
-                        "\"path\": \"" + d + "/t.stl\", \"bytes\": " + std::to_string(stl.size()) +
-                        ", \"crc32c\": \"" + crc + "\"}]}"),
-            std::string::npos)
+  EXPECT_NE(
+      report.find(
+          "\"outputs\": {\"checksum\": \"crc32c\", \"files\": [{\"option\": \"--template-out\", "
+          "\"path\": \"" +
+          d + "/t.stl\", \"bytes\": " + std::to_string(stl.size()) + ", \"crc32c\": \"" + crc +
+          "\"}]}"),
+      std::string::npos)
       << report;
   EXPECT_EQ(lines_that_are_not_json_objects(d + "/a.jsonl"), 0);
 }

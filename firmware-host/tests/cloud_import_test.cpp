@@ -14,7 +14,9 @@
 namespace ssmhost {
 namespace {
 
-std::vector<uint8_t> bytes(const std::string& s) { return std::vector<uint8_t>(s.begin(), s.end()); }
+std::vector<uint8_t> bytes(const std::string& s) {
+  return std::vector<uint8_t>(s.begin(), s.end());
+}
 
 PointCloud parse_ok(const std::vector<uint8_t>& data) {
   PointCloud c;
@@ -46,10 +48,11 @@ TEST(CloudImport, AsciiPlyFromOurScanWriterRoundTrips) {
 TEST(CloudImport, BinaryPlyBothEndiansWithFacesAndExtraProperties) {
   const float pts[4][3] = {{0, 0, 0}, {1.5f, 0, 0}, {0, 2.25f, 0}, {0, 0, -3.125f}};
   for (bool big : {false, true}) {
-    std::string header = std::string("ply\nformat ") + (big ? "binary_big_endian" : "binary_little_endian") +
-                         " 1.0\ncomment vendor export\nelement vertex 4\nproperty double x\nproperty float y\n"
-                         "property float z\nproperty uchar red\nproperty short quality\n"
-                         "element face 2\nproperty list uchar int vertex_indices\nend_header\n";
+    std::string header =
+        std::string("ply\nformat ") + (big ? "binary_big_endian" : "binary_little_endian") +
+        " 1.0\ncomment vendor export\nelement vertex 4\nproperty double x\nproperty float y\n"
+        "property float z\nproperty uchar red\nproperty short quality\n"
+        "element face 2\nproperty list uchar int vertex_indices\nend_header\n";
     std::vector<uint8_t> data = bytes(header);
     for (const auto& p : pts) {
       put<double>(&data, p[0], big);
@@ -76,7 +79,8 @@ TEST(CloudImport, BinaryPlyBothEndiansWithFacesAndExtraProperties) {
 
 TEST(CloudImport, StlAsciiAndBinaryShareVertices) {
   const std::string ascii =
-      "solid tet\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n   vertex 0 1 0\n"
+      "solid tet\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n   vertex 0 "
+      "1 0\n"
       "  endloop\n endfacet\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 0 1 0\n"
       "   vertex 0 0 1\n  endloop\n endfacet\nendsolid tet\n";
   PointCloud a = parse_ok(bytes(ascii));
@@ -95,22 +99,27 @@ TEST(CloudImport, StlAsciiAndBinaryShareVertices) {
   EXPECT_EQ(parse_ok(bin).xyz, a.xyz);
   PointCloud bad;
   const std::string truncated = ascii.substr(0, ascii.size() - 15);
-  EXPECT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(truncated.data()), truncated.size(), &bad, nullptr),
+  EXPECT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(truncated.data()), truncated.size(),
+                              &bad, nullptr),
             SSM_ERROR_MALFORMED);
 }
 
 TEST(CloudImport, ObjWithNormalsAndErrors) {
-  const PointCloud c = parse_ok(bytes("# scanner\nv 1 2 3\nv 4 5 6 0.5 0.5 0.5\nvn 0 0 1\nvn 0 1 0\nf 1 2 1\n"));
+  const PointCloud c =
+      parse_ok(bytes("# scanner\nv 1 2 3\nv 4 5 6 0.5 0.5 0.5\nvn 0 0 1\nvn 0 1 0\nf 1 2 1\n"));
   EXPECT_STREQ(c.format, "obj");
   EXPECT_EQ(c.xyz, (std::vector<float>{1, 2, 3, 4, 5, 6}));
   EXPECT_EQ(c.normals, (std::vector<float>{0, 0, 1, 0, 1, 0}));
   PointCloud bad;
   Error e;
   const std::string broken = "v 1 2\n";
-  EXPECT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(broken.data()), broken.size(), &bad, &e), SSM_ERROR_MALFORMED);
+  EXPECT_EQ(
+      parse_point_cloud(reinterpret_cast<const uint8_t*>(broken.data()), broken.size(), &bad, &e),
+      SSM_ERROR_MALFORMED);
   EXPECT_NE(e.message.find("line 1"), std::string::npos);
   const std::string nan = "v 1 nan 3\n";
-  EXPECT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(nan.data()), nan.size(), &bad, &e), SSM_ERROR_NON_FINITE);
+  EXPECT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(nan.data()), nan.size(), &bad, &e),
+            SSM_ERROR_NON_FINITE);
   EXPECT_EQ(import_point_cloud("/nonexistent/scan.ply", &bad, &e), SSM_ERROR_IO);
 }
 
@@ -118,9 +127,11 @@ TEST(CloudImport, ObjWithNormalsAndErrors) {
 // by row, zero bytes each, for as many rows as its count said (up to 10^12: a hang), and then
 // the file was accepted.
 TEST(CloudImport, AnElementCountTheFileCannotHoldIsRefused) {
-  const std::string ply = "ply\nformat binary_little_endian 1.0\nelement junk 3000000000\n"
-                          "element vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
-                          "end_header\n" + std::string(12, '\0');
+  const std::string ply =
+      "ply\nformat binary_little_endian 1.0\nelement junk 3000000000\n"
+      "element vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+      "end_header\n" +
+      std::string(12, '\0');
   PointCloud c;
   Error e;
   ASSERT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(ply.data()), ply.size(), &c, &e),
@@ -129,10 +140,13 @@ TEST(CloudImport, AnElementCountTheFileCannotHoldIsRefused) {
 }
 
 TEST(CloudImport, HugeCountsAndRandomDamageGiveStatuses) {
-  const std::string lie = "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
-                          "property float y\nproperty float z\nend_header\n";
+  const std::string lie =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
+      "property float y\nproperty float z\nend_header\n";
   PointCloud c;
-  EXPECT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(lie.data()), lie.size(), &c, nullptr), SSM_ERROR_MALFORMED);
+  EXPECT_EQ(
+      parse_point_cloud(reinterpret_cast<const uint8_t*>(lie.data()), lie.size(), &c, nullptr),
+      SSM_ERROR_MALFORMED);
   scanstream::Scan scan;
   for (int i = 0; i < 60; ++i) scan.xyz.push_back(static_cast<float>(i) * 0.5f);
   const std::vector<uint8_t> good = bytes(scan_to_ply(scan, {}));

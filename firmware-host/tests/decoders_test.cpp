@@ -25,7 +25,9 @@ std::pair<uint8_t, bool> usage_for(char c, std::mt19937* rng) {
   if (c == '0') return {0x27, false};
   if (c == '.') return {coin(*rng) ? 0x37 : 0x63, false};
   if (c == '-') return {coin(*rng) ? 0x2D : 0x56, false};
-  if (c == '+') return coin(*rng) ? std::pair<uint8_t, bool>{0x2E, true} : std::pair<uint8_t, bool>{0x57, false};
+  if (c == '+')
+    return coin(*rng) ? std::pair<uint8_t, bool>{0x2E, true}
+                      : std::pair<uint8_t, bool>{0x57, false};
   if (c == ' ') return {0x2C, false};
   if (c == 'm') return {0x10, false};
   if (c == 'i') return {0x0C, false};
@@ -85,7 +87,8 @@ TEST(WedgeDecoder, SignsAndShiftPlus) {
 TEST(WedgeDecoder, RepeatedReportsAreOneKeyPress) {
   WedgeDecoder d;
   // A held '1' repeats the same report; only a key-up lets the next '1' count.
-  std::vector<Report> r = {key(0x1E), key(0x1E), key(0x1E), kUp, key(0x1E), kUp, key(0x28), key(0x28), kUp};
+  std::vector<Report> r = {key(0x1E), key(0x1E), key(0x1E), kUp, key(0x1E),
+                           kUp,       key(0x28), key(0x28), kUp};
   ASSERT_EQ(feed_all(&d, r).last, WedgeDecoder::Event::kReading);
   EXPECT_DOUBLE_EQ(d.value_mm(), 11.0);
 }
@@ -93,8 +96,12 @@ TEST(WedgeDecoder, RepeatedReportsAreOneKeyPress) {
 TEST(WedgeDecoder, RolloverCountsOnlyNewlyPressedKeys) {
   WedgeDecoder d;
   // '2' pressed, then '3' pressed while '2' still down, then '2' released, '3' released.
-  std::vector<Report> r = {Report{0, 0, 0x1F, 0, 0, 0, 0, 0}, Report{0, 0, 0x1F, 0x20, 0, 0, 0, 0},
-                           Report{0, 0, 0x20, 0, 0, 0, 0, 0}, kUp, key(0x28), kUp};
+  std::vector<Report> r = {Report{0, 0, 0x1F, 0, 0, 0, 0, 0},
+                           Report{0, 0, 0x1F, 0x20, 0, 0, 0, 0},
+                           Report{0, 0, 0x20, 0, 0, 0, 0, 0},
+                           kUp,
+                           key(0x28),
+                           kUp};
   ASSERT_EQ(feed_all(&d, r).last, WedgeDecoder::Event::kReading);
   EXPECT_DOUBLE_EQ(d.value_mm(), 23.0);
 }
@@ -144,7 +151,8 @@ TEST(WedgeDecoder, StrayKeysWithoutEnterKeepTheLineBounded) {
   ASSERT_EQ(feed_all(&d, r).events, 0);
   EXPECT_LE(d.pending().size(), 64u + 6u);
   ASSERT_EQ(feed_all(&d, {key(0x28), kUp}).last, WedgeDecoder::Event::kRejected);
-  EXPECT_NE(d.error().message.find("not part of a reading"), std::string::npos) << d.error().message;
+  EXPECT_NE(d.error().message.find("not part of a reading"), std::string::npos)
+      << d.error().message;
   EXPECT_EQ(d.line().rfind("<0x04><0x04>", 0), 0u) << d.line();
   EXPECT_LE(d.line().size(), 64u + 6u);
   ASSERT_EQ(feed_all(&d, type_text("4\r")).last, WedgeDecoder::Event::kReading);
@@ -396,8 +404,8 @@ TEST(Digimatic, RandomizedNibbles) {
       n[11] = n[11] % 6;
       n[12] = n[12] % 2;
     }
-    bool expect_ok = n[0] == 15 && n[1] == 15 && n[2] == 15 && n[3] == 15 && (n[4] == 0 || n[4] == 8) &&
-                     n[11] <= 5 && n[12] <= 1;
+    bool expect_ok = n[0] == 15 && n[1] == 15 && n[2] == 15 && n[3] == 15 &&
+                     (n[4] == 0 || n[4] == 8) && n[11] <= 5 && n[12] <= 1;
     int64_t digits = 0;
     for (int k = 5; k < 11; ++k) {
       expect_ok = expect_ok && n[k] <= 9;
@@ -448,7 +456,8 @@ TEST(Opto, RandomGarbageGivesStatus) {
   const char alphabet[] = "+- .0123456789ERSYmin";
   for (int i = 0; i < 20000; ++i) {
     std::string s;
-    for (int k = len(rng); k > 0; --k) s += (byte(rng) < 100) ? alphabet[byte(rng) % 21] : static_cast<char>(byte(rng));
+    for (int k = len(rng); k > 0; --k)
+      s += (byte(rng) < 100) ? alphabet[byte(rng) % 21] : static_cast<char>(byte(rng));
     OptoReply r;
     Error e;
     const ssm_status st = decode_opto_line(s, LengthUnit::kMillimetre, &r, &e);

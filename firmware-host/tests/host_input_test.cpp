@@ -75,7 +75,8 @@ TEST(SsmHostInput, AuditLogFifoIsRefusedInsteadOfBlocking) {
   const HostRun run = ssm_host(dir, "--script " + dir.path + "/script.txt --no-template --out " +
                                         dir.path + "/m.json --audit " + fifo);
   EXPECT_NE(run.exit_code, 0) << "blocked or crashed: " << run.err;
-  EXPECT_NE(run.err.find("audit.jsonl is a FIFO, not a regular file"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("audit.jsonl is a FIFO, not a regular file"), std::string::npos)
+      << run.err;
   struct stat st;
   EXPECT_NE(stat((dir.path + "/m.json").c_str(), &st), 0) << "a report without its audit log";
 }
@@ -113,7 +114,8 @@ TEST(SsmHostInput, OptionNumbersAreDecimalRangeCheckedAndUsageErrorsExit2) {
       {"--tolerance inf", "--tolerance 'inf' is not a finite number"},
       {"--tolerance nan", "--tolerance 'nan' is not a finite number"},
       {"--tolerance 0", "--tolerance 0 is not greater than 0"},
-      {"--tolerance 0x1", "--tolerance '0x1' is not a decimal number (hexadecimal is not accepted)"},
+      {"--tolerance 0x1",
+       "--tolerance '0x1' is not a decimal number (hexadecimal is not accepted)"},
       {"--readings 0x3", "--readings '0x3' is not a decimal whole number"},
       {"--readings 11", "--readings 11 is outside [2, 10]"},
       {"--scan-id 4294967296", "--scan-id 4294967296 is outside [0, 4294967295]"},
@@ -125,7 +127,8 @@ TEST(SsmHostInput, OptionNumbersAreDecimalRangeCheckedAndUsageErrorsExit2) {
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.arguments);
-    const HostRun run = ssm_host(dir, std::string(c.arguments) + " --audit " + dir.path + "/a.jsonl");
+    const HostRun run =
+        ssm_host(dir, std::string(c.arguments) + " --audit " + dir.path + "/a.jsonl");
     EXPECT_EQ(run.exit_code, 2) << run.err;
     EXPECT_NE(run.err.find(c.message), std::string::npos) << run.err;
   }
@@ -167,9 +170,9 @@ TEST(SsmHostInput, GarbageStlIsNotCalledAnObj) {
       << error.message;
   // A text file without vertices is still an OBJ without vertices.
   const std::string text = "# nothing here\n";
-  EXPECT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(text.data()), text.size(), &cloud,
-                              &error),
-            SSM_ERROR_MALFORMED);
+  EXPECT_EQ(
+      parse_point_cloud(reinterpret_cast<const uint8_t*>(text.data()), text.size(), &cloud, &error),
+      SSM_ERROR_MALFORMED);
   EXPECT_NE(error.message.find("OBJ without vertices"), std::string::npos) << error.message;
 }
 
@@ -177,18 +180,18 @@ TEST(SsmHostInput, VendorCoordinatesAreDecimal) {
   PointCloud cloud;
   Error error;
   const std::string hex = "v 0x1 0 0\nv 1 0 0\nv 0 1 0\n";
-  EXPECT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(hex.data()), hex.size(), &cloud,
-                              &error),
-            SSM_ERROR_MALFORMED);
+  EXPECT_EQ(
+      parse_point_cloud(reinterpret_cast<const uint8_t*>(hex.data()), hex.size(), &cloud, &error),
+      SSM_ERROR_MALFORMED);
   EXPECT_NE(error.message.find("line 1"), std::string::npos) << error.message;
   const std::string inf = "v inf 0 0\nv 1 0 0\nv 0 1 0\n";
-  EXPECT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(inf.data()), inf.size(), &cloud,
-                              &error),
-            SSM_ERROR_NON_FINITE);
+  EXPECT_EQ(
+      parse_point_cloud(reinterpret_cast<const uint8_t*>(inf.data()), inf.size(), &cloud, &error),
+      SSM_ERROR_NON_FINITE);
   const std::string ok = "v 1e1 -0.5 0\nv 1 0 0\nv 0 1 0\n";
-  ASSERT_EQ(parse_point_cloud(reinterpret_cast<const uint8_t*>(ok.data()), ok.size(), &cloud,
-                              &error),
-            SSM_OK)
+  ASSERT_EQ(
+      parse_point_cloud(reinterpret_cast<const uint8_t*>(ok.data()), ok.size(), &cloud, &error),
+      SSM_OK)
       << error.message;
   EXPECT_EQ(cloud.xyz[0], 10.0f);
 }

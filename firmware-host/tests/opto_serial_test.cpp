@@ -29,8 +29,8 @@
 namespace ssmhost {
 namespace {
 
-using testing::read_all;
 using testing::count;
+using testing::read_all;
 
 using testing::FakeOpto;
 using testing::kHangUp;
@@ -47,8 +47,8 @@ struct TempDir {
 struct Events {
   std::vector<std::string> lines;  // "event|device|serial|detail"
   static void log(void* user, const char* event, const DeviceInfo& info, const char* detail) {
-    static_cast<Events*>(user)->lines.push_back(std::string(event) + "|" + info.id() + "|" + info.serial + "|" +
-                                                (detail ? detail : ""));
+    static_cast<Events*>(user)->lines.push_back(std::string(event) + "|" + info.id() + "|" +
+                                                info.serial + "|" + (detail ? detail : ""));
   }
   size_t count_of(const std::string& event) const {
     size_t n = 0;
@@ -128,7 +128,8 @@ TEST(OptoSerial, PriRequestBaudAndInchMode) {
   FakeOpto opto(dir.path);
   opto.set_identification("ERR1\r");  // an instrument that does not know the command
   Events events;
-  auto caliper = opto_caliper("opto serial " + opto.link() + " baud=9600 request=PRI unit=in\n", &events);
+  auto caliper =
+      opto_caliper("opto serial " + opto.link() + " baud=9600 request=PRI unit=in\n", &events);
   opto.reply("+4.5000\r");
   opto.reply("-0.0100\r");
   opto.reply("+100.00 mm\r");  // an explicit suffix wins over the configured unit
@@ -143,7 +144,8 @@ TEST(OptoSerial, PriRequestBaudAndInchMode) {
   EXPECT_DOUBLE_EQ(r.value_mm, 100.0);
   EXPECT_EQ(opto.requests(), (std::vector<std::string>{"ID?", "PRI", "PRI", "PRI"}));
   ASSERT_EQ(events.count_of("identified"), 1u);
-  EXPECT_NE(events.lines[1].find("not identified (ID?): Opto ERR1"), std::string::npos) << events.lines[1];
+  EXPECT_NE(events.lines[1].find("not identified (ID?): Opto ERR1"), std::string::npos)
+      << events.lines[1];
   const termios t = opto.slave_termios();
   EXPECT_EQ(cfgetispeed(&t), static_cast<speed_t>(B9600));
   EXPECT_EQ(cfgetospeed(&t), static_cast<speed_t>(B9600));
@@ -185,15 +187,16 @@ TEST(OptoSerial, GarbageAndShortLinesAreRejected) {
     std::string reply;
     ssm_status status;
   } cases[] = {{"abc\r", SSM_ERROR_MALFORMED},
-               {"+12\r", SSM_ERROR_MALFORMED},        // no fraction: truncated
+               {"+12\r", SSM_ERROR_MALFORMED},  // no fraction: truncated
                {"+12.\r", SSM_ERROR_MALFORMED},
                {"+\r", SSM_ERROR_MALFORMED},
                {"\r", SSM_ERROR_MALFORMED},
-               {"12.5\r", SSM_ERROR_MALFORMED},       // no sign
+               {"12.5\r", SSM_ERROR_MALFORMED},  // no sign
                {"+1x2.5\r", SSM_ERROR_MALFORMED},
-               {"SY289.1\r", SSM_ERROR_MALFORMED},    // identification where a value belongs
+               {"SY289.1\r", SSM_ERROR_MALFORMED},  // identification where a value belongs
                {std::string(40, '1') + "\r", SSM_ERROR_MALFORMED},  // longer than a reply
-               {std::string("+12\xFF", 4) + std::string(1, '\0') + "3.4\r", SSM_ERROR_CHECKSUM},  // PARMRK mark
+               {std::string("+12\xFF", 4) + std::string(1, '\0') + "3.4\r",
+                SSM_ERROR_CHECKSUM},                  // PARMRK mark
                {"+1\xB2.5\r", SSM_ERROR_MALFORMED}};  // an 8-bit byte
   for (const auto& c : cases) {
     opto.reply(c.reply);
@@ -238,7 +241,9 @@ TEST(OptoSerial, ReplyWithoutCrAndSilenceTimeOut) {
   opto.reply("+123.4");  // no CR, then nothing
   auto t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(caliper->next(300, &r, &e), SSM_ERROR_TIMEOUT);
-  auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0).count();
+  auto ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0)
+          .count();
   EXPECT_NE(e.message.find("no complete reply"), std::string::npos) << e.message;
   EXPECT_EQ(r.raw, "+123.4");  // the partial reply is kept for the log
   EXPECT_GE(ms, 295);
@@ -249,14 +254,16 @@ TEST(OptoSerial, ReplyWithoutCrAndSilenceTimeOut) {
   // Silence: nothing at all.
   t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(caliper->next(250, &r, &e), SSM_ERROR_TIMEOUT);
-  ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0).count();
+  ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0)
+           .count();
   EXPECT_EQ(r.raw, "");
   EXPECT_GE(ms, 245);  // the deadline is kept in whole milliseconds
   EXPECT_LT(ms, 250 + 200);
 
   // The late end of the first reply must not be glued to the next one.
   opto.reply("5\r");  // answers the next request; it is a stale tail only if glued
-  EXPECT_EQ(caliper->next(300, &r, &e), SSM_ERROR_MALFORMED) << "'5' alone has no sign: " << e.message;
+  EXPECT_EQ(caliper->next(300, &r, &e), SSM_ERROR_MALFORMED)
+      << "'5' alone has no sign: " << e.message;
   opto.reply("+100.00\r");
   ASSERT_EQ(caliper->next(300, &r, &e), SSM_OK) << e.message;
   EXPECT_DOUBLE_EQ(r.value_mm, 100.0);
@@ -274,7 +281,10 @@ TEST(OptoSerial, HangUpMidReadThenReplug) {
   ASSERT_EQ(caliper->next(1000, &r, &e), SSM_OK) << e.message;
   const auto t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(caliper->next(5000, &r, &e), SSM_ERROR_DISCONNECTED) << e.message;
-  EXPECT_LT(std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0).count(), 2000)
+  EXPECT_LT(
+      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0)
+          .count(),
+      2000)
       << "a hang-up must not wait for the timeout";
   EXPECT_NE(e.message.find("disconnected"), std::string::npos) << e.message;
   EXPECT_EQ(r.raw, "+12");
@@ -312,7 +322,9 @@ TEST(OptoSerial, TransportWriteTimeoutAndEio) {
   const std::vector<uint8_t> big(1 << 20, '?');
   const auto t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(ops.write(h, 0, big.data(), big.size(), 150, &e), SSM_ERROR_TIMEOUT);
-  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0).count();
+  const auto ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0)
+          .count();
   EXPECT_NE(e.message.find("of 1048576 bytes sent within 150 ms"), std::string::npos) << e.message;
   EXPECT_GE(ms, 145);
   EXPECT_LT(ms, 1000);
@@ -361,14 +373,17 @@ TEST(SsmHostProgram, OptoCaliperSessionToTemplate) {
   FakeOpto opto(dir.path);
   {
     std::ofstream a(dir.path + "/allow.conf");
-    a << "# the Opto caliper on its USB-serial adapter\nopto serial " << opto.link() << " request=PRI\n";
+    a << "# the Opto caliper on its USB-serial adapter\nopto serial " << opto.link()
+      << " request=PRI\n";
   }
-  for (const char* v : {"+95.50\r", "ERR3\r", "+95.20\r", "+114.00\r", "+114.40\r", "+110.00\r", "+111.00\r"}) {
+  for (const char* v :
+       {"+95.50\r", "ERR3\r", "+95.20\r", "+114.00\r", "+114.40\r", "+110.00\r", "+111.00\r"}) {
     opto.reply(v);
   }
   const std::string run = std::string(SSM_HOST_BIN) + " --frame model --script - --allowlist " +
-                          dir.path + "/allow.conf --timeout-ms 3000 --template-out " + dir.path + "/t.stl --out " + dir.path +
-                          "/m.json --audit " + dir.path + "/a.jsonl </dev/null 2>" + dir.path + "/err.txt >/dev/null";
+                          dir.path + "/allow.conf --timeout-ms 3000 --template-out " + dir.path +
+                          "/t.stl --out " + dir.path + "/m.json --audit " + dir.path +
+                          "/a.jsonl </dev/null 2>" + dir.path + "/err.txt >/dev/null";
   ASSERT_EQ(std::system(run.c_str()), 0) << read_all(dir.path + "/err.txt");
   const double w = (95.5 + 95.2) / 2, n = (114 + 114.4) / 2, v = (110 + 111) / 2.0;
   EXPECT_TRUE(same_as_ssmkit_template("", dir.path + "/t.stl", w, n, v));
@@ -380,8 +395,10 @@ TEST(SsmHostProgram, OptoCaliperSessionToTemplate) {
   EXPECT_NE(out.find("\"model\": " + json_string(default_model_path())), std::string::npos) << out;
   const std::string log = read_all(dir.path + "/a.jsonl");
   EXPECT_EQ(count(log, "\"event\":\"reading\""), 7u) << log;
-  EXPECT_EQ(count(log, "\"device\":\"serial:" + opto.link() + "\",\"serial\":\"SY289.1\""), 7u + 1u) << log;
-  EXPECT_EQ(count(log, "\"status\":\"SSM_ERROR_IMPLAUSIBLE\",\"decision\":\"rejected\""), 1u) << log;
+  EXPECT_EQ(count(log, "\"device\":\"serial:" + opto.link() + "\",\"serial\":\"SY289.1\""), 7u + 1u)
+      << log;
+  EXPECT_EQ(count(log, "\"status\":\"SSM_ERROR_IMPLAUSIBLE\",\"decision\":\"rejected\""), 1u)
+      << log;
   EXPECT_EQ(count(log, "\"event\":\"device_identified\""), 1u) << log;
   EXPECT_EQ(count(log, "\"event\":\"measurement_accepted\""), 3u) << log;
   std::vector<std::string> want = {"ID?"};

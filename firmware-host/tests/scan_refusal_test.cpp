@@ -36,17 +36,26 @@ TEST(SsmHostScanRefusal, DegenerateScansAreLoggedAsRefusedAndWriteNoTemplate) {
     const double t = i * 0.4 - 80;
     line += "v " + std::to_string(t) + " " + std::to_string(0.5 * t) + " 3\n";
     const double a = i * 2.39996, r = 70 * std::sqrt(i / 400.0);
-    plane += "v " + std::to_string(r * std::cos(a)) + " " + std::to_string(r * std::sin(a)) + " 12\n";
+    plane +=
+        "v " + std::to_string(r * std::cos(a)) + " " + std::to_string(r * std::sin(a)) + " 12\n";
   }
   const struct {
     const char* name;
     const std::string* cloud;
     const char* logged;
   } cases[] = {
-      {"one", &one, "\"status\":\"SSM_ERROR_INVALID_ARGUMENT\",\"decision\":\"refused\",\"detail\":\"ssm_fit_surface: surface fit: the target has 1 point, 1 distinct"},
-      {"copies", &copies, "\"status\":\"SSM_ERROR_INVALID_ARGUMENT\",\"decision\":\"refused\",\"detail\":\"ssm_fit_surface: surface fit: the target has 3000 points, 1 distinct"},
-      {"line", &line, "\"status\":\"SSM_ERROR_INVALID_ARGUMENT\",\"decision\":\"refused\",\"detail\":\"ssm_fit_surface: surface fit: the target's 400 points lie on a line"},
-      {"plane", &plane, "\"status\":\"SSM_ERROR_IMPLAUSIBLE\",\"decision\":\"refused\",\"detail\":\"ssm_fit_surface: surface fit: the target's 400 points lie in a plane"},
+      {"one", &one,
+       "\"status\":\"SSM_ERROR_INVALID_ARGUMENT\",\"decision\":\"refused\",\"detail\":\"ssm_fit_"
+       "surface: surface fit: the target has 1 point, 1 distinct"},
+      {"copies", &copies,
+       "\"status\":\"SSM_ERROR_INVALID_ARGUMENT\",\"decision\":\"refused\",\"detail\":\"ssm_fit_"
+       "surface: surface fit: the target has 3000 points, 1 distinct"},
+      {"line", &line,
+       "\"status\":\"SSM_ERROR_INVALID_ARGUMENT\",\"decision\":\"refused\",\"detail\":\"ssm_fit_"
+       "surface: surface fit: the target's 400 points lie on a line"},
+      {"plane", &plane,
+       "\"status\":\"SSM_ERROR_IMPLAUSIBLE\",\"decision\":\"refused\",\"detail\":\"ssm_fit_surface:"
+       " surface fit: the target's 400 points lie in a plane"},
   };
   for (const auto& c : cases) {
     const std::string input = dir.path + "/" + c.name + ".obj";
@@ -54,11 +63,13 @@ TEST(SsmHostScanRefusal, DegenerateScansAreLoggedAsRefusedAndWriteNoTemplate) {
       std::ofstream s(input);
       s << *c.cloud;
     }
-    const std::string stl = dir.path + "/" + c.name + ".stl", report = dir.path + "/" + c.name + ".json";
+    const std::string stl = dir.path + "/" + c.name + ".stl",
+                      report = dir.path + "/" + c.name + ".json";
     const std::string audit = dir.path + "/" + c.name + ".jsonl";
-    const std::string command = std::string(SSM_HOST_BIN) + " --scan-import " + input + " --scan-out " + dir.path +
-                                "/" + c.name + ".ply --template-out " + stl + " --out " + report + " --audit " +
-                                audit + " 2>/dev/null >/dev/null";
+    const std::string command = std::string(SSM_HOST_BIN) + " --scan-import " + input +
+                                " --scan-out " + dir.path + "/" + c.name + ".ply --template-out " +
+                                stl + " --out " + report + " --audit " + audit +
+                                " 2>/dev/null >/dev/null";
     const int status = std::system(command.c_str());
     EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << c.name << ": " << status;
     struct stat st;

@@ -30,7 +30,8 @@ Cloud random_cloud(std::mt19937* rng, size_t n) {
 }
 
 // The frames a device sends for `cloud`, `per_frame` points each, plus the end frame.
-std::vector<std::vector<uint8_t>> frames_for(const Cloud& c, uint32_t scan_id, size_t per_frame, bool normals) {
+std::vector<std::vector<uint8_t>> frames_for(const Cloud& c, uint32_t scan_id, size_t per_frame,
+                                             bool normals) {
   std::vector<std::vector<uint8_t>> out;
   const size_t n = c.xyz.size() / 3;
   uint32_t seq = 0;
@@ -105,7 +106,8 @@ TEST(ScanStream, CleanStreamAssemblesBitExactly) {
   const Cloud c = random_cloud(&rng, 1000);
   for (bool normals : {false, true}) {
     Assembler a(42, {});
-    for (const auto& f : frames_for(c, 42, 128, normals)) ASSERT_NE(a.feed(f.data(), f.size(), nullptr), Assembler::Result::kCorrupt);
+    for (const auto& f : frames_for(c, 42, 128, normals))
+      ASSERT_NE(a.feed(f.data(), f.size(), nullptr), Assembler::Result::kCorrupt);
     Scan s;
     ASSERT_EQ(a.finish(&s, nullptr), SSM_OK);
     EXPECT_TRUE(s.complete);
@@ -146,7 +148,8 @@ TEST(ScanStream, NoEndFrameAndConflictsRefused) {
   const Cloud c = random_cloud(&rng, 300);
   auto frames = frames_for(c, 1, 100, false);
   Assembler a(1, {true, 1u << 16});
-  for (size_t i = 0; i + 1 < frames.size(); ++i) a.feed(frames[i].data(), frames[i].size(), nullptr);
+  for (size_t i = 0; i + 1 < frames.size(); ++i)
+    a.feed(frames[i].data(), frames[i].size(), nullptr);
   Scan s;
   EXPECT_EQ(a.finish(&s, nullptr), SSM_ERROR_MALFORMED);
 

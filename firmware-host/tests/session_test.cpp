@@ -87,10 +87,13 @@ TEST(Session, AgreementPlausibilityAndRejections) {
   EXPECT_NE(out.find("\"width_auditory_canals\": 95.35"), std::string::npos) << out;
   EXPECT_NE(out.find("\"vertex_height\": 110.5"), std::string::npos) << out;
   // No model named: the shipped default model gives the template.
-  EXPECT_NE(out.find("\"template\": {\"file\": " + json_string(dir.path + "/t.stl") + ", \"model\": " +
-                     json_string(default_model_path()) + ", \"triangles\": 16199"),
-            std::string::npos) << out;
-  EXPECT_NE(run.audit.find("\"event\":\"template\",\"model\":" + json_string(default_model_path())), std::string::npos);
+  EXPECT_NE(
+      out.find("\"template\": {\"file\": " + json_string(dir.path + "/t.stl") +
+               ", \"model\": " + json_string(default_model_path()) + ", \"triangles\": 16199"),
+      std::string::npos)
+      << out;
+  EXPECT_NE(run.audit.find("\"event\":\"template\",\"model\":" + json_string(default_model_path())),
+            std::string::npos);
   struct stat st;
   ASSERT_EQ(stat((dir.path + "/t.stl").c_str(), &st), 0);
   EXPECT_EQ(st.st_size, 84 + 50 * 16199);
@@ -140,7 +143,8 @@ TEST(Session, ToleranceAndReadingCountAreConfigurable) {
   SessionOptions o;
   o.tolerance_mm = 0.2;
   o.readings_required = 3;
-  const SessionRun run = run_typed("95\n95.1\n95.5\n95.4\n95.45\n114\n114.1\n114.2\n111\n111.2\n111.1\n", o, dir);
+  const SessionRun run =
+      run_typed("95\n95.1\n95.5\n95.4\n95.45\n114\n114.1\n114.2\n111\n111.2\n111.1\n", o, dir);
   ASSERT_EQ(run.status, SSM_OK) << run.error.message;
   EXPECT_DOUBLE_EQ(run.result.measurements[0].value_mm, (95.5 + 95.4 + 95.45) / 3);
   EXPECT_EQ(run.result.measurements[0].readings.size(), 3u);
@@ -169,8 +173,9 @@ TEST(SsmHostProgram, ScriptModeWritesMeasurementsAndLog) {
     std::ofstream s(dir.path + "/script.txt");
     s << "121.0\n121.4\n148\n148.2 mm\n5.8 in\n5.81 in\n";
   }
-  const std::string cmd = std::string(SSM_HOST_BIN) + " --script " + dir.path + "/script.txt --out " + dir.path +
-                          "/m.json --template-out " + dir.path + "/t.stl --audit " + dir.path + "/a.jsonl 2>/dev/null >/dev/null";
+  const std::string cmd = std::string(SSM_HOST_BIN) + " --script " + dir.path +
+                          "/script.txt --out " + dir.path + "/m.json --template-out " + dir.path +
+                          "/t.stl --audit " + dir.path + "/a.jsonl 2>/dev/null >/dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   const std::string out = read_all(dir.path + "/m.json");
   EXPECT_NE(out.find("\"width_auditory_canals\": 121.2"), std::string::npos) << out;
@@ -181,23 +186,29 @@ TEST(SsmHostProgram, ScriptModeWritesMeasurementsAndLog) {
   EXPECT_NE(out.find("\"template\": {\"file\": "), std::string::npos) << out;  // the default model
 
   // --no-template: the same session, measurements only.
-  const std::string only = std::string(SSM_HOST_BIN) + " --script " + dir.path + "/script.txt --no-template --out " +
-                           dir.path + "/o.json --template-out " + dir.path + "/o.stl --audit " + dir.path +
+  const std::string only = std::string(SSM_HOST_BIN) + " --script " + dir.path +
+                           "/script.txt --no-template --out " + dir.path +
+                           "/o.json --template-out " + dir.path + "/o.stl --audit " + dir.path +
                            "/a.jsonl 2>/dev/null >/dev/null";
   ASSERT_EQ(std::system(only.c_str()), 0);
   EXPECT_NE(read_all(dir.path + "/o.json").find("\"template\": null"), std::string::npos);
   struct stat st;
   EXPECT_NE(stat((dir.path + "/o.stl").c_str(), &st), 0);
-  EXPECT_EQ(WEXITSTATUS(std::system((std::string(SSM_HOST_BIN) + " --no-template --model x.ssm 2>/dev/null").c_str())), 2);
+  EXPECT_EQ(WEXITSTATUS(std::system(
+                (std::string(SSM_HOST_BIN) + " --no-template --model x.ssm 2>/dev/null").c_str())),
+            2);
 
   // Bad usage and a failing session give their exit codes.
-  EXPECT_EQ(WEXITSTATUS(std::system((std::string(SSM_HOST_BIN) + " --tolerance -1 2>/dev/null").c_str())), 2);
+  EXPECT_EQ(
+      WEXITSTATUS(std::system((std::string(SSM_HOST_BIN) + " --tolerance -1 2>/dev/null").c_str())),
+      2);
   {
     std::ofstream s(dir.path + "/short.txt");
     s << "121.0\n";
   }
-  const std::string fails = std::string(SSM_HOST_BIN) + " --script " + dir.path + "/short.txt --out " + dir.path +
-                            "/n.json --audit " + dir.path + "/b.jsonl 2>/dev/null >/dev/null";
+  const std::string fails = std::string(SSM_HOST_BIN) + " --script " + dir.path +
+                            "/short.txt --out " + dir.path + "/n.json --audit " + dir.path +
+                            "/b.jsonl 2>/dev/null >/dev/null";
   EXPECT_EQ(WEXITSTATUS(std::system(fails.c_str())), 1);
 }
 
@@ -215,8 +226,11 @@ TEST(SsmHostProgram, TemplateThroughTheCAbi) {
                           "/t.stl --out " + dir.path + "/m.json --audit " + dir.path +
                           "/a.jsonl 2>/dev/null >/dev/null";
   ASSERT_EQ(std::system(run.c_str()), 0);
-  EXPECT_EQ(check_template_stl(model, dir.path + "/t.stl", (126 + 126.3) / 2, (150 + 150.4) / 2, (75 + 75.2) / 2), 0);
-  EXPECT_TRUE(same_as_ssmkit_template(model, dir.path + "/t.stl", (126 + 126.3) / 2, (150 + 150.4) / 2, (75 + 75.2) / 2));
+  EXPECT_EQ(check_template_stl(model, dir.path + "/t.stl", (126 + 126.3) / 2, (150 + 150.4) / 2,
+                               (75 + 75.2) / 2),
+            0);
+  EXPECT_TRUE(same_as_ssmkit_template(model, dir.path + "/t.stl", (126 + 126.3) / 2,
+                                      (150 + 150.4) / 2, (75 + 75.2) / 2));
   const std::string out = read_all(dir.path + "/m.json");
   EXPECT_NE(out.find("\"triangles\": 2208"), std::string::npos) << out;
   EXPECT_NE(out.find("\"converged\": 1"), std::string::npos) << out;
@@ -227,19 +241,23 @@ TEST(SsmHostProgram, TemplateThroughTheCAbi) {
     std::ofstream s(dir.path + "/odd.txt");
     s << "126\n126.3\n150\n150.4\n500\n500.2\n";
   }
-  const std::string odd = std::string(SSM_HOST_BIN) + " --script " + dir.path + "/odd.txt --range vertex_height=50:600 --model " +
-                          model + " --template-out " + dir.path + "/odd.stl --out " + dir.path + "/odd.json --audit " +
-                          dir.path + "/a.jsonl 2>/dev/null >/dev/null";
+  const std::string odd = std::string(SSM_HOST_BIN) + " --script " + dir.path +
+                          "/odd.txt --range vertex_height=50:600 --model " + model +
+                          " --template-out " + dir.path + "/odd.stl --out " + dir.path +
+                          "/odd.json --audit " + dir.path + "/a.jsonl 2>/dev/null >/dev/null";
   EXPECT_EQ(WEXITSTATUS(std::system(odd.c_str())), 1);
   struct stat st;
   EXPECT_NE(stat((dir.path + "/odd.stl").c_str(), &st), 0);
-  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"status\":\"SSM_ERROR_IMPLAUSIBLE\",\"decision\":\"refused\""),
+  EXPECT_NE(read_all(dir.path + "/a.jsonl")
+                .find("\"status\":\"SSM_ERROR_IMPLAUSIBLE\",\"decision\":\"refused\""),
             std::string::npos);
   // The measurements are not lost: the report holds them and says why there is no template.
   const std::string odd_report = read_all(dir.path + "/odd.json");
   EXPECT_NE(odd_report.find("\"vertex_height\": 500.1"), std::string::npos) << odd_report;
   EXPECT_NE(odd_report.find("\"template\": null"), std::string::npos) << odd_report;
-  EXPECT_NE(odd_report.find("\"template_status\": \"refused: SSM_ERROR_IMPLAUSIBLE: "), std::string::npos) << odd_report;
+  EXPECT_NE(odd_report.find("\"template_status\": \"refused: SSM_ERROR_IMPLAUSIBLE: "),
+            std::string::npos)
+      << odd_report;
 }
 
 // No --model: the shipped default model, byte for byte what `ssmkit template` writes without
@@ -258,11 +276,15 @@ TEST(SsmHostProgram, TemplateWithTheDefaultModel) {
   EXPECT_TRUE(same_as_ssmkit_template("", dir.path + "/t.stl", w, n, v));
   EXPECT_EQ(check_template_stl(default_model_path(), dir.path + "/t.stl", w, n, v), 0);
   const std::string out = read_all(dir.path + "/m.json");
-  EXPECT_NE(out.find("\"model\": " + json_string(default_model_path()) + ", \"triangles\": 16199"), std::string::npos) << out;
-  EXPECT_NE(out.find("\"bone_mm\": [89.2, 108.15, 108.1]"), std::string::npos) << out;  // 3 mm soft tissue per end
+  EXPECT_NE(out.find("\"model\": " + json_string(default_model_path()) + ", \"triangles\": 16199"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("\"bone_mm\": [89.2, 108.15, 108.1]"), std::string::npos)
+      << out;  // 3 mm soft tissue per end
   EXPECT_NE(out.find("\"converged\": 1"), std::string::npos) << out;
-  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"event\":\"template\",\"model\":" + json_string(default_model_path()) +
-                                                ",\"status\":\"SSM_OK\""),
+  EXPECT_NE(read_all(dir.path + "/a.jsonl")
+                .find("\"event\":\"template\",\"model\":" + json_string(default_model_path()) +
+                      ",\"status\":\"SSM_OK\""),
             std::string::npos);
 }
 
@@ -273,19 +295,22 @@ TEST(SsmHostProgram, ScanImportOfAVendorFile) {
     s << "v 1 2 3\nv 4 5 6\nv 7 8 9.5\nf 1 2 3\n";
   }
   // The cloud only (--no-template): the import path itself.
-  const std::string cmd = std::string(SSM_HOST_BIN) + " --scan-import " + dir.path + "/export.obj --no-template --scan-out " +
-                          dir.path + "/scan.ply --audit " + dir.path + "/a.jsonl 2>/dev/null";
+  const std::string cmd = std::string(SSM_HOST_BIN) + " --scan-import " + dir.path +
+                          "/export.obj --no-template --scan-out " + dir.path +
+                          "/scan.ply --audit " + dir.path + "/a.jsonl 2>/dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   const std::string ply = read_all(dir.path + "/scan.ply");
   EXPECT_NE(ply.find("element vertex 3\n"), std::string::npos) << ply;
   EXPECT_NE(ply.find("end_header\n1 2 3\n4 5 6\n7 8 9.5\n"), std::string::npos) << ply;
-  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"format\":\"obj\",\"points\":3"), std::string::npos);
+  EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"format\":\"obj\",\"points\":3"),
+            std::string::npos);
   EXPECT_EQ(read_all(dir.path + "/a.jsonl").find("scan_fit"), std::string::npos);
   // With the fit: three points are no head; the kernel's refusal ends the session with exit 1,
   // logged, and no template.
-  const std::string fit = std::string(SSM_HOST_BIN) + " --scan-import " + dir.path + "/export.obj --scan-out " + dir.path +
-                          "/scan.ply --template-out " + dir.path + "/f.stl --out " + dir.path + "/f.json --audit " +
-                          dir.path + "/a.jsonl 2>/dev/null >/dev/null";
+  const std::string fit = std::string(SSM_HOST_BIN) + " --scan-import " + dir.path +
+                          "/export.obj --scan-out " + dir.path + "/scan.ply --template-out " +
+                          dir.path + "/f.stl --out " + dir.path + "/f.json --audit " + dir.path +
+                          "/a.jsonl 2>/dev/null >/dev/null";
   EXPECT_EQ(WEXITSTATUS(std::system(fit.c_str())), 1);
   struct stat st;
   EXPECT_NE(stat((dir.path + "/f.stl").c_str(), &st), 0);
@@ -295,8 +320,9 @@ TEST(SsmHostProgram, ScanImportOfAVendorFile) {
     std::ofstream s(dir.path + "/broken.stl");
     s << "solid x\n facet normal 0 0 1\n  outer loop\n   vertex 0 0\n";
   }
-  const std::string bad = std::string(SSM_HOST_BIN) + " --scan-import " + dir.path + "/broken.stl --scan-out " +
-                          dir.path + "/b.ply --audit " + dir.path + "/a.jsonl 2>/dev/null";
+  const std::string bad = std::string(SSM_HOST_BIN) + " --scan-import " + dir.path +
+                          "/broken.stl --scan-out " + dir.path + "/b.ply --audit " + dir.path +
+                          "/a.jsonl 2>/dev/null";
   EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 1);
   EXPECT_NE(read_all(dir.path + "/a.jsonl").find("\"decision\":\"refused\""), std::string::npos);
 }
@@ -315,18 +341,23 @@ TEST(SsmHostProgram, ScanImportFitsTheModel) {
   TempDir dir;
   const std::string cloud = dir.path + "/export.ply";
   ASSERT_TRUE(make_scan_cloud(default_model_path(), cloud, 3000, 2, 0.2));
-  const std::string base = std::string(SSM_HOST_BIN) + " --scan-import " + cloud + " --scan-out " + dir.path +
-                           "/scan.ply --audit " + dir.path + "/a.jsonl";
+  const std::string base = std::string(SSM_HOST_BIN) + " --scan-import " + cloud + " --scan-out " +
+                           dir.path + "/scan.ply --audit " + dir.path + "/a.jsonl";
   ASSERT_EQ(std::system((base + " --template-out " + dir.path + "/fit.stl --out " + dir.path +
-                         "/fit.json 2>/dev/null >/dev/null").c_str()), 0);
+                         "/fit.json 2>/dev/null >/dev/null")
+                            .c_str()),
+            0);
   // Measured (seeds 2, 4, 6 with 2,000-3,000 points at 0.2 mm noise): scan -> template mean
   // 0.161-0.164 mm, the noise's own mean |N(0, 0.2)| = 0.160; fitted vs sampled surface ASD
   // 0.030-0.046 mm. The bounds leave about 3x room.
   EXPECT_EQ(check_scan_fit(default_model_path(), dir.path + "/scan.ply", dir.path + "/fit.stl",
-                           "--truth " + cloud + ".truth --max-surface-distance 0.15"), 0);
+                           "--truth " + cloud + ".truth --max-surface-distance 0.15"),
+            0);
   const std::string report = read_all(dir.path + "/fit.json");
   EXPECT_NE(report.find("\"format\": \"ssm-host scan fit v1\""), std::string::npos);
-  EXPECT_NE(report.find("\"points\": 3000, \"complete\": true, \"missing_frames\": []"), std::string::npos) << report;
+  EXPECT_NE(report.find("\"points\": 3000, \"complete\": true, \"missing_frames\": []"),
+            std::string::npos)
+      << report;
   EXPECT_NE(report.find("\"model\": " + json_string(default_model_path())), std::string::npos);
   EXPECT_NE(report.find("\"converged\": 1"), std::string::npos);
   const size_t t2m = report.find("\"target_to_model\": {");
@@ -344,7 +375,9 @@ TEST(SsmHostProgram, ScanImportFitsTheModel) {
   EXPECT_NEAR(t[1], -2.0, 0.3);
   EXPECT_NEAR(t[2], 1.0, 0.3);
   const std::string log = read_all(dir.path + "/a.jsonl");
-  EXPECT_NE(log.find("\"event\":\"scan_fit\",\"model\":" + json_string(default_model_path())), std::string::npos) << log;
+  EXPECT_NE(log.find("\"event\":\"scan_fit\",\"model\":" + json_string(default_model_path())),
+            std::string::npos)
+      << log;
   EXPECT_NE(log.find("\"decision\":\"fitted\""), std::string::npos) << log;
   // The plausibility of the shape is on record with the verdict (the default model's bound).
   EXPECT_NE(log.find("\"verdict\":\"plausible\""), std::string::npos) << log;
@@ -352,9 +385,13 @@ TEST(SsmHostProgram, ScanImportFitsTheModel) {
   EXPECT_NE(report.find("\"verdict\": \"plausible\""), std::string::npos) << report;
 
   // A region of interest (the model's named regions): the kernel's ROI fit, the same in Python.
-  ASSERT_EQ(std::system((base + " --roi left_upper,right_upper --template-out " + dir.path + "/roi.stl --out " +
-                         dir.path + "/roi.json 2>/dev/null >/dev/null").c_str()), 0);
-  EXPECT_EQ(check_scan_fit(default_model_path(), dir.path + "/scan.ply", dir.path + "/roi.stl", "--roi left_upper,right_upper"), 0);
+  ASSERT_EQ(std::system((base + " --roi left_upper,right_upper --template-out " + dir.path +
+                         "/roi.stl --out " + dir.path + "/roi.json 2>/dev/null >/dev/null")
+                            .c_str()),
+            0);
+  EXPECT_EQ(check_scan_fit(default_model_path(), dir.path + "/scan.ply", dir.path + "/roi.stl",
+                           "--roi left_upper,right_upper"),
+            0);
   const std::string roi = read_all(dir.path + "/roi.json");
   EXPECT_NE(roi.find("\"roi\": [\"left_upper\", \"right_upper\"]"), std::string::npos) << roi;
   // Model -> target samples are the ROI's vertices: the union of the two regions (they overlap).
@@ -366,20 +403,29 @@ TEST(SsmHostProgram, ScanImportFitsTheModel) {
   for (uint8_t m : mask) in_roi += m;
   EXPECT_GT(in_roi, 2485u);
   EXPECT_LT(in_roi, 2380u + 2485u);
-  EXPECT_EQ(json_value(roi, "samples", roi.find("\"model_to_target\": {")), static_cast<double>(in_roi));
+  EXPECT_EQ(json_value(roi, "samples", roi.find("\"model_to_target\": {")),
+            static_cast<double>(in_roi));
 
   // Refusals, each logged, exit 1, no STL: the kernel out of iterations, a scan over the
   // host's limit, an unknown region.
   struct stat st;
   const std::pair<const char*, const char*> refusals[] = {
-      {" --fit-max-iterations 1", "\"status\":\"SSM_ERROR_NOT_CONVERGED\",\"decision\":\"refused\""},
-      {" --max-scan-points 2999", "\"status\":\"SSM_ERROR_INVALID_ARGUMENT\",\"decision\":\"refused\",\"detail\":\"the scan has 3000 points, the host fits at most 2999"},
-      {" --roi left_upper,nowhere", "\"status\":\"SSM_ERROR_NOT_FOUND\",\"decision\":\"refused\",\"detail\":\"the model has no region 'nowhere'"},
+      {" --fit-max-iterations 1",
+       "\"status\":\"SSM_ERROR_NOT_CONVERGED\",\"decision\":\"refused\""},
+      {" --max-scan-points 2999",
+       "\"status\":\"SSM_ERROR_INVALID_ARGUMENT\",\"decision\":\"refused\",\"detail\":\"the scan "
+       "has 3000 points, the host fits at most 2999"},
+      {" --roi left_upper,nowhere",
+       "\"status\":\"SSM_ERROR_NOT_FOUND\",\"decision\":\"refused\",\"detail\":\"the model has no "
+       "region 'nowhere'"},
   };
   for (const auto& [option, logged] : refusals) {
     const std::string stl = dir.path + "/refused.stl";
-    EXPECT_EQ(WEXITSTATUS(std::system((base + option + " --template-out " + stl + " --out " + dir.path +
-                                       "/refused.json 2>/dev/null >/dev/null").c_str())), 1) << option;
+    EXPECT_EQ(WEXITSTATUS(std::system((base + option + " --template-out " + stl + " --out " +
+                                       dir.path + "/refused.json 2>/dev/null >/dev/null")
+                                          .c_str())),
+              1)
+        << option;
     EXPECT_NE(stat(stl.c_str(), &st), 0) << option;
     EXPECT_NE(stat((dir.path + "/refused.json").c_str(), &st), 0) << option;
     EXPECT_NE(read_all(dir.path + "/a.jsonl").find(logged), std::string::npos) << option;

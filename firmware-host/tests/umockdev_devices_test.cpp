@@ -24,17 +24,20 @@ using testing::HidrawDevice;
 using testing::Setup;
 using testing::UsbDevice;
 
-#define REQUIRE_UMOCKDEV()                                                              \
-  if (!testing::in_mock_environment()) {                                               \
-    GTEST_SKIP() << "not under umockdev-wrapper (ctest runs these tests with it)";    \
+#define REQUIRE_UMOCKDEV()                                                         \
+  if (!testing::in_mock_environment()) {                                           \
+    GTEST_SKIP() << "not under umockdev-wrapper (ctest runs these tests with it)"; \
   }
 
 using Clock = std::chrono::steady_clock;
 long ms_since(Clock::time_point t) {
-  return static_cast<long>(std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t).count());
+  return static_cast<long>(
+      std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t).count());
 }
 
-std::vector<uint8_t> key(uint8_t usage, uint8_t mods = 0) { return {mods, 0, usage, 0, 0, 0, 0, 0}; }
+std::vector<uint8_t> key(uint8_t usage, uint8_t mods = 0) {
+  return {mods, 0, usage, 0, 0, 0, 0, 0};
+}
 const std::vector<uint8_t> kUp(8, 0);
 
 uint8_t usage_of(char c) {
@@ -57,8 +60,8 @@ void type_on(HidrawDevice* dev, const std::string& text) {
 struct LogCapture {
   std::vector<std::string> events;
   static void fn(void* user, const char* event, const DeviceInfo& info, const char* detail) {
-    static_cast<LogCapture*>(user)->events.push_back(std::string(event) + " " + info.id() + " " + info.serial +
-                                                     " " + detail);
+    static_cast<LogCapture*>(user)->events.push_back(std::string(event) + " " + info.id() + " " +
+                                                     info.serial + " " + detail);
   }
   bool has(const std::string& prefix) const {
     for (const auto& e : events) {
@@ -293,7 +296,8 @@ TEST(UmockdevUsb, ItnVendorModeReading) {
   for (const auto& [s, data] : cable.dev.controls()) {
     if (s.request_type == 0x80) continue;
     char b[64];
-    std::snprintf(b, sizeof b, "%02X/%02X/%04X/%zu", s.request_type, s.request, s.value, data.size());
+    std::snprintf(b, sizeof b, "%02X/%02X/%04X/%zu", s.request_type, s.request, s.value,
+                  data.size());
     seen.push_back(b);
   }
   EXPECT_EQ(seen, (std::vector<std::string>{"40/01/A5A5/0", "C0/02/0000/0", "40/03/0000/2"}));
@@ -368,7 +372,8 @@ TEST(UmockdevUsb, ItnUnplugMidReadThenReplug) {
   EXPECT_EQ(s, SSM_ERROR_DISCONNECTED) << ssm_status_name(s) << " " << e.message;
   EXPECT_LT(ms_since(t0), 5000);
   cable.dev.remove();
-  EXPECT_EQ(caliper->next(200, &r, &e), SSM_ERROR_NOT_FOUND) << ssm_status_name(e.status) << " " << e.message;
+  EXPECT_EQ(caliper->next(200, &r, &e), SSM_ERROR_NOT_FOUND)
+      << ssm_status_name(e.status) << " " << e.message;
   cable.dev.add();
   cable.dev.set_disconnected(false);
   cable.reply({padded("01A+0150"), padded(".070\r")});
@@ -404,7 +409,8 @@ struct Scanner {
         ss::encode_identity(id, r.data.data());
         return r;
       }
-      if (s.request_type == ss::kRequestTypeOut && s.request == ss::kRequestStart && out.size() == 4) {
+      if (s.request_type == ss::kRequestTypeOut && s.request == ss::kRequestStart &&
+          out.size() == 4) {
         std::memcpy(&started_id, out.data(), 4);
         for (auto& f : stream) r.then_send.push_back({0x81, f});
         return r;
@@ -443,8 +449,8 @@ TEST(UmockdevScanner, CleanStreamDuplicatesAndReordering) {
   REQUIRE_UMOCKDEV();
   Scanner sc;
   const auto xyz = cloud(1000, 1);
-  sc.stream = frames(xyz, 77, 200);  // 5 point frames + end
-  std::swap(sc.stream[1], sc.stream[2]);       // out of order
+  sc.stream = frames(xyz, 77, 200);                       // 5 point frames + end
+  std::swap(sc.stream[1], sc.stream[2]);                  // out of order
   sc.stream.insert(sc.stream.begin() + 3, sc.stream[3]);  // a duplicate
   Port port(entry("scanner usb 1234:5678"));
   CaptureOptions opt;
@@ -467,8 +473,8 @@ TEST(UmockdevScanner, LostAndCorruptFramesRefusedOrFlagged) {
   Scanner sc;
   const auto xyz = cloud(1000, 2);
   sc.stream = frames(xyz, 5, 200);
-  sc.stream.erase(sc.stream.begin() + 1);         // lost frame 1
-  sc.stream[2][ss::kHeaderBytes + 17] ^= 0x04;    // CRC error in frame 3
+  sc.stream.erase(sc.stream.begin() + 1);       // lost frame 1
+  sc.stream[2][ss::kHeaderBytes + 17] ^= 0x04;  // CRC error in frame 3
   Port port(entry("scanner usb 1234:5678"));
   CaptureOptions opt;
   opt.scan_id = 5;
@@ -559,14 +565,16 @@ TEST(UmockdevScanner, ScanSessionWritesPlyAndFitsIncompleteScan) {
   o.fit.template_path = dir + "/scan-template.stl";
   o.fit.report_path = dir + "/scan-fit.json";
   FILE* prompts = std::fopen("/dev/null", "w");
-  EXPECT_EQ(run_scan_session(o, entry("scanner usb 1234:5678"), &audit, prompts, &e), SSM_ERROR_MALFORMED);
+  EXPECT_EQ(run_scan_session(o, entry("scanner usb 1234:5678"), &audit, prompts, &e),
+            SSM_ERROR_MALFORMED);
   for (const std::string& path : {o.output_path, o.fit.template_path, o.fit.report_path}) {
     FILE* f = std::fopen(path.c_str(), "r");
     EXPECT_EQ(f, nullptr) << path;  // refused: no file
     if (f) std::fclose(f);
   }
   o.capture.assembly.allow_gaps = true;
-  ASSERT_EQ(run_scan_session(o, entry("scanner usb 1234:5678"), &audit, prompts, &e), SSM_OK) << e.message;
+  ASSERT_EQ(run_scan_session(o, entry("scanner usb 1234:5678"), &audit, prompts, &e), SSM_OK)
+      << e.message;
   std::fclose(prompts);
   std::ifstream ply(o.output_path);
   std::stringstream text;
@@ -582,24 +590,32 @@ TEST(UmockdevScanner, ScanSessionWritesPlyAndFitsIncompleteScan) {
   // The fitted template: the kernel's own fit of the same 1,800 points, float for float; a
   // tenth of the scan missing still leaves the surface on the sampled instance.
   EXPECT_EQ(check_scan_fit(default_model_path(), o.output_path, o.fit.template_path,
-                           "--truth " + dir + "/head.ply.truth --max-surface-distance 0.15"), 0);
+                           "--truth " + dir + "/head.ply.truth --max-surface-distance 0.15"),
+            0);
   std::ifstream reportf(o.fit.report_path);
   std::stringstream report;
   report << reportf.rdbuf();
-  EXPECT_NE(report.str().find("\"source\": \"scanner\", \"from\": \"usb:1234:5678 serial SCN0001\""),
-            std::string::npos) << report.str();
-  EXPECT_NE(report.str().find("\"points\": 1800, \"complete\": false, \"missing_frames\": [1], \"warning\": "
-                              "\"INCOMPLETE SCAN: missing frames 1;"),
-            std::string::npos) << report.str();
+  EXPECT_NE(
+      report.str().find("\"source\": \"scanner\", \"from\": \"usb:1234:5678 serial SCN0001\""),
+      std::string::npos)
+      << report.str();
+  EXPECT_NE(report.str().find(
+                "\"points\": 1800, \"complete\": false, \"missing_frames\": [1], \"warning\": "
+                "\"INCOMPLETE SCAN: missing frames 1;"),
+            std::string::npos)
+      << report.str();
   std::ifstream logf(dir + "/audit.jsonl");
   std::stringstream log;
   log << logf.rdbuf();
   EXPECT_NE(log.str().find("\"decision\":\"refused\""), std::string::npos) << log.str();
-  EXPECT_NE(log.str().find("\"missing_frames\":\"1\",\"decision\":\"incomplete, flagged\""), std::string::npos)
+  EXPECT_NE(log.str().find("\"missing_frames\":\"1\",\"decision\":\"incomplete, flagged\""),
+            std::string::npos)
       << log.str();
   EXPECT_NE(log.str().find("\"event\":\"scan_fit\""), std::string::npos) << log.str();
-  EXPECT_NE(log.str().find("\"complete\":\"no, missing frames 1\""), std::string::npos) << log.str();
-  EXPECT_NE(log.str().find("\"decision\":\"fitted, scan incomplete\""), std::string::npos) << log.str();
+  EXPECT_NE(log.str().find("\"complete\":\"no, missing frames 1\""), std::string::npos)
+      << log.str();
+  EXPECT_NE(log.str().find("\"decision\":\"fitted, scan incomplete\""), std::string::npos)
+      << log.str();
   (void)std::system(("rm -rf " + dir).c_str());
 }
 

@@ -21,8 +21,8 @@
 namespace ssmhost {
 namespace {
 
-using testing::read_all;
 using testing::count;
+using testing::read_all;
 
 // Waits until the audit log holds `n` copies of `what` (the session thread writes it).
 bool wait_for(const std::string& log, const std::string& what, size_t n) {
@@ -70,7 +70,9 @@ TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
   Error error;
   ssm_status status = SSM_ERROR_INTERNAL;
   FILE* prompts = std::fopen("/dev/null", "w");
-  std::thread session([&] { status = run_session(options, caliper.get(), &audit, prompts, nullptr, &result, &error); });
+  std::thread session([&] {
+    status = run_session(options, caliper.get(), &audit, prompts, nullptr, &result, &error);
+  });
 
   type_on(&dev, "95.5\r13x\r95.2\r");
   ASSERT_TRUE(wait_for(log, "\"event\":\"measurement_accepted\"", 1));
@@ -96,23 +98,30 @@ TEST(UmockdevSession, ThreeMeasurementsFromAnEmulatedCaliperWithReplug) {
   EXPECT_NE(out.find("\"serial\": \"WDG0042\""), std::string::npos);
   // The template from these caliper readings is the kernel's template for the same values.
   EXPECT_NE(out.find("\"model\": " + json_string(default_model_path())), std::string::npos) << out;
-  EXPECT_EQ(check_template_stl(default_model_path(), options.template_path, (95.5 + 95.2) / 2, (114 + 114.4) / 2,
-                               (110 + 111) / 2.0), 0);
+  EXPECT_EQ(check_template_stl(default_model_path(), options.template_path, (95.5 + 95.2) / 2,
+                               (114 + 114.4) / 2, (110 + 111) / 2.0),
+            0);
   // ... and byte for byte what `ssmkit template` (no --model: its default) writes for them.
-  EXPECT_TRUE(same_as_ssmkit_template("", options.template_path, (95.5 + 95.2) / 2, (114 + 114.4) / 2,
-                                      (110 + 111) / 2.0));
+  EXPECT_TRUE(same_as_ssmkit_template("", options.template_path, (95.5 + 95.2) / 2,
+                                      (114 + 114.4) / 2, (110 + 111) / 2.0));
 
   const std::string text = read_all(log);
   EXPECT_EQ(count(text, "\"event\":\"reading\""), 7u) << text;  // every reading, kept or not
   std::stringstream lines(text);
   for (std::string line; std::getline(lines, line);) {
     if (line.find("\"event\":\"reading\"") == std::string::npos) continue;
-    EXPECT_NE(line.find("\"device\":\"hid:1209:c0de\",\"serial\":\"WDG0042\",\"raw\":"), std::string::npos) << line;
+    EXPECT_NE(line.find("\"device\":\"hid:1209:c0de\",\"serial\":\"WDG0042\",\"raw\":"),
+              std::string::npos)
+        << line;
   }
-  EXPECT_NE(text.find("\"raw\":\"95.5\\\\r\",\"value_mm\":95.5,\"status\":\"SSM_OK\",\"decision\":\"recorded\""),
-            std::string::npos) << text;
-  EXPECT_NE(text.find("\"raw\":\"13<0x1B>\\\\r\",\"value_mm\":null,\"status\":\"SSM_ERROR_MALFORMED\",\"decision\":\"rejected\""),
-            std::string::npos) << text;
+  EXPECT_NE(text.find("\"raw\":\"95.5\\\\r\",\"value_mm\":95.5,\"status\":\"SSM_OK\",\"decision\":"
+                      "\"recorded\""),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("\"raw\":\"13<0x1B>\\\\r\",\"value_mm\":null,\"status\":\"SSM_ERROR_"
+                      "MALFORMED\",\"decision\":\"rejected\""),
+            std::string::npos)
+      << text;
   EXPECT_EQ(count(text, "\"decision\":\"agrees\""), 3u);
   EXPECT_EQ(count(text, "\"event\":\"session_result\",\"status\":\"SSM_OK\""), 1u);
   (void)std::system(("rm -rf " + dir).c_str());

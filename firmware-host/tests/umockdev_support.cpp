@@ -57,7 +57,8 @@ void HidrawDevice::create() {
   add_file(testbed_, dev);
   syspath_ = syspath_of(dev);
   GError* err = nullptr;
-  if (!umockdev_testbed_load_ioctl(testbed_, "/dev/hidraw0", data_file((name_ + ".ioctl").c_str()).c_str(), &err)) {
+  if (!umockdev_testbed_load_ioctl(testbed_, "/dev/hidraw0",
+                                   data_file((name_ + ".ioctl").c_str()).c_str(), &err)) {
     std::string msg = err ? err->message : "?";
     g_clear_error(&err);
     throw std::runtime_error("umockdev load_ioctl: " + msg);
@@ -95,10 +96,14 @@ void HidrawDevice::replug() {
 
 UsbDevice::UsbDevice(UMockdevTestbed* testbed, const char* name, const char* devnode,
                      std::string serial, std::string product)
-    : testbed_(testbed), name_(name), devnode_(devnode), serial_(std::move(serial)),
+    : testbed_(testbed),
+      name_(name),
+      devnode_(devnode),
+      serial_(std::move(serial)),
       product_(std::move(product)) {
   handler_ = umockdev_ioctl_base_new();
-  g_object_connect(handler_, "signal-after::handle-ioctl", G_CALLBACK(&UsbDevice::handle), this, nullptr);
+  g_object_connect(handler_, "signal-after::handle-ioctl", G_CALLBACK(&UsbDevice::handle), this,
+                   nullptr);
   add();
 }
 
@@ -212,8 +217,9 @@ gboolean UsbDevice::handle_ioctl(UMockdevIoctlClient* client) {
   switch (request) {
     case USBDEVFS_GET_CAPABILITIES: {
       UMockdevIoctlData* d = umockdev_ioctl_data_resolve(arg, 0, sizeof(guint32), nullptr);
-      *reinterpret_cast<guint32*>(d->data) = USBDEVFS_CAP_BULK_CONTINUATION | USBDEVFS_CAP_NO_PACKET_SIZE_LIM |
-                                             USBDEVFS_CAP_REAP_AFTER_DISCONNECT | USBDEVFS_CAP_ZERO_PACKET;
+      *reinterpret_cast<guint32*>(d->data) =
+          USBDEVFS_CAP_BULK_CONTINUATION | USBDEVFS_CAP_NO_PACKET_SIZE_LIM |
+          USBDEVFS_CAP_REAP_AFTER_DISCONNECT | USBDEVFS_CAP_ZERO_PACKET;
       umockdev_ioctl_data_unref(d);
       umockdev_ioctl_client_complete(client, 0, 0);
       return TRUE;
@@ -230,34 +236,40 @@ gboolean UsbDevice::handle_ioctl(UMockdevIoctlClient* client) {
         umockdev_ioctl_client_complete(client, 0, 0);
       }
       return TRUE;
-    case USBDEVFS_GETDRIVER:
-      umockdev_ioctl_client_complete(client, -1, ENODATA);
-      return TRUE;
+    case USBDEVFS_GETDRIVER: umockdev_ioctl_client_complete(client, -1, ENODATA); return TRUE;
     case USBDEVFS_SUBMITURB: {
       if (gone_) {
         umockdev_ioctl_client_complete(client, -1, ENODEV);
         return TRUE;
       }
-      UMockdevIoctlData* urb_data = umockdev_ioctl_data_resolve(arg, 0, sizeof(usbdevfs_urb), nullptr);
+      UMockdevIoctlData* urb_data =
+          umockdev_ioctl_data_resolve(arg, 0, sizeof(usbdevfs_urb), nullptr);
       auto* urb = reinterpret_cast<usbdevfs_urb*>(urb_data->data);
-      UMockdevIoctlData* buf = umockdev_ioctl_data_resolve(
-          urb_data, G_STRUCT_OFFSET(usbdevfs_urb, buffer), static_cast<gsize>(urb->buffer_length), nullptr);
+      UMockdevIoctlData* buf =
+          umockdev_ioctl_data_resolve(urb_data, G_STRUCT_OFFSET(usbdevfs_urb, buffer),
+                                      static_cast<gsize>(urb->buffer_length), nullptr);
       if (buf != nullptr) umockdev_ioctl_data_unref(buf);  // the parent keeps it
       Urb u{urb_data, urb->type == USBDEVFS_URB_TYPE_CONTROL, urb->endpoint, {}};
       if (u.control) {
         const auto* b = static_cast<const uint8_t*>(urb->buffer);
-        Setup s{b[0], b[1], static_cast<uint16_t>(b[2] | (b[3] << 8)), static_cast<uint16_t>(b[4] | (b[5] << 8)),
+        Setup s{b[0], b[1], static_cast<uint16_t>(b[2] | (b[3] << 8)),
+                static_cast<uint16_t>(b[4] | (b[5] << 8)),
                 static_cast<uint16_t>(b[6] | (b[7] << 8))};
         std::vector<uint8_t> out;
         if ((s.request_type & 0x80) == 0) out.assign(b + 8, b + 8 + s.length);
         controls_.push_back({s, out});
         if (s.request_type == 0x80 && s.request == 6 && (s.value >> 8) == 3) {
           const uint8_t index = s.value & 0xFF;
-          if (index == 0) u.reply.data = {4, 3, 0x09, 0x04};
-          else if (index == 1) u.reply.data = string_descriptor("FakeCo");
-          else if (index == 2) u.reply.data = string_descriptor(product_);
-          else if (index == 3) u.reply.data = string_descriptor(serial_);
-          else u.reply.stall = true;
+          if (index == 0)
+            u.reply.data = {4, 3, 0x09, 0x04};
+          else if (index == 1)
+            u.reply.data = string_descriptor("FakeCo");
+          else if (index == 2)
+            u.reply.data = string_descriptor(product_);
+          else if (index == 3)
+            u.reply.data = string_descriptor(serial_);
+          else
+            u.reply.stall = true;
         } else if (on_control) {
           u.reply = on_control(s, out);
           for (auto& [ep, bytes] : u.reply.then_send) queues_[ep].push_back(Item{bytes, false});
@@ -327,8 +339,7 @@ gboolean UsbDevice::handle_ioctl(UMockdevIoctlClient* client) {
       umockdev_ioctl_client_complete(client, -1, EINVAL);
       return TRUE;
     }
-    default:
-      return FALSE;
+    default: return FALSE;
   }
 }
 

@@ -74,7 +74,7 @@ class UsbDevice {
     UMockdevIoctlData* data;  // owned ref
     bool control;
     uint8_t endpoint;
-    ControlReply reply;       // control only
+    ControlReply reply;  // control only
   };
   static gboolean handle(UMockdevIoctlBase* base, UMockdevIoctlClient* client, gpointer self);
   gboolean handle_ioctl(UMockdevIoctlClient* client);

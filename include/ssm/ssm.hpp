@@ -126,10 +126,10 @@ class Model {
     }
     if (size > 0) std::memcpy(result.data_, bytes, size);
     size_t model_bytes = 0;
-    result.status_ = options == nullptr
-                         ? ssm_model_memory_required(result.data_, size, &model_bytes)
-                         : ssm_model_memory_required_with_options(result.data_, size, options,
-                                                                  &model_bytes);
+    result.status_ =
+        options == nullptr
+            ? ssm_model_memory_required(result.data_, size, &model_bytes)
+            : ssm_model_memory_required_with_options(result.data_, size, options, &model_bytes);
     if (result.status_ != SSM_OK) return result;
     ssm_context_options context = context_options();
     context.arena_bytes = model_bytes;
@@ -137,11 +137,10 @@ class Model {
     result.context_ = Context::create(&context);
     result.status_ = result.context_.status();
     if (!result.context_.ok()) return result;
-    result.status_ =
-        options == nullptr
-            ? ssm_model_open(result.context_.get(), result.data_, size, &result.model_)
-            : ssm_model_open_with_options(result.context_.get(), result.data_, size, options,
-                                          &result.model_);
+    result.status_ = options == nullptr
+                         ? ssm_model_open(result.context_.get(), result.data_, size, &result.model_)
+                         : ssm_model_open_with_options(result.context_.get(), result.data_, size,
+                                                       options, &result.model_);
     if (result.status_ != SSM_OK) return result;
     result.info_.struct_size = sizeof result.info_;
     result.status_ = ssm_model_info(result.model_, &result.info_);
@@ -231,8 +230,8 @@ class Scene {
                       const uint32_t* triangles, uint32_t triangle_count,
                       const ssm_scene_options* options = nullptr) {
     Scene result;
-    result.status_ = ssm_scene_create(context, vertices, vertex_count, triangles,
-                                      triangle_count, options, &result.scene_);
+    result.status_ = ssm_scene_create(context, vertices, vertex_count, triangles, triangle_count,
+                                      options, &result.scene_);
     result.context_ = context;
     return result;
   }

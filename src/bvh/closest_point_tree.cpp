@@ -153,10 +153,10 @@ Status ClosestPointTree<Real>::build_triangles(const Real* positions, const uint
   for (uint32_t e = 0; e < triangle_count; ++e) {
     const uint32_t* t = &triangles[3 * size_t{e}];
     for (int c = 0; c < 3; ++c) {
-      centroids_[3 * size_t{e} + c] =
-          static_cast<float>((double{positions[3 * size_t{t[0]} + c]} +
-                              double{positions[3 * size_t{t[1]} + c]} +
-                              double{positions[3 * size_t{t[2]} + c]}) / 3.0);
+      centroids_[3 * size_t{e} + c] = static_cast<float>((double{positions[3 * size_t{t[0]} + c]} +
+                                                          double{positions[3 * size_t{t[1]} + c]} +
+                                                          double{positions[3 * size_t{t[2]} + c]}) /
+                                                         3.0);
     }
   }
   build_topology();
@@ -174,7 +174,8 @@ Status ClosestPointTree<Real>::build_points(const Real* positions, uint32_t poin
   triangles_ = nullptr;
   element_count_ = point_count;
   for (uint32_t e = 0; e < point_count; ++e) {
-    for (int c = 0; c < 3; ++c) centroids_[3 * size_t{e} + c] = static_cast<float>(positions[3 * size_t{e} + c]);
+    for (int c = 0; c < 3; ++c)
+      centroids_[3 * size_t{e} + c] = static_cast<float>(positions[3 * size_t{e} + c]);
   }
   build_topology();
   refit();

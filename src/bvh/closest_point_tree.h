@@ -91,8 +91,8 @@ class ClosestPointTree {
   uint32_t capacity_ = 0;
   uint32_t node_count_ = 0;
   Node* nodes_ = nullptr;
-  uint32_t* order_ = nullptr;      // element ids, leaf by leaf
-  float* centroids_ = nullptr;     // 3 per element, build only
+  uint32_t* order_ = nullptr;   // element ids, leaf by leaf
+  float* centroids_ = nullptr;  // 3 per element, build only
 };
 
 extern template class ClosestPointTree<float>;

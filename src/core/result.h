@@ -15,7 +15,7 @@ class [[nodiscard]] Result {
 
  public:
   Result(T value) : value_(std::move(value)), status_(Status::kOk) {}  // NOLINT: implicit by design
-  Result(Status status) : status_(status) {}                          // NOLINT: implicit by design
+  Result(Status status) : status_(status) {}                           // NOLINT: implicit by design
 
   bool ok() const { return status_ == Status::kOk; }
   Status status() const { return status_; }
@@ -30,12 +30,12 @@ class [[nodiscard]] Result {
 };
 
 // Propagate a failing Status from an expression (the library's only control-flow macro).
-#define SSM_TRY(expr)                                  \
-  do {                                                 \
-    const ::ssm::Status ssm_try_status_ = (expr);      \
-    if (ssm_try_status_ != ::ssm::Status::kOk) {       \
-      return ssm_try_status_;                          \
-    }                                                  \
+#define SSM_TRY(expr)                             \
+  do {                                            \
+    const ::ssm::Status ssm_try_status_ = (expr); \
+    if (ssm_try_status_ != ::ssm::Status::kOk) {  \
+      return ssm_try_status_;                     \
+    }                                             \
   } while (false)
 
 }  // namespace ssm

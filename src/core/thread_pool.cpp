@@ -21,8 +21,8 @@ Status ThreadPool::start(unsigned thread_count, Diagnostics& diag) {
     const int error = pthread_create(&threads_[i], nullptr, worker_main, &starts_[i]);
     if (error != 0) {
       stop();
-      return diag.fail(Status::kOutOfMemory, "thread pool: cannot start worker %u of %u: %s",
-                       i + 1, thread_count, std::strerror(error));
+      return diag.fail(Status::kOutOfMemory, "thread pool: cannot start worker %u of %u: %s", i + 1,
+                       thread_count, std::strerror(error));
     }
     ++worker_count_;
   }

@@ -28,9 +28,9 @@ struct Node {
   bool flag = false;
   double number = 0;
   std::string text;
-  std::vector<Member> members;                        // object
-  std::vector<Node> elements;                         // array
-  size_t offset = 0;                                  // byte offset of the value in the text
+  std::vector<Member> members;  // object
+  std::vector<Node> elements;   // array
+  size_t offset = 0;            // byte offset of the value in the text
 
   const Node* get(const char* key) const;
 };
@@ -65,7 +65,8 @@ class Reader {
     return diag_.fail(Status::kMalformed, "cell complex JSON: %s at byte %zu", what, pos_);
   }
   void blank() {
-    while (pos_ < s_.size() && (s_[pos_] == ' ' || s_[pos_] == '\n' || s_[pos_] == '\r' || s_[pos_] == '\t')) {
+    while (pos_ < s_.size() &&
+           (s_[pos_] == ' ' || s_[pos_] == '\n' || s_[pos_] == '\r' || s_[pos_] == '\t')) {
       ++pos_;
     }
   }
@@ -168,12 +169,14 @@ Status field_error(Diagnostics& diag, const Node& n, const char* what) {
 Status vertex_by_name(const CellComplex& k, const Node& n, const char* role, size_t edge,
                       uint32_t* out, Diagnostics& diag) {
   if (n.type != Node::kString) {
-    return diag.fail(Status::kMalformed, "cell complex JSON: edge %zu: '%s' must be a vertex name (byte %zu)",
-                     edge + 1, role, n.offset);
+    return diag.fail(Status::kMalformed,
+                     "cell complex JSON: edge %zu: '%s' must be a vertex name (byte %zu)", edge + 1,
+                     role, n.offset);
   }
   const int32_t i = k.vertex_index(n.text);
   if (i < 0) {
-    return diag.fail(Status::kMalformed, "cell complex JSON: edge %zu: '%s' names unknown vertex '%s' (byte %zu)",
+    return diag.fail(Status::kMalformed,
+                     "cell complex JSON: edge %zu: '%s' names unknown vertex '%s' (byte %zu)",
                      edge + 1, role, n.text.c_str(), n.offset);
   }
   *out = static_cast<uint32_t>(i);
@@ -210,8 +213,8 @@ Status parse_complex_json(std::string_view text, CellComplex* out, Diagnostics& 
   }
   if (const Node* version = root.get("format_version")) {
     if (version->type != Node::kNumber || version->number != 1.0) {
-      return diag.fail(Status::kVersionMismatch, "cell complex JSON: format_version must be 1 (byte %zu)",
-                       version->offset);
+      return diag.fail(Status::kVersionMismatch,
+                       "cell complex JSON: format_version must be 1 (byte %zu)", version->offset);
     }
   }
   const Node* vertices = root.get("vertices");
@@ -233,21 +236,25 @@ Status parse_complex_json(std::string_view text, CellComplex* out, Diagnostics& 
     const Node* from = e.get("from");
     const Node* to = e.get("to");
     if (from == nullptr || to == nullptr) {
-      return diag.fail(Status::kMalformed, "cell complex JSON: edge %zu needs 'from' and 'to' (byte %zu)", i + 1,
+      return diag.fail(Status::kMalformed,
+                       "cell complex JSON: edge %zu needs 'from' and 'to' (byte %zu)", i + 1,
                        e.offset);
     }
     SSM_TRY(vertex_by_name(*out, *from, "from", i, &edge.a, diag));
     SSM_TRY(vertex_by_name(*out, *to, "to", i, &edge.b, diag));
     if (const Node* name = e.get("name")) {
-      if (name->type != Node::kString) return field_error(diag, *name, "an edge 'name' must be a string");
+      if (name->type != Node::kString)
+        return field_error(diag, *name, "an edge 'name' must be a string");
       edge.name = name->text;
     }
     if (const Node* boundary = e.get("boundary")) {
-      if (boundary->type != Node::kBool) return field_error(diag, *boundary, "'boundary' must be true or false");
+      if (boundary->type != Node::kBool)
+        return field_error(diag, *boundary, "'boundary' must be true or false");
       edge.boundary = boundary->flag;
     }
     if (const Node* via = e.get("via")) {
-      if (via->type != Node::kArray) return field_error(diag, *via, "'via' must be an array of vertex names");
+      if (via->type != Node::kArray)
+        return field_error(diag, *via, "'via' must be an array of vertex names");
       for (const Node& p : via->elements) {
         uint32_t index = 0;
         SSM_TRY(vertex_by_name(*out, p, "via", i, &index, diag));
@@ -264,11 +271,13 @@ Status parse_complex_json(std::string_view text, CellComplex* out, Diagnostics& 
     if (c.type != Node::kObject) return field_error(diag, c, "a cell must be an object");
     ComplexCell cell;
     const Node* name = c.get("name");
-    if (name == nullptr || name->type != Node::kString) return field_error(diag, c, "a cell needs a 'name' string");
+    if (name == nullptr || name->type != Node::kString)
+      return field_error(diag, c, "a cell needs a 'name' string");
     cell.name = name->text;
     const Node* list = c.get("edges");
     if (list == nullptr || list->type != Node::kArray) {
-      return diag.fail(Status::kMalformed, "cell complex JSON: cell '%s' needs an 'edges' array (byte %zu)",
+      return diag.fail(Status::kMalformed,
+                       "cell complex JSON: cell '%s' needs an 'edges' array (byte %zu)",
                        cell.name.c_str(), c.offset);
     }
     for (const Node& id : list->elements) {
@@ -280,13 +289,15 @@ Status parse_complex_json(std::string_view text, CellComplex* out, Diagnostics& 
         cell.edges.push_back(static_cast<int32_t>(id.number));
       } else if (id.type == Node::kString) {
         const bool reversed = !id.text.empty() && id.text[0] == '-';
-        const std::string key = reversed || (!id.text.empty() && id.text[0] == '+') ? id.text.substr(1) : id.text;
+        const std::string key =
+            reversed || (!id.text.empty() && id.text[0] == '+') ? id.text.substr(1) : id.text;
         int32_t found = 0;
         for (size_t e = 0; e < out->edges.size(); ++e) {
           if (!key.empty() && out->edges[e].name == key) found = static_cast<int32_t>(e + 1);
         }
         if (found == 0) {
-          return diag.fail(Status::kMalformed, "cell complex JSON: cell '%s' names unknown edge '%s' (byte %zu)",
+          return diag.fail(Status::kMalformed,
+                           "cell complex JSON: cell '%s' names unknown edge '%s' (byte %zu)",
                            cell.name.c_str(), id.text.c_str(), id.offset);
         }
         cell.edges.push_back(reversed ? -found : found);
@@ -310,12 +321,14 @@ Status read_complex_json(const char* path, CellComplex* out, Diagnostics& diag) 
 
 Status validate_complex(const CellComplex& k, Diagnostics& diag) {
   if (k.vertices.empty() || k.edges.empty() || k.cells.empty()) {
-    return diag.fail(Status::kInvalidArgument, "cell complex: needs vertices, edges and cells (%zu, %zu, %zu)",
+    return diag.fail(Status::kInvalidArgument,
+                     "cell complex: needs vertices, edges and cells (%zu, %zu, %zu)",
                      k.vertices.size(), k.edges.size(), k.cells.size());
   }
   std::map<std::string, size_t> seen;
   for (size_t i = 0; i < k.vertices.size(); ++i) {
-    if (k.vertices[i].empty()) return diag.fail(Status::kInvalidArgument, "cell complex: vertex %zu has no name", i);
+    if (k.vertices[i].empty())
+      return diag.fail(Status::kInvalidArgument, "cell complex: vertex %zu has no name", i);
     if (!seen.emplace(k.vertices[i], i).second) {
       return diag.fail(Status::kInvalidArgument, "cell complex: vertex name '%s' is listed twice",
                        k.vertices[i].c_str());
@@ -323,9 +336,11 @@ Status validate_complex(const CellComplex& k, Diagnostics& diag) {
   }
   seen.clear();
   for (const ComplexCell& c : k.cells) {
-    if (c.name.empty()) return diag.fail(Status::kInvalidArgument, "cell complex: a cell has no name");
+    if (c.name.empty())
+      return diag.fail(Status::kInvalidArgument, "cell complex: a cell has no name");
     if (!seen.emplace(c.name, 0).second) {
-      return diag.fail(Status::kInvalidArgument, "cell complex: cell name '%s' is used twice", c.name.c_str());
+      return diag.fail(Status::kInvalidArgument, "cell complex: cell name '%s' is used twice",
+                       c.name.c_str());
     }
   }
   const size_t nv = k.vertices.size();
@@ -333,27 +348,36 @@ Status validate_complex(const CellComplex& k, Diagnostics& diag) {
     const ComplexEdge& edge = k.edges[e];
     const std::string label = edge_label(k, e);
     if (edge.a >= nv || edge.b >= nv) {
-      return diag.fail(Status::kInvalidArgument, "cell complex: %s: end vertex out of range", label.c_str());
+      return diag.fail(Status::kInvalidArgument, "cell complex: %s: end vertex out of range",
+                       label.c_str());
     }
     if (edge.a == edge.b && (edge.via.empty() || edge.boundary)) {
-      return diag.fail(Status::kInvalidArgument, "cell complex: %s: a loop (from == to) needs via points and "
-                       "cannot be a boundary edge", label.c_str());
+      return diag.fail(Status::kInvalidArgument,
+                       "cell complex: %s: a loop (from == to) needs via points and "
+                       "cannot be a boundary edge",
+                       label.c_str());
     }
     for (uint32_t v : edge.via) {
-      if (v >= nv) return diag.fail(Status::kInvalidArgument, "cell complex: %s: via point out of range", label.c_str());
+      if (v >= nv)
+        return diag.fail(Status::kInvalidArgument, "cell complex: %s: via point out of range",
+                         label.c_str());
       if (v == edge.a || v == edge.b) {
-        return diag.fail(Status::kInvalidArgument, "cell complex: %s: via point '%s' is an end of the edge",
-                         label.c_str(), k.vertices[v].c_str());
+        return diag.fail(Status::kInvalidArgument,
+                         "cell complex: %s: via point '%s' is an end of the edge", label.c_str(),
+                         k.vertices[v].c_str());
       }
     }
   }
   std::vector<int> forward(k.edges.size(), 0), backward(k.edges.size(), 0);
   for (const ComplexCell& c : k.cells) {
-    if (c.edges.empty()) return diag.fail(Status::kInvalidArgument, "cell '%s': no edges", c.name.c_str());
+    if (c.edges.empty())
+      return diag.fail(Status::kInvalidArgument, "cell '%s': no edges", c.name.c_str());
     for (int32_t id : c.edges) {
-      if (id == 0 || static_cast<size_t>(id > 0 ? id : -static_cast<int64_t>(id)) > k.edges.size()) {
-        return diag.fail(Status::kInvalidArgument, "cell '%s': edge id %d out of range (1..%zu, signed)",
-                         c.name.c_str(), id, k.edges.size());
+      if (id == 0 ||
+          static_cast<size_t>(id > 0 ? id : -static_cast<int64_t>(id)) > k.edges.size()) {
+        return diag.fail(Status::kInvalidArgument,
+                         "cell '%s': edge id %d out of range (1..%zu, signed)", c.name.c_str(), id,
+                         k.edges.size());
       }
       (id > 0 ? forward : backward)[static_cast<size_t>(id > 0 ? id : -id) - 1]++;
     }
@@ -361,36 +385,43 @@ Status validate_complex(const CellComplex& k, Diagnostics& diag) {
       const int32_t id = c.edges[i];
       const int32_t nx = c.edges[(i + 1) % c.edges.size()];
       if (signed_edge_end(k, id) != signed_edge_start(k, nx)) {
-        return diag.fail(Status::kInvalidArgument,
-                         "cell '%s': the cycle does not close: edge %d ends at '%s' but edge %d starts at '%s'",
-                         c.name.c_str(), id, k.vertices[signed_edge_end(k, id)].c_str(), nx,
-                         k.vertices[signed_edge_start(k, nx)].c_str());
+        return diag.fail(
+            Status::kInvalidArgument,
+            "cell '%s': the cycle does not close: edge %d ends at '%s' but edge %d starts at '%s'",
+            c.name.c_str(), id, k.vertices[signed_edge_end(k, id)].c_str(), nx,
+            k.vertices[signed_edge_start(k, nx)].c_str());
       }
     }
   }
   for (size_t e = 0; e < k.edges.size(); ++e) {
     const std::string label = edge_label(k, e);
     const int uses = forward[e] + backward[e];
-    if (uses == 0) return diag.fail(Status::kInvalidArgument, "cell complex: %s is used by no cell", label.c_str());
+    if (uses == 0)
+      return diag.fail(Status::kInvalidArgument, "cell complex: %s is used by no cell",
+                       label.c_str());
     if (uses > 2) {
-      return diag.fail(Status::kInvalidArgument, "cell complex: %s is used %d times (at most twice)", label.c_str(),
-                       uses);
+      return diag.fail(Status::kInvalidArgument,
+                       "cell complex: %s is used %d times (at most twice)", label.c_str(), uses);
     }
     if (forward[e] == 2 || backward[e] == 2) {
-      return diag.fail(Status::kInvalidArgument,
-                       "cell complex: %s is used twice the same way round (two cells must traverse a shared "
-                       "edge in opposite directions)", label.c_str());
+      return diag.fail(
+          Status::kInvalidArgument,
+          "cell complex: %s is used twice the same way round (two cells must traverse a shared "
+          "edge in opposite directions)",
+          label.c_str());
     }
     if (k.edges[e].boundary && uses != 1) {
-      return diag.fail(Status::kInvalidArgument, "cell complex: boundary %s is used %d times (exactly once)",
-                       label.c_str(), uses);
+      return diag.fail(Status::kInvalidArgument,
+                       "cell complex: boundary %s is used %d times (exactly once)", label.c_str(),
+                       uses);
     }
   }
   return Status::kOk;
 }
 
 std::string complex_json(const CellComplex& k) {
-  std::string out = "{\n  \"format\": \"ssmkit-cell-complex\",\n  \"format_version\": 1,\n  \"vertices\": [";
+  std::string out =
+      "{\n  \"format\": \"ssmkit-cell-complex\",\n  \"format_version\": 1,\n  \"vertices\": [";
   for (size_t i = 0; i < k.vertices.size(); ++i) {
     if (i) out += ", ";
     append_quoted(&out, k.vertices[i]);

@@ -22,10 +22,10 @@
 namespace ssm::correspond {
 
 struct ComplexEdge {
-  uint32_t a = 0, b = 0;       // complex-vertex indices (0-based into CellComplex::vertices)
-  bool boundary = false;       // realised along the mesh boundary instead of as a geodesic
-  std::vector<uint32_t> via;   // complex-vertex indices the curve passes through, in order
-  std::string name;            // optional label (e.g. "midline_front"), for messages
+  uint32_t a = 0, b = 0;      // complex-vertex indices (0-based into CellComplex::vertices)
+  bool boundary = false;      // realised along the mesh boundary instead of as a geodesic
+  std::vector<uint32_t> via;  // complex-vertex indices the curve passes through, in order
+  std::string name;           // optional label (e.g. "midline_front"), for messages
 };
 
 struct ComplexCell {

@@ -27,9 +27,9 @@ struct Jobs {
 void decompose_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
   auto* jobs = static_cast<Jobs*>(user);
   for (size_t i = begin; i < end; ++i) {
-    jobs->status[i] = decompose(*jobs->meshes[i], jobs->landmarks[i], *jobs->complex,
-                                jobs->options->decompose, &jobs->out->decompositions[i],
-                                jobs->diag[i]);
+    jobs->status[i] =
+        decompose(*jobs->meshes[i], jobs->landmarks[i], *jobs->complex, jobs->options->decompose,
+                  &jobs->out->decompositions[i], jobs->diag[i]);
   }
 }
 
@@ -44,8 +44,9 @@ void parameterize_range(void* user, size_t begin, size_t end, unsigned /*worker*
 void map_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
   auto* jobs = static_cast<Jobs*>(user);
   for (size_t i = begin; i < end; ++i) {
-    jobs->status[i] = map_into_target(jobs->out->parameterized[0], jobs->out->parameterized[i],
-                                      &jobs->out->mapped[i], &jobs->out->resampled[i], jobs->diag[i]);
+    jobs->status[i] =
+        map_into_target(jobs->out->parameterized[0], jobs->out->parameterized[i],
+                        &jobs->out->mapped[i], &jobs->out->resampled[i], jobs->diag[i]);
   }
 }
 
@@ -77,7 +78,12 @@ Status correspond_population(std::span<const TriangleMesh* const> meshes,
   ThreadPool pool;
   if (pool.start(options.threads, diag) != Status::kOk) return diag.add_context("correspondence: ");
 
-  Jobs jobs{meshes, landmarks, &complex, &options, out, std::vector<Status>(n, Status::kOk),
+  Jobs jobs{meshes,
+            landmarks,
+            &complex,
+            &options,
+            out,
+            std::vector<Status>(n, Status::kOk),
             std::vector<Diagnostics>(n)};
   out->decompositions.clear();
   out->decompositions.resize(n);

@@ -38,11 +38,10 @@ struct PopulationCorrespondence {
 
 // meshes[i] with landmarks[i] (one surface point per complex vertex, in complex order).
 // Errors name the mesh index (the caller adds its file name) and the failing step.
-[[nodiscard]] Status correspond_population(std::span<const TriangleMesh* const> meshes,
-                                           std::span<const std::vector<geodesic::SurfacePoint>> landmarks,
-                                           const CellComplex& complex,
-                                           const PopulationCorrespondenceOptions& options,
-                                           PopulationCorrespondence* out, Diagnostics& diag,
-                                           size_t* failed_mesh = nullptr);
+[[nodiscard]] Status correspond_population(
+    std::span<const TriangleMesh* const> meshes,
+    std::span<const std::vector<geodesic::SurfacePoint>> landmarks, const CellComplex& complex,
+    const PopulationCorrespondenceOptions& options, PopulationCorrespondence* out,
+    Diagnostics& diag, size_t* failed_mesh = nullptr);
 
 }  // namespace ssm::correspond

@@ -32,9 +32,10 @@ Status average_base_domains(std::span<const Decomposition* const> meshes, BaseDo
     for (size_t c = 0; c < cells; ++c) {
       const std::vector<double>& lengths = mesh.patches[c].edge_lengths;
       if (lengths.size() != sums[c].size()) {
-        return diag.fail(Status::kInvalidArgument,
-                         "base domains: cell %zu has %zu boundary curves on mesh %zu, %zu on mesh 0",
-                         c, lengths.size(), i, sums[c].size());
+        return diag.fail(
+            Status::kInvalidArgument,
+            "base domains: cell %zu has %zu boundary curves on mesh %zu, %zu on mesh 0", c,
+            lengths.size(), i, sums[c].size());
       }
       double perimeter = 0;
       for (double l : lengths) perimeter += l;
@@ -69,9 +70,8 @@ Status parameterize_mesh(const Decomposition& decomposition, const BaseDomains& 
                          ParameterizedMesh* out, Diagnostics& diag) {
   const size_t cells = decomposition.patches.size();
   if (domains.corner_fraction.size() != cells || domains.kind.size() != cells) {
-    return diag.fail(Status::kInvalidArgument,
-                     "parameterize: %zu base domains for %zu cells", domains.corner_fraction.size(),
-                     cells);
+    return diag.fail(Status::kInvalidArgument, "parameterize: %zu base domains for %zu cells",
+                     domains.corner_fraction.size(), cells);
   }
   out->decomposition = &decomposition;
   out->patches.clear();
@@ -125,8 +125,8 @@ Status parameterize_mesh(const Decomposition& decomposition, const BaseDomains& 
         const double* q = &result.uv[2 * size_t{t[2]}];
         const double area = 0.5 * ((b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]));
         if (area > 0) continue;
-        const bool ear = on_boundary[t[0]] && on_boundary[t[1]] && on_boundary[t[2]] &&
-                         std::fabs(area) < 1e-12;
+        const bool ear =
+            on_boundary[t[0]] && on_boundary[t[1]] && on_boundary[t[2]] && std::fabs(area) < 1e-12;
         if (ear) {
           ++result.boundary_ears;
         } else {
@@ -145,7 +145,8 @@ Status parameterize_mesh(const Decomposition& decomposition, const BaseDomains& 
     if (result.locator.build(result.uv, patch.mesh.triangles, diag) != Status::kOk) {
       return diag.add_context("parameterize: cell %zu: ", c);
     }
-    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    result.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     for (size_t v = 0; v < patch.to_cut_vertex.size(); ++v) {
       const uint32_t cut = patch.to_cut_vertex[v];
       if (out->vertex_patch[cut] == UINT32_MAX) {
@@ -195,7 +196,8 @@ Status map_into_target(const ParameterizedMesh& reference, const ParameterizedMe
     const uint32_t* cut_corners = &into.mesh.triangles[3 * size_t{point.face}];
     for (int axis = 0; axis < 3; ++axis) {
       double x = 0;
-      for (int k = 0; k < 3; ++k) x += bary[k] * patch.mesh.positions[3 * size_t{corners[k]} + axis];
+      for (int k = 0; k < 3; ++k)
+        x += bary[k] * patch.mesh.positions[3 * size_t{corners[k]} + axis];
       (*positions)[3 * v + axis] = static_cast<float>(x);
     }
     // The weights in the cut mesh's corner order (patch faces keep the corners' order, but the

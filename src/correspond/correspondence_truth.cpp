@@ -21,9 +21,11 @@ void interpolate(const TriangleMesh& mesh, uint32_t triangle, float u, float v, 
 
 Status check_pair(const TruthMesh& m, const char* which, Diagnostics& diag) {
   if (m.mesh == nullptr || m.truth == nullptr) {
-    return diag.fail(Status::kNullArgument, "correspondence error: the %s has no truth mesh", which);
+    return diag.fail(Status::kNullArgument, "correspondence error: the %s has no truth mesh",
+                     which);
   }
-  if (m.mesh->triangles != m.truth->triangles || m.mesh->vertex_count() != m.truth->vertex_count()) {
+  if (m.mesh->triangles != m.truth->triangles ||
+      m.mesh->vertex_count() != m.truth->vertex_count()) {
     return diag.fail(Status::kInvalidArgument,
                      "correspondence error: the %s's truth mesh has other triangles or vertex "
                      "count (%zu vs %zu vertices)",
@@ -59,8 +61,8 @@ Status correspondence_error(const TruthMesh& reference, const TruthMesh& target,
     return diag.add_context("correspondence error: ");
   }
   const BoundingBox box = bounding_box(target.mesh->view());
-  out->size = std::sqrt(box.size(0) * box.size(0) + box.size(1) * box.size(1) +
-                        box.size(2) * box.size(2));
+  out->size =
+      std::sqrt(box.size(0) * box.size(0) + box.size(1) * box.size(1) + box.size(2) * box.size(2));
   out->cell_mean.assign(cell_count, 0.0);
   out->cell_max.assign(cell_count, 0.0);
   std::vector<size_t> cell_points(cell_count, 0);
@@ -74,7 +76,8 @@ Status correspondence_error(const TruthMesh& reference, const TruthMesh& target,
       return diag.fail(Status::kInternal, "correspondence error: no closest point");
     }
     double coordinate[3];
-    interpolate(*reference.truth, on_reference.triangle, on_reference.u, on_reference.v, coordinate);
+    interpolate(*reference.truth, on_reference.triangle, on_reference.u, on_reference.v,
+                coordinate);
     // The target point with that coordinate.
     const float query[3] = {static_cast<float>(coordinate[0]), static_cast<float>(coordinate[1]),
                             static_cast<float>(coordinate[2])};
@@ -110,7 +113,8 @@ Status correspondence_error(const TruthMesh& reference, const TruthMesh& target,
   if (n > 0) {
     out->mean = sum / static_cast<double>(n);
     out->rms = std::sqrt(squares / static_cast<double>(n));
-    std::nth_element(errors.begin(), errors.begin() + static_cast<std::ptrdiff_t>(n / 2), errors.end());
+    std::nth_element(errors.begin(), errors.begin() + static_cast<std::ptrdiff_t>(n / 2),
+                     errors.end());
     out->median = errors[n / 2];
   }
   return Status::kOk;

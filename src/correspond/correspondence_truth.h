@@ -25,10 +25,10 @@ struct TruthMesh {
 
 struct CorrespondenceError {
   double mean = 0, rms = 0, max = 0, median = 0;  // mm (mesh units)
-  double size = 0;                                 // target bounding-box diagonal
+  double size = 0;                                // target bounding-box diagonal
   size_t points = 0;
-  std::vector<double> cell_mean, cell_max;         // per cell of the reference vertex
-  std::vector<double> per_vertex;                  // the error of each reference vertex
+  std::vector<double> cell_mean, cell_max;  // per cell of the reference vertex
+  std::vector<double> per_vertex;           // the error of each reference vertex
   size_t worst_vertex = 0;
 };
 

@@ -55,7 +55,8 @@ TriangleMesh to_triangle_mesh(const WorkMesh& w) {
   TriangleMesh m;
   m.positions.resize(3 * w.pos.size());
   for (size_t i = 0; i < w.pos.size(); ++i) {
-    for (int k = 0; k < 3; ++k) m.positions[3 * i + static_cast<size_t>(k)] = static_cast<float>(w.pos[i][k]);
+    for (int k = 0; k < 3; ++k)
+      m.positions[3 * i + static_cast<size_t>(k)] = static_cast<float>(w.pos[i][k]);
   }
   m.triangles = w.tri;
   return m;
@@ -115,7 +116,8 @@ MeshPoint simplify(const WorkMesh& m, uint32_t f, const double in[3], double sna
     for (int k = 0; k < 3; ++k) {
       if (b[k] > 0) (k0 < 0 ? k0 : k1) = k;
     }
-    uint32_t a = m.tri[3 * f + static_cast<uint32_t>(k0)], c = m.tri[3 * f + static_cast<uint32_t>(k1)];
+    uint32_t a = m.tri[3 * f + static_cast<uint32_t>(k0)],
+             c = m.tri[3 * f + static_cast<uint32_t>(k1)];
     double wc = b[k1];
     if (a > c) {
       std::swap(a, c);
@@ -134,8 +136,8 @@ MeshPoint simplify(const WorkMesh& m, uint32_t f, const double in[3], double sna
 }
 
 // A geodesic SurfacePoint (on the GeodesicMesh built from m) -> MeshPoint.
-MeshPoint from_surface_point(const GeodesicMesh& g, const WorkMesh& m, const SurfacePoint& sp, double snap,
-                             bool* snapped) {
+MeshPoint from_surface_point(const GeodesicMesh& g, const WorkMesh& m, const SurfacePoint& sp,
+                             double snap, bool* snapped) {
   if (sp.kind == PointKind::kVertex) {
     MeshPoint p;
     p.v0 = sp.index;
@@ -243,7 +245,8 @@ class Refiner {
     return (b[1] - a[1]) * (c[2] - a[2]) - (b[2] - a[2]) * (c[1] - a[1]);
   }
 
-  Status refine_face(uint32_t f, WorkMesh* out, const std::vector<std::string>& names, Diagnostics& diag) {
+  Status refine_face(uint32_t f, WorkMesh* out, const std::vector<std::string>& names,
+                     Diagnostics& diag) {
     const uint32_t c[3] = {m_.tri[3 * f], m_.tri[3 * f + 1], m_.tri[3 * f + 2]};
     std::vector<Local> ring;  // boundary points in counter-clockwise order
     for (int k = 0; k < 3; ++k) {
@@ -297,7 +300,8 @@ class Refiner {
           if (ring[i].id == ch.b) ib = i;
         }
         if (ia == kNo || ib == kNo) {
-          return diag.fail(Status::kInternal, "cut: a segment of %s does not end on the sides of face %u",
+          return diag.fail(Status::kInternal,
+                           "cut: a segment of %s does not end on the sides of face %u",
                            names[static_cast<size_t>(ch.owner)].c_str(), f);
         }
         const size_t n = ring.size();
@@ -306,11 +310,14 @@ class Refiner {
           // Another curve's point lies on this segment: the ring point after one end that is on
           // the same side as both.
           size_t mid = (ia + 1) % n;
-          if (!on_same_side(ring[mid], ring[ia]) || !on_same_side(ring[mid], ring[ib])) mid = (ib + 1) % n;
+          if (!on_same_side(ring[mid], ring[ia]) || !on_same_side(ring[mid], ring[ib]))
+            mid = (ib + 1) % n;
           const uint32_t other = ring[mid].id;
-          return diag.fail(Status::kInvalidArgument,
-                           "cut: curves touch: %s runs along a mesh edge through a point of %s (vertex %u)",
-                           names[static_cast<size_t>(ch.owner)].c_str(), owner_name(other, names).c_str(), other);
+          return diag.fail(
+              Status::kInvalidArgument,
+              "cut: curves touch: %s runs along a mesh edge through a point of %s (vertex %u)",
+              names[static_cast<size_t>(ch.owner)].c_str(), owner_name(other, names).c_str(),
+              other);
         }
         cuts.emplace_back(ia, ib);
         cut_owner.push_back(ch.owner);
@@ -318,12 +325,15 @@ class Refiner {
       // Two chords cross when their ends interleave round the ring.
       for (size_t i = 0; i < cuts.size(); ++i) {
         for (size_t j = i + 1; j < cuts.size(); ++j) {
-          const size_t lo = std::min(cuts[i].first, cuts[i].second), hi = std::max(cuts[i].first, cuts[i].second);
+          const size_t lo = std::min(cuts[i].first, cuts[i].second),
+                       hi = std::max(cuts[i].first, cuts[i].second);
           const size_t x = cuts[j].first, y = cuts[j].second;
-          if (x == lo || x == hi || y == lo || y == hi) continue;  // shared ends: checked by the caller
-          const bool xin = x > lo && x < hi, yin = y > lo && y < hi;
+          if (x == lo || x == hi || y == lo || y == hi)
+            continue;  // shared ends: checked by the caller
+          const bool xin = x > lo && x<hi, yin = y> lo && y < hi;
           if (xin != yin) {
-            return diag.fail(Status::kInvalidArgument, "cut: curves cross: %s and %s cross inside face %u",
+            return diag.fail(Status::kInvalidArgument,
+                             "cut: curves cross: %s and %s cross inside face %u",
                              names[static_cast<size_t>(cut_owner[i])].c_str(),
                              names[static_cast<size_t>(cut_owner[j])].c_str(), f);
           }
@@ -339,13 +349,15 @@ class Refiner {
         auto fa = std::find(poly.begin(), poly.end(), cut.first);
         auto fb = std::find(poly.begin(), poly.end(), cut.second);
         if (fa == poly.end() || fb == poly.end()) continue;
-        size_t ia = static_cast<size_t>(fa - poly.begin()), ib = static_cast<size_t>(fb - poly.begin());
+        size_t ia = static_cast<size_t>(fa - poly.begin()),
+               ib = static_cast<size_t>(fb - poly.begin());
         if (ia > ib) std::swap(ia, ib);
         if (ib == ia + 1 || (ia == 0 && ib + 1 == poly.size())) break;  // already a side
         std::vector<size_t> first(poly.begin() + static_cast<std::ptrdiff_t>(ia),
                                   poly.begin() + static_cast<std::ptrdiff_t>(ib) + 1);
         std::vector<size_t> second(poly.begin() + static_cast<std::ptrdiff_t>(ib), poly.end());
-        second.insert(second.end(), poly.begin(), poly.begin() + static_cast<std::ptrdiff_t>(ia) + 1);
+        second.insert(second.end(), poly.begin(),
+                      poly.begin() + static_cast<std::ptrdiff_t>(ia) + 1);
         poly = std::move(first);
         polys.push_back(std::move(second));
         break;
@@ -365,7 +377,8 @@ class Refiner {
           bool flat_rest = true;
           for (size_t j = 0; j < n && flat_rest; ++j) {
             if (j == i) continue;
-            if (std::fabs(orient(ring[a].b, ring[cc].b, ring[poly[j]].b)) > 1e-13) flat_rest = false;
+            if (std::fabs(orient(ring[a].b, ring[cc].b, ring[poly[j]].b)) > 1e-13)
+              flat_rest = false;
           }
           if (flat_rest) continue;
           const double ang = min_angle(p3[a], p3[b], p3[cc]);
@@ -375,7 +388,8 @@ class Refiner {
           }
         }
         if (best == kNo) {
-          return diag.fail(Status::kInternal, "cut: face %u could not be retriangulated (degenerate polygon)", f);
+          return diag.fail(Status::kInternal,
+                           "cut: face %u could not be retriangulated (degenerate polygon)", f);
         }
         tris.push_back({poly[(best + n - 1) % n], poly[best], poly[(best + 1) % n]});
         poly.erase(poly.begin() + static_cast<std::ptrdiff_t>(best));
@@ -394,8 +408,8 @@ class Refiner {
         for (size_t t = 0; t < tris.size() && host == kNo; ++t) {
           double o[3];
           for (int k = 0; k < 3; ++k) {
-            o[k] = orient(ring[tris[t][static_cast<size_t>(k)]].b, ring[tris[t][static_cast<size_t>(k + 1) % 3]].b,
-                          ring[qi].b);
+            o[k] = orient(ring[tris[t][static_cast<size_t>(k)]].b,
+                          ring[tris[t][static_cast<size_t>(k + 1) % 3]].b, ring[qi].b);
           }
           if (o[0] >= -1e-14 && o[1] >= -1e-14 && o[2] >= -1e-14) {
             host = t;
@@ -404,15 +418,18 @@ class Refiner {
             }
           }
         }
-        if (host == kNo) return diag.fail(Status::kInternal, "cut: point %u is not inside face %u", q.id, f);
+        if (host == kNo)
+          return diag.fail(Status::kInternal, "cut: point %u is not inside face %u", q.id, f);
         const auto t = tris[host];
         size_t twin = kNo;
         int twin_side = -1;
         if (on_side >= 0) {
-          const size_t a = t[static_cast<size_t>(on_side)], b = t[static_cast<size_t>(on_side + 1) % 3];
+          const size_t a = t[static_cast<size_t>(on_side)],
+                       b = t[static_cast<size_t>(on_side + 1) % 3];
           for (size_t u = 0; u < tris.size(); ++u) {
             for (int k = 0; k < 3 && u != host; ++k) {
-              if (tris[u][static_cast<size_t>(k)] == b && tris[u][static_cast<size_t>(k + 1) % 3] == a) {
+              if (tris[u][static_cast<size_t>(k)] == b &&
+                  tris[u][static_cast<size_t>(k + 1) % 3] == a) {
                 twin = u;
                 twin_side = k;
               }
@@ -420,7 +437,8 @@ class Refiner {
           }
         }
         if (twin != kNo) {
-          const size_t a = t[static_cast<size_t>(on_side)], b = t[static_cast<size_t>(on_side + 1) % 3],
+          const size_t a = t[static_cast<size_t>(on_side)],
+                       b = t[static_cast<size_t>(on_side + 1) % 3],
                        x = t[static_cast<size_t>(on_side + 2) % 3];
           const size_t y = tris[twin][static_cast<size_t>(twin_side + 2) % 3];
           tris[host] = {a, qi, x};
@@ -483,7 +501,7 @@ size_t small_angle_faces(const WorkMesh& m, double limit_deg) {
 
 struct Remesher {
   WorkMesh& m;
-  const std::vector<uint8_t>& fixed;             // cut, landmark or boundary vertex
+  const std::vector<uint8_t>& fixed;              // cut, landmark or boundary vertex
   const std::unordered_set<uint64_t>& cut_edges;  // undirected
   const WorkMesh& original;                       // the input surface, for projection
   const GeodesicMesh& original_g;
@@ -491,7 +509,9 @@ struct Remesher {
   DecomposeReport& report;
   std::vector<uint32_t> home;  // per vertex: a face of the original mesh near it
 
-  double face_min_angle(uint32_t f) const { return min_angle(m.corner(f, 0), m.corner(f, 1), m.corner(f, 2)); }
+  double face_min_angle(uint32_t f) const {
+    return min_angle(m.corner(f, 0), m.corner(f, 1), m.corner(f, 2));
+  }
 
   size_t flips(double edge_scale) {
     auto he = halfedge_faces(m);
@@ -499,14 +519,16 @@ struct Remesher {
     for (uint32_t f1 = 0; f1 < m.faces(); ++f1) {
       for (uint32_t k = 0; k < 3; ++k) {
         if (m.tri[3 * f1] == kNo) break;
-        const uint32_t u = m.tri[3 * f1 + k], w = m.tri[3 * f1 + (k + 1) % 3], x = m.tri[3 * f1 + (k + 2) % 3];
+        const uint32_t u = m.tri[3 * f1 + k], w = m.tri[3 * f1 + (k + 1) % 3],
+                       x = m.tri[3 * f1 + (k + 2) % 3];
         if (cut_edges.count(edge_key(u, w))) continue;
         auto it = he.find(pair_key(w, u));
         if (it == he.end()) continue;
         const uint32_t f2 = it->second;
         uint32_t y = kNo;
         for (uint32_t j = 0; j < 3; ++j) {
-          if (m.tri[3 * f2 + j] == w && m.tri[3 * f2 + (j + 1) % 3] == u) y = m.tri[3 * f2 + (j + 2) % 3];
+          if (m.tri[3 * f2 + j] == w && m.tri[3 * f2 + (j + 1) % 3] == u)
+            y = m.tri[3 * f2 + (j + 2) % 3];
         }
         if (y == kNo || y == x || he.count(pair_key(x, y)) || he.count(pair_key(y, x))) continue;
         const Vec3 n1 = face_normal(m.pos[u], m.pos[w], m.pos[x]);
@@ -521,7 +543,8 @@ struct Remesher {
         const Vec3 a2 = face_normal(m.pos[y], m.pos[w], m.pos[x]);
         if (a1.dot(n1) <= 0.0 || a2.dot(n1) <= 0.0) continue;  // not convex
         const double before = std::min(face_min_angle(f1), face_min_angle(f2));
-        const double after = std::min(min_angle(m.pos[x], m.pos[u], m.pos[y]), min_angle(m.pos[y], m.pos[w], m.pos[x]));
+        const double after = std::min(min_angle(m.pos[x], m.pos[u], m.pos[y]),
+                                      min_angle(m.pos[y], m.pos[w], m.pos[x]));
         if (after <= before + 1e-9) continue;
         for (uint32_t j = 0; j < 3; ++j) {
           he.erase(pair_key(m.tri[3 * f1 + j], m.tri[3 * f1 + (j + 1) % 3]));
@@ -649,8 +672,8 @@ struct Remesher {
     for (int k = 0; k < 3; ++k) {
       for (uint32_t f : original_g.vertex_faces(original.tri[3 * f0 + static_cast<uint32_t>(k)])) {
         const Vec3 a = original.corner(f, 0), b = original.corner(f, 1), c = original.corner(f, 2);
-        const auto cp = geometry::closest_point_on_triangle({x[0], x[1], x[2]}, {a[0], a[1], a[2]}, {b[0], b[1], b[2]},
-                                                         {c[0], c[1], c[2]});
+        const auto cp = geometry::closest_point_on_triangle({x[0], x[1], x[2]}, {a[0], a[1], a[2]},
+                                                            {b[0], b[1], b[2]}, {c[0], c[1], c[2]});
         if (cp.squared_distance < best) {
           best = cp.squared_distance;
           out = Vec3(cp.point.x, cp.point.y, cp.point.z);
@@ -706,7 +729,8 @@ struct Remesher {
       const Vec3 old = m.pos[v];
       const uint32_t old_home = home[v];
       std::vector<Vec3> old_normals;
-      for (uint32_t f : vf[v]) old_normals.push_back(face_normal(m.corner(f, 0), m.corner(f, 1), m.corner(f, 2)));
+      for (uint32_t f : vf[v])
+        old_normals.push_back(face_normal(m.corner(f, 0), m.corner(f, 1), m.corner(f, 2)));
       m.pos[v] = project(v, old + d);
       double after = kPi;
       bool ok_move = true;
@@ -775,7 +799,8 @@ size_t split_dividing_edges(WorkMesh* m, const std::vector<std::vector<uint32_t>
   const auto he = halfedge_faces(*m);
   std::vector<std::pair<uint32_t, uint32_t>> dividing;
   for (const auto& h : he) {
-    const uint32_t a = static_cast<uint32_t>(h.first >> 32), b = static_cast<uint32_t>(h.first & 0xffffffffu);
+    const uint32_t a = static_cast<uint32_t>(h.first >> 32),
+                   b = static_cast<uint32_t>(h.first & 0xffffffffu);
     if (a > b || !he.count(pair_key(b, a)) || cut_edges.count(edge_key(a, b))) continue;
     if (share_a_curve(a, b)) dividing.push_back({a, b});
   }
@@ -825,9 +850,10 @@ double polyline_length(const WorkMesh& m, const std::vector<uint32_t>& line) {
 
 // ---- Patches ----
 
-Status build_patches(const WorkMesh& m, const CellComplex& k, const std::vector<std::vector<uint32_t>>& edge_lines,
-                     const std::unordered_set<uint64_t>& cut_edges, const std::vector<double>& edge_len,
-                     Decomposition* out, Diagnostics& diag) {
+Status build_patches(const WorkMesh& m, const CellComplex& k,
+                     const std::vector<std::vector<uint32_t>>& edge_lines,
+                     const std::unordered_set<uint64_t>& cut_edges,
+                     const std::vector<double>& edge_len, Decomposition* out, Diagnostics& diag) {
   const uint32_t nf = static_cast<uint32_t>(m.faces());
   auto he = halfedge_faces(m);
   // Regions: faces joined across non-cut edges.
@@ -865,31 +891,38 @@ Status build_patches(const WorkMesh& m, const CellComplex& k, const std::vector<
         auto it = he.find(pair_key(u, w));
         if (it == he.end()) {
           return diag.fail(Status::kInvalidArgument,
-                           "cell '%s': no face on the left of %s traversed %s (the cell lies outside the surface; "
+                           "cell '%s': no face on the left of %s traversed %s (the cell lies "
+                           "outside the surface; "
                            "are its edges listed counter-clockwise seen from the front?)",
-                           cell.name.c_str(), edge_title(k, static_cast<size_t>(std::abs(id)) - 1).c_str(),
+                           cell.name.c_str(),
+                           edge_title(k, static_cast<size_t>(std::abs(id)) - 1).c_str(),
                            id > 0 ? "forwards" : "backwards");
         }
         const int32_t r = region[it->second];
         if (cell_region[c] < 0) cell_region[c] = r;
         if (cell_region[c] != r) {
           return diag.fail(Status::kInvalidArgument,
-                           "cell '%s': its boundary curves do not enclose one region (%s borders another part of "
+                           "cell '%s': its boundary curves do not enclose one region (%s borders "
+                           "another part of "
                            "the surface; is the cell cycle complete and counter-clockwise?)",
-                           cell.name.c_str(), edge_title(k, static_cast<size_t>(std::abs(id)) - 1).c_str());
+                           cell.name.c_str(),
+                           edge_title(k, static_cast<size_t>(std::abs(id)) - 1).c_str());
         }
       }
     }
     if (cell_region[c] < 0) {
-      return diag.fail(Status::kInvalidArgument, "cell '%s': its boundary curves have no segments", cell.name.c_str());
+      return diag.fail(Status::kInvalidArgument, "cell '%s': its boundary curves have no segments",
+                       cell.name.c_str());
     }
     const int32_t r = cell_region[c];
     if (region_cell[static_cast<size_t>(r)] >= 0) {
-      return diag.fail(Status::kInvalidArgument,
-                       "cells '%s' and '%s' are the same region of the surface (the cuts between them are missing "
-                       "or open)",
-                       k.cells[static_cast<size_t>(region_cell[static_cast<size_t>(r)])].name.c_str(),
-                       cell.name.c_str());
+      return diag.fail(
+          Status::kInvalidArgument,
+          "cells '%s' and '%s' are the same region of the surface (the cuts between them are "
+          "missing "
+          "or open)",
+          k.cells[static_cast<size_t>(region_cell[static_cast<size_t>(r)])].name.c_str(),
+          cell.name.c_str());
     }
     region_cell[static_cast<size_t>(r)] = static_cast<int32_t>(c);
   }
@@ -903,8 +936,10 @@ Status build_patches(const WorkMesh& m, const CellComplex& k, const std::vector<
           ++n;
         }
       }
-      return diag.fail(Status::kInvalidArgument,
-                       "the complex does not cover the surface: %zu faces (e.g. face %u) belong to no cell", n, f0);
+      return diag.fail(
+          Status::kInvalidArgument,
+          "the complex does not cover the surface: %zu faces (e.g. face %u) belong to no cell", n,
+          f0);
     }
   }
   out->face_cell.assign(nf, -1);
@@ -929,7 +964,8 @@ Status build_patches(const WorkMesh& m, const CellComplex& k, const std::vector<
     std::unordered_map<uint64_t, uint32_t> local_he;  // directed half-edge -> local face index
     for (uint32_t i = 0; i < patch.faces.size(); ++i) {
       const uint32_t f = patch.faces[i];
-      for (uint32_t j = 0; j < 3; ++j) local_he[pair_key(m.tri[3 * f + j], m.tri[3 * f + (j + 1) % 3])] = i;
+      for (uint32_t j = 0; j < 3; ++j)
+        local_he[pair_key(m.tri[3 * f + j], m.tri[3 * f + (j + 1) % 3])] = i;
     }
     for (uint32_t i = 0; i < patch.faces.size(); ++i) {
       const uint32_t f = patch.faces[i];
@@ -960,7 +996,8 @@ Status build_patches(const WorkMesh& m, const CellComplex& k, const std::vector<
     patch.mesh.positions.resize(3 * pv);
     for (size_t v = 0; v < pv; ++v) {
       for (int a = 0; a < 3; ++a) {
-        patch.mesh.positions[3 * v + static_cast<size_t>(a)] = static_cast<float>(m.pos[patch.to_cut_vertex[v]][a]);
+        patch.mesh.positions[3 * v + static_cast<size_t>(a)] =
+            static_cast<float>(m.pos[patch.to_cut_vertex[v]][a]);
       }
     }
     patch.mesh.triangles = corner_vertex;
@@ -977,14 +1014,16 @@ Status build_patches(const WorkMesh& m, const CellComplex& k, const std::vector<
     std::unordered_map<uint32_t, uint32_t> boundary_next;  // patch vertex -> next on the boundary
     bool pinched = false;
     for (const auto& h : phe) {
-      const uint32_t a = static_cast<uint32_t>(h.first >> 32), b = static_cast<uint32_t>(h.first & 0xffffffffu);
+      const uint32_t a = static_cast<uint32_t>(h.first >> 32),
+                     b = static_cast<uint32_t>(h.first & 0xffffffffu);
       const bool has_twin = phe.count(pair_key(b, a)) != 0;
       edges += has_twin ? (a < b ? 1 : 0) : 1;
       if (!has_twin) {
         if (!boundary_next.emplace(a, b).second) pinched = true;
       }
     }
-    const int64_t chi = static_cast<int64_t>(pv) - static_cast<int64_t>(edges) + static_cast<int64_t>(patch.faces.size());
+    const int64_t chi = static_cast<int64_t>(pv) - static_cast<int64_t>(edges) +
+                        static_cast<int64_t>(patch.faces.size());
     size_t loops = 0;
     std::unordered_set<uint32_t> visited;
     for (const auto& e : boundary_next) {
@@ -999,11 +1038,12 @@ Status build_patches(const WorkMesh& m, const CellComplex& k, const std::vector<
       }
     }
     if (pinched || loops != 1 || chi != 1) {
-      return diag.fail(Status::kInvalidArgument,
-                       "cell '%s' is not a topological disc: %zu boundary loop(s), Euler characteristic %lld%s "
-                       "(%zu faces)",
-                       cell.name.c_str(), loops, static_cast<long long>(chi),
-                       pinched ? ", a pinched boundary vertex" : "", patch.faces.size());
+      return diag.fail(
+          Status::kInvalidArgument,
+          "cell '%s' is not a topological disc: %zu boundary loop(s), Euler characteristic %lld%s "
+          "(%zu faces)",
+          cell.name.c_str(), loops, static_cast<long long>(chi),
+          pinched ? ", a pinched boundary vertex" : "", patch.faces.size());
     }
     // The loop, counter-clockwise (each boundary half-edge has the patch on its left).
     const uint32_t start = boundary_next.begin()->first;
@@ -1043,11 +1083,13 @@ Status build_patches(const WorkMesh& m, const CellComplex& k, const std::vector<
     }
     if (!matched) {
       return diag.fail(Status::kInvalidArgument,
-                       "cell '%s': its boundary loop (%zu vertices) does not run through its curves in the cell's "
+                       "cell '%s': its boundary loop (%zu vertices) does not run through its "
+                       "curves in the cell's "
                        "order",
                        cell.name.c_str(), n);
     }
-    for (int32_t id : cell.edges) patch.edge_lengths.push_back(edge_len[static_cast<size_t>(std::abs(id)) - 1]);
+    for (int32_t id : cell.edges)
+      patch.edge_lengths.push_back(edge_len[static_cast<size_t>(std::abs(id)) - 1]);
   }
   return Status::kOk;
 }
@@ -1059,22 +1101,25 @@ double min_face_angle_deg(const TriangleMesh& mesh) {
   return mesh_min_angle(from_triangle_mesh(mesh)) * 180.0 / kPi;
 }
 
-Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmarks, const CellComplex& complex,
-                 const DecomposeOptions& options, Decomposition* out, Diagnostics& diag) {
+Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmarks,
+                 const CellComplex& complex, const DecomposeOptions& options, Decomposition* out,
+                 Diagnostics& diag) {
   if (out == nullptr) return diag.fail(Status::kNullArgument, "decompose: out is null");
   *out = Decomposition{};
   SSM_TRY(validate_complex(complex, diag));
   if (landmarks.size() != complex.vertices.size()) {
-    return diag.fail(Status::kInvalidArgument, "decompose: %zu landmark points for %zu complex vertices",
-                     landmarks.size(), complex.vertices.size());
+    return diag.fail(Status::kInvalidArgument,
+                     "decompose: %zu landmark points for %zu complex vertices", landmarks.size(),
+                     complex.vertices.size());
   }
   const double curve_snap = std::max(options.snap_distance, options.curve_snap);
   if (!(options.snap_distance >= 0.0 && options.snap_distance < 0.1) ||
-      !(options.curve_snap >= 0.0 && options.curve_snap <= 0.25) || !std::isfinite(options.curvature_weight) ||
-      options.curvature_weight < 0.0) {
-    return diag.fail(Status::kInvalidArgument, "decompose: snap_distance must be in [0, 0.1), curve_snap in "
-                     "[0, 0.25] and curvature_weight >= 0 (got %g, %g, %g)", options.snap_distance,
-                     options.curve_snap, options.curvature_weight);
+      !(options.curve_snap >= 0.0 && options.curve_snap <= 0.25) ||
+      !std::isfinite(options.curvature_weight) || options.curvature_weight < 0.0) {
+    return diag.fail(Status::kInvalidArgument,
+                     "decompose: snap_distance must be in [0, 0.1), curve_snap in "
+                     "[0, 0.25] and curvature_weight >= 0 (got %g, %g, %g)",
+                     options.snap_distance, options.curve_snap, options.curvature_weight);
   }
   GeodesicMesh g0;
   SSM_TRY(g0.build(mesh.view(), diag));
@@ -1101,7 +1146,8 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
     lm[i] = r1.add(p);
     for (size_t j = 0; j < i; ++j) {
       if (lm[j] == lm[i]) {
-        return diag.fail(Status::kInvalidArgument, "decompose: landmarks '%s' and '%s' are the same point",
+        return diag.fail(Status::kInvalidArgument,
+                         "decompose: landmarks '%s' and '%s' are the same point",
                          complex.vertices[j].c_str(), complex.vertices[i].c_str());
       }
     }
@@ -1123,7 +1169,8 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
     mean /= static_cast<double>(std::max<size_t>(1, g1.edge_count()));
     std::vector<double> w(g1.vertex_count(), 1.0);
     for (size_t v = 0; v < w.size(); ++v) {
-      if (area[v] > 0.0) w[v] = 1.0 + options.curvature_weight * std::fabs(defect[v]) / area[v] * mean * mean;
+      if (area[v] > 0.0)
+        w[v] = 1.0 + options.curvature_weight * std::fabs(defect[v]) / area[v] * mean * mean;
     }
     SSM_TRY(g1.set_vertex_weights(w, diag));
   }
@@ -1137,7 +1184,8 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
   std::vector<uint8_t> is_landmark(m1.pos.size(), 0);
   for (uint32_t v : lm) is_landmark[v] = 1;
 
-  std::vector<std::vector<uint32_t>> lines(complex.edges.size());  // m1 vertex ids for boundary edges
+  std::vector<std::vector<uint32_t>> lines(
+      complex.edges.size());  // m1 vertex ids for boundary edges
   std::vector<std::vector<MeshPoint>> curve_points(complex.edges.size());
   std::vector<std::vector<uint32_t>> curve_faces(complex.edges.size());
   geodesic::ShortestPath sp;
@@ -1149,8 +1197,9 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
       const uint32_t a = lm[edge.a], b = lm[edge.b];
       for (uint32_t v : {a, b}) {
         if (!boundary_out.count(v) || pinched.count(v)) {
-          return diag.fail(Status::kInvalidArgument, "%s: landmark '%s' is not on a (simple) mesh boundary",
-                           names[e].c_str(), complex.vertices[v == a ? edge.a : edge.b].c_str());
+          return diag.fail(Status::kInvalidArgument,
+                           "%s: landmark '%s' is not on a (simple) mesh boundary", names[e].c_str(),
+                           complex.vertices[v == a ? edge.a : edge.b].c_str());
         }
       }
       std::vector<uint32_t> loop;
@@ -1159,19 +1208,22 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
         loop.push_back(v);
         auto it = boundary_out.find(v);
         if (it == boundary_out.end() || pinched.count(v) || loop.size() > boundary_out.size()) {
-          return diag.fail(Status::kInvalidArgument, "%s: the mesh boundary through '%s' is not a simple loop",
+          return diag.fail(Status::kInvalidArgument,
+                           "%s: the mesh boundary through '%s' is not a simple loop",
                            names[e].c_str(), complex.vertices[edge.a].c_str());
         }
         v = g1.target(it->second);
       } while (v != a);
       const auto ib = std::find(loop.begin(), loop.end(), b);
       if (ib == loop.end()) {
-        return diag.fail(Status::kInvalidArgument, "%s: '%s' and '%s' are on different boundary loops",
-                         names[e].c_str(), complex.vertices[edge.a].c_str(), complex.vertices[edge.b].c_str());
+        return diag.fail(Status::kInvalidArgument,
+                         "%s: '%s' and '%s' are on different boundary loops", names[e].c_str(),
+                         complex.vertices[edge.a].c_str(), complex.vertices[edge.b].c_str());
       }
       std::vector<uint32_t> forward(loop.begin(), ib + 1);
       std::vector<uint32_t> backward(1, a);
-      for (size_t i = loop.size() - 1; i >= static_cast<size_t>(ib - loop.begin()); --i) backward.push_back(loop[i]);
+      for (size_t i = loop.size() - 1; i >= static_cast<size_t>(ib - loop.begin()); --i)
+        backward.push_back(loop[i]);
       auto acceptable = [&](const std::vector<uint32_t>& arc) {
         size_t next_via = 0;
         for (size_t i = 1; i + 1 < arc.size(); ++i) {
@@ -1187,7 +1239,8 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
       const bool fa = acceptable(forward), fb = acceptable(backward);
       if (!fa && !fb) {
         return diag.fail(Status::kInvalidArgument,
-                         "%s: both boundary arcs between its ends pass another landmark (or miss its via points)",
+                         "%s: both boundary arcs between its ends pass another landmark (or miss "
+                         "its via points)",
                          names[e].c_str());
       }
       lines[e] = fa ? forward : backward;
@@ -1203,16 +1256,18 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
     stops.push_back(edge.b);
     for (size_t s = 0; s + 1 < stops.size(); ++s) {
       geodesic::ShortestPathReport rep;
-      const Status st = sp.run(SurfacePoint::vertex(lm[stops[s]]), SurfacePoint::vertex(lm[stops[s + 1]]), &curve,
-                               &rep, diag);
+      const Status st = sp.run(SurfacePoint::vertex(lm[stops[s]]),
+                               SurfacePoint::vertex(lm[stops[s + 1]]), &curve, &rep, diag);
       if (st != Status::kOk && st != Status::kNotConverged) {
         return diag.add_context("%s: geodesic from '%s' to '%s': ", names[e].c_str(),
-                                complex.vertices[stops[s]].c_str(), complex.vertices[stops[s + 1]].c_str());
+                                complex.vertices[stops[s]].c_str(),
+                                complex.vertices[stops[s + 1]].c_str());
       }
       for (size_t i = 0; i < curve.points.size(); ++i) {
         if (s > 0 && i == 0) continue;  // the join point is already there
         bool snapped = false;
-        curve_points[e].push_back(from_surface_point(g1, m1, curve.points[i], curve_snap, &snapped));
+        curve_points[e].push_back(
+            from_surface_point(g1, m1, curve.points[i], curve_snap, &snapped));
         report.points_snapped += snapped ? 1 : 0;
         if (i > 0) curve_faces[e].push_back(curve.segment_faces[i - 1]);
       }
@@ -1242,7 +1297,8 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
       const uint32_t v = line[i];
       const bool end = i == 0 || i + 1 == line.size();
       if (!seen.insert(v).second && !(end && edge.a == edge.b)) {
-        return diag.fail(Status::kInvalidArgument, "cut: %s visits mesh vertex %u twice", names[e].c_str(), v);
+        return diag.fail(Status::kInvalidArgument, "cut: %s visits mesh vertex %u twice",
+                         names[e].c_str(), v);
       }
       r2.set_owner(v, static_cast<int32_t>(e));
       if (v < is_landmark.size() && is_landmark[v]) {
@@ -1252,15 +1308,16 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
         const bool allowed = which == edge.a || which == edge.b ||
                              std::find(edge.via.begin(), edge.via.end(), which) != edge.via.end();
         if (!allowed) {
-          return diag.fail(Status::kInvalidArgument, "cut: %s passes through landmark '%s'", names[e].c_str(),
-                           complex.vertices[which].c_str());
+          return diag.fail(Status::kInvalidArgument, "cut: %s passes through landmark '%s'",
+                           names[e].c_str(), complex.vertices[which].c_str());
         }
         continue;
       }
       auto ins = first_user.emplace(v, static_cast<int32_t>(e));
       if (!ins.second && ins.first->second != static_cast<int32_t>(e)) {
-        return diag.fail(Status::kInvalidArgument, "cut: curves touch: %s and %s share a point (mesh vertex %u)",
-                         names[static_cast<size_t>(ins.first->second)].c_str(), names[e].c_str(), v);
+        return diag.fail(
+            Status::kInvalidArgument, "cut: curves touch: %s and %s share a point (mesh vertex %u)",
+            names[static_cast<size_t>(ins.first->second)].c_str(), names[e].c_str(), v);
       }
     }
   }
@@ -1271,8 +1328,9 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
       const uint32_t p = r2.point_on_edge(edge_lines[e][i - 1], edge_lines[e][i]);
       if (p == kNo) continue;
       const int32_t other = r2.owner(p);
-      return diag.fail(Status::kInvalidArgument, "cut: curves touch: %s reaches the boundary curve of %s",
-                       other >= 0 ? names[static_cast<size_t>(other)].c_str() : "a curve", names[e].c_str());
+      return diag.fail(
+          Status::kInvalidArgument, "cut: curves touch: %s reaches the boundary curve of %s",
+          other >= 0 ? names[static_cast<size_t>(other)].c_str() : "a curve", names[e].c_str());
     }
   }
   WorkMesh m2;
@@ -1296,13 +1354,15 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
       for (size_t i = 1; i < edge_lines[e].size(); ++i) {
         const uint32_t a = edge_lines[e][i - 1], b = edge_lines[e][i];
         if (!he.count(pair_key(a, b)) && !he.count(pair_key(b, a))) {
-          return diag.fail(Status::kInternal, "cut: segment %u-%u of %s is not a mesh edge after cutting", a, b,
+          return diag.fail(Status::kInternal,
+                           "cut: segment %u-%u of %s is not a mesh edge after cutting", a, b,
                            names[e].c_str());
         }
       }
     }
     for (const auto& h : he) {
-      const uint32_t a = static_cast<uint32_t>(h.first >> 32), b = static_cast<uint32_t>(h.first & 0xffffffffu);
+      const uint32_t a = static_cast<uint32_t>(h.first >> 32),
+                     b = static_cast<uint32_t>(h.first & 0xffffffffu);
       if (!he.count(pair_key(b, a))) fixed[a] = fixed[b] = 1;  // mesh boundary stays put
     }
   }
@@ -1356,7 +1416,8 @@ Status decompose(const TriangleMesh& mesh, std::span<const SurfacePoint> landmar
   for (size_t i = 0; i < lm.size(); ++i) out->landmark_vertex[i] = remap[lm[i]];
   out->edge_vertices = edge_lines;
   out->edge_lengths.resize(edge_lines.size());
-  for (size_t e = 0; e < edge_lines.size(); ++e) out->edge_lengths[e] = polyline_length(m2, edge_lines[e]);
+  for (size_t e = 0; e < edge_lines.size(); ++e)
+    out->edge_lengths[e] = polyline_length(m2, edge_lines[e]);
   out->cut_vertex.assign(m2.pos.size(), 0);
   for (const auto& line : edge_lines) {
     for (uint32_t v : line) out->cut_vertex[v] = 1;

@@ -15,16 +15,17 @@
 //     from a to b in the boundary's own direction (the surface on the left of travel, i.e. along
 //     the faces' boundary half-edges); when none does, kInvalidArgument names the edge.
 //  3. Cut. Curve points on edges become vertices (points within snap_distance, or curve_snap
-//     if larger, of a vertex snap to it); every face crossed is retriangulated so each curve segment is a mesh edge; faces
-//     keep their orientation. Two curves sharing a point other than a common end landmark, a
-//     curve passing through a complex vertex that is not its end or via point, a curve visiting
-//     a point twice, or two curves crossing inside a face: kInvalidArgument naming both edges.
+//     if larger, of a vertex snap to it); every face crossed is retriangulated so each curve
+//     segment is a mesh edge; faces keep their orientation. Two curves sharing a point other than a
+//     common end landmark, a curve passing through a complex vertex that is not its end or via
+//     point, a curve visiting a point twice, or two curves crossing inside a face: kInvalidArgument
+//     naming both edges.
 //  4. Remeshing (options.remesh) near the cuts, never moving a cut vertex nor changing a cut
 //     edge: edge flips that raise the smaller minimum angle of the two faces, allowed only when
-//     the two diagonals pass within flip_deviation of each other (the surface hardly changes); collapse
-//     of a non-cut vertex into a cut neighbour closer than collapse_fraction of the mean edge
-//     length; tangential Laplacian smoothing of non-cut vertices near the cut, projected back onto
-//     the original mesh, a move kept only if no face folds or loses min angle.
+//     the two diagonals pass within flip_deviation of each other (the surface hardly changes);
+//     collapse of a non-cut vertex into a cut neighbour closer than collapse_fraction of the mean
+//     edge length; tangential Laplacian smoothing of non-cut vertices near the cut, projected back
+//     onto the original mesh, a move kept only if no face folds or loses min angle.
 //  5. Patches: faces flood-filled between cut edges (and the mesh boundary); each component must
 //     contain the cell's edges, be one topological disc (one boundary loop, Euler characteristic
 //     1 after splitting the patch's vertices along cut edges with the same cell on both sides),
@@ -66,24 +67,24 @@ struct DecomposeOptions {
   // A flip is allowed when the old and new diagonals lie within flip_deviation (times the mean
   // edge length) of each other (0 for coplanar faces), so it changes the surface only by that.
   double flip_deviation = 1e-3;
-  double collapse_fraction = 0.15;   // of the mean edge length
-  double smoothing_step = 0.5;       // fraction of the Laplacian move
-  int smoothing_ring = 2;            // smooth non-cut vertices within this many rings of a cut
-  int steiner_points = -1;           // for the shortest-path strips (-1: the default)
+  double collapse_fraction = 0.15;  // of the mean edge length
+  double smoothing_step = 0.5;      // fraction of the Laplacian move
+  int smoothing_ring = 2;           // smooth non-cut vertices within this many rings of a cut
+  int steiner_points = -1;          // for the shortest-path strips (-1: the default)
 };
 
 struct Patch {
-  std::vector<uint32_t> faces;           // faces of the cut mesh (Decomposition::mesh)
-  TriangleMesh mesh;                     // the patch as its own mesh (vertices duplicated along a
-                                         // self-touching edge)
-  std::vector<uint32_t> to_cut_vertex;   // patch vertex -> cut-mesh vertex
-  std::vector<uint32_t> loop;            // patch boundary loop (patch vertex ids), counter-
-                                         // clockwise seen from the faces' front (interior on the
-                                         // left), not repeating the first vertex
-  std::vector<uint32_t> corners;         // index into loop of each corner, in the cell's edge order
-                                         // (corner k = start of the cell's k-th edge)
-  std::vector<double> edge_lengths;      // 3D length of each of the cell's boundary curves, in
-                                         // cell order
+  std::vector<uint32_t> faces;          // faces of the cut mesh (Decomposition::mesh)
+  TriangleMesh mesh;                    // the patch as its own mesh (vertices duplicated along a
+                                        // self-touching edge)
+  std::vector<uint32_t> to_cut_vertex;  // patch vertex -> cut-mesh vertex
+  std::vector<uint32_t> loop;           // patch boundary loop (patch vertex ids), counter-
+                                        // clockwise seen from the faces' front (interior on the
+                                        // left), not repeating the first vertex
+  std::vector<uint32_t> corners;        // index into loop of each corner, in the cell's edge order
+                                        // (corner k = start of the cell's k-th edge)
+  std::vector<double> edge_lengths;     // 3D length of each of the cell's boundary curves, in
+                                        // cell order
   double area = 0.0;
 };
 
@@ -93,24 +94,24 @@ struct DecomposeReport {
   double min_angle_input_deg = 0.0;   // of the input mesh
   // Faces with an angle below 10 degrees: input, cut mesh before and after remeshing.
   size_t small_angle_faces_input = 0, small_angle_faces_before = 0, small_angle_faces_after = 0;
-  size_t landmarks_inserted = 0;      // landmarks that were not vertices
-  size_t points_snapped = 0;          // curve / landmark points snapped to a vertex
-  size_t faces_split = 0;             // faces of the (landmark-refined) mesh retriangulated by cuts
-  size_t vertices_added = 0;          // cut vertices added
+  size_t landmarks_inserted = 0;  // landmarks that were not vertices
+  size_t points_snapped = 0;      // curve / landmark points snapped to a vertex
+  size_t faces_split = 0;         // faces of the (landmark-refined) mesh retriangulated by cuts
+  size_t vertices_added = 0;      // cut vertices added
   size_t flips = 0, collapses = 0, smoothed = 0;
-  size_t dividing_edges_split = 0;    // interior edges joining two points of one curve, split
+  size_t dividing_edges_split = 0;  // interior edges joining two points of one curve, split
 };
 
 struct Decomposition {
-  TriangleMesh mesh;                                  // the cut (and locally remeshed) mesh
-  std::vector<uint32_t> landmark_vertex;              // per complex vertex: its vertex in `mesh`
-  std::vector<std::vector<uint32_t>> edge_vertices;   // per complex edge: polyline of `mesh`
-                                                      // vertices a -> b
-  std::vector<double> edge_lengths;                   // per complex edge: 3D polyline length
-  std::vector<int32_t> face_cell;                     // per face of `mesh`: its cell
-  std::vector<uint8_t> cut_vertex;                    // per vertex of `mesh`: on a cut / complex
-                                                      // vertex (1) or not (0)
-  std::vector<Patch> patches;                         // per cell
+  TriangleMesh mesh;                                 // the cut (and locally remeshed) mesh
+  std::vector<uint32_t> landmark_vertex;             // per complex vertex: its vertex in `mesh`
+  std::vector<std::vector<uint32_t>> edge_vertices;  // per complex edge: polyline of `mesh`
+                                                     // vertices a -> b
+  std::vector<double> edge_lengths;                  // per complex edge: 3D polyline length
+  std::vector<int32_t> face_cell;                    // per face of `mesh`: its cell
+  std::vector<uint8_t> cut_vertex;                   // per vertex of `mesh`: on a cut / complex
+                                                     // vertex (1) or not (0)
+  std::vector<Patch> patches;                        // per cell
   DecomposeReport report;
 };
 

@@ -25,7 +25,7 @@ struct CranialCutReport {
   size_t clipped_faces = 0;  // crossing it (their upper part kept)
   size_t removed_faces = 0;  // wholly below it: face, skull base, neck, ...
   size_t output_vertices = 0, output_faces = 0;
-  size_t new_vertices = 0;  // on the cut
+  size_t new_vertices = 0;                 // on the cut
   double input_area = 0, output_area = 0;  // mm^2
   double wedge_angle_deg = 0;  // between the nasion and occiput half-planes, over the vault
 };

@@ -79,8 +79,10 @@ Status measure_definitions(std::span<const float> positions, const RegistryLandm
                            Diagnostics& diag) {
   const size_t m = positions.size() / 3;
   if (m == 0 || positions.size() % 3 != 0) {
-    return diag.fail(Status::kInvalidArgument, "measure definitions: %zu coordinates are no "
-                     "vertices", positions.size());
+    return diag.fail(Status::kInvalidArgument,
+                     "measure definitions: %zu coordinates are no "
+                     "vertices",
+                     positions.size());
   }
   for (const double* p : {lm.porion_left, lm.porion_right, lm.nasion, lm.occiput}) {
     if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) {
@@ -96,7 +98,8 @@ Status measure_definitions(std::span<const float> positions, const RegistryLandm
   const double width = std::sqrt(dot3(e, e));
   const double normal_length = std::sqrt(dot3(normal, normal));
   if (!(width > 1e-9) || !(normal_length > 1e-9 * width * std::sqrt(dot3(f, f)))) {
-    return diag.fail(Status::kInvalidArgument, "measure definitions: the porions coincide or "
+    return diag.fail(Status::kInvalidArgument,
+                     "measure definitions: the porions coincide or "
                      "lie in line with the nasion: no head frame");
   }
   double lateral[3], up[3], forward[3];

@@ -59,10 +59,10 @@ inline constexpr int kCircumferenceDirections = 64;
 
 struct MeasurementDefinition {
   MeasurementId id;
-  const char* name;              // "head_circumference": the CLI's and the ABI's name
-  const char* abbreviation;      // anthropometric landmarks: "g-op", "eu-eu", ...
-  const char* anatomical;        // the definition in anthropometric terms
-  const char* on_model;          // the definition on a model instance (the header above)
+  const char* name;          // "head_circumference": the CLI's and the ABI's name
+  const char* abbreviation;  // anthropometric landmarks: "g-op", "eu-eu", ...
+  const char* anatomical;    // the definition in anthropometric terms
+  const char* on_model;      // the definition on a model instance (the header above)
   Instrument instrument;
   // Caliper contacts on the skin (each adds one soft-tissue thickness between skin and bone);
   // 0 for the tape, which lies on the skin all round.

@@ -129,8 +129,10 @@ Status plane_section(MeshView mesh, const Vec3& point, const Vec3& normal,
   for (size_t f = 0; f < mesh.face_count(); ++f) {
     const uint32_t* t = &mesh.triangles[3 * f];
     if (t[0] >= nv || t[1] >= nv || t[2] >= nv) {
-      return diag.fail(Status::kInvalidArgument, "plane section: face %zu has a vertex index "
-                       "beyond the %zu vertices", f, nv);
+      return diag.fail(Status::kInvalidArgument,
+                       "plane section: face %zu has a vertex index "
+                       "beyond the %zu vertices",
+                       f, nv);
     }
     uint32_t ends[2];
     int found = 0;
@@ -185,13 +187,14 @@ Status contour_chord(const SectionPolyline& contour, const Vec3& centre, const V
   const double nn = norm(normal);
   const double dn = norm(direction);
   if (!contour.closed || n < 3 || !(nn > 0) || !(dn > 0)) {
-    return diag.fail(Status::kInvalidArgument, "contour chord: needs a closed planar contour "
+    return diag.fail(Status::kInvalidArgument,
+                     "contour chord: needs a closed planar contour "
                      "with at least 3 points and a non-zero direction");
   }
   double t_min = 0, t_max = 0;
-  if (!line_crossings(contour, centre, direction * (1 / dn), normal * (1 / nn), &t_min,
-                      &t_max)) {
-    return diag.fail(Status::kNotFound, "contour chord: the line through the centre does not "
+  if (!line_crossings(contour, centre, direction * (1 / dn), normal * (1 / nn), &t_min, &t_max)) {
+    return diag.fail(Status::kNotFound,
+                     "contour chord: the line through the centre does not "
                      "meet the contour on both sides");
   }
   *length = t_max - t_min;
@@ -203,7 +206,8 @@ Status contour_diagonals(const SectionPolyline& contour, const Vec3& centre, con
                          Diagnostics& diag) {
   const double an = norm(axis), nn = norm(normal);
   if (!contour.closed || contour.points.size() < 3 || !(an > 0) || !(nn > 0)) {
-    return diag.fail(Status::kInvalidArgument, "contour diagonals: needs a closed contour, a "
+    return diag.fail(Status::kInvalidArgument,
+                     "contour diagonals: needs a closed contour, a "
                      "non-zero axis and normal");
   }
   const Vec3 n = normal * (1 / nn);
@@ -213,8 +217,10 @@ Status contour_diagonals(const SectionPolyline& contour, const Vec3& centre, con
     const Vec3 d = rotate(axis * (1 / an), n, k == 0 ? angle : -angle);
     double t_min = 0, t_max = 0;
     if (!line_crossings(contour, centre, d, n, &t_min, &t_max)) {
-      return diag.fail(Status::kNotFound, "contour diagonals: the %+g deg diagonal does not meet "
-                       "the contour on both sides", k == 0 ? angle_degrees : -angle_degrees);
+      return diag.fail(Status::kNotFound,
+                       "contour diagonals: the %+g deg diagonal does not meet "
+                       "the contour on both sides",
+                       k == 0 ? angle_degrees : -angle_degrees);
     }
     chords[k] = t_max - t_min;
   }
@@ -280,7 +286,8 @@ Status measure_head(MeshView mesh, const BaseLandmarks& landmarks, Measurements*
     }
   }
   if (sagittal.empty()) {
-    return diag.fail(Status::kNotFound, "measure head: the mesh does not cross the mid-sagittal "
+    return diag.fail(Status::kNotFound,
+                     "measure head: the mesh does not cross the mid-sagittal "
                      "plane of its landmarks");
   }
   double best_distance = -1;
@@ -320,7 +327,8 @@ Status measure_head(MeshView mesh, const BaseLandmarks& landmarks, Measurements*
     }
   }
   if (contour == nullptr || !contour->closed) {
-    return diag.fail(Status::kNotFound, "measure head: the circumference section through glabella "
+    return diag.fail(Status::kNotFound,
+                     "measure head: the circumference section through glabella "
                      "and opisthocranion is not a closed curve on this mesh (is it cut too high?)");
   }
   double perimeter = 0;
@@ -363,7 +371,8 @@ Status interfrontal_angle(const Measurements& measured, const Vec3& notch_left,
   const Vec3 left = axial(notch_left), right = axial(notch_right);
   const double scale = norm(left) * norm(right);
   if (!(scale > 1e-12)) {
-    return diag.fail(Status::kInvalidArgument, "interfrontal angle: a supraorbital notch lies "
+    return diag.fail(Status::kInvalidArgument,
+                     "interfrontal angle: a supraorbital notch lies "
                      "straight below or above the glabella (no axial direction)");
   }
   *degrees = std::acos(std::clamp(dot(left, right) / scale, -1.0, 1.0)) * 180.0 / M_PI;

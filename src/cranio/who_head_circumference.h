@@ -1,4 +1,5 @@
-// The WHO 2006 head circumference-for-age centile table (cm), embedded (see the .cpp for the source).
+// The WHO 2006 head circumference-for-age centile table (cm), embedded (see the .cpp for the
+// source).
 #pragma once
 
 namespace ssm::cranio {

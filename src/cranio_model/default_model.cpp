@@ -38,9 +38,8 @@ void generate_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
 // The reference instance's named landmarks on its cut mesh: complex vertices exactly, the
 // other on-surface landmarks as the closest surface point (triangle + barycentric weights).
 Status model_landmarks(const correspond::CellComplex& complex,
-                       const correspond::Decomposition& reference,
-                       const cranio::Instance& instance, std::vector<model::Landmark>* out,
-                       Diagnostics& diag) {
+                       const correspond::Decomposition& reference, const cranio::Instance& instance,
+                       std::vector<model::Landmark>* out, Diagnostics& diag) {
   query::QueryDevice device;
   query::HeapScene scene;
   const TriangleMesh& cut = reference.mesh;
@@ -112,8 +111,7 @@ Status complex_landmark_points(const correspond::CellComplex& complex,
       if (landmark.name == name) found = &landmark;
     }
     if (found == nullptr) {
-      return diag.fail(Status::kMalformed, "no landmark '%s' (the complex needs it)",
-                       name.c_str());
+      return diag.fail(Status::kMalformed, "no landmark '%s' (the complex needs it)", name.c_str());
     }
     if (!found->on_surface) {
       return diag.fail(Status::kMalformed,
@@ -150,9 +148,8 @@ Status complex_landmark_points(const correspond::CellComplex& complex,
   return Status::kOk;
 }
 
-Status build_default_model(const correspond::CellComplex& complex,
-                           const DefaultModelRecipe& recipe, unsigned threads,
-                           DefaultModel* out, Diagnostics& diag) {
+Status build_default_model(const correspond::CellComplex& complex, const DefaultModelRecipe& recipe,
+                           unsigned threads, DefaultModel* out, Diagnostics& diag) {
   if (recipe.count < 10 || !(recipe.variance > 0 && recipe.variance <= 1)) {
     return diag.fail(Status::kInvalidArgument,
                      "default model recipe: count %u (at least 10), variance %g (in (0, 1])",
@@ -180,8 +177,8 @@ Status build_default_model(const correspond::CellComplex& complex,
   correspond_options.threads = threads;
   correspond::PopulationCorrespondence corresponded;
   size_t failed = 0;
-  if (correspond::correspond_population(meshes, points, complex, correspond_options,
-                                        &corresponded, diag, &failed) != Status::kOk) {
+  if (correspond::correspond_population(meshes, points, complex, correspond_options, &corresponded,
+                                        diag, &failed) != Status::kOk) {
     return diag.add_context("instance %zu: ", failed);
   }
   const TriangleMesh& reference = corresponded.reference_mesh();
@@ -207,8 +204,8 @@ Status build_default_model(const correspond::CellComplex& complex,
   }
   model::ModelContents& contents = out->contents;
   contents = model::ModelContents{};
-  SSM_TRY(model::build_model(out->shapes, reference.triangles, build, &contents, &out->build,
-                             diag));
+  SSM_TRY(
+      model::build_model(out->shapes, reference.triangles, build, &contents, &out->build, diag));
   if (model_landmarks(complex, corresponded.decompositions[0], instances[0], &contents.landmarks,
                       diag) != Status::kOk) {
     return diag.add_context("landmarks: ");

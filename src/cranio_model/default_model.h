@@ -26,11 +26,11 @@ namespace ssm::cranio_model {
 // The recipe of the shipped data/models/infant-neurocranium.ssm: changing any field changes
 // the file.
 struct DefaultModelRecipe {
-  uint32_t count = 60;          // healthy instances, at least 10
-  uint64_t seed = 20261214;     // population seed
-  int min_frequency = 30;       // generator resolution band (PopulationOptions)
+  uint32_t count = 60;       // healthy instances, at least 10
+  uint64_t seed = 20261214;  // population seed
+  int min_frequency = 30;    // generator resolution band (PopulationOptions)
   int max_frequency = 38;
-  double variance = 0.98;       // PCA keeps the modes explaining this fraction
+  double variance = 0.98;                     // PCA keeps the modes explaining this fraction
   std::string date = "2026-12-14T00:00:00Z";  // the model's "date" metadata
   std::string complex_name = "infant-neurocranium.json";  // its "complex" metadata
 };

@@ -76,8 +76,8 @@ struct Evaluator {
     query::HeapScene sa, sb;
     if (sa.build(device, a.data(), static_cast<uint32_t>(a.size() / 3), a_triangles, diag) !=
             Status::kOk ||
-        sb.build(device, b.positions.data(), static_cast<uint32_t>(b.vertex_count()),
-                 b.triangles, diag) != Status::kOk) {
+        sb.build(device, b.positions.data(), static_cast<uint32_t>(b.vertex_count()), b.triangles,
+                 diag) != Status::kOk) {
       return NAN;
     }
     std::vector<std::byte> scratch(query::surface_distance_scratch_bytes(
@@ -218,8 +218,7 @@ Status evaluate_cranial_model(const model::ModelView& view, const EvaluationOpti
                      "the model has no valid population_seed / population_count metadata "
                      "(\"%.*s\" / \"%.*s\"; not built by build-default-model)",
                      static_cast<int>(std::min<size_t>(seed_text.size(), 32)), seed_text.data(),
-                     static_cast<int>(std::min<size_t>(count_text.size(), 32)),
-                     count_text.data());
+                     static_cast<int>(std::min<size_t>(count_text.size(), 32)), count_text.data());
   }
   Evaluator ev;
   if (ev.device.create(options.threads, ev.diag) != Status::kOk) {
@@ -282,8 +281,7 @@ Status evaluate_cranial_model(const model::ModelView& view, const EvaluationOpti
     const uint32_t index = trained + k;
     cranio::InstanceParameters parameters;
     cranio::Instance skull;
-    if (cranio::sample_instance_parameters(population, index, &parameters, diag) !=
-            Status::kOk ||
+    if (cranio::sample_instance_parameters(population, index, &parameters, diag) != Status::kOk ||
         cranio::generate_instance(population, parameters, &skull, diag) != Status::kOk) {
       return diag.add_context("held-out instance %u: ", index);
     }
@@ -300,8 +298,8 @@ Status evaluate_cranial_model(const model::ModelView& view, const EvaluationOpti
     row.bone_mm[2] = skull.measurements.vertex_height;
     for (int i = 0; i < 3; ++i) row.residual_mm[i] = t.residual[i];
     row.asd_template_mm = ev.asd(t.aligned, triangles, skull.mesh);
-    row.asd_mean_shape_mm = ev.asd(mean_aligned(skull.mesh, truth_landmarks), triangles,
-                                   skull.mesh);
+    row.asd_mean_shape_mm =
+        ev.asd(mean_aligned(skull.mesh, truth_landmarks), triangles, skull.mesh);
     out->held_out.push_back(row);
   }
 
@@ -321,8 +319,8 @@ Status evaluate_cranial_model(const model::ModelView& view, const EvaluationOpti
               Status::kOk ||
           cranio::generate_instance(population, healthy_parameters, &healthy, diag) !=
               Status::kOk ||
-          cranio::pathological_parameters(population, healthy_parameters, evaluation.pathology,
-                                          k, &sick_parameters, diag) != Status::kOk ||
+          cranio::pathological_parameters(population, healthy_parameters, evaluation.pathology, k,
+                                          &sick_parameters, diag) != Status::kOk ||
           cranio::generate_instance(population, sick_parameters, &sick, diag) != Status::kOk) {
         return diag.add_context("%s %u: ", cranio::pathology_name(evaluation.pathology), k);
       }
@@ -338,7 +336,8 @@ Status evaluate_cranial_model(const model::ModelView& view, const EvaluationOpti
           ev.align_rigid(sick.mesh.positions, healthy.mesh, start);
       row.asd_input_mm = ev.asd(sick_aligned, sick.mesh.triangles, healthy.mesh);
       // The same distances restricted to the deformed regions, where the surgeon reshapes.
-      const std::vector<uint8_t> sick_mask = instance_region_mask(sick, evaluation.affected_regions);
+      const std::vector<uint8_t> sick_mask =
+          instance_region_mask(sick, evaluation.affected_regions);
       const std::vector<uint8_t> healthy_mask =
           instance_region_mask(healthy, evaluation.affected_regions);
       row.deformed_asd_input_mm =

@@ -25,8 +25,8 @@
 namespace ssm::cranio_model {
 
 struct EvaluationOptions {
-  uint32_t held_out = 20;       // healthy skulls beyond the model's population
-  uint32_t per_pathology = 2;   // variants of each pathology
+  uint32_t held_out = 20;      // healthy skulls beyond the model's population
+  uint32_t per_pathology = 2;  // variants of each pathology
   // The scan fit's noise_sd_mm (its prior weight): the unaffected regions of a synostosis are
   // not healthy to 1 mm.
   double roi_noise_sd_mm = 8.0;
@@ -34,11 +34,11 @@ struct EvaluationOptions {
 };
 
 struct HeldOutSkull {
-  uint32_t instance = 0;          // population index
-  double bone_mm[3] = {};         // its porion width, nasion-occiput, vertex height
-  double residual_mm[3] = {};     // the template re-measured minus bone_mm
-  double asd_template_mm = 0;     // rigidly aligned template -> skull, symmetric mean
-  double asd_mean_shape_mm = 0;   // the mean shape likewise
+  uint32_t instance = 0;         // population index
+  double bone_mm[3] = {};        // its porion width, nasion-occiput, vertex height
+  double residual_mm[3] = {};    // the template re-measured minus bone_mm
+  double asd_template_mm = 0;    // rigidly aligned template -> skull, symmetric mean
+  double asd_mean_shape_mm = 0;  // the mean shape likewise
 };
 
 struct PathologyVariant {
@@ -83,7 +83,7 @@ std::vector<uint8_t> model_region_mask(const model::ModelView& view,
 // Runs both experiments. kMalformed: the model lacks the population metadata or the base
 // landmarks (porion_left/right, nasion, occiput); other errors name the skull and the step.
 [[nodiscard]] Status evaluate_cranial_model(const model::ModelView& view,
-                                            const EvaluationOptions& options,
-                                            ModelEvaluation* out, Diagnostics& diag);
+                                            const EvaluationOptions& options, ModelEvaluation* out,
+                                            Diagnostics& diag);
 
 }  // namespace ssm::cranio_model

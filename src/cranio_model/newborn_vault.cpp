@@ -125,8 +125,8 @@ double GrowthCurve::at(double age, cranio::Sex sex) const {
   const std::vector<double>& v = sex == cranio::Sex::kMale ? male : female;
   if (age <= age_years.front()) return v.front();
   if (age >= age_years.back()) return v.back();
-  const size_t i = static_cast<size_t>(
-      std::upper_bound(age_years.begin(), age_years.end(), age) - age_years.begin());
+  const size_t i = static_cast<size_t>(std::upper_bound(age_years.begin(), age_years.end(), age) -
+                                       age_years.begin());
   const double t = (age - age_years[i - 1]) / (age_years[i] - age_years[i - 1]);
   return v[i - 1] + t * (v[i] - v[i - 1]);
 }
@@ -154,8 +154,8 @@ Status read_growth_curve(const std::string& path, GrowthCurve* out, Diagnostics&
       while (p < stop && (*p == ' ' || *p == '\t')) ++p;
       const auto [next, error] = std::from_chars(p, stop, values[k]);
       if (error != std::errc() || !std::isfinite(values[k])) {
-        return diag.fail(Status::kMalformed, "%s:%d: column %d is not a number", path.c_str(),
-                         line, k + 1);
+        return diag.fail(Status::kMalformed, "%s:%d: column %d is not a number", path.c_str(), line,
+                         k + 1);
       }
       p = next;
       while (p < stop && (*p == ' ' || *p == '\t')) ++p;

@@ -33,9 +33,9 @@
 namespace ssm::cranio_model {
 
 struct NewbornVault {
-  TriangleMesh mesh;            // data frame, mm
-  std::vector<uint8_t> bone;    // per vertex: the bone label 1..7 of the map (0: none)
-  double nasion[3] = {};        // the landmark in front of the frontal bone, on the midline
+  TriangleMesh mesh;                 // data frame, mm
+  std::vector<uint8_t> bone;         // per vertex: the bone label 1..7 of the map (0: none)
+  double nasion[3] = {};             // the landmark in front of the frontal bone, on the midline
   double base_landmarks[4][3] = {};  // the file's four points in its order (nasion first)
 };
 
@@ -82,7 +82,7 @@ struct VaultAgeCheck {
   // shape weights near 0).
   double mean_vault_to_model_mm = 0, mean_model_to_vault_mm = 0;
   double mean_nasion_to_vault_nasion_mm = 0;
-  double mean_mahalanobis = 0;  // what the strong prior left (near 0)
+  double mean_mahalanobis = 0;     // what the strong prior left (near 0)
   VaultProportions vault, fitted;  // both in the fitted model's head frame
 };
 

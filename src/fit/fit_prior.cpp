@@ -17,8 +17,8 @@ double model_noise_sd_mm(const model::ModelView& view) {
   double kept = 0;
   for (float v : view.variances) kept += v;
   const double discarded = view.total_variance - kept;
-  const double directions = static_cast<double>(view.training_shape_count) - 1.0 -
-                            static_cast<double>(view.mode_count);
+  const double directions =
+      static_cast<double>(view.training_shape_count) - 1.0 - static_cast<double>(view.mode_count);
   // total_variance may fall short of the float sum by round-off (model::kTotalVarianceSlack).
   if (!(directions >= 1) || !(discarded > model::kTotalVarianceSlack * view.total_variance)) {
     return kFallbackNoiseSdMm;

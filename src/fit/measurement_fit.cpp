@@ -30,7 +30,9 @@ constexpr double kRoundOff = 1e-14;
 // The smooth maximum's temperatures (mm), solved in turn from the previous solution.
 constexpr double kTemperaturesMm[] = {0.1, 0.01, 0.001};
 
-size_t padded(size_t bytes) { return (bytes + kAlignment - 1) / kAlignment * kAlignment + kAlignment; }
+size_t padded(size_t bytes) {
+  return (bytes + kAlignment - 1) / kAlignment * kAlignment + kAlignment;
+}
 
 template <typename T>
 T* take(Arena& arena, size_t count) {
@@ -117,9 +119,9 @@ bool MeasurementFitter::find_landmarks(const model::ModelView& view, LandmarkTer
       terms[l] = LandmarkTerm{{found->element, 0, 0}, {1, 0, 0}};
     } else {
       const uint32_t* t = &view.triangles[3 * size_t{found->element}];
-      terms[l] = LandmarkTerm{{t[0], t[1], t[2]},
-                              {found->barycentric[0], found->barycentric[1],
-                               found->barycentric[2]}};
+      terms[l] =
+          LandmarkTerm{{t[0], t[1], t[2]},
+                       {found->barycentric[0], found->barycentric[1], found->barycentric[2]}};
     }
   }
   return true;
@@ -174,9 +176,18 @@ void MeasurementFitter::extremes_of(int id, int* first, int* count, double* coef
   *count = 0;
   *coefficient = 1;
   switch (id) {
-    case cranio::kVertexHeight: *first = 0; *count = 1; break;
-    case cranio::kHeadBreadth: *first = 1; *count = 2; break;
-    case cranio::kHeadLength: *first = 3; *count = 2; break;
+    case cranio::kVertexHeight:
+      *first = 0;
+      *count = 1;
+      break;
+    case cranio::kHeadBreadth:
+      *first = 1;
+      *count = 2;
+      break;
+    case cranio::kHeadLength:
+      *first = 3;
+      *count = 2;
+      break;
     case cranio::kHeadCircumference:
       *first = 5;
       *count = cranio::kCircumferenceDirections;
@@ -189,11 +200,10 @@ void MeasurementFitter::extremes_of(int id, int* first, int* count, double* coef
 // On the mean: up oriented so that the skull cap lies on its positive side; every extreme's
 // members are the vertices at least kVertexCandidateFraction of its reach from o; the pool is
 // their union. Writes ids and members when the pointers are set.
-bool MeasurementFitter::select_candidates(const model::ModelView& view,
-                                          const LandmarkTerm terms[4], double* up_sign,
-                                          Extreme extremes[kExtremeCount], size_t* pool_count,
-                                          size_t* member_count, uint32_t* pool_ids,
-                                          uint32_t* members) {
+bool MeasurementFitter::select_candidates(const model::ModelView& view, const LandmarkTerm terms[4],
+                                          double* up_sign, Extreme extremes[kExtremeCount],
+                                          size_t* pool_count, size_t* member_count,
+                                          uint32_t* pool_ids, uint32_t* members) {
   double p[4][3];
   for (int l = 0; l < 4; ++l) mean_landmark(view, terms[l].weight, terms[l].vertex, p[l]);
   double e[3], f[3], origin[3], normal[3], nl[3];
@@ -305,12 +315,11 @@ size_t MeasurementFitter::workspace_bytes(const model::ModelView& view) {
          padded(3 * pool * sizeof(float)) + padded(3 * pool * d * sizeof(float)) +
          padded(3 * pool * sizeof(double)) + padded(pool * sizeof(uint32_t)) +
          2 * padded(members * sizeof(uint32_t)) + 2 * padded(members * sizeof(double)) +
-         padded(4 * d * sizeof(double)) +
-         padded(m * sizeof(float)) + padded((3 + 3 * n) * m * sizeof(float)) +
-         2 * padded(d * sizeof(float)) + padded(3 * d * sizeof(double)) +
-         padded(kExtremeCount * d * sizeof(double)) + padded(d * sizeof(double)) +
-         padded((d + 1) * (d + 1) * sizeof(double)) + padded((d + 1) * sizeof(double)) +
-         padded(kFrameRow * d * sizeof(double));
+         padded(4 * d * sizeof(double)) + padded(m * sizeof(float)) +
+         padded((3 + 3 * n) * m * sizeof(float)) + 2 * padded(d * sizeof(float)) +
+         padded(3 * d * sizeof(double)) + padded(kExtremeCount * d * sizeof(double)) +
+         padded(d * sizeof(double)) + padded((d + 1) * (d + 1) * sizeof(double)) +
+         padded((d + 1) * sizeof(double)) + padded(kFrameRow * d * sizeof(double));
 }
 
 void MeasurementFitter::extreme_value(int e, double temperature, double* gradient) {
@@ -545,8 +554,8 @@ void MeasurementFitter::add_curvature(int e, double temperature, double coeffici
     const float* modes = pool_modes_ + 3 * size_t{d} * p;
     for (uint32_t k = 0; k < d; ++k) {
       const double* r = rows + 4 * size_t{k};
-      u[k] = a[0] * modes[k] + a[1] * modes[d + k] + a[2] * modes[2 * size_t{d} + k] +
-             q[0] * r[0] + q[1] * r[1] + q[2] * r[2] + r[3];
+      u[k] = a[0] * modes[k] + a[1] * modes[d + k] + a[2] * modes[2 * size_t{d} + k] + q[0] * r[0] +
+             q[1] * r[1] + q[2] * r[2] + r[3];
     }
     const double factor = coefficient * weight / temperature;
     for (uint32_t k = 0; k < d; ++k) {
@@ -571,7 +580,8 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
   if (!find_landmarks(view, terms, &missing)) {
     return diag.fail(Status::kNotFound,
                      "measurement fit: the model has no landmark '%s' (needed: porion_left, "
-                     "porion_right, nasion, occiput)", missing);
+                     "porion_right, nasion, occiput)",
+                     missing);
   }
   size_t pool = 0, member_count = 0;
   if (!select_candidates(view, terms, &up_sign_, extremes_, &pool, &member_count, nullptr,
@@ -609,16 +619,39 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
   hessian_ = take<double>(arena, size_t{d + 1} * (d + 1));
   step_ = take<double>(arena, d + 1);
   frame_rows_ = take<double>(arena, kFrameRow * size_t{d});
-  const void* taken[] = {b_, trial_, gradient_, diagonal_, jacobian_, gain_, landmark_jacobian_,
-                         pool_ids, pool_mean, pool_modes, pool_offset_, pool_stamp_, members,
-                         working_, member_height_, member_weight_, extreme_rows_,
-                         prior_variance, posterior_scratch_,
-                         float_vector_[0], float_vector_[1], weighted_rows_, extreme_gradient_,
-                         height_row_, hessian_, step_, frame_rows_};
+  const void* taken[] = {b_,
+                         trial_,
+                         gradient_,
+                         diagonal_,
+                         jacobian_,
+                         gain_,
+                         landmark_jacobian_,
+                         pool_ids,
+                         pool_mean,
+                         pool_modes,
+                         pool_offset_,
+                         pool_stamp_,
+                         members,
+                         working_,
+                         member_height_,
+                         member_weight_,
+                         extreme_rows_,
+                         prior_variance,
+                         posterior_scratch_,
+                         float_vector_[0],
+                         float_vector_[1],
+                         weighted_rows_,
+                         extreme_gradient_,
+                         height_row_,
+                         hessian_,
+                         step_,
+                         frame_rows_};
   for (const void* block : taken) {
     if (block == nullptr) {
-      return diag.fail(Status::kOutOfMemory, "measurement fit: the arena cannot hold the "
-                       "%zu-byte workspace", workspace_bytes(view));
+      return diag.fail(Status::kOutOfMemory,
+                       "measurement fit: the arena cannot hold the "
+                       "%zu-byte workspace",
+                       workspace_bytes(view));
     }
   }
   select_candidates(view, terms, &up_sign_, extremes_, &pool, &member_count, pool_ids, members);
@@ -681,8 +714,8 @@ Status check_fields(std::span<const Field> fields, Diagnostics& diag) {
     const bool above = f.inclusive ? f.value >= f.low : f.value > f.low;
     if (!(above && f.value <= f.high)) {
       return diag.fail(Status::kInvalidArgument,
-                       "measurement fit: option %s is %g (must be finite and in %c%g, %g])",
-                       f.name, f.value, f.inclusive ? '[' : '(', f.low, f.high);
+                       "measurement fit: option %s is %g (must be finite and in %c%g, %g])", f.name,
+                       f.value, f.inclusive ? '[' : '(', f.low, f.high);
     }
   }
   return Status::kOk;
@@ -725,8 +758,10 @@ Status check_measurement_options(const MeasurementOptions& o, Diagnostics& diag)
 
 Status check_set_options(const MeasurementSetOptions& o, Diagnostics& diag) {
   if (!(o.soft_tissue_mm >= 0 && o.soft_tissue_mm < kMaxSoftTissueMm)) {
-    return diag.fail(Status::kInvalidArgument, "measurement fit: option soft_tissue_mm is %g mm "
-                     "(must be finite and in [0, %g) mm)", o.soft_tissue_mm, kMaxSoftTissueMm);
+    return diag.fail(Status::kInvalidArgument,
+                     "measurement fit: option soft_tissue_mm is %g mm "
+                     "(must be finite and in [0, %g) mm)",
+                     o.soft_tissue_mm, kMaxSoftTissueMm);
   }
   const Field fields[] = {
       {"log_scale_sd", o.log_scale_sd, 0, true, 10},
@@ -828,8 +863,8 @@ double MeasurementFitter::weights_mahalanobis() const {
   return std::sqrt(sum);
 }
 
-Status MeasurementFitter::run(const Problem& problem, const Control& control,
-                              uint32_t* iterations, bool* converged, Diagnostics& diag) {
+Status MeasurementFitter::run(const Problem& problem, const Control& control, uint32_t* iterations,
+                              bool* converged, Diagnostics& diag) {
   const uint32_t d = mode_count_;
   const uint32_t n = d + 1;
   const int rows = problem.count;
@@ -989,8 +1024,10 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
     return diag.fail(Status::kNullArgument, "measurement fit: measurements are NULL");
   }
   if (weights.size() < d) {
-    return diag.fail(Status::kBufferTooSmall, "measurement fit: room for %zu weights, the model "
-                     "has %u modes", weights.size(), d);
+    return diag.fail(Status::kBufferTooSmall,
+                     "measurement fit: room for %zu weights, the model "
+                     "has %u modes",
+                     weights.size(), d);
   }
   SSM_TRY(check_measurement_options(options, diag));
   MeasurementFitReport out;
@@ -1018,7 +1055,8 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
     if (!(out.bone_mm[i] > 0.25 * value)) {
       return diag.fail(Status::kImplausible,
                        "measurement fit: %s = %g mm leaves %g mm of bone after %g mm of soft "
-                       "tissue", measurement_name(i), value, out.bone_mm[i], tissue);
+                       "tissue",
+                       measurement_name(i), value, out.bone_mm[i], tissue);
     }
     problem.id[i] = i;  // the thesis's three are the registry's ids 0..2
     problem.target[i] = out.bone_mm[i];
@@ -1063,12 +1101,11 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
                      "measurement fit: no plausible shape has these measurements together: the "
                      "closest is %.1f SD from the mean shape (limit %.1f; width %.1f, length "
                      "%.1f, height %.1f mm at the skin)",
-                     out.mahalanobis, options.max_mahalanobis, skin_mm[0], skin_mm[1],
-                     skin_mm[2]);
+                     out.mahalanobis, options.max_mahalanobis, skin_mm[0], skin_mm[1], skin_mm[2]);
   }
   if (!converged) {
-    return diag.fail(Status::kNotConverged,
-                     "measurement fit: not converged after %u iterations", iterations);
+    return diag.fail(Status::kNotConverged, "measurement fit: not converged after %u iterations",
+                     iterations);
   }
   for (uint32_t k = 0; k < d; ++k) weights[k] = static_cast<float>(b_[k]);
   solved_ = true;
@@ -1076,21 +1113,24 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
 }
 
 Status MeasurementFitter::solve_set(std::span<const MeasurementInput> inputs,
-                                    const MeasurementSetOptions& options,
-                                    std::span<float> weights, MeasurementSetReport* report,
-                                    Diagnostics& diag) {
+                                    const MeasurementSetOptions& options, std::span<float> weights,
+                                    MeasurementSetReport* report, Diagnostics& diag) {
   solved_ = false;
   if (!ready()) {
     return diag.fail(Status::kInvalidArgument, "measurement fit: not initialised");
   }
   const uint32_t d = mode_count_;
   if (weights.size() < d) {
-    return diag.fail(Status::kBufferTooSmall, "measurement fit: room for %zu weights, the model "
-                     "has %u modes", weights.size(), d);
+    return diag.fail(Status::kBufferTooSmall,
+                     "measurement fit: room for %zu weights, the model "
+                     "has %u modes",
+                     weights.size(), d);
   }
   if (inputs.size() < 2 || inputs.size() > size_t{kMaxSetMeasurements}) {
-    return diag.fail(Status::kInvalidArgument, "measurement fit: %zu measurements given (a "
-                     "template needs 2 to %d distinct ones)", inputs.size(), kMaxSetMeasurements);
+    return diag.fail(Status::kInvalidArgument,
+                     "measurement fit: %zu measurements given (a "
+                     "template needs 2 to %d distinct ones)",
+                     inputs.size(), kMaxSetMeasurements);
   }
   SSM_TRY(check_set_options(options, diag));
   MeasurementSetReport out;
@@ -1102,23 +1142,26 @@ Status MeasurementFitter::solve_set(std::span<const MeasurementInput> inputs,
     const MeasurementInput& input = inputs[size_t(i)];
     const cranio::MeasurementDefinition* def = cranio::measurement_definition(input.id);
     if (def == nullptr) {
-      return diag.fail(Status::kInvalidArgument, "measurement fit: measurement %d has the "
-                       "unknown id %d (the registry has ids 0..%d)", i, input.id,
-                       cranio::kRegistryMeasurementCount - 1);
+      return diag.fail(Status::kInvalidArgument,
+                       "measurement fit: measurement %d has the "
+                       "unknown id %d (the registry has ids 0..%d)",
+                       i, input.id, cranio::kRegistryMeasurementCount - 1);
     }
     if (seen[input.id]) {
-      return diag.fail(Status::kInvalidArgument, "measurement fit: %s is given twice",
-                       def->name);
+      return diag.fail(Status::kInvalidArgument, "measurement fit: %s is given twice", def->name);
     }
     seen[input.id] = true;
     if (!std::isfinite(input.skin_mm) || !std::isfinite(input.sd_mm)) {
-      return diag.fail(Status::kNonFinite, "measurement fit: %s (value %g, sd %g) is not a "
-                       "finite number", def->name, input.skin_mm, input.sd_mm);
+      return diag.fail(Status::kNonFinite,
+                       "measurement fit: %s (value %g, sd %g) is not a "
+                       "finite number",
+                       def->name, input.skin_mm, input.sd_mm);
     }
     if (!(input.sd_mm >= 0 && input.sd_mm <= 100)) {
-      return diag.fail(Status::kInvalidArgument, "measurement fit: the SD of %s is %g mm (must "
-                       "be in [0, 100] mm; 0 = the registry's %g mm)", def->name, input.sd_mm,
-                       def->reading_sd_mm);
+      return diag.fail(Status::kInvalidArgument,
+                       "measurement fit: the SD of %s is %g mm (must "
+                       "be in [0, 100] mm; 0 = the registry's %g mm)",
+                       def->name, input.sd_mm, def->reading_sd_mm);
     }
     if (!(input.skin_mm >= def->min_mm && input.skin_mm <= def->max_mm)) {
       return diag.fail(Status::kImplausible,
@@ -1133,7 +1176,8 @@ Status MeasurementFitter::solve_set(std::span<const MeasurementInput> inputs,
     if (!(out.bone_mm[i] > 0.25 * input.skin_mm)) {
       return diag.fail(Status::kImplausible,
                        "measurement fit: %s = %g mm leaves %g mm of bone after %g mm of soft "
-                       "tissue", def->name, input.skin_mm, out.bone_mm[i], tissue);
+                       "tissue",
+                       def->name, input.skin_mm, out.bone_mm[i], tissue);
     }
     problem.id[i] = input.id;
     problem.target[i] = out.bone_mm[i];
@@ -1204,8 +1248,8 @@ Status MeasurementFitter::solve_set(std::span<const MeasurementInput> inputs,
                      out.mahalanobis, options.max_mahalanobis);
   }
   if (!converged) {
-    return diag.fail(Status::kNotConverged,
-                     "measurement fit: not converged after %u iterations", iterations);
+    return diag.fail(Status::kNotConverged, "measurement fit: not converged after %u iterations",
+                     iterations);
   }
   for (uint32_t k = 0; k < d; ++k) weights[k] = static_cast<float>(b_[k]);
   solved_ = true;
@@ -1216,8 +1260,10 @@ Status MeasurementFitter::vertices(std::span<float> out, Diagnostics& diag) cons
   const size_t m3 = 3 * size_t{view_.point_count};
   if (!solved_) return diag.fail(Status::kInvalidArgument, "measurement fit: no solution yet");
   if (out.size() < m3) {
-    return diag.fail(Status::kBufferTooSmall, "measurement fit: room for %zu floats, the "
-                     "template needs %zu", out.size(), m3);
+    return diag.fail(Status::kBufferTooSmall,
+                     "measurement fit: room for %zu floats, the "
+                     "template needs %zu",
+                     out.size(), m3);
   }
   // x = s (mean + P b): one matrix-vector product over the mode-major modes (Eigen, into
   // caller memory: no temporaries).
@@ -1225,7 +1271,8 @@ Status MeasurementFitter::vertices(std::span<float> out, Diagnostics& diag) cons
   Eigen::Map<Eigen::VectorXf> weights(float_vector_[0], d);
   for (Eigen::Index k = 0; k < d; ++k) weights(k) = static_cast<float>(b_[k]);
   Eigen::Map<Eigen::VectorXf> x(out.data(), static_cast<Eigen::Index>(m3));
-  const Eigen::Map<const Eigen::MatrixXf> modes(view_.modes.data(), static_cast<Eigen::Index>(m3), d);
+  const Eigen::Map<const Eigen::MatrixXf> modes(view_.modes.data(), static_cast<Eigen::Index>(m3),
+                                                d);
   x = Eigen::Map<const Eigen::VectorXf>(view_.mean.data(), static_cast<Eigen::Index>(m3));
   x.noalias() += modes * weights;
   x *= static_cast<float>(last_scale_);
@@ -1238,13 +1285,15 @@ Status MeasurementFitter::posterior_sd(std::span<float> out, Diagnostics& diag) 
   const size_t m3 = 3 * size_t{m};
   if (!solved_) return diag.fail(Status::kInvalidArgument, "measurement fit: no solution yet");
   if (out.size() < m) {
-    return diag.fail(Status::kBufferTooSmall, "measurement fit: room for %zu floats, one per "
-                     "vertex needs %u", out.size(), m);
+    return diag.fail(Status::kBufferTooSmall,
+                     "measurement fit: room for %zu floats, one per "
+                     "vertex needs %u",
+                     out.size(), m);
   }
   // Cov(x_v) = J_v D^-1 J_v^T - B_v S^-1 B_v^T with J_v = [s P_v, x_v], B = J D^-1 A^T =
   // s P G_b + x G_s^T (G = D^-1 A^T). The products stream over the mode-major modes.
-  float* x = posterior_scratch_;            // 3m: the template
-  float* pg = posterior_scratch_ + m3;      // N x 3m: columns of P G_b
+  float* x = posterior_scratch_;        // 3m: the template
+  float* pg = posterior_scratch_ + m3;  // N x 3m: columns of P G_b
   const int rows = posterior_rows_;
   if (vertices(std::span<float>(x, m3), diag) != Status::kOk) return diag.code();
   const Eigen::Map<const Eigen::MatrixXf> modes(view_.modes.data(), static_cast<Eigen::Index>(m3),
@@ -1252,7 +1301,8 @@ Status MeasurementFitter::posterior_sd(std::span<float> out, Diagnostics& diag) 
   Eigen::Map<Eigen::VectorXf> gain(float_vector_[1], static_cast<Eigen::Index>(d));
   for (int i = 0; i < rows; ++i) {
     for (uint32_t k = 0; k < d; ++k) gain(k) = static_cast<float>(gain_[k * rows + i]);
-    Eigen::Map<Eigen::VectorXf>(pg + i * m3, static_cast<Eigen::Index>(m3)).noalias() = modes * gain;
+    Eigen::Map<Eigen::VectorXf>(pg + i * m3, static_cast<Eigen::Index>(m3)).noalias() =
+        modes * gain;
   }
   const double s = last_scale_;
   const double scale_variance = 1.0 / diagonal_[d];

@@ -246,8 +246,8 @@ class MeasurementFitter {
   void set_prior_diagonal(const Control& control);
   // sqrt(sum_k b_k^2 / lambda_k) of the current weights.
   double weights_mahalanobis() const;
-  [[nodiscard]] Status run(const Problem& problem, const Control& control,
-                           uint32_t* iterations, bool* converged, Diagnostics& diag);
+  [[nodiscard]] Status run(const Problem& problem, const Control& control, uint32_t* iterations,
+                           bool* converged, Diagnostics& diag);
   // The exact measurements of the solution and the posterior pieces for posterior_sd().
   [[nodiscard]] Status finish(const Problem& problem, double* fitted, Diagnostics& diag);
   double objective(const Problem& problem, const double* x, double temperature,
@@ -264,35 +264,35 @@ class MeasurementFitter {
   std::span<const uint32_t> pool_;
   const float* pool_mean_ = nullptr;
   const float* pool_modes_ = nullptr;
-  double* pool_offset_ = nullptr;  // 3 per pool vertex: x_v - o at the last evaluation
-  uint32_t* pool_stamp_ = nullptr; // the evaluation that computed pool_offset_
+  double* pool_offset_ = nullptr;   // 3 per pool vertex: x_v - o at the last evaluation
+  uint32_t* pool_stamp_ = nullptr;  // the evaluation that computed pool_offset_
   uint32_t stamp_ = 0;
   const double* b_eval_ = nullptr;  // the weights of the evaluation in progress
   Extreme extremes_[kExtremeCount];
-  const uint32_t* members_ = nullptr;  // pool indices, per extreme (ascending)
-  uint32_t* working_ = nullptr;        // per extreme: the members the iterations scan
-  double* member_height_ = nullptr;    // per member: its height at the last evaluation
-  double* member_weight_ = nullptr;    // per member: exp((h - top) / tau) then (0: cut off)
-  double* extreme_rows_ = nullptr;     // 4 x d: an extreme's d axis (3) and constant per mode
-  bool scan_all_ = true;               // evaluate() scans every member
+  const uint32_t* members_ = nullptr;      // pool indices, per extreme (ascending)
+  uint32_t* working_ = nullptr;            // per extreme: the members the iterations scan
+  double* member_height_ = nullptr;        // per member: its height at the last evaluation
+  double* member_weight_ = nullptr;        // per member: exp((h - top) / tau) then (0: cut off)
+  double* extreme_rows_ = nullptr;         // 4 x d: an extreme's d axis (3) and constant per mode
+  bool scan_all_ = true;                   // evaluate() scans every member
   const float* prior_variance_ = nullptr;  // per vertex: sum_k lambda_k |P_vk|^2
   // The frame at the last evaluation: origin, up, lateral, forward; and per mode their
   // derivatives (12 per mode: d origin, d up, d lateral, d forward).
   double origin_[3] = {}, up_[3] = {}, lateral_[3] = {}, forward_[3] = {};
   double* frame_rows_ = nullptr;
   // Workspace.
-  double* b_ = nullptr;          // d + 1: the weights and log s
-  double* trial_ = nullptr;      // d + 1
-  double* gradient_ = nullptr;   // d + 1
-  double* diagonal_ = nullptr;   // d + 1
-  double* jacobian_ = nullptr;   // N x (d + 1): residual rows over (b, log s)
-  double* gain_ = nullptr;       // (d + 1) x N: D^-1 A^T at the solution
-  double* weighted_rows_ = nullptr;     // 3 x d: an extreme's softmax-weighted mode rows
-  double* extreme_gradient_ = nullptr;  // kExtremeCount x d
-  double* height_row_ = nullptr;        // d: one candidate's height gradient
-  double* hessian_ = nullptr;           // (d + 1) x (d + 1): the damped normal matrix
-  double* step_ = nullptr;              // d + 1
-  float* posterior_scratch_ = nullptr;  // (3 + 3 N) m: the template and P G (posterior_sd)
+  double* b_ = nullptr;                          // d + 1: the weights and log s
+  double* trial_ = nullptr;                      // d + 1
+  double* gradient_ = nullptr;                   // d + 1
+  double* diagonal_ = nullptr;                   // d + 1
+  double* jacobian_ = nullptr;                   // N x (d + 1): residual rows over (b, log s)
+  double* gain_ = nullptr;                       // (d + 1) x N: D^-1 A^T at the solution
+  double* weighted_rows_ = nullptr;              // 3 x d: an extreme's softmax-weighted mode rows
+  double* extreme_gradient_ = nullptr;           // kExtremeCount x d
+  double* height_row_ = nullptr;                 // d: one candidate's height gradient
+  double* hessian_ = nullptr;                    // (d + 1) x (d + 1): the damped normal matrix
+  double* step_ = nullptr;                       // d + 1
+  float* posterior_scratch_ = nullptr;           // (3 + 3 N) m: the template and P G (posterior_sd)
   float* float_vector_[2] = {nullptr, nullptr};  // d each: b and a gain column as floats
   double posterior_inner_[kMaxSetMeasurements * kMaxSetMeasurements] = {};
   int posterior_rows_ = 0;

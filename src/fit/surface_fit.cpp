@@ -19,7 +19,8 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
     return diag.fail(Status::kInvalidArgument, "fit_surface: the target is empty");
   }
   if (target.vertex_count() > UINT32_MAX || target.face_count() > UINT32_MAX) {
-    return diag.fail(Status::kInvalidArgument, "fit_surface: the target has more than 2^32 "
+    return diag.fail(Status::kInvalidArgument,
+                     "fit_surface: the target has more than 2^32 "
                      "points or triangles");
   }
   // The kernel in memory sized for exactly this target.
@@ -44,11 +45,11 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
   weights->assign(model.mode_count, 0.0f);
   fitted->assign(3 * size_t{model.point_count}, 0.0f);
   SurfaceFitResult result;
-  const Status status = fitter.fit(target.positions, target.triangles, options.roi,
-                                   kernel_options, *weights, *fitted, &result, diag);
+  const Status status = fitter.fit(target.positions, target.triangles, options.roi, kernel_options,
+                                   *weights, *fitted, &result, diag);
   // A shape refused by the plausibility bound still has its report (the verdict, the distance).
-  const bool refused_shape = status == Status::kImplausible &&
-                             result.verdict == FitVerdict::kImplausible;
+  const bool refused_shape =
+      status == Status::kImplausible && result.verdict == FitVerdict::kImplausible;
   if (status != Status::kOk && status != Status::kNotConverged) {
     weights->clear();
     fitted->clear();

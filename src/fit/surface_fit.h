@@ -23,8 +23,8 @@
 namespace ssm::fit {
 
 struct SurfaceFitOptions {
-  std::vector<uint8_t> roi;  // per model vertex, nonzero = in the region of interest; empty: all
-  double noise_sd_mm = 0;  // 0: the model's own (fit/fit_prior.h)
+  std::vector<uint8_t> roi;    // per model vertex, nonzero = in the region of interest; empty: all
+  double noise_sd_mm = 0;      // 0: the model's own (fit/fit_prior.h)
   double max_mahalanobis = 0;  // 0: the model's default (fit/fit_prior.h)
   MahalanobisPolicy mahalanobis_policy = MahalanobisPolicy::kRefuse;
   bool skin = false;                  // the target is skin (SurfaceFitterOptions::skin)
@@ -39,7 +39,7 @@ struct SurfaceFitOptions {
 };
 
 struct SurfaceFitReport {
-  model::Similarity transform;        // model frame -> the target's frame
+  model::Similarity transform;  // model frame -> the target's frame
   double energy = 0;
   double mahalanobis = 0;
   uint32_t iterations = 0;

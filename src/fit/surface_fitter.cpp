@@ -114,13 +114,13 @@ query::DistanceSummary summarise(double* distance, double* weight, size_t count,
       sums);
 }
 
-
 // The options, each by name: finite and in range.
 Status check_options(const SurfaceFitterOptions& o, Diagnostics& diag) {
   if (!(o.noise_sd_mm >= 0 && o.noise_sd_mm <= 1e4)) {
     return diag.fail(Status::kInvalidArgument,
                      "surface fit: option noise_sd_mm is %g (must be finite, in [0, 1e4] mm; 0: "
-                     "the model's own)", o.noise_sd_mm);
+                     "the model's own)",
+                     o.noise_sd_mm);
   }
   if (!(o.max_mahalanobis >= 0 && o.max_mahalanobis <= 1000)) {
     return diag.fail(Status::kInvalidArgument,
@@ -132,10 +132,12 @@ Status check_options(const SurfaceFitterOptions& o, Diagnostics& diag) {
       o.mahalanobis_policy != MahalanobisPolicy::kConstrain) {
     return diag.fail(Status::kInvalidArgument,
                      "surface fit: option mahalanobis_policy is %u (must be 0 refuse or 1 "
-                     "constrain)", static_cast<unsigned>(o.mahalanobis_policy));
+                     "constrain)",
+                     static_cast<unsigned>(o.mahalanobis_policy));
   }
   if (o.max_iterations == 0) {
-    return diag.fail(Status::kInvalidArgument, "surface fit: option max_iterations is 0 (must be "
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: option max_iterations is 0 (must be "
                      ">= 1)");
   }
   if (!(o.tolerance >= 0 && o.tolerance < 1)) {
@@ -145,7 +147,8 @@ Status check_options(const SurfaceFitterOptions& o, Diagnostics& diag) {
   }
   if (o.coarse_levels > 2) {
     return diag.fail(Status::kInvalidArgument,
-                     "surface fit: option coarse_levels is %u (must be 0, 1 or 2)", o.coarse_levels);
+                     "surface fit: option coarse_levels is %u (must be 0, 1 or 2)",
+                     o.coarse_levels);
   }
   if (!(o.overrelaxation >= 1 && o.overrelaxation <= 16)) {
     return diag.fail(Status::kInvalidArgument,
@@ -217,8 +220,8 @@ size_t SurfaceFitter::workspace_bytes(const model::ModelView& view, uint32_t max
          2 * array_bytes<double>(u * u) + 2 * array_bytes<double>(u) + array_bytes<double>(d) +
          array_bytes<uint32_t>(m) + array_bytes<uint32_t>(max_points) +
          array_bytes<double>(max_points) + 2 * array_bytes<double>(samples) +
-         array_bytes<double>(m) + array_bytes<double>(max_points) +
-         array_bytes<double>(3 * m) + array_bytes<uint8_t>(max_points) +
+         array_bytes<double>(m) + array_bytes<double>(max_points) + array_bytes<double>(3 * m) +
+         array_bytes<uint8_t>(max_points) +
          bvh::ClosestPointTree<double>::bytes_required(triangles) +
          bvh::ClosestPointTree<float>::bytes_required(std::max(max_points, max_triangles));
 }
@@ -241,17 +244,16 @@ Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
   const bool taken =
       take(arena, 3 * m * d, &modes_) && take(arena, 3 * m, &mean_) &&
       take(arena, 3 * m, &shape_) && take(arena, 3 * m, &placed_) && take(arena, 3 * m, &y_) &&
-      take(arena, 3 * m, &vertex_normals_) &&
-      take(arena, m, &model_area_) && take(arena, m, &thickness_) &&
-      take(arena, 3 * size_t{triangles}, &model_normals_) &&
+      take(arena, 3 * m, &vertex_normals_) && take(arena, m, &model_area_) &&
+      take(arena, m, &thickness_) && take(arena, 3 * size_t{triangles}, &model_normals_) &&
       take(arena, 9 * m, &aggregate_) && take(arena, 9 * m, &reverse_) &&
       take(arena, u * kChunk, &rows_) && take(arena, u * u, &normal_) &&
-      take(arena, u * u, &factor_) && take(arena, u, &gradient_) && take(arena, u, &previous_step_) && take(arena, d, &b_) &&
-      take(arena, m, &model_partner_) && take(arena, max_points, &target_partner_) &&
-      take(arena, max_points, &target_weight_) && take(arena, samples, &sample_distance_) &&
-      take(arena, samples, &sample_weight_) && take(arena, m, &forward_squared_) &&
-      take(arena, max_points, &backward_squared_) && take(arena, 3 * m, &forward_point_) &&
-      take(arena, max_points, &reverse_corner_) &&
+      take(arena, u * u, &factor_) && take(arena, u, &gradient_) &&
+      take(arena, u, &previous_step_) && take(arena, d, &b_) && take(arena, m, &model_partner_) &&
+      take(arena, max_points, &target_partner_) && take(arena, max_points, &target_weight_) &&
+      take(arena, samples, &sample_distance_) && take(arena, samples, &sample_weight_) &&
+      take(arena, m, &forward_squared_) && take(arena, max_points, &backward_squared_) &&
+      take(arena, 3 * m, &forward_point_) && take(arena, max_points, &reverse_corner_) &&
       model_tree_.init(triangles, arena) == Status::kOk &&
       target_tree_.init(std::max(max_points, max_triangles), arena) == Status::kOk;
   if (!taken) {
@@ -351,7 +353,8 @@ void SurfaceFitter::query_reverse(size_t begin, size_t end) {
     const auto i = static_cast<uint32_t>(index * job_.stride);
     const uint32_t j = target_is_mesh_ ? i : target_tree_.element_in_leaf_order(i);
     if (!(target_weight_[j] > 0)) continue;
-    const double q[3] = {target[3 * size_t{j}], target[3 * size_t{j} + 1], target[3 * size_t{j} + 2]};
+    const double q[3] = {target[3 * size_t{j}], target[3 * size_t{j} + 1],
+                         target[3 * size_t{j} + 2]};
     double radius = INFINITY;
     if (target_partner_[j] < model_triangles) {
       radius = std::sqrt(model_tree_.squared_distance_to(q, target_partner_[j], &guess));
@@ -383,12 +386,18 @@ double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32
   job_.vertex_stride = vertex_stride;
   const size_t forward_count = (size_t{m} + vertex_stride - 1) / vertex_stride;
   const size_t reverse_count = (size_t{n} + stride - 1) / stride;
-  pool_->parallel_for(forward_count, 256, [](void* self, size_t begin, size_t end, unsigned) {
-    static_cast<SurfaceFitter*>(self)->query_forward(begin, end);
-  }, this);
-  pool_->parallel_for(reverse_count, 256, [](void* self, size_t begin, size_t end, unsigned) {
-    static_cast<SurfaceFitter*>(self)->query_reverse(begin, end);
-  }, this);
+  pool_->parallel_for(
+      forward_count, 256,
+      [](void* self, size_t begin, size_t end, unsigned) {
+        static_cast<SurfaceFitter*>(self)->query_forward(begin, end);
+      },
+      this);
+  pool_->parallel_for(
+      reverse_count, 256,
+      [](void* self, size_t begin, size_t end, unsigned) {
+        static_cast<SurfaceFitter*>(self)->query_reverse(begin, end);
+      },
+      this);
   if (aggregate) {
     std::fill(aggregate_, aggregate_ + 9 * size_t{m}, 0.0);
     std::fill(reverse_, reverse_ + 9 * size_t{m}, 0.0);
@@ -434,8 +443,9 @@ double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32
     if (!aggregate) continue;
     const uint32_t l = c[reverse_corner_[j]];
     const Vector3d normal = Map<const Vector3d>(model_normals_ + 3 * size_t{target_partner_[j]});
-    const Vector3d r = Map<const Vector3d>(placed_ + 3 * size_t{l}) -
-                       Vector3d(target[3 * size_t{j}], target[3 * size_t{j} + 1], target[3 * size_t{j} + 2]);
+    const Vector3d r =
+        Map<const Vector3d>(placed_ + 3 * size_t{l}) -
+        Vector3d(target[3 * size_t{j}], target[3 * size_t{j} + 1], target[3 * size_t{j} + 2]);
     add_plane(reverse_ + 9 * size_t{l}, normal, normal.dot(r), w);
   }
   reverse_scale_ = used > 0 ? 1.0 / used : 0.0;
@@ -555,7 +565,8 @@ void SurfaceFitter::measure(std::span<const float> target, std::span<const uint8
       if (model_partner_[v] != kNone) {
         radius = std::sqrt(target_tree_.squared_distance_to(x, model_partner_[v], &guess));
       }
-      if (!target_tree_.closest(x, radius, &hit) && !target_tree_.closest(x, INFINITY, &hit)) continue;
+      if (!target_tree_.closest(x, radius, &hit) && !target_tree_.closest(x, INFINITY, &hit))
+        continue;
       squared = hit.squared_distance;
     }
     if (!(squared >= 0)) continue;
@@ -570,12 +581,14 @@ void SurfaceFitter::measure(std::span<const float> target, std::span<const uint8
     if (!(target_weight_[j] > 0)) continue;
     double squared = backward_squared_[j];
     if (!fresh) {
-      const double q[3] = {target[3 * size_t{j}], target[3 * size_t{j} + 1], target[3 * size_t{j} + 2]};
+      const double q[3] = {target[3 * size_t{j}], target[3 * size_t{j} + 1],
+                           target[3 * size_t{j} + 2]};
       double radius = INFINITY;
       if (target_partner_[j] < model_triangles) {
         radius = std::sqrt(model_tree_.squared_distance_to(q, target_partner_[j], &guess));
       }
-      if (!model_tree_.closest(q, radius, &hit) && !model_tree_.closest(q, INFINITY, &hit)) continue;
+      if (!model_tree_.closest(q, radius, &hit) && !model_tree_.closest(q, INFINITY, &hit))
+        continue;
       squared = hit.squared_distance;
     }
     if (!(squared >= 0)) continue;
@@ -621,8 +634,9 @@ Status SurfaceFitter::check_target_extent(std::span<const float> target,
   }
   model_centre /= mean_total;
   const Vector3d model_spread = principal_spreads(
-      point_count_, [&](uint32_t v) { return Vector3d(Map<const Vector3d>(mean_ + 3 * size_t{v})); },
-      model_area_, mean_total, model_centre);
+      point_count_,
+      [&](uint32_t v) { return Vector3d(Map<const Vector3d>(mean_ + 3 * size_t{v})); }, model_area_,
+      mean_total, model_centre);
   const double s1 = spread(0), m1 = model_spread(0);
   if (!(spread(1) >= kDegenerateExtentRatio * (model_spread(1) / m1) * s1) || !(s1 > 0)) {
     return diag.fail(Status::kInvalidArgument,
@@ -638,8 +652,7 @@ Status SurfaceFitter::check_target_extent(std::span<const float> target,
                      "%g, %g mm; the model's %g, %g, %g mm): thinnest / widest spread %g is "
                      "below %g of the model's own %g",
                      n, spread(0), spread(1), spread(2), model_spread(0), model_spread(1),
-                     model_spread(2), spread(2) / s1, kDegenerateExtentRatio,
-                     model_spread(2) / m1);
+                     model_spread(2), spread(2) / s1, kDegenerateExtentRatio, model_spread(2) / m1);
   }
   return Status::kOk;
 }
@@ -655,7 +668,8 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   if (target_positions.empty() || target_positions.size() % 3 != 0) {
     return diag.fail(Status::kInvalidArgument,
                      "surface fit: the target has %zu coordinates (needs 3 per point, at least one "
-                     "point)", target_positions.size());
+                     "point)",
+                     target_positions.size());
   }
   if (target_triangles.size() % 3 != 0) {
     return diag.fail(Status::kInvalidArgument,
@@ -671,14 +685,16 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   if (t_size > max_triangles_) {
     return diag.fail(Status::kBufferTooSmall,
                      "surface fit: the target has %zu triangles, the fitter was set up for at "
-                     "most %u", t_size, max_triangles_);
+                     "most %u",
+                     t_size, max_triangles_);
   }
   const auto n = static_cast<uint32_t>(n_size);
   for (size_t i = 0; i < target_triangles.size(); ++i) {
     if (target_triangles[i] >= n) {
       return diag.fail(Status::kInvalidArgument,
                        "surface fit: target triangle %zu has vertex id %u, the target has %u "
-                       "points", i / 3, target_triangles[i], n);
+                       "points",
+                       i / 3, target_triangles[i], n);
     }
   }
   if (!roi.empty() && roi.size() != m) {
@@ -686,8 +702,9 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
                      "surface fit: ROI has %zu entries, the model %u vertices", roi.size(), m);
   }
   if (weights.size() < d) {
-    return diag.fail(Status::kBufferTooSmall, "surface fit: room for %zu weights, the model has %u modes",
-                     weights.size(), d);
+    return diag.fail(Status::kBufferTooSmall,
+                     "surface fit: room for %zu weights, the model has %u modes", weights.size(),
+                     d);
   }
   if (!fitted.empty() && fitted.size() < 3 * size_t{m}) {
     return diag.fail(Status::kBufferTooSmall,
@@ -698,8 +715,10 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   if (options.skin) SSM_TRY(load_thickness(options, diag));
   for (size_t i = 0; i < target_positions.size(); ++i) {
     if (!std::isfinite(target_positions[i])) {
-      return diag.fail(Status::kNonFinite, "surface fit: target point %zu has a NaN or infinite "
-                       "coordinate", i / 3);
+      return diag.fail(Status::kNonFinite,
+                       "surface fit: target point %zu has a NaN or infinite "
+                       "coordinate",
+                       i / 3);
     }
   }
   for (size_t i = 0; i < target_positions.size(); ++i) {
@@ -741,14 +760,14 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   }
   {
     Vector3d centre = Vector3d::Zero();
-    for (uint32_t j = 0; j < n; ++j) centre += target_weight_[j] * float_point(&target_positions[3 * size_t{j}]);
+    for (uint32_t j = 0; j < n; ++j)
+      centre += target_weight_[j] * float_point(&target_positions[3 * size_t{j}]);
     SSM_TRY(check_target_extent(target_positions, centre / target_total, target_total, diag));
   }
-  const Status built = target_is_mesh_
-                           ? target_tree_.build_triangles(target_positions.data(),
-                                                          target_triangles.data(),
-                                                          static_cast<uint32_t>(t_size))
-                           : target_tree_.build_points(target_positions.data(), n);
+  const Status built = target_is_mesh_ ? target_tree_.build_triangles(target_positions.data(),
+                                                                      target_triangles.data(),
+                                                                      static_cast<uint32_t>(t_size))
+                                       : target_tree_.build_points(target_positions.data(), n);
   if (built != Status::kOk) {
     return diag.fail(Status::kInternal, "surface fit: the target tree could not be built");
   }
@@ -768,14 +787,17 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     model_centre += model_area_[v] * Map<const Vector3d>(mean_ + 3 * size_t{v});
   }
   model_centre /= mean_total;
-  for (uint32_t j = 0; j < n; ++j) target_centre += target_weight_[j] * float_point(&target_positions[3 * size_t{j}]);
+  for (uint32_t j = 0; j < n; ++j)
+    target_centre += target_weight_[j] * float_point(&target_positions[3 * size_t{j}]);
   target_centre /= target_total;
   double model_radius = 0, target_radius = 0;
   for (uint32_t v = 0; v < m; ++v) {
-    model_radius += model_area_[v] * (Map<const Vector3d>(mean_ + 3 * size_t{v}) - model_centre).squaredNorm();
+    model_radius +=
+        model_area_[v] * (Map<const Vector3d>(mean_ + 3 * size_t{v}) - model_centre).squaredNorm();
   }
   for (uint32_t j = 0; j < n; ++j) {
-    target_radius += target_weight_[j] * (float_point(&target_positions[3 * size_t{j}]) - target_centre).squaredNorm();
+    target_radius += target_weight_[j] *
+                     (float_point(&target_positions[3 * size_t{j}]) - target_centre).squaredNorm();
   }
   model::Similarity transform;
   transform.scale = options.estimate_scale && model_radius > 0
@@ -830,7 +852,8 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     for (uint32_t taken = 0; taken < budget; ++taken, ++iteration) {
       place_compared(transform, options.skin);
       energy = pair(target_positions, target_triangles, stage_roi, strides[level],
-                    vertex_strides[level], true) + alpha * prior();
+                    vertex_strides[level], true) +
+               alpha * prior();
       // Relative change, with a floor of tolerance x noise_sd^2 - changes the scan's noise
       // cannot resolve (a model whose modes can trade against the scale drifts along that
       // direction only as fast as the weak prior asks) - plus 1e-9 mm^2: float coordinates of
@@ -850,8 +873,8 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
       const bool settled_coarse = level > 0 && taken > 0 && !stage_roi.empty() &&
                                   options.stop_when_fine_rises && std::isfinite(previous) &&
                                   energy >= previous;
-      if (settled_coarse || (std::isfinite(previous) &&
-          std::fabs(previous - energy) <= options.tolerance * previous + floor)) {
+      if (settled_coarse || (std::isfinite(previous) && std::fabs(previous - energy) <=
+                                                            options.tolerance * previous + floor)) {
         if (level == 0) {
           *stage_converged = true;
           return true;
@@ -868,7 +891,8 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
         }
         --level;
         energy = pair(target_positions, target_triangles, stage_roi, strides[level],
-                      vertex_strides[level], true) + alpha * prior();
+                      vertex_strides[level], true) +
+                 alpha * prior();
       }
       previous = energy;
       coarse_iterations += level > 0 ? 1 : 0;
@@ -925,8 +949,8 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   out.max_mahalanobis = bound;
   out.constrain_steps = constrain_steps;
   out.verdict = out.mahalanobis > bound ? FitVerdict::kImplausible
-                : constrain_steps > 0                     ? FitVerdict::kConstrained
-                                                          : FitVerdict::kPlausible;
+                : constrain_steps > 0   ? FitVerdict::kConstrained
+                                        : FitVerdict::kPlausible;
   // The outputs are the bone: a skin fit's compared surface lies thickness_ outside it.
   if (options.skin) place(transform);
   SSM_TRY(check_result(out, b_, d, placed_, m, diag));

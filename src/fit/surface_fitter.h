@@ -120,17 +120,17 @@ struct SurfaceFitterOptions {
   bool skin = false;
   std::span<const float> soft_tissue_mm;
   bool estimate_scale = true;
-  uint32_t max_iterations = 60;  // Gauss-Newton steps
-  double tolerance = 1e-4;       // relative change of E to stop at, plus a floor of
-                                 // tolerance x noise_sd^2 + 1e-9 (mm^2)
-  uint32_t coarse_points = 8000; // subsample target size for the first iterations; 0: never
-  uint32_t coarse_levels = 2;    // 1: that subsample only; 2: first an eighth of it against
-                                 // every 8th model vertex (see fit())
-  bool roi_whole_first = true;   // with an ROI: first fit everything, then the ROI at that
-                                 // scale (see fit())
+  uint32_t max_iterations = 60;      // Gauss-Newton steps
+  double tolerance = 1e-4;           // relative change of E to stop at, plus a floor of
+                                     // tolerance x noise_sd^2 + 1e-9 (mm^2)
+  uint32_t coarse_points = 8000;     // subsample target size for the first iterations; 0: never
+  uint32_t coarse_levels = 2;        // 1: that subsample only; 2: first an eighth of it against
+                                     // every 8th model vertex (see fit())
+  bool roi_whole_first = true;       // with an ROI: first fit everything, then the ROI at that
+                                     // scale (see fit())
   bool stop_when_fine_rises = true;  // after coarse levels: stop on every point once a step
                                      // does not lower E (see fit())
-  double overrelaxation = 2.0;   // step factor when successive steps agree (cosine > 0.7); 1: off
+  double overrelaxation = 2.0;  // step factor when successive steps agree (cosine > 0.7); 1: off
 
   // The schedule before the 50k-point work: one coarse level, plain steps.
   static SurfaceFitterOptions baseline() {
@@ -143,10 +143,10 @@ struct SurfaceFitterOptions {
 };
 
 struct SurfaceFitResult {
-  model::Similarity transform;  // model frame -> the target's frame
-  double energy = 0;            // E at the last evaluated iterate (mm^2)
-  double mahalanobis = 0;       // of the final weights
-  uint32_t iterations = 0;      // Gauss-Newton steps taken
+  model::Similarity transform;     // model frame -> the target's frame
+  double energy = 0;               // E at the last evaluated iterate (mm^2)
+  double mahalanobis = 0;          // of the final weights
+  uint32_t iterations = 0;         // Gauss-Newton steps taken
   uint32_t coarse_iterations = 0;  // ... of them on the target subsample
   bool converged = false;
   // The fitted instance against the target: model vertices (ROI only) -> target, and every
@@ -199,10 +199,9 @@ class SurfaceFitter {
   // kConstrain out of steps): then `result` is filled (verdict kImplausible) but weights and
   // fitted are untouched. Allocates nothing.
   [[nodiscard]] Status fit(std::span<const float> target_positions,
-                           std::span<const uint32_t> target_triangles,
-                           std::span<const uint8_t> roi, const SurfaceFitterOptions& options,
-                           std::span<float> weights, std::span<float> fitted,
-                           SurfaceFitResult* result, Diagnostics& diag);
+                           std::span<const uint32_t> target_triangles, std::span<const uint8_t> roi,
+                           const SurfaceFitterOptions& options, std::span<float> weights,
+                           std::span<float> fitted, SurfaceFitResult* result, Diagnostics& diag);
 
  private:
   void place(const model::Similarity& transform);
@@ -222,8 +221,7 @@ class SurfaceFitter {
   void query_reverse(size_t begin, size_t end);
   // One Gauss-Newton step from the aggregates (times `overrelaxation` when it points like the
   // previous one); false when the step is not finite.
-  bool step(model::Similarity* transform, bool estimate_scale, double alpha,
-            double overrelaxation);
+  bool step(model::Similarity* transform, bool estimate_scale, double alpha, double overrelaxation);
   // kInvalidArgument / kImplausible for a target too degenerate to fit (see
   // kDegenerateExtentRatio); target_centre and target_total as fit() computed them.
   Status check_target_extent(std::span<const float> target, const Eigen::Vector3d& target_centre,
@@ -237,24 +235,24 @@ class SurfaceFitter {
   uint32_t mode_count_ = 0;   // d
   uint32_t max_points_ = 0;
   uint32_t max_triangles_ = 0;
-  double* modes_ = nullptr;          // d x 3m column-major: vertex-major copy of P (double)
-  double* mean_ = nullptr;           // 3m
-  double* shape_ = nullptr;          // 3m: mean + P b
-  double* placed_ = nullptr;         // 3m: T(mean + P b)
-  double* model_area_ = nullptr;     // m: from the mean
-  double* model_normals_ = nullptr;  // 3 per model triangle, unit, of the instance
-  double* aggregate_ = nullptr;      // 9 per vertex (M_v as xx yy zz xy xz yz, g_v) forward
-  double* reverse_ = nullptr;        // 9 per vertex, target -> model (normalised after)
-  double* y_ = nullptr;              // 3m: (sR)^T g_v, for the shape gradient P^T y
-  double* vertex_normals_ = nullptr; // 3m: unit, of the instance
-  double* rows_ = nullptr;           // (7+d) x kChunk: a block of Jacobian rows (columns here)
-  double* normal_ = nullptr;         // (7+d)^2
-  double* factor_ = nullptr;         // (7+d)^2
-  double* gradient_ = nullptr;       // 7+d
-  double* previous_step_ = nullptr;  // 7+d
-  double* b_ = nullptr;              // d
-  double* thickness_ = nullptr;      // m: soft tissue per vertex of a skin fit (mm), signed so
-                                     // that + thickness_ x the area normal points outwards
+  double* modes_ = nullptr;             // d x 3m column-major: vertex-major copy of P (double)
+  double* mean_ = nullptr;              // 3m
+  double* shape_ = nullptr;             // 3m: mean + P b
+  double* placed_ = nullptr;            // 3m: T(mean + P b)
+  double* model_area_ = nullptr;        // m: from the mean
+  double* model_normals_ = nullptr;     // 3 per model triangle, unit, of the instance
+  double* aggregate_ = nullptr;         // 9 per vertex (M_v as xx yy zz xy xz yz, g_v) forward
+  double* reverse_ = nullptr;           // 9 per vertex, target -> model (normalised after)
+  double* y_ = nullptr;                 // 3m: (sR)^T g_v, for the shape gradient P^T y
+  double* vertex_normals_ = nullptr;    // 3m: unit, of the instance
+  double* rows_ = nullptr;              // (7+d) x kChunk: a block of Jacobian rows (columns here)
+  double* normal_ = nullptr;            // (7+d)^2
+  double* factor_ = nullptr;            // (7+d)^2
+  double* gradient_ = nullptr;          // 7+d
+  double* previous_step_ = nullptr;     // 7+d
+  double* b_ = nullptr;                 // d
+  double* thickness_ = nullptr;         // m: soft tissue per vertex of a skin fit (mm), signed so
+                                        // that + thickness_ x the area normal points outwards
   uint32_t* model_partner_ = nullptr;   // m: last target element per vertex
   uint32_t* target_partner_ = nullptr;  // max_points: last model triangle per target point
   double* target_weight_ = nullptr;     // max_points
@@ -278,7 +276,7 @@ class SurfaceFitter {
   bvh::ClosestPointTree<float> target_tree_;
   bool target_is_mesh_ = false;
   double model_total_ = 0;
-  bool paired_all_ = false;  // the last pair() visited every sample at the current instance
+  bool paired_all_ = false;   // the last pair() visited every sample at the current instance
   double reverse_scale_ = 0;  // 1 / the weight of the target points paired into the ROI
   double forward_scale_ = 1;  // 1 / the weight of the model vertices paired (subsamples)
 };

@@ -29,7 +29,8 @@ Status SurfaceFitter::load_thickness(const SurfaceFitterOptions& options, Diagno
       if (!(t >= 0 && t < kMaxSoftTissueMm)) {
         return diag.fail(Status::kInvalidArgument,
                          "surface fit: option soft_tissue_mm[%u] is %g mm (must be finite and in "
-                         "[0, %g))", v, t, kMaxSoftTissueMm);
+                         "[0, %g))",
+                         v, t, kMaxSoftTissueMm);
       }
       thickness_[v] = t;
     }

@@ -7,15 +7,17 @@
 
 namespace ssm::geodesic {
 
-Status area_gradient_magnitude(std::span<const double> kappa, double length, std::span<double> scratch,
-                               double* sigma, Diagnostics& diag) {
+Status area_gradient_magnitude(std::span<const double> kappa, double length,
+                               std::span<double> scratch, double* sigma, Diagnostics& diag) {
   if (sigma == nullptr) return diag.fail(Status::kNullArgument, "area gradient: sigma is null");
   const size_t m = kappa.size();
   if (m < 3) {
-    return diag.fail(Status::kInvalidArgument, "area gradient: %zu curvature samples; at least 3 needed", m);
+    return diag.fail(Status::kInvalidArgument,
+                     "area gradient: %zu curvature samples; at least 3 needed", m);
   }
   if (!std::isfinite(length) || !(length > 0.0)) {
-    return diag.fail(Status::kInvalidArgument, "area gradient: length %g must be finite and > 0", length);
+    return diag.fail(Status::kInvalidArgument, "area gradient: length %g must be finite and > 0",
+                     length);
   }
   if (scratch.size() < area_gradient_scratch_size(m)) {
     return diag.fail(Status::kBufferTooSmall, "area gradient: scratch has %zu doubles, %zu needed",
@@ -44,8 +46,9 @@ Status area_gradient_magnitude(std::span<const double> kappa, double length, std
   }
   b[k - 1] = -1.0;  // the known u_n = 1 moved to the right
   auto singular = [&]() {
-    return diag.fail(Status::kNotConverged,
-                     "area gradient: the Jacobi system is singular (length %g at a conjugate point?)", length);
+    return diag.fail(
+        Status::kNotConverged,
+        "area gradient: the Jacobi system is singular (length %g at a conjugate point?)", length);
   };
   for (size_t i = 0; i + 1 < k; ++i) {
     const bool last = i + 2 == k;
@@ -83,7 +86,8 @@ Status area_gradient_magnitude(std::span<const double> kappa, double length, std
   for (size_t i = 0; i < k; ++i) integral += rhs[i];
   integral *= h;
   if (!std::isfinite(integral)) {
-    return diag.fail(Status::kNotConverged, "area gradient: the Jacobi system is (nearly) singular");
+    return diag.fail(Status::kNotConverged,
+                     "area gradient: the Jacobi system is (nearly) singular");
   }
   *sigma = integral;
   return Status::kOk;
@@ -97,7 +101,8 @@ Status sample_along_curve(const GeodesicMesh& mesh, const SurfaceCurve& curve,
                      vertex_kappa.size(), mesh.vertex_count());
   }
   if (kappa_out.size() < 2 || curve.points.size() < 2) {
-    return diag.fail(Status::kInvalidArgument, "curvature sampling: need >= 2 samples and >= 2 curve points");
+    return diag.fail(Status::kInvalidArgument,
+                     "curvature sampling: need >= 2 samples and >= 2 curve points");
   }
   const double total = curve_length_3d(mesh, curve);
   const size_t n = kappa_out.size() - 1;
@@ -107,7 +112,9 @@ Status sample_along_curve(const GeodesicMesh& mesh, const SurfaceCurve& curve,
     const double s = total * static_cast<double>(i) / static_cast<double>(n);
     double seg_len = 0.0;
     for (;;) {
-      seg_len = (point_position(mesh, curve.points[segment + 1]) - point_position(mesh, curve.points[segment])).norm();
+      seg_len = (point_position(mesh, curve.points[segment + 1]) -
+                 point_position(mesh, curve.points[segment]))
+                    .norm();
       if (start + seg_len >= s || segment + 2 >= curve.points.size()) break;
       start += seg_len;
       ++segment;

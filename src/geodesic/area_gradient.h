@@ -20,8 +20,8 @@ inline size_t area_gradient_scratch_size(size_t samples) { return 4 * samples; }
 
 // kappa: n + 1 >= 3 samples. kNotConverged when the system is singular (L at a conjugate point,
 // e.g. L = pi on the unit sphere, where sigma is unbounded).
-Status area_gradient_magnitude(std::span<const double> kappa, double length, std::span<double> scratch,
-                               double* sigma, Diagnostics& diag);
+Status area_gradient_magnitude(std::span<const double> kappa, double length,
+                               std::span<double> scratch, double* sigma, Diagnostics& diag);
 
 // Samples a per-vertex curvature field along a curve at n + 1 equally spaced arc-length
 // positions (linear inside each segment's face) into kappa_out (size n + 1 >= 3).

@@ -48,8 +48,8 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 // The vertices of the faces containing `point` with the straight in-face distance to each (the
 // smallest over those faces). At most 4 distinct vertices (two faces of an edge); a vertex point
 // gives itself at 0.
-size_t point_vertex_offsets(const GeodesicMesh& mesh, const SurfacePoint& point, uint32_t vertices[6],
-                            double offsets[6]) {
+size_t point_vertex_offsets(const GeodesicMesh& mesh, const SurfacePoint& point,
+                            uint32_t vertices[6], double offsets[6]) {
   if (point.kind == PointKind::kVertex) {
     vertices[0] = point.index;
     offsets[0] = 0.0;
@@ -94,7 +94,8 @@ double centroid_to_side(const GeodesicMesh& mesh, uint32_t h) {
 
 Status EdgeGraphDijkstra::create(const GeodesicMesh& mesh, Diagnostics& diag) {
   if (mesh.vertex_count() == 0) {
-    return diag.fail(Status::kInvalidArgument, "edge-graph Dijkstra: the mesh is empty (not built?)");
+    return diag.fail(Status::kInvalidArgument,
+                     "edge-graph Dijkstra: the mesh is empty (not built?)");
   }
   mesh_ = &mesh;
   distance_.assign(mesh.vertex_count(), kInfinity);
@@ -157,7 +158,8 @@ Status EdgeGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint* ta
         barycentric_in_face(*mesh_, source, faces[i], a);
         Eigen::Vector2d c[3];
         mesh_->layout_face(faces[i], c);
-        const Eigen::Vector2d d = (a[0] - b[0]) * c[0] + (a[1] - b[1]) * c[1] + (a[2] - b[2]) * c[2];
+        const Eigen::Vector2d d =
+            (a[0] - b[0]) * c[0] + (a[1] - b[1]) * c[1] + (a[2] - b[2]) * c[2];
         target_distance_ = std::min(target_distance_, d.norm());
       }
     }
@@ -206,7 +208,8 @@ size_t EdgeGraphDijkstra::vertex_path(uint32_t v, std::span<uint32_t> out) const
 
 Status DualGraphDijkstra::create(const GeodesicMesh& mesh, Diagnostics& diag) {
   if (mesh.face_count() == 0) {
-    return diag.fail(Status::kInvalidArgument, "dual-graph Dijkstra: the mesh is empty (not built?)");
+    return diag.fail(Status::kInvalidArgument,
+                     "dual-graph Dijkstra: the mesh is empty (not built?)");
   }
   mesh_ = &mesh;
   distance_.assign(mesh.face_count(), kInfinity);
@@ -239,7 +242,8 @@ void DualGraphDijkstra::reset() {
 double DualGraphDijkstra::distance(uint32_t f) const { return distance_[f]; }
 uint32_t DualGraphDijkstra::parent_halfedge(uint32_t f) const { return parent_[f]; }
 
-Status DualGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint* target, Diagnostics& diag) {
+Status DualGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint* target,
+                              Diagnostics& diag) {
   if (mesh_ == nullptr) {
     return diag.fail(Status::kInvalidArgument, "dual-graph Dijkstra: run() before create()");
   }
@@ -305,7 +309,8 @@ Status DualGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint* ta
   return Status::kOk;
 }
 
-long DualGraphDijkstra::face_path(uint32_t face, uint32_t* seed_face, std::span<uint32_t> out) const {
+long DualGraphDijkstra::face_path(uint32_t face, uint32_t* seed_face,
+                                  std::span<uint32_t> out) const {
   if (face >= distance_.size() || distance_[face] == kInfinity) return -1;
   size_t count = 0;
   uint32_t f = face;

@@ -10,14 +10,16 @@ namespace ssm::geodesic {
 
 Status angle_defects(const GeodesicMesh& mesh, std::span<double> out, Diagnostics& diag) {
   if (out.size() != mesh.vertex_count()) {
-    return diag.fail(Status::kInvalidArgument, "angle defects: output has %zu entries for %zu vertices",
-                     out.size(), mesh.vertex_count());
+    return diag.fail(Status::kInvalidArgument,
+                     "angle defects: output has %zu entries for %zu vertices", out.size(),
+                     mesh.vertex_count());
   }
   for (uint32_t v = 0; v < mesh.vertex_count(); ++v) {
     if (mesh.vertex_halfedge(v) == kNone) {
       out[v] = 0.0;
     } else {
-      out[v] = (mesh.is_boundary_vertex(v) ? std::numbers::pi : 2.0 * std::numbers::pi) - mesh.angle_sum(v);
+      out[v] = (mesh.is_boundary_vertex(v) ? std::numbers::pi : 2.0 * std::numbers::pi) -
+               mesh.angle_sum(v);
     }
   }
   return Status::kOk;

@@ -6,8 +6,8 @@
 
 namespace ssm::geodesic {
 
-Eigen::Vector2d place_apex(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double ac,
-                           double bc, bool left) {
+Eigen::Vector2d place_apex(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double ac, double bc,
+                           bool left) {
   const Eigen::Vector2d ab = b - a;
   const double base = ab.norm();
   if (base <= 0.0) {
@@ -36,13 +36,15 @@ Status GeodesicMesh::build(MeshView mesh, Diagnostics& diag) {
   if (mesh.positions.size() % 3 != 0 || mesh.triangles.size() % 3 != 0) {
     return diag.fail(Status::kInvalidArgument,
                      "geodesic mesh: %zu position floats and %zu triangle indices are not "
-                     "multiples of 3", mesh.positions.size(), mesh.triangles.size());
+                     "multiples of 3",
+                     mesh.positions.size(), mesh.triangles.size());
   }
   if (face_count == 0) {
     return diag.fail(Status::kInvalidArgument, "geodesic mesh: the mesh has no triangles");
   }
   if (vertex_count >= kNone || mesh.triangles.size() >= kNone) {
-    return diag.fail(Status::kInvalidArgument, "geodesic mesh: too large (%zu vertices)", vertex_count);
+    return diag.fail(Status::kInvalidArgument, "geodesic mesh: too large (%zu vertices)",
+                     vertex_count);
   }
   for (size_t i = 0; i < mesh.positions.size(); ++i) {
     if (!std::isfinite(mesh.positions[i])) {
@@ -51,7 +53,8 @@ Status GeodesicMesh::build(MeshView mesh, Diagnostics& diag) {
     }
   }
   for (size_t f = 0; f < face_count; ++f) {
-    const uint32_t a = mesh.triangles[3 * f], b = mesh.triangles[3 * f + 1], c = mesh.triangles[3 * f + 2];
+    const uint32_t a = mesh.triangles[3 * f], b = mesh.triangles[3 * f + 1],
+                   c = mesh.triangles[3 * f + 2];
     if (a >= vertex_count || b >= vertex_count || c >= vertex_count) {
       return diag.fail(Status::kInvalidArgument,
                        "geodesic mesh: face %zu refers to a vertex beyond the %zu vertices", f,
@@ -185,8 +188,8 @@ void GeodesicMesh::compute_angles() {
 
 Status GeodesicMesh::set_edge_weights(std::span<const double> weights, Diagnostics& diag) {
   if (weights.size() != edge_count()) {
-    return diag.fail(Status::kInvalidArgument,
-                     "geodesic mesh: %zu edge weights for %zu edges", weights.size(), edge_count());
+    return diag.fail(Status::kInvalidArgument, "geodesic mesh: %zu edge weights for %zu edges",
+                     weights.size(), edge_count());
   }
   for (size_t e = 0; e < weights.size(); ++e) {
     if (!std::isfinite(weights[e]) || !(weights[e] > 0.0)) {
@@ -203,15 +206,14 @@ Status GeodesicMesh::set_edge_weights(std::span<const double> weights, Diagnosti
 
 Status GeodesicMesh::set_vertex_weights(std::span<const double> weights, Diagnostics& diag) {
   if (weights.size() != vertex_count()) {
-    return diag.fail(Status::kInvalidArgument,
-                     "geodesic mesh: %zu vertex weights for %zu vertices", weights.size(),
-                     vertex_count());
+    return diag.fail(Status::kInvalidArgument, "geodesic mesh: %zu vertex weights for %zu vertices",
+                     weights.size(), vertex_count());
   }
   for (size_t v = 0; v < weights.size(); ++v) {
     if (!std::isfinite(weights[v]) || !(weights[v] > 0.0)) {
       return diag.fail(Status::kInvalidArgument,
-                       "geodesic mesh: vertex weight %zu is %g; weights must be finite and > 0",
-                       v, weights[v]);
+                       "geodesic mesh: vertex weight %zu is %g; weights must be finite and > 0", v,
+                       weights[v]);
     }
   }
   for (size_t e = 0; e < edge_count(); ++e) {

@@ -51,7 +51,9 @@ class GeodesicMesh {
   static uint32_t prev(uint32_t h) { return h % 3 == 0 ? h + 2 : h - 1; }
   uint32_t origin(uint32_t h) const { return triangles_[h]; }
   uint32_t target(uint32_t h) const { return triangles_[next(h)]; }
-  uint32_t corner_vertex(uint32_t f, int k) const { return triangles_[3 * f + static_cast<uint32_t>(k)]; }
+  uint32_t corner_vertex(uint32_t f, int k) const {
+    return triangles_[3 * f + static_cast<uint32_t>(k)];
+  }
   uint32_t twin(uint32_t h) const { return twin_[h]; }
   uint32_t edge_of(uint32_t h) const { return edge_of_[h]; }
   uint32_t edge_halfedge(uint32_t e) const { return edge_halfedge_[e]; }
@@ -69,14 +71,16 @@ class GeodesicMesh {
   uint32_t vertex_halfedge(uint32_t v) const { return vertex_halfedge_[v]; }
   // Faces incident to v (CSR over all faces, in no particular order).
   std::span<const uint32_t> vertex_faces(uint32_t v) const {
-    return {vertex_face_.data() + vertex_face_begin_[v], vertex_face_.data() + vertex_face_begin_[v + 1]};
+    return {vertex_face_.data() + vertex_face_begin_[v],
+            vertex_face_.data() + vertex_face_begin_[v + 1]};
   }
   // Neighbours of v over edges and the intrinsic length of each such edge (CSR).
   std::span<const uint32_t> neighbours(uint32_t v) const {
     return {neighbour_.data() + neighbour_begin_[v], neighbour_.data() + neighbour_begin_[v + 1]};
   }
   std::span<const double> neighbour_lengths(uint32_t v) const {
-    return {neighbour_length_.data() + neighbour_begin_[v], neighbour_length_.data() + neighbour_begin_[v + 1]};
+    return {neighbour_length_.data() + neighbour_begin_[v],
+            neighbour_length_.data() + neighbour_begin_[v + 1]};
   }
   const Eigen::Vector3d& position(uint32_t v) const { return positions_[v]; }
   // Local corner index (0..2) of vertex v in face f, or -1.
@@ -113,8 +117,8 @@ class GeodesicMesh {
 // Third point of a triangle with base a -> b and side lengths |ac|, |bc|, placed on the left of
 // a -> b (right when `left` is false). Lengths that break the triangle inequality give a flat
 // triangle.
-Eigen::Vector2d place_apex(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double ac,
-                           double bc, bool left);
+Eigen::Vector2d place_apex(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double ac, double bc,
+                           bool left);
 
 // Angle at the corner opposite side `a` of a triangle with sides a, b, c (law of cosines,
 // clamped so degenerate triangles give 0 or pi).

@@ -192,7 +192,8 @@ Eigen::Vector2d ShortestPath::node_position(size_t node) const {
 
 double ShortestPath::polyline_length() const {
   double length = 0.0;
-  for (size_t i = 0; i <= corners_.size(); ++i) length += (node_position(i + 1) - node_position(i)).norm();
+  for (size_t i = 0; i <= corners_.size(); ++i)
+    length += (node_position(i + 1) - node_position(i)).norm();
   return length;
 }
 
@@ -229,7 +230,8 @@ bool ShortestPath::push_portal(std::vector<uint32_t>* strip, uint32_t h) const {
   return true;
 }
 
-Status ShortestPath::redirect(size_t* redirected, const ShortestPathOptions& options, Diagnostics& diag) {
+Status ShortestPath::redirect(size_t* redirected, const ShortestPathOptions& options,
+                              Diagnostics& diag) {
   *redirected = 0;
   flip_.assign(corners_.size(), 0);
   // Choose the violating bends, in path order, whose fans do not overlap.
@@ -258,7 +260,8 @@ Status ShortestPath::redirect(size_t* redirected, const ShortestPathOptions& opt
     corner_run(c, &first, &last);
     for (; next_portal < first; ++next_portal) {
       if (!push_portal(&scratch_, strip_[next_portal - 1])) {
-        return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces", capacity_);
+        return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces",
+                         capacity_);
       }
     }
     const uint32_t v = c.side == kLeft ? left_vertex_[c.portal] : right_vertex_[c.portal];
@@ -274,7 +277,8 @@ Status ShortestPath::redirect(size_t* redirected, const ShortestPathOptions& opt
         return diag.fail(Status::kInternal, "shortest path: no closed fan round vertex %u", v);
       }
       if (!push_portal(&scratch_, crossing)) {
-        return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces", capacity_);
+        return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces",
+                         capacity_);
       }
       o = c.side == kLeft ? GeodesicMesh::next(t) : t;
     }
@@ -282,7 +286,8 @@ Status ShortestPath::redirect(size_t* redirected, const ShortestPathOptions& opt
   }
   for (; next_portal <= strip_.size(); ++next_portal) {
     if (!push_portal(&scratch_, strip_[next_portal - 1])) {
-      return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces", capacity_);
+      return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces",
+                       capacity_);
     }
   }
   strip_.swap(scratch_);
@@ -291,7 +296,8 @@ Status ShortestPath::redirect(size_t* redirected, const ShortestPathOptions& opt
 
 // Turns the Steiner-graph face sequence into portals: across the shared edge, or round the shared
 // vertex by the shorter way that does not hit a wall.
-Status ShortestPath::steiner_strip(const SurfacePoint& source, const SurfacePoint& target, Diagnostics& diag) {
+Status ShortestPath::steiner_strip(const SurfacePoint& source, const SurfacePoint& target,
+                                   Diagnostics& diag) {
   SSM_TRY(steiner_.run(source, target, diag));
   const auto faces = steiner_.path_faces();
   const auto vertices = steiner_.junction_vertices();
@@ -303,7 +309,8 @@ Status ShortestPath::steiner_strip(const SurfacePoint& source, const SurfacePoin
     const uint32_t h = halfedges[i];
     if (h != kNone && mesh_->twin(h) != kNone && GeodesicMesh::face_of(mesh_->twin(h)) == b) {
       if (!push_portal(&strip_, h)) {
-        return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces", capacity_);
+        return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces",
+                         capacity_);
       }
       continue;
     }
@@ -334,16 +341,19 @@ Status ShortestPath::steiner_strip(const SurfacePoint& source, const SurfacePoin
       }
     }
     if (best_way < 0) {
-      return diag.fail(Status::kNotFound,
-                       "shortest path: the graph path passes vertex %u between faces %u and %u that "
-                       "no fan joins (non-manifold vertex)", v, a, b);
+      return diag.fail(
+          Status::kNotFound,
+          "shortest path: the graph path passes vertex %u between faces %u and %u that "
+          "no fan joins (non-manifold vertex)",
+          v, a, b);
     }
     uint32_t o = 3 * a + static_cast<uint32_t>(mesh_->corner_of(a, v));
     while (GeodesicMesh::face_of(o) != b) {
       const uint32_t crossing = best_way == 0 ? o : GeodesicMesh::prev(o);
       const uint32_t t = mesh_->twin(crossing);
       if (!push_portal(&strip_, crossing)) {
-        return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces", capacity_);
+        return diag.fail(Status::kOutOfMemory, "shortest path: the strip outgrew its %zu faces",
+                         capacity_);
       }
       o = best_way == 0 ? GeodesicMesh::next(t) : t;
     }
@@ -359,7 +369,8 @@ void ShortestPath::emit_curve(const SurfacePoint& source, const SurfacePoint& ta
   auto append = [&](const SurfacePoint& p, uint32_t segment_face) {
     if (!curve->points.empty()) {
       const SurfacePoint& q = curve->points.back();
-      if (q.kind == PointKind::kVertex && p.kind == PointKind::kVertex && q.index == p.index) return;
+      if (q.kind == PointKind::kVertex && p.kind == PointKind::kVertex && q.index == p.index)
+        return;
       curve->segment_faces.push_back(segment_face);
     }
     curve->points.push_back(p);
@@ -407,7 +418,8 @@ void ShortestPath::emit_curve(const SurfacePoint& source, const SurfacePoint& ta
 Status ShortestPath::run(const SurfacePoint& source_in, const SurfacePoint& target_in,
                          SurfaceCurve* curve, ShortestPathReport* report, Diagnostics& diag,
                          const ShortestPathOptions& options) {
-  if (mesh_ == nullptr) return diag.fail(Status::kInvalidArgument, "shortest path: run() before create()");
+  if (mesh_ == nullptr)
+    return diag.fail(Status::kInvalidArgument, "shortest path: run() before create()");
   if (curve == nullptr) return diag.fail(Status::kNullArgument, "shortest path: curve is null");
   SSM_TRY(validate_point(*mesh_, source_in, diag));
   SSM_TRY(validate_point(*mesh_, target_in, diag));
@@ -431,7 +443,8 @@ Status ShortestPath::run(const SurfacePoint& source_in, const SurfacePoint& targ
     const long count =
         dual_.face_path(dual_.target_face(), &seed, std::span<uint32_t>(strip_.data(), capacity_));
     if (count < 0) {
-      return diag.fail(Status::kOutOfMemory, "shortest path: the Dijkstra strip exceeds %zu faces", capacity_);
+      return diag.fail(Status::kOutOfMemory, "shortest path: the Dijkstra strip exceeds %zu faces",
+                       capacity_);
     }
     strip_.resize(static_cast<size_t>(count));
     first_face_ = seed;

@@ -76,7 +76,8 @@ class ShortestPath {
   // component, walls); kNotConverged (curve still written, the best found) when max_iterations
   // ran out; kOutOfMemory if a strip outgrew its fixed capacity.
   Status run(const SurfacePoint& source, const SurfacePoint& target, SurfaceCurve* curve,
-             ShortestPathReport* report, Diagnostics& diag, const ShortestPathOptions& options = {});
+             ShortestPathReport* report, Diagnostics& diag,
+             const ShortestPathOptions& options = {});
 
  private:
   struct Corner {
@@ -95,7 +96,8 @@ class ShortestPath {
   // Replaces fans as chosen; false if a fan could not be built (then nothing changed).
   Status redirect(size_t* redirected, const ShortestPathOptions& options, Diagnostics& diag);
   bool push_portal(std::vector<uint32_t>* strip, uint32_t h) const;
-  void emit_curve(const SurfacePoint& source, const SurfacePoint& target, SurfaceCurve* curve) const;
+  void emit_curve(const SurfacePoint& source, const SurfacePoint& target,
+                  SurfaceCurve* curve) const;
 
   const GeodesicMesh* mesh_ = nullptr;
   DualGraphDijkstra dual_;

@@ -10,7 +10,8 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr uint32_t kSource = kNone - 1;
 }  // namespace
 
-Status SteinerGraphDijkstra::create(const GeodesicMesh& mesh, int points_per_edge, Diagnostics& diag) {
+Status SteinerGraphDijkstra::create(const GeodesicMesh& mesh, int points_per_edge,
+                                    Diagnostics& diag) {
   if (points_per_edge < 0 || points_per_edge > 16) {
     return diag.fail(Status::kInvalidArgument, "Steiner graph: %d points per edge is outside 0..16",
                      points_per_edge);
@@ -18,7 +19,8 @@ Status SteinerGraphDijkstra::create(const GeodesicMesh& mesh, int points_per_edg
   if (mesh.face_count() == 0) {
     return diag.fail(Status::kInvalidArgument, "Steiner graph: the mesh is empty (not built?)");
   }
-  const uint64_t nodes = mesh.vertex_count() + static_cast<uint64_t>(points_per_edge) * mesh.edge_count();
+  const uint64_t nodes =
+      mesh.vertex_count() + static_cast<uint64_t>(points_per_edge) * mesh.edge_count();
   if (nodes >= kSource) {
     return diag.fail(Status::kInvalidArgument, "Steiner graph: %llu nodes are too many",
                      static_cast<unsigned long long>(nodes));
@@ -153,8 +155,10 @@ void SteinerGraphDijkstra::reset() {
   junction_halfedge_.clear();
 }
 
-Status SteinerGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint& target, Diagnostics& diag) {
-  if (mesh_ == nullptr) return diag.fail(Status::kInvalidArgument, "Steiner graph: run() before create()");
+Status SteinerGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint& target,
+                                 Diagnostics& diag) {
+  if (mesh_ == nullptr)
+    return diag.fail(Status::kInvalidArgument, "Steiner graph: run() before create()");
   SSM_TRY(validate_point(*mesh_, source, diag));
   SSM_TRY(validate_point(*mesh_, target, diag));
   reset();
@@ -184,7 +188,8 @@ Status SteinerGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint&
   } else {
     for (size_t i = 0; i < source_face_count; ++i) {
       const uint32_t f = source_faces[i];
-      for_face_nodes(f, [&](uint32_t n) { relax(n, (node_in_face(n, f) - source_at[i]).norm(), kSource, f); });
+      for_face_nodes(
+          f, [&](uint32_t n) { relax(n, (node_in_face(n, f) - source_at[i]).norm(), kSource, f); });
     }
   }
   // Best way into the target so far: through node best_node and face best_face (kNone: the
@@ -251,7 +256,8 @@ Status SteinerGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint&
     }
   }
   if (best_node == kNone) {
-    return diag.fail(Status::kNotFound, "Steiner graph: the target cannot be reached from the source");
+    return diag.fail(Status::kNotFound,
+                     "Steiner graph: the target cannot be reached from the source");
   }
   // Walk back: segment faces with the node each segment ends at.
   scratch_faces_.clear();
@@ -293,7 +299,8 @@ Status SteinerGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint&
   }
   if (path_faces_.empty()) {
     // Vertex to vertex with nothing between (source == target).
-    path_faces_.push_back(mesh_->vertex_faces(target.kind == PointKind::kVertex ? target.index : source.index)[0]);
+    path_faces_.push_back(
+        mesh_->vertex_faces(target.kind == PointKind::kVertex ? target.index : source.index)[0]);
   }
   return Status::kOk;
 }

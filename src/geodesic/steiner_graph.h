@@ -74,7 +74,8 @@ class SteinerGraphDijkstra {
   std::vector<uint32_t> touched_;
   std::vector<uint32_t> heap_;      // node ids
   std::vector<uint32_t> heap_pos_;  // position in heap_ or kNone
-  std::vector<uint32_t> path_faces_, junction_vertex_, junction_halfedge_, scratch_nodes_, scratch_faces_;
+  std::vector<uint32_t> path_faces_, junction_vertex_, junction_halfedge_, scratch_nodes_,
+      scratch_faces_;
   double target_distance_ = 0.0;
 };
 

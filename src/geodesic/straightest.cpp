@@ -11,7 +11,9 @@ namespace ssm::geodesic {
 
 namespace {
 
-double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return a.x() * b.y() - a.y() * b.x();
+}
 
 Eigen::Vector2d rotate(const Eigen::Vector2d& v, double angle) {
   const double c = std::cos(angle), s = std::sin(angle);
@@ -38,7 +40,8 @@ struct FaceFrame {
 };
 
 // Position of a point of face f in f's layout.
-Eigen::Vector2d in_layout(const GeodesicMesh& mesh, const FaceFrame& frame, const SurfacePoint& p, uint32_t f) {
+Eigen::Vector2d in_layout(const GeodesicMesh& mesh, const FaceFrame& frame, const SurfacePoint& p,
+                          uint32_t f) {
   double b[3];
   barycentric_in_face(mesh, p, f, b);
   return b[0] * frame.corner[0] + b[1] * frame.corner[1] + b[2] * frame.corner[2];
@@ -50,16 +53,20 @@ Status straightest_geodesic(const GeodesicMesh& mesh, const SurfacePoint& start_
                             const Eigen::Vector3d& direction, double length,
                             const Eigen::Vector3d& transport, StraightestResult* result,
                             SurfaceCurve* curve, Diagnostics& diag, size_t max_steps) {
-  if (result == nullptr) return diag.fail(Status::kNullArgument, "straightest geodesic: result is null");
+  if (result == nullptr)
+    return diag.fail(Status::kNullArgument, "straightest geodesic: result is null");
   if (mesh.weighted()) {
-    return diag.fail(Status::kUnsupported,
-                     "straightest geodesic: 3D directions need the Euclidean metric (clear the weights)");
+    return diag.fail(
+        Status::kUnsupported,
+        "straightest geodesic: 3D directions need the Euclidean metric (clear the weights)");
   }
   SSM_TRY(validate_point(mesh, start_in, diag));
   if (!direction.allFinite() || !transport.allFinite() || !std::isfinite(length)) {
-    return diag.fail(Status::kNonFinite, "straightest geodesic: direction, transport or length is not finite");
+    return diag.fail(Status::kNonFinite,
+                     "straightest geodesic: direction, transport or length is not finite");
   }
-  if (length < 0.0) return diag.fail(Status::kInvalidArgument, "straightest geodesic: length %g < 0", length);
+  if (length < 0.0)
+    return diag.fail(Status::kInvalidArgument, "straightest geodesic: length %g < 0", length);
   const SurfacePoint start = canonical_point(mesh, start_in);
   *result = StraightestResult{};
   if (curve != nullptr) curve->clear();
@@ -98,8 +105,9 @@ Status straightest_geodesic(const GeodesicMesh& mesh, const SurfacePoint& start_
     return Status::kOk;
   }
   if (face == kNone || !(d.squaredNorm() > 0.0)) {
-    return diag.fail(Status::kInvalidArgument,
-                     "straightest geodesic: the direction has no component in the start face's plane");
+    return diag.fail(
+        Status::kInvalidArgument,
+        "straightest geodesic: the direction has no component in the start face's plane");
   }
   d.normalize();
   frame.build(mesh, face);
@@ -116,7 +124,8 @@ Status straightest_geodesic(const GeodesicMesh& mesh, const SurfacePoint& start_
   size_t steps = 0;
   while (remaining > 0.0) {
     if (++steps > max_steps) {
-      return diag.fail(Status::kNotConverged, "straightest geodesic: more than %zu faces visited", max_steps);
+      return diag.fail(Status::kNotConverged, "straightest geodesic: more than %zu faces visited",
+                       max_steps);
     }
     // Exit edge of the ray p + s d in the current face.
     double best_s = std::numeric_limits<double>::infinity();
@@ -212,7 +221,8 @@ Status straightest_geodesic(const GeodesicMesh& mesh, const SurfacePoint& start_
     while (accumulated < half) {
       o = mesh.twin(GeodesicMesh::prev(o));
       if (o == kNone || ++guard > mesh.vertex_faces(v).size() + 1) {
-        return diag.fail(Status::kInternal, "straightest geodesic: fan of vertex %u is not closed", v);
+        return diag.fail(Status::kInternal, "straightest geodesic: fan of vertex %u is not closed",
+                         v);
       }
       accumulated += mesh.corner_angle(o);
     }

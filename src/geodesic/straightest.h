@@ -28,11 +28,11 @@ struct StraightestResult {
   Eigen::Vector3d end_position = Eigen::Vector3d::Zero();
   Eigen::Vector3d end_direction = Eigen::Vector3d::Zero();  // unit, in the end face's plane
   Eigen::Vector3d transported = Eigen::Vector3d::Zero();    // the transported vector at the end
-  double travelled = 0.0;      // length walked (== requested unless stopped at a boundary)
-  bool hit_boundary = false;   // stopped at a boundary edge or vertex before the full length
+  double travelled = 0.0;     // length walked (== requested unless stopped at a boundary)
+  bool hit_boundary = false;  // stopped at a boundary edge or vertex before the full length
   size_t faces_crossed = 0;
   size_t vertices_crossed = 0;
-  double last_vertex_left_angle = 0.0;   // angles either side at the last vertex passed through
+  double last_vertex_left_angle = 0.0;  // angles either side at the last vertex passed through
   double last_vertex_right_angle = 0.0;
 };
 

@@ -8,8 +8,9 @@ Status validate_point(const GeodesicMesh& mesh, const SurfacePoint& point, Diagn
   switch (point.kind) {
     case PointKind::kVertex:
       if (point.index >= mesh.vertex_count()) {
-        return diag.fail(Status::kInvalidArgument, "surface point: vertex %u is out of range (%zu vertices)",
-                         point.index, mesh.vertex_count());
+        return diag.fail(Status::kInvalidArgument,
+                         "surface point: vertex %u is out of range (%zu vertices)", point.index,
+                         mesh.vertex_count());
       }
       if (mesh.vertex_halfedge(point.index) == kNone) {
         return diag.fail(Status::kInvalidArgument, "surface point: vertex %u belongs to no face",
@@ -19,21 +20,22 @@ Status validate_point(const GeodesicMesh& mesh, const SurfacePoint& point, Diagn
     case PointKind::kEdge:
       if (point.index >= mesh.halfedge_count()) {
         return diag.fail(Status::kInvalidArgument,
-                         "surface point: half-edge %u is out of range (%zu half-edges)", point.index,
-                         mesh.halfedge_count());
+                         "surface point: half-edge %u is out of range (%zu half-edges)",
+                         point.index, mesh.halfedge_count());
       }
       if (!std::isfinite(point.t)) {
         return diag.fail(Status::kNonFinite, "surface point: edge parameter t is not finite");
       }
       if (point.t < 0.0 || point.t > 1.0) {
-        return diag.fail(Status::kInvalidArgument, "surface point: edge parameter t = %g is outside [0, 1]",
-                         point.t);
+        return diag.fail(Status::kInvalidArgument,
+                         "surface point: edge parameter t = %g is outside [0, 1]", point.t);
       }
       return Status::kOk;
     case PointKind::kFace: {
       if (point.index >= mesh.face_count()) {
-        return diag.fail(Status::kInvalidArgument, "surface point: face %u is out of range (%zu faces)",
-                         point.index, mesh.face_count());
+        return diag.fail(Status::kInvalidArgument,
+                         "surface point: face %u is out of range (%zu faces)", point.index,
+                         mesh.face_count());
       }
       double sum = 0.0;
       for (double b : point.bary) {
@@ -41,9 +43,10 @@ Status validate_point(const GeodesicMesh& mesh, const SurfacePoint& point, Diagn
           return diag.fail(Status::kNonFinite, "surface point: a barycentric weight is not finite");
         }
         if (b < -1e-9) {
-          return diag.fail(Status::kInvalidArgument,
-                           "surface point: barycentric weight %g is negative (point outside face %u)",
-                           b, point.index);
+          return diag.fail(
+              Status::kInvalidArgument,
+              "surface point: barycentric weight %g is negative (point outside face %u)", b,
+              point.index);
         }
         sum += b;
       }
@@ -60,8 +63,7 @@ Status validate_point(const GeodesicMesh& mesh, const SurfacePoint& point, Diagn
 
 Eigen::Vector3d point_position(const GeodesicMesh& mesh, const SurfacePoint& point) {
   switch (point.kind) {
-    case PointKind::kVertex:
-      return mesh.position(point.index);
+    case PointKind::kVertex: return mesh.position(point.index);
     case PointKind::kEdge:
       return (1.0 - point.t) * mesh.position(mesh.origin(point.index)) +
              point.t * mesh.position(mesh.target(point.index));
@@ -110,10 +112,8 @@ uint32_t some_face_of(const GeodesicMesh& mesh, const SurfacePoint& point) {
       const auto faces = mesh.vertex_faces(point.index);
       return faces.empty() ? kNone : faces[0];
     }
-    case PointKind::kEdge:
-      return GeodesicMesh::face_of(point.index);
-    case PointKind::kFace:
-      return point.index;
+    case PointKind::kEdge: return GeodesicMesh::face_of(point.index);
+    case PointKind::kFace: return point.index;
   }
   return kNone;
 }
@@ -134,9 +134,7 @@ size_t faces_of(const GeodesicMesh& mesh, const SurfacePoint& point, std::span<u
       if (t != kNone) emit(GeodesicMesh::face_of(t));
       break;
     }
-    case PointKind::kFace:
-      emit(point.index);
-      break;
+    case PointKind::kFace: emit(point.index); break;
   }
   return count;
 }
@@ -150,7 +148,8 @@ double curve_length(const GeodesicMesh& mesh, const SurfaceCurve& curve) {
     double a[3], b[3];
     if (!barycentric_in_face(mesh, curve.points[i], f, a) ||
         !barycentric_in_face(mesh, curve.points[i + 1], f, b)) {
-      length += (point_position(mesh, curve.points[i + 1]) - point_position(mesh, curve.points[i])).norm();
+      length += (point_position(mesh, curve.points[i + 1]) - point_position(mesh, curve.points[i]))
+                    .norm();
       continue;
     }
     const Eigen::Vector2d pa = a[0] * corners[0] + a[1] * corners[1] + a[2] * corners[2];
@@ -163,7 +162,8 @@ double curve_length(const GeodesicMesh& mesh, const SurfaceCurve& curve) {
 double curve_length_3d(const GeodesicMesh& mesh, const SurfaceCurve& curve) {
   double length = 0.0;
   for (size_t i = 0; i + 1 < curve.points.size(); ++i) {
-    length += (point_position(mesh, curve.points[i + 1]) - point_position(mesh, curve.points[i])).norm();
+    length +=
+        (point_position(mesh, curve.points[i + 1]) - point_position(mesh, curve.points[i])).norm();
   }
   return length;
 }
@@ -189,7 +189,8 @@ Status validate_curve(const GeodesicMesh& mesh, const SurfaceCurve& curve, Diagn
   for (size_t i = 0; i < segments; ++i) {
     const uint32_t f = curve.segment_faces[i];
     if (f >= mesh.face_count()) {
-      return diag.fail(Status::kInvalidArgument, "curve: segment %zu has face %u out of range", i, f);
+      return diag.fail(Status::kInvalidArgument, "curve: segment %zu has face %u out of range", i,
+                       f);
     }
     if (!point_on_face(mesh, curve.points[i], f) || !point_on_face(mesh, curve.points[i + 1], f)) {
       return diag.fail(Status::kInvalidArgument,

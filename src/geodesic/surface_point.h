@@ -23,8 +23,8 @@ enum class PointKind : uint8_t { kVertex = 0, kEdge = 1, kFace = 2 };
 
 struct SurfacePoint {
   PointKind kind = PointKind::kVertex;
-  uint32_t index = kNone;  // vertex, half-edge or face
-  double t = 0.0;          // kEdge: position along the half-edge
+  uint32_t index = kNone;            // vertex, half-edge or face
+  double t = 0.0;                    // kEdge: position along the half-edge
   double bary[3] = {0.0, 0.0, 0.0};  // kFace
 
   static SurfacePoint vertex(uint32_t v) {

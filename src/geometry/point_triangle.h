@@ -11,8 +11,12 @@ namespace ssm::geometry {
 // Where on the triangle the closest point lies; decides which pseudonormal signs the distance.
 enum class TriangleFeature : unsigned char {
   kFace = 0,
-  kVertex0, kVertex1, kVertex2,
-  kEdge01, kEdge12, kEdge20,
+  kVertex0,
+  kVertex1,
+  kVertex2,
+  kEdge01,
+  kEdge12,
+  kEdge20,
 };
 
 struct TrianglePoint {

@@ -47,8 +47,10 @@ Status parse_inrimage(std::string_view bytes, const char* name, Image* out, Diag
                       const ImageReadOptions& options) {
   out->clear();
   if (bytes.substr(0, kMagic.size()) != kMagic) {
-    return diag.fail(Status::kMalformed, "%s: does not start with '#INRIMAGE-4#{' (not an "
-                     "Inrimage file)", name);
+    return diag.fail(Status::kMalformed,
+                     "%s: does not start with '#INRIMAGE-4#{' (not an "
+                     "Inrimage file)",
+                     name);
   }
   const size_t search = std::min(bytes.size(), kMaxHeaderBytes);
   const size_t end = bytes.substr(0, search).find(std::string("\n") + std::string(kEnd));
@@ -87,8 +89,8 @@ Status parse_inrimage(std::string_view bytes, const char* name, Image* out, Diag
       if (ec != std::errc() || ptr != value.data() + value.size() || parsed < 1 ||
           parsed >= limit) {
         return diag.fail(Status::kMalformed,
-                         "%s: header line %zu '%.*s=%.*s': expected an integer in [1, %llu)",
-                         name, line_number, shown(key), key.data(), shown(value), value.data(),
+                         "%s: header line %zu '%.*s=%.*s': expected an integer in [1, %llu)", name,
+                         line_number, shown(key), key.data(), shown(value), value.data(),
                          static_cast<unsigned long long>(limit));
       }
       *target = parsed;
@@ -149,8 +151,9 @@ Status parse_inrimage(std::string_view bytes, const char* name, Image* out, Diag
   {
     const auto [ptr, ec] =
         std::from_chars(pixsize_text.data(), pixsize_text.data() + pixsize_text.size(), bits);
-    if (pixsize_text.empty() || ec != std::errc() || trim(std::string_view(ptr, static_cast<size_t>(
-                                    pixsize_text.data() + pixsize_text.size() - ptr))) != "bits") {
+    if (pixsize_text.empty() || ec != std::errc() ||
+        trim(std::string_view(
+            ptr, static_cast<size_t>(pixsize_text.data() + pixsize_text.size() - ptr))) != "bits") {
       return diag.fail(Status::kMalformed, "%s: PIXSIZE='%.*s' (expected 'N bits')", name,
                        shown(pixsize_text), pixsize_text.data());
     }
@@ -181,14 +184,13 @@ Status parse_inrimage(std::string_view bytes, const char* name, Image* out, Diag
     values *= factor;
   }
   if (values == UINT64_MAX || values * bytes_per_value != available) {
-    return diag.fail(Status::kMalformed,
-                     "%s: the header says %llu x %llu x %llu x %llu values of %u bits, the file "
-                     "has %llu data bytes after the %zu-byte header",
-                     name, static_cast<unsigned long long>(dims[0]),
-                     static_cast<unsigned long long>(dims[1]),
-                     static_cast<unsigned long long>(dims[2]),
-                     static_cast<unsigned long long>(dims[3]), bits,
-                     static_cast<unsigned long long>(available), header_size);
+    return diag.fail(
+        Status::kMalformed,
+        "%s: the header says %llu x %llu x %llu x %llu values of %u bits, the file "
+        "has %llu data bytes after the %zu-byte header",
+        name, static_cast<unsigned long long>(dims[0]), static_cast<unsigned long long>(dims[1]),
+        static_cast<unsigned long long>(dims[2]), static_cast<unsigned long long>(dims[3]), bits,
+        static_cast<unsigned long long>(available), header_size);
   }
   Image image;
   image.dimension = dims[2] == 1 ? 2 : 3;
@@ -208,10 +210,16 @@ Status parse_inrimage(std::string_view bytes, const char* name, Image* out, Diag
       case PixelType::kUInt8: v[i] = load<uint8_t>(p + i, big_endian); break;
       case PixelType::kInt16: v[i] = load<int16_t>(p + 2 * i, big_endian); break;
       case PixelType::kUInt16: v[i] = load<uint16_t>(p + 2 * i, big_endian); break;
-      case PixelType::kInt32: v[i] = static_cast<float>(load<int32_t>(p + 4 * i, big_endian)); break;
-      case PixelType::kUInt32: v[i] = static_cast<float>(load<uint32_t>(p + 4 * i, big_endian)); break;
+      case PixelType::kInt32:
+        v[i] = static_cast<float>(load<int32_t>(p + 4 * i, big_endian));
+        break;
+      case PixelType::kUInt32:
+        v[i] = static_cast<float>(load<uint32_t>(p + 4 * i, big_endian));
+        break;
       case PixelType::kFloat32: v[i] = load<float>(p + 4 * i, big_endian); break;
-      case PixelType::kFloat64: v[i] = static_cast<float>(load<double>(p + 8 * i, big_endian)); break;
+      case PixelType::kFloat64:
+        v[i] = static_cast<float>(load<double>(p + 8 * i, big_endian));
+        break;
     }
     if (!options.allow_non_finite && !std::isfinite(v[i])) {
       return diag.fail(Status::kNonFinite, "%s: value %zu is %g (non-finite%s)", name, i,

@@ -18,8 +18,8 @@ Status extract_isosurface(const Image& image, double level, int channel, Isosurf
                      image.dimension);
   }
   if (channel < 0 || channel >= image.channels) {
-    return diag.fail(Status::kInvalidArgument, "isosurface: channel %d, the image has %d",
-                     channel, image.channels);
+    return diag.fail(Status::kInvalidArgument, "isosurface: channel %d, the image has %d", channel,
+                     image.channels);
   }
   if (!std::isfinite(level)) {
     return diag.fail(Status::kInvalidArgument, "isosurface: the level %g is not finite", level);
@@ -27,8 +27,8 @@ Status extract_isosurface(const Image& image, double level, int channel, Isosurf
   const size_t nx = image.size[0], ny = image.size[1], nz = image.size[2];
   auto id = [&](size_t x, size_t y, size_t z) { return (z * ny + y) * nx + x; };
   auto value = [&](uint64_t i) {
-    return static_cast<double>(image.values[i * static_cast<size_t>(image.channels) +
-                                            static_cast<size_t>(channel)]);
+    return static_cast<double>(
+        image.values[i * static_cast<size_t>(image.channels) + static_cast<size_t>(channel)]);
   };
   auto position = [&](uint64_t i) {
     const double index[3] = {static_cast<double>(i % nx), static_cast<double>(i / nx % ny),
@@ -108,8 +108,8 @@ Status extract_isosurface(const Image& image, double level, int channel, Isosurf
           }
           if (overflow) {
             return diag.fail(Status::kOutOfMemory,
-                             "isosurface: more than 2^32 - 1 vertices (image %zu x %zu x %zu)",
-                             nx, ny, nz);
+                             "isosurface: more than 2^32 - 1 vertices (image %zu x %zu x %zu)", nx,
+                             ny, nz);
           }
         }
       }

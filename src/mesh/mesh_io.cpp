@@ -115,7 +115,8 @@ Status check_cell_ids(const char* path, const char* kind, const VtkCells& cells,
       const int64_t id = cells.connectivity[k];
       if (id < 0 || static_cast<uint64_t>(id) >= points) {
         return diag.fail(Status::kMalformed,
-                         "%s: %s cell %zu refers to point %" PRId64 ", out of range (the file has "
+                         "%s: %s cell %zu refers to point %" PRId64
+                         ", out of range (the file has "
                          "%zu points)",
                          path, kind, c, id, points);
       }
@@ -269,8 +270,8 @@ Status finish_read(const char* path, TriangleMesh* out, const ReadOptions& optio
   if (options.allow_point_cloud && out->face_count() == 0 && out->vertex_count() > 0) {
     for (size_t i = 0; i < out->positions.size(); ++i) {
       if (!std::isfinite(out->positions[i])) {
-        return diag.fail(Status::kNonFinite, "%s: point %zu has a non-finite coordinate (%g)", path, i / 3,
-                         static_cast<double>(out->positions[i]));
+        return diag.fail(Status::kNonFinite, "%s: point %zu has a non-finite coordinate (%g)", path,
+                         i / 3, static_cast<double>(out->positions[i]));
       }
     }
     return Status::kOk;
@@ -286,20 +287,13 @@ Status finish_read(const char* path, TriangleMesh* out, const ReadOptions& optio
 
 const char* mesh_format_name(MeshFormat format) {
   switch (format) {
-    case MeshFormat::kPly:
-      return "ply";
-    case MeshFormat::kObj:
-      return "obj";
-    case MeshFormat::kStl:
-      return "stl";
-    case MeshFormat::kOff:
-      return "off";
-    case MeshFormat::kVtk:
-      return "vtk";
-    case MeshFormat::kVtp:
-      return "vtp";
-    case MeshFormat::kUnknown:
-      break;
+    case MeshFormat::kPly: return "ply";
+    case MeshFormat::kObj: return "obj";
+    case MeshFormat::kStl: return "stl";
+    case MeshFormat::kOff: return "off";
+    case MeshFormat::kVtk: return "vtk";
+    case MeshFormat::kVtp: return "vtp";
+    case MeshFormat::kUnknown: break;
   }
   return "unknown";
 }
@@ -308,9 +302,8 @@ MeshFormat mesh_format_from_path(const char* path) {
   if (path == nullptr) {
     return MeshFormat::kUnknown;
   }
-  for (MeshFormat format :
-       {MeshFormat::kPly, MeshFormat::kObj, MeshFormat::kStl, MeshFormat::kOff, MeshFormat::kVtk,
-        MeshFormat::kVtp}) {
+  for (MeshFormat format : {MeshFormat::kPly, MeshFormat::kObj, MeshFormat::kStl, MeshFormat::kOff,
+                            MeshFormat::kVtk, MeshFormat::kVtp}) {
     const std::string suffix = std::string(".") + mesh_format_name(format);
     if (ends_with_ignoring_case(path, suffix.c_str())) {
       return format;

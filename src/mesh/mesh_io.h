@@ -81,7 +81,7 @@ struct ReadReport {
   size_t vtk_vertex_cells = 0;
   size_t vtk_strip_cells = 0;  // triangle strips (triangulated, counted in file_faces too)
   size_t vtk_skipped_arrays = 0;
-  bool compressed = false;     // .vtp with zlib-compressed arrays
+  bool compressed = false;  // .vtp with zlib-compressed arrays
   ValidationReport validation;
 };
 

@@ -156,19 +156,14 @@ PlyType ply_type(std::string_view name) {
 uint64_t ply_size(PlyType type) {
   switch (type) {
     case PlyType::kInt8:
-    case PlyType::kUint8:
-      return 1;
+    case PlyType::kUint8: return 1;
     case PlyType::kInt16:
-    case PlyType::kUint16:
-      return 2;
+    case PlyType::kUint16: return 2;
     case PlyType::kInt32:
     case PlyType::kUint32:
-    case PlyType::kFloat32:
-      return 4;
-    case PlyType::kFloat64:
-      return 8;
-    case PlyType::kNone:
-      break;
+    case PlyType::kFloat32: return 4;
+    case PlyType::kFloat64: return 8;
+    case PlyType::kNone: break;
   }
   return 0;
 }
@@ -748,18 +743,13 @@ Status preflight_mesh_file(const char* path, std::string_view bytes, MeshFormat 
     return empty_file(path, diag);
   }
   switch (format) {
-    case MeshFormat::kPly:
-      return preflight_ply(path, bytes, result, diag);
-    case MeshFormat::kOff:
-      return preflight_off(path, bytes, result, diag);
-    case MeshFormat::kObj:
-      return preflight_obj(path, bytes, result, diag);
-    case MeshFormat::kStl:
-      return preflight_stl(path, bytes, result, diag);
+    case MeshFormat::kPly: return preflight_ply(path, bytes, result, diag);
+    case MeshFormat::kOff: return preflight_off(path, bytes, result, diag);
+    case MeshFormat::kObj: return preflight_obj(path, bytes, result, diag);
+    case MeshFormat::kStl: return preflight_stl(path, bytes, result, diag);
     case MeshFormat::kVtk:  // VTK files are checked by their own readers (mesh/vtk_polydata.h)
     case MeshFormat::kVtp:
-    case MeshFormat::kUnknown:
-      break;
+    case MeshFormat::kUnknown: break;
   }
   return diag.fail(Status::kUnsupported, "%s: unknown mesh format", path);
 }

@@ -61,8 +61,8 @@ class SoupBuilder {
 };
 
 float little_endian_float(const unsigned char* b) {
-  const uint32_t bits = uint32_t{b[0]} | uint32_t{b[1]} << 8 | uint32_t{b[2]} << 16 |
-                        uint32_t{b[3]} << 24;
+  const uint32_t bits =
+      uint32_t{b[0]} | uint32_t{b[1]} << 8 | uint32_t{b[2]} << 16 | uint32_t{b[3]} << 24;
   float value;
   std::memcpy(&value, &bits, sizeof value);
   return value;

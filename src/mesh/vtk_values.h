@@ -27,19 +27,15 @@ enum class ValueType {
 inline size_t value_size(ValueType type) {
   switch (type) {
     case ValueType::kInt8:
-    case ValueType::kUInt8:
-      return 1;
+    case ValueType::kUInt8: return 1;
     case ValueType::kInt16:
-    case ValueType::kUInt16:
-      return 2;
+    case ValueType::kUInt16: return 2;
     case ValueType::kInt32:
     case ValueType::kUInt32:
-    case ValueType::kFloat32:
-      return 4;
+    case ValueType::kFloat32: return 4;
     case ValueType::kInt64:
     case ValueType::kUInt64:
-    case ValueType::kFloat64:
-      return 8;
+    case ValueType::kFloat64: return 8;
   }
   return 1;
 }
@@ -60,22 +56,14 @@ inline uint64_t load_unsigned(const uint8_t* p, size_t size, bool big_endian) {
 inline double load_as_double(const uint8_t* p, ValueType type, bool big_endian) {
   const uint64_t bits = load_unsigned(p, value_size(type), big_endian);
   switch (type) {
-    case ValueType::kInt8:
-      return static_cast<int8_t>(bits);
-    case ValueType::kUInt8:
-      return static_cast<double>(bits);
-    case ValueType::kInt16:
-      return static_cast<int16_t>(bits);
-    case ValueType::kUInt16:
-      return static_cast<double>(bits);
-    case ValueType::kInt32:
-      return static_cast<int32_t>(bits);
-    case ValueType::kUInt32:
-      return static_cast<double>(bits);
-    case ValueType::kInt64:
-      return static_cast<double>(static_cast<int64_t>(bits));
-    case ValueType::kUInt64:
-      return static_cast<double>(bits);
+    case ValueType::kInt8: return static_cast<int8_t>(bits);
+    case ValueType::kUInt8: return static_cast<double>(bits);
+    case ValueType::kInt16: return static_cast<int16_t>(bits);
+    case ValueType::kUInt16: return static_cast<double>(bits);
+    case ValueType::kInt32: return static_cast<int32_t>(bits);
+    case ValueType::kUInt32: return static_cast<double>(bits);
+    case ValueType::kInt64: return static_cast<double>(static_cast<int64_t>(bits));
+    case ValueType::kUInt64: return static_cast<double>(bits);
     case ValueType::kFloat32: {
       const uint32_t word = static_cast<uint32_t>(bits);
       float f;
@@ -96,18 +84,10 @@ inline double load_as_double(const uint8_t* p, ValueType type, bool big_endian) 
 inline bool load_as_int64(const uint8_t* p, ValueType type, bool big_endian, int64_t* out) {
   const uint64_t bits = load_unsigned(p, value_size(type), big_endian);
   switch (type) {
-    case ValueType::kInt8:
-      *out = static_cast<int8_t>(bits);
-      return true;
-    case ValueType::kInt16:
-      *out = static_cast<int16_t>(bits);
-      return true;
-    case ValueType::kInt32:
-      *out = static_cast<int32_t>(bits);
-      return true;
-    case ValueType::kInt64:
-      *out = static_cast<int64_t>(bits);
-      return true;
+    case ValueType::kInt8: *out = static_cast<int8_t>(bits); return true;
+    case ValueType::kInt16: *out = static_cast<int16_t>(bits); return true;
+    case ValueType::kInt32: *out = static_cast<int32_t>(bits); return true;
+    case ValueType::kInt64: *out = static_cast<int64_t>(bits); return true;
     case ValueType::kUInt8:
     case ValueType::kUInt16:
     case ValueType::kUInt32:
@@ -116,8 +96,7 @@ inline bool load_as_int64(const uint8_t* p, ValueType type, bool big_endian, int
       *out = static_cast<int64_t>(bits);
       return true;
     case ValueType::kFloat32:
-    case ValueType::kFloat64:
-      return false;
+    case ValueType::kFloat64: return false;
   }
   return false;
 }

@@ -635,13 +635,16 @@ Status VtpReader::read_doubles(int element, uint64_t tuples, uint64_t components
   const uint64_t count = tuples * components;
   const std::string* format = e.find("format");
   if (format != nullptr && *format == "ascii") {
-    return read_ascii(e, label, count, [type](std::string_view token, double* value) {
-      int64_t integer = 0;
-      if (vtk::is_floating(type)) return vtk::parse_double(token, value);
-      if (!vtk::parse_int64(token, &integer)) return false;
-      *value = static_cast<double>(integer);
-      return true;
-    }, out);
+    return read_ascii(
+        e, label, count,
+        [type](std::string_view token, double* value) {
+          int64_t integer = 0;
+          if (vtk::is_floating(type)) return vtk::parse_double(token, value);
+          if (!vtk::parse_int64(token, &integer)) return false;
+          *value = static_cast<double>(integer);
+          return true;
+        },
+        out);
   }
   out_->binary = true;
   const size_t size = vtk::value_size(type);
@@ -880,23 +883,12 @@ std::string xml_escape(std::string_view text) {
   std::string out;
   for (char c : text) {
     switch (c) {
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '&':
-        out += "&amp;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      case '\'':
-        out += "&apos;";
-        break;
-      default:
-        out.push_back(c);
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '&': out += "&amp;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&apos;"; break;
+      default: out.push_back(c);
     }
   }
   return out;

@@ -26,11 +26,11 @@
 namespace ssm::model {
 
 struct BuildOptions {
-  bool align = true;               // false: the shapes are already in one frame
-  ProcrustesOptions alignment;     // kind (default similarity), point weights, tolerance
-  PcaOptions pca;                  // route, max_modes, variance_fraction
-  std::string builder = "ssmkit";  // provenance: the program or person that built the model
-  std::vector<std::string> inputs; // provenance: the shapes' sources, in order (e.g. file names)
+  bool align = true;                // false: the shapes are already in one frame
+  ProcrustesOptions alignment;      // kind (default similarity), point weights, tolerance
+  PcaOptions pca;                   // route, max_modes, variance_fraction
+  std::string builder = "ssmkit";   // provenance: the program or person that built the model
+  std::vector<std::string> inputs;  // provenance: the shapes' sources, in order (e.g. file names)
   // provenance: the build date (ISO 8601). Empty = now; fix it (e.g. from SOURCE_DATE_EPOCH) for
   // a model file that is reproducible bit for bit.
   std::string date;
@@ -40,9 +40,9 @@ struct BuildReport {
   int alignment_iterations = 0;
   double alignment_change = 0;  // the last relative change of the mean
   PcaRoute pca_route = PcaRoute::kAuto;
-  size_t rank = 0;              // modes of non-zero variance
-  size_t modes = 0;             // modes kept
-  double variance_kept = 0;     // their fraction of the total variance
+  size_t rank = 0;           // modes of non-zero variance
+  size_t modes = 0;          // modes kept
+  double variance_kept = 0;  // their fraction of the total variance
   double seconds_alignment = 0;
   double seconds_pca = 0;
 };

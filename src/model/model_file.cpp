@@ -56,9 +56,9 @@ enum SectionKind : uint32_t {
 };
 
 const char* section_name(uint32_t kind) {
-  static constexpr const char* kNames[] = {"?",       "MEAN",    "MODES",           "VARIANCES",
+  static constexpr const char* kNames[] = {"?",         "MEAN",      "MODES",   "VARIANCES",
                                            "TRIANGLES", "LANDMARKS", "REGIONS", "REGION_VERTICES",
-                                           "METADATA", "STRINGS"};
+                                           "METADATA",  "STRINGS"};
   return kind >= 1 && kind <= kModelSectionCount ? kNames[kind] : "unknown";
 }
 
@@ -204,10 +204,11 @@ uint32_t name_length_of(const MetadataRecord& record) { return record.key_length
 // name must not depend on which duplicate it finds. Pairwise, allocation-free; the counts are
 // limited to 4096, so at most ~8.4 million comparisons, most ending at the length.
 template <typename Record>
-Status check_unique_names(const ModelView& view, std::span<const Record> records,
-                          const char* owner, Diagnostics& diag) {
+Status check_unique_names(const ModelView& view, std::span<const Record> records, const char* owner,
+                          Diagnostics& diag) {
   for (size_t i = 1; i < records.size(); ++i) {
-    const std::string_view name = view.string(name_offset_of(records[i]), name_length_of(records[i]));
+    const std::string_view name =
+        view.string(name_offset_of(records[i]), name_length_of(records[i]));
     for (size_t j = 0; j < i; ++j) {
       if (name_length_of(records[j]) == name.size() &&
           view.string(name_offset_of(records[j]), name_length_of(records[j])) == name) {
@@ -278,16 +279,16 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
                      kWhat);
   }
   const size_t size = bytes.size();
-  if (size >= sizeof kModelMagic && std::memcmp(bytes.data(), kModelMagic, sizeof kModelMagic) != 0) {
+  if (size >= sizeof kModelMagic &&
+      std::memcmp(bytes.data(), kModelMagic, sizeof kModelMagic) != 0) {
     return diag.fail(Status::kMalformed,
                      "%s: not an ssmkit model (the first 8 bytes are not the .ssm magic "
                      "89 53 53 4D 0D 0A 1A 0A)",
                      kWhat);
   }
   if (size < kModelHeaderSize) {
-    return diag.fail(Status::kMalformed,
-                     "%s: truncated: %zu bytes, but the header alone has %zu", kWhat, size,
-                     kModelHeaderSize);
+    return diag.fail(Status::kMalformed, "%s: truncated: %zu bytes, but the header alone has %zu",
+                     kWhat, size, kModelHeaderSize);
   }
   if (reinterpret_cast<uintptr_t>(bytes.data()) % alignof(float) != 0) {
     return diag.fail(Status::kInvalidArgument,
@@ -352,8 +353,8 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
     return diag.fail(Status::kMalformed, "%s: section_count is %u, expected %zu", kWhat,
                      section_count, kModelSectionCount);
   }
-  SSM_TRY(check_count(training_shape_count, 0, kMaxModelTrainingShapes, "training_shape_count",
-                      diag));
+  SSM_TRY(
+      check_count(training_shape_count, 0, kMaxModelTrainingShapes, "training_shape_count", diag));
   if (training_shape_count != 0 && mode_count > training_shape_count - 1) {
     return diag.fail(Status::kMalformed,
                      "%s: %u modes from %u training shapes (at most n - 1 = %u are possible)",
@@ -378,8 +379,8 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
   }
   if (file_size < kDirectoryEnd) {
     return diag.fail(Status::kMalformed,
-                     "%s: truncated: %llu bytes cannot hold the %zu-entry section directory",
-                     kWhat, static_cast<unsigned long long>(file_size), kModelSectionCount);
+                     "%s: truncated: %llu bytes cannot hold the %zu-entry section directory", kWhat,
+                     static_cast<unsigned long long>(file_size), kModelSectionCount);
   }
   const uint32_t stored_payload_crc = load<uint32_t>(data + kPayloadCrcAt);
   const uint32_t payload_crc = crc32c(data + kModelHeaderSize, payload_size);
@@ -490,8 +491,8 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
     }
     if (k > 0 && variance > result.variances[k - 1]) {
       return diag.fail(Status::kMalformed,
-                       "%s: VARIANCES are not sorted: [%u] = %g is larger than [%u] = %g", kWhat,
-                       k, static_cast<double>(variance), k - 1,
+                       "%s: VARIANCES are not sorted: [%u] = %g is larger than [%u] = %g", kWhat, k,
+                       static_cast<double>(variance), k - 1,
                        static_cast<double>(result.variances[k - 1]));
     }
   }
@@ -530,14 +531,13 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
         return diag.fail(Status::kMalformed,
                          "%s: landmark %zu (%s) is a vertex landmark with barycentric weights "
                          "(%g, %g, %g); they must be (1, 0, 0)",
-                         kWhat, i, result.c_string(landmark.name_offset),
-                         static_cast<double>(w[0]), static_cast<double>(w[1]),
-                         static_cast<double>(w[2]));
+                         kWhat, i, result.c_string(landmark.name_offset), static_cast<double>(w[0]),
+                         static_cast<double>(w[1]), static_cast<double>(w[2]));
       }
     } else if (landmark.kind == static_cast<uint32_t>(LandmarkKind::kSurfacePoint)) {
       if (landmark.element >= triangle_count) {
-        return diag.fail(Status::kMalformed, "%s: landmark %zu (%s) is on triangle %u of %u",
-                         kWhat, i, result.c_string(landmark.name_offset), landmark.element,
+        return diag.fail(Status::kMalformed, "%s: landmark %zu (%s) is on triangle %u of %u", kWhat,
+                         i, result.c_string(landmark.name_offset), landmark.element,
                          triangle_count);
       }
       const double sum = double{w[0]} + w[1] + w[2];
@@ -547,9 +547,8 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
         return diag.fail(Status::kMalformed,
                          "%s: landmark %zu (%s) has barycentric weights (%g, %g, %g): each must "
                          "be in [0, 1] and they must sum to 1",
-                         kWhat, i, result.c_string(landmark.name_offset),
-                         static_cast<double>(w[0]), static_cast<double>(w[1]),
-                         static_cast<double>(w[2]));
+                         kWhat, i, result.c_string(landmark.name_offset), static_cast<double>(w[0]),
+                         static_cast<double>(w[1]), static_cast<double>(w[2]));
       }
     } else {
       return diag.fail(Status::kMalformed,
@@ -560,8 +559,8 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
   uint64_t next_first = 0;
   for (size_t i = 0; i < result.regions.size(); ++i) {
     const RegionRecord& region = result.regions[i];
-    SSM_TRY(check_string(result.strings, region.name_offset, region.name_length, false, "region",
-                         i, "name", diag));
+    SSM_TRY(check_string(result.strings, region.name_offset, region.name_length, false, "region", i,
+                         "name", diag));
     if (region.first != next_first) {
       return diag.fail(Status::kMalformed,
                        "%s: region %zu (%s) starts at %u, expected %llu (regions tile "
@@ -574,27 +573,26 @@ Status open_model_view(std::span<const std::byte> bytes, ModelView* view, Diagno
       return diag.fail(Status::kMalformed,
                        "%s: region %zu (%s) ends at %llu, past the %zu REGION_VERTICES", kWhat, i,
                        result.c_string(region.name_offset),
-                       static_cast<unsigned long long>(next_first),
-                       result.region_vertices.size());
+                       static_cast<unsigned long long>(next_first), result.region_vertices.size());
     }
   }
   if (next_first != result.region_vertices.size()) {
-    return diag.fail(Status::kMalformed,
-                     "%s: the regions use %llu of the %zu REGION_VERTICES", kWhat,
-                     static_cast<unsigned long long>(next_first), result.region_vertices.size());
+    return diag.fail(Status::kMalformed, "%s: the regions use %llu of the %zu REGION_VERTICES",
+                     kWhat, static_cast<unsigned long long>(next_first),
+                     result.region_vertices.size());
   }
   for (size_t i = 0; i < result.region_vertices.size(); ++i) {
     if (result.region_vertices[i] >= point_count) {
-      return diag.fail(Status::kMalformed, "%s: REGION_VERTICES[%zu] is vertex %u of %u", kWhat,
-                       i, result.region_vertices[i], point_count);
+      return diag.fail(Status::kMalformed, "%s: REGION_VERTICES[%zu] is vertex %u of %u", kWhat, i,
+                       result.region_vertices[i], point_count);
     }
   }
   for (size_t i = 0; i < result.metadata.size(); ++i) {
     const MetadataRecord& record = result.metadata[i];
-    SSM_TRY(check_string(result.strings, record.key_offset, record.key_length, false, "metadata",
-                         i, "key", diag));
-    SSM_TRY(check_string(result.strings, record.value_offset, record.value_length, true,
-                         "metadata", i, "value", diag));
+    SSM_TRY(check_string(result.strings, record.key_offset, record.key_length, false, "metadata", i,
+                         "key", diag));
+    SSM_TRY(check_string(result.strings, record.value_offset, record.value_length, true, "metadata",
+                         i, "value", diag));
   }
   SSM_TRY(check_unique_names(result, result.landmarks, "landmark", diag));
   SSM_TRY(check_unique_names(result, result.regions, "region", diag));
@@ -629,8 +627,8 @@ Status check_name(const std::string& name, bool allow_empty, const char* owner, 
                      index);
   }
   if (name.find('\0') != std::string::npos) {
-    return diag.fail(Status::kInvalidArgument, "serialize_model: %s %zu contains a NUL byte",
-                     owner, index);
+    return diag.fail(Status::kInvalidArgument, "serialize_model: %s %zu contains a NUL byte", owner,
+                     index);
   }
   if (name.size() > UINT32_MAX / 2) {
     return diag.fail(Status::kInvalidArgument, "serialize_model: %s %zu is %zu bytes long", owner,
@@ -644,8 +642,8 @@ Status check_unique(const Names& names, const char* owner, Diagnostics& diag) {
   std::set<std::string> seen;
   for (const auto& name : names) {
     if (!seen.insert(name).second) {
-      return diag.fail(Status::kInvalidArgument, "serialize_model: two %ss are named \"%s\"",
-                       owner, name.c_str());
+      return diag.fail(Status::kInvalidArgument, "serialize_model: two %ss are named \"%s\"", owner,
+                       name.c_str());
     }
   }
   return Status::kOk;
@@ -684,8 +682,8 @@ Status serialize_model(const ModelContents& contents, std::vector<std::byte>* by
                      "triangles)",
                      contents.triangles.size(), kMaxModelTriangles);
   }
-  if (contents.landmarks.size() > kMaxModelLandmarks || contents.regions.size() > kMaxModelRegions ||
-      contents.metadata.size() > kMaxModelMetadata) {
+  if (contents.landmarks.size() > kMaxModelLandmarks ||
+      contents.regions.size() > kMaxModelRegions || contents.metadata.size() > kMaxModelMetadata) {
     return diag.fail(Status::kInvalidArgument,
                      "serialize_model: %zu landmarks, %zu regions, %zu metadata entries exceed "
                      "the limits %u, %u, %u",
@@ -747,8 +745,8 @@ Status serialize_model(const ModelContents& contents, std::vector<std::byte>* by
     metadata.push_back(record);
   }
   if (strings.bytes().size() > UINT32_MAX) {
-    return diag.fail(Status::kInvalidArgument, "serialize_model: %zu bytes of strings (limit 4 GiB)",
-                     strings.bytes().size());
+    return diag.fail(Status::kInvalidArgument,
+                     "serialize_model: %zu bytes of strings (limit 4 GiB)", strings.bytes().size());
   }
 
   struct Piece {
@@ -830,8 +828,7 @@ void seal_model_checksums(std::span<std::byte> bytes) {
   store<uint32_t>(bytes.data() + kHeaderCrcAt, crc32c(bytes.data(), kHeaderCrcAt));
 }
 
-Status write_model_file(const std::string& path, const ModelContents& contents,
-                        Diagnostics& diag) {
+Status write_model_file(const std::string& path, const ModelContents& contents, Diagnostics& diag) {
   std::vector<std::byte> bytes;
   SSM_TRY(serialize_model(contents, &bytes, diag));
   return write_file_atomically(
@@ -891,14 +888,16 @@ ModelContents contents_from_view(const ModelView& view) {
   }
   for (size_t i = 0; i < view.regions.size(); ++i) {
     Region region;
-    region.name = std::string(view.string(view.regions[i].name_offset, view.regions[i].name_length));
+    region.name =
+        std::string(view.string(view.regions[i].name_offset, view.regions[i].name_length));
     const auto ids = view.region(i);
     region.vertices.assign(ids.begin(), ids.end());
     contents.regions.push_back(std::move(region));
   }
   for (const auto& record : view.metadata) {
-    contents.metadata.emplace_back(std::string(view.string(record.key_offset, record.key_length)),
-                                   std::string(view.string(record.value_offset, record.value_length)));
+    contents.metadata.emplace_back(
+        std::string(view.string(record.key_offset, record.key_length)),
+        std::string(view.string(record.value_offset, record.value_length)));
   }
   contents.training_shape_count = view.training_shape_count;
   contents.total_variance = view.total_variance;

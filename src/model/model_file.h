@@ -145,9 +145,9 @@ struct ModelView {
   uint32_t mode_count = 0;
   uint32_t training_shape_count = 0;
   double total_variance = 0;
-  std::span<const float> mean;       // 3m
-  std::span<const float> modes;      // 3m * d, column k = mode k
-  std::span<const float> variances;  // d
+  std::span<const float> mean;          // 3m
+  std::span<const float> modes;         // 3m * d, column k = mode k
+  std::span<const float> variances;     // d
   std::span<const uint32_t> triangles;  // 3t
   std::span<const LandmarkRecord> landmarks;
   std::span<const RegionRecord> regions;
@@ -203,7 +203,7 @@ struct ModelView {
 struct Landmark {
   std::string name;
   LandmarkKind kind = LandmarkKind::kVertex;
-  uint32_t element = 0;                  // vertex id, or triangle id for surface points
+  uint32_t element = 0;  // vertex id, or triangle id for surface points
   float barycentric[3] = {1, 0, 0};
 };
 

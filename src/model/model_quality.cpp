@@ -97,7 +97,8 @@ Status check_mode_counts(const std::vector<size_t>& counts, Diagnostics& diag) {
     if (counts[i] == 0 || (i > 0 && counts[i] <= counts[i - 1])) {
       return diag.fail(Status::kInvalidArgument,
                        "model quality: mode counts must be positive and ascending (entry %zu "
-                       "is %zu)", i, counts[i]);
+                       "is %zu)",
+                       i, counts[i]);
     }
   }
   return Status::kOk;
@@ -156,7 +157,8 @@ Status fit_model_to_shape(const Eigen::VectorXd& mean, const Eigen::MatrixXd& mo
       b = (mapped.transpose() * mapped).ldlt().solve(mapped.transpose() * rest_column);
     }
     current = mean + modes * b;
-    const Eigen::Matrix3Xd placed = align ? transform.apply(as_points(current)) : as_points(current);
+    const Eigen::Matrix3Xd placed =
+        align ? transform.apply(as_points(current)) : as_points(current);
     const double error = (placed - target).squaredNorm();
     if (!std::isfinite(error)) {
       return diag.fail(Status::kNonFinite, "fit_model_to_shape: the fit diverged");
@@ -188,8 +190,10 @@ Status evaluate_model_quality(const ModelView& model, std::span<const Eigen::Mat
                        shapes[i].cols(), m);
     }
     if (!shapes[i].allFinite()) {
-      return diag.fail(Status::kNonFinite, "model quality: shape %zu has a NaN or infinite "
-                       "coordinate", i);
+      return diag.fail(Status::kNonFinite,
+                       "model quality: shape %zu has a NaN or infinite "
+                       "coordinate",
+                       i);
     }
   }
   if (check_mode_counts(options.mode_counts, diag) != Status::kOk) return diag.code();
@@ -217,9 +221,8 @@ Status evaluate_model_quality(const ModelView& model, std::span<const Eigen::Mat
   }
 
   SurfaceMeasure measure;
-  if (surfaces &&
-      measure.init(options.threads, model.triangles, static_cast<uint32_t>(m), diag) !=
-          Status::kOk) {
+  if (surfaces && measure.init(options.threads, model.triangles, static_cast<uint32_t>(m), diag) !=
+                      Status::kOk) {
     return diag.code();
   }
   query::HeapScene fitted_scene;
@@ -258,8 +261,7 @@ Status evaluate_model_quality(const ModelView& model, std::span<const Eigen::Mat
       return diag.code();
     }
     for (size_t c = 0; c < loo_counts.size(); ++c) {
-      const auto k = static_cast<Eigen::Index>(std::min<size_t>(loo_counts[c],
-                                                                pca.modes.cols()));
+      const auto k = static_cast<Eigen::Index>(std::min<size_t>(loo_counts[c], pca.modes.cols()));
       Eigen::Matrix3Xd fitted;
       if (fit_model_to_shape(pca.mean, pca.modes.leftCols(k), shapes[left_out], options.align,
                              options.alignment, &fitted, nullptr, diag) != Status::kOk) {
@@ -285,11 +287,13 @@ Status evaluate_model_quality(const ModelView& model, std::span<const Eigen::Mat
   }
 
   // ---- Specificity: random instances against the training shapes in the model frame.
-  const Eigen::VectorXd mean = Eigen::Map<const Eigen::VectorXf>(
-      model.mean.data(), static_cast<Eigen::Index>(3 * m)).cast<double>();
-  const Eigen::MatrixXd modes = Eigen::Map<const Eigen::MatrixXf>(
-      model.modes.data(), static_cast<Eigen::Index>(3 * m), static_cast<Eigen::Index>(d))
-      .cast<double>();
+  const Eigen::VectorXd mean =
+      Eigen::Map<const Eigen::VectorXf>(model.mean.data(), static_cast<Eigen::Index>(3 * m))
+          .cast<double>();
+  const Eigen::MatrixXd modes =
+      Eigen::Map<const Eigen::MatrixXf>(model.modes.data(), static_cast<Eigen::Index>(3 * m),
+                                        static_cast<Eigen::Index>(d))
+          .cast<double>();
   std::vector<Eigen::Matrix3Xd> training(n);
   std::vector<query::HeapScene> training_scenes(surfaces ? n : 0);
   for (size_t i = 0; i < n; ++i) {

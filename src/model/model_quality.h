@@ -46,7 +46,7 @@ struct QualityOptions {
 // mode count.
 struct QualityPoint {
   size_t modes = 0;
-  double point_mean = 0;    // mean point-to-point distance (model units, mm)
+  double point_mean = 0;  // mean point-to-point distance (model units, mm)
   double point_sd = 0;
   double surface_mean = 0;  // mean symmetric surface distance (ASD)
   double surface_sd = 0;

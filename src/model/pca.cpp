@@ -42,18 +42,15 @@ void fix_signs(Eigen::MatrixXd* modes) {
 
 const char* pca_route_name(PcaRoute route) {
   switch (route) {
-    case PcaRoute::kAuto:
-      return "auto";
-    case PcaRoute::kGram:
-      return "gram";
-    case PcaRoute::kDirect:
-      return "direct";
+    case PcaRoute::kAuto: return "auto";
+    case PcaRoute::kGram: return "gram";
+    case PcaRoute::kDirect: return "direct";
   }
   return "unknown";
 }
 
-size_t choose_mode_count(std::span<const double> variances, double total_variance,
-                         size_t max_modes, double variance_fraction) {
+size_t choose_mode_count(std::span<const double> variances, double total_variance, size_t max_modes,
+                         double variance_fraction) {
   size_t limit = variances.size();
   if (max_modes > 0 && max_modes < limit) {
     limit = max_modes;
@@ -138,8 +135,8 @@ Status principal_components(const Eigen::MatrixXd& shapes, const PcaOptions& opt
   }
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(matrix);
   if (eigen.info() != Eigen::Success) {
-    return diag.fail(Status::kNotConverged, "%s: the %td x %td eigensolver did not converge",
-                     kWhat, size, size);
+    return diag.fail(Status::kNotConverged, "%s: the %td x %td eigensolver did not converge", kWhat,
+                     size, size);
   }
   const Eigen::VectorXd& ascending = eigen.eigenvalues();
   const Eigen::Index rank = numerical_rank(ascending, variance_floor);
@@ -157,8 +154,8 @@ Status principal_components(const Eigen::MatrixXd& shapes, const PcaOptions& opt
     all_variances(k) = ascending(size - 1 - k);
   }
   const auto kept = static_cast<Eigen::Index>(
-      choose_mode_count(std::span<const double>(all_variances.data(), rank),
-                        result->total_variance, options.max_modes, options.variance_fraction));
+      choose_mode_count(std::span<const double>(all_variances.data(), rank), result->total_variance,
+                        options.max_modes, options.variance_fraction));
   result->variances = all_variances.head(kept);
 
   // The eigenvectors of the kept variances, largest first.

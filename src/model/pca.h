@@ -33,11 +33,11 @@ struct PcaOptions {
 };
 
 struct PcaResult {
-  Eigen::VectorXd mean;       // 3m
-  Eigen::MatrixXd modes;      // 3m x d, orthonormal columns, sorted by variance
-  Eigen::VectorXd variances;  // d, descending, > 0
-  double total_variance = 0;  // trace of C: the variance of all modes, kept or not
-  size_t rank = 0;            // modes of non-zero variance available before selection
+  Eigen::VectorXd mean;              // 3m
+  Eigen::MatrixXd modes;             // 3m x d, orthonormal columns, sorted by variance
+  Eigen::VectorXd variances;         // d, descending, > 0
+  double total_variance = 0;         // trace of C: the variance of all modes, kept or not
+  size_t rank = 0;                   // modes of non-zero variance available before selection
   PcaRoute route = PcaRoute::kAuto;  // the route actually taken (kGram or kDirect)
 };
 
@@ -58,8 +58,8 @@ inline constexpr double kPcaRelativeVarianceFloor = 1e-14;
 // fraction * total (so at an exact threshold k itself is chosen, not k + 1), capped by
 // max_modes (0 = no cap) and by variances.size(). A relative slack of 1e-12 absorbs rounding in
 // the sums. `variances` must be sorted in descending order.
-size_t choose_mode_count(std::span<const double> variances, double total_variance,
-                         size_t max_modes, double variance_fraction);
+size_t choose_mode_count(std::span<const double> variances, double total_variance, size_t max_modes,
+                         double variance_fraction);
 
 // PCA of the columns of `shapes` (3m x n, n >= 2). Fails with kInvalidArgument on bad sizes
 // or options, kNonFinite on NaN/inf input, kNotConverged if the eigensolver fails, and

@@ -11,22 +11,21 @@ namespace ssm::model {
 namespace {
 
 // Weights normalised to sum 1 (uniform when none are given), validated.
-Status normalised_weights(std::span<const double> given, Eigen::Index point_count,
-                          const char* what, Eigen::VectorXd* out, Diagnostics& diag) {
+Status normalised_weights(std::span<const double> given, Eigen::Index point_count, const char* what,
+                          Eigen::VectorXd* out, Diagnostics& diag) {
   if (given.empty()) {
     *out = Eigen::VectorXd::Constant(point_count, 1.0 / static_cast<double>(point_count));
     return Status::kOk;
   }
   if (static_cast<Eigen::Index>(given.size()) != point_count) {
-    return diag.fail(Status::kInvalidArgument, "%s: %zu weights for %td points", what,
-                     given.size(), point_count);
+    return diag.fail(Status::kInvalidArgument, "%s: %zu weights for %td points", what, given.size(),
+                     point_count);
   }
   double sum = 0;
   for (size_t j = 0; j < given.size(); ++j) {
     if (!std::isfinite(given[j]) || given[j] < 0) {
       return diag.fail(Status::kInvalidArgument,
-                       "%s: weight %zu is %g (weights must be finite and >= 0)", what, j,
-                       given[j]);
+                       "%s: weight %zu is %g (weights must be finite and >= 0)", what, j, given[j]);
     }
     sum += given[j];
   }
@@ -101,12 +100,9 @@ Eigen::Matrix3Xd centred(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& 
 
 const char* transform_kind_name(TransformKind kind) {
   switch (kind) {
-    case TransformKind::kRigid:
-      return "rigid";
-    case TransformKind::kSimilarity:
-      return "similarity";
-    case TransformKind::kAffine:
-      return "affine";
+    case TransformKind::kRigid: return "rigid";
+    case TransformKind::kSimilarity: return "similarity";
+    case TransformKind::kAffine: return "affine";
   }
   return "unknown";
 }
@@ -145,13 +141,14 @@ Status align_pair(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target
     return diag.fail(Status::kNullArgument, "%s: out is NULL", kWhat);
   }
   if (source.cols() != target.cols()) {
-    return diag.fail(Status::kInvalidArgument, "%s: %td source points but %td target points",
-                     kWhat, source.cols(), target.cols());
+    return diag.fail(Status::kInvalidArgument, "%s: %td source points but %td target points", kWhat,
+                     source.cols(), target.cols());
   }
   const Eigen::Index needed = kind == TransformKind::kAffine ? 4 : 1;
   if (source.cols() < needed) {
-    return diag.fail(Status::kInvalidArgument, "%s: %s alignment needs at least %td points, got %td",
-                     kWhat, transform_kind_name(kind), needed, source.cols());
+    return diag.fail(Status::kInvalidArgument,
+                     "%s: %s alignment needs at least %td points, got %td", kWhat,
+                     transform_kind_name(kind), needed, source.cols());
   }
   SSM_TRY(check_finite(source, kWhat, "source", diag));
   SSM_TRY(check_finite(target, kWhat, "target", diag));
@@ -187,8 +184,9 @@ Status generalized_procrustes(std::span<const Eigen::Matrix3Xd> shapes,
   const Eigen::Index point_count = shapes[0].cols();
   const Eigen::Index needed = options.kind == TransformKind::kAffine ? 4 : 1;
   if (point_count < needed) {
-    return diag.fail(Status::kInvalidArgument, "%s: %s alignment needs at least %td points, got %td",
-                     kWhat, transform_kind_name(options.kind), needed, point_count);
+    return diag.fail(Status::kInvalidArgument,
+                     "%s: %s alignment needs at least %td points, got %td", kWhat,
+                     transform_kind_name(options.kind), needed, point_count);
   }
   for (size_t i = 0; i < shapes.size(); ++i) {
     if (shapes[i].cols() != point_count) {

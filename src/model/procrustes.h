@@ -47,20 +47,20 @@ void rotation_scale_from_moments(const Eigen::Matrix3d& covariance, double sourc
 
 struct ProcrustesOptions {
   TransformKind kind = TransformKind::kSimilarity;
-  std::vector<double> weights;   // per point (e.g. vertex areas); empty = uniform
-  double tolerance = 1e-8;       // stop when RMS change of the mean / RMS radius of the mean < this
+  std::vector<double> weights;  // per point (e.g. vertex areas); empty = uniform
+  double tolerance = 1e-8;      // stop when RMS change of the mean / RMS radius of the mean < this
   int max_iterations = 100;
-  size_t reference = 0;          // the shape used as the first estimate of the mean (step 2)
+  size_t reference = 0;  // the shape used as the first estimate of the mean (step 2)
 };
 
 struct ProcrustesResult {
-  std::vector<Eigen::Matrix3Xd> aligned;     // aligned[i] = transforms[i].apply(shapes[i])
+  std::vector<Eigen::Matrix3Xd> aligned;  // aligned[i] = transforms[i].apply(shapes[i])
   std::vector<AffineTransform> transforms;
-  Eigen::Matrix3Xd mean;                     // the normalised mean the shapes were aligned to
+  Eigen::Matrix3Xd mean;  // the normalised mean the shapes were aligned to
   int iterations = 0;
   bool converged = false;
-  double mean_change = 0;                    // the last relative change of the mean
-  std::vector<double> cost;                  // D of eq. 4.6 after each iteration (weighted)
+  double mean_change = 0;    // the last relative change of the mean
+  std::vector<double> cost;  // D of eq. 4.6 after each iteration (weighted)
 };
 
 // Generalized Procrustes analysis (Alg. 4.1). Each iteration aligns every input shape to the

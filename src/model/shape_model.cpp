@@ -36,8 +36,8 @@ void mean_plus_modes(const float* mean, const float* modes, Eigen::Index rows, c
   const auto mode = [&](Eigen::Index k) { return VectorMapF(modes + k * rows, rows); };
   Eigen::Index k = 0;
   for (; k + 4 <= d; k += 4) {
-    result += b[k] * mode(k) + b[k + 1] * mode(k + 1) + b[k + 2] * mode(k + 2) +
-              b[k + 3] * mode(k + 3);
+    result +=
+        b[k] * mode(k) + b[k + 1] * mode(k + 1) + b[k + 2] * mode(k + 2) + b[k + 3] * mode(k + 3);
   }
   for (; k < d; ++k) {
     result += b[k] * mode(k);
@@ -68,8 +68,7 @@ Status align_points(const float* from, const float* to, size_t count, bool with_
   variance /= static_cast<double>(count);
   if (!(variance > 1e-20 * (from_centroid.squaredNorm() + 1))) {
     return diag.fail(Status::kInvalidArgument,
-                     "the %zu given points all lie at one place: the pose is undefined",
-                     count);
+                     "the %zu given points all lie at one place: the pose is undefined", count);
   }
   rotation_scale_from_moments(covariance, variance, with_scale, &out->rotation, &out->scale);
   out->translation = to_centroid - out->scale * (out->rotation * from_centroid);
@@ -119,9 +118,8 @@ Status model_instance(const ModelView& view, std::span<const float> weights,
                      weights.size(), view.mode_count);
   }
   if (points.size() < dim) {
-    return diag.fail(Status::kBufferTooSmall,
-                     "the output holds %zu floats; %u points need %zu", points.size(),
-                     view.point_count, dim);
+    return diag.fail(Status::kBufferTooSmall, "the output holds %zu floats; %u points need %zu",
+                     points.size(), view.point_count, dim);
   }
   if (!all_finite(weights)) {
     return diag.fail(Status::kNonFinite, "the weights contain NaN or infinity");
@@ -405,11 +403,10 @@ Status Projector::project(std::span<const float> points, std::span<const uint32_
   if (points.size() != 3 * count) {
     return ids.empty()
                ? diag.fail(Status::kInvalidArgument,
-                           "%zu floats for a complete shape of %u points (need %zu)",
-                           points.size(), m, 3 * count)
+                           "%zu floats for a complete shape of %u points (need %zu)", points.size(),
+                           m, 3 * count)
                : diag.fail(Status::kInvalidArgument,
-                           "%zu floats for %zu point ids (need 3 per point)",
-                           points.size(), count);
+                           "%zu floats for %zu point ids (need 3 per point)", points.size(), count);
   }
   if (weights.size() < d) {
     return diag.fail(Status::kBufferTooSmall, "room for %zu weights; the model has %u modes",
@@ -452,8 +449,7 @@ Status Projector::project(std::span<const float> points, std::span<const uint32_
                                  "has %u)",
                                  id, j, m)
                      : diag.fail(Status::kInvalidArgument,
-                                 "point id %u appears twice (entries before and at %zu)",
-                                 id, j);
+                                 "point id %u appears twice (entries before and at %zu)", id, j);
     }
     observed_[id] = 1;
   }
@@ -528,8 +524,8 @@ Status Projector::project(std::span<const float> points, std::span<const uint32_
     double sum = 0;
     for (size_t j = 0; j < count; ++j) {
       const Eigen::Vector3d model_point = Eigen::Vector3f(fitted_ + 3 * j).cast<double>();
-      sum += (transform.apply(model_point) - Eigen::Vector3f(x + 3 * j).cast<double>())
-                 .squaredNorm();
+      sum +=
+          (transform.apply(model_point) - Eigen::Vector3f(x + 3 * j).cast<double>()).squaredNorm();
     }
     projection->transform = transform;
     projection->rms_residual = std::sqrt(sum / static_cast<double>(count));

@@ -69,12 +69,12 @@ struct ProjectOptions {
 };
 
 struct Projection {
-  Similarity transform;      // model frame -> points' frame (identity for Pose::kNone)
-  double rms_residual = 0;   // RMS of |T(S(b))_j - x_j| over the given points
+  Similarity transform;     // model frame -> points' frame (identity for Pose::kNone)
+  double rms_residual = 0;  // RMS of |T(S(b))_j - x_j| over the given points
   double mahalanobis = 0;
   double log_density = 0;
-  uint32_t iterations = 0;   // 1 for Pose::kNone
-  bool converged = false;    // the tolerance was met (always true for Pose::kNone)
+  uint32_t iterations = 0;  // 1 for Pose::kNone
+  bool converged = false;   // the tolerance was met (always true for Pose::kNone)
 };
 
 // Projection of a shape onto the model: the weights b (and pose T) that explain given points

@@ -76,16 +76,19 @@ Status solve_multifrontal(const Eigen::SparseMatrix<double>& matrix,
   if (x == nullptr) return diag.fail(Status::kNullArgument, "multifrontal LU: x is null");
   const Eigen::Index n = matrix.rows();
   if (matrix.cols() != n || rhs.rows() != n) {
-    return diag.fail(Status::kInvalidArgument,
-                     "multifrontal LU: the matrix is %td x %td and the right-hand side has %td rows",
-                     static_cast<ptrdiff_t>(n), static_cast<ptrdiff_t>(matrix.cols()),
-                     static_cast<ptrdiff_t>(rhs.rows()));
+    return diag.fail(
+        Status::kInvalidArgument,
+        "multifrontal LU: the matrix is %td x %td and the right-hand side has %td rows",
+        static_cast<ptrdiff_t>(n), static_cast<ptrdiff_t>(matrix.cols()),
+        static_cast<ptrdiff_t>(rhs.rows()));
   }
   if (!matrix.isCompressed()) {
-    return diag.fail(Status::kInvalidArgument, "multifrontal LU: the matrix is not in compressed form");
+    return diag.fail(Status::kInvalidArgument,
+                     "multifrontal LU: the matrix is not in compressed form");
   }
   if (n >= std::numeric_limits<MUMPS_INT>::max()) {
-    return diag.fail(Status::kInvalidArgument, "multifrontal LU: %td unknowns do not fit MUMPS's 32-bit indices",
+    return diag.fail(Status::kInvalidArgument,
+                     "multifrontal LU: %td unknowns do not fit MUMPS's 32-bit indices",
                      static_cast<ptrdiff_t>(n));
   }
   MultifrontalTimes local;
@@ -97,7 +100,8 @@ Status solve_multifrontal(const Eigen::SparseMatrix<double>& matrix,
   std::vector<MUMPS_INT> rows(nonzeros), columns(nonzeros);
   std::vector<double> values(matrix.valuePtr(), matrix.valuePtr() + nonzeros);
   for (Eigen::Index column = 0; column < n; ++column) {
-    for (Eigen::Index k = matrix.outerIndexPtr()[column]; k < matrix.outerIndexPtr()[column + 1]; ++k) {
+    for (Eigen::Index k = matrix.outerIndexPtr()[column]; k < matrix.outerIndexPtr()[column + 1];
+         ++k) {
       rows[static_cast<size_t>(k)] = static_cast<MUMPS_INT>(matrix.innerIndexPtr()[k] + 1);
       columns[static_cast<size_t>(k)] = static_cast<MUMPS_INT>(column + 1);
     }
@@ -107,7 +111,8 @@ Status solve_multifrontal(const Eigen::SparseMatrix<double>& matrix,
   const std::lock_guard<std::mutex> guard(mumps_lock());
   Instance mumps;
   if (!mumps.initialised()) {
-    return diag.fail(Status::kNotConverged, "multifrontal LU: MUMPS did not initialise (INFOG(1) = %d)",
+    return diag.fail(Status::kNotConverged,
+                     "multifrontal LU: MUMPS did not initialise (INFOG(1) = %d)",
                      mumps.id().infog[0]);
   }
   DMUMPS_STRUC_C& id = mumps.id();
@@ -128,14 +133,16 @@ Status solve_multifrontal(const Eigen::SparseMatrix<double>& matrix,
     return diag.fail(Status::kNotConverged,
                      "multifrontal LU: MUMPS could not factor the %td x %td matrix (INFOG(1) = %d, "
                      "INFOG(2) = %d; -10: numerically singular)",
-                     static_cast<ptrdiff_t>(n), static_cast<ptrdiff_t>(n), id.infog[0], id.infog[1]);
+                     static_cast<ptrdiff_t>(n), static_cast<ptrdiff_t>(n), id.infog[0],
+                     id.infog[1]);
   }
   const auto solve_start = std::chrono::steady_clock::now();
   id.rhs = solution.data();
   id.nrhs = 2;
   id.lrhs = static_cast<MUMPS_INT>(n);
   if (!mumps.run(kJobSolve)) {
-    return diag.fail(Status::kNotConverged, "multifrontal LU: the MUMPS solve failed (INFOG(1) = %d, INFOG(2) = %d)",
+    return diag.fail(Status::kNotConverged,
+                     "multifrontal LU: the MUMPS solve failed (INFOG(1) = %d, INFOG(2) = %d)",
                      id.infog[0], id.infog[1]);
   }
   out.solve_seconds = seconds_since(solve_start);

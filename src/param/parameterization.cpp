@@ -37,13 +37,15 @@ Status check_sizes(const DiscPatch& patch, Diagnostics& diag) {
   if (patch.triangles.empty()) return diag.fail(Status::kInvalidArgument, "disc patch: no faces");
   const size_t vertices = patch.positions.size() / 3;
   if (vertices >= kNone || patch.triangles.size() >= kNone) {
-    return diag.fail(Status::kInvalidArgument, "disc patch: %zu vertices / %zu faces exceed 32-bit indices",
-                     vertices, patch.triangles.size() / 3);
+    return diag.fail(Status::kInvalidArgument,
+                     "disc patch: %zu vertices / %zu faces exceed 32-bit indices", vertices,
+                     patch.triangles.size() / 3);
   }
   for (size_t i = 0; i < patch.triangles.size(); ++i) {
     if (patch.triangles[i] >= vertices) {
-      return diag.fail(Status::kInvalidArgument, "disc patch: face %zu uses vertex %u, but there are %zu vertices",
-                       i / 3, patch.triangles[i], vertices);
+      return diag.fail(Status::kInvalidArgument,
+                       "disc patch: face %zu uses vertex %u, but there are %zu vertices", i / 3,
+                       patch.triangles[i], vertices);
     }
   }
   return Status::kOk;
@@ -52,8 +54,8 @@ Status check_sizes(const DiscPatch& patch, Diagnostics& diag) {
 Status check_finite_positions(const DiscPatch& patch, Diagnostics& diag) {
   for (size_t i = 0; i < patch.positions.size(); ++i) {
     if (!std::isfinite(patch.positions[i])) {
-      return diag.fail(Status::kNonFinite, "disc patch: vertex %zu has a non-finite coordinate %c", i / 3,
-                       "xyz"[i % 3]);
+      return diag.fail(Status::kNonFinite, "disc patch: vertex %zu has a non-finite coordinate %c",
+                       i / 3, "xyz"[i % 3]);
     }
   }
   return Status::kOk;
@@ -66,15 +68,19 @@ struct HalfEdges {
   std::vector<uint32_t> twin;       // kNone on the boundary
 };
 
-uint32_t destination(const DiscPatch& patch, uint32_t h) { return patch.triangles[next_halfedge(h)]; }
+uint32_t destination(const DiscPatch& patch, uint32_t h) {
+  return patch.triangles[next_halfedge(h)];
+}
 
 Status build_halfedges(const DiscPatch& patch, HalfEdges* he, Diagnostics& diag) {
   const size_t vertices = patch.positions.size() / 3;
   const auto halfedges = static_cast<uint32_t>(patch.triangles.size());
   for (size_t f = 0; f < patch.triangles.size() / 3; ++f) {
-    const uint32_t a = patch.triangles[3 * f], b = patch.triangles[3 * f + 1], c = patch.triangles[3 * f + 2];
+    const uint32_t a = patch.triangles[3 * f], b = patch.triangles[3 * f + 1],
+                   c = patch.triangles[3 * f + 2];
     if (a == b || b == c || c == a) {
-      return diag.fail(Status::kMalformed, "disc patch: face %zu (%u %u %u) repeats a vertex", f, a, b, c);
+      return diag.fail(Status::kMalformed, "disc patch: face %zu (%u %u %u) repeats a vertex", f, a,
+                       b, c);
     }
   }
   he->out_start.assign(vertices + 1, 0);
@@ -89,23 +95,29 @@ Status build_halfedges(const DiscPatch& patch, HalfEdges* he, Diagnostics& diag)
   std::vector<uint32_t> fill(he->out_start.begin(), he->out_start.end() - 1);
   for (uint32_t h = 0; h < halfedges; ++h) he->out_edges[fill[patch.triangles[h]]++] = h;
   for (size_t v = 0; v < vertices; ++v) {
-    auto first = he->out_edges.begin() + he->out_start[v], last = he->out_edges.begin() + he->out_start[v + 1];
-    std::sort(first, last, [&](uint32_t x, uint32_t y) { return destination(patch, x) < destination(patch, y); });
+    auto first = he->out_edges.begin() + he->out_start[v],
+         last = he->out_edges.begin() + he->out_start[v + 1];
+    std::sort(first, last, [&](uint32_t x, uint32_t y) {
+      return destination(patch, x) < destination(patch, y);
+    });
     for (auto it = first; it + 1 < last; ++it) {
       if (destination(patch, *it) == destination(patch, *(it + 1))) {
-        return diag.fail(Status::kMalformed,
-                         "disc patch: edge %zu->%u is used in the same direction by faces %u and %u "
-                         "(inconsistent orientation or more than two faces at an edge)",
-                         v, destination(patch, *it), *it / 3, *(it + 1) / 3);
+        return diag.fail(
+            Status::kMalformed,
+            "disc patch: edge %zu->%u is used in the same direction by faces %u and %u "
+            "(inconsistent orientation or more than two faces at an edge)",
+            v, destination(patch, *it), *it / 3, *(it + 1) / 3);
       }
     }
   }
   he->twin.assign(halfedges, kNone);
   for (uint32_t h = 0; h < halfedges; ++h) {
     const uint32_t from = patch.triangles[h], to = destination(patch, h);
-    auto first = he->out_edges.begin() + he->out_start[to], last = he->out_edges.begin() + he->out_start[to + 1];
-    auto it = std::lower_bound(first, last, from,
-                               [&](uint32_t g, uint32_t target) { return destination(patch, g) < target; });
+    auto first = he->out_edges.begin() + he->out_start[to],
+         last = he->out_edges.begin() + he->out_start[to + 1];
+    auto it = std::lower_bound(first, last, from, [&](uint32_t g, uint32_t target) {
+      return destination(patch, g) < target;
+    });
     if (it != last && destination(patch, *it) == from) he->twin[h] = *it;
   }
   return Status::kOk;
@@ -120,7 +132,8 @@ uint32_t find_root(std::vector<uint32_t>& parent, uint32_t x) {
 }
 
 // Everything boundary_loop checks; also hands back the half-edges for the assembly.
-Status analyze_disc(const DiscPatch& patch, HalfEdges& he, std::vector<uint32_t>* loop, Diagnostics& diag) {
+Status analyze_disc(const DiscPatch& patch, HalfEdges& he, std::vector<uint32_t>* loop,
+                    Diagnostics& diag) {
   loop->clear();
   SSM_TRY(check_sizes(patch, diag));
   SSM_TRY(build_halfedges(patch, &he, diag));
@@ -135,16 +148,18 @@ Status analyze_disc(const DiscPatch& patch, HalfEdges& he, std::vector<uint32_t>
     ++boundary_edges;
     const uint32_t from = patch.triangles[h];
     if (boundary_out[from] != kNone) {
-      return diag.fail(Status::kMalformed,
-                       "disc patch: vertex %u is on the boundary twice (the patch touches itself there; "
-                       "cut it open so the two sides are separate vertices)",
-                       from);
+      return diag.fail(
+          Status::kMalformed,
+          "disc patch: vertex %u is on the boundary twice (the patch touches itself there; "
+          "cut it open so the two sides are separate vertices)",
+          from);
     }
     boundary_out[from] = h;
     ++boundary_in_count[destination(patch, h)];
   }
   if (boundary_edges == 0) {
-    return diag.fail(Status::kMalformed, "disc patch: no boundary edges (a closed surface, not a disc)");
+    return diag.fail(Status::kMalformed,
+                     "disc patch: no boundary edges (a closed surface, not a disc)");
   }
 
   // Every vertex must be one fan of faces: walk around it and count the faces reached.
@@ -152,7 +167,8 @@ Status analyze_disc(const DiscPatch& patch, HalfEdges& he, std::vector<uint32_t>
     const uint32_t degree = he.out_start[v + 1] - he.out_start[v];
     const bool on_boundary = boundary_out[v] != kNone;
     if (boundary_in_count[v] != (on_boundary ? 1u : 0u)) {
-      return diag.fail(Status::kMalformed, "disc patch: vertex %u has %u boundary edges in and %u out", v,
+      return diag.fail(Status::kMalformed,
+                       "disc patch: vertex %u has %u boundary edges in and %u out", v,
                        boundary_in_count[v], on_boundary ? 1u : 0u);
     }
     const uint32_t start = on_boundary ? boundary_out[v] : he.out_edges[he.out_start[v]];
@@ -162,22 +178,24 @@ Status analyze_disc(const DiscPatch& patch, HalfEdges& he, std::vector<uint32_t>
       ++reached;
     }
     if (reached != degree) {
-      return diag.fail(Status::kMalformed,
-                       "disc patch: vertex %u is not manifold (its %u faces form more than one fan)", v,
-                       degree);
+      return diag.fail(
+          Status::kMalformed,
+          "disc patch: vertex %u is not manifold (its %u faces form more than one fan)", v, degree);
     }
   }
 
   std::vector<uint32_t> parent(vertices);
   std::iota(parent.begin(), parent.end(), 0u);
   for (uint32_t h = 0; h < halfedges; ++h) {
-    const uint32_t a = find_root(parent, patch.triangles[h]), b = find_root(parent, destination(patch, h));
+    const uint32_t a = find_root(parent, patch.triangles[h]),
+                   b = find_root(parent, destination(patch, h));
     if (a != b) parent[a] = b;
   }
   size_t components = 0;
   for (uint32_t v = 0; v < vertices; ++v) components += find_root(parent, v) == v ? 1 : 0;
   if (components != 1) {
-    return diag.fail(Status::kMalformed, "disc patch: %zu connected components, a disc has one", components);
+    return diag.fail(Status::kMalformed, "disc patch: %zu connected components, a disc has one",
+                     components);
   }
 
   // Walk the loop from its lowest-numbered vertex, along the faces' own boundary edges.
@@ -191,19 +209,23 @@ Status analyze_disc(const DiscPatch& patch, HalfEdges& he, std::vector<uint32_t>
   if (loop->size() != boundary_edges) {
     const size_t in_first = loop->size();
     loop->clear();
-    return diag.fail(Status::kMalformed,
-                     "disc patch: more than one boundary loop (%zu boundary edges, %zu in the loop through "
-                     "vertex %u); a disc has one (an annulus or a patch with holes?)",
-                     boundary_edges, in_first, first);
+    return diag.fail(
+        Status::kMalformed,
+        "disc patch: more than one boundary loop (%zu boundary edges, %zu in the loop through "
+        "vertex %u); a disc has one (an annulus or a patch with holes?)",
+        boundary_edges, in_first, first);
   }
-  const int64_t edges = (static_cast<int64_t>(halfedges) + static_cast<int64_t>(boundary_edges)) / 2;
-  const int64_t euler = static_cast<int64_t>(vertices) - edges + static_cast<int64_t>(halfedges / 3);
+  const int64_t edges =
+      (static_cast<int64_t>(halfedges) + static_cast<int64_t>(boundary_edges)) / 2;
+  const int64_t euler =
+      static_cast<int64_t>(vertices) - edges + static_cast<int64_t>(halfedges / 3);
   if (euler != 1) {
     loop->clear();
-    return diag.fail(Status::kMalformed,
-                     "disc patch: Euler characteristic V - E + F = %zu - %lld + %u = %lld, a disc has 1 "
-                     "(handles inside the patch?)",
-                     vertices, static_cast<long long>(edges), halfedges / 3, static_cast<long long>(euler));
+    return diag.fail(
+        Status::kMalformed,
+        "disc patch: Euler characteristic V - E + F = %zu - %lld + %u = %lld, a disc has 1 "
+        "(handles inside the patch?)",
+        vertices, static_cast<long long>(edges), halfedges / 3, static_cast<long long>(euler));
   }
   return Status::kOk;
 }
@@ -216,52 +238,61 @@ Status boundary_loop(const DiscPatch& patch, std::vector<uint32_t>* loop, Diagno
   return analyze_disc(patch, he, loop, diag);
 }
 
-Status place_boundary(const DiscPatch& patch, std::span<const uint32_t> loop, std::span<const uint32_t> corners,
-                      std::span<const double> corner_fraction, BaseDomain domain,
-                      std::vector<double>* boundary_uv, Diagnostics& diag) {
-  if (boundary_uv == nullptr) return diag.fail(Status::kNullArgument, "place_boundary: boundary_uv is null");
+Status place_boundary(const DiscPatch& patch, std::span<const uint32_t> loop,
+                      std::span<const uint32_t> corners, std::span<const double> corner_fraction,
+                      BaseDomain domain, std::vector<double>* boundary_uv, Diagnostics& diag) {
+  if (boundary_uv == nullptr)
+    return diag.fail(Status::kNullArgument, "place_boundary: boundary_uv is null");
   boundary_uv->clear();
   if (patch.positions.size() % 3 != 0) {
-    return diag.fail(Status::kInvalidArgument, "place_boundary: %zu position values, not 3 per vertex",
+    return diag.fail(Status::kInvalidArgument,
+                     "place_boundary: %zu position values, not 3 per vertex",
                      patch.positions.size());
   }
   const size_t vertices = patch.positions.size() / 3, n = loop.size();
-  if (n < 3) return diag.fail(Status::kInvalidArgument, "place_boundary: the loop has %zu vertices, need >= 3", n);
+  if (n < 3)
+    return diag.fail(Status::kInvalidArgument,
+                     "place_boundary: the loop has %zu vertices, need >= 3", n);
   for (size_t i = 0; i < n; ++i) {
     if (loop[i] >= vertices) {
-      return diag.fail(Status::kInvalidArgument, "place_boundary: loop[%zu] = %u, but there are %zu vertices", i,
-                       loop[i], vertices);
+      return diag.fail(Status::kInvalidArgument,
+                       "place_boundary: loop[%zu] = %u, but there are %zu vertices", i, loop[i],
+                       vertices);
     }
     for (int k = 0; k < 3; ++k) {
       if (!std::isfinite(patch.positions[3 * size_t{loop[i]} + k])) {
-        return diag.fail(Status::kNonFinite, "place_boundary: boundary vertex %u has a non-finite coordinate",
-                         loop[i]);
+        return diag.fail(Status::kNonFinite,
+                         "place_boundary: boundary vertex %u has a non-finite coordinate", loop[i]);
       }
     }
   }
   if (corners.size() != corner_fraction.size()) {
-    return diag.fail(Status::kInvalidArgument, "place_boundary: %zu corners but %zu corner fractions",
-                     corners.size(), corner_fraction.size());
+    return diag.fail(Status::kInvalidArgument,
+                     "place_boundary: %zu corners but %zu corner fractions", corners.size(),
+                     corner_fraction.size());
   }
   const size_t m = corners.size();
   for (size_t k = 0; k < m; ++k) {
     if (corners[k] >= n) {
-      return diag.fail(Status::kInvalidArgument, "place_boundary: corner %zu is loop index %u, the loop has %zu",
-                       k, corners[k], n);
+      return diag.fail(Status::kInvalidArgument,
+                       "place_boundary: corner %zu is loop index %u, the loop has %zu", k,
+                       corners[k], n);
     }
     if (k > 0 && corners[k] <= corners[k - 1]) {
-      return diag.fail(Status::kInvalidArgument,
-                       "place_boundary: corners out of loop order: corner %zu is loop index %u after %u", k,
-                       corners[k], corners[k - 1]);
+      return diag.fail(
+          Status::kInvalidArgument,
+          "place_boundary: corners out of loop order: corner %zu is loop index %u after %u", k,
+          corners[k], corners[k - 1]);
     }
     if (!std::isfinite(corner_fraction[k]) || corner_fraction[k] < 0 || corner_fraction[k] >= 1) {
-      return diag.fail(Status::kInvalidArgument, "place_boundary: corner fraction %zu = %g, not in [0, 1)", k,
+      return diag.fail(Status::kInvalidArgument,
+                       "place_boundary: corner fraction %zu = %g, not in [0, 1)", k,
                        corner_fraction[k]);
     }
     if (k > 0 && corner_fraction[k] <= corner_fraction[k - 1]) {
       return diag.fail(Status::kInvalidArgument,
-                       "place_boundary: corner fractions not increasing: %zu = %g after %g", k, corner_fraction[k],
-                       corner_fraction[k - 1]);
+                       "place_boundary: corner fractions not increasing: %zu = %g after %g", k,
+                       corner_fraction[k], corner_fraction[k - 1]);
     }
   }
   if (m > 0 && corner_fraction[0] != 0) {
@@ -269,8 +300,9 @@ Status place_boundary(const DiscPatch& patch, std::span<const uint32_t> loop, st
                      corner_fraction[0]);
   }
   if (domain == BaseDomain::kPolygon && (m == 1 || m == 2)) {
-    return diag.fail(Status::kInvalidArgument,
-                     "place_boundary: a polygon domain needs at least 3 corners, got %zu (use kCircle)", m);
+    return diag.fail(
+        Status::kInvalidArgument,
+        "place_boundary: a polygon domain needs at least 3 corners, got %zu (use kCircle)", m);
   }
 
   // arc[i]: 3D length along the loop from loop[0] to loop[i]; arc[n] the whole loop.
@@ -281,7 +313,9 @@ Status place_boundary(const DiscPatch& patch, std::span<const uint32_t> loop, st
     arc[i + 1] = arc[i] + std::sqrt((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) +
                                     (q[2] - p[2]) * (q[2] - p[2]));
   }
-  auto arc_at = [&](size_t i) { return i < n ? arc[i] : arc[n] + arc[i - n]; };  // i < 2n, unwrapped
+  auto arc_at = [&](size_t i) {
+    return i < n ? arc[i] : arc[n] + arc[i - n];
+  };  // i < 2n, unwrapped
 
   boundary_uv->assign(2 * n, 0.0);
   const bool polygon = domain == BaseDomain::kPolygon && m >= 3;
@@ -295,8 +329,9 @@ Status place_boundary(const DiscPatch& patch, std::span<const uint32_t> loop, st
     const double c1[2] = {std::cos(2 * kPi * f1), std::sin(2 * kPi * f1)};
     const double length = arc_at(end) - arc_at(begin);
     for (size_t i = begin; i < end; ++i) {
-      const double t = length > 0 ? (arc_at(i) - arc_at(begin)) / length
-                                  : static_cast<double>(i - begin) / static_cast<double>(end - begin);
+      const double t = length > 0
+                           ? (arc_at(i) - arc_at(begin)) / length
+                           : static_cast<double>(i - begin) / static_cast<double>(end - begin);
       double* out = &(*boundary_uv)[2 * (i % n)];
       if (i == begin) {
         out[0] = c0[0];  // corners exactly at their fraction
@@ -317,17 +352,20 @@ Status place_boundary(const DiscPatch& patch, std::span<const uint32_t> loop, st
 Status assemble_mean_value_system(const DiscPatch& patch, std::span<const uint32_t> loop,
                                   std::span<const double> boundary_uv, MeanValueSystem* system,
                                   Diagnostics& diag) {
-  if (system == nullptr) return diag.fail(Status::kNullArgument, "mean-value system: output is null");
+  if (system == nullptr)
+    return diag.fail(Status::kNullArgument, "mean-value system: output is null");
   SSM_TRY(check_sizes(patch, diag));
   SSM_TRY(check_finite_positions(patch, diag));
   const size_t vertices = patch.positions.size() / 3, n = loop.size();
   if (boundary_uv.size() != 2 * n) {
-    return diag.fail(Status::kInvalidArgument, "mean-value map: %zu boundary uv values for a loop of %zu (need 2 each)",
+    return diag.fail(Status::kInvalidArgument,
+                     "mean-value map: %zu boundary uv values for a loop of %zu (need 2 each)",
                      boundary_uv.size(), n);
   }
   for (size_t i = 0; i < boundary_uv.size(); ++i) {
     if (!std::isfinite(boundary_uv[i])) {
-      return diag.fail(Status::kNonFinite, "mean-value map: boundary uv of loop entry %zu is not finite", i / 2);
+      return diag.fail(Status::kNonFinite,
+                       "mean-value map: boundary uv of loop entry %zu is not finite", i / 2);
     }
   }
   // The loop must be the patch's boundary (a rotation of boundary_loop's answer), which also
@@ -336,20 +374,24 @@ Status assemble_mean_value_system(const DiscPatch& patch, std::span<const uint32
   HalfEdges he;
   SSM_TRY(analyze_disc(patch, he, &actual, diag));
   if (actual.size() != n) {
-    return diag.fail(Status::kInvalidArgument, "mean-value map: the loop has %zu vertices, the patch boundary %zu", n,
+    return diag.fail(Status::kInvalidArgument,
+                     "mean-value map: the loop has %zu vertices, the patch boundary %zu", n,
                      actual.size());
   }
-  const size_t shift = static_cast<size_t>(std::find(actual.begin(), actual.end(), loop[0]) - actual.begin());
+  const size_t shift =
+      static_cast<size_t>(std::find(actual.begin(), actual.end(), loop[0]) - actual.begin());
   for (size_t i = 0; i < n; ++i) {
     if (shift == n || actual[(shift + i) % n] != loop[i]) {
-      return diag.fail(Status::kInvalidArgument,
-                       "mean-value map: loop entry %zu (vertex %u) does not follow the patch boundary in order", i,
-                       loop[i]);
+      return diag.fail(
+          Status::kInvalidArgument,
+          "mean-value map: loop entry %zu (vertex %u) does not follow the patch boundary in order",
+          i, loop[i]);
     }
   }
 
   // Boundary vertices carry ~position in the loop; interior vertices get rows 0..interior-1.
-  std::vector<int64_t> slot(vertices, 0);  // >= 0: row of an interior vertex; < 0: -(loop index + 1)
+  std::vector<int64_t> slot(vertices,
+                            0);  // >= 0: row of an interior vertex; < 0: -(loop index + 1)
   for (size_t i = 0; i < n; ++i) slot[loop[i]] = -static_cast<int64_t>(i) - 1;
   system->interior_vertex.clear();
   for (size_t v = 0; v < vertices; ++v) {
@@ -364,7 +406,8 @@ Status assemble_mean_value_system(const DiscPatch& patch, std::span<const uint32
   auto length = [&](uint32_t a, uint32_t b) {
     const double* p = &patch.positions[3 * size_t{a}];
     const double* q = &patch.positions[3 * size_t{b}];
-    return std::sqrt((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) + (q[2] - p[2]) * (q[2] - p[2]));
+    return std::sqrt((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) +
+                     (q[2] - p[2]) * (q[2] - p[2]));
   };
   // Edge length per half-edge, and tan(a/2) of the corner at each half-edge's source.
   std::vector<double> edge_length(halfedges), tan_half(halfedges);
@@ -381,10 +424,12 @@ Status assemble_mean_value_system(const DiscPatch& patch, std::span<const uint32
     // tan(a/2) = |e1 x e2| / (|e1||e2| + e1.e2), no trigonometry, exact up to a = pi; clamped so
     // that needles, slivers and collapsed edges keep finite positive weights (Floater's
     // bijectivity needs w_ij > 0).
-    const uint32_t i = patch.triangles[h], j = patch.triangles[next_halfedge(h)], k = patch.triangles[prev_halfedge(h)];
+    const uint32_t i = patch.triangles[h], j = patch.triangles[next_halfedge(h)],
+                   k = patch.triangles[prev_halfedge(h)];
     const double l1 = edge_length[h], l2 = edge_length[prev_halfedge(h)];
     if (l1 < length_floor || l2 < length_floor) {
-      tan_half[h] = 1.0;  // no angle at a collapsed edge: any positive weight keeps the combination convex
+      tan_half[h] =
+          1.0;  // no angle at a collapsed edge: any positive weight keeps the combination convex
       ++system->clamped_edges;
       continue;
     }
@@ -428,7 +473,8 @@ Status assemble_mean_value_system(const DiscPatch& patch, std::span<const uint32
     for (uint32_t e = he.out_start[v]; e < he.out_start[v + 1]; ++e) {
       const uint32_t h = he.out_edges[e];
       const uint32_t opposite = he.twin[h];  // never kNone: v is interior
-      const double w = (tan_half[h] + tan_half[next_halfedge(opposite)]) / std::max(edge_length[h], length_floor);
+      const double w = (tan_half[h] + tan_half[next_halfedge(opposite)]) /
+                       std::max(edge_length[h], length_floor);
       sum += w;
       const int64_t other = slot[destination(patch, h)];
       if (other >= 0) {
@@ -496,8 +542,9 @@ Status parameterize_mean_value(const DiscPatch& patch, std::span<const uint32_t>
     solver.compute(system.matrix);
     out.factor_seconds = seconds_since(start);
     if (solver.info() != Eigen::Success) {
-      return diag.fail(Status::kNotConverged, "mean-value map: sparse LU of the %zu x %zu system failed",
-                       out.interior, out.interior);
+      return diag.fail(Status::kNotConverged,
+                       "mean-value map: sparse LU of the %zu x %zu system failed", out.interior,
+                       out.interior);
     }
     start = std::chrono::steady_clock::now();
     x = solver.solve(system.rhs);
@@ -508,7 +555,8 @@ Status parameterize_mean_value(const DiscPatch& patch, std::span<const uint32_t>
   const double scale = std::max(system.rhs.cwiseAbs().maxCoeff(), 1e-300);
   out.residual = r.cwiseAbs().maxCoeff() / scale;
   if (!std::isfinite(out.residual) || out.residual > 1e-8) {
-    return diag.fail(Status::kNotConverged, "mean-value map: relative residual %g after the %s (%zu unknowns)",
+    return diag.fail(Status::kNotConverged,
+                     "mean-value map: relative residual %g after the %s (%zu unknowns)",
                      out.residual, out.solver, out.interior);
   }
   for (size_t row = 0; row < out.interior; ++row) {

@@ -32,11 +32,11 @@ struct DiscPatch {
 // The single boundary loop (first vertex not repeated), in the order that runs counter-clockwise
 // when the faces are seen from their front, i.e. the direction of the faces' own boundary edges:
 // a ccw convex target polygon then keeps every parameter triangle positively oriented.
-// Checks that the patch is a disc: indices in range, no repeated index in a face, every vertex used,
-// each directed edge used once (consistent orientation, edge-manifold), every vertex a single fan
-// (manifold; a boundary vertex has exactly one boundary edge out and one in), connected, exactly one
-// boundary loop, Euler characteristic V - E + F = 1. kInvalidArgument (sizes, indices) or
-// kMalformed (topology) naming the face, edge, vertex or count that is wrong.
+// Checks that the patch is a disc: indices in range, no repeated index in a face, every vertex
+// used, each directed edge used once (consistent orientation, edge-manifold), every vertex a single
+// fan (manifold; a boundary vertex has exactly one boundary edge out and one in), connected,
+// exactly one boundary loop, Euler characteristic V - E + F = 1. kInvalidArgument (sizes, indices)
+// or kMalformed (topology) naming the face, edge, vertex or count that is wrong.
 Status boundary_loop(const DiscPatch& patch, std::vector<uint32_t>* loop, Diagnostics& diag);
 
 enum class BaseDomain { kPolygon, kCircle };
@@ -74,7 +74,7 @@ struct ParameterizeReport {
   double residual = 0;          // max |A u - b| / max |b| over both coordinates
   size_t interior = 0;          // unknowns
   size_t clamped_angles = 0;    // face corners whose tan(a/2) was clamped (angle ~0 or ~pi)
-  size_t clamped_edges = 0;     // face corners at an edge shorter than the floor (coincident vertices)
+  size_t clamped_edges = 0;  // face corners at an edge shorter than the floor (coincident vertices)
 };
 
 // Convex-combination map with Floater's mean-value weights
@@ -96,9 +96,9 @@ Status parameterize_mean_value(const DiscPatch& patch, std::span<const uint32_t>
 // weights normalised to lambda_ij, so the diagonal is 1), columns the interior vertices, the
 // boundary's contribution moved to rhs (2 columns, u and v).
 struct MeanValueSystem {
-  Eigen::SparseMatrix<double> matrix;      // interior x interior, column-major
+  Eigen::SparseMatrix<double> matrix;  // interior x interior, column-major
   Eigen::Matrix<double, Eigen::Dynamic, 2> rhs;
-  std::vector<uint32_t> interior_vertex;   // row -> patch vertex
+  std::vector<uint32_t> interior_vertex;  // row -> patch vertex
   size_t clamped_angles = 0;
   size_t clamped_edges = 0;
 };
@@ -113,7 +113,8 @@ Status assemble_mean_value_system(const DiscPatch& patch, std::span<const uint32
 // SparseLU as it is, it orders no better than random and the factor takes minutes at 100k).
 struct SymmetricAmdOrdering {
   template <typename MatrixType>
-  void operator()(const MatrixType& matrix, Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int>& perm) {
+  void operator()(const MatrixType& matrix,
+                  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int>& perm) {
     Eigen::AMDOrdering<int>()(matrix, perm);
     perm = perm.inverse().eval();
   }

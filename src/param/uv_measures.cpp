@@ -28,8 +28,9 @@ OrientationCheck check_orientation(const DiscPatch& patch, std::span<const doubl
   }
   bool first = true;
   for (size_t f = 0; f + 2 < patch.triangles.size(); f += 3) {
-    const double area = signed_area(&uv[2 * size_t{patch.triangles[f]}], &uv[2 * size_t{patch.triangles[f + 1]}],
-                                    &uv[2 * size_t{patch.triangles[f + 2]}]);
+    const double area =
+        signed_area(&uv[2 * size_t{patch.triangles[f]}], &uv[2 * size_t{patch.triangles[f + 1]}],
+                    &uv[2 * size_t{patch.triangles[f + 2]}]);
     if (!(area > 0)) ++check.flipped;  // NaN counts as flipped
     if (first || area < check.min_signed_area || std::isnan(area)) check.min_signed_area = area;
     first = false;
@@ -69,7 +70,8 @@ Distortion measure_distortion(const DiscPatch& patch, std::span<const double> uv
     const double qa = q1[0] - q0[0], qb = q2[0] - q0[0], qc = q1[1] - q0[1], qd = q2[1] - q0[1];
     const double det = qa * qd - qb * qc;
     const double ia = qd / det, ib = -qb / det, ic = -qc / det, id = qa / det;
-    const double a = l1 * ia + along * ic, b = l1 * ib + along * id, c = across * ic, d = across * id;
+    const double a = l1 * ia + along * ic, b = l1 * ib + along * id, c = across * ic,
+                 d = across * id;
     // Singular values of a 2x2 matrix in closed form.
     const double e = 0.5 * (a + d), fh = 0.5 * (a - d), g = 0.5 * (c + b), h = 0.5 * (c - b);
     const double qv = std::hypot(e, h), rv = std::hypot(fh, g);
@@ -105,27 +107,32 @@ Distortion measure_distortion(const DiscPatch& patch, std::span<const double> uv
   return result;
 }
 
-Status UvLocator::build(std::span<const double> uv, std::span<const uint32_t> triangles, Diagnostics& diag) {
+Status UvLocator::build(std::span<const double> uv, std::span<const uint32_t> triangles,
+                        Diagnostics& diag) {
   uv_.clear();
   triangles_.clear();
   cell_start_.clear();
   cell_faces_.clear();
   if (uv.size() % 2 != 0) {
-    return diag.fail(Status::kInvalidArgument, "uv locator: %zu uv values, not 2 per vertex", uv.size());
+    return diag.fail(Status::kInvalidArgument, "uv locator: %zu uv values, not 2 per vertex",
+                     uv.size());
   }
   if (triangles.size() % 3 != 0 || triangles.empty()) {
-    return diag.fail(Status::kInvalidArgument, "uv locator: %zu triangle indices, need 3 per face and >= 1 face",
+    return diag.fail(Status::kInvalidArgument,
+                     "uv locator: %zu triangle indices, need 3 per face and >= 1 face",
                      triangles.size());
   }
   const size_t vertices = uv.size() / 2;
   for (size_t i = 0; i < triangles.size(); ++i) {
     if (triangles[i] >= vertices) {
-      return diag.fail(Status::kInvalidArgument, "uv locator: face %zu uses vertex %u, but there are %zu uv points",
-                       i / 3, triangles[i], vertices);
+      return diag.fail(Status::kInvalidArgument,
+                       "uv locator: face %zu uses vertex %u, but there are %zu uv points", i / 3,
+                       triangles[i], vertices);
     }
     for (int k = 0; k < 2; ++k) {
       if (!std::isfinite(uv[2 * size_t{triangles[i]} + k])) {
-        return diag.fail(Status::kNonFinite, "uv locator: uv of vertex %u is not finite", triangles[i]);
+        return diag.fail(Status::kNonFinite, "uv locator: uv of vertex %u is not finite",
+                         triangles[i]);
       }
     }
   }
@@ -165,8 +172,10 @@ Status UvLocator::build(std::span<const double> uv, std::span<const uint32_t> tr
         b = std::max(b, uv_[2 * size_t{triangles_[3 * f + c]} + k]);
       }
       const double top = static_cast<double>(cells_[k] - 1);
-      lo[k] = static_cast<uint32_t>(std::clamp(std::floor((a - tolerance_ - low_[k]) / cell_size_[k]), 0.0, top));
-      hi[k] = static_cast<uint32_t>(std::clamp(std::floor((b + tolerance_ - low_[k]) / cell_size_[k]), 0.0, top));
+      lo[k] = static_cast<uint32_t>(
+          std::clamp(std::floor((a - tolerance_ - low_[k]) / cell_size_[k]), 0.0, top));
+      hi[k] = static_cast<uint32_t>(
+          std::clamp(std::floor((b + tolerance_ - low_[k]) / cell_size_[k]), 0.0, top));
     }
   };
   const size_t cell_count = size_t{cells_[0]} * cells_[1];
@@ -183,23 +192,27 @@ Status UvLocator::build(std::span<const double> uv, std::span<const uint32_t> tr
   for (size_t f = 0; f < faces; ++f) {
     cell_range(f, lo, hi);
     for (uint32_t y = lo[1]; y <= hi[1]; ++y)
-      for (uint32_t x = lo[0]; x <= hi[0]; ++x) cell_faces_[fill[size_t{y} * cells_[0] + x]++] = static_cast<uint32_t>(f);
+      for (uint32_t x = lo[0]; x <= hi[0]; ++x)
+        cell_faces_[fill[size_t{y} * cells_[0] + x]++] = static_cast<uint32_t>(f);
   }
   return Status::kOk;
 }
 
 bool UvLocator::locate(double u, double v, uint32_t* face, double bary[3]) const {
   if (triangles_.empty() || !std::isfinite(u) || !std::isfinite(v)) return false;
-  const double gx = std::floor((u - low_[0]) / cell_size_[0]), gy = std::floor((v - low_[1]) / cell_size_[1]);
+  const double gx = std::floor((u - low_[0]) / cell_size_[0]),
+               gy = std::floor((v - low_[1]) / cell_size_[1]);
   if (gx < 0 || gy < 0 || gx >= cells_[0] || gy >= cells_[1]) return false;  // beyond the tolerance
   const size_t cell = static_cast<size_t>(gy) * cells_[0] + static_cast<size_t>(gx);
   double best_distance = tolerance_;
   bool found = false;
   for (uint32_t i = cell_start_[cell]; i < cell_start_[cell + 1]; ++i) {
     const uint32_t f = cell_faces_[i];
-    const double* q[3] = {&uv_[2 * size_t{triangles_[3 * f]}], &uv_[2 * size_t{triangles_[3 * f + 1]}],
+    const double* q[3] = {&uv_[2 * size_t{triangles_[3 * f]}],
+                          &uv_[2 * size_t{triangles_[3 * f + 1]}],
                           &uv_[2 * size_t{triangles_[3 * f + 2]}]};
-    const double det = (q[1][0] - q[0][0]) * (q[2][1] - q[0][1]) - (q[1][1] - q[0][1]) * (q[2][0] - q[0][0]);
+    const double det =
+        (q[1][0] - q[0][0]) * (q[2][1] - q[0][1]) - (q[1][1] - q[0][1]) * (q[2][0] - q[0][0]);
     if (det > 0) {
       double w[3];
       for (int k = 0; k < 3; ++k) {
@@ -220,7 +233,8 @@ bool UvLocator::locate(double u, double v, uint32_t* face, double bary[3]) const
       const double* b = q[(k + 1) % 3];
       const double dx = b[0] - a[0], dy = b[1] - a[1];
       const double len2 = dx * dx + dy * dy;
-      const double t = len2 > 0 ? std::clamp(((u - a[0]) * dx + (v - a[1]) * dy) / len2, 0.0, 1.0) : 0.0;
+      const double t =
+          len2 > 0 ? std::clamp(((u - a[0]) * dx + (v - a[1]) * dy) / len2, 0.0, 1.0) : 0.0;
       const double distance = std::hypot(a[0] + t * dx - u, a[1] + t * dy - v);
       if (distance <= best_distance) {
         best_distance = distance;

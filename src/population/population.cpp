@@ -65,16 +65,22 @@ struct FeatureSpec {
 // Radial features of the infant neurocranium (Gaussian bumps of log r in angle). Azimuths are
 // given for the left side; the right twin mirrors them.
 constexpr FeatureSpec kFeatures[16] = {
-    {"frontal_boss_left", 28, 28, 22, 0.045},   {"frontal_boss_right", -28, 28, 22, 0.045},
-    {"parietal_boss_left", 105, 30, 25, 0.040}, {"parietal_boss_right", -105, 30, 25, 0.040},
-    {"occipital_curve", 180, 5, 25, 0.035},     {"occipital_underside", 180, -45, 18, -0.080},
+    {"frontal_boss_left", 28, 28, 22, 0.045},
+    {"frontal_boss_right", -28, 28, 22, 0.045},
+    {"parietal_boss_left", 105, 30, 25, 0.040},
+    {"parietal_boss_right", -105, 30, 25, 0.040},
+    {"occipital_curve", 180, 5, 25, 0.035},
+    {"occipital_underside", 180, -45, 18, -0.080},
     {"temporal_squama_left", 85, -18, 20, -0.050},
     {"temporal_squama_right", -85, -18, 20, -0.050},
     {"supraorbital_margin_left", 24, -13, 8, 0.035},
     {"supraorbital_margin_right", -24, -13, 8, 0.035},
-    {"orbital_roof_left", 24, -27, 10, -0.240}, {"orbital_roof_right", -24, -27, 10, -0.240},
-    {"glabella", 0, -12, 8, 0.015},             {"nasion_notch", 0, -25, 6, -0.020},
-    {"forehead_slope", 0, 10, 30, 0.020},       {"bregma_flat", 0, 65, 20, -0.010},
+    {"orbital_roof_left", 24, -27, 10, -0.240},
+    {"orbital_roof_right", -24, -27, 10, -0.240},
+    {"glabella", 0, -12, 8, 0.015},
+    {"nasion_notch", 0, -25, 6, -0.020},
+    {"forehead_slope", 0, 10, 30, 0.020},
+    {"bregma_flat", 0, 65, 20, -0.010},
 };
 
 // Canonical directions (azimuth, elevation in degrees) of the surface landmarks.
@@ -83,10 +89,11 @@ struct CanonicalLandmark {
   double azimuth, elevation;
 };
 constexpr CanonicalLandmark kCanonicalLandmarks[] = {
-    {"nasion", 0, -25},          {"porion_left", 98, -37},   {"porion_right", -98, -37},
-    {"occiput", 180, -30},       {"bregma", 0, 55},          {"lambda", 180, 40},
-    {"pterion_left", 60, -8},    {"pterion_right", -60, -8}, {"asterion_left", 130, -28},
-    {"asterion_right", -130, -28},
+    {"nasion", 0, -25},          {"porion_left", 98, -37},
+    {"porion_right", -98, -37},  {"occiput", 180, -30},
+    {"bregma", 0, 55},           {"lambda", 180, 40},
+    {"pterion_left", 60, -8},    {"pterion_right", -60, -8},
+    {"asterion_left", 130, -28}, {"asterion_right", -130, -28},
 };
 constexpr int kNasion = 0, kPorionLeft = 1, kPorionRight = 2, kOcciput = 3;
 // Supraorbital notches: on the supraorbital margin's crest (elevation -13), at the junction of
@@ -122,8 +129,9 @@ void spherical_harmonics(const Vec3& u, double out[25]) {
     for (int l = 0; l <= 4; ++l) {
       for (int m = -l; m <= l; ++m) {
         const int am = m < 0 ? -m : m;
-        k[l * l + l + m] = std::sqrt((2 * l + 1) / (4 * M_PI) * factorial[l - am] /
-                                     factorial[l + am]) * (m == 0 ? 1.0 : M_SQRT2);
+        k[l * l + l + m] =
+            std::sqrt((2 * l + 1) / (4 * M_PI) * factorial[l - am] / factorial[l + am]) *
+            (m == 0 ? 1.0 : M_SQRT2);
       }
     }
     return k;
@@ -142,8 +150,8 @@ void spherical_harmonics(const Vec3& u, double out[25]) {
   for (int m = 0; m < 4; ++m) legendre[m + 1][m] = x * (2 * m + 1) * legendre[m][m];
   for (int m = 0; m <= 4; ++m) {
     for (int l = m + 2; l <= 4; ++l) {
-      legendre[l][m] = ((2 * l - 1) * x * legendre[l - 1][m] - (l + m - 1) * legendre[l - 2][m]) /
-                       (l - m);
+      legendre[l][m] =
+          ((2 * l - 1) * x * legendre[l - 1][m] - (l + m - 1) * legendre[l - 2][m]) / (l - m);
     }
   }
   for (int l = 0; l <= 4; ++l) {
@@ -199,8 +207,7 @@ PathologyModel pathology_model(Pathology pathology, int side, double severity) {
   const double s = severity;
   const double l = side >= 0 ? 1.0 : -1.0;  // azimuth sign of the affected side
   switch (pathology) {
-    case Pathology::kNone:
-      break;
+    case Pathology::kNone: break;
     case Pathology::kScaphocephaly:
       // No growth across the sagittal suture: narrow, compensatory length, frontal bossing and
       // an occipital "bullet".
@@ -702,8 +709,8 @@ TriangleMesh to_triangle_mesh(const WorkMesh& mesh) {
   TriangleMesh out;
   out.positions.reserve(3 * mesh.p.size());
   for (const Vec3& p : mesh.p) {
-    out.positions.insert(out.positions.end(),
-                         {static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z)});
+    out.positions.insert(out.positions.end(), {static_cast<float>(p.x), static_cast<float>(p.y),
+                                               static_cast<float>(p.z)});
   }
   out.triangles = mesh.triangles;
   return out;
@@ -833,7 +840,8 @@ const char* region_name(int region) {
 double who_head_circumference_mm(Sex sex, double age_months, double z) {
   double c[5];
   who_centiles_mm(sex, age_months, c);
-  if (z <= kCentileZ[0]) return c[0] + (z - kCentileZ[0]) * (c[1] - c[0]) / (kCentileZ[1] - kCentileZ[0]);
+  if (z <= kCentileZ[0])
+    return c[0] + (z - kCentileZ[0]) * (c[1] - c[0]) / (kCentileZ[1] - kCentileZ[0]);
   for (int k = 0; k < 4; ++k) {
     if (z <= kCentileZ[k + 1]) {
       return c[k] + (z - kCentileZ[k]) * (c[k + 1] - c[k]) / (kCentileZ[k + 1] - kCentileZ[k]);
@@ -858,8 +866,10 @@ Status sample_instance_parameters(const PopulationOptions& options, uint32_t ind
                                   InstanceParameters* out, Diagnostics& diag) {
   if (options.min_frequency < 8 || options.max_frequency > 120 ||
       options.min_frequency > options.max_frequency) {
-    return diag.fail(Status::kInvalidArgument, "population: frequency range %d..%d is not within "
-                     "8..120 (min <= max)", options.min_frequency, options.max_frequency);
+    return diag.fail(Status::kInvalidArgument,
+                     "population: frequency range %d..%d is not within "
+                     "8..120 (min <= max)",
+                     options.min_frequency, options.max_frequency);
   }
   if (!(options.jitter >= 0 && options.jitter <= 0.35)) {
     return diag.fail(Status::kInvalidArgument, "population: jitter %g is not in 0..0.35",
@@ -900,8 +910,8 @@ Status sample_instance_parameters(const PopulationOptions& options, uint32_t ind
     p.target_length = norms.length_mean;
     p.target_width = ci * p.target_length / 100.0;
     // Height in proportion to length, with the spread the norms leave after size (SD ~6 %).
-    p.target_height = norms.height_mean / norms.length_mean * p.target_length *
-                      (1 + 0.06 * z_height_free);
+    p.target_height =
+        norms.height_mean / norms.length_mean * p.target_length * (1 + 0.06 * z_height_free);
     p.target_head_circumference = who_head_circumference_mm(p.sex, p.age_months, z_hc);
   }
   // Individual anatomy: feature amplitudes +-25 %, centres +-3 deg, widths +-10 %.
@@ -933,13 +943,12 @@ Status sample_instance_parameters(const PopulationOptions& options, uint32_t ind
     for (int m = -l; m <= l; ++m) {
       const int am = m < 0 ? -m : m;
       const bool mirror_odd = m > 0 ? (am % 2 == 1) : (m < 0 && am % 2 == 0);
-      p.harmonics[l * l + l + m] =
-          (mirror_odd ? 0.01 : 0.03) / (l - 1) * random.clamped_normal(3);
+      p.harmonics[l * l + l + m] = (mirror_odd ? 0.01 : 0.03) / (l - 1) * random.clamped_normal(3);
     }
   }
   p.frequency = options.min_frequency +
-                static_cast<int>(random.bits() %
-                                 static_cast<uint64_t>(options.max_frequency - options.min_frequency + 1));
+                static_cast<int>(random.bits() % static_cast<uint64_t>(options.max_frequency -
+                                                                       options.min_frequency + 1));
   random_rotation(random, p.rotation);
   p.tessellation_seed = random.bits();
   *out = p;
@@ -962,8 +971,8 @@ Status pathological_parameters(const PopulationOptions& options, const InstanceP
   p.side = random.uniform() < 0.5 ? 1 : -1;
   p.severity = 0.8 + 0.5 * random.uniform();
   p.frequency = options.min_frequency +
-                static_cast<int>(random.bits() %
-                                 static_cast<uint64_t>(options.max_frequency - options.min_frequency + 1));
+                static_cast<int>(random.bits() % static_cast<uint64_t>(options.max_frequency -
+                                                                       options.min_frequency + 1));
   random_rotation(random, p.rotation);
   p.tessellation_seed = random.bits();
   *out = p;
@@ -1033,8 +1042,10 @@ Status generate_instance(const PopulationOptions& options, const InstanceParamet
     const Vec3& b = mesh.u[mesh.triangles[f + 1]];
     const Vec3& c = mesh.u[mesh.triangles[f + 2]];
     if (!positively_oriented(a, b, c)) {
-      return diag.fail(Status::kInternal, "population: instance %u face %zu is folded in the "
-                       "parameter domain", parameters.index, f / 3);
+      return diag.fail(Status::kInternal,
+                       "population: instance %u face %zu is folded in the "
+                       "parameter domain",
+                       parameters.index, f / 3);
     }
   }
   instance.mesh = to_triangle_mesh(mesh);
@@ -1045,7 +1056,8 @@ Status generate_instance(const PopulationOptions& options, const InstanceParamet
   const size_t nv = mesh.u.size();
   std::vector<uint8_t> in_region(kRegionCount * nv, 0);
   for (size_t f = 0; f < instance.face_region.size(); ++f) {
-    for (int k = 0; k < 3; ++k) in_region[instance.face_region[f] * nv + mesh.triangles[3 * f + k]] = 1;
+    for (int k = 0; k < 3; ++k)
+      in_region[instance.face_region[f] * nv + mesh.triangles[3 * f + k]] = 1;
   }
   for (int r = 0; r < kRegionCount; ++r) {
     NamedRegion region;
@@ -1057,14 +1069,15 @@ Status generate_instance(const PopulationOptions& options, const InstanceParamet
   }
   // Suture bands (2 mm either side of the canonical suture curve) and the fontanelles, whose
   // size shrinks with age (anterior closes by ~18 months, posterior by ~2 months).
-  const double mean_radius = 0.25 * (instance.scale[0] * 63 + instance.scale[1] * 76 +
-                                     instance.scale[2] * 64 + 63);
+  const double mean_radius =
+      0.25 * (instance.scale[0] * 63 + instance.scale[1] * 76 + instance.scale[2] * 64 + 63);
   const double band = 2.0 / mean_radius;
   for (const SutureSpec& suture : kSutures) {
     NamedRegion region;
     region.name = suture.name;
     Vec3 nodes[5], normals[4];
-    for (int k = 0; k < suture.count; ++k) nodes[k] = direction(suture.nodes[k][0], suture.nodes[k][1]);
+    for (int k = 0; k < suture.count; ++k)
+      nodes[k] = direction(suture.nodes[k][0], suture.nodes[k][1]);
     for (int k = 0; k + 1 < suture.count; ++k) normals[k] = unit(cross(nodes[k], nodes[k + 1]));
     const double cos_band = std::cos(band), sin_band = std::sin(band);
     for (uint32_t v = 0; v < nv; ++v) {
@@ -1197,8 +1210,9 @@ Status generate_instance(const PopulationOptions& options, const InstanceParamet
         base_right = v;
       }
     }
-    const std::pair<const char*, int64_t> corners[] = {
-        {"coronal_apex", apex}, {"coronal_base_left", base_left}, {"coronal_base_right", base_right}};
+    const std::pair<const char*, int64_t> corners[] = {{"coronal_apex", apex},
+                                                       {"coronal_base_left", base_left},
+                                                       {"coronal_base_right", base_right}};
     for (const auto& [name, v] : corners) {
       if (v < 0) {
         return diag.fail(Status::kInternal, "population: instance %u has no %s corner",

@@ -32,11 +32,11 @@ namespace ssm::cranio {
 
 enum class Pathology : int {
   kNone = 0,
-  kScaphocephaly = 1,          // sagittal synostosis
-  kTrigonocephaly = 2,         // metopic synostosis
-  kBrachycephaly = 3,          // bicoronal synostosis
-  kAnteriorPlagiocephaly = 4,  // unicoronal synostosis
-  kPosteriorPlagiocephaly = 5, // unilambdoid synostosis
+  kScaphocephaly = 1,           // sagittal synostosis
+  kTrigonocephaly = 2,          // metopic synostosis
+  kBrachycephaly = 3,           // bicoronal synostosis
+  kAnteriorPlagiocephaly = 4,   // unicoronal synostosis
+  kPosteriorPlagiocephaly = 5,  // unilambdoid synostosis
 };
 inline constexpr int kPathologyCount = 6;
 const char* pathology_name(Pathology pathology);    // "none", "scaphocephaly", ...
@@ -107,12 +107,13 @@ struct NamedRegion {
 
 // The four sub-regions of the cap (thesis Fig. 6.7 d), face labels in this order.
 inline constexpr int kRegionCount = 4;
-const char* region_name(int region);  // "left_orbital", "right_orbital", "left_upper", "right_upper"
+const char* region_name(
+    int region);  // "left_orbital", "right_orbital", "left_upper", "right_upper"
 
 struct Instance {
   InstanceParameters parameters;
   TriangleMesh mesh;
-  std::vector<double> canonical;   // 3 per vertex: the vertex's unit direction (ground truth)
+  std::vector<double> canonical;     // 3 per vertex: the vertex's unit direction (ground truth)
   std::vector<uint8_t> face_region;  // per face, 0..3 as region_name()
   std::vector<NamedRegion> regions;  // the four sub-regions (vertices on their borders are shared)
   std::vector<NamedRegion> sutures;  // suture bands and fontanelles
@@ -122,7 +123,7 @@ struct Instance {
   // Interfrontal angle (measurements.h), degrees, with the supraorbital notches taken from the
   // generator's anatomy (evaluation data: the landmark files do not carry the notches).
   double interfrontal_angle = 0;
-  double scale[3] = {1, 1, 1};      // the calibrated axis scales S
+  double scale[3] = {1, 1, 1};  // the calibrated axis scales S
 };
 
 // The parameters of healthy instance `index` of the population.

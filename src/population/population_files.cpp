@@ -49,8 +49,8 @@ struct JsonValue {
   bool boolean = false;
   double number = 0;
   std::string text;
-  std::vector<JsonValue> items;                 // array elements or object values
-  std::vector<std::string> keys;                // object keys (parallel to items)
+  std::vector<JsonValue> items;   // array elements or object values
+  std::vector<std::string> keys;  // object keys (parallel to items)
   const JsonValue* find(const char* key) const {
     for (size_t i = 0; i < keys.size(); ++i) {
       if (keys[i] == key) return &items[i];
@@ -189,7 +189,8 @@ std::string measurements_json(const Measurements& m) {
          ", \"max_width\": " + number(m.max_width) + ", \"max_length\": " + number(m.max_length) +
          ", \"cephalic_index\": " + number(m.cephalic_index) +
          ", \"head_circumference\": " + number(m.head_circumference) +
-         ", \"cvai\": " + number(m.cvai) + ", \"cvai_definition\": \"100*|d1-d2|/max(d1,d2), "
+         ", \"cvai\": " + number(m.cvai) +
+         ", \"cvai_definition\": \"100*|d1-d2|/max(d1,d2), "
          "diagonals at +-30 deg through the glabella-opisthocranion midpoint\"" +
          ", \"diagonal_left_front\": " + number(m.diagonal_left_front) +
          ", \"diagonal_right_front\": " + number(m.diagonal_right_front) +
@@ -197,10 +198,11 @@ std::string measurements_json(const Measurements& m) {
 }
 
 std::string landmarks_json(const Instance& instance, const char* mesh_file) {
-  std::string out = "{\n  \"format\": \"ssmkit-landmarks\",\n  \"format_version\": 1,\n"
-                    "  \"units\": \"mm\",\n  \"mesh\": " + quoted(mesh_file) +
-                    ",\n  \"vertex_count\": " + std::to_string(instance.mesh.vertex_count()) +
-                    ",\n  \"landmarks\": [\n";
+  std::string out =
+      "{\n  \"format\": \"ssmkit-landmarks\",\n  \"format_version\": 1,\n"
+      "  \"units\": \"mm\",\n  \"mesh\": " +
+      quoted(mesh_file) + ",\n  \"vertex_count\": " + std::to_string(instance.mesh.vertex_count()) +
+      ",\n  \"landmarks\": [\n";
   for (size_t i = 0; i < instance.landmarks.size(); ++i) {
     const Landmark& lm = instance.landmarks[i];
     out += "    {\"name\": " + quoted(lm.name) + ", \"position\": " + vec3(lm.position) +
@@ -213,11 +215,12 @@ std::string landmarks_json(const Instance& instance, const char* mesh_file) {
 }
 
 std::string regions_json(const Instance& instance, const char* mesh_file) {
-  std::string out = "{\n  \"format\": \"ssmkit-regions\",\n  \"format_version\": 1,\n"
-                    "  \"mesh\": " + quoted(mesh_file) +
-                    ",\n  \"vertex_count\": " + std::to_string(instance.mesh.vertex_count()) +
-                    ",\n  \"face_count\": " + std::to_string(instance.mesh.face_count()) +
-                    ",\n  \"region_names\": [";
+  std::string out =
+      "{\n  \"format\": \"ssmkit-regions\",\n  \"format_version\": 1,\n"
+      "  \"mesh\": " +
+      quoted(mesh_file) + ",\n  \"vertex_count\": " + std::to_string(instance.mesh.vertex_count()) +
+      ",\n  \"face_count\": " + std::to_string(instance.mesh.face_count()) +
+      ",\n  \"region_names\": [";
   for (int r = 0; r < kRegionCount; ++r) out += std::string(r ? ", " : "") + quoted(region_name(r));
   out += "],\n  \"face_regions\": [";
   for (size_t f = 0; f < instance.face_region.size(); ++f) {
@@ -265,8 +268,10 @@ Status read_landmarks_json(const char* path, std::vector<Landmark>* out, Diagnos
   SSM_TRY(JsonParser(text, diag, path).parse(&root));
   const JsonValue* format = root.find("format");
   if (root.kind != JsonValue::kObject || format == nullptr || format->text != "ssmkit-landmarks") {
-    return diag.fail(Status::kMalformed, "%s: not an ssmkit-landmarks file (no \"format\": "
-                     "\"ssmkit-landmarks\")", path);
+    return diag.fail(Status::kMalformed,
+                     "%s: not an ssmkit-landmarks file (no \"format\": "
+                     "\"ssmkit-landmarks\")",
+                     path);
   }
   const JsonValue* list = root.find("landmarks");
   if (list == nullptr || list->kind != JsonValue::kArray) {
@@ -283,8 +288,10 @@ Status read_landmarks_json(const char* path, std::vector<Landmark>* out, Diagnos
         position->items[0].kind != JsonValue::kNumber ||
         position->items[1].kind != JsonValue::kNumber ||
         position->items[2].kind != JsonValue::kNumber) {
-      return diag.fail(Status::kMalformed, "%s: landmark '%s' needs \"position\": [x, y, z] "
-                       "with three numbers", path, name->text.c_str());
+      return diag.fail(Status::kMalformed,
+                       "%s: landmark '%s' needs \"position\": [x, y, z] "
+                       "with three numbers",
+                       path, name->text.c_str());
     }
     Landmark lm;
     lm.name = name->text;

@@ -67,7 +67,8 @@ void closest_range(void* user, size_t begin, size_t end, unsigned /*worker*/) {
       if (job->out.points != nullptr) __builtin_prefetch(job->out.points + 3 * ahead, 1);
       if (job->out.triangles != nullptr) __builtin_prefetch(job->out.triangles + ahead, 1);
       if (job->out.distances != nullptr) __builtin_prefetch(job->out.distances + ahead, 1);
-      if (job->out.barycentrics != nullptr) __builtin_prefetch(job->out.barycentrics + 3 * ahead, 1);
+      if (job->out.barycentrics != nullptr)
+        __builtin_prefetch(job->out.barycentrics + 3 * ahead, 1);
     }
     closest_one(job, job->first + static_cast<uint32_t>(job->order[k]), &hint);
   }
@@ -190,8 +191,7 @@ void closest_points(const TriangleScene& scene, const float* points, size_t coun
   }
 }
 
-Status check_rays(const float* origins, const float* directions, size_t count,
-                  Diagnostics& diag) {
+Status check_rays(const float* origins, const float* directions, size_t count, Diagnostics& diag) {
   for (size_t i = 0; i < count; ++i) {
     for (int part = 0; part < 2; ++part) {
       const float* v = (part == 0 ? origins : directions) + 3 * i;
@@ -203,8 +203,8 @@ Status check_rays(const float* origins, const float* directions, size_t count,
         }
         if (std::fabs(v[k]) > kMaxRayCoordinate) {
           return diag.fail(Status::kInvalidArgument,
-                           "ray %zu %s %c is %g, outside +-%g (the largest Embree traces)", i,
-                           what, "xyz"[k], static_cast<double>(v[k]),
+                           "ray %zu %s %c is %g, outside +-%g (the largest Embree traces)", i, what,
+                           "xyz"[k], static_cast<double>(v[k]),
                            static_cast<double>(kMaxRayCoordinate));
         }
       }

@@ -30,8 +30,8 @@ class HeapScene {
       capacity_ = bytes;
     }
     arena_.emplace(memory_.get(), capacity_);
-    return scene_.build(device, positions, vertex_count, triangles.data(), triangle_count,
-                        options_, *arena_, diag);
+    return scene_.build(device, positions, vertex_count, triangles.data(), triangle_count, options_,
+                        *arena_, diag);
   }
 
   const TriangleScene& scene() const { return scene_; }

@@ -90,8 +90,8 @@ Status measure_side(const TriangleScene& from, const TriangleScene& to, const ui
   }
   if (per_vertex != nullptr) {
     for (uint32_t i = 0; i < from.vertex_count(); ++i) {
-      per_vertex[i] = samples[i].weight > 0 ? samples[i].distance
-                                            : std::numeric_limits<float>::quiet_NaN();
+      per_vertex[i] =
+          samples[i].weight > 0 ? samples[i].distance : std::numeric_limits<float>::quiet_NaN();
     }
   }
   *summary = summarise(samples, from.vertex_count(), sums);
@@ -118,10 +118,9 @@ Status surface_distance(const TriangleScene& a, const TriangleScene& b,
   std::span<WeightedDistance> samples;
   if (scratch.allocate_array<WeightedDistance>(std::max(a.vertex_count(), b.vertex_count()),
                                                &samples) != Status::kOk) {
-    return diag.fail(Status::kOutOfMemory,
-                     "surface distance: needs %zu bytes of arena scratch, %zu are free",
-                     surface_distance_scratch_bytes(a.vertex_count(), b.vertex_count()),
-                     scratch.available());
+    return diag.fail(
+        Status::kOutOfMemory, "surface distance: needs %zu bytes of arena scratch, %zu are free",
+        surface_distance_scratch_bytes(a.vertex_count(), b.vertex_count()), scratch.available());
   }
   *report = SurfaceDistanceReport{};
   DistanceSums sums_a;

@@ -67,7 +67,7 @@ double angle_between(const Vec3d& a, const Vec3d& b) {
 struct PointQueryState {
   const TriangleRecord* records;
   float slack;
-  float bound_radius;   // a conservative upper bound of the best distance (inf at first)
+  float bound_radius;  // a conservative upper bound of the best distance (inf at first)
   float query[3];
   Vec3d point;
   double best_squared_distance;
@@ -85,18 +85,18 @@ bool better(double squared_distance, uint32_t triangle, const PointQueryState& s
 PointQueryState start_query(const TriangleRecord* records, float slack, const float point[3],
                             float max_distance) {
   const double max_d = static_cast<double>(max_distance);
-  const float bound_radius = std::isinf(max_distance)
-                                 ? std::numeric_limits<float>::infinity()
-                                 : max_distance * (1 + 1e-5f) + slack;
-  return PointQueryState{records,
-                         slack,
-                         bound_radius,
-                         {point[0], point[1], point[2]},
-                         {point[0], point[1], point[2]},
-                         std::isinf(max_d) ? std::numeric_limits<double>::infinity() : max_d * max_d,
-                         kInvalidId,
-                         kInvalidId,
-                         {}};
+  const float bound_radius = std::isinf(max_distance) ? std::numeric_limits<float>::infinity()
+                                                      : max_distance * (1 + 1e-5f) + slack;
+  return PointQueryState{
+      records,
+      slack,
+      bound_radius,
+      {point[0], point[1], point[2]},
+      {point[0], point[1], point[2]},
+      std::isinf(max_d) ? std::numeric_limits<double>::infinity() : max_d * max_d,
+      kInvalidId,
+      kInvalidId,
+      {}};
 }
 
 bool take_result(const PointQueryState& state, ClosestPoint* out) {
@@ -193,8 +193,7 @@ bool consider(uint32_t record, PointQueryState* state, float* query_radius) {
 
 // Called for each triangle of each visited leaf (also outside the radius); only ever shrinks it.
 bool point_query_callback(RTCPointQueryFunctionArguments* args) {
-  return consider(args->primID, static_cast<PointQueryState*>(args->userPtr),
-                  &args->query->radius);
+  return consider(args->primID, static_cast<PointQueryState*>(args->userPtr), &args->query->radius);
 }
 
 // The ring-clearance search: a lower bound of the distance to the nearest triangle sharing no
@@ -206,7 +205,7 @@ struct ClearanceState {
   uint32_t own[3];          // vertices of the triangle whose 1-ring is excluded
   float point[3];
   float slack;
-  float clearance;          // the least bound so far (the search radius at first)
+  float clearance;  // the least bound so far (the search radius at first)
 };
 
 bool clearance_callback(RTCPointQueryFunctionArguments* args) {
@@ -244,8 +243,8 @@ constexpr float kRingLift = 4.0f;
 
 // The centre of a ring's ball above (side +1) or below (side -1) the triangle. Not inlined, so
 // build and query time run the very same float arithmetic and get the very same centre.
-[[gnu::noinline]] void lifted_centre(const float centroid[3], const float normal[3], float lift, float side,
-                   float out[3]) {
+[[gnu::noinline]] void lifted_centre(const float centroid[3], const float normal[3], float lift,
+                                     float side, float out[3]) {
   for (int k = 0; k < 3; ++k) out[k] = centroid[k] + side * lift * normal[k];
 }
 
@@ -254,12 +253,9 @@ constexpr float kRingLift = 4.0f;
 // bounds), rounded down so the certificate in closest_point stays conservative.
 float clearance(const ClearanceJob& job, const float centre[3], const uint32_t own[3],
                 float radius) {
-  ClearanceState state{job.records,
-                       job.indices,
-                       {own[0], own[1], own[2]},
-                       {centre[0], centre[1], centre[2]},
-                       job.slack,
-                       radius};
+  ClearanceState state{
+      job.records, job.indices, {own[0], own[1], own[2]}, {centre[0], centre[1], centre[2]},
+      job.slack,   radius};
   RTCPointQuery query = point_query(centre, radius);
   RTCPointQueryContext context;
   rtcInitPointQueryContext(&context);
@@ -282,7 +278,8 @@ void clearance_range(void* user, size_t begin, size_t end, unsigned /*worker*/) 
     double reach2 = 0;
     for (uint32_t m = 0; m < ring.count; ++m) {
       for (int j = 0; j < 3; ++j) {
-        reach2 = std::max(reach2, squared_norm(vertex(job->records[ring.members[m]].corners, j) - g));
+        reach2 =
+            std::max(reach2, squared_norm(vertex(job->records[ring.members[m]].corners, j) - g));
       }
     }
     const float reach = static_cast<float>(std::sqrt(reach2));
@@ -375,16 +372,16 @@ size_t TriangleScene::arena_bytes_required(uint32_t vertex_count, uint32_t trian
   const size_t t = triangle_count;
   const size_t alignment_slack = 16 * 64;
   const size_t persistent = sizeof(float) * (3 * v + kPositionPadding) +  // positions
-                            sizeof(uint32_t) * 3 * t +                     // triangles
-                            sizeof(float) * 3 * t +                        // face normals
-                            sizeof(float) * 3 * v +                        // vertex normals
-                            sizeof(float) * 9 * t +                        // edge normals
-                            sizeof(float) * v +                            // vertex areas
-                            sizeof(TriangleRecord) * t + 64 +              // records
-                            sizeof(RayRecord) * t +                        // ray records
-                            sizeof(uint32_t) * t +                         // caller ids
-                            sizeof(WalkNode) * t +                         // walk nodes
-                            sizeof(uint32_t) * 3 * t +                     // Embree's index buffer
+                            sizeof(uint32_t) * 3 * t +                    // triangles
+                            sizeof(float) * 3 * t +                       // face normals
+                            sizeof(float) * 3 * v +                       // vertex normals
+                            sizeof(float) * 9 * t +                       // edge normals
+                            sizeof(float) * v +                           // vertex areas
+                            sizeof(TriangleRecord) * t + 64 +             // records
+                            sizeof(RayRecord) * t +                       // ray records
+                            sizeof(uint32_t) * t +                        // caller ids
+                            sizeof(WalkNode) * t +                        // walk nodes
+                            sizeof(uint32_t) * 3 * t +                    // Embree's index buffer
                             sizeof(RayHit) * size_t{thread_count} * options.max_hits_per_ray +
                             sizeof(uint64_t) * 2 * options.sort_block;  // order + radix buffer
   // build_records: the Morton keys, the inverse order, the walk graph by triangle and the
@@ -484,7 +481,8 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
       arena.allocate_array<uint32_t>(3 * t, &embree_triangles_) != Status::kOk ||
       arena.allocate_array<RayHit>(size_t{threads} * options.max_hits_per_ray, &hit_buffers_) !=
           Status::kOk ||
-      arena.allocate_array<uint64_t>(2 * size_t{options.sort_block}, &batch_order_) != Status::kOk) {
+      arena.allocate_array<uint64_t>(2 * size_t{options.sort_block}, &batch_order_) !=
+          Status::kOk) {
     arena.reset(start);
     // The estimate above said it fits; an allocation failing anyway is still a lack of memory
     // (the caller's to handle as such), reported with the figures.
@@ -511,8 +509,8 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
       high[k] = std::max(high[k], positions_[3 * i + k]);
     }
   }
-  const double diagonal = std::sqrt(squared_norm(Vec3d{high[0] - low[0], high[1] - low[1],
-                                                       high[2] - low[2]}));
+  const double diagonal =
+      std::sqrt(squared_norm(Vec3d{high[0] - low[0], high[1] - low[1], high[2] - low[2]}));
   ray_perturbation_ = static_cast<float>(1e-6 * diagonal);
   // Float error of the bounds grows with the coordinates' magnitude, not just the mesh size.
   double magnitude = diagonal;
@@ -586,7 +584,7 @@ Status TriangleScene::build(QueryDevice& device, const float* positions, uint32_
 }
 
 void TriangleScene::compute_ring_clearance() {
-  ClearanceJob job{scene_, records_.data(), walk_nodes_.data(), embree_triangles_.data(),
+  ClearanceJob job{scene_,           records_.data(), walk_nodes_.data(), embree_triangles_.data(),
                    prefilter_slack_, rings_.data()};
   device_->pool().parallel_for(triangle_count_, 256, clearance_range, &job);
 }
@@ -605,8 +603,8 @@ Status TriangleScene::compute_normals_and_topology(Arena& arena, Diagnostics& di
     surface_area_ += area;
     for (int k = 0; k < 3; ++k) {
       vertex_areas_[c[k]] += static_cast<float>(area / 3);
-      const double angle = angle_between(corners[(k + 1) % 3] - corners[k],
-                                         corners[(k + 2) % 3] - corners[k]);
+      const double angle =
+          angle_between(corners[(k + 1) % 3] - corners[k], corners[(k + 2) % 3] - corners[k]);
       float* vn = &vertex_normals_[3 * size_t{c[k]}];
       vn[0] += static_cast<float>(angle * normal.x);
       vn[1] += static_cast<float>(angle * normal.y);
@@ -695,8 +693,8 @@ Status TriangleScene::build_records(Arena& arena, Diagnostics& diag) {
     const uint32_t* c = &triangles_[3 * size_t{f}];
     uint64_t code = 0;
     for (int k = 0; k < 3; ++k) {
-      const double centre = (double{p[3 * size_t{c[0]} + k]} + p[3 * size_t{c[1]} + k] +
-                             p[3 * size_t{c[2]} + k]) / 3;
+      const double centre =
+          (double{p[3 * size_t{c[0]} + k]} + p[3 * size_t{c[1]} + k] + p[3 * size_t{c[2]} + k]) / 3;
       const double cell = std::clamp((centre - low_[k]) * scale[k], 0.0, 2097151.0);
       code |= spread_bits(static_cast<uint64_t>(cell)) << k;
     }
@@ -959,9 +957,9 @@ bool TriangleScene::first_hit(const Ray& ray, RayHit* out) const {
   out->v = ray_hit.hit.v;
   const float nx = ray_hit.hit.Ng_x, ny = ray_hit.hit.Ng_y, nz = ray_hit.hit.Ng_z;
   const float length = std::sqrt(nx * nx + ny * ny + nz * nz);
-  out->facing = length > 0
-                    ? (ray.direction[0] * nx + ray.direction[1] * ny + ray.direction[2] * nz) / length
-                    : 0.0f;
+  out->facing =
+      length > 0 ? (ray.direction[0] * nx + ray.direction[1] * ny + ray.direction[2] * nz) / length
+                 : 0.0f;
   return true;
 }
 
@@ -1012,8 +1010,7 @@ Status TriangleScene::sorted_hits(const Ray& ray, RayHit* buffer, size_t capacit
   return collector.overflow ? Status::kBufferTooSmall : Status::kOk;
 }
 
-Status TriangleScene::all_hits(const Ray& ray, RayHit* out, size_t capacity,
-                               size_t* count) const {
+Status TriangleScene::all_hits(const Ray& ray, RayHit* out, size_t capacity, size_t* count) const {
   return sorted_hits(ray, out, capacity, count);
 }
 
@@ -1060,8 +1057,8 @@ Status TriangleScene::thickness(const Ray& ray, unsigned worker, ThicknessResult
       for (int k = 0; k < 3; ++k) {
         const double a = k == 0 ? side_a.x : (k == 1 ? side_a.y : side_a.z);
         const double b = k == 0 ? side_b.x : (k == 1 ? side_b.y : side_b.z);
-        cast.origin[k] = static_cast<float>(ray.origin[k] +
-                                            shift * (std::cos(angle) * a + std::sin(angle) * b));
+        cast.origin[k] =
+            static_cast<float>(ray.origin[k] + shift * (std::cos(angle) * a + std::sin(angle) * b));
       }
     }
     size_t count = 0;

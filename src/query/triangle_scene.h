@@ -29,8 +29,8 @@ inline constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
 
 struct SceneOptions {
   RTCBuildQuality quality = RTC_BUILD_QUALITY_MEDIUM;
-  size_t memory_budget_bytes = 0;  // Embree bytes this build may take; 0 = unlimited
-  uint32_t max_hits_per_ray = 256; // capacity of each thread's all-hits buffer
+  size_t memory_budget_bytes = 0;   // Embree bytes this build may take; 0 = unlimited
+  uint32_t max_hits_per_ray = 256;  // capacity of each thread's all-hits buffer
   // Batch closest-point calls visit their queries in Morton order, sorted in blocks of this
   // many queries (8 bytes of arena each; 0 = input order). Whole-batch order pays most: on
   // the 82k sphere, blocks of 64k ran ~1.5x faster than blocks of 4k.
@@ -97,10 +97,10 @@ inline bool ray_in_range(const Ray& ray) {
 // triangles of a BVH leaf and of neighbouring leaves share cache lines and pages.
 struct alignas(64) TriangleRecord {
   float corners[9];
-  float normal[3];   // unit; zero for a degenerate triangle (the plane bound then never rejects)
-  float offset;      // dot(normal, corner 0)
-  float radius;      // bounding sphere about the float centroid (c0 + c1 + c2) * (1/3)
-  uint32_t id;       // triangle index in the caller's mesh
+  float normal[3];  // unit; zero for a degenerate triangle (the plane bound then never rejects)
+  float offset;     // dot(normal, corner 0)
+  float radius;     // bounding sphere about the float centroid (c0 + c1 + c2) * (1/3)
+  uint32_t id;      // triangle index in the caller's mesh
   float unused;
 };
 static_assert(sizeof(TriangleRecord) == 64);
@@ -137,8 +137,8 @@ struct alignas(64) RingRecord {
 static_assert(sizeof(RingRecord) == 128);
 
 struct ThicknessResult {
-  float thickness = 0;      // total length inside the mesh along the ray
-  uint32_t crossings = 0;   // surface crossings after removing edge/vertex duplicates
+  float thickness = 0;     // total length inside the mesh along the ray
+  uint32_t crossings = 0;  // surface crossings after removing edge/vertex duplicates
 };
 
 class TriangleScene {
@@ -175,15 +175,15 @@ class TriangleScene {
   bool signed_closest_point(const float point[3], float max_distance, ClosestPoint* out,
                             uint32_t* hint = nullptr) const;
   // The oracle: every triangle, same distance function, same tie rule.
-  bool brute_force_closest_point(const float point[3], float max_distance,
-                                 ClosestPoint* out) const;
+  bool brute_force_closest_point(const float point[3], float max_distance, ClosestPoint* out) const;
 
   bool first_hit(const Ray& ray, RayHit* out) const;
   // Every crossing along the ray, sorted by t, duplicates from shared edges/vertices removed.
   // kBufferTooSmall if more than `capacity` crossings (out then holds the first ones found).
   [[nodiscard]] Status all_hits(const Ray& ray, RayHit* out, size_t capacity, size_t* count) const;
   // The same into worker `worker`'s buffer (capacity max_hits_per_ray()); *hits points into it.
-  [[nodiscard]] Status all_hits(const Ray& ray, unsigned worker, std::span<const RayHit>* hits) const;
+  [[nodiscard]] Status all_hits(const Ray& ray, unsigned worker,
+                                std::span<const RayHit>* hits) const;
   uint32_t max_hits_per_ray() const { return max_hits_per_ray_; }
   // A 30-bit Morton code of the point in the scene's bounding box (clamped outside it).
   uint32_t morton_code(const float point[3]) const;
@@ -207,7 +207,9 @@ class TriangleScene {
   bool closed() const { return closed_; }
   uint32_t boundary_edge_count() const { return boundary_edges_; }
   bool ring_certificates() const { return !rings_.empty(); }
-  std::span<const float> positions() const { return {positions_.data(), 3 * size_t{vertex_count_}}; }
+  std::span<const float> positions() const {
+    return {positions_.data(), 3 * size_t{vertex_count_}};
+  }
   std::span<const uint32_t> triangles() const { return triangles_; }
   // One third of the area of the triangles around each vertex.
   std::span<const float> vertex_areas() const { return vertex_areas_; }
@@ -231,24 +233,24 @@ class TriangleScene {
   RTCScene scene_ = nullptr;
   uint32_t vertex_count_ = 0;
   uint32_t triangle_count_ = 0;
-  std::span<float> positions_;          // 3 per vertex + 1 float of padding (Embree reads 16 B)
-  std::span<uint32_t> triangles_;       // 3 per triangle
-  std::span<float> face_normals_;       // unit, 3 per triangle
-  std::span<float> vertex_normals_;     // angle-weighted pseudonormals, 3 per vertex
-  std::span<float> edge_normals_;       // 9 per triangle: edges 01, 12, 20
+  std::span<float> positions_;       // 3 per vertex + 1 float of padding (Embree reads 16 B)
+  std::span<uint32_t> triangles_;    // 3 per triangle
+  std::span<float> face_normals_;    // unit, 3 per triangle
+  std::span<float> vertex_normals_;  // angle-weighted pseudonormals, 3 per vertex
+  std::span<float> edge_normals_;    // 9 per triangle: edges 01, 12, 20
   std::span<float> vertex_areas_;
-  std::span<TriangleRecord> records_;   // Morton order; index = Embree primID
-  std::span<RayRecord> ray_records_;    // record order (all-hits)
-  std::span<uint32_t> caller_ids_;      // record order: the caller's triangle id (first hits)
-  std::span<WalkNode> walk_nodes_;      // record order
-  std::span<RingRecord> rings_;         // record order
+  std::span<TriangleRecord> records_;     // Morton order; index = Embree primID
+  std::span<RayRecord> ray_records_;      // record order (all-hits)
+  std::span<uint32_t> caller_ids_;        // record order: the caller's triangle id (first hits)
+  std::span<WalkNode> walk_nodes_;        // record order
+  std::span<RingRecord> rings_;           // record order
   std::span<uint32_t> embree_triangles_;  // the index buffer Embree sees, in record order
-  float low_[3] = {0, 0, 0};            // bounding box of the vertices
+  float low_[3] = {0, 0, 0};              // bounding box of the vertices
   float high_[3] = {0, 0, 0};
-  float morton_scale_[3] = {0, 0, 0};   // 1023 / extent per axis (0 for a flat axis)
-  float prefilter_slack_ = 0;           // absolute margin covering float error in the bounds
-  std::span<RayHit> hit_buffers_;       // thread_count * max_hits_per_ray
-  std::span<uint64_t> batch_order_;     // 2 x sort_block entries: (Morton code << 32) | index
+  float morton_scale_[3] = {0, 0, 0};  // 1023 / extent per axis (0 for a flat axis)
+  float prefilter_slack_ = 0;          // absolute margin covering float error in the bounds
+  std::span<RayHit> hit_buffers_;      // thread_count * max_hits_per_ray
+  std::span<uint64_t> batch_order_;    // 2 x sort_block entries: (Morton code << 32) | index
   uint32_t max_hits_per_ray_ = 0;
   double surface_area_ = 0;
   bool closed_ = false;

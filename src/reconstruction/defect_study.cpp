@@ -164,7 +164,8 @@ Status defect_study(const std::vector<Eigen::Matrix3Xd>& shapes,
   if (shapes.size() < 4 || names.size() != shapes.size()) {
     return diag.fail(Status::kInvalidArgument,
                      "defect study: %zu shapes and %zu names (needs at least 4 shapes, one name "
-                     "each)", shapes.size(), names.size());
+                     "each)",
+                     shapes.size(), names.size());
   }
   for (size_t s = 1; s < shapes.size(); ++s) {
     if (shapes[s].cols() != shapes[0].cols()) {
@@ -205,11 +206,13 @@ Status defect_study(const std::vector<Eigen::Matrix3Xd>& shapes,
       // correspondence a user would give as landmarks), and measured there, in mm.
       std::vector<double> unaffected(region.size());
       for (size_t v = 0; v < region.size(); ++v) unaffected[v] = region[v] ? 0.0 : 1.0;
-      const Eigen::Matrix3Xd model_mean = Eigen::Map<const Eigen::Matrix3Xf>(
-          view.mean.data(), 3, static_cast<Eigen::Index>(view.point_count)).cast<double>();
+      const Eigen::Matrix3Xd model_mean =
+          Eigen::Map<const Eigen::Matrix3Xf>(view.mean.data(), 3,
+                                             static_cast<Eigen::Index>(view.point_count))
+              .cast<double>();
       model::AffineTransform pose;
-      if (model::align_pair(shapes[s], model_mean, unaffected, model::TransformKind::kRigid,
-                            &pose, diag) != Status::kOk) {
+      if (model::align_pair(shapes[s], model_mean, unaffected, model::TransformKind::kRigid, &pose,
+                            diag) != Status::kOk) {
         return diag.add_context("%s: ", names[s].c_str());
       }
       const Eigen::Matrix3Xd moved = pose.apply(shapes[s]);
@@ -237,8 +240,7 @@ Status defect_study(const std::vector<Eigen::Matrix3Xd>& shapes,
         const Status status =
             fit::fit_surface(view, target.view(), fit_options, &weights, &fitted, &report, diag);
         if (status != Status::kOk && status != Status::kNotConverged) {
-          return diag.add_context("%s without its %s: ", names[s].c_str(),
-                                  kDefectRegionNames[r]);
+          return diag.add_context("%s without its %s: ", names[s].c_str(), kDefectRegionNames[r]);
         }
         RegionReconstruction& into = pass == 0 ? out.fit[r][s] : out.baseline[r][s];
         into.mahalanobis = report.mahalanobis;

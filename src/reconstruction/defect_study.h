@@ -41,9 +41,9 @@ struct FaceRegions {
   // masks[r][i] = 1 when vertex i lies in region r (kDefectRegionNames order).
   std::vector<std::vector<uint8_t>> masks;
   uint32_t anchors[kDefectRegionCount] = {0, 0, 0};  // the vertex each region is centred on
-  double tip_ahead_mm = 0;     // nose tip ahead of the centre, along forward
-  double chin_to_tip_mm = 0;   // chin anchor to nose tip
-  double cheek_to_tip_mm = 0;  // cheek anchor to nose tip
+  double tip_ahead_mm = 0;                           // nose tip ahead of the centre, along forward
+  double chin_to_tip_mm = 0;                         // chin anchor to nose tip
+  double cheek_to_tip_mm = 0;                        // cheek anchor to nose tip
   double lateral_mirror_error_mm = 0;   // mean distance of the mirrored mean to itself, about l
   double vertical_mirror_error_mm = 0;  // ... about the other axis across f
   double face_height_mm = 0;            // extent along v
@@ -52,8 +52,8 @@ struct FaceRegions {
 // The regions on `mean` (3 x m, mm) with the shapes' triangles (see the file comment).
 // kInvalidArgument: the surface has no boundary, or no vertex lies in the central strip.
 [[nodiscard]] Status find_face_regions(const Eigen::Matrix3Xd& mean,
-                                       const std::vector<uint32_t>& triangles,
-                                       FaceRegions* regions, Diagnostics& diag);
+                                       const std::vector<uint32_t>& triangles, FaceRegions* regions,
+                                       Diagnostics& diag);
 
 // find_face_regions on the generalized Procrustes mean of all `shapes` (3 x m each, mm).
 [[nodiscard]] Status population_face_regions(const std::vector<Eigen::Matrix3Xd>& shapes,
@@ -83,8 +83,8 @@ struct DefectStudyResult {
 // building, alignment and fitting, each with the shape and region named.
 [[nodiscard]] Status defect_study(const std::vector<Eigen::Matrix3Xd>& shapes,
                                   const std::vector<uint32_t>& triangles,
-                                  const std::vector<std::string>& names,
-                                  const FaceRegions& regions, const DefectStudyOptions& options,
-                                  DefectStudyResult* result, Diagnostics& diag);
+                                  const std::vector<std::string>& names, const FaceRegions& regions,
+                                  const DefectStudyOptions& options, DefectStudyResult* result,
+                                  Diagnostics& diag);
 
 }  // namespace ssm::reconstruction

@@ -177,8 +177,8 @@ Status space_shape(Reader& r, hid_t space, const char* what, int max_rank, Shape
   }
   const int rank = H5Sget_simple_extent_ndims(space);
   if (rank < 1 || rank > max_rank) {
-    return r.diag.fail(Status::kMalformed, "%s: %s has rank %d, expected at most %d", r.name,
-                       what, rank, max_rank);
+    return r.diag.fail(Status::kMalformed, "%s: %s has rank %d, expected at most %d", r.name, what,
+                       rank, max_rank);
   }
   hsize_t dims[H5S_MAX_RANK] = {};
   H5Sget_simple_extent_dims(space, dims, nullptr);
@@ -187,8 +187,8 @@ Status space_shape(Reader& r, hid_t space, const char* what, int max_rank, Shape
   for (int i = 0; i < rank; ++i) {
     // Each dimension <= 2^40 keeps the product of two below 2^80 / 2^40 checks exact below.
     if (dims[i] > (hsize_t{1} << 40)) {
-      return r.diag.fail(Status::kMalformed, "%s: %s declares dimension %d of %llu: absurd",
-                         r.name, what, i, static_cast<unsigned long long>(dims[i]));
+      return r.diag.fail(Status::kMalformed, "%s: %s declares dimension %d of %llu: absurd", r.name,
+                         what, i, static_cast<unsigned long long>(dims[i]));
     }
     shape->dims[i] = dims[i];
     if (shape->elements != 0 && dims[i] > (uint64_t{1} << 40) / shape->elements) {
@@ -259,16 +259,14 @@ Status open_dataset(Reader& r, const char* path, H5T_class_t expected_class, int
   }
   if (layout == H5D_CONTIGUOUS || layout == H5D_COMPACT) {
     if (stored != declared) {
-      return r.diag.fail(Status::kMalformed,
-                         "%s: %s declares %llu bytes of data but the file stores %llu", r.name,
-                         path, static_cast<unsigned long long>(declared),
-                         static_cast<unsigned long long>(stored));
+      return r.diag.fail(
+          Status::kMalformed, "%s: %s declares %llu bytes of data but the file stores %llu", r.name,
+          path, static_cast<unsigned long long>(declared), static_cast<unsigned long long>(stored));
     }
   } else if (layout == H5D_CHUNKED) {
     if (stored == 0) {
-      return r.diag.fail(Status::kMalformed,
-                         "%s: %s declares %llu bytes of data but stores none", r.name, path,
-                         static_cast<unsigned long long>(declared));
+      return r.diag.fail(Status::kMalformed, "%s: %s declares %llu bytes of data but stores none",
+                         r.name, path, static_cast<unsigned long long>(declared));
     }
     if (declared / kMaxCompressionRatio > stored) {
       return r.diag.fail(Status::kMalformed,
@@ -389,8 +387,8 @@ Status read_one_string(Reader& r, hid_t object, bool is_attribute, const char* w
                        detail.c_str());
   }
   if (H5Tget_class(type.get()) != H5T_STRING) {
-    return r.diag.fail(Status::kMalformed, "%s: %s is of %s type, expected a string", r.name,
-                       what, class_name(H5Tget_class(type.get())));
+    return r.diag.fail(Status::kMalformed, "%s: %s is of %s type, expected a string", r.name, what,
+                       class_name(H5Tget_class(type.get())));
   }
   Shape shape;
   SSM_TRY(space_shape(r, space.get(), what, 1, &shape));
@@ -466,8 +464,8 @@ Status read_string_list(Reader& r, const char* path, uint64_t max_count,
   Dataset dataset;
   SSM_TRY(open_dataset(r, path, H5T_STRING, 1, &dataset));
   if (dataset.shape.rank != 1 || dataset.shape.elements > max_count) {
-    return r.diag.fail(Status::kMalformed, "%s: %s is %s, expected a list of at most %llu",
-                       r.name, path, shape_text(dataset.shape).c_str(),
+    return r.diag.fail(Status::kMalformed, "%s: %s is %s, expected a list of at most %llu", r.name,
+                       path, shape_text(dataset.shape).c_str(),
                        static_cast<unsigned long long>(max_count));
   }
   if (H5Tis_variable_str(dataset.type.get()) > 0) {
@@ -478,8 +476,8 @@ Status read_string_list(Reader& r, const char* path, uint64_t max_count,
   const size_t size = H5Tget_size(dataset.type.get()) + 1;
   const uint64_t count = dataset.shape.elements;
   if (count * size > kMaxStringListBytes) {
-    return r.diag.fail(Status::kMalformed, "%s: %s holds %llu strings of %zu bytes: absurd",
-                       r.name, path, static_cast<unsigned long long>(count), size - 1);
+    return r.diag.fail(Status::kMalformed, "%s: %s holds %llu strings of %zu bytes: absurd", r.name,
+                       path, static_cast<unsigned long long>(count), size - 1);
   }
   Id memory = fixed_string_type(dataset.type.get(), size);
   std::string buffer(static_cast<size_t>(count) * size, '\0');
@@ -632,9 +630,8 @@ Status read_ssmkit_group(Reader& r, ModelContents* contents) {
     SSM_TRY(read_string_list(r, "/ssmkit/metadata/keys", model::kMaxModelMetadata, &keys));
     SSM_TRY(read_string_list(r, "/ssmkit/metadata/values", model::kMaxModelMetadata, &values));
     if (keys.size() != values.size()) {
-      return r.diag.fail(Status::kMalformed,
-                         "%s: /ssmkit/metadata has %zu keys but %zu values", r.name, keys.size(),
-                         values.size());
+      return r.diag.fail(Status::kMalformed, "%s: /ssmkit/metadata has %zu keys but %zu values",
+                         r.name, keys.size(), values.size());
     }
     for (size_t i = 0; i < keys.size(); ++i) {
       contents->metadata.emplace_back(std::move(keys[i]), std::move(values[i]));
@@ -694,8 +691,7 @@ Status orthonormalize_if_needed(Reader& r, ModelContents* contents, bool written
     const Eigen::Index from = k - 1 - j;  // descending variance
     contents->variances[static_cast<size_t>(j)] = static_cast<float>(eigenvalues(from));
     for (Eigen::Index i = 0; i < dimension; ++i) {
-      contents->modes[static_cast<size_t>(j * dimension + i)] =
-          static_cast<float>(modes(i, from));
+      contents->modes[static_cast<size_t>(j * dimension + i)] = static_cast<float>(modes(i, from));
     }
   }
   *changed = true;
@@ -733,8 +729,8 @@ Status read_model(Reader& r, ModelContents* contents) {
                        r.name, representer_name.c_str());
   }
   std::string dataset_type;
-  SSM_TRY(read_string_attribute(r, representer.get(), "/representer", "datasetType",
-                                &dataset_type));
+  SSM_TRY(
+      read_string_attribute(r, representer.get(), "/representer", "datasetType", &dataset_type));
   const bool polygon_mesh = dataset_type == "POLYGON_MESH";
   if (!polygon_mesh && dataset_type != "POINT_SET") {
     return r.diag.fail(Status::kUnsupported,
@@ -770,8 +766,7 @@ Status read_model(Reader& r, ModelContents* contents) {
   const uint64_t mode_count = shape.dims[0];
   if (mode_count < 1 || mode_count > model::kMaxModelModes) {
     return r.diag.fail(Status::kMalformed, "%s: /model/pcaVariance has %llu modes, expected 1..%u",
-                       r.name, static_cast<unsigned long long>(mode_count),
-                       model::kMaxModelModes);
+                       r.name, static_cast<unsigned long long>(mode_count), model::kMaxModelModes);
   }
   for (size_t k = 0; k < contents->variances.size(); ++k) {
     const float variance = contents->variances[k];
@@ -781,10 +776,9 @@ Status read_model(Reader& r, ModelContents* contents) {
                          r.name, k, static_cast<double>(variance));
     }
     if (k > 0 && variance > contents->variances[k - 1]) {
-      return r.diag.fail(Status::kMalformed,
-                         "%s: /model/pcaVariance increases at mode %zu (%g after %g)", r.name, k,
-                         static_cast<double>(variance),
-                         static_cast<double>(contents->variances[k - 1]));
+      return r.diag.fail(
+          Status::kMalformed, "%s: /model/pcaVariance increases at mode %zu (%g after %g)", r.name,
+          k, static_cast<double>(variance), static_cast<double>(contents->variances[k - 1]));
     }
   }
   // The basis is the largest array: its declared shape is checked before it is read.
@@ -936,15 +930,13 @@ struct Writer {
     }
     Id set(H5Dcreate2(parent, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
            H5Dclose);
-    if (!set.valid() ||
-        H5Dwrite(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
+    if (!set.valid() || H5Dwrite(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
       return fail(name);
     }
     return Status::kOk;
   }
 
-  Status floats(hid_t parent, const char* name, int rank, const hsize_t* dims,
-                const float* data) {
+  Status floats(hid_t parent, const char* name, int rank, const hsize_t* dims, const float* data) {
     return dataset(parent, name, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, rank, dims, data);
   }
 
@@ -1016,8 +1008,8 @@ Status write_image(const ModelContents& c, hid_t file, Diagnostics& diag) {
   SSM_TRY(w.string_attribute(representer.get(), "name", kRepresenterName));
   SSM_TRY(w.string_attribute(representer.get(), "version/majorVersion", "0"));
   SSM_TRY(w.string_attribute(representer.get(), "version/minorVersion", "9"));
-  SSM_TRY(w.string_attribute(representer.get(), "datasetType",
-                             t > 0 ? "POLYGON_MESH" : "POINT_SET"));
+  SSM_TRY(
+      w.string_attribute(representer.get(), "datasetType", t > 0 ? "POLYGON_MESH" : "POINT_SET"));
   // ssmkit keeps no separate reference: the reference is the mean, as Scalismo's mean
   // deformation is then zero and its instances are mean + P b, the same as ssmkit's.
   std::vector<float> points(static_cast<size_t>(dimension));
@@ -1086,8 +1078,8 @@ Status write_image(const ModelContents& c, hid_t file, Diagnostics& diag) {
   {
     const int32_t format_version = 1;
     Id space(H5Screate(H5S_SCALAR), H5Sclose);
-    Id attribute(H5Acreate2(extra.get(), "formatVersion", H5T_STD_I32LE, space.get(),
-                            H5P_DEFAULT, H5P_DEFAULT),
+    Id attribute(H5Acreate2(extra.get(), "formatVersion", H5T_STD_I32LE, space.get(), H5P_DEFAULT,
+                            H5P_DEFAULT),
                  H5Aclose);
     if (!attribute.valid() || H5Awrite(attribute.get(), H5T_NATIVE_INT32, &format_version) < 0) {
       return w.fail("formatVersion");
@@ -1095,8 +1087,8 @@ Status write_image(const ModelContents& c, hid_t file, Diagnostics& diag) {
   }
   SSM_TRY(w.dataset(extra.get(), "totalVariance", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 0, nullptr,
                     &c.total_variance));
-  SSM_TRY(w.dataset(extra.get(), "trainingShapeCount", H5T_STD_U32LE, H5T_NATIVE_UINT32, 0,
-                    nullptr, &c.training_shape_count));
+  SSM_TRY(w.dataset(extra.get(), "trainingShapeCount", H5T_STD_U32LE, H5T_NATIVE_UINT32, 0, nullptr,
+                    &c.training_shape_count));
   if (!c.landmarks.empty()) {
     Id group;
     SSM_TRY(w.group(extra.get(), "landmarks", &group));

@@ -31,16 +31,18 @@ class FitPlausibilityAbi : public ::testing::Test {
     ssm::Diagnostics diag;
     ASSERT_EQ(ssm::model::open_model_view(
                   std::span<const std::byte>(reinterpret_cast<const std::byte*>(image_.data()),
-                                             bytes.size()), &view_, diag), ssm::Status::kOk);
+                                             bytes.size()),
+                  &view_, diag),
+              ssm::Status::kOk);
     // trigonocephaly_01_of_0003 of `ssmkit population --count 10 --seed 7 --pathologies`.
     ssm::cranio::PopulationOptions population;
     population.seed = 7;
     ssm::cranio::InstanceParameters healthy, sick;
     ASSERT_EQ(ssm::cranio::sample_instance_parameters(population, 3, &healthy, diag),
               ssm::Status::kOk);
-    ASSERT_EQ(ssm::cranio::pathological_parameters(population, healthy,
-                                                   ssm::cranio::Pathology::kTrigonocephaly, 1,
-                                                   &sick, diag), ssm::Status::kOk);
+    ASSERT_EQ(ssm::cranio::pathological_parameters(
+                  population, healthy, ssm::cranio::Pathology::kTrigonocephaly, 1, &sick, diag),
+              ssm::Status::kOk);
     ssm::cranio::Instance skull;
     ASSERT_EQ(ssm::cranio::generate_instance(population, sick, &skull, diag), ssm::Status::kOk);
     points_ = skull.mesh.positions;
@@ -55,14 +57,17 @@ class FitPlausibilityAbi : public ::testing::Test {
     options.thread_count = 1;
     size_t model_bytes = 0;
     ASSERT_EQ(ssm_model_memory_required_with_options(image_.data(), bytes.size(), &open_options,
-                                                     &model_bytes), SSM_OK);
+                                                     &model_bytes),
+              SSM_OK);
     options.arena_bytes = model_bytes;
     size_t context_bytes = 0;
     ASSERT_EQ(ssm_context_memory_required(&options, &context_bytes), SSM_OK);
     memory_.resize(context_bytes);
     ASSERT_EQ(ssm_context_create(memory_.data(), memory_.size(), &options, &context_), SSM_OK);
-    ASSERT_EQ(ssm_model_open_with_options(context_, image_.data(), bytes.size(), &open_options,
-                                          &model_), SSM_OK) << ssm_last_error(context_);
+    ASSERT_EQ(
+        ssm_model_open_with_options(context_, image_.data(), bytes.size(), &open_options, &model_),
+        SSM_OK)
+        << ssm_last_error(context_);
     weights_.assign(view_.mode_count, 12345.0f);
     vertices_.assign(3 * size_t{view_.point_count}, 12345.0f);
   }
@@ -76,8 +81,10 @@ class FitPlausibilityAbi : public ::testing::Test {
                            weights_.size(), vertices_.data(), vertices_.size(), result);
   }
   bool untouched() const {
-    for (float w : weights_) if (w != 12345.0f) return false;
-    for (float x : vertices_) if (x != 12345.0f) return false;
+    for (float w : weights_)
+      if (w != 12345.0f) return false;
+    for (float x : vertices_)
+      if (x != 12345.0f) return false;
     return true;
   }
 
@@ -109,8 +116,8 @@ TEST_F(FitPlausibilityAbi, DefaultsRefuseAndConstrainAreReported) {
     EXPECT_EQ(fit(&options, &result), SSM_ERROR_IMPLAUSIBLE);
     EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();
   }
-  EXPECT_NE(std::string(ssm_last_error(context_)).find("beyond max_mahalanobis"),
-            std::string::npos) << ssm_last_error(context_);
+  EXPECT_NE(std::string(ssm_last_error(context_)).find("beyond max_mahalanobis"), std::string::npos)
+      << ssm_last_error(context_);
   EXPECT_EQ(result.verdict, SSM_FIT_IMPLAUSIBLE);
   const double bound = ssm::fit::default_max_mahalanobis(view_.mode_count);
   EXPECT_EQ(result.max_mahalanobis, bound);

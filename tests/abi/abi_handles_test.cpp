@@ -163,14 +163,12 @@ TEST(AbiHandles, MadeUpHandlesAreRefusedWithoutBeingRead) {
   for (const uintptr_t value : values) {
     ssm_model_properties info{};
     info.struct_size = sizeof info;
-    EXPECT_EQ(ssm_model_info(reinterpret_cast<ssm_model*>(value), &info),
-              SSM_ERROR_INVALID_HANDLE);
+    EXPECT_EQ(ssm_model_info(reinterpret_cast<ssm_model*>(value), &info), SSM_ERROR_INVALID_HANDLE);
     EXPECT_TRUE(contains(ssm_last_error(nullptr), "model is not an ssm_model"));
     EXPECT_EQ(ssm_clear_error(reinterpret_cast<ssm_context*>(value)), SSM_ERROR_INVALID_HANDLE);
     EXPECT_TRUE(contains(ssm_last_error(nullptr), "context is not an ssm_context"));
     EXPECT_EQ(ssm_scene_destroy(reinterpret_cast<ssm_scene*>(value)), SSM_ERROR_INVALID_HANDLE);
-    EXPECT_STREQ(ssm_last_error(reinterpret_cast<ssm_context*>(value)),
-                 ssm_last_error(nullptr));
+    EXPECT_STREQ(ssm_last_error(reinterpret_cast<ssm_context*>(value)), ssm_last_error(nullptr));
   }
 }
 
@@ -200,15 +198,14 @@ TEST(AbiConcurrency, SharedTemplateModelIsExactOrBusy) {
   const uint32_t m = head.view.point_count;
   const uint32_t d = head.view.mode_count;
   constexpr int kInputs = 4;
-  const double skins[kInputs][3] = {{127, 152, 84}, {120, 140, 80}, {133, 160, 88},
-                                    {125, 150, 86}};
+  const double skins[kInputs][3] = {{127, 152, 84}, {120, 140, 80}, {133, 160, 88}, {125, 150, 86}};
   std::vector<std::vector<float>> expected(kInputs, std::vector<float>(3 * size_t{m}));
   for (int k = 0; k < kInputs; ++k) {
     std::vector<float> weights(d);
-    ASSERT_EQ(ssm_template_from_measurements(model, skins[k], nullptr, weights.data(), d,
-                                             expected[k].data(), expected[k].size(), nullptr, 0,
-                                             nullptr),
-              SSM_OK)
+    ASSERT_EQ(
+        ssm_template_from_measurements(model, skins[k], nullptr, weights.data(), d,
+                                       expected[k].data(), expected[k].size(), nullptr, 0, nullptr),
+        SSM_OK)
         << ssm_last_error(context);
   }
   constexpr int kThreads = 8;
@@ -221,9 +218,9 @@ TEST(AbiConcurrency, SharedTemplateModelIsExactOrBusy) {
       std::vector<float> weights(d), vertices(3 * size_t{m});
       for (int call = 0; call < kCalls; ++call) {
         const int k = (t + call) % kInputs;
-        const ssm_status status = ssm_template_from_measurements(
-            model, skins[k], nullptr, weights.data(), d, vertices.data(), vertices.size(),
-            nullptr, 0, nullptr);
+        const ssm_status status =
+            ssm_template_from_measurements(model, skins[k], nullptr, weights.data(), d,
+                                           vertices.data(), vertices.size(), nullptr, 0, nullptr);
         if (status == SSM_ERROR_BUSY) {
           ++busy;
           if (!contains(ssm_last_error(nullptr),
@@ -286,8 +283,10 @@ TEST(AbiConcurrency, SharedSceneQueriesAreExactOrBusy) {
           // A context-changing call: refused while any query of the context runs.
           ssm_model* model = nullptr;
           status = ssm_model_open(context, "x", 1, &model);
-          if (status == SSM_ERROR_BUSY) ++busy;
-          else if (status != SSM_ERROR_MALFORMED && status != SSM_ERROR_BUFFER_TOO_SMALL) ++wrong;
+          if (status == SSM_ERROR_BUSY)
+            ++busy;
+          else if (status != SSM_ERROR_MALFORMED && status != SSM_ERROR_BUFFER_TOO_SMALL)
+            ++wrong;
           continue;
         }
         status = ssm_scene_first_hits(scene, origins.data(), directions.data(), kRays, INFINITY,
@@ -320,8 +319,8 @@ TEST(AbiRays, HugeRayComponentsAreRefusedNotTraced) {
   uint32_t triangle = 0;
   const float origin[3] = {0, 0, 3};
   const float huge_direction[3] = {0, 0, -2e18f};
-  EXPECT_EQ(ssm_scene_first_hits(scene, origin, huge_direction, 1, INFINITY, &t, &triangle,
-                                 nullptr, nullptr),
+  EXPECT_EQ(ssm_scene_first_hits(scene, origin, huge_direction, 1, INFINITY, &t, &triangle, nullptr,
+                                 nullptr),
             SSM_ERROR_INVALID_ARGUMENT);
   EXPECT_TRUE(contains(ssm_last_error(context),
                        "ssm_scene_first_hits: ray 0 direction z is -2e+18, outside +-1e+18"))
@@ -330,9 +329,9 @@ TEST(AbiRays, HugeRayComponentsAreRefusedNotTraced) {
   const float origins[6] = {0, 0, 3, 2e18f, 0, 3};
   const float directions[6] = {0, 0, -1, 0, 0, -1};
   float ts[2];
-  EXPECT_EQ(ssm_scene_first_hits(scene, origins, directions, 2, INFINITY, ts, nullptr, nullptr,
-                                 nullptr),
-            SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(
+      ssm_scene_first_hits(scene, origins, directions, 2, INFINITY, ts, nullptr, nullptr, nullptr),
+      SSM_ERROR_INVALID_ARGUMENT);
   EXPECT_TRUE(contains(ssm_last_error(context), "ray 1 origin x is 2e+18"))
       << ssm_last_error(context);
   float thickness[2];
@@ -367,8 +366,7 @@ TEST(AbiRays, HugeRayComponentsAreRefusedNotTraced) {
       << ssm_last_error(context);
   const float unit[3] = {0, 0, -1};
   float unit_thickness = 0;
-  ASSERT_EQ(ssm_scene_thickness(scene, origin, unit, 1, &unit_thickness, nullptr, nullptr),
-            SSM_OK);
+  ASSERT_EQ(ssm_scene_thickness(scene, origin, unit, 1, &unit_thickness, nullptr, nullptr), SSM_OK);
   EXPECT_EQ(thickness[0], unit_thickness);
   EXPECT_GT(unit_thickness, 1.9f);
   EXPECT_EQ(ssm_context_destroy(context), SSM_OK);

@@ -66,14 +66,13 @@ struct World {
     block.resize(bytes);
     // A context whose handles all go stale, then a new context in the same block.
     EXPECT_EQ(ssm_context_create(block.data(), bytes, &options, &destroyed_context), SSM_OK);
-    EXPECT_EQ(ssm_model_open(destroyed_context, head.bytes.data(), head.bytes.size(),
-                             &orphan_model),
-              SSM_OK);
+    EXPECT_EQ(
+        ssm_model_open(destroyed_context, head.bytes.data(), head.bytes.size(), &orphan_model),
+        SSM_OK);
     orphan_scene = scene_in(destroyed_context, mesh);
     EXPECT_EQ(ssm_context_destroy(destroyed_context), SSM_OK);
     EXPECT_EQ(ssm_context_create(block.data(), bytes, &options, &context), SSM_OK);
-    EXPECT_EQ(ssm_model_open(context, head.bytes.data(), head.bytes.size(), &closed_model),
-              SSM_OK);
+    EXPECT_EQ(ssm_model_open(context, head.bytes.data(), head.bytes.size(), &closed_model), SSM_OK);
     EXPECT_EQ(ssm_model_close(closed_model), SSM_OK);
     destroyed_scene = scene_in(context, mesh);
     EXPECT_EQ(ssm_scene_destroy(destroyed_scene), SSM_OK);
@@ -92,8 +91,8 @@ struct World {
 
   static ssm_scene* scene_in(ssm_context* c, const ssm::test::SimpleMesh& mesh) {
     ssm_scene* s = nullptr;
-    EXPECT_EQ(ssm_scene_create(c, mesh.positions.data(), mesh.vertex_count(),
-                               mesh.triangles.data(), mesh.triangle_count(), nullptr, &s),
+    EXPECT_EQ(ssm_scene_create(c, mesh.positions.data(), mesh.vertex_count(), mesh.triangles.data(),
+                               mesh.triangle_count(), nullptr, &s),
               SSM_OK)
         << ssm_last_error(c);
     return s;
@@ -108,12 +107,12 @@ template <typename H>
 void add_handle_cases(std::vector<Case>& cases, const std::string& function,
                       const std::string& name, const std::vector<std::pair<std::string, H*>>& bad,
                       std::function<ssm_status(H*)> call) {
-  cases.push_back({function, name + " NULL", [=] { return call(nullptr); },
-                   SSM_ERROR_NULL_ARGUMENT, name + " is NULL"});
+  cases.push_back({function, name + " NULL", [=] { return call(nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   name + " is NULL"});
   for (const auto& [what, handle] : bad) {
     H* h = handle;
-    cases.push_back({function, name + " " + what, [=] { return call(h); },
-                     SSM_ERROR_INVALID_HANDLE, name});
+    cases.push_back(
+        {function, name + " " + what, [=] { return call(h); }, SSM_ERROR_INVALID_HANDLE, name});
   }
 }
 
@@ -142,14 +141,19 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   World w;
   std::vector<Case> cases;
   const std::vector<std::pair<std::string, ssm_model*>> bad_models = {
-      {"closed", w.closed_model}, {"of a destroyed context", w.orphan_model},
-      {"made up", w.fake_model()}, {"a scene handle", reinterpret_cast<ssm_model*>(w.scene)},
+      {"closed", w.closed_model},
+      {"of a destroyed context", w.orphan_model},
+      {"made up", w.fake_model()},
+      {"a scene handle", reinterpret_cast<ssm_model*>(w.scene)},
       {"a context handle", reinterpret_cast<ssm_model*>(w.context)}};
   const std::vector<std::pair<std::string, ssm_scene*>> bad_scenes = {
-      {"destroyed", w.destroyed_scene}, {"of a destroyed context", w.orphan_scene},
-      {"made up", w.fake_scene()}, {"a model handle", reinterpret_cast<ssm_scene*>(w.model)}};
+      {"destroyed", w.destroyed_scene},
+      {"of a destroyed context", w.orphan_scene},
+      {"made up", w.fake_scene()},
+      {"a model handle", reinterpret_cast<ssm_scene*>(w.model)}};
   const std::vector<std::pair<std::string, ssm_context*>> bad_contexts = {
-      {"destroyed (block re-used)", w.destroyed_context}, {"made up", w.fake_context()},
+      {"destroyed (block re-used)", w.destroyed_context},
+      {"made up", w.fake_context()},
       {"a model handle", reinterpret_cast<ssm_context*>(w.model)}};
   const uint32_t m = w.m, d = w.d;
   std::vector<float> weights(d), vertices(3 * size_t{m}), sd(m), points(3 * size_t{m});
@@ -197,14 +201,16 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    [] { return ssm_version_string()[0] != '\0' ? SSM_OK : SSM_ERROR_INTERNAL; },
                    SSM_OK, ""});
   for (const int code : {-1, static_cast<int>(SSM_STATUS_COUNT), INT_MAX, INT_MIN}) {
-    cases.push_back({"ssm_status_name", "code " + std::to_string(code), [code] {
+    cases.push_back({"ssm_status_name", "code " + std::to_string(code),
+                     [code] {
                        return std::strcmp(ssm_status_name(static_cast<ssm_status>(code)),
                                           "SSM_STATUS_UNKNOWN") == 0
                                   ? SSM_OK
                                   : SSM_ERROR_INTERNAL;
                      },
                      SSM_OK, ""});
-    cases.push_back({"ssm_status_str", "code " + std::to_string(code), [code] {
+    cases.push_back({"ssm_status_str", "code " + std::to_string(code),
+                     [code] {
                        return std::strcmp(ssm_status_str(static_cast<ssm_status>(code)),
                                           "unknown status") == 0
                                   ? SSM_OK
@@ -268,9 +274,10 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   cases.push_back({"ssm_context_create", "memory NULL",
                    [&] { return ssm_context_create(nullptr, 1 << 20, nullptr, &out_context); },
                    SSM_ERROR_NULL_ARGUMENT, "memory block is NULL"});
-  cases.push_back({"ssm_context_create", "memory_size too small",
-                   [&] { return ssm_context_create(w.garbage.data(), 4096, nullptr, &out_context); },
-                   SSM_ERROR_BUFFER_TOO_SMALL, "memory block of 4096 bytes"});
+  cases.push_back(
+      {"ssm_context_create", "memory_size too small",
+       [&] { return ssm_context_create(w.garbage.data(), 4096, nullptr, &out_context); },
+       SSM_ERROR_BUFFER_TOO_SMALL, "memory block of 4096 bytes"});
   add_handle_cases<ssm_context>(cases, "ssm_context_destroy", "context", bad_contexts,
                                 [](ssm_context* h) { return ssm_context_destroy(h); });
   add_handle_cases<ssm_context>(cases, "ssm_clear_error", "context", bad_contexts,
@@ -314,18 +321,19 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   add_handle_cases<ssm_context>(cases, "ssm_scene_memory_required", "context", bad_contexts,
                                 [&](ssm_context* h) {
                                   scene_memory.struct_size = sizeof scene_memory;
-                                  return ssm_scene_memory_required(h, 3, 1, nullptr,
-                                                                   &scene_memory);
+                                  return ssm_scene_memory_required(h, 3, 1, nullptr, &scene_memory);
                                 });
   cases.push_back({"ssm_scene_memory_required", "out_memory NULL",
                    [c] { return ssm_scene_memory_required(c, 3, 1, nullptr, nullptr); },
                    SSM_ERROR_NULL_ARGUMENT, "out_memory is NULL"});
-  cases.push_back({"ssm_scene_memory_required", "out_memory struct_size 0", [&] {
+  cases.push_back({"ssm_scene_memory_required", "out_memory struct_size 0",
+                   [&] {
                      scene_memory.struct_size = 0;
                      return ssm_scene_memory_required(c, 3, 1, nullptr, &scene_memory);
                    },
                    SSM_ERROR_VERSION_MISMATCH, "struct_size"});
-  cases.push_back({"ssm_scene_memory_required", "counts UINT32_MAX", [&] {
+  cases.push_back({"ssm_scene_memory_required", "counts UINT32_MAX",
+                   [&] {
                      scene_memory.struct_size = sizeof scene_memory;
                      const ssm_status s = ssm_scene_memory_required(c, UINT32_MAX, UINT32_MAX,
                                                                     nullptr, &scene_memory);
@@ -337,7 +345,8 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    SSM_OK, ""});
   for (const size_t size : bad_sizes) {
     const ssm_scene_options o = sized(scene_options, size);
-    cases.push_back({"ssm_scene_create", "options struct_size " + std::to_string(size), [&, o] {
+    cases.push_back({"ssm_scene_create", "options struct_size " + std::to_string(size),
+                     [&, o] {
                        return ssm_scene_create(c, mesh.positions.data(), mesh.vertex_count(),
                                                mesh.triangles.data(), mesh.triangle_count(), &o,
                                                &out_scene);
@@ -347,50 +356,51 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   {
     ssm_scene_options o = scene_options;
     o.max_hits_per_ray = 0;
-    cases.push_back({"ssm_scene_create", "max_hits_per_ray 0", [&, o] {
+    cases.push_back({"ssm_scene_create", "max_hits_per_ray 0",
+                     [&, o] {
                        return ssm_scene_create(c, mesh.positions.data(), mesh.vertex_count(),
                                                mesh.triangles.data(), mesh.triangle_count(), &o,
                                                &out_scene);
                      },
                      SSM_ERROR_INVALID_ARGUMENT, "max_hits_per_ray"});
   }
-  add_handle_cases<ssm_context>(cases, "ssm_scene_create", "context", bad_contexts,
-                                [&](ssm_context* h) {
-                                  return ssm_scene_create(h, mesh.positions.data(),
-                                                          mesh.vertex_count(),
-                                                          mesh.triangles.data(),
-                                                          mesh.triangle_count(), nullptr,
-                                                          &out_scene);
-                                });
-  cases.push_back({"ssm_scene_create", "out_scene NULL", [&] {
+  add_handle_cases<ssm_context>(
+      cases, "ssm_scene_create", "context", bad_contexts, [&](ssm_context* h) {
+        return ssm_scene_create(h, mesh.positions.data(), mesh.vertex_count(),
+                                mesh.triangles.data(), mesh.triangle_count(), nullptr, &out_scene);
+      });
+  cases.push_back({"ssm_scene_create", "out_scene NULL",
+                   [&] {
                      return ssm_scene_create(c, mesh.positions.data(), mesh.vertex_count(),
-                                             mesh.triangles.data(), mesh.triangle_count(),
-                                             nullptr, nullptr);
+                                             mesh.triangles.data(), mesh.triangle_count(), nullptr,
+                                             nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "out_scene is NULL"});
-  cases.push_back({"ssm_scene_create", "vertices NULL", [&] {
-                     return ssm_scene_create(c, nullptr, mesh.vertex_count(),
-                                             mesh.triangles.data(), mesh.triangle_count(),
-                                             nullptr, &out_scene);
+  cases.push_back({"ssm_scene_create", "vertices NULL",
+                   [&] {
+                     return ssm_scene_create(c, nullptr, mesh.vertex_count(), mesh.triangles.data(),
+                                             mesh.triangle_count(), nullptr, &out_scene);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "NULL"});
-  cases.push_back({"ssm_scene_create", "triangles NULL", [&] {
-                     return ssm_scene_create(c, mesh.positions.data(), mesh.vertex_count(),
-                                             nullptr, mesh.triangle_count(), nullptr, &out_scene);
+  cases.push_back({"ssm_scene_create", "triangles NULL",
+                   [&] {
+                     return ssm_scene_create(c, mesh.positions.data(), mesh.vertex_count(), nullptr,
+                                             mesh.triangle_count(), nullptr, &out_scene);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "NULL"});
   for (const float bad : {kNaN, kInf, 1e30f}) {
-    cases.push_back({"ssm_scene_create", "vertex " + std::to_string(bad), [&, bad] {
-                       auto positions = mesh.positions;
-                       positions[4] = bad;
-                       return ssm_scene_create(c, positions.data(), mesh.vertex_count(),
-                                               mesh.triangles.data(), mesh.triangle_count(),
-                                               nullptr, &out_scene);
-                     },
-                     std::isfinite(bad) ? SSM_ERROR_INVALID_ARGUMENT : SSM_ERROR_NON_FINITE,
-                     "vertex 1"});
+    cases.push_back(
+        {"ssm_scene_create", "vertex " + std::to_string(bad),
+         [&, bad] {
+           auto positions = mesh.positions;
+           positions[4] = bad;
+           return ssm_scene_create(c, positions.data(), mesh.vertex_count(), mesh.triangles.data(),
+                                   mesh.triangle_count(), nullptr, &out_scene);
+         },
+         std::isfinite(bad) ? SSM_ERROR_INVALID_ARGUMENT : SSM_ERROR_NON_FINITE, "vertex 1"});
   }
-  cases.push_back({"ssm_scene_create", "triangle index out of range", [&] {
+  cases.push_back({"ssm_scene_create", "triangle index out of range",
+                   [&] {
                      auto triangles = mesh.triangles;
                      triangles[7] = mesh.vertex_count();
                      return ssm_scene_create(c, mesh.positions.data(), mesh.vertex_count(),
@@ -400,68 +410,74 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    SSM_ERROR_INVALID_ARGUMENT, "triangle 2"});
   add_handle_cases<ssm_scene>(cases, "ssm_scene_destroy", "scene", bad_scenes,
                               [](ssm_scene* h) { return ssm_scene_destroy(h); });
-  add_handle_cases<ssm_scene>(cases, "ssm_scene_get_info", "scene", bad_scenes,
-                              [&](ssm_scene* h) {
-                                scene_info.struct_size = sizeof scene_info;
-                                return ssm_scene_get_info(h, &scene_info);
-                              });
+  add_handle_cases<ssm_scene>(cases, "ssm_scene_get_info", "scene", bad_scenes, [&](ssm_scene* h) {
+    scene_info.struct_size = sizeof scene_info;
+    return ssm_scene_get_info(h, &scene_info);
+  });
   cases.push_back({"ssm_scene_get_info", "out_info NULL",
-                   [scene] { return ssm_scene_get_info(scene, nullptr); },
-                   SSM_ERROR_NULL_ARGUMENT, "out_info is NULL"});
-  cases.push_back({"ssm_scene_get_info", "struct_size 1", [&] {
+                   [scene] { return ssm_scene_get_info(scene, nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   "out_info is NULL"});
+  cases.push_back({"ssm_scene_get_info", "struct_size 1",
+                   [&] {
                      scene_info.struct_size = 1;
                      return ssm_scene_get_info(scene, &scene_info);
                    },
                    SSM_ERROR_VERSION_MISMATCH, "struct_size"});
-  add_handle_cases<ssm_scene>(cases, "ssm_scene_closest_points", "scene", bad_scenes,
-                              [&](ssm_scene* h) {
-                                return ssm_scene_closest_points(h, q, 1, kInf, 0, nullptr,
-                                                                nullptr, nullptr, out_t);
-                              });
-  cases.push_back({"ssm_scene_closest_points", "points NULL", [&] {
+  add_handle_cases<ssm_scene>(
+      cases, "ssm_scene_closest_points", "scene", bad_scenes, [&](ssm_scene* h) {
+        return ssm_scene_closest_points(h, q, 1, kInf, 0, nullptr, nullptr, nullptr, out_t);
+      });
+  cases.push_back({"ssm_scene_closest_points", "points NULL",
+                   [&] {
                      return ssm_scene_closest_points(scene, nullptr, 1, kInf, 0, nullptr, nullptr,
                                                      nullptr, out_t);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "points is NULL"});
   for (const float bad : {kNaN, -1.0f}) {
-    cases.push_back({"ssm_scene_closest_points", "max_distance " + std::to_string(bad), [&, bad] {
+    cases.push_back({"ssm_scene_closest_points", "max_distance " + std::to_string(bad),
+                     [&, bad] {
                        return ssm_scene_closest_points(scene, q, 1, bad, 0, nullptr, nullptr,
                                                        nullptr, out_t);
                      },
                      SSM_ERROR_INVALID_ARGUMENT, "max_distance"});
   }
   for (const float bad : {kNaN, kInf, -kInf}) {
-    cases.push_back({"ssm_scene_closest_points", "point " + std::to_string(bad), [&, bad] {
+    cases.push_back({"ssm_scene_closest_points", "point " + std::to_string(bad),
+                     [&, bad] {
                        const float p[3] = {0, bad, 0};
                        return ssm_scene_closest_points(scene, p, 1, kInf, 0, nullptr, nullptr,
                                                        nullptr, out_t);
                      },
                      SSM_ERROR_NON_FINITE, "point 0"});
   }
-  cases.push_back({"ssm_scene_closest_points", "signed on an open mesh", [&] {
-                     return ssm_scene_closest_points(w.open_scene, q, 1, kInf, 1, nullptr,
-                                                     nullptr, nullptr, out_t);
+  cases.push_back({"ssm_scene_closest_points", "signed on an open mesh",
+                   [&] {
+                     return ssm_scene_closest_points(w.open_scene, q, 1, kInf, 1, nullptr, nullptr,
+                                                     nullptr, out_t);
                    },
                    SSM_ERROR_UNSUPPORTED, "signed distances"});
   const auto ray_cases = [&](const std::string& function,
                              std::function<ssm_status(const float*, const float*)> call) {
     for (const float bad : {kNaN, kInf, 2e18f, -1e30f, std::numeric_limits<float>::max()}) {
-      const ssm_status expected = std::isfinite(bad) ? SSM_ERROR_INVALID_ARGUMENT
-                                                     : SSM_ERROR_NON_FINITE;
-      cases.push_back({function, "origin " + std::to_string(bad), [=] {
+      const ssm_status expected =
+          std::isfinite(bad) ? SSM_ERROR_INVALID_ARGUMENT : SSM_ERROR_NON_FINITE;
+      cases.push_back({function, "origin " + std::to_string(bad),
+                       [=] {
                          const float o[3] = {0, bad, 3};
                          const float v[3] = {0, 0, -1};
                          return call(o, v);
                        },
                        expected, "ray 0 origin y"});
-      cases.push_back({function, "direction " + std::to_string(bad), [=] {
+      cases.push_back({function, "direction " + std::to_string(bad),
+                       [=] {
                          const float o[3] = {0, 0, 3};
                          const float v[3] = {0, 0, bad};
                          return call(o, v);
                        },
                        expected, "ray 0 direction z"});
     }
-    cases.push_back({function, "direction zero", [=] {
+    cases.push_back({function, "direction zero",
+                     [=] {
                        const float o[3] = {0, 0, 3};
                        const float v[3] = {0, 0, 0};
                        return call(o, v);
@@ -472,39 +488,37 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
     cases.push_back({function, "directions NULL", [=] { return call(q, nullptr); },
                      SSM_ERROR_NULL_ARGUMENT, "is NULL"});
   };
-  add_handle_cases<ssm_scene>(cases, "ssm_scene_first_hits", "scene", bad_scenes,
-                              [&](ssm_scene* h) {
-                                return ssm_scene_first_hits(h, q, dir, 1, kInf, out_t, nullptr,
-                                                            nullptr, nullptr);
-                              });
+  add_handle_cases<ssm_scene>(
+      cases, "ssm_scene_first_hits", "scene", bad_scenes, [&](ssm_scene* h) {
+        return ssm_scene_first_hits(h, q, dir, 1, kInf, out_t, nullptr, nullptr, nullptr);
+      });
   ray_cases("ssm_scene_first_hits", [&](const float* o, const float* v) {
     return ssm_scene_first_hits(scene, o, v, 1, kInf, out_t, out_tri, nullptr, nullptr);
   });
   for (const float bad : {kNaN, 0.0f, -1.0f}) {
-    cases.push_back({"ssm_scene_first_hits", "t_far " + std::to_string(bad), [&, bad] {
+    cases.push_back({"ssm_scene_first_hits", "t_far " + std::to_string(bad),
+                     [&, bad] {
                        return ssm_scene_first_hits(scene, q, dir, 1, bad, out_t, nullptr, nullptr,
                                                    nullptr);
                      },
                      SSM_ERROR_INVALID_ARGUMENT, "t_far"});
   }
-  add_handle_cases<ssm_scene>(cases, "ssm_scene_thickness", "scene", bad_scenes,
-                              [&](ssm_scene* h) {
-                                return ssm_scene_thickness(h, q, dir, 1, out_t, nullptr, nullptr);
-                              });
+  add_handle_cases<ssm_scene>(cases, "ssm_scene_thickness", "scene", bad_scenes, [&](ssm_scene* h) {
+    return ssm_scene_thickness(h, q, dir, 1, out_t, nullptr, nullptr);
+  });
   ray_cases("ssm_scene_thickness", [&](const float* o, const float* v) {
     return ssm_scene_thickness(scene, o, v, 1, out_t, nullptr, nullptr);
   });
   cases.push_back({"ssm_scene_thickness", "out_thickness NULL",
                    [&] { return ssm_scene_thickness(scene, q, dir, 1, nullptr, nullptr, nullptr); },
                    SSM_ERROR_NULL_ARGUMENT, "out_thickness is NULL"});
-  cases.push_back({"ssm_scene_thickness", "open mesh", [&] {
-                     return ssm_scene_thickness(w.open_scene, q, dir, 1, out_t, nullptr, nullptr);
-                   },
-                   SSM_ERROR_UNSUPPORTED, "closed mesh"});
-  add_handle_cases<ssm_scene>(cases, "ssm_scene_all_hits", "scene", bad_scenes,
-                              [&](ssm_scene* h) {
-                                return ssm_scene_all_hits(h, q, dir, out_t, out_tri, 8, &count);
-                              });
+  cases.push_back(
+      {"ssm_scene_thickness", "open mesh",
+       [&] { return ssm_scene_thickness(w.open_scene, q, dir, 1, out_t, nullptr, nullptr); },
+       SSM_ERROR_UNSUPPORTED, "closed mesh"});
+  add_handle_cases<ssm_scene>(cases, "ssm_scene_all_hits", "scene", bad_scenes, [&](ssm_scene* h) {
+    return ssm_scene_all_hits(h, q, dir, out_t, out_tri, 8, &count);
+  });
   ray_cases("ssm_scene_all_hits", [&](const float* o, const float* v) {
     return ssm_scene_all_hits(scene, o, v, out_t, out_tri, 8, &count);
   });
@@ -519,35 +533,41 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    SSM_ERROR_BUFFER_TOO_SMALL, "capacity is 0"});
   for (const auto& [what, handle] : bad_scenes) {
     ssm_scene* h = handle;
-    cases.push_back({"ssm_surface_distance", "a " + what, [&, h] {
+    cases.push_back({"ssm_surface_distance", "a " + what,
+                     [&, h] {
                        report.struct_size = sizeof report;
                        return ssm_surface_distance(h, scene, nullptr, nullptr, nullptr, nullptr,
                                                    &report);
                      },
                      SSM_ERROR_INVALID_HANDLE, "a"});
-    cases.push_back({"ssm_surface_distance", "b " + what, [&, h] {
+    cases.push_back({"ssm_surface_distance", "b " + what,
+                     [&, h] {
                        report.struct_size = sizeof report;
                        return ssm_surface_distance(scene, h, nullptr, nullptr, nullptr, nullptr,
                                                    &report);
                      },
                      SSM_ERROR_INVALID_HANDLE, "b"});
   }
-  cases.push_back({"ssm_surface_distance", "a NULL", [&] {
-                     return ssm_surface_distance(nullptr, scene, nullptr, nullptr, nullptr,
-                                                 nullptr, &report);
+  cases.push_back({"ssm_surface_distance", "a NULL",
+                   [&] {
+                     return ssm_surface_distance(nullptr, scene, nullptr, nullptr, nullptr, nullptr,
+                                                 &report);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "a is NULL"});
-  cases.push_back({"ssm_surface_distance", "b NULL", [&] {
-                     return ssm_surface_distance(scene, nullptr, nullptr, nullptr, nullptr,
-                                                 nullptr, &report);
+  cases.push_back({"ssm_surface_distance", "b NULL",
+                   [&] {
+                     return ssm_surface_distance(scene, nullptr, nullptr, nullptr, nullptr, nullptr,
+                                                 &report);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "b is NULL"});
-  cases.push_back({"ssm_surface_distance", "out_report NULL", [&] {
+  cases.push_back({"ssm_surface_distance", "out_report NULL",
+                   [&] {
                      return ssm_surface_distance(scene, scene, nullptr, nullptr, nullptr, nullptr,
                                                  nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "out_report is NULL"});
-  cases.push_back({"ssm_surface_distance", "struct_size 0", [&] {
+  cases.push_back({"ssm_surface_distance", "struct_size 0",
+                   [&] {
                      report.struct_size = 0;
                      return ssm_surface_distance(scene, scene, nullptr, nullptr, nullptr, nullptr,
                                                  &report);
@@ -556,64 +576,64 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
 
   // ---- models ----
   cases.push_back({"ssm_model_open_options_default", "options NULL",
-                   [] { return ssm_model_open_options_default(nullptr); },
-                   SSM_ERROR_NULL_ARGUMENT, "options is NULL"});
-  cases.push_back({"ssm_model_memory_required", "out_bytes NULL", [&] {
-                     return ssm_model_memory_required(head.bytes.data(), head.bytes.size(),
-                                                      nullptr);
-                   },
-                   SSM_ERROR_NULL_ARGUMENT, "out_bytes is NULL"});
+                   [] { return ssm_model_open_options_default(nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   "options is NULL"});
+  cases.push_back(
+      {"ssm_model_memory_required", "out_bytes NULL",
+       [&] { return ssm_model_memory_required(head.bytes.data(), head.bytes.size(), nullptr); },
+       SSM_ERROR_NULL_ARGUMENT, "out_bytes is NULL"});
   cases.push_back({"ssm_model_memory_required", "data NULL",
                    [&] { return ssm_model_memory_required(nullptr, 100, &bytes); },
                    SSM_ERROR_NULL_ARGUMENT, "data is NULL"});
   for (const size_t size : {size_t{0}, size_t{1}, size_t{63}}) {
-    cases.push_back({"ssm_model_memory_required", "size " + std::to_string(size),
-                     [&, size] { return ssm_model_memory_required(head.bytes.data(), size, &bytes); },
-                     SSM_ERROR_MALFORMED, "ssm_model_memory_required"});
+    cases.push_back(
+        {"ssm_model_memory_required", "size " + std::to_string(size),
+         [&, size] { return ssm_model_memory_required(head.bytes.data(), size, &bytes); },
+         SSM_ERROR_MALFORMED, "ssm_model_memory_required"});
   }
   ssm_model_open_options open_options;
   ssm_model_open_options_default(&open_options);
   for (const size_t size : bad_sizes) {
     const ssm_model_open_options o = sized(open_options, size);
     cases.push_back({"ssm_model_memory_required_with_options",
-                     "struct_size " + std::to_string(size), [&, o] {
-                       return ssm_model_memory_required_with_options(
-                           head.bytes.data(), head.bytes.size(), &o, &bytes);
+                     "struct_size " + std::to_string(size),
+                     [&, o] {
+                       return ssm_model_memory_required_with_options(head.bytes.data(),
+                                                                     head.bytes.size(), &o, &bytes);
                      },
                      SSM_ERROR_VERSION_MISMATCH, "struct_size"});
-    cases.push_back({"ssm_model_open_with_options", "struct_size " + std::to_string(size), [&, o] {
+    cases.push_back({"ssm_model_open_with_options", "struct_size " + std::to_string(size),
+                     [&, o] {
                        return ssm_model_open_with_options(c, head.bytes.data(), head.bytes.size(),
                                                           &o, &out_model);
                      },
                      SSM_ERROR_VERSION_MISMATCH, "struct_size"});
   }
-  cases.push_back({"ssm_model_memory_required_with_options", "out_bytes NULL", [&] {
+  cases.push_back({"ssm_model_memory_required_with_options", "out_bytes NULL",
+                   [&] {
                      return ssm_model_memory_required_with_options(
                          head.bytes.data(), head.bytes.size(), nullptr, nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "out_bytes is NULL"});
-  add_handle_cases<ssm_context>(cases, "ssm_model_open", "context", bad_contexts,
-                                [&](ssm_context* h) {
-                                  return ssm_model_open(h, head.bytes.data(), head.bytes.size(),
-                                                        &out_model);
-                                });
+  add_handle_cases<ssm_context>(
+      cases, "ssm_model_open", "context", bad_contexts, [&](ssm_context* h) {
+        return ssm_model_open(h, head.bytes.data(), head.bytes.size(), &out_model);
+      });
   add_handle_cases<ssm_context>(cases, "ssm_model_open_with_options", "context", bad_contexts,
                                 [&](ssm_context* h) {
                                   return ssm_model_open_with_options(
-                                      h, head.bytes.data(), head.bytes.size(), nullptr,
-                                      &out_model);
+                                      h, head.bytes.data(), head.bytes.size(), nullptr, &out_model);
                                 });
-  cases.push_back({"ssm_model_open", "out_model NULL", [&] {
-                     return ssm_model_open(c, head.bytes.data(), head.bytes.size(), nullptr);
-                   },
+  cases.push_back({"ssm_model_open", "out_model NULL",
+                   [&] { return ssm_model_open(c, head.bytes.data(), head.bytes.size(), nullptr); },
                    SSM_ERROR_NULL_ARGUMENT, "out_model is NULL"});
   cases.push_back({"ssm_model_open", "data NULL",
                    [&] { return ssm_model_open(c, nullptr, 100, &out_model); },
                    SSM_ERROR_NULL_ARGUMENT, "data is NULL"});
-  cases.push_back({"ssm_model_open", "size truncated", [&] {
-                     return ssm_model_open(c, head.bytes.data(), head.bytes.size() - 1, &out_model);
-                   },
-                   SSM_ERROR_MALFORMED, "ssm_model_open"});
+  cases.push_back(
+      {"ssm_model_open", "size truncated",
+       [&] { return ssm_model_open(c, head.bytes.data(), head.bytes.size() - 1, &out_model); },
+       SSM_ERROR_MALFORMED, "ssm_model_open"});
   add_handle_cases<ssm_model>(cases, "ssm_model_close", "model", bad_models,
                               [](ssm_model* h) { return ssm_model_close(h); });
   add_handle_cases<ssm_model>(cases, "ssm_model_info", "model", bad_models, [&](ssm_model* h) {
@@ -624,7 +644,8 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    [model] { return ssm_model_info(model, nullptr); }, SSM_ERROR_NULL_ARGUMENT,
                    "out_info is NULL"});
   for (const size_t size : {size_t{0}, size_t{1}}) {
-    cases.push_back({"ssm_model_info", "struct_size " + std::to_string(size), [&, size] {
+    cases.push_back({"ssm_model_info", "struct_size " + std::to_string(size),
+                     [&, size] {
                        properties.struct_size = size;
                        return ssm_model_info(model, &properties);
                      },
@@ -641,20 +662,21 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   cases.push_back({"ssm_model_metadata", "index UINT32_MAX",
                    [&] { return ssm_model_metadata(model, UINT32_MAX, &key, &value); },
                    SSM_ERROR_NOT_FOUND, "index 4294967295"});
-  add_handle_cases<ssm_model>(cases, "ssm_model_landmark", "model", bad_models,
-                              [&](ssm_model* h) {
-                                landmark.struct_size = sizeof landmark;
-                                return ssm_model_landmark(h, 0, &landmark);
-                              });
+  add_handle_cases<ssm_model>(cases, "ssm_model_landmark", "model", bad_models, [&](ssm_model* h) {
+    landmark.struct_size = sizeof landmark;
+    return ssm_model_landmark(h, 0, &landmark);
+  });
   cases.push_back({"ssm_model_landmark", "out_landmark NULL",
-                   [&] { return ssm_model_landmark(model, 0, nullptr); },
-                   SSM_ERROR_NULL_ARGUMENT, "out_landmark is NULL"});
-  cases.push_back({"ssm_model_landmark", "struct_size 0", [&] {
+                   [&] { return ssm_model_landmark(model, 0, nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   "out_landmark is NULL"});
+  cases.push_back({"ssm_model_landmark", "struct_size 0",
+                   [&] {
                      landmark.struct_size = 0;
                      return ssm_model_landmark(model, 0, &landmark);
                    },
                    SSM_ERROR_VERSION_MISMATCH, "struct_size"});
-  cases.push_back({"ssm_model_landmark", "index UINT32_MAX", [&] {
+  cases.push_back({"ssm_model_landmark", "index UINT32_MAX",
+                   [&] {
                      landmark.struct_size = sizeof landmark;
                      return ssm_model_landmark(model, UINT32_MAX, &landmark);
                    },
@@ -676,10 +698,9 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    SSM_ERROR_NOT_FOUND, "index 4294967295"});
   uint32_t found = 0;
   double position[3] = {0, 0, 0};
-  add_handle_cases<ssm_model>(cases, "ssm_model_find_landmark", "model", bad_models,
-                              [&](ssm_model* h) {
-                                return ssm_model_find_landmark(h, "nasion", &found);
-                              });
+  add_handle_cases<ssm_model>(
+      cases, "ssm_model_find_landmark", "model", bad_models,
+      [&](ssm_model* h) { return ssm_model_find_landmark(h, "nasion", &found); });
   cases.push_back({"ssm_model_find_landmark", "name NULL",
                    [&] { return ssm_model_find_landmark(model, nullptr, &found); },
                    SSM_ERROR_NULL_ARGUMENT, "name is NULL"});
@@ -689,10 +710,9 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   cases.push_back({"ssm_model_find_landmark", "unknown name",
                    [&] { return ssm_model_find_landmark(model, "glabella?", &found); },
                    SSM_ERROR_NOT_FOUND, "no landmark named \"glabella?\""});
-  add_handle_cases<ssm_model>(cases, "ssm_model_find_region", "model", bad_models,
-                              [&](ssm_model* h) {
-                                return ssm_model_find_region(h, "frontal", &found);
-                              });
+  add_handle_cases<ssm_model>(
+      cases, "ssm_model_find_region", "model", bad_models,
+      [&](ssm_model* h) { return ssm_model_find_region(h, "frontal", &found); });
   cases.push_back({"ssm_model_find_region", "name NULL",
                    [&] { return ssm_model_find_region(model, nullptr, &found); },
                    SSM_ERROR_NULL_ARGUMENT, "name is NULL"});
@@ -700,83 +720,82 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    [&] { return ssm_model_find_region(model, "frontal", nullptr); },
                    SSM_ERROR_NULL_ARGUMENT, "out_index is NULL"});
   cases.push_back({"ssm_model_find_region", "unknown name",
-                   [&] { return ssm_model_find_region(model, "", &found); },
-                   SSM_ERROR_NOT_FOUND, "no region named \"\""});
-  add_handle_cases<ssm_model>(cases, "ssm_model_landmark_position", "model", bad_models,
-                              [&](ssm_model* h) {
-                                return ssm_model_landmark_position(h, 0, points.data(),
-                                                                   points.size(), position);
-                              });
-  cases.push_back({"ssm_model_landmark_position", "vertices NULL", [&] {
-                     return ssm_model_landmark_position(model, 0, nullptr, points.size(),
-                                                        position);
-                   },
-                   SSM_ERROR_NULL_ARGUMENT, "vertices is NULL"});
-  cases.push_back({"ssm_model_landmark_position", "out_position NULL", [&] {
-                     return ssm_model_landmark_position(model, 0, points.data(), points.size(),
-                                                        nullptr);
-                   },
-                   SSM_ERROR_NULL_ARGUMENT, "out_position is NULL"});
-  cases.push_back({"ssm_model_landmark_position", "index UINT32_MAX", [&] {
+                   [&] { return ssm_model_find_region(model, "", &found); }, SSM_ERROR_NOT_FOUND,
+                   "no region named \"\""});
+  add_handle_cases<ssm_model>(
+      cases, "ssm_model_landmark_position", "model", bad_models, [&](ssm_model* h) {
+        return ssm_model_landmark_position(h, 0, points.data(), points.size(), position);
+      });
+  cases.push_back(
+      {"ssm_model_landmark_position", "vertices NULL",
+       [&] { return ssm_model_landmark_position(model, 0, nullptr, points.size(), position); },
+       SSM_ERROR_NULL_ARGUMENT, "vertices is NULL"});
+  cases.push_back(
+      {"ssm_model_landmark_position", "out_position NULL",
+       [&] { return ssm_model_landmark_position(model, 0, points.data(), points.size(), nullptr); },
+       SSM_ERROR_NULL_ARGUMENT, "out_position is NULL"});
+  cases.push_back({"ssm_model_landmark_position", "index UINT32_MAX",
+                   [&] {
                      return ssm_model_landmark_position(model, UINT32_MAX, points.data(),
                                                         points.size(), position);
                    },
                    SSM_ERROR_NOT_FOUND, "index 4294967295"});
-  cases.push_back({"ssm_model_landmark_position", "vertex_float_count short", [&] {
-                     return ssm_model_landmark_position(model, 0, points.data(),
-                                                        points.size() - 1, position);
+  cases.push_back({"ssm_model_landmark_position", "vertex_float_count short",
+                   [&] {
+                     return ssm_model_landmark_position(model, 0, points.data(), points.size() - 1,
+                                                        position);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "vertex_float_count"});
-  add_handle_cases<ssm_model>(cases, "ssm_model_instance", "model", bad_models,
-                              [&](ssm_model* h) {
-                                return ssm_model_instance(h, nullptr, 0, nullptr, points.data(),
-                                                          points.size());
-                              });
+  add_handle_cases<ssm_model>(cases, "ssm_model_instance", "model", bad_models, [&](ssm_model* h) {
+    return ssm_model_instance(h, nullptr, 0, nullptr, points.data(), points.size());
+  });
   cases.push_back({"ssm_model_instance", "out_points NULL",
                    [&] { return ssm_model_instance(model, nullptr, 0, nullptr, nullptr, 0); },
                    SSM_ERROR_NULL_ARGUMENT, "out_points is NULL"});
-  cases.push_back({"ssm_model_instance", "weights NULL, weight_count 3", [&] {
-                     return ssm_model_instance(model, nullptr, 3, nullptr, points.data(),
-                                               points.size());
-                   },
-                   SSM_ERROR_NULL_ARGUMENT, "weights is NULL"});
-  cases.push_back({"ssm_model_instance", "out_float_count too small", [&] {
-                     return ssm_model_instance(model, nullptr, 0, nullptr, points.data(), 3);
-                   },
+  cases.push_back(
+      {"ssm_model_instance", "weights NULL, weight_count 3",
+       [&] { return ssm_model_instance(model, nullptr, 3, nullptr, points.data(), points.size()); },
+       SSM_ERROR_NULL_ARGUMENT, "weights is NULL"});
+  cases.push_back({"ssm_model_instance", "out_float_count too small",
+                   [&] { return ssm_model_instance(model, nullptr, 0, nullptr, points.data(), 3); },
                    SSM_ERROR_BUFFER_TOO_SMALL, "ssm_model_instance"});
-  cases.push_back({"ssm_model_instance", "weight_count > modes", [&] {
+  cases.push_back({"ssm_model_instance", "weight_count > modes",
+                   [&] {
                      std::vector<float> many(size_t{d} + 1);
                      return ssm_model_instance(model, many.data(), many.size(), nullptr,
                                                points.data(), points.size());
                    },
                    SSM_ERROR_INVALID_ARGUMENT, "ssm_model_instance"});
   for (const float bad : {kNaN, kInf}) {
-    cases.push_back({"ssm_model_instance", "weight " + std::to_string(bad), [&, bad] {
+    cases.push_back({"ssm_model_instance", "weight " + std::to_string(bad),
+                     [&, bad] {
                        std::vector<float> b(d, 0.0f);
                        b[0] = bad;
-                       return ssm_model_instance(model, b.data(), b.size(), nullptr,
-                                                 points.data(), points.size());
+                       return ssm_model_instance(model, b.data(), b.size(), nullptr, points.data(),
+                                                 points.size());
                      },
                      SSM_ERROR_NON_FINITE, "ssm_model_instance"});
   }
   for (const double bad : {std::nan(""), 0.0, -1.0, HUGE_VAL, 1e300}) {
-    cases.push_back({"ssm_model_instance", "scale " + std::to_string(bad), [&, bad] {
-                       ssm_similarity t = identity;
-                       t.scale = bad;
-                       return ssm_model_instance(model, nullptr, 0, &t, points.data(),
-                                                 points.size());
-                     },
-                     std::isnan(bad) || std::isinf(bad) ? SSM_ERROR_NON_FINITE
-                                                        : SSM_ERROR_INVALID_ARGUMENT,
-                     "scale"});
+    cases.push_back(
+        {"ssm_model_instance", "scale " + std::to_string(bad),
+         [&, bad] {
+           ssm_similarity t = identity;
+           t.scale = bad;
+           return ssm_model_instance(model, nullptr, 0, &t, points.data(), points.size());
+         },
+         std::isnan(bad) || std::isinf(bad) ? SSM_ERROR_NON_FINITE : SSM_ERROR_INVALID_ARGUMENT,
+         "scale"});
   }
-  cases.push_back({"ssm_model_instance", "rotation not orthonormal", [&] {
+  cases.push_back({"ssm_model_instance", "rotation not orthonormal",
+                   [&] {
                      ssm_similarity t = identity;
                      t.rotation[0] = 2;
                      return ssm_model_instance(model, nullptr, 0, &t, points.data(), points.size());
                    },
                    SSM_ERROR_INVALID_ARGUMENT, "rotation"});
-  cases.push_back({"ssm_model_instance", "translation 1e300", [&] {
+  cases.push_back({"ssm_model_instance", "translation 1e300",
+                   [&] {
                      ssm_similarity t = identity;
                      t.translation[2] = 1e300;
                      return ssm_model_instance(model, nullptr, 0, &t, points.data(), points.size());
@@ -787,33 +806,36 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    SSM_ERROR_NULL_ARGUMENT, "options is NULL"});
   ssm_project_options project_options;
   ssm_model_project_options_default(&project_options);
-  add_handle_cases<ssm_model>(cases, "ssm_model_project", "model", bad_models,
-                              [&](ssm_model* h) {
-                                return ssm_model_project(h, vertices.data(), nullptr, m, nullptr,
-                                                         weights.data(), d, nullptr);
-                              });
-  cases.push_back({"ssm_model_project", "points NULL", [&] {
+  add_handle_cases<ssm_model>(cases, "ssm_model_project", "model", bad_models, [&](ssm_model* h) {
+    return ssm_model_project(h, vertices.data(), nullptr, m, nullptr, weights.data(), d, nullptr);
+  });
+  cases.push_back({"ssm_model_project", "points NULL",
+                   [&] {
                      return ssm_model_project(model, nullptr, nullptr, m, nullptr, weights.data(),
                                               d, nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "is NULL"});
-  cases.push_back({"ssm_model_project", "out_weights NULL", [&] {
+  cases.push_back({"ssm_model_project", "out_weights NULL",
+                   [&] {
                      return ssm_model_project(model, vertices.data(), nullptr, m, nullptr, nullptr,
                                               d, nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "is NULL"});
-  cases.push_back({"ssm_model_project", "weight_count too small", [&] {
+  cases.push_back({"ssm_model_project", "weight_count too small",
+                   [&] {
                      return ssm_model_project(model, vertices.data(), nullptr, m, nullptr,
                                               weights.data(), d - 1, nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "weight_count"});
-  cases.push_back({"ssm_model_project", "point_count too large without ids", [&] {
+  cases.push_back({"ssm_model_project", "point_count too large without ids",
+                   [&] {
                      std::vector<float> many(3 * (size_t{m} + 1));
                      return ssm_model_project(model, many.data(), nullptr, m + 1, nullptr,
                                               weights.data(), d, nullptr);
                    },
                    SSM_ERROR_INVALID_ARGUMENT, "point"});
-  cases.push_back({"ssm_model_project", "point id out of range", [&] {
+  cases.push_back({"ssm_model_project", "point id out of range",
+                   [&] {
                      auto bad_ids = ids;
                      bad_ids[3] = m;
                      return ssm_model_project(model, vertices.data(), bad_ids.data(), m, nullptr,
@@ -821,7 +843,8 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    },
                    SSM_ERROR_INVALID_ARGUMENT, "ssm_model_project"});
   for (const float bad : {kNaN, kInf}) {
-    cases.push_back({"ssm_model_project", "point " + std::to_string(bad), [&, bad] {
+    cases.push_back({"ssm_model_project", "point " + std::to_string(bad),
+                     [&, bad] {
                        auto p = vertices;
                        p[5] = bad;
                        return ssm_model_project(model, p.data(), nullptr, m, nullptr,
@@ -831,13 +854,15 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   }
   for (const size_t size : bad_sizes) {
     const ssm_project_options o = sized(project_options, size);
-    cases.push_back({"ssm_model_project", "options struct_size " + std::to_string(size), [&, o] {
+    cases.push_back({"ssm_model_project", "options struct_size " + std::to_string(size),
+                     [&, o] {
                        return ssm_model_project(model, vertices.data(), nullptr, m, &o,
                                                 weights.data(), d, nullptr);
                      },
                      SSM_ERROR_VERSION_MISMATCH, "struct_size"});
   }
-  cases.push_back({"ssm_model_project", "out_projection struct_size 0", [&] {
+  cases.push_back({"ssm_model_project", "out_projection struct_size 0",
+                   [&] {
                      projection.struct_size = 0;
                      return ssm_model_project(model, vertices.data(), nullptr, m, nullptr,
                                               weights.data(), d, &projection);
@@ -847,51 +872,55 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
     ssm_project_options o = project_options;
     int pose = 7;
     std::memcpy(&o.pose, &pose, sizeof pose);
-    cases.push_back({"ssm_model_project", "pose 7", [&, o] {
+    cases.push_back({"ssm_model_project", "pose 7",
+                     [&, o] {
                        return ssm_model_project(model, vertices.data(), nullptr, m, &o,
                                                 weights.data(), d, nullptr);
                      },
                      SSM_ERROR_INVALID_ARGUMENT, "pose"});
   }
   cases.push_back({"ssm_template_options_default", "options NULL",
-                   [] { return ssm_template_options_default(nullptr); },
-                   SSM_ERROR_NULL_ARGUMENT, "options is NULL"});
+                   [] { return ssm_template_options_default(nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   "options is NULL"});
   ssm_template_options template_options;
   ssm_template_options_default(&template_options);
-  add_handle_cases<ssm_model>(cases, "ssm_template_from_measurements", "model", bad_models,
-                              [&](ssm_model* h) {
-                                return ssm_template_from_measurements(
-                                    h, skin, nullptr, weights.data(), d, nullptr, 0, nullptr, 0,
-                                    nullptr);
-                              });
-  cases.push_back({"ssm_template_from_measurements", "measurements_mm NULL", [&] {
-                     return ssm_template_from_measurements(model, nullptr, nullptr,
-                                                           weights.data(), d, nullptr, 0, nullptr,
-                                                           0, nullptr);
+  add_handle_cases<ssm_model>(
+      cases, "ssm_template_from_measurements", "model", bad_models, [&](ssm_model* h) {
+        return ssm_template_from_measurements(h, skin, nullptr, weights.data(), d, nullptr, 0,
+                                              nullptr, 0, nullptr);
+      });
+  cases.push_back({"ssm_template_from_measurements", "measurements_mm NULL",
+                   [&] {
+                     return ssm_template_from_measurements(model, nullptr, nullptr, weights.data(),
+                                                           d, nullptr, 0, nullptr, 0, nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "measurements_mm is NULL"});
-  cases.push_back({"ssm_template_from_measurements", "out_weights NULL", [&] {
+  cases.push_back({"ssm_template_from_measurements", "out_weights NULL",
+                   [&] {
                      return ssm_template_from_measurements(model, skin, nullptr, nullptr, d,
                                                            nullptr, 0, nullptr, 0, nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "out_weights is NULL"});
-  cases.push_back({"ssm_template_from_measurements", "weight_count 0", [&] {
+  cases.push_back({"ssm_template_from_measurements", "weight_count 0",
+                   [&] {
                      return ssm_template_from_measurements(model, skin, nullptr, weights.data(), 0,
                                                            nullptr, 0, nullptr, 0, nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "weight_count"});
-  cases.push_back({"ssm_template_from_measurements", "vertex_float_count too small", [&] {
+  cases.push_back({"ssm_template_from_measurements", "vertex_float_count too small",
+                   [&] {
                      return ssm_template_from_measurements(model, skin, nullptr, weights.data(), d,
-                                                           vertices.data(), 3, nullptr, 0,
-                                                           nullptr);
+                                                           vertices.data(), 3, nullptr, 0, nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "vertex_float_count"});
-  cases.push_back({"ssm_template_from_measurements", "sd_count too small", [&] {
+  cases.push_back({"ssm_template_from_measurements", "sd_count too small",
+                   [&] {
                      return ssm_template_from_measurements(model, skin, nullptr, weights.data(), d,
                                                            nullptr, 0, sd.data(), 1, nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "sd_count"});
-  cases.push_back({"ssm_template_from_measurements", "out_result struct_size 1", [&] {
+  cases.push_back({"ssm_template_from_measurements", "out_result struct_size 1",
+                   [&] {
                      template_result.struct_size = 1;
                      return ssm_template_from_measurements(model, skin, nullptr, weights.data(), d,
                                                            nullptr, 0, nullptr, 0,
@@ -900,8 +929,8 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    SSM_ERROR_VERSION_MISMATCH, "struct_size"});
   for (const size_t size : bad_sizes) {
     const ssm_template_options o = sized(template_options, size);
-    cases.push_back({"ssm_template_from_measurements", "options struct_size " +
-                                                           std::to_string(size),
+    cases.push_back({"ssm_template_from_measurements",
+                     "options struct_size " + std::to_string(size),
                      [&, o] {
                        return ssm_template_from_measurements(model, skin, &o, weights.data(), d,
                                                              nullptr, 0, nullptr, 0, nullptr);
@@ -912,8 +941,8 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
     cases.push_back({"ssm_template_from_measurements", "measurement " + std::to_string(bad),
                      [&, bad] {
                        const double mm[3] = {127, bad, 84};
-                       return ssm_template_from_measurements(model, mm, nullptr, weights.data(),
-                                                             d, nullptr, 0, nullptr, 0, nullptr);
+                       return ssm_template_from_measurements(model, mm, nullptr, weights.data(), d,
+                                                             nullptr, 0, nullptr, 0, nullptr);
                      },
                      std::isfinite(bad) ? SSM_ERROR_IMPLAUSIBLE : SSM_ERROR_NON_FINITE,
                      "ssm_template_from_measurements"});
@@ -925,7 +954,8 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    [] { return ssm_measurement_describe(0, nullptr); }, SSM_ERROR_NULL_ARGUMENT,
                    "out_info is NULL"});
   for (const int32_t id : {-1, 6, INT32_MAX, INT32_MIN}) {
-    cases.push_back({"ssm_measurement_describe", "id " + std::to_string(id), [id] {
+    cases.push_back({"ssm_measurement_describe", "id " + std::to_string(id),
+                     [id] {
                        ssm_measurement_info info;
                        info.struct_size = sizeof info;
                        return ssm_measurement_describe(id, &info);
@@ -933,14 +963,16 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                      SSM_ERROR_NOT_FOUND, "id"});
   }
   for (const size_t size : {size_t{0}, size_t{1}}) {
-    cases.push_back({"ssm_measurement_describe", "struct_size " + std::to_string(size), [size] {
+    cases.push_back({"ssm_measurement_describe", "struct_size " + std::to_string(size),
+                     [size] {
                        ssm_measurement_info info;
                        info.struct_size = size;
                        return ssm_measurement_describe(0, &info);
                      },
                      SSM_ERROR_VERSION_MISMATCH, "struct_size"});
   }
-  cases.push_back({"ssm_measurement_find", "name NULL", [] {
+  cases.push_back({"ssm_measurement_find", "name NULL",
+                   [] {
                      int32_t id = 0;
                      return ssm_measurement_find(nullptr, &id);
                    },
@@ -948,7 +980,8 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   cases.push_back({"ssm_measurement_find", "out_id NULL",
                    [] { return ssm_measurement_find("head_length", nullptr); },
                    SSM_ERROR_NULL_ARGUMENT, "out_id is NULL"});
-  cases.push_back({"ssm_measurement_find", "unknown name", [] {
+  cases.push_back({"ssm_measurement_find", "unknown name",
+                   [] {
                      int32_t id = 0;
                      return ssm_measurement_find("head_girth", &id);
                    },
@@ -960,22 +993,22 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   ssm_template_set_options_default(&set_options);
   const ssm_measurement_value readings[2] = {{SSM_MEASUREMENT_PORION_WIDTH, 127, 0},
                                              {SSM_MEASUREMENT_NASION_OCCIPUT, 152, 0}};
-  add_handle_cases<ssm_model>(cases, "ssm_template_from_measurement_set", "model", bad_models,
-                              [&](ssm_model* h) {
-                                return ssm_template_from_measurement_set(
-                                    h, readings, 2, nullptr, weights.data(), d, nullptr, 0,
-                                    nullptr, 0, nullptr);
-                              });
-  cases.push_back({"ssm_template_from_measurement_set", "values NULL", [&] {
+  add_handle_cases<ssm_model>(
+      cases, "ssm_template_from_measurement_set", "model", bad_models, [&](ssm_model* h) {
+        return ssm_template_from_measurement_set(h, readings, 2, nullptr, weights.data(), d,
+                                                 nullptr, 0, nullptr, 0, nullptr);
+      });
+  cases.push_back({"ssm_template_from_measurement_set", "values NULL",
+                   [&] {
                      return ssm_template_from_measurement_set(model, nullptr, 2, nullptr,
                                                               weights.data(), d, nullptr, 0,
                                                               nullptr, 0, nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "values is NULL"});
-  cases.push_back({"ssm_template_from_measurement_set", "out_weights NULL", [&] {
-                     return ssm_template_from_measurement_set(model, readings, 2, nullptr,
-                                                              nullptr, d, nullptr, 0, nullptr, 0,
-                                                              nullptr);
+  cases.push_back({"ssm_template_from_measurement_set", "out_weights NULL",
+                   [&] {
+                     return ssm_template_from_measurement_set(model, readings, 2, nullptr, nullptr,
+                                                              d, nullptr, 0, nullptr, 0, nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "out_weights is NULL"});
   for (const size_t count : {size_t{0}, size_t{1}, size_t{7}, SIZE_MAX}) {
@@ -987,25 +1020,29 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                      },
                      SSM_ERROR_INVALID_ARGUMENT, "value_count"});
   }
-  cases.push_back({"ssm_template_from_measurement_set", "weight_count 0", [&] {
+  cases.push_back({"ssm_template_from_measurement_set", "weight_count 0",
+                   [&] {
                      return ssm_template_from_measurement_set(model, readings, 2, nullptr,
                                                               weights.data(), 0, nullptr, 0,
                                                               nullptr, 0, nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "weight_count"});
-  cases.push_back({"ssm_template_from_measurement_set", "vertex_float_count too small", [&] {
+  cases.push_back({"ssm_template_from_measurement_set", "vertex_float_count too small",
+                   [&] {
                      return ssm_template_from_measurement_set(model, readings, 2, nullptr,
-                                                              weights.data(), d, vertices.data(),
-                                                              3, nullptr, 0, nullptr);
+                                                              weights.data(), d, vertices.data(), 3,
+                                                              nullptr, 0, nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "vertex_float_count"});
-  cases.push_back({"ssm_template_from_measurement_set", "sd_count too small", [&] {
+  cases.push_back({"ssm_template_from_measurement_set", "sd_count too small",
+                   [&] {
                      return ssm_template_from_measurement_set(model, readings, 2, nullptr,
                                                               weights.data(), d, nullptr, 0,
                                                               sd.data(), 1, nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "sd_count"});
-  cases.push_back({"ssm_template_from_measurement_set", "out_result struct_size 1", [&] {
+  cases.push_back({"ssm_template_from_measurement_set", "out_result struct_size 1",
+                   [&] {
                      ssm_template_set_result result;
                      result.struct_size = 1;
                      return ssm_template_from_measurement_set(model, readings, 2, nullptr,
@@ -1015,19 +1052,19 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    SSM_ERROR_VERSION_MISMATCH, "struct_size"});
   for (const size_t size : bad_sizes) {
     const ssm_template_set_options o = sized(set_options, size);
-    cases.push_back({"ssm_template_from_measurement_set", "options struct_size " +
-                                                              std::to_string(size),
-                     [&, o] {
-                       return ssm_template_from_measurement_set(model, readings, 2, &o,
-                                                                weights.data(), d, nullptr, 0,
-                                                                nullptr, 0, nullptr);
-                     },
-                     SSM_ERROR_VERSION_MISMATCH, "struct_size"});
+    cases.push_back(
+        {"ssm_template_from_measurement_set", "options struct_size " + std::to_string(size),
+         [&, o] {
+           return ssm_template_from_measurement_set(model, readings, 2, &o, weights.data(), d,
+                                                    nullptr, 0, nullptr, 0, nullptr);
+         },
+         SSM_ERROR_VERSION_MISMATCH, "struct_size"});
   }
   {
     ssm_template_set_options o = set_options;
     o.head_frame = 2;
-    cases.push_back({"ssm_template_from_measurement_set", "head_frame 2", [&, o] {
+    cases.push_back({"ssm_template_from_measurement_set", "head_frame 2",
+                     [&, o] {
                        return ssm_template_from_measurement_set(model, readings, 2, &o,
                                                                 weights.data(), d, nullptr, 0,
                                                                 nullptr, 0, nullptr);
@@ -1035,17 +1072,15 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                      SSM_ERROR_INVALID_ARGUMENT, "head_frame"});
   }
   for (const double bad : {std::nan(""), HUGE_VAL, 1e300, -5.0}) {
-    cases.push_back({"ssm_template_from_measurement_set", "value " + std::to_string(bad),
-                     [&, bad] {
-                       const ssm_measurement_value values[2] = {
-                           {SSM_MEASUREMENT_PORION_WIDTH, 127, 0},
-                           {SSM_MEASUREMENT_HEAD_LENGTH, bad, 0}};
-                       return ssm_template_from_measurement_set(model, values, 2, nullptr,
-                                                                weights.data(), d, nullptr, 0,
-                                                                nullptr, 0, nullptr);
-                     },
-                     std::isfinite(bad) ? SSM_ERROR_IMPLAUSIBLE : SSM_ERROR_NON_FINITE,
-                     "head_length"});
+    cases.push_back(
+        {"ssm_template_from_measurement_set", "value " + std::to_string(bad),
+         [&, bad] {
+           const ssm_measurement_value values[2] = {{SSM_MEASUREMENT_PORION_WIDTH, 127, 0},
+                                                    {SSM_MEASUREMENT_HEAD_LENGTH, bad, 0}};
+           return ssm_template_from_measurement_set(model, values, 2, nullptr, weights.data(), d,
+                                                    nullptr, 0, nullptr, 0, nullptr);
+         },
+         std::isfinite(bad) ? SSM_ERROR_IMPLAUSIBLE : SSM_ERROR_NON_FINITE, "head_length"});
   }
   for (const int32_t id : {-1, 6, INT32_MAX}) {
     cases.push_back({"ssm_template_from_measurement_set", "id " + std::to_string(id),
@@ -1070,47 +1105,53 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                            result);
   };
   add_handle_cases<ssm_model>(cases, "ssm_fit_surface", "model", bad_models, [&](ssm_model* h) {
-    return fit(h, mesh.positions.data(), mesh.vertex_count(), nullptr, 0, nullptr,
-               weights.data(), d, nullptr);
+    return fit(h, mesh.positions.data(), mesh.vertex_count(), nullptr, 0, nullptr, weights.data(),
+               d, nullptr);
   });
-  cases.push_back({"ssm_fit_surface", "target_positions NULL", [&] {
-                     return fit(model, nullptr, 10, nullptr, 0, nullptr, weights.data(), d,
-                                nullptr);
-                   },
-                   SSM_ERROR_NULL_ARGUMENT, "target_positions is NULL"});
-  cases.push_back({"ssm_fit_surface", "out_weights NULL", [&] {
+  cases.push_back(
+      {"ssm_fit_surface", "target_positions NULL",
+       [&] { return fit(model, nullptr, 10, nullptr, 0, nullptr, weights.data(), d, nullptr); },
+       SSM_ERROR_NULL_ARGUMENT, "target_positions is NULL"});
+  cases.push_back({"ssm_fit_surface", "out_weights NULL",
+                   [&] {
                      return fit(model, mesh.positions.data(), mesh.vertex_count(), nullptr, 0,
                                 nullptr, nullptr, d, nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "out_weights is NULL"});
-  cases.push_back({"ssm_fit_surface", "target_triangles NULL with a count", [&] {
+  cases.push_back({"ssm_fit_surface", "target_triangles NULL with a count",
+                   [&] {
                      return fit(model, mesh.positions.data(), mesh.vertex_count(), nullptr, 5,
                                 nullptr, weights.data(), d, nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "target_triangles is NULL"});
-  cases.push_back({"ssm_fit_surface", "roi NULL with a count", [&] {
+  cases.push_back({"ssm_fit_surface", "roi NULL with a count",
+                   [&] {
                      return ssm_fit_surface(model, mesh.positions.data(), mesh.vertex_count(),
                                             nullptr, 0, nullptr, 4, nullptr, weights.data(), d,
                                             nullptr, 0, nullptr);
                    },
                    SSM_ERROR_NULL_ARGUMENT, "roi is NULL"});
-  cases.push_back({"ssm_fit_surface", "point_count 0", [&] {
+  cases.push_back({"ssm_fit_surface", "point_count 0",
+                   [&] {
                      return fit(model, mesh.positions.data(), 0, nullptr, 0, nullptr,
                                 weights.data(), d, nullptr);
                    },
                    SSM_ERROR_INVALID_ARGUMENT, "point_count 0"});
-  cases.push_back({"ssm_fit_surface", "point_count beyond capacity", [&] {
+  cases.push_back({"ssm_fit_surface", "point_count beyond capacity",
+                   [&] {
                      std::vector<float> many(3 * size_t{SSM_FIT_DEFAULT_MAX_POINTS + 1});
                      return fit(model, many.data(), SSM_FIT_DEFAULT_MAX_POINTS + 1, nullptr, 0,
                                 nullptr, weights.data(), d, nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "max_fit_points"});
-  cases.push_back({"ssm_fit_surface", "weight_count too small", [&] {
+  cases.push_back({"ssm_fit_surface", "weight_count too small",
+                   [&] {
                      return fit(model, mesh.positions.data(), mesh.vertex_count(), nullptr, 0,
                                 nullptr, weights.data(), 0, nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "weight_count"});
-  cases.push_back({"ssm_fit_surface", "out_result struct_size 0", [&] {
+  cases.push_back({"ssm_fit_surface", "out_result struct_size 0",
+                   [&] {
                      fit_result.struct_size = 0;
                      return fit(model, mesh.positions.data(), mesh.vertex_count(), nullptr, 0,
                                 nullptr, weights.data(), d, &fit_result);
@@ -1118,14 +1159,16 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    SSM_ERROR_VERSION_MISMATCH, "struct_size"});
   for (const size_t size : bad_sizes) {
     const ssm_fit_options o = sized(fit_options, size);
-    cases.push_back({"ssm_fit_surface", "options struct_size " + std::to_string(size), [&, o] {
-                       return fit(model, mesh.positions.data(), mesh.vertex_count(), nullptr, 0,
-                                  &o, weights.data(), d, nullptr);
+    cases.push_back({"ssm_fit_surface", "options struct_size " + std::to_string(size),
+                     [&, o] {
+                       return fit(model, mesh.positions.data(), mesh.vertex_count(), nullptr, 0, &o,
+                                  weights.data(), d, nullptr);
                      },
                      SSM_ERROR_VERSION_MISMATCH, "struct_size"});
   }
   for (const float bad : {kNaN, kInf}) {
-    cases.push_back({"ssm_fit_surface", "target point " + std::to_string(bad), [&, bad] {
+    cases.push_back({"ssm_fit_surface", "target point " + std::to_string(bad),
+                     [&, bad] {
                        auto p = mesh.positions;
                        p[7] = bad;
                        return fit(model, p.data(), mesh.vertex_count(), nullptr, 0, nullptr,
@@ -1133,7 +1176,8 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                      },
                      SSM_ERROR_NON_FINITE, "ssm_fit_surface"});
   }
-  cases.push_back({"ssm_fit_surface", "triangle id out of range", [&] {
+  cases.push_back({"ssm_fit_surface", "triangle id out of range",
+                   [&] {
                      auto t = mesh.triangles;
                      t[1] = mesh.vertex_count() + 5;
                      return fit(model, mesh.positions.data(), mesh.vertex_count(), t.data(),
@@ -1174,8 +1218,7 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   EXPECT_EQ(ssm_model_info(model, &properties), SSM_OK);
   scene_info.struct_size = sizeof scene_info;
   EXPECT_EQ(ssm_scene_get_info(scene, &scene_info), SSM_OK);
-  EXPECT_EQ(ssm_scene_first_hits(scene, q, dir, 1, kInf, out_t, nullptr, nullptr, nullptr),
-            SSM_OK);
+  EXPECT_EQ(ssm_scene_first_hits(scene, q, dir, 1, kInf, out_t, nullptr, nullptr, nullptr), SSM_OK);
   EXPECT_NEAR(out_t[0], 2.0f, 0.02f);
 
   // Every exported function is covered.

@@ -35,21 +35,22 @@ TEST(AbiQuery, QueriesAllocateNothingAfterCreate) {
   SceneFixture f(mesh);
   const auto other_mesh = ssm::test::icosphere(3, 1.2);
   ssm_scene* other = nullptr;
-  ASSERT_EQ(ssm_scene_create(f.context.get(), other_mesh.positions.data(),
-                             other_mesh.vertex_count(), other_mesh.triangles.data(),
-                             other_mesh.triangle_count(), nullptr, &other),
-            SSM_OK);
+  ASSERT_EQ(
+      ssm_scene_create(f.context.get(), other_mesh.positions.data(), other_mesh.vertex_count(),
+                       other_mesh.triangles.data(), other_mesh.triangle_count(), nullptr, &other),
+      SSM_OK);
   const size_t n = 100000;
   std::mt19937 rng(2);
   std::normal_distribution<float> normal;
   std::vector<float> points(3 * n), origins(3 * n), directions(3 * n);
   for (size_t i = 0; i < n; ++i) {
     for (int k = 0; k < 3; ++k) points[3 * i + k] = normal(rng);
-    const float r = std::sqrt(points[3 * i] * points[3 * i] + points[3 * i + 1] * points[3 * i + 1] +
-                              points[3 * i + 2] * points[3 * i + 2]);
+    const float r =
+        std::sqrt(points[3 * i] * points[3 * i] + points[3 * i + 1] * points[3 * i + 1] +
+                  points[3 * i + 2] * points[3 * i + 2]);
     for (int k = 0; k < 3; ++k) {
       origins[3 * i + k] = 3 * points[3 * i + k] / r;  // on the sphere of radius 3
-      directions[3 * i + k] = -points[3 * i + k];     // towards the centre, length r
+      directions[3 * i + k] = -points[3 * i + k];      // towards the centre, length r
     }
   }
   std::vector<float> closest(3 * n), barycentrics(3 * n), distances(n), t(n), thickness(n);
@@ -72,26 +73,26 @@ TEST(AbiQuery, QueriesAllocateNothingAfterCreate) {
   ASSERT_EQ(ssm_scene_closest_points(f.scene, points.data(), n, INFINITY, 1, nullptr, nullptr,
                                      nullptr, distances.data()),
             SSM_OK);
-  ASSERT_EQ(ssm_scene_first_hits(f.scene, origins.data(), directions.data(), n, INFINITY,
-                                 t.data(), triangles.data(), barycentrics.data(), closest.data()),
+  ASSERT_EQ(ssm_scene_first_hits(f.scene, origins.data(), directions.data(), n, INFINITY, t.data(),
+                                 triangles.data(), barycentrics.data(), closest.data()),
             SSM_OK);
   ASSERT_EQ(ssm_scene_thickness(f.scene, origins.data(), directions.data(), n, thickness.data(),
                                 crossings.data(), &unresolved),
             SSM_OK);
   for (int i = 0; i < 1000; ++i) {
-    ASSERT_EQ(ssm_scene_all_hits(f.scene, &origins[3 * i], &directions[3 * i], hits_t, nullptr,
-                                 16, &hit_count),
+    ASSERT_EQ(ssm_scene_all_hits(f.scene, &origins[3 * i], &directions[3 * i], hits_t, nullptr, 16,
+                                 &hit_count),
               SSM_OK);
   }
   for (int i = 0; i < 5; ++i) {
-    ASSERT_EQ(ssm_surface_distance(f.scene, other, nullptr, nullptr, per_vertex.data(), nullptr,
-                                   &report),
-              SSM_OK);
+    ASSERT_EQ(
+        ssm_surface_distance(f.scene, other, nullptr, nullptr, per_vertex.data(), nullptr, &report),
+        SSM_OK);
   }
   // Failing calls must not allocate either (their message goes to a fixed buffer).
   const float nan_point[3] = {NAN, 0, 0};
-  ASSERT_EQ(ssm_scene_closest_points(f.scene, nan_point, 1, INFINITY, 0, nullptr, nullptr,
-                                     nullptr, nullptr),
+  ASSERT_EQ(ssm_scene_closest_points(f.scene, nan_point, 1, INFINITY, 0, nullptr, nullptr, nullptr,
+                                     nullptr),
             SSM_ERROR_NON_FINITE);
   EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();
 
@@ -166,14 +167,17 @@ TEST(AbiQuery, RingCertificatesOptionKeepsResultsAndOldLayoutsWork) {
   ssm_scene_memory plain{}, certified{};
   plain.struct_size = certified.struct_size = sizeof(ssm_scene_memory);
   ASSERT_EQ(ssm_scene_memory_required(f.context.get(), mesh.vertex_count(), mesh.triangle_count(),
-                                      nullptr, &plain), SSM_OK);
+                                      nullptr, &plain),
+            SSM_OK);
   ASSERT_EQ(ssm_scene_memory_required(f.context.get(), mesh.vertex_count(), mesh.triangle_count(),
-                                      &options, &certified), SSM_OK);
+                                      &options, &certified),
+            SSM_OK);
   EXPECT_GE(certified.arena_bytes, plain.arena_bytes + 128 * size_t{mesh.triangle_count()});
   ssm_scene* scene = nullptr;
   ASSERT_EQ(ssm_scene_create(f.context.get(), mesh.positions.data(), mesh.vertex_count(),
                              mesh.triangles.data(), mesh.triangle_count(), &options, &scene),
-            SSM_OK) << f.context.error();
+            SSM_OK)
+      << f.context.error();
   std::mt19937 rng(8);
   std::uniform_real_distribution<float> shell(0.97f, 1.03f);
   std::normal_distribution<float> normal;
@@ -187,9 +191,11 @@ TEST(AbiQuery, RingCertificatesOptionKeepsResultsAndOldLayoutsWork) {
   std::vector<float> closest_a(3 * n), closest_b(3 * n), distances_a(n), distances_b(n);
   std::vector<uint32_t> triangles_a(n), triangles_b(n);
   ASSERT_EQ(ssm_scene_closest_points(f.scene, points.data(), n, INFINITY, 0, closest_a.data(),
-                                     triangles_a.data(), nullptr, distances_a.data()), SSM_OK);
+                                     triangles_a.data(), nullptr, distances_a.data()),
+            SSM_OK);
   ASSERT_EQ(ssm_scene_closest_points(scene, points.data(), n, INFINITY, 0, closest_b.data(),
-                                     triangles_b.data(), nullptr, distances_b.data()), SSM_OK);
+                                     triangles_b.data(), nullptr, distances_b.data()),
+            SSM_OK);
   EXPECT_EQ(triangles_a, triangles_b);
   EXPECT_EQ(distances_a, distances_b);
   EXPECT_EQ(closest_a, closest_b);
@@ -210,7 +216,8 @@ TEST(AbiQuery, RingCertificatesOptionKeepsResultsAndOldLayoutsWork) {
   ssm_scene* old_layout = nullptr;
   ASSERT_EQ(ssm_scene_create(f.context.get(), mesh.positions.data(), mesh.vertex_count(),
                              mesh.triangles.data(), mesh.triangle_count(), &options, &old_layout),
-            SSM_OK) << f.context.error();
+            SSM_OK)
+      << f.context.error();
   // The arena of the scene built with the defaults (no rings), up to alignment; the ring
   // scene holds 128 bytes more per triangle.
   ssm_scene_info info{}, default_info{};

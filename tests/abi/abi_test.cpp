@@ -179,9 +179,9 @@ TEST(AbiCppWrapper, ModelOpensInItsOwnContextAndLooksUpByName) {
 
   // A scene in the model's context.
   const ssm::test::SimpleMesh sphere = ssm::test::icosphere(1);
-  ssm::api::Scene scene = ssm::api::Scene::create(moved.context(), sphere.positions.data(),
-                                                  sphere.vertex_count(), sphere.triangles.data(),
-                                                  sphere.triangle_count());
+  ssm::api::Scene scene =
+      ssm::api::Scene::create(moved.context(), sphere.positions.data(), sphere.vertex_count(),
+                              sphere.triangles.data(), sphere.triangle_count());
   ssm::api::Scene no_scene = ssm::api::Scene::create(moved.context(), nullptr, 0, nullptr, 0);
   EXPECT_FALSE(no_scene.ok());
   EXPECT_EQ(no_scene.status(), SSM_ERROR_NULL_ARGUMENT) << no_scene.error();
@@ -203,9 +203,9 @@ TEST(AbiCppWrapper, SceneInACallersContext) {
   ssm::api::Context context = ssm::api::Context::create(&options);
   ASSERT_TRUE(context.ok()) << context.error();
   const ssm::test::SimpleMesh sphere = ssm::test::icosphere(2, 10.0);
-  ssm::api::Scene scene = ssm::api::Scene::create(context.get(), sphere.positions.data(),
-                                                  sphere.vertex_count(), sphere.triangles.data(),
-                                                  sphere.triangle_count());
+  ssm::api::Scene scene =
+      ssm::api::Scene::create(context.get(), sphere.positions.data(), sphere.vertex_count(),
+                              sphere.triangles.data(), sphere.triangle_count());
   ASSERT_TRUE(scene.ok()) << scene.error();
   const float far[3] = {0, 0, 30};
   float closest[3];

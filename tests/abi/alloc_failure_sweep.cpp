@@ -56,9 +56,9 @@ size_t sweep(Block& block, const Subject& subject) {
   size_t points = 0;
   {
     ssm_context* context = nullptr;
-    EXPECT_EQ(ssm_context_create(block.memory.data(), block.memory.size(), &block.options,
-                                 &context),
-              SSM_OK);
+    EXPECT_EQ(
+        ssm_context_create(block.memory.data(), block.memory.size(), &block.options, &context),
+        SSM_OK);
     subject.prepare(context);
     ssm::fault::arm(0);
     const ssm_status status = subject.run(context);
@@ -81,8 +81,8 @@ size_t sweep(Block& block, const Subject& subject) {
     const ssm_status status = subject.run(context);
     const size_t counted = ssm::fault::disarm();
     EXPECT_EQ(status, SSM_ERROR_OUT_OF_MEMORY)
-        << subject.name << ", allocation " << k << " of " << points << " failed: "
-        << ssm_status_name(status) << " " << ssm_last_error(context);
+        << subject.name << ", allocation " << k << " of " << points
+        << " failed: " << ssm_status_name(status) << " " << ssm_last_error(context);
     if (status == SSM_OK) subject.undo();
     EXPECT_GE(counted, k) << subject.name;
     EXPECT_NE(std::strlen(ssm_last_error(context)) + std::strlen(ssm_last_error(nullptr)), 0u);
@@ -94,8 +94,7 @@ size_t sweep(Block& block, const Subject& subject) {
     if (again == SSM_OK) subject.undo();
     EXPECT_EQ(ssm_context_destroy(context), SSM_OK);
   }
-  std::printf("[ sweep   ] %s: %zu injection points\n",
-              subject.name.c_str(), points);
+  std::printf("[ sweep   ] %s: %zu injection points\n", subject.name.c_str(), points);
   return points;
 }
 
@@ -110,9 +109,9 @@ TEST(AllocationFailure, ContextCreate) {
   {
     ssm::fault::arm(0);
     ssm_context* context = nullptr;
-    ASSERT_EQ(ssm_context_create(block.memory.data(), block.memory.size(), &block.options,
-                                 &context),
-              SSM_OK);
+    ASSERT_EQ(
+        ssm_context_create(block.memory.data(), block.memory.size(), &block.options, &context),
+        SSM_OK);
     points = ssm::fault::disarm();
     ASSERT_EQ(ssm_context_destroy(context), SSM_OK);
   }
@@ -123,14 +122,14 @@ TEST(AllocationFailure, ContextCreate) {
     const ssm_status status =
         ssm_context_create(block.memory.data(), block.memory.size(), &block.options, &context);
     ssm::fault::disarm();
-    EXPECT_EQ(status, SSM_ERROR_OUT_OF_MEMORY) << "allocation " << k << ": "
-                                               << ssm_last_error(nullptr);
+    EXPECT_EQ(status, SSM_ERROR_OUT_OF_MEMORY)
+        << "allocation " << k << ": " << ssm_last_error(nullptr);
     EXPECT_EQ(context, nullptr);
     EXPECT_NE(std::strstr(ssm_last_error(nullptr), "ssm_context_create"), nullptr);
     // The block is still good for a context.
-    ASSERT_EQ(ssm_context_create(block.memory.data(), block.memory.size(), &block.options,
-                                 &context),
-              SSM_OK);
+    ASSERT_EQ(
+        ssm_context_create(block.memory.data(), block.memory.size(), &block.options, &context),
+        SSM_OK);
     ASSERT_EQ(ssm_context_destroy(context), SSM_OK);
   }
   std::printf("[ sweep   ] ssm_context_create: %zu injection points\n", points);

@@ -30,10 +30,11 @@ Soup soup(uint64_t seed) {
   for (float c : sphere.positions) out.positions.push_back(c + jitter(rng));
   out.triangles = sphere.triangles;
   const auto base = static_cast<uint32_t>(out.positions.size() / 3);
-  const double extra[] = {0, 0, 0, 5, 5, 5, 10, 10, 10,   // collinear
-                          60, 0, 0, 60, 0, 0, 60, 0, 0};  // one point
+  const double extra[] = {0,  0, 0, 5,  5, 5, 10, 10, 10,  // collinear
+                          60, 0, 0, 60, 0, 0, 60, 0,  0};  // one point
   out.positions.insert(out.positions.end(), std::begin(extra), std::end(extra));
-  out.triangles.insert(out.triangles.end(), {base, base + 1, base + 2, base + 3, base + 4, base + 5});
+  out.triangles.insert(out.triangles.end(),
+                       {base, base + 1, base + 2, base + 3, base + 4, base + 5});
   return out;
 }
 
@@ -75,7 +76,8 @@ struct Tree {
   Arena arena;
   ClosestPointTree<double> tree;
   explicit Tree(uint32_t capacity)
-      : memory(ClosestPointTree<double>::bytes_required(capacity)), arena(memory.data(), memory.size()) {
+      : memory(ClosestPointTree<double>::bytes_required(capacity)),
+        arena(memory.data(), memory.size()) {
     EXPECT_EQ(tree.init(capacity, arena), Status::kOk);
   }
 };
@@ -91,7 +93,8 @@ TEST(ClosestPointTree, TrianglesMatchBruteForceBeforeAndAfterRefit) {
     {
       test::AllocationCounter counter;
       if (round == 0) {
-        ASSERT_EQ(t.tree.build_triangles(s.positions.data(), s.triangles.data(), count), Status::kOk);
+        ASSERT_EQ(t.tree.build_triangles(s.positions.data(), s.triangles.data(), count),
+                  Status::kOk);
       } else {
         t.tree.refit();
       }
@@ -129,7 +132,8 @@ TEST(ClosestPointTree, PointsMatchBruteForce) {
     double best = INFINITY;
     for (uint32_t v = 0; v < count; ++v) {
       double sum = 0;
-      for (int c = 0; c < 3; ++c) sum += (p[c] - s.positions[3 * v + c]) * (p[c] - s.positions[3 * v + c]);
+      for (int c = 0; c < 3; ++c)
+        sum += (p[c] - s.positions[3 * v + c]) * (p[c] - s.positions[3 * v + c]);
       best = std::min(best, sum);
     }
     ClosestHit hit;
@@ -166,7 +170,8 @@ TEST(ClosestPointTree, StartRadiusPrunesButNeverChangesTheAnswer) {
 TEST(ClosestPointTree, CapacityAndEmptyInputAreRefused) {
   const Soup s = soup(9);
   Tree t(10);
-  EXPECT_EQ(t.tree.build_triangles(s.positions.data(), s.triangles.data(), 11), Status::kInvalidArgument);
+  EXPECT_EQ(t.tree.build_triangles(s.positions.data(), s.triangles.data(), 11),
+            Status::kInvalidArgument);
   EXPECT_EQ(t.tree.build_points(s.positions.data(), 0), Status::kInvalidArgument);
   ClosestHit hit;
   const double p[3] = {0, 0, 0};

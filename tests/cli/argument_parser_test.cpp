@@ -50,8 +50,8 @@ Outcome parse(const std::vector<std::string>& words, Parsed* p, std::string* err
 TEST(ArgumentParser, TakesEveryKindOfArgument) {
   Parsed p;
   std::string error;
-  ASSERT_EQ(parse({"--out", "a.stl", "--truth", "--scale", "2.5", "--threads", "4", "--input",
-                   "x", "--name", "n", "--input", "y"},
+  ASSERT_EQ(parse({"--out", "a.stl", "--truth", "--scale", "2.5", "--threads", "4", "--input", "x",
+                   "--name", "n", "--input", "y"},
                   &p, &error),
             Outcome::kOk)
       << error;

@@ -13,13 +13,16 @@ namespace {
 
 TEST(CliCut, CutsAGeneratedSkullAtItsOwnLandmarksAndRefusesBadLandmarks) {
   const std::string dir = cli_scratch("CliCut");
-  ASSERT_EQ(ssmkit(dir, "population --count 1 --seed 5 --min-frequency 20 --max-frequency 20 "
-                        "--out '" + dir + "/pop'").exit_code,
+  ASSERT_EQ(ssmkit(dir,
+                   "population --count 1 --seed 5 --min-frequency 20 --max-frequency 20 "
+                   "--out '" +
+                       dir + "/pop'")
+                .exit_code,
             0);
   const std::string mesh = dir + "/pop/healthy_0000.ply";
   const std::string landmarks = dir + "/pop/healthy_0000.landmarks.json";
-  const CliResult run = ssmkit(dir, "cut --mesh '" + mesh + "' --landmarks '" + landmarks +
-                                        "' --out '" + dir + "/cap.ply'");
+  const CliResult run = ssmkit(
+      dir, "cut --mesh '" + mesh + "' --landmarks '" + landmarks + "' --out '" + dir + "/cap.ply'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("100.0 % of the area"), std::string::npos) << run.out;
   EXPECT_NE(run.out.find(" 0 removed below it"), std::string::npos) << run.out;
@@ -30,20 +33,22 @@ TEST(CliCut, CutsAGeneratedSkullAtItsOwnLandmarksAndRefusesBadLandmarks) {
   // Without the occiput.
   const std::string partial = dir + "/partial.json";
   std::FILE* f = std::fopen(partial.c_str(), "w");
-  std::fputs("{\"format\": \"ssmkit-landmarks\", \"format_version\": 1, \"units\": \"mm\", "
-             "\"landmarks\": [{\"name\": \"nasion\", \"position\": [0, 60, 0]}, "
-             "{\"name\": \"porion_left\", \"position\": [50, 0, 0]}, "
-             "{\"name\": \"porion_right\", \"position\": [-50, 0, 0]}]}",
-             f);
+  std::fputs(
+      "{\"format\": \"ssmkit-landmarks\", \"format_version\": 1, \"units\": \"mm\", "
+      "\"landmarks\": [{\"name\": \"nasion\", \"position\": [0, 60, 0]}, "
+      "{\"name\": \"porion_left\", \"position\": [50, 0, 0]}, "
+      "{\"name\": \"porion_right\", \"position\": [-50, 0, 0]}]}",
+      f);
   std::fclose(f);
-  const CliResult no_occiput = ssmkit(dir, "cut --mesh '" + mesh + "' --landmarks '" + partial +
-                                               "' --out '" + dir + "/x.ply'");
+  const CliResult no_occiput = ssmkit(
+      dir, "cut --mesh '" + mesh + "' --landmarks '" + partial + "' --out '" + dir + "/x.ply'");
   EXPECT_EQ(no_occiput.exit_code, 1);
   EXPECT_NE(no_occiput.err.find("no landmark 'occiput'"), std::string::npos) << no_occiput.err;
   EXPECT_EQ(ssmkit(dir, "cut --mesh '" + mesh + "' --out '" + dir + "/x.ply'").exit_code, 2);
-  EXPECT_EQ(ssmkit(dir, "cut --mesh '" + mesh + "' --landmarks '" + landmarks + "' --out '" +
-                            mesh + "'").exit_code,
-            2);  // the output would overwrite the input
+  EXPECT_EQ(
+      ssmkit(dir, "cut --mesh '" + mesh + "' --landmarks '" + landmarks + "' --out '" + mesh + "'")
+          .exit_code,
+      2);  // the output would overwrite the input
 }
 
 }  // namespace

@@ -24,9 +24,8 @@ TEST(CliDefectStudy, ReconstructionBeatsTheMeanShapeInEveryRegion) {
   const int left_out = test::kSanitized ? 3 : 11;
   const CliResult run =
       ssmkit(dir, "defect-study --left-out " + std::to_string(left_out) + " --dir '" +
-                      SSM_SOURCE_DIR +
-                      "/tests/data/scalismo-faces' --report '" + dir + "/r.json' --table '" + dir +
-                      "/t.md'");
+                      SSM_SOURCE_DIR + "/tests/data/scalismo-faces' --report '" + dir +
+                      "/r.json' --table '" + dir + "/t.md'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const std::string report = test::read_bytes(dir + "/r.json");
   EXPECT_EQ(json_value(report, "shapes"), 11) << report;
@@ -52,8 +51,8 @@ TEST(CliDefectStudy, ReconstructionBeatsTheMeanShapeInEveryRegion) {
       at = base_at + 1;
     }
     EXPECT_EQ(faces, left_out);
-    EXPECT_LT(fit / faces, base / faces) << "reconstruction " << fit / faces
-                                          << " mm, mean shape " << base / faces << " mm";
+    EXPECT_LT(fit / faces, base / faces)
+        << "reconstruction " << fit / faces << " mm, mean shape " << base / faces << " mm";
   }
   const std::string table = test::read_bytes(dir + "/t.md");
   for (const char* heading : {"### chin", "### nose", "### cheek"}) {

@@ -36,11 +36,12 @@ std::string write_sphere(const std::string& dir, const std::string& name, int le
 }
 
 TEST(CliDistance, ConcentricSpheresJsonAndColour) {
-  const std::string dir = scratch();  // created empty once per test
+  const std::string dir = scratch();                          // created empty once per test
   const std::string a = write_sphere(dir, "a.ply", 4, 50.0);  // synthetic: radius 50 and 53 mm
   const std::string b = write_sphere(dir, "b.ply", 4, 53.0);
   const std::string coloured = dir + "/coloured.ply";
-  const CliResult run = ssmkit(dir, "distance --json '" + a + "' '" + b + "' --colour '" + coloured + "'");
+  const CliResult run =
+      ssmkit(dir, "distance --json '" + a + "' '" + b + "' --colour '" + coloured + "'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("\"version\": \"0.1.0\""), std::string::npos) << run.out;
   // B's vertices are 3 mm out; A's vertices are 3 mm minus B's tessellation sag from B.
@@ -83,8 +84,7 @@ TEST(CliDistance, RealMeshAgainstItselfIsZeroAndRoiFilesAreChecked) {
 }
 
 TEST(CliDistance, BadMeshNamesTheFile) {
-  const std::string nan_mesh =
-      "'" + test::source_path("tests/data/malformed/nan_ascii.off") + "'";
+  const std::string nan_mesh = "'" + test::source_path("tests/data/malformed/nan_ascii.off") + "'";
   const CliResult run = ssmkit(scratch(), "distance " + nan_mesh + " " + nan_mesh);
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("nan_ascii.off"), std::string::npos) << run.err;

@@ -36,8 +36,8 @@ TEST(CliFitPlausibility, DefaultRoiFitOfAnAnteriorPlagiocephalyIsPlausible) {
   const std::string dir = population_dir();
   const CliResult run = ssmkit(dir, "fit --target '" + dir +
                                         "/pop/anterior_plagiocephaly_00_of_0006.ply' --roi "
-                                        "left_upper,right_upper --out '" + dir +
-                                        "/a.stl' --report '" + dir + "/a.json'");
+                                        "left_upper,right_upper --out '" +
+                                        dir + "/a.stl' --report '" + dir + "/a.json'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const std::string report = test::read_bytes(dir + "/a.json");
   EXPECT_TRUE(contains(report, "\"verdict\": \"plausible\"")) << report;
@@ -57,8 +57,8 @@ TEST(CliFitPlausibility, AnImplausibleShapeIsRefusedOrConstrained) {
   EXPECT_FALSE(exists(dir + "/t.stl"));
   EXPECT_FALSE(exists(dir + "/t.json"));
 
-  run = ssmkit(dir, target + " --mahalanobis constrain --out '" + dir + "/t.stl' --report '" +
-                        dir + "/t.json'");
+  run = ssmkit(dir, target + " --mahalanobis constrain --out '" + dir + "/t.stl' --report '" + dir +
+                        "/t.json'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_TRUE(contains(run.out, "WARNING")) << run.out;
   const std::string report = test::read_bytes(dir + "/t.json");
@@ -75,8 +75,8 @@ TEST(CliFitPlausibility, AnImplausibleShapeIsRefusedOrConstrained) {
 
 TEST(CliFitPlausibility, BadValuesAreRefusedByName) {
   const std::string dir = population_dir();
-  const std::string target = "fit --target '" + dir + "/pop/healthy_0000.ply' --out '" + dir +
-                             "/never.stl'";
+  const std::string target =
+      "fit --target '" + dir + "/pop/healthy_0000.ply' --out '" + dir + "/never.stl'";
   for (const char* bad : {"--mahalanobis clamp", "--max-mahalanobis 0", "--max-mahalanobis -1",
                           "--max-mahalanobis nan", "--noise 0"}) {
     SCOPED_TRACE(bad);

@@ -67,8 +67,8 @@ TEST(CliFit, FitsASurfaceAndABarePointCloudBack) {
   for (const char* target : {"scan.ply", "cloud.ply"}) {
     SCOPED_TRACE(target);
     const std::string out = dir + "/fitted-" + target + ".stl";
-    const CliResult run = ssmkit(dir, std::string("fit --target '") + dir + "/" + target + "' --out '" + out +
-                                          "' --report '" + dir + "/r.json'");
+    const CliResult run = ssmkit(dir, std::string("fit --target '") + dir + "/" + target +
+                                          "' --out '" + out + "' --report '" + dir + "/r.json'");
     ASSERT_EQ(run.exit_code, 0) << run.err;
     const std::string report = test::read_bytes(dir + "/r.json");
     // The scan is a model instance: the fit must find it again (surface distances well under
@@ -103,8 +103,8 @@ TEST(CliFit, ThreadsGiveTheSameFitToTheBit) {
   for (const char* bad : {"-1", "65", "two", ""}) {
     SCOPED_TRACE(bad);
     const std::string out = dir + "/never.stl";
-    const CliResult run = ssmkit(dir, "fit --target '" + dir + "/scan.ply' --out '" + out +
-                                          "' --threads '" + bad + "'");
+    const CliResult run = ssmkit(
+        dir, "fit --target '" + dir + "/scan.ply' --out '" + out + "' --threads '" + bad + "'");
     EXPECT_NE(run.exit_code, 0);
     EXPECT_NE(run.err.find("--threads"), std::string::npos) << run.err;
     EXPECT_FALSE(exists(out));
@@ -121,7 +121,8 @@ TEST(CliFit, RefusesBadTargetsAndWritesNothing) {
   EXPECT_FALSE(exists(dir + "/f.stl"));
   {
     std::ofstream cut(dir + "/short.ply");
-    cut << "ply\nformat ascii 1.0\nelement vertex 100\nproperty float x\nproperty float y\nproperty float z\n"
+    cut << "ply\nformat ascii 1.0\nelement vertex 100\nproperty float x\nproperty float "
+           "y\nproperty float z\n"
            "end_header\n1 2 3\n4 5 6\n";
   }
   run = ssmkit(dir, "fit --target '" + dir + "/short.ply' --out '" + dir + "/f.stl'");

@@ -27,7 +27,8 @@ const std::string kTetrahedron = source_path("tests/data/meshes/tetrahedron.off"
 // A tetrahedron scaled by `scale` as an OFF file.
 std::string write_tetrahedron(const std::string& path, double scale) {
   std::ofstream out(path);
-  out << "OFF\n4 4 0\n0 0 0\n" << scale << " 0 0\n0 " << scale << " 0\n0 0 " << scale
+  out << "OFF\n4 4 0\n0 0 0\n"
+      << scale << " 0 0\n0 " << scale << " 0\n0 0 " << scale
       << "\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
   return path;
 }
@@ -64,13 +65,13 @@ TEST(CliInput, TemplateRefusesAFifoModel) {
 TEST(CliInput, ShapeListsAndRoiFilesThatAreFifosAreRefused) {
   const std::string dir = scratch();
   const std::string list = fifo(dir, "shapes.txt");
-  CliResult run = ssmkit_with_deadline(dir, "build --shapes '" + list + "' --out '" + dir +
-                                                "/m.ssm'");
+  CliResult run =
+      ssmkit_with_deadline(dir, "build --shapes '" + list + "' --out '" + dir + "/m.ssm'");
   EXPECT_EQ(run.exit_code, 1) << run.err;
   EXPECT_NE(run.err.find("shapes.txt is a FIFO, not a regular file"), std::string::npos) << run.err;
   const std::string roi = fifo(dir, "roi.txt");
-  run = ssmkit_with_deadline(dir, "distance '" + kTetrahedron + "' '" + kTetrahedron +
-                                      "' --roi-a '" + roi + "'");
+  run = ssmkit_with_deadline(
+      dir, "distance '" + kTetrahedron + "' '" + kTetrahedron + "' --roi-a '" + roi + "'");
   EXPECT_EQ(run.exit_code, 1) << run.err;
   EXPECT_NE(run.err.find("roi.txt is a FIFO, not a regular file"), std::string::npos) << run.err;
 }
@@ -100,8 +101,8 @@ TEST(CliInput, TemplateMeasurementsAreDecimalAndFinite) {
 
 TEST(CliInput, SoftTissueRangeMessageMatchesTheBound) {
   const std::string dir = scratch();
-  const std::string base = "template --width 120 --length 150 --height 100 --out '" + dir +
-                           "/t.stl' --soft-tissue ";
+  const std::string base =
+      "template --width 120 --length 150 --height 100 --out '" + dir + "/t.stl' --soft-tissue ";
   CliResult run = ssmkit(dir, base + "30");
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--soft-tissue 30 is outside [0, 30)"), std::string::npos) << run.err;
@@ -151,8 +152,9 @@ TEST(CliInput, BuildDateMustBeADate) {
                       << write_tetrahedron(dir + "/b.off", 1.2) << "\n"
                       << write_tetrahedron(dir + "/c.off", 0.9) << "\n";
   const std::string build = "build --shapes '" + list + "' --out '" + dir + "/m.ssm' --date ";
-  for (const char* bad : {"yesterday", "2024-02-30", "2023-02-29", "2024-1-5", "2024-01-05T25:00:00Z",
-                          "2024-01-05 10:00", "@-1", "@0x10", "@99999999999999999999", ""}) {
+  for (const char* bad :
+       {"yesterday", "2024-02-30", "2023-02-29", "2024-1-5", "2024-01-05T25:00:00Z",
+        "2024-01-05 10:00", "@-1", "@0x10", "@99999999999999999999", ""}) {
     SCOPED_TRACE(bad);
     const CliResult run = ssmkit(dir, build + "'" + bad + "'");
     EXPECT_EQ(run.exit_code, 2) << run.err;
@@ -170,8 +172,8 @@ TEST(CliInput, BuildDateMustBeADate) {
 
 TEST(CliInput, CountsAndThreadsAreRangeCheckedDecimals) {
   const std::string dir = scratch();
-  CliResult run = ssmkit(dir, "distance '" + kTetrahedron + "' '" + kTetrahedron +
-                                  "' --threads 4294967297");
+  CliResult run =
+      ssmkit(dir, "distance '" + kTetrahedron + "' '" + kTetrahedron + "' --threads 4294967297");
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--threads 4294967297 is outside [0, 64]"), std::string::npos) << run.err;
   run = ssmkit(dir, "fit --target '" + kTetrahedron + "' --out '" + dir + "/f.stl' --noise 0x1");
@@ -191,8 +193,8 @@ TEST(CliInput, RoiVertexIdsAreDecimal) {
   const std::string dir = scratch();
   const std::string roi = dir + "/roi.txt";
   std::ofstream(roi) << "0 1\n0x2\n";
-  const CliResult run = ssmkit(dir, "distance '" + kTetrahedron + "' '" + kTetrahedron +
-                                        "' --roi-a '" + roi + "'");
+  const CliResult run =
+      ssmkit(dir, "distance '" + kTetrahedron + "' '" + kTetrahedron + "' --roi-a '" + roi + "'");
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("roi.txt:2: '0x2' is not a vertex id (vertex id '0x2' is not a decimal "
                          "whole number (hexadecimal is not accepted))"),

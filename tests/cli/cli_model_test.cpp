@@ -50,8 +50,8 @@ std::string write_population(const std::string& dir, int count) {
     for (uint32_t v = 0; v < sphere.vertex_count(); ++v) {
       const Eigen::Vector3d p(sphere.positions[3 * v], sphere.positions[3 * v + 1],
                               sphere.positions[3 * v + 2]);
-      const Eigen::Vector3d q = scale * (rotation * axes.cwiseProduct(p)) +
-                                Eigen::Vector3d(10.0 * i, -5, 3);
+      const Eigen::Vector3d q =
+          scale * (rotation * axes.cwiseProduct(p)) + Eigen::Vector3d(10.0 * i, -5, 3);
       for (int c = 0; c < 3; ++c) mesh.positions.push_back(static_cast<float>(q[c]));
     }
     char name[32];
@@ -155,8 +155,8 @@ TEST(CliModel, BadInputNamesTheProblemAndWritesNothing) {
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--modes"), std::string::npos) << run.err;
   std::ofstream(dir + "/short.txt") << "meshes/00.ply\nmeshes/01.ply\n";
-  run = ssmkit(dir, "quality '" + model + "' --shapes '" + dir + "/short.txt' --plot '" + dir +
-                        "/q.png'");
+  run = ssmkit(
+      dir, "quality '" + model + "' --shapes '" + dir + "/short.txt' --plot '" + dir + "/q.png'");
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("at least 3"), std::string::npos) << run.err;
   EXPECT_FALSE(exists(dir + "/q.png"));
@@ -178,8 +178,8 @@ TEST(CliModel, RealFacePopulation) {
   }
   std::ofstream(dir + "/faces.txt") << list;
   const std::string model = dir + "/faces.ssm";
-  CliResult run = ssmkit(dir, "build --shapes '" + dir + "/faces.txt' --out '" + model +
-                                  "' --json");
+  CliResult run =
+      ssmkit(dir, "build --shapes '" + dir + "/faces.txt' --out '" + model + "' --json");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_EQ(json_value(run.out, "points"), 1545);
   EXPECT_EQ(json_value(run.out, "rank"), 9);  // 10 shapes

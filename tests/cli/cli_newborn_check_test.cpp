@@ -28,8 +28,8 @@ TEST(CliNewbornCheck, PrintsARowPerAgeAndSexAndRefusesBadInputs) {
                                              data + "infant-normative-growth'");
   EXPECT_EQ(no_vault.exit_code, 1);
   EXPECT_NE(no_vault.err.find("InitialShapeImage.mha"), std::string::npos) << no_vault.err;
-  const CliResult no_growth = ssmkit(dir, "newborn-check --vault '" + data +
-                                              "infant-newborn-vault' --growth '" + dir + "'");
+  const CliResult no_growth = ssmkit(
+      dir, "newborn-check --vault '" + data + "infant-newborn-vault' --growth '" + dir + "'");
   EXPECT_EQ(no_growth.exit_code, 1);
   EXPECT_NE(no_growth.err.find("ICV.csv"), std::string::npos) << no_growth.err;
   EXPECT_EQ(ssmkit(dir, "newborn-check --vault x").exit_code, 2);

@@ -102,9 +102,11 @@ bool outputs_match(const std::string& report, size_t* listed = nullptr) {
        at = report.find("{\"option\": ", at + 1)) {
     const size_t p = report.find("\"path\": \"", at) + 9;
     const std::string path = report.substr(p, report.find('"', p) - p);
-    const size_t bytes = std::strtoull(report.c_str() + report.find("\"bytes\": ", at) + 9, nullptr, 10);
+    const size_t bytes =
+        std::strtoull(report.c_str() + report.find("\"bytes\": ", at) + 9, nullptr, 10);
     const size_t c = report.find("\"crc32c\": \"", at) + 11;
-    const uint32_t crc = static_cast<uint32_t>(std::strtoul(report.substr(c, 8).c_str(), nullptr, 16));
+    const uint32_t crc =
+        static_cast<uint32_t>(std::strtoul(report.substr(c, 8).c_str(), nullptr, 16));
     const std::string file = read_bytes(path);
     all = all && file.size() == bytes && crc32c(file.data(), file.size()) == crc;
     ++count;
@@ -121,10 +123,12 @@ TEST(CliOutputs, TemplateRefusesAReportOnItsOwnStlBySpellingOrLink) {
   ::mkdir((dir + "/sub").c_str(), 0755);
   expect_refused(dir, base + " --out " + q(dir + "/x.stl") + " --report " + q(dir + "/x.stl"),
                  "--out", "--report", {dir + "/x.stl"});
-  expect_refused(dir, base + " --out " + q(dir + "/x.stl") + " --report " + q(dir + "/sub/../x.stl"),
+  expect_refused(dir,
+                 base + " --out " + q(dir + "/x.stl") + " --report " + q(dir + "/sub/../x.stl"),
                  "--out", "--report", {dir + "/x.stl"});
   // A file that does not exist yet: the same directory entry by two spellings.
-  expect_refused(dir, base + " --out " + q(dir + "/new.stl") + " --picture " + q(dir + "/./new.stl"),
+  expect_refused(dir,
+                 base + " --out " + q(dir + "/new.stl") + " --picture " + q(dir + "/./new.stl"),
                  "--out", "--picture", {});
   EXPECT_FALSE(exists(dir + "/new.stl"));
   // The model is an input: no output may replace it (a symlink and a hard link to it).
@@ -132,7 +136,8 @@ TEST(CliOutputs, TemplateRefusesAReportOnItsOwnStlBySpellingOrLink) {
   ASSERT_EQ(::link(model.c_str(), (dir + "/hard.ply").c_str()), 0);
   expect_refused(dir, base + " --out " + q(dir + "/t.stl") + " --report " + q(dir + "/link.json"),
                  "--model", "--report", {model});
-  expect_refused(dir, base + " --out " + q(dir + "/t.stl") + " --uncertainty " + q(dir + "/hard.ply"),
+  expect_refused(dir,
+                 base + " --out " + q(dir + "/t.stl") + " --uncertainty " + q(dir + "/hard.ply"),
                  "--model", "--uncertainty", {model});
   EXPECT_FALSE(exists(dir + "/t.stl"));
 }
@@ -160,17 +165,23 @@ TEST(CliOutputs, DistanceGeodesicBuildQualityAndEvaluateKeepTheirInputs) {
                  "mesh A", "--colour", {a});
   expect_refused(dir, "distance " + q(a) + " " + q(b) + " --colour " + q(b), "mesh B", "--colour",
                  {b});
-  expect_refused(dir, "geodesic " + q(a) + " --from v:0 --to v:5 --out " + q(dir + "/../" +
-                 dir.substr(dir.rfind('/') + 1) + "/a.ply"), "MESH", "--out", {a});
+  expect_refused(dir,
+                 "geodesic " + q(a) + " --from v:0 --to v:5 --out " +
+                     q(dir + "/../" + dir.substr(dir.rfind('/') + 1) + "/a.ply"),
+                 "MESH", "--out", {a});
   write_bytes(dir + "/shapes.txt", "a.ply\nb.ply\n");
-  expect_refused(dir, "build --shapes " + q(dir + "/shapes.txt") + " --out " + q(dir + "/shapes.txt"),
+  expect_refused(dir,
+                 "build --shapes " + q(dir + "/shapes.txt") + " --out " + q(dir + "/shapes.txt"),
                  "--shapes", "--out", {dir + "/shapes.txt"});
   expect_refused(dir, "build --shapes " + q(dir + "/shapes.txt") + " --out " + q(dir + "/./b.ply"),
                  "a shape of --shapes", "--out", {b});
-  expect_refused(dir, "quality " + q(model) + " --shapes " + q(dir + "/shapes.txt") + " --report " +
-                 q(model), "MODEL", "--report", {model});
-  expect_refused(dir, "quality " + q(model) + " --shapes " + q(dir + "/shapes.txt") + " --report " +
-                 q(dir + "/r.json") + " --plot " + q(dir + "/r.json"), "--report", "--plot", {});
+  expect_refused(
+      dir, "quality " + q(model) + " --shapes " + q(dir + "/shapes.txt") + " --report " + q(model),
+      "MODEL", "--report", {model});
+  expect_refused(dir,
+                 "quality " + q(model) + " --shapes " + q(dir + "/shapes.txt") + " --report " +
+                     q(dir + "/r.json") + " --plot " + q(dir + "/r.json"),
+                 "--report", "--plot", {});
   expect_refused(dir, "evaluate-model --model " + q(model) + " --report " + q(model), "--model",
                  "--report", {model});
 }
@@ -178,8 +189,8 @@ TEST(CliOutputs, DistanceGeodesicBuildQualityAndEvaluateKeepTheirInputs) {
 TEST(CliOutputs, CorrespondAndBuildDefaultModelKeepTheirInputs) {
   const std::string dir = scratch();
   const std::string complex_copy = dir + "/complex.json";
-  write_bytes(complex_copy, read_bytes(std::string(SSM_SOURCE_DIR) +
-                                       "/data/complexes/infant-neurocranium.json"));
+  write_bytes(complex_copy,
+              read_bytes(std::string(SSM_SOURCE_DIR) + "/data/complexes/infant-neurocranium.json"));
   const std::string target = write_mean(dir + "/target.ply");
   const std::string reference = write_mean(dir + "/reference.ply", 1);
   const std::string base = "correspond --complex " + q(complex_copy) + " --reference " +
@@ -189,9 +200,10 @@ TEST(CliOutputs, CorrespondAndBuildDefaultModelKeepTheirInputs) {
                  "--reference", "--reference-out", {reference});
   expect_refused(dir, base + " --out " + q(dir + "/c.ply") + " --report " + q(complex_copy),
                  "--complex", "--report", {complex_copy});
-  expect_refused(dir, "build-default-model --complex " + q(complex_copy) + " --out " +
-                 q(dir + "/m.ssm") + " --report " + q(complex_copy), "--complex", "--report",
-                 {complex_copy});
+  expect_refused(dir,
+                 "build-default-model --complex " + q(complex_copy) + " --out " +
+                     q(dir + "/m.ssm") + " --report " + q(complex_copy),
+                 "--complex", "--report", {complex_copy});
   EXPECT_FALSE(exists(dir + "/c.ply"));
   EXPECT_FALSE(exists(dir + "/m.ssm"));
 }
@@ -203,10 +215,10 @@ TEST(CliOutputs, ALaterOutputThatCannotBeWrittenLeavesEveryTargetAsItWas) {
   write_bytes(dir + "/t.json", "old report");
   // The picture's directory does not exist: the STL, the PLY and the report were staged
   // before it, and none of them may reach its target.
-  const CliResult run = ssmkit(dir, "template --width 127 --length 152 --height 84 --model " +
-                                        q(model) + " --out " + q(dir + "/t.stl") + " --report " +
-                                        q(dir + "/t.json") + " --uncertainty " + q(dir + "/u.ply") +
-                                        " --picture " + q(dir + "/missing/t.png"));
+  const CliResult run =
+      ssmkit(dir, "template --width 127 --length 152 --height 84 --model " + q(model) + " --out " +
+                      q(dir + "/t.stl") + " --report " + q(dir + "/t.json") + " --uncertainty " +
+                      q(dir + "/u.ply") + " --picture " + q(dir + "/missing/t.png"));
   EXPECT_EQ(run.exit_code, 1) << run.err;
   EXPECT_NE(run.err.find("--picture"), std::string::npos) << run.err;
   EXPECT_NE(run.err.find("No such file or directory"), std::string::npos) << run.err;
@@ -219,8 +231,9 @@ TEST(CliOutputs, ALaterOutputThatCannotBeWrittenLeavesEveryTargetAsItWas) {
   const std::string scan = write_mean(dir + "/scan.ply", 2);
   write_bytes(dir + "/f.stl", "old fitted stl");
   write_bytes(dir + "/plain", "a file, not a directory");
-  const CliResult fit = ssmkit(dir, "fit --model " + q(model) + " --target " + q(scan) + " --out " +
-                                        q(dir + "/f.stl") + " --report " + q(dir + "/plain/f.json"));
+  const CliResult fit =
+      ssmkit(dir, "fit --model " + q(model) + " --target " + q(scan) + " --out " +
+                      q(dir + "/f.stl") + " --report " + q(dir + "/plain/f.json"));
   EXPECT_EQ(fit.exit_code, 1) << fit.err;
   EXPECT_NE(fit.err.find("--report"), std::string::npos) << fit.err;
   EXPECT_NE(fit.err.find("Not a directory"), std::string::npos) << fit.err;
@@ -230,12 +243,16 @@ TEST(CliOutputs, ALaterOutputThatCannotBeWrittenLeavesEveryTargetAsItWas) {
 
 TEST(CliOutputs, CorrespondWritesItsMeshesAndReportAsOneSet) {
   const std::string dir = scratch();
-  ASSERT_EQ(ssmkit(dir, "population --count 2 --seed 4 --min-frequency 12 --max-frequency 14 --out " +
-                            q(dir + "/pop")).exit_code, 0);
-  const std::string base = "correspond --complex " +
-                           q(std::string(SSM_SOURCE_DIR) + "/data/complexes/infant-neurocranium.json") +
-                           " --reference " + q(dir + "/pop/healthy_0000.ply") + " --target " +
-                           q(dir + "/pop/healthy_0001.ply") + " --out " + q(dir + "/c.ply");
+  ASSERT_EQ(
+      ssmkit(dir, "population --count 2 --seed 4 --min-frequency 12 --max-frequency 14 --out " +
+                      q(dir + "/pop"))
+          .exit_code,
+      0);
+  const std::string base =
+      "correspond --complex " +
+      q(std::string(SSM_SOURCE_DIR) + "/data/complexes/infant-neurocranium.json") +
+      " --reference " + q(dir + "/pop/healthy_0000.ply") + " --target " +
+      q(dir + "/pop/healthy_0001.ply") + " --out " + q(dir + "/c.ply");
   write_bytes(dir + "/c.ply", "old corresponded mesh");
   // The report cannot be written: the corresponded mesh keeps its old contents.
   CliResult run = ssmkit(dir, base + " --reference-out " + q(dir + "/r.ply") + " --report " +
@@ -245,7 +262,8 @@ TEST(CliOutputs, CorrespondWritesItsMeshesAndReportAsOneSet) {
   EXPECT_EQ(read_bytes(dir + "/c.ply"), "old corresponded mesh");
   EXPECT_FALSE(exists(dir + "/r.ply"));
   EXPECT_FALSE(has_temporary(dir));
-  run = ssmkit(dir, base + " --reference-out " + q(dir + "/r.ply") + " --report " + q(dir + "/c.json"));
+  run = ssmkit(dir,
+               base + " --reference-out " + q(dir + "/r.ply") + " --report " + q(dir + "/c.json"));
   ASSERT_EQ(run.exit_code, 0) << run.err;
   size_t listed = 0;
   EXPECT_TRUE(outputs_match(read_bytes(dir + "/c.json"), &listed));
@@ -255,8 +273,9 @@ TEST(CliOutputs, CorrespondWritesItsMeshesAndReportAsOneSet) {
 TEST(CliOutputs, TheReportsChecksumsTellASetCutBySigkillFromAWholeOne) {
   const std::string dir = scratch();
   const std::string model = write_model(dir);
-  const std::string outputs = " --model " + q(model) + " --out " + q(dir + "/t.stl") + " --report " +
-                              q(dir + "/t.json") + " --uncertainty " + q(dir + "/u.ply");
+  const std::string outputs = " --model " + q(model) + " --out " + q(dir + "/t.stl") +
+                              " --report " + q(dir + "/t.json") + " --uncertainty " +
+                              q(dir + "/u.ply");
   CliResult run = ssmkit(dir, "template --width 127 --length 152 --height 84" + outputs);
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const std::string old_report = read_bytes(dir + "/t.json");

@@ -31,8 +31,9 @@ size_t count_of(const std::string& text, const std::string& what) {
 TEST(CliPopulation, WritesThePopulationDeterministically) {
   const std::string dir = test::scratch_dir("CliPopulation.Writes");
   const std::string a = dir + "/a", b = dir + "/b";
-  const std::string options = " --count 2 --seed 17 --pathologies --per-pathology 1 "
-                              "--min-frequency 14 --max-frequency 20";
+  const std::string options =
+      " --count 2 --seed 17 --pathologies --per-pathology 1 "
+      "--min-frequency 14 --max-frequency 20";
   CliResult run = ssmkit(dir, "population --out '" + a + "'" + options);
   ASSERT_EQ(run.exit_code, 0) << run.err;
   run = ssmkit(dir, "population --threads 1 --out '" + b + "'" + options);
@@ -44,9 +45,9 @@ TEST(CliPopulation, WritesThePopulationDeterministically) {
   EXPECT_EQ(count_of(manifest, "\"kind\": \"pathological\""), 5u);
   EXPECT_EQ(count_of(manifest, "\"paired_with\": \"healthy_0000\""), 3u);  // round robin
   EXPECT_EQ(count_of(manifest, "\"paired_with\": \"healthy_0001\""), 2u);
-  for (const char* word : {"scaphocephaly", "trigonocephaly", "brachycephaly",
-                           "anterior_plagiocephaly", "posterior_plagiocephaly", "cephalic_index",
-                           "head_circumference", "\"cvai\""}) {
+  for (const char* word :
+       {"scaphocephaly", "trigonocephaly", "brachycephaly", "anterior_plagiocephaly",
+        "posterior_plagiocephaly", "cephalic_index", "head_circumference", "\"cvai\""}) {
     EXPECT_NE(manifest.find(word), std::string::npos) << word;
   }
   // Every file of every instance exists and is the same bytes in both runs (threads differ).
@@ -60,13 +61,16 @@ TEST(CliPopulation, WritesThePopulationDeterministically) {
   // The mesh, its landmarks and its ground truth agree.
   TriangleMesh mesh, truth;
   Diagnostics diag;
-  ASSERT_EQ(read_mesh((a + "/healthy_0001.ply").c_str(), &mesh, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(read_mesh((a + "/healthy_0001.ply").c_str(), &mesh, diag), Status::kOk)
+      << diag.message();
   ASSERT_EQ(read_mesh((a + "/healthy_0001.truth.ply").c_str(), &truth, diag), Status::kOk);
   EXPECT_EQ(mesh.vertex_count(), truth.vertex_count());
   EXPECT_EQ(mesh.triangles, truth.triangles);
   std::vector<cranio::Landmark> landmarks;
-  ASSERT_EQ(cranio::read_landmarks_json((a + "/healthy_0001.landmarks.json").c_str(), &landmarks,
-                                        diag), Status::kOk) << diag.message();
+  ASSERT_EQ(
+      cranio::read_landmarks_json((a + "/healthy_0001.landmarks.json").c_str(), &landmarks, diag),
+      Status::kOk)
+      << diag.message();
   bool found_nasion = false;
   for (const cranio::Landmark& lm : landmarks) {
     if (lm.name != "nasion") continue;

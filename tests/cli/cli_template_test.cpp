@@ -36,10 +36,10 @@ std::string write_model(const std::string& dir) {
 TEST(CliTemplate, WritesTheTemplateReportUncertaintyAndPicture) {
   const std::string dir = scratch();
   const std::string model = write_model(dir);
-  const CliResult run = ssmkit(dir, "template --width 127 --length 152 --height 84 --model '" +
-                                        model + "' --out '" + dir + "/t.stl' --report '" + dir +
-                                        "/t.json' --uncertainty '" + dir + "/u.ply' --picture '" +
-                                        dir + "/t.png' --age-months 6 --sex F");
+  const CliResult run =
+      ssmkit(dir, "template --width 127 --length 152 --height 84 --model '" + model + "' --out '" +
+                      dir + "/t.stl' --report '" + dir + "/t.json' --uncertainty '" + dir +
+                      "/u.ply' --picture '" + dir + "/t.png' --age-months 6 --sex F");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("porion_width"), std::string::npos) << run.out;
   TriangleMesh stl, ply;
@@ -75,28 +75,30 @@ TEST(CliTemplate, RefusedInputNamesTheMeasurementAndWritesNothing) {
   const std::string dir = scratch();
   const std::string model = write_model(dir);
   const std::string outputs = " --out '" + dir + "/t.stl' --report '" + dir + "/t.json'";
-  CliResult run = ssmkit(dir, "template --width -5 --length 152 --height 84 --model '" + model +
-                                  "'" + outputs);
+  CliResult run =
+      ssmkit(dir, "template --width -5 --length 152 --height 84 --model '" + model + "'" + outputs);
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("porion_width"), std::string::npos) << run.err;
   EXPECT_NE(run.err.find("57.8..193.8"), std::string::npos) << run.err;
-  run = ssmkit(dir, "template --width 190 --length 70 --height 160 --model '" + model + "'" +
-                        outputs);
+  run = ssmkit(dir,
+               "template --width 190 --length 70 --height 160 --model '" + model + "'" + outputs);
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("together"), std::string::npos) << run.err;
-  run = ssmkit(dir, "template --width abc --length 152 --height 84 --model '" + model + "'" +
-                        outputs);
+  run = ssmkit(dir,
+               "template --width abc --length 152 --height 84 --model '" + model + "'" + outputs);
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--width 'abc'"), std::string::npos) << run.err;
-  run = ssmkit(dir, "template --width 127 --length 152 --height 84 --age-months 0 --sex F "
-                    "--model '" + model + "'" + outputs);
+  run = ssmkit(dir,
+               "template --width 127 --length 152 --height 84 --age-months 0 --sex F "
+               "--model '" +
+                   model + "'" + outputs);
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("1..24"), std::string::npos) << run.err;
   run = ssmkit(dir, "template --width 127 --length 152 --model '" + model + "'" + outputs);
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--height"), std::string::npos) << run.err;
-  run = ssmkit(dir, "template --width 127 --length 152 --height 84 --model '" + dir +
-                        "/none.ssm'" + outputs);
+  run = ssmkit(dir, "template --width 127 --length 152 --height 84 --model '" + dir + "/none.ssm'" +
+                        outputs);
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("none.ssm"), std::string::npos) << run.err;
   run = ssmkit(dir, "template --width 127 --length 152 --height 84 --model '" + model +
@@ -126,8 +128,8 @@ TEST(CliTemplate, MeasureTakesAnyRegistrySetAndWritesTheHeadFrame) {
                 "--measure head_circumference=%.4f --measure head_length=%.4f "
                 "--measure head_breadth=%.4f:0.3",
                 hc + 6 * M_PI, length + 6, breadth + 6);
-  run = ssmkit(dir, std::string("template ") + readings + " --model '" + model + "' --out '" +
-                        dir + "/b.stl' --report '" + dir + "/b.json'");
+  run = ssmkit(dir, std::string("template ") + readings + " --model '" + model + "' --out '" + dir +
+                        "/b.stl' --report '" + dir + "/b.json'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("head_circumference"), std::string::npos) << run.out;
   const std::string report = test::read_bytes(dir + "/b.json");
@@ -192,8 +194,8 @@ TEST(CliTemplate, MeasureTakesAnyRegistrySetAndWritesTheHeadFrame) {
   run = ssmkit(dir, "template --measure head_length=148 --width 127" + outputs);
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("do not go together"), std::string::npos) << run.err;
-  run = ssmkit(dir, "template --measure head_length=148 --measure head_circumference=900" +
-                        outputs);
+  run =
+      ssmkit(dir, "template --measure head_length=148 --measure head_circumference=900" + outputs);
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("head_circumference = 900"), std::string::npos) << run.err;
   run = ssmkit(dir, "template --measure head_length=148:-1 --measure head_breadth=120" + outputs);
@@ -212,8 +214,9 @@ TEST(CliFit, FitsTheModelToASurfaceWithTable61Statistics) {
   target.triangles.assign(head.view.triangles.begin(), head.view.triangles.end());
   Diagnostics diag;
   ASSERT_EQ(write_mesh((dir + "/scan.ply").c_str(), target, diag), Status::kOk);
-  CliResult run = ssmkit(dir, "fit --model '" + model + "' --target '" + dir + "/scan.ply' --out '" +
-                                  dir + "/fitted.stl' --report '" + dir + "/fit.json'");
+  CliResult run =
+      ssmkit(dir, "fit --model '" + model + "' --target '" + dir + "/scan.ply' --out '" + dir +
+                      "/fitted.stl' --report '" + dir + "/fit.json'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const std::string report = test::read_bytes(dir + "/fit.json");
   EXPECT_LT(json_value(report, "average_symmetric_mm"), 0.05) << report;

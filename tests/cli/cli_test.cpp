@@ -46,7 +46,8 @@ TEST(MeshCli, VersionAndHelp) {
   run = ssmkit("--help");
   EXPECT_EQ(run.exit_code, 0);
   EXPECT_TRUE(contains(run.out, "info MESH [--json]")) << run.out;
-  for (const char* command : {"build --shapes", "quality MODEL", "template --width", "fit --target"}) {
+  for (const char* command :
+       {"build --shapes", "quality MODEL", "template --width", "fit --target"}) {
     EXPECT_TRUE(contains(run.out, command)) << command << " in " << run.out;
   }
   run = ssmkit("info --help");

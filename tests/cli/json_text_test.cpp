@@ -22,8 +22,10 @@ TEST(JsonText, StringsEscapeWhatJsonForbidsAndKeepUtf8) {
   EXPECT_EQ(json_string("\x7f"), "\"\\u007f\"");
   EXPECT_EQ(json_string(std::string("nul\0in", 6)), "\"nul\\u0000in\"");
   // Well-formed UTF-8 passes through: 2, 3 and 4 byte sequences.
-  EXPECT_EQ(json_string("Sch\xc3\xa4" "del \xe2\x80\x93 \xf0\x9f\xa6\xb4"),
-            "\"Sch\xc3\xa4" "del \xe2\x80\x93 \xf0\x9f\xa6\xb4\"");
+  EXPECT_EQ(json_string("Sch\xc3\xa4"
+                        "del \xe2\x80\x93 \xf0\x9f\xa6\xb4"),
+            "\"Sch\xc3\xa4"
+            "del \xe2\x80\x93 \xf0\x9f\xa6\xb4\"");
   // Anything else is one U+FFFD per bad byte: stray continuation, overlong, surrogate, cut.
   EXPECT_EQ(json_string("\x80"), "\"\\ufffd\"");
   EXPECT_EQ(json_string("\xc0\xaf"), "\"\\ufffd\\ufffd\"");

@@ -25,7 +25,8 @@ std::string double_error(const std::string& text, double* value = nullptr) {
   return error;
 }
 
-std::string uint_error(const std::string& text, uint64_t min, uint64_t max, uint64_t* value = nullptr) {
+std::string uint_error(const std::string& text, uint64_t min, uint64_t max,
+                       uint64_t* value = nullptr) {
   uint64_t out = 777;
   std::string error;
   const bool ok = parse_decimal_uint(text, min, max, "--n", &out, &error);
@@ -59,8 +60,10 @@ TEST(NumberParse, DecimalDoublesAreAccepted) {
 }
 
 TEST(NumberParse, HexInfNanJunkAndSpacesAreRefusedWithAReason) {
-  EXPECT_EQ(double_error("0x5f"), "--x '0x5f' is not a decimal number (hexadecimal is not accepted)");
-  EXPECT_EQ(double_error("-0X1p3"), "--x '-0X1p3' is not a decimal number (hexadecimal is not accepted)");
+  EXPECT_EQ(double_error("0x5f"),
+            "--x '0x5f' is not a decimal number (hexadecimal is not accepted)");
+  EXPECT_EQ(double_error("-0X1p3"),
+            "--x '-0X1p3' is not a decimal number (hexadecimal is not accepted)");
   EXPECT_EQ(double_error("nan"), "--x 'nan' is not a finite number");
   EXPECT_EQ(double_error("NaN(12)"), "--x 'NaN(12)' is not a finite number");
   EXPECT_EQ(double_error("inf"), "--x 'inf' is not a finite number");
@@ -70,13 +73,15 @@ TEST(NumberParse, HexInfNanJunkAndSpacesAreRefusedWithAReason) {
   EXPECT_EQ(double_error(" 5"), "--x ' 5' is not a decimal number (remove the spaces around it)");
   EXPECT_EQ(double_error("5 "), "--x '5 ' is not a decimal number (remove the spaces around it)");
   EXPECT_EQ(double_error("5\n"), "--x '5?' is not a decimal number (remove the spaces around it)");
-  for (const char* bad : {"7abc", "1.", ".5", "1e", "1e+", "--1", "1,5", "1.2.3", "e3", "-", "5mm"}) {
+  for (const char* bad :
+       {"7abc", "1.", ".5", "1e", "1e+", "--1", "1,5", "1.2.3", "e3", "-", "5mm"}) {
     EXPECT_NE(double_error(bad).find("is not a decimal number"), std::string::npos) << bad;
   }
 }
 
 TEST(NumberParse, DoublesBeyondTheRangeOfADoubleAreRefused) {
-  EXPECT_NE(double_error("1e999").find("'1e999' is beyond the range of a double"), std::string::npos);
+  EXPECT_NE(double_error("1e999").find("'1e999' is beyond the range of a double"),
+            std::string::npos);
   EXPECT_NE(double_error("-1e400").find("beyond the range of a double"), std::string::npos);
   EXPECT_NE(double_error("1e-400").find("beyond the range of a double"), std::string::npos);
 }
@@ -84,22 +89,27 @@ TEST(NumberParse, DoublesBeyondTheRangeOfADoubleAreRefused) {
 TEST(NumberParse, DoubleRangesAreExactAndNamed) {
   double v = -1;
   std::string error;
-  EXPECT_FALSE(parse_decimal_double("30", 0, 30, "--soft-tissue", &v, &error, Interval::kOpenAbove));
+  EXPECT_FALSE(
+      parse_decimal_double("30", 0, 30, "--soft-tissue", &v, &error, Interval::kOpenAbove));
   EXPECT_EQ(error, "--soft-tissue 30 is outside [0, 30)");
-  EXPECT_TRUE(parse_decimal_double("29.999", 0, 30, "--soft-tissue", &v, &error, Interval::kOpenAbove));
+  EXPECT_TRUE(
+      parse_decimal_double("29.999", 0, 30, "--soft-tissue", &v, &error, Interval::kOpenAbove));
   EXPECT_TRUE(parse_decimal_double("0", 0, 30, "--soft-tissue", &v, &error, Interval::kOpenAbove));
   EXPECT_TRUE(parse_decimal_double("-0", 0, 30, "--soft-tissue", &v, &error, Interval::kOpenAbove));
-  EXPECT_FALSE(parse_decimal_double("-0.001", 0, 30, "--soft-tissue", &v, &error, Interval::kOpenAbove));
+  EXPECT_FALSE(
+      parse_decimal_double("-0.001", 0, 30, "--soft-tissue", &v, &error, Interval::kOpenAbove));
   EXPECT_EQ(error, "--soft-tissue -0.001 is outside [0, 30)");
   EXPECT_FALSE(parse_decimal_double("0", 0, 100, "--noise", &v, &error, Interval::kOpen));
   EXPECT_EQ(error, "--noise 0 is outside (0, 100)");
   EXPECT_FALSE(parse_decimal_double("100", 0, 100, "--noise", &v, &error, Interval::kOpen));
   EXPECT_TRUE(parse_decimal_double("1", 0, 1, "--variance", &v, &error, Interval::kOpenBelow));
-  EXPECT_FALSE(parse_decimal_double("0", 0, kNoBound, "--tolerance", &v, &error, Interval::kOpenBelow));
+  EXPECT_FALSE(
+      parse_decimal_double("0", 0, kNoBound, "--tolerance", &v, &error, Interval::kOpenBelow));
   EXPECT_EQ(error, "--tolerance 0 is not greater than 0");
   EXPECT_FALSE(parse_decimal_double("1", 2, kNoBound, "--k", &v, &error));
   EXPECT_EQ(error, "--k 1 is not at least 2");
-  EXPECT_FALSE(parse_decimal_double("1e999", 0, kNoBound, "--tolerance", &v, &error, Interval::kOpenBelow));
+  EXPECT_FALSE(
+      parse_decimal_double("1e999", 0, kNoBound, "--tolerance", &v, &error, Interval::kOpenBelow));
   EXPECT_EQ(error, "--tolerance '1e999' is beyond the range of a double (must be greater than 0)");
 }
 
@@ -115,7 +125,8 @@ TEST(NumberParse, UnsignedIntegersAreDecimalWholeNumbersInRange) {
             "--n 18446744073709551616 is outside [0, 18446744073709551615]");
   EXPECT_EQ(uint_error("4294967296", 0, UINT32_MAX), "--n 4294967296 is outside [0, 4294967295]");
   EXPECT_EQ(uint_error("4294967297", 1, 2147483647), "--n 4294967297 is outside [1, 2147483647]");
-  EXPECT_EQ(uint_error("99999999999999999999999", 0, 64), "--n 99999999999999999999999 is outside [0, 64]");
+  EXPECT_EQ(uint_error("99999999999999999999999", 0, 64),
+            "--n 99999999999999999999999 is outside [0, 64]");
   EXPECT_EQ(uint_error("1", 2, 10), "--n 1 is outside [2, 10]");
   EXPECT_EQ(uint_error("11", 2, 10), "--n 11 is outside [2, 10]");
   EXPECT_EQ(uint_error("10", 2, 10), "");
@@ -129,9 +140,11 @@ TEST(NumberParse, UnsignedIntegersRefuseSignsFractionsExponentsHexAndJunk) {
   EXPECT_EQ(uint_error("2.0", 0, 10), "--n '2.0' is not a whole number in [0, 10]");
   EXPECT_EQ(uint_error("0x14", 0, 100),
             "--n '0x14' is not a decimal whole number (hexadecimal is not accepted)");
-  EXPECT_EQ(uint_error("+3", 0, 10), "--n '+3' is not a decimal whole number (write it without '+')");
+  EXPECT_EQ(uint_error("+3", 0, 10),
+            "--n '+3' is not a decimal whole number (write it without '+')");
   EXPECT_EQ(uint_error("", 0, 10), "--n '' is not a decimal whole number (it is empty)");
-  EXPECT_EQ(uint_error(" 3", 0, 10), "--n ' 3' is not a decimal whole number (remove the spaces around it)");
+  EXPECT_EQ(uint_error(" 3", 0, 10),
+            "--n ' 3' is not a decimal whole number (remove the spaces around it)");
   EXPECT_EQ(uint_error("inf", 0, 10), "--n 'inf' is not a finite number");
   EXPECT_EQ(uint_error("nan", 0, 10), "--n 'nan' is not a finite number");
   EXPECT_NE(uint_error("3x", 0, 10).find("is not a decimal whole number"), std::string::npos);

@@ -191,8 +191,7 @@ TEST(CoreCrc32c, ImplementationsAgreeOnRandomDataAndSplits) {
   }
   const uint32_t whole = crc32c(data.data(), data.size());
   for (size_t split : {size_t{1}, size_t{500}, size_t{9999}}) {
-    EXPECT_EQ(crc32c(data.data() + split, data.size() - split, crc32c(data.data(), split)),
-              whole);
+    EXPECT_EQ(crc32c(data.data() + split, data.size() - split, crc32c(data.data(), split)), whole);
   }
   // Any single flipped bit changes the checksum (CRC detects all 1-bit errors).
   for (size_t bit = 0; bit < 64; ++bit) {

@@ -102,8 +102,7 @@ TEST(FileIo, EveryMeshFormatRefusesAFifo) {
     const Status status =
         run_with_deadline(fifo, [&] { return read_mesh(fifo.c_str(), &mesh, diag); });
     EXPECT_EQ(status, Status::kIo);
-    EXPECT_NE(std::string(diag.message()).find(std::string(name) + " is a FIFO"),
-              std::string::npos)
+    EXPECT_NE(std::string(diag.message()).find(std::string(name) + " is a FIFO"), std::string::npos)
         << diag.message();
   }
 }

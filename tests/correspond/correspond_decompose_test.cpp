@@ -27,7 +27,8 @@ using ssm::test::kSanitized;
 // Checks shared by every successful decomposition: each face in exactly one cell, patches
 // partition the faces, areas add up, every patch a disc whose loop starts each cell edge at its
 // corner, landmarks and cut vertices where the polylines say.
-void expect_consistent(const TriangleMesh& input, const CellComplex& k, const Decomposition& d, double area_tol) {
+void expect_consistent(const TriangleMesh& input, const CellComplex& k, const Decomposition& d,
+                       double area_tol) {
   ASSERT_EQ(d.patches.size(), k.cells.size());
   ASSERT_EQ(d.face_cell.size(), d.mesh.face_count());
   std::vector<int> seen(d.mesh.face_count(), 0);
@@ -50,12 +51,14 @@ void expect_consistent(const TriangleMesh& input, const CellComplex& k, const De
     ASSERT_EQ(p.corners.size(), k.cells[c].edges.size());
     for (size_t i = 0; i < p.corners.size(); ++i) {
       const uint32_t start = signed_edge_start(k, k.cells[c].edges[i]);
-      EXPECT_EQ(p.to_cut_vertex[p.loop[p.corners[i]]], d.landmark_vertex[start]) << k.cells[c].name << " corner " << i;
+      EXPECT_EQ(p.to_cut_vertex[p.loop[p.corners[i]]], d.landmark_vertex[start])
+          << k.cells[c].name << " corner " << i;
     }
     // Loop runs with the patch on its left: the half-edge loop[i] -> loop[i+1] is a face side.
     std::set<std::pair<uint32_t, uint32_t>> sides;
     for (size_t f = 0; f < p.mesh.face_count(); ++f) {
-      for (int j = 0; j < 3; ++j) sides.emplace(p.mesh.triangles[3 * f + j], p.mesh.triangles[3 * f + (j + 1) % 3]);
+      for (int j = 0; j < 3; ++j)
+        sides.emplace(p.mesh.triangles[3 * f + j], p.mesh.triangles[3 * f + (j + 1) % 3]);
     }
     for (size_t i = 0; i < p.loop.size(); ++i) {
       EXPECT_TRUE(sides.count({p.loop[i], p.loop[(i + 1) % p.loop.size()]})) << k.cells[c].name;
@@ -113,10 +116,12 @@ CellComplex octahedral_complex() {
 }
 
 std::vector<geodesic::SurfacePoint> axis_landmarks(const TriangleMesh& m) {
-  const Eigen::Vector3d dirs[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  const Eigen::Vector3d dirs[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                   {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
   std::vector<geodesic::SurfacePoint> lm;
   // Slightly off the axes so the landmarks are inside faces, not at icosphere vertices.
-  for (const auto& d : dirs) lm.push_back(test::radial_point(m, d + Eigen::Vector3d(0.0031, 0.0017, 0.0023)));
+  for (const auto& d : dirs)
+    lm.push_back(test::radial_point(m, d + Eigen::Vector3d(0.0031, 0.0017, 0.0023)));
   return lm;
 }
 
@@ -145,7 +150,8 @@ TEST(CorrespondDecompose, OctahedralComplexOnIcosphere) {
       // Every cut vertex lies close to the great circle through the two ends.
       const Eigen::Vector3d n = a.cross(b).normalized();
       double worst = 0;
-      for (uint32_t v : d.edge_vertices[e]) worst = std::max(worst, std::fabs(n.dot(vertex_of(d.mesh, v))));
+      for (uint32_t v : d.edge_vertices[e])
+        worst = std::max(worst, std::fabs(n.dot(vertex_of(d.mesh, v))));
       EXPECT_LT(worst, 0.01 * r) << e;
       worst_plane = std::max(worst_plane, worst);
     }
@@ -153,7 +159,8 @@ TEST(CorrespondDecompose, OctahedralComplexOnIcosphere) {
     // may differ by at most the strip between its three curves and their great-circle planes.
     const double arc = kPi / 2 * r;
     for (const Patch& p : d.patches) {
-      EXPECT_NEAR(p.area, total / 8, 3 * arc * worst_plane) << "worst plane distance " << worst_plane;
+      EXPECT_NEAR(p.area, total / 8, 3 * arc * worst_plane)
+          << "worst plane distance " << worst_plane;
       EXPECT_NEAR(p.area, 4 * kPi * r * r / 8, 0.03 * 4 * kPi * r * r / 8);
     }
     if (remesh) {
@@ -181,7 +188,8 @@ TEST(CorrespondDecompose, CurvatureWeightedCutsOnSphere) {
     for (int j = 1; j < 3; ++j) {
       if (p.bary[j] > p.bary[jb]) jb = j;
     }
-    lm.push_back(geodesic::SurfacePoint::vertex(sphere.triangles[3 * p.index + static_cast<uint32_t>(jb)]));
+    lm.push_back(
+        geodesic::SurfacePoint::vertex(sphere.triangles[3 * p.index + static_cast<uint32_t>(jb)]));
   }
   Decomposition d;
   Diagnostics diag;
@@ -191,11 +199,13 @@ TEST(CorrespondDecompose, CurvatureWeightedCutsOnSphere) {
     const Eigen::Vector3d a = vertex_of(d.mesh, d.edge_vertices[e].front()).normalized();
     const Eigen::Vector3d b = vertex_of(d.mesh, d.edge_vertices[e].back()).normalized();
     const Eigen::Vector3d n = a.cross(b).normalized();
-    for (uint32_t v : d.edge_vertices[e]) EXPECT_LT(std::fabs(n.dot(vertex_of(d.mesh, v))), 0.03 * r) << e;
+    for (uint32_t v : d.edge_vertices[e])
+      EXPECT_LT(std::fabs(n.dot(vertex_of(d.mesh, v))), 0.03 * r) << e;
   }
   options.curvature_weight = -1.0;
   EXPECT_EQ(decompose(sphere, lm, k, options, &d, diag), Status::kInvalidArgument);
-  EXPECT_NE(std::string(diag.message()).find("curvature_weight"), std::string::npos) << diag.message();
+  EXPECT_NE(std::string(diag.message()).find("curvature_weight"), std::string::npos)
+      << diag.message();
 }
 
 // A tube cut open along one seam: one cell that uses the seam twice (once each way).
@@ -244,10 +254,10 @@ DiscCase disc_case(double jitter) {
   c.mesh = test::flat_disc(20.0, rings, jitter, 7);
   CellComplex& k = c.complex;
   k.vertices = {"centre", "e", "n", "w", "s"};
-  const int32_t se = add_edge(&k, "centre", "e"), sn = add_edge(&k, "centre", "n"), sw = add_edge(&k, "centre", "w"),
-                ss = add_edge(&k, "centre", "s");
-  const int32_t en = add_edge(&k, "e", "n", true), nw = add_edge(&k, "n", "w", true), ws = add_edge(&k, "w", "s", true),
-                s_e = add_edge(&k, "s", "e", true);
+  const int32_t se = add_edge(&k, "centre", "e"), sn = add_edge(&k, "centre", "n"),
+                sw = add_edge(&k, "centre", "w"), ss = add_edge(&k, "centre", "s");
+  const int32_t en = add_edge(&k, "e", "n", true), nw = add_edge(&k, "n", "w", true),
+                ws = add_edge(&k, "w", "s", true), s_e = add_edge(&k, "s", "e", true);
   k.cells.push_back({"q1", {se, en, -sn}});
   k.cells.push_back({"q2", {sn, nw, -sw}});
   k.cells.push_back({"q3", {sw, ws, -ss}});
@@ -255,7 +265,8 @@ DiscCase disc_case(double jitter) {
   // The centre vertex and the outer ring's vertices on the axes.
   const uint32_t outer = 1 + 2 * rings * (rings - 1);  // first vertex of the last ring
   c.landmarks.push_back(geodesic::SurfacePoint::vertex(0));
-  for (uint32_t q = 0; q < 4; ++q) c.landmarks.push_back(geodesic::SurfacePoint::vertex(outer + q * rings));
+  for (uint32_t q = 0; q < 4; ++q)
+    c.landmarks.push_back(geodesic::SurfacePoint::vertex(outer + q * rings));
   return c;
 }
 
@@ -263,16 +274,19 @@ TEST(CorrespondDecompose, FlatDiscQuadrantsWithBoundaryEdges) {
   const DiscCase c = disc_case(0.2);
   Diagnostics diag;
   for (size_t f = 0; f < c.mesh.face_count(); ++f) {
-    const Eigen::Vector3d a = vertex_of(c.mesh, c.mesh.triangles[3 * f]), b = vertex_of(c.mesh, c.mesh.triangles[3 * f + 1]),
+    const Eigen::Vector3d a = vertex_of(c.mesh, c.mesh.triangles[3 * f]),
+                          b = vertex_of(c.mesh, c.mesh.triangles[3 * f + 1]),
                           cc = vertex_of(c.mesh, c.mesh.triangles[3 * f + 2]);
     ASSERT_GT((b - a).cross(cc - a).z(), 0.0) << "test mesh folds at face " << f;
   }
   Decomposition plain, remeshed;
   DecomposeOptions options;
   options.remesh = false;
-  ASSERT_EQ(decompose(c.mesh, c.landmarks, c.complex, options, &plain, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(decompose(c.mesh, c.landmarks, c.complex, options, &plain, diag), Status::kOk)
+      << diag.message();
   options.remesh = true;
-  ASSERT_EQ(decompose(c.mesh, c.landmarks, c.complex, options, &remeshed, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(decompose(c.mesh, c.landmarks, c.complex, options, &remeshed, diag), Status::kOk)
+      << diag.message();
   for (const Decomposition* d : {&plain, &remeshed}) {
     expect_consistent(c.mesh, c.complex, *d, 1e-6);
     const double total = surface_area(c.mesh.view());
@@ -295,7 +309,8 @@ TEST(CorrespondDecompose, FlatDiscQuadrantsWithBoundaryEdges) {
   for (size_t e = 0; e < c.complex.edges.size(); ++e) {
     ASSERT_EQ(plain.edge_vertices[e].size(), remeshed.edge_vertices[e].size());
     for (size_t i = 0; i < plain.edge_vertices[e].size(); ++i) {
-      EXPECT_EQ(vertex_of(plain.mesh, plain.edge_vertices[e][i]), vertex_of(remeshed.mesh, remeshed.edge_vertices[e][i]));
+      EXPECT_EQ(vertex_of(plain.mesh, plain.edge_vertices[e][i]),
+                vertex_of(remeshed.mesh, remeshed.edge_vertices[e][i]));
     }
   }
 }
@@ -305,20 +320,22 @@ TEST(CorrespondDecompose, CrossingCurvesAreReported) {
   CellComplex k;
   k.vertices = {"a", "b", "c", "d"};
   // a-b and c-d both run over the north pole.
-  const int32_t ab = add_edge(&k, "a", "b"), bc = add_edge(&k, "b", "c"), cd = add_edge(&k, "c", "d"),
-                da = add_edge(&k, "d", "a");
+  const int32_t ab = add_edge(&k, "a", "b"), bc = add_edge(&k, "b", "c"),
+                cd = add_edge(&k, "c", "d"), da = add_edge(&k, "d", "a");
   k.cells.push_back({"one", {ab, bc, cd, da}});
   k.cells.push_back({"two", {-da, -cd, -bc, -ab}});
   std::vector<geodesic::SurfacePoint> lm;
-  for (const Eigen::Vector3d& d : {Eigen::Vector3d(1, 0.05, 0.6), Eigen::Vector3d(-1, -0.05, 0.6),
-                                   Eigen::Vector3d(0.05, 1, 0.6), Eigen::Vector3d(-0.05, -1, 0.6)}) {
+  for (const Eigen::Vector3d& d :
+       {Eigen::Vector3d(1, 0.05, 0.6), Eigen::Vector3d(-1, -0.05, 0.6),
+        Eigen::Vector3d(0.05, 1, 0.6), Eigen::Vector3d(-0.05, -1, 0.6)}) {
     lm.push_back(test::radial_point(sphere, d));
   }
   Decomposition d;
   Diagnostics diag;
   ASSERT_EQ(decompose(sphere, lm, k, {}, &d, diag), Status::kInvalidArgument);
   const std::string msg = diag.message();
-  EXPECT_TRUE(msg.find("cross") != std::string::npos || msg.find("touch") != std::string::npos) << msg;
+  EXPECT_TRUE(msg.find("cross") != std::string::npos || msg.find("touch") != std::string::npos)
+      << msg;
   EXPECT_NE(msg.find("edge 1 'a-b'"), std::string::npos) << msg;
   EXPECT_NE(msg.find("edge 3 'c-d'"), std::string::npos) << msg;
 }
@@ -340,7 +357,8 @@ TEST(CorrespondDecompose, CurveThroughLandmarkIsReported) {
   Decomposition d;
   Diagnostics diag;
   EXPECT_EQ(decompose(tube, lm, k, {}, &d, diag), Status::kInvalidArgument);
-  EXPECT_NE(std::string(diag.message()).find("'seam' (a1 - b1) passes through landmark 'middle'"), std::string::npos)
+  EXPECT_NE(std::string(diag.message()).find("'seam' (a1 - b1) passes through landmark 'middle'"),
+            std::string::npos)
       << diag.message();
   // Via the middle landmark it is fine.
   k.edges[static_cast<size_t>(seam) - 1].via = {4};
@@ -355,9 +373,11 @@ TEST(CorrespondDecompose, AnnulusCellIsReportedByName) {
   k.cells.push_back({"ring_cell", {b1, b2}});
   Decomposition d;
   Diagnostics diag;
-  EXPECT_EQ(decompose(tube, std::vector{geodesic::SurfacePoint::vertex(0), geodesic::SurfacePoint::vertex(12)}, k, {},
-                      &d, diag),
-            Status::kInvalidArgument);
+  EXPECT_EQ(
+      decompose(tube,
+                std::vector{geodesic::SurfacePoint::vertex(0), geodesic::SurfacePoint::vertex(12)},
+                k, {}, &d, diag),
+      Status::kInvalidArgument);
   const std::string msg = diag.message();
   EXPECT_NE(msg.find("ring_cell"), std::string::npos) << msg;
   EXPECT_NE(msg.find("not a topological disc"), std::string::npos) << msg;
@@ -369,8 +389,10 @@ TEST(CorrespondDecompose, BadInputIsNamed) {
   Decomposition d;
   Diagnostics diag;
   // Wrong landmark count.
-  EXPECT_EQ(decompose(c.mesh, std::span(c.landmarks).first(3), c.complex, {}, &d, diag), Status::kInvalidArgument);
-  EXPECT_NE(std::string(diag.message()).find("3 landmark points for 5"), std::string::npos) << diag.message();
+  EXPECT_EQ(decompose(c.mesh, std::span(c.landmarks).first(3), c.complex, {}, &d, diag),
+            Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("3 landmark points for 5"), std::string::npos)
+      << diag.message();
   // A landmark out of range.
   auto lm = c.landmarks;
   lm[1] = geodesic::SurfacePoint::vertex(1000000);
@@ -389,12 +411,14 @@ TEST(CorrespondDecompose, BadInputIsNamed) {
     for (int32_t& id : cell.edges) id = -id;
   }
   EXPECT_EQ(decompose(c.mesh, c.landmarks, flipped, {}, &d, diag), Status::kInvalidArgument);
-  EXPECT_NE(std::string(diag.message()).find("no face on the left"), std::string::npos) << diag.message();
+  EXPECT_NE(std::string(diag.message()).find("no face on the left"), std::string::npos)
+      << diag.message();
 }
 
 // ---- The generated infant cap with the 4-cell skull complex ----
 
-std::vector<geodesic::SurfacePoint> cap_landmarks(const cranio::Instance& inst, const CellComplex& k, bool* ok) {
+std::vector<geodesic::SurfacePoint> cap_landmarks(const cranio::Instance& inst,
+                                                  const CellComplex& k, bool* ok) {
   std::vector<geodesic::SurfacePoint> lm;
   *ok = true;
   for (const std::string& name : k.vertices) {
@@ -414,34 +438,39 @@ std::vector<geodesic::SurfacePoint> cap_landmarks(const cranio::Instance& inst, 
 void check_cap(const char* complex_file, uint32_t index, double tolerance, bool print) {
   CellComplex k;
   Diagnostics diag;
-  ASSERT_EQ(read_complex_json((std::string(SSM_SOURCE_DIR) + "/data/complexes/" + complex_file).c_str(), &k, diag),
-            Status::kOk)
+  ASSERT_EQ(
+      read_complex_json((std::string(SSM_SOURCE_DIR) + "/data/complexes/" + complex_file).c_str(),
+                        &k, diag),
+      Status::kOk)
       << diag.message();
   cranio::PopulationOptions options;
   options.min_frequency = 16;
   options.max_frequency = 22;
   cranio::InstanceParameters params;
-  ASSERT_EQ(cranio::sample_instance_parameters(options, index, &params, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(cranio::sample_instance_parameters(options, index, &params, diag), Status::kOk)
+      << diag.message();
   cranio::Instance inst;
   ASSERT_EQ(cranio::generate_instance(options, params, &inst, diag), Status::kOk) << diag.message();
   bool ok = false;
   const auto lm = cap_landmarks(inst, k, &ok);
   ASSERT_TRUE(ok) << "a landmark of the complex is missing or not a vertex";
   Decomposition d;
-  ASSERT_EQ(decompose(inst.mesh, lm, k, {}, &d, diag), Status::kOk) << complex_file << " instance " << index << ": "
-                                                                     << diag.message();
+  ASSERT_EQ(decompose(inst.mesh, lm, k, {}, &d, diag), Status::kOk)
+      << complex_file << " instance " << index << ": " << diag.message();
   expect_consistent(inst.mesh, k, d, 2e-3);
   EXPECT_GE(d.report.min_angle_after_deg, d.report.min_angle_before_deg);
   // Cells named like the generator's regions are compared with them.
   double region_area[cranio::kRegionCount] = {};
-  for (size_t f = 0; f < inst.mesh.face_count(); ++f) region_area[inst.face_region[f]] += triangle_area(inst.mesh.view(), f);
+  for (size_t f = 0; f < inst.mesh.face_count(); ++f)
+    region_area[inst.face_region[f]] += triangle_area(inst.mesh.view(), f);
   for (size_t c = 0; c < k.cells.size(); ++c) {
     for (int r = 0; r < cranio::kRegionCount; ++r) {
       if (k.cells[c].name != cranio::region_name(r)) continue;
       if (print) {
-        std::printf("instance %u %s: geodesic cell %.1f mm^2, generator region %.1f mm^2 (%.2f %%)\n", index,
-                    k.cells[c].name.c_str(), d.patches[c].area, region_area[r],
-                    100.0 * (d.patches[c].area - region_area[r]) / region_area[r]);
+        std::printf(
+            "instance %u %s: geodesic cell %.1f mm^2, generator region %.1f mm^2 (%.2f %%)\n",
+            index, k.cells[c].name.c_str(), d.patches[c].area, region_area[r],
+            100.0 * (d.patches[c].area - region_area[r]) / region_area[r]);
       }
       EXPECT_NEAR(d.patches[c].area, region_area[r], tolerance * region_area[r]) << k.cells[c].name;
     }
@@ -465,13 +494,16 @@ void check_cap(const char* complex_file, uint32_t index, double tolerance, bool 
       const int r = inst.face_region[f];
       if (r != regions[0] && r != regions[1]) continue;
       for (int j = 0; j < 3; ++j) {
-        const uint32_t u = inst.mesh.triangles[3 * f + j], w = inst.mesh.triangles[3 * f + (j + 1) % 3];
+        const uint32_t u = inst.mesh.triangles[3 * f + j],
+                       w = inst.mesh.triangles[3 * f + (j + 1) % 3];
         sides[{std::min(u, w), std::max(u, w)}] |= r == regions[0] ? 1 : 2;
       }
     }
     double border = 0;
     for (const auto& s : sides) {
-      if (s.second == 3) border += (vertex_of(inst.mesh, s.first.first) - vertex_of(inst.mesh, s.first.second)).norm();
+      if (s.second == 3)
+        border +=
+            (vertex_of(inst.mesh, s.first.first) - vertex_of(inst.mesh, s.first.second)).norm();
     }
     if (print) {
       std::printf("instance %u %s: geodesic %.2f mm, generator's plane border %.2f mm\n", index,
@@ -481,12 +513,14 @@ void check_cap(const char* complex_file, uint32_t index, double tolerance, bool 
     EXPECT_GE(d.edge_lengths[e], 0.8 * border) << k.edges[e].name;
   }
   if (print) {
-    std::printf("instance %u: %zu -> %zu faces, min angle input %.2f, cut %.2f, remeshed %.2f deg; flips %zu "
-                "collapses %zu smoothed %zu; faces under 10 deg: input %zu, cut %zu, remeshed %zu\n",
-                index, inst.mesh.face_count(), d.mesh.face_count(), d.report.min_angle_input_deg,
-                d.report.min_angle_before_deg, d.report.min_angle_after_deg, d.report.flips, d.report.collapses,
-                d.report.smoothed, d.report.small_angle_faces_input, d.report.small_angle_faces_before,
-                d.report.small_angle_faces_after);
+    std::printf(
+        "instance %u: %zu -> %zu faces, min angle input %.2f, cut %.2f, remeshed %.2f deg; flips "
+        "%zu "
+        "collapses %zu smoothed %zu; faces under 10 deg: input %zu, cut %zu, remeshed %zu\n",
+        index, inst.mesh.face_count(), d.mesh.face_count(), d.report.min_angle_input_deg,
+        d.report.min_angle_before_deg, d.report.min_angle_after_deg, d.report.flips,
+        d.report.collapses, d.report.smoothed, d.report.small_angle_faces_input,
+        d.report.small_angle_faces_before, d.report.small_angle_faces_after);
   }
 }
 
@@ -496,14 +530,16 @@ void check_cap(const char* complex_file, uint32_t index, double tolerance, bool 
 // to second order in the offset), so cell areas differ from the generator's regions by up to 16 %
 // on the seeds tried (instances 0-2: -15.8 % .. +14.8 %). Tolerance 20 %.
 TEST(CorrespondDecompose, InfantCapFourCells) {
-  const std::vector<uint32_t> instances = kSanitized ? std::vector<uint32_t>{0u} : std::vector<uint32_t>{0u, 1u, 2u};
+  const std::vector<uint32_t> instances =
+      kSanitized ? std::vector<uint32_t>{0u} : std::vector<uint32_t>{0u, 1u, 2u};
   for (uint32_t index : instances) check_cap("infant-neurocranium.json", index, 0.20, true);
 }
 
 // The richer suture complex must decompose every instance tried without crossings.
 TEST(CorrespondDecompose, InfantCapSutureCells) {
   const uint32_t count = kSanitized ? 1u : 5u;
-  for (uint32_t index = 0; index < count; ++index) check_cap("infant-neurocranium-sutures.json", index, 0.0, index == 0);
+  for (uint32_t index = 0; index < count; ++index)
+    check_cap("infant-neurocranium-sutures.json", index, 0.0, index == 0);
 }
 
 }  // namespace

@@ -33,7 +33,8 @@ inline Eigen::Vector3d vertex_of(const TriangleMesh& m, uint32_t v) {
 inline geodesic::SurfacePoint radial_point(const TriangleMesh& m, const Eigen::Vector3d& dir) {
   const Eigen::Vector3d d = dir.normalized();
   for (uint32_t f = 0; f < m.face_count(); ++f) {
-    const Eigen::Vector3d a = vertex_of(m, m.triangles[3 * f]), b = vertex_of(m, m.triangles[3 * f + 1]),
+    const Eigen::Vector3d a = vertex_of(m, m.triangles[3 * f]),
+                          b = vertex_of(m, m.triangles[3 * f + 1]),
                           c = vertex_of(m, m.triangles[3 * f + 2]);
     // Solve t d = a + u (b - a) + v (c - a).
     Eigen::Matrix3d A;
@@ -97,7 +98,8 @@ inline TriangleMesh flat_disc(double r, uint32_t rings, double jitter, uint32_t 
     }
   }
   // Ring 0 -> 1: a fan.
-  for (uint32_t i = 0; i < 4; ++i) m.triangles.insert(m.triangles.end(), {0u, start[1] + i, start[1] + (i + 1) % 4});
+  for (uint32_t i = 0; i < 4; ++i)
+    m.triangles.insert(m.triangles.end(), {0u, start[1] + i, start[1] + (i + 1) % 4});
   for (uint32_t k = 1; k < rings; ++k) {
     const uint32_t n0 = count[k], n1 = count[k + 1];
     uint32_t i = 0, j = 0;

@@ -28,10 +28,11 @@ using ssm::test::kSanitized;
 // the midline and the coronal lines, bounded below by the open boundary.
 CellComplex skull_complex() {
   CellComplex k;
-  k.vertices = {"nasion", "coronal_apex", "occiput", "coronal_base_left", "porion_left",
-                "coronal_base_right", "porion_right"};
+  k.vertices = {"nasion",      "coronal_apex",       "occiput",     "coronal_base_left",
+                "porion_left", "coronal_base_right", "porion_right"};
   enum { N, A, O, BL, PL, BR, PR };
-  auto edge = [](uint32_t a, uint32_t b, bool boundary, std::vector<uint32_t> via, const char* name) {
+  auto edge = [](uint32_t a, uint32_t b, bool boundary, std::vector<uint32_t> via,
+                 const char* name) {
     ComplexEdge e;
     e.a = a;
     e.b = b;
@@ -40,14 +41,14 @@ CellComplex skull_complex() {
     e.name = name;
     return e;
   };
-  k.edges = {edge(N, A, false, {}, "midline_front"),              // 1
-             edge(A, O, false, {}, "midline_back"),               // 2
-             edge(A, BL, false, {}, "coronal_left"),              // 3
-             edge(A, BR, false, {}, "coronal_right"),             // 4
-             edge(BL, N, true, {}, "base_left_front"),            // 5
-             edge(O, BL, true, {PL}, "base_left_back"),           // 6
-             edge(N, BR, true, {}, "base_right_front"),           // 7
-             edge(BR, O, true, {PR}, "base_right_back")};         // 8
+  k.edges = {edge(N, A, false, {}, "midline_front"),       // 1
+             edge(A, O, false, {}, "midline_back"),        // 2
+             edge(A, BL, false, {}, "coronal_left"),       // 3
+             edge(A, BR, false, {}, "coronal_right"),      // 4
+             edge(BL, N, true, {}, "base_left_front"),     // 5
+             edge(O, BL, true, {PL}, "base_left_back"),    // 6
+             edge(N, BR, true, {}, "base_right_front"),    // 7
+             edge(BR, O, true, {PR}, "base_right_back")};  // 8
   k.cells = {{"left_orbital", {1, 3, 5}},
              {"right_orbital", {7, -4, -1}},
              {"left_upper", {-3, 2, 6}},
@@ -55,7 +56,8 @@ CellComplex skull_complex() {
   return k;
 }
 
-cranio::Instance make(const cranio::PopulationOptions& options, const cranio::InstanceParameters& p) {
+cranio::Instance make(const cranio::PopulationOptions& options,
+                      const cranio::InstanceParameters& p) {
   Diagnostics diag;
   cranio::Instance instance;
   EXPECT_EQ(cranio::generate_instance(options, p, &instance, diag), Status::kOk) << diag.message();
@@ -69,7 +71,8 @@ cranio::InstanceParameters parameters(const cranio::PopulationOptions& options, 
   return p;
 }
 
-std::vector<geodesic::SurfacePoint> landmark_points(const CellComplex& k, const cranio::Instance& instance) {
+std::vector<geodesic::SurfacePoint> landmark_points(const CellComplex& k,
+                                                    const cranio::Instance& instance) {
   std::vector<geodesic::SurfacePoint> points;
   for (const std::string& name : k.vertices) {
     for (const cranio::Landmark& l : instance.landmarks) {
@@ -101,11 +104,10 @@ void correspond_pair(const CellComplex& k, Pair* pair) {
       << diag.message();
   const TriangleMesh reference_truth = cranio::canonical_mesh(pair->reference);
   const TriangleMesh target_truth = cranio::canonical_mesh(pair->target);
-  ASSERT_EQ(correspondence_error({&pair->reference.mesh, &reference_truth},
-                                 {&pair->target.mesh, &target_truth},
-                                 pair->result.reference_mesh().positions, pair->result.resampled[1],
-                                 pair->result.parameterized[0].vertex_patch, k.cells.size(),
-                                 &pair->error, diag),
+  ASSERT_EQ(correspondence_error(
+                {&pair->reference.mesh, &reference_truth}, {&pair->target.mesh, &target_truth},
+                pair->result.reference_mesh().positions, pair->result.resampled[1],
+                pair->result.parameterized[0].vertex_patch, k.cells.size(), &pair->error, diag),
             Status::kOk)
       << diag.message();
 }
@@ -117,14 +119,17 @@ TEST(CorrespondenceMap, MeshOntoItselfIsTheIdentity) {
   const cranio::Instance skull = make(options, parameters(options, 0));
   const CellComplex k = skull_complex();
   const TriangleMesh* meshes[2] = {&skull.mesh, &skull.mesh};
-  const std::vector<geodesic::SurfacePoint> points[2] = {landmark_points(k, skull), landmark_points(k, skull)};
+  const std::vector<geodesic::SurfacePoint> points[2] = {landmark_points(k, skull),
+                                                         landmark_points(k, skull)};
   PopulationCorrespondence result;
   Diagnostics diag;
-  ASSERT_EQ(correspond_population(meshes, points, k, {}, &result, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(correspond_population(meshes, points, k, {}, &result, diag), Status::kOk)
+      << diag.message();
   const std::vector<float>& cut = result.reference_mesh().positions;
   ASSERT_EQ(result.resampled[1].size(), cut.size());
   double worst = 0;
-  for (size_t i = 0; i < cut.size(); ++i) worst = std::max(worst, double{std::fabs(result.resampled[1][i] - cut[i])});
+  for (size_t i = 0; i < cut.size(); ++i)
+    worst = std::max(worst, double{std::fabs(result.resampled[1][i] - cut[i])});
   EXPECT_LT(worst, 5e-3);  // mm: float positions (1e-5 relative at ~100 mm), double parameters
   // Every cell's map is bijective.
   for (const PatchParameterization& patch : result.parameterized[0].patches) {
@@ -206,9 +211,11 @@ TEST(CorrespondenceMap, SameAnatomyRetessellatedConvergesWithResolution) {
     ASSERT_NE(pair.reference.mesh.vertex_count(), pair.target.mesh.vertex_count());
     correspond_pair(k, &pair);
     mean_error[level] = pair.error.mean;
-    std::printf("same anatomy, frequency %d: %zu reference vertices, error mean %.3f mm (%.5f of "
-                "the size), max %.3f mm; per cell", f, pair.result.reference_mesh().vertex_count(),
-                pair.error.mean, pair.error.mean / pair.error.size, pair.error.max);
+    std::printf(
+        "same anatomy, frequency %d: %zu reference vertices, error mean %.3f mm (%.5f of "
+        "the size), max %.3f mm; per cell",
+        f, pair.result.reference_mesh().vertex_count(), pair.error.mean,
+        pair.error.mean / pair.error.size, pair.error.max);
     for (double e : pair.error.cell_mean) std::printf(" %.3f", e);
     std::printf("\n");
     EXPECT_LT(pair.error.mean / pair.error.size, 0.01);
@@ -254,8 +261,9 @@ TEST(CorrespondenceMap, DifferentSkullsHaveABoundedErrorPerCell) {
   pair.target = make(options, parameters(options, 1));
   const CellComplex k = skull_complex();
   correspond_pair(k, &pair);
-  std::printf("different skulls: error mean %.3f mm (%.4f of the size), median %.3f, max %.3f mm; per cell",
-              pair.error.mean, pair.error.mean / pair.error.size, pair.error.median, pair.error.max);
+  std::printf(
+      "different skulls: error mean %.3f mm (%.4f of the size), median %.3f, max %.3f mm; per cell",
+      pair.error.mean, pair.error.mean / pair.error.size, pair.error.median, pair.error.max);
   for (double e : pair.error.cell_mean) std::printf(" %.3f", e);
   std::printf("\n");
   // The MVC map differs from the generator's canonical map inside the cells; it must still
@@ -287,10 +295,11 @@ TEST(CorrespondenceMap, DifferentSkullsErrorSettlesWithResolution) {
     ASSERT_FALSE(HasFatalFailure());
     mean_error[level] = pair.error.mean;
     EXPECT_LT(pair.error.mean / pair.error.size, 0.03);
-    std::printf("different skulls, frequency %d: %zu reference vertices, error mean %.3f mm (%.4f of "
-                "the size), median %.3f mm; per cell", frequencies[level],
-                pair.result.reference_mesh().vertex_count(), pair.error.mean,
-                pair.error.mean / pair.error.size, pair.error.median);
+    std::printf(
+        "different skulls, frequency %d: %zu reference vertices, error mean %.3f mm (%.4f of "
+        "the size), median %.3f mm; per cell",
+        frequencies[level], pair.result.reference_mesh().vertex_count(), pair.error.mean,
+        pair.error.mean / pair.error.size, pair.error.median);
     for (double e : pair.error.cell_mean) std::printf(" %.3f", e);
     std::printf("\n");
   }

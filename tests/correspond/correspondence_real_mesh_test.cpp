@@ -34,7 +34,8 @@ std::string face_path() {
 }
 
 Eigen::Vector3d position(const TriangleMesh& mesh, uint32_t v) {
-  return Eigen::Vector3d(mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]);
+  return Eigen::Vector3d(mesh.positions[3 * v], mesh.positions[3 * v + 1],
+                         mesh.positions[3 * v + 2]);
 }
 
 // The boundary loop, oriented with the surface on its left (along the faces' own edges).
@@ -114,7 +115,8 @@ Placed place_landmarks(const TriangleMesh& mesh, double angle, int side, int spo
     const Eigen::Vector3d direction = std::cos(turn) * axis1 + std::sin(turn) * axis2;
     size_t best = 0;
     for (size_t i = 0; i < loop.size(); ++i) {
-      if (position(mesh, loop[i]).dot(direction) > position(mesh, loop[best]).dot(direction)) best = i;
+      if (position(mesh, loop[i]).dot(direction) > position(mesh, loop[best]).dot(direction))
+        best = i;
     }
     picks.push_back(best);
   }
@@ -123,8 +125,10 @@ Placed place_landmarks(const TriangleMesh& mesh, double angle, int side, int spo
   const auto n_spokes = static_cast<uint32_t>(picks.size());
   Placed placed;
   placed.complex.vertices = {"centre"};
-  for (uint32_t k = 0; k < n_spokes; ++k) placed.complex.vertices.push_back("rim_" + std::to_string(k));
-  for (uint32_t k = 0; k < n_spokes; ++k) placed.complex.vertices.push_back("inner_" + std::to_string(k));
+  for (uint32_t k = 0; k < n_spokes; ++k)
+    placed.complex.vertices.push_back("rim_" + std::to_string(k));
+  for (uint32_t k = 0; k < n_spokes; ++k)
+    placed.complex.vertices.push_back("inner_" + std::to_string(k));
   placed.landmark_vertex = {tip};
   for (size_t i : picks) placed.landmark_vertex.push_back(loop[i]);
   // Each spoke passes a via point a fifth of the way in from its rim point, so that it meets
@@ -135,7 +139,8 @@ Placed place_landmarks(const TriangleMesh& mesh, double angle, int side, int spo
     const Eigen::Vector3d goal = rim_point + 0.2 * (position(mesh, tip) - rim_point);
     uint32_t inner = 0;
     for (uint32_t v = 0; v < n; ++v) {
-      if ((position(mesh, v) - goal).squaredNorm() < (position(mesh, inner) - goal).squaredNorm()) inner = v;
+      if ((position(mesh, v) - goal).squaredNorm() < (position(mesh, inner) - goal).squaredNorm())
+        inner = v;
     }
     placed.landmark_vertex.push_back(inner);
   }
@@ -158,7 +163,8 @@ Placed place_landmarks(const TriangleMesh& mesh, double angle, int side, int spo
   for (int32_t i = 0; i < static_cast<int32_t>(n_spokes); ++i) {
     // Along the rim (surface on the left), back to the tip, out along the previous spoke.
     const auto k = static_cast<int32_t>(n_spokes);
-    placed.complex.cells.push_back({"cell_" + std::to_string(i), {k + 1 + i, -(1 + (i + 1) % k), 1 + i}});
+    placed.complex.cells.push_back(
+        {"cell_" + std::to_string(i), {k + 1 + i, -(1 + (i + 1) % k), 1 + i}});
   }
   return placed;
 }
@@ -177,14 +183,16 @@ TriangleMesh retessellate(const TriangleMesh& mesh, uint64_t seed) {
     const double t = fraction(random);
     const auto id = static_cast<uint32_t>(out.positions.size() / 3);
     for (int c = 0; c < 3; ++c) {
-      const double p = (1 - t) * mesh.positions[3 * key.first + c] + t * mesh.positions[3 * key.second + c];
+      const double p =
+          (1 - t) * mesh.positions[3 * key.first + c] + t * mesh.positions[3 * key.second + c];
       out.positions.push_back(static_cast<float>(p));
     }
     midpoint[key] = id;
     return id;
   };
   for (size_t f = 0; f < mesh.face_count(); ++f) {
-    const uint32_t a = mesh.triangles[3 * f], b = mesh.triangles[3 * f + 1], c = mesh.triangles[3 * f + 2];
+    const uint32_t a = mesh.triangles[3 * f], b = mesh.triangles[3 * f + 1],
+                   c = mesh.triangles[3 * f + 2];
     const uint32_t ab = split(a, b), bc = split(b, c), ca = split(c, a);
     for (uint32_t t : {a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca}) out.triangles.push_back(t);
   }
@@ -236,7 +244,8 @@ struct Outcome {
 };
 
 Outcome correspond_deformed(const TriangleMesh& face, const TriangleMesh& retessellated,
-                            const TriangleMesh& deformed, const Placed& placed, bool* decomposed = nullptr) {
+                            const TriangleMesh& deformed, const Placed& placed,
+                            bool* decomposed = nullptr) {
   Outcome outcome;
   std::vector<geodesic::SurfacePoint> points;
   for (uint32_t v : placed.landmark_vertex) points.push_back(geodesic::SurfacePoint::vertex(v));
@@ -289,15 +298,18 @@ TEST(CorrespondenceRealMesh, FaceScanAgainstADeformedRetessellatedCopy) {
 
   // 1. A similarity: rotation, scale 1.1, shift. The map must come back.
   TriangleMesh similar = copy;
-  const Eigen::Matrix3d turn = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d turn =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   for (size_t v = 0; v < copy.vertex_count(); ++v) {
-    const Eigen::Vector3d p = 1.1 * (turn * position(copy, static_cast<uint32_t>(v))) + Eigen::Vector3d(5, -3, 12);
+    const Eigen::Vector3d p =
+        1.1 * (turn * position(copy, static_cast<uint32_t>(v))) + Eigen::Vector3d(5, -3, 12);
     for (int c = 0; c < 3; ++c) similar.positions[3 * v + c] = static_cast<float>(p[c]);
   }
   const Outcome a = correspond_deformed(face, copy, similar, placed);
-  std::printf("face scan vs similar retessellated copy: %zu reference vertices, error mean %.3f mm "
-              "(%.5f of the size), median %.3f mm, max %.3f mm; per cell", a.reference_vertices,
-              a.error.mean, a.error.mean / a.error.size, a.error.median, a.error.max);
+  std::printf(
+      "face scan vs similar retessellated copy: %zu reference vertices, error mean %.3f mm "
+      "(%.5f of the size), median %.3f mm, max %.3f mm; per cell",
+      a.reference_vertices, a.error.mean, a.error.mean / a.error.size, a.error.median, a.error.max);
   for (double e : a.error.cell_mean) std::printf(" %.3f", e);
   std::printf("\n");
   {
@@ -306,8 +318,10 @@ TEST(CorrespondenceRealMesh, FaceScanAgainstADeformedRetessellatedCopy) {
     const uint32_t c = ref.vertex_patch[w], pv = ref.vertex_patch_vertex[w];
     const float* p = &a.result.reference_mesh().positions[3 * w];
     const float* q = &a.result.resampled[1][3 * w];
-    std::printf("worst vertex %zu cell %u uv %.6f %.6f at %.2f %.2f %.2f -> %.2f %.2f %.2f; above 5 mm: ",
-                w, c, ref.patches[c].uv[2 * pv], ref.patches[c].uv[2 * pv + 1], p[0], p[1], p[2], q[0], q[1], q[2]);
+    std::printf(
+        "worst vertex %zu cell %u uv %.6f %.6f at %.2f %.2f %.2f -> %.2f %.2f %.2f; above 5 mm: ",
+        w, c, ref.patches[c].uv[2 * pv], ref.patches[c].uv[2 * pv + 1], p[0], p[1], p[2], q[0],
+        q[1], q[2]);
     size_t big = 0;
     for (double e : a.error.per_vertex) big += e > 5.0;
     size_t ears = 0;
@@ -318,9 +332,10 @@ TEST(CorrespondenceRealMesh, FaceScanAgainstADeformedRetessellatedCopy) {
   // measured against the local edge length, every vertex comes back within one edge of where
   // it belongs (measured max 0.88), 99 % within half of one (0.48).
   const RelativeError ra = relative_to_local_edges(a.result.reference_mesh(), a.error.per_vertex);
-  std::printf("similar copy: error / local edge length: median %.3f, 99th percentile %.3f, max %.3f; "
-              "%zu vertices above 5 mm, where edges are up to %.1f mm\n",
-              ra.median, ra.p99, ra.max, ra.above_5mm, ra.largest_edge_at_5mm);
+  std::printf(
+      "similar copy: error / local edge length: median %.3f, 99th percentile %.3f, max %.3f; "
+      "%zu vertices above 5 mm, where edges are up to %.1f mm\n",
+      ra.median, ra.p99, ra.max, ra.above_5mm, ra.largest_edge_at_5mm);
   EXPECT_LT(a.error.median / a.error.size, 0.002);
   EXPECT_LT(ra.max, 1.0);
   EXPECT_LT(ra.p99, 0.6);
@@ -338,10 +353,11 @@ TEST(CorrespondenceRealMesh, FaceScanAgainstADeformedRetessellatedCopy) {
       for (int c = 0; c < 3; ++c) fine_similar.positions[3 * v + c] = static_cast<float>(p[c]);
     }
     const Outcome f = correspond_deformed(fine, fine_copy, fine_similar, placed);
-    std::printf("refined scan vs its similar retessellated copy: %zu reference vertices, error mean "
-                "%.3f mm, median %.3f mm, max %.3f mm (coarse: %.3f, %.3f, %.3f)\n",
-                f.reference_vertices, f.error.mean, f.error.median, f.error.max, a.error.mean,
-                a.error.median, a.error.max);
+    std::printf(
+        "refined scan vs its similar retessellated copy: %zu reference vertices, error mean "
+        "%.3f mm, median %.3f mm, max %.3f mm (coarse: %.3f, %.3f, %.3f)\n",
+        f.reference_vertices, f.error.mean, f.error.median, f.error.max, a.error.mean,
+        a.error.median, a.error.max);
     // Measured: the median shrinks (0.100 -> 0.086 mm), the mean and the max do not (0.37 ->
     // 0.49 mm, 8.6 -> 27 mm): the refinement keeps the scan's 25-60 mm flat triangles (split
     // at random fractions, so slivers), and there the two mean-value maps still disagree.
@@ -358,15 +374,19 @@ TEST(CorrespondenceRealMesh, FaceScanAgainstADeformedRetessellatedCopy) {
     for (int c = 0; c < 3; ++c) bent.positions[3 * v + c] = static_cast<float>(q[c]);
   }
   const Outcome b = correspond_deformed(face, copy, bent, placed);
-  std::printf("face scan vs bent retessellated copy: error mean %.3f mm (%.5f of the size), max "
-              "%.3f mm; per cell", b.error.mean, b.error.mean / b.error.size, b.error.max);
+  std::printf(
+      "face scan vs bent retessellated copy: error mean %.3f mm (%.5f of the size), max "
+      "%.3f mm; per cell",
+      b.error.mean, b.error.mean / b.error.size, b.error.max);
   for (double e : b.error.cell_mean) std::printf(" %.3f", e);
   std::printf("\n");
   EXPECT_LT(b.error.median / b.error.size, 0.01);
   const RelativeError rb = relative_to_local_edges(b.result.reference_mesh(), b.error.per_vertex);
   // (No max here: near a cut, vertices of the cut mesh can be a hair apart.)
-  std::printf("bent copy: median %.3f mm; error / local edge length: median %.3f, 99th percentile "
-              "%.3f\n", b.error.median, rb.median, rb.p99);
+  std::printf(
+      "bent copy: median %.3f mm; error / local edge length: median %.3f, 99th percentile "
+      "%.3f\n",
+      b.error.median, rb.median, rb.p99);
 }
 
 }  // namespace

@@ -160,13 +160,14 @@ TEST(CranioMeasurements, CvaiOfRotatedEllipseContour) {
     const double t = 2 * M_PI * k / 20000;
     const double x = minor * std::cos(t), y = major * std::sin(t);
     // Rotate by -tilt about z (x' = x cos + y sin, y' = -x sin + y cos): major axis leans to +x.
-    contour.points.push_back({x * std::cos(tilt) + y * std::sin(tilt),
-                              -x * std::sin(tilt) + y * std::cos(tilt), 3.0});
+    contour.points.push_back(
+        {x * std::cos(tilt) + y * std::sin(tilt), -x * std::sin(tilt) + y * std::cos(tilt), 3.0});
   }
   ContourDiagonals d;
   Diagnostics diag;
   ASSERT_EQ(contour_diagonals(contour, {0, 0, 3}, {0, 1, 0}, {0, 0, 1}, 30.0, &d, diag),
-            Status::kOk) << diag.message();
+            Status::kOk)
+      << diag.message();
   // Rotating (0,1) by +30 deg about +z gives (-sin 30, cos 30): 30 + 12 deg from the major axis;
   // -30 deg gives 30 - 12 deg. Chord along angle phi from the major axis:
   auto chord = [&](double phi) {

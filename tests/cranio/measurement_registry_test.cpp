@@ -105,9 +105,9 @@ TEST(MeasurementRegistry, DefinitionsOnASampledEllipsoidMatchTheAnalyticValues) 
   EXPECT_NEAR(out[kPorionWidth], 80, 1e-4);
   EXPECT_NEAR(out[kNasionOcciput], std::sqrt(130.0 * 130.0 + 9.0), 1e-4);
   // In the tilted frame (rotation by `tilt` about x): the extents of the ellipse section.
-  const double up_reach = std::sqrt(b * b * std::sin(tilt) * std::sin(tilt) +
-                                    c * c * std::cos(tilt) * std::cos(tilt)) +
-                          (centre_z * std::cos(tilt) + centre_y * std::sin(tilt));
+  const double up_reach =
+      std::sqrt(b * b * std::sin(tilt) * std::sin(tilt) + c * c * std::cos(tilt) * std::cos(tilt)) +
+      (centre_z * std::cos(tilt) + centre_y * std::sin(tilt));
   EXPECT_NEAR(out[kVertexHeight], up_reach, 0.02);
   EXPECT_NEAR(out[kHeadBreadth], 2 * a, 0.02);
   const double forward_extent = 2 * std::sqrt(b * b * std::cos(tilt) * std::cos(tilt) +
@@ -117,11 +117,10 @@ TEST(MeasurementRegistry, DefinitionsOnASampledEllipsoidMatchTheAnalyticValues) 
   // ellipse with semi-axes a and the forward half-extent.
   EXPECT_NEAR(out[kHeadCircumference], ellipse_perimeter(a, forward_extent / 2), 0.05);
   // The frame maps the landmarks where they were placed.
-  std::vector<float> points = {static_cast<float>(lm.porion_left[0]),
-                               static_cast<float>(lm.porion_left[1]),
-                               static_cast<float>(lm.porion_left[2]),
-                               static_cast<float>(lm.nasion[0]), static_cast<float>(lm.nasion[1]),
-                               static_cast<float>(lm.nasion[2])};
+  std::vector<float> points = {
+      static_cast<float>(lm.porion_left[0]), static_cast<float>(lm.porion_left[1]),
+      static_cast<float>(lm.porion_left[2]), static_cast<float>(lm.nasion[0]),
+      static_cast<float>(lm.nasion[1]),      static_cast<float>(lm.nasion[2])};
   to_head_frame(frame, points);
   EXPECT_NEAR(points[0], 40, 1e-4);
   EXPECT_NEAR(points[1], 0, 1e-4);

@@ -27,8 +27,7 @@ struct OpenedModel {
     if (contents != nullptr) {
       EXPECT_EQ(ssm::model::serialize_model(*contents, &bytes, diag), Status::kOk);
     } else {
-      const std::string path =
-          std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm";
+      const std::string path = std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm";
       EXPECT_EQ(ssm::model::read_file_bytes(path, &bytes, diag), Status::kOk) << diag.message();
     }
     EXPECT_EQ(ssm::model::open_model_view(bytes, &view, diag), Status::kOk) << diag.message();

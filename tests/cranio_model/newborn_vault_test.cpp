@@ -71,9 +71,9 @@ TEST(NewbornVault, BadInputsAreRefusedByName) {
 TEST(GrowthCurve, ReadsTheTableAndInterpolates) {
   GrowthCurve icv;
   ssm::Diagnostics diag;
-  ASSERT_EQ(ssm::cranio_model::read_growth_curve(data("infant-normative-growth/ICV.csv"), &icv,
-                                                 diag),
-            Status::kOk)
+  ASSERT_EQ(
+      ssm::cranio_model::read_growth_curve(data("infant-normative-growth/ICV.csv"), &icv, diag),
+      Status::kOk)
       << diag.message();
   ASSERT_EQ(icv.age_years.size(), 101u);
   // The file's first two rows: 0, 377.81, 333.93 and 0.1, 492.62, 439.45.
@@ -110,12 +110,11 @@ TEST(NewbornVault, DefaultModelFitsTheRealVaultAtEveryAgeWithin3SdAnd1Mm) {
   GrowthCurve icv, ci;
   ASSERT_EQ(ssm::cranio_model::read_newborn_vault(data("infant-newborn-vault"), 4, &vault, diag),
             Status::kOk);
-  ASSERT_EQ(ssm::cranio_model::read_growth_curve(data("infant-normative-growth/ICV.csv"), &icv,
-                                                 diag),
-            Status::kOk);
   ASSERT_EQ(
-      ssm::cranio_model::read_growth_curve(data("infant-normative-growth/CI.csv"), &ci, diag),
+      ssm::cranio_model::read_growth_curve(data("infant-normative-growth/ICV.csv"), &icv, diag),
       Status::kOk);
+  ASSERT_EQ(ssm::cranio_model::read_growth_curve(data("infant-normative-growth/CI.csv"), &ci, diag),
+            Status::kOk);
   std::vector<ssm::cranio_model::VaultAgeCheck> rows;
   ASSERT_EQ(ssm::cranio_model::check_against_newborn_vault(view, vault, icv, ci, {}, &rows, diag),
             Status::kOk)
@@ -150,19 +149,20 @@ TEST(NewbornVault, TheModelsOwnMeanShapePassesTheCheckAtEveryAge) {
   const double angle = 8 * M_PI / 180;
   for (size_t i = 0; i < vault.mesh.positions.size(); i += 3) {
     const double y = vault.mesh.positions[i + 1], z = vault.mesh.positions[i + 2];
-    vault.mesh.positions[i + 1] = static_cast<float>(std::cos(angle) * y - std::sin(angle) * z - 40);
-    vault.mesh.positions[i + 2] = static_cast<float>(std::sin(angle) * y + std::cos(angle) * z - 25);
+    vault.mesh.positions[i + 1] =
+        static_cast<float>(std::cos(angle) * y - std::sin(angle) * z - 40);
+    vault.mesh.positions[i + 2] =
+        static_cast<float>(std::sin(angle) * y + std::cos(angle) * z - 25);
   }
   const uint32_t nasion = view.find_landmark("nasion");
   ASSERT_NE(nasion, ssm::model::ModelView::kNotFound);
   view.landmark_position(nasion, vault.mesh.positions, vault.nasion);
   GrowthCurve icv, ci;
-  ASSERT_EQ(ssm::cranio_model::read_growth_curve(data("infant-normative-growth/ICV.csv"), &icv,
-                                                 diag),
-            Status::kOk);
   ASSERT_EQ(
-      ssm::cranio_model::read_growth_curve(data("infant-normative-growth/CI.csv"), &ci, diag),
+      ssm::cranio_model::read_growth_curve(data("infant-normative-growth/ICV.csv"), &icv, diag),
       Status::kOk);
+  ASSERT_EQ(ssm::cranio_model::read_growth_curve(data("infant-normative-growth/CI.csv"), &ci, diag),
+            Status::kOk);
   ssm::cranio_model::VaultCheckOptions options;
   options.ages_months = {0, 12};
   std::vector<ssm::cranio_model::VaultAgeCheck> rows;
@@ -183,8 +183,7 @@ TEST(NewbornVault, TheModelsOwnMeanShapePassesTheCheckAtEveryAge) {
     EXPECT_LT(row.model_nasion_to_vault_nasion_mm, 0.1);
     EXPECT_LT(row.mean_vault_to_model_mm, 0.01);
     EXPECT_LT(row.mean_nasion_to_vault_nasion_mm, 0.01);
-    EXPECT_NEAR(row.vault.nasion_occiput_over_length, row.fitted.nasion_occiput_over_length,
-                1e-3);
+    EXPECT_NEAR(row.vault.nasion_occiput_over_length, row.fitted.nasion_occiput_over_length, 1e-3);
     EXPECT_NEAR(row.vault.cephalic_index, row.fitted.cephalic_index, 0.01);
   }
   // The scale follows the volume curve: 12-month boys against birth.

@@ -69,10 +69,10 @@ TEST_F(DefaultModel, OpensAndMakesATemplateWithoutAllocation) {
   {
     ssm::test::AllocationCounter counter;
     for (int round = 0; round < 3; ++round) {
-      ASSERT_EQ(ssm_template_from_measurements(model, skin, nullptr, weights.data(), d,
-                                               vertices.data(), vertices.size(), sd.data(),
-                                               sd.size(), &result),
-                SSM_OK);
+      ASSERT_EQ(
+          ssm_template_from_measurements(model, skin, nullptr, weights.data(), d, vertices.data(),
+                                         vertices.size(), sd.data(), sd.size(), &result),
+          SSM_OK);
     }
     EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();
   }

@@ -96,10 +96,12 @@ double asd(std::span<const float> a_positions, std::span<const uint32_t> a_trian
       query::surface_distance_scratch_bytes(va, vb));
   Arena arena(memory.data(), memory.size());
   query::TriangleScene scene_a, scene_b;
-  EXPECT_EQ(scene_a.build(device, a_positions.data(), va, a_triangles.data(), ta, options, arena,
-                          diag), Status::kOk);
-  EXPECT_EQ(scene_b.build(device, b.positions.data(), vb, b.triangles.data(), tb, options, arena,
-                          diag), Status::kOk);
+  EXPECT_EQ(
+      scene_a.build(device, a_positions.data(), va, a_triangles.data(), ta, options, arena, diag),
+      Status::kOk);
+  EXPECT_EQ(
+      scene_b.build(device, b.positions.data(), vb, b.triangles.data(), tb, options, arena, diag),
+      Status::kOk);
   query::SurfaceDistanceReport report;
   EXPECT_EQ(query::surface_distance(scene_a, scene_b, {}, arena, &report, diag), Status::kOk);
   return report.average_symmetric;
@@ -110,7 +112,7 @@ TEST(FitPrior, ModelNoiseIsTheMeanDiscardedVariance) {
   const float variances[3] = {400.0f, 100.0f, 25.0f};
   view.variances = variances;
   view.mode_count = 3;
-  view.training_shape_count = 20;         // 19 directions, 3 kept, 16 discarded
+  view.training_shape_count = 20;          // 19 directions, 3 kept, 16 discarded
   view.total_variance = 525.0 + 16 * 4.0;  // discarded: 16 directions of variance 4
   EXPECT_NEAR(model_noise_sd_mm(view), 2.0, 1e-12);
   view.total_variance = 525.0;  // nothing discarded
@@ -147,15 +149,27 @@ struct Case {
 TEST(FitDefaults, PathologyRoiFitsConvergeWithinTheTemplateBound) {
   using P = cranio::Pathology;
   std::vector<Case> cases = {
-      {"anterior_plagiocephaly_00_of_0006", 6, P::kAnteriorPlagiocephaly, 0,
+      {"anterior_plagiocephaly_00_of_0006",
+       6,
+       P::kAnteriorPlagiocephaly,
+       0,
        {"left_upper", "right_upper"}},
-      {"anterior_plagiocephaly_01_of_0007", 7, P::kAnteriorPlagiocephaly, 1,
+      {"anterior_plagiocephaly_01_of_0007",
+       7,
+       P::kAnteriorPlagiocephaly,
+       1,
        {"left_upper", "right_upper"}},
       {"trigonocephaly_00_of_0002", 2, P::kTrigonocephaly, 0, {"left_upper", "right_upper"}},
       {"trigonocephaly_01_of_0003", 3, P::kTrigonocephaly, 1, {"left_upper", "right_upper"}},
-      {"posterior_plagiocephaly_00_of_0008", 8, P::kPosteriorPlagiocephaly, 0,
+      {"posterior_plagiocephaly_00_of_0008",
+       8,
+       P::kPosteriorPlagiocephaly,
+       0,
        {"left_orbital", "right_orbital"}},
-      {"posterior_plagiocephaly_01_of_0009", 9, P::kPosteriorPlagiocephaly, 1,
+      {"posterior_plagiocephaly_01_of_0009",
+       9,
+       P::kPosteriorPlagiocephaly,
+       1,
        {"left_orbital", "right_orbital"}},
   };
   if (test::kSanitized) cases.resize(2);
@@ -168,7 +182,8 @@ TEST(FitDefaults, PathologyRoiFitsConvergeWithinTheTemplateBound) {
     SurfaceFitReport report;
     Diagnostics diag;
     EXPECT_EQ(fit_surface(view, skull.mesh.view(), options, &weights, &fitted, &report, diag),
-              Status::kOk) << c.name << ": " << diag.message();
+              Status::kOk)
+        << c.name << ": " << diag.message();
     EXPECT_TRUE(report.converged) << c.name;
     EXPECT_EQ(report.verdict, FitVerdict::kPlausible) << c.name;
     EXPECT_LT(report.mahalanobis, kDefaultMaxMahalanobis) << c.name;
@@ -201,24 +216,26 @@ TEST(FitDefaults, BeyondTheBoundAShapeIsRefusedOrConstrained) {
 
   options.mahalanobis_policy = MahalanobisPolicy::kConstrain;
   ASSERT_EQ(fit_surface(view, skull.mesh.view(), options, &weights, &fitted, &report, diag),
-            Status::kOk) << diag.message();
+            Status::kOk)
+      << diag.message();
   EXPECT_EQ(report.verdict, FitVerdict::kConstrained);
   EXPECT_LE(report.mahalanobis, bound);
   EXPECT_GT(report.constrain_steps, 0u);
   EXPECT_NEAR(report.noise_sd_mm,
               model_noise_sd_mm(view) * std::pow(std::sqrt(2.0), report.constrain_steps), 1e-9);
-  std::printf("refused at %.2f SD; constrained to %.2f SD (bound %.2f) at noise %.2f mm after %u "
-              "steps\n", refused_distance, report.mahalanobis, bound, report.noise_sd_mm,
-              report.constrain_steps);
+  std::printf(
+      "refused at %.2f SD; constrained to %.2f SD (bound %.2f) at noise %.2f mm after %u "
+      "steps\n",
+      refused_distance, report.mahalanobis, bound, report.noise_sd_mm, report.constrain_steps);
 
   // An explicit bound above the refused distance lets the same fit through as plausible.
   options.mahalanobis_policy = MahalanobisPolicy::kRefuse;
   options.max_mahalanobis = refused_distance + 0.5;
   EXPECT_EQ(fit_surface(view, skull.mesh.view(), options, &weights, &fitted, &report, diag),
-            Status::kOk) << diag.message();
+            Status::kOk)
+      << diag.message();
   EXPECT_EQ(report.verdict, FitVerdict::kPlausible);
 }
-
 
 Eigen::Vector3d landmark(const cranio::Instance& skull, const char* name) {
   for (const cranio::Landmark& l : skull.landmarks) {
@@ -307,19 +324,23 @@ void fit_skin(const SkinScan& scan, double* with_skin, double* without) {
   SurfaceFitOptions options;
   options.skin = true;
   EXPECT_EQ(fit_surface(view, scan.skin.view(), options, &weights, &fitted, &report, diag),
-            Status::kOk) << diag.message();
+            Status::kOk)
+      << diag.message();
   *with_skin = fitted.empty() ? INFINITY : asd(fitted, view.triangles, scan.bone.mesh);
   options.skin = false;
   EXPECT_EQ(fit_surface(view, scan.skin.view(), options, &weights, &fitted, &report, diag),
-            Status::kOk) << diag.message();
+            Status::kOk)
+      << diag.message();
   *without = fitted.empty() ? INFINITY : asd(fitted, view.triangles, scan.bone.mesh);
 }
 
 TEST(FitSkin, TheBoneTemplateLiesUnderASkinScan) {
   double with_skin = 0, without = 0;
   fit_skin(skin_scan(false), &with_skin, &without);
-  std::printf("skin scan: bone template %.3f mm mean symmetric distance from the true bone with "
-              "--skin, %.3f mm without\n", with_skin, without);
+  std::printf(
+      "skin scan: bone template %.3f mm mean symmetric distance from the true bone with "
+      "--skin, %.3f mm without\n",
+      with_skin, without);
   EXPECT_LT(with_skin, 1.0);
   EXPECT_GT(without, 2.0);
 }
@@ -331,8 +352,10 @@ TEST(FitSkin, TheBoneTemplateLiesUnderASkinScan) {
 TEST(FitSkin, TheBoneTemplateLiesUnderASkinScanWithFaceAndEars) {
   double with_skin = 0, without = 0;
   fit_skin(skin_scan(true), &with_skin, &without);
-  std::printf("skin scan with face and ears: bone template %.3f mm mean symmetric distance from "
-              "the true bone with --skin\n", with_skin);
+  std::printf(
+      "skin scan with face and ears: bone template %.3f mm mean symmetric distance from "
+      "the true bone with --skin\n",
+      with_skin);
   EXPECT_LT(with_skin, 1.0);
 }
 

@@ -236,8 +236,8 @@ TEST(FitPlausibility, TheAbiRefusesFlagsOtherThanZeroOrOne) {
   ssm_fit_options options;
   ASSERT_EQ(ssm_fit_options_default(&options), SSM_OK);
   options.estimate_scale = 7;
-  EXPECT_EQ(ssm_fit_surface(opened.model, target.data(), target.size() / 3, nullptr, 0, nullptr,
-                            0, &options, weights.data(), d, nullptr, 0, nullptr),
+  EXPECT_EQ(ssm_fit_surface(opened.model, target.data(), target.size() / 3, nullptr, 0, nullptr, 0,
+                            &options, weights.data(), d, nullptr, 0, nullptr),
             SSM_ERROR_INVALID_ARGUMENT);
   EXPECT_TRUE(contains(ssm_last_error(opened.context),
                        "option ssm_fit_options.estimate_scale is 7 (must be 0 or 1)"))
@@ -340,9 +340,9 @@ TEST(FitPlausibility, SsmkitFitRefusesAndWritesNothing) {
     const std::string target = dir + "/" + c.name + ".ply";
     write_cloud(target, c.points);
     const std::string out = dir + "/" + c.name + ".stl", report = dir + "/" + c.name + ".json";
-    const test::CliResult run = test::ssmkit(
-        dir, "fit --model '" + model + "' --target '" + target + "' --out '" + out +
-                 "' --report '" + report + "'");
+    const test::CliResult run =
+        test::ssmkit(dir, "fit --model '" + model + "' --target '" + target + "' --out '" + out +
+                              "' --report '" + report + "'");
     EXPECT_NE(run.exit_code, 0) << c.name;
     EXPECT_TRUE(contains(run.err, c.fragment)) << c.name << ": " << run.err;
     EXPECT_FALSE(test::exists(out)) << c.name;
@@ -357,8 +357,7 @@ TEST(FitPlausibility, SsmkitFitRefusesTheFemurOnTheCranialModel) {
   ASSERT_FALSE(femur.empty()) << "no femur.off: scripts/setup installs libcgal-demo";
   const std::string dir = test::cli_scratch("FitPlausibility");
   const std::string out = dir + "/femur.stl";
-  const test::CliResult run =
-      test::ssmkit(dir, "fit --target '" + femur + "' --out '" + out + "'");
+  const test::CliResult run = test::ssmkit(dir, "fit --target '" + femur + "' --out '" + out + "'");
   EXPECT_NE(run.exit_code, 0) << run.out;
   EXPECT_TRUE(contains(run.err, "outside the plausible band [0.5, 2]")) << run.err;
   EXPECT_FALSE(test::exists(out));

@@ -25,18 +25,19 @@ struct HeadModel {
 inline HeadModel head_model(bool with_landmarks = true, int level = 4, int extra_modes = 0) {
   const test::SimpleMesh sphere = test::icosphere(level, 1.0);  // level 4: 2562 vertices
   const Eigen::Index m = sphere.vertex_count();
-  Eigen::Matrix3Xd unit = Eigen::Map<const Eigen::Matrix3Xf>(sphere.positions.data(), 3, m).cast<double>();
+  Eigen::Matrix3Xd unit =
+      Eigen::Map<const Eigen::Matrix3Xf>(sphere.positions.data(), 3, m).cast<double>();
   Eigen::Matrix3Xd mean = Eigen::Vector3d(72, 60, 58).asDiagonal() * unit;
   mean.row(2).array() += 12;
   const int modes_count = 5 + extra_modes;
   Eigen::MatrixXd fields(3 * m, modes_count);
   for (Eigen::Index j = 0; j < m; ++j) {
     const Eigen::Vector3d p = unit.col(j);
-    fields.block<3, 1>(3 * j, 0) = Eigen::Vector3d(p.x(), 0, 0);             // length
-    fields.block<3, 1>(3 * j, 1) = Eigen::Vector3d(0, p.y(), 0);             // width
-    fields.block<3, 1>(3 * j, 2) = Eigen::Vector3d(0, 0, p.z());             // height
-    fields.block<3, 1>(3 * j, 3) = std::exp(-3 * (1 - p.x())) * p;           // frontal bossing
-    fields.block<3, 1>(3 * j, 4) = Eigen::Vector3d(0, p.x() * p.y(), 0);     // asymmetry
+    fields.block<3, 1>(3 * j, 0) = Eigen::Vector3d(p.x(), 0, 0);          // length
+    fields.block<3, 1>(3 * j, 1) = Eigen::Vector3d(0, p.y(), 0);          // width
+    fields.block<3, 1>(3 * j, 2) = Eigen::Vector3d(0, 0, p.z());          // height
+    fields.block<3, 1>(3 * j, 3) = std::exp(-3 * (1 - p.x())) * p;        // frontal bossing
+    fields.block<3, 1>(3 * j, 4) = Eigen::Vector3d(0, p.x() * p.y(), 0);  // asymmetry
     for (int e = 0; e < extra_modes; ++e) {  // smooth radial ripples, for larger benchmarks
       fields.block<3, 1>(3 * j, 5 + e) =
           std::sin((e + 1) * p.x() + 0.7 * e * p.y() + 0.3 * e * p.z()) * p;
@@ -51,7 +52,8 @@ inline HeadModel head_model(bool with_landmarks = true, int level = 4, int extra
   model::ModelContents& c = out.contents;
   c.point_count = static_cast<uint32_t>(m);
   for (Eigen::Index i = 0; i < 3 * m; ++i) c.mean.push_back(static_cast<float>(mean.data()[i]));
-  for (Eigen::Index i = 0; i < modes.size(); ++i) c.modes.push_back(static_cast<float>(modes.data()[i]));
+  for (Eigen::Index i = 0; i < modes.size(); ++i)
+    c.modes.push_back(static_cast<float>(modes.data()[i]));
   double total = 0;
   for (double s : sd) {
     c.variances.push_back(static_cast<float>(s * s));
@@ -66,10 +68,13 @@ inline HeadModel head_model(bool with_landmarks = true, int level = 4, int extra
     return static_cast<uint32_t>(best);
   };
   if (with_landmarks) {
-    c.landmarks.push_back({"porion_left", model::LandmarkKind::kVertex, nearest({-5, 60, 0}), {1, 0, 0}});
-    c.landmarks.push_back({"porion_right", model::LandmarkKind::kVertex, nearest({-5, -60, 0}), {1, 0, 0}});
+    c.landmarks.push_back(
+        {"porion_left", model::LandmarkKind::kVertex, nearest({-5, 60, 0}), {1, 0, 0}});
+    c.landmarks.push_back(
+        {"porion_right", model::LandmarkKind::kVertex, nearest({-5, -60, 0}), {1, 0, 0}});
     c.landmarks.push_back({"nasion", model::LandmarkKind::kVertex, nearest({72, 0, 5}), {1, 0, 0}});
-    c.landmarks.push_back({"occiput", model::LandmarkKind::kVertex, nearest({-72, 0, 10}), {1, 0, 0}});
+    c.landmarks.push_back(
+        {"occiput", model::LandmarkKind::kVertex, nearest({-72, 0, 10}), {1, 0, 0}});
   }
   c.metadata = {{"builder", "measurement fit test"}};
   Diagnostics diag;

@@ -22,14 +22,15 @@
 namespace ssm::fit {
 namespace {
 
-using testing::HeadModel;
 using testing::head_model;
+using testing::HeadModel;
 
 Eigen::Matrix3Xd instance(const model::ModelView& view, const Eigen::VectorXd& b, double scale) {
   const Eigen::Index m = view.point_count;
   Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXf>(view.mean.data(), 3 * m).cast<double>();
   for (Eigen::Index k = 0; k < b.size(); ++k) {
-    x += b(k) * Eigen::Map<const Eigen::VectorXf>(view.modes.data() + k * 3 * m, 3 * m).cast<double>();
+    x += b(k) *
+         Eigen::Map<const Eigen::VectorXf>(view.modes.data() + k * 3 * m, 3 * m).cast<double>();
   }
   return scale * Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, m);
 }
@@ -51,8 +52,8 @@ Eigen::Vector3d brute_force_measurements(const model::ModelView& view, const Eig
   const Eigen::Vector3d origin = (left + right) / 2;
   Eigen::Vector3d up = (left - right).cross(nasion - origin).normalized();
   const Eigen::VectorXd heights = up.transpose() * (x.colwise() - origin);
-  const double height = heights.maxCoeff() >= -heights.minCoeff() ? heights.maxCoeff()
-                                                                    : -heights.minCoeff();
+  const double height =
+      heights.maxCoeff() >= -heights.minCoeff() ? heights.maxCoeff() : -heights.minCoeff();
   return {(left - right).norm(), (nasion - occiput).norm(), height};
 }
 
@@ -91,7 +92,8 @@ TEST(MeasurementFit, TemplateReproducesTheMeasurementsAndBeatsTheMean) {
     std::vector<float> vertices(3 * model.view.point_count);
     ASSERT_EQ(f.fitter.vertices(vertices, diag), Status::kOk);
     const Eigen::Matrix3Xd fitted =
-        Eigen::Map<const Eigen::Matrix3Xf>(vertices.data(), 3, model.view.point_count).cast<double>();
+        Eigen::Map<const Eigen::Matrix3Xf>(vertices.data(), 3, model.view.point_count)
+            .cast<double>();
     const Eigen::Vector3d measured = brute_force_measurements(model.view, fitted);
     for (int i = 0; i < 3; ++i) {
       EXPECT_NEAR(measured(i), bone(i), 0.05) << measurement_name(i) << " case " << n;

@@ -130,9 +130,8 @@ struct Fitter {
 
 model::ModelView shipped_model(std::vector<std::byte>* bytes) {
   Diagnostics diag;
-  EXPECT_EQ(model::read_file_bytes(std::string(SSM_SOURCE_DIR) +
-                                       "/data/models/infant-neurocranium.ssm",
-                                   bytes, diag),
+  EXPECT_EQ(model::read_file_bytes(
+                std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm", bytes, diag),
             Status::kOk)
       << diag.message();
   model::ModelView view;
@@ -215,8 +214,8 @@ TEST(MeasurementSetSweep, EverySubsetEndsInATemplateOrANamedRefusal) {
         EXPECT_TRUE(names_the_reason(diag.message())) << diag.message();
         continue;
       }
-      ASSERT_EQ(status, Status::kOk) << "subset " << mask << " vector " << n << ": "
-                                     << diag.message();
+      ASSERT_EQ(status, Status::kOk)
+          << "subset " << mask << " vector " << n << ": " << diag.message();
       ++ok;
       iterations.push_back(report.iterations);
       EXPECT_TRUE(report.converged);
@@ -245,14 +244,14 @@ TEST(MeasurementSetSweep, EverySubsetEndsInATemplateOrANamedRefusal) {
   std::sort(iterations.begin(), iterations.end());
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("[ sweep    ] %d subsets x %zu vectors (every %zu-th): %zu solves, %zu "
-              "templates, %zu refused (%zu of them healthy skulls); iterations median %u p99 %u "
-              "max %u; %zu checked in full; solves %.1f s\n",
-              subsets, vectors.size(), kSanitized ? size_t{6} : size_t{1}, total, ok, refused,
-              skulls_refused,
-              iterations.empty() ? 0 : iterations[iterations.size() / 2],
-              iterations.empty() ? 0 : iterations[iterations.size() * 99 / 100],
-              iterations.empty() ? 0 : iterations.back(), checked, seconds);
+  std::printf(
+      "[ sweep    ] %d subsets x %zu vectors (every %zu-th): %zu solves, %zu "
+      "templates, %zu refused (%zu of them healthy skulls); iterations median %u p99 %u "
+      "max %u; %zu checked in full; solves %.1f s\n",
+      subsets, vectors.size(), kSanitized ? size_t{6} : size_t{1}, total, ok, refused,
+      skulls_refused, iterations.empty() ? 0 : iterations[iterations.size() / 2],
+      iterations.empty() ? 0 : iterations[iterations.size() * 99 / 100],
+      iterations.empty() ? 0 : iterations.back(), checked, seconds);
   EXPECT_EQ(subsets, 57);
   EXPECT_GT(checked, kSanitized ? 15u : 40u);
   // The generator's healthy skulls are what the model was built for: every subset of their
@@ -296,9 +295,10 @@ TEST(MeasurementSet, PosteriorUncertaintyFollowsWhatWasGiven) {
   const double thesis = sd_of({kPorionWidth, kNasionOcciput, kVertexHeight});
   const double precise = sd_of({kHeadCircumference, kHeadLength, kHeadBreadth}, 0.1);
   const double loose = sd_of({kHeadCircumference, kHeadLength, kHeadBreadth}, 5.0);
-  std::printf("[ posterior] mean posterior SD (mm): HC+L %.3f, HC+L+B %.3f, all six %.3f, "
-              "thesis three %.3f; HC+L+B at SD 0.1 %.3f, at SD 5 %.3f\n",
-              two, three, all, thesis, precise, loose);
+  std::printf(
+      "[ posterior] mean posterior SD (mm): HC+L %.3f, HC+L+B %.3f, all six %.3f, "
+      "thesis three %.3f; HC+L+B at SD 0.1 %.3f, at SD 5 %.3f\n",
+      two, three, all, thesis, precise, loose);
   EXPECT_LT(three, two);
   EXPECT_LT(all, three);
   EXPECT_LT(all, thesis);

@@ -92,7 +92,8 @@ Triple brute_force_measurements(const model::ModelView& view, const std::vector<
     ADD_FAILURE() << "no landmark " << name;
     return Eigen::Vector3d(0, 0, 0);
   };
-  const Eigen::Vector3d left = landmark(kLandmarkPorionLeft), right = landmark(kLandmarkPorionRight);
+  const Eigen::Vector3d left = landmark(kLandmarkPorionLeft),
+                        right = landmark(kLandmarkPorionRight);
   const Eigen::Vector3d nasion = landmark(kLandmarkNasion), occiput = landmark(kLandmarkOcciput);
   const Eigen::Vector3d origin = (left + right) / 2;
   const Eigen::Vector3d up = (left - right).cross(nasion - origin).normalized();
@@ -103,8 +104,7 @@ Triple brute_force_measurements(const model::ModelView& view, const std::vector<
     highest = std::max(highest, q.dot(up));
     lowest = std::min(lowest, q.dot(up));
   }
-  return {(left - right).norm(), (nasion - occiput).norm(),
-          highest >= -lowest ? highest : -lowest};
+  return {(left - right).norm(), (nasion - occiput).norm(), highest >= -lowest ? highest : -lowest};
 }
 
 uint32_t percentile(std::vector<uint32_t> values, double fraction) {
@@ -151,14 +151,15 @@ std::vector<Tally> sweep(const char* model_name, const model::ModelView& view,
         EXPECT_TRUE(names_the_reason(diag.message())) << diag.message();
         continue;
       }
-      EXPECT_EQ(status, Status::kOk) << model_name << " " << source.name << ": " << triple[0]
-                                     << " / " << triple[1] << " / " << triple[2] << " mm: "
-                                     << diag.message();
+      EXPECT_EQ(status, Status::kOk)
+          << model_name << " " << source.name << ": " << triple[0] << " / " << triple[1] << " / "
+          << triple[2] << " mm: " << diag.message();
       if (status != Status::kOk) continue;
       ++tally.ok;
       tally.iterations.push_back(report.iterations);
       EXPECT_TRUE(report.converged);
-      for (int i = 0; i < 3; ++i) EXPECT_LE(std::fabs(report.residual_mm[i]), options.max_residual_mm);
+      for (int i = 0; i < 3; ++i)
+        EXPECT_LE(std::fabs(report.residual_mm[i]), options.max_residual_mm);
       // Every 97th template (every 37th in the sanitizers' smaller sweep) is checked in full.
       if (tally.ok % (kSanitized ? 37 : 97) == 1) {
         // Oracle: the template re-measured over every vertex; and the same call again gives
@@ -167,7 +168,8 @@ std::vector<Tally> sweep(const char* model_name, const model::ModelView& view,
         const Triple measured = brute_force_measurements(view, vertices);
         for (int i = 0; i < 3; ++i) {
           EXPECT_NEAR(measured[i], report.fitted_mm[i], 2e-3) << measurement_name(i);
-          EXPECT_NEAR(measured[i], triple[i], options.max_residual_mm + 2e-3) << measurement_name(i);
+          EXPECT_NEAR(measured[i], triple[i], options.max_residual_mm + 2e-3)
+              << measurement_name(i);
         }
         MeasurementFitReport second;
         EXPECT_EQ(fitter.solve(triple.data(), options, again, &second, diag), Status::kOk);
@@ -176,12 +178,13 @@ std::vector<Tally> sweep(const char* model_name, const model::ModelView& view,
         ++checked;
       }
     }
-    std::printf("[ sweep    ] %s, %s: %zu triples, %zu templates, %zu refused (%.1f %%); "
-                "iterations min %u median %u p99 %u max %u\n",
-                model_name, source.name.c_str(), tally.total, tally.ok, tally.refused,
-                100.0 * static_cast<double>(tally.refused) / static_cast<double>(tally.total),
-                percentile(tally.iterations, 0), percentile(tally.iterations, 0.5),
-                percentile(tally.iterations, 0.99), percentile(tally.iterations, 1));
+    std::printf(
+        "[ sweep    ] %s, %s: %zu triples, %zu templates, %zu refused (%.1f %%); "
+        "iterations min %u median %u p99 %u max %u\n",
+        model_name, source.name.c_str(), tally.total, tally.ok, tally.refused,
+        100.0 * static_cast<double>(tally.refused) / static_cast<double>(tally.total),
+        percentile(tally.iterations, 0), percentile(tally.iterations, 0.5),
+        percentile(tally.iterations, 0.99), percentile(tally.iterations, 1));
     tallies.push_back(std::move(tally));
   }
   EXPECT_GT(checked, 10u);
@@ -201,7 +204,8 @@ TEST(MeasurementSweep, EveryTripleEndsInATemplateOrANamedRefusal) {
   // keep the test fast (the measurements barely depend on it).
   const uint32_t main_count = kSanitized ? 40 : 200;
   const uint32_t extra_count = kSanitized ? 20 : 100;
-  Source skulls{"healthy skulls (seeds 11, 12, 13)", population_measurements(11, main_count, 40, 52)};
+  Source skulls{"healthy skulls (seeds 11, 12, 13)",
+                population_measurements(11, main_count, 40, 52)};
   for (uint64_t seed : {12u, 13u}) {
     for (const Triple& t : population_measurements(seed, extra_count, 20, 26)) {
       skulls.triples.push_back(t);
@@ -246,10 +250,10 @@ TEST(MeasurementSweep, EveryTripleEndsInATemplateOrANamedRefusal) {
 
   Diagnostics diag;
   std::vector<std::byte> shipped;
-  ASSERT_EQ(model::read_file_bytes(std::string(SSM_SOURCE_DIR) +
-                                       "/data/models/infant-neurocranium.ssm",
-                                   &shipped, diag),
-            Status::kOk)
+  ASSERT_EQ(
+      model::read_file_bytes(std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm",
+                             &shipped, diag),
+      Status::kOk)
       << diag.message();
   const model::ModelView full = open_or_fail(shipped);
   ASSERT_GT(full.mode_count, 5u);

@@ -65,11 +65,13 @@ Target target(const ssm::model::ModelView& view) {
     out.weights.push_back(static_cast<float>((k % 2 ? -0.7 : 0.9) * std::sqrt(view.variances[k])));
   }
   out.transform.scale = 1.0;  // rigid: the head model's stretch modes can trade against scale
-  out.transform.rotation = Eigen::AngleAxisd(-0.2, Eigen::Vector3d(1, 0.5, 0).normalized()).toRotationMatrix();
+  out.transform.rotation =
+      Eigen::AngleAxisd(-0.2, Eigen::Vector3d(1, 0.5, 0).normalized()).toRotationMatrix();
   out.transform.translation = Eigen::Vector3d(-4, 10, 30);
   out.points.resize(3 * size_t{view.point_count});
   ssm::Diagnostics diag;
-  EXPECT_EQ(ssm::model::model_instance(view, out.weights, out.transform, out.points, diag), ssm::Status::kOk);
+  EXPECT_EQ(ssm::model::model_instance(view, out.weights, out.transform, out.points, diag),
+            ssm::Status::kOk);
   return out;
 }
 
@@ -91,11 +93,11 @@ TEST(SurfaceFitAbi, ScanFitInFixedMemoryWithoutAllocation) {
     for (int round = 0; round < 2; ++round) {
       // A mesh target, then the same instance as a bare point cloud.
       const size_t triangles = round == 0 ? view.triangle_count() : 0;
-      ASSERT_EQ(ssm_fit_surface(opened.model, truth.points.data(), m,
-                                round == 0 ? view.triangles.data() : nullptr, triangles, nullptr,
-                                0, &options, weights.data(), d, vertices.data(), vertices.size(),
-                                &result),
-                SSM_OK)
+      ASSERT_EQ(
+          ssm_fit_surface(opened.model, truth.points.data(), m,
+                          round == 0 ? view.triangles.data() : nullptr, triangles, nullptr, 0,
+                          &options, weights.data(), d, vertices.data(), vertices.size(), &result),
+          SSM_OK)
           << ssm_last_error(opened.context);
       for (uint32_t k = 0; k < d; ++k) {
         ASSERT_NEAR(weights[k], truth.weights[k], 1e-3 * std::sqrt(view.variances[k])) << round;
@@ -105,10 +107,12 @@ TEST(SurfaceFitAbi, ScanFitInFixedMemoryWithoutAllocation) {
   }
   EXPECT_EQ(result.converged, 1u);
   EXPECT_NEAR(result.transform.scale, truth.transform.scale, 1e-4);
-  for (int c = 0; c < 3; ++c) EXPECT_NEAR(result.transform.translation[c], truth.transform.translation[c], 1e-2);
+  for (int c = 0; c < 3; ++c)
+    EXPECT_NEAR(result.transform.translation[c], truth.transform.translation[c], 1e-2);
   EXPECT_LT(result.max_symmetric, 1e-3);
   double worst = 0;
-  for (size_t i = 0; i < vertices.size(); ++i) worst = std::max(worst, double{std::fabs(vertices[i] - truth.points[i])});
+  for (size_t i = 0; i < vertices.size(); ++i)
+    worst = std::max(worst, double{std::fabs(vertices[i] - truth.points[i])});
   EXPECT_LT(worst, 1e-3);
   // Optional outputs left out, default options.
   ASSERT_EQ(ssm_fit_surface(opened.model, truth.points.data(), m, nullptr, 0, nullptr, 0, nullptr,
@@ -143,7 +147,8 @@ TEST(SurfaceFitAbi, ContextThreadsGiveTheSameFitToTheBit) {
     const Target truth = target(view);
     // A noisy target (every model vertex moved a little), so the fit takes several alternations.
     std::vector<float> noisy = truth.points;
-    for (size_t i = 0; i < noisy.size(); ++i) noisy[i] += 0.05f * std::sin(0.7f * static_cast<float>(i));
+    for (size_t i = 0; i < noisy.size(); ++i)
+      noisy[i] += 0.05f * std::sin(0.7f * static_cast<float>(i));
     std::vector<float> weights(d), vertices(3 * size_t{m});
     ssm_fit_result result;
     result.struct_size = sizeof result;
@@ -154,8 +159,8 @@ TEST(SurfaceFitAbi, ContextThreadsGiveTheSameFitToTheBit) {
                                 vertices.data(), vertices.size(), &result),
                 SSM_OK)
           << ssm_last_error(opened.context);
-      EXPECT_EQ(counter.allocations(), 0u) << threads << " threads, "
-                                           << ssm::test::allocation_counter_mechanism();
+      EXPECT_EQ(counter.allocations(), 0u)
+          << threads << " threads, " << ssm::test::allocation_counter_mechanism();
     }
     EXPECT_GT(result.iterations, 1u);
     if (threads == 1) {
@@ -188,7 +193,8 @@ TEST(SurfaceFitAbi, ErrorsNameTheProblem) {
                             weights.data(), d, nullptr, 0, nullptr),
             SSM_ERROR_BUFFER_TOO_SMALL);
   EXPECT_NE(error().find("the target has 2562 points, the model was opened for at most 1000"),
-            std::string::npos) << error();
+            std::string::npos)
+      << error();
   for (float w : weights) ASSERT_EQ(w, -7.0f);
   const uint32_t n = 900;
   EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), 0, nullptr, 0, nullptr, 0, nullptr,
@@ -202,8 +208,8 @@ TEST(SurfaceFitAbi, ErrorsNameTheProblem) {
             SSM_ERROR_NON_FINITE);
   EXPECT_NE(error().find("point 17"), std::string::npos) << error();
   std::vector<uint8_t> roi(m - 1, 1);
-  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), n, nullptr, 0, roi.data(), roi.size(),
-                            nullptr, weights.data(), d, nullptr, 0, nullptr),
+  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), n, nullptr, 0, roi.data(),
+                            roi.size(), nullptr, weights.data(), d, nullptr, 0, nullptr),
             SSM_ERROR_INVALID_ARGUMENT);
   EXPECT_NE(error().find("roi_count"), std::string::npos) << error();
   const uint32_t out_of_range[3] = {0, 1, n};
@@ -248,17 +254,18 @@ TEST(SurfaceFitAbi, ErrorsNameTheProblem) {
   ssm_model_open_options_default(&zero);
   zero.max_fit_points = 0;
   zero.max_fit_triangles = 0;
-  ASSERT_EQ(ssm_model_memory_required(opened.head.bytes.data(), opened.head.bytes.size(), &plain), SSM_OK);
-  ASSERT_EQ(ssm_model_memory_required_with_options(opened.head.bytes.data(), opened.head.bytes.size(),
-                                                   &zero, &none),
+  ASSERT_EQ(ssm_model_memory_required(opened.head.bytes.data(), opened.head.bytes.size(), &plain),
+            SSM_OK);
+  ASSERT_EQ(ssm_model_memory_required_with_options(opened.head.bytes.data(),
+                                                   opened.head.bytes.size(), &zero, &none),
             SSM_OK);
   EXPECT_EQ(plain, none);
   ssm_model_open_options defaults;
   ssm_model_open_options_default(&defaults);
   EXPECT_EQ(defaults.max_fit_points, SSM_FIT_DEFAULT_MAX_POINTS);
   size_t with_default = 0;
-  ASSERT_EQ(ssm_model_memory_required_with_options(opened.head.bytes.data(), opened.head.bytes.size(),
-                                                   nullptr, &with_default),
+  ASSERT_EQ(ssm_model_memory_required_with_options(
+                opened.head.bytes.data(), opened.head.bytes.size(), nullptr, &with_default),
             SSM_OK);
   EXPECT_GT(with_default, plain + size_t{SSM_FIT_DEFAULT_MAX_POINTS} * 16);
   Opened without(0, 0);

@@ -21,8 +21,8 @@ namespace ssm::fit {
 namespace {
 
 struct Truth {
-  TriangleMesh mesh;            // the target: the posed instance, each triangle split in four
-  Eigen::Matrix3Xd vertices;    // the posed instance on the model's vertices
+  TriangleMesh mesh;          // the target: the posed instance, each triangle split in four
+  Eigen::Matrix3Xd vertices;  // the posed instance on the model's vertices
 };
 
 Truth posed_instance(const testing::HeadModel& head, uint64_t seed) {
@@ -43,7 +43,8 @@ Truth posed_instance(const testing::HeadModel& head, uint64_t seed) {
   // 1-to-4 split: the same surface, another tessellation.
   std::map<std::pair<uint32_t, uint32_t>, uint32_t> midpoint;
   for (Eigen::Index v = 0; v < m; ++v) {
-    for (int c = 0; c < 3; ++c) out.mesh.positions.push_back(static_cast<float>(out.vertices(c, v)));
+    for (int c = 0; c < 3; ++c)
+      out.mesh.positions.push_back(static_cast<float>(out.vertices(c, v)));
   }
   auto middle = [&](uint32_t a, uint32_t b) {
     const auto key = std::minmax(a, b);
@@ -57,7 +58,8 @@ Truth posed_instance(const testing::HeadModel& head, uint64_t seed) {
   for (size_t t = 0; t < view.triangles.size(); t += 3) {
     const uint32_t a = view.triangles[t], b = view.triangles[t + 1], c = view.triangles[t + 2];
     const uint32_t ab = middle(a, b), bc = middle(b, c), ca = middle(c, a);
-    out.mesh.triangles.insert(out.mesh.triangles.end(), {a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca});
+    out.mesh.triangles.insert(out.mesh.triangles.end(),
+                              {a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca});
   }
   return out;
 }
@@ -84,8 +86,12 @@ double asd(std::span<const float> a_positions, std::span<const uint32_t> a_trian
       query::surface_distance_scratch_bytes(va, vb));
   Arena arena(memory.data(), memory.size());
   query::TriangleScene scene_a, scene_b;
-  EXPECT_EQ(scene_a.build(device, a_positions.data(), va, a_triangles.data(), ta, options, arena, diag), Status::kOk);
-  EXPECT_EQ(scene_b.build(device, b.positions.data(), vb, b.triangles.data(), tb, options, arena, diag), Status::kOk);
+  EXPECT_EQ(
+      scene_a.build(device, a_positions.data(), va, a_triangles.data(), ta, options, arena, diag),
+      Status::kOk);
+  EXPECT_EQ(
+      scene_b.build(device, b.positions.data(), vb, b.triangles.data(), tb, options, arena, diag),
+      Status::kOk);
   query::SurfaceDistanceReport report;
   EXPECT_EQ(query::surface_distance(scene_a, scene_b, {}, arena, &report, diag), Status::kOk);
   return report.average_symmetric;
@@ -122,7 +128,8 @@ TEST(SurfaceFit, RegionOfInterestIgnoresThePathology) {
     const double w = std::exp(-(p - centre).squaredNorm() / (2 * 20.0 * 20.0));
     p += 9.0 * w * (p - middle).normalized();
     for (int c = 0; c < 3; ++c) pathological.positions[3 * v + c] = static_cast<float>(p[c]);
-    if (v < roi.size() && (healthy.vertices.col(static_cast<Eigen::Index>(v)) - centre).norm() < 55) {
+    if (v < roi.size() &&
+        (healthy.vertices.col(static_cast<Eigen::Index>(v)) - centre).norm() < 55) {
       roi[v] = 0;
     }
   }
@@ -131,18 +138,21 @@ TEST(SurfaceFit, RegionOfInterestIgnoresThePathology) {
   Diagnostics diag;
   SurfaceFitOptions options;
   options.roi = roi;
-  ASSERT_EQ(fit_surface(head.view, pathological.view(), options, &weights, &with_roi, &report, diag),
-            Status::kOk)
+  ASSERT_EQ(
+      fit_surface(head.view, pathological.view(), options, &weights, &with_roi, &report, diag),
+      Status::kOk)
       << diag.message();
-  ASSERT_EQ(fit_surface(head.view, pathological.view(), SurfaceFitOptions{}, &weights,
-                        &without_roi, &report, diag),
+  ASSERT_EQ(fit_surface(head.view, pathological.view(), SurfaceFitOptions{}, &weights, &without_roi,
+                        &report, diag),
             Status::kOk)
       << diag.message();
   const double input_error = asd(pathological.positions, pathological.triangles, healthy.mesh);
   const double roi_error = asd(with_roi, head.view.triangles, healthy.mesh);
   const double all_error = asd(without_roi, head.view.triangles, healthy.mesh);
-  std::printf("pathology fit, mean symmetric surface distance to the healthy shape: input %.3f mm, "
-              "fit with ROI %.3f mm, fit without ROI %.3f mm\n", input_error, roi_error, all_error);
+  std::printf(
+      "pathology fit, mean symmetric surface distance to the healthy shape: input %.3f mm, "
+      "fit with ROI %.3f mm, fit without ROI %.3f mm\n",
+      input_error, roi_error, all_error);
   EXPECT_LT(roi_error, 0.5 * input_error);
   EXPECT_LT(roi_error, all_error);
 }
@@ -156,8 +166,9 @@ TEST(SurfaceFit, FitsAPointCloud) {
   std::vector<float> weights, fitted;
   SurfaceFitReport report;
   Diagnostics diag;
-  ASSERT_EQ(fit_surface(head.view, cloud.view(), SurfaceFitOptions{}, &weights, &fitted, &report, diag),
-            Status::kOk)
+  ASSERT_EQ(
+      fit_surface(head.view, cloud.view(), SurfaceFitOptions{}, &weights, &fitted, &report, diag),
+      Status::kOk)
       << diag.message();
   EXPECT_LT(mean_vertex_error(fitted, truth.vertices), 0.5);
   EXPECT_LT(asd(fitted, head.view.triangles, truth.mesh), 0.1);
@@ -175,13 +186,15 @@ TEST(SurfaceFit, BadInputIsRefused) {
             Status::kInvalidArgument);
   EXPECT_NE(std::string(diag.message()).find("ROI"), std::string::npos);
   TriangleMesh empty;
-  EXPECT_EQ(fit_surface(head.view, empty.view(), SurfaceFitOptions{}, &weights, &fitted, nullptr, diag),
-            Status::kInvalidArgument);
+  EXPECT_EQ(
+      fit_surface(head.view, empty.view(), SurfaceFitOptions{}, &weights, &fitted, nullptr, diag),
+      Status::kInvalidArgument);
   EXPECT_NE(std::string(diag.message()).find("empty"), std::string::npos);
   TriangleMesh broken = truth.mesh;
   broken.positions[4] = NAN;
-  EXPECT_EQ(fit_surface(head.view, broken.view(), SurfaceFitOptions{}, &weights, &fitted, nullptr, diag),
-            Status::kNonFinite);
+  EXPECT_EQ(
+      fit_surface(head.view, broken.view(), SurfaceFitOptions{}, &weights, &fitted, nullptr, diag),
+      Status::kNonFinite);
 }
 
 }  // namespace

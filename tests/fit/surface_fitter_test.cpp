@@ -16,9 +16,9 @@ namespace ssm::fit {
 namespace {
 
 struct Posed {
-  std::vector<float> weights;        // the true b
-  model::Similarity transform;       // the true T
-  std::vector<float> points;         // T(mean + P b) on the model's vertices
+  std::vector<float> weights;   // the true b
+  model::Similarity transform;  // the true T
+  std::vector<float> points;    // T(mean + P b) on the model's vertices
 };
 
 // scale 1 for the exactness tests: the synthetic head model's three stretch modes span a
@@ -49,7 +49,8 @@ struct Kernel {
       : memory(SurfaceFitter::workspace_bytes(view, max_points, max_triangles)),
         arena(memory.data(), memory.size()) {
     Diagnostics diag;
-    EXPECT_EQ(fitter.init(view, max_points, max_triangles, arena, diag), Status::kOk) << diag.message();
+    EXPECT_EQ(fitter.init(view, max_points, max_triangles, arena, diag), Status::kOk)
+        << diag.message();
   }
 };
 
@@ -64,7 +65,8 @@ void expect_recovered(const model::ModelView& view, const Posed& truth,
     EXPECT_NEAR(weights[k], truth.weights[k], 1e-3 * std::sqrt(view.variances[k])) << "mode " << k;
   }
   double worst = 0;
-  for (size_t i = 0; i < fitted.size(); ++i) worst = std::max(worst, double{std::fabs(fitted[i] - truth.points[i])});
+  for (size_t i = 0; i < fitted.size(); ++i)
+    worst = std::max(worst, double{std::fabs(fitted[i] - truth.points[i])});
   EXPECT_LT(worst, 1e-3);
   EXPECT_LT(result.max_symmetric, 1e-3);
 }
@@ -84,8 +86,8 @@ TEST(SurfaceFitter, RecoversAnExactMeshTarget) {
   size_t allocations = 0;
   {
     test::AllocationCounter counter;
-    ASSERT_EQ(kernel.fitter.fit(truth.points, view.triangles, {}, options, weights, fitted,
-                                &result, diag),
+    ASSERT_EQ(kernel.fitter.fit(truth.points, view.triangles, {}, options, weights, fitted, &result,
+                                diag),
               Status::kOk)
         << diag.message();
     allocations = counter.allocations();
@@ -135,8 +137,8 @@ std::vector<float> scan_cloud(const model::ModelView& view, const Posed& truth, 
     double r1 = uniform(rng), r2 = uniform(rng);
     if (r1 + r2 > 1) r1 = 1 - r1, r2 = 1 - r2;
     for (int k = 0; k < 3; ++k) {
-      const double p = (1 - r1 - r2) * truth.points[3 * c[0] + k] + r1 * truth.points[3 * c[1] + k] +
-                       r2 * truth.points[3 * c[2] + k];
+      const double p = (1 - r1 - r2) * truth.points[3 * c[0] + k] +
+                       r1 * truth.points[3 * c[1] + k] + r2 * truth.points[3 * c[2] + k];
       cloud.push_back(static_cast<float>(p + noise(rng)));
     }
   }
@@ -154,8 +156,9 @@ TEST(SurfaceFitter, FitsANoisyScanCloud) {
   std::vector<float> weights(view.mode_count), fitted(3 * size_t{view.point_count});
   SurfaceFitResult result;
   Diagnostics diag;
-  ASSERT_EQ(kernel.fitter.fit(cloud, {}, {}, SurfaceFitterOptions{}, weights, fitted, &result, diag),
-            Status::kOk)
+  ASSERT_EQ(
+      kernel.fitter.fit(cloud, {}, {}, SurfaceFitterOptions{}, weights, fitted, &result, diag),
+      Status::kOk)
       << diag.message();
   double error = 0;
   for (uint32_t v = 0; v < view.point_count; ++v) {
@@ -164,13 +167,14 @@ TEST(SurfaceFitter, FitsANoisyScanCloud) {
                        std::pow(fitted[3 * v + 2] - truth.points[3 * v + 2], 2));
   }
   error /= view.point_count;
-  std::printf("noisy cloud (20k points, 0.3 mm): %u iterations, mean vertex error %.3f mm, "
-              "target->model mean %.3f mm\n", result.iterations, error, result.target_to_model.mean);
+  std::printf(
+      "noisy cloud (20k points, 0.3 mm): %u iterations, mean vertex error %.3f mm, "
+      "target->model mean %.3f mm\n",
+      result.iterations, error, result.target_to_model.mean);
   EXPECT_LT(error, 0.3);
   // The points sit 0.3 mm (normal noise) off the surface: about 0.8 x 0.3 on average.
   EXPECT_NEAR(result.target_to_model.mean, 0.8 * 0.3, 0.08);
 }
-
 
 // The query threads change nothing but the time: a 2-thread fit is bit-identical to the
 // 1-thread one and allocates nothing; and the fast schedule (coarse levels, over-relaxed
@@ -191,12 +195,16 @@ TEST(SurfaceFitter, ThreadsAndScheduleKeepTheFit) {
   std::vector<float> fitted_one(3 * size_t{view.point_count}), fitted_two(fitted_one.size());
   SurfaceFitResult result_one, result_two, result_baseline;
   ASSERT_EQ(one.fitter.fit(cloud, {}, {}, SurfaceFitterOptions{}, weights_one, fitted_one,
-                           &result_one, diag), Status::kOk) << diag.message();
+                           &result_one, diag),
+            Status::kOk)
+      << diag.message();
   size_t allocations = 0;
   {
     test::AllocationCounter counter;
-    ASSERT_EQ(two.fit(cloud, {}, {}, SurfaceFitterOptions{}, weights_two, fitted_two, &result_two,
-                      diag), Status::kOk) << diag.message();
+    ASSERT_EQ(
+        two.fit(cloud, {}, {}, SurfaceFitterOptions{}, weights_two, fitted_two, &result_two, diag),
+        Status::kOk)
+        << diag.message();
     allocations = counter.allocations();
   }
   EXPECT_EQ(allocations, 0u) << test::allocation_counter_mechanism();
@@ -206,11 +214,14 @@ TEST(SurfaceFitter, ThreadsAndScheduleKeepTheFit) {
   EXPECT_EQ(result_one.iterations, result_two.iterations);
   std::vector<float> weights(view.mode_count), fitted(fitted_one.size());
   ASSERT_EQ(one.fitter.fit(cloud, {}, {}, SurfaceFitterOptions::baseline(), weights, fitted,
-                           &result_baseline, diag), Status::kOk) << diag.message();
-  std::printf("30k-point cloud: %u iterations (%u coarse), E %.6f mm^2; baseline schedule %u "
-              "iterations (%u coarse), E %.6f mm^2\n",
-              result_one.iterations, result_one.coarse_iterations, result_one.energy,
-              result_baseline.iterations, result_baseline.coarse_iterations, result_baseline.energy);
+                           &result_baseline, diag),
+            Status::kOk)
+      << diag.message();
+  std::printf(
+      "30k-point cloud: %u iterations (%u coarse), E %.6f mm^2; baseline schedule %u "
+      "iterations (%u coarse), E %.6f mm^2\n",
+      result_one.iterations, result_one.coarse_iterations, result_one.energy,
+      result_baseline.iterations, result_baseline.coarse_iterations, result_baseline.energy);
   EXPECT_GT(result_one.coarse_iterations, 0u);
   EXPECT_LE(result_one.energy, 1.01 * result_baseline.energy);
   double error = 0;
@@ -231,20 +242,24 @@ TEST(SurfaceFitter, BadInputIsNamed) {
   Diagnostics diag;
   const SurfaceFitterOptions options;
   auto message = [&] { return std::string(diag.message()); };
-  EXPECT_EQ(kernel.fitter.fit({}, {}, {}, options, weights, fitted, nullptr, diag), Status::kInvalidArgument);
+  EXPECT_EQ(kernel.fitter.fit({}, {}, {}, options, weights, fitted, nullptr, diag),
+            Status::kInvalidArgument);
   EXPECT_NE(message().find("at least one point"), std::string::npos) << message();
-  EXPECT_EQ(kernel.fitter.fit(std::span<const float>(truth.points).first(7), {}, {}, options, weights, fitted,
-                              nullptr, diag),
+  EXPECT_EQ(kernel.fitter.fit(std::span<const float>(truth.points).first(7), {}, {}, options,
+                              weights, fitted, nullptr, diag),
             Status::kInvalidArgument);
   std::vector<float> big(3 * size_t{view.point_count + 1}, 1.0f);
-  EXPECT_EQ(kernel.fitter.fit(big, {}, {}, options, weights, fitted, nullptr, diag), Status::kBufferTooSmall);
-  EXPECT_NE(message().find("at most"), std::string::npos) << message();
-  EXPECT_EQ(kernel.fitter.fit(truth.points, view.triangles, {}, options, weights, fitted, nullptr, diag),
+  EXPECT_EQ(kernel.fitter.fit(big, {}, {}, options, weights, fitted, nullptr, diag),
             Status::kBufferTooSmall);
+  EXPECT_NE(message().find("at most"), std::string::npos) << message();
+  EXPECT_EQ(
+      kernel.fitter.fit(truth.points, view.triangles, {}, options, weights, fitted, nullptr, diag),
+      Status::kBufferTooSmall);
   EXPECT_NE(message().find("triangles"), std::string::npos) << message();
   const uint32_t bad_triangle[3] = {0, 1, view.point_count};
-  EXPECT_EQ(kernel.fitter.fit(truth.points, bad_triangle, {}, options, weights, fitted, nullptr, diag),
-            Status::kInvalidArgument);
+  EXPECT_EQ(
+      kernel.fitter.fit(truth.points, bad_triangle, {}, options, weights, fitted, nullptr, diag),
+      Status::kInvalidArgument);
   std::vector<uint8_t> roi(3, 1);
   EXPECT_EQ(kernel.fitter.fit(truth.points, {}, roi, options, weights, fitted, nullptr, diag),
             Status::kInvalidArgument);
@@ -255,10 +270,12 @@ TEST(SurfaceFitter, BadInputIsNamed) {
   EXPECT_NE(message().find("empty ROI"), std::string::npos) << message();
   std::vector<float> broken = truth.points;
   broken[5] = NAN;
-  EXPECT_EQ(kernel.fitter.fit(broken, {}, {}, options, weights, fitted, nullptr, diag), Status::kNonFinite);
+  EXPECT_EQ(kernel.fitter.fit(broken, {}, {}, options, weights, fitted, nullptr, diag),
+            Status::kNonFinite);
   EXPECT_NE(message().find("point 1"), std::string::npos) << message();
-  EXPECT_EQ(kernel.fitter.fit(truth.points, {}, {}, options, std::span<float>(weights).first(view.mode_count - 1),
-                              fitted, nullptr, diag),
+  EXPECT_EQ(kernel.fitter.fit(truth.points, {}, {}, options,
+                              std::span<float>(weights).first(view.mode_count - 1), fitted, nullptr,
+                              diag),
             Status::kBufferTooSmall);
   SurfaceFitterOptions no_noise;
   no_noise.noise_sd_mm = -1;  // 0 is the model's own noise

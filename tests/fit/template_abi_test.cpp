@@ -24,7 +24,8 @@ struct Opened {
     ssm_context_options options;
     ssm_context_options_default(&options);
     size_t model_bytes = 0;
-    EXPECT_EQ(ssm_model_memory_required(head.bytes.data(), head.bytes.size(), &model_bytes), SSM_OK);
+    EXPECT_EQ(ssm_model_memory_required(head.bytes.data(), head.bytes.size(), &model_bytes),
+              SSM_OK);
     options.arena_bytes = model_bytes;
     size_t bytes = 0;
     EXPECT_EQ(ssm_context_memory_required(&options, &bytes), SSM_OK);
@@ -66,8 +67,8 @@ TEST(TemplateAbi, TemplateInFixedMemoryWithoutAllocation) {
     EXPECT_DOUBLE_EQ(result.bone_mm[i], skin[i] - (i == 2 ? 3.0 : 6.0));
   }
   // Without the optional outputs, and with default options.
-  ASSERT_EQ(ssm_template_from_measurements(opened.model, skin, nullptr, weights.data(), d,
-                                           nullptr, 0, nullptr, 0, nullptr),
+  ASSERT_EQ(ssm_template_from_measurements(opened.model, skin, nullptr, weights.data(), d, nullptr,
+                                           0, nullptr, 0, nullptr),
             SSM_OK);
 }
 
@@ -95,22 +96,22 @@ TEST(TemplateAbi, ErrorsNameTheProblemAndLeaveBuffersAlone) {
             SSM_ERROR_NULL_ARGUMENT);
   ssm_template_result result;
   result.struct_size = 8;
-  EXPECT_EQ(ssm_template_from_measurements(opened.model, skin, nullptr, weights.data(), d,
-                                           nullptr, 0, nullptr, 0, &result),
+  EXPECT_EQ(ssm_template_from_measurements(opened.model, skin, nullptr, weights.data(), d, nullptr,
+                                           0, nullptr, 0, &result),
             SSM_ERROR_VERSION_MISMATCH);
   ssm_template_options options;
   ssm_template_options_default(&options);
   options.measurement_sd_mm = 0;
-  EXPECT_EQ(ssm_template_from_measurements(opened.model, skin, &options, weights.data(), d,
-                                           nullptr, 0, nullptr, 0, nullptr),
+  EXPECT_EQ(ssm_template_from_measurements(opened.model, skin, &options, weights.data(), d, nullptr,
+                                           0, nullptr, 0, nullptr),
             SSM_ERROR_INVALID_ARGUMENT);
   EXPECT_EQ(ssm_template_from_measurements(nullptr, skin, nullptr, weights.data(), d, nullptr, 0,
                                            nullptr, 0, nullptr),
             SSM_ERROR_NULL_ARGUMENT);
 
   Opened bare(false);
-  EXPECT_EQ(ssm_template_from_measurements(bare.model, skin, nullptr, weights.data(), d, nullptr,
-                                           0, nullptr, 0, nullptr),
+  EXPECT_EQ(ssm_template_from_measurements(bare.model, skin, nullptr, weights.data(), d, nullptr, 0,
+                                           nullptr, 0, nullptr),
             SSM_ERROR_NOT_FOUND);
   EXPECT_NE(std::string(ssm_last_error(bare.context)).find("porion_left"), std::string::npos);
 }
@@ -162,9 +163,9 @@ TEST(TemplateAbi, MeasurementSetInFixedMemoryWithTheHeadFrame) {
   {
     ssm::test::AllocationCounter counter;
     for (int round = 0; round < 5; ++round) {
-      ASSERT_EQ(ssm_template_from_measurement_set(opened.model, thesis, 3, &options,
-                                                  weights.data(), d, vertices.data(),
-                                                  vertices.size(), sd.data(), sd.size(), &result),
+      ASSERT_EQ(ssm_template_from_measurement_set(opened.model, thesis, 3, &options, weights.data(),
+                                                  d, vertices.data(), vertices.size(), sd.data(),
+                                                  sd.size(), &result),
                 SSM_OK)
           << ssm_last_error(opened.context);
     }
@@ -204,11 +205,11 @@ TEST(TemplateAbi, MeasurementSetInFixedMemoryWithTheHeadFrame) {
   const double* lm = result.landmarks_mm;
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(f[c], 0.5 * (lm[c] + lm[3 + c]), 1e-9);
   const double to_nasion[3] = {lm[6] - f[0], lm[7] - f[1], lm[8] - f[2]};
-  EXPECT_GT(dot(to_nasion, f + 6), 0);           // forward points to the nasion
-  EXPECT_NEAR(dot(to_nasion, f + 9), 0, 1e-9);   // which lies in the porion-nasion plane
+  EXPECT_GT(dot(to_nasion, f + 6), 0);          // forward points to the nasion
+  EXPECT_NEAR(dot(to_nasion, f + 9), 0, 1e-9);  // which lies in the porion-nasion plane
   options.head_frame = 1;
-  ASSERT_EQ(ssm_template_from_measurement_set(opened.model, thesis, 3, &options, weights.data(),
-                                              d, head.data(), head.size(), nullptr, 0, &result),
+  ASSERT_EQ(ssm_template_from_measurement_set(opened.model, thesis, 3, &options, weights.data(), d,
+                                              head.data(), head.size(), nullptr, 0, &result),
             SSM_OK);
   for (uint32_t v = 0; v < m; ++v) {
     const double q[3] = {vertices[3 * v] - f[0], vertices[3 * v + 1] - f[1],
@@ -230,9 +231,9 @@ TEST(TemplateAbi, MeasurementSetInFixedMemoryWithTheHeadFrame) {
   options.head_frame = 0;
   {
     ssm::test::AllocationCounter counter;
-    ASSERT_EQ(ssm_template_from_measurement_set(opened.model, clinical, 3, &options,
-                                                weights.data(), d, vertices.data(),
-                                                vertices.size(), sd.data(), sd.size(), &result),
+    ASSERT_EQ(ssm_template_from_measurement_set(opened.model, clinical, 3, &options, weights.data(),
+                                                d, vertices.data(), vertices.size(), sd.data(),
+                                                sd.size(), &result),
               SSM_OK)
         << ssm_last_error(opened.context);
     EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();

@@ -62,8 +62,7 @@ TEST(TemplateReadouts, AMissingLandmarkIsNamed) {
   TemplateReadouts r;
   Diagnostics diag;
   EXPECT_EQ(template_readouts(head.view, mean_mesh(head.view), 0, &r, diag), Status::kNotFound);
-  EXPECT_NE(std::string(diag.message()).find("porion_left"), std::string::npos)
-      << diag.message();
+  EXPECT_NE(std::string(diag.message()).find("porion_left"), std::string::npos) << diag.message();
 }
 
 TEST(TemplateReadouts, WhoBandsFollowTheTable) {

@@ -26,7 +26,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (const k::ComplexCell& c : complex.cells) {
     FUZZ_CHECK(!c.edges.empty());
     for (int32_t id : c.edges) {
-      FUZZ_CHECK(id != 0 && static_cast<size_t>(id > 0 ? id : -int64_t{id}) <= complex.edges.size());
+      FUZZ_CHECK(id != 0 &&
+                 static_cast<size_t>(id > 0 ? id : -int64_t{id}) <= complex.edges.size());
     }
   }
   const std::string json = k::complex_json(complex);

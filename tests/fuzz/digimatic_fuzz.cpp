@@ -26,21 +26,22 @@ void reading(const ssmhost::DigimaticNibbles& d) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  ssm_fuzz::for_each_chunk(data, size, ssmhost::kDigimaticReportSize, [](const uint8_t* r, size_t n) {
-    ssmhost::DigimaticNibbles d{};
-    ssmhost::Error error;
-    if (ssmhost::decode_digimatic_report(r, n, &d, &error) != SSM_OK) {
-      FUZZ_CHECK(error.status != SSM_OK && !error.message.empty());
-      return;
-    }
-    uint8_t packed[ssmhost::kDigimaticReportSize] = {ssmhost::kDigimaticFrameTag};
-    for (size_t i = 0; i < 13; ++i) {
-      FUZZ_CHECK(d[i] < 16);
-      packed[1 + i / 2] |= static_cast<uint8_t>(i % 2 == 0 ? d[i] : d[i] << 4);
-    }
-    FUZZ_CHECK(n == sizeof packed && std::memcmp(packed, r, n) == 0);
-    reading(d);
-  });
+  ssm_fuzz::for_each_chunk(
+      data, size, ssmhost::kDigimaticReportSize, [](const uint8_t* r, size_t n) {
+        ssmhost::DigimaticNibbles d{};
+        ssmhost::Error error;
+        if (ssmhost::decode_digimatic_report(r, n, &d, &error) != SSM_OK) {
+          FUZZ_CHECK(error.status != SSM_OK && !error.message.empty());
+          return;
+        }
+        uint8_t packed[ssmhost::kDigimaticReportSize] = {ssmhost::kDigimaticFrameTag};
+        for (size_t i = 0; i < 13; ++i) {
+          FUZZ_CHECK(d[i] < 16);
+          packed[1 + i / 2] |= static_cast<uint8_t>(i % 2 == 0 ? d[i] : d[i] << 4);
+        }
+        FUZZ_CHECK(n == sizeof packed && std::memcmp(packed, r, n) == 0);
+        reading(d);
+      });
   ssmhost::DigimaticNibbles d{};
   ssmhost::Error error;
   if (ssmhost::digimatic_from_bits(data, size, &d, &error) == SSM_OK) {

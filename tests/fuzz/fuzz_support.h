@@ -24,8 +24,8 @@ namespace ssm_fuzz {
 // per-input files cost no disk I/O), removed at exit.
 inline const std::string& scratch_directory() {
   static const std::string dir = [] {
-    std::string pattern = access("/dev/shm", W_OK) == 0 ? "/dev/shm/ssm-fuzz-XXXXXX"
-                                                         : "/tmp/ssm-fuzz-XXXXXX";
+    std::string pattern =
+        access("/dev/shm", W_OK) == 0 ? "/dev/shm/ssm-fuzz-XXXXXX" : "/tmp/ssm-fuzz-XXXXXX";
     if (mkdtemp(pattern.data()) == nullptr) {
       std::perror("mkdtemp");
       std::abort();

@@ -15,8 +15,8 @@ void decode(std::string_view line, ssmhost::LengthUnit unit) {
   }
   ssm_fuzz::check_reading(mm);
   FUZZ_CHECK(line.size() >= 5 && line[2] == 'A');
-  ssm_fuzz::check_against_strtod(line.substr(3), mm,
-                                 unit == ssmhost::LengthUnit::kInch ? ssmhost::kMillimetresPerInch : 1.0);
+  ssm_fuzz::check_against_strtod(
+      line.substr(3), mm, unit == ssmhost::LengthUnit::kInch ? ssmhost::kMillimetresPerInch : 1.0);
 }
 
 }  // namespace

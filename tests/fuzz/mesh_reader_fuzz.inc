@@ -47,7 +47,8 @@ void round_trip(const ssm::TriangleMesh& mesh, bool ascii) {
   FUZZ_CHECK(again.face_count() == mesh.face_count());
   for (size_t c = 0; c < mesh.triangles.size(); ++c) {
     FUZZ_CHECK(std::memcmp(&mesh.positions[3 * size_t{mesh.triangles[c]}],
-                           &again.positions[3 * size_t{again.triangles[c]}], 3 * sizeof(float)) == 0);
+                           &again.positions[3 * size_t{again.triangles[c]}],
+                           3 * sizeof(float)) == 0);
   }
   const bool stl = std::strcmp(SSM_FUZZ_EXTENSION, ".stl") == 0;
   if (!stl) {

@@ -45,7 +45,8 @@ void exercise(std::vector<std::byte>& bytes) {
   const size_t id_count = m >= 3 ? 3 : m;
   options.pose = ssm::model::Pose::kSimilarity;
   (void)projector.project(std::span<const float>(points.data(), 3 * id_count),
-                          std::span<const uint32_t>(ids, id_count), options, weights, nullptr, diag);
+                          std::span<const uint32_t>(ids, id_count), options, weights, nullptr,
+                          diag);
 
   std::vector<std::byte> again;
   if (ssm::model::serialize_model(ssm::model::contents_from_view(view), &again, diag) ==

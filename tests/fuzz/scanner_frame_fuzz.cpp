@@ -16,7 +16,8 @@ namespace s = ssmhost::scanstream;
 namespace {
 
 float get_float(const uint8_t* p) {
-  uint32_t bits = uint32_t{p[0]} | uint32_t{p[1]} << 8 | uint32_t{p[2]} << 16 | uint32_t{p[3]} << 24;
+  uint32_t bits =
+      uint32_t{p[0]} | uint32_t{p[1]} << 8 | uint32_t{p[2]} << 16 | uint32_t{p[3]} << 24;
   float f;
   std::memcpy(&f, &bits, sizeof f);
   return f;
@@ -73,8 +74,8 @@ void identity(const uint8_t* data, size_t size) {
   s::Identity again;
   FUZZ_CHECK(s::parse_identity(bytes, sizeof bytes, &again, &error) == SSM_OK);
   FUZZ_CHECK(again.max_points_per_frame == id.max_points_per_frame &&
-             again.capabilities == id.capabilities &&
-             std::strcmp(again.serial, id.serial) == 0 && std::strcmp(again.model, id.model) == 0);
+             again.capabilities == id.capabilities && std::strcmp(again.serial, id.serial) == 0 &&
+             std::strcmp(again.model, id.model) == 0);
 }
 
 }  // namespace

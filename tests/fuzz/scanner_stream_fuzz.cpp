@@ -23,13 +23,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   size_t at = 5;
   uint32_t fed = 0;
   while (at + 2 <= size) {
-    const size_t length = std::min<size_t>(size_t{data[at]} | size_t{data[at + 1]} << 8, size - at - 2);
+    const size_t length =
+        std::min<size_t>(size_t{data[at]} | size_t{data[at + 1]} << 8, size - at - 2);
     std::vector<uint8_t> transfer(data + at + 2, data + at + 2 + length);
     at += 2 + length;
     if (seal && transfer.size() >= s::kHeaderBytes + s::kCrcBytes) {
       uint32_t crc = 0;
       FUZZ_CHECK(ssm_crc32c(transfer.data(), transfer.size() - s::kCrcBytes, 0, &crc) == SSM_OK);
-      for (int k = 0; k < 4; ++k) transfer[transfer.size() - 4 + k] = static_cast<uint8_t>(crc >> (8 * k));
+      for (int k = 0; k < 4; ++k)
+        transfer[transfer.size() - 4 + k] = static_cast<uint8_t>(crc >> (8 * k));
     }
     ssmhost::Error error;
     const s::Assembler::Result r = assembler.feed(transfer.data(), transfer.size(), &error);

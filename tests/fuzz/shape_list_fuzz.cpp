@@ -1,8 +1,9 @@
 // libFuzzer target: the shape-list file of `ssmkit build` / `quality` (tools/ssmkit/shape_list.h)
 // and the count lists of `--modes` (parse_count_list). An input whose first byte is 'C' is a
-// count list (the rest, as text); any other input is a list file, written to a scratch directory that holds three small meshes (a.off and b.off share a
-// tetrahedron's topology, c.off is a square). Inputs with a '/' are skipped so that no list
-// entry can name a file outside that directory (a FIFO there would block).
+// count list (the rest, as text); any other input is a list file, written to a scratch directory
+// that holds three small meshes (a.off and b.off share a tetrahedron's topology, c.off is a
+// square). Inputs with a '/' are skipped so that no list entry can name a file outside that
+// directory (a FIFO there would block).
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -13,10 +14,12 @@
 
 namespace {
 
-const char kTetrahedron[] = "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n"
-                            "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
-const char kTetrahedron2[] = "OFF\n4 4 0\n0 0 0\n2 0 0\n0 2 0\n0 0 2\n"
-                             "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+const char kTetrahedron[] =
+    "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n"
+    "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+const char kTetrahedron2[] =
+    "OFF\n4 4 0\n0 0 0\n2 0 0\n0 2 0\n0 0 2\n"
+    "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
 const char kSquare[] = "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n";
 
 void write_meshes() {

@@ -47,7 +47,8 @@ void expect_gauss_bonnet(const TriangleMesh& triangle_mesh, int euler, const cha
       for (size_t v = 0; v < m.size(); ++v) integral += m[v] * kappa[v];
     } else {
       const Eigen::SparseMatrix<double> m = geodesic::consistent_mass_matrix(mesh);
-      const Eigen::Map<const Eigen::VectorXd> x(kappa.data(), static_cast<Eigen::Index>(kappa.size()));
+      const Eigen::Map<const Eigen::VectorXd> x(kappa.data(),
+                                                static_cast<Eigen::Index>(kappa.size()));
       integral = (m * x).sum();
     }
     EXPECT_NEAR(integral, 2 * std::numbers::pi * euler, 1e-8);
@@ -80,23 +81,27 @@ TEST(GeodesicCurvature, SphereOfRadiusTwoHasKappaOneQuarter) {
     // check is on the median deviation and the mean.
     std::vector<double> deviation;
     for (double x : kappa) deviation.push_back(std::abs(x - 0.25));
-    std::nth_element(deviation.begin(), deviation.begin() + static_cast<long>(deviation.size() / 2), deviation.end());
+    std::nth_element(deviation.begin(), deviation.begin() + static_cast<long>(deviation.size() / 2),
+                     deviation.end());
     EXPECT_LT(deviation[deviation.size() / 2], 0.25 * 0.05);
     EXPECT_NEAR(sum(kappa) / static_cast<double>(kappa.size()), 0.25, 0.25 * 0.01);
   }
 }
 
 double sigma_for(double kappa_value, double length, size_t n) {
-  std::vector<double> kappa(n + 1, kappa_value), scratch(geodesic::area_gradient_scratch_size(n + 1));
+  std::vector<double> kappa(n + 1, kappa_value),
+      scratch(geodesic::area_gradient_scratch_size(n + 1));
   double sigma = 0.0;
   Diagnostics diag;
-  EXPECT_EQ(geodesic::area_gradient_magnitude(kappa, length, scratch, &sigma, diag), Status::kOk) << diag.message();
+  EXPECT_EQ(geodesic::area_gradient_magnitude(kappa, length, scratch, &sigma, diag), Status::kOk)
+      << diag.message();
   return sigma;
 }
 
 TEST(GeodesicAreaGradient, FlatAndUnitCurvatureClosedForms) {
   for (double length : {0.3, 1.0, 7.5}) {
-    for (size_t n : {2u, 10u, 1000u}) EXPECT_NEAR(sigma_for(0.0, length, n), length / 2, 1e-12 * length);
+    for (size_t n : {2u, 10u, 1000u})
+      EXPECT_NEAR(sigma_for(0.0, length, n), length / 2, 1e-12 * length);
   }
   for (double length : {0.5, 1.0, 2.0, 2.8, 4.0}) {
     const double exact = (1 - std::cos(length)) / std::sin(length);
@@ -113,16 +118,21 @@ TEST(GeodesicAreaGradient, RejectsBadInputAndDoesNotAllocate) {
   double sigma = 0.0;
   Diagnostics diag;
   std::vector<double> small(10);
-  EXPECT_EQ(geodesic::area_gradient_magnitude(kappa, 1.0, small, &sigma, diag), Status::kBufferTooSmall);
-  EXPECT_EQ(geodesic::area_gradient_magnitude(kappa, -1.0, scratch, &sigma, diag), Status::kInvalidArgument);
-  EXPECT_EQ(geodesic::area_gradient_magnitude(std::span<const double>(kappa.data(), 2), 1.0, scratch, &sigma, diag),
+  EXPECT_EQ(geodesic::area_gradient_magnitude(kappa, 1.0, small, &sigma, diag),
+            Status::kBufferTooSmall);
+  EXPECT_EQ(geodesic::area_gradient_magnitude(kappa, -1.0, scratch, &sigma, diag),
+            Status::kInvalidArgument);
+  EXPECT_EQ(geodesic::area_gradient_magnitude(std::span<const double>(kappa.data(), 2), 1.0,
+                                              scratch, &sigma, diag),
             Status::kInvalidArgument);
   kappa[3] = std::nan("");
-  EXPECT_EQ(geodesic::area_gradient_magnitude(kappa, 1.0, scratch, &sigma, diag), Status::kNonFinite);
+  EXPECT_EQ(geodesic::area_gradient_magnitude(kappa, 1.0, scratch, &sigma, diag),
+            Status::kNonFinite);
   kappa[3] = 1.0;
   test::AllocationCounter counter;
   for (int i = 0; i < 100; ++i) {
-    ASSERT_EQ(geodesic::area_gradient_magnitude(kappa, 1.0 + 0.01 * i, scratch, &sigma, diag), Status::kOk);
+    ASSERT_EQ(geodesic::area_gradient_magnitude(kappa, 1.0 + 0.01 * i, scratch, &sigma, diag),
+              Status::kOk);
   }
   EXPECT_EQ(counter.allocations(), 0u);
 }
@@ -138,12 +148,15 @@ TEST(GeodesicAreaGradient, AlongASphereGeodesic) {
   ASSERT_EQ(path.create(mesh, diag), Status::kOk);
   geodesic::SurfaceCurve curve;
   geodesic::ShortestPathReport report;
-  ASSERT_EQ(path.run(geodesic::SurfacePoint::vertex(0), geodesic::SurfacePoint::vertex(1), &curve, &report, diag),
+  ASSERT_EQ(path.run(geodesic::SurfacePoint::vertex(0), geodesic::SurfacePoint::vertex(1), &curve,
+                     &report, diag),
             Status::kOk);
   std::vector<double> samples(401), scratch(geodesic::area_gradient_scratch_size(401));
-  ASSERT_EQ(geodesic::sample_along_curve(mesh, curve, kappa, samples, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(geodesic::sample_along_curve(mesh, curve, kappa, samples, diag), Status::kOk)
+      << diag.message();
   double sigma = 0.0;
-  ASSERT_EQ(geodesic::area_gradient_magnitude(samples, report.length, scratch, &sigma, diag), Status::kOk);
+  ASSERT_EQ(geodesic::area_gradient_magnitude(samples, report.length, scratch, &sigma, diag),
+            Status::kOk);
   const double exact = (1 - std::cos(report.length)) / std::sin(report.length);
   EXPECT_NEAR(sigma, exact, 0.03 * exact) << report.length;
 }

@@ -44,9 +44,9 @@ size_t pair_count(size_t default_count) {
 
 struct OracleStats {
   size_t pairs = 0;
-  size_t within = 0;       // within 0.5 % above exact
-  size_t too_short = 0;    // shorter than exact by more than 1e-6 relative
-  size_t errors = 0;       // run() failed
+  size_t within = 0;     // within 0.5 % above exact
+  size_t too_short = 0;  // shorter than exact by more than 1e-6 relative
+  size_t errors = 0;     // run() failed
   double worst_excess = 0.0;
   double worst_deficit = 0.0;
   double seconds_ours = 0.0;
@@ -71,7 +71,8 @@ OracleStats compare_with_cgal(const char* name, const TriangleMesh& triangle_mes
         return Eigen::Vector3d(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
       };
       const uint32_t u = mesh.origin(h), v = mesh.target(h);
-      weights[e] = (at(*metric, u) - at(*metric, v)).norm() / (at(triangle_mesh, u) - at(triangle_mesh, v)).norm();
+      weights[e] = (at(*metric, u) - at(*metric, v)).norm() /
+                   (at(triangle_mesh, u) - at(triangle_mesh, v)).norm();
     }
     const auto [lowest, highest] = std::minmax_element(weights.begin(), weights.end());
     std::printf("%s: edge weights %.3f .. %.3f\n", name, *lowest, *highest);
@@ -94,7 +95,8 @@ OracleStats compare_with_cgal(const char* name, const TriangleMesh& triangle_mes
       ShortestPathReport report;
       const auto start = std::chrono::steady_clock::now();
       const Status status = path.run(source, target, &curve, &report, diag);
-      stats.seconds_ours += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      stats.seconds_ours +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       ++stats.pairs;
       if (status != Status::kOk) {
         ++stats.errors;
@@ -108,18 +110,21 @@ OracleStats compare_with_cgal(const char* name, const TriangleMesh& triangle_mes
       stats.worst_excess = std::max(stats.worst_excess, relative);
       stats.worst_deficit = std::min(stats.worst_deficit, relative);
       if (relative > 0.005 || relative < -1e-6) {
-        std::printf("  %s pair %zu: ours %.9g exact %.9g (%+.4f %%), %d rounds, %d redirections, "
-                    "%zu strip faces, %zu bends, min bend angle %.6f\n", name, done, report.length,
-                    exact, 100 * relative, report.iterations, report.redirections,
-                    report.strip_faces, report.bend_vertices, report.min_bend_angle);
+        std::printf(
+            "  %s pair %zu: ours %.9g exact %.9g (%+.4f %%), %d rounds, %d redirections, "
+            "%zu strip faces, %zu bends, min bend angle %.6f\n",
+            name, done, report.length, exact, 100 * relative, report.iterations,
+            report.redirections, report.strip_faces, report.bend_vertices, report.min_bend_angle);
       }
     }
   }
-  std::printf("%s: %zu pairs, %zu within 0.5%% (%.2f %%), %zu shorter than exact, %zu errors, "
-              "worst %+.5f %% / %+.2e, ours %.3f ms per pair\n", name, stats.pairs, stats.within,
-              100.0 * static_cast<double>(stats.within) / static_cast<double>(stats.pairs),
-              stats.too_short, stats.errors, 100 * stats.worst_excess, stats.worst_deficit,
-              1e3 * stats.seconds_ours / static_cast<double>(stats.pairs));
+  std::printf(
+      "%s: %zu pairs, %zu within 0.5%% (%.2f %%), %zu shorter than exact, %zu errors, "
+      "worst %+.5f %% / %+.2e, ours %.3f ms per pair\n",
+      name, stats.pairs, stats.within,
+      100.0 * static_cast<double>(stats.within) / static_cast<double>(stats.pairs), stats.too_short,
+      stats.errors, 100 * stats.worst_excess, stats.worst_deficit,
+      1e3 * stats.seconds_ours / static_cast<double>(stats.pairs));
   return stats;
 }
 
@@ -168,7 +173,8 @@ TEST(GeodesicOracle, IcosphereMatchesCgalAndGreatCircle) {
     const uint32_t a = pick(rng), b = pick(rng);
     ShortestPathReport report;
     ASSERT_EQ(path.run(SurfacePoint::vertex(a), SurfacePoint::vertex(b), &curve, &report, diag),
-              Status::kOk) << diag.message();
+              Status::kOk)
+        << diag.message();
     const Eigen::Vector3d pa = mesh.position(a).normalized(), pb = mesh.position(b).normalized();
     const double arc = std::acos(std::clamp(pa.dot(pb), -1.0, 1.0));
     if (std::abs(report.length - arc) <= 0.005 * std::max(arc, 1e-9)) ++within;
@@ -193,13 +199,15 @@ TEST(GeodesicOracle, WeightedMetricMatchesCgalOnTheEmbeddingItDescribes) {
   const TriangleMesh sphere = test::to_triangle_mesh(test::icosphere(4));
   TriangleMesh bumpy = sphere;
   for (size_t v = 0; v < bumpy.vertex_count(); ++v) {
-    const double x = sphere.positions[3 * v], y = sphere.positions[3 * v + 1], z = sphere.positions[3 * v + 2];
+    const double x = sphere.positions[3 * v], y = sphere.positions[3 * v + 1],
+                 z = sphere.positions[3 * v + 2];
     const double bump = 1.0 + 0.12 * std::sin(4.0 * x) * std::cos(3.0 * y);
     bumpy.positions[3 * v] = static_cast<float>(1.5 * x * bump);
     bumpy.positions[3 * v + 1] = static_cast<float>(0.6 * y * bump);
     bumpy.positions[3 * v + 2] = static_cast<float>(1.0 * z * bump);
   }
-  expect_acceptance(compare_with_cgal("weighted icosphere(4)", sphere, pair_count(100), 15, &bumpy));
+  expect_acceptance(
+      compare_with_cgal("weighted icosphere(4)", sphere, pair_count(100), 15, &bumpy));
 }
 
 TEST(GeodesicOracle, RealMeshesMatchCgal) {

@@ -38,14 +38,16 @@ TEST(GeodesicStraightest, PlaneGivesStraightLinesAndStopsAtTheBoundary) {
     const Eigen::Vector3d d(std::cos(a), std::sin(a), 0.0);
     const Eigen::Vector3d transport(-std::sin(a + 0.3), std::cos(a + 0.3), 0.0);
     StraightestResult r;
-    ASSERT_EQ(geodesic::straightest_geodesic(mesh, start, d, 0.1, transport, &r, &curve, diag), Status::kOk)
+    ASSERT_EQ(geodesic::straightest_geodesic(mesh, start, d, 0.1, transport, &r, &curve, diag),
+              Status::kOk)
         << diag.message();
     if (!r.hit_boundary) {
       EXPECT_NEAR(r.travelled, 0.1, 1e-12);
       EXPECT_LT((r.end_position - (p0 + 0.1 * d)).norm(), 1e-9);
     }
     // Long walks stop at the square's boundary, on the straight line.
-    ASSERT_EQ(geodesic::straightest_geodesic(mesh, start, d, 5.0, transport, &r, &curve, diag), Status::kOk);
+    ASSERT_EQ(geodesic::straightest_geodesic(mesh, start, d, 5.0, transport, &r, &curve, diag),
+              Status::kOk);
     EXPECT_TRUE(r.hit_boundary);
     EXPECT_LT(r.travelled, 5.0);
     EXPECT_LT((r.end_position - (p0 + r.travelled * d)).norm(), 1e-9);
@@ -67,7 +69,8 @@ TEST(GeodesicStraightest, PlaneGivesStraightLinesAndStopsAtTheBoundary) {
 std::vector<double> sphere_return_misses(int level, double r, int walks) {
   GeodesicMesh mesh;
   Diagnostics diag;
-  EXPECT_EQ(mesh.build(test::to_triangle_mesh(test::icosphere(level, r)).view(), diag), Status::kOk);
+  EXPECT_EQ(mesh.build(test::to_triangle_mesh(test::icosphere(level, r)).view(), diag),
+            Status::kOk);
   std::mt19937 rng(9);
   std::vector<double> misses;
   SurfaceCurve curve;
@@ -77,14 +80,17 @@ std::vector<double> sphere_return_misses(int level, double r, int walks) {
     const Eigen::Vector3d n = p0.normalized();
     const Eigen::Vector3d d = n.cross(Eigen::Vector3d(0.3, 0.8, 0.5)).normalized();
     StraightestResult result;
-    EXPECT_EQ(geodesic::straightest_geodesic(mesh, start, d, 2 * std::numbers::pi * r, n.cross(d), &result,
-                                             &curve, diag), Status::kOk) << diag.message();
+    EXPECT_EQ(geodesic::straightest_geodesic(mesh, start, d, 2 * std::numbers::pi * r, n.cross(d),
+                                             &result, &curve, diag),
+              Status::kOk)
+        << diag.message();
     EXPECT_FALSE(result.hit_boundary);
     double closest = (result.end_position - p0).norm();
     for (size_t k = curve.points.size() / 2; k + 1 < curve.points.size(); ++k) {
       const Eigen::Vector3d a = geodesic::point_position(mesh, curve.points[k]);
       const Eigen::Vector3d b = geodesic::point_position(mesh, curve.points[k + 1]);
-      const double t = std::clamp((p0 - a).dot(b - a) / std::max((b - a).squaredNorm(), 1e-300), 0.0, 1.0);
+      const double t =
+          std::clamp((p0 - a).dot(b - a) / std::max((b - a).squaredNorm(), 1e-300), 0.0, 1.0);
       closest = std::min(closest, (a + t * (b - a) - p0).norm());
     }
     misses.push_back(closest / r);
@@ -128,10 +134,12 @@ TEST(GeodesicStraightest, ConeVertexSplitsTheAngleEvenly) {
   cone.positions = {0.0f, 0.0f, static_cast<float>(height)};
   for (int i = 0; i < n; ++i) {
     const double a = 2 * std::numbers::pi * i / n;
-    cone.positions.insert(cone.positions.end(), {static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a)), 0.0f});
+    cone.positions.insert(cone.positions.end(),
+                          {static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a)), 0.0f});
   }
   for (int i = 0; i < n; ++i) {
-    cone.triangles.insert(cone.triangles.end(), {0u, static_cast<uint32_t>(1 + i), static_cast<uint32_t>(1 + (i + 1) % n)});
+    cone.triangles.insert(cone.triangles.end(), {0u, static_cast<uint32_t>(1 + i),
+                                                 static_cast<uint32_t>(1 + (i + 1) % n)});
   }
   GeodesicMesh mesh;
   Diagnostics diag;
@@ -143,16 +151,21 @@ TEST(GeodesicStraightest, ConeVertexSplitsTheAngleEvenly) {
   const Eigen::Vector3d d = mesh.position(0) - p0;
   StraightestResult result;
   SurfaceCurve curve;
-  ASSERT_EQ(geodesic::straightest_geodesic(mesh, start, d, 10.0, Eigen::Vector3d::Zero(), &result, &curve, diag),
-            Status::kOk) << diag.message();
+  ASSERT_EQ(geodesic::straightest_geodesic(mesh, start, d, 10.0, Eigen::Vector3d::Zero(), &result,
+                                           &curve, diag),
+            Status::kOk)
+      << diag.message();
   EXPECT_TRUE(result.hit_boundary);
   EXPECT_EQ(result.vertices_crossed, 1u);
-  const Eigen::Vector3d rim_mid = 0.5 * (mesh.position(1 + n / 2) + mesh.position(1 + (n / 2 + 1) % n));
+  const Eigen::Vector3d rim_mid =
+      0.5 * (mesh.position(1 + n / 2) + mesh.position(1 + (n / 2 + 1) % n));
   EXPECT_LT((result.end_position - rim_mid).norm(), 1e-9);
   EXPECT_NEAR(result.last_vertex_left_angle, result.last_vertex_right_angle, 1e-12);
   // Starting at the apex: every direction leaves into the face that contains it.
-  ASSERT_EQ(geodesic::straightest_geodesic(mesh, SurfacePoint::vertex(0), rim_mid - mesh.position(0), 10.0,
-                                           Eigen::Vector3d::Zero(), &result, nullptr, diag), Status::kOk);
+  ASSERT_EQ(
+      geodesic::straightest_geodesic(mesh, SurfacePoint::vertex(0), rim_mid - mesh.position(0),
+                                     10.0, Eigen::Vector3d::Zero(), &result, nullptr, diag),
+      Status::kOk);
   EXPECT_TRUE(result.hit_boundary);
   EXPECT_LT((result.end_position - rim_mid).norm(), 1e-9);
 }
@@ -163,17 +176,21 @@ TEST(GeodesicStraightest, RejectsBadInputAndDoesNotAllocate) {
   ASSERT_EQ(mesh.build(test::to_triangle_mesh(test::icosphere(3)).view(), diag), Status::kOk);
   StraightestResult r;
   const SurfacePoint p = SurfacePoint::in_face(3, 0.3, 0.3, 0.4);
-  EXPECT_EQ(geodesic::straightest_geodesic(mesh, p, Eigen::Vector3d(std::nan(""), 0, 0), 1.0, Eigen::Vector3d::Zero(),
-                                           &r, nullptr, diag), Status::kNonFinite);
-  EXPECT_EQ(geodesic::straightest_geodesic(mesh, p, Eigen::Vector3d(1, 0, 0), -1.0, Eigen::Vector3d::Zero(), &r,
-                                           nullptr, diag), Status::kInvalidArgument);
+  EXPECT_EQ(geodesic::straightest_geodesic(mesh, p, Eigen::Vector3d(std::nan(""), 0, 0), 1.0,
+                                           Eigen::Vector3d::Zero(), &r, nullptr, diag),
+            Status::kNonFinite);
+  EXPECT_EQ(geodesic::straightest_geodesic(mesh, p, Eigen::Vector3d(1, 0, 0), -1.0,
+                                           Eigen::Vector3d::Zero(), &r, nullptr, diag),
+            Status::kInvalidArgument);
   const Eigen::Vector3d normal = geodesic::point_position(mesh, p).normalized();
-  EXPECT_EQ(geodesic::straightest_geodesic(mesh, p, normal * 0.0, 1.0, Eigen::Vector3d::Zero(), &r, nullptr, diag),
+  EXPECT_EQ(geodesic::straightest_geodesic(mesh, p, normal * 0.0, 1.0, Eigen::Vector3d::Zero(), &r,
+                                           nullptr, diag),
             Status::kInvalidArgument);
   test::AllocationCounter counter;
   for (int i = 0; i < 20; ++i) {
-    ASSERT_EQ(geodesic::straightest_geodesic(mesh, p, normal.cross(Eigen::Vector3d(0, 0, 1)), 3.0 + i,
-                                             Eigen::Vector3d(1, 0, 0), &r, nullptr, diag), Status::kOk);
+    ASSERT_EQ(geodesic::straightest_geodesic(mesh, p, normal.cross(Eigen::Vector3d(0, 0, 1)),
+                                             3.0 + i, Eigen::Vector3d(1, 0, 0), &r, nullptr, diag),
+              Status::kOk);
   }
   EXPECT_EQ(counter.allocations(), 0u);
 }

@@ -49,7 +49,8 @@ TriangleMesh grid_with_hole(int n, int i0, int i1, int j0, int j1) {
     for (int i = 0; i < n; ++i) {
       if (i >= i0 && i < i1 && j >= j0 && j < j1) continue;
       const size_t cell = static_cast<size_t>(j * n + i);
-      mesh.triangles.insert(mesh.triangles.end(), full.triangles.begin() + static_cast<long>(6 * cell),
+      mesh.triangles.insert(mesh.triangles.end(),
+                            full.triangles.begin() + static_cast<long>(6 * cell),
                             full.triangles.begin() + static_cast<long>(6 * cell + 6));
     }
   }
@@ -120,29 +121,41 @@ TEST(GeodesicPoints, PositionsCanonicalFormsAndValidation) {
                                    0.5 * mesh.position(mesh.corner_vertex(0, 2));
   EXPECT_LT((geodesic::point_position(mesh, p) - expected).norm(), 1e-15);
   // A face point with a zero weight is an edge point at the same place; two zeros make a vertex.
-  const SurfacePoint on_edge = geodesic::canonical_point(mesh, SurfacePoint::in_face(0, 0.0, 0.25, 0.75));
+  const SurfacePoint on_edge =
+      geodesic::canonical_point(mesh, SurfacePoint::in_face(0, 0.0, 0.25, 0.75));
   EXPECT_EQ(on_edge.kind, geodesic::PointKind::kEdge);
   EXPECT_LT((geodesic::point_position(mesh, on_edge) -
-             geodesic::point_position(mesh, SurfacePoint::in_face(0, 0.0, 0.25, 0.75))).norm(), 1e-15);
-  const SurfacePoint corner = geodesic::canonical_point(mesh, SurfacePoint::in_face(0, 0.0, 1.0, 0.0));
+             geodesic::point_position(mesh, SurfacePoint::in_face(0, 0.0, 0.25, 0.75)))
+                .norm(),
+            1e-15);
+  const SurfacePoint corner =
+      geodesic::canonical_point(mesh, SurfacePoint::in_face(0, 0.0, 1.0, 0.0));
   EXPECT_EQ(corner.kind, geodesic::PointKind::kVertex);
   EXPECT_EQ(corner.index, mesh.corner_vertex(0, 1));
-  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::in_face(0, 0.5, 0.6, -0.1), diag), Status::kInvalidArgument);
-  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::in_face(0, 0.5, 0.6, 0.1), diag), Status::kInvalidArgument);
-  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::in_face(99, 1, 0, 0), diag), Status::kInvalidArgument);
-  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::on_edge(0, std::nan("")), diag), Status::kNonFinite);
-  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::on_edge(0, 1.5), diag), Status::kInvalidArgument);
-  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::vertex(1000), diag), Status::kInvalidArgument);
+  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::in_face(0, 0.5, 0.6, -0.1), diag),
+            Status::kInvalidArgument);
+  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::in_face(0, 0.5, 0.6, 0.1), diag),
+            Status::kInvalidArgument);
+  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::in_face(99, 1, 0, 0), diag),
+            Status::kInvalidArgument);
+  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::on_edge(0, std::nan("")), diag),
+            Status::kNonFinite);
+  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::on_edge(0, 1.5), diag),
+            Status::kInvalidArgument);
+  EXPECT_EQ(geodesic::validate_point(mesh, SurfacePoint::vertex(1000), diag),
+            Status::kInvalidArgument);
   // An edge point lies on both faces of its edge.
   uint32_t h = 0;
   while (mesh.twin(h) == kNone) ++h;
   uint32_t faces[4];
   EXPECT_EQ(geodesic::faces_of(mesh, SurfacePoint::on_edge(h, 0.5), faces), 2u);
-  EXPECT_TRUE(geodesic::point_on_face(mesh, SurfacePoint::on_edge(h, 0.5), GeodesicMesh::face_of(mesh.twin(h))));
+  EXPECT_TRUE(geodesic::point_on_face(mesh, SurfacePoint::on_edge(h, 0.5),
+                                      GeodesicMesh::face_of(mesh.twin(h))));
 }
 
 // Bellman-Ford over the same edges: the brute-force oracle of the edge-graph search.
-std::vector<double> bellman_ford_vertices(const GeodesicMesh& mesh, const std::vector<std::pair<uint32_t, double>>& seeds) {
+std::vector<double> bellman_ford_vertices(const GeodesicMesh& mesh,
+                                          const std::vector<std::pair<uint32_t, double>>& seeds) {
   std::vector<double> d(mesh.vertex_count(), kInf);
   for (auto [v, offset] : seeds) d[v] = std::min(d[v], offset);
   for (bool changed = true; changed;) {
@@ -150,8 +163,14 @@ std::vector<double> bellman_ford_vertices(const GeodesicMesh& mesh, const std::v
     for (uint32_t h = 0; h < mesh.halfedge_count(); ++h) {
       const uint32_t a = mesh.origin(h), b = mesh.target(h);
       const double l = (mesh.position(a) - mesh.position(b)).norm();
-      if (d[a] + l < d[b] - 1e-15) { d[b] = d[a] + l; changed = true; }
-      if (d[b] + l < d[a] - 1e-15) { d[a] = d[b] + l; changed = true; }
+      if (d[a] + l < d[b] - 1e-15) {
+        d[b] = d[a] + l;
+        changed = true;
+      }
+      if (d[b] + l < d[a] - 1e-15) {
+        d[a] = d[b] + l;
+        changed = true;
+      }
     }
   }
   return d;
@@ -173,7 +192,8 @@ TEST(GeodesicDijkstra, EdgeGraphMatchesBellmanFordAndExitsEarly) {
     seeds.push_back({v, (mesh.position(v) - p).norm()});
   }
   const std::vector<double> brute = bellman_ford_vertices(mesh, seeds);
-  for (uint32_t v = 0; v < mesh.vertex_count(); ++v) ASSERT_NEAR(dijkstra.distance(v), brute[v], 1e-9) << v;
+  for (uint32_t v = 0; v < mesh.vertex_count(); ++v)
+    ASSERT_NEAR(dijkstra.distance(v), brute[v], 1e-9) << v;
   const size_t full = dijkstra.reached_count();
   // Early exit at a nearby vertex target reaches fewer vertices and agrees on the distance.
   const uint32_t goal = mesh.neighbours(mesh.corner_vertex(17, 0))[0];
@@ -186,7 +206,8 @@ TEST(GeodesicDijkstra, EdgeGraphMatchesBellmanFordAndExitsEarly) {
   ASSERT_GE(n, 1u);
   EXPECT_EQ(path[n - 1], goal);
   double along = 0.0;
-  for (size_t i = 0; i + 1 < n; ++i) along += (mesh.position(path[i + 1]) - mesh.position(path[i])).norm();
+  for (size_t i = 0; i + 1 < n; ++i)
+    along += (mesh.position(path[i + 1]) - mesh.position(path[i])).norm();
   EXPECT_NEAR(along + dijkstra.distance(path[0]), brute[goal], 1e-12);
 }
 
@@ -201,7 +222,8 @@ TEST(GeodesicDijkstra, DualGraphMatchesBellmanFord) {
   // Oracle in 3D: centroid -> edge midpoint -> centroid.
   auto centroid = [&](uint32_t f) {
     return (mesh.position(mesh.corner_vertex(f, 0)) + mesh.position(mesh.corner_vertex(f, 1)) +
-            mesh.position(mesh.corner_vertex(f, 2))) / 3.0;
+            mesh.position(mesh.corner_vertex(f, 2))) /
+           3.0;
   };
   std::vector<double> d(mesh.face_count(), kInf);
   d[5] = 0.0;
@@ -210,12 +232,17 @@ TEST(GeodesicDijkstra, DualGraphMatchesBellmanFord) {
     for (uint32_t h = 0; h < mesh.halfedge_count(); ++h) {
       const uint32_t t = mesh.twin(h);
       const uint32_t f = GeodesicMesh::face_of(h), g = GeodesicMesh::face_of(t);
-      const Eigen::Vector3d mid = 0.5 * (mesh.position(mesh.origin(h)) + mesh.position(mesh.target(h)));
+      const Eigen::Vector3d mid =
+          0.5 * (mesh.position(mesh.origin(h)) + mesh.position(mesh.target(h)));
       const double w = (centroid(f) - mid).norm() + (centroid(g) - mid).norm();
-      if (d[f] + w < d[g] - 1e-15) { d[g] = d[f] + w; changed = true; }
+      if (d[f] + w < d[g] - 1e-15) {
+        d[g] = d[f] + w;
+        changed = true;
+      }
     }
   }
-  for (uint32_t f = 0; f < mesh.face_count(); ++f) ASSERT_NEAR(dijkstra.distance(f), d[f], 1e-9) << f;
+  for (uint32_t f = 0; f < mesh.face_count(); ++f)
+    ASSERT_NEAR(dijkstra.distance(f), d[f], 1e-9) << f;
   const SurfacePoint target = SurfacePoint::in_face(200, 0.3, 0.3, 0.4);
   ASSERT_EQ(dijkstra.run(source, &target, diag), Status::kOk);
   ASSERT_EQ(dijkstra.target_face(), 200u);
@@ -257,7 +284,8 @@ TEST(GeodesicShortestPath, FlatGridGivesStraightSegments) {
     const SurfacePoint a = test::random_point(mesh, rng), b = test::random_point(mesh, rng);
     ShortestPathReport report;
     ASSERT_EQ(path.run(a, b, &curve, &report, diag), Status::kOk) << diag.message();
-    const double exact = (geodesic::point_position(mesh, a) - geodesic::point_position(mesh, b)).norm();
+    const double exact =
+        (geodesic::point_position(mesh, a) - geodesic::point_position(mesh, b)).norm();
     EXPECT_NEAR(report.length, exact, 1e-9);
     expect_straight_curve(mesh, curve, exact);
     // The plain dual-graph strip of the thesis reaches the same straight segment.
@@ -278,7 +306,8 @@ TEST(GeodesicShortestPath, DiagonalThroughVerticesAndAlongEdges) {
   ShortestPathReport report;
   // The grid's diagonals run from (i, j) to (i + 1, j + 1): the path is all vertices.
   const uint32_t last = static_cast<uint32_t>((n + 1) * (n + 1) - 1);
-  ASSERT_EQ(path.run(SurfacePoint::vertex(0), SurfacePoint::vertex(last), &curve, &report, diag), Status::kOk);
+  ASSERT_EQ(path.run(SurfacePoint::vertex(0), SurfacePoint::vertex(last), &curve, &report, diag),
+            Status::kOk);
   EXPECT_NEAR(report.length, std::sqrt(2.0), 1e-12);
   // Every diagonal vertex is on the curve (other points may sit on the diagonal edges where the
   // strip crosses them: the curve runs along those edges).
@@ -287,7 +316,8 @@ TEST(GeodesicShortestPath, DiagonalThroughVerticesAndAlongEdges) {
   EXPECT_EQ(vertices, static_cast<size_t>(n + 1));
   expect_straight_curve(mesh, curve, std::sqrt(2.0));
   // Along the boundary edge y = 0.
-  ASSERT_EQ(path.run(SurfacePoint::vertex(0), SurfacePoint::vertex(n), &curve, &report, diag), Status::kOk);
+  ASSERT_EQ(path.run(SurfacePoint::vertex(0), SurfacePoint::vertex(n), &curve, &report, diag),
+            Status::kOk);
   EXPECT_NEAR(report.length, 1.0, 1e-12);
   expect_straight_curve(mesh, curve, 1.0);
 }
@@ -304,7 +334,8 @@ TEST(GeodesicShortestPath, BendsRoundTheCornersOfAHole) {
   SurfaceCurve curve;
   ShortestPathReport report;
   const uint32_t a = 10 * (n + 1) + 2, b = 10 * (n + 1) + 18;
-  ASSERT_EQ(path.run(SurfacePoint::vertex(a), SurfacePoint::vertex(b), &curve, &report, diag), Status::kOk)
+  ASSERT_EQ(path.run(SurfacePoint::vertex(a), SurfacePoint::vertex(b), &curve, &report, diag),
+            Status::kOk)
       << diag.message();
   const double expected = 2 * std::sqrt(0.2 * 0.2 + 0.25 * 0.25) + 0.4;
   EXPECT_NEAR(report.length, expected, 1e-6);
@@ -314,7 +345,8 @@ TEST(GeodesicShortestPath, BendsRoundTheCornersOfAHole) {
   const uint32_t lower_left = 5 * (n + 1) + 6, upper_left = 15 * (n + 1) + 6;
   bool touches = false;
   for (const SurfacePoint& p : curve.points) {
-    touches = touches || (p.kind == geodesic::PointKind::kVertex && (p.index == lower_left || p.index == upper_left));
+    touches = touches || (p.kind == geodesic::PointKind::kVertex &&
+                          (p.index == lower_left || p.index == upper_left));
   }
   EXPECT_TRUE(touches);
 }
@@ -329,12 +361,16 @@ TEST(GeodesicShortestPath, DegenerateTrianglesAndUnreachableTargets) {
   ASSERT_EQ(path.create(g, diag), Status::kOk);
   SurfaceCurve curve;
   ShortestPathReport report;
-  ASSERT_EQ(path.run(SurfacePoint::in_face(0, 0.6, 0.2, 0.2), SurfacePoint::in_face(1, 0.2, 0.2, 0.6), &curve,
-                     &report, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(path.run(SurfacePoint::in_face(0, 0.6, 0.2, 0.2),
+                     SurfacePoint::in_face(1, 0.2, 0.2, 0.6), &curve, &report, diag),
+            Status::kOk)
+      << diag.message();
   const double exact = (geodesic::point_position(g, SurfacePoint::in_face(0, 0.6, 0.2, 0.2)) -
-                        geodesic::point_position(g, SurfacePoint::in_face(1, 0.2, 0.2, 0.6))).norm();
+                        geodesic::point_position(g, SurfacePoint::in_face(1, 0.2, 0.2, 0.6)))
+                           .norm();
   EXPECT_NEAR(report.length, exact, 1e-9);
-  ASSERT_EQ(path.run(SurfacePoint::vertex(0), SurfacePoint::vertex(1), &curve, &report, diag), Status::kOk);
+  ASSERT_EQ(path.run(SurfacePoint::vertex(0), SurfacePoint::vertex(1), &curve, &report, diag),
+            Status::kOk);
   EXPECT_NEAR(report.length, 1.0, 1e-9);
 
   // Two separate tetrahedra: no path.
@@ -345,9 +381,11 @@ TEST(GeodesicShortestPath, DegenerateTrianglesAndUnreachableTargets) {
   const GeodesicMesh apart = build(two);
   ShortestPath path2;
   ASSERT_EQ(path2.create(apart, diag), Status::kOk);
-  EXPECT_EQ(path2.run(SurfacePoint::vertex(0), SurfacePoint::vertex(5), &curve, &report, diag), Status::kNotFound);
-  EXPECT_EQ(path2.run(SurfacePoint::vertex(0), SurfacePoint::in_face(9, 1, 1, 1), &curve, &report, diag),
-            Status::kInvalidArgument);
+  EXPECT_EQ(path2.run(SurfacePoint::vertex(0), SurfacePoint::vertex(5), &curve, &report, diag),
+            Status::kNotFound);
+  EXPECT_EQ(
+      path2.run(SurfacePoint::vertex(0), SurfacePoint::in_face(9, 1, 1, 1), &curve, &report, diag),
+      Status::kInvalidArgument);
 }
 
 TEST(GeodesicShortestPath, UniformWeightScalesLengths) {
@@ -363,10 +401,12 @@ TEST(GeodesicShortestPath, UniformWeightScalesLengths) {
   for (int i = 0; i < 20; ++i) {
     pairs.push_back({test::random_point(mesh, rng), test::random_point(mesh, rng)});
     ShortestPathReport report;
-    ASSERT_EQ(path.run(pairs.back().first, pairs.back().second, &curve, &report, diag), Status::kOk);
+    ASSERT_EQ(path.run(pairs.back().first, pairs.back().second, &curve, &report, diag),
+              Status::kOk);
     plain.push_back(report.length);
   }
-  ASSERT_EQ(mesh.set_vertex_weights(std::vector<double>(mesh.vertex_count(), 2.5), diag), Status::kOk);
+  ASSERT_EQ(mesh.set_vertex_weights(std::vector<double>(mesh.vertex_count(), 2.5), diag),
+            Status::kOk);
   for (size_t i = 0; i < pairs.size(); ++i) {
     ShortestPathReport report;
     ASSERT_EQ(path.run(pairs[i].first, pairs[i].second, &curve, &report, diag), Status::kOk);

@@ -38,7 +38,8 @@ inline TriangleMesh noisy_sphere(int level, double amplitude, uint32_t seed) {
 // A random point: a vertex one time in four, otherwise uniform in a random face.
 inline geodesic::SurfacePoint random_point(const geodesic::GeodesicMesh& mesh, std::mt19937& rng,
                                            bool allow_vertex = true) {
-  std::uniform_int_distribution<uint32_t> pick_face(0, static_cast<uint32_t>(mesh.face_count() - 1));
+  std::uniform_int_distribution<uint32_t> pick_face(0,
+                                                    static_cast<uint32_t>(mesh.face_count() - 1));
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const uint32_t f = pick_face(rng);
   if (allow_vertex && u(rng) < 0.25) {

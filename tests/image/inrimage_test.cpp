@@ -119,8 +119,7 @@ TEST(Inrimage, MalformedHeadersAreRefusedByName) {
        "TYPE='complex'"},
       {inr("XDIM=2\nYDIM=1\nZDIM=1\nTYPE=float\nPIXSIZE=16 bits\n", two), Status::kUnsupported,
        "PIXSIZE=16"},
-      {inr("XDIM=2\nYDIM=1\nZDIM=1\nTYPE=float\nPIXSIZE=32\n", two), Status::kMalformed,
-       "N bits"},
+      {inr("XDIM=2\nYDIM=1\nZDIM=1\nTYPE=float\nPIXSIZE=32\n", two), Status::kMalformed, "N bits"},
       {inr(ok + "CPU=vax\n", two), Status::kUnsupported, "CPU=vax"},
       {inr(ok, std::string(3, '\x01')), Status::kMalformed, "3 data bytes"},
       {inr("XDIM=2147483647\nYDIM=2147483647\nZDIM=2147483647\nVDIM=1024\nTYPE=float\n"

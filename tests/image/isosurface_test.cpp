@@ -56,7 +56,8 @@ void expect_sphere(const Isosurface& s, const double centre[3], double radius, d
     const float* b = &s.positions[3 * size_t{s.triangles[t + 1]}];
     const float* c = &s.positions[3 * size_t{s.triangles[t + 2]}];
     volume += (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
-               a[2] * (b[0] * c[1] - b[1] * c[0])) / 6.0;
+               a[2] * (b[0] * c[1] - b[1] * c[0])) /
+              6.0;
   }
   size_t bad = 0;
   for (const auto& [edge, count] : directed) {

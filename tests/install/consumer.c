@@ -58,16 +58,15 @@ int main(int argc, char** argv) {
     return fail("ssm_model_open", s, context);
   memset(&properties, 0, sizeof properties);
   properties.struct_size = sizeof properties;
-  if ((s = ssm_model_info(model, &properties)) != SSM_OK)
-    return fail("ssm_model_info", s, context);
+  if ((s = ssm_model_info(model, &properties)) != SSM_OK) return fail("ssm_model_info", s, context);
   vertices = malloc(3 * sizeof(float) * properties.point_count);
   weights = malloc(sizeof(float) * properties.mode_count);
   if (vertices == NULL || weights == NULL) return 1;
   memset(&result, 0, sizeof result);
   result.struct_size = sizeof result;
   s = ssm_template_from_measurements(model, measurements, NULL, weights, properties.mode_count,
-                                     vertices,
-                                     3 * (size_t)properties.point_count, NULL, 0, &result);
+                                     vertices, 3 * (size_t)properties.point_count, NULL, 0,
+                                     &result);
   if (s != SSM_OK) return fail("ssm_template_from_measurements", s, context);
   printf("vertices %u mahalanobis %.3f\n", properties.point_count, result.mahalanobis);
   free(vertices);

@@ -31,8 +31,8 @@ TEST(MeshFifo, OpenMeshOffPathRefusesAFifoInsteadOfOpeningIt) {
   request.declared_vertices = 4;
   Diagnostics diag;
   PolygonSoup soup;
-  auto result = std::async(std::launch::async,
-                           [&] { return openmesh_read(fifo.c_str(), bytes, request, &soup, diag); });
+  auto result = std::async(
+      std::launch::async, [&] { return openmesh_read(fifo.c_str(), bytes, request, &soup, diag); });
   if (result.wait_for(std::chrono::seconds(10)) != std::future_status::ready) {
     ADD_FAILURE() << "openmesh_read blocked on the FIFO";
     const int writer = ::open(fifo.c_str(), O_WRONLY | O_NONBLOCK);

@@ -78,7 +78,8 @@ const Expectation kCorpus[] = {
     {"double_coords_binary.ply", Status::kUnsupported, "must be float32"},
     // legacy VTK
     {"truncated_binary.vtk", Status::kMalformed, "POLYGONS declares 16 values of 4 bytes but only"},
-    {"truncated_points.vtk", Status::kMalformed, "POINTS declares 12 values of 4 bytes but only 20"},
+    {"truncated_points.vtk", Status::kMalformed,
+     "POINTS declares 12 values of 4 bytes but only 20"},
     {"huge_count.vtk", Status::kMalformed, "POINTS declares 12000000000 values"},
     {"huge_cells.vtk", Status::kMalformed, "POLYGONS declares 4000000 values of 4 bytes"},
     {"cell_list_mismatch.vtk", Status::kMalformed, "list of 17 values but its 4 cells use 16"},

@@ -20,8 +20,8 @@ void expect_clean_result(const std::string& path, const std::string& what) {
   const Status status = read_mesh(path.c_str(), &mesh, diag);
   if (status == Status::kOk) {
     Diagnostics check;
-    EXPECT_EQ(validate_mesh(mesh, {}, nullptr, check), Status::kOk) << what << ": "
-                                                                     << check.message();
+    EXPECT_EQ(validate_mesh(mesh, {}, nullptr, check), Status::kOk)
+        << what << ": " << check.message();
   } else {
     const std::string name = path.substr(path.rfind('/') + 1);
     EXPECT_NE(std::string(diag.message()).find(name), std::string::npos)
@@ -70,7 +70,8 @@ TEST(MeshMutation, TruncatedAndCorruptedFilesNeverCrash) {
                                       : kText[random() % (sizeof kText - 1)];
       }
       test::write_bytes(path, bytes);
-      expect_clean_result(path, std::string(seed.name) + " mutation round " + std::to_string(round));
+      expect_clean_result(path,
+                          std::string(seed.name) + " mutation round " + std::to_string(round));
       ++reads;
     }
   }

@@ -72,9 +72,9 @@ TEST(ModelAbi, OpensInPlaceAndDescribesTheModel) {
   EXPECT_EQ(info.training_shape_count, 5u);
   // No copies: the arrays are inside the caller's bytes.
   const auto* begin = reinterpret_cast<const unsigned char*>(bytes.data());
-  for (const void* p : {static_cast<const void*>(info.mean), static_cast<const void*>(info.modes),
-                        static_cast<const void*>(info.variances),
-                        static_cast<const void*>(info.triangles)}) {
+  for (const void* p :
+       {static_cast<const void*>(info.mean), static_cast<const void*>(info.modes),
+        static_cast<const void*>(info.variances), static_cast<const void*>(info.triangles)}) {
     EXPECT_GE(static_cast<const unsigned char*>(p), begin);
     EXPECT_LT(static_cast<const unsigned char*>(p), begin + bytes.size());
   }
@@ -152,9 +152,9 @@ TEST(ModelAbi, InstanceAndProjectionAllocateNothing) {
                               weights.size(), nullptr),
             SSM_OK)
       << ssm_last_error(c.context);
-  EXPECT_EQ(ssm_model_project(model, landmarks.data(), ids, 12, nullptr, weights.data(), 29,
-                              nullptr),
-            SSM_ERROR_BUFFER_TOO_SMALL);
+  EXPECT_EQ(
+      ssm_model_project(model, landmarks.data(), ids, 12, nullptr, weights.data(), 29, nullptr),
+      SSM_ERROR_BUFFER_TOO_SMALL);
   EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();
 
   // And the full projection found the instance's weights and pose.
@@ -195,7 +195,8 @@ TEST(ModelAbi, BadInputsGiveStatusesAndMessages) {
   EXPECT_EQ(ssm_model_memory_required(corrupted.data(), corrupted.size(), &required),
             SSM_ERROR_CHECKSUM);
   EXPECT_TRUE(contains(ssm_last_error(nullptr), "ssm_model_memory_required"));
-  EXPECT_EQ(ssm_model_memory_required(bytes.data(), bytes.size(), nullptr), SSM_ERROR_NULL_ARGUMENT);
+  EXPECT_EQ(ssm_model_memory_required(bytes.data(), bytes.size(), nullptr),
+            SSM_ERROR_NULL_ARGUMENT);
 
   Context tiny(256);
   EXPECT_EQ(ssm_model_open(tiny.context, bytes.data(), bytes.size(), &model),
@@ -230,22 +231,24 @@ TEST(ModelAbi, BadInputsGiveStatusesAndMessages) {
             SSM_ERROR_NULL_ARGUMENT);
   EXPECT_EQ(ssm_model_project(model, points.data(), nullptr, 10, nullptr, nullptr, 3, nullptr),
             SSM_ERROR_NULL_ARGUMENT);
-  EXPECT_EQ(ssm_model_project(model, points.data(), nullptr, 9, nullptr, weights.data(), 3, nullptr),
-            SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(
+      ssm_model_project(model, points.data(), nullptr, 9, nullptr, weights.data(), 3, nullptr),
+      SSM_ERROR_INVALID_ARGUMENT);
   EXPECT_TRUE(contains(ssm_last_error(c.context), "point_count is 9, not the model's 10"));
-  EXPECT_EQ(ssm_model_project(model, points.data(), nullptr, 0, nullptr, weights.data(), 3, nullptr),
-            SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(
+      ssm_model_project(model, points.data(), nullptr, 0, nullptr, weights.data(), 3, nullptr),
+      SSM_ERROR_INVALID_ARGUMENT);
   ssm_project_options options;
   ASSERT_EQ(ssm_model_project_options_default(&options), SSM_OK);
   options.struct_size = 3;
-  EXPECT_EQ(ssm_model_project(model, points.data(), nullptr, 10, &options, weights.data(), 3,
-                              nullptr),
-            SSM_ERROR_VERSION_MISMATCH);
+  EXPECT_EQ(
+      ssm_model_project(model, points.data(), nullptr, 10, &options, weights.data(), 3, nullptr),
+      SSM_ERROR_VERSION_MISMATCH);
   ssm_projection projection{};
   projection.struct_size = 8;
-  EXPECT_EQ(ssm_model_project(model, points.data(), nullptr, 10, nullptr, weights.data(), 3,
-                              &projection),
-            SSM_ERROR_VERSION_MISMATCH);
+  EXPECT_EQ(
+      ssm_model_project(model, points.data(), nullptr, 10, nullptr, weights.data(), 3, &projection),
+      SSM_ERROR_VERSION_MISMATCH);
   EXPECT_EQ(ssm_model_project_options_default(nullptr), SSM_ERROR_NULL_ARGUMENT);
 
   EXPECT_EQ(ssm_model_info(model, nullptr), SSM_ERROR_NULL_ARGUMENT);
@@ -291,7 +294,8 @@ TEST(ModelAbi, AnInstanceThatOverflowsFloatIsRefused) {
       << ssm_last_error(c.context);
   for (float x : points) EXPECT_TRUE(std::isnan(x));
   transform.scale = 2;
-  EXPECT_EQ(ssm_model_instance(model, nullptr, 0, &transform, points.data(), points.size()), SSM_OK);
+  EXPECT_EQ(ssm_model_instance(model, nullptr, 0, &transform, points.data(), points.size()),
+            SSM_OK);
   EXPECT_EQ(ssm_model_close(model), SSM_OK);
 }
 

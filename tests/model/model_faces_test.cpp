@@ -1,6 +1,7 @@
 // Alignment and PCA on a real population no one here made: the 11 Scalismo test faces
-// (tests/data/scalismo-faces, binary STL; corresponded, not aligned; see SOURCE.md there). Read with the mesh unit's reader, which merges the STL's
-// repeated corner positions into shared vertices.
+// (tests/data/scalismo-faces, binary STL; corresponded, not aligned; see SOURCE.md there). Read
+// with the mesh unit's reader, which merges the STL's repeated corner positions into shared
+// vertices.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -101,9 +102,9 @@ TEST(ModelFaces, ModelOfTheScalismoFacesReproducesEveryFace) {
   ssm::model::ModelContents contents;
   ssm::model::BuildReport report;
   Diagnostics diag;
-  ASSERT_EQ(ssm::model::build_model(faces.shapes, faces.triangles, options, &contents, &report,
-                                    diag),
-            Status::kOk)
+  ASSERT_EQ(
+      ssm::model::build_model(faces.shapes, faces.triangles, options, &contents, &report, diag),
+      Status::kOk)
       << diag.message();
   EXPECT_EQ(report.pca_route, ssm::model::PcaRoute::kGram);  // 3m = 4635 > n = 11
   EXPECT_EQ(report.rank, 10u);
@@ -146,9 +147,9 @@ TEST(ModelFaces, ModelOfTheScalismoFacesReproducesEveryFace) {
     float weights[10];
     ssm_projection result{};
     result.struct_size = sizeof result;
-    ASSERT_EQ(ssm_model_project(model, points.data(), nullptr, 1545, &project, weights, 10,
-                                &result),
-              SSM_OK)
+    ASSERT_EQ(
+        ssm_model_project(model, points.data(), nullptr, 1545, &project, weights, 10, &result),
+        SSM_OK)
         << ssm_last_error(context);
     EXPECT_LT(result.rms_residual, 1e-2) << faces.names[i];
     EXPECT_EQ(result.converged, 1u) << faces.names[i];

@@ -23,8 +23,8 @@ using ssm::Diagnostics;
 using ssm::Status;
 using ssm::model::ModelView;
 using ssm::model::Pose;
-using ssm::model::ProjectOptions;
 using ssm::model::Projection;
+using ssm::model::ProjectOptions;
 using ssm::model::Similarity;
 
 bool contains(const char* text, const std::string& fragment) {
@@ -58,8 +58,7 @@ struct Fixture {
     return Eigen::Map<const Eigen::VectorXf>(view.mean.data(), 3 * view.point_count).cast<double>();
   }
   Eigen::VectorXd variances() const {
-    return Eigen::Map<const Eigen::VectorXf>(view.variances.data(), view.mode_count)
-        .cast<double>();
+    return Eigen::Map<const Eigen::VectorXf>(view.variances.data(), view.mode_count).cast<double>();
   }
 };
 
@@ -106,7 +105,8 @@ TEST(ModelKernel, InstanceRejectsBadArgumentsWithMessages) {
   std::vector<float> points(30);
   Diagnostics diag;
   std::vector<float> too_many(4, 0.0f);
-  EXPECT_EQ(ssm::model::model_instance(f.view, too_many, {}, points, diag), Status::kInvalidArgument);
+  EXPECT_EQ(ssm::model::model_instance(f.view, too_many, {}, points, diag),
+            Status::kInvalidArgument);
   EXPECT_TRUE(contains(diag.message(), "4 weights, but the model has 3 modes")) << diag.message();
   std::vector<float> small(29);
   EXPECT_EQ(ssm::model::model_instance(f.view, {}, {}, small, diag), Status::kBufferTooSmall);
@@ -119,7 +119,8 @@ TEST(ModelKernel, InstanceRejectsBadArgumentsWithMessages) {
   EXPECT_TRUE(contains(diag.message(), "reflection")) << diag.message();
   Similarity sheared;
   sheared.rotation(0, 1) = 0.1;
-  EXPECT_EQ(ssm::model::model_instance(f.view, {}, sheared, points, diag), Status::kInvalidArgument);
+  EXPECT_EQ(ssm::model::model_instance(f.view, {}, sheared, points, diag),
+            Status::kInvalidArgument);
   EXPECT_TRUE(contains(diag.message(), "not orthonormal")) << diag.message();
   Similarity zero_scale;
   zero_scale.scale = 0;
@@ -214,7 +215,8 @@ TEST(ModelKernel, ProjectionMatchesADenseLeastSquaresSolve) {
         << c.name << ": " << diag.message();
     const Eigen::VectorXd expected = dense_solution(f, points, c.ids, c.noise_variance);
     for (int k = 0; k < 10; ++k) {
-      EXPECT_NEAR(weights[k], expected(k), 1e-4 * (1 + std::fabs(expected(k)))) << c.name << " " << k;
+      EXPECT_NEAR(weights[k], expected(k), 1e-4 * (1 + std::fabs(expected(k))))
+          << c.name << " " << k;
     }
   }
 }

@@ -53,8 +53,7 @@ TEST(ModelPca, RecoversAKnownGaussianShapeDistribution) {
     EXPECT_LT(result.variances(k), 3 * noise_sd * noise_sd) << "mode " << k;
   }
   // The 5-mode subspace: sum of squared cosines of the principal angles.
-  const double captured =
-      (population.modes.transpose() * result.modes.leftCols(5)).squaredNorm();
+  const double captured = (population.modes.transpose() * result.modes.leftCols(5)).squaredNorm();
   EXPECT_GT(captured, 5 - 0.02);
   // The mean: E|mean_hat - mean|^2 = trace(C) / n; allow 3x.
   const double expected_error = (result.total_variance) / static_cast<double>(n);
@@ -62,8 +61,8 @@ TEST(ModelPca, RecoversAKnownGaussianShapeDistribution) {
 }
 
 void expect_routes_agree(Eigen::Index points, size_t shapes, uint64_t seed) {
-  const auto population = ssm::model::testing::gaussian_population(
-      points, shapes, {50, 20, 10, 5, 2}, 0.5, seed);
+  const auto population =
+      ssm::model::testing::gaussian_population(points, shapes, {50, 20, 10, 5, 2}, 0.5, seed);
   const Eigen::MatrixXd columns = ssm::model::shapes_as_columns(population.shapes);
   PcaOptions options;
   PcaResult gram;
@@ -187,9 +186,9 @@ TEST(ModelPca, RejectsInvalidInputWithMessages) {
   PcaOptions options;
   for (double bad : {0.0, -0.5, 1.5, static_cast<double>(NAN)}) {
     options.variance_fraction = bad;
-    EXPECT_EQ(ssm::model::principal_components(Eigen::MatrixXd::Random(9, 4), options, &result,
-                                               diag),
-              Status::kInvalidArgument);
+    EXPECT_EQ(
+        ssm::model::principal_components(Eigen::MatrixXd::Random(9, 4), options, &result, diag),
+        Status::kInvalidArgument);
     EXPECT_TRUE(contains(diag.message(), "variance_fraction")) << diag.message();
   }
   Eigen::MatrixXd with_nan = Eigen::MatrixXd::Random(9, 4);
@@ -201,8 +200,8 @@ TEST(ModelPca, RejectsInvalidInputWithMessages) {
   EXPECT_TRUE(contains(diag.message(), "identical")) << diag.message();
   options = {};
   options.route = PcaRoute::kDirect;
-  EXPECT_EQ(ssm::model::principal_components(Eigen::MatrixXd::Random(3 * 6000, 3), options,
-                                             &result, diag),
+  EXPECT_EQ(ssm::model::principal_components(Eigen::MatrixXd::Random(3 * 6000, 3), options, &result,
+                                             diag),
             Status::kInvalidArgument);
   EXPECT_TRUE(contains(diag.message(), "use the Gram route")) << diag.message();
 }

@@ -39,9 +39,9 @@ TEST(ModelProcrustes, PairMatchesEigenUmeyama) {
     for (bool with_scale : {false, true}) {
       AffineTransform ours;
       Diagnostics diag;
-      ASSERT_EQ(ssm::model::align_pair(source, target, {},
-                                       with_scale ? TransformKind::kSimilarity : TransformKind::kRigid,
-                                       &ours, diag),
+      ASSERT_EQ(ssm::model::align_pair(
+                    source, target, {},
+                    with_scale ? TransformKind::kSimilarity : TransformKind::kRigid, &ours, diag),
                 Status::kOk)
           << diag.message();
       const Eigen::Matrix4d eigen = Eigen::umeyama(source, target, with_scale);
@@ -64,7 +64,8 @@ TEST(ModelProcrustes, ReflectedTargetsGiveProperRotations) {
     EXPECT_GT(ours.linear.determinant(), 0) << "a reflection was returned";
     const Eigen::Matrix3d rotation = ours.linear / scale;
     EXPECT_LT((rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm(), 1e-12);
-    const Eigen::Matrix4d eigen = Eigen::umeyama(source, target, kind == TransformKind::kSimilarity);
+    const Eigen::Matrix4d eigen =
+        Eigen::umeyama(source, target, kind == TransformKind::kSimilarity);
     EXPECT_LT((ours.homogeneous() - eigen).cwiseAbs().maxCoeff(), 1e-9);
   }
 }
@@ -101,9 +102,9 @@ TEST(ModelProcrustes, WeightsActLikeRepeatedPointsAndZeroWeightsAreIgnored) {
   source_repeated << source, source.col(0), source.col(0);
   target_repeated << target, target.col(0), target.col(0);
   AffineTransform weighted;
-  ASSERT_EQ(ssm::model::align_pair(source, target, triple, TransformKind::kSimilarity, &weighted,
-                                   diag),
-            Status::kOk);
+  ASSERT_EQ(
+      ssm::model::align_pair(source, target, triple, TransformKind::kSimilarity, &weighted, diag),
+      Status::kOk);
   EXPECT_LT((weighted.homogeneous() - Eigen::umeyama(source_repeated, target_repeated, true))
                 .cwiseAbs()
                 .maxCoeff(),
@@ -144,9 +145,9 @@ TEST(ModelProcrustes, DegenerateAndInvalidPairsFailWithMessages) {
   EXPECT_EQ(ssm::model::align_pair(planar, points, {}, TransformKind::kRigid, &out, diag),
             Status::kOk);
 
-  EXPECT_EQ(ssm::model::align_pair(points, points.leftCols(9), {}, TransformKind::kRigid, &out,
-                                   diag),
-            Status::kInvalidArgument);
+  EXPECT_EQ(
+      ssm::model::align_pair(points, points.leftCols(9), {}, TransformKind::kRigid, &out, diag),
+      Status::kInvalidArgument);
   EXPECT_TRUE(contains(diag.message(), "10 source points but 9 target points")) << diag.message();
 
   std::vector<double> weights(10, 1.0);
@@ -228,7 +229,8 @@ TEST(ModelProcrustes, GpaIsInvariantToThePosesOfTheInputs) {
       // Rigid alignment cannot undo scale: move by rotations and translations only.
       moved.clear();
       for (const auto& shape : population.shapes) {
-        moved.push_back((random_rotation(rng) * shape).colwise() + random_points(1, rng, 50.0).col(0));
+        moved.push_back((random_rotation(rng) * shape).colwise() +
+                        random_points(1, rng, 50.0).col(0));
       }
     }
     ssm::model::ProcrustesOptions options;
@@ -275,11 +277,10 @@ TEST(ModelProcrustes, GpaMeanNeitherDriftsNorShrinksWithMoreIterations) {
     EXPECT_LT(long_run.mean.rowwise().mean().norm(), 1e-9) << name;
     // The orientation stays that of the reference shape (no rotation drift).
     AffineTransform to_reference;
-    ASSERT_EQ(ssm::model::align_pair(long_run.mean, population.shapes[0], {},
-                                     TransformKind::kRigid, &to_reference, diag),
+    ASSERT_EQ(ssm::model::align_pair(long_run.mean, population.shapes[0], {}, TransformKind::kRigid,
+                                     &to_reference, diag),
               Status::kOk);
-    const double angle =
-        std::acos(std::clamp((to_reference.linear.trace() - 1) / 2, -1.0, 1.0));
+    const double angle = std::acos(std::clamp((to_reference.linear.trace() - 1) / 2, -1.0, 1.0));
     EXPECT_LT(angle, 0.05) << name;
     if (kind == TransformKind::kRigid) {
       // Rigid normalisation keeps eq. 4.6 monotone.

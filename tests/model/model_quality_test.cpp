@@ -94,13 +94,14 @@ TEST(ModelQuality, FitRecoversAShapeTheModelCanRepresent) {
        {TransformKind::kRigid, TransformKind::kSimilarity, TransformKind::kAffine}) {
     Eigen::Matrix3d linear = random_rotation(rng);
     if (kind == TransformKind::kSimilarity) linear *= 1.7;
-    if (kind == TransformKind::kAffine) linear = linear * Eigen::Vector3d(1.3, 0.9, 1.1).asDiagonal();
+    if (kind == TransformKind::kAffine)
+      linear = linear * Eigen::Vector3d(1.3, 0.9, 1.1).asDiagonal();
     const Eigen::Matrix3Xd target = (linear * local).colwise() + Eigen::Vector3d(5, -40, 12);
     Eigen::Matrix3Xd fitted;
     Eigen::VectorXd b;
     Diagnostics diag;
-    ASSERT_EQ(fit_model_to_shape(population.mean, population.modes, target, true, kind, &fitted,
-                                 &b, diag),
+    ASSERT_EQ(fit_model_to_shape(population.mean, population.modes, target, true, kind, &fitted, &b,
+                                 diag),
               Status::kOk)
         << diag.message();
     EXPECT_LT((fitted - target).cwiseAbs().maxCoeff(), 1e-6) << transform_kind_name(kind);
@@ -133,8 +134,7 @@ TEST(ModelQuality, LeaveOneOutIsExactOnceTheModesSpanThePopulation) {
     EXPECT_LT(report.generalization[c].surface_mean, 1e-4 * size) << c;
   }
   for (size_t c = 1; c < report.generalization.size(); ++c) {
-    EXPECT_LE(report.generalization[c].point_mean,
-              report.generalization[c - 1].point_mean + 1e-9);
+    EXPECT_LE(report.generalization[c].point_mean, report.generalization[c - 1].point_mean + 1e-9);
   }
   EXPECT_GT(report.generalization[0].surface_mean, 0.0);
   EXPECT_LE(report.generalization[0].surface_mean, report.generalization[0].point_mean);
@@ -179,7 +179,7 @@ TEST(ModelQuality, CompactnessIsTheCumulativeVarianceFraction) {
     EXPECT_NEAR(report.compactness[k], sum / model.view.total_variance, 1e-12);
   }
   EXPECT_NEAR(report.compactness.back(), 1.0, 1e-5);  // all modes kept
-  EXPECT_GT(report.compactness[2], 0.999);             // three modes hold the population
+  EXPECT_GT(report.compactness[2], 0.999);            // three modes hold the population
   ASSERT_EQ(report.generalization.size(), 2u);
   EXPECT_EQ(report.generalization[1].modes, 3u);
   EXPECT_FALSE(report.has_surface_distances);
@@ -195,13 +195,11 @@ TEST(ModelQuality, SpecificityFollowsItsDefinition) {
   options.specificity_candidates = 9;  // all shapes: the exact nearest by surface distance
   QualityReport all;
   Diagnostics diag;
-  ASSERT_EQ(evaluate_model_quality(model.view, population.shapes, options, &all, diag),
-            Status::kOk)
+  ASSERT_EQ(evaluate_model_quality(model.view, population.shapes, options, &all, diag), Status::kOk)
       << diag.message();
   options.specificity_candidates = 1;
   QualityReport one;
-  ASSERT_EQ(evaluate_model_quality(model.view, population.shapes, options, &one, diag),
-            Status::kOk)
+  ASSERT_EQ(evaluate_model_quality(model.view, population.shapes, options, &one, diag), Status::kOk)
       << diag.message();
 
   // Brute force: the same samples (same seed), every training shape aligned to the mean.
@@ -229,7 +227,8 @@ TEST(ModelQuality, SpecificityFollowsItsDefinition) {
     }
     const Eigen::Matrix3Xd points = Eigen::Map<const Eigen::Matrix3Xd>(sample.data(), 3, m);
     double best = INFINITY;
-    for (const auto& shape : aligned) best = std::min(best, (points - shape).colwise().norm().mean());
+    for (const auto& shape : aligned)
+      best = std::min(best, (points - shape).colwise().norm().mean());
     nearest.push_back(best);
   }
   double mean_nearest = 0;
@@ -256,7 +255,8 @@ TEST(ModelQuality, SurfaceDistanceDoesNotCountSlidingAlongTheSurface) {
   for (int i = 0; i < 8; ++i) {
     Eigen::Matrix3Xd slid = base;
     for (Eigen::Index j = 0; j < m; ++j) {
-      const Eigen::Vector3d axis = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+      const Eigen::Vector3d axis =
+          Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
       slid.col(j) = Eigen::AngleAxisd(0.03 * normal(rng), axis) * base.col(j);
     }
     shapes.push_back(slid);
@@ -294,8 +294,7 @@ TEST(ModelQuality, BadInputIsRefusedWithAReason) {
 
   shapes = population.shapes;
   shapes[1](0, 5) = NAN;
-  EXPECT_EQ(evaluate_model_quality(model.view, shapes, options, &report, diag),
-            Status::kNonFinite);
+  EXPECT_EQ(evaluate_model_quality(model.view, shapes, options, &report, diag), Status::kNonFinite);
 
   options.mode_counts = {2, 1};
   EXPECT_EQ(evaluate_model_quality(model.view, population.shapes, options, &report, diag),

@@ -59,8 +59,8 @@ inline Population gaussian_population(Eigen::Index points, size_t count,
   const Eigen::Matrix3Xd mean_points = random_points(points, rng, mean_scale);
   population.mean = Eigen::Map<const Eigen::VectorXd>(mean_points.data(), dim);
   population.modes = random_orthonormal(dim, static_cast<Eigen::Index>(variances.size()), rng);
-  population.variances = Eigen::Map<const Eigen::VectorXd>(variances.data(),
-                                                           static_cast<Eigen::Index>(variances.size()));
+  population.variances = Eigen::Map<const Eigen::VectorXd>(
+      variances.data(), static_cast<Eigen::Index>(variances.size()));
   for (size_t i = 0; i < count; ++i) {
     Eigen::VectorXd shape = population.mean;
     for (Eigen::Index k = 0; k < population.modes.cols(); ++k) {

@@ -84,14 +84,18 @@ std::vector<Edit> edits() {
       {"total variance 0", [](auto& b) { poke<double>(b, 56, 0.0); }, Status::kMalformed,
        "total_variance is 0"},
       {"total variance below the modes'",
-       [](auto& b) { poke<double>(b, 56, 0.5 * static_cast<double>(peek<float>(b, section_offset(b, kVariances)))); },
+       [](auto& b) {
+         poke<double>(b, 56,
+                      0.5 * static_cast<double>(peek<float>(b, section_offset(b, kVariances))));
+       },
        Status::kMalformed, "less than the sum of the VARIANCES"},
       {"NaN weight on a vertex landmark",
-       [](auto& b) { poke<float>(b, section_offset(b, kLandmarks) + 16, NAN); },
-       Status::kMalformed, "landmark 0 (porion_left) is a vertex landmark with barycentric weights (nan"},
+       [](auto& b) { poke<float>(b, section_offset(b, kLandmarks) + 16, NAN); }, Status::kMalformed,
+       "landmark 0 (porion_left) is a vertex landmark with barycentric weights (nan"},
       {"weight 2 on a vertex landmark",
        [](auto& b) { poke<float>(b, section_offset(b, kLandmarks) + 16, 2.0f); },
-       Status::kMalformed, "landmark 0 (porion_left) is a vertex landmark with barycentric weights (2, 0, 0)"},
+       Status::kMalformed,
+       "landmark 0 (porion_left) is a vertex landmark with barycentric weights (2, 0, 0)"},
       {"duplicate landmark",
        [](auto& b) {
          const size_t at = section_offset(b, kLandmarks);
@@ -162,7 +166,8 @@ TEST(ModelValidation, ViewAndAbiRefuseEachEditWithTheSameMessage) {
               static_cast<ssm_status>(e.expected))
         << e.name << ": " << ssm_last_error(context);
     EXPECT_EQ(model, nullptr) << e.name;
-    EXPECT_EQ(std::string(ssm_last_error(context)), std::string("ssm_model_open: ") + diag.message())
+    EXPECT_EQ(std::string(ssm_last_error(context)),
+              std::string("ssm_model_open: ") + diag.message())
         << e.name;
     size_t need = 0;
     EXPECT_EQ(ssm_model_memory_required(bytes.data(), bytes.size(), &need),
@@ -184,7 +189,8 @@ TEST(ModelValidation, TheCliRefusesEachEditAndWritesNothing) {
     e.edit(bytes);
     ssm::model::seal_model_checksums(bytes);
     const std::string model = dir + "/bad" + std::to_string(index++) + ".ssm";
-    ssm::test::write_bytes(model, std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+    ssm::test::write_bytes(model,
+                           std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
     const std::string out = dir + "/t.stl";
     const ssm::test::CliResult run =
         ssm::test::ssmkit(dir, "template --width 127 --length 152 --height 84 --model '" + model +
@@ -199,10 +205,12 @@ TEST(ModelValidation, TheCliRefusesEachEditAndWritesNothing) {
   edits()[0].edit(bytes);
   ssm::model::seal_model_checksums(bytes);
   const std::string model = dir + "/scaled-modes.ssm";
-  ssm::test::write_bytes(model, std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
-  const ssm::test::CliResult run = ssm::test::ssmkit(
-      dir, "fit --target '" + std::string(SSM_SOURCE_DIR) + "/tests/data/meshes/tetrahedron.off' --model '" +
-               model + "' --out '" + dir + "/f.stl'");
+  ssm::test::write_bytes(model,
+                         std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+  const ssm::test::CliResult run =
+      ssm::test::ssmkit(dir, "fit --target '" + std::string(SSM_SOURCE_DIR) +
+                                 "/tests/data/meshes/tetrahedron.off' --model '" + model +
+                                 "' --out '" + dir + "/f.stl'");
   EXPECT_NE(run.exit_code, 0);
   EXPECT_TRUE(contains(run.err, "MODES are not orthonormal")) << run.err;
   EXPECT_FALSE(ssm::test::exists(dir + "/f.stl"));

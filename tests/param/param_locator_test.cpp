@@ -25,18 +25,23 @@ Mapped hemisphere_on_polygon() {
   std::vector<double> fractions, boundary;
   EXPECT_EQ(boundary_loop(m.patch.view(), &loop, diag), Status::kOk);
   const size_t n = loop.size();
-  test::corners_by_arc(m.patch, loop, {loop[0], loop[n / 3], loop[2 * n / 3]}, &corners, &fractions);
-  EXPECT_EQ(place_boundary(m.patch.view(), loop, corners, fractions, BaseDomain::kPolygon, &boundary, diag), Status::kOk);
-  EXPECT_EQ(parameterize_mean_value(m.patch.view(), loop, boundary, &m.uv, nullptr, diag), Status::kOk);
+  test::corners_by_arc(m.patch, loop, {loop[0], loop[n / 3], loop[2 * n / 3]}, &corners,
+                       &fractions);
+  EXPECT_EQ(place_boundary(m.patch.view(), loop, corners, fractions, BaseDomain::kPolygon,
+                           &boundary, diag),
+            Status::kOk);
+  EXPECT_EQ(parameterize_mean_value(m.patch.view(), loop, boundary, &m.uv, nullptr, diag),
+            Status::kOk);
   return m;
 }
 
 // Barycentric weights of (u, v) in face f, and the distance from the point to the triangle.
-void brute_force(const std::vector<double>& uv, const std::vector<uint32_t>& triangles, size_t f, double u, double v,
-                 double w[3], double* distance) {
+void brute_force(const std::vector<double>& uv, const std::vector<uint32_t>& triangles, size_t f,
+                 double u, double v, double w[3], double* distance) {
   const double* q[3] = {&uv[2 * size_t{triangles[3 * f]}], &uv[2 * size_t{triangles[3 * f + 1]}],
                         &uv[2 * size_t{triangles[3 * f + 2]}]};
-  const double det = (q[1][0] - q[0][0]) * (q[2][1] - q[0][1]) - (q[1][1] - q[0][1]) * (q[2][0] - q[0][0]);
+  const double det =
+      (q[1][0] - q[0][0]) * (q[2][1] - q[0][1]) - (q[1][1] - q[0][1]) * (q[2][0] - q[0][0]);
   for (int k = 0; k < 3; ++k) {
     const double* a = q[(k + 1) % 3];
     const double* b = q[(k + 2) % 3];
@@ -51,7 +56,8 @@ void brute_force(const std::vector<double>& uv, const std::vector<uint32_t>& tri
     const double* a = q[k];
     const double* b = q[(k + 1) % 3];
     const double dx = b[0] - a[0], dy = b[1] - a[1];
-    const double t = std::clamp(((u - a[0]) * dx + (v - a[1]) * dy) / (dx * dx + dy * dy), 0.0, 1.0);
+    const double t =
+        std::clamp(((u - a[0]) * dx + (v - a[1]) * dy) / (dx * dx + dy * dy), 0.0, 1.0);
     *distance = std::min(*distance, std::hypot(a[0] + t * dx - u, a[1] + t * dy - v));
   }
 }
@@ -110,7 +116,8 @@ TEST(ParamUvLocator, VerticesRoundTripAndBoundarySnaps) {
     ASSERT_TRUE(locator.locate(m.uv[2 * v], m.uv[2 * v + 1], &face, bary)) << v;
     int corner = -1;
     for (int k = 0; k < 3; ++k) corner = m.patch.triangles[3 * face + k] == v ? k : corner;
-    ASSERT_GE(corner, 0) << "vertex " << v << " located in face " << face << " which does not use it";
+    ASSERT_GE(corner, 0) << "vertex " << v << " located in face " << face
+                         << " which does not use it";
     EXPECT_NEAR(bary[corner], 1.0, 1e-9);
   }
   // Boundary edge midpoints pushed out by 5e-10 snap back onto that edge; 1e-6 out is not found.
@@ -139,10 +146,13 @@ TEST(ParamUvLocator, RejectsBadInput) {
   UvLocator locator;
   Diagnostics diag;
   const std::vector<double> uv = {0, 0, 1, 0, 0, 1};
-  EXPECT_EQ(locator.build(std::vector<double>{0, 0, 1}, std::vector<uint32_t>{0, 1, 2}, diag), Status::kInvalidArgument);
+  EXPECT_EQ(locator.build(std::vector<double>{0, 0, 1}, std::vector<uint32_t>{0, 1, 2}, diag),
+            Status::kInvalidArgument);
   EXPECT_EQ(locator.build(uv, std::vector<uint32_t>{0, 1, 3}, diag), Status::kInvalidArgument);
-  EXPECT_NE(std::string(diag.message()).find("face 0 uses vertex 3"), std::string::npos) << diag.message();
-  EXPECT_EQ(locator.build(std::vector<double>{0, 0, 1, 0, 0, std::nan("")}, std::vector<uint32_t>{0, 1, 2}, diag),
+  EXPECT_NE(std::string(diag.message()).find("face 0 uses vertex 3"), std::string::npos)
+      << diag.message();
+  EXPECT_EQ(locator.build(std::vector<double>{0, 0, 1, 0, 0, std::nan("")},
+                          std::vector<uint32_t>{0, 1, 2}, diag),
             Status::kNonFinite);
   ASSERT_EQ(locator.build(uv, std::vector<uint32_t>{0, 1, 2}, diag), Status::kOk);
   uint32_t face = 7;

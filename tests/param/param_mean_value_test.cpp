@@ -26,7 +26,8 @@ struct Parameterized {
 };
 
 // boundary_loop -> place_boundary -> parameterize_mean_value, asserting success.
-Parameterized parameterize(const Patch& patch, const std::vector<uint32_t>& corner_vertices, BaseDomain domain) {
+Parameterized parameterize(const Patch& patch, const std::vector<uint32_t>& corner_vertices,
+                           BaseDomain domain) {
   Parameterized out;
   Diagnostics diag;
   EXPECT_EQ(boundary_loop(patch.view(), &out.loop, diag), Status::kOk) << diag.message();
@@ -37,10 +38,13 @@ Parameterized parameterize(const Patch& patch, const std::vector<uint32_t>& corn
     test::corners_by_arc(patch, out.loop, corner_vertices, &corners, &fractions);
     EXPECT_EQ(corners.size(), corner_vertices.size());
   }
-  EXPECT_EQ(place_boundary(patch.view(), out.loop, corners, fractions, domain, &out.boundary_uv, diag), Status::kOk)
+  EXPECT_EQ(
+      place_boundary(patch.view(), out.loop, corners, fractions, domain, &out.boundary_uv, diag),
+      Status::kOk)
       << diag.message();
-  EXPECT_EQ(parameterize_mean_value(patch.view(), out.loop, out.boundary_uv, &out.uv, &out.report, diag),
-            Status::kOk)
+  EXPECT_EQ(
+      parameterize_mean_value(patch.view(), out.loop, out.boundary_uv, &out.uv, &out.report, diag),
+      Status::kOk)
       << diag.message();
   return out;
 }
@@ -61,7 +65,8 @@ double linear_precision_error(const Patch& flat, ParameterizeReport* report) {
   std::vector<uint32_t> loop;
   EXPECT_EQ(boundary_loop(flat.view(), &loop, diag), Status::kOk) << diag.message();
   std::vector<double> boundary_uv;
-  for (uint32_t v : loop) boundary_uv.insert(boundary_uv.end(), {flat.positions[3 * v], flat.positions[3 * v + 1]});
+  for (uint32_t v : loop)
+    boundary_uv.insert(boundary_uv.end(), {flat.positions[3 * v], flat.positions[3 * v + 1]});
   std::vector<double> uv;
   EXPECT_EQ(parameterize_mean_value(flat.view(), loop, boundary_uv, &uv, report, diag), Status::kOk)
       << diag.message();
@@ -104,9 +109,11 @@ TEST(ParamMeanValue, JitteredPlanarGridReproducesLinearFunctions) {
   std::vector<uint32_t> loop;
   ASSERT_EQ(boundary_loop(flat.view(), &loop, diag), Status::kOk) << diag.message();
   std::vector<double> boundary_uv;
-  for (uint32_t v : loop) boundary_uv.insert(boundary_uv.end(), {flat.positions[3 * v], flat.positions[3 * v + 1]});
+  for (uint32_t v : loop)
+    boundary_uv.insert(boundary_uv.end(), {flat.positions[3 * v], flat.positions[3 * v + 1]});
   std::vector<double> uv;
-  ASSERT_EQ(parameterize_mean_value(flat.view(), loop, boundary_uv, &uv, nullptr, diag), Status::kOk);
+  ASSERT_EQ(parameterize_mean_value(flat.view(), loop, boundary_uv, &uv, nullptr, diag),
+            Status::kOk);
   for (size_t v = 0; v < flat.vertex_count(); ++v) {
     EXPECT_NEAR(uv[2 * v], flat.positions[3 * v], 1e-9);
     EXPECT_NEAR(uv[2 * v + 1], flat.positions[3 * v + 1], 1e-9);
@@ -118,7 +125,8 @@ TEST(ParamMeanValue, CurvedPatchIsNotPlanarInUv) {
   const Patch cap = test::sphere_cap(3, 0.0);
   const Parameterized result = parameterize(cap, {}, BaseDomain::kCircle);
   double worst = 0;
-  for (size_t v = 0; v < cap.vertex_count(); ++v) worst = std::max(worst, std::abs(result.uv[2 * v] - cap.positions[3 * v]));
+  for (size_t v = 0; v < cap.vertex_count(); ++v)
+    worst = std::max(worst, std::abs(result.uv[2 * v] - cap.positions[3 * v]));
   EXPECT_GT(worst, 1e-3);
 }
 
@@ -129,7 +137,8 @@ TEST(ParamMeanValue, HalfSphereOnCircleAndPolygonIsBijective) {
   Diagnostics diag;
   ASSERT_EQ(boundary_loop(cap.view(), &loop, diag), Status::kOk);
   const size_t n = loop.size();
-  const std::vector<uint32_t> corners = {loop[1], loop[n / 5], loop[n / 2], loop[2 * n / 3], loop[n - 3]};
+  const std::vector<uint32_t> corners = {loop[1], loop[n / 5], loop[n / 2], loop[2 * n / 3],
+                                         loop[n - 3]};
   expect_bijective(cap, parameterize(cap, corners, BaseDomain::kPolygon));
   expect_bijective(cap, parameterize(cap, corners, BaseDomain::kCircle));
 }
@@ -137,8 +146,8 @@ TEST(ParamMeanValue, HalfSphereOnCircleAndPolygonIsBijective) {
 TEST(ParamMeanValue, ThinLongStripIsBijective) {
   const Patch strip = test::thin_strip(400, 4);
   const uint32_t nx = 400, ny = 4;
-  const std::vector<uint32_t> corners = {test::grid_id(nx, 0, 0), test::grid_id(nx, nx, 0), test::grid_id(nx, nx, ny),
-                                         test::grid_id(nx, 0, ny)};
+  const std::vector<uint32_t> corners = {test::grid_id(nx, 0, 0), test::grid_id(nx, nx, 0),
+                                         test::grid_id(nx, nx, ny), test::grid_id(nx, 0, ny)};
   expect_bijective(strip, parameterize(strip, corners, BaseDomain::kPolygon));
   expect_bijective(strip, parameterize(strip, {}, BaseDomain::kCircle));
 }
@@ -158,8 +167,8 @@ TEST(ParamMeanValue, BadlyShapedTrianglesAreBijective) {
     const uint32_t n = 40;
     const Parameterized circle = parameterize(bad, {}, BaseDomain::kCircle);
     expect_bijective(bad, circle);
-    const std::vector<uint32_t> corners = {test::grid_id(n, 0, 0), test::grid_id(n, n, 0), test::grid_id(n, n, n),
-                                           test::grid_id(n, 0, n)};
+    const std::vector<uint32_t> corners = {test::grid_id(n, 0, 0), test::grid_id(n, n, 0),
+                                           test::grid_id(n, n, n), test::grid_id(n, 0, n)};
     expect_bijective(bad, parameterize(bad, corners, BaseDomain::kPolygon));
     // The patch really has needles and slivers: some 3D angles below 0.1 degree and above 179.
     double smallest = test::kTestPi, largest = 0;
@@ -171,7 +180,8 @@ TEST(ParamMeanValue, BadlyShapedTrianglesAreBijective) {
         double a[3], b[3];
         for (int k = 0; k < 3; ++k) a[k] = q[k] - p[k], b[k] = r[k] - p[k];
         const double cosine = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) /
-                              std::sqrt((a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) * (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]));
+                              std::sqrt((a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) *
+                                        (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]));
         const double angle = std::acos(std::clamp(cosine, -1.0, 1.0));
         smallest = std::min(smallest, angle);
         largest = std::max(largest, angle);
@@ -187,8 +197,8 @@ TEST(ParamMeanValue, SelfTouchingTorusCutOpenIsBijective) {
   // both cuts and whose four corners coincide in space (Def. 2.15, Fig. 2.2).
   const uint32_t nu = 48, nv = 16;
   const Patch torus = test::torus_cut_open(nu, nv, 2.0, 0.6);
-  const std::vector<uint32_t> corners = {test::grid_id(nu, 0, 0), test::grid_id(nu, nu, 0), test::grid_id(nu, nu, nv),
-                                         test::grid_id(nu, 0, nv)};
+  const std::vector<uint32_t> corners = {test::grid_id(nu, 0, 0), test::grid_id(nu, nu, 0),
+                                         test::grid_id(nu, nu, nv), test::grid_id(nu, 0, nv)};
   expect_bijective(torus, parameterize(torus, corners, BaseDomain::kPolygon));
   expect_bijective(torus, parameterize(torus, corners, BaseDomain::kCircle));
 }
@@ -223,20 +233,22 @@ TEST(ParamBoundary, CornersExactAndChordsSpacedByArcLength) {
   Diagnostics diag;
   ASSERT_EQ(boundary_loop(cap.view(), &loop, diag), Status::kOk);
   const size_t n = loop.size();
-  const std::vector<uint32_t> corners = {2, static_cast<uint32_t>(n / 4), static_cast<uint32_t>(n / 2),
-                                         static_cast<uint32_t>(n - 4)};
+  const std::vector<uint32_t> corners = {
+      2, static_cast<uint32_t>(n / 4), static_cast<uint32_t>(n / 2), static_cast<uint32_t>(n - 4)};
   const std::vector<double> fractions = {0.0, 0.2, 0.45, 0.8};
   const std::vector<double> arc = test::loop_arc(cap, loop);
   for (BaseDomain domain : {BaseDomain::kPolygon, BaseDomain::kCircle}) {
     std::vector<double> uv;
-    ASSERT_EQ(place_boundary(cap.view(), loop, corners, fractions, domain, &uv, diag), Status::kOk) << diag.message();
+    ASSERT_EQ(place_boundary(cap.view(), loop, corners, fractions, domain, &uv, diag), Status::kOk)
+        << diag.message();
     ASSERT_EQ(uv.size(), 2 * n);
     for (size_t k = 0; k < corners.size(); ++k) {
       EXPECT_EQ(uv[2 * corners[k]], std::cos(2 * test::kTestPi * fractions[k]));
       EXPECT_EQ(uv[2 * corners[k] + 1], std::sin(2 * test::kTestPi * fractions[k]));
     }
     for (size_t k = 0; k < corners.size(); ++k) {
-      const size_t begin = corners[k], end = k + 1 < corners.size() ? corners[k + 1] : corners[0] + n;
+      const size_t begin = corners[k],
+                   end = k + 1 < corners.size() ? corners[k + 1] : corners[0] + n;
       const double f0 = fractions[k], f1 = k + 1 < corners.size() ? fractions[k + 1] : 1.0;
       auto unwrapped = [&](size_t i) { return i < n ? arc[i] : arc[n] + arc[i - n]; };
       const double length = unwrapped(end) - unwrapped(begin);
@@ -278,9 +290,12 @@ TEST(ParamBoundary, RejectsBadCornersNamingTheProblem) {
   Diagnostics diag;
   ASSERT_EQ(boundary_loop(cap.view(), &loop, diag), Status::kOk);
   std::vector<double> uv;
-  auto fails = [&](std::vector<uint32_t> corners, std::vector<double> fractions, BaseDomain domain, const char* what) {
+  auto fails = [&](std::vector<uint32_t> corners, std::vector<double> fractions, BaseDomain domain,
+                   const char* what) {
     Diagnostics d;
-    EXPECT_EQ(place_boundary(cap.view(), loop, corners, fractions, domain, &uv, d), Status::kInvalidArgument) << what;
+    EXPECT_EQ(place_boundary(cap.view(), loop, corners, fractions, domain, &uv, d),
+              Status::kInvalidArgument)
+        << what;
     EXPECT_NE(std::string(d.message()).find(what), std::string::npos) << d.message();
   };
   fails({3, 1, 5}, {0, 0.3, 0.6}, BaseDomain::kPolygon, "out of loop order");
@@ -290,8 +305,8 @@ TEST(ParamBoundary, RejectsBadCornersNamingTheProblem) {
   fails({1, 3, 500}, {0, 0.3, 0.6}, BaseDomain::kPolygon, "the loop has");
   fails({1, 3}, {0, 0.3, 0.6}, BaseDomain::kPolygon, "corner fractions");
   fails({1, 3}, {0, 0.5}, BaseDomain::kPolygon, "at least 3 corners");
-  EXPECT_EQ(place_boundary(cap.view(), loop, std::vector<uint32_t>{1, 3}, std::vector<double>{0, 0.5},
-                           BaseDomain::kCircle, &uv, diag),
+  EXPECT_EQ(place_boundary(cap.view(), loop, std::vector<uint32_t>{1, 3},
+                           std::vector<double>{0, 0.5}, BaseDomain::kCircle, &uv, diag),
             Status::kOk);
 }
 
@@ -334,7 +349,8 @@ TEST(ParamTopology, RejectsPatchesThatAreNotDiscs) {
   }
   for (uint32_t j = 0; j < nv; ++j) {
     for (uint32_t i = 0; i < nu; ++i) {
-      const uint32_t a = j * nu + i, b = j * nu + (i + 1) % nu, c = (j + 1) * nu + (i + 1) % nu, d = (j + 1) * nu + i;
+      const uint32_t a = j * nu + i, b = j * nu + (i + 1) % nu, c = (j + 1) * nu + (i + 1) % nu,
+                     d = (j + 1) * nu + i;
       annulus.triangles.insert(annulus.triangles.end(), {a, b, c, a, c, d});
     }
   }
@@ -345,7 +361,8 @@ TEST(ParamTopology, RejectsPatchesThatAreNotDiscs) {
   Patch two = test::sphere_cap(2, 0.3);
   const Patch other = test::sphere_cap(2, 0.3);
   const auto offset = static_cast<uint32_t>(two.vertex_count());
-  for (size_t i = 0; i < other.positions.size(); ++i) two.positions.push_back(other.positions[i] + (i % 3 == 0 ? 5.0 : 0.0));
+  for (size_t i = 0; i < other.positions.size(); ++i)
+    two.positions.push_back(other.positions[i] + (i % 3 == 0 ? 5.0 : 0.0));
   for (uint32_t t : other.triangles) two.triangles.push_back(t + offset);
   EXPECT_EQ(loop_status(two, &message), Status::kMalformed);
   EXPECT_NE(message.find("2 connected components"), std::string::npos) << message;
@@ -357,7 +374,8 @@ TEST(ParamTopology, RejectsPatchesThatAreNotDiscs) {
   EXPECT_NE(message.find("no boundary"), std::string::npos) << message;
 
   // A torus with one hole: one loop but Euler characteristic -1.
-  Patch holed = test::select_faces(test::torus(2.0, 0.6, 24, 12), [](double, double, double) { return true; });
+  Patch holed = test::select_faces(test::torus(2.0, 0.6, 24, 12),
+                                   [](double, double, double) { return true; });
   holed.triangles.erase(holed.triangles.begin(), holed.triangles.begin() + 3);
   EXPECT_EQ(loop_status(holed, &message), Status::kMalformed);
   EXPECT_NE(message.find("Euler characteristic"), std::string::npos) << message;
@@ -404,42 +422,55 @@ TEST(ParamTopology, RejectsBadSizesIndicesAndNaNNamingThem) {
   std::vector<uint32_t> loop;
   ASSERT_EQ(boundary_loop(cap.view(), &loop, diag), Status::kOk);
   std::vector<double> boundary_uv;
-  ASSERT_EQ(place_boundary(cap.view(), loop, {}, {}, BaseDomain::kCircle, &boundary_uv, diag), Status::kOk);
+  ASSERT_EQ(place_boundary(cap.view(), loop, {}, {}, BaseDomain::kCircle, &boundary_uv, diag),
+            Status::kOk);
   std::vector<double> uv;
   // Wrong boundary uv size.
   std::vector<double> short_uv(boundary_uv.begin(), boundary_uv.end() - 1);
-  EXPECT_EQ(parameterize_mean_value(cap.view(), loop, short_uv, &uv, nullptr, diag), Status::kInvalidArgument);
-  EXPECT_NE(std::string(diag.message()).find("boundary uv values"), std::string::npos) << diag.message();
+  EXPECT_EQ(parameterize_mean_value(cap.view(), loop, short_uv, &uv, nullptr, diag),
+            Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("boundary uv values"), std::string::npos)
+      << diag.message();
   // NaN in a position and in the boundary uv.
   Patch nan = cap;
   nan.positions[3 * 5 + 1] = std::nan("");
-  EXPECT_EQ(parameterize_mean_value(nan.view(), loop, boundary_uv, &uv, nullptr, diag), Status::kNonFinite);
+  EXPECT_EQ(parameterize_mean_value(nan.view(), loop, boundary_uv, &uv, nullptr, diag),
+            Status::kNonFinite);
   EXPECT_NE(std::string(diag.message()).find("vertex 5"), std::string::npos) << diag.message();
   std::vector<double> nan_uv = boundary_uv;
   nan_uv[3] = std::nan("");
-  EXPECT_EQ(parameterize_mean_value(cap.view(), loop, nan_uv, &uv, nullptr, diag), Status::kNonFinite);
+  EXPECT_EQ(parameterize_mean_value(cap.view(), loop, nan_uv, &uv, nullptr, diag),
+            Status::kNonFinite);
   EXPECT_NE(std::string(diag.message()).find("loop entry 1"), std::string::npos) << diag.message();
   Patch nan_boundary = cap;
   nan_boundary.positions[3 * size_t{loop[2]}] = std::nan("");
   std::vector<double> unused_uv;
-  EXPECT_EQ(place_boundary(nan_boundary.view(), loop, {}, {}, BaseDomain::kCircle, &unused_uv, diag),
-            Status::kNonFinite);
-  EXPECT_NE(std::string(diag.message()).find("boundary vertex " + std::to_string(loop[2])), std::string::npos)
+  EXPECT_EQ(
+      place_boundary(nan_boundary.view(), loop, {}, {}, BaseDomain::kCircle, &unused_uv, diag),
+      Status::kNonFinite);
+  EXPECT_NE(std::string(diag.message()).find("boundary vertex " + std::to_string(loop[2])),
+            std::string::npos)
       << diag.message();
   // A loop that is not the boundary (reversed).
   std::vector<uint32_t> reversed(loop.rbegin(), loop.rend());
-  EXPECT_EQ(parameterize_mean_value(cap.view(), reversed, boundary_uv, &uv, nullptr, diag), Status::kInvalidArgument);
-  EXPECT_NE(std::string(diag.message()).find("does not follow the patch boundary"), std::string::npos)
+  EXPECT_EQ(parameterize_mean_value(cap.view(), reversed, boundary_uv, &uv, nullptr, diag),
+            Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("does not follow the patch boundary"),
+            std::string::npos)
       << diag.message();
   // A rotated loop is fine.
   std::vector<uint32_t> rotated = test::rotate_loop(loop, loop[3]);
-  ASSERT_EQ(place_boundary(cap.view(), rotated, {}, {}, BaseDomain::kCircle, &boundary_uv, diag), Status::kOk);
-  EXPECT_EQ(parameterize_mean_value(cap.view(), rotated, boundary_uv, &uv, nullptr, diag), Status::kOk)
+  ASSERT_EQ(place_boundary(cap.view(), rotated, {}, {}, BaseDomain::kCircle, &boundary_uv, diag),
+            Status::kOk);
+  EXPECT_EQ(parameterize_mean_value(cap.view(), rotated, boundary_uv, &uv, nullptr, diag),
+            Status::kOk)
       << diag.message();
   // An empty loop is not the boundary.
-  EXPECT_EQ(parameterize_mean_value(cap.view(), std::vector<uint32_t>{}, std::vector<double>{}, &uv, nullptr, diag),
+  EXPECT_EQ(parameterize_mean_value(cap.view(), std::vector<uint32_t>{}, std::vector<double>{}, &uv,
+                                    nullptr, diag),
             Status::kInvalidArgument);
-  EXPECT_NE(std::string(diag.message()).find("the loop has 0 vertices"), std::string::npos) << diag.message();
+  EXPECT_NE(std::string(diag.message()).find("the loop has 0 vertices"), std::string::npos)
+      << diag.message();
 }
 
 }  // namespace
@@ -460,12 +491,14 @@ TEST(ParamMeanValue, LargeSystemsUseTheMultifrontalSolverAndMatchSparseLu) {
   }
   const Parameterized result = parameterize(cap, {}, BaseDomain::kCircle);
   ASSERT_GE(result.report.interior, kMultifrontalMinUnknowns);
-  EXPECT_NE(std::string(result.report.solver).find("MUMPS"), std::string::npos) << result.report.solver;
+  EXPECT_NE(std::string(result.report.solver).find("MUMPS"), std::string::npos)
+      << result.report.solver;
   expect_bijective(cap, result);
 
   MeanValueSystem system;
   Diagnostics diag;
-  ASSERT_EQ(assemble_mean_value_system(cap.view(), result.loop, result.boundary_uv, &system, diag), Status::kOk)
+  ASSERT_EQ(assemble_mean_value_system(cap.view(), result.loop, result.boundary_uv, &system, diag),
+            Status::kOk)
       << diag.message();
   Eigen::SparseLU<Eigen::SparseMatrix<double>, SymmetricAmdOrdering> lu;
   lu.compute(system.matrix);
@@ -474,15 +507,18 @@ TEST(ParamMeanValue, LargeSystemsUseTheMultifrontalSolverAndMatchSparseLu) {
   double worst = 0;
   for (size_t row = 0; row < system.interior_vertex.size(); ++row) {
     const uint32_t v = system.interior_vertex[row];
-    worst = std::max(worst, std::abs(result.uv[2 * v] - expected(static_cast<Eigen::Index>(row), 0)));
-    worst = std::max(worst, std::abs(result.uv[2 * v + 1] - expected(static_cast<Eigen::Index>(row), 1)));
+    worst =
+        std::max(worst, std::abs(result.uv[2 * v] - expected(static_cast<Eigen::Index>(row), 0)));
+    worst = std::max(worst,
+                     std::abs(result.uv[2 * v + 1] - expected(static_cast<Eigen::Index>(row), 1)));
   }
   EXPECT_LT(worst, 1e-12);
 
   // Planar: uv == xy (linear precision) through the same solver.
   test::Patch flat = test::sphere_cap(6, -0.2);
   for (size_t v = 0; v < flat.vertex_count(); ++v) {
-    const double x = flat.positions[3 * v], y = flat.positions[3 * v + 1], z = flat.positions[3 * v + 2];
+    const double x = flat.positions[3 * v], y = flat.positions[3 * v + 1],
+                 z = flat.positions[3 * v + 2];
     flat.positions[3 * v] = x * (2 - z);  // a planar embedding of the cap: radial stretch
     flat.positions[3 * v + 1] = y * (2 - z);
     flat.positions[3 * v + 2] = 0.0;
@@ -504,11 +540,14 @@ TEST(ParamMultifrontal, SingularAndMismatchedSystemsAreNamed) {
   singular.insert(1, 1) = 2;
   singular.insert(2, 2) = 1;
   singular.makeCompressed();
-  Eigen::Matrix<double, Eigen::Dynamic, 2> rhs = Eigen::Matrix<double, Eigen::Dynamic, 2>::Ones(3, 2);
+  Eigen::Matrix<double, Eigen::Dynamic, 2> rhs =
+      Eigen::Matrix<double, Eigen::Dynamic, 2>::Ones(3, 2);
   EXPECT_EQ(solve_multifrontal(singular, rhs, &x, nullptr, diag), Status::kNotConverged);
-  EXPECT_NE(std::string(diag.message()).find("INFOG(1) = -10"), std::string::npos) << diag.message();
+  EXPECT_NE(std::string(diag.message()).find("INFOG(1) = -10"), std::string::npos)
+      << diag.message();
 
-  Eigen::Matrix<double, Eigen::Dynamic, 2> short_rhs = Eigen::Matrix<double, Eigen::Dynamic, 2>::Ones(2, 2);
+  Eigen::Matrix<double, Eigen::Dynamic, 2> short_rhs =
+      Eigen::Matrix<double, Eigen::Dynamic, 2>::Ones(2, 2);
   EXPECT_EQ(solve_multifrontal(singular, short_rhs, &x, nullptr, diag), Status::kInvalidArgument);
   EXPECT_NE(std::string(diag.message()).find("2 rows"), std::string::npos) << diag.message();
 

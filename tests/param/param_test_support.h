@@ -23,7 +23,8 @@ struct Patch {
 inline constexpr double kTestPi = 3.14159265358979323846;
 
 // The faces of `mesh` whose three vertices all satisfy keep(x, y, z), vertices renumbered.
-inline Patch select_faces(const SimpleMesh& mesh, const std::function<bool(double, double, double)>& keep) {
+inline Patch select_faces(const SimpleMesh& mesh,
+                          const std::function<bool(double, double, double)>& keep) {
   Patch patch;
   std::vector<uint32_t> index(mesh.vertex_count(), UINT32_MAX);
   std::vector<char> inside(mesh.vertex_count());
@@ -55,7 +56,8 @@ inline Patch sphere_minus_cap(int level, double height) {
 
 // Regular grid of (nx+1) x (ny+1) vertices, x-major ids, two ccw triangles per quad (seen from +z);
 // position(i, j) gives the vertex.
-inline Patch grid(uint32_t nx, uint32_t ny, const std::function<void(uint32_t, uint32_t, double*)>& position) {
+inline Patch grid(uint32_t nx, uint32_t ny,
+                  const std::function<void(uint32_t, uint32_t, double*)>& position) {
   Patch patch;
   for (uint32_t j = 0; j <= ny; ++j) {
     for (uint32_t i = 0; i <= nx; ++i) {
@@ -93,7 +95,8 @@ inline Patch badly_shaped(uint32_t n, uint32_t seed) {
   std::uniform_real_distribution<double> jitter(-0.3, 0.3);
   std::vector<double> xs(n + 1);
   xs[0] = 0;
-  for (uint32_t i = 1; i <= n; ++i) xs[i] = xs[i - 1] + (i % 4 == 2 ? 1e-3 : 1.0);  // needle columns
+  for (uint32_t i = 1; i <= n; ++i)
+    xs[i] = xs[i - 1] + (i % 4 == 2 ? 1e-3 : 1.0);  // needle columns
   Patch patch = grid(n, n, [&](uint32_t i, uint32_t j, double* p) {
     const bool border = i == 0 || j == 0 || i == n || j == n;
     const bool needle = i % 4 == 1 || i % 4 == 2;
@@ -114,7 +117,8 @@ inline Patch badly_shaped(uint32_t n, uint32_t seed) {
   const double size = xs[n];
   for (size_t v = 0; v < patch.vertex_count(); ++v) {
     double* p = &patch.positions[3 * v];
-    p[2] = 0.25 * size * std::sin(3 * p[0] / size) * std::cos(2 * p[1] / size) + 0.1 * size * (p[0] / size) * (p[0] / size);
+    p[2] = 0.25 * size * std::sin(3 * p[0] / size) * std::cos(2 * p[1] / size) +
+           0.1 * size * (p[0] / size) * (p[0] / size);
   }
   return patch;
 }
@@ -154,7 +158,8 @@ inline std::vector<uint32_t> rotate_loop(const std::vector<uint32_t>& loop, uint
 
 // Corners = loop positions of the given vertices (in loop order); fractions from this mesh's arc
 // lengths (corner 0 at 0), as the lead computes them for a population of one.
-inline void corners_by_arc(const Patch& patch, const std::vector<uint32_t>& loop, const std::vector<uint32_t>& corner_vertices,
+inline void corners_by_arc(const Patch& patch, const std::vector<uint32_t>& loop,
+                           const std::vector<uint32_t>& corner_vertices,
                            std::vector<uint32_t>* corners, std::vector<double>* fractions) {
   corners->clear();
   fractions->clear();

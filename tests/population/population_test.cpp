@@ -199,8 +199,9 @@ TEST(CranioPopulation, GroundTruthCorrespondenceIsTrue) {
   for (size_t v = 0; v < b.mesh.vertex_count(); v += 97) {
     double at[3];
     if (!interpolate_at(a, &b.canonical[3 * v], at)) continue;  // outside A's cap (boundary)
-    const double d = std::hypot(at[0] - b.mesh.positions[3 * v], at[1] - b.mesh.positions[3 * v + 1],
-                                at[2] - b.mesh.positions[3 * v + 2]);
+    const double d =
+        std::hypot(at[0] - b.mesh.positions[3 * v], at[1] - b.mesh.positions[3 * v + 1],
+                   at[2] - b.mesh.positions[3 * v + 2]);
     worst = std::max(worst, d);
     total += d;
     ++checked;
@@ -216,9 +217,9 @@ TEST(CranioPopulation, GroundTruthCorrespondenceIsTrue) {
   for (size_t v = 0; v < b.mesh.vertex_count(); v += 97) {
     double at[3];
     if (!interpolate_at(other, &b.canonical[3 * v], at)) continue;
-    far = std::max(far, std::hypot(at[0] - b.mesh.positions[3 * v],
-                                   at[1] - b.mesh.positions[3 * v + 1],
-                                   at[2] - b.mesh.positions[3 * v + 2]));
+    far = std::max(far,
+                   std::hypot(at[0] - b.mesh.positions[3 * v], at[1] - b.mesh.positions[3 * v + 1],
+                              at[2] - b.mesh.positions[3 * v + 2]));
   }
   EXPECT_GT(far, 3.0);
 }
@@ -286,10 +287,11 @@ TEST(CranioPopulation, SampledNormsComeOut) {
     const char* name;
     Moments got;
     double mean, sd;
-  } checks[] = {{"width", moments(width), norms.width_mean, norms.width_sd},
-                {"length", moments(length), norms.length_mean, norms.length_sd},
-                {"height", moments(height), norms.height_mean, norms.height_sd},
-                {"cephalic index", moments(ci), norms.cephalic_index_mean, norms.cephalic_index_sd}};
+  } checks[] = {
+      {"width", moments(width), norms.width_mean, norms.width_sd},
+      {"length", moments(length), norms.length_mean, norms.length_sd},
+      {"height", moments(height), norms.height_mean, norms.height_sd},
+      {"cephalic index", moments(ci), norms.cephalic_index_mean, norms.cephalic_index_sd}};
   for (const auto& check : checks) {
     std::printf("%-15s mean %.2f (norm %.2f)  sd %.2f (norm %.2f)  n %d\n", check.name,
                 check.got.mean, check.mean, check.got.sd, check.sd, n);
@@ -337,20 +339,23 @@ TEST(CranioPopulation, WhoSizeModelFollowsTheCentiles) {
 TEST(CranioPopulation, TrigonocephalyNarrowsTheInterfrontalAngleAsPublished) {
   const PopulationOptions options = small_options(11);
   const int count = kSanitized ? 3 : 10;
-  const double published = 1 / std::tan(117.74 / 2 * M_PI / 180) - 1 / std::tan(144.8 / 2 * M_PI / 180);
+  const double published =
+      1 / std::tan(117.74 / 2 * M_PI / 180) - 1 / std::tan(144.8 / 2 * M_PI / 180);
   double mean_change = 0, healthy_mean = 0, trigono_mean = 0;
   for (int i = 0; i < count; ++i) {
     const Instance healthy = make(options, static_cast<uint32_t>(i));
     const Instance trigono = make(options, i, Pathology::kTrigonocephaly);
     EXPECT_LT(trigono.interfrontal_angle, healthy.interfrontal_angle - 5) << "instance " << i;
     auto cot_half = [](double degrees) { return 1 / std::tan(degrees / 2 * M_PI / 180); };
-    mean_change += (cot_half(trigono.interfrontal_angle) - cot_half(healthy.interfrontal_angle)) / count;
+    mean_change +=
+        (cot_half(trigono.interfrontal_angle) - cot_half(healthy.interfrontal_angle)) / count;
     healthy_mean += healthy.interfrontal_angle / count;
     trigono_mean += trigono.interfrontal_angle / count;
   }
-  std::printf("interfrontal angle over %d pairs: healthy %.1f deg, trigonocephaly %.1f deg; "
-              "change of cot(angle/2) %.3f (published %.3f)\n",
-              count, healthy_mean, trigono_mean, mean_change, published);
+  std::printf(
+      "interfrontal angle over %d pairs: healthy %.1f deg, trigonocephaly %.1f deg; "
+      "change of cot(angle/2) %.3f (published %.3f)\n",
+      count, healthy_mean, trigono_mean, mean_change, published);
   EXPECT_NEAR(mean_change, published, kSanitized ? 0.1 : 0.05);
 }
 
@@ -393,8 +398,8 @@ TEST(CranioPopulation, PathologiesMoveTheIndices) {
 }
 
 TEST(CranioPopulation, WhoTableMatchesTheCsvAndInterpolates) {
-  const std::string csv = std::string(SSM_SOURCE_DIR) +
-                          "/tests/data/who2006/who2006_head_circumference_centiles.csv";
+  const std::string csv =
+      std::string(SSM_SOURCE_DIR) + "/tests/data/who2006/who2006_head_circumference_centiles.csv";
   std::ifstream in(csv);
   ASSERT_TRUE(in) << "cannot open " << csv;
   std::string line;
@@ -418,8 +423,9 @@ TEST(CranioPopulation, WhoTableMatchesTheCsvAndInterpolates) {
   EXPECT_NEAR(who_head_circumference_mm(Sex::kFemale, 12, 1.880793608), 474.5, 1e-9);
   EXPECT_NEAR(who_head_circumference_mm(Sex::kFemale, 12.5, 0), 0.5 * (449.0 + 451.8), 1e-9);
   for (double z : {-3.0, -1.2, 0.3, 2.5}) {
-    EXPECT_NEAR(who_head_circumference_z(Sex::kMale, 7.3, who_head_circumference_mm(Sex::kMale, 7.3, z)),
-                z, 1e-9);
+    EXPECT_NEAR(
+        who_head_circumference_z(Sex::kMale, 7.3, who_head_circumference_mm(Sex::kMale, 7.3, z)), z,
+        1e-9);
   }
 }
 
@@ -457,13 +463,14 @@ TEST(CranioPopulation, FilesRoundTrip) {
   EXPECT_EQ(mesh.positions, instance.mesh.positions);
   EXPECT_EQ(truth.triangles, instance.mesh.triangles);
   for (size_t v = 0; v < truth.vertex_count(); ++v) {
-    const double r = std::hypot(truth.positions[3 * v], truth.positions[3 * v + 1],
-                                truth.positions[3 * v + 2]);
+    const double r =
+        std::hypot(truth.positions[3 * v], truth.positions[3 * v + 1], truth.positions[3 * v + 2]);
     ASSERT_NEAR(r, 1.0, 1e-6);
   }
   std::vector<Landmark> landmarks;
   ASSERT_EQ(read_landmarks_json((dir + "/skull.landmarks.json").c_str(), &landmarks, diag),
-            Status::kOk) << diag.message();
+            Status::kOk)
+      << diag.message();
   ASSERT_EQ(landmarks.size(), instance.landmarks.size());
   for (size_t i = 0; i < landmarks.size(); ++i) {
     EXPECT_EQ(landmarks[i].name, instance.landmarks[i].name);
@@ -484,13 +491,15 @@ TEST(CranioPopulation, FilesRoundTrip) {
 // Seen with the landmarks fuzz target: a vertex id too large for int64 was converted anyway
 // (undefined; on x86 it became INT64_MIN and the file was accepted).
 TEST(CranioPopulation, LandmarkVertexIdsBeyondInt64AreRefused) {
-  const std::string dir = test::scratch_dir("CranioPopulation.LandmarkVertexIdsBeyondInt64AreRefused");
+  const std::string dir =
+      test::scratch_dir("CranioPopulation.LandmarkVertexIdsBeyondInt64AreRefused");
   const std::string path = dir + "/huge.landmarks.json";
   Diagnostics diag;
   std::vector<Landmark> landmarks;
   for (const char* vertex : {"1e30", "9223372036854775808", "1e300"}) {
     std::ofstream(path) << "{\"format\": \"ssmkit-landmarks\", \"landmarks\": [{\"name\": "
-                           "\"nasion\", \"position\": [1, 2, 3], \"vertex\": " << vertex << "}]}";
+                           "\"nasion\", \"position\": [1, 2, 3], \"vertex\": "
+                        << vertex << "}]}";
     EXPECT_EQ(read_landmarks_json(path.c_str(), &landmarks, diag), Status::kMalformed) << vertex;
     EXPECT_NE(std::string(diag.message()).find("'nasion' has vertex"), std::string::npos)
         << diag.message();

@@ -85,10 +85,10 @@ TEST(DistanceSummary, SymmetricMeasuresPoolBothSides) {
   // Side a: distances 1 (weight 1) and 3 (weight 1); side b: distance 2 (weight 2).
   const double da[] = {1, 3}, wa[] = {1, 1}, db[] = {2}, wb[] = {2};
   DistanceSums sa, sb;
-  const DistanceSummary a =
-      summarise_sorted(2, [&](size_t i) { return da[i]; }, [&](size_t i) { return wa[i]; }, &sa);
-  const DistanceSummary b =
-      summarise_sorted(1, [&](size_t i) { return db[i]; }, [&](size_t i) { return wb[i]; }, &sb);
+  const DistanceSummary a = summarise_sorted(
+      2, [&](size_t i) { return da[i]; }, [&](size_t i) { return wa[i]; }, &sa);
+  const DistanceSummary b = summarise_sorted(
+      1, [&](size_t i) { return db[i]; }, [&](size_t i) { return wb[i]; }, &sb);
   const SymmetricDistances both = symmetric_distances(a, sa, b, sb);
   EXPECT_DOUBLE_EQ(both.average, (1 + 3 + 4) / 4.0);
   EXPECT_DOUBLE_EQ(both.rms, std::sqrt((1 + 9 + 8) / 4.0));

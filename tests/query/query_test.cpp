@@ -80,12 +80,14 @@ TEST(QueryClosestPoint, EqualsBruteForceExactlyOnSphere) {
     queries.insert(queries.end(), {r * d[0], r * d[1], r * d[2]});
   }
   for (uint32_t v = 0; v < mesh.vertex_count(); ++v) {  // exactly on vertices
-    queries.insert(queries.end(), mesh.positions.begin() + 3 * v, mesh.positions.begin() + 3 * v + 3);
+    queries.insert(queries.end(), mesh.positions.begin() + 3 * v,
+                   mesh.positions.begin() + 3 * v + 3);
   }
   for (uint32_t t = 0; t < mesh.triangle_count(); t += 3) {  // on edges (float midpoints)
     const float* a = &mesh.positions[3 * mesh.triangles[3 * t]];
     const float* b = &mesh.positions[3 * mesh.triangles[3 * t + 1]];
-    queries.insert(queries.end(), {0.5f * (a[0] + b[0]), 0.5f * (a[1] + b[1]), 0.5f * (a[2] + b[2])});
+    queries.insert(queries.end(),
+                   {0.5f * (a[0] + b[0]), 0.5f * (a[1] + b[1]), 0.5f * (a[2] + b[2])});
   }
   for (size_t q = 0; q < queries.size() / 3; ++q) {
     ClosestPoint fast, brute;
@@ -103,8 +105,8 @@ TEST(QueryClosestPoint, EqualsBruteForceWithDegenerateTrianglesAndRadius) {
   SimpleMesh mesh = test::icosphere(2);
   // Degenerate triangles: coincident corners, collinear corners, a needle.
   const auto base = mesh.vertex_count();
-  mesh.positions.insert(mesh.positions.end(), {2, 0, 0, 2, 0, 0, 2, 0, 0,     // a point
-                                               0, 2, 0, 0, 3, 0, 0, 4, 0,     // collinear
+  mesh.positions.insert(mesh.positions.end(), {2, 0, 0, 2, 0, 0,         2, 0, 0,    // a point
+                                               0, 2, 0, 0, 3, 0,         0, 4, 0,    // collinear
                                                0, 0, 2, 0, 0, 2.000001f, 1, 1, 2});  // needle
   for (uint32_t k = 0; k < 9; k += 3) {
     mesh.triangles.insert(mesh.triangles.end(), {base + k, base + k + 1, base + k + 2});
@@ -142,8 +144,10 @@ TEST(QueryClosestPoint, HintedQueriesEqualBruteForce) {
   Fixture f;
   SimpleMesh mesh = test::icosphere(3);
   const auto base = mesh.vertex_count();
-  mesh.positions.insert(mesh.positions.end(), {2, 0, 0, 2, 0, 0, 2, 0, 0, 0, 2, 0, 0, 3, 0, 0, 4, 0});
-  mesh.triangles.insert(mesh.triangles.end(), {base, base + 1, base + 2, base + 3, base + 4, base + 5});
+  mesh.positions.insert(mesh.positions.end(),
+                        {2, 0, 0, 2, 0, 0, 2, 0, 0, 0, 2, 0, 0, 3, 0, 0, 4, 0});
+  mesh.triangles.insert(mesh.triangles.end(),
+                        {base, base + 1, base + 2, base + 3, base + 4, base + 5});
   // Three triangles on one edge (non-manifold) and their open boundary: the hinted walk moves
   // across manifold edges only.
   const auto fan = mesh.vertex_count();
@@ -152,41 +156,41 @@ TEST(QueryClosestPoint, HintedQueriesEqualBruteForce) {
   mesh.triangles.insert(mesh.triangles.end(),
                         {fan, fan + 1, fan + 2, fan + 1, fan, fan + 3, fan, fan + 1, fan + 4});
   for (const bool rings : {false, true}) {
-  SCOPED_TRACE(rings ? "ring certificates" : "no ring certificates");
-  TriangleScene scene;
-  SceneOptions options;
-  options.ring_certificates = rings;
-  ASSERT_EQ(f.build(scene, mesh, options), Status::kOk) << f.diag.message();
-  ASSERT_EQ(scene.ring_certificates(), rings);
-  std::mt19937 rng(17);
-  std::uniform_real_distribution<float> box(-2.5f, 2.5f);
-  std::uniform_int_distribution<uint32_t> any_record(0, mesh.triangle_count() - 1);
-  uint32_t chained = kInvalidId;
-  for (int q = 0; q < 6000; ++q) {
-    float p[3] = {box(rng), box(rng), box(rng)};
-    if (q % 5 == 0) {  // on a vertex or an edge midpoint
-      const uint32_t t = any_record(rng);
-      const float* a = &mesh.positions[3 * mesh.triangles[3 * t]];
-      const float* b = &mesh.positions[3 * mesh.triangles[3 * t + 1]];
-      for (int k = 0; k < 3; ++k) p[k] = q % 10 == 0 ? a[k] : 0.5f * (a[k] + b[k]);
-    }
-    const float radius = q % 3 == 0 ? 0.3f : kInfinity;
-    ClosestPoint brute;
-    const bool expected = scene.brute_force_closest_point(p, radius, &brute);
-    uint32_t random_hint = any_record(rng);
-    uint32_t bad_hint = mesh.triangle_count() + 7;
-    for (uint32_t* hint : {&chained, &random_hint, &bad_hint}) {
-      const uint32_t before = *hint;
-      ClosestPoint fast;
-      ASSERT_EQ(scene.closest_point(p, radius, &fast, hint), expected) << q;
-      if (expected) {
-        expect_same(fast, brute, q);
-        ASSERT_LT(*hint, mesh.triangle_count()) << q;
-      } else {
-        ASSERT_EQ(*hint, before) << q;
+    SCOPED_TRACE(rings ? "ring certificates" : "no ring certificates");
+    TriangleScene scene;
+    SceneOptions options;
+    options.ring_certificates = rings;
+    ASSERT_EQ(f.build(scene, mesh, options), Status::kOk) << f.diag.message();
+    ASSERT_EQ(scene.ring_certificates(), rings);
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<float> box(-2.5f, 2.5f);
+    std::uniform_int_distribution<uint32_t> any_record(0, mesh.triangle_count() - 1);
+    uint32_t chained = kInvalidId;
+    for (int q = 0; q < 6000; ++q) {
+      float p[3] = {box(rng), box(rng), box(rng)};
+      if (q % 5 == 0) {  // on a vertex or an edge midpoint
+        const uint32_t t = any_record(rng);
+        const float* a = &mesh.positions[3 * mesh.triangles[3 * t]];
+        const float* b = &mesh.positions[3 * mesh.triangles[3 * t + 1]];
+        for (int k = 0; k < 3; ++k) p[k] = q % 10 == 0 ? a[k] : 0.5f * (a[k] + b[k]);
+      }
+      const float radius = q % 3 == 0 ? 0.3f : kInfinity;
+      ClosestPoint brute;
+      const bool expected = scene.brute_force_closest_point(p, radius, &brute);
+      uint32_t random_hint = any_record(rng);
+      uint32_t bad_hint = mesh.triangle_count() + 7;
+      for (uint32_t* hint : {&chained, &random_hint, &bad_hint}) {
+        const uint32_t before = *hint;
+        ClosestPoint fast;
+        ASSERT_EQ(scene.closest_point(p, radius, &fast, hint), expected) << q;
+        if (expected) {
+          expect_same(fast, brute, q);
+          ASSERT_LT(*hint, mesh.triangle_count()) << q;
+        } else {
+          ASSERT_EQ(*hint, before) << q;
+        }
       }
     }
-  }
   }
 }
 
@@ -277,7 +281,8 @@ TEST(QueryThickness, SphereChordsWithinExactBoundsOverAMillionRays) {
   double outer = 0;
   for (uint32_t v = 0; v < mesh.vertex_count(); ++v) {
     const float* x = &mesh.positions[3 * v];
-    outer = std::max(outer, std::sqrt(double{x[0]} * x[0] + double{x[1]} * x[1] + double{x[2]} * x[2]));
+    outer =
+        std::max(outer, std::sqrt(double{x[0]} * x[0] + double{x[1]} * x[1] + double{x[2]} * x[2]));
   }
   std::mt19937 rng(17);
   std::uniform_real_distribution<float> unit(0.0f, 1.0f);
@@ -312,8 +317,9 @@ TEST(QueryThickness, SphereChordsWithinExactBoundsOverAMillionRays) {
     length = std::sqrt(length);
     for (int k = 0; k < 3; ++k) ray.direction[k] = static_cast<float>(ray.direction[k] / length);
     // Impact parameter b: distance from the centre to the ray's line.
-    const double along = -(double{ray.origin[0]} * ray.direction[0] + double{ray.origin[1]} * ray.direction[1] +
-                           double{ray.origin[2]} * ray.direction[2]);
+    const double along =
+        -(double{ray.origin[0]} * ray.direction[0] + double{ray.origin[1]} * ray.direction[1] +
+          double{ray.origin[2]} * ray.direction[2]);
     double b2 = 0;
     for (int k = 0; k < 3; ++k) {
       const double x = ray.origin[k] + along * ray.direction[k];
@@ -405,8 +411,9 @@ TEST(QueryThickness, TorusChordsMatchAnalyticOverAMillionRays) {
       ray.origin[k] = 3.0f * from[k];
       ray.direction[k] = r * d[k] - ray.origin[k];
     }
-    const float n = std::sqrt(ray.direction[0] * ray.direction[0] + ray.direction[1] * ray.direction[1] +
-                              ray.direction[2] * ray.direction[2]);
+    const float n =
+        std::sqrt(ray.direction[0] * ray.direction[0] + ray.direction[1] * ray.direction[1] +
+                  ray.direction[2] * ray.direction[2]);
     for (int k = 0; k < 3; ++k) ray.direction[k] /= n;
     const double o[3] = {ray.origin[0], ray.origin[1], ray.origin[2]};
     const double dir[3] = {ray.direction[0], ray.direction[1], ray.direction[2]};
@@ -550,7 +557,8 @@ TEST(QueryScene, RejectsBadMeshesWithMessages) {
   mesh = test::icosphere(1);
   mesh.triangles[5] = 1000;
   EXPECT_EQ(f.build(scene, mesh), Status::kInvalidArgument);
-  EXPECT_NE(std::string(f.diag.message()).find("triangle 1 refers to vertex 1000"), std::string::npos);
+  EXPECT_NE(std::string(f.diag.message()).find("triangle 1 refers to vertex 1000"),
+            std::string::npos);
   SimpleMesh empty;
   EXPECT_EQ(f.build(scene, empty), Status::kNullArgument);
   SceneOptions options;
@@ -636,7 +644,8 @@ TEST(QuerySurfaceDistance, ConcentricSpheresAndIdentity) {
   options.roi_a = roi.data();
   ASSERT_EQ(surface_distance(a, b, options, f.arena, &report, f.diag), Status::kOk);
   EXPECT_NEAR(report.a_to_b.weight, 2 * M_PI * 100, 2 * M_PI * 100 * 0.05);
-  for (uint32_t v = 0; v < unit.vertex_count(); ++v) ASSERT_EQ(std::isnan(per_vertex[v]), roi[v] == 0);
+  for (uint32_t v = 0; v < unit.vertex_count(); ++v)
+    ASSERT_EQ(std::isnan(per_vertex[v]), roi[v] == 0);
   std::fill(roi.begin(), roi.end(), 0);
   EXPECT_EQ(surface_distance(a, b, options, f.arena, &report, f.diag), Status::kInvalidArgument);
   EXPECT_NE(std::string(f.diag.message()).find("empty ROI"), std::string::npos);
@@ -690,7 +699,8 @@ TEST(QueryClosestPoint, RingCertificatesEqualBruteForceAndSkipTheTraversal) {
     fan.positions.insert(fan.positions.end(),
                          {float(std::cos(angle)), float(std::sin(angle)), 0.0f});
   }
-  for (uint32_t k = 0; k < 40; ++k) fan.triangles.insert(fan.triangles.end(), {0, 1 + k, 1 + (k + 1) % 40});
+  for (uint32_t k = 0; k < 40; ++k)
+    fan.triangles.insert(fan.triangles.end(), {0, 1 + k, 1 + (k + 1) % 40});
   // Every triangle of the fan shares the apex, so every ring holds all 40 (over capacity) and
   // none certifies: all go through the BVH.
   Case cases[] = {{"sphere", test::icosphere(4), 0.03f, 0.8, 1.0},

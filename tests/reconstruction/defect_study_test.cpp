@@ -16,8 +16,8 @@
 namespace ssm::reconstruction {
 namespace {
 
-constexpr int kColumns = 31, kRows = 41;           // grid over x in [-60, 60], y in [-80, 80]
-constexpr double kNoseX = 0, kNoseY = -8;          // on the grid, below the middle
+constexpr int kColumns = 31, kRows = 41;   // grid over x in [-60, 60], y in [-80, 80]
+constexpr double kNoseX = 0, kNoseY = -8;  // on the grid, below the middle
 
 struct Face {
   Eigen::Matrix3Xd points;
@@ -50,8 +50,10 @@ Face make_face(double mode) {
 // The index of the grid vertex nearest to (x, y) on the grid.
 Eigen::Index grid_vertex(const Face& face, double x, double y) {
   Eigen::Index best = 0;
-  (face.points.topRows(2).colwise() - Eigen::Vector2d(x, y)).colwise().squaredNorm().minCoeff(
-      &best);
+  (face.points.topRows(2).colwise() - Eigen::Vector2d(x, y))
+      .colwise()
+      .squaredNorm()
+      .minCoeff(&best);
   return best;
 }
 
@@ -78,8 +80,8 @@ TEST(FaceRegions, MatchTheirDefinitionsOnASymmetricFace) {
     SCOPED_TRACE(kDefectRegionNames[r]);
     size_t inside = 0;
     for (Eigen::Index i = 0; i < face.points.cols(); ++i) {
-      const bool near = (face.points.col(i) - face.points.col(regions.anchors[r])).norm() <
-                        kRegionRadiusMm;
+      const bool near =
+          (face.points.col(i) - face.points.col(regions.anchors[r])).norm() < kRegionRadiusMm;
       ASSERT_EQ(regions.masks[r][i] != 0, near) << i;
       inside += near;
     }
@@ -89,8 +91,7 @@ TEST(FaceRegions, MatchTheirDefinitionsOnASymmetricFace) {
   EXPECT_LT(regions.lateral_mirror_error_mm, 1e-9);
   EXPECT_GT(regions.vertical_mirror_error_mm, 0.1);  // only the nose breaks it
   EXPECT_NEAR(regions.face_height_mm, 160.0, 1.0);
-  EXPECT_NEAR(regions.chin_to_tip_mm,
-              (face.points.col(chin) - face.points.col(tip)).norm(), 1e-9);
+  EXPECT_NEAR(regions.chin_to_tip_mm, (face.points.col(chin) - face.points.col(tip)).norm(), 1e-9);
 }
 
 TEST(FaceRegions, AClosedSurfaceHasNoFaceRegions) {
@@ -114,9 +115,9 @@ TEST(DefectStudy, ReconstructsFacesInTheSpanOfTheOthers) {
   for (double mode : modes) {
     Face face = make_face(mode);
     triangles = face.triangles;
-    const Eigen::Matrix3d rotation =
-        (Eigen::AngleAxisd(angle(rng), Eigen::Vector3d::UnitZ()) *
-         Eigen::AngleAxisd(angle(rng), Eigen::Vector3d::UnitX())).toRotationMatrix();
+    const Eigen::Matrix3d rotation = (Eigen::AngleAxisd(angle(rng), Eigen::Vector3d::UnitZ()) *
+                                      Eigen::AngleAxisd(angle(rng), Eigen::Vector3d::UnitX()))
+                                         .toRotationMatrix();
     const Eigen::Vector3d translation(shift(rng), shift(rng), shift(rng));
     shapes.push_back((rotation * face.points).colwise() + translation);
     names.push_back("face" + std::to_string(shapes.size()));
@@ -144,8 +145,8 @@ TEST(DefectStudy, ReconstructsFacesInTheSpanOfTheOthers) {
     }
     std::printf("%s: reconstruction %.3f mm, mean shape %.3f mm (mean over 3 left out)\n",
                 kDefectRegionNames[r], fit / 3, base / 3);
-    EXPECT_GT(base / 3, 0.5);      // the faces differ where the regions are
-    EXPECT_LT(fit, 0.25 * base);   // the left-out face lies in the span of the others' model
+    EXPECT_GT(base / 3, 0.5);     // the faces differ where the regions are
+    EXPECT_LT(fit, 0.25 * base);  // the left-out face lies in the span of the others' model
   }
 }
 

@@ -193,8 +193,8 @@ TEST(Statismo, ScalismoAsmModelGivesTheInstancesOfItsOwnDatasets) {
         << diag.message();
     double worst = 0;
     for (size_t i = 0; i < dimension; ++i) {
-      worst = std::max(worst, std::abs(expected[i] - double{instance[i]}) /
-                                  (1.0 + std::abs(expected[i])));
+      worst = std::max(worst,
+                       std::abs(expected[i] - double{instance[i]}) / (1.0 + std::abs(expected[i])));
     }
     EXPECT_LT(worst, 1e-5);
     EXPECT_NEAR(ssm::model::mahalanobis_distance(view.variances, mapped),
@@ -269,10 +269,14 @@ void expect_scalismo_layout(const std::string& path, const ModelContents& conten
   // StatismoIO.h LoadStatisticalModel adds (/model/noiseVariance), with the types Scalismo's
   // HDF5Utils.scala writes: float32 arrays, int32 cells and version numbers.
   const Expected expected[] = {
-      {"/version/majorVersion", H5T_INTEGER, 0}, {"/version/minorVersion", H5T_INTEGER, 0},
-      {"/representer/points", H5T_FLOAT, 2},     {"/representer/cells", H5T_INTEGER, 2},
-      {"/model/mean", H5T_FLOAT, 1},             {"/model/pcaBasis", H5T_FLOAT, 2},
-      {"/model/pcaVariance", H5T_FLOAT, 1},      {"/model/noiseVariance", H5T_FLOAT, 1},
+      {"/version/majorVersion", H5T_INTEGER, 0},
+      {"/version/minorVersion", H5T_INTEGER, 0},
+      {"/representer/points", H5T_FLOAT, 2},
+      {"/representer/cells", H5T_INTEGER, 2},
+      {"/model/mean", H5T_FLOAT, 1},
+      {"/model/pcaBasis", H5T_FLOAT, 2},
+      {"/model/pcaVariance", H5T_FLOAT, 1},
+      {"/model/noiseVariance", H5T_FLOAT, 1},
   };
   for (const Expected& item : expected) {
     const hid_t set = H5Dopen2(file.id, item.path, H5P_DEFAULT);
@@ -305,20 +309,30 @@ void expect_scalismo_layout(const std::string& path, const ModelContents& conten
   std::set<std::string> statismo;
   std::set<std::string> extra;
   for (const std::string& object : objects) {
-    const bool in_extra =
-        (object.rfind("/ssmkit/", 0) == 0 && object != "/ssmkit/") ||
-        (object.rfind("/modelinfo/modelBuilder-0/parameters/", 0) == 0 &&
-         object != "/modelinfo/modelBuilder-0/parameters/");
+    const bool in_extra = (object.rfind("/ssmkit/", 0) == 0 && object != "/ssmkit/") ||
+                          (object.rfind("/modelinfo/modelBuilder-0/parameters/", 0) == 0 &&
+                           object != "/modelinfo/modelBuilder-0/parameters/");
     (in_extra ? extra : statismo).insert(object);
   }
-  const std::set<std::string> expected_statismo = {
-      "/version/", "/version/majorVersion", "/version/minorVersion", "/representer/",
-      "/representer/points", "/representer/cells", "/model/", "/model/mean",
-      "/model/noiseVariance", "/model/pcaBasis", "/model/pcaVariance", "/modelinfo/",
-      "/modelinfo/build-time", "/modelinfo/modelBuilder-0/",
-      "/modelinfo/modelBuilder-0/buildTime", "/modelinfo/modelBuilder-0/builderName",
-      "/modelinfo/modelBuilder-0/dataInfo/", "/modelinfo/modelBuilder-0/parameters/",
-      "/ssmkit/"};
+  const std::set<std::string> expected_statismo = {"/version/",
+                                                   "/version/majorVersion",
+                                                   "/version/minorVersion",
+                                                   "/representer/",
+                                                   "/representer/points",
+                                                   "/representer/cells",
+                                                   "/model/",
+                                                   "/model/mean",
+                                                   "/model/noiseVariance",
+                                                   "/model/pcaBasis",
+                                                   "/model/pcaVariance",
+                                                   "/modelinfo/",
+                                                   "/modelinfo/build-time",
+                                                   "/modelinfo/modelBuilder-0/",
+                                                   "/modelinfo/modelBuilder-0/buildTime",
+                                                   "/modelinfo/modelBuilder-0/builderName",
+                                                   "/modelinfo/modelBuilder-0/dataInfo/",
+                                                   "/modelinfo/modelBuilder-0/parameters/",
+                                                   "/ssmkit/"};
   EXPECT_EQ(statismo, expected_statismo);
   std::set<std::string> expected_extra = {"/ssmkit/totalVariance", "/ssmkit/trainingShapeCount"};
   if (!contents.landmarks.empty()) {
@@ -331,8 +345,8 @@ void expect_scalismo_layout(const std::string& path, const ModelContents& conten
                            "/ssmkit/regions/vertices"});
   }
   if (!contents.metadata.empty()) {
-    expected_extra.insert({"/ssmkit/metadata/", "/ssmkit/metadata/keys",
-                           "/ssmkit/metadata/values"});
+    expected_extra.insert(
+        {"/ssmkit/metadata/", "/ssmkit/metadata/keys", "/ssmkit/metadata/values"});
   }
   for (const auto& [key, value] : contents.metadata) {
     if (key.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") ==
@@ -353,8 +367,7 @@ void expect_bit_exact_round_trip(const std::vector<std::byte>& original, const s
   ASSERT_EQ(again, original) << "precondition: the .ssm writer reproduces the file";
 
   const std::string h5 = dir + "/model.h5";
-  ASSERT_EQ(ssm::statismo::write_statismo_file(h5, contents, diag), Status::kOk)
-      << diag.message();
+  ASSERT_EQ(ssm::statismo::write_statismo_file(h5, contents, diag), Status::kOk) << diag.message();
   expect_scalismo_layout(h5, contents);
   ModelContents back;
   ASSERT_EQ(ssm::statismo::read_statismo_file(h5, &back, diag), Status::kOk) << diag.message();
@@ -368,10 +381,10 @@ void expect_bit_exact_round_trip(const std::vector<std::byte>& original, const s
 TEST(Statismo, DefaultModelWrittenAsH5HasScalismosLayoutAndReadsBackBitForBit) {
   Diagnostics diag;
   std::vector<std::byte> original;
-  ASSERT_EQ(ssm::model::read_file_bytes(
-                std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm", &original,
-                diag),
-            Status::kOk)
+  ASSERT_EQ(
+      ssm::model::read_file_bytes(
+          std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm", &original, diag),
+      Status::kOk)
       << diag.message();
   expect_bit_exact_round_trip(original, scratch());
 }
@@ -425,12 +438,12 @@ std::string base_file(const std::string& dir, const char* name, bool with_ssmkit
   return path;
 }
 
-void replace(hid_t file, const char* path, hid_t type, hid_t memory_type,
-             std::vector<hsize_t> dims, const void* data) {
+void replace(hid_t file, const char* path, hid_t type, hid_t memory_type, std::vector<hsize_t> dims,
+             const void* data) {
   if (H5Lexists(file, path, H5P_DEFAULT) > 0) H5Ldelete(file, path, H5P_DEFAULT);
-  const hid_t space = dims.empty() ? H5Screate(H5S_SCALAR)
-                                   : H5Screate_simple(static_cast<int>(dims.size()), dims.data(),
-                                                      nullptr);
+  const hid_t space = dims.empty()
+                          ? H5Screate(H5S_SCALAR)
+                          : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr);
   const hid_t set = H5Dcreate2(file, path, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   ASSERT_GE(set, 0) << path;
   if (data != nullptr) H5Dwrite(set, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
@@ -512,92 +525,134 @@ TEST(Statismo, MalformedCorpusIsRefusedByNameWithNothingOnStderr) {
   const std::string dir = scratch();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const std::vector<BrokenCase> cases = {
-      {"missing_mean", [](hid_t f) { H5Ldelete(f, "/model/mean", H5P_DEFAULT); },
-       Status::kMalformed, {"/model/mean is missing"}},
-      {"missing_version", [](hid_t f) { H5Ldelete(f, "/version", H5P_DEFAULT); },
-       Status::kMalformed, {"/version/majorVersion is missing"}},
-      {"missing_basis", [](hid_t f) { H5Ldelete(f, "/model/pcaBasis", H5P_DEFAULT); },
-       Status::kMalformed, {"/model/pcaBasis is missing"}},
+      {"missing_mean",
+       [](hid_t f) { H5Ldelete(f, "/model/mean", H5P_DEFAULT); },
+       Status::kMalformed,
+       {"/model/mean is missing"}},
+      {"missing_version",
+       [](hid_t f) { H5Ldelete(f, "/version", H5P_DEFAULT); },
+       Status::kMalformed,
+       {"/version/majorVersion is missing"}},
+      {"missing_basis",
+       [](hid_t f) { H5Ldelete(f, "/model/pcaBasis", H5P_DEFAULT); },
+       Status::kMalformed,
+       {"/model/pcaBasis is missing"}},
       {"missing_dataset_type",
        [](hid_t f) {
          const hid_t g = H5Gopen2(f, "/representer", H5P_DEFAULT);
          H5Adelete(g, "datasetType");
          H5Gclose(g);
        },
-       Status::kMalformed, {"attribute 'datasetType' is missing"}},
+       Status::kMalformed,
+       {"attribute 'datasetType' is missing"}},
       {"basis_rank_1",
        [](hid_t f) { replace_floats(f, "/model/pcaBasis", {54}, std::vector<float>(54)); },
-       Status::kMalformed, {"/model/pcaBasis is {54}"}},
+       Status::kMalformed,
+       {"/model/pcaBasis is {54}"}},
       {"basis_rank_3",
-       [](hid_t f) { replace_floats(f, "/model/pcaBasis", {18, 3, 1}, std::vector<float>(54)); },
-       Status::kMalformed, {"/model/pcaBasis has rank 3"}},
+       [](hid_t f) {
+         replace_floats(f, "/model/pcaBasis", {18, 3, 1}, std::vector<float>(54));
+       },
+       Status::kMalformed,
+       {"/model/pcaBasis has rank 3"}},
       {"points_4_rows",
-       [](hid_t f) { replace_floats(f, "/representer/points", {4, 6}, std::vector<float>(24)); },
-       Status::kMalformed, {"/representer/points is {4, 6}"}},
+       [](hid_t f) {
+         replace_floats(f, "/representer/points", {4, 6}, std::vector<float>(24));
+       },
+       Status::kMalformed,
+       {"/representer/points is {4, 6}"}},
       {"mean_too_short",
        [](hid_t f) { replace_floats(f, "/model/mean", {15}, std::vector<float>(15)); },
-       Status::kMalformed, {"/model/mean has 15 values, expected 3N = 18"}},
+       Status::kMalformed,
+       {"/model/mean has 15 values, expected 3N = 18"}},
       {"k_mismatch",
-       [](hid_t f) { replace_floats(f, "/model/pcaVariance", {2}, {16.0f, 4.0f}); },
-       Status::kMalformed, {"/model/pcaBasis is {18, 3}", "{18, 2}"}},
+       [](hid_t f) {
+         replace_floats(f, "/model/pcaVariance", {2}, {16.0f, 4.0f});
+       },
+       Status::kMalformed,
+       {"/model/pcaBasis is {18, 3}", "{18, 2}"}},
       {"nan_in_mean",
        [nan](hid_t f) {
          std::vector<float> mean = floats_of(f, "/model/mean");
          mean[4] = nan;
          replace_floats(f, "/model/mean", {18}, mean);
        },
-       Status::kNonFinite, {"/model/mean[4]", "not finite"}},
+       Status::kNonFinite,
+       {"/model/mean[4]", "not finite"}},
       {"inf_in_basis",
        [](hid_t f) {
          std::vector<float> basis = floats_of(f, "/model/pcaBasis");
          basis[7] = std::numeric_limits<float>::infinity();
          replace_floats(f, "/model/pcaBasis", {18, 3}, basis);
        },
-       Status::kNonFinite, {"/model/pcaBasis[7]"}},
+       Status::kNonFinite,
+       {"/model/pcaBasis[7]"}},
       {"negative_variance",
-       [](hid_t f) { replace_floats(f, "/model/pcaVariance", {3}, {16.0f, -1.0f, -2.0f}); },
-       Status::kMalformed, {"/model/pcaVariance[1] = -1"}},
+       [](hid_t f) {
+         replace_floats(f, "/model/pcaVariance", {3}, {16.0f, -1.0f, -2.0f});
+       },
+       Status::kMalformed,
+       {"/model/pcaVariance[1] = -1"}},
       {"zero_variance",
-       [](hid_t f) { replace_floats(f, "/model/pcaVariance", {3}, {16.0f, 4.0f, 0.0f}); },
-       Status::kMalformed, {"/model/pcaVariance[2] = 0", "positive"}},
+       [](hid_t f) {
+         replace_floats(f, "/model/pcaVariance", {3}, {16.0f, 4.0f, 0.0f});
+       },
+       Status::kMalformed,
+       {"/model/pcaVariance[2] = 0", "positive"}},
       {"increasing_variance",
-       [](hid_t f) { replace_floats(f, "/model/pcaVariance", {3}, {1.0f, 2.0f, 3.0f}); },
-       Status::kMalformed, {"increases at mode 1"}},
+       [](hid_t f) {
+         replace_floats(f, "/model/pcaVariance", {3}, {1.0f, 2.0f, 3.0f});
+       },
+       Status::kMalformed,
+       {"increases at mode 1"}},
       {"negative_noise",
        [](hid_t f) { replace_floats(f, "/model/noiseVariance", {1}, {-0.5f}); },
-       Status::kMalformed, {"/model/noiseVariance = -0.5 is negative"}},
+       Status::kMalformed,
+       {"/model/noiseVariance = -0.5 is negative"}},
       {"cells_out_of_range",
        [](hid_t f) {
          replace_ints(f, "/representer/cells", {3, 4}, {0, 1, 2, 3, 1, 2, 3, 4, 2, 3, 4, 6});
        },
-       Status::kMalformed, {"triangle 3 corner 2 is point 6, outside 0..5"}},
+       Status::kMalformed,
+       {"triangle 3 corner 2 is point 6, outside 0..5"}},
       {"cells_negative",
        [](hid_t f) {
          replace_ints(f, "/representer/cells", {3, 4}, {0, -1, 2, 3, 1, 2, 3, 4, 2, 3, 4, 5});
        },
-       Status::kMalformed, {"triangle 1 corner 0 is point -1"}},
+       Status::kMalformed,
+       {"triangle 1 corner 0 is point -1"}},
       {"cells_tetrahedra_in_polygon_mesh",
        [](hid_t f) {
          replace_ints(f, "/representer/cells", {4, 1}, {0, 1, 2, 3});
        },
-       Status::kMalformed, {"/representer/cells is {4, 1}", "triangles"}},
+       Status::kMalformed,
+       {"/representer/cells is {4, 1}", "triangles"}},
       {"cells_as_floats",
        [](hid_t f) {
          replace_floats(f, "/representer/cells", {3, 1}, {0.0f, 1.0f, 2.0f});
        },
-       Status::kMalformed, {"/representer/cells is of floating-point type, expected integer"}},
+       Status::kMalformed,
+       {"/representer/cells is of floating-point type, expected integer"}},
       {"mean_as_integers",
        [](hid_t f) { replace_ints(f, "/model/mean", {18}, std::vector<int32_t>(18)); },
-       Status::kMalformed, {"/model/mean is of integer type, expected floating-point"}},
+       Status::kMalformed,
+       {"/model/mean is of integer type, expected floating-point"}},
       {"huge_declared_mean_without_data",
        [](hid_t f) { replace_unstored(f, "/model/mean", {hsize_t{1} << 30}); },
-       Status::kMalformed, {"/model/mean declares 4294967296 bytes of data but stores none"}},
+       Status::kMalformed,
+       {"/model/mean declares 4294967296 bytes of data but stores none"}},
       {"absurd_dimension",
-       [](hid_t f) { replace_unstored(f, "/model/pcaBasis", {18, hsize_t{1} << 41}); },
-       Status::kMalformed, {"/model/pcaBasis declares dimension 1 of 2199023255552: absurd"}},
+       [](hid_t f) {
+         replace_unstored(f, "/model/pcaBasis", {18, hsize_t{1} << 41});
+       },
+       Status::kMalformed,
+       {"/model/pcaBasis declares dimension 1 of 2199023255552: absurd"}},
       {"huge_point_count",
-       [](hid_t f) { replace_unstored(f, "/representer/points", {3, hsize_t{1} << 27}); },
-       Status::kMalformed, {"/representer/points declares", "stores none"}},
+       [](hid_t f) {
+         replace_unstored(f, "/representer/points", {3, hsize_t{1} << 27});
+       },
+       Status::kMalformed,
+       {"/representer/points declares", "stores none"}},
       {"version_2_0",
        [](hid_t f) {
          const int32_t two = 2;
@@ -605,47 +660,55 @@ TEST(Statismo, MalformedCorpusIsRefusedByNameWithNothingOnStderr) {
          replace(f, "/version/majorVersion", H5T_STD_I32LE, H5T_NATIVE_INT32, {}, &two);
          replace(f, "/version/minorVersion", H5T_STD_I32LE, H5T_NATIVE_INT32, {}, &zero);
        },
-       Status::kVersionMismatch, {"Statismo version 2.0"}},
+       Status::kVersionMismatch,
+       {"Statismo version 2.0"}},
       {"volume_mesh",
        [](hid_t f) {
          set_string_attribute(f, "/representer", "datasetType", "VOLUME_MESH");
          replace_ints(f, "/representer/cells", {4, 1}, {0, 1, 2, 3});
        },
-       Status::kUnsupported, {"datasetType 'VOLUME_MESH'", "itkStandardMeshRepresenter"}},
+       Status::kUnsupported,
+       {"datasetType 'VOLUME_MESH'", "itkStandardMeshRepresenter"}},
       {"line_mesh",
        [](hid_t f) { set_string_attribute(f, "/representer", "datasetType", "LINE_MESH"); },
-       Status::kUnsupported, {"datasetType 'LINE_MESH'"}},
+       Status::kUnsupported,
+       {"datasetType 'LINE_MESH'"}},
       {"legacy_vtk_representer",
        [](hid_t f) { set_string_attribute(f, "/representer", "name", "vtkPolyDataRepresenter"); },
-       Status::kUnsupported, {"'vtkPolyDataRepresenter'", "embedded VTK file"}},
+       Status::kUnsupported,
+       {"'vtkPolyDataRepresenter'", "embedded VTK file"}},
       {"dataset_type_not_a_string",
        [](hid_t f) {
          const hid_t g = H5Gopen2(f, "/representer", H5P_DEFAULT);
          H5Adelete(g, "datasetType");
          const hid_t space = H5Screate(H5S_SCALAR);
-         const hid_t a = H5Acreate2(g, "datasetType", H5T_STD_I32LE, space, H5P_DEFAULT,
-                                    H5P_DEFAULT);
+         const hid_t a =
+             H5Acreate2(g, "datasetType", H5T_STD_I32LE, space, H5P_DEFAULT, H5P_DEFAULT);
          const int32_t value = 3;
          H5Awrite(a, H5T_NATIVE_INT32, &value);
          H5Aclose(a);
          H5Sclose(space);
          H5Gclose(g);
        },
-       Status::kMalformed, {"attribute 'datasetType' is of integer type, expected a string"}},
+       Status::kMalformed,
+       {"attribute 'datasetType' is of integer type, expected a string"}},
       {"basis_columns_linearly_dependent",
        [](hid_t f) {
          std::vector<float> basis = floats_of(f, "/model/pcaBasis");
          for (size_t i = 0; i < 18; ++i) basis[i * 3 + 2] = basis[i * 3 + 1];
          replace_floats(f, "/model/pcaBasis", {18, 3}, basis);
        },
-       Status::kMalformed, {"/model/pcaBasis is not orthonormal", "linearly dependent"}, false},
+       Status::kMalformed,
+       {"/model/pcaBasis is not orthonormal", "linearly dependent"},
+       false},
       {"ssmkit_file_with_a_basis_that_is_not_orthonormal",
        [](hid_t f) {
          std::vector<float> basis = floats_of(f, "/model/pcaBasis");
          for (float& value : basis) value *= 2;
          replace_floats(f, "/model/pcaBasis", {18, 3}, basis);
        },
-       Status::kMalformed, {"/model/pcaBasis is not orthonormal", "/ssmkit group"}},
+       Status::kMalformed,
+       {"/model/pcaBasis is not orthonormal", "/ssmkit group"}},
       {"ssmkit_format_2",
        [](hid_t f) {
          const hid_t g = H5Gopen2(f, "/ssmkit", H5P_DEFAULT);
@@ -655,28 +718,30 @@ TEST(Statismo, MalformedCorpusIsRefusedByNameWithNothingOnStderr) {
          H5Aclose(a);
          H5Gclose(g);
        },
-       Status::kVersionMismatch, {"/ssmkit formatVersion is 2"}},
+       Status::kVersionMismatch,
+       {"/ssmkit formatVersion is 2"}},
       {"ssmkit_landmark_kind_7",
        [](hid_t f) {
          const std::vector<uint32_t> kinds = {7, 1};
-         replace(f, "/ssmkit/landmarks/kinds", H5T_STD_U32LE, H5T_NATIVE_UINT32, {2},
-                 kinds.data());
+         replace(f, "/ssmkit/landmarks/kinds", H5T_STD_U32LE, H5T_NATIVE_UINT32, {2}, kinds.data());
        },
-       Status::kMalformed, {"/ssmkit/landmarks/kinds[0] = 7"}},
+       Status::kMalformed,
+       {"/ssmkit/landmarks/kinds[0] = 7"}},
       {"ssmkit_region_counts_beyond_vertices",
        [](hid_t f) {
          const std::vector<uint32_t> counts = {2, 5};
-         replace(f, "/ssmkit/regions/counts", H5T_STD_U32LE, H5T_NATIVE_UINT32, {2},
-                 counts.data());
+         replace(f, "/ssmkit/regions/counts", H5T_STD_U32LE, H5T_NATIVE_UINT32, {2}, counts.data());
        },
-       Status::kMalformed, {"/ssmkit/regions/vertices has 3 entries, expected 7"}},
+       Status::kMalformed,
+       {"/ssmkit/regions/vertices has 3 entries, expected 7"}},
       {"ssmkit_landmark_vertex_out_of_range",
        [](hid_t f) {
          const std::vector<uint32_t> elements = {6, 0};
          replace(f, "/ssmkit/landmarks/elements", H5T_STD_U32LE, H5T_NATIVE_UINT32, {2},
                  elements.data());
        },
-       Status::kMalformed, {"not a valid shape model"}},
+       Status::kMalformed,
+       {"not a valid shape model"}},
   };
 
   for (const BrokenCase& broken : cases) {
@@ -780,8 +845,8 @@ TEST(Statismo, ForeignGroupsSuchAsAsmProfilesAreIgnoredAndNoted) {
   const std::string path = base_file(dir, "asm.h5", false);
   {
     H5File file(path, H5F_ACC_RDWR);
-    const hid_t asm_group = H5Gcreate2(file.id, "/activeShapeModel", H5P_DEFAULT, H5P_DEFAULT,
-                                       H5P_DEFAULT);
+    const hid_t asm_group =
+        H5Gcreate2(file.id, "/activeShapeModel", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
     H5Gclose(H5Gcreate2(asm_group, "profiles", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
     H5Gclose(asm_group);
     replace_floats(file.id, "/activeShapeModel/profiles/means", {2, 3}, std::vector<float>(6));

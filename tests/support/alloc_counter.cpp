@@ -20,8 +20,9 @@ void record(size_t bytes) {
 
 #if defined(__SANITIZE_ADDRESS__)
 // Declared here: gcc's libasan exports it, but gcc ships no sanitizer/ headers.
-extern "C" int __sanitizer_install_malloc_and_free_hooks(
-    void (*malloc_hook)(const volatile void*, size_t), void (*free_hook)(const volatile void*));
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*,
+                                                                             size_t),
+                                                         void (*free_hook)(const volatile void*));
 
 namespace {
 void on_malloc(const volatile void*, size_t size) { record(size); }

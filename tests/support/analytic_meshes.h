@@ -11,8 +11,8 @@
 namespace ssm::test {
 
 struct SimpleMesh {
-  std::vector<float> positions;    // xyz
-  std::vector<uint32_t> triangles; // 3 per face, counter-clockwise seen from outside
+  std::vector<float> positions;     // xyz
+  std::vector<uint32_t> triangles;  // 3 per face, counter-clockwise seen from outside
   uint32_t vertex_count() const { return static_cast<uint32_t>(positions.size() / 3); }
   uint32_t triangle_count() const { return static_cast<uint32_t>(triangles.size() / 3); }
 };
@@ -21,14 +21,14 @@ struct SimpleMesh {
 // 20 * 4^level triangles (level 6: 81,920; level 7: 327,680).
 inline SimpleMesh icosphere(int level, double radius = 1.0) {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<double> p = {-1, t, 0, 1, t, 0, -1, -t, 0, 1, -t, 0, 0, -1, t, 0, 1, t,
-                           0, -1, -t, 0, 1, -t, t, 0, -1, t, 0, 1, -t, 0, -1, -t, 0, 1};
-  std::vector<uint32_t> f = {0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11, 1, 5, 9, 5, 11, 4,
-                             11, 10, 2, 10, 7, 6, 7, 1, 8, 3, 9, 4, 3, 4, 2, 3, 2, 6, 3, 6, 8,
-                             3, 8, 9, 4, 9, 5, 2, 4, 11, 6, 2, 10, 8, 6, 7, 9, 8, 1};
+  std::vector<double> p = {-1, t,  0,  1, t, 0,  -1, -t, 0,  1, -t, 0, 0,  -1, t,  0,  1, t,
+                           0,  -1, -t, 0, 1, -t, t,  0,  -1, t, 0,  1, -t, 0,  -1, -t, 0, 1};
+  std::vector<uint32_t> f = {0, 11, 5,  0, 5,  1, 0, 1, 7, 0, 7,  10, 0, 10, 11, 1, 5, 9, 5, 11,
+                             4, 11, 10, 2, 10, 7, 6, 7, 1, 8, 3,  9,  4, 3,  4,  2, 3, 2, 6, 3,
+                             6, 8,  3,  8, 9,  4, 9, 5, 2, 4, 11, 6,  2, 10, 8,  6, 7, 9, 8, 1};
   auto normalise = [&](size_t i) {
-    const double n = std::sqrt(p[3 * i] * p[3 * i] + p[3 * i + 1] * p[3 * i + 1] +
-                               p[3 * i + 2] * p[3 * i + 2]);
+    const double n =
+        std::sqrt(p[3 * i] * p[3 * i] + p[3 * i + 1] * p[3 * i + 1] + p[3 * i + 2] * p[3 * i + 2]);
     for (int k = 0; k < 3; ++k) p[3 * i + k] /= n;
   };
   for (size_t i = 0; i < 12; ++i) normalise(i);

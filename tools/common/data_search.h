@@ -97,8 +97,7 @@ inline std::string default_model_path(std::string* error = nullptr) {
 
 // The default cell complex's path, or "" with *error naming every place searched.
 inline std::string default_complex_path(std::string* error = nullptr) {
-  return default_data_path("cell complex", kComplexesKind, kDefaultComplexFile, "--complex",
-                           error);
+  return default_data_path("cell complex", kComplexesKind, kDefaultComplexFile, "--complex", error);
 }
 
 }  // namespace ssmtools

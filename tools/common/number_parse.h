@@ -1,6 +1,6 @@
 // The one number parser of the command-line programs (ssmkit and ssm-host): options, option
-// lists and the small text files they read. Header-only, free of exceptions, and independent of the kernel, so that firmware-host (which links only the C ABI)
-// includes it as well as tools/ssmkit.
+// lists and the small text files they read. Header-only, free of exceptions, and independent of the
+// kernel, so that firmware-host (which links only the C ABI) includes it as well as tools/ssmkit.
 //
 // Rules (the same for every caller):
 //  - Decimal only. A double is  -?D+(.D+)?([eE][-+]?D+)?  (D = 0-9): an optional minus, digits,
@@ -153,8 +153,8 @@ inline bool parse_decimal_double(std::string_view text, double min, double max, 
     return fail(error, not_decimal(name, text, "a decimal number"));
   }
   double value = 0;
-  const auto result = std::from_chars(text.data(), text.data() + text.size(), value,
-                                      std::chars_format::general);
+  const auto result =
+      std::from_chars(text.data(), text.data() + text.size(), value, std::chars_format::general);
   if (result.ec == std::errc::result_out_of_range) {
     return fail(error, std::string(name) + " '" + shown(text) +
                            "' is beyond the range of a double (must be " +
@@ -193,15 +193,15 @@ inline bool parse_decimal_uint(std::string_view text, uint64_t min, uint64_t max
     bool integral = false;
     const size_t length = decimal_double_length(text, &integral);
     if (length != 0 && length == text.size()) {
-      return fail(error, std::string(name) + " '" + shown(text) +
-                             "' is not a whole number in " + range());
+      return fail(error,
+                  std::string(name) + " '" + shown(text) + "' is not a whole number in " + range());
     }
     return fail(error, not_decimal(name, text, "a decimal whole number"));
   }
   uint64_t value = 0;
   const auto result = std::from_chars(text.data(), text.data() + text.size(), value, 10);
-  if (result.ec == std::errc::result_out_of_range || (result.ec == std::errc() &&
-                                                      (value < min || value > max))) {
+  if (result.ec == std::errc::result_out_of_range ||
+      (result.ec == std::errc() && (value < min || value > max))) {
     return fail(error, std::string(name) + " " + shown(text) + " is outside " + range());
   }
   if (result.ec != std::errc() || result.ptr != text.data() + text.size()) {

@@ -23,9 +23,13 @@ class PathUses {
  public:
   // `option` names the argument in messages ("--out"); `path` may be null or empty (not given).
   void input(const char* option, const std::string& path) { add(option, path, false); }
-  void input(const char* option, const char* path) { input(option, path ? std::string(path) : std::string()); }
+  void input(const char* option, const char* path) {
+    input(option, path ? std::string(path) : std::string());
+  }
   void output(const char* option, const std::string& path) { add(option, path, true); }
-  void output(const char* option, const char* path) { output(option, path ? std::string(path) : std::string()); }
+  void output(const char* option, const char* path) {
+    output(option, path ? std::string(path) : std::string());
+  }
 
   // True when no output is the same file as another output or an input. Otherwise false, and
   // `message` names both options and both paths, e.g.

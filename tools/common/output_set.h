@@ -72,10 +72,12 @@ class OutputSet {
     std::string out = "{\"checksum\": \"crc32c\", \"files\": [";
     for (size_t i = 0; i < files_.size(); ++i) {
       char crc[16];
-      std::snprintf(crc, sizeof crc, "%08x", crc32c_of(files_[i].bytes.data(), files_[i].bytes.size()));
+      std::snprintf(crc, sizeof crc, "%08x",
+                    crc32c_of(files_[i].bytes.data(), files_[i].bytes.size()));
       out += std::string(i ? ", " : "") + "{\"option\": " + quoted(files_[i].option) +
-             ", \"path\": " + quoted(files_[i].path) + ", \"bytes\": " +
-             std::to_string(files_[i].bytes.size()) + ", \"crc32c\": \"" + crc + "\"}";
+             ", \"path\": " + quoted(files_[i].path) +
+             ", \"bytes\": " + std::to_string(files_[i].bytes.size()) + ", \"crc32c\": \"" + crc +
+             "\"}";
     }
     return out + "]}";
   }
@@ -93,7 +95,8 @@ class OutputSet {
       }
     }
     long kill_after = -1;
-    if (const char* hook = std::getenv("SSM_OUTPUT_SET_KILL_AFTER_RENAMES")) kill_after = std::atol(hook);
+    if (const char* hook = std::getenv("SSM_OUTPUT_SET_KILL_AFTER_RENAMES"))
+      kill_after = std::atol(hook);
     long renamed = 0;
     for (File* f : order) {
       if (::rename(f->temp.c_str(), f->path.c_str()) != 0) {
@@ -103,9 +106,10 @@ class OutputSet {
           if (g == f) break;
           done += (done.empty() ? "" : ", ") + g->path;
         }
-        set(error, f->option + " " + f->path + ": cannot rename the temporary file into place: " +
-                       std::strerror(e) + (done.empty() ? std::string("; nothing was replaced")
-                                                        : "; already replaced: " + done));
+        set(error, f->option + " " + f->path +
+                       ": cannot rename the temporary file into place: " + std::strerror(e) +
+                       (done.empty() ? std::string("; nothing was replaced")
+                                     : "; already replaced: " + done));
         discard();
         return false;
       }

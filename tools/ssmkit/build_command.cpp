@@ -34,7 +34,8 @@ struct BuildArguments {
 };
 
 void usage(FILE* out) {
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "usage: ssmkit build --shapes LIST --out MODEL.ssm [--align KIND]\n"
       "                    [--modes K | --variance F] [--date DATE] [--json]\n"
       "\n"
@@ -134,10 +135,8 @@ bool parse(int argc, char** argv, BuildArguments* args, int* exit_code) {
       usage(stdout);
       *exit_code = kExitOk;
       return false;
-    case ssmtools::ArgumentParser::Outcome::kError:
-      return false;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kError: return false;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (!args->date_text.empty()) args->date = args->date_text.c_str();
   if (args->shapes == nullptr || args->out == nullptr) {
@@ -180,8 +179,10 @@ int build_command(int argc, char** argv) {
   } else if (std::strcmp(args.align, "affine") == 0) {
     options.alignment.kind = ssm::model::TransformKind::kAffine;
   } else {
-    std::fprintf(stderr, "ssmkit build: --align '%s': expected similarity, rigid, affine or "
-                 "none\n", args.align);
+    std::fprintf(stderr,
+                 "ssmkit build: --align '%s': expected similarity, rigid, affine or "
+                 "none\n",
+                 args.align);
     return kExitUsage;
   }
   options.pca.max_modes = static_cast<size_t>(args.modes);
@@ -217,26 +218,28 @@ int build_command(int argc, char** argv) {
   }
 
   if (args.json) {
-    std::printf("{\"version\": %s, \"model\": %s, \"shapes\": %zu, \"points\": %u, "
-                "\"triangles\": %zu, \"alignment\": %s, \"alignment_iterations\": %d, "
-                "\"pca_route\": %s, \"rank\": %zu, \"modes\": %zu, \"variance_kept\": %s, "
-                "\"seconds_alignment\": %s, \"seconds_pca\": %s}\n",
-                json_string(SSM_VERSION_STRING_FROM_BUILD).c_str(), json_string(args.out).c_str(),
-                set.shapes.size(), model.point_count, model.triangles.size() / 3,
-                json_string(args.align).c_str(), report.alignment_iterations,
-                json_string(ssm::model::pca_route_name(report.pca_route)).c_str(), report.rank,
-                report.modes, json_number(report.variance_kept).c_str(),
-                json_number(report.seconds_alignment).c_str(),
-                json_number(report.seconds_pca).c_str());
+    std::printf(
+        "{\"version\": %s, \"model\": %s, \"shapes\": %zu, \"points\": %u, "
+        "\"triangles\": %zu, \"alignment\": %s, \"alignment_iterations\": %d, "
+        "\"pca_route\": %s, \"rank\": %zu, \"modes\": %zu, \"variance_kept\": %s, "
+        "\"seconds_alignment\": %s, \"seconds_pca\": %s}\n",
+        json_string(SSM_VERSION_STRING_FROM_BUILD).c_str(), json_string(args.out).c_str(),
+        set.shapes.size(), model.point_count, model.triangles.size() / 3,
+        json_string(args.align).c_str(), report.alignment_iterations,
+        json_string(ssm::model::pca_route_name(report.pca_route)).c_str(), report.rank,
+        report.modes, json_number(report.variance_kept).c_str(),
+        json_number(report.seconds_alignment).c_str(), json_number(report.seconds_pca).c_str());
   } else {
     std::printf("model          %s\n", args.out);
     std::printf("shapes         %zu of %u points, %zu triangles\n", set.shapes.size(),
                 model.point_count, model.triangles.size() / 3);
     std::printf("alignment      %s (%d iterations, %.3f s)\n", args.align,
                 report.alignment_iterations, report.seconds_alignment);
-    std::printf("pca            %s route, rank %zu, %zu modes kept holding %.2f%% of the "
-                "variance (%.3f s)\n", ssm::model::pca_route_name(report.pca_route), report.rank,
-                report.modes, 100 * report.variance_kept, report.seconds_pca);
+    std::printf(
+        "pca            %s route, rank %zu, %zu modes kept holding %.2f%% of the "
+        "variance (%.3f s)\n",
+        ssm::model::pca_route_name(report.pca_route), report.rank, report.modes,
+        100 * report.variance_kept, report.seconds_pca);
   }
   return kExitOk;
 }

@@ -30,7 +30,8 @@ namespace {
 
 void usage(FILE* out) {
   const ssm::cranio_model::DefaultModelRecipe r;
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "usage: ssmkit build-default-model --out FILE [--complex K.json] [--count N] [--seed S]\n"
       "                                  [--variance F] [--threads T] [--shapes-dir DIR]\n"
       "                                  [--quality] [--report R.json]\n"
@@ -43,7 +44,8 @@ void usage(FILE* out) {
       "  --complex K       the cell complex (default: the shipped %s, found on the data\n"
       "                    search path: $SSM_MODEL_PATH, then <program>/../share/ssmkit)\n"
       "  --count N         healthy instances (default %u, at least 10)\n"
-      "  --seed S          population seed (default %" PRIu64 ")\n"
+      "  --seed S          population seed (default %" PRIu64
+      ")\n"
       "  --variance F      keep the modes explaining this fraction (default %.2f)\n"
       "  --shapes-dir DIR  also write the corresponded shapes and DIR/shapes.txt\n"
       "  --quality         compactness and leave-one-out generalization (slow: n rebuilds)\n"
@@ -112,13 +114,9 @@ int build_default_model_command(int argc, char** argv) {
   parser.value("--report", &report_path);
   parser.flag("--quality", &quality);
   switch (parser.parse_or_report("ssmkit build-default-model", argc, argv)) {
-    case ssmtools::ArgumentParser::Outcome::kHelp:
-      usage(stdout);
-      return kExitOk;
-    case ssmtools::ArgumentParser::Outcome::kError:
-      return kExitUsage;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kError: return kExitUsage;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (out_path.empty()) {
     std::fprintf(stderr, "ssmkit build-default-model: --out FILE is required\n");
@@ -150,8 +148,10 @@ int build_default_model_command(int argc, char** argv) {
   }
   ssm::Diagnostics diag;
   ssm::correspond::CellComplex complex;
-  if (ssm::correspond::read_complex_json(complex_path.c_str(), &complex, diag) != ssm::Status::kOk) {
-    std::fprintf(stderr, "ssmkit build-default-model: %s: %s\n", complex_path.c_str(), diag.message());
+  if (ssm::correspond::read_complex_json(complex_path.c_str(), &complex, diag) !=
+      ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit build-default-model: %s: %s\n", complex_path.c_str(),
+                 diag.message());
     return kExitDataError;
   }
 
@@ -193,7 +193,8 @@ int build_default_model_command(int argc, char** argv) {
     }
     const std::string list_path = std::string(shapes_dir) + "/shapes.txt";
     if (ssm::write_file_atomically(list_path.c_str(), list, diag) != ssm::Status::kOk) {
-      std::fprintf(stderr, "ssmkit build-default-model: %s: %s\n", list_path.c_str(), diag.message());
+      std::fprintf(stderr, "ssmkit build-default-model: %s: %s\n", list_path.c_str(),
+                   diag.message());
       return kExitDataError;
     }
   }
@@ -207,27 +208,30 @@ int build_default_model_command(int argc, char** argv) {
     quality_options.threads = threads;
     quality_options.specificity_samples = 20;
     for (size_t k : {1, 2, 3, 5, 10, 15, 20, 30, 40, 50}) {
-      if (k <= contents.mode_count() && k + 2 <= recipe.count) quality_options.mode_counts.push_back(k);
+      if (k <= contents.mode_count() && k + 2 <= recipe.count)
+        quality_options.mode_counts.push_back(k);
     }
     if (ssm::model::read_file_bytes(out_path, &bytes, diag) != ssm::Status::kOk ||
         ssm::model::open_model_view(bytes, &view, diag) != ssm::Status::kOk ||
-        ssm::model::evaluate_model_quality(view, shapes, quality_options, &q, diag) != ssm::Status::kOk) {
+        ssm::model::evaluate_model_quality(view, shapes, quality_options, &q, diag) !=
+            ssm::Status::kOk) {
       std::fprintf(stderr, "ssmkit build-default-model: quality: %s\n", diag.message());
       return kExitDataError;
     }
     quality_text = quality_json(q);
     if (!q.generalization.empty()) {
       const auto& g = q.generalization.back();
-      std::printf("leave-one-out generalization with %zu modes: %.3f +- %.3f mm (points), "
-                  "%.3f +- %.3f mm (surface)\n",
-                  g.modes, g.point_mean, g.point_sd, g.surface_mean, g.surface_sd);
+      std::printf(
+          "leave-one-out generalization with %zu modes: %.3f +- %.3f mm (points), "
+          "%.3f +- %.3f mm (surface)\n",
+          g.modes, g.point_mean, g.point_sd, g.surface_mean, g.surface_sd);
     }
   }
-  std::printf("wrote %s: %u healthy instances, %td vertices, %u modes (%.1f %% of the variance); "
-              "correspondence: decompose %.1f s, parameterize %.1f s, map %.1f s\n",
-              out_path.c_str(), recipe.count, m, contents.mode_count(),
-              100.0 * built.build.variance_kept, built.seconds_decompose,
-              built.seconds_parameterize, built.seconds_map);
+  std::printf(
+      "wrote %s: %u healthy instances, %td vertices, %u modes (%.1f %% of the variance); "
+      "correspondence: decompose %.1f s, parameterize %.1f s, map %.1f s\n",
+      out_path.c_str(), recipe.count, m, contents.mode_count(), 100.0 * built.build.variance_kept,
+      built.seconds_decompose, built.seconds_parameterize, built.seconds_map);
   if (report_path != nullptr) {
     std::string json = "{\"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
                        ", \"model\": " + json_string(out_path.c_str()) +

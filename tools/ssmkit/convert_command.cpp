@@ -16,7 +16,8 @@ namespace ssmkit {
 namespace {
 
 void usage(FILE* out) {
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "usage: ssmkit convert IN OUT\n"
       "\n"
       "Converts a shape model between .ssm (ssmkit) and .h5 (Statismo 0.9, as Scalismo reads\n"
@@ -46,14 +47,9 @@ int convert_command(int argc, char** argv) {
     return true;
   });
   switch (parser.parse_or_report("ssmkit convert", argc, argv)) {
-    case ssmtools::ArgumentParser::Outcome::kHelp:
-      usage(stdout);
-      return kExitOk;
-    case ssmtools::ArgumentParser::Outcome::kError:
-      usage(stderr);
-      return kExitUsage;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kError: usage(stderr); return kExitUsage;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (positional.size() != 2) {
     std::fprintf(stderr, "ssmkit convert: expected IN and OUT, got %zu argument(s)\n",
@@ -106,8 +102,8 @@ int convert_command(int argc, char** argv) {
     std::fprintf(stderr, "ssmkit convert: %s\n", diag.message());
     return kExitDataError;
   }
-  std::printf("%s -> %s: %u points, %u modes, %zu triangles, %zu landmarks, %zu regions\n", in,
-              out, contents.point_count, contents.mode_count(), contents.triangles.size() / 3,
+  std::printf("%s -> %s: %u points, %u modes, %zu triangles, %zu landmarks, %zu regions\n", in, out,
+              contents.point_count, contents.mode_count(), contents.triangles.size() / 3,
               contents.landmarks.size(), contents.regions.size());
   return kExitOk;
 }

@@ -31,7 +31,8 @@ namespace ssmkit {
 namespace {
 
 void usage(FILE* out) {
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "usage: ssmkit correspond --complex K.json --reference R.ply [--reference-landmarks R.json]\n"
       "         (--target T.ply [--target-landmarks T.json] --out T_corresponded.ply\n"
       "          | --targets LIST --out-dir DIR)\n"
@@ -69,16 +70,16 @@ bool load_input(const ssm::correspond::CellComplex& complex, bool with_truth, In
     std::fprintf(stderr, "ssmkit correspond: %s: %s\n", in->landmarks_path.c_str(), diag.message());
     return false;
   }
-  if (ssm::cranio_model::complex_landmark_points(complex, landmarks, in->mesh, &in->points,
-                                                 diag) != ssm::Status::kOk) {
-    std::fprintf(stderr, "ssmkit correspond: %s: %s\n", in->landmarks_path.c_str(),
-                 diag.message());
+  if (ssm::cranio_model::complex_landmark_points(complex, landmarks, in->mesh, &in->points, diag) !=
+      ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit correspond: %s: %s\n", in->landmarks_path.c_str(), diag.message());
     return false;
   }
   if (with_truth) {
     const std::string truth_path = sibling_path(in->mesh_path, ".truth.ply");
     if (ssm::read_mesh(truth_path.c_str(), &in->truth, diag) != ssm::Status::kOk) {
-      std::fprintf(stderr, "ssmkit correspond: --truth: %s: %s\n", truth_path.c_str(), diag.message());
+      std::fprintf(stderr, "ssmkit correspond: --truth: %s: %s\n", truth_path.c_str(),
+                   diag.message());
       return false;
     }
   }
@@ -154,14 +155,11 @@ int correspond_command(int argc, char** argv) {
   parser.whole("--threads", 1, 64, &threads);
   std::string parse_error;
   switch (parser.parse(argc, argv, &parse_error)) {
-    case ssmtools::ArgumentParser::Outcome::kHelp:
-      usage(stdout);
-      return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
     case ssmtools::ArgumentParser::Outcome::kError:
       std::fprintf(stderr, "ssmkit correspond: %s\n", parse_error.c_str());
       return kExitUsage;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   const bool single = !target_path.empty();
   const bool batch = targets_list != nullptr;
@@ -179,8 +177,9 @@ int correspond_command(int argc, char** argv) {
 
   std::vector<Input> inputs(1);
   inputs[0].mesh_path = reference_path;
-  inputs[0].landmarks_path =
-      reference_landmarks.empty() ? sibling_path(reference_path, ".landmarks.json") : reference_landmarks;
+  inputs[0].landmarks_path = reference_landmarks.empty()
+                                 ? sibling_path(reference_path, ".landmarks.json")
+                                 : reference_landmarks;
   if (single) {
     inputs.emplace_back();
     inputs[1].mesh_path = target_path;
@@ -211,7 +210,8 @@ int correspond_command(int argc, char** argv) {
       paths.output("--out-dir (reference.ply)", dir + "reference.ply");
       paths.output("--out-dir (shapes.txt)", dir + "shapes.txt");
       for (size_t i = 1; i < inputs.size(); ++i) {
-        paths.output("--out-dir (a corresponded target)", dir + stem_of(inputs[i].mesh_path) + ".ply");
+        paths.output("--out-dir (a corresponded target)",
+                     dir + stem_of(inputs[i].mesh_path) + ".ply");
       }
     }
     paths.output("--reference-out", reference_out);
@@ -287,11 +287,12 @@ int correspond_command(int argc, char** argv) {
 
   // Report: cells, distortion, timings and (with --truth) the error against the ground truth.
   const size_t cells = complex.cells.size();
-  std::string json = "{\n  \"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
-                     ",\n  \"complex\": " + json_string(complex_path) +
-                     ",\n  \"reference\": " + json_string(reference_path.c_str()) +
-                     ",\n  \"reference_cut_vertices\": " + std::to_string(reference_cut.vertex_count()) +
-                     ",\n  \"cells\": [";
+  std::string json =
+      "{\n  \"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
+      ",\n  \"complex\": " + json_string(complex_path) +
+      ",\n  \"reference\": " + json_string(reference_path.c_str()) +
+      ",\n  \"reference_cut_vertices\": " + std::to_string(reference_cut.vertex_count()) +
+      ",\n  \"cells\": [";
   for (size_t c = 0; c < cells; ++c) {
     json += std::string(c ? ", " : "") + json_string(complex.cells[c].name.c_str());
   }
@@ -305,7 +306,8 @@ int correspond_command(int argc, char** argv) {
   double error_sum = 0;
   for (size_t i = 0; i < inputs.size(); ++i) {
     const ssm::correspond::ParameterizedMesh& pm = result.parameterized[i];
-    json += std::string(i ? ",\n" : "\n") + "    {\"mesh\": " + json_string(inputs[i].mesh_path.c_str()) +
+    json += std::string(i ? ",\n" : "\n") +
+            "    {\"mesh\": " + json_string(inputs[i].mesh_path.c_str()) +
             ", \"role\": " + json_string(i == 0 ? "reference" : "target") +
             ", \"cut_vertices\": " + std::to_string(result.decompositions[i].mesh.vertex_count()) +
             ", \"area_distortion_mean\": [";
@@ -321,18 +323,17 @@ int correspond_command(int argc, char** argv) {
       ssm::correspond::CorrespondenceError error;
       const ssm::correspond::TruthMesh reference{&inputs[0].mesh, &inputs[0].truth};
       const ssm::correspond::TruthMesh target{&inputs[i].mesh, &inputs[i].truth};
-      if (ssm::correspond::correspondence_error(reference, target, reference_cut.positions,
-                                                result.resampled[i],
-                                                result.parameterized[0].vertex_patch, cells,
-                                                &error, diag) != ssm::Status::kOk) {
+      if (ssm::correspond::correspondence_error(
+              reference, target, reference_cut.positions, result.resampled[i],
+              result.parameterized[0].vertex_patch, cells, &error, diag) != ssm::Status::kOk) {
         std::fprintf(stderr, "ssmkit correspond: --truth: %s: %s\n", inputs[i].mesh_path.c_str(),
                      diag.message());
         return kExitDataError;
       }
       error_sum += error.mean;
       json += ", \"error_mm\": {\"mean\": " + json_number(error.mean) +
-              ", \"median\": " + json_number(error.median) + ", \"rms\": " + json_number(error.rms) +
-              ", \"max\": " + json_number(error.max) +
+              ", \"median\": " + json_number(error.median) +
+              ", \"rms\": " + json_number(error.rms) + ", \"max\": " + json_number(error.max) +
               ", \"mean_fraction_of_size\": " + json_number(error.mean / error.size) +
               ", \"cell_mean\": " + number_list(error.cell_mean) +
               ", \"cell_max\": " + number_list(error.cell_max) + "}";
@@ -343,7 +344,8 @@ int correspond_command(int argc, char** argv) {
   }
   json += "\n  ]";
   if (with_truth && inputs.size() > 1) {
-    json += ",\n  \"mean_error_mm\": " + json_number(error_sum / static_cast<double>(inputs.size() - 1));
+    json += ",\n  \"mean_error_mm\": " +
+            json_number(error_sum / static_cast<double>(inputs.size() - 1));
   }
   json += ",\n  \"outputs\": " + set.outputs_json() + "\n}\n";
   if (report_path != nullptr) set.report("--report", report_path, std::move(json));
@@ -352,10 +354,11 @@ int correspond_command(int argc, char** argv) {
     std::fprintf(stderr, "ssmkit correspond: %s\n", set_error.c_str());
     return kExitDataError;
   }
-  std::printf("corresponded %zu target(s) to %s (%zu vertices, %zu cells): decompose %.2f s, "
-              "parameterize %.2f s, map %.2f s\n",
-              inputs.size() - 1, reference_path.c_str(), reference_cut.vertex_count(), cells,
-              result.seconds_decompose, result.seconds_parameterize, result.seconds_map);
+  std::printf(
+      "corresponded %zu target(s) to %s (%zu vertices, %zu cells): decompose %.2f s, "
+      "parameterize %.2f s, map %.2f s\n",
+      inputs.size() - 1, reference_path.c_str(), reference_cut.vertex_count(), cells,
+      result.seconds_decompose, result.seconds_parameterize, result.seconds_map);
   return kExitOk;
 }
 

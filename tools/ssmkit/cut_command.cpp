@@ -92,8 +92,10 @@ int cut_command(int argc, char** argv) {
       }
     }
     if (!found) {
-      std::fprintf(stderr, "ssmkit cut: %s: no landmark '%s' (the cut needs porion_left, "
-                   "porion_right, nasion and occiput)\n", landmarks_path, names[k]);
+      std::fprintf(stderr,
+                   "ssmkit cut: %s: no landmark '%s' (the cut needs porion_left, "
+                   "porion_right, nasion and occiput)\n",
+                   landmarks_path, names[k]);
       return kExitDataError;
     }
   }
@@ -112,9 +114,10 @@ int cut_command(int argc, char** argv) {
   std::printf("cut            %s: %zu vertices, %zu faces, %.1f %% of the area (wedge %.1f deg)\n",
               out, report.output_vertices, report.output_faces, 100 * share,
               report.wedge_angle_deg);
-  std::printf("faces          %zu in: %zu kept, %zu clipped at the base, %zu removed below it "
-              "(face, skull base, neck, ...)\n",
-              report.input_faces, report.kept_faces, report.clipped_faces, report.removed_faces);
+  std::printf(
+      "faces          %zu in: %zu kept, %zu clipped at the base, %zu removed below it "
+      "(face, skull base, neck, ...)\n",
+      report.input_faces, report.kept_faces, report.clipped_faces, report.removed_faces);
   return kExitOk;
 }
 

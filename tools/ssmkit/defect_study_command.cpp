@@ -26,7 +26,8 @@ using ssm::reconstruction::kDefectRegionNames;
 using Stats = ssm::reconstruction::RegionReconstruction;
 
 void usage(FILE* out) {
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "usage: ssmkit defect-study --dir DIR [--left-out N] [--report R.json] [--table T.md]\n"
       "\n"
       "The reconstruction protocol of the thesis (Sec. 6.3, Table 6.1) on the corresponded\n"
@@ -43,10 +44,11 @@ void usage(FILE* out) {
 std::string stats_json(const Stats& s) {
   const ssm::query::DistanceSummary& d = s.distance;
   return "{\"mean_mm\": " + json_number(d.mean) + ", \"median_mm\": " + json_number(d.median) +
-         ", \"max_mm\": " + json_number(d.max) + ", \"fraction_above_2mm\": " +
-         json_number(d.fraction_above[0]) + ", \"fraction_above_3mm\": " +
-         json_number(d.fraction_above[1]) + ", \"fraction_above_4mm\": " +
-         json_number(d.fraction_above[2]) + ", \"mahalanobis\": " + json_number(s.mahalanobis) +
+         ", \"max_mm\": " + json_number(d.max) +
+         ", \"fraction_above_2mm\": " + json_number(d.fraction_above[0]) +
+         ", \"fraction_above_3mm\": " + json_number(d.fraction_above[1]) +
+         ", \"fraction_above_4mm\": " + json_number(d.fraction_above[2]) +
+         ", \"mahalanobis\": " + json_number(s.mahalanobis) +
          ", \"verdict\": " + json_string(s.verdict.c_str()) + "}";
 }
 
@@ -64,14 +66,11 @@ int defect_study_command(int argc, char** argv) {
   parser.value("--table", &table_path);
   std::string parse_error;
   switch (parser.parse(argc, argv, &parse_error)) {
-    case ssmtools::ArgumentParser::Outcome::kHelp:
-      usage(stdout);
-      return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
     case ssmtools::ArgumentParser::Outcome::kError:
       std::fprintf(stderr, "ssmkit defect-study: %s\n", parse_error.c_str());
       return kExitUsage;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (dir == nullptr) {
     usage(stderr);
@@ -102,8 +101,8 @@ int defect_study_command(int argc, char** argv) {
   }
   std::sort(files.begin(), files.end());
   if (files.size() < 4) {
-    std::fprintf(stderr, "ssmkit defect-study: --dir %s holds %zu meshes (needs at least 4)\n",
-                 dir, files.size());
+    std::fprintf(stderr, "ssmkit defect-study: --dir %s holds %zu meshes (needs at least 4)\n", dir,
+                 files.size());
     return kExitDataError;
   }
   ssm::Diagnostics diag;
@@ -120,9 +119,10 @@ int defect_study_command(int argc, char** argv) {
                    files[s].c_str(), files[0].c_str());
       return kExitDataError;
     }
-    shapes.push_back(Eigen::Map<const Eigen::Matrix3Xf>(
-                         meshes[s].positions.data(), 3,
-                         static_cast<Eigen::Index>(meshes[s].vertex_count())).cast<double>());
+    shapes.push_back(
+        Eigen::Map<const Eigen::Matrix3Xf>(meshes[s].positions.data(), 3,
+                                           static_cast<Eigen::Index>(meshes[s].vertex_count()))
+            .cast<double>());
     names.push_back(std::filesystem::path(files[s]).stem().string());
   }
   const std::vector<uint32_t>& triangles = meshes[0].triangles;
@@ -132,16 +132,17 @@ int defect_study_command(int argc, char** argv) {
     std::fprintf(stderr, "ssmkit defect-study: %s\n", diag.message());
     return kExitDataError;
   }
-  std::printf("regions        nose tip %.1f mm ahead of the centre; chin %.1f mm and cheek %.1f mm "
-              "from the nose tip; mirror error %.2f mm about the lateral axis (%.2f about the "
-              "vertical); face %.0f mm high\n", regions.tip_ahead_mm, regions.chin_to_tip_mm,
-              regions.cheek_to_tip_mm, regions.lateral_mirror_error_mm,
-              regions.vertical_mirror_error_mm, regions.face_height_mm);
+  std::printf(
+      "regions        nose tip %.1f mm ahead of the centre; chin %.1f mm and cheek %.1f mm "
+      "from the nose tip; mirror error %.2f mm about the lateral axis (%.2f about the "
+      "vertical); face %.0f mm high\n",
+      regions.tip_ahead_mm, regions.chin_to_tip_mm, regions.cheek_to_tip_mm,
+      regions.lateral_mirror_error_mm, regions.vertical_mirror_error_mm, regions.face_height_mm);
   ssm::reconstruction::DefectStudyOptions options;
   options.left_out = left_out;
   ssm::reconstruction::DefectStudyResult study;
-  if (ssm::reconstruction::defect_study(shapes, triangles, names, regions, options, &study,
-                                        diag) != ssm::Status::kOk) {
+  if (ssm::reconstruction::defect_study(shapes, triangles, names, regions, options, &study, diag) !=
+      ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit defect-study: %s\n", diag.message());
     return kExitDataError;
   }
@@ -150,9 +151,9 @@ int defect_study_command(int argc, char** argv) {
   const auto& base = study.baseline;
   // Output: per region a table, per shape a row; the last row the mean over shapes.
   std::string json = "{\"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
-                     ", \"dir\": " + json_string(dir) + ", \"shapes\": " +
-                     std::to_string(shapes.size()) + ", \"left_out\": " + std::to_string(n) +
-                     ", \"regions\": {";
+                     ", \"dir\": " + json_string(dir) +
+                     ", \"shapes\": " + std::to_string(shapes.size()) +
+                     ", \"left_out\": " + std::to_string(n) + ", \"regions\": {";
   std::string table =
       "<!-- written by: ssmkit defect-study --dir " + std::string(dir) + " --table FILE -->\n";
   for (int r = 0; r < kDefectRegionCount; ++r) {
@@ -171,15 +172,17 @@ int defect_study_command(int argc, char** argv) {
       char row[400];
       std::snprintf(row, sizeof row,
                     "| %s | %.2f | %.2f | %.2f | %.1f %% | %.1f %% | %.1f %% | %.2f | %s | %.2f | "
-                    "%.2f |\n", names[s].c_str(), fd.mean, fd.median, fd.max,
-                    100 * fd.fraction_above[0], 100 * fd.fraction_above[1],
-                    100 * fd.fraction_above[2], f.mahalanobis, f.verdict.c_str(), bd.mean,
-                    bd.max);
+                    "%.2f |\n",
+                    names[s].c_str(), fd.mean, fd.median, fd.max, 100 * fd.fraction_above[0],
+                    100 * fd.fraction_above[1], 100 * fd.fraction_above[2], f.mahalanobis,
+                    f.verdict.c_str(), bd.mean, bd.max);
       table += row;
-      std::printf("  %-8s fit mean %.2f median %.2f max %.2f mm, beyond 2/3/4 mm %.1f/%.1f/%.1f %% "
-                  "(%.2f SD, %s); mean shape %.2f mm\n", names[s].c_str(), fd.mean, fd.median,
-                  fd.max, 100 * fd.fraction_above[0], 100 * fd.fraction_above[1],
-                  100 * fd.fraction_above[2], f.mahalanobis, f.verdict.c_str(), bd.mean);
+      std::printf(
+          "  %-8s fit mean %.2f median %.2f max %.2f mm, beyond 2/3/4 mm %.1f/%.1f/%.1f %% "
+          "(%.2f SD, %s); mean shape %.2f mm\n",
+          names[s].c_str(), fd.mean, fd.median, fd.max, 100 * fd.fraction_above[0],
+          100 * fd.fraction_above[1], 100 * fd.fraction_above[2], f.mahalanobis, f.verdict.c_str(),
+          bd.mean);
       sum[0] += fd.mean;
       sum[1] += fd.median;
       sum[2] += fd.max;
@@ -193,8 +196,9 @@ int defect_study_command(int argc, char** argv) {
     char row[400];
     std::snprintf(row, sizeof row,
                   "| **mean** | **%.2f** | %.2f | %.2f | %.1f %% | %.1f %% | %.1f %% | | | "
-                  "**%.2f** | %.2f |\n", sum[0] / k, sum[1] / k, sum[2] / k, 100 * sum[3] / k,
-                  100 * sum[4] / k, 100 * sum[5] / k, base_mean / k, base_max / k);
+                  "**%.2f** | %.2f |\n",
+                  sum[0] / k, sum[1] / k, sum[2] / k, 100 * sum[3] / k, 100 * sum[4] / k,
+                  100 * sum[5] / k, base_mean / k, base_max / k);
     table += row;
     std::printf("  mean     fit %.2f mm, mean shape %.2f mm\n", sum[0] / k, base_mean / k);
     json += "]";

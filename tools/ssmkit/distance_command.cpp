@@ -38,22 +38,23 @@ struct DistanceArguments {
 };
 
 void usage(FILE* out) {
-  std::fprintf(out,
-               "usage: ssmkit distance A B [--roi-a FILE] [--roi-b FILE] [--json]\n"
-               "                           [--colour OUT.ply] [--threads N]\n"
-               "\n"
-               "Surface distance between meshes A and B: every vertex of one against the other's\n"
-               "surface, weighted by one third of its triangles' area. Reports both one-sided\n"
-               "distances (mean, median, RMS, max, area beyond 2/3/4 mm) and the symmetric\n"
-               "ASD, RMSD, MSD (Hausdorff) and d2 of eq. 6.2. Lengths in the meshes' units (mm).\n"
-               "\n"
-               "  --roi-a FILE, --roi-b FILE  sample only these vertices of A / B: a text file of\n"
-               "                              0-based vertex ids ('#' starts a comment)\n"
-               "  --colour OUT.ply            write A with scalar 'distance' and a colour map\n"
-               "                              (blue 0 -> red at the largest distance; grey outside\n"
-               "                              the ROI)\n"
-               "  --json                      one JSON object on stdout\n"
-               "  --threads N                 worker threads (default: all cores)\n");
+  std::fprintf(
+      out,
+      "usage: ssmkit distance A B [--roi-a FILE] [--roi-b FILE] [--json]\n"
+      "                           [--colour OUT.ply] [--threads N]\n"
+      "\n"
+      "Surface distance between meshes A and B: every vertex of one against the other's\n"
+      "surface, weighted by one third of its triangles' area. Reports both one-sided\n"
+      "distances (mean, median, RMS, max, area beyond 2/3/4 mm) and the symmetric\n"
+      "ASD, RMSD, MSD (Hausdorff) and d2 of eq. 6.2. Lengths in the meshes' units (mm).\n"
+      "\n"
+      "  --roi-a FILE, --roi-b FILE  sample only these vertices of A / B: a text file of\n"
+      "                              0-based vertex ids ('#' starts a comment)\n"
+      "  --colour OUT.ply            write A with scalar 'distance' and a colour map\n"
+      "                              (blue 0 -> red at the largest distance; grey outside\n"
+      "                              the ROI)\n"
+      "  --json                      one JSON object on stdout\n"
+      "  --threads N                 worker threads (default: all cores)\n");
 }
 
 // Reads a vertex-id list; every problem names the file and line.
@@ -83,8 +84,10 @@ bool read_roi(const char* path, size_t vertex_count, std::vector<uint8_t>* mask)
         break;
       }
       if (id >= vertex_count) {
-        std::fprintf(stderr, "ssmkit distance: %s:%zu: vertex id %llu is out of range (the mesh "
-                     "has %zu vertices)\n", path, line_number, static_cast<unsigned long long>(id), vertex_count);
+        std::fprintf(stderr,
+                     "ssmkit distance: %s:%zu: vertex id %llu is out of range (the mesh "
+                     "has %zu vertices)\n",
+                     path, line_number, static_cast<unsigned long long>(id), vertex_count);
         ok = false;
         break;
       }
@@ -136,20 +139,20 @@ bool parse(int argc, char** argv, DistanceArguments* args, int* exit_code) {
       usage(stdout);
       *exit_code = kExitOk;
       return false;
-    case ssmtools::ArgumentParser::Outcome::kError:
-      *exit_code = kExitUsage;
-      return false;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kError: *exit_code = kExitUsage; return false;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (positional.size() != 2) {
     usage(stderr);
     *exit_code = kExitUsage;
     return false;
   }
-  if (args->colour != nullptr && ssm::mesh_format_from_path(args->colour) != ssm::MeshFormat::kPly) {
-    std::fprintf(stderr, "ssmkit distance: --colour writes PLY (scalars and colours); '%s' does "
-                 "not end in .ply\n", args->colour);
+  if (args->colour != nullptr &&
+      ssm::mesh_format_from_path(args->colour) != ssm::MeshFormat::kPly) {
+    std::fprintf(stderr,
+                 "ssmkit distance: --colour writes PLY (scalars and colours); '%s' does "
+                 "not end in .ply\n",
+                 args->colour);
     *exit_code = kExitUsage;
     return false;
   }
@@ -247,16 +250,16 @@ int distance_command(int argc, char** argv) {
   }
 
   if (args.json) {
-    std::printf("{\"version\": %s, \"units\": \"mm\", \"a\": %s, \"b\": %s, \"a_to_b\": %s, "
-                "\"b_to_a\": %s, \"average_symmetric\": %s, \"rms_symmetric\": %s, "
-                "\"max_symmetric\": %s, \"squared_symmetric\": %s, \"colour_output\": %s}\n",
-                json_string(SSM_VERSION_STRING_FROM_BUILD).c_str(), json_string(args.a).c_str(),
-                json_string(args.b).c_str(), summary_json(report.a_to_b).c_str(),
-                summary_json(report.b_to_a).c_str(), json_number(report.average_symmetric).c_str(),
-                json_number(report.rms_symmetric).c_str(),
-                json_number(report.max_symmetric).c_str(),
-                json_number(report.squared_symmetric).c_str(),
-                args.colour != nullptr ? json_string(args.colour).c_str() : "null");
+    std::printf(
+        "{\"version\": %s, \"units\": \"mm\", \"a\": %s, \"b\": %s, \"a_to_b\": %s, "
+        "\"b_to_a\": %s, \"average_symmetric\": %s, \"rms_symmetric\": %s, "
+        "\"max_symmetric\": %s, \"squared_symmetric\": %s, \"colour_output\": %s}\n",
+        json_string(SSM_VERSION_STRING_FROM_BUILD).c_str(), json_string(args.a).c_str(),
+        json_string(args.b).c_str(), summary_json(report.a_to_b).c_str(),
+        summary_json(report.b_to_a).c_str(), json_number(report.average_symmetric).c_str(),
+        json_number(report.rms_symmetric).c_str(), json_number(report.max_symmetric).c_str(),
+        json_number(report.squared_symmetric).c_str(),
+        args.colour != nullptr ? json_string(args.colour).c_str() : "null");
   } else {
     std::printf("A = %s\nB = %s\n", args.a, args.b);
     print_summary("A -> B", report.a_to_b);

@@ -24,7 +24,8 @@ namespace ssmkit {
 namespace {
 
 void usage(FILE* out) {
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "usage: ssmkit evaluate-model [--model FILE] [--held-out N] [--per-pathology K]\n"
       "                             [--roi-noise-sd MM] [--report R.json]\n"
       "\n"
@@ -37,7 +38,8 @@ void usage(FILE* out) {
       "pathologies only. --roi-noise-sd: the scan fit's noise_sd_mm (its prior weight;\n"
       "default 8 mm: the unaffected regions of a synostosis are not healthy to 1 mm).\n"
       "Synthetic data (docs/cranio-population.md).\n"
-      "Default model: %s\n", default_model_for_help().c_str());
+      "Default model: %s\n",
+      default_model_for_help().c_str());
 }
 
 struct Stats {
@@ -75,13 +77,9 @@ int evaluate_command(int argc, char** argv) {
   parser.number("--roi-noise-sd", 0, ssmtools::kNoBound, &options.roi_noise_sd_mm,
                 ssmtools::Interval::kOpenBelow, "--roi-noise-sd (mm)");
   switch (parser.parse_or_report("ssmkit evaluate-model", argc, argv)) {
-    case ssmtools::ArgumentParser::Outcome::kHelp:
-      usage(stdout);
-      return kExitOk;
-    case ssmtools::ArgumentParser::Outcome::kError:
-      return kExitUsage;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kError: return kExitUsage;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   std::string default_model;
   if (model_path == nullptr) {
@@ -117,23 +115,24 @@ int evaluate_command(int argc, char** argv) {
     const double* r = skull.residual_mm;
     template_asd.values.push_back(skull.asd_template_mm);
     mean_asd.values.push_back(skull.asd_mean_shape_mm);
-    worst_residual.values.push_back(
-        std::max({std::fabs(r[0]), std::fabs(r[1]), std::fabs(r[2])}));
-    std::printf("held-out %u: width %.1f length %.1f height %.1f mm; residuals %+.3f %+.3f %+.3f "
-                "mm; ASD template %.2f mm, mean shape %.2f mm\n",
-                skull.instance, skull.bone_mm[0], skull.bone_mm[1], skull.bone_mm[2], r[0], r[1],
-                r[2], skull.asd_template_mm, skull.asd_mean_shape_mm);
-    held_json += std::string(k ? ",\n    " : "\n    ") + "{\"instance\": " +
-                 std::to_string(skull.instance) + ", \"residual_mm\": [" + json_number(r[0]) +
-                 ", " + json_number(r[1]) + ", " + json_number(r[2]) +
+    worst_residual.values.push_back(std::max({std::fabs(r[0]), std::fabs(r[1]), std::fabs(r[2])}));
+    std::printf(
+        "held-out %u: width %.1f length %.1f height %.1f mm; residuals %+.3f %+.3f %+.3f "
+        "mm; ASD template %.2f mm, mean shape %.2f mm\n",
+        skull.instance, skull.bone_mm[0], skull.bone_mm[1], skull.bone_mm[2], r[0], r[1], r[2],
+        skull.asd_template_mm, skull.asd_mean_shape_mm);
+    held_json += std::string(k ? ",\n    " : "\n    ") +
+                 "{\"instance\": " + std::to_string(skull.instance) + ", \"residual_mm\": [" +
+                 json_number(r[0]) + ", " + json_number(r[1]) + ", " + json_number(r[2]) +
                  "], \"asd_template_mm\": " + json_number(skull.asd_template_mm) +
                  ", \"asd_mean_shape_mm\": " + json_number(skull.asd_mean_shape_mm) + "}";
   }
   if (options.held_out > 0) {
-    std::printf("held-out summary (%u skulls): ASD template %.2f +- %.2f mm, mean shape %.2f +- "
-                "%.2f mm; largest measurement residual %.3f mm\n",
-                options.held_out, template_asd.mean(), template_asd.sd(), mean_asd.mean(),
-                mean_asd.sd(), worst_residual.max());
+    std::printf(
+        "held-out summary (%u skulls): ASD template %.2f +- %.2f mm, mean shape %.2f +- "
+        "%.2f mm; largest measurement residual %.3f mm\n",
+        options.held_out, template_asd.mean(), template_asd.sd(), mean_asd.mean(), mean_asd.sd(),
+        worst_residual.max());
   }
 
   // 2. Pathologies.
@@ -167,23 +166,24 @@ int evaluate_command(int argc, char** argv) {
       }
       if (std::isfinite(v.asd_scan_mm)) scan_d.values.push_back(v.asd_scan_mm);
       if (std::isfinite(v.deformed_asd_scan_mm)) scan_a.values.push_back(v.deformed_asd_scan_mm);
-      std::printf("%s %u (side %+d, severity %.2f): ASD to the healthy skull: input %.2f mm, "
-                  "template from measurements %.2f mm, ROI scan fit %s%s\n",
-                  name, v.variant, v.side, v.severity, v.asd_input_mm, v.asd_template_mm,
-                  std::isfinite(v.asd_scan_mm) ? (json_number(v.asd_scan_mm) + " mm").c_str()
-                                               : "n/a",
-                  scan_detail.c_str());
+      std::printf(
+          "%s %u (side %+d, severity %.2f): ASD to the healthy skull: input %.2f mm, "
+          "template from measurements %.2f mm, ROI scan fit %s%s\n",
+          name, v.variant, v.side, v.severity, v.asd_input_mm, v.asd_template_mm,
+          std::isfinite(v.asd_scan_mm) ? (json_number(v.asd_scan_mm) + " mm").c_str() : "n/a",
+          scan_detail.c_str());
       if (v.template_refused) {
         std::printf("%s %u: the template from measurements was refused: %s\n", name, v.variant,
                     v.refusal.c_str());
       }
-      std::printf("%s %u: in the deformed regions (%s): input %.2f mm, template from measurements "
-                  "%.2f mm, ROI scan fit %s\n",
-                  name, v.variant, affected_list.c_str(), v.deformed_asd_input_mm,
-                  v.deformed_asd_template_mm,
-                  std::isfinite(v.deformed_asd_scan_mm)
-                      ? (json_number(v.deformed_asd_scan_mm) + " mm").c_str()
-                      : "n/a");
+      std::printf(
+          "%s %u: in the deformed regions (%s): input %.2f mm, template from measurements "
+          "%.2f mm, ROI scan fit %s\n",
+          name, v.variant, affected_list.c_str(), v.deformed_asd_input_mm,
+          v.deformed_asd_template_mm,
+          std::isfinite(v.deformed_asd_scan_mm)
+              ? (json_number(v.deformed_asd_scan_mm) + " mm").c_str()
+              : "n/a");
     }
     const size_t refused = options.per_pathology - template_d.values.size();
     auto mean_or_nan = [](const Stats& stats) { return stats.values.empty() ? NAN : stats.mean(); };
@@ -194,16 +194,17 @@ int evaluate_command(int argc, char** argv) {
                      json_number(mean_or_nan(input_accepted_d)) + " / " +
                      json_number(mean_or_nan(input_accepted_a)) + " mm)";
     }
-    std::printf("%s summary (%u variants): ASD input %.2f, template %.2f, ROI scan fit %s mm; "
-                "deformed regions (%s): input %.2f, template %.2f, ROI scan fit %s mm%s\n",
-                name, options.per_pathology, input_d.mean(), mean_or_nan(template_d),
-                scan_d.values.empty() ? "n/a" : json_number(scan_d.mean()).c_str(),
-                affected_list.c_str(), input_a.mean(), mean_or_nan(template_a),
-                scan_a.values.empty() ? "n/a" : json_number(scan_a.mean()).c_str(),
-                refused_note.c_str());
+    std::printf(
+        "%s summary (%u variants): ASD input %.2f, template %.2f, ROI scan fit %s mm; "
+        "deformed regions (%s): input %.2f, template %.2f, ROI scan fit %s mm%s\n",
+        name, options.per_pathology, input_d.mean(), mean_or_nan(template_d),
+        scan_d.values.empty() ? "n/a" : json_number(scan_d.mean()).c_str(), affected_list.c_str(),
+        input_a.mean(), mean_or_nan(template_a),
+        scan_a.values.empty() ? "n/a" : json_number(scan_a.mean()).c_str(), refused_note.c_str());
     pathology_json +=
-        std::string(pathology_json.empty() ? "\n    " : ",\n    ") + "{\"pathology\": " +
-        json_string(name) + ", \"variants\": " + std::to_string(options.per_pathology) +
+        std::string(pathology_json.empty() ? "\n    " : ",\n    ") +
+        "{\"pathology\": " + json_string(name) +
+        ", \"variants\": " + std::to_string(options.per_pathology) +
         ", \"asd_input_mm\": " + json_number(input_d.mean()) +
         ", \"templates_refused\": " + std::to_string(refused) +
         ", \"asd_input_where_template_mm\": " + json_number(mean_or_nan(input_accepted_d)) +

@@ -24,7 +24,8 @@ namespace ssmkit {
 namespace {
 
 void usage(FILE* out) {
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "usage: ssmkit fit --target SCAN --out FITTED.stl [--model FILE] [--roi R1,R2,...]\n"
       "                  [--noise MM] [--max-mahalanobis SD] [--mahalanobis refuse|constrain]\n"
       "                  [--skin] [--threads N] [--report R.json]\n"
@@ -48,7 +49,8 @@ void usage(FILE* out) {
       "                CPU); the fit is the same to the bit for any N\n"
       "  --report F    JSON: Table 6.1 statistics (mean, median, max, area beyond 2/3/4 mm),\n"
       "                transform, weights\n"
-      "Default model: %s\n", ssm::fit::kDefaultSoftTissueMm, default_model_for_help().c_str());
+      "Default model: %s\n",
+      ssm::fit::kDefaultSoftTissueMm, default_model_for_help().c_str());
 }
 
 std::string summary_json(const ssm::query::DistanceSummary& s) {
@@ -74,8 +76,7 @@ int fit_command(int argc, char** argv) {
   parser.value("--model", &model_path);
   parser.value("--roi", &roi_text);
   parser.value("--report", &report_path);
-  parser.number("--noise", 0, 100, &options.noise_sd_mm, ssmtools::Interval::kOpen,
-                "--noise (mm)");
+  parser.number("--noise", 0, 100, &options.noise_sd_mm, ssmtools::Interval::kOpen, "--noise (mm)");
   parser.number("--max-mahalanobis", 0, 1000, &options.max_mahalanobis,
                 ssmtools::Interval::kOpenBelow, "--max-mahalanobis (SD)");
   parser.custom("--mahalanobis", [&options](const char* text, std::string* error) {
@@ -92,13 +93,9 @@ int fit_command(int argc, char** argv) {
   parser.flag("--skin", &options.skin);
   parser.whole("--threads", 0, 64, &options.threads);
   switch (parser.parse_or_report("ssmkit fit", argc, argv)) {
-    case ssmtools::ArgumentParser::Outcome::kHelp:
-      usage(stdout);
-      return kExitOk;
-    case ssmtools::ArgumentParser::Outcome::kError:
-      return kExitUsage;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kError: return kExitUsage;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (target_path == nullptr || out == nullptr) {
     usage(stderr);
@@ -140,7 +137,8 @@ int fit_command(int argc, char** argv) {
     size_t start = 0;
     while (start <= list.size()) {
       const size_t comma = list.find(',', start);
-      const std::string name = list.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      const std::string name =
+          list.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
       bool found = false;
       for (size_t r = 0; r < view.regions.size(); ++r) {
         if (view.string(view.regions[r].name_offset, view.regions[r].name_length) == name) {
@@ -151,7 +149,8 @@ int fit_command(int argc, char** argv) {
       if (!found) {
         std::string known;
         for (const auto& region : view.regions) {
-          known += (known.empty() ? "" : ", ") + std::string(view.string(region.name_offset, region.name_length));
+          known += (known.empty() ? "" : ", ") +
+                   std::string(view.string(region.name_offset, region.name_length));
         }
         std::fprintf(stderr, "ssmkit fit: --roi: the model has no region '%s' (it has: %s)\n",
                      name.c_str(), known.empty() ? "none" : known.c_str());
@@ -175,7 +174,8 @@ int fit_command(int argc, char** argv) {
       ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit fit: %s\n", diag.message());
     if (report.verdict == ssm::fit::FitVerdict::kImplausible) {
-      std::fprintf(stderr, "ssmkit fit: verdict implausible (%.2f SD, bound %.2f SD; "
+      std::fprintf(stderr,
+                   "ssmkit fit: verdict implausible (%.2f SD, bound %.2f SD; "
                    "--mahalanobis constrain fits within the bound instead)\n",
                    report.mahalanobis, report.max_mahalanobis);
     }
@@ -185,24 +185,24 @@ int fit_command(int argc, char** argv) {
   mesh.positions = fitted;
   mesh.triangles.assign(view.triangles.begin(), view.triangles.end());
   const auto& dist = report.distance;
-  std::string json = "{\"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
-                     ", \"model\": " + json_string(model_path) + ", \"target\": " +
-                     json_string(target_path) + ", \"roi\": " + json_string(roi_names.c_str()) +
-                     ", \"iterations\": " + std::to_string(report.iterations) +
-                     ", \"energy_mm2\": " + json_number(report.energy) +
-                     ", \"mahalanobis\": " + json_number(report.mahalanobis) +
-                     ", \"max_mahalanobis\": " + json_number(report.max_mahalanobis) +
-                     ", \"verdict\": " + json_string(ssm::fit::fit_verdict_name(report.verdict)) +
-                     ", \"constrain_steps\": " + std::to_string(report.constrain_steps) +
-                     ", \"noise_sd_mm\": " + json_number(report.noise_sd_mm) +
-                     ", \"skin\": " + (options.skin ? "true" : "false") +
-                     ", \"scale\": " + json_number(report.transform.scale) +
-                     ", \"fitted_to_target\": " + summary_json(dist.a_to_b) +
-                     ", \"target_to_fitted\": " + summary_json(dist.b_to_a) +
-                     ", \"average_symmetric_mm\": " + json_number(dist.average_symmetric) +
-                     ", \"rms_symmetric_mm\": " + json_number(dist.rms_symmetric) +
-                     ", \"max_symmetric_mm\": " + json_number(dist.max_symmetric) +
-                     ", \"weights\": [";
+  std::string json =
+      "{\"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
+      ", \"model\": " + json_string(model_path) + ", \"target\": " + json_string(target_path) +
+      ", \"roi\": " + json_string(roi_names.c_str()) +
+      ", \"iterations\": " + std::to_string(report.iterations) +
+      ", \"energy_mm2\": " + json_number(report.energy) +
+      ", \"mahalanobis\": " + json_number(report.mahalanobis) +
+      ", \"max_mahalanobis\": " + json_number(report.max_mahalanobis) +
+      ", \"verdict\": " + json_string(ssm::fit::fit_verdict_name(report.verdict)) +
+      ", \"constrain_steps\": " + std::to_string(report.constrain_steps) +
+      ", \"noise_sd_mm\": " + json_number(report.noise_sd_mm) +
+      ", \"skin\": " + (options.skin ? "true" : "false") +
+      ", \"scale\": " + json_number(report.transform.scale) +
+      ", \"fitted_to_target\": " + summary_json(dist.a_to_b) +
+      ", \"target_to_fitted\": " + summary_json(dist.b_to_a) +
+      ", \"average_symmetric_mm\": " + json_number(dist.average_symmetric) +
+      ", \"rms_symmetric_mm\": " + json_number(dist.rms_symmetric) +
+      ", \"max_symmetric_mm\": " + json_number(dist.max_symmetric) + ", \"weights\": [";
   for (size_t k = 0; k < weights.size(); ++k) json += (k ? ", " : "") + json_number(weights[k]);
   // The STL and the report as one set (tools/common/output_set.h): the report last, with the
   // STL's size and CRC-32C in "outputs"; a failure before the renames touches neither.
@@ -220,20 +220,23 @@ int fit_command(int argc, char** argv) {
     std::fprintf(stderr, "ssmkit fit: %s\n", error.c_str());
     return kExitDataError;
   }
-  std::printf("fitted         %s (%u vertices%s) in %u iterations, %.2f SD from the mean shape "
-              "(bound %.2f, noise %.2f mm): %s\n", out, view.point_count,
-              options.skin ? ", the bone under the skin" : "", report.iterations,
-              report.mahalanobis, report.max_mahalanobis, report.noise_sd_mm,
-              ssm::fit::fit_verdict_name(report.verdict));
+  std::printf(
+      "fitted         %s (%u vertices%s) in %u iterations, %.2f SD from the mean shape "
+      "(bound %.2f, noise %.2f mm): %s\n",
+      out, view.point_count, options.skin ? ", the bone under the skin" : "", report.iterations,
+      report.mahalanobis, report.max_mahalanobis, report.noise_sd_mm,
+      ssm::fit::fit_verdict_name(report.verdict));
   if (report.verdict == ssm::fit::FitVerdict::kConstrained) {
-    std::printf("WARNING        the shape was held to the plausibility bound: the prior's noise "
-                "was raised %u times to %.2f mm; the fit follows the target less closely\n",
-                report.constrain_steps, report.noise_sd_mm);
+    std::printf(
+        "WARNING        the shape was held to the plausibility bound: the prior's noise "
+        "was raised %u times to %.2f mm; the fit follows the target less closely\n",
+        report.constrain_steps, report.noise_sd_mm);
   }
-  std::printf("fitted->target mean %.3f  median %.3f  max %.3f mm; beyond 2/3/4 mm: %.1f%% / "
-              "%.1f%% / %.1f%%\n", dist.a_to_b.mean, dist.a_to_b.median, dist.a_to_b.max,
-              100 * dist.a_to_b.fraction_above[0], 100 * dist.a_to_b.fraction_above[1],
-              100 * dist.a_to_b.fraction_above[2]);
+  std::printf(
+      "fitted->target mean %.3f  median %.3f  max %.3f mm; beyond 2/3/4 mm: %.1f%% / "
+      "%.1f%% / %.1f%%\n",
+      dist.a_to_b.mean, dist.a_to_b.median, dist.a_to_b.max, 100 * dist.a_to_b.fraction_above[0],
+      100 * dist.a_to_b.fraction_above[1], 100 * dist.a_to_b.fraction_above[2]);
   std::printf("symmetric      ASD %.3f  RMSD %.3f  MSD %.3f mm\n", dist.average_symmetric,
               dist.rms_symmetric, dist.max_symmetric);
   return kExitOk;

@@ -26,20 +26,21 @@ namespace ssmkit {
 namespace {
 
 void usage(FILE* out) {
-  std::fprintf(out,
-               "usage: ssmkit geodesic MESH --from P --to Q [--json] [--out PATH.ply|.obj]\n"
-               "                            [--dual-strip]\n"
-               "\n"
-               "Shortest geodesic on MESH between two surface points (strip unfolding, funnel,\n"
-               "redirection round vertices until locally shortest). A point is one of\n"
-               "  v:INDEX                 a vertex\n"
-               "  e:HALFEDGE:T            on half-edge HALFEDGE (= 3 face + corner) at T in [0, 1]\n"
-               "  f:FACE:B0,B1,B2         in face FACE with barycentric weights\n"
-               "  p:X,Y,Z                 the mesh vertex nearest to a 3D point\n"
-               "\n"
-               "  --json          one JSON object on stdout (length in mesh units)\n"
-               "  --out PATH      write the path as a polyline (.obj: 'l' element; .ply: edges)\n"
-               "  --dual-strip    start from the plain dual-graph strip instead of the Steiner graph\n");
+  std::fprintf(
+      out,
+      "usage: ssmkit geodesic MESH --from P --to Q [--json] [--out PATH.ply|.obj]\n"
+      "                            [--dual-strip]\n"
+      "\n"
+      "Shortest geodesic on MESH between two surface points (strip unfolding, funnel,\n"
+      "redirection round vertices until locally shortest). A point is one of\n"
+      "  v:INDEX                 a vertex\n"
+      "  e:HALFEDGE:T            on half-edge HALFEDGE (= 3 face + corner) at T in [0, 1]\n"
+      "  f:FACE:B0,B1,B2         in face FACE with barycentric weights\n"
+      "  p:X,Y,Z                 the mesh vertex nearest to a 3D point\n"
+      "\n"
+      "  --json          one JSON object on stdout (length in mesh units)\n"
+      "  --out PATH      write the path as a polyline (.obj: 'l' element; .ply: edges)\n"
+      "  --dual-strip    start from the plain dual-graph strip instead of the Steiner graph\n");
 }
 
 // `count` finite decimals separated by commas (common/number_parse.h rules).
@@ -115,8 +116,7 @@ bool parse_point(const char* text, const ssm::geodesic::GeodesicMesh& mesh,
       *out = SurfacePoint::vertex(best);
       return best_d >= 0.0;
     }
-    default:
-      return false;
+    default: return false;
   }
 }
 
@@ -125,14 +125,16 @@ std::string polyline_text(const std::vector<Eigen::Vector3d>& points, bool ply) 
   char line[160];
   if (ply) {
     text += "ply\nformat ascii 1.0\ncomment ssmkit geodesic polyline\n";
-    text += "element vertex " + std::to_string(points.size()) + "\nproperty float x\nproperty float y\nproperty float z\n";
+    text += "element vertex " + std::to_string(points.size()) +
+            "\nproperty float x\nproperty float y\nproperty float z\n";
     text += "element edge " + std::to_string(points.empty() ? 0 : points.size() - 1) +
             "\nproperty int vertex1\nproperty int vertex2\nend_header\n";
     for (const auto& p : points) {
       std::snprintf(line, sizeof line, "%.9g %.9g %.9g\n", p.x(), p.y(), p.z());
       text += line;
     }
-    for (size_t i = 0; i + 1 < points.size(); ++i) text += std::to_string(i) + " " + std::to_string(i + 1) + "\n";
+    for (size_t i = 0; i + 1 < points.size(); ++i)
+      text += std::to_string(i) + " " + std::to_string(i + 1) + "\n";
   } else {
     text += "# ssmkit geodesic polyline\n";
     for (const auto& p : points) {
@@ -179,13 +181,9 @@ int geodesic_command(int argc, char** argv) {
     return true;
   });
   switch (parser.parse_or_report("ssmkit geodesic", argc, argv)) {
-    case ssmtools::ArgumentParser::Outcome::kHelp:
-      usage(stdout);
-      return kExitOk;
-    case ssmtools::ArgumentParser::Outcome::kError:
-      return kExitUsage;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kError: return kExitUsage;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (mesh_path == nullptr || from == nullptr || to == nullptr) {
     usage(stderr);
@@ -197,7 +195,8 @@ int geodesic_command(int argc, char** argv) {
     ply = n >= 4 && std::strcmp(out_path + n - 4, ".ply") == 0;
     const bool obj = n >= 4 && std::strcmp(out_path + n - 4, ".obj") == 0;
     if (!ply && !obj) {
-      std::fprintf(stderr, "ssmkit geodesic: --out writes .ply or .obj; '%s' is neither\n", out_path);
+      std::fprintf(stderr, "ssmkit geodesic: --out writes .ply or .obj; '%s' is neither\n",
+                   out_path);
       return kExitUsage;
     }
   }
@@ -221,14 +220,18 @@ int geodesic_command(int argc, char** argv) {
   ssm::geodesic::SurfacePoint source, target;
   std::string point_error;
   if (!parse_point(from, mesh, &source, &point_error)) {
-    std::fprintf(stderr, "ssmkit geodesic: --from '%s' is not a point (v:I, e:H:T, f:F:B0,B1,B2, p:X,Y,Z)%s%s\n",
-                 from, point_error.empty() ? "" : ": ", point_error.c_str());
+    std::fprintf(
+        stderr,
+        "ssmkit geodesic: --from '%s' is not a point (v:I, e:H:T, f:F:B0,B1,B2, p:X,Y,Z)%s%s\n",
+        from, point_error.empty() ? "" : ": ", point_error.c_str());
     return kExitUsage;
   }
   point_error.clear();
   if (!parse_point(to, mesh, &target, &point_error)) {
-    std::fprintf(stderr, "ssmkit geodesic: --to '%s' is not a point (v:I, e:H:T, f:F:B0,B1,B2, p:X,Y,Z)%s%s\n",
-                 to, point_error.empty() ? "" : ": ", point_error.c_str());
+    std::fprintf(
+        stderr,
+        "ssmkit geodesic: --to '%s' is not a point (v:I, e:H:T, f:F:B0,B1,B2, p:X,Y,Z)%s%s\n", to,
+        point_error.empty() ? "" : ": ", point_error.c_str());
     return kExitUsage;
   }
   const auto setup_start = std::chrono::steady_clock::now();
@@ -261,20 +264,23 @@ int geodesic_command(int argc, char** argv) {
   const double query_seconds = std::chrono::duration<double>(query_end - query_start).count();
   const Eigen::Vector3d a = points.front(), b = points.back();
   if (json) {
-    std::printf("{\"version\": %s, \"mesh\": %s, \"from\": %s, \"to\": %s, \"length\": %s, "
-                "\"length_3d\": %s, \"euclidean\": %s, \"points\": %zu, \"faces_crossed\": %zu, "
-                "\"bend_vertices\": %zu, \"iterations\": %d, \"redirections\": %d, "
-                "\"initial_length\": %s, \"setup_seconds\": %s, \"query_seconds\": %s, \"out\": %s}\n",
-                json_string(SSM_VERSION_STRING_FROM_BUILD).c_str(), json_string(mesh_path).c_str(),
-                json_string(from).c_str(), json_string(to).c_str(), json_number(report.length).c_str(),
-                json_number(ssm::geodesic::curve_length_3d(mesh, curve)).c_str(),
-                json_number((a - b).norm()).c_str(), curve.points.size(), faces.size(),
-                report.bend_vertices, report.iterations, report.redirections,
-                json_number(report.initial_length).c_str(), json_number(setup_seconds).c_str(),
-                json_number(query_seconds).c_str(), out_path != nullptr ? json_string(out_path).c_str() : "null");
+    std::printf(
+        "{\"version\": %s, \"mesh\": %s, \"from\": %s, \"to\": %s, \"length\": %s, "
+        "\"length_3d\": %s, \"euclidean\": %s, \"points\": %zu, \"faces_crossed\": %zu, "
+        "\"bend_vertices\": %zu, \"iterations\": %d, \"redirections\": %d, "
+        "\"initial_length\": %s, \"setup_seconds\": %s, \"query_seconds\": %s, \"out\": %s}\n",
+        json_string(SSM_VERSION_STRING_FROM_BUILD).c_str(), json_string(mesh_path).c_str(),
+        json_string(from).c_str(), json_string(to).c_str(), json_number(report.length).c_str(),
+        json_number(ssm::geodesic::curve_length_3d(mesh, curve)).c_str(),
+        json_number((a - b).norm()).c_str(), curve.points.size(), faces.size(),
+        report.bend_vertices, report.iterations, report.redirections,
+        json_number(report.initial_length).c_str(), json_number(setup_seconds).c_str(),
+        json_number(query_seconds).c_str(),
+        out_path != nullptr ? json_string(out_path).c_str() : "null");
   } else {
     std::printf("geodesic on %s\n", mesh_path);
-    std::printf("  from %s (%s) to %s (%s)\n", from, kind_name(source.kind), to, kind_name(target.kind));
+    std::printf("  from %s (%s) to %s (%s)\n", from, kind_name(source.kind), to,
+                kind_name(target.kind));
     std::printf("  length %.9g (straight-line distance %.9g)\n", report.length, (a - b).norm());
     std::printf("  %zu points, %zu faces crossed, %zu vertices on the path\n", curve.points.size(),
                 faces.size(), report.bend_vertices);

@@ -149,8 +149,7 @@ int model_info(const InfoArguments& args) {
   ssm::model::ModelContents contents;
   if (ssm::statismo::has_statismo_extension(args.model)) {
     if (ssm::statismo::read_statismo_file(args.model, &contents, diag) != ssm::Status::kOk) {
-      std::fprintf(stderr, "ssmkit info: %s [%s]\n", diag.message(),
-                   ssm::status_name(diag.code()));
+      std::fprintf(stderr, "ssmkit info: %s [%s]\n", diag.message(), ssm::status_name(diag.code()));
       return kExitDataError;
     }
   } else {
@@ -167,14 +166,15 @@ int model_info(const InfoArguments& args) {
   double kept = 0;
   for (float variance : contents.variances) kept += variance;
   if (args.json) {
-    std::printf("{\"version\": 1, \"file\": %s, \"points\": %u, \"modes\": %u, "
-                "\"triangles\": %zu, \"landmarks\": %zu, \"regions\": %zu, "
-                "\"training_shapes\": %u, \"total_variance\": %s, \"kept_variance\": %s, "
-                "\"variances\": [",
-                json_string(args.model).c_str(), contents.point_count, contents.mode_count(),
-                contents.triangles.size() / 3, contents.landmarks.size(),
-                contents.regions.size(), contents.training_shape_count,
-                json_number(contents.total_variance).c_str(), json_number(kept).c_str());
+    std::printf(
+        "{\"version\": 1, \"file\": %s, \"points\": %u, \"modes\": %u, "
+        "\"triangles\": %zu, \"landmarks\": %zu, \"regions\": %zu, "
+        "\"training_shapes\": %u, \"total_variance\": %s, \"kept_variance\": %s, "
+        "\"variances\": [",
+        json_string(args.model).c_str(), contents.point_count, contents.mode_count(),
+        contents.triangles.size() / 3, contents.landmarks.size(), contents.regions.size(),
+        contents.training_shape_count, json_number(contents.total_variance).c_str(),
+        json_number(kept).c_str());
     for (size_t k = 0; k < contents.variances.size(); ++k) {
       std::printf("%s%s", k > 0 ? ", " : "", json_number(contents.variances[k]).c_str());
     }
@@ -248,14 +248,11 @@ int info_command(int argc, char** argv) {
     return true;
   });
   switch (parser.parse_or_report("ssmkit info", argc, argv)) {
-    case ssmtools::ArgumentParser::Outcome::kHelp:
-      print_info_usage(false);
-      return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kHelp: print_info_usage(false); return kExitOk;
     case ssmtools::ArgumentParser::Outcome::kError:
       if (parser.stopped_at_unknown()) print_info_usage(true);
       return kExitUsage;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (args.model != nullptr) {
     if (args.mesh != nullptr) {

@@ -40,13 +40,9 @@ int isosurface_command(int argc, char** argv) {
   parser.value("--out", &out);
   parser.value("--level", &level_text);
   switch (parser.parse_or_report("ssmkit isosurface", argc, argv)) {
-    case ssmtools::ArgumentParser::Outcome::kHelp:
-      usage(stdout);
-      return kExitOk;
-    case ssmtools::ArgumentParser::Outcome::kError:
-      return kExitUsage;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kError: return kExitUsage;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (image_path == nullptr || out == nullptr || level_text == nullptr) {
     usage(stderr);
@@ -84,9 +80,10 @@ int isosurface_command(int argc, char** argv) {
     std::fprintf(stderr, "ssmkit isosurface: %s\n", diag.message());
     return kExitDataError;
   }
-  std::printf("isosurface     %s: %zu vertices, %zu triangles at level %g of %s (%zu x %zu x %zu)\n",
-              out, mesh.positions.size() / 3, mesh.triangles.size() / 3, level, image_path,
-              image.size[0], image.size[1], image.size[2]);
+  std::printf(
+      "isosurface     %s: %zu vertices, %zu triangles at level %g of %s (%zu x %zu x %zu)\n", out,
+      mesh.positions.size() / 3, mesh.triangles.size() / 3, level, image_path, image.size[0],
+      image.size[1], image.size[2]);
   return kExitOk;
 }
 

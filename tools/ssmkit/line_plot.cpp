@@ -175,9 +175,10 @@ bool render_line_plot_png(const char* command, const char* path,
   cairo_set_font_size(cr, 12);
   text_at(cr, 12, kPanelHeight + kCaptionHeight / 2.0, caption, 0.0, 0.5);
   std::string png;
-  const cairo_status_t status = cairo_status(cr) != CAIRO_STATUS_SUCCESS
-                                    ? cairo_status(cr)
-                                    : cairo_surface_write_to_png_stream(surface, append_bytes, &png);
+  const cairo_status_t status =
+      cairo_status(cr) != CAIRO_STATUS_SUCCESS
+          ? cairo_status(cr)
+          : cairo_surface_write_to_png_stream(surface, append_bytes, &png);
   cairo_destroy(cr);
   cairo_surface_destroy(surface);
   if (status != CAIRO_STATUS_SUCCESS) {

@@ -11,7 +11,6 @@ namespace {
 #error "the build defines SSM_VERSION_STRING_FROM_BUILD (CMakeLists.txt)"
 #endif
 
-
 void print_usage(FILE* out) {
   std::fprintf(out,
                "usage: ssmkit <command> [options]\n"

@@ -16,7 +16,8 @@ namespace ssmkit {
 namespace {
 
 void usage(FILE* out) {
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "usage: ssmkit newborn-check --vault DIR --growth DIR [--model FILE]\n"
       "\n"
       "Fits the model to the real newborn mean cranial vault (DIR: InitialShapeImage.mha,\n"
@@ -28,7 +29,8 @@ void usage(FILE* out) {
       "alignment, the distance of the model's nasion from the vault's, and the\n"
       "nasion-occiput / maximal length ratio and cephalic index of the vault and the fit\n"
       "(the vault's occiput and porions are the fitted model's). docs/newborn-vault.md.\n"
-      "Default model: %s\n", default_model_for_help().c_str());
+      "Default model: %s\n",
+      default_model_for_help().c_str());
 }
 
 }  // namespace
@@ -92,8 +94,8 @@ int newborn_check_command(int argc, char** argv) {
     std::fprintf(stderr, "ssmkit newborn-check: model %s: %s\n", model_path, diag.message());
     return kExitDataError;
   }
-  std::printf("model: %s\nvault: %s (real-data-derived newborn mean, %zu vertices)\n\n",
-              model_path, vault_dir, vault.mesh.positions.size() / 3);
+  std::printf("model: %s\nvault: %s (real-data-derived newborn mean, %zu vertices)\n\n", model_path,
+              vault_dir, vault.mesh.positions.size() / 3);
   std::printf(
       "| age (months) | sex | scale | fit: SD | vault->fit mm | fit->vault mm | fit nasion "
       "offset mm | mean shape (SD): vault->mean mm | mean->vault mm | mean nasion offset mm | "
@@ -103,12 +105,12 @@ int newborn_check_command(int argc, char** argv) {
   for (const auto& r : rows) {
     if (!r.fit_ok) all_ok = false;
     std::printf(
-        "| %g | %s | %.3f | %.2f%s | %.2f | %.2f | %.1f | %.2f (%.2f) | %.2f | %.1f | %.3f | %.3f | "
+        "| %g | %s | %.3f | %.2f%s | %.2f | %.2f | %.1f | %.2f (%.2f) | %.2f | %.1f | %.3f | %.3f "
+        "| "
         "%.1f | %.1f | %.1f |\n",
-        r.age_months, r.sex == ssm::cranio::Sex::kMale ? "M" : "F", r.scale_to_age,
-        r.mahalanobis, r.fit_ok ? "" : " (not converged)", r.vault_to_model_mm,
-        r.model_to_vault_mm, r.model_nasion_to_vault_nasion_mm, r.mean_vault_to_model_mm,
-        r.mean_mahalanobis,
+        r.age_months, r.sex == ssm::cranio::Sex::kMale ? "M" : "F", r.scale_to_age, r.mahalanobis,
+        r.fit_ok ? "" : " (not converged)", r.vault_to_model_mm, r.model_to_vault_mm,
+        r.model_nasion_to_vault_nasion_mm, r.mean_vault_to_model_mm, r.mean_mahalanobis,
         r.mean_model_to_vault_mm, r.mean_nasion_to_vault_nasion_mm,
         r.vault.nasion_occiput_over_length, r.fitted.nasion_occiput_over_length,
         r.vault.cephalic_index, r.fitted.cephalic_index, r.norm_cephalic_index);

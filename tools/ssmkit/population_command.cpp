@@ -27,29 +27,30 @@ namespace {
 using ssm::cranio::Pathology;
 
 void usage(FILE* out) {
-  std::fprintf(out,
-               "usage: ssmkit population --count N --seed S --out DIR [--pathologies]\n"
-               "                         [--per-pathology K] [--size-model norms|who]\n"
-               "                         [--min-frequency n] [--max-frequency n] [--threads T]\n"
-               "\n"
-               "Generates N synthetic healthy infant neurocrania (1-24 months; no public infant\n"
-               "skull data is available, see docs/cranio-population.md) and, with --pathologies,\n"
-               "K variants of each of scaphocephaly, trigonocephaly, brachycephaly, anterior and\n"
-               "posterior plagiocephaly, each paired with a healthy instance of the population.\n"
-               "Per instance DIR/<id>.ply (mesh, mm), <id>.landmarks.json, <id>.regions.json and\n"
-               "<id>.truth.ply (ground-truth correspondence: each vertex at its canonical direction\n"
-               "on the unit sphere; for evaluation only), plus DIR/manifest.json.\n"
-               "\n"
-               "  --count N            healthy instances, 1..10000\n"
-               "  --seed S             unsigned 64-bit seed; same seed, same bytes\n"
-               "  --out DIR            output directory (created if missing)\n"
-               "  --pathologies        add the pathological variants\n"
-               "  --per-pathology K    variants per pathology (default 2, 1..1000)\n"
-               "  --size-model M       norms (default): width/length/height/CI from the published\n"
-               "                       infant norms; who: head circumference from the WHO centiles\n"
-               "  --min-frequency n    geodesic sphere frequency range (default 40..52: ~12k-21k\n"
-               "  --max-frequency n    vertices per instance), 8..120\n"
-               "  --threads T          worker threads (default: all cores)\n");
+  std::fprintf(
+      out,
+      "usage: ssmkit population --count N --seed S --out DIR [--pathologies]\n"
+      "                         [--per-pathology K] [--size-model norms|who]\n"
+      "                         [--min-frequency n] [--max-frequency n] [--threads T]\n"
+      "\n"
+      "Generates N synthetic healthy infant neurocrania (1-24 months; no public infant\n"
+      "skull data is available, see docs/cranio-population.md) and, with --pathologies,\n"
+      "K variants of each of scaphocephaly, trigonocephaly, brachycephaly, anterior and\n"
+      "posterior plagiocephaly, each paired with a healthy instance of the population.\n"
+      "Per instance DIR/<id>.ply (mesh, mm), <id>.landmarks.json, <id>.regions.json and\n"
+      "<id>.truth.ply (ground-truth correspondence: each vertex at its canonical direction\n"
+      "on the unit sphere; for evaluation only), plus DIR/manifest.json.\n"
+      "\n"
+      "  --count N            healthy instances, 1..10000\n"
+      "  --seed S             unsigned 64-bit seed; same seed, same bytes\n"
+      "  --out DIR            output directory (created if missing)\n"
+      "  --pathologies        add the pathological variants\n"
+      "  --per-pathology K    variants per pathology (default 2, 1..1000)\n"
+      "  --size-model M       norms (default): width/length/height/CI from the published\n"
+      "                       infant norms; who: head circumference from the WHO centiles\n"
+      "  --min-frequency n    geodesic sphere frequency range (default 40..52: ~12k-21k\n"
+      "  --max-frequency n    vertices per instance), 8..120\n"
+      "  --threads T          worker threads (default: all cores)\n");
 }
 
 struct Job {
@@ -80,8 +81,8 @@ void run_jobs(void* user, size_t begin, size_t end, unsigned /*worker*/) {
     ssm::cranio::Instance instance;
     job.status = ssm::cranio::generate_instance(context.options, job.parameters, &instance, diag);
     if (job.status == ssm::Status::kOk) {
-      job.status = ssm::cranio::write_instance_files(instance, context.directory, job.id.c_str(),
-                                                     diag);
+      job.status =
+          ssm::cranio::write_instance_files(instance, context.directory, job.id.c_str(), diag);
     }
     if (job.status != ssm::Status::kOk) {
       job.error = diag.message();
@@ -100,25 +101,25 @@ std::string manifest_json(const RunContext& context, uint64_t count, bool pathol
                           uint64_t per_pathology) {
   const ssm::cranio::PopulationOptions& o = context.options;
   const ssm::cranio::InfantNorms& n = ssm::cranio::kInfantNorms;
-  std::string out = "{\n  \"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
-                    ",\n  \"generator\": \"ssmkit population\",\n  \"synthetic\": true" +
-                    ",\n  \"seed\": " + std::to_string(o.seed) +
-                    ",\n  \"count\": " + std::to_string(count) +
-                    ",\n  \"pathologies\": " + (pathologies ? "true" : "false") +
-                    ",\n  \"per_pathology\": " + std::to_string(pathologies ? per_pathology : 0) +
-                    ",\n  \"size_model\": " +
-                    (o.size_model == ssm::cranio::SizeModel::kPublishedNorms ? "\"norms\"" : "\"who\"") +
-                    ",\n  \"min_frequency\": " + std::to_string(o.min_frequency) +
-                    ",\n  \"max_frequency\": " + std::to_string(o.max_frequency) +
-                    ",\n  \"norms\": {\"width\": [" + json_number(n.width_mean) + ", " +
-                    json_number(n.width_sd) + "], \"length\": [" + json_number(n.length_mean) +
-                    ", " + json_number(n.length_sd) + "], \"height\": [" +
-                    json_number(n.height_mean) + ", " + json_number(n.height_sd) +
-                    "], \"cephalic_index\": [" + json_number(n.cephalic_index_mean) + ", " +
-                    json_number(n.cephalic_index_sd) + "], \"head_circumference\": "
-                    "\"WHO 2006 centiles by month and sex\"}" +
-                    ",\n  \"correspondence\": \"<id>.truth.ply: vertex i at the canonical unit-"
-                    "sphere direction of mesh vertex i\",\n  \"instances\": [\n";
+  std::string out =
+      "{\n  \"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
+      ",\n  \"generator\": \"ssmkit population\",\n  \"synthetic\": true" +
+      ",\n  \"seed\": " + std::to_string(o.seed) + ",\n  \"count\": " + std::to_string(count) +
+      ",\n  \"pathologies\": " + (pathologies ? "true" : "false") +
+      ",\n  \"per_pathology\": " + std::to_string(pathologies ? per_pathology : 0) +
+      ",\n  \"size_model\": " +
+      (o.size_model == ssm::cranio::SizeModel::kPublishedNorms ? "\"norms\"" : "\"who\"") +
+      ",\n  \"min_frequency\": " + std::to_string(o.min_frequency) +
+      ",\n  \"max_frequency\": " + std::to_string(o.max_frequency) +
+      ",\n  \"norms\": {\"width\": [" + json_number(n.width_mean) + ", " + json_number(n.width_sd) +
+      "], \"length\": [" + json_number(n.length_mean) + ", " + json_number(n.length_sd) +
+      "], \"height\": [" + json_number(n.height_mean) + ", " + json_number(n.height_sd) +
+      "], \"cephalic_index\": [" + json_number(n.cephalic_index_mean) + ", " +
+      json_number(n.cephalic_index_sd) +
+      "], \"head_circumference\": "
+      "\"WHO 2006 centiles by month and sex\"}" +
+      ",\n  \"correspondence\": \"<id>.truth.ply: vertex i at the canonical unit-"
+      "sphere direction of mesh vertex i\",\n  \"instances\": [\n";
   const std::vector<Job>& jobs = *context.jobs;
   for (size_t i = 0; i < jobs.size(); ++i) {
     const Job& job = jobs[i];
@@ -191,14 +192,11 @@ int population_command(int argc, char** argv) {
     return true;
   });
   switch (parser.parse_or_report("ssmkit population", argc, argv)) {
-    case ssmtools::ArgumentParser::Outcome::kHelp:
-      usage(stdout);
-      return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
     case ssmtools::ArgumentParser::Outcome::kError:
       if (parser.stopped_at_unknown()) usage(stderr);
       return kExitUsage;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (!have_count || !have_seed || out_dir == nullptr) {
     std::fprintf(stderr, "ssmkit population: --count, --seed and --out are required\n");
@@ -250,8 +248,8 @@ int population_command(int argc, char** argv) {
           return kExitDataError;
         }
         char id[64];
-        std::snprintf(id, sizeof id, "%s_%02" PRIu64 "_of_%04zu", ssm::cranio::pathology_name(pathology),
-                      k, healthy);
+        std::snprintf(id, sizeof id, "%s_%02" PRIu64 "_of_%04zu",
+                      ssm::cranio::pathology_name(pathology), k, healthy);
         job.id = id;
         job.paired_with = static_cast<int>(healthy);
         jobs.push_back(std::move(job));

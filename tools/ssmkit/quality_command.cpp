@@ -31,7 +31,8 @@ struct QualityArguments {
 };
 
 void usage(FILE* out) {
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "usage: ssmkit quality MODEL.ssm --shapes LIST [--json] [--report OUT.json]\n"
       "                      [--plot OUT.png] [--modes LIST] [--samples N] [--seed S]\n"
       "                      [--candidates C] [--no-surface] [--threads N]\n"
@@ -85,10 +86,8 @@ bool parse(int argc, char** argv, QualityArguments* args, int* exit_code) {
       usage(stdout);
       *exit_code = kExitOk;
       return false;
-    case ssmtools::ArgumentParser::Outcome::kError:
-      return false;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kError: return false;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (no_surface) args->options.surface_distances = false;
   if (args->model == nullptr || args->shapes == nullptr) {
@@ -121,17 +120,16 @@ std::string curve_json(const std::vector<ssm::model::QualityPoint>& curve, bool 
 
 std::string report_json(const QualityArguments& args, const ssm::model::QualityReport& r,
                         const char* alignment) {
-  std::string out = "{\"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
-                    ", \"model\": " + json_string(args.model) +
-                    ", \"shapes\": " + std::to_string(r.shape_count) +
-                    ", \"points\": " + std::to_string(r.point_count) +
-                    ", \"alignment\": " + json_string(alignment) +
-                    ", \"specificity_samples\": " + std::to_string(args.options.specificity_samples) +
-                    ", \"specificity_candidates\": " +
-                    std::to_string(args.options.specificity_candidates) +
-                    ", \"seed\": " + std::to_string(args.options.seed) +
-                    ", \"surface_distances\": " + (r.has_surface_distances ? "true" : "false") +
-                    ", \"compactness\": [";
+  std::string out =
+      "{\"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
+      ", \"model\": " + json_string(args.model) + ", \"shapes\": " + std::to_string(r.shape_count) +
+      ", \"points\": " + std::to_string(r.point_count) +
+      ", \"alignment\": " + json_string(alignment) +
+      ", \"specificity_samples\": " + std::to_string(args.options.specificity_samples) +
+      ", \"specificity_candidates\": " + std::to_string(args.options.specificity_candidates) +
+      ", \"seed\": " + std::to_string(args.options.seed) +
+      ", \"surface_distances\": " + (r.has_surface_distances ? "true" : "false") +
+      ", \"compactness\": [";
   for (size_t k = 0; k < r.compactness.size(); ++k) {
     out += (k ? ", " : "") + std::string("{\"modes\": ") + std::to_string(k + 1) +
            ", \"variance_mm2\": " + json_number(r.variances[k]) +
@@ -160,8 +158,8 @@ void print_text(const ssm::model::QualityReport& r) {
   std::printf("%zu shapes of %zu points; %.2f s\n", r.shape_count, r.point_count, r.seconds);
   std::printf("\ncompactness (cumulative variance)\n");
   for (size_t k = 0; k < r.compactness.size(); ++k) {
-    std::printf("  %3zu modes  %7.3f%%  (mode variance %.4g mm^2)\n", k + 1,
-                100 * r.compactness[k], r.variances[k]);
+    std::printf("  %3zu modes  %7.3f%%  (mode variance %.4g mm^2)\n", k + 1, 100 * r.compactness[k],
+                r.variances[k]);
   }
   for (int which = 0; which < 2; ++which) {
     const auto& curve = which == 0 ? r.generalization : r.specificity;
@@ -203,8 +201,8 @@ int quality_command(int argc, char** argv) {
   } else if (alignment == "similarity" || alignment.empty()) {
     args.options.alignment = ssm::model::TransformKind::kSimilarity;
   } else {
-    std::fprintf(stderr, "ssmkit quality: %s: unknown alignment '%s' in its metadata\n",
-                 args.model, alignment.c_str());
+    std::fprintf(stderr, "ssmkit quality: %s: unknown alignment '%s' in its metadata\n", args.model,
+                 alignment.c_str());
     return kExitDataError;
   }
   const char* alignment_name = alignment.empty() ? "similarity" : alignment.c_str();
@@ -260,13 +258,11 @@ int quality_command(int argc, char** argv) {
         panel.series.push_back(series("surface (ASD)", 0.1, 0.55, 0.3, curve, true));
       }
     }
-    const std::string caption = std::string(args.model) + ": " +
-                                std::to_string(report.shape_count) + " shapes, " +
-                                std::to_string(report.point_count) + " points, " +
-                                alignment_name + " alignment; specificity from " +
-                                std::to_string(args.options.specificity_samples) +
-                                " samples per mode count (seed " +
-                                std::to_string(args.options.seed) + ")";
+    const std::string caption =
+        std::string(args.model) + ": " + std::to_string(report.shape_count) + " shapes, " +
+        std::to_string(report.point_count) + " points, " + alignment_name +
+        " alignment; specificity from " + std::to_string(args.options.specificity_samples) +
+        " samples per mode count (seed " + std::to_string(args.options.seed) + ")";
     std::string png;
     if (!render_line_plot_png("quality", args.plot, panels, caption, &png)) return kExitDataError;
     outputs.add("--plot", args.plot, std::move(png));

@@ -76,9 +76,8 @@ bool load_shape_list(const char* command, const char* list_path, ShapeSet* out) 
       }
     }
   };
-  const unsigned workers =
-      std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(),
-                                      static_cast<unsigned>(entries.size())));
+  const unsigned workers = std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(),
+                                                           static_cast<unsigned>(entries.size())));
   std::vector<std::thread> threads;
   for (unsigned t = 1; t < workers; ++t) threads.emplace_back(reader);
   reader();
@@ -99,17 +98,19 @@ bool load_shape_list(const char* command, const char* list_path, ShapeSet* out) 
       std::fprintf(stderr,
                    "ssmkit %s: %s:%zu: %s has %zu vertices and %zu triangles, %s %zu and %zu%s; "
                    "the shapes must be corresponded (same vertices, same triangles)\n",
-                   command, list_path, number, path.c_str(), mesh.vertex_count(),
-                   mesh.face_count(), out->paths[0].c_str(),
-                   static_cast<size_t>(out->shapes[0].cols()), out->triangles.size() / 3,
+                   command, list_path, number, path.c_str(), mesh.vertex_count(), mesh.face_count(),
+                   out->paths[0].c_str(), static_cast<size_t>(out->shapes[0].cols()),
+                   out->triangles.size() / 3,
                    mesh.vertex_count() == static_cast<size_t>(out->shapes[0].cols()) &&
                            mesh.face_count() == out->triangles.size() / 3
                        ? " but other triangles"
                        : "");
       return false;
     }
-    out->shapes.push_back(Eigen::Map<const Eigen::Matrix3Xf>(
-        mesh.positions.data(), 3, static_cast<Eigen::Index>(mesh.vertex_count())).cast<double>());
+    out->shapes.push_back(
+        Eigen::Map<const Eigen::Matrix3Xf>(mesh.positions.data(), 3,
+                                           static_cast<Eigen::Index>(mesh.vertex_count()))
+            .cast<double>());
     out->paths.push_back(path);
     meshes[i] = ssm::TriangleMesh();  // free as we go
   }
@@ -131,11 +132,14 @@ bool parse_count_list(const char* command, const char* option, const char* text,
     bool ok = ssmtools::parse_decimal_uint(item.substr(0, dash), 1, 100000, option, &first, &error);
     last = first;
     if (ok && dash < item.size()) {
-      ok = ssmtools::parse_decimal_uint(item.substr(dash + 1), first, 100000, option, &last, &error);
+      ok =
+          ssmtools::parse_decimal_uint(item.substr(dash + 1), first, 100000, option, &last, &error);
     }
     if (!ok) {
-      std::fprintf(stderr, "ssmkit %s: %s '%s': expected positive counts like 1,2,5 or 1-10 "
-                   "(%s)\n", command, option, text, error.c_str());
+      std::fprintf(stderr,
+                   "ssmkit %s: %s '%s': expected positive counts like 1,2,5 or 1-10 "
+                   "(%s)\n",
+                   command, option, text, error.c_str());
       return false;
     }
     for (uint64_t k = first; k <= last; ++k) out->push_back(static_cast<size_t>(k));

@@ -14,9 +14,9 @@
 namespace ssmkit {
 
 struct ShapeSet {
-  std::vector<std::string> paths;         // as resolved
-  std::vector<Eigen::Matrix3Xd> shapes;   // 3 x m each, in vertex order
-  std::vector<uint32_t> triangles;        // the shared connectivity
+  std::vector<std::string> paths;        // as resolved
+  std::vector<Eigen::Matrix3Xd> shapes;  // 3 x m each, in vertex order
+  std::vector<uint32_t> triangles;       // the shared connectivity
 };
 
 // Prints an error naming the list line or the mesh and returns false on any problem.

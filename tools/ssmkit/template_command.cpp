@@ -54,8 +54,7 @@ struct TemplateArguments {
 bool parse_reading(const char* text, ssm::fit::MeasurementInput* out) {
   const char* equals = std::strchr(text, '=');
   if (equals == nullptr) {
-    std::fprintf(stderr, "ssmkit template: --measure '%s': expected NAME=MM or NAME=MM:SD\n",
-                 text);
+    std::fprintf(stderr, "ssmkit template: --measure '%s': expected NAME=MM or NAME=MM:SD\n", text);
     return false;
   }
   const std::string name(text, equals);
@@ -65,8 +64,10 @@ bool parse_reading(const char* text, ssm::fit::MeasurementInput* out) {
     for (int i = 0; i < ssm::cranio::kRegistryMeasurementCount; ++i) {
       known += std::string(i ? ", " : "") + ssm::cranio::measurement_definition(i)->name;
     }
-    std::fprintf(stderr, "ssmkit template: --measure '%s': unknown measurement '%s' (known: "
-                 "%s)\n", text, name.c_str(), known.c_str());
+    std::fprintf(stderr,
+                 "ssmkit template: --measure '%s': unknown measurement '%s' (known: "
+                 "%s)\n",
+                 text, name.c_str(), known.c_str());
     return false;
   }
   std::string value(equals + 1), sd;
@@ -85,9 +86,9 @@ bool parse_reading(const char* text, ssm::fit::MeasurementInput* out) {
     return false;
   }
   const std::string sd_what = what + " SD";
-  if (!sd.empty() && !ssmtools::parse_decimal_double(sd.c_str(), 0, 100, sd_what.c_str(),
-                                                     &out->sd_mm, &error,
-                                                     ssmtools::Interval::kOpenBelow)) {
+  if (!sd.empty() &&
+      !ssmtools::parse_decimal_double(sd.c_str(), 0, 100, sd_what.c_str(), &out->sd_mm, &error,
+                                      ssmtools::Interval::kOpenBelow)) {
     std::fprintf(stderr, "ssmkit template: %s\n", error.c_str());
     return false;
   }
@@ -95,7 +96,8 @@ bool parse_reading(const char* text, ssm::fit::MeasurementInput* out) {
 }
 
 void usage(FILE* out) {
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "usage: ssmkit template --width MM --length MM --height MM --out TEMPLATE.stl\n"
       "       ssmkit template --measure NAME=MM[:SD] --measure ... --out TEMPLATE.stl\n"
       "                       [--model FILE] [--soft-tissue MM] [--age-months N --sex F|M]\n"
@@ -188,8 +190,10 @@ bool parse(int argc, char** argv, TemplateArguments* args, int* exit_code) {
     double number = 0;
     if (!parse_number("--age-months", text, &number)) return false;
     if (!(number >= 1 && number <= 24 && number == std::floor(number))) {
-      std::fprintf(stderr, "ssmkit template: --age-months %s: the WHO table covers whole "
-                   "months 1..24\n", text);
+      std::fprintf(stderr,
+                   "ssmkit template: --age-months %s: the WHO table covers whole "
+                   "months 1..24\n",
+                   text);
       return false;
     }
     args->age_months = static_cast<int>(number);
@@ -221,21 +225,21 @@ bool parse(int argc, char** argv, TemplateArguments* args, int* exit_code) {
       usage(stdout);
       *exit_code = kExitOk;
       return false;
-    case ssmtools::ArgumentParser::Outcome::kError:
-      return false;
-    case ssmtools::ArgumentParser::Outcome::kOk:
-      break;
+    case ssmtools::ArgumentParser::Outcome::kError: return false;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   const char* names[3] = {"--width", "--length", "--height"};
   int thesis_given = 0;
   for (int i = 0; i < 3; ++i) thesis_given += !std::isnan(args->measurement[i]);
   if (args->reading_count > 0 && thesis_given > 0) {
-    std::fprintf(stderr, "ssmkit template: --measure and --width/--length/--height do not go "
+    std::fprintf(stderr,
+                 "ssmkit template: --measure and --width/--length/--height do not go "
                  "together (use --measure porion_width=, nasion_occiput=, vertex_height=)\n");
     return false;
   }
   if (args->reading_count == 1) {
-    std::fprintf(stderr, "ssmkit template: one --measure is not enough: a template needs two "
+    std::fprintf(stderr,
+                 "ssmkit template: one --measure is not enough: a template needs two "
                  "or more measurements\n");
     return false;
   }

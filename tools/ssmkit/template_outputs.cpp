@@ -144,9 +144,8 @@ bool render_picture(const char* path, const TemplateResult& result, std::string*
   cairo_set_source_rgb(cr, 0.15, 0.15, 0.15);
   cairo_set_font_size(cr, 12);
   char text[160];
-  std::snprintf(text, sizeof text,
-                "posterior SD of the position: 0 .. %.2f mm (mean %.2f mm); %s", result.sd_max,
-                result.sd_mean,
+  std::snprintf(text, sizeof text, "posterior SD of the position: 0 .. %.2f mm (mean %.2f mm); %s",
+                result.sd_max, result.sd_mean,
                 result.model_name.empty()
                     ? result.model_path.substr(result.model_path.rfind('/') + 1).c_str()
                     : result.model_name.c_str());
@@ -244,7 +243,9 @@ std::string template_report_json(const TemplateResult& r) {
            char hex[16];
            std::snprintf(hex, sizeof hex, "%08x", r.model_crc32c);
            return std::string(hex);
-         }().c_str()) + "}";
+         }()
+                         .c_str()) +
+         "}";
   auto vec = [](const double* v) {
     return "[" + json_number(v[0]) + ", " + json_number(v[1]) + ", " + json_number(v[2]) + "]";
   };
@@ -270,8 +271,8 @@ std::string template_report_json(const TemplateResult& r) {
       out += std::string(i ? ", " : "") + "{\"name\": " + json_string(def->name) +
              ", \"definition_version\": " + std::to_string(def->version) +
              ", \"instrument\": " + json_string(ssm::cranio::instrument_name(def->instrument)) +
-             ", \"skin_mm\": " + json_number(sf.skin_mm[i]) + ", \"sd_mm\": " +
-             json_number(sf.sd_mm[i]) + "}";
+             ", \"skin_mm\": " + json_number(sf.skin_mm[i]) +
+             ", \"sd_mm\": " + json_number(sf.sd_mm[i]) + "}";
     }
     out += "], \"soft_tissue_mm\": " + json_number(r.set_options.soft_tissue_mm) +
            ", \"soft_tissue_is_assumption\": true, \"reading_sd_is_assumption\": true";
@@ -284,17 +285,18 @@ std::string template_report_json(const TemplateResult& r) {
   if (!r.from_set) {
     for (int i = 0; i < ssm::fit::kMeasurementCount; ++i) {
       out += (i ? ", " : "") + json_string(ssm::fit::measurement_name(i)) +
-             ": {\"bone_mm\": " + json_number(f.bone_mm[i]) + ", \"template_mm\": " +
-             json_number(f.fitted_mm[i]) + ", \"residual_mm\": " +
-             json_number(f.residual_mm[i]) + "}";
+             ": {\"bone_mm\": " + json_number(f.bone_mm[i]) +
+             ", \"template_mm\": " + json_number(f.fitted_mm[i]) +
+             ", \"residual_mm\": " + json_number(f.residual_mm[i]) + "}";
     }
   } else {
     const auto& sf = r.set_fit;
     for (int i = 0; i < sf.count; ++i) {
       out += (i ? ", " : "") + json_string(ssm::cranio::measurement_definition(sf.id[i])->name) +
-             ": {\"bone_mm\": " + json_number(sf.bone_mm[i]) + ", \"template_mm\": " +
-             json_number(sf.fitted_mm[i]) + ", \"residual_mm\": " +
-             json_number(sf.residual_mm[i]) + ", \"sd_mm\": " + json_number(sf.sd_mm[i]) + "}";
+             ": {\"bone_mm\": " + json_number(sf.bone_mm[i]) +
+             ", \"template_mm\": " + json_number(sf.fitted_mm[i]) +
+             ", \"residual_mm\": " + json_number(sf.residual_mm[i]) +
+             ", \"sd_mm\": " + json_number(sf.sd_mm[i]) + "}";
     }
   }
   // Every registry measurement of the template (bone level, src/cranio/measurement_registry.h).
@@ -304,27 +306,29 @@ std::string template_report_json(const TemplateResult& r) {
            json_number(r.registry_mm[i]);
   }
   out += std::string("}, \"frame\": {\"name\": ") +
-         (r.head_frame_output ? "\"head\"" : "\"model\"") + ", \"head_frame_definition\": "
+         (r.head_frame_output ? "\"head\"" : "\"model\"") +
+         ", \"head_frame_definition\": "
          "\"origin the porion midpoint; z up "
          "(normal of the porion-nasion plane, towards the vertex), y forward (in that plane, "
          "perpendicular to the porion line, towards the nasion), x lateral = y x z (along the "
          "porion line, towards porion_left on the shipped model); the outputs are in the "
          "frame named here\", "
-         "\"model_frame\": {\"origin_mm\": " + vec(r.head_frame[0]) + ", \"lateral\": " +
-         vec(r.head_frame[1]) + ", \"forward\": " + vec(r.head_frame[2]) + ", \"up\": " +
-         vec(r.head_frame[3]) + "}}, \"landmarks_mm\": {";
+         "\"model_frame\": {\"origin_mm\": " +
+         vec(r.head_frame[0]) + ", \"lateral\": " + vec(r.head_frame[1]) +
+         ", \"forward\": " + vec(r.head_frame[2]) + ", \"up\": " + vec(r.head_frame[3]) +
+         "}}, \"landmarks_mm\": {";
   const char* landmark_names[4] = {"porion_left", "porion_right", "nasion", "occiput"};
   for (int l = 0; l < 4; ++l) {
     out += (l ? ", " : "") + json_string(landmark_names[l]) + ": " + vec(r.landmarks[l]);
   }
-  out += "}, \"scale\": " + json_number(scale) + ", \"mahalanobis\": " +
-         json_number(r.mahalanobis);
+  out += "}, \"scale\": " + json_number(scale) + ", \"mahalanobis\": " + json_number(r.mahalanobis);
   if (!r.from_set) out += ", \"vertex_id\": " + std::to_string(f.vertex_id);
   out += ", \"iterations\": " + std::to_string(iterations) + ", \"weights\": " + weights +
          ", \"uncertainty\": {\"posterior_sd_mean_mm\": " + json_number(r.sd_mean) +
          ", \"posterior_sd_max_mm\": " + json_number(r.sd_max) + "}";
   if (r.measured) {
-    out += ", \"head\": {\"head_circumference_bone_mm\": " + json_number(r.head_circumference_bone_mm) +
+    out += ", \"head\": {\"head_circumference_bone_mm\": " +
+           json_number(r.head_circumference_bone_mm) +
            ", \"head_circumference_skin_mm\": " + json_number(r.head_circumference_skin_mm) +
            ", \"cephalic_index\": " + json_number(r.cephalic_index) +
            ", \"cvai_percent\": " + json_number(r.cvai) +
@@ -332,8 +336,9 @@ std::string template_report_json(const TemplateResult& r) {
            ", \"max_width_mm\": " + json_number(r.max_width_mm) +
            ", \"max_length_mm\": " + json_number(r.max_length_mm);
     if (!r.who_band.empty()) {
-      out += ", \"who_2006\": {\"p3_cm\": " + json_number(r.who_p3_cm) + ", \"p50_cm\": " +
-             json_number(r.who_p50_cm) + ", \"p97_cm\": " + json_number(r.who_p97_cm) +
+      out += ", \"who_2006\": {\"p3_cm\": " + json_number(r.who_p3_cm) +
+             ", \"p50_cm\": " + json_number(r.who_p50_cm) +
+             ", \"p97_cm\": " + json_number(r.who_p97_cm) +
              ", \"band\": " + json_string(r.who_band.c_str()) + "}";
     }
     out += "}";
@@ -401,28 +406,29 @@ void print_template_summary(const TemplateResult& r, const char* stl) {
   std::printf("                        skin     bone  template  residual (mm)\n");
   if (!r.from_set) {
     for (int i = 0; i < ssm::fit::kMeasurementCount; ++i) {
-      std::printf("%-18s %8.2f %8.2f %9.2f %+9.3f\n", ssm::fit::measurement_name(i),
-                  f.skin_mm[i], f.bone_mm[i], f.fitted_mm[i], f.residual_mm[i]);
+      std::printf("%-18s %8.2f %8.2f %9.2f %+9.3f\n", ssm::fit::measurement_name(i), f.skin_mm[i],
+                  f.bone_mm[i], f.fitted_mm[i], f.residual_mm[i]);
     }
   } else {
     const auto& sf = r.set_fit;
     for (int i = 0; i < sf.count; ++i) {
       std::printf("%-18s %8.2f %8.2f %9.2f %+9.3f  (SD %.2f)\n",
-                  ssm::cranio::measurement_definition(sf.id[i])->name, sf.skin_mm[i],
-                  sf.bone_mm[i], sf.fitted_mm[i], sf.residual_mm[i], sf.sd_mm[i]);
+                  ssm::cranio::measurement_definition(sf.id[i])->name, sf.skin_mm[i], sf.bone_mm[i],
+                  sf.fitted_mm[i], sf.residual_mm[i], sf.sd_mm[i]);
     }
   }
   std::printf("shape          %.2f SD from the mean shape (Mahalanobis), scale %.4f\n",
               r.mahalanobis, r.from_set ? r.set_fit.scale : f.scale);
   std::printf("frame          %s\n", r.head_frame_output
-                                       ? "head frame: origin the porion midpoint, x lateral, "
-                                         "y forward, z up"
-                                       : "the model's (--frame model)");
+                                         ? "head frame: origin the porion midpoint, x lateral, "
+                                           "y forward, z up"
+                                         : "the model's (--frame model)");
   std::printf("uncertainty    posterior SD mean %.2f mm, max %.2f mm\n", r.sd_mean, r.sd_max);
   if (r.measured) {
-    std::printf("head           circumference %.1f mm at the bone, %.1f mm at the skin; cephalic "
-                "index %.1f; CVAI %.1f %%\n", r.head_circumference_bone_mm,
-                r.head_circumference_skin_mm, r.cephalic_index, r.cvai);
+    std::printf(
+        "head           circumference %.1f mm at the bone, %.1f mm at the skin; cephalic "
+        "index %.1f; CVAI %.1f %%\n",
+        r.head_circumference_bone_mm, r.head_circumference_skin_mm, r.cephalic_index, r.cvai);
   } else {
     std::printf("head           indices not measurable: %s\n", r.indices_error.c_str());
   }
@@ -431,7 +437,8 @@ void print_template_summary(const TemplateResult& r, const char* stl) {
                 r.age_months, r.sex == 'M' ? "boys" : "girls", r.who_p3_cm, r.who_p50_cm,
                 r.who_p97_cm, r.who_band.c_str());
     if (r.who_band != "3rd-97th centile") {
-      std::fprintf(stderr, "ssmkit template: warning: the predicted head circumference (%.1f cm "
+      std::fprintf(stderr,
+                   "ssmkit template: warning: the predicted head circumference (%.1f cm "
                    "at the skin) is %s for %d months (WHO 2006)\n",
                    r.head_circumference_skin_mm / 10, r.who_band.c_str(), r.age_months);
     }

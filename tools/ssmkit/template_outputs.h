@@ -34,12 +34,12 @@ inline bool resolve_default_model(const char* command, std::string* path) {
 }
 
 struct TemplateResult {
-  ssm::TriangleMesh mesh;           // the template, model frame, mm
-  std::vector<float> sd;            // posterior SD per vertex, mm
+  ssm::TriangleMesh mesh;  // the template, model frame, mm
+  std::vector<float> sd;   // posterior SD per vertex, mm
   std::vector<float> weights;
-  ssm::fit::MeasurementFitReport fit;        // the thesis's three (--width/--length/--height)
+  ssm::fit::MeasurementFitReport fit;  // the thesis's three (--width/--length/--height)
   ssm::fit::MeasurementOptions options;
-  bool from_set = false;                     // --measure: set_fit and set_options instead
+  bool from_set = false;  // --measure: set_fit and set_options instead
   ssm::fit::MeasurementSetReport set_fit;
   ssm::fit::MeasurementSetOptions set_options;
   std::string model_path, model_name;
@@ -53,8 +53,8 @@ struct TemplateResult {
   // up (src/cranio/measurement_registry.h). describe_template() then rewrites the mesh into
   // it, so the files are in the head frame; landmarks[] are in the head frame too.
   double head_frame[4][3] = {};
-  double landmarks[4][3] = {};      // porion_left, porion_right, nasion, occiput (output frame)
-  bool head_frame_output = true;    // false (--frame model): the files stay in the model frame
+  double landmarks[4][3] = {};    // porion_left, porion_right, nasion, occiput (output frame)
+  bool head_frame_output = true;  // false (--frame model): the files stay in the model frame
   double registry_mm[ssm::cranio::kRegistryMeasurementCount] = {};  // of the template, bone
   // Head indices of the template (src/cranio/measurements.h); `indices_error` says why they
   // are missing when measured is false.
