@@ -2,6 +2,7 @@
 // switches, repeated flags, positional arguments, numbers, and messages that name the flag.
 #include <gtest/gtest.h>
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,8 @@ struct Parsed {
   unsigned threads = 0;
   std::vector<std::string> inputs;
   std::vector<std::string> loose;
+  // The words parsed: `out` points into them (as a program's flags point into its argv).
+  std::unique_ptr<Args> args;
 };
 
 Outcome parse(const std::vector<std::string>& words, Parsed* p, std::string* error,
@@ -43,8 +46,8 @@ Outcome parse(const std::vector<std::string>& words, Parsed* p, std::string* err
   parser.whole("--threads", 1, 64, &p->threads);
   parser.repeated("--input", &p->inputs);
   if (with_positional) parser.positional(&p->loose);
-  Args args(words);
-  return parser.parse(args.argc(), args.argv(), error);
+  p->args = std::make_unique<Args>(words);
+  return parser.parse(p->args->argc(), p->args->argv(), error);
 }
 
 TEST(ArgumentParser, TakesEveryKindOfArgument) {
