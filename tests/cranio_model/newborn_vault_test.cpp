@@ -94,26 +94,39 @@ TEST(GrowthCurve, ReadsTheTableAndInterpolates) {
   }
 }
 
+// The shipped default model and the growth curves both checks against the vault use.
+struct ShippedModelAndCurves {
+  std::vector<std::byte> bytes;
+  ssm::model::ModelView view;
+  GrowthCurve icv, ci;
+  ShippedModelAndCurves() {
+    ssm::Diagnostics diag;
+    EXPECT_EQ(
+        ssm::model::read_file_bytes(
+            std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm", &bytes, diag),
+        Status::kOk);
+    EXPECT_EQ(ssm::model::open_model_view(bytes, &view, diag), Status::kOk) << diag.message();
+    EXPECT_EQ(
+        ssm::cranio_model::read_growth_curve(data("infant-normative-growth/ICV.csv"), &icv, diag),
+        Status::kOk);
+    EXPECT_EQ(
+        ssm::cranio_model::read_growth_curve(data("infant-normative-growth/CI.csv"), &ci, diag),
+        Status::kOk);
+  }
+};
+
 // The default model fitted to the real newborn mean vault scaled to 0-20 months: the shape
 // must be a plausible member of the model (within 3 SD) and follow the vault (mean vault ->
 // model distance under 1 mm). The generated population is not yet calibrated to real anatomy,
 // so this is registered as an expected failure (CMakeLists.txt) until it is.
 TEST(NewbornVault, DefaultModelFitsTheRealVaultAtEveryAgeWithin3SdAnd1Mm) {
-  std::vector<std::byte> bytes;
-  ssm::model::ModelView view;
+  const ShippedModelAndCurves shipped;
+  ASSERT_FALSE(HasFailure());
+  const ssm::model::ModelView& view = shipped.view;
+  const GrowthCurve &icv = shipped.icv, &ci = shipped.ci;
   ssm::Diagnostics diag;
-  ASSERT_EQ(ssm::model::read_file_bytes(
-                std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm", &bytes, diag),
-            Status::kOk);
-  ASSERT_EQ(ssm::model::open_model_view(bytes, &view, diag), Status::kOk);
   NewbornVault vault;
-  GrowthCurve icv, ci;
   ASSERT_EQ(ssm::cranio_model::read_newborn_vault(data("infant-newborn-vault"), 4, &vault, diag),
-            Status::kOk);
-  ASSERT_EQ(
-      ssm::cranio_model::read_growth_curve(data("infant-normative-growth/ICV.csv"), &icv, diag),
-      Status::kOk);
-  ASSERT_EQ(ssm::cranio_model::read_growth_curve(data("infant-normative-growth/CI.csv"), &ci, diag),
             Status::kOk);
   std::vector<ssm::cranio_model::VaultAgeCheck> rows;
   ASSERT_EQ(ssm::cranio_model::check_against_newborn_vault(view, vault, icv, ci, {}, &rows, diag),
@@ -130,17 +143,14 @@ TEST(NewbornVault, DefaultModelFitsTheRealVaultAtEveryAgeWithin3SdAnd1Mm) {
 }
 
 // The check on a vault that is the model's own mean shape (with the mean's nasion), turned and
-// moved: at every
-// age the fit stays at the mean, on the vault, with the nasions together and the proportions of
-// the vault and the fit equal - the oracle that the check measures what it says.
+// moved: at every age the fit stays at the mean, on the vault, with the nasions together and the
+// proportions of the vault and the fit equal - the oracle that the check measures what it says.
 TEST(NewbornVault, TheModelsOwnMeanShapePassesTheCheckAtEveryAge) {
-  std::vector<std::byte> bytes;
-  ssm::model::ModelView view;
+  const ShippedModelAndCurves shipped;
+  ASSERT_FALSE(HasFailure());
+  const ssm::model::ModelView& view = shipped.view;
+  const GrowthCurve &icv = shipped.icv, &ci = shipped.ci;
   ssm::Diagnostics diag;
-  ASSERT_EQ(ssm::model::read_file_bytes(
-                std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm", &bytes, diag),
-            Status::kOk);
-  ASSERT_EQ(ssm::model::open_model_view(bytes, &view, diag), Status::kOk);
   NewbornVault vault;
   vault.mesh.positions.assign(view.mean.begin(), view.mean.end());
   vault.mesh.triangles.assign(view.triangles.begin(), view.triangles.end());
@@ -157,12 +167,6 @@ TEST(NewbornVault, TheModelsOwnMeanShapePassesTheCheckAtEveryAge) {
   const uint32_t nasion = view.find_landmark("nasion");
   ASSERT_NE(nasion, ssm::model::ModelView::kNotFound);
   view.landmark_position(nasion, vault.mesh.positions, vault.nasion);
-  GrowthCurve icv, ci;
-  ASSERT_EQ(
-      ssm::cranio_model::read_growth_curve(data("infant-normative-growth/ICV.csv"), &icv, diag),
-      Status::kOk);
-  ASSERT_EQ(ssm::cranio_model::read_growth_curve(data("infant-normative-growth/CI.csv"), &ci, diag),
-            Status::kOk);
   ssm::cranio_model::VaultCheckOptions options;
   options.ages_months = {0, 12};
   std::vector<ssm::cranio_model::VaultAgeCheck> rows;

@@ -2,12 +2,12 @@
 // modelled neurocranium at the half-planes through its landmarks (cranio::cut_to_neurocranium,
 // thesis Fig. 6.7 c), with how much of it was kept and what was removed.
 #include <cstdio>
-#include <cstring>
 #include <string>
 #include <vector>
 
 #include "../common/output_paths.h"
 #include "commands.h"
+#include "common/argument_parser.h"
 #include "cranio/cranial_cut.h"
 #include "mesh/mesh_io.h"
 #include "population/population_files.h"
@@ -35,27 +35,14 @@ int cut_command(int argc, char** argv) {
   const char* mesh_path = nullptr;
   const char* landmarks_path = nullptr;
   const char* out = nullptr;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    const char** dest = nullptr;
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
-      usage(stdout);
-      return kExitOk;
-    } else if (std::strcmp(arg, "--mesh") == 0) {
-      dest = &mesh_path;
-    } else if (std::strcmp(arg, "--landmarks") == 0) {
-      dest = &landmarks_path;
-    } else if (std::strcmp(arg, "--out") == 0) {
-      dest = &out;
-    } else {
-      std::fprintf(stderr, "ssmkit cut: unknown argument '%s'\n", arg);
-      return kExitUsage;
-    }
-    if (i + 1 >= argc) {
-      std::fprintf(stderr, "ssmkit cut: %s needs a value\n", arg);
-      return kExitUsage;
-    }
-    *dest = argv[++i];
+  ssmtools::ArgumentParser parser;
+  parser.value("--mesh", &mesh_path);
+  parser.value("--landmarks", &landmarks_path);
+  parser.value("--out", &out);
+  switch (parser.parse_or_report("ssmkit cut", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kError: return kExitUsage;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (mesh_path == nullptr || landmarks_path == nullptr || out == nullptr) {
     usage(stderr);

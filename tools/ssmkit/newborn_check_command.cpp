@@ -2,11 +2,11 @@
 // age by the normative intracranial-volume curve (cranio_model::check_against_newborn_vault,
 // which documents the method); prints one Markdown table row per age and sex.
 #include <cstdio>
-#include <cstring>
 #include <string>
 #include <vector>
 
 #include "commands.h"
+#include "common/argument_parser.h"
 #include "core/diagnostics.h"
 #include "cranio_model/newborn_vault.h"
 #include "model/model_file.h"
@@ -39,27 +39,14 @@ int newborn_check_command(int argc, char** argv) {
   const char* model_path = nullptr;
   const char* vault_dir = nullptr;
   const char* growth_dir = nullptr;
-  for (int i = 0; i < argc; ++i) {
-    const char* arg = argv[i];
-    const char** dest = nullptr;
-    if (std::strcmp(arg, "--help") == 0 || std::strcmp(arg, "-h") == 0) {
-      usage(stdout);
-      return kExitOk;
-    } else if (std::strcmp(arg, "--model") == 0) {
-      dest = &model_path;
-    } else if (std::strcmp(arg, "--vault") == 0) {
-      dest = &vault_dir;
-    } else if (std::strcmp(arg, "--growth") == 0) {
-      dest = &growth_dir;
-    } else {
-      std::fprintf(stderr, "ssmkit newborn-check: unknown argument '%s'\n", arg);
-      return kExitUsage;
-    }
-    if (i + 1 >= argc) {
-      std::fprintf(stderr, "ssmkit newborn-check: %s needs a value\n", arg);
-      return kExitUsage;
-    }
-    *dest = argv[++i];
+  ssmtools::ArgumentParser parser;
+  parser.value("--model", &model_path);
+  parser.value("--vault", &vault_dir);
+  parser.value("--growth", &growth_dir);
+  switch (parser.parse_or_report("ssmkit newborn-check", argc, argv)) {
+    case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
+    case ssmtools::ArgumentParser::Outcome::kError: return kExitUsage;
+    case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
   if (vault_dir == nullptr || growth_dir == nullptr) {
     std::fprintf(stderr, "ssmkit newborn-check: --vault and --growth are required\n");
