@@ -112,6 +112,9 @@ ssm_unit(cranio DEPS core geometry mesh LIBS Eigen3::Eigen)
 # Layer 3.
 ssm_unit(fit DEPS bvh core cranio mesh model query LIBS Eigen3::Eigen)
 ssm_unit(correspond DEPS core geodesic geometry mesh param query LIBS Eigen3::Eigen)
+# Variational matching (Ch. 3): cell complexes embedded in two surfaces, the stretching
+# functional and its gradient. Modelling only.
+ssm_unit(match DEPS core correspond geodesic LIBS Eigen3::Eigen)
 # The synthetic population generator: modelling only, linked by tools, tests and bench, never
 # by libssm.so.
 ssm_unit(population DEPS core cranio mesh)

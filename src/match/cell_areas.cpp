@@ -1,0 +1,547 @@
+#include "match/cell_areas.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <numeric>
+#include <set>
+#include <tuple>
+#include <utility>
+
+#include <Eigen/Core>
+
+#include "geodesic/gauss_curvature.h"
+
+namespace ssm::match {
+
+using geodesic::GeodesicMesh;
+using geodesic::kNone;
+using geodesic::PointKind;
+using geodesic::SurfacePoint;
+
+namespace {
+
+double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return a.x() * b.y() - a.y() * b.x();
+}
+
+struct UnionFind {
+  std::vector<uint32_t> parent;
+  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
+  uint32_t find(uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  void join(uint32_t a, uint32_t b) { parent[find(a)] = find(b); }
+};
+
+// A side of a polygon: kind free (a piece of mesh edge `mesh_edge`, not cut), boundary (a piece
+// of a mesh boundary edge, not cut) or cut (a curve segment of complex edge `signed_edge`, the
+// polygon on its left when positive).
+enum class SideKind : uint8_t { kFree, kBoundary, kCut };
+struct PolygonSide {
+  uint32_t from = 0, to = 0;  // global nodes
+  SideKind kind = SideKind::kFree;
+  uint32_t mesh_edge = kNone;
+  int32_t signed_edge = 0;
+};
+
+struct CutTag {
+  uint32_t edge = 0;  // complex edge (0-based)
+  uint32_t from = 0;  // the node the curve leaves from along this segment
+};
+
+class Cutter {
+ public:
+  Cutter(const EmbeddedComplex& emb, Diagnostics& diag)
+      : emb_(emb), mesh_(*emb.mesh), complex_(*emb.complex), diag_(diag) {}
+
+  Status run(CellAreas* out);
+
+ private:
+  uint32_t node_for(const SurfacePoint& p, bool stop, uint32_t vertex_id);
+  Status register_curves();
+  Status cut_face(uint32_t f);
+  Status fill(CellAreas* out);
+  Eigen::Vector2d layout_position(uint32_t f, const Eigen::Vector2d corner[3], uint32_t node) const;
+  const char* name(size_t e) {
+    static thread_local char buffers[2][32];
+    static thread_local int which = 0;
+    which ^= 1;
+    return edge_label(complex_, e, buffers[which]);
+  }
+
+  const EmbeddedComplex& emb_;
+  const GeodesicMesh& mesh_;
+  const correspond::CellComplex& complex_;
+  Diagnostics& diag_;
+
+  std::vector<SurfacePoint> node_point_;
+  std::vector<std::vector<uint32_t>> curve_nodes_;  // per complex edge, per curve point
+  std::vector<std::vector<std::pair<double, uint32_t>>> side_points_;  // per half-edge slot
+  std::vector<std::vector<uint32_t>> interior_;                        // per face
+  struct Chord {
+    uint32_t u, v;
+    CutTag tag;
+  };
+  std::vector<std::vector<Chord>> chords_;  // per face
+  std::map<std::pair<uint32_t, uint32_t>, CutTag> side_cuts_;
+
+  std::vector<PolygonSide> sides_;    // all polygons' sides, polygon by polygon
+  std::vector<uint32_t> poly_begin_;  // polygon p: sides_[poly_begin_[p], poly_begin_[p + 1])
+  std::vector<uint32_t> poly_face_;
+  std::vector<double> poly_area_;
+};
+
+uint32_t Cutter::node_for(const SurfacePoint& p, bool stop, uint32_t vertex_id) {
+  if (p.kind == PointKind::kVertex) return p.index;
+  if (stop) return static_cast<uint32_t>(mesh_.vertex_count()) + vertex_id;
+  node_point_.push_back(p);
+  return static_cast<uint32_t>(node_point_.size() - 1);
+}
+
+Status Cutter::register_curves() {
+  const uint32_t nv = static_cast<uint32_t>(mesh_.vertex_count());
+  const uint32_t nc = static_cast<uint32_t>(complex_.vertices.size());
+  // Node ids: mesh vertices, then complex vertices off mesh vertices, then other curve points.
+  node_point_.clear();
+  for (uint32_t v = 0; v < nv; ++v) node_point_.push_back(SurfacePoint::vertex(v));
+  for (uint32_t c = 0; c < nc; ++c) node_point_.push_back(emb_.points[c]);
+  curve_nodes_.assign(emb_.edges.size(), {});
+  // Which curves pass through each node, and whether at a stop.
+  std::map<uint32_t, std::vector<std::pair<uint32_t, bool>>> users;
+  for (size_t e = 0; e < emb_.edges.size(); ++e) {
+    const EmbeddedEdge& edge = emb_.edges[e];
+    const correspond::ComplexEdge& ce = complex_.edges[e];
+    std::vector<uint32_t> stop_vertex;
+    stop_vertex.push_back(ce.a);
+    stop_vertex.insert(stop_vertex.end(), ce.via.begin(), ce.via.end());
+    stop_vertex.push_back(ce.b);
+    size_t next_stop = 0;
+    for (size_t i = 0; i < edge.curve.points.size(); ++i) {
+      const bool stop = next_stop < edge.stops.size() && edge.stops[next_stop] == i;
+      const uint32_t cv = stop ? stop_vertex[next_stop] : 0;
+      if (stop) ++next_stop;
+      const SurfacePoint p = geodesic::canonical_point(mesh_, edge.curve.points[i]);
+      const uint32_t node = node_for(p, stop, cv);
+      curve_nodes_[e].push_back(node);
+      if (node < nv) users[node].push_back({static_cast<uint32_t>(e), stop});
+    }
+    // A curve visits each node once (a closed loop returns to its start only at its end).
+    std::vector<uint32_t> sorted = curve_nodes_[e];
+    if (sorted.size() > 1 && sorted.front() == sorted.back()) sorted.pop_back();
+    std::sort(sorted.begin(), sorted.end());
+    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) {
+      return diag_.fail(Status::kInvalidArgument, "embedding: edge '%s' visits a point twice",
+                        name(e));
+    }
+  }
+  // Curves meet only at complex vertices both stop at.
+  for (const auto& [node, list] : users) {
+    for (size_t a = 0; a < list.size(); ++a) {
+      for (size_t b = a + 1; b < list.size(); ++b) {
+        if (!(list[a].second && list[b].second)) {
+          const uint32_t ea = list[a].first, eb = list[b].first;
+          if (ea == eb) continue;  // a closed loop's two ends
+          return diag_.fail(Status::kInvalidArgument,
+                            "embedding: edges '%s' and '%s' touch at mesh vertex %u", name(ea),
+                            name(eb), node);
+        }
+      }
+    }
+  }
+  // Scatter the points onto faces and the segments into chords or cut pieces of mesh edges.
+  side_points_.assign(mesh_.halfedge_count(), {});
+  interior_.assign(mesh_.face_count(), {});
+  chords_.assign(mesh_.face_count(), {});
+  side_cuts_.clear();
+  for (uint32_t node = nv; node < node_point_.size(); ++node) {
+    const SurfacePoint& p = node_point_[node];
+    if (p.kind == PointKind::kFace) {
+      interior_[p.index].push_back(node);
+    } else if (p.kind == PointKind::kEdge) {
+      side_points_[p.index].push_back({p.t, node});
+      const uint32_t tw = mesh_.twin(p.index);
+      if (tw != kNone) side_points_[tw].push_back({1.0 - p.t, node});
+    }
+  }
+  for (size_t e = 0; e < emb_.edges.size(); ++e) {
+    const geodesic::SurfaceCurve& curve = emb_.edges[e].curve;
+    for (size_t i = 0; i + 1 < curve.points.size(); ++i) {
+      const uint32_t u = curve_nodes_[e][i], v = curve_nodes_[e][i + 1];
+      if (u == v) continue;
+      const uint32_t g = curve.segment_faces[i];
+      const CutTag tag{static_cast<uint32_t>(e), u};
+      // Along a side of g when both ends lie on the same side.
+      const SurfacePoint& pu = node_point_[u];
+      const SurfacePoint& pv = node_point_[v];
+      bool along = false;
+      for (int k = 0; k < 3 && !along; ++k) {
+        double su, sv;
+        const uint32_t h = 3 * g + static_cast<uint32_t>(k);
+        auto on_side = [&](const SurfacePoint& p, double* s) {
+          if (p.kind == PointKind::kVertex) {
+            if (mesh_.origin(h) == p.index) return *s = 0.0, true;
+            if (mesh_.target(h) == p.index) return *s = 1.0, true;
+            return false;
+          }
+          if (p.kind == PointKind::kEdge) {
+            if (p.index == h) return *s = p.t, true;
+            if (mesh_.twin(h) != kNone && p.index == mesh_.twin(h)) return *s = 1.0 - p.t, true;
+          }
+          return false;
+        };
+        if (on_side(pu, &su) && on_side(pv, &sv)) along = true;
+      }
+      if (along) {
+        const auto key = std::minmax(u, v);
+        if (!side_cuts_.emplace(std::make_pair(key.first, key.second), tag).second) {
+          return diag_.fail(Status::kInvalidArgument,
+                            "embedding: edge '%s' runs along a mesh edge another curve runs "
+                            "along too",
+                            name(e));
+        }
+      } else {
+        chords_[g].push_back({u, v, tag});
+      }
+    }
+  }
+  return Status::kOk;
+}
+
+Eigen::Vector2d Cutter::layout_position(uint32_t f, const Eigen::Vector2d corner[3],
+                                        uint32_t node) const {
+  const SurfacePoint& p = node_point_[node];
+  double b[3];
+  geodesic::barycentric_in_face(mesh_, p, f, b);
+  return b[0] * corner[0] + b[1] * corner[1] + b[2] * corner[2];
+}
+
+Status Cutter::cut_face(uint32_t f) {
+  Eigen::Vector2d corner[3];
+  mesh_.layout_face(f, corner);
+  // Local graph: nodes and undirected edges.
+  std::vector<uint32_t> nodes;
+  std::map<uint32_t, uint32_t> local;
+  auto add_node = [&](uint32_t g) {
+    auto it = local.find(g);
+    if (it != local.end()) return it->second;
+    local.emplace(g, static_cast<uint32_t>(nodes.size()));
+    nodes.push_back(g);
+    return static_cast<uint32_t>(nodes.size() - 1);
+  };
+  struct LocalEdge {
+    uint32_t a, b;     // local nodes
+    PolygonSide side;  // as traversed a -> b
+  };
+  std::vector<LocalEdge> edges;
+  std::set<std::pair<uint32_t, uint32_t>> seen;
+  for (int k = 0; k < 3; ++k) {
+    const uint32_t h = 3 * f + static_cast<uint32_t>(k);
+    std::vector<std::pair<double, uint32_t>> pts = side_points_[h];
+    pts.push_back({0.0, mesh_.origin(h)});
+    pts.push_back({1.0, mesh_.target(h)});
+    std::sort(pts.begin(), pts.end());
+    pts.erase(std::unique(pts.begin(), pts.end(),
+                          [](const auto& x, const auto& y) { return x.second == y.second; }),
+              pts.end());
+    for (size_t i = 0; i + 1 < pts.size(); ++i) {
+      if (!(pts[i + 1].first - pts[i].first > 1e-12)) {
+        return diag_.fail(Status::kInvalidArgument,
+                          "embedding: two curve points coincide on mesh edge %u (curves touch "
+                          "or cross there)",
+                          mesh_.edge_of(h));
+      }
+      const uint32_t u = pts[i].second, v = pts[i + 1].second;
+      PolygonSide side{u, v, SideKind::kFree, mesh_.edge_of(h), 0};
+      auto cut = side_cuts_.find(std::minmax(u, v));
+      if (cut != side_cuts_.end()) {
+        side.kind = SideKind::kCut;
+        const int32_t id = static_cast<int32_t>(cut->second.edge) + 1;
+        side.signed_edge = cut->second.from == u ? id : -id;
+      } else if (mesh_.twin(h) == kNone) {
+        side.kind = SideKind::kBoundary;
+      }
+      edges.push_back({add_node(u), add_node(v), side});
+      seen.insert(std::minmax(u, v));
+    }
+  }
+  for (uint32_t node : interior_[f]) add_node(node);
+  for (const Chord& c : chords_[f]) {
+    if (!seen.insert(std::minmax(c.u, c.v)).second) {
+      return diag_.fail(Status::kInvalidArgument,
+                        "embedding: edge '%s' and another curve share a segment in face %u",
+                        name(c.tag.edge), f);
+    }
+    const int32_t id = static_cast<int32_t>(c.tag.edge) + 1;
+    edges.push_back({add_node(c.u), add_node(c.v),
+                     PolygonSide{c.u, c.v, SideKind::kCut, kNone, c.tag.from == c.u ? id : -id}});
+  }
+  std::vector<Eigen::Vector2d> pos(nodes.size());
+  for (size_t i = 0; i < nodes.size(); ++i) pos[i] = layout_position(f, corner, nodes[i]);
+  // Crossing chords (proper intersection of two segments in the face's plane).
+  const size_t first_chord = edges.size() - chords_[f].size();
+  for (size_t i = first_chord; i < edges.size(); ++i) {
+    for (size_t j = i + 1; j < edges.size(); ++j) {
+      const Eigen::Vector2d &a = pos[edges[i].a], &b = pos[edges[i].b];
+      const Eigen::Vector2d &c = pos[edges[j].a], &d = pos[edges[j].b];
+      const double o1 = cross2(b - a, c - a), o2 = cross2(b - a, d - a);
+      const double o3 = cross2(d - c, a - c), o4 = cross2(d - c, b - c);
+      if (o1 * o2 < 0.0 && o3 * o4 < 0.0) {
+        const int32_t ei = std::abs(edges[i].side.signed_edge) - 1;
+        const int32_t ej = std::abs(edges[j].side.signed_edge) - 1;
+        return diag_.fail(Status::kInvalidArgument,
+                          "embedding: edges '%s' and '%s' cross in face %u",
+                          name(static_cast<size_t>(ei)), name(static_cast<size_t>(ej)), f);
+      }
+    }
+  }
+  // Directed edges 2 i (a -> b) and 2 i + 1 (b -> a), sorted by angle round their origin.
+  const size_t nd = 2 * edges.size();
+  auto d_from = [&](size_t d) { return d % 2 == 0 ? edges[d / 2].a : edges[d / 2].b; };
+  auto d_to = [&](size_t d) { return d % 2 == 0 ? edges[d / 2].b : edges[d / 2].a; };
+  std::vector<std::vector<uint32_t>> out_of(nodes.size());
+  for (uint32_t d = 0; d < nd; ++d) out_of[d_from(d)].push_back(d);
+  std::vector<uint32_t> rank(nd);
+  for (auto& list : out_of) {
+    std::vector<double> angle;
+    for (uint32_t d : list) {
+      const Eigen::Vector2d v = pos[d_to(d)] - pos[d_from(d)];
+      angle.push_back(std::atan2(v.y(), v.x()));
+    }
+    std::vector<uint32_t> order(list.size());
+    std::iota(order.begin(), order.end(), 0u);
+    std::sort(order.begin(), order.end(),
+              [&](uint32_t x, uint32_t y) { return angle[x] < angle[y]; });
+    std::vector<uint32_t> sorted;
+    for (uint32_t o : order) sorted.push_back(list[o]);
+    for (size_t i = 0; i + 1 < order.size(); ++i) {
+      if (angle[order[i]] == angle[order[i + 1]]) {
+        return diag_.fail(Status::kInvalidArgument,
+                          "embedding: two curve segments overlap in face %u", f);
+      }
+    }
+    list = sorted;
+    for (uint32_t i = 0; i < list.size(); ++i) rank[list[i]] = i;
+  }
+  // next(a -> b): the edge leaving b just clockwise of b -> a (the face on the left).
+  auto next = [&](uint32_t d) {
+    const uint32_t twin = d ^ 1u;
+    const auto& list = out_of[d_from(twin)];
+    const uint32_t r = rank[twin];
+    return list[(r + list.size() - 1) % list.size()];
+  };
+  std::vector<uint8_t> used(nd, 0);
+  size_t outer = 0;
+  for (uint32_t start = 0; start < nd; ++start) {
+    if (used[start]) continue;
+    std::vector<uint32_t> cycle;
+    uint32_t d = start;
+    bool reverse_side = false;
+    while (!used[d]) {
+      used[d] = 1;
+      cycle.push_back(d);
+      // Sides were added from lower to higher parameter; their reverse is the outside.
+      if (d % 2 == 1 && edges[d / 2].side.mesh_edge != kNone) reverse_side = true;
+      d = next(d);
+    }
+    double area = 0.0;
+    for (uint32_t c : cycle) area += cross2(pos[d_from(c)], pos[d_to(c)]);
+    area *= 0.5;
+    if (reverse_side) {
+      ++outer;
+      continue;
+    }
+    if (!(area > 0.0)) {
+      return diag_.fail(Status::kInvalidArgument,
+                        "embedding: curve segments in face %u enclose no area (a curve lying "
+                        "within one face?)",
+                        f);
+    }
+    poly_begin_.push_back(static_cast<uint32_t>(sides_.size()));
+    poly_face_.push_back(f);
+    poly_area_.push_back(area);
+    for (uint32_t c : cycle) {
+      PolygonSide side = edges[c / 2].side;
+      if (c % 2 == 1) {
+        std::swap(side.from, side.to);
+        side.signed_edge = -side.signed_edge;
+      }
+      sides_.push_back(side);
+    }
+  }
+  if (outer != 1) {
+    return diag_.fail(Status::kInvalidArgument,
+                      "embedding: the curves in face %u split it inconsistently", f);
+  }
+  return Status::kOk;
+}
+
+Status Cutter::fill(CellAreas* out) {
+  poly_begin_.push_back(static_cast<uint32_t>(sides_.size()));
+  const size_t np = poly_face_.size();
+  auto sides_of = [&](size_t p) { return std::make_pair(poly_begin_[p], poly_begin_[p + 1]); };
+  // Regions: polygons joined across free sides; corners joined across them for the Euler count.
+  UnionFind region(np), corner(sides_.size());
+  std::map<std::tuple<uint32_t, uint32_t, uint32_t>, uint32_t> open;  // free side -> side index
+  std::vector<uint32_t> side_poly(sides_.size());
+  for (size_t p = 0; p < np; ++p) {
+    const auto [b, e] = sides_of(p);
+    for (uint32_t s = b; s < e; ++s) side_poly[s] = static_cast<uint32_t>(p);
+  }
+  size_t unmatched = 0;
+  for (size_t p = 0; p < np; ++p) {
+    const auto [b, e] = sides_of(p);
+    for (uint32_t s = b; s < e; ++s) {
+      const PolygonSide& side = sides_[s];
+      if (side.kind != SideKind::kFree) continue;
+      const auto key = std::make_tuple(side.mesh_edge, std::min(side.from, side.to),
+                                       std::max(side.from, side.to));
+      auto it = open.find(key);
+      if (it == open.end()) {
+        open.emplace(key, s);
+        ++unmatched;
+        continue;
+      }
+      const uint32_t t = it->second;  // the other polygon's side, to -> from
+      open.erase(it);
+      --unmatched;
+      region.join(static_cast<uint32_t>(p), side_poly[t]);
+      // Corner of side s is its `from` node; the corner after it (next side) is its `to` node.
+      const uint32_t s_next = s + 1 < e ? s + 1 : b;
+      const auto [tb, te] = sides_of(side_poly[t]);
+      const uint32_t t_next = t + 1 < te ? t + 1 : tb;
+      corner.join(s, t_next);  // both at side.from
+      corner.join(s_next, t);  // both at side.to
+    }
+  }
+  if (unmatched != 0) {
+    return diag_.fail(Status::kInternal,
+                      "cell areas: %zu pieces of interior mesh edges have no partner", unmatched);
+  }
+  // Signed complex edge -> the cell on its left.
+  const size_t ncell = complex_.cells.size();
+  std::map<int32_t, int32_t> cell_of;
+  for (size_t c = 0; c < ncell; ++c) {
+    for (int32_t id : complex_.cells[c].edges) cell_of[id] = static_cast<int32_t>(c);
+  }
+  std::map<uint32_t, int32_t> region_cell;
+  for (size_t p = 0; p < np; ++p) {
+    const auto [b, e] = sides_of(p);
+    const uint32_t r = region.find(static_cast<uint32_t>(p));
+    for (uint32_t s = b; s < e; ++s) {
+      if (sides_[s].kind != SideKind::kCut) continue;
+      const int32_t id = sides_[s].signed_edge;
+      auto it = cell_of.find(id);
+      if (it == cell_of.end()) {
+        return diag_.fail(Status::kInvalidArgument,
+                          "embedding: the region on the %s of edge '%s' belongs to no cell",
+                          id > 0 ? "left" : "right", name(static_cast<size_t>(std::abs(id) - 1)));
+      }
+      auto [rc, inserted] = region_cell.emplace(r, it->second);
+      if (!inserted && rc->second != it->second) {
+        return diag_.fail(Status::kInvalidArgument,
+                          "embedding: cells '%s' and '%s' are one region (their curves do not "
+                          "separate them: crossing or open curves)",
+                          complex_.cells[static_cast<size_t>(rc->second)].name.c_str(),
+                          complex_.cells[static_cast<size_t>(it->second)].name.c_str());
+      }
+    }
+  }
+  std::vector<size_t> regions_per_cell(ncell, 0);
+  for (const auto& [r, c] : region_cell) ++regions_per_cell[static_cast<size_t>(c)];
+  for (size_t c = 0; c < ncell; ++c) {
+    if (regions_per_cell[c] != 1) {
+      return diag_.fail(Status::kInvalidArgument,
+                        "embedding: cell '%s' is %zu regions, not one (curves touching or "
+                        "crossing?)",
+                        complex_.cells[c].name.c_str(), regions_per_cell[c]);
+    }
+  }
+  out->cell_area.assign(ncell, 0.0);
+  out->face_cell.assign(mesh_.face_count(), -1);
+  out->polygons.clear();
+  out->split_faces = 0;
+  std::vector<uint32_t> polys_in_face(mesh_.face_count(), 0);
+  std::vector<int64_t> faces(ncell, 0), half_free(ncell, 0), closed(ncell, 0);
+  std::vector<std::set<uint32_t>> corner_classes(ncell);
+  for (size_t p = 0; p < np; ++p) {
+    auto it = region_cell.find(region.find(static_cast<uint32_t>(p)));
+    if (it == region_cell.end()) {
+      return diag_.fail(Status::kInvalidArgument,
+                        "embedding: the region of mesh face %u borders no curve (a surface part "
+                        "outside every cell)",
+                        poly_face_[p]);
+    }
+    const int32_t c = it->second;
+    const size_t cu = static_cast<size_t>(c);
+    out->cell_area[cu] += poly_area_[p];
+    const auto [b, e] = sides_of(p);
+    out->polygons.push_back({poly_face_[p], c, poly_area_[p], e - b});
+    ++polys_in_face[poly_face_[p]];
+    out->face_cell[poly_face_[p]] = c;
+    ++faces[cu];
+    for (uint32_t s = b; s < e; ++s) {
+      if (sides_[s].kind == SideKind::kFree) {
+        ++half_free[cu];
+      } else {
+        ++closed[cu];
+      }
+      corner_classes[cu].insert(corner.find(s));
+    }
+  }
+  for (uint32_t f = 0; f < mesh_.face_count(); ++f) {
+    if (polys_in_face[f] > 1) {
+      out->face_cell[f] = -1;
+      ++out->split_faces;
+    }
+  }
+  out->euler.assign(ncell, 0);
+  for (size_t c = 0; c < ncell; ++c) {
+    const int64_t chi =
+        static_cast<int64_t>(corner_classes[c].size()) - (half_free[c] / 2 + closed[c]) + faces[c];
+    out->euler[c] = static_cast<int32_t>(chi);
+    if (chi != 1) {
+      return diag_.fail(Status::kInvalidArgument,
+                        "embedding: cell '%s' is not a topological disc (Euler characteristic "
+                        "%lld of the cell cut open along its curves)",
+                        complex_.cells[c].name.c_str(), static_cast<long long>(chi));
+    }
+  }
+  return Status::kOk;
+}
+
+Status Cutter::run(CellAreas* out) {
+  if (emb_.mesh == nullptr || emb_.complex == nullptr ||
+      emb_.edges.size() != complex_.edges.size()) {
+    return diag_.fail(Status::kInvalidArgument, "cell areas: the embedding is incomplete");
+  }
+  Status st = register_curves();
+  if (st != Status::kOk) return st;
+  sides_.clear();
+  poly_begin_.clear();
+  poly_face_.clear();
+  poly_area_.clear();
+  for (uint32_t f = 0; f < mesh_.face_count(); ++f) {
+    st = cut_face(f);
+    if (st != Status::kOk) return st;
+  }
+  out->mesh_area = 0.0;
+  for (uint32_t f = 0; f < mesh_.face_count(); ++f) {
+    out->mesh_area += geodesic::intrinsic_area(mesh_, f);
+  }
+  return fill(out);
+}
+
+}  // namespace
+
+Status compute_cell_areas(const EmbeddedComplex& embedded, CellAreas* out, Diagnostics& diag) {
+  if (embedded.mesh == nullptr || embedded.complex == nullptr) {
+    return diag.fail(Status::kInvalidArgument, "cell areas: the embedding is empty");
+  }
+  Cutter cutter(embedded, diag);
+  return cutter.run(out);
+}
+
+}  // namespace ssm::match
