@@ -219,6 +219,25 @@ Eigen::Vector2d Cutter::layout_position(uint32_t f, const Eigen::Vector2d corner
 }
 
 Status Cutter::cut_face(uint32_t f) {
+  // Most faces no curve touches: the face itself is the one polygon (no allocation).
+  bool plain = interior_[f].empty() && chords_[f].empty();
+  for (int k = 0; k < 3 && plain; ++k) {
+    const uint32_t h = 3 * f + static_cast<uint32_t>(k);
+    plain = side_points_[h].empty() &&
+            side_cuts_.find(std::minmax(mesh_.origin(h), mesh_.target(h))) == side_cuts_.end();
+  }
+  if (plain) {
+    poly_begin_.push_back(static_cast<uint32_t>(sides_.size()));
+    poly_face_.push_back(f);
+    poly_area_.push_back(geodesic::intrinsic_area(mesh_, f));
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t h = 3 * f + static_cast<uint32_t>(k);
+      sides_.push_back({mesh_.origin(h), mesh_.target(h),
+                        mesh_.twin(h) == kNone ? SideKind::kBoundary : SideKind::kFree,
+                        mesh_.edge_of(h), 0});
+    }
+    return Status::kOk;
+  }
   Eigen::Vector2d corner[3];
   mesh_.layout_face(f, corner);
   // Local graph: nodes and undirected edges.
@@ -384,37 +403,43 @@ Status Cutter::fill(CellAreas* out) {
   auto sides_of = [&](size_t p) { return std::make_pair(poly_begin_[p], poly_begin_[p + 1]); };
   // Regions: polygons joined across free sides; corners joined across them for the Euler count.
   UnionFind region(np), corner(sides_.size());
-  std::map<std::tuple<uint32_t, uint32_t, uint32_t>, uint32_t> open;  // free side -> side index
   std::vector<uint32_t> side_poly(sides_.size());
   for (size_t p = 0; p < np; ++p) {
     const auto [b, e] = sides_of(p);
     for (uint32_t s = b; s < e; ++s) side_poly[s] = static_cast<uint32_t>(p);
   }
+  // Free sides sorted by (mesh edge, end nodes): the two pieces of one edge piece are adjacent.
+  using Key = std::tuple<uint32_t, uint32_t, uint32_t, uint32_t>;
+  std::vector<Key> free_sides;
+  for (uint32_t s = 0; s < sides_.size(); ++s) {
+    const PolygonSide& side = sides_[s];
+    if (side.kind != SideKind::kFree) continue;
+    free_sides.emplace_back(side.mesh_edge, std::min(side.from, side.to),
+                            std::max(side.from, side.to), s);
+  }
+  std::sort(free_sides.begin(), free_sides.end());
   size_t unmatched = 0;
-  for (size_t p = 0; p < np; ++p) {
-    const auto [b, e] = sides_of(p);
-    for (uint32_t s = b; s < e; ++s) {
-      const PolygonSide& side = sides_[s];
-      if (side.kind != SideKind::kFree) continue;
-      const auto key = std::make_tuple(side.mesh_edge, std::min(side.from, side.to),
-                                       std::max(side.from, side.to));
-      auto it = open.find(key);
-      if (it == open.end()) {
-        open.emplace(key, s);
-        ++unmatched;
-        continue;
-      }
-      const uint32_t t = it->second;  // the other polygon's side, to -> from
-      open.erase(it);
-      --unmatched;
-      region.join(static_cast<uint32_t>(p), side_poly[t]);
-      // Corner of side s is its `from` node; the corner after it (next side) is its `to` node.
-      const uint32_t s_next = s + 1 < e ? s + 1 : b;
-      const auto [tb, te] = sides_of(side_poly[t]);
-      const uint32_t t_next = t + 1 < te ? t + 1 : tb;
-      corner.join(s, t_next);  // both at side.from
-      corner.join(s_next, t);  // both at side.to
+  for (size_t i = 0; i < free_sides.size();) {
+    const bool pair = i + 1 < free_sides.size() &&
+                      std::get<0>(free_sides[i]) == std::get<0>(free_sides[i + 1]) &&
+                      std::get<1>(free_sides[i]) == std::get<1>(free_sides[i + 1]) &&
+                      std::get<2>(free_sides[i]) == std::get<2>(free_sides[i + 1]);
+    if (!pair) {
+      ++unmatched;
+      ++i;
+      continue;
     }
+    const uint32_t s = std::get<3>(free_sides[i]), t = std::get<3>(free_sides[i + 1]);
+    i += 2;
+    const uint32_t p = side_poly[s];
+    region.join(p, side_poly[t]);
+    // Corner of side s is its `from` node; the corner after it (next side) is its `to` node.
+    const auto [b, e] = sides_of(p);
+    const uint32_t s_next = s + 1 < e ? s + 1 : b;
+    const auto [tb, te] = sides_of(side_poly[t]);
+    const uint32_t t_next = t + 1 < te ? t + 1 : tb;
+    corner.join(s, t_next);  // both at side.from
+    corner.join(s_next, t);  // both at side.to
   }
   if (unmatched != 0) {
     return diag_.fail(Status::kInternal,

@@ -1,0 +1,55 @@
+// Minimisation of the discrete stretching functional (thesis Sec. 3.6, Alg. 3.1) as a
+// Gauss-Seidel smoother: F_h is minimised with respect to one vertex p_i (or p~_i) at a time,
+// the others fixed, by nonlinear conjugate gradients on the surface (Polak-Ribiere, the previous
+// direction carried along the straightest geodesic as its vector transport). The line search
+// walks the straightest geodesic from p_i along the search direction until it would touch an
+// embedded curve not incident to the vertex (so the map stays bijective), evaluates F_h at
+// line_samples evenly spaced points and refines round the best one recursively down to h_min.
+// A sample whose embedding is not valid (Def. 3.1) counts as +infinity.
+//
+// Limits of this first version: vertices on mesh vertices or boundary edges stay fixed (their
+// gradient is not defined yet); one level (no multi-level hierarchy).
+// Modelling code: heap allowed, no exceptions.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/diagnostics.h"
+#include "core/status.h"
+#include "geodesic/shortest_path.h"
+#include "match/cell_areas.h"
+#include "match/embedded_complex.h"
+#include "match/stretching.h"
+
+namespace ssm::match {
+
+struct MatchSurface {
+  EmbeddedComplex* embedded = nullptr;
+  CellAreas* areas = nullptr;
+  geodesic::ShortestPath* paths = nullptr;  // created on embedded->mesh
+  std::vector<uint8_t> fixed;               // per complex vertex: never moved (empty: none)
+  std::vector<double> kappa;                // per mesh vertex, for the Jacobi sigma
+};
+
+struct MinimiseOptions {
+  StretchingWeights weights;
+  AreaSigma sigma = AreaSigma::kFlat;
+  int line_samples = 8;            // n_LS
+  double h_min = 1e-10;            // line-search resolution, relative to sqrt(mesh area)
+  int cg_iterations = 4;           // Alg. 3.1 iterations per vertex visit
+  int max_sweeps = 200;            // Gauss-Seidel sweeps over all free vertices
+  double relative_change = 1e-12;  // stop when a sweep lowers F_h by less than this (relative)
+};
+
+struct MinimiseReport {
+  double initial = 0.0, final = 0.0;  // F_h
+  int sweeps = 0;
+  size_t moves = 0;  // accepted line-search steps
+  bool converged = false;
+};
+
+Status minimise_stretching(MatchSurface& m, MatchSurface& m_tilde, const MinimiseOptions& options,
+                           MinimiseReport* report, Diagnostics& diag);
+
+}  // namespace ssm::match

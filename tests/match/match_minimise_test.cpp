@@ -1,0 +1,132 @@
+// Minimisation of F_h (Alg. 3.1 as a Gauss-Seidel smoother): planar cases with a known map,
+// where the optimum is F_h = 0 at the map's image of the fixed side's points.
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "geodesic/geodesic_mesh.h"
+#include "geodesic/shortest_path.h"
+#include "match/cell_areas.h"
+#include "match/embedded_complex.h"
+#include "match/match_test_support.h"
+#include "match/minimise.h"
+#include "match/stretching.h"
+#include "support/sanitized.h"
+
+namespace ssm::match {
+namespace {
+
+using geodesic::SurfacePoint;
+
+struct Side {
+  TriangleMesh mesh;
+  geodesic::GeodesicMesh geo;
+  geodesic::ShortestPath paths;
+  EmbeddedComplex emb;
+  CellAreas areas;
+  MatchSurface surface;
+
+  Side(TriangleMesh m, const correspond::CellComplex& k, const std::vector<SurfacePoint>& pts)
+      : mesh(std::move(m)) {
+    Diagnostics diag;
+    EXPECT_EQ(geo.build(mesh.view(), diag), Status::kOk) << diag.message();
+    EXPECT_EQ(paths.create(geo, diag), Status::kOk) << diag.message();
+    EXPECT_EQ(embed_complex(geo, k, pts, paths, &emb, diag), Status::kOk) << diag.message();
+    EXPECT_EQ(compute_cell_areas(emb, &areas, diag), Status::kOk) << diag.message();
+    surface.embedded = &emb;
+    surface.areas = &areas;
+    surface.paths = &paths;
+  }
+  Side(const Side&) = delete;
+  Eigen::Vector3d position(uint32_t v) const {
+    return geodesic::point_position(geo, emb.points[v]);
+  }
+};
+
+TriangleMesh transformed(TriangleMesh m, const Eigen::Matrix3d& linear, const Eigen::Vector3d& t) {
+  for (size_t v = 0; v < m.vertex_count(); ++v) {
+    Eigen::Vector3d p(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
+    p = linear * p + t;
+    for (int k = 0; k < 3; ++k) m.positions[3 * v + k] = static_cast<float>(p[k]);
+  }
+  return m;
+}
+
+std::vector<SurfacePoint> corners(uint32_t nx, uint32_t ny) {
+  return {SurfacePoint::vertex(0), SurfacePoint::vertex(nx),
+          SurfacePoint::vertex(ny * (nx + 1) + nx), SurfacePoint::vertex(ny * (nx + 1))};
+}
+
+struct MapCase {
+  Eigen::Matrix3d linear;
+  StretchingWeights weights;
+};
+
+// M: the fan on the unit square with P fixed; M~: its image under a known map with P~ started
+// elsewhere. The minimiser must bring P~ to the image of P.
+TEST(MatchMinimise, FindsTheKnownPlanarMapOfOneVertex) {
+  Eigen::Matrix3d similarity =
+      1.7 * Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  Eigen::Matrix3d affine;
+  affine << 1.6, 0.3, 0, 0, 0.9, 0, 0, 0, 1;
+  // A similarity keeps length and area ratios (lambda_L = lambda_A = 1); a general affine map
+  // keeps only area ratios (lambda_L = 0).
+  const MapCase cases[2] = {{similarity, {1.0, 1.0}}, {affine, {0.0, 1.0}}};
+  const correspond::CellComplex k = test::fan_complex(true);
+  const uint32_t n = 8;
+  const TriangleMesh plane = test::plane_grid(1.0, 1.0, n, n);
+  for (const MapCase& c : cases) {
+    std::vector<SurfacePoint> pts = corners(n, n), start = corners(n, n);
+    pts.push_back(test::plane_point(plane, 0.37, 0.61));
+    start.push_back(test::plane_point(plane, 0.66, 0.28));
+    const Eigen::Vector3d shift(0.4, -2.0, 1.0);
+    Side m(plane, k, pts), mt(transformed(plane, c.linear, shift), k, start);
+    m.surface.fixed.assign(5, 1);
+    MinimiseOptions options;
+    options.weights = c.weights;
+    MinimiseReport report;
+    Diagnostics diag;
+    ASSERT_EQ(minimise_stretching(m.surface, mt.surface, options, &report, diag), Status::kOk)
+        << diag.message();
+    EXPECT_GT(report.initial, 1e-2);
+    EXPECT_LT(report.final, 1e-12);
+    EXPECT_TRUE(report.converged);
+    const Eigen::Vector3d expected = c.linear * m.position(4) + shift;
+    // The map error: ~0 (float vertex positions of the meshes: ~1e-7).
+    EXPECT_LT((mt.position(4) - expected).norm(), 1e-5) << report.sweeps << " sweeps";
+    EXPECT_GT(report.moves, 0u);
+  }
+}
+
+// Two free vertices on M~ (the ladder complex) under a similarity.
+TEST(MatchMinimise, FindsTheKnownPlanarMapOfTwoVertices) {
+  const correspond::CellComplex k = test::ladder_complex();
+  // Under the sanitizers a coarser grid (each F_h evaluation cuts the whole mesh).
+  const uint32_t nx = test::kSanitized ? 6 : 12, ny = nx / 2;
+  const TriangleMesh plane = test::plane_grid(2.0, 1.0, nx, ny);
+  const Eigen::Matrix3d similarity =
+      0.8 * Eigen::AngleAxisd(-1.1, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  std::vector<SurfacePoint> pts = corners(nx, ny), start = corners(nx, ny);
+  pts.push_back(test::plane_point(plane, 0.61, 0.43));
+  pts.push_back(test::plane_point(plane, 1.37, 0.58));
+  start.push_back(test::plane_point(plane, 0.45, 0.62));
+  start.push_back(test::plane_point(plane, 1.55, 0.35));
+  Side m(plane, k, pts), mt(transformed(plane, similarity, Eigen::Vector3d::Zero()), k, start);
+  m.surface.fixed.assign(6, 1);
+  MinimiseOptions options;
+  options.h_min = 1e-8;  // the line search's resolution; the map error is checked at 1e-5
+  MinimiseReport report;
+  Diagnostics diag;
+  ASSERT_EQ(minimise_stretching(m.surface, mt.surface, options, &report, diag), Status::kOk)
+      << diag.message();
+  EXPECT_GT(report.initial, 1e-2);
+  EXPECT_LT(report.final, 1e-12);
+  for (uint32_t v : {4u, 5u}) {
+    EXPECT_LT((mt.position(v) - similarity * m.position(v)).norm(), 1e-5) << v;
+  }
+}
+
+}  // namespace
+}  // namespace ssm::match
