@@ -165,6 +165,47 @@ TEST(MatchEmbedding, ClockwiseCellsAreRejected) {
   EXPECT_NE(std::strstr(diag.message(), "embedding:"), nullptr) << diag.message();
 }
 
+// A torus cut along one meridian loop is an annulus, not a disc: one cell bordered on both sides
+// by the same loop is rejected by its Euler characteristic (0).
+TEST(MatchEmbedding, ACellThatIsNoDiscIsRejected) {
+  const uint32_t nu = 24, nv = 12;
+  Surface s(test::to_mesh(test::torus(3.0, 1.0, nu, nv)));
+  correspond::CellComplex k;
+  k.vertices = {"a", "b", "c"};
+  // The meridian u = 0 (vertices 0 .. nv - 1) through a, b, c a third of the tube apart.
+  correspond::ComplexEdge loop;
+  loop.a = 0;
+  loop.b = 0;
+  loop.via = {1, 2};
+  loop.name = "meridian";
+  k.edges.push_back(loop);
+  k.cells = {{"annulus", {1, -1}}};
+  const std::vector<SurfacePoint> pts = {SurfacePoint::vertex(0), SurfacePoint::vertex(nv / 3),
+                                         SurfacePoint::vertex(2 * nv / 3)};
+  EmbeddedComplex emb;
+  Diagnostics diag;
+  ASSERT_EQ(embed_complex(s.geo, k, pts, s.paths, &emb, diag), Status::kOk) << diag.message();
+  CellAreas areas;
+  EXPECT_EQ(compute_cell_areas(emb, &areas, diag), Status::kInvalidArgument);
+  EXPECT_NE(std::strstr(diag.message(), "not a topological disc (Euler characteristic 0"), nullptr)
+      << diag.message();
+  // Positive control: cut along a meridian and a longitude loop through a, the torus is one disc
+  // (the fundamental square m l m^-1 l^-1).
+  k.vertices = {"a", "b", "c", "d", "e"};
+  correspond::ComplexEdge around = loop;
+  around.via = {3, 4};
+  around.name = "longitude";
+  k.edges.push_back(around);
+  k.cells = {{"square", {1, 2, -1, -2}}};
+  std::vector<SurfacePoint> both = pts;
+  both.push_back(SurfacePoint::vertex(nu / 3 * nv));
+  both.push_back(SurfacePoint::vertex(2 * nu / 3 * nv));
+  ASSERT_EQ(embed_complex(s.geo, k, both, s.paths, &emb, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(compute_cell_areas(emb, &areas, diag), Status::kOk) << diag.message();
+  EXPECT_EQ(areas.euler[0], 1);
+  EXPECT_NEAR(areas.cell_area[0], areas.mesh_area, 1e-13 * areas.mesh_area);
+}
+
 // An octahedral complex on a sphere: 6 points, 12 geodesics, 8 triangles.
 correspond::CellComplex octahedron_complex() {
   correspond::CellComplex k;
