@@ -165,6 +165,21 @@ TEST(MatchEmbedding, ClockwiseCellsAreRejected) {
   EXPECT_NE(std::strstr(diag.message(), "embedding:"), nullptr) << diag.message();
 }
 
+// P on the bottom rim: the geodesics A -> B, P -> A and P -> B all run along it and touch.
+TEST(MatchEmbedding, ACurveThroughAnotherComplexVertexIsRejected) {
+  Surface s(test::plane_grid(1.0, 1.0, 8, 8));
+  const correspond::CellComplex k = test::fan_complex(false);
+  std::vector<SurfacePoint> pts = rectangle_corners(8, 8);
+  pts.push_back(SurfacePoint::vertex(4));  // (0.5, 0)
+  EmbeddedComplex emb;
+  Diagnostics diag;
+  ASSERT_EQ(embed_complex(s.geo, k, pts, s.paths, &emb, diag), Status::kOk) << diag.message();
+  CellAreas areas;
+  EXPECT_EQ(compute_cell_areas(emb, &areas, diag), Status::kInvalidArgument);
+  EXPECT_NE(std::strstr(diag.message(), "touch at mesh vertex"), nullptr) << diag.message();
+  EXPECT_NE(std::strstr(diag.message(), "'AB'"), nullptr) << diag.message();
+}
+
 // A torus cut along one meridian loop is an annulus, not a disc: one cell bordered on both sides
 // by the same loop is rejected by its Euler characteristic (0).
 TEST(MatchEmbedding, ACellThatIsNoDiscIsRejected) {
