@@ -45,6 +45,8 @@ find_package(Threads REQUIRED)
 # zlib (zlib1g-dev): inflate for zlib-compressed VTK XML arrays and MetaImage data
 # (src/core/zlib_inflate.h).
 find_package(ZLIB REQUIRED)
+# libpng: 16-bit grayscale projections and overlay pictures (src/image/png_io.cpp, modelling).
+find_package(PNG REQUIRED)
 find_package(PkgConfig REQUIRED)
 include(GNUInstallDirs)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
@@ -102,13 +104,15 @@ ssm_unit(geometry)
 ssm_unit(mesh DEPS core LIBS OpenMeshCore)
 ssm_unit(query DEPS core geometry LIBS embree TBB::tbb)
 ssm_unit(param DEPS core LIBS Eigen3::Eigen PRIVATE_LIBS ${MUMPS_DMUMPS_LIBRARY})
-ssm_unit(image DEPS core geometry)
+ssm_unit(image DEPS core geometry PRIVATE_LIBS PNG::PNG)
 target_include_directories(ssm_param SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
 # Layer 2.
 ssm_unit(bvh DEPS core geometry)
 ssm_unit(model DEPS core query LIBS Eigen3::Eigen)
 ssm_unit(geodesic DEPS core mesh LIBS Eigen3::Eigen)
 ssm_unit(cranio DEPS core geometry mesh LIBS Eigen3::Eigen)
+# X-ray projections: cone-beam camera, thickness images, silhouettes, distance transforms.
+ssm_unit(xray DEPS core query LIBS Eigen3::Eigen)
 # Layer 3.
 ssm_unit(fit DEPS bvh core cranio mesh model query LIBS Eigen3::Eigen)
 ssm_unit(correspond DEPS core geodesic geometry mesh param query LIBS Eigen3::Eigen)
