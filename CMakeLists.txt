@@ -115,6 +115,8 @@ ssm_unit(cranio DEPS core geometry mesh LIBS Eigen3::Eigen)
 ssm_unit(xray DEPS core query LIBS Eigen3::Eigen)
 # Layer 3.
 ssm_unit(fit DEPS bvh core cranio mesh model query LIBS Eigen3::Eigen)
+# Shape from X-ray silhouettes (Sec. 7.2): modelling only, the projection itself is in xray.
+ssm_unit(xray_fit DEPS core model xray LIBS Eigen3::Eigen)
 ssm_unit(correspond DEPS core geodesic geometry mesh param query LIBS Eigen3::Eigen)
 # Variational matching (Ch. 3): cell complexes embedded in two surfaces, the stretching
 # functional and its gradient. Modelling only.

@@ -1,5 +1,6 @@
 #include "xray/thickness_image.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -109,6 +110,70 @@ Status silhouette_image(const query::TriangleScene& scene, const Camera& camera,
   job.out = mask;
   scene.device().pool().parallel_for(camera.height, 1, silhouette_rows, &job);
   if (covered != nullptr) *covered = job.covered.load();
+  return Status::kOk;
+}
+
+Status rasterize_silhouette(const Camera& camera, const float* positions, uint32_t vertex_count,
+                            const uint32_t* triangles, uint32_t triangle_count, uint8_t* mask,
+                            size_t count, size_t* covered, size_t* skipped, Diagnostics& diag) {
+  const Status status = check_projection(camera, mask, count, "rasterize_silhouette", diag);
+  if (status != Status::kOk) return status;
+  if (positions == nullptr || triangles == nullptr) {
+    return diag.fail(Status::kNullArgument, "rasterize_silhouette: positions or triangles NULL");
+  }
+  const size_t pixels = size_t{camera.width} * camera.height;
+  std::fill(mask, mask + pixels, uint8_t{0});
+  size_t behind = 0;
+  const double width = camera.width;
+  const double height = camera.height;
+  for (uint32_t t = 0; t < triangle_count; ++t) {
+    double p[3][2];
+    bool front = true;
+    for (int c = 0; c < 3; ++c) {
+      const uint32_t v = triangles[3 * size_t{t} + c];
+      if (v >= vertex_count) {
+        return diag.fail(Status::kInvalidArgument,
+                         "rasterize_silhouette: triangle %u names vertex %u of %u", t, v,
+                         vertex_count);
+      }
+      const double point[3] = {positions[3 * size_t{v}], positions[3 * size_t{v} + 1],
+                               positions[3 * size_t{v} + 2]};
+      front = front && project(camera, point, p[c]);
+    }
+    if (!front) {
+      ++behind;
+      continue;
+    }
+    // Pixel centres are the integer coordinates inside the triangle's bounding box.
+    const double low_u = std::max(0.0, std::ceil(std::min({p[0][0], p[1][0], p[2][0]})));
+    const double high_u = std::min(width - 1, std::floor(std::max({p[0][0], p[1][0], p[2][0]})));
+    const double low_v = std::max(0.0, std::ceil(std::min({p[0][1], p[1][1], p[2][1]})));
+    const double high_v = std::min(height - 1, std::floor(std::max({p[0][1], p[1][1], p[2][1]})));
+    if (!(low_u <= high_u) || !(low_v <= high_v)) continue;
+    const double area =
+        (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
+    if (area == 0) continue;  // seen edge-on: covers no area
+    const double sign = area > 0 ? 1 : -1;
+    for (double v = low_v; v <= high_v; ++v) {
+      uint8_t* line = mask + static_cast<size_t>(v) * camera.width;
+      for (double u = low_u; u <= high_u; ++u) {
+        bool inside = true;
+        for (int e = 0; e < 3 && inside; ++e) {
+          const double* a = p[e];
+          const double* b = p[(e + 1) % 3];
+          const double edge = (b[0] - a[0]) * (v - a[1]) - (b[1] - a[1]) * (u - a[0]);
+          inside = sign * edge >= 0;
+        }
+        if (inside) line[static_cast<size_t>(u)] = 1;
+      }
+    }
+  }
+  if (covered != nullptr) {
+    size_t ones = 0;
+    for (size_t i = 0; i < pixels; ++i) ones += mask[i];
+    *covered = ones;
+  }
+  if (skipped != nullptr) *skipped = behind;
   return Status::kOk;
 }
 

@@ -39,4 +39,16 @@ struct ThicknessImageReport {
                                       uint8_t* mask, size_t count, size_t* covered,
                                       Diagnostics& diag);
 
+// The same silhouette without a scene: every triangle projected and filled on the pixel grid
+// (a pixel is covered when its centre lies inside or on the edge of a projected triangle, i.e.
+// when the ray to the centre meets the triangle). For the many silhouettes of a fit, where a
+// scene build per instance would cost more than the rays. positions: 3 floats per vertex;
+// triangles: 3 indices each (checked against vertex_count). Triangles with a corner not in
+// front of the source are skipped and counted in *skipped (optional). The mask is cleared
+// first; *covered (optional) counts its 1s.
+[[nodiscard]] Status rasterize_silhouette(const Camera& camera, const float* positions,
+                                          uint32_t vertex_count, const uint32_t* triangles,
+                                          uint32_t triangle_count, uint8_t* mask, size_t count,
+                                          size_t* covered, size_t* skipped, Diagnostics& diag);
+
 }  // namespace ssm::xray

@@ -284,6 +284,57 @@ TEST(XrayThickness, FirstHitSilhouetteIsThePositiveThicknessAndServesOpenMeshes)
   EXPECT_LT(differ, whole / 20);
 }
 
+TEST(XrayThickness, RasterizedSilhouetteEqualsTheRayCastOne) {
+  // Closed and open meshes, several views: the two differ only on pixel centres within float
+  // round-off of a silhouette edge.
+  SimpleMesh cap = scaled(test::icosphere(4), 40, 50, 30);
+  std::vector<uint32_t> kept;
+  for (size_t i = 0; i < cap.triangles.size(); i += 3) {
+    if (cap.positions[3 * cap.triangles[i] + 1] < 10) {
+      kept.insert(kept.end(), cap.triangles.begin() + i, cap.triangles.begin() + i + 3);
+    }
+  }
+  cap.triangles = kept;
+  const SimpleMesh meshes[] = {hollow_ball_and_ellipsoid(), cap};
+  for (const SimpleMesh& mesh : meshes) {
+    Scene s(mesh);
+    for (const double pixel : {1.3, 2.9}) {
+      const Camera camera = view(120, pixel);
+      std::vector<uint8_t> cast(120 * 120), filled(120 * 120, 7);
+      size_t covered = 0, skipped = 1;
+      Diagnostics diag;
+      ASSERT_EQ(silhouette_image(s.scene, camera, cast.data(), cast.size(), nullptr, diag),
+                Status::kOk);
+      {
+        test::AllocationCounter counter;
+        ASSERT_EQ(rasterize_silhouette(camera, mesh.positions.data(), mesh.vertex_count(),
+                                       mesh.triangles.data(), mesh.triangle_count(), filled.data(),
+                                       filled.size(), &covered, &skipped, diag),
+                  Status::kOk)
+            << diag.message();
+        EXPECT_EQ(counter.allocations(), 0u);
+      }
+      EXPECT_EQ(skipped, 0u);
+      size_t differ = 0, ones = 0;
+      for (size_t i = 0; i < cast.size(); ++i) {
+        differ += cast[i] != filled[i];
+        ones += filled[i];
+      }
+      EXPECT_EQ(covered, ones);
+      EXPECT_GT(ones, 500u);
+      EXPECT_LE(differ, 2u) << "pixel size " << pixel;
+    }
+  }
+  Diagnostics diag;
+  const uint32_t bad[3] = {0, 1, 9};
+  const float three[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  std::vector<uint8_t> mask(32 * 32);
+  EXPECT_EQ(rasterize_silhouette(view(32, 5.0), three, 3, bad, 1, mask.data(), mask.size(), nullptr,
+                                 nullptr, diag),
+            Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("names vertex 9 of 3"), std::string::npos);
+}
+
 TEST(XrayThickness, BadInputIsRefusedByName) {
   Scene s(scaled(test::icosphere(2), 30, 30, 30));
   Camera camera = view(32, 5.0);

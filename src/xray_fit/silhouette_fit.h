@@ -1,0 +1,76 @@
+// 3-D shape from X-ray silhouettes (Lamecker 2008, Sec. 7.2, eq. 7.1 with D of eq. 7.3): the
+// shape weights b of S(b, T) whose projected silhouettes match given silhouettes best, for one
+// or more calibrated views, with the camera K and the pose T known (as in the thesis's
+// experiments, Sec. 7.4).
+//
+// The search (Sec. 7.2): D has many local minima, so instead of its gradient the search
+// direction comes from D at the bounds of a large interval about the current b (per mode k,
+// b +- h sqrt(lambda_k) e_k); a step along it (and the best interval bound itself) is taken
+// when it lowers D, else the interval is halved. This runs on a pyramid: coarse silhouettes
+// first (coarser_camera, downsample_any), each level starting from the last level's b.
+// Each evaluation fills the instance's projected triangles (rasterize_silhouette, the same
+// silhouette as one first-hit ray per pixel), so open surfaces (a skull cap) work as well as
+// closed ones.
+//
+// Modelling code: uses the heap.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "core/diagnostics.h"
+#include "model/model_file.h"
+#include "model/shape_model.h"
+#include "xray/camera.h"
+
+namespace ssm::xray {
+
+// A target: the silhouette (0/1 mask, camera.width x camera.height) seen by a camera.
+struct SilhouetteView {
+  Camera camera;
+  std::vector<uint8_t> mask;
+};
+
+struct SilhouetteFitOptions {
+  uint32_t modes = 8;   // leading modes fitted (at most the model's)
+  uint32_t levels = 3;  // pyramid levels; level 0 is the targets' resolution
+  uint32_t max_iterations_per_level = 30;
+  double start_interval = 1.0;   // interval half-width h, in standard deviations
+  double min_interval = 0.05;    // a level ends when h falls below this
+  double max_mahalanobis = 3.0;  // b is kept inside this Mahalanobis ball
+  unsigned threads = 2;          // the query device's threads
+};
+
+struct SilhouetteFitLevel {
+  uint32_t width = 0;    // of the first view at this level
+  double start_rms = 0;  // RMS contour distance (pixels of this level), all views
+  double end_rms = 0;
+  uint32_t iterations = 0;
+};
+
+struct SilhouetteFitReport {
+  std::vector<float> weights;              // the fitted b (options.modes values)
+  std::vector<SilhouetteFitLevel> levels;  // coarsest first
+  uint32_t evaluations = 0;                // instances projected
+  double start_rms = 0;                    // at full resolution, b = start
+  double end_rms = 0;                      // at full resolution, fitted b
+};
+
+// Fits b from `start` (may be empty: the mean), T fixed. kInvalidArgument for no views, a mask
+// of the wrong size, an empty target silhouette, modes = 0 or more than the model has.
+[[nodiscard]] Status fit_silhouettes(const model::ModelView& view,
+                                     const model::Similarity& transform,
+                                     std::span<const SilhouetteView> targets,
+                                     std::span<const float> start,
+                                     const SilhouetteFitOptions& options,
+                                     SilhouetteFitReport* report, Diagnostics& diag);
+
+// The silhouettes of S(b, T) in the given cameras (masks resized to each camera): the
+// truth-side helper of experiments and tests.
+[[nodiscard]] Status project_silhouettes(const model::ModelView& view,
+                                         const model::Similarity& transform,
+                                         std::span<const float> weights,
+                                         std::span<SilhouetteView> views, Diagnostics& diag);
+
+}  // namespace ssm::xray

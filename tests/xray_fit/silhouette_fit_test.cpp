@@ -1,0 +1,141 @@
+// Shape from silhouettes on the shipped infant neurocranium model, leave all in (the thesis's
+// LI experiment, Sec. 7.4): the truth is a model instance, its silhouettes in a coronal
+// (anterior-posterior) and a lateral view are the targets, the fit starts from the mean with K
+// and T known; the fitted shape must be much closer to the truth than the mean is.
+#include "xray_fit/silhouette_fit.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "model/model_file.h"
+#include "support/sanitized.h"
+
+namespace ssm::xray {
+namespace {
+
+struct OpenedModel {
+  std::vector<std::byte> bytes;
+  model::ModelView view;
+  OpenedModel() {
+    Diagnostics diag;
+    const std::string path = std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm";
+    EXPECT_EQ(model::read_file_bytes(path, &bytes, diag), Status::kOk) << diag.message();
+    EXPECT_EQ(model::open_model_view(bytes, &view, diag), Status::kOk) << diag.message();
+  }
+};
+
+// A view along model axis `axis` (0 x, 1 y, 2 z) through the mean's bounding-box centre:
+// source 600 mm before the centre, detector 400 mm behind it.
+Camera view_along(const model::ModelView& view, int axis, uint32_t pixels) {
+  double low[3] = {1e30, 1e30, 1e30}, high[3] = {-1e30, -1e30, -1e30};
+  for (uint32_t i = 0; i < view.point_count; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      low[k] = std::min(low[k], double(view.mean[3 * i + k]));
+      high[k] = std::max(high[k], double(view.mean[3 * i + k]));
+    }
+  }
+  double centre[3], direction[3] = {0, 0, 0}, up[3] = {0, 0, 0}, source[3];
+  for (int k = 0; k < 3; ++k) centre[k] = 0.5 * (low[k] + high[k]);
+  direction[axis] = 1;
+  up[axis == 2 ? 1 : 2] = 1;
+  for (int k = 0; k < 3; ++k) source[k] = centre[k] - 600 * direction[k];
+  // The detector covers 1.5 x the largest extent, magnified 1000 / 600.
+  double extent = 0;
+  for (int k = 0; k < 3; ++k) extent = std::max(extent, high[k] - low[k]);
+  const double pixel = 1.5 * extent * 1000 / 600 / pixels;
+  const double size[2] = {pixel, pixel};
+  const double principal[2] = {0.5 * (pixels - 1), 0.5 * (pixels - 1)};
+  Camera camera;
+  Diagnostics diag;
+  EXPECT_EQ(
+      make_camera(source, direction, 1000, up, size, pixels, pixels, principal, &camera, diag),
+      Status::kOk)
+      << diag.message();
+  return camera;
+}
+
+double rms_vertex_distance(const model::ModelView& view, std::span<const float> a,
+                           std::span<const float> b) {
+  std::vector<float> pa(3 * size_t{view.point_count}), pb(pa.size());
+  Diagnostics diag;
+  EXPECT_EQ(model::model_instance(view, a, {}, pa, diag), Status::kOk);
+  EXPECT_EQ(model::model_instance(view, b, {}, pb, diag), Status::kOk);
+  double sum = 0;
+  for (size_t i = 0; i < pa.size(); i += 3) {
+    const double dx = pa[i] - pb[i], dy = pa[i + 1] - pb[i + 1], dz = pa[i + 2] - pb[i + 2];
+    sum += dx * dx + dy * dy + dz * dz;
+  }
+  return std::sqrt(sum / view.point_count);
+}
+
+TEST(XraySilhouetteFit, LeaveAllInFitRecoversTheShapeFromTwoViews) {
+  const OpenedModel m;
+  const uint32_t modes = test::kSanitized ? 3 : 6;
+  const uint32_t pixels = test::kSanitized ? 64 : 128;
+
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> z(-1.5, 1.5);
+  double sum_before = 0, sum_after = 0;
+  for (int trial = 0; trial < (test::kSanitized ? 1 : 2); ++trial) {
+    SCOPED_TRACE(trial);
+    std::vector<float> truth(modes);
+    for (uint32_t k = 0; k < modes; ++k) {
+      truth[k] = static_cast<float>(z(rng) * std::sqrt(double(m.view.variances[k])));
+    }
+    std::vector<SilhouetteView> targets(2);
+    targets[0].camera = view_along(m.view, 1, pixels);  // along y
+    targets[1].camera = view_along(m.view, 0, pixels);  // along x
+    Diagnostics diag;
+    ASSERT_EQ(project_silhouettes(m.view, {}, truth, targets, diag), Status::kOk) << diag.message();
+    SilhouetteFitOptions options;
+    options.modes = modes;
+    options.levels = 3;
+    SilhouetteFitReport report;
+    ASSERT_EQ(fit_silhouettes(m.view, {}, targets, {}, options, &report, diag), Status::kOk)
+        << diag.message();
+    const std::vector<float> mean(modes, 0.0f);
+    const double before = rms_vertex_distance(m.view, mean, truth);
+    const double after = rms_vertex_distance(m.view, report.weights, truth);
+    std::printf(
+        "trial %d: RMS vertex error mean %.3f mm -> fitted %.3f mm; contour RMS %.3f -> "
+        "%.3f px; %u evaluations\n",
+        trial, before, after, report.start_rms, report.end_rms, report.evaluations);
+    // The silhouettes are matched (from ~2 px RMS at the mean) and the shape moves towards
+    // the truth. Two silhouettes do not pin every mode of the cap: trial 1 ends in a near-
+    // ambiguity (modes 1 and 3 trade off at 0.26 px contour RMS, 3.0 mm from the truth).
+    EXPECT_LT(report.end_rms, 0.5);
+    EXPECT_LT(after, before);
+    sum_before += before;
+    sum_after += after;
+  }
+  // Over the trials, the fit removes more than half of the mean shape's error.
+  EXPECT_LT(sum_after, 0.5 * sum_before);
+}
+
+TEST(XraySilhouetteFit, BadTargetsAreRefusedByName) {
+  const OpenedModel m;
+  std::vector<SilhouetteView> targets(1);
+  targets[0].camera = view_along(m.view, 1, 32);
+  targets[0].mask.assign(32 * 32, 0);
+  SilhouetteFitReport report;
+  Diagnostics diag;
+  EXPECT_EQ(fit_silhouettes(m.view, {}, targets, {}, {}, &report, diag), Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("view 0 is empty"), std::string::npos);
+  targets[0].mask.resize(10);
+  EXPECT_EQ(fit_silhouettes(m.view, {}, targets, {}, {}, &report, diag), Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("mask of 10 pixels"), std::string::npos);
+  SilhouetteFitOptions options;
+  options.modes = m.view.mode_count + 1;
+  EXPECT_EQ(fit_silhouettes(m.view, {}, targets, {}, options, &report, diag),
+            Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("modes requested"), std::string::npos);
+  EXPECT_EQ(fit_silhouettes(m.view, {}, {}, {}, {}, &report, diag), Status::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace ssm::xray
