@@ -34,6 +34,9 @@ void print_usage(FILE* out) {
                "                       the surface {value = L} of a CT volume (.inr .mha .mhd)\n"
                "  cut --mesh IN --landmarks L.json --out OUT\n"
                "                       a skull or head surface cut to the modelled neurocranium\n"
+               "  xray --mesh IN --out PROJECTION.png [--picture P.png] [--view AXIS]\n"
+               "                       the cone-beam X-ray thickness image (16-bit PNG) of a\n"
+               "                       surface, its silhouette drawn over it\n"
                "  population --count N --seed S --out DIR [--pathologies]\n"
                "                       a synthetic infant neurocranium population with\n"
                "                       landmarks, regions and ground-truth correspondence\n"
@@ -80,6 +83,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "isosurface") == 0) {
     return ssmkit::isosurface_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "xray") == 0) {
+    return ssmkit::xray_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "cut") == 0) {
     return ssmkit::cut_command(argc - 2, argv + 2);
