@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <memory>
 #include <vector>
 
@@ -54,6 +55,12 @@ SimpleMesh head_shell() {
   return m;
 }
 
+double process_cpu_seconds() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
 struct Setup {
   Setup(const SimpleMesh& mesh, unsigned threads)
       : memory(new std::byte[size_t{512} << 20]), arena(memory.get(), size_t{512} << 20) {
@@ -93,6 +100,9 @@ void thickness_image(benchmark::State& state, unsigned threads) {
   const ssm::xray::Camera c = camera(1024, 410);
   std::vector<float> image(size_t{c.width} * c.height);
   ssm::xray::ThicknessImageReport report;
+  // CPU time of all threads of the process: on a loaded machine the wall time says how busy
+  // the machine was; this says how the work split (1 thread: CPU = wall on an idle core).
+  const double cpu_start = process_cpu_seconds();
   for (auto _ : state) {
     if (ssm::xray::thickness_image(s.scene, c, image.data(), image.size(), &report, s.diag) !=
         ssm::Status::kOk) {
@@ -101,6 +111,8 @@ void thickness_image(benchmark::State& state, unsigned threads) {
     }
     benchmark::DoNotOptimize(image.data());
   }
+  state.counters["process_cpu_ms"] =
+      1e3 * (process_cpu_seconds() - cpu_start) / double(state.iterations());
   state.SetItemsProcessed(state.iterations() * int64_t(image.size()));
   state.counters["triangles"] = mesh.triangle_count();
   state.counters["threads"] = s.device.thread_count();
