@@ -125,12 +125,12 @@ void expect_analytic(const double axes[3], int level) {
 
 TEST(XrayThickness, SphereImageMatchesTheAnalyticChords) {
   const double axes[3] = {50, 50, 50};
-  expect_analytic(axes, test::kSanitized ? 5 : 6);
+  expect_analytic(axes, 6);  // level 5 would need a 4x looser bound
 }
 
 TEST(XrayThickness, EllipsoidImageMatchesTheAnalyticChords) {
   const double axes[3] = {60, 35, 45};
-  expect_analytic(axes, test::kSanitized ? 5 : 6);
+  expect_analytic(axes, 6);  // level 5 would need a 4x looser bound
 }
 
 // Every crossing of the ray with every triangle (Moeller-Trumbore in double), sorted; the
