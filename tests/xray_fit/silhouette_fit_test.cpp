@@ -1,19 +1,23 @@
 // Shape from silhouettes on the shipped infant neurocranium model, leave all in (the thesis's
 // LI experiment, Sec. 7.4): the truth is a model instance, its silhouettes in a coronal
 // (anterior-posterior) and a lateral view are the targets, the fit starts from the mean with K
-// and T known; the fitted shape must be much closer to the truth than the mean is.
+// and T known; the fitted shape must be much closer to the truth than the mean is. Pictures of
+// the fits go to build/xray-pictures/.
 #include "xray_fit/silhouette_fit.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "image/png_io.h"
 #include "model/model_file.h"
 #include "support/sanitized.h"
+#include "xray/image_features.h"
 
 namespace ssm::xray {
 namespace {
@@ -105,6 +109,26 @@ TEST(XraySilhouetteFit, LeaveAllInFitRecoversTheShapeFromTwoViews) {
         "trial %d: RMS vertex error mean %.3f mm -> fitted %.3f mm; contour RMS %.3f -> "
         "%.3f px; %u evaluations\n",
         trial, before, after, report.start_rms, report.end_rms, report.evaluations);
+    // The picture of the fit: the target silhouette in gray, its contour green, the fitted
+    // silhouette's contour red (yellow where they agree), in build/xray-pictures/.
+    std::vector<SilhouetteView> fitted = targets;
+    ASSERT_EQ(project_silhouettes(m.view, {}, report.weights, fitted, diag), Status::kOk);
+    const std::string folder = std::string(SSM_BINARY_DIR) + "/xray-pictures";
+    ASSERT_EQ(std::system(("mkdir -p '" + folder + "'").c_str()), 0);
+    for (size_t v = 0; v < targets.size(); ++v) {
+      const size_t n = targets[v].mask.size();
+      std::vector<uint8_t> target_edge(n), fitted_edge(n), rgb(3 * n);
+      std::vector<float> gray(n);
+      for (size_t i = 0; i < n; ++i) gray[i] = 0.5f * targets[v].mask[i];
+      contour(targets[v].mask.data(), pixels, pixels, target_edge.data());
+      contour(fitted[v].mask.data(), pixels, pixels, fitted_edge.data());
+      overlay_picture(gray.data(), pixels, pixels, 1.0f, fitted_edge.data(), target_edge.data(),
+                      rgb.data());
+      const std::string path =
+          folder + "/li_trial" + std::to_string(trial) + "_view" + std::to_string(v) + ".png";
+      EXPECT_EQ(write_png_rgb8(path.c_str(), rgb.data(), pixels, pixels, diag), Status::kOk)
+          << diag.message();
+    }
     // The silhouettes are matched (from ~2 px RMS at the mean) and the shape moves towards
     // the truth. Two silhouettes do not pin every mode of the cap: trial 1 ends in a near-
     // ambiguity (modes 1 and 3 trade off at 0.26 px contour RMS, 3.0 mm from the truth).
