@@ -26,7 +26,8 @@
 //                       directions to the two supraorbital notches, projected onto the axial
 //                       plane (normal up): Anolik et al., J Craniofac Surg 2012;23:799, the
 //                       trigonocephaly index (normal 144.8 +- 8.5 deg, metopic 117.7 +- 9.0)
-// Modelling code (heap allowed).
+// The computation is the kernel's (cranio/head_indices.h, fixed memory); the functions here
+// give it heap scratch and return vectors: modelling code (heap allowed).
 #pragma once
 
 #include <cstdint>
@@ -34,50 +35,16 @@
 
 #include "core/diagnostics.h"
 #include "core/status.h"
+#include "cranio/head_indices.h"
 #include "geometry/vec3.h"
 #include "mesh/triangle_mesh.h"
 
 namespace ssm::cranio {
 
-// The library's 3-vector (geometry/vec3.h: +, -, scalar *, dot, cross, norm, unit).
-using Vec3 = geometry::Vec3d;
-
-struct BaseLandmarks {
-  Vec3 porion_left, porion_right, nasion, occiput;
-};
-
-struct HeadFrame {
-  Vec3 origin, lateral, forward, up;
-};
-
-// kInvalidArgument when the porions coincide or the nasion lies on the porion line; kNonFinite
-// for NaN/inf coordinates.
-Status head_frame(const BaseLandmarks& landmarks, HeadFrame* frame, Diagnostics& diag);
-
-struct SurfacePoint {
-  Vec3 position;
-  int64_t nearest_vertex = -1;  // the mesh vertex closest to `position`
-};
-
-struct Measurements {
-  HeadFrame frame;
-  double porion_width = 0;
-  double nasion_occiput = 0;
-  double vertex_height = 0;
-  double max_width = 0;
-  double max_length = 0;
-  double cephalic_index = 0;
-  double head_circumference = 0;
-  double cvai = 0;
-  double diagonal_left_front = 0;   // diagonal from left-front to right-back
-  double diagonal_right_front = 0;  // diagonal from right-front to left-back
-  double frontal_width = 0;
-  SurfacePoint vertex, euryon_left, euryon_right, glabella, opisthocranion;
-};
-
-// Measures `mesh` (an open neurocranium cap or a closed head). Errors: kInvalidArgument for an
-// empty mesh, bad indices or degenerate landmarks; kNotFound when the mid-sagittal section or the
-// closed circumference section does not exist (the message says which).
+// Measures `mesh` (an open neurocranium cap or a closed head) with the kernel's measure_head()
+// on heap scratch. Errors: kInvalidArgument for an empty mesh, bad indices or degenerate
+// landmarks; kNotFound when the mid-sagittal section or the closed circumference section does
+// not exist (the message says which).
 Status measure_head(MeshView mesh, const BaseLandmarks& landmarks, Measurements* out,
                     Diagnostics& diag);
 
@@ -94,9 +61,6 @@ Status plane_section(MeshView mesh, const Vec3& point, const Vec3& normal,
 // Diagonals and CVAI of a closed planar contour (the CVAI definition above): the chords through
 // `centre` along `axis` rotated by +-30 deg about `normal`. d_plus is the chord rotated by +30 deg
 // (right-handed about `normal`). kNotFound when a chord does not meet the contour on both sides.
-struct ContourDiagonals {
-  double d_plus = 0, d_minus = 0, cvai = 0;
-};
 Status contour_diagonals(const SectionPolyline& contour, const Vec3& centre, const Vec3& axis,
                          const Vec3& normal, double angle_degrees, ContourDiagonals* out,
                          Diagnostics& diag);

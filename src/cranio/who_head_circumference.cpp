@@ -5,6 +5,8 @@
 // published centile table when it is present.
 #include "cranio/who_head_circumference.h"
 
+#include <cmath>
+
 namespace ssm::cranio {
 
 // [sex][month - 1][centile]; sex 0 = female, 1 = male.
@@ -63,16 +65,37 @@ const double kWhoHeadCircumferenceCm[2][24][5] = {
     },
 };
 
+const char* who_band_name(WhoBand band) {
+  switch (band) {
+    case WhoBand::kBelowP3: return "below the 3rd centile";
+    case WhoBand::kP3ToP97: return "3rd-97th centile";
+    case WhoBand::kAboveP97: return "above the 97th centile";
+    case WhoBand::kUnknown: break;
+  }
+  return "unknown";
+}
+
 WhoComparison compare_with_who(double head_circumference_cm, int age_months, bool male) {
   const double* row = kWhoHeadCircumferenceCm[male ? 1 : 0][age_months - 1];
   WhoComparison out;
   out.p3_cm = row[0];
   out.p50_cm = row[2];
   out.p97_cm = row[4];
-  out.band = head_circumference_cm < row[0]   ? "below the 3rd centile"
-             : head_circumference_cm > row[4] ? "above the 97th centile"
-                                              : "3rd-97th centile";
+  out.code = head_circumference_cm < row[0]   ? WhoBand::kBelowP3
+             : head_circumference_cm > row[4] ? WhoBand::kAboveP97
+                                              : WhoBand::kP3ToP97;
+  out.band = who_band_name(out.code);
   return out;
+}
+
+WhoComparison who_band_for(double head_circumference_cm, int age_months, WhoSex sex) {
+  if (age_months < 1 || age_months > kWhoMonths || sex == WhoSex::kUnknown ||
+      !std::isfinite(head_circumference_cm)) {
+    WhoComparison unknown;
+    unknown.band = who_band_name(WhoBand::kUnknown);
+    return unknown;
+  }
+  return compare_with_who(head_circumference_cm, age_months, sex == WhoSex::kMale);
 }
 
 }  // namespace ssm::cranio
