@@ -99,6 +99,13 @@ inline constexpr size_t kFirstOutputSize = sizeof(T);
 // The plausibility fields (noise_sd_mm on) were appended to the first layout.
 template <>
 inline constexpr size_t kFirstOutputSize<ssm_fit_result> = offsetof(ssm_fit_result, noise_sd_mm);
+// The head indices (head_circumference_bone_mm on) were appended to both template results.
+template <>
+inline constexpr size_t kFirstOutputSize<ssm_template_result> =
+    offsetof(ssm_template_result, head_circumference_bone_mm);
+template <>
+inline constexpr size_t kFirstOutputSize<ssm_template_set_result> =
+    offsetof(ssm_template_set_result, head_circumference_bone_mm);
 
 template <typename T>
 ssm_status check_output_size(const ssm_context* context, const T* out, const char* function,

@@ -11,8 +11,10 @@
 #include "abi/abi_handles.h"
 #include "abi/abi_internal.h"
 #include "cranio/measurement_registry.h"
+#include "cranio/who_head_circumference.h"
 #include "fit/measurement_fit.h"
 #include "fit/surface_fitter.h"
+#include "fit/template_readouts.h"
 #include "model/model_file.h"
 #include "model/shape_model.h"
 
@@ -29,6 +31,9 @@ struct ssm_model {
   // fitter_error says why (reported by ssm_template_from_measurements).
   ssm::fit::MeasurementFitter fitter;
   ssm::Diagnostics fitter_error;
+  // The template's clinical read-outs (head indices, WHO band): its vertices and the plane
+  // sections' scratch, reserved with the fitter for models it accepts that have triangles.
+  ssm::fit::TemplateReadouter readouter;
   // Scan -> template; ready for models with triangles opened with a fit capacity. When not,
   // surface_fitter_error says why (reported by ssm_fit_surface).
   ssm::fit::SurfaceFitter surface_fitter;
@@ -62,6 +67,9 @@ ssm_status open_view(const ssm_context* context, const void* data, size_t size,
 size_t arena_bytes_for(const ModelView& view, const ssm_model_open_options& options) {
   return sizeof(ssm_model) + alignof(ssm_model) + ssm::model::Projector::workspace_bytes(view) +
          ssm::fit::MeasurementFitter::workspace_bytes(view) +
+         (ssm::fit::MeasurementFitter::workspace_bytes(view) == 0
+              ? 0
+              : ssm::fit::TemplateReadouter::workspace_bytes(view)) +
          ssm::fit::SurfaceFitter::workspace_bytes(view, options.max_fit_points,
                                                   options.max_fit_triangles);
 }
@@ -222,6 +230,19 @@ SSM_API ssm_status ssm_model_open_with_options(ssm_context* context_handle, cons
                 "%s: the context arena has %zu bytes free; this model needs %zu (see "
                 "ssm_model_memory_required)",
                 kFunction, available, arena_bytes_for(view, resolved));
+  }
+  // The read-outs: for a model the fitter accepts; one without triangles gets none (its
+  // results say indices_measured 0).
+  if (fitter == Status::kOk) {
+    ssm::Diagnostics readouts_error;
+    const Status readouter = model->readouter.init(view, arena, readouts_error);
+    if (readouter == Status::kOutOfMemory) {
+      arena.reset(begin);
+      return fail(context, readouter,
+                  "%s: the context arena has %zu bytes free; this model needs %zu (see "
+                  "ssm_model_memory_required)",
+                  kFunction, available, arena_bytes_for(view, resolved));
+    }
   }
   // Likewise models without triangles, or opened without fit capacity: only ssm_fit_surface
   // needs the surface fitter.
@@ -661,10 +682,78 @@ SSM_API ssm_status ssm_template_options_default(ssm_template_options* options) {
   options->tolerance = defaults.tolerance;
   options->max_residual_mm = defaults.max_residual_mm;
   options->max_mahalanobis = defaults.max_mahalanobis;
+  options->age_months = -1;
+  options->sex = SSM_SEX_UNKNOWN;
   return SSM_OK;
 }
 
 namespace {
+
+static_assert(SSM_SEX_FEMALE == static_cast<uint32_t>(ssm::cranio::WhoSex::kFemale) &&
+              SSM_SEX_MALE == static_cast<uint32_t>(ssm::cranio::WhoSex::kMale) &&
+              SSM_SEX_UNKNOWN == static_cast<uint32_t>(ssm::cranio::WhoSex::kUnknown));
+static_assert(SSM_WHO_BAND_UNKNOWN == static_cast<int>(ssm::cranio::WhoBand::kUnknown) &&
+              SSM_WHO_BAND_BELOW_P3 == static_cast<int>(ssm::cranio::WhoBand::kBelowP3) &&
+              SSM_WHO_BAND_P3_TO_P97 == static_cast<int>(ssm::cranio::WhoBand::kP3ToP97) &&
+              SSM_WHO_BAND_ABOVE_P97 == static_cast<int>(ssm::cranio::WhoBand::kAboveP97));
+
+// The WHO inputs of both template calls: an age the table has and a sex, or neither.
+ssm_status check_who_options(const ssm_context* context, const char* function,
+                             const char* options_name, int32_t age_months, uint32_t sex) {
+  if (age_months != -1 && (age_months < 1 || age_months > ssm::cranio::kWhoMonths)) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: %s.age_months is %d (the WHO table covers whole months 1..%d; -1: unknown)",
+                function, options_name, age_months, ssm::cranio::kWhoMonths);
+  }
+  if (sex > SSM_SEX_MALE) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: %s.sex is %u (SSM_SEX_UNKNOWN 0, SSM_SEX_FEMALE 1 or SSM_SEX_MALE 2)",
+                function, options_name, sex);
+  }
+  if ((age_months == -1) != (sex == SSM_SEX_UNKNOWN)) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: %s.age_months (%d) and .sex (%u) go together: give both or neither", function,
+                options_name, age_months, sex);
+  }
+  return SSM_OK;
+}
+
+// The head indices and WHO band of the solved template (fit/template_readouts.h) into either
+// template result: its vertices into the read-outs' own memory, then their one computation.
+// Leaves indices_measured 0 when the model has no read-outs or the template's sections do not
+// give them. (C++ linkage: the entry points around it are extern "C".)
+extern "C++" template <typename Result>
+void fill_head_indices(ssm_model* model, double soft_tissue_mm, int32_t age_months, uint32_t sex,
+                       Result* filled) {
+  if (!model->readouter.ready()) {
+    return;
+  }
+  ssm::Diagnostics diag;
+  if (model->fitter.vertices(model->readouter.instance(), diag) != Status::kOk) {
+    return;
+  }
+  ssm::fit::ReadoutOptions options;
+  options.soft_tissue_mm = soft_tissue_mm;
+  options.age_months = age_months;
+  options.sex = static_cast<ssm::cranio::WhoSex>(sex);
+  ssm::fit::TemplateReadouts readouts;
+  if (model->readouter.compute(model->readouter.instance(), options, &readouts, diag) !=
+          Status::kOk ||
+      !readouts.measured) {
+    return;
+  }
+  filled->head_circumference_bone_mm = readouts.head_circumference_bone_mm;
+  filled->head_circumference_skin_mm = readouts.head_circumference_skin_mm;
+  filled->cvai_percent = readouts.cvai;
+  filled->max_width_mm = readouts.max_width_mm;
+  filled->max_length_mm = readouts.max_length_mm;
+  filled->indices_cephalic_index = readouts.cephalic_index;
+  filled->who_p3_mm = 10 * readouts.who.p3_cm;
+  filled->who_p50_mm = 10 * readouts.who.p50_cm;
+  filled->who_p97_mm = 10 * readouts.who.p97_cm;
+  filled->who_band = static_cast<int32_t>(readouts.who.code);
+  filled->indices_measured = 1;
+}
 
 // The caller's arrays of both template calls against the model's sizes.
 ssm_status check_template_buffers(const ssm_context* context, const char* function,
@@ -758,6 +847,11 @@ SSM_API ssm_status ssm_template_from_measurements(
   if (flag != SSM_OK) {
     return flag;
   }
+  const ssm_status who = check_who_options(context, kFunction, "ssm_template_options",
+                                           resolved.age_months, resolved.sex);
+  if (who != SSM_OK) {
+    return who;
+  }
   ssm::fit::MeasurementOptions fit_options;
   for (int c = 0; c < SSM_CONTACT_COUNT; ++c)
     fit_options.soft_tissue_mm[c] = resolved.soft_tissue_mm[c];
@@ -791,6 +885,15 @@ SSM_API ssm_status ssm_template_from_measurements(
     filled.vertex_id = report.vertex_id;
     filled.iterations = report.iterations;
     filled.converged = report.converged ? 1u : 0u;
+    if (result == Status::kOk) {
+      // The skin-level circumference with the mean soft tissue of the five contacts, as the
+      // ssmkit template command reports it.
+      double tissue = 0;
+      for (int c = 0; c < SSM_CONTACT_COUNT; ++c) {
+        tissue += fit_options.soft_tissue_mm[c] / ssm::fit::kContactCount;
+      }
+      fill_head_indices(model, tissue, resolved.age_months, resolved.sex, &filled);
+    }
     ssm::abi::write_output(out_result, filled);
   }
   if (result != Status::kOk) {
@@ -878,6 +981,8 @@ SSM_API ssm_status ssm_template_set_options_default(ssm_template_set_options* op
   options->max_residual_mm = defaults.max_residual_mm;
   options->max_mahalanobis = defaults.max_mahalanobis;
   options->head_frame = 0;
+  options->age_months = -1;
+  options->sex = SSM_SEX_UNKNOWN;
   return SSM_OK;
 }
 
@@ -938,6 +1043,11 @@ SSM_API ssm_status ssm_template_from_measurement_set(
       return flag;
     }
   }
+  const ssm_status who = check_who_options(context, kFunction, "ssm_template_set_options",
+                                           resolved.age_months, resolved.sex);
+  if (who != SSM_OK) {
+    return who;
+  }
   ssm::fit::MeasurementSetOptions fit_options;
   fit_options.soft_tissue_mm = resolved.soft_tissue_mm;
   fit_options.estimate_scale = resolved.estimate_scale != 0;
@@ -984,6 +1094,10 @@ SSM_API ssm_status ssm_template_from_measurement_set(
     filled.mahalanobis = report.mahalanobis;
     filled.iterations = report.iterations;
     filled.converged = report.converged ? 1u : 0u;
+    if (result == Status::kOk) {
+      fill_head_indices(model, fit_options.soft_tissue_mm, resolved.age_months, resolved.sex,
+                        &filled);
+    }
     ssm::abi::write_output(out_result, filled);
   }
   if (result != Status::kOk) {

@@ -616,6 +616,31 @@ SSM_API ssm_status ssm_model_project(ssm_model* model, const float* points,
 
 /* ---- The cranial template: measurements -> the most plausible healthy shape --------------- */
 
+/* The child's sex, for the WHO head-circumference band (ssm_template_options.sex). */
+#define SSM_SEX_UNKNOWN 0u
+#define SSM_SEX_FEMALE 1u
+#define SSM_SEX_MALE 2u
+
+/* The band of the template's skin-level head circumference among the WHO 2006 head
+ * circumference-for-age centiles (the who_band field of both template results). */
+#define SSM_WHO_BAND_UNKNOWN 0   /* no age and sex given, or the head indices were not measured */
+#define SSM_WHO_BAND_BELOW_P3 1  /* below the 3rd centile */
+#define SSM_WHO_BAND_P3_TO_P97 2 /* 3rd to 97th centile (both included) */
+#define SSM_WHO_BAND_ABOVE_P97 3 /* above the 97th centile */
+
+/* The head indices both template results append (their definitions, on the template's mesh,
+ * from its exact landmark surface points porion_left, porion_right, nasion, occiput; the model
+ * frame, mm): the head frame of those landmarks (origin the porion midpoint, lateral towards
+ * porion_left, up the normal of the porion-nasion plane, forward = up x lateral); max_width the
+ * distance of the two mesh vertices extreme along lateral (euryons); on the mid-sagittal
+ * section (the plane through the origin normal to lateral) the glabella, its most anterior
+ * point, and the opisthocranion, the point farthest from it: max_length their distance;
+ * the head circumference the perimeter of the closed section through glabella and
+ * opisthocranion that contains lateral; on it the two diagonals through the midpoint of
+ * glabella-opisthocranion at +-30 deg from that line, CVAI = 100 |d1 - d2| / max(d1, d2).
+ * Computed in the model's memory reserved at open (the call still allocates nothing); a model
+ * without triangles or without a closed circumference section leaves indices_measured 0. */
+
 /* The three caliper measurements (thesis Sec. 6.4), in this order, at the skin in mm:
  * width between the entries of both auditory canals (porion to porion), nasion to occiput,
  * and the height of the vertex above the midpoint of the line between the auditory canals. */
@@ -639,6 +664,10 @@ typedef struct ssm_template_options {
   double tolerance;             /* relative objective decrease to stop at (default 1e-9) */
   double max_residual_mm;       /* a measurement missed by more: IMPLAUSIBLE (default 2) */
   double max_mahalanobis;       /* shape weights further from the mean: IMPLAUSIBLE (default 5) */
+  /* Appended (ABI 1.x, older callers' smaller struct_size gets these defaults): for the WHO band
+   * of the template's head circumference. Both or neither: */
+  int32_t age_months;           /* whole months 1..24 (the WHO table), or -1 unknown (default) */
+  uint32_t sex;                 /* SSM_SEX_UNKNOWN (default), SSM_SEX_FEMALE, SSM_SEX_MALE */
 } ssm_template_options;
 
 /* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT.
@@ -656,6 +685,21 @@ typedef struct ssm_template_result {
   uint32_t vertex_id;                         /* the template vertex that is the vertex */
   uint32_t iterations;
   uint32_t converged;
+  /* Appended (ABI 1.x; a caller of the first layout gets the fields above): the head
+   * indices (definitions above SSM_MEASUREMENT_COUNT), bone level unless named skin. */
+  double head_circumference_bone_mm;
+  double head_circumference_skin_mm; /* bone + 2 pi x the mean of soft_tissue_mm: the tape's */
+  double cvai_percent;               /* cranial vault asymmetry index, % */
+  double max_width_mm;               /* euryon to euryon */
+  double max_length_mm;              /* glabella to opisthocranion */
+  double indices_cephalic_index;     /* 100 max_width_mm / max_length_mm */
+  /* The WHO 2006 head circumference-for-age centiles for the options' age and sex, mm (0 when
+   * who_band is SSM_WHO_BAND_UNKNOWN), and the band of head_circumference_skin_mm. */
+  double who_p3_mm;
+  double who_p50_mm;
+  double who_p97_mm;
+  uint32_t indices_measured;         /* 1: the fields above hold values; 0: not measurable */
+  int32_t who_band;                  /* SSM_WHO_BAND_* */
 } ssm_template_result;
 
 /* The most plausible shape under the model with the given measurements: the weights b and
@@ -670,9 +714,11 @@ typedef struct ssm_template_result {
  * has - the message names the measurement and the range), INVALID_ARGUMENT (an option not
  * finite or out of range, named: soft_tissue_mm in [0, 30), measurement_sd_mm in (0, 100],
  * log_scale_sd in [0, 10], tolerance in [0, 0.5], max_residual_mm and max_mahalanobis in
- * (0, 1000], 0 <= min_mm < max_mm <= 1e4, max_iterations >= 1, estimate_scale 0 or 1),
+ * (0, 1000], 0 <= min_mm < max_mm <= 1e4, max_iterations >= 1, estimate_scale 0 or 1,
+ * age_months -1 or 1..24 and sex one of SSM_SEX_*, both given or neither),
  * BUFFER_TOO_SMALL, NOT_CONVERGED, VERSION_MISMATCH (struct sizes). On error no output buffer
- * is written except out_result. Not thread-safe for the same model (it uses the model's
+ * is written except out_result. out_result's head indices (above) are of the template, also
+ * when out_vertices is NULL. Not thread-safe for the same model (it uses the model's
  * workspace). May allocate: no. */
 SSM_API ssm_status ssm_template_from_measurements(ssm_model* model,
                                                   const double measurements_mm[SSM_MEASUREMENT_COUNT],
@@ -761,6 +807,9 @@ typedef struct ssm_template_set_options {
                                lateral, forward, up from the porion midpoint); 0: the model
                                frame (default). out_sd is the model frame's either way
                                (the frame's own uncertainty is not in it). */
+  /* Appended (ABI 1.x): as in ssm_template_options, both or neither. */
+  int32_t age_months;       /* whole months 1..24, or -1 unknown (default) */
+  uint32_t sex;             /* SSM_SEX_UNKNOWN (default), SSM_SEX_FEMALE, SSM_SEX_MALE */
 } ssm_template_set_options;
 
 /* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT.
@@ -788,6 +837,21 @@ typedef struct ssm_template_set_result {
   double mahalanobis;
   uint32_t iterations;
   uint32_t converged;
+  /* Appended (ABI 1.x; a caller of the first layout gets the fields above): the head
+   * indices (definitions above SSM_MEASUREMENT_COUNT), bone level unless named skin. */
+  double head_circumference_bone_mm;
+  double head_circumference_skin_mm; /* bone + 2 pi x soft_tissue_mm: the tape's */
+  double cvai_percent;               /* cranial vault asymmetry index, % */
+  double max_width_mm;               /* euryon to euryon */
+  double max_length_mm;              /* glabella to opisthocranion */
+  double indices_cephalic_index;     /* 100 max_width_mm / max_length_mm */
+  /* The WHO 2006 head circumference-for-age centiles for the options' age and sex, mm (0 when
+   * who_band is SSM_WHO_BAND_UNKNOWN), and the band of head_circumference_skin_mm. */
+  double who_p3_mm;
+  double who_p50_mm;
+  double who_p97_mm;
+  uint32_t indices_measured;         /* 1: the fields above hold values; 0: not measurable */
+  int32_t who_band;                  /* SSM_WHO_BAND_* */
 } ssm_template_set_result;
 
 /* The most plausible shape with any two or more distinct registry measurements: as

@@ -4,7 +4,8 @@
 // beyond alone; below the first layout it refuses with VERSION_MISMATCH and writes nothing.
 // Checked for every output struct of the ABI, with a caller compiled against a newer, larger
 // header (struct_size = sizeof + 64), one compiled against the first layout (for the structs
-// that have grown since: ssm_fit_result) and one that gives a size cutting the first layout.
+// that have grown since: ssm_fit_result and both template results) and one that gives a size
+// cutting the first layout.
 #include <gtest/gtest.h>
 
 #include <cstddef>
@@ -158,7 +159,7 @@ TEST(AbiStructSize, EveryOutputStructTakesANewerCallersSizeAndRefusesACutOne) {
         return ssm_template_from_measurements(model, skin, nullptr, weights.data(), d, nullptr, 0,
                                               nullptr, 0, out);
       },
-      context);
+      context, offsetof(ssm_template_result, head_circumference_bone_mm));
   const ssm_measurement_value readings[2] = {{SSM_MEASUREMENT_HEAD_LENGTH, 150, 0},
                                              {SSM_MEASUREMENT_HEAD_BREADTH, 125, 0}};
   expect_output_struct_grows<ssm_template_set_result>(
@@ -167,7 +168,7 @@ TEST(AbiStructSize, EveryOutputStructTakesANewerCallersSizeAndRefusesACutOne) {
         return ssm_template_from_measurement_set(model, readings, 2, nullptr, weights.data(), d,
                                                  nullptr, 0, nullptr, 0, out);
       },
-      context);
+      context, offsetof(ssm_template_set_result, head_circumference_bone_mm));
   expect_output_struct_grows<ssm_measurement_info>(
       "ssm_measurement_describe",
       [&](ssm_measurement_info* out) {

@@ -62,6 +62,7 @@ TEST(TemplateAbi, TemplateInFixedMemoryWithoutAllocation) {
     EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();
   }
   EXPECT_EQ(result.converged, 1u);
+  EXPECT_EQ(result.indices_measured, 1u) << "the counted calls included the head indices";
   for (int i = 0; i < SSM_MEASUREMENT_COUNT; ++i) {
     EXPECT_NEAR(result.residual_mm[i], 0.0, 0.05);
     EXPECT_DOUBLE_EQ(result.bone_mm[i], skin[i] - (i == 2 ? 3.0 : 6.0));
@@ -173,6 +174,7 @@ TEST(TemplateAbi, MeasurementSetInFixedMemoryWithTheHeadFrame) {
   }
   EXPECT_EQ(result.converged, 1u);
   EXPECT_EQ(result.count, 3u);
+  EXPECT_EQ(result.indices_measured, 1u) << "the counted calls included the head indices";
   ssm_template_result three;
   three.struct_size = sizeof three;
   std::vector<float> weights_three(d), vertices_three(3 * m);

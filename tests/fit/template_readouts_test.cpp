@@ -27,7 +27,9 @@ TEST(TemplateReadouts, MatchTheModelsLandmarksTheRegistryAndTheEllipse) {
   const TriangleMesh mesh = mean_mesh(head.view);
   TemplateReadouts r;
   Diagnostics diag;
-  ASSERT_EQ(template_readouts(head.view, mesh, 2.0, &r, diag), Status::kOk) << diag.message();
+  ReadoutOptions options;
+  options.soft_tissue_mm = 2.0;
+  ASSERT_EQ(template_readouts(head.view, mesh, options, &r, diag), Status::kOk) << diag.message();
   cranio::RegistryLandmarks lm;
   double* rows[4] = {lm.porion_left, lm.porion_right, lm.nasion, lm.occiput};
   for (int l = 0; l < 4; ++l) {
@@ -61,7 +63,8 @@ TEST(TemplateReadouts, AMissingLandmarkIsNamed) {
   const testing::HeadModel head = testing::head_model(false);
   TemplateReadouts r;
   Diagnostics diag;
-  EXPECT_EQ(template_readouts(head.view, mean_mesh(head.view), 0, &r, diag), Status::kNotFound);
+  EXPECT_EQ(template_readouts(head.view, mean_mesh(head.view), ReadoutOptions{}, &r, diag),
+            Status::kNotFound);
   EXPECT_NE(std::string(diag.message()).find("porion_left"), std::string::npos) << diag.message();
 }
 

@@ -14,7 +14,6 @@
 #include "core/diagnostics.h"
 #include "core/file_io.h"
 #include "cranio/measurements.h"
-#include "cranio/who_head_circumference.h"
 #include "fit/template_readouts.h"
 #include "geometry/vec3.h"
 #include "json_text.h"
@@ -185,9 +184,15 @@ bool describe_template(const ssm::model::ModelView& view, TemplateResult* result
   double tissue = 0;
   for (double t : result->options.soft_tissue_mm) tissue += t / ssm::fit::kContactCount;
   if (result->from_set) tissue = result->set_options.soft_tissue_mm;
+  ssm::fit::ReadoutOptions readout_options;
+  readout_options.soft_tissue_mm = tissue;
+  readout_options.age_months = result->age_months;
+  readout_options.sex = result->sex == 'M'   ? ssm::cranio::WhoSex::kMale
+                        : result->sex == 'F' ? ssm::cranio::WhoSex::kFemale
+                                             : ssm::cranio::WhoSex::kUnknown;
   ssm::fit::TemplateReadouts readouts;
   ssm::Diagnostics diag;
-  if (ssm::fit::template_readouts(view, result->mesh, tissue, &readouts, diag) !=
+  if (ssm::fit::template_readouts(view, result->mesh, readout_options, &readouts, diag) !=
       ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit template: %s\n", diag.message());
     return false;
@@ -216,13 +221,12 @@ bool describe_template(const ssm::model::ModelView& view, TemplateResult* result
   result->cvai = readouts.cvai;
   result->max_width_mm = readouts.max_width_mm;
   result->max_length_mm = readouts.max_length_mm;
-  if (result->measured && result->age_months >= 1) {
-    const ssm::cranio::WhoComparison who = ssm::cranio::compare_with_who(
-        result->head_circumference_skin_mm / 10, result->age_months, result->sex == 'M');
-    result->who_p3_cm = who.p3_cm;
-    result->who_p50_cm = who.p50_cm;
-    result->who_p97_cm = who.p97_cm;
-    result->who_band = who.band;
+  // The WHO 2006 band of the skin-level circumference (the read-outs' own comparison).
+  if (readouts.who.code != ssm::cranio::WhoBand::kUnknown) {
+    result->who_p3_cm = readouts.who.p3_cm;
+    result->who_p50_cm = readouts.who.p50_cm;
+    result->who_p97_cm = readouts.who.p97_cm;
+    result->who_band = readouts.who.band;
   }
   // The files are written in the head frame (unless --frame model).
   if (result->head_frame_output) ssm::cranio::to_head_frame(frame, result->mesh.positions);
