@@ -697,6 +697,18 @@ lib.ssm_model_project.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_float
                                   ctypes.POINTER(ProjectOptions), ctypes.POINTER(ctypes.c_float),
                                   ctypes.c_size_t, ctypes.POINTER(Projection)]
 
+# The child's sex for the WHO head-circumference band, and the bands (SSM_SEX_*, SSM_WHO_BAND_*).
+SEX_UNKNOWN = 0
+SEX_FEMALE = 1
+SEX_MALE = 2
+WHO_BAND_UNKNOWN = 0
+WHO_BAND_BELOW_P3 = 1
+WHO_BAND_P3_TO_P97 = 2
+WHO_BAND_ABOVE_P97 = 3
+WHO_BAND_NAMES = {WHO_BAND_UNKNOWN: "unknown", WHO_BAND_BELOW_P3: "below the 3rd centile",
+                  WHO_BAND_P3_TO_P97: "3rd-97th centile",
+                  WHO_BAND_ABOVE_P97: "above the 97th centile"}
+
 MEASUREMENT_COUNT = 3  # porion width, nasion-occiput, vertex height
 CONTACT_COUNT = 5      # porion_left, porion_right, nasion, occiput, vertex
 
@@ -714,6 +726,9 @@ class TemplateOptions(ctypes.Structure):
         ("tolerance", ctypes.c_double),
         ("max_residual_mm", ctypes.c_double),
         ("max_mahalanobis", ctypes.c_double),
+        # Appended: for the WHO band, both or neither (SEX_*; age -1 unknown, else 1..24).
+        ("age_months", ctypes.c_int32),
+        ("sex", ctypes.c_uint32),
     ]
 
 
@@ -729,6 +744,18 @@ class TemplateResult(ctypes.Structure):
         ("vertex_id", ctypes.c_uint32),
         ("iterations", ctypes.c_uint32),
         ("converged", ctypes.c_uint32),
+        # Appended: the head indices of the template and its WHO 2006 band (ssm.h).
+        ("head_circumference_bone_mm", ctypes.c_double),
+        ("head_circumference_skin_mm", ctypes.c_double),
+        ("cvai_percent", ctypes.c_double),
+        ("max_width_mm", ctypes.c_double),
+        ("max_length_mm", ctypes.c_double),
+        ("indices_cephalic_index", ctypes.c_double),
+        ("who_p3_mm", ctypes.c_double),
+        ("who_p50_mm", ctypes.c_double),
+        ("who_p97_mm", ctypes.c_double),
+        ("indices_measured", ctypes.c_uint32),
+        ("who_band", ctypes.c_int32),
     ]
 
 
@@ -794,6 +821,8 @@ class TemplateSetOptions(ctypes.Structure):
         ("max_residual_mm", ctypes.c_double),
         ("max_mahalanobis", ctypes.c_double),
         ("head_frame", ctypes.c_uint32),
+        ("age_months", ctypes.c_int32),
+        ("sex", ctypes.c_uint32),
     ]
 
 
@@ -815,6 +844,18 @@ class TemplateSetResult(ctypes.Structure):
         ("mahalanobis", ctypes.c_double),
         ("iterations", ctypes.c_uint32),
         ("converged", ctypes.c_uint32),
+        # Appended: the head indices of the template and its WHO 2006 band (ssm.h).
+        ("head_circumference_bone_mm", ctypes.c_double),
+        ("head_circumference_skin_mm", ctypes.c_double),
+        ("cvai_percent", ctypes.c_double),
+        ("max_width_mm", ctypes.c_double),
+        ("max_length_mm", ctypes.c_double),
+        ("indices_cephalic_index", ctypes.c_double),
+        ("who_p3_mm", ctypes.c_double),
+        ("who_p50_mm", ctypes.c_double),
+        ("who_p97_mm", ctypes.c_double),
+        ("indices_measured", ctypes.c_uint32),
+        ("who_band", ctypes.c_int32),
     ]
 
 

@@ -76,6 +76,9 @@ void usage(FILE* out) {
       "  --template-out FILE  the template mesh, binary STL (default template.stl;\n"
       "                     scan-template.stl in scan mode)\n"
       "  --audit FILE       append-only JSON-lines audit log (default ssm-host-audit.jsonl)\n"
+      "  --age-months N, --sex F|M  the child's age (whole months 1..24) and sex: the\n"
+      "                     report gives the template's head circumference against the\n"
+      "                     WHO 2006 centiles (both or neither)\n"
       "  --tolerance MM     agreement tolerance (default 1)\n"
       "  --readings N       agreeing readings per measurement (default 2, at least 2)\n"
       "  --timeout-ms N     wait per reading (default 60000; 10000 with --script)\n"
@@ -199,6 +202,16 @@ int main(int argc, char** argv) {
       start = comma + 1;
     }
   });
+  parser.whole("--age-months", 1, 24, &options.age_months);
+  parser.custom("--sex", [&](const char* text, std::string* error) {
+    const std::string sex = text;
+    if (sex != "F" && sex != "M") {
+      *error = "--sex '" + sex + "': expected F or M";
+      return false;
+    }
+    options.sex = sex[0];
+    return true;
+  });
   parser.custom("--frame", [&](const char* text, std::string* error) {
     const std::string frame = text;
     if (frame != "head" && frame != "model") {
@@ -255,6 +268,10 @@ int main(int argc, char** argv) {
     options.reconnect_timeout_ms = 10000;
   }
 
+  if ((options.age_months >= 0) != (options.sex != 0)) {
+    std::fprintf(stderr, "ssm-host: --age-months and --sex go together\n");
+    return kExitUsage;
+  }
   if (no_template && model_set) {
     std::fprintf(stderr, "ssm-host: --no-template and --model exclude each other\n");
     return kExitUsage;
@@ -269,6 +286,12 @@ int main(int argc, char** argv) {
     options.model_path = found;
   }
   const bool scanning = scan_mode || !scan_import.empty();
+  if (scanning && options.age_months >= 0) {
+    std::fprintf(stderr,
+                 "ssm-host: --age-months and --sex are for the measurement session (the scan "
+                 "fit reports no head indices)\n");
+    return kExitUsage;
+  }
   if (!scanning && !scan_options.fit.roi.empty()) {
     std::fprintf(stderr, "ssm-host: --roi is for scan mode (--scan, --scan-import)\n");
     return kExitUsage;

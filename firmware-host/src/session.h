@@ -68,6 +68,10 @@ struct SessionOptions {
   // The template STL in the head frame of its landmarks (origin the porion midpoint, x lateral,
   // y forward, z up; default) or in the model frame (--frame model).
   bool head_frame = true;
+  // For the WHO 2006 head-circumference band of the template (--age-months, --sex): whole
+  // months 1..24 and 'F' or 'M', both or neither (-1 and 0: not given).
+  int age_months = -1;
+  char sex = 0;
 };
 
 struct AcceptedMeasurement {

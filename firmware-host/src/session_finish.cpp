@@ -11,6 +11,15 @@
 namespace ssmhost {
 namespace {
 
+const char* who_band_name(int32_t band) {
+  switch (band) {
+    case SSM_WHO_BAND_BELOW_P3: return "below the 3rd centile";
+    case SSM_WHO_BAND_P3_TO_P97: return "3rd-97th centile";
+    case SSM_WHO_BAND_ABOVE_P97: return "above the 97th centile";
+    default: return "unknown";
+  }
+}
+
 struct TemplateOutcome {
   bool computed = false;
   ssm_template_set_result result{};
@@ -38,6 +47,10 @@ ssm_status compute_template(const SessionOptions& options, const SessionResult& 
   ssm_template_set_options to;
   (void)ssm_template_set_options_default(&to);
   to.head_frame = options.head_frame ? 1u : 0u;
+  to.age_months = options.age_months;
+  to.sex = options.sex == 'F'   ? SSM_SEX_FEMALE
+           : options.sex == 'M' ? SSM_SEX_MALE
+                                : SSM_SEX_UNKNOWN;
   out->result.struct_size = sizeof out->result;
   s = ssm_template_from_measurement_set(km.model(), values.data(), values.size(), &to,
                                         weights.data(), weights.size(), vertices.data(),
@@ -72,6 +85,26 @@ std::string landmarks_json(const double p[12]) {
   std::string json = "{";
   for (int l = 0; l < 4; ++l) {
     json += std::string(l ? ", " : "") + json_string(names[l]) + ": " + json_array(p + 3 * l, 3);
+  }
+  return json + "}";
+}
+
+// The template's head indices and WHO band (the kernel's read-outs, ssm.h), or null when the
+// template's sections do not give them.
+std::string head_json(const ssm_template_set_result& r) {
+  if (r.indices_measured == 0) return "null";
+  std::string json =
+      "{\"head_circumference_bone_mm\": " + json_number(r.head_circumference_bone_mm) +
+      ", \"head_circumference_skin_mm\": " + json_number(r.head_circumference_skin_mm) +
+      ", \"cephalic_index\": " + json_number(r.indices_cephalic_index) +
+      ", \"cvai_percent\": " + json_number(r.cvai_percent) +
+      ", \"max_width_mm\": " + json_number(r.max_width_mm) +
+      ", \"max_length_mm\": " + json_number(r.max_length_mm);
+  if (r.who_band != SSM_WHO_BAND_UNKNOWN) {
+    json += ", \"who_2006\": {\"p3_mm\": " + json_number(r.who_p3_mm) +
+            ", \"p50_mm\": " + json_number(r.who_p50_mm) +
+            ", \"p97_mm\": " + json_number(r.who_p97_mm) +
+            ", \"band\": " + json_string(who_band_name(r.who_band)) + "}";
   }
   return json + "}";
 }
@@ -184,7 +217,8 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
             ", \"converged\": " + std::to_string(r.converged) +
             ",\n    \"frame\": " + json_string(frame) +
             ", \"landmarks_mm\": " + landmarks_json(landmarks) +
-            ",\n    \"head_frame_in_model_frame\": " + frame_json(r.head_frame) + "},\n";
+            ",\n    \"head_frame_in_model_frame\": " + frame_json(r.head_frame) +
+            ",\n    \"head\": " + head_json(r) + "},\n";
   } else {
     json += "null,\n  \"template_status\": " + json_string(template_note) + ",\n";
   }
@@ -202,6 +236,13 @@ ssm_status finish_session(const SessionOptions& options, const SessionResult& re
                          : template_status != SSM_OK ? std::string("none (refused)")
                                                      : std::string("none (--no-template)"));
   if (outcome.computed) line.field("frame", frame);
+  if (outcome.computed && outcome.result.indices_measured != 0) {
+    const ssm_template_set_result& r = outcome.result;
+    line.field("head_circumference_skin_mm", r.head_circumference_skin_mm)
+        .field("cvai_percent", r.cvai_percent)
+        .field("cephalic_index", r.indices_cephalic_index);
+    if (r.who_band != SSM_WHO_BAND_UNKNOWN) line.field("who_band", who_band_name(r.who_band));
+  }
   Error log_error;
   const ssm_status logged = audit->append(line, &log_error);
   if (s != SSM_OK) return s;

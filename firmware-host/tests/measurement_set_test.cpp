@@ -557,6 +557,79 @@ TEST(SsmHostProgram, DefaultSessionWritesTheHeadFrame) {
   EXPECT_NE(report.find("\"frame\": \"head\""), std::string::npos) << report;
 }
 
+// A number in a JSON text: the value after "key": (searched from `from`); NAN when absent.
+double json_number_after(const std::string& json, const std::string& key, size_t from = 0) {
+  const size_t at = json.find("\"" + key + "\": ", from);
+  return at == std::string::npos ? NAN : std::atof(json.c_str() + at + key.size() + 4);
+}
+
+// With --age-months and --sex the report carries the template's head indices and WHO band (the
+// kernel's read-outs through ssm_template_set_result), the audit log its summary; they are
+// `ssmkit template`'s numbers for the same readings and SDs (the same computation, bit for bit).
+TEST(SsmHostProgram, ReportsTheHeadIndicesAndTheWhoBand) {
+  TempDir dir;
+  {
+    std::ofstream s(dir.path + "/script.txt");
+    s << "95\n95.4\n114\n114.3\n111\n111.2\n";
+  }
+  ASSERT_EQ(
+      std::system((std::string(SSM_HOST_BIN) + " --age-months 6 --sex F --script " + dir.path +
+                   "/script.txt --template-out " + dir.path + "/t.stl --out " + dir.path +
+                   "/m.json --audit " + dir.path + "/a.jsonl 2>" + dir.path + "/err.txt >/dev/null")
+                      .c_str()),
+      0)
+      << read_all(dir.path + "/err.txt");
+  const std::string report = read_all(dir.path + "/m.json");
+  const size_t head = report.find("\"head\": {\"head_circumference_bone_mm\": ");
+  ASSERT_NE(head, std::string::npos) << report;
+  char values[256];
+  std::snprintf(values, sizeof values,
+                " template --measure porion_width=%.17g:0.25 --measure nasion_occiput=%.17g:0.25 "
+                "--measure vertex_height=%.17g:0.25 --age-months 6 --sex F",
+                (95 + 95.4) / 2, (114 + 114.3) / 2, (111 + 111.2) / 2);
+  ASSERT_EQ(std::system((std::string(SSM_HOST_SSMKIT) + values + " --out " + dir.path +
+                         "/k.stl --report " + dir.path + "/k.json >/dev/null")
+                            .c_str()),
+            0);
+  const std::string reference = read_all(dir.path + "/k.json");
+  const size_t reference_head = reference.find("\"head\": {");
+  ASSERT_NE(reference_head, std::string::npos) << reference;
+  for (const char* key : {"head_circumference_bone_mm", "head_circumference_skin_mm",
+                          "cephalic_index", "cvai_percent", "max_width_mm", "max_length_mm"}) {
+    const double host = json_number_after(report, key, head);
+    EXPECT_TRUE(std::isfinite(host)) << key << "\n" << report;
+    EXPECT_EQ(host, json_number_after(reference, key, reference_head)) << key;
+  }
+  EXPECT_NEAR(json_number_after(report, "head_circumference_skin_mm", head) -
+                  json_number_after(report, "head_circumference_bone_mm", head),
+              6 * M_PI, 1e-9);
+  // The 6-month girls' row of WHO 2006 (cm): 39.75 / 42.20 / 44.65, here in mm.
+  const size_t who = report.find(
+      "\"who_2006\": {\"p3_mm\": 397.5, \"p50_mm\": 422, "
+      "\"p97_mm\": 446.5, \"band\": \"");
+  ASSERT_NE(who, std::string::npos) << report;
+  const size_t band_at = report.find("\"band\": \"", who) + 9;
+  const std::string band = report.substr(band_at, report.find('"', band_at) - band_at);
+  const size_t reference_band = reference.find("\"band\": \"", reference_head) + 9;
+  EXPECT_EQ(band, reference.substr(reference_band, band.size())) << report << reference;
+  const std::string log = read_all(dir.path + "/a.jsonl");
+  EXPECT_EQ(lines_with(
+                log, {"\"event\":\"session_result\"", "\"head_circumference_skin_mm\":",
+                      "\"cvai_percent\":", "\"cephalic_index\":", "\"who_band\":\"" + band + "\""}),
+            1u)
+      << log;
+
+  // Without age and sex: the indices, no band.
+  ASSERT_EQ(std::system((std::string(SSM_HOST_BIN) + " --script " + dir.path +
+                         "/script.txt --template-out " + dir.path + "/u.stl --out " + dir.path +
+                         "/n.json --audit " + dir.path + "/b.jsonl 2>/dev/null >/dev/null")
+                            .c_str()),
+            0);
+  const std::string plain = read_all(dir.path + "/n.json");
+  EXPECT_NE(plain.find("\"head\": {\"head_circumference_bone_mm\": "), std::string::npos) << plain;
+  EXPECT_EQ(plain.find("who_2006"), std::string::npos) << plain;
+}
+
 // Unknown names, bad sets and bad frames are usage errors named on stderr; nothing is written.
 TEST(SsmHostProgram, MeasurementSetUsageErrors) {
   TempDir dir;
@@ -569,6 +642,10 @@ TEST(SsmHostProgram, MeasurementSetUsageErrors) {
       {"--measure head_length,head_breadth --range porion_width=1:2",
        "--range wants KEY=MIN:MAX with a measurement"},
       {"--frame skull", "--frame 'skull': expected head or model"},
+      {"--age-months 6", "--age-months and --sex go together"},
+      {"--sex M", "--age-months and --sex go together"},
+      {"--age-months 30 --sex M", "--age-months"},
+      {"--age-months 6 --sex X", "--sex 'X': expected F or M"},
   };
   for (const auto& [args, message] : cases) {
     const std::string cmd = std::string(SSM_HOST_BIN) + " " + args + " --script " + empty +
