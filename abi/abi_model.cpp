@@ -748,9 +748,12 @@ void fill_head_indices(ssm_model* model, double soft_tissue_mm, int32_t age_mont
   filled->max_width_mm = readouts.max_width_mm;
   filled->max_length_mm = readouts.max_length_mm;
   filled->indices_cephalic_index = readouts.cephalic_index;
-  filled->who_p3_mm = 10 * readouts.who.p3_cm;
-  filled->who_p50_mm = 10 * readouts.who.p50_cm;
-  filled->who_p97_mm = 10 * readouts.who.p97_cm;
+  // The table's centiles have two decimals in cm: in mm the nearest double to that value
+  // (10 x 48.48 would be 484.79999999999995).
+  const auto to_mm = [](double cm) { return std::round(cm * 1000.0) / 100.0; };
+  filled->who_p3_mm = to_mm(readouts.who.p3_cm);
+  filled->who_p50_mm = to_mm(readouts.who.p50_cm);
+  filled->who_p97_mm = to_mm(readouts.who.p97_cm);
   filled->who_band = static_cast<int32_t>(readouts.who.code);
   filled->indices_measured = 1;
 }

@@ -110,7 +110,8 @@ class TemplateReadoutsTest(unittest.TestCase):
         landmarks = [(name, 0, vertex, (1.0, 0.0, 0.0)) for name, vertex in self.ids.items()]
         self.triangles = grid_triangles(m)
         data = write_ssm(mean, modes, [120.0 ** 2, 100.0 ** 2, 90.0 ** 2],
-                         triangles=self.triangles, landmarks=landmarks, training_shapes=30)
+                         triangles=[i for t in self.triangles for i in t], landmarks=landmarks,
+                         training_shapes=30)
         self.context = ssm.Context(arena_bytes=1 << 23)
         self.model = ssm.Model(self.context, data)
 

@@ -198,7 +198,8 @@ TEST(HeadIndices, GeneratedSkullsMatchTheSegmentOracleAndTheModellingCall) {
   int asymmetric = 0;
   for (const auto& [index, pathology] :
        {std::pair{0u, Pathology::kNone}, std::pair{1u, Pathology::kNone},
-        std::pair{2u, Pathology::kPlagiocephaly}, std::pair{3u, Pathology::kPlagiocephaly}}) {
+        std::pair{2u, Pathology::kAnteriorPlagiocephaly},
+        std::pair{3u, Pathology::kPosteriorPlagiocephaly}}) {
     SCOPED_TRACE("instance " + std::to_string(index));
     const Instance instance = generated(index, pathology);
     const MeshView mesh = instance.mesh.view();
