@@ -718,6 +718,17 @@ ssm_status check_who_options(const ssm_context* context, const char* function,
   return SSM_OK;
 }
 
+// An older caller's options end before age_months and sex, which were appended together - but
+// its struct's tail padding may cover age_months (ssm_template_set_options): unless the caller's
+// struct reaches past sex, both keep their defaults. (C++ linkage, as below.)
+extern "C++" template <typename Options>
+void keep_who_defaults_for_older_callers(size_t given_size, Options* resolved) {
+  if (given_size < offsetof(Options, sex) + sizeof resolved->sex) {
+    resolved->age_months = -1;
+    resolved->sex = SSM_SEX_UNKNOWN;
+  }
+}
+
 // The head indices and WHO band of the solved template (fit/template_readouts.h) into either
 // template result: its vertices into the read-outs' own memory, then their one computation.
 // Leaves indices_measured 0 when the model has no read-outs or the template's sections do not
@@ -839,11 +850,13 @@ SSM_API ssm_status ssm_template_from_measurements(
   ssm_template_options resolved;
   (void)ssm_template_options_default(&resolved);
   if (options != nullptr) {
-    const ssm_status read = ssm::abi::read_options(context, options, sizeof(ssm_template_options),
-                                                   kFunction, &resolved);
+    // The first layout ends before age_months.
+    const ssm_status read = ssm::abi::read_options(
+        context, options, offsetof(ssm_template_options, age_months), kFunction, &resolved);
     if (read != SSM_OK) {
       return read;
     }
+    keep_who_defaults_for_older_callers(options->struct_size, &resolved);
   }
   const ssm_status flag = check_flag_option(
       context, kFunction, "ssm_template_options.estimate_scale", resolved.estimate_scale);
@@ -1033,10 +1046,11 @@ SSM_API ssm_status ssm_template_from_measurement_set(
   (void)ssm_template_set_options_default(&resolved);
   if (options != nullptr) {
     const ssm_status read = ssm::abi::read_options(
-        context, options, sizeof(ssm_template_set_options), kFunction, &resolved);
+        context, options, offsetof(ssm_template_set_options, age_months), kFunction, &resolved);
     if (read != SSM_OK) {
       return read;
     }
+    keep_who_defaults_for_older_callers(options->struct_size, &resolved);
   }
   for (const auto& [field, value] :
        {std::pair{"ssm_template_set_options.estimate_scale", resolved.estimate_scale},

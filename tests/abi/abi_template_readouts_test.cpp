@@ -190,6 +190,27 @@ TEST(AbiTemplateReadouts, OlderCallersAndRefusedInputs) {
   EXPECT_EQ(result.who_p50_mm, 0.0);
   EXPECT_GT(result.head_circumference_bone_mm, 300);
 
+  // An older set caller: its struct ends after head_frame, and its tail padding (where
+  // age_months now lies) holds whatever its stack held.
+  ssm_template_set_options set_options;
+  ASSERT_EQ(ssm_template_set_options_default(&set_options), SSM_OK);
+  set_options.age_months = 77;
+  set_options.sex = 9;
+  set_options.struct_size =
+      (offsetof(ssm_template_set_options, head_frame) + sizeof(uint32_t) + alignof(double) - 1) /
+      alignof(double) * alignof(double);
+  ASSERT_LT(set_options.struct_size, offsetof(ssm_template_set_options, sex) + sizeof(uint32_t));
+  const ssm_measurement_value two[2] = {{SSM_MEASUREMENT_HEAD_LENGTH, 148, 0},
+                                        {SSM_MEASUREMENT_HEAD_BREADTH, 120, 0}};
+  ssm_template_set_result set_result;
+  set_result.struct_size = sizeof set_result;
+  ASSERT_EQ(ssm_template_from_measurement_set(opened.model, two, 2, &set_options, weights.data(), d,
+                                              nullptr, 0, nullptr, 0, &set_result),
+            SSM_OK)
+      << ssm_last_error(opened.context);
+  EXPECT_EQ(set_result.indices_measured, 1u);
+  EXPECT_EQ(set_result.who_band, SSM_WHO_BAND_UNKNOWN);
+
   // A result of the first layout: its fields, nothing beyond.
   std::vector<unsigned char> older(sizeof(ssm_template_result), 0xAB);
   const size_t first = offsetof(ssm_template_result, head_circumference_bone_mm);
