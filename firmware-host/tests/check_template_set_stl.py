@@ -25,7 +25,8 @@ def main(model_path, stl_path, frame, *readings):
     options = ssm.template_set_options_default()
     options.head_frame = 1 if frame == "head" else 0
     data = open(model_path, "rb").read()
-    with ssm.Context(arena_bytes=1 << 22) as context:
+    # The model's own memory (its template workspace and read-outs), as the library says.
+    with ssm.Context(arena_bytes=ssm.model_memory_required(data)) as context:
         model = ssm.Model(context, data)
         triangles = model.triangles()
         _, vertices, _, result = model.template_from_measurement_set(values, options)

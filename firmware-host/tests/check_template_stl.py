@@ -21,7 +21,8 @@ from test_template import measure  # noqa: E402
 def main(model_path, stl_path, *skin):
     skin = [float(s) for s in skin]
     data = open(model_path, "rb").read()
-    with ssm.Context(arena_bytes=1 << 22) as context:
+    # The model's own memory (its template workspace and read-outs), as the library says.
+    with ssm.Context(arena_bytes=ssm.model_memory_required(data)) as context:
         model = ssm.Model(context, data)
         triangles = model.triangles()
         landmarks = model.landmarks()
