@@ -284,6 +284,8 @@ if(NOT SSM_NUMPY_STATUS EQUAL 0)
     "-DPython3_EXECUTABLE=<an interpreter with numpy>.")
 endif()
 message(STATUS "Python tests: ${Python3_EXECUTABLE} with numpy ${SSM_NUMPY_VERSION}")
+# The volume tests decode real NIfTI files a second time with numpy (an independent oracle).
+target_compile_definitions(ssm-tests PRIVATE SSM_PYTHON="${Python3_EXECUTABLE}")
 add_test(NAME abi.python
   COMMAND ${Python3_EXECUTABLE} -m unittest discover -s ${CMAKE_SOURCE_DIR}/tests/abi -p "test_*.py" -v)
 set(SSM_PYTHON_ENV "SSM_LIBRARY=$<TARGET_FILE:ssm>;PYTHONPATH=${CMAKE_SOURCE_DIR}/abi/python")
