@@ -106,6 +106,7 @@ ssm_unit(image DEPS core geometry)
 target_include_directories(ssm_param SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
 # Layer 2.
 ssm_unit(bvh DEPS core geometry)
+ssm_unit(segment DEPS core image)
 ssm_unit(model DEPS core query LIBS Eigen3::Eigen)
 ssm_unit(geodesic DEPS core mesh LIBS Eigen3::Eigen)
 ssm_unit(cranio DEPS core geometry mesh LIBS Eigen3::Eigen)
