@@ -157,10 +157,12 @@ Status parse_nifti(std::string_view bytes, const char* name, Image* out, Diagnos
   const double unit_scale = units == 1 ? 1000.0 : units == 3 ? 0.001 : 1.0;
   const int16_t qform_code = f.at<int16_t>(252), sform_code = f.at<int16_t>(254);
 
-  if (!std::isfinite(vox_offset) || vox_offset < 348 || vox_offset != std::floor(vox_offset)) {
+  if (!std::isfinite(vox_offset) || vox_offset < 348 || vox_offset != std::floor(vox_offset) ||
+      static_cast<double>(vox_offset) > static_cast<double>(bytes.size())) {
     return diag.fail(Status::kMalformed,
-                     "%s: vox_offset %g (the data must start at a whole byte >= 348)", name,
-                     static_cast<double>(vox_offset));
+                     "%s: vox_offset %g (the data must start at a whole byte >= 348, within the "
+                     "%zu-byte file)",
+                     name, static_cast<double>(vox_offset), bytes.size());
   }
   const uint64_t count = size[0] * size[1] * size[2] * size[4];  // each < 2^15: no overflow
   const uint64_t offset = static_cast<uint64_t>(vox_offset);

@@ -55,7 +55,9 @@ DEVICES := firmware-host/src/calipers.cpp firmware-host/src/device.cpp \
 script_SRCS := tests/fuzz/script_fuzz.cpp $(DEVICES)
 cloud_SRCS := tests/fuzz/cloud_fuzz.cpp firmware-host/src/cloud_import.cpp $(HOST)
 allowlist_SRCS := tests/fuzz/allowlist_fuzz.cpp $(DEVICES)
-image_SRCS := tests/fuzz/image_fuzz.cpp src/image/inrimage_io.cpp src/image/metaimage_io.cpp $(CORE)
+image_SRCS := tests/fuzz/image_fuzz.cpp src/image/inrimage_io.cpp src/image/metaimage_io.cpp \
+              src/image/nifti_io.cpp src/image/nrrd_io.cpp src/image/volume_codec.cpp \
+              src/image/gzip_io.cpp src/image/volume_write.cpp $(CORE)
 
 obj = $(patsubst %.cpp,$(OUT)/obj/%.o,$(sort $(1)))
 

@@ -1,5 +1,6 @@
-// libFuzzer target: the image readers (ssm::parse_inrimage on the bytes; ssm::read_metaimage on a
-// scratch file, as it takes a path). The first input byte picks the reader. What either accepts
+// libFuzzer target: the image readers (ssm::parse_inrimage, ssm::parse_nifti and ssm::parse_nrrd
+// on the bytes; ssm::read_metaimage on a scratch file, as it takes a path). The first input
+// byte's two low bits pick the reader: 0 Inrimage, 1 MetaImage, 2 NIfTI-1, 3 NRRD. What one accepts
 // must be a 2-D or 3-D image whose value count is pixels x channels, every size and spacing
 // positive and every value finite; what it refuses must say why.
 #include <cmath>
@@ -9,18 +10,23 @@
 #include "core/diagnostics.h"
 #include "fuzz_support.h"
 #include "image/image.h"
+#include "image/volume_io.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;
-  const bool inrimage = (data[0] & 1) == 0;
+  const int reader = data[0] & 3;
   ++data;
   --size;
   ssm::Image image;
   ssm::Diagnostics diag;
   ssm::Status status;
-  if (inrimage) {
-    status = ssm::parse_inrimage(std::string_view(reinterpret_cast<const char*>(data), size),
-                                 "input.inr", &image, diag);
+  const std::string_view bytes(reinterpret_cast<const char*>(data), size);
+  if (reader == 0) {
+    status = ssm::parse_inrimage(bytes, "input.inr", &image, diag);
+  } else if (reader == 2) {
+    status = ssm::parse_nifti(bytes, "input.nii", &image, diag);
+  } else if (reader == 3) {
+    status = ssm::parse_nrrd(bytes, "input.nrrd", "", &image, diag);  // no detached files
   } else {
     const std::string path = ssm_fuzz::write_scratch_file("input.mha", data, size);
     status = ssm::read_metaimage(path.c_str(), &image, diag);
