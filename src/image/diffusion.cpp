@@ -152,6 +152,25 @@ Status gaussian_smooth(Image* image, double sigma, Diagnostics& diag, ThreadPool
   return Status::kOk;
 }
 
+Status gaussian_smooth_axes(Image* image, const double sigma[3], Diagnostics& diag,
+                            ThreadPool* pool) {
+  SSM_TRY(check_volume(*image, "gaussian_smooth_axes", diag));
+  for (int axis = 0; axis < 3; ++axis) {
+    if (!(sigma[axis] >= 0) || !std::isfinite(sigma[axis])) {
+      return diag.fail(Status::kInvalidArgument,
+                       "gaussian_smooth_axes: sigma %g on axis %d (must be >= 0)", sigma[axis],
+                       axis);
+    }
+  }
+  std::vector<float> scratch(image->values.size());
+  for (int axis = 0; axis < 3; ++axis) {
+    if (image->size[axis] < 2 || sigma[axis] <= 0) continue;
+    smooth_axis(*image, axis, sigma[axis], image->values, &scratch, pool);
+    image->values.swap(scratch);
+  }
+  return Status::kOk;
+}
+
 Status gradient_magnitude(const Image& image, Image* out, Diagnostics& diag, ThreadPool* pool) {
   SSM_TRY(check_volume(image, "gradient_magnitude", diag));
   std::vector<float> g(image.values.size());

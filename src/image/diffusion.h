@@ -48,6 +48,10 @@ Status diffuse(Image* image, const DiffusionParameters& parameters, Diagnostics&
 // Gaussian smoothing with standard deviation sigma (mm) on each axis.
 Status gaussian_smooth(Image* image, double sigma, Diagnostics& diag, ThreadPool* pool = nullptr);
 
+// The same with its own sigma (mm) on each axis (0: that axis is left alone).
+Status gaussian_smooth_axes(Image* image, const double sigma[3], Diagnostics& diag,
+                            ThreadPool* pool = nullptr);
+
 // |grad u| with central differences (one-sided at the border) in intensity per mm; `out` gets
 // the geometry of `image`.
 Status gradient_magnitude(const Image& image, Image* out, Diagnostics& diag,
