@@ -23,6 +23,8 @@ int evaluate_command(int argc, char** argv);
 int defect_study_command(int argc, char** argv);
 int convert_command(int argc, char** argv);
 int isosurface_command(int argc, char** argv);
+int diffuse_command(int argc, char** argv);
+int segment_metrics_command(int argc, char** argv);
 int cut_command(int argc, char** argv);
 int newborn_check_command(int argc, char** argv);
 void print_info_usage(bool to_stderr);

@@ -1,5 +1,5 @@
 // ssmkit isosurface --image VOLUME --level L --out MESH: the surface {value = L} of a CT or
-// other 3-D image (Inrimage .inr, MetaImage .mha/.mhd) as a closed, outward-oriented triangle
+// other 3-D image (any volume file of src/image/volume_io.h) as a closed, outward-oriented triangle
 // mesh in the image's physical coordinates (marching tetrahedra, src/image/isosurface.h) - e.g.
 // the bone surface a scan fit takes.
 #include <cstdio>
@@ -10,6 +10,7 @@
 #include "common/argument_parser.h"
 #include "image/image.h"
 #include "image/isosurface.h"
+#include "image/volume_io.h"
 #include "mesh/mesh_io.h"
 
 namespace ssmkit {
@@ -19,14 +20,10 @@ void usage(FILE* out) {
   std::fprintf(out,
                "usage: ssmkit isosurface --image VOLUME --level L --out MESH\n"
                "\n"
-               "The isosurface {value = L} of a 3-D image (.inr, .mha, .mhd), e.g. a bone\n"
-               "surface from CT, as a triangle mesh (.ply .obj .stl .off .vtk .vtp) in the\n"
-               "image's physical coordinates; normals point towards lower values.\n");
-}
-
-bool ends_with(const std::string& text, const char* suffix) {
-  const size_t n = std::strlen(suffix);
-  return text.size() >= n && text.compare(text.size() - n, n, suffix) == 0;
+               "The isosurface {value = L} of a 3-D image (.nii .nii.gz .nrrd .nhdr .mha .mhd\n"
+               ".inr .inr.gz), e.g. a bone surface from CT, as a triangle mesh (.ply .obj .stl\n"
+               ".off .vtk .vtp) in the image's physical coordinates; normals point towards\n"
+               "lower values.\n");
 }
 
 }  // namespace
@@ -56,10 +53,7 @@ int isosurface_command(int argc, char** argv) {
   }
   ssm::Diagnostics diag;
   ssm::Image image;
-  const std::string path = image_path;
-  const ssm::Status read = ends_with(path, ".inr") ? ssm::read_inrimage(image_path, &image, diag)
-                                                   : ssm::read_metaimage(image_path, &image, diag);
-  if (read != ssm::Status::kOk) {
+  if (ssm::read_volume(image_path, &image, diag) != ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit isosurface: %s\n", diag.message());
     return kExitDataError;
   }

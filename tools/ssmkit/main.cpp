@@ -31,7 +31,13 @@ void print_usage(FILE* out) {
                "  fit --target SCAN --out FITTED.stl [--model F] [--roi REGIONS] [--report R]\n"
                "                       the model fitted to a surface (eq. 6.2), Table 6.1 stats\n"
                "  isosurface --image VOLUME --level L --out MESH\n"
-               "                       the surface {value = L} of a CT volume (.inr .mha .mhd)\n"
+               "                       the surface {value = L} of a CT or MR volume\n"
+               "                       (.nii .nii.gz .nrrd .nhdr .mha .mhd .inr .inr.gz)\n"
+               "  diffuse --image IN --out OUT [--gradient OUT]\n"
+               "                       nonlinear diffusion of a volume (Table 5.1 step 1)\n"
+               "  segment-metrics SEGMENTATION REFERENCE [--label L] [--json]\n"
+               "                       VOE, RVD, Dice, ASD/RMSSD/MSD of two label maps and\n"
+               "                       the MICCAI 2007 liver scores\n"
                "  cut --mesh IN --landmarks L.json --out OUT\n"
                "                       a skull or head surface cut to the modelled neurocranium\n"
                "  population --count N --seed S --out DIR [--pathologies]\n"
@@ -80,6 +86,12 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "isosurface") == 0) {
     return ssmkit::isosurface_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "diffuse") == 0) {
+    return ssmkit::diffuse_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "segment-metrics") == 0) {
+    return ssmkit::segment_metrics_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "cut") == 0) {
     return ssmkit::cut_command(argc - 2, argv + 2);

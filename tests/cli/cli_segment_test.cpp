@@ -1,0 +1,106 @@
+// ssmkit segment-metrics and ssmkit diffuse as a user runs them: the metrics of two label maps
+// written in different formats equal the library's, --json carries them, a grid mismatch and a
+// missing file fail by name; diffuse writes the library's Table 5.1 result and the gradient.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "cli_test_support.h"
+#include "image/diffusion.h"
+#include "image/volume_io.h"
+#include "segment/label_metrics.h"
+
+namespace ssm::test {
+namespace {
+
+Image ball(double cx, double radius) {
+  Image image;
+  image.dimension = 3;
+  image.size[0] = 24;
+  image.size[1] = 20;
+  image.size[2] = 16;
+  image.spacing[0] = image.spacing[1] = 0.75;
+  image.spacing[2] = 1.25;
+  image.values.assign(image.pixel_count(), 0.0f);
+  for (size_t z = 0; z < 16; ++z) {
+    for (size_t y = 0; y < 20; ++y) {
+      for (size_t x = 0; x < 24; ++x) {
+        const double d = std::hypot(x * 0.75 - cx, y * 0.75 - 7, z * 1.25 - 10);
+        image.values[(z * 20 + y) * 24 + x] = d < radius ? 1.0f : 0.0f;
+      }
+    }
+  }
+  return image;
+}
+
+TEST(CliSegment, MetricsOfTwoLabelMapsInTwoFormats) {
+  const std::string dir = cli_scratch("CliSegment");
+  const Image a = ball(8, 5), b = ball(9, 6);
+  Diagnostics diag;
+  VolumeWriteOptions u8;
+  u8.type = PixelType::kUInt8;
+  ASSERT_EQ(write_volume((dir + "/a.nrrd").c_str(), a, diag, u8), Status::kOk);
+  ASSERT_EQ(write_volume((dir + "/b.nii.gz").c_str(), b, diag, u8), Status::kOk);
+  LabelMetrics m;
+  ASSERT_EQ(compare_label_maps(a, b, -1, &m, diag), Status::kOk);
+  const CliResult json =
+      ssmkit(dir, "segment-metrics '" + dir + "/a.nrrd' '" + dir + "/b.nii.gz' --json");
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  EXPECT_NEAR(json_value(json.out, "volume_overlap_error_percent"), m.volume_overlap_error, 1e-9);
+  EXPECT_NEAR(json_value(json.out, "average_distance_mm"), m.average_distance, 1e-9);
+  EXPECT_NEAR(json_value(json.out, "maximum_distance_mm"), m.maximum_distance, 1e-9);
+  EXPECT_NEAR(json_value(json.out, "total"), m.total_score, 1e-9);
+  EXPECT_GT(m.volume_overlap_error, 10);
+  const CliResult text =
+      ssmkit(dir, "segment-metrics '" + dir + "/a.nrrd' '" + dir + "/b.nii.gz' --label 1");
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.out.find("total score"), std::string::npos) << text.out;
+
+  Image other = ball(8, 5);
+  other.size[2] = 8;
+  other.values.resize(other.pixel_count());
+  ASSERT_EQ(write_volume((dir + "/c.mha").c_str(), other, diag, u8), Status::kOk);
+  const CliResult mismatch =
+      ssmkit(dir, "segment-metrics '" + dir + "/a.nrrd' '" + dir + "/c.mha'");
+  EXPECT_EQ(mismatch.exit_code, 1);
+  EXPECT_NE(mismatch.err.find("the grids differ on axis 2"), std::string::npos) << mismatch.err;
+  const CliResult missing = ssmkit(dir, "segment-metrics '" + dir + "/a.nrrd' /nonexistent.nii");
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("/nonexistent.nii"), std::string::npos) << missing.err;
+  EXPECT_EQ(ssmkit(dir, "segment-metrics '" + dir + "/a.nrrd'").exit_code, 2);
+}
+
+TEST(CliSegment, DiffuseWritesTheTableFiveOneResult) {
+  const std::string dir = cli_scratch("CliSegment");
+  Image ct = ball(8, 5);
+  for (size_t i = 0; i < ct.values.size(); ++i) {
+    ct.values[i] = ct.values[i] * 100 + static_cast<float>((i * 7919) % 23) - 11;
+  }
+  Diagnostics diag;
+  VolumeWriteOptions i16;
+  i16.type = PixelType::kInt16;
+  ASSERT_EQ(write_volume((dir + "/ct.nii").c_str(), ct, diag, i16), Status::kOk);
+  const CliResult run = ssmkit(dir, "diffuse --image '" + dir + "/ct.nii' --out '" + dir +
+                                        "/smooth.nrrd' --gradient '" + dir + "/gradient.mha'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  Image expected = ct;
+  for (int pass = 1; pass <= 2; ++pass) {
+    ASSERT_EQ(diffuse(&expected, table51_pass(pass), diag), Status::kOk);
+  }
+  Image written, gradient;
+  ASSERT_EQ(read_volume((dir + "/smooth.nrrd").c_str(), &written, diag), Status::kOk);
+  ASSERT_EQ(read_volume((dir + "/gradient.mha").c_str(), &gradient, diag), Status::kOk);
+  ASSERT_EQ(written.values.size(), expected.values.size());
+  // The CLI runs on a thread pool: the same arithmetic, line by line.
+  for (size_t i = 0; i < expected.values.size(); ++i) {
+    ASSERT_NEAR(written.values[i], expected.values[i], 1e-3) << i;
+  }
+  EXPECT_EQ(gradient.values.size(), expected.values.size());
+  const CliResult bad = ssmkit(
+      dir, "diffuse --image '" + dir + "/ct.nii' --out '" + dir + "/x.nrrd' --sigma 1 --lambda 0");
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+}
+
+}  // namespace
+}  // namespace ssm::test
