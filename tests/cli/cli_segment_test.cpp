@@ -10,6 +10,7 @@
 #include "image/diffusion.h"
 #include "image/volume_io.h"
 #include "segment/label_metrics.h"
+#include "segment/simulated_ct.h"
 
 namespace ssm::test {
 namespace {
@@ -100,6 +101,35 @@ TEST(CliSegment, DiffuseWritesTheTableFiveOneResult) {
   const CliResult bad = ssmkit(
       dir, "diffuse --image '" + dir + "/ct.nii' --out '" + dir + "/x.nrrd' --sigma 1 --lambda 0");
   EXPECT_EQ(bad.exit_code, 2) << bad.err;
+}
+
+TEST(CliSegment, SimulateCtWritesTheLibrarysCtAndTruth) {
+  const std::string dir = cli_scratch("CliSegment");
+  Image labels = ball(9, 6);
+  for (float& v : labels.values) v *= 255;
+  Diagnostics diag;
+  VolumeWriteOptions u8;
+  u8.type = PixelType::kUInt8;
+  ASSERT_EQ(write_volume((dir + "/labels.nrrd").c_str(), labels, diag, u8), Status::kOk);
+  const CliResult run =
+      ssmkit(dir, "simulate-ct --labels '" + dir + "/labels.nrrd' --out '" + dir +
+                      "/ct.nii.gz' --truth '" + dir + "/truth.mha' --seed 3 --tumour 2");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  SimulatedCtOptions options;
+  options.seed = 3;
+  options.tumour_radius = 2;
+  Image expected_ct, expected_truth, ct, truth;
+  ASSERT_EQ(simulate_contrast_ct(labels, options, &expected_ct, &expected_truth, diag),
+            Status::kOk);
+  ASSERT_EQ(read_volume((dir + "/ct.nii.gz").c_str(), &ct, diag), Status::kOk);
+  ASSERT_EQ(read_volume((dir + "/truth.mha").c_str(), &truth, diag), Status::kOk);
+  EXPECT_EQ(ct.stored_type, PixelType::kInt16);
+  EXPECT_EQ(ct.values, expected_ct.values);
+  EXPECT_EQ(truth.values, expected_truth.values);
+  const CliResult no_liver = ssmkit(dir, "simulate-ct --labels '" + dir + "/truth.mha' --out '" +
+                                             dir + "/x.nii' --truth '" + dir + "/y.nii'");
+  EXPECT_EQ(no_liver.exit_code, 1);
+  EXPECT_NE(no_liver.err.find("liver label 255"), std::string::npos) << no_liver.err;
 }
 
 }  // namespace

@@ -38,6 +38,8 @@ void print_usage(FILE* out) {
                "  segment-metrics SEGMENTATION REFERENCE [--label L] [--json]\n"
                "                       VOE, RVD, Dice, ASD/RMSSD/MSD of two label maps and\n"
                "                       the MICCAI 2007 liver scores\n"
+               "  simulate-ct --labels MAP --out CT --truth TRUTH\n"
+               "                       a simulated contrast CT of a real label map (liver)\n"
                "  cut --mesh IN --landmarks L.json --out OUT\n"
                "                       a skull or head surface cut to the modelled neurocranium\n"
                "  population --count N --seed S --out DIR [--pathologies]\n"
@@ -89,6 +91,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "diffuse") == 0) {
     return ssmkit::diffuse_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "simulate-ct") == 0) {
+    return ssmkit::simulate_ct_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "segment-metrics") == 0) {
     return ssmkit::segment_metrics_command(argc - 2, argv + 2);
