@@ -72,19 +72,26 @@ void smooth_axis(const Image& image, int axis, double sigma_mm, const std::vecto
   for (int i = -radius; i <= radius; ++i) {
     kernel[static_cast<size_t>(i + radius)] = std::exp(-0.5 * i * i / (sigma * sigma));
   }
+  double norm = 0;
+  for (const double w : kernel) norm += w;
+  for (double& w : kernel) w /= norm;
   for_range(pool, l.count, [&](size_t begin, size_t end) {
+    // Each line is gathered once into a buffer padded with its border values, so the taps read
+    // contiguous memory whatever the axis.
+    const size_t r = static_cast<size_t>(radius);
+    std::vector<double> padded(l.length + 2 * r);
     for (size_t line = begin; line < end; ++line) {
       const size_t s = l.start(line);
-      const long n = static_cast<long>(l.length);
-      for (long i = 0; i < n; ++i) {
-        double sum = 0, weight = 0;
-        for (int k = -radius; k <= radius; ++k) {
-          const long j = std::clamp(i + k, 0L, n - 1);
-          const double w = kernel[static_cast<size_t>(k + radius)];
-          sum += w * in[s + static_cast<size_t>(j) * l.stride];
-          weight += w;
-        }
-        (*out)[s + static_cast<size_t>(i) * l.stride] = static_cast<float>(sum / weight);
+      for (size_t i = 0; i < l.length; ++i) padded[r + i] = in[s + i * l.stride];
+      for (size_t i = 0; i < r; ++i) {
+        padded[i] = padded[r];
+        padded[r + l.length + i] = padded[r + l.length - 1];
+      }
+      for (size_t i = 0; i < l.length; ++i) {
+        const double* window = padded.data() + i;
+        double sum = 0;
+        for (size_t k = 0; k < kernel.size(); ++k) sum += kernel[k] * window[k];
+        (*out)[s + i * l.stride] = static_cast<float>(sum);
       }
     }
   });

@@ -15,8 +15,8 @@
 // factor has unit row and column sums, so the scheme conserves the sum of the values (mass)
 // and keeps a constant image constant. Steps: ceil(t / dt), the last one shortened so they add
 // up to t. Lengths are millimetres: sigma and the differences use the image spacing (the axes
-// are taken as orthogonal). Gaussian smoothing: separable, truncated at 3 sigma, kernel
-// renormalised at the border (values beyond it are the border's).
+// are taken as orthogonal). Gaussian smoothing: separable, truncated at 3 sigma and normalised,
+// the values beyond the image's border taken as the border's.
 //
 // Modelling code: allocates scratch volumes (heap); a thread pool, when given, runs the lines.
 #pragma once
