@@ -108,6 +108,7 @@ ssm_unit(image DEPS core geometry PRIVATE_LIBS PNG::PNG)
 target_include_directories(ssm_param SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
 # Layer 2.
 ssm_unit(bvh DEPS core geometry)
+ssm_unit(segment DEPS core image)
 ssm_unit(model DEPS core query LIBS Eigen3::Eigen)
 ssm_unit(geodesic DEPS core mesh LIBS Eigen3::Eigen)
 ssm_unit(cranio DEPS core geometry mesh LIBS Eigen3::Eigen)
@@ -293,6 +294,8 @@ if(NOT SSM_NUMPY_STATUS EQUAL 0)
     "-DPython3_EXECUTABLE=<an interpreter with numpy>.")
 endif()
 message(STATUS "Python tests: ${Python3_EXECUTABLE} with numpy ${SSM_NUMPY_VERSION}")
+# The volume tests decode real NIfTI files a second time with numpy (an independent oracle).
+target_compile_definitions(ssm-tests PRIVATE SSM_PYTHON="${Python3_EXECUTABLE}")
 add_test(NAME abi.python
   COMMAND ${Python3_EXECUTABLE} -m unittest discover -s ${CMAKE_SOURCE_DIR}/tests/abi -p "test_*.py" -v)
 set(SSM_PYTHON_ENV "SSM_LIBRARY=$<TARGET_FILE:ssm>;PYTHONPATH=${CMAKE_SOURCE_DIR}/abi/python")
