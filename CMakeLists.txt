@@ -148,7 +148,7 @@ target_include_directories(ssm PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/incl
                                       $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                PRIVATE ${CMAKE_SOURCE_DIR})
 # The kernel units only (and what they need): no modelling-only unit reaches the shared library.
-target_link_libraries(ssm PRIVATE ssm_fit ssm_model ssm_query ssm_core)
+target_link_libraries(ssm PRIVATE ssm_fit ssm_model ssm_xray ssm_query ssm_core)
 set_target_properties(ssm PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 1
   LINK_DEPENDS ${CMAKE_SOURCE_DIR}/abi/libssm.map)
 target_link_options(ssm PRIVATE -Wl,--version-script=${CMAKE_SOURCE_DIR}/abi/libssm.map
@@ -256,7 +256,7 @@ add_library(ssm_abi_static STATIC ${SSM_ABI_SOURCES})
 target_compile_options(ssm_abi_static PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})
 target_include_directories(ssm_abi_static PUBLIC ${CMAKE_SOURCE_DIR}/include
   PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(ssm_abi_static PUBLIC ssm_fit ssm_model ssm_query ssm_core)
+target_link_libraries(ssm_abi_static PUBLIC ssm_fit ssm_model ssm_xray ssm_query ssm_core)
 add_executable(ssm-alloc-failure-tests ${CMAKE_SOURCE_DIR}/tests/abi/alloc_failure_sweep.cpp)
 target_compile_options(ssm-alloc-failure-tests PRIVATE ${SSM_WARNINGS})
 # Not ssm_test_support: its malloc interposer would hide the allocations from a leak checker.

@@ -13,6 +13,7 @@
 #include "core/status.h"
 #include "query/distance_summary.h"
 #include "query/query_device.h"
+#include "query/triangle_scene.h"
 #include "ssm/ssm.h"
 
 // The C status enum and the C++ one are the same numbering (append-only on both sides).
@@ -67,6 +68,11 @@ ssm_status fail(const ssm_context* context, Status code, const char* format, ...
 
 // Releases every scene of the context (abi_query.cpp); used by ssm_context_destroy.
 void destroy_all_scenes(ssm_context* context);
+
+// A scene's query scene and context, for the X-ray images (abi_xray.cpp); the scene struct is
+// private to abi_query.cpp.
+const query::TriangleScene& triangle_scene(const ssm_scene* scene);
+ssm_context* scene_context(const ssm_scene* scene);
 
 // Copies a versioned options struct given by the caller over `defaults`: struct_size may be any
 // size between the first published layout (`first_size`) and today's sizeof(T).

@@ -463,3 +463,11 @@ SSM_API ssm_status ssm_surface_distance(const ssm_scene* a_handle, const ssm_sce
 }
 
 }  // extern "C"
+
+namespace ssm::abi {
+
+// For the X-ray images (abi_xray.cpp), which need the query scene but not the struct.
+const query::TriangleScene& triangle_scene(const ssm_scene* scene) { return scene->scene; }
+ssm_context* scene_context(const ssm_scene* scene) { return scene->context; }
+
+}  // namespace ssm::abi

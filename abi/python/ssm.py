@@ -555,6 +555,22 @@ class Scene:
                                       ctypes.byref(count)), self.context)
         return AllHits(t[:count.value], triangles[:count.value])
 
+    def thickness_image(self, camera):
+        """The thickness image of the closed mesh seen by `camera` -> XrayImage."""
+        image = np.empty((camera.height, camera.width), np.float32)
+        report = XrayImageReport(struct_size=ctypes.sizeof(XrayImageReport))
+        _check(lib.ssm_scene_thickness_image(self.handle, ctypes.byref(camera), c_pointer(image),
+                                             image.size, ctypes.byref(report)), self.context)
+        return XrayImage(image, report)
+
+    def silhouette_image(self, camera):
+        """The silhouette (first hit per pixel) of any mesh seen by `camera` -> XrayImage."""
+        mask = np.empty((camera.height, camera.width), np.uint8)
+        report = XrayImageReport(struct_size=ctypes.sizeof(XrayImageReport))
+        _check(lib.ssm_scene_silhouette_image(self.handle, ctypes.byref(camera), c_pointer(mask),
+                                              mask.size, ctypes.byref(report)), self.context)
+        return XrayImage(mask, report)
+
     def close(self):
         if self.handle is not None:
             if self.context.handle is not None:
@@ -574,6 +590,134 @@ def surface_distance(a, b, roi_a=None, roi_b=None):
                                     _optional_pointer(mask_b), c_pointer(per_a), c_pointer(per_b),
                                     ctypes.byref(report)), a.context)
     return SurfaceDistance(report, per_a, per_b)
+
+
+# ---- X-ray projections (ssm_camera_*, ssm_scene_*_image; docs/xray.md) ----------------------
+class Camera(ctypes.Structure):
+    """The cone-beam camera: source, detector_origin (centre of pixel (0, 0)), unit axes axis_u
+    (along a row) and axis_v (down a column), pixel_size, width x height pixels."""
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("source", ctypes.c_double * 3),
+        ("detector_origin", ctypes.c_double * 3),
+        ("axis_u", ctypes.c_double * 3),
+        ("axis_v", ctypes.c_double * 3),
+        ("pixel_size", ctypes.c_double * 2),
+        ("width", ctypes.c_uint32),
+        ("height", ctypes.c_uint32),
+    ]
+
+
+class CalibrationOptions(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("max_iterations", ctypes.c_uint32),
+        ("tolerance", ctypes.c_double),
+        ("max_rms_pixels", ctypes.c_double),
+    ]
+
+
+class CalibrationReport(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("dlt_rms_pixels", ctypes.c_double),
+        ("rms_pixels", ctypes.c_double),
+        ("max_error_pixels", ctypes.c_double),
+        ("skew", ctypes.c_double),
+        ("iterations", ctypes.c_uint32),
+    ]
+
+
+class XrayImageReport(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("covered", ctypes.c_size_t),
+        ("unresolved", ctypes.c_size_t),
+        ("overflowed", ctypes.c_size_t),
+    ]
+
+
+_double_p = ctypes.POINTER(ctypes.c_double)
+lib.ssm_camera_default.restype = ssm_status
+lib.ssm_camera_default.argtypes = [ctypes.POINTER(Camera)]
+lib.ssm_camera_project.restype = ssm_status
+lib.ssm_camera_project.argtypes = [ctypes.c_void_p, ctypes.POINTER(Camera), _double_p,
+                                   ctypes.c_size_t, _double_p, _size_p]
+lib.ssm_calibration_options_default.restype = ssm_status
+lib.ssm_calibration_options_default.argtypes = [ctypes.POINTER(CalibrationOptions)]
+lib.ssm_camera_calibrate.restype = ssm_status
+lib.ssm_camera_calibrate.argtypes = [ctypes.c_void_p, _double_p, _double_p, ctypes.c_size_t,
+                                     ctypes.POINTER(Camera), ctypes.POINTER(CalibrationOptions),
+                                     ctypes.POINTER(Camera), ctypes.POINTER(CalibrationReport)]
+lib.ssm_scene_thickness_image.restype = ssm_status
+lib.ssm_scene_thickness_image.argtypes = [ctypes.c_void_p, ctypes.POINTER(Camera), _float_p,
+                                          ctypes.c_size_t, ctypes.POINTER(XrayImageReport)]
+lib.ssm_scene_silhouette_image.restype = ssm_status
+lib.ssm_scene_silhouette_image.argtypes = [ctypes.c_void_p, ctypes.POINTER(Camera),
+                                           ctypes.POINTER(ctypes.c_uint8), ctypes.c_size_t,
+                                           ctypes.POINTER(XrayImageReport)]
+
+
+def _doubles(name, value, shape):
+    array = _numbers(name, value)
+    _check_shape(name, array, shape)
+    return np.ascontiguousarray(array, dtype=np.float64)
+
+
+def camera_default(**fields):
+    """A Camera with the library's defaults, then `fields` set (source=(x, y, z), width=...)."""
+    camera = Camera()
+    _check(lib.ssm_camera_default(ctypes.byref(camera)))
+    for name, value in fields.items():
+        if not hasattr(camera, name) or name == "struct_size":
+            raise ValueError(f"camera_default: no camera field {name!r}")
+        if isinstance(getattr(camera, name), ctypes.Array):
+            getattr(camera, name)[:] = [float(x) for x in value]
+        else:
+            setattr(camera, name, value)
+    return camera
+
+
+def calibration_options_default():
+    options = CalibrationOptions()
+    _check(lib.ssm_calibration_options_default(ctypes.byref(options)))
+    return options
+
+
+CameraProjection = collections.namedtuple("CameraProjection", "pixels behind")
+CameraProjection.__doc__ = """project(): (N, 2) float64 pixel coordinates (NaN for points not
+in front of the source) and how many points were not (int)."""
+Calibration = collections.namedtuple("Calibration", "camera report")
+Calibration.__doc__ = """calibrate_camera(): the calibrated Camera and its CalibrationReport."""
+
+
+def project(context, camera, points):
+    """The pixel coordinates of (N, 3) points seen by `camera` -> CameraProjection."""
+    points = _doubles("points", points, ("N", 3))
+    pixels = np.empty((len(points), 2), np.float64)
+    behind = ctypes.c_size_t(0)
+    _check(lib.ssm_camera_project(context.handle, ctypes.byref(camera), c_pointer(points),
+                                  len(points), c_pointer(pixels), ctypes.byref(behind)), context)
+    return CameraProjection(pixels, behind.value)
+
+
+def calibrate_camera(context, points, pixels, detector, options=None):
+    """A camera from (N, 3) markers and their (N, 2) images; `detector` gives the pixel size
+    and count -> Calibration."""
+    points = _doubles("points", points, ("N", 3))
+    pixels = _doubles("pixels", pixels, (len(points), 2))
+    camera = Camera(struct_size=ctypes.sizeof(Camera))
+    report = CalibrationReport(struct_size=ctypes.sizeof(CalibrationReport))
+    _check(lib.ssm_camera_calibrate(context.handle, c_pointer(points), c_pointer(pixels),
+                                    len(points), ctypes.byref(detector),
+                                    ctypes.byref(options) if options else None,
+                                    ctypes.byref(camera), ctypes.byref(report)), context)
+    return Calibration(camera, report)
+
+
+XrayImage = collections.namedtuple("XrayImage", "image report")
+XrayImage.__doc__ = """Scene.thickness_image() / silhouette_image(): the (height, width) image
+(float32 lengths, or uint8 0/1) and its XrayImageReport."""
 
 
 # ---- statistical shape models (ssm_model_*; layout of .ssm files: docs/model-format.md) -----

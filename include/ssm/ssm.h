@@ -391,6 +391,113 @@ SSM_API ssm_status ssm_surface_distance(const ssm_scene* a, const ssm_scene* b,
                                         ssm_surface_distance_report* out_report);
 
 /* ---------------------------------------------------------------------------------------------
+ * X-ray projections (Lamecker 2008, Ch. 7; docs/xray.md): a cone-beam camera (point source,
+ * flat detector), its calibration from 3-D markers and their images, and thickness and
+ * silhouette images of a scene (over any mesh, e.g. a model instance from
+ * ssm_model_instance()). Pixel (i, j) - column i, row j - has its centre at pixel coordinates
+ * (i, j); its detector point is detector_origin + i * pixel_size[0] * axis_u
+ * + j * pixel_size[1] * axis_v. Images are row major: pixel (i, j) at [j * width + i].
+ * ------------------------------------------------------------------------------------------- */
+
+typedef struct ssm_camera {
+  size_t struct_size;          /* sizeof(ssm_camera); set by ssm_camera_default() */
+  double source[3];            /* the X-ray source, in the scene's units (mm) */
+  double detector_origin[3];   /* the centre of pixel (0, 0) */
+  double axis_u[3];            /* unit: along a row (increasing column) */
+  double axis_v[3];            /* unit, orthogonal to axis_u: down a column (increasing row) */
+  double pixel_size[2];        /* detector length per pixel along axis_u, axis_v (> 0) */
+  uint32_t width;              /* pixels along axis_u */
+  uint32_t height;             /* pixels along axis_v */
+} ssm_camera;
+
+/* Fills *camera with the defaults and sets struct_size: source at the origin, detector origin at
+ * the origin, axes x and y, 1 mm pixels, 0 x 0 pixels (not a usable camera until the geometry
+ * and pixel count are set). Errors: SSM_ERROR_NULL_ARGUMENT. */
+SSM_API ssm_status ssm_camera_default(ssm_camera* camera);
+
+/* A camera given as input is read like an options struct (any struct_size from the first
+ * layout up) and checked: finite values, unit axes orthogonal within 1e-9, positive pixel sizes
+ * and counts, a source off the detector plane and within SSM_MAX_RAY_COORDINATE; a bad field is
+ * SSM_ERROR_INVALID_ARGUMENT or NON_FINITE naming it. */
+
+/* Projects `count` points (3 doubles each) to pixel coordinates (2 doubles each) where the ray
+ * from the source through the point meets the detector. A point not in front of the source gets
+ * NaN NaN and is counted in *out_behind (may be NULL). Errors: SSM_ERROR_NULL_ARGUMENT,
+ * INVALID_HANDLE, VERSION_MISMATCH, INVALID_ARGUMENT / NON_FINITE (camera, named). Thread-safe.
+ * May allocate: no. */
+SSM_API ssm_status ssm_camera_project(const ssm_context* context, const ssm_camera* camera,
+                                      const double* points, size_t count, double* out_pixels,
+                                      size_t* out_behind);
+
+typedef struct ssm_calibration_options {
+  size_t struct_size;          /* sizeof(ssm_calibration_options); set by _default() */
+  uint32_t max_iterations;     /* refinement steps after the DLT (default 50, at most 10000) */
+  double tolerance;            /* stop when a step changes the RMS error by less, relative
+                                * (default 1e-12, >= 0) */
+  double max_rms_pixels;       /* > 0: SSM_ERROR_NOT_CONVERGED when the final RMS reprojection
+                                * error exceeds it (the report is written, the camera not);
+                                * 0: no limit */
+} ssm_calibration_options;
+
+/* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT. */
+SSM_API ssm_status ssm_calibration_options_default(ssm_calibration_options* options);
+
+typedef struct ssm_calibration_report {
+  size_t struct_size;          /* set by the caller to sizeof(ssm_calibration_report) */
+  double dlt_rms_pixels;       /* reprojection RMS of the DLT start */
+  double rms_pixels;           /* after the refinement */
+  double max_error_pixels;     /* largest single reprojection error after the refinement */
+  double skew;                 /* the DLT's skew relative to its focal length (0 ideally) */
+  uint32_t iterations;
+} ssm_calibration_report;
+
+/* Calibrates a camera from `count` markers: points (3 doubles each, scene units) and their
+ * images (2 doubles each, pixel coordinates). `detector` gives the known pixel size and pixel
+ * count (its geometry fields are ignored); the source, the detector origin and the axes are
+ * recovered by a normalised DLT and a Levenberg-Marquardt refinement of the physical
+ * parameters. *out_camera: struct_size set by the caller (an output struct); out_report may be
+ * NULL. options NULL = defaults. Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE,
+ * VERSION_MISMATCH, NON_FINITE, INVALID_ARGUMENT (named: fewer than 6 markers, duplicate,
+ * collinear or coplanar markers, markers that leave the DLT without a unique solution, markers
+ * on both sides of the source, a bad pixel size or count, an option out of range),
+ * NOT_CONVERGED (max_rms_pixels exceeded; only the report is written). Thread-safe.
+ * May allocate: no. */
+SSM_API ssm_status ssm_camera_calibrate(const ssm_context* context, const double* points,
+                                        const double* pixels, size_t count,
+                                        const ssm_camera* detector,
+                                        const ssm_calibration_options* options,
+                                        ssm_camera* out_camera,
+                                        ssm_calibration_report* out_report);
+
+typedef struct ssm_xray_image_report {
+  size_t struct_size;          /* set by the caller to sizeof(ssm_xray_image_report) */
+  size_t covered;              /* pixels with thickness > 0 (silhouette: pixels set to 1) */
+  size_t unresolved;           /* thickness pixels whose crossings stayed inconsistent (NaN) */
+  size_t overflowed;           /* thickness pixels with more crossings than max_hits_per_ray */
+} ssm_xray_image_report;
+
+/* The thickness image of a closed scene: per pixel the length inside the mesh along the ray
+ * from the source to the pixel centre (the simulated X-ray path length, thesis Fig. 7.2), into
+ * out_image (count >= width * height floats). Unresolvable pixels are NaN and counted in the
+ * report; more crossings than the scene's max_hits_per_ray make the call return
+ * SSM_ERROR_BUFFER_TOO_SMALL after the whole image is written. out_report may be NULL.
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, VERSION_MISMATCH, INVALID_ARGUMENT /
+ * NON_FINITE (camera), UNSUPPORTED (scene not closed), BUFFER_TOO_SMALL (count, crossings).
+ * Rows run on the context's worker threads; not thread-safe for the same context.
+ * May allocate: no. */
+SSM_API ssm_status ssm_scene_thickness_image(ssm_scene* scene, const ssm_camera* camera,
+                                             float* out_image, size_t count,
+                                             ssm_xray_image_report* out_report);
+
+/* The silhouette of any scene (also an open surface such as a skull cap): out_mask[pixel] = 1
+ * where the ray from the source through the pixel centre hits the mesh, else 0 (count >= width
+ * * height bytes). out_report may be NULL (only `covered` is meaningful). Errors: as
+ * ssm_scene_thickness_image except that open scenes are fine. May allocate: no. */
+SSM_API ssm_status ssm_scene_silhouette_image(ssm_scene* scene, const ssm_camera* camera,
+                                              uint8_t* out_mask, size_t count,
+                                              ssm_xray_image_report* out_report);
+
+/* ---------------------------------------------------------------------------------------------
  * Statistical shape models: .ssm files (layout: docs/model-format.md), instances
  * S(b, T) = T(mean + P b) (thesis eq. 4.10) and projection of shapes onto the model (eq. 4.11).
  * A model is opened in place from the caller's bytes; only its handle and a fixed projection

@@ -31,6 +31,10 @@ int main(void) {
   ssm_memory_usage usage;
   uint32_t crc = 0;
   int status;
+  ssm_camera camera;
+  double point[3];
+  double pixel[2];
+  size_t behind = 1;
 
   CHECK(ssm_version() == SSM_VERSION_NUMBER);
   CHECK(strlen(ssm_version_string()) >= 5);
@@ -65,6 +69,23 @@ int main(void) {
 
   CHECK(ssm_crc32c("123456789", 9, 0, &crc) == SSM_OK);
   CHECK(crc == 0xE3069283u);
+
+  /* X-ray camera from C: a point on the central ray lands on the principal pixel. */
+  CHECK(ssm_camera_default(&camera) == SSM_OK);
+  CHECK(camera.struct_size == sizeof camera);
+  camera.source[2] = -10;
+  camera.detector_origin[0] = camera.detector_origin[1] = -5;
+  camera.detector_origin[2] = 10;
+  camera.width = camera.height = 11;
+  point[0] = point[1] = 0;
+  point[2] = 3;
+  CHECK(ssm_camera_project(context, &camera, point, 1, pixel, &behind) == SSM_OK);
+  CHECK(behind == 0 && pixel[0] > 4.999999 && pixel[0] < 5.000001 && pixel[1] > 4.999999 &&
+        pixel[1] < 5.000001);
+  camera.width = 0;
+  CHECK(ssm_camera_project(context, &camera, point, 1, pixel, &behind) ==
+        SSM_ERROR_INVALID_ARGUMENT);
+  CHECK(strstr(ssm_last_error(context), "ssm_camera_project") != NULL);
 
   CHECK(ssm_context_destroy(context) == SSM_OK);
   CHECK(ssm_context_destroy(context) == SSM_ERROR_INVALID_HANDLE);

@@ -139,6 +139,48 @@ TEST(AbiStructSize, EveryOutputStructTakesANewerCallersSizeAndRefusesACutOne) {
         return ssm_surface_distance(scene, scene, nullptr, nullptr, nullptr, nullptr, out);
       },
       context);
+  // X-ray: a camera 300 mm before the sphere, the detector 300 mm behind it.
+  ssm_camera camera;
+  ASSERT_EQ(ssm_camera_default(&camera), SSM_OK);
+  camera.source[2] = -300;
+  camera.detector_origin[0] = camera.detector_origin[1] = -155;
+  camera.detector_origin[2] = 300;
+  camera.pixel_size[0] = camera.pixel_size[1] = 10;
+  camera.width = camera.height = 32;
+  std::vector<float> image(32 * 32);
+  std::vector<uint8_t> mask(32 * 32);
+  expect_output_struct_grows<ssm_xray_image_report>(
+      "ssm_scene_thickness_image",
+      [&](ssm_xray_image_report* out) {
+        return ssm_scene_thickness_image(scene, &camera, image.data(), image.size(), out);
+      },
+      context);
+  expect_output_struct_grows<ssm_xray_image_report>(
+      "ssm_scene_silhouette_image",
+      [&](ssm_xray_image_report* out) {
+        return ssm_scene_silhouette_image(scene, &camera, mask.data(), mask.size(), out);
+      },
+      context);
+  const double markers[8 * 3] = {0,   0,   0,  50, 0,   10, 0,   50, -20, 50,  50, 30,
+                                 -40, 10,  40, 20, -30, 60, -10, -50, -30, 30, -20, -40};
+  double marker_pixels[8 * 2];
+  ASSERT_EQ(ssm_camera_project(context, &camera, markers, 8, marker_pixels, nullptr), SSM_OK);
+  expect_output_struct_grows<ssm_camera>(
+      "ssm_camera_calibrate",
+      [&](ssm_camera* out) {
+        return ssm_camera_calibrate(context, markers, marker_pixels, 8, &camera, nullptr, out,
+                                    nullptr);
+      },
+      context);
+  expect_output_struct_grows<ssm_calibration_report>(
+      "ssm_camera_calibrate report",
+      [&](ssm_calibration_report* out) {
+        ssm_camera found;
+        found.struct_size = sizeof found;
+        return ssm_camera_calibrate(context, markers, marker_pixels, 8, &camera, nullptr, &found,
+                                    out);
+      },
+      context);
   expect_output_struct_grows<ssm_model_properties>(
       "ssm_model_info", [&](ssm_model_properties* out) { return ssm_model_info(model, out); },
       context);
