@@ -11,6 +11,7 @@ inline constexpr int kExitUsage = 2;
 
 int info_command(int argc, char** argv);
 int xray_command(int argc, char** argv);
+int xray_fit_command(int argc, char** argv);
 int distance_command(int argc, char** argv);
 int build_command(int argc, char** argv);
 int quality_command(int argc, char** argv);

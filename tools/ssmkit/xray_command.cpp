@@ -15,11 +15,13 @@
 #include "commands.h"
 #include "common/argument_parser.h"
 #include "image/png_io.h"
+#include "core/file_io.h"
 #include "mesh/mesh_io.h"
 #include "query/query_device.h"
 #include "query/triangle_scene.h"
 #include "xray/image_features.h"
 #include "xray/thickness_image.h"
+#include "xray_camera_json.h"
 
 namespace ssmkit {
 namespace {
@@ -29,7 +31,8 @@ void usage(FILE* out) {
       out,
       "usage: ssmkit xray --mesh IN --out PROJECTION.png [--picture P.png] [--view AXIS]\n"
       "                   [--pixels N] [--unit MM] [--source-distance MM]\n"
-      "                   [--detector-distance MM] [--threads N]\n"
+      "                   [--detector-distance MM] [--camera-out C.json] [--threads N]\n"
+      "       ssmkit xray fit ... (shape from silhouettes: ssmkit xray fit --help)\n"
       "\n"
       "Projects a surface (.ply .obj .stl .off .vtk .vtp, mm) with a cone-beam X-ray camera:\n"
       "the source --source-distance (600) before the centre of the mesh's bounding box, the\n"
@@ -41,13 +44,17 @@ void usage(FILE* out) {
       "clamped at 65535); an open mesh (a skull cap) gives its silhouette (65535 where the ray\n"
       "hits the surface). --picture: an 8-bit RGB picture of the projection with the\n"
       "silhouette's contour in red. Pixels whose rays find no consistent crossing sequence\n"
-      "(grazing an edge within float round-off) are written as 0 and counted.\n");
+      "(grazing an edge within float round-off) are written as 0 and counted.\n"
+      "--camera-out: the camera as JSON (source, detector_origin, axis_u, axis_v, pixel_size,\n"
+      "width, height; mm), as ssmkit xray fit reads it.\n");
 }
 
 }  // namespace
 
 int xray_command(int argc, char** argv) {
+  if (argc > 0 && std::strcmp(argv[0], "fit") == 0) return xray_fit_command(argc - 1, argv + 1);
   const char* mesh_path = nullptr;
+  const char* camera_out = nullptr;
   const char* out = nullptr;
   const char* picture = nullptr;
   std::string view = "y";
@@ -61,6 +68,7 @@ int xray_command(int argc, char** argv) {
   parser.value("--out", &out);
   parser.value("--picture", &picture);
   parser.value("--view", &view);
+  parser.value("--camera-out", &camera_out);
   parser.whole("--pixels", 1, 8192, &pixels);
   parser.whole("--threads", 1, 64, &threads);
   parser.number("--unit", 0, 1e6, &unit, ssmtools::Interval::kOpenBelow, "--unit (mm)");
@@ -91,6 +99,7 @@ int xray_command(int argc, char** argv) {
     paths.input("--mesh", mesh_path);
     paths.output("--out", out);
     if (picture != nullptr) paths.output("--picture", picture);
+    if (camera_out != nullptr) paths.output("--camera-out", camera_out);
     if (!ssm_tools::paths_are_distinct("ssmkit xray", paths)) return kExitUsage;
   }
   ssm::Diagnostics diag;
@@ -198,7 +207,14 @@ int xray_command(int argc, char** argv) {
     std::printf("silhouette     %s: open mesh (no thickness), %zu pixels covered (%.3f s)\n", out,
                 report.covered, seconds);
   }
+  if (camera_out != nullptr) {
+    if (ssm::write_file_atomically(camera_out, camera_json(camera), diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit xray: %s\n", diag.message());
+      return kExitDataError;
+    }
+  }
   if (picture != nullptr) std::printf("picture        %s\n", picture);
+  if (camera_out != nullptr) std::printf("camera         %s\n", camera_out);
   if (report.unresolved + report.overflowed > 0) {
     std::fprintf(stderr,
                  "ssmkit xray: warning: %zu pixels had no consistent crossing sequence (written "
