@@ -423,7 +423,8 @@ SSM_API ssm_status ssm_camera_default(ssm_camera* camera);
 /* Projects `count` points (3 doubles each) to pixel coordinates (2 doubles each) where the ray
  * from the source through the point meets the detector. A point not in front of the source gets
  * NaN NaN and is counted in *out_behind (may be NULL). Errors: SSM_ERROR_NULL_ARGUMENT,
- * INVALID_HANDLE, VERSION_MISMATCH, INVALID_ARGUMENT / NON_FINITE (camera, named). Thread-safe.
+ * INVALID_HANDLE, VERSION_MISMATCH, INVALID_ARGUMENT / NON_FINITE (camera, named),
+ * NON_FINITE (a point, by index). Thread-safe.
  * May allocate: no. */
 SSM_API ssm_status ssm_camera_project(const ssm_context* context, const ssm_camera* camera,
                                       const double* points, size_t count, double* out_pixels,
@@ -478,7 +479,7 @@ typedef struct ssm_xray_image_report {
 
 /* The thickness image of a closed scene: per pixel the length inside the mesh along the ray
  * from the source to the pixel centre (the simulated X-ray path length, thesis Fig. 7.2), into
- * out_image (count >= width * height floats). Unresolvable pixels are NaN and counted in the
+ * out_image (count >= width x height floats). Unresolvable pixels are NaN and counted in the
  * report; more crossings than the scene's max_hits_per_ray make the call return
  * SSM_ERROR_BUFFER_TOO_SMALL after the whole image is written. out_report may be NULL.
  * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, VERSION_MISMATCH, INVALID_ARGUMENT /
@@ -490,8 +491,8 @@ SSM_API ssm_status ssm_scene_thickness_image(ssm_scene* scene, const ssm_camera*
                                              ssm_xray_image_report* out_report);
 
 /* The silhouette of any scene (also an open surface such as a skull cap): out_mask[pixel] = 1
- * where the ray from the source through the pixel centre hits the mesh, else 0 (count >= width
- * * height bytes). out_report may be NULL (only `covered` is meaningful). Errors: as
+ * where the ray from the source through the pixel centre hits the mesh, else 0 (count >=
+ * width x height bytes). out_report may be NULL (only `covered` is meaningful). Errors: as
  * ssm_scene_thickness_image except that open scenes are fine. May allocate: no. */
 SSM_API ssm_status ssm_scene_silhouette_image(ssm_scene* scene, const ssm_camera* camera,
                                               uint8_t* out_mask, size_t count,
