@@ -1185,6 +1185,170 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    },
                    SSM_ERROR_INVALID_ARGUMENT, "ssm_fit_surface"});
 
+  // ---- X-ray projections: the camera, its calibration, thickness and silhouette images ----
+  cases.push_back({"ssm_camera_default", "camera NULL", [] { return ssm_camera_default(nullptr); },
+                   SSM_ERROR_NULL_ARGUMENT, "camera is NULL"});
+  cases.push_back({"ssm_calibration_options_default", "options NULL",
+                   [] { return ssm_calibration_options_default(nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   "options is NULL"});
+  // A 16 x 16 detector 10 units beyond the unit sphere, the source 10 units before it.
+  ssm_camera camera;
+  ssm_camera_default(&camera);
+  camera.source[2] = -10;
+  camera.detector_origin[0] = camera.detector_origin[1] = -1.5;
+  camera.detector_origin[2] = 10;
+  camera.pixel_size[0] = camera.pixel_size[1] = 0.2;
+  camera.width = camera.height = 16;
+  const auto with_camera = [&](auto change) {
+    ssm_camera changed = camera;
+    change(&changed);
+    return changed;
+  };
+  const double point[3] = {0.1, 0.2, 0.3};
+  double pixel[2] = {0, 0};
+  const double nan_point[3] = {0, kNaN, 0};
+  add_handle_cases<ssm_context>(
+      cases, "ssm_camera_project", "context", bad_contexts,
+      [&](ssm_context* h) { return ssm_camera_project(h, &camera, point, 1, pixel, nullptr); });
+  cases.push_back({"ssm_camera_project", "camera NULL",
+                   [&] { return ssm_camera_project(c, nullptr, point, 1, pixel, nullptr); },
+                   SSM_ERROR_NULL_ARGUMENT, "camera is NULL"});
+  cases.push_back({"ssm_camera_project", "points NULL",
+                   [&] { return ssm_camera_project(c, &camera, nullptr, 1, pixel, nullptr); },
+                   SSM_ERROR_NULL_ARGUMENT, "points is NULL"});
+  cases.push_back({"ssm_camera_project", "out_pixels NULL",
+                   [&] { return ssm_camera_project(c, &camera, point, 1, nullptr, nullptr); },
+                   SSM_ERROR_NULL_ARGUMENT, "out_pixels is NULL"});
+  cases.push_back({"ssm_camera_project", "NaN point",
+                   [&] { return ssm_camera_project(c, &camera, nan_point, 1, pixel, nullptr); },
+                   SSM_ERROR_NON_FINITE, "point 0"});
+  cases.push_back({"ssm_camera_project", "no pixels",
+                   [&] {
+                     const ssm_camera bad = with_camera([](ssm_camera* k) { k->width = 0; });
+                     return ssm_camera_project(c, &bad, point, 1, pixel, nullptr);
+                   },
+                   SSM_ERROR_INVALID_ARGUMENT, "pixels"});
+  cases.push_back({"ssm_camera_project", "NaN source",
+                   [&] {
+                     const ssm_camera bad = with_camera([](ssm_camera* k) { k->source[1] = kNaN; });
+                     return ssm_camera_project(c, &bad, point, 1, pixel, nullptr);
+                   },
+                   SSM_ERROR_NON_FINITE, "source"});
+  cases.push_back({"ssm_camera_project", "struct_size 0",
+                   [&] {
+                     const ssm_camera bad = with_camera([](ssm_camera* k) { k->struct_size = 0; });
+                     return ssm_camera_project(c, &bad, point, 1, pixel, nullptr);
+                   },
+                   SSM_ERROR_VERSION_MISMATCH, "struct_size"});
+  // Eight markers of a cube and their images through the camera.
+  double markers[8 * 3], marker_pixels[8 * 2];
+  for (int i = 0; i < 8; ++i) {
+    markers[3 * i + 0] = (i & 1) ? 1 : -1;
+    markers[3 * i + 1] = (i & 2) ? 1 : -1;
+    markers[3 * i + 2] = (i & 4) ? 1 : -1;
+  }
+  EXPECT_EQ(ssm_camera_project(c, &camera, markers, 8, marker_pixels, nullptr), SSM_OK);
+  ssm_camera calibrated;
+  calibrated.struct_size = sizeof calibrated;
+  const auto calibrate = [&](ssm_context* h, const double* pts, const double* px, size_t n,
+                             const ssm_camera* detector, const ssm_calibration_options* o,
+                             ssm_camera* out) {
+    return ssm_camera_calibrate(h, pts, px, n, detector, o, out, nullptr);
+  };
+  add_handle_cases<ssm_context>(
+      cases, "ssm_camera_calibrate", "context", bad_contexts, [&](ssm_context* h) {
+        return calibrate(h, markers, marker_pixels, 8, &camera, nullptr, &calibrated);
+      });
+  cases.push_back(
+      {"ssm_camera_calibrate", "points NULL",
+       [&] { return calibrate(c, nullptr, marker_pixels, 8, &camera, nullptr, &calibrated); },
+       SSM_ERROR_NULL_ARGUMENT, "points is NULL"});
+  cases.push_back(
+      {"ssm_camera_calibrate", "out_camera NULL",
+       [&] { return calibrate(c, markers, marker_pixels, 8, &camera, nullptr, nullptr); },
+       SSM_ERROR_NULL_ARGUMENT, "out_camera is NULL"});
+  cases.push_back(
+      {"ssm_camera_calibrate", "detector NULL",
+       [&] { return calibrate(c, markers, marker_pixels, 8, nullptr, nullptr, &calibrated); },
+       SSM_ERROR_NULL_ARGUMENT, "detector is NULL"});
+  cases.push_back(
+      {"ssm_camera_calibrate", "five markers",
+       [&] { return calibrate(c, markers, marker_pixels, 5, &camera, nullptr, &calibrated); },
+       SSM_ERROR_INVALID_ARGUMENT, "at least 6 markers"});
+  cases.push_back({"ssm_camera_calibrate", "detector pixel size 0",
+                   [&] {
+                     const ssm_camera bad =
+                         with_camera([](ssm_camera* k) { k->pixel_size[1] = 0; });
+                     return calibrate(c, markers, marker_pixels, 8, &bad, nullptr, &calibrated);
+                   },
+                   SSM_ERROR_INVALID_ARGUMENT, "pixel_size[1]"});
+  cases.push_back({"ssm_camera_calibrate", "max_iterations beyond 10000",
+                   [&] {
+                     ssm_calibration_options o;
+                     ssm_calibration_options_default(&o);
+                     o.max_iterations = 20000;
+                     return calibrate(c, markers, marker_pixels, 8, &camera, &o, &calibrated);
+                   },
+                   SSM_ERROR_INVALID_ARGUMENT, "max_iterations"});
+  cases.push_back({"ssm_camera_calibrate", "out_camera struct_size too small",
+                   [&] {
+                     ssm_camera small;
+                     small.struct_size = 4;
+                     return calibrate(c, markers, marker_pixels, 8, &camera, nullptr, &small);
+                   },
+                   SSM_ERROR_VERSION_MISMATCH, "out_camera"});
+  std::vector<float> thickness(size_t{camera.width} * camera.height);
+  std::vector<uint8_t> mask(thickness.size());
+  add_handle_cases<ssm_scene>(
+      cases, "ssm_scene_thickness_image", "scene", bad_scenes, [&](ssm_scene* h) {
+        return ssm_scene_thickness_image(h, &camera, thickness.data(), thickness.size(), nullptr);
+      });
+  cases.push_back({"ssm_scene_thickness_image", "camera NULL",
+                   [&] {
+                     return ssm_scene_thickness_image(scene, nullptr, thickness.data(),
+                                                      thickness.size(), nullptr);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "camera is NULL"});
+  cases.push_back({"ssm_scene_thickness_image", "out_image NULL",
+                   [&] {
+                     return ssm_scene_thickness_image(scene, &camera, nullptr, thickness.size(),
+                                                      nullptr);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "output image is NULL"});
+  cases.push_back({"ssm_scene_thickness_image", "image too small",
+                   [&] {
+                     return ssm_scene_thickness_image(scene, &camera, thickness.data(),
+                                                      thickness.size() - 1, nullptr);
+                   },
+                   SSM_ERROR_BUFFER_TOO_SMALL, "needs 256"});
+  cases.push_back({"ssm_scene_thickness_image", "open mesh",
+                   [&] {
+                     return ssm_scene_thickness_image(w.open_scene, &camera, thickness.data(),
+                                                      thickness.size(), nullptr);
+                   },
+                   SSM_ERROR_UNSUPPORTED, "closed mesh"});
+  add_handle_cases<ssm_scene>(
+      cases, "ssm_scene_silhouette_image", "scene", bad_scenes, [&](ssm_scene* h) {
+        return ssm_scene_silhouette_image(h, &camera, mask.data(), mask.size(), nullptr);
+      });
+  cases.push_back({"ssm_scene_silhouette_image", "camera NULL",
+                   [&] {
+                     return ssm_scene_silhouette_image(scene, nullptr, mask.data(), mask.size(),
+                                                       nullptr);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "camera is NULL"});
+  cases.push_back(
+      {"ssm_scene_silhouette_image", "image too small",
+       [&] { return ssm_scene_silhouette_image(scene, &camera, mask.data(), 10, nullptr); },
+       SSM_ERROR_BUFFER_TOO_SMALL, "needs 256"});
+  cases.push_back({"ssm_scene_silhouette_image", "axes not orthogonal",
+                   [&] {
+                     const ssm_camera bad = with_camera([](ssm_camera* k) { k->axis_v[0] = 0.5; });
+                     return ssm_scene_silhouette_image(scene, &bad, mask.data(), mask.size(),
+                                                       nullptr);
+                   },
+                   SSM_ERROR_INVALID_ARGUMENT, "axis"});
+
   // ---- run every case ----
   std::map<std::string, int> per_function;
   int failures = 0;

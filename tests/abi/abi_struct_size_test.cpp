@@ -162,8 +162,8 @@ TEST(AbiStructSize, EveryOutputStructTakesANewerCallersSizeAndRefusesACutOne) {
         return ssm_scene_silhouette_image(scene, &camera, mask.data(), mask.size(), out);
       },
       context);
-  const double markers[8 * 3] = {0,   0,   0,  50, 0,   10, 0,   50, -20, 50,  50, 30,
-                                 -40, 10,  40, 20, -30, 60, -10, -50, -30, 30, -20, -40};
+  const double markers[8 * 3] = {0,   0,  0,  50, 0,   10, 0,   50,  -20, 50, 50,  30,
+                                 -40, 10, 40, 20, -30, 60, -10, -50, -30, 30, -20, -40};
   double marker_pixels[8 * 2];
   ASSERT_EQ(ssm_camera_project(context, &camera, markers, 8, marker_pixels, nullptr), SSM_OK);
   expect_output_struct_grows<ssm_camera>(
