@@ -76,16 +76,22 @@ Status straightest_geodesic(const GeodesicMesh& mesh, const SurfacePoint& start_
   uint32_t face = kNone;
   Eigen::Vector2d d;
   if (start.kind == PointKind::kVertex) {
-    for (uint32_t f : mesh.vertex_faces(start.index)) {
-      frame.build(mesh, f);
-      const int c = mesh.corner_of(f, start.index);
-      const Eigen::Vector2d v = frame.corner[c];
-      const Eigen::Vector2d e1 = frame.corner[(c + 1) % 3] - v, e2 = frame.corner[(c + 2) % 3] - v;
-      const Eigen::Vector2d q = frame.to_layout(direction);
-      if (q.squaredNorm() > 0.0 && cross2(e1, q) >= 0.0 && cross2(q, e2) >= 0.0) {
-        face = f;
-        d = q;
-        break;
+    // First a corner whose face's plane holds the direction (on a curved mesh a direction given
+    // in one face's plane may also project into a neighbouring corner), then any.
+    for (int pass = 0; pass < 2 && face == kNone; ++pass) {
+      for (uint32_t f : mesh.vertex_faces(start.index)) {
+        frame.build(mesh, f);
+        const int c = mesh.corner_of(f, start.index);
+        const Eigen::Vector2d v = frame.corner[c];
+        const Eigen::Vector2d e1 = frame.corner[(c + 1) % 3] - v;
+        const Eigen::Vector2d e2 = frame.corner[(c + 2) % 3] - v;
+        const Eigen::Vector2d q = frame.to_layout(direction);
+        if (pass == 0 && q.squaredNorm() < (1.0 - 1e-10) * direction.squaredNorm()) continue;
+        if (q.squaredNorm() > 0.0 && cross2(e1, q) >= 0.0 && cross2(q, e2) >= 0.0) {
+          face = f;
+          d = q;
+          break;
+        }
       }
     }
   } else {

@@ -43,11 +43,13 @@ bool incident(const correspond::ComplexEdge& e, uint32_t v) {
   return false;
 }
 
-// Can vertex v of this side move (not fixed, not on a mesh vertex, on no boundary edge)?
+// Can vertex v of this side move (not fixed, not on a mesh boundary vertex, on no boundary
+// edge)?
 bool movable(const MatchSurface& s, uint32_t v) {
   if (!s.fixed.empty() && s.fixed[v]) return false;
   const EmbeddedComplex& e = *s.embedded;
-  if (geodesic::canonical_point(*e.mesh, e.points[v]).kind == PointKind::kVertex) return false;
+  const SurfacePoint p = geodesic::canonical_point(*e.mesh, e.points[v]);
+  if (p.kind == PointKind::kVertex && e.mesh->is_boundary_vertex(p.index)) return false;
   for (const correspond::ComplexEdge& edge : e.complex->edges) {
     if (edge.boundary && incident(edge, v)) return false;
   }
@@ -99,7 +101,9 @@ class VertexSmoother {
   Status run(uint32_t v, size_t* moves, Diagnostics& diag);
 
  private:
-  Status gradient(uint32_t v, Eigen::Vector3d* g, Eigen::Vector3d* normal, Diagnostics& diag);
+  // The gradient (at a mesh vertex: of the corner holding the steepest descent, `descent`).
+  Status gradient(uint32_t v, Eigen::Vector3d* g, Eigen::Vector3d* normal,
+                  Eigen::Vector3d* descent, Diagnostics& diag);
   // F_h with vertex v at exp_p(t u); the trial embedding is kept in trial_*.
   double trial(uint32_t v, const SurfacePoint& p, const Eigen::Vector3d& u, double t);
 
@@ -111,7 +115,7 @@ class VertexSmoother {
 };
 
 Status VertexSmoother::gradient(uint32_t v, Eigen::Vector3d* g, Eigen::Vector3d* normal,
-                                Diagnostics& diag) {
+                                Eigen::Vector3d* descent, Diagnostics& diag) {
   GradientOptions go;
   go.sigma = options_.sigma;
   go.kappa = self_.kappa;
@@ -119,6 +123,7 @@ Status VertexSmoother::gradient(uint32_t v, Eigen::Vector3d* g, Eigen::Vector3d*
   SSM_TRY(vertex_gradient({self_.embedded, self_.areas}, {other_.embedded, other_.areas}, v,
                           options_.weights, go, &vg, diag));
   *g = vg.gradient;
+  *descent = vg.slope < 0.0 ? Eigen::Vector3d(-vg.slope * vg.descent) : Eigen::Vector3d::Zero();
   const GeodesicMesh& mesh = *self_.embedded->mesh;
   const Eigen::Vector3d p0 = mesh.position(mesh.corner_vertex(vg.face, 0));
   *normal = (mesh.position(mesh.corner_vertex(vg.face, 1)) - p0)
@@ -137,9 +142,6 @@ double VertexSmoother::trial(uint32_t v, const SurfacePoint& p, const Eigen::Vec
   }
   trial_emb_ = *self_.embedded;
   trial_emb_.points[v] = walk.end;
-  if (geodesic::canonical_point(*trial_emb_.mesh, walk.end).kind == PointKind::kVertex) {
-    return kInfinity;  // would land on a mesh vertex, where the gradient is not defined
-  }
   if (update_vertex_edges(trial_emb_, v, *self_.paths, d) != Status::kOk) return kInfinity;
   if (compute_cell_areas(trial_emb_, &trial_areas_, d) != Status::kOk) return kInfinity;
   return value_of(trial_emb_, trial_areas_, other_, options_.weights);
@@ -148,14 +150,14 @@ double VertexSmoother::trial(uint32_t v, const SurfacePoint& p, const Eigen::Vec
 Status VertexSmoother::run(uint32_t v, size_t* moves, Diagnostics& diag) {
   const GeodesicMesh& mesh = *self_.embedded->mesh;
   const double scale = std::sqrt(self_.areas->mesh_area);
-  Eigen::Vector3d g, n;
-  SSM_TRY(gradient(v, &g, &n, diag));
-  Eigen::Vector3d d = -g;
+  Eigen::Vector3d g, n, d;
+  SSM_TRY(gradient(v, &g, &n, &d, diag));
   double f0 = value_of(*self_.embedded, *self_.areas, other_, options_.weights);
   for (int it = 0; it < options_.cg_iterations; ++it) {
     if (!(d.norm() > 0.0) || !(g.norm() > 1e-300)) break;
     const Eigen::Vector3d u = d.normalized();
     const SurfacePoint p = self_.embedded->points[v];
+    const bool at_vertex = geodesic::canonical_point(mesh, p).kind == PointKind::kVertex;
     // Bound: the straightest geodesic until it touches a curve not incident to v.
     geodesic::StraightestResult walk;
     SurfaceCurve path;
@@ -194,8 +196,14 @@ Status VertexSmoother::run(uint32_t v, size_t* moves, Diagnostics& diag) {
     SSM_TRY(compute_cell_areas(*self_.embedded, self_.areas, diag));
     ++*moves;
     f0 = best_f;
-    Eigen::Vector3d g1, n1;
-    SSM_TRY(gradient(v, &g1, &n1, diag));
+    Eigen::Vector3d g1, n1, d1;
+    SSM_TRY(gradient(v, &g1, &n1, &d1, diag));
+    if (at_vertex || geodesic::canonical_point(mesh, moved_d.end).kind == PointKind::kVertex) {
+      // From or onto a cone apex: no common tangent plane to carry d along; restart.
+      d = d1;
+      g = g1;
+      continue;
+    }
     auto tangent = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(x - x.dot(n1) * n1); };
     const Eigen::Vector3d td = tangent(moved_d.transported), tg = tangent(moved_g.transported);
     const double beta = std::max(0.0, g1.dot(g1 - tg) / g.dot(g));  // Polak-Ribiere (+)

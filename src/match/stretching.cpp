@@ -1,6 +1,8 @@
 #include "match/stretching.h"
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <map>
 #include <vector>
 
@@ -122,6 +124,89 @@ Eigen::Vector3d end_tangent(const GeodesicMesh& mesh, const SurfaceCurve& curve,
   return w;
 }
 
+// Polar angles round an interior mesh vertex v (the cone of angle Theta = sum of its corner
+// angles): the incident faces counter-clockwise, each with the angle its corner starts at (its
+// side v -> next corner).
+struct VertexCone {
+  uint32_t vertex = kNone;
+  std::vector<uint32_t> faces, halfedges;
+  std::vector<double> start;
+  double total = 0.0;
+};
+
+bool build_cone(const GeodesicMesh& mesh, uint32_t v, VertexCone* cone) {
+  *cone = VertexCone{};
+  cone->vertex = v;
+  const auto faces = mesh.vertex_faces(v);
+  if (faces.empty() || mesh.is_boundary_vertex(v)) return false;
+  const uint32_t first = 3 * faces[0] + static_cast<uint32_t>(mesh.corner_of(faces[0], v));
+  uint32_t h = first;
+  for (size_t n = 0; n < faces.size(); ++n) {
+    cone->faces.push_back(GeodesicMesh::face_of(h));
+    cone->halfedges.push_back(h);
+    cone->start.push_back(cone->total);
+    cone->total += mesh.corner_angle(h);
+    h = mesh.twin(GeodesicMesh::prev(h));
+    if (h == kNone) return false;
+    if (h == first) return n + 1 == faces.size();
+  }
+  return false;
+}
+
+// The orthonormal frame of face slot i's corner: e1 along its first side, e2 = n x e1.
+void corner_frame(const GeodesicMesh& mesh, const VertexCone& cone, size_t i, Eigen::Vector3d* e1,
+                  Eigen::Vector3d* e2) {
+  const uint32_t h = cone.halfedges[i];
+  const Eigen::Vector3d o = mesh.position(cone.vertex);
+  *e1 = (mesh.position(mesh.target(h)) - o).normalized();
+  const Eigen::Vector3d n = face_normal(mesh, cone.faces[i]);
+  *e2 = n.cross(*e1);
+}
+
+size_t cone_slot(const VertexCone& cone, uint32_t face) {
+  for (size_t i = 0; i < cone.faces.size(); ++i) {
+    if (cone.faces[i] == face) return i;
+  }
+  return cone.faces.size();
+}
+
+// The direction u (in the plane of `face`, incident to the vertex) as a polar angle.
+double polar_angle(const GeodesicMesh& mesh, const VertexCone& cone, uint32_t face,
+                   const Eigen::Vector3d& u) {
+  const size_t i = cone_slot(cone, face);
+  Eigen::Vector3d e1, e2;
+  corner_frame(mesh, cone, i, &e1, &e2);
+  return cone.start[i] + std::atan2(u.dot(e2), u.dot(e1));
+}
+
+// The direction at polar angle phi as seen from slot i's corner: rotated from the reference
+// angle `around` (relative to the corner's start) by phi - around wrapped into [-Theta/2,
+// Theta/2] and clamped to [-pi, pi].
+Eigen::Vector3d direction_in_corner(const GeodesicMesh& mesh, const VertexCone& cone, size_t i,
+                                    double around, double phi) {
+  const double half = around;
+  double delta = std::remainder(phi - (cone.start[i] + half), cone.total);
+  delta = std::clamp(delta, -std::numbers::pi, std::numbers::pi);
+  Eigen::Vector3d e1, e2;
+  corner_frame(mesh, cone, i, &e1, &e2);
+  return std::cos(half + delta) * e1 + std::sin(half + delta) * e2;
+}
+
+// The face of the last non-degenerate segment of curve points [from, to] arriving at `to`.
+uint32_t arrival_face(const SurfaceCurve& curve, size_t from, size_t to, const GeodesicMesh& mesh) {
+  const Eigen::Vector3d end = geodesic::point_position(mesh, curve.points[to]);
+  const int step = to > from ? -1 : 1;
+  uint32_t face = kNone;
+  for (size_t i = to; i != from;) {
+    const size_t prev = static_cast<size_t>(static_cast<long>(i) + step);
+    face = curve.segment_faces[std::min(i, prev)];
+    const Eigen::Vector3d q = geodesic::point_position(mesh, curve.points[prev]);
+    if ((end - q).norm() > 1e-14 * (1.0 + end.norm())) break;
+    i = prev;
+  }
+  return face;
+}
+
 Status piece_sigma(const GeodesicMesh& mesh, const SurfaceCurve& curve, size_t a, size_t b,
                    const GradientOptions& options, double* sigma, Diagnostics& diag) {
   const size_t lo = std::min(a, b), hi = std::max(a, b);
@@ -204,13 +289,32 @@ Status gradient_parts(const EmbeddedComplex& emb, uint32_t vertex,
                      vertex, emb.points.size());
   }
   const SurfacePoint pj = geodesic::canonical_point(mesh, emb.points[vertex]);
+  VertexCone cone;
+  size_t slot = 0;
+  uint32_t ref = kNone;
+  double around = 0.0;  // the reference direction's angle in the corner
   if (pj.kind == PointKind::kVertex) {
-    return diag.fail(Status::kUnsupported,
-                     "stretching gradient: vertex '%s' sits on mesh vertex %u (a cone, no "
-                     "tangent plane): move it into a face or onto an edge first",
-                     k.vertices[vertex].c_str(), pj.index);
+    if (!build_cone(mesh, pj.index, &cone)) {
+      return diag.fail(Status::kUnsupported,
+                       "stretching gradient: vertex '%s' sits on mesh vertex %u, which is on the "
+                       "mesh boundary or not manifold (no closed cone of directions)",
+                       k.vertices[vertex].c_str(), pj.index);
+    }
+    slot = cone_slot(cone, options.vertex_face);
+    if (slot == cone.faces.size()) {
+      return diag.fail(Status::kInvalidArgument,
+                       "stretching gradient: face %u is not incident to mesh vertex %u (vertex "
+                       "'%s')",
+                       options.vertex_face, pj.index, k.vertices[vertex].c_str());
+    }
+    ref = cone.faces[slot];
+    around = 0.5 * mesh.corner_angle(cone.halfedges[slot]);
+    if (options.vertex_direction.squaredNorm() > 0.0) {
+      around = polar_angle(mesh, cone, ref, options.vertex_direction) - cone.start[slot];
+    }
+  } else {
+    ref = pj.kind == PointKind::kFace ? pj.index : GeodesicMesh::face_of(pj.index);
   }
-  const uint32_t ref = pj.kind == PointKind::kFace ? pj.index : GeodesicMesh::face_of(pj.index);
   const Eigen::Vector3d normal = face_normal(mesh, ref);
   auto coefficient = [&](int32_t id) {
     auto it = area_coefficient.find(id);
@@ -242,7 +346,20 @@ Status gradient_parts(const EmbeddedComplex& emb, uint32_t vertex,
         if (dir == 1 && si + 1 == stop_vertex.size()) continue;
         const size_t here = edge.stops[si];
         const size_t there = dir == 0 ? edge.stops[si - 1] : edge.stops[si + 1];
-        const Eigen::Vector3d w = end_tangent(mesh, edge.curve, there, here, ref, pj);
+        Eigen::Vector3d w = end_tangent(mesh, edge.curve, there, here, ref, pj);
+        if (pj.kind == PointKind::kVertex) {
+          // w lies in the plane of the segment's face at the apex: carry its reverse (the
+          // direction the geodesic leaves in) round the cone into the reference corner.
+          const uint32_t seg_face = arrival_face(edge.curve, there, here, mesh);
+          if (cone_slot(cone, seg_face) == cone.faces.size()) {
+            return diag.fail(Status::kInternal,
+                             "stretching gradient: a geodesic leaves mesh vertex %u through "
+                             "face %u, not incident to it",
+                             pj.index, seg_face);
+          }
+          const double phi = polar_angle(mesh, cone, seg_face, -w);
+          w = -direction_in_corner(mesh, cone, slot, around, phi);
+        }
         out->length_part += edge_coefficient[e] * w;
         if (left == 0.0 && right == 0.0) continue;
         double sigma = 0.0;
@@ -319,7 +436,67 @@ Status vertex_gradient(const MatchSide& self, const MatchSide& other, uint32_t v
         stretching_density_dx(self.areas->cell_area[c] / A, other.areas->cell_area[c] / At) / A;
     for (int32_t id : k.cells[c].edges) c_area[id] += d;
   }
-  return gradient_parts(emb, vertex, c_len, c_area, options, out, diag);
+  if (vertex >= emb.points.size()) {
+    return diag.fail(Status::kInvalidArgument, "stretching gradient: vertex %u out of range (%zu)",
+                     vertex, emb.points.size());
+  }
+  const GeodesicMesh& mesh = *emb.mesh;
+  const SurfacePoint pj = geodesic::canonical_point(mesh, emb.points[vertex]);
+  if (pj.kind != PointKind::kVertex) {
+    SSM_TRY(gradient_parts(emb, vertex, c_len, c_area, options, out, diag));
+    const double norm = out->gradient.norm();
+    out->slope = -norm;
+    if (norm > 0.0) out->descent = -out->gradient / norm;
+    return Status::kOk;
+  }
+  if (options.vertex_face != kNone) {  // the linear form of one corner, round one direction
+    SSM_TRY(gradient_parts(emb, vertex, c_len, c_area, options, out, diag));
+    const double norm = out->gradient.norm();
+    out->slope = -norm;
+    if (norm > 0.0) out->descent = -out->gradient / norm;
+    return Status::kOk;
+  }
+  // The steepest descent over all corners: in corner f the slope along unit u is g_f . u, least
+  // at -g_f / |g_f| when that lies inside the corner, else at one of the corner's sides.
+  bool found = false;
+  VertexGradient best;
+  for (uint32_t f : mesh.vertex_faces(pj.index)) {
+    GradientOptions corner_options = options;
+    corner_options.vertex_face = f;
+    VertexGradient g;
+    SSM_TRY(gradient_parts(emb, vertex, c_len, c_area, corner_options, &g, diag));
+    const int c = mesh.corner_of(f, pj.index);
+    const Eigen::Vector3d o = mesh.position(pj.index);
+    const Eigen::Vector3d s1 = (mesh.position(mesh.corner_vertex(f, (c + 1) % 3)) - o).normalized();
+    const Eigen::Vector3d s2 = (mesh.position(mesh.corner_vertex(f, (c + 2) % 3)) - o).normalized();
+    const Eigen::Vector3d n = face_normal(mesh, f);
+    Eigen::Vector3d candidates[4] = {s1, s2, (s1 + s2).normalized(), Eigen::Vector3d::Zero()};
+    const double norm = g.gradient.norm();
+    if (norm > 0.0) {
+      const Eigen::Vector3d u = -g.gradient / norm;
+      if (s1.cross(u).dot(n) >= 0.0 && u.cross(s2).dot(n) >= 0.0) candidates[3] = u;
+    }
+    for (const Eigen::Vector3d& u : candidates) {
+      if (u.squaredNorm() == 0.0) continue;
+      // The slope along u from the gradient taken round u itself (exact for u; the linear form
+      // changes where u passes the opposite of a geodesic, Theta / 2 away from it).
+      corner_options.vertex_direction = u;
+      SSM_TRY(gradient_parts(emb, vertex, c_len, c_area, corner_options, &g, diag));
+      const double slope = g.gradient.dot(u);
+      if (!found || slope < best.slope) {
+        found = true;
+        best = g;
+        best.descent = u;
+        best.slope = slope;
+      }
+    }
+  }
+  if (!found) {
+    return diag.fail(Status::kInvalidArgument, "stretching gradient: no corner at vertex '%s'",
+                     k.vertices[vertex].c_str());
+  }
+  *out = best;
+  return Status::kOk;
 }
 
 }  // namespace ssm::match

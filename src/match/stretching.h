@@ -77,6 +77,13 @@ struct GradientOptions {
   // needed for kJacobi.
   std::span<const double> kappa;
   size_t kappa_samples = 33;  // samples along each geodesic for the Jacobi problem (>= 3)
+  // A complex vertex on a mesh vertex v: the face incident to v whose corner the gradient is
+  // given for (kNone: the corner holding the steepest descent direction).
+  uint32_t vertex_face = geodesic::kNone;
+  // With vertex_face: the direction (in its plane) the gradient is taken round; zero: the
+  // corner's bisector. Exact for directions within Theta / 2 of every geodesic's opposite side
+  // as seen from it (the linear form changes where a direction passes a geodesic's opposite).
+  Eigen::Vector3d vertex_direction = Eigen::Vector3d::Zero();
 };
 
 struct VertexGradient {
@@ -84,13 +91,22 @@ struct VertexGradient {
   uint32_t face = 0;  // the reference face: tangent vectors at p_j are given in its plane
   Eigen::Vector3d length_part = Eigen::Vector3d::Zero();  // lambda_L term alone
   Eigen::Vector3d area_part = Eigen::Vector3d::Zero();    // lambda_A term alone
+  // The unit direction of steepest descent (in the plane of `face`) and F_h's slope along it
+  // (<= 0). Inside a face or on an edge: -gradient / |gradient|. At a mesh vertex the gradient
+  // is valid only for directions inside `face`'s corner, and the descent direction is the best
+  // one over all corners (possibly a corner's side).
+  Eigen::Vector3d descent = Eigen::Vector3d::Zero();
+  double slope = 0.0;
 };
 
 // The gradient of F_h with respect to complex vertex `vertex` of `self` (with `other` fixed),
 // as a tangent vector of self's surface at that point: its directional derivative along v is
-// gradient . v for v in the plane of `face`. The point must lie inside a face or on a mesh edge
-// (kUnsupported at a mesh vertex, where the tangent plane is a cone, and for a vertex of a
-// boundary edge, which slides along the boundary).
+// gradient . v for v in the plane of `face`. At an interior mesh vertex (the tangent "plane" is
+// a cone of angle Theta) directions are polar angles round the vertex: a geodesic leaving at
+// angle phi_o is seen from `face`'s corner rotated by phi_o - phi (wrapped into [-Theta/2,
+// Theta/2], clamped to [-pi, pi] where Theta > 2 pi), so gradient . v is the one-sided
+// derivative along exp_p(t v) for v inside that corner. kUnsupported for a vertex of a boundary
+// edge (it slides along the boundary) and at a mesh boundary vertex.
 Status vertex_gradient(const MatchSide& self, const MatchSide& other, uint32_t vertex,
                        const StretchingWeights& weights, const GradientOptions& options,
                        VertexGradient* out, Diagnostics& diag);

@@ -101,6 +101,31 @@ TEST(MatchMinimise, FindsTheKnownPlanarMapOfOneVertex) {
 }
 
 // Two free vertices on M~ (the ladder complex) under a similarity.
+// P~ starts on a mesh vertex (as a landmark does): the minimiser leaves the vertex along the
+// steepest descent over its cone of directions and finds the map.
+TEST(MatchMinimise, MovesAVertexStartedOnAMeshVertex) {
+  const Eigen::Matrix3d similarity =
+      1.7 * Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const correspond::CellComplex k = test::fan_complex(true);
+  const uint32_t n = 8;
+  const TriangleMesh plane = test::plane_grid(1.0, 1.0, n, n);
+  std::vector<SurfacePoint> pts = corners(n, n), start = corners(n, n);
+  pts.push_back(test::plane_point(plane, 0.37, 0.61));
+  start.push_back(SurfacePoint::vertex(2 * (n + 1) + 5));  // the mesh vertex (0.625, 0.25)
+  const Eigen::Vector3d shift(0.4, -2.0, 1.0);
+  Side m(plane, k, pts), mt(transformed(plane, similarity, shift), k, start);
+  m.surface.fixed.assign(5, 1);
+  MinimiseOptions options;
+  MinimiseReport report;
+  Diagnostics diag;
+  ASSERT_EQ(minimise_stretching(m.surface, mt.surface, options, &report, diag), Status::kOk)
+      << diag.message();
+  EXPECT_GT(report.initial, 1e-2);
+  EXPECT_LT(report.final, 1e-12);
+  EXPECT_GT(report.moves, 0u);
+  EXPECT_LT((mt.position(4) - (similarity * m.position(4) + shift)).norm(), 1e-5);
+}
+
 TEST(MatchMinimise, FindsTheKnownPlanarMapOfTwoVertices) {
   const correspond::CellComplex k = test::ladder_complex();
   // Under the sanitizers a coarser grid (each F_h evaluation cuts the whole mesh).

@@ -2,12 +2,15 @@
 // 3.13): the value against lengths and areas computed by hand for a planar affine map, its
 // invariances (rigid motion, scaling, swapping the surfaces, isometry), and the gradients
 // against central differences of F_h along exp-map curves (straightest geodesics).
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <functional>
+#include <numbers>
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <Eigen/QR>
 #include <gtest/gtest.h>
 
 #include "correspond/correspond_test_support.h"
@@ -302,6 +305,132 @@ TEST(MatchStretching, CurvedGradientMatchesFiniteDifferencesAlongExpMapCurves) {
   }
 }
 
+// The point at distance t from mesh vertex v along unit u inside face f (the exp map from the
+// cone apex, before the walk leaves f).
+SurfacePoint from_vertex(const geodesic::GeodesicMesh& g, uint32_t v, uint32_t f,
+                         const Eigen::Vector3d& u, double t) {
+  const int c = g.corner_of(f, v);
+  const Eigen::Vector3d o = g.position(v);
+  const Eigen::Vector3d a = g.position(g.corner_vertex(f, (c + 1) % 3)) - o;
+  const Eigen::Vector3d b = g.position(g.corner_vertex(f, (c + 2) % 3)) - o;
+  Eigen::Matrix<double, 3, 2> basis;
+  basis << a, b;
+  const Eigen::Vector2d s = basis.colPivHouseholderQr().solve(t * u);
+  double bary[3];
+  bary[c] = 1.0 - s[0] - s[1];
+  bary[(c + 1) % 3] = s[0];
+  bary[(c + 2) % 3] = s[1];
+  return SurfacePoint::in_face(f, bary[0], bary[1], bary[2]);
+}
+
+// One-sided derivative of F_h along exp_v(t u) at t = 0, second order (Richardson).
+double one_sided_fd(Side& side, uint32_t vertex, uint32_t f, const Eigen::Vector3d& u, double h,
+                    const std::function<double()>& value) {
+  const SurfacePoint p0 = side.emb.points[vertex];
+  const double f0 = value();
+  side.move(vertex, from_vertex(side.geo, p0.index, f, u, h));
+  const double f1 = value();
+  side.move(vertex, from_vertex(side.geo, p0.index, f, u, h / 2));
+  const double f2 = value();
+  side.move(vertex, p0);
+  return (4 * (f2 - f0) - (f1 - f0)) / h;
+}
+
+// Unit directions inside the corner of face f at mesh vertex v (at 1/5, 1/2, 4/5 of its angle).
+std::vector<Eigen::Vector3d> corner_directions(const geodesic::GeodesicMesh& g, uint32_t v,
+                                               uint32_t f) {
+  const int c = g.corner_of(f, v);
+  const Eigen::Vector3d o = g.position(v);
+  const Eigen::Vector3d a = (g.position(g.corner_vertex(f, (c + 1) % 3)) - o).normalized();
+  const Eigen::Vector3d b = (g.position(g.corner_vertex(f, (c + 2) % 3)) - o).normalized();
+  const Eigen::Vector3d e2 = (b - b.dot(a) * a).normalized();
+  const double angle = std::acos(std::clamp(a.dot(b), -1.0, 1.0));
+  std::vector<Eigen::Vector3d> out;
+  for (double s : {0.2, 0.5, 0.8}) out.push_back(std::cos(s * angle) * a + std::sin(s * angle) * e2);
+  return out;
+}
+
+// A complex vertex on a mesh vertex (a landmark): in every corner of the cone, the gradient for
+// that corner is the one-sided derivative along exp-map curves leaving the vertex into it. On a
+// plane all corners see the same vector; on a curved mesh (flat sigma: exact for the polyhedral
+// areas) the check is against finite differences.
+TEST(MatchStretching, MeshVertexGradientMatchesOneSidedDifferencesInEveryCorner) {
+  const StretchingWeights w{0.7, 1.3};
+  {
+    const correspond::CellComplex k = test::fan_complex(true);
+    const uint32_t n = 8;
+    const TriangleMesh plane = test::plane_grid(1.0, 1.0, n, n);
+    Eigen::Matrix3d affine;
+    affine << 1.6, 0.3, 0, 0, 0.9, 0, 0, 0, 1;
+    std::vector<SurfacePoint> pts = corners(n), pts_t = corners(n);
+    pts.push_back(SurfacePoint::vertex(5 * (n + 1) + 3));  // (0.375, 0.625), a mesh vertex
+    pts_t.push_back(test::plane_point(plane, 0.52, 0.44));
+    Side m(plane, k, pts), mt(transformed(plane, affine, Eigen::Vector3d::Zero()), k, pts_t);
+    auto value = [&] { return functional(m, mt, w); };
+    GradientOptions options;
+    std::vector<double> kappa;
+    Diagnostics diag;
+    ASSERT_EQ(interior_gauss_curvature(m.geo, &kappa, diag), Status::kOk);
+    options.kappa = kappa;
+    VertexGradient best;
+    ASSERT_EQ(vertex_gradient(m.side(), mt.side(), 4, w, options, &best, diag), Status::kOk)
+        << diag.message();
+    EXPECT_NEAR(best.slope, -best.gradient.norm(), 1e-12);  // a flat cone: -grad is in a corner
+    EXPECT_GT(best.gradient.norm(), 1e-3);
+    const uint32_t v = pts[4].index;
+    for (uint32_t f : m.geo.vertex_faces(v)) {
+      options.vertex_face = f;
+      VertexGradient g;
+      ASSERT_EQ(vertex_gradient(m.side(), mt.side(), 4, w, options, &g, diag), Status::kOk);
+      EXPECT_EQ(g.face, f);
+      EXPECT_LT((g.gradient - best.gradient).norm(), 1e-9 * best.gradient.norm());
+      for (const Eigen::Vector3d& u : corner_directions(m.geo, v, f)) {
+        const double fd = one_sided_fd(m, 4, f, u, 1e-5, value);
+        EXPECT_NEAR(g.gradient.dot(u), fd, 1e-6 + 1e-5 * std::abs(fd)) << f;
+      }
+    }
+  }
+  {
+    const correspond::CellComplex k = octahedron_complex();
+    const TriangleMesh a = bumpy_sphere(3);
+    const TriangleMesh b =
+        transformed(a, Eigen::Vector3d(1.3, 1.0, 0.75).asDiagonal(), Eigen::Vector3d::Zero());
+    std::vector<SurfacePoint> pts = octahedron_points(a);
+    std::vector<SurfacePoint> pts_t = pts;
+    pts_t[4] = test::radial_point(b, Eigen::Vector3d(0.3, -0.2, 1));
+    // Vertex 4 on M: the mesh vertex nearest its point.
+    geodesic::GeodesicMesh geo;
+    Diagnostics diag;
+    ASSERT_EQ(geo.build(a.view(), diag), Status::kOk);
+    const Eigen::Vector3d target = geodesic::point_position(geo, pts[4]);
+    uint32_t nearest = 0;
+    for (uint32_t v = 1; v < geo.vertex_count(); ++v) {
+      if ((geo.position(v) - target).norm() < (geo.position(nearest) - target).norm()) nearest = v;
+    }
+    pts[4] = SurfacePoint::vertex(nearest);
+    ASSERT_LT(geo.angle_sum(nearest), 2 * std::numbers::pi);  // a convex cone apex
+    Side m(a, k, pts), mt(b, k, pts_t);
+    auto value = [&] { return functional(m, mt, w); };
+    GradientOptions options;
+    options.sigma = AreaSigma::kFlat;
+    size_t checked = 0;
+    for (uint32_t f : m.geo.vertex_faces(nearest)) {
+      options.vertex_face = f;
+      VertexGradient g;
+      ASSERT_EQ(vertex_gradient(m.side(), mt.side(), 4, w, options, &g, diag), Status::kOk)
+          << diag.message();
+      for (const Eigen::Vector3d& u : corner_directions(m.geo, nearest, f)) {
+        options.vertex_direction = u;  // the linear form round u (a cone: exact there)
+        ASSERT_EQ(vertex_gradient(m.side(), mt.side(), 4, w, options, &g, diag), Status::kOk);
+        const double fd = one_sided_fd(m, 4, f, u, 1e-6, value);
+        EXPECT_NEAR(g.gradient.dot(u), fd, 1e-6 + 1e-4 * std::abs(fd)) << f;
+        ++checked;
+      }
+    }
+    EXPECT_GE(checked, 9u);
+  }
+}
+
 // Spherical excess of the triangle a b c of unit vectors (the area on the unit sphere).
 double spherical_area(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                       const Eigen::Vector3d& c) {
@@ -357,7 +486,7 @@ TEST(MatchStretching, JacobiAreaGradientMatchesTheSmoothSphere) {
   EXPECT_GT((flat.area_part - smooth).norm(), 0.1 * smooth.norm());
 }
 
-TEST(MatchStretching, RejectsMismatchedSidesAndMeshVertexGradients) {
+TEST(MatchStretching, RejectsMismatchedSidesBoundaryVerticesAndForeignCorners) {
   const correspond::CellComplex k = test::fan_complex(true);
   const uint32_t n = 6;
   const TriangleMesh plane = test::plane_grid(1.0, 1.0, n, n);
@@ -366,7 +495,12 @@ TEST(MatchStretching, RejectsMismatchedSidesAndMeshVertexGradients) {
   Side m(plane, k, pts);
   VertexGradient g;
   Diagnostics diag;
-  EXPECT_EQ(vertex_gradient(m.side(), m.side(), 4, {}, {}, &g, diag), Status::kUnsupported);
+  EXPECT_EQ(vertex_gradient(m.side(), m.side(), 4, {}, {}, &g, diag), Status::kOk)
+      << diag.message();
+  GradientOptions not_incident;
+  not_incident.vertex_face = 0;  // a corner face, not incident to P's mesh vertex
+  EXPECT_EQ(vertex_gradient(m.side(), m.side(), 4, {}, not_incident, &g, diag),
+            Status::kInvalidArgument);
   EXPECT_EQ(vertex_gradient(m.side(), m.side(), 0, {}, {}, &g, diag), Status::kUnsupported);
   CellAreas fewer = m.areas;
   fewer.cell_area.pop_back();
