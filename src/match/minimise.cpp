@@ -102,8 +102,8 @@ class VertexSmoother {
 
  private:
   // The gradient (at a mesh vertex: of the corner holding the steepest descent, `descent`).
-  Status gradient(uint32_t v, Eigen::Vector3d* g, Eigen::Vector3d* normal,
-                  Eigen::Vector3d* descent, Diagnostics& diag);
+  Status gradient(uint32_t v, Eigen::Vector3d* g, Eigen::Vector3d* normal, Eigen::Vector3d* descent,
+                  Diagnostics& diag);
   // F_h with vertex v at exp_p(t u); the trial embedding is kept in trial_*.
   double trial(uint32_t v, const SurfacePoint& p, const Eigen::Vector3d& u, double t);
 

@@ -124,6 +124,37 @@ TEST(GeodesicStraightest, SphereWalkReturnsAfterOneGreatCircle) {
 #endif
 }
 
+// From a mesh vertex of a curved mesh, a direction given in one face's plane inside its corner
+// may also project into a neighbouring corner: the walk must start in the face whose plane holds
+// it (its first segment lies in that face).
+TEST(GeodesicStraightest, FromAVertexStartsInTheCornerWhosePlaneHoldsTheDirection) {
+  GeodesicMesh mesh;
+  Diagnostics diag;
+  ASSERT_EQ(mesh.build(test::noisy_sphere(2, 0.3, 5).view(), diag), Status::kOk);
+  size_t walks = 0;
+  for (uint32_t v = 0; v < mesh.vertex_count(); ++v) {
+    for (uint32_t f : mesh.vertex_faces(v)) {
+      const int c = mesh.corner_of(f, v);
+      const Eigen::Vector3d o = mesh.position(v);
+      const Eigen::Vector3d a = (mesh.position(mesh.corner_vertex(f, (c + 1) % 3)) - o);
+      const Eigen::Vector3d b = (mesh.position(mesh.corner_vertex(f, (c + 2) % 3)) - o);
+      for (double s : {0.002, 0.05, 0.5, 0.95, 0.998}) {
+        const Eigen::Vector3d dir = (1 - s) * a.normalized() + s * b.normalized();
+        geodesic::StraightestResult walk;
+        geodesic::SurfaceCurve curve;
+        ASSERT_EQ(
+            geodesic::straightest_geodesic(mesh, SurfacePoint::vertex(v), dir, 0.01 * a.norm(),
+                                           Eigen::Vector3d::Zero(), &walk, &curve, diag),
+            Status::kOk);
+        ASSERT_FALSE(curve.segment_faces.empty());
+        EXPECT_EQ(curve.segment_faces[0], f) << v << " " << s;
+        ++walks;
+      }
+    }
+  }
+  EXPECT_GT(walks, 100u);
+}
+
 TEST(GeodesicStraightest, ConeVertexSplitsTheAngleEvenly) {
   // Cone: apex 0 over a regular 12-gon (open at the rim). Start on the mirror line of face 0,
   // aim at the apex: equal angles on both sides send the walk down the mirror line of the

@@ -346,7 +346,8 @@ std::vector<Eigen::Vector3d> corner_directions(const geodesic::GeodesicMesh& g, 
   const Eigen::Vector3d e2 = (b - b.dot(a) * a).normalized();
   const double angle = std::acos(std::clamp(a.dot(b), -1.0, 1.0));
   std::vector<Eigen::Vector3d> out;
-  for (double s : {0.2, 0.5, 0.8}) out.push_back(std::cos(s * angle) * a + std::sin(s * angle) * e2);
+  for (double s : {0.2, 0.5, 0.8})
+    out.push_back(std::cos(s * angle) * a + std::sin(s * angle) * e2);
   return out;
 }
 
