@@ -358,8 +358,13 @@ TEST(AbiXray, ProjectionCalibrationAndImagesAllocateNothing) {
   ssm_calibration_report calibration;
   calibration.struct_size = sizeof calibration;
   ssm_camera detector = camera;
-  // A warm-up image (the workers' first job).
-  ASSERT_EQ(ssm_scene_silhouette_image(f.scene, &camera, mask.data(), n, &report), SSM_OK);
+  // Warm-up images of both kinds, several times: a worker thread's first ray query touches
+  // lazily allocated thread-local state (under ASan, the runtime's TLS blocks), and on a loaded
+  // machine one image may run entirely on the calling thread before the worker wakes.
+  for (int i = 0; i < 8; ++i) {
+    ASSERT_EQ(ssm_scene_thickness_image(f.scene, &camera, image.data(), n, &report), SSM_OK);
+    ASSERT_EQ(ssm_scene_silhouette_image(f.scene, &camera, mask.data(), n, &report), SSM_OK);
+  }
 
   ssm::test::AllocationCounter counter;
   ASSERT_EQ(

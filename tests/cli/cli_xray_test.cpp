@@ -15,7 +15,6 @@
 #include "model/model_file.h"
 #include "model/shape_model.h"
 #include "support/analytic_meshes.h"
-#include "support/sanitized.h"
 
 namespace ssm::test {
 namespace {
@@ -116,7 +115,9 @@ TEST(CliXray, FitRecoversAModelInstanceFromItsTwoSilhouettes) {
   truth_mesh.triangles.assign(view.triangles.begin(), view.triangles.end());
   ASSERT_EQ(write_mesh((dir + "/truth.ply").c_str(), truth_mesh, diag), Status::kOk)
       << diag.message();
-  const std::string pixels = test::kSanitized ? "64" : "96";
+  // The same 96-pixel views under the sanitizers: at 64 pixels two views of the cap leave
+  // the three modes underdetermined (the fit ends at 2.7 mm), which is not a sanitizer finding.
+  const std::string pixels = "96";
   for (const char* axis : {"y", "x"}) {
     const CliResult run = ssmkit(dir, std::string("xray --mesh '") + dir + "/truth.ply' --out '" +
                                           dir + "/" + axis + ".png' --view " + axis + " --pixels " +
