@@ -41,6 +41,7 @@ mesh_vtp_SRCS := tests/fuzz/mesh_vtp_fuzz.cpp $(MESH)
 cell_complex_SRCS := tests/fuzz/cell_complex_fuzz.cpp src/correspond/cell_complex.cpp $(CORE)
 landmarks_SRCS := tests/fuzz/landmarks_fuzz.cpp src/population/population_files.cpp \
                   src/population/population.cpp src/cranio/measurements.cpp \
+                  src/cranio/head_indices.cpp \
                   src/cranio/who_head_circumference.cpp $(MESH)
 shape_list_SRCS := tests/fuzz/shape_list_fuzz.cpp tools/ssmkit/shape_list.cpp $(MESH)
 scanner_frame_SRCS := tests/fuzz/scanner_frame_fuzz.cpp firmware-host/src/scanner_protocol.cpp $(HOST)
