@@ -1,6 +1,7 @@
 // A simulated contrast-enhanced abdominal CT made from a real label map, so that the label map
-// is the ground truth of a segmentation (the liver of Debian's libcgal-demo, data/images/
-// liver.inr.gz: 255 liver, 127 a second organ, 85 and 84 a small structure in the liver's box).
+// is the ground truth of a segmentation (the real liver label map that Debian's libcgal-demo
+// package ships inside /usr/share/doc/libcgal-demo/data.tar.gz, installed by scripts/setup:
+// 255 liver, 127 a second organ, 85 and 84 a small structure in the liver's box).
 // Exactly, in this order:
 //  1. Tissue classes on the label map's grid: the body is, in every axial slice, the ellipse
 //     around the labels' bounding box in x and y grown by `body_margin` mm; outside it air.
