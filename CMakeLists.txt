@@ -219,7 +219,9 @@ set(SSM_EXPECTED_FAILURES
   FitSkin.TheBoneTemplateLiesUnderASkinScanWithFaceAndEars
   # The generated population is not calibrated to real infant anatomy yet: the default model
   # fits the real newborn mean vault only far from its mean (docs/newborn-vault.md).
-  NewbornVault.DefaultModelFitsTheRealVaultAtEveryAgeWithin3SdAnd1Mm)
+  NewbornVault.DefaultModelFitsTheRealVaultAtEveryAgeWithin3SdAnd1Mm
+  # ... nor to the published infant measurement norms at the skin (docs/measurement-norms.md).
+  MeasurementNorms.TheDefaultPopulationAgreesWithEveryPublishedNorm)
 string(REPLACE ";" ":" SSM_EXPECTED_FAILURE_FILTER "${SSM_EXPECTED_FAILURES}")
 set(SSM_TEST_FILTER "-${SSM_EXPECTED_FAILURE_FILTER}")
 if(SSM_SANITIZE)

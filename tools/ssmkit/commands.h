@@ -30,6 +30,7 @@ int segment_metrics_command(int argc, char** argv);
 int simulate_ct_command(int argc, char** argv);
 int cut_command(int argc, char** argv);
 int newborn_check_command(int argc, char** argv);
+int norms_check_command(int argc, char** argv);
 void print_info_usage(bool to_stderr);
 
 }  // namespace ssmkit

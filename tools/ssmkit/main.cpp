@@ -64,6 +64,8 @@ void print_usage(FILE* out) {
                "                       pathological generated skulls\n"
                "  newborn-check        the model against the real newborn mean vault, scaled\n"
                "                       to each age by the normative growth curves\n"
+               "  norms-check          the model's measurements against the published\n"
+               "                       infant norms\n"
                "  defect-study         the reconstruction protocol (Sec. 6.3, Table 6.1):\n"
                "                       leave one out, remove a region, fit the rest\n"
                "\n"
@@ -134,6 +136,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "newborn-check") == 0) {
     return ssmkit::newborn_check_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "norms-check") == 0) {
+    return ssmkit::norms_check_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "evaluate-model") == 0) {
     return ssmkit::evaluate_command(argc - 2, argv + 2);
