@@ -262,6 +262,19 @@ class LegacyReader {
     return Status::kOk;
   }
 
+  // A point-data array read as `values`: a vertex scalar when `keep` and its name is new (the
+  // first of two arrays with one name wins), otherwise counted as skipped.
+  void keep_scalar(bool keep, std::string name, const std::vector<double>& values) {
+    if (keep && out_->find_scalar_index(name) < 0) {
+      VertexScalarProperty property;
+      property.name = std::move(name);
+      property.values.assign(values.begin(), values.end());
+      out_->scalars.push_back(std::move(property));
+    } else {
+      ++out_->skipped_arrays;
+    }
+  }
+
   // Integer values (cells): exact in int64.
   Status read_ints(const char* section, uint64_t count, ValueType type, std::vector<int64_t>* out) {
     const size_t size = vtk::value_size(type);
@@ -473,15 +486,7 @@ Status LegacyReader::read_field(const Line& line, uint64_t tuples, bool point_da
     std::vector<double> values;
     const std::string section = "FIELD array '" + std::string(head.tokens[0]) + "'";
     SSM_TRY(read_values(section.c_str(), components * count, type.type, keep ? &values : nullptr));
-    const std::string name = percent_decode(head.tokens[0]);
-    if (keep && out_->find_scalar_index(name) < 0) {
-      VertexScalarProperty property;
-      property.name = name;
-      property.values.assign(values.begin(), values.end());
-      out_->scalars.push_back(std::move(property));
-    } else {
-      ++out_->skipped_arrays;
-    }
+    keep_scalar(keep, percent_decode(head.tokens[0]), values);
   }
   return Status::kOk;
 }
@@ -523,15 +528,7 @@ Status LegacyReader::read_attribute(const Line& line, uint64_t tuples, bool poin
     const bool keep = point_data && components == 1 && vtk::is_floating(type.type);
     std::vector<double> values;
     SSM_TRY(read_values(section.c_str(), tuples * components, type.type, keep ? &values : nullptr));
-    const std::string name = line.count > 1 ? percent_decode(line.tokens[1]) : "scalars";
-    if (keep && out_->find_scalar_index(name) < 0) {
-      VertexScalarProperty property;
-      property.name = name;
-      property.values.assign(values.begin(), values.end());
-      out_->scalars.push_back(std::move(property));
-    } else {
-      ++out_->skipped_arrays;
-    }
+    keep_scalar(keep, line.count > 1 ? percent_decode(line.tokens[1]) : "scalars", values);
     return Status::kOk;
   }
   if (keyword == "color_scalars") {

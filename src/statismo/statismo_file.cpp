@@ -306,18 +306,26 @@ std::string shape_text(const Shape& shape) {
   return text + "}";
 }
 
-// A float dataset of exactly `rank` dimensions, read as float32 (HDF5 converts float64).
-Status read_floats(Reader& r, const char* path, int rank, std::vector<float>* values,
-                   Shape* shape) {
+// A dataset of class `type_class` and exactly `rank` dimensions, read as `memory_type` (HDF5
+// converts: float64 to float32, integers to int64 with clipping).
+template <typename T>
+Status read_ranked(Reader& r, const char* path, int rank, H5T_class_t type_class, hid_t memory_type,
+                   std::vector<T>* values, Shape* shape) {
   Dataset dataset;
-  SSM_TRY(open_dataset(r, path, H5T_FLOAT, 2, &dataset));
+  SSM_TRY(open_dataset(r, path, type_class, 2, &dataset));
   if (dataset.shape.rank != rank) {
     return r.diag.fail(Status::kMalformed, "%s: %s is %s, expected rank %d", r.name, path,
                        shape_text(dataset.shape).c_str(), rank);
   }
   *shape = dataset.shape;
-  values->assign(static_cast<size_t>(dataset.shape.elements), 0.0f);
-  SSM_TRY(read_all(r, dataset, path, H5T_NATIVE_FLOAT, values->data()));
+  values->assign(static_cast<size_t>(dataset.shape.elements), T{0});
+  return read_all(r, dataset, path, memory_type, values->data());
+}
+
+// A float dataset of exactly `rank` dimensions, read as float32; every value finite.
+Status read_floats(Reader& r, const char* path, int rank, std::vector<float>* values,
+                   Shape* shape) {
+  SSM_TRY(read_ranked(r, path, rank, H5T_FLOAT, H5T_NATIVE_FLOAT, values, shape));
   for (size_t i = 0; i < values->size(); ++i) {
     if (!std::isfinite((*values)[i])) {
       return r.diag.fail(Status::kNonFinite, "%s: %s[%zu] is %g (not finite)", r.name, path, i,
@@ -330,15 +338,7 @@ Status read_floats(Reader& r, const char* path, int rank, std::vector<float>* va
 // An integer dataset of exactly `rank` dimensions, read as int64 (values beyond int64 clip).
 Status read_integers(Reader& r, const char* path, int rank, std::vector<int64_t>* values,
                      Shape* shape) {
-  Dataset dataset;
-  SSM_TRY(open_dataset(r, path, H5T_INTEGER, 2, &dataset));
-  if (dataset.shape.rank != rank) {
-    return r.diag.fail(Status::kMalformed, "%s: %s is %s, expected rank %d", r.name, path,
-                       shape_text(dataset.shape).c_str(), rank);
-  }
-  *shape = dataset.shape;
-  values->assign(static_cast<size_t>(dataset.shape.elements), 0);
-  return read_all(r, dataset, path, H5T_NATIVE_INT64, values->data());
+  return read_ranked(r, path, rank, H5T_INTEGER, H5T_NATIVE_INT64, values, shape);
 }
 
 // One number, stored as a scalar or as a {1} array.

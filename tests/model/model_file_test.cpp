@@ -39,33 +39,10 @@ Status open(const std::vector<std::byte>& bytes, Diagnostics& diag) {
   return ssm::model::open_model_view(bytes, &view, diag);
 }
 
-template <typename T>
-void poke(std::vector<std::byte>& bytes, size_t at, T value) {
-  std::memcpy(bytes.data() + at, &value, sizeof value);
-}
-
-template <typename T>
-T peek(const std::vector<std::byte>& bytes, size_t at) {
-  T value;
-  std::memcpy(&value, bytes.data() + at, sizeof value);
-  return value;
-}
-
-// The directory entry of section `kind` (1..9): its byte position in the file.
-size_t directory_entry(const std::vector<std::byte>& bytes, uint32_t kind) {
-  for (size_t i = 0; i < ssm::model::kModelSectionCount; ++i) {
-    const size_t at = 128 + 32 * i;
-    if (peek<uint32_t>(bytes, at) == kind) {
-      return at;
-    }
-  }
-  ADD_FAILURE() << "no section " << kind;
-  return 0;
-}
-
-size_t section_offset(const std::vector<std::byte>& bytes, uint32_t kind) {
-  return static_cast<size_t>(peek<uint64_t>(bytes, directory_entry(bytes, kind) + 8));
-}
+using ssm::model::testing::directory_entry;
+using ssm::model::testing::peek;
+using ssm::model::testing::poke;
+using ssm::model::testing::section_offset;
 
 void reseal(std::vector<std::byte>& bytes) { ssm::model::seal_model_checksums(bytes); }
 

@@ -6,8 +6,11 @@
 #include <Eigen/Geometry>
 #include <Eigen/QR>
 #include <cstdint>
+#include <cstring>
 #include <random>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "model/model_file.h"
 
@@ -106,6 +109,34 @@ inline ModelContents small_model(uint32_t points, uint32_t modes, uint64_t seed)
   }
   model.total_variance = total * 1.5;
   return model;
+}
+
+// Raw access to a model file's bytes, for the corruption tests.
+template <typename T>
+void poke(std::vector<std::byte>& bytes, size_t at, T value) {
+  std::memcpy(bytes.data() + at, &value, sizeof value);
+}
+
+template <typename T>
+T peek(const std::vector<std::byte>& bytes, size_t at) {
+  T value;
+  std::memcpy(&value, bytes.data() + at, sizeof value);
+  return value;
+}
+
+// The directory entry of section `kind` (1..9): its byte position in the file.
+inline size_t directory_entry(const std::vector<std::byte>& bytes, uint32_t kind) {
+  for (size_t i = 0; i < kModelSectionCount; ++i) {
+    const size_t at = 128 + 32 * i;
+    if (peek<uint32_t>(bytes, at) == kind) return at;
+  }
+  ADD_FAILURE() << "no section " << kind;
+  return 0;
+}
+
+// Where section `kind` starts.
+inline size_t section_offset(const std::vector<std::byte>& bytes, uint32_t kind) {
+  return static_cast<size_t>(peek<uint64_t>(bytes, directory_entry(bytes, kind) + 8));
 }
 
 }  // namespace ssm::model::testing

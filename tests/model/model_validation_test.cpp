@@ -13,6 +13,7 @@
 #include "cli/cli_test_support.h"
 #include "fit/head_model.h"
 #include "model/model_file.h"
+#include "model_test_support.h"
 #include "ssm/ssm.h"
 
 namespace {
@@ -20,37 +21,13 @@ namespace {
 using ssm::Diagnostics;
 using ssm::Status;
 
-template <typename T>
-void poke(std::vector<std::byte>& bytes, size_t at, T value) {
-  std::memcpy(bytes.data() + at, &value, sizeof value);
-}
-
-template <typename T>
-T peek(const std::vector<std::byte>& bytes, size_t at) {
-  T value;
-  std::memcpy(&value, bytes.data() + at, sizeof value);
-  return value;
-}
-
-size_t section_offset(const std::vector<std::byte>& bytes, uint32_t kind) {
-  for (size_t i = 0; i < ssm::model::kModelSectionCount; ++i) {
-    const size_t at = 128 + 32 * i;
-    if (peek<uint32_t>(bytes, at) == kind) {
-      return static_cast<size_t>(peek<uint64_t>(bytes, at + 8));
-    }
-  }
-  ADD_FAILURE() << "no section " << kind;
-  return 0;
-}
+using ssm::model::testing::directory_entry;
+using ssm::model::testing::peek;
+using ssm::model::testing::poke;
+using ssm::model::testing::section_offset;
 
 size_t section_size(const std::vector<std::byte>& bytes, uint32_t kind) {
-  for (size_t i = 0; i < ssm::model::kModelSectionCount; ++i) {
-    const size_t at = 128 + 32 * i;
-    if (peek<uint32_t>(bytes, at) == kind) {
-      return static_cast<size_t>(peek<uint64_t>(bytes, at + 16));
-    }
-  }
-  return 0;
+  return static_cast<size_t>(peek<uint64_t>(bytes, directory_entry(bytes, kind) + 16));
 }
 
 constexpr uint32_t kModes = 2, kVariances = 3, kTriangles = 4, kLandmarks = 5, kRegions = 6,
