@@ -718,6 +718,22 @@ ssm_status check_who_options(const ssm_context* context, const char* function,
   return SSM_OK;
 }
 
+// The age- and sex-conditioned prior of a template result (both result structs; C++ linkage).
+extern "C++" template <typename Result>
+void fill_age_prior(const ssm::fit::AgePriorReport& prior, Result* out) {
+  if (!prior.applied) return;
+  out->age_prior_applied = 1;
+  out->prior_head_circumference_mm = prior.norms.head_circumference_mm;
+  out->prior_head_circumference_sd_mm = prior.norms.head_circumference_sd_mm;
+  out->prior_cephalic_index = prior.norms.cephalic_index;
+  out->prior_cephalic_index_sd = prior.norms.cephalic_index_sd;
+  out->prior_head_breadth_mm = prior.breadth_mm;
+  out->prior_head_breadth_sd_mm = prior.breadth_sd_mm;
+  out->prior_head_length_mm = prior.length_mm;
+  out->prior_head_length_sd_mm = prior.length_sd_mm;
+  out->prior_template_cephalic_index = prior.template_cephalic_index;
+}
+
 // An older caller's options end before age_months and sex, which were appended together - but
 // its struct's tail padding may cover age_months (ssm_template_set_options): unless the caller's
 // struct reaches past sex, both keep their defaults. (C++ linkage, as below.)
@@ -882,6 +898,8 @@ SSM_API ssm_status ssm_template_from_measurements(
   fit_options.tolerance = resolved.tolerance;
   fit_options.max_residual_mm = resolved.max_residual_mm;
   fit_options.max_mahalanobis = resolved.max_mahalanobis;
+  fit_options.age_months = resolved.age_months;
+  fit_options.sex = static_cast<ssm::cranio::WhoSex>(resolved.sex);
 
   ssm::Diagnostics diag;
   ssm::fit::MeasurementFitReport report;
@@ -901,6 +919,7 @@ SSM_API ssm_status ssm_template_from_measurements(
     filled.vertex_id = report.vertex_id;
     filled.iterations = report.iterations;
     filled.converged = report.converged ? 1u : 0u;
+    fill_age_prior(report.age_prior, &filled);
     if (result == Status::kOk) {
       // The skin-level circumference with the mean soft tissue of the five contacts, as the
       // ssmkit template command reports it.
@@ -1016,9 +1035,9 @@ SSM_API ssm_status ssm_template_from_measurement_set(
   }
   ssm_model* model = lease.object<ssm_model>();
   const ssm_context* context = model->context;
-  if (values == nullptr || out_weights == nullptr) {
+  if ((values == nullptr && value_count > 0) || out_weights == nullptr) {
     return fail(context, Status::kNullArgument, "%s: %s is NULL", kFunction,
-                values == nullptr ? "values" : "out_weights");
+                out_weights != nullptr ? "values" : "out_weights");
   }
   if (!model->fitter.ready()) {
     return fail(context, model->fitter_error.code(), "%s: %s", kFunction,
@@ -1036,11 +1055,6 @@ SSM_API ssm_status ssm_template_from_measurement_set(
     if (size != SSM_OK) {
       return size;
     }
-  }
-  if (value_count < 2 || value_count > size_t{ssm::fit::kMaxSetMeasurements}) {
-    return fail(context, Status::kInvalidArgument,
-                "%s: value_count is %zu (a template needs 2 to %d distinct measurements)",
-                kFunction, value_count, ssm::fit::kMaxSetMeasurements);
   }
   ssm_template_set_options resolved;
   (void)ssm_template_set_options_default(&resolved);
@@ -1065,7 +1079,17 @@ SSM_API ssm_status ssm_template_from_measurement_set(
   if (who != SSM_OK) {
     return who;
   }
+  const bool with_age = resolved.age_months != -1;
+  if ((!with_age && value_count < 2) || value_count > size_t{ssm::fit::kMaxSetMeasurements}) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: value_count is %zu (a template needs 2 to %d distinct measurements; with "
+                "an age and sex 0 to %d)",
+                kFunction, value_count, ssm::fit::kMaxSetMeasurements,
+                ssm::fit::kMaxSetMeasurements);
+  }
   ssm::fit::MeasurementSetOptions fit_options;
+  fit_options.age_months = resolved.age_months;
+  fit_options.sex = static_cast<ssm::cranio::WhoSex>(resolved.sex);
   fit_options.soft_tissue_mm = resolved.soft_tissue_mm;
   fit_options.estimate_scale = resolved.estimate_scale != 0;
   fit_options.log_scale_sd = resolved.log_scale_sd;
@@ -1111,6 +1135,7 @@ SSM_API ssm_status ssm_template_from_measurement_set(
     filled.mahalanobis = report.mahalanobis;
     filled.iterations = report.iterations;
     filled.converged = report.converged ? 1u : 0u;
+    fill_age_prior(report.age_prior, &filled);
     if (result == Status::kOk) {
       fill_head_indices(model, fit_options.soft_tissue_mm, resolved.age_months, resolved.sex,
                         &filled);

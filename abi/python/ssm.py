@@ -900,6 +900,17 @@ class TemplateResult(ctypes.Structure):
         ("who_p97_mm", ctypes.c_double),
         ("indices_measured", ctypes.c_uint32),
         ("who_band", ctypes.c_int32),
+        # Appended: the prior conditioned on the options' age and sex (age_prior_applied 1).
+        ("prior_head_circumference_mm", ctypes.c_double),
+        ("prior_head_circumference_sd_mm", ctypes.c_double),
+        ("prior_cephalic_index", ctypes.c_double),
+        ("prior_cephalic_index_sd", ctypes.c_double),
+        ("prior_head_breadth_mm", ctypes.c_double),
+        ("prior_head_breadth_sd_mm", ctypes.c_double),
+        ("prior_head_length_mm", ctypes.c_double),
+        ("prior_head_length_sd_mm", ctypes.c_double),
+        ("prior_template_cephalic_index", ctypes.c_double),
+        ("age_prior_applied", ctypes.c_uint32),
     ]
 
 
@@ -1000,6 +1011,17 @@ class TemplateSetResult(ctypes.Structure):
         ("who_p97_mm", ctypes.c_double),
         ("indices_measured", ctypes.c_uint32),
         ("who_band", ctypes.c_int32),
+        # Appended: the prior conditioned on the options' age and sex (age_prior_applied 1).
+        ("prior_head_circumference_mm", ctypes.c_double),
+        ("prior_head_circumference_sd_mm", ctypes.c_double),
+        ("prior_cephalic_index", ctypes.c_double),
+        ("prior_cephalic_index_sd", ctypes.c_double),
+        ("prior_head_breadth_mm", ctypes.c_double),
+        ("prior_head_breadth_sd_mm", ctypes.c_double),
+        ("prior_head_length_mm", ctypes.c_double),
+        ("prior_head_length_sd_mm", ctypes.c_double),
+        ("prior_template_cephalic_index", ctypes.c_double),
+        ("age_prior_applied", ctypes.c_uint32),
     ]
 
 
@@ -1365,7 +1387,9 @@ class Model:
         readings: {name or id: value_mm} or {name or id: (value_mm, sd_mm)} (sd 0 = the
         registry's reading SD) -> Template(weights, vertices, sd, result) with result a
         TemplateSetResult (landmarks, head frame, every registry measurement of the template).
-        options: a TemplateSetOptions (template_set_options_default()) or None."""
+        options: a TemplateSetOptions (template_set_options_default()) or None. With
+        options.age_months and options.sex the prior is conditioned on them (the result's
+        prior_* fields) and readings may be empty: the template of that age and sex's mean."""
         items = list(readings.items())
         values = (MeasurementValue * max(len(items), 1))()
         for i, (key, value) in enumerate(items):

@@ -772,8 +772,10 @@ typedef struct ssm_template_options {
   double tolerance;             /* relative objective decrease to stop at (default 1e-9) */
   double max_residual_mm;       /* a measurement missed by more: IMPLAUSIBLE (default 2) */
   double max_mahalanobis;       /* shape weights further from the mean: IMPLAUSIBLE (default 5) */
-  /* Appended (ABI 1.x, older callers' smaller struct_size gets these defaults): for the WHO band
-   * of the template's head circumference. Both or neither: */
+  /* Appended (ABI 1.x, older callers' smaller struct_size gets these defaults): the age and
+   * sex, for the WHO band of the template's head circumference and the prior conditioned on
+   * them (ssm_template_result.age_prior_applied: size and proportions from the norms at that
+   * age and sex). Both or neither (neither: the plain prior, as before): */
   int32_t age_months;           /* whole months 1..24 (the WHO table), or -1 unknown (default) */
   uint32_t sex;                 /* SSM_SEX_UNKNOWN (default), SSM_SEX_FEMALE, SSM_SEX_MALE */
 } ssm_template_options;
@@ -808,6 +810,23 @@ typedef struct ssm_template_result {
   double who_p97_mm;
   uint32_t indices_measured;         /* 1: the fields above hold values; 0: not measurable */
   int32_t who_band;                  /* SSM_WHO_BAND_* */
+  /* Appended (ABI 1.x): the prior conditioned on the options' age and sex (age_prior_applied
+   * 1; else 0 and the fields 0). The prior N(0, I) of the shape weights times Gaussian factors
+   * on the template's own head circumference (WHO 2006 at that age and sex: its 50th centile
+   * and SD = (P97 - P3) / 3.7616, at the skin, minus 2 pi soft tissue) and cephalic index
+   * (100 head_breadth / head_length; the normative growth curve's mean at that age and sex, SD
+   * 6.3 of the infant norms). Breadth and length norms derived from both through the model
+   * mean's outline (skin level, mean and SD): the accepted ranges of those readings, +- 5 SD. */
+  double prior_head_circumference_mm;
+  double prior_head_circumference_sd_mm;
+  double prior_cephalic_index;
+  double prior_cephalic_index_sd;
+  double prior_head_breadth_mm;
+  double prior_head_breadth_sd_mm;
+  double prior_head_length_mm;
+  double prior_head_length_sd_mm;
+  double prior_template_cephalic_index; /* the template's 100 head_breadth / head_length */
+  uint32_t age_prior_applied;
 } ssm_template_result;
 
 /* The most plausible shape under the model with the given measurements: the weights b and
@@ -915,7 +934,10 @@ typedef struct ssm_template_set_options {
                                lateral, forward, up from the porion midpoint); 0: the model
                                frame (default). out_sd is the model frame's either way
                                (the frame's own uncertainty is not in it). */
-  /* Appended (ABI 1.x): as in ssm_template_options, both or neither. */
+  /* Appended (ABI 1.x): as in ssm_template_options, both or neither: the WHO band and the
+   * prior conditioned on age and sex; with them, the accepted ranges of head_circumference,
+   * head_breadth and head_length are their norms' at that age and sex (+- 5 SD), and
+   * value_count may be 0 or 1 (0: the template of the age and sex's mean). */
   int32_t age_months;       /* whole months 1..24, or -1 unknown (default) */
   uint32_t sex;             /* SSM_SEX_UNKNOWN (default), SSM_SEX_FEMALE, SSM_SEX_MALE */
 } ssm_template_set_options;
@@ -960,12 +982,31 @@ typedef struct ssm_template_set_result {
   double who_p97_mm;
   uint32_t indices_measured;         /* 1: the fields above hold values; 0: not measurable */
   int32_t who_band;                  /* SSM_WHO_BAND_* */
+  /* Appended (ABI 1.x): the prior conditioned on the options' age and sex (age_prior_applied
+   * 1; else 0 and the fields 0). The prior N(0, I) of the shape weights times Gaussian factors
+   * on the template's own head circumference (WHO 2006 at that age and sex: its 50th centile
+   * and SD = (P97 - P3) / 3.7616, at the skin, minus 2 pi soft tissue) and cephalic index
+   * (100 head_breadth / head_length; the normative growth curve's mean at that age and sex, SD
+   * 6.3 of the infant norms). Breadth and length norms derived from both through the model
+   * mean's outline (skin level, mean and SD): the accepted ranges of those readings, +- 5 SD. */
+  double prior_head_circumference_mm;
+  double prior_head_circumference_sd_mm;
+  double prior_cephalic_index;
+  double prior_cephalic_index_sd;
+  double prior_head_breadth_mm;
+  double prior_head_breadth_sd_mm;
+  double prior_head_length_mm;
+  double prior_head_length_sd_mm;
+  double prior_template_cephalic_index; /* the template's 100 head_breadth / head_length */
+  uint32_t age_prior_applied;
 } ssm_template_set_result;
 
 /* The most plausible shape with any two or more distinct registry measurements: as
  * ssm_template_from_measurements, with sum_i (s g_i(b) - m_i)^2 / sd_i^2 over the given
- * readings (each weighted by its SD; the posterior SD out_sd reflects which were given).
- * values: value_count (2 .. registry count) readings. Errors: as
+ * readings (each weighted by its SD; the posterior SD out_sd reflects which were given), and
+ * with an age and sex the prior's factors (ssm_template_set_result.age_prior_applied).
+ * values: value_count (2 .. registry count; with an age and sex 0 .. registry count, values
+ * may then be NULL for 0) readings. Errors: as
  * ssm_template_from_measurements, plus INVALID_ARGUMENT for fewer than two readings, an
  * unknown or repeated id, or an SD outside [0, 100]; IMPLAUSIBLE names the measurement
  * outside its registry range. Not thread-safe for the same model. May allocate: no. */

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <span>
 
 #include "core/arena.h"
 #include "core/result.h"
@@ -380,6 +381,113 @@ Status evaluate_cranial_model(const model::ModelView& view, const EvaluationOpti
       evaluation.variants.push_back(std::move(row));
     }
     out->pathologies.push_back(std::move(evaluation));
+  }
+  return Status::kOk;
+}
+
+const char* study_set_name(StudySet set) {
+  switch (set) {
+    case StudySet::kAgeSexMean: return "age_sex_mean";
+    case StudySet::kCircumferenceLengthBreadth: return "hc_length_breadth";
+    case StudySet::kThesis: return "thesis";
+  }
+  return "unknown";
+}
+
+Status run_template_study(const model::ModelView& view, const TemplateStudyOptions& options,
+                          TemplateStudy* out, Diagnostics& diag) {
+  *out = TemplateStudy{};
+  cranio::PopulationOptions population;
+  uint32_t trained = 0;
+  if (!parse_metadata(view.metadata_value("population_seed"), &population.seed) ||
+      !parse_metadata(view.metadata_value("population_count"), &trained)) {
+    return diag.fail(Status::kMalformed,
+                     "the model has no valid population_seed / population_count metadata (not "
+                     "built by build-default-model)");
+  }
+  if (!(options.soft_tissue_mm >= 0 && options.soft_tissue_mm < fit::kMaxSoftTissueMm)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "template study: soft tissue %g mm (must be in "
+                     "[0, %g))",
+                     options.soft_tissue_mm, fit::kMaxSoftTissueMm);
+  }
+  Evaluator ev;
+  if (ev.device.create(options.threads, ev.diag) != Status::kOk) {
+    return diag.fail(ev.diag.code(), "%s", ev.diag.message());
+  }
+  std::vector<std::byte> workspace(fit::MeasurementFitter::workspace_bytes(view));
+  Arena arena(workspace.data(), workspace.size());
+  fit::MeasurementFitter fitter;
+  SSM_TRY(fitter.init(view, arena, diag));
+  const std::vector<uint32_t> triangles(view.triangles.begin(), view.triangles.end());
+  constexpr int kSetIds[kStudySetCount][3] = {
+      {-1, -1, -1},
+      {cranio::kHeadCircumference, cranio::kHeadLength, cranio::kHeadBreadth},
+      {cranio::kPorionWidth, cranio::kNasionOcciput, cranio::kVertexHeight}};
+  for (uint32_t k = 0; k < options.held_out; ++k) {
+    const uint32_t index = trained + k;
+    cranio::InstanceParameters parameters;
+    cranio::Instance skull;
+    if (cranio::sample_instance_parameters(population, index, &parameters, diag) != Status::kOk ||
+        cranio::generate_instance(population, parameters, &skull, diag) != Status::kOk) {
+      return diag.add_context("held-out instance %u: ", index);
+    }
+    const BaseMatrix truth_landmarks = instance_base_landmarks(skull);
+    cranio::RegistryLandmarks lm;
+    for (int c = 0; c < 3; ++c) {
+      lm.porion_left[c] = truth_landmarks(c, 0);
+      lm.porion_right[c] = truth_landmarks(c, 1);
+      lm.nasion[c] = truth_landmarks(c, 2);
+      lm.occiput[c] = truth_landmarks(c, 3);
+    }
+    double truth[cranio::kRegistryMeasurementCount];
+    if (cranio::measure_definitions(skull.mesh.positions, lm, truth, nullptr, diag) !=
+        Status::kOk) {
+      return diag.add_context("held-out instance %u: measurements: ", index);
+    }
+    TemplateStudySkull row;
+    row.instance = index;
+    row.age_months = parameters.age_months;
+    row.age_whole_months =
+        std::clamp(static_cast<int>(std::lround(parameters.age_months)), 1, cranio::kWhoMonths);
+    row.male = parameters.sex == cranio::Sex::kMale;
+    for (int set = 0; set < kStudySetCount; ++set) {
+      for (int conditioned = 0; conditioned < 2; ++conditioned) {
+        double& asd = row.asd_mm[set][conditioned];
+        asd = NAN;
+        if (set == 0 && conditioned == 1) continue;  // the mean needs the age
+        fit::MeasurementInput inputs[3];
+        int count = 0;
+        for (int id : kSetIds[set]) {
+          if (id < 0) continue;
+          const auto* def = cranio::measurement_definition(id);
+          inputs[count++] = {id, truth[id] + def->soft_tissue_factor * options.soft_tissue_mm, 0};
+        }
+        fit::MeasurementSetOptions set_options;
+        set_options.soft_tissue_mm = options.soft_tissue_mm;
+        if (conditioned == 0) {
+          set_options.age_months = row.age_whole_months;
+          set_options.sex = row.male ? cranio::WhoSex::kMale : cranio::WhoSex::kFemale;
+        }
+        std::vector<float> weights(view.mode_count);
+        std::vector<float> vertices(3 * size_t{view.point_count});
+        fit::MeasurementSetReport report;
+        if (fitter.solve_set(std::span<const fit::MeasurementInput>(inputs, size_t(count)),
+                             set_options, weights, &report, ev.diag) != Status::kOk ||
+            fitter.vertices(vertices, ev.diag) != Status::kOk) {
+          row.refused[set][conditioned] = true;
+          row.refusal[set][conditioned] = ev.diag.message();
+          continue;
+        }
+        BaseMatrix landmarks;
+        model_base_landmarks(view, vertices, &landmarks);
+        const Eigen::Isometry3d start(Eigen::umeyama(landmarks, truth_landmarks, false));
+        const std::vector<float> aligned = ev.align_rigid(vertices, skull.mesh, start);
+        if (aligned.empty()) return diag.fail(ev.diag.code(), "%s", ev.diag.message());
+        asd = ev.asd(aligned, triangles, skull.mesh);
+      }
+    }
+    out->skulls.push_back(std::move(row));
   }
   return Status::kOk;
 }

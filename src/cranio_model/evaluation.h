@@ -86,4 +86,48 @@ std::vector<uint8_t> model_region_mask(const model::ModelView& view,
                                             const EvaluationOptions& options, ModelEvaluation* out,
                                             Diagnostics& diag);
 
+// The template study: on held-out skulls (as above) with their generator's age and sex,
+// templates from several reading sets, each with the prior conditioned on the skull's age
+// (rounded to a whole month, 1..24) and sex and without, against the template of the age and
+// sex's mean (no readings): the mean symmetric surface distance of each to the true skull
+// (rigidly aligned, no scaling). The readings are the true skull's registry measurements
+// (exact definitions, cranio/measurement_registry.h) taken to the skin with soft_tissue_mm, so
+// the fit's bone-level targets are the skull's own; the circumference norm is brought to the
+// bone by the same thickness.
+enum class StudySet : int {
+  kAgeSexMean = 0,                  // no readings, the age/sex-conditioned prior alone
+  kCircumferenceLengthBreadth = 1,  // head_circumference, head_length, head_breadth
+  kThesis = 2,                      // porion_width, nasion_occiput, vertex_height
+};
+inline constexpr int kStudySetCount = 3;
+const char* study_set_name(StudySet set);  // "age_sex_mean", "hc_length_breadth", "thesis"
+
+struct TemplateStudyOptions {
+  uint32_t held_out = 20;
+  double soft_tissue_mm = 3.0;
+  unsigned threads = 0;
+};
+
+struct TemplateStudySkull {
+  uint32_t instance = 0;
+  double age_months = 0;  // the generator's
+  int age_whole_months = 0;
+  bool male = false;
+  // Per set; [set][0] with the age/sex prior, [set][1] without (the age/sex mean has none:
+  // NaN). NaN also where the template was refused (refused[set][k] true, refusal says why).
+  double asd_mm[kStudySetCount][2] = {};
+  bool refused[kStudySetCount][2] = {};
+  std::string refusal[kStudySetCount][2];
+};
+
+struct TemplateStudy {
+  std::vector<TemplateStudySkull> skulls;
+};
+
+// kMalformed as evaluate_cranial_model(). Deterministic: the skulls depend only on the model's
+// population metadata and the options.
+[[nodiscard]] Status run_template_study(const model::ModelView& view,
+                                        const TemplateStudyOptions& options, TemplateStudy* out,
+                                        Diagnostics& diag);
+
 }  // namespace ssm::cranio_model

@@ -142,10 +142,11 @@ void mean_landmark(const model::ModelView& view, const double weight[3], const u
 namespace {
 
 // (I + A D^-1 A^T)^-1 for the n x (d+1) rows A and the diagonal D: the small matrix of the
-// Woodbury identity (n <= kMaxSetMeasurements), column by column. False if singular.
+// Woodbury identity (n <= kMaxResidualRows), column by column. False if singular.
+constexpr int kMaxResidualRows = kMaxSetMeasurements + kMaxPriorFactors;
 bool woodbury_inner_inverse(const double* rows, int n, const double* diagonal, uint32_t d,
                             double* out) {
-  double inner[kMaxSetMeasurements * kMaxSetMeasurements];
+  double inner[kMaxResidualRows * kMaxResidualRows];
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
       double value = i == j ? 1.0 : 0.0;
@@ -156,8 +157,8 @@ bool woodbury_inner_inverse(const double* rows, int n, const double* diagonal, u
     }
   }
   for (int j = 0; j < n; ++j) {
-    double factor[kMaxSetMeasurements * kMaxSetMeasurements], unit[kMaxSetMeasurements] = {};
-    double column[kMaxSetMeasurements];
+    double factor[kMaxResidualRows * kMaxResidualRows], unit[kMaxResidualRows] = {};
+    double column[kMaxResidualRows];
     std::memcpy(factor, inner, sizeof(double) * size_t(n) * size_t(n));
     unit[j] = 1;
     if (!cholesky_solve(factor, static_cast<uint32_t>(n), unit, column)) return false;
@@ -309,17 +310,18 @@ size_t MeasurementFitter::workspace_bytes(const model::ModelView& view) {
   if (!select_candidates(view, terms, &up_sign, extremes, &pool, &members, nullptr, nullptr)) {
     return 0;
   }
-  const size_t n = kMaxSetMeasurements;
+  const size_t n = kMaxResidualRows;
   return 4 * padded((d + 1) * sizeof(double)) + 2 * padded(n * (d + 1) * sizeof(double)) +
-         padded(12 * d * sizeof(double)) + padded(pool * sizeof(uint32_t)) +
-         padded(3 * pool * sizeof(float)) + padded(3 * pool * d * sizeof(float)) +
-         padded(3 * pool * sizeof(double)) + padded(pool * sizeof(uint32_t)) +
-         2 * padded(members * sizeof(uint32_t)) + 2 * padded(members * sizeof(double)) +
-         padded(4 * d * sizeof(double)) + padded(m * sizeof(float)) +
-         padded((3 + 3 * n) * m * sizeof(float)) + 2 * padded(d * sizeof(float)) +
-         padded(3 * d * sizeof(double)) + padded(kExtremeCount * d * sizeof(double)) +
-         padded(d * sizeof(double)) + padded((d + 1) * (d + 1) * sizeof(double)) +
-         padded((d + 1) * sizeof(double)) + padded(kFrameRow * d * sizeof(double));
+         padded(kMaxSetMeasurements * d * sizeof(double)) + padded(12 * d * sizeof(double)) +
+         padded(pool * sizeof(uint32_t)) + padded(3 * pool * sizeof(float)) +
+         padded(3 * pool * d * sizeof(float)) + padded(3 * pool * sizeof(double)) +
+         padded(pool * sizeof(uint32_t)) + 2 * padded(members * sizeof(uint32_t)) +
+         2 * padded(members * sizeof(double)) + padded(4 * d * sizeof(double)) +
+         padded(m * sizeof(float)) + padded((3 + 3 * n) * m * sizeof(float)) +
+         2 * padded(d * sizeof(float)) + padded(3 * d * sizeof(double)) +
+         padded(kExtremeCount * d * sizeof(double)) + padded(d * sizeof(double)) +
+         padded((d + 1) * (d + 1) * sizeof(double)) + padded((d + 1) * sizeof(double)) +
+         padded(kFrameRow * d * sizeof(double));
 }
 
 void MeasurementFitter::extreme_value(int e, double temperature, double* gradient) {
@@ -474,7 +476,7 @@ void MeasurementFitter::evaluate(const Problem& problem, const double* b, double
       }
     }
   }
-  for (int i = 0; i < problem.count; ++i) {
+  for (int i = 0; i < problem.entries; ++i) {
     double* row = rows != nullptr ? rows + i * size_t{d} : nullptr;
     const int id = problem.id[i];
     if (id == cranio::kPorionWidth) {
@@ -591,12 +593,13 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
                      "nasion, nasion and occiput coincide, or the porion midpoint lies outside "
                      "the mean head: no head frame");
   }
-  const size_t n = kMaxSetMeasurements;
+  const size_t n = kMaxResidualRows;
   b_ = take<double>(arena, d + 1);
   trial_ = take<double>(arena, d + 1);
   gradient_ = take<double>(arena, d + 1);
   diagonal_ = take<double>(arena, d + 1);
   jacobian_ = take<double>(arena, n * (d + 1));
+  entry_rows_ = take<double>(arena, kMaxSetMeasurements * size_t{d});
   gain_ = take<double>(arena, n * (d + 1));
   landmark_jacobian_ = take<double>(arena, 12 * size_t{d});
   uint32_t* pool_ids = take<uint32_t>(arena, pool);
@@ -696,6 +699,13 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
   members_ = members;
   prior_variance_ = prior_variance;
   mode_count_ = d;
+  // The mean shape's registry measurements (the age prior's outline of breadth and length).
+  Problem all;
+  all.count = all.entries = cranio::kRegistryMeasurementCount;
+  for (int i = 0; i < all.count; ++i) all.id[i] = i;
+  std::fill(trial_, trial_ + d + 1, 0.0);
+  scan_all_ = true;
+  evaluate(all, trial_, 0, mean_registry_, nullptr);
   return Status::kOk;
 }
 
@@ -790,6 +800,15 @@ double MeasurementFitter::objective(const Problem& problem, const double* x, dou
     const double r = (s * g[i] - problem.target[i]) / problem.sigma[i];
     value += r * r;
   }
+  for (int f = 0; f < problem.factor_count; ++f) {
+    const Factor& factor = problem.factor[f];
+    double r = -factor.mean;
+    for (int t = 0; t < factor.terms; ++t) {
+      r += factor.coefficient[t] * std::log(s * g[factor.entry[t]]);
+    }
+    r /= factor.sigma;
+    value += r * r;
+  }
   for (uint32_t k = 0; k < d; ++k) value += x[k] * x[k] / view_.variances[k];
   return value + scale_precision * x[d] * x[d];
 }
@@ -801,7 +820,7 @@ void MeasurementFitter::rebuild_working_set(const Problem& problem, double tempe
   double g[kMaxSetMeasurements];
   evaluate(problem, b_, 0, g, nullptr);
   const double relevant = kSoftmaxCutoff * temperature;
-  for (int i = 0; i < problem.count; ++i) {
+  for (int i = 0; i < problem.entries; ++i) {
     int first = 0, count = 0;
     double coefficient = 1;
     extremes_of(problem.id[i], &first, &count, &coefficient);
@@ -827,7 +846,7 @@ bool MeasurementFitter::working_sets_hold(const Problem& problem, double tempera
   evaluate(problem, b_, 0, g, nullptr);
   scan_all_ = false;
   const double relevant = kSoftmaxCutoff * temperature;
-  for (int i = 0; i < problem.count; ++i) {
+  for (int i = 0; i < problem.entries; ++i) {
     int first = 0, count = 0;
     double coefficient = 1;
     extremes_of(problem.id[i], &first, &count, &coefficient);
@@ -867,21 +886,34 @@ Status MeasurementFitter::run(const Problem& problem, const Control& control, ui
                               bool* converged, Diagnostics& diag) {
   const uint32_t d = mode_count_;
   const uint32_t n = d + 1;
-  const int rows = problem.count;
+  const int rows = problem.count + problem.factor_count;
   const double scale_precision = log_scale_precision(control);
-  // Start at the mean shape with the (weighted) least-squares scale.
+  // Start at the mean shape with the (weighted) least-squares scale; without readings (the age
+  // prior alone), the scale of the first factor that sets one.
   std::fill(b_, b_ + d + 1, 0.0);
   scan_all_ = true;
   {
     double g[kMaxSetMeasurements];
     evaluate(problem, b_, 0, g, nullptr);
     double gt = 0, gg = 0;
-    for (int i = 0; i < rows; ++i) {
+    for (int i = 0; i < problem.count; ++i) {
       const double w = 1.0 / (problem.sigma[i] * problem.sigma[i]);
       gt += w * g[i] * problem.target[i];
       gg += w * g[i] * g[i];
     }
-    if (control.estimate_scale) b_[d] = std::log(gt / gg);
+    if (control.estimate_scale && problem.count > 0) b_[d] = std::log(gt / gg);
+    for (int f = 0; control.estimate_scale && problem.count == 0 && f < problem.factor_count; ++f) {
+      const Factor& factor = problem.factor[f];
+      double along = 0, value = factor.mean;
+      for (int t = 0; t < factor.terms; ++t) {
+        along += factor.coefficient[t];
+        value -= factor.coefficient[t] * std::log(g[factor.entry[t]]);
+      }
+      if (along != 0) {
+        b_[d] = value / along;
+        break;
+      }
+    }
   }
   // A maximum over vertices is piecewise smooth, with a crease wherever two members are equally
   // extreme. Where the template comes out too large (r > 0) the optimum sits on such a crease,
@@ -901,20 +933,12 @@ Status MeasurementFitter::run(const Problem& problem, const Control& control, ui
     settled = false;
     for (; iteration < control.max_iterations && !settled; ++iteration) {
       double g[kMaxSetMeasurements];
-      // dg/db, rows x d (the first rows * d doubles).
-      evaluate(problem, b_, temperature, g, jacobian_);
+      // dg/db, entries x d.
+      evaluate(problem, b_, temperature, g, entry_rows_);
       const double s = std::exp(b_[d]);
-      // Residual rows A (rows x (d+1)) over (b, log s), spread in place from the back.
-      double residual[kMaxSetMeasurements];
-      for (int i = 0; i < rows; ++i) {
-        residual[i] = (s * g[i] - problem.target[i]) / problem.sigma[i];
-      }
-      for (int i = rows - 1; i >= 0; --i) {
-        for (uint32_t k = d; k-- > 0;) {
-          jacobian_[i * n + k] = s * jacobian_[i * size_t{d} + k] / problem.sigma[i];
-        }
-      }
-      for (int i = 0; i < rows; ++i) jacobian_[i * n + d] = s * g[i] / problem.sigma[i];
+      // Residual rows A (rows x (d+1)) over (b, log s).
+      double residual[kMaxResidualRows];
+      residual_rows(problem, g, s, residual);
       // Gradient (half of it) and the damped normal matrix D (1 + damping) + A^T A, plus the
       // smooth maxima's curvature where a maximum is too large (r > 0: there the objective is
       // convex in it, and the term keeps the matrix positive definite).
@@ -929,7 +953,7 @@ Status MeasurementFitter::run(const Problem& problem, const Control& control, ui
           hessian_[k * n + l] = entry;
         }
       }
-      for (int i = 0; i < rows; ++i) {
+      for (int i = 0; i < problem.count; ++i) {  // the factors' curvature is left out
         if (!(residual[i] > 0)) continue;
         int first = 0, count = 0;
         double coefficient = 1;
@@ -981,25 +1005,20 @@ Status MeasurementFitter::run(const Problem& problem, const Control& control, ui
 Status MeasurementFitter::finish(const Problem& problem, double* fitted, Diagnostics& diag) {
   const uint32_t d = mode_count_;
   const uint32_t n = d + 1;
-  const int rows = problem.count;
   scan_all_ = true;
   double g[kMaxSetMeasurements];
-  evaluate(problem, b_, kTemperaturesMm[std::size(kTemperaturesMm) - 1], g, jacobian_);
+  evaluate(problem, b_, kTemperaturesMm[std::size(kTemperaturesMm) - 1], g, entry_rows_);
   double g_exact[kMaxSetMeasurements];
   evaluate(problem, b_, 0, g_exact, nullptr);
   const double s = std::exp(b_[d]);
-  for (int i = 0; i < rows; ++i) fitted[i] = s * g_exact[i];
+  for (int i = 0; i < problem.count; ++i) fitted[i] = s * g_exact[i];
   double sum = 0;
-  for (int i = 0; i < rows; ++i) sum += g[i];
+  for (int i = 0; i < problem.entries; ++i) sum += g[i];
   if (!std::isfinite(s) || !std::isfinite(sum)) {
     return diag.fail(Status::kNotConverged, "measurement fit: the solve diverged");
   }
-  for (int i = rows - 1; i >= 0; --i) {
-    for (uint32_t k = d; k-- > 0;) {
-      jacobian_[i * n + k] = s * jacobian_[i * size_t{d} + k] / problem.sigma[i];
-    }
-  }
-  for (int i = 0; i < rows; ++i) jacobian_[i * n + d] = s * g[i] / problem.sigma[i];
+  double residual[kMaxResidualRows];
+  const int rows = residual_rows(problem, g, s, residual);
   // The scale's precision as in run() (diagonal_ holds the prior's).
   if (!woodbury_inner_inverse(jacobian_, rows, diagonal_, d, posterior_inner_)) {
     return diag.fail(Status::kNotConverged, "measurement fit: singular posterior");
@@ -1011,6 +1030,127 @@ Status MeasurementFitter::finish(const Problem& problem, double* fitted, Diagnos
   last_scale_ = s;
   return Status::kOk;
 }
+
+int MeasurementFitter::residual_rows(const Problem& problem, const double* g, double s,
+                                     double* residual) {
+  const uint32_t d = mode_count_;
+  const size_t n = size_t{d} + 1;
+  for (int i = 0; i < problem.count; ++i) {
+    residual[i] = (s * g[i] - problem.target[i]) / problem.sigma[i];
+    double* row = jacobian_ + i * n;
+    const double* raw = entry_rows_ + i * size_t{d};
+    for (uint32_t k = 0; k < d; ++k) row[k] = s * raw[k] / problem.sigma[i];
+    row[d] = s * g[i] / problem.sigma[i];
+  }
+  // A factor (sum_t c_t log(s g_t) - mean) / sigma: d/db = sum_t c_t (dg_t/db) / g_t / sigma,
+  // d/dlog s = sum_t c_t / sigma.
+  for (int f = 0; f < problem.factor_count; ++f) {
+    const Factor& factor = problem.factor[f];
+    const int r = problem.count + f;
+    double* row = jacobian_ + r * n;
+    std::fill(row, row + d, 0.0);
+    double value = -factor.mean, along = 0;
+    for (int t = 0; t < factor.terms; ++t) {
+      const int e = factor.entry[t];
+      const double c = factor.coefficient[t];
+      value += c * std::log(s * g[e]);
+      along += c;
+      const double* raw = entry_rows_ + e * size_t{d};
+      for (uint32_t k = 0; k < d; ++k) row[k] += c * raw[k] / (g[e] * factor.sigma);
+    }
+    row[d] = along / factor.sigma;
+    residual[r] = value / factor.sigma;
+  }
+  return problem.count + problem.factor_count;
+}
+
+void MeasurementFitter::add_age_factors(const cranio::AgeNorms& norms, double tissue_mm,
+                                        Problem* problem) {
+  auto entry_of = [problem](int id) {
+    for (int i = 0; i < problem->entries; ++i) {
+      if (problem->id[i] == id) return i;
+    }
+    problem->id[problem->entries] = id;
+    return problem->entries++;
+  };
+  const double circumference = norms.head_circumference_mm - 2 * M_PI * tissue_mm;
+  Factor& hc = problem->factor[problem->factor_count++];
+  hc.terms = 1;
+  hc.entry[0] = entry_of(cranio::kHeadCircumference);
+  hc.coefficient[0] = 1;
+  hc.mean = std::log(circumference);
+  hc.sigma = norms.head_circumference_sd_mm / circumference;
+  Factor& ci = problem->factor[problem->factor_count++];
+  ci.terms = 2;
+  ci.entry[0] = entry_of(cranio::kHeadBreadth);
+  ci.coefficient[0] = 1;
+  ci.entry[1] = entry_of(cranio::kHeadLength);
+  ci.coefficient[1] = -1;
+  ci.mean = std::log(norms.cephalic_index / 100);
+  ci.sigma = norms.cephalic_index_sd / norms.cephalic_index;
+}
+
+bool MeasurementFitter::age_prior(int age_months, cranio::WhoSex sex, double tissue_mm,
+                                  AgePriorReport* out) const {
+  cranio::AgeNorms norms;
+  if (!cranio::age_norms(age_months, sex, &norms)) return false;
+  AgePriorReport r;
+  r.applied = true;
+  r.age_months = age_months;
+  r.sex = sex;
+  r.norms = norms;
+  r.head_circumference_bone_mm = norms.head_circumference_mm - 2 * M_PI * tissue_mm;
+  // Breadth and length have no age norm of their own here: the circumference and the index
+  // give them through the mean shape's outline, circumference = k (breadth + length), so
+  // length = C / (k (1 + c)) and breadth = c length (c = CI / 100); their SDs by the delta
+  // method, the circumference and the index independent.
+  const double c = norms.cephalic_index / 100;
+  const double k = mean_registry_[cranio::kHeadCircumference] /
+                   (mean_registry_[cranio::kHeadBreadth] + mean_registry_[cranio::kHeadLength]);
+  const double length = r.head_circumference_bone_mm / (k * (1 + c));
+  const double relative_hc = norms.head_circumference_sd_mm / r.head_circumference_bone_mm;
+  const double sd_c = norms.cephalic_index_sd / 100;
+  const double relative_length = std::hypot(relative_hc, sd_c / (1 + c));
+  const double relative_breadth = std::hypot(relative_hc, sd_c / (c * (1 + c)));
+  const double contacts = 2;  // both are spreading-caliper readings
+  r.length_mm = length + contacts * tissue_mm;
+  r.length_sd_mm = length * relative_length;
+  r.breadth_mm = c * length + contacts * tissue_mm;
+  r.breadth_sd_mm = c * length * relative_breadth;
+  *out = r;
+  return true;
+}
+
+namespace {
+
+const char* sex_plural(cranio::WhoSex sex) {
+  return sex == cranio::WhoSex::kMale ? "boys" : "girls";
+}
+
+// The age and sex of a solve: both or neither, a month of the norms.
+Status check_age(int age_months, cranio::WhoSex sex, Diagnostics& diag) {
+  const bool no_age = age_months == -1, no_sex = sex == cranio::WhoSex::kUnknown;
+  if (no_age && no_sex) return Status::kOk;
+  if (no_age != no_sex) {
+    return diag.fail(Status::kInvalidArgument,
+                     "measurement fit: option age_months (%d) and sex go together: give both "
+                     "or neither",
+                     age_months);
+  }
+  if (age_months < 1 || age_months > cranio::kWhoMonths) {
+    return diag.fail(Status::kInvalidArgument,
+                     "measurement fit: option age_months is %d (the norms cover whole months "
+                     "1..%d; -1: unknown)",
+                     age_months, cranio::kWhoMonths);
+  }
+  if (sex != cranio::WhoSex::kFemale && sex != cranio::WhoSex::kMale) {
+    return diag.fail(Status::kInvalidArgument, "measurement fit: option sex is %d",
+                     static_cast<int>(sex));
+  }
+  return Status::kOk;
+}
+
+}  // namespace
 
 Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
                                 const MeasurementOptions& options, std::span<float> weights,
@@ -1030,6 +1170,7 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
                      weights.size(), d);
   }
   SSM_TRY(check_measurement_options(options, diag));
+  SSM_TRY(check_age(options.age_months, options.sex, diag));
   MeasurementFitReport out;
   const int contacts[3][2] = {{kPorionLeft, kPorionRight}, {kNasion, kOcciput}, {kVertex, -1}};
   Problem problem;
@@ -1062,6 +1203,12 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
     problem.target[i] = out.bone_mm[i];
     problem.sigma[i] = options.measurement_sd_mm;
   }
+  problem.entries = problem.count;
+  double tape_tissue = 0;  // the tape lies on the skin all round: the contacts' mean
+  for (double t : options.soft_tissue_mm) tape_tissue += t / kContactCount;
+  if (age_prior(options.age_months, options.sex, tape_tissue, &out.age_prior)) {
+    add_age_factors(out.age_prior.norms, tape_tissue, &problem);
+  }
   static_assert(int{kPorionWidth} == int{cranio::kPorionWidth} &&
                 int{kNasionOcciput} == int{cranio::kNasionOcciput} &&
                 int{kVertexHeight} == int{cranio::kVertexHeight});
@@ -1073,6 +1220,16 @@ Status MeasurementFitter::solve(const double skin_mm[kMeasurementCount],
   set_prior_diagonal(control);
   const Status finished = finish(problem, out.fitted_mm, diag);
   out.vertex_id = pool_[members_[extremes_[0].best]];
+  if (out.age_prior.applied) {
+    Problem all;
+    all.count = all.entries = cranio::kRegistryMeasurementCount;
+    for (int i = 0; i < all.count; ++i) all.id[i] = i;
+    double g[cranio::kRegistryMeasurementCount];
+    scan_all_ = true;
+    evaluate(all, b_, 0, g, nullptr);
+    out.age_prior.template_head_circumference_bone_mm = last_scale_ * g[cranio::kHeadCircumference];
+    out.age_prior.template_cephalic_index = 100 * g[cranio::kHeadBreadth] / g[cranio::kHeadLength];
+  }
   out.scale = last_scale_;
   out.mahalanobis = weights_mahalanobis();
   out.iterations = iterations;
@@ -1126,14 +1283,17 @@ Status MeasurementFitter::solve_set(std::span<const MeasurementInput> inputs,
                      "has %u modes",
                      weights.size(), d);
   }
-  if (inputs.size() < 2 || inputs.size() > size_t{kMaxSetMeasurements}) {
+  SSM_TRY(check_age(options.age_months, options.sex, diag));
+  const bool with_age = options.age_months != -1;
+  if ((!with_age && inputs.size() < 2) || inputs.size() > size_t{kMaxSetMeasurements}) {
     return diag.fail(Status::kInvalidArgument,
                      "measurement fit: %zu measurements given (a "
-                     "template needs 2 to %d distinct ones)",
-                     inputs.size(), kMaxSetMeasurements);
+                     "template needs 2 to %d distinct ones; with an age and sex 0 to %d)",
+                     inputs.size(), kMaxSetMeasurements, kMaxSetMeasurements);
   }
   SSM_TRY(check_set_options(options, diag));
   MeasurementSetReport out;
+  age_prior(options.age_months, options.sex, options.soft_tissue_mm, &out.age_prior);
   Problem problem;
   problem.count = static_cast<int>(inputs.size());
   out.count = problem.count;
@@ -1163,7 +1323,39 @@ Status MeasurementFitter::solve_set(std::span<const MeasurementInput> inputs,
                        "be in [0, 100] mm; 0 = the registry's %g mm)",
                        def->name, input.sd_mm, def->reading_sd_mm);
     }
-    if (!(input.skin_mm >= def->min_mm && input.skin_mm <= def->max_mm)) {
+    // With an age, the measurement's own norm at that age and sex where it has one.
+    const AgePriorReport& prior = out.age_prior;
+    double norm = 0, norm_sd = 0;
+    const char* source = "";
+    if (prior.applied && input.id == cranio::kHeadCircumference) {
+      norm = prior.norms.head_circumference_mm;
+      norm_sd = prior.norms.head_circumference_sd_mm;
+      source = "WHO 2006";
+    } else if (prior.applied && input.id == cranio::kHeadBreadth) {
+      norm = prior.breadth_mm;
+      norm_sd = prior.breadth_sd_mm;
+      source = "from WHO 2006 circumference and the cephalic-index curve";
+    } else if (prior.applied && input.id == cranio::kHeadLength) {
+      norm = prior.length_mm;
+      norm_sd = prior.length_sd_mm;
+      source = "from WHO 2006 circumference and the cephalic-index curve";
+    }
+    if (norm > 0) {
+      const double low = norm - 5 * norm_sd, high = norm + 5 * norm_sd;
+      if (!(input.skin_mm >= low && input.skin_mm <= high)) {
+        return diag.fail(Status::kImplausible,
+                         "measurement fit: %s = %g mm is outside the accepted range %.1f..%.1f "
+                         "mm for %d-month %s (the norm %.1f +- %.1f mm at the skin, %s, +- 5 SD)",
+                         def->name, input.skin_mm, low, high, prior.age_months,
+                         sex_plural(prior.sex), norm, norm_sd, source);
+      }
+    } else if (!(input.skin_mm >= def->min_mm && input.skin_mm <= def->max_mm)) {
+      if (prior.applied) {
+        return diag.fail(Status::kImplausible,
+                         "measurement fit: %s = %g mm is outside the accepted range %g..%g mm "
+                         "(no norm of its own by age: the range of 0-2 years, both sexes)",
+                         def->name, input.skin_mm, def->min_mm, def->max_mm);
+      }
       return diag.fail(Status::kImplausible,
                        "measurement fit: %s = %g mm is outside the accepted range %g..%g mm",
                        def->name, input.skin_mm, def->min_mm, def->max_mm);
@@ -1183,6 +1375,8 @@ Status MeasurementFitter::solve_set(std::span<const MeasurementInput> inputs,
     problem.target[i] = out.bone_mm[i];
     problem.sigma[i] = out.sd_mm[i];
   }
+  problem.entries = problem.count;
+  if (out.age_prior.applied) add_age_factors(out.age_prior.norms, options.soft_tissue_mm, &problem);
   const Control control{options.estimate_scale, options.log_scale_sd, options.max_iterations,
                         options.tolerance};
   uint32_t iterations = 0;
@@ -1194,12 +1388,18 @@ Status MeasurementFitter::solve_set(std::span<const MeasurementInput> inputs,
     // Every registry measurement of the template, exact (the posterior pieces stay the
     // problem's: this evaluation writes no rows).
     Problem all;
-    all.count = cranio::kRegistryMeasurementCount;
+    all.count = all.entries = cranio::kRegistryMeasurementCount;
     for (int i = 0; i < all.count; ++i) all.id[i] = i;
     double g[cranio::kRegistryMeasurementCount];
     scan_all_ = true;
     evaluate(all, b_, 0, g, nullptr);
     for (int i = 0; i < all.count; ++i) out.template_mm[i] = last_scale_ * g[i];
+    if (out.age_prior.applied) {
+      out.age_prior.template_head_circumference_bone_mm =
+          out.template_mm[cranio::kHeadCircumference];
+      out.age_prior.template_cephalic_index =
+          100 * g[cranio::kHeadBreadth] / g[cranio::kHeadLength];
+    }
     // That evaluation left the frame at the solution; the template is s (mean + P b).
     for (int l = 0; l < 4; ++l) {
       for (int c = 0; c < 3; ++c) {
@@ -1308,7 +1508,7 @@ Status MeasurementFitter::posterior_sd(std::span<float> out, Diagnostics& diag) 
   const double scale_variance = 1.0 / diagonal_[d];
   for (uint32_t v = 0; v < m; ++v) {
     const float* xv = x + 3 * size_t{v};
-    double bv[3 * kMaxSetMeasurements];  // row c, column i
+    double bv[3 * kMaxResidualRows];  // row c, column i
     for (int c = 0; c < 3; ++c) {
       for (int i = 0; i < rows; ++i) {
         bv[rows * c + i] = s * pg[i * m3 + 3 * size_t{v} + c] + xv[c] * gain_[d * rows + i];

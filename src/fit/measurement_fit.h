@@ -33,6 +33,14 @@
 // standard deviation of the template's position: where the surgeon can trust it; it shrinks
 // with every measurement given and with a smaller reading SD.
 //
+// With an age (whole months 1..24) and a sex, the prior N(0, I) on b is multiplied by Gaussian
+// factors on the model's own registry measurements, from the norms at that age and sex
+// (cranio/age_norms.h): log(s g_circumference) ~ N(log(WHO P50 - 2 pi t), (SD / P50)^2) and
+// log(s g_breadth / s g_length) ~ N(log(CI / 100), (SD_CI / CI)^2). They are residual rows like
+// the readings (Gauss-Newton, no curvature term: their SDs are 20-50x the readings'), so the
+// template's mean and spread move with age and sex where the readings leave them free; the
+// posterior SD includes them. Without an age the problem is today's, bit for bit.
+//
 // Kernel code: init() takes its workspace from an Arena (workspace_bytes()); solve(),
 // solve_set() and posterior_sd() allocate nothing.
 #pragma once
@@ -44,6 +52,7 @@
 #include "core/arena.h"
 #include "core/diagnostics.h"
 #include "core/status.h"
+#include "cranio/age_norms.h"
 #include "cranio/measurement_registry.h"
 #include "fit/fit_prior.h"
 #include "fit/soft_tissue.h"
@@ -71,6 +80,21 @@ inline constexpr const char* kLandmarkOcciput = "occiput";
 // project has measures infant scalp thickness (docs/cranial-template.md). Soft tissue per
 // contact is accepted in [0, kMaxSoftTissueMm) mm.
 
+// The age- and sex-conditioned prior of a solve: which norms, their values, and the template's.
+inline constexpr int kMaxPriorFactors = 2;
+struct AgePriorReport {
+  bool applied = false;  // an age and sex were given
+  int age_months = -1;
+  cranio::WhoSex sex = cranio::WhoSex::kUnknown;
+  cranio::AgeNorms norms;                 // at the skin (circumference) and the index
+  double head_circumference_bone_mm = 0;  // the factor's mean: WHO P50 - 2 pi t
+  double template_head_circumference_bone_mm = 0;
+  double template_cephalic_index = 0;  // 100 breadth / length of the template
+  // The skin-level accepted ranges of breadth and length derived from the norms (circumference
+  // and index through the model's outline): mean, SD and the +- 5 SD range (mm).
+  double breadth_mm = 0, breadth_sd_mm = 0, length_mm = 0, length_sd_mm = 0;
+};
+
 struct MeasurementOptions {
   double soft_tissue_mm[kContactCount] = {kDefaultSoftTissueMm, kDefaultSoftTissueMm,
                                           kDefaultSoftTissueMm, kDefaultSoftTissueMm,
@@ -97,6 +121,10 @@ struct MeasurementOptions {
   // distance, in SDs) is no plausible healthy head: kImplausible. The three measurements
   // constrain about three directions, so a typical head needs well under 3.
   double max_mahalanobis = kDefaultMaxMahalanobis;  // fit/fit_prior.h, shared with the scan fit
+  // The age- and sex-conditioned prior (above): whole months 1..24 and a sex, or -1 and
+  // kUnknown (no age factors: the plain prior). The tape's soft tissue is the contacts' mean.
+  int age_months = -1;
+  cranio::WhoSex sex = cranio::WhoSex::kUnknown;
 };
 
 struct MeasurementFitReport {
@@ -109,6 +137,7 @@ struct MeasurementFitReport {
   uint32_t vertex_id = 0;  // the template vertex that realises the vertex height
   uint32_t iterations = 0;
   bool converged = false;
+  AgePriorReport age_prior;
 };
 
 // One reading of a registry measurement (cranio::MeasurementId) at the skin; sd_mm 0 means the
@@ -130,6 +159,11 @@ struct MeasurementSetOptions {
   double tolerance = 1e-9;
   double max_residual_mm = 2.0;
   double max_mahalanobis = 5.0;
+  // As MeasurementOptions. With an age the accepted ranges of head_circumference, head_breadth
+  // and head_length are their norms' at that age and sex (+- 5 SD), and a set may hold fewer
+  // than two readings (none: the template of the age and sex's mean).
+  int age_months = -1;
+  cranio::WhoSex sex = cranio::WhoSex::kUnknown;
 };
 
 struct MeasurementSetReport {
@@ -150,6 +184,7 @@ struct MeasurementSetReport {
   double mahalanobis = 0;
   uint32_t iterations = 0;
   bool converged = false;
+  AgePriorReport age_prior;
 };
 
 class MeasurementFitter {
@@ -174,8 +209,10 @@ class MeasurementFitter {
                              MeasurementFitReport* report, Diagnostics& diag);
 
   // Any two or more distinct registry measurements, each weighted by its SD; the accepted
-  // ranges are the registry's. Errors as solve(), plus kInvalidArgument for fewer than two
-  // inputs, an unknown or repeated id, or an SD outside [0, 100] mm. Allocates nothing.
+  // ranges are the registry's (with an age, the norms' where the measurement has one). Errors
+  // as solve(), plus kInvalidArgument for fewer than two inputs (without an age), an unknown or
+  // repeated id, an SD outside [0, 100] mm, or an age / sex that is not one of the norms'.
+  // Allocates nothing.
   [[nodiscard]] Status solve_set(std::span<const MeasurementInput> inputs,
                                  const MeasurementSetOptions& options, std::span<float> weights,
                                  MeasurementSetReport* report, Diagnostics& diag);
@@ -204,12 +241,32 @@ class MeasurementFitter {
   };
   static constexpr int kExtremeCount = 5 + cranio::kCircumferenceDirections;
   // The fit's problem: which measurements, their bone-level targets and SDs.
+  // Entries [0, count) are readings (one residual row each); [count, entries) are measured
+  // only for the factors. Each factor is a residual row (sum_t c_t log(s g_t) - mean) / sigma.
+  struct Factor {
+    int terms = 0;
+    int entry[2] = {};
+    double coefficient[2] = {};
+    double mean = 0, sigma = 1;
+  };
   struct Problem {
     int count = 0;
+    int entries = 0;
     int id[kMaxSetMeasurements] = {};
     double target[kMaxSetMeasurements] = {};
     double sigma[kMaxSetMeasurements] = {};
+    int factor_count = 0;
+    Factor factor[kMaxPriorFactors];
   };
+  static constexpr int kMaxRows = kMaxSetMeasurements + kMaxPriorFactors;
+  // Adds the age factors of `norms` (bone-level circumference: the tape's minus 2 pi tissue).
+  static void add_age_factors(const cranio::AgeNorms& norms, double tissue_mm, Problem* problem);
+  // The residual rows over (b, log s) (rows x (d + 1), into jacobian_) and residuals from g and
+  // entry_rows_ at scale s; returns the row count.
+  int residual_rows(const Problem& problem, const double* g, double s, double* residual);
+  // The age prior's norms, and breadth and length norms derived from them through the mean
+  // shape's outline (circumference / (breadth + length)); false for no age or sex.
+  bool age_prior(int age_months, cranio::WhoSex sex, double tissue_mm, AgePriorReport* out) const;
   struct Control {
     bool estimate_scale = true;
     double log_scale_sd = 0;
@@ -281,11 +338,13 @@ class MeasurementFitter {
   double origin_[3] = {}, up_[3] = {}, lateral_[3] = {}, forward_[3] = {};
   double* frame_rows_ = nullptr;
   // Workspace.
-  double* b_ = nullptr;                          // d + 1: the weights and log s
-  double* trial_ = nullptr;                      // d + 1
-  double* gradient_ = nullptr;                   // d + 1
-  double* diagonal_ = nullptr;                   // d + 1
-  double* jacobian_ = nullptr;                   // N x (d + 1): residual rows over (b, log s)
+  double* b_ = nullptr;           // d + 1: the weights and log s
+  double* trial_ = nullptr;       // d + 1
+  double* gradient_ = nullptr;    // d + 1
+  double* diagonal_ = nullptr;    // d + 1
+  double* jacobian_ = nullptr;    // R x (d + 1): residual rows over (b, log s)
+  double* entry_rows_ = nullptr;  // entries x d: dg/db of the last evaluation
+  double mean_registry_[cranio::kRegistryMeasurementCount] = {};  // of the mean shape
   double* gain_ = nullptr;                       // (d + 1) x N: D^-1 A^T at the solution
   double* weighted_rows_ = nullptr;              // 3 x d: an extreme's softmax-weighted mode rows
   double* extreme_gradient_ = nullptr;           // kExtremeCount x d
@@ -294,7 +353,7 @@ class MeasurementFitter {
   double* step_ = nullptr;                       // d + 1
   float* posterior_scratch_ = nullptr;           // (3 + 3 N) m: the template and P G (posterior_sd)
   float* float_vector_[2] = {nullptr, nullptr};  // d each: b and a gain column as floats
-  double posterior_inner_[kMaxSetMeasurements * kMaxSetMeasurements] = {};
+  double posterior_inner_[kMaxRows * kMaxRows] = {};
   int posterior_rows_ = 0;
   double last_scale_ = 1;
   bool solved_ = false;

@@ -160,6 +160,38 @@ class TemplateReadoutsTest(unittest.TestCase):
         self.assertAlmostEqual(s.who_p50_mm, 395.3, delta=1e-9)  # girls, 3 months: 39.53 cm
         self.assertNotEqual(s.who_band, ssm.WHO_BAND_UNKNOWN)
 
+    def test_age_and_sex_condition_the_prior(self):
+        readings = {"nasion_occiput": 150.0, "vertex_height": 76.0}
+        plain = self.model.template_from_measurement_set(readings).result
+        self.assertEqual(plain.age_prior_applied, 0)
+        results = {}
+        for age, sex in ((3, ssm.SEX_FEMALE), (20, ssm.SEX_MALE)):
+            options = ssm.template_set_options_default()
+            options.age_months, options.sex = age, sex
+            results[age] = self.model.template_from_measurement_set(readings, options).result
+            self.assertEqual(results[age].age_prior_applied, 1)
+        girl, boy = results[3], results[20]
+        # WHO 2006 (cm): girls 3 months 37.20 / 39.53 / 41.87 (3rd / 50th / 97th): the 50th
+        # centile and SD = (P97 - P3) / (2 x 1.880794); the growth curve's index at 0.25 years.
+        self.assertAlmostEqual(girl.prior_head_circumference_mm, 395.3, delta=1e-9)
+        self.assertAlmostEqual(girl.prior_head_circumference_sd_mm,
+                               10 * (41.87 - 37.20) / (2 * 1.880793608), delta=1e-9)
+        self.assertAlmostEqual(girl.prior_cephalic_index, 0.5 * (82.75 + 82.41), delta=1e-9)
+        hc = ssm.measurement_find("head_circumference")
+        # The boy's norm is far larger: so is his template's circumference, the readings kept.
+        self.assertGreater(boy.template_mm[hc], girl.template_mm[hc] + 2)
+        for r in (girl, boy):
+            self.assertLess(max(abs(r.residual_mm[i]) for i in range(r.count)), 2)
+        # No readings: the age and sex's mean, with the norm's circumference (bone level).
+        options = ssm.template_set_options_default()
+        options.age_months, options.sex = 20, ssm.SEX_MALE
+        mean = self.model.template_from_measurement_set({}, options).result
+        self.assertAlmostEqual(mean.template_mm[hc],
+                               boy.prior_head_circumference_mm - 2 * math.pi * 3.0, delta=0.05)
+        with self.assertRaises(ssm.SsmError) as caught:
+            self.model.template_from_measurement_set({})
+        self.assertEqual(caught.exception.status, ssm.ERROR_INVALID_ARGUMENT)
+
     def test_who_inputs_go_together(self):
         options = ssm.template_options_default()
         options.age_months = 6

@@ -22,6 +22,7 @@ int geodesic_command(int argc, char** argv);
 int correspond_command(int argc, char** argv);
 int build_default_model_command(int argc, char** argv);
 int evaluate_command(int argc, char** argv);
+int template_study_command(int argc, char** argv);
 int defect_study_command(int argc, char** argv);
 int convert_command(int argc, char** argv);
 int isosurface_command(int argc, char** argv);

@@ -62,6 +62,8 @@ void print_usage(FILE* out) {
                "  build-default-model  rebuild the shipped infant neurocranium model\n"
                "  evaluate-model       template and scan-fit experiments on held-out and\n"
                "                       pathological generated skulls\n"
+               "  template-study       templates from {HC, length, breadth} and the thesis's\n"
+               "                       three vs the age/sex mean on held-out generated skulls\n"
                "  newborn-check        the model against the real newborn mean vault, scaled\n"
                "                       to each age by the normative growth curves\n"
                "  defect-study         the reconstruction protocol (Sec. 6.3, Table 6.1):\n"
@@ -134,6 +136,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "newborn-check") == 0) {
     return ssmkit::newborn_check_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "template-study") == 0) {
+    return ssmkit::template_study_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "evaluate-model") == 0) {
     return ssmkit::evaluate_command(argc - 2, argv + 2);

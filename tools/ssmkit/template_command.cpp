@@ -116,8 +116,11 @@ void usage(FILE* out) {
       "                   thickness)\n"
       "  --model FILE     an .ssm model with landmarks porion_left, porion_right, nasion,\n"
       "                   occiput (default: %s)\n"
-      "  --age-months N, --sex F|M  compare the predicted head circumference with the WHO\n"
-      "                   2006 centiles (warning outside the 3rd-97th)\n"
+      "  --age-months N, --sex F|M  condition the prior on the child's age and sex (head\n"
+      "                   circumference from WHO 2006, cephalic index from the growth curves;\n"
+      "                   the accepted ranges of circumference, breadth and length are their\n"
+      "                   norms' at that age), and compare the predicted head circumference\n"
+      "                   with the WHO 2006 centiles (warning outside the 3rd-97th)\n"
       "  --out FILE       the template, binary STL in millimetres (for printing)\n"
       "  --frame head|model  the frame of every output: the head frame of the template's\n"
       "                   landmarks (default; origin the porion midpoint, x lateral, y forward,\n"
@@ -312,6 +315,12 @@ int template_command(int argc, char** argv) {
     std::fprintf(stderr, "ssmkit template: model %s: %s\n", args.model, diag.message());
     return kExitDataError;
   }
+  // Age and sex condition the prior (and give the WHO band).
+  const ssm::cranio::WhoSex sex = args.sex == 'M'   ? ssm::cranio::WhoSex::kMale
+                                  : args.sex == 'F' ? ssm::cranio::WhoSex::kFemale
+                                                    : ssm::cranio::WhoSex::kUnknown;
+  args.options.age_months = args.set_options.age_months = args.age_months;
+  args.options.sex = args.set_options.sex = sex;
   TemplateResult result;
   result.weights.resize(view.mode_count);
   result.from_set = args.reading_count > 0;

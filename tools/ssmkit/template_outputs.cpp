@@ -233,6 +233,50 @@ bool describe_template(const ssm::model::ModelView& view, TemplateResult* result
   return true;
 }
 
+namespace {
+
+// The report's "age_sex_prior": which norms conditioned the prior, their values, the template's.
+std::string age_prior_json(const ssm::fit::AgePriorReport& p) {
+  if (!p.applied) {
+    return ", \"age_sex_prior\": {\"applied\": false, \"why\": \"no --age-months and --sex: "
+           "the model's own prior (its training population, all ages and both sexes)\"}";
+  }
+  const auto& n = p.norms;
+  return ", \"age_sex_prior\": {\"applied\": true, \"age_months\": " +
+         std::to_string(p.age_months) + ", \"sex\": \"" +
+         (p.sex == ssm::cranio::WhoSex::kMale ? "M" : "F") +
+         "\", \"definition\": \"the prior N(0, I) of the shape weights times Gaussian factors "
+         "on the template's own head_circumference (log-normal) and cephalic index 100 "
+         "head_breadth / head_length (log-normal) with the norms below; the readings are fitted "
+         "on top\", \"factors\": [{\"measurement\": \"head_circumference\", \"source\": "
+         "\"WHO 2006 head circumference-for-age, 50th centile; SD = (P97 - P3) / 3.7616\", "
+         "\"skin_mm\": " +
+         json_number(n.head_circumference_mm) +
+         ", \"sd_mm\": " + json_number(n.head_circumference_sd_mm) +
+         ", \"bone_mm\": " + json_number(p.head_circumference_bone_mm) +
+         ", \"template_bone_mm\": " + json_number(p.template_head_circumference_bone_mm) +
+         "}, {\"measurement\": \"cephalic_index\", \"source\": \"normative cranial growth "
+         "curves (Liu et al. 2023), mean at this age and sex; SD of the infant head norms "
+         "(0-2 years, n = 65)\", \"mean\": " +
+         json_number(n.cephalic_index) + ", \"sd\": " + json_number(n.cephalic_index_sd) +
+         ", \"template\": " + json_number(p.template_cephalic_index) +
+         "}], \"accepted_ranges\": {\"head_circumference\": {\"norm_mm\": " +
+         json_number(n.head_circumference_mm) +
+         ", \"sd_mm\": " + json_number(n.head_circumference_sd_mm) +
+         "}, \"head_breadth\": {\"norm_mm\": " + json_number(p.breadth_mm) +
+         ", \"sd_mm\": " + json_number(p.breadth_sd_mm) +
+         "}, \"head_length\": {\"norm_mm\": " + json_number(p.length_mm) +
+         ", \"sd_mm\": " + json_number(p.length_sd_mm) +
+         "}, \"definition\": \"skin level, norm +- 5 SD; breadth and length derived from the "
+         "circumference and cephalic-index norms through the model mean's outline "
+         "(circumference / (breadth + length)); the other measurements have no norm by age "
+         "here and keep the 0-2 year range\"}, \"not_conditioned\": \"porion_width, "
+         "nasion_occiput and vertex_height have no age norm here: they follow the model's "
+         "correlations only\"}";
+}
+
+}  // namespace
+
 std::string template_report_json(const TemplateResult& r) {
   std::string weights = "[";
   for (size_t k = 0; k < r.weights.size(); ++k) {
@@ -349,6 +393,7 @@ std::string template_report_json(const TemplateResult& r) {
   } else {
     out += ", \"head\": null, \"head_error\": " + json_string(r.indices_error.c_str());
   }
+  out += age_prior_json(r.from_set ? r.set_fit.age_prior : r.fit.age_prior);
   out += ", \"template\": {\"vertices\": " + std::to_string(r.mesh.vertex_count()) +
          ", \"triangles\": " + std::to_string(r.mesh.face_count()) + ", \"units\": \"mm\"}";
   out += "}\n";
@@ -435,6 +480,16 @@ void print_template_summary(const TemplateResult& r, const char* stl) {
         r.head_circumference_bone_mm, r.head_circumference_skin_mm, r.cephalic_index, r.cvai);
   } else {
     std::printf("head           indices not measurable: %s\n", r.indices_error.c_str());
+  }
+  const ssm::fit::AgePriorReport& prior = r.from_set ? r.set_fit.age_prior : r.fit.age_prior;
+  if (prior.applied) {
+    std::printf(
+        "age/sex prior  %d months, %s: head circumference %.1f +- %.1f mm (WHO 2006, skin), "
+        "cephalic index %.1f +- %.1f (growth curves); template %.1f mm (bone) / %.1f\n",
+        prior.age_months, prior.sex == ssm::cranio::WhoSex::kMale ? "boys" : "girls",
+        prior.norms.head_circumference_mm, prior.norms.head_circumference_sd_mm,
+        prior.norms.cephalic_index, prior.norms.cephalic_index_sd,
+        prior.template_head_circumference_bone_mm, prior.template_cephalic_index);
   }
   if (!r.who_band.empty()) {
     std::printf("WHO 2006       %d months, %s: 3rd %.1f / 50th %.1f / 97th %.1f cm -> %s\n",
