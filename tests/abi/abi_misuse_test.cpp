@@ -1020,6 +1020,26 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                      },
                      SSM_ERROR_INVALID_ARGUMENT, "value_count"});
   }
+  // With an age and sex a set may hold 0 or 1 readings, but no more than the registry's, and
+  // values may be NULL only for none.
+  ssm_template_set_options aged;
+  ssm_template_set_options_default(&aged);
+  aged.age_months = 20;
+  aged.sex = SSM_SEX_MALE;
+  cases.push_back({"ssm_template_from_measurement_set", "value_count 7 with an age",
+                   [&] {
+                     return ssm_template_from_measurement_set(model, readings, 7, &aged,
+                                                              weights.data(), d, nullptr, 0,
+                                                              nullptr, 0, nullptr);
+                   },
+                   SSM_ERROR_INVALID_ARGUMENT, "value_count"});
+  cases.push_back({"ssm_template_from_measurement_set", "values NULL for 1 reading with an age",
+                   [&] {
+                     return ssm_template_from_measurement_set(model, nullptr, 1, &aged,
+                                                              weights.data(), d, nullptr, 0,
+                                                              nullptr, 0, nullptr);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "values is NULL"});
   cases.push_back({"ssm_template_from_measurement_set", "weight_count 0",
                    [&] {
                      return ssm_template_from_measurement_set(model, readings, 2, nullptr,
