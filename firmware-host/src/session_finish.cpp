@@ -106,6 +106,18 @@ std::string head_json(const ssm_template_set_result& r) {
             ", \"p97_mm\": " + json_number(r.who_p97_mm) +
             ", \"band\": " + json_string(who_band_name(r.who_band)) + "}";
   }
+  if (r.age_prior_applied != 0) {
+    // Why the template is what it is for this age and sex: the norms that conditioned its prior.
+    json += ", \"age_sex_prior\": {\"head_circumference_skin_mm\": " +
+            json_number(r.prior_head_circumference_mm) +
+            ", \"head_circumference_sd_mm\": " + json_number(r.prior_head_circumference_sd_mm) +
+            ", \"head_circumference_source\": \"WHO 2006\", \"cephalic_index\": " +
+            json_number(r.prior_cephalic_index) +
+            ", \"cephalic_index_sd\": " + json_number(r.prior_cephalic_index_sd) +
+            ", \"cephalic_index_source\": \"normative cranial growth curves (Liu et al. "
+            "2023)\", \"template_cephalic_index\": " +
+            json_number(r.prior_template_cephalic_index) + "}";
+  }
   return json + "}";
 }
 

@@ -612,6 +612,12 @@ TEST(SsmHostProgram, ReportsTheHeadIndicesAndTheWhoBand) {
   const std::string band = report.substr(band_at, report.find('"', band_at) - band_at);
   const size_t reference_band = reference.find("\"band\": \"", reference_head) + 9;
   EXPECT_EQ(band, reference.substr(reference_band, band.size())) << report << reference;
+  // The norms that conditioned the prior, as ssmkit's report gives them (girls, 6 months).
+  const size_t prior = report.find("\"age_sex_prior\": {", head);
+  ASSERT_NE(prior, std::string::npos) << report;
+  EXPECT_EQ(json_number_after(report, "head_circumference_skin_mm", prior), 422.0);
+  EXPECT_EQ(json_number_after(report, "cephalic_index", prior),
+            json_number_after(reference, "mean", reference.find("\"age_sex_prior\"")));
   const std::string log = read_all(dir.path + "/a.jsonl");
   EXPECT_EQ(lines_with(
                 log, {"\"event\":\"session_result\"", "\"head_circumference_skin_mm\":",

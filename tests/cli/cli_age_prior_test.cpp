@@ -12,7 +12,6 @@
 #include <vector>
 
 #include "cli/cli_test_support.h"
-#include "common/data_search.h"
 #include "core/diagnostics.h"
 #include "cranio/age_norms.h"
 #include "cranio_model/evaluation.h"
@@ -41,10 +40,12 @@ TEST(CliAgePrior, SameCalipersAtThreeAndTwentyMonthsGiveDifferentTemplatesAndSay
   const std::string dir = test::cli_scratch("CliAgePrior");
   const std::string calipers = "template --width 95 --length 114 --height 111 ";
   struct Run {
-    const char* age;
-    std::string report, stl, out;
+    const char* age = "";
+    std::string report = "", stl = "", out = "";
   };
-  std::vector<Run> runs = {{"--age-months 3 --sex F"}, {"--age-months 20 --sex M"}, {""}};
+  std::vector<Run> runs(3);
+  runs[0].age = "--age-months 3 --sex F";
+  runs[1].age = "--age-months 20 --sex M";
   for (size_t k = 0; k < runs.size(); ++k) {
     const std::string base = dir + "/t" + std::to_string(k);
     const test::CliResult run = test::ssmkit(
@@ -103,10 +104,12 @@ TEST(CliAgePrior, SameCalipersAtThreeAndTwentyMonthsGiveDifferentTemplatesAndSay
 
 TEST(CliTemplateStudy, ReadingsBeatTheAgeSexMeanAndTheStudyRepeats) {
   const std::string dir = test::cli_scratch("CliTemplateStudy");
-  const int held_out = kSanitized ? 1 : 2;
+  const int held_out = test::kSanitized ? 1 : 2;
+  const std::string model_path =
+      std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm";
   const test::CliResult run =
-      test::ssmkit(dir, "template-study --held-out " + std::to_string(held_out) + " --report '" +
-                            dir + "/s.json'");
+      test::ssmkit(dir, "template-study --model '" + model_path + "' --held-out " +
+                            std::to_string(held_out) + " --report '" + dir + "/s.json'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const std::string report = test::read_bytes(dir + "/s.json");
   auto set_mean = [&](const std::string& set, bool aged) {
@@ -124,9 +127,6 @@ TEST(CliTemplateStudy, ReadingsBeatTheAgeSexMeanAndTheStudyRepeats) {
   EXPECT_NE(run.out.find("age/sex mean (no readings)"), std::string::npos) << run.out;
 
   // The library on the first skull: the command's numbers, to the bit.
-  std::string error;
-  const std::string model_path = ssmtools::default_model_path(&error);
-  ASSERT_FALSE(model_path.empty()) << error;
   Diagnostics diag;
   std::vector<std::byte> bytes;
   model::ModelView view;
