@@ -168,10 +168,14 @@ TEST(AbiAgePrior, TheAgeSexMeanRangesAndOlderCallers) {
   ssm_template_result aged, older;
   aged.struct_size = older.struct_size = sizeof(ssm_template_result);
   std::vector<float> aged_weights(d), older_weights(d);
-  ASSERT_EQ(ssm_template_from_measurements(opened.model, skin, &thesis, aged_weights.data(), d,
-                                           nullptr, 0, nullptr, 0, &aged),
-            SSM_OK)
-      << ssm_last_error(opened.context);
+  {
+    ssm::test::AllocationCounter counter;
+    ASSERT_EQ(ssm_template_from_measurements(opened.model, skin, &thesis, aged_weights.data(), d,
+                                             nullptr, 0, nullptr, 0, &aged),
+              SSM_OK)
+        << ssm_last_error(opened.context);
+    EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();
+  }
   EXPECT_EQ(aged.age_prior_applied, 1u);
   EXPECT_DOUBLE_EQ(aged.prior_head_circumference_mm, 395.3);
   thesis.struct_size = offsetof(ssm_template_options, age_months);
