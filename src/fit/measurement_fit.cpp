@@ -627,6 +627,7 @@ Status MeasurementFitter::init(const model::ModelView& view, Arena& arena, Diagn
                          gradient_,
                          diagonal_,
                          jacobian_,
+                         entry_rows_,
                          gain_,
                          landmark_jacobian_,
                          pool_ids,
