@@ -24,34 +24,11 @@ namespace {
 
 using ssm::test::SimpleMesh;
 
-SimpleMesh shaped(int level, const double axes[3], double bump, double shift, bool inward) {
-  SimpleMesh m = ssm::test::icosphere(level);
-  for (size_t i = 0; i < m.positions.size(); i += 3) {
-    const double x = m.positions[i], y = m.positions[i + 1], z = m.positions[i + 2];
-    const double r = 1 + bump * std::sin(5 * std::acos(std::clamp(z, -1.0, 1.0))) *
-                             std::cos(3 * std::atan2(y, x));
-    m.positions[i] = static_cast<float>(r * axes[0] * x + shift);
-    m.positions[i + 1] = static_cast<float>(r * axes[1] * y);
-    m.positions[i + 2] = static_cast<float>(r * axes[2] * z);
-  }
-  if (inward) {
-    for (size_t i = 0; i < m.triangles.size(); i += 3)
-      std::swap(m.triangles[i + 1], m.triangles[i + 2]);
-  }
-  return m;
-}
-
-void append(SimpleMesh& to, const SimpleMesh& from) {
-  const uint32_t base = to.vertex_count();
-  to.positions.insert(to.positions.end(), from.positions.begin(), from.positions.end());
-  for (uint32_t t : from.triangles) to.triangles.push_back(base + t);
-}
-
 SimpleMesh head_shell() {
   const double outer[3] = {70, 85, 65}, inner[3] = {62, 77, 57}, body[3] = {20, 30, 25};
-  SimpleMesh m = shaped(7, outer, 0.04, 0, false);
-  append(m, shaped(5, inner, 0.04, 0, true));
-  append(m, shaped(4, body, 0.0, 10, false));
+  SimpleMesh m = ssm::test::ellipsoid_mesh(7, outer, 0.04);
+  ssm::test::append_mesh(m, ssm::test::ellipsoid_mesh(5, inner, 0.04, 0, true));
+  ssm::test::append_mesh(m, ssm::test::ellipsoid_mesh(4, body, 0.0, 10));
   return m;
 }
 
@@ -150,8 +127,8 @@ double brute(const SimpleMesh& m, const double o[3], const double d[3], std::vec
 const SimpleMesh& small_mesh() {
   static const SimpleMesh m = [] {
     const double outer[3] = {70, 85, 65}, inner[3] = {62, 77, 57};
-    SimpleMesh s = shaped(3, outer, 0.04, 0, false);  // 1,280 + 1,280 triangles
-    append(s, shaped(3, inner, 0.04, 0, true));
+    SimpleMesh s = ssm::test::ellipsoid_mesh(3, outer, 0.04);  // 1,280 + 1,280 triangles
+    ssm::test::append_mesh(s, ssm::test::ellipsoid_mesh(3, inner, 0.04, 0, true));
     return s;
   }();
   return m;

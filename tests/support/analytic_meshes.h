@@ -85,4 +85,33 @@ inline SimpleMesh torus(double major, double minor, uint32_t nu, uint32_t nv) {
   return mesh;
 }
 
+// An icosphere of `level` mapped onto a bumpy ellipsoid: radius 1 + bump sin(5 theta) cos(3 phi)
+// on the unit sphere, then scaled by `axes` and shifted by `shift` along x; `inward` flips the
+// triangles (an inner wall of a hollow body). bump = 0 is the plain ellipsoid.
+inline SimpleMesh ellipsoid_mesh(int level, const double axes[3], double bump = 0, double shift = 0,
+                                 bool inward = false) {
+  SimpleMesh m = icosphere(level);
+  for (size_t i = 0; i < m.positions.size(); i += 3) {
+    const double x = m.positions[i], y = m.positions[i + 1], z = m.positions[i + 2];
+    const double r = 1 + bump * std::sin(5 * std::acos(std::fmax(-1.0, std::fmin(1.0, z)))) *
+                             std::cos(3 * std::atan2(y, x));
+    m.positions[i] = static_cast<float>(r * axes[0] * x + shift);
+    m.positions[i + 1] = static_cast<float>(r * axes[1] * y);
+    m.positions[i + 2] = static_cast<float>(r * axes[2] * z);
+  }
+  if (inward) {
+    for (size_t i = 0; i < m.triangles.size(); i += 3) {
+      std::swap(m.triangles[i + 1], m.triangles[i + 2]);
+    }
+  }
+  return m;
+}
+
+// `from` appended to `to` (its indices shifted).
+inline void append_mesh(SimpleMesh& to, const SimpleMesh& from) {
+  const uint32_t base = to.vertex_count();
+  to.positions.insert(to.positions.end(), from.positions.begin(), from.positions.end());
+  for (const uint32_t t : from.triangles) to.triangles.push_back(base + t);
+}
+
 }  // namespace ssm::test

@@ -58,13 +58,9 @@ Camera view(uint32_t pixels, double pixel_size) {
   return camera;
 }
 
-SimpleMesh scaled(SimpleMesh mesh, double a, double b, double c) {
-  for (size_t i = 0; i < mesh.positions.size(); i += 3) {
-    mesh.positions[i] = static_cast<float>(mesh.positions[i] * a);
-    mesh.positions[i + 1] = static_cast<float>(mesh.positions[i + 1] * b);
-    mesh.positions[i + 2] = static_cast<float>(mesh.positions[i + 2] * c);
-  }
-  return mesh;
+SimpleMesh ellipsoid(int level, double a, double b, double c) {
+  const double axes[3] = {a, b, c};
+  return test::ellipsoid_mesh(level, axes);
 }
 
 // Chord of the ray o + t d (unit d) through the ellipsoid x^2/a^2 + y^2/b^2 + z^2/c^2 = 1, and
@@ -85,7 +81,7 @@ double ellipsoid_chord(const double o[3], const double d[3], const double axes[3
 }
 
 void expect_analytic(const double axes[3], int level) {
-  const SimpleMesh mesh = scaled(test::icosphere(level), axes[0], axes[1], axes[2]);
+  const SimpleMesh mesh = ellipsoid(level, axes[0], axes[1], axes[2]);
   Scene s(mesh);
   const uint32_t n = test::kSanitized ? 64 : 160;
   const Camera camera = view(n, 200.0 / n);  // the object spans about 3/5 of the detector
@@ -169,21 +165,10 @@ double brute_thickness(const SimpleMesh& mesh, const double o[3], const double d
 // Two bodies: a hollow ball (an outer sphere and an inward-facing inner one, 4 crossings
 // through the middle) beside an ellipsoid.
 SimpleMesh hollow_ball_and_ellipsoid() {
-  SimpleMesh out = scaled(test::icosphere(3), 40, 40, 40);
-  SimpleMesh inner = scaled(test::icosphere(3), 25, 25, 25);
-  SimpleMesh side = scaled(test::icosphere(3), 15, 30, 20);
-  for (size_t i = 0; i < side.positions.size(); i += 3) side.positions[i] += 60;
-  auto append = [&](const SimpleMesh& m, bool flip) {
-    const uint32_t base = out.vertex_count();
-    out.positions.insert(out.positions.end(), m.positions.begin(), m.positions.end());
-    for (size_t i = 0; i < m.triangles.size(); i += 3) {
-      out.triangles.push_back(base + m.triangles[i]);
-      out.triangles.push_back(base + m.triangles[i + (flip ? 2 : 1)]);
-      out.triangles.push_back(base + m.triangles[i + (flip ? 1 : 2)]);
-    }
-  };
-  append(inner, true);
-  append(side, false);
+  const double outer[3] = {40, 40, 40}, inner[3] = {25, 25, 25}, side[3] = {15, 30, 20};
+  SimpleMesh out = test::ellipsoid_mesh(3, outer);
+  test::append_mesh(out, test::ellipsoid_mesh(3, inner, 0, 0, true));
+  test::append_mesh(out, test::ellipsoid_mesh(3, side, 0, 60));
   return out;
 }
 
@@ -254,7 +239,7 @@ TEST(XrayThickness, FirstHitSilhouetteIsThePositiveThicknessAndServesOpenMeshes)
   EXPECT_EQ(covered, inside);
   EXPECT_EQ(from_hits, from_thickness);
   // An open hemisphere (z > 0 half of a sphere): its silhouette from above is the disc.
-  SimpleMesh cap = scaled(test::icosphere(4), 40, 40, 40);
+  SimpleMesh cap = ellipsoid(4, 40, 40, 40);
   std::vector<uint32_t> kept;
   for (size_t i = 0; i < cap.triangles.size(); i += 3) {
     const float z = cap.positions[3 * cap.triangles[i] + 2] +
@@ -270,7 +255,7 @@ TEST(XrayThickness, FirstHitSilhouetteIsThePositiveThicknessAndServesOpenMeshes)
       << diag.message();
   // The open cap faces the source (z < 0 half): its rim is the sphere's equator, so its
   // silhouette is the sphere's, up to the rim's polygon.
-  const SimpleMesh ball = scaled(test::icosphere(4), 40, 40, 40);
+  const SimpleMesh ball = ellipsoid(4, 40, 40, 40);
   Scene b(ball);
   std::vector<uint8_t> full(image.size());
   ASSERT_EQ(silhouette_image(b.scene, camera, full.data(), full.size(), nullptr, diag),
@@ -287,7 +272,7 @@ TEST(XrayThickness, FirstHitSilhouetteIsThePositiveThicknessAndServesOpenMeshes)
 TEST(XrayThickness, RasterizedSilhouetteEqualsTheRayCastOne) {
   // Closed and open meshes, several views: the two differ only on pixel centres within float
   // round-off of a silhouette edge.
-  SimpleMesh cap = scaled(test::icosphere(4), 40, 50, 30);
+  SimpleMesh cap = ellipsoid(4, 40, 50, 30);
   std::vector<uint32_t> kept;
   for (size_t i = 0; i < cap.triangles.size(); i += 3) {
     if (cap.positions[3 * cap.triangles[i] + 1] < 10) {
@@ -336,7 +321,7 @@ TEST(XrayThickness, RasterizedSilhouetteEqualsTheRayCastOne) {
 }
 
 TEST(XrayThickness, BadInputIsRefusedByName) {
-  Scene s(scaled(test::icosphere(2), 30, 30, 30));
+  Scene s(ellipsoid(2, 30, 30, 30));
   Camera camera = view(32, 5.0);
   std::vector<float> image(32 * 32);
   Diagnostics diag;
@@ -348,7 +333,7 @@ TEST(XrayThickness, BadInputIsRefusedByName) {
             Status::kInvalidArgument);
   EXPECT_NE(std::string(diag.message()).find("pixel_size[0]"), std::string::npos);
   // An open mesh (one triangle of the sphere removed) has no inside.
-  SimpleMesh open = scaled(test::icosphere(2), 30, 30, 30);
+  SimpleMesh open = ellipsoid(2, 30, 30, 30);
   open.triangles.resize(open.triangles.size() - 3);
   Scene o(open);
   EXPECT_EQ(thickness_image(o.scene, view(32, 5.0), image.data(), image.size(), nullptr, diag),
