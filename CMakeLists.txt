@@ -132,6 +132,9 @@ ssm_unit(cranio_model DEPS core correspond cranio fit geodesic image mesh model 
          LIBS Eigen3::Eigen)
 # Layer 4. The reconstruction of removed regions, leave one out (Sec. 6.3): model building + fit.
 ssm_unit(reconstruction DEPS core fit mesh model query LIBS Eigen3::Eigen)
+# Layer 4. The Table 7.1 protocol of shape from X-ray projections: model building, the
+# silhouette fit and the scan fit (SO).
+ssm_unit(xray_study DEPS core fit mesh model query xray xray_fit LIBS Eigen3::Eigen)
 target_compile_definitions(ssm_core PUBLIC SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
 
 # Every unit together, for the tools, tests and benchmarks.

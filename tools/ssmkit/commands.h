@@ -12,6 +12,8 @@ inline constexpr int kExitUsage = 2;
 int info_command(int argc, char** argv);
 int xray_command(int argc, char** argv);
 int xray_fit_command(int argc, char** argv);
+int xray_study_command(int argc, char** argv);
+int xray_drr_command(int argc, char** argv);
 int distance_command(int argc, char** argv);
 int build_command(int argc, char** argv);
 int quality_command(int argc, char** argv);

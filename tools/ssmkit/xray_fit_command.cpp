@@ -19,6 +19,7 @@
 #include "model/model_file.h"
 #include "model/shape_model.h"
 #include "template_outputs.h"
+#include "xray/canny.h"
 #include "xray/image_features.h"
 #include "xray_camera_json.h"
 #include "xray_fit/silhouette_fit.h"
@@ -32,13 +33,15 @@ void usage(FILE* out) {
       "usage: ssmkit xray fit --silhouette S.png --camera C.json [--silhouette2 S2.png\n"
       "                       --camera2 C2.json] --out FITTED.ply [--model FILE]\n"
       "                       [--report R.json] [--picture P.png] [--modes N] [--levels N]\n"
-      "                       [--threads N]\n"
+      "                       [--radiographs] [--threads N]\n"
       "\n"
       "Fits the model's shape weights to one or two silhouettes (grayscale PNG, nonzero =\n"
       "inside) seen by calibrated cone-beam cameras (camera JSON, as written by\n"
       "`ssmkit xray --camera-out`), the pose being the model's own frame. The search\n"
       "evaluates the contour distance D at the bounds of an interval about the weights on an\n"
       "image pyramid (--levels, 3) over the leading --modes (8) modes, within 3 SD of the mean.\n"
+      "  --radiographs  the PNGs are radiographs (as ssmkit xray drr writes them: 65535 exp(-L)),\n"
+      "             not masks: each silhouette is the region its Canny edges enclose\n"
       "  --out      the fitted mesh (.ply .obj .stl .off .vtk .vtp), written atomically\n"
       "  --report   JSON: D, its RMS and Hausdorff distance per view, the Mahalanobis\n"
       "             distance, the weights, the pyramid levels\n"
@@ -48,7 +51,7 @@ void usage(FILE* out) {
       default_model_for_help().c_str());
 }
 
-bool read_view(const char* silhouette_path, const char* camera_path,
+bool read_view(const char* silhouette_path, const char* camera_path, bool radiograph,
                ssm::xray::SilhouetteView* out) {
   std::string text;
   ssm::Diagnostics diag;
@@ -73,8 +76,35 @@ bool read_view(const char* silhouette_path, const char* camera_path,
                  out->camera.height);
     return false;
   }
-  out->mask.resize(image.values.size());
-  for (size_t i = 0; i < image.values.size(); ++i) out->mask[i] = image.values[i] != 0;
+  const size_t n = image.values.size();
+  out->mask.resize(n);
+  if (!radiograph) {
+    for (size_t i = 0; i < n; ++i) out->mask[i] = image.values[i] != 0;
+    return true;
+  }
+  // A radiograph (intensity I = 65535 exp(-L)): the region its Canny edges enclose, the edges
+  // found on the line integral L = -log(I / 65535).
+  std::vector<float> line(n), scratch(ssm::xray::canny_scratch_floats(image.width, image.height));
+  for (size_t i = 0; i < n; ++i) {
+    line[i] = static_cast<float>(-std::log(std::max<double>(image.values[i], 1.0) / 65535.0));
+  }
+  std::vector<uint32_t> stack(n);
+  std::vector<uint8_t> edges(n);
+  size_t edge_count = 0;
+  if (ssm::xray::canny_edges(line.data(), image.width, image.height, {}, scratch.data(),
+                             scratch.size(), stack.data(), n, edges.data(), &edge_count,
+                             diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit xray fit: radiograph %s: %s\n", silhouette_path, diag.message());
+    return false;
+  }
+  if (ssm::xray::enclosed_region(edges.data(), image.width, image.height, 1, stack.data(),
+                                 out->mask.data()) == 0) {
+    std::fprintf(stderr,
+                 "ssmkit xray fit: radiograph %s: its %zu Canny edge pixels enclose "
+                 "nothing (no closed outline)\n",
+                 silhouette_path, edge_count);
+    return false;
+  }
   return true;
 }
 
@@ -87,6 +117,7 @@ int xray_fit_command(int argc, char** argv) {
   const char* model_path = nullptr;
   const char* report_path = nullptr;
   const char* picture = nullptr;
+  bool radiographs = false;
   ssm::xray::SilhouetteFitOptions options;
   ssmtools::ArgumentParser parser;
   parser.value("--silhouette", &silhouettes[0]);
@@ -97,6 +128,7 @@ int xray_fit_command(int argc, char** argv) {
   parser.value("--model", &model_path);
   parser.value("--report", &report_path);
   parser.value("--picture", &picture);
+  parser.flag("--radiographs", &radiographs);
   parser.whole("--modes", 1, 1000, &options.modes);
   parser.whole("--levels", 1, 8, &options.levels);
   parser.whole("--threads", 1, 64, &options.threads);
@@ -135,7 +167,7 @@ int xray_fit_command(int argc, char** argv) {
   const int view_count = silhouettes[1] != nullptr ? 2 : 1;
   std::vector<ssm::xray::SilhouetteView> targets(view_count);
   for (int v = 0; v < view_count; ++v) {
-    if (!read_view(silhouettes[v], cameras[v], &targets[v])) return kExitDataError;
+    if (!read_view(silhouettes[v], cameras[v], radiographs, &targets[v])) return kExitDataError;
   }
   ssm::Diagnostics diag;
   std::vector<std::byte> bytes;
