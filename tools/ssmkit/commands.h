@@ -14,6 +14,7 @@ int xray_command(int argc, char** argv);
 int xray_fit_command(int argc, char** argv);
 int xray_study_command(int argc, char** argv);
 int xray_drr_command(int argc, char** argv);
+int xray_skull_volume_command(int argc, char** argv);
 int distance_command(int argc, char** argv);
 int build_command(int argc, char** argv);
 int quality_command(int argc, char** argv);

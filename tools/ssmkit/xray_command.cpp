@@ -35,6 +35,7 @@ void usage(FILE* out) {
       "       ssmkit xray fit ... (shape from silhouettes: ssmkit xray fit --help)\n"
       "       ssmkit xray study ... (the Table 7.1 protocol: ssmkit xray study --help)\n"
       "       ssmkit xray drr ... (radiographs of CT volumes: ssmkit xray drr --help)\n"
+      "       ssmkit xray skull-volume ... (a skull surface as CT: ... --help)\n"
       "\n"
       "Projects a surface (.ply .obj .stl .off .vtk .vtp, mm) with a cone-beam X-ray camera:\n"
       "the source --source-distance (600) before the centre of the mesh's bounding box, the\n"
@@ -56,6 +57,9 @@ void usage(FILE* out) {
 int xray_command(int argc, char** argv) {
   if (argc > 0 && std::strcmp(argv[0], "fit") == 0) return xray_fit_command(argc - 1, argv + 1);
   if (argc > 0 && std::strcmp(argv[0], "drr") == 0) return xray_drr_command(argc - 1, argv + 1);
+  if (argc > 0 && std::strcmp(argv[0], "skull-volume") == 0) {
+    return xray_skull_volume_command(argc - 1, argv + 1);
+  }
   if (argc > 0 && std::strcmp(argv[0], "study") == 0) {
     return xray_study_command(argc - 1, argv + 1);
   }
