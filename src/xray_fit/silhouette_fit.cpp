@@ -1,5 +1,6 @@
 #include "xray_fit/silhouette_fit.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -91,6 +92,25 @@ void clamp_to_ball(std::span<const float> variances, double radius, std::vector<
   }
 }
 
+// The search's parameters: b (`modes` weights) and, when the pose is fitted, a rigid
+// correction p = (translation, rotation vector) of the given transform about `centre`.
+struct Parameters {
+  std::vector<float> b;
+  double pose[6] = {0, 0, 0, 0, 0, 0};
+};
+
+model::Similarity corrected(const model::Similarity& given, const Eigen::Vector3d& centre,
+                            const double pose[6]) {
+  const Eigen::Vector3d t(pose[0], pose[1], pose[2]), w(pose[3], pose[4], pose[5]);
+  const double angle = w.norm();
+  const Eigen::Matrix3d r = angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
+                                      : Eigen::Matrix3d::Identity();
+  model::Similarity out = given;
+  out.rotation = r * given.rotation;
+  out.translation = r * (given.translation - centre) + centre + t;
+  return out;
+}
+
 }  // namespace
 
 Status project_silhouettes(const model::ModelView& view, const model::Similarity& transform,
@@ -120,6 +140,13 @@ Status fit_silhouettes(const model::ModelView& view, const model::Similarity& tr
     return diag.fail(Status::kInvalidArgument,
                      "silhouette fit: %zu start weights for %u fitted modes", start.size(),
                      options.modes);
+  }
+  if (options.fit_pose &&
+      (!(options.pose_translation_mm > 0) || !(options.pose_rotation_rad > 0) ||
+       !std::isfinite(options.pose_translation_mm + options.pose_rotation_rad))) {
+    return diag.fail(Status::kInvalidArgument,
+                     "silhouette fit: pose steps %g mm and %g rad must be positive",
+                     options.pose_translation_mm, options.pose_rotation_rad);
   }
   if (options.levels == 0 || !(options.start_interval > 0) || !(options.min_interval > 0) ||
       !(options.max_mahalanobis > 0)) {
@@ -164,23 +191,53 @@ Status fit_silhouettes(const model::ModelView& view, const model::Similarity& tr
   renderer.init(view);
   Status status = Status::kOk;
   const std::span<const float> variances = view.variances.first(options.modes);
-  std::vector<float> b(options.modes, 0.0f);
-  std::copy(start.begin(), start.end(), b.begin());
-  clamp_to_ball(variances, options.max_mahalanobis, b);
+  // The centroid of the transformed mean: the pose correction's centre of rotation.
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (uint32_t i = 0; i < view.point_count; ++i) {
+    centre += Eigen::Vector3d(view.mean[3 * i], view.mean[3 * i + 1], view.mean[3 * i + 2]);
+  }
+  centre = transform.apply(centre / std::max<uint32_t>(1, view.point_count));
+  const uint32_t pose_count = options.fit_pose ? 6 : 0;
+  const uint32_t count = options.modes + pose_count;
+  // Parameter k moves by h * unit[k] per interval: an SD for a mode, the steps for the pose.
+  std::vector<double> unit(count);
+  for (uint32_t k = 0; k < options.modes; ++k) unit[k] = std::sqrt(double(variances[k]));
+  for (uint32_t k = 0; k < pose_count; ++k) {
+    unit[options.modes + k] = k < 3 ? options.pose_translation_mm : options.pose_rotation_rad;
+  }
+  const auto get = [&](const Parameters& x, uint32_t k) {
+    return k < options.modes ? double(x.b[k]) : x.pose[k - options.modes];
+  };
+  const auto set = [&](Parameters& x, uint32_t k, double value) {
+    if (k < options.modes) {
+      x.b[k] = static_cast<float>(value);
+    } else {
+      x.pose[k - options.modes] = value;
+    }
+  };
+  const auto evaluate = [&](const Parameters& x, Level& level, Score* out) {
+    // Without the pose, the given transform itself (bit for bit).
+    const model::Similarity t = options.fit_pose ? corrected(transform, centre, x.pose) : transform;
+    return score(renderer, t, x.b, level, out, diag);
+  };
+  Parameters x;
+  x.b.assign(options.modes, 0.0f);
+  std::copy(start.begin(), start.end(), x.b.begin());
+  clamp_to_ball(variances, options.max_mahalanobis, x.b);
   SilhouetteFitReport result;
   Score full;
-  status = score(renderer, transform, b, levels[0], &full, diag);
+  status = evaluate(x, levels[0], &full);
   if (status != Status::kOk) return status;
   result.start_rms = full.rms;
   ++result.evaluations;
-  std::vector<float> trial(options.modes), best_b(options.modes);
-  std::vector<double> slope(options.modes);
+  Parameters trial, best_x;
+  std::vector<double> slope(count);
   for (uint32_t l = options.levels; l-- > 0;) {
     Level& level = levels[l];
     SilhouetteFitLevel summary;
     summary.width = level.targets[0].camera.width;
     Score current;
-    status = score(renderer, transform, b, level, &current, diag);
+    status = evaluate(x, level, &current);
     if (status != Status::kOk) return status;
     ++result.evaluations;
     summary.start_rms = current.rms;
@@ -192,23 +249,22 @@ Status fit_silhouettes(const model::ModelView& view, const model::Similarity& tr
          iteration < options.max_iterations_per_level && h >= options.min_interval; ++iteration) {
       ++summary.iterations;
       Score best = current;
-      best_b = b;
-      // D at the bounds of the interval, per mode.
-      for (uint32_t k = 0; k < options.modes; ++k) {
-        const double sd = std::sqrt(static_cast<double>(variances[k]));
+      best_x = x;
+      // D at the bounds of the interval, per parameter.
+      for (uint32_t k = 0; k < count; ++k) {
         double bound[2] = {0, 0};
         for (int side = 0; side < 2; ++side) {
-          trial = b;
-          trial[k] = static_cast<float>(b[k] + (side == 0 ? h : -h) * sd);
-          clamp_to_ball(variances, options.max_mahalanobis, trial);
+          trial = x;
+          set(trial, k, get(x, k) + (side == 0 ? h : -h) * unit[k]);
+          clamp_to_ball(variances, options.max_mahalanobis, trial.b);
           Score s;
-          status = score(renderer, transform, trial, level, &s, diag);
+          status = evaluate(trial, level, &s);
           if (status != Status::kOk) return status;
           ++result.evaluations;
           bound[side] = s.d;
           if (s.d < best.d) {
             best = s;
-            best_b = trial;
+            best_x = trial;
           }
         }
         // A bound without a silhouette (infinite D) says "not this way".
@@ -216,30 +272,29 @@ Status fit_silhouettes(const model::ModelView& view, const model::Similarity& tr
         const double minus = std::isfinite(bound[1]) ? bound[1] : 2 * current.d + 1;
         slope[k] = 0.5 * (plus - minus);
       }
-      // The search direction: against the interval slopes, in SD units, longest component h.
+      // The search direction: against the interval slopes, in units, longest component h.
       double largest = 0;
-      for (double s : slope) largest = std::max(largest, std::fabs(s));
+      for (double v : slope) largest = std::max(largest, std::fabs(v));
       if (largest > 0) {
         for (const double t : {1.0, 0.5, 0.25}) {
-          trial = b;
-          for (uint32_t k = 0; k < options.modes; ++k) {
-            const double sd = std::sqrt(static_cast<double>(variances[k]));
-            trial[k] = static_cast<float>(b[k] - t * h * sd * slope[k] / largest);
+          trial = x;
+          for (uint32_t k = 0; k < count; ++k) {
+            set(trial, k, get(x, k) - t * h * unit[k] * slope[k] / largest);
           }
-          clamp_to_ball(variances, options.max_mahalanobis, trial);
+          clamp_to_ball(variances, options.max_mahalanobis, trial.b);
           Score s;
-          status = score(renderer, transform, trial, level, &s, diag);
+          status = evaluate(trial, level, &s);
           if (status != Status::kOk) return status;
           ++result.evaluations;
           if (s.d < best.d) {
             best = s;
-            best_b = trial;
+            best_x = trial;
           }
         }
       }
       if (best.d < current.d) {
         current = best;
-        b = best_b;
+        x = best_x;
       } else {
         h *= 0.5;
       }
@@ -247,11 +302,13 @@ Status fit_silhouettes(const model::ModelView& view, const model::Similarity& tr
     summary.end_rms = current.rms;
     result.levels.push_back(summary);
   }
-  status = score(renderer, transform, b, levels[0], &full, diag);
+  status = evaluate(x, levels[0], &full);
   if (status != Status::kOk) return status;
   ++result.evaluations;
   result.end_rms = full.rms;
-  result.weights = b;
+  result.weights = x.b;
+  result.transform = options.fit_pose ? corrected(transform, centre, x.pose) : transform;
+  std::copy(x.pose, x.pose + 6, result.pose);
   *report = std::move(result);
   return Status::kOk;
 }

@@ -1,7 +1,7 @@
 // 3-D shape from X-ray silhouettes (Lamecker 2008, Sec. 7.2, eq. 7.1 with D of eq. 7.3): the
 // shape weights b of S(b, T) whose projected silhouettes match given silhouettes best, for one
-// or more calibrated views, with the camera K and the pose T known (as in the thesis's
-// experiments, Sec. 7.4).
+// or more calibrated views, with the camera K known and the pose T known (as in the thesis's
+// experiments, Sec. 7.4) or corrected rigidly with b (options.fit_pose).
 //
 // The search (Sec. 7.2): D has many local minima, so instead of its gradient the search
 // direction comes from D at the bounds of a large interval about the current b (per mode k,
@@ -40,6 +40,13 @@ struct SilhouetteFitOptions {
   double min_interval = 0.05;    // a level ends when h falls below this
   double max_mahalanobis = 3.0;  // b is kept inside this Mahalanobis ball
   unsigned threads = 2;          // the query device's threads
+  // The pose T too (eq. 7.1): a rigid correction of the given transform, rotation about the
+  // centroid of the transformed mean, searched with b by the same interval steps; per unit of
+  // the interval h, the translation moves pose_translation_mm along each axis and the rotation
+  // pose_rotation_rad about each axis.
+  bool fit_pose = false;
+  double pose_translation_mm = 5.0;
+  double pose_rotation_rad = 0.05;
 };
 
 struct SilhouetteFitLevel {
@@ -55,10 +62,13 @@ struct SilhouetteFitReport {
   uint32_t evaluations = 0;                // instances projected
   double start_rms = 0;                    // at full resolution, b = start
   double end_rms = 0;                      // at full resolution, fitted b
+  model::Similarity transform;             // the fitted T (the given one without fit_pose)
+  double pose[6] = {0, 0, 0, 0, 0, 0};     // its correction: translation mm, rotation vector
 };
 
-// Fits b from `start` (may be empty: the mean), T fixed. kInvalidArgument for no views, a mask
-// of the wrong size, an empty target silhouette, modes = 0 or more than the model has.
+// Fits b from `start` (may be empty: the mean), T fixed unless options.fit_pose. kInvalidArgument
+// for no views, a mask of the wrong size, an empty target silhouette, modes = 0 or more than the
+// model has, non-positive pose steps.
 [[nodiscard]] Status fit_silhouettes(const model::ModelView& view,
                                      const model::Similarity& transform,
                                      std::span<const SilhouetteView> targets,

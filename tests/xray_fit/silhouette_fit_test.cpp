@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -139,6 +140,69 @@ TEST(XraySilhouetteFit, LeaveAllInFitRecoversTheShapeFromTwoViews) {
   }
   // Over the trials, the fit removes more than half of the mean shape's error.
   EXPECT_LT(sum_after, 0.5 * sum_before);
+}
+
+// The pose too: the truth is moved off the model's frame (4, -3, 2 mm and 0.04 rad about a
+// skew axis through the mean's centroid); fitted from the mean at the model's frame with
+// fit_pose, the instance in its fitted pose must land much nearer the truth than the same fit
+// with the pose held (which cannot undo the shift).
+TEST(XraySilhouetteFit, PoseAndShapeFromTwoViews) {
+  const OpenedModel m;
+  const uint32_t modes = 3, pixels = 96;
+  const double sd[3] = {1.0, -0.8, 0.6};
+  std::vector<float> truth(modes);
+  for (uint32_t k = 0; k < modes; ++k) {
+    truth[k] = static_cast<float>(sd[k] * std::sqrt(double(m.view.variances[k])));
+  }
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (uint32_t i = 0; i < m.view.point_count; ++i) {
+    centre += Eigen::Vector3d(m.view.mean[3 * i], m.view.mean[3 * i + 1], m.view.mean[3 * i + 2]);
+  }
+  centre /= m.view.point_count;
+  model::Similarity moved;
+  moved.rotation =
+      Eigen::AngleAxisd(0.04, Eigen::Vector3d(1, 2, -1).normalized()).toRotationMatrix();
+  moved.translation = centre - moved.rotation * centre + Eigen::Vector3d(4, -3, 2);
+  std::vector<SilhouetteView> targets(2);
+  targets[0].camera = view_along(m.view, 1, pixels);
+  targets[1].camera = view_along(m.view, 0, pixels);
+  Diagnostics diag;
+  ASSERT_EQ(project_silhouettes(m.view, moved, truth, targets, diag), Status::kOk);
+  std::vector<float> truth_points(3 * size_t{m.view.point_count}), fitted(truth_points.size());
+  ASSERT_EQ(model::model_instance(m.view, truth, moved, truth_points, diag), Status::kOk);
+  auto rms = [&](const SilhouetteFitReport& r) {
+    EXPECT_EQ(model::model_instance(m.view, r.weights, r.transform, fitted, diag), Status::kOk);
+    double sum = 0;
+    for (size_t i = 0; i < fitted.size(); ++i) {
+      sum += (fitted[i] - truth_points[i]) * (fitted[i] - truth_points[i]);
+    }
+    return std::sqrt(sum / m.view.point_count);
+  };
+  SilhouetteFitOptions options;
+  options.modes = modes;
+  options.levels = 3;
+  SilhouetteFitReport held, posed;
+  ASSERT_EQ(fit_silhouettes(m.view, {}, targets, {}, options, &held, diag), Status::kOk);
+  options.fit_pose = true;
+  ASSERT_EQ(fit_silhouettes(m.view, {}, targets, {}, options, &posed, diag), Status::kOk)
+      << diag.message();
+  SilhouetteFitReport mean;
+  mean.weights.assign(modes, 0.0f);
+  const double before = rms(mean), with_held = rms(held), with_pose = rms(posed);
+  std::printf(
+      "pose fit: RMS vertex error mean %.2f mm, pose held %.2f mm, pose fitted %.2f mm "
+      "(translation %.2f %.2f %.2f mm, rotation %.3f %.3f %.3f); contour RMS %.2f px; "
+      "%u evaluations\n",
+      before, with_held, with_pose, posed.pose[0], posed.pose[1], posed.pose[2], posed.pose[3],
+      posed.pose[4], posed.pose[5], posed.end_rms, posed.evaluations);
+  EXPECT_LT(with_pose, 0.5 * with_held);
+  EXPECT_LT(with_pose, 0.25 * before);
+  EXPECT_LT(posed.end_rms, 0.5);
+  // Bad pose steps by name.
+  options.pose_rotation_rad = 0;
+  EXPECT_EQ(fit_silhouettes(m.view, {}, targets, {}, options, &posed, diag),
+            Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("pose steps"), std::string::npos) << diag.message();
 }
 
 TEST(XraySilhouetteFit, BadTargetsAreRefusedByName) {

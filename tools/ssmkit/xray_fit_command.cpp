@@ -33,7 +33,7 @@ void usage(FILE* out) {
       "usage: ssmkit xray fit --silhouette S.png --camera C.json [--silhouette2 S2.png\n"
       "                       --camera2 C2.json] --out FITTED.ply [--model FILE]\n"
       "                       [--report R.json] [--picture P.png] [--modes N] [--levels N]\n"
-      "                       [--radiographs] [--threads N]\n"
+      "                       [--radiographs] [--fit-pose] [--threads N]\n"
       "\n"
       "Fits the model's shape weights to one or two silhouettes (grayscale PNG, nonzero =\n"
       "inside) seen by calibrated cone-beam cameras (camera JSON, as written by\n"
@@ -42,6 +42,8 @@ void usage(FILE* out) {
       "image pyramid (--levels, 3) over the leading --modes (8) modes, within 3 SD of the mean.\n"
       "  --radiographs  the PNGs are radiographs (as ssmkit xray drr writes them: 65535 exp(-L)),\n"
       "             not masks: each silhouette is the region its Canny edges enclose\n"
+      "  --fit-pose also a rigid correction of the pose (translation, rotation about the\n"
+      "             mean's centroid) with the weights; report \"pose\": mm, rotation vector\n"
       "  --out      the fitted mesh (.ply .obj .stl .off .vtk .vtp), written atomically\n"
       "  --report   JSON: D, its RMS and Hausdorff distance per view, the Mahalanobis\n"
       "             distance, the weights, the pyramid levels\n"
@@ -129,6 +131,7 @@ int xray_fit_command(int argc, char** argv) {
   parser.value("--report", &report_path);
   parser.value("--picture", &picture);
   parser.flag("--radiographs", &radiographs);
+  parser.flag("--fit-pose", &options.fit_pose);
   parser.whole("--modes", 1, 1000, &options.modes);
   parser.whole("--levels", 1, 8, &options.levels);
   parser.whole("--threads", 1, 64, &options.threads);
@@ -191,7 +194,8 @@ int xray_fit_command(int argc, char** argv) {
   }
   // The fitted silhouettes and their contour distance D per view (eq. 7.3).
   std::vector<ssm::xray::SilhouetteView> fitted = targets;
-  if (ssm::xray::project_silhouettes(view, {}, report.weights, fitted, diag) != ssm::Status::kOk) {
+  if (ssm::xray::project_silhouettes(view, report.transform, report.weights, fitted, diag) !=
+      ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit xray fit: %s\n", diag.message());
     return kExitDataError;
   }
@@ -217,7 +221,7 @@ int xray_fit_command(int argc, char** argv) {
   mahalanobis = std::sqrt(mahalanobis);
   ssm::TriangleMesh mesh;
   mesh.positions.resize(3 * size_t{view.point_count});
-  if (ssm::model::model_instance(view, report.weights, {}, mesh.positions, diag) !=
+  if (ssm::model::model_instance(view, report.weights, report.transform, mesh.positions, diag) !=
       ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit xray fit: %s\n", diag.message());
     return kExitDataError;
@@ -252,6 +256,9 @@ int xray_fit_command(int argc, char** argv) {
   for (size_t k = 0; k < report.weights.size(); ++k) {
     json += (k ? ", " : "") + json_number(report.weights[k]);
   }
+  json +=
+      std::string("], \"pose_fitted\": ") + (options.fit_pose ? "true" : "false") + ", \"pose\": [";
+  for (int k = 0; k < 6; ++k) json += (k ? ", " : "") + json_number(report.pose[k]);
   // The mesh and the report as one set (tools/common/output_set.h): the report last.
   ssm_tools::OutputSet set;
   std::string encoded;
