@@ -1,8 +1,9 @@
 // The Table 7.1 protocol (Lamecker 2008, Sec. 7.4) on the 11 Scalismo faces
-// (tests/data/scalismo-faces: corresponded, not aligned): leave all in, leave one out and the
-// surface optimisation with one (coronal) and two (coronal + sagittal) silhouettes. The thesis
-// states the orderings checked here: LI below LO (the model that holds the shape can reach it)
-// and SO below LO (SO is the best the leave-one-out model can do), for both view counts.
+// (tests/data/scalismo-faces: corresponded, not aligned) and on generated skulls: leave all in,
+// leave one out and the surface optimisation with one (coronal) and two (coronal + sagittal)
+// silhouettes. The thesis states the orderings checked here: LI below LO (the model that holds the
+// shape can reach it) and SO below LO (SO is the best the leave-one-out model can do), for both
+// view counts.
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
@@ -10,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "correspond/cell_complex.h"
+#include "cranio_model/default_model.h"
 #include "mesh/mesh_io.h"
 #include "support/sanitized.h"
 #include "xray_study/projection_study.h"
@@ -67,6 +70,52 @@ TEST(XrayProjectionStudy, TheOrderingsOfTable71HoldOnTheScalismoFaces) {
                 row.mean, row.mean_sd, row.median, row.median_sd, row.max, row.max_sd);
     EXPECT_GT(row.mean, 0) << e;
     EXPECT_LE(row.median, row.max) << e;
+  }
+  EXPECT_LT(row_mean(result, ProjectionExperiment::kLeaveAllInCoronal),
+            row_mean(result, ProjectionExperiment::kLeaveOneOutCoronal));
+  EXPECT_LT(row_mean(result, ProjectionExperiment::kLeaveAllInTwoViews),
+            row_mean(result, ProjectionExperiment::kLeaveOneOutTwoViews));
+  EXPECT_LT(row_mean(result, ProjectionExperiment::kSurfaceOptimisation),
+            row_mean(result, ProjectionExperiment::kLeaveOneOutCoronal));
+  EXPECT_LT(row_mean(result, ProjectionExperiment::kSurfaceOptimisation),
+            row_mean(result, ProjectionExperiment::kLeaveOneOutTwoViews));
+}
+
+// The generated skulls, corresponded by the default model's pipeline (a small recipe: 10
+// coarse instances): the coronal (AP) view looks along the caps' length (principal axis 0),
+// the sagittal one along their width (axis 1).
+TEST(XrayProjectionStudy, TheOrderingsHoldOnGeneratedSkulls) {
+  ssm::correspond::CellComplex complex;
+  Diagnostics diag;
+  const std::string path = std::string(SSM_SOURCE_DIR) + "/data/complexes/infant-neurocranium.json";
+  ASSERT_EQ(ssm::correspond::read_complex_json(path.c_str(), &complex, diag), Status::kOk)
+      << diag.message();
+  ssm::cranio_model::DefaultModelRecipe recipe;
+  recipe.count = 10;
+  recipe.seed = 7;
+  recipe.min_frequency = 22;
+  recipe.max_frequency = 24;
+  ssm::cranio_model::DefaultModel skulls;
+  ASSERT_EQ(ssm::cranio_model::build_default_model(complex, recipe, 2, &skulls, diag), Status::kOk)
+      << diag.message();
+  ssm::xray::ProjectionStudyOptions options;
+  options.coronal_axis = 0;
+  options.sagittal_axis = 1;
+  options.pixels = 48;
+  options.fit.levels = 2;
+  options.fit.modes = 8;
+  options.cases =
+      ssm::test::kSanitized ? std::vector<uint32_t>{0, 5} : std::vector<uint32_t>{0, 2, 4, 6, 8};
+  ssm::xray::ProjectionStudyResult result;
+  ASSERT_EQ(
+      ssm::xray::run_projection_study(skulls.shapes, skulls.triangles, options, &result, diag),
+      Status::kOk)
+      << diag.message();
+  for (int e = 0; e < ssm::xray::kProjectionExperimentCount; ++e) {
+    const auto& row = result.rows[e];
+    std::printf("skulls %-11s mean %.2f +- %.2f  median %.2f  max %.2f mm\n",
+                ssm::xray::projection_experiment_name(static_cast<ProjectionExperiment>(e)),
+                row.mean, row.mean_sd, row.median, row.max);
   }
   EXPECT_LT(row_mean(result, ProjectionExperiment::kLeaveAllInCoronal),
             row_mean(result, ProjectionExperiment::kLeaveOneOutCoronal));
