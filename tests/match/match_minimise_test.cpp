@@ -20,39 +20,8 @@ namespace {
 
 using geodesic::SurfacePoint;
 
-struct Side {
-  TriangleMesh mesh;
-  geodesic::GeodesicMesh geo;
-  geodesic::ShortestPath paths;
-  EmbeddedComplex emb;
-  CellAreas areas;
-  MatchSurface surface;
-
-  Side(TriangleMesh m, const correspond::CellComplex& k, const std::vector<SurfacePoint>& pts)
-      : mesh(std::move(m)) {
-    Diagnostics diag;
-    EXPECT_EQ(geo.build(mesh.view(), diag), Status::kOk) << diag.message();
-    EXPECT_EQ(paths.create(geo, diag), Status::kOk) << diag.message();
-    EXPECT_EQ(embed_complex(geo, k, pts, paths, &emb, diag), Status::kOk) << diag.message();
-    EXPECT_EQ(compute_cell_areas(emb, &areas, diag), Status::kOk) << diag.message();
-    surface.embedded = &emb;
-    surface.areas = &areas;
-    surface.paths = &paths;
-  }
-  Side(const Side&) = delete;
-  Eigen::Vector3d position(uint32_t v) const {
-    return geodesic::point_position(geo, emb.points[v]);
-  }
-};
-
-TriangleMesh transformed(TriangleMesh m, const Eigen::Matrix3d& linear, const Eigen::Vector3d& t) {
-  for (size_t v = 0; v < m.vertex_count(); ++v) {
-    Eigen::Vector3d p(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
-    p = linear * p + t;
-    for (int k = 0; k < 3; ++k) m.positions[3 * v + k] = static_cast<float>(p[k]);
-  }
-  return m;
-}
+using Side = test::MatchFixtureSide;
+using test::transformed;
 
 std::vector<SurfacePoint> corners(uint32_t nx, uint32_t ny) {
   return {SurfacePoint::vertex(0), SurfacePoint::vertex(nx),

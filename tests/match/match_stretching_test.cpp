@@ -29,32 +29,8 @@ namespace {
 
 using geodesic::SurfacePoint;
 
-// One side of a match: a mesh, its geodesics, the embedding and its cell areas.
-struct Side {
-  TriangleMesh mesh;
-  geodesic::GeodesicMesh geo;
-  geodesic::ShortestPath paths;
-  EmbeddedComplex emb;
-  CellAreas areas;
-
-  Side(TriangleMesh m, const correspond::CellComplex& k, const std::vector<SurfacePoint>& pts)
-      : mesh(std::move(m)) {
-    Diagnostics diag;
-    EXPECT_EQ(geo.build(mesh.view(), diag), Status::kOk) << diag.message();
-    EXPECT_EQ(paths.create(geo, diag), Status::kOk) << diag.message();
-    EXPECT_EQ(embed_complex(geo, k, pts, paths, &emb, diag), Status::kOk) << diag.message();
-    EXPECT_EQ(compute_cell_areas(emb, &areas, diag), Status::kOk) << diag.message();
-  }
-  Side(const Side&) = delete;
-  MatchSide side() const { return {&emb, &areas}; }
-  // Moves complex vertex v to p and recomputes its edges and the areas.
-  void move(uint32_t v, const SurfacePoint& p) {
-    Diagnostics diag;
-    emb.points[v] = p;
-    ASSERT_EQ(update_vertex_edges(emb, v, paths, diag), Status::kOk) << diag.message();
-    ASSERT_EQ(compute_cell_areas(emb, &areas, diag), Status::kOk) << diag.message();
-  }
-};
+using Side = test::MatchFixtureSide;
+using test::transformed;
 
 double functional(const Side& a, const Side& b, const StretchingWeights& w = {}) {
   StretchingValue value;
@@ -62,15 +38,6 @@ double functional(const Side& a, const Side& b, const StretchingWeights& w = {})
   EXPECT_EQ(stretching_functional(a.side(), b.side(), w, &value, diag), Status::kOk)
       << diag.message();
   return value.value;
-}
-
-TriangleMesh transformed(TriangleMesh m, const Eigen::Matrix3d& linear, const Eigen::Vector3d& t) {
-  for (size_t v = 0; v < m.vertex_count(); ++v) {
-    Eigen::Vector3d p(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
-    p = linear * p + t;
-    for (int k = 0; k < 3; ++k) m.positions[3 * v + k] = static_cast<float>(p[k]);
-  }
-  return m;
 }
 
 std::vector<SurfacePoint> corners(uint32_t n) {

@@ -1,18 +1,24 @@
-// Shared helpers of the matching tests: planar grids, complexes written in code, embeddings.
+// Shared helpers of the matching tests: planar grids, complexes written in code, one side of a
+// match (mesh, geodesics, embedding, cell areas).
 #pragma once
 
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include <Eigen/Core>
 #include <gtest/gtest.h>
 
 #include "correspond/cell_complex.h"
 #include "geodesic/geodesic_mesh.h"
 #include "geodesic/shortest_path.h"
 #include "geodesic/surface_point.h"
+#include "match/cell_areas.h"
 #include "match/embedded_complex.h"
+#include "match/minimise.h"
+#include "match/stretching.h"
 #include "mesh/triangle_mesh.h"
 
 namespace ssm::test {
@@ -109,6 +115,54 @@ inline correspond::CellComplex ladder_complex() {
   k.cells = {
       {"APD", {6, -7, 4}}, {"ABQP", {1, 8, -5, -6}}, {"BCQ", {2, 9, -8}}, {"DPQC", {7, 5, -9, 3}}};
   return k;
+}
+
+// One side of a match: a mesh, its geodesics, the embedding, its cell areas and the minimiser's
+// view of them.
+struct MatchFixtureSide {
+  TriangleMesh mesh;
+  geodesic::GeodesicMesh geo;
+  geodesic::ShortestPath paths;
+  match::EmbeddedComplex emb;
+  match::CellAreas areas;
+  match::MatchSurface surface;
+
+  MatchFixtureSide(TriangleMesh m, const correspond::CellComplex& k,
+                   const std::vector<geodesic::SurfacePoint>& pts)
+      : mesh(std::move(m)) {
+    Diagnostics diag;
+    EXPECT_EQ(geo.build(mesh.view(), diag), Status::kOk) << diag.message();
+    EXPECT_EQ(paths.create(geo, diag), Status::kOk) << diag.message();
+    EXPECT_EQ(match::embed_complex(geo, k, pts, paths, &emb, diag), Status::kOk)
+        << diag.message();
+    EXPECT_EQ(match::compute_cell_areas(emb, &areas, diag), Status::kOk) << diag.message();
+    surface.embedded = &emb;
+    surface.areas = &areas;
+    surface.paths = &paths;
+  }
+  MatchFixtureSide(const MatchFixtureSide&) = delete;
+  match::MatchSide side() const { return {&emb, &areas}; }
+  Eigen::Vector3d position(uint32_t v) const {
+    return geodesic::point_position(geo, emb.points[v]);
+  }
+  // Moves complex vertex v to p and recomputes its edges and the areas.
+  void move(uint32_t v, const geodesic::SurfacePoint& p) {
+    Diagnostics diag;
+    emb.points[v] = p;
+    ASSERT_EQ(match::update_vertex_edges(emb, v, paths, diag), Status::kOk) << diag.message();
+    ASSERT_EQ(match::compute_cell_areas(emb, &areas, diag), Status::kOk) << diag.message();
+  }
+};
+
+// The mesh with every position mapped by x -> linear x + t.
+inline TriangleMesh transformed(TriangleMesh m, const Eigen::Matrix3d& linear,
+                                const Eigen::Vector3d& t) {
+  for (size_t v = 0; v < m.vertex_count(); ++v) {
+    Eigen::Vector3d p(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
+    p = linear * p + t;
+    for (int k = 0; k < 3; ++k) m.positions[3 * v + k] = static_cast<float>(p[k]);
+  }
+  return m;
 }
 
 }  // namespace ssm::test
