@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <numeric>
 #include <set>
@@ -58,12 +59,19 @@ class Cutter {
       : emb_(emb), mesh_(*emb.mesh), complex_(*emb.complex), diag_(diag) {}
 
   Status run(CellAreas* out);
+  // Cuts only the faces with face_mask[f] != 0 and fills only the regions of the cells with
+  // star[c] != 0 (every curve is still registered, so the polygons of those faces are exactly
+  // the full computation's). Any doubt (a star cell's region reaching an unmasked face, a region
+  // of no cell inside the mask, a region of two cells) fails: the caller recomputes in full.
+  Status run_restricted(const std::vector<uint8_t>& face_mask, const std::vector<uint8_t>& star,
+                        CellAreas* out);
 
  private:
   uint32_t node_for(const SurfacePoint& p, bool stop, uint32_t vertex_id);
   Status register_curves();
   Status cut_face(uint32_t f);
   Status fill(CellAreas* out);
+  Status fill_star(const std::vector<uint8_t>& star, CellAreas* out);
   Eigen::Vector2d layout_position(uint32_t f, const Eigen::Vector2d corner[3], uint32_t node) const;
   const char* name(size_t e) {
     static thread_local char buffers[2][32];
@@ -552,11 +560,138 @@ Status Cutter::run(CellAreas* out) {
     st = cut_face(f);
     if (st != Status::kOk) return st;
   }
+  out->recut_faces = mesh_.face_count();
   out->mesh_area = 0.0;
   for (uint32_t f = 0; f < mesh_.face_count(); ++f) {
     out->mesh_area += geodesic::intrinsic_area(mesh_, f);
   }
   return fill(out);
+}
+
+
+Status Cutter::run_restricted(const std::vector<uint8_t>& face_mask,
+                              const std::vector<uint8_t>& star, CellAreas* out) {
+  Status st = register_curves();
+  if (st != Status::kOk) return st;
+  sides_.clear();
+  poly_begin_.clear();
+  poly_face_.clear();
+  poly_area_.clear();
+  for (uint32_t f = 0; f < mesh_.face_count(); ++f) {
+    if (!face_mask[f]) continue;
+    st = cut_face(f);
+    if (st != Status::kOk) return st;
+  }
+  return fill_star(star, out);
+}
+
+Status Cutter::fill_star(const std::vector<uint8_t>& star, CellAreas* out) {
+  poly_begin_.push_back(static_cast<uint32_t>(sides_.size()));
+  const size_t np = poly_face_.size();
+  auto sides_of = [&](size_t p) { return std::make_pair(poly_begin_[p], poly_begin_[p + 1]); };
+  UnionFind region(np), corner(sides_.size());
+  std::vector<uint32_t> side_poly(sides_.size());
+  for (size_t p = 0; p < np; ++p) {
+    const auto [b, e] = sides_of(p);
+    for (uint32_t s = b; s < e; ++s) side_poly[s] = static_cast<uint32_t>(p);
+  }
+  using Key = std::tuple<uint32_t, uint32_t, uint32_t, uint32_t>;
+  std::vector<Key> free_sides;
+  for (uint32_t s = 0; s < sides_.size(); ++s) {
+    const PolygonSide& side = sides_[s];
+    if (side.kind != SideKind::kFree) continue;
+    free_sides.emplace_back(side.mesh_edge, std::min(side.from, side.to),
+                            std::max(side.from, side.to), s);
+  }
+  std::sort(free_sides.begin(), free_sides.end());
+  std::vector<uint32_t> open_polys;  // polygons with a free side whose partner is not cut here
+  for (size_t i = 0; i < free_sides.size();) {
+    const bool pair = i + 1 < free_sides.size() &&
+                      std::get<0>(free_sides[i]) == std::get<0>(free_sides[i + 1]) &&
+                      std::get<1>(free_sides[i]) == std::get<1>(free_sides[i + 1]) &&
+                      std::get<2>(free_sides[i]) == std::get<2>(free_sides[i + 1]);
+    if (!pair) {
+      open_polys.push_back(side_poly[std::get<3>(free_sides[i])]);
+      ++i;
+      continue;
+    }
+    const uint32_t s = std::get<3>(free_sides[i]), t = std::get<3>(free_sides[i + 1]);
+    i += 2;
+    const uint32_t p = side_poly[s];
+    region.join(p, side_poly[t]);
+    const auto [b, e] = sides_of(p);
+    const uint32_t s_next = s + 1 < e ? s + 1 : b;
+    const auto [tb, te] = sides_of(side_poly[t]);
+    const uint32_t t_next = t + 1 < te ? t + 1 : tb;
+    corner.join(s, t_next);
+    corner.join(s_next, t);
+  }
+  std::vector<uint8_t> open(np, 0);
+  for (uint32_t p : open_polys) open[region.find(p)] = 1;
+  const size_t ncell = complex_.cells.size();
+  std::map<int32_t, int32_t> cell_of;
+  for (size_t c = 0; c < ncell; ++c) {
+    for (int32_t id : complex_.cells[c].edges) cell_of[id] = static_cast<int32_t>(c);
+  }
+  // Region -> cell (-1: borders no curve). A cut side of an unknown edge side, or a region
+  // bordering two cells, is left to the full computation to report.
+  std::vector<int32_t> region_cell(np, -2);
+  for (size_t p = 0; p < np; ++p) {
+    const auto [b, e] = sides_of(p);
+    const uint32_t r = region.find(static_cast<uint32_t>(p));
+    if (region_cell[r] == -2) region_cell[r] = -1;
+    for (uint32_t s = b; s < e; ++s) {
+      if (sides_[s].kind != SideKind::kCut) continue;
+      auto it = cell_of.find(sides_[s].signed_edge);
+      if (it == cell_of.end()) return Status::kInvalidArgument;
+      if (region_cell[r] >= 0 && region_cell[r] != it->second) return Status::kInvalidArgument;
+      region_cell[r] = it->second;
+    }
+  }
+  std::vector<size_t> regions_per_cell(ncell, 0);
+  for (size_t r = 0; r < np; ++r) {
+    if (region.find(static_cast<uint32_t>(r)) != r) continue;
+    const int32_t c = region_cell[r];
+    if (c < 0) {
+      if (!open[r]) return Status::kInvalidArgument;  // inside the mask, bordering no curve
+      continue;
+    }
+    if (!star[static_cast<size_t>(c)]) continue;  // a piece of a cell outside the star
+    if (open[r]) return Status::kInvalidArgument;  // a star cell reaches beyond the mask
+    ++regions_per_cell[static_cast<size_t>(c)];
+  }
+  std::vector<int64_t> faces(ncell, 0), half_free(ncell, 0), closed(ncell, 0);
+  std::vector<std::set<uint32_t>> corner_classes(ncell);
+  for (size_t c = 0; c < ncell; ++c) {
+    if (star[c] && regions_per_cell[c] != 1) return Status::kInvalidArgument;
+    if (star[c]) out->cell_area[c] = 0.0;
+  }
+  out->polygons.clear();
+  for (size_t p = 0; p < np; ++p) {
+    const int32_t c = region_cell[region.find(static_cast<uint32_t>(p))];
+    if (c < 0 || !star[static_cast<size_t>(c)]) continue;
+    const size_t cu = static_cast<size_t>(c);
+    out->cell_area[cu] += poly_area_[p];
+    const auto [b, e] = sides_of(p);
+    out->polygons.push_back({poly_face_[p], c, poly_area_[p], e - b});
+    ++faces[cu];
+    for (uint32_t s = b; s < e; ++s) {
+      if (sides_[s].kind == SideKind::kFree) {
+        ++half_free[cu];
+      } else {
+        ++closed[cu];
+      }
+      corner_classes[cu].insert(corner.find(s));
+    }
+  }
+  for (size_t c = 0; c < ncell; ++c) {
+    if (!star[c]) continue;
+    const int64_t chi =
+        static_cast<int64_t>(corner_classes[c].size()) - (half_free[c] / 2 + closed[c]) + faces[c];
+    out->euler[c] = static_cast<int32_t>(chi);
+    if (chi != 1) return Status::kInvalidArgument;
+  }
+  return Status::kOk;
 }
 
 }  // namespace
@@ -567,6 +702,94 @@ Status compute_cell_areas(const EmbeddedComplex& embedded, CellAreas* out, Diagn
   }
   Cutter cutter(embedded, diag);
   return cutter.run(out);
+}
+
+}  // namespace ssm::match
+
+namespace ssm::match {
+
+Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex, CellAreas* areas,
+                         Diagnostics& diag) {
+  if (embedded.mesh == nullptr || embedded.complex == nullptr) {
+    return diag.fail(Status::kInvalidArgument, "cell areas: the embedding is empty");
+  }
+  const GeodesicMesh& mesh = *embedded.mesh;
+  const correspond::CellComplex& complex = *embedded.complex;
+  const size_t ncell = complex.cells.size();
+  auto full = [&]() { return compute_cell_areas(embedded, areas, diag); };
+  if (vertex >= complex.vertices.size() || areas->cell_area.size() != ncell ||
+      areas->face_cell.size() != mesh.face_count() ||
+      embedded.edges.size() != complex.edges.size()) {
+    return full();
+  }
+  // The star: the cells with an edge through the vertex, and the faces they covered.
+  std::vector<uint8_t> moved(complex.edges.size(), 0), star(ncell, 0);
+  for (size_t e = 0; e < complex.edges.size(); ++e) {
+    const correspond::ComplexEdge& edge = complex.edges[e];
+    bool uses = edge.a == vertex || edge.b == vertex;
+    for (uint32_t v : edge.via) uses = uses || v == vertex;
+    moved[e] = uses ? 1 : 0;
+  }
+  for (size_t c = 0; c < ncell; ++c) {
+    for (int32_t id : complex.cells[c].edges) {
+      if (moved[static_cast<size_t>(std::abs(id) - 1)]) star[c] = 1;
+    }
+  }
+  std::vector<uint8_t> face_mask(mesh.face_count(), 0);
+  double star_area = 0.0;
+  for (const CellPolygon& p : areas->polygons) {
+    if (p.cell >= 0 && star[static_cast<size_t>(p.cell)]) face_mask[p.face] = 1;
+  }
+  for (size_t c = 0; c < ncell; ++c) {
+    if (star[c]) star_area += areas->cell_area[c];
+  }
+  // The star's union does not change when only its vertex moves; a moved curve outside those
+  // faces has left it (crossed another curve): the full computation reports that.
+  for (size_t e = 0; e < complex.edges.size(); ++e) {
+    if (!moved[e]) continue;
+    for (uint32_t f : embedded.edges[e].curve.segment_faces) {
+      if (!face_mask[f]) return full();
+    }
+  }
+  CellAreas updated;
+  updated.cell_area = areas->cell_area;
+  updated.euler = areas->euler;
+  Diagnostics quiet;
+  Cutter cutter(embedded, quiet);
+  if (cutter.run_restricted(face_mask, star, &updated) != Status::kOk) return full();
+  double new_area = 0.0;
+  for (size_t c = 0; c < ncell; ++c) {
+    if (star[c]) new_area += updated.cell_area[c];
+  }
+  if (!(std::abs(new_area - star_area) <= 1e-9 * areas->mesh_area)) return full();
+  // Merge: the other cells' polygons stay, the star's are replaced; grouped by face as the
+  // full computation lists them.
+  std::vector<CellPolygon> polygons;
+  polygons.reserve(areas->polygons.size() + updated.polygons.size());
+  for (const CellPolygon& p : areas->polygons) {
+    if (p.cell < 0 || !star[static_cast<size_t>(p.cell)]) polygons.push_back(p);
+  }
+  polygons.insert(polygons.end(), updated.polygons.begin(), updated.polygons.end());
+  std::stable_sort(polygons.begin(), polygons.end(),
+                   [](const CellPolygon& a, const CellPolygon& b) { return a.face < b.face; });
+  std::vector<uint32_t> per_face(mesh.face_count(), 0);
+  areas->face_cell.assign(mesh.face_count(), -1);
+  for (const CellPolygon& p : polygons) {
+    ++per_face[p.face];
+    areas->face_cell[p.face] = p.cell;
+  }
+  areas->split_faces = 0;
+  for (uint32_t f = 0; f < mesh.face_count(); ++f) {
+    if (per_face[f] > 1) {
+      areas->face_cell[f] = -1;
+      ++areas->split_faces;
+    }
+  }
+  areas->recut_faces = static_cast<size_t>(std::count(face_mask.begin(), face_mask.end(), 1));
+  areas->polygons = std::move(polygons);
+  areas->cell_area = std::move(updated.cell_area);
+  areas->euler = std::move(updated.euler);
+  return Status::kOk;
 }
 
 }  // namespace ssm::match

@@ -38,10 +38,22 @@ struct CellAreas {
   std::vector<int32_t> face_cell;     // per face: its cell, or -1 if curves split it
   std::vector<int32_t> euler;         // per cell: Euler characteristic of the cut-open cell
   size_t split_faces = 0;             // faces split into more than one polygon
+  size_t recut_faces = 0;  // faces the last computation cut (all, or the star's on an update)
 };
 
 // Cuts, flood-fills, checks validity (Def. 3.1) and measures the cells. kInvalidArgument with a
 // message naming the edges or cell when the embedding is not valid.
 Status compute_cell_areas(const EmbeddedComplex& embedded, CellAreas* out, Diagnostics& diag);
+
+// The same after complex vertex `vertex` moved and its curves were recomputed
+// (update_vertex_edges), all other curves unchanged: `areas` holds the result for the embedding
+// before the move and is updated in place. Only the cells of the vertex's star change, and their
+// union does not, so only the faces that union covers are cut and filled again (a fraction of
+// the mesh when the complex has many cells). Equal to compute_cell_areas() to round-off (the
+// polygons of one face may be listed in another order); whenever a moved curve leaves those
+// faces or anything in them is not a valid embedding, it is compute_cell_areas() (same result,
+// same error).
+Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex, CellAreas* areas,
+                         Diagnostics& diag);
 
 }  // namespace ssm::match

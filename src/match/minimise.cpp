@@ -140,10 +140,17 @@ double VertexSmoother::trial(uint32_t v, const SurfacePoint& p, const Eigen::Vec
                                      nullptr, d) != Status::kOk) {
     return kInfinity;
   }
-  trial_emb_ = *self_.embedded;
+  // trial_emb_ is self's embedding but for v's point and curves (copied in run()).
   trial_emb_.points[v] = walk.end;
   if (update_vertex_edges(trial_emb_, v, *self_.paths, d) != Status::kOk) return kInfinity;
-  if (compute_cell_areas(trial_emb_, &trial_areas_, d) != Status::kOk) return kInfinity;
+  Status st;
+  if (options_.incremental_areas) {
+    trial_areas_ = *self_.areas;
+    st = update_cell_areas(trial_emb_, v, &trial_areas_, d);
+  } else {
+    st = compute_cell_areas(trial_emb_, &trial_areas_, d);
+  }
+  if (st != Status::kOk) return kInfinity;
   return value_of(trial_emb_, trial_areas_, other_, options_.weights);
 }
 
@@ -152,6 +159,7 @@ Status VertexSmoother::run(uint32_t v, size_t* moves, Diagnostics& diag) {
   const double scale = std::sqrt(self_.areas->mesh_area);
   Eigen::Vector3d g, n, d;
   SSM_TRY(gradient(v, &g, &n, &d, diag));
+  trial_emb_ = *self_.embedded;
   double f0 = value_of(*self_.embedded, *self_.areas, other_, options_.weights);
   for (int it = 0; it < options_.cg_iterations; ++it) {
     if (!(d.norm() > 0.0) || !(g.norm() > 1e-300)) break;
@@ -193,7 +201,8 @@ Status VertexSmoother::run(uint32_t v, size_t* moves, Diagnostics& diag) {
     SSM_TRY(geodesic::straightest_geodesic(mesh, p, u, best_t, g, &moved_g, nullptr, diag));
     self_.embedded->points[v] = moved_d.end;
     SSM_TRY(update_vertex_edges(*self_.embedded, v, *self_.paths, diag));
-    SSM_TRY(compute_cell_areas(*self_.embedded, self_.areas, diag));
+    SSM_TRY(options_.incremental_areas ? update_cell_areas(*self_.embedded, v, self_.areas, diag)
+                                       : compute_cell_areas(*self_.embedded, self_.areas, diag));
     ++*moves;
     f0 = best_f;
     Eigen::Vector3d g1, n1, d1;

@@ -7,8 +7,8 @@
 // line_samples evenly spaced points and refines round the best one recursively down to h_min.
 // A sample whose embedding is not valid (Def. 3.1) counts as +infinity.
 //
-// Limits of this first version: vertices on mesh vertices or boundary edges stay fixed (their
-// gradient is not defined yet); one level (no multi-level hierarchy).
+// Vertices on boundary edges or mesh boundary vertices stay fixed; the levels of the hierarchy
+// are match/multilevel.h.
 // Modelling code: heap allowed, no exceptions.
 #pragma once
 
@@ -40,6 +40,9 @@ struct MinimiseOptions {
   int cg_iterations = 4;           // Alg. 3.1 iterations per vertex visit
   int max_sweeps = 200;            // Gauss-Seidel sweeps over all free vertices
   double relative_change = 1e-12;  // stop when a sweep lowers F_h by less than this (relative)
+  // Re-cut only the moved vertex's star per F_h evaluation (update_cell_areas); false cuts the
+  // whole mesh every time (the reference the benchmark compares with; same results).
+  bool incremental_areas = true;
 };
 
 struct MinimiseReport {
