@@ -7,7 +7,6 @@
 #include <map>
 #include <numeric>
 #include <set>
-#include <tuple>
 #include <utility>
 
 #include <Eigen/Core>
@@ -53,6 +52,45 @@ struct CutTag {
   uint32_t from = 0;  // the node the curve leaves from along this segment
 };
 
+
+// Pairs the free sides (pieces of interior mesh edges no curve runs along) of the polygons with
+// their partners, the same piece seen from the polygon across the mesh edge: join(s, t) per
+// pair, unmatched(s) for a side without one. Bucketed by mesh edge (linear time).
+template <class Join, class Unmatched>
+void match_free_sides(const std::vector<PolygonSide>& sides, size_t edge_count, Join join,
+                      Unmatched unmatched) {
+  std::vector<uint32_t> begin(edge_count + 2, 0);
+  for (const PolygonSide& side : sides) {
+    if (side.kind == SideKind::kFree) ++begin[side.mesh_edge + 2];
+  }
+  for (size_t e = 2; e < begin.size(); ++e) begin[e] += begin[e - 1];
+  std::vector<uint32_t> bucket(begin.back());
+  for (uint32_t s = 0; s < sides.size(); ++s) {
+    if (sides[s].kind == SideKind::kFree) bucket[begin[sides[s].mesh_edge + 1]++] = s;
+  }
+  // begin[e] .. begin[e + 1]: the sides on mesh edge e (usually two; more when cut in pieces).
+  for (size_t e = 0; e < edge_count; ++e) {
+    for (uint32_t i = begin[e]; i < begin[e + 1]; ++i) {
+      const uint32_t s = bucket[i];
+      if (s == kNone) continue;
+      const PolygonSide& a = sides[s];
+      bool found = false;
+      for (uint32_t j = i + 1; j < begin[e + 1] && !found; ++j) {
+        const uint32_t t = bucket[j];
+        if (t == kNone) continue;
+        const PolygonSide& b = sides[t];
+        if (std::min(a.from, a.to) == std::min(b.from, b.to) &&
+            std::max(a.from, a.to) == std::max(b.from, b.to)) {
+          found = true;
+          bucket[j] = kNone;
+          join(s, t);
+        }
+      }
+      if (!found) unmatched(s);
+    }
+  }
+}
+
 class Cutter {
  public:
   Cutter(const EmbeddedComplex& emb, Diagnostics& diag)
@@ -95,6 +133,7 @@ class Cutter {
   };
   std::vector<std::vector<Chord>> chords_;  // per face
   std::map<std::pair<uint32_t, uint32_t>, CutTag> side_cuts_;
+  std::vector<uint8_t> touched_;  // per face: some curve point or segment lies on it
 
   std::vector<PolygonSide> sides_;    // all polygons' sides, polygon by polygon
   std::vector<uint32_t> poly_begin_;  // polygon p: sides_[poly_begin_[p], poly_begin_[p + 1])
@@ -164,14 +203,20 @@ Status Cutter::register_curves() {
   interior_.assign(mesh_.face_count(), {});
   chords_.assign(mesh_.face_count(), {});
   side_cuts_.clear();
+  touched_.assign(mesh_.face_count(), 0);
   for (uint32_t node = nv; node < node_point_.size(); ++node) {
     const SurfacePoint& p = node_point_[node];
     if (p.kind == PointKind::kFace) {
       interior_[p.index].push_back(node);
+      touched_[p.index] = 1;
     } else if (p.kind == PointKind::kEdge) {
       side_points_[p.index].push_back({p.t, node});
+      touched_[GeodesicMesh::face_of(p.index)] = 1;
       const uint32_t tw = mesh_.twin(p.index);
-      if (tw != kNone) side_points_[tw].push_back({1.0 - p.t, node});
+      if (tw != kNone) {
+        side_points_[tw].push_back({1.0 - p.t, node});
+        touched_[GeodesicMesh::face_of(tw)] = 1;
+      }
     }
   }
   for (size_t e = 0; e < emb_.edges.size(); ++e) {
@@ -185,6 +230,7 @@ Status Cutter::register_curves() {
       const SurfacePoint& pu = node_point_[u];
       const SurfacePoint& pv = node_point_[v];
       bool along = false;
+      uint32_t along_side = kNone;
       for (int k = 0; k < 3 && !along; ++k) {
         double su, sv;
         const uint32_t h = 3 * g + static_cast<uint32_t>(k);
@@ -200,9 +246,15 @@ Status Cutter::register_curves() {
           }
           return false;
         };
-        if (on_side(pu, &su) && on_side(pv, &sv)) along = true;
+        if (on_side(pu, &su) && on_side(pv, &sv)) {
+          along = true;
+          along_side = h;
+        }
       }
       if (along) {
+        touched_[g] = 1;
+        const uint32_t tw = mesh_.twin(along_side);
+        if (tw != kNone) touched_[GeodesicMesh::face_of(tw)] = 1;
         const auto key = std::minmax(u, v);
         if (!side_cuts_.emplace(std::make_pair(key.first, key.second), tag).second) {
           return diag_.fail(Status::kInvalidArgument,
@@ -212,6 +264,7 @@ Status Cutter::register_curves() {
         }
       } else {
         chords_[g].push_back({u, v, tag});
+        touched_[g] = 1;
       }
     }
   }
@@ -228,13 +281,7 @@ Eigen::Vector2d Cutter::layout_position(uint32_t f, const Eigen::Vector2d corner
 
 Status Cutter::cut_face(uint32_t f) {
   // Most faces no curve touches: the face itself is the one polygon (no allocation).
-  bool plain = interior_[f].empty() && chords_[f].empty();
-  for (int k = 0; k < 3 && plain; ++k) {
-    const uint32_t h = 3 * f + static_cast<uint32_t>(k);
-    plain = side_points_[h].empty() &&
-            side_cuts_.find(std::minmax(mesh_.origin(h), mesh_.target(h))) == side_cuts_.end();
-  }
-  if (plain) {
+  if (!touched_[f]) {
     poly_begin_.push_back(static_cast<uint32_t>(sides_.size()));
     poly_face_.push_back(f);
     poly_area_.push_back(geodesic::intrinsic_area(mesh_, f));
@@ -416,29 +463,8 @@ Status Cutter::fill(CellAreas* out) {
     const auto [b, e] = sides_of(p);
     for (uint32_t s = b; s < e; ++s) side_poly[s] = static_cast<uint32_t>(p);
   }
-  // Free sides sorted by (mesh edge, end nodes): the two pieces of one edge piece are adjacent.
-  using Key = std::tuple<uint32_t, uint32_t, uint32_t, uint32_t>;
-  std::vector<Key> free_sides;
-  for (uint32_t s = 0; s < sides_.size(); ++s) {
-    const PolygonSide& side = sides_[s];
-    if (side.kind != SideKind::kFree) continue;
-    free_sides.emplace_back(side.mesh_edge, std::min(side.from, side.to),
-                            std::max(side.from, side.to), s);
-  }
-  std::sort(free_sides.begin(), free_sides.end());
   size_t unmatched = 0;
-  for (size_t i = 0; i < free_sides.size();) {
-    const bool pair = i + 1 < free_sides.size() &&
-                      std::get<0>(free_sides[i]) == std::get<0>(free_sides[i + 1]) &&
-                      std::get<1>(free_sides[i]) == std::get<1>(free_sides[i + 1]) &&
-                      std::get<2>(free_sides[i]) == std::get<2>(free_sides[i + 1]);
-    if (!pair) {
-      ++unmatched;
-      ++i;
-      continue;
-    }
-    const uint32_t s = std::get<3>(free_sides[i]), t = std::get<3>(free_sides[i + 1]);
-    i += 2;
+  match_free_sides(sides_, mesh_.edge_count(), [&](uint32_t s, uint32_t t) {
     const uint32_t p = side_poly[s];
     region.join(p, side_poly[t]);
     // Corner of side s is its `from` node; the corner after it (next side) is its `to` node.
@@ -448,7 +474,7 @@ Status Cutter::fill(CellAreas* out) {
     const uint32_t t_next = t + 1 < te ? t + 1 : tb;
     corner.join(s, t_next);  // both at side.from
     corner.join(s_next, t);  // both at side.to
-  }
+  }, [&](uint32_t) { ++unmatched; });
   if (unmatched != 0) {
     return diag_.fail(Status::kInternal,
                       "cell areas: %zu pieces of interior mesh edges have no partner", unmatched);
@@ -459,7 +485,7 @@ Status Cutter::fill(CellAreas* out) {
   for (size_t c = 0; c < ncell; ++c) {
     for (int32_t id : complex_.cells[c].edges) cell_of[id] = static_cast<int32_t>(c);
   }
-  std::map<uint32_t, int32_t> region_cell;
+  std::vector<int32_t> region_cell(np, -1);  // per region root
   for (size_t p = 0; p < np; ++p) {
     const auto [b, e] = sides_of(p);
     const uint32_t r = region.find(static_cast<uint32_t>(p));
@@ -472,18 +498,22 @@ Status Cutter::fill(CellAreas* out) {
                           "embedding: the region on the %s of edge '%s' belongs to no cell",
                           id > 0 ? "left" : "right", name(static_cast<size_t>(std::abs(id) - 1)));
       }
-      auto [rc, inserted] = region_cell.emplace(r, it->second);
-      if (!inserted && rc->second != it->second) {
+      if (region_cell[r] >= 0 && region_cell[r] != it->second) {
         return diag_.fail(Status::kInvalidArgument,
                           "embedding: cells '%s' and '%s' are one region (their curves do not "
                           "separate them: crossing or open curves)",
-                          complex_.cells[static_cast<size_t>(rc->second)].name.c_str(),
+                          complex_.cells[static_cast<size_t>(region_cell[r])].name.c_str(),
                           complex_.cells[static_cast<size_t>(it->second)].name.c_str());
       }
+      region_cell[r] = it->second;
     }
   }
   std::vector<size_t> regions_per_cell(ncell, 0);
-  for (const auto& [r, c] : region_cell) ++regions_per_cell[static_cast<size_t>(c)];
+  for (size_t r = 0; r < np; ++r) {
+    if (region.find(static_cast<uint32_t>(r)) == r && region_cell[r] >= 0) {
+      ++regions_per_cell[static_cast<size_t>(region_cell[r])];
+    }
+  }
   for (size_t c = 0; c < ncell; ++c) {
     if (regions_per_cell[c] != 1) {
       return diag_.fail(Status::kInvalidArgument,
@@ -498,16 +528,17 @@ Status Cutter::fill(CellAreas* out) {
   out->split_faces = 0;
   std::vector<uint32_t> polys_in_face(mesh_.face_count(), 0);
   std::vector<int64_t> faces(ncell, 0), half_free(ncell, 0), closed(ncell, 0);
-  std::vector<std::set<uint32_t>> corner_classes(ncell);
+  // Corner classes per cell (a class lies in one region, so in one cell).
+  std::vector<int64_t> corner_classes(ncell, 0);
+  std::vector<uint8_t> corner_seen(sides_.size(), 0);
   for (size_t p = 0; p < np; ++p) {
-    auto it = region_cell.find(region.find(static_cast<uint32_t>(p)));
-    if (it == region_cell.end()) {
+    const int32_t c = region_cell[region.find(static_cast<uint32_t>(p))];
+    if (c < 0) {
       return diag_.fail(Status::kInvalidArgument,
                         "embedding: the region of mesh face %u borders no curve (a surface part "
                         "outside every cell)",
                         poly_face_[p]);
     }
-    const int32_t c = it->second;
     const size_t cu = static_cast<size_t>(c);
     out->cell_area[cu] += poly_area_[p];
     const auto [b, e] = sides_of(p);
@@ -521,7 +552,11 @@ Status Cutter::fill(CellAreas* out) {
       } else {
         ++closed[cu];
       }
-      corner_classes[cu].insert(corner.find(s));
+      const uint32_t root = corner.find(s);
+      if (!corner_seen[root]) {
+        corner_seen[root] = 1;
+        ++corner_classes[cu];
+      }
     }
   }
   for (uint32_t f = 0; f < mesh_.face_count(); ++f) {
@@ -533,7 +568,7 @@ Status Cutter::fill(CellAreas* out) {
   out->euler.assign(ncell, 0);
   for (size_t c = 0; c < ncell; ++c) {
     const int64_t chi =
-        static_cast<int64_t>(corner_classes[c].size()) - (half_free[c] / 2 + closed[c]) + faces[c];
+        corner_classes[c] - (half_free[c] / 2 + closed[c]) + faces[c];
     out->euler[c] = static_cast<int32_t>(chi);
     if (chi != 1) {
       return diag_.fail(Status::kInvalidArgument,
@@ -595,28 +630,8 @@ Status Cutter::fill_star(const std::vector<uint8_t>& star, CellAreas* out) {
     const auto [b, e] = sides_of(p);
     for (uint32_t s = b; s < e; ++s) side_poly[s] = static_cast<uint32_t>(p);
   }
-  using Key = std::tuple<uint32_t, uint32_t, uint32_t, uint32_t>;
-  std::vector<Key> free_sides;
-  for (uint32_t s = 0; s < sides_.size(); ++s) {
-    const PolygonSide& side = sides_[s];
-    if (side.kind != SideKind::kFree) continue;
-    free_sides.emplace_back(side.mesh_edge, std::min(side.from, side.to),
-                            std::max(side.from, side.to), s);
-  }
-  std::sort(free_sides.begin(), free_sides.end());
   std::vector<uint32_t> open_polys;  // polygons with a free side whose partner is not cut here
-  for (size_t i = 0; i < free_sides.size();) {
-    const bool pair = i + 1 < free_sides.size() &&
-                      std::get<0>(free_sides[i]) == std::get<0>(free_sides[i + 1]) &&
-                      std::get<1>(free_sides[i]) == std::get<1>(free_sides[i + 1]) &&
-                      std::get<2>(free_sides[i]) == std::get<2>(free_sides[i + 1]);
-    if (!pair) {
-      open_polys.push_back(side_poly[std::get<3>(free_sides[i])]);
-      ++i;
-      continue;
-    }
-    const uint32_t s = std::get<3>(free_sides[i]), t = std::get<3>(free_sides[i + 1]);
-    i += 2;
+  match_free_sides(sides_, mesh_.edge_count(), [&](uint32_t s, uint32_t t) {
     const uint32_t p = side_poly[s];
     region.join(p, side_poly[t]);
     const auto [b, e] = sides_of(p);
@@ -625,7 +640,7 @@ Status Cutter::fill_star(const std::vector<uint8_t>& star, CellAreas* out) {
     const uint32_t t_next = t + 1 < te ? t + 1 : tb;
     corner.join(s, t_next);
     corner.join(s_next, t);
-  }
+  }, [&](uint32_t s) { open_polys.push_back(side_poly[s]); });
   std::vector<uint8_t> open(np, 0);
   for (uint32_t p : open_polys) open[region.find(p)] = 1;
   const size_t ncell = complex_.cells.size();
@@ -661,7 +676,9 @@ Status Cutter::fill_star(const std::vector<uint8_t>& star, CellAreas* out) {
     ++regions_per_cell[static_cast<size_t>(c)];
   }
   std::vector<int64_t> faces(ncell, 0), half_free(ncell, 0), closed(ncell, 0);
-  std::vector<std::set<uint32_t>> corner_classes(ncell);
+  // Corner classes per cell (a class lies in one region, so in one cell).
+  std::vector<int64_t> corner_classes(ncell, 0);
+  std::vector<uint8_t> corner_seen(sides_.size(), 0);
   for (size_t c = 0; c < ncell; ++c) {
     if (star[c] && regions_per_cell[c] != 1) return Status::kInvalidArgument;
     if (star[c]) out->cell_area[c] = 0.0;
@@ -681,13 +698,17 @@ Status Cutter::fill_star(const std::vector<uint8_t>& star, CellAreas* out) {
       } else {
         ++closed[cu];
       }
-      corner_classes[cu].insert(corner.find(s));
+      const uint32_t root = corner.find(s);
+      if (!corner_seen[root]) {
+        corner_seen[root] = 1;
+        ++corner_classes[cu];
+      }
     }
   }
   for (size_t c = 0; c < ncell; ++c) {
     if (!star[c]) continue;
     const int64_t chi =
-        static_cast<int64_t>(corner_classes[c].size()) - (half_free[c] / 2 + closed[c]) + faces[c];
+        corner_classes[c] - (half_free[c] / 2 + closed[c]) + faces[c];
     out->euler[c] = static_cast<int32_t>(chi);
     if (chi != 1) return Status::kInvalidArgument;
   }

@@ -1,0 +1,165 @@
+// match/cell_areas/<impl>: the geodesic cell areas after one complex vertex (bregma) moved, on a
+// generated infant cap (population defaults but frequencies 16-22) with the shipped suture
+// complex (8 cells; bregma's star is 4 of them). full: compute_cell_areas (the whole mesh cut
+// and filled); star: update_cell_areas (only the faces the star covers). The vertex alternates
+// between two positions, its curves recomputed outside the timing.
+// match/sweep/<impl>: one Gauss-Seidel sweep of the minimiser (Alg. 3.1, one CG step per
+// vertex visit, n_LS 8, h_min 1e-6) over the free vertices of both sides, two such caps
+// (instances 1 and 2), with MinimiseOptions::incremental_areas off (full) and on (star).
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "correspond/cell_complex.h"
+#include "geodesic/geodesic_mesh.h"
+#include "geodesic/shortest_path.h"
+#include "match/cell_areas.h"
+#include "match/embedded_complex.h"
+#include "match/minimise.h"
+#include "population/population.h"
+
+namespace {
+
+using ssm::geodesic::SurfacePoint;
+
+struct Cap {
+  ssm::cranio::Instance inst;
+  ssm::geodesic::GeodesicMesh geo;
+  ssm::geodesic::ShortestPath paths;
+  std::vector<SurfacePoint> points;
+};
+
+struct MatchFixture {
+  ssm::correspond::CellComplex complex;
+  Cap caps[2];
+  MatchFixture() {
+    ssm::Diagnostics diag;
+    const std::string path =
+        std::string(SSM_SOURCE_DIR) + "/data/complexes/infant-neurocranium-sutures.json";
+    if (ssm::correspond::read_complex_json(path.c_str(), &complex, diag) != ssm::Status::kOk) {
+      std::abort();
+    }
+    ssm::cranio::PopulationOptions options;
+    options.min_frequency = 16;
+    options.max_frequency = 22;
+    for (uint32_t i = 0; i < 2; ++i) {
+      Cap& cap = caps[i];
+      ssm::cranio::InstanceParameters params;
+      if (ssm::cranio::sample_instance_parameters(options, i + 1, &params, diag) !=
+              ssm::Status::kOk ||
+          ssm::cranio::generate_instance(options, params, &cap.inst, diag) != ssm::Status::kOk ||
+          cap.geo.build(cap.inst.mesh.view(), diag) != ssm::Status::kOk ||
+          cap.paths.create(cap.geo, diag) != ssm::Status::kOk) {
+        std::abort();
+      }
+      for (const std::string& name : complex.vertices) {
+        int32_t vertex = -1;
+        for (const auto& l : cap.inst.landmarks) {
+          if (l.name == name) vertex = l.vertex;
+        }
+        if (vertex < 0) std::abort();
+        cap.points.push_back(SurfacePoint::vertex(static_cast<uint32_t>(vertex)));
+      }
+    }
+  }
+};
+
+MatchFixture& fixture() {
+  static MatchFixture f;
+  return f;
+}
+
+void cell_areas(benchmark::State& state, bool star) {
+  MatchFixture& f = fixture();
+  Cap& cap = f.caps[0];
+  ssm::Diagnostics diag;
+  const uint32_t bregma = static_cast<uint32_t>(f.complex.vertex_index("bregma"));
+  // Two embeddings: bregma at its landmark and at the centre of a face two rings away.
+  ssm::match::EmbeddedComplex emb[2];
+  ssm::match::CellAreas areas[2];
+  if (ssm::match::embed_complex(cap.geo, f.complex, cap.points, cap.paths, &emb[0], diag) !=
+      ssm::Status::kOk) {
+    std::abort();
+  }
+  uint32_t face = cap.geo.vertex_faces(cap.points[bregma].index)[0];
+  for (int step = 0; step < 2; ++step) face = ssm::geodesic::GeodesicMesh::face_of(
+                                            cap.geo.twin(3 * face + 1));
+  emb[1] = emb[0];
+  emb[1].points[bregma] = SurfacePoint::in_face(face, 1.0 / 3, 1.0 / 3, 1.0 / 3);
+  if (ssm::match::update_vertex_edges(emb[1], bregma, cap.paths, diag) != ssm::Status::kOk) {
+    std::abort();
+  }
+  for (int i = 0; i < 2; ++i) {
+    if (ssm::match::compute_cell_areas(emb[i], &areas[i], diag) != ssm::Status::kOk) std::abort();
+  }
+  size_t i = 0;
+  ssm::match::CellAreas work;
+  for (auto _ : state) {
+    const size_t to = ++i % 2;
+    ssm::Status st;
+    if (star) {
+      state.PauseTiming();
+      work = areas[1 - to];
+      state.ResumeTiming();
+      st = ssm::match::update_cell_areas(emb[to], bregma, &work, diag);
+    } else {
+      st = ssm::match::compute_cell_areas(emb[to], &work, diag);
+    }
+    if (st != ssm::Status::kOk) std::abort();
+    benchmark::DoNotOptimize(work.cell_area.data());
+  }
+  state.counters["faces"] = static_cast<double>(cap.geo.face_count());
+  state.counters["recut_faces"] = static_cast<double>(work.recut_faces);
+}
+
+void sweep(benchmark::State& state, bool incremental) {
+  MatchFixture& f = fixture();
+  ssm::Diagnostics diag;
+  for (auto _ : state) {
+    state.PauseTiming();
+    ssm::match::EmbeddedComplex emb[2];
+    ssm::match::CellAreas areas[2];
+    ssm::match::MatchSurface surface[2];
+    for (int s = 0; s < 2; ++s) {
+      Cap& cap = f.caps[s];
+      if (ssm::match::embed_complex(cap.geo, f.complex, cap.points, cap.paths, &emb[s], diag) !=
+              ssm::Status::kOk ||
+          ssm::match::compute_cell_areas(emb[s], &areas[s], diag) != ssm::Status::kOk) {
+        std::abort();
+      }
+      surface[s].embedded = &emb[s];
+      surface[s].areas = &areas[s];
+      surface[s].paths = &cap.paths;
+    }
+    ssm::match::MinimiseOptions options;
+    options.sigma = ssm::match::AreaSigma::kFlat;
+    options.cg_iterations = 1;
+    options.max_sweeps = 1;
+    options.h_min = 1e-6;
+    options.incremental_areas = incremental;
+    ssm::match::MinimiseReport report;
+    state.ResumeTiming();
+    if (ssm::match::minimise_stretching(surface[0], surface[1], options, &report, diag) !=
+        ssm::Status::kOk) {
+      std::abort();
+    }
+    state.counters["F_before"] = report.initial;
+    state.counters["F_after"] = report.final;
+    state.counters["moves"] = static_cast<double>(report.moves);
+  }
+  state.counters["faces"] = static_cast<double>(f.caps[0].geo.face_count());
+}
+
+void BM_CellAreasFull(benchmark::State& state) { cell_areas(state, false); }
+void BM_CellAreasStar(benchmark::State& state) { cell_areas(state, true); }
+void BM_SweepFull(benchmark::State& state) { sweep(state, false); }
+void BM_SweepStar(benchmark::State& state) { sweep(state, true); }
+
+BENCHMARK(BM_CellAreasFull)->Name("match/cell_areas/full")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CellAreasStar)->Name("match/cell_areas/star")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SweepFull)->Name("match/sweep/full")->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_SweepStar)->Name("match/sweep/star")->Unit(benchmark::kSecond)->Iterations(1);
+
+}  // namespace
