@@ -84,8 +84,8 @@ void cell_areas(benchmark::State& state, bool star) {
     std::abort();
   }
   uint32_t face = cap.geo.vertex_faces(cap.points[bregma].index)[0];
-  for (int step = 0; step < 2; ++step) face = ssm::geodesic::GeodesicMesh::face_of(
-                                            cap.geo.twin(3 * face + 1));
+  for (int step = 0; step < 2; ++step)
+    face = ssm::geodesic::GeodesicMesh::face_of(cap.geo.twin(3 * face + 1));
   emb[1] = emb[0];
   emb[1].points[bregma] = SurfacePoint::in_face(face, 1.0 / 3, 1.0 / 3, 1.0 / 3);
   if (ssm::match::update_vertex_edges(emb[1], bregma, cap.paths, diag) != ssm::Status::kOk) {

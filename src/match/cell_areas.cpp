@@ -52,7 +52,6 @@ struct CutTag {
   uint32_t from = 0;  // the node the curve leaves from along this segment
 };
 
-
 // Pairs the free sides (pieces of interior mesh edges no curve runs along) of the polygons with
 // their partners, the same piece seen from the polygon across the mesh edge: join(s, t) per
 // pair, unmatched(s) for a side without one. Bucketed by mesh edge (linear time).
@@ -464,17 +463,20 @@ Status Cutter::fill(CellAreas* out) {
     for (uint32_t s = b; s < e; ++s) side_poly[s] = static_cast<uint32_t>(p);
   }
   size_t unmatched = 0;
-  match_free_sides(sides_, mesh_.edge_count(), [&](uint32_t s, uint32_t t) {
-    const uint32_t p = side_poly[s];
-    region.join(p, side_poly[t]);
-    // Corner of side s is its `from` node; the corner after it (next side) is its `to` node.
-    const auto [b, e] = sides_of(p);
-    const uint32_t s_next = s + 1 < e ? s + 1 : b;
-    const auto [tb, te] = sides_of(side_poly[t]);
-    const uint32_t t_next = t + 1 < te ? t + 1 : tb;
-    corner.join(s, t_next);  // both at side.from
-    corner.join(s_next, t);  // both at side.to
-  }, [&](uint32_t) { ++unmatched; });
+  match_free_sides(
+      sides_, mesh_.edge_count(),
+      [&](uint32_t s, uint32_t t) {
+        const uint32_t p = side_poly[s];
+        region.join(p, side_poly[t]);
+        // Corner of side s is its `from` node; the corner after it (next side) is its `to` node.
+        const auto [b, e] = sides_of(p);
+        const uint32_t s_next = s + 1 < e ? s + 1 : b;
+        const auto [tb, te] = sides_of(side_poly[t]);
+        const uint32_t t_next = t + 1 < te ? t + 1 : tb;
+        corner.join(s, t_next);  // both at side.from
+        corner.join(s_next, t);  // both at side.to
+      },
+      [&](uint32_t) { ++unmatched; });
   if (unmatched != 0) {
     return diag_.fail(Status::kInternal,
                       "cell areas: %zu pieces of interior mesh edges have no partner", unmatched);
@@ -567,8 +569,7 @@ Status Cutter::fill(CellAreas* out) {
   }
   out->euler.assign(ncell, 0);
   for (size_t c = 0; c < ncell; ++c) {
-    const int64_t chi =
-        corner_classes[c] - (half_free[c] / 2 + closed[c]) + faces[c];
+    const int64_t chi = corner_classes[c] - (half_free[c] / 2 + closed[c]) + faces[c];
     out->euler[c] = static_cast<int32_t>(chi);
     if (chi != 1) {
       return diag_.fail(Status::kInvalidArgument,
@@ -603,7 +604,6 @@ Status Cutter::run(CellAreas* out) {
   return fill(out);
 }
 
-
 Status Cutter::run_restricted(const std::vector<uint8_t>& face_mask,
                               const std::vector<uint8_t>& star, CellAreas* out) {
   Status st = register_curves();
@@ -631,16 +631,19 @@ Status Cutter::fill_star(const std::vector<uint8_t>& star, CellAreas* out) {
     for (uint32_t s = b; s < e; ++s) side_poly[s] = static_cast<uint32_t>(p);
   }
   std::vector<uint32_t> open_polys;  // polygons with a free side whose partner is not cut here
-  match_free_sides(sides_, mesh_.edge_count(), [&](uint32_t s, uint32_t t) {
-    const uint32_t p = side_poly[s];
-    region.join(p, side_poly[t]);
-    const auto [b, e] = sides_of(p);
-    const uint32_t s_next = s + 1 < e ? s + 1 : b;
-    const auto [tb, te] = sides_of(side_poly[t]);
-    const uint32_t t_next = t + 1 < te ? t + 1 : tb;
-    corner.join(s, t_next);
-    corner.join(s_next, t);
-  }, [&](uint32_t s) { open_polys.push_back(side_poly[s]); });
+  match_free_sides(
+      sides_, mesh_.edge_count(),
+      [&](uint32_t s, uint32_t t) {
+        const uint32_t p = side_poly[s];
+        region.join(p, side_poly[t]);
+        const auto [b, e] = sides_of(p);
+        const uint32_t s_next = s + 1 < e ? s + 1 : b;
+        const auto [tb, te] = sides_of(side_poly[t]);
+        const uint32_t t_next = t + 1 < te ? t + 1 : tb;
+        corner.join(s, t_next);
+        corner.join(s_next, t);
+      },
+      [&](uint32_t s) { open_polys.push_back(side_poly[s]); });
   std::vector<uint8_t> open(np, 0);
   for (uint32_t p : open_polys) open[region.find(p)] = 1;
   const size_t ncell = complex_.cells.size();
@@ -671,7 +674,7 @@ Status Cutter::fill_star(const std::vector<uint8_t>& star, CellAreas* out) {
       if (!open[r]) return Status::kInvalidArgument;  // inside the mask, bordering no curve
       continue;
     }
-    if (!star[static_cast<size_t>(c)]) continue;  // a piece of a cell outside the star
+    if (!star[static_cast<size_t>(c)]) continue;   // a piece of a cell outside the star
     if (open[r]) return Status::kInvalidArgument;  // a star cell reaches beyond the mask
     ++regions_per_cell[static_cast<size_t>(c)];
   }
@@ -707,8 +710,7 @@ Status Cutter::fill_star(const std::vector<uint8_t>& star, CellAreas* out) {
   }
   for (size_t c = 0; c < ncell; ++c) {
     if (!star[c]) continue;
-    const int64_t chi =
-        corner_classes[c] - (half_free[c] / 2 + closed[c]) + faces[c];
+    const int64_t chi = corner_classes[c] - (half_free[c] / 2 + closed[c]) + faces[c];
     out->euler[c] = static_cast<int32_t>(chi);
     if (chi != 1) return Status::kInvalidArgument;
   }

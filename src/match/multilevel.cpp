@@ -103,8 +103,8 @@ Status flatten(const EmbeddedComplex* sides[2], FlatComplex* out, Diagnostics& d
 }
 
 // The centre of the mesh face of cell c farthest (in face steps) from the cell's boundary.
-Status cell_centre(const EmbeddedComplex& emb, const CellAreas& areas, size_t c,
-                   SurfacePoint* out, Diagnostics& diag) {
+Status cell_centre(const EmbeddedComplex& emb, const CellAreas& areas, size_t c, SurfacePoint* out,
+                   Diagnostics& diag) {
   const GeodesicMesh& mesh = *emb.mesh;
   const int32_t cell = static_cast<int32_t>(c);
   std::vector<int32_t> dist(mesh.face_count(), -1);
@@ -265,8 +265,7 @@ Status refine_complex(const EmbeddedComplex& m, const CellAreas& m_areas,
       const uint32_t z = add_vertex("centre(" + name + ")", centre[0], centre[1]);
       std::vector<int32_t> spoke;
       for (size_t j = 0; j < corner.size(); ++j) {
-        spoke.push_back(add_edge(z, corner[j], false,
-                                 name + ":" + k.vertices[corner[j]]));
+        spoke.push_back(add_edge(z, corner[j], false, name + ":" + k.vertices[corner[j]]));
       }
       for (size_t j = 0; j < corner.size(); ++j) {
         const size_t next = (j + 1) % corner.size();
@@ -283,8 +282,8 @@ Status refine_complex(const EmbeddedComplex& m, const CellAreas& m_areas,
     const ComplexEdge& fe = flat.k.edges[e];
     SurfacePoint p[2];
     for (int s = 0; s < 2; ++s) {
-      SSM_TRY(edge_midpoint(*sides[s]->mesh, flat.curves[s][e], fe.boundary, fe.name.c_str(),
-                            &p[s], diag));
+      SSM_TRY(edge_midpoint(*sides[s]->mesh, flat.curves[s][e], fe.boundary, fe.name.c_str(), &p[s],
+                            diag));
     }
     mid[e] = add_vertex("mid(" + fe.name + ")", p[0], p[1]);
     half0[e] = add_edge(fe.a, mid[e], fe.boundary, fe.name + ".0");
@@ -314,9 +313,8 @@ Status refine_complex(const EmbeddedComplex& m, const CellAreas& m_areas,
 }
 
 Status minimise_multilevel(const CellComplex& k1, const std::vector<SurfacePoint> (&start)[2],
-                           const std::vector<uint8_t> (&fixed)[2],
-                           const MultilevelOptions& options, MultilevelResult* result,
-                           Diagnostics& diag) {
+                           const std::vector<uint8_t> (&fixed)[2], const MultilevelOptions& options,
+                           MultilevelResult* result, Diagnostics& diag) {
   for (int s = 0; s < 2; ++s) {
     if (result->sides[s].mesh == nullptr || result->sides[s].paths == nullptr) {
       return diag.fail(Status::kInvalidArgument, "multi-level: side %d has no mesh or paths", s);
@@ -353,8 +351,8 @@ Status minimise_multilevel(const CellComplex& k1, const std::vector<SurfacePoint
     report.cells = k.cells.size();
     StretchingValue value;
     SSM_TRY(stretching_functional({surface[0].embedded, surface[0].areas},
-                                  {surface[1].embedded, surface[1].areas},
-                                  options.minimise.weights, &value, diag));
+                                  {surface[1].embedded, surface[1].areas}, options.minimise.weights,
+                                  &value, diag));
     report.prolonged = value.value;
     SSM_TRY(minimise_stretching(surface[0], surface[1], options.minimise, &report.minimise, diag));
     result->levels.push_back(report);
@@ -362,9 +360,8 @@ Status minimise_multilevel(const CellComplex& k1, const std::vector<SurfacePoint
       std::fprintf(options.progress,
                    "match: level %d: %zu vertices, %zu cells: F_h %.6g after prolongation, "
                    "%.6g after %d sweeps%s\n",
-                   level, report.vertices, report.cells, report.prolonged,
-                   report.minimise.final, report.minimise.sweeps,
-                   report.minimise.converged ? "" : " (not converged)");
+                   level, report.vertices, report.cells, report.prolonged, report.minimise.final,
+                   report.minimise.sweeps, report.minimise.converged ? "" : " (not converged)");
       std::fflush(options.progress);
     }
     if (level == options.levels) break;

@@ -59,8 +59,7 @@ struct MultilevelOptions {
 
 struct LevelReport {
   size_t vertices = 0, edges = 0, cells = 0;
-  size_t free_vertices = 0;    // moved by the minimiser on this level (both sides)
-  double prolonged = 0.0;      // F_h right after the prolongation (level 1: the start)
+  double prolonged = 0.0;    // F_h right after the prolongation (level 1: the start)
   MinimiseReport minimise;
 };
 
@@ -85,8 +84,7 @@ struct MultilevelResult {
 // `.paths` (and `.kappa` for the Jacobi sigma) must be set by the caller; the rest is filled.
 Status minimise_multilevel(const correspond::CellComplex& k1,
                            const std::vector<geodesic::SurfacePoint> (&start)[2],
-                           const std::vector<uint8_t> (&fixed)[2],
-                           const MultilevelOptions& options, MultilevelResult* result,
-                           Diagnostics& diag);
+                           const std::vector<uint8_t> (&fixed)[2], const MultilevelOptions& options,
+                           MultilevelResult* result, Diagnostics& diag);
 
 }  // namespace ssm::match

@@ -87,7 +87,9 @@ TEST(MatchIncremental, StarUpdatesEqualAFullRecomputationAfterRandomMoves) {
   std::vector<uint32_t> free;
   for (uint32_t v = 0; v < k.vertices.size(); ++v) {
     bool on_boundary = false;
-    for (const auto& e : k.edges) on_boundary = on_boundary || (e.boundary && (e.a == v || e.b == v));
+    for (const auto& e : k.edges) {
+      on_boundary = on_boundary || (e.boundary && (e.a == v || e.b == v));
+    }
     if (!on_boundary) free.push_back(v);
   }
   ASSERT_EQ(free.size(), 6u);  // bregma, lambda, pterion and asterion on both sides
@@ -112,8 +114,8 @@ TEST(MatchIncremental, StarUpdatesEqualAFullRecomputationAfterRandomMoves) {
     std::uniform_real_distribution<double> u(0.05, 1.0);
     const double b0 = u(rng), b1 = u(rng), b2 = u(rng);
     const EmbeddedComplex before = emb;
-    emb.points[v] = SurfacePoint::in_face(f, b0 / (b0 + b1 + b2), b1 / (b0 + b1 + b2),
-                                          b2 / (b0 + b1 + b2));
+    emb.points[v] =
+        SurfacePoint::in_face(f, b0 / (b0 + b1 + b2), b1 / (b0 + b1 + b2), b2 / (b0 + b1 + b2));
     ASSERT_EQ(update_vertex_edges(emb, v, paths, diag), Status::kOk) << diag.message();
     CellAreas full;
     Diagnostics full_diag, inc_diag;
@@ -135,8 +137,8 @@ TEST(MatchIncremental, StarUpdatesEqualAFullRecomputationAfterRandomMoves) {
     incremental = std::move(updated);  // chain: the next update starts from this one
     ++valid;
   }
-  std::printf("%d valid moves, %d rejected, %.0f of %zu faces re-cut on average\n", valid,
-              rejected, static_cast<double>(recut) / std::max(valid, 1), geo.face_count());
+  std::printf("%d valid moves, %d rejected, %.0f of %zu faces re-cut on average\n", valid, rejected,
+              static_cast<double>(recut) / std::max(valid, 1), geo.face_count());
   EXPECT_GE(valid, moves / 2);
   EXPECT_GT(rejected, 0);  // some long moves cross other curves: both say so
   // The star of a suture vertex is three or four of the eight bones: well under the mesh.

@@ -36,9 +36,9 @@ void refine_and_embed(const Side& a, const Side& b, Side& host, int which, Refin
   Diagnostics diag;
   ASSERT_EQ(refine_complex(a.emb, a.areas, b.emb, b.areas, &out->r, diag), Status::kOk)
       << diag.message();
-  ASSERT_EQ(embed_complex(host.geo, out->r.complex, out->r.points[which], host.paths, &out->emb,
-                          diag),
-            Status::kOk)
+  ASSERT_EQ(
+      embed_complex(host.geo, out->r.complex, out->r.points[which], host.paths, &out->emb, diag),
+      Status::kOk)
       << diag.message();
   ASSERT_EQ(compute_cell_areas(out->emb, &out->areas, diag), Status::kOk) << diag.message();
 }

@@ -133,8 +133,7 @@ struct MatchFixtureSide {
     Diagnostics diag;
     EXPECT_EQ(geo.build(mesh.view(), diag), Status::kOk) << diag.message();
     EXPECT_EQ(paths.create(geo, diag), Status::kOk) << diag.message();
-    EXPECT_EQ(match::embed_complex(geo, k, pts, paths, &emb, diag), Status::kOk)
-        << diag.message();
+    EXPECT_EQ(match::embed_complex(geo, k, pts, paths, &emb, diag), Status::kOk) << diag.message();
     EXPECT_EQ(match::compute_cell_areas(emb, &areas, diag), Status::kOk) << diag.message();
     surface.embedded = &emb;
     surface.areas = &areas;

@@ -20,6 +20,7 @@ int fit_command(int argc, char** argv);
 int population_command(int argc, char** argv);
 int geodesic_command(int argc, char** argv);
 int correspond_command(int argc, char** argv);
+int match_command(int argc, char** argv);
 int build_default_model_command(int argc, char** argv);
 int evaluate_command(int argc, char** argv);
 int defect_study_command(int argc, char** argv);

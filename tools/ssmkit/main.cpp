@@ -57,6 +57,9 @@ void print_usage(FILE* out) {
                "  correspond --complex K.json --reference R.ply --target T.ply --out C.ply\n"
                "                       correspondence by consistent decomposition and\n"
                "                       mean-value parameterization (or --targets LIST)\n"
+               "  match --complex K.json --reference R.ply --target T.ply --out C.ply\n"
+               "                       correspondence by variational matching (multi-level\n"
+               "                       minimisation of the stretching, then as correspond)\n"
                "  convert IN OUT       a shape model between .ssm and Statismo / Scalismo .h5\n"
                "                       (format by extension; validated, written atomically)\n"
                "  build-default-model  rebuild the shipped infant neurocranium model\n"
@@ -128,6 +131,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "correspond") == 0) {
     return ssmkit::correspond_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "match") == 0) {
+    return ssmkit::match_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "defect-study") == 0) {
     return ssmkit::defect_study_command(argc - 2, argv + 2);
