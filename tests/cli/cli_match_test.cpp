@@ -9,6 +9,7 @@
 
 #include "cli_test_support.h"
 #include "mesh/mesh_io.h"
+#include "support/sanitized.h"
 
 namespace ssm::test {
 namespace {
@@ -27,7 +28,9 @@ TEST(CliMatch, TwoLevelsThenBuildAndBadInput) {
   const CliResult run =
       ssmkit(dir, "match --complex '" + kComplex + "' --reference '" + ref + "' --target '" +
                       target + "' --out '" + dir + "/t.ply' --reference-out '" + dir +
-                      "/r.ply' --levels 2 --max-sweeps 2 --h-min 1e-4 --truth");
+                      "/r.ply' --levels 2 --truth " +
+                      // Under the sanitizers one coarse sweep (seen: 3.33 mm against 3.14).
+                      (kSanitized ? "--max-sweeps 1 --h-min 1e-3" : "--max-sweeps 2 --h-min 1e-4"));
   ASSERT_EQ(run.exit_code, 0) << run.err;
   // One level is the landmarks' complex, all fixed: the decomposition method of `ssmkit
   // correspond`; the second level's matching lowers the error against the ground truth.
