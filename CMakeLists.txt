@@ -108,13 +108,15 @@ ssm_unit(image DEPS core geometry PRIVATE_LIBS PNG::PNG)
 target_include_directories(ssm_param SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
 # Layer 2.
 ssm_unit(bvh DEPS core geometry)
-ssm_unit(segment DEPS core image)
 ssm_unit(model DEPS core query LIBS Eigen3::Eigen)
 ssm_unit(geodesic DEPS core mesh LIBS Eigen3::Eigen)
 ssm_unit(cranio DEPS core geometry mesh LIBS Eigen3::Eigen)
 # X-ray projections: cone-beam camera, thickness images, silhouettes, distance transforms.
 ssm_unit(xray DEPS core query LIBS Eigen3::Eigen)
 # Layer 3.
+# Segmentation of CT volumes (Ch. 5): profiles, the liver rules, Alg. 5.1/5.2 on the shape
+# model. Modelling only.
+ssm_unit(segment DEPS core geometry image model LIBS Eigen3::Eigen)
 ssm_unit(fit DEPS bvh core cranio mesh model query LIBS Eigen3::Eigen)
 # Shape from X-ray silhouettes (Sec. 7.2): modelling only, the projection itself is in xray.
 ssm_unit(xray_fit DEPS core model xray LIBS Eigen3::Eigen)

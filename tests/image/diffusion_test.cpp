@@ -10,26 +10,16 @@
 #include <random>
 
 #include "image/diffusion.h"
+#include "support/volumes.h"
 
 namespace ssm {
 namespace {
 
 Image volume(size_t nx, size_t ny, size_t nz, double sx, double sy, double sz) {
-  Image image;
-  image.dimension = 3;
-  image.size[0] = nx;
-  image.size[1] = ny;
-  image.size[2] = nz;
-  image.spacing[0] = sx;
-  image.spacing[1] = sy;
-  image.spacing[2] = sz;
-  image.values.assign(nx * ny * nz, 0.0f);
-  return image;
+  return test::zero_volume(nx, ny, nz, sx, sy, sz);
 }
 
-float& at(Image& image, size_t x, size_t y, size_t z) {
-  return image.values[(z * image.size[1] + y) * image.size[0] + x];
-}
+float& at(Image& image, size_t x, size_t y, size_t z) { return test::voxel(image, x, y, z); }
 
 TEST(Diffusion, TableFiveOneParameters) {
   const DiffusionParameters one = table51_pass(1), two = table51_pass(2);

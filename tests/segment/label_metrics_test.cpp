@@ -11,21 +11,13 @@
 #include <vector>
 
 #include "segment/label_metrics.h"
+#include "support/volumes.h"
 
 namespace ssm {
 namespace {
 
 Image label_map(size_t nx, size_t ny, size_t nz, double sx, double sy, double sz) {
-  Image image;
-  image.dimension = 3;
-  image.size[0] = nx;
-  image.size[1] = ny;
-  image.size[2] = nz;
-  image.spacing[0] = sx;
-  image.spacing[1] = sy;
-  image.spacing[2] = sz;
-  image.values.assign(nx * ny * nz, 0.0f);
-  return image;
+  return test::zero_volume(nx, ny, nz, sx, sy, sz);
 }
 
 // Random blobs: a union of random balls, labelled `label`.
