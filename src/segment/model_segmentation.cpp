@@ -81,6 +81,7 @@ Status fit_model_stage(const model::ModelView& view, const Image& image,
     if (options.shape && options.modes > 0) {
       model::ProjectOptions project;
       project.pose = model::Pose::kSimilarity;
+      project.noise_variance = options.noise_variance;
       model::Projection projection;
       SSM_TRY(projector.project(target, {}, project, sub_weights, &projection, diag));
       std::fill(state->weights.begin(), state->weights.end(), 0.0f);
@@ -88,9 +89,9 @@ Status fit_model_stage(const model::ModelView& view, const Image& image,
         const float limit = static_cast<float>(options.weight_limit * std::sqrt(view.variances[k]));
         state->weights[k] = std::clamp(sub_weights[k], -limit, limit);
       }
-      state->pose = projection.transform;
-    } else {
-      // pose only: Umeyama from the model-frame shape (b fixed) to the target
+    }
+    {
+      // the pose for the (possibly limited) weights: Umeyama from the model-frame shape
       ModelState frame_state{state->weights, model::Similarity{}};
       std::vector<float> shape;
       SSM_TRY(model_positions(view, frame_state, &shape, diag));
@@ -186,7 +187,7 @@ TriangleGrid build_grid(std::span<const float> p, std::span<const uint32_t> tria
   for (size_t t = 0; t < t_count; ++t) {
     edge += geometry::norm(vertex(p, triangles[3 * t + 1]) - vertex(p, triangles[3 * t]));
   }
-  grid.cell = std::max(1e-3, 2 * edge / std::max<size_t>(1, t_count) + pad);
+  grid.cell = std::max(1e-3, 2 * edge / std::max<size_t>(1, t_count));
   grid.lower = lo - Vec3d{pad, pad, pad};
   const Vec3d extent = hi - lo + Vec3d{2 * pad, 2 * pad, 2 * pad};
   const double e[3] = {extent.x, extent.y, extent.z};
@@ -201,10 +202,22 @@ TriangleGrid build_grid(std::span<const float> p, std::span<const uint32_t> tria
   grid.cells.resize(static_cast<size_t>(grid.n[0] * grid.n[1] * grid.n[2]));
   for (size_t t = 0; t < t_count; ++t) {
     Vec3d a, b;
-    triangle_box(p, &triangles[3 * t], pad, &a, &b);
+    triangle_box(p, &triangles[3 * t], 0, &a, &b);
     grid.visit(a, b, [&](size_t cell) { grid.cells[cell].push_back(static_cast<uint32_t>(t)); });
   }
   return grid;
+}
+
+bool boxes_overlap(const Vec3d a[3], const Vec3d b[3]) {
+  auto c = [](const Vec3d& p, int k) { return k == 0 ? p.x : k == 1 ? p.y : p.z; };
+  for (int k = 0; k < 3; ++k) {
+    const double lo_a = std::min({c(a[0], k), c(a[1], k), c(a[2], k)});
+    const double hi_a = std::max({c(a[0], k), c(a[1], k), c(a[2], k)});
+    const double lo_b = std::min({c(b[0], k), c(b[1], k), c(b[2], k)});
+    const double hi_b = std::max({c(b[0], k), c(b[1], k), c(b[2], k)});
+    if (hi_a < lo_b || hi_b < lo_a) return false;
+  }
+  return true;
 }
 
 bool share_vertex(const uint32_t* a, const uint32_t* b) {
@@ -219,6 +232,7 @@ bool share_vertex(const uint32_t* a, const uint32_t* b) {
 }  // namespace
 
 bool triangles_intersect(const Vec3d a[3], const Vec3d b[3]) {
+  if (!boxes_overlap(a, b)) return false;
   for (int i = 0; i < 3; ++i) {
     if (segment_hits(a[i], a[(i + 1) % 3], b) || segment_hits(b[i], b[(i + 1) % 3], a)) {
       return true;
@@ -326,7 +340,9 @@ Status free_form_stage(const Image& image, const LiverIntensityModel& intensitie
       if (w[v] > 0) ++moved;
     }
     r.moved_fraction = static_cast<double>(moved) / static_cast<double>(m);
-    const TriangleGrid grid = build_grid(p, triangles, longest);
+    // triangles in the cells of their boxes; a moved vertex's triangles are added to the
+    // cells of their new boxes (stale entries only cost a test), so the lists stay short
+    TriangleGrid grid = build_grid(p, triangles, longest);
     for (size_t v = 0; v < m; ++v) {
       const Vec3d x = vertex(p, v);
       Vec3d step = moves[v];
@@ -363,6 +379,15 @@ Status free_form_stage(const Image& image, const LiverIntensityModel& intensitie
         p[3 * v + 1] = static_cast<float>(x.y);
         p[3 * v + 2] = static_cast<float>(x.z);
         ++r.rejected_moves;
+        continue;
+      }
+      for (uint32_t t : incident[v]) {
+        Vec3d lo, hi;
+        triangle_box(p, &triangles[3 * static_cast<size_t>(t)], 0, &lo, &hi);
+        grid.visit(lo, hi, [&](size_t cell) {
+          std::vector<uint32_t>& list = grid.cells[cell];
+          if (std::find(list.begin(), list.end(), t) == list.end()) list.push_back(t);
+        });
       }
     }
     r.iterations = iteration + 1;

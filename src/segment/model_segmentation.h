@@ -3,13 +3,15 @@
 //
 // Alg. 5.1, one stage: R^i = S(b^i, T^i) = T^i(mean + P b^i); the displacements Delta R of
 // Alg. 5.3 at R^i; then (b^{i+1}, T^{i+1}) = argmin |(R^i + Delta R) - S(b, T)|^2 (eq. 5.2)
-// over the pose only (rigid + isotropic scale, the scale kept within [min_scale, max_scale]
-// times the stage's starting scale; Umeyama's closed form with b fixed) or over pose and the
-// first `modes` shape weights (the model's projection with a similarity pose; every weight then
-// limited to +-weight_limit sqrt(lambda_k)). Stops when the mean absolute coordinate change of
-// the surface falls below epsilon (the "|S^i - S^{i+1}| > 3m epsilon" of step 4 read with the
-// 1-norm), or after max_iterations. The hierarchy of Sec. 5.3 is the caller's sequence of
-// stages: pose before shape, few modes before many, coarse images before fine ones.
+// over the pose only (rigid + isotropic scale; Umeyama's closed form with b fixed) or over pose
+// and the first `modes` shape weights (the model's projection with a similarity pose and the
+// Mahalanobis prior sigma^2 = noise_variance; every weight then limited to +-weight_limit
+// sqrt(lambda_k), and the pose fitted again for the limited weights). The scale stays within
+// [min_scale, max_scale] times the stage's starting scale (Table 5.1 step 4: [0.5, 1.5]). Stops
+// when the mean absolute coordinate change of the surface falls below epsilon (the "|S^i - S^{i+1}|
+// > 3m epsilon" of step 4 read with the 1-norm), or after max_iterations. The hierarchy of Sec. 5.3
+// is the caller's sequence of stages: pose before shape, few modes before many, coarse images
+// before fine ones.
 //
 // Alg. 5.2, one stage: starting from R* (the band's centre surface), per iteration the
 // displacements Delta r (Alg. 5.3) and the smoothing vectors Delta s (to the 1-ring
@@ -52,8 +54,9 @@ struct SsmStageOptions {
   ProfileGeometry profile;
   double epsilon = 0.1;  // mm
   int max_iterations = 30;
-  double min_scale = 0.5, max_scale = 1.5;  // pose only, relative to the stage's start
+  double min_scale = 0.5, max_scale = 1.5;  // relative to the stage's start
   double weight_limit = 3;                  // |b_k| <= limit sqrt(lambda_k)
+  double noise_variance = 1;  // mm^2, the projection's Mahalanobis prior (shape stages)
 };
 
 struct StageReport {
