@@ -28,6 +28,7 @@ int isosurface_command(int argc, char** argv);
 int diffuse_command(int argc, char** argv);
 int segment_metrics_command(int argc, char** argv);
 int simulate_ct_command(int argc, char** argv);
+int segment_command(int argc, char** argv);
 int cut_command(int argc, char** argv);
 int newborn_check_command(int argc, char** argv);
 void print_info_usage(bool to_stderr);

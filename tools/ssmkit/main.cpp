@@ -40,6 +40,8 @@ void print_usage(FILE* out) {
                "                       the MICCAI 2007 liver scores\n"
                "  simulate-ct --labels MAP --out CT --truth TRUTH\n"
                "                       a simulated contrast CT of a real label map (liver)\n"
+               "  segment --image CT --labels MAP --out SEGMENTATION [--reference TRUTH]\n"
+               "                       the liver pipeline of Table 5.1, metrics per step\n"
                "  cut --mesh IN --landmarks L.json --out OUT\n"
                "                       a skull or head surface cut to the modelled neurocranium\n"
                "  xray --mesh IN --out PROJECTION.png [--picture P.png] [--view AXIS]\n"
@@ -104,6 +106,9 @@ int main(int argc, char** argv) {
   }
   if (std::strcmp(command, "simulate-ct") == 0) {
     return ssmkit::simulate_ct_command(argc - 2, argv + 2);
+  }
+  if (std::strcmp(command, "segment") == 0) {
+    return ssmkit::segment_command(argc - 2, argv + 2);
   }
   if (std::strcmp(command, "segment-metrics") == 0) {
     return ssmkit::segment_metrics_command(argc - 2, argv + 2);
