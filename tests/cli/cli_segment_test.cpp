@@ -1,9 +1,12 @@
 // ssmkit segment-metrics and ssmkit diffuse as a user runs them: the metrics of two label maps
 // written in different formats equal the library's, --json carries them, a grid mismatch and a
-// missing file fail by name; diffuse writes the library's Table 5.1 result and the gradient.
+// missing file fail by name; diffuse writes the library's Table 5.1 result and the gradient;
+// segment runs the Table 5.1 pipeline on a simulated case, reports every step, writes a
+// segmentation whose score is the one reported last, and the pictures.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "cli_test_support.h"
@@ -130,6 +133,66 @@ TEST(CliSegment, SimulateCtWritesTheLibrarysCtAndTruth) {
                                              dir + "/x.nii' --truth '" + dir + "/y.nii'");
   EXPECT_EQ(no_liver.exit_code, 1);
   EXPECT_NE(no_liver.err.find("liver label 255"), std::string::npos) << no_liver.err;
+}
+
+TEST(CliSegment, SegmentReportsEveryStepOfTableFiveOne) {
+  const std::string dir = cli_scratch("CliSegment");
+  // an ellipsoidal liver label map (2.5 x 2.5 x 3 mm voxels), its simulated CT and truth
+  Image labels;
+  labels.dimension = 3;
+  labels.size[0] = 64;
+  labels.size[1] = 52;
+  labels.size[2] = 34;
+  labels.spacing[0] = labels.spacing[1] = 2.5;
+  labels.spacing[2] = 3;
+  labels.values.assign(labels.pixel_count(), 0.0f);
+  for (size_t z = 0; z < 34; ++z) {
+    for (size_t y = 0; y < 52; ++y) {
+      for (size_t x = 0; x < 64; ++x) {
+        const double px = (x - 31.5) * 2.5 - 10, py = (y - 25.5) * 2.5 + 4, pz = (z - 16.5) * 3;
+        if (std::pow(px / 55, 2) + std::pow(py / 40, 2) + std::pow(pz / 30, 2) < 1) {
+          labels.values[(z * 52 + y) * 64 + x] = 255;
+        }
+      }
+    }
+  }
+  SimulatedCtOptions options;
+  options.body_margin = 15;
+  options.tumour_radius = 12;
+  Image ct, truth;
+  Diagnostics diag;
+  ASSERT_EQ(simulate_contrast_ct(labels, options, &ct, &truth, diag), Status::kOk);
+  VolumeWriteOptions u8, i16;
+  u8.type = PixelType::kUInt8;
+  i16.type = PixelType::kInt16;
+  ASSERT_EQ(write_volume((dir + "/labels.nrrd").c_str(), labels, diag, u8), Status::kOk);
+  ASSERT_EQ(write_volume((dir + "/ct.nii.gz").c_str(), ct, diag, i16), Status::kOk);
+  ASSERT_EQ(write_volume((dir + "/truth.nrrd").c_str(), truth, diag, u8), Status::kOk);
+  const CliResult run =
+      ssmkit(dir, "segment --image '" + dir + "/ct.nii.gz' --labels '" + dir +
+                      "/labels.nrrd' --reference '" + dir + "/truth.nrrd' --out '" + dir +
+                      "/seg.nrrd' --png '" + dir + "/pic' --no-diffusion");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.err.find("one liver, not a population"), std::string::npos) << run.err;
+  for (const char* step : {"2 Init", "4 Opt-SSM pose", "8 Opt-SSM m modes", "12 Remeshing",
+                           "13 Opt-CFFD", "15 FillAllSlices"}) {
+    EXPECT_NE(run.err.find(step), std::string::npos) << step << "\n" << run.err;
+  }
+  EXPECT_TRUE(exists(dir + "/pic-axial.png"));
+  EXPECT_TRUE(exists(dir + "/pic-coronal.png"));
+  Image segmentation;
+  ASSERT_EQ(read_volume((dir + "/seg.nrrd").c_str(), &segmentation, diag), Status::kOk);
+  LabelMetrics m;
+  ASSERT_EQ(compare_label_maps(segmentation, truth, -1, &m, diag), Status::kOk);
+  EXPECT_GT(m.dice, 0.9);  // as the library's run (tests/segment/liver_pipeline_test.cpp)
+  char score[32];
+  std::snprintf(score, sizeof(score), "score %5.1f\n", m.total_score);
+  EXPECT_NE(run.err.find(score), std::string::npos) << score << run.err;  // the last step's
+  EXPECT_EQ(ssmkit(dir, "segment --image '" + dir + "/ct.nii.gz'").exit_code, 2);
+  const CliResult missing = ssmkit(dir, "segment --image /nonexistent.nii --labels '" + dir +
+                                            "/labels.nrrd' --out '" + dir + "/x.nrrd'");
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("/nonexistent.nii"), std::string::npos) << missing.err;
 }
 
 }  // namespace

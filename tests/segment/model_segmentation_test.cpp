@@ -1,9 +1,9 @@
 // Model-based segmentation (Alg. 5.1) and constrained free-form deformation (Alg. 5.2) on
 // synthetic volumes whose truth is known: a shape model of ellipsoids (three modes: the axes)
-// recovers a known instance - weights and pose - from a volume made from that instance (the
-// error falls with every stage: pose first, then shape); the free-form step then follows a
-// bump the model cannot represent, stays in its narrow band and never makes the surface
-// intersect itself. Triangle-triangle intersection against hand-made cases.
+// recovers a known instance's surface from a volume made from that instance (the distance to
+// it falls with every stage: pose first, then shape, then finer profiles); the free-form step
+// then follows a bump the model cannot represent, stays in its narrow band and never makes the
+// surface intersect itself. Triangle-triangle intersection against hand-made cases.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
