@@ -210,8 +210,9 @@ add_dependencies(ssm-tests ssmkit ssm)
 find_package(CGAL REQUIRED)
 target_link_libraries(ssm-tests PRIVATE CGAL::CGAL)
 include(GoogleTest)
-# Under the sanitizers (5-10x slower) the four full-size cases are not registered - their
-# smaller siblings run there, the normal build runs them - so that no test is reported skipped.
+# Under the sanitizers (5-10x slower) the five full-size cases are not registered - their
+# smaller siblings run there, the normal build runs them - so that no test is reported skipped
+# (ssmkit segment's sibling: LiverPipeline.*, the same pipeline in the library).
 # Test cases known to fail against a criterion that stays as the issue set it: not discovered,
 # but registered below as expected to fail (WILL_FAIL), so the suite passes while they fail and
 # reports them the day they pass.
@@ -231,7 +232,8 @@ if(SSM_SANITIZE)
   set(SSM_TEST_FILTER "-CliDefaultModel.RebuildsTheShippedModelBitForBit:\
 CliEvaluateModel.EveryPathologyTemplateIsCloserToHealthyThanTheInput:\
 CorrespondenceMap.DifferentSkullsHaveABoundedErrorPerCell:\
-CorrespondenceMap.DifferentSkullsErrorSettlesWithResolution:${SSM_EXPECTED_FAILURE_FILTER}")
+CorrespondenceMap.DifferentSkullsErrorSettlesWithResolution:\
+CliSegment.SegmentReportsEveryStepOfTableFiveOne:${SSM_EXPECTED_FAILURE_FILTER}")
 endif()
 gtest_discover_tests(ssm-tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60
                      TEST_FILTER "${SSM_TEST_FILTER}")
