@@ -108,13 +108,15 @@ ssm_unit(image DEPS core geometry PRIVATE_LIBS PNG::PNG)
 target_include_directories(ssm_param SYSTEM PRIVATE ${MUMPS_INCLUDE_DIR})
 # Layer 2.
 ssm_unit(bvh DEPS core geometry)
-ssm_unit(segment DEPS core image)
 ssm_unit(model DEPS core query LIBS Eigen3::Eigen)
 ssm_unit(geodesic DEPS core mesh LIBS Eigen3::Eigen)
 ssm_unit(cranio DEPS core geometry mesh LIBS Eigen3::Eigen)
 # X-ray projections: cone-beam camera, thickness images, silhouettes, distance transforms.
 ssm_unit(xray DEPS core query LIBS Eigen3::Eigen)
 # Layer 3.
+# Segmentation of CT volumes (Ch. 5): profiles, the liver rules, Alg. 5.1/5.2 on the shape
+# model. Modelling only.
+ssm_unit(segment DEPS core geometry image model LIBS Eigen3::Eigen)
 ssm_unit(fit DEPS bvh core cranio mesh model query LIBS Eigen3::Eigen)
 # Shape from X-ray silhouettes (Sec. 7.2): modelling only, the projection itself is in xray.
 ssm_unit(xray_fit DEPS core model xray LIBS Eigen3::Eigen)
@@ -211,8 +213,9 @@ add_dependencies(ssm-tests ssmkit ssm)
 find_package(CGAL REQUIRED)
 target_link_libraries(ssm-tests PRIVATE CGAL::CGAL)
 include(GoogleTest)
-# Under the sanitizers (5-10x slower) the four full-size cases are not registered - their
-# smaller siblings run there, the normal build runs them - so that no test is reported skipped.
+# Under the sanitizers (5-10x slower) the five full-size cases are not registered - their
+# smaller siblings run there, the normal build runs them - so that no test is reported skipped
+# (ssmkit segment's sibling: LiverPipeline.*, the same pipeline in the library).
 # Test cases known to fail against a criterion that stays as the issue set it: not discovered,
 # but registered below as expected to fail (WILL_FAIL), so the suite passes while they fail and
 # reports them the day they pass.
@@ -224,14 +227,18 @@ set(SSM_EXPECTED_FAILURES
   # fits the real newborn mean vault only far from its mean (docs/newborn-vault.md).
   NewbornVault.DefaultModelFitsTheRealVaultAtEveryAgeWithin3SdAnd1Mm
   # ... nor to the published infant measurement norms at the skin (docs/measurement-norms.md).
-  MeasurementNorms.TheDefaultPopulationAgreesWithEveryPublishedNorm)
+  MeasurementNorms.TheDefaultPopulationAgreesWithEveryPublishedNorm
+  # The liver pipeline's score falls at four steps on the simulated case: the rule follows the
+  # blurred edge inside the sharp surface (tests/segment/liver_pipeline_test.cpp).
+  LiverPipeline.ScoreRisesAtEveryStepThatMovesTheSurface)
 string(REPLACE ";" ":" SSM_EXPECTED_FAILURE_FILTER "${SSM_EXPECTED_FAILURES}")
 set(SSM_TEST_FILTER "-${SSM_EXPECTED_FAILURE_FILTER}")
 if(SSM_SANITIZE)
   set(SSM_TEST_FILTER "-CliDefaultModel.RebuildsTheShippedModelBitForBit:\
 CliEvaluateModel.EveryPathologyTemplateIsCloserToHealthyThanTheInput:\
 CorrespondenceMap.DifferentSkullsHaveABoundedErrorPerCell:\
-CorrespondenceMap.DifferentSkullsErrorSettlesWithResolution:${SSM_EXPECTED_FAILURE_FILTER}")
+CorrespondenceMap.DifferentSkullsErrorSettlesWithResolution:\
+CliSegment.SegmentReportsEveryStepOfTableFiveOne:${SSM_EXPECTED_FAILURE_FILTER}")
 endif()
 gtest_discover_tests(ssm-tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60
                      TEST_FILTER "${SSM_TEST_FILTER}")
