@@ -5,6 +5,7 @@
 #include <random>
 
 #include "core/result.h"
+#include "cranio/age_norms.h"
 #include "cranio/who_head_circumference.h"
 #include "fit/soft_tissue.h"
 #include "fit/template_readouts.h"
@@ -12,9 +13,6 @@
 
 namespace ssm::cranio_model {
 namespace {
-
-// z of the 97th centile of the standard normal.
-constexpr double kZ97 = 1.880793608;
 
 constexpr const char* kHeadShapeSource = "Heutinck et al. 2021, n = 65, 0-2 years";
 
@@ -51,7 +49,7 @@ NormalMoments who_head_circumference_mixture(double first_month, double last_mon
     for (int sex = 0; sex < 2; ++sex) {
       const double median = 10 * who_centile_cm(sex, month, 2);
       const double sd =
-          10 * (who_centile_cm(sex, month, 4) - who_centile_cm(sex, month, 0)) / (2 * kZ97);
+          10 * (who_centile_cm(sex, month, 4) - who_centile_cm(sex, month, 0)) / (2 * cranio::kWhoP97Z);
       first += weight * median;
       second += weight * (sd * sd + median * median);
       weight_sum += weight;

@@ -12,6 +12,7 @@
 #include <random>
 #include <vector>
 
+#include "cranio/age_norms.h"
 #include "cranio/who_head_circumference.h"
 #include "cranio_model/default_model.h"
 #include "model/model_file.h"
@@ -27,7 +28,7 @@ TEST(MeasurementNorms, WhoMixtureOfOneMonthIsTheTwoSexesRows) {
     for (int sex = 0; sex < 2; ++sex) {
       const double* row = cranio::kWhoHeadCircumferenceCm[sex][month - 1];
       medians[sex] = 10 * row[2];
-      const double sd = 10 * (row[4] - row[0]) / (2 * 1.880793608);
+      const double sd = 10 * (row[4] - row[0]) / (2 * cranio::kWhoP97Z);
       variances[sex] = sd * sd;
     }
     const double mean = (medians[0] + medians[1]) / 2;
@@ -55,7 +56,7 @@ TEST(MeasurementNorms, WhoMixtureOverTheAgesAgreesWithAMonteCarloDraw) {
       return 10 * ((1 - t) * cranio::kWhoHeadCircumferenceCm[sex][lower - 1][c] +
                    t * cranio::kWhoHeadCircumferenceCm[sex][lower][c]);
     };
-    const double value = centile(2) + z(rng) * (centile(4) - centile(0)) / (2 * 1.880793608);
+    const double value = centile(2) + z(rng) * (centile(4) - centile(0)) / (2 * cranio::kWhoP97Z);
     sum += value;
     sum2 += value * value;
   }
