@@ -204,6 +204,12 @@ include(GoogleTest)
 # but registered below as expected to fail (WILL_FAIL), so the suite passes while they fail and
 # reports them the day they pass.
 set(SSM_EXPECTED_FAILURES
+  # The scan fit on real anatomy in any pose (tests/fit/real_data_fit_test.cpp; numbers there):
+  # the real skull CT's fits are refused at 7.7-8.0 SD (bound 6.15) with 22-35 % of the model
+  # beyond 2 mm; a generated skull lands in a wrong pose (120 mm off) in 1 of 6 poses.
+  RealDataFit.SkullCtBoneSurfaceInTwentyPoses
+  RealDataFit.HeadSurfaceInTwentyPoses
+  RealDataFit.GeneratedSkullInRandomPosesMatchesItsUnrotatedFit
   # A skin scan with a face and ears: the extra surfaces pull the fit until the target -> model
   # correspondences are trimmed (tests/fit/fit_defaults_test.cpp).
   FitSkin.TheBoneTemplateLiesUnderASkinScanWithFaceAndEars

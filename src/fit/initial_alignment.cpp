@@ -228,7 +228,10 @@ bool InitialAligner::align(std::span<const double> mean, std::span<const double>
   uint32_t best_index[kKept];
   for (int k = 0; k < kKept; ++k) best_score[k] = INFINITY, best_factor[k] = 1, best_index[k] = 0;
   uint32_t tried = 0;
-  for (int r = 0; r < count; ++r) {
+  // Only the principal-axis matches are tried (r >= 1): they turn with the target, so the
+  // start does not depend on the scanner's frame; the plain start (r = 0) would, and on the
+  // real skull CT upside down it scored best after 4 steps and ended in a worse minimum.
+  for (int r = 1; r < count; ++r) {
     for (const double factor : scale_factors) {
       if (!estimate_scale && factor != 1.0) continue;
       model::Similarity start;

@@ -4,18 +4,18 @@
 //
 // Hypotheses: the principal axes of the target's points matched to those of the model's mean
 // in all 24 proper ways (6 axis orders x 4 sign choices with det +1 - principal axes carry no
-// sign, and a target with extra anatomy - a face, a neck - may order its axes differently),
-// plus the plain start (no rotation); centroids matched; the size from the RMS radii, times
-// 1, 0.85 and 0.7 (extra anatomy only makes a target larger). Every hypothesis but the plain
-// start is defined by the target's own principal frame, so the set turns with the target: the
-// choice does not depend on the scanner's frame. Each hypothesis runs a few
-// coarse rigid ICP steps on the model's support - every k-th vertex of the mean to its closest
-// target point, trimmed to the closest kTrimFraction of the pairs, so anatomy the model does not
-// cover does not pull - and is scored by the mean squared distance of all samples it ends at,
-// each truncated at a tenth of the model's RMS radius. The best few are refined (more samples,
+// sign, and a target with extra anatomy - a face, a neck - may order its axes differently);
+// centroids matched; the size from the RMS radii, times 1, 0.85 and 0.7 (extra anatomy only
+// makes a target larger). Every hypothesis is defined by the target's own principal frame, so
+// the set turns with the target and the choice does not depend on the scanner's frame (the
+// plain start, no turn, is not among them: it would). Each hypothesis runs a few coarse rigid
+// ICP steps on the model's support - every k-th vertex of the mean to its closest target point,
+// trimmed to the closest kTrimFraction of the pairs, so anatomy the model does not cover does
+// not pull - and is scored by the mean squared distance of all samples it ends at, each
+// truncated at a tenth of the model's RMS radius. The best kKept are refined (more samples,
 // more steps, the scale free) and the best of those is the start; of those within
 // kTieTolerance of the best (a symmetric model scores its equivalent turns alike) the one
-// turned least from the plain start.
+// turned least from no turn at all.
 //
 // Units: a target in metres or centimetres is 1000 or 10 times smaller than the model (mm);
 // detect_units() picks the factor among 1, 10, 1000 that brings the RMS radii closest together.
@@ -43,7 +43,7 @@ struct AlignmentReport {
   model::Similarity transform;  // model frame -> target frame (mm)
   double score_rms = 0;         // truncated RMS distance of the chosen start (mm)
   uint32_t hypotheses = 0;      // tried
-  uint32_t chosen = 0;          // 0: the plain start; 1..24 principal-axis matches
+  uint32_t chosen = 0;          // 1..24: the principal-axis match chosen
   double scale_factor = 1;      // of the chosen hypothesis' start, times the RMS-radius ratio
 };
 
