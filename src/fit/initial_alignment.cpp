@@ -282,6 +282,20 @@ bool InitialAligner::align(std::span<const double> mean, std::span<const double>
       report->scale_factor = best_factor[k];
     }
   }
+  // The best refined candidates by score, for the fitter's trial.
+  report->candidate_count = 0;
+  bool taken[kKept] = {};
+  for (int c = 0; c < AlignmentReport::kCandidates; ++c) {
+    int best_k = -1;
+    for (int k = 0; k < kKept; ++k) {
+      if (taken[k] || !std::isfinite(refined_score[k])) continue;
+      if (best_k < 0 || refined_score[k] < refined_score[best_k]) best_k = k;
+    }
+    if (best_k < 0) break;
+    taken[best_k] = true;
+    report->candidates[report->candidate_count] = refined[best_k];
+    report->candidate_index[report->candidate_count++] = best_index[best_k];
+  }
   report->hypotheses = tried;
   report->score_rms = std::sqrt(chosen_score);
   return std::isfinite(chosen_score);

@@ -45,6 +45,12 @@ struct AlignmentReport {
   uint32_t hypotheses = 0;      // tried
   uint32_t chosen = 0;          // 1..24: the principal-axis match chosen
   double scale_factor = 1;      // of the chosen hypothesis' start, times the RMS-radius ratio
+  // The refined candidates in order of their score (the chosen one need not be first), for the
+  // fitter's trial of the shape fit from each (surface_fitter.h).
+  static constexpr int kCandidates = 3;
+  model::Similarity candidates[kCandidates];
+  uint32_t candidate_index[kCandidates] = {};
+  uint32_t candidate_count = 0;
 };
 
 class InitialAligner {

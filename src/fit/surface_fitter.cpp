@@ -16,6 +16,8 @@ namespace {
 // their packing buffers stay on the stack (EIGEN_STACK_ALLOCATION_LIMIT) - no heap.
 constexpr Eigen::Index kChunk = 64;
 constexpr uint32_t kNone = UINT32_MAX;
+// Gauss-Newton steps of each start candidate's trial (fit()).
+constexpr uint32_t kTrialSteps = 8;
 
 using Eigen::Map;
 using Eigen::MatrixXd;
@@ -1230,6 +1232,52 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     }
     return true;
   };
+  // The aligner's best few candidates (and the plain start) each get a short trial of the shape fit
+  // itself - a few Gauss-Newton steps on the coarsest level, every pair pulling (robust
+  // renormalisation would make E of different poses incomparable) - and the one with the lowest E
+  // starts the fit: a skull nearly symmetric front to back scores both turns alike rigidly, its
+  // shape does not.
+  if (alignment.candidate_count > 1 && options.landmarks.empty()) {
+    const bool robust = robust_;
+    robust_ = false;
+    model_total_ = 0;
+    for (uint32_t v = 0; v < m; ++v) model_total_ += model_area_[v];
+    double best_energy = INFINITY;
+    const model::Similarity plain = transform;  // centroids and RMS radii, no turn
+    model::Similarity best = transform;
+    // The plain start is tried last: it wins only by a lower E (a target already facing like
+    // the model), never by its rigid score, which depends on the target's frame.
+    for (uint32_t c = 0; c <= alignment.candidate_count; ++c) {
+      const bool is_plain = c == alignment.candidate_count;
+      const model::Similarity start = is_plain ? plain : alignment.candidates[c];
+      model::Similarity trial = start;
+      std::fill(b_, b_ + d, 0.0);
+      std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
+      std::fill(model_partner_, model_partner_ + m, kNone);
+      std::fill(target_partner_, target_partner_ + n, kNone);
+      double trial_energy = INFINITY;
+      for (uint32_t k = 0; k <= kTrialSteps; ++k) {
+        place_compared(trial, options.skin);
+        trial_energy = pair(target_positions, target_triangles, {}, strides[coarsest_level],
+                            vertex_strides[coarsest_level], k < kTrialSteps) +
+                       alpha * prior();
+        if (k < kTrialSteps && !step(&trial, options.estimate_scale, alpha, 1.0)) break;
+      }
+      if (trial_energy < best_energy) {
+        best_energy = trial_energy;
+        best = start;
+        alignment.chosen = is_plain ? 0 : alignment.candidate_index[c];
+      }
+    }
+    transform = best;
+    robust_ = robust;
+    bound_squared_ = INFINITY;
+    std::fill(b_, b_ + d, 0.0);
+    std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
+    std::fill(model_partner_, model_partner_ + m, kNone);
+    std::fill(target_partner_, target_partner_ + n, kNone);
+    paired_all_ = false;
+  }
   bool converged = false;
   const bool roi_stages = !roi.empty() && options.roi_whole_first;
   // With an ROI, the whole model is first fitted to the whole target: that fixes the pose and
