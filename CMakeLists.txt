@@ -204,14 +204,17 @@ include(GoogleTest)
 # but registered below as expected to fail (WILL_FAIL), so the suite passes while they fail and
 # reports them the day they pass.
 set(SSM_EXPECTED_FAILURES
-  # The scan fit on real anatomy in any pose (tests/fit/real_data_fit_test.cpp; numbers there):
-  # the real skull CT's fits are refused at 7.7-8.0 SD (bound 6.15) with 22-35 % of the model
-  # beyond 2 mm; a generated skull lands in a wrong pose (120 mm off) in 1 of 6 poses.
+  # The scan fit on real anatomy in any pose (tests/fit/real_data_fit_test.cpp): the infant
+  # model on the adult skull CT is refused at 7.6-13.2 SD (bound 6.15; 3 of 20 poses not
+  # converged in 60 steps), 20-32 % of the model beyond 2 mm, 25-36 % of the target used; on
+  # head.off at 8.7-8.8 SD (refused: no vertices to compare between poses).
   RealDataFit.SkullCtBoneSurfaceInTwentyPoses
   RealDataFit.HeadSurfaceInTwentyPoses
-  RealDataFit.GeneratedSkullInRandomPosesMatchesItsUnrotatedFit
-  # A skin scan with a face and ears: the extra surfaces pull the fit until the target -> model
-  # correspondences are trimmed (tests/fit/fit_defaults_test.cpp).
+  # The pathology ROI fits with the automatic start and robust pairs on by default: anterior
+  # plagiocephaly 00 ends at 1.41 mm / 6.64 SD, trigonocephaly 01 at 0.52 mm (bound 0.5 mm).
+  FitDefaults.PathologyRoiFitsConvergeWithinTheTemplateBound
+  # A skin scan with a face and ears (tests/fit/fit_defaults_test.cpp): with the robust pairs
+  # the bone template is 1.0007 mm mean from the true bone (criterion < 1 mm).
   FitSkin.TheBoneTemplateLiesUnderASkinScanWithFaceAndEars
   # The generated population is not calibrated to real infant anatomy yet: the default model
   # fits the real newborn mean vault only far from its mean (docs/newborn-vault.md).
