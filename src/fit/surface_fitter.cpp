@@ -18,6 +18,7 @@ constexpr Eigen::Index kChunk = 64;
 constexpr uint32_t kNone = UINT32_MAX;
 // Gauss-Newton steps of each start candidate's trial (fit()).
 constexpr uint32_t kTrialSteps = 8;
+constexpr double kTrialMargin = 0.01;
 
 using Eigen::Map;
 using Eigen::MatrixXd;
@@ -1245,11 +1246,13 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     double best_energy = INFINITY;
     const model::Similarity plain = transform;  // centroids and RMS radii, no turn
     model::Similarity best = transform;
-    // The plain start is tried last: it wins only by a lower E (a target already facing like
-    // the model), never by its rigid score, which depends on the target's frame.
+    // The plain start is tried first and kept unless a candidate's E is lower by more than
+    // kTrialMargin: a symmetric model (an ellipsoid) ends its equivalent turns at the same E,
+    // and a target already facing like the model keeps its orientation; the plain start never
+    // wins by its rigid score, which depends on the target's frame.
     for (uint32_t c = 0; c <= alignment.candidate_count; ++c) {
-      const bool is_plain = c == alignment.candidate_count;
-      const model::Similarity start = is_plain ? plain : alignment.candidates[c];
+      const bool is_plain = c == 0;
+      const model::Similarity start = is_plain ? plain : alignment.candidates[c - 1];
       model::Similarity trial = start;
       std::fill(b_, b_ + d, 0.0);
       std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
@@ -1263,10 +1266,10 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
                        alpha * prior();
         if (k < kTrialSteps && !step(&trial, options.estimate_scale, alpha, 1.0)) break;
       }
-      if (trial_energy < best_energy) {
+      if (is_plain ? trial_energy < best_energy : trial_energy < (1 - kTrialMargin) * best_energy) {
         best_energy = trial_energy;
         best = start;
-        alignment.chosen = is_plain ? 0 : alignment.candidate_index[c];
+        alignment.chosen = is_plain ? 0 : alignment.candidate_index[c - 1];
       }
     }
     transform = best;

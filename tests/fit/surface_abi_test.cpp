@@ -130,7 +130,7 @@ TEST(SurfaceFitAbi, PosedTargetInCentimetresWithLandmarksWithoutAllocation) {
   EXPECT_EQ(results[0].alignment_chosen, 100u);
   EXPECT_EQ(results[0].alignment_hypotheses, 0u);
   EXPECT_LT(results[0].landmark_rms_mm, 0.05);
-  EXPECT_GT(results[1].alignment_hypotheses, 24u);
+  EXPECT_EQ(results[1].alignment_hypotheses, 24u);  // 24 axis matches at one size (rigid)
   for (const ssm_fit_result& r : results) {
     EXPECT_EQ(r.target_units_mm, 10.0);
     EXPECT_EQ(r.units_detected, 1u);
