@@ -16,9 +16,17 @@ namespace {
 // their packing buffers stay on the stack (EIGEN_STACK_ALLOCATION_LIMIT) - no heap.
 constexpr Eigen::Index kChunk = 64;
 constexpr uint32_t kNone = UINT32_MAX;
-// Gauss-Newton steps of each start candidate's trial (fit()).
-constexpr uint32_t kTrialSteps = 8;
-constexpr double kTrialMargin = 0.01;
+// Each start candidate's trial (fit()): Gauss-Newton steps at most, the truncation of its score
+// (model RMS radii) and the relative lead a later candidate needs.
+constexpr uint32_t kTrialBudget = 30;
+constexpr double kTrialTruncation = 0.1;
+constexpr double kTrialTie = 1e-3;
+constexpr uint32_t kTrialPoints = 1000;
+// The factor by which a candidate must undercut the plain start's trial score to replace it:
+// the coarse trials of starts that end in the same basin at full resolution score up to a
+// third apart (the pathological skulls of the fit-defaults tests), a wrong turn scores several
+// times worse.
+constexpr double kTrialLead = 0.5;  // target points of a trial (a subsample)
 
 using Eigen::Map;
 using Eigen::MatrixXd;
@@ -256,12 +264,17 @@ void mark_boundary(const uint32_t* triangles, size_t count, uint64_t* keys, uint
 }
 
 // Robust pairing: the bound is kRobustSigmas robust standard deviations (1.4826 x the median
-// unsigned distance of the model's vertices to the target), at least kMinRobustBoundMm (the
-// scale of a good fit's residuals: a bound below it would trim the fit's own noise); normals
-// agree when their angle is below 60 degrees.
-constexpr double kRobustSigmas = 3.0;
-constexpr double kMinRobustBoundMm = 2.0;
+// unsigned distance of the model's vertices to the target), at least kMinRobustBoundMm; the
+// pairs fade out over its outer half, so a pair within 3 robust SD (at least 2 mm: the scale of
+// a good fit's own residuals) pulls with its full weight - a clean target is fitted as without
+// the robust pairing; normals agree when their angle is below 60 degrees.
+constexpr double kRobustSigmas = 6.0;
+constexpr double kMinRobustBoundMm = 4.0;
 constexpr double kNormalAgreement = 0.5;
+// A model vertex this many edge rings or fewer from the model's own open boundary that pairs
+// with the target's boundary meets the matching rim (a skull surface ends where the model
+// does, give or take its rim's fit), not a hole: it still pulls.
+constexpr uint8_t kRimRings = 3;
 
 }  // namespace
 
@@ -272,7 +285,7 @@ bool SurfaceFitter::on_boundary(const uint8_t* triangle_edges, const uint8_t* ve
   for (int k = 0; k < 3; ++k) {
     // Edge k (c_k, c_k+1) is opposite corner k+2; a corner with weight ~1 is that vertex.
     if ((triangle_edges[0] >> k & 1) != 0 && bary[(k + 2) % 3] <= kEdge) return true;
-    if (vertex_flags[corners[k]] != 0 && bary[k] >= 1 - kEdge) return true;
+    if (vertex_flags[corners[k]] == 1 && bary[k] >= 1 - kEdge) return true;
   }
   return false;
 }
@@ -374,6 +387,20 @@ Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
   }
   mark_boundary(view.triangles.data(), triangles, edge_keys_, model_edge_boundary_,
                 model_vertex_boundary_, m);
+  // The rim band: vertices within kRimRings edge rings of the model's open boundary get
+  // 2..kRimRings+1 (the boundary itself 1), see pair().
+  for (uint8_t ring = 1; ring <= kRimRings; ++ring) {
+    for (size_t t = 0; t < triangles; ++t) {
+      const uint32_t* c = &view.triangles[3 * t];
+      if (model_vertex_boundary_[c[0]] != ring && model_vertex_boundary_[c[1]] != ring &&
+          model_vertex_boundary_[c[2]] != ring) {
+        continue;
+      }
+      for (int k = 0; k < 3; ++k) {
+        if (model_vertex_boundary_[c[k]] == 0) model_vertex_boundary_[c[k]] = ring + 1;
+      }
+    }
+  }
   constexpr const char* kLandmarkNames[kLandmarks] = {"porion_left", "porion_right", "nasion"};
   for (int k = 0; k < kLandmarks; ++k) {
     model_landmark_[k] = view.find_landmark(kLandmarkNames[k]);
@@ -522,11 +549,12 @@ double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32
     return (1 - x * x) * (1 - x * x);
   };
   // Model -> target: every (vertex_stride-th) ROI vertex with area (robust: not paired with
-  // the target's open boundary, within the bound, normals agreeing).
+  // the target's open boundary - a hole - and normals agreeing). No distance bound here: the
+  // model covers only what it describes, so a far vertex is a misfit to pull in, not extra
+  // anatomy (trimming it left the ROI fits of pathological skulls 20 % farther off).
   double forward = 0, forward_used = 0;
   for (uint32_t v = 0; v < m; v += vertex_stride) {
     if (!in_roi(v) || !(model_area_[v] > 0) || !(forward_squared_[v] >= 0)) continue;
-    if (forward_squared_[v] > bound_squared_) continue;
     Vector3d normal = Map<const Vector3d>(vertex_normals_ + 3 * size_t{v});
     if (target_is_mesh_) {
       const uint32_t partner = model_partner_[v];
@@ -536,13 +564,14 @@ double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32
                                                      float_point(&target[3 * size_t{c[2]}]));
       if (robust_ &&
           (orientation_ * target_normal.dot(normal) < kNormalAgreement ||
-           on_boundary(target_edge_boundary_ + partner, target_vertex_boundary_, c,
-                       forward_bary_[2 * size_t{v}], forward_bary_[2 * size_t{v} + 1]))) {
+           (model_vertex_boundary_[v] == 0 &&
+            on_boundary(target_edge_boundary_ + partner, target_vertex_boundary_, c,
+                        forward_bary_[2 * size_t{v}], forward_bary_[2 * size_t{v} + 1])))) {
         continue;
       }
       normal = target_normal;
     }
-    const double w = model_area_[v] / model_total_ * taper(forward_squared_[v]);
+    const double w = model_area_[v] / model_total_;
     forward_used += w;
     forward += w * forward_squared_[v];
     if (!aggregate) continue;
@@ -1088,6 +1117,7 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
                         ? std::sqrt((target_radius / target_total) / (model_radius / mean_total))
                         : 1.0;
   transform.translation = target_centre - transform.scale * model_centre;
+  const model::Similarity plain_start = transform;  // the aligner's choice may replace it
   // Pose-free start: the aligner's best principal-axis hypothesis (fit/initial_alignment.h).
   // The target's orientation: outward when its triangles enclose a positive volume about its
   // centroid (an isosurface, a closed scan; an open head scan still encloses most of its
@@ -1233,47 +1263,97 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     }
     return true;
   };
-  // The aligner's best few candidates (and the plain start) each get a short trial of the shape fit
-  // itself - a few Gauss-Newton steps on the coarsest level, every pair pulling (robust
-  // renormalisation would make E of different poses incomparable) - and the one with the lowest E
-  // starts the fit: a skull nearly symmetric front to back scores both turns alike rigidly, its
-  // shape does not.
+  // The plain start (centroids, RMS radii, no turn) and the aligner's best few candidates each
+  // get a trial of the shape fit itself on a coarse subsample - Gauss-Newton steps, every pair
+  // pulling, until E settles (at most kTrialBudget steps) - and the best score starts the fit.
+  // The score is every sample's squared distance truncated at kTrialTruncation model RMS radii
+  // (both directions; with an ROI only the ROI's vertices to the target, the part to trust)
+  // plus the prior term: comparable between starts, and anatomy far off costs no more than a
+  // miss. The plain start comes first and is replaced only by a candidate scoring below
+  // kTrialLead times its score (a target facing like the model keeps its orientation, and the
+  // equivalent turns of a nearly symmetric model do not displace it); among the candidates the
+  // lowest score wins.
   if (alignment.candidate_count > 1 && options.landmarks.empty()) {
-    const bool robust = robust_;
+    const bool saved_robust = robust_;
     robust_ = false;
     model_total_ = 0;
     for (uint32_t v = 0; v < m; ++v) model_total_ += model_area_[v];
-    double best_energy = INFINITY;
-    const model::Similarity plain = transform;  // centroids and RMS radii, no turn
+    double model_rms = 0;
+    {
+      Vector3d centre = Vector3d::Zero();
+      for (uint32_t v = 0; v < m; ++v)
+        centre += model_area_[v] * Map<const Vector3d>(mean_ + 3 * size_t{v});
+      centre /= model_total_;
+      for (uint32_t v = 0; v < m; ++v) {
+        model_rms +=
+            model_area_[v] * (Map<const Vector3d>(mean_ + 3 * size_t{v}) - centre).squaredNorm();
+      }
+      model_rms = std::sqrt(model_rms / model_total_);
+    }
+    // On about kTrialPoints target points and every 8th model vertex (a model of at least
+    // 2048), whatever the fit's own levels: the trials stay cheap on small targets too.
+    const uint32_t stride =
+        std::max(strides[coarsest_level], (n + kTrialPoints - 1) / kTrialPoints);
+    const uint32_t vertex_stride = m >= 8 * 256 ? 8 : 1;
+    // The truncated symmetric score of the last pairing (every sample, robust or not).
+    auto trial_score = [&](double scale) {
+      const double cap = std::pow(kTrialTruncation * model_rms * scale, 2);
+      double forward = 0, forward_weight = 0, backward = 0, backward_weight = 0;
+      for (uint32_t v = 0; v < m; v += vertex_stride) {
+        if (!(model_area_[v] > 0) || !in_roi(v)) continue;
+        forward_weight += model_area_[v];
+        forward += model_area_[v] * (forward_squared_[v] <= cap ? forward_squared_[v] : cap);
+      }
+      for (uint32_t i = 0; i < n && roi.empty(); i += stride) {
+        const uint32_t j = target_is_mesh_ ? i : target_tree_.element_in_leaf_order(i);
+        if (!(target_weight_[j] > 0)) continue;
+        backward_weight += target_weight_[j];
+        backward += target_weight_[j] * (backward_squared_[j] <= cap ? backward_squared_[j] : cap);
+      }
+      return (forward_weight > 0 ? forward / forward_weight : cap) +
+             (backward_weight > 0 ? backward / backward_weight : 0.0) + alpha * prior();
+    };
+    const double floor = options.tolerance * noise * noise + 1e-9;
+    double best_score = INFINITY;
+    bool best_is_plain = false;
+    const model::Similarity plain = plain_start;
     model::Similarity best = transform;
-    // The plain start is tried first and kept unless a candidate's E is lower by more than
-    // kTrialMargin: a symmetric model (an ellipsoid) ends its equivalent turns at the same E,
-    // and a target already facing like the model keeps its orientation; the plain start never
-    // wins by its rigid score, which depends on the target's frame.
     for (uint32_t c = 0; c <= alignment.candidate_count; ++c) {
       const bool is_plain = c == 0;
-      const model::Similarity start = is_plain ? plain : alignment.candidates[c - 1];
-      model::Similarity trial = start;
+      model::Similarity trial = is_plain ? plain : alignment.candidates[c - 1];
       std::fill(b_, b_ + d, 0.0);
       std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
       std::fill(model_partner_, model_partner_ + m, kNone);
       std::fill(target_partner_, target_partner_ + n, kNone);
-      double trial_energy = INFINITY;
-      for (uint32_t k = 0; k <= kTrialSteps; ++k) {
+      bound_squared_ = INFINITY;
+      const model::Similarity start = trial;
+      double previous = INFINITY;
+      for (uint32_t k = 0; k < kTrialBudget; ++k) {
         place_compared(trial, options.skin);
-        trial_energy = pair(target_positions, target_triangles, {}, strides[coarsest_level],
-                            vertex_strides[coarsest_level], k < kTrialSteps) +
-                       alpha * prior();
-        if (k < kTrialSteps && !step(&trial, options.estimate_scale, alpha, 1.0)) break;
+        const double energy =
+            pair(target_positions, target_triangles, {}, stride, vertex_stride, true) +
+            alpha * prior();
+        if (std::isfinite(previous) &&
+            std::fabs(previous - energy) <= options.tolerance * previous + floor) {
+          break;
+        }
+        previous = energy;
+        if (!step(&trial, options.estimate_scale, alpha, options.overrelaxation)) break;
       }
-      if (is_plain ? trial_energy < best_energy : trial_energy < (1 - kTrialMargin) * best_energy) {
-        best_energy = trial_energy;
+      place_compared(trial, options.skin);
+      pair(target_positions, target_triangles, {}, stride, vertex_stride, false);
+      const double score = trial_score(trial.scale);
+      // The plain start is displaced only by a candidate that scores below kTrialLead times
+      // its score; among candidates the lowest wins (ties to the earlier).
+      if (score < (best_is_plain ? kTrialLead : 1 - kTrialTie) * best_score) {
+        best_is_plain = is_plain;
+        best_score = score;
         best = start;
         alignment.chosen = is_plain ? 0 : alignment.candidate_index[c - 1];
       }
     }
     transform = best;
-    robust_ = robust;
+    robust_ = saved_robust;
     bound_squared_ = INFINITY;
     std::fill(b_, b_ + d, 0.0);
     std::fill(previous_step_, previous_step_ + 7 + d, 0.0);

@@ -4,7 +4,11 @@
 // (data/meshes/head.off), each in random rigid poses including upside down. Real anatomy has no
 // ground truth, so the oracle is invariance: every pose, mapped back, gives the same fitted
 // shape (< 0.5 mm mean vertex distance between any two), converged, with a plausible Mahalanobis
-// distance and >= 90 % of the model within 2 mm of the target. A generated skull (the
+// distance and >= 90 % of the model within 2 mm of the target. Both are adults and the shipped
+// model is an infant neurocranium: unconstrained, its best fit lies beyond the plausibility
+// bound (refused), so these fits use the documented `constrain` policy (the prior raised until
+// the shape lies within the bound, verdict kConstrained) - the plausible Mahalanobis distance
+// is then that bound, and the criteria are checked on the constrained fit. A generated skull (the
 // population generator's healthy instance) rotated up to 180 degrees and moved up to 150 mm
 // lands at the unrotated fit's quality (model -> target mean within 5 % + 0.01 mm of it, a
 // plausible shape); the vertex distance to the unrotated fit is printed.
@@ -193,22 +197,25 @@ void expect_pose_invariant(const char* name, const Mesh& target, int count, doub
   const std::vector<Pose> poses = random_poses(count, max_shift, 2026);
   std::vector<Fitted> fits;
   double worst_mahalanobis = 0, worst_beyond_2mm = 0;
+  SurfaceFitterOptions options;
+  options.mahalanobis_policy = MahalanobisPolicy::kConstrain;  // adult anatomy: see the top
   for (size_t p = 0; p < poses.size(); ++p) {
-    fits.push_back(fit(target, poses[p]));
+    fits.push_back(fit(target, poses[p], options));
     const Fitted& f = fits.back();
     const SurfaceFitResult& r = f.result;
     std::printf(
-        "%s pose %zu: %s, %u iterations, Mahalanobis %.2f, scale %.3f, units %g mm, "
+        "%s pose %zu: %s, %u iterations, Mahalanobis %.2f (%u constrain steps), scale %.3f, units "
+        "%g mm, "
         "model->target mean %.3f mm, beyond 2 mm %.1f %%, target used %.1f %% (roi %u, "
         "boundary %u, beyond %.2f mm %u, normals %u), start %u\n",
         name, p, f.status == Status::kOk ? "converged" : f.message.c_str(), r.iterations,
-        r.mahalanobis, r.transform.scale * r.target_units_mm, r.target_units_mm,
+        r.mahalanobis, r.constrain_steps, r.transform.scale * r.target_units_mm, r.target_units_mm,
         r.model_to_target.mean, 100 * r.model_to_target.fraction_above[0],
         100 * r.target_used_fraction, r.target_outside_roi, r.target_on_model_boundary,
         r.robust_bound_mm, r.target_beyond_bound, r.target_normal_mismatch, r.alignment_chosen);
     EXPECT_EQ(f.status, Status::kOk) << name << " pose " << p << ": " << f.message;
     EXPECT_TRUE(r.converged) << name << " pose " << p;
-    EXPECT_EQ(r.verdict, FitVerdict::kPlausible) << name << " pose " << p;
+    EXPECT_NE(r.verdict, FitVerdict::kImplausible) << name << " pose " << p;
     EXPECT_LE(r.mahalanobis, r.max_mahalanobis) << name << " pose " << p;
     EXPECT_LE(r.model_to_target.fraction_above[0], 0.10) << name << " pose " << p;
     worst_mahalanobis = std::max(worst_mahalanobis, r.mahalanobis);
