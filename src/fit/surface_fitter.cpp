@@ -21,12 +21,17 @@ constexpr uint32_t kNone = UINT32_MAX;
 constexpr uint32_t kTrialBudget = 30;
 constexpr double kTrialTruncation = 0.1;
 constexpr double kTrialTie = 1e-3;
-constexpr uint32_t kTrialPoints = 1000;
-// The factor by which a candidate must undercut the plain start's trial score to replace it:
-// the coarse trials of starts that end in the same basin at full resolution score up to a
-// third apart (the pathological skulls of the fit-defaults tests), a wrong turn scores several
-// times worse.
-constexpr double kTrialLead = 0.5;  // target points of a trial (a subsample)
+constexpr uint32_t kTrialPoints = 1000;  // target points of a trial (a subsample)
+// The factor by which a candidate turned less than kNearPlainRadians from the plain start must
+// undercut its trial score to replace it: coarse trials of starts that end in the same basin at
+// full resolution score up to a third apart (the pathological skulls of the fit-defaults tests:
+// a few degrees of principal-axis tilt). A candidate turned farther is another pose and competes
+// on its score - except in an ROI fit, whose score sees only the ROI's vertices: there it needs
+// kTrialRoiLead (a posterior plagiocephaly's orbital-ROI fit scored 0.68 of the plain start
+// from a principal-axis match that ended beyond the plausibility bound).
+constexpr double kTrialLead = 0.5;
+constexpr double kTrialRoiLead = 0.65;
+constexpr double kNearPlainRadians = 30 * M_PI / 180;
 
 using Eigen::Map;
 using Eigen::MatrixXd;
@@ -1343,9 +1348,15 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
       place_compared(trial, options.skin);
       pair(target_positions, target_triangles, {}, stride, vertex_stride, false);
       const double score = trial_score(trial.scale);
-      // The plain start is displaced only by a candidate that scores below kTrialLead times
-      // its score; among candidates the lowest wins (ties to the earlier).
-      if (score < (best_is_plain ? kTrialLead : 1 - kTrialTie) * best_score) {
+      // The plain start is displaced only by a candidate with the lead above; among candidates
+      // the lowest score wins (ties to the earlier).
+      const double turn = std::acos(
+          std::clamp(((start.rotation * plain.rotation.transpose()).trace() - 1) / 2, -1.0, 1.0));
+      const double lead = !best_is_plain             ? 1 - kTrialTie
+                          : turn < kNearPlainRadians ? kTrialLead
+                          : !roi.empty()             ? kTrialRoiLead
+                                                     : 1 - kTrialTie;
+      if (score < lead * best_score) {
         best_is_plain = is_plain;
         best_score = score;
         best = start;

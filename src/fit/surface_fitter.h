@@ -26,12 +26,14 @@
 // Partial overlap (`robust`, the default): a real scan has anatomy the model does not cover
 // (face, skull base, neck, a table) and holes where the model has surface. A target point
 // pulls only when its closest model point is interior (not on the model's open boundary),
-// within the robust bound (3 x 1.4826 x the median model -> target distance of the current
-// pairing, at least 2 mm) and the normals agree (< 60 degrees; the target's triangles count as
+// within the robust bound (6 x 1.4826 x the median model -> target distance of the current
+// pairing, at least 4 mm; pulls fade over its outer half, so pairs within 3 robust SD or 2 mm
+// pull fully) and the normals agree (< 60 degrees; the target's triangles count as
 // outward when they enclose a positive volume about its centroid, so inward-oriented meshes
-// are fine, and the inner table of a skull never pairs with the model); a model vertex pulls only
-// when its partner is not on the target's open boundary, within the bound and with agreeing
-// normals. Each direction is renormalised over the pairs that pull; the result counts the target
+// are fine, and the inner table of a skull never pairs with the model); a model vertex pulls
+// unless its partner's normal disagrees or its partner is on the target's open boundary (a hole)
+// while the vertex lies more than 3 edge rings from the model's own rim. Each direction is
+// renormalised over the pairs that pull; the result counts the target
 // points left out by reason.
 //
 // Each iteration is one Gauss-Newton step on the similarity pose (log-scale, rotation vector,
@@ -141,7 +143,8 @@ struct SurfaceFitterOptions {
   // (detect_units); > 0 is taken as given. The fit runs in mm; outputs are in target units.
   double target_units_mm = 0;
   // Partial overlap: pairs that pair the model with anatomy it does not cover do not pull
-  // (see pair(): boundaries, a robust distance bound, disagreeing normals). false: every pair.
+  // (see pair(): boundaries, a robust distance bound on target points, disagreeing normals).
+  // false: every pair.
   bool robust = true;
   // Optional landmarks picked on the target (target units): porion left, porion right and
   // nasion, 9 values in that order (the caliper end points; the model must have landmarks of
@@ -335,7 +338,7 @@ class SurfaceFitter {
   double* forward_bary_ = nullptr;             // 2m: (u, v) of each vertex's target partner point
   double* reverse_bary_ = nullptr;             // 2 max_points: (u, v) of each point's model partner
   uint8_t* model_edge_boundary_ = nullptr;     // per model triangle: bit k = edge (c_k, c_k+1)
-  uint8_t* model_vertex_boundary_ = nullptr;   // m
+  uint8_t* model_vertex_boundary_ = nullptr;   // m: 1 on the rim, 2-4 within 3 rings of it
   uint8_t* target_edge_boundary_ = nullptr;    // max_triangles
   uint8_t* target_vertex_boundary_ = nullptr;  // max_points
   uint64_t* edge_keys_ = nullptr;              // 3 max(model, target triangles): boundary scratch
