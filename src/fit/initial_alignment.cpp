@@ -48,6 +48,7 @@ void principal_frame(size_t count, Point point, std::span<const double> weight, 
 }  // namespace
 
 double detect_units(double target_rms_radius, double model_rms_radius) {
+  constexpr double kMaxUnitsRatio = 2.0;
   if (!(target_rms_radius > 0) || !(model_rms_radius > 0)) return 1.0;
   const double ratio = std::log10(target_rms_radius / model_rms_radius);
   double best = 1.0, best_error = INFINITY;
@@ -55,7 +56,10 @@ double detect_units(double target_rms_radius, double model_rms_radius) {
     const double error = std::fabs(ratio + std::log10(factor));
     if (error < best_error) best_error = error, best = factor;
   }
-  return best;
+  // cm or m only when that brings the sizes within the fit's plausible scale band (a factor of
+  // 2, surface_fitter.h): a target no unit makes the model's size is another object, left in
+  // mm for the fit to refuse by its scale (a femur normalised to unit length is no 1 m skull).
+  return best_error <= std::log10(kMaxUnitsRatio) ? best : 1.0;
 }
 
 size_t InitialAligner::workspace_bytes() {

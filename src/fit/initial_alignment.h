@@ -36,7 +36,9 @@
 namespace ssm::fit {
 
 // Millimetres per target unit from the RMS radii (about the centroids) of the target's points
-// and the model mean's: 1, 10 or 1000, whichever makes the ratio closest to 1 (log scale).
+// and the model mean's: 1, 10 or 1000, whichever makes the ratio closest to 1 (log scale); 1
+// when even that one leaves the ratio beyond a factor of 2 (another object: the fit refuses it
+// by its scale band).
 double detect_units(double target_rms_radius, double model_rms_radius);
 
 struct AlignmentReport {
