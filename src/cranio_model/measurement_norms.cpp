@@ -48,8 +48,8 @@ NormalMoments who_head_circumference_mixture(double first_month, double last_mon
     const double weight = (i == 0 || i == kSteps) ? 0.5 : 1.0;
     for (int sex = 0; sex < 2; ++sex) {
       const double median = 10 * who_centile_cm(sex, month, 2);
-      const double sd =
-          10 * (who_centile_cm(sex, month, 4) - who_centile_cm(sex, month, 0)) / (2 * cranio::kWhoP97Z);
+      const double sd = 10 * (who_centile_cm(sex, month, 4) - who_centile_cm(sex, month, 0)) /
+                        (2 * cranio::kWhoP97Z);
       first += weight * median;
       second += weight * (sd * sd + median * median);
       weight_sum += weight;

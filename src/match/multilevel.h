@@ -59,7 +59,7 @@ struct MultilevelOptions {
 
 struct LevelReport {
   size_t vertices = 0, edges = 0, cells = 0;
-  double prolonged = 0.0;    // F_h right after the prolongation (level 1: the start)
+  double prolonged = 0.0;  // F_h right after the prolongation (level 1: the start)
   MinimiseReport minimise;
 };
 
