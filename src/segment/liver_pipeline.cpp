@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <random>
 
 #include "core/result.h"
@@ -18,9 +19,17 @@ namespace ssm {
 
 using geometry::Vec3d;
 
+namespace {
+constexpr size_t kMaxRecipeSteps = 32;
+}  // namespace
+
 std::vector<PipelineStep> table51_recipe(double slice_mm) {
   std::vector<PipelineStep> steps;
+  // The references add() returns must stay valid while later steps are added: room for every
+  // step up front (the recipe has 15), so push_back never reallocates.
+  steps.reserve(kMaxRecipeSteps);
   auto add = [&](StepKind kind, const char* name) -> PipelineStep& {
+    if (steps.size() == steps.capacity()) std::abort();  // a recipe longer than the reserve
     steps.push_back(PipelineStep{});
     steps.back().kind = kind;
     steps.back().name = name;

@@ -147,7 +147,7 @@ TEST(XrayProjectionStudy, BadInputIsRefusedByName) {
   EXPECT_NE(std::string(diag.message()).find("case 11"), std::string::npos) << diag.message();
   options = {};
   std::vector<Eigen::Matrix3Xd> uneven = faces.shapes;
-  uneven[2] = uneven[2].leftCols(100);
+  uneven[2] = Eigen::Matrix3Xd(uneven[2].leftCols(100));  // a copy: no self-aliasing resize
   EXPECT_EQ(ssm::xray::run_projection_study(uneven, faces.triangles, options, &result, diag),
             Status::kInvalidArgument);
   EXPECT_NE(std::string(diag.message()).find("shape 2"), std::string::npos) << diag.message();
