@@ -14,7 +14,7 @@
 //     cut to 60 % of that depth when the liver is thinner; it replaces parenchyma and stays
 //     part of the liver in the ground truth (as the MICCAI 2007 references include tumours).
 //  3. Piecewise constant intensities (HU, portal venous phase): air -1000, fat -100, soft
-//     tissue 40, liver 110, tumour 45, second organ 150, vessel 180.
+//     tissue at 40, liver 110, tumour 45, second organ 150, vessel 180.
 //  4. Partial volume and the scanner's resolution: a Gaussian point spread function of FWHM
 //     `psf_fwhm_voxels` voxels on every axis (sigma = FWHM / 2.3548 times the spacing).
 //  5. Noise: independent Gaussian noise of SD `noise_sd` HU per voxel (Box-Muller on
