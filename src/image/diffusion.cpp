@@ -140,6 +140,7 @@ void gradient_squared(const Image& image, const std::vector<float>& u, std::vect
 DiffusionParameters table51_pass(int pass) {
   DiffusionParameters p;
   p.sigma = pass == 1 ? 3.0 : 1.0;
+  p.lambda = std::sqrt(10.0);  // eq. 5.4 compares |grad u_sigma|^2 with lambda = 10
   return p;
 }
 

@@ -2,10 +2,13 @@
 // isotropic diffusion of Lamecker 2008, Sec. 5.5.4, eq. 5.3-5.4 (after Weickert):
 //   d/dt u = div(g(|grad u_sigma|^2) grad u),  u(x, 0) = I(x),
 //   g = 1 for a zero gradient, else 1 - exp(-3.315 / (|grad u_sigma| / lambda)^8).
-// Eq. 5.4 prints the exponent as (s / lambda)^4 with s = |grad u_sigma|^2; this is Weickert's
-// diffusivity (the reference the thesis gives, m = 4, C_4 = 3.315), with lambda the gradient
-// magnitude (intensity per millimetre) above which the flux falls, i.e. (s / lambda^2)^4: the
-// one reading in which lambda = 10 of Table 5.1 is a contrast in HU/mm.
+// Here lambda is the gradient magnitude (intensity per millimetre) above which the flux falls
+// (Weickert's diffusivity, m = 4, C_4 = 3.315). Eq. 5.4 prints the exponent as (s / lambda)^4
+// with s = |grad u_sigma|^2, so its lambda is a squared gradient: Table 5.1's lambda = 10 is
+// a gradient of sqrt(10) = 3.16 HU/mm here (`table51_pass`). Read as 10 HU/mm, pass 1 (sigma
+// 3 mm) smooths a 70 HU liver / soft-tissue step away (its smoothed gradient, 70 / (3
+// sqrt(2 pi)) = 9.3 HU/mm, lies below 10) and the liver's edge becomes an 8 mm ramp; at
+// 3.16 HU/mm that edge stays while the noise is smoothed (docs/segmentation.md).
 //
 // Discretisation: Weickert's additive operator splitting (AOS), semi-implicit and so stable for
 // the time step dt = 5 of Table 5.1 (an explicit scheme would need dt < h^2/6):
@@ -35,7 +38,8 @@ struct DiffusionParameters {
   double sigma = 3;      // mm, pre-smoothing of the gradient in the diffusivity
 };
 
-// Table 5.1, step 1: two passes with t = 30, dt = 5, lambda = 10; sigma 3 then 1.
+// Table 5.1, step 1: two passes with t = 30, dt = 5, lambda = 10 (eq. 5.4's squared units, so
+// lambda = sqrt(10) HU/mm here); sigma 3 then 1.
 DiffusionParameters table51_pass(int pass);  // pass 1 or 2
 
 // Weickert's diffusivity as a function of the gradient magnitude.

@@ -44,6 +44,30 @@ double mixture_density(std::span<const GaussianComponent> components, double x) 
   return sum;
 }
 
+void merge_coincident_components(std::vector<GaussianComponent>* components, double tolerance) {
+  std::vector<GaussianComponent>& c = *components;
+  std::sort(c.begin(), c.end(),
+            [](const GaussianComponent& a, const GaussianComponent& b) { return a.mean < b.mean; });
+  std::vector<GaussianComponent> merged;
+  for (const GaussianComponent& next : c) {
+    if (merged.empty() || !(next.mean - merged.back().mean < tolerance)) {
+      merged.push_back(next);
+      continue;
+    }
+    GaussianComponent& a = merged.back();
+    const double w = a.weight + next.weight;
+    if (!(w > 0)) continue;
+    const double mean = (a.weight * a.mean + next.weight * next.mean) / w;
+    const double second = (a.weight * (a.sd * a.sd + a.mean * a.mean) +
+                           next.weight * (next.sd * next.sd + next.mean * next.mean)) /
+                          w;
+    a.weight = w;
+    a.mean = mean;
+    a.sd = std::sqrt(std::max(0.0, second - mean * mean));
+  }
+  c.swap(merged);
+}
+
 Status fit_gaussian_mixture(const Histogram& histogram, const MixtureOptions& options,
                             std::vector<GaussianComponent>* out, Diagnostics& diag,
                             MixtureReport* report) {

@@ -64,4 +64,13 @@ Status fit_gaussian_mixture(const Histogram& histogram, const MixtureOptions& op
 // The mixture's density at x.
 double mixture_density(std::span<const GaussianComponent> components, double x);
 
+// Merges components (sorted by mean) whose means lie closer than `tolerance` into one with the
+// same weight, mean and variance (moment matching). When a peak is narrower than the variance
+// floor, EM puts several components onto it with equal means and SDs, each with a share of the
+// peak's weight; Alg. 5.4 compares peak heights h = w / sigma of single components, so such a
+// split peak would lose against a smaller peak that one component models (measured on the
+// diffused simulated CT of the real liver: the liver peak split five ways, the soft tissue's
+// then highest in H2).
+void merge_coincident_components(std::vector<GaussianComponent>* components, double tolerance);
+
 }  // namespace ssm

@@ -143,6 +143,9 @@ Status estimate(const Image& filtered, std::span<const float> positions,
   std::vector<GaussianComponent> g1, g2;
   SSM_TRY(fit_gaussian_mixture(h1, {}, &g1, diag));
   SSM_TRY(fit_gaussian_mixture(h2, {}, &g2, diag));
+  // one peak split over several coinciding components is one peak (gaussian_mixture.h)
+  merge_coincident_components(&g1, h1.bin_width);
+  merge_coincident_components(&g2, h2.bin_width);
   LiverIntensityModel next = *model;
   SSM_TRY(estimate_liver_intensities(g1, g2, &next, diag));
   if (!tumour) {  // "G_L, d_min only"

@@ -25,10 +25,18 @@ TEST(Diffusion, TableFiveOneParameters) {
   const DiffusionParameters one = table51_pass(1), two = table51_pass(2);
   EXPECT_EQ(one.time, 30);
   EXPECT_EQ(one.time_step, 5);
-  EXPECT_EQ(one.lambda, 10);
   EXPECT_EQ(one.sigma, 3);
   EXPECT_EQ(two.sigma, 1);
   EXPECT_EQ(two.time, 30);
+  // eq. 5.4 as printed, g(s) = 1 - exp(-3.315 / (s / 10)^4) with s = |grad u_sigma|^2 and
+  // Table 5.1's lambda = 10, is the diffusivity of both passes
+  for (const DiffusionParameters& pass : {one, two}) {
+    for (double gradient : {0.5, 2.0, 3.0, 3.5, 5.0, 9.3, 20.0}) {
+      const double s = gradient * gradient;
+      const double printed = 1 - std::exp(-3.315 / std::pow(s / 10, 4));
+      EXPECT_NEAR(diffusivity(gradient, pass.lambda), printed, 1e-12) << gradient;
+    }
+  }
 }
 
 TEST(Diffusion, FluxPeaksAtLambda) {

@@ -124,5 +124,36 @@ TEST(GaussianMixture, RefusesBadInput) {
   EXPECT_EQ(make_histogram(values, 5, 5, 1, &h, diag), Status::kInvalidArgument);
 }
 
+// Coinciding components are one peak: their merge keeps the weight, the mean and the variance
+// of their sum (moment matching, computed by hand), and the density of identical copies;
+// components farther apart than the tolerance stay as they are.
+TEST(GaussianMixture, MergingCoincidentComponentsKeepsTheMoments) {
+  std::vector<GaussianComponent> split = {
+      {0.1, 109.3, 1.0}, {0.3, 40.0, 2.0}, {0.2, 109.3, 1.0}, {0.2, 109.3, 1.0}, {0.2, 150, 3}};
+  const std::vector<GaussianComponent> before = split;
+  merge_coincident_components(&split, 2.0);
+  ASSERT_EQ(split.size(), 3u);
+  EXPECT_DOUBLE_EQ(split[0].mean, 40.0);
+  EXPECT_NEAR(split[1].weight, 0.5, 1e-12);
+  EXPECT_NEAR(split[1].mean, 109.3, 1e-12);
+  EXPECT_NEAR(split[1].sd, 1.0, 1e-6);
+  EXPECT_NEAR(split[1].peak_height(), 0.5, 1e-6);  // each copy alone had h = 0.1 or 0.2
+  EXPECT_DOUBLE_EQ(split[2].mean, 150.0);
+  for (double x = 30; x < 160; x += 0.7) {
+    EXPECT_NEAR(mixture_density(split, x), mixture_density(before, x), 1e-9) << x;
+  }
+  // two different components within the tolerance: weights 0.25 / 0.75, means 10 / 11,
+  // SDs 1 / 2: mean 10.75, second moment 0.25 (1 + 100) + 0.75 (4 + 121) = 119
+  std::vector<GaussianComponent> near = {{0.75, 11, 2}, {0.25, 10, 1}};
+  merge_coincident_components(&near, 1.5);
+  ASSERT_EQ(near.size(), 1u);
+  EXPECT_NEAR(near[0].weight, 1.0, 1e-12);
+  EXPECT_NEAR(near[0].mean, 10.75, 1e-12);
+  EXPECT_NEAR(near[0].sd, std::sqrt(119 - 10.75 * 10.75), 1e-12);
+  std::vector<GaussianComponent> apart = {{0.5, 10, 1}, {0.5, 12, 1}};
+  merge_coincident_components(&apart, 1.5);
+  EXPECT_EQ(apart.size(), 2u);
+}
+
 }  // namespace
 }  // namespace ssm

@@ -154,6 +154,14 @@ int segment_command(int argc, char** argv) {
                    m.volume_overlap_error, m.relative_volume_difference, m.average_distance,
                    m.rms_distance, m.maximum_distance, m.total_score);
     }
+    const ssm::LiverIntensityModel& g = r.intensities;
+    std::fprintf(stderr, "  G_L %.0f +- %.0f d_min %.1f g_min %.0f", g.liver_mean,
+                 g.liver_tolerance, g.min_gradient, g.minimum);
+    if (g.tumour) std::fprintf(stderr, " G_T %.0f +- %.0f", g.tumour_mean, g.tumour_tolerance);
+    if (r.stage.iterations > 0) {
+      std::fprintf(stderr, " (%d iterations, moved %.0f %%)", r.stage.iterations,
+                   100 * r.stage.moved_fraction);
+    }
     std::fprintf(stderr, "\n");
   };
   if (ssm::run_liver_pipeline(ct, view, recipe, reference_path != nullptr ? &reference : nullptr,
