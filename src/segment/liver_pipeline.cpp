@@ -203,11 +203,22 @@ Status run_liver_pipeline(const Image& ct, const model::ModelView& model,
     } else {
       switch (step.kind) {
         case StepKind::kPreprocess:
-          SSM_TRY(diffuse(&out->filtered, table51_pass(1), diag));
-          SSM_TRY(diffuse(&out->filtered, table51_pass(2), diag));
+          for (const DiffusionParameters& pass : step.passes) {
+            SSM_TRY(diffuse(&out->filtered, pass, diag));
+          }
           break;
         case StepKind::kInit: {
           Vec3d centre{};
+          if (step.init_lungs) {
+            RightLung lung;
+            SSM_TRY(find_right_lung(ct, LungOptions{}, &lung, diag));
+            out->state.weights.assign(model.mode_count, 0.0f);
+            SSM_TRY(liver_pose_below_lung(model, lung, step.init_lung, &out->state.pose, diag));
+            SSM_TRY(model_positions(model, out->state, &out->positions, diag));
+            out->triangles.assign(model.triangles.begin(), model.triangles.end());
+            on_model = true;
+            break;
+          }
           if (step.init_box_centre) {
             VoxelFrame frame;
             SSM_TRY(frame.init(ct, diag));

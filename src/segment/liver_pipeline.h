@@ -3,10 +3,10 @@
 // volumes and a liver shape model built from one label map plus synthetic variation.
 //
 // Steps (Table 5.1 rows):
-//   preprocess  two passes of nonlinear diffusion (Table 5.1 step 1, `table51_pass`)
+//   preprocess  nonlinear diffusion passes (Table 5.1 step 1: two, `table51_pass`)
 //   init        T^0: the model's mean (centred at its frame's origin, as Procrustes leaves
-//               it) moved to the image's box centre (Sec. 5.3's generic start; Sec. 5.5.6's
-//               lung-based start needs lungs in the image) or to a given world position
+//               it) below the right lung (Sec. 5.5.6, `init_lungs`; the image needs lungs),
+//               at the image's box centre (Sec. 5.3's generic start) or at a given position
 //   estimate    G_L, G_T, d_min from the current surface (Alg. 5.4/5.5); `tumour` false keeps
 //               G_T ("recompute G_L, d_min only")
 //   ssm         one Alg. 5.1 stage (pose only or pose and `modes` shape modes); g_min from
@@ -29,9 +29,11 @@
 
 #include "core/diagnostics.h"
 #include "core/status.h"
+#include "image/diffusion.h"
 #include "image/image.h"
 #include "model/model_file.h"
 #include "segment/label_metrics.h"
+#include "segment/initial_position.h"
 #include "segment/liver_displacement.h"
 #include "segment/model_segmentation.h"
 
@@ -44,9 +46,13 @@ struct PipelineStep {
   StepKind kind = StepKind::kSsm;
   std::string name;  // for the report, e.g. "4 Opt-SSM"
   bool only_without_tumour = false;
+  // preprocess: the diffusion passes, in order (Table 5.1 step 1)
+  std::vector<DiffusionParameters> passes = {table51_pass(1), table51_pass(2)};
   // init
   bool init_box_centre = true;
   double init_position[3] = {0, 0, 0};  // world mm, when not the box centre
+  bool init_lungs = false;  // Sec. 5.5.6: below the right lung (initial_position.h); first
+  LungPlacementOptions init_lung;
   // estimate
   bool estimate_tumour = true;
   // ssm / cffd

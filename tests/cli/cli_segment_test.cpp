@@ -12,7 +12,10 @@
 #include "cli_test_support.h"
 #include "image/diffusion.h"
 #include "image/volume_io.h"
+#include "core/file_io.h"
 #include "segment/label_metrics.h"
+#include "segment/liver_pipeline.h"
+#include "segment/recipe_json.h"
 #include "segment/simulated_ct.h"
 
 namespace ssm::test {
@@ -135,9 +138,9 @@ TEST(CliSegment, SimulateCtWritesTheLibrarysCtAndTruth) {
   EXPECT_NE(no_liver.err.find("liver label 255"), std::string::npos) << no_liver.err;
 }
 
-TEST(CliSegment, SegmentReportsEveryStepOfTableFiveOne) {
-  const std::string dir = cli_scratch("CliSegment");
-  // an ellipsoidal liver label map (2.5 x 2.5 x 3 mm voxels), its simulated CT and truth
+// An ellipsoidal liver label map (2.5 x 2.5 x 3 mm voxels), its simulated CT and truth, written
+// to dir as labels.nrrd, ct.nii.gz and truth.nrrd.
+Image write_ellipsoid_case(const std::string& dir) {
   Image labels;
   labels.dimension = 3;
   labels.size[0] = 64;
@@ -161,13 +164,20 @@ TEST(CliSegment, SegmentReportsEveryStepOfTableFiveOne) {
   options.tumour_radius = 12;
   Image ct, truth;
   Diagnostics diag;
-  ASSERT_EQ(simulate_contrast_ct(labels, options, &ct, &truth, diag), Status::kOk);
+  EXPECT_EQ(simulate_contrast_ct(labels, options, &ct, &truth, diag), Status::kOk);
   VolumeWriteOptions u8, i16;
   u8.type = PixelType::kUInt8;
   i16.type = PixelType::kInt16;
-  ASSERT_EQ(write_volume((dir + "/labels.nrrd").c_str(), labels, diag, u8), Status::kOk);
-  ASSERT_EQ(write_volume((dir + "/ct.nii.gz").c_str(), ct, diag, i16), Status::kOk);
-  ASSERT_EQ(write_volume((dir + "/truth.nrrd").c_str(), truth, diag, u8), Status::kOk);
+  EXPECT_EQ(write_volume((dir + "/labels.nrrd").c_str(), labels, diag, u8), Status::kOk);
+  EXPECT_EQ(write_volume((dir + "/ct.nii.gz").c_str(), ct, diag, i16), Status::kOk);
+  EXPECT_EQ(write_volume((dir + "/truth.nrrd").c_str(), truth, diag, u8), Status::kOk);
+  return truth;
+}
+
+TEST(CliSegment, SegmentReportsEveryStepOfTableFiveOne) {
+  const std::string dir = cli_scratch("CliSegment");
+  const Image truth = write_ellipsoid_case(dir);
+  Diagnostics diag;
   const CliResult run =
       ssmkit(dir, "segment --image '" + dir + "/ct.nii.gz' --labels '" + dir +
                       "/labels.nrrd' --reference '" + dir + "/truth.nrrd' --out '" + dir +
@@ -193,6 +203,50 @@ TEST(CliSegment, SegmentReportsEveryStepOfTableFiveOne) {
                                             "/labels.nrrd' --out '" + dir + "/x.nrrd'");
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_NE(missing.err.find("/nonexistent.nii"), std::string::npos) << missing.err;
+}
+
+// --write-recipe writes the built-in recipe (the library's text for the slice thickness asked
+// for); --recipe runs exactly the steps of a file; a bad recipe fails naming the field.
+TEST(CliSegment, RecipeFilesAreWrittenReadAndChecked) {
+  const std::string dir = cli_scratch("CliSegment");
+  write_ellipsoid_case(dir);
+  const CliResult write =
+      ssmkit(dir, "segment --write-recipe '" + dir + "/table51.json' --slice-mm 0.4");
+  ASSERT_EQ(write.exit_code, 0) << write.err;
+  std::string text;
+  Diagnostics diag;
+  ASSERT_EQ(read_whole_file((dir + "/table51.json").c_str(), &text, diag), Status::kOk);
+  EXPECT_EQ(text, recipe_json(table51_recipe(0.4)));
+  const CliResult from_image =
+      ssmkit(dir, "segment --write-recipe '" + dir + "/ct.json' --image '" + dir + "/ct.nii.gz'");
+  ASSERT_EQ(from_image.exit_code, 0) << from_image.err;
+  ASSERT_EQ(read_whole_file((dir + "/ct.json").c_str(), &text, diag), Status::kOk);
+  EXPECT_EQ(text, recipe_json(table51_recipe(3.0)));  // the CT's 3 mm slices
+  EXPECT_EQ(ssmkit(dir, "segment --write-recipe '" + dir + "/x.json'").exit_code, 2);
+
+  // three steps: init, estimate, the pose
+  std::vector<PipelineStep> short_recipe = table51_recipe(3.0);
+  short_recipe.erase(short_recipe.begin());
+  short_recipe.resize(3);
+  ASSERT_EQ(write_recipe_json((dir + "/short.json").c_str(), short_recipe, diag), Status::kOk);
+  const std::string images = "segment --image '" + dir + "/ct.nii.gz' --labels '" + dir +
+                             "/labels.nrrd' --reference '" + dir + "/truth.nrrd' --out '" + dir +
+                             "/seg.nrrd'";
+  const CliResult run = ssmkit(dir, images + " --recipe '" + dir + "/short.json'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("3 steps"), std::string::npos) << run.out;
+  EXPECT_NE(run.err.find("4 Opt-SSM pose"), std::string::npos) << run.err;
+  EXPECT_EQ(run.err.find("5 Estimate"), std::string::npos) << run.err;
+
+  std::string bad = recipe_json(short_recipe);
+  bad.replace(bad.find("\"epsilon_mm\": 0.1"), 17, "\"epsilon_mm\": -1 ");
+  ASSERT_EQ(write_file_atomically((dir + "/bad.json").c_str(), bad, diag), Status::kOk);
+  const CliResult refused = ssmkit(dir, images + " --recipe '" + dir + "/bad.json'");
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("bad.json: recipe step 3 ('4 Opt-SSM pose'): \"epsilon_mm\""),
+            std::string::npos)
+      << refused.err;
+  EXPECT_EQ(ssmkit(dir, images + " --recipe '" + dir + "/short.json' --no-diffusion").exit_code, 2);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // ssmkit segment --image CT --labels MAP --out SEGMENTATION [--reference TRUTH] [--png PREFIX]
-//                [--factor-xy N] [--factor-z N] [--no-diffusion] [--seed S]:
+//                [--factor-xy N] [--factor-z N] [--no-diffusion] [--seed S] [--recipe FILE]
+// ssmkit segment --write-recipe FILE [--image CT | --slice-mm Z] [--no-diffusion]:
 // the liver pipeline of Table 5.1 (src/segment/liver_pipeline.h) on a CT, with a liver model
 // built from the label map MAP plus synthetic variation (one liver is not a population), the
 // report of every step on stderr and, with a reference, Table 5.2's metrics and score per step.
@@ -13,6 +14,7 @@
 #include "image/volume_io.h"
 #include "model/model_file.h"
 #include "segment/liver_pipeline.h"
+#include "segment/recipe_json.h"
 
 namespace ssmkit {
 namespace {
@@ -22,6 +24,9 @@ void usage(FILE* out) {
                "usage: ssmkit segment --image CT --labels MAP --out SEGMENTATION\n"
                "                      [--reference TRUTH] [--png PREFIX] [--factor-xy N]\n"
                "                      [--factor-z N] [--no-diffusion] [--seed S]\n"
+               "                      [--recipe FILE.json]\n"
+               "       ssmkit segment --write-recipe FILE.json [--image CT | --slice-mm Z]\n"
+               "                      [--factor-z N] [--no-diffusion]\n"
                "\n"
                "The liver pipeline of Table 5.1 (Lamecker 2008) on CT (HU). The liver model is\n"
                "built from the label map MAP (label 255) plus synthetic variation: one liver\n"
@@ -31,7 +36,10 @@ void usage(FILE* out) {
                "TRUTH (non-zero = liver, same grid as CT) with the MICCAI 2007 metrics and\n"
                "score. SEGMENTATION: uint8 label map on the working grid. --png writes\n"
                "PREFIX-axial.png and PREFIX-coronal.png (window 400 / level 70; contour of\n"
-               "TRUTH red, of the result blue; 4 x 4 pixels per voxel).\n");
+               "TRUTH red, of the result blue; 4 x 4 pixels per voxel).\n"
+               "--recipe runs the steps of a JSON recipe instead of the built-in Table 5.1\n"
+               "(docs/segmentation.md); --write-recipe writes the built-in one (step 8's mode\n"
+               "count from the slice thickness: CT's after --factor-z, or Z mm) and exits.\n");
 }
 
 // A slice with the contours of the reference (red) and the result (blue).
@@ -88,6 +96,9 @@ int segment_command(int argc, char** argv) {
   const char* png = nullptr;
   uint64_t factor_xy = 1, factor_z = 1;
   bool no_diffusion = false;
+  const char* recipe_path = nullptr;
+  const char* write_recipe = nullptr;
+  double slice_mm = 0;
   ssm::SyntheticLiverOptions model_options;
   ssmtools::ArgumentParser parser;
   parser.value("--image", &image_path);
@@ -98,17 +109,61 @@ int segment_command(int argc, char** argv) {
   parser.whole("--factor-xy", 1, 16, &factor_xy);
   parser.whole("--factor-z", 1, 16, &factor_z);
   parser.flag("--no-diffusion", &no_diffusion);
+  parser.value("--recipe", &recipe_path);
+  parser.value("--write-recipe", &write_recipe);
+  parser.number("--slice-mm", 1e-3, 1e3, &slice_mm);
   parser.whole("--seed", 0, UINT64_MAX, &model_options.seed);
   switch (parser.parse_or_report("ssmkit segment", argc, argv)) {
     case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
     case ssmtools::ArgumentParser::Outcome::kError: return kExitUsage;
     case ssmtools::ArgumentParser::Outcome::kOk: break;
   }
+  ssm::Diagnostics diag;
+  const auto builtin = [&](double z) {
+    std::vector<ssm::PipelineStep> steps = ssm::table51_recipe(z);
+    if (no_diffusion) steps.erase(steps.begin());
+    return steps;
+  };
+  if (write_recipe != nullptr) {
+    if ((image_path == nullptr) == (slice_mm == 0)) {
+      std::fprintf(stderr,
+                   "ssmkit segment: --write-recipe needs either --image CT or --slice-mm Z (step "
+                   "8's mode count depends on the slice thickness)\n");
+      return kExitUsage;
+    }
+    if (image_path != nullptr) {
+      ssm::Image ct;
+      if (ssm::read_volume(image_path, &ct, diag) != ssm::Status::kOk) {
+        std::fprintf(stderr, "ssmkit segment: %s\n", diag.message());
+        return kExitDataError;
+      }
+      slice_mm = ct.spacing[2] * static_cast<double>(factor_z);
+    }
+    const std::vector<ssm::PipelineStep> steps = builtin(slice_mm);
+    if (ssm::write_recipe_json(write_recipe, steps, diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit segment: %s\n", diag.message());
+      return kExitDataError;
+    }
+    std::printf("recipe         %s: %zu steps (Table 5.1, slice thickness %g mm)\n", write_recipe,
+                steps.size(), slice_mm);
+    return kExitOk;
+  }
   if (image_path == nullptr || labels_path == nullptr || out == nullptr) {
     usage(stderr);
     return kExitUsage;
   }
-  ssm::Diagnostics diag;
+  if (recipe_path != nullptr && no_diffusion) {
+    std::fprintf(stderr,
+                 "ssmkit segment: --no-diffusion edits the built-in recipe; leave the "
+                 "preprocess step out of the --recipe file instead\n");
+    return kExitUsage;
+  }
+  std::vector<ssm::PipelineStep> recipe;
+  if (recipe_path != nullptr &&
+      ssm::read_recipe_json(recipe_path, &recipe, diag) != ssm::Status::kOk) {
+    std::fprintf(stderr, "ssmkit segment: %s\n", diag.message());
+    return kExitDataError;
+  }
   ssm::Image ct, labels, reference;
   if (ssm::read_volume(image_path, &ct, diag) != ssm::Status::kOk ||
       ssm::read_volume(labels_path, &labels, diag) != ssm::Status::kOk ||
@@ -140,27 +195,24 @@ int segment_command(int argc, char** argv) {
     ct = ssm::downsample(ct, factor, false);
     if (reference_path != nullptr) reference = ssm::downsample(reference, factor, true);
   }
-  std::vector<ssm::PipelineStep> recipe = ssm::table51_recipe(ct.spacing[2]);
-  if (no_diffusion) recipe.erase(recipe.begin());
+  if (recipe_path == nullptr) recipe = builtin(ct.spacing[2]);
   ssm::PipelineResult result;
   const auto report = [](const ssm::StepRecord& r) {
     std::fprintf(stderr, "segment: %-18s %6.2f s %6zu vertices", r.name.c_str(), r.seconds,
                  r.vertices);
     if (r.skipped) std::fprintf(stderr, " (skipped: tumour)");
+    // the intensity model the step used, then (last on the line) the metrics and score
+    const ssm::LiverIntensityModel& g = r.intensities;
+    std::fprintf(stderr, "  G_L %.0f +- %.0f d_min %.1f g_min %.0f", g.liver_mean,
+                 g.liver_tolerance, g.min_gradient, g.minimum);
+    if (g.tumour) std::fprintf(stderr, " G_T %.0f +- %.0f", g.tumour_mean, g.tumour_tolerance);
+    if (r.stage.iterations > 0) std::fprintf(stderr, " %d iterations", r.stage.iterations);
     if (r.have_metrics) {
       const ssm::LabelMetrics& m = r.metrics;
       std::fprintf(stderr,
                    "  VOE %5.1f %% RVD %6.1f %% ASD %5.2f RMSSD %5.2f MSD %5.1f mm score %5.1f",
                    m.volume_overlap_error, m.relative_volume_difference, m.average_distance,
                    m.rms_distance, m.maximum_distance, m.total_score);
-    }
-    const ssm::LiverIntensityModel& g = r.intensities;
-    std::fprintf(stderr, "  G_L %.0f +- %.0f d_min %.1f g_min %.0f", g.liver_mean,
-                 g.liver_tolerance, g.min_gradient, g.minimum);
-    if (g.tumour) std::fprintf(stderr, " G_T %.0f +- %.0f", g.tumour_mean, g.tumour_tolerance);
-    if (r.stage.iterations > 0) {
-      std::fprintf(stderr, " (%d iterations, moved %.0f %%)", r.stage.iterations,
-                   100 * r.stage.moved_fraction);
     }
     std::fprintf(stderr, "\n");
   };
