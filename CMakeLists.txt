@@ -228,8 +228,8 @@ set(SSM_EXPECTED_FAILURES
   NewbornVault.DefaultModelFitsTheRealVaultAtEveryAgeWithin3SdAnd1Mm
   # ... nor to the published infant measurement norms at the skin (docs/measurement-norms.md).
   MeasurementNorms.TheDefaultPopulationAgreesWithEveryPublishedNorm
-  # The liver pipeline's score falls at four steps on the simulated case: the rule follows the
-  # blurred edge inside the sharp surface (tests/segment/liver_pipeline_test.cpp).
+  # The liver pipeline's score falls at steps 11, 13 and 14 on the simulated case (the short,
+  # finely sampled profiles move the surface inward; tests/segment/liver_pipeline_test.cpp).
   LiverPipeline.ScoreRisesAtEveryStepThatMovesTheSurface)
 string(REPLACE ";" ":" SSM_EXPECTED_FAILURE_FILTER "${SSM_EXPECTED_FAILURES}")
 set(SSM_TEST_FILTER "-${SSM_EXPECTED_FAILURE_FILTER}")

@@ -33,10 +33,10 @@ Image ellipsoid_labels() {
   return labels;
 }
 
-// The run, once for the tests below. The recipe is Table 5.1 without step 1: on this 2.5 mm
-// grid the diffusion of step 1 (t = 30) mixes the liver with the 40 HU soft tissue and the
-// tumour, Alg. 5.4 then puts G_L at 78..106 HU instead of about 110 +- 45 and the pose step
-// shrinks the model (measured: score 43.7 -> 29.7); the simulated noise (SD 15 HU) is left.
+// The run, once for the tests below. The recipe is Table 5.1 without step 1: after step 1 the
+// liver of this texture-free simulated CT is 108 +- 1 HU, Alg. 5.4 gives t_L = 5 HU and step
+// 8's g_min = g_L - 3 t_L = 93 HU lies at the top of the liver's edge (measured: score 83.5 ->
+// 33.1 at step 8); without it the simulated noise (SD 15 HU) is left.
 const PipelineResult& simulated_run() {
   static const PipelineResult result = [] {
     PipelineResult r;
@@ -92,10 +92,9 @@ TEST(LiverPipeline, ScoreRisesFromTheStartToTheEndOnASimulatedCase) {
 }
 
 // Expected to fail (listed in CMakeLists.txt): the score does not rise at every step that moves
-// the surface - measured, step 6 (5 modes) 82.9 -> 81.1, step 11 (L = 20) 85.0 -> 83.5 and the
-// free-form steps 13 and 14 (83.5 -> 82.2 -> 81.0): the rule lands on the image's edge, which
-// the blur puts inside the sharp surface (model_segmentation_test.cpp), and every step with a
-// finer profile follows it further in.
+// the surface - measured, steps 4 to 10 rise (85.0, 85.4, 87.4, 87.4), then step 11 (L = 20)
+// 87.4 -> 85.3 and the free-form steps 13 and 14 (85.3 -> 83.8 -> 82.0): the steps with short,
+// finely sampled profiles move the surface inward (docs/segmentation.md).
 TEST(LiverPipeline, ScoreRisesAtEveryStepThatMovesTheSurface) {
   for (size_t step : {4, 6, 8, 10, 11, 13, 14}) EXPECT_GE(score(step), score(step - 1)) << step;
 }
