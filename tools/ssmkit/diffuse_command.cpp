@@ -1,7 +1,8 @@
 // ssmkit diffuse --image IN --out OUT [--sigma S] [--time T] [--step DT] [--lambda L]
 // [--gradient OUT]: nonlinear isotropic diffusion of a CT or MR volume (eq. 5.3-5.4,
 // src/image/diffusion.h); by default the two passes of Table 5.1 step 1 (t = 30, dt = 5,
-// lambda = 10, sigma 3 then 1). The output is float32 in the format of its name.
+// lambda = 10 of eq. 5.4, i.e. 3.16 HU/mm, sigma 3 then 1). The output is float32 in the format of
+// its name.
 #include <chrono>
 #include <cstdio>
 #include <string>
@@ -15,16 +16,18 @@ namespace ssmkit {
 namespace {
 
 void usage(FILE* out) {
-  std::fprintf(out,
-               "usage: ssmkit diffuse --image IN --out OUT [--sigma S] [--time T] [--step DT]\n"
-               "                      [--lambda L] [--gradient OUT]\n"
-               "\n"
-               "Nonlinear isotropic diffusion (Weickert's diffusivity, AOS scheme) of a 3-D\n"
-               "volume (.nii .nii.gz .nrrd .nhdr .mha .mhd .inr .inr.gz). Without --sigma:\n"
-               "the two passes of Table 5.1 step 1 (t 30, dt 5, lambda 10, sigma 3 then 1 mm).\n"
-               "With --sigma: one pass with the given parameters (defaults t 30, dt 5,\n"
-               "lambda 10). OUT (.nii .nii.gz .nrrd .mha) is float32; --gradient also writes\n"
-               "the gradient magnitude of the result.\n");
+  std::fprintf(
+      out,
+      "usage: ssmkit diffuse --image IN --out OUT [--sigma S] [--time T] [--step DT]\n"
+      "                      [--lambda L] [--gradient OUT]\n"
+      "\n"
+      "Nonlinear isotropic diffusion (Weickert's diffusivity, AOS scheme) of a 3-D\n"
+      "volume (.nii .nii.gz .nrrd .nhdr .mha .mhd .inr .inr.gz). Without --sigma:\n"
+      "the two passes of Table 5.1 step 1 (t 30, dt 5, sigma 3 then 1 mm, lambda 10\n"
+      "of eq. 5.4, a squared gradient: 3.16 HU/mm). With --sigma: one pass with the\n"
+      "given parameters (defaults t 30, dt 5, lambda 3.16; --lambda is a gradient\n"
+      "in intensity per mm). OUT (.nii .nii.gz .nrrd .mha) is float32; --gradient also writes\n"
+      "the gradient magnitude of the result.\n");
 }
 
 }  // namespace
@@ -34,7 +37,7 @@ int diffuse_command(int argc, char** argv) {
   const char* out = nullptr;
   const char* gradient_out = nullptr;
   double sigma = -1;
-  ssm::DiffusionParameters one_pass;
+  ssm::DiffusionParameters one_pass = ssm::table51_pass(1);  // t, dt, lambda of Table 5.1
   ssmtools::ArgumentParser parser;
   parser.value("--image", &in);
   parser.value("--out", &out);
