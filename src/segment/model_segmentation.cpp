@@ -220,6 +220,23 @@ bool boxes_overlap(const Vec3d a[3], const Vec3d b[3]) {
   return true;
 }
 
+// Whether the corners of `t` lie strictly on one side of the plane of `p`.
+bool one_side_of_plane(const Vec3d p[3], const Vec3d t[3]) {
+  const Vec3d n = geometry::cross(p[1] - p[0], p[2] - p[0]);
+  const double length = geometry::norm(n);
+  if (!(length > 0)) return false;  // degenerate: leave it to the edge tests
+  double extent = 0;
+  for (int i = 0; i < 3; ++i) {
+    extent = std::max(extent, geometry::norm(p[i] - p[0]));
+    extent = std::max(extent, geometry::norm(t[i] - p[0]));
+  }
+  const double margin = 1e-9 * extent;
+  double d[3];
+  for (int i = 0; i < 3; ++i) d[i] = geometry::dot(n, t[i] - p[0]) / length;
+  return (d[0] > margin && d[1] > margin && d[2] > margin) ||
+         (d[0] < -margin && d[1] < -margin && d[2] < -margin);
+}
+
 bool share_vertex(const uint32_t* a, const uint32_t* b) {
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) {
@@ -233,6 +250,9 @@ bool share_vertex(const uint32_t* a, const uint32_t* b) {
 
 bool triangles_intersect(const Vec3d a[3], const Vec3d b[3]) {
   if (!boxes_overlap(a, b)) return false;
+  // Moller's early outs: all corners of one triangle clearly on one side of the other's plane
+  // (beyond a relative 1e-9, so that the edge tests below decide every near-touching case)
+  if (one_side_of_plane(b, a) || one_side_of_plane(a, b)) return false;
   for (int i = 0; i < 3; ++i) {
     if (segment_hits(a[i], a[(i + 1) % 3], b) || segment_hits(b[i], b[(i + 1) % 3], a)) {
       return true;

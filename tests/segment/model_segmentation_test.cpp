@@ -262,5 +262,38 @@ TEST(FreeForm, TriangleIntersectionOracles) {
   EXPECT_GT(self_intersections(sphere.positions, sphere.triangles), 0u);
 }
 
+// Random triangle pairs (many crossing, many near misses, some sharing a plane's side) against
+// an independent oracle: non-coplanar triangles intersect exactly when an edge of one meets the
+// other; the meeting point is the edge's crossing of the plane, and it lies on the triangle
+// when the closest point of the triangle to it is itself (geometry/point_triangle.h).
+TEST(FreeForm, TriangleIntersectionAgainstAnEdgeCrossingOracle) {
+  auto edge_meets = [](const Vec3d& p, const Vec3d& q, const Vec3d t[3]) {
+    const Vec3d n = geometry::cross(t[1] - t[0], t[2] - t[0]);
+    const double dp = geometry::dot(n, p - t[0]), dq = geometry::dot(n, q - t[0]);
+    if (dp * dq > 0 || dp == dq) return false;
+    const Vec3d x = p + (q - p) * (dp / (dp - dq));
+    return geometry::closest_point_on_triangle(x, t[0], t[1], t[2]).squared_distance < 1e-20;
+  };
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int crossing = 0;
+  for (int pair = 0; pair < 20000; ++pair) {
+    Vec3d a[3], b[3];
+    for (int i = 0; i < 3; ++i) {
+      a[i] = {u(rng), u(rng), u(rng)};
+      b[i] = Vec3d{u(rng), u(rng), u(rng)} * 0.8 + Vec3d{0.3, 0.2, 0.1};
+    }
+    bool oracle = false;
+    for (int i = 0; i < 3; ++i) {
+      oracle = oracle || edge_meets(a[i], a[(i + 1) % 3], b) || edge_meets(b[i], b[(i + 1) % 3], a);
+    }
+    crossing += oracle ? 1 : 0;
+    ASSERT_EQ(triangles_intersect(a, b), oracle) << pair;
+    ASSERT_EQ(triangles_intersect(b, a), oracle) << pair;
+  }
+  EXPECT_GT(crossing, 2000);  // both outcomes are exercised
+  EXPECT_LT(crossing, 18000);
+}
+
 }  // namespace
 }  // namespace ssm
