@@ -5,7 +5,13 @@
 // between two positions, its curves recomputed outside the timing.
 // match/sweep/<impl>: one Gauss-Seidel sweep of the minimiser (Alg. 3.1, one CG step per
 // vertex visit, n_LS 8, h_min 1e-6) over the free vertices of both sides, two such caps
-// (instances 1 and 2), with MinimiseOptions::incremental_areas off (full) and on (star).
+// (instances 1 and 2), with MinimiseOptions::incremental_areas off (full) and on (star), both
+// with incremental_geodesics off (a new Dijkstra per trial position), and star_trees: incremental
+// areas and geodesics (the moving vertex's curves from trees rooted at their fixed ends).
+// match/vertex_geodesics/<impl>: bregma's curves recomputed at 72 trial positions on a face
+// path leading away from it (about what one line search evaluates), plain: update_vertex_edges
+// with ShortestPath::run(), trees: with GeodesicTrees (created outside the timing, so its
+// first trees are grown inside it).
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -114,7 +120,48 @@ void cell_areas(benchmark::State& state, bool star) {
   state.counters["recut_faces"] = static_cast<double>(work.recut_faces);
 }
 
-void sweep(benchmark::State& state, bool incremental) {
+void vertex_geodesics(benchmark::State& state, bool trees) {
+  MatchFixture& f = fixture();
+  Cap& cap = f.caps[0];
+  ssm::Diagnostics diag;
+  const uint32_t bregma = static_cast<uint32_t>(f.complex.vertex_index("bregma"));
+  ssm::match::EmbeddedComplex emb;
+  if (ssm::match::embed_complex(cap.geo, f.complex, cap.points, cap.paths, &emb, diag) !=
+      ssm::Status::kOk) {
+    std::abort();
+  }
+  // Trial points: centres of the faces of a walk from bregma's first face, 72 of them (faces
+  // revisited when the walk turns back).
+  std::vector<SurfacePoint> trial;
+  uint32_t face = cap.geo.vertex_faces(cap.points[bregma].index)[0];
+  for (int k = 0; k < 72; ++k) {
+    trial.push_back(SurfacePoint::in_face(face, 1.0 / 3, 1.0 / 3, 1.0 / 3));
+    if (k % 9 == 8) {
+      const uint32_t tw = cap.geo.twin(3 * face + static_cast<uint32_t>(k / 9 % 3));
+      if (tw != ssm::geodesic::kNone) face = ssm::geodesic::GeodesicMesh::face_of(tw);
+    }
+  }
+  double length = 0.0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    ssm::match::GeodesicTrees pool;
+    if (pool.create(cap.geo, ssm::match::max_pieces_at_a_vertex(f.complex), diag) !=
+        ssm::Status::kOk) {
+      std::abort();
+    }
+    state.ResumeTiming();
+    for (const SurfacePoint& p : trial) {
+      emb.points[bregma] = p;
+      const ssm::Status st = trees ? ssm::match::update_vertex_edges(emb, bregma, pool, diag)
+                                   : ssm::match::update_vertex_edges(emb, bregma, cap.paths, diag);
+      if (st != ssm::Status::kOk) std::abort();
+      length = ssm::match::total_length(emb);
+    }
+  }
+  state.counters["L_last"] = length;
+}
+
+void sweep(benchmark::State& state, bool incremental, bool trees = false) {
   MatchFixture& f = fixture();
   ssm::Diagnostics diag;
   for (auto _ : state) {
@@ -139,6 +186,7 @@ void sweep(benchmark::State& state, bool incremental) {
     options.max_sweeps = 1;
     options.h_min = 1e-6;
     options.incremental_areas = incremental;
+    options.incremental_geodesics = trees;
     ssm::match::MinimiseReport report;
     state.ResumeTiming();
     if (ssm::match::minimise_stretching(surface[0], surface[1], options, &report, diag) !=
@@ -156,10 +204,23 @@ void BM_CellAreasFull(benchmark::State& state) { cell_areas(state, false); }
 void BM_CellAreasStar(benchmark::State& state) { cell_areas(state, true); }
 void BM_SweepFull(benchmark::State& state) { sweep(state, false); }
 void BM_SweepStar(benchmark::State& state) { sweep(state, true); }
+void BM_SweepStarTrees(benchmark::State& state) { sweep(state, true, true); }
+void BM_VertexGeodesicsPlain(benchmark::State& state) { vertex_geodesics(state, false); }
+void BM_VertexGeodesicsTrees(benchmark::State& state) { vertex_geodesics(state, true); }
 
 BENCHMARK(BM_CellAreasFull)->Name("match/cell_areas/full")->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CellAreasStar)->Name("match/cell_areas/star")->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SweepFull)->Name("match/sweep/full")->Unit(benchmark::kSecond)->Iterations(1);
 BENCHMARK(BM_SweepStar)->Name("match/sweep/star")->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_SweepStarTrees)
+    ->Name("match/sweep/star_trees")
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1);
+BENCHMARK(BM_VertexGeodesicsPlain)
+    ->Name("match/vertex_geodesics/plain")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_VertexGeodesicsTrees)
+    ->Name("match/vertex_geodesics/trees")
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace

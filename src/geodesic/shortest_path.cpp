@@ -299,6 +299,10 @@ Status ShortestPath::redirect(size_t* redirected, const ShortestPathOptions& opt
 Status ShortestPath::steiner_strip(const SurfacePoint& source, const SurfacePoint& target,
                                    Diagnostics& diag) {
   SSM_TRY(steiner_.run(source, target, diag));
+  return strip_from_graph_path(diag);
+}
+
+Status ShortestPath::strip_from_graph_path(Diagnostics& diag) {
   const auto faces = steiner_.path_faces();
   const auto vertices = steiner_.junction_vertices();
   const auto halfedges = steiner_.junction_halfedges();
@@ -425,9 +429,6 @@ Status ShortestPath::run(const SurfacePoint& source_in, const SurfacePoint& targ
   SSM_TRY(validate_point(*mesh_, target_in, diag));
   const SurfacePoint source = canonical_point(*mesh_, source_in);
   const SurfacePoint target = canonical_point(*mesh_, target_in);
-  ShortestPathReport local;
-  ShortestPathReport& out = report != nullptr ? *report : local;
-  out = ShortestPathReport{};
 
   if (options.initial_strip == InitialStrip::kSteinerGraph && have_steiner_) {
     SSM_TRY(steiner_strip(source, target, diag));
@@ -449,6 +450,54 @@ Status ShortestPath::run(const SurfacePoint& source_in, const SurfacePoint& targ
     strip_.resize(static_cast<size_t>(count));
     first_face_ = seed;
   }
+  return refine(source, target, curve, report, diag, options);
+}
+
+Status ShortestPath::set_root(const SurfacePoint& root, Diagnostics& diag) {
+  if (mesh_ == nullptr)
+    return diag.fail(Status::kInvalidArgument, "shortest path: set_root() before create()");
+  if (!have_steiner_) {
+    return diag.fail(Status::kInvalidArgument,
+                     "shortest path: a rooted tree needs the Steiner graph (steiner_points > 0)");
+  }
+  SSM_TRY(validate_point(*mesh_, root, diag));
+  return steiner_.set_root(canonical_point(*mesh_, root), diag);
+}
+
+bool ShortestPath::rooted_at(const SurfacePoint& point_in) const {
+  if (mesh_ == nullptr || !steiner_.has_root()) return false;
+  const SurfacePoint& r = steiner_.root();
+  const SurfacePoint p = canonical_point(*mesh_, point_in);
+  if (p.kind != r.kind || p.index != r.index) return false;
+  if (p.kind == PointKind::kEdge) return p.t == r.t;
+  if (p.kind == PointKind::kFace) {
+    return p.bary[0] == r.bary[0] && p.bary[1] == r.bary[1] && p.bary[2] == r.bary[2];
+  }
+  return true;
+}
+
+Status ShortestPath::run_from_root(const SurfacePoint& other_in, bool other_is_source,
+                                   SurfaceCurve* curve, ShortestPathReport* report,
+                                   Diagnostics& diag, const ShortestPathOptions& options) {
+  if (mesh_ == nullptr || !steiner_.has_root()) {
+    return diag.fail(Status::kInvalidArgument, "shortest path: run_from_root() without a root");
+  }
+  if (curve == nullptr) return diag.fail(Status::kNullArgument, "shortest path: curve is null");
+  SSM_TRY(validate_point(*mesh_, other_in, diag));
+  const SurfacePoint other = canonical_point(*mesh_, other_in);
+  const SurfacePoint root = steiner_.root();
+  SSM_TRY(steiner_.path_to_root(other, other_is_source, diag));
+  SSM_TRY(strip_from_graph_path(diag));
+  return other_is_source ? refine(other, root, curve, report, diag, options)
+                         : refine(root, other, curve, report, diag, options);
+}
+
+Status ShortestPath::refine(const SurfacePoint& source, const SurfacePoint& target,
+                            SurfaceCurve* curve, ShortestPathReport* report, Diagnostics& diag,
+                            const ShortestPathOptions& options) {
+  ShortestPathReport local;
+  ShortestPathReport& out = report != nullptr ? *report : local;
+  out = ShortestPathReport{};
   trim(source, target);
 
   Status status = Status::kNotConverged;

@@ -79,7 +79,26 @@ class ShortestPath {
              ShortestPathReport* report, Diagnostics& diag,
              const ShortestPathOptions& options = {});
 
+  // One end fixed, the other moving (a line search): set_root() keeps a shortest-path tree of
+  // the Steiner graph from `root` (geodesic/steiner_graph.h, grown only as far as the queries
+  // need), and run_from_root() gives the curve run() gives between `other` and the root (from
+  // other to root when other_is_source, else from root to other; the graph path is the same up
+  // to ties between equally long paths), without a new Dijkstra. run() with the Steiner strip
+  // drops the tree.
+  // kInvalidArgument without the Steiner graph (steiner_points 0).
+  Status set_root(const SurfacePoint& root, Diagnostics& diag);
+  // Is the tree rooted at exactly this point (same kind, index and coordinates)?
+  bool rooted_at(const SurfacePoint& point) const;
+  Status run_from_root(const SurfacePoint& other, bool other_is_source, SurfaceCurve* curve,
+                       ShortestPathReport* report, Diagnostics& diag,
+                       const ShortestPathOptions& options = {});
+
  private:
+  // Steps 2-4 from the initial strip in strip_ / first_face_, then the curve.
+  Status refine(const SurfacePoint& source, const SurfacePoint& target, SurfaceCurve* curve,
+                ShortestPathReport* report, Diagnostics& diag, const ShortestPathOptions& options);
+  // The strip from the Steiner graph's path (after run() or path_to_root()).
+  Status strip_from_graph_path(Diagnostics& diag);
   struct Corner {
     uint32_t portal;  // portal index (1..n) where the funnel put the bend
     uint8_t side;     // 0 left, 1 right

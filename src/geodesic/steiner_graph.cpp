@@ -155,41 +155,114 @@ void SteinerGraphDijkstra::reset() {
   junction_halfedge_.clear();
 }
 
+bool SteinerGraphDijkstra::node_on_face(uint32_t n, uint32_t f) const {
+  if (is_vertex_node(n)) return mesh_->corner_of(f, n) >= 0;
+  const uint32_t e = (n - vertex_count_) / static_cast<uint32_t>(k_);
+  return mesh_->edge_of(3 * f) == e || mesh_->edge_of(3 * f + 1) == e ||
+         mesh_->edge_of(3 * f + 2) == e;
+}
+
+// Locates the source in its faces (none for a vertex) and relaxes the nodes it reaches directly.
+void SteinerGraphDijkstra::seed(const SurfacePoint& source, uint32_t faces[2],
+                                Eigen::Vector2d at[2], size_t* face_count) {
+  *face_count = 0;
+  if (source.kind != PointKind::kVertex) {
+    *face_count = std::min<size_t>(faces_of(*mesh_, source, std::span<uint32_t>(faces, 2)), 2);
+    for (size_t i = 0; i < *face_count; ++i) {
+      double b[3];
+      barycentric_in_face(*mesh_, source, faces[i], b);
+      const Eigen::Vector2d* c = &layout_[3 * faces[i]];
+      at[i] = b[0] * c[0] + b[1] * c[1] + b[2] * c[2];
+    }
+  }
+  if (source.kind == PointKind::kVertex) {
+    relax(source.index, 0.0, kSource, kNone);
+  } else {
+    for (size_t i = 0; i < *face_count; ++i) {
+      const uint32_t f = faces[i];
+      for_face_nodes(
+          f, [&](uint32_t n) { relax(n, (node_in_face(n, f) - at[i]).norm(), kSource, f); });
+    }
+  }
+}
+
+void SteinerGraphDijkstra::emit_path(uint32_t best_node, uint32_t best_face, bool reversed,
+                                     uint32_t end_vertex) {
+  path_faces_.clear();
+  junction_vertex_.clear();
+  junction_halfedge_.clear();
+  // Walk back: segment faces with the node each segment ends at (seen from the root).
+  scratch_faces_.clear();
+  scratch_nodes_.clear();
+  if (best_face != kNone) {
+    scratch_faces_.push_back(best_face);
+    scratch_nodes_.push_back(kNone);  // ends at the query
+  }
+  for (uint32_t n = best_node; n != kSource && n != kNone; n = parent_[n]) {
+    if (parent_face_[n] == kNone) break;  // the root vertex
+    scratch_faces_.push_back(parent_face_[n]);
+    scratch_nodes_.push_back(n);
+  }
+  // Into faces and junctions, merging repeats. Root -> query: backwards, each segment ending at
+  // its own node; query -> root: forwards, each segment ending where the next one starts.
+  const size_t count = scratch_faces_.size();
+  for (size_t k = 0; k < count; ++k) {
+    const size_t i = reversed ? k : count - 1 - k;
+    const uint32_t f = scratch_faces_[i];
+    if (!path_faces_.empty() && path_faces_.back() == f) {
+      junction_vertex_.pop_back();
+      junction_halfedge_.pop_back();
+    }
+    if (path_faces_.empty() || path_faces_.back() != f) path_faces_.push_back(f);
+    const uint32_t end =
+        reversed ? (i + 1 < count ? scratch_nodes_[i + 1] : kNone) : scratch_nodes_[i];
+    if (end == kNone) break;
+    if (is_vertex_node(end)) {
+      junction_vertex_.push_back(end);
+      junction_halfedge_.push_back(kNone);
+    } else {
+      const uint32_t e = (end - vertex_count_) / static_cast<uint32_t>(k_);
+      uint32_t local = 0;
+      while (local < 2 && mesh_->edge_of(3 * f + local) != e) ++local;
+      junction_vertex_.push_back(kNone);
+      junction_halfedge_.push_back(3 * f + local);
+    }
+  }
+  // A trailing junction (the path ended at a vertex) has no face after it.
+  if (junction_vertex_.size() == path_faces_.size()) {
+    junction_vertex_.pop_back();
+    junction_halfedge_.pop_back();
+  }
+  if (path_faces_.empty()) {
+    // Vertex to vertex with nothing between (the two ends coincide).
+    path_faces_.push_back(mesh_->vertex_faces(end_vertex)[0]);
+  }
+}
+
 Status SteinerGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint& target,
                                  Diagnostics& diag) {
   if (mesh_ == nullptr)
     return diag.fail(Status::kInvalidArgument, "Steiner graph: run() before create()");
   SSM_TRY(validate_point(*mesh_, source, diag));
   SSM_TRY(validate_point(*mesh_, target, diag));
+  tree_ = false;
   reset();
   target_distance_ = kInfinity;
 
   uint32_t source_faces[2], target_faces[2];
   size_t source_face_count = 0, target_face_count = 0;
   Eigen::Vector2d source_at[2], target_at[2];
-  auto locate = [&](const SurfacePoint& p, uint32_t faces[2], Eigen::Vector2d at[2]) -> size_t {
-    if (p.kind == PointKind::kVertex) return 0;
-    const size_t n = std::min<size_t>(faces_of(*mesh_, p, std::span<uint32_t>(faces, 2)), 2);
-    for (size_t i = 0; i < n; ++i) {
-      double b[3];
-      barycentric_in_face(*mesh_, p, faces[i], b);
-      const Eigen::Vector2d* c = &layout_[3 * faces[i]];
-      at[i] = b[0] * c[0] + b[1] * c[1] + b[2] * c[2];
-    }
-    return n;
-  };
   guided_ = !mesh_->weighted();
   goal_ = point_position(*mesh_, target);
-  source_face_count = locate(source, source_faces, source_at);
-  target_face_count = locate(target, target_faces, target_at);
-
-  if (source.kind == PointKind::kVertex) {
-    relax(source.index, 0.0, kSource, kNone);
-  } else {
-    for (size_t i = 0; i < source_face_count; ++i) {
-      const uint32_t f = source_faces[i];
-      for_face_nodes(
-          f, [&](uint32_t n) { relax(n, (node_in_face(n, f) - source_at[i]).norm(), kSource, f); });
+  seed(source, source_faces, source_at, &source_face_count);
+  if (target.kind != PointKind::kVertex) {
+    target_face_count =
+        std::min<size_t>(faces_of(*mesh_, target, std::span<uint32_t>(target_faces, 2)), 2);
+    for (size_t i = 0; i < target_face_count; ++i) {
+      double b[3];
+      barycentric_in_face(*mesh_, target, target_faces[i], b);
+      const Eigen::Vector2d* c = &layout_[3 * target_faces[i]];
+      target_at[i] = b[0] * c[0] + b[1] * c[1] + b[2] * c[2];
     }
   }
   // Best way into the target so far: through node best_node and face best_face (kNone: the
@@ -222,15 +295,7 @@ Status SteinerGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint&
     } else {
       for (size_t j = 0; j < target_face_count; ++j) {
         const uint32_t f = target_faces[j];
-        bool on_face;
-        if (is_vertex_node(u)) {
-          on_face = mesh_->corner_of(f, u) >= 0;
-        } else {
-          const uint32_t e = (u - vertex_count_) / static_cast<uint32_t>(k_);
-          on_face = mesh_->edge_of(3 * f) == e || mesh_->edge_of(3 * f + 1) == e ||
-                    mesh_->edge_of(3 * f + 2) == e;
-        }
-        if (on_face) {
+        if (node_on_face(u, f)) {
           const double d = du + (node_in_face(u, f) - target_at[j]).norm();
           if (d < target_distance_) {
             target_distance_ = d;
@@ -259,49 +324,112 @@ Status SteinerGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint&
     return diag.fail(Status::kNotFound,
                      "Steiner graph: the target cannot be reached from the source");
   }
-  // Walk back: segment faces with the node each segment ends at.
-  scratch_faces_.clear();
-  scratch_nodes_.clear();
-  if (best_face != kNone) {
-    scratch_faces_.push_back(best_face);
-    scratch_nodes_.push_back(kNone);  // ends at the target
+  emit_path(best_node, best_face, false,
+            target.kind == PointKind::kVertex ? target.index : source.index);
+  return Status::kOk;
+}
+
+Status SteinerGraphDijkstra::set_root(const SurfacePoint& root, Diagnostics& diag) {
+  if (mesh_ == nullptr)
+    return diag.fail(Status::kInvalidArgument, "Steiner graph: set_root() before create()");
+  SSM_TRY(validate_point(*mesh_, root, diag));
+  reset();
+  guided_ = false;  // the queries are not known: plain Dijkstra, grown as far as they need
+  root_ = root;
+  seed(root, root_faces_, root_at_, &root_face_count_);
+  tree_ = true;
+  return Status::kOk;
+}
+
+Status SteinerGraphDijkstra::path_to_root(const SurfacePoint& query, bool query_first,
+                                          Diagnostics& diag) {
+  if (!tree_) {
+    return diag.fail(Status::kInvalidArgument, "Steiner graph: path_to_root() without a root");
   }
-  for (uint32_t n = best_node; n != kSource && n != kNone; n = parent_[n]) {
-    if (parent_face_[n] == kNone) break;  // the source vertex
-    scratch_faces_.push_back(parent_face_[n]);
-    scratch_nodes_.push_back(n);
-  }
-  // Reverse into faces and junctions, merging repeats.
-  for (size_t i = scratch_faces_.size(); i-- > 0;) {
-    const uint32_t f = scratch_faces_[i];
-    if (!path_faces_.empty() && path_faces_.back() == f) {
-      junction_vertex_.pop_back();
-      junction_halfedge_.pop_back();
+  SSM_TRY(validate_point(*mesh_, query, diag));
+  uint32_t faces[2];
+  Eigen::Vector2d at[2];
+  size_t face_count = 0;
+  if (query.kind != PointKind::kVertex) {
+    face_count = std::min<size_t>(faces_of(*mesh_, query, std::span<uint32_t>(faces, 2)), 2);
+    for (size_t i = 0; i < face_count; ++i) {
+      double b[3];
+      barycentric_in_face(*mesh_, query, faces[i], b);
+      const Eigen::Vector2d* c = &layout_[3 * faces[i]];
+      at[i] = b[0] * c[0] + b[1] * c[1] + b[2] * c[2];
     }
-    if (path_faces_.empty() || path_faces_.back() != f) path_faces_.push_back(f);
-    const uint32_t end = scratch_nodes_[i];
-    if (end == kNone) break;
-    if (is_vertex_node(end)) {
-      junction_vertex_.push_back(end);
-      junction_halfedge_.push_back(kNone);
+  }
+  // Candidates in the order run(root, query) meets them: straight within a shared face, then
+  // the settled nodes (earlier queries grew the tree), then the nodes settled from now on.
+  double best = kInfinity;
+  uint32_t best_node = kNone, best_face = kNone;
+  for (size_t i = 0; i < root_face_count_; ++i) {
+    for (size_t j = 0; j < face_count; ++j) {
+      if (root_faces_[i] == faces[j]) {
+        const double d = (at[j] - root_at_[i]).norm();
+        if (d < best) {
+          best = d;
+          best_node = kSource;
+          best_face = faces[j];
+        }
+      }
+    }
+  }
+  auto offer = [&](uint32_t u) {
+    if (query.kind == PointKind::kVertex) {
+      if (u == query.index && distance_[u] < best) {
+        best = distance_[u];
+        best_node = u;
+        best_face = kNone;
+      }
+      return;
+    }
+    for (size_t j = 0; j < face_count; ++j) {
+      if (!node_on_face(u, faces[j])) continue;
+      const double d = distance_[u] + (node_in_face(u, faces[j]) - at[j]).norm();
+      if (d < best) {
+        best = d;
+        best_node = u;
+        best_face = faces[j];
+      }
+    }
+  };
+  if (query.kind == PointKind::kVertex) {
+    if (settled_[query.index]) offer(query.index);
+  } else {
+    for (size_t j = 0; j < face_count; ++j) {
+      for_face_nodes(faces[j], [&](uint32_t n) {
+        if (settled_[n]) offer(n);
+      });
+    }
+  }
+  // Every node still in the heap is at least as far as its top: settle until that passes best.
+  while (!heap_.empty() && key_[heap_.front()] < best) {
+    const uint32_t u = heap_pop();
+    const double du = distance_[u];
+    settled_[u] = 1;
+    offer(u);
+    auto relax_face = [&](uint32_t f) {
+      const Eigen::Vector2d pu = node_in_face(u, f);
+      for_face_nodes(f, [&](uint32_t n) {
+        if (n != u && !settled_[n]) relax(n, du + (node_in_face(n, f) - pu).norm(), u, f);
+      });
+    };
+    if (is_vertex_node(u)) {
+      for (uint32_t f : mesh_->vertex_faces(u)) relax_face(f);
     } else {
-      const uint32_t e = (end - vertex_count_) / static_cast<uint32_t>(k_);
-      uint32_t local = 0;
-      while (local < 2 && mesh_->edge_of(3 * f + local) != e) ++local;
-      junction_vertex_.push_back(kNone);
-      junction_halfedge_.push_back(3 * f + local);
+      const uint32_t e = (u - vertex_count_) / static_cast<uint32_t>(k_);
+      const uint32_t h = mesh_->edge_halfedge(e);
+      relax_face(GeodesicMesh::face_of(h));
+      if (mesh_->twin(h) != kNone) relax_face(GeodesicMesh::face_of(mesh_->twin(h)));
     }
   }
-  // A trailing junction (the path ended at a vertex target) has no face after it.
-  if (junction_vertex_.size() == path_faces_.size()) {
-    junction_vertex_.pop_back();
-    junction_halfedge_.pop_back();
+  target_distance_ = best;
+  if (best_node == kNone) {
+    return diag.fail(Status::kNotFound, "Steiner graph: the query cannot be reached from the root");
   }
-  if (path_faces_.empty()) {
-    // Vertex to vertex with nothing between (source == target).
-    path_faces_.push_back(
-        mesh_->vertex_faces(target.kind == PointKind::kVertex ? target.index : source.index)[0]);
-  }
+  emit_path(best_node, best_face, query_first,
+            query.kind == PointKind::kVertex ? query.index : root_.index);
   return Status::kOk;
 }
 

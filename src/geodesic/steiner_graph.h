@@ -36,6 +36,17 @@ class SteinerGraphDijkstra {
   // kNotFound when the target is unreachable.
   Status run(const SurfacePoint& source, const SurfacePoint& target, Diagnostics& diag);
 
+  // Tree mode, for one fixed end and many positions of the other (a line search): set_root()
+  // starts a Dijkstra from `root` (unguided) that path_to_root() grows lazily, settling only the
+  // nodes closer to the root than the query, and keeps for the next query. Each query gives a
+  // shortest graph path between query and root, the one run(root, query) would give up to ties
+  // between paths of equal length; path_faces() then runs from the query to the root when
+  // query_first, else from the root to the query. run() ends the tree mode.
+  Status set_root(const SurfacePoint& root, Diagnostics& diag);
+  Status path_to_root(const SurfacePoint& query, bool query_first, Diagnostics& diag);
+  bool has_root() const { return tree_; }
+  const SurfacePoint& root() const { return root_; }
+
   double distance_to_target() const { return target_distance_; }
   // The faces the graph path runs through, in order (consecutive repeats merged), and, between
   // face i and face i + 1, the node where the path passes from one to the other
@@ -58,6 +69,12 @@ class SteinerGraphDijkstra {
   void heap_push_or_decrease(uint32_t node);
   uint32_t heap_pop();
   void reset();
+  bool node_on_face(uint32_t n, uint32_t f) const;
+  void seed(const SurfacePoint& source, uint32_t faces[2], Eigen::Vector2d at[2],
+            size_t* face_count);
+  // Walks back from best_node (entering the query through best_face; kNone: the query vertex
+  // itself) into path_faces_ and the junctions, root -> query, or query -> root if reversed.
+  void emit_path(uint32_t best_node, uint32_t best_face, bool reversed, uint32_t end_vertex);
 
   const GeodesicMesh* mesh_ = nullptr;
   int k_ = 0;
@@ -77,6 +94,11 @@ class SteinerGraphDijkstra {
   std::vector<uint32_t> path_faces_, junction_vertex_, junction_halfedge_, scratch_nodes_,
       scratch_faces_;
   double target_distance_ = 0.0;
+  bool tree_ = false;
+  SurfacePoint root_;
+  uint32_t root_faces_[2] = {kNone, kNone};
+  Eigen::Vector2d root_at_[2];
+  size_t root_face_count_ = 0;
 };
 
 }  // namespace ssm::geodesic

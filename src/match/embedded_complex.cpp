@@ -1,5 +1,6 @@
 #include "match/embedded_complex.h"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "core/result.h"
@@ -144,7 +145,10 @@ Status embed_boundary_edge(const EmbeddedComplex& emb, size_t e, EmbeddedEdge* o
   return Status::kOk;
 }
 
-Status embed_geodesic_edge(const EmbeddedComplex& emb, size_t e, geodesic::ShortestPath& paths,
+// piece(from, to, curve, diag) computes the shortest geodesic between stops `from` and `to`
+// (complex vertex indices).
+template <typename Piece>
+Status embed_geodesic_edge(const EmbeddedComplex& emb, size_t e, Piece&& piece_path,
                            EmbeddedEdge* out, Diagnostics& diag) {
   const correspond::ComplexEdge& edge = emb.complex->edges[e];
   std::vector<uint32_t> stops_v;
@@ -155,11 +159,8 @@ Status embed_geodesic_edge(const EmbeddedComplex& emb, size_t e, geodesic::Short
   out->stops.clear();
   out->stops.push_back(0);
   SurfaceCurve piece;
-  paths.reserve_curve(&piece);
   for (size_t k = 0; k + 1 < stops_v.size(); ++k) {
-    geodesic::ShortestPathReport report;
-    const Status st =
-        paths.run(emb.points[stops_v[k]], emb.points[stops_v[k + 1]], &piece, &report, diag);
+    const Status st = piece_path(stops_v[k], stops_v[k + 1], &piece, diag);
     if (st != Status::kOk) {
       char label[32];
       return diag.add_context(
@@ -174,6 +175,13 @@ Status embed_geodesic_edge(const EmbeddedComplex& emb, size_t e, geodesic::Short
   out->curve.points.front() = emb.points[stops_v.front()];
   out->length = geodesic::curve_length(*emb.mesh, out->curve);
   return Status::kOk;
+}
+
+auto plain_pieces(const EmbeddedComplex& emb, geodesic::ShortestPath& paths) {
+  return [&emb, &paths](uint32_t from, uint32_t to, SurfaceCurve* curve, Diagnostics& diag) {
+    if (curve->points.capacity() == 0) paths.reserve_curve(curve);
+    return paths.run(emb.points[from], emb.points[to], curve, nullptr, diag);
+  };
 }
 
 }  // namespace
@@ -202,14 +210,17 @@ Status embed_complex(const GeodesicMesh& mesh, const correspond::CellComplex& co
     if (complex.edges[e].boundary) {
       SSM_TRY(embed_boundary_edge(*out, e, &out->edges[e], diag));
     } else {
-      SSM_TRY(embed_geodesic_edge(*out, e, paths, &out->edges[e], diag));
+      SSM_TRY(embed_geodesic_edge(*out, e, plain_pieces(*out, paths), &out->edges[e], diag));
     }
   }
   return Status::kOk;
 }
 
-Status update_vertex_edges(EmbeddedComplex& embedded, uint32_t vertex,
-                           geodesic::ShortestPath& paths, Diagnostics& diag) {
+namespace {
+
+template <typename Piece>
+Status update_edges_with(EmbeddedComplex& embedded, uint32_t vertex, Piece&& piece,
+                         Diagnostics& diag) {
   const correspond::CellComplex& complex = *embedded.complex;
   embedded.points[vertex] = geodesic::canonical_point(*embedded.mesh, embedded.points[vertex]);
   for (size_t e = 0; e < complex.edges.size(); ++e) {
@@ -218,14 +229,133 @@ Status update_vertex_edges(EmbeddedComplex& embedded, uint32_t vertex,
     for (uint32_t v : edge.via) uses = uses || v == vertex;
     if (!uses) continue;
     if (edge.boundary) {
-      char label[32];
-      return diag.fail(Status::kUnsupported,
-                       "embedding: vertex '%s' is on boundary edge '%s' and cannot move",
-                       complex.vertices[vertex].c_str(), edge_label(complex, e, label));
+      // A vertex sliding along the boundary (its new point a boundary mesh vertex).
+      SSM_TRY(embed_boundary_edge(embedded, e, &embedded.edges[e], diag));
+      continue;
     }
-    SSM_TRY(embed_geodesic_edge(embedded, e, paths, &embedded.edges[e], diag));
+    SSM_TRY(embed_geodesic_edge(embedded, e, piece, &embedded.edges[e], diag));
   }
   return Status::kOk;
+}
+
+}  // namespace
+
+Status update_vertex_edges(EmbeddedComplex& embedded, uint32_t vertex,
+                           geodesic::ShortestPath& paths, Diagnostics& diag) {
+  return update_edges_with(embedded, vertex, plain_pieces(embedded, paths), diag);
+}
+
+Status update_vertex_edges(EmbeddedComplex& embedded, uint32_t vertex, GeodesicTrees& trees,
+                           Diagnostics& diag) {
+  const EmbeddedComplex& emb = embedded;
+  auto piece = [&](uint32_t from, uint32_t to, SurfaceCurve* curve, Diagnostics& d) {
+    if (curve->points.capacity() == 0) trees.plain().reserve_curve(curve);
+    if (from == vertex && to != vertex) {
+      return trees.run(emb.points[from], emb.points[to], true, curve, d);
+    }
+    if (to == vertex && from != vertex) {
+      return trees.run(emb.points[to], emb.points[from], false, curve, d);
+    }
+    return trees.plain().run(emb.points[from], emb.points[to], curve, nullptr, d);
+  };
+  return update_edges_with(embedded, vertex, piece, diag);
+}
+
+Status GeodesicTrees::create(const GeodesicMesh& mesh, size_t slots, Diagnostics& diag) {
+  if (slots == 0) return diag.fail(Status::kInvalidArgument, "geodesic trees: no slots");
+  mesh_ = &mesh;
+  slots_.clear();
+  slots_.resize(slots);
+  last_use_.assign(slots, 0);
+  plain_ = std::make_unique<geodesic::ShortestPath>();
+  SSM_TRY(plain_->create(mesh, diag));
+  clock_ = 0;
+  roots_set_ = queries_ = 0;
+  return Status::kOk;
+}
+
+Status GeodesicTrees::run(const SurfacePoint& moving, const SurfacePoint& root,
+                          bool moving_is_source, SurfaceCurve* curve, Diagnostics& diag) {
+  if (mesh_ == nullptr) return diag.fail(Status::kInvalidArgument, "geodesic trees: not created");
+  size_t slot = slots_.size();
+  for (size_t i = 0; i < slots_.size(); ++i) {
+    if (slots_[i] && slots_[i]->rooted_at(root)) slot = i;
+  }
+  if (slot == slots_.size()) {
+    slot = 0;
+    for (size_t i = 1; i < slots_.size(); ++i) {
+      if (last_use_[i] < last_use_[slot]) slot = i;
+    }
+    if (!slots_[slot]) {
+      slots_[slot] = std::make_unique<geodesic::ShortestPath>();
+      SSM_TRY(slots_[slot]->create(*mesh_, diag));
+    }
+    SSM_TRY(slots_[slot]->set_root(root, diag));
+    ++roots_set_;
+  }
+  last_use_[slot] = ++clock_;
+  ++queries_;
+  return slots_[slot]->run_from_root(moving, moving_is_source, curve, nullptr, diag);
+}
+
+BoundarySlide boundary_slide_range(const EmbeddedComplex& embedded, uint32_t vertex) {
+  BoundarySlide out;
+  const GeodesicMesh& mesh = *embedded.mesh;
+  const SurfacePoint p = geodesic::canonical_point(mesh, embedded.points[vertex]);
+  if (p.kind != PointKind::kVertex) return out;
+  const uint32_t start = boundary_halfedge_from(mesh, p.index);
+  if (start == kNone) return out;
+  // The whole loop from the vertex on, in the boundary's direction.
+  std::vector<uint32_t> loop{p.index};
+  uint32_t h = start;
+  for (size_t guard = 0; guard <= mesh.halfedge_count() && h != kNone; ++guard) {
+    const uint32_t v = mesh.target(h);
+    if (v == p.index) break;
+    loop.push_back(v);
+    h = next_boundary_halfedge(mesh, h);
+  }
+  std::vector<uint8_t> taken(loop.size(), 0);
+  bool other = false;
+  for (size_t c = 0; c < embedded.points.size(); ++c) {
+    if (c == vertex) continue;
+    const SurfacePoint q = geodesic::canonical_point(mesh, embedded.points[c]);
+    for (size_t i = 1; i < loop.size(); ++i) {
+      if (q.kind == PointKind::kVertex && q.index == loop[i]) {
+        taken[i] = 1;
+        other = true;
+      }
+    }
+  }
+  if (!other) {
+    out.vertices.push_back(p.index);
+    return out;
+  }
+  size_t last_free = 1;  // forward: up to the first taken vertex
+  while (last_free < loop.size() && !taken[last_free]) ++last_free;
+  size_t first_free = loop.size();  // backward: down to the last taken vertex
+  while (first_free > last_free && !taken[first_free - 1]) --first_free;
+  for (size_t i = first_free; i < loop.size(); ++i) out.vertices.push_back(loop[i]);
+  out.at = out.vertices.size();
+  for (size_t i = 0; i < last_free; ++i) out.vertices.push_back(loop[i]);
+  return out;
+}
+
+size_t max_pieces_at_a_vertex(const correspond::CellComplex& complex) {
+  std::vector<size_t> count(complex.vertices.size(), 0);
+  for (const correspond::ComplexEdge& edge : complex.edges) {
+    if (edge.boundary) continue;
+    uint32_t previous = edge.a;
+    auto stop = [&](uint32_t v) {
+      ++count[previous];
+      ++count[v];
+      previous = v;
+    };
+    for (uint32_t v : edge.via) stop(v);
+    stop(edge.b);
+  }
+  size_t most = 0;
+  for (size_t c : count) most = std::max(most, c);
+  return most;
 }
 
 double total_length(const EmbeddedComplex& embedded) {

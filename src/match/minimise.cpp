@@ -43,17 +43,28 @@ bool incident(const correspond::ComplexEdge& e, uint32_t v) {
   return false;
 }
 
-// Can vertex v of this side move (not fixed, not on a mesh boundary vertex, on no boundary
-// edge)?
-bool movable(const MatchSurface& s, uint32_t v) {
-  if (!s.fixed.empty() && s.fixed[v]) return false;
+// How vertex v of this side moves: not at all (fixed, at a mesh boundary vertex, on a boundary
+// edge), on the surface, or along the boundary (slide: on exactly two boundary edges as an end,
+// at a boundary mesh vertex, via point of no edge).
+enum class Motion { kNone, kSurface, kBoundary };
+
+Motion motion_of(const MatchSurface& s, uint32_t v, bool slide) {
+  if (!s.fixed.empty() && s.fixed[v]) return Motion::kNone;
   const EmbeddedComplex& e = *s.embedded;
   const SurfacePoint p = geodesic::canonical_point(*e.mesh, e.points[v]);
-  if (p.kind == PointKind::kVertex && e.mesh->is_boundary_vertex(p.index)) return false;
+  const bool at_boundary = p.kind == PointKind::kVertex && e.mesh->is_boundary_vertex(p.index);
+  size_t boundary_ends = 0;
+  bool on_boundary = false, via = false;
   for (const correspond::ComplexEdge& edge : e.complex->edges) {
-    if (edge.boundary && incident(edge, v)) return false;
+    if (edge.boundary && incident(edge, v)) {
+      on_boundary = true;
+      if (edge.a == v || edge.b == v) ++boundary_ends;
+    }
+    for (uint32_t x : edge.via) via = via || x == v;
   }
-  return true;
+  if (!at_boundary && !on_boundary) return Motion::kSurface;
+  if (slide && at_boundary && boundary_ends == 2 && !via) return Motion::kBoundary;
+  return Motion::kNone;
 }
 
 // Arc length along `walk` to the first crossing of an embedded curve not incident to v.
@@ -99,6 +110,9 @@ class VertexSmoother {
 
   // Alg. 3.1 for vertex v; returns the number of accepted steps.
   Status run(uint32_t v, size_t* moves, Diagnostics& diag);
+  // The line search of a boundary vertex along its boundary loop (MinimiseOptions::
+  // slide_boundary).
+  Status slide(uint32_t v, size_t* moves, Diagnostics& diag);
 
  private:
   // The gradient (at a mesh vertex: of the corner holding the steepest descent, `descent`).
@@ -106,6 +120,15 @@ class VertexSmoother {
                   Diagnostics& diag);
   // F_h with vertex v at exp_p(t u); the trial embedding is kept in trial_*.
   double trial(uint32_t v, const SurfacePoint& p, const Eigen::Vector3d& u, double t);
+  // F_h with vertex v at q (trial_emb_ a copy of self's embedding but for v).
+  double value_with(uint32_t v, const SurfacePoint& q);
+  // Moves v to q for good (its curves and the cell areas).
+  Status accept(uint32_t v, const SurfacePoint& q, Diagnostics& diag);
+
+  Status update_edges(EmbeddedComplex& emb, uint32_t v, Diagnostics& diag) {
+    return options_.incremental_geodesics ? update_vertex_edges(emb, v, *self_.trees, diag)
+                                          : update_vertex_edges(emb, v, *self_.paths, diag);
+  }
 
   MatchSurface& self_;
   const MatchSurface& other_;
@@ -140,9 +163,14 @@ double VertexSmoother::trial(uint32_t v, const SurfacePoint& p, const Eigen::Vec
                                      nullptr, d) != Status::kOk) {
     return kInfinity;
   }
+  return value_with(v, walk.end);
+}
+
+double VertexSmoother::value_with(uint32_t v, const SurfacePoint& q) {
+  Diagnostics d;
   // trial_emb_ is self's embedding but for v's point and curves (copied in run()).
-  trial_emb_.points[v] = walk.end;
-  if (update_vertex_edges(trial_emb_, v, *self_.paths, d) != Status::kOk) return kInfinity;
+  trial_emb_.points[v] = q;
+  if (update_edges(trial_emb_, v, d) != Status::kOk) return kInfinity;
   Status st;
   if (options_.incremental_areas) {
     trial_areas_ = *self_.areas;
@@ -199,10 +227,7 @@ Status VertexSmoother::run(uint32_t v, size_t* moves, Diagnostics& diag) {
     geodesic::StraightestResult moved_d, moved_g;
     SSM_TRY(geodesic::straightest_geodesic(mesh, p, u, best_t, d, &moved_d, nullptr, diag));
     SSM_TRY(geodesic::straightest_geodesic(mesh, p, u, best_t, g, &moved_g, nullptr, diag));
-    self_.embedded->points[v] = moved_d.end;
-    SSM_TRY(update_vertex_edges(*self_.embedded, v, *self_.paths, diag));
-    SSM_TRY(options_.incremental_areas ? update_cell_areas(*self_.embedded, v, self_.areas, diag)
-                                       : compute_cell_areas(*self_.embedded, self_.areas, diag));
+    SSM_TRY(accept(v, moved_d.end, diag));
     ++*moves;
     f0 = best_f;
     Eigen::Vector3d g1, n1, d1;
@@ -220,6 +245,44 @@ Status VertexSmoother::run(uint32_t v, size_t* moves, Diagnostics& diag) {
     if (d.dot(g1) >= 0.0) d = -g1;  // not a descent direction: restart
     g = g1;
   }
+  return Status::kOk;
+}
+
+Status VertexSmoother::accept(uint32_t v, const SurfacePoint& q, Diagnostics& diag) {
+  self_.embedded->points[v] = q;
+  SSM_TRY(update_edges(*self_.embedded, v, diag));
+  return options_.incremental_areas ? update_cell_areas(*self_.embedded, v, self_.areas, diag)
+                                    : compute_cell_areas(*self_.embedded, self_.areas, diag);
+}
+
+Status VertexSmoother::slide(uint32_t v, size_t* moves, Diagnostics& diag) {
+  const BoundarySlide range = boundary_slide_range(*self_.embedded, v);
+  if (range.vertices.size() < 2) return Status::kOk;
+  trial_emb_ = *self_.embedded;
+  const double f0 = value_of(*self_.embedded, *self_.areas, other_, options_.weights);
+  const size_t n_ls = static_cast<size_t>(std::max(2, options_.line_samples));
+  size_t lo = 0, hi = range.vertices.size() - 1, best = range.at;
+  double best_f = f0;
+  // Evenly spaced samples over the range, then round the best one, down to one vertex apart.
+  for (;;) {
+    const size_t step = std::max<size_t>(1, (hi - lo) / n_ls);
+    for (size_t i = lo;; i = std::min(hi, i + step)) {
+      if (i != range.at) {
+        const double f = value_with(v, SurfacePoint::vertex(range.vertices[i]));
+        if (f < best_f) {
+          best_f = f;
+          best = i;
+        }
+      }
+      if (i == hi) break;
+    }
+    if (step == 1) break;
+    lo = best > lo + step ? best - step : lo;
+    hi = std::min(hi, best + step);
+  }
+  if (best == range.at || !(best_f < f0)) return Status::kOk;
+  SSM_TRY(accept(v, SurfacePoint::vertex(range.vertices[best]), diag));
+  ++*moves;
   return Status::kOk;
 }
 
@@ -242,6 +305,21 @@ Status minimise_stretching(MatchSurface& m, MatchSurface& m_tilde, const Minimis
                        "minimise: the Jacobi sigma needs the curvature of every mesh vertex");
     }
   }
+  // Trees for the sides that bring none (kept for the whole call: across sweeps a fixed
+  // neighbour's tree stays valid).
+  GeodesicTrees own_trees[2];
+  MatchSurface with_trees[2] = {m, m_tilde};
+  if (options.incremental_geodesics) {
+    for (int s = 0; s < 2; ++s) {
+      if (with_trees[s].trees != nullptr) continue;
+      SSM_TRY(own_trees[s].create(
+          *sides[s]->embedded->mesh,
+          std::max<size_t>(1, max_pieces_at_a_vertex(*sides[s]->embedded->complex)), diag));
+      with_trees[s].trees = &own_trees[s];
+    }
+    sides[0] = &with_trees[0];
+    sides[1] = &with_trees[1];
+  }
   *report = MinimiseReport{};
   StretchingValue value;
   SSM_TRY(stretching_functional({m.embedded, m.areas}, {m_tilde.embedded, m_tilde.areas},
@@ -252,8 +330,11 @@ Status minimise_stretching(MatchSurface& m, MatchSurface& m_tilde, const Minimis
     for (int s = 0; s < 2; ++s) {
       VertexSmoother smoother(*sides[s], *sides[1 - s], options);
       for (uint32_t v = 0; v < sides[s]->embedded->points.size(); ++v) {
-        if (!movable(*sides[s], v)) continue;
-        SSM_TRY(smoother.run(v, &report->moves, diag));
+        switch (motion_of(*sides[s], v, options.slide_boundary)) {
+          case Motion::kNone: break;
+          case Motion::kSurface: SSM_TRY(smoother.run(v, &report->moves, diag)); break;
+          case Motion::kBoundary: SSM_TRY(smoother.slide(v, &report->moves, diag)); break;
+        }
       }
     }
     SSM_TRY(stretching_functional({m.embedded, m.areas}, {m_tilde.embedded, m_tilde.areas},

@@ -7,8 +7,9 @@
 // line_samples evenly spaced points and refines round the best one recursively down to h_min.
 // A sample whose embedding is not valid (Def. 3.1) counts as +infinity.
 //
-// Vertices on boundary edges or mesh boundary vertices stay fixed; the levels of the hierarchy
-// are match/multilevel.h.
+// Vertices on boundary edges or mesh boundary vertices stay fixed unless slide_boundary lets
+// the ones on two boundary edges slide along the boundary; the levels of the hierarchy are
+// match/multilevel.h.
 // Modelling code: heap allowed, no exceptions.
 #pragma once
 
@@ -28,8 +29,11 @@ struct MatchSurface {
   EmbeddedComplex* embedded = nullptr;
   CellAreas* areas = nullptr;
   geodesic::ShortestPath* paths = nullptr;  // created on embedded->mesh
-  std::vector<uint8_t> fixed;               // per complex vertex: never moved (empty: none)
-  std::vector<double> kappa;                // per mesh vertex, for the Jacobi sigma
+  // Trees for MinimiseOptions::incremental_geodesics (created on embedded->mesh); null: the
+  // minimiser makes its own for the call.
+  GeodesicTrees* trees = nullptr;
+  std::vector<uint8_t> fixed;  // per complex vertex: never moved (empty: none)
+  std::vector<double> kappa;   // per mesh vertex, for the Jacobi sigma
 };
 
 struct MinimiseOptions {
@@ -43,6 +47,15 @@ struct MinimiseOptions {
   // Re-cut only the moved vertex's star per F_h evaluation (update_cell_areas); false cuts the
   // whole mesh every time (the reference the benchmark compares with; same results).
   bool incremental_areas = true;
+  // Take the moving vertex's geodesics from shortest-path trees rooted at their fixed ends
+  // (GeodesicTrees) instead of a new Dijkstra per trial position; false: ShortestPath::run()
+  // every time (the reference the benchmark compares with; the same curves up to ties).
+  bool incremental_geodesics = true;
+  // Let a vertex on two boundary edges (at a boundary mesh vertex, not fixed) slide along its
+  // boundary loop between its neighbours there: a line search over the boundary mesh vertices
+  // in between (n_LS samples, refined round the best down to one vertex), so the boundary curves
+  // are matched instead of fixed. false: such vertices stay where they are.
+  bool slide_boundary = false;
 };
 
 struct MinimiseReport {

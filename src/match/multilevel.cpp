@@ -1,6 +1,7 @@
 #include "match/multilevel.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <deque>
@@ -330,6 +331,7 @@ Status minimise_multilevel(const CellComplex& k1, const std::vector<SurfacePoint
   std::vector<SurfacePoint> points[2] = {start[0], start[1]};
   std::vector<uint8_t> flags[2] = {fixed[0], fixed[1]};
   for (int level = 1; level <= options.levels; ++level) {
+    const auto level_start = std::chrono::steady_clock::now();
     const CellComplex& k = *result->complexes.back();
     MatchSurface surface[2];
     for (int s = 0; s < 2; ++s) {
@@ -355,6 +357,8 @@ Status minimise_multilevel(const CellComplex& k1, const std::vector<SurfacePoint
                                   &value, diag));
     report.prolonged = value.value;
     SSM_TRY(minimise_stretching(surface[0], surface[1], options.minimise, &report.minimise, diag));
+    report.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - level_start).count();
     result->levels.push_back(report);
     if (options.progress != nullptr) {
       std::fprintf(options.progress,
@@ -364,6 +368,7 @@ Status minimise_multilevel(const CellComplex& k1, const std::vector<SurfacePoint
                    report.minimise.sweeps, report.minimise.converged ? "" : " (not converged)");
       std::fflush(options.progress);
     }
+    if (options.after_level) SSM_TRY(options.after_level(level, k, result->sides, diag));
     if (level == options.levels) break;
     RefinedComplex refined;
     SSM_TRY(refine_complex(result->sides[0].embedded, result->sides[0].areas,

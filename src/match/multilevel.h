@@ -15,6 +15,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <cstdio>
 #include <memory>
 #include <vector>
@@ -49,18 +50,26 @@ Status refine_complex(const EmbeddedComplex& m, const CellAreas& m_areas,
 geodesic::SurfacePoint point_along(const geodesic::GeodesicMesh& mesh,
                                    const geodesic::SurfaceCurve& curve, double s);
 
+struct MultilevelSide;
+
 struct MultilevelOptions {
   MinimiseOptions minimise;  // per level; relative_change is the per-level convergence
   int levels = 2;            // K^1 .. K^levels
   // Keep every vertex of this side fixed on all levels, new ones too (-1: none; 0: M, 1: M~).
   int fixed_side = -1;
   FILE* progress = nullptr;  // one line per level (e.g. stderr), or nothing
+  // Called after every level's minimisation with the level (1-based), its complex and both
+  // sides (e.g. to score the level's map); a status other than kOk ends the run with it.
+  std::function<Status(int level, const correspond::CellComplex& k,
+                       const MultilevelSide (&sides)[2], Diagnostics& diag)>
+      after_level;
 };
 
 struct LevelReport {
   size_t vertices = 0, edges = 0, cells = 0;
   double prolonged = 0.0;  // F_h right after the prolongation (level 1: the start)
   MinimiseReport minimise;
+  double seconds = 0.0;  // wall time of the level: embedding, areas and minimisation
 };
 
 // One side's state at the finest level reached.

@@ -1,8 +1,12 @@
 // Incremental cell areas (update_cell_areas): after random moves of the complex vertices of the
 // shipped suture complex on a generated infant cap, re-cutting only the moved vertex's star
 // gives exactly what cutting the whole mesh gives (areas to round-off, same validity verdict).
+// Incremental geodesics (GeodesicTrees): the moved vertex's curves taken from shortest-path
+// trees rooted at their fixed ends are the curves a new shortest-path run gives.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -47,6 +51,207 @@ void expect_same(const CellAreas& a, const CellAreas& b) {
     EXPECT_EQ(pa[i].corners, pb[i].corners) << i;
     EXPECT_NEAR(pa[i].area, pb[i].area, 1e-15 * b.mesh_area) << i;
   }
+}
+
+struct SutureCap {
+  correspond::CellComplex k;
+  cranio::Instance inst;
+  geodesic::GeodesicMesh geo;
+  std::vector<SurfacePoint> points;
+};
+
+void make_suture_cap(SutureCap* cap) {
+  Diagnostics diag;
+  ASSERT_EQ(correspond::read_complex_json(
+                (std::string(SSM_SOURCE_DIR) + "/data/complexes/infant-neurocranium-sutures.json")
+                    .c_str(),
+                &cap->k, diag),
+            Status::kOk)
+      << diag.message();
+  cranio::PopulationOptions options;
+  options.min_frequency = 16;
+  options.max_frequency = 22;
+  cranio::InstanceParameters params;
+  ASSERT_EQ(cranio::sample_instance_parameters(options, 1, &params, diag), Status::kOk);
+  ASSERT_EQ(cranio::generate_instance(options, params, &cap->inst, diag), Status::kOk);
+  for (const std::string& name : cap->k.vertices) {
+    const cranio::Landmark* found = nullptr;
+    for (const auto& l : cap->inst.landmarks) {
+      if (l.name == name) found = &l;
+    }
+    ASSERT_TRUE(found != nullptr && found->vertex >= 0) << name;
+    cap->points.push_back(SurfacePoint::vertex(static_cast<uint32_t>(found->vertex)));
+  }
+  ASSERT_EQ(cap->geo.build(cap->inst.mesh.view(), diag), Status::kOk);
+}
+
+// A random point `steps` face steps from p's face (any face of the mesh when far).
+SurfacePoint random_point_near(const geodesic::GeodesicMesh& geo, const SurfacePoint& p_in,
+                               int steps, bool far, std::mt19937& rng) {
+  const SurfacePoint p = geodesic::canonical_point(geo, p_in);
+  uint32_t f = p.kind == geodesic::PointKind::kVertex
+                   ? geo.vertex_faces(p.index)[rng() % geo.vertex_faces(p.index).size()]
+                   : (p.kind == geodesic::PointKind::kFace ? p.index : geo.face_of(p.index));
+  if (far) f = static_cast<uint32_t>(rng() % geo.face_count());
+  for (int s = 0; s < steps; ++s) {
+    const uint32_t tw = geo.twin(3 * f + rng() % 3);
+    if (tw != geodesic::kNone) f = geo.face_of(tw);
+  }
+  std::uniform_real_distribution<double> u(0.05, 1.0);
+  const double b0 = u(rng), b1 = u(rng), b2 = u(rng);
+  return SurfacePoint::in_face(f, b0 / (b0 + b1 + b2), b1 / (b0 + b1 + b2), b2 / (b0 + b1 + b2));
+}
+
+// Largest distance between corresponding points (infinity when the point counts or faces differ);
+// `reversed`: b runs the other way.
+double curve_distance(const geodesic::GeodesicMesh& geo, const geodesic::SurfaceCurve& a,
+                      const geodesic::SurfaceCurve& b, bool reversed) {
+  const size_t n = a.points.size();
+  if (b.points.size() != n) return std::numeric_limits<double>::infinity();
+  double worst = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    const geodesic::SurfacePoint& q = b.points[reversed ? n - 1 - i : i];
+    worst = std::max(
+        worst,
+        (geodesic::point_position(geo, a.points[i]) - geodesic::point_position(geo, q)).norm());
+  }
+  for (size_t i = 0; i + 1 < n; ++i) {
+    if (a.segment_faces[i] != b.segment_faces[reversed ? n - 2 - i : i]) {
+      return std::numeric_limits<double>::infinity();
+    }
+  }
+  return worst;
+}
+
+TEST(MatchIncremental, TreeGeodesicsEqualAFullRecomputationAfterRandomMoves) {
+  SutureCap cap;
+  ASSERT_NO_FATAL_FAILURE(make_suture_cap(&cap));
+  Diagnostics diag;
+  geodesic::ShortestPath paths;
+  ASSERT_EQ(paths.create(cap.geo, diag), Status::kOk);
+  GeodesicTrees trees;
+  ASSERT_EQ(trees.create(cap.geo, max_pieces_at_a_vertex(cap.k), diag), Status::kOk);
+  EmbeddedComplex full, incremental;
+  ASSERT_EQ(embed_complex(cap.geo, cap.k, cap.points, paths, &full, diag), Status::kOk)
+      << diag.message();
+  incremental = full;
+  std::vector<uint32_t> free;
+  for (uint32_t v = 0; v < cap.k.vertices.size(); ++v) {
+    bool on_boundary = false;
+    for (const auto& e : cap.k.edges) {
+      on_boundary = on_boundary || (e.boundary && (e.a == v || e.b == v));
+    }
+    if (!on_boundary) free.push_back(v);
+  }
+  double area = 0.0;
+  for (uint32_t f = 0; f < cap.geo.face_count(); ++f) {
+    Eigen::Vector2d c[3];
+    cap.geo.layout_face(f, c);
+    const Eigen::Vector2d x = c[1] - c[0], y = c[2] - c[0];
+    area += 0.5 * std::abs(x.x() * y.y() - x.y() * y.x());
+  }
+  const double tolerance = 1e-9 * std::sqrt(area);
+  std::mt19937 rng(11);
+  // Visits of random vertices, each a run of trial positions round its point as in a line
+  // search (the trees of its fixed neighbours reused), every fifth far across the mesh.
+  const int visits = test::kSanitized ? 4 : 14, trials = test::kSanitized ? 3 : 8;
+  size_t curves = 0, identical = 0, differ = 0;
+  double worst_length = 0.0;
+  for (int visit = 0; visit < visits; ++visit) {
+    const uint32_t v = free[rng() % free.size()];
+    const SurfacePoint start = full.points[v];
+    for (int t = 0; t < trials; ++t) {
+      const SurfacePoint p =
+          random_point_near(cap.geo, start, static_cast<int>(rng() % 8), t % 5 == 4, rng);
+      full.points[v] = incremental.points[v] = p;
+      ASSERT_EQ(update_vertex_edges(full, v, paths, diag), Status::kOk) << diag.message();
+      ASSERT_EQ(update_vertex_edges(incremental, v, trees, diag), Status::kOk) << diag.message();
+      for (size_t e = 0; e < full.edges.size(); ++e) {
+        const EmbeddedEdge& a = full.edges[e];
+        const EmbeddedEdge& b = incremental.edges[e];
+        ++curves;
+        const double d = curve_distance(cap.geo, a.curve, b.curve, false);
+        worst_length = std::max(worst_length, std::abs(a.length - b.length));
+        if (d == 0.0 && a.length == b.length) ++identical;
+        if (d <= tolerance && std::abs(a.length - b.length) <= 1e-12 * a.length) continue;
+        // Not the curve of the run from the moving end: the graph searches broke a near-tie
+        // between two strips differently, and the strips led to two locally shortest geodesics
+        // (seen: a run from the fixed end gives a third). Then the lengths agree to 1e-6.
+        ++differ;
+        EXPECT_NEAR(b.length, a.length, 1e-6 * a.length) << "edge " << e;
+        const correspond::ComplexEdge& edge = cap.k.edges[e];
+        geodesic::SurfaceCurve from_fixed;
+        paths.reserve_curve(&from_fixed);
+        if (edge.via.empty()) {
+          const bool moving_is_a = edge.a == v;
+          ASSERT_EQ(
+              paths.run(full.points[moving_is_a ? edge.b : edge.a],
+                        full.points[moving_is_a ? edge.a : edge.b], &from_fixed, nullptr, diag),
+              Status::kOk);
+        }
+        std::printf("edge %zu: lengths %.12g (run), %.12g (tree), %.12g (run from the fixed end)\n",
+                    e, a.length, b.length, geodesic::curve_length(cap.geo, from_fixed));
+      }
+    }
+    // Leave the vertex at its last trial point (the next visit's neighbours moved).
+  }
+  std::printf(
+      "%zu curves: %zu bit-identical, %zu other than the moving end's run, worst length "
+      "difference %.3g; %zu trees for %zu pieces\n",
+      curves, identical, differ, worst_length, trees.roots_set(), trees.queries());
+  // Ties are rare: almost every curve is exactly the moving end's run.
+  EXPECT_LE(differ * 100, curves);
+  // A visit re-roots at most the vertex's pieces; the trials reuse them.
+  EXPECT_LT(trees.roots_set() * 2, trees.queries());
+}
+
+TEST(MatchIncremental, RootedShortestPathsEqualPlainRunsBothWays) {
+  SutureCap cap;
+  ASSERT_NO_FATAL_FAILURE(make_suture_cap(&cap));
+  Diagnostics diag;
+  geodesic::ShortestPath plain, rooted;
+  ASSERT_EQ(plain.create(cap.geo, diag), Status::kOk);
+  ASSERT_EQ(rooted.create(cap.geo, diag), Status::kOk);
+  std::mt19937 rng(3);
+  geodesic::SurfaceCurve a, b;
+  plain.reserve_curve(&a);
+  rooted.reserve_curve(&b);
+  const int roots = test::kSanitized ? 2 : 6, queries = test::kSanitized ? 4 : 12;
+  for (int r = 0; r < roots; ++r) {
+    // Roots of every kind: a mesh vertex, a face point, an edge point.
+    SurfacePoint root = random_point_near(cap.geo, cap.points[0], 0, true, rng);
+    if (r % 3 == 0) root = SurfacePoint::vertex(static_cast<uint32_t>(rng() % 1000));
+    if (r % 3 == 2) root = SurfacePoint::on_edge(3 * root.index + 1, 0.37);
+    ASSERT_EQ(rooted.set_root(root, diag), Status::kOk) << diag.message();
+    EXPECT_TRUE(rooted.rooted_at(root));
+    for (int q = 0; q < queries; ++q) {
+      SurfacePoint other =
+          random_point_near(cap.geo, root, static_cast<int>(rng() % 30), q % 4 == 3, rng);
+      if (q % 5 == 1) other = SurfacePoint::vertex(static_cast<uint32_t>(rng() % 1000));
+      if (q == 0) other = root;  // the two ends coincide
+      const bool other_is_source = q % 2 == 0;
+      const SurfacePoint& source = other_is_source ? other : root;
+      const SurfacePoint& target = other_is_source ? root : other;
+      geodesic::ShortestPathReport ra, rb;
+      ASSERT_EQ(plain.run(source, target, &a, &ra, diag), Status::kOk) << diag.message();
+      ASSERT_EQ(rooted.run_from_root(other, other_is_source, &b, &rb, diag), Status::kOk)
+          << diag.message();
+      EXPECT_NEAR(ra.length, rb.length, 1e-12 * std::max(ra.length, 1.0)) << r << " " << q;
+      ASSERT_EQ(a.points.size(), b.points.size()) << r << " " << q;
+      EXPECT_EQ(a.segment_faces, b.segment_faces) << r << " " << q;
+      for (size_t i = 0; i < a.points.size(); ++i) {
+        EXPECT_LE((geodesic::point_position(cap.geo, a.points[i]) -
+                   geodesic::point_position(cap.geo, b.points[i]))
+                      .norm(),
+                  1e-9)
+            << r << " " << q << " point " << i;
+      }
+    }
+  }
+  // A plain run drops the tree.
+  ASSERT_EQ(rooted.run(cap.points[0], cap.points[1], &b, nullptr, diag), Status::kOk);
+  EXPECT_FALSE(rooted.rooted_at(cap.points[0]));
+  EXPECT_NE(rooted.run_from_root(cap.points[1], true, &b, nullptr, diag), Status::kOk);
 }
 
 TEST(MatchIncremental, StarUpdatesEqualAFullRecomputationAfterRandomMoves) {
