@@ -14,6 +14,7 @@
 #include "../common/output_set.h"
 #include "commands.h"
 #include "common/argument_parser.h"
+#include "common/json_text.h"
 #include "core/diagnostics.h"
 #include "correspond/correspond_population.h"
 #include "correspond/correspondence_truth.h"
@@ -34,7 +35,8 @@ void usage(FILE* out) {
       "usage: ssmkit match --complex K.json --reference R.ply [--reference-landmarks R.json]\n"
       "         --target T.ply [--target-landmarks T.json] --out T_corresponded.ply\n"
       "         [--reference-out R_cut.ply] [--levels N] [--lambda-length X] [--lambda-area Y]\n"
-      "         [--max-sweeps N] [--relative-change X] [--h-min X] [--truth]\n"
+      "         [--max-sweeps N] [--relative-change X] [--h-min X] [--truth] [--report R.json]\n"
+      "         [--slide-boundary]\n"
       "\n"
       "Embeds the cell complex K (docs/cell-complex.md) in both meshes at their landmarks,\n"
       "refines it level by level and moves the target's new vertices to minimise geometric\n"
@@ -48,9 +50,13 @@ void usage(FILE* out) {
       "  --relative-change X  a level has converged when a sweep lowers F_h by less than this\n"
       "                       fraction (default 1e-4)\n"
       "  --h-min X            line-search resolution relative to sqrt(area) (default 1e-5)\n"
+      "  --slide-boundary     the target's new vertices on the mesh boundary slide along it\n"
+      "                       (otherwise they stay where the refinement put them)\n"
       "  --reference-out F    the reference's cut mesh (the topology of the output)\n"
       "  --truth              score against <stem>.truth.ply of both meshes (the ground-truth\n"
-      "                       correspondence, e.g. from `ssmkit population`) on stdout\n");
+      "                       correspondence, e.g. from `ssmkit population`) on stdout\n"
+      "  --report R.json      per level: F_h, sweeps, moves, seconds, why it stopped (and the\n"
+      "                       error with --truth); written with the outputs\n");
 }
 
 struct Side {
@@ -90,6 +96,42 @@ bool load(const ssm::correspond::CellComplex& complex, bool with_truth, Side* si
   return true;
 }
 
+// Phi_h of one level extended to the surfaces (Sec. 2.6) and scored against the ground truth.
+bool score_level(const Side (&sides)[2], const ssm::correspond::CellComplex& k,
+                 const std::vector<ssm::geodesic::SurfacePoint> (&points)[2],
+                 ssm::correspond::CorrespondenceError* error, std::string* message) {
+  ssm::Diagnostics diag;
+  const ssm::TriangleMesh* meshes[2] = {&sides[0].mesh, &sides[1].mesh};
+  ssm::correspond::PopulationCorrespondenceOptions options;
+  ssm::correspond::PopulationCorrespondence corr;
+  size_t failed = 0;
+  if (ssm::correspond::correspond_population(meshes, points, k, options, &corr, diag, &failed) !=
+      ssm::Status::kOk) {
+    *message = sides[failed].mesh_path + ": " + diag.message();
+    return false;
+  }
+  const ssm::correspond::TruthMesh reference{&sides[0].mesh, &sides[0].truth};
+  const ssm::correspond::TruthMesh target{&sides[1].mesh, &sides[1].truth};
+  if (ssm::correspond::correspondence_error(reference, target, corr.reference_mesh().positions,
+                                            corr.resampled[1], corr.parameterized[0].vertex_patch,
+                                            k.cells.size(), error, diag) != ssm::Status::kOk) {
+    *message = std::string("--truth: ") + diag.message();
+    return false;
+  }
+  return true;
+}
+
+const char* stop_reason(const ssm::match::MinimiseReport& r) {
+  if (!r.converged) return "max_sweeps";
+  return r.final < 1e-30 ? "zero" : "relative_change";
+}
+
+std::string error_json(const ssm::correspond::CorrespondenceError& e) {
+  using ssmtools::json_number;
+  return "{\"mean\": " + json_number(e.mean) + ", \"median\": " + json_number(e.median) +
+         ", \"rms\": " + json_number(e.rms) + ", \"max\": " + json_number(e.max) + "}";
+}
+
 }  // namespace
 
 int match_command(int argc, char** argv) {
@@ -97,8 +139,9 @@ int match_command(int argc, char** argv) {
   std::string reference_path, reference_landmarks, target_path, target_landmarks;
   const char* out_path = nullptr;
   const char* reference_out = nullptr;
+  const char* report_path = nullptr;
   unsigned levels = 2, max_sweeps = 20;
-  bool with_truth = false;
+  bool with_truth = false, slide_boundary = false;
   double lambda_length = 1.0, lambda_area = 1.0, relative_change = 1e-4, h_min = 1e-5;
   ssmtools::ArgumentParser parser;
   parser.value("--complex", &complex_path);
@@ -115,6 +158,8 @@ int match_command(int argc, char** argv) {
   parser.number("--relative-change", 0.0, 1.0, &relative_change);
   parser.number("--h-min", 1e-14, 1.0, &h_min);
   parser.flag("--truth", &with_truth);
+  parser.value("--report", &report_path);
+  parser.flag("--slide-boundary", &slide_boundary);
   std::string parse_error;
   switch (parser.parse(argc, argv, &parse_error)) {
     case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
@@ -149,6 +194,7 @@ int match_command(int argc, char** argv) {
     paths.input("the target's landmarks", sides[1].landmarks_path);
     paths.output("--out", out_path);
     paths.output("--reference-out", reference_out);
+    paths.output("--report", report_path);
     if (!ssm_tools::paths_are_distinct("ssmkit match", paths)) return kExitUsage;
   }
   ssm::Diagnostics diag;
@@ -171,10 +217,31 @@ int match_command(int argc, char** argv) {
   options.minimise.max_sweeps = static_cast<int>(max_sweeps);
   options.minimise.relative_change = relative_change;
   options.minimise.h_min = h_min;
+  options.minimise.slide_boundary = slide_boundary;
   ssm::match::MultilevelResult result;
   for (int s = 0; s < 2; ++s) {
     result.sides[s].mesh = &sides[s].geo;
     result.sides[s].paths = &sides[s].paths;
+  }
+  // With --truth and --report, every level but the last (scored below) is scored as it ends.
+  std::vector<ssm::correspond::CorrespondenceError> level_errors;
+  if (with_truth && report_path != nullptr) {
+    options.after_level = [&](int level, const ssm::correspond::CellComplex& k,
+                              const ssm::match::MultilevelSide(&level_sides)[2],
+                              ssm::Diagnostics& d) {
+      if (level == static_cast<int>(levels)) return ssm::Status::kOk;
+      const std::vector<ssm::geodesic::SurfacePoint> pts[2] = {level_sides[0].embedded.points,
+                                                               level_sides[1].embedded.points};
+      ssm::correspond::CorrespondenceError error;
+      std::string message;
+      if (!score_level(sides, k, pts, &error, &message)) {
+        return d.fail(ssm::Status::kInvalidArgument, "level %d: %s", level, message.c_str());
+      }
+      std::fprintf(stderr, "match: level %d: correspondence error mean %.3f mm, max %.3f mm\n",
+                   level, error.mean, error.max);
+      level_errors.push_back(error);
+      return ssm::Status::kOk;
+    };
   }
   const std::vector<ssm::geodesic::SurfacePoint> start[2] = {sides[0].points, sides[1].points};
   const std::vector<uint8_t> fixed[2] = {{}, std::vector<uint8_t>(complex.vertices.size(), 1)};
@@ -220,24 +287,61 @@ int match_command(int argc, char** argv) {
     }
     set.add("--reference-out", reference_out, std::move(ref_bytes));
   }
+  ssm::correspond::CorrespondenceError final_error;
+  if (with_truth) {
+    const ssm::correspond::TruthMesh reference{&sides[0].mesh, &sides[0].truth};
+    const ssm::correspond::TruthMesh target{&sides[1].mesh, &sides[1].truth};
+    if (ssm::correspond::correspondence_error(reference, target, reference_cut.positions,
+                                              corr.resampled[1], corr.parameterized[0].vertex_patch,
+                                              finest.cells.size(), &final_error,
+                                              diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit match: --truth: %s\n", diag.message());
+      return kExitDataError;
+    }
+    level_errors.push_back(final_error);
+  }
+  if (report_path != nullptr) {
+    using ssmtools::json_number;
+    using ssmtools::json_string;
+    std::string json = "{\n  \"reference\": " + json_string(reference_path.c_str()) +
+                       ",\n  \"target\": " + json_string(target_path.c_str()) +
+                       ",\n  \"complex\": " + json_string(complex_path) +
+                       ",\n  \"lambda_length\": " + json_number(lambda_length) +
+                       ",\n  \"lambda_area\": " + json_number(lambda_area) +
+                       ",\n  \"max_sweeps\": " + std::to_string(max_sweeps) +
+                       ",\n  \"relative_change\": " + json_number(relative_change) +
+                       ",\n  \"h_min\": " + json_number(h_min) +
+                       ",\n  \"slide_boundary\": " + (slide_boundary ? "true" : "false") +
+                       ",\n  \"levels\": [";
+    for (size_t l = 0; l < result.levels.size(); ++l) {
+      const ssm::match::LevelReport& r = result.levels[l];
+      json += std::string(l ? ",\n" : "\n") + "    {\"level\": " + std::to_string(l + 1) +
+              ", \"vertices\": " + std::to_string(r.vertices) +
+              ", \"edges\": " + std::to_string(r.edges) +
+              ", \"cells\": " + std::to_string(r.cells) +
+              ", \"F_prolonged\": " + json_number(r.prolonged) +
+              ", \"F_initial\": " + json_number(r.minimise.initial) +
+              ", \"F_final\": " + json_number(r.minimise.final) +
+              ", \"sweeps\": " + std::to_string(r.minimise.sweeps) +
+              ", \"moves\": " + std::to_string(r.minimise.moves) +
+              ", \"seconds\": " + json_number(r.seconds) +
+              ", \"converged\": " + (r.minimise.converged ? "true" : "false") +
+              ", \"stop\": " + json_string(stop_reason(r.minimise));
+      if (l < level_errors.size()) json += ", \"error_mm\": " + error_json(level_errors[l]);
+      json += "}";
+    }
+    json += "\n  ],\n  \"outputs\": " + set.outputs_json() + "\n}\n";
+    set.report("--report", report_path, std::move(json));
+  }
   std::string set_error;
   if (!set.write(&set_error)) {
     std::fprintf(stderr, "ssmkit match: %s\n", set_error.c_str());
     return kExitDataError;
   }
   if (with_truth) {
-    ssm::correspond::CorrespondenceError error;
-    const ssm::correspond::TruthMesh reference{&sides[0].mesh, &sides[0].truth};
-    const ssm::correspond::TruthMesh target{&sides[1].mesh, &sides[1].truth};
-    if (ssm::correspond::correspondence_error(reference, target, reference_cut.positions,
-                                              corr.resampled[1], corr.parameterized[0].vertex_patch,
-                                              finest.cells.size(), &error,
-                                              diag) != ssm::Status::kOk) {
-      std::fprintf(stderr, "ssmkit match: --truth: %s\n", diag.message());
-      return kExitDataError;
-    }
     std::printf("%s: correspondence error mean %.3f mm (%.4f of the size), max %.3f mm\n",
-                target_path.c_str(), error.mean, error.mean / error.size, error.max);
+                target_path.c_str(), final_error.mean, final_error.mean / final_error.size,
+                final_error.max);
   }
   return kExitOk;
 }
