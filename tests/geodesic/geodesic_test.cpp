@@ -440,6 +440,14 @@ TEST(GeodesicShortestPath, QueriesDoNotAllocateAfterSetUp) {
     ASSERT_EQ(edges.run(points[i], &points[i + 1], 0.0, diag), Status::kOk);
     ASSERT_EQ(dual.run(points[i], &points[i + 1], diag), Status::kOk);
   }
+  // A rooted tree and queries against it (the line-search path of the matching).
+  for (size_t i = 0; i + 1 < points.size(); i += 8) {
+    ASSERT_EQ(path.set_root(points[i], diag), Status::kOk);
+    for (size_t j = i + 1; j < points.size() && j < i + 8; ++j) {
+      ShortestPathReport report;
+      ASSERT_EQ(path.run_from_root(points[j], j % 2 == 0, &curve, &report, diag), Status::kOk);
+    }
+  }
   EXPECT_EQ(counter.allocations(), 0u);
 }
 
