@@ -158,6 +158,8 @@ Status embed_geodesic_edge(const EmbeddedComplex& emb, size_t e, Piece&& piece_p
   out->curve.clear();
   out->stops.clear();
   out->stops.push_back(0);
+  // Not reserved to the strip's capacity (megabytes on a big mesh, per edge and trial): a curve
+  // has a few hundred points and grows as needed.
   SurfaceCurve piece;
   for (size_t k = 0; k + 1 < stops_v.size(); ++k) {
     const Status st = piece_path(stops_v[k], stops_v[k + 1], &piece, diag);
@@ -179,7 +181,6 @@ Status embed_geodesic_edge(const EmbeddedComplex& emb, size_t e, Piece&& piece_p
 
 auto plain_pieces(const EmbeddedComplex& emb, geodesic::ShortestPath& paths) {
   return [&emb, &paths](uint32_t from, uint32_t to, SurfaceCurve* curve, Diagnostics& diag) {
-    if (curve->points.capacity() == 0) paths.reserve_curve(curve);
     return paths.run(emb.points[from], emb.points[to], curve, nullptr, diag);
   };
 }
@@ -249,7 +250,6 @@ Status update_vertex_edges(EmbeddedComplex& embedded, uint32_t vertex, GeodesicT
                            Diagnostics& diag) {
   const EmbeddedComplex& emb = embedded;
   auto piece = [&](uint32_t from, uint32_t to, SurfaceCurve* curve, Diagnostics& d) {
-    if (curve->points.capacity() == 0) trees.plain().reserve_curve(curve);
     if (from == vertex && to != vertex) {
       return trees.run(emb.points[from], emb.points[to], true, curve, d);
     }
