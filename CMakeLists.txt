@@ -136,7 +136,8 @@ ssm_unit(cranio_model DEPS core correspond cranio fit geodesic image mesh model 
 ssm_unit(reconstruction DEPS core fit mesh model query LIBS Eigen3::Eigen)
 # Layer 4. The Table 7.1 protocol of shape from X-ray projections: model building, the
 # silhouette fit and the scan fit (SO).
-ssm_unit(xray_study DEPS core fit mesh model query xray xray_fit LIBS Eigen3::Eigen)
+ssm_unit(xray_study DEPS core cranio fit mesh model population query xray xray_fit
+  LIBS Eigen3::Eigen)
 target_compile_definitions(ssm_core PUBLIC SSM_VERSION_STRING_FROM_BUILD="${PROJECT_VERSION}")
 
 # Every unit together, for the tools, tests and benchmarks.
@@ -154,7 +155,7 @@ target_include_directories(ssm PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/incl
                                       $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                PRIVATE ${CMAKE_SOURCE_DIR})
 # The kernel units only (and what they need): no modelling-only unit reaches the shared library.
-target_link_libraries(ssm PRIVATE ssm_fit ssm_model ssm_xray ssm_query ssm_core)
+target_link_libraries(ssm PRIVATE ssm_fit ssm_xray_fit ssm_model ssm_xray ssm_query ssm_core)
 set_target_properties(ssm PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 1
   LINK_DEPENDS ${CMAKE_SOURCE_DIR}/abi/libssm.map)
 target_link_options(ssm PRIVATE -Wl,--version-script=${CMAKE_SOURCE_DIR}/abi/libssm.map
@@ -269,7 +270,8 @@ add_library(ssm_abi_static STATIC ${SSM_ABI_SOURCES})
 target_compile_options(ssm_abi_static PRIVATE ${SSM_WARNINGS} ${SSM_KERNEL_FLAGS})
 target_include_directories(ssm_abi_static PUBLIC ${CMAKE_SOURCE_DIR}/include
   PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(ssm_abi_static PUBLIC ssm_fit ssm_model ssm_xray ssm_query ssm_core)
+target_link_libraries(ssm_abi_static PUBLIC ssm_fit ssm_xray_fit ssm_model ssm_xray ssm_query
+  ssm_core)
 add_executable(ssm-alloc-failure-tests ${CMAKE_SOURCE_DIR}/tests/abi/alloc_failure_sweep.cpp)
 target_compile_options(ssm-alloc-failure-tests PRIVATE ${SSM_WARNINGS})
 # Not ssm_test_support: its malloc interposer would hide the allocations from a leak checker.

@@ -11,6 +11,8 @@
 #include "core/diagnostics.h"
 #include "core/log.h"
 #include "core/status.h"
+#include "model/model_file.h"
+#include "model/shape_model.h"
 #include "query/distance_summary.h"
 #include "query/query_device.h"
 #include "query/triangle_scene.h"
@@ -73,6 +75,14 @@ void destroy_all_scenes(ssm_context* context);
 // private to abi_query.cpp.
 const query::TriangleScene& triangle_scene(const ssm_scene* scene);
 ssm_context* scene_context(const ssm_scene* scene);
+
+// A model's view, context and transform conversions, for the X-ray fit (abi_xray.cpp); the
+// model struct is private to abi_model.cpp. to_similarity: NULL = identity, checked.
+const model::ModelView& model_view(const ssm_model* model);
+ssm_context* model_context(const ssm_model* model);
+ssm_status to_similarity(const ssm_context* context, const ssm_similarity* given,
+                         const char* function, model::Similarity* out);
+void from_similarity(const model::Similarity& given, ssm_similarity* out);
 
 // Copies a versioned options struct given by the caller over `defaults`: struct_size may be any
 // size between the first published layout (`first_size`) and today's sizeof(T).

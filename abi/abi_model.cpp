@@ -83,8 +83,8 @@ ssm_status resolve_open_options(const ssm_context* context, const ssm_model_open
   return ssm::abi::read_options(context, given, sizeof(ssm_model_open_options), function, out);
 }
 
-ssm_status to_similarity(const ssm_context* context, const ssm_similarity* given,
-                         const char* function, ssm::model::Similarity* out) {
+ssm_status to_similarity_impl(const ssm_context* context, const ssm_similarity* given,
+                              const char* function, ssm::model::Similarity* out) {
   if (given == nullptr) {
     *out = ssm::model::Similarity{};
     return SSM_OK;
@@ -116,7 +116,7 @@ ssm_status check_flag_option(const ssm_context* context, const char* function, c
   return SSM_OK;
 }
 
-void from_similarity(const ssm::model::Similarity& given, ssm_similarity* out) {
+void from_similarity_impl(const ssm::model::Similarity& given, ssm_similarity* out) {
   out->scale = given.scale;
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) {
@@ -127,6 +127,23 @@ void from_similarity(const ssm::model::Similarity& given, ssm_similarity* out) {
 }
 
 }  // namespace
+
+namespace ssm::abi {
+
+const model::ModelView& model_view(const ssm_model* model) { return model->projector.view(); }
+ssm_context* model_context(const ssm_model* model) { return model->context; }
+ssm_status to_similarity(const ssm_context* context, const ssm_similarity* given,
+                         const char* function, model::Similarity* out) {
+  return to_similarity_impl(context, given, function, out);
+}
+void from_similarity(const model::Similarity& given, ssm_similarity* out) {
+  from_similarity_impl(given, out);
+}
+
+}  // namespace ssm::abi
+
+using ssm::abi::from_similarity;
+using ssm::abi::to_similarity;
 
 extern "C" {
 

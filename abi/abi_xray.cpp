@@ -4,11 +4,19 @@
 #include <cstddef>
 #include <limits>
 
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <span>
+
 #include "abi/abi_handles.h"
 #include "abi/abi_internal.h"
 #include "query/triangle_scene.h"
 #include "xray/camera.h"
+#include "xray/canny.h"
+#include "xray/drr.h"
 #include "xray/thickness_image.h"
+#include "xray_fit/projection_fit.h"
 
 namespace {
 
@@ -140,6 +148,159 @@ ssm_status begin_image(Lease* lease, ssm_scene* handle, const ssm_camera* camera
     return fail(context, Status::kBufferTooSmall,
                 "%s: the output holds %zu pixels, the %u x %u camera needs %zu", function, count,
                 kernel_camera->width, kernel_camera->height, pixels);
+  }
+  return SSM_OK;
+}
+
+ssm_status resolve_drr_options(const ssm_context* context, const ssm_drr_options* given,
+                               const char* function, ssm_drr_options* out) {
+  (void)ssm_drr_options_default(out);
+  if (given == nullptr) return SSM_OK;
+  const ssm_status status =
+      ssm::abi::read_options(context, given, sizeof(ssm_drr_options), function, out);
+  if (status != SSM_OK) return status;
+  if (out->values > SSM_VOLUME_HOUNSFIELD) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: values %u is neither SSM_VOLUME_ATTENUATION nor SSM_VOLUME_HOUNSFIELD",
+                function, out->values);
+  }
+  if (!std::isfinite(out->i0) || out->i0 < 0) {
+    return fail(context, Status::kInvalidArgument, "%s: i0 %g must be finite and >= 0", function,
+                out->i0);
+  }
+  return SSM_OK;
+}
+
+ssm_status resolve_canny_options(const ssm_context* context, const ssm_canny_options* given,
+                                 const char* function, ssm_canny_options* out) {
+  (void)ssm_canny_options_default(out);
+  if (given == nullptr) return SSM_OK;
+  const ssm_status status =
+      ssm::abi::read_options(context, given, sizeof(ssm_canny_options), function, out);
+  if (status != SSM_OK) return status;
+  if (out->relative > 1) {
+    return fail(context, Status::kInvalidArgument, "%s: option relative is %u (must be 0 or 1)",
+                function, out->relative);
+  }
+  if (out->gap > 64) {
+    return fail(context, Status::kInvalidArgument, "%s: gap %u is above 64 pixels", function,
+                out->gap);
+  }
+  return SSM_OK;
+}
+
+ssm_status resolve_fit_options(const ssm_context* context, const ssm_xray_fit_options* given,
+                               const char* function, ssm::xray::ProjectionFitOptions* out) {
+  ssm_xray_fit_options options;
+  (void)ssm_xray_fit_options_default(&options);
+  if (given != nullptr) {
+    const ssm_status status =
+        ssm::abi::read_options(context, given, sizeof(ssm_xray_fit_options), function, &options);
+    if (status != SSM_OK) return status;
+  }
+  if (options.fit_pose > 1 || options.fit_intrinsics > 1) {
+    return fail(context, Status::kInvalidArgument, "%s: option %s is %u (must be 0 or 1)", function,
+                options.fit_pose > 1 ? "fit_pose" : "fit_intrinsics",
+                options.fit_pose > 1 ? options.fit_pose : options.fit_intrinsics);
+  }
+  if (options.max_iterations_per_level > 10000) {
+    return fail(context, Status::kInvalidArgument, "%s: max_iterations_per_level %u is above 10000",
+                function, options.max_iterations_per_level);
+  }
+  out->modes = options.modes;
+  out->levels = options.levels;
+  out->max_iterations_per_level = options.max_iterations_per_level;
+  out->start_interval = options.start_interval;
+  out->min_interval = options.min_interval;
+  out->max_mahalanobis = options.max_mahalanobis;
+  out->fit_pose = options.fit_pose != 0;
+  out->pose_translation_mm = options.pose_translation_mm;
+  out->pose_rotation_rad = options.pose_rotation_rad;
+  out->fit_intrinsics = options.fit_intrinsics != 0;
+  out->intrinsic_distance_mm = options.intrinsic_distance_mm;
+  out->intrinsic_principal_px = options.intrinsic_principal_px;
+  return SSM_OK;
+}
+
+// The fit's common start: the model leased shared, the cameras read, the options resolved and
+// the kernel's checks run (workspace_bytes).
+ssm_status begin_fit(Lease* lease, const ssm_model* handle, const ssm_camera* cameras,
+                     size_t view_count, const ssm_xray_fit_options* options, const char* function,
+                     ssm::xray::Camera* kernel_cameras, ssm::xray::ProjectionFitOptions* resolved,
+                     size_t* bytes, const ssm_context** context_out) {
+  ssm_status status = lease->take(handle, Kind::kModel, Use::kShared, Use::kShared,
+                                  ssm::abi::kNoPool, function, "model");
+  if (status != SSM_OK) return status;
+  const ssm_model* model = lease->object<ssm_model>();
+  const ssm_context* context = ssm::abi::model_context(model);
+  *context_out = context;
+  if (view_count == 0 || view_count > SSM_XRAY_MAX_VIEWS) {
+    return fail(context, Status::kInvalidArgument, "%s: view_count %zu (give 1 to %u)", function,
+                view_count, SSM_XRAY_MAX_VIEWS);
+  }
+  if (cameras == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: cameras is NULL", function);
+  }
+  for (size_t v = 0; v < view_count; ++v) {
+    char name[32];
+    std::snprintf(name, sizeof name, "cameras[%zu]", v);
+    status = read_camera(context, &cameras[v], function, name, true, &kernel_cameras[v]);
+    if (status != SSM_OK) return status;
+  }
+  status = resolve_fit_options(context, options, function, resolved);
+  if (status != SSM_OK) return status;
+  ssm::Diagnostics& sink = ssm::abi::error_sink(context);
+  const Status result = ssm::xray::ProjectionFitter::workspace_bytes(
+      ssm::abi::model_view(model), kernel_cameras, static_cast<uint32_t>(view_count), *resolved,
+      bytes, sink);
+  if (result != Status::kOk) {
+    (void)sink.add_context("%s: ", function);
+    return ssm::abi::to_c(result);
+  }
+  return SSM_OK;
+}
+
+// Fills the fitter's full-resolution target of view v from the caller's image.
+ssm_status read_target(const ssm_context* context, const ssm_xray_target& target, size_t v,
+                       const ssm::xray::Camera& camera, const char* function,
+                       ssm::xray::ProjectionFitter* fitter) {
+  const size_t n = size_t{camera.width} * camera.height;
+  if (target.pixels == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: targets[%zu].pixels is NULL", function, v);
+  }
+  if (target.pixel_count < n) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: targets[%zu] holds %zu pixels, its %u x %u camera needs %zu", function, v,
+                target.pixel_count, camera.width, camera.height, n);
+  }
+  uint8_t* mask = fitter->target(static_cast<uint32_t>(v));
+  if (target.kind == SSM_XRAY_SILHOUETTE) {
+    const uint8_t* pixels = static_cast<const uint8_t*>(target.pixels);
+    for (size_t i = 0; i < n; ++i) mask[i] = pixels[i] != 0 ? 1 : 0;
+  } else if (target.kind == SSM_XRAY_THICKNESS) {
+    const float* pixels = static_cast<const float*>(target.pixels);
+    for (size_t i = 0; i < n; ++i) {
+      if (std::isnan(pixels[i])) {
+        return fail(context, Status::kNonFinite,
+                    "%s: targets[%zu] thickness pixel (%zu, %zu) is NaN", function, v,
+                    i % camera.width, i / camera.width);
+      }
+      mask[i] = pixels[i] > 0 ? 1 : 0;
+    }
+  } else if (target.kind == SSM_XRAY_EDGES) {
+    if (target.edge_gap > 64) {
+      return fail(context, Status::kInvalidArgument, "%s: targets[%zu].edge_gap %u is above 64",
+                  function, v, target.edge_gap);
+    }
+    const uint8_t* pixels = static_cast<const uint8_t*>(target.pixels);
+    uint8_t* edges = fitter->scratch_mask();  // enclosed_region wants 0 / 1 edges
+    for (size_t i = 0; i < n; ++i) edges[i] = pixels[i] != 0 ? 1 : 0;
+    (void)ssm::xray::enclosed_region(edges, camera.width, camera.height, target.edge_gap,
+                                     fitter->scratch_stack(), mask);
+  } else {
+    return fail(context, Status::kInvalidArgument,
+                "%s: targets[%zu].kind %u is not SSM_XRAY_SILHOUETTE, _THICKNESS or _EDGES",
+                function, v, target.kind);
   }
   return SSM_OK;
 }
@@ -335,6 +496,321 @@ SSM_API ssm_status ssm_scene_silhouette_image(ssm_scene* handle, const ssm_camer
     value.struct_size = sizeof(value);
     value.covered = covered;
     ssm::abi::write_output(out_report, value);
+  }
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_drr_options_default(ssm_drr_options* options) {
+  if (options == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "ssm_drr_options_default: options is NULL");
+  }
+  ssm::abi::clear_output(options);
+  const ssm::xray::DrrOptions defaults;
+  options->struct_size = sizeof(ssm_drr_options);
+  options->values = static_cast<uint32_t>(defaults.values);
+  options->scale = defaults.scale;
+  options->mu_water = defaults.mu_water;
+  options->step = defaults.step;
+  options->i0 = 0;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_volume_drr(const ssm_context* handle, const ssm_volume* volume,
+                                  const ssm_camera* camera, const ssm_drr_options* options,
+                                  float* out_image, size_t count, ssm_drr_report* out_report) {
+  const char* function = "ssm_volume_drr";
+  Lease lease;
+  ssm_status status = lease.take(handle, Kind::kContext, Use::kShared, Use::kNone,
+                                 ssm::abi::kNoPool, function, "context");
+  if (status != SSM_OK) return status;
+  const ssm_context* context = lease.context();
+  if (volume == nullptr || out_image == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: %s is NULL", function,
+                volume == nullptr ? "volume" : "out_image");
+  }
+  if (volume->struct_size != sizeof(ssm_volume)) {
+    return fail(context, Status::kVersionMismatch,
+                "%s: volume->struct_size is %zu, this ssmkit's ssm_volume has %zu bytes", function,
+                volume->struct_size, sizeof(ssm_volume));
+  }
+  if (out_report != nullptr) {
+    status = ssm::abi::check_output_size(context, out_report, function, "out_report");
+    if (status != SSM_OK) return status;
+  }
+  ssm::xray::Camera kernel_camera;
+  status = read_camera(context, camera, function, "camera", true, &kernel_camera);
+  if (status != SSM_OK) return status;
+  ssm_drr_options resolved;
+  status = resolve_drr_options(context, options, function, &resolved);
+  if (status != SSM_OK) return status;
+  ssm::xray::VolumeView view;
+  view.values = volume->values;
+  for (int a = 0; a < 3; ++a) {
+    view.size[a] = volume->size[a];
+    view.spacing[a] = volume->spacing[a];
+    view.origin[a] = volume->origin[a];
+    for (int k = 0; k < 3; ++k) view.axis[a][k] = volume->axes[3 * a + k];
+  }
+  ssm::xray::DrrOptions kernel_options;
+  kernel_options.values = static_cast<ssm::xray::VolumeValues>(resolved.values);
+  kernel_options.scale = resolved.scale;
+  kernel_options.mu_water = resolved.mu_water;
+  kernel_options.step = resolved.step;
+  ssm::Diagnostics& sink = ssm::abi::error_sink(context);
+  ssm::xray::DrrReport report;
+  const Status result = ssm::xray::drr_line_integrals(view, kernel_camera, kernel_options,
+                                                      out_image, count, nullptr, &report, sink);
+  if (result != Status::kOk) {
+    (void)sink.add_context("%s: ", function);
+    return ssm::abi::to_c(result);
+  }
+  if (resolved.i0 > 0) {
+    ssm::xray::drr_intensity(out_image, size_t{kernel_camera.width} * kernel_camera.height,
+                             resolved.i0, out_image);
+  }
+  if (out_report != nullptr) {
+    ssm_drr_report value;
+    ssm::abi::clear_output(&value);
+    value.struct_size = sizeof(value);
+    value.covered = report.covered;
+    value.max_line_integral = report.max_line_integral;
+    ssm::abi::write_output(out_report, value);
+  }
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_canny_options_default(ssm_canny_options* options) {
+  if (options == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "ssm_canny_options_default: options is NULL");
+  }
+  ssm::abi::clear_output(options);
+  const ssm::xray::CannyOptions defaults;
+  options->struct_size = sizeof(ssm_canny_options);
+  options->sigma = defaults.sigma;
+  options->low = defaults.low;
+  options->high = defaults.high;
+  options->relative = defaults.relative ? 1 : 0;
+  options->gap = 0;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_canny_workspace_bytes(uint32_t width, uint32_t height, size_t* out_bytes) {
+  if (out_bytes == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "ssm_canny_workspace_bytes: out_bytes is NULL");
+  }
+  if (width == 0 || height == 0) {
+    return fail(nullptr, Status::kInvalidArgument,
+                "ssm_canny_workspace_bytes: the image is %u x %u", width, height);
+  }
+  const size_t n = size_t{width} * height;
+  *out_bytes = ssm::xray::canny_scratch_floats(width, height) * sizeof(float) +
+               n * sizeof(uint32_t) + 2 * alignof(std::max_align_t);
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_canny_edges(const ssm_context* handle, const float* image, uint32_t width,
+                                   uint32_t height, const ssm_canny_options* options,
+                                   void* workspace, size_t workspace_bytes, uint8_t* out_edges,
+                                   size_t edge_count, uint8_t* out_region, size_t region_count,
+                                   size_t* out_edge_count, size_t* out_region_count) {
+  const char* function = "ssm_canny_edges";
+  Lease lease;
+  ssm_status status = lease.take(handle, Kind::kContext, Use::kShared, Use::kNone,
+                                 ssm::abi::kNoPool, function, "context");
+  if (status != SSM_OK) return status;
+  const ssm_context* context = lease.context();
+  if (image == nullptr || workspace == nullptr || out_edges == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: %s is NULL", function,
+                image == nullptr       ? "image"
+                : workspace == nullptr ? "workspace"
+                                       : "out_edges");
+  }
+  size_t needed = 0;
+  if (ssm_canny_workspace_bytes(width, height, &needed) != SSM_OK) {
+    return fail(context, Status::kInvalidArgument, "%s: the image is %u x %u", function, width,
+                height);
+  }
+  const size_t n = size_t{width} * height;
+  if (workspace_bytes < needed) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: the workspace holds %zu bytes, a %u x %u image needs %zu", function,
+                workspace_bytes, width, height, needed);
+  }
+  if (edge_count < n || (out_region != nullptr && region_count < n)) {
+    return fail(context, Status::kBufferTooSmall, "%s: %s holds %zu pixels, the image has %zu",
+                function, edge_count < n ? "out_edges" : "out_region",
+                edge_count < n ? edge_count : region_count, n);
+  }
+  ssm_canny_options resolved;
+  status = resolve_canny_options(context, options, function, &resolved);
+  if (status != SSM_OK) return status;
+  ssm::Arena arena(workspace, workspace_bytes);
+  const size_t floats = ssm::xray::canny_scratch_floats(width, height);
+  std::span<float> scratch;
+  std::span<uint32_t> stack;
+  if (arena.allocate_array(floats, &scratch) != Status::kOk ||
+      arena.allocate_array(n, &stack) != Status::kOk) {
+    return fail(context, Status::kInternal, "%s: the workspace layout did not fit", function);
+  }
+  ssm::xray::CannyOptions kernel_options;
+  kernel_options.sigma = resolved.sigma;
+  kernel_options.low = resolved.low;
+  kernel_options.high = resolved.high;
+  kernel_options.relative = resolved.relative != 0;
+  ssm::Diagnostics& sink = ssm::abi::error_sink(context);
+  size_t edges = 0;
+  const Status result =
+      ssm::xray::canny_edges(image, width, height, kernel_options, scratch.data(), scratch.size(),
+                             stack.data(), stack.size(), out_edges, &edges, sink);
+  if (result != Status::kOk) {
+    (void)sink.add_context("%s: ", function);
+    return ssm::abi::to_c(result);
+  }
+  size_t region = 0;
+  if (out_region != nullptr) {
+    region = ssm::xray::enclosed_region(out_edges, width, height, resolved.gap, stack.data(),
+                                        out_region);
+  }
+  if (out_edge_count != nullptr) *out_edge_count = edges;
+  if (out_region_count != nullptr) *out_region_count = region;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_xray_fit_options_default(ssm_xray_fit_options* options) {
+  if (options == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "ssm_xray_fit_options_default: options is NULL");
+  }
+  ssm::abi::clear_output(options);
+  const ssm::xray::ProjectionFitOptions defaults;
+  options->struct_size = sizeof(ssm_xray_fit_options);
+  options->modes = defaults.modes;
+  options->levels = defaults.levels;
+  options->max_iterations_per_level = defaults.max_iterations_per_level;
+  options->start_interval = defaults.start_interval;
+  options->min_interval = defaults.min_interval;
+  options->max_mahalanobis = defaults.max_mahalanobis;
+  options->fit_pose = defaults.fit_pose ? 1 : 0;
+  options->pose_translation_mm = defaults.pose_translation_mm;
+  options->pose_rotation_rad = defaults.pose_rotation_rad;
+  options->fit_intrinsics = defaults.fit_intrinsics ? 1 : 0;
+  options->intrinsic_distance_mm = defaults.intrinsic_distance_mm;
+  options->intrinsic_principal_px = defaults.intrinsic_principal_px;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_xray_fit_workspace_bytes(const ssm_model* handle, const ssm_camera* cameras,
+                                                size_t view_count,
+                                                const ssm_xray_fit_options* options,
+                                                size_t* out_bytes) {
+  const char* function = "ssm_xray_fit_workspace_bytes";
+  Lease lease;
+  ssm::xray::Camera kernel_cameras[SSM_XRAY_MAX_VIEWS];
+  ssm::xray::ProjectionFitOptions resolved;
+  size_t bytes = 0;
+  const ssm_context* context = nullptr;
+  const ssm_status status = begin_fit(&lease, handle, cameras, view_count, options, function,
+                                      kernel_cameras, &resolved, &bytes, &context);
+  if (status != SSM_OK) return status;
+  if (out_bytes == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: out_bytes is NULL", function);
+  }
+  *out_bytes = bytes;
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_xray_fit(const ssm_model* handle, const ssm_camera* cameras,
+                                const ssm_xray_target* targets, size_t view_count,
+                                const ssm_similarity* transform, const float* start,
+                                size_t start_count, const ssm_xray_fit_options* options,
+                                void* workspace, size_t workspace_bytes, float* out_weights,
+                                size_t weight_count, float* out_vertices, size_t vertex_float_count,
+                                ssm_xray_fit_result* out_result) {
+  const char* function = "ssm_xray_fit";
+  Lease lease;
+  ssm::xray::Camera kernel_cameras[SSM_XRAY_MAX_VIEWS];
+  ssm::xray::ProjectionFitOptions resolved;
+  size_t bytes = 0;
+  const ssm_context* context = nullptr;
+  ssm_status status = begin_fit(&lease, handle, cameras, view_count, options, function,
+                                kernel_cameras, &resolved, &bytes, &context);
+  if (status != SSM_OK) return status;
+  const ssm::model::ModelView& view = ssm::abi::model_view(lease.object<ssm_model>());
+  if (targets == nullptr || workspace == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: %s is NULL", function,
+                targets == nullptr ? "targets" : "workspace");
+  }
+  if (start == nullptr && start_count > 0) {
+    return fail(context, Status::kNullArgument, "%s: start is NULL but start_count is %zu",
+                function, start_count);
+  }
+  if (resolved.modes > 0 && (out_weights == nullptr || weight_count < resolved.modes)) {
+    return fail(context, out_weights == nullptr ? Status::kNullArgument : Status::kBufferTooSmall,
+                "%s: out_weights %s, %u modes are fitted", function,
+                out_weights == nullptr ? "is NULL" : "is too small", resolved.modes);
+  }
+  const size_t vertex_floats = 3 * size_t{view.point_count};
+  if (out_vertices != nullptr && vertex_float_count < vertex_floats) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: out_vertices holds %zu floats, the model's instance has %zu", function,
+                vertex_float_count, vertex_floats);
+  }
+  if (out_result != nullptr) {
+    status = ssm::abi::check_output_size(context, out_result, function, "out_result");
+    if (status != SSM_OK) return status;
+  }
+  ssm::model::Similarity similarity;
+  status = ssm::abi::to_similarity(context, transform, function, &similarity);
+  if (status != SSM_OK) return status;
+  ssm::Diagnostics& sink = ssm::abi::error_sink(context);
+  ssm::xray::ProjectionFitter fitter;
+  const uint32_t count = static_cast<uint32_t>(view_count);
+  Status result =
+      fitter.init(view, kernel_cameras, count, resolved, workspace, workspace_bytes, sink);
+  if (result != Status::kOk) {
+    (void)sink.add_context("%s: ", function);
+    return ssm::abi::to_c(result);
+  }
+  for (size_t v = 0; v < view_count; ++v) {
+    status = read_target(context, targets[v], v, kernel_cameras[v], function, &fitter);
+    if (status != SSM_OK) return status;
+  }
+  ssm::xray::ProjectionFitResult fitted;
+  // fit() writes the weights only when it succeeds.
+  result = fitter.fit(similarity, std::span<const float>(start, start_count), out_weights, &fitted,
+                      sink);
+  if (result != Status::kOk) {
+    (void)sink.add_context("%s: ", function);
+    return ssm::abi::to_c(result);
+  }
+  if (out_vertices != nullptr) {
+    result = ssm::model::model_instance(view, std::span<const float>(out_weights, resolved.modes),
+                                        fitted.transform,
+                                        std::span<float>(out_vertices, vertex_floats), sink);
+    if (result != Status::kOk) {
+      (void)sink.add_context("%s: the fitted instance: ", function);
+      return ssm::abi::to_c(result);
+    }
+  }
+  if (out_result != nullptr) {
+    ssm_xray_fit_result value;
+    ssm::abi::clear_output(&value);
+    value.struct_size = sizeof(value);
+    ssm::abi::from_similarity(fitted.transform, &value.transform);
+    for (int k = 0; k < 6; ++k) value.pose[k] = fitted.pose[k];
+    for (size_t v = 0; v < view_count; ++v) {
+      for (int k = 0; k < 3; ++k) value.intrinsics[v][k] = fitted.intrinsics[v][k];
+      value.cameras[v].struct_size = sizeof(ssm_camera);
+      to_c(fitted.cameras[v], &value.cameras[v]);
+    }
+    value.start_rms_px = fitted.start_rms;
+    value.end_rms_px = fitted.end_rms;
+    value.contour_distance_px2 = fitted.contour_distance;
+    value.mahalanobis = fitted.mahalanobis;
+    value.view_count = count;
+    value.evaluations = fitted.evaluations;
+    value.iterations = fitted.iterations;
+    value.converged = fitted.converged ? 1 : 0;
+    ssm::abi::write_output(out_result, value);
   }
   return SSM_OK;
 }

@@ -720,6 +720,148 @@ XrayImage.__doc__ = """Scene.thickness_image() / silhouette_image(): the (height
 (float32 lengths, or uint8 0/1) and its XrayImageReport."""
 
 
+# ---- DRRs of volumes and Canny edges (ssm_volume_drr, ssm_canny_edges; docs/xray.md) ---------
+VOLUME_ATTENUATION, VOLUME_HOUNSFIELD = 0, 1
+
+
+class Volume(ctypes.Structure):
+    """A CT volume on the caller's grid: values x fastest; voxel (i, j, k) at origin
+    + i spacing[0] axes[0:3] + j spacing[1] axes[3:6] + k spacing[2] axes[6:9]."""
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("values", ctypes.POINTER(ctypes.c_float)),
+        ("size", ctypes.c_uint32 * 3),
+        ("spacing", ctypes.c_double * 3),
+        ("origin", ctypes.c_double * 3),
+        ("axes", ctypes.c_double * 9),
+    ]
+
+
+class DrrOptions(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("values", ctypes.c_uint32),
+        ("scale", ctypes.c_double),
+        ("mu_water", ctypes.c_double),
+        ("step", ctypes.c_double),
+        ("i0", ctypes.c_double),
+    ]
+
+
+class DrrReport(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("covered", ctypes.c_size_t),
+        ("max_line_integral", ctypes.c_double),
+    ]
+
+
+class CannyOptions(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("sigma", ctypes.c_double),
+        ("low", ctypes.c_double),
+        ("high", ctypes.c_double),
+        ("relative", ctypes.c_uint32),
+        ("gap", ctypes.c_uint32),
+    ]
+
+
+lib.ssm_drr_options_default.restype = ssm_status
+lib.ssm_drr_options_default.argtypes = [ctypes.POINTER(DrrOptions)]
+lib.ssm_volume_drr.restype = ssm_status
+lib.ssm_volume_drr.argtypes = [ctypes.c_void_p, ctypes.POINTER(Volume), ctypes.POINTER(Camera),
+                               ctypes.POINTER(DrrOptions), _float_p, ctypes.c_size_t,
+                               ctypes.POINTER(DrrReport)]
+lib.ssm_canny_options_default.restype = ssm_status
+lib.ssm_canny_options_default.argtypes = [ctypes.POINTER(CannyOptions)]
+lib.ssm_canny_workspace_bytes.restype = ssm_status
+lib.ssm_canny_workspace_bytes.argtypes = [ctypes.c_uint32, ctypes.c_uint32, _size_p]
+lib.ssm_canny_edges.restype = ssm_status
+lib.ssm_canny_edges.argtypes = [ctypes.c_void_p, _float_p, ctypes.c_uint32, ctypes.c_uint32,
+                                ctypes.POINTER(CannyOptions), ctypes.c_void_p, ctypes.c_size_t,
+                                ctypes.POINTER(ctypes.c_uint8), ctypes.c_size_t,
+                                ctypes.POINTER(ctypes.c_uint8), ctypes.c_size_t, _size_p,
+                                _size_p]
+
+
+def drr_options_default(**fields):
+    """DrrOptions with the library's defaults, then `fields` set (values=VOLUME_HOUNSFIELD...)."""
+    options = DrrOptions()
+    _check(lib.ssm_drr_options_default(ctypes.byref(options)))
+    for name, value in fields.items():
+        if not hasattr(options, name) or name == "struct_size":
+            raise ValueError(f"drr_options_default: no field {name!r}")
+        setattr(options, name, value)
+    return options
+
+
+def canny_options_default(**fields):
+    """CannyOptions with the library's defaults, then `fields` set (sigma=..., gap=...)."""
+    options = CannyOptions()
+    _check(lib.ssm_canny_options_default(ctypes.byref(options)))
+    for name, value in fields.items():
+        if not hasattr(options, name) or name == "struct_size":
+            raise ValueError(f"canny_options_default: no field {name!r}")
+        setattr(options, name, value)
+    return options
+
+
+Drr = collections.namedtuple("Drr", "image report")
+Drr.__doc__ = """volume_drr(): the (height, width) float32 image (L, or i0 exp(-L)) and its
+DrrReport."""
+CannyEdges = collections.namedtuple("CannyEdges", "edges region")
+CannyEdges.__doc__ = """canny_edges(): (height, width) uint8 edge map (0/1) and the region its
+closed edges enclose (0/1)."""
+
+
+def volume_drr(context, values, camera, spacing=(1, 1, 1), origin=(0, 0, 0),
+               axes=((1, 0, 0), (0, 1, 0), (0, 0, 1)), options=None):
+    """The DRR of a volume seen by `camera` -> Drr. values: a (nz, ny, nx) array (x fastest, as
+    numpy's C order of [z, y, x]); spacing, origin: 3 numbers each (x, y, z); axes: the unit
+    directions of the x, y and z index axes. options: DrrOptions or None."""
+    volume_values = _numbers("values", values)
+    if volume_values.ndim != 3:
+        raise ValueError(f"values: expected shape (nz, ny, nx), got "
+                         f"{_shape_text(volume_values.shape)}")
+    volume_values = np.ascontiguousarray(volume_values, dtype=np.float32)
+    spacing = _doubles("spacing", spacing, (3,))
+    origin = _doubles("origin", origin, (3,))
+    axes = _doubles("axes", axes, (3, 3))
+    volume = Volume(struct_size=ctypes.sizeof(Volume), values=c_pointer(volume_values))
+    volume.size[:] = [volume_values.shape[2], volume_values.shape[1], volume_values.shape[0]]
+    volume.spacing[:] = list(spacing)
+    volume.origin[:] = list(origin)
+    volume.axes[:] = list(axes.ravel())
+    image = np.empty((camera.height, camera.width), np.float32)
+    report = DrrReport(struct_size=ctypes.sizeof(DrrReport))
+    _check(lib.ssm_volume_drr(context.handle, ctypes.byref(volume), ctypes.byref(camera),
+                              ctypes.byref(options) if options is not None else None,
+                              c_pointer(image), image.size, ctypes.byref(report)), context)
+    return Drr(image, report)
+
+
+def canny_edges(context, image, options=None):
+    """Canny edges of a (height, width) image and the region they enclose -> CannyEdges.
+    options: CannyOptions or None."""
+    image = _numbers("image", image)
+    if image.ndim != 2:
+        raise ValueError(f"image: expected shape (height, width), got {_shape_text(image.shape)}")
+    image = np.ascontiguousarray(image, dtype=np.float32)
+    height, width = image.shape
+    bytes_needed = ctypes.c_size_t(0)
+    _check(lib.ssm_canny_workspace_bytes(width, height, ctypes.byref(bytes_needed)))
+    workspace = np.empty(bytes_needed.value, np.uint8)
+    edges = np.empty((height, width), np.uint8)
+    region = np.empty((height, width), np.uint8)
+    _check(lib.ssm_canny_edges(context.handle, c_pointer(image), width, height,
+                               ctypes.byref(options) if options is not None else None,
+                               workspace.ctypes.data_as(ctypes.c_void_p), workspace.size,
+                               c_pointer(edges), edges.size, c_pointer(region), region.size,
+                               None, None), context)
+    return CannyEdges(edges, region)
+
+
 # ---- statistical shape models (ssm_model_*; layout of .ssm files: docs/model-format.md) -----
 MODEL_FORMAT_VERSION = 1
 LANDMARK_VERTEX, LANDMARK_SURFACE_POINT = 0, 1
@@ -1204,6 +1346,101 @@ Projected = collections.namedtuple("Projected", "weights projection")
 Projected.__doc__ = """Model.project(): (d,) float32 weights and the Projection."""
 
 
+# ---- shape from X-ray projections (ssm_xray_fit; docs/xray.md) -------------------------------
+XRAY_SILHOUETTE, XRAY_THICKNESS, XRAY_EDGES = 0, 1, 2
+XRAY_MAX_VIEWS, XRAY_MAX_LEVELS = 2, 8
+
+
+class XrayTarget(ctypes.Structure):
+    _fields_ = [
+        ("pixels", ctypes.c_void_p),
+        ("pixel_count", ctypes.c_size_t),
+        ("kind", ctypes.c_uint32),
+        ("edge_gap", ctypes.c_uint32),
+    ]
+
+
+class XrayFitOptions(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("modes", ctypes.c_uint32),
+        ("levels", ctypes.c_uint32),
+        ("max_iterations_per_level", ctypes.c_uint32),
+        ("start_interval", ctypes.c_double),
+        ("min_interval", ctypes.c_double),
+        ("max_mahalanobis", ctypes.c_double),
+        ("fit_pose", ctypes.c_uint32),
+        ("pose_translation_mm", ctypes.c_double),
+        ("pose_rotation_rad", ctypes.c_double),
+        ("fit_intrinsics", ctypes.c_uint32),
+        ("intrinsic_distance_mm", ctypes.c_double),
+        ("intrinsic_principal_px", ctypes.c_double),
+    ]
+
+
+class XrayFitResult(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("transform", Similarity),
+        ("pose", ctypes.c_double * 6),
+        ("intrinsics", (ctypes.c_double * 3) * XRAY_MAX_VIEWS),
+        ("cameras", Camera * XRAY_MAX_VIEWS),
+        ("start_rms_px", ctypes.c_double),
+        ("end_rms_px", ctypes.c_double),
+        ("contour_distance_px2", ctypes.c_double),
+        ("mahalanobis", ctypes.c_double),
+        ("view_count", ctypes.c_uint32),
+        ("evaluations", ctypes.c_uint32),
+        ("iterations", ctypes.c_uint32),
+        ("converged", ctypes.c_uint32),
+    ]
+
+
+lib.ssm_xray_fit_options_default.restype = ssm_status
+lib.ssm_xray_fit_options_default.argtypes = [ctypes.POINTER(XrayFitOptions)]
+lib.ssm_xray_fit_workspace_bytes.restype = ssm_status
+lib.ssm_xray_fit_workspace_bytes.argtypes = [ctypes.c_void_p, ctypes.POINTER(Camera),
+                                             ctypes.c_size_t, ctypes.POINTER(XrayFitOptions),
+                                             _size_p]
+lib.ssm_xray_fit.restype = ssm_status
+lib.ssm_xray_fit.argtypes = [ctypes.c_void_p, ctypes.POINTER(Camera), ctypes.POINTER(XrayTarget),
+                             ctypes.c_size_t, ctypes.POINTER(Similarity), _float_p,
+                             ctypes.c_size_t, ctypes.POINTER(XrayFitOptions), ctypes.c_void_p,
+                             ctypes.c_size_t, _float_p, ctypes.c_size_t, _float_p,
+                             ctypes.c_size_t, ctypes.POINTER(XrayFitResult)]
+
+
+def xray_fit_options_default(**fields):
+    """XrayFitOptions with the library's defaults, then `fields` set (modes=3, fit_pose=1...)."""
+    options = XrayFitOptions()
+    _check(lib.ssm_xray_fit_options_default(ctypes.byref(options)))
+    for name, value in fields.items():
+        if not hasattr(options, name) or name == "struct_size":
+            raise ValueError(f"xray_fit_options_default: no field {name!r}")
+        setattr(options, name, value)
+    return options
+
+
+XrayFit = collections.namedtuple("XrayFit", "weights vertices result")
+XrayFit.__doc__ = """Model.xray_fit(): (modes,) float32 weights, (m, 3) float32 vertices of the
+fitted instance, the XrayFitResult (fitted T, intrinsics, cameras, contour distances)."""
+
+
+def _xray_target(index, image, kind, edge_gap, camera):
+    name = f"targets[{index}]"
+    array = _numbers(name, image)
+    _check_shape(name, array, (camera.height, camera.width))
+    if kind == XRAY_THICKNESS:
+        array = np.ascontiguousarray(array, dtype=np.float32)
+    elif kind in (XRAY_SILHOUETTE, XRAY_EDGES):
+        array = np.ascontiguousarray(array != 0, dtype=np.uint8)
+    else:
+        raise ValueError(f"{name}: kind {kind} is not XRAY_SILHOUETTE, XRAY_THICKNESS or "
+                         "XRAY_EDGES")
+    target = XrayTarget(array.ctypes.data_as(ctypes.c_void_p), array.size, kind, edge_gap)
+    return target, array
+
+
 class Model:
     """An .ssm model opened in `context` from `data` (bytes, or any buffer such as a numpy uint8
     array). The library reads the model's arrays in place until close(), and they must not
@@ -1434,6 +1671,49 @@ class Model:
             weights.size, c_pointer(vertices), vertices.size, ctypes.byref(result)),
             self.context)
         return SurfaceFit(weights, vertices, result)
+
+    def xray_fit(self, cameras, images, kinds=None, transform=None, start=None, options=None,
+                 edge_gap=0):
+        """Fits the model to one or two projections -> XrayFit. cameras: a Camera or a list of
+        one or two; images: as many (height, width) arrays, of the kinds given (XRAY_SILHOUETTE
+        by default; XRAY_THICKNESS float thickness, > 0 inside; XRAY_EDGES an edge map, its
+        enclosed region with gaps up to 2 edge_gap closed). transform: a Similarity or None
+        (identity); start: start weights or None (the mean); options: XrayFitOptions or None."""
+        if isinstance(cameras, Camera):
+            cameras = [cameras]
+            images = [images]
+        if len(cameras) != len(images):
+            raise ValueError(f"xray_fit: {len(cameras)} cameras for {len(images)} images")
+        if kinds is None:
+            kinds = [XRAY_SILHOUETTE] * len(cameras)
+        elif isinstance(kinds, int):
+            kinds = [kinds] * len(cameras)
+        camera_array = (Camera * len(cameras))(*cameras)
+        targets, keep = [], []
+        for index, (camera, image, kind) in enumerate(zip(cameras, images, kinds)):
+            target, array = _xray_target(index, image, kind, edge_gap, camera)
+            targets.append(target)
+            keep.append(array)
+        target_array = (XrayTarget * len(targets))(*targets)
+        options = options if options is not None else xray_fit_options_default()
+        start_array = None if start is None else _floats("start", start, ("k",))
+        bytes_needed = ctypes.c_size_t(0)
+        _check(lib.ssm_xray_fit_workspace_bytes(self.handle, camera_array, len(cameras),
+                                                ctypes.byref(options), ctypes.byref(bytes_needed)),
+               self.context)
+        workspace = np.empty(bytes_needed.value, np.uint8)
+        info = self.info()
+        weights = np.empty(max(1, options.modes), np.float32)
+        vertices = np.empty((info.point_count, 3), np.float32)
+        result = XrayFitResult(struct_size=ctypes.sizeof(XrayFitResult))
+        _check(lib.ssm_xray_fit(
+            self.handle, camera_array, target_array, len(targets),
+            ctypes.byref(transform) if transform is not None else None,
+            _optional_pointer(start_array), 0 if start_array is None else start_array.size,
+            ctypes.byref(options), workspace.ctypes.data_as(ctypes.c_void_p), workspace.size,
+            c_pointer(weights), weights.size, c_pointer(vertices), vertices.size,
+            ctypes.byref(result)), self.context)
+        return XrayFit(weights[:options.modes], vertices, result)
 
     def close(self):
         if self.handle is not None:

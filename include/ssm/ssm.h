@@ -498,6 +498,91 @@ SSM_API ssm_status ssm_scene_silhouette_image(ssm_scene* scene, const ssm_camera
                                               uint8_t* out_mask, size_t count,
                                               ssm_xray_image_report* out_report);
 
+/* A CT volume on the caller's grid (not copied): values[x + size[0] (y + size[1] z)], x fastest.
+ * Voxel (i, j, k) sits at origin + i spacing[0] axes[0..2] + j spacing[1] axes[3..5]
+ * + k spacing[2] axes[6..8] (axes: the unit directions of the index axes, spanning 3-D); the
+ * value between voxel centres is the trilinear interpolant, 0 (air) outside them. */
+typedef struct ssm_volume {
+  size_t struct_size;          /* sizeof(ssm_volume) */
+  const float* values;         /* size[0] * size[1] * size[2] finite values */
+  uint32_t size[3];
+  double spacing[3];           /* > 0, scene units (mm) */
+  double origin[3];            /* the centre of voxel (0, 0, 0) */
+  double axes[9];              /* row k: the unit direction of index axis k */
+} ssm_volume;
+
+/* ssm_drr_options.values */
+#define SSM_VOLUME_ATTENUATION 0u /* mu = scale * value (1 / scene unit) */
+#define SSM_VOLUME_HOUNSFIELD 1u  /* CT numbers: mu = mu_water (1 + HU / 1000), never below 0 */
+
+typedef struct ssm_drr_options {
+  size_t struct_size;          /* sizeof(ssm_drr_options); set by the _default() function */
+  uint32_t values;             /* SSM_VOLUME_ATTENUATION (default) or SSM_VOLUME_HOUNSFIELD */
+  double scale;                /* ATTENUATION: mu per unit of the values (default 1) */
+  double mu_water;             /* HOUNSFIELD: water's mu, 1 / mm (default 0.02, about 70 keV) */
+  double step;                 /* longest marching step; 0: half the finest spacing (default) */
+  double i0;                   /* > 0: the image is Beer-Lambert's i0 exp(-L); 0: the line
+                                  integrals L themselves (default 0) */
+} ssm_drr_options;
+
+/* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT. */
+SSM_API ssm_status ssm_drr_options_default(ssm_drr_options* options);
+
+typedef struct ssm_drr_report {
+  size_t struct_size;          /* set by the caller to sizeof(ssm_drr_report) */
+  size_t covered;              /* pixels with L > 0 */
+  double max_line_integral;    /* the largest L */
+} ssm_drr_report;
+
+/* The digitally reconstructed radiograph of a volume (thesis Sec. 7.4; docs/xray.md): per
+ * pixel the line integral L of the attenuation along the ray from the source to the pixel
+ * centre, by ray marching through the trilinear interpolant (each ray clipped to the grid's
+ * box, midpoint steps of at most options->step), written as L or as i0 exp(-L) into out_image
+ * (count >= width x height floats). options NULL = defaults; out_report may be NULL.
+ * volume->struct_size must be sizeof(ssm_volume) (VERSION_MISMATCH otherwise).
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, VERSION_MISMATCH, INVALID_ARGUMENT /
+ * NON_FINITE (named: camera, an empty volume, spacings, axes that do not span 3-D, the step,
+ * scale, mu_water, i0 or values out of range), BUFFER_TOO_SMALL (count). Runs on the calling
+ * thread. Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_volume_drr(const ssm_context* context, const ssm_volume* volume,
+                                  const ssm_camera* camera, const ssm_drr_options* options,
+                                  float* out_image, size_t count, ssm_drr_report* out_report);
+
+typedef struct ssm_canny_options {
+  size_t struct_size;          /* sizeof(ssm_canny_options); set by the _default() function */
+  double sigma;                /* Gaussian SD in pixels (default 1; 0: no smoothing; <= 10) */
+  double low;                  /* hysteresis thresholds on the gradient magnitude, 0 <= low <= */
+  double high;                 /* high; fractions of the largest gradient (default 0.1, 0.25) */
+  uint32_t relative;           /* 1: low and high are fractions (default); 0: absolute values */
+  uint32_t gap;                /* the enclosed region closes outline gaps up to 2 gap pixels
+                                  (default 0) */
+} ssm_canny_options;
+
+/* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT. */
+SSM_API ssm_status ssm_canny_options_default(ssm_canny_options* options);
+
+/* The scratch bytes ssm_canny_edges() needs for a width x height image (16 per pixel and
+ * alignment slack). Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_ARGUMENT (an empty image).
+ * Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_canny_workspace_bytes(uint32_t width, uint32_t height, size_t* out_bytes);
+
+/* Canny edges of an X-ray image (width x height finite floats, row major; docs/xray.md):
+ * Gaussian, Sobel gradient, non-maximum suppression on 4 directions, hysteresis. out_edges
+ * (edge_count >= width x height bytes) gets 1 on the edges, else 0; out_region (may be NULL,
+ * region_count >= width x height) the silhouette they enclose: the pixels not reached from
+ * the border through 4-connected non-edge pixels, without the outline, gaps up to 2 gap pixels
+ * closed (SSM_XRAY_EDGES of ssm_xray_fit takes the edge map and does the same). workspace:
+ * ssm_canny_workspace_bytes() bytes of the caller's. *out_edge_count, *out_region_count may be
+ * NULL. options NULL = defaults. Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE,
+ * VERSION_MISMATCH, INVALID_ARGUMENT (named: thresholds out of order, sigma, relative),
+ * NON_FINITE (a pixel), BUFFER_TOO_SMALL (workspace or outputs). Thread-safe (distinct
+ * workspaces). May allocate: no. */
+SSM_API ssm_status ssm_canny_edges(const ssm_context* context, const float* image, uint32_t width,
+                                   uint32_t height, const ssm_canny_options* options,
+                                   void* workspace, size_t workspace_bytes, uint8_t* out_edges,
+                                   size_t edge_count, uint8_t* out_region, size_t region_count,
+                                   size_t* out_edge_count, size_t* out_region_count);
+
 /* ---------------------------------------------------------------------------------------------
  * Statistical shape models: .ssm files (layout: docs/model-format.md), instances
  * S(b, T) = T(mean + P b) (thesis eq. 4.10) and projection of shapes onto the model (eq. 4.11).
@@ -1124,6 +1209,103 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* model, const float* target_positio
                                    const ssm_fit_options* options, float* out_weights,
                                    size_t weight_count, float* out_vertices,
                                    size_t vertex_float_count, ssm_fit_result* out_result);
+
+/* ---- Shape from X-ray projections (thesis Sec. 7.2, eq. 7.1; docs/xray.md) --------------- */
+
+/* ssm_xray_target.kind: what a target image holds (width x height of its camera). */
+#define SSM_XRAY_SILHOUETTE 0u /* uint8_t: nonzero = inside the silhouette */
+#define SSM_XRAY_THICKNESS 1u  /* float: a thickness image; > 0 = inside (NaN refused) */
+#define SSM_XRAY_EDGES 2u      /* uint8_t edge map (e.g. ssm_canny_edges): the silhouette is the
+                                  region its closed edges enclose, gaps up to 2 edge_gap closed */
+
+typedef struct ssm_xray_target {
+  const void* pixels;          /* the image, row major; the caller's, not copied */
+  size_t pixel_count;          /* >= width x height of the view's camera */
+  uint32_t kind;               /* SSM_XRAY_SILHOUETTE, _THICKNESS or _EDGES */
+  uint32_t edge_gap;           /* SSM_XRAY_EDGES only (else ignored) */
+} ssm_xray_target;
+
+/* The most views and pyramid levels of one fit. */
+#define SSM_XRAY_MAX_VIEWS 2u
+#define SSM_XRAY_MAX_LEVELS 8u
+
+typedef struct ssm_xray_fit_options {
+  size_t struct_size;          /* sizeof(ssm_xray_fit_options); set by the _default() function */
+  uint32_t modes;              /* leading modes fitted (default 8, at most d; 0 only with the
+                                  pose or the intrinsics fitted) */
+  uint32_t levels;             /* pyramid levels, 1 .. SSM_XRAY_MAX_LEVELS (default 3) */
+  uint32_t max_iterations_per_level; /* default 30 */
+  double start_interval;       /* the search interval's half-width h, SDs (default 1) */
+  double min_interval;         /* a level ends when h falls below this (default 0.05) */
+  double max_mahalanobis;      /* b is kept inside this Mahalanobis ball, SDs (default 3) */
+  uint32_t fit_pose;           /* 1: also a rigid correction of the given transform, about the
+                                  centroid of the transformed mean (default 0: T as given) */
+  double pose_translation_mm;  /* its step per unit of h: translation per axis (default 5) */
+  double pose_rotation_rad;    /* and rotation per axis (default 0.05) */
+  uint32_t fit_intrinsics;     /* 1: also the intrinsics K of every view (default 0): the
+                                  source-detector distance (the detector moves along its normal)
+                                  and the principal point (it slides in its plane); the source
+                                  and the detector's orientation stay */
+  double intrinsic_distance_mm;  /* distance step per unit of h (default 20) */
+  double intrinsic_principal_px; /* principal-point step per unit of h, pixels (default 4) */
+} ssm_xray_fit_options;
+
+/* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT. */
+SSM_API ssm_status ssm_xray_fit_options_default(ssm_xray_fit_options* options);
+
+typedef struct ssm_xray_fit_result {
+  size_t struct_size;          /* set by the caller to sizeof(ssm_xray_fit_result) */
+  ssm_similarity transform;    /* the fitted T (the given one without fit_pose) */
+  double pose[6];              /* its correction: translation (mm), rotation vector (rad) */
+  double intrinsics[SSM_XRAY_MAX_VIEWS][3]; /* per view: the source-detector distance's change
+                                  (mm) and the principal point's (u, v pixels); 0 unfitted */
+  ssm_camera cameras[SSM_XRAY_MAX_VIEWS];  /* per view the camera with the fitted K (the given
+                                  one without fit_intrinsics); struct_size sizeof(ssm_camera) */
+  double start_rms_px;         /* RMS contour distance at the start, full resolution, all views */
+  double end_rms_px;           /* fitted */
+  double contour_distance_px2; /* D of eq. 7.3 summed over the views, fitted (pixels^2) */
+  double mahalanobis;          /* of the fitted b, SDs */
+  uint32_t view_count;
+  uint32_t evaluations;        /* instances projected */
+  uint32_t iterations;         /* search iterations over all levels */
+  uint32_t converged;          /* 1: every level ended with h below min_interval; 0: some level
+                                  stopped at max_iterations_per_level (the fit is still returned) */
+} ssm_xray_fit_result;
+
+/* The workspace bytes ssm_xray_fit() needs for this model, these cameras (view_count of them,
+ * 1 .. SSM_XRAY_MAX_VIEWS) and options (NULL = defaults): the target pyramids, one rendered
+ * silhouette, the distance images and one instance. Errors: SSM_ERROR_NULL_ARGUMENT,
+ * INVALID_HANDLE, VERSION_MISMATCH, INVALID_ARGUMENT (as ssm_xray_fit), UNSUPPORTED (a model
+ * without triangles). Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_xray_fit_workspace_bytes(const ssm_model* model, const ssm_camera* cameras,
+                                                size_t view_count,
+                                                const ssm_xray_fit_options* options,
+                                                size_t* out_bytes);
+
+/* Fits the model to one or two calibrated projections (thesis eq. 7.1): the shape weights b of
+ * S(b, T), and with the options a rigid correction of T and the intrinsics K of each view,
+ * that minimise the contour distance D (eq. 7.3) between the instance's projected silhouettes
+ * (its triangles filled in each camera) and the targets', by the interval-based search of
+ * Sec. 7.2 on an image pyramid, coarse first. cameras / targets: view_count each (the target
+ * of view v has cameras[v].width x height pixels). transform: the model frame -> the scene
+ * (NULL = identity). start: start_count <= modes weights (the rest 0; NULL with 0: the mean).
+ * workspace: ssm_xray_fit_workspace_bytes() bytes of the caller's (any alignment; one fit at a
+ * time per workspace). out_weights: weight_count >= modes floats. out_vertices: 3m floats, the
+ * fitted instance in the scene, or NULL. out_result may be NULL.
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, VERSION_MISMATCH, INVALID_ARGUMENT (named:
+ * view_count, a camera, an empty target silhouette, a target kind, an option out of range,
+ * too many start weights, a bad transform), NON_FINITE (a thickness pixel, a start weight),
+ * BUFFER_TOO_SMALL (workspace, a target's pixel_count, outputs), UNSUPPORTED (no triangles).
+ * On an error no output is written (but out_weights when the fitted instance itself is
+ * outside the float range). Thread-safe (distinct workspaces and outputs).
+ * May allocate: no. */
+SSM_API ssm_status ssm_xray_fit(const ssm_model* model, const ssm_camera* cameras,
+                                const ssm_xray_target* targets, size_t view_count,
+                                const ssm_similarity* transform, const float* start,
+                                size_t start_count, const ssm_xray_fit_options* options,
+                                void* workspace, size_t workspace_bytes, float* out_weights,
+                                size_t weight_count, float* out_vertices,
+                                size_t vertex_float_count, ssm_xray_fit_result* out_result);
 
 #ifdef __cplusplus
 } /* extern "C" */

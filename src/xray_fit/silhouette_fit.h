@@ -12,7 +12,8 @@
 // silhouette as one first-hit ray per pixel), so open surfaces (a skull cap) work as well as
 // closed ones.
 //
-// Modelling code: uses the heap.
+// Modelling code: uses the heap (the search itself is the fixed-memory ProjectionFitter of
+// projection_fit.h on a heap workspace).
 #pragma once
 
 #include <cstdint>

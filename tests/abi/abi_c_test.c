@@ -32,6 +32,17 @@ int main(void) {
   uint32_t crc = 0;
   int status;
   ssm_camera camera;
+  ssm_volume volume;
+  ssm_drr_options drr_options;
+  ssm_drr_report drr_report;
+  ssm_xray_fit_options fit_options;
+  float voxels[27];
+  float drr[121];
+  uint8_t edges[121];
+  double canny_workspace[600];
+  size_t canny_bytes = 0;
+  size_t edge_count = 0;
+  int i;
   double point[3];
   double pixel[2];
   size_t behind = 1;
@@ -86,6 +97,38 @@ int main(void) {
   CHECK(ssm_camera_project(context, &camera, point, 1, pixel, &behind) ==
         SSM_ERROR_INVALID_ARGUMENT);
   CHECK(strstr(ssm_last_error(context), "ssm_camera_project") != NULL);
+
+  /* A DRR from C: a 3 x 3 x 3 volume of mu 0.1, the ray along z through its centre line. */
+  for (i = 0; i < 27; ++i) voxels[i] = 0.1f;
+  volume.struct_size = sizeof volume;
+  volume.values = voxels;
+  for (i = 0; i < 3; ++i) {
+    volume.size[i] = 3;
+    volume.spacing[i] = 1;
+    volume.origin[i] = 0;
+  }
+  for (i = 0; i < 9; ++i) volume.axes[i] = (i % 4 == 0) ? 1 : 0;
+  CHECK(ssm_camera_default(&camera) == SSM_OK);
+  camera.source[0] = camera.source[1] = 1;
+  camera.source[2] = -10;
+  camera.detector_origin[0] = camera.detector_origin[1] = 0.5;
+  camera.detector_origin[2] = 10;
+  camera.pixel_size[0] = camera.pixel_size[1] = 0.1;
+  camera.width = camera.height = 11;
+  CHECK(ssm_drr_options_default(&drr_options) == SSM_OK);
+  drr_report.struct_size = sizeof drr_report;
+  CHECK(ssm_volume_drr(context, &volume, &camera, &drr_options, drr, 121, &drr_report) == SSM_OK);
+  CHECK(drr[5 * 11 + 5] > 0.1999f && drr[5 * 11 + 5] < 0.2001f);
+  CHECK(drr_report.covered > 0);
+  /* Its Canny edges, and the fit options (a fit needs a model: abi_xray_fit_test.cpp). */
+  CHECK(ssm_canny_workspace_bytes(11, 11, &canny_bytes) == SSM_OK);
+  CHECK(canny_bytes <= sizeof canny_workspace);
+  CHECK(ssm_canny_edges(context, drr, 11, 11, NULL, canny_workspace, sizeof canny_workspace, edges,
+                        121, NULL, 0, &edge_count, NULL) == SSM_OK);
+  CHECK(ssm_xray_fit_options_default(&fit_options) == SSM_OK);
+  CHECK(fit_options.modes == 8 && fit_options.fit_intrinsics == 0);
+  CHECK(ssm_xray_fit_workspace_bytes(NULL, &camera, 1, &fit_options, &canny_bytes) ==
+        SSM_ERROR_NULL_ARGUMENT);
 
   CHECK(ssm_context_destroy(context) == SSM_OK);
   CHECK(ssm_context_destroy(context) == SSM_ERROR_INVALID_HANDLE);
