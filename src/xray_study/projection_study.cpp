@@ -61,7 +61,7 @@ Status build_view(const std::vector<Eigen::Matrix3Xd>& shapes, size_t skip,
 }
 
 // Per vertex one third of the area of its triangles: the surface distance's sample weights.
-std::vector<double> vertex_areas(const std::vector<float>& p, std::span<const uint32_t> triangles) {
+std::vector<double> vertex_areas(std::span<const float> p, std::span<const uint32_t> triangles) {
   std::vector<double> area(p.size() / 3, 0.0);
   for (size_t t = 0; t + 2 < triangles.size(); t += 3) {
     const float* a = &p[3 * size_t{triangles[t]}];
@@ -75,30 +75,35 @@ std::vector<double> vertex_areas(const std::vector<float>& p, std::span<const ui
   return area;
 }
 
-// The symmetric surface distance between a reconstruction and its truth (same connectivity).
-Status surface_error(query::QueryDevice& device, const std::vector<float>& fitted,
-                     const std::vector<float>& truth, std::span<const uint32_t> triangles,
-                     SurfaceError* out, Diagnostics& diag) {
-  const auto m = static_cast<uint32_t>(fitted.size() / 3);
+}  // namespace
+
+Status surface_error(query::QueryDevice& device, std::span<const float> fitted,
+                     std::span<const uint32_t> fitted_triangles, std::span<const float> truth,
+                     std::span<const uint32_t> truth_triangles, SurfaceError* out,
+                     Diagnostics& diag) {
+  const auto ma = static_cast<uint32_t>(fitted.size() / 3);
+  const auto mb = static_cast<uint32_t>(truth.size() / 3);
   query::HeapScene a, b;
-  SSM_TRY(a.build(device, fitted.data(), m, triangles, diag));
-  SSM_TRY(b.build(device, truth.data(), m, triangles, diag));
-  std::vector<std::byte> scratch(query::surface_distance_scratch_bytes(m, m));
+  SSM_TRY(a.build(device, fitted.data(), ma, fitted_triangles, diag));
+  SSM_TRY(b.build(device, truth.data(), mb, truth_triangles, diag));
+  std::vector<std::byte> scratch(query::surface_distance_scratch_bytes(ma, mb));
   Arena arena(scratch.data(), scratch.size());
-  std::vector<float> to_truth(m), to_fitted(m);
+  std::vector<float> to_truth(ma), to_fitted(mb);
   query::SurfaceDistanceOptions options;
   options.per_vertex_a = to_truth.data();
   options.per_vertex_b = to_fitted.data();
   query::SurfaceDistanceReport report;
   SSM_TRY(query::surface_distance(a.scene(), b.scene(), options, arena, &report, diag));
   // The median over both sides' samples, weighted as the mean is.
-  const std::vector<double> wa = vertex_areas(fitted, triangles),
-                            wb = vertex_areas(truth, triangles);
+  const std::vector<double> wa = vertex_areas(fitted, fitted_triangles),
+                            wb = vertex_areas(truth, truth_triangles);
   std::vector<std::pair<double, double>> samples;
-  samples.reserve(2 * size_t{m});
+  samples.reserve(size_t{ma} + mb);
   double total = 0;
-  for (uint32_t v = 0; v < m; ++v) {
+  for (uint32_t v = 0; v < ma; ++v) {
     if (wa[v] > 0 && std::isfinite(to_truth[v])) samples.emplace_back(to_truth[v], wa[v]);
+  }
+  for (uint32_t v = 0; v < mb; ++v) {
     if (wb[v] > 0 && std::isfinite(to_fitted[v])) samples.emplace_back(to_fitted[v], wb[v]);
   }
   std::sort(samples.begin(), samples.end());
@@ -116,6 +121,8 @@ Status surface_error(query::QueryDevice& device, const std::vector<float>& fitte
   out->max = report.max_symmetric;
   return Status::kOk;
 }
+
+namespace {
 
 // A view along principal axis `axis` of the frame, through the mean's bounding-box centre.
 Status view_along(const Eigen::Matrix3Xd& mean, int axis, uint32_t pixels, Camera* camera,
@@ -272,7 +279,7 @@ Status run_projection_study(std::span<const Eigen::Matrix3Xd> shapes,
                                 projection_experiment_name(static_cast<ProjectionExperiment>(e)));
       }
       SSM_TRY(model::model_instance(view, report.weights, {}, points, diag));
-      SSM_TRY(surface_error(device, points, truth, triangles, &c.error[e], diag));
+      SSM_TRY(surface_error(device, points, triangles, truth, triangles, &c.error[e], diag));
       c.contour_rms[e] = report.end_rms;
       c.evaluations += report.evaluations;
     }
@@ -288,7 +295,7 @@ Status run_projection_study(std::span<const Eigen::Matrix3Xd> shapes,
     if (so != Status::kOk && so != Status::kNotConverged) {
       return diag.add_context("projection study: shape %u, SO: ", s);
     }
-    SSM_TRY(surface_error(device, fitted, truth, triangles,
+    SSM_TRY(surface_error(device, fitted, triangles, truth, triangles,
                           &c.error[static_cast<int>(ProjectionExperiment::kSurfaceOptimisation)],
                           diag));
     out.cases.push_back(c);

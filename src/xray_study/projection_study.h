@@ -26,6 +26,7 @@
 
 #include "core/diagnostics.h"
 #include "core/status.h"
+#include "query/query_device.h"
 #include "xray/camera.h"
 #include "xray_fit/silhouette_fit.h"
 
@@ -48,6 +49,15 @@ struct SurfaceError {
   double median = 0;  // the distance below which half of that weight lies
   double max = 0;     // the larger directed maximum (Hausdorff distance of the samples)
 };
+
+// The symmetric surface distance between a reconstruction and its truth, each a triangle mesh
+// (any connectivity): the query engine's exact closest points from the vertex samples of both
+// surfaces, weighted by one third of their triangles' area.
+[[nodiscard]] Status surface_error(query::QueryDevice& device, std::span<const float> fitted,
+                                   std::span<const uint32_t> fitted_triangles,
+                                   std::span<const float> truth,
+                                   std::span<const uint32_t> truth_triangles, SurfaceError* out,
+                                   Diagnostics& diag);
 
 struct ProjectionStudyOptions {
   int coronal_axis = 2;   // principal axis of the aligned mean the coronal view looks along

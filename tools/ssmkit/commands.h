@@ -13,6 +13,7 @@ int info_command(int argc, char** argv);
 int xray_command(int argc, char** argv);
 int xray_fit_command(int argc, char** argv);
 int xray_study_command(int argc, char** argv);
+int xray_pathology_study_command(int argc, char** argv);
 int xray_drr_command(int argc, char** argv);
 int xray_skull_volume_command(int argc, char** argv);
 int distance_command(int argc, char** argv);

@@ -34,6 +34,8 @@ void usage(FILE* out) {
       "                   [--detector-distance MM] [--camera-out C.json] [--threads N]\n"
       "       ssmkit xray fit ... (shape from silhouettes: ssmkit xray fit --help)\n"
       "       ssmkit xray study ... (the Table 7.1 protocol: ssmkit xray study --help)\n"
+      "       ssmkit xray pathology-study ... (the cranial case on generated pathological\n"
+      "         skulls: ssmkit xray pathology-study --help)\n"
       "       ssmkit xray drr ... (radiographs of CT volumes: ssmkit xray drr --help)\n"
       "       ssmkit xray skull-volume ... (a skull surface as CT: ... --help)\n"
       "\n"
@@ -62,6 +64,9 @@ int xray_command(int argc, char** argv) {
   }
   if (argc > 0 && std::strcmp(argv[0], "study") == 0) {
     return xray_study_command(argc - 1, argv + 1);
+  }
+  if (argc > 0 && std::strcmp(argv[0], "pathology-study") == 0) {
+    return xray_pathology_study_command(argc - 1, argv + 1);
   }
   const char* mesh_path = nullptr;
   const char* camera_out = nullptr;
