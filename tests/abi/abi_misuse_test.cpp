@@ -1369,6 +1369,137 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    },
                    SSM_ERROR_INVALID_ARGUMENT, "axis"});
 
+  // ---- the DRR of a volume, Canny edges, the X-ray fit ----
+  cases.push_back({"ssm_drr_options_default", "options NULL",
+                   [] { return ssm_drr_options_default(nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   "options is NULL"});
+  cases.push_back({"ssm_canny_options_default", "options NULL",
+                   [] { return ssm_canny_options_default(nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   "options is NULL"});
+  cases.push_back({"ssm_xray_fit_options_default", "options NULL",
+                   [] { return ssm_xray_fit_options_default(nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   "options is NULL"});
+  float voxels[8] = {1, 1, 1, 1, 1, 1, 1, 1};
+  ssm_volume volume;
+  volume.struct_size = sizeof volume;
+  volume.values = voxels;
+  for (int a = 0; a < 3; ++a) {
+    volume.size[a] = 2;
+    volume.spacing[a] = 1;
+    volume.origin[a] = 0;
+  }
+  for (int k = 0; k < 9; ++k) volume.axes[k] = (k % 4 == 0) ? 1 : 0;
+  std::vector<float> drr(size_t{camera.width} * camera.height);
+  add_handle_cases<ssm_context>(
+      cases, "ssm_volume_drr", "context", bad_contexts, [&](ssm_context* h) {
+        return ssm_volume_drr(h, &volume, &camera, nullptr, drr.data(), drr.size(), nullptr);
+      });
+  cases.push_back({"ssm_volume_drr", "volume NULL",
+                   [&] {
+                     return ssm_volume_drr(c, nullptr, &camera, nullptr, drr.data(), drr.size(),
+                                           nullptr);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "volume is NULL"});
+  cases.push_back(
+      {"ssm_volume_drr", "image too small",
+       [&] { return ssm_volume_drr(c, &volume, &camera, nullptr, drr.data(), 10, nullptr); },
+       SSM_ERROR_BUFFER_TOO_SMALL, "output holds 10"});
+  cases.push_back({"ssm_volume_drr", "negative i0",
+                   [&] {
+                     ssm_drr_options o;
+                     ssm_drr_options_default(&o);
+                     o.i0 = -1;
+                     return ssm_volume_drr(c, &volume, &camera, &o, drr.data(), drr.size(),
+                                           nullptr);
+                   },
+                   SSM_ERROR_INVALID_ARGUMENT, "i0"});
+  size_t canny_bytes = 0;
+  cases.push_back({"ssm_canny_workspace_bytes", "out_bytes NULL",
+                   [] { return ssm_canny_workspace_bytes(4, 4, nullptr); }, SSM_ERROR_NULL_ARGUMENT,
+                   "out_bytes is NULL"});
+  cases.push_back({"ssm_canny_workspace_bytes", "empty image",
+                   [&] { return ssm_canny_workspace_bytes(0, 4, &canny_bytes); },
+                   SSM_ERROR_INVALID_ARGUMENT, "0 x 4"});
+  std::vector<std::byte> canny_workspace(8192);
+  std::vector<uint8_t> edges(drr.size());
+  add_handle_cases<ssm_context>(
+      cases, "ssm_canny_edges", "context", bad_contexts, [&](ssm_context* h) {
+        return ssm_canny_edges(h, drr.data(), 16, 16, nullptr, canny_workspace.data(),
+                               canny_workspace.size(), edges.data(), edges.size(), nullptr, 0,
+                               nullptr, nullptr);
+      });
+  cases.push_back({"ssm_canny_edges", "image NULL",
+                   [&] {
+                     return ssm_canny_edges(c, nullptr, 16, 16, nullptr, canny_workspace.data(),
+                                            canny_workspace.size(), edges.data(), edges.size(),
+                                            nullptr, 0, nullptr, nullptr);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "image is NULL"});
+  cases.push_back({"ssm_canny_edges", "workspace too small",
+                   [&] {
+                     return ssm_canny_edges(c, drr.data(), 16, 16, nullptr, canny_workspace.data(),
+                                            100, edges.data(), edges.size(), nullptr, 0, nullptr,
+                                            nullptr);
+                   },
+                   SSM_ERROR_BUFFER_TOO_SMALL, "workspace holds 100"});
+  cases.push_back({"ssm_canny_edges", "edges too small",
+                   [&] {
+                     return ssm_canny_edges(c, drr.data(), 16, 16, nullptr, canny_workspace.data(),
+                                            canny_workspace.size(), edges.data(), 10, nullptr, 0,
+                                            nullptr, nullptr);
+                   },
+                   SSM_ERROR_BUFFER_TOO_SMALL, "out_edges holds 10"});
+  size_t fit_bytes = 0;
+  add_handle_cases<ssm_model>(
+      cases, "ssm_xray_fit_workspace_bytes", "model", bad_models, [&](ssm_model* h) {
+        return ssm_xray_fit_workspace_bytes(h, &camera, 1, nullptr, &fit_bytes);
+      });
+  cases.push_back(
+      {"ssm_xray_fit_workspace_bytes", "cameras NULL",
+       [&] { return ssm_xray_fit_workspace_bytes(model, nullptr, 1, nullptr, &fit_bytes); },
+       SSM_ERROR_NULL_ARGUMENT, "cameras is NULL"});
+  cases.push_back(
+      {"ssm_xray_fit_workspace_bytes", "three views",
+       [&] { return ssm_xray_fit_workspace_bytes(model, &camera, 3, nullptr, &fit_bytes); },
+       SSM_ERROR_INVALID_ARGUMENT, "view_count 3"});
+  cases.push_back({"ssm_xray_fit_workspace_bytes", "bad camera",
+                   [&] {
+                     const ssm_camera bad = with_camera([](ssm_camera* k) { k->width = 0; });
+                     return ssm_xray_fit_workspace_bytes(model, &bad, 1, nullptr, &fit_bytes);
+                   },
+                   SSM_ERROR_INVALID_ARGUMENT, "cameras[0]"});
+  cases.push_back({"ssm_xray_fit_workspace_bytes", "options struct_size too large",
+                   [&] {
+                     ssm_xray_fit_options o;
+                     ssm_xray_fit_options_default(&o);
+                     o.struct_size = sizeof o + 8;
+                     return ssm_xray_fit_workspace_bytes(model, &camera, 1, &o, &fit_bytes);
+                   },
+                   SSM_ERROR_VERSION_MISMATCH, "struct_size"});
+  std::vector<uint8_t> target_mask(drr.size(), 1);
+  const ssm_xray_target target = {target_mask.data(), target_mask.size(), SSM_XRAY_SILHOUETTE, 0};
+  std::vector<std::byte> fit_workspace(1024);
+  std::vector<float> fit_weights(64);
+  ssm_xray_fit_options xray_options;
+  ssm_xray_fit_options_default(&xray_options);
+  xray_options.modes = 2;
+  const auto xray_fit = [&](ssm_model* h, const ssm_xray_target* t, void* workspace,
+                            size_t workspace_size) {
+    return ssm_xray_fit(h, &camera, t, 1, nullptr, nullptr, 0, &xray_options, workspace,
+                        workspace_size, fit_weights.data(), fit_weights.size(), nullptr, 0,
+                        nullptr);
+  };
+  add_handle_cases<ssm_model>(cases, "ssm_xray_fit", "model", bad_models, [&](ssm_model* h) {
+    return xray_fit(h, &target, fit_workspace.data(), fit_workspace.size());
+  });
+  cases.push_back(
+      {"ssm_xray_fit", "targets NULL",
+       [&] { return xray_fit(model, nullptr, fit_workspace.data(), fit_workspace.size()); },
+       SSM_ERROR_NULL_ARGUMENT, "targets is NULL"});
+  cases.push_back({"ssm_xray_fit", "workspace NULL",
+                   [&] { return xray_fit(model, &target, nullptr, 0); }, SSM_ERROR_NULL_ARGUMENT,
+                   "workspace is NULL"});
+
   // ---- run every case ----
   std::map<std::string, int> per_function;
   int failures = 0;
