@@ -182,6 +182,44 @@ TEST(AbiStructSize, EveryOutputStructTakesANewerCallersSizeAndRefusesACutOne) {
                                     out);
       },
       context);
+  // The DRR of a 2 x 2 x 2 volume and an X-ray fit of the model to a silhouette.
+  const float voxels[8] = {1, 1, 1, 1, 1, 1, 1, 1};
+  ssm_volume volume;
+  volume.struct_size = sizeof volume;
+  volume.values = voxels;
+  for (int a = 0; a < 3; ++a) {
+    volume.size[a] = 2;
+    volume.spacing[a] = 1;
+    volume.origin[a] = 0;
+  }
+  for (int k = 0; k < 9; ++k) volume.axes[k] = (k % 4 == 0) ? 1 : 0;
+  expect_output_struct_grows<ssm_drr_report>(
+      "ssm_volume_drr",
+      [&](ssm_drr_report* out) {
+        return ssm_volume_drr(context, &volume, &camera, nullptr, image.data(), image.size(), out);
+      },
+      context);
+  std::vector<uint8_t> target_mask(32 * 32, 0);
+  for (size_t i = 0; i < target_mask.size(); ++i) target_mask[i] = (i / 32 > 8 && i / 32 < 24);
+  const ssm_xray_target target = {target_mask.data(), target_mask.size(), SSM_XRAY_SILHOUETTE, 0};
+  ssm_xray_fit_options xray_options;
+  ASSERT_EQ(ssm_xray_fit_options_default(&xray_options), SSM_OK);
+  xray_options.modes = 1;
+  xray_options.levels = 1;
+  xray_options.max_iterations_per_level = 1;
+  size_t xray_bytes = 0;
+  ASSERT_EQ(ssm_xray_fit_workspace_bytes(model, &camera, 1, &xray_options, &xray_bytes), SSM_OK)
+      << ssm_last_error(context);
+  std::vector<std::byte> xray_workspace(xray_bytes);
+  float xray_weight = 0;
+  expect_output_struct_grows<ssm_xray_fit_result>(
+      "ssm_xray_fit",
+      [&](ssm_xray_fit_result* out) {
+        return ssm_xray_fit(model, &camera, &target, 1, nullptr, nullptr, 0, &xray_options,
+                            xray_workspace.data(), xray_workspace.size(), &xray_weight, 1, nullptr,
+                            0, out);
+      },
+      context);
   expect_output_struct_grows<ssm_model_properties>(
       "ssm_model_info", [&](ssm_model_properties* out) { return ssm_model_info(model, out); },
       context);
