@@ -392,9 +392,10 @@ SSM_API ssm_status ssm_surface_distance(const ssm_scene* a, const ssm_scene* b,
 
 /* ---------------------------------------------------------------------------------------------
  * X-ray projections (Lamecker 2008, Ch. 7; docs/xray.md): a cone-beam camera (point source,
- * flat detector), its calibration from 3-D markers and their images, and thickness and
+ * flat detector), its calibration from 3-D markers and their images, thickness and
  * silhouette images of a scene (over any mesh, e.g. a model instance from
- * ssm_model_instance()). Pixel (i, j) - column i, row j - has its centre at pixel coordinates
+ * ssm_model_instance()), DRRs of CT volumes and Canny edges; the fit of a model to
+ * projections (ssm_xray_fit) follows the model section. Pixel (i, j) - column i, row j - has its centre at pixel coordinates
  * (i, j); its detector point is detector_origin + i * pixel_size[0] * axis_u
  * + j * pixel_size[1] * axis_v. Images are row major: pixel (i, j) at [j * width + i].
  * ------------------------------------------------------------------------------------------- */
