@@ -25,7 +25,6 @@ void usage(FILE* out) {
   std::fprintf(
       out,
       "usage: ssmkit xray pathology-study [--model FILE] [--per-pathology N] [--pixels N]\n"
-      "  (--model default: %s)\n"
       "                                   [--levels N] [--modes N] [--spacing MM]\n"
       "                                   [--min-thickness MM] [--threads N]\n"
       "                                   [--report R.json] [--table T.md]\n"
@@ -43,6 +42,7 @@ void usage(FILE* out) {
       "over the cases, mm), and the healthy template from the estimate's three bone\n"
       "measurements (porion width, nasion-occiput, vertex height) against the healthy\n"
       "counterpart, next to the template from the true skull's measurements.\n"
+      "  --model F   the model (default %s)\n"
       "  --report F  JSON: every case\n"
       "  --table F   Markdown: the table\n",
       default_model_for_help().c_str());
