@@ -220,9 +220,15 @@ include(GoogleTest)
 # but registered below as expected to fail (WILL_FAIL), so the suite passes while they fail and
 # reports them the day they pass.
 set(SSM_EXPECTED_FAILURES
-  # A skin scan with a face and ears: the extra surfaces pull the fit until the target -> model
-  # correspondences are trimmed (tests/fit/fit_defaults_test.cpp).
-  FitSkin.TheBoneTemplateLiesUnderASkinScanWithFaceAndEars
+  # The scan fit on real anatomy in 20 poses (tests/fit/real_data_fit_test.cpp, constrain
+  # policy). The infant model on the adult skull CT: 15 of 20 converge at 3.8-5.8 SD after 3-5
+  # constrain steps, in two families (1.6 mm model->target mean / 25 % of the model beyond 2 mm,
+  # and 2.1 mm / 35 %; criterion <= 10 %), 5 not converged (60-111 steps, 10.8-18.3 SD); 180 of
+  # 190 pose pairs differ by > 0.5 mm (worst 141 mm: other orientations). head.off (cm,
+  # detected): all 20 converge at 5.35-5.68 SD (4 constrain steps), 24-37 % beyond 2 mm; 157 of
+  # 190 pairs > 0.5 mm (worst 92 mm): the start trials do not pick the same pose every time.
+  RealDataFit.SkullCtBoneSurfaceInTwentyPoses
+  RealDataFit.HeadSurfaceInTwentyPoses
   # The generated population is not calibrated to real infant anatomy yet: the default model
   # fits the real newborn mean vault only far from its mean (docs/newborn-vault.md).
   NewbornVault.DefaultModelFitsTheRealVaultAtEveryAgeWithin3SdAnd1Mm

@@ -1173,6 +1173,12 @@ SSM_API ssm_status ssm_fit_options_default(ssm_fit_options* options) {
   options->skin = defaults.skin ? 1u : 0u;
   options->soft_tissue_mm = nullptr;
   options->soft_tissue_count = 0;
+  options->align = defaults.align ? 1u : 0u;
+  options->target_units_mm = defaults.target_units_mm;
+  options->robust = defaults.robust ? 1u : 0u;
+  options->landmark_count = 0;
+  for (double& c : options->landmarks) c = 0;
+  options->landmark_weight = defaults.landmark_weight;
   return SSM_OK;
 }
 
@@ -1290,6 +1296,25 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
   fit_options.skin = resolved.skin != 0;
   fit_options.soft_tissue_mm =
       std::span<const float>(resolved.soft_tissue_mm, resolved.soft_tissue_count);
+  for (const auto& [name, value] : {std::pair{"ssm_fit_options.align", resolved.align},
+                                    std::pair{"ssm_fit_options.robust", resolved.robust}}) {
+    const ssm_status checked = check_flag_option(context, kFunction, name, value);
+    if (checked != SSM_OK) {
+      return checked;
+    }
+  }
+  if (resolved.landmark_count != 0 && resolved.landmark_count != 3) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: ssm_fit_options.landmark_count is %u (must be 0 or 3: porion left, porion "
+                "right, nasion)",
+                kFunction, resolved.landmark_count);
+  }
+  fit_options.align = resolved.align != 0;
+  fit_options.robust = resolved.robust != 0;
+  fit_options.target_units_mm = resolved.target_units_mm;
+  fit_options.landmark_weight = resolved.landmark_weight;
+  fit_options.landmarks =
+      std::span<const double>(resolved.landmarks, resolved.landmark_count == 3 ? 9 : 0);
 
   ssm::Diagnostics diag;
   ssm::fit::SurfaceFitResult result;
@@ -1321,6 +1346,19 @@ SSM_API ssm_status ssm_fit_surface(ssm_model* handle, const float* target_positi
     filled.max_mahalanobis = result.max_mahalanobis;
     filled.verdict = static_cast<uint32_t>(result.verdict);
     filled.constrain_steps = result.constrain_steps;
+    filled.target_units_mm = result.target_units_mm;
+    filled.units_detected = result.units_detected ? 1u : 0u;
+    filled.alignment_hypotheses = result.alignment_hypotheses;
+    filled.alignment_chosen = result.alignment_chosen;
+    filled.target_used = result.target_used;
+    filled.target_outside_roi = result.target_outside_roi;
+    filled.target_on_model_boundary = result.target_on_model_boundary;
+    filled.target_beyond_bound = result.target_beyond_bound;
+    filled.target_normal_mismatch = result.target_normal_mismatch;
+    filled.target_used_fraction = result.target_used_fraction;
+    filled.model_used_fraction = result.model_used_fraction;
+    filled.robust_bound_mm = result.robust_bound_mm;
+    filled.landmark_rms_mm = result.landmark_rms_mm;
     ssm::abi::write_output(out_result, filled);
   }
   if (fitted != Status::kOk) {

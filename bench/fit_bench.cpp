@@ -13,7 +13,10 @@
 // 8,208 vertices, 15 modes) fitted to 50,000 points sampled area-uniformly (seed 7) on a
 // held-out generated skull (the model's population seed, the first index after the skulls it
 // was built from), moved by a small pose offset (4 degrees, 3 mm). The target is < 0.5 s.
-//   ssm        the kernel with its default options;
+//   ssm        the kernel with its default options (the automatic start included);
+//   no_align   the same with options.align off (the plain start): the difference to ssm is the
+//              automatic start's share (principal-axis hypotheses and the start trials);
+//   upside_down  the default options on the cloud turned 180 degrees and moved 100 mm;
 //   ssm_2threads  the same with a second thread for the closest-point queries (wall time: the
 //              CPU column counts the main thread only);
 //   baseline   the kernel with the schedule it had before (SurfaceFitterOptions::baseline():
@@ -228,13 +231,21 @@ const DefaultModelCase& default_case() {
 }
 
 void cloud50k_fit(benchmark::State& state, const fit::SurfaceFitterOptions& options,
-                  unsigned threads) {
+                  unsigned threads, bool upside_down = false) {
   const DefaultModelCase& c = default_case();
   if (!c.ok) {
     state.SkipWithError("the default model or the held-out skull is unavailable");
     return;
   }
   const auto n = static_cast<uint32_t>(c.cloud.size() / 3);
+  std::vector<float> cloud = c.cloud;
+  if (upside_down) {  // turned 180 degrees about the lateral axis and moved 100 mm
+    for (size_t i = 0; i < cloud.size(); i += 3) {
+      cloud[i] += 100;
+      cloud[i + 1] = -cloud[i + 1];
+      cloud[i + 2] = -cloud[i + 2] - 50;
+    }
+  }
   std::vector<std::byte> memory(fit::SurfaceFitter::workspace_bytes(c.view, n, 0));
   Arena arena(memory.data(), memory.size());
   fit::SurfaceFitter fitter;
@@ -246,7 +257,7 @@ void cloud50k_fit(benchmark::State& state, const fit::SurfaceFitterOptions& opti
   std::vector<float> weights(c.view.mode_count), fitted(3 * size_t{c.view.point_count});
   fit::SurfaceFitResult result;
   for (auto _ : state) {
-    const Status status = fitter.fit(c.cloud, {}, {}, options, weights, fitted, &result, diag);
+    const Status status = fitter.fit(cloud, {}, {}, options, weights, fitted, &result, diag);
     if (status != Status::kOk) {
       state.SkipWithError(diag.message());
       break;
@@ -265,6 +276,14 @@ void cloud50k_fit(benchmark::State& state, const fit::SurfaceFitterOptions& opti
 void cloud50k_ssm(benchmark::State& state) { cloud50k_fit(state, fit::SurfaceFitterOptions{}, 1); }
 void cloud50k_ssm_2threads(benchmark::State& state) {
   cloud50k_fit(state, fit::SurfaceFitterOptions{}, 2);
+}
+void cloud50k_no_align(benchmark::State& state) {
+  fit::SurfaceFitterOptions options;
+  options.align = false;
+  cloud50k_fit(state, options, 1);
+}
+void cloud50k_upside_down(benchmark::State& state) {
+  cloud50k_fit(state, fit::SurfaceFitterOptions{}, 1, true);
 }
 void cloud50k_baseline(benchmark::State& state) {
   cloud50k_fit(state, fit::SurfaceFitterOptions::baseline(), 1);
@@ -324,6 +343,10 @@ void cloud50k_abi_1thread(benchmark::State& state) { cloud50k_abi(state, 1); }
 void cloud50k_abi_2threads(benchmark::State& state) { cloud50k_abi(state, 2); }
 
 BENCHMARK(cloud50k_ssm)->Name("fit/surface_cloud50k/ssm")->Unit(benchmark::kMillisecond);
+BENCHMARK(cloud50k_no_align)->Name("fit/surface_cloud50k/no_align")->Unit(benchmark::kMillisecond);
+BENCHMARK(cloud50k_upside_down)
+    ->Name("fit/surface_cloud50k/upside_down")
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(cloud50k_abi_1thread)
     ->Name("fit/surface_cloud50k/abi_1thread")
     ->Unit(benchmark::kMillisecond)

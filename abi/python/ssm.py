@@ -1093,7 +1093,23 @@ class FitOptions(ctypes.Structure):
         ("skin", ctypes.c_uint32),
         ("soft_tissue_mm", ctypes.POINTER(ctypes.c_float)),
         ("soft_tissue_count", ctypes.c_size_t),
+        ("align", ctypes.c_uint32),
+        ("target_units_mm", ctypes.c_double),
+        ("robust", ctypes.c_uint32),
+        ("landmark_count", ctypes.c_uint32),
+        ("landmarks", ctypes.c_double * 9),
+        ("landmark_weight", ctypes.c_double),
     ]
+
+    def set_landmarks(self, porion_left, porion_right, nasion):
+        """Landmarks picked on the target (target units): the start of the fit and soft
+        constraints (ssm.h, ssm_fit_options.landmarks)."""
+        values = [float(c) for point in (porion_left, porion_right, nasion) for c in point]
+        if len(values) != 9:
+            raise ValueError("set_landmarks: each landmark needs 3 coordinates")
+        for i, value in enumerate(values):
+            self.landmarks[i] = value
+        self.landmark_count = 3
 
 
 class FitDistances(ctypes.Structure):
@@ -1125,6 +1141,19 @@ class FitResult(ctypes.Structure):
         ("max_mahalanobis", ctypes.c_double),
         ("verdict", ctypes.c_uint32),
         ("constrain_steps", ctypes.c_uint32),
+        ("target_units_mm", ctypes.c_double),
+        ("units_detected", ctypes.c_uint32),
+        ("alignment_hypotheses", ctypes.c_uint32),
+        ("alignment_chosen", ctypes.c_uint32),
+        ("target_used", ctypes.c_uint32),
+        ("target_outside_roi", ctypes.c_uint32),
+        ("target_on_model_boundary", ctypes.c_uint32),
+        ("target_beyond_bound", ctypes.c_uint32),
+        ("target_normal_mismatch", ctypes.c_uint32),
+        ("target_used_fraction", ctypes.c_double),
+        ("model_used_fraction", ctypes.c_double),
+        ("robust_bound_mm", ctypes.c_double),
+        ("landmark_rms_mm", ctypes.c_double),
     ]
 
 
@@ -1410,7 +1439,8 @@ class Model:
 
     def fit_surface(self, points, triangles=None, roi=None, options=None):
         """Fits the model to a scan -> SurfaceFit(weights, vertices, result): vertices the
-        fitted instance in the target's frame, (m, 3). points: (N, 3) mm; triangles: (T, 3)
+        fitted instance in the target's frame, (m, 3). points: (N, 3) in mm, cm or m (detected,
+        or FitOptions.target_units_mm), in any pose; triangles: (T, 3)
         vertex ids, or None for a point cloud; roi: one flag per model vertex (nonzero = in the
         region of interest), or None for all. options: a FitOptions (fit_options_default())
         or None."""

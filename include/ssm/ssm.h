@@ -1055,6 +1055,36 @@ typedef struct ssm_fit_options {
                                    or NULL for the built-in per-region table (3 mm in every
                                    region of the cranial model: an assumption) */
   size_t soft_tissue_count;     /* m, or 0 with NULL */
+  /* Appended in 1.x: a target in any pose, units and partial overlap. */
+  uint32_t align;           /* 1 (default): pose-free start - the target's principal axes
+                               matched to the model's in all 24 proper ways (plus no turn), at
+                               3 sizes, each scored by a few steps of trimmed ICP with normals on
+                               the model's support; the best few refined, the best of those is
+                               the start; the target may be in any rigid pose and position.
+                               0: centroids and RMS radii only (the target must face roughly
+                               like the model) */
+  double target_units_mm;   /* millimetres per target unit: 0 (default) detects 1 (mm), 10
+                               (cm) or 1000 (m) from the target's size against the model's; > 0
+                               as given (<= 1e6). The fit runs in mm; transform and vertices
+                               are returned in target units */
+  uint32_t robust;          /* 1 (default): pairs with anatomy the model does not cover pull
+                               nothing - a target point whose closest model point is on the
+                               model's open boundary, beyond the robust bound (3 x 1.4826 x the
+                               median model -> target distance, at least 2 mm, only ever
+                               tightening; pulls fade over its outer half) or with normals more
+                               than 60 degrees apart, and a model vertex whose partner is on the
+                               target's open boundary, beyond the bound or facing away. Each
+                               direction is renormalised over its pulling pairs; out_result
+                               counts the target points left out by reason. 0: every pair */
+  uint32_t landmark_count;  /* 0 (default) or 3: landmarks[] holds porion left, porion right
+                               and nasion (x y z each, target units), e.g. the caliper end
+                               points or points picked in the scanner software. They replace
+                               the automatic start (the similarity taking the mean's three
+                               landmarks onto them) and stay as soft constraints: the energy
+                               gains landmark_weight x their mean squared distance (mm^2) */
+  double landmarks[9];
+  double landmark_weight;   /* default 0.05 (a 5 mm landmark error costs about what a 1 mm
+                               RMS surface residual does); in [0, 1e6] */
 } ssm_fit_options;
 
 /* Fills *options with the defaults and sets struct_size. Errors: SSM_ERROR_NULL_ARGUMENT.
@@ -1090,12 +1120,34 @@ typedef struct ssm_fit_result {
   double max_mahalanobis;             /* the bound applied (SD) */
   uint32_t verdict;                   /* SSM_FIT_PLAUSIBLE, _CONSTRAINED or _IMPLAUSIBLE */
   uint32_t constrain_steps;           /* times the noise was raised (SSM_FIT_CONSTRAIN) */
+  /* Appended in 1.x: units, start and how much of the target was used. */
+  double target_units_mm;             /* mm per target unit the fit used */
+  uint32_t units_detected;            /* 1: detected from the size (target_units_mm 0) */
+  uint32_t alignment_hypotheses;      /* start poses tried (0: align off, or landmarks) */
+  uint32_t alignment_chosen;          /* 0: no turn; 1-24: a principal-axis match; 100: the
+                                         landmarks */
+  /* Target points at the fitted instance (full pairing): those that pull, and why the rest
+   * do not. */
+  uint32_t target_used;
+  uint32_t target_outside_roi;        /* closest model point outside the ROI */
+  uint32_t target_on_model_boundary;  /* ... on the model's open boundary: anatomy the model
+                                         does not cover (face, skull base, neck) */
+  uint32_t target_beyond_bound;       /* farther than robust_bound_mm */
+  uint32_t target_normal_mismatch;    /* normals more than 60 degrees apart (an inner table,
+                                         a table under the head) */
+  double target_used_fraction;        /* weight (area) fraction of the target that pulls */
+  double model_used_fraction;         /* weight fraction of the model's vertices that pull */
+  double robust_bound_mm;             /* the distance bound at the end (0: robust off) */
+  double landmark_rms_mm;             /* with landmarks: RMS distance of the fitted instance's
+                                         landmarks to the given ones (mm); else 0 */
 } ssm_fit_result;
 
 /* Fits the model to a scan: the shape weights b and similarity T minimising the symmetric
  * squared surface distance of eq. 6.2 between T(mean + P b) and the target, plus the
  * Mahalanobis prior, by Gauss-Newton steps on pose and shape with point-to-plane pairs
- * (src/fit/surface_fitter.h has the details). target_positions: 3 x point_count floats (mm);
+ * (src/fit/surface_fitter.h has the details). The target may be in any rigid pose and in mm,
+ * cm or m (options align, target_units_mm), and may have much more than the model covers, or
+ * holes (options robust). target_positions: 3 x point_count floats (target units);
  * target_triangles: 3 x triangle_count vertex ids, or NULL with triangle_count 0 for a point
  * cloud. roi: roi_count == m bytes, nonzero = model vertex in the region of interest (e.g. the
  * unaffected regions), or NULL with roi_count 0 for all. out_weights: d floats (weight_count

@@ -42,6 +42,11 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
   kernel_options.mahalanobis_policy = options.mahalanobis_policy;
   kernel_options.skin = options.skin;
   kernel_options.soft_tissue_mm = options.soft_tissue_mm;
+  kernel_options.align = options.align;
+  kernel_options.target_units_mm = options.target_units_mm;
+  kernel_options.robust = options.robust;
+  kernel_options.landmarks = options.landmarks;
+  kernel_options.landmark_weight = options.landmark_weight;
   weights->assign(model.mode_count, 0.0f);
   fitted->assign(3 * size_t{model.point_count}, 0.0f);
   SurfaceFitResult result;
@@ -73,6 +78,7 @@ Status fit_surface(const model::ModelView& model, MeshView target, const Surface
     out.distance.max_symmetric = result.max_symmetric;
     out.distance.squared_symmetric = result.model_to_target.rms * result.model_to_target.rms +
                                      result.target_to_model.rms * result.target_to_model.rms;
+    out.kernel = result;
     *report = out;
   }
   return status == Status::kOk ? Status::kOk : diag.add_context("fit_surface: ");

@@ -17,6 +17,7 @@
 #include "fit/fit_prior.h"
 #include "mesh/triangle_mesh.h"
 #include "model/model_file.h"
+#include "fit/surface_fitter.h"
 #include "model/shape_model.h"
 #include "query/surface_distance.h"
 
@@ -36,6 +37,13 @@ struct SurfaceFitOptions {
   // Threads for the closest-point queries, the caller's included (1: none; 0: one per online
   // CPU). The results are the same bits for any count (SurfaceFitter).
   unsigned threads = 1;
+  bool align = true;           // see SurfaceFitterOptions: pose-free start
+  double target_units_mm = 0;  // 0: detect mm / cm / m from the size
+  bool robust = true;          // partial overlap: trimmed pairs
+  // Landmarks on the target: porion left, porion right, nasion (9 values, target units) or
+  // empty; the start and soft constraints (SurfaceFitterOptions::landmarks).
+  std::vector<double> landmarks;
+  double landmark_weight = 0.05;
 };
 
 struct SurfaceFitReport {
@@ -51,6 +59,8 @@ struct SurfaceFitReport {
   // Fitted S (ROI vertices) -> R and every point of R -> S (Table 6.1 statistics), from the
   // kernel's exact closest points; area = the samples' total weight.
   query::SurfaceDistanceReport distance;
+  // Everything the kernel reported (units, alignment, target usage by reason).
+  SurfaceFitResult kernel;
 };
 
 // target: a triangle mesh (a scan or a surface) or a point cloud (no triangles). weights: d

@@ -16,6 +16,22 @@ namespace {
 // their packing buffers stay on the stack (EIGEN_STACK_ALLOCATION_LIMIT) - no heap.
 constexpr Eigen::Index kChunk = 64;
 constexpr uint32_t kNone = UINT32_MAX;
+// Each start candidate's trial (fit()): Gauss-Newton steps at most, the truncation of its score
+// (model RMS radii) and the relative lead a later candidate needs.
+constexpr uint32_t kTrialBudget = 30;
+constexpr double kTrialTruncation = 0.1;
+constexpr double kTrialTie = 1e-3;
+constexpr uint32_t kTrialPoints = 1000;  // target points of a trial (a subsample)
+// The factor by which a candidate turned less than kNearPlainRadians from the plain start must
+// undercut its trial score to replace it: coarse trials of starts that end in the same basin at
+// full resolution score up to a third apart (the pathological skulls of the fit-defaults tests:
+// a few degrees of principal-axis tilt). A candidate turned farther is another pose and competes
+// on its score - except in an ROI fit, whose score sees only the ROI's vertices: there it needs
+// kTrialRoiLead (a posterior plagiocephaly's orbital-ROI fit scored 0.68 of the plain start
+// from a principal-axis match that ended beyond the plausibility bound).
+constexpr double kTrialLead = 0.5;
+constexpr double kTrialRoiLead = 0.65;
+constexpr double kNearPlainRadians = 30 * M_PI / 180;
 
 using Eigen::Map;
 using Eigen::MatrixXd;
@@ -150,6 +166,24 @@ Status check_options(const SurfaceFitterOptions& o, Diagnostics& diag) {
                      "surface fit: option coarse_levels is %u (must be 0, 1 or 2)",
                      o.coarse_levels);
   }
+  if (!(o.landmark_weight >= 0 && o.landmark_weight <= 1e6)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: option landmark_weight is %g (must be finite, in [0, 1e6])",
+                     o.landmark_weight);
+  }
+  if (!o.landmarks.empty() && o.landmarks.size() != 9) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: %zu landmark coordinates given (needs 9: porion left, porion "
+                     "right, nasion, or none)",
+                     o.landmarks.size());
+  }
+  for (size_t i = 0; i < o.landmarks.size(); ++i) {
+    if (!std::isfinite(o.landmarks[i])) {
+      return diag.fail(Status::kNonFinite,
+                       "surface fit: landmark %s has a NaN or infinite coordinate",
+                       i < 3 ? "porion left" : (i < 6 ? "porion right" : "nasion"));
+    }
+  }
   if (!(o.overrelaxation >= 1 && o.overrelaxation <= 16)) {
     return diag.fail(Status::kInvalidArgument,
                      "surface fit: option overrelaxation is %g (must be finite and in [1, 16])",
@@ -206,7 +240,73 @@ Status check_result(const SurfaceFitResult& r, const double* b, uint32_t d, cons
   return Status::kOk;
 }
 
+// Flags the open boundary of a triangle list: edge k of a triangle (corners c_k, c_k+1) is on
+// it when no other triangle has that edge, and its corners are boundary vertices. keys: 3t
+// scratch (sorted in place: no allocation).
+void mark_boundary(const uint32_t* triangles, size_t count, uint64_t* keys, uint8_t* edges,
+                   uint8_t* vertices, size_t vertex_count) {
+  auto key = [&](size_t t, int k) {
+    const uint64_t a = triangles[3 * t + k], b = triangles[3 * t + (k + 1) % 3];
+    return std::min(a, b) << 32 | std::max(a, b);
+  };
+  for (size_t t = 0; t < count; ++t) {
+    for (int k = 0; k < 3; ++k) keys[3 * t + k] = key(t, k);
+  }
+  std::sort(keys, keys + 3 * count);
+  std::fill(vertices, vertices + vertex_count, uint8_t{0});
+  for (size_t t = 0; t < count; ++t) {
+    edges[t] = 0;
+    for (int k = 0; k < 3; ++k) {
+      const uint64_t e = key(t, k);
+      const uint64_t* first = std::lower_bound(keys, keys + 3 * count, e);
+      const bool shared = first + 1 < keys + 3 * count && first[1] == e;
+      if (shared) continue;
+      edges[t] |= static_cast<uint8_t>(1u << k);
+      vertices[triangles[3 * t + k]] = 1;
+      vertices[triangles[3 * t + (k + 1) % 3]] = 1;
+    }
+  }
+}
+
+// Robust pairing: the bound is kRobustSigmas robust standard deviations (1.4826 x the median
+// unsigned distance of the model's vertices to the target), at least kMinRobustBoundMm; the
+// pairs fade out over its outer half, so a pair within 3 robust SD (at least 2 mm: the scale of
+// a good fit's own residuals) pulls with its full weight - a clean target is fitted as without
+// the robust pairing; normals agree when their angle is below 60 degrees.
+constexpr double kRobustSigmas = 6.0;
+constexpr double kMinRobustBoundMm = 4.0;
+constexpr double kNormalAgreement = 0.5;
+// A model vertex this many edge rings or fewer from the model's own open boundary that pairs
+// with the target's boundary meets the matching rim (a skull surface ends where the model
+// does, give or take its rim's fit), not a hole: it still pulls.
+constexpr uint8_t kRimRings = 3;
+
 }  // namespace
+
+bool SurfaceFitter::on_boundary(const uint8_t* triangle_edges, const uint8_t* vertex_flags,
+                                const uint32_t* corners, double u, double v) {
+  constexpr double kEdge = 1e-9;
+  const double bary[3] = {1 - u - v, u, v};
+  for (int k = 0; k < 3; ++k) {
+    // Edge k (c_k, c_k+1) is opposite corner k+2; a corner with weight ~1 is that vertex.
+    if ((triangle_edges[0] >> k & 1) != 0 && bary[(k + 2) % 3] <= kEdge) return true;
+    if (vertex_flags[corners[k]] == 1 && bary[k] >= 1 - kEdge) return true;
+  }
+  return false;
+}
+
+double SurfaceFitter::robust_bound(uint32_t vertex_stride, std::span<const uint8_t> roi) {
+  size_t count = 0;
+  for (uint32_t v = 0; v < point_count_; v += vertex_stride) {
+    if ((!roi.empty() && roi[v] == 0) || !(model_area_[v] > 0)) continue;
+    if (!(forward_squared_[v] >= 0)) continue;
+    sample_distance_[count++] = forward_squared_[v];
+  }
+  if (count == 0) return INFINITY;
+  std::nth_element(sample_distance_, sample_distance_ + count / 2, sample_distance_ + count);
+  const double sigma = 1.4826 * std::sqrt(sample_distance_[count / 2]);
+  return std::max(kRobustSigmas * sigma, kMinRobustBoundMm);
+}
 
 size_t SurfaceFitter::workspace_bytes(const model::ModelView& view, uint32_t max_points,
                                       uint32_t max_triangles) {
@@ -223,7 +323,12 @@ size_t SurfaceFitter::workspace_bytes(const model::ModelView& view, uint32_t max
          array_bytes<double>(m) + array_bytes<double>(max_points) + array_bytes<double>(3 * m) +
          array_bytes<uint8_t>(max_points) +
          bvh::ClosestPointTree<double>::bytes_required(triangles) +
-         bvh::ClosestPointTree<float>::bytes_required(std::max(max_points, max_triangles));
+         bvh::ClosestPointTree<float>::bytes_required(std::max(max_points, max_triangles)) +
+         InitialAligner::workspace_bytes() + 2 * array_bytes<float>(3 * size_t{max_points}) +
+         array_bytes<double>(2 * m) + array_bytes<double>(2 * size_t{max_points}) +
+         array_bytes<uint8_t>(triangles) + array_bytes<uint8_t>(m) +
+         array_bytes<uint8_t>(std::max(max_triangles, 1u)) + array_bytes<uint8_t>(max_points) +
+         array_bytes<uint64_t>(3 * size_t{std::max(triangles, max_triangles)});
 }
 
 Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
@@ -255,7 +360,14 @@ Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
       take(arena, m, &forward_squared_) && take(arena, max_points, &backward_squared_) &&
       take(arena, 3 * m, &forward_point_) && take(arena, max_points, &reverse_corner_) &&
       model_tree_.init(triangles, arena) == Status::kOk &&
-      target_tree_.init(std::max(max_points, max_triangles), arena) == Status::kOk;
+      target_tree_.init(std::max(max_points, max_triangles), arena) == Status::kOk &&
+      aligner_.init(arena) == Status::kOk && take(arena, 3 * size_t{max_points}, &scaled_target_) &&
+      take(arena, 3 * size_t{max_points}, &target_normals_) && take(arena, 2 * m, &forward_bary_) &&
+      take(arena, 2 * size_t{max_points}, &reverse_bary_) &&
+      take(arena, triangles, &model_edge_boundary_) && take(arena, m, &model_vertex_boundary_) &&
+      take(arena, std::max(max_triangles, 1u), &target_edge_boundary_) &&
+      take(arena, max_points, &target_vertex_boundary_) &&
+      take(arena, 3 * size_t{std::max(triangles, max_triangles)}, &edge_keys_);
   if (!taken) {
     return diag.fail(Status::kOutOfMemory, "surface fitter: needs %zu arena bytes, %zu are free",
                      workspace_bytes(view, max_points, max_triangles), arena.available());
@@ -277,6 +389,26 @@ Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
     const Vector3d e = Map<const Vector3d>(mean_ + 3 * size_t{c[2]});
     const double third = (b - a).cross(e - a).norm() / 6.0;
     for (int k = 0; k < 3; ++k) model_area_[c[k]] += third;
+  }
+  mark_boundary(view.triangles.data(), triangles, edge_keys_, model_edge_boundary_,
+                model_vertex_boundary_, m);
+  // The rim band: vertices within kRimRings edge rings of the model's open boundary get
+  // 2..kRimRings+1 (the boundary itself 1), see pair().
+  for (uint8_t ring = 1; ring <= kRimRings; ++ring) {
+    for (size_t t = 0; t < triangles; ++t) {
+      const uint32_t* c = &view.triangles[3 * t];
+      if (model_vertex_boundary_[c[0]] != ring && model_vertex_boundary_[c[1]] != ring &&
+          model_vertex_boundary_[c[2]] != ring) {
+        continue;
+      }
+      for (int k = 0; k < 3; ++k) {
+        if (model_vertex_boundary_[c[k]] == 0) model_vertex_boundary_[c[k]] = ring + 1;
+      }
+    }
+  }
+  constexpr const char* kLandmarkNames[kLandmarks] = {"porion_left", "porion_right", "nasion"};
+  for (int k = 0; k < kLandmarks; ++k) {
+    model_landmark_[k] = view.find_landmark(kLandmarkNames[k]);
   }
   // Built once on the mean; every fit refits it to the moving instance.
   if (model_tree_.build_triangles(placed_, view.triangles.data(), triangles) != Status::kOk) {
@@ -342,6 +474,8 @@ void SurfaceFitter::query_forward(size_t begin, size_t end) {
     model_partner_[v] = hit.element;
     forward_squared_[v] = hit.squared_distance;
     for (int c = 0; c < 3; ++c) forward_point_[3 * size_t{v} + c] = hit.point[c];
+    forward_bary_[2 * size_t{v}] = hit.u;
+    forward_bary_[2 * size_t{v} + 1] = hit.v;
   }
 }
 
@@ -366,6 +500,8 @@ void SurfaceFitter::query_reverse(size_t begin, size_t end) {
     target_partner_[j] = hit.element;
     backward_squared_[j] = hit.squared_distance;
     const double bary[3] = {1 - hit.u - hit.v, hit.u, hit.v};
+    reverse_bary_[2 * size_t{j}] = hit.u;
+    reverse_bary_[2 * size_t{j} + 1] = hit.v;
     reverse_corner_[j] =
         bary[0] >= bary[1] ? (bary[0] >= bary[2] ? 0 : 2) : (bary[1] >= bary[2] ? 1 : 2);
   }
@@ -402,10 +538,44 @@ double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32
     std::fill(aggregate_, aggregate_ + 9 * size_t{m}, 0.0);
     std::fill(reverse_, reverse_ + 9 * size_t{m}, 0.0);
   }
-  // Model -> target: every (vertex_stride-th) ROI vertex with area.
+  // Robust pairing: the distance bound from this pairing's model -> target distances.
+  // It only tightens during a fit (a bound that breathes with the residuals keeps the set of
+  // pairs - and E - from settling), and pairs fade out over its outer half instead of dropping:
+  // the taper keeps E continuous as the pairs move.
+  if (robust_) {
+    const double bound = robust_bound(vertex_stride, roi);
+    bound_squared_ = std::min(bound_squared_, bound * bound);
+  }
+  auto taper = [&](double squared) {
+    if (!robust_ || squared <= 0.25 * bound_squared_) return 1.0;
+    if (!(squared < bound_squared_)) return 0.0;
+    const double half = 0.5 * std::sqrt(bound_squared_);
+    const double x = (std::sqrt(squared) - half) / half;
+    return (1 - x * x) * (1 - x * x);
+  };
+  // Model -> target: every (vertex_stride-th) ROI vertex with area (robust: not paired with
+  // the target's open boundary - a hole - and normals agreeing). No distance bound here: the
+  // model covers only what it describes, so a far vertex is a misfit to pull in, not extra
+  // anatomy (trimming it left the ROI fits of pathological skulls 20 % farther off).
   double forward = 0, forward_used = 0;
   for (uint32_t v = 0; v < m; v += vertex_stride) {
     if (!in_roi(v) || !(model_area_[v] > 0) || !(forward_squared_[v] >= 0)) continue;
+    Vector3d normal = Map<const Vector3d>(vertex_normals_ + 3 * size_t{v});
+    if (target_is_mesh_) {
+      const uint32_t partner = model_partner_[v];
+      const uint32_t* c = &triangles[3 * size_t{partner}];
+      const Vector3d target_normal = triangle_normal(float_point(&target[3 * size_t{c[0]}]),
+                                                     float_point(&target[3 * size_t{c[1]}]),
+                                                     float_point(&target[3 * size_t{c[2]}]));
+      if (robust_ &&
+          (orientation_ * target_normal.dot(normal) < kNormalAgreement ||
+           (model_vertex_boundary_[v] == 0 &&
+            on_boundary(target_edge_boundary_ + partner, target_vertex_boundary_, c,
+                        forward_bary_[2 * size_t{v}], forward_bary_[2 * size_t{v} + 1])))) {
+        continue;
+      }
+      normal = target_normal;
+    }
     const double w = model_area_[v] / model_total_;
     forward_used += w;
     forward += w * forward_squared_[v];
@@ -414,10 +584,6 @@ double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32
                        Map<const Vector3d>(forward_point_ + 3 * size_t{v});
     double* slot = aggregate_ + 9 * size_t{v};
     if (target_is_mesh_) {
-      const uint32_t* c = &triangles[3 * size_t{model_partner_[v]}];
-      const Vector3d normal = triangle_normal(float_point(&target[3 * size_t{c[0]}]),
-                                              float_point(&target[3 * size_t{c[1]}]),
-                                              float_point(&target[3 * size_t{c[2]}]));
       add_plane(slot, normal, normal.dot(r), w);
     } else {
       // A cloud has no normals: the plane is the model's own tangent plane at x_v.
@@ -428,16 +594,46 @@ double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32
   // Target -> model: each (subsampled) point to its closest model triangle, assigned to that
   // triangle's dominant corner. Cloud points are visited in the target tree's leaf order: every
   // stride-th is then an even subsample, and consecutive queries walk the same model nodes.
-  double used = 0, backward = 0;
+  double used = 0, backward = 0, total = 0;
+  uint32_t counts[5] = {0, 0, 0, 0, 0};  // used, outside ROI, on boundary, far, normals
   for (uint32_t i = 0; i < n; i += stride) {
     const uint32_t j = target_is_mesh_ ? i : target_tree_.element_in_leaf_order(i);
-    const double w = target_weight_[j];
+    double w = target_weight_[j];
     if (!(w > 0) || !(backward_squared_[j] >= 0)) continue;
-    const uint32_t* c = &view_.triangles[3 * size_t{target_partner_[j]}];
+    total += w;
+    const uint32_t f = target_partner_[j];
+    const uint32_t* c = &view_.triangles[3 * size_t{f}];
     // With an ROI a target point counts only when its closest model point lies on a triangle
     // inside the ROI (all three corners): points nearest to the excluded part - the
     // pathology - or to the ROI's border pull nothing.
-    if (!in_roi(c[0]) || !in_roi(c[1]) || !in_roi(c[2])) continue;
+    if (!in_roi(c[0]) || !in_roi(c[1]) || !in_roi(c[2])) {
+      ++counts[1];
+      continue;
+    }
+    // Robust: a point whose closest model point is on the model's open boundary is anatomy
+    // the model does not cover (a face, the skull base); one beyond the bound or facing
+    // another way (the inner table of a skull, a table under the head) is no partner either.
+    if (robust_) {
+      if (on_boundary(model_edge_boundary_ + f, model_vertex_boundary_, c,
+                      reverse_bary_[2 * size_t{j}], reverse_bary_[2 * size_t{j} + 1])) {
+        ++counts[2];
+        continue;
+      }
+      if (backward_squared_[j] > bound_squared_) {
+        ++counts[3];
+        continue;
+      }
+      if (target_is_mesh_ &&
+          orientation_ * Map<const Eigen::Vector3f>(target_normals_ + 3 * size_t{j})
+                             .cast<double>()
+                             .dot(Map<const Vector3d>(model_normals_ + 3 * size_t{f})) <
+              kNormalAgreement) {
+        ++counts[4];
+        continue;
+      }
+    }
+    ++counts[0];
+    w *= taper(backward_squared_[j]);
     used += w;
     backward += w * backward_squared_[j];
     if (!aggregate) continue;
@@ -449,11 +645,19 @@ double SurfaceFitter::pair(std::span<const float> target, std::span<const uint32
     add_plane(reverse_ + 9 * size_t{l}, normal, normal.dot(r), w);
   }
   reverse_scale_ = used > 0 ? 1.0 / used : 0.0;
-  // 1 on all vertices (the weights are normalised over the ROI); a subsample is renormalised.
-  forward_scale_ = vertex_stride == 1 ? 1.0 : (forward_used > 0 ? 1.0 / forward_used : 0.0);
+  // 1 on all vertices (the weights are normalised over the ROI); a subsample, or the vertices
+  // a robust pairing kept, is renormalised.
+  forward_scale_ =
+      vertex_stride == 1 && !robust_ ? 1.0 : (forward_used > 0 ? 1.0 / forward_used : 0.0);
+  if (stride == 1) {
+    used_count_ = counts[0], roi_count_ = counts[1], boundary_count_ = counts[2];
+    far_count_ = counts[3], normal_count_ = counts[4];
+    used_weight_ = used, target_weight_total_ = total;
+    model_used_weight_ = vertex_stride == 1 ? forward_used : model_used_weight_;
+  }
   // Every point paired at this instance: measure() can reuse these distances.
   paired_all_ = stride == 1 && vertex_stride == 1;
-  return forward * forward_scale_ + backward * reverse_scale_;
+  return forward * forward_scale_ + backward * reverse_scale_ + landmark_term(aggregate);
 }
 
 bool SurfaceFitter::step(model::Similarity* transform, bool estimate_scale, double alpha,
@@ -546,6 +750,36 @@ bool SurfaceFitter::step(model::Similarity* transform, bool estimate_scale, doub
     return true;
   }
   return false;
+}
+
+Vector3d SurfaceFitter::landmark_point(int k) const {
+  const model::ModelView::LandmarkWeights w = view_.landmark_weights(model_landmark_[k]);
+  Vector3d x = Vector3d::Zero();
+  for (int c = 0; c < 3; ++c)
+    x += w.weight[c] * Map<const Vector3d>(placed_ + 3 * size_t{w.vertex[c]});
+  return x;
+}
+
+double SurfaceFitter::landmark_term(bool aggregate) {
+  if (!(landmark_weight_ > 0)) return 0;
+  const double w = landmark_weight_ / kLandmarks;
+  double sum = 0;
+  for (int k = 0; k < kLandmarks; ++k) {
+    const Vector3d r = landmark_point(k) - target_landmark_[k];
+    sum += w * r.squaredNorm();
+    if (!aggregate || !(forward_scale_ > 0)) continue;
+    // The landmark's Jacobian is that of its dominant corner (exact for a vertex landmark):
+    // three point-to-plane rows along the axes, weighted so that step()'s forward scale
+    // restores w.
+    const model::ModelView::LandmarkWeights lw = view_.landmark_weights(model_landmark_[k]);
+    const int dominant = lw.weight[0] >= lw.weight[1] ? (lw.weight[0] >= lw.weight[2] ? 0 : 2)
+                                                      : (lw.weight[1] >= lw.weight[2] ? 1 : 2);
+    double* slot = aggregate_ + 9 * size_t{lw.vertex[dominant]};
+    for (int axis = 0; axis < 3; ++axis) {
+      add_plane(slot, Vector3d::Unit(axis), r(axis), w / forward_scale_);
+    }
+  }
+  return sum;
 }
 
 void SurfaceFitter::measure(std::span<const float> target, std::span<const uint8_t> roi,
@@ -730,6 +964,69 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
                        kMaxTargetCoordinate);
     }
   }
+  if (!(options.target_units_mm >= 0 && options.target_units_mm <= 1e6)) {
+    return diag.fail(Status::kInvalidArgument,
+                     "surface fit: option target_units_mm is %g (must be 0 to detect, or the "
+                     "millimetres per target unit in (0, 1e6])",
+                     options.target_units_mm);
+  }
+  // Units: the fit runs in mm (the model's units, and those of noise_sd and the bounds); a
+  // target in other units is scaled into the workspace and the outputs scaled back.
+  double units = options.target_units_mm;
+  {
+    Vector3d target_mean = Vector3d::Zero(), model_mean = Vector3d::Zero();
+    for (uint32_t j = 0; j < n; ++j) target_mean += float_point(&target_positions[3 * size_t{j}]);
+    for (uint32_t v = 0; v < m; ++v) model_mean += Map<const Vector3d>(mean_ + 3 * size_t{v});
+    target_mean /= n;
+    model_mean /= m;
+    double target_rms = 0, model_rms = 0;
+    for (uint32_t j = 0; j < n; ++j) {
+      target_rms += (float_point(&target_positions[3 * size_t{j}]) - target_mean).squaredNorm();
+    }
+    for (uint32_t v = 0; v < m; ++v) {
+      model_rms += (Map<const Vector3d>(mean_ + 3 * size_t{v}) - model_mean).squaredNorm();
+    }
+    if (units == 0) units = detect_units(std::sqrt(target_rms / n), std::sqrt(model_rms / m));
+  }
+  if (units != 1) {
+    for (size_t i = 0; i < target_positions.size(); ++i) {
+      const double scaled = target_positions[i] * units;
+      if (!(std::fabs(scaled) <= kMaxTargetCoordinate)) {
+        return diag.fail(Status::kInvalidArgument,
+                         "surface fit: target point %zu has coordinate %c = %g x %g mm per unit, "
+                         "outside the range the fit computes in (|x| <= %g mm)",
+                         i / 3, "xyz"[i % 3], static_cast<double>(target_positions[i]), units,
+                         kMaxTargetCoordinate);
+      }
+      scaled_target_[i] = static_cast<float>(scaled);
+    }
+    target_positions = std::span<const float>(scaled_target_, target_positions.size());
+  }
+  landmark_weight_ = 0;
+  if (!options.landmarks.empty()) {
+    for (int k = 0; k < kLandmarks; ++k) {
+      if (model_landmark_[k] == model::ModelView::kNotFound) {
+        return diag.fail(Status::kInvalidArgument,
+                         "surface fit: landmarks were given, but the model has no landmark "
+                         "named %s",
+                         k == 0 ? "porion_left" : (k == 1 ? "porion_right" : "nasion"));
+      }
+      target_landmark_[k] = units * Vector3d(options.landmarks[3 * k], options.landmarks[3 * k + 1],
+                                             options.landmarks[3 * k + 2]);
+    }
+    const Vector3d lateral = target_landmark_[1] - target_landmark_[0];
+    const Vector3d forward =
+        target_landmark_[2] - 0.5 * (target_landmark_[0] + target_landmark_[1]);
+    if (!(lateral.norm() > 0 && lateral.cross(forward).norm() > 1e-6 * lateral.squaredNorm())) {
+      return diag.fail(Status::kInvalidArgument,
+                       "surface fit: the landmarks are degenerate (the porions coincide or the "
+                       "nasion lies on the line through them)");
+    }
+    landmark_weight_ = options.landmark_weight;
+  }
+  robust_ = options.robust;
+  bound_squared_ = INFINITY;
+  orientation_ = 1;
   auto in_roi = [&](uint32_t v) { return roi.empty() || roi[v] != 0; };
   model_total_ = 0;
   for (uint32_t v = 0; v < m; ++v) model_total_ += in_roi(v) ? model_area_[v] : 0.0;
@@ -757,6 +1054,27 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   }
   if (!(target_total > 0)) {
     return diag.fail(Status::kInvalidArgument, "surface fit: the target mesh has no area");
+  }
+  if (target_is_mesh_ && robust_) {
+    // Vertex normals (area-weighted) and the open boundary of the target, for the robust pairs.
+    std::fill(target_normals_, target_normals_ + 3 * size_t{n}, 0.0f);
+    for (size_t t = 0; t < t_size; ++t) {
+      const uint32_t* c = &target_triangles[3 * t];
+      const Vector3d a = float_point(&target_positions[3 * size_t{c[0]}]);
+      const Eigen::Vector3f area_normal =
+          (float_point(&target_positions[3 * size_t{c[1]}]) - a)
+              .cross(float_point(&target_positions[3 * size_t{c[2]}]) - a)
+              .cast<float>();
+      for (int k = 0; k < 3; ++k)
+        Map<Eigen::Vector3f>(target_normals_ + 3 * size_t{c[k]}) += area_normal;
+    }
+    for (uint32_t j = 0; j < n; ++j) {
+      Map<Eigen::Vector3f> normal(target_normals_ + 3 * size_t{j});
+      const float length = normal.norm();
+      if (length > 0) normal /= length;
+    }
+    mark_boundary(target_triangles.data(), t_size, edge_keys_, target_edge_boundary_,
+                  target_vertex_boundary_, n);
   }
   {
     Vector3d centre = Vector3d::Zero();
@@ -804,6 +1122,55 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
                         ? std::sqrt((target_radius / target_total) / (model_radius / mean_total))
                         : 1.0;
   transform.translation = target_centre - transform.scale * model_centre;
+  const model::Similarity plain_start = transform;  // the aligner's choice may replace it
+  // Pose-free start: the aligner's best principal-axis hypothesis (fit/initial_alignment.h).
+  // The target's orientation: outward when its triangles enclose a positive volume about its
+  // centroid (an isosurface, a closed scan; an open head scan still encloses most of its
+  // volume) - inward-facing meshes are paired with their normals turned.
+  orientation_ = 1;
+  if (target_is_mesh_) {
+    double volume = 0;
+    for (size_t t = 0; t < t_size; ++t) {
+      const uint32_t* c = &target_triangles[3 * t];
+      const Vector3d a = float_point(&target_positions[3 * size_t{c[0]}]) - target_centre;
+      const Vector3d b = float_point(&target_positions[3 * size_t{c[1]}]) - target_centre;
+      const Vector3d e = float_point(&target_positions[3 * size_t{c[2]}]) - target_centre;
+      volume += a.dot(b.cross(e));
+    }
+    orientation_ = volume >= 0 ? 1.0 : -1.0;
+  }
+  AlignmentReport alignment;
+  if (options.align && options.landmarks.empty()) {
+    // The mean's vertex normals, for the aligner's normal test.
+    std::fill(b_, b_ + d, 0.0);
+    place(model::Similarity());
+    update_model_normals();
+  }
+  if (!options.landmarks.empty()) {
+    // The start from the landmarks: the similarity taking the mean's three onto the target's.
+    Eigen::Matrix3d from, to;
+    for (int k = 0; k < kLandmarks; ++k) {
+      const model::ModelView::LandmarkWeights w = view_.landmark_weights(model_landmark_[k]);
+      Vector3d x = Vector3d::Zero();
+      for (int c = 0; c < 3; ++c)
+        x += w.weight[c] * Map<const Vector3d>(mean_ + 3 * size_t{w.vertex[c]});
+      from.col(k) = x;
+      to.col(k) = target_landmark_[k];
+    }
+    const Eigen::Matrix4d h = Eigen::umeyama(from, to, options.estimate_scale);
+    transform.scale = options.estimate_scale ? h.block<3, 1>(0, 0).norm() : 1.0;
+    transform.rotation = h.block<3, 3>(0, 0) / transform.scale;
+    transform.translation = h.block<3, 1>(0, 3);
+    alignment.chosen = kLandmarkStart;
+  } else if (options.align &&
+             aligner_.align(std::span<const double>(mean_, 3 * size_t{m}),
+                            std::span<const double>(model_area_, m),
+                            std::span<const double>(vertex_normals_, 3 * size_t{m}),
+                            target_positions, target_triangles,
+                            std::span<const double>(target_weight_, n), target_tree_,
+                            options.estimate_scale, orientation_, &alignment)) {
+    transform = alignment.transform;
+  }
   std::fill(b_, b_ + d, 0.0);
   std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
 
@@ -901,6 +1268,110 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     }
     return true;
   };
+  // The plain start (centroids, RMS radii, no turn) and the aligner's best few candidates each
+  // get a trial of the shape fit itself on a coarse subsample - Gauss-Newton steps, every pair
+  // pulling, until E settles (at most kTrialBudget steps) - and the best score starts the fit.
+  // The score is every sample's squared distance truncated at kTrialTruncation model RMS radii
+  // (both directions; with an ROI only the ROI's vertices to the target, the part to trust)
+  // plus the prior term: comparable between starts, and anatomy far off costs no more than a
+  // miss. The plain start comes first and is replaced only by a candidate scoring below
+  // kTrialLead times its score (a target facing like the model keeps its orientation, and the
+  // equivalent turns of a nearly symmetric model do not displace it); among the candidates the
+  // lowest score wins.
+  if (alignment.candidate_count > 1 && options.landmarks.empty()) {
+    const bool saved_robust = robust_;
+    robust_ = false;
+    model_total_ = 0;
+    for (uint32_t v = 0; v < m; ++v) model_total_ += model_area_[v];
+    double model_rms = 0;
+    {
+      Vector3d centre = Vector3d::Zero();
+      for (uint32_t v = 0; v < m; ++v)
+        centre += model_area_[v] * Map<const Vector3d>(mean_ + 3 * size_t{v});
+      centre /= model_total_;
+      for (uint32_t v = 0; v < m; ++v) {
+        model_rms +=
+            model_area_[v] * (Map<const Vector3d>(mean_ + 3 * size_t{v}) - centre).squaredNorm();
+      }
+      model_rms = std::sqrt(model_rms / model_total_);
+    }
+    // On about kTrialPoints target points and every 8th model vertex (a model of at least
+    // 2048), whatever the fit's own levels: the trials stay cheap on small targets too.
+    const uint32_t stride =
+        std::max(strides[coarsest_level], (n + kTrialPoints - 1) / kTrialPoints);
+    const uint32_t vertex_stride = m >= 8 * 256 ? 8 : 1;
+    // The truncated symmetric score of the last pairing (every sample, robust or not).
+    auto trial_score = [&](double scale) {
+      const double cap = std::pow(kTrialTruncation * model_rms * scale, 2);
+      double forward = 0, forward_weight = 0, backward = 0, backward_weight = 0;
+      for (uint32_t v = 0; v < m; v += vertex_stride) {
+        if (!(model_area_[v] > 0) || !in_roi(v)) continue;
+        forward_weight += model_area_[v];
+        forward += model_area_[v] * (forward_squared_[v] <= cap ? forward_squared_[v] : cap);
+      }
+      for (uint32_t i = 0; i < n && roi.empty(); i += stride) {
+        const uint32_t j = target_is_mesh_ ? i : target_tree_.element_in_leaf_order(i);
+        if (!(target_weight_[j] > 0)) continue;
+        backward_weight += target_weight_[j];
+        backward += target_weight_[j] * (backward_squared_[j] <= cap ? backward_squared_[j] : cap);
+      }
+      return (forward_weight > 0 ? forward / forward_weight : cap) +
+             (backward_weight > 0 ? backward / backward_weight : 0.0) + alpha * prior();
+    };
+    const double floor = options.tolerance * noise * noise + 1e-9;
+    double best_score = INFINITY;
+    bool best_is_plain = false;
+    const model::Similarity plain = plain_start;
+    model::Similarity best = transform;
+    for (uint32_t c = 0; c <= alignment.candidate_count; ++c) {
+      const bool is_plain = c == 0;
+      model::Similarity trial = is_plain ? plain : alignment.candidates[c - 1];
+      std::fill(b_, b_ + d, 0.0);
+      std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
+      std::fill(model_partner_, model_partner_ + m, kNone);
+      std::fill(target_partner_, target_partner_ + n, kNone);
+      bound_squared_ = INFINITY;
+      const model::Similarity start = trial;
+      double previous = INFINITY;
+      for (uint32_t k = 0; k < kTrialBudget; ++k) {
+        place_compared(trial, options.skin);
+        const double energy =
+            pair(target_positions, target_triangles, {}, stride, vertex_stride, true) +
+            alpha * prior();
+        if (std::isfinite(previous) &&
+            std::fabs(previous - energy) <= options.tolerance * previous + floor) {
+          break;
+        }
+        previous = energy;
+        if (!step(&trial, options.estimate_scale, alpha, options.overrelaxation)) break;
+      }
+      place_compared(trial, options.skin);
+      pair(target_positions, target_triangles, {}, stride, vertex_stride, false);
+      const double score = trial_score(trial.scale);
+      // The plain start is displaced only by a candidate with the lead above; among candidates
+      // the lowest score wins (ties to the earlier).
+      const double turn = std::acos(
+          std::clamp(((start.rotation * plain.rotation.transpose()).trace() - 1) / 2, -1.0, 1.0));
+      const double lead = !best_is_plain             ? 1 - kTrialTie
+                          : turn < kNearPlainRadians ? kTrialLead
+                          : !roi.empty()             ? kTrialRoiLead
+                                                     : 1 - kTrialTie;
+      if (score < lead * best_score) {
+        best_is_plain = is_plain;
+        best_score = score;
+        best = start;
+        alignment.chosen = is_plain ? 0 : alignment.candidate_index[c - 1];
+      }
+    }
+    transform = best;
+    robust_ = saved_robust;
+    bound_squared_ = INFINITY;
+    std::fill(b_, b_ + d, 0.0);
+    std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
+    std::fill(model_partner_, model_partner_ + m, kNone);
+    std::fill(target_partner_, target_partner_ + n, kNone);
+    paired_all_ = false;
+  }
   bool converged = false;
   const bool roi_stages = !roi.empty() && options.roi_whole_first;
   // With an ROI, the whole model is first fitted to the whole target: that fixes the pose and
@@ -948,12 +1419,33 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   out.noise_sd_mm = noise;
   out.max_mahalanobis = bound;
   out.constrain_steps = constrain_steps;
+  out.target_units_mm = units;
+  out.units_detected = options.target_units_mm == 0;
+  out.alignment_hypotheses = options.align && options.landmarks.empty() ? alignment.hypotheses : 0;
+  if (landmark_weight_ > 0) {
+    double sum = 0;
+    for (int k = 0; k < kLandmarks; ++k)
+      sum += (landmark_point(k) - target_landmark_[k]).squaredNorm();
+    out.landmark_rms_mm = std::sqrt(sum / kLandmarks);
+  }
+  out.alignment_chosen = alignment.chosen;
+  out.target_used = used_count_;
+  out.target_outside_roi = roi_count_;
+  out.target_on_model_boundary = boundary_count_;
+  out.target_beyond_bound = far_count_;
+  out.target_normal_mismatch = normal_count_;
+  out.target_used_fraction = target_weight_total_ > 0 ? used_weight_ / target_weight_total_ : 0.0;
+  out.model_used_fraction = model_used_weight_;
+  out.robust_bound_mm = std::isfinite(bound_squared_) ? std::sqrt(bound_squared_) : 0.0;
   out.verdict = out.mahalanobis > bound ? FitVerdict::kImplausible
                 : constrain_steps > 0   ? FitVerdict::kConstrained
                                         : FitVerdict::kPlausible;
   // The outputs are the bone: a skin fit's compared surface lies thickness_ outside it.
   if (options.skin) place(transform);
   SSM_TRY(check_result(out, b_, d, placed_, m, diag));
+  // Back to the target's units: the fit ran on the target scaled to mm.
+  out.transform.scale /= units;
+  out.transform.translation /= units;
   if (converged && out.verdict == FitVerdict::kImplausible) {
     if (result != nullptr) *result = out;
     return diag.fail(Status::kImplausible,
@@ -966,7 +1458,7 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   }
   for (uint32_t k = 0; k < d; ++k) weights[k] = static_cast<float>(b_[k]);
   if (!fitted.empty()) {
-    for (size_t i = 0; i < 3 * size_t{m}; ++i) fitted[i] = static_cast<float>(placed_[i]);
+    for (size_t i = 0; i < 3 * size_t{m}; ++i) fitted[i] = static_cast<float>(placed_[i] / units);
   }
   if (result != nullptr) *result = out;
   if (!converged) {

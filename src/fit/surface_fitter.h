@@ -16,7 +16,25 @@
 // (pose, scale, shape from all of the scan), then the ROI alone from there with the scale held
 // - half a skull alone lets the scale trade against the shape modes. The start pose always
 // matches the whole mean to the whole target (centroids, RMS radii): the target is a scan of
-// the whole head, the ROI says which part of it to trust.
+// the whole head, the ROI says which part of it to trust. With `align` (the default) that start
+// is only one of the hypotheses of fit/initial_alignment.h: the target may be in any pose.
+//
+// Units: a target in cm or m (detect_units, or target_units_mm) is scaled into the workspace;
+// the fit, its bounds and every distance reported are in mm; transform and fitted are in the
+// target's units.
+//
+// Partial overlap (`robust`, the default): a real scan has anatomy the model does not cover
+// (face, skull base, neck, a table) and holes where the model has surface. A target point
+// pulls only when its closest model point is interior (not on the model's open boundary),
+// within the robust bound (6 x 1.4826 x the median model -> target distance of the current
+// pairing, at least 4 mm; pulls fade over its outer half, so pairs within 3 robust SD or 2 mm
+// pull fully) and the normals agree (< 60 degrees; the target's triangles count as
+// outward when they enclose a positive volume about its centroid, so inward-oriented meshes
+// are fine, and the inner table of a skull never pairs with the model); a model vertex pulls
+// unless its partner's normal disagrees or its partner is on the target's open boundary (a hole)
+// while the vertex lies more than 3 edge rings from the model's own rim. Each direction is
+// renormalised over the pairs that pull; the result counts the target
+// points left out by reason.
 //
 // Each iteration is one Gauss-Newton step on the similarity pose (log-scale, rotation vector,
 // translation, applied on the left) and the shape weights together - not the thesis's ICP
@@ -65,6 +83,7 @@
 #include <span>
 
 #include "bvh/closest_point_tree.h"
+#include "fit/initial_alignment.h"
 #include "core/arena.h"
 #include "core/diagnostics.h"
 #include "core/status.h"
@@ -103,6 +122,9 @@ inline constexpr double kDegenerateExtentRatio = 0.01;
 inline constexpr double kMinPlausibleScale = 0.5;
 inline constexpr double kMaxPlausibleScale = 2.0;
 
+// SurfaceFitResult::alignment_chosen of a fit started from the caller's landmarks.
+inline constexpr uint32_t kLandmarkStart = 100;
+
 struct SurfaceFitterOptions {
   // Residual noise of the prior's weighting, alpha = noise_sd^2 / m (mm); 0: the model's own
   // (model_noise_sd_mm, fit/fit_prior.h: 7.2 mm for the shipped cranial model).
@@ -114,6 +136,24 @@ struct SurfaceFitterOptions {
   MahalanobisPolicy mahalanobis_policy = MahalanobisPolicy::kRefuse;
   // A skin scan: the target is the skin; the fitted surface compared with it is the bone
   // instance moved outwards along its vertex normals by a soft-tissue thickness per vertex
+  // Pose-free start (fit/initial_alignment.h): principal-axis hypotheses scored by trimmed
+  // ICP on the model's support. false: the plain start (centroids, RMS radii, no rotation).
+  bool align = true;
+  // Millimetres per target unit: 0 detects 1 (mm), 10 (cm) or 1000 (m) from the size
+  // (detect_units); > 0 is taken as given. The fit runs in mm; outputs are in target units.
+  double target_units_mm = 0;
+  // Partial overlap: pairs that pair the model with anatomy it does not cover do not pull
+  // (see pair(): boundaries, a robust distance bound on target points, disagreeing normals).
+  // false: every pair.
+  bool robust = true;
+  // Optional landmarks picked on the target (target units): porion left, porion right and
+  // nasion, 9 values in that order (the caliper end points; the model must have landmarks of
+  // those names), or empty. They give the start (the similarity taking the mean's three
+  // landmarks onto them, instead of the aligner's hypotheses) and stay as soft constraints:
+  // E gains landmark_weight x the mean squared distance of the instance's landmarks to them
+  // (mm^2; 0.05 makes a 5 mm landmark error cost about what a 1 mm RMS surface residual does).
+  std::span<const double> landmarks;
+  double landmark_weight = 0.05;
   // (soft_tissue_mm, m values in [0, kMaxSoftTissueMm), or empty for the table of
   // fit/soft_tissue.h). The outputs (weights, fitted vertices) are the bone; the distances of
   // the result are those of the skin surface to the target.
@@ -138,6 +178,9 @@ struct SurfaceFitterOptions {
     out.coarse_levels = 1;
     out.overrelaxation = 1.0;
     out.stop_when_fine_rises = false;
+    out.align = false;
+    out.target_units_mm = 1;
+    out.robust = false;
     return out;
   }
 };
@@ -163,6 +206,25 @@ struct SurfaceFitResult {
   double max_mahalanobis = 0;
   FitVerdict verdict = FitVerdict::kPlausible;
   uint32_t constrain_steps = 0;  // times the noise was raised by sqrt(2) (kConstrain)
+  // Units and start: mm per target unit used, whether detected; the alignment's choice.
+  double target_units_mm = 1;
+  bool units_detected = false;
+  uint32_t alignment_hypotheses = 0;  // tried (0: alignment off)
+  uint32_t alignment_chosen = 0;      // 0: the plain start; 1..24 a principal-axis match;
+                                      // kLandmarkStart: the given landmarks
+  // Target usage at the fitted instance (weights as target_to_model.weight; counts of points):
+  // used, and why the rest pulled nothing - closest model point outside the ROI, on the
+  // model's open boundary, farther than the robust bound, or with disagreeing normals.
+  double target_used_fraction = 0;  // weight fraction of the target that pulls
+  uint32_t target_used = 0;
+  uint32_t target_outside_roi = 0;
+  uint32_t target_on_model_boundary = 0;
+  uint32_t target_beyond_bound = 0;
+  uint32_t target_normal_mismatch = 0;
+  double robust_bound_mm = 0;      // the distance bound of the last pairing (0: none)
+  double model_used_fraction = 0;  // weight fraction of the model vertices that pull
+  // With landmarks: the RMS distance of the instance's landmarks to the given ones (mm).
+  double landmark_rms_mm = 0;
 };
 
 class SurfaceFitter {
@@ -230,6 +292,13 @@ class SurfaceFitter {
   void measure(std::span<const float> target, std::span<const uint8_t> roi,
                SurfaceFitResult* result);
 
+  // Robust pairing (options.robust): whether the closest point with barycentrics (u, v) on
+  // triangle `t` lies on an open boundary (flags from mark_boundary()).
+  static bool on_boundary(const uint8_t* triangle_edges, const uint8_t* vertex_flags,
+                          const uint32_t* corners, double u, double v);
+  // The robust distance bound from the forward distances of the current pairing (mm).
+  double robust_bound(uint32_t vertex_stride, std::span<const uint8_t> roi);
+
   model::ModelView view_;
   uint32_t point_count_ = 0;  // m
   uint32_t mode_count_ = 0;   // d
@@ -262,6 +331,33 @@ class SurfaceFitter {
   double* backward_squared_ = nullptr;  // max_points: ... per target point
   double* forward_point_ = nullptr;     // 3m: the partner point of the last pairing per vertex
   uint8_t* reverse_corner_ = nullptr;   // max_points: dominant corner (0-2) of the partner
+  // Units, start and robust pairing.
+  InitialAligner aligner_;
+  float* scaled_target_ = nullptr;             // 3 max_points: the target in mm (units != 1)
+  float* target_normals_ = nullptr;            // 3 max_points: unit vertex normals of a mesh target
+  double* forward_bary_ = nullptr;             // 2m: (u, v) of each vertex's target partner point
+  double* reverse_bary_ = nullptr;             // 2 max_points: (u, v) of each point's model partner
+  uint8_t* model_edge_boundary_ = nullptr;     // per model triangle: bit k = edge (c_k, c_k+1)
+  uint8_t* model_vertex_boundary_ = nullptr;   // m: 1 on the rim, 2-4 within 3 rings of it
+  uint8_t* target_edge_boundary_ = nullptr;    // max_triangles
+  uint8_t* target_vertex_boundary_ = nullptr;  // max_points
+  uint64_t* edge_keys_ = nullptr;              // 3 max(model, target triangles): boundary scratch
+  bool robust_ = false;
+  double bound_squared_ = INFINITY;  // of the current pairing
+  double orientation_ = 1;           // +1 / -1: target triangles face out / in
+  uint32_t used_count_ = 0, roi_count_ = 0, boundary_count_ = 0, far_count_ = 0,
+           normal_count_ = 0;  // target points of the last full pairing, by reason
+  double used_weight_ = 0, target_weight_total_ = 0, model_used_weight_ = 0;
+  // Landmarks of the model (porion left, porion right, nasion; kNone when absent) and of the
+  // current fit (mm), with their weight in E (0: none given).
+  static constexpr int kLandmarks = 3;
+  uint32_t model_landmark_[kLandmarks] = {};
+  Eigen::Vector3d target_landmark_[kLandmarks];
+  double landmark_weight_ = 0;
+  // The landmarks' term at the current instance; with `aggregate`, its pulls are added to the
+  // forward aggregates (at each landmark's dominant corner, point-to-point).
+  double landmark_term(bool aggregate);
+  Eigen::Vector3d landmark_point(int k) const;
   // The pairing in progress, for the pool's workers.
   struct PairJob {
     const float* target = nullptr;

@@ -345,10 +345,10 @@ TEST(FitSkin, TheBoneTemplateLiesUnderASkinScan) {
   EXPECT_GT(without, 2.0);
 }
 
-// The same with a face and ears: the extra surfaces pull the model (every target point counts
-// in the target -> model term: not converged, 2.7 mm from the true bone). EXPECTED TO FAIL
-// until the target -> model correspondences are trimmed (points whose closest model point is far
-// or on the model's border pulling nothing); the criterion is kept as it is.
+// The same with a face and ears: the extra surfaces pulled the model while every target point
+// counted in the target -> model term (not converged, 2.7 mm from the true bone); the robust
+// pairs (points nearest the model's rim, beyond the robust bound or facing away pull nothing)
+// leave them out.
 TEST(FitSkin, TheBoneTemplateLiesUnderASkinScanWithFaceAndEars) {
   double with_skin = 0, without = 0;
   fit_skin(skin_scan(true), &with_skin, &without);

@@ -23,8 +23,9 @@ struct Opened {
   ssm::fit::testing::HeadModel head;
 
   // threads: the context's thread_count (0 = all cores, the default).
-  explicit Opened(uint32_t max_points, uint32_t max_triangles, uint32_t threads = 0)
-      : head(ssm::fit::testing::head_model(false, 4, 5)) {
+  explicit Opened(uint32_t max_points, uint32_t max_triangles, uint32_t threads = 0,
+                  bool landmarks = false)
+      : head(ssm::fit::testing::head_model(landmarks, 4, 5)) {
     ssm_model_open_options open_options;
     EXPECT_EQ(ssm_model_open_options_default(&open_options), SSM_OK);
     open_options.max_fit_points = max_points;
@@ -73,6 +74,86 @@ Target target(const ssm::model::ModelView& view) {
   EXPECT_EQ(ssm::model::model_instance(view, out.weights, out.transform, out.points, diag),
             ssm::Status::kOk);
   return out;
+}
+
+// A target turned 150 degrees, moved 100 mm and written in cm: the fit detects the units,
+// starts from the three landmarks given (or, without them, from the automatic alignment) and
+// recovers the shape - in fixed memory, without allocating.
+TEST(SurfaceFitAbi, PosedTargetInCentimetresWithLandmarksWithoutAllocation) {
+  Opened opened(5000, 10000, 1, true);
+  const ssm::model::ModelView& view = opened.head.view;
+  const uint32_t m = view.point_count, d = view.mode_count;
+  Target truth = target(view);
+  const Eigen::Matrix3d turn =
+      Eigen::AngleAxisd(150 * M_PI / 180, Eigen::Vector3d(1, 1, 0.3).normalized())
+          .toRotationMatrix();
+  for (size_t i = 0; i < truth.points.size(); i += 3) {
+    const Eigen::Vector3d p =
+        turn * Eigen::Vector3d(truth.points[i], truth.points[i + 1], truth.points[i + 2]) +
+        Eigen::Vector3d(100, -60, 80);
+    for (int c = 0; c < 3; ++c) truth.points[i + c] = static_cast<float>(p[c] / 10);  // cm
+  }
+  ssm_fit_options options;
+  ASSERT_EQ(ssm_fit_options_default(&options), SSM_OK);
+  options.noise_sd_mm = 1e-3;
+  options.tolerance = 1e-12;
+  options.estimate_scale = 0;
+  options.landmark_count = 3;
+  const char* names[3] = {"porion_left", "porion_right", "nasion"};
+  for (int k = 0; k < 3; ++k) {
+    uint32_t index = 0;
+    ASSERT_EQ(ssm_model_find_landmark(opened.model, names[k], &index), SSM_OK);
+    ASSERT_EQ(ssm_model_landmark_position(opened.model, index, truth.points.data(),
+                                          truth.points.size(), &options.landmarks[3 * k]),
+              SSM_OK);
+  }
+  std::vector<float> weights(d), vertices(3 * size_t{m});
+  ssm_fit_result results[2];
+  {
+    ssm::test::AllocationCounter counter;
+    for (int round = 0; round < 2; ++round) {
+      options.landmark_count = round == 0 ? 3 : 0;
+      results[round].struct_size = sizeof(ssm_fit_result);
+      ASSERT_EQ(ssm_fit_surface(opened.model, truth.points.data(), m, view.triangles.data(),
+                                view.triangle_count(), nullptr, 0, &options, weights.data(), d,
+                                vertices.data(), vertices.size(), &results[round]),
+                SSM_OK)
+          << round << ": " << ssm_last_error(opened.context);
+      if (round == 0) {
+        for (uint32_t k = 0; k < d; ++k) {
+          ASSERT_NEAR(weights[k], truth.weights[k], 1e-2 * std::sqrt(view.variances[k])) << k;
+        }
+      }
+    }
+    EXPECT_EQ(counter.allocations(), 0u) << ssm::test::allocation_counter_mechanism();
+  }
+  EXPECT_EQ(results[0].alignment_chosen, 100u);
+  EXPECT_EQ(results[0].alignment_hypotheses, 0u);
+  EXPECT_LT(results[0].landmark_rms_mm, 0.05);
+  EXPECT_EQ(results[1].alignment_hypotheses, 24u);  // 24 axis matches at one size (rigid)
+  for (const ssm_fit_result& r : results) {
+    EXPECT_EQ(r.target_units_mm, 10.0);
+    EXPECT_EQ(r.units_detected, 1u);
+    EXPECT_LT(r.model_to_target.mean, 0.05);  // mm
+    EXPECT_GT(r.target_used_fraction, 0.99);
+    EXPECT_EQ(r.target_used + r.target_outside_roi + r.target_on_model_boundary +
+                  r.target_beyond_bound + r.target_normal_mismatch,
+              m);
+  }
+  // Landmarks the model does not have, a landmark count other than 0 or 3.
+  Opened plain(5000, 10000, 1, false);
+  options.landmark_count = 3;
+  EXPECT_EQ(ssm_fit_surface(plain.model, truth.points.data(), m, view.triangles.data(),
+                            view.triangle_count(), nullptr, 0, &options, weights.data(), d, nullptr,
+                            0, nullptr),
+            SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(ssm_last_error(plain.context)).find("porion_left"), std::string::npos);
+  options.landmark_count = 2;
+  EXPECT_EQ(ssm_fit_surface(opened.model, truth.points.data(), m, view.triangles.data(),
+                            view.triangle_count(), nullptr, 0, &options, weights.data(), d, nullptr,
+                            0, nullptr),
+            SSM_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(ssm_last_error(opened.context)).find("landmark_count"), std::string::npos);
 }
 
 TEST(SurfaceFitAbi, ScanFitInFixedMemoryWithoutAllocation) {

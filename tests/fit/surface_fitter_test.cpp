@@ -288,5 +288,17 @@ TEST(SurfaceFitter, BadInputIsNamed) {
   EXPECT_NE(message().find("overrelaxation"), std::string::npos) << message();
 }
 
+// Units from the RMS radii (model 70 mm): mm, cm and m within a factor of 2 of the model's size;
+// a target no unit brings that close stays in mm (the fit then refuses it by its scale band).
+TEST(DetectUnits, PicksMillimetresCentimetresOrMetresOnlyWithinAFactorOfTwo) {
+  EXPECT_EQ(detect_units(70, 70), 1.0);
+  EXPECT_EQ(detect_units(130, 70), 1.0);
+  EXPECT_EQ(detect_units(7.5, 70), 10.0);
+  EXPECT_EQ(detect_units(0.068, 70), 1000.0);
+  EXPECT_EQ(detect_units(0.3, 70), 1.0);  // 300 mm as metres: 4.3 times the model
+  EXPECT_EQ(detect_units(200, 70), 1.0);  // nearest is mm anyway
+  EXPECT_EQ(detect_units(0, 70), 1.0);
+}
+
 }  // namespace
 }  // namespace ssm::fit

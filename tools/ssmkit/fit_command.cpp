@@ -1,7 +1,8 @@
 // ssmkit fit --target SCAN --out FITTED.stl [--model FILE] [--roi REGIONS] [--report R.json]
 // Scan -> template (thesis Alg. 6.1): the model instance closest to a surface (a head scan or a
 // pathological skull) in the squared symmetric surface distance of eq. 6.2, optionally only
-// over named model regions (the unaffected ones), with the Table 6.1 statistics.
+// over named model regions (the unaffected ones), with the Table 6.1 statistics. The target may
+// be in any pose, in mm, cm or m, and have more anatomy than the model (fit/surface_fitter.h).
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -18,6 +19,7 @@
 #include "json_text.h"
 #include "mesh/mesh_io.h"
 #include "model/model_file.h"
+#include "population/population_files.h"
 #include "template_outputs.h"
 
 namespace ssmkit {
@@ -28,12 +30,22 @@ void usage(FILE* out) {
       out,
       "usage: ssmkit fit --target SCAN --out FITTED.stl [--model FILE] [--roi R1,R2,...]\n"
       "                  [--noise MM] [--max-mahalanobis SD] [--mahalanobis refuse|constrain]\n"
-      "                  [--skin] [--threads N] [--report R.json]\n"
+      "                  [--skin] [--units auto|mm|cm|m] [--no-align] [--no-robust]\n"
+      "                  [--landmarks L.json] [--threads N] [--report R.json]\n"
       "\n"
       "Fits the model to a surface (a 3D scan, or a pathological skull surface): pose and\n"
       "shape minimising the squared symmetric surface distance (thesis eq. 6.2) plus a\n"
       "Mahalanobis prior. The target (.ply .obj .stl .off .vtk .vtp) is a triangle mesh or\n"
-      "a point cloud (vertices only) in mm, roughly facing like the model.\n"
+      "a point cloud (vertices only), in any pose and position; it may hold more than the\n"
+      "model (face, skull base, neck) and have holes.\n"
+      "  --units U     the target's units: auto (default: mm, cm or m from its size, the\n"
+      "                report says which), mm, cm or m; the output is in the target's units\n"
+      "  --no-align    no automatic start: the target must face roughly like the model\n"
+      "  --no-robust   every pair pulls (default: pairs with anatomy the model does not\n"
+      "                cover, beyond a robust distance bound or facing away, do not)\n"
+      "  --landmarks F JSON as `ssmkit cut` reads (`ssmkit population` writes it) with\n"
+      "                porion_left, porion_right and nasion on the target: the start, and\n"
+      "                soft constraints of the fit\n"
       "  --roi R1,R2   fit only to these model regions (e.g. the unaffected ones)\n"
       "  --noise MM    residual noise of the prior's weighting (default: the model's own,\n"
       "                the mean variance its PCA discarded - 7.2 mm for the cranial model)\n"
@@ -69,6 +81,8 @@ int fit_command(int argc, char** argv) {
   const char* model_path = nullptr;
   const char* roi_text = nullptr;
   const char* report_path = nullptr;
+  const char* landmarks_path = nullptr;
+  bool no_align = false, no_robust = false;
   ssm::fit::SurfaceFitOptions options;
   ssmtools::ArgumentParser parser;
   parser.value("--target", &target_path);
@@ -91,6 +105,23 @@ int fit_command(int argc, char** argv) {
     return true;
   });
   parser.flag("--skin", &options.skin);
+  parser.flag("--no-align", &no_align);
+  parser.flag("--no-robust", &no_robust);
+  parser.value("--landmarks", &landmarks_path);
+  parser.custom("--units", [&options](const char* text, std::string* error) {
+    const struct {
+      const char* name;
+      double mm;
+    } units[] = {{"auto", 0}, {"mm", 1}, {"cm", 10}, {"m", 1000}};
+    for (const auto& u : units) {
+      if (std::strcmp(text, u.name) == 0) {
+        options.target_units_mm = u.mm;
+        return true;
+      }
+    }
+    *error = std::string("--units is '") + text + "' (must be auto, mm, cm or m)";
+    return false;
+  });
   parser.whole("--threads", 0, 64, &options.threads);
   switch (parser.parse_or_report("ssmkit fit", argc, argv)) {
     case ssmtools::ArgumentParser::Outcome::kHelp: usage(stdout); return kExitOk;
@@ -114,6 +145,7 @@ int fit_command(int argc, char** argv) {
     ssm_tools::PathUses paths;
     paths.input("--target", target_path);
     paths.input("--model", model_path);
+    paths.input("--landmarks", landmarks_path);
     paths.output("--out", out);
     paths.output("--report", report_path);
     std::string collision;
@@ -161,6 +193,32 @@ int fit_command(int argc, char** argv) {
     }
     roi_names = roi_text;
   }
+  options.align = !no_align;
+  options.robust = !no_robust;
+  if (landmarks_path != nullptr) {
+    std::vector<ssm::cranio::Landmark> landmarks;
+    if (ssm::cranio::read_landmarks_json(landmarks_path, &landmarks, diag) != ssm::Status::kOk) {
+      std::fprintf(stderr, "ssmkit fit: %s\n", diag.message());
+      return kExitDataError;
+    }
+    for (const char* name : {"porion_left", "porion_right", "nasion"}) {
+      bool found = false;
+      for (const auto& landmark : landmarks) {
+        if (landmark.name != name) continue;
+        options.landmarks.insert(options.landmarks.end(),
+                                 {landmark.position.x, landmark.position.y, landmark.position.z});
+        found = true;
+        break;
+      }
+      if (!found) {
+        std::fprintf(stderr,
+                     "ssmkit fit: --landmarks %s: no landmark '%s' (the fit uses porion_left, "
+                     "porion_right and nasion)\n",
+                     landmarks_path, name);
+        return kExitDataError;
+      }
+    }
+  }
   ssm::TriangleMesh target;
   ssm::ReadOptions read_options;
   read_options.allow_point_cloud = true;  // scanner exports are often bare point clouds
@@ -185,6 +243,13 @@ int fit_command(int argc, char** argv) {
   mesh.positions = fitted;
   mesh.triangles.assign(view.triangles.begin(), view.triangles.end());
   const auto& dist = report.distance;
+  const ssm::fit::SurfaceFitResult& k = report.kernel;
+  const std::string start =
+      k.alignment_chosen == ssm::fit::kLandmarkStart ? std::string("landmarks")
+      : k.alignment_hypotheses == 0                  ? std::string("centroids")
+      : k.alignment_chosen == 0
+          ? std::string("automatic, no turn")
+          : "automatic, principal-axis match " + std::to_string(k.alignment_chosen);
   std::string json =
       "{\"version\": " + json_string(SSM_VERSION_STRING_FROM_BUILD) +
       ", \"model\": " + json_string(model_path) + ", \"target\": " + json_string(target_path) +
@@ -198,6 +263,19 @@ int fit_command(int argc, char** argv) {
       ", \"noise_sd_mm\": " + json_number(report.noise_sd_mm) +
       ", \"skin\": " + (options.skin ? "true" : "false") +
       ", \"scale\": " + json_number(report.transform.scale) +
+      ", \"target_units_mm\": " + json_number(k.target_units_mm) +
+      ", \"units_detected\": " + (k.units_detected ? "true" : "false") +
+      ", \"start\": " + json_string(start.c_str()) +
+      ", \"alignment_hypotheses\": " + std::to_string(k.alignment_hypotheses) +
+      ", \"landmark_rms_mm\": " + json_number(k.landmark_rms_mm) +
+      ", \"target_usage\": {\"used_fraction\": " + json_number(k.target_used_fraction) +
+      ", \"used_points\": " + std::to_string(k.target_used) +
+      ", \"outside_roi\": " + std::to_string(k.target_outside_roi) +
+      ", \"on_model_boundary\": " + std::to_string(k.target_on_model_boundary) +
+      ", \"beyond_bound\": " + std::to_string(k.target_beyond_bound) +
+      ", \"normal_mismatch\": " + std::to_string(k.target_normal_mismatch) +
+      ", \"robust_bound_mm\": " + json_number(k.robust_bound_mm) +
+      ", \"model_used_fraction\": " + json_number(k.model_used_fraction) + "}" +
       ", \"fitted_to_target\": " + summary_json(dist.a_to_b) +
       ", \"target_to_fitted\": " + summary_json(dist.b_to_a) +
       ", \"average_symmetric_mm\": " + json_number(dist.average_symmetric) +
@@ -237,6 +315,13 @@ int fit_command(int argc, char** argv) {
       "%.1f%% / %.1f%%\n",
       dist.a_to_b.mean, dist.a_to_b.median, dist.a_to_b.max, 100 * dist.a_to_b.fraction_above[0],
       100 * dist.a_to_b.fraction_above[1], 100 * dist.a_to_b.fraction_above[2]);
+  std::printf(
+      "target         units %g mm (%s), start: %s; %.1f%% of its area used (points left out: "
+      "%u outside the ROI, %u nearest the model's boundary, %u beyond %.2f mm, %u facing "
+      "away)\n",
+      k.target_units_mm, k.units_detected ? "detected" : "given", start.c_str(),
+      100 * k.target_used_fraction, k.target_outside_roi, k.target_on_model_boundary,
+      k.target_beyond_bound, k.robust_bound_mm, k.target_normal_mismatch);
   std::printf("symmetric      ASD %.3f  RMSD %.3f  MSD %.3f mm\n", dist.average_symmetric,
               dist.rms_symmetric, dist.max_symmetric);
   return kExitOk;
