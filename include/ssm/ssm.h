@@ -1059,8 +1059,11 @@ typedef struct ssm_fit_options {
   uint32_t align;           /* 1 (default): pose-free start - the target's principal axes
                                matched to the model's in all 24 proper ways (plus no turn), at
                                3 sizes, each scored by a few steps of trimmed ICP with normals on
-                               the model's support; the best few refined, the best of those is
-                               the start; the target may be in any rigid pose and position.
+                               the model's support; the best few refined. The plain start (no
+                               turn) is always fitted; the best candidate's fit replaces it
+                               only when it scores clearly better (below 0.8 x its truncated
+                               symmetric distance): the target may be in any rigid pose and
+                               position, and one facing like the model fits as with align 0.
                                0: centroids and RMS radii only (the target must face roughly
                                like the model) */
   double target_units_mm;   /* millimetres per target unit: 0 (default) detects 1 (mm), 10

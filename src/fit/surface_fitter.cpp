@@ -22,16 +22,11 @@ constexpr uint32_t kTrialBudget = 30;
 constexpr double kTrialTruncation = 0.1;
 constexpr double kTrialTie = 1e-3;
 constexpr uint32_t kTrialPoints = 1000;  // target points of a trial (a subsample)
-// The factor by which a candidate turned less than kNearPlainRadians from the plain start must
-// undercut its trial score to replace it: coarse trials of starts that end in the same basin at
-// full resolution score up to a third apart (the pathological skulls of the fit-defaults tests:
-// a few degrees of principal-axis tilt). A candidate turned farther is another pose and competes
-// on its score - except in an ROI fit, whose score sees only the ROI's vertices: there it needs
-// kTrialRoiLead (a posterior plagiocephaly's orbital-ROI fit scored 0.68 of the plain start
-// from a principal-axis match that ended beyond the plausibility bound).
-constexpr double kTrialLead = 0.5;
-constexpr double kTrialRoiLead = 0.65;
-constexpr double kNearPlainRadians = 30 * M_PI / 180;
+// The lead a turned candidate's full fit needs over the plain fit's (fit()): below kFitLead
+// times its score, less kFitLeadFloor squared truncation distances - round-off of an exact fit
+// decides nothing.
+constexpr double kFitLead = 0.8;
+constexpr double kFitLeadFloor = 1e-3;
 
 using Eigen::Map;
 using Eigen::MatrixXd;
@@ -317,7 +312,7 @@ size_t SurfaceFitter::workspace_bytes(const model::ModelView& view, uint32_t max
   return array_bytes<double>(3 * m * d) + 5 * array_bytes<double>(3 * m) +
          2 * array_bytes<double>(m) + array_bytes<double>(3 * size_t{triangles}) +
          2 * array_bytes<double>(9 * m) + array_bytes<double>(u * kChunk) +
-         2 * array_bytes<double>(u * u) + 2 * array_bytes<double>(u) + array_bytes<double>(d) +
+         2 * array_bytes<double>(u * u) + 2 * array_bytes<double>(u) + 2 * array_bytes<double>(d) +
          array_bytes<uint32_t>(m) + array_bytes<uint32_t>(max_points) +
          array_bytes<double>(max_points) + 2 * array_bytes<double>(samples) +
          array_bytes<double>(m) + array_bytes<double>(max_points) + array_bytes<double>(3 * m) +
@@ -354,7 +349,7 @@ Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
       take(arena, 9 * m, &aggregate_) && take(arena, 9 * m, &reverse_) &&
       take(arena, u * kChunk, &rows_) && take(arena, u * u, &normal_) &&
       take(arena, u * u, &factor_) && take(arena, u, &gradient_) &&
-      take(arena, u, &previous_step_) && take(arena, d, &b_) && take(arena, m, &model_partner_) &&
+      take(arena, u, &previous_step_) && take(arena, d, &b_) && take(arena, d, &saved_b_) && take(arena, m, &model_partner_) &&
       take(arena, max_points, &target_partner_) && take(arena, max_points, &target_weight_) &&
       take(arena, samples, &sample_distance_) && take(arena, samples, &sample_weight_) &&
       take(arena, m, &forward_squared_) && take(arena, max_points, &backward_squared_) &&
@@ -1122,8 +1117,6 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
                         ? std::sqrt((target_radius / target_total) / (model_radius / mean_total))
                         : 1.0;
   transform.translation = target_centre - transform.scale * model_centre;
-  const model::Similarity plain_start = transform;  // the aligner's choice may replace it
-  // Pose-free start: the aligner's best principal-axis hypothesis (fit/initial_alignment.h).
   // The target's orientation: outward when its triangles enclose a positive volume about its
   // centroid (an isosurface, a closed scan; an open head scan still encloses most of its
   // volume) - inward-facing meshes are paired with their normals turned.
@@ -1140,12 +1133,6 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     orientation_ = volume >= 0 ? 1.0 : -1.0;
   }
   AlignmentReport alignment;
-  if (options.align && options.landmarks.empty()) {
-    // The mean's vertex normals, for the aligner's normal test.
-    std::fill(b_, b_ + d, 0.0);
-    place(model::Similarity());
-    update_model_normals();
-  }
   if (!options.landmarks.empty()) {
     // The start from the landmarks: the similarity taking the mean's three onto the target's.
     Eigen::Matrix3d from, to;
@@ -1162,14 +1149,6 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     transform.rotation = h.block<3, 3>(0, 0) / transform.scale;
     transform.translation = h.block<3, 1>(0, 3);
     alignment.chosen = kLandmarkStart;
-  } else if (options.align &&
-             aligner_.align(std::span<const double>(mean_, 3 * size_t{m}),
-                            std::span<const double>(model_area_, m),
-                            std::span<const double>(vertex_normals_, 3 * size_t{m}),
-                            target_positions, target_triangles,
-                            std::span<const double>(target_weight_, n), target_tree_,
-                            options.estimate_scale, orientation_, &alignment)) {
-    transform = alignment.transform;
   }
   std::fill(b_, b_ + d, 0.0);
   std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
@@ -1268,126 +1247,192 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     }
     return true;
   };
-  // The plain start (centroids, RMS radii, no turn) and the aligner's best few candidates each
-  // get a trial of the shape fit itself on a coarse subsample - Gauss-Newton steps, every pair
-  // pulling, until E settles (at most kTrialBudget steps) - and the best score starts the fit.
-  // The score is every sample's squared distance truncated at kTrialTruncation model RMS radii
-  // (both directions; with an ROI only the ROI's vertices to the target, the part to trust)
-  // plus the prior term: comparable between starts, and anatomy far off costs no more than a
-  // miss. The plain start comes first and is replaced only by a candidate scoring below
-  // kTrialLead times its score (a target facing like the model keeps its orientation, and the
-  // equivalent turns of a nearly symmetric model do not displace it); among the candidates the
-  // lowest score wins.
-  if (alignment.candidate_count > 1 && options.landmarks.empty()) {
-    const bool saved_robust = robust_;
-    robust_ = false;
-    model_total_ = 0;
-    for (uint32_t v = 0; v < m; ++v) model_total_ += model_area_[v];
+  // With an ROI, the whole model is first fitted to the whole target: that fixes the pose and
+  // the size from all of the scan; the ROI stage then refines pose and shape with the scale
+  // held (a part of a skull alone lets the scale trade against the shape modes).
+  const bool roi_stages = !roi.empty() && options.roi_whole_first;
+  // One full fit from `start`: the stages above (with an ROI the whole model first), from zero
+  // weights and fresh pairs; false when a step diverged.
+  uint32_t solve_iterations = 0, solve_coarse = 0;
+  auto solve = [&](const model::Similarity& start, bool* solved) {
+    transform = start;
+    std::fill(b_, b_ + d, 0.0);
+    std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
+    std::fill(model_partner_, model_partner_ + m, kNone);
+    std::fill(target_partner_, target_partner_ + n, kNone);
+    bound_squared_ = INFINITY;
+    paired_all_ = false;
+    iteration = 0;
+    coarse_iterations = 0;
+    *solved = false;
+    bool ok = true;
+    if (roi_stages) {
+      bool whole_converged = false;
+      ok = run_stage({}, options.estimate_scale, options.max_iterations, &whole_converged) &&
+           run_stage(roi, false, options.max_iterations, solved);
+    } else {
+      ok = run_stage(roi, options.estimate_scale, options.max_iterations, solved);
+    }
+    solve_iterations = iteration;
+    solve_coarse = coarse_iterations;
+    return ok;
+  };
+  bool converged = false;
+  const model::Similarity first_start = transform;  // the plain start, or the landmarks'
+  const bool first_ok = solve(first_start, &converged);
+  // Pose-free (align, no landmarks): the plain start (centroids, RMS radii, no turn) has had its
+  // full fit above; the aligner's candidates (fit/initial_alignment.h) may replace it, but only
+  // a full fit that is clearly better by one objective - the score: every sample's squared
+  // distance truncated at kTrialTruncation model RMS radii (both directions; with an ROI only
+  // the ROI's vertices to the target, the part to trust) plus the prior term at the caller's
+  // noise, every pair counted (no robust trimming), comparable between fits. A target that
+  // faces like the model thus never gets a worse fit than without alignment: a model with
+  // symmetries (an ellipsoid, a nearly symmetric cap) fits its turned equivalents equally well
+  // and keeps the plain pose. Each candidate first runs a trial of the shape fit on a coarse
+  // subsample (at most kTrialBudget steps); only the best, and only when its trial already
+  // scores below the plain fit on that subsample, gets a full fit.
+  if (options.align && options.landmarks.empty()) {
     double model_rms = 0;
     {
+      double total = 0;
       Vector3d centre = Vector3d::Zero();
-      for (uint32_t v = 0; v < m; ++v)
+      for (uint32_t v = 0; v < m; ++v) {
+        total += model_area_[v];
         centre += model_area_[v] * Map<const Vector3d>(mean_ + 3 * size_t{v});
-      centre /= model_total_;
+      }
+      centre /= total;
       for (uint32_t v = 0; v < m; ++v) {
         model_rms +=
             model_area_[v] * (Map<const Vector3d>(mean_ + 3 * size_t{v}) - centre).squaredNorm();
       }
-      model_rms = std::sqrt(model_rms / model_total_);
+      model_rms = std::sqrt(model_rms / total);
     }
     // On about kTrialPoints target points and every 8th model vertex (a model of at least
     // 2048), whatever the fit's own levels: the trials stay cheap on small targets too.
-    const uint32_t stride =
+    const uint32_t trial_stride =
         std::max(strides[coarsest_level], (n + kTrialPoints - 1) / kTrialPoints);
-    const uint32_t vertex_stride = m >= 8 * 256 ? 8 : 1;
-    // The truncated symmetric score of the last pairing (every sample, robust or not).
-    auto trial_score = [&](double scale) {
-      const double cap = std::pow(kTrialTruncation * model_rms * scale, 2);
+    const uint32_t trial_vertex_stride = m >= 8 * 256 ? 8 : 1;
+    // The score of the current instance over every stride-th sample (a fresh pairing, all
+    // pairs; the robust flag is restored).
+    auto score = [&](uint32_t stride, uint32_t vertex_stride) {
+      const bool saved_robust = robust_;
+      const double saved_bound = bound_squared_;
+      robust_ = false;
+      place_compared(transform, options.skin);
+      pair(target_positions, target_triangles, {}, stride, vertex_stride, false);
+      robust_ = saved_robust;
+      bound_squared_ = saved_bound;
+      paired_all_ = false;
+      const double cap = std::pow(kTrialTruncation * model_rms * transform.scale, 2);
       double forward = 0, forward_weight = 0, backward = 0, backward_weight = 0;
       for (uint32_t v = 0; v < m; v += vertex_stride) {
-        if (!(model_area_[v] > 0) || !in_roi(v)) continue;
+        if (!(model_area_[v] > 0) || !in_roi(v) || !(forward_squared_[v] >= 0)) continue;
         forward_weight += model_area_[v];
-        forward += model_area_[v] * (forward_squared_[v] <= cap ? forward_squared_[v] : cap);
+        forward += model_area_[v] * std::min(forward_squared_[v], cap);
       }
       for (uint32_t i = 0; i < n && roi.empty(); i += stride) {
         const uint32_t j = target_is_mesh_ ? i : target_tree_.element_in_leaf_order(i);
-        if (!(target_weight_[j] > 0)) continue;
+        if (!(target_weight_[j] > 0) || !(backward_squared_[j] >= 0)) continue;
         backward_weight += target_weight_[j];
-        backward += target_weight_[j] * (backward_squared_[j] <= cap ? backward_squared_[j] : cap);
+        backward += target_weight_[j] * std::min(backward_squared_[j], cap);
       }
       return (forward_weight > 0 ? forward / forward_weight : cap) +
              (backward_weight > 0 ? backward / backward_weight : 0.0) + alpha * prior();
     };
+    // The plain fit, kept aside (a diverged one scores infinitely bad).
+    const double plain_trial_score =
+        first_ok ? score(trial_stride, trial_vertex_stride) : INFINITY;
+    const double plain_score = first_ok ? score(1, 1) : INFINITY;
+    const model::Similarity plain_fit = transform;
+    const double plain_bound = bound_squared_;
+    const bool plain_converged = converged;
+    const uint32_t plain_iterations = solve_iterations, plain_coarse = solve_coarse;
+    std::copy(b_, b_ + d, saved_b_);
+    // The aligner needs the mean's vertex normals.
+    std::fill(b_, b_ + d, 0.0);
+    place(model::Similarity());
+    update_model_normals();
+    const bool aligned = aligner_.align(
+        std::span<const double>(mean_, 3 * size_t{m}), std::span<const double>(model_area_, m),
+        std::span<const double>(vertex_normals_, 3 * size_t{m}), target_positions,
+        target_triangles, std::span<const double>(target_weight_, n), target_tree_,
+        options.estimate_scale, orientation_, &alignment);
+    // Trials: Gauss-Newton steps from each candidate on the subsample, every pair pulling,
+    // until E settles; the lowest score (ties to the earlier) is the challenger.
     const double floor = options.tolerance * noise * noise + 1e-9;
-    double best_score = INFINITY;
-    bool best_is_plain = false;
-    const model::Similarity plain = plain_start;
-    model::Similarity best = transform;
-    for (uint32_t c = 0; c <= alignment.candidate_count; ++c) {
-      const bool is_plain = c == 0;
-      model::Similarity trial = is_plain ? plain : alignment.candidates[c - 1];
+    double best_trial = INFINITY;
+    int best = -1;
+    for (uint32_t c = 0; aligned && c < alignment.candidate_count; ++c) {
+      const bool saved_robust = robust_;
+      robust_ = false;
+      model_total_ = 0;
+      for (uint32_t v = 0; v < m; ++v) model_total_ += model_area_[v];
+      transform = alignment.candidates[c];
       std::fill(b_, b_ + d, 0.0);
       std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
       std::fill(model_partner_, model_partner_ + m, kNone);
       std::fill(target_partner_, target_partner_ + n, kNone);
       bound_squared_ = INFINITY;
-      const model::Similarity start = trial;
       double previous = INFINITY;
-      for (uint32_t k = 0; k < kTrialBudget; ++k) {
-        place_compared(trial, options.skin);
-        const double energy =
-            pair(target_positions, target_triangles, {}, stride, vertex_stride, true) +
-            alpha * prior();
+      bool finite = true;
+      for (uint32_t k = 0; k < kTrialBudget && finite; ++k) {
+        place_compared(transform, options.skin);
+        const double trial_energy = pair(target_positions, target_triangles, {}, trial_stride,
+                                         trial_vertex_stride, true) +
+                                    alpha * prior();
         if (std::isfinite(previous) &&
-            std::fabs(previous - energy) <= options.tolerance * previous + floor) {
+            std::fabs(previous - trial_energy) <= options.tolerance * previous + floor) {
           break;
         }
-        previous = energy;
-        if (!step(&trial, options.estimate_scale, alpha, options.overrelaxation)) break;
+        previous = trial_energy;
+        finite = step(&transform, options.estimate_scale, alpha, options.overrelaxation);
       }
-      place_compared(trial, options.skin);
-      pair(target_positions, target_triangles, {}, stride, vertex_stride, false);
-      const double score = trial_score(trial.scale);
-      // The plain start is displaced only by a candidate with the lead above; among candidates
-      // the lowest score wins (ties to the earlier).
-      const double turn = std::acos(
-          std::clamp(((start.rotation * plain.rotation.transpose()).trace() - 1) / 2, -1.0, 1.0));
-      const double lead = !best_is_plain             ? 1 - kTrialTie
-                          : turn < kNearPlainRadians ? kTrialLead
-                          : !roi.empty()             ? kTrialRoiLead
-                                                     : 1 - kTrialTie;
-      if (score < lead * best_score) {
-        best_is_plain = is_plain;
-        best_score = score;
-        best = start;
-        alignment.chosen = is_plain ? 0 : alignment.candidate_index[c - 1];
+      robust_ = saved_robust;
+      const double trial = finite ? score(trial_stride, trial_vertex_stride) : INFINITY;
+      if (trial < (1 - kTrialTie) * best_trial) {
+        best_trial = trial;
+        best = static_cast<int>(c);
       }
     }
-    transform = best;
-    robust_ = saved_robust;
-    bound_squared_ = INFINITY;
-    std::fill(b_, b_ + d, 0.0);
-    std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
-    std::fill(model_partner_, model_partner_ + m, kNone);
-    std::fill(target_partner_, target_partner_ + n, kNone);
-    paired_all_ = false;
-  }
-  bool converged = false;
-  const bool roi_stages = !roi.empty() && options.roi_whole_first;
-  // With an ROI, the whole model is first fitted to the whole target: that fixes the pose and
-  // the size from all of the scan; the ROI stage then refines pose and shape with the scale
-  // held (a part of a skull alone lets the scale trade against the shape modes).
-  if (roi_stages) {
-    bool whole_converged = false;
-    if (!run_stage({}, options.estimate_scale, options.max_iterations, &whole_converged)) {
-      return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
+    // The challenger's full fit replaces the plain one only when it scores below kFitLead
+    // times the plain fit's score less kFitLeadFloor truncation caps: an exact fit (score at
+    // round-off) is never displaced by a turned equivalent.
+    bool replaced = false;
+    const double plain_cap = std::pow(kTrialTruncation * model_rms * plain_fit.scale, 2);
+    if (best >= 0 && best_trial < plain_trial_score - kFitLeadFloor * plain_cap) {
+      bool candidate_converged = false;
+      if (solve(alignment.candidates[best], &candidate_converged)) {
+        const double cap = std::pow(kTrialTruncation * model_rms * transform.scale, 2);
+        const double candidate_score = score(1, 1);
+        if (candidate_score < kFitLead * plain_score - kFitLeadFloor * cap) {
+          replaced = true;
+          converged = candidate_converged;
+          alignment.chosen = alignment.candidate_index[best];
+        }
+      }
     }
-    if (!run_stage(roi, false, options.max_iterations, &converged)) {
-      return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
+    if (!replaced) {
+      if (!first_ok) {
+        return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
+      }
+      transform = plain_fit;
+      std::copy(saved_b_, saved_b_ + d, b_);
+      bound_squared_ = plain_bound;
+      converged = plain_converged;
+      solve_iterations = plain_iterations;
+      solve_coarse = plain_coarse;
+      alignment.chosen = 0;
     }
-  } else if (!run_stage(roi, options.estimate_scale, options.max_iterations, &converged)) {
+    // The chosen fit's own pairs again (robust, every sample): the usage counts and measure().
+    model_total_ = 0;
+    for (uint32_t v = 0; v < m; ++v) model_total_ += in_roi(v) ? model_area_[v] : 0.0;
+    place_compared(transform, options.skin);
+    energy = pair(target_positions, target_triangles, roi, 1, 1, false) + alpha * prior();
+  } else if (!first_ok) {
     return diag.fail(Status::kNonFinite, "surface fit: the Gauss-Newton step diverged");
   }
+  iteration = solve_iterations;
+  coarse_iterations = solve_coarse;
   // The plausibility bound (fit/fit_prior.h). Under kConstrain the prior weight is the bound's
   // Lagrange multiplier: the last stage runs again, warm-started, with the noise raised by
   // sqrt(2) each time until the shape lies within the bound.

@@ -17,7 +17,8 @@
 // - half a skull alone lets the scale trade against the shape modes. The start pose always
 // matches the whole mean to the whole target (centroids, RMS radii): the target is a scan of
 // the whole head, the ROI says which part of it to trust. With `align` (the default) that start
-// is only one of the hypotheses of fit/initial_alignment.h: the target may be in any pose.
+// is fitted first and then challenged by the hypotheses of fit/initial_alignment.h: the target
+// may be in any pose, and a turned fit is taken only when it scores clearly better (fit()).
 //
 // Units: a target in cm or m (detect_units, or target_units_mm) is scaled into the workspace;
 // the fit, its bounds and every distance reported are in mm; transform and fitted are in the
@@ -137,7 +138,9 @@ struct SurfaceFitterOptions {
   // A skin scan: the target is the skin; the fitted surface compared with it is the bone
   // instance moved outwards along its vertex normals by a soft-tissue thickness per vertex
   // Pose-free start (fit/initial_alignment.h): principal-axis hypotheses scored by trimmed
-  // ICP on the model's support. false: the plain start (centroids, RMS radii, no rotation).
+  // ICP on the model's support; the plain start (centroids, RMS radii, no rotation) is always
+  // fitted, and a candidate's fit replaces it only when clearly better (see fit()). false: the
+  // plain start only.
   bool align = true;
   // Millimetres per target unit: 0 detects 1 (mm), 10 (cm) or 1000 (m) from the size
   // (detect_units); > 0 is taken as given. The fit runs in mm; outputs are in target units.
@@ -320,6 +323,7 @@ class SurfaceFitter {
   double* gradient_ = nullptr;          // 7+d
   double* previous_step_ = nullptr;     // 7+d
   double* b_ = nullptr;                 // d
+  double* saved_b_ = nullptr;           // d: the plain start's fit while a candidate runs
   double* thickness_ = nullptr;         // m: soft tissue per vertex of a skin fit (mm), signed so
                                         // that + thickness_ x the area normal points outwards
   uint32_t* model_partner_ = nullptr;   // m: last target element per vertex
