@@ -349,11 +349,12 @@ Status SurfaceFitter::init(const model::ModelView& view, uint32_t max_points,
       take(arena, 9 * m, &aggregate_) && take(arena, 9 * m, &reverse_) &&
       take(arena, u * kChunk, &rows_) && take(arena, u * u, &normal_) &&
       take(arena, u * u, &factor_) && take(arena, u, &gradient_) &&
-      take(arena, u, &previous_step_) && take(arena, d, &b_) && take(arena, d, &saved_b_) && take(arena, m, &model_partner_) &&
-      take(arena, max_points, &target_partner_) && take(arena, max_points, &target_weight_) &&
-      take(arena, samples, &sample_distance_) && take(arena, samples, &sample_weight_) &&
-      take(arena, m, &forward_squared_) && take(arena, max_points, &backward_squared_) &&
-      take(arena, 3 * m, &forward_point_) && take(arena, max_points, &reverse_corner_) &&
+      take(arena, u, &previous_step_) && take(arena, d, &b_) && take(arena, d, &saved_b_) &&
+      take(arena, m, &model_partner_) && take(arena, max_points, &target_partner_) &&
+      take(arena, max_points, &target_weight_) && take(arena, samples, &sample_distance_) &&
+      take(arena, samples, &sample_weight_) && take(arena, m, &forward_squared_) &&
+      take(arena, max_points, &backward_squared_) && take(arena, 3 * m, &forward_point_) &&
+      take(arena, max_points, &reverse_corner_) &&
       model_tree_.init(triangles, arena) == Status::kOk &&
       target_tree_.init(std::max(max_points, max_triangles), arena) == Status::kOk &&
       aligner_.init(arena) == Status::kOk && take(arena, 3 * size_t{max_points}, &scaled_target_) &&
@@ -1340,8 +1341,7 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
              (backward_weight > 0 ? backward / backward_weight : 0.0) + alpha * prior();
     };
     // The plain fit, kept aside (a diverged one scores infinitely bad).
-    const double plain_trial_score =
-        first_ok ? score(trial_stride, trial_vertex_stride) : INFINITY;
+    const double plain_trial_score = first_ok ? score(trial_stride, trial_vertex_stride) : INFINITY;
     const double plain_score = first_ok ? score(1, 1) : INFINITY;
     const model::Similarity plain_fit = transform;
     const double plain_bound = bound_squared_;
@@ -1354,9 +1354,9 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     update_model_normals();
     const bool aligned = aligner_.align(
         std::span<const double>(mean_, 3 * size_t{m}), std::span<const double>(model_area_, m),
-        std::span<const double>(vertex_normals_, 3 * size_t{m}), target_positions,
-        target_triangles, std::span<const double>(target_weight_, n), target_tree_,
-        options.estimate_scale, orientation_, &alignment);
+        std::span<const double>(vertex_normals_, 3 * size_t{m}), target_positions, target_triangles,
+        std::span<const double>(target_weight_, n), target_tree_, options.estimate_scale,
+        orientation_, &alignment);
     // Trials: Gauss-Newton steps from each candidate on the subsample, every pair pulling,
     // until E settles; the lowest score (ties to the earlier) is the challenger.
     const double floor = options.tolerance * noise * noise + 1e-9;
@@ -1377,9 +1377,9 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
       bool finite = true;
       for (uint32_t k = 0; k < kTrialBudget && finite; ++k) {
         place_compared(transform, options.skin);
-        const double trial_energy = pair(target_positions, target_triangles, {}, trial_stride,
-                                         trial_vertex_stride, true) +
-                                    alpha * prior();
+        const double trial_energy =
+            pair(target_positions, target_triangles, {}, trial_stride, trial_vertex_stride, true) +
+            alpha * prior();
         if (std::isfinite(previous) &&
             std::fabs(previous - trial_energy) <= options.tolerance * previous + floor) {
           break;
