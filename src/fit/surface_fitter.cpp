@@ -27,6 +27,7 @@ constexpr uint32_t kTrialPoints = 1000;  // target points of a trial (a subsampl
 // decides nothing.
 constexpr double kFitLead = 0.8;
 constexpr double kFitLeadFloor = 1e-3;
+constexpr double kSameBasinRadians = 20 * M_PI / 180;  // see fit(): no trial that close
 
 using Eigen::Map;
 using Eigen::MatrixXd;
@@ -1342,7 +1343,6 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     };
     // The plain fit, kept aside (a diverged one scores infinitely bad).
     const double plain_trial_score = first_ok ? score(trial_stride, trial_vertex_stride) : INFINITY;
-    const double plain_score = first_ok ? score(1, 1) : INFINITY;
     const model::Similarity plain_fit = transform;
     const double plain_bound = bound_squared_;
     const bool plain_converged = converged;
@@ -1363,6 +1363,13 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     double best_trial = INFINITY;
     int best = -1;
     for (uint32_t c = 0; aligned && c < alignment.candidate_count; ++c) {
+      // A candidate turned less than kSameBasinRadians from where the plain fit ended starts in
+      // the basin that fit has already settled (the fit recovers turns of a few tens of
+      // degrees): no trial.
+      const double turn = std::acos(std::clamp(
+          ((alignment.candidates[c].rotation * plain_fit.rotation.transpose()).trace() - 1) / 2,
+          -1.0, 1.0));
+      if (turn < kSameBasinRadians) continue;
       const bool saved_robust = robust_;
       robust_ = false;
       model_total_ = 0;
@@ -1400,6 +1407,13 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     bool replaced = false;
     const double plain_cap = std::pow(kTrialTruncation * model_rms * plain_fit.scale, 2);
     if (best >= 0 && best_trial < plain_trial_score - kFitLeadFloor * plain_cap) {
+      // The plain fit's score at full resolution (only needed here).
+      double plain_score = INFINITY;
+      if (first_ok) {
+        transform = plain_fit;
+        std::copy(saved_b_, saved_b_ + d, b_);
+        plain_score = score(1, 1);
+      }
       bool candidate_converged = false;
       if (solve(alignment.candidates[best], &candidate_converged)) {
         const double cap = std::pow(kTrialTruncation * model_rms * transform.scale, 2);
