@@ -1342,7 +1342,6 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
              (backward_weight > 0 ? backward / backward_weight : 0.0) + alpha * prior();
     };
     // The plain fit, kept aside (a diverged one scores infinitely bad).
-    const double plain_trial_score = first_ok ? score(trial_stride, trial_vertex_stride) : INFINITY;
     const model::Similarity plain_fit = transform;
     const double plain_bound = bound_squared_;
     const bool plain_converged = converged;
@@ -1357,24 +1356,17 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
         std::span<const double>(vertex_normals_, 3 * size_t{m}), target_positions, target_triangles,
         std::span<const double>(target_weight_, n), target_tree_, options.estimate_scale,
         orientation_, &alignment);
-    // Trials: Gauss-Newton steps from each candidate on the subsample, every pair pulling,
-    // until E settles; the lowest score (ties to the earlier) is the challenger.
+    // Trials: Gauss-Newton steps from a start on the subsample, every pair pulling, until E
+    // settles; the score there. The plain start's own trial is the bar a candidate's trial must
+    // pass (less the floor below) to get a full fit; the lowest (ties to the earlier) is the
+    // challenger.
     const double floor = options.tolerance * noise * noise + 1e-9;
-    double best_trial = INFINITY;
-    int best = -1;
-    for (uint32_t c = 0; aligned && c < alignment.candidate_count; ++c) {
-      // A candidate turned less than kSameBasinRadians from where the plain fit ended starts in
-      // the basin that fit has already settled (the fit recovers turns of a few tens of
-      // degrees): no trial.
-      const double turn = std::acos(std::clamp(
-          ((alignment.candidates[c].rotation * plain_fit.rotation.transpose()).trace() - 1) / 2,
-          -1.0, 1.0));
-      if (turn < kSameBasinRadians) continue;
+    auto run_trial = [&](const model::Similarity& start) {
       const bool saved_robust = robust_;
       robust_ = false;
       model_total_ = 0;
       for (uint32_t v = 0; v < m; ++v) model_total_ += model_area_[v];
-      transform = alignment.candidates[c];
+      transform = start;
       std::fill(b_, b_ + d, 0.0);
       std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
       std::fill(model_partner_, model_partner_ + m, kNone);
@@ -1395,7 +1387,20 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
         finite = step(&transform, options.estimate_scale, alpha, options.overrelaxation);
       }
       robust_ = saved_robust;
-      const double trial = finite ? score(trial_stride, trial_vertex_stride) : INFINITY;
+      return finite ? score(trial_stride, trial_vertex_stride) : INFINITY;
+    };
+    double best_trial = INFINITY, plain_trial_score = INFINITY;
+    int best = -1;
+    for (uint32_t c = 0; aligned && c < alignment.candidate_count; ++c) {
+      // A candidate turned less than kSameBasinRadians from where the plain fit ended starts in
+      // the basin that fit has already settled (the fit recovers turns of a few tens of
+      // degrees): no trial.
+      const double turn = std::acos(std::clamp(
+          ((alignment.candidates[c].rotation * plain_fit.rotation.transpose()).trace() - 1) / 2,
+          -1.0, 1.0));
+      if (turn < kSameBasinRadians) continue;
+      if (!std::isfinite(plain_trial_score)) plain_trial_score = run_trial(first_start);
+      const double trial = run_trial(alignment.candidates[c]);
       if (trial < (1 - kTrialTie) * best_trial) {
         best_trial = trial;
         best = static_cast<int>(c);
