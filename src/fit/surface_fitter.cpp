@@ -1291,8 +1291,9 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   // faces like the model thus never gets a worse fit than without alignment: a model with
   // symmetries (an ellipsoid, a nearly symmetric cap) fits its turned equivalents equally well
   // and keeps the plain pose. Each candidate first runs a trial of the shape fit on a coarse
-  // subsample (at most kTrialBudget steps); only the best, and only when its trial already
-  // scores below the plain fit on that subsample, gets a full fit.
+  // subsample (at most kTrialBudget steps); only the best, and only when its trial scores below
+  // the plain start's own trial, gets a full fit. The comparison is made before the kConstrain
+  // loop below, which then runs on the chosen fit only.
   if (options.align && options.landmarks.empty()) {
     double model_rms = 0;
     {
