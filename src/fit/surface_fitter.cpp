@@ -27,7 +27,6 @@ constexpr uint32_t kTrialPoints = 1000;  // target points of a trial (a subsampl
 // decides nothing.
 constexpr double kFitLead = 0.8;
 constexpr double kFitLeadFloor = 1e-3;
-constexpr double kSameBasinRadians = 20 * M_PI / 180;  // see fit(): no trial that close
 
 using Eigen::Map;
 using Eigen::MatrixXd;
@@ -1291,9 +1290,8 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
   // faces like the model thus never gets a worse fit than without alignment: a model with
   // symmetries (an ellipsoid, a nearly symmetric cap) fits its turned equivalents equally well
   // and keeps the plain pose. Each candidate first runs a trial of the shape fit on a coarse
-  // subsample (at most kTrialBudget steps); only the best, and only when its trial scores below
-  // the plain start's own trial, gets a full fit. The comparison is made before the kConstrain
-  // loop below, which then runs on the chosen fit only.
+  // subsample (at most kTrialBudget steps); only the best, and only when its trial already
+  // scores below the plain fit on that subsample, gets a full fit.
   if (options.align && options.landmarks.empty()) {
     double model_rms = 0;
     {
@@ -1343,6 +1341,8 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
              (backward_weight > 0 ? backward / backward_weight : 0.0) + alpha * prior();
     };
     // The plain fit, kept aside (a diverged one scores infinitely bad).
+    const double plain_trial_score = first_ok ? score(trial_stride, trial_vertex_stride) : INFINITY;
+    const double plain_score = first_ok ? score(1, 1) : INFINITY;
     const model::Similarity plain_fit = transform;
     const double plain_bound = bound_squared_;
     const bool plain_converged = converged;
@@ -1357,17 +1357,17 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
         std::span<const double>(vertex_normals_, 3 * size_t{m}), target_positions, target_triangles,
         std::span<const double>(target_weight_, n), target_tree_, options.estimate_scale,
         orientation_, &alignment);
-    // Trials: Gauss-Newton steps from a start on the subsample, every pair pulling, until E
-    // settles; the score there. The plain start's own trial is the bar a candidate's trial must
-    // pass (less the floor below) to get a full fit; the lowest (ties to the earlier) is the
-    // challenger.
+    // Trials: Gauss-Newton steps from each candidate on the subsample, every pair pulling,
+    // until E settles; the lowest score (ties to the earlier) is the challenger.
     const double floor = options.tolerance * noise * noise + 1e-9;
-    auto run_trial = [&](const model::Similarity& start) {
+    double best_trial = INFINITY;
+    int best = -1;
+    for (uint32_t c = 0; aligned && c < alignment.candidate_count; ++c) {
       const bool saved_robust = robust_;
       robust_ = false;
       model_total_ = 0;
       for (uint32_t v = 0; v < m; ++v) model_total_ += model_area_[v];
-      transform = start;
+      transform = alignment.candidates[c];
       std::fill(b_, b_ + d, 0.0);
       std::fill(previous_step_, previous_step_ + 7 + d, 0.0);
       std::fill(model_partner_, model_partner_ + m, kNone);
@@ -1388,20 +1388,7 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
         finite = step(&transform, options.estimate_scale, alpha, options.overrelaxation);
       }
       robust_ = saved_robust;
-      return finite ? score(trial_stride, trial_vertex_stride) : INFINITY;
-    };
-    double best_trial = INFINITY, plain_trial_score = INFINITY;
-    int best = -1;
-    for (uint32_t c = 0; aligned && c < alignment.candidate_count; ++c) {
-      // A candidate turned less than kSameBasinRadians from where the plain fit ended starts in
-      // the basin that fit has already settled (the fit recovers turns of a few tens of
-      // degrees): no trial.
-      const double turn = std::acos(std::clamp(
-          ((alignment.candidates[c].rotation * plain_fit.rotation.transpose()).trace() - 1) / 2,
-          -1.0, 1.0));
-      if (turn < kSameBasinRadians) continue;
-      if (!std::isfinite(plain_trial_score)) plain_trial_score = run_trial(first_start);
-      const double trial = run_trial(alignment.candidates[c]);
+      const double trial = finite ? score(trial_stride, trial_vertex_stride) : INFINITY;
       if (trial < (1 - kTrialTie) * best_trial) {
         best_trial = trial;
         best = static_cast<int>(c);
@@ -1413,13 +1400,6 @@ Status SurfaceFitter::fit(std::span<const float> target_positions,
     bool replaced = false;
     const double plain_cap = std::pow(kTrialTruncation * model_rms * plain_fit.scale, 2);
     if (best >= 0 && best_trial < plain_trial_score - kFitLeadFloor * plain_cap) {
-      // The plain fit's score at full resolution (only needed here).
-      double plain_score = INFINITY;
-      if (first_ok) {
-        transform = plain_fit;
-        std::copy(saved_b_, saved_b_ + d, b_);
-        plain_score = score(1, 1);
-      }
       bool candidate_converged = false;
       if (solve(alignment.candidates[best], &candidate_converged)) {
         const double cap = std::pow(kTrialTruncation * model_rms * transform.scale, 2);
