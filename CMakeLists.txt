@@ -221,12 +221,13 @@ include(GoogleTest)
 # reports them the day they pass.
 set(SSM_EXPECTED_FAILURES
   # The scan fit on real anatomy in 20 poses (tests/fit/real_data_fit_test.cpp, constrain
-  # policy). The infant model on the adult skull CT: 15 of 20 converge at 3.8-5.8 SD after 3-5
-  # constrain steps, in two families (1.6 mm model->target mean / 25 % of the model beyond 2 mm,
-  # and 2.1 mm / 35 %; criterion <= 10 %), 5 not converged (60-111 steps, 10.8-18.3 SD); 180 of
-  # 190 pose pairs differ by > 0.5 mm (worst 141 mm: other orientations). head.off (cm,
-  # detected): all 20 converge at 5.35-5.68 SD (4 constrain steps), 24-37 % beyond 2 mm; 157 of
-  # 190 pairs > 0.5 mm (worst 92 mm): the start trials do not pick the same pose every time.
+  # policy; the plain start always fitted, a turned candidate only when clearly better). The
+  # infant model on the adult skull CT: 7 of 20 converge at 3.8-5.7 SD after 3-7 constrain
+  # steps, 16-57 % of the model beyond 2 mm (criterion <= 10 %), 13 not converged (60-115
+  # steps, 9.4-18.3 SD); 189 of 190 pose pairs differ by > 0.5 mm (worst 146 mm). head.off (cm,
+  # detected): all 20 converge at 5.03-5.65 SD (4-6 constrain steps), 21-37 % beyond 2 mm; 166
+  # of 190 pairs > 0.5 mm (worst 95 mm): the candidates' fits do not reach one pose every time.
+  # Time (one thread, load 7-9 on 2 cores): skull CT 159 s CPU, head.off 39 s CPU.
   RealDataFit.SkullCtBoneSurfaceInTwentyPoses
   RealDataFit.HeadSurfaceInTwentyPoses
   # The generated population is not calibrated to real infant anatomy yet: the default model
