@@ -227,7 +227,7 @@ set(SSM_EXPECTED_FAILURES
   # steps, 9.4-18.3 SD); 189 of 190 pose pairs differ by > 0.5 mm (worst 146 mm). head.off (cm,
   # detected): all 20 converge at 5.03-5.65 SD (4-6 constrain steps), 21-37 % beyond 2 mm; 166
   # of 190 pairs > 0.5 mm (worst 95 mm): the candidates' fits do not reach one pose every time.
-  # Time (one thread, load 7-9 on 2 cores): skull CT 159 s CPU, head.off 39 s CPU.
+  # Time (release, one thread, load 2.5-3): skull CT 154 s, head.off 40 s - too slow for CI yet.
   RealDataFit.SkullCtBoneSurfaceInTwentyPoses
   RealDataFit.HeadSurfaceInTwentyPoses
   # The generated population is not calibrated to real infant anatomy yet: the default model
