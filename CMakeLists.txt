@@ -221,9 +221,16 @@ include(GoogleTest)
 # but registered below as expected to fail (WILL_FAIL), so the suite passes while they fail and
 # reports them the day they pass.
 set(SSM_EXPECTED_FAILURES
-  # A skin scan with a face and ears: the extra surfaces pull the fit until the target -> model
-  # correspondences are trimmed (tests/fit/fit_defaults_test.cpp).
-  FitSkin.TheBoneTemplateLiesUnderASkinScanWithFaceAndEars
+  # The scan fit on real anatomy in 20 poses (tests/fit/real_data_fit_test.cpp, constrain
+  # policy; the plain start always fitted, a turned candidate only when clearly better). The
+  # infant model on the adult skull CT: 7 of 20 converge at 3.8-5.7 SD after 3-7 constrain
+  # steps, 16-57 % of the model beyond 2 mm (criterion <= 10 %), 13 not converged (60-115
+  # steps, 9.4-18.3 SD); 189 of 190 pose pairs differ by > 0.5 mm (worst 146 mm). head.off (cm,
+  # detected): all 20 converge at 5.03-5.65 SD (4-6 constrain steps), 21-37 % beyond 2 mm; 166
+  # of 190 pairs > 0.5 mm (worst 95 mm): the candidates' fits do not reach one pose every time.
+  # Time (release, one thread, load 2.5-3): skull CT 154 s, head.off 40 s - too slow for CI yet.
+  RealDataFit.SkullCtBoneSurfaceInTwentyPoses
+  RealDataFit.HeadSurfaceInTwentyPoses
   # The generated population is not calibrated to real infant anatomy yet: the default model
   # fits the real newborn mean vault only far from its mean (docs/newborn-vault.md).
   NewbornVault.DefaultModelFitsTheRealVaultAtEveryAgeWithin3SdAnd1Mm
