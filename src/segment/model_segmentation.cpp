@@ -43,6 +43,19 @@ Status model_positions(const model::ModelView& view, const ModelState& state,
 Status fit_model_stage(const model::ModelView& view, const Image& image,
                        const LiverIntensityModel& intensities, const SsmStageOptions& options,
                        ModelState* state, StageReport* report, Diagnostics& diag) {
+  const DisplacementRule rule = [&](std::span<const float> positions,
+                                    std::span<const uint32_t> triangles,
+                                    std::vector<Vec3d>* displacements,
+                                    std::vector<double>* weights, Diagnostics& d) {
+    return liver_displacements(image, positions, triangles, options.profile, intensities,
+                               displacements, weights, d);
+  };
+  return fit_model_stage(view, rule, options, state, report, diag);
+}
+
+Status fit_model_stage(const model::ModelView& view, const DisplacementRule& rule,
+                       const SsmStageOptions& options, ModelState* state, StageReport* report,
+                       Diagnostics& diag) {
   if (options.modes > view.mode_count || state->weights.size() != view.mode_count) {
     return diag.fail(Status::kInvalidArgument,
                      "model segmentation: %u modes asked and %zu weights given for a model of %u "
@@ -68,8 +81,13 @@ Status fit_model_stage(const model::ModelView& view, const Image& image,
   std::vector<double> weights;
   SSM_TRY(model_positions(view, *state, &current, diag));
   for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
-    SSM_TRY(liver_displacements(image, current, view.triangles, options.profile, intensities,
-                                &displacement, &weights, diag));
+    SSM_TRY(rule(current, view.triangles, &displacement, &weights, diag));
+    if (displacement.size() != m || weights.size() != m) {
+      return diag.fail(Status::kInternal,
+                       "model segmentation: the displacement rule gave %zu vectors and %zu "
+                       "weights for %zu vertices",
+                       displacement.size(), weights.size(), m);
+    }
     size_t moved = 0;
     for (size_t v = 0; v < m; ++v) {
       target[3 * v] = current[3 * v] + static_cast<float>(displacement[v].x);

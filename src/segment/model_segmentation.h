@@ -30,6 +30,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -76,6 +77,18 @@ Status model_positions(const model::ModelView& view, const ModelState& state,
 Status fit_model_stage(const model::ModelView& view, const Image& image,
                        const LiverIntensityModel& intensities, const SsmStageOptions& options,
                        ModelState* state, StageReport* report, Diagnostics& diag);
+
+// Alg. 5.1 step 2's displacement strategy: Delta R (one vector per vertex) and w per vertex
+// (w > 0 counts as moved) at the current surface.
+using DisplacementRule = std::function<Status(
+    std::span<const float> positions, std::span<const uint32_t> triangles,
+    std::vector<geometry::Vec3d>* displacements, std::vector<double>* weights, Diagnostics& diag)>;
+
+// The same stage with any displacement strategy (the liver's above is Alg. 5.3 with
+// `options.profile`; here the rule samples what it needs and `options.profile` is not used).
+Status fit_model_stage(const model::ModelView& view, const DisplacementRule& rule,
+                       const SsmStageOptions& options, ModelState* state, StageReport* report,
+                       Diagnostics& diag);
 
 struct FreeFormOptions {
   ProfileGeometry profile;
