@@ -8,8 +8,7 @@ namespace ssm {
 
 using geometry::Vec3d;
 
-BoneSurfaceDecision bone_surface_decision(std::span<const double> p, double spacing,
-                                          double level) {
+BoneSurfaceDecision bone_surface_decision(std::span<const double> p, double spacing, double level) {
   BoneSurfaceDecision d;
   const size_t n = p.size();
   if (n < 2) return d;

@@ -132,19 +132,19 @@ const std::vector<Case>& cases() {
         double length;
         int samples;
       };
-      const Stage stages[] = {{false, 0, 20, 41}, {true, 5, 20, 41},
+      const Stage stages[] = {{false, 0, 20, 41},
+                              {true, 5, 20, 41},
                               {true, std::min<uint32_t>(20, view.mode_count), 10, 41}};
       for (const Stage& s : stages) {
         ProfileGeometry geometry;
         geometry.length = s.length;
         geometry.samples = s.samples;
-        const DisplacementRule rule = [&](std::span<const float> x,
-                                          std::span<const uint32_t> triangles,
-                                          std::vector<geometry::Vec3d>* d,
-                                          std::vector<double>* w, Diagnostics& dg) {
-          return bone_displacements(ct, x, triangles, geometry, 0.5 * (kBoneHu + kSoftHu), d, w,
-                                    dg);
-        };
+        const DisplacementRule rule =
+            [&](std::span<const float> x, std::span<const uint32_t> triangles,
+                std::vector<geometry::Vec3d>* d, std::vector<double>* w, Diagnostics& dg) {
+              return bone_displacements(ct, x, triangles, geometry, 0.5 * (kBoneHu + kSoftHu), d, w,
+                                        dg);
+            };
         SsmStageOptions options;
         options.shape = s.shape;
         options.modes = s.modes;
@@ -161,9 +161,9 @@ const std::vector<Case>& cases() {
           "infant CT %u: mean at the landmark pose %.2f / %.2f / %.2f mm, after the pose %.2f / "
           "%.2f / %.2f, segmented %.2f / %.2f / %.2f (mean / median / max; %.0f %% of the "
           "vertices found a crossing)\n",
-          trained + c, result.start.mean, result.start.median, result.start.max,
-          result.pose.mean, result.pose.median, result.pose.max, result.segmented.mean,
-          result.segmented.median, result.segmented.max, 100 * result.moved);
+          trained + c, result.start.mean, result.start.median, result.start.max, result.pose.mean,
+          result.pose.median, result.pose.max, result.segmented.mean, result.segmented.median,
+          result.segmented.max, 100 * result.moved);
       out.push_back(result);
     }
     return out;
@@ -183,9 +183,9 @@ TEST(InfantCtSegmentation, EveryStageBringsTheSurfaceCloserToTheTruth) {
 TEST(InfantCtSegmentation, SegmentedSurfaceWithinHalfAVoxelOfTheTruth) {
   ASSERT_FALSE(cases().empty());
   for (const Case& c : cases()) {
-    EXPECT_LT(c.segmented.mean, 0.75);    // half of the 1.5 mm voxel
-    EXPECT_LT(c.segmented.median, 0.5);   // a third of it
-    EXPECT_GT(c.moved, 0.95);             // nearly every vertex found the outer table
+    EXPECT_LT(c.segmented.mean, 0.75);   // half of the 1.5 mm voxel
+    EXPECT_LT(c.segmented.median, 0.5);  // a third of it
+    EXPECT_GT(c.moved, 0.95);            // nearly every vertex found the outer table
   }
 }
 
