@@ -43,13 +43,12 @@ Status model_positions(const model::ModelView& view, const ModelState& state,
 Status fit_model_stage(const model::ModelView& view, const Image& image,
                        const LiverIntensityModel& intensities, const SsmStageOptions& options,
                        ModelState* state, StageReport* report, Diagnostics& diag) {
-  const DisplacementRule rule = [&](std::span<const float> positions,
-                                    std::span<const uint32_t> triangles,
-                                    std::vector<Vec3d>* displacements,
-                                    std::vector<double>* weights, Diagnostics& d) {
-    return liver_displacements(image, positions, triangles, options.profile, intensities,
-                               displacements, weights, d);
-  };
+  const DisplacementRule rule =
+      [&](std::span<const float> positions, std::span<const uint32_t> triangles,
+          std::vector<Vec3d>* displacements, std::vector<double>* weights, Diagnostics& d) {
+        return liver_displacements(image, positions, triangles, options.profile, intensities,
+                                   displacements, weights, d);
+      };
   return fit_model_stage(view, rule, options, state, report, diag);
 }
 
