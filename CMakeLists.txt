@@ -236,8 +236,10 @@ set(SSM_EXPECTED_FAILURES
   NewbornVault.DefaultModelFitsTheRealVaultAtEveryAgeWithin3SdAnd1Mm
   # ... nor to the published infant measurement norms at the skin (docs/measurement-norms.md).
   MeasurementNorms.TheDefaultPopulationAgreesWithEveryPublishedNorm
-  # The liver pipeline's score falls at steps 11, 13 and 14 on the simulated case (the short,
-  # finely sampled profiles move the surface inward; tests/segment/liver_pipeline_test.cpp).
+  # The liver pipeline's score falls at steps 11, 13 and 14 on the simulated case: without step
+  # 1 the finely sampled profiles stop at noise dips inside the edge; with step 1, step 8's g_min
+  # = g_L - 3 t_L lies at the top of the texture-free liver's edge (docs/segmentation.md,
+  # tests/segment/liver_pipeline_test.cpp).
   LiverPipeline.ScoreRisesAtEveryStepThatMovesTheSurface
   # The X-ray estimate of a posterior plagiocephaly puts its vertex height 4.6 mm off (bound
   # 4.25 mm, one pixel at the object): the porions on the cap's rim are not in the silhouettes
