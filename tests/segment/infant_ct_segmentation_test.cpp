@@ -1,12 +1,13 @@
 // Model-based segmentation (Alg. 5.1) of simulated infant head CTs with the default infant
 // model and the bone rule (segment/bone_displacement.h), against the known truth: each CT is
 // made from a held-out skull of the model's own generator (population.h; indices past the
-// training set), so its surface is the exact answer. The CT (xray_study/skull_volume.h): the
-// skull's bone shell of 3 mm at 1000 HU inside its outer surface, soft tissue at 40 HU all
-// around it (brain and scalp), partial volume, 1.5 mm voxels, plus seeded Gaussian noise of SD
-// 30 HU. The start: the model's mean placed by the similarity from its four base landmarks
-// (porions, nasion, occiput) to the skull's. The error: the symmetric surface distance
-// (area-weighted mean, median, max) between the segmentation and the skull's surface.
+// training set; three healthy, a sagittal and a metopic synostosis), so its surface is the
+// exact answer. The CT (xray_study/skull_volume.h): the skull's bone shell of 3 mm at 1000 HU
+// inside its outer surface, soft tissue at 40 HU all around it (brain and scalp), partial
+// volume, 1.5 mm voxels, plus seeded Gaussian noise of SD 30 HU. The start: the model's mean
+// placed by the similarity from its four base landmarks (porions, nasion, occiput) to the
+// skull's. The error: the symmetric surface distance (area-weighted mean, median, max) between
+// the segmentation and the skull's surface.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -66,13 +67,24 @@ const std::vector<Case>& cases() {
     }
     query::QueryDevice device;
     EXPECT_EQ(device.create(2, diag), Status::kOk) << diag.message();
-    const uint32_t case_count = test::kSanitized ? 1 : 3;
+    // three healthy skulls, then a sagittal and a metopic synostosis of two more
+    const cranio::Pathology kinds[] = {cranio::Pathology::kNone, cranio::Pathology::kNone,
+                                       cranio::Pathology::kNone, cranio::Pathology::kScaphocephaly,
+                                       cranio::Pathology::kTrigonocephaly};
+    const uint32_t case_count = test::kSanitized ? 1 : 5;
     for (uint32_t c = 0; c < case_count; ++c) {
-      cranio::InstanceParameters parameters;
+      cranio::InstanceParameters healthy, parameters;
       cranio::Instance skull;
-      EXPECT_EQ(cranio::sample_instance_parameters(population, trained + c, &parameters, diag),
+      EXPECT_EQ(cranio::sample_instance_parameters(population, trained + c, &healthy, diag),
                 Status::kOk)
           << diag.message();
+      parameters = healthy;
+      if (kinds[c] != cranio::Pathology::kNone) {
+        EXPECT_EQ(
+            cranio::pathological_parameters(population, healthy, kinds[c], 0, &parameters, diag),
+            Status::kOk)
+            << diag.message();
+      }
       EXPECT_EQ(cranio::generate_instance(population, parameters, &skull, diag), Status::kOk)
           << diag.message();
       Base skull_base;
@@ -158,12 +170,13 @@ const std::vector<Case>& cases() {
       }
       error(&result.segmented);
       std::printf(
-          "infant CT %u: mean at the landmark pose %.2f / %.2f / %.2f mm, after the pose %.2f / "
+          "infant CT %u (%s): mean at the landmark pose %.2f / %.2f / %.2f mm, after the pose %.2f "
+          "/ "
           "%.2f / %.2f, segmented %.2f / %.2f / %.2f (mean / median / max; %.0f %% of the "
           "vertices found a crossing)\n",
-          trained + c, result.start.mean, result.start.median, result.start.max, result.pose.mean,
-          result.pose.median, result.pose.max, result.segmented.mean, result.segmented.median,
-          result.segmented.max, 100 * result.moved);
+          trained + c, cranio::pathology_name(kinds[c]), result.start.mean, result.start.median,
+          result.start.max, result.pose.mean, result.pose.median, result.pose.max,
+          result.segmented.mean, result.segmented.median, result.segmented.max, 100 * result.moved);
       out.push_back(result);
     }
     return out;
@@ -179,7 +192,7 @@ TEST(InfantCtSegmentation, EveryStageBringsTheSurfaceCloserToTheTruth) {
   }
 }
 
-// Measured 0.32-0.46 mm mean, 0.27-0.35 mm median on the three cases (docs/segmentation.md).
+// Measured 0.32-0.59 mm mean, 0.27-0.42 mm median on the five skulls (docs/segmentation.md).
 TEST(InfantCtSegmentation, SegmentedSurfaceWithinHalfAVoxelOfTheTruth) {
   ASSERT_FALSE(cases().empty());
   for (const Case& c : cases()) {
