@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+#include <string>
 #include <vector>
 
 #include "support/volumes.h"
@@ -58,8 +60,10 @@ TEST(BoneDisplacement, BadArgumentsAreRefusedByName) {
             Status::kInvalidArgument);
   EXPECT_NE(std::string(diag.message()).find("N_p >= 2"), std::string::npos);
   ProfileGeometry fine;
-  EXPECT_EQ(bone_displacements(image, positions, triangles, fine, 0.0 / 0.0, &out, nullptr, diag),
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(bone_displacements(image, positions, triangles, fine, nan, &out, nullptr, diag),
             Status::kInvalidArgument);
+  EXPECT_NE(std::string(diag.message()).find("finite level"), std::string::npos);
 }
 
 }  // namespace
