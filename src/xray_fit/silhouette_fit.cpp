@@ -60,10 +60,14 @@ Status fit_silhouettes(const model::ModelView& view, const model::Similarity& tr
     return diag.fail(Status::kInvalidArgument, "silhouette fit: %zu target views (give 1 to %u)",
                      targets.size(), kMaxFitViews);
   }
-  if (options.modes == 0 || options.modes > view.mode_count) {
+  if (options.modes > view.mode_count) {
     return diag.fail(Status::kInvalidArgument,
                      "silhouette fit: %u modes requested, the model has %u", options.modes,
                      view.mode_count);
+  }
+  if (options.modes == 0 && !options.fit_pose && !options.fit_intrinsics) {
+    return diag.fail(Status::kInvalidArgument,
+                     "silhouette fit: 0 modes with neither the pose nor the intrinsics fitted");
   }
   Camera cameras[kMaxFitViews];
   for (size_t v = 0; v < targets.size(); ++v) {
@@ -88,6 +92,9 @@ Status fit_silhouettes(const model::ModelView& view, const model::Similarity& tr
   kernel.fit_pose = options.fit_pose;
   kernel.pose_translation_mm = options.pose_translation_mm;
   kernel.pose_rotation_rad = options.pose_rotation_rad;
+  kernel.fit_intrinsics = options.fit_intrinsics;
+  kernel.intrinsic_distance_mm = options.intrinsic_distance_mm;
+  kernel.intrinsic_principal_px = options.intrinsic_principal_px;
   const uint32_t view_count = static_cast<uint32_t>(targets.size());
   size_t bytes = 0;
   Status status =
@@ -115,6 +122,11 @@ Status fit_silhouettes(const model::ModelView& view, const model::Similarity& tr
   out.end_rms = result.end_rms;
   out.transform = result.transform;
   std::copy(result.pose, result.pose + 6, out.pose);
+  for (uint32_t v = 0; v < view_count; ++v) {
+    out.intrinsics.push_back({result.intrinsics[v][0], result.intrinsics[v][1],
+                              result.intrinsics[v][2]});
+    out.cameras.push_back(result.cameras[v]);
+  }
   *report = std::move(out);
   return Status::kOk;
 }

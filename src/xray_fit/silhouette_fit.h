@@ -1,7 +1,8 @@
 // 3-D shape from X-ray silhouettes (Lamecker 2008, Sec. 7.2, eq. 7.1 with D of eq. 7.3): the
 // shape weights b of S(b, T) whose projected silhouettes match given silhouettes best, for one
 // or more calibrated views, with the camera K known and the pose T known (as in the thesis's
-// experiments, Sec. 7.4) or corrected rigidly with b (options.fit_pose).
+// experiments, Sec. 7.4) or corrected rigidly with b (options.fit_pose), and K itself fitted
+// per view when the calibration is only nominal (options.fit_intrinsics).
 //
 // The search (Sec. 7.2): D has many local minima, so instead of its gradient the search
 // direction comes from D at the bounds of a large interval about the current b (per mode k,
@@ -16,6 +17,7 @@
 // projection_fit.h on a heap workspace).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -48,6 +50,13 @@ struct SilhouetteFitOptions {
   bool fit_pose = false;
   double pose_translation_mm = 5.0;
   double pose_rotation_rad = 0.05;
+  // The intrinsics K of every view too (eq. 7.1; projection_fit.h): the source-detector
+  // distance (the detector moves along its normal) and the principal point (the detector
+  // slides in its plane), the source and the detector's orientation kept; per unit of h the
+  // distance moves intrinsic_distance_mm and the principal point intrinsic_principal_px.
+  bool fit_intrinsics = false;
+  double intrinsic_distance_mm = 20.0;
+  double intrinsic_principal_px = 4.0;
 };
 
 struct SilhouetteFitLevel {
@@ -65,11 +74,16 @@ struct SilhouetteFitReport {
   double end_rms = 0;                      // at full resolution, fitted b
   model::Similarity transform;             // the fitted T (the given one without fit_pose)
   double pose[6] = {0, 0, 0, 0, 0, 0};     // its correction: translation mm, rotation vector
+  // Per view: the fitted change of K (distance mm, principal point u, v px; 0 unless
+  // fit_intrinsics) and the camera with it (the given one without fit_intrinsics).
+  std::vector<std::array<double, 3>> intrinsics;
+  std::vector<Camera> cameras;
 };
 
-// Fits b from `start` (may be empty: the mean), T fixed unless options.fit_pose. kInvalidArgument
-// for no views, a mask of the wrong size, an empty target silhouette, modes = 0 or more than the
-// model has, non-positive pose steps.
+// Fits b from `start` (may be empty: the mean), T fixed unless options.fit_pose, K unless
+// options.fit_intrinsics. kInvalidArgument for no views, a mask of the wrong size, an empty
+// target silhouette, more modes than the model has or 0 with neither the pose nor K fitted,
+// non-positive pose or intrinsic steps.
 [[nodiscard]] Status fit_silhouettes(const model::ModelView& view,
                                      const model::Similarity& transform,
                                      std::span<const SilhouetteView> targets,

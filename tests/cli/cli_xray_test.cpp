@@ -15,6 +15,7 @@
 #include "model/model_file.h"
 #include "model/shape_model.h"
 #include "support/analytic_meshes.h"
+#include "support/sanitized.h"
 
 namespace ssm::test {
 namespace {
@@ -178,6 +179,135 @@ TEST(CliXray, FitRecoversAModelInstanceFromItsTwoSilhouettes) {
                       "/y.json' --silhouette2 '" + dir + "/x.png' --out '" + dir + "/f4.ply'");
   EXPECT_EQ(half.exit_code, 2);
   EXPECT_NE(half.err.find("--camera2"), std::string::npos) << half.err;
+}
+
+// The numbers of a JSON array "key": [a, b, ...] after `from` in text (count of them).
+std::vector<double> json_array(const std::string& text, const std::string& key, size_t count,
+                               size_t from = 0) {
+  std::vector<double> out;
+  size_t at = text.find("\"" + key + "\": [", from);
+  if (at == std::string::npos) return out;
+  at += key.size() + 5;
+  for (size_t k = 0; k < count; ++k) {
+    char* end = nullptr;
+    out.push_back(std::strtod(text.c_str() + at, &end));
+    at = static_cast<size_t>(end - text.c_str()) + 1;  // past the ',' or ']'
+  }
+  return out;
+}
+
+std::string json_triple(const double* v) {
+  char text[160];
+  std::snprintf(text, sizeof text, "[%.17g, %.17g, %.17g]", v[0], v[1], v[2]);
+  return text;
+}
+
+// The cameras' intrinsics K fitted from nominal ones: the mean shape projected along y and x by
+// ssmkit xray with its cameras (the truth), the cameras handed to ssmkit xray fit with K
+// changed by a known amount (source-detector distance mm, principal point u, v px; the detector
+// moved along its normal and slid in its plane, as in projection_fit.h), K fitted with the
+// shape known (--modes 0); the fit must undo the change: the principal point within 0.5 px,
+// the distance within 8 mm (0.8 % of the 1000 mm distance: the silhouette's size changes by
+// under half a pixel per 1 %), and --camera-out holds the fitted camera.
+TEST(CliXray, FitIntrinsicsRecoversTheKOfPerturbedCameras) {
+  const std::string dir = cli_scratch("CliXrayFitK");
+  const std::string model_path =
+      std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm";
+  std::vector<std::byte> bytes;
+  model::ModelView view;
+  Diagnostics diag;
+  ASSERT_EQ(model::read_file_bytes(model_path, &bytes, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(model::open_model_view(bytes, &view, diag), Status::kOk) << diag.message();
+  TriangleMesh mean_mesh;
+  mean_mesh.positions.resize(3 * size_t{view.point_count});
+  ASSERT_EQ(model::model_instance(view, {}, {}, mean_mesh.positions, diag), Status::kOk);
+  mean_mesh.triangles.assign(view.triangles.begin(), view.triangles.end());
+  ASSERT_EQ(write_mesh((dir + "/mean.ply").c_str(), mean_mesh, diag), Status::kOk);
+  const std::string pixels = ssm::test::kSanitized ? "96" : "160";
+  // The change the fit must find: nominal = truth with K changed by -change.
+  const double change[2][3] = {{25.0, 3.0, -2.0}, {-20.0, -2.5, 1.5}};
+  const char* axes[2] = {"y", "x"};
+  for (int v = 0; v < 2; ++v) {
+    const std::string name = dir + "/" + axes[v];
+    const CliResult run =
+        ssmkit(dir, "xray --mesh '" + dir + "/mean.ply' --out '" + name + ".png' --view " +
+                        axes[v] + " --pixels " + pixels + " --camera-out '" + name + ".json'");
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    std::string text;
+    ASSERT_EQ(read_whole_file((name + ".json").c_str(), &text, diag), Status::kOk);
+    const std::vector<double> origin = json_array(text, "detector_origin", 3);
+    const std::vector<double> u = json_array(text, "axis_u", 3);
+    const std::vector<double> w = json_array(text, "axis_v", 3);
+    const std::vector<double> size = json_array(text, "pixel_size", 2);
+    const std::vector<double> source = json_array(text, "source", 3);
+    ASSERT_EQ(origin.size(), 3u) << text;
+    // The detector's unit normal pointing away from the source.
+    double normal[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
+                        u[0] * w[1] - u[1] * w[0]};
+    double side = 0;
+    for (int k = 0; k < 3; ++k) side += (origin[k] - source[k]) * normal[k];
+    for (double& n : normal) n = side < 0 ? -n : n;
+    double nominal[3];
+    for (int k = 0; k < 3; ++k) {
+      nominal[k] = origin[k] - (change[v][0] * normal[k] - change[v][1] * size[0] * u[k] -
+                                change[v][2] * size[1] * w[k]);
+    }
+    const std::string old = "\"detector_origin\": [";
+    const size_t at = text.find(old);
+    const size_t end = text.find(']', at);
+    text.replace(at, end + 1 - at, "\"detector_origin\": " + json_triple(nominal));
+    ASSERT_EQ(write_file_atomically((name + "-nominal.json").c_str(), text, diag), Status::kOk);
+  }
+  const std::string views = " --silhouette '" + dir + "/y.png' --camera '" + dir +
+                            "/y-nominal.json' --silhouette2 '" + dir + "/x.png' --camera2 '" +
+                            dir + "/x-nominal.json' --model '" + model_path + "'";
+  const CliResult nothing =
+      ssmkit(dir, "xray fit" + views + " --out '" + dir + "/n.ply' --modes 0");
+  EXPECT_EQ(nothing.exit_code, 2);
+  EXPECT_NE(nothing.err.find("--modes 0 fits nothing"), std::string::npos) << nothing.err;
+  const CliResult fit = ssmkit(dir, "xray fit" + views + " --out '" + dir +
+                                        "/fit.ply' --modes 0 --fit-intrinsics --levels 3 "
+                                        "--report '" + dir + "/r.json' --camera-out '" + dir +
+                                        "/y-fitted.json' --camera2-out '" + dir +
+                                        "/x-fitted.json'");
+  ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  EXPECT_NE(fit.out.find("view 2 K       source-detector distance"), std::string::npos) << fit.out;
+  std::string report;
+  ASSERT_EQ(read_whole_file((dir + "/r.json").c_str(), &report, diag), Status::kOk);
+  EXPECT_NE(report.find("\"intrinsics_fitted\": true"), std::string::npos) << report;
+  size_t from = 0;
+  for (int v = 0; v < 2; ++v) {
+    from = report.find("\"intrinsics\": {", from);
+    ASSERT_NE(from, std::string::npos) << report;
+    const double distance = json_value(report.substr(from), "distance_change_mm");
+    const std::vector<double> principal =
+        json_array(report, "principal_point_change_px", 2, from);
+    ASSERT_EQ(principal.size(), 2u);
+    std::printf(
+        "xray fit --fit-intrinsics view %d: distance %+.2f mm (truth %+.1f), principal point "
+        "%+.2f %+.2f px (truth %+.1f %+.1f)\n",
+        v + 1, distance, change[v][0], principal[0], principal[1], change[v][1], change[v][2]);
+    EXPECT_NEAR(principal[0], change[v][1], 0.5);
+    EXPECT_NEAR(principal[1], change[v][2], 0.5);
+    EXPECT_NEAR(distance, change[v][0], 8.0);
+    // The fitted camera file against the truth's: the detector origin within the fit's
+    // tolerances (0.5 px in the plane and 8 mm along the normal: under 9 mm in all).
+    std::string truth_text, fitted_text;
+    ASSERT_EQ(read_whole_file((dir + "/" + axes[v] + ".json").c_str(), &truth_text, diag),
+              Status::kOk);
+    ASSERT_EQ(read_whole_file((dir + "/" + axes[v] + "-fitted.json").c_str(), &fitted_text, diag),
+              Status::kOk);
+    const std::vector<double> truth_origin = json_array(truth_text, "detector_origin", 3);
+    const std::vector<double> fitted_origin = json_array(fitted_text, "detector_origin", 3);
+    ASSERT_EQ(fitted_origin.size(), 3u) << fitted_text;
+    double gap = 0;
+    for (int k = 0; k < 3; ++k) {
+      gap += (truth_origin[k] - fitted_origin[k]) * (truth_origin[k] - fitted_origin[k]);
+    }
+    EXPECT_LT(std::sqrt(gap), 9.0) << fitted_text;
+    from += 1;
+  }
+  EXPECT_LT(json_value(report, "end_rms_px"), 0.5 * json_value(report, "start_rms_px"));
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
 // ssmkit xray fit: shape from one or two X-ray silhouettes (thesis Sec. 7.2, eq. 7.1 with the
 // contour distance D of eq. 7.3): the model weights b whose projected silhouettes match the
-// given ones in the given (calibrated) cameras, the pose known (model coordinates), by the
-// interval-based search on an image pyramid (src/xray_fit/silhouette_fit.h).
+// given ones in the given (calibrated) cameras, the pose known (model coordinates) or corrected
+// rigidly, the cameras' intrinsics K known or fitted from nominal ones, by the interval-based
+// search on an image pyramid (src/xray_fit/silhouette_fit.h).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -33,7 +34,9 @@ void usage(FILE* out) {
       "usage: ssmkit xray fit --silhouette S.png --camera C.json [--silhouette2 S2.png\n"
       "                       --camera2 C2.json] --out FITTED.ply [--model FILE]\n"
       "                       [--report R.json] [--picture P.png] [--modes N] [--levels N]\n"
-      "                       [--radiographs] [--fit-pose] [--threads N]\n"
+      "                       [--radiographs] [--fit-pose] [--fit-intrinsics]\n"
+      "                       [--distance-step MM] [--principal-step PX]\n"
+      "                       [--camera-out C.json] [--camera2-out C2.json] [--threads N]\n"
       "\n"
       "Fits the model's shape weights to one or two silhouettes (grayscale PNG, nonzero =\n"
       "inside) seen by calibrated cone-beam cameras (camera JSON, as written by\n"
@@ -44,6 +47,14 @@ void usage(FILE* out) {
       "             not masks: each silhouette is the region its Canny edges enclose\n"
       "  --fit-pose also a rigid correction of the pose (translation, rotation about the\n"
       "             mean's centroid) with the weights; report \"pose\": mm, rotation vector\n"
+      "  --fit-intrinsics  also the intrinsics K of every view, the given cameras taken as\n"
+      "             nominal: the source-detector distance (the detector moves along its normal,\n"
+      "             --distance-step 20 mm per unit of the interval) and the principal point (the\n"
+      "             detector slides in its plane, --principal-step 4 px), the source and the\n"
+      "             detector's orientation kept; report \"intrinsics\" per view: the change of\n"
+      "             the distance (mm) and of the principal point (px) and the fitted camera.\n"
+      "             --modes 0 fits K (and the pose with --fit-pose) alone, the shape the mean\n"
+      "  --camera-out, --camera2-out  the fitted camera of view 1, 2 as camera JSON\n"
       "  --out      the fitted mesh (.ply .obj .stl .off .vtk .vtp), written atomically\n"
       "  --report   JSON: D, its RMS and Hausdorff distance per view, the Mahalanobis\n"
       "             distance, the weights, the pyramid levels\n"
@@ -119,6 +130,7 @@ int xray_fit_command(int argc, char** argv) {
   const char* model_path = nullptr;
   const char* report_path = nullptr;
   const char* picture = nullptr;
+  const char* camera_outs[2] = {nullptr, nullptr};
   bool radiographs = false;
   ssm::xray::SilhouetteFitOptions options;
   ssmtools::ArgumentParser parser;
@@ -132,7 +144,14 @@ int xray_fit_command(int argc, char** argv) {
   parser.value("--picture", &picture);
   parser.flag("--radiographs", &radiographs);
   parser.flag("--fit-pose", &options.fit_pose);
-  parser.whole("--modes", 1, 1000, &options.modes);
+  parser.flag("--fit-intrinsics", &options.fit_intrinsics);
+  parser.value("--camera-out", &camera_outs[0]);
+  parser.value("--camera2-out", &camera_outs[1]);
+  parser.number("--distance-step", 0, 1e4, &options.intrinsic_distance_mm,
+                ssmtools::Interval::kOpenBelow);
+  parser.number("--principal-step", 0, 1e4, &options.intrinsic_principal_px,
+                ssmtools::Interval::kOpenBelow);
+  parser.whole("--modes", 0, 1000, &options.modes);
   parser.whole("--levels", 1, 8, &options.levels);
   parser.whole("--threads", 1, 64, &options.threads);
   switch (parser.parse_or_report("ssmkit xray fit", argc, argv)) {
@@ -146,6 +165,16 @@ int xray_fit_command(int argc, char** argv) {
   }
   if ((silhouettes[1] == nullptr) != (cameras[1] == nullptr)) {
     std::fprintf(stderr, "ssmkit xray fit: --silhouette2 and --camera2 go together\n");
+    return kExitUsage;
+  }
+  if (camera_outs[1] != nullptr && silhouettes[1] == nullptr) {
+    std::fprintf(stderr, "ssmkit xray fit: --camera2-out needs a second view (--silhouette2)\n");
+    return kExitUsage;
+  }
+  if (options.modes == 0 && !options.fit_pose && !options.fit_intrinsics) {
+    std::fprintf(stderr,
+                 "ssmkit xray fit: --modes 0 fits nothing without --fit-pose or "
+                 "--fit-intrinsics\n");
     return kExitUsage;
   }
   std::string default_model;
@@ -165,6 +194,8 @@ int xray_fit_command(int argc, char** argv) {
     paths.output("--out", out);
     if (report_path != nullptr) paths.output("--report", report_path);
     if (picture != nullptr) paths.output("--picture", picture);
+    if (camera_outs[0] != nullptr) paths.output("--camera-out", camera_outs[0]);
+    if (camera_outs[1] != nullptr) paths.output("--camera2-out", camera_outs[1]);
     if (!ssm_tools::paths_are_distinct("ssmkit xray fit", paths)) return kExitUsage;
   }
   const int view_count = silhouettes[1] != nullptr ? 2 : 1;
@@ -192,8 +223,10 @@ int xray_fit_command(int argc, char** argv) {
     std::fprintf(stderr, "ssmkit xray fit: %s\n", diag.message());
     return kExitDataError;
   }
-  // The fitted silhouettes and their contour distance D per view (eq. 7.3).
+  // The fitted silhouettes (in the fitted cameras) and their contour distance D per view
+  // (eq. 7.3).
   std::vector<ssm::xray::SilhouetteView> fitted = targets;
+  for (int v = 0; v < view_count; ++v) fitted[v].camera = report.cameras[v];
   if (ssm::xray::project_silhouettes(view, report.transform, report.weights, fitted, diag) !=
       ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit xray fit: %s\n", diag.message());
@@ -238,7 +271,17 @@ int xray_fit_command(int argc, char** argv) {
             ", \"contour_rms_px\": " + json_number(d.rms) +
             ", \"contour_hausdorff_px\": " + json_number(d.max) +
             ", \"target_contour_pixels\": " + std::to_string(d.pixels_a) +
-            ", \"fitted_contour_pixels\": " + std::to_string(d.pixels_b) + "}";
+            ", \"fitted_contour_pixels\": " + std::to_string(d.pixels_b);
+    if (options.fit_intrinsics) {
+      const auto& k = report.intrinsics[v];
+      json += ", \"intrinsics\": {\"distance_change_mm\": " + json_number(k[0]) +
+              ", \"principal_point_change_px\": [" + json_number(k[1]) + ", " +
+              json_number(k[2]) + "], \"camera\": ";
+      std::string camera = camera_json(report.cameras[v]);
+      camera.pop_back();  // its closing newline
+      json += camera + "}";
+    }
+    json += "}";
   }
   json += "], \"start_rms_px\": " + json_number(report.start_rms) +
           ", \"end_rms_px\": " + json_number(report.end_rms) +
@@ -259,6 +302,8 @@ int xray_fit_command(int argc, char** argv) {
   json +=
       std::string("], \"pose_fitted\": ") + (options.fit_pose ? "true" : "false") + ", \"pose\": [";
   for (int k = 0; k < 6; ++k) json += (k ? ", " : "") + json_number(report.pose[k]);
+  json += std::string("], \"intrinsics_fitted\": ") +
+          (options.fit_intrinsics ? "true" : "false");
   // The mesh and the report as one set (tools/common/output_set.h): the report last.
   ssm_tools::OutputSet set;
   std::string encoded;
@@ -267,7 +312,12 @@ int xray_fit_command(int argc, char** argv) {
     return kExitDataError;
   }
   set.add("--out", out, std::move(encoded));
-  json += "], \"outputs\": " + set.outputs_json() + "}\n";
+  for (int v = 0; v < view_count; ++v) {
+    if (camera_outs[v] == nullptr) continue;
+    set.add(v == 0 ? "--camera-out" : "--camera2-out", camera_outs[v],
+            camera_json(report.cameras[v]));
+  }
+  json += ", \"outputs\": " + set.outputs_json() + "}\n";
   if (report_path != nullptr) set.report("--report", report_path, std::move(json));
   std::string error;
   if (!set.write(&error)) {
@@ -309,6 +359,12 @@ int xray_fit_command(int argc, char** argv) {
   for (int v = 0; v < view_count; ++v) {
     std::printf("view %d         D %.1f px^2, contour RMS %.3f px, Hausdorff %.2f px\n", v + 1,
                 distances[v].d, distances[v].rms, distances[v].max);
+    if (options.fit_intrinsics) {
+      const auto& k = report.intrinsics[v];
+      std::printf(
+          "view %d K       source-detector distance %+.2f mm, principal point %+.2f %+.2f px\n",
+          v + 1, k[0], k[1], k[2]);
+    }
   }
   std::printf("search         contour RMS %.3f -> %.3f px, %u evaluations\n", report.start_rms,
               report.end_rms, report.evaluations);
