@@ -15,6 +15,7 @@
 #include "xray/camera.h"
 #include "xray/canny.h"
 #include "xray/drr.h"
+#include "xray/image_features.h"
 #include "xray/thickness_image.h"
 #include "xray_fit/projection_fit.h"
 
@@ -673,6 +674,197 @@ SSM_API ssm_status ssm_canny_edges(const ssm_context* handle, const float* image
   }
   if (out_edge_count != nullptr) *out_edge_count = edges;
   if (out_region_count != nullptr) *out_region_count = region;
+  return SSM_OK;
+}
+
+namespace {
+
+// Squared distances up to (2896 - 1)^2 + (2896 - 1)^2 < 2^24 are exact in float.
+constexpr uint32_t kMaxDistanceImageSide = 2896;
+
+// The workspace of the distance functions: the transform's scratch doubles, then two contour
+// masks and two distance images (ssm_contour_distance; ssm_distance_transform uses the first).
+struct DistanceWorkspace {
+  std::span<double> scratch;
+  std::span<uint8_t> contours;
+  std::span<float> distances;
+};
+
+ssm_status distance_image_size(const ssm_context* context, uint32_t width, uint32_t height,
+                               const char* function) {
+  if (width == 0 || height == 0 || width > kMaxDistanceImageSide ||
+      height > kMaxDistanceImageSide) {
+    return fail(context, Status::kInvalidArgument,
+                "%s: the image is %u x %u pixels (1 to %u a side: squared distances stay exact "
+                "in float)",
+                function, width, height, kMaxDistanceImageSide);
+  }
+  return SSM_OK;
+}
+
+size_t distance_workspace_bytes(uint32_t width, uint32_t height) {
+  const size_t n = size_t{width} * height;
+  return ssm::xray::distance_transform_scratch(width, height) * sizeof(double) +
+         2 * n * sizeof(uint8_t) + 2 * n * sizeof(float) + 3 * alignof(std::max_align_t);
+}
+
+ssm_status lay_out_distance_workspace(const ssm_context* context, uint32_t width,
+                                      uint32_t height, void* workspace, size_t workspace_bytes,
+                                      const char* function, DistanceWorkspace* out) {
+  const size_t needed = distance_workspace_bytes(width, height);
+  if (workspace_bytes < needed) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: the workspace holds %zu bytes, a %u x %u image needs %zu", function,
+                workspace_bytes, width, height, needed);
+  }
+  const size_t n = size_t{width} * height;
+  ssm::Arena arena(workspace, workspace_bytes);
+  if (arena.allocate_array(ssm::xray::distance_transform_scratch(width, height), &out->scratch) !=
+          Status::kOk ||
+      arena.allocate_array(2 * n, &out->contours) != Status::kOk ||
+      arena.allocate_array(2 * n, &out->distances) != Status::kOk) {
+    return fail(context, Status::kInternal, "%s: the workspace layout did not fit", function);
+  }
+  return SSM_OK;
+}
+
+}  // namespace
+
+SSM_API ssm_status ssm_distance_transform_workspace_bytes(uint32_t width, uint32_t height,
+                                                          size_t* out_bytes) {
+  const char* function = "ssm_distance_transform_workspace_bytes";
+  if (out_bytes == nullptr) {
+    return fail(nullptr, Status::kNullArgument, "%s: out_bytes is NULL", function);
+  }
+  const ssm_status status = distance_image_size(nullptr, width, height, function);
+  if (status != SSM_OK) return status;
+  *out_bytes = distance_workspace_bytes(width, height);
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_distance_transform(const ssm_context* handle, const uint8_t* features,
+                                          uint32_t width, uint32_t height, void* workspace,
+                                          size_t workspace_bytes, float* out_squared_distance,
+                                          size_t count, size_t* out_feature_count) {
+  const char* function = "ssm_distance_transform";
+  Lease lease;
+  ssm_status status = lease.take(handle, Kind::kContext, Use::kShared, Use::kNone,
+                                 ssm::abi::kNoPool, function, "context");
+  if (status != SSM_OK) return status;
+  const ssm_context* context = lease.context();
+  if (features == nullptr || workspace == nullptr || out_squared_distance == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: %s is NULL", function,
+                features == nullptr    ? "features"
+                : workspace == nullptr ? "workspace"
+                                       : "out_squared_distance");
+  }
+  status = distance_image_size(context, width, height, function);
+  if (status != SSM_OK) return status;
+  const size_t n = size_t{width} * height;
+  if (count < n) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: out_squared_distance holds %zu floats, the image has %zu pixels", function,
+                count, n);
+  }
+  DistanceWorkspace space;
+  status =
+      lay_out_distance_workspace(context, width, height, workspace, workspace_bytes, function,
+                                 &space);
+  if (status != SSM_OK) return status;
+  ssm::Diagnostics& sink = ssm::abi::error_sink(context);
+  const Status result = ssm::xray::squared_distance_transform(
+      features, width, height, out_squared_distance, space.scratch.data(), space.scratch.size(),
+      sink);
+  if (result != Status::kOk) {
+    (void)sink.add_context("%s: ", function);
+    return ssm::abi::to_c(result);
+  }
+  if (out_feature_count != nullptr) {
+    size_t features_found = 0;
+    for (size_t i = 0; i < n; ++i) features_found += features[i] != 0 ? 1 : 0;
+    *out_feature_count = features_found;
+  }
+  return SSM_OK;
+}
+
+SSM_API ssm_status ssm_contour_distance(const ssm_context* handle, const uint8_t* mask_a,
+                                        const uint8_t* mask_b, uint32_t width, uint32_t height,
+                                        void* workspace, size_t workspace_bytes,
+                                        float* out_distance_a, float* out_distance_b,
+                                        size_t count, ssm_contour_distance_report* out_report) {
+  const char* function = "ssm_contour_distance";
+  Lease lease;
+  ssm_status status = lease.take(handle, Kind::kContext, Use::kShared, Use::kNone,
+                                 ssm::abi::kNoPool, function, "context");
+  if (status != SSM_OK) return status;
+  const ssm_context* context = lease.context();
+  if (mask_a == nullptr || mask_b == nullptr || workspace == nullptr || out_report == nullptr) {
+    return fail(context, Status::kNullArgument, "%s: %s is NULL", function,
+                mask_a == nullptr      ? "mask_a"
+                : mask_b == nullptr    ? "mask_b"
+                : workspace == nullptr ? "workspace"
+                                       : "out_report");
+  }
+  status = ssm::abi::check_output_size(context, out_report, function, "out_report");
+  if (status != SSM_OK) return status;
+  status = distance_image_size(context, width, height, function);
+  if (status != SSM_OK) return status;
+  const size_t n = size_t{width} * height;
+  if ((out_distance_a != nullptr || out_distance_b != nullptr) && count < n) {
+    return fail(context, Status::kBufferTooSmall,
+                "%s: the distance images hold %zu floats, the image has %zu pixels", function,
+                count, n);
+  }
+  DistanceWorkspace space;
+  status =
+      lay_out_distance_workspace(context, width, height, workspace, workspace_bytes, function,
+                                 &space);
+  if (status != SSM_OK) return status;
+  ssm::xray::ContourBuffers buffers;
+  buffers.contour_a = space.contours.data();
+  buffers.contour_b = space.contours.data() + n;
+  buffers.distance_a = space.distances.data();
+  buffers.distance_b = space.distances.data() + n;
+  buffers.scratch = space.scratch.data();
+  buffers.scratch_count = space.scratch.size();
+  ssm::Diagnostics& sink = ssm::abi::error_sink(context);
+  ssm::xray::ContourDistance distance;
+  const Status result =
+      ssm::xray::contour_distance(mask_a, mask_b, width, height, buffers, &distance, sink);
+  if (result != Status::kOk) {
+    (void)sink.add_context("%s: ", function);
+    return ssm::abi::to_c(result);
+  }
+  // With an empty contour the kernel computes no distance image: that image is +inf.
+  const float inf = std::numeric_limits<float>::infinity();
+  if (distance.pixels_a == 0) std::fill_n(buffers.distance_a, n, inf);
+  if (distance.pixels_b == 0) std::fill_n(buffers.distance_b, n, inf);
+  if (distance.pixels_a == 0 || distance.pixels_b == 0) {
+    // The kernel skipped both transforms; the non-empty contour's image is still wanted.
+    if (distance.pixels_a != 0) {
+      const Status again = ssm::xray::squared_distance_transform(
+          buffers.contour_a, width, height, buffers.distance_a, buffers.scratch,
+          buffers.scratch_count, sink);
+      if (again != Status::kOk) return ssm::abi::to_c(again);
+    }
+    if (distance.pixels_b != 0) {
+      const Status again = ssm::xray::squared_distance_transform(
+          buffers.contour_b, width, height, buffers.distance_b, buffers.scratch,
+          buffers.scratch_count, sink);
+      if (again != Status::kOk) return ssm::abi::to_c(again);
+    }
+  }
+  if (out_distance_a != nullptr) std::copy_n(buffers.distance_a, n, out_distance_a);
+  if (out_distance_b != nullptr) std::copy_n(buffers.distance_b, n, out_distance_b);
+  ssm_contour_distance_report value;
+  ssm::abi::clear_output(&value);
+  value.struct_size = sizeof value;
+  value.d = distance.d;
+  value.rms_px = distance.rms;
+  value.hausdorff_px = distance.max;
+  value.contour_pixels_a = distance.pixels_a;
+  value.contour_pixels_b = distance.pixels_b;
+  ssm::abi::write_output(out_report, value);
   return SSM_OK;
 }
 

@@ -862,6 +862,88 @@ def canny_edges(context, image, options=None):
     return CannyEdges(edges, region)
 
 
+# ---- the silhouette term's distances (ssm_distance_transform, ssm_contour_distance; eq. 7.2-7.3)
+class ContourDistanceReport(ctypes.Structure):
+    _fields_ = [
+        ("struct_size", ctypes.c_size_t),
+        ("d", ctypes.c_double),
+        ("rms_px", ctypes.c_double),
+        ("hausdorff_px", ctypes.c_double),
+        ("contour_pixels_a", ctypes.c_size_t),
+        ("contour_pixels_b", ctypes.c_size_t),
+    ]
+
+
+_uint8_p = ctypes.POINTER(ctypes.c_uint8)
+lib.ssm_distance_transform_workspace_bytes.restype = ssm_status
+lib.ssm_distance_transform_workspace_bytes.argtypes = [ctypes.c_uint32, ctypes.c_uint32, _size_p]
+lib.ssm_distance_transform.restype = ssm_status
+lib.ssm_distance_transform.argtypes = [ctypes.c_void_p, _uint8_p, ctypes.c_uint32,
+                                       ctypes.c_uint32, ctypes.c_void_p, ctypes.c_size_t,
+                                       _float_p, ctypes.c_size_t, _size_p]
+lib.ssm_contour_distance.restype = ssm_status
+lib.ssm_contour_distance.argtypes = [ctypes.c_void_p, _uint8_p, _uint8_p, ctypes.c_uint32,
+                                     ctypes.c_uint32, ctypes.c_void_p, ctypes.c_size_t,
+                                     _float_p, _float_p, ctypes.c_size_t,
+                                     ctypes.POINTER(ContourDistanceReport)]
+
+ContourDistance = collections.namedtuple("ContourDistance", "report distance_a distance_b")
+ContourDistance.__doc__ = """contour_distance(): the ContourDistanceReport (d of eq. 7.3 in
+pixels^2, rms_px, hausdorff_px, the contours' pixel counts) and the (height, width) float32
+squared distance images to contour a and to contour b."""
+
+
+def _mask(name, value):
+    """A (height, width) image as contiguous uint8, nonzero = set."""
+    array = _numbers(name, value) if not isinstance(value, np.ndarray) or value.dtype != bool \
+        else value
+    if array.ndim != 2:
+        raise ValueError(f"{name}: expected shape (height, width), got "
+                         f"{_shape_text(array.shape)}")
+    if array.dtype != np.uint8:
+        array = (array != 0).astype(np.uint8)
+    return np.ascontiguousarray(array)
+
+
+def _distance_workspace(width, height):
+    bytes_needed = ctypes.c_size_t(0)
+    _check(lib.ssm_distance_transform_workspace_bytes(width, height, ctypes.byref(bytes_needed)))
+    return np.empty(bytes_needed.value, np.uint8)
+
+
+def distance_transform(context, features):
+    """The exact squared Euclidean distance (pixels^2) from every pixel of a (height, width)
+    image to its nearest nonzero pixel -> (height, width) float32 (+inf without any)."""
+    features = _mask("features", features)
+    height, width = features.shape
+    workspace = _distance_workspace(width, height)
+    out = np.empty((height, width), np.float32)
+    _check(lib.ssm_distance_transform(context.handle, c_pointer(features), width, height,
+                                      workspace.ctypes.data_as(ctypes.c_void_p), workspace.size,
+                                      c_pointer(out), out.size, None), context)
+    return out
+
+
+def contour_distance(context, mask_a, mask_b):
+    """D of eq. 7.3 between two (height, width) silhouettes (nonzero = inside)
+    -> ContourDistance."""
+    mask_a = _mask("mask_a", mask_a)
+    mask_b = _mask("mask_b", mask_b)
+    if mask_a.shape != mask_b.shape:
+        raise ValueError(f"mask_b: shape {_shape_text(mask_b.shape)} differs from mask_a's "
+                         f"{_shape_text(mask_a.shape)}")
+    height, width = mask_a.shape
+    workspace = _distance_workspace(width, height)
+    distance_a = np.empty((height, width), np.float32)
+    distance_b = np.empty((height, width), np.float32)
+    report = ContourDistanceReport(struct_size=ctypes.sizeof(ContourDistanceReport))
+    _check(lib.ssm_contour_distance(context.handle, c_pointer(mask_a), c_pointer(mask_b), width,
+                                    height, workspace.ctypes.data_as(ctypes.c_void_p),
+                                    workspace.size, c_pointer(distance_a), c_pointer(distance_b),
+                                    distance_a.size, ctypes.byref(report)), context)
+    return ContourDistance(report, distance_a, distance_b)
+
+
 # ---- statistical shape models (ssm_model_*; layout of .ssm files: docs/model-format.md) -----
 MODEL_FORMAT_VERSION = 1
 LANDMARK_VERTEX, LANDMARK_SURFACE_POINT = 0, 1

@@ -584,6 +584,55 @@ SSM_API ssm_status ssm_canny_edges(const ssm_context* context, const float* imag
                                    size_t edge_count, uint8_t* out_region, size_t region_count,
                                    size_t* out_edge_count, size_t* out_region_count);
 
+/* The silhouette term's distances (thesis Sec. 7.3, eq. 7.2-7.3; docs/xray.md): the exact
+ * Euclidean distance transform (Felzenszwalb & Huttenlocher's lower envelope of parabolas) and
+ * the contour distance D that ssm_xray_fit minimises, on the caller's images (row major,
+ * width x height; distances in pixels: times the pixel size for lengths). */
+
+/* The workspace bytes ssm_distance_transform() and ssm_contour_distance() need for a
+ * width x height image (the largest of the two; about 10 bytes per pixel and alignment slack).
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_ARGUMENT (an empty image, or one above 2896 pixels a
+ * side, where squared distances stop being exact in float). Thread-safe. May allocate: no. */
+SSM_API ssm_status ssm_distance_transform_workspace_bytes(uint32_t width, uint32_t height,
+                                                          size_t* out_bytes);
+
+/* out_squared_distance[p] = the squared Euclidean distance (pixels^2) from pixel p to the
+ * nearest pixel with features[] != 0 (0 on the features; exact: integers), +infinity everywhere
+ * when there is no feature pixel; count >= width x height floats. *out_feature_count (may be
+ * NULL): the feature pixels. workspace: ssm_distance_transform_workspace_bytes() bytes of the
+ * caller's (any alignment). Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, VERSION_MISMATCH,
+ * INVALID_ARGUMENT (the image size), BUFFER_TOO_SMALL (workspace, count). Thread-safe (distinct
+ * workspaces). May allocate: no. */
+SSM_API ssm_status ssm_distance_transform(const ssm_context* context, const uint8_t* features,
+                                          uint32_t width, uint32_t height, void* workspace,
+                                          size_t workspace_bytes, float* out_squared_distance,
+                                          size_t count, size_t* out_feature_count);
+
+typedef struct ssm_contour_distance_report {
+  size_t struct_size;          /* set by the caller to sizeof(ssm_contour_distance_report) */
+  double d;                    /* eq. 7.3: sum over s of d(x, s')^2 + sum over s' of d(x', s)^2
+                                  (pixels^2); 0 when both contours are empty, +inf when one is */
+  double rms_px;               /* sqrt(d / (|s| + |s'|)): the RMS contour distance */
+  double hausdorff_px;         /* the largest d(x, .) over both contours */
+  size_t contour_pixels_a;     /* |s|: mask_a's pixels with a 4-neighbour outside it (pixels */
+  size_t contour_pixels_b;     /* |s'|   beyond the image border count as outside) */
+} ssm_contour_distance_report;
+
+/* The contour distance D of eq. 7.3 between two silhouettes (masks, nonzero = inside, width x
+ * height each), as ssm_xray_fit scores a view: the contours s, s' of the masks and the squared
+ * distance images to each (eq. 7.2), D summing each contour's pixels in the other's image.
+ * out_distance_a / out_distance_b (may be NULL; count >= width x height floats each): those
+ * distance images, the squared distance to contour a / b (+inf when that contour is empty).
+ * workspace: ssm_distance_transform_workspace_bytes() bytes of the caller's.
+ * Errors: SSM_ERROR_NULL_ARGUMENT, INVALID_HANDLE, VERSION_MISMATCH (out_report's
+ * struct_size), INVALID_ARGUMENT (the image size), BUFFER_TOO_SMALL (workspace, count).
+ * Thread-safe (distinct workspaces). May allocate: no. */
+SSM_API ssm_status ssm_contour_distance(const ssm_context* context, const uint8_t* mask_a,
+                                        const uint8_t* mask_b, uint32_t width, uint32_t height,
+                                        void* workspace, size_t workspace_bytes,
+                                        float* out_distance_a, float* out_distance_b,
+                                        size_t count, ssm_contour_distance_report* out_report);
+
 /* ---------------------------------------------------------------------------------------------
  * Statistical shape models: .ssm files (layout: docs/model-format.md), instances
  * S(b, T) = T(mean + P b) (thesis eq. 4.10) and projection of shapes onto the model (eq. 4.11).

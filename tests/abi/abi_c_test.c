@@ -40,6 +40,10 @@ int main(void) {
   float drr[121];
   uint8_t edges[121];
   double canny_workspace[600];
+  double distance_workspace[400];
+  size_t distance_bytes = 0;
+  float squared[121];
+  ssm_contour_distance_report contour_report;
   size_t canny_bytes = 0;
   size_t edge_count = 0;
   int i;
@@ -125,6 +129,16 @@ int main(void) {
   CHECK(canny_bytes <= sizeof canny_workspace);
   CHECK(ssm_canny_edges(context, drr, 11, 11, NULL, canny_workspace, sizeof canny_workspace, edges,
                         121, NULL, 0, &edge_count, NULL) == SSM_OK);
+  /* The distance transform of the edge map and the contour distance of a mask to itself. */
+  CHECK(ssm_distance_transform_workspace_bytes(11, 11, &distance_bytes) == SSM_OK);
+  CHECK(distance_bytes <= sizeof distance_workspace);
+  CHECK(ssm_distance_transform(context, edges, 11, 11, distance_workspace,
+                               sizeof distance_workspace, squared, 121, NULL) == SSM_OK);
+  for (i = 0; i < 121; ++i) CHECK(edges[i] == 0 || squared[i] == 0.0f);
+  contour_report.struct_size = sizeof contour_report;
+  CHECK(ssm_contour_distance(context, edges, edges, 11, 11, distance_workspace,
+                             sizeof distance_workspace, NULL, NULL, 0, &contour_report) == SSM_OK);
+  CHECK(contour_report.d == 0.0);
   CHECK(ssm_xray_fit_options_default(&fit_options) == SSM_OK);
   CHECK(fit_options.modes == 8 && fit_options.fit_intrinsics == 0);
   CHECK(ssm_xray_fit_workspace_bytes(NULL, &camera, 1, &fit_options, &canny_bytes) ==

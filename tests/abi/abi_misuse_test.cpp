@@ -1449,6 +1449,103 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                                             nullptr, nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "out_edges holds 10"});
+  size_t distance_bytes = 0;
+  cases.push_back({"ssm_distance_transform_workspace_bytes", "out_bytes NULL",
+                   [] { return ssm_distance_transform_workspace_bytes(4, 4, nullptr); },
+                   SSM_ERROR_NULL_ARGUMENT, "out_bytes is NULL"});
+  cases.push_back({"ssm_distance_transform_workspace_bytes", "empty image",
+                   [&] { return ssm_distance_transform_workspace_bytes(4, 0, &distance_bytes); },
+                   SSM_ERROR_INVALID_ARGUMENT, "4 x 0"});
+  cases.push_back({"ssm_distance_transform_workspace_bytes", "too wide for exact floats",
+                   [&] { return ssm_distance_transform_workspace_bytes(4000, 4, &distance_bytes); },
+                   SSM_ERROR_INVALID_ARGUMENT, "4000 x 4"});
+  std::vector<std::byte> distance_workspace(16384);
+  std::vector<float> distances(drr.size()), distances_b(drr.size());
+  std::vector<uint8_t> features(drr.size(), 0);
+  features[37] = 1;
+  add_handle_cases<ssm_context>(
+      cases, "ssm_distance_transform", "context", bad_contexts, [&](ssm_context* h) {
+        return ssm_distance_transform(h, features.data(), 16, 16, distance_workspace.data(),
+                                      distance_workspace.size(), distances.data(),
+                                      distances.size(), nullptr);
+      });
+  cases.push_back({"ssm_distance_transform", "features NULL",
+                   [&] {
+                     return ssm_distance_transform(c, nullptr, 16, 16, distance_workspace.data(),
+                                                   distance_workspace.size(), distances.data(),
+                                                   distances.size(), nullptr);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "features is NULL"});
+  cases.push_back({"ssm_distance_transform", "output too small",
+                   [&] {
+                     return ssm_distance_transform(c, features.data(), 16, 16,
+                                                   distance_workspace.data(),
+                                                   distance_workspace.size(), distances.data(), 10,
+                                                   nullptr);
+                   },
+                   SSM_ERROR_BUFFER_TOO_SMALL, "holds 10 floats"});
+  cases.push_back({"ssm_distance_transform", "workspace too small",
+                   [&] {
+                     return ssm_distance_transform(c, features.data(), 16, 16,
+                                                   distance_workspace.data(), 100,
+                                                   distances.data(), distances.size(), nullptr);
+                   },
+                   SSM_ERROR_BUFFER_TOO_SMALL, "workspace holds 100"});
+  cases.push_back({"ssm_distance_transform", "empty image",
+                   [&] {
+                     return ssm_distance_transform(c, features.data(), 0, 16,
+                                                   distance_workspace.data(),
+                                                   distance_workspace.size(), distances.data(),
+                                                   distances.size(), nullptr);
+                   },
+                   SSM_ERROR_INVALID_ARGUMENT, "0 x 16"});
+  ssm_contour_distance_report contour_report;
+  const auto contour_call = [&](ssm_context* h, const uint8_t* a, size_t workspace_size,
+                                size_t count, ssm_contour_distance_report* report) {
+    return ssm_contour_distance(h, a, features.data(), 16, 16, distance_workspace.data(),
+                                workspace_size, distances.data(), distances_b.data(), count,
+                                report);
+  };
+  add_handle_cases<ssm_context>(
+      cases, "ssm_contour_distance", "context", bad_contexts, [&](ssm_context* h) {
+        contour_report.struct_size = sizeof contour_report;
+        return contour_call(h, features.data(), distance_workspace.size(), distances.size(),
+                            &contour_report);
+      });
+  cases.push_back({"ssm_contour_distance", "mask_a NULL",
+                   [&] {
+                     contour_report.struct_size = sizeof contour_report;
+                     return contour_call(c, nullptr, distance_workspace.size(), distances.size(),
+                                         &contour_report);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "mask_a is NULL"});
+  cases.push_back({"ssm_contour_distance", "out_report NULL",
+                   [&] {
+                     return contour_call(c, features.data(), distance_workspace.size(),
+                                         distances.size(), nullptr);
+                   },
+                   SSM_ERROR_NULL_ARGUMENT, "out_report is NULL"});
+  cases.push_back({"ssm_contour_distance", "out_report struct_size 1",
+                   [&] {
+                     contour_report.struct_size = 1;
+                     return contour_call(c, features.data(), distance_workspace.size(),
+                                         distances.size(), &contour_report);
+                   },
+                   SSM_ERROR_VERSION_MISMATCH, "out_report->struct_size is 1"});
+  cases.push_back({"ssm_contour_distance", "distance images too small",
+                   [&] {
+                     contour_report.struct_size = sizeof contour_report;
+                     return contour_call(c, features.data(), distance_workspace.size(), 10,
+                                         &contour_report);
+                   },
+                   SSM_ERROR_BUFFER_TOO_SMALL, "hold 10 floats"});
+  cases.push_back({"ssm_contour_distance", "workspace too small",
+                   [&] {
+                     contour_report.struct_size = sizeof contour_report;
+                     return contour_call(c, features.data(), 64, distances.size(),
+                                         &contour_report);
+                   },
+                   SSM_ERROR_BUFFER_TOO_SMALL, "workspace holds 64"});
   size_t fit_bytes = 0;
   add_handle_cases<ssm_model>(
       cases, "ssm_xray_fit_workspace_bytes", "model", bad_models, [&](ssm_model* h) {

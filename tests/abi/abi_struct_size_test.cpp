@@ -201,6 +201,20 @@ TEST(AbiStructSize, EveryOutputStructTakesANewerCallersSizeAndRefusesACutOne) {
       context);
   std::vector<uint8_t> target_mask(32 * 32, 0);
   for (size_t i = 0; i < target_mask.size(); ++i) target_mask[i] = (i / 32 > 8 && i / 32 < 24);
+  // The contour distance of a band against itself shifted by a row.
+  std::vector<uint8_t> shifted(32 * 32, 0);
+  for (size_t i = 0; i < shifted.size(); ++i) shifted[i] = (i / 32 > 9 && i / 32 < 25);
+  size_t distance_bytes = 0;
+  ASSERT_EQ(ssm_distance_transform_workspace_bytes(32, 32, &distance_bytes), SSM_OK);
+  std::vector<std::byte> distance_workspace(distance_bytes);
+  expect_output_struct_grows<ssm_contour_distance_report>(
+      "ssm_contour_distance",
+      [&](ssm_contour_distance_report* out) {
+        return ssm_contour_distance(context, target_mask.data(), shifted.data(), 32, 32,
+                                    distance_workspace.data(), distance_workspace.size(), nullptr,
+                                    nullptr, 0, out);
+      },
+      context);
   const ssm_xray_target target = {target_mask.data(), target_mask.size(), SSM_XRAY_SILHOUETTE, 0};
   ssm_xray_fit_options xray_options;
   ASSERT_EQ(ssm_xray_fit_options_default(&xray_options), SSM_OK);

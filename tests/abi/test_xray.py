@@ -87,3 +87,65 @@ class XrayImages(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+def brute_force_transform(features):
+    """Squared distance to the nearest nonzero pixel by trying every one (inf without any)."""
+    ys, xs = np.nonzero(features)
+    height, width = features.shape
+    if len(xs) == 0:
+        return np.full((height, width), np.inf)
+    gy, gx = np.mgrid[0:height, 0:width]
+    d = (gx[..., None] - xs) ** 2 + (gy[..., None] - ys) ** 2
+    return d.min(axis=2).astype(np.float64)
+
+
+def brute_force_contour(mask):
+    """Mask pixels with a 4-neighbour outside the mask (beyond the border counts as outside)."""
+    inside = np.pad(mask != 0, 1)
+    core = inside[1:-1, 1:-1]
+    return core & ~(inside[:-2, 1:-1] & inside[2:, 1:-1] & inside[1:-1, :-2] & inside[1:-1, 2:])
+
+
+class XrayDistances(unittest.TestCase):
+    def setUp(self):
+        self.context = ssm.Context(arena_bytes=1 << 20)
+
+    def tearDown(self):
+        self.context.close()
+
+    def test_distance_transform_is_the_brute_force_one(self):
+        rng = np.random.default_rng(4)
+        for shape in ((1, 1), (9, 31), (30, 7), (24, 24)):
+            features = rng.random(shape) < 0.05
+            features[shape[0] // 2, shape[1] // 2] = True
+            out = ssm.distance_transform(self.context, features)
+            self.assertEqual(out.dtype, np.float32)
+            np.testing.assert_array_equal(out.astype(np.float64), brute_force_transform(features))
+        self.assertTrue(np.all(np.isinf(ssm.distance_transform(self.context,
+                                                               np.zeros((5, 6), np.uint8)))))
+        with self.assertRaises(ValueError):
+            ssm.distance_transform(self.context, np.zeros(5, np.uint8))
+
+    def test_contour_distance_is_the_brute_force_d(self):
+        gy, gx = np.mgrid[0:40, 0:50]
+        a = (gx - 20) ** 2 + (gy - 18) ** 2 <= 81
+        b = (gx - 24) ** 2 + (gy - 20) ** 2 <= 100
+        sa, sb = brute_force_contour(a), brute_force_contour(b)
+        da, db = brute_force_transform(sa), brute_force_transform(sb)
+        d = db[sa].sum() + da[sb].sum()
+        result = ssm.contour_distance(self.context, a, b)
+        self.assertEqual(result.report.d, d)
+        self.assertEqual(result.report.contour_pixels_a, int(sa.sum()))
+        self.assertEqual(result.report.contour_pixels_b, int(sb.sum()))
+        self.assertAlmostEqual(result.report.rms_px, math.sqrt(d / (sa.sum() + sb.sum())), 12)
+        self.assertAlmostEqual(result.report.hausdorff_px,
+                               math.sqrt(max(db[sa].max(), da[sb].max())), 12)
+        np.testing.assert_array_equal(result.distance_a.astype(np.float64), da)
+        np.testing.assert_array_equal(result.distance_b.astype(np.float64), db)
+        with self.assertRaises(ValueError):
+            ssm.contour_distance(self.context, a, b[:-1])
+        with self.assertRaises(ssm.SsmError) as caught:
+            ssm.contour_distance(self.context, np.zeros((1, 3000), np.uint8),
+                                 np.zeros((1, 3000), np.uint8))
+        self.assertIn("3000 x 1", str(caught.exception))
