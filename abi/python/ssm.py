@@ -893,7 +893,7 @@ pixels^2, rms_px, hausdorff_px, the contours' pixel counts) and the (height, wid
 squared distance images to contour a and to contour b."""
 
 
-def _mask(name, value):
+def _image_mask(name, value):
     """A (height, width) image as contiguous uint8, nonzero = set."""
     array = _numbers(name, value) if not isinstance(value, np.ndarray) or value.dtype != bool \
         else value
@@ -914,7 +914,7 @@ def _distance_workspace(width, height):
 def distance_transform(context, features):
     """The exact squared Euclidean distance (pixels^2) from every pixel of a (height, width)
     image to its nearest nonzero pixel -> (height, width) float32 (+inf without any)."""
-    features = _mask("features", features)
+    features = _image_mask("features", features)
     height, width = features.shape
     workspace = _distance_workspace(width, height)
     out = np.empty((height, width), np.float32)
@@ -927,8 +927,8 @@ def distance_transform(context, features):
 def contour_distance(context, mask_a, mask_b):
     """D of eq. 7.3 between two (height, width) silhouettes (nonzero = inside)
     -> ContourDistance."""
-    mask_a = _mask("mask_a", mask_a)
-    mask_b = _mask("mask_b", mask_b)
+    mask_a = _image_mask("mask_a", mask_a)
+    mask_b = _image_mask("mask_b", mask_b)
     if mask_a.shape != mask_b.shape:
         raise ValueError(f"mask_b: shape {_shape_text(mask_b.shape)} differs from mask_a's "
                          f"{_shape_text(mask_a.shape)}")
