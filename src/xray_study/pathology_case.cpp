@@ -255,6 +255,16 @@ Status run_pathology_cases(const model::ModelView& view, const PathologyCaseOpti
         for (size_t i = 0; i < n; ++i) {
           t.mask[i] = thickness[i] / mu_bone > options.min_thickness_mm ? 1 : 0;
         }
+        if (options.keep_images) {
+          PathologyCaseView kept;
+          kept.camera = t.camera;
+          kept.thickness_mm.resize(n);
+          for (size_t i = 0; i < n; ++i) {
+            kept.thickness_mm[i] = static_cast<float>(thickness[i] / mu_bone);
+          }
+          kept.target = t.mask;
+          c.views.push_back(std::move(kept));
+        }
       }
       // The fit: b from the mean, T from the landmarks (a similarity), corrected rigidly.
       const model::Similarity t = landmark_map(mean_base, skull_base, true);
@@ -266,6 +276,16 @@ Status run_pathology_cases(const model::ModelView& view, const PathologyCaseOpti
       SilhouetteFitReport report;
       if (fit_silhouettes(view, t, targets, {}, fit_options, &report, diag) != Status::kOk) {
         return diag.add_context("pathology cases: %s %u: fit: ", name, k);
+      }
+      if (options.keep_images) {
+        // The estimate's and the start's silhouettes in the targets' cameras.
+        std::vector<SilhouetteView> fitted_views = targets, start_views = targets;
+        SSM_TRY(project_silhouettes(view, report.transform, report.weights, fitted_views, diag));
+        SSM_TRY(project_silhouettes(view, t, {}, start_views, diag));
+        for (size_t v = 0; v < c.views.size(); ++v) {
+          c.views[v].fitted = std::move(fitted_views[v].mask);
+          c.views[v].mean_at_t = std::move(start_views[v].mask);
+        }
       }
       c.contour_rms_start = report.start_rms;
       c.contour_rms_end = report.end_rms;

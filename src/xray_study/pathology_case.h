@@ -31,6 +31,7 @@
 #include "core/status.h"
 #include "model/model_file.h"
 #include "population/population.h"
+#include "xray/camera.h"
 #include "xray_study/projection_study.h"
 
 namespace ssm::xray {
@@ -45,6 +46,17 @@ struct PathologyCaseOptions {
   unsigned threads = 2;
   // Which pathologies (empty: all five of the generator).
   std::vector<cranio::Pathology> pathologies;
+  // Keep each case's images (PathologyCase::views) for pictures.
+  bool keep_images = false;
+};
+
+// One view of a case, kept with options.keep_images: the bone-thickness image (mm) and three
+// silhouettes in its camera: the target's (thickness > min_thickness_mm), the estimate's and
+// the mean's at the landmark T (the fit's start).
+struct PathologyCaseView {
+  Camera camera;
+  std::vector<float> thickness_mm;
+  std::vector<uint8_t> target, fitted, mean_at_t;
 };
 
 struct PathologyCase {
@@ -63,6 +75,7 @@ struct PathologyCase {
   double template_xray_asd_mm = 0;
   double template_truth_asd_mm = 0;
   std::string refusal;
+  std::vector<PathologyCaseView> views;  // AP, lateral; empty unless options.keep_images
 };
 
 struct PathologyCaseRow {  // mean +- sample SD over cases

@@ -1,11 +1,14 @@
 // ssmkit xray pathology-study [--model M] [--per-pathology N] [--pixels N] [--levels N]
 //                             [--modes N] [--spacing MM] [--min-thickness MM] [--threads N]
-//                             [--report R.json] [--table T.md]
+//                             [--report R.json] [--table T.md] [--pictures DIR]
 // The cranial case of shape from X-ray projections on generated pathological skulls: the
 // protocol is in src/xray_study/pathology_case.h; this command runs it and writes the table.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "../common/output_paths.h"
@@ -13,9 +16,11 @@
 #include "commands.h"
 #include "common/argument_parser.h"
 #include "core/diagnostics.h"
+#include "image/png_io.h"
 #include "json_text.h"
 #include "model/model_file.h"
 #include "template_outputs.h"
+#include "xray/image_features.h"
 #include "xray_study/pathology_case.h"
 
 namespace ssmkit {
@@ -28,6 +33,7 @@ void usage(FILE* out) {
       "                                   [--levels N] [--modes N] [--spacing MM]\n"
       "                                   [--min-thickness MM] [--threads N]\n"
       "                                   [--report R.json] [--table T.md]\n"
+      "                                   [--pictures DIR]\n"
       "\n"
       "The cranial case of shape from X-ray projections (thesis Sec. 7.4, Table 7.1; the\n"
       "template of Sec. 6.4) on generated pathological skulls: for each of the generator's five\n"
@@ -44,7 +50,12 @@ void usage(FILE* out) {
       "counterpart, next to the template from the true skull's measurements.\n"
       "  --model F   the model (default %s)\n"
       "  --report F  JSON: every case\n"
-      "  --table F   Markdown: the table\n",
+      "  --table F   Markdown: the table\n"
+      "  --pictures DIR  per skull DIR/xray-pathology-<pathology>-<variant>.png (the directory\n"
+      "             is made): the AP and lateral bone-thickness images side by side (gray, 0 to\n"
+      "             the largest thickness), the target silhouette's contour green, the\n"
+      "             estimate's red (yellow where they coincide), the mean's at the landmark T\n"
+      "             (the fit's start) blue\n",
       default_model_for_help().c_str());
 }
 
@@ -60,17 +71,57 @@ std::string row_text(const char* name, const ssm::xray::PathologyCaseRow& r) {
   return row;
 }
 
+// The picture of one case: its views side by side (xray fit --picture's colours), the start's
+// contour blue where neither of the others is drawn.
+std::vector<uint8_t> case_picture(const ssm::xray::PathologyCase& c, uint32_t* width,
+                                  uint32_t* height) {
+  *width = 0;
+  *height = 0;
+  for (const auto& v : c.views) {
+    *width += v.camera.width;
+    *height = std::max(*height, v.camera.height);
+  }
+  std::vector<uint8_t> rgb(3 * size_t{*width} * *height, 0);
+  uint32_t left = 0;
+  for (const auto& v : c.views) {
+    const uint32_t w = v.camera.width, h = v.camera.height;
+    const size_t n = size_t{w} * h;
+    std::vector<uint8_t> target(n), fitted(n), start(n), part(3 * n);
+    ssm::xray::contour(v.target.data(), w, h, target.data());
+    ssm::xray::contour(v.fitted.data(), w, h, fitted.data());
+    ssm::xray::contour(v.mean_at_t.data(), w, h, start.data());
+    float largest = 0;
+    for (const float t : v.thickness_mm) largest = std::max(largest, t);
+    ssm::xray::overlay_picture(v.thickness_mm.data(), w, h, largest, fitted.data(),
+                               target.data(), part.data());
+    for (size_t i = 0; i < n; ++i) {
+      if (start[i] != 0 && target[i] == 0 && fitted[i] == 0) {
+        part[3 * i] = 0;
+        part[3 * i + 1] = 96;
+        part[3 * i + 2] = 255;
+      }
+    }
+    for (uint32_t j = 0; j < h; ++j) {
+      std::copy_n(&part[3 * (size_t{j} * w)], 3 * size_t{w}, &rgb[3 * (size_t{j} * *width + left)]);
+    }
+    left += w;
+  }
+  return rgb;
+}
+
 }  // namespace
 
 int xray_pathology_study_command(int argc, char** argv) {
   const char* model_path = nullptr;
   const char* report_path = nullptr;
   const char* table_path = nullptr;
+  const char* pictures = nullptr;
   ssm::xray::PathologyCaseOptions options;
   ssmtools::ArgumentParser parser;
   parser.value("--model", &model_path);
   parser.value("--report", &report_path);
   parser.value("--table", &table_path);
+  parser.value("--pictures", &pictures);
   parser.whole("--per-pathology", 1, 100, &options.per_pathology);
   parser.whole("--pixels", 16, 1024, &options.pixels);
   parser.whole("--levels", 1, 8, &options.levels);
@@ -113,6 +164,16 @@ int xray_pathology_study_command(int argc, char** argv) {
     return kExitDataError;
   }
   if (options.modes > view.mode_count) options.modes = view.mode_count;
+  options.keep_images = pictures != nullptr;
+  if (pictures != nullptr) {
+    std::error_code error;
+    std::filesystem::create_directories(pictures, error);
+    if (error) {
+      std::fprintf(stderr, "ssmkit xray pathology-study: --pictures %s: %s\n", pictures,
+                   error.message().c_str());
+      return kExitDataError;
+    }
+  }
   ssm::xray::PathologyCaseStudy study;
   if (ssm::xray::run_pathology_cases(view, options, &study, diag) != ssm::Status::kOk) {
     std::fprintf(stderr, "ssmkit xray pathology-study: %s\n", diag.message());
@@ -184,6 +245,21 @@ int xray_pathology_study_command(int argc, char** argv) {
   if (!set.write(&error)) {
     std::fprintf(stderr, "ssmkit xray pathology-study: %s\n", error.c_str());
     return kExitDataError;
+  }
+  if (pictures != nullptr) {
+    for (const ssm::xray::PathologyCase& c : study.cases) {
+      const std::string path = std::string(pictures) + "/xray-pathology-" +
+                               ssm::cranio::pathology_name(c.pathology) + "-" +
+                               std::to_string(c.variant) + ".png";
+      uint32_t width = 0, height = 0;
+      const std::vector<uint8_t> rgb = case_picture(c, &width, &height);
+      if (ssm::write_png_rgb8(path.c_str(), rgb.data(), width, height, diag) !=
+          ssm::Status::kOk) {
+        std::fprintf(stderr, "ssmkit xray pathology-study: %s\n", diag.message());
+        return kExitDataError;
+      }
+    }
+    std::printf("pictures       %zu in %s\n", study.cases.size(), pictures);
   }
   return kExitOk;
 }
