@@ -78,6 +78,39 @@ void SteinerGraphDijkstra::for_face_nodes(uint32_t f, Fn&& fn) const {
   }
 }
 
+void SteinerGraphDijkstra::relax_face_from(uint32_t u, double du, uint32_t f) {
+  const Eigen::Vector2d* corner = &layout_[3 * f];
+  const Eigen::Vector2d pu = node_in_face(u, f);
+  for (int c = 0; c < 3; ++c) {
+    const uint32_t n = mesh_->corner_vertex(f, c);
+    if (n != u && !settled_[n]) relax(n, du + (corner[c] - pu).norm(), u, f);
+  }
+  for (uint32_t local = 0; local < 3; ++local) {
+    const uint32_t e = mesh_->edge_of(3 * f + local);
+    const uint32_t base = vertex_count_ + e * static_cast<uint32_t>(k_);
+    const bool forward = 3 * f + local == mesh_->edge_halfedge(e);
+    for (int j = 0; j < k_; ++j) {
+      const uint32_t n = base + static_cast<uint32_t>(j);
+      if (n == u || settled_[n]) continue;
+      const double s = static_cast<double>(j + 1) / static_cast<double>(k_ + 1);
+      const double t = forward ? s : 1.0 - s;
+      const Eigen::Vector2d pn = (1.0 - t) * corner[local] + t * corner[(local + 1) % 3];
+      relax(n, du + (pn - pu).norm(), u, f);
+    }
+  }
+}
+
+void SteinerGraphDijkstra::relax_neighbours(uint32_t u, double du) {
+  if (is_vertex_node(u)) {
+    for (uint32_t f : mesh_->vertex_faces(u)) relax_face_from(u, du, f);
+  } else {
+    const uint32_t e = (u - vertex_count_) / static_cast<uint32_t>(k_);
+    const uint32_t h = mesh_->edge_halfedge(e);
+    relax_face_from(u, du, GeodesicMesh::face_of(h));
+    if (mesh_->twin(h) != kNone) relax_face_from(u, du, GeodesicMesh::face_of(mesh_->twin(h)));
+  }
+}
+
 void SteinerGraphDijkstra::heap_push_or_decrease(uint32_t node) {
   size_t i = heap_pos_[node];
   if (i == kNone) {
@@ -305,20 +338,7 @@ Status SteinerGraphDijkstra::run(const SurfacePoint& source, const SurfacePoint&
         }
       }
     }
-    auto relax_face = [&](uint32_t f) {
-      const Eigen::Vector2d pu = node_in_face(u, f);
-      for_face_nodes(f, [&](uint32_t n) {
-        if (n != u && !settled_[n]) relax(n, du + (node_in_face(n, f) - pu).norm(), u, f);
-      });
-    };
-    if (is_vertex_node(u)) {
-      for (uint32_t f : mesh_->vertex_faces(u)) relax_face(f);
-    } else {
-      const uint32_t e = (u - vertex_count_) / static_cast<uint32_t>(k_);
-      const uint32_t h = mesh_->edge_halfedge(e);
-      relax_face(GeodesicMesh::face_of(h));
-      if (mesh_->twin(h) != kNone) relax_face(GeodesicMesh::face_of(mesh_->twin(h)));
-    }
+    relax_neighbours(u, du);
   }
   if (best_node == kNone) {
     return diag.fail(Status::kNotFound,
@@ -409,20 +429,7 @@ Status SteinerGraphDijkstra::path_to_root(const SurfacePoint& query, bool query_
     const double du = distance_[u];
     settled_[u] = 1;
     offer(u);
-    auto relax_face = [&](uint32_t f) {
-      const Eigen::Vector2d pu = node_in_face(u, f);
-      for_face_nodes(f, [&](uint32_t n) {
-        if (n != u && !settled_[n]) relax(n, du + (node_in_face(n, f) - pu).norm(), u, f);
-      });
-    };
-    if (is_vertex_node(u)) {
-      for (uint32_t f : mesh_->vertex_faces(u)) relax_face(f);
-    } else {
-      const uint32_t e = (u - vertex_count_) / static_cast<uint32_t>(k_);
-      const uint32_t h = mesh_->edge_halfedge(e);
-      relax_face(GeodesicMesh::face_of(h));
-      if (mesh_->twin(h) != kNone) relax_face(GeodesicMesh::face_of(mesh_->twin(h)));
-    }
+    relax_neighbours(u, du);
   }
   target_distance_ = best;
   if (best_node == kNone) {

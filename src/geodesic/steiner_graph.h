@@ -66,6 +66,11 @@ class SteinerGraphDijkstra {
   template <typename Fn>
   void for_face_nodes(uint32_t f, Fn&& fn) const;
   void relax(uint32_t node, double d, uint32_t parent, uint32_t face);
+  // Relaxes every unsettled node of face f (but u) from the settled node u at distance du; the
+  // node positions are computed in one pass over the face (node_in_face's arithmetic).
+  void relax_face_from(uint32_t u, double du, uint32_t f);
+  // relax_face_from over every face node u lies on.
+  void relax_neighbours(uint32_t u, double du);
   void heap_push_or_decrease(uint32_t node);
   uint32_t heap_pop();
   void reset();

@@ -7,6 +7,7 @@
 #include <map>
 #include <numeric>
 #include <set>
+#include <tuple>
 #include <utility>
 
 #include <Eigen/Core>
@@ -52,18 +53,97 @@ struct CutTag {
   uint32_t from = 0;  // the node the curve leaves from along this segment
 };
 
+struct Chord {
+  uint32_t u, v;
+  CutTag tag;
+};
+
+// The cut's per-mesh buffers, kept per thread from one computation to the next: a line search
+// computes the areas thousands of times on the same mesh, and building these afresh (per
+// half-edge and per face lists, a node per mesh vertex) was most of its cost in allocations.
+// Only the entries the last computation filled are emptied again (dirty lists).
+struct CutScratch {
+  std::vector<SurfacePoint> node_point;
+  uint32_t vertex_nodes = 0;  // node_point[0, vertex_nodes) are the mesh vertices 0, 1, ...
+  std::vector<std::vector<uint32_t>> curve_nodes;                     // per complex edge
+  std::vector<std::vector<std::pair<double, uint32_t>>> side_points;  // per half-edge
+  std::vector<std::vector<uint32_t>> interior;                        // per face
+  std::vector<std::vector<Chord>> chords;                             // per face
+  std::vector<uint32_t> dirty_halfedges, dirty_faces;
+  // Segments along mesh edges: (min node, max node), tag, insertion order; sorted by key.
+  struct SideCut {
+    uint32_t lo, hi;
+    CutTag tag;
+    uint32_t order;
+  };
+  std::vector<SideCut> side_cuts;
+  // Curve points at mesh vertices: (node, edge, at a stop), in insertion order until sorted.
+  struct User {
+    uint32_t node, edge;
+    bool stop;
+  };
+  std::vector<User> users;
+  std::vector<uint8_t> touched;
+  std::vector<PolygonSide> sides;
+  std::vector<uint32_t> poly_begin, poly_face;
+  std::vector<double> poly_area;
+  std::vector<uint32_t> side_begin, side_bucket;  // match_free_sides
+  std::vector<uint8_t> face_mask;                 // update_cell_areas
+  std::vector<uint32_t> per_face;
+  // cut_face's local graph (a few dozen nodes and edges per face)
+  std::vector<uint32_t> face_nodes;
+  std::vector<std::pair<uint32_t, uint32_t>> face_seen;
+  std::vector<std::pair<double, uint32_t>> side_pts;
+  std::vector<std::vector<uint32_t>> out_of;
+  std::vector<double> angle;
+  std::vector<uint32_t> order, sorted, rank, cycle;
+  std::vector<uint32_t> stop_vertex;  // register_curves
+  std::vector<uint8_t> used;
+};
+
+// Signed complex edge id (+-(e + 1), the polygon on the left when positive) -> the cell that
+// lists it (the last one that does), -1 if none.
+class CellOfSignedEdge {
+ public:
+  explicit CellOfSignedEdge(const correspond::CellComplex& complex)
+      : edges_(static_cast<int32_t>(complex.edges.size())),
+        cell_(2 * complex.edges.size() + 1, -1) {
+    for (size_t c = 0; c < complex.cells.size(); ++c) {
+      for (int32_t id : complex.cells[c].edges) {
+        if (std::abs(id) <= edges_) {
+          cell_[static_cast<size_t>(id + edges_)] = static_cast<int32_t>(c);
+        }
+      }
+    }
+  }
+  int32_t operator()(int32_t id) const {
+    return std::abs(id) <= edges_ ? cell_[static_cast<size_t>(id + edges_)] : -1;
+  }
+
+ private:
+  int32_t edges_;
+  std::vector<int32_t> cell_;
+};
+
+CutScratch& cut_scratch() {
+  static thread_local CutScratch scratch;
+  return scratch;
+}
+
 // Pairs the free sides (pieces of interior mesh edges no curve runs along) of the polygons with
 // their partners, the same piece seen from the polygon across the mesh edge: join(s, t) per
 // pair, unmatched(s) for a side without one. Bucketed by mesh edge (linear time).
 template <class Join, class Unmatched>
 void match_free_sides(const std::vector<PolygonSide>& sides, size_t edge_count, Join join,
                       Unmatched unmatched) {
-  std::vector<uint32_t> begin(edge_count + 2, 0);
+  std::vector<uint32_t>& begin = cut_scratch().side_begin;
+  begin.assign(edge_count + 2, 0);
   for (const PolygonSide& side : sides) {
     if (side.kind == SideKind::kFree) ++begin[side.mesh_edge + 2];
   }
   for (size_t e = 2; e < begin.size(); ++e) begin[e] += begin[e - 1];
-  std::vector<uint32_t> bucket(begin.back());
+  std::vector<uint32_t>& bucket = cut_scratch().side_bucket;
+  bucket.assign(begin.back(), 0);
   for (uint32_t s = 0; s < sides.size(); ++s) {
     if (sides[s].kind == SideKind::kFree) bucket[begin[sides[s].mesh_edge + 1]++] = s;
   }
@@ -122,23 +202,33 @@ class Cutter {
   const correspond::CellComplex& complex_;
   Diagnostics& diag_;
 
-  std::vector<SurfacePoint> node_point_;
-  std::vector<std::vector<uint32_t>> curve_nodes_;  // per complex edge, per curve point
-  std::vector<std::vector<std::pair<double, uint32_t>>> side_points_;  // per half-edge slot
-  std::vector<std::vector<uint32_t>> interior_;                        // per face
-  struct Chord {
-    uint32_t u, v;
-    CutTag tag;
-  };
-  std::vector<std::vector<Chord>> chords_;  // per face
-  std::map<std::pair<uint32_t, uint32_t>, CutTag> side_cuts_;
-  std::vector<uint8_t> touched_;  // per face: some curve point or segment lies on it
+  CutScratch& scratch_ = cut_scratch();
+  std::vector<SurfacePoint>& node_point_ = scratch_.node_point;
+  std::vector<std::vector<uint32_t>>& curve_nodes_ = scratch_.curve_nodes;  // per curve point
+  std::vector<std::vector<std::pair<double, uint32_t>>>& side_points_ = scratch_.side_points;
+  std::vector<std::vector<uint32_t>>& interior_ = scratch_.interior;  // per face
+  std::vector<std::vector<Chord>>& chords_ = scratch_.chords;         // per face
+  std::vector<uint8_t>& touched_ = scratch_.touched;  // per face: a curve point or segment on it
 
-  std::vector<PolygonSide> sides_;    // all polygons' sides, polygon by polygon
-  std::vector<uint32_t> poly_begin_;  // polygon p: sides_[poly_begin_[p], poly_begin_[p + 1])
-  std::vector<uint32_t> poly_face_;
-  std::vector<double> poly_area_;
+  std::vector<PolygonSide>& sides_ = scratch_.sides;  // all polygons' sides, polygon by polygon
+  // polygon p: sides_[poly_begin_[p], poly_begin_[p + 1])
+  std::vector<uint32_t>& poly_begin_ = scratch_.poly_begin;
+  std::vector<uint32_t>& poly_face_ = scratch_.poly_face;
+  std::vector<double>& poly_area_ = scratch_.poly_area;
+
+  // The side cut along the mesh-edge piece between nodes u and v, or nullptr.
+  const CutTag* side_cut(uint32_t u, uint32_t v) const;
 };
+
+const CutTag* Cutter::side_cut(uint32_t u, uint32_t v) const {
+  const auto key = std::minmax(u, v);
+  const auto& cuts = scratch_.side_cuts;
+  auto it = std::lower_bound(cuts.begin(), cuts.end(), key, [](const auto& c, const auto& k) {
+    return std::make_pair(c.lo, c.hi) < std::make_pair(k.first, k.second);
+  });
+  if (it == cuts.end() || it->lo != key.first || it->hi != key.second) return nullptr;
+  return &it->tag;
+}
 
 uint32_t Cutter::node_for(const SurfacePoint& p, bool stop, uint32_t vertex_id) {
   if (p.kind == PointKind::kVertex) return p.index;
@@ -151,16 +241,24 @@ Status Cutter::register_curves() {
   const uint32_t nv = static_cast<uint32_t>(mesh_.vertex_count());
   const uint32_t nc = static_cast<uint32_t>(complex_.vertices.size());
   // Node ids: mesh vertices, then complex vertices off mesh vertices, then other curve points.
-  node_point_.clear();
-  for (uint32_t v = 0; v < nv; ++v) node_point_.push_back(SurfacePoint::vertex(v));
+  // The first entries are the mesh vertices whatever the mesh: kept from the last computation
+  // as far as they reach.
+  node_point_.resize(std::min<size_t>(node_point_.size(), std::min(nv, scratch_.vertex_nodes)));
+  for (uint32_t v = static_cast<uint32_t>(node_point_.size()); v < nv; ++v) {
+    node_point_.push_back(SurfacePoint::vertex(v));
+  }
+  scratch_.vertex_nodes = nv;
   for (uint32_t c = 0; c < nc; ++c) node_point_.push_back(emb_.points[c]);
-  curve_nodes_.assign(emb_.edges.size(), {});
+  curve_nodes_.resize(emb_.edges.size());
+  for (auto& nodes : curve_nodes_) nodes.clear();
   // Which curves pass through each node, and whether at a stop.
-  std::map<uint32_t, std::vector<std::pair<uint32_t, bool>>> users;
+  auto& users = scratch_.users;
+  users.clear();
   for (size_t e = 0; e < emb_.edges.size(); ++e) {
     const EmbeddedEdge& edge = emb_.edges[e];
     const correspond::ComplexEdge& ce = complex_.edges[e];
-    std::vector<uint32_t> stop_vertex;
+    std::vector<uint32_t>& stop_vertex = scratch_.stop_vertex;
+    stop_vertex.clear();
     stop_vertex.push_back(ce.a);
     stop_vertex.insert(stop_vertex.end(), ce.via.begin(), ce.via.end());
     stop_vertex.push_back(ce.b);
@@ -172,10 +270,11 @@ Status Cutter::register_curves() {
       const SurfacePoint p = geodesic::canonical_point(mesh_, edge.curve.points[i]);
       const uint32_t node = node_for(p, stop, cv);
       curve_nodes_[e].push_back(node);
-      if (node < nv) users[node].push_back({static_cast<uint32_t>(e), stop});
+      if (node < nv) users.push_back({node, static_cast<uint32_t>(e), stop});
     }
     // A curve visits each node once (a closed loop returns to its start only at its end).
-    std::vector<uint32_t> sorted = curve_nodes_[e];
+    std::vector<uint32_t>& sorted = scratch_.sorted;
+    sorted.assign(curve_nodes_[e].begin(), curve_nodes_[e].end());
     if (sorted.size() > 1 && sorted.front() == sorted.back()) sorted.pop_back();
     std::sort(sorted.begin(), sorted.end());
     if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) {
@@ -183,37 +282,58 @@ Status Cutter::register_curves() {
                         name(e));
     }
   }
-  // Curves meet only at complex vertices both stop at.
-  for (const auto& [node, list] : users) {
-    for (size_t a = 0; a < list.size(); ++a) {
-      for (size_t b = a + 1; b < list.size(); ++b) {
-        if (!(list[a].second && list[b].second)) {
-          const uint32_t ea = list[a].first, eb = list[b].first;
+  // Curves meet only at complex vertices both stop at (nodes in increasing order, each node's
+  // users in the order they were found).
+  std::stable_sort(users.begin(), users.end(),
+                   [](const CutScratch::User& x, const CutScratch::User& y) {
+                     return x.node < y.node;
+                   });
+  for (size_t first = 0, end = 0; first < users.size(); first = end) {
+    end = first;
+    while (end < users.size() && users[end].node == users[first].node) ++end;
+    for (size_t a = first; a < end; ++a) {
+      for (size_t b = a + 1; b < end; ++b) {
+        if (!(users[a].stop && users[b].stop)) {
+          const uint32_t ea = users[a].edge, eb = users[b].edge;
           if (ea == eb) continue;  // a closed loop's two ends
           return diag_.fail(Status::kInvalidArgument,
                             "embedding: edges '%s' and '%s' touch at mesh vertex %u", name(ea),
-                            name(eb), node);
+                            name(eb), users[first].node);
         }
       }
     }
   }
   // Scatter the points onto faces and the segments into chords or cut pieces of mesh edges.
-  side_points_.assign(mesh_.halfedge_count(), {});
-  interior_.assign(mesh_.face_count(), {});
-  chords_.assign(mesh_.face_count(), {});
-  side_cuts_.clear();
+  if (side_points_.size() != mesh_.halfedge_count() || interior_.size() != mesh_.face_count()) {
+    side_points_.assign(mesh_.halfedge_count(), {});
+    interior_.assign(mesh_.face_count(), {});
+    chords_.assign(mesh_.face_count(), {});
+  } else {
+    for (uint32_t h : scratch_.dirty_halfedges) side_points_[h].clear();
+    for (uint32_t f : scratch_.dirty_faces) {
+      interior_[f].clear();
+      chords_[f].clear();
+    }
+  }
+  scratch_.dirty_halfedges.clear();
+  scratch_.dirty_faces.clear();
+  auto& side_cuts = scratch_.side_cuts;
+  side_cuts.clear();
   touched_.assign(mesh_.face_count(), 0);
   for (uint32_t node = nv; node < node_point_.size(); ++node) {
     const SurfacePoint& p = node_point_[node];
     if (p.kind == PointKind::kFace) {
       interior_[p.index].push_back(node);
+      scratch_.dirty_faces.push_back(p.index);
       touched_[p.index] = 1;
     } else if (p.kind == PointKind::kEdge) {
       side_points_[p.index].push_back({p.t, node});
+      scratch_.dirty_halfedges.push_back(p.index);
       touched_[GeodesicMesh::face_of(p.index)] = 1;
       const uint32_t tw = mesh_.twin(p.index);
       if (tw != kNone) {
         side_points_[tw].push_back({1.0 - p.t, node});
+        scratch_.dirty_halfedges.push_back(tw);
         touched_[GeodesicMesh::face_of(tw)] = 1;
       }
     }
@@ -255,17 +375,34 @@ Status Cutter::register_curves() {
         const uint32_t tw = mesh_.twin(along_side);
         if (tw != kNone) touched_[GeodesicMesh::face_of(tw)] = 1;
         const auto key = std::minmax(u, v);
-        if (!side_cuts_.emplace(std::make_pair(key.first, key.second), tag).second) {
-          return diag_.fail(Status::kInvalidArgument,
-                            "embedding: edge '%s' runs along a mesh edge another curve runs "
-                            "along too",
-                            name(e));
-        }
+        side_cuts.push_back({key.first, key.second, tag, static_cast<uint32_t>(side_cuts.size())});
       } else {
         chords_[g].push_back({u, v, tag});
+        scratch_.dirty_faces.push_back(g);
         touched_[g] = 1;
       }
     }
+  }
+  // Two segments along the same piece of mesh edge: the second one found is named (nothing
+  // else in the loop above can fail, so reporting it here names the same edge).
+  std::sort(side_cuts.begin(), side_cuts.end(),
+            [](const CutScratch::SideCut& x, const CutScratch::SideCut& y) {
+              return std::tie(x.lo, x.hi, x.order) < std::tie(y.lo, y.hi, y.order);
+            });
+  uint32_t first_repeat = kNone;
+  for (size_t i = 1; i < side_cuts.size(); ++i) {
+    if (side_cuts[i].lo == side_cuts[i - 1].lo && side_cuts[i].hi == side_cuts[i - 1].hi) {
+      first_repeat = std::min(first_repeat, side_cuts[i].order);
+    }
+  }
+  if (first_repeat != kNone) {
+    uint32_t e = 0;
+    for (const CutScratch::SideCut& c : side_cuts) {
+      if (c.order == first_repeat) e = c.tag.edge;
+    }
+    return diag_.fail(Status::kInvalidArgument,
+                      "embedding: edge '%s' runs along a mesh edge another curve runs along too",
+                      name(e));
   }
   return Status::kOk;
 }
@@ -294,13 +431,12 @@ Status Cutter::cut_face(uint32_t f) {
   }
   Eigen::Vector2d corner[3];
   mesh_.layout_face(f, corner);
-  // Local graph: nodes and undirected edges.
-  std::vector<uint32_t> nodes;
-  std::map<uint32_t, uint32_t> local;
+  // Local graph: nodes and undirected edges (few per face: linear searches, reused buffers).
+  std::vector<uint32_t>& nodes = scratch_.face_nodes;
+  nodes.clear();
   auto add_node = [&](uint32_t g) {
-    auto it = local.find(g);
-    if (it != local.end()) return it->second;
-    local.emplace(g, static_cast<uint32_t>(nodes.size()));
+    const auto it = std::find(nodes.begin(), nodes.end(), g);
+    if (it != nodes.end()) return static_cast<uint32_t>(it - nodes.begin());
     nodes.push_back(g);
     return static_cast<uint32_t>(nodes.size() - 1);
   };
@@ -309,10 +445,18 @@ Status Cutter::cut_face(uint32_t f) {
     PolygonSide side;  // as traversed a -> b
   };
   std::vector<LocalEdge> edges;
-  std::set<std::pair<uint32_t, uint32_t>> seen;
+  std::vector<std::pair<uint32_t, uint32_t>>& seen = scratch_.face_seen;
+  seen.clear();
+  // Inserts the undirected pair; false if it was there.
+  auto insert_seen = [&seen](std::pair<uint32_t, uint32_t> key) {
+    if (std::find(seen.begin(), seen.end(), key) != seen.end()) return false;
+    seen.push_back(key);
+    return true;
+  };
   for (int k = 0; k < 3; ++k) {
     const uint32_t h = 3 * f + static_cast<uint32_t>(k);
-    std::vector<std::pair<double, uint32_t>> pts = side_points_[h];
+    std::vector<std::pair<double, uint32_t>>& pts = scratch_.side_pts;
+    pts.assign(side_points_[h].begin(), side_points_[h].end());
     pts.push_back({0.0, mesh_.origin(h)});
     pts.push_back({1.0, mesh_.target(h)});
     std::sort(pts.begin(), pts.end());
@@ -328,21 +472,20 @@ Status Cutter::cut_face(uint32_t f) {
       }
       const uint32_t u = pts[i].second, v = pts[i + 1].second;
       PolygonSide side{u, v, SideKind::kFree, mesh_.edge_of(h), 0};
-      auto cut = side_cuts_.find(std::minmax(u, v));
-      if (cut != side_cuts_.end()) {
+      if (const CutTag* cut = side_cut(u, v)) {
         side.kind = SideKind::kCut;
-        const int32_t id = static_cast<int32_t>(cut->second.edge) + 1;
-        side.signed_edge = cut->second.from == u ? id : -id;
+        const int32_t id = static_cast<int32_t>(cut->edge) + 1;
+        side.signed_edge = cut->from == u ? id : -id;
       } else if (mesh_.twin(h) == kNone) {
         side.kind = SideKind::kBoundary;
       }
       edges.push_back({add_node(u), add_node(v), side});
-      seen.insert(std::minmax(u, v));
+      insert_seen(std::minmax(u, v));
     }
   }
   for (uint32_t node : interior_[f]) add_node(node);
   for (const Chord& c : chords_[f]) {
-    if (!seen.insert(std::minmax(c.u, c.v)).second) {
+    if (!insert_seen(std::minmax(c.u, c.v))) {
       return diag_.fail(Status::kInvalidArgument,
                         "embedding: edge '%s' and another curve share a segment in face %u",
                         name(c.tag.edge), f);
@@ -374,20 +517,27 @@ Status Cutter::cut_face(uint32_t f) {
   const size_t nd = 2 * edges.size();
   auto d_from = [&](size_t d) { return d % 2 == 0 ? edges[d / 2].a : edges[d / 2].b; };
   auto d_to = [&](size_t d) { return d % 2 == 0 ? edges[d / 2].b : edges[d / 2].a; };
-  std::vector<std::vector<uint32_t>> out_of(nodes.size());
+  std::vector<std::vector<uint32_t>>& out_of = scratch_.out_of;
+  if (out_of.size() < nodes.size()) out_of.resize(nodes.size());
+  for (size_t i = 0; i < nodes.size(); ++i) out_of[i].clear();
   for (uint32_t d = 0; d < nd; ++d) out_of[d_from(d)].push_back(d);
-  std::vector<uint32_t> rank(nd);
-  for (auto& list : out_of) {
-    std::vector<double> angle;
+  std::vector<uint32_t>& rank = scratch_.rank;
+  rank.assign(nd, 0);
+  for (size_t node = 0; node < nodes.size(); ++node) {
+    std::vector<uint32_t>& list = out_of[node];
+    std::vector<double>& angle = scratch_.angle;
+    angle.clear();
     for (uint32_t d : list) {
       const Eigen::Vector2d v = pos[d_to(d)] - pos[d_from(d)];
       angle.push_back(std::atan2(v.y(), v.x()));
     }
-    std::vector<uint32_t> order(list.size());
+    std::vector<uint32_t>& order = scratch_.order;
+    order.resize(list.size());
     std::iota(order.begin(), order.end(), 0u);
     std::sort(order.begin(), order.end(),
               [&](uint32_t x, uint32_t y) { return angle[x] < angle[y]; });
-    std::vector<uint32_t> sorted;
+    std::vector<uint32_t>& sorted = scratch_.sorted;
+    sorted.clear();
     for (uint32_t o : order) sorted.push_back(list[o]);
     for (size_t i = 0; i + 1 < order.size(); ++i) {
       if (angle[order[i]] == angle[order[i + 1]]) {
@@ -395,7 +545,7 @@ Status Cutter::cut_face(uint32_t f) {
                           "embedding: two curve segments overlap in face %u", f);
       }
     }
-    list = sorted;
+    list.assign(sorted.begin(), sorted.end());
     for (uint32_t i = 0; i < list.size(); ++i) rank[list[i]] = i;
   }
   // next(a -> b): the edge leaving b just clockwise of b -> a (the face on the left).
@@ -405,11 +555,13 @@ Status Cutter::cut_face(uint32_t f) {
     const uint32_t r = rank[twin];
     return list[(r + list.size() - 1) % list.size()];
   };
-  std::vector<uint8_t> used(nd, 0);
+  std::vector<uint8_t>& used = scratch_.used;
+  used.assign(nd, 0);
   size_t outer = 0;
   for (uint32_t start = 0; start < nd; ++start) {
     if (used[start]) continue;
-    std::vector<uint32_t> cycle;
+    std::vector<uint32_t>& cycle = scratch_.cycle;
+    cycle.clear();
     uint32_t d = start;
     bool reverse_side = false;
     while (!used[d]) {
@@ -483,10 +635,7 @@ Status Cutter::fill(CellAreas* out) {
   }
   // Signed complex edge -> the cell on its left.
   const size_t ncell = complex_.cells.size();
-  std::map<int32_t, int32_t> cell_of;
-  for (size_t c = 0; c < ncell; ++c) {
-    for (int32_t id : complex_.cells[c].edges) cell_of[id] = static_cast<int32_t>(c);
-  }
+  const CellOfSignedEdge cell_of(complex_);
   std::vector<int32_t> region_cell(np, -1);  // per region root
   for (size_t p = 0; p < np; ++p) {
     const auto [b, e] = sides_of(p);
@@ -494,20 +643,20 @@ Status Cutter::fill(CellAreas* out) {
     for (uint32_t s = b; s < e; ++s) {
       if (sides_[s].kind != SideKind::kCut) continue;
       const int32_t id = sides_[s].signed_edge;
-      auto it = cell_of.find(id);
-      if (it == cell_of.end()) {
+      const int32_t cell = cell_of(id);
+      if (cell < 0) {
         return diag_.fail(Status::kInvalidArgument,
                           "embedding: the region on the %s of edge '%s' belongs to no cell",
                           id > 0 ? "left" : "right", name(static_cast<size_t>(std::abs(id) - 1)));
       }
-      if (region_cell[r] >= 0 && region_cell[r] != it->second) {
+      if (region_cell[r] >= 0 && region_cell[r] != cell) {
         return diag_.fail(Status::kInvalidArgument,
                           "embedding: cells '%s' and '%s' are one region (their curves do not "
                           "separate them: crossing or open curves)",
                           complex_.cells[static_cast<size_t>(region_cell[r])].name.c_str(),
-                          complex_.cells[static_cast<size_t>(it->second)].name.c_str());
+                          complex_.cells[static_cast<size_t>(cell)].name.c_str());
       }
-      region_cell[r] = it->second;
+      region_cell[r] = cell;
     }
   }
   std::vector<size_t> regions_per_cell(ncell, 0);
@@ -647,10 +796,7 @@ Status Cutter::fill_star(const std::vector<uint8_t>& star, CellAreas* out) {
   std::vector<uint8_t> open(np, 0);
   for (uint32_t p : open_polys) open[region.find(p)] = 1;
   const size_t ncell = complex_.cells.size();
-  std::map<int32_t, int32_t> cell_of;
-  for (size_t c = 0; c < ncell; ++c) {
-    for (int32_t id : complex_.cells[c].edges) cell_of[id] = static_cast<int32_t>(c);
-  }
+  const CellOfSignedEdge cell_of(complex_);
   // Region -> cell (-1: borders no curve). A cut side of an unknown edge side, or a region
   // bordering two cells, is left to the full computation to report.
   std::vector<int32_t> region_cell(np, -2);
@@ -660,10 +806,10 @@ Status Cutter::fill_star(const std::vector<uint8_t>& star, CellAreas* out) {
     if (region_cell[r] == -2) region_cell[r] = -1;
     for (uint32_t s = b; s < e; ++s) {
       if (sides_[s].kind != SideKind::kCut) continue;
-      auto it = cell_of.find(sides_[s].signed_edge);
-      if (it == cell_of.end()) return Status::kInvalidArgument;
-      if (region_cell[r] >= 0 && region_cell[r] != it->second) return Status::kInvalidArgument;
-      region_cell[r] = it->second;
+      const int32_t cell = cell_of(sides_[s].signed_edge);
+      if (cell < 0) return Status::kInvalidArgument;
+      if (region_cell[r] >= 0 && region_cell[r] != cell) return Status::kInvalidArgument;
+      region_cell[r] = cell;
     }
   }
   std::vector<size_t> regions_per_cell(ncell, 0);
@@ -731,17 +877,18 @@ Status compute_cell_areas(const EmbeddedComplex& embedded, CellAreas* out, Diagn
 
 namespace ssm::match {
 
-Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex, CellAreas* areas,
-                         Diagnostics& diag) {
+Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex,
+                         const CellAreas& before, CellAreas* after, Diagnostics& diag,
+                         bool cells_only) {
   if (embedded.mesh == nullptr || embedded.complex == nullptr) {
     return diag.fail(Status::kInvalidArgument, "cell areas: the embedding is empty");
   }
   const GeodesicMesh& mesh = *embedded.mesh;
   const correspond::CellComplex& complex = *embedded.complex;
   const size_t ncell = complex.cells.size();
-  auto full = [&]() { return compute_cell_areas(embedded, areas, diag); };
-  if (vertex >= complex.vertices.size() || areas->cell_area.size() != ncell ||
-      areas->face_cell.size() != mesh.face_count() ||
+  auto full = [&]() { return compute_cell_areas(embedded, after, diag); };
+  if (vertex >= complex.vertices.size() || before.cell_area.size() != ncell ||
+      before.face_cell.size() != mesh.face_count() ||
       embedded.edges.size() != complex.edges.size()) {
     return full();
   }
@@ -758,13 +905,26 @@ Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex, CellA
       if (moved[static_cast<size_t>(std::abs(id) - 1)]) star[c] = 1;
     }
   }
-  std::vector<uint8_t> face_mask(mesh.face_count(), 0);
+  // Kept per thread (cut_scratch); face_mask is all zero again when this returns.
+  std::vector<uint8_t>& face_mask = cut_scratch().face_mask;
+  face_mask.resize(mesh.face_count(), 0);
+  std::vector<uint32_t> masked;  // the faces of face_mask, each once, in the order first seen
   double star_area = 0.0;
-  for (const CellPolygon& p : areas->polygons) {
-    if (p.cell >= 0 && star[static_cast<size_t>(p.cell)]) face_mask[p.face] = 1;
+  for (const CellPolygon& p : before.polygons) {
+    if (p.cell >= 0 && star[static_cast<size_t>(p.cell)] && !face_mask[p.face]) {
+      face_mask[p.face] = 1;
+      masked.push_back(p.face);
+    }
   }
+  struct ClearMask {
+    std::vector<uint8_t>& mask;
+    const std::vector<uint32_t>& faces;
+    ~ClearMask() {
+      for (uint32_t f : faces) mask[f] = 0;
+    }
+  } clear_mask{face_mask, masked};
   for (size_t c = 0; c < ncell; ++c) {
-    if (star[c]) star_area += areas->cell_area[c];
+    if (star[c]) star_area += before.cell_area[c];
   }
   // The star's union does not change when only its vertex moves; a moved curve outside those
   // faces has left it (crossed another curve): the full computation reports that.
@@ -775,43 +935,77 @@ Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex, CellA
     }
   }
   CellAreas updated;
-  updated.cell_area = areas->cell_area;
-  updated.euler = areas->euler;
+  updated.cell_area = before.cell_area;
+  updated.euler = before.euler;
   Diagnostics quiet;
-  Cutter cutter(embedded, quiet);
-  if (cutter.run_restricted(face_mask, star, &updated) != Status::kOk) return full();
+  {
+    Cutter cutter(embedded, quiet);
+    if (cutter.run_restricted(face_mask, star, &updated) != Status::kOk) return full();
+  }
   double new_area = 0.0;
   for (size_t c = 0; c < ncell; ++c) {
     if (star[c]) new_area += updated.cell_area[c];
   }
-  if (!(std::abs(new_area - star_area) <= 1e-9 * areas->mesh_area)) return full();
-  // Merge: the other cells' polygons stay, the star's are replaced; grouped by face as the
-  // full computation lists them.
-  std::vector<CellPolygon> polygons;
-  polygons.reserve(areas->polygons.size() + updated.polygons.size());
-  for (const CellPolygon& p : areas->polygons) {
-    if (p.cell < 0 || !star[static_cast<size_t>(p.cell)]) polygons.push_back(p);
+  if (!(std::abs(new_area - star_area) <= 1e-9 * before.mesh_area)) return full();
+  after->recut_faces = masked.size();
+  after->mesh_area = before.mesh_area;
+  if (cells_only) {
+    after->cell_area = std::move(updated.cell_area);
+    after->euler = std::move(updated.euler);
+    return Status::kOk;
   }
-  polygons.insert(polygons.end(), updated.polygons.begin(), updated.polygons.end());
-  std::stable_sort(polygons.begin(), polygons.end(),
-                   [](const CellPolygon& a, const CellPolygon& b) { return a.face < b.face; });
-  std::vector<uint32_t> per_face(mesh.face_count(), 0);
-  areas->face_cell.assign(mesh.face_count(), -1);
-  for (const CellPolygon& p : polygons) {
-    ++per_face[p.face];
-    areas->face_cell[p.face] = p.cell;
-  }
-  areas->split_faces = 0;
-  for (uint32_t f = 0; f < mesh.face_count(); ++f) {
-    if (per_face[f] > 1) {
-      areas->face_cell[f] = -1;
-      ++areas->split_faces;
+  // Merge: the other cells' polygons stay, the star's are replaced. Both lists are in face
+  // order, so a stable merge (kept polygons first within a face, as a stable sort of the two
+  // lists appended would put them) is linear.
+  std::vector<CellPolygon>& polygons = after->polygons;
+  polygons.clear();
+  polygons.reserve(before.polygons.size() + updated.polygons.size());
+  auto new_it = updated.polygons.begin();
+  for (const CellPolygon& p : before.polygons) {
+    if (p.cell >= 0 && star[static_cast<size_t>(p.cell)]) continue;
+    for (; new_it != updated.polygons.end() && new_it->face < p.face; ++new_it) {
+      polygons.push_back(*new_it);
     }
+    polygons.push_back(p);
   }
-  areas->recut_faces = static_cast<size_t>(std::count(face_mask.begin(), face_mask.end(), 1));
-  areas->polygons = std::move(polygons);
-  areas->cell_area = std::move(updated.cell_area);
-  areas->euler = std::move(updated.euler);
+  polygons.insert(polygons.end(), new_it, updated.polygons.end());
+  // Only the masked faces' polygons changed: their cells and split counts are redone, every
+  // other face keeps its entry (before is the result of the same rule).
+  after->face_cell = before.face_cell;
+  after->split_faces = before.split_faces;
+  std::vector<uint32_t>& per_face = cut_scratch().per_face;
+  per_face.resize(mesh.face_count(), 0);
+  for (uint32_t f : masked) {
+    if (before.face_cell[f] == -1) --after->split_faces;
+  }
+  for (const CellPolygon& p : polygons) {
+    if (!face_mask[p.face]) continue;
+    ++per_face[p.face];
+    after->face_cell[p.face] = p.cell;
+  }
+  for (uint32_t f : masked) {
+    if (per_face[f] > 1) {
+      after->face_cell[f] = -1;
+      ++after->split_faces;
+    }
+    per_face[f] = 0;
+  }
+  after->cell_area = std::move(updated.cell_area);
+  after->euler = std::move(updated.euler);
+  return Status::kOk;
+}
+
+Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex, CellAreas* areas,
+                         Diagnostics& diag) {
+  if (embedded.mesh == nullptr || embedded.complex == nullptr) {
+    return diag.fail(Status::kInvalidArgument, "cell areas: the embedding is empty");
+  }
+  static thread_local CellAreas next;
+  if (update_cell_areas(embedded, vertex, *areas, &next, diag) != Status::kOk) {
+    // As the full computation in place leaves it (and reports).
+    return compute_cell_areas(embedded, areas, diag);
+  }
+  std::swap(*areas, next);
   return Status::kOk;
 }
 

@@ -56,4 +56,13 @@ Status compute_cell_areas(const EmbeddedComplex& embedded, CellAreas* out, Diagn
 Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex, CellAreas* areas,
                          Diagnostics& diag);
 
+// The same with the result in `after` and `before` unchanged (a line search's trial position:
+// no copy of the areas first). On an error `after` is as compute_cell_areas() left it. With
+// cells_only (F_h needs no more) a successful star update sets only after's cell_area, euler,
+// mesh_area and recut_faces, skipping the O(mesh) merge of the polygon lists; the status and
+// the cell areas are the same either way.
+Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex,
+                         const CellAreas& before, CellAreas* after, Diagnostics& diag,
+                         bool cells_only = false);
+
 }  // namespace ssm::match

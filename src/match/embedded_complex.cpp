@@ -151,7 +151,9 @@ template <typename Piece>
 Status embed_geodesic_edge(const EmbeddedComplex& emb, size_t e, Piece&& piece_path,
                            EmbeddedEdge* out, Diagnostics& diag) {
   const correspond::ComplexEdge& edge = emb.complex->edges[e];
-  std::vector<uint32_t> stops_v;
+  // Kept per thread: a line search re-embeds a vertex's edges thousands of times.
+  static thread_local std::vector<uint32_t> stops_v;
+  stops_v.clear();
   stops_v.push_back(edge.a);
   stops_v.insert(stops_v.end(), edge.via.begin(), edge.via.end());
   stops_v.push_back(edge.b);
@@ -159,8 +161,8 @@ Status embed_geodesic_edge(const EmbeddedComplex& emb, size_t e, Piece&& piece_p
   out->stops.clear();
   out->stops.push_back(0);
   // Not reserved to the strip's capacity (megabytes on a big mesh, per edge and trial): a curve
-  // has a few hundred points and grows as needed.
-  SurfaceCurve piece;
+  // has a few hundred points and grows as needed (kept per thread, so it grows once).
+  static thread_local SurfaceCurve piece;
   for (size_t k = 0; k + 1 < stops_v.size(); ++k) {
     const Status st = piece_path(stops_v[k], stops_v[k + 1], &piece, diag);
     if (st != Status::kOk) {

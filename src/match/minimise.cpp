@@ -173,8 +173,7 @@ double VertexSmoother::value_with(uint32_t v, const SurfacePoint& q) {
   if (update_edges(trial_emb_, v, d) != Status::kOk) return kInfinity;
   Status st;
   if (options_.incremental_areas) {
-    trial_areas_ = *self_.areas;
-    st = update_cell_areas(trial_emb_, v, &trial_areas_, d);
+    st = update_cell_areas(trial_emb_, v, *self_.areas, &trial_areas_, d, /*cells_only=*/true);
   } else {
     st = compute_cell_areas(trial_emb_, &trial_areas_, d);
   }

@@ -328,13 +328,28 @@ TEST(MatchIncremental, StarUpdatesEqualAFullRecomputationAfterRandomMoves) {
     CellAreas updated = incremental;
     const Status inc_status = update_cell_areas(emb, v, &updated, inc_diag);
     ASSERT_EQ(inc_status, full_status) << full_diag.message() << " / " << inc_diag.message();
+    // The form a line search uses: the result beside an unchanged `before`.
+    const CellAreas kept = incremental;
+    CellAreas beside;
+    Diagnostics beside_diag;
+    ASSERT_EQ(update_cell_areas(emb, v, incremental, &beside, beside_diag), full_status);
+    CellAreas cells;  // only what F_h needs
+    Diagnostics cells_diag;
+    ASSERT_EQ(update_cell_areas(emb, v, incremental, &cells, cells_diag, true), full_status);
+    EXPECT_EQ(incremental.cell_area, kept.cell_area);
+    EXPECT_EQ(incremental.face_cell, kept.face_cell);
+    EXPECT_EQ(incremental.polygons.size(), kept.polygons.size());
     if (full_status != Status::kOk) {
       EXPECT_EQ(std::string(inc_diag.message()), std::string(full_diag.message()));
+      EXPECT_EQ(std::string(beside_diag.message()), std::string(full_diag.message()));
       emb = before;  // undo the invalid move
       ++rejected;
       continue;
     }
     expect_same(updated, full);
+    expect_same(beside, full);
+    EXPECT_EQ(cells.cell_area, beside.cell_area);
+    EXPECT_EQ(cells.euler, beside.euler);
     double sum = 0.0;
     for (double a : updated.cell_area) sum += a;
     EXPECT_NEAR(sum, updated.mesh_area, 1e-13 * updated.mesh_area);
@@ -348,6 +363,78 @@ TEST(MatchIncremental, StarUpdatesEqualAFullRecomputationAfterRandomMoves) {
   EXPECT_GT(rejected, 0);  // some long moves cross other curves: both say so
   // The star of a suture vertex is three or four of the eight bones: well under the mesh.
   EXPECT_LT(recut, static_cast<size_t>(valid) * geo.face_count() * 3 / 4);
+}
+
+// The cut keeps its buffers from one computation to the next (per thread): results must not
+// depend on what was cut before, on another mesh of another size or on the same one.
+TEST(MatchIncremental, CellAreasDoNotDependOnEarlierComputationsOnOtherMeshes) {
+  SutureCap cap, finer;
+  make_suture_cap(&cap);
+  ASSERT_FALSE(HasFatalFailure());
+  {
+    Diagnostics diag;
+    ASSERT_EQ(correspond::read_complex_json(
+                  (std::string(SSM_SOURCE_DIR) + "/data/complexes/infant-neurocranium-sutures.json")
+                      .c_str(),
+                  &finer.k, diag),
+              Status::kOk);
+    cranio::PopulationOptions options;  // a finer cap than make_suture_cap's (16-22)
+    options.min_frequency = 24;
+    options.max_frequency = 26;
+    cranio::InstanceParameters params;
+    ASSERT_EQ(cranio::sample_instance_parameters(options, 2, &params, diag), Status::kOk);
+    ASSERT_EQ(cranio::generate_instance(options, params, &finer.inst, diag), Status::kOk);
+    for (const std::string& name : finer.k.vertices) {
+      int32_t vertex = -1;
+      for (const auto& l : finer.inst.landmarks) {
+        if (l.name == name) vertex = l.vertex;
+      }
+      ASSERT_GE(vertex, 0) << name;
+      finer.points.push_back(SurfacePoint::vertex(static_cast<uint32_t>(vertex)));
+    }
+    ASSERT_EQ(finer.geo.build(finer.inst.mesh.view(), diag), Status::kOk);
+  }
+  ASSERT_NE(cap.geo.face_count(), finer.geo.face_count());
+  Diagnostics diag;
+  geodesic::ShortestPath cap_paths, finer_paths;
+  ASSERT_EQ(cap_paths.create(cap.geo, diag), Status::kOk);
+  ASSERT_EQ(finer_paths.create(finer.geo, diag), Status::kOk);
+  EmbeddedComplex cap_emb, finer_emb;
+  ASSERT_EQ(embed_complex(cap.geo, cap.k, cap.points, cap_paths, &cap_emb, diag),
+            Status::kOk)
+      << diag.message();
+  ASSERT_EQ(embed_complex(finer.geo, finer.k, finer.points, finer_paths, &finer_emb, diag),
+            Status::kOk)
+      << diag.message();
+  CellAreas first, other, again;
+  ASSERT_EQ(compute_cell_areas(cap_emb, &first, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(compute_cell_areas(finer_emb, &other, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(compute_cell_areas(cap_emb, &again, diag), Status::kOk) << diag.message();
+  // Bit for bit, in the same order.
+  EXPECT_EQ(again.cell_area, first.cell_area);
+  EXPECT_EQ(again.face_cell, first.face_cell);
+  EXPECT_EQ(again.euler, first.euler);
+  ASSERT_EQ(again.polygons.size(), first.polygons.size());
+  for (size_t i = 0; i < first.polygons.size(); ++i) {
+    EXPECT_EQ(again.polygons[i].face, first.polygons[i].face) << i;
+    EXPECT_EQ(again.polygons[i].cell, first.polygons[i].cell) << i;
+    EXPECT_EQ(again.polygons[i].area, first.polygons[i].area) << i;
+  }
+  // And an update on one mesh after a cut of the other equals the full cut.
+  const uint32_t bregma = static_cast<uint32_t>(
+      std::find(cap.k.vertices.begin(), cap.k.vertices.end(), "bregma") -
+      cap.k.vertices.begin());
+  ASSERT_LT(bregma, cap.k.vertices.size());
+  std::mt19937 rng(3);
+  cap_emb.points[bregma] = random_point_near(cap.geo, cap_emb.points[bregma], 2, false, rng);
+  ASSERT_EQ(update_vertex_edges(cap_emb, bregma, cap_paths, diag), Status::kOk);
+  CellAreas full, updated;
+  ASSERT_EQ(compute_cell_areas(cap_emb, &full, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(compute_cell_areas(finer_emb, &other, diag), Status::kOk) << diag.message();
+  ASSERT_EQ(update_cell_areas(cap_emb, bregma, first, &updated, diag), Status::kOk)
+      << diag.message();
+  EXPECT_LT(updated.recut_faces, cap.geo.face_count());
+  expect_same(updated, full);
 }
 
 }  // namespace
