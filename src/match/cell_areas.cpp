@@ -284,10 +284,9 @@ Status Cutter::register_curves() {
   }
   // Curves meet only at complex vertices both stop at (nodes in increasing order, each node's
   // users in the order they were found).
-  std::stable_sort(users.begin(), users.end(),
-                   [](const CutScratch::User& x, const CutScratch::User& y) {
-                     return x.node < y.node;
-                   });
+  std::stable_sort(
+      users.begin(), users.end(),
+      [](const CutScratch::User& x, const CutScratch::User& y) { return x.node < y.node; });
   for (size_t first = 0, end = 0; first < users.size(); first = end) {
     end = first;
     while (end < users.size() && users[end].node == users[first].node) ++end;
@@ -877,9 +876,8 @@ Status compute_cell_areas(const EmbeddedComplex& embedded, CellAreas* out, Diagn
 
 namespace ssm::match {
 
-Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex,
-                         const CellAreas& before, CellAreas* after, Diagnostics& diag,
-                         bool cells_only) {
+Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex, const CellAreas& before,
+                         CellAreas* after, Diagnostics& diag, bool cells_only) {
   if (embedded.mesh == nullptr || embedded.complex == nullptr) {
     return diag.fail(Status::kInvalidArgument, "cell areas: the embedding is empty");
   }

@@ -61,8 +61,7 @@ Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex, CellA
 // cells_only (F_h needs no more) a successful star update sets only after's cell_area, euler,
 // mesh_area and recut_faces, skipping the O(mesh) merge of the polygon lists; the status and
 // the cell areas are the same either way.
-Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex,
-                         const CellAreas& before, CellAreas* after, Diagnostics& diag,
-                         bool cells_only = false);
+Status update_cell_areas(const EmbeddedComplex& embedded, uint32_t vertex, const CellAreas& before,
+                         CellAreas* after, Diagnostics& diag, bool cells_only = false);
 
 }  // namespace ssm::match

@@ -400,8 +400,7 @@ TEST(MatchIncremental, CellAreasDoNotDependOnEarlierComputationsOnOtherMeshes) {
   ASSERT_EQ(cap_paths.create(cap.geo, diag), Status::kOk);
   ASSERT_EQ(finer_paths.create(finer.geo, diag), Status::kOk);
   EmbeddedComplex cap_emb, finer_emb;
-  ASSERT_EQ(embed_complex(cap.geo, cap.k, cap.points, cap_paths, &cap_emb, diag),
-            Status::kOk)
+  ASSERT_EQ(embed_complex(cap.geo, cap.k, cap.points, cap_paths, &cap_emb, diag), Status::kOk)
       << diag.message();
   ASSERT_EQ(embed_complex(finer.geo, finer.k, finer.points, finer_paths, &finer_emb, diag),
             Status::kOk)
@@ -422,8 +421,7 @@ TEST(MatchIncremental, CellAreasDoNotDependOnEarlierComputationsOnOtherMeshes) {
   }
   // And an update on one mesh after a cut of the other equals the full cut.
   const uint32_t bregma = static_cast<uint32_t>(
-      std::find(cap.k.vertices.begin(), cap.k.vertices.end(), "bregma") -
-      cap.k.vertices.begin());
+      std::find(cap.k.vertices.begin(), cap.k.vertices.end(), "bregma") - cap.k.vertices.begin());
   ASSERT_LT(bregma, cap.k.vertices.size());
   std::mt19937 rng(3);
   cap_emb.points[bregma] = random_point_near(cap.geo, cap_emb.points[bregma], 2, false, rng);
