@@ -708,9 +708,9 @@ size_t distance_workspace_bytes(uint32_t width, uint32_t height) {
          2 * n * sizeof(uint8_t) + 2 * n * sizeof(float) + 3 * alignof(std::max_align_t);
 }
 
-ssm_status lay_out_distance_workspace(const ssm_context* context, uint32_t width,
-                                      uint32_t height, void* workspace, size_t workspace_bytes,
-                                      const char* function, DistanceWorkspace* out) {
+ssm_status lay_out_distance_workspace(const ssm_context* context, uint32_t width, uint32_t height,
+                                      void* workspace, size_t workspace_bytes, const char* function,
+                                      DistanceWorkspace* out) {
   const size_t needed = distance_workspace_bytes(width, height);
   if (workspace_bytes < needed) {
     return fail(context, Status::kBufferTooSmall,
@@ -767,14 +767,13 @@ SSM_API ssm_status ssm_distance_transform(const ssm_context* handle, const uint8
                 count, n);
   }
   DistanceWorkspace space;
-  status =
-      lay_out_distance_workspace(context, width, height, workspace, workspace_bytes, function,
-                                 &space);
+  status = lay_out_distance_workspace(context, width, height, workspace, workspace_bytes, function,
+                                      &space);
   if (status != SSM_OK) return status;
   ssm::Diagnostics& sink = ssm::abi::error_sink(context);
-  const Status result = ssm::xray::squared_distance_transform(
-      features, width, height, out_squared_distance, space.scratch.data(), space.scratch.size(),
-      sink);
+  const Status result =
+      ssm::xray::squared_distance_transform(features, width, height, out_squared_distance,
+                                            space.scratch.data(), space.scratch.size(), sink);
   if (result != Status::kOk) {
     (void)sink.add_context("%s: ", function);
     return ssm::abi::to_c(result);
@@ -790,8 +789,8 @@ SSM_API ssm_status ssm_distance_transform(const ssm_context* handle, const uint8
 SSM_API ssm_status ssm_contour_distance(const ssm_context* handle, const uint8_t* mask_a,
                                         const uint8_t* mask_b, uint32_t width, uint32_t height,
                                         void* workspace, size_t workspace_bytes,
-                                        float* out_distance_a, float* out_distance_b,
-                                        size_t count, ssm_contour_distance_report* out_report) {
+                                        float* out_distance_a, float* out_distance_b, size_t count,
+                                        ssm_contour_distance_report* out_report) {
   const char* function = "ssm_contour_distance";
   Lease lease;
   ssm_status status = lease.take(handle, Kind::kContext, Use::kShared, Use::kNone,
@@ -816,9 +815,8 @@ SSM_API ssm_status ssm_contour_distance(const ssm_context* handle, const uint8_t
                 count, n);
   }
   DistanceWorkspace space;
-  status =
-      lay_out_distance_workspace(context, width, height, workspace, workspace_bytes, function,
-                                 &space);
+  status = lay_out_distance_workspace(context, width, height, workspace, workspace_bytes, function,
+                                      &space);
   if (status != SSM_OK) return status;
   ssm::xray::ContourBuffers buffers;
   buffers.contour_a = space.contours.data();

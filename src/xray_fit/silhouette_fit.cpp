@@ -123,8 +123,8 @@ Status fit_silhouettes(const model::ModelView& view, const model::Similarity& tr
   out.transform = result.transform;
   std::copy(result.pose, result.pose + 6, out.pose);
   for (uint32_t v = 0; v < view_count; ++v) {
-    out.intrinsics.push_back({result.intrinsics[v][0], result.intrinsics[v][1],
-                              result.intrinsics[v][2]});
+    out.intrinsics.push_back(
+        {result.intrinsics[v][0], result.intrinsics[v][1], result.intrinsics[v][2]});
     out.cameras.push_back(result.cameras[v]);
   }
   *report = std::move(out);

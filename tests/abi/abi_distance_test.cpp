@@ -51,9 +51,8 @@ std::vector<uint8_t> brute_force_contour(const std::vector<uint8_t>& mask, uint3
   for (uint32_t y = 0; y < height; ++y) {
     for (uint32_t x = 0; x < width; ++x) {
       const int64_t i = x, j = y;
-      out[size_t{y} * width + x] =
-          inside(i, j) && (!inside(i - 1, j) || !inside(i + 1, j) || !inside(i, j - 1) ||
-                           !inside(i, j + 1));
+      out[size_t{y} * width + x] = inside(i, j) && (!inside(i - 1, j) || !inside(i + 1, j) ||
+                                                    !inside(i, j - 1) || !inside(i, j + 1));
     }
   }
   return out;
@@ -165,10 +164,10 @@ TEST_F(AbiDistance, ContourDistanceEqualsTheBruteForceD) {
       std::vector<float> out_a(a.size()), out_b(a.size());
       ssm_contour_distance_report report;
       report.struct_size = sizeof report;
-      ASSERT_EQ(ssm_contour_distance(context_.get(), a.data(), b.data(), w, h, space.data(),
-                                     space.size(), out_a.data(), out_b.data(), out_a.size(),
-                                     &report),
-                SSM_OK)
+      ASSERT_EQ(
+          ssm_contour_distance(context_.get(), a.data(), b.data(), w, h, space.data(), space.size(),
+                               out_a.data(), out_b.data(), out_a.size(), &report),
+          SSM_OK)
           << context_.error();
       EXPECT_EQ(report.struct_size, sizeof report);
       EXPECT_EQ(report.contour_pixels_a, na);
@@ -236,8 +235,7 @@ TEST_F(AbiDistance, TransformAndContourDistanceAllocateNothing) {
                                      out_a.data(), out_a.size(), &features),
               SSM_OK);
     ASSERT_EQ(ssm_contour_distance(context_.get(), a.data(), b.data(), w, h, space.data(),
-                                   space.size(), out_a.data(), out_b.data(), out_a.size(),
-                                   &report),
+                                   space.size(), out_a.data(), out_b.data(), out_a.size(), &report),
               SSM_OK);
   }
   // A failing call records its message in a fixed buffer.

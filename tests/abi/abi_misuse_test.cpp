@@ -1466,8 +1466,8 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   add_handle_cases<ssm_context>(
       cases, "ssm_distance_transform", "context", bad_contexts, [&](ssm_context* h) {
         return ssm_distance_transform(h, features.data(), 16, 16, distance_workspace.data(),
-                                      distance_workspace.size(), distances.data(),
-                                      distances.size(), nullptr);
+                                      distance_workspace.size(), distances.data(), distances.size(),
+                                      nullptr);
       });
   cases.push_back({"ssm_distance_transform", "features NULL",
                    [&] {
@@ -1478,25 +1478,23 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                    SSM_ERROR_NULL_ARGUMENT, "features is NULL"});
   cases.push_back({"ssm_distance_transform", "output too small",
                    [&] {
-                     return ssm_distance_transform(c, features.data(), 16, 16,
-                                                   distance_workspace.data(),
-                                                   distance_workspace.size(), distances.data(), 10,
-                                                   nullptr);
+                     return ssm_distance_transform(
+                         c, features.data(), 16, 16, distance_workspace.data(),
+                         distance_workspace.size(), distances.data(), 10, nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "holds 10 floats"});
   cases.push_back({"ssm_distance_transform", "workspace too small",
                    [&] {
                      return ssm_distance_transform(c, features.data(), 16, 16,
-                                                   distance_workspace.data(), 100,
-                                                   distances.data(), distances.size(), nullptr);
+                                                   distance_workspace.data(), 100, distances.data(),
+                                                   distances.size(), nullptr);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "workspace holds 100"});
   cases.push_back({"ssm_distance_transform", "empty image",
                    [&] {
-                     return ssm_distance_transform(c, features.data(), 0, 16,
-                                                   distance_workspace.data(),
-                                                   distance_workspace.size(), distances.data(),
-                                                   distances.size(), nullptr);
+                     return ssm_distance_transform(
+                         c, features.data(), 0, 16, distance_workspace.data(),
+                         distance_workspace.size(), distances.data(), distances.size(), nullptr);
                    },
                    SSM_ERROR_INVALID_ARGUMENT, "0 x 16"});
   ssm_contour_distance_report contour_report;
@@ -1506,12 +1504,12 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
                                 workspace_size, distances.data(), distances_b.data(), count,
                                 report);
   };
-  add_handle_cases<ssm_context>(
-      cases, "ssm_contour_distance", "context", bad_contexts, [&](ssm_context* h) {
-        contour_report.struct_size = sizeof contour_report;
-        return contour_call(h, features.data(), distance_workspace.size(), distances.size(),
-                            &contour_report);
-      });
+  add_handle_cases<ssm_context>(cases, "ssm_contour_distance", "context", bad_contexts,
+                                [&](ssm_context* h) {
+                                  contour_report.struct_size = sizeof contour_report;
+                                  return contour_call(h, features.data(), distance_workspace.size(),
+                                                      distances.size(), &contour_report);
+                                });
   cases.push_back({"ssm_contour_distance", "mask_a NULL",
                    [&] {
                      contour_report.struct_size = sizeof contour_report;
@@ -1542,8 +1540,7 @@ TEST(AbiMisuse, EveryExportedFunctionRefusesBadArgumentsByName) {
   cases.push_back({"ssm_contour_distance", "workspace too small",
                    [&] {
                      contour_report.struct_size = sizeof contour_report;
-                     return contour_call(c, features.data(), 64, distances.size(),
-                                         &contour_report);
+                     return contour_call(c, features.data(), 64, distances.size(), &contour_report);
                    },
                    SSM_ERROR_BUFFER_TOO_SMALL, "workspace holds 64"});
   size_t fit_bytes = 0;

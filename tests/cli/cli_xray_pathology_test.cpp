@@ -15,12 +15,11 @@ namespace {
 TEST(CliXrayPathology, StudyWritesTheTableAndEveryCase) {
   const std::string dir = cli_scratch("CliXrayPathology");
   const std::string model = std::string(SSM_SOURCE_DIR) + "/data/models/infant-neurocranium.ssm";
-  const CliResult run =
-      ssmkit(dir, "xray pathology-study --model '" + model +
-                      "' --per-pathology 1 --pixels 32 --levels 2 --modes 3 --spacing 3 "
-                      "--table '" +
-                      dir + "/t.md' --report '" + dir + "/r.json' --pictures '" + dir +
-                      "/pictures'");
+  const CliResult run = ssmkit(
+      dir, "xray pathology-study --model '" + model +
+               "' --per-pathology 1 --pixels 32 --levels 2 --modes 3 --spacing 3 "
+               "--table '" +
+               dir + "/t.md' --report '" + dir + "/r.json' --pictures '" + dir + "/pictures'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   std::string table, report;
   Diagnostics diag;

@@ -259,17 +259,18 @@ TEST(CliXray, FitIntrinsicsRecoversTheKOfPerturbedCameras) {
     ASSERT_EQ(write_file_atomically((name + "-nominal.json").c_str(), text, diag), Status::kOk);
   }
   const std::string views = " --silhouette '" + dir + "/y.png' --camera '" + dir +
-                            "/y-nominal.json' --silhouette2 '" + dir + "/x.png' --camera2 '" +
-                            dir + "/x-nominal.json' --model '" + model_path + "'";
+                            "/y-nominal.json' --silhouette2 '" + dir + "/x.png' --camera2 '" + dir +
+                            "/x-nominal.json' --model '" + model_path + "'";
   const CliResult nothing =
       ssmkit(dir, "xray fit" + views + " --out '" + dir + "/n.ply' --modes 0");
   EXPECT_EQ(nothing.exit_code, 2);
   EXPECT_NE(nothing.err.find("--modes 0 fits nothing"), std::string::npos) << nothing.err;
-  const CliResult fit = ssmkit(dir, "xray fit" + views + " --out '" + dir +
-                                        "/fit.ply' --modes 0 --fit-intrinsics --levels 3 "
-                                        "--report '" + dir + "/r.json' --camera-out '" + dir +
-                                        "/y-fitted.json' --camera2-out '" + dir +
-                                        "/x-fitted.json'");
+  const CliResult fit =
+      ssmkit(dir, "xray fit" + views + " --out '" + dir +
+                      "/fit.ply' --modes 0 --fit-intrinsics --levels 3 "
+                      "--report '" +
+                      dir + "/r.json' --camera-out '" + dir + "/y-fitted.json' --camera2-out '" +
+                      dir + "/x-fitted.json'");
   ASSERT_EQ(fit.exit_code, 0) << fit.err;
   EXPECT_NE(fit.out.find("view 2 K       source-detector distance"), std::string::npos) << fit.out;
   std::string report;
@@ -280,8 +281,7 @@ TEST(CliXray, FitIntrinsicsRecoversTheKOfPerturbedCameras) {
     from = report.find("\"intrinsics\": {", from);
     ASSERT_NE(from, std::string::npos) << report;
     const double distance = json_value(report.substr(from), "distance_change_mm");
-    const std::vector<double> principal =
-        json_array(report, "principal_point_change_px", 2, from);
+    const std::vector<double> principal = json_array(report, "principal_point_change_px", 2, from);
     ASSERT_EQ(principal.size(), 2u);
     std::printf(
         "xray fit --fit-intrinsics view %d: distance %+.2f mm (truth %+.1f), principal point "

@@ -275,8 +275,8 @@ int xray_fit_command(int argc, char** argv) {
     if (options.fit_intrinsics) {
       const auto& k = report.intrinsics[v];
       json += ", \"intrinsics\": {\"distance_change_mm\": " + json_number(k[0]) +
-              ", \"principal_point_change_px\": [" + json_number(k[1]) + ", " +
-              json_number(k[2]) + "], \"camera\": ";
+              ", \"principal_point_change_px\": [" + json_number(k[1]) + ", " + json_number(k[2]) +
+              "], \"camera\": ";
       std::string camera = camera_json(report.cameras[v]);
       camera.pop_back();  // its closing newline
       json += camera + "}";
@@ -302,8 +302,7 @@ int xray_fit_command(int argc, char** argv) {
   json +=
       std::string("], \"pose_fitted\": ") + (options.fit_pose ? "true" : "false") + ", \"pose\": [";
   for (int k = 0; k < 6; ++k) json += (k ? ", " : "") + json_number(report.pose[k]);
-  json += std::string("], \"intrinsics_fitted\": ") +
-          (options.fit_intrinsics ? "true" : "false");
+  json += std::string("], \"intrinsics_fitted\": ") + (options.fit_intrinsics ? "true" : "false");
   // The mesh and the report as one set (tools/common/output_set.h): the report last.
   ssm_tools::OutputSet set;
   std::string encoded;

@@ -92,8 +92,8 @@ std::vector<uint8_t> case_picture(const ssm::xray::PathologyCase& c, uint32_t* w
     ssm::xray::contour(v.mean_at_t.data(), w, h, start.data());
     float largest = 0;
     for (const float t : v.thickness_mm) largest = std::max(largest, t);
-    ssm::xray::overlay_picture(v.thickness_mm.data(), w, h, largest, fitted.data(),
-                               target.data(), part.data());
+    ssm::xray::overlay_picture(v.thickness_mm.data(), w, h, largest, fitted.data(), target.data(),
+                               part.data());
     for (size_t i = 0; i < n; ++i) {
       if (start[i] != 0 && target[i] == 0 && fitted[i] == 0) {
         part[3 * i] = 0;
@@ -253,8 +253,7 @@ int xray_pathology_study_command(int argc, char** argv) {
                                std::to_string(c.variant) + ".png";
       uint32_t width = 0, height = 0;
       const std::vector<uint8_t> rgb = case_picture(c, &width, &height);
-      if (ssm::write_png_rgb8(path.c_str(), rgb.data(), width, height, diag) !=
-          ssm::Status::kOk) {
+      if (ssm::write_png_rgb8(path.c_str(), rgb.data(), width, height, diag) != ssm::Status::kOk) {
         std::fprintf(stderr, "ssmkit xray pathology-study: %s\n", diag.message());
         return kExitDataError;
       }
