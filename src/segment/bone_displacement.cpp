@@ -37,24 +37,14 @@ Status bone_displacements(const Image& image, std::span<const float> positions,
                      "mm, %g HU)",
                      geometry.samples, geometry.length, level);
   }
-  VoxelFrame frame;
-  SSM_TRY(frame.init(image, diag));
-  const size_t m = positions.size() / 3;
-  const std::vector<Vec3d> normals = vertex_normals(positions, triangles);
   const double spacing = geometry.length / (geometry.samples - 1);
-  std::vector<double> profile(static_cast<size_t>(geometry.samples));
-  out->assign(m, Vec3d{});
-  if (weights != nullptr) weights->assign(m, 0.0);
-  for (size_t v = 0; v < m; ++v) {
-    if (geometry::squared_norm(normals[v]) == 0) continue;
-    const Vec3d x{positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]};
-    sample_profile(image, frame, x, normals[v], geometry, profile);
-    const BoneSurfaceDecision d = bone_surface_decision(profile, spacing, level);
-    if (!d.found) continue;
-    (*out)[v] = normals[v] * d.offset;
-    if (weights != nullptr) (*weights)[v] = 1;
-  }
-  return Status::kOk;
+  return profile_displacements(
+      image, positions, triangles, geometry,
+      [&](std::span<const double> profile) {
+        const BoneSurfaceDecision d = bone_surface_decision(profile, spacing, level);
+        return d.found ? ProfileMove{d.offset, 1.0} : ProfileMove{};
+      },
+      out, weights, diag);
 }
 
 }  // namespace ssm

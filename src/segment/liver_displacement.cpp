@@ -130,25 +130,14 @@ Status liver_displacements(const Image& image, std::span<const float> positions,
                      "liver displacements: need N_p >= 3 and L > 0 (got %d, %g mm)",
                      geometry.samples, geometry.length);
   }
-  VoxelFrame frame;
-  SSM_TRY(frame.init(image, diag));
-  const size_t m = positions.size() / 3;
-  const std::vector<Vec3d> normals = vertex_normals(positions, triangles);
   const double spacing = geometry.length / (geometry.samples - 1);
-  std::vector<double> profile(static_cast<size_t>(geometry.samples));
-  out->assign(m, Vec3d{});
-  if (weights != nullptr) weights->assign(m, 0.0);
-  for (size_t v = 0; v < m; ++v) {
-    if (geometry::squared_norm(normals[v]) == 0) continue;
-    const Vec3d x{positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]};
-    sample_profile(image, frame, x, normals[v], geometry, profile);
-    const ProfileDecision d = liver_profile_decision(profile, spacing, model);
-    const double s =
-        (static_cast<double>(d.index) / (geometry.samples - 1) - 0.5) * geometry.length;
-    (*out)[v] = normals[v] * (d.weight * s);
-    if (weights != nullptr) (*weights)[v] = d.weight;
-  }
-  return Status::kOk;
+  return profile_displacements(
+      image, positions, triangles, geometry,
+      [&](std::span<const double> profile) {
+        const ProfileDecision d = liver_profile_decision(profile, spacing, model);
+        return ProfileMove{profile_sample_offset(geometry, d.index), d.weight};
+      },
+      out, weights, diag);
 }
 
 Status analyse_liver_peaks(std::span<const GaussianComponent> g, PeakAnalysis* out,

@@ -81,24 +81,13 @@ Status mandible_displacements(const Image& image, std::span<const float> positio
                      geometry.samples, geometry.length, options.smoothing_samples,
                      options.significant_ratio);
   }
-  VoxelFrame frame;
-  SSM_TRY(frame.init(image, diag));
-  const size_t m = positions.size() / 3;
-  const std::vector<Vec3d> normals = vertex_normals(positions, triangles);
-  std::vector<double> profile(static_cast<size_t>(geometry.samples));
-  out->assign(m, Vec3d{});
-  if (weights != nullptr) weights->assign(m, 0.0);
-  for (size_t v = 0; v < m; ++v) {
-    if (geometry::squared_norm(normals[v]) == 0) continue;
-    const Vec3d x{positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]};
-    sample_profile(image, frame, x, normals[v], geometry, profile);
-    const MandibleDecision d = mandible_profile_decision(profile, options);
-    const double s =
-        (static_cast<double>(d.index) / (geometry.samples - 1) - 0.5) * geometry.length;
-    (*out)[v] = normals[v] * (d.weight * s);
-    if (weights != nullptr) (*weights)[v] = d.weight;
-  }
-  return Status::kOk;
+  return profile_displacements(
+      image, positions, triangles, geometry,
+      [&](std::span<const double> profile) {
+        const MandibleDecision d = mandible_profile_decision(profile, options);
+        return ProfileMove{profile_sample_offset(geometry, d.index), d.weight};
+      },
+      out, weights, diag);
 }
 
 }  // namespace ssm

@@ -122,12 +122,35 @@ int sample_profile(const Image& image, const VoxelFrame& frame, const Vec3d& poi
   const int n = geometry.samples;
   int outside = 0;
   for (int i = 0; i < n; ++i) {
-    const double s = (static_cast<double>(i) / (n - 1) - 0.5) * geometry.length;
+    const double s = profile_sample_offset(geometry, i);
     bool inside = true;
     out[static_cast<size_t>(i)] = sample_trilinear(image, frame, point + normal * s, &inside);
     if (!inside) ++outside;
   }
   return outside;
+}
+
+Status profile_displacements(const Image& image, std::span<const float> positions,
+                             std::span<const uint32_t> triangles, const ProfileGeometry& geometry,
+                             const std::function<ProfileMove(std::span<const double>)>& decide,
+                             std::vector<Vec3d>* displacements, std::vector<double>* weights,
+                             Diagnostics& diag) {
+  VoxelFrame frame;
+  SSM_TRY(frame.init(image, diag));
+  const size_t m = positions.size() / 3;
+  const std::vector<Vec3d> normals = vertex_normals(positions, triangles);
+  std::vector<double> profile(static_cast<size_t>(geometry.samples));
+  displacements->assign(m, Vec3d{});
+  if (weights != nullptr) weights->assign(m, 0.0);
+  for (size_t v = 0; v < m; ++v) {
+    if (geometry::squared_norm(normals[v]) == 0) continue;
+    const Vec3d x{positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]};
+    sample_profile(image, frame, x, normals[v], geometry, profile);
+    const ProfileMove move = decide(profile);
+    (*displacements)[v] = normals[v] * (move.weight * move.offset_mm);
+    if (weights != nullptr) (*weights)[v] = move.weight;
+  }
+  return Status::kOk;
 }
 
 namespace {

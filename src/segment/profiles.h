@@ -23,6 +23,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -67,6 +68,27 @@ struct ProfileGeometry {
 int sample_profile(const Image& image, const VoxelFrame& frame, const geometry::Vec3d& point,
                    const geometry::Vec3d& normal, const ProfileGeometry& geometry,
                    std::span<double> out);
+
+// What a displacement rule decides on one profile: move the vertex offset_mm along its normal
+// (negative: inward), with weight w (0: no move).
+struct ProfileMove {
+  double offset_mm = 0;
+  double weight = 0;
+};
+
+// The offset of sample `index` (0-based) of a profile from its vertex (the eq. of Sec. 5.5.4).
+inline double profile_sample_offset(const ProfileGeometry& geometry, int index) {
+  return (static_cast<double>(index) / (geometry.samples - 1) - 0.5) * geometry.length;
+}
+
+// Alg. 5.1 step 2 for any rule: at every vertex with a normal, the profile along it, the rule's
+// decision, displacements[v] = normal * (weight * offset) and weights[v] = weight (`weights`
+// may be null); zero where the vertex has no normal. The caller checks `geometry`.
+Status profile_displacements(const Image& image, std::span<const float> positions,
+                             std::span<const uint32_t> triangles, const ProfileGeometry& geometry,
+                             const std::function<ProfileMove(std::span<const double>)>& decide,
+                             std::vector<geometry::Vec3d>* displacements,
+                             std::vector<double>* weights, Diagnostics& diag);
 
 struct ProfileModelOptions {
   int samples = 7;       // k, odd, samples per landmark profile (the vertex is the centre one)
